@@ -1,0 +1,146 @@
+"""Motion: a clip of poses of one skeleton, sampled at a fixed rate.
+
+Shapes (F frames, J joints):
+- ``local_rot (F, J, 4)`` float64 wxyz, absolute local rotations (the rest
+  rotation is *not* factored out);
+- ``root_pos (F, 3)`` root translation (replaces the root's rest offset);
+- ``local_pos (F, J, 3)`` optional per-joint translations replacing the rest
+  offsets (files that animate translations, meta-skeleton bone lengths).
+
+Timing: frame ``i`` is at time ``i / fps``; the clip lasts
+``(F - 1) / fps``.  ``sample(t)`` interpolates (slerp for rotations, lerp for
+translations) so players never snap to frames.  ``mode="loop"`` wraps time
+modulo the duration (so a cycle whose last frame repeats its first loops
+seamlessly, as in three.js); ``"clamp"`` holds the end frames.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .skeleton import Skeleton
+from .transforms import qslerp, qnormalize
+
+
+class MotionError(ValueError):
+    pass
+
+
+@dataclass(frozen=True, eq=False)
+class Motion:
+    skeleton: Skeleton
+    fps: float
+    local_rot: np.ndarray
+    root_pos: np.ndarray
+    local_pos: np.ndarray | None = None
+    name: str = ""
+
+    def __post_init__(self):
+        J = self.skeleton.num_joints
+        lr = np.asarray(self.local_rot, dtype=np.float64)
+        rp = np.asarray(self.root_pos, dtype=np.float64)
+        if lr.ndim != 3 or lr.shape[1:] != (J, 4):
+            raise MotionError(f"local_rot has shape {lr.shape}, expected (F, {J}, 4)")
+        F = lr.shape[0]
+        if F < 1:
+            raise MotionError("motion has no frames")
+        if rp.shape != (F, 3):
+            raise MotionError(f"root_pos has shape {rp.shape}, expected ({F}, 3)")
+        if not (np.isfinite(self.fps) and self.fps > 0):
+            raise MotionError(f"fps must be a positive number, got {self.fps}")
+        lp = None
+        if self.local_pos is not None:
+            lp = np.asarray(self.local_pos, dtype=np.float64)
+            if lp.shape != (F, J, 3):
+                raise MotionError(f"local_pos has shape {lp.shape}, expected ({F}, {J}, 3)")
+        for what, arr in (("rotations", lr), ("root positions", rp), ("joint positions", lp)):
+            if arr is not None and not np.all(np.isfinite(arr)):
+                f = int(np.argmax(~np.isfinite(arr.reshape(F, -1)).all(axis=1)))
+                label = f"motion {self.name!r}" if self.name else "motion"
+                raise MotionError(f"{label} has NaN/inf {what} at frame {f}")
+        object.__setattr__(self, "local_rot", lr)
+        object.__setattr__(self, "root_pos", rp)
+        object.__setattr__(self, "local_pos", lp)
+        object.__setattr__(self, "fps", float(self.fps))
+
+    # ------------------------------------------------------------ properties
+    @property
+    def num_frames(self) -> int:
+        return self.local_rot.shape[0]
+
+    @property
+    def frame_time(self) -> float:
+        return 1.0 / self.fps
+
+    @property
+    def duration(self) -> float:
+        return (self.num_frames - 1) / self.fps
+
+    @property
+    def times(self) -> np.ndarray:
+        return np.arange(self.num_frames) / self.fps
+
+    def translations(self) -> np.ndarray:
+        """Per-joint translations ``(F, J, 3)`` (offsets where not animated)."""
+        F, J = self.num_frames, self.skeleton.num_joints
+        t = np.broadcast_to(self.skeleton.offsets, (F, J, 3)).copy() if self.local_pos is None else self.local_pos.copy()
+        t[:, 0] = self.root_pos
+        return t
+
+    # -------------------------------------------------------------- sampling
+    def frame_coords(self, t, mode: str = "clamp"):
+        """Times -> (i0, i1, alpha): the two frames around each time and the blend."""
+        t = np.asarray(t, dtype=np.float64)
+        F = self.num_frames
+        if F == 1:
+            z = np.zeros(t.shape, np.int64)
+            return z, z, np.zeros(t.shape)
+        f = t * self.fps
+        if mode == "loop":
+            f = np.mod(f, F - 1)
+        elif mode == "clamp":
+            f = np.clip(f, 0.0, F - 1)
+        else:
+            raise ValueError(f"unknown sample mode {mode!r} (clamp or loop)")
+        i0 = np.minimum(np.floor(f).astype(np.int64), F - 2)
+        return i0, i0 + 1, f - i0
+
+    def sample(self, t, mode: str = "clamp"):
+        """Pose(s) at time(s) ``t`` seconds.
+
+        Returns ``(local_rot (..., J, 4), root_pos (..., 3), local_pos (..., J, 3) | None)``
+        where ``...`` is the shape of ``t``.
+        """
+        i0, i1, a = self.frame_coords(t, mode)
+        lr = qslerp(self.local_rot[i0], self.local_rot[i1], a[..., None])
+        aa = a[..., None]
+        rp = self.root_pos[i0] * (1 - aa) + self.root_pos[i1] * aa
+        lp = None
+        if self.local_pos is not None:
+            lp = self.local_pos[i0] * (1 - aa[..., None]) + self.local_pos[i1] * aa[..., None]
+        return lr, rp, lp
+
+    def resampled(self, fps: float) -> "Motion":
+        """The same clip at another frame rate (duration kept, last frame kept)."""
+        n = int(round(self.duration * fps)) + 1
+        t = np.minimum(np.arange(n) / fps, self.duration)
+        lr, rp, lp = self.sample(t)
+        return Motion(self.skeleton, fps, lr, rp, lp, self.name)
+
+    def slice(self, start: int, stop: int | None = None) -> "Motion":
+        s = slice(start, stop)
+        return Motion(self.skeleton, self.fps, self.local_rot[s], self.root_pos[s],
+                      None if self.local_pos is None else self.local_pos[s], self.name)
+
+    def normalized(self) -> "Motion":
+        """Copy with re-normalised quaternions (after lossy edits)."""
+        return Motion(self.skeleton, self.fps, qnormalize(self.local_rot), self.root_pos,
+                      self.local_pos, self.name)
+
+
+def rest_motion(skel: Skeleton, frames: int = 1, fps: float = 30.0) -> Motion:
+    """A clip that holds the rest pose."""
+    lr = np.broadcast_to(skel.rest_rot, (frames, skel.num_joints, 4)).copy()
+    rp = np.broadcast_to(skel.offsets[0], (frames, 3)).copy()
+    return Motion(skel, fps, lr, rp)

@@ -1,0 +1,235 @@
+"""Batched rotation and transform helpers: the one convention used everywhere.
+
+Conventions (DESIGN.md):
+- quaternions are ``(..., 4)`` float arrays, **w x y z**, unit length;
+- a quaternion ``q`` rotates a column vector ``v`` as ``q v q*``; composing
+  ``qmul(a, b)`` applies ``b`` first, then ``a`` (same as ``Ra @ Rb``);
+- matrices are row-major ``(..., 3, 3)`` / ``(..., 4, 4)`` numpy arrays acting
+  on column vectors (``p' = M @ p``); the renderer transposes once when it
+  uploads them to OpenGL's column-major buffers.
+
+Everything here is vectorised over arbitrary leading dimensions: there are no
+Python loops over frames or joints.  Euler angles go through
+``scipy.spatial.transform.Rotation`` (which stores ``x y z w``); the two
+conversion functions below are the only place that reorders components.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+__all__ = [
+    "qidentity", "qmul", "qconj", "qnormalize", "qrot", "qslerp", "qcanon",
+    "qbetween", "qfrom_axis_angle", "qangle", "quat_to_mat3", "mat3_to_quat",
+    "quat_from_euler", "quat_to_euler", "compose_trs", "to_scipy", "from_scipy",
+]
+
+
+def qidentity(shape=(), dtype=np.float64) -> np.ndarray:
+    """Identity quaternions of the given leading shape: ``shape + (4,)``."""
+    shape = (shape,) if isinstance(shape, (int, np.integer)) else tuple(shape)
+    q = np.zeros(shape + (4,), dtype=dtype)
+    q[..., 0] = 1.0
+    return q
+
+
+def qmul(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """Hamilton product ``a * b`` (apply ``b`` then ``a``), broadcasting."""
+    aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    if out is None:
+        shape = np.broadcast_shapes(a.shape, b.shape)
+        out = np.empty(shape, dtype=np.result_type(a, b))
+    w = aw * bw - ax * bx - ay * by - az * bz
+    x = aw * bx + ax * bw + ay * bz - az * by
+    y = aw * by - ax * bz + ay * bw + az * bx
+    z = aw * bz + ax * by - ay * bx + az * bw
+    out[..., 0] = w
+    out[..., 1] = x
+    out[..., 2] = y
+    out[..., 3] = z
+    return out
+
+
+def qconj(q: np.ndarray) -> np.ndarray:
+    """Conjugate (the inverse of a unit quaternion)."""
+    out = q.copy()
+    out[..., 1:] *= -1.0
+    return out
+
+
+def qnormalize(q: np.ndarray, eps: float = 1e-12) -> np.ndarray:
+    """Unit-length copy; zero quaternions become identity rather than NaN."""
+    n = np.linalg.norm(q, axis=-1, keepdims=True)
+    out = np.where(n > eps, q / np.maximum(n, eps), 0.0)
+    out[..., 0] = np.where(n[..., 0] > eps, out[..., 0], 1.0)
+    return out
+
+
+def qcanon(q: np.ndarray) -> np.ndarray:
+    """Same rotation with ``w >= 0`` (quaternions double-cover rotations)."""
+    return np.where(q[..., :1] < 0.0, -q, q)
+
+
+def qrot(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors ``v (..., 3)`` by unit quaternions ``q (..., 4)``.
+
+    Uses ``v' = v + 2w (u x v) + 2 u x (u x v)`` (u = vector part), which is
+    cheaper than building matrices and broadcasts over leading dimensions.
+    """
+    w = q[..., :1]
+    u = q[..., 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def qslerp(a: np.ndarray, b: np.ndarray, t) -> np.ndarray:
+    """Spherical linear interpolation from ``a`` (t=0) to ``b`` (t=1).
+
+    Takes the short way round (flips ``b`` when ``a.b < 0``) and falls back to
+    normalised lerp where the two are nearly equal, so it never divides by ~0.
+    ``t`` broadcasts against the leading dimensions of ``a``/``b``.
+    """
+    t = np.asarray(t, dtype=np.float64)[..., None]
+    d = np.sum(a * b, axis=-1, keepdims=True)
+    b = np.where(d < 0.0, -b, b)
+    d = np.abs(d)
+    close = d > 0.9995
+    theta = np.arccos(np.clip(d, -1.0, 1.0))
+    s = np.sin(theta)
+    s_safe = np.where(close, 1.0, s)
+    wa = np.where(close, 1.0 - t, np.sin((1.0 - t) * theta) / s_safe)
+    wb = np.where(close, t, np.sin(t * theta) / s_safe)
+    out = wa * a + wb * b
+    return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+def qfrom_axis_angle(axis: np.ndarray, angle) -> np.ndarray:
+    """Quaternion rotating by ``angle`` radians about unit ``axis (..., 3)``."""
+    angle = np.asarray(angle, dtype=np.float64)[..., None]
+    half = 0.5 * angle
+    axis = np.asarray(axis, dtype=np.float64)
+    return np.concatenate(np.broadcast_arrays(np.cos(half), np.sin(half) * axis), axis=-1)
+
+
+def qbetween(u: np.ndarray, v: np.ndarray, eps: float = 1e-9) -> np.ndarray:
+    """Shortest-arc unit quaternion rotating direction ``u`` onto ``v``.
+
+    Inputs need not be unit length.  Zero vectors give identity; opposite
+    vectors rotate by pi about an axis perpendicular to ``u``.
+    """
+    u = np.asarray(u, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    nu = np.linalg.norm(u, axis=-1, keepdims=True)
+    nv = np.linalg.norm(v, axis=-1, keepdims=True)
+    degenerate = (nu[..., 0] < eps) | (nv[..., 0] < eps)
+    u = u / np.maximum(nu, eps)
+    v = v / np.maximum(nv, eps)
+    d = np.sum(u * v, axis=-1, keepdims=True)
+    c = np.cross(u, v)
+    q = np.concatenate([1.0 + d, c], axis=-1)
+    # Opposite vectors: any axis perpendicular to u.
+    opposite = d[..., 0] < -1.0 + 1e-9
+    if np.any(opposite):
+        alt = np.cross(u, np.array([1.0, 0.0, 0.0]))
+        small = np.linalg.norm(alt, axis=-1) < 1e-6
+        alt = np.where(small[..., None], np.cross(u, np.array([0.0, 1.0, 0.0])), alt)
+        alt = alt / np.linalg.norm(alt, axis=-1, keepdims=True)
+        q = np.where(opposite[..., None], np.concatenate([np.zeros_like(d), alt], axis=-1), q)
+    q = qnormalize(q)
+    q[degenerate] = (1.0, 0.0, 0.0, 0.0)
+    return q
+
+
+def qangle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rotation angle (radians) between unit quaternions ``a`` and ``b``."""
+    d = np.abs(np.sum(a * b, axis=-1))
+    return 2.0 * np.arccos(np.clip(d, 0.0, 1.0))
+
+
+def quat_to_mat3(q: np.ndarray) -> np.ndarray:
+    """Unit quaternions ``(..., 4)`` to rotation matrices ``(..., 3, 3)``."""
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz = x * y, x * z, y * z
+    wx, wy, wz = w * x, w * y, w * z
+    m = np.empty(q.shape[:-1] + (3, 3), dtype=q.dtype)
+    m[..., 0, 0] = 1 - 2 * (yy + zz)
+    m[..., 0, 1] = 2 * (xy - wz)
+    m[..., 0, 2] = 2 * (xz + wy)
+    m[..., 1, 0] = 2 * (xy + wz)
+    m[..., 1, 1] = 1 - 2 * (xx + zz)
+    m[..., 1, 2] = 2 * (yz - wx)
+    m[..., 2, 0] = 2 * (xz - wy)
+    m[..., 2, 1] = 2 * (yz + wx)
+    m[..., 2, 2] = 1 - 2 * (xx + yy)
+    return m
+
+
+def to_scipy(q: np.ndarray) -> Rotation:
+    """wxyz array -> scipy ``Rotation`` (which is xyzw)."""
+    q = np.asarray(q, dtype=np.float64)
+    return Rotation.from_quat(q.reshape(-1, 4)[:, [1, 2, 3, 0]])
+
+
+def from_scipy(r: Rotation, shape=None) -> np.ndarray:
+    """scipy ``Rotation`` -> wxyz array, reshaped to ``shape + (4,)`` if given."""
+    q = np.atleast_2d(r.as_quat())[:, [3, 0, 1, 2]]
+    return q.reshape(tuple(shape) + (4,)) if shape is not None else q
+
+
+def mat3_to_quat(m: np.ndarray) -> np.ndarray:
+    """Rotation matrices ``(..., 3, 3)`` to unit quaternions ``(..., 4)``, w >= 0."""
+    m = np.asarray(m, dtype=np.float64)
+    q = from_scipy(Rotation.from_matrix(m.reshape(-1, 3, 3)), m.shape[:-2])
+    return qcanon(q)
+
+
+def quat_from_euler(order: str, angles_deg: np.ndarray) -> np.ndarray:
+    """Intrinsic Euler angles to quaternions, BVH style.
+
+    ``order`` lists axes in channel order, e.g. ``"ZYX"`` for channels
+    ``Zrotation Yrotation Xrotation``, meaning ``R = Rz @ Ry @ Rx`` (scipy's
+    *intrinsic*, upper-case convention, which the tests check this against).
+    ``angles_deg (..., len(order))`` are in the same order, 1 to 3 axes, any
+    axis sequence (repeats allowed).
+
+    Computed here as a product of elementary half-angle quaternions rather than
+    through ``Rotation.from_euler``: for the 85k rotations of a 2752-frame CMU
+    clip scipy takes ~80 ms, this ~3 ms, and BVH loading is a hot path.
+    """
+    a = np.radians(np.asarray(angles_deg, dtype=np.float64)) * 0.5
+    if a.shape[-1] != len(order):
+        raise ValueError(f"{len(order)} Euler axes but angles of shape {a.shape}")
+    c, s = np.cos(a), np.sin(a)
+    q = None
+    for k, ax in enumerate(order.upper()):
+        e = np.zeros(a.shape[:-1] + (4,))
+        e[..., 0] = c[..., k]
+        e[..., 1 + "XYZ".index(ax)] = s[..., k]
+        q = e if q is None else qmul(q, e, out=q)
+    return q
+
+
+def quat_to_euler(order: str, q: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`quat_from_euler`: degrees ``(..., 3)`` in ``order``."""
+    q = np.asarray(q, dtype=np.float64)
+    import warnings
+    with warnings.catch_warnings():
+        # Gimbal lock is fine for export: scipy still returns a valid solution.
+        warnings.simplefilter("ignore", UserWarning)
+        e = to_scipy(q).as_euler(order.upper(), degrees=True)
+    return e.reshape(q.shape[:-1] + (len(order),))
+
+
+def compose_trs(t: np.ndarray, q: np.ndarray, s: np.ndarray | None = None) -> np.ndarray:
+    """Translation ``(...,3)``, rotation ``(...,4)``, optional scale -> ``(...,4,4)``."""
+    r = quat_to_mat3(q)
+    if s is not None:
+        r = r * np.asarray(s)[..., None, :]
+    shape = np.broadcast_shapes(r.shape[:-2], np.shape(t)[:-1])
+    m = np.zeros(shape + (4, 4), dtype=np.float64)
+    m[..., :3, :3] = r
+    m[..., :3, 3] = t
+    m[..., 3, 3] = 1.0
+    return m

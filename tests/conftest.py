@@ -1,0 +1,25 @@
+"""Shared fixtures: real data location, built-in assets."""
+import os
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = Path(os.environ.get("MORPHPLAYER_TEST_DATA", ROOT.parent / "shared" / "data"))
+
+
+def data_file(rel: str) -> Path:
+    """Path of a real test file under MORPHPLAYER_TEST_DATA, or skip the test."""
+    p = DATA / rel
+    if not p.exists():
+        pytest.skip(f"real test data {p} not found (set MORPHPLAYER_TEST_DATA)")
+    return p
+
+
+@pytest.fixture
+def data():
+    return data_file
+
+
+BVH_FILES = ["01_01.bvh", "02_01.bvh", "02_03.bvh", "07_01.bvh", "09_01.bvh", "cmu_12_01_walk.bvh"]
+GLB_FILES = ["CesiumMan.glb", "Fox.glb", "RiggedFigure.glb", "RiggedSimple.glb"]
