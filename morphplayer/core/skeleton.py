@@ -135,14 +135,23 @@ class Skeleton:
         wr, wp = self.rest_world()
         return wp[self.end_parents] + qrot(wr[self.end_parents], self.end_offsets)
 
-    def height(self) -> float:
-        """Vertical extent (Y) of the rest pose, joints and end sites: a size scale."""
+    def rest_extent(self) -> np.ndarray:
+        """Bounding-box size ``(3,)`` of the rest pose, joints and end sites."""
         _, wp = self.rest_world()
         pts = np.concatenate([wp, self.rest_end_positions()])
-        ext = pts.max(0) - pts.min(0)
-        # A quadruped modelled lying along +X is longer than tall: use the
-        # largest extent so tolerances scale with the figure either way.
-        return float(max(ext[1], ext.max(), 1e-9))
+        return pts.max(0) - pts.min(0)
+
+    def height(self) -> float:
+        """Vertical (Y) extent of the rest pose."""
+        return float(max(self.rest_extent()[1], 1e-9))
+
+    def size(self) -> float:
+        """Largest extent of the rest pose: the scale for tolerances.
+
+        A quadruped modelled lying along +X is longer than tall, so tolerances
+        "relative to the figure" use this rather than :meth:`height`.
+        """
+        return float(max(self.rest_extent().max(), 1e-9))
 
     def with_rest_rot(self, rest_rot: np.ndarray, offsets: np.ndarray | None = None) -> "Skeleton":
         """A copy with another rest pose (names, hierarchy, end sites kept)."""

@@ -198,16 +198,38 @@ def quat_from_euler(order: str, angles_deg: np.ndarray) -> np.ndarray:
     through ``Rotation.from_euler``: for the 85k rotations of a 2752-frame CMU
     clip scipy takes ~80 ms, this ~3 ms, and BVH loading is a hot path.
     """
-    a = np.radians(np.asarray(angles_deg, dtype=np.float64)) * 0.5
+    a = np.asarray(angles_deg, dtype=np.float64)
     if a.shape[-1] != len(order):
         raise ValueError(f"{len(order)} Euler axes but angles of shape {a.shape}")
-    c, s = np.cos(a), np.sin(a)
+    return np.stack(euler_components(order, np.moveaxis(a, -1, 0)), axis=-1)
+
+
+def euler_components(order: str, angles_deg_cm: np.ndarray) -> list:
+    """Component-major core of :func:`quat_from_euler`.
+
+    ``angles_deg_cm (k, ...)`` holds one row per axis; returns ``[w, x, y, z]``
+    arrays of shape ``...``.  Loaders that already hold channel columns call
+    this directly and skip two transposes.
+    """
+    h = np.radians(angles_deg_cm) * 0.5
+    C, S = np.cos(h), np.sin(h)
     q = None
     for k, ax in enumerate(order.upper()):
-        e = np.zeros(a.shape[:-1] + (4,))
-        e[..., 0] = c[..., k]
-        e[..., 1 + "XYZ".index(ax)] = s[..., k]
-        q = e if q is None else qmul(q, e, out=q)
+        c, s = C[k], S[k]
+        i = "XYZ".index(ax)
+        if q is None:
+            z = np.zeros_like(c)
+            q = [c, z, z, z]
+            q[1 + i] = s
+            continue
+        w, x, y, zz = q
+        # q * e where e = (c, s on axis i): expanded so only non-zero terms cost.
+        if i == 0:
+            q = [w * c - x * s, x * c + w * s, y * c + zz * s, zz * c - y * s]
+        elif i == 1:
+            q = [w * c - y * s, x * c - zz * s, y * c + w * s, zz * c + x * s]
+        else:
+            q = [w * c - zz * s, x * c + y * s, y * c - x * s, zz * c + w * s]
     return q
 
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..core.skeleton import MAX_DEPTH, Skeleton, SkeletonError
 from ..core.motion import Motion
-from ..core.transforms import quat_from_euler, quat_to_euler
+from ..core.transforms import euler_components, quat_to_euler
 from ..errors import InputError, atomic_write
 
 MAX_FRAMES = 1_000_000  # ~2.3 h at 120 fps; more is a broken or hostile file
@@ -270,7 +270,7 @@ def parse_bvh(raw: bytes, path="<bvh>", *, name: str | None = None) -> Motion:
         raise InputError(path, "no joint has channels", motion_idx + 1)
     first_data = motion_idx + 4  # 1-based line number of the first data row
     values = None
-    if body.strip():
+    if body and not body.isspace():
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", UserWarning)
@@ -329,11 +329,12 @@ def _channels_to_motion(skel: Skeleton, values: np.ndarray, fps: float, name: st
                 if trans is None:
                     trans = np.broadcast_to(skel.offsets, (F, J, 3)).copy()
                 trans[:, j] = t
+    vt = np.ascontiguousarray(values.T)  # (C, F): channel-major for the Euler math
     for axes, (joints, cols) in groups.items():
-        cols = np.asarray(cols)  # (n, k)
-        ang = values[:, cols]    # (F, n, k)
-        q = quat_from_euler(axes, ang)
-        local_rot[:, joints] = q
+        cols = np.asarray(cols)          # (n, k)
+        ang = vt[cols.T]                 # (k, n, F): one contiguous row per axis
+        for c, comp in enumerate(euler_components(axes, ang)):
+            local_rot[:, joints, c] = comp.T
     if trans is not None:
         trans[:, 0] = root_pos
     return Motion(skel, fps, local_rot, root_pos, trans, name)

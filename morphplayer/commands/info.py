@@ -1,0 +1,78 @@
+"""``morphplayer info FILE [--json]``: what a skeleton/motion file holds."""
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+
+
+def register(sub):
+    p = sub.add_parser("info", help="show joints, frames, fps, duration, size and animations of a file",
+                       description="Show the skeleton (as a tree), frames, fps, duration, height and, for glTF, "
+                                   "the animations and mesh of a BVH / glTF / GLB file.")
+    p.add_argument("file", help="a .bvh, .glb or .gltf file (FILE.glb#Anim picks an animation)")
+    p.add_argument("--json", action="store_true",
+                   help='print {"joints", "parents", "frames", "fps", "animations", ...} for scripts')
+    p.set_defaults(func=run)
+
+
+def describe(spec) -> dict:
+    """The facts ``info`` prints, as a dict (also the ``--json`` output)."""
+    from ..io.load import load_motion, split_spec
+    from ..core.fk import motion_fk, end_site_positions
+
+    path, anim = split_spec(spec)
+    animations, mesh = [], None
+    if path.suffix.lower() in (".glb", ".gltf"):
+        from ..io.gltf import read_gltf
+        asset = read_gltf(path)
+        animations = list(asset.animations)
+        if asset.mesh is not None:
+            mesh = {"vertices": int(asset.mesh.num_vertices), "triangles": int(len(asset.mesh.triangles))}
+    m = load_motion(spec)
+    skel = m.skeleton
+    wr, wp = motion_fk(m)
+    pts = np.concatenate([wp, end_site_positions(skel, wr, wp)], axis=1)
+    ext = (pts.max(axis=(0, 1)) - pts.min(axis=(0, 1)))
+    out = {
+        "file": str(spec),
+        "joints": list(skel.names),
+        "parents": [int(p) for p in skel.parents],
+        "end_sites": int(len(skel.end_parents)),
+        "frames": int(m.num_frames),
+        "fps": round(float(m.fps), 6),
+        "duration": round(float(m.duration), 6),
+        "height": round(float(skel.height()), 6),
+        "size": round(float(skel.size()), 6),
+        "extent": [round(float(x), 6) for x in ext],
+        "unit": skel.unit or "file units",
+        "animations": animations,
+    }
+    if mesh:
+        out["mesh"] = mesh
+    return out
+
+
+def run(args) -> int:
+    d = describe(args.file)
+    if args.json:
+        json.dump(d, sys.stdout, indent=1)
+        sys.stdout.write("\n")
+        return 0
+    from ..io.load import load_motion
+    skel = load_motion(args.file).skeleton
+    w = sys.stdout.write
+    w(f"{d['file']}\n")
+    w(f"  joints     {len(d['joints'])} (+{d['end_sites']} end sites)\n")
+    w(f"  frames     {d['frames']} at {d['fps']:g} fps = {d['duration']:.3f} s\n")
+    w(f"  rest pose  height {d['height']:.4g} {d['unit']}\n")
+    w(f"  motion     extent {' x '.join(f'{x:.4g}' for x in d['extent'])} (x y z, all frames)\n")
+    if d["animations"]:
+        w(f"  animations {', '.join(d['animations'])}\n")
+    if "mesh" in d:
+        w(f"  mesh       {d['mesh']['vertices']} vertices, {d['mesh']['triangles']} triangles\n")
+    w("  skeleton\n")
+    for line in skel.summary_tree().splitlines():
+        w(f"    {line}\n")
+    return 0
