@@ -48,6 +48,10 @@ def main(argv=None) -> int:
     except InputError as e:
         print(f"morphplayer: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # `morphplayer info x.bvh | head`: the reader left; not an error.
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print("morphplayer: interrupted", file=sys.stderr)
         return 130

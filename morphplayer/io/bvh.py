@@ -233,7 +233,10 @@ def parse_bvh(raw: bytes, path="<bvh>", *, name: str | None = None) -> Motion:
     if motion_idx is None:
         if not raw.strip():
             raise InputError(path, "file is empty", 1)
-        raise InputError(path, "no MOTION section (file truncated?)", len(lines))
+        first = next((ln.strip() for ln in lines if ln.strip()), "")
+        if first.split()[0].upper() != "HIERARCHY" if first else True:
+            raise InputError(path, f"not a BVH file: expected 'HIERARCHY', found {first[:40]!r}", 1)
+        raise InputError(path, "file ends before its MOTION section (truncated?)", len(lines))
     body = raw[pos:] if pos < len(raw) else b""
     toks = _tokens(lines, 0, motion_idx)
     if not toks:

@@ -1,0 +1,108 @@
+"""Skeleton validation, Motion sampling and FK invariants."""
+import numpy as np
+import pytest
+
+from morphplayer.core import Motion, MotionError, Skeleton, SkeletonError, fk, motion_fk
+from morphplayer.core.skeleton import rotate_rest_frames
+from morphplayer.core.transforms import from_scipy, qangle, qslerp
+from morphplayer.io.bvh import read_bvh
+from scipy.spatial.transform import Rotation
+from tests.conftest import data_file
+
+
+def chain(n=4):
+    return Skeleton([f"j{i}" for i in range(n)], [-1] + list(range(n - 1)),
+                    [[0, 0, 0]] + [[0, 1, 0]] * (n - 1), end_parents=[n - 1], end_offsets=[[0, 1, 0]])
+
+
+def test_skeleton_validation():
+    with pytest.raises(SkeletonError, match="before its parent"):
+        Skeleton(["a", "b", "c"], [-1, 2, 0], np.zeros((3, 3)))
+    with pytest.raises(SkeletonError, match="only root"):
+        Skeleton(["a", "b"], [-1, -1], np.zeros((2, 3)))
+    with pytest.raises(SkeletonError, match="used twice"):
+        Skeleton(["a", "a"], [-1, 0], np.zeros((2, 3)))
+    with pytest.raises(SkeletonError, match="NaN"):
+        Skeleton(["a", "b"], [-1, 0], [[0, 0, 0], [np.nan, 0, 0]])
+    s = chain()
+    with pytest.raises(KeyError, match="did you mean 'j1'"):
+        s.joint("j1x")
+    assert s.is_ancestor(0, 3) and not s.is_ancestor(3, 0)
+    assert s.height() == pytest.approx(4.0)
+
+
+def test_motion_validation():
+    s = chain()
+    lr = np.tile([1.0, 0, 0, 0], (3, 4, 1))
+    with pytest.raises(MotionError, match="NaN/inf rotations at frame 1"):
+        bad = lr.copy()
+        bad[1, 2, 0] = np.nan
+        Motion(s, 30, bad, np.zeros((3, 3)))
+    with pytest.raises(MotionError, match="expected \\(F, 4, 4\\)"):
+        Motion(s, 30, lr[:, :3], np.zeros((3, 3)))
+    with pytest.raises(MotionError, match="fps"):
+        Motion(s, 0, lr, np.zeros((3, 3)))
+
+
+def _cmu():
+    return read_bvh(data_file("bvh/02_01.bvh"))
+
+
+def test_sample_at_frame_times_is_exact_and_between_is_slerp():
+    m = _cmu()
+    lr, rp, _ = m.sample(m.times[[0, 5, 100]])
+    np.testing.assert_allclose(lr, m.local_rot[[0, 5, 100]], atol=1e-12)
+    np.testing.assert_allclose(rp, m.root_pos[[0, 5, 100]], atol=1e-12)
+    t = (10 + 0.25) / m.fps
+    lr, rp, _ = m.sample(t)
+    np.testing.assert_allclose(lr, qslerp(m.local_rot[10], m.local_rot[11], 0.25), atol=1e-12)
+    np.testing.assert_allclose(rp, 0.75 * m.root_pos[10] + 0.25 * m.root_pos[11], atol=1e-12)
+
+
+def test_sample_clamp_and_loop():
+    m = _cmu()
+    lr, _, _ = m.sample(-1.0)
+    np.testing.assert_allclose(lr, m.local_rot[0])
+    lr, _, _ = m.sample(m.duration + 5)
+    np.testing.assert_allclose(lr, m.local_rot[-1])
+    a, _, _ = m.sample(m.duration + 3 / m.fps, mode="loop")
+    np.testing.assert_allclose(a, m.local_rot[3], atol=1e-9)
+    with pytest.raises(ValueError, match="unknown sample mode"):
+        m.sample(0.0, mode="bounce")
+
+
+def test_fk_batch_equals_single_pose_and_leading_dims():
+    m = _cmu()
+    wr, wp = motion_fk(m)
+    r1, p1 = fk(m.skeleton, m.local_rot[17], m.root_pos[17])
+    np.testing.assert_allclose(r1, wr[17], atol=1e-14)
+    np.testing.assert_allclose(p1, wp[17], atol=1e-14)
+    lr = m.local_rot[:12].reshape(3, 4, 31, 4)
+    r2, p2 = fk(m.skeleton, lr, m.root_pos[:12].reshape(3, 4, 3))
+    np.testing.assert_allclose(p2.reshape(12, 31, 3), wp[:12], atol=1e-14)
+    # Bone lengths are preserved by FK.
+    s = m.skeleton
+    d = np.linalg.norm(wp[:, 1:] - wp[:, s.parents[1:]], axis=-1)
+    np.testing.assert_allclose(d, np.broadcast_to(np.linalg.norm(s.offsets[1:], axis=1), d.shape), atol=1e-9)
+
+
+def test_fk_local_pos_and_out_buffers():
+    s = chain()
+    lr = np.tile([1.0, 0, 0, 0], (2, 4, 1))
+    lp = np.broadcast_to(s.offsets, (2, 4, 3)).copy()
+    lp[1, 2] = [0, 3, 0]
+    out = (np.empty((2, 4, 4)), np.empty((2, 4, 3)))
+    wr, wp = fk(s, lr, np.zeros((2, 3)), lp, out=out)
+    assert wp is out[1]
+    np.testing.assert_allclose(wp[1, :, 1], [0, 1, 4, 5])
+
+
+def test_rotated_rest_frames_keep_geometry():
+    s = _cmu().skeleton
+    q = from_scipy(Rotation.random(s.num_joints, random_state=1))
+    s2 = rotate_rest_frames(s, q)
+    _, p1 = s.rest_world()
+    _, p2 = s2.rest_world()
+    np.testing.assert_allclose(p2, p1, atol=1e-9)
+    np.testing.assert_allclose(s2.rest_end_positions(), s.rest_end_positions(), atol=1e-9)
+    assert np.all(qangle(s2.rest_rot[1:], s.rest_rot[1:]) > 1e-3)

@@ -1,0 +1,75 @@
+"""Quaternion helpers checked against scipy's independent implementation."""
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from morphplayer.core.transforms import (mat3_to_quat, qangle, qbetween, qconj, qmul, qnormalize,
+                                         qrot, qslerp, quat_from_euler, quat_to_euler, quat_to_mat3,
+                                         from_scipy, to_scipy)
+
+rng = np.random.default_rng(7)
+
+
+def rand_q(n):
+    return from_scipy(Rotation.random(n, random_state=3))
+
+
+def same_rot(a, b, tol=1e-12):
+    return np.all(1.0 - np.abs(np.sum(a * b, axis=-1)) < tol)
+
+
+def test_qmul_matches_matrix_product():
+    a, b = rand_q(50), rand_q(50)
+    np.testing.assert_allclose(quat_to_mat3(qmul(a, b)), quat_to_mat3(a) @ quat_to_mat3(b), atol=1e-12)
+
+
+def test_qrot_matches_scipy():
+    q = rand_q(40)
+    v = rng.normal(size=(40, 3))
+    np.testing.assert_allclose(qrot(q, v), to_scipy(q).apply(v), atol=1e-12)
+    np.testing.assert_allclose(qrot(qconj(q), qrot(q, v)), v, atol=1e-12)
+
+
+def test_matrix_round_trip():
+    q = rand_q(30)
+    assert same_rot(mat3_to_quat(quat_to_mat3(q)), q)
+    np.testing.assert_allclose(quat_to_mat3(q), to_scipy(q).as_matrix(), atol=1e-12)
+
+
+@pytest.mark.parametrize("order", ["ZYX", "XYZ", "YZX", "ZXY", "ZXZ", "XY", "Z"])
+def test_euler_matches_scipy_intrinsic(order):
+    ang = rng.uniform(-180, 180, size=(25, len(order)))
+    ours = quat_from_euler(order, ang)
+    ref = from_scipy(Rotation.from_euler(order, ang, degrees=True))
+    assert same_rot(ours, ref)
+    if len(order) == 3:
+        back = quat_to_euler(order, ours)
+        assert same_rot(quat_from_euler(order, back), ours)
+
+
+def test_slerp_endpoints_midpoint_and_short_way():
+    a, b = rand_q(20), rand_q(20)
+    assert same_rot(qslerp(a, b, 0.0), a) and same_rot(qslerp(a, b, 1.0), b)
+    m = qslerp(a, b, 0.5)
+    np.testing.assert_allclose(qangle(a, m), qangle(m, b), atol=1e-6)
+    np.testing.assert_allclose(qangle(a, m) * 2, qangle(a, b), atol=1e-6)
+    # -b is the same rotation: slerp must take the short way and give the same result.
+    assert same_rot(qslerp(a, -b, 0.3), qslerp(a, b, 0.3))
+    # Nearly equal inputs: no NaN.
+    assert np.all(np.isfinite(qslerp(a, a, 0.5)))
+
+
+def test_qbetween():
+    u = rng.normal(size=(30, 3))
+    v = rng.normal(size=(30, 3))
+    q = qbetween(u, v)
+    r = qrot(q, u / np.linalg.norm(u, axis=1, keepdims=True))
+    np.testing.assert_allclose(r, v / np.linalg.norm(v, axis=1, keepdims=True), atol=1e-12)
+    # Opposite and degenerate vectors.
+    q = qbetween(np.array([0.0, 1, 0]), np.array([0.0, -1, 0]))
+    np.testing.assert_allclose(qrot(q, np.array([0.0, 1, 0])), [0, -1, 0], atol=1e-12)
+    np.testing.assert_allclose(qbetween(np.zeros(3), np.ones(3)), [1, 0, 0, 0])
+
+
+def test_normalize_zero_is_identity():
+    np.testing.assert_allclose(qnormalize(np.zeros((2, 4))), [[1, 0, 0, 0]] * 2)
