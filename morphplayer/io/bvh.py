@@ -336,8 +336,8 @@ def _channels_to_motion(skel: Skeleton, values: np.ndarray, fps: float, name: st
     for axes, (joints, cols) in groups.items():
         cols = np.asarray(cols)          # (n, k)
         ang = vt[cols.T]                 # (k, n, F): one contiguous row per axis
-        for c, comp in enumerate(euler_components(axes, ang)):
-            local_rot[:, joints, c] = comp.T
+        q = np.stack(euler_components(axes, ang), axis=-1)  # (n, F, 4)
+        local_rot[:, joints] = q.transpose(1, 0, 2)
     if trans is not None:
         trans[:, 0] = root_pos
     return Motion(skel, fps, local_rot, root_pos, trans, name)
