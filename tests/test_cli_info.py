@@ -1,0 +1,36 @@
+"""`morphplayer info` on real files and bad input (exit 2, one line)."""
+import json
+
+import pytest
+
+from morphplayer.cli import main
+from tests.conftest import data_file
+
+
+def test_info_json(capsys):
+    assert main(["info", str(data_file("bvh/02_01.bvh")), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["frames"] == 344 and d["fps"] == pytest.approx(120, rel=1e-4)
+    assert len(d["joints"]) == 31 and d["parents"][0] == -1 and d["parents"][1] == 0
+    assert d["animations"] == []
+    assert d["duration"] == pytest.approx(343 / 120, rel=1e-4)
+
+
+def test_info_text_tree(capsys):
+    assert main(["info", str(data_file("bvh/07_01.bvh"))]) == 0
+    out = capsys.readouterr().out
+    assert "317 at 120 fps" in out
+    assert "\n        LeftUpLeg\n" in out  # indented under Hips > LHipJoint
+
+
+def test_info_bad_input(tmp_path, capsys):
+    bad = tmp_path / "bad.bvh"
+    bad.write_text("HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 1 Zrotation\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\nx\n")
+    assert main(["info", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == f"morphplayer: {bad}:10: 'x' is not a number"
+    assert main(["info", str(tmp_path / "missing.bvh")]) == 2
+    assert "no such file" in capsys.readouterr().err
+    (tmp_path / "x.txt").write_text("hello")
+    assert main(["info", str(tmp_path / "x.txt")]) == 2
+    assert "unknown file type" in capsys.readouterr().err
