@@ -1,0 +1,308 @@
+"""Initial pose alignment (paper 3.2), with twist solved where geometry allows.
+
+Root to leaf, each mapped target joint is rotated (in world space, about its
+own position, carrying its subtree) so its bone points like the source bone of
+its partner in the source rest pose; each rotation is applied before the next
+one is computed.  Everything is computed from world *geometry* (joint and end
+site positions), never from local frames, so two skeletons with the same rest
+geometry but different local frames align to the same world pose.
+
+Reference directions of a mapped target joint ``j`` (source side: the mean
+position of the joints that drive it):
+- its *mapped children*: the nearest mapped descendants; where such a bone
+  has zero length on either side (CMU's ``LHipJoint`` sits on ``Hips``) the
+  child's own mapped children stand in for it;
+- with one reference, its *second* directions are the references of that
+  child, measured from the child (a mapped grandchild: the bend plane of a
+  limb); the bone direction is matched exactly and the twist about it is the
+  angle that best matches the second directions projected on the plane normal
+  to the bone.  A second direction nearly parallel to the bone defines no
+  plane: its weight fades from 1 at 30 degrees to 0 at 15 degrees, so twist is
+  only taken from geometry that defines it;
+- with two or more references the rotation is their least-squares (Kabsch)
+  fit, which fixes twist too; bone directions then match exactly only where
+  the two skeletons' angles between those bones agree;
+- a mapped joint without mapped descendants aligns its *tip* (the centroid of
+  its children and end sites) to its partner's, without twist;
+- joints in no pair keep their rest local rotation.
+Finally the map's per-joint ``twist`` offsets (degrees, right-handed about the
+aligned bone axis, pointing from the joint to its tip) are applied.
+
+Output (:class:`Alignment`): the aligned target rest pose (new rest local
+rotations) and the world rest rotations of source and aligned target that the
+transfer (:mod:`.retarget`) uses.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .correspondence import BoundMapping, MappingError, ancestor_matrix
+from .skeleton import Skeleton
+from .transforms import qbetween, qconj, qidentity, qmul, qrot, mat3_to_quat, quat_to_mat3
+
+__all__ = ["Alignment", "align"]
+
+# Twist is taken from a second direction only where it is far enough from the
+# bone axis to define a plane: full weight at 30 degrees, none below 15.
+_TWIST_FULL = np.sin(np.radians(30.0))
+_TWIST_NONE = np.sin(np.radians(15.0))
+_ZERO = 1e-5  # bone length, relative to the figure's size, below which a bone has no direction
+
+
+@dataclass(frozen=True, eq=False)
+class Alignment:
+    """Result of :func:`align`.
+
+    - ``target``: the target skeleton with the aligned rest pose (same names,
+      hierarchy and offsets; new ``rest_rot``);
+    - ``src_rest_rot (J, 4)`` / ``src_rest_pos (J, 3)``: source rest pose, world;
+    - ``tgt_rest_rot (T, 4)`` / ``tgt_rest_pos (T, 3)``: aligned target rest, world;
+    - ``method (T,)``: how each target joint was aligned: ``"kabsch"``,
+      ``"direction+twist"``, ``"direction"``, ``"tip"``, ``"none"`` (mapped but
+      no bone to align) or ``"unmapped"``;
+    - ``residual_deg (T,)``: the largest angle left between a reference bone
+      of the joint and its source bone (0 where the bone was matched exactly);
+    - ``bone_axis (T, 3)``: the aligned bone axis (world, unit; zero if none),
+      the axis user twist turns about.
+    """
+    bound: BoundMapping
+    target: Skeleton
+    src_rest_rot: np.ndarray
+    src_rest_pos: np.ndarray
+    tgt_rest_rot: np.ndarray
+    tgt_rest_pos: np.ndarray
+    method: tuple
+    residual_deg: np.ndarray
+    bone_axis: np.ndarray
+
+
+def _axis_angle(axis, angle) -> np.ndarray:
+    """One quaternion ``(4,)``: ``angle`` radians about unit ``axis (3,)``."""
+    return np.concatenate([[np.cos(0.5 * angle)], np.sin(0.5 * angle) * np.asarray(axis, float)])
+
+
+# Build-time code on single 3-vectors: plain float math, since numpy's per-call
+# overhead (norm, cross) on tiny arrays dominated alignment time.
+def _norm(v) -> float:
+    return math.sqrt(float(v @ v))
+
+
+def _unit(v):
+    n = _norm(v)
+    return v / n if n > 0 else v
+
+
+def _cross(a, b):
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _between(v, u) -> np.ndarray:
+    """Shortest-arc quaternion turning direction ``v`` onto ``u`` (3-vectors)."""
+    if _norm(v) == 0.0 or _norm(u) == 0.0:
+        return qidentity()
+    return qbetween(v, u) if float(_unit(v) @ _unit(u)) < -1.0 + 1e-9 else \
+        _qnorm(np.concatenate([[1.0 + float(_unit(v) @ _unit(u))], _cross(_unit(v), _unit(u))]))
+
+
+def _qmul1(a, b):
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
+
+
+def _qnorm(q):
+    return q / math.sqrt(float(q @ q))
+
+
+def _rot(q, v):
+    """Rotate one 3-vector by one quaternion."""
+    w, u = q[0], q[1:]
+    t = 2.0 * _cross(u, v)
+    return v + w * t + _cross(u, t)
+
+
+def _tips(skel: Skeleton, wr: np.ndarray, wp: np.ndarray, children: list) -> np.ndarray:
+    """Centroid ``(J, 3)`` of each joint's children and end sites (its own position if none)."""
+    ends = wp[skel.end_parents] + qrot(wr[skel.end_parents], skel.end_offsets)
+    tip = wp.copy()
+    for j in range(skel.num_joints):  # build-time, O(J)
+        pts = [wp[c] for c in children[j]] + [ends[e] for e in np.nonzero(skel.end_parents == j)[0]]
+        if pts:
+            tip[j] = np.mean(pts, axis=0)
+    return tip
+
+
+def _extent(skel: Skeleton, wr, wp) -> float:
+    """Largest extent of the rest pose (joints and end sites), as Skeleton.height()."""
+    pts = np.concatenate([wp, wp[skel.end_parents] + qrot(wr[skel.end_parents], skel.end_offsets)])
+    ext = pts.max(0) - pts.min(0)
+    return float(max(ext.max(), 1e-9))
+
+
+def _kabsch(u: np.ndarray, v: np.ndarray):
+    """Rotation (quaternion) best taking unit rows ``v (n,3)`` onto ``u (n,3)``, and
+    the conditioning ``sigma2/sigma1`` (near 0: directions nearly collinear)."""
+    H = v.T @ u
+    U, S, Vt = np.linalg.svd(H)
+    d = np.sign(np.linalg.det(Vt.T @ U.T)) or 1.0
+    R = Vt.T @ np.diag([1.0, 1.0, d]) @ U.T
+    return mat3_to_quat(R), (S[1] / S[0] if S[0] > 0 else 0.0)
+
+
+def _twist_angle(axis: np.ndarray, sec: list) -> float:
+    """Angle about unit ``axis`` that best turns the target second directions
+    onto the source ones (``sec``: ``[(u_src, v_tgt)]``), faded by how well
+    they define a plane (see module docstring)."""
+    s_sum = c_sum = 0.0
+    wmax = 0.0
+    for u2, v2 in sec:
+        u2, v2 = _unit(u2), _unit(v2)
+        b = u2 - axis * (u2 @ axis)
+        c = v2 - axis * (v2 @ axis)
+        nb, nc = _norm(b), _norm(c)
+        w = np.clip((min(nb, nc) - _TWIST_NONE) / (_TWIST_FULL - _TWIST_NONE), 0.0, 1.0)
+        if w <= 0.0:
+            continue
+        b, c = b / nb, c / nc
+        s_sum += w * float(_cross(c, b) @ axis)
+        c_sum += w * (c @ b)
+        wmax = max(wmax, w)
+    if wmax == 0.0:
+        return 0.0
+    return float(wmax * np.arctan2(s_sum, c_sum))
+
+
+def align(bound: BoundMapping) -> Alignment:
+    """Align the target's rest pose to the source's (see module docstring)."""
+    S, T = bound.source, bound.target
+    src_wr, src_wp = S.rest_world()
+    tgt_wr, tgt_wp = (np.array(a) for a in T.rest_world())
+    eps_s = _ZERO * _extent(S, src_wr, src_wp)
+    eps_t = _ZERO * _extent(T, tgt_wr, tgt_wp)
+    s_children = [[] for _ in range(S.num_joints)]
+    for j in range(1, S.num_joints):
+        s_children[S.parents[j]].append(j)
+    t_children = [[] for _ in range(T.num_joints)]
+    for j in range(1, T.num_joints):
+        t_children[T.parents[j]].append(j)
+    src_tip = _tips(S, src_wr, src_wp, s_children)
+
+    # Source side of each mapped target joint: the mean over the joints driving it.
+    Jt = T.num_joints
+    cnt = np.maximum(bound.tgt_count, 1)[:, None]
+    ps = np.zeros((Jt, 3))
+    np.add.at(ps, bound.tgt_idx, src_wp[bound.src_idx])
+    ps /= cnt
+    ps_tip = np.zeros((Jt, 3))
+    np.add.at(ps_tip, bound.tgt_idx, src_tip[bound.src_idx])
+    ps_tip /= cnt
+
+    mapped = bound.tgt_count > 0
+    mpar = np.full(Jt, -1, np.int64)  # nearest mapped strict ancestor
+    for j in range(1, Jt):
+        p = T.parents[j]
+        mpar[j] = p if mapped[p] else mpar[p]
+    mkids = [[] for _ in range(Jt)]
+    for j in np.nonzero(mapped)[0]:
+        if mpar[j] >= 0:
+            mkids[mpar[j]].append(int(j))
+    sub = ancestor_matrix(T)
+    sub[np.arange(Jt), np.arange(Jt)] = True  # subtree of j: row j
+
+    def refs(j, os, ot):
+        out = []
+        for d in mkids[j]:
+            u, v = ps[d] - os, tgt_wp[d] - ot
+            if _norm(u) <= eps_s or _norm(v) <= eps_t:
+                out += refs(d, os, ot)
+            else:
+                out.append((u, v, d))
+        return out
+
+    def tip_ref(j):
+        t_tip = _tips_one(j)
+        u, v = ps_tip[j] - ps[j], t_tip - tgt_wp[j]
+        if _norm(u) > eps_s and _norm(v) > eps_t:
+            return u, v
+        return None
+
+    def _tips_one(j):
+        pts = [tgt_wp[c] for c in t_children[j]]
+        e = np.nonzero(T.end_parents == j)[0]
+        if e.size:
+            pts += [tgt_wp[j] + _rot(tgt_wr[j], o) for o in T.end_offsets[e]]
+        return np.mean(pts, axis=0) if pts else tgt_wp[j]
+
+    def second(d):
+        """Second directions from a reference joint ``d``: its references, else its tip."""
+        r = refs(d, ps[d], tgt_wp[d])
+        if r:
+            return [(u, v) for u, v, _ in r]
+        t = tip_ref(d)
+        return [t] if t is not None else []
+
+    method = ["unmapped"] * Jt
+    axis_out = np.zeros((Jt, 3))
+    for j in bound.mapped_tgt.tolist():
+        R = refs(j, ps[j], tgt_wp[j])
+        A = qidentity()
+        axis = None
+        if len(R) >= 2:
+            uu = np.array([_unit(u) for u, _, _ in R])
+            vv = np.array([_unit(v) for _, v, _ in R])
+            q, cond = _kabsch(uu, vv)
+            axis = _unit(uu.sum(0)) if _norm(uu.sum(0)) > 1e-6 else uu[0]
+            if cond > 0.02:
+                A, method[j] = q, "kabsch"
+            else:  # nearly collinear references: their mean is the bone, grandchildren give twist
+                A = _between(vv.sum(0), uu.sum(0))
+                sec = [(u2, _rot(A, v2)) for _, _, d in R for u2, v2 in second(d)]
+                A = _qmul1(_axis_angle(axis, _twist_angle(axis, sec)), A)
+                method[j] = "direction+twist" if sec else "direction"
+        elif len(R) == 1:
+            u, v, d = R[0]
+            A = _between(v, u)
+            axis = _unit(u)
+            sec = [(u2, _rot(A, v2)) for u2, v2 in second(d)]
+            tw = _twist_angle(axis, sec)
+            if tw != 0.0:
+                A = _qmul1(_axis_angle(axis, tw), A)
+            method[j] = "direction+twist" if tw != 0.0 else "direction"
+        else:
+            t = tip_ref(j)
+            if t is not None:
+                A, axis, method[j] = _between(t[1], t[0]), _unit(t[0]), "tip"
+            else:
+                method[j] = "none"
+        if bound.twist[j] != 0.0:
+            if axis is None:
+                name = T.names[j]
+                raise MappingError(bound.mapping.path or "<map>",
+                                   f"twist for {name!r}: it has no bone (no child or end site) to twist about",
+                                   (bound.mapping.twist_lines or {}).get(name))
+            A = _qmul1(_axis_angle(axis, bound.twist[j]), A)
+        if axis is not None:
+            axis_out[j] = axis
+        if A[0] < 1.0 - 1e-15:  # rotate the subtree rigidly about joint j
+            k = sub[j]
+            tgt_wr[k] = qmul(A, tgt_wr[k])
+            tgt_wp[k] = tgt_wp[j] + (tgt_wp[k] - tgt_wp[j]) @ quat_to_mat3(A).T
+
+    residual = np.zeros(Jt)
+    for j in bound.mapped_tgt.tolist():
+        R = refs(j, ps[j], tgt_wp[j])
+        if R:
+            residual[j] = max(math.degrees(math.acos(min(1.0, max(-1.0, float(_unit(u) @ _unit(v))))))
+                              for u, v, _ in R)
+    local = tgt_wr.copy()
+    local[1:] = qmul(qconj(tgt_wr[T.parents[1:]]), tgt_wr[1:])
+    # Unmapped joints keep their rest local rotation exactly (not a round-off copy of it).
+    local[~mapped] = T.rest_rot[~mapped]
+    aligned = T.with_rest_rot(local)
+    for a in (src_wr, src_wp, tgt_wr, tgt_wp, residual, axis_out):
+        a.setflags(write=False)
+    return Alignment(bound, aligned, src_wr, src_wp, tgt_wr, tgt_wp, tuple(method), residual, axis_out)

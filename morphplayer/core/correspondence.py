@@ -1,0 +1,268 @@
+"""Skeleton correspondence (paper 3.1): which source joints drive which target joints.
+
+A :class:`Mapping` is plain data, as the JSON mapping file holds it
+(DESIGN.md): ``pairs`` of ``(source joint, target joint)`` names, optional
+``twist`` degrees per target joint (about the target bone axis, applied after
+the automatic alignment), optional file hints ``source``/``target``.  Several
+pairs may share a target joint (many-to-one: its world rotation change is the
+normalised average of theirs); a joint in no pair has no correspondence.
+
+:func:`bind_mapping` is the build step (ozz style): it validates a mapping
+against two skeletons once and precomputes the index arrays the vectorised
+transfer uses.  Bad mappings raise :class:`MappingError` (an
+:class:`~morphplayer.errors.InputError`, so the command line prints one line
+and exits 2) naming the offending pairs, and the map file's line where the
+mapping was read from a file:
+
+- an empty map;
+- unknown joint names (with the closest names suggested);
+- a map for other skeletons (most names unknown on a side; a swapped map is
+  recognised as such);
+- a pair listed twice, or one source joint mapped to several target joints
+  (one-to-many);
+- crossed ancestry: ``a`` an ancestor of ``b`` in the source while ``map(b)``
+  is an ancestor of ``map(a)`` in the target (the meta-skeleton would be
+  ambiguous);
+- a twist for a joint that is in no pair.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from .skeleton import Skeleton
+
+__all__ = ["Mapping", "BoundMapping", "MappingError", "bind_mapping", "identity_mapping",
+           "ancestor_matrix"]
+
+
+class MappingError(InputError):
+    """A mapping that does not fit its skeletons (names the pairs and the file line)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Mapping:
+    """Correspondence pairs as data (see module docstring).
+
+    pairs:  ``((source name, target name), ...)`` in file order.
+    twist:  ``{target name: degrees}`` user twist offsets about the target bone axis.
+    source, target: optional file hints (what the map was made for).
+    confidence: optional per-pair confidences (0..1) from automatic suggestion.
+    path:   the map file it came from (for messages), or None.
+    lines:  optional 1-based line of each pair in that file.
+    twist_lines: optional ``{target name: line}`` of each twist entry.
+    """
+    pairs: tuple
+    twist: dict = field(default_factory=dict)
+    source: str | None = None
+    target: str | None = None
+    confidence: tuple | None = None
+    path: str | None = None
+    lines: tuple | None = None
+    twist_lines: dict | None = None
+
+    def __post_init__(self):
+        pairs = tuple((str(a), str(b)) for a, b in self.pairs)
+        object.__setattr__(self, "pairs", pairs)
+        object.__setattr__(self, "twist", {str(k): float(v) for k, v in dict(self.twist or {}).items()})
+        if self.confidence is not None:
+            conf = tuple(float(c) for c in self.confidence)
+            if len(conf) != len(pairs):
+                raise ValueError(f"{len(conf)} confidences for {len(pairs)} pairs")
+            object.__setattr__(self, "confidence", conf)
+        if self.lines is not None and len(self.lines) != len(pairs):
+            raise ValueError(f"{len(self.lines)} line numbers for {len(pairs)} pairs")
+
+    def line_of(self, k: int) -> int | None:
+        return None if self.lines is None else self.lines[k]
+
+    def reversed(self) -> "Mapping":
+        """The same correspondence read the other way (target -> source).
+
+        Only a one-to-one mapping reverses to a valid map; twist offsets are
+        about the *target* bone axis and do not carry over, so they are dropped.
+        """
+        return Mapping(tuple((b, a) for a, b in self.pairs), {}, self.target, self.source,
+                       self.confidence)
+
+
+def identity_mapping(source: Skeleton, target: Skeleton | None = None) -> Mapping:
+    """Pairs every joint name the two skeletons share with itself (source order)."""
+    target = source if target is None else target
+    return Mapping(tuple((n, n) for n in source.names if n in target.index))
+
+
+def ancestor_matrix(skel: Skeleton) -> np.ndarray:
+    """``A (J, J)`` bool: ``A[a, b]`` is True when ``a`` is a strict ancestor of ``b``.
+
+    Built one depth level at a time: a joint's ancestors are its parent's
+    ancestors plus its parent.
+    """
+    J = skel.num_joints
+    anc = np.zeros((J, J), bool)  # anc[b, a]: a is an ancestor of b
+    par = skel.parents
+    for lvl in skel.levels:
+        p = par[lvl]
+        anc[lvl] = anc[p]
+        anc[lvl, p] = True
+    return anc.T
+
+
+@dataclass(frozen=True, eq=False)
+class BoundMapping:
+    """A mapping validated against two skeletons, with its index arrays.
+
+    Shapes (J source joints, T target joints, P pairs, M mapped target joints):
+    - ``src_idx (P,)``, ``tgt_idx (P,)``: the pairs as indices, sorted by
+      target joint (then source joint), so the pairs of one target are a run;
+    - ``group_start (M,)``: index into the pairs where each run starts (for
+      ``np.add.reduceat``); ``group_first (P,)``: for each pair, the index of
+      its run's first pair (the sign reference of the quaternion average);
+    - ``mapped_tgt (M,)``: mapped target joints, ascending (parents first);
+    - ``tgt_src (T,)``: the first source joint of each target joint, -1 if none;
+    - ``src_tgt (J,)``: the target joint of each source joint, -1 if none;
+    - ``tgt_count (T,)``: how many source joints drive each target joint;
+    - ``twist (T,)``: user twist offsets, radians.
+    """
+    mapping: Mapping
+    source: Skeleton
+    target: Skeleton
+    src_idx: np.ndarray
+    tgt_idx: np.ndarray
+    group_start: np.ndarray
+    group_first: np.ndarray
+    mapped_tgt: np.ndarray
+    tgt_src: np.ndarray
+    src_tgt: np.ndarray
+    tgt_count: np.ndarray
+    twist: np.ndarray
+
+    @property
+    def num_pairs(self) -> int:
+        return int(self.src_idx.shape[0])
+
+    @property
+    def many_to_one(self) -> bool:
+        """True if some target joint is driven by several source joints."""
+        return bool(np.any(self.tgt_count > 1))
+
+    def sources_of(self, t: int) -> np.ndarray:
+        """Source joints driving target joint ``t`` (empty if unmapped)."""
+        return self.src_idx[self.tgt_idx == t]
+
+    def kind(self, t: int) -> str:
+        """``"one-to-one"``, ``"many-to-one"`` or ``"none"`` for target joint ``t``."""
+        c = int(self.tgt_count[t])
+        return "none" if c == 0 else ("one-to-one" if c == 1 else "many-to-one")
+
+    def named_pairs(self) -> list:
+        """``[(source name, target name), ...]`` in bound (target) order."""
+        sn, tn = self.source.names, self.target.names
+        return [(sn[s], tn[t]) for s, t in zip(self.src_idx.tolist(), self.tgt_idx.tolist())]
+
+
+# ----------------------------------------------------------------------------- binding
+def _pair_label(mapping: Mapping, k: int) -> str:
+    a, b = mapping.pairs[k]
+    return f"pair {k + 1} [{a!r}, {b!r}]"
+
+
+def _fail(mapping: Mapping, message: str, k: int | None = None):
+    line = mapping.line_of(k) if k is not None else None
+    raise MappingError(mapping.path or "<map>", message, line)
+
+
+def _skel_label(skel: Skeleton, side: str) -> str:
+    return f"the {side} skeleton ({skel.num_joints} joints: {', '.join(skel.names[:3])}...)"
+
+
+def bind_mapping(mapping: Mapping, source: Skeleton, target: Skeleton) -> BoundMapping:
+    """Validate ``mapping`` against ``source``/``target`` and precompute its indices.
+
+    Raises :class:`MappingError` (see module docstring for what is refused).
+    """
+    P = len(mapping.pairs)
+    if P == 0:
+        _fail(mapping, "the map has no pairs (nothing would move)")
+    # --- names: first decide whether this is a map for other skeletons at all
+    s_known = np.array([a in source.index for a, _ in mapping.pairs])
+    t_known = np.array([b in target.index for _, b in mapping.pairs])
+    for side, known, skel, hint, pos in (("source", s_known, source, mapping.source, 0),
+                                         ("target", t_known, target, mapping.target, 1)):
+        if known.sum() * 2 < P and P >= 2:
+            swapped = (sum(b in source.index for _, b in mapping.pairs) * 2 >= P
+                       and sum(a in target.index for a, _ in mapping.pairs) * 2 >= P)
+            made_for = f" (it says it was made for {hint!r})" if hint else ""
+            if swapped and not (s_known.all() and t_known.all()):
+                _fail(mapping, f"the map is reversed: its source names are {_skel_label(target, 'target')}'s "
+                               f"and its target names the source's; swap --onto and the motion, or the map's columns")
+            unknown = [p[pos] for p, k in zip(mapping.pairs, known) if not k]
+            _fail(mapping, f"the map is for other skeletons{made_for}: {len(unknown)} of its {P} {side} "
+                           f"names are not in {_skel_label(skel, side)}, e.g. {', '.join(map(repr, unknown[:3]))}")
+    for k, (a, b) in enumerate(mapping.pairs):
+        for name, skel, side in ((a, source, "source"), (b, target, "target")):
+            try:
+                skel.joint(name)
+            except KeyError as e:
+                _fail(mapping, f"{_pair_label(mapping, k)}: {e.args[0]} in the {side} skeleton", k)
+    src = np.array([source.index[a] for a, _ in mapping.pairs], np.int64)
+    tgt = np.array([target.index[b] for _, b in mapping.pairs], np.int64)
+    # --- duplicates and one-to-many (first offending pair wins, in file order)
+    first_of_src: dict = {}
+    seen_pair: dict = {}
+    for k, (s, t) in enumerate(zip(src.tolist(), tgt.tolist())):
+        if (s, t) in seen_pair:
+            _fail(mapping, f"{_pair_label(mapping, k)} repeats {_pair_label(mapping, seen_pair[(s, t)])}", k)
+        seen_pair[(s, t)] = k
+        if s in first_of_src and tgt[first_of_src[s]] != t:
+            j = first_of_src[s]
+            _fail(mapping, f"one-to-many: {_pair_label(mapping, j)} and {_pair_label(mapping, k)} map source joint "
+                           f"{mapping.pairs[k][0]!r} to two target joints (a source joint drives one target joint; "
+                           f"several source joints may share one target)", k)
+        first_of_src.setdefault(s, k)
+    # --- crossed ancestry, all pairs at once
+    As = ancestor_matrix(source)[src[:, None], src[None, :]]  # (P, P): src p is ancestor of src q
+    At = ancestor_matrix(target)[tgt[:, None], tgt[None, :]]
+    crossed = As & At.T  # p anc q in source, but map(q) anc map(p) in target
+    if crossed.any():
+        p, q = (int(x) for x in np.argwhere(crossed)[0])
+        k = max(p, q)
+        (a, a2), (b, b2) = mapping.pairs[p], mapping.pairs[q]
+        _fail(mapping, f"crossed ancestry: {_pair_label(mapping, p)} and {_pair_label(mapping, q)}: {a!r} is an "
+                       f"ancestor of {b!r} in the source but {b2!r} is an ancestor of {a2!r} in the target", k)
+    # --- twist offsets
+    twist = np.zeros(target.num_joints)
+    mapped = np.zeros(target.num_joints, bool)
+    mapped[tgt] = True
+    for name, deg in mapping.twist.items():
+        line = (mapping.twist_lines or {}).get(name)
+        if name not in target.index:
+            try:
+                target.joint(name)
+            except KeyError as e:
+                raise MappingError(mapping.path or "<map>", f"twist: {e.args[0]} in the target skeleton", line) from None
+        t = target.index[name]
+        if not mapped[t]:
+            raise MappingError(mapping.path or "<map>", f"twist for {name!r}, which is in no pair "
+                                                        f"(only mapped joints are aligned)", line)
+        if not np.isfinite(deg):
+            raise MappingError(mapping.path or "<map>", f"twist for {name!r} is {deg}", line)
+        twist[t] = np.radians(deg)
+    # --- index arrays, pairs sorted by target joint so each target is one run
+    order = np.lexsort((src, tgt))
+    src_s, tgt_s = src[order], tgt[order]
+    starts = np.concatenate([[0], np.nonzero(np.diff(tgt_s))[0] + 1]).astype(np.int64)
+    run_id = np.cumsum(np.concatenate([[0], (np.diff(tgt_s) != 0).astype(np.int64)]))
+    group_first = starts[run_id]
+    tgt_src = np.full(target.num_joints, -1, np.int64)
+    tgt_src[tgt_s[starts]] = src_s[starts]
+    src_tgt = np.full(source.num_joints, -1, np.int64)
+    src_tgt[src_s] = tgt_s
+    count = np.bincount(tgt_s, minlength=target.num_joints).astype(np.int64)
+    arrays = dict(src_idx=src_s, tgt_idx=tgt_s, group_start=starts, group_first=group_first,
+                  mapped_tgt=tgt_s[starts], tgt_src=tgt_src, src_tgt=src_tgt, tgt_count=count, twist=twist)
+    for a in arrays.values():
+        a.setflags(write=False)
+    return BoundMapping(mapping, source, target, **arrays)

@@ -1,0 +1,408 @@
+"""Motion transfer (paper 3.3): a source clip onto a different target skeleton.
+
+For a mapped target joint ``t`` driven by source joint ``s``::
+
+    W_t(frame) = W_s(frame) * inv(Rs_s) * Rt_t = W_s(frame) * K_t
+
+(``W`` world rotations, ``Rs`` the source rest world rotation, ``Rt`` the
+target's *aligned* rest world rotation, :mod:`.alignment`): the source's world
+rotation change from its rest pose, applied to the aligned target.  Several
+source joints driving one target joint: the normalised, sign-aligned average
+of their candidates (averaging after the right-multiplication by ``Rt`` is the
+same as averaging the changes, since it preserves dot products).  Target
+joints in no pair keep their rest local rotation.  World rotations go back to
+local ones (``L_t = inv(W_parent) * W_t``).
+
+Two evaluation paths give the same numbers (tests compare them):
+- *direct* (the common case: one-to-one pairs where the source joint of each
+  target joint's nearest mapped ancestor is an ancestor of its own source
+  joint): then ``L_t = inv(K_a C) * (L_s1 ... L_sk) * K_t`` with constants
+  only (``a`` the mapped ancestor, ``C`` the rest rotations of the unmapped
+  target joints between, ``s1..sk`` the source path), i.e. one fixed 4x4
+  linear map per joint applied to a product of source *local* rotations.  No
+  world rotations are formed, so a clip costs about one pass over its data;
+- *general* (many-to-one, or pairs across unrelated branches): source world
+  rotations level by level, the averages, target world rotations, locals; in
+  a component-major layout (``(4, J, N)``, as :func:`.fk.fk`).
+
+Root translation (DESIGN.md): the *body root* of each skeleton (the pelvis:
+the first joint from the root with two or more children, joint 0 for a chain)
+carries the path.  The target body root follows the source's, scaled by the
+hip-height ratio ``s = h_target / h_source``, ``h`` being the median over
+frames of the body root's height above the body's lowest joint or end site
+(the target's measured on the retargeted motion, which does not depend on the
+root's translation).  Horizontally the path is scaled about the source's start
+(the target starts where the source starts); vertically about the source's
+ground (the median of its lowest point per frame), then lifted so the output's
+median lowest point lies on that ground too.  The target's joint-0
+translation is whatever puts its body root there, so this holds for any rest
+pose and any depth of the pelvis (a glTF whose root node sits on the floor).
+The medians use every frame of clips up to ``stats_frames`` (256) frames and
+that many evenly spaced frames of longer ones: on the CMU clips here the hip
+height median moves by under 0.05% (0.2% with 64 frames), and it keeps the
+statistics, which need full FK of both figures, from costing more than the
+transfer itself.
+
+:meth:`Retargeter.pose` retargets poses of any leading shape, one pose
+included, with the constants measured on the build clip: a live player gets
+exactly what :func:`retarget` writes.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .alignment import Alignment, align
+from .correspondence import BoundMapping, ancestor_matrix
+from .fk import fk
+from .motion import Motion
+from .skeleton import Skeleton
+from .transforms import qconj, qidentity, qmul, qrot
+
+__all__ = ["Retargeter", "build_retargeter", "retarget", "body_root", "hip_height", "lowest_points"]
+
+STATS_FRAMES = 256
+
+
+# ------------------------------------------------------------------------- public helpers
+def body_root(skel: Skeleton) -> int:
+    """The pelvis: first joint from the root with two or more children (0 for a chain)."""
+    j = 0
+    while True:
+        kids = np.nonzero(skel.parents == j)[0]
+        if kids.size != 1:
+            return j if kids.size >= 2 else 0
+        j = int(kids[0])
+
+
+def lowest_points(skel: Skeleton, world_rot: np.ndarray, world_pos: np.ndarray) -> np.ndarray:
+    """Lowest Y ``(...,)`` of each pose's joints and end sites, from an FK result."""
+    from .fk import end_site_positions
+    y = world_pos[..., 1]
+    if skel.end_parents.size:
+        y = np.concatenate([y, end_site_positions(skel, world_rot, world_pos)[..., 1]], axis=-1)
+    return y.min(axis=-1)
+
+
+def hip_height(motion: Motion) -> float:
+    """DESIGN.md's hip height over every frame: median of the body root's height
+    above the body's lowest joint or end site."""
+    from .fk import motion_fk
+    wr, wp = motion_fk(motion)
+    return float(np.median(wp[:, body_root(motion.skeleton), 1] - lowest_points(motion.skeleton, wr, wp)))
+
+
+# ------------------------------------------------------------- component-major helpers
+def _qmul_cm(a, b):
+    """Hamilton product of component-major quaternions ``(4, ...)``, broadcasting."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw])
+
+
+def _runs(idx):
+    """A slice for an ascending contiguous index run (a view, no gather), else the array."""
+    idx = np.asarray(idx)
+    if idx.size and idx[-1] - idx[0] + 1 == idx.size:
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return idx
+
+
+def _left_mat(a):
+    """4x4 matrix of ``q -> a * q`` (wxyz)."""
+    w, x, y, z = a
+    return np.array([[w, -x, -y, -z], [x, w, -z, y], [y, z, w, -x], [z, -y, x, w]])
+
+
+def _right_mat(b):
+    """4x4 matrix of ``q -> q * b`` (wxyz)."""
+    w, x, y, z = b
+    return np.array([[w, -x, -y, -z], [x, w, z, -y], [y, -z, w, x], [z, y, -x, w]])
+
+
+def _chain_position(skel: Skeleton, local_rot, root_pos, local_pos, chain):
+    """World position ``(N, 3)`` of the last joint of ``chain`` (root first)."""
+    R = local_rot[:, chain[0]]
+    P = np.array(root_pos, dtype=np.float64)
+    for j in chain[1:]:
+        off = skel.offsets[j] if local_pos is None else local_pos[:, j]
+        P = P + qrot(R, off)
+        R = qmul(R, local_rot[:, j])
+    return P
+
+
+def _chain(skel: Skeleton, j: int) -> tuple:
+    c = [j]
+    while skel.parents[c[-1]] >= 0:
+        c.append(int(skel.parents[c[-1]]))
+    return tuple(reversed(c))
+
+
+# ------------------------------------------------------------------------------ retargeter
+@dataclass(frozen=True, eq=False)
+class Retargeter:
+    """Precomputed transfer from one source skeleton onto one target skeleton.
+
+    Build with :func:`build_retargeter`.  :meth:`pose` retargets any number of
+    source poses, :meth:`sample` a time of the build clip, :meth:`retarget` a
+    clip.  Root constants (``scale``, ``anchor``, ``ground``, ``lift``) come from
+    the build clip.
+    """
+    bound: BoundMapping
+    alignment: Alignment
+    target: Skeleton          # the target skeleton (output motions use it)
+    scale: float              # h_target / h_source
+    h_source: float
+    h_target: float
+    anchor: np.ndarray        # (3,) source body-root position at frame 0 (x, z used)
+    ground: float             # source ground height: median lowest point
+    lift: float               # vertical correction putting the output on that ground
+    src_root: int             # body roots (pelvis) of source and target
+    tgt_root: int
+    direct: bool              # which evaluation path (see module docstring)
+    motion: Motion | None = None
+    _plan: dict = None
+
+    # ------------------------------------------------------------ rotations
+    def rotations(self, local_rot) -> np.ndarray:
+        """Target local rotations ``(N, T, 4)`` of source local rotations ``(N, J, 4)``."""
+        return self._direct(local_rot) if self.direct else self._general(local_rot)
+
+    def _direct(self, L):
+        pl = self._plan
+        N = L.shape[0]
+        # Work joint-major, (M, N, 4): each joint's 4x4 map is then one matmul
+        # over contiguous rows (np.take gathers ~3x faster than fancy indexing).
+        Lj = L.transpose(1, 0, 2)
+        if pl["single"] is not None:
+            G = np.take(Lj, pl["single"], axis=0)
+        else:
+            G = np.empty((pl["M"].shape[0], N, 4))
+            for dst, paths in pl["paths"]:  # one group per source path length (depth, at most)
+                q = np.take(Lj, paths[:, 0], axis=0)
+                for k in range(1, paths.shape[1]):
+                    q = qmul(q, np.take(Lj, paths[:, k], axis=0))
+                G[dst] = q
+        out = np.matmul(G, pl["MT"])  # (M, N, 4)
+        if pl["all_mapped"]:
+            return out.transpose(1, 0, 2)  # a view: (N, T, 4) without a strided copy
+        Lt = np.empty((self.target.num_joints, N, 4))
+        Lt[:] = self.target.rest_rot[:, None]
+        Lt[self.bound.mapped_tgt] = out
+        return Lt.transpose(1, 0, 2)
+
+    def _general(self, local_rot):
+        S, Tk, b, pl = self.bound.source, self.target, self.bound, self._plan
+        N = local_rot.shape[0]
+        L = np.ascontiguousarray(local_rot.transpose(2, 1, 0))  # (4, J, N)
+        R = np.empty((4, S.num_joints, N))
+        R[:, 0] = L[:, 0]
+        par = S.parents
+        for lvl in S.levels:
+            sl = _runs(lvl)
+            R[:, sl] = _qmul_cm(R[:, par[lvl]], L[:, sl])
+        cand = _qmul_cm(R[:, b.src_idx], pl["K"])  # (4, P, N) candidate target world rotations
+        if b.many_to_one:
+            ref = cand[:, b.group_first]
+            cand = np.where((np.sum(cand * ref, axis=0) < 0.0)[None], -cand, cand)
+            cand = np.add.reduceat(cand, b.group_start, axis=1)
+            cand /= np.sqrt(np.sum(cand * cand, axis=0, keepdims=True))
+        W = np.empty((4, Tk.num_joints, N))
+        W[:, b.mapped_tgt] = cand
+        rest = Tk.rest_rot.T[:, :, None]
+        for joints, parents, rq in pl["unmapped_levels"]:
+            W[:, joints] = rest[:, 0] if parents is None else _qmul_cm(W[:, parents], rq)
+        Lt = np.empty_like(W)
+        Lt[:] = rest
+        mj, mp = pl["local_mapped"]
+        if mj.size:
+            conj = W[:, mp]
+            conj[1:] *= -1.0
+            Lt[:, mj] = _qmul_cm(conj, W[:, mj])
+        if b.tgt_count[0] > 0:
+            Lt[:, 0] = W[:, 0]
+        return Lt.transpose(2, 1, 0)
+
+    # ----------------------------------------------------------------- root
+    def _root(self, src_body, tgt_body_rel):
+        """Target joint-0 translations ``(N, 3)`` from the source body-root path
+        ``(N, 3)`` and the target body root relative to its joint 0 ``(N, 3)``."""
+        s, a = self.scale, self.anchor
+        d = np.empty_like(src_body)
+        d[:, 0] = a[0] + s * (src_body[:, 0] - a[0])
+        d[:, 2] = a[2] + s * (src_body[:, 2] - a[2])
+        d[:, 1] = self.ground + s * (src_body[:, 1] - self.ground) + self.lift
+        return d - tgt_body_rel
+
+    def _paths(self, lr, rp, lp, Lt):
+        """Source body-root positions and target body root relative to joint 0, ``(N, 3)`` each."""
+        S, Tk = self.bound.source, self.target
+        src_body = _chain_position(S, lr, rp, lp, self._plan["src_chain"])
+        tgt_rel = _chain_position(Tk, Lt, np.zeros((Lt.shape[0], 3)), None, self._plan["tgt_chain"])
+        return src_body, tgt_rel
+
+    # ----------------------------------------------------------------- poses
+    def pose(self, local_rot, root_pos, local_pos=None):
+        """Retarget source poses: ``local_rot (..., J, 4)``, ``root_pos (..., 3)``,
+        optional ``local_pos (..., J, 3)`` -> ``(target local_rot (..., T, 4),
+        target root_pos (..., 3))``.  One pose is ``local_rot (J, 4)``."""
+        local_rot = np.asarray(local_rot, np.float64)
+        lead = local_rot.shape[:-2]
+        S, Tk = self.bound.source, self.target
+        N = int(np.prod(lead)) if lead else 1
+        lr = local_rot.reshape(N, S.num_joints, 4)
+        rp = np.broadcast_to(np.asarray(root_pos, np.float64), lead + (3,)).reshape(N, 3)
+        lp = None if local_pos is None else \
+            np.broadcast_to(np.asarray(local_pos, np.float64), lead + (S.num_joints, 3)).reshape(N, -1, 3)
+        Lt = self.rotations(lr)
+        root = self._root(*self._paths(lr, rp, lp, Lt))
+        return Lt.reshape(lead + (Tk.num_joints, 4)), root.reshape(lead + (3,))
+
+    def sample(self, t, mode: str = "clamp"):
+        """Retargeted pose(s) of the build clip at time(s) ``t`` (see :meth:`Motion.sample`)."""
+        if self.motion is None:
+            raise ValueError("this Retargeter was built without a motion; use pose()")
+        lr, rp, lp = self.motion.sample(t, mode)
+        return self.pose(lr, rp, lp)
+
+    def retarget(self, motion: Motion | None = None, name: str | None = None) -> Motion:
+        """A whole clip (default: the build clip) on the target skeleton."""
+        m = self.motion if motion is None else motion
+        lr, rp = self.pose(m.local_rot, m.root_pos, m.local_pos)
+        return Motion(self.target, m.fps, lr, rp, None, m.name if name is None else name)
+
+
+# ----------------------------------------------------------------------------- building
+def _plan(bound: BoundMapping, al: Alignment, direct: bool):
+    S, T = bound.source, bound.target
+    Kq = qmul(qconj(al.src_rest_rot[bound.src_idx]), al.tgt_rest_rot[bound.tgt_idx])  # (P, 4)
+    mapped = bound.tgt_count > 0
+    plan = dict(src_chain=_chain(S, body_root(S)), tgt_chain=_chain(T, body_root(T)), K=Kq.T[:, :, None].copy())
+    # general-path tables
+    ul = [] if mapped[0] else [(0, None, None)]
+    for lvl in T.levels:
+        u = lvl[~mapped[lvl]]
+        if u.size:
+            ul.append((_runs(u), T.parents[u], T.rest_rot[u].T[:, :, None]))
+    mj = bound.mapped_tgt[bound.mapped_tgt > 0]
+    plan.update(unmapped_levels=tuple(ul), local_mapped=(mj, T.parents[mj]))
+    # direct-path tables, where the mapping allows
+    if direct and not bound.many_to_one:
+        anc_s = ancestor_matrix(S)
+        K = {int(t): Kq[i] for i, t in enumerate(bound.tgt_idx)}
+        mats, paths = [], []
+        for t in bound.mapped_tgt.tolist():
+            s = int(bound.tgt_src[t])
+            C = qidentity()
+            a = int(T.parents[t])
+            while a >= 0 and not mapped[a]:  # unmapped target joints between: their rest rotations
+                C = qmul(T.rest_rot[a], C)
+                a = int(T.parents[a])
+            if a >= 0:
+                sa = int(bound.tgt_src[a])
+                if not anc_s[sa, s]:
+                    break  # the parent's source joint is on another branch: general path
+                left = qconj(qmul(K[a], C))
+                path = list(_chain(S, s)[list(_chain(S, s)).index(sa) + 1:])
+            else:
+                left = qconj(C)
+                path = list(_chain(S, s))
+            mats.append(_left_mat(left) @ _right_mat(K[t]))
+            paths.append(path)
+        else:
+            M = np.array(mats)
+            if all(len(p) == 1 for p in paths):
+                single, groups = np.array([p[0] for p in paths], np.int64), ()
+            else:
+                single = None
+                by_len = {}
+                for i, p in enumerate(paths):
+                    by_len.setdefault(len(p), []).append(i)
+                groups = tuple((np.array(ix), np.array([paths[i] for i in ix], np.int64))
+                               for ix in by_len.values())
+            plan.update(M=M, MT=np.ascontiguousarray(M.transpose(0, 2, 1)), single=single, paths=groups,
+                        all_mapped=bool(mapped.all()))
+            return plan, True
+    return plan, False
+
+
+def build_retargeter(bound: BoundMapping, motion: Motion | None = None, *,
+                     alignment: Alignment | None = None, scale: float | None = None,
+                     stats_frames: int | None = STATS_FRAMES, direct: bool = True) -> Retargeter:
+    """Align and measure the root constants on ``motion`` (see module docstring).
+
+    Without a motion the hip heights come from the rest poses (source rest and
+    aligned target rest), the anchor is the origin and the ground ``y = 0``.
+    ``scale`` overrides the hip-height ratio; ``stats_frames=None`` measures on
+    every frame; ``direct=False`` forces the general evaluation path.
+    """
+    return _build(bound, motion, alignment, scale, stats_frames, direct, keep=False)[0]
+
+
+def _build(bound, motion, alignment, scale, stats_frames, direct, keep):
+    S, T = bound.source, bound.target
+    if motion is not None and motion.skeleton is not S:
+        if motion.skeleton.names != S.names or not np.array_equal(motion.skeleton.parents, S.parents):
+            raise ValueError("the motion's skeleton is not the mapping's source skeleton")
+    al = align(bound) if alignment is None else alignment
+    plan, is_direct = _plan(bound, al, direct)
+    base = dict(bound=bound, alignment=al, target=T, src_root=body_root(S), tgt_root=body_root(T),
+                direct=is_direct, motion=motion, _plan=plan)
+    r0 = Retargeter(scale=1.0, h_source=1.0, h_target=1.0, anchor=np.zeros(3), ground=0.0, lift=0.0, **base)
+    if motion is None:
+        lr, rp, lp = S.rest_rot[None], S.offsets[:1], None
+    else:
+        lr, rp, lp = motion.local_rot, motion.root_pos, motion.local_pos
+    F = lr.shape[0]
+    idx = np.arange(F) if stats_frames is None or F <= stats_frames else \
+        np.unique(np.linspace(0, F - 1, stats_frames).round().astype(np.int64))
+    Lt_all = r0.rotations(lr) if keep else None
+    Lt = Lt_all[idx] if keep else r0.rotations(lr[idx])
+    # Statistics on the sampled frames: full FK of both sides.
+    wr, wp = fk(S, lr[idx], rp[idx], None if lp is None else lp[idx])
+    low_s = lowest_points(S, wr, wp)
+    hs_f = wp[:, r0.src_root, 1] - low_s
+    twr, twp = fk(T, Lt, np.zeros((len(idx), 3)))
+    ht_f = twp[:, r0.tgt_root, 1] - lowest_points(T, twr, twp)
+    h_s, h_t = float(np.median(hs_f)), float(np.median(ht_f))
+    if scale is None:
+        if h_s > 1e-9 * np.ptp(wp[..., 1]) and h_t > 1e-9 * np.ptp(twp[..., 1]):
+            scale = h_t / h_s
+        else:  # a body root at its lowest point (a lying figure): fall back on overall size
+            scale = T.height() / S.height()
+    if motion is None:
+        anchor, ground, lift = np.zeros(3), 0.0, 0.0
+    else:
+        anchor = _chain_position(S, lr[:1], rp[:1], None if lp is None else lp[:1], plan["src_chain"])[0]
+        ground = float(np.median(low_s))
+        out_low = ground + scale * (wp[:, r0.src_root, 1] - ground) - ht_f  # before the lift
+        lift = float(ground - np.median(out_low))
+    anchor.setflags(write=False)
+    r = Retargeter(scale=float(scale), h_source=h_s, h_target=h_t, anchor=anchor, ground=ground,
+                   lift=lift, **base)
+    if not keep:
+        return r, None, None
+    root = r._root(*r._paths(lr, rp, lp, Lt_all))
+    return r, Lt_all, root
+
+
+def retarget(motion: Motion, target_skeleton: Skeleton, bound_mapping: BoundMapping, *,
+             alignment: Alignment | None = None, scale: float | None = None, name: str | None = None,
+             stats_frames: int | None = STATS_FRAMES, direct: bool = True) -> Motion:
+    """``motion`` on ``target_skeleton`` through ``bound_mapping``.
+
+    The result has the target skeleton exactly (names, hierarchy, offsets, rest
+    rotations) and the source's frame count and fps; ``local_pos`` is None
+    (bone lengths are the target's).  Options as :func:`build_retargeter`.
+    """
+    if target_skeleton is not bound_mapping.target:
+        t = bound_mapping.target
+        if (target_skeleton.names != t.names or not np.array_equal(target_skeleton.parents, t.parents)
+                or not np.allclose(target_skeleton.offsets, t.offsets)):
+            raise ValueError("target_skeleton is not the mapping's target skeleton")
+    _, Lt, root = _build(bound_mapping, motion, alignment, scale, stats_frames, direct, keep=True)
+    return Motion(target_skeleton, motion.fps, Lt, root, None, motion.name if name is None else name)

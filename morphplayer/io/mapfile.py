@@ -1,0 +1,169 @@
+"""The JSON mapping file (DESIGN.md) <-> :class:`~morphplayer.core.correspondence.Mapping`.
+
+Format::
+
+    {"source": "dog.bvh", "target": "man.bvh",
+     "pairs": [["Hips", "Hips"], ["Spine", "LowerBack"]],
+     "twist": {"LeftHand": 90.0}}
+
+``pairs`` are ``[source joint, target joint]``; ``twist`` (optional) is degrees
+about the target bone axis; ``source``/``target`` (optional) say what the map
+was made for.  A ``confidence`` list parallel to ``pairs`` (written by
+automatic suggestion) is kept when present.
+
+Errors name the file and the line: JSON syntax errors their own line, a
+malformed pair the line the pair starts on (found by re-scanning the text with
+``json``'s own decoder, since ``json.loads`` keeps no positions).
+"""
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+
+from ..core.correspondence import Mapping
+from ..errors import InputError, atomic_write
+
+__all__ = ["read_mapfile", "parse_mapfile", "write_mapfile", "format_mapfile"]
+
+MAX_BYTES = 16 << 20  # a map of 100k pairs is ~4 MB; more is not a map
+
+
+def _line(text: str, pos: int) -> int:
+    return text.count("\n", 0, pos) + 1
+
+
+def _array_item_lines(text: str, key: str) -> list | None:
+    """1-based line of each element of the top-level array ``"key": [...]``, or None."""
+    m = re.search(r'"' + re.escape(key) + r'"\s*:\s*\[', text)
+    if not m:
+        return None
+    dec = json.JSONDecoder()
+    pos, out = m.end(), []
+    ws = re.compile(r"[\s,]*")
+    try:
+        while True:
+            pos = ws.match(text, pos).end()
+            if pos >= len(text) or text[pos] == "]":
+                return out
+            out.append(_line(text, pos))
+            _, pos = dec.raw_decode(text, pos)
+    except ValueError:
+        return None
+
+
+def _object_key_lines(text: str, key: str) -> dict:
+    """``{member name: line}`` for the top-level object ``"key": {...}`` (best effort)."""
+    m = re.search(r'"' + re.escape(key) + r'"\s*:\s*\{', text)
+    if not m:
+        return {}
+    end = text.find("}", m.end())
+    out = {}
+    for km in re.finditer(r'"((?:[^"\\]|\\.)*)"\s*:', text[m.end():end if end >= 0 else len(text)]):
+        try:
+            name = json.loads(f'"{km.group(1)}"')
+        except ValueError:
+            continue
+        out.setdefault(name, _line(text, m.end() + km.start()))
+    return out
+
+
+def read_mapfile(path) -> Mapping:
+    """Read a mapping file; :class:`InputError` (``FILE:LINE: what``) if malformed."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise InputError(path, "no such file") from None
+    except OSError as e:
+        raise InputError(path, f"cannot read: {e.strerror or e}") from None
+    if len(raw) > MAX_BYTES:
+        raise InputError(path, f"{len(raw)} bytes is too large for a mapping file")
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise InputError(path, f"not UTF-8 text (byte {e.start})") from None
+    return parse_mapfile(text, path)
+
+
+def parse_mapfile(text: str, path="<map>") -> Mapping:
+    """Parse mapping-file text; ``path`` is used in messages and kept on the Mapping."""
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise InputError(path, f"not valid JSON: {e.msg}", e.lineno) from None
+    except RecursionError:
+        raise InputError(path, "not valid JSON: nested too deeply") from None
+    if not isinstance(doc, dict):
+        raise InputError(path, f"expected a JSON object with \"pairs\", found {type(doc).__name__}", 1)
+    if "pairs" not in doc:
+        raise InputError(path, 'no "pairs" list (expected {"pairs": [["source joint", "target joint"], ...]})', 1)
+    pairs = doc["pairs"]
+    key_line = _line(text, max(text.find('"pairs"'), 0))
+    if not isinstance(pairs, list):
+        raise InputError(path, f'"pairs" must be a list of [source, target] pairs, found {type(pairs).__name__}',
+                         key_line)
+    lines = _array_item_lines(text, "pairs")
+    if lines is not None and len(lines) != len(pairs):
+        lines = None  # a duplicated "pairs" key or odd layout: better no lines than wrong ones
+    out = []
+    for k, p in enumerate(pairs):
+        ln = lines[k] if lines else key_line
+        if not (isinstance(p, list) and len(p) == 2 and all(isinstance(x, str) for x in p)):
+            raise InputError(path, f"pair {k + 1} must be [\"source joint\", \"target joint\"], "
+                                   f"found {json.dumps(p)[:60]}", ln)
+        if not p[0] or not p[1]:
+            raise InputError(path, f"pair {k + 1} has an empty joint name", ln)
+        out.append((p[0], p[1]))
+    twist = doc.get("twist", {}) or {}
+    twist_lines = _object_key_lines(text, "twist")
+    if not isinstance(twist, dict):
+        raise InputError(path, f'"twist" must be an object {{"joint": degrees}}, found {type(twist).__name__}',
+                         _line(text, max(text.find('"twist"'), 0)))
+    for name, deg in twist.items():
+        if isinstance(deg, bool) or not isinstance(deg, (int, float)) or not math.isfinite(deg):
+            raise InputError(path, f"twist for {name!r} must be a finite number of degrees, found {deg!r}",
+                             twist_lines.get(name))
+    hints = {}
+    for key in ("source", "target"):
+        v = doc.get(key)
+        if v is not None and not isinstance(v, str):
+            raise InputError(path, f'"{key}" must be a file name (string), found {type(v).__name__}',
+                             _line(text, max(text.find(f'"{key}"'), 0)))
+        hints[key] = v
+    conf = doc.get("confidence")
+    if conf is not None:
+        if not (isinstance(conf, list) and len(conf) == len(out)
+                and all(isinstance(c, (int, float)) and not isinstance(c, bool) and 0 <= c <= 1 for c in conf)):
+            raise InputError(path, f'"confidence" must list one number in 0..1 per pair ({len(out)})',
+                             _line(text, max(text.find('"confidence"'), 0)))
+    return Mapping(tuple(out), dict(twist), hints["source"], hints["target"],
+                   tuple(conf) if conf is not None else None, str(path), tuple(lines) if lines else None,
+                   twist_lines)
+
+
+def format_mapfile(mapping: Mapping) -> str:
+    """Mapping-file text: one pair a line, so people can edit and diff it."""
+    parts = ["{"]
+    if mapping.source is not None:
+        parts.append(f'  "source": {json.dumps(mapping.source)},')
+    if mapping.target is not None:
+        parts.append(f'  "target": {json.dumps(mapping.target)},')
+    body = ",\n".join(f"    [{json.dumps(a)}, {json.dumps(b)}]" for a, b in mapping.pairs)
+    parts.append('  "pairs": [' + ("\n" + body + "\n  " if body else "") + "]")
+    if mapping.twist:
+        parts[-1] += ","
+        parts.append('  "twist": ' + json.dumps({k: float(v) for k, v in mapping.twist.items()}))
+    if mapping.confidence is not None:
+        parts[-1] += ","
+        parts.append('  "confidence": [' + ", ".join(f"{c:.3f}" for c in mapping.confidence) + "]")
+    parts.append("}")
+    return "\n".join(parts) + "\n"
+
+
+def write_mapfile(path, mapping: Mapping) -> None:
+    """Write ``mapping`` as a mapping file, atomically."""
+    text = format_mapfile(mapping)
+    with atomic_write(path, "w") as f:
+        f.write(text)
