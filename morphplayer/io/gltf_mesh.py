@@ -1,0 +1,215 @@
+"""Mesh primitives of a glTF file -> :class:`SkinnedMesh` / :class:`StaticMesh` (internal).
+
+See :mod:`morphplayer.io.gltf` for the conventions (concatenated primitives,
+the bind matrix ``B`` baked into the vertices, the re-expressed inverse bind
+matrices).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.skinning import SkinnedMesh
+from .gltf_file import num_list
+
+# ------------------------------------------------------------------ meshes
+def _tri_indices(doc, prim, V, where):
+    mode = prim.get("mode", 4)
+    if "indices" in prim:
+        idx = doc.accessor(prim["indices"], where + " indices", ("SCALAR",), integer=True)[:, 0]
+        if idx.size and (idx.min() < 0 or idx.max() >= V):
+            doc.fail(f"{where}: vertex index {int(idx.max())} out of range ({V} vertices)")
+    else:
+        idx = np.arange(V, dtype=np.int64)
+    if mode == 4:
+        if idx.size % 3:
+            doc.fail(f"{where}: {idx.size} triangle indices is not a multiple of 3")
+        return idx.reshape(-1, 3)
+    if mode == 5:  # strip: flip every other triangle to keep the winding
+        n = idx.size - 2
+        if n <= 0:
+            return np.zeros((0, 3), np.int64)
+        k = np.arange(n)
+        a, b, c = idx[k], idx[k + 1], idx[k + 2]
+        odd = (k % 2) == 1
+        return np.stack([a, np.where(odd, c, b), np.where(odd, b, c)], axis=1)
+    if mode == 6:  # fan
+        n = idx.size - 2
+        if n <= 0:
+            return np.zeros((0, 3), np.int64)
+        k = np.arange(n)
+        return np.stack([np.full(n, idx[0]), idx[k + 1], idx[k + 2]], axis=1)
+    if mode in (0, 1, 2, 3):
+        return None  # points/lines: nothing to shade
+    doc.fail(f"{where}: primitive mode {mode!r} invalid")
+
+
+def read_primitive(doc, mi, pi, prim, want_skin):
+    where = f"meshes[{mi}].primitives[{pi}]"
+    attrs = prim.get("attributes")
+    if not isinstance(attrs, dict) or "POSITION" not in attrs:
+        doc.fail(f"{where} has no POSITION attribute")
+    pos = doc.accessor(attrs["POSITION"], where + " POSITION", ("VEC3",))
+    V = pos.shape[0]
+    tris = _tri_indices(doc, prim, V, where)
+    if tris is None:
+        return None
+
+    def attr(name, types, integer=False):
+        if name not in attrs:
+            return None
+        a = doc.accessor(attrs[name], f"{where} {name}", types, integer)
+        if a.shape[0] != V:
+            doc.fail(f"{where}: {name} has {a.shape[0]} elements for {V} vertices")
+        return a
+
+    out = {"positions": pos, "triangles": tris, "normals": attr("NORMAL", ("VEC3",)),
+           "material": prim.get("material")}
+    mat = _material(doc, prim.get("material"), where)
+    out["base_color"], out["texture_ref"], out["texcoord"] = mat
+    out["uvs"] = attr(f"TEXCOORD_{out['texcoord']}", ("VEC2",))
+    if want_skin:
+        js, ws = [], []
+        n = 0
+        while f"JOINTS_{n}" in attrs or f"WEIGHTS_{n}" in attrs:
+            j = attr(f"JOINTS_{n}", ("VEC4",), integer=True)
+            w = attr(f"WEIGHTS_{n}", ("VEC4",))
+            if j is None or w is None:
+                doc.fail(f"{where}: JOINTS_{n} and WEIGHTS_{n} must come together")
+            js.append(j)
+            ws.append(w)
+            n += 1
+        out["joints"] = np.concatenate(js, axis=1) if js else None
+        out["weights"] = np.concatenate(ws, axis=1) if ws else None
+    return out
+
+
+def _material(doc, mi, where):
+    """``(base_color (4,), texture index or None, texcoord set)``."""
+    if mi is None:
+        return np.ones(4), None, 0
+    m = doc.item("materials", mi, where)
+    pbr = m.get("pbrMetallicRoughness", {}) or {}
+    bc = pbr.get("baseColorFactor", [1.0, 1.0, 1.0, 1.0])
+    bc = num_list(doc, bc, 4, f"materials[{mi}].baseColorFactor")
+    tex = pbr.get("baseColorTexture")
+    if isinstance(tex, dict) and "index" in tex:
+        tc = tex.get("texCoord", 0)
+        return bc, tex["index"], tc if isinstance(tc, int) and tc >= 0 else 0
+    return bc, None, 0
+
+
+def _texture(doc, ti, where):
+    t = doc.item("textures", ti, where)
+    src = t.get("source")
+    if src is None:
+        return None  # only an extension's image (basisu/webp); no base colour image
+    return doc.image(src, f"textures[{ti}]")
+
+
+def _vertex_normals(pos, tris):
+    n = np.zeros_like(pos)
+    fn = np.cross(pos[tris[:, 1]] - pos[tris[:, 0]], pos[tris[:, 2]] - pos[tris[:, 0]])
+    for c in range(3):
+        np.add.at(n, tris[:, c], fn)
+    ln = np.linalg.norm(n, axis=1, keepdims=True)
+    return n / np.where(ln > 0, ln, 1.0)
+
+
+def _concat(prims, key, V_each, width, fill):
+    parts = [p[key] if p[key] is not None else np.full((v, width), fill) for p, v in zip(prims, V_each)]
+    return np.concatenate(parts, axis=0)
+
+
+def merge_primitives(doc, prims, with_skin):
+    V_each = [p["positions"].shape[0] for p in prims]
+    starts = np.cumsum([0] + V_each[:-1])
+    pos = np.concatenate([p["positions"] for p in prims])
+    tris = np.concatenate([p["triangles"] + s for p, s in zip(prims, starts)])
+    has_n = [p["normals"] is not None for p in prims]
+    if all(has_n):
+        nrm = np.concatenate([p["normals"] for p in prims])
+    elif any(has_n):
+        nrm = np.concatenate([p["normals"] if p["normals"] is not None
+                              else _vertex_normals(p["positions"], p["triangles"]) for p in prims])
+    else:
+        nrm = None
+    uvs = _concat(prims, "uvs", V_each, 2, 0.0) if any(p["uvs"] is not None for p in prims) else None
+    out = {"positions": pos, "triangles": tris, "normals": nrm, "uvs": uvs,
+           "base_color": prims[0]["base_color"], "texture_ref": prims[0]["texture_ref"]}
+    if with_skin:
+        K = max((p["joints"].shape[1] for p in prims if p["joints"] is not None), default=4)
+        js, ws = [], []
+        for p, v in zip(prims, V_each):
+            j = np.zeros((v, K), np.int64)
+            w = np.zeros((v, K))
+            if p["joints"] is not None:
+                j[:, :p["joints"].shape[1]] = p["joints"]
+                w[:, :p["weights"].shape[1]] = p["weights"]
+            js.append(j)
+            ws.append(w)
+        out["joints"], out["weights"] = np.concatenate(js), np.concatenate(ws)
+    return out
+
+
+def transform_normals(m, n):
+    a = m[:3, :3]
+    c = np.stack([np.cross(a[:, 1], a[:, 2]), np.cross(a[:, 2], a[:, 0]), np.cross(a[:, 0], a[:, 1])], axis=1)
+    out = n @ c.T
+    ln = np.linalg.norm(out, axis=1, keepdims=True)
+    return out / np.where(ln > 0, ln, 1.0)
+
+
+def build_skinned_mesh(doc, rig, skel, skin, skin_i, prims, mesh_node, nodes, F, Finv, G):
+    where = f"skins[{skin_i}]"
+    joints = skin["joints"]
+    nj = len(joints)
+    if "inverseBindMatrices" in skin:
+        ib = doc.accessor(skin["inverseBindMatrices"], where + " inverseBindMatrices", ("MAT4",))
+        if ib.shape[0] < nj:
+            doc.fail(f"{where}: {ib.shape[0]} inverse bind matrices for {nj} joints")
+        # glTF stores column-major: reading rows gives the transpose.
+        ib = ib[:nj].reshape(nj, 4, 4).transpose(0, 2, 1)
+    else:
+        ib = np.broadcast_to(np.eye(4), (nj, 4, 4)).copy()
+    kj = np.array([rig.jindex[j] for j in joints], np.int64)
+    GI = G[kj] @ ib  # glTF's rest skinning matrices
+    ref = GI[0]
+    scale = max(np.abs(ref[:3, 3]).max(), np.abs(ref[:3, :3]).max(), 1e-12)
+    if np.abs(GI - ref).max() <= 1e-4 * scale:
+        B = ref.copy()
+    else:
+        B = nodes.world(mesh_node)
+    if abs(np.linalg.det(B[:3, :3])) < 1e-12:
+        doc.fail(f"{where}: the bind transform is singular")
+    Binv = np.linalg.inv(B)
+    inv_bind = Finv.copy()  # non-skin joints: F @ inverse_bind = I at rest
+    inv_bind[kj] = Finv[kj] @ GI @ Binv
+
+    merged = merge_primitives(doc, prims, True)
+    pos = merged["positions"] @ B[:3, :3].T + B[:3, 3]
+    nrm = None if merged["normals"] is None else transform_normals(B, merged["normals"])
+    jt, wt = merged["joints"], merged["weights"]
+    if np.any(wt < 0):
+        doc.fail("skinned mesh: negative vertex weight")
+    # Exporters leave junk indices on zero-weight influences: only weighted
+    # ones must name a skin joint.
+    bad = (wt > 0) & ((jt < 0) | (jt >= nj))
+    if np.any(bad):
+        doc.fail(f"{where}: JOINTS_0 holds joint {int(jt[bad].max())} but the skin has {nj} joints")
+    jt = kj[np.where(wt > 0, jt, 0)]
+    tot = wt.sum(axis=1)
+    zero = tot <= 0
+    if np.any(zero):
+        wt[zero, 0] = 1.0
+        tot[zero] = 1.0
+    wt = wt / tot[:, None]
+    tex = None
+    if merged["texture_ref"] is not None:
+        tex = _texture(doc, merged["texture_ref"], "material")
+    name = doc.js["nodes"][mesh_node].get("name") or f"mesh{doc.js['nodes'][mesh_node]['mesh']}"
+    mesh = SkinnedMesh(skel, pos.astype(np.float32), merged["triangles"].astype(np.int32),
+                       jt.astype(np.int32), wt.astype(np.float32), inv_bind,
+                       None if nrm is None else nrm.astype(np.float32),
+                       None if merged["uvs"] is None else merged["uvs"].astype(np.float32),
+                       np.asarray(merged["base_color"], np.float64), tex, str(name))
+    return mesh, B
