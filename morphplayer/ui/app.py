@@ -1,0 +1,376 @@
+"""The player's UI: one :class:`App` per GL context, drawn into any framebuffer.
+
+    app = App(ctx)                         # ctx: moderngl (window or EGL)
+    app.open_scene("assets/demo.scene.json")
+    app.frame(framebuffer, (1280, 720), dt)  # once per displayed frame
+    app.close()
+
+Each :meth:`App.frame` polls finished background jobs, advances the
+session's clock, builds the imgui frame (dock space, panels, the 3D view,
+which renders through :class:`~morphplayer.render.Renderer` into an offscreen
+target shown as an image) and draws imgui's draw data into the framebuffer.
+The window (:mod:`morphplayer.ui.window`) and the tests
+(:mod:`morphplayer.ui.testing`) call the same method; only where the input
+events come from differs.
+
+The UI is thin: panels read the :class:`~morphplayer.player.session.Session`
+and call its intent methods; edits to the correspondence and twists go
+through :class:`~morphplayer.ui.history.History` so they can be undone.
+Bad input never raises out of a frame: :meth:`App.report` shows it in the
+status bar and the error list, and the state stays as it was.
+"""
+from __future__ import annotations
+
+import time
+import traceback
+from pathlib import Path
+
+import moderngl
+from imgui_bundle import imgui, implot
+
+from ..errors import InputError
+from ..render import Renderer
+from . import style
+from .camera_control import CameraControl
+from .history import History
+from .jobs import Jobs
+
+DOCK_ID = 0x6D6F7270   # any fixed id: the layout is rebuilt from it on start
+WINDOWS = ("Viewport", "Characters", "Correspondence", "Alignment", "Transition", "Playback", "Capture")
+
+
+class Message:
+    __slots__ = ("text", "level", "when")
+
+    def __init__(self, text: str, level: str, when: float):
+        self.text, self.level, self.when = text, level, when
+
+
+class App:
+    """The player UI.
+
+    ctx: moderngl context; scale: HiDPI content scale (fonts and sizes);
+    autosave: seconds between autosaves of a changed scene (None: off).
+    """
+
+    def __init__(self, ctx: moderngl.Context, *, scale: float = 1.0, autosave: float | None = 5.0):
+        from .imgui_renderer import ImguiRenderer
+        from .panels import build_panels
+
+        self.ctx = ctx
+        self.scale = float(scale)
+        self._imgui = imgui.create_context()
+        imgui.set_current_context(self._imgui)
+        self._implot = implot.create_context()
+        io = imgui.get_io()
+        io.config_flags |= imgui.ConfigFlags_.docking_enable
+        io.set_ini_filename(None)             # the layout is ours; nothing written to cwd
+        io.config_windows_move_from_title_bar_only = True
+        style.setup(self.scale)
+        self.gui = ImguiRenderer(ctx)
+        self.renderer = Renderer(ctx)
+        self.camera = CameraControl()
+        self.history = History()
+        self.jobs = Jobs(report=self.report)
+        self.session = None
+        self.scene_path: Path | None = None
+        self.messages: list[Message] = []
+        self.autosave_every = autosave
+        self.autosaver = None
+        self.panels = build_panels(self)
+        self.frame_count = 0
+        self.time = 0.0                        # wall-clock seconds of UI time
+        self.last_frame_ms = 0.0
+        self._layout_built = False
+        self.quit_requested = False
+        self._closed = False
+
+    # ------------------------------------------------------------ messages
+    def report(self, error, context: str | None = None) -> None:
+        """Show an error (an exception or a string) in the UI; never raises."""
+        if isinstance(error, InputError):
+            text = str(error)
+        elif isinstance(error, BaseException):
+            text = f"{type(error).__name__}: {error}"
+            traceback.print_exception(type(error), error, error.__traceback__)
+        else:
+            text = str(error)
+        if context:
+            text = f"{context}: {text}"
+        self.messages.append(Message(text, "error", self.time))
+        del self.messages[:-50]
+
+    def info(self, text: str) -> None:
+        self.messages.append(Message(text, "info", self.time))
+        del self.messages[:-50]
+
+    @property
+    def last_error(self) -> str | None:
+        for m in reversed(self.messages):
+            if m.level == "error":
+                return m.text
+        return None
+
+    def guarded(self, what: str, fn, *args, **kwargs):
+        """Run ``fn``; report (and swallow) any error.  Returns (ok, result)."""
+        try:
+            return True, fn(*args, **kwargs)
+        except Exception as e:  # noqa: BLE001 - the UI must not crash on bad input
+            self.report(e, what)
+            return False, None
+
+    # ------------------------------------------------------------- scenes
+    def open_scene(self, path, *, background: bool = False) -> None:
+        """Load a scene file; on failure the current scene stays."""
+        from . import scene_io
+        path = Path(path)
+
+        def done(session):
+            self.set_session(session, path)
+            self.info(f"opened {path}")
+
+        if background:
+            self.jobs.submit(f"open {path.name}", lambda progress: scene_io.load_session(path),
+                             on_done=done, on_error=lambda e: self.report(e, f"open {path.name}"))
+        else:
+            ok, session = self.guarded(f"open {path.name}", scene_io.load_session, path)
+            if ok:
+                done(session)
+
+    def set_session(self, session, path: Path | None = None) -> None:
+        from . import scene_io
+        view = self.panels["viewport"]
+        view.drop_characters()
+        self.session = session
+        self.scene_path = Path(path) if path is not None else None
+        self.history.clear()
+        view.bind_characters()
+        view.frame_all_next = True
+        cam = scene_io.camera_settings(session)
+        if cam:
+            self.camera.from_dict(cam)
+        if self.autosave_every and self.scene_path is not None:
+            from .autosave import Autosaver
+            if self.autosaver is not None:
+                self.autosaver.close()
+            self.autosaver = Autosaver(self, self.scene_path, self.autosave_every)
+
+    def save_scene(self, path=None) -> bool:
+        from . import scene_io
+        path = Path(path) if path is not None else self.scene_path
+        if self.session is None or path is None:
+            self.report("nothing to save: no scene is open" if self.session is None else
+                        "choose a file name to save the scene")
+            return False
+        ok, _ = self.guarded(f"save {path.name}", scene_io.save_scene, self, path)
+        if ok:
+            self.scene_path = path
+            self.info(f"saved {path}")
+        return ok
+
+    def drop_files(self, paths) -> None:
+        """Files dropped on the window: a scene opens, a map loads, motions
+        and meshes replace a character (the characters panel decides)."""
+        self.panels["characters"].dropped(paths)
+
+    # -------------------------------------------------------------- edits
+    def edit(self, label: str, do, undo) -> bool:
+        """Apply an undoable edit (``do``/``undo`` call Session intents).
+        A failing ``do`` is reported and nothing is recorded."""
+        ok, _ = self.guarded(label, do)
+        if ok:
+            self.history.push(label, do, undo)
+            if self.autosaver is not None:
+                self.autosaver.mark_dirty()
+        return ok
+
+    def undo(self) -> None:
+        self.guarded("undo", self.history.undo)
+
+    def redo(self) -> None:
+        self.guarded("redo", self.history.redo)
+
+    # -------------------------------------------------------------- frame
+    def frame(self, framebuffer: moderngl.Framebuffer, size, dt: float,
+              fb_scale=(1.0, 1.0), pixels=None) -> None:
+        """Build and draw one UI frame into ``framebuffer``.
+
+        size: ``(w, h)`` in display units (window coordinates); the
+        framebuffer holds ``pixels`` (default ``size * fb_scale``) pixels."""
+        t0 = time.perf_counter()
+        imgui.set_current_context(self._imgui)
+        implot.set_current_context(self._implot)
+        io = imgui.get_io()
+        io.display_size = imgui.ImVec2(float(size[0]), float(size[1]))
+        io.display_framebuffer_scale = imgui.ImVec2(float(fb_scale[0]), float(fb_scale[1]))
+        dt = float(min(max(dt, 1e-4), 0.25))   # a stall must not jump the clock
+        io.delta_time = dt
+        self.time += dt
+        self.jobs.poll()
+        if self.session is not None:
+            self.guarded("play", self.session.advance, dt)
+        imgui.new_frame()
+        try:
+            self._main_menu()
+            self._dock_space()
+            for panel in self.panels.values():
+                state = imgui.internal.ErrorRecoveryState()
+                imgui.internal.error_recovery_store_state(state)
+                try:
+                    panel.draw()
+                except Exception as e:  # noqa: BLE001 - one panel's bug must not take the app down
+                    self.report(e, panel.title)
+                    _recover(state)
+            self._status_bar()
+            self._shortcuts()
+        finally:
+            imgui.render()
+        if pixels is None:
+            pixels = (int(round(size[0] * fb_scale[0])), int(round(size[1] * fb_scale[1])))
+        framebuffer.use()
+        self.ctx.viewport = (0, 0, int(pixels[0]), int(pixels[1]))
+        self.ctx.scissor = None
+        self.ctx.clear(0.08, 0.085, 0.09, 1.0)
+        self.gui.render(imgui.get_draw_data(), framebuffer)
+        if self.autosaver is not None:
+            self.autosaver.tick()
+        self.frame_count += 1
+        self.last_frame_ms = (time.perf_counter() - t0) * 1e3
+
+    # -------------------------------------------------------------- layout
+    def _dock_space(self) -> None:
+        vp = imgui.get_main_viewport()
+        if not self._layout_built:
+            self._build_layout(vp)
+            self._layout_built = True
+        imgui.dock_space_over_viewport(DOCK_ID, vp, imgui.DockNodeFlags_.none)
+
+    def _build_layout(self, vp) -> None:
+        dk = imgui.internal
+        dk.dock_builder_remove_node(DOCK_ID)
+        dk.dock_builder_add_node(DOCK_ID, imgui.internal.DockNodeFlagsPrivate_.dock_space)
+        dk.dock_builder_set_node_size(DOCK_ID, vp.work_size)
+        left, rest = _split(DOCK_ID, imgui.Dir.left, 0.28)
+        right, center = _split(rest, imgui.Dir.right, 0.30)
+        bottom, center = _split(center, imgui.Dir.down, 0.26)
+        for name in ("Correspondence", "Characters", "Alignment"):
+            dk.dock_builder_dock_window(name, left)
+        for name in ("Transition", "Capture"):
+            dk.dock_builder_dock_window(name, right)
+        dk.dock_builder_dock_window("Playback", bottom)
+        dk.dock_builder_dock_window("Viewport", center)
+        node = dk.dock_builder_get_node(center)
+        if node is not None:
+            node.local_flags |= imgui.internal.DockNodeFlagsPrivate_.no_tab_bar
+        dk.dock_builder_finish(DOCK_ID)
+
+    def _main_menu(self) -> None:
+        if not imgui.begin_main_menu_bar():
+            return
+        if imgui.begin_menu("File"):
+            if imgui.menu_item_simple("Open scene...", "Ctrl+O"):
+                self.panels["characters"].open_scene_dialog()
+            if imgui.menu_item_simple("Save scene", "Ctrl+S", enabled=self.session is not None):
+                self.save_scene()
+            if imgui.menu_item_simple("Save scene as...", enabled=self.session is not None):
+                self.panels["characters"].save_scene_dialog()
+            imgui.separator()
+            if imgui.menu_item_simple("Quit", "Ctrl+Q"):
+                self.quit_requested = True
+            imgui.end_menu()
+        if imgui.begin_menu("Edit"):
+            if imgui.menu_item_simple(f"Undo {self.history.undo_label or ''}", "Ctrl+Z",
+                                      enabled=self.history.can_undo):
+                self.undo()
+            if imgui.menu_item_simple(f"Redo {self.history.redo_label or ''}", "Ctrl+Y",
+                                      enabled=self.history.can_redo):
+                self.redo()
+            imgui.end_menu()
+        if imgui.begin_menu("View"):
+            self.panels["viewport"].view_menu()
+            imgui.end_menu()
+        imgui.end_main_menu_bar()
+
+    def _status_bar(self) -> None:
+        flags = (imgui.WindowFlags_.no_scrollbar | imgui.WindowFlags_.no_saved_settings
+                 | imgui.WindowFlags_.menu_bar)
+        h = imgui.get_frame_height()
+        if imgui.internal.begin_viewport_side_bar("##status", imgui.get_main_viewport(),
+                                                  imgui.Dir.down, h, flags):
+            if imgui.begin_menu_bar():
+                msg = self.messages[-1] if self.messages else None
+                if msg is not None and self.time - msg.when < 30.0:
+                    col = style.ERROR if msg.level == "error" else style.MUTED
+                    imgui.text_colored(imgui.ImVec4(*col), msg.text)
+                else:
+                    imgui.text_disabled(self._scene_label())
+                for job in self.jobs.running():
+                    imgui.same_line()
+                    imgui.text_disabled(f"   {job.label}")
+                    imgui.same_line()
+                    imgui.progress_bar(job.progress, imgui.ImVec2(120 * self.scale, 0))
+                imgui.end_menu_bar()
+        imgui.end()
+
+    def _scene_label(self) -> str:
+        if self.session is None:
+            return "no scene: File > Open scene, or drop a scene / BVH / glTF file on the window"
+        name = self.scene_path.name if self.scene_path else "(unsaved scene)"
+        return f"{name}    {self.last_frame_ms:.1f} ms/frame"
+
+    def _shortcuts(self) -> None:
+        io = imgui.get_io()
+        if io.want_text_input:
+            return
+        K = imgui.Key
+        ctrl = io.key_ctrl
+        if ctrl and imgui.is_key_pressed(K.z, False):
+            self.redo() if io.key_shift else self.undo()
+        elif ctrl and imgui.is_key_pressed(K.y, False):
+            self.redo()
+        elif ctrl and imgui.is_key_pressed(K.s, False):
+            self.save_scene()
+        elif ctrl and imgui.is_key_pressed(K.o, False):
+            self.panels["characters"].open_scene_dialog()
+        elif ctrl and imgui.is_key_pressed(K.q, False):
+            self.quit_requested = True
+        elif not ctrl:
+            self.panels["playback"].shortcuts()
+            self.panels["viewport"].shortcuts()
+
+    # ------------------------------------------------------------ cleanup
+    def close(self) -> None:
+        """Autosave (if on), stop jobs and release every GL object."""
+        if self._closed:
+            return
+        self._closed = True
+        imgui.set_current_context(self._imgui)
+        if self.autosaver is not None:
+            self.autosaver.close(final=True)
+        self.jobs.shutdown()
+        for panel in self.panels.values():
+            rel = getattr(panel, "release", None)
+            if rel is not None:
+                rel()
+        self.renderer.release()
+        self.gui.release()
+        implot.destroy_context(self._implot)
+        imgui.destroy_context(self._imgui)
+
+
+def _split(node, direction, ratio):
+    """(node at ``direction``, the rest)."""
+    r = imgui.internal.dock_builder_split_node(node, direction, ratio)
+    return r.id_at_dir, r.id_at_opposite_dir
+
+
+def _recover(state) -> None:
+    """After a panel raised mid-window, close what it left open so imgui's
+    stacks stay balanced (imgui would otherwise assert at render)."""
+    io = imgui.get_io()
+    was = io.config_error_recovery_enable_assert
+    io.config_error_recovery_enable_assert = False
+    try:
+        imgui.internal.error_recovery_try_to_recover_state(state)
+    finally:
+        io.config_error_recovery_enable_assert = was

@@ -1,0 +1,24 @@
+from __future__ import annotations
+
+from imgui_bundle import imgui
+
+from .base import Panel
+
+
+class AlignmentPanel(Panel):
+    title = "Alignment"
+
+    def draw(self) -> None:
+        opened, _ = imgui.begin(self.title)
+        if opened:
+            imgui.text_disabled("(to do)")
+        imgui.end()
+
+    def open_scene_dialog(self):
+        pass
+
+    def save_scene_dialog(self):
+        pass
+
+    def dropped(self, paths):
+        pass

@@ -1,0 +1,165 @@
+"""The 3D view: the Renderer draws the Session's frame into an offscreen
+target, which imgui shows as an image; mouse drags over it move the camera.
+
+The target has the panel's size in framebuffer pixels (HiDPI) and is made
+again only when that size changes.
+"""
+from __future__ import annotations
+
+import numpy as np
+from imgui_bundle import imgui
+
+from ...render import RenderTarget
+from .. import scene_io, style
+from .base import Panel
+
+
+class ViewportPanel(Panel):
+    title = "Viewport"
+
+    def __init__(self, app):
+        super().__init__(app)
+        self.target: RenderTarget | None = None
+        self._tex_ref = None
+        self.handles: dict = {}        # character key -> renderer handle
+        self.frame_all_next = True
+        self.rect = (0.0, 0.0, 1.0, 1.0)   # x, y, w, h of the image, display units
+        self.last_frame = None
+        self.show_overlay = True
+
+    # --------------------------------------------------------- characters
+    def bind_characters(self) -> None:
+        """Upload the session's meshes (once per scene)."""
+        s = self.app.session
+        if s is None:
+            return
+        for key, mesh in scene_io.meshes(s).items():
+            if mesh is not None:
+                self.handles[key] = self.app.renderer.add_character(mesh)
+
+    def drop_characters(self) -> None:
+        for h in self.handles.values():
+            self.app.renderer.remove_character(h)
+        self.handles.clear()
+
+    # ---------------------------------------------------------------- draw
+    def draw(self) -> None:
+        imgui.push_style_var(imgui.StyleVar_.window_padding, imgui.ImVec2(0, 0))
+        opened, _ = imgui.begin(self.title, None, imgui.WindowFlags_.no_scrollbar
+                                | imgui.WindowFlags_.no_scroll_with_mouse)
+        imgui.pop_style_var()
+        if opened:
+            self._draw_view()
+        imgui.end()
+
+    def _draw_view(self) -> None:
+        app = self.app
+        io = imgui.get_io()
+        avail = imgui.get_content_region_avail()
+        w, h = max(int(avail.x), 1), max(int(avail.y), 1)
+        sx, sy = io.display_framebuffer_scale.x, io.display_framebuffer_scale.y
+        px = (max(int(w * sx), 1), max(int(h * sy), 1))
+        self._ensure_target(px)
+        pos = imgui.get_cursor_screen_pos()
+        self.rect = (pos.x, pos.y, float(w), float(h))
+
+        frame = None
+        if app.session is not None:
+            ok, frame = app.guarded("evaluate", scene_io.render_frame, app.session, self.handles)
+            if not ok:
+                frame = None
+        self.last_frame = frame
+        if frame is not None:
+            if self.frame_all_next:
+                self.frame_all()
+                self.frame_all_next = False
+            app.camera.update_follow(frame.follow)
+        settings = app.renderer.settings
+        if frame is None:
+            from ...render import Frame
+            frame = Frame()
+        app.renderer.draw(frame, app.camera.camera, self.target)
+        self.target.resolve()
+        imgui.image(self._tex_ref, imgui.ImVec2(w, h), imgui.ImVec2(0, 1), imgui.ImVec2(1, 0))
+        # An invisible button over the image owns the mouse for camera drags.
+        imgui.set_cursor_screen_pos(pos)
+        imgui.invisible_button("##view3d", imgui.ImVec2(w, h),
+                               imgui.ButtonFlags_.mouse_button_left | imgui.ButtonFlags_.mouse_button_right
+                               | imgui.ButtonFlags_.mouse_button_middle)
+        self._mouse(h)
+        if self.show_overlay:
+            self._overlay(pos, settings)
+
+    def _ensure_target(self, px) -> None:
+        if self.target is not None and self.target.size == px:
+            return
+        if self.target is not None:
+            self.app.gui.unregister_texture(self.target.texture)
+            self.target.release()
+        self.target = RenderTarget(self.app.ctx, px, samples=4)
+        self._tex_ref = self.app.gui.register_texture(self.target.texture)
+
+    def _mouse(self, h: float) -> None:
+        io = imgui.get_io()
+        cam = self.app.camera
+        if imgui.is_item_active():
+            d = io.mouse_delta
+            if d.x or d.y:
+                if imgui.is_mouse_down(imgui.MouseButton_.left) and not io.key_shift:
+                    cam.orbit(d.x, d.y)
+                else:
+                    cam.pan(d.x, d.y, h)
+        if imgui.is_item_hovered() and io.mouse_wheel:
+            cam.zoom(io.mouse_wheel)
+
+    def _overlay(self, pos, settings) -> None:
+        s = self.app.session
+        dl = imgui.get_window_draw_list()
+        x, y = pos.x + 10, pos.y + 8
+        lines = []
+        if s is None:
+            lines.append("No scene open")
+        else:
+            lines.extend(scene_io.overlay_lines(s))
+        lines.append(f"{self.app.last_frame_ms:.1f} ms/frame")
+        for k, line in enumerate(lines):
+            dl.add_text(imgui.ImVec2(x + 1, y + 1 + k * imgui.get_text_line_height_with_spacing()),
+                        imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 0.6)), line)
+            dl.add_text(imgui.ImVec2(x, y + k * imgui.get_text_line_height_with_spacing()),
+                        imgui.get_color_u32(imgui.ImVec4(1, 1, 1, 0.92)), line)
+
+    # --------------------------------------------------------------- camera
+    def frame_all(self) -> None:
+        """Fit the camera to the scene's bounds (over the whole clip)."""
+        s = self.app.session
+        if s is None:
+            return
+        ok, box = self.app.guarded("frame all", scene_io.bounds, s)
+        if ok and box is not None:
+            _, _, w, h = self.rect
+            self.app.camera.frame_all(box[0], box[1], max(w, 1.0) / max(h, 1.0))
+
+    def shortcuts(self) -> None:
+        if imgui.is_key_pressed(imgui.Key.f, False):
+            self.frame_all()
+
+    def view_menu(self) -> None:
+        st = self.app.renderer.settings
+        _, st.show_meshes = imgui.menu_item("Meshes", "", st.show_meshes)
+        _, st.show_skeletons = imgui.menu_item("Skeletons", "", st.show_skeletons)
+        _, st.show_ground = imgui.menu_item("Ground", "", st.show_ground)
+        _, st.shadows = imgui.menu_item("Shadows", "", st.shadows)
+        imgui.separator()
+        changed, follow = imgui.menu_item("Follow root", "", self.app.camera.follow)
+        if changed:
+            self.app.camera.set_follow(follow)
+        if imgui.menu_item_simple("Frame all", "F"):
+            self.frame_all()
+        _, self.show_overlay = imgui.menu_item("Overlay", "", self.show_overlay)
+
+    def release(self) -> None:
+        if self.target is not None:
+            self.app.gui.unregister_texture(self.target.texture)
+            self.target.release()
+            self.target = None
+        self.drop_characters()
