@@ -683,3 +683,18 @@ def test_static_meshes_of_unskinned_nodes_in_world_space(tmp_path):
     np.testing.assert_allclose(a.static_meshes[0].positions, v @ W[:3, :3].T + W[:3, 3], atol=1e-6)
     assert a.static_meshes[0].normals is None
     np.testing.assert_allclose(a.static_meshes[0].color, [0.2, 0.4, 0.6, 1.0], atol=1e-7)
+
+
+def test_file_without_skin_gives_node_skeleton_and_static_mesh(tmp_path):
+    rig = Rig()
+    rig.g.skins = []
+    rig.g.nodes[3].skin = None
+    rig.g.meshes[0].primitives[0].attributes.JOINTS_0 = None
+    rig.g.meshes[0].primitives[0].attributes.WEIGHTS_0 = None
+    rig.animate(1, "rotation", [0.0, 1.0], Rotation.from_euler("x", [[0], [30]], degrees=True).as_quat())
+    a = read_gltf(rig.save_glb(tmp_path / "ns.glb"), fps=10)
+    assert a.mesh is None and len(a.static_meshes) == 1
+    assert a.skeleton.names == ("Armature", "Hip", "Tip", "Body")
+    mo = a.animations["animation0"]
+    want = Rotation.from_euler("x", 30, degrees=True).as_quat()[[3, 0, 1, 2]]
+    assert abs(abs(np.dot(mo.local_rot[10, 1], want)) - 1) < 1e-7
