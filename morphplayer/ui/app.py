@@ -75,6 +75,7 @@ class App:
         self.session = None
         self.scene_path: Path | None = None
         self.messages: list[Message] = []
+        self.last_exception: Exception | None = None
         self.autosave_every = autosave
         self.autosaver = None
         self.panels = build_panels(self)
@@ -116,12 +117,14 @@ class App:
         try:
             return True, fn(*args, **kwargs)
         except Exception as e:  # noqa: BLE001 - the UI must not crash on bad input
+            self.last_exception = e
             self.report(e, what)
             return False, None
 
     # ------------------------------------------------------------- scenes
-    def open_scene(self, path, *, background: bool = False) -> None:
-        """Load a scene file; on failure the current scene stays."""
+    def open_scene(self, path, *, background: bool = False) -> bool:
+        """Load a scene file; on failure the error shows in the UI, the
+        current scene stays, ``last_exception`` holds it and False is returned."""
         from . import scene_io
         path = Path(path)
 
@@ -130,12 +133,13 @@ class App:
             self.info(f"opened {path}")
 
         if background:
-            self.jobs.submit(f"open {path.name}", lambda progress: scene_io.load_session(path),
+            self.jobs.submit(f"open {path.name}", lambda job: scene_io.load_session(path),
                              on_done=done, on_error=lambda e: self.report(e, f"open {path.name}"))
-        else:
-            ok, session = self.guarded(f"open {path.name}", scene_io.load_session, path)
-            if ok:
-                done(session)
+            return True
+        ok, session = self.guarded(f"open {path.name}", scene_io.load_session, path)
+        if ok:
+            done(session)
+        return ok
 
     def set_session(self, session, path: Path | None = None) -> None:
         from . import scene_io

@@ -1,33 +1,147 @@
-"""Adapter between the UI and the player's Session (filled in when it lands)."""
+"""The one place the UI meets the player layer: load a scene into a session,
+turn a session's frame into what the Renderer draws, save a scene.
+
+Panels call the session's intent methods directly; what needs knowledge of
+how the session and the renderer fit (handles, bounds, the transition
+window on the timeline) lives here, so a change of either side is one edit.
+
+Until the player's :class:`~morphplayer.player.session.Session` exists in a
+checkout, :class:`PreviewSession` stands in: it plays each character's own
+motion side by side through :func:`morphplayer.render.scene.frames_from_scene`
+(no morph), with the same clock intents, so the viewer still works.
+"""
 from __future__ import annotations
 
+from dataclasses import replace
+from pathlib import Path
 
+import numpy as np
+
+
+# ------------------------------------------------------------------ clock
+class Clock:
+    """Playback state: time, playing, speed, loop over ``[0, duration]``."""
+
+    def __init__(self, duration: float, fps: float):
+        self.duration = max(float(duration), 0.0)
+        self.fps = float(fps)
+        self.time = 0.0
+        self.playing = False
+        self.speed = 1.0
+        self.loop = True
+
+    def play(self):
+        if not self.loop and self.time >= self.duration:
+            self.time = 0.0
+        self.playing = True
+
+    def pause(self):
+        self.playing = False
+
+    def seek(self, t: float):
+        self.time = float(min(max(t, 0.0), self.duration))
+
+    def step(self, frames: int = 1):
+        self.playing = False
+        k = round(self.time * self.fps) + int(frames)
+        self.seek(k / self.fps)
+
+    def set_speed(self, speed: float):
+        if not (np.isfinite(speed) and speed > 0):
+            raise ValueError(f"speed must be a positive number, not {speed!r}")
+        self.speed = float(speed)
+
+    def set_loop(self, loop: bool):
+        self.loop = bool(loop)
+
+    def advance(self, dt: float):
+        if not self.playing:
+            return
+        t = self.time + dt * self.speed
+        if t > self.duration:
+            if self.loop and self.duration > 0:
+                t = t % self.duration
+            else:
+                t, self.playing = self.duration, False
+        self.time = t
+
+
+class PreviewSession(Clock):
+    """Stand-in session over :mod:`morphplayer.render.scene` (see module doc)."""
+
+    preview = True
+
+    def __init__(self, scene):
+        super().__init__(scene.duration, scene.fps)
+        self.scene = scene
+        self.path = scene.path
+
+    def evaluate(self, t: float):
+        from ..render.scene import frames_from_scene
+        return frames_from_scene(self.scene, [t])[0]
+
+
+# ------------------------------------------------------------------ loading
 def load_session(path):
-    raise NotImplementedError
+    """A session for the scene file (or motion file) at ``path``; InputError on bad input."""
+    from ..render.scene import load_scene
+    return PreviewSession(load_scene(path))
 
 
 def meshes(session) -> dict:
+    """``{character key: SkinnedMesh}`` the renderer must upload."""
+    if isinstance(session, PreviewSession):
+        return {c.key: c.mesh for c in session.scene.characters if c.mesh is not None}
     return {}
 
 
-def render_frame(session, handles):
+def render_frame(session, handles: dict):
+    """The Renderer's :class:`Frame` at the session's current time."""
+    f = session.evaluate(session.time)
+    return replace(f, characters=[replace(c, handle=handles[c.handle]) for c in f.characters
+                                  if c.handle in handles])
+
+
+def bounds(session, samples: int = 9):
+    """``(lo, hi)`` world box of what is drawn over the clip (for frame-all),
+    ``None`` if nothing is drawn."""
+    from ..core.skinning import skin_vertices
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    meshes_ = meshes(session)
+    for t in np.linspace(0.0, session.duration, samples):
+        f = session.evaluate(t)
+        for c in f.characters:
+            m = meshes_.get(c.handle)
+            if m is None:
+                continue
+            p = skin_vertices(m, np.asarray(c.skin))
+            lo, hi = np.minimum(lo, p.reshape(-1, 3).min(0)), np.maximum(hi, p.reshape(-1, 3).max(0))
+        for s in f.skeletons:
+            p = np.asarray(s.positions).reshape(-1, 3)
+            lo, hi = np.minimum(lo, p.min(0)), np.maximum(hi, p.max(0))
+    if not np.all(np.isfinite(lo)):
+        return None
+    return lo, hi
+
+
+def camera_settings(session) -> dict | None:
+    if isinstance(session, PreviewSession):
+        return dict(session.scene.camera or {})
     return None
 
 
-def bounds(session):
-    return None
+def overlay_lines(session) -> list:
+    lines = [f"t = {session.time:.2f} s"]
+    w = weight_at(session, session.time)
+    if w is not None:
+        lines.append(f"morph w = {w:.2f}")
+    if getattr(session, "preview", False):
+        lines.append("preview: each character plays its own motion")
+    return lines
 
 
-def overlay_lines(session):
-    return []
-
-
-def camera_settings(session):
-    return None
-
-
-def frame_rate(session):
-    return 30.0
+def frame_rate(session) -> float:
+    return float(getattr(session, "fps", 30.0))
 
 
 def weight_at(session, t):
@@ -35,12 +149,14 @@ def weight_at(session, t):
 
 
 def transition_window(session):
+    """``(start, end)`` seconds of the morph window on the timeline, or None."""
     return None
 
 
-def weight_curve(session, n):
+def weight_curve(session, n: int):
+    """``[(u, w(u))]`` over the window, for drawing, or None."""
     return None
 
 
 def save_scene(app, path):
-    raise NotImplementedError
+    raise NotImplementedError("saving scenes needs the player's Session")

@@ -88,7 +88,7 @@ def ui_scale(window) -> float:
 
 def run_window(scene=None, *, size=(1280, 720), exit_after: int | None = None,
                screenshot=None, autosave: float | None = 5.0, vsync: bool = True,
-               report_timing=None) -> int:
+               play: bool = False, report_timing=None) -> int:
     """Open the player window; returns the number of frames drawn.
 
     exit_after: close after this many frames (the clock then steps
@@ -112,7 +112,12 @@ def run_window(scene=None, *, size=(1280, 720), exit_after: int | None = None,
         app = App(ctx, scale=ui_scale(win), autosave=autosave)
         GlfwInput(win, on_drop=app.drop_files)
         if scene is not None:
-            app.open_scene(scene)
+            if not app.open_scene(scene) and exit_after is not None:
+                # Scripted: a scene that fails to load is a failed run, said on one line.
+                e = app.last_exception
+                raise e if isinstance(e, InputError) else InputError(scene, app.last_error or "cannot open")
+            if app.session is not None and play:
+                app.session.play()
         last = time.perf_counter()
         frame_ms = []
         while True:

@@ -1,5 +1,9 @@
-"""What every panel has: the app it belongs to and a window title."""
+"""What every panel has: the app it belongs to, a window title, and the
+rectangles of the widgets it drew last frame (so tests and scripts can
+click them: :mod:`morphplayer.ui.testing`)."""
 from __future__ import annotations
+
+from imgui_bundle import imgui
 
 
 class Panel:
@@ -7,10 +11,20 @@ class Panel:
 
     def __init__(self, app):
         self.app = app
+        self.rects: dict = {}
 
     @property
     def session(self):
         return self.app.session
+
+    def remember(self, name: str) -> None:
+        """Record the last item's rectangle ``(x, y, w, h)`` under ``name``,
+        only where it is visible (not clipped by a scrolled list)."""
+        if imgui.is_item_visible():
+            p, s = imgui.get_item_rect_min(), imgui.get_item_rect_size()
+            self.rects[name] = (p.x, p.y, s.x, s.y)
+        else:
+            self.rects.pop(name, None)
 
     def draw(self) -> None:  # pragma: no cover - every panel overrides it
         raise NotImplementedError

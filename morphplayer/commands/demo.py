@@ -1,0 +1,74 @@
+"""``morphplayer demo``: the built-in dog -> human morph.
+
+With a display, the player window opens on ``assets/demo.scene.json``.
+Without one (no ``DISPLAY``, a CI machine), it says so and captures the demo
+headless instead, exactly as ``morphplayer render`` would: an MP4 and a
+contact sheet in ``./morphplayer-demo/``.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..errors import InputError
+
+OUT_DIR = Path("morphplayer-demo")
+
+
+def demo_scene() -> Path:
+    """The built-in scene: ``assets/`` of the repository (a source checkout or
+    an editable install), or the ``assets/`` shipped beside the package."""
+    pkg = Path(__file__).resolve().parents[1]           # .../morphplayer
+    for cand in (pkg.parent / "assets" / "demo.scene.json", pkg / "assets" / "demo.scene.json"):
+        if cand.is_file():
+            return cand
+    raise InputError(pkg.parent / "assets" / "demo.scene.json",
+                     "the built-in demo scene is missing from this installation")
+
+
+def register(sub):
+    p = sub.add_parser("demo", help="play the built-in dog -> human morph (a window, or a headless capture)",
+                       description="Open the player on the built-in scene (a walking dog morphing into a "
+                                   "walking man).  Without a display, render it headless to "
+                                   f"{OUT_DIR}/demo.mp4 and a contact sheet instead.")
+    p.add_argument("--headless", action="store_true", help="capture headless even where a display exists")
+    p.add_argument("-o", "--output", default=str(OUT_DIR), metavar="DIR",
+                   help=f"folder for the headless capture (default ./{OUT_DIR})")
+    p.add_argument("--size", default="1280x720", metavar="WxH",
+                   help="window / capture size (default 1280x720)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from .render import parse_size
+    scene = demo_scene()
+    size = parse_size(args.size)
+    if not args.headless:
+        from ..ui.window import NoDisplay, init_glfw
+        import glfw
+        why = init_glfw()
+        if why is None:
+            glfw.terminate()
+            from ..ui.window import run_window
+            try:
+                run_window(scene, size=size, autosave=None, play=True)
+                return 0
+            except NoDisplay as e:
+                why = e.message
+        print(f"morphplayer: no display ({why}); capturing the demo headless instead", file=sys.stderr)
+    return capture_headless(scene, Path(args.output), size)
+
+
+def capture_headless(scene: Path, out_dir: Path, size) -> int:
+    """What ``morphplayer render SCENE -o DIR/demo.mp4`` does, with its progress bar."""
+    from . import render
+    out_dir.mkdir(parents=True, exist_ok=True)
+    mp4 = out_dir / "demo.mp4"
+    args = argparse.Namespace(scene=str(scene), output=str(mp4), size=f"{size[0]}x{size[1]}", frames=None,
+                              fps=None, golden=None, samples=4, no_contact_sheet=False, quiet=False,
+                              stats=False)
+    rc = render.run(args)
+    if rc == 0:
+        print(f"wrote {mp4} and {mp4.with_suffix('.contact.png')}")
+    return rc

@@ -1,0 +1,92 @@
+"""``morphplayer view [SCENE]``: the interactive player window.
+
+``--exit-after N --screenshot OUT.png`` runs N frames (the clock stepping
+1/60 s per frame, so the result is reproducible) and saves the window: for
+tests, docs and CI.  ``--headless`` draws the same UI into an offscreen EGL
+framebuffer instead of a window (no display needed).
+"""
+from __future__ import annotations
+
+import sys
+
+from ..errors import InputError
+
+
+def register(sub):
+    p = sub.add_parser("view", help="open the player window (optionally on a scene)",
+                       description="Open the interactive player: load two characters, pair their bones, "
+                                   "pick the transition, play and scrub the morph, capture what you see.")
+    p.add_argument("scene", nargs="?", metavar="SCENE",
+                   help="scene file (.scene.json) or a motion (.bvh, .glb[#Anim]) to open")
+    p.add_argument("--size", default="1280x720", metavar="WxH", help="window size (default 1280x720)")
+    p.add_argument("--exit-after", type=int, default=None, metavar="N",
+                   help="close after N frames (scripted use; the clock steps 1/60 s per frame)")
+    p.add_argument("--screenshot", default=None, metavar="OUT.png",
+                   help="with --exit-after: save the last frame of the window as a PNG")
+    p.add_argument("--play", action="store_true", help="start playing at once")
+    p.add_argument("--headless", action="store_true",
+                   help="draw the UI offscreen through EGL instead of opening a window")
+    p.add_argument("--no-autosave", action="store_true", help="do not autosave the scene beside it")
+    p.add_argument("--timing", action="store_true", help="print the median and worst frame time at exit")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from .render import parse_size
+    size = parse_size(args.size)
+    if args.exit_after is not None and not 1 <= args.exit_after <= 10_000_000:
+        raise InputError("--exit-after", f"{args.exit_after} frames is outside 1 .. 10000000")
+    if args.screenshot is not None:
+        from ..ui.window import screenshot_path
+        screenshot_path(args.screenshot)
+        if args.exit_after is None:
+            raise InputError("--screenshot", "needs --exit-after N (the frame to save)")
+    if args.scene is not None:
+        check_scene_arg(args.scene)
+    autosave = None if args.no_autosave or args.exit_after is not None else 5.0
+    timing = _print_timing if args.timing else None
+    if args.headless:
+        return run_headless(args.scene, size, args.exit_after or 1, args.screenshot, args.play, timing)
+    from ..ui.window import run_window
+    run_window(args.scene, size=size, exit_after=args.exit_after, screenshot=args.screenshot,
+               autosave=autosave, play=args.play, report_timing=timing)
+    return 0
+
+
+def check_scene_arg(scene) -> None:
+    """Refuse a missing file before any window opens (one-line error, exit 2)."""
+    from ..io.load import split_spec
+    path, _ = split_spec(scene)
+    if not path.exists():
+        raise InputError(path, "no such file")
+
+
+def run_headless(scene, size, frames, screenshot, play, timing) -> int:
+    from ..ui.offscreen import OffscreenUI
+    with OffscreenUI(size) as ui:
+        if scene is not None:
+            if not ui.app.open_scene(scene):   # the error is in the UI; on the command line, say it
+                _raise_open_error(ui.app, scene)
+            if play:
+                ui.app.session.play()
+        ms = []
+        for _ in range(frames):
+            ui.step(1)
+            ms.append(ui.app.last_frame_ms)
+        if screenshot is not None:
+            ui.screenshot(screenshot)
+        if timing:
+            timing(ms)
+    return 0
+
+
+def _raise_open_error(app, scene):
+    e = app.last_exception
+    raise e if isinstance(e, InputError) else InputError(scene, app.last_error or "cannot open")
+
+
+def _print_timing(ms) -> None:
+    import numpy as np
+    a = np.asarray(ms[1:] if len(ms) > 1 else ms)
+    print(f"frame time: median {np.median(a):.1f} ms, 95th percentile {np.percentile(a, 95):.1f} ms, "
+          f"worst {a.max():.1f} ms over {len(a)} frames", file=sys.stderr)
