@@ -22,15 +22,15 @@ import numpy as np
 
 from ..core.skeleton import Skeleton
 from ..core.skinning import SkinnedMesh
-from .sdf import smin, union
+from .sdf import clip_floor, smin, union
 
 __all__ = ["sample_field", "surface_mesh", "field_normals", "skin_weights", "build_skinned_mesh"]
 
 FAR = 1.0  # field value where no primitive reaches: outside, metres
 
 
-def sample_field(prims, spacing: float, pad: float = 0.03):
-    """Sample the smooth union on a grid: ``(field (nx,ny,nz), origin (3,))``."""
+def sample_field(prims, spacing: float, pad: float = 0.03, floor: float | None = 0.0):
+    """Sample the smooth union (cut at ``y = floor``) on a grid: ``(field (nx,ny,nz), origin (3,))``."""
     lo = np.min([p.bounds()[0] for p in prims], axis=0) - pad
     hi = np.max([p.bounds()[1] for p in prims], axis=0) + pad
     shape = np.ceil((hi - lo) / spacing).astype(int) + 1
@@ -45,16 +45,17 @@ def sample_field(prims, spacing: float, pad: float = 0.03):
         gx, gy, gz = np.meshgrid(axes[0][sl[0]], axes[1][sl[1]], axes[2][sl[2]], indexing="ij")
         d = pr.dist(np.stack([gx, gy, gz], axis=-1))
         field[sl] = smin(field[sl], d, pr.k)
+    field = clip_floor(field, axes[1][None, :, None], floor)
     return field, lo
 
 
-def surface_mesh(prims, spacing: float, target_faces: int):
+def surface_mesh(prims, spacing: float, target_faces: int, floor: float | None = 0.0):
     """Closed, outward-facing triangle mesh of the union: ``(verts (V,3), faces (T,3))``."""
     from skimage.measure import marching_cubes
     import fast_simplification
     import trimesh
 
-    field, origin = sample_field(prims, spacing)
+    field, origin = sample_field(prims, spacing, floor=floor)
     verts, faces, _, _ = marching_cubes(field, level=0.0, spacing=(spacing,) * 3,
                                         gradient_direction="ascent", allow_degenerate=False)
     verts = verts + origin
@@ -69,13 +70,13 @@ def surface_mesh(prims, spacing: float, target_faces: int):
     return np.asarray(m.vertices, np.float64), np.asarray(m.faces, np.int64)
 
 
-def field_normals(prims, verts: np.ndarray, eps: float = 1e-4) -> np.ndarray:
+def field_normals(prims, verts: np.ndarray, eps: float = 1e-4, floor: float | None = 0.0) -> np.ndarray:
     """Unit outward normals ``(V,3)``: central differences of the field."""
     g = np.empty_like(verts)
     for a in range(3):
         dv = np.zeros(3)
         dv[a] = eps
-        g[:, a] = union(prims, verts + dv) - union(prims, verts - dv)
+        g[:, a] = union(prims, verts + dv, floor) - union(prims, verts - dv, floor)
     return g / np.maximum(np.linalg.norm(g, axis=1, keepdims=True), 1e-12)
 
 
@@ -118,10 +119,14 @@ def skin_weights(prims, skel: Skeleton, verts: np.ndarray, faces: np.ndarray, *,
 
 
 def build_skinned_mesh(skel: Skeleton, prims, *, color, spacing: float, target_faces: int,
-                       name: str = "") -> SkinnedMesh:
-    """The whole pipeline for one character, bound at the rest pose."""
-    verts, faces = surface_mesh(prims, spacing, target_faces)
-    normals = field_normals(prims, verts)
+                       floor: float | None = 0.0, name: str = "") -> SkinnedMesh:
+    """The whole pipeline for one character, bound at the rest pose.
+
+    floor: the ground height in the rest pose; the body is cut there so
+    soles and paw pads are flat and never below the ground (None: no cut).
+    """
+    verts, faces = surface_mesh(prims, spacing, target_faces, floor)
+    normals = field_normals(prims, verts, floor=floor)
     joints, weights = skin_weights(prims, skel, verts, faces)
     wr, wp = skel.rest_world()
     from ..core.fk import world_matrices

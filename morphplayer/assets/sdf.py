@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Prim", "round_cone", "ellipsoid", "round_box", "smin", "union"]
+__all__ = ["Prim", "round_cone", "ellipsoid", "round_box", "smin", "smax", "union", "clip_floor"]
 
 
 @dataclass(frozen=True)
@@ -98,10 +98,25 @@ def smin(a, b, k: float):
     return np.minimum(a, b) - h * h * k * 0.25
 
 
-def union(prims, p: np.ndarray) -> np.ndarray:
-    """Distance of the smooth union of ``prims`` at points ``p (..., 3)`` (in order)."""
+def smax(a, b, k: float):
+    """Smooth maximum (a rounded intersection); never below ``max(a, b)``."""
+    return -smin(-a, -b, k)
+
+
+FLOOR_K = 0.008  # rounding of the sole's edge, metres
+
+
+def clip_floor(d, y, floor: float | None):
+    """Cut the shape by the half-space ``y >= floor``: flat soles that stand on the
+    ground in the rest pose instead of smooth-union bulges below it."""
+    return d if floor is None else smax(d, floor - y, FLOOR_K)
+
+
+def union(prims, p: np.ndarray, floor: float | None = None) -> np.ndarray:
+    """Distance of the smooth union of ``prims`` at points ``p (..., 3)`` (in order),
+    cut at ``y = floor`` when given."""
     d = None
     for pr in prims:
         di = pr.dist(p)
         d = di if d is None else smin(d, di, pr.k)
-    return d
+    return clip_floor(d, p[..., 1], floor)
