@@ -38,7 +38,7 @@ import numpy as np
 from ..core.fk import fk
 from ..core.motion import Motion
 from ..core.skeleton import Skeleton
-from ..core.transforms import qconj, qmul, qidentity
+from ..core.transforms import qconj, qidentity, qmul, qrot
 from .ik import frame_rotation, two_bone_ik
 from .skeletons import DOG_LEGS, HUMAN_LEGS, Leg
 
@@ -157,12 +157,11 @@ def plan_walk(skel: Skeleton, gaits: dict, upper_body, *, period: float, speed: 
     c_unwrapped = i / N
     c = (i % N) / N                 # periodic parts use the wrapped phase: exact loops
     stride = speed * period
-    J = skel.num_joints
-    rest_wr, rest_wp = skel.rest_world()
+    _, rest_wp = skel.rest_world()
     root_rest = rest_wp[0]
     z0 = float(root_rest[2])
 
-    local = qidentity((F, J))
+    local = qidentity((F, skel.num_joints))
     upper_body(c, local)
     legs = {}
     for key, g in gaits.items():
@@ -221,7 +220,6 @@ def plan_walk(skel: Skeleton, gaits: dict, upper_body, *, period: float, speed: 
 
 
 def _qrot(q, v):
-    from ..core.transforms import qrot
     return qrot(q, np.broadcast_to(v, q.shape[:-1] + (3,)))
 
 

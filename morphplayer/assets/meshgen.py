@@ -114,7 +114,6 @@ def skin_weights(prims, skel: Skeleton, verts: np.ndarray, faces: np.ndarray, *,
     w = np.where(w < 1e-3, 0.0, w)          # drop specks: they cost GPU work, add nothing
     w /= w.sum(axis=1, keepdims=True)
     idx = np.where(w > 0.0, idx, 0)         # unused slots: joint 0, weight 0 (glTF convention)
-    # Sort slots by joint index among non-zero ones? No: keep descending weight.
     return idx.astype(np.uint16), w
 
 

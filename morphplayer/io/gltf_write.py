@@ -26,7 +26,6 @@ fixed key order) and written atomically.
 from __future__ import annotations
 
 import io
-import struct
 from pathlib import Path
 
 import numpy as np

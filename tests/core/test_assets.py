@@ -17,7 +17,7 @@ from morphplayer.assets.gait import DOG_DUTY, DOG_PERIOD, DOG_SPEED, HUMAN_PERIO
 from morphplayer.assets.skeletons import CMU_NAMES, DOG_LEGS, HUMAN_LEGS
 from morphplayer.core.fk import end_site_positions, fk, motion_fk, world_matrices
 from morphplayer.io.bvh import read_bvh
-from tests.io.test_gltf_write import check_glb, load_glb, qdiff
+from tests.io.test_gltf_write import check_glb, qdiff
 
 A = ASSETS_DIR
 FILES = ["human.bvh", "human.glb", "dog.bvh", "dog.glb", "dog_to_human.map.json", "demo.scene.json"]
