@@ -1,0 +1,76 @@
+"""``morphplayer render SCENE -o DIR|OUT.mp4``: headless capture through EGL.
+
+Exit status: 0 done; 1 frames differ from ``--golden`` (diff images
+written); 2 bad input (including no usable EGL), one line on stderr.
+"""
+from __future__ import annotations
+
+import re
+import sys
+
+from ..errors import InputError
+
+MAX_SIDE = 16384
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"640x360"`` -> ``(640, 360)``; InputError for anything else or out of range."""
+    m = re.fullmatch(r"\s*(\d{1,9})\s*[xX]\s*(\d{1,9})\s*", text or "")
+    if not m:
+        raise InputError("--size", f"{text!r} is not WIDTHxHEIGHT (e.g. 640x360)")
+    w, h = int(m.group(1)), int(m.group(2))
+    if not (1 <= w <= MAX_SIDE and 1 <= h <= MAX_SIDE):
+        raise InputError("--size", f"image size {w}x{h} is outside 1x1 .. {MAX_SIDE}x{MAX_SIDE}")
+    return w, h
+
+
+def register(sub):
+    p = sub.add_parser(
+        "render", help="render a scene or motion headless (EGL) to PNG frames or an MP4",
+        description="Render SCENE (a .scene.json file, or a motion such as Fox.glb#Walk or walk.bvh) "
+                    "without a display, through EGL, to a folder of PNG frames or an MP4 file, with a "
+                    "contact sheet of evenly spaced frames.  With --golden DIR each frame is compared "
+                    "with DIR/frame_NNNNN.png: a frame fails when more than 0.1%% of its pixels differ by "
+                    "more than 12/255 or the mean difference exceeds 1e-3; a diff image is written "
+                    "for each failing frame and the exit status is 1.")
+    p.add_argument("scene", metavar="SCENE", help="scene file (.scene.json) or motion (.bvh, .glb[#Anim])")
+    p.add_argument("-o", "--output", required=True, metavar="DIR|OUT.mp4",
+                   help="folder for frame_NNNNN.png files, or an .mp4 file")
+    p.add_argument("--size", default="640x360", metavar="WxH", help="image size (default 640x360)")
+    p.add_argument("--frames", type=int, default=None, metavar="N",
+                   help="number of frames (default: one pass of the longest clip)")
+    p.add_argument("--fps", type=float, default=None, metavar="F",
+                   help="frames per second of the capture (default: the motion's)")
+    p.add_argument("--golden", default=None, metavar="DIR", help="compare each frame with DIR/frame_NNNNN.png")
+    p.add_argument("--aa", choices=("auto", "msaa", "fxaa", "none"), default="auto",
+                   help="antialiasing: auto (default) is MSAA on a GPU and FXAA on a software "
+                        "rasteriser such as llvmpipe, where MSAA costs as much as supersampling")
+    p.add_argument("--samples", type=int, default=4, metavar="N", help="MSAA samples (default 4)")
+    p.add_argument("--no-contact-sheet", action="store_true", help="skip the contact sheet")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--stats", action="store_true", help="print per-stage timings")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..render.capture import render_scene
+    from ..render.scene import load_scene
+
+    size = parse_size(args.size)
+    if args.frames is not None and not 1 <= args.frames <= 1_000_000:
+        raise InputError("--frames", f"frame count {args.frames} is outside 1 .. 1000000")
+    if args.samples < 0 or args.samples > 64:
+        raise InputError("--samples", f"{args.samples} MSAA samples is outside 0 .. 64")
+    scene = load_scene(args.scene)
+    res = render_scene(scene, args.output, size=size, frames=args.frames, fps=args.fps,
+                       golden=args.golden, samples=args.samples, progress=not args.quiet,
+                       contact_sheet=not args.no_contact_sheet, aa=args.aa)
+    if args.stats:
+        print(res.stats.summary(), file=sys.stderr)
+    if res.golden_failures:
+        worst = res.golden_failures[0]
+        print(f"morphplayer: {len(res.golden_failures)} of {res.stats.frames} frames differ from the "
+              f"golden images in {args.golden} (first: frame {worst[0]}: {worst[1]}); "
+              f"diff images in {res.diff_dir}", file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,75 @@
+"""What the renderer is asked to draw in one frame: plain data, no GL.
+
+The renderer computes no animation.  Whoever evaluates the scene (the
+player's ``Session.evaluate(t)``, or :func:`morphplayer.render.scene.frames_from_scene`
+until the Session exists) fills a :class:`Frame` with posed skinning matrices,
+dissolve weights and skeleton poses; :meth:`Renderer.draw` only draws it.
+
+The meta-mesh dissolve (DESIGN.md, pipeline step 8): mesh A is drawn with
+``visibility = 1 - w``, mesh B with ``visibility = w`` and ``complement=True``.
+Both use the same ordered-dither threshold per pixel, A keeping the pixels
+below it and B (complemented) the others, so where they overlap each pixel
+shows exactly one of them: a cross-dissolve with no sorting and no blending.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class CharacterDraw:
+    """One skinned character (or ``N`` instances of it) in a frame.
+
+    handle: what :meth:`Renderer.add_character` returned.
+    skin: ``(J, 4, 4)`` or ``(N, J, 4, 4)`` row-major skinning matrices
+          ``world(j) @ inverse_bind(j)``, in the mesh's joint order.
+    visibility: dissolve amount in 0..1 (1 = solid, 0 = gone), a float or ``(N,)``.
+    complement: use the complementary dither pattern (mesh B of a morph).
+    stretch: optional ``(J, 4, 4)`` or ``(N, J, 4, 4)`` per-joint matrices in
+             each joint's *local* frame, applied before the joint's world
+             transform: the skinning matrix becomes
+             ``world(j) @ stretch(j) @ inverse_bind(j)``.  The meta-skeleton
+             gives a scale along each bone by ``current / rest length``
+             (:func:`morphplayer.render.skinning_data.bone_stretch` builds it).
+    """
+    handle: object
+    skin: np.ndarray
+    visibility: float | np.ndarray = 1.0
+    complement: bool = False
+    stretch: np.ndarray | None = None
+
+
+@dataclass
+class SkeletonDraw:
+    """A skeleton drawn as octahedral bones and joint spheres.
+
+    positions: ``(J, 3)`` or ``(N, J, 3)`` joint world positions;
+    parents: ``(J,)`` parent indices (root -1);
+    color: RGBA 0..1; radius: joint sphere radius (None: from bone lengths);
+    xray: draw on top of meshes (depth test off) - a debug overlay.
+    """
+    positions: np.ndarray
+    parents: np.ndarray
+    color: tuple = (0.95, 0.75, 0.25, 1.0)
+    radius: float | None = None
+    xray: bool = False
+
+
+@dataclass
+class Frame:
+    """Everything drawn in one frame.
+
+    ground_height: Y of the ground plane (grid and blob shadows).
+    scale: a characteristic size of the figures (grid spacing, shadow blur);
+           None lets the renderer take it from the meshes / skeletons.
+    follow: ``(3,)`` the point a following camera tracks (the root), or None.
+    time: seconds, for labels and file names only.
+    """
+    characters: list = field(default_factory=list)
+    skeletons: list = field(default_factory=list)
+    ground_height: float = 0.0
+    scale: float | None = None
+    follow: np.ndarray | None = None
+    time: float = 0.0

@@ -1,0 +1,127 @@
+"""Sky and ground: one full-screen pass drawing the sky gradient and the
+ground plane (a grid with soft blob shadows under the figures).
+
+One pass instead of a sky pass plus a ground quad saves llvmpipe a
+full-screen pass per frame (about 1 ms at 640x360 with 4x MSAA).
+
+Shadows are blobs rather than a shadow map: one soft disc per joint and per
+bone midpoint, splatted top-down with MAX blending into a small R8 texture
+around the figures, which the ground shader samples.  It is cheap (a few
+hundred quads into 256x256 even for 100 characters), needs no second pass of
+the skinned meshes, and puts contact shadows exactly under the feet, which
+is what shows that a foot is planted.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import moderngl
+
+from . import shaders
+
+SHADOW_RES = 256
+
+
+def nice_spacing(scale: float) -> float:
+    """A round grid spacing (1, 2 or 5 times a power of ten) near ``scale / 4``."""
+    target = max(scale, 1e-9) / 4.0
+    e = math.floor(math.log10(target))
+    for m in (1.0, 2.0, 5.0, 10.0):
+        if m * 10 ** e >= target * 0.7:
+            return m * 10 ** e
+    return 10.0 ** (e + 1)
+
+
+def blobs_for(points: np.ndarray, parents: np.ndarray | None, ground: float, scale: float) -> np.ndarray:
+    """Shadow blobs ``(B, 4)`` (x, z, radius, strength) for joint positions
+    ``(N, J, 3)``; bone midpoints are added where ``parents`` is given.  A
+    blob grows and fades with the point's height above the ground."""
+    pts = np.asarray(points, np.float64).reshape(-1, np.shape(points)[-2], 3)
+    if parents is not None and len(parents) > 1:
+        par = np.asarray(parents)
+        mids = 0.5 * (pts[:, 1:] + pts[:, par[1:]])
+        pts = np.concatenate([pts, mids], 1)
+    p = pts.reshape(-1, 3)
+    h = np.maximum(p[:, 1] - ground, 0.0)
+    reach = 0.6 * scale
+    strength = np.clip(1.0 - h / reach, 0.0, 1.0) ** 1.5 * 0.9
+    radius = 0.07 * scale + 0.3 * h
+    b = np.stack([p[:, 0], p[:, 2], radius, strength], 1)
+    return b[strength > 1e-3].astype("f4")
+
+
+class Ground:
+    """The grid, its shadow texture and the programs for both."""
+
+    def __init__(self, ctx: moderngl.Context):
+        self.ctx = ctx
+        self.prog = shaders.program(ctx, "ground_vert", "ground_frag")
+        self.shadow_prog = shaders.program(ctx, "shadow_vert", "shadow_frag")
+        quad = np.array([[-1, -1], [1, -1], [-1, 1], [1, 1]], "f4")
+        self._quad = ctx.buffer(quad.tobytes())   # shadow splat corners
+        self.vao = ctx.vertex_array(self.prog, [])
+        self.shadow_tex = ctx.texture((SHADOW_RES, SHADOW_RES), 1)
+        self.shadow_tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        self.shadow_tex.repeat_x = self.shadow_tex.repeat_y = False
+        self.shadow_fbo = ctx.framebuffer([self.shadow_tex])
+        self._blob_cap = 0
+        self._blobs = None
+        self._shadow_vao = None
+
+    def _ensure_blobs(self, n: int) -> None:
+        if n <= self._blob_cap:
+            return
+        cap = max(256, 1 << (n - 1).bit_length())
+        if self._blobs is not None:
+            self._shadow_vao.release()
+            self._blobs.release()
+        self._blobs = self.ctx.buffer(reserve=cap * 16)
+        self._shadow_vao = self.ctx.vertex_array(
+            self.shadow_prog, [(self._quad, "2f", "a_corner"), (self._blobs, "4f/i", "a_blob")])
+        self._blob_cap = cap
+
+    def render_shadows(self, blobs: np.ndarray, rect: tuple) -> None:
+        """Splat ``blobs (B, 4)`` into the shadow texture covering ``rect``
+        (x0, z0, 1/width, 1/depth)."""
+        ctx = self.ctx
+        self.shadow_fbo.use()
+        self.shadow_fbo.clear(0.0, 0.0, 0.0, 0.0)
+        if len(blobs):
+            self._ensure_blobs(len(blobs))
+            self._blobs.write(np.ascontiguousarray(blobs, "f4").tobytes())
+            self.shadow_prog["u_rect"].value = rect
+            ctx.disable(moderngl.DEPTH_TEST)
+            ctx.enable(moderngl.BLEND)
+            ctx.blend_func = moderngl.ONE, moderngl.ONE
+            ctx.blend_equation = moderngl.MAX
+            self._shadow_vao.render(moderngl.TRIANGLE_STRIP, vertices=4, instances=len(blobs))
+            ctx.blend_equation = moderngl.FUNC_ADD
+            ctx.disable(moderngl.BLEND)
+
+    def draw(self, view_proj: np.ndarray, eye: np.ndarray, center: np.ndarray, extent: float,
+             spacing: float, rect: tuple, colors: dict, show_ground: bool = True) -> None:
+        """Sky and (if ``show_ground``) the ground at ``center``'s height.
+        Needs depth writes on with depth test ALWAYS (it writes gl_FragDepth)."""
+        p = self.prog
+        p["u_inv_view_proj"].write(np.ascontiguousarray(np.linalg.inv(view_proj).T, "f4").tobytes())
+        vals = {"u_eye": tuple(float(c) for c in eye), "u_center": tuple(float(c) for c in center),
+                "u_spacing": float(spacing), "u_shadow_rect": rect, "u_color": colors["ground"],
+                "u_line_color": colors["grid"], "u_horizon": colors["horizon"],
+                "u_zenith": colors["zenith"], "u_fog": (0.45 * extent, 0.95 * extent),
+                "u_show_ground": bool(show_ground), "u_shadow": 0}
+        if "u_view_proj" in p:
+            p["u_view_proj"].write(np.ascontiguousarray(view_proj.T, "f4").tobytes())
+        for k, v in vals.items():
+            if k in p:
+                p[k].value = v
+        self.shadow_tex.use(0)
+        self.ctx.depth_func = "1"          # always: this pass lays down the depth
+        self.vao.render(moderngl.TRIANGLES, vertices=3)
+        self.ctx.depth_func = "<"
+
+    def release(self) -> None:
+        for o in (self.vao, self._shadow_vao, self._blobs, self._quad, self.shadow_fbo,
+                  self.shadow_tex, self.prog, self.shadow_prog):
+            if o is not None:
+                o.release()

@@ -1,0 +1,250 @@
+"""The Renderer: one per GL context; owns every GL object it draws with.
+
+    renderer = Renderer(ctx)
+    h = renderer.add_character(mesh)                 # uploads geometry once
+    renderer.draw(Frame([CharacterDraw(h, skin)]), camera, target)
+    renderer.release()
+
+It draws what a :class:`~morphplayer.render.frame.Frame` lists, in this order:
+blob shadows, sky + ground grid (one pass), skinned meshes (dither dissolve), skeletons.
+It computes no animation; it places blob shadows from the posed joints it is
+given (``skin @ bind`` for meshes, the positions for skeletons).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import moderngl
+
+from . import shaders
+from .camera import Camera
+from .frame import Frame
+from .ground import Ground, blobs_for, nice_spacing
+from .skeleton_draw import SkeletonDrawer
+from .skinned_mesh import SkinnedMeshGPU
+from .target import RenderTarget
+
+
+def _set(prog, values: dict) -> None:
+    """Set uniforms that the linker kept (unused ones are optimised away)."""
+    for k, v in values.items():
+        if k in prog:
+            prog[k].value = v
+
+
+def _srgb(c):
+    return tuple(float(x) for x in c)
+
+
+@dataclass
+class RenderSettings:
+    """Looks that are not part of a frame's content.  Colours are sRGB except
+    the lights (linear)."""
+    show_meshes: bool = True
+    show_skeletons: bool = True
+    show_ground: bool = True
+    shadows: bool = True
+    horizon: tuple = (0.80, 0.84, 0.88)
+    zenith: tuple = (0.42, 0.56, 0.74)
+    ground: tuple = (0.74, 0.75, 0.74)
+    grid: tuple = (0.56, 0.58, 0.60)
+    key_color: tuple = (0.80, 0.74, 0.64)
+    head_color: tuple = (0.20, 0.21, 0.24)
+    sky_light: tuple = (0.24, 0.28, 0.36)
+    ground_light: tuple = (0.10, 0.09, 0.08)
+    extra: dict = field(default_factory=dict)
+
+
+class CharacterHandle:
+    """Opaque reference to a character added to a Renderer."""
+    __slots__ = ("id", "name")
+
+    def __init__(self, id_: int, name: str):
+        self.id, self.name = id_, name
+
+    def __repr__(self) -> str:
+        return f"CharacterHandle({self.id}, {self.name!r})"
+
+
+class Renderer:
+    """Draws Frames into framebuffers of its context.
+
+    ctx: a moderngl context (from :mod:`morphplayer.render.context`).
+    """
+
+    def __init__(self, ctx: moderngl.Context, settings: RenderSettings | None = None):
+        self.ctx = ctx
+        self.settings = settings or RenderSettings()
+        # (skinning, dissolve) -> program; see shaders/skinned_*.glsl.
+        self._skin_progs = {}
+        for skinning, defs in (("linear", {}), ("dual_quaternion", {"SKIN_DQ": 1})):
+            for dissolve in (False, True):
+                d = dict(defs, DISSOLVE=1) if dissolve else defs
+                self._skin_progs[skinning, dissolve] = shaders.program(ctx, "skinned_vert", "skinned_frag", d)
+        self._feedback_progs = {
+            "linear": shaders.program(ctx, "skinned_vert", varyings=("v_world",)),
+            "dual_quaternion": shaders.program(ctx, "skinned_vert", defines={"SKIN_DQ": 1},
+                                               varyings=("v_world",)),
+        }
+        self.ground = Ground(ctx)
+        self.skeletons = SkeletonDrawer(ctx)
+        self._chars: dict[int, SkinnedMeshGPU] = {}
+        self._next_id = 0
+        self._feedback_fbo = self._feedback_rb = None
+        self._released = False
+
+    # ------------------------------------------------------------ characters
+    def add_character(self, mesh, skinning: str = "linear") -> CharacterHandle:
+        """Upload a :class:`~morphplayer.core.skinning.SkinnedMesh`'s geometry.
+
+        skinning: ``"linear"`` (blend skinning, the default) or
+        ``"dual_quaternion"``."""
+        gpu = SkinnedMeshGPU(self.ctx, mesh, self._skin_progs, self._feedback_progs, skinning)
+        h = CharacterHandle(self._next_id, mesh.name)
+        self._chars[h.id] = gpu
+        self._next_id += 1
+        return h
+
+    def remove_character(self, handle: CharacterHandle) -> None:
+        self._chars.pop(handle.id).release()
+
+    def character(self, handle: CharacterHandle) -> SkinnedMeshGPU:
+        return self._chars[handle.id]
+
+    def skin_on_gpu(self, handle: CharacterHandle, skin: np.ndarray, stretch=None) -> np.ndarray:
+        """Vertex positions ``(V, 3)`` skinned by the vertex shader (transform
+        feedback): what tests compare with the numpy reference."""
+        if self._feedback_fbo is None:
+            # Draw calls, transform feedback included, need a complete draw
+            # framebuffer, and a standalone EGL context has none by default.
+            self._feedback_rb = self.ctx.renderbuffer((1, 1))
+            self._feedback_fbo = self.ctx.framebuffer([self._feedback_rb])
+        self._feedback_fbo.use()
+        return self._chars[handle.id].transform_feedback(skin, stretch)
+
+    # ------------------------------------------------------------ frame data
+    def upload(self, frame: Frame) -> list:
+        """Write the poses of ``frame``; returns what :meth:`draw` needs:
+        ``[(gpu, instances, complement, CharacterDraw, dissolving)]``."""
+        out = []
+        for c in frame.characters:
+            gpu = self._chars[c.handle.id]
+            vis = np.asarray(c.visibility, np.float32)
+            if np.all(vis <= 0.0):
+                continue           # fully dissolved: nothing to upload or draw
+            n = gpu.upload(c.skin, vis, c.stretch)
+            out.append((gpu, n, bool(c.complement), c, bool(np.any(vis < 1.0))))
+        return out
+
+    def frame_scale(self, frame: Frame) -> float:
+        if frame.scale:
+            return float(frame.scale)
+        sizes = [self._chars[c.handle.id].size for c in frame.characters]
+        for s in frame.skeletons:
+            p = np.asarray(s.positions).reshape(-1, 3)
+            sizes.append(float((p.max(0) - p.min(0)).max()))
+        return max(sizes) if sizes else 1.0
+
+    def _shadow_blobs(self, frame: Frame, drawn: list, scale: float) -> np.ndarray:
+        blobs = []
+        for gpu, n, _, c, _ in drawn:
+            pts = gpu.posed_joint_positions(np.asarray(c.skin))
+            b = blobs_for(pts, gpu.mesh.skeleton.parents if gpu.mesh.skeleton is not None
+                          and gpu.mesh.skeleton.num_joints == gpu.num_joints else None,
+                          frame.ground_height, scale)
+            vis = np.broadcast_to(np.asarray(c.visibility, np.float32), (n,))
+            if n > 0 and not np.all(vis == 1):
+                b[:, 3] *= np.repeat(vis, len(b) // n) if len(b) % n == 0 else float(vis.mean())
+            blobs.append(b)
+        if not drawn or self.settings.show_skeletons:
+            for s in frame.skeletons:
+                blobs.append(blobs_for(s.positions, s.parents, frame.ground_height, scale))
+        return np.concatenate(blobs) if blobs else np.zeros((0, 4), "f4")
+
+    # ------------------------------------------------------------------ draw
+    def draw(self, frame: Frame, camera: Camera, target, *, uploaded: list | None = None) -> None:
+        """Draw ``frame`` seen by ``camera`` into ``target`` (a
+        :class:`RenderTarget` or a moderngl framebuffer).
+
+        ``uploaded``: the result of :meth:`upload` when the caller already
+        uploaded (benchmarks time the two apart); otherwise done here."""
+        ctx, st = self.ctx, self.settings
+        fbo = target.fbo if isinstance(target, RenderTarget) else target
+        w, h = fbo.size
+        drawn = self.upload(frame) if uploaded is None else uploaded
+        aspect = w / h
+        vp = camera.view_projection(aspect)
+        eye = camera.eye
+        key_dir = self._key_direction(camera)
+        scale = self.frame_scale(frame)
+
+        # Shadows first: they go into their own small framebuffer.
+        center = np.array([camera.target[0], frame.ground_height, camera.target[2]])
+        extent = max(camera.distance * 2.5, 4.0 * scale)
+        sh = 1.6 * scale + 0.5 * camera.distance   # half-size of the shadow texture
+        rect = (float(center[0] - sh), float(center[2] - sh), 1.0 / (2 * sh), 1.0 / (2 * sh))
+        if st.show_ground:
+            blobs = self._shadow_blobs(frame, drawn if st.show_meshes else [], scale) \
+                if st.shadows else np.zeros((0, 4), "f4")
+            self.ground.render_shadows(blobs, rect)
+
+        fbo.use()
+        ctx.viewport = (0, 0, w, h)
+        fbo.clear(*st.horizon, 1.0, depth=1.0)
+        ctx.disable(moderngl.BLEND)
+        ctx.disable(moderngl.CULL_FACE)
+        ctx.enable(moderngl.DEPTH_TEST)
+        self.ground.draw(vp, eye, center, extent, nice_spacing(scale), rect,
+                         {"ground": _srgb(st.ground), "grid": _srgb(st.grid), "horizon": _srgb(st.horizon),
+                          "zenith": _srgb(st.zenith)}, st.show_ground)
+        if st.show_meshes:
+            vp_bytes = np.ascontiguousarray(vp.T, "f4").tobytes()
+            common = {"u_eye": tuple(float(x) for x in eye),
+                      "u_key_dir": tuple(float(x) for x in key_dir),
+                      "u_key_color": st.key_color, "u_head_color": st.head_color,
+                      "u_sky_color": st.sky_light, "u_ground_color": st.ground_light}
+            for gpu, n, complement, _, dissolve in drawn:
+                p = self._skin_progs[gpu.skinning, dissolve]
+                p["u_view_proj"].write(vp_bytes)
+                _set(p, common)
+                _set(p, {"u_base_color": tuple(float(x) for x in gpu.base_color),
+                         "u_complement": complement})
+                gpu.bind_textures(p)
+                gpu.draw(n, dissolve)
+        if st.show_skeletons and frame.skeletons:
+            self.skeletons.draw(frame.skeletons, vp, eye, key_dir)
+
+    @staticmethod
+    def _key_direction(camera: Camera) -> np.ndarray:
+        """Key light: above, to the left of and in front of the viewer, so the
+        side facing the camera is lit and the form reads from any orbit."""
+        d = camera.direction()
+        right = np.cross((0.0, 1.0, 0.0), d)
+        n = np.linalg.norm(right)
+        right = right / n if n > 1e-9 else np.array([1.0, 0.0, 0.0])
+        k = 0.55 * d - 0.45 * right + np.array([0.0, 0.75, 0.0])
+        return k / np.linalg.norm(k)
+
+    # --------------------------------------------------------------- cleanup
+    def release(self) -> None:
+        """Release every GL object this renderer made (idempotent)."""
+        if self._released:
+            return
+        for gpu in self._chars.values():
+            gpu.release()
+        self._chars.clear()
+        self.ground.release()
+        self.skeletons.release()
+        if self._feedback_fbo is not None:
+            self._feedback_fbo.release()
+            self._feedback_rb.release()
+        for p in list(self._skin_progs.values()) + list(self._feedback_progs.values()):
+            p.release()
+        self._released = True
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.release()

@@ -1,0 +1,335 @@
+"""Scenes for headless capture: what ``morphplayer render SCENE`` draws.
+
+A SCENE argument is a scene file (``*.scene.json``) or a plain motion spec
+(``Fox.glb#Walk``, ``walk.bvh``).  Scene file, version 1 (asset paths are
+relative to the scene file and must stay inside its folder)::
+
+    {"version": 1,
+     "a": {"motion": "dog.glb#Walk", "mesh": "dog.glb"},
+     "b": {"motion": "human.glb#Walk", "mesh": "human.glb"},
+     "map": "dog_to_human.map.json",
+     "transition": {...},                  # read by the player's Session
+     "camera": {"yaw": 35, "pitch": 12, "fov": 35, "follow": true}}
+
+``a`` is required, ``b``, ``map``, ``transition`` and ``camera`` are optional;
+per character ``motion`` is required and ``mesh`` (a glTF file with a skinned
+mesh) optional: without one the skeleton is drawn.  Unknown keys are errors
+(a typo must not be ignored silently).
+
+:func:`frames_from_scene` turns a scene and times into :class:`Frame` s.
+Until the player's ``Session.evaluate(t)`` exists it plays each character's
+own motion, side by side when there are two; the capture code only calls
+``frames_from_scene``, so a Session-backed replacement plugs in there.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..core.fk import end_site_positions, fk
+from ..core.skinning import skin_vertices, skinning_matrices
+from ..errors import InputError, safe_child_path
+from ..io.load import load_motion, split_spec
+from .frame import CharacterDraw, Frame, SkeletonDraw
+
+SCENE_KEYS = {"version", "a", "b", "map", "transition", "camera", "name", "description"}
+CHARACTER_KEYS = {"motion", "mesh"}
+CAMERA_KEYS = {"yaw", "pitch", "fov", "follow"}
+SKELETON_COLORS = {"a": (0.95, 0.62, 0.20, 1.0), "b": (0.25, 0.55, 0.95, 1.0)}
+
+
+@dataclass(eq=False)
+class SceneCharacter:
+    """One figure: its motion, optional skinned mesh, and where it stands.
+
+    joint_map ``(J_mesh,)``: motion joint index for each mesh joint (by name);
+    offset ``(3,)``: added to the root so two figures stand side by side.
+    """
+    key: str
+    motion: object
+    mesh: object = None
+    joint_map: np.ndarray | None = None
+    offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+@dataclass(eq=False)
+class Scene:
+    path: Path
+    characters: list
+    camera: dict = field(default_factory=dict)
+    transition: dict | None = None
+    map: Path | None = None
+    ground_height: float = 0.0
+    scale: float = 1.0
+
+    @property
+    def fps(self) -> float:
+        return max(c.motion.fps for c in self.characters)
+
+    @property
+    def duration(self) -> float:
+        return max(c.motion.duration for c in self.characters)
+
+    def default_frames(self) -> int:
+        """One pass of the longest clip."""
+        return max(1, int(round(self.duration * self.fps)) + 1)
+
+
+# ---------------------------------------------------------------- loading
+def _mesh_of(path: Path, fps: float):
+    if path.suffix.lower() not in (".glb", ".gltf"):
+        raise InputError(path, "a scene mesh must be a .glb or .gltf file with a skinned mesh")
+    if not path.exists():
+        raise InputError(path, "no such file")
+    from ..io.gltf import read_gltf
+    asset = read_gltf(path, fps=fps)
+    if asset.mesh is None:
+        raise InputError(path, "holds no skinned mesh")
+    return asset.mesh
+
+
+def _bind(key, motion, mesh, where):
+    """Mesh joint -> motion joint, by name."""
+    names = motion.skeleton.index
+    missing = [n for n in mesh.skeleton.names if n not in names]
+    if missing:
+        shown = ", ".join(repr(n) for n in missing[:4]) + (" ..." if len(missing) > 4 else "")
+        raise InputError(where, f"{key}: the mesh has joints the motion lacks: {shown}")
+    return np.array([names[n] for n in mesh.skeleton.names], np.int64)
+
+
+def _character(key, motion_spec, mesh_path, where) -> SceneCharacter:
+    motion = load_motion(motion_spec)
+    mesh = None
+    path, _ = split_spec(motion_spec)
+    if mesh_path is None and path.suffix.lower() in (".glb", ".gltf"):
+        from ..io.gltf import read_gltf
+        mesh = read_gltf(path, fps=motion.fps).mesh   # the file's own mesh, if any
+    elif mesh_path is not None:
+        mesh = _mesh_of(Path(mesh_path), motion.fps)
+    jm = _bind(key, motion, mesh, where) if mesh is not None else None
+    return SceneCharacter(key, motion, mesh, jm)
+
+
+def load_scene(spec) -> Scene:
+    """A scene file or a motion spec -> :class:`Scene` (InputError on bad input)."""
+    s = str(spec)
+    path, _ = split_spec(s)
+    if path.name.endswith(".json"):
+        scene = _load_scene_file(path)
+    else:
+        if not path.exists():
+            raise InputError(path, "no such file")
+        scene = Scene(path, [_character("a", s, None, path)])
+    _place(scene)
+    return scene
+
+
+def _load_scene_file(path: Path) -> Scene:
+    if not path.exists():
+        raise InputError(path, "no such file")
+    try:
+        js = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as e:
+        raise InputError(path, f"not valid JSON: {e.msg}", line=e.lineno) from None
+    except UnicodeDecodeError:
+        raise InputError(path, "not a UTF-8 text file") from None
+    if not isinstance(js, dict):
+        raise InputError(path, "a scene file holds a JSON object")
+    unknown = sorted(set(js) - SCENE_KEYS)
+    if unknown:
+        raise InputError(path, f"unknown key {unknown[0]!r} (known: {', '.join(sorted(SCENE_KEYS))})")
+    if js.get("version", 1) != 1:
+        raise InputError(path, f"scene version {js.get('version')!r} is not supported (only 1)")
+    if "a" not in js:
+        raise InputError(path, "a scene needs at least character 'a'")
+    base = path.parent
+    chars = []
+    for key in ("a", "b"):
+        if key not in js:
+            continue
+        c = js[key]
+        if not isinstance(c, dict):
+            raise InputError(path, f"{key!r} must be an object with 'motion' (and optionally 'mesh')")
+        bad = sorted(set(c) - CHARACTER_KEYS)
+        if bad:
+            raise InputError(path, f"{key}: unknown key {bad[0]!r} (known: motion, mesh)")
+        if not isinstance(c.get("motion"), str):
+            raise InputError(path, f"{key}: 'motion' must name a motion file")
+        mfile, anim = split_spec(c["motion"])
+        mpath = safe_child_path(base, str(mfile), path)
+        if not mpath.exists():
+            raise InputError(path, f"{key}: motion file {str(mfile)!r} not found (looked in {base})")
+        mesh = None
+        if c.get("mesh") is not None:
+            if not isinstance(c["mesh"], str):
+                raise InputError(path, f"{key}: 'mesh' must name a glTF file")
+            mesh = safe_child_path(base, c["mesh"], path)
+            if not mesh.exists():
+                raise InputError(path, f"{key}: mesh file {c['mesh']!r} not found (looked in {base})")
+        spec = f"{mpath}#{anim}" if anim is not None else str(mpath)
+        chars.append(_character(key, spec, mesh, path))
+    cam = js.get("camera", {}) or {}
+    if not isinstance(cam, dict):
+        raise InputError(path, "'camera' must be an object")
+    bad = sorted(set(cam) - CAMERA_KEYS)
+    if bad:
+        raise InputError(path, f"camera: unknown key {bad[0]!r} (known: {', '.join(sorted(CAMERA_KEYS))})")
+    for k in ("yaw", "pitch", "fov"):
+        if k in cam and not (isinstance(cam[k], (int, float)) and np.isfinite(cam[k])):
+            raise InputError(path, f"camera: {k!r} must be a number (degrees)")
+    if "fov" in cam and not 1 <= cam["fov"] <= 170:
+        raise InputError(path, "camera: 'fov' must be between 1 and 170 degrees")
+    mp = None
+    if js.get("map") is not None:
+        if not isinstance(js["map"], str):
+            raise InputError(path, "'map' must name a mapping file")
+        mp = safe_child_path(base, js["map"], path)
+        if not mp.exists():
+            raise InputError(path, f"map file {js['map']!r} not found (looked in {base})")
+    tr = js.get("transition")
+    if tr is not None and not isinstance(tr, dict):
+        raise InputError(path, "'transition' must be an object")
+    return Scene(path, chars, cam, tr, mp)
+
+
+# --------------------------------------------------------------- evaluate
+def _poses(c: SceneCharacter, times: np.ndarray):
+    """World rotations/positions ``(T, J, ...)`` of a character's own motion.
+
+    The clip loops; a clip that travels (a walk) keeps travelling: each loop
+    adds the clip's horizontal root displacement, so the figure walks on
+    instead of jumping back."""
+    m = c.motion
+    D = m.duration
+    if D > 0:
+        n = np.floor(times / D)
+        local_t = times - n * D
+    else:
+        n, local_t = np.zeros_like(times), np.zeros_like(times)
+    lr, rp, lp = m.sample(local_t)
+    step = m.root_pos[-1] - m.root_pos[0]
+    step[1] = 0.0
+    rp = rp + n[:, None] * step + c.offset
+    return fk(m.skeleton, lr, rp, lp)
+
+
+def _place(scene: Scene) -> None:
+    """Ground height, scale, and side-by-side offsets (needs poses, so done once)."""
+    times = np.linspace(0.0, scene.duration, 9)
+    sizes, lows, dirs = [], [], []
+    for c in scene.characters:
+        wr, wp = _poses(c, times)
+        if c.mesh is not None:
+            skin = skinning_matrices(wr[:, c.joint_map], wp[:, c.joint_map], c.mesh.inverse_bind)
+            pts = skin_vertices(c.mesh, skin)
+            sizes.append(c.mesh.size())
+        else:
+            pts = np.concatenate([wp, end_site_positions(c.motion.skeleton, wr, wp)], 1)
+            sizes.append(c.motion.skeleton.height())
+        lows.append(float(pts[..., 1].min()))
+        d = c.motion.root_pos[-1] - c.motion.root_pos[0]
+        d[1] = 0
+        dirs.append(d)
+    scene.scale = float(max(sizes))
+    scene.ground_height = float(min(lows))
+    if len(scene.characters) == 2:
+        d = dirs[0] if np.linalg.norm(dirs[0]) > 0.05 * sizes[0] else np.array([0.0, 0.0, 1.0])
+        side = np.cross([0.0, 1.0, 0.0], d / np.linalg.norm(d))
+        gap = 0.45 * (sizes[0] + sizes[1])
+        a, b = scene.characters
+        a.offset = -0.5 * gap * side
+        b.offset = +0.5 * gap * side
+        # Start both from the same spot along the walk so they stay abreast.
+        b.offset = b.offset + (a.motion.root_pos[0] - b.motion.root_pos[0]) * np.array([1.0, 0.0, 1.0])
+
+
+def frames_from_scene(scene: Scene, times) -> list:
+    """Frames at ``times (T,)`` seconds: each character playing its own motion.
+
+    ``CharacterDraw.handle`` holds the character's key (``"a"``/``"b"``);
+    the caller maps keys to its Renderer's handles (:func:`bind_handles`).
+    Replaced by the player's ``Session.evaluate`` for the morph.
+    """
+    times = np.atleast_1d(np.asarray(times, np.float64))
+    per_char = []
+    for c in scene.characters:
+        wr, wp = _poses(c, times)
+        if c.mesh is not None:
+            skin = skinning_matrices(wr[:, c.joint_map], wp[:, c.joint_map], c.mesh.inverse_bind)
+            per_char.append((c, skin, None))
+        else:
+            per_char.append((c, None, wp))
+    frames = []
+    for k, t in enumerate(times):
+        chars, skels = [], []
+        for c, skin, wp in per_char:
+            if skin is not None:
+                chars.append(CharacterDraw(c.key, skin[k]))
+            else:
+                skels.append(SkeletonDraw(wp[k], c.motion.skeleton.parents,
+                                          color=SKELETON_COLORS.get(c.key, SKELETON_COLORS["a"])))
+        follow = np.mean([_root(c, skin, wp, k) for c, skin, wp in per_char], axis=0)
+        frames.append(Frame(chars, skels, ground_height=scene.ground_height, scale=scene.scale,
+                            follow=follow, time=float(t)))
+    return frames
+
+
+def _root(c, skin, wp, k):
+    if wp is not None:
+        return wp[k, 0]
+    # Root joint of the mesh = joint 0 of its skeleton; its posed position is
+    # the skinning matrix applied to its bind position.
+    bind0 = np.linalg.inv(c.mesh.inverse_bind[0])[:3, 3]
+    return skin[k, 0, :3, :3] @ bind0 + skin[k, 0, :3, 3]
+
+
+def bind_handles(frame: Frame, handles: dict) -> Frame:
+    """Replace scene keys in ``frame.characters`` by renderer handles."""
+    from dataclasses import replace
+    return replace(frame, characters=[replace(c, handle=handles[c.handle]) for c in frame.characters])
+
+
+def scene_camera(scene: Scene, aspect: float, frames: list | None = None):
+    """A camera framing the scene's figures as seen from ``scene.camera``'s
+    direction (default: a three-quarter view from slightly above).
+
+    The box framed is the figures' extent *relative to the followed point*
+    over the clip, so a following camera keeps them in view all along; a
+    fixed camera (``"follow": false``) frames the whole path instead.
+    Returns ``(camera, follow)``.
+    """
+    from .camera import Camera
+    cam = scene.camera or {}
+    follow = bool(cam.get("follow", True))
+    if frames is None:
+        frames = frames_from_scene(scene, np.linspace(0.0, scene.duration, 13))
+    pts = []
+    for f in frames:
+        p = [_frame_points(scene, f)]
+        ref = np.array([f.follow[0], 0.0, f.follow[2]]) if follow else np.zeros(3)
+        pts.append(np.concatenate(p) - ref)
+    pts = np.concatenate(pts)
+    lo, hi = pts.min(0), pts.max(0)
+    lo[1] = min(lo[1], scene.ground_height)
+    c = Camera.framing(lo, hi, aspect, yaw_deg=float(cam.get("yaw", 35.0)),
+                       pitch_deg=float(cam.get("pitch", 12.0)), fov_y_deg=float(cam.get("fov", 35.0)))
+    return c, follow
+
+
+def _frame_points(scene: Scene, f: Frame) -> np.ndarray:
+    """Points that bound a frame's figures: skinned vertices (subsampled) or joints."""
+    by_key = {c.key: c for c in scene.characters}
+    pts = [s.positions.reshape(-1, 3) for s in f.skeletons]
+    for cd in f.characters:
+        c = by_key[cd.handle] if isinstance(cd.handle, str) else None
+        if c is None:
+            continue
+        m = c.mesh
+        step = max(1, m.num_vertices // 2000)
+        from ..core.skinning import skin_points
+        pts.append(skin_points(m.positions[::step], m.joints[::step], m.weights[::step], cd.skin))
+    return np.concatenate(pts)

@@ -1,0 +1,32 @@
+"""Shader sources: ``morphplayer/shaders/*.glsl``, shipped as package data.
+
+Files hold no ``#version`` line; :func:`source` prepends ``#version 330 core``
+and any ``#define`` lines, so one file serves several variants (linear blend
+and dual-quaternion skinning).  Sources are read when a Renderer is built,
+never cached at module level.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import morphplayer
+
+SHADER_DIR = Path(morphplayer.__file__).parent / "shaders"
+
+
+def source(name: str, defines: dict | None = None, version: str = "330 core") -> str:
+    """Text of ``shaders/<name>.glsl`` with a version line and ``defines``."""
+    text = (SHADER_DIR / f"{name}.glsl").read_text(encoding="utf-8")
+    head = [f"#version {version}"]
+    for k, v in (defines or {}).items():
+        head.append(f"#define {k} {v}")
+    # "#line 1" keeps the compiler's line numbers equal to the file's.
+    return "\n".join(head) + "\n#line 1\n" + text
+
+
+def program(ctx, vertex: str, fragment: str | None = None, defines: dict | None = None,
+            varyings: tuple = ()):
+    """Compile and link a program from named shader files."""
+    return ctx.program(vertex_shader=source(vertex, defines),
+                       fragment_shader=source(fragment, defines) if fragment else None,
+                       varyings=list(varyings))

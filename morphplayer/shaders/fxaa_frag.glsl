@@ -1,0 +1,37 @@
+// FXAA (after Timothy Lottes' FXAA 3.11 "console" variant): find the local
+// edge direction from luma and blend along it.  The antialiasing for
+// software rasterisers, where MSAA costs as much as 4x supersampling.
+uniform sampler2D u_image;
+uniform vec2 u_texel;             // 1 / size
+out vec4 f_color;
+
+const vec3 LUMA = vec3(0.299, 0.587, 0.114);
+const float REDUCE_MIN = 1.0 / 128.0;
+const float REDUCE_MUL = 1.0 / 8.0;
+const float SPAN_MAX = 8.0;
+const float EDGE_MIN = 1.0 / 24.0;   // below this contrast a pixel is left alone
+
+void main() {
+    vec2 uv = gl_FragCoord.xy * u_texel;
+    vec3 m = texture(u_image, uv).rgb;
+    vec3 nw = texture(u_image, uv + vec2(-0.5, -0.5) * u_texel).rgb;
+    vec3 ne = texture(u_image, uv + vec2(0.5, -0.5) * u_texel).rgb;
+    vec3 sw = texture(u_image, uv + vec2(-0.5, 0.5) * u_texel).rgb;
+    vec3 se = texture(u_image, uv + vec2(0.5, 0.5) * u_texel).rgb;
+    float lm = dot(m, LUMA), lnw = dot(nw, LUMA), lne = dot(ne, LUMA), lsw = dot(sw, LUMA), lse = dot(se, LUMA);
+    float lo = min(lm, min(min(lnw, lne), min(lsw, lse)));
+    float hi = max(lm, max(max(lnw, lne), max(lsw, lse)));
+    if (hi - lo < max(EDGE_MIN, hi * 0.125)) {
+        f_color = vec4(m, 1.0);
+        return;
+    }
+    vec2 dir = vec2(-((lnw + lne) - (lsw + lse)), (lnw + lsw) - (lne + lse));
+    float reduce = max((lnw + lne + lsw + lse) * 0.25 * REDUCE_MUL, REDUCE_MIN);
+    float rcp_min = 1.0 / (min(abs(dir.x), abs(dir.y)) + reduce);
+    dir = clamp(dir * rcp_min, vec2(-SPAN_MAX), vec2(SPAN_MAX)) * u_texel;
+    vec3 a = 0.5 * (texture(u_image, uv + dir * (1.0 / 3.0 - 0.5)).rgb
+                  + texture(u_image, uv + dir * (2.0 / 3.0 - 0.5)).rgb);
+    vec3 b = 0.5 * a + 0.25 * (texture(u_image, uv - 0.5 * dir).rgb + texture(u_image, uv + 0.5 * dir).rgb);
+    float lb = dot(b, LUMA);
+    f_color = vec4((lb < lo || lb > hi) ? a : b, 1.0);
+}

@@ -1,0 +1,48 @@
+// Sky gradient above the horizon; below it the ground plane y = u_center.y:
+// an anti-aliased grid (minor and major lines), blob shadows from the shadow
+// texture, fading into the horizon colour with distance.  Ground pixels
+// write their true depth, so figures are hidden where they dip below it.
+uniform mat4 u_view_proj;
+uniform vec3 u_eye;
+uniform vec3 u_center;            // ground point under the camera target
+uniform float u_spacing;          // minor grid spacing, world units
+uniform sampler2D u_shadow;       // R8: shadow amount 0..1, top-down
+uniform vec4 u_shadow_rect;       // x0, z0, 1/width, 1/depth of the shadow texture
+uniform vec3 u_color;             // sRGB
+uniform vec3 u_line_color;
+uniform vec3 u_horizon;
+uniform vec3 u_zenith;
+uniform vec2 u_fog;               // fog start, end (distance from u_center)
+uniform bool u_show_ground;
+noperspective in vec4 v_far;
+out vec4 f_color;
+
+float grid(vec2 p) {
+    vec2 w = fwidth(p);
+    vec2 g = abs(fract(p - 0.5) - 0.5) / max(w, 1e-6);
+    // Lines thinner than a pixel fade out instead of shimmering.
+    return (1.0 - min(min(g.x, g.y), 1.0)) * clamp(1.5 - 1.5 * max(w.x, w.y), 0.0, 1.0);
+}
+
+void main() {
+    vec3 ray = v_far.xyz / v_far.w - u_eye;
+    vec3 dir = normalize(ray);
+    float t = (u_center.y - u_eye.y) / ray.y;
+    vec3 sky = mix(u_horizon, u_zenith, pow(max(dir.y, 0.0), 0.6));
+    if (!u_show_ground || ray.y >= 0.0 || t > 1.0) {
+        f_color = vec4(sky, 1.0);
+        gl_FragDepth = 1.0;
+        return;
+    }
+    vec3 hit = u_eye + t * ray;
+    vec2 p = hit.xz / u_spacing;
+    float line = max(0.45 * grid(p), 0.9 * grid(p / 5.0));
+    vec3 c = mix(u_color, u_line_color, line);
+    vec2 st = (hit.xz - u_shadow_rect.xy) * u_shadow_rect.zw;
+    c *= 1.0 - 0.6 * texture(u_shadow, st).r;
+    float d = length(hit.xz - u_center.xz);
+    c = mix(c, u_horizon, smoothstep(u_fog.x, u_fog.y, d));
+    f_color = vec4(c, 1.0);
+    vec4 clip = u_view_proj * vec4(hit, 1.0);
+    gl_FragDepth = clamp(0.5 * clip.z / clip.w + 0.5, 0.0, 1.0);
+}

@@ -1,0 +1,105 @@
+// Skinned mesh vertex shader: linear blend skinning (default) or dual
+// quaternion skinning (#define SKIN_DQ), from a joint texture.
+//
+// u_joints is RGBA32F, one row per instance (gl_InstanceID), per joint j:
+//   LBS: texels 3j..3j+2 = the three top rows of the row-major 4x4 skinning
+//        matrix world(j) @ [stretch(j) @] inverse_bind(j) (the 4th row is
+//        0 0 0 1), so p' = (dot(r0, p), dot(r1, p), dot(r2, p));
+//   DQ:  texels 5j..5j+4 = rigid part as a unit dual quaternion (real wxyz,
+//        dual wxyz) and a 3x3 scale/stretch part P (rows, xyz): M = [R|t] P.
+// The numpy reference is morphplayer.core.skinning (LBS) and
+// morphplayer.render.skinning_data.skin_vertices_dq (DQ); tests compare them
+// with what this shader writes through transform feedback (v_world).
+uniform sampler2D u_joints;
+uniform mat4 u_view_proj;
+
+in vec3 a_position;
+in vec3 a_normal;
+in vec2 a_uv;
+in ivec4 a_joints;
+in vec4 a_weights;
+in float a_visibility;   // per instance: dissolve amount 0..1
+
+out vec3 v_world;
+out vec3 v_normal;
+out vec2 v_uv;
+flat out float v_visibility;
+
+#ifndef SKIN_DQ
+mat4 joint_matrix(int j) {
+    int x = 3 * j;
+    int y = gl_InstanceID;
+    // Rows of the row-major matrix; GLSL's mat4() takes columns, so the rows
+    // become columns here and the transpose gives back the matrix.
+    return transpose(mat4(texelFetch(u_joints, ivec2(x, y), 0),
+                          texelFetch(u_joints, ivec2(x + 1, y), 0),
+                          texelFetch(u_joints, ivec2(x + 2, y), 0),
+                          vec4(0.0, 0.0, 0.0, 1.0)));
+}
+
+// Cofactor of the upper 3x3: transforms normals correctly under the
+// non-uniform scale a bone stretch introduces (same as the inverse
+// transpose up to a positive factor, without a division).
+mat3 cofactor(mat3 m) {
+    return mat3(cross(m[1], m[2]), cross(m[2], m[0]), cross(m[0], m[1]));
+}
+
+void main() {
+    mat4 skin = a_weights.x * joint_matrix(a_joints.x)
+              + a_weights.y * joint_matrix(a_joints.y)
+              + a_weights.z * joint_matrix(a_joints.z)
+              + a_weights.w * joint_matrix(a_joints.w);
+    vec4 world = skin * vec4(a_position, 1.0);
+    v_world = world.xyz;
+    v_normal = cofactor(mat3(skin)) * a_normal;
+    v_uv = a_uv;
+    v_visibility = a_visibility;
+    gl_Position = u_view_proj * world;
+}
+#else
+vec4 texel(int j, int k) { return texelFetch(u_joints, ivec2(5 * j + k, gl_InstanceID), 0); }
+
+mat3 scale_part(int j) {
+    return transpose(mat3(texel(j, 2).xyz, texel(j, 3).xyz, texel(j, 4).xyz));
+}
+
+vec3 qrot(vec4 q, vec3 v) {   // q is w x y z
+    vec3 t = 2.0 * cross(q.yzw, v);
+    return v + q.x * t + cross(q.yzw, t);
+}
+
+vec4 qmul(vec4 a, vec4 b) {
+    return vec4(a.x * b.x - dot(a.yzw, b.yzw),
+                a.x * b.yzw + b.x * a.yzw + cross(a.yzw, b.yzw));
+}
+
+void main() {
+    int js[4] = int[4](a_joints.x, a_joints.y, a_joints.z, a_joints.w);
+    float ws[4] = float[4](a_weights.x, a_weights.y, a_weights.z, a_weights.w);
+    vec4 r0 = texel(js[0], 0);
+    vec4 real = vec4(0.0), dual = vec4(0.0);
+    mat3 scale = mat3(0.0);
+    for (int k = 0; k < 4; ++k) {
+        vec4 r = texel(js[k], 0);
+        vec4 d = texel(js[k], 1);
+        // Antipodal quaternions are the same rotation: blend in r0's hemisphere.
+        float w = dot(r, r0) < 0.0 ? -ws[k] : ws[k];
+        real += w * r;
+        dual += w * d;
+        scale += ws[k] * scale_part(js[k]);
+    }
+    float n = length(real);
+    real /= n;
+    dual /= n;
+    // Translation of a unit dual quaternion: 2 * dual * conj(real).
+    vec3 t = 2.0 * qmul(dual, vec4(real.x, -real.yzw)).yzw;
+    vec3 p = qrot(real, scale * a_position) + t;
+    v_world = p;
+    mat3 s = scale;
+    mat3 cof = mat3(cross(s[1], s[2]), cross(s[2], s[0]), cross(s[0], s[1]));
+    v_normal = qrot(real, cof * a_normal);
+    v_uv = a_uv;
+    v_visibility = a_visibility;
+    gl_Position = u_view_proj * vec4(p, 1.0);
+}
+#endif
