@@ -83,6 +83,7 @@ class App:
         self.time = 0.0                        # wall-clock seconds of UI time
         self.last_frame_ms = 0.0
         self._layout_built = False
+        self.bring_to_front: set = {"Transition", "Correspondence"}   # tabs shown first
         self.quit_requested = False
         self._closed = False
 

@@ -75,6 +75,26 @@ class PreviewSession(Clock):
         super().__init__(scene.duration, scene.fps)
         self.scene = scene
         self.path = scene.path
+        self.mapping = None
+        if scene.map is not None and len(scene.characters) == 2:
+            from ..io.mapfile import read_mapfile
+            self.set_map(read_mapfile(scene.map))
+
+    def set_map(self, mapping):
+        from ..core.correspondence import bind_mapping
+        a, b = (c.motion.skeleton for c in self.scene.characters)
+        bind_mapping(mapping, a, b)          # refuses a bad map before anything changes
+        self.mapping = mapping
+
+    def set_twist(self, joint: str, degrees: float):
+        from ..core.correspondence import Mapping
+        m = self.mapping
+        tw = dict(m.twist)
+        if degrees == 0.0:
+            tw.pop(joint, None)
+        else:
+            tw[joint] = float(degrees)
+        self.set_map(Mapping(m.pairs, tw, m.source, m.target, m.confidence))
 
     def evaluate(self, t: float):
         from ..render.scene import frames_from_scene
@@ -122,6 +142,41 @@ def bounds(session, samples: int = 9):
     if not np.all(np.isfinite(lo)):
         return None
     return lo, hi
+
+
+def skeletons(session):
+    """``(A's skeleton, B's skeleton or None)``."""
+    if isinstance(session, PreviewSession):
+        cs = session.scene.characters
+        return cs[0].motion.skeleton, (cs[1].motion.skeleton if len(cs) > 1 else None)
+    return None, None
+
+
+def character_names(session) -> tuple:
+    """Display names of A and B (their motion files)."""
+    if isinstance(session, PreviewSession):
+        cs = session.scene.characters
+        return tuple(c.motion.name or c.key for c in cs) + ("",) * (2 - len(cs))
+    return ("A", "B")
+
+
+def mapping(session):
+    """The session's current (valid) :class:`Mapping`, or None."""
+    return getattr(session, "mapping", None)
+
+
+def apply_mapping(session, m) -> None:
+    """Make ``m`` the session's map (MappingError if refused; nothing changes then)."""
+    session.set_map(m)
+
+
+def twists(session) -> dict:
+    m = mapping(session)
+    return dict(m.twist) if m is not None else {}
+
+
+def set_twist(session, joint: str, degrees: float) -> None:
+    session.set_twist(joint, float(degrees))
 
 
 def camera_settings(session) -> dict | None:

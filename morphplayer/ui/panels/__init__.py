@@ -14,10 +14,10 @@ def build_panels(app) -> dict:
     from .viewport import ViewportPanel
     return {
         "viewport": ViewportPanel(app),
-        "characters": CharactersPanel(app),
         "correspondence": CorrespondencePanel(app),
         "alignment": AlignmentPanel(app),
+        "characters": CharactersPanel(app),
         "transition": TransitionPanel(app),
-        "playback": PlaybackPanel(app),
         "capture": CapturePanel(app),
+        "playback": PlaybackPanel(app),
     }

@@ -9,8 +9,7 @@ class AlignmentPanel(Panel):
     title = "Alignment"
 
     def draw(self) -> None:
-        opened, _ = imgui.begin(self.title)
-        if opened:
+        if self.begin():
             imgui.text_disabled("(to do)")
         imgui.end()
 

@@ -17,6 +17,15 @@ class Panel:
     def session(self):
         return self.app.session
 
+    def begin(self, flags: int = 0) -> bool:
+        """``imgui.begin`` of this panel's window (always pair with ``imgui.end``);
+        brings the window's tab to the front when the app asked for it."""
+        if self.title in self.app.bring_to_front:
+            self.app.bring_to_front.discard(self.title)
+            imgui.set_next_window_focus()
+        opened, _ = imgui.begin(self.title, None, flags)
+        return opened
+
     def remember(self, name: str) -> None:
         """Record the last item's rectangle ``(x, y, w, h)`` under ``name``,
         only where it is visible (not clipped by a scrolled list)."""

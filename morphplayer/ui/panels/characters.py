@@ -9,8 +9,7 @@ class CharactersPanel(Panel):
     title = "Characters"
 
     def draw(self) -> None:
-        opened, _ = imgui.begin(self.title)
-        if opened:
+        if self.begin():
             imgui.text_disabled("(to do)")
         imgui.end()
 

@@ -1,24 +1,371 @@
+"""Correspondence: which joints of A drive which joints of B (paper 3.1).
+
+Two joint lists (A's, B's skeleton as indented trees) and the table of pairs.
+Select one or more A joints and one B joint, press *Pair*: one pair per A
+joint (several A joints on one B joint make a many-to-one pair).  *Unpair*
+removes the pairs of the selected joints; the x on a row removes that pair.
+*Suggest* fills the table from :func:`morphplayer.core.suggest.suggest_mapping`
+with its confidences.  Load/save read and write the mapping file.
+
+The table is a draft: every edit is validated with the core's
+:func:`~morphplayer.core.correspondence.bind_mapping`, whose messages name
+the pairs.  Pairs it refuses are shown red with the reason and the session
+keeps the last valid map (the figure on screen does not break); when the
+draft is valid again it is applied.  Each edit is one undo step.
+"""
 from __future__ import annotations
+
+from pathlib import Path
 
 from imgui_bundle import imgui
 
+from ...core.correspondence import Mapping, MappingError, bind_mapping
+from .. import scene_io, style
 from .base import Panel
+from .files import FileField
+
+
+def validate_pairs(pairs, source, target, twist=None) -> tuple[dict, str | None]:
+    """Which pairs the core refuses, and why: ``({pair index: reason}, general)``.
+
+    ``bind_mapping`` stops at the first offending pair (it reports the pair's
+    line, here its 1-based index), so the offending pair is set aside and the
+    rest checked again until the remainder binds.  ``general`` is a message
+    that concerns no single pair (an empty map, a map for other skeletons).
+    """
+    idx = list(range(len(pairs)))
+    bad: dict = {}
+    twist = {k: v for k, v in (twist or {}).items()}
+    while True:
+        live = [k for k in idx if k not in bad]
+        m = Mapping(tuple(pairs[k] for k in live), lines=tuple(k + 1 for k in live))
+        try:
+            bind_mapping(m, source, target)
+            return bad, None
+        except MappingError as e:
+            if e.line is None or not (1 <= e.line <= len(pairs)) or (e.line - 1) in bad:
+                return bad, e.message
+            bad[e.line - 1] = e.message
+
+
+def _depths(skel) -> list:
+    d = []
+    for p in skel.parents.tolist():
+        d.append(0 if p < 0 else d[p] + 1)
+    return d
 
 
 class CorrespondencePanel(Panel):
     title = "Correspondence"
 
+    def __init__(self, app):
+        super().__init__(app)
+        self.pairs: list = []             # draft [(a name, b name)]
+        self.confidence: dict = {}        # (a, b) -> 0..1 from suggestion
+        self.invalid: dict = {}           # draft index -> reason
+        self.general_error: str | None = None
+        self.sel_a: set = set()
+        self.sel_b: str | None = None
+        self.filter = ""
+        self.map_file = FileField(app, "map", "Mapping files (*.json)", ["*.json"])
+        self._session_seen = None
+        self.hints = (None, None)
+        self._scroll_to = None
+
+    # ---------------------------------------------------------------- state
+    def _sync(self) -> None:
+        """Start from the session's map when the session changes."""
+        s = self.session
+        if s is self._session_seen:
+            return
+        self._session_seen = s
+        self.sel_a, self.sel_b = set(), None
+        m = scene_io.mapping(s) if s is not None else None
+        self.pairs = list(m.pairs) if m is not None else []
+        self.confidence = dict(zip(m.pairs, m.confidence)) if m is not None and m.confidence else {}
+        self.hints = (m.source, m.target) if m is not None else (None, None)
+        self.invalid, self.general_error = {}, None
+        if m is not None and m.path:
+            self.map_file.path = str(m.path)
+
+    def set_pairs(self, pairs, confidence=None) -> None:
+        """Make ``pairs`` the draft; apply it to the session when valid.
+        This is what undo/redo replays."""
+        s = self.session
+        src, tgt = scene_io.skeletons(s)
+        self.pairs = [tuple(p) for p in pairs]
+        if confidence is not None:
+            self.confidence = dict(confidence)
+        self.invalid, self.general_error = validate_pairs(self.pairs, src, tgt)
+        if self.invalid:
+            self._scroll_to = min(self.invalid)       # show the first refused pair
+        if not self.invalid and self.general_error is None:
+            old = scene_io.mapping(s)
+            twist = {k: v for k, v in (old.twist if old else {}).items()
+                     if k in {b for _, b in self.pairs}}
+            conf = tuple(self.confidence.get(p, 1.0) for p in self.pairs) if self.confidence else None
+            m = Mapping(tuple(self.pairs), twist, self.hints[0], self.hints[1], conf)
+            scene_io.apply_mapping(s, m)
+
+    def edit_pairs(self, label: str, new_pairs, confidence=None) -> bool:
+        """An undoable edit of the draft; invalid pairs are reported, kept red."""
+        old_pairs, old_conf = list(self.pairs), dict(self.confidence)
+        new_pairs = [tuple(p) for p in new_pairs]
+        new_conf = dict(confidence) if confidence is not None else dict(self.confidence)
+        ok = self.app.edit(label, lambda: self.set_pairs(new_pairs, new_conf),
+                           lambda: self.set_pairs(old_pairs, old_conf))
+        if ok and (self.invalid or self.general_error):
+            reasons = list(self.invalid.values()) or [self.general_error]
+            self.app.report(f"{label}: {reasons[0]} (the map is not applied until this is fixed)")
+        return ok
+
+    # ---------------------------------------------------------------- actions
+    def pair_selected(self) -> bool:
+        if not self.sel_a or self.sel_b is None:
+            self.app.report("select one or more joints of A and one joint of B, then Pair")
+            return False
+        src, _ = scene_io.skeletons(self.session)
+        order = {n: k for k, n in enumerate(src.names)}
+        new = [p for p in self.pairs if p[0] not in self.sel_a]       # a source drives one target
+        new += [(a, self.sel_b) for a in sorted(self.sel_a, key=lambda n: order.get(n, 0))]
+        label = f"pair {', '.join(sorted(self.sel_a))} -> {self.sel_b}"
+        ok = self.edit_pairs(label, new)
+        if ok:
+            self.sel_a, self.sel_b = set(), None
+            if not self.invalid:
+                self._scroll_to = len(self.pairs) - 1   # show the new pair
+        return ok
+
+    def unpair_selected(self) -> bool:
+        new = [p for p in self.pairs if p[0] not in self.sel_a and p[1] != self.sel_b]
+        if len(new) == len(self.pairs):
+            return False
+        return self.edit_pairs("unpair", new)
+
+    def remove_pair(self, k: int) -> bool:
+        a, b = self.pairs[k]
+        return self.edit_pairs(f"unpair {a} -> {b}", self.pairs[:k] + self.pairs[k + 1:])
+
+    def suggest(self) -> bool:
+        from ...core.suggest import suggest_mapping
+        src, tgt = scene_io.skeletons(self.session)
+        ok, sug = self.app.guarded("suggest", suggest_mapping, src, tgt)
+        if not ok:
+            return False
+        pairs = [(p.source, p.target) for p in sug]
+        conf = {(p.source, p.target): p.confidence for p in sug}
+        self.reasons = {(p.source, p.target): p.reason for p in sug}
+        if not pairs:
+            self.app.report("suggest: no joint of A has a confident partner in B")
+            return False
+        return self.edit_pairs(f"suggest ({len(pairs)} pairs)", pairs, conf)
+
+    def load_map(self, path) -> bool:
+        from ...io.mapfile import read_mapfile
+        ok, m = self.app.guarded(f"load map {Path(path).name}", read_mapfile, path)
+        if not ok:
+            return False
+        src, tgt = scene_io.skeletons(self.session)
+        bad, general = validate_pairs(list(m.pairs), src, tgt)
+        if general is not None and not bad:
+            self.app.report(MappingError(path, general), "load map")   # other skeletons: keep the current map
+            return False
+        self.hints = (m.source, m.target)
+        conf = dict(zip(m.pairs, m.confidence)) if m.confidence else {}
+        old_twist = scene_io.twists(self.session)
+
+        def do():
+            self.set_pairs(list(m.pairs), conf)
+            if not self.invalid and self.general_error is None:
+                for name, deg in m.twist.items():
+                    scene_io.set_twist(self.session, name, deg)
+
+        def undo():
+            self.set_pairs(old_pairs, old_conf)
+            for name in m.twist:
+                scene_io.set_twist(self.session, name, old_twist.get(name, 0.0))
+
+        old_pairs, old_conf = list(self.pairs), dict(self.confidence)
+        ok = self.app.edit(f"load map {Path(path).name}", do, undo)
+        if ok:
+            self.map_file.path = str(path)
+            if self.invalid:
+                self.app.report(f"{path}: {next(iter(self.invalid.values()))} (shown in red; not applied)")
+        return ok
+
+    def save_map(self, path) -> bool:
+        from ...io.mapfile import write_mapfile
+        if self.invalid or self.general_error:
+            self.app.report("save map: the map has invalid pairs (red); fix them first")
+            return False
+        m = scene_io.mapping(self.session)
+        if m is None:
+            self.app.report("save map: no map to save")
+            return False
+        ok, _ = self.app.guarded(f"save map {Path(path).name}", write_mapfile, path, m)
+        if ok:
+            self.app.info(f"saved {path}")
+        return ok
+
+    # ---------------------------------------------------------------- draw
     def draw(self) -> None:
-        opened, _ = imgui.begin(self.title)
-        if opened:
-            imgui.text_disabled("(to do)")
+        if self.begin():
+            s = self.session
+            if s is None or scene_io.skeletons(s)[1] is None:
+                imgui.text_disabled("Open a scene with two characters to pair their joints.")
+            else:
+                self._sync()
+                self._draw(s)
         imgui.end()
 
-    def open_scene_dialog(self):
-        pass
+    def _draw(self, s) -> None:
+        app = self.app
+        src, tgt = scene_io.skeletons(s)
+        if imgui.button("Suggest"):
+            self.suggest()
+        self.remember("suggest")
+        _tip("Fill the table from names, topology, symmetry and rest geometry")
+        imgui.same_line()
+        can_pair = bool(self.sel_a) and self.sel_b is not None
+        imgui.begin_disabled(not can_pair)
+        if imgui.button("Pair"):
+            self.pair_selected()
+        imgui.end_disabled()
+        self.remember("pair")
+        imgui.same_line()
+        imgui.begin_disabled(not self.sel_a and self.sel_b is None)
+        if imgui.button("Unpair"):
+            self.unpair_selected()
+        imgui.end_disabled()
+        self.remember("unpair")
+        imgui.same_line()
+        if imgui.button("Clear"):
+            self.edit_pairs("clear the map", [])
+        imgui.same_line()
+        self._status()
+        imgui.set_next_item_width(-1)
+        _, self.filter = imgui.input_text_with_hint("##filter", "filter joints", self.filter)
+        self.remember("filter")
+        avail = imgui.get_content_region_avail()
+        list_h = max(avail.y * 0.48, 80.0)
+        colw = (avail.x - imgui.get_style().item_spacing.x) / 2
+        names = scene_io.character_names(s)
+        mapped_a = {}
+        mapped_b = {}
+        for k, (a, b) in enumerate(self.pairs):
+            mapped_a.setdefault(a, []).append((b, k))
+            mapped_b.setdefault(b, []).append((a, k))
+        self._joint_list("A", names[0], src, mapped_a, colw, list_h, style.A_COLOR)
+        imgui.same_line()
+        self._joint_list("B", names[1], tgt, mapped_b, colw, list_h, style.B_COLOR)
+        self._pairs_table()
+        self.map_file.draw(load=self.load_map, save=self.save_map)
 
-    def save_scene_dialog(self):
-        pass
+    def _status(self) -> None:
+        n = len(self.pairs)
+        if self.general_error:
+            imgui.text_colored(imgui.ImVec4(*style.ERROR), "not applied")
+            _tip(self.general_error)
+        elif self.invalid:
+            imgui.text_colored(imgui.ImVec4(*style.ERROR), f"{len(self.invalid)} invalid")
+            _tip("Red pairs are refused; the last valid map stays in use:\n"
+                 + "\n".join(self.invalid.values()))
+        else:
+            many = len({b for _, b in self.pairs}) < n
+            imgui.text_colored(imgui.ImVec4(*style.OK), f"{n} pairs" + (", many-to-one" if many else ""))
 
-    def dropped(self, paths):
-        pass
+    def _joint_list(self, side, title, skel, mapped, w, h, color) -> None:
+        imgui.begin_child(f"##list{side}", imgui.ImVec2(w, h), imgui.ChildFlags_.borders)
+        imgui.text_colored(imgui.ImVec4(*color), f"{side}: {title}")
+        imgui.same_line()
+        imgui.text_disabled(f"{skel.num_joints} joints")
+        depth = _depths(skel)
+        flt = self.filter.strip().lower()
+        invalid_names = {self.pairs[k][0 if side == "A" else 1] for k in self.invalid}
+        for j, name in enumerate(skel.names):
+            if flt and flt not in name.lower():
+                continue
+            sel = (name in self.sel_a) if side == "A" else (name == self.sel_b)
+            partner = mapped.get(name)
+            label = ("  " * depth[j] if not flt else "") + name
+            if name in invalid_names:
+                imgui.push_style_color(imgui.Col_.text, imgui.ImVec4(*style.ERROR))
+            elif partner is None:
+                imgui.push_style_color(imgui.Col_.text, imgui.ImVec4(*style.MUTED))
+            else:
+                imgui.push_style_color(imgui.Col_.text, imgui.get_style().color_(imgui.Col_.text))
+            clicked, _ = imgui.selectable(f"{label}##{side}{j}", sel)
+            imgui.pop_style_color()
+            self.remember(f"{'src' if side == 'A' else 'tgt'}:{name}")
+            if partner and imgui.is_item_hovered():
+                imgui.set_tooltip("paired with " + ", ".join(p for p, _ in partner))
+            if clicked:
+                if side == "A":
+                    if imgui.get_io().key_ctrl or imgui.get_io().key_shift:
+                        self.sel_a ^= {name}
+                    else:
+                        self.sel_a = set() if sel and len(self.sel_a) == 1 else {name}
+                else:
+                    self.sel_b = None if sel else name
+        imgui.end_child()
+
+    def _pairs_table(self) -> None:
+        flags = (imgui.TableFlags_.row_bg | imgui.TableFlags_.borders_inner_v | imgui.TableFlags_.scroll_y
+                 | imgui.TableFlags_.sizing_stretch_prop)
+        h = max(imgui.get_content_region_avail().y - imgui.get_frame_height_with_spacing() - 4, 60.0)
+        if not imgui.begin_table("##pairs", 4, flags, imgui.ImVec2(0, h)):
+            return
+        imgui.table_setup_scroll_freeze(0, 1)
+        imgui.table_setup_column("A joint", imgui.TableColumnFlags_.width_stretch, 1.0)
+        imgui.table_setup_column("B joint", imgui.TableColumnFlags_.width_stretch, 1.0)
+        imgui.table_setup_column("conf.", imgui.TableColumnFlags_.width_fixed, 38.0 * self.app.scale)
+        imgui.table_setup_column("", imgui.TableColumnFlags_.width_fixed, 18.0 * self.app.scale)
+        imgui.table_headers_row()
+        count_b = {}
+        for _, b in self.pairs:
+            count_b[b] = count_b.get(b, 0) + 1
+        remove = None
+        reasons = getattr(self, "reasons", {})
+        for k, (a, b) in enumerate(self.pairs):
+            imgui.table_next_row()
+            bad = self.invalid.get(k)
+            imgui.table_next_column()
+            if self._scroll_to == k:
+                imgui.set_scroll_here_y(0.5)
+                self._scroll_to = None
+            if bad:
+                imgui.text_colored(imgui.ImVec4(*style.ERROR), a)
+            else:
+                imgui.text(a)
+            self.remember(f"pair_row:{k}")
+            if imgui.is_item_hovered() and (bad or (a, b) in reasons):
+                imgui.set_tooltip(bad or reasons[(a, b)])
+            imgui.table_next_column()
+            text = b + ("  (many-to-one)" if count_b[b] > 1 else "")
+            if bad:
+                imgui.text_colored(imgui.ImVec4(*style.ERROR), text)
+                if imgui.is_item_hovered():
+                    imgui.set_tooltip(bad)
+            else:
+                imgui.text(text)
+            imgui.table_next_column()
+            c = self.confidence.get((a, b))
+            if c is not None:
+                col = style.OK if c >= 0.8 else style.WARN if c >= 0.5 else style.ERROR
+                imgui.text_colored(imgui.ImVec4(*col), f"{c:.2f}")
+            imgui.table_next_column()
+            if imgui.small_button(f"x##rm{k}"):
+                remove = k
+            self.remember(f"remove:{k}")
+        imgui.end_table()
+        if remove is not None:
+            self.remove_pair(remove)
+        if self.invalid:
+            k, why = next(iter(self.invalid.items()))
+            imgui.text_colored(imgui.ImVec4(*style.ERROR), f"pair {k + 1}: {why}")
+            self.remember("invalid_reason")
+
+
+def _tip(text: str) -> None:
+    if imgui.is_item_hovered(imgui.HoveredFlags_.delay_short):
+        imgui.set_tooltip(text)

@@ -24,8 +24,7 @@ class PlaybackPanel(Panel):
         self.scrubbing = False
 
     def draw(self) -> None:
-        opened, _ = imgui.begin(self.title)
-        if opened:
+        if self.begin():
             s = self.session
             if s is None:
                 imgui.text_disabled("Open a scene to play it.")

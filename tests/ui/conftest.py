@@ -1,0 +1,55 @@
+"""Fixtures for UI tests: the player UI drawn offscreen (EGL) and driven by
+synthetic imgui input events, the same code path as the window."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+DEMO = ROOT / "assets" / "demo.scene.json"
+
+
+def pytest_addoption(parser):
+    try:
+        parser.addoption("--update-goldens", action="store_true", default=False,
+                         help="rewrite golden images from the current rendering")
+    except ValueError:
+        pass  # declared by another conftest of this run
+
+
+@pytest.fixture(scope="session")
+def ui_ctx():
+    from morphplayer.render.context import GLUnavailable, create_headless_context
+    try:
+        ctx = create_headless_context()
+    except GLUnavailable as e:
+        pytest.skip(str(e))
+    yield ctx
+    ctx.release()
+
+
+@pytest.fixture
+def make_ui(ui_ctx):
+    """``make_ui(size=(640, 360), scene=DEMO)`` -> (OffscreenUI, Driver); closed after the test."""
+    from morphplayer.ui.offscreen import OffscreenUI
+    from morphplayer.ui.testing import Driver
+    made = []
+
+    def make(size=(640, 360), scene=DEMO, frames=2):
+        ui = OffscreenUI(size, ctx=ui_ctx)
+        made.append(ui)
+        if scene is not None:
+            assert ui.app.open_scene(scene), ui.app.last_error
+        ui.step(frames)
+        return ui, Driver(ui)
+    yield make
+    for ui in made:
+        ui.close()
+
+
+@pytest.fixture
+def demo_scene():
+    if not DEMO.exists():
+        pytest.skip(f"built-in scene {DEMO} not found")
+    return DEMO

@@ -1,0 +1,122 @@
+"""The correspondence panel: pairing, unpairing, invalid pairs, suggest, undo."""
+import pytest
+from imgui_bundle import imgui
+
+from morphplayer.ui import scene_io
+from morphplayer.ui.testing import center
+
+pytestmark = pytest.mark.usefixtures("demo_scene")
+SIZE = (1280, 720)   # the joint lists need room
+
+
+def _find(d, panel, text):
+    """Filter the lists to ``text`` so its row is visible, then return the panel."""
+    x, y = center(panel.rects["filter"])
+    d.click(x, y)
+    io = d.io
+    io.add_key_event(imgui.Key.mod_ctrl, True)
+    io.add_key_event(imgui.Key.a, True)
+    d.frames()
+    io = d.io
+    io.add_key_event(imgui.Key.a, False)
+    io.add_key_event(imgui.Key.mod_ctrl, False)
+    io.add_key_event(imgui.Key.backspace, True)
+    d.frames()
+    d.io.add_key_event(imgui.Key.backspace, False)
+    d.type(text)
+    d.frames()
+
+
+def test_pairing_two_bones_changes_the_map(make_ui):
+    ui, d = make_ui(SIZE)
+    s, panel = ui.app.session, ui.app.panels["correspondence"]
+    before = scene_io.mapping(s)
+    assert ("Tail1", "LowerBack") not in before.pairs
+    # Unmapped dog tail joint -> ... pick a target joint that keeps the map valid:
+    # the human's LHipJoint is unmapped in the demo map and not an ancestor of anything mapped
+    # the tail's relatives map to.
+    _find(d, panel, "Tail1")
+    d.click(*center(panel.rects["src:Tail1"]))
+    assert panel.sel_a == {"Tail1"}
+    _find(d, panel, "LHipJoint")
+    d.click(*center(panel.rects["tgt:LHipJoint"]))
+    assert panel.sel_b == "LHipJoint"
+    d.click(*center(panel.rects["pair"]))
+    after = scene_io.mapping(s)
+    assert ("Tail1", "LHipJoint") in after.pairs, ui.app.last_error
+    assert len(after.pairs) == len(before.pairs) + 1
+    assert not panel.invalid
+    # Undo puts the old map back, redo the new one.
+    d.key(imgui.Key.z, ctrl=True)
+    assert scene_io.mapping(s).pairs == before.pairs
+    d.key(imgui.Key.y, ctrl=True)
+    assert ("Tail1", "LHipJoint") in scene_io.mapping(s).pairs
+
+
+def test_removing_a_pair_with_its_button(make_ui):
+    ui, d = make_ui(SIZE)
+    s, panel = ui.app.session, ui.app.panels["correspondence"]
+    first = scene_io.mapping(s).pairs[0]
+    k = len(scene_io.mapping(s).pairs)
+    last = scene_io.mapping(s).pairs[1]
+    d.click(*center(panel.rects["remove:1"]))
+    pairs = scene_io.mapping(s).pairs
+    assert len(pairs) == k - 1 and last not in pairs and pairs[0] == first
+
+
+def test_an_invalid_pair_is_red_with_the_reason_and_the_map_stays(make_ui):
+    ui, d = make_ui(SIZE)
+    s, panel = ui.app.session, ui.app.panels["correspondence"]
+    before = scene_io.mapping(s)
+    # Crossed ancestry: re-pair the dog's Head (below its Neck, which drives the human's Neck)
+    # onto the human's LowerBack, which is above the human's Neck.
+    _find(d, panel, "Head")
+    d.click(*center(panel.rects["src:Head"]))
+    _find(d, panel, "LowerBack")
+    d.click(*center(panel.rects["tgt:LowerBack"]))
+    d.click(*center(panel.rects["pair"]))
+    d.frames()
+    assert scene_io.mapping(s) is before, "the session keeps the last valid map"
+    bad = [panel.pairs[k] for k in panel.invalid]
+    assert ("Head", "LowerBack") in bad
+    reason = panel.invalid[panel.pairs.index(("Head", "LowerBack"))]
+    assert "crossed ancestry" in reason and "'Head'" in reason
+    assert "crossed ancestry" in ui.app.last_error          # the status bar shows it
+    assert "invalid_reason" in panel.rects                 # and the panel, in red, under the table
+    # Unpairing the offending pair makes the draft valid again, and it is applied.
+    d.click(*center(panel.rects[f"remove:{panel.pairs.index(('Head', 'LowerBack'))}"]))
+    assert not panel.invalid
+    assert set(scene_io.mapping(s).pairs) == set(before.pairs) - {("Head", "Head")}
+    # Undo twice: back to the original map (the removal, then the refused pair).
+    d.key(imgui.Key.z, ctrl=True)
+    d.key(imgui.Key.z, ctrl=True)
+    assert scene_io.mapping(s).pairs == before.pairs and not panel.invalid
+
+
+def test_suggest_fills_the_table_with_confidences(make_ui):
+    ui, d = make_ui(SIZE)
+    s, panel = ui.app.session, ui.app.panels["correspondence"]
+    panel.edit_pairs("clear", [])
+    assert panel.general_error is not None      # an empty map is refused, the old one stays
+    d.click(*center(panel.rects["suggest"]))
+    m = scene_io.mapping(s)
+    assert len(m.pairs) >= 15 and ("Hips", "Hips") in m.pairs
+    assert all(0.0 < panel.confidence[p] <= 1.0 for p in m.pairs)
+    assert m.confidence is not None and len(m.confidence) == len(m.pairs)
+
+
+def test_loading_a_bad_map_shows_the_error_and_keeps_the_map(make_ui, tmp_path):
+    ui, d = make_ui(SIZE)
+    s, panel = ui.app.session, ui.app.panels["correspondence"]
+    before = scene_io.mapping(s)
+    bad = tmp_path / "bad.map.json"
+    bad.write_text('{"pairs": [["Hips", "Hips"], ')
+    assert not panel.load_map(bad)
+    assert scene_io.mapping(s) is before and panel.pairs == list(before.pairs)
+    assert "bad.map.json" in ui.app.last_error
+    other = tmp_path / "other.map.json"
+    other.write_text('{"pairs": [["Foo", "Bar"], ["Baz", "Qux"]]}')
+    assert not panel.load_map(other)
+    assert "other skeletons" in ui.app.last_error
+    assert scene_io.mapping(s) is before
+    d.frames(2)                                   # and the UI still draws

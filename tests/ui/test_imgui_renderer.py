@@ -1,0 +1,104 @@
+"""The moderngl renderer of imgui draw data, checked on pixels."""
+import numpy as np
+import pytest
+from imgui_bundle import imgui
+
+
+@pytest.fixture
+def imgui_frame(ui_ctx):
+    """Run one imgui frame of ``build()`` into a 200x120 framebuffer; returns the image."""
+    from morphplayer.ui.imgui_renderer import ImguiRenderer
+    ctx = imgui.create_context()
+    imgui.get_io().set_ini_filename(None)
+    r = ImguiRenderer(ui_ctx)
+    tex = ui_ctx.texture((200, 120), 4)
+    fbo = ui_ctx.framebuffer([tex])
+
+    def run(build, frames=2):
+        io = imgui.get_io()
+        io.display_size = imgui.ImVec2(200, 120)
+        for _ in range(frames):
+            io.delta_time = 1 / 60
+            imgui.new_frame()
+            build()
+            imgui.render()
+            fbo.use()
+            ui_ctx.clear(0.0, 0.0, 0.0, 1.0)
+            r.render(imgui.get_draw_data(), fbo)
+        data = fbo.read(components=3, alignment=1)
+        return np.frombuffer(data, np.uint8).reshape(120, 200, 3)[::-1]
+    yield run, r
+    r.release()
+    fbo.release()
+    tex.release()
+    imgui.destroy_context(ctx)
+
+
+def _window(draw):
+    imgui.set_next_window_pos(imgui.ImVec2(0, 0))
+    imgui.set_next_window_size(imgui.ImVec2(200, 120))
+    imgui.begin("w", None, imgui.WindowFlags_.no_decoration)
+    draw()
+    imgui.end()
+
+
+def test_filled_rect_lands_where_imgui_put_it(imgui_frame):
+    run, r = imgui_frame
+
+    def build():
+        dl = imgui.get_foreground_draw_list()
+        dl.add_rect_filled(imgui.ImVec2(20, 10), imgui.ImVec2(60, 30), imgui.get_color_u32(imgui.ImVec4(1, 0, 0, 1)))
+    img = run(build)
+    assert tuple(img[20, 40]) == (255, 0, 0)            # inside (row = y, top-left origin)
+    assert tuple(img[20, 70]) == (0, 0, 0)              # right of it
+    assert tuple(img[35, 40]) == (0, 0, 0)              # below it
+
+
+def test_text_uses_the_font_atlas(imgui_frame):
+    run, r = imgui_frame
+    img = run(lambda: _window(lambda: imgui.text("Hello morphplayer")))
+    band = img[4:24, 4:150].astype(int)
+    bg = img[80:100, 150:190].astype(int)
+    assert (band.min(axis=2) > 200).sum() > 50, "glyph pixels (white text)"
+    assert np.ptp(bg) < 4, "window background is flat away from the text"
+    assert r.draw_calls >= 1
+
+
+def test_alpha_blends_over_what_is_below(imgui_frame):
+    run, _ = imgui_frame
+
+    def build():
+        dl = imgui.get_foreground_draw_list()
+        dl.add_rect_filled(imgui.ImVec2(0, 0), imgui.ImVec2(100, 100), imgui.get_color_u32(imgui.ImVec4(1, 0, 0, 1)))
+        dl.add_rect_filled(imgui.ImVec2(0, 0), imgui.ImVec2(100, 100), imgui.get_color_u32(imgui.ImVec4(0, 0, 1, 0.5)))
+    r, g, b = (int(v) for v in run(build)[50, 50])
+    assert abs(r - 128) <= 2 and g == 0 and abs(b - 128) <= 2
+
+
+def test_clip_rect_scissors_child_content(imgui_frame):
+    run, _ = imgui_frame
+
+    def draw():
+        imgui.begin_child("c", imgui.ImVec2(50, 40))
+        dl = imgui.get_window_draw_list()
+        p = imgui.get_cursor_screen_pos()
+        # A rect far larger than the child: only the child's area may show it.
+        dl.add_rect_filled(imgui.ImVec2(p.x - 100, p.y - 100), imgui.ImVec2(p.x + 300, p.y + 300),
+                           imgui.get_color_u32(imgui.ImVec4(0, 1, 0, 1)))
+        imgui.end_child()
+    img = run(lambda: _window(draw))
+    green = (img[..., 1] > 250) & (img[..., 0] < 5)
+    ys, xs = np.nonzero(green)
+    assert len(xs) > 0
+    assert xs.max() - xs.min() + 1 <= 50 and ys.max() - ys.min() + 1 <= 40
+
+
+def test_user_texture_is_drawn_by_image(imgui_frame, ui_ctx):
+    run, r = imgui_frame
+    t = ui_ctx.texture((2, 2), 4, bytes([0, 0, 255, 255] * 4))
+    ref = r.register_texture(t)
+    img = run(lambda: _window(lambda: imgui.image(ref, imgui.ImVec2(40, 30))))
+    ys, xs = np.nonzero((img[..., 2] == 255) & (img[..., 0] == 0))
+    assert 35 <= xs.max() - xs.min() + 1 <= 41 and 25 <= ys.max() - ys.min() + 1 <= 31
+    r.unregister_texture(t)
+    t.release()
