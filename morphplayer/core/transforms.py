@@ -106,10 +106,11 @@ def qslerp(a: np.ndarray, b: np.ndarray, t) -> np.ndarray:
 
 def qfrom_axis_angle(axis: np.ndarray, angle) -> np.ndarray:
     """Quaternion rotating by ``angle`` radians about unit ``axis (..., 3)``."""
-    angle = np.asarray(angle, dtype=np.float64)[..., None]
-    half = 0.5 * angle
+    half = 0.5 * np.asarray(angle, dtype=np.float64)[..., None]
     axis = np.asarray(axis, dtype=np.float64)
-    return np.concatenate(np.broadcast_arrays(np.cos(half), np.sin(half) * axis), axis=-1)
+    v = np.sin(half) * axis                       # (..., 3), broadcast shape
+    w = np.broadcast_to(np.cos(half), v.shape[:-1] + (1,))
+    return np.concatenate([w, v], axis=-1)
 
 
 def qbetween(u: np.ndarray, v: np.ndarray, eps: float = 1e-9) -> np.ndarray:

@@ -73,3 +73,16 @@ def test_qbetween():
 
 def test_normalize_zero_is_identity():
     np.testing.assert_allclose(qnormalize(np.zeros((2, 4))), [[1, 0, 0, 0]] * 2)
+
+
+def test_axis_angle_shapes_and_values():
+    from morphplayer.core.transforms import qfrom_axis_angle
+    q = qfrom_axis_angle(np.array([0.0, 0, 1]), np.pi / 2)
+    assert q.shape == (4,)
+    np.testing.assert_allclose(qrot(q, np.array([1.0, 0, 0])), [0, 1, 0], atol=1e-12)
+    q = qfrom_axis_angle(np.array([0.0, 1, 0]), np.array([0.0, np.pi]))
+    assert q.shape == (2, 4)
+    np.testing.assert_allclose(q, [[1, 0, 0, 0], [0, 0, 1, 0]], atol=1e-12)
+    q = qfrom_axis_angle(np.eye(3), 0.3)
+    assert q.shape == (3, 4)
+    assert same_rot(q, from_scipy(Rotation.from_rotvec(np.eye(3) * 0.3)))
