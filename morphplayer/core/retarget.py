@@ -34,9 +34,12 @@ frames of the body root's height above the body's lowest joint or end site
 root's translation).  Horizontally the path is scaled about the source's start
 (the target starts where the source starts); vertically about the source's
 ground (the median of its lowest point per frame), then lifted so the output's
-median lowest point lies on that ground too.  The target's joint-0
-translation is whatever puts its body root there, so this holds for any rest
-pose and any depth of the pelvis (a glTF whose root node sits on the floor).
+median lowest point lies on that ground too.  The translation that puts the
+target body root there goes on joint 0 when that is the body root, else on the
+body root itself (``local_pos``; joints above it, such as a glTF or Unreal
+root on the floor, stay at rest, as the target's own clips have them).  All
+of this is measured on poses, never on the rest pose, so it holds for any rest
+pose (a quadruped modelled lying along +X) and any depth of the pelvis.
 The medians use every frame of clips up to ``stats_frames`` (256) frames and
 that many evenly spaced frames of longer ones: on the CMU clips here the hip
 height median moves by under 0.05% (0.2% with 64 frames), and it keeps the
@@ -76,18 +79,35 @@ def body_root(skel: Skeleton) -> int:
         j = int(kids[0])
 
 
+def _body_mask(skel: Skeleton):
+    """Joints ``(J,)`` and end sites ``(E,)`` of the body: the body root and below.
+
+    Joints above the pelvis (a glTF or Unreal root on the floor, which carries
+    no geometry) are not part of the body and must not count as its lowest point.
+    """
+    r = body_root(skel)
+    if r == 0:
+        return np.ones(skel.num_joints, bool), np.ones(skel.end_parents.shape[0], bool)
+    below = ancestor_matrix(skel)[r].copy()
+    below[r] = True
+    return below, below[skel.end_parents]
+
+
 def lowest_points(skel: Skeleton, world_rot: np.ndarray, world_pos: np.ndarray) -> np.ndarray:
-    """Lowest Y ``(...,)`` of each pose's joints and end sites, from an FK result."""
+    """Lowest Y ``(...,)`` of each pose's body joints and end sites, from an FK
+    result (the body: the body root and its descendants, see :func:`body_root`)."""
     from .fk import end_site_positions
-    y = world_pos[..., 1]
-    if skel.end_parents.size:
-        y = np.concatenate([y, end_site_positions(skel, world_rot, world_pos)[..., 1]], axis=-1)
+    jm, em = _body_mask(skel)
+    y = world_pos[..., jm, 1]
+    if em.any():
+        ends = end_site_positions(skel, world_rot, world_pos)[..., em, 1]
+        y = np.concatenate([y, ends], axis=-1)
     return y.min(axis=-1)
 
 
 def hip_height(motion: Motion) -> float:
     """DESIGN.md's hip height over every frame: median of the body root's height
-    above the body's lowest joint or end site."""
+    above the body's lowest joint or end site (:func:`lowest_points`)."""
     from .fk import motion_fk
     wr, wp = motion_fk(motion)
     return float(np.median(wp[:, body_root(motion.skeleton), 1] - lowest_points(motion.skeleton, wr, wp)))
@@ -124,15 +144,16 @@ def _right_mat(b):
     return np.array([[w, -x, -y, -z], [x, w, z, -y], [y, -z, w, x], [z, y, -x, w]])
 
 
-def _chain_position(skel: Skeleton, local_rot, root_pos, local_pos, chain):
-    """World position ``(N, 3)`` of the last joint of ``chain`` (root first)."""
+def _chain_world(skel: Skeleton, local_rot, root_pos, local_pos, chain):
+    """World rotation ``(N, 4)`` and position ``(N, 3)`` of the last joint of
+    ``chain`` (a root-first path), walking only that path."""
     R = local_rot[:, chain[0]]
-    P = np.array(root_pos, dtype=np.float64)
+    P = np.array(np.broadcast_to(root_pos, (local_rot.shape[0], 3)), dtype=np.float64)
     for j in chain[1:]:
         off = skel.offsets[j] if local_pos is None else local_pos[:, j]
         P = P + qrot(R, off)
         R = qmul(R, local_rot[:, j])
-    return P
+    return R, P
 
 
 def _chain(skel: Skeleton, j: int) -> tuple:
@@ -228,28 +249,41 @@ class Retargeter:
         return Lt.transpose(2, 1, 0)
 
     # ----------------------------------------------------------------- root
-    def _root(self, src_body, tgt_body_rel):
-        """Target joint-0 translations ``(N, 3)`` from the source body-root path
-        ``(N, 3)`` and the target body root relative to its joint 0 ``(N, 3)``."""
+    def _body_target(self, src_body):
+        """Where the target body root goes ``(N, 3)``, from the source's ``(N, 3)``."""
         s, a = self.scale, self.anchor
         d = np.empty_like(src_body)
         d[:, 0] = a[0] + s * (src_body[:, 0] - a[0])
         d[:, 2] = a[2] + s * (src_body[:, 2] - a[2])
         d[:, 1] = self.ground + s * (src_body[:, 1] - self.ground) + self.lift
-        return d - tgt_body_rel
+        return d
 
-    def _paths(self, lr, rp, lp, Lt):
-        """Source body-root positions and target body root relative to joint 0, ``(N, 3)`` each."""
-        S, Tk = self.bound.source, self.target
-        src_body = _chain_position(S, lr, rp, lp, self._plan["src_chain"])
-        tgt_rel = _chain_position(Tk, Lt, np.zeros((Lt.shape[0], 3)), None, self._plan["tgt_chain"])
-        return src_body, tgt_rel
+    def _place(self, lr, rp, lp, Lt):
+        """Target translations: ``(root_pos (N, 3), local_pos (N, T, 3) | None)``.
+
+        The path goes where the target's own clips put it: on joint 0 when it
+        is the body root, else on the body root's translation (joints above it,
+        a floor-level glTF/Unreal root, stay at rest), so a clip retargeted
+        onto its own skeleton comes back unchanged.
+        """
+        S, Tk, pl = self.bound.source, self.target, self._plan
+        _, src_body = _chain_world(S, lr, rp, lp, pl["src_chain"])
+        d = self._body_target(src_body)
+        N = Lt.shape[0]
+        if self.tgt_root == 0:
+            return d, None
+        Wp, Pp = _chain_world(Tk, Lt, Tk.offsets[0], None, pl["tgt_chain"][:-1])
+        local_pos = np.empty((N, Tk.num_joints, 3))
+        local_pos[:] = Tk.offsets
+        local_pos[:, self.tgt_root] = qrot(qconj(Wp), d - Pp)
+        return np.broadcast_to(Tk.offsets[0], (N, 3)).copy(), local_pos
 
     # ----------------------------------------------------------------- poses
     def pose(self, local_rot, root_pos, local_pos=None):
         """Retarget source poses: ``local_rot (..., J, 4)``, ``root_pos (..., 3)``,
-        optional ``local_pos (..., J, 3)`` -> ``(target local_rot (..., T, 4),
-        target root_pos (..., 3))``.  One pose is ``local_rot (J, 4)``."""
+        optional ``local_pos (..., J, 3)`` -> target ``(local_rot (..., T, 4),
+        root_pos (..., 3), local_pos (..., T, 3) or None)``, as
+        :meth:`Motion.sample` returns them.  One pose is ``local_rot (J, 4)``."""
         local_rot = np.asarray(local_rot, np.float64)
         lead = local_rot.shape[:-2]
         S, Tk = self.bound.source, self.target
@@ -259,8 +293,9 @@ class Retargeter:
         lp = None if local_pos is None else \
             np.broadcast_to(np.asarray(local_pos, np.float64), lead + (S.num_joints, 3)).reshape(N, -1, 3)
         Lt = self.rotations(lr)
-        root = self._root(*self._paths(lr, rp, lp, Lt))
-        return Lt.reshape(lead + (Tk.num_joints, 4)), root.reshape(lead + (3,))
+        root, tlp = self._place(lr, rp, lp, Lt)
+        return (Lt.reshape(lead + (Tk.num_joints, 4)), root.reshape(lead + (3,)),
+                None if tlp is None else tlp.reshape(lead + (Tk.num_joints, 3)))
 
     def sample(self, t, mode: str = "clamp"):
         """Retargeted pose(s) of the build clip at time(s) ``t`` (see :meth:`Motion.sample`)."""
@@ -272,8 +307,8 @@ class Retargeter:
     def retarget(self, motion: Motion | None = None, name: str | None = None) -> Motion:
         """A whole clip (default: the build clip) on the target skeleton."""
         m = self.motion if motion is None else motion
-        lr, rp = self.pose(m.local_rot, m.root_pos, m.local_pos)
-        return Motion(self.target, m.fps, lr, rp, None, m.name if name is None else name)
+        lr, rp, lp = self.pose(m.local_rot, m.root_pos, m.local_pos)
+        return Motion(self.target, m.fps, lr, rp, lp, m.name if name is None else name)
 
 
 # ----------------------------------------------------------------------------- building
@@ -377,7 +412,7 @@ def _build(bound, motion, alignment, scale, stats_frames, direct, keep):
     if motion is None:
         anchor, ground, lift = np.zeros(3), 0.0, 0.0
     else:
-        anchor = _chain_position(S, lr[:1], rp[:1], None if lp is None else lp[:1], plan["src_chain"])[0]
+        anchor = _chain_world(S, lr[:1], rp[:1], None if lp is None else lp[:1], plan["src_chain"])[1][0]
         ground = float(np.median(low_s))
         out_low = ground + scale * (wp[:, r0.src_root, 1] - ground) - ht_f  # before the lift
         lift = float(ground - np.median(out_low))
@@ -385,9 +420,8 @@ def _build(bound, motion, alignment, scale, stats_frames, direct, keep):
     r = Retargeter(scale=float(scale), h_source=h_s, h_target=h_t, anchor=anchor, ground=ground,
                    lift=lift, **base)
     if not keep:
-        return r, None, None
-    root = r._root(*r._paths(lr, rp, lp, Lt_all))
-    return r, Lt_all, root
+        return r, None, None, None
+    return (r, Lt_all) + r._place(lr, rp, lp, Lt_all)
 
 
 def retarget(motion: Motion, target_skeleton: Skeleton, bound_mapping: BoundMapping, *,
@@ -396,13 +430,15 @@ def retarget(motion: Motion, target_skeleton: Skeleton, bound_mapping: BoundMapp
     """``motion`` on ``target_skeleton`` through ``bound_mapping``.
 
     The result has the target skeleton exactly (names, hierarchy, offsets, rest
-    rotations) and the source's frame count and fps; ``local_pos`` is None
-    (bone lengths are the target's).  Options as :func:`build_retargeter`.
+    rotations) and the source's frame count and fps.  Bone lengths are the
+    target's: ``local_pos`` is None, except where the target's body root is
+    not joint 0, whose translation then carries the path (see
+    :meth:`Retargeter._place`).  Options as :func:`build_retargeter`.
     """
     if target_skeleton is not bound_mapping.target:
         t = bound_mapping.target
         if (target_skeleton.names != t.names or not np.array_equal(target_skeleton.parents, t.parents)
                 or not np.allclose(target_skeleton.offsets, t.offsets)):
             raise ValueError("target_skeleton is not the mapping's target skeleton")
-    _, Lt, root = _build(bound_mapping, motion, alignment, scale, stats_frames, direct, keep=True)
-    return Motion(target_skeleton, motion.fps, Lt, root, None, motion.name if name is None else name)
+    _, Lt, root, lp = _build(bound_mapping, motion, alignment, scale, stats_frames, direct, keep=True)
+    return Motion(target_skeleton, motion.fps, Lt, root, lp, motion.name if name is None else name)

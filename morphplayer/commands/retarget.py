@@ -1,0 +1,118 @@
+"""``morphplayer retarget MOTION --onto TARGET --map MAP.json -o OUT.bvh|OUT.glb``.
+
+MOTION and TARGET are motion/skeleton arguments (``.bvh``, or ``.glb``/``.gltf``
+with an optional ``#Animation``); TARGET's skeleton is its motion's.  OUT.bvh
+holds the target skeleton exactly (names, hierarchy, offsets, its channel
+layout where it has one) with MOTION's frame count and frame time.  OUT.glb is
+TARGET (a glTF) with the retargeted clip added as a new animation; a BVH
+target has no mesh or nodes to add it to, so ``.glb`` output is refused for
+it (exit 2) before anything is computed.  Long clips are retargeted in
+chunks, with progress on stderr.  Bad input: one line on stderr, exit 2, no
+output file.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+CHUNK = 100_000  # frames per progress step; chunks are exact (constants come from the whole clip)
+
+
+def register(sub):
+    p = sub.add_parser(
+        "retarget", help="transfer a motion onto another skeleton through a joint map",
+        description="Retarget MOTION onto TARGET's skeleton through MAP.json (pairs of [source joint, "
+                    "target joint]; see DESIGN.md) and write OUT.bvh, or OUT.glb = TARGET's glTF with "
+                    "the clip added as an animation.")
+    p.add_argument("motion", metavar="MOTION", help="source motion: FILE.bvh or FILE.glb[#Animation]")
+    p.add_argument("--onto", required=True, metavar="TARGET",
+                   help="target skeleton: FILE.bvh or FILE.glb[#Animation]")
+    p.add_argument("--map", required=True, metavar="MAP.json", help="joint mapping file")
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.bvh or OUT.glb")
+    p.add_argument("--name", help="name of the animation added to OUT.glb (default: the source clip's name)")
+    p.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
+    p.set_defaults(func=run)
+
+
+def _progress(args, msg):
+    if not args.quiet:
+        print(f"morphplayer: {msg}", file=sys.stderr, flush=True)
+
+
+def run(args) -> int:
+    import numpy as np
+
+    from ..core.correspondence import bind_mapping
+    from ..core.motion import Motion, MotionError
+    from ..core.retarget import build_retargeter
+    from ..core.skeleton import SkeletonError
+    from ..errors import InputError
+    from ..io.load import load_motion, split_spec
+    from ..io.mapfile import read_mapfile
+
+    out = Path(args.output)
+    kind = out.suffix.lower()
+    if kind not in (".bvh", ".glb"):
+        raise InputError(out, f"output must be .bvh or .glb, not {kind or '(no suffix)'}")
+    tpath, _ = split_spec(args.onto)
+    target_is_gltf = tpath.suffix.lower() in (".glb", ".gltf")
+    if kind == ".glb" and not target_is_gltf:
+        raise InputError(tpath, "OUT.glb adds the clip to the target's glTF, but the target is not glTF "
+                                "(write OUT.bvh, or retarget --onto a .glb)")
+
+    def load(spec):
+        path, _ = split_spec(spec)
+        try:
+            return load_motion(spec)
+        except (MotionError, SkeletonError) as e:
+            raise InputError(path, str(e)) from None
+
+    src = load(args.motion)
+    asset = None
+    if target_is_gltf:
+        from ..io.gltf import read_gltf
+        if not tpath.exists():
+            raise InputError(tpath, "no such file")
+        try:
+            asset = read_gltf(tpath)
+        except (MotionError, SkeletonError) as e:
+            raise InputError(tpath, str(e)) from None
+        load(args.onto)  # checks a '#Animation' part names an animation
+        tgt_skel = asset.skeleton
+    else:
+        tgt_skel = load(args.onto).skeleton
+    if not (np.all(np.isfinite(src.local_rot)) and np.all(np.isfinite(src.root_pos))):
+        raise InputError(split_spec(args.motion)[0], "motion holds NaN or infinite values")
+    mapping = read_mapfile(args.map)
+    bound = bind_mapping(mapping, src.skeleton, tgt_skel)
+
+    F = src.num_frames
+    t0 = time.perf_counter()
+    r = build_retargeter(bound, src)
+    if F > CHUNK:
+        parts = []
+        for a in range(0, F, CHUNK):
+            b = min(F, a + CHUNK)
+            parts.append(r.pose(src.local_rot[a:b], src.root_pos[a:b],
+                                None if src.local_pos is None else src.local_pos[a:b]))
+            _progress(args, f"retarget: {b}/{F} frames ({100 * b // F}%)")
+        lr, rp = (np.concatenate([p[k] for p in parts]) for k in (0, 1))
+        lp = None if parts[0][2] is None else np.concatenate([p[2] for p in parts])
+    else:
+        lr, rp, lp = r.pose(src.local_rot, src.root_pos, src.local_pos)
+    motion = Motion(tgt_skel, src.fps, lr, rp, lp, src.name)
+    dt = time.perf_counter() - t0
+    if F > CHUNK:
+        _progress(args, f"writing {out}")
+    if kind == ".bvh":
+        from ..io.bvh import write_bvh
+        write_bvh(out, motion)
+        what = f"{F} frames"
+    else:
+        from ..io.gltf_append import append_animation
+        name = append_animation(tpath, out, motion, asset.joint_nodes, args.name or src.name or "retargeted")
+        what = f"animation {name!r}, {F} frames"
+    _progress(args, f"wrote {out}: {what} on {tgt_skel.num_joints} joints "
+                    f"(hip-height scale {r.scale:.4g}, retargeted in {dt * 1e3:.0f} ms)")
+    return 0
