@@ -702,8 +702,10 @@ def _reason(a, b, i, k, c):
     na, nb = a.names[i], b.names[k]
     if info > 0 and ns >= 0.99:
         bits.append("same name")
-    elif info > 0 and ns > 0:
+    elif info > 0 and ns >= 0.5:
         bits.append(f"names agree ({na.concept or na.compact}~{nb.concept or nb.compact})")
+    elif info > 0 and ns > 0:
+        bits.append(f"names related ({na.concept or na.compact}~{nb.concept or nb.compact})")
     elif info > 0 and ns < 0:
         bits.append(f"names differ ({na.concept or na.compact}/{nb.concept or nb.compact})")
     if trust > 0.25:

@@ -1,0 +1,202 @@
+"""Automatic bone-correspondence suggestion against hand-written reference maps.
+
+Targets (issue 3): >= 95% of pairs right within a species (precision and
+recall), >= 80% human <-> quadruped, no pair with confidence above 0.9 wrong;
+every suggestion a valid mapping (one-to-one, no crossed ancestry).  The
+cases (tests/core/suggest_cases.py) include conventions the name vocabulary
+was not written for (3ds Max Biped, Blender Rigify, names that say nothing).
+"""
+import numpy as np
+import pytest
+
+from morphplayer.core.naming import name_similarity, parse_names, tokenize
+from morphplayer.core.skeleton import Skeleton, rotate_rest_frames
+from morphplayer.core.suggest import analyze, ancestor_matrix, suggest_mapping, suggestion_json
+from morphplayer.core.transforms import qnormalize
+from tests.conftest import data_file
+from tests.core.suggest_cases import CASES, build_case, edit_skeleton, evaluate, load_side, load_spec
+
+TARGET = {"within": 0.95, "unseen": 0.95, "cross": 0.80}
+
+
+def assert_valid(pairs, src: Skeleton, tgt: Skeleton):
+    si = [src.index[p.source] for p in pairs]
+    ti = [tgt.index[p.target] for p in pairs]
+    assert len(set(si)) == len(si), "a source joint is used twice"
+    assert len(set(ti)) == len(ti), "a target joint is used twice (one-to-many)"
+    A, B = ancestor_matrix(src.parents), ancestor_matrix(tgt.parents)
+    for x, (a, ma) in enumerate(zip(si, ti)):
+        for b, mb in zip(si, ti):
+            assert not (A[a, b] and B[mb, ma]), f"crossed ancestry: {src.names[a]} / {src.names[b]}"
+    assert all(0.0 <= p.confidence <= 1.0 and p.reason for p in pairs)
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
+def test_against_reference(case):
+    src, tgt, ref, acc = build_case(case, data_file)
+    pairs = suggest_mapping(src, tgt)
+    assert_valid(pairs, src, tgt)
+    ev = evaluate(pairs, ref, acc)
+    need = TARGET[case[1]]
+    assert ev["precision"] >= need, (ev["wrong"], ev["missing"])
+    assert ev["recall"] >= need, (ev["wrong"], ev["missing"])
+    assert ev["high_wrong"] == [], ev["high_wrong"]
+    # Swapping source and target gives the inverse map (the method is symmetric).
+    back = {(p.target, p.source) for p in suggest_mapping(tgt, src)}
+    assert back == {(p.source, p.target) for p in pairs}
+
+
+def test_evaluate_counts_alternatives_and_errors():
+    from morphplayer.core.suggest import SuggestedPair as P
+    ref = [("a", "x"), ("b", "y"), ("c", "z")]
+    acc = [("d", "y")]  # an alternative for ("b", "y")
+    got = [P("a", "x", 0.95, ""), P("d", "y", 0.5, ""), P("c", "w", 0.92, "")]
+    ev = evaluate(got, ref, acc)
+    assert ev["precision"] == pytest.approx(2 / 3) and ev["recall"] == pytest.approx(2 / 3)
+    assert ev["high_wrong"] == [("c", "w")] and ev["missing"] == [("c", "z")]
+
+
+def test_human_onto_fox_leaves_tail_fingers_and_roots_unmapped():
+    src = load_side("bvh/02_01.bvh", data_file)[0]
+    fox = load_side("gltf/Fox.glb", data_file)[0]
+    pairs = suggest_mapping(src, fox)
+    src_used = {p.source for p in pairs}
+    tgt_used = {p.target for p in pairs}
+    assert not tgt_used & {"b_Tail01_012", "b_Tail02_013", "b_Tail03_014", "_rootJoint", "b_Root_00"}
+    assert not src_used & {"LeftFingerBase", "LeftHandIndex1", "LThumb", "RThumb", "LHipJoint", "RHipJoint"}
+    m = dict((p.source, p.target) for p in pairs)
+    # arms onto front legs, legs onto hind legs, on the same side
+    assert m["LeftArm"] == "b_LeftUpperArm_09" and m["RightUpLeg"] == "b_RightLeg01_019"
+    # Human <-> quadruped pairs come from structure more than names: none is near-certain
+    # where the names disagree (Fox's "Leg01" is a thigh).
+    conf = {p.source: p.confidence for p in pairs}
+    assert conf["LeftUpLeg"] < 0.8
+
+
+def test_fox_anatomy_found_from_its_rest_pose():
+    fox = load_side("gltf/Fox.glb", data_file)[0]
+    an = analyze(fox)
+    part = dict(zip(fox.names, an.part))
+    side = dict(zip(fox.names, an.side))
+    assert an.symmetric and an.chirality == "names"
+    assert [n for n in fox.names if an.girdle[fox.index[n]]] == ["b_Hip_01", "b_Spine02_03"]
+    assert {part[n] for n in ("b_Tail01_012", "b_Tail02_013", "b_Tail03_014")} == {"tail"}
+    assert part["b_LeftLeg01_015"] == "hind" and part["b_RightUpperArm_06"] == "fore"
+    assert side["b_LeftFoot02_018"] == 1 and side["b_RightHand_08"] == -1 and side["b_Neck_04"] == 0
+    # The fox walks along +Z with Y up (checked by FK of its rest pose), so its
+    # cranial axis is mostly +Z and its ventral axis mostly -Y; a man's
+    # cranial axis is +Y.
+    _, wp = fox.rest_world()
+    assert wp[fox.index["b_Head_05"], 2] > wp[fox.index["b_Tail03_014"], 2]
+    assert an.frame[1] @ [0, 0, 1] > 0.9 and an.frame[2] @ [0, -1, 0] > 0.9
+    cmu = analyze(load_side("bvh/02_01.bvh", data_file)[0])
+    assert cmu.frame[1] @ [0, 1, 0] > 0.99 and cmu.frame[0] @ [1, 0, 0] > 0.99  # CMU's left is +X
+
+
+def test_analysis_is_invariant_to_orientation_scale_and_local_frames():
+    skel = load_side("bvh/07_01.bvh", data_file)[0]
+    rng = np.random.default_rng(4)
+    q = qnormalize(rng.normal(size=4))
+    rest = skel.rest_rot.copy()
+    from morphplayer.core.transforms import qmul, quat_to_mat3
+    rest[0] = qmul(q, rest[0])
+    off = skel.offsets * 37.0
+    moved = Skeleton(skel.names, skel.parents, off, rest, skel.end_parents, skel.end_offsets * 37.0)
+    moved = rotate_rest_frames(moved, qnormalize(rng.normal(size=(skel.num_joints, 4))))
+    a, b = analyze(skel), analyze(moved)
+    assert a.part == b.part and np.array_equal(a.side, b.side)
+    np.testing.assert_allclose(a.u, b.u, atol=1e-9)
+    np.testing.assert_allclose(a.bone, b.bone, atol=1e-9)
+    np.testing.assert_allclose(b.frame, a.frame @ quat_to_mat3(q).T, atol=1e-9)
+    pairs = suggest_mapping(skel, moved)
+    assert [(p.source, p.target) for p in pairs] == [(n, n) for n in skel.names]
+    assert min(p.confidence for p in pairs) > 0.9
+
+
+def test_sides_without_names_come_from_geometry():
+    skel, origin = load_side("bvh/07_01.bvh|anonymous", data_file)
+    an = analyze(skel)
+    assert an.chirality == "geometry"
+    side = dict(zip(skel.names, an.side))
+    for cmu, s in (("LeftUpLeg", 1), ("LeftHand", 1), ("RightToeBase", -1), ("RThumb", -1), ("Head", 0)):
+        assert side[origin[cmu]] == s, cmu
+
+
+def test_identity_on_itself_is_complete_and_confident():
+    skel = load_side("bvh/cmu_12_01_walk.bvh", data_file)[0]
+    pairs = suggest_mapping(skel, skel)
+    assert [(p.source, p.target) for p in pairs] == [(n, n) for n in skel.names]
+    assert min(p.confidence for p in pairs) > 0.9
+
+
+def test_variant_builder_keeps_world_positions():
+    base = load_side("bvh/07_01.bvh", data_file)[0]
+    var, origin = edit_skeleton(base, load_spec("mixamo"))
+    _, wb = base.rest_world()
+    _, wv = var.rest_world()
+    for cmu in ("LeftUpLeg", "Head", "RightHandIndex1", "RThumb"):
+        np.testing.assert_allclose(wv[var.index[origin[cmu]]], wb[base.index[cmu]], atol=1e-9)
+    assert "LHipJoint" not in origin and var.parents[var.index["mixamorig:LeftUpLeg"]] == 0
+    assert var.names[var.parents[var.index["mixamorig:HeadTop_End"]]] == "mixamorig:Head"
+
+
+# ------------------------------------------------------------ names
+def test_tokenize_conventions():
+    assert tokenize("mixamorig:LeftUpLeg") == ["left", "up", "leg"]
+    assert tokenize("LHipJoint") == ["l", "hip", "joint"]
+    assert tokenize("b_Spine01_02") == ["b", "spine", "01", "02"]
+    assert tokenize("thigh.L") == ["thigh", "l"]
+    assert tokenize("Bip01 L Thigh") == ["bip", "01", "l", "thigh"]
+    assert tokenize("upperarm_twist_01_l") == ["upperarm", "twist", "01", "l"]
+    assert tokenize("Character1|LeftHand") == ["left", "hand"]
+
+
+def test_parse_names_sides_concepts_and_decoration():
+    fox = parse_names(["_rootJoint", "b_Root_00", "b_Hip_01", "b_Spine01_02", "b_LeftLeg01_015",
+                       "b_RightUpperArm_06"])
+    assert [(n.side, n.concept) for n in fox] == [(0, "root"), (0, "root"), (0, "pelvis"), (0, "spine"),
+                                                 (1, "shin"), (-1, "upperarm")]
+    assert fox[4].numbers == (1,)  # the serial "_015" is gone, the chain number stays
+    bip = parse_names(["Bip01", "Bip01 Pelvis", "Bip01 L Thigh", "Bip01 R Calf", "Bip01 HeadNub"])
+    assert [(n.side, n.concept) for n in bip] == [(0, None), (0, "pelvis"), (1, "thigh"), (-1, "shin"),
+                                                 (0, "head")]
+    assert bip[4].helper and bip[4].end and not bip[1].helper
+    ue = parse_names(["pelvis", "thigh_l", "calf_r", "clavicle_l", "lowerarm_twist_01_l", "ball_r"])
+    assert [(n.side, n.concept) for n in ue] == [(0, "pelvis"), (1, "thigh"), (-1, "shin"), (1, "clavicle"),
+                                                (1, "forearm"), (-1, "toe")]
+    assert ue[4].helper
+    rig = parse_names(["upper_arm.L", "shin.R", "f_index.01.L", "DEF-forearm.R"])
+    assert [(n.side, n.concept) for n in rig] == [(1, "upperarm"), (-1, "shin"), (1, "finger"), (-1, "forearm")]
+
+
+def test_name_similarity():
+    a, b, c, d, e, f = parse_names(["LeftUpLeg", "mixamorig:LeftUpLeg", "thigh_l", "calf_l", "Oberschenkel_L",
+                                    "LeftToe_End"])
+    assert name_similarity(a, b) == 1.0
+    assert name_similarity(a, c) == 0.8
+    assert name_similarity(a, d) < 0
+    assert name_similarity(a, e) is None  # a word we do not know says nothing either way
+    assert name_similarity(a, f) < 0  # an end marker is not the bone
+
+
+# ------------------------------------------------------------ robustness
+def test_odd_skeletons_give_valid_maps():
+    rng = np.random.default_rng(1)
+    skels = [Skeleton(["a"], [-1], [[0, 0, 0]]),
+             Skeleton(["a", "b", "c"], [-1, 0, 1], np.zeros((3, 3))),
+             Skeleton(["r", "L", "R"], [-1, 0, 0], [[0, 0, 0], [1, 0, 0], [-1, 0, 0]])]
+    for J in (5, 12, 30):
+        for _ in range(4):
+            par = [-1] + [int(rng.integers(0, j)) for j in range(1, J)]
+            skels.append(Skeleton([f"j{k}" for k in range(J)], par, rng.normal(size=(J, 3))))
+    for s in skels:
+        for t in skels[-4:] + skels[:1]:
+            assert_valid(suggest_mapping(s, t), s, t)
+
+
+def test_suggestion_json_is_the_mapping_file_format():
+    skel = load_side("bvh/02_01.bvh", data_file)[0]
+    pairs = suggest_mapping(skel, skel)
+    d = suggestion_json(pairs, "a.bvh", "b.bvh")
+    assert d["source"] == "a.bvh" and d["target"] == "b.bvh"
+    assert d["pairs"][0] == ["Hips", "Hips"] and len(d["confidence"]) == len(d["pairs"])
