@@ -357,11 +357,30 @@ class _Rig:
         idx = np.maximum(self.order, 0)
         return self.nodes.t[idx].copy(), self.nodes.r[idx].copy()
 
+    def end_sites(self, cum) -> tuple:
+        """Leaf tips: child nodes of joints that are no joint, hold no mesh,
+        camera, skin or children (what our writer emits for BVH End Sites, and
+        what exporters' "leaf bones" look like).  Returns (parents, offsets)."""
+        nodes_json = self.doc.array("nodes")
+        par, off = [], []
+        for k, n in enumerate(self.order):
+            if n < 0:
+                continue
+            for c in self.nodes.children[int(n)]:
+                nd = nodes_json[c]
+                if c in self.jindex or self.nodes.children[c] or any(key in nd for key in ("mesh", "camera", "skin")):
+                    continue
+                par.append(k)
+                off.append(self.nodes.t[c] * cum[k])
+        return np.asarray(par, np.int64), np.asarray(off, np.float64).reshape(-1, 3)
+
     def skeleton(self) -> Skeleton:
         t, r = self.rest_trs()
-        rot, tr, _ = self.pose(t, r)
+        rot, tr, cum = self.pose(t, r)
+        end_par, end_off = self.end_sites(cum)
         try:
-            return Skeleton(tuple(self.names), self.parents, tr, rot, unit="m", scale_to_m=1.0)
+            return Skeleton(tuple(self.names), self.parents, tr, rot, end_par, end_off,
+                            unit="m", scale_to_m=1.0)
         except SkeletonError as e:
             self.doc.fail(f"skeleton: {e}")
 

@@ -120,13 +120,21 @@ def glb_bytes(skeleton: Skeleton, motions=None, mesh=None, *, name: str = "") ->
     kids = [[] for _ in range(J)]
     for j in range(1, J):
         kids[int(skeleton.parents[j])].append(j)
+    # End sites become extra leaf nodes after the joints (not skin joints), so
+    # the tips of heads, fingers and toes survive a round trip through glTF.
+    ends = [[] for _ in range(J)]
+    for e, p in enumerate(skeleton.end_parents):
+        ends[int(p)].append(J + e)
     for j in range(J):
         q = _xyzw(skeleton.rest_rot[j])
         node = gl.Node(name=skeleton.names[j], translation=[float(x) for x in skeleton.offsets[j]],
-                       children=kids[j] or None)
+                       children=(kids[j] + ends[j]) or None)
         if not np.allclose(q, (0.0, 0.0, 0.0, 1.0), atol=0.0, rtol=0.0):
             node.rotation = [float(x) for x in _unit32(q)]
         g.nodes.append(node)
+    for e, p in enumerate(skeleton.end_parents):
+        g.nodes.append(gl.Node(name=f"{skeleton.names[int(p)]}_end",
+                               translation=[float(x) for x in skeleton.end_offsets[e]]))
 
     if mesh is not None and mesh.skeleton.num_joints != J:
         raise ValueError(f"mesh is bound to {mesh.skeleton.num_joints} joints, skeleton has {J}")
