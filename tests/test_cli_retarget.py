@@ -222,3 +222,15 @@ def test_bad_output_suffix_and_missing_files(tmp_path, capsys, identity_map):
             "--map", identity_map, "-o", tmp_path / "out.bvh", what="no such file")
     refused(capsys, tmp_path, "retarget", data_file("bvh/02_01.bvh"), "--onto", data_file("bvh/07_01.bvh"),
             "--map", tmp_path / "nomap.json", "-o", tmp_path / "out.bvh", what="no such file")
+
+
+def test_long_clips_go_in_chunks_with_progress_and_same_result(tmp_path, capsys, identity_map, monkeypatch):
+    import morphplayer.commands.retarget as cmd
+    args = ["retarget", data_file("bvh/02_01.bvh"), "--onto", data_file("bvh/07_01.bvh"), "--map", identity_map]
+    rc, _, _ = cli(capsys, *args, "-o", tmp_path / "one.bvh")
+    assert rc == 0
+    monkeypatch.setattr(cmd, "CHUNK", 100)
+    rc, _, err = cli(capsys, *args, "-o", tmp_path / "chunked.bvh")
+    assert rc == 0
+    assert [ln for ln in err.splitlines() if "frames (" in ln][-1].endswith("344/344 frames (100%)")
+    assert (tmp_path / "one.bvh").read_text() == (tmp_path / "chunked.bvh").read_text()

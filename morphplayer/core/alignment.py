@@ -125,17 +125,6 @@ def _rot(q, v):
     return v + w * t + _cross(u, t)
 
 
-def _tips(skel: Skeleton, wr: np.ndarray, wp: np.ndarray, children: list) -> np.ndarray:
-    """Centroid ``(J, 3)`` of each joint's children and end sites (its own position if none)."""
-    ends = wp[skel.end_parents] + qrot(wr[skel.end_parents], skel.end_offsets)
-    tip = wp.copy()
-    for j in range(skel.num_joints):  # build-time, O(J)
-        pts = [wp[c] for c in children[j]] + [ends[e] for e in np.nonzero(skel.end_parents == j)[0]]
-        if pts:
-            tip[j] = np.mean(pts, axis=0)
-    return tip
-
-
 def _extent(skel: Skeleton, wr, wp) -> float:
     """Largest extent of the rest pose (joints and end sites), as Skeleton.height()."""
     pts = np.concatenate([wp, wp[skel.end_parents] + qrot(wr[skel.end_parents], skel.end_offsets)])
@@ -176,20 +165,46 @@ def _twist_angle(axis: np.ndarray, sec: list) -> float:
     return float(wmax * np.arctan2(s_sum, c_sum))
 
 
+def _tips_all(skel: Skeleton, wr: np.ndarray, wp: np.ndarray) -> np.ndarray:
+    """Centroid ``(J, 3)`` of each joint's children and end sites (its own position if none)."""
+    J = skel.num_joints
+    acc = np.zeros((J, 3))
+    cnt = np.zeros(J)
+    np.add.at(acc, skel.parents[1:], wp[1:])
+    np.add.at(cnt, skel.parents[1:], 1.0)
+    if skel.end_parents.size:
+        ends = wp[skel.end_parents] + qrot(wr[skel.end_parents], skel.end_offsets)
+        np.add.at(acc, skel.end_parents, ends)
+        np.add.at(cnt, skel.end_parents, 1.0)
+    return np.where(cnt[:, None] > 0, acc / np.maximum(cnt, 1.0)[:, None], wp)
+
+
+_CACHE: "weakref.WeakKeyDictionary" = None
+
+
 def align(bound: BoundMapping) -> Alignment:
-    """Align the target's rest pose to the source's (see module docstring)."""
+    """Align the target's rest pose to the source's (see module docstring).
+
+    The result depends on the bound mapping alone, which is immutable, so it is
+    computed once per bound mapping and cached (a changed twist or pair is a new
+    mapping, hence a new bound mapping).
+    """
+    global _CACHE
+    import weakref
+    if _CACHE is None:
+        _CACHE = weakref.WeakKeyDictionary()
+    al = _CACHE.get(bound)
+    if al is None:
+        al = _CACHE[bound] = _align(bound)
+    return al
+
+
+def _align(bound: BoundMapping) -> Alignment:
     S, T = bound.source, bound.target
     src_wr, src_wp = S.rest_world()
     tgt_wr, tgt_wp = (np.array(a) for a in T.rest_world())
     eps_s = _ZERO * _extent(S, src_wr, src_wp)
     eps_t = _ZERO * _extent(T, tgt_wr, tgt_wp)
-    s_children = [[] for _ in range(S.num_joints)]
-    for j in range(1, S.num_joints):
-        s_children[S.parents[j]].append(j)
-    t_children = [[] for _ in range(T.num_joints)]
-    for j in range(1, T.num_joints):
-        t_children[T.parents[j]].append(j)
-    src_tip = _tips(S, src_wr, src_wp, s_children)
 
     # Source side of each mapped target joint: the mean over the joints driving it.
     Jt = T.num_joints
@@ -198,8 +213,11 @@ def align(bound: BoundMapping) -> Alignment:
     np.add.at(ps, bound.tgt_idx, src_wp[bound.src_idx])
     ps /= cnt
     ps_tip = np.zeros((Jt, 3))
-    np.add.at(ps_tip, bound.tgt_idx, src_tip[bound.src_idx])
+    np.add.at(ps_tip, bound.tgt_idx, _tips_all(S, src_wr, src_wp)[bound.src_idx])
     ps_tip /= cnt
+    # A target tip is rigid with its joint (only joints without mapped
+    # descendants use one): keep it in the joint's frame.
+    t_tip_local = qrot(qconj(tgt_wr), _tips_all(T, tgt_wr, tgt_wp) - tgt_wp)
 
     mapped = bound.tgt_count > 0
     mpar = np.full(Jt, -1, np.int64)  # nearest mapped strict ancestor
@@ -213,61 +231,60 @@ def align(bound: BoundMapping) -> Alignment:
     sub = ancestor_matrix(T)
     sub[np.arange(Jt), np.arange(Jt)] = True  # subtree of j: row j
 
-    def refs(j, os, ot):
+    # Which joints are the references of which: fixed by bone lengths, which the
+    # rigid rotations below never change, so decided once on the rest geometry.
+    def collect(j0, j):
         out = []
         for d in mkids[j]:
-            u, v = ps[d] - os, tgt_wp[d] - ot
-            if _norm(u) <= eps_s or _norm(v) <= eps_t:
-                out += refs(d, os, ot)
+            if _norm(ps[d] - ps[j0]) <= eps_s or _norm(tgt_wp[d] - tgt_wp[j0]) <= eps_t:
+                out += collect(j0, d)
             else:
-                out.append((u, v, d))
+                out.append(d)
         return out
 
+    ref_of = {j: collect(j, j) for j in bound.mapped_tgt.tolist()}
+
+    def vectors(j, ds):
+        return ps[ds] - ps[j], tgt_wp[ds] - tgt_wp[j]
+
     def tip_ref(j):
-        t_tip = _tips_one(j)
-        u, v = ps_tip[j] - ps[j], t_tip - tgt_wp[j]
+        u, v = ps_tip[j] - ps[j], _rot(tgt_wr[j], t_tip_local[j])
         if _norm(u) > eps_s and _norm(v) > eps_t:
             return u, v
         return None
 
-    def _tips_one(j):
-        pts = [tgt_wp[c] for c in t_children[j]]
-        e = np.nonzero(T.end_parents == j)[0]
-        if e.size:
-            pts += [tgt_wp[j] + _rot(tgt_wr[j], o) for o in T.end_offsets[e]]
-        return np.mean(pts, axis=0) if pts else tgt_wp[j]
-
     def second(d):
         """Second directions from a reference joint ``d``: its references, else its tip."""
-        r = refs(d, ps[d], tgt_wp[d])
-        if r:
-            return [(u, v) for u, v, _ in r]
+        if ref_of[d]:
+            return list(zip(*vectors(d, ref_of[d])))
         t = tip_ref(d)
         return [t] if t is not None else []
 
     method = ["unmapped"] * Jt
     axis_out = np.zeros((Jt, 3))
     for j in bound.mapped_tgt.tolist():
-        R = refs(j, ps[j], tgt_wp[j])
+        ds = ref_of[j]
         A = qidentity()
         axis = None
-        if len(R) >= 2:
-            uu = np.array([_unit(u) for u, _, _ in R])
-            vv = np.array([_unit(v) for _, v, _ in R])
+        if len(ds) >= 2:
+            U, V = vectors(j, ds)
+            uu = U / np.linalg.norm(U, axis=1, keepdims=True)
+            vv = V / np.linalg.norm(V, axis=1, keepdims=True)
             q, cond = _kabsch(uu, vv)
             axis = _unit(uu.sum(0)) if _norm(uu.sum(0)) > 1e-6 else uu[0]
             if cond > 0.02:
                 A, method[j] = q, "kabsch"
             else:  # nearly collinear references: their mean is the bone, grandchildren give twist
                 A = _between(vv.sum(0), uu.sum(0))
-                sec = [(u2, _rot(A, v2)) for _, _, d in R for u2, v2 in second(d)]
+                sec = [(u2, _rot(A, v2)) for d in ds for u2, v2 in second(d)]
                 A = _qmul1(_axis_angle(axis, _twist_angle(axis, sec)), A)
                 method[j] = "direction+twist" if sec else "direction"
-        elif len(R) == 1:
-            u, v, d = R[0]
+        elif len(ds) == 1:
+            U, V = vectors(j, ds)
+            u, v = U[0], V[0]
             A = _between(v, u)
             axis = _unit(u)
-            sec = [(u2, _rot(A, v2)) for u2, v2 in second(d)]
+            sec = [(u2, _rot(A, v2)) for u2, v2 in second(ds[0])]
             tw = _twist_angle(axis, sec)
             if tw != 0.0:
                 A = _qmul1(_axis_angle(axis, tw), A)
@@ -293,11 +310,11 @@ def align(bound: BoundMapping) -> Alignment:
             tgt_wp[k] = tgt_wp[j] + (tgt_wp[k] - tgt_wp[j]) @ quat_to_mat3(A).T
 
     residual = np.zeros(Jt)
-    for j in bound.mapped_tgt.tolist():
-        R = refs(j, ps[j], tgt_wp[j])
-        if R:
-            residual[j] = max(math.degrees(math.acos(min(1.0, max(-1.0, float(_unit(u) @ _unit(v))))))
-                              for u, v, _ in R)
+    for j, ds in ref_of.items():
+        if ds:
+            U, V = vectors(j, ds)
+            c = np.sum(U * V, axis=1) / (np.linalg.norm(U, axis=1) * np.linalg.norm(V, axis=1))
+            residual[j] = float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))).max())
     local = tgt_wr.copy()
     local[1:] = qmul(qconj(tgt_wr[T.parents[1:]]), tgt_wr[1:])
     # Unmapped joints keep their rest local rotation exactly (not a round-off copy of it).

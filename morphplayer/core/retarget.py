@@ -49,9 +49,15 @@ transfer itself.
 :meth:`Retargeter.pose` retargets poses of any leading shape, one pose
 included, with the constants measured on the build clip: a live player gets
 exactly what :func:`retarget` writes.
+
+Build-time work that depends only on the bound mapping (the alignment, the
+per-joint 4x4 maps) is cached per :class:`BoundMapping` object (weakly), so a
+second clip through the same mapping pays only for its own statistics and
+transfer.
 """
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,6 +72,7 @@ from .transforms import qconj, qidentity, qmul, qrot
 __all__ = ["Retargeter", "build_retargeter", "retarget", "body_root", "hip_height", "lowest_points"]
 
 STATS_FRAMES = 256
+_PLANS = weakref.WeakKeyDictionary()  # bound mapping -> {direct: (plan, is_direct)}
 
 
 # ------------------------------------------------------------------------- public helpers
@@ -196,18 +203,19 @@ class Retargeter:
     def _direct(self, L):
         pl = self._plan
         N = L.shape[0]
-        # Work joint-major, (M, N, 4): each joint's 4x4 map is then one matmul
-        # over contiguous rows (np.take gathers ~3x faster than fancy indexing).
-        Lj = L.transpose(1, 0, 2)
+        # Gather frame-major with np.take (several times faster than fancy
+        # indexing or gathering from a transposed view), then apply each joint's
+        # 4x4 map as one matmul joint-major, (M, N, 4).
         if pl["single"] is not None:
-            G = np.take(Lj, pl["single"], axis=0)
+            G = np.take(L, pl["single"], axis=1)
         else:
-            G = np.empty((pl["M"].shape[0], N, 4))
+            G = np.empty((N, pl["M"].shape[0], 4))
             for dst, paths in pl["paths"]:  # one group per source path length (depth, at most)
-                q = np.take(Lj, paths[:, 0], axis=0)
+                q = np.take(L, paths[:, 0], axis=1)
                 for k in range(1, paths.shape[1]):
-                    q = qmul(q, np.take(Lj, paths[:, k], axis=0))
-                G[dst] = q
+                    q = qmul(q, np.take(L, paths[:, k], axis=1))
+                G[:, dst] = q
+        G = G.transpose(1, 0, 2)
         out = np.matmul(G, pl["MT"])  # (M, N, 4)
         if pl["all_mapped"]:
             return out.transpose(1, 0, 2)  # a view: (N, T, 4) without a strided copy
@@ -383,8 +391,16 @@ def _build(bound, motion, alignment, scale, stats_frames, direct, keep):
     if motion is not None and motion.skeleton is not S:
         if motion.skeleton.names != S.names or not np.array_equal(motion.skeleton.parents, S.parents):
             raise ValueError("the motion's skeleton is not the mapping's source skeleton")
-    al = align(bound) if alignment is None else alignment
-    plan, is_direct = _plan(bound, al, direct)
+    if alignment is None:
+        al = align(bound)  # cached per bound mapping, and so is the plan built on it
+        key = bool(direct)
+        plans = _PLANS.setdefault(bound, {})
+        if key not in plans:
+            plans[key] = _plan(bound, al, direct)
+        plan, is_direct = plans[key]
+    else:
+        al = alignment
+        plan, is_direct = _plan(bound, al, direct)
     base = dict(bound=bound, alignment=al, target=T, src_root=body_root(S), tgt_root=body_root(T),
                 direct=is_direct, motion=motion, _plan=plan)
     r0 = Retargeter(scale=1.0, h_source=1.0, h_target=1.0, anchor=np.zeros(3), ground=0.0, lift=0.0, **base)

@@ -1,0 +1,144 @@
+"""Retarget throughput (frames/s): CMU 01_01 (2752 frames, 31 joints) onto the
+12_01 skeleton and onto Fox, against three.js's ``SkeletonUtils.retargetClip``
+under Node on the same clip in the same run.
+
+    .venv/bin/python benchmarks/bench_retarget.py [--repeats 20] [--three-dir /tmp/threebench] [--no-three]
+
+Measured (best of ``--repeats``):
+- ``retarget()``: the whole call on a bound mapping -- rest-pose alignment,
+  root statistics (hip heights, ground) and the transfer of every frame;
+- ``pose()``: a prebuilt :class:`Retargeter` transferring all frames (what a
+  player pays per frame once the pair is set up);
+- three.js: ``retargetClip`` on the same BVH (parsed by three's BVHLoader),
+  onto skeletons built from the same names/offsets/rest rotations; for Fox its
+  ``names`` option is our map.  three.js copies world rotations without any
+  rest-pose alignment, so its Fox result is not a usable retarget: only its
+  speed is compared.
+
+three.js is installed with npm into ``--three-dir`` (outside the repository)
+when missing; without node/npm the ratio is skipped.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+
+from morphplayer.core.correspondence import bind_mapping, identity_mapping  # noqa: E402
+from morphplayer.core.retarget import build_retargeter, retarget  # noqa: E402
+from morphplayer.io.bvh import read_bvh  # noqa: E402
+from morphplayer.io.mapfile import read_mapfile  # noqa: E402
+
+DATA = Path(os.environ.get("MORPHPLAYER_TEST_DATA", ROOT.parent / "shared" / "data"))
+
+
+def best(fn, repeats):
+    fn()  # warm-up
+    ts = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return min(ts)
+
+
+def three_js(job: dict, three_dir: Path) -> dict:
+    """Run bench_retarget_three.mjs under node; {label: frames/s} or {} if unavailable."""
+    if not shutil.which("node"):
+        print("three.js: node not found, ratio skipped")
+        return {}
+    if not (three_dir / "node_modules" / "three").exists():
+        if not shutil.which("npm"):
+            print("three.js: npm not found, ratio skipped")
+            return {}
+        three_dir.mkdir(parents=True, exist_ok=True)
+        print(f"three.js: installing 'three' into {three_dir} ...", flush=True)
+        r = subprocess.run(["npm", "install", "--no-audit", "--no-fund", "--prefix", str(three_dir), "three"],
+                           capture_output=True, text=True)
+        if r.returncode:
+            print(f"three.js: npm install failed, ratio skipped\n{r.stderr[-400:]}")
+            return {}
+    script = three_dir / "bench_retarget_three.mjs"
+    shutil.copyfile(ROOT / "benchmarks" / "bench_retarget_three.mjs", script)
+    with tempfile.NamedTemporaryFile("w", suffix=".json", dir=three_dir, delete=False) as f:
+        json.dump(job, f)
+        job_path = f.name
+    try:
+        r = subprocess.run(["node", str(script), job_path], capture_output=True, text=True, cwd=three_dir)
+    finally:
+        os.unlink(job_path)
+    if r.returncode:
+        print(f"three.js: node failed, ratio skipped\n{r.stderr[-600:]}")
+        return {}
+    ver = json.loads((three_dir / "node_modules" / "three" / "package.json").read_text())["version"]
+    out = {}
+    for line in r.stdout.splitlines():
+        d = json.loads(line)
+        out[d["label"]] = d["frames"] / d["seconds"]
+    print(f"three.js r{ver.split('.')[1] if '.' in ver else ver} ({ver}), node {subprocess.run(['node', '--version'], capture_output=True, text=True).stdout.strip()}")
+    return out
+
+
+def skel_json(skel, label, names_map, hip):
+    return {"label": label, "names": list(skel.names), "parents": skel.parents.tolist(),
+            "offsets": skel.offsets.tolist(), "rest_rot": skel.rest_rot.tolist(), "map": names_map, "hip": hip}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeats", type=int, default=20)
+    ap.add_argument("--three-dir", type=Path, default=Path(tempfile.gettempdir()) / "threebench")
+    ap.add_argument("--no-three", action="store_true")
+    args = ap.parse_args()
+
+    src_path = DATA / "bvh" / "01_01.bvh"
+    src = read_bvh(src_path)
+    cases = []
+    tgt = read_bvh(DATA / "bvh" / "cmu_12_01_walk.bvh").skeleton
+    cases.append(("12_01", tgt, identity_mapping(src.skeleton, tgt)))
+    fox_path = DATA / "gltf" / "Fox.glb"
+    if fox_path.exists():
+        from morphplayer.io.gltf import read_gltf
+        fox = read_gltf(fox_path).skeleton
+        cases.append(("Fox", fox, read_mapfile(ROOT / "tests" / "data" / "map_cmu_fox.json")))
+    F = src.num_frames
+    print(f"source {src_path.name}: {F} frames, {src.skeleton.num_joints} joints; best of {args.repeats}")
+
+    rows, job = [], {"source_bvh": str(src_path), "repeats": max(3, args.repeats // 4), "targets": []}
+    for label, tskel, mapping in cases:
+        b = bind_mapping(mapping, src.skeleton, tskel)
+        t_call = best(lambda: retarget(src, tskel, b), args.repeats)
+        r = build_retargeter(b, src)
+        t_pose = best(lambda: r.pose(src.local_rot, src.root_pos, src.local_pos), args.repeats)
+        t_bind = best(lambda: bind_mapping(mapping, src.skeleton, tskel), args.repeats)
+        rows.append((label, tskel.num_joints, F / t_call, F / t_pose, t_bind * 1e3, r.direct))
+        tmap = {t: s for s, t in b.named_pairs()}
+        job["targets"].append(skel_json(tskel, label, tmap, "Hips"))
+
+    three = {} if args.no_three else three_js(job, args.three_dir)
+    print()
+    print(f"{'target':8} {'joints':>6} {'retarget() f/s':>15} {'pose() f/s':>12} {'bind ms':>8} "
+          f"{'three.js f/s':>13} {'ratio':>7} {'ratio pose':>10}")
+    for label, J, fc, fp, tb, direct in rows:
+        th = three.get(label)
+        ratio = f"{fc / th:7.1f}" if th else "      -"
+        ratio_p = f"{fp / th:10.1f}" if th else "         -"
+        ths = f"{th:13,.0f}" if th else "            -"
+        print(f"{label:8} {J:6d} {fc:15,.0f} {fp:12,.0f} {tb:8.2f} {ths} {ratio} {ratio_p}"
+              + ("" if direct else "  (general path)"))
+    print("\nratio = our frames/s over three.js's, same clip, same run; target >= 25x")
+
+
+if __name__ == "__main__":
+    main()
