@@ -89,7 +89,7 @@ class Camera:
     # ----------------------------------------------------------- framing
     @classmethod
     def framing(cls, lo, hi, aspect: float, yaw_deg: float = 35.0, pitch_deg: float = 15.0,
-                fov_y_deg: float = 35.0, margin: float = 1.05) -> "Camera":
+                fov_y_deg: float = 35.0, margin: float = 1.1) -> "Camera":
         """Camera looking at the centre of box ``lo..hi (3,)`` from the given
         direction, just far enough that all 8 corners are inside the view
         (times ``margin``).  Exact for the box, tighter than a bounding sphere,
@@ -99,7 +99,7 @@ class Camera:
         cam.distance = cam.fit_distance(lo, hi, aspect, margin)
         return cam
 
-    def fit_distance(self, lo, hi, aspect: float, margin: float = 1.05) -> float:
+    def fit_distance(self, lo, hi, aspect: float, margin: float = 1.1) -> float:
         """Smallest distance at which box ``lo..hi`` fits the view from this
         direction, looking at ``self.target``."""
         lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
@@ -114,11 +114,33 @@ class Camera:
         return float(max(d, 1e-6))
 
     def follow(self, point, axes: str = "xz") -> "Camera":
-        """A copy whose target tracks ``point`` on the given axes (default: the
-        ground plane, so the camera does not bob with the hips)."""
+        """A copy whose target is moved to ``point`` on the given axes
+        (default: the ground plane, so the camera does not bob with the hips)."""
         t = self.target.copy()
         p = np.asarray(point, np.float64)
         for k, ax in enumerate("xyz"):
             if ax in axes:
                 t[k] = p[k]
         return replace(self, target=t)
+
+
+@dataclass
+class FollowCamera:
+    """A camera that keeps its offset from a followed point (the root).
+
+    ``camera.target`` is relative to the point on the ``axes`` (default the
+    ground plane, so the view does not bob with the hips); :meth:`at` gives
+    the camera for one frame.  A fixed camera is ``FollowCamera(cam, axes="")``.
+    """
+    camera: Camera
+    axes: str = "xz"
+
+    def at(self, point) -> Camera:
+        if not self.axes or point is None:
+            return self.camera
+        t = self.camera.target.copy()
+        p = np.asarray(point, np.float64)
+        for k, ax in enumerate("xyz"):
+            if ax in self.axes:
+                t[k] += p[k]
+        return replace(self.camera, target=t)

@@ -185,8 +185,8 @@ def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: fl
         handles = {c.key: renderer.add_character(c.mesh) for c in scene.characters if c.mesh is not None}
         base_fn = frame_fn or (lambda t: frames_from_scene(scene, t))
         fn = lambda t: [bind_handles(f, handles) for f in base_fn(t)]
-        cam, follow = scene_camera(scene, target.aspect)
-        camera_for = (lambda f: cam.follow(f.follow)) if follow else (lambda f: cam)
+        rig = scene_camera(scene, target.aspect)
+        camera_for = lambda f: rig.at(f.follow)
 
         outputs = []
         if is_mp4:

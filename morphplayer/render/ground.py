@@ -33,19 +33,25 @@ def nice_spacing(scale: float) -> float:
     return 10.0 ** (e + 1)
 
 
-def blobs_for(points: np.ndarray, parents: np.ndarray | None, ground: float, scale: float) -> np.ndarray:
+def blobs_for(points: np.ndarray, parents: np.ndarray | None, ground: float, scale: float,
+              weights: np.ndarray | None = None) -> np.ndarray:
     """Shadow blobs ``(B, 4)`` (x, z, radius, strength) for joint positions
-    ``(N, J, 3)``; bone midpoints are added where ``parents`` is given.  A
-    blob grows and fades with the point's height above the ground."""
+    ``(N, J, 3)``; bone midpoints are added where ``parents`` is given;
+    ``weights (N,)`` scale each instance's blobs (a dissolving figure's
+    shadow fades with it).  A blob grows and fades with the point's height
+    above the ground."""
     pts = np.asarray(points, np.float64).reshape(-1, np.shape(points)[-2], 3)
     if parents is not None and len(parents) > 1:
         par = np.asarray(parents)
         mids = 0.5 * (pts[:, 1:] + pts[:, par[1:]])
         pts = np.concatenate([pts, mids], 1)
+    n_per = pts.shape[1]
     p = pts.reshape(-1, 3)
     h = np.maximum(p[:, 1] - ground, 0.0)
     reach = 0.6 * scale
     strength = np.clip(1.0 - h / reach, 0.0, 1.0) ** 1.5 * 0.9
+    if weights is not None:
+        strength = strength * np.repeat(np.broadcast_to(np.asarray(weights, np.float64), (pts.shape[0],)), n_per)
     radius = 0.07 * scale + 0.3 * h
     b = np.stack([p[:, 0], p[:, 2], radius, strength], 1)
     return b[strength > 1e-3].astype("f4")

@@ -12,7 +12,7 @@ given (``skin @ bind`` for meshes, the positions for skeletons).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import moderngl
@@ -54,6 +54,32 @@ class RenderSettings:
     sky_light: tuple = (0.24, 0.28, 0.36)
     ground_light: tuple = (0.10, 0.09, 0.08)
     extra: dict = field(default_factory=dict)
+
+
+def _merge_by_handle(chars: list) -> list:
+    """One CharacterDraw per handle: several draws of one character in a frame
+    become instances of one draw (they share its joint texture, so drawing
+    them one by one would see only the last pose)."""
+    groups: dict = {}
+    for c in chars:
+        groups.setdefault(c.handle.id, []).append(c)
+    out = []
+    for group in groups.values():
+        if len(group) == 1:
+            out.append(group[0])
+            continue
+        if len({bool(c.complement) for c in group}) > 1:
+            raise ValueError(f"character {group[0].handle.name!r} is drawn with and without "
+                             "complement in one frame; add it twice to the renderer instead")
+        skins = [np.asarray(c.skin).reshape((-1,) + np.shape(c.skin)[-3:]) for c in group]
+        vis = [np.broadcast_to(np.asarray(c.visibility, np.float32), (len(s),)) for c, s in zip(group, skins)]
+        stretch = None
+        if any(c.stretch is not None for c in group):
+            stretch = np.concatenate([np.broadcast_to(np.eye(4), s.shape) if c.stretch is None else
+                                      np.asarray(c.stretch).reshape(s.shape) for c, s in zip(group, skins)])
+        out.append(replace(group[0], skin=np.concatenate(skins), visibility=np.concatenate(vis),
+                           stretch=stretch))
+    return out
 
 
 class CharacterHandle:
@@ -128,7 +154,7 @@ class Renderer:
         """Write the poses of ``frame``; returns what :meth:`draw` needs:
         ``[(gpu, instances, complement, CharacterDraw, dissolving)]``."""
         out = []
-        for c in frame.characters:
+        for c in _merge_by_handle(frame.characters):
             gpu = self._chars[c.handle.id]
             vis = np.asarray(c.visibility, np.float32)
             if np.all(vis <= 0.0):
@@ -150,13 +176,10 @@ class Renderer:
         blobs = []
         for gpu, n, _, c, _ in drawn:
             pts = gpu.posed_joint_positions(np.asarray(c.skin))
-            b = blobs_for(pts, gpu.mesh.skeleton.parents if gpu.mesh.skeleton is not None
-                          and gpu.mesh.skeleton.num_joints == gpu.num_joints else None,
-                          frame.ground_height, scale)
-            vis = np.broadcast_to(np.asarray(c.visibility, np.float32), (n,))
-            if n > 0 and not np.all(vis == 1):
-                b[:, 3] *= np.repeat(vis, len(b) // n) if len(b) % n == 0 else float(vis.mean())
-            blobs.append(b)
+            skel = gpu.mesh.skeleton
+            parents = skel.parents if skel is not None and skel.num_joints == gpu.num_joints else None
+            blobs.append(blobs_for(pts, parents, frame.ground_height, scale,
+                                   np.asarray(c.visibility, np.float64)))
         if not drawn or self.settings.show_skeletons:
             for s in frame.skeletons:
                 blobs.append(blobs_for(s.positions, s.parents, frame.ground_height, scale))

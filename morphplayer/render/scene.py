@@ -300,9 +300,9 @@ def scene_camera(scene: Scene, aspect: float, frames: list | None = None):
     The box framed is the figures' extent *relative to the followed point*
     over the clip, so a following camera keeps them in view all along; a
     fixed camera (``"follow": false``) frames the whole path instead.
-    Returns ``(camera, follow)``.
+    Returns a :class:`~morphplayer.render.camera.FollowCamera`: ``rig.at(frame.follow)``.
     """
-    from .camera import Camera
+    from .camera import Camera, FollowCamera
     cam = scene.camera or {}
     follow = bool(cam.get("follow", True))
     if frames is None:
@@ -317,7 +317,7 @@ def scene_camera(scene: Scene, aspect: float, frames: list | None = None):
     lo[1] = min(lo[1], scene.ground_height)
     c = Camera.framing(lo, hi, aspect, yaw_deg=float(cam.get("yaw", 35.0)),
                        pitch_deg=float(cam.get("pitch", 12.0)), fov_y_deg=float(cam.get("fov", 35.0)))
-    return c, follow
+    return FollowCamera(c, "xz" if follow else "")
 
 
 def _frame_points(scene: Scene, f: Frame) -> np.ndarray:

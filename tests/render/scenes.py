@@ -1,0 +1,29 @@
+"""Helpers shared by the render tests: scenes drawn to images."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from morphplayer.render.scene import bind_handles, frames_from_scene, load_scene, scene_camera
+
+ASSETS = Path(__file__).resolve().parents[2] / "assets"
+SIZE = (320, 180)
+
+
+def asset(name: str) -> Path:
+    p = ASSETS / name
+    if not p.exists():
+        pytest.skip(f"built-in asset {p} not generated yet")
+    return p
+
+
+def scene_image(renderer, snapshot, scene, t: float, size=SIZE, camera=None, edit=None):
+    """Draw ``scene`` at time ``t``; ``edit(frame) -> frame`` may change the frame."""
+    handles = {c.key: renderer.add_character(c.mesh) for c in scene.characters if c.mesh is not None}
+    rig = scene_camera(scene, size[0] / size[1]) if camera is None else None
+    frame = bind_handles(frames_from_scene(scene, [t])[0], handles)
+    if edit is not None:
+        frame = edit(frame)
+    return snapshot(renderer, frame, rig.at(frame.follow) if rig else camera, size)
