@@ -85,6 +85,7 @@ class App:
         self._layout_built = False
         self.bring_to_front: set = {"Transition", "Correspondence"}   # tabs shown first
         self.quit_requested = False
+        self.want_window_screenshot: Path | None = None
         self._closed = False
 
     # ------------------------------------------------------------ messages
@@ -154,7 +155,7 @@ class App:
         cam = scene_io.camera_settings(session)
         if cam:
             self.camera.from_dict(cam)
-        if self.autosave_every and self.scene_path is not None:
+        if self.autosave_every is not None and self.scene_path is not None:
             from .autosave import Autosaver
             if self.autosaver is not None:
                 self.autosaver.close()
@@ -169,9 +170,17 @@ class App:
             return False
         ok, _ = self.guarded(f"save {path.name}", scene_io.save_scene, self, path)
         if ok:
+            if path != self.scene_path and self.autosave_every is not None:
+                from .autosave import Autosaver
+                self.autosaver = Autosaver(self, path, self.autosave_every)
             self.scene_path = path
             self.info(f"saved {path}")
         return ok
+
+    def mark_dirty(self) -> None:
+        """Something the scene file holds changed: autosave it soon."""
+        if self.autosaver is not None:
+            self.autosaver.mark_dirty()
 
     def drop_files(self, paths) -> None:
         """Files dropped on the window: a scene opens, a map loads, motions
@@ -185,15 +194,26 @@ class App:
         ok, _ = self.guarded(label, do)
         if ok:
             self.history.push(label, do, undo)
-            if self.autosaver is not None:
-                self.autosaver.mark_dirty()
+            self.mark_dirty()
+        return ok
+
+    def set_transition(self, **changes) -> bool:
+        """Change the transition settings (not an undo step)."""
+        from . import scene_io
+        ok, _ = self.guarded("transition", scene_io.set_transition, self.session, **changes)
+        if ok:
+            self.mark_dirty()
         return ok
 
     def undo(self) -> None:
-        self.guarded("undo", self.history.undo)
+        ok, _ = self.guarded("undo", self.history.undo)
+        if ok:
+            self.mark_dirty()
 
     def redo(self) -> None:
-        self.guarded("redo", self.history.redo)
+        ok, _ = self.guarded("redo", self.history.redo)
+        if ok:
+            self.mark_dirty()
 
     # -------------------------------------------------------------- frame
     def frame(self, framebuffer: moderngl.Framebuffer, size, dt: float,
@@ -237,10 +257,20 @@ class App:
         self.ctx.scissor = None
         self.ctx.clear(0.08, 0.085, 0.09, 1.0)
         self.gui.render(imgui.get_draw_data(), framebuffer)
+        if self.want_window_screenshot is not None:
+            self._window_screenshot(framebuffer, pixels)
         if self.autosaver is not None:
             self.autosaver.tick()
         self.frame_count += 1
         self.last_frame_ms = (time.perf_counter() - t0) * 1e3
+
+    def _window_screenshot(self, framebuffer, pixels) -> None:
+        from .offscreen import save_png
+        path, self.want_window_screenshot = self.want_window_screenshot, None
+        data = framebuffer.read(viewport=(0, 0, int(pixels[0]), int(pixels[1])), components=3, alignment=1)
+        cap = self.panels["capture"]
+        self.jobs.submit(f"save {path.name}", lambda job: save_png(path, data, pixels),
+                         on_done=cap._saved, on_error=lambda e: self.report(e, "screenshot"))
 
     # -------------------------------------------------------------- layout
     def _dock_space(self) -> None:
@@ -257,7 +287,9 @@ class App:
         dk.dock_builder_set_node_size(DOCK_ID, vp.work_size)
         left, rest = _split(DOCK_ID, imgui.Dir.left, 0.28)
         right, center = _split(rest, imgui.Dir.right, 0.30)
-        bottom, center = _split(center, imgui.Dir.down, 0.26)
+        # The playback strip: its controls and timeline need about 110 units, whatever the height.
+        h = max(vp.work_size.y, 1.0)
+        bottom, center = _split(center, imgui.Dir.down, min(max(112.0 * self.scale / h, 0.15), 0.4))
         for name in ("Correspondence", "Characters", "Alignment"):
             dk.dock_builder_dock_window(name, left)
         for name in ("Transition", "Capture"):

@@ -43,8 +43,13 @@ def setup(scale: float = 1.0) -> None:
         st.scale_all_sizes(scale)
         st.font_scale_dpi = scale
     C = imgui.Col_
-    for idx, col in ((C.window_bg, (0.105, 0.11, 0.12, 1.0)),
-                     (C.child_bg, (0.09, 0.095, 0.10, 1.0)),
+    for idx, col in ((C.window_bg, (0.135, 0.14, 0.15, 1.0)),
+                     (C.child_bg, (0.115, 0.12, 0.13, 1.0)),
+                     (C.popup_bg, (0.12, 0.125, 0.135, 0.98)),
+                     (C.frame_bg, (0.215, 0.225, 0.245, 1.0)),
+                     (C.frame_bg_hovered, (0.27, 0.29, 0.32, 1.0)),
+                     (C.frame_bg_active, (0.30, 0.33, 0.38, 1.0)),
+                     (C.table_row_bg_alt, (1.0, 1.0, 1.0, 0.035)),
                      (C.title_bg_active, (0.16, 0.22, 0.30, 1.0)),
                      (C.tab_selected, (0.26, 0.46, 0.72, 1.0)),
                      (C.tab_dimmed_selected, (0.20, 0.30, 0.44, 1.0)),

@@ -1,23 +1,91 @@
+"""Alignment: the per-joint twist offsets of B's mapped joints (paper 3.2).
+
+The session aligns bone directions (and twist where a second reference
+exists) automatically; a twist left wrong (the paper's example: a man's
+hand with no finger mapped to the dog's paw) is fixed here, live, with a
+slider in degrees about the bone axis.  A slider drag is one undo step.
+Selecting a joint highlights it in the list; *reset* sets it back to 0.
+"""
 from __future__ import annotations
 
 from imgui_bundle import imgui
 
+from .. import scene_io, style
 from .base import Panel
 
 
 class AlignmentPanel(Panel):
     title = "Alignment"
 
+    def __init__(self, app):
+        super().__init__(app)
+        self.only_twisted = False
+        self._drag_start: dict = {}      # joint -> degrees when its drag began
+
     def draw(self) -> None:
         if self.begin():
-            imgui.text_disabled("(to do)")
+            s = self.session
+            m = scene_io.mapping(s) if s is not None else None
+            if m is None:
+                imgui.text_disabled("Pair joints first: twists apply to B's mapped joints.")
+            else:
+                self._draw(s, m)
         imgui.end()
 
-    def open_scene_dialog(self):
-        pass
+    def set_twist(self, joint: str, degrees: float, *, merge: bool = False) -> bool:
+        """An undoable twist change (``merge``: part of one slider drag)."""
+        s = self.session
+        old = self._drag_start.get(joint, scene_io.twists(s).get(joint, 0.0)) if merge else \
+            scene_io.twists(s).get(joint, 0.0)
+        new = float(degrees)
+        ok, _ = self.app.guarded(f"twist {joint}", scene_io.set_twist, s, joint, new)
+        if ok:
+            self.app.history.push(f"twist {joint} {new:+.0f} deg",
+                                  lambda: scene_io.set_twist(s, joint, new),
+                                  lambda: scene_io.set_twist(s, joint, old),
+                                  merge_key=("twist", joint) if merge else None)
+            self.app.mark_dirty()
+        return ok
 
-    def save_scene_dialog(self):
-        pass
-
-    def dropped(self, paths):
-        pass
+    def _draw(self, s, m) -> None:
+        tw = scene_io.twists(s)
+        _, self.only_twisted = imgui.checkbox("only twisted joints", self.only_twisted)
+        imgui.same_line()
+        imgui.text_disabled(f"{len(tw)} twisted")
+        imgui.text_disabled("degrees about each B bone's axis, after automatic alignment")
+        _, tgt = scene_io.skeletons(s)
+        mapped = {b for _, b in m.pairs}
+        order = [n for n in tgt.names if n in mapped]
+        sources = {}
+        for a, b in m.pairs:
+            sources.setdefault(b, []).append(a)
+        imgui.begin_child("##twists", imgui.ImVec2(0, 0))
+        w = imgui.get_content_region_avail().x
+        for name in order:
+            deg = float(tw.get(name, 0.0))
+            if self.only_twisted and deg == 0.0:
+                continue
+            imgui.push_id(name)
+            col = style.B_COLOR if deg == 0.0 else style.WARN
+            imgui.align_text_to_frame_padding()
+            imgui.text_colored(imgui.ImVec4(*col), name)
+            if imgui.is_item_hovered():
+                imgui.set_tooltip("driven by " + ", ".join(sources[name]))
+            imgui.same_line(w * 0.42)
+            imgui.set_next_item_width(w * 0.58 - 30 * self.app.scale)
+            changed, val = imgui.slider_float("##deg", deg, -180.0, 180.0, "%.0f deg")
+            self.remember(f"twist:{name}")
+            if imgui.is_item_activated():
+                self._drag_start[name] = deg
+            if changed:
+                self.set_twist(name, val, merge=True)
+            if imgui.is_item_deactivated():
+                self._drag_start.pop(name, None)
+                self.app.history.seal()
+            imgui.same_line()
+            imgui.begin_disabled(deg == 0.0)
+            if imgui.small_button("0"):
+                self.set_twist(name, 0.0)
+            imgui.end_disabled()
+            imgui.pop_id()
+        imgui.end_child()

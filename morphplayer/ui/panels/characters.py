@@ -1,23 +1,153 @@
+"""Characters: the scene file, the two characters, what is drawn.
+
+- scene: open / save (a file field with the system dialog), or drop a
+  ``.scene.json`` on the window;
+- A and B: each one's motion and mesh (BVH / glTF, ``file.glb#Anim``),
+  replaced by typing a path, the dialog, or dropping a file on the window
+  (a motion dropped goes to B if A is set, a map file loads the map);
+  loading runs in the background and a file that fails to load leaves the
+  character as it was;
+- skeleton trees and facts (joints, frames, fps, duration);
+- show meshes / skeletons / both.
+"""
 from __future__ import annotations
+
+from pathlib import Path
 
 from imgui_bundle import imgui
 
+from .. import scene_io, style
 from .base import Panel
+from .files import FileField
+
+MOTION_TYPES = (".bvh", ".glb", ".gltf")
 
 
 class CharactersPanel(Panel):
     title = "Characters"
 
+    def __init__(self, app):
+        super().__init__(app)
+        self.scene_file = FileField(app, "scene", "Scenes (*.scene.json)", ["*.json"])
+        self.char_files = {k: FileField(app, f"{k} motion", "Motions (*.bvh *.glb *.gltf)",
+                                        ["*.bvh", "*.glb", "*.gltf"]) for k in ("a", "b")}
+        self._seen = None
+
+    # ---------------------------------------------------------------- actions
+    def open_scene_dialog(self) -> None:
+        self.scene_file.browse("load")
+        self.app.bring_to_front.add(self.title)
+
+    def save_scene_dialog(self) -> None:
+        self.scene_file.browse("save")
+        self.app.bring_to_front.add(self.title)
+
+    def open_scene(self, path) -> None:
+        self.app.open_scene(path, background=True)
+
+    def save_scene(self, path) -> None:
+        self.app.save_scene(path)
+
+    def load_character(self, key: str, spec: str) -> None:
+        """Replace character ``key`` by the motion (and mesh) in ``spec``, loaded
+        in the background; on failure the error shows and nothing changes."""
+        s = self.session
+        if s is None:
+            self.app.report("open a scene first (or drop a scene file)")
+            return
+        app = self.app
+
+        def work(job):
+            return scene_io.load_character(spec)
+
+        def done(character):
+            app.guarded(f"set {key.upper()}", self._replace, key, character)
+
+        app.jobs.submit(f"load {Path(spec.split('#')[0]).name}", work, on_done=done,
+                        on_error=lambda e: app.report(e, f"load {spec}"))
+
+    def _replace(self, key, character) -> None:
+        view = self.app.panels["viewport"]
+        scene_io.set_character(self.session, key, character)
+        view.drop_characters()
+        view.bind_characters()
+        view.frame_all_next = True
+        self.app.panels["correspondence"]._session_seen = None   # re-read the map
+        self.app.mark_dirty()
+        self.app.info(f"{key.upper()} is now {character.name}")
+
+    def dropped(self, paths) -> None:
+        for p in paths:
+            low = p.lower()
+            if low.endswith(".scene.json"):
+                self.open_scene(p)
+            elif low.endswith(".json"):
+                self.app.bring_to_front.add("Correspondence")
+                self.app.panels["correspondence"].load_map(p)
+            elif low.endswith(MOTION_TYPES):
+                key = "b" if self.session is not None and scene_io.skeletons(self.session)[0] is not None else "a"
+                self.load_character(key, p)
+            else:
+                self.app.report(f"{p}: dropped file is not a scene, map, BVH or glTF file")
+
+    # ---------------------------------------------------------------- draw
     def draw(self) -> None:
         if self.begin():
-            imgui.text_disabled("(to do)")
+            self._draw()
         imgui.end()
 
-    def open_scene_dialog(self):
-        pass
+    def _draw(self) -> None:
+        app, s = self.app, self.session
+        if self._seen is not s:
+            self._seen = s
+            if app.scene_path is not None:
+                self.scene_file.path = str(app.scene_path)
+            for k, f in self.char_files.items():
+                f.path = scene_io.character_spec(s, k) or "" if s is not None else ""
+        imgui.text_disabled("Scene")
+        self.scene_file.draw(load=self.open_scene, save=self.save_scene)
+        if s is None:
+            imgui.text_wrapped("Open a scene, or drop a .scene.json, BVH or glTF file on the window.")
+            return
+        st = app.renderer.settings
+        imgui.text_disabled("Show")
+        imgui.same_line()
+        mode = 2 if (st.show_meshes and st.show_skeletons) else 1 if st.show_skeletons else 0
+        for k, label in enumerate(("mesh", "skeleton", "both")):
+            if imgui.radio_button(label, mode == k):
+                st.show_meshes, st.show_skeletons = k in (0, 2), k in (1, 2)
+            self.remember(f"show:{label}")
+            imgui.same_line()
+        imgui.new_line()
+        for key, color in (("a", style.A_COLOR), ("b", style.B_COLOR)):
+            info = scene_io.character_info(s, key)
+            imgui.separator()
+            title = f"{key.upper()}: {info['name']}" if info else f"{key.upper()}: (none)"
+            imgui.text_colored(imgui.ImVec4(*color), title)
+            self.char_files[key].draw(load=lambda p, k=key: self.load_character(k, p))
+            if info is None:
+                continue
+            imgui.text_disabled(f"{info['joints']} joints, {info['frames']} frames at {info['fps']:g} fps "
+                                f"= {info['duration']:.2f} s" + (", skinned mesh" if info["mesh"] else ""))
+            if imgui.tree_node(f"skeleton##{key}"):
+                self._tree(info["skeleton"])
+                imgui.tree_pop()
 
-    def save_scene_dialog(self):
-        pass
+    def _tree(self, skel) -> None:
+        kids = [[] for _ in range(skel.num_joints)]
+        for j, p in enumerate(skel.parents.tolist()):
+            if p >= 0:
+                kids[p].append(j)
 
-    def dropped(self, paths):
-        pass
+        def node(j):
+            flags = imgui.TreeNodeFlags_.default_open | imgui.TreeNodeFlags_.span_avail_width
+            if not kids[j]:
+                flags |= imgui.TreeNodeFlags_.leaf | imgui.TreeNodeFlags_.no_tree_push_on_open
+                imgui.tree_node_ex(skel.names[j], flags)
+                return
+            if imgui.tree_node_ex(skel.names[j], flags):
+                for c in kids[j]:
+                    node(c)
+                imgui.tree_pop()
+        for r in [j for j, p in enumerate(skel.parents.tolist()) if p < 0]:
+            node(r)

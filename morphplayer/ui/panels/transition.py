@@ -1,23 +1,212 @@
+"""Transition: where the morph starts in A and in B, how long, which curve.
+
+- the pose-distance matrix (paper 4.2, computed by the session on the
+  meta-skeleton) as a heat map: frames of A along x, frames of B along y;
+  clicking a cell picks ``(i, j)``; the ranked automatic candidates are
+  marked and listed (a row click picks one); *auto* follows the best;
+- window length (seconds), curve (smoothstep / cosine / linear) with its
+  plot ``w(u)``, time warp on/off.
+
+Nothing here computes a distance or a weight: the matrix, the candidates
+and ``w(u)`` come from the session (:mod:`morphplayer.ui.scene_io`).
+"""
 from __future__ import annotations
 
-from imgui_bundle import imgui
+import numpy as np
+from imgui_bundle import imgui, implot
 
+from .. import scene_io, style
 from .base import Panel
+
+MAX_CELLS = 160    # heat map resolution per side (the matrix is pooled down for display)
+
+
+def pooled(D: np.ndarray, n: int = MAX_CELLS) -> np.ndarray:
+    """Block-minimum of ``D`` to at most ``n x n`` cells (a good transition in
+    a block stays visible), for display only."""
+    D = np.asarray(D, np.float64)
+    fa, fb = D.shape
+    ka, kb = -(-fa // n), -(-fb // n)
+    if ka == 1 and kb == 1:
+        return D
+    pa, pb = (-fa) % ka, (-fb) % kb
+    P = np.pad(D, ((0, pa), (0, pb)), constant_values=np.inf)
+    return P.reshape(P.shape[0] // ka, ka, P.shape[1] // kb, kb).min(axis=(1, 3))
 
 
 class TransitionPanel(Panel):
     title = "Transition"
 
+    def __init__(self, app):
+        super().__init__(app)
+        self.plot_rect = (0.0, 0.0, 1.0, 1.0)     # the heat map's plot area, display units
+        self.matrix_shape = None                  # (frames of A, frames of B) shown
+        self._cache_key = None
+        self._cache = None
+
     def draw(self) -> None:
         if self.begin():
-            imgui.text_disabled("(to do)")
+            s = self.session
+            if s is None:
+                imgui.text_disabled("Open a scene with two characters.")
+            elif not scene_io.has_transition(s):
+                imgui.text_disabled("The transition needs two characters and a valid map.")
+            else:
+                self._draw(s)
         imgui.end()
 
-    def open_scene_dialog(self):
-        pass
+    # ---------------------------------------------------------------- parts
+    def _draw(self, s) -> None:
+        app = self.app
+        tr = scene_io.transition_settings(s)
+        # --- where
+        auto = bool(tr.get("auto", True))
+        changed, auto = imgui.checkbox("auto", auto)
+        self.remember("auto")
+        if changed:
+            app.set_transition(at="auto" if auto else tuple(tr["at"]))
+        _tip("Follow the best automatic candidate (lowest pose distance)")
+        imgui.same_line()
+        i, j = tr["at"]
+        imgui.text(f"A frame {i}  ->  B frame {j}")
+        self._heatmap(s, tr)
+        self._candidates(s, tr)
+        imgui.separator()
+        # --- how long, which curve
+        ln = float(tr["length"])
+        hi = float(scene_io.max_transition_length(s))
+        imgui.set_next_item_width(-90 * app.scale)
+        changed, ln = imgui.slider_float("length (s)", ln, 0.05, max(hi, 0.1), "%.2f s")
+        self.remember("length")
+        if changed:
+            app.set_transition(length=ln)
+        curves = scene_io.curve_names()
+        cur = curves.index(tr["curve"]) if tr["curve"] in curves else 0
+        imgui.set_next_item_width(-90 * app.scale)
+        changed, cur = imgui.combo("curve", cur, curves)
+        if changed:
+            app.set_transition(curve=curves[cur])
+        changed, tw = imgui.checkbox("time warp", bool(tr.get("time_warp", False)))
+        self.remember("time_warp")
+        if changed:
+            app.set_transition(time_warp=tw)
+        _tip("Warp B's time inside the window so the two gaits' cadences line up")
+        self._curve_plot(s, tr)
 
-    def save_scene_dialog(self):
-        pass
+    def _matrix(self, s):
+        key = scene_io.distance_key(s)
+        if key != self._cache_key:
+            ok, D = self.app.guarded("pose distance", scene_io.distance_matrix, s)
+            self._cache_key, self._cache = key, (D if ok else None)
+        return self._cache
 
-    def dropped(self, paths):
-        pass
+    def _heatmap(self, s, tr) -> None:
+        D = self._matrix(s)
+        if D is None:
+            imgui.text_disabled("(no pose-distance matrix)")
+            return
+        fa, fb = D.shape
+        self.matrix_shape = (fa, fb)
+        P = pooled(D)
+        finite = P[np.isfinite(P)]
+        lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+        # Rows of the heat map run top to bottom: put B's frame 0 at the bottom.
+        values = np.ascontiguousarray(np.where(np.isfinite(P), P, hi).T[::-1], np.float64)
+        avail = imgui.get_content_region_avail()
+        side = max(min(avail.x, 0.55 * avail.y), 80.0)
+        implot.push_colormap(implot.Colormap_.viridis)
+        flags = implot.Flags_.no_legend | implot.Flags_.no_menus | implot.Flags_.no_box_select \
+            | implot.Flags_.crosshairs
+        if implot.begin_plot("##distance", imgui.ImVec2(-1, side), flags):
+            ax = implot.AxisFlags_.lock | implot.AxisFlags_.no_grid_lines
+            implot.setup_axes("frame of A", "frame of B", ax, ax)
+            implot.setup_axes_limits(0, fa, 0, fb, implot.Cond_.always)
+            implot.plot_heatmap("##D", values, lo, hi if hi > lo else lo + 1.0, "",
+                                implot.Point(0, 0), implot.Point(fa, fb))
+            self._marks(s, tr)
+            pos = implot.get_plot_pos()
+            size = implot.get_plot_size()
+            self.plot_rect = (pos.x, pos.y, size.x, size.y)
+            if implot.is_plot_hovered():
+                m = implot.get_plot_mouse_pos()
+                ci, cj = int(np.clip(np.floor(m.x), 0, fa - 1)), int(np.clip(np.floor(m.y), 0, fb - 1))
+                imgui.set_tooltip(f"A {ci}, B {cj}: distance {D[ci, cj]:.3g}")
+                if imgui.is_mouse_clicked(imgui.MouseButton_.left):
+                    self.pick(ci, cj)
+            implot.end_plot()
+        implot.pop_colormap()
+
+    def _marks(self, s, tr) -> None:
+        cands = scene_io.candidates(s)[:8]
+        if cands:
+            xs = np.array([c[0] + 0.5 for c in cands], np.float64)
+            ys = np.array([c[1] + 0.5 for c in cands], np.float64)
+            spec = implot.Spec()
+            spec.marker = implot.Marker_.circle
+            spec.marker_size = 3
+            spec.line_color = imgui.ImVec4(1, 1, 1, 0.8)
+            spec.fill_color = imgui.ImVec4(1, 1, 1, 0.0)
+            implot.plot_scatter("candidates", xs, ys, spec)
+        i, j = tr["at"]
+        spec = implot.Spec()
+        spec.marker = implot.Marker_.cross
+        spec.marker_size = 7
+        spec.line_weight = 2
+        spec.line_color = imgui.ImVec4(*style.ERROR)
+        implot.plot_scatter("chosen", np.array([i + 0.5]), np.array([j + 0.5]), spec)
+
+    def pick(self, i: int, j: int) -> None:
+        """Start the morph at frame ``i`` of A and ``j`` of B (manual)."""
+        self.app.set_transition(at=(int(i), int(j)))
+
+    def _candidates(self, s, tr) -> None:
+        cands = scene_io.candidates(s)
+        if not cands:
+            return
+        flags = imgui.TableFlags_.row_bg | imgui.TableFlags_.scroll_y | imgui.TableFlags_.borders_inner_v
+        rows = min(len(cands), 5)
+        h = (rows + 1) * imgui.get_text_line_height_with_spacing() + 6
+        if imgui.begin_table("##cands", 4, flags, imgui.ImVec2(0, h)):
+            imgui.table_setup_scroll_freeze(0, 1)
+            for name in ("rank", "A frame", "B frame", "distance"):
+                imgui.table_setup_column(name)
+            imgui.table_headers_row()
+            cur = tuple(tr["at"])
+            for r, (i, j, cost) in enumerate(cands):
+                imgui.table_next_row()
+                imgui.table_next_column()
+                sel = (int(i), int(j)) == cur
+                clicked, _ = imgui.selectable(f"{r + 1}##cand{r}", sel,
+                                              imgui.SelectableFlags_.span_all_columns)
+                self.remember(f"candidate:{r}")
+                imgui.table_next_column()
+                imgui.text(str(int(i)))
+                imgui.table_next_column()
+                imgui.text(str(int(j)))
+                imgui.table_next_column()
+                imgui.text(f"{cost:.3g}")
+                if clicked:
+                    self.pick(i, j)
+            imgui.end_table()
+
+    def _curve_plot(self, s, tr) -> None:
+        u = np.linspace(0.0, 1.0, 65)
+        ok, w = self.app.guarded("weight curve", scene_io.weights, s, u)
+        if not ok or w is None:
+            return
+        avail = imgui.get_content_region_avail()
+        flags = implot.Flags_.no_legend | implot.Flags_.no_menus | implot.Flags_.no_box_select
+        if implot.begin_plot("##curve", imgui.ImVec2(-1, max(min(avail.y, 140.0 * self.app.scale), 60.0)), flags):
+            ax = implot.AxisFlags_.lock
+            implot.setup_axes("u (through the window)", "w", ax, ax)
+            implot.setup_axes_limits(0, 1, -0.05, 1.05, implot.Cond_.always)
+            implot.plot_line(tr["curve"], u.astype(np.float64), np.asarray(w, np.float64))
+            now = scene_io.window_position(s, s.time)
+            if now is not None:
+                implot.plot_inf_lines("now", np.array([now], np.float64))
+            implot.end_plot()
+
+
+def _tip(text: str) -> None:
+    if imgui.is_item_hovered(imgui.HoveredFlags_.delay_short):
+        imgui.set_tooltip(text)

@@ -130,11 +130,13 @@ class ViewportPanel(Panel):
 
     # --------------------------------------------------------------- camera
     def frame_all(self) -> None:
-        """Fit the camera to the scene's bounds (over the whole clip)."""
+        """Fit the camera to what is drawn: the current pose when following
+        the root (the camera travels with it), else the whole clip's path."""
         s = self.app.session
         if s is None:
             return
-        ok, box = self.app.guarded("frame all", scene_io.bounds, s)
+        times = [s.time] if self.app.camera.follow else None
+        ok, box = self.app.guarded("frame all", scene_io.bounds, s, times)
         if ok and box is not None:
             _, _, w, h = self.rect
             self.app.camera.frame_all(box[0], box[1], max(w, 1.0) / max(h, 1.0))

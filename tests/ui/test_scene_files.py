@@ -1,0 +1,109 @@
+"""Scene save / reopen, autosave (atomic, beside the scene), bad files in the UI."""
+import json
+import shutil
+
+import pytest
+
+from morphplayer.ui import scene_io
+
+pytestmark = pytest.mark.usefixtures("demo_scene")
+
+
+@pytest.fixture
+def scene_copy(tmp_path, demo_scene):
+    """The demo scene and its assets in a scratch folder (autosave writes beside it)."""
+    for p in demo_scene.parent.iterdir():
+        if p.is_file() and not p.name.startswith("."):
+            shutil.copy(p, tmp_path / p.name)
+    return tmp_path / demo_scene.name
+
+
+def test_saved_scene_reopens_with_the_edited_map_and_twist(make_ui, scene_copy, tmp_path):
+    ui, d = make_ui((960, 540), scene=scene_copy)
+    app = ui.app
+    corr, align = app.panels["correspondence"], app.panels["alignment"]
+    pairs = [p for p in corr.pairs if p != ("Head", "Head")]
+    assert corr.edit_pairs("unpair Head", pairs)
+    assert align.set_twist("LeftHand", 35.0)
+    out = tmp_path / "mine.scene.json"
+    assert app.save_scene(out), app.last_error
+    js = json.loads(out.read_text())
+    assert js["a"]["motion"] == "dog.glb#Walk" and js["map"] == "mine.map.json"
+    saved_map = json.loads((tmp_path / "mine.map.json").read_text())
+    assert ["Head", "Head"] not in saved_map["pairs"] and saved_map["twist"] == {"LeftHand": 35.0}
+    ui2, _ = make_ui((640, 360), scene=out)
+    m = scene_io.mapping(ui2.app.session)
+    assert ("Head", "Head") not in m.pairs and m.twist == {"LeftHand": 35.0}
+
+
+def test_unchanged_map_is_referenced_not_copied(make_ui, scene_copy, tmp_path):
+    ui, _ = make_ui((640, 360), scene=scene_copy)
+    out = tmp_path / "same.scene.json"
+    assert ui.app.save_scene(out)
+    assert json.loads(out.read_text())["map"] == "dog_to_human.map.json"
+    assert not (tmp_path / "same.map.json").exists()
+
+
+def test_saving_where_the_assets_are_not_is_refused(make_ui, scene_copy, tmp_path):
+    ui, _ = make_ui((640, 360), scene=scene_copy)
+    elsewhere = tmp_path / "sub" / "x.scene.json"
+    elsewhere.parent.mkdir()
+    assert not ui.app.save_scene(elsewhere)
+    assert "outside" in ui.app.last_error and not elsewhere.exists()
+
+
+def test_autosave_writes_beside_the_scene_after_an_edit(ui_ctx, scene_copy):
+    from morphplayer.ui.offscreen import OffscreenUI
+    with OffscreenUI((640, 360), ctx=ui_ctx, autosave=0.0) as ui:
+        app = ui.app
+        assert app.open_scene(scene_copy)
+        ui.step(3)
+        auto = scene_copy.parent / ".demo.autosave.json"
+        assert not auto.exists(), "nothing changed: nothing written"
+        app.panels["alignment"].set_twist("RightHand", -20.0)
+        ui.step(2)
+        app.jobs.wait()
+        assert auto.exists()
+        js = json.loads(auto.read_text())
+        twist = json.loads((scene_copy.parent / js["map"]).read_text())["twist"]
+        assert twist == {"RightHand": -20.0}
+        leftovers = [p.name for p in scene_copy.parent.iterdir() if p.name.endswith(".tmp")]
+        assert leftovers == [], "atomic writes leave no temporary files"
+        app.panels["alignment"].set_twist("RightHand", 10.0)   # unsaved edit: written on close
+    js = json.loads(auto.read_text())
+    assert json.loads((scene_copy.parent / js["map"]).read_text())["twist"] == {"RightHand": 10.0}
+    # and the autosave opens like any scene
+    with OffscreenUI((320, 180), ctx=ui_ctx, autosave=None) as ui:
+        assert ui.app.open_scene(auto), ui.app.last_error
+        assert scene_io.twists(ui.app.session) == {"RightHand": 10.0}
+
+
+def test_a_scene_that_fails_to_load_keeps_the_current_one(make_ui, tmp_path):
+    ui, d = make_ui()
+    s = ui.app.session
+    bad = tmp_path / "broken.scene.json"
+    bad.write_text('{"version": 1, "a": {"motion": "missing.bvh"}}')
+    assert not ui.app.open_scene(bad)
+    assert ui.app.session is s
+    assert "missing.bvh" in ui.app.last_error
+    (tmp_path / "junk.scene.json").write_text("{ not json")
+    ui.app.panels["characters"].dropped([str(tmp_path / "junk.scene.json")])   # background load
+    ui.app.jobs.wait()
+    d.frames(2)
+    assert ui.app.session is s and "not valid JSON" in ui.app.last_error
+    ui.app.panels["characters"].dropped([str(tmp_path / "notes.txt")])
+    assert "not a scene" in ui.app.last_error
+    d.frames(2)                                            # still drawing
+
+
+def test_a_motion_that_fails_to_load_keeps_the_character(make_ui, tmp_path):
+    ui, d = make_ui()
+    s = ui.app.session
+    before = scene_io.character_info(s, "b")["name"]
+    bad = tmp_path / "bad.bvh"
+    bad.write_text("HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n")
+    ui.app.panels["characters"].load_character("b", str(bad))
+    ui.app.jobs.wait()
+    d.frames(2)
+    assert ui.app.session is s and scene_io.character_info(s, "b")["name"] == before
+    assert "bad.bvh" in ui.app.last_error
