@@ -5,8 +5,11 @@ under Node on the same clip in the same run.
     .venv/bin/python benchmarks/bench_retarget.py [--repeats 20] [--three-dir /tmp/threebench] [--no-three]
 
 Measured (best of ``--repeats``):
-- ``retarget()``: the whole call on a bound mapping -- rest-pose alignment,
-  root statistics (hip heights, ground) and the transfer of every frame;
+- ``cold``: bind the map, align the rest poses, measure the root statistics
+  (hip heights, ground) and transfer every frame: a first retarget;
+- ``retarget()``: the same call on an already bound mapping, whose alignment
+  and per-joint maps are cached (a second clip, or the same clip again,
+  through one mapping): statistics and transfer;
 - ``pose()``: a prebuilt :class:`Retargeter` transferring all frames (what a
   player pays per frame once the pair is set up);
 - three.js: ``retargetClip`` on the same BVH (parsed by three's BVHLoader),
@@ -32,8 +35,6 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-
-import numpy as np  # noqa: E402
 
 from morphplayer.core.correspondence import bind_mapping, identity_mapping  # noqa: E402
 from morphplayer.core.retarget import build_retargeter, retarget  # noqa: E402
@@ -121,21 +122,20 @@ def main():
         t_call = best(lambda: retarget(src, tskel, b), args.repeats)
         r = build_retargeter(b, src)
         t_pose = best(lambda: r.pose(src.local_rot, src.root_pos, src.local_pos), args.repeats)
-        t_bind = best(lambda: bind_mapping(mapping, src.skeleton, tskel), args.repeats)
-        rows.append((label, tskel.num_joints, F / t_call, F / t_pose, t_bind * 1e3, r.direct))
+        t_cold = best(lambda: retarget(src, tskel, bind_mapping(mapping, src.skeleton, tskel)), args.repeats)
+        rows.append((label, tskel.num_joints, F / t_cold, F / t_call, F / t_pose, r.direct))
         tmap = {t: s for s, t in b.named_pairs()}
         job["targets"].append(skel_json(tskel, label, tmap, "Hips"))
 
     three = {} if args.no_three else three_js(job, args.three_dir)
     print()
-    print(f"{'target':8} {'joints':>6} {'retarget() f/s':>15} {'pose() f/s':>12} {'bind ms':>8} "
-          f"{'three.js f/s':>13} {'ratio':>7} {'ratio pose':>10}")
-    for label, J, fc, fp, tb, direct in rows:
+    print(f"{'target':8} {'joints':>6} {'cold f/s':>11} {'retarget() f/s':>15} {'pose() f/s':>12} "
+          f"{'three.js f/s':>13}  {'ratio cold / retarget() / pose()':>32}")
+    for label, J, fcold, fc, fp, direct in rows:
         th = three.get(label)
-        ratio = f"{fc / th:7.1f}" if th else "      -"
-        ratio_p = f"{fp / th:10.1f}" if th else "         -"
+        ratio = f"{fcold / th:9.1f}x {fc / th:9.1f}x {fp / th:9.1f}x" if th else " " * 32 + "-"
         ths = f"{th:13,.0f}" if th else "            -"
-        print(f"{label:8} {J:6d} {fc:15,.0f} {fp:12,.0f} {tb:8.2f} {ths} {ratio} {ratio_p}"
+        print(f"{label:8} {J:6d} {fcold:11,.0f} {fc:15,.0f} {fp:12,.0f} {ths}  {ratio}"
               + ("" if direct else "  (general path)"))
     print("\nratio = our frames/s over three.js's, same clip, same run; target >= 25x")
 

@@ -25,8 +25,12 @@ position of the joints that drive it):
 - a mapped joint without mapped descendants aligns its *tip* (the centroid of
   its children and end sites) to its partner's, without twist;
 - joints in no pair keep their rest local rotation.
-Finally the map's per-joint ``twist`` offsets (degrees, right-handed about the
-aligned bone axis, pointing from the joint to its tip) are applied.
+Each joint's ``twist`` offset from the map (degrees, right-handed about its
+aligned bone axis, which points from the joint to its references' mean) is
+applied with the joint's own rotation: it turns the joint's frame and its
+unmapped descendants (a man's hand with its unmapped fingers, the paper's
+example); mapped descendants are aligned after it, so their bones still point
+as the source's.
 
 Output (:class:`Alignment`): the aligned target rest pose (new rest local
 rotations) and the world rest rotations of source and aligned target that the
@@ -101,10 +105,14 @@ def _cross(a, b):
 
 def _between(v, u) -> np.ndarray:
     """Shortest-arc quaternion turning direction ``v`` onto ``u`` (3-vectors)."""
-    if _norm(v) == 0.0 or _norm(u) == 0.0:
+    nv, nu = _norm(v), _norm(u)
+    if nv == 0.0 or nu == 0.0:
         return qidentity()
-    return qbetween(v, u) if float(_unit(v) @ _unit(u)) < -1.0 + 1e-9 else \
-        _qnorm(np.concatenate([[1.0 + float(_unit(v) @ _unit(u))], _cross(_unit(v), _unit(u))]))
+    v, u = v / nv, u / nu
+    d = float(v @ u)
+    if d < -1.0 + 1e-9:
+        return qbetween(v, u)  # opposite: any perpendicular axis
+    return _qnorm(np.concatenate([[1.0 + d], _cross(v, u)]))
 
 
 def _qmul1(a, b):
@@ -179,9 +187,6 @@ def _tips_all(skel: Skeleton, wr: np.ndarray, wp: np.ndarray) -> np.ndarray:
     return np.where(cnt[:, None] > 0, acc / np.maximum(cnt, 1.0)[:, None], wp)
 
 
-_CACHE: "weakref.WeakKeyDictionary" = None
-
-
 def align(bound: BoundMapping) -> Alignment:
     """Align the target's rest pose to the source's (see module docstring).
 
@@ -189,13 +194,9 @@ def align(bound: BoundMapping) -> Alignment:
     computed once per bound mapping and cached (a changed twist or pair is a new
     mapping, hence a new bound mapping).
     """
-    global _CACHE
-    import weakref
-    if _CACHE is None:
-        _CACHE = weakref.WeakKeyDictionary()
-    al = _CACHE.get(bound)
+    al = bound.cache.get("alignment")
     if al is None:
-        al = _CACHE[bound] = _align(bound)
+        al = bound.cache["alignment"] = _align(bound)
     return al
 
 

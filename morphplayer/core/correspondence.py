@@ -138,6 +138,9 @@ class BoundMapping:
     src_tgt: np.ndarray
     tgt_count: np.ndarray
     twist: np.ndarray
+    # Build results that depend on this binding alone (the alignment, the
+    # transfer's tables): computed on first use, living as long as the binding.
+    cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def num_pairs(self) -> int:
@@ -196,8 +199,8 @@ def bind_mapping(mapping: Mapping, source: Skeleton, target: Skeleton) -> BoundM
                        and sum(a in target.index for a, _ in mapping.pairs) * 2 >= P)
             made_for = f" (it says it was made for {hint!r})" if hint else ""
             if swapped and not (s_known.all() and t_known.all()):
-                _fail(mapping, f"the map is reversed: its source names are {_skel_label(target, 'target')}'s "
-                               f"and its target names the source's; swap --onto and the motion, or the map's columns")
+                _fail(mapping, "the map is reversed: its source names belong to the target skeleton and its "
+                               "target names to the source (swap the map's columns, or the source and the target)")
             unknown = [p[pos] for p, k in zip(mapping.pairs, known) if not k]
             _fail(mapping, f"the map is for other skeletons{made_for}: {len(unknown)} of its {P} {side} "
                            f"names are not in {_skel_label(skel, side)}, e.g. {', '.join(map(repr, unknown[:3]))}")
@@ -231,7 +234,8 @@ def bind_mapping(mapping: Mapping, source: Skeleton, target: Skeleton) -> BoundM
         k = max(p, q)
         (a, a2), (b, b2) = mapping.pairs[p], mapping.pairs[q]
         _fail(mapping, f"crossed ancestry: {_pair_label(mapping, p)} and {_pair_label(mapping, q)}: {a!r} is an "
-                       f"ancestor of {b!r} in the source but {b2!r} is an ancestor of {a2!r} in the target", k)
+                       f"ancestor of {b!r} in the source, but in the target their partners are the other way round "
+                       f"({b2!r} is an ancestor of {a2!r})", k)
     # --- twist offsets
     twist = np.zeros(target.num_joints)
     mapped = np.zeros(target.num_joints, bool)

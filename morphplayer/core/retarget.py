@@ -51,13 +51,12 @@ included, with the constants measured on the build clip: a live player gets
 exactly what :func:`retarget` writes.
 
 Build-time work that depends only on the bound mapping (the alignment, the
-per-joint 4x4 maps) is cached per :class:`BoundMapping` object (weakly), so a
+per-joint 4x4 maps) is cached on the :class:`BoundMapping` (``bound.cache``), so a
 second clip through the same mapping pays only for its own statistics and
 transfer.
 """
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,7 +71,6 @@ from .transforms import qconj, qidentity, qmul, qrot
 __all__ = ["Retargeter", "build_retargeter", "retarget", "body_root", "hip_height", "lowest_points"]
 
 STATS_FRAMES = 256
-_PLANS = weakref.WeakKeyDictionary()  # bound mapping -> {direct: (plan, is_direct)}
 
 
 # ------------------------------------------------------------------------- public helpers
@@ -204,24 +202,21 @@ class Retargeter:
         pl = self._plan
         N = L.shape[0]
         # Gather frame-major with np.take (several times faster than fancy
-        # indexing or gathering from a transposed view), then apply each joint's
-        # 4x4 map as one matmul joint-major, (M, N, 4).
-        if pl["single"] is not None:
-            G = np.take(L, pl["single"], axis=1)
-        else:
-            G = np.empty((N, pl["M"].shape[0], 4))
-            for dst, paths in pl["paths"]:  # one group per source path length (depth, at most)
-                q = np.take(L, paths[:, 0], axis=1)
-                for k in range(1, paths.shape[1]):
-                    q = qmul(q, np.take(L, paths[:, k], axis=1))
-                G[:, dst] = q
-        G = G.transpose(1, 0, 2)
-        out = np.matmul(G, pl["MT"])  # (M, N, 4)
-        if pl["all_mapped"]:
+        # indexing or gathering from a transposed view); apply each joint's 4x4
+        # map as one matmul, joint-major (n, N, 4), written straight into the
+        # output's rows.
+        if pl["all_mapped"] and pl["single"] is not None:
+            out = np.matmul(np.take(L, pl["single"], axis=1).transpose(1, 0, 2), pl["MT"])
             return out.transpose(1, 0, 2)  # a view: (N, T, 4) without a strided copy
         Lt = np.empty((self.target.num_joints, N, 4))
-        Lt[:] = self.target.rest_rot[:, None]
-        Lt[self.bound.mapped_tgt] = out
+        un = pl["unmapped"]
+        if un.size:
+            Lt[un] = self.target.rest_rot[un][:, None]
+        for rows, mt, paths in pl["groups"]:  # one group per source path length (depth, at most)
+            q = np.take(L, paths[:, 0], axis=1)
+            for k in range(1, paths.shape[1]):
+                q = qmul(q, np.take(L, paths[:, k], axis=1))
+            Lt[rows] = np.matmul(q.transpose(1, 0, 2), mt)
         return Lt.transpose(1, 0, 2)
 
     def _general(self, local_rot):
@@ -358,17 +353,15 @@ def _plan(bound: BoundMapping, al: Alignment, direct: bool):
             paths.append(path)
         else:
             M = np.array(mats)
-            if all(len(p) == 1 for p in paths):
-                single, groups = np.array([p[0] for p in paths], np.int64), ()
-            else:
-                single = None
-                by_len = {}
-                for i, p in enumerate(paths):
-                    by_len.setdefault(len(p), []).append(i)
-                groups = tuple((np.array(ix), np.array([paths[i] for i in ix], np.int64))
-                               for ix in by_len.values())
-            plan.update(M=M, MT=np.ascontiguousarray(M.transpose(0, 2, 1)), single=single, paths=groups,
-                        all_mapped=bool(mapped.all()))
+            MT = np.ascontiguousarray(M.transpose(0, 2, 1))
+            by_len = {}
+            for i, p in enumerate(paths):
+                by_len.setdefault(len(p), []).append(i)
+            groups = tuple((bound.mapped_tgt[ix], MT[ix], np.array([paths[i] for i in ix], np.int64))
+                           for ix in map(np.array, by_len.values()))
+            single = groups[0][2][:, 0] if len(groups) == 1 and groups[0][2].shape[1] == 1 else None
+            plan.update(M=M, MT=MT, single=single, groups=groups, all_mapped=bool(mapped.all()),
+                        unmapped=np.nonzero(~mapped)[0])
             return plan, True
     return plan, False
 
@@ -393,11 +386,10 @@ def _build(bound, motion, alignment, scale, stats_frames, direct, keep):
             raise ValueError("the motion's skeleton is not the mapping's source skeleton")
     if alignment is None:
         al = align(bound)  # cached per bound mapping, and so is the plan built on it
-        key = bool(direct)
-        plans = _PLANS.setdefault(bound, {})
-        if key not in plans:
-            plans[key] = _plan(bound, al, direct)
-        plan, is_direct = plans[key]
+        key = ("plan", bool(direct))
+        if key not in bound.cache:
+            bound.cache[key] = _plan(bound, al, direct)
+        plan, is_direct = bound.cache[key]
     else:
         al = alignment
         plan, is_direct = _plan(bound, al, direct)

@@ -12,11 +12,11 @@ from scipy.spatial.transform import Rotation
 
 from morphplayer.core.alignment import align
 from morphplayer.core.correspondence import Mapping, bind_mapping, identity_mapping
-from morphplayer.core.fk import end_site_positions, fk, motion_fk
+from morphplayer.core.fk import motion_fk
 from morphplayer.core.motion import Motion
 from morphplayer.core.retarget import body_root, build_retargeter, hip_height, lowest_points, retarget
 from morphplayer.core.skeleton import Skeleton, rotate_rest_frames
-from morphplayer.core.transforms import qangle, qconj, qmul, qrot, to_scipy
+from morphplayer.core.transforms import qangle, qconj, qmul, to_scipy
 from morphplayer.io.bvh import read_bvh
 from morphplayer.io.mapfile import read_mapfile
 from tests.conftest import data_file
@@ -347,3 +347,14 @@ def test_retarget_refuses_other_target_skeleton():
     fx = fox().skeleton
     with pytest.raises(ValueError):
         retarget(src, fx, b)
+
+
+def test_alignment_cached_per_binding():
+    src, tgt = bvh("02_01.bvh"), bvh("07_01.bvh").skeleton
+    m = identity_mapping(src.skeleton, tgt)
+    b = bind_mapping(m, src.skeleton, tgt)
+    assert align(b) is align(b)
+    b2 = bind_mapping(Mapping(m.pairs, twist={"LeftArm": 45.0}), src.skeleton, tgt)
+    assert align(b2) is not align(b)
+    j = tgt.joint("LeftArm")
+    assert qdist(align(b2).tgt_rest_rot[j], align(b).tgt_rest_rot[j]) > 0.1
