@@ -82,6 +82,7 @@ class App:
         self.frame_count = 0
         self.time = 0.0                        # wall-clock seconds of UI time
         self.last_frame_ms = 0.0
+        self.show_timing = True                # off for golden images (the numbers vary)
         self._layout_built = False
         self.bring_to_front: set = {"Transition", "Correspondence"}   # tabs shown first
         self.quit_requested = False
@@ -132,7 +133,8 @@ class App:
 
         def done(session):
             self.set_session(session, path)
-            self.info(f"opened {path}")
+            from .panels.files import display_path
+            self.info(f"opened {display_path(path)}")
 
         if background:
             self.jobs.submit(f"open {path.name}", lambda job: scene_io.load_session(path),
@@ -353,7 +355,7 @@ class App:
         if self.session is None:
             return "no scene: File > Open scene, or drop a scene / BVH / glTF file on the window"
         name = self.scene_path.name if self.scene_path else "(unsaved scene)"
-        return f"{name}    {self.last_frame_ms:.1f} ms/frame"
+        return f"{name}    {self.last_frame_ms:.1f} ms/frame" if self.show_timing else name
 
     def _shortcuts(self) -> None:
         io = imgui.get_io()

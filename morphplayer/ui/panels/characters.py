@@ -18,7 +18,7 @@ from imgui_bundle import imgui
 
 from .. import scene_io, style
 from .base import Panel
-from .files import FileField
+from .files import FileField, display_path
 
 MOTION_TYPES = (".bvh", ".glb", ".gltf")
 
@@ -101,7 +101,7 @@ class CharactersPanel(Panel):
         if self._seen is not s:
             self._seen = s
             if app.scene_path is not None:
-                self.scene_file.path = str(app.scene_path)
+                self.scene_file.path = display_path(app.scene_path)
             for k, f in self.char_files.items():
                 f.path = scene_io.character_spec(s, k) or "" if s is not None else ""
         imgui.text_disabled("Scene")

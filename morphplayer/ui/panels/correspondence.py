@@ -22,7 +22,7 @@ from imgui_bundle import imgui
 from ...core.correspondence import Mapping, MappingError, bind_mapping
 from .. import scene_io, style
 from .base import Panel
-from .files import FileField
+from .files import FileField, display_path
 
 
 def validate_pairs(pairs, source, target, twist=None) -> tuple[dict, str | None]:
@@ -86,7 +86,7 @@ class CorrespondencePanel(Panel):
         self.hints = (m.source, m.target) if m is not None else (None, None)
         self.invalid, self.general_error = {}, None
         if m is not None and m.path:
-            self.map_file.path = str(m.path)
+            self.map_file.path = display_path(m.path)
 
     def set_pairs(self, pairs, confidence=None) -> None:
         """Make ``pairs`` the draft; apply it to the session when valid.
@@ -188,7 +188,7 @@ class CorrespondencePanel(Panel):
         old_pairs, old_conf = list(self.pairs), dict(self.confidence)
         ok = self.app.edit(f"load map {Path(path).name}", do, undo)
         if ok:
-            self.map_file.path = str(path)
+            self.map_file.path = display_path(path)
             if self.invalid:
                 self.app.report(f"{path}: {next(iter(self.invalid.values()))} (shown in red; not applied)")
         return ok

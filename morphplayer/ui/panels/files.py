@@ -14,6 +14,18 @@ import sys
 from imgui_bundle import imgui
 
 
+def display_path(p) -> str:
+    """``p`` relative to the working directory when inside it (short, and the
+    same on every checkout), else as given."""
+    import os
+    from pathlib import Path
+    try:
+        rel = os.path.relpath(Path(p).resolve(), Path.cwd())
+    except ValueError:      # another drive (Windows)
+        return str(p)
+    return str(p) if rel.startswith("..") else rel
+
+
 def dialogs_available() -> bool:
     if sys.platform in ("win32", "darwin"):
         return True

@@ -121,7 +121,8 @@ class ViewportPanel(Panel):
             lines.append("No scene open")
         else:
             lines.extend(scene_io.overlay_lines(s))
-        lines.append(f"{self.app.last_frame_ms:.1f} ms/frame")
+        if self.app.show_timing:
+            lines.append(f"{self.app.last_frame_ms:.1f} ms/frame")
         for k, line in enumerate(lines):
             dl.add_text(imgui.ImVec2(x + 1, y + 1 + k * imgui.get_text_line_height_with_spacing()),
                         imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 0.6)), line)
