@@ -62,7 +62,7 @@ _RELATED = {frozenset(p) for p in [("pelvis", "root"), ("finger", "thumb"), ("fo
 # Words marking helper / leaf-marker joints: never the anatomical bone itself.
 _HELPER = {"twist", "roll", "ik", "fk", "pole", "target", "helper", "aux", "ctrl", "ctl", "mch",
            "control", "socket", "attach", "prop", "weapon", "gun", "nub", "end", "tip", "top",
-           "null", "dummy", "bend", "share", "corrective", "driver", "effector"}
+           "null", "dummy", "share", "corrective", "driver", "effector"}
 _END = {"end", "nub", "tip", "top", "endsite"}
 
 
@@ -181,7 +181,10 @@ def parse_names(names) -> list:
         end = any(w in _END for w in words)
         core = tuple(w for w in words if w not in _HELPER) or words
         numbers = tuple(int(t) for t in toks if t.isdigit())
-        out.append(JointName(str(raw), side, words, "".join(words), _concept(core), helper, end, numbers))
+        concept = _concept(core)
+        if concept == "pelvis" and side and core == ("hip",):
+            concept = "thigh"  # "HipLeft", "L_Hip": the hip *joint*, where the thigh starts
+        out.append(JointName(str(raw), side, words, "".join(words), concept, helper, end, numbers))
     return out
 
 
@@ -189,14 +192,14 @@ def name_similarity(a: JointName, b: JointName) -> float | None:
     """Agreement of two parsed names in ``[-1, 1]``, or None when names say nothing.
 
     1 for the same words and numbers, 0.9 for the same words, 0.8 for the same concept, 0.3 for
-    related concepts, -0.6 for different known concepts, and a penalty when
-    only one is a helper (twist/IK/end marker).  Sides are compared elsewhere
+    related concepts, -0.6 for different known concepts, and -1 when only
+    one is a helper (twist/IK/end marker: never the bone itself).  Sides are compared elsewhere
     (from geometry, with names fixing which side is left).
     """
     if not a.words or not b.words:
         return None
     if a.helper != b.helper:
-        return -0.5
+        return -1.0
     if a.compact == b.compact:
         # Chain numbering only breaks ties (rigs start counting differently).
         return 1.0 if a.numbers == b.numbers else 0.9

@@ -28,7 +28,7 @@ How (each step works without names; names sharpen it):
      frame (lateral, cranial, ventral), so a Z-up rig or a figure lying along
      +X compares like a Y-up one.
 2. **Scores** for every pair allowed by side and part: position along the
-   part, name agreement (weighted by how unique the name's concept is in the
+   part, scaled up or down by name agreement (weighted by how unique the name's concept is in the
    skeleton: ``Spine``/``Spine1``/``Spine2`` all say "spine" and so weigh
    little), and bone-direction agreement (weighted by how alike the two parts
    are posed: a man's arm and a dog's foreleg point differently, so geometry
@@ -164,13 +164,26 @@ def _sibling_pairs(P, children, sub, ext, tol):
     return out
 
 
-def _mirror_plane(P, pairs, sub, tol):
+def _shapes(children):
+    """Canonical tree-shape id of every subtree (equal ids: same shape)."""
+    J = len(children)
+    ids, table = [0] * J, {}
+    for j in range(J - 1, -1, -1):
+        key = tuple(sorted(ids[c] for c in children[j]))
+        ids[j] = table.setdefault(key, len(table))
+    return ids
+
+
+def _mirror_plane(P, pairs, sub, tol, shape=None):
     """Best mirror plane ``(n, d0, score)`` from candidate pairs, or None.
 
     A plane is scored by the joints of the subtree pairs whose roots it
-    mirrors, plus the other joints lying on it (the midline); it is refined
-    from those.  Only roots must mirror, so a rest pose with one arm raised
-    still finds the body's plane.
+    mirrors that it reflects onto joints of the other subtree, plus the other
+    joints lying on it (the midline); it is refined from the mirrored roots.
+    Joints of a pair of the same tree shape that do not reflect count half:
+    a rest pose with one arm raised still scores the body's plane highest,
+    while a spine and a pair of legs hanging from one joint (mirrored roots
+    under their bisector, different shapes) score little.
     """
     J = len(P)
     best = None
@@ -180,12 +193,20 @@ def _mirror_plane(P, pairs, sub, tol):
         for _ in range(3):
             ok = [(pa, pb, a, b) for a, b, pa, pb in pairs
                   if np.linalg.norm(_mirror(pa[None], n, d0)[0] - pb) < tol]
-            covered = np.zeros(J, bool)
+            covered = np.zeros(J, bool)   # inside a pair whose roots mirror
+            matched = np.zeros(J, bool)   # ... and reflected onto the other side's joints
+            alike = np.zeros(J, bool)     # ... or at least in a pair of the same tree shape
             for _, _, a, b in ok:
-                covered[sub[a]] = True
-                covered[sub[b]] = True
+                sa, sb = np.asarray(sub[a]), np.asarray(sub[b])
+                covered[sa] = covered[sb] = True
+                if shape is not None and shape[a] == shape[b]:
+                    alike[sa] = alike[sb] = True
+                for x, y in ((sa, sb), (sb, sa)):
+                    D = np.linalg.norm(_mirror(P[x], n, d0)[:, None, :] - P[y][None], axis=-1)
+                    matched[x[D.min(1) < tol]] = True
             on = (~covered) & (np.abs(P @ n - d0) < tol)
-            score = int(covered.sum() + on.sum())
+            # Posed limbs (an arm raised in the rest pose) still count half.
+            score = float(matched.sum() + on.sum() + 0.5 * (alike & ~matched).sum())
             if not ok:
                 break
             diff = np.array([pa - pb for pa, pb, _, _ in ok])
@@ -254,7 +275,7 @@ def analyze(skel: Skeleton) -> Anatomy:
     # ---- symmetry -> sides
     side = np.zeros(J, int)
     pairs = _sibling_pairs(P, children, sub, ext, tol)
-    plane = _mirror_plane(P, pairs, sub, tol)
+    plane = _mirror_plane(P, pairs, sub, tol, _shapes(children))
     symmetric = plane is not None
     limb_pairs = []  # (girdle, left_root, right_root)
     if symmetric:
@@ -626,6 +647,17 @@ def _part_trust(a: Anatomy, b: Anatomy, part: str) -> float:
     return vals[0] if vals else 0.0
 
 
+def _block_part(part: str) -> str:
+    """Parts that may pair with each other: a limb with its branches; else itself."""
+    base = part.split(".")[0]
+    return base if base in ("hind", "fore", "minor") else part
+
+
+def _limb_coord(an: Anatomy, j: int) -> float:
+    """Position along a limb for main-chain and branch joints alike (limb lengths)."""
+    return float(an.attach_u[j] + an.u[j]) if an.part[j].endswith(".branch") else float(an.u[j])
+
+
 def _score_matrix(a: Anatomy, b: Anatomy):
     Js, Jt = len(a.part), len(b.part)
     S = np.full((Js, Jt), -np.inf)
@@ -635,9 +667,14 @@ def _score_matrix(a: Anatomy, b: Anatomy):
     for i in range(Js):
         pi = a.part[i]
         for k in range(Jt):
-            if a.side[i] != b.side[k] or pi != b.part[k]:
+            pk = b.part[k]
+            if a.side[i] != b.side[k] or _block_part(pi) != _block_part(pk):
                 continue
-            if pi == "other":
+            if pi != pk:
+                # A limb's main chain against its branches: where one rig's chain
+                # ends at the wrist and the other's at a palm joint beside it.
+                pos = 0.7 * np.exp(-((_limb_coord(a, i) - _limb_coord(b, k)) / _SIGMA[pi.split(".")[0]]) ** 2)
+            elif pi == "other":
                 pos = 0.3
             elif pi.endswith(".branch"):
                 # Where it hangs, how far out in limb lengths (a twist bone is
@@ -657,18 +694,23 @@ def _score_matrix(a: Anatomy, b: Anatomy):
                 na, nb = a.names[i], b.names[k]
                 info = 1.0 / max(ca[(na.concept or na.compact, int(a.side[i]))],
                                  cb[(nb.concept or nb.compact, int(b.side[k]))])
+                if na.helper != nb.helper:
+                    info = 1.0  # a twist / IK / end-marker joint is never the bone itself
             else:
                 ns = 0.0
-            if pi not in trust_cache:
-                trust_cache[pi] = _part_trust(a, b, pi)
-            trust = trust_cache[pi]
+            if pk not in trust_cache:
+                trust_cache[pk] = _part_trust(a, b, pk)
+            trust = trust_cache[pk]
             bi, bk = a.bone[i], b.bone[k]
             geo = float(bi @ bk) if (np.any(bi) and np.any(bk)) else 0.0
             if not (np.any(bi) and np.any(bk)):
                 trust_ik = 0.0
             else:
                 trust_ik = trust
-            s = pos + W_NAME * info * ns + W_GEO * trust_ik * geo
+            # Names and geometry scale the structural fit rather than add to it:
+            # a name never pulls a joint to a place in the part it does not fit
+            # (Kinect's "ShoulderLeft" is an upper arm, Fox's "Leg01" a thigh).
+            s = pos * (1.0 + W_NAME * info * ns + W_GEO * trust_ik * geo)
             S[i, k] = s
             comp[(i, k)] = (float(pos), float(ns), float(info), geo, float(trust_ik))
     return S, comp
@@ -685,6 +727,8 @@ def _confidence(c, margin):
     if geo < 0:
         conf *= 1.0 + 0.5 * trust * geo
     conf *= float(np.clip(0.5 + margin, 0.3, 1.0))
+    # Near certainty needs the structure to fit too, whatever the names say.
+    conf = min(conf, 0.6 + 0.4 * pos)
     return float(np.clip(conf, 0.0, 1.0))
 
 
@@ -721,21 +765,22 @@ def _crosses(anc_s, anc_t, a, x, b, y):
 
 
 def _blocks(a: Anatomy, b: Anatomy, S):
-    """Independent sub-problems: pairs are only allowed within one (part, side)."""
+    """Independent sub-problems: pairs are only allowed within one (part, side);
+    a limb and its branches (fingers, twist bones) form one part here."""
     keys = {}
     for i in range(len(a.part)):
-        keys.setdefault((a.part[i], int(a.side[i])), ([], []))[0].append(i)
+        keys.setdefault((_block_part(a.part[i]), int(a.side[i])), ([], []))[0].append(i)
     for k in range(len(b.part)):
-        key = (b.part[k], int(b.side[k]))
+        key = (_block_part(b.part[k]), int(b.side[k]))
         if key in keys:
             keys[key][1].append(k)
-    return [(np.array(r), np.array(c)) for r, c in keys.values() if r and c]
+    return [(k[0], np.array(r), np.array(c)) for k, (r, c) in keys.items() if r and c]
 
 
 def _assign(blocks, W, forbid=frozenset(), only=None):
     """Per-block maximum-score assignment; ``(pairs, total)``."""
     pairs, total = [], 0.0
-    for bi, (r, c) in enumerate(blocks):
+    for bi, (_, r, c) in enumerate(blocks):
         if only is not None and bi != only:
             continue
         sub = W[np.ix_(r, c)].copy()
@@ -751,17 +796,19 @@ def _assign(blocks, W, forbid=frozenset(), only=None):
     return pairs, total
 
 
-def _first_conflict(pairs, anc_s, anc_t, block_of):
-    """First two pairs that cross ancestry, or, within one block (one finger
-    set, one limb), do not keep ancestry both ways: joints of one finger go
-    to one finger."""
+def _first_conflict(pairs, anc_s, anc_t, block_of, strict):
+    """First two pairs that cross ancestry, or, within one ``strict`` block
+    (the midline, a tail), do not keep ancestry both ways: the spine chain
+    maps onto the spine chain in order.  Limbs are not strict: rigs hang a
+    thumb from the wrist or from a palm joint beside it."""
     for p in range(len(pairs)):
         a, x = pairs[p]
         for q in range(p + 1, len(pairs)):
             b, y = pairs[q]
             if _crosses(anc_s, anc_t, a, x, b, y):
                 return pairs[p], pairs[q]
-            if block_of[a] == block_of[b] and (anc_s[a, b] != anc_t[x, y] or anc_s[b, a] != anc_t[y, x]):
+            if (block_of[a] == block_of[b] and strict[block_of[a]]
+                    and (anc_s[a, b] != anc_t[x, y] or anc_s[b, a] != anc_t[y, x])):
                 return pairs[p], pairs[q]
     return None
 
@@ -785,9 +832,10 @@ def suggest_mapping(src: Skeleton, tgt: Skeleton, *, min_confidence: float = 0.3
     blocks = _blocks(a, b, S)
     anc_s, anc_t = ancestor_matrix(src.parents), ancestor_matrix(tgt.parents)
     block_of = {}
-    for bi, (r, c) in enumerate(blocks):
+    for bi, (_, r, c) in enumerate(blocks):
         for i in r:
             block_of[int(i)] = bi
+    strict = [key not in ("hind", "fore", "minor") for key, _, _ in blocks]
 
     best, best_total = None, -np.inf
     stack, nodes, last = [frozenset()], 0, None
@@ -798,7 +846,7 @@ def suggest_mapping(src: Skeleton, tgt: Skeleton, *, min_confidence: float = 0.3
         last = last or pairs
         if total <= best_total + 1e-9:
             continue  # the relaxation bounds this branch: it cannot do better
-        x = _first_conflict(pairs, anc_s, anc_t, block_of)
+        x = _first_conflict(pairs, anc_s, anc_t, block_of, strict)
         if x is None:
             best, best_total = pairs, total
             continue
@@ -807,7 +855,7 @@ def suggest_mapping(src: Skeleton, tgt: Skeleton, *, min_confidence: float = 0.3
     if best is None:  # search budget spent: greedy repair of the unconstrained optimum
         best = []
         for ik in sorted(last, key=lambda ik: -S[ik]):
-            if _first_conflict(best + [ik], anc_s, anc_t, block_of) is None:
+            if _first_conflict(best + [ik], anc_s, anc_t, block_of, strict) is None:
                 best.append(ik)
 
     # Confidence margin = regret: score lost (within the pair's block) if the pair were forbidden.

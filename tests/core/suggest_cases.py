@@ -118,9 +118,16 @@ def edit_skeleton(skel: Skeleton, spec: dict) -> tuple[Skeleton, dict]:
     joints = {rename[n]: {**j, "parent": rename.get(j["parent"]) if j["parent"] else None}
               for n, j in joints.items()}
     order = [rename[n] for n in order]
-    for n, p in spec.get("reparent", {}).items():
-        joints[n]["parent"] = p
     origin = {new: old for old, new in rename.items()}
+    # Split bones: a new joint at a fraction of parent -> child, the child below it.
+    for a in spec.get("insert", []):
+        name, parent, child, f = a["name"], a["parent"], a["child"], float(a["at"])
+        assert joints[child]["parent"] == parent, (child, parent)
+        pos = joints[parent]["pos"] + f * (joints[child]["pos"] - joints[parent]["pos"])
+        joints[name] = {"parent": parent, "pos": pos, "ends": []}
+        joints[child]["parent"] = name
+        order.insert(order.index(child), name)
+        origin[name] = f"split:{origin.get(parent, parent)}:{origin.get(child, child)}:{f}"
     for a in spec.get("add", []):
         name, parent, at = a["name"], a["parent"], a.get("at")
         po = origin.get(parent, parent)
@@ -150,6 +157,8 @@ def edit_skeleton(skel: Skeleton, spec: dict) -> tuple[Skeleton, dict]:
             pos = pj["pos"] + float(at) * (child - pj["pos"])
         joints[name] = {"parent": parent, "pos": pos, "ends": []}
         order.append(name)
+    for n, p in spec.get("reparent", {}).items():  # after "add": may hang joints from new ones
+        joints[n]["parent"] = p
     s = float(spec.get("scale", 1.0))
     if "rotate" in spec:
         ang, axis = spec["rotate"]
@@ -192,13 +201,21 @@ CASES = [
     ("mixamo(02_01) -> fox", "cross", "bvh/02_01.bvh|mixamo", "gltf/Fox.glb", "fox"),
     ("fox -> unreal(07_01)", "cross", "gltf/Fox.glb", "bvh/07_01.bvh|unreal", "fox"),
     ("rigify(12_01) -> fox [unseen]", "cross", "bvh/cmu_12_01_walk.bvh|rigify", "gltf/Fox.glb", "fox"),
+    # Held out: written after the code was frozen; first results reported as they came.
+    ("cmu 02_01 -> kinect(07_01) [held out]", "unseen", "bvh/02_01.bvh", "bvh/07_01.bvh|kinect", "cmu"),
+    ("genesis(12_01) -> cmu 09_01 [held out]", "unseen", "bvh/cmu_12_01_walk.bvh|genesis", "bvh/09_01.bvh", "cmu"),
+    ("kinect(02_01) -> genesis(07_01) [held out]", "unseen", "bvh/02_01.bvh|kinect", "bvh/07_01.bvh|genesis", "cmu"),
+    ("cmu 07_01 -> fox_edit [held out]", "cross", "bvh/07_01.bvh", "gltf/Fox.glb|fox_edit", "fox"),
+    ("genesis(02_01) -> fox [held out]", "cross", "bvh/02_01.bvh|genesis", "gltf/Fox.glb", "fox"),
     ("cmu 02_01 -> anonymous fox [unseen]", "cross", "bvh/02_01.bvh", "gltf/Fox.glb|fox_anonymous", "fox"),
 ]
 
 
 def _default_resolve(rel: str) -> Path:
-    from benchmarks.common import DATA  # noqa: WPS433 (benchmark-only path)
-    p = DATA / rel
+    """Real data path outside pytest (the benchmark): MORPHPLAYER_TEST_DATA or ../shared/data."""
+    import os
+    data = Path(os.environ.get("MORPHPLAYER_TEST_DATA", Path(__file__).resolve().parents[2].parent / "shared" / "data"))
+    p = data / rel
     if not p.exists():
         raise FileNotFoundError(p)
     return p
@@ -221,14 +238,16 @@ def build_case(case, resolve=None):
     src, rs = load_side(s_side, resolve)
     tgt, rt = load_side(t_side, resolve)
     if ref == "cmu":
+        # Joints kept from CMU must pair; joints both variants *added* at one
+        # place (end markers such as HeadNub / HeadTop_End) may.
         origins = set(rs or {a for a, _ in load_spec("cmu_cmu")["pairs"]}) | set(rt or ())
-        pairs = []
+        pairs, optional = [], []
         for a in sorted(origins):
             x = a if rs is None else rs.get(a)
             y = a if rt is None else rt.get(a)
             if x is not None and y is not None and x in src.index and y in tgt.index:
-                pairs.append((x, y))
-        return src, tgt, pairs, []
+                (optional if ":" in a else pairs).append((x, y))
+        return src, tgt, pairs, optional
     fox = load_spec("cmu_fox")
     fox_is_target = "Fox" in t_side
     ren, fren = (rs, rt) if fox_is_target else (rt, rs)

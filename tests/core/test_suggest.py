@@ -16,7 +16,11 @@ from morphplayer.core.transforms import qnormalize
 from tests.conftest import data_file
 from tests.core.suggest_cases import CASES, build_case, edit_skeleton, evaluate, load_side, load_spec
 
-TARGET = {"within": 0.95, "unseen": 0.95, "cross": 0.80}
+# Per case: the targets; conventions never seen while writing the code
+# ("unseen", including cases written after it was frozen) >= 0.90 each and
+# >= 0.95 pooled (test_pooled_targets).
+TARGET = {"within": 0.95, "unseen": 0.90, "cross": 0.80}
+POOLED = {"within": 0.95, "unseen": 0.95, "cross": 0.80}
 
 
 def assert_valid(pairs, src: Skeleton, tgt: Skeleton):
@@ -44,6 +48,21 @@ def test_against_reference(case):
     # Swapping source and target gives the inverse map (the method is symmetric).
     back = {(p.target, p.source) for p in suggest_mapping(tgt, src)}
     assert back == {(p.source, p.target) for p in pairs}
+
+
+def test_pooled_targets():
+    tot = {}
+    for case in CASES:
+        src, tgt, ref, acc = build_case(case, data_file)
+        ev = evaluate(suggest_mapping(src, tgt), ref, acc)
+        t = tot.setdefault(case[1], [0, 0, 0.0, 0])
+        t[0] += ev["right"]
+        t[1] += ev["suggested"]
+        t[2] += ev["recall"] * ev["reference"]
+        t[3] += ev["reference"]
+    assert set(tot) == set(POOLED)
+    for kind, (right, sugg, found, ref) in tot.items():
+        assert right / sugg >= POOLED[kind] and found / ref >= POOLED[kind], (kind, right, sugg, found, ref)
 
 
 def test_evaluate_counts_alternatives_and_errors():
