@@ -46,6 +46,8 @@ def register(sub):
                    help="antialiasing: auto (default) is MSAA on a GPU and FXAA on a software "
                         "rasteriser such as llvmpipe, where MSAA costs as much as supersampling")
     p.add_argument("--samples", type=int, default=4, metavar="N", help="MSAA samples (default 4)")
+    p.add_argument("--skinning", choices=("linear", "dual_quaternion"), default="linear",
+                   help="vertex skinning: linear blend (default) or dual quaternion")
     p.add_argument("--no-contact-sheet", action="store_true", help="skip the contact sheet")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.add_argument("--stats", action="store_true", help="print per-stage timings")
@@ -64,7 +66,8 @@ def run(args) -> int:
     scene = load_scene(args.scene)
     res = render_scene(scene, args.output, size=size, frames=args.frames, fps=args.fps,
                        golden=args.golden, samples=args.samples, progress=not args.quiet,
-                       contact_sheet=not args.no_contact_sheet, aa=args.aa)
+                       contact_sheet=not args.no_contact_sheet, aa=args.aa,
+                       skinning=args.skinning)
     if args.stats:
         print(res.stats.summary(), file=sys.stderr)
     if res.golden_failures:

@@ -146,7 +146,7 @@ class RenderResult:
 
 def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: float | None = None,
                  golden=None, samples: int = 4, progress: bool = True, contact_sheet: bool = True,
-                 ctx=None, frame_fn=None, aa: str = "auto") -> RenderResult:
+                 ctx=None, frame_fn=None, aa: str = "auto", skinning: str = "linear") -> RenderResult:
     """Render ``scene`` (a :class:`morphplayer.render.scene.Scene`) to ``out``:
     a folder of PNGs, or a ``.mp4`` file; plus a contact sheet
     (``DIR/contact_sheet.png`` or ``OUT.contact.png``); ``golden``: a folder
@@ -154,12 +154,13 @@ def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: fl
     ``OUT.diff/``).
 
     ``aa``: antialiasing, see :class:`~morphplayer.render.target.RenderTarget`
-    (``"auto"``: MSAA with ``samples`` on a GPU, FXAA on llvmpipe).
+    (``"auto"``: MSAA with ``samples`` on a GPU, FXAA on llvmpipe);
+    ``skinning``: ``"linear"`` or ``"dual_quaternion"``.
 
     ``frame_fn(times) -> [Frame]`` defaults to
     :func:`~morphplayer.render.scene.frames_from_scene` on ``scene``, with
     ``CharacterDraw.handle`` the scene's character key; a Session plugs in
-    here."""
+    here.  Bad input raises InputError before any output exists."""
     from .scene import bind_handles, frames_from_scene, scene_camera
     from .context import create_headless_context
     check_size(*size)
@@ -173,51 +174,54 @@ def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: fl
     is_mp4 = out.suffix.lower() == ".mp4"
     if out.exists() and (out.is_dir() == is_mp4):
         raise InputError(out, "exists and is a " + ("folder" if out.is_dir() else "file"))
+    if golden is not None and not Path(golden).is_dir():
+        raise InputError(golden, "golden folder not found")
+    if is_mp4:
+        Mp4Writer.check_available(out)
 
     own_ctx = ctx is None
     ctx = ctx or create_headless_context()
-    renderer = target = None
+    renderer = target = encoder = None
     sinks = []
     try:
         check_size(*size, ctx=ctx)
         renderer = Renderer(ctx)
         target = RenderTarget(ctx, size, samples, aa)
-        handles = {c.key: renderer.add_character(c.mesh) for c in scene.characters if c.mesh is not None}
+        handles = {c.key: renderer.add_character(c.mesh, skinning) for c in scene.characters
+                   if c.mesh is not None}
         base_fn = frame_fn or (lambda t: frames_from_scene(scene, t))
         fn = lambda t: [bind_handles(f, handles) for f in base_fn(t)]
         rig = scene_camera(scene, target.aspect)
         camera_for = lambda f: rig.at(f.follow)
 
-        outputs = []
         if is_mp4:
-            sinks.append(Mp4Writer(out, size, fps))
-            sheet_path = out.with_suffix(".contact.png")
-            diff_dir = out.with_suffix(".diff")
+            sheet_path, diff_dir = out.with_suffix(".contact.png"), out.with_suffix(".diff")
         else:
-            sinks.append(PngSequence(out))
-            sheet_path = out / "contact_sheet.png"
-            diff_dir = out / "diff"
-        outputs.append(out)
-        checker = None
-        if golden is not None:
-            checker = GoldenCheck(golden, diff_dir)
+            sheet_path, diff_dir = out / "contact_sheet.png", out / "diff"
+        checker = GoldenCheck(golden, diff_dir) if golden is not None else None
+        sinks.append(Mp4Writer(out, size, fps) if is_mp4 else PngSequence(out))
+        outputs = [out]
+        if checker is not None:
             sinks.append(checker)
         if contact_sheet:
             sinks.append(ContactSheet(sheet_path, n))
             outputs.append(sheet_path)
         encoder = EncoderThread(sinks, size)
-        times = np.arange(n) / fps
         prog = Progress(n, enabled=progress)
-        try:
-            stats = capture(renderer, chunked(fn, times), camera_for, target, encoder, n, prog)
-            encoder.close()
-        except BaseException:
-            encoder.abort()
-            raise
+        stats = capture(renderer, chunked(fn, np.arange(n) / fps), camera_for, target, encoder, n, prog)
+        encoder.close()
         stats.encode = encoder.seconds
         prog.finish(stats.frames)
         return RenderResult(stats, outputs, checker.failures if checker else [],
                             diff_dir if checker and checker.failures else None)
+    except BaseException:
+        # Leave no partial MP4 (each PNG is complete on its own, so those stay).
+        if encoder is not None:
+            encoder.abort()
+        else:
+            for s in sinks:
+                s.abort()
+        raise
     finally:
         if target is not None:
             target.release()

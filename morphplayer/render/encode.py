@@ -52,12 +52,18 @@ class Mp4Writer:
     """H.264 MP4 through imageio-ffmpeg's bundled ffmpeg, written to a
     temporary file in the same folder and renamed when complete."""
 
-    def __init__(self, path, size: tuple[int, int], fps: float, quality: int = 8):
+    @staticmethod
+    def check_available(path) -> None:
         try:
             import imageio_ffmpeg
-        except ImportError:
+            imageio_ffmpeg.get_ffmpeg_exe()
+        except (ImportError, RuntimeError):
             raise InputError(path, "writing MP4 needs imageio-ffmpeg (pip install imageio-ffmpeg); "
                                    "or give a folder to write PNG frames") from None
+
+    def __init__(self, path, size: tuple[int, int], fps: float, quality: int = 8):
+        self.check_available(path)
+        import imageio_ffmpeg
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")

@@ -1,6 +1,10 @@
 // FXAA (after Timothy Lottes' FXAA 3.11 "console" variant): find the local
 // edge direction from luma and blend along it.  The antialiasing for
 // software rasterisers, where MSAA costs as much as 4x supersampling.
+//
+// The contrast test reads the centre and its 4 direct neighbours with
+// texelFetch (cheap on llvmpipe) and leaves flat pixels, most of a frame,
+// before any filtered fetch; only edge pixels pay for the 4 bilinear taps.
 uniform sampler2D u_image;
 uniform vec2 u_texel;             // 1 / size
 out vec4 f_color;
@@ -12,19 +16,27 @@ const float SPAN_MAX = 8.0;
 const float EDGE_MIN = 1.0 / 24.0;   // below this contrast a pixel is left alone
 
 void main() {
-    vec2 uv = gl_FragCoord.xy * u_texel;
-    vec3 m = texture(u_image, uv).rgb;
-    vec3 nw = texture(u_image, uv + vec2(-0.5, -0.5) * u_texel).rgb;
-    vec3 ne = texture(u_image, uv + vec2(0.5, -0.5) * u_texel).rgb;
-    vec3 sw = texture(u_image, uv + vec2(-0.5, 0.5) * u_texel).rgb;
-    vec3 se = texture(u_image, uv + vec2(0.5, 0.5) * u_texel).rgb;
-    float lm = dot(m, LUMA), lnw = dot(nw, LUMA), lne = dot(ne, LUMA), lsw = dot(sw, LUMA), lse = dot(se, LUMA);
-    float lo = min(lm, min(min(lnw, lne), min(lsw, lse)));
-    float hi = max(lm, max(max(lnw, lne), max(lsw, lse)));
+    ivec2 ip = ivec2(gl_FragCoord.xy);
+    ivec2 last = textureSize(u_image, 0) - 1;
+    vec3 m = texelFetch(u_image, ip, 0).rgb;
+    float lm = dot(m, LUMA);
+    float ln = dot(texelFetch(u_image, min(ip + ivec2(0, 1), last), 0).rgb, LUMA);
+    float ls = dot(texelFetch(u_image, max(ip - ivec2(0, 1), ivec2(0)), 0).rgb, LUMA);
+    float le = dot(texelFetch(u_image, min(ip + ivec2(1, 0), last), 0).rgb, LUMA);
+    float lw = dot(texelFetch(u_image, max(ip - ivec2(1, 0), ivec2(0)), 0).rgb, LUMA);
+    float lo = min(lm, min(min(ln, ls), min(le, lw)));
+    float hi = max(lm, max(max(ln, ls), max(le, lw)));
     if (hi - lo < max(EDGE_MIN, hi * 0.125)) {
         f_color = vec4(m, 1.0);
         return;
     }
+    vec2 uv = gl_FragCoord.xy * u_texel;
+    float lnw = dot(texture(u_image, uv + vec2(-0.5, -0.5) * u_texel).rgb, LUMA);
+    float lne = dot(texture(u_image, uv + vec2(0.5, -0.5) * u_texel).rgb, LUMA);
+    float lsw = dot(texture(u_image, uv + vec2(-0.5, 0.5) * u_texel).rgb, LUMA);
+    float lse = dot(texture(u_image, uv + vec2(0.5, 0.5) * u_texel).rgb, LUMA);
+    lo = min(lo, min(min(lnw, lne), min(lsw, lse)));
+    hi = max(hi, max(max(lnw, lne), max(lsw, lse)));
     vec2 dir = vec2(-((lnw + lne) - (lsw + lse)), (lnw + lsw) - (lne + lse));
     float reduce = max((lnw + lne + lsw + lse) * 0.25 * REDUCE_MUL, REDUCE_MIN);
     float rcp_min = 1.0 / (min(abs(dir.x), abs(dir.y)) + reduce);

@@ -185,3 +185,20 @@ def test_png_encoder_roundtrip():
         im = rng.integers(0, 256, shape, dtype=np.uint8)
         back = np.asarray(Image.open(io.BytesIO(encode_png(im))))
         assert back.shape == shape and np.array_equal(back, im)
+
+
+def test_missing_golden_folder_is_bad_input(tmp_path, capsys):
+    rc, err = _run(["render", _fox(), "-o", str(tmp_path / "o"), "--golden", str(tmp_path / "nothing")], capsys)
+    _one_line_error(rc, err, "golden folder not found")
+    assert not (tmp_path / "o").exists()
+
+
+def test_dual_quaternion_option(gl_ctx, tmp_path, capsys):
+    lin, dq = tmp_path / "lin", tmp_path / "dq"
+    args = ["render", _fox(), "--size", "96x64", "--frames", "1", "-q", "--no-contact-sheet"]
+    assert _run(args + ["-o", str(lin)], capsys)[0] == 0
+    assert _run(args + ["-o", str(dq), "--skinning", "dual_quaternion"], capsys)[0] == 0
+    a = np.asarray(Image.open(lin / "frame_00000.png")).astype(int)
+    b = np.asarray(Image.open(dq / "frame_00000.png")).astype(int)
+    # Same figure, slightly different deformation at the joints.
+    assert 0 < np.mean(np.any(a != b, axis=2)) < 0.05

@@ -1,0 +1,184 @@
+"""Headless capture speed: frames per second of ``morphplayer render``'s
+pipeline, and where the time goes.
+
+    .venv/bin/python benchmarks/bench_render.py [--frames 240] [--sizes 640x360,1280x720]
+                                                [--aa auto,msaa] [--instances 100] [--json OUT]
+
+Scenes (the built-in assets/demo.scene.json):
+- ``morph``: the dog and the human superimposed, both dissolving at w = 0.5
+  (both meshes drawn every frame with the dither shader: the cost of a frame
+  inside a transition).  Until the meta-skeleton Session exists each plays
+  its own walk (``frames_from_scene``); the work per frame is the same;
+- ``side``: the two walking side by side, solid (outside a transition);
+- ``x100``: the morph scene as 100 characters (100 instances of each mesh,
+  each with its own pose and place, one instanced draw per mesh).
+
+Per scene and size:
+- ``split``: the stages one after another with ``ctx.finish()`` between
+  them, so each is timed alone (ms per frame): evaluate (poses -> skinning
+  matrices), upload (joint textures), draw (all passes, GPU finished),
+  readback (resolve + read pixels), encode (PNG, level 1, to a file);
+- ``e2e``: the real capture loop (asynchronous readback, PNG writing on the
+  encoder thread) to a temporary folder, frames per second; ``e2e_noenc``:
+  the same without encoding (render + readback only).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+
+from benchmarks.common import machine  # noqa: E402
+from morphplayer.render import RenderTarget, Renderer  # noqa: E402
+from morphplayer.render.capture import capture, chunked  # noqa: E402
+from morphplayer.render.context import create_headless_context, describe  # noqa: E402
+from morphplayer.render.encode import EncoderThread, PngSequence  # noqa: E402
+from morphplayer.render.png import encode_png  # noqa: E402
+from morphplayer.render.scene import bind_handles, frames_from_scene, load_scene, scene_camera  # noqa: E402
+
+
+def frame_source(scene, handles, kind: str, instances: int):
+    """``times -> [Frame]`` for a bench scene (see the module docstring)."""
+    spacing = 1.6 * scene.scale
+
+    def fn(times):
+        frames = [bind_handles(f, handles) for f in frames_from_scene(scene, times)]
+        if kind == "side":
+            return frames
+        out = []
+        for f in frames:
+            a, b = f.characters
+            if instances == 1:
+                chars = [replace(a, visibility=0.5), replace(b, visibility=0.5, complement=True)]
+            else:
+                n = int(round(np.sqrt(instances)))
+                grid = np.array([[(i % n - (n - 1) / 2) * spacing, 0.0, (i // n - (n - 1) / 2) * spacing]
+                                 for i in range(instances)])
+
+                def many(c):
+                    s = np.repeat(np.asarray(c.skin)[None], instances, 0).copy()
+                    s[:, :, :3, 3] += grid[:, None, :]
+                    return s
+                chars = [replace(a, skin=many(a), visibility=np.full(instances, 0.5)),
+                         replace(b, skin=many(b), visibility=np.full(instances, 0.5), complement=True)]
+            out.append(replace(f, characters=chars))
+        return out
+    return fn
+
+
+def superimpose(scene):
+    for c in scene.characters:
+        c.offset = np.zeros(3)
+
+
+def bench(ctx, kind: str, size, aa: str, frames: int, instances: int = 1) -> dict:
+    scene = load_scene(ROOT / "assets" / "demo.scene.json")
+    if kind != "side":
+        superimpose(scene)
+    renderer = Renderer(ctx)
+    target = RenderTarget(ctx, size, 4, aa)
+    handles = {c.key: renderer.add_character(c.mesh) for c in scene.characters}
+    fn = frame_source(scene, handles, kind, instances)
+    rig = scene_camera(scene, target.aspect)
+    if instances > 1:
+        from morphplayer.render.camera import Camera
+        n = int(round(np.sqrt(instances)))
+        half = 0.5 * n * 1.6 * scene.scale
+        cam = Camera.framing(np.array([-half, 0, -half]), np.array([half, 1.8, half]), target.aspect,
+                             pitch_deg=30.0)
+        from morphplayer.render.camera import FollowCamera
+        rig = FollowCamera(cam, axes="")
+    times = np.arange(frames) / 30.0
+    res = {"scene": kind, "size": f"{size[0]}x{size[1]}", "aa": target.aa, "frames": frames,
+           "instances": instances}
+    try:
+        # ---- split: each stage alone
+        for f in fn(times[:5]):                       # warm up (shader compile, allocation)
+            renderer.draw(f, rig.at(f.follow), target)
+            target.resolve().read(components=3)
+        st = dict(evaluate=0.0, upload=0.0, draw=0.0, readback=0.0, encode=0.0)
+        n_split = min(frames, 120)
+        with tempfile.TemporaryDirectory() as tmp:
+            sink = PngSequence(tmp)
+            for k in range(n_split):
+                t0 = time.perf_counter()
+                f = fn(times[k:k + 1])[0]             # a Session evaluates one frame at a time
+                t1 = time.perf_counter()
+                up = renderer.upload(f)
+                ctx.finish()
+                t2 = time.perf_counter()
+                renderer.draw(f, rig.at(f.follow), target, uploaded=up)
+                ctx.finish()
+                t3 = time.perf_counter()
+                data = target.resolve().read(components=3, alignment=1)
+                t4 = time.perf_counter()
+                img = np.frombuffer(data, np.uint8).reshape(size[1], size[0], 3)[::-1]
+                sink.write(k, np.ascontiguousarray(img))
+                t5 = time.perf_counter()
+                for key, dt in zip(st, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4)):
+                    st[key] += dt
+        res["split_ms"] = {k: round(1000 * v / n_split, 3) for k, v in st.items()}
+        res["split_fps"] = round(n_split / sum(st.values()), 1)
+
+        # ---- end to end, the capture loop as `morphplayer render` runs it
+        for enc in (False, True):
+            with tempfile.TemporaryDirectory() as tmp:
+                class Null:
+                    def put(self, i, d):
+                        pass
+                encoder = EncoderThread([PngSequence(tmp)], size) if enc else Null()
+                t0 = time.perf_counter()
+                cs = capture(renderer, chunked(fn, times), rig.at and (lambda f: rig.at(f.follow)),
+                             target, encoder, frames)
+                if enc:
+                    encoder.close()
+                wall = time.perf_counter() - t0
+            res["e2e_fps" if enc else "e2e_noenc_fps"] = round(frames / wall, 1)
+            if enc:
+                res["e2e_encode_thread_ms"] = round(1000 * encoder.seconds / frames, 2)
+    finally:
+        target.release()
+        renderer.release()
+    return res
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--frames", type=int, default=240)
+    ap.add_argument("--sizes", default="640x360,1280x720")
+    ap.add_argument("--aa", default="auto,msaa", help="comma list of auto, msaa, fxaa, none")
+    ap.add_argument("--instances", type=int, default=100)
+    ap.add_argument("--scenes", default="morph,side,x100")
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args(argv)
+    ctx = create_headless_context()
+    print(f"# {machine()}\n# GL: {describe(ctx)}")
+    sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
+    rows = []
+    for kind in args.scenes.split(","):
+        for size in sizes if kind != "x100" else sizes[:1]:
+            for aa in args.aa.split(","):
+                r = bench(ctx, kind, size, aa, args.frames, args.instances if kind == "x100" else 1)
+                rows.append(r)
+                s = r["split_ms"]
+                print(f"{kind:6s} {r['size']:>9s} {r['aa']:5s}  e2e {r['e2e_fps']:6.1f} fps (PNG)  "
+                      f"{r['e2e_noenc_fps']:6.1f} fps (no encode) | split ms: eval {s['evaluate']:.2f} "
+                      f"upload {s['upload']:.2f} draw {s['draw']:.2f} readback {s['readback']:.2f} "
+                      f"encode {s['encode']:.2f}", flush=True)
+    if args.json:
+        Path(args.json).write_text(json.dumps({"machine": machine(), "gl": describe(ctx), "rows": rows}, indent=1))
+    ctx.release()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
