@@ -92,15 +92,21 @@ class App:
     # ------------------------------------------------------------ messages
     def report(self, error, context: str | None = None) -> None:
         """Show an error (an exception or a string) in the UI; never raises."""
+        bug = isinstance(error, BaseException) and not isinstance(error, InputError)
         if isinstance(error, InputError):
             text = str(error)
-        elif isinstance(error, BaseException):
+        elif bug:
             text = f"{type(error).__name__}: {error}"
-            traceback.print_exception(type(error), error, error.__traceback__)
         else:
             text = str(error)
         if context:
             text = f"{context}: {text}"
+        last = self.messages[-1] if self.messages else None
+        if last is not None and last.text == text and last.level == "error":
+            last.when = self.time          # the same error every frame: one message, kept fresh
+            return
+        if bug:                            # a bug, not bad input: the traceback helps whoever reports it
+            traceback.print_exception(type(error), error, error.__traceback__)
         self.messages.append(Message(text, "error", self.time))
         del self.messages[:-50]
 

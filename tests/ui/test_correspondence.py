@@ -120,3 +120,20 @@ def test_loading_a_bad_map_shows_the_error_and_keeps_the_map(make_ui, tmp_path):
     assert "other skeletons" in ui.app.last_error
     assert scene_io.mapping(s) is before
     d.frames(2)                                   # and the UI still draws
+
+
+def test_dragging_a_link_in_the_graph_pairs_two_bones(make_ui):
+    ui, d = make_ui(SIZE)
+    s, panel = ui.app.session, ui.app.panels["correspondence"]
+    d.click(*center(panel.rects["tab:graph"]))
+    d.frames(4)                                  # the graph fits itself to the view at its third frame
+    g = panel.graph
+    a, b = g.pin_rects[("a", "Tail1")], g.pin_rects[("b", "LHipJoint")]
+    d.drag(*center(a), *center(b), steps=10)
+    assert ("Tail1", "LHipJoint") in scene_io.mapping(s).pairs
+    # Deleting the link (what Delete on a selected link does) unpairs it, in one undo step.
+    k = panel.pairs.index(("Tail1", "LHipJoint"))
+    assert g.unlink([k])
+    assert ("Tail1", "LHipJoint") not in scene_io.mapping(s).pairs
+    ui.app.undo()
+    assert ("Tail1", "LHipJoint") in scene_io.mapping(s).pairs

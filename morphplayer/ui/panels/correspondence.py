@@ -71,6 +71,8 @@ class CorrespondencePanel(Panel):
         self._session_seen = None
         self.hints = (None, None)
         self._scroll_to = None
+        self.view = "table"
+        self.graph = None
 
     # ---------------------------------------------------------------- state
     def _sync(self) -> None:
@@ -243,6 +245,29 @@ class CorrespondencePanel(Panel):
             self.edit_pairs("clear the map", [])
         imgui.same_line()
         self._status()
+        if imgui.begin_tab_bar("##corrviews"):
+            sel = imgui.begin_tab_item_simple("Table")
+            self.remember("tab:table")
+            if sel:
+                self.view = "table"
+                self._table_view(s, src, tgt)
+                imgui.end_tab_item()
+            sel = imgui.begin_tab_item_simple("Graph")
+            self.remember("tab:graph")
+            if sel:
+                self.view = "graph"
+                h = max(imgui.get_content_region_avail().y - imgui.get_frame_height_with_spacing() - 2, 80.0)
+                imgui.begin_child("##graph", imgui.ImVec2(0, h))
+                if self.graph is None:
+                    from .graph import CorrespondenceGraph
+                    self.graph = CorrespondenceGraph(self)
+                self.graph.draw(s)
+                imgui.end_child()
+                imgui.end_tab_item()
+            imgui.end_tab_bar()
+        self.map_file.draw(load=self.load_map, save=self.save_map)
+
+    def _table_view(self, s, src, tgt) -> None:
         imgui.set_next_item_width(-1)
         _, self.filter = imgui.input_text_with_hint("##filter", "filter joints", self.filter)
         self.remember("filter")
@@ -259,7 +284,6 @@ class CorrespondencePanel(Panel):
         imgui.same_line()
         self._joint_list("B", names[1], tgt, mapped_b, colw, list_h, style.B_COLOR)
         self._pairs_table()
-        self.map_file.draw(load=self.load_map, save=self.save_map)
 
     def _status(self) -> None:
         n = len(self.pairs)
@@ -364,6 +388,12 @@ class CorrespondencePanel(Panel):
             k, why = next(iter(self.invalid.items()))
             imgui.text_colored(imgui.ImVec4(*style.ERROR), f"pair {k + 1}: {why}")
             self.remember("invalid_reason")
+
+
+    def release(self) -> None:
+        if self.graph is not None:
+            self.graph.release()
+            self.graph = None
 
 
 def _tip(text: str) -> None:
