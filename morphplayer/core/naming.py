@@ -45,8 +45,12 @@ CONCEPTS = {
     "shin": ["shin", "calf", "knee", "leg", "lowerleg", "loleg", "tibia", "crus", "shank"],
     "foot": ["foot", "feet", "ankle", "tarsal", "heel", "pes", "hoof"],
     "toe": ["toe", "toes", "toebase", "ball", "phalanx"],
-    "finger": ["finger", "fingers", "fingerbase", "index", "middle", "ring", "pinky", "little",
-               "pinkie", "digit", "metacarpal", "handindex", "handmiddle", "handring", "handpinky"],
+    "finger": ["finger", "fingers", "fingerbase", "digit", "metacarpal"],
+    # Which finger: same family as "finger", told apart from each other.
+    "finger.index": ["index", "handindex", "pointer", "forefinger"],
+    "finger.middle": ["middle", "handmiddle", "mid"],
+    "finger.ring": ["ring", "handring"],
+    "finger.pinky": ["pinky", "pinkie", "little", "handpinky", "handlittle"],
     "thumb": ["thumb", "handthumb", "pollex"],
     "tail": ["tail", "caudal"],
     "face": ["jaw", "eye", "eyes", "eyelid", "brow", "lip", "lips", "mouth", "nose", "ear", "ears",
@@ -206,7 +210,10 @@ def name_similarity(a: JointName, b: JointName) -> float | None:
     if a.concept and b.concept:
         if a.concept == b.concept:
             return 0.8
-        if frozenset((a.concept, b.concept)) in _RELATED:
+        fa, fb = a.concept.split(".")[0], b.concept.split(".")[0]
+        if fa == fb:  # "finger" vs "finger.index": related; index vs ring: not
+            return 0.3 if "." not in a.concept or "." not in b.concept else -0.6
+        if frozenset((fa, fb)) in _RELATED:
             return 0.3
         return -0.6
     common = set(a.words) & set(b.words)

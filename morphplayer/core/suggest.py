@@ -77,7 +77,9 @@ class Anatomy:
     along the part (axial: base <= 0, trunk 0..1, head chain 1..2; limbs and
     tail 0..1 to the last joint; branches: offset from the attach point over
     the limb length, with ``attach_u`` the attach point's ``u`` and
-    ``branch_u`` the offset over the branch's own reach, tip = 1).
+    ``branch_u`` the offset over the branch's own reach, tip = 1;
+    ``branch_off (J, 3)`` the offset from the attach joint in limb lengths, in
+    a frame that turns with the limb: incoming bone, body ventral, their cross).
     ``frame (3, 3)``: rows lateral (to the left), cranial, ventral, in world
     coordinates; ``bone (J, 3)``: unit bone directions in that frame (zero
     where a bone has no length).  ``girdle``: the hind/fore girdle joints.
@@ -91,6 +93,7 @@ class Anatomy:
     u: np.ndarray
     attach_u: np.ndarray
     branch_u: np.ndarray
+    branch_off: np.ndarray
     girdle: np.ndarray
     frame: np.ndarray
     bone: np.ndarray
@@ -349,6 +352,8 @@ def analyze(skel: Skeleton) -> Anatomy:
     u = np.zeros(J)
     attach_u = np.zeros(J)
     branch_u = np.zeros(J)
+    branch_off = np.zeros((J, 3))
+    branch_attach = {}  # branch joint -> (attach joint, limb length)
     girdle = np.zeros(J, bool)
     chain_next = np.full(J, -1)  # next joint along the part's main path (bone direction)
 
@@ -382,6 +387,7 @@ def analyze(skel: Skeleton) -> Anatomy:
                 while par[b_] != a_:
                     b_ = par[b_]
                 branch_u[j] = _path_len(P, par, a_, j) / max(ext[b_], eps)
+                branch_attach[j] = (a_, L)
 
     # ---- midline: trunk, head chain, tail, base
     mid = [j for j in range(J) if side[j] == 0 and part[j] == "other"]
@@ -534,6 +540,19 @@ def analyze(skel: Skeleton) -> Anatomy:
         chirality = "geometry" if cue != 0 else "none"
     frame = np.stack([lat, cran, vent])
 
+    # Branch offsets (which finger is which) in a frame turning with the limb,
+    # so a T-pose hand and an A-pose hand compare alike.
+    for j, (a_, L) in branch_attach.items():
+        k = a_
+        while k > 0 and np.linalg.norm(P[k] - P[par[k]]) <= eps:
+            k = par[k]
+        e1 = _unit(P[k] - P[par[k]]) if k > 0 else cran
+        e2 = _unit(vent - (vent @ e1) * e1)
+        if not np.any(e2):
+            e2 = _unit(lat - (lat @ e1) * e1)
+        e3 = np.cross(e1, e2) * (side[j] if side[j] else 1)  # mirrored on the right
+        branch_off[j] = np.stack([e1, e2, e3]) @ (P[j] - P[a_]) / L
+
     # ---- bone directions in the body frame
     bone = np.zeros((J, 3))
     for j in range(J):
@@ -575,7 +594,7 @@ def analyze(skel: Skeleton) -> Anatomy:
     if heads and fore is not None:
         part_dir["head"] = frame @ _unit(P[max(heads, key=lambda j: u[j])] - P[fore])
 
-    return Anatomy(skel, names, P, scale, side, part, u, attach_u, branch_u, girdle, frame, bone,
+    return Anatomy(skel, names, P, scale, side, part, u, attach_u, branch_u, branch_off, girdle, frame, bone,
                    part_dir, symmetric, chirality, notes)
 
 
@@ -677,11 +696,15 @@ def _score_matrix(a: Anatomy, b: Anatomy):
             elif pi == "other":
                 pos = 0.3
             elif pi.endswith(".branch"):
-                # Where it hangs, how far out in limb lengths (a twist bone is
-                # short, a finger shorter still) and how far along its own reach.
+                # Where it hangs, how far out in limb lengths (finger segments are
+                # ~0.035 limb lengths, so this is tight), where it sits beside
+                # the other branches (index vs ring), and, weakly, how far along
+                # its own reach (which depends on whether a rig has tip joints).
+                off = float(np.linalg.norm(a.branch_off[i] - b.branch_off[k]))
                 pos = (np.exp(-((a.attach_u[i] - b.attach_u[k]) / 0.1) ** 2)
-                       * np.exp(-((a.u[i] - b.u[k]) / 0.1) ** 2)
-                       * np.exp(-((a.branch_u[i] - b.branch_u[k]) / 0.2) ** 2))
+                       * np.exp(-((a.u[i] - b.u[k]) / 0.03) ** 2)
+                       * np.exp(-(off / 0.04) ** 2)
+                       * np.exp(-((a.branch_u[i] - b.branch_u[k]) / 0.4) ** 2))
             else:
                 pos = np.exp(-((a.u[i] - b.u[k]) / _SIGMA[pi]) ** 2)
                 if pi == "axial" and a.girdle[i] != b.girdle[k]:
@@ -796,18 +819,19 @@ def _assign(blocks, W, forbid=frozenset(), only=None):
     return pairs, total
 
 
-def _first_conflict(pairs, anc_s, anc_t, block_of, strict):
+def _first_conflict(pairs, anc_s, anc_t, block_of, strict, br_s, br_t):
     """First two pairs that cross ancestry, or, within one ``strict`` block
-    (the midline, a tail), do not keep ancestry both ways: the spine chain
-    maps onto the spine chain in order.  Limbs are not strict: rigs hang a
-    thumb from the wrist or from a palm joint beside it."""
+    (the midline, a tail) or between branch joints (fingers), do not keep
+    ancestry both ways: the spine maps onto the spine in order, one finger
+    onto one finger.  A limb's main chain is exempt: rigs hang a thumb from
+    the wrist or from a palm joint beside it."""
     for p in range(len(pairs)):
         a, x = pairs[p]
         for q in range(p + 1, len(pairs)):
             b, y = pairs[q]
             if _crosses(anc_s, anc_t, a, x, b, y):
                 return pairs[p], pairs[q]
-            if (block_of[a] == block_of[b] and strict[block_of[a]]
+            if (block_of[a] == block_of[b] and (strict[block_of[a]] or (br_s[a] and br_s[b] and br_t[x] and br_t[y]))
                     and (anc_s[a, b] != anc_t[x, y] or anc_s[b, a] != anc_t[y, x])):
                 return pairs[p], pairs[q]
     return None
@@ -836,6 +860,8 @@ def suggest_mapping(src: Skeleton, tgt: Skeleton, *, min_confidence: float = 0.3
         for i in r:
             block_of[int(i)] = bi
     strict = [key not in ("hind", "fore", "minor") for key, _, _ in blocks]
+    br_s = np.array([p.endswith(".branch") for p in a.part])
+    br_t = np.array([p.endswith(".branch") for p in b.part])
 
     best, best_total = None, -np.inf
     stack, nodes, last = [frozenset()], 0, None
@@ -846,7 +872,7 @@ def suggest_mapping(src: Skeleton, tgt: Skeleton, *, min_confidence: float = 0.3
         last = last or pairs
         if total <= best_total + 1e-9:
             continue  # the relaxation bounds this branch: it cannot do better
-        x = _first_conflict(pairs, anc_s, anc_t, block_of, strict)
+        x = _first_conflict(pairs, anc_s, anc_t, block_of, strict, br_s, br_t)
         if x is None:
             best, best_total = pairs, total
             continue
@@ -855,7 +881,7 @@ def suggest_mapping(src: Skeleton, tgt: Skeleton, *, min_confidence: float = 0.3
     if best is None:  # search budget spent: greedy repair of the unconstrained optimum
         best = []
         for ik in sorted(last, key=lambda ik: -S[ik]):
-            if _first_conflict(best + [ik], anc_s, anc_t, block_of, strict) is None:
+            if _first_conflict(best + [ik], anc_s, anc_t, block_of, strict, br_s, br_t) is None:
                 best.append(ik)
 
     # Confidence margin = regret: score lost (within the pair's block) if the pair were forbidden.

@@ -76,12 +76,22 @@ def _build(joints: dict, order: list) -> Skeleton:
 def edit_skeleton(skel: Skeleton, spec: dict) -> tuple[Skeleton, dict]:
     """Apply a variant spec; returns ``(skeleton, {origin: new name})``.
 
+    A spec with ``"base"`` is applied on top of that spec's variant (names
+    in it are the base variant's), origins composed.
+
     The origin of a kept joint is its original name; of an added joint, where
     it was put (``"end:LeftToeBase"``: at that joint's end site;
-    ``"along:LeftArm:0.2"``; ``"at:LeftFoot"``; ``"root"``, ``"ground"``), so
-    two variants that add a joint at the same place (Mixamo's ``HeadTop_End``,
-    Biped's ``HeadNub``) pair them in the reference.
+    ``"along:LeftArm:0.2"``; ``"at:LeftFoot"``; ``"root"``, ``"ground"``, or
+    the spec's own ``"origin"``), so two variants that add a joint at the
+    same place (Mixamo's ``HeadTop_End``, Biped's ``HeadNub``; the fingers of
+    the full-hand specs, ``"finger:index:2:L"``) pair them in the reference.
     """
+    if spec.get("base"):
+        skel, first = edit_skeleton(skel, load_spec(spec["base"]))
+        rest = {k: v for k, v in spec.items() if k != "base"}
+        out, second = edit_skeleton(skel, rest)
+        return out, {o: second[n] for o, n in first.items() if n in second} | {
+            o: n for o, n in second.items() if o not in first.values()}
     joints = _world(skel)
     order = list(skel.names)
     # Pose changes first (original names): rotate a joint's descendants about it.
@@ -131,8 +141,9 @@ def edit_skeleton(skel: Skeleton, spec: dict) -> tuple[Skeleton, dict]:
     for a in spec.get("add", []):
         name, parent, at = a["name"], a["parent"], a.get("at")
         po = origin.get(parent, parent)
-        origin[name] = (f"at:{origin.get(a['at_joint'])}" if "at_joint" in a else
-                        at if parent is None else f"{at}:{po}" if isinstance(at, str) else f"along:{po}:{at}")
+        origin[name] = a.get("origin") or (
+            f"at:{origin.get(a['at_joint'])}" if "at_joint" in a else
+            at if parent is None else f"{at}:{po}" if isinstance(at, str) else f"along:{po}:{at}")
         if parent is None:  # a new root above the old one
             old = next(n for n in order if joints[n]["parent"] is None)
             pos = joints[old]["pos"].copy()
@@ -189,6 +200,10 @@ CASES = [
     ("cmu 02_01 -> unreal(12_01)", "within", "bvh/02_01.bvh", "bvh/cmu_12_01_walk.bvh|unreal", "cmu"),
     ("unreal(12_01) -> cmu 02_01", "within", "bvh/cmu_12_01_walk.bvh|unreal", "bvh/02_01.bvh", "cmu"),
     ("mixamo(09_01) -> unreal(07_01)", "within", "bvh/09_01.bvh|mixamo", "bvh/07_01.bvh|unreal", "cmu"),
+    ("mixamo_hands(02_01) -> unreal_hands(12_01)", "within", "bvh/02_01.bvh|mixamo_hands",
+     "bvh/cmu_12_01_walk.bvh|unreal_hands", "cmu"),
+    ("anonymous_hands(02_01) -> unreal_hands(12_01) [unseen]", "unseen", "bvh/02_01.bvh|anonymous_hands",
+     "bvh/cmu_12_01_walk.bvh|unreal_hands", "cmu"),
     ("cmu 09_01 -> biped(07_01) [unseen]", "unseen", "bvh/09_01.bvh", "bvh/07_01.bvh|biped", "cmu"),
     ("biped(07_01) -> mixamo(02_01) [unseen]", "unseen", "bvh/07_01.bvh|biped", "bvh/02_01.bvh|mixamo", "cmu"),
     ("cmu 02_01 -> anonymous(07_01) [unseen]", "unseen", "bvh/02_01.bvh", "bvh/07_01.bvh|anonymous", "cmu"),
@@ -208,6 +223,11 @@ CASES = [
     ("cmu 07_01 -> fox_edit [held out]", "cross", "bvh/07_01.bvh", "gltf/Fox.glb|fox_edit", "fox"),
     ("genesis(02_01) -> fox [held out]", "cross", "bvh/02_01.bvh|genesis", "gltf/Fox.glb", "fox"),
     ("cmu 02_01 -> anonymous fox [unseen]", "cross", "bvh/02_01.bvh", "gltf/Fox.glb|fox_anonymous", "fox"),
+    # Held out, second round: real unnamed human rigs from glTF, map by hand.
+    ("cmu 02_01 -> CesiumMan [held out]", "unseen", "bvh/02_01.bvh", "gltf/CesiumMan.glb", "cesium"),
+    ("RiggedFigure -> cmu 07_01 [held out]", "unseen", "gltf/RiggedFigure.glb", "bvh/07_01.bvh", "cesium"),
+    ("CesiumMan -> RiggedFigure [held out]", "unseen", "gltf/CesiumMan.glb", "gltf/RiggedFigure.glb", "cesium"),
+    ("mixamo(09_01) -> CesiumMan [held out]", "unseen", "bvh/09_01.bvh|mixamo", "gltf/CesiumMan.glb", "cesium"),
 ]
 
 
@@ -246,8 +266,24 @@ def build_case(case, resolve=None):
             x = a if rs is None else rs.get(a)
             y = a if rt is None else rt.get(a)
             if x is not None and y is not None and x in src.index and y in tgt.index:
-                (optional if ":" in a else pairs).append((x, y))
+                (optional if ":" in a and not a.startswith("finger:") else pairs).append((x, y))
         return src, tgt, pairs, optional
+    if ref == "cesium":  # CMU <-> CesiumMan / RiggedFigure (same joint_N layout), or the two figures
+        ces = load_spec("cmu_cesium")
+        s_cmu, t_cmu = ".bvh" in s_side, ".bvh" in t_side
+        if not s_cmu and not t_cmu:
+            rel = [(f, f) for _, f in ces["pairs"]]
+            return src, tgt, rel, [(f, f) for _, f in ces["acceptable"]]
+        ren = rs if s_cmu else rt
+
+        def conv2(lst):
+            out = []
+            for h, f in lst:
+                h2 = h if ren is None else ren.get(h)
+                if h2 is not None:
+                    out.append((h2, f) if s_cmu else (f, h2))
+            return out
+        return src, tgt, conv2(ces["pairs"]), conv2(ces["acceptable"])
     fox = load_spec("cmu_fox")
     fox_is_target = "Fox" in t_side
     ren, fren = (rs, rt) if fox_is_target else (rt, rs)

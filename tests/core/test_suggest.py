@@ -185,7 +185,8 @@ def test_parse_names_sides_concepts_and_decoration():
                                                 (1, "forearm"), (-1, "toe")]
     assert ue[4].helper
     rig = parse_names(["upper_arm.L", "shin.R", "f_index.01.L", "DEF-forearm.R"])
-    assert [(n.side, n.concept) for n in rig] == [(1, "upperarm"), (-1, "shin"), (1, "finger"), (-1, "forearm")]
+    assert [(n.side, n.concept) for n in rig] == [(1, "upperarm"), (-1, "shin"), (1, "finger.index"),
+                                                 (-1, "forearm")]
 
 
 def test_name_similarity():
@@ -196,6 +197,9 @@ def test_name_similarity():
     assert name_similarity(a, d) < 0
     assert name_similarity(a, e) is None  # a word we do not know says nothing either way
     assert name_similarity(a, f) < 0  # an end marker is not the bone
+    idx, ring, fing, thumb = parse_names(["LeftHandIndex2", "ring_02_l", "Bip01 L Finger1", "thumb_01_l"])
+    assert name_similarity(idx, ring) < 0 < name_similarity(idx, fing)  # which finger matters
+    assert 0 < name_similarity(thumb, fing) < name_similarity(idx, parse_names(["index_02_l"])[0])
 
 
 # ------------------------------------------------------------ robustness
