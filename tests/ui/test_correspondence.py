@@ -130,6 +130,7 @@ def test_dragging_a_link_in_the_graph_pairs_two_bones(make_ui):
     g = panel.graph
     a, b = g.pin_rects[("a", "Tail1")], g.pin_rects[("b", "LHipJoint")]
     d.drag(*center(a), *center(b), steps=10)
+    d.frames(2)                                  # the editor accepts the link the frame after the release
     assert ("Tail1", "LHipJoint") in scene_io.mapping(s).pairs
     # Deleting the link (what Delete on a selected link does) unpairs it, in one undo step.
     k = panel.pairs.index(("Tail1", "LHipJoint"))
