@@ -9,7 +9,8 @@ How (each step works without names; names sharpen it):
 1. **Anatomy of each skeleton** (:func:`analyze`), from the rest pose by FK,
    never assuming which axis is up:
    - *symmetry*: the mirror plane that maps most joints onto joints (candidate
-     planes from pairs of sibling subtrees, refined on the matched joints);
+     planes from pairs of sibling subtrees, scored on the joints they
+     reflect onto each other and on tree shape, refined on mirrored roots);
      sibling subtrees that are mirror images become left/right *limbs*, the
      rest is the *midline*.  Names fix which side is left; without side names
      the ventral direction (where limbs and toes point, away from the spine)
@@ -27,17 +28,28 @@ How (each step works without names; names sharpen it):
      the body's size or proportions), and bone directions in the body's own
      frame (lateral, cranial, ventral), so a Z-up rig or a figure lying along
      +X compares like a Y-up one.
-2. **Scores** for every pair allowed by side and part: position along the
-   part, scaled up or down by name agreement (weighted by how unique the name's concept is in the
-   skeleton: ``Spine``/``Spine1``/``Spine2`` all say "spine" and so weigh
-   little), and bone-direction agreement (weighted by how alike the two parts
-   are posed: a man's arm and a dog's foreleg point differently, so geometry
-   is not trusted there).
-3. **Assignment** with ``scipy.optimize.linear_sum_assignment`` on the score
-   matrix, then repair: pairs that cross ancestry (``a`` ancestor of ``b`` in
-   the source but ``map(b)`` an ancestor of ``map(a)``) are swapped when the
-   swap scores well, else the less confident pair is dropped; finally
-   unmatched joints are offered their best remaining partner.
+2. **Scores** for every pair allowed by side and part (a limb's main chain
+   and its branches count as one part): the structural fit (position along
+   the part; for fingers and twist bones also the offset from where they
+   hang, in a frame turning with the limb), *scaled* by name agreement
+   (weighted by how unique the name's concept is in the skeleton:
+   ``Spine``/``Spine1``/``Spine2`` all say "spine" and so weigh little) and
+   by bone-direction agreement (weighted by how alike the two parts are
+   posed: a man's arm and a dog's foreleg point differently, so geometry is
+   not trusted there).  Scaling, not adding, means a name never pulls a joint
+   to a place its part does not fit (Kinect's ``ShoulderLeft`` is an upper
+   arm, Fox's ``LeftLeg01`` a thigh).
+3. **Assignment**: the score matrix splits into independent blocks (one per
+   part and side), each solved by ``scipy.optimize.linear_sum_assignment``;
+   crossed ancestry (``a`` ancestor of ``b`` in the source but ``map(b)`` an
+   ancestor of ``map(a)``), and, along the midline and between fingers,
+   ancestry not kept both ways, is removed by branch and bound: forbid one or
+   the other pair of a conflict, re-solve, keep the best conflict-free total.
+4. **Confidence** combines the cues (structure alone stays below ~0.75;
+   agreeing names and geometry raise it), is lowered by disagreeing cues and
+   by a small *regret* (how much total score is lost if the pair is
+   forbidden: co-located joints make it small), and is capped where the
+   structural fit is poor.
 
 The result is a valid mapping: one-to-one, no crossed ancestry.  numpy/scipy
 only.
@@ -50,13 +62,10 @@ from itertools import combinations
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .naming import JointName, name_similarity, parse_names
+from .naming import name_similarity, parse_names
 from .skeleton import Skeleton
 
 __all__ = ["SuggestedPair", "Anatomy", "analyze", "suggest_mapping", "suggestion_json"]
-
-LIMBS = ("hind", "fore")
-
 
 @dataclass(frozen=True)
 class SuggestedPair:
@@ -652,18 +661,10 @@ def _concept_counts(an: Anatomy):
 def _part_trust(a: Anatomy, b: Anatomy, part: str) -> float:
     """How far bone directions of this part can be compared (1: posed alike)."""
     base = part.split(".")[0]
-    if base == "axial":
-        keys = ("axial",)
-    else:
-        keys = (base,)
-    vals = []
-    for k in keys:
-        if k in a.part_dir and k in b.part_dir:
-            vals.append(float(np.clip(a.part_dir[k] @ b.part_dir[k], 0.0, 1.0)) ** 2)
-    if base == "axial" and "head" in a.part_dir and "head" in b.part_dir:
-        vals.append(float(np.clip(a.part_dir["head"] @ b.part_dir["head"], 0.0, 1.0)) ** 2)
-        return min(vals)
-    return vals[0] if vals else 0.0
+    keys = ("axial", "head") if base == "axial" else (base,)
+    vals = [float(np.clip(a.part_dir[k] @ b.part_dir[k], 0.0, 1.0)) ** 2
+            for k in keys if k in a.part_dir and k in b.part_dir]
+    return min(vals) if vals else 0.0
 
 
 def _block_part(part: str) -> str:
@@ -739,7 +740,9 @@ def _score_matrix(a: Anatomy, b: Anatomy):
     return S, comp
 
 
-def _confidence(c, margin):
+def _confidence(c, regret):
+    """Confidence in ``[0, 1]`` from a pair's cues ``(pos, name, info, geo, trust)``
+    and its regret (score lost if it were forbidden)."""
     pos, ns, info, geo, trust = c
     c_pos = 0.75 * pos
     c_name = 0.85 * info * max(ns, 0.0)
@@ -749,7 +752,7 @@ def _confidence(c, margin):
         conf *= 1.0 + 0.6 * info * ns
     if geo < 0:
         conf *= 1.0 + 0.5 * trust * geo
-    conf *= float(np.clip(0.5 + margin, 0.3, 1.0))
+    conf *= float(np.clip(0.5 + regret, 0.3, 1.0))
     # Near certainty needs the structure to fit too, whatever the names say.
     conf = min(conf, 0.6 + 0.4 * pos)
     return float(np.clip(conf, 0.0, 1.0))
@@ -884,7 +887,7 @@ def suggest_mapping(src: Skeleton, tgt: Skeleton, *, min_confidence: float = 0.3
             if _first_conflict(best + [ik], anc_s, anc_t, block_of, strict, br_s, br_t) is None:
                 best.append(ik)
 
-    # Confidence margin = regret: score lost (within the pair's block) if the pair were forbidden.
+    # Regret: score lost (within the pair's block) if the pair were forbidden.
     block_total = {}
     out = []
     for i, k in sorted(best):

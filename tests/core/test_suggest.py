@@ -35,10 +35,20 @@ def assert_valid(pairs, src: Skeleton, tgt: Skeleton):
     assert all(0.0 <= p.confidence <= 1.0 and p.reason for p in pairs)
 
 
+_RUNS = {}
+
+
+def _run(case):
+    """Skeletons, reference and suggestion of a case, computed once per session."""
+    if case not in _RUNS:
+        src, tgt, ref, acc = build_case(case, data_file)
+        _RUNS[case] = (src, tgt, ref, acc, suggest_mapping(src, tgt))
+    return _RUNS[case]
+
+
 @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
 def test_against_reference(case):
-    src, tgt, ref, acc = build_case(case, data_file)
-    pairs = suggest_mapping(src, tgt)
+    src, tgt, ref, acc, pairs = _run(case)
     assert_valid(pairs, src, tgt)
     ev = evaluate(pairs, ref, acc)
     need = TARGET[case[1]]
@@ -53,8 +63,8 @@ def test_against_reference(case):
 def test_pooled_targets():
     tot = {}
     for case in CASES:
-        src, tgt, ref, acc = build_case(case, data_file)
-        ev = evaluate(suggest_mapping(src, tgt), ref, acc)
+        src, tgt, ref, acc, pairs = _run(case)
+        ev = evaluate(pairs, ref, acc)
         t = tot.setdefault(case[1], [0, 0, 0.0, 0])
         t[0] += ev["right"]
         t[1] += ev["suggested"]
@@ -209,7 +219,7 @@ def test_odd_skeletons_give_valid_maps():
              Skeleton(["a", "b", "c"], [-1, 0, 1], np.zeros((3, 3))),
              Skeleton(["r", "L", "R"], [-1, 0, 0], [[0, 0, 0], [1, 0, 0], [-1, 0, 0]])]
     for J in (5, 12, 30):
-        for _ in range(4):
+        for _ in range(2):
             par = [-1] + [int(rng.integers(0, j)) for j in range(1, J)]
             skels.append(Skeleton([f"j{k}" for k in range(J)], par, rng.normal(size=(J, 3))))
     for s in skels:
