@@ -286,7 +286,9 @@ class App:
         if not self._layout_built:
             self._build_layout(vp)
             self._layout_built = True
-        imgui.dock_space_over_viewport(DOCK_ID, vp, imgui.DockNodeFlags_.none)
+        # Passthru: the host window draws no background (the docked panels and the
+        # 3D view cover everything); a full-screen quad less costs ~5 ms on llvmpipe.
+        imgui.dock_space_over_viewport(DOCK_ID, vp, imgui.DockNodeFlags_.passthru_central_node)
 
     def _build_layout(self, vp) -> None:
         dk = imgui.internal
@@ -382,6 +384,15 @@ class App:
         elif not ctrl:
             self.panels["playback"].shortcuts()
             self.panels["viewport"].shortcuts()
+
+    @property
+    def busy(self) -> bool:
+        """Whether the next frame differs without any input (playing, recording,
+        jobs running): the window loop sleeps when it is not."""
+        s = self.session
+        return bool((s is not None and getattr(s, "playing", False))
+                    or self.panels["capture"].recording is not None
+                    or self.jobs.running() or self.want_window_screenshot is not None)
 
     # ------------------------------------------------------------ cleanup
     def close(self) -> None:

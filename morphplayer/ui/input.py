@@ -60,6 +60,7 @@ class GlfwInput:
     def __init__(self, window, on_drop=None):
         self.window = window
         self.on_drop = on_drop
+        self.events = 0            # input events seen (the window loop sleeps while there are none)
         self.keys = _key_map()
         self._mod_of = {k: name for name, ks in _MODS.items() for k in ks}
         glfw.set_key_callback(window, self._key)
@@ -83,6 +84,7 @@ class GlfwInput:
         pio.platform_set_clipboard_text_fn = set_clip
 
     def _key(self, window, key, scancode, action, mods):
+        self.events += 1
         if action == glfw.REPEAT:
             # imgui does its own key repeat from held keys; a repeat is not a new press.
             return
@@ -96,26 +98,33 @@ class GlfwInput:
             io.add_key_event(k, down)
 
     def _char(self, window, codepoint):
+        self.events += 1
         if 0 < codepoint < 0x110000:
             imgui.get_io().add_input_character(codepoint)
 
     def _cursor(self, window, x, y):
+        self.events += 1
         imgui.get_io().add_mouse_pos_event(float(x), float(y))
 
     def _enter(self, window, entered):
+        self.events += 1
         if not entered:
             imgui.get_io().add_mouse_pos_event(-3.4e38, -3.4e38)  # imgui's "no mouse"
 
     def _button(self, window, button, action, mods):
+        self.events += 1
         if 0 <= button < 5:
             imgui.get_io().add_mouse_button_event(button, action == glfw.PRESS)
 
     def _scroll(self, window, dx, dy):
+        self.events += 1
         imgui.get_io().add_mouse_wheel_event(float(dx), float(dy))
 
     def _focus(self, window, focused):
+        self.events += 1
         imgui.get_io().add_focus_event(bool(focused))
 
     def _drop(self, window, paths):
+        self.events += 1
         if self.on_drop is not None:
             self.on_drop([str(p) for p in paths])

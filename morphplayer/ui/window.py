@@ -110,7 +110,7 @@ def run_window(scene=None, *, size=(1280, 720), exit_after: int | None = None,
         glfw.swap_interval(1 if vsync and exit_after is None else 0)
         ctx = wrap_current_context()
         app = App(ctx, scale=ui_scale(win), autosave=autosave)
-        GlfwInput(win, on_drop=app.drop_files)
+        inp = GlfwInput(win, on_drop=app.drop_files)
         if scene is not None:
             if not app.open_scene(scene) and exit_after is not None:
                 # Scripted: a scene that fails to load is a failed run, said on one line.
@@ -120,8 +120,17 @@ def run_window(scene=None, *, size=(1280, 720), exit_after: int | None = None,
                 app.session.play()
         last = time.perf_counter()
         frame_ms = []
+        seen_events, quiet_frames = -1, 0
         while True:
+            # Idle (paused, no input, nothing running): sleep until an event instead of
+            # redrawing the same picture; imgui gets a few frames after each input to settle.
+            if exit_after is None and not app.busy and inp.events == seen_events and quiet_frames > 3:
+                glfw.wait_events_timeout(0.25)
             glfw.poll_events()
+            if inp.events != seen_events:
+                seen_events, quiet_frames = inp.events, 0
+            else:
+                quiet_frames += 1
             if glfw.window_should_close(win) or app.quit_requested:
                 break
             ws = glfw.get_window_size(win)

@@ -119,3 +119,20 @@ def test_bad_capture_input_is_reported(make_ui, tmp_path):
     assert not cap.record(tmp_path / "x.mp4")
     assert "0x100" in ui.app.last_error
     assert not cap.screenshot(tmp_path / "x.jpg")
+
+
+def test_hidpi_framebuffer_has_twice_the_pixels(ui_ctx, demo_scene):
+    from morphplayer.ui.offscreen import OffscreenUI
+    from morphplayer.ui.testing import Driver
+    with OffscreenUI((480, 270), scale=2.0, ctx=ui_ctx) as ui:
+        assert ui.app.open_scene(demo_scene)
+        ui.step(3)
+        img = ui.image()
+        assert img.shape == (540, 960, 3)
+        view = ui.app.panels["viewport"]
+        x, y, w, h = view.rect
+        assert view.target.size == (int(w * 2), int(h * 2))     # the 3D view renders at full resolution
+        # Input stays in display units: a click on Play (display coordinates) works.
+        from morphplayer.ui.testing import center
+        Driver(ui).click(*center(ui.app.panels["playback"].play_button_rect))
+        assert ui.app.session.playing

@@ -40,7 +40,7 @@ class Recording:
         self.camera = _copy_camera(app.camera.camera)
         self.follow = follow
         self._offset = None
-        self.target = RenderTarget(app.ctx, self.size, samples=4)
+        self.target = RenderTarget(app.ctx, self.size, samples=4, aa="auto")
         self.readback = AsyncReadback(app.ctx, self.size)
         self.encoder = EncoderThread([Mp4Writer(self.path, self.size, self.fps)], self.size)
         self.t0 = time.perf_counter()

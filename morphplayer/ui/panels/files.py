@@ -26,10 +26,15 @@ def display_path(p) -> str:
     return str(p) if rel.startswith("..") else rel
 
 
+_DIALOGS: list = []
+
+
 def dialogs_available() -> bool:
-    if sys.platform in ("win32", "darwin"):
-        return True
-    return any(shutil.which(p) for p in ("zenity", "kdialog", "matedialog", "qarma"))
+    """Whether a system file dialog can be shown (looked up once)."""
+    if not _DIALOGS:
+        _DIALOGS.append(sys.platform in ("win32", "darwin")
+                        or any(shutil.which(p) for p in ("zenity", "kdialog", "matedialog", "qarma")))
+    return _DIALOGS[0]
 
 
 class FileField:

@@ -45,8 +45,9 @@ class ViewportPanel(Panel):
     # ---------------------------------------------------------------- draw
     def draw(self) -> None:
         imgui.push_style_var(imgui.StyleVar_.window_padding, imgui.ImVec2(0, 0))
+        # No background: the image covers the window (one full-area quad less to blend).
         opened, _ = imgui.begin(self.title, None, imgui.WindowFlags_.no_scrollbar
-                                | imgui.WindowFlags_.no_scroll_with_mouse)
+                                | imgui.WindowFlags_.no_scroll_with_mouse | imgui.WindowFlags_.no_background)
         imgui.pop_style_var()
         if opened:
             self._draw_view()
@@ -96,7 +97,7 @@ class ViewportPanel(Panel):
         if self.target is not None:
             self.app.gui.unregister_texture(self.target.texture)
             self.target.release()
-        self.target = RenderTarget(self.app.ctx, px, samples=4)
+        self.target = RenderTarget(self.app.ctx, px, samples=4, aa="auto")   # FXAA on llvmpipe, MSAA on a GPU
         self._tex_ref = self.app.gui.register_texture(self.target.texture)
 
     def _mouse(self, h: float) -> None:
