@@ -1,0 +1,895 @@
+"""The morph (paper 4): weight curves, the transition's timing, and the blend.
+
+Weight curves ``w(u)``, ``u`` in ``[0, 1]`` across the window (clamped
+outside): ``"smoothstep"`` ``3u^2 - 2u^3`` and ``"cosine"``
+``(1 - cos(pi u)) / 2`` ease in and out (``w'(0) = w'(1) = 0``);
+``"linear"`` ``u`` does not.  All are monotone with ``w(0) = 0``, ``w(1) = 1``.
+
+Timing (:class:`TransitionPlan`): the timeline plays A from its time 0; the
+window opens on the timeline at A's time ``a_start`` (with B at ``b_start``)
+and lasts ``length`` seconds; afterwards B plays on.  Without time warping
+both clips run at rate 1 through the window.  With it (``periods = (PA,
+PB)``, the two gait cycles, past the paper) their rates are locked so the
+cycles stay in phase: with ``P(u) = lerp(PA, PB, w(u))`` the blended cycle,
+A runs at ``PA / P`` and B at ``PB / P``: A at rate 1 when the window opens,
+B at rate 1 when it closes, both advancing the same fraction of a cycle per
+second, so steps line up when the two cadences differ.  The integrals are
+tabulated once per plan (257 samples, trapezoid rule) and interpolated.
+
+The blend (:class:`MorphRig`, built once per settings, evaluated per frame):
+for each meta joint (:mod:`.meta_skeleton`) both sides' meta *local*
+rotations ``L_A``, ``L_B`` are made from the two sampled clips (a constant
+4x4 "sandwich" per joint and side: ``tr_rot * l * q``), then
+
+- rotation: ``slerp(L_A, L_B, w)`` (in the aligned meta frames);
+- bone (the offset from the meta parent, in its frame): direction of
+  ``lerp(off_A, off_B, w)``, length ``lerp(len_A, len_B, w)`` exactly (a
+  side where the joint does not exist has a zero offset, so one-side bones
+  grow from / shrink to nothing along their own direction);
+- root position: ``lerp(p_A, Y p_B + T, w)``, B's path re-aligned by one rigid
+  transform about the vertical axis (:meth:`MorphRig.realign`: ``T`` puts B's
+  top pair -- the hips -- on A's horizontally at the window start, ``Y`` is
+  the mean relative heading of the two hips over the window), so the figure
+  neither jumps nor turns;
+- FK of the meta-skeleton; then per character (its mesh's joints, each a
+  meta joint) a skinning matrix ``world(m) * inv(q) * scale(sigma) *
+  inverse_bind``: the joint's meta world transform back in the character's
+  own local frame, scaled *uniformly* by ``sigma``: 1 on its own side and
+  ``rho`` on the other, ``rho`` = (rest length on the other side of the meta
+  path to the joint's children, else of its own incoming bone, else of its
+  end sites -- its partner's on the other side) / (the same on its own side),
+  0 for a one-side joint with no length at all, its parent's for a paired one;
+  ``sigma = lerp(1, rho, w)`` for A, ``lerp(rho, 1, w)`` for B.
+  A part that exists on one side only has ``rho = 0``: it shrinks to a point
+  as it vanishes (a uniform scale, unlike a stretch along the bone, takes its
+  thickness too).  The dissolve weights are ``1 - w`` (A) and ``w`` (B).
+
+Evaluation is exact at the ends: with ``w = 0`` the meta joints of A's joints
+sit where A's FK puts them, with ``w = 1`` B's where B's does (after ``Y,
+T``); clips are sampled by slerp between frames (tabulated per frame pair:
+``q(a) = q0 cos(a theta) + v sin(a theta)``).
+
+Two evaluation paths give the same numbers (tests compare them):
+:meth:`MorphRig.pose` (readable, through :meth:`Motion.sample`,
+:func:`.transforms.qslerp` and :func:`.fk.fk`; the BVH export) and
+:meth:`MorphRig.evaluate` (the player's per-frame path).  ``evaluate`` keeps
+its numpy calls few (per-call overhead dominates at one character): joints
+are renumbered breadth first so depth levels are contiguous slices, local
+rotations become matrices with one outer product and one matmul, and FK is
+pointer jumping -- ``world[j] = world[anc[j]] @ world[j]`` with ``anc``
+doubling, ``ceil(log2(depth + 1))`` batched 4x4 matmuls -- for a few
+characters, or one matmul per depth level for crowds, where each matmul is
+large enough to amortise its call.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .fk import fk
+from .meta_skeleton import MetaSkeleton
+from .motion import Motion
+from .transforms import qconj, qidentity, qmul, qrot, qslerp, quat_to_mat3
+
+__all__ = ["CURVES", "EASING_CURVES", "weight", "weight_slope", "TransitionPlan", "MorphRig", "RigOutput",
+           "yaw_matrix", "heading_angle"]
+
+CURVES = ("smoothstep", "cosine", "linear")
+EASING_CURVES = ("smoothstep", "cosine")
+
+
+# ----------------------------------------------------------------- weight curves
+def _check_curve(curve: str):
+    if curve not in CURVES:
+        raise ValueError(f"unknown weight curve {curve!r} (one of {', '.join(CURVES)})")
+
+
+def weight(u, curve: str = "smoothstep"):
+    """``w(u)`` for ``u`` (scalar or array), clamped to ``[0, 1]`` outside the window."""
+    _check_curve(curve)
+    if np.ndim(u) == 0:
+        u = min(max(float(u), 0.0), 1.0)
+        if curve == "smoothstep":
+            return u * u * (3.0 - 2.0 * u)
+        if curve == "cosine":
+            return 0.5 - 0.5 * math.cos(math.pi * u)
+        return u
+    u = np.clip(np.asarray(u, dtype=np.float64), 0.0, 1.0)
+    if curve == "smoothstep":
+        return u * u * (3.0 - 2.0 * u)
+    if curve == "cosine":
+        return 0.5 - 0.5 * np.cos(np.pi * u)
+    return u
+
+
+def weight_slope(u, curve: str = "smoothstep"):
+    """``dw/du`` (zero outside the window)."""
+    _check_curve(curve)
+    u = np.asarray(u, dtype=np.float64)
+    inside = (u >= 0.0) & (u <= 1.0)
+    if curve == "smoothstep":
+        d = 6.0 * u * (1.0 - u)
+    elif curve == "cosine":
+        d = 0.5 * np.pi * np.sin(np.pi * u)
+    else:
+        d = np.ones_like(u)
+    return np.where(inside, d, 0.0)
+
+
+# ----------------------------------------------------------------- timing
+@dataclass(frozen=True)
+class TransitionPlan:
+    """When the window is and which clip times it samples (see module docstring).
+
+    a_start, b_start: A's and B's times (s) when the window opens;
+    length: window length (s), > 0; curve: one of :data:`CURVES`;
+    periods: ``(PA, PB)`` gait periods (s) for time warping, or None.
+    The timeline's window is ``[a_start, a_start + length]``.
+    """
+    a_start: float
+    b_start: float
+    length: float
+    curve: str = "smoothstep"
+    periods: tuple | None = None
+    _grid: tuple = field(default=None, repr=False, compare=False)
+
+    def __post_init__(self):
+        _check_curve(self.curve)
+        if not (np.isfinite(self.length) and self.length > 0):
+            raise ValueError(f"window length must be a positive number of seconds, not {self.length!r}")
+        for name in ("a_start", "b_start"):
+            if not np.isfinite(getattr(self, name)):
+                raise ValueError(f"{name} must be finite")
+        if self.periods is not None:
+            pa, pb = (float(p) for p in self.periods)
+            if not (pa > 0 and pb > 0 and np.isfinite(pa) and np.isfinite(pb)):
+                raise ValueError(f"periods must be positive, not {self.periods!r}")
+            u = np.linspace(0.0, self.length, 257)
+            P = pa + (pb - pa) * weight(u / self.length, self.curve)
+            ia = _cumtrapz(pa / P, u)
+            ib = _cumtrapz(pb / P, u)
+            object.__setattr__(self, "periods", (pa, pb))
+            object.__setattr__(self, "_grid", (u, ia, ib))
+
+    @property
+    def start(self) -> float:
+        return float(self.a_start)
+
+    @property
+    def end(self) -> float:
+        return float(self.a_start + self.length)
+
+    @property
+    def a_end(self) -> float:
+        return float(self.a_start + (self._grid[1][-1] if self._grid else self.length))
+
+    @property
+    def b_end(self) -> float:
+        return float(self.b_start + (self._grid[2][-1] if self._grid else self.length))
+
+    def times(self, t):
+        """Timeline time(s) -> ``(a_time, b_time, w)`` (floats for a scalar, else arrays).
+
+        Outside the window the clip not shown still gets a time (its own clock
+        run on at rate 1), so a batch can be evaluated uniformly; callers report
+        it as unused (``w`` tells which side is shown)."""
+        a0, b0, L = self.a_start, self.b_start, self.length
+        if np.ndim(t) == 0:
+            t = float(t)
+            u = t - a0
+            if u <= 0.0:
+                return t, b0 + u, 0.0
+            if u >= L:
+                return self.a_end + (u - L), self.b_end + (u - L), 1.0
+            w = weight(u / L, self.curve)
+            if self._grid is None:
+                return t, b0 + u, w
+            g = self._grid
+            return a0 + float(np.interp(u, g[0], g[1])), b0 + float(np.interp(u, g[0], g[2])), w
+        t = np.asarray(t, dtype=np.float64)
+        u = t - a0
+        w = weight(u / L, self.curve)
+        if self._grid is None:
+            return t.copy(), b0 + u, w
+        g = self._grid
+        uc = np.clip(u, 0.0, L)
+        extra = u - uc  # rate 1 outside the window
+        return a0 + np.interp(uc, g[0], g[1]) + extra, b0 + np.interp(uc, g[0], g[2]) + extra, w
+
+
+def _cumtrapz(y, x):
+    out = np.zeros_like(y)
+    out[1:] = np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(x))
+    return out
+
+
+# ----------------------------------------------------------------- small helpers
+def yaw_matrix(angle: float) -> np.ndarray:
+    """``(3, 3)`` rotation by ``angle`` radians about +Y."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def heading_angle(q: np.ndarray) -> np.ndarray:
+    """Twist about +Y of rotations ``q (..., 4)`` (swing-twist), radians in ``(-pi, pi]``."""
+    return 2.0 * np.arctan2(q[..., 2], q[..., 0])
+
+
+def _left_mat(a):
+    w, x, y, z = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    return np.stack([np.stack([w, -x, -y, -z], -1), np.stack([x, w, -z, y], -1),
+                     np.stack([y, z, w, -x], -1), np.stack([z, -y, x, w], -1)], -2)
+
+
+def _right_mat(b):
+    w, x, y, z = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    return np.stack([np.stack([w, -x, -y, -z], -1), np.stack([x, w, z, -y], -1),
+                     np.stack([y, -z, w, x], -1), np.stack([z, y, -x, w], -1)], -2)
+
+
+def _quat_outer_to_mat():
+    """``K (16, 9)``: for a unit quaternion ``q``, ``outer(q, q).ravel() @ K`` is its
+    rotation matrix, row-major -- two numpy calls instead of a dozen."""
+    K = np.zeros((4, 4, 9))
+    w, x, y, z = range(4)
+
+    def put(r, c, *terms):
+        for coef, i, j in terms:
+            K[i, j, 3 * r + c] += coef
+    put(0, 0, (1, w, w), (1, x, x), (-1, y, y), (-1, z, z))
+    put(0, 1, (2, x, y), (-2, w, z))
+    put(0, 2, (2, x, z), (2, w, y))
+    put(1, 0, (2, x, y), (2, w, z))
+    put(1, 1, (1, w, w), (-1, x, x), (1, y, y), (-1, z, z))
+    put(1, 2, (2, y, z), (-2, w, x))
+    put(2, 0, (2, x, z), (-2, w, y))
+    put(2, 1, (2, y, z), (2, w, x))
+    put(2, 2, (1, w, w), (-1, x, x), (-1, y, y), (1, z, z))
+    return K.reshape(16, 9)
+
+
+_K_ROT = _quat_outer_to_mat()
+
+
+def _slerp_table(lr: np.ndarray):
+    """Per frame pair ``(F-1, J)``: ``q0``, unit ``v`` orthogonal to it, angle
+    ``theta``, so that ``slerp(q0, q1, a) = q0 cos(a theta) + v sin(a theta)``."""
+    q0, q1 = lr[:-1], lr[1:]
+    d = np.sum(q0 * q1, axis=-1, keepdims=True)
+    q1 = np.where(d < 0.0, -q1, q1)
+    d = np.abs(d)
+    orth = q1 - q0 * d
+    sn = np.linalg.norm(orth, axis=-1, keepdims=True)
+    v = np.where(sn > 1e-15, orth / np.maximum(sn, 1e-300), 0.0)
+    return q0, v, np.arctan2(sn[..., 0], d[..., 0])
+
+
+@dataclass
+class RigOutput:
+    """One evaluation of N characters (meta joint order; K_s skinned joints of side s).
+
+    world ``(N, M, 4, 4)`` meta world matrices; length ``(N, M)`` bone lengths
+    (the root's is 0); skin ``[(N, K_A, 4, 4), (N, K_B, 4, 4)]`` skinning
+    matrices; sigma ``[(N, K_A), (N, K_B)]`` the uniform scale in each.
+    """
+    world: np.ndarray
+    length: np.ndarray
+    skin: list
+    sigma: list
+
+
+class MorphRig:
+    SMALL = 8  # up to this many characters: the few-calls path (float64); more: the crowd path (float32)
+
+    """The per-frame blend of two clips on a meta-skeleton (module docstring).
+
+    meta: the :class:`MetaSkeleton`; motions: ``(motion_a, motion_b)`` on
+    ``meta.a`` / ``meta.b``; loops: sample each clip looping (time modulo its
+    duration, the root's horizontal travel per cycle accumulated) or clamped;
+    skins: per side ``(joints (K,), inverse_bind (K, 4, 4))`` -- the side's
+    joint of each skinned joint (a mesh's own joint order) and its inverse
+    bind matrix -- or None for every joint with the rest pose as bind pose.
+    Re-alignment ``(yaw, shift)``: :meth:`set_realign` / :meth:`realign`.
+    """
+
+    def __init__(self, meta: MetaSkeleton, motions, loops=(False, False), skins=(None, None)):
+        self.meta = meta
+        self.motions = tuple(motions)
+        self.loops = tuple(bool(x) for x in loops)
+        for s, (m, sk) in enumerate(zip(self.motions, (meta.a, meta.b))):
+            if m.skeleton.num_joints != sk.num_joints or tuple(m.skeleton.names) != tuple(sk.names):
+                raise ValueError(f"motion {'AB'[s]} is not on the meta-skeleton's {'AB'[s]} skeleton")
+        M = meta.num_joints
+        self.M = M
+        par = meta.parents
+        depth = meta.skeleton.depth
+        # breadth-first renumbering: levels are contiguous, parents first
+        order = np.lexsort((np.arange(M), depth))
+        rank = np.empty(M, np.int64)
+        rank[order] = np.arange(M)
+        self.order, self.rank = order, rank
+        ipar = np.where(par[order] >= 0, rank[np.maximum(par[order], 0)], -1)
+        self.ipar = ipar
+        dep = depth[order]
+        self.levels = [(int(np.searchsorted(dep, d)), int(np.searchsorted(dep, d, side="right")))
+                       for d in range(1, int(dep.max()) + 1)]
+        # pointer jumping: at step k the nodes of depth >= 2^k (a suffix) take their 2^k-th ancestor
+        self.jumps = []
+        anc = ipar.copy()
+        k = 1
+        while k <= dep.max():
+            start = int(np.searchsorted(dep, k))
+            self.jumps.append((start, anc[start:].copy()))
+            nxt = anc.copy()
+            ok = anc >= 0
+            nxt[ok] = anc[anc[ok]]
+            anc = nxt
+            k *= 2
+
+        # ---- per side clip tables (rotation slerp tables with an identity column)
+        self._fps = np.array([m.fps for m in self.motions])
+        self._nfr = np.array([max(m.num_frames, 2) for m in self.motions], np.int64)
+        qvs, ths, rps, drps, lps = [], [], [], [], []
+        self._rbase = np.zeros(2, np.int64)
+        self._pbase = np.zeros(2, np.int64)
+        self._obase = np.zeros(2, np.int64)
+        self._J1 = np.zeros(2, np.int64)
+        self._disp = np.zeros((2, 3))
+        rows = prow = 0
+        ti_all = meta.trans_in[:, order]
+        self._tr_rot = meta.tr_rot[:, order]
+        self._q = meta.q[:, order]
+        animated = False
+        for s, m in enumerate(self.motions):
+            lr, rp = m.local_rot, m.root_pos
+            if m.num_frames == 1:
+                lr, rp = np.concatenate([lr, lr]), np.concatenate([rp, rp])
+            q0, v, th = _slerp_table(lr)
+            F1, J = q0.shape[:2]
+            q0 = np.concatenate([q0, np.broadcast_to(qidentity(), (F1, 1, 4))], axis=1)
+            v = np.concatenate([v, np.zeros((F1, 1, 4))], axis=1)
+            th = np.concatenate([th, np.zeros((F1, 1))], axis=1)
+            qvs.append(np.concatenate([q0, v], axis=-1).reshape(-1, 8))
+            ths.append(th.reshape(-1))
+            rps.append(rp[:-1])
+            drps.append(rp[1:] - rp[:-1])
+            self._rbase[s], self._pbase[s], self._J1[s] = rows, prow, J + 1
+            self._obase[s] = prow * M
+            rows += F1 * (J + 1)
+            prow += F1
+            if self.loops[s]:
+                self._disp[s] = (rp[-1] - rp[0]) * (1.0, 0.0, 1.0)
+            # bone offsets per frame in meta frames (constant unless the clip moves joints)
+            ti = ti_all[s]
+            tr = np.broadcast_to(m.skeleton.offsets, (m.num_frames,) + m.skeleton.offsets.shape)
+            if m.local_pos is not None:
+                moving = np.any(np.abs(m.local_pos - m.skeleton.offsets) > 1e-9 * m.skeleton.size(), axis=(0, 2))
+                animated |= bool(np.any(moving[np.maximum(ti, 0)] & (ti >= 0)))
+                tr = m.local_pos
+            o = np.where((ti >= 0)[None, :, None], qrot(self._tr_rot[s][None], tr[:, np.maximum(ti, 0)]), 0.0)
+            if m.num_frames == 1:
+                o = np.concatenate([o, o])
+            lps.append(np.concatenate([o[:-1], o[1:] - o[:-1]], axis=-1).reshape(-1, 6))
+        self._QV, self._TH = np.concatenate(qvs), np.concatenate(ths)
+        self._RP0, self._dRP = np.concatenate(rps), np.concatenate(drps)
+        self._prow_side = np.concatenate([np.zeros(len(rps[0]), np.int64), np.ones(len(rps[1]), np.int64)])
+        rot_in = meta.rot_in[:, order]  # (2, M) internal order
+        self._col = np.where(rot_in >= 0, rot_in, (self._J1 - 1)[:, None])  # identity column
+        self._animated = animated
+        self._OT = np.concatenate(lps) if animated else None
+        self._ocol = np.arange(M)
+
+        # ---- bones at rest: offsets (2, M, 3) and lengths per side
+        off = meta.offset[:, order]
+        self._off = off
+        self._dO = off[1] - off[0]
+        self._len = np.linalg.norm(off, axis=-1)
+        self._dlen = self._len[1] - self._len[0]
+
+        # ---- skins
+        self.skins = []
+        sk_nodes, C, rho = [], [], []
+        for s, sk in enumerate(skins):
+            skel = (meta.a, meta.b)[s]
+            if sk is None:
+                joints = np.arange(skel.num_joints)
+                wr, wp = skel.rest_world()
+                ib = np.linalg.inv(_mat4(wr, wp))
+            else:
+                joints, ib = np.asarray(sk[0], np.int64), np.asarray(sk[1], np.float64)
+                if ib.shape != (joints.shape[0], 4, 4):
+                    raise ValueError(f"inverse_bind has shape {ib.shape} for {joints.shape[0]} joints")
+            self.skins.append((joints, ib))
+            nodes = meta.node_of(s)[joints]
+            qinv = qconj(meta.q[s, nodes])
+            C.append(np.einsum("kij,kjl->kil", _mat4(qinv, np.zeros((len(nodes), 3))), ib))
+            sk_nodes.append(rank[nodes])
+            rho.append(_stretch_ratio(meta, s)[joints])
+        self._K = [len(n) for n in sk_nodes]
+        self._sk_nodes = np.concatenate(sk_nodes)
+        self._C = np.concatenate(C)
+        self._sig0 = np.concatenate([np.ones(self._K[0]), rho[1]])
+        self._sig1 = np.concatenate([rho[0] - 1.0, 1.0 - rho[1]])
+        self.rho = rho
+
+        self.yaw = 0.0
+        self.shift = np.zeros(3)
+        self._side_R = np.stack([np.eye(3), np.eye(3)])
+        self._side_T = np.zeros((2, 3))
+        self._build_sandwich()
+        self._cache = {}
+
+    # ------------------------------------------------------------ build helpers
+    def _build_sandwich(self):
+        S = _left_mat(self._tr_rot) @ _right_mat(self._q)  # (2, M, 4, 4)
+        yq = np.array([math.cos(self.yaw / 2), 0.0, math.sin(self.yaw / 2), 0.0])
+        S[1, 0] = _left_mat(yq) @ S[1, 0]  # B's root carries the re-alignment
+        self._S = S
+        self._yq = yq
+        self._large = None  # float32 tables of the crowd path, rebuilt on demand
+        # root table rows [p0, dp, loop travel] per frame pair, B's already re-aligned
+        side = self._prow_side
+        R = self._side_R[side]
+        T = self._side_T[side]
+        p0 = np.einsum("rij,rj->ri", R, self._RP0) + T
+        dp = np.einsum("rij,rj->ri", R, self._dRP)
+        disp = np.einsum("rij,rj->ri", R, self._disp[side])
+        self._R9 = np.concatenate([p0, dp, disp], axis=1)
+
+    def set_realign(self, yaw: float, shift) -> None:
+        """Re-align B by a rotation of ``yaw`` radians about +Y, then ``shift (3,)``."""
+        self.yaw = float(yaw)
+        self.shift = np.asarray(shift, dtype=np.float64).reshape(3).copy()
+        self._side_R = np.stack([np.eye(3), yaw_matrix(self.yaw)])
+        self._side_T = np.stack([np.zeros(3), self.shift])
+        self._build_sandwich()
+
+    def realign(self, plan: TransitionPlan, samples: int = 16) -> tuple:
+        """Set and return ``(yaw, shift)`` for ``plan`` (see module docstring)."""
+        u = np.linspace(0.0, plan.length, samples)
+        ta, tb, _ = plan.times(plan.start + u)
+        saved = (self.yaw, self.shift)
+        self.set_realign(0.0, np.zeros(3))
+        top = self.meta.top
+        wa = self.side_world(0, ta)
+        wb = self.side_world(1, tb)
+        rel = qmul(wa[0][:, top], qconj(wb[0][:, top]))
+        ang = heading_angle(rel)
+        yaw = float(np.arctan2(np.sin(ang).mean(), np.cos(ang).mean()))
+        pa, pb = wa[1][0, top], wb[1][0, top]
+        shift = pa - yaw_matrix(yaw) @ pb
+        shift[1] = 0.0
+        del saved
+        self.set_realign(yaw, shift)
+        return self.yaw, self.shift.copy()
+
+    def side_world(self, s: int, t):
+        """Meta world rotations/positions ``((N, M, 4), (N, M, 3))`` of side ``s``
+        alone (``w`` = 0 or 1) at its clip times ``t (N,)``."""
+        t = np.atleast_1d(np.asarray(t, np.float64))
+        lr, rp, lp = self.pose(t, t, np.full(t.shape, float(s)))
+        return fk(self.meta.skeleton, lr, rp, lp)
+
+    # ------------------------------------------------------------ sampling
+    def _coords(self, t, s):
+        """Clip times ``(N,)`` of side ``s`` -> frame ``i0 (N,)``, fraction ``(N,)``, cycles ``(N,)``."""
+        F = int(self._nfr[s])
+        f = t * self._fps[s]
+        if self.loops[s]:
+            cyc = np.floor(f / (F - 1))
+            f = f - cyc * (F - 1)
+        else:
+            cyc = np.zeros_like(f)
+            f = np.clip(f, 0.0, F - 1)
+        i0 = np.minimum(f.astype(np.int64), F - 2)
+        return i0, f - i0, cyc
+
+    def sample_times(self, ta, tb):
+        """Wrap/clamp clip times as the rig samples them: ``(ta, tb)`` arrays."""
+        out = []
+        for s, t in enumerate((ta, tb)):
+            t = np.asarray(t, np.float64)
+            dur = (self._nfr[s] - 1) / self._fps[s]
+            out.append(np.mod(t, dur) if self.loops[s] else np.clip(t, 0.0, dur))
+        return tuple(out)
+
+    # ------------------------------------------------------------ reference path
+    def pose(self, ta, tb, w):
+        """Meta pose(s), the readable way: ``(local_rot (N, M, 4), root_pos (N, 3),
+        local_pos (N, M, 3))`` in meta joint order (``local_pos[:, 0]`` = root_pos),
+        for clip times ``ta``, ``tb`` and weights ``w`` (each ``(N,)``)."""
+        meta = self.meta
+        ta, tb, w = (np.atleast_1d(np.asarray(x, np.float64)) for x in (ta, tb, w))
+        N = max(ta.shape[0], tb.shape[0], w.shape[0])
+        ta, tb, w = (np.broadcast_to(x, (N,)) for x in (ta, tb, w))
+        Ls, roots, offs = [], [], []
+        for s, (m, t) in enumerate(zip(self.motions, (ta, tb))):
+            mode = "loop" if self.loops[s] else "clamp"
+            lr, rp, lp = m.sample(t, mode)
+            if self.loops[s] and m.num_frames > 1:
+                rp = rp + np.floor(t * m.fps / (m.num_frames - 1))[:, None] * self._disp[s]
+            x = np.where((meta.rot_in[s] >= 0)[None, :, None], lr[:, np.maximum(meta.rot_in[s], 0)], qidentity())
+            L = qmul(qmul(meta.tr_rot[s][None], x), meta.q[s][None])
+            if s == 1:
+                L[:, 0] = qmul(self._yq, L[:, 0])
+            Ls.append(L)
+            roots.append(rp @ self._side_R[s].T + self._side_T[s])
+            tr = m.skeleton.offsets if lp is None else lp
+            tr = np.broadcast_to(tr, (N,) + m.skeleton.offsets.shape)
+            ti = meta.trans_in[s]
+            o = np.where((ti >= 0)[None, :, None], qrot(meta.tr_rot[s][None], tr[:, np.maximum(ti, 0)]), 0.0)
+            offs.append(o)
+        lr = qslerp(Ls[0], Ls[1], w[:, None])
+        root = roots[0] + w[:, None] * (roots[1] - roots[0])
+        la, lb = (np.linalg.norm(o, axis=-1) for o in offs)
+        v = offs[0] + w[:, None, None] * (offs[1] - offs[0])
+        n = np.linalg.norm(v, axis=-1, keepdims=True)
+        ln = la + w[:, None] * (lb - la)
+        lp = v * (ln[..., None] / np.maximum(n, 1e-12))
+        lp[:, 0] = root
+        return lr, root, lp
+
+    # ------------------------------------------------------------ fast path
+    def _buffers(self, N: int) -> dict:
+        b = self._cache.get(N)
+        if b is None:
+            M = self.M
+            lm = np.zeros((N, M, 4, 4))
+            lm[..., 3, 3] = 1.0
+            b = {"lm": lm, "alpha": np.zeros((N, 2, 1)), "rowoff": np.zeros((N, 2, 1), np.int64),
+                 "prow": np.zeros((N, 2), np.int64), "coef": np.zeros((N, 2, 3)),
+                 "oidx": np.zeros((N, 2, 1), np.int64), "wv": np.zeros((N, 1, 2))}
+            if len(self._cache) > 4:
+                self._cache.clear()
+            self._cache[N] = b
+        return b
+
+    def evaluate(self, ta, tb, w, skin: bool = True) -> RigOutput:
+        """World matrices, bone lengths and skinning matrices of N characters at
+        clip times ``ta``, ``tb`` and weights ``w`` (each ``(N,)`` or scalars)."""
+        ta = np.asarray(ta, np.float64).reshape(-1)
+        tb = np.asarray(tb, np.float64).reshape(-1)
+        w = np.asarray(w, np.float64).reshape(-1)
+        N = max(ta.shape[0], tb.shape[0], w.shape[0])
+        if N == 1:
+            return self.evaluate1(float(ta[0]), float(tb[0]), float(w[0]), skin)
+        ta, tb, w = (np.broadcast_to(x, (N,)) for x in (ta, tb, w))
+        if N > self.SMALL:
+            return self._run_large(ta, tb, w, skin)
+        b = self._buffers(N)
+        alpha, rowoff, prow, coef = b["alpha"], b["rowoff"], b["prow"], b["coef"]
+        for s, t in enumerate((ta, tb)):
+            i0, a, c = self._coords(t, s)
+            alpha[:, s, 0] = a
+            rowoff[:, s, 0] = self._rbase[s] + i0 * self._J1[s]
+            prow[:, s] = self._pbase[s] + i0
+            b["oidx"][:, s, 0] = self._obase[s] + i0 * self.M
+            cw = (1.0 - w) if s == 0 else w
+            coef[:, s, 0] = cw
+            coef[:, s, 1] = cw * a
+            coef[:, s, 2] = cw * c
+        b["wv"][:, 0, 0] = 1.0 - w
+        b["wv"][:, 0, 1] = w
+        return self._run(b, N, w[:, None], skin)
+
+    def evaluate1(self, ta: float, tb: float, w: float, skin: bool = True) -> RigOutput:
+        """:meth:`evaluate` for one character, clip times and weight as floats
+        (frame coordinates in plain Python: fewer numpy calls)."""
+        b = self._buffers(1)
+        alpha, rowoff, prow, coef = b["alpha"], b["rowoff"], b["prow"], b["coef"]
+        for s, t in ((0, ta), (1, tb)):
+            F1 = int(self._nfr[s]) - 1
+            f = t * self._fps[s]
+            if self.loops[s]:
+                c = math.floor(f / F1)
+                f -= c * F1
+            else:
+                c = 0.0
+                f = min(max(f, 0.0), F1)
+            i0 = min(int(f), F1 - 1)
+            a = f - i0
+            alpha[0, s, 0] = a
+            rowoff[0, s, 0] = self._rbase[s] + i0 * self._J1[s]
+            prow[0, s] = self._pbase[s] + i0
+            b["oidx"][0, s, 0] = self._obase[s] + i0 * self.M
+            cw = (1.0 - w) if s == 0 else w
+            coef[0, s, 0] = cw
+            coef[0, s, 1] = cw * a
+            coef[0, s, 2] = cw * c
+        b["wv"][0, 0, 0] = 1.0 - w
+        b["wv"][0, 0, 1] = w
+        return self._run(b, 1, w, skin)
+
+    def _run(self, b, N, wc, skin):
+        """The shared per-frame body; ``wc`` is ``w`` as a float or ``(N, 1)``."""
+        M = self.M
+        alpha, prow = b["alpha"], b["prow"]
+        # --- sample both clips (slerp tables), then each side's meta local rotations
+        idx = b["rowoff"] + self._col  # (N, 2, M)
+        ang = self._TH[idx] * alpha
+        cs = np.sin(ang[..., None] + _PHASE)  # cos, sin
+        x = np.einsum("nsmk,nsmkj->nsmj", cs, self._QV[idx].reshape(N, 2, M, 2, 4))
+        L = np.matmul(self._S, x[..., None])[..., 0]  # (N, 2, M, 4)
+        # --- root: lerp of A's and re-aligned B's sampled positions
+        root = np.einsum("nsk,nskj->nj", b["coef"], self._R9[prow].reshape(N, 2, 3, 3))
+        # --- slerp A -> B
+        La, Lb = L[:, 0], L[:, 1]
+        d = np.einsum("nmk,nmk->nm", La, Lb)
+        sg = np.copysign(1.0, d)
+        th = np.arccos(np.minimum(np.abs(d), 1.0))
+        np.maximum(th, 1e-7, out=th)
+        cw = np.sin(th[..., None] * b["wv"])
+        cw /= np.sin(th)[..., None]
+        cw[..., 1] *= sg
+        q = np.einsum("nsmk,nms->nmk", L, cw)
+        # --- bones: direction of lerp(off_A, off_B), length lerp(len_A, len_B)
+        if self._animated:
+            g = self._OT[b["oidx"] + self._ocol]
+            o = g[..., :3] + alpha[..., None] * g[..., 3:]  # (N, 2, M, 3)
+            lab = np.sqrt(np.einsum("nsmk,nsmk->nsm", o, o))
+            v = o[:, 0] + wc[..., None] * (o[:, 1] - o[:, 0]) if N > 1 else o[:, 0] + wc * (o[:, 1] - o[:, 0])
+            ln = lab[:, 0] + wc * (lab[:, 1] - lab[:, 0])
+        else:
+            v = self._off[0] + (wc[..., None] if N > 1 else wc) * self._dO
+            ln = self._len[0] + wc * self._dlen
+            if N == 1:
+                v = v[None]
+                ln = ln[None]
+        n = np.sqrt(np.einsum("nmk,nmk->nm", v, v))
+        np.maximum(n, 1e-12, out=n)
+        lm = b["lm"]
+        np.multiply(v, (ln / n)[..., None], out=lm[..., :3, 3])
+        lm[:, 0, :3, 3] = root
+        ln[:, 0] = 0.0
+        # --- local matrices, FK
+        lm[..., :3, :3] = (np.matmul((q[..., :, None] * q[..., None, :]).reshape(N, M, 16), _K_ROT)
+                           .reshape(N, M, 3, 3))
+        W = self._fk(lm, N)
+        out_sk = [None, None]
+        sig = [None, None]
+        if skin:
+            sg_ = self._sig0 + wc * self._sig1
+            if N == 1:
+                sg_ = sg_[None]
+            G = W[:, self._sk_nodes]
+            G[..., :3, :3] *= sg_[..., None, None]
+            sk = np.matmul(G, self._C)
+            ka = self._K[0]
+            out_sk = [sk[:, :ka], sk[:, ka:]]
+            sig = [sg_[:, :ka], sg_[:, ka:]]
+        return RigOutput(W[:, self.rank], ln[:, self.rank], out_sk, sig)
+
+    def _fk(self, lm, N):
+        """World matrices ``(N, M, 4, 4)`` (breadth-first order) from local ones."""
+        if N <= 4:
+            W = lm.copy()
+            for start, anc in self.jumps:
+                W[:, start:] = np.matmul(W[:, anc], W[:, start:])
+            return W
+        W = np.empty_like(lm)
+        W[:, 0] = lm[:, 0]
+        ip = self.ipar
+        for a, e in self.levels:
+            np.matmul(W[:, ip[a:e]], lm[:, a:e], out=W[:, a:e])
+        return W
+
+
+    # ------------------------------------------------------------ crowd path
+    def _large_tables(self):
+        """float32 tables of the crowd path (component-major: characters last)."""
+        if self._large is None:
+            f = np.float32
+            t = {"QV": self._QV.astype(f), "TH": self._TH.astype(f),
+                 "S": self._S.astype(f), "R9": self._R9.astype(f),
+                 "col": self._col[:, :, None], "off0": self._off[0][:, None, :].astype(f),
+                 "dO": self._dO[:, None, :].astype(f), "len0": self._len[0][:, None].astype(f),
+                 "dlen": self._dlen[:, None].astype(f), "E": _E_QMUL.astype(f), "KT": _K_ROT.T.astype(f),
+                 "CT": np.ascontiguousarray(self._C.transpose(0, 2, 1), dtype=f),
+                 "sig0": self._sig0[:, None].astype(f), "sig1": self._sig1[:, None].astype(f)}
+            if self._animated:
+                t["OT"] = self._OT.astype(f)
+            self._large = t
+        return self._large
+
+    def _run_large(self, ta, tb, w, skin):
+        """The crowd path: the same blend as :meth:`_run` in float32, laid out
+        node-major with the characters last, ``(M, C, N)``, so each numpy call
+        works on all characters at once and every matrix product is a batch of
+        small GEMMs, one per joint (one large GEMM would hand the work to
+        OpenBLAS's threads, which on a busy machine costs milliseconds)."""
+        T = self._large_tables()
+        M, N = self.M, ta.shape[0]
+        f32 = np.float32
+        alpha = np.empty((2, 1, N), f32)
+        rowoff = np.empty((2, 1, N), np.int64)
+        prow = np.empty((2, N), np.int64)
+        coef = np.empty((2, 3, N), f32)
+        oidx = np.empty((2, 1, N), np.int64)
+        for s, t in enumerate((ta, tb)):
+            i0, a, c = self._coords(t, s)
+            alpha[s, 0] = a
+            rowoff[s, 0] = self._rbase[s] + i0 * self._J1[s]
+            prow[s] = self._pbase[s] + i0
+            oidx[s, 0] = self._obase[s] + i0 * M
+            cw = (1.0 - w) if s == 0 else w
+            coef[s, 0], coef[s, 1], coef[s, 2] = cw, cw * a, cw * c
+        wf = w.astype(f32)
+        # --- sample, sandwich: L (2, M, 4, N)
+        idx = T["col"] + rowoff  # (2, M, N)
+        g = np.take(T["QV"], idx, axis=0)  # (2, M, N, 8)
+        ang = (np.take(T["TH"], idx) * alpha)[..., None]
+        x = g[..., :4] * np.cos(ang) + g[..., 4:] * np.sin(ang)
+        L = np.matmul(T["S"], x.transpose(0, 1, 3, 2))
+        # --- root (3, N)
+        root = np.einsum("skn,snkc->cn", coef, T["R9"][prow].reshape(2, N, 3, 3))
+        # --- slerp -> q (M, 4, N)
+        La, Lb = L[0], L[1]
+        d = np.einsum("mkn,mkn->mn", La, Lb)
+        sg = np.copysign(f32(1.0), d)
+        th = np.arccos(np.minimum(np.abs(d), f32(1.0)))
+        np.maximum(th, f32(1e-4), out=th)
+        inv = f32(1.0) / np.sin(th)
+        c0 = np.sin(th * (f32(1.0) - wf)) * inv
+        c1 = np.sin(th * wf) * inv * sg
+        q = La * c0[:, None] + Lb * c1[:, None]
+        # --- bones: o (M, N, 3), lengths (M, N)
+        if self._animated:
+            gO = np.take(T["OT"], oidx + self._ocol[None, :, None], axis=0)  # (2, M, N, 6)
+            oo = gO[..., :3] + gO[..., 3:] * alpha[..., None]
+            lab = np.sqrt(np.einsum("smnk,smnk->smn", oo, oo))
+            v = oo[0] + wf[:, None] * (oo[1] - oo[0])
+            ln = lab[0] + wf * (lab[1] - lab[0])
+        else:
+            v = T["off0"] + wf[:, None] * T["dO"]  # (M, N, 3)
+            ln = T["len0"] + wf * T["dlen"]
+        n = np.sqrt(np.einsum("mnk,mnk->mn", v, v))
+        np.maximum(n, f32(1e-12), out=n)
+        o = v * (ln / n)[..., None]
+        ln[0] = 0.0
+        # --- FK: world rotations level by level (qmul as batched GEMMs), matrices, positions
+        Qw = np.empty((M, 4, N), f32)
+        Qw[0] = q[0]
+        ip = self.ipar
+        E = T["E"]
+        for a_, e_ in self.levels:
+            outer = Qw[ip[a_:e_]][:, :, None] * q[a_:e_, None]  # (k, 4, 4, N)
+            np.matmul(E, outer.reshape(e_ - a_, 16, N), out=Qw[a_:e_])
+        Rw = np.matmul(T["KT"], (Qw[:, :, None] * Qw[:, None]).reshape(M, 16, N))  # (M, 9, N)
+        vw = np.einsum("mijn,mnj->min", Rw[ip[1:]].reshape(M - 1, 3, 3, N), o[1:])  # (M-1, 3, N)
+        P = np.empty((M, 3, N), f32)
+        P[0] = root
+        for a_, e_ in self.levels:
+            np.add(P[ip[a_:e_]], vw[a_ - 1:e_ - 1], out=P[a_:e_])
+        out_sk, sig = [None, None], [None, None]
+        if skin:
+            nodes = self._sk_nodes
+            K = nodes.shape[0]
+            sg_ = T["sig0"] + T["sig1"] * wf  # (K, N)
+            Wt = np.empty((K, 4, 3, N), f32)  # per skinned joint: column m, row i
+            Wt[:, :3] = Rw[nodes].reshape(K, 3, 3, N).transpose(0, 2, 1, 3)
+            Wt[:, :3] *= sg_[:, None, None]
+            Wt[:, 3] = P[nodes]
+            sk_t = np.matmul(T["CT"], Wt.reshape(K, 4, 3 * N)).reshape(K, 4, 3, N)  # [k, j, i, n]
+            sk = np.empty((N, K, 4, 4), f32)
+            sk[..., :3, :] = sk_t.transpose(3, 0, 2, 1)
+            sk[..., 3, :] = self._C[:, 3, :]
+            ka = self._K[0]
+            out_sk = [sk[:, :ka], sk[:, ka:]]
+            sig = [sg_[:ka].T, sg_[ka:].T]
+        return _LazyOutput(Rw, P, ln, self.rank, out_sk, sig)
+
+
+class _LazyOutput(RigOutput):
+    """A :class:`RigOutput` whose ``world``/``length`` (meta order, characters
+    first) are assembled from the crowd path's layout only when read."""
+
+    def __init__(self, Rw, P, ln, rank, skin, sigma):
+        self._Rw, self._P, self._ln, self._rank = Rw, P, ln, rank
+        self.skin, self.sigma = skin, sigma
+        self._world = None
+
+    @property
+    def world(self):
+        if self._world is None:
+            M, _, N = self._P.shape
+            W = np.zeros((N, M, 4, 4), np.float32)
+            r = self._rank
+            W[..., :3, :3] = self._Rw[r].reshape(M, 3, 3, N).transpose(3, 0, 1, 2)
+            W[..., :3, 3] = self._P[r].transpose(2, 0, 1)
+            W[..., 3, 3] = 1.0
+            self._world = W
+        return self._world
+
+    @world.setter
+    def world(self, value):
+        self._world = value
+
+    @property
+    def length(self):
+        return self._ln[self._rank].T
+
+    @length.setter
+    def length(self, value):
+        pass
+
+
+def _qmul_matrix() -> np.ndarray:
+    """``E (4, 16)``: ``qmul(a, b) = E @ outer(a, b).ravel()``."""
+    E = np.zeros((4, 4, 4))
+    for i in range(4):
+        for j in range(4):
+            a = np.zeros(4); a[i] = 1.0
+            b = np.zeros(4); b[j] = 1.0
+            E[:, i, j] = qmul(a, b)
+    return E.reshape(4, 16)
+
+
+_E_QMUL = _qmul_matrix()
+
+
+_PHASE = np.array([0.5 * np.pi, 0.0])
+
+
+def _mat4(q, p) -> np.ndarray:
+    m = np.zeros(q.shape[:-1] + (4, 4))
+    m[..., :3, :3] = quat_to_mat3(q)
+    m[..., :3, 3] = p
+    m[..., 3, 3] = 1.0
+    return m
+
+
+def _stretch_ratio(meta: MetaSkeleton, s: int) -> np.ndarray:
+    """``rho (J_s,)`` per joint of side ``s`` (module docstring): the other side's
+    rest length of the meta path to the joint's side-``s`` children over its own;
+    for a joint without such bones, the same for its incoming bone; then its
+    end sites (the partner's on the other side; none for a one-side joint);
+    last, 0 for a one-side joint and its parent's ``rho`` for a paired one (1
+    at a root)."""
+    skel = meta.side_skeleton(s)
+    oskel = meta.side_skeleton(1 - s)
+    node = meta.node_of(s)
+    par = meta.parents
+    own, other = meta.length[s], meta.length[1 - s]
+    eps = 1e-9 * max(skel.size(), 1e-9)
+
+    def path(n_from, n_to):
+        """Meta joints on the path ``(n_from, n_to]``."""
+        out = []
+        while n_to != n_from and n_to >= 0:
+            out.append(n_to)
+            n_to = par[n_to]
+        return out
+
+    def ends(sk, j):
+        return float(np.linalg.norm(sk.end_offsets[sk.end_parents == j], axis=-1).sum())
+
+    J = skel.num_joints
+    rho = np.ones(J)
+    for j in range(J):  # build-time, O(J * depth)
+        partner = meta.joint[1 - s, node[j]]
+        kids = np.nonzero(skel.parents == j)[0]
+        num = den = 0.0
+        for c in kids:
+            p = path(node[j], node[c])
+            num += other[p].sum()
+            den += own[p].sum()
+        if den > eps:
+            rho[j] = num / den
+            continue
+        pj = skel.parents[j]
+        if pj >= 0:
+            p = path(node[pj], node[j])
+            if own[p].sum() > eps:
+                rho[j] = other[p].sum() / own[p].sum()
+                continue
+        e_own = ends(skel, j)
+        e_other = ends(oskel, partner) if partner >= 0 else 0.0
+        if e_own > eps and (partner < 0 or e_other > eps):
+            rho[j] = e_other / e_own
+        elif partner < 0:
+            rho[j] = 0.0
+        elif pj >= 0:
+            rho[j] = rho[pj]
+    return rho

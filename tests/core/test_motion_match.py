@@ -1,0 +1,148 @@
+"""Motion correspondence: known answers on real clips, the documented distance,
+window sums, gait periods."""
+import numpy as np
+import pytest
+
+from morphplayer.core.alignment import align
+from morphplayer.core.correspondence import identity_mapping
+from morphplayer.core.fk import fk
+from morphplayer.core.meta_skeleton import bind_for_morph, build_meta_skeleton
+from morphplayer.core.motion import Motion
+from morphplayer.core.motion_match import (DEFAULT_WEIGHTS, distance_matrix, estimate_period, feature_bones,
+                                           find_matches, pose_features, window_costs)
+from tests.conftest import data_file
+
+
+def _bvh(name):
+    from morphplayer.io.bvh import read_bvh
+    return read_bvh(data_file("bvh/" + name))
+
+
+def _meta(ma, mb, mapping=None):
+    mapping = identity_mapping(ma.skeleton, mb.skeleton) if mapping is None else mapping
+    bound, side = bind_for_morph(mapping, ma.skeleton, mb.skeleton)
+    return build_meta_skeleton(align(bound), side)
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return _bvh("02_01.bvh").slice(1)  # without CMU's added T-pose frame
+
+
+@pytest.mark.parametrize("k", [0, 17, 60])
+def test_clip_against_itself_delayed_by_k(walk, k):
+    a = walk.slice(k)  # a's frame i is walk's frame i + k
+    res = find_matches(_meta(a, walk), a, walk, 0.5)
+    best = res.best
+    i, j = round(best.a_time * res.rate), round(best.b_time * res.rate)
+    assert j - i == k
+    assert best.cost < 1e-6
+    assert res.rate == walk.fps
+
+
+def test_two_subjects_matched_in_the_same_gait_phase():
+    a, b = _bvh("02_01.bvh").slice(1), _bvh("07_01.bvh").slice(1)
+    meta = _meta(a, b)
+    L = 0.8
+    res = find_matches(meta, a, b, L)
+    best = res.best
+
+    def lead(m, t0):
+        """Left foot ahead of the right along the direction of travel, over the window."""
+        t = t0 + np.linspace(0.0, L, 25)
+        lr, rp, lp = m.sample(t)
+        wp = fk(m.skeleton, lr, rp, lp)[1]
+        fwd = m.root_pos[-1] - m.root_pos[0]
+        fwd = fwd * (1, 0, 1) / np.linalg.norm(fwd * (1, 0, 1))
+        sk = m.skeleton
+        return (wp[:, sk.index["LeftFoot"]] - wp[:, sk.index["RightFoot"]]) @ fwd
+
+    la, lb = lead(a, best.a_time), lead(b, best.b_time)
+    big = (np.abs(la) > 0.2 * np.abs(la).max()) & (np.abs(lb) > 0.2 * np.abs(lb).max())
+    assert big.sum() >= 10
+    assert np.mean(np.sign(la[big]) == np.sign(lb[big])) >= 0.9
+    # and the paper's default (first frames) is never better by this distance
+    assert best.cost <= res.first_frames_cost
+
+
+def test_auto_never_worse_than_first_frames_across_skeletons():
+    from morphplayer.io.gltf import read_gltf
+    from morphplayer.io.mapfile import read_mapfile
+    a = _bvh("02_01.bvh")
+    fox = read_gltf(data_file("gltf/Fox.glb")).animations["Walk"]
+    mp = read_mapfile("tests/data/map_cmu_fox.json")
+    for ma, mb, loops in ((a, fox, (False, True)), (fox, a, (True, False))):
+        res = find_matches(_meta(ma, mb, mp), ma, mb, 0.5, loops)
+        assert res.best.cost <= res.first_frames_cost
+        assert res.best.cost == pytest.approx(float(np.min(res.costs)))
+        assert [m.cost for m in res.matches] == sorted(m.cost for m in res.matches)
+
+
+def test_distance_is_the_documented_one(walk):
+    """d(i, j) = w_dir / nb * sum |u_A - u_B|^2 + w_vel |v_A - v_B|^2 + w_turn (r_A - r_B)^2."""
+    b = _bvh("07_01.bvh").slice(1)
+    meta = _meta(walk, b)
+    ta, tb = np.array([0.3, 0.9]), np.array([0.5, 1.4])
+    fa = pose_features(meta, 0, walk, np.arange(0, 2.0, 1 / 120))
+    fb = pose_features(meta, 1, b, np.arange(0, 2.0, 1 / 120))
+    D = distance_matrix(fa, fb)
+    bones = feature_bones(meta)
+    nb = len(bones)
+    assert nb >= 20
+    for i, j in ((36, 60), (108, 168)):
+        A, B = fa[i], fb[j]
+        ua, ub = A[:3 * nb].reshape(nb, 3), B[:3 * nb].reshape(nb, 3)
+        s = np.sqrt(DEFAULT_WEIGHTS["direction"] / nb)
+        # unit directions once the weight is taken out
+        assert np.allclose(np.linalg.norm(ua / s, axis=1), 1.0)
+        d_dir = DEFAULT_WEIGHTS["direction"] / nb * np.sum(np.sum((ua / s - ub / s) ** 2, axis=1))
+        va, vb = A[3 * nb:3 * nb + 3], B[3 * nb:3 * nb + 3]
+        d_vel = np.sum((va - vb) ** 2)  # already times w_vel through the sqrt scaling
+        d_turn = (A[-1] - B[-1]) ** 2
+        assert D[i, j] == pytest.approx(d_dir + d_vel + d_turn, rel=1e-9, abs=1e-12)
+
+
+def test_features_ignore_where_the_figure_walks(walk):
+    """Rotating and moving a clip about +Y leaves its features unchanged."""
+    from morphplayer.core.transforms import qmul
+    ang = 1.1
+    yq = np.array([np.cos(ang / 2), 0, np.sin(ang / 2), 0])
+    R = np.array([[np.cos(ang), 0, np.sin(ang)], [0, 1, 0], [-np.sin(ang), 0, np.cos(ang)]])
+    lr = walk.local_rot.copy()
+    lr[:, 0] = qmul(yq, lr[:, 0])
+    moved = Motion(walk.skeleton, walk.fps, lr, walk.root_pos @ R.T + (5.0, 0.0, -3.0))
+    meta = _meta(walk, moved)
+    t = np.arange(0, 1.5, 1 / 60)
+    assert np.allclose(pose_features(meta, 0, walk, t), pose_features(meta, 1, moved, t), atol=1e-9)
+
+
+def test_window_costs_equal_brute_force():
+    rng = np.random.default_rng(0)
+    D = rng.random((40, 33))
+    K = 7
+    C = window_costs(D, K, 40 - K + 1, 33 - K + 1)
+    for i in (0, 5, 33):
+        for j in (0, 12, 26):
+            assert C[i, j] == pytest.approx(np.mean([D[i + k, j + k] for k in range(K)]))
+    with pytest.raises(ValueError):
+        window_costs(D, K, 40, 33)
+
+
+def test_window_longer_than_a_clamped_clip_is_refused(walk):
+    short = walk.slice(0, 30)
+    with pytest.raises(ValueError, match="longer than B"):
+        find_matches(_meta(walk, short), walk, short, 1.0)
+
+
+def test_gait_periods():
+    walk, run = _bvh("02_01.bvh").slice(1), _bvh("02_03.bvh").slice(1)
+    meta = _meta(walk, run)
+    pw, pr = estimate_period(meta, 0, walk), estimate_period(meta, 1, run)
+    # a walking stride (two steps) is about a second, a run's quicker
+    assert 0.9 < pw < 1.3 and 0.5 < pr < 0.9 and pr < pw
+    # a clip made of exactly repeated cycles gives that cycle
+    cyc = walk.slice(0, 121)  # any stretch, repeated: period 120 frames = 1 s
+    lr = np.concatenate([cyc.local_rot[:120]] * 3)
+    rp = np.concatenate([cyc.root_pos[:120]] * 3)
+    rep = Motion(walk.skeleton, walk.fps, lr, rp)
+    assert estimate_period(_meta(rep, rep), 0, rep) == pytest.approx(1.0, abs=0.02)
