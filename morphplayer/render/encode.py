@@ -177,9 +177,10 @@ class EncoderThread:
     exception in a sink stops the thread and is re-raised by ``put``/``close``.
     """
 
-    def __init__(self, sinks: list, size: tuple[int, int], maxsize: int = 6):
+    def __init__(self, sinks: list, size: tuple[int, int], maxsize: int = 6, components: int = 4):
         self.sinks = sinks
         self.size = size
+        self.components = components
         self.seconds = 0.0       # time spent encoding (all sinks)
         self._q: queue.Queue = queue.Queue(maxsize=maxsize)
         self._error: BaseException | None = None
@@ -197,8 +198,9 @@ class EncoderThread:
             index, data = item
             t0 = time.perf_counter()
             try:
-                # Rows arrive bottom-up (OpenGL); one flip makes them top-down.
-                img = np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1]
+                # Rows arrive bottom-up (OpenGL), RGBA: one copy flips them
+                # top-down and drops alpha.
+                img = np.frombuffer(data, np.uint8).reshape(h, w, self.components)[::-1, :, :3]
                 img = np.ascontiguousarray(img)
                 for s in self.sinks:
                     s.write(index, img)

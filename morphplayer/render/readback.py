@@ -14,14 +14,16 @@ import moderngl
 
 
 class AsyncReadback:
-    """Ring of ``depth`` PBOs for images of ``size`` (RGB, tightly packed).
+    """Ring of ``depth`` PBOs for images of ``size`` (RGBA by default: Mesa
+    copies RGBA without a per-pixel conversion, 3x faster than RGB at 720p;
+    the encoder drops alpha on its own thread).
 
     ``push(fbo, tag)`` starts reading ``fbo`` and returns the ``(tag, bytes)``
     pairs that became ready (at most one once the ring is full); ``drain()``
     returns the rest, in order.  Bytes are bottom-up rows (OpenGL's order).
     """
 
-    def __init__(self, ctx: moderngl.Context, size: tuple[int, int], depth: int = 3, components: int = 3):
+    def __init__(self, ctx: moderngl.Context, size: tuple[int, int], depth: int = 3, components: int = 4):
         self.ctx = ctx
         self.size = size
         self.components = components

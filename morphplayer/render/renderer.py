@@ -49,10 +49,10 @@ class RenderSettings:
     zenith: tuple = (0.42, 0.56, 0.74)
     ground: tuple = (0.74, 0.75, 0.74)
     grid: tuple = (0.56, 0.58, 0.60)
-    key_color: tuple = (0.80, 0.74, 0.64)
-    head_color: tuple = (0.20, 0.21, 0.24)
-    sky_light: tuple = (0.24, 0.28, 0.36)
-    ground_light: tuple = (0.10, 0.09, 0.08)
+    key_color: tuple = (0.95, 0.87, 0.75)
+    head_color: tuple = (0.16, 0.17, 0.19)
+    sky_light: tuple = (0.17, 0.20, 0.26)
+    ground_light: tuple = (0.06, 0.055, 0.05)
     extra: dict = field(default_factory=dict)
 
 
@@ -246,7 +246,7 @@ class Renderer:
         right = np.cross((0.0, 1.0, 0.0), d)
         n = np.linalg.norm(right)
         right = right / n if n > 1e-9 else np.array([1.0, 0.0, 0.0])
-        k = 0.55 * d - 0.45 * right + np.array([0.0, 0.75, 0.0])
+        k = 0.4 * d - 0.7 * right + np.array([0.0, 0.8, 0.0])
         return k / np.linalg.norm(k)
 
     # --------------------------------------------------------------- cleanup

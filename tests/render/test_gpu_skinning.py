@@ -119,3 +119,18 @@ def test_builtin_characters_match_numpy(renderer):
             skin = skinning_matrices(wr[jm], wp[jm], m.inverse_bind)
             err = np.abs(renderer.skin_on_gpu(h, skin) - skin_vertices(m, skin)).max() / m.size()
             assert err <= TOL, (p.name, f, err)
+
+
+def test_pose_uploaded_only_when_it_changes(renderer, monkeypatch):
+    m = bending_cylinder()
+    h = renderer.add_character(m)
+    gpu = renderer.character(h)
+    writes = []
+    orig = gpu.joint_tex.write
+    monkeypatch.setattr(gpu.joint_tex, "write", lambda *a, **k: (writes.append(1), orig(*a, **k)))
+    skin = cylinder_skin(m, 30)
+    gpu.upload(skin)
+    gpu.upload(skin.copy())            # same pose: no texture write
+    assert len(writes) == 1
+    gpu.upload(cylinder_skin(m, 31))
+    assert len(writes) == 2
