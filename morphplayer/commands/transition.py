@@ -1,0 +1,170 @@
+"""``morphplayer transition A B --map MAP.json [--at auto|FA:FB] [--length SEC]
+[--curve NAME] [--time-warp] -o OUT.bvh``: the morph from A to B as a BVH.
+
+OUT.bvh holds the meta-skeleton (:mod:`morphplayer.core.meta_skeleton`) at
+A's frame time: A's frames up to the window, the window (both clips blended,
+the figure morphing), then B's frames to its end, re-aligned by one rigid
+transform about the vertical axis.  Joints whose bone changes length carry six
+channels (their translation), the others three; the root six.  Beside it
+``OUT.report.json`` (DESIGN.md)::
+
+    {"joints": [{"name", "a", "b"}], "window": {"start", "end"},
+     "frame_time": dt, "a_time": [...], "b_time": [...], "weights": [...]}
+
+``a``/``b`` name the joint in A / B (null where it has none); ``window`` holds
+the first and last OUT frame inside the window; ``a_time[k]``/``b_time[k]``
+are the clip times (seconds) sampled for OUT frame k, null where that clip
+is not shown (weight 1 / 0); ``weights[k]`` is the morph weight ``w``.
+
+``--at auto`` (default) picks the best-matching frames
+(:mod:`morphplayer.core.motion_match`); ``FA:FB`` opens the window at A's
+frame FA and B's frame FB.  The map may run A -> B or B -> A.
+
+Bad input -- files, a map that does not fit or makes the meta-skeleton
+ambiguous, a window longer than either clip or running past one's end,
+frames out of range -- is one line on stderr and exit status 2, with no
+output file written.
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+
+def register(sub):
+    p = sub.add_parser(
+        "transition", help="morph motion A into motion B (different skeletons) and write the meta-skeleton BVH",
+        description="Blend clip A into clip B through MAP.json over a window of --length seconds: the "
+                    "meta-skeleton (union of both skeletons) morphs from A's figure to B's while it moves. "
+                    "Writes OUT.bvh and OUT.report.json (DESIGN.md).")
+    p.add_argument("a", metavar="A", help="motion to start from: FILE.bvh or FILE.glb[#Animation]")
+    p.add_argument("b", metavar="B", help="motion to end with: FILE.bvh or FILE.glb[#Animation]")
+    p.add_argument("--map", required=True, metavar="MAP.json", help="joint mapping file (A -> B or B -> A)")
+    p.add_argument("--at", default="auto", metavar="auto|FA:FB",
+                   help="where the window opens: 'auto' (best match, default) or frames FA:FB of A and B")
+    p.add_argument("--length", type=float, default=1.5, metavar="SEC", help="window length in seconds (1.5)")
+    p.add_argument("--curve", default="smoothstep", choices=["smoothstep", "cosine", "linear"],
+                   help="weight curve (smoothstep)")
+    p.add_argument("--time-warp", action="store_true",
+                   help="lock the two gait cycles through the window (rates eased from A's to B's cadence)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.bvh", help="output BVH file")
+    p.add_argument("--quiet", action="store_true", help="no summary on stderr")
+    p.set_defaults(func=run)
+
+
+def _r(x, nd=9):
+    return None if x is None else round(float(x), nd)
+
+
+def run(args) -> int:
+    import numpy as np
+
+    from ..core.alignment import align
+    from ..core.blend import MorphRig, TransitionPlan
+    from ..core.meta_skeleton import bind_for_morph, build_meta_skeleton
+    from ..core.motion import Motion, MotionError
+    from ..core.motion_match import estimate_period, find_matches
+    from ..core.skeleton import SkeletonError
+    from ..errors import InputError, atomic_write
+    from ..io.bvh import format_bvh
+    from ..io.load import load_motion, split_spec
+    from ..io.mapfile import read_mapfile
+    from ..player.session import parse_at
+
+    out = Path(args.output)
+    if out.suffix.lower() != ".bvh":
+        raise InputError(out, f"output must be a .bvh file, not {out.suffix or '(no suffix)'}")
+    report_path = out.with_name(out.stem + ".report.json")
+    if not (math.isfinite(args.length) and args.length > 0):
+        raise InputError("--length", f"must be a positive number of seconds, not {args.length:g}")
+    try:
+        at = parse_at(args.at)
+    except ValueError as e:
+        raise InputError("--at", str(e).replace("--at must", "must").replace("--at frames must", "frames must")) from None
+
+    def load(spec):
+        path, _ = split_spec(spec)
+        try:
+            return load_motion(spec)
+        except (MotionError, SkeletonError) as e:
+            raise InputError(path, str(e)) from None
+
+    ma, mb = load(args.a), load(args.b)
+    pa, pb = split_spec(args.a)[0], split_spec(args.b)[0]
+    mapping = read_mapfile(args.map)
+    bound, a_side = bind_for_morph(mapping, ma.skeleton, mb.skeleton)
+    meta = build_meta_skeleton(align(bound), a_side)
+    L = float(args.length)
+    for m, p, side in ((ma, pa, "A"), (mb, pb, "B")):
+        if L > m.duration + 1e-9:
+            raise InputError(p, f"the window ({L:g} s) is longer than {side} ({m.duration:g} s, "
+                                f"{m.num_frames} frames); use a shorter --length")
+    cost = None
+    if at == "auto":
+        res = find_matches(meta, ma, mb, L)
+        ta0, tb0, cost = res.best.a_time, res.best.b_time, res.best.cost
+    else:
+        fa, fb = at
+        for f, m, p, side in ((fa, ma, pa, "A"), (fb, mb, pb, "B")):
+            if not (0 <= f <= m.num_frames - 1) or f != int(f):
+                raise InputError(p, f"--at frame {f:g} is not a frame of {side} (0..{m.num_frames - 1})")
+        ta0, tb0 = fa / ma.fps, fb / mb.fps
+    periods = None
+    if args.time_warp:
+        periods = (estimate_period(meta, 0, ma), estimate_period(meta, 1, mb))
+        if None in periods:
+            import warnings
+            which = " and ".join(s for s, p in zip("AB", periods) if p is None)
+            warnings.warn(f"no gait cycle found in {which}; --time-warp ignored")
+            periods = None
+    plan = TransitionPlan(ta0, tb0, L, args.curve, periods)
+    for t0, t1, m, p, side in ((plan.a_start, plan.a_end, ma, pa, "A"), (plan.b_start, plan.b_end, mb, pb, "B")):
+        if t1 > m.duration + 1e-6:
+            raise InputError(p, f"the window from {side}'s frame {t0 * m.fps:g} ({t0:.3f} s) runs past its end "
+                                f"({m.duration:.3f} s); pick an earlier frame or a shorter --length")
+    rig = MorphRig(meta, (ma, mb))
+    rig.realign(plan)
+
+    fps = ma.fps
+    total = plan.end + max(0.0, mb.duration - plan.b_end)
+    n = int(math.floor(total * fps + 1e-6)) + 1
+    t = np.arange(n) / fps
+    ta, tb, w = plan.times(t)
+    lr, root, lp = [], [], []
+    for s in range(0, n, 4096):  # bounded memory for long clips
+        r = rig.pose(ta[s:s + 4096], tb[s:s + 4096], w[s:s + 4096])
+        lr.append(r[0]); root.append(r[1]); lp.append(r[2])
+    motion = Motion(meta.skeleton, fps, np.concatenate(lr), np.concatenate(root), np.concatenate(lp),
+                    f"{ma.name or pa.stem} -> {mb.name or pb.stem}")
+    sa, sb = rig.sample_times(ta, tb)
+    eps = 1e-9
+    inside = np.nonzero((t >= plan.start - eps) & (t <= plan.end + eps))[0]
+    report = {
+        "joints": meta.joint_names(),
+        "window": {"start": int(inside[0]) if inside.size else None, "end": int(inside[-1]) if inside.size else None},
+        "frame_time": _r(1.0 / fps, 12),
+        "a_time": [_r(x) if wk < 1.0 else None for x, wk in zip(sa.tolist(), w.tolist())],
+        "b_time": [_r(x) if wk > 0.0 else None for x, wk in zip(sb.tolist(), w.tolist())],
+        "weights": [_r(x) for x in w.tolist()],
+    }
+    text = format_bvh(motion)
+    rep = json.dumps(report, indent=1) + "\n"
+    wrote_report = False
+    try:
+        with atomic_write(out, "w") as f:
+            f.write(text)
+            with atomic_write(report_path, "w") as g:
+                g.write(rep)
+            wrote_report = True
+    except BaseException:
+        if wrote_report:  # the BVH did not make it: no half of the pair either
+            report_path.unlink(missing_ok=True)
+        raise
+    if not args.quiet:
+        how = f"auto, cost {cost:.4g}" if cost is not None else "manual"
+        print(f"morphplayer: wrote {out} ({n} frames, {meta.num_joints} meta joints; window frames "
+              f"{report['window']['start']}..{report['window']['end']}, A {plan.a_start:.3f} s -> "
+              f"B {plan.b_start:.3f} s ({how})) and {report_path.name}", file=sys.stderr)
+    return 0

@@ -1,0 +1,482 @@
+"""The live morph: two characters, their map, the transition settings and a clock.
+
+A :class:`Session` is what the viewer and the renderer talk to.  It holds
+
+- two :class:`Character` s (a :class:`~morphplayer.core.motion.Motion`, an
+  optional :class:`~morphplayer.core.skinning.SkinnedMesh`, whether the clip
+  loops), A the one the morph starts from;
+- the correspondence (:class:`~morphplayer.core.correspondence.Mapping`, in
+  either direction: a map written B -> A serves too), from which it builds
+  the alignment, the meta-skeleton and the :class:`~morphplayer.core.blend.MorphRig`;
+- the transition settings (:class:`TransitionSettings`: where, how long,
+  which weight curve, time warping) and from them the
+  :class:`~morphplayer.core.blend.TransitionPlan` and B's re-alignment;
+- a clock (time, playing, speed, looping over the timeline).
+
+The UI changes things only through intent methods -- :meth:`set_transition`,
+:meth:`set_twist`, :meth:`set_map`, :meth:`play`, :meth:`pause`,
+:meth:`seek`, :meth:`step`, :meth:`set_speed`, :meth:`set_loop`,
+:meth:`advance` -- and draws what :meth:`evaluate` returns.  A change rebuilds
+only what depends on it (a map: everything; a twist: alignment onwards, the
+chosen frames kept; a transition setting: the plan and re-alignment, the
+frame matching only when ``at`` is ``"auto"`` and the length changed), so any
+setting may change between two frames.  Nothing is baked: every
+:meth:`evaluate` samples both clips, retargets, blends, runs FK and makes
+the skinning matrices.
+
+Timeline (seconds): A plays from its time 0; the window opens at A's time
+``a_start`` (B at ``b_start``) and lasts ``length``; B plays on after it --
+to its end for a clamped clip, one more cycle for a looping one
+(:attr:`Session.duration`).
+
+A character's ``loop`` (None: decided from the clip) samples its clip
+modulo its duration, its root's horizontal travel per cycle carried on, as
+three.js plays a looping action; a clip loops when its last pose is within
+2.5 frame steps of its first (so a captured walk that starts in a T-pose
+does not).  Characters without a mesh still get skinning matrices, with
+their skeleton's rest pose as the bind pose.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..core.alignment import align
+from ..core.blend import CURVES, MorphRig, TransitionPlan, yaw_matrix
+from ..core.correspondence import Mapping, MappingError
+from ..core.meta_skeleton import bind_for_morph, build_meta_skeleton
+from ..core.motion import Motion
+from ..core.motion_match import estimate_period, find_matches
+from ..core.transforms import mat3_to_quat, qangle
+from ..errors import InputError
+
+__all__ = ["Character", "TransitionSettings", "Session", "Frame", "FrameBatch", "CharacterFrame",
+           "looks_like_loop"]
+
+
+def looks_like_loop(motion: Motion) -> bool:
+    """True when the clip's last pose is within 2.5 frame steps of its first
+    (rotation angle of the worst joint; root height too)."""
+    F = motion.num_frames
+    if F < 3:
+        return False
+    lr = motion.local_rot
+    step = np.median(qangle(lr[1:], lr[:-1]).max(axis=1))
+    gap = qangle(lr[-1], lr[0]).max()
+    dy = abs(motion.root_pos[-1, 1] - motion.root_pos[0, 1])
+    dy_step = np.median(np.abs(np.diff(motion.root_pos[:, 1])))
+    size = motion.skeleton.size()
+    return bool(gap <= 2.5 * step + 1e-3 and dy <= 2.5 * dy_step + 1e-3 * size)
+
+
+@dataclass(eq=False)
+class Character:
+    """One side of the morph: its clip, optional skinned mesh, looping, a label."""
+    motion: Motion
+    mesh: object = None
+    loop: bool | None = None
+    name: str = ""
+
+    def __post_init__(self):
+        if self.loop is None:
+            self.loop = looks_like_loop(self.motion)
+        self.loop = bool(self.loop)
+
+    def skin_binding(self, where="<character>"):
+        """``(joints (K,), inverse_bind (K, 4, 4))`` of the mesh in the motion's
+        skeleton (by joint name), or None without a mesh."""
+        if self.mesh is None:
+            return None
+        names = self.motion.skeleton.index
+        missing = [n for n in self.mesh.skeleton.names if n not in names]
+        if missing:
+            shown = ", ".join(repr(n) for n in missing[:4]) + (" ..." if len(missing) > 4 else "")
+            raise InputError(where, f"{self.name or 'character'}: the mesh has joints the motion lacks: {shown}")
+        return (np.array([names[n] for n in self.mesh.skeleton.names], np.int64),
+                np.asarray(self.mesh.inverse_bind, np.float64))
+
+
+@dataclass(frozen=True)
+class TransitionSettings:
+    """Where and how the morph happens.
+
+    at: ``"auto"`` (best match, :mod:`morphplayer.core.motion_match`) or
+        ``(a_frame, b_frame)`` frame indices of the two clips (numbers; may be
+        fractional) where the window opens;
+    length: window length, seconds; curve: weight curve (:data:`CURVES`);
+    time_warp: lock the two gait cycles through the window (past the paper).
+    """
+    at: object = "auto"
+    length: float = 1.5
+    curve: str = "smoothstep"
+    time_warp: bool = False
+
+    def __post_init__(self):
+        at = self.at
+        if isinstance(at, str):
+            if at != "auto":
+                at = parse_at(at)
+        else:
+            try:
+                fa, fb = at
+                at = (float(fa), float(fb))
+            except (TypeError, ValueError):
+                raise ValueError(f"at must be 'auto' or (a_frame, b_frame), not {self.at!r}") from None
+            if not all(math.isfinite(x) for x in at):
+                raise ValueError(f"at frames must be finite, not {self.at!r}")
+        object.__setattr__(self, "at", at)
+        if not (isinstance(self.length, (int, float)) and math.isfinite(self.length) and self.length > 0):
+            raise ValueError(f"length must be a positive number of seconds, not {self.length!r}")
+        object.__setattr__(self, "length", float(self.length))
+        if self.curve not in CURVES:
+            raise ValueError(f"unknown curve {self.curve!r} (one of {', '.join(CURVES)})")
+        object.__setattr__(self, "time_warp", bool(self.time_warp))
+
+
+def parse_at(text: str):
+    """``"auto"`` or ``"FA:FB"`` (frame indices) -> ``"auto"`` or ``(FA, FB)`` floats."""
+    text = str(text).strip()
+    if text == "auto":
+        return "auto"
+    parts = text.split(":")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        fa, fb = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise ValueError(f"--at must be 'auto' or FA:FB (two frame numbers), not {text!r}") from None
+    if not (math.isfinite(fa) and math.isfinite(fb)):
+        raise ValueError(f"--at frames must be finite, not {text!r}")
+    return fa, fb
+
+
+# --------------------------------------------------------------------- frames
+@dataclass
+class CharacterFrame:
+    """One character in a frame.
+
+    skin: ``(J, 4, 4)`` skinning matrices in its mesh's joint order (its
+    skeleton's without a mesh); sigma ``(J,)``: the uniform scale of each
+    joint (1 on its own side, shrinking parts -> 0); weight: its dissolve
+    weight (A: ``1 - w``, B: ``w``).
+    """
+    skin: np.ndarray
+    sigma: np.ndarray
+    weight: float
+
+
+@dataclass
+class Frame:
+    """What :meth:`Session.evaluate` returns for one time.
+
+    time: timeline seconds; w: morph weight; a_time / b_time: the clip times
+    sampled (seconds, after looping or clamping), None for a clip not shown
+    (``w`` = 1 / 0); world: ``(M, 4, 4)`` meta-skeleton world matrices (meta
+    joint order, :attr:`Session.meta`); bone_length ``(M,)``: each meta
+    joint's bone (from its parent) now, ``lerp(len_A, len_B, w)``;
+    characters: ``(A, B)`` :class:`CharacterFrame` s.
+    """
+    time: float
+    w: float
+    a_time: float | None
+    b_time: float | None
+    world: np.ndarray
+    bone_length: np.ndarray
+    characters: tuple
+
+    @property
+    def world_pos(self) -> np.ndarray:
+        """``(M, 3)`` meta joint positions."""
+        return self.world[..., :3, 3]
+
+    @property
+    def world_rot(self) -> np.ndarray:
+        """``(M, 4)`` meta joint world rotations, wxyz (computed on access)."""
+        return mat3_to_quat(self.world[..., :3, :3])
+
+    @property
+    def phase(self) -> str:
+        """``"a"`` before the window, ``"b"`` after it, else ``"morph"``."""
+        return "a" if self.w <= 0.0 else ("b" if self.w >= 1.0 else "morph")
+
+
+@dataclass
+class FrameBatch:
+    """:meth:`Session.evaluate_batch`: N characters, each at its own time.
+
+    Arrays carry a leading ``N``; a_time / b_time are NaN where unused; world
+    and bone_length are float32 from the crowd path (N > 8) and are
+    assembled when first read; characters hold ``skin (N, J, 4, 4)``,
+    ``sigma (N, J)`` and ``weight (N,)``.
+    """
+    time: np.ndarray
+    w: np.ndarray
+    a_time: np.ndarray
+    b_time: np.ndarray
+    characters: tuple
+    _out: object = field(repr=False, default=None)
+
+    @property
+    def world(self) -> np.ndarray:
+        return self._out.world
+
+    @property
+    def bone_length(self) -> np.ndarray:
+        return self._out.length
+
+
+# -------------------------------------------------------------------- session
+class Session:
+    """The player state (see module docstring).
+
+    a, b: :class:`Character` s; mapping: the joint map (A -> B or B -> A);
+    transition: :class:`TransitionSettings` (default: auto, 1.5 s, smoothstep);
+    path: where it came from (messages).
+    """
+
+    def __init__(self, a: Character, b: Character, mapping: Mapping,
+                 transition: TransitionSettings | None = None, path=None, camera: dict | None = None):
+        self.a, self.b = a, b
+        self.path = path
+        self.camera = dict(camera or {})
+        self.settings = transition or TransitionSettings()
+        # clock
+        self.time = 0.0
+        self.playing = False
+        self.speed = 1.0
+        self.loop = True
+        self._matches = None
+        self._match_key = None
+        self._periods = None
+        self._set_map(mapping)
+        self._set_plan()
+
+    # ------------------------------------------------------------ properties
+    @property
+    def characters(self) -> tuple:
+        return (self.a, self.b)
+
+    @property
+    def fps(self) -> float:
+        """Display rate: the faster clip's."""
+        return max(self.a.motion.fps, self.b.motion.fps)
+
+    @property
+    def duration(self) -> float:
+        """Timeline length (see module docstring)."""
+        p = self.plan
+        mb = self.b.motion
+        rest = mb.duration if self.b.loop else max(0.0, mb.duration - p.b_end)
+        return float(p.end + rest)
+
+    @property
+    def window(self) -> tuple:
+        """``(start, end)`` of the morph window on the timeline, seconds."""
+        return self.plan.start, self.plan.end
+
+    @property
+    def realignment(self) -> tuple:
+        """``(yaw radians, shift (3,))``: B's rigid re-alignment about +Y."""
+        return self.rig.yaw, self.rig.shift.copy()
+
+    @property
+    def matches(self):
+        """The ranked frame matches (:class:`~morphplayer.core.motion_match.MatchResult`)
+        for the current window length, computed on first use."""
+        key = (self.settings.length, id(self.meta))
+        if self._matches is None or self._match_key != key:
+            self._matches = find_matches(self.meta, self.a.motion, self.b.motion, self.settings.length,
+                                         (self.a.loop, self.b.loop))
+            self._match_key = key
+        return self._matches
+
+    def weight_at(self, t) -> float:
+        return float(self.plan.times(float(t))[2])
+
+    def weight_curve(self, n: int = 64) -> list:
+        """``[(u, w(u))]`` across the window, for drawing."""
+        from ..core.blend import weight
+        u = np.linspace(0.0, 1.0, max(int(n), 2))
+        return list(zip(u.tolist(), np.asarray(weight(u, self.settings.curve)).tolist()))
+
+    # ------------------------------------------------------------ intents: clock
+    def play(self):
+        if not self.loop and self.time >= self.duration:
+            self.time = 0.0
+        self.playing = True
+
+    def pause(self):
+        self.playing = False
+
+    def seek(self, t: float):
+        self.time = float(min(max(float(t), 0.0), self.duration))
+
+    def step(self, frames: int = 1):
+        self.playing = False
+        k = round(self.time * self.fps) + int(frames)
+        self.seek(k / self.fps)
+
+    def set_speed(self, speed: float):
+        if not (np.isfinite(speed) and speed > 0):
+            raise ValueError(f"speed must be a positive number, not {speed!r}")
+        self.speed = float(speed)
+
+    def set_loop(self, loop: bool):
+        self.loop = bool(loop)
+
+    def advance(self, dt: float):
+        """Move the clock by ``dt`` wall seconds (times speed) if playing."""
+        if not self.playing:
+            return
+        t = self.time + float(dt) * self.speed
+        d = self.duration
+        if t > d:
+            if self.loop and d > 0:
+                t = t % d
+            else:
+                t, self.playing = d, False
+        self.time = t
+
+    # ------------------------------------------------------------ intents: morph
+    def set_transition(self, at=None, length=None, curve=None, time_warp=None):
+        """Change any of the transition settings (None: keep); see
+        :class:`TransitionSettings`.  Bad values raise ValueError and change nothing."""
+        kw = {k: v for k, v in (("at", at), ("length", length), ("curve", curve), ("time_warp", time_warp))
+              if v is not None}
+        new = replace(self.settings, **kw)
+        old = self.settings
+        self.settings = new
+        try:
+            self._set_plan()
+        except Exception:
+            self.settings = old
+            self._set_plan()
+            raise
+
+    def set_twist(self, joint: str, degrees: float):
+        """Set the user twist (degrees about the aligned bone) of a joint of the
+        map's target skeleton; 0 removes it.  The chosen frames are kept."""
+        if not (isinstance(degrees, (int, float)) and math.isfinite(degrees)):
+            raise ValueError(f"twist must be a finite number of degrees, not {degrees!r}")
+        tw = dict(self.mapping.twist)
+        if degrees == 0:
+            tw.pop(joint, None)
+        else:
+            tw[joint] = float(degrees)
+        self.set_map(replace(self.mapping, twist=tw), keep_frames=True)
+
+    def set_map(self, mapping: Mapping, keep_frames: bool = False):
+        """Use another joint map (rebuilds alignment, meta-skeleton and rig).
+        A map that does not fit raises its MappingError and changes nothing."""
+        old = (self.mapping, self.bound, self.a_side, self.alignment, self.meta, self.rig)
+        at = self.plan.a_start, self.plan.b_start
+        try:
+            self._set_map(mapping)
+            if keep_frames and self.settings.at == "auto":
+                self._set_plan(fixed_times=at)
+            else:
+                self._set_plan()
+        except Exception:
+            (self.mapping, self.bound, self.a_side, self.alignment, self.meta, self.rig) = old
+            self._set_plan()
+            raise
+
+    # ------------------------------------------------------------ evaluation
+    def evaluate(self, t: float | None = None) -> Frame:
+        """The frame at timeline time ``t`` (default: the clock's)."""
+        t = self.time if t is None else float(t)
+        ta, tb, w = self.plan.times(t)
+        rig = self.rig
+        out = rig.evaluate1(ta, tb, w)
+        a_t = b_t = None
+        if w < 1.0:
+            a_t = self._clip_time(0, ta)
+        if w > 0.0:
+            b_t = self._clip_time(1, tb)
+        sa, sb = out.skin
+        ga, gb = out.sigma
+        return Frame(t, w, a_t, b_t, out.world[0], out.length[0],
+                     (CharacterFrame(sa[0], ga[0], 1.0 - w), CharacterFrame(sb[0], gb[0], w)))
+
+    def evaluate_batch(self, times) -> FrameBatch:
+        """N characters at timeline times ``times (N,)`` at once (a crowd)."""
+        times = np.asarray(times, np.float64).reshape(-1)
+        ta, tb, w = self.plan.times(times)
+        out = self.rig.evaluate(ta, tb, w)
+        sa, sb = self.rig.sample_times(ta, tb)
+        a_t = np.where(w < 1.0, sa, np.nan)
+        b_t = np.where(w > 0.0, sb, np.nan)
+        chars = (CharacterFrame(out.skin[0], out.sigma[0], 1.0 - w), CharacterFrame(out.skin[1], out.sigma[1], w))
+        return FrameBatch(times, w, a_t, b_t, chars, out)
+
+    def _clip_time(self, s: int, t: float) -> float:
+        m = (self.a, self.b)[s].motion
+        d = m.duration
+        if (self.a, self.b)[s].loop and d > 0:
+            return t % d
+        return min(max(t, 0.0), d)
+
+    # ------------------------------------------------------------ building
+    def _set_map(self, mapping: Mapping):
+        ma, mb = self.a.motion, self.b.motion
+        bound, a_side = bind_for_morph(mapping, ma.skeleton, mb.skeleton)
+        alignment = align(bound)
+        meta = build_meta_skeleton(alignment, a_side)
+        skins = (self.a.skin_binding(self.path), self.b.skin_binding(self.path))
+        rig = MorphRig(meta, (ma, mb), (self.a.loop, self.b.loop), skins)
+        self.mapping, self.bound, self.a_side, self.alignment, self.meta, self.rig = \
+            mapping, bound, a_side, alignment, meta, rig
+        self._periods = None
+
+    def _set_plan(self, fixed_times=None):
+        st = self.settings
+        ma, mb = self.a.motion, self.b.motion
+        for s, (c, m) in enumerate(((self.a, ma), (self.b, mb))):
+            if not c.loop and st.length > m.duration + 1e-9:
+                raise ValueError(f"the window ({st.length:g} s) is longer than {'AB'[s]} "
+                                 f"({m.duration:g} s)")
+        if fixed_times is not None:
+            ta0, tb0 = fixed_times
+        elif st.at == "auto":
+            best = self.matches.best
+            ta0, tb0 = best.a_time, best.b_time
+        else:
+            fa, fb = st.at
+            for s, (f, m) in enumerate(((fa, ma), (fb, mb))):
+                if not (0 <= f <= m.num_frames - 1):
+                    raise ValueError(f"frame {f:g} is out of range for {'AB'[s]} (0..{m.num_frames - 1})")
+            ta0, tb0 = fa / ma.fps, fb / mb.fps
+        periods = None
+        if st.time_warp:
+            if self._periods is None:
+                self._periods = (estimate_period(self.meta, 0, ma, self.a.loop),
+                                 estimate_period(self.meta, 1, mb, self.b.loop))
+            if None not in self._periods:
+                periods = self._periods
+        self.plan = TransitionPlan(ta0, tb0, st.length, st.curve, periods)
+        self.rig.realign(self.plan)
+
+    # ------------------------------------------------------------ loading
+    @classmethod
+    def from_files(cls, a_spec, b_spec, map_path, *, a_mesh=None, b_mesh=None, transition=None,
+                   loops=(None, None)):
+        """A session from motion specs (``walk.bvh``, ``dog.glb#Walk``) and a map file;
+        a glTF motion brings its own mesh unless one is given."""
+        from ..io.mapfile import read_mapfile
+        from .scene import load_character
+        a = load_character(a_spec, a_mesh, loops[0], "a")
+        b = load_character(b_spec, b_mesh, loops[1], "b")
+        return cls(a, b, read_mapfile(map_path), transition, path=map_path)
+
+    @classmethod
+    def load(cls, path) -> "Session":
+        """A session from a scene file (:mod:`morphplayer.player.scene`)."""
+        from .scene import load_session
+        return load_session(path)
+
+    def b_to_world(self, points: np.ndarray) -> np.ndarray:
+        """Apply B's re-alignment to points ``(..., 3)`` in B's own space."""
+        yaw, shift = self.realignment
+        return np.asarray(points) @ yaw_matrix(yaw).T + shift

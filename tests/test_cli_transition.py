@@ -1,0 +1,137 @@
+"""``morphplayer transition``: the BVH and report it writes, and its one-line errors."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from morphplayer.cli import main
+from morphplayer.io.mapfile import write_mapfile
+from tests.conftest import data_file
+
+ROOT = Path(__file__).resolve().parents[1]
+CMU_FOX = str(ROOT / "tests" / "data" / "map_cmu_fox.json")
+
+
+def run(capsys, *argv):
+    rc = main(list(argv))
+    out, err = capsys.readouterr()
+    return rc, err
+
+
+@pytest.fixture(scope="module")
+def identity_map(tmp_path_factory):
+    from morphplayer.core.correspondence import identity_mapping
+    from morphplayer.io.bvh import read_bvh
+    sk = read_bvh(data_file("bvh/02_01.bvh")).skeleton
+    p = tmp_path_factory.mktemp("maps") / "identity.json"
+    write_mapfile(p, identity_mapping(sk))
+    return str(p)
+
+
+def test_walk_to_run_bvh_and_report(tmp_path, capsys, identity_map):
+    from morphplayer.io.bvh import read_bvh
+    walk, run_ = data_file("bvh/02_01.bvh"), data_file("bvh/02_03.bvh")
+    out = tmp_path / "morph.bvh"
+    rc, err = run(capsys, "transition", str(walk), str(run_), "--map", identity_map, "--at", "120:40",
+                  "--length", "0.5", "--curve", "cosine", "-o", str(out))
+    assert rc == 0, err
+    rep = json.loads((tmp_path / "morph.report.json").read_text())
+    assert list(rep) == ["joints", "window", "frame_time", "a_time", "b_time", "weights"]
+    m = read_bvh(out)
+    ma, mb = read_bvh(walk), read_bvh(run_)
+    n = m.num_frames
+    assert m.fps == pytest.approx(ma.fps) and rep["frame_time"] == pytest.approx(1 / ma.fps)
+    assert len(rep["weights"]) == len(rep["a_time"]) == len(rep["b_time"]) == n
+    assert [j["name"] for j in rep["joints"]] == list(m.skeleton.names)
+    assert all(j["a"] == j["b"] == j["name"] for j in rep["joints"])
+    w = np.array(rep["weights"])
+    s, e = rep["window"]["start"], rep["window"]["end"]
+    assert s == 120 and e == 180  # 0.5 s at 120 fps from A's frame 120
+    assert np.all(w[:s] == 0) and np.all(w[e + 1:] == 1) and np.all(np.diff(w) >= 0)
+    assert w[s] == 0 and w[e] == pytest.approx(1)
+    # times: A's own clock before, B's from its frame 40 after; null where unused
+    assert rep["a_time"][60] == pytest.approx(60 / ma.fps) and rep["b_time"][60] is None
+    assert rep["b_time"][s] is None and rep["b_time"][s + 1] == pytest.approx(40 / mb.fps + 1 / ma.fps)
+    assert rep["a_time"][e - 1] is not None and rep["a_time"][e + 5] is None
+    assert rep["b_time"][e + 12] == pytest.approx(40 / mb.fps + (e + 12 - s) / ma.fps)
+    # frames: A's up to the window, then B's to its end
+    assert n == 181 + (mb.num_frames - 1 - 100)
+    # before the window the file *is* A (same skeleton: same local rotations)
+    from morphplayer.core.transforms import qangle
+    assert np.max(qangle(m.local_rot[10:110], ma.local_rot[10:110])) < 1e-4
+    # walk and run of one subject share bone lengths: 3 channels except the root
+    assert len(m.skeleton.channels[0]) == 6 and all(len(c) == 3 for c in m.skeleton.channels[1:])
+
+
+def test_different_skeletons_get_six_channels_where_bones_change(tmp_path, capsys):
+    from morphplayer.io.bvh import read_bvh
+    out = tmp_path / "fox.bvh"
+    rc, err = run(capsys, "transition", str(data_file("bvh/02_01.bvh")), str(data_file("gltf/Fox.glb")) + "#Walk",
+                  "--map", CMU_FOX, "--length", "0.5", "-o", str(out))
+    assert rc == 0, err
+    assert "auto" in err  # the summary says how the frames were picked
+    m = read_bvh(out)
+    rep = json.loads(out.with_name("fox.report.json").read_text())
+    six = {n for n, c in zip(m.skeleton.names, m.skeleton.channels) if len(c) == 6}
+    names = {j["name"]: j for j in rep["joints"]}
+    assert {"b_Tail01_012", "b_Tail03_014", "LeftHandIndex1"} <= six  # grows in / shrinks away
+    assert "LeftFingerBase" not in six  # CMU's sits on the hand: a zero bone stays zero
+    assert names["b_Tail01_012"]["a"] is None and names["LThumb"]["b"] is None
+    assert names["Hips/b_Hip_01"] == {"name": "Hips/b_Hip_01", "a": "Hips", "b": "b_Hip_01"}
+
+
+def test_auto_is_never_worse_than_first_frames(capsys, identity_map):
+    from morphplayer.core.alignment import align
+    from morphplayer.core.meta_skeleton import bind_for_morph, build_meta_skeleton
+    from morphplayer.core.motion_match import find_matches
+    from morphplayer.io.bvh import read_bvh
+    from morphplayer.io.mapfile import read_mapfile
+    a, b = read_bvh(data_file("bvh/02_01.bvh")), read_bvh(data_file("bvh/07_01.bvh"))
+    bound, side = bind_for_morph(read_mapfile(identity_map), a.skeleton, b.skeleton)
+    res = find_matches(build_meta_skeleton(align(bound), side), a, b, 1.5)
+    assert res.best.cost <= res.first_frames_cost
+    assert res.cost_at(0.0, 0.0) == pytest.approx(res.first_frames_cost)
+
+
+@pytest.mark.parametrize("args, msg", [
+    (["--length", "9"], "02_01.bvh: the window (9 s) is longer than A"),
+    (["--length", "1.5"], "02_03.bvh: the window (1.5 s) is longer than B (1.44166 s"),
+    (["--at", "400:3"], "02_01.bvh: --at frame 400 is not a frame of A (0..343)"),
+    (["--at", "3:-1"], "02_03.bvh: --at frame -1 is not a frame of B"),
+    (["--at", "330:3", "--length", "0.5"], "02_01.bvh: the window from A's frame 330"),
+    (["--at", "soon"], "--at: must be 'auto' or FA:FB"),
+    (["--length", "0"], "--length: must be a positive number"),
+])
+def test_bad_arguments(tmp_path, capsys, identity_map, args, msg):
+    out = tmp_path / "x.bvh"
+    rc, err = run(capsys, "transition", str(data_file("bvh/02_01.bvh")), str(data_file("bvh/02_03.bvh")),
+                  "--map", identity_map, "-o", str(out), "--length", "0.5", *args)
+    assert rc == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("morphplayer: ") and msg in lines[0], err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_ambiguous_map_is_one_line_and_writes_nothing(tmp_path, capsys):
+    # CMU's Spine1 is Neck's ancestor, but on the fox b_Neck_04 and b_Head_05 are made
+    # siblings by pairing Neck1 with a joint off the neck chain: ambiguous
+    mp = json.loads(Path(CMU_FOX).read_text())
+    mp["pairs"] = [p for p in mp["pairs"] if p[0] not in ("Neck1",)] + [["Neck1", "b_RightUpperArm_06"]]
+    mp["pairs"] = [p for p in mp["pairs"] if p[0] not in ("RightArm", "RightForeArm", "RightHand")]
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(mp, indent=1))
+    out = tmp_path / "o" / "x.bvh"
+    rc, err = run(capsys, "transition", str(data_file("bvh/02_01.bvh")), str(data_file("gltf/Fox.glb")) + "#Walk",
+                  "--map", str(bad), "--length", "0.5", "-o", str(out))
+    assert rc == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "ambiguous" in lines[0] and "bad.json" in lines[0], err
+    assert "['Head', 'b_Head_05']" in lines[0]
+    assert not out.parent.exists() or list(out.parent.iterdir()) == []
+
+
+def test_output_must_be_bvh(tmp_path, capsys, identity_map):
+    rc, err = run(capsys, "transition", str(data_file("bvh/02_01.bvh")), str(data_file("bvh/02_03.bvh")),
+                  "--map", identity_map, "-o", str(tmp_path / "x.glb"))
+    assert rc == 2 and "must be a .bvh" in err and list(tmp_path.iterdir()) == []
