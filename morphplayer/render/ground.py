@@ -106,18 +106,18 @@ class Ground:
             ctx.disable(moderngl.BLEND)
 
     def draw(self, view_proj: np.ndarray, eye: np.ndarray, center: np.ndarray, extent: float,
-             spacing: float, rect: tuple, colors: dict, show_ground: bool = True) -> None:
-        """Sky and (if ``show_ground``) the ground at ``center``'s height.
-        Needs depth writes on with depth test ALWAYS (it writes gl_FragDepth)."""
+             spacing: float, rect: tuple, colors: dict, show_ground: bool = True,
+             near: float = 0.1, far: float = 100.0) -> None:
+        """Sky and (if ``show_ground``) the ground at ``center``'s height;
+        ``near``/``far``: the projection's clip planes (for the ground's depth)."""
         p = self.prog
+        a, b = (far + near) / (near - far), 2 * far * near / (near - far)
         p["u_inv_view_proj"].write(np.ascontiguousarray(np.linalg.inv(view_proj).T, "f4").tobytes())
         vals = {"u_eye": tuple(float(c) for c in eye), "u_center": tuple(float(c) for c in center),
                 "u_spacing": float(spacing), "u_shadow_rect": rect, "u_color": colors["ground"],
                 "u_line_color": colors["grid"], "u_horizon": colors["horizon"],
                 "u_zenith": colors["zenith"], "u_fog": (0.45 * extent, 0.95 * extent),
-                "u_show_ground": bool(show_ground), "u_shadow": 0}
-        if "u_view_proj" in p:
-            p["u_view_proj"].write(np.ascontiguousarray(view_proj.T, "f4").tobytes())
+                "u_show_ground": bool(show_ground), "u_shadow": 0, "u_depth": (-a, b / far)}
         for k, v in vals.items():
             if k in p:
                 p[k].value = v

@@ -220,7 +220,7 @@ class Renderer:
         ctx.enable(moderngl.DEPTH_TEST)
         self.ground.draw(vp, eye, center, extent, nice_spacing(scale), rect,
                          {"ground": _srgb(st.ground), "grid": _srgb(st.grid), "horizon": _srgb(st.horizon),
-                          "zenith": _srgb(st.zenith)}, st.show_ground)
+                          "zenith": _srgb(st.zenith)}, st.show_ground, camera.near, camera.far)
         if st.show_meshes:
             vp_bytes = np.ascontiguousarray(vp.T, "f4").tobytes()
             common = {"u_eye": tuple(float(x) for x in eye),

@@ -3,8 +3,12 @@
 // software rasterisers, where MSAA costs as much as 4x supersampling.
 //
 // The contrast test reads the centre and its 4 direct neighbours with
-// texelFetch (cheap on llvmpipe) and leaves flat pixels, most of a frame,
-// before any filtered fetch; only edge pixels pay for the 4 bilinear taps.
+// texelFetch (cheap on llvmpipe) and leaves flat pixels before any filtered
+// fetch; only edge pixels pay for the 4 bilinear taps.  Pixels whose
+// neighbourhood is all sky/ground (alpha 0: the grid is antialiased in its
+// own shader) are left alone too: the grid's lines would otherwise send
+// nearly every pixel block down the expensive path (18 ms instead of 4 at
+// 1280x720 on llvmpipe).
 uniform sampler2D u_image;
 uniform vec2 u_texel;             // 1 / size
 out vec4 f_color;
@@ -18,15 +22,18 @@ const float EDGE_MIN = 1.0 / 24.0;   // below this contrast a pixel is left alon
 void main() {
     ivec2 ip = ivec2(gl_FragCoord.xy);
     ivec2 last = textureSize(u_image, 0) - 1;
-    vec3 m = texelFetch(u_image, ip, 0).rgb;
-    float lm = dot(m, LUMA);
-    float ln = dot(texelFetch(u_image, min(ip + ivec2(0, 1), last), 0).rgb, LUMA);
-    float ls = dot(texelFetch(u_image, max(ip - ivec2(0, 1), ivec2(0)), 0).rgb, LUMA);
-    float le = dot(texelFetch(u_image, min(ip + ivec2(1, 0), last), 0).rgb, LUMA);
-    float lw = dot(texelFetch(u_image, max(ip - ivec2(1, 0), ivec2(0)), 0).rgb, LUMA);
+    vec4 m4 = texelFetch(u_image, ip, 0);
+    vec4 n4 = texelFetch(u_image, min(ip + ivec2(0, 1), last), 0);
+    vec4 s4 = texelFetch(u_image, max(ip - ivec2(0, 1), ivec2(0)), 0);
+    vec4 e4 = texelFetch(u_image, min(ip + ivec2(1, 0), last), 0);
+    vec4 w4 = texelFetch(u_image, max(ip - ivec2(1, 0), ivec2(0)), 0);
+    vec3 m = m4.rgb;
+    float figure = max(m4.a, max(max(n4.a, s4.a), max(e4.a, w4.a)));
+    float lm = dot(m, LUMA), ln = dot(n4.rgb, LUMA), ls = dot(s4.rgb, LUMA);
+    float le = dot(e4.rgb, LUMA), lw = dot(w4.rgb, LUMA);
     float lo = min(lm, min(min(ln, ls), min(le, lw)));
     float hi = max(lm, max(max(ln, ls), max(le, lw)));
-    if (hi - lo < max(EDGE_MIN, hi * 0.125)) {
+    if (figure == 0.0 || hi - lo < max(EDGE_MIN, hi * 0.125)) {
         f_color = vec4(m, 1.0);
         return;
     }

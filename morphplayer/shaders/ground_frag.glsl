@@ -2,7 +2,9 @@
 // an anti-aliased grid (minor and major lines), blob shadows from the shadow
 // texture, fading into the horizon colour with distance.  Ground pixels
 // write their true depth, so figures are hidden where they dip below it.
-uniform mat4 u_view_proj;
+// Alpha 0 marks sky and ground (already antialiased: the grid through
+// fwidth) so FXAA skips them; figures write alpha 1.
+uniform vec2 u_depth;             // -A and B / far of the projection (see below)
 uniform vec3 u_eye;
 uniform vec3 u_center;            // ground point under the camera target
 uniform float u_spacing;          // minor grid spacing, world units
@@ -28,9 +30,9 @@ void main() {
     vec3 ray = v_far.xyz / v_far.w - u_eye;
     vec3 dir = normalize(ray);
     float t = (u_center.y - u_eye.y) / ray.y;
-    vec3 sky = mix(u_horizon, u_zenith, pow(max(dir.y, 0.0), 0.6));
+    vec3 sky = mix(u_horizon, u_zenith, sqrt(max(dir.y, 0.0)));
     if (!u_show_ground || ray.y >= 0.0 || t > 1.0) {
-        f_color = vec4(sky, 1.0);
+        f_color = vec4(sky, 0.0);
         gl_FragDepth = 1.0;
         return;
     }
@@ -42,7 +44,9 @@ void main() {
     c *= 1.0 - 0.6 * texture(u_shadow, st).r;
     float d = length(hit.xz - u_center.xz);
     c = mix(c, u_horizon, smoothstep(u_fog.x, u_fog.y, d));
-    f_color = vec4(c, 1.0);
-    vec4 clip = u_view_proj * vec4(hit, 1.0);
-    gl_FragDepth = clamp(0.5 * clip.z / clip.w + 0.5, 0.0, 1.0);
+    f_color = vec4(c, 0.0);
+    // hit lies at view depth t * far (ray ends on the far plane), so its NDC
+    // depth is -A + B / (t far) for a projection row (A, B): one division
+    // instead of a matrix product per pixel.
+    gl_FragDepth = clamp(0.5 * (u_depth.x + u_depth.y / t) + 0.5, 0.0, 1.0);
 }

@@ -10,5 +10,5 @@ void main() {
     vec3 v = normalize(u_eye - v_world);
     float light = 0.35 + 0.45 * max(dot(n, u_key_dir), 0.0) + 0.35 * max(dot(n, v), 0.0);
     vec3 c = v_color.rgb * light;
-    f_color = vec4(pow(c, vec3(1.0 / 2.2)), v_color.a);
+    f_color = vec4(pow(c, vec3(1.0 / 2.2)), 1.0);   // alpha 1: FXAA treats it (fxaa_frag)
 }
