@@ -135,3 +135,20 @@ def test_output_must_be_bvh(tmp_path, capsys, identity_map):
     rc, err = run(capsys, "transition", str(data_file("bvh/02_01.bvh")), str(data_file("bvh/02_03.bvh")),
                   "--map", identity_map, "-o", str(tmp_path / "x.glb"))
     assert rc == 2 and "must be a .bvh" in err and list(tmp_path.iterdir()) == []
+
+
+def test_time_warp_locks_the_gait_cycles(tmp_path, capsys, identity_map):
+    out = tmp_path / "warp.bvh"
+    rc, err = run(capsys, "transition", str(data_file("bvh/02_01.bvh")), str(data_file("bvh/02_03.bvh")),
+                  "--map", identity_map, "--at", "100:20", "--length", "0.8", "--time-warp", "-o", str(out))
+    assert rc == 0, err
+    rep = json.loads(out.with_name("warp.report.json").read_text())
+    s, e = rep["window"]["start"], rep["window"]["end"]
+    dt = rep["frame_time"]
+    a = np.array([x for x in rep["a_time"][s:e]], float)
+    b = np.array([x for x in rep["b_time"][s + 1:e + 1]], float)
+    ra, rb = np.diff(a) / dt, np.diff(b) / dt
+    # A starts at its own rate, B ends at its own; in between B (the faster gait) runs slower
+    assert ra[0] == pytest.approx(1.0, abs=0.02) and rb[-1] == pytest.approx(1.0, abs=0.02)
+    assert rb[0] < 0.9 and ra[-1] > 1.1
+    assert np.all(np.diff(np.array(rep["weights"])) >= 0)

@@ -400,11 +400,15 @@ class Session:
         return Frame(t, w, a_t, b_t, out.world[0], out.length[0],
                      (CharacterFrame(sa[0], ga[0], 1.0 - w), CharacterFrame(sb[0], gb[0], w)))
 
-    def evaluate_batch(self, times) -> FrameBatch:
-        """N characters at timeline times ``times (N,)`` at once (a crowd)."""
+    def evaluate_batch(self, times, out: "FrameBatch | None" = None) -> FrameBatch:
+        """N characters at timeline times ``times (N,)`` at once (a crowd).
+
+        ``out``: an earlier batch of the same size whose (crowd-path) arrays are
+        overwritten rather than new ones allocated -- what a renderer that
+        uploads them every frame wants; the earlier batch then shows this frame."""
         times = np.asarray(times, np.float64).reshape(-1)
         ta, tb, w = self.plan.times(times)
-        out = self.rig.evaluate(ta, tb, w)
+        out = self.rig.evaluate(ta, tb, w, out=None if out is None else out._out)
         sa, sb = self.rig.sample_times(ta, tb)
         a_t = np.where(w < 1.0, sa, np.nan)
         b_t = np.where(w > 0.0, sb, np.nan)

@@ -164,6 +164,16 @@ def test_batch_equals_single(demo):
             for c in range(2):
                 assert np.abs(fb.characters[c].skin[k] - f.characters[c].skin).max() < tol * size
             assert (np.isnan(fb.a_time[k]) == (f.a_time is None)) and (np.isnan(fb.b_time[k]) == (f.b_time is None))
+    # reusing an earlier batch's arrays gives the same numbers as fresh ones
+    times = rng.uniform(0, s.duration, 40)
+    fresh = s.evaluate_batch(times)
+    world = fresh.world.copy()
+    again = s.evaluate_batch(times[::-1].copy(), out=fb)
+    again = s.evaluate_batch(times, out=again)
+    assert again.characters[0].skin is fb.characters[0].skin or np.shares_memory(again.characters[0].skin, fb.characters[0].skin)
+    for c in range(2):
+        assert np.array_equal(again.characters[c].skin, fresh.characters[c].skin)
+    assert np.array_equal(again.world, world) and np.array_equal(again.bone_length, fresh.bone_length)
 
 
 def test_bvh_pair_without_meshes():
