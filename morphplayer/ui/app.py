@@ -151,7 +151,7 @@ class App:
             done(session)
         return ok
 
-    def set_session(self, session, path: Path | None = None) -> None:
+    def set_session(self, session, path: Path | None = None, keep_camera: bool = False) -> None:
         from . import scene_io
         view = self.panels["viewport"]
         view.drop_characters()
@@ -159,10 +159,16 @@ class App:
         self.scene_path = Path(path) if path is not None else None
         self.history.clear()
         view.bind_characters()
-        view.frame_all_next = True
-        cam = scene_io.camera_settings(session)
-        if cam:
-            self.camera.from_dict(cam)
+        # Meshes when there are meshes; the skeleton where a character has none.
+        n_mesh = len(scene_io.meshes(session))
+        n_chars = 2 if scene_io.is_morph(session) else len(session.scene.characters)
+        self.renderer.settings.show_meshes = True
+        self.renderer.settings.show_skeletons = n_mesh < n_chars
+        if not keep_camera:
+            view.frame_all_next = True
+            cam = scene_io.camera_settings(session)
+            if cam:
+                self.camera.from_dict(cam)
         if self.autosave_every is not None and self.scene_path is not None:
             from .autosave import Autosaver
             if self.autosaver is not None:

@@ -1,21 +1,28 @@
 """The one place the UI meets the player layer: load a scene into a session,
 turn a session's frame into what the Renderer draws, save a scene.
 
-Panels call the session's intent methods directly; what needs knowledge of
-how the session and the renderer fit (handles, bounds, the transition
-window on the timeline) lives here, so a change of either side is one edit.
+Panels call the session's intent methods through these functions; what
+needs knowledge of how the :class:`~morphplayer.player.session.Session` and
+the :class:`~morphplayer.render.Renderer` fit (mesh handles, dissolve
+weights, the meta-skeleton drawn, bounds for framing, the transition window
+on the timeline, the map's orientation) lives here, so a change on either
+side is one edit here.
 
-Until the player's :class:`~morphplayer.player.session.Session` exists in a
-checkout, :class:`PreviewSession` stands in: it plays each character's own
-motion side by side through :func:`morphplayer.render.scene.frames_from_scene`
-(no morph), with the same clock intents, so the viewer still works.
+A scene with two characters and a map opens as a Session (the morph).  A
+scene with one character, or a plain motion file (``walk.bvh``,
+``Fox.glb#Walk``), opens as a :class:`PreviewSession`: the character plays
+its own motion through :func:`morphplayer.render.scene.frames_from_scene`,
+with the same clock intents (there is nothing to morph).
 """
 from __future__ import annotations
 
-from dataclasses import replace
+import weakref
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+
+from ..errors import InputError
 
 
 # ------------------------------------------------------------------ clock
@@ -137,9 +144,66 @@ def _scene_specs(path):
         return {}, {}
 
 
-# ------------------------------------------------------------------ loading
+# ------------------------------------------------------------------ sessions
+@dataclass
+class SessionInfo:
+    """What the UI keeps beside a Session: the files its characters came from
+    (for display and saving) and the ground height and figure size (for the
+    ground grid, shadows and framing), measured once."""
+    specs: dict = field(default_factory=dict)     # key -> motion spec (absolute path[#Anim])
+    meshes: dict = field(default_factory=dict)    # key -> mesh file or None (the motion's own glTF mesh)
+    ground: float = 0.0
+    scale: float = 1.0
+
+
+_INFO: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def is_morph(session) -> bool:
+    from ..player.session import Session
+    return isinstance(session, Session)
+
+
+def info(session) -> SessionInfo:
+    i = _INFO.get(session)
+    if i is None:
+        i = _INFO[session] = SessionInfo()
+        _measure(session, i)
+    return i
+
+
+def _measure(session, i: SessionInfo) -> None:
+    """Ground height (lowest skinned vertex or joint over the clip) and size."""
+    from ..core.skinning import skin_vertices
+    times = np.linspace(0.0, session.duration, 9)
+    low, sizes = np.inf, []
+    for c in session.characters:
+        sizes.append(c.mesh.size() if c.mesh is not None else c.motion.skeleton.size())
+    for t in times:
+        f = session.evaluate(t)
+        low = min(low, float(f.world_pos[:, 1].min()))
+        for c, cf in zip(session.characters, f.characters):
+            if c.mesh is not None and cf.weight > 0:
+                low = min(low, float(skin_vertices(c.mesh, cf.skin)[:, 1].min()))
+    i.ground = float(low) if np.isfinite(low) else 0.0
+    i.scale = float(max(sizes))
+
+
 def load_session(path):
     """A session for the scene file (or motion file) at ``path``; InputError on bad input."""
+    from ..io.load import split_spec
+    p, _ = split_spec(str(path))
+    if p.name.endswith(".json"):
+        from ..player.scene import read_scene
+        spec = read_scene(p)
+        if "b" in spec.characters and spec.map is not None:
+            from ..player.scene import load_session as load
+            session = load(p)
+            i = SessionInfo({k: c.motion_spec for k, c in spec.characters.items()},
+                            {k: c.mesh for k, c in spec.characters.items()})
+            _measure(session, i)
+            _INFO[session] = i
+            return session
     from ..render.scene import load_scene
     return PreviewSession(load_scene(path))
 
@@ -148,7 +212,7 @@ def meshes(session) -> dict:
     """``{character key: SkinnedMesh}`` the renderer must upload."""
     if isinstance(session, PreviewSession):
         return {c.key: c.mesh for c in session.scene.characters if c.mesh is not None}
-    return {}
+    return {k: c.mesh for k, c in zip("ab", session.characters) if c.mesh is not None}
 
 
 def render_frame(session, handles: dict):
@@ -157,55 +221,137 @@ def render_frame(session, handles: dict):
 
 
 def render_frame_at(session, handles: dict, t: float):
-    """The Renderer's :class:`Frame` at time ``t`` (the session's clock is not moved)."""
+    """The Renderer's :class:`Frame` at time ``t`` (the session's clock is not moved).
+
+    Morph: A's mesh drawn with visibility ``1 - w``, B's with ``w`` and the
+    complementary dither (the renderer's dissolve); the skinning matrices
+    already carry the session's shrink of one-side parts.  The meta-skeleton
+    is added as a skeleton, coloured from A's colour to B's with ``w`` (shown
+    when the view shows skeletons, or when a character has no mesh)."""
+    from ..render import CharacterDraw, Frame as RFrame, SkeletonDraw
+    if isinstance(session, PreviewSession):
+        f = session.evaluate(float(t))
+        return replace(f, characters=[replace(c, handle=handles[c.handle]) for c in f.characters
+                                      if c.handle in handles])
     f = session.evaluate(float(t))
-    return replace(f, characters=[replace(c, handle=handles[c.handle]) for c in f.characters
-                                  if c.handle in handles])
+    chars = []
+    for key, cf, complement in (("a", f.characters[0], False), ("b", f.characters[1], True)):
+        h = handles.get(key)
+        if h is not None and cf.weight > 0.0:
+            chars.append(CharacterDraw(h, cf.skin, visibility=float(cf.weight), complement=complement))
+    w = float(f.w)
+    from . import style
+    col = tuple((1 - w) * a + w * b for a, b in zip(style.A_COLOR, style.B_COLOR))
+    skel = SkeletonDraw(f.world_pos, session.meta.parents, color=col)
+    i = info(session)
+    return RFrame(chars, [skel], ground_height=i.ground, scale=i.scale,
+                  follow=f.world_pos[session.meta.top].copy(), time=float(t))
 
 
-def bounds(session, times=None, samples: int = 9):
+def bounds(session, times=None, samples: int = 9, relative: bool = False):
     """``(lo, hi)`` world box of what is drawn at ``times`` (default: over the
-    clip), for frame-all; ``None`` if nothing is drawn."""
+    clip), for frame-all; ``None`` if nothing is drawn.  ``relative``: each
+    time's points taken relative to the root on the ground plane (the box a
+    camera that follows the root must fit)."""
     from ..core.skinning import skin_vertices
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     meshes_ = meshes(session)
     if times is None:
         times = np.linspace(0.0, session.duration, samples)
+    if is_morph(session):
+        for t in times:
+            f = session.evaluate(float(t))
+            o = f.world_pos[session.meta.top] * np.array([1.0, 0.0, 1.0]) if relative else 0.0
+            p = f.world_pos - o
+            lo, hi = np.minimum(lo, p.min(0)), np.maximum(hi, p.max(0))
+            for key, c, cf in zip("ab", session.characters, f.characters):
+                if c.mesh is not None and cf.weight > 0.0:
+                    v = skin_vertices(c.mesh, cf.skin) - o
+                    lo, hi = np.minimum(lo, v.min(0)), np.maximum(hi, v.max(0))
+        return (lo, hi) if np.all(np.isfinite(lo)) else None
     for t in times:
         f = session.evaluate(t)
+        o = np.asarray(f.follow) * np.array([1.0, 0.0, 1.0]) if relative and f.follow is not None else 0.0
         for c in f.characters:
             m = meshes_.get(c.handle)
             if m is None:
                 continue
-            p = skin_vertices(m, np.asarray(c.skin))
+            p = skin_vertices(m, np.asarray(c.skin)) - o
             lo, hi = np.minimum(lo, p.reshape(-1, 3).min(0)), np.maximum(hi, p.reshape(-1, 3).max(0))
         for s in f.skeletons:
-            p = np.asarray(s.positions).reshape(-1, 3)
+            p = np.asarray(s.positions).reshape(-1, 3) - o
             lo, hi = np.minimum(lo, p.min(0)), np.maximum(hi, p.max(0))
     if not np.all(np.isfinite(lo)):
         return None
     return lo, hi
 
 
+def map_sides(session) -> tuple:
+    """Which characters are the map's source and target: ``("a", "b")``, or
+    ``("b", "a")`` for a map written B -> A (the session takes either)."""
+    if is_morph(session) and session.a_side == "target":
+        return ("b", "a")
+    return ("a", "b")
+
+
+def _character(session, key):
+    if isinstance(session, PreviewSession):
+        return {c.key: c for c in session.scene.characters}.get(key)
+    return session.a if key == "a" else session.b
+
+
 def skeletons(session):
-    """``(A's skeleton, B's skeleton or None)``."""
+    """``(source skeleton, target skeleton or None)`` in the map's direction
+    (the correspondence panel lists the map's source on the left)."""
     if isinstance(session, PreviewSession):
         cs = session.scene.characters
         return cs[0].motion.skeleton, (cs[1].motion.skeleton if len(cs) > 1 else None)
-    return None, None
+    src, tgt = map_sides(session)
+    return _character(session, src).motion.skeleton, _character(session, tgt).motion.skeleton
 
 
 def character_names(session) -> tuple:
-    """Display names of A and B (their motion files)."""
+    """Display names of the map's source and target characters."""
     if isinstance(session, PreviewSession):
         cs = session.scene.characters
         return tuple(Path(session.specs.get(c.key, c.key).split("#")[0]).stem for c in cs) + ("",) * (2 - len(cs))
-    return ("A", "B")
+    return tuple(display_name(session, k) for k in map_sides(session))
+
+
+def display_name(session, key: str) -> str:
+    """A character's label: its scene name, else its motion file's stem."""
+    c = _character(session, key)
+    if c is None:
+        return ""
+    if is_morph(session):
+        if c.name and c.name not in ("a", "b"):
+            return c.name
+        spec = info(session).specs.get(key)
+        if spec:
+            return Path(str(spec).split("#")[0]).stem
+        return c.motion.name or key.upper()
+    return Path(session.specs.get(key, key).split("#")[0]).stem
 
 
 def mapping(session):
     """The session's current (valid) :class:`Mapping`, or None."""
     return getattr(session, "mapping", None)
+
+
+def check_mapping(session, m) -> None:
+    """Raise the core's MappingError if ``m`` cannot be the session's map:
+    binding (names, one-to-many, crossed ancestry) and, for a morph, the
+    meta-skeleton (pairs that nest differently) -- what ``set_map`` checks,
+    without building the rig."""
+    src, tgt = skeletons(session)
+    if is_morph(session):
+        from ..core.alignment import align
+        from ..core.meta_skeleton import bind_for_morph, build_meta_skeleton
+        bound, side = bind_for_morph(m, session.a.motion.skeleton, session.b.motion.skeleton)
+        build_meta_skeleton(align(bound), side)
+    else:
+        from ..core.correspondence import bind_mapping
+        bind_mapping(m, src, tgt)
 
 
 def apply_mapping(session, m) -> None:
@@ -223,54 +369,105 @@ def set_twist(session, joint: str, degrees: float) -> None:
 
 
 def character_spec(session, key: str) -> str | None:
-    """The motion file (``file.glb#Anim``) character ``key`` came from."""
-    if isinstance(session, PreviewSession):
-        return session.specs.get(key)
-    return None
+    """The motion file (``file.glb#Anim``) character ``key`` came from, shown
+    relative to the working folder."""
+    from .panels.files import display_path
+    spec = session.specs.get(key) if isinstance(session, PreviewSession) else info(session).specs.get(key)
+    if spec is None:
+        return None
+    file, _, anim = str(spec).partition("#")
+    shown = display_path(file) if Path(file).is_absolute() else file
+    return f"{shown}#{anim}" if anim else shown
 
 
 def character_info(session, key: str) -> dict | None:
-    """``{"name", "joints", "frames", "fps", "duration", "mesh", "skeleton"}`` or None."""
-    if isinstance(session, PreviewSession):
-        cs = {c.key: c for c in session.scene.characters}
-        c = cs.get(key)
-        if c is None:
-            return None
-        m = c.motion
-        name = Path(session.specs.get(key, c.key)).name
-        return {"name": name, "joints": m.skeleton.num_joints, "frames": m.num_frames, "fps": m.fps,
-                "duration": m.duration, "mesh": c.mesh is not None, "skeleton": m.skeleton}
-    return None
+    """``{"name", "joints", "frames", "fps", "duration", "mesh", "loop", "skeleton"}`` or None."""
+    c = _character(session, key)
+    if c is None:
+        return None
+    m = c.motion
+    return {"name": display_name(session, key), "joints": m.skeleton.num_joints, "frames": m.num_frames,
+            "fps": m.fps, "duration": m.duration, "mesh": c.mesh is not None,
+            "loop": bool(getattr(c, "loop", False)), "skeleton": m.skeleton}
 
 
-def load_character(spec: str):
+@dataclass
+class LoadedCharacter:
+    """A character read in the background, not yet part of any session."""
+    spec: str
+    character: object      # player Character (morph) or render SceneCharacter (preview)
+    name: str
+
+
+def load_character(spec: str, for_preview: bool = False) -> LoadedCharacter:
     """Read a character's files (worker thread): motion, and the glTF's mesh if any."""
-    from ..render.scene import _character
-    c = _character("?", str(spec), None, str(spec))
-    c.spec = str(spec)
-    return c
+    spec = str(spec)
+    name = Path(spec.split("#")[0]).stem
+    if for_preview:
+        from ..render.scene import _character
+        return LoadedCharacter(spec, _character("?", spec, None, spec), name)
+    from ..player.scene import load_character as load
+    return LoadedCharacter(spec, load(spec, None, None, name), name)
 
 
-def set_character(session, key: str, character) -> None:
-    """Make ``character`` (from :func:`load_character`) character ``key``."""
+def set_character(session, key: str, loaded: LoadedCharacter):
+    """``session`` with character ``key`` replaced; returns the session to use
+    (a new one for a morph: the map, alignment and meta-skeleton are rebuilt).
+    If the map does not fit the new skeleton, a suggested map replaces it
+    (reported by the caller from the returned flag).  Returns ``(session, suggested)``."""
     if isinstance(session, PreviewSession):
-        session.replace_character(key, character)
-        return
-    raise NotImplementedError
+        c = loaded.character
+        c.spec = loaded.spec
+        session.replace_character(key, c)
+        return session, False
+    from ..core.correspondence import Mapping, MappingError
+    from ..player.session import Session
+    a, b = session.a, session.b
+    if key == "a":
+        a = loaded.character
+    else:
+        b = loaded.character
+    suggested = False
+    try:
+        new = Session(a, b, session.mapping, session.settings, path=session.path, camera=session.camera)
+    except (MappingError, ValueError):
+        from ..core.suggest import suggest_mapping
+        sug = suggest_mapping(a.motion.skeleton, b.motion.skeleton)
+        if not sug:
+            raise InputError(loaded.spec, "the map does not fit this character and no joint of A has a "
+                                          "confident partner in B") from None
+        m = Mapping(tuple((p.source, p.target) for p in sug), {}, confidence=tuple(p.confidence for p in sug))
+        from ..player.session import TransitionSettings
+        settings = session.settings
+        try:
+            new = Session(a, b, m, settings, path=session.path, camera=session.camera)
+        except ValueError:          # e.g. the window no longer fits: start from the defaults
+            new = Session(a, b, m, TransitionSettings(), path=session.path, camera=session.camera)
+        suggested = True
+    old = info(session)
+    i = SessionInfo(dict(old.specs), dict(old.meshes))
+    i.specs[key], i.meshes[key] = loaded.spec, None
+    _measure(new, i)
+    _INFO[new] = i
+    new.speed, new.loop = session.speed, session.loop
+    new.seek(session.time)
+    return new, suggested
 
 
 def camera_settings(session) -> dict | None:
     if isinstance(session, PreviewSession):
         return dict(session.scene.camera or {})
-    return None
+    return dict(session.camera or {})
 
 
 def overlay_lines(session) -> list:
     lines = [f"t = {session.time:.2f} s"]
-    w = weight_at(session, session.time)
-    if w is not None:
-        lines.append(f"morph w = {w:.2f}")
-    if getattr(session, "preview", False):
+    if is_morph(session):
+        f_w = session.weight_at(session.time)
+        names = [display_name(session, "a"), display_name(session, "b")]
+        what = names[0] if f_w <= 0 else names[1] if f_w >= 1 else f"{names[0]} -> {names[1]}"
+        lines.append(f"{what}   w = {f_w:.2f}")
+    elif getattr(session, "preview", False):
         lines.append("preview: each character plays its own motion")
     return lines
 
@@ -280,50 +477,73 @@ def frame_rate(session) -> float:
 
 
 # -------------------------------------------------------------- transition
-CURVES = ["smoothstep", "cosine", "linear"]
-
-
 def has_transition(session) -> bool:
-    """Whether the session can morph (two characters, a valid map)."""
-    return hasattr(session, "set_transition") and skeletons(session)[1] is not None
+    """Whether the session morphs (two characters and a valid map)."""
+    return is_morph(session)
 
 
 def curve_names() -> list:
+    from ..core.blend import CURVES
     return list(CURVES)
 
 
 def transition_settings(session) -> dict:
-    """``{"at": (i, j), "auto": bool, "length": s, "curve": name, "time_warp": bool}``."""
-    return dict(session.transition_settings())
+    """``{"at": (a frame, b frame), "auto": bool, "length": s, "curve": name,
+    "time_warp": bool}``; ``at`` is where the window opens now (the best
+    match's frames when automatic)."""
+    st, plan = session.settings, session.plan
+    fa, fb = session.a.motion.fps, session.b.motion.fps
+    at = (int(round(plan.a_start * fa)), int(round(plan.b_start * fb)))
+    return {"at": at, "auto": st.at == "auto", "length": st.length, "curve": st.curve,
+            "time_warp": st.time_warp}
 
 
 def set_transition(session, **changes) -> None:
-    """``at=(i, j) | "auto"``, ``length=``, ``curve=``, ``time_warp=``."""
+    """``at=(i, j) | "auto"``, ``length=``, ``curve=``, ``time_warp=``; bad
+    values raise (ValueError) and change nothing."""
+    at = changes.get("at")
+    if at is not None and at != "auto":
+        changes["at"] = (float(at[0]), float(at[1]))
     session.set_transition(**changes)
 
 
 def max_transition_length(session) -> float:
-    return float(getattr(session, "max_transition_length", session.duration))
+    """The longest window the clips allow (a clamped clip bounds it)."""
+    lims = [c.motion.duration for c in session.characters if not c.loop]
+    if lims:
+        return float(min(lims))
+    return float(max(c.motion.duration for c in session.characters))
 
 
-def distance_key(session):
-    """Changes whenever the distance matrix would (map, twists, settings)."""
-    return getattr(session, "distance_version", None)
+DISTANCE_KINDS = ("over the window", "per frame")
 
 
-def distance_matrix(session):
-    """``(frames of A, frames of B)`` pose distances, or None."""
-    return session.distance_matrix()
+def distance_key(session, kind: str = DISTANCE_KINDS[0]):
+    """Changes whenever the matrix would: the meta-skeleton (map, twists) and the window length."""
+    return (id(session.meta), session.settings.length, kind)
+
+
+def distance_matrix(session, kind: str = DISTANCE_KINDS[0]):
+    """``(D, (a frames per cell, b frames per cell))``: the pose distance of the
+    session's frame matching (:mod:`morphplayer.core.motion_match`), summed
+    over the window from each pair of start frames ("over the window", what
+    the candidates minimise; ``inf`` where a window does not fit) or between
+    single frames ("per frame"), at its analysis rate."""
+    m = session.matches
+    D = m.costs if kind == DISTANCE_KINDS[0] else m.distances
+    return np.asarray(D), (session.a.motion.fps / m.rate, session.b.motion.fps / m.rate)
 
 
 def candidates(session) -> list:
-    """Ranked ``[(i, j, cost)]``, best first."""
-    return list(session.candidates()) if hasattr(session, "candidates") else []
+    """Ranked ``[(a frame, b frame, cost)]``, best first."""
+    fa, fb = session.a.motion.fps, session.b.motion.fps
+    return [(m.a_time * fa, m.b_time * fb, m.cost) for m in session.matches.matches]
 
 
 def weights(session, u):
-    """``w(u)`` of the current curve for ``u`` in 0..1."""
-    return session.weights(u)
+    """``w(u)`` of the session's curve for ``u`` in 0..1."""
+    from ..core.blend import weight
+    return np.asarray(weight(np.asarray(u, np.float64), session.settings.curve))
 
 
 def window_position(session, t):
@@ -338,29 +558,21 @@ def weight_at(session, t):
     """The morph weight at time ``t``, or None without a transition."""
     if not has_transition(session):
         return None
-    win = transition_window(session)
-    if win is None:
-        return None
-    if t <= win[0]:
-        return 0.0
-    if t >= win[1]:
-        return 1.0
-    return float(np.asarray(weights(session, np.array([window_position(session, t)])))[0])
+    return float(session.weight_at(t))
 
 
 def transition_window(session):
     """``(start, end)`` seconds of the morph window on the timeline, or None."""
     if not has_transition(session):
         return None
-    return tuple(float(x) for x in session.transition_window())
+    return tuple(float(x) for x in session.window)
 
 
 def weight_curve(session, n: int):
     """``[(u, w(u))]`` over the window, for drawing, or None."""
     if not has_transition(session):
         return None
-    u = np.linspace(0.0, 1.0, n)
-    return list(zip(u.tolist(), np.asarray(weights(session, u), np.float64).tolist()))
+    return session.weight_curve(n)
 
 
 # ------------------------------------------------------------------ saving
@@ -397,6 +609,9 @@ def scene_files(app, path) -> list:
             continue
         spec, mesh = character_files(s, key)
         c = {"motion": _rel(spec, folder, f"{key}'s motion")}
+        ch = _character(s, key)
+        if is_morph(s) and ch.name and ch.name not in ("a", "b", Path(str(spec).split("#")[0]).stem):
+            c["name"] = ch.name
         if mesh is not None:
             c["mesh"] = _rel(mesh, folder, f"{key}'s mesh")
         out[key] = c
@@ -451,7 +666,8 @@ def character_files(session, key):
         p = Path(file) if Path(file).is_absolute() else base / file
         mesh = session.meshes_files.get(key)
         return (f"{p}#{anim}" if anim else str(p)), mesh
-    raise NotImplementedError
+    i = info(session)
+    return str(i.specs[key]), i.meshes.get(key)
 
 
 def map_file(session):
@@ -463,9 +679,14 @@ def transition_file_settings(session):
     """The scene file's ``transition`` object for the session's settings."""
     if isinstance(session, PreviewSession):
         return session.scene.transition
-    tr = transition_settings(session)
-    out = {"at": "auto" if tr.get("auto") else [int(tr["at"][0]), int(tr["at"][1])],
-           "length": float(tr["length"]), "curve": tr["curve"]}
-    if tr.get("time_warp"):
+    st = session.settings
+    at = "auto" if st.at == "auto" else [_num(st.at[0]), _num(st.at[1])]
+    out = {"at": at, "length": _num(st.length), "curve": st.curve}
+    if st.time_warp:
         out["time_warp"] = True
     return out
+
+
+def _num(x):
+    x = float(x)
+    return int(x) if x.is_integer() else round(x, 6)

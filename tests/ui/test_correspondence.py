@@ -1,4 +1,5 @@
 """The correspondence panel: pairing, unpairing, invalid pairs, suggest, undo."""
+import numpy as np
 import pytest
 from imgui_bundle import imgui
 
@@ -31,26 +32,45 @@ def test_pairing_two_bones_changes_the_map(make_ui):
     ui, d = make_ui(SIZE)
     s, panel = ui.app.session, ui.app.panels["correspondence"]
     before = scene_io.mapping(s)
-    assert ("Tail1", "LowerBack") not in before.pairs
-    # Unmapped dog tail joint -> ... pick a target joint that keeps the map valid:
-    # the human's LHipJoint is unmapped in the demo map and not an ancestor of anything mapped
-    # the tail's relatives map to.
+    meta_before = s.meta
+    t_mid = sum(s.window) / 2
+    pose_before = s.evaluate(t_mid).world.copy()
+    # The dog's tail has no partner in the demo map; pair its first joint with the
+    # human's hips, next to the dog's own hips (many-to-one).
     _find(d, panel, "Tail1")
     d.click(*center(panel.rects["src:Tail1"]))
     assert panel.sel_a == {"Tail1"}
-    _find(d, panel, "LHipJoint")
-    d.click(*center(panel.rects["tgt:LHipJoint"]))
-    assert panel.sel_b == "LHipJoint"
+    _find(d, panel, "Hips")
+    d.click(*center(panel.rects["tgt:Hips"]))
+    assert panel.sel_b == "Hips"
     d.click(*center(panel.rects["pair"]))
     after = scene_io.mapping(s)
-    assert ("Tail1", "LHipJoint") in after.pairs, ui.app.last_error
+    assert ("Tail1", "Hips") in after.pairs, ui.app.last_error
     assert len(after.pairs) == len(before.pairs) + 1
     assert not panel.invalid
-    # Undo puts the old map back, redo the new one.
+    # ... and the retarget/morph: the session rebuilt its meta-skeleton from the new map,
+    # and the dog's hips now average in its tail, so the morphing pose changes.
+    assert s.mapping is after and s.bound.many_to_one and s.meta is not meta_before
+    pose_after = s.evaluate(t_mid).world
+    assert np.abs(pose_after[0, :3, :3] - pose_before[0, :3, :3]).max() > 1e-3
+    # Undo puts the old map back (and the old pose), redo the new one.
     d.key(imgui.Key.z, ctrl=True)
     assert scene_io.mapping(s).pairs == before.pairs
+    assert np.allclose(s.evaluate(t_mid).world, pose_before, atol=1e-9)
     d.key(imgui.Key.y, ctrl=True)
-    assert ("Tail1", "LHipJoint") in scene_io.mapping(s).pairs
+    assert ("Tail1", "Hips") in scene_io.mapping(s).pairs
+
+
+def test_a_pair_that_makes_the_meta_skeleton_ambiguous_is_red(make_ui):
+    ui, d = make_ui(SIZE)
+    s, panel = ui.app.session, ui.app.panels["correspondence"]
+    before = scene_io.mapping(s)
+    panel.sel_a, panel.sel_b = {"Tail1"}, "LHipJoint"     # above the human's left leg, not the dog's
+    assert panel.pair_selected()
+    assert scene_io.mapping(s) is before
+    k = panel.pairs.index(("Tail1", "LHipJoint"))
+    assert list(panel.invalid) == [k], "the new pair is the one marked, not the leg it clashes with"
+    assert "ambiguous" in panel.invalid[k]
 
 
 def test_removing_a_pair_with_its_button(make_ui):
@@ -128,13 +148,13 @@ def test_dragging_a_link_in_the_graph_pairs_two_bones(make_ui):
     d.click(*center(panel.rects["tab:graph"]))
     d.frames(4)                                  # the graph fits itself to the view at its third frame
     g = panel.graph
-    a, b = g.pin_rects[("a", "Tail1")], g.pin_rects[("b", "LHipJoint")]
+    a, b = g.pin_rects[("a", "Tail1")], g.pin_rects[("b", "Hips")]
     d.drag(*center(a), *center(b), steps=10)
     d.frames(2)                                  # the editor accepts the link the frame after the release
-    assert ("Tail1", "LHipJoint") in scene_io.mapping(s).pairs
+    assert ("Tail1", "Hips") in scene_io.mapping(s).pairs
     # Deleting the link (what Delete on a selected link does) unpairs it, in one undo step.
-    k = panel.pairs.index(("Tail1", "LHipJoint"))
+    k = panel.pairs.index(("Tail1", "Hips"))
     assert g.unlink([k])
-    assert ("Tail1", "LHipJoint") not in scene_io.mapping(s).pairs
+    assert ("Tail1", "Hips") not in scene_io.mapping(s).pairs
     ui.app.undo()
-    assert ("Tail1", "LHipJoint") in scene_io.mapping(s).pairs
+    assert ("Tail1", "Hips") in scene_io.mapping(s).pairs

@@ -28,16 +28,18 @@ def _cwd(monkeypatch):
     monkeypatch.chdir(ROOT)   # paths in the UI are shown relative to it
 
 
-def _shot(make_ui, t):
+def _shot(make_ui, dt):
+    """The window at ``dt`` seconds after the middle of the morph window."""
     ui, d = make_ui((640, 360), frames=1)
     ui.app.show_timing = False
-    ui.app.session.seek(t)
+    s = ui.app.session
+    ui.app.session.seek(sum(s.window) / 2 + dt)
     d.frames(3)
     return ui.image()
 
 
 def test_whole_window(make_ui, golden):
-    img = _shot(make_ui, 1.0)
+    img = _shot(make_ui, 0.0)
     assert img.shape == (360, 640, 3)
     assert img.std() > 20, "not blank"
     golden.check(img)
@@ -49,5 +51,5 @@ def test_golden_catches_a_different_pose(make_ui, golden, request):
     ref = Golden("test_whole_window", False, golden_dir=GOLDEN_DIR).path()
     if not ref.exists():
         pytest.skip("no golden yet (run with --update-goldens)")
-    other = _shot(make_ui, 1.5)
+    other = _shot(make_ui, 0.4)
     assert not compare_images(other, load_png(ref)).ok

@@ -57,24 +57,32 @@ class CharactersPanel(Panel):
             return
         app = self.app
 
-        def work(job):
-            return scene_io.load_character(spec)
+        preview = isinstance(s, scene_io.PreviewSession)
 
-        def done(character):
-            app.guarded(f"set {key.upper()}", self._replace, key, character)
+        def work(job):
+            return scene_io.load_character(spec, for_preview=preview)
+
+        def done(loaded):
+            app.guarded(f"set {key.upper()}", self._replace, key, loaded)
 
         app.jobs.submit(f"load {Path(spec.split('#')[0]).name}", work, on_done=done,
                         on_error=lambda e: app.report(e, f"load {spec}"))
 
-    def _replace(self, key, character) -> None:
-        view = self.app.panels["viewport"]
-        scene_io.set_character(self.session, key, character)
-        view.drop_characters()
-        view.bind_characters()
-        view.frame_all_next = True
-        self.app.panels["correspondence"]._session_seen = None   # re-read the map
-        self.app.mark_dirty()
-        self.app.info(f"{key.upper()} is now {character.name}")
+    def _replace(self, key, loaded) -> None:
+        app = self.app
+        new, suggested = scene_io.set_character(self.session, key, loaded)
+        if new is self.session:                  # replaced in place (preview)
+            view = app.panels["viewport"]
+            view.drop_characters()
+            view.bind_characters()
+            view.frame_all_next = True
+            app.panels["correspondence"]._session_seen = None
+        else:
+            app.set_session(new, app.scene_path, keep_camera=True)
+        app.mark_dirty()
+        app.info(f"{key.upper()} is now {loaded.name}" +
+                 ("; the map did not fit, so a suggested map replaces it (check it)" if suggested else ""))
+        self._seen = None
 
     def dropped(self, paths) -> None:
         for p in paths:
@@ -85,8 +93,10 @@ class CharactersPanel(Panel):
                 self.app.bring_to_front.add("Correspondence")
                 self.app.panels["correspondence"].load_map(p)
             elif low.endswith(MOTION_TYPES):
-                key = "b" if self.session is not None and scene_io.skeletons(self.session)[0] is not None else "a"
-                self.load_character(key, p)
+                if self.session is None:
+                    self.open_scene(p)            # a motion alone is a scene of one character
+                else:
+                    self.load_character("b", p)
             else:
                 self.app.report(f"{p}: dropped file is not a scene, map, BVH or glTF file")
 

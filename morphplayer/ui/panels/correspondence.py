@@ -19,33 +19,42 @@ from pathlib import Path
 
 from imgui_bundle import imgui
 
-from ...core.correspondence import Mapping, MappingError, bind_mapping
+from ...core.correspondence import Mapping, MappingError
 from .. import scene_io, style
 from .base import Panel
 from .files import FileField, display_path
 
 
-def validate_pairs(pairs, source, target, twist=None) -> tuple[dict, str | None]:
-    """Which pairs the core refuses, and why: ``({pair index: reason}, general)``.
+def validate_pairs(pairs, check, suspects=()) -> tuple[dict, str | None]:
+    """Which pairs are refused, and why: ``({pair index: reason}, general)``.
 
-    ``bind_mapping`` stops at the first offending pair (it reports the pair's
-    line, here its 1-based index), so the offending pair is set aside and the
-    rest checked again until the remainder binds.  ``general`` is a message
-    that concerns no single pair (an empty map, a map for other skeletons).
+    ``check(mapping)`` raises the core's :class:`MappingError` for a map that
+    does not fit (:func:`morphplayer.ui.scene_io.check_mapping`: binding,
+    then the meta-skeleton).  The core stops at the first offending pair (it
+    reports the pair's line, here its 1-based index), so that pair is set
+    aside and the rest checked again until the remainder fits.  Where the
+    error names an older pair while ``suspects`` (the pairs just added) are
+    still in, the newest suspect is the one set aside: the edit, not the map
+    that worked, is what the user has to fix.  ``general``: a message that
+    concerns no single pair (an empty map, a map for other skeletons).
     """
-    idx = list(range(len(pairs)))
     bad: dict = {}
-    twist = {k: v for k, v in (twist or {}).items()}
-    while True:
-        live = [k for k in idx if k not in bad]
+    suspects = [k for k in suspects if 0 <= k < len(pairs)]
+    for _ in range(len(pairs) + 1):
+        live = [k for k in range(len(pairs)) if k not in bad]
         m = Mapping(tuple(pairs[k] for k in live), lines=tuple(k + 1 for k in live))
         try:
-            bind_mapping(m, source, target)
+            check(m)
             return bad, None
         except MappingError as e:
-            if e.line is None or not (1 <= e.line <= len(pairs)) or (e.line - 1) in bad:
+            k = (e.line - 1) if e.line is not None else None
+            open_suspects = [j for j in suspects if j not in bad]
+            if k is not None and k not in suspects and open_suspects:
+                k = open_suspects[-1]
+            if k is None or not (0 <= k < len(pairs)) or k in bad:
                 return bad, e.message
-            bad[e.line - 1] = e.message
+            bad[k] = e.message
+    return bad, None
 
 
 def _depths(skel) -> list:
@@ -94,11 +103,13 @@ class CorrespondencePanel(Panel):
         """Make ``pairs`` the draft; apply it to the session when valid.
         This is what undo/redo replays."""
         s = self.session
-        src, tgt = scene_io.skeletons(s)
         self.pairs = [tuple(p) for p in pairs]
         if confidence is not None:
             self.confidence = dict(confidence)
-        self.invalid, self.general_error = validate_pairs(self.pairs, src, tgt)
+        current = set(scene_io.mapping(s).pairs) if scene_io.mapping(s) is not None else set()
+        suspects = [k for k, p in enumerate(self.pairs) if p not in current]
+        self.invalid, self.general_error = validate_pairs(
+            self.pairs, lambda m: scene_io.check_mapping(s, m), suspects)
         if self.invalid:
             self._scroll_to = min(self.invalid)       # show the first refused pair
         if not self.invalid and self.general_error is None:
@@ -107,7 +118,10 @@ class CorrespondencePanel(Panel):
                      if k in {b for _, b in self.pairs}}
             conf = tuple(self.confidence.get(p, 1.0) for p in self.pairs) if self.confidence else None
             m = Mapping(tuple(self.pairs), twist, self.hints[0], self.hints[1], conf)
-            scene_io.apply_mapping(s, m)
+            try:
+                scene_io.apply_mapping(s, m)
+            except (MappingError, ValueError) as e:     # refused by the session: it keeps its map
+                self.general_error = e.message if isinstance(e, MappingError) else str(e)
 
     def edit_pairs(self, label: str, new_pairs, confidence=None) -> bool:
         """An undoable edit of the draft; invalid pairs are reported, kept red."""
@@ -167,8 +181,8 @@ class CorrespondencePanel(Panel):
         ok, m = self.app.guarded(f"load map {Path(path).name}", read_mapfile, path)
         if not ok:
             return False
-        src, tgt = scene_io.skeletons(self.session)
-        bad, general = validate_pairs(list(m.pairs), src, tgt)
+        s = self.session
+        bad, general = validate_pairs(list(m.pairs), lambda mm: scene_io.check_mapping(s, mm))
         if general is not None and not bad:
             self.app.report(MappingError(path, general), "load map")   # other skeletons: keep the current map
             return False
@@ -275,14 +289,16 @@ class CorrespondencePanel(Panel):
         list_h = max(avail.y * 0.48, 80.0)
         colw = (avail.x - imgui.get_style().item_spacing.x) / 2
         names = scene_io.character_names(s)
+        sides = scene_io.map_sides(s)          # the map's source is listed first
         mapped_a = {}
         mapped_b = {}
         for k, (a, b) in enumerate(self.pairs):
             mapped_a.setdefault(a, []).append((b, k))
             mapped_b.setdefault(b, []).append((a, k))
-        self._joint_list("A", names[0], src, mapped_a, colw, list_h, style.A_COLOR)
+        color = {"a": style.A_COLOR, "b": style.B_COLOR}
+        self._joint_list("A", names[0], src, mapped_a, colw, list_h, color[sides[0]], sides[0].upper())
         imgui.same_line()
-        self._joint_list("B", names[1], tgt, mapped_b, colw, list_h, style.B_COLOR)
+        self._joint_list("B", names[1], tgt, mapped_b, colw, list_h, color[sides[1]], sides[1].upper())
         self._pairs_table()
 
     def _status(self) -> None:
@@ -298,9 +314,11 @@ class CorrespondencePanel(Panel):
             many = len({b for _, b in self.pairs}) < n
             imgui.text_colored(imgui.ImVec4(*style.OK), f"{n} pairs" + (", many-to-one" if many else ""))
 
-    def _joint_list(self, side, title, skel, mapped, w, h, color) -> None:
+    def _joint_list(self, side, title, skel, mapped, w, h, color, label) -> None:
+        """``side``: "A" for the map's source list, "B" for its target; ``label``
+        the character's letter shown."""
         imgui.begin_child(f"##list{side}", imgui.ImVec2(w, h), imgui.ChildFlags_.borders)
-        imgui.text_colored(imgui.ImVec4(*color), f"{side}: {title}")
+        imgui.text_colored(imgui.ImVec4(*color), f"{label}: {title}")
         imgui.same_line()
         imgui.text_disabled(f"{skel.num_joints} joints")
         depth = _depths(skel)

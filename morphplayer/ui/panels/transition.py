@@ -43,6 +43,8 @@ class TransitionPanel(Panel):
         self.matrix_shape = None                  # (frames of A, frames of B) shown
         self._cache_key = None
         self._cache = None
+        self.kind = scene_io.DISTANCE_KINDS[0]
+        self.cell = (1.0, 1.0)
 
     def draw(self) -> None:
         if self.begin():
@@ -94,26 +96,34 @@ class TransitionPanel(Panel):
         self._curve_plot(s, tr)
 
     def _matrix(self, s):
-        key = scene_io.distance_key(s)
+        key = scene_io.distance_key(s, self.kind)
         if key != self._cache_key:
-            ok, D = self.app.guarded("pose distance", scene_io.distance_matrix, s)
-            self._cache_key, self._cache = key, (D if ok else None)
+            ok, res = self.app.guarded("pose distance", scene_io.distance_matrix, s, self.kind)
+            self._cache_key, self._cache = key, (res if ok else None)
         return self._cache
 
     def _heatmap(self, s, tr) -> None:
-        D = self._matrix(s)
-        if D is None:
+        kinds = list(scene_io.DISTANCE_KINDS)
+        imgui.set_next_item_width(150 * self.app.scale)
+        changed, k = imgui.combo("pose distance", kinds.index(self.kind), kinds)
+        if changed:
+            self.kind = kinds[k]
+        res = self._matrix(s)
+        if res is None:
             imgui.text_disabled("(no pose-distance matrix)")
             return
-        fa, fb = D.shape
+        D, (ka, kb) = res
+        na, nb = D.shape
+        fa, fb = na * ka, nb * kb                # the plot's axes are frames of A and of B
         self.matrix_shape = (fa, fb)
+        self.cell = (ka, kb)
         P = pooled(D)
         finite = P[np.isfinite(P)]
         lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
         # Rows of the heat map run top to bottom: put B's frame 0 at the bottom.
         values = np.ascontiguousarray(np.where(np.isfinite(P), P, hi).T[::-1], np.float64)
         avail = imgui.get_content_region_avail()
-        side = max(min(avail.x, 0.55 * avail.y), 80.0)
+        side = max(min(avail.x, 0.42 * avail.y), 80.0)
         implot.push_colormap(implot.Colormap_.viridis)
         flags = implot.Flags_.no_legend | implot.Flags_.no_menus | implot.Flags_.no_box_select \
             | implot.Flags_.crosshairs
@@ -129,18 +139,26 @@ class TransitionPanel(Panel):
             self.plot_rect = (pos.x, pos.y, size.x, size.y)
             if implot.is_plot_hovered():
                 m = implot.get_plot_mouse_pos()
-                ci, cj = int(np.clip(np.floor(m.x), 0, fa - 1)), int(np.clip(np.floor(m.y), 0, fb - 1))
-                imgui.set_tooltip(f"A {ci}, B {cj}: distance {D[ci, cj]:.3g}")
+                ci = int(np.clip(np.floor(m.x / ka), 0, na - 1))
+                cj = int(np.clip(np.floor(m.y / kb), 0, nb - 1))
+                i, j = int(round(ci * ka)), int(round(cj * kb))
+                d = D[ci, cj]
+                imgui.set_tooltip(f"A frame {i}, B frame {j}: " +
+                                  (f"distance {d:.3g}" if np.isfinite(d) else "the window does not fit here"))
                 if imgui.is_mouse_clicked(imgui.MouseButton_.left):
-                    self.pick(ci, cj)
+                    if np.isfinite(d):
+                        self.pick(i, j)
+                    else:
+                        self.app.report(f"A frame {i}, B frame {j}: the window does not fit the clips there")
             implot.end_plot()
         implot.pop_colormap()
 
     def _marks(self, s, tr) -> None:
         cands = scene_io.candidates(s)[:8]
         if cands:
-            xs = np.array([c[0] + 0.5 for c in cands], np.float64)
-            ys = np.array([c[1] + 0.5 for c in cands], np.float64)
+            ka, kb = self.cell
+            xs = np.array([c[0] + 0.5 * ka for c in cands], np.float64)
+            ys = np.array([c[1] + 0.5 * kb for c in cands], np.float64)
             spec = implot.Spec()
             spec.marker = implot.Marker_.circle
             spec.marker_size = 3
@@ -148,12 +166,13 @@ class TransitionPanel(Panel):
             spec.fill_color = imgui.ImVec4(1, 1, 1, 0.0)
             implot.plot_scatter("candidates", xs, ys, spec)
         i, j = tr["at"]
+        i, j = i + 0.5 * self.cell[0], j + 0.5 * self.cell[1]
         spec = implot.Spec()
         spec.marker = implot.Marker_.cross
         spec.marker_size = 7
         spec.line_weight = 2
         spec.line_color = imgui.ImVec4(*style.ERROR)
-        implot.plot_scatter("chosen", np.array([i + 0.5]), np.array([j + 0.5]), spec)
+        implot.plot_scatter("chosen", np.array([i], np.float64), np.array([j], np.float64), spec)
 
     def pick(self, i: int, j: int) -> None:
         """Start the morph at frame ``i`` of A and ``j`` of B (manual)."""
@@ -164,7 +183,7 @@ class TransitionPanel(Panel):
         if not cands:
             return
         flags = imgui.TableFlags_.row_bg | imgui.TableFlags_.scroll_y | imgui.TableFlags_.borders_inner_v
-        rows = min(len(cands), 5)
+        rows = min(len(cands), 4)
         h = (rows + 1) * imgui.get_text_line_height_with_spacing() + 6
         if imgui.begin_table("##cands", 4, flags, imgui.ImVec2(0, h)):
             imgui.table_setup_scroll_freeze(0, 1)
@@ -173,16 +192,17 @@ class TransitionPanel(Panel):
             imgui.table_headers_row()
             cur = tuple(tr["at"])
             for r, (i, j, cost) in enumerate(cands):
+                i, j = int(round(i)), int(round(j))
                 imgui.table_next_row()
                 imgui.table_next_column()
-                sel = (int(i), int(j)) == cur
+                sel = (i, j) == cur
                 clicked, _ = imgui.selectable(f"{r + 1}##cand{r}", sel,
                                               imgui.SelectableFlags_.span_all_columns)
                 self.remember(f"candidate:{r}")
                 imgui.table_next_column()
-                imgui.text(str(int(i)))
+                imgui.text(str(i))
                 imgui.table_next_column()
-                imgui.text(str(int(j)))
+                imgui.text(str(j))
                 imgui.table_next_column()
                 imgui.text(f"{cost:.3g}")
                 if clicked:
@@ -196,12 +216,12 @@ class TransitionPanel(Panel):
             return
         avail = imgui.get_content_region_avail()
         flags = implot.Flags_.no_legend | implot.Flags_.no_menus | implot.Flags_.no_box_select
-        if implot.begin_plot("##curve", imgui.ImVec2(-1, max(min(avail.y, 140.0 * self.app.scale), 60.0)), flags):
+        if implot.begin_plot("##curve", imgui.ImVec2(-1, max(min(avail.y, 150.0 * self.app.scale), 90.0 * self.app.scale)), flags):
             ax = implot.AxisFlags_.lock
             implot.setup_axes("u (through the window)", "w", ax, ax)
             implot.setup_axes_limits(0, 1, -0.05, 1.05, implot.Cond_.always)
             implot.plot_line(tr["curve"], u.astype(np.float64), np.asarray(w, np.float64))
-            now = scene_io.window_position(s, s.time)
+            now = scene_io.window_position(s, s.time)   # where the playhead is in the window
             if now is not None:
                 implot.plot_inf_lines("now", np.array([now], np.float64))
             implot.end_plot()

@@ -137,11 +137,17 @@ class ViewportPanel(Panel):
         s = self.app.session
         if s is None:
             return
-        times = [s.time] if self.app.camera.follow else None
-        ok, box = self.app.guarded("frame all", scene_io.bounds, s, times)
+        follow = self.app.camera.follow
+        ok, box = self.app.guarded("frame all", scene_io.bounds, s, None, 9, follow)
         if ok and box is not None:
+            lo, hi = box
+            if follow:      # the largest pose over the clip, around where the root is now
+                f = self.last_frame
+                root = np.asarray(f.follow) * np.array([1.0, 0.0, 1.0]) if f is not None and \
+                    f.follow is not None else np.zeros(3)
+                lo, hi = lo + root, hi + root
             _, _, w, h = self.rect
-            self.app.camera.frame_all(box[0], box[1], max(w, 1.0) / max(h, 1.0))
+            self.app.camera.frame_all(lo, hi, max(w, 1.0) / max(h, 1.0))
 
     def shortcuts(self) -> None:
         if imgui.is_key_pressed(imgui.Key.f, False):

@@ -1,0 +1,74 @@
+"""The transition panel: picking a cell of the pose-distance heat map sets (i, j)."""
+import math
+
+import numpy as np
+import pytest
+
+from morphplayer.ui import scene_io
+from morphplayer.ui.testing import center
+
+pytestmark = pytest.mark.usefixtures("demo_scene")
+SIZE = (1280, 720)
+
+
+def test_clicking_a_heat_map_cell_picks_the_frames(make_ui):
+    ui, d = make_ui(SIZE)
+    s, panel = ui.app.session, ui.app.panels["transition"]
+    assert s.settings.at == "auto"
+    x0, y0, w, h = panel.plot_rect
+    fa, fb = panel.matrix_shape
+    ka, kb = panel.cell
+    u, v = 0.3, 0.4                                      # fractions of the plot, from its top-left
+    d.move(x0 + u * w, y0 + v * h)
+    d.click(x0 + u * w, y0 + v * h)
+    # The plot's x axis is A's frames (0..fa), its y axis B's (0..fb), upwards.
+    i = round(math.floor(u * fa / ka) * ka)
+    j = round(math.floor((1 - v) * fb / kb) * kb)
+    assert s.settings.at != "auto", ui.app.last_error
+    ai, bj = s.settings.at
+    assert abs(ai - i) <= ka and abs(bj - j) <= kb
+    assert s.plan.a_start == pytest.approx(ai / s.a.motion.fps)
+    assert scene_io.transition_settings(s)["auto"] is False
+    # The timeline's window moved there too.
+    assert scene_io.transition_window(s)[0] == pytest.approx(s.plan.start)
+    # "auto" goes back to the best candidate.
+    d.click(*center(panel.rects["auto"]))
+    assert s.settings.at == "auto"
+    best = s.matches.best
+    assert s.plan.a_start == pytest.approx(best.a_time)
+
+
+def test_a_candidate_row_picks_it(make_ui):
+    ui, d = make_ui(SIZE)
+    s, panel = ui.app.session, ui.app.panels["transition"]
+    cands = scene_io.candidates(s)
+    assert len(cands) >= 2
+    d.click(*center(panel.rects["candidate:1"]))
+    i, j, _ = cands[1]
+    assert s.settings.at == (round(i), round(j))
+
+
+def test_length_curve_and_time_warp(make_ui):
+    ui, d = make_ui(SIZE)
+    s = ui.app.session
+    assert ui.app.set_transition(length=1.0, curve="cosine", time_warp=True)
+    assert s.settings.length == 1.0 and s.settings.curve == "cosine" and s.settings.time_warp
+    w0, w1 = s.window
+    assert w1 - w0 == pytest.approx(1.0)
+    d.frames(2)
+    # A bad value is refused, shown, and nothing changes.
+    assert not ui.app.set_transition(length=-2.0)
+    assert s.settings.length == 1.0 and "length" in ui.app.last_error
+    d.frames(2)
+
+
+def test_the_timeline_shows_the_window(make_ui):
+    ui, d = make_ui((640, 360))
+    s = ui.app.session
+    w0, w1 = s.window
+    x, y, w, h = ui.app.panels["playback"].timeline_rect
+    img = ui.image()
+    row = img[int(y + h * 0.7), int(x):int(x + w)].astype(int)
+    inside = row[int((w0 + 0.1 * (w1 - w0)) / s.duration * w)]
+    outside = row[int(0.5 * w0 / s.duration * w)]
+    assert inside[0] - inside[2] > 20 and abs(outside[0] - outside[2]) < 10   # the orange band, only there
