@@ -24,6 +24,8 @@ def register(sub):
     p.add_argument("--screenshot", default=None, metavar="OUT.png",
                    help="with --exit-after: save the last frame of the window as a PNG")
     p.add_argument("--play", action="store_true", help="start playing at once")
+    p.add_argument("--time", type=float, default=None, metavar="SECONDS",
+                   help="start at this time of the timeline (e.g. inside the morph window)")
     p.add_argument("--headless", action="store_true",
                    help="draw the UI offscreen through EGL instead of opening a window")
     p.add_argument("--no-autosave", action="store_true", help="do not autosave the scene beside it")
@@ -43,13 +45,16 @@ def run(args) -> int:
             raise InputError("--screenshot", "needs --exit-after N (the frame to save)")
     if args.scene is not None:
         check_scene_arg(args.scene)
+    if args.time is not None and not (args.time >= 0 and args.time < 1e9):
+        raise InputError("--time", f"{args.time} is not a time in seconds (0 or more)")
     autosave = None if args.no_autosave or args.exit_after is not None else 5.0
     timing = _print_timing if args.timing else None
     if args.headless:
-        return run_headless(args.scene, size, args.exit_after or 1, args.screenshot, args.play, timing)
+        return run_headless(args.scene, size, args.exit_after or 1, args.screenshot, args.play, timing,
+                            args.time)
     from ..ui.window import run_window
     run_window(args.scene, size=size, exit_after=args.exit_after, screenshot=args.screenshot,
-               autosave=autosave, play=args.play, report_timing=timing)
+               autosave=autosave, play=args.play, report_timing=timing, start_time=args.time)
     return 0
 
 
@@ -61,12 +66,14 @@ def check_scene_arg(scene) -> None:
         raise InputError(path, "no such file")
 
 
-def run_headless(scene, size, frames, screenshot, play, timing) -> int:
+def run_headless(scene, size, frames, screenshot, play, timing, start_time=None) -> int:
     from ..ui.offscreen import OffscreenUI
     with OffscreenUI(size) as ui:
         if scene is not None:
             if not ui.app.open_scene(scene):   # the error is in the UI; on the command line, say it
                 _raise_open_error(ui.app, scene)
+            if start_time is not None:
+                ui.app.session.seek(start_time)
             if play:
                 ui.app.session.play()
         ms = []

@@ -107,3 +107,34 @@ def test_a_motion_that_fails_to_load_keeps_the_character(make_ui, tmp_path):
     d.frames(2)
     assert ui.app.session is s and scene_io.character_info(s, "b")["name"] == before
     assert "bad.bvh" in ui.app.last_error
+
+
+def test_replacing_a_character_keeps_the_map_when_it_fits(make_ui, demo_scene):
+    ui, d = make_ui()
+    app = ui.app
+    old = app.session
+    app.panels["characters"].load_character("b", str(demo_scene.parent / "human.bvh"))
+    app.jobs.wait()
+    d.frames(2)
+    s = app.session
+    assert s is not old and s.b.mesh is None, app.last_error
+    assert s.mapping.pairs == old.mapping.pairs
+    assert scene_io.character_info(s, "b")["name"] == "human"
+    assert app.renderer.settings.show_skeletons, "B has no mesh: its skeleton is drawn"
+    assert "human" in app.messages[-1].text
+
+
+def test_a_character_the_map_does_not_fit_gets_a_suggested_map(make_ui, data):
+    fox = data("gltf/Fox.glb")
+    ui, d = make_ui()
+    app = ui.app
+    app.panels["characters"].load_character("b", f"{fox}#Walk")
+    app.jobs.wait()
+    d.frames(2)
+    s = app.session
+    assert s.b.motion.skeleton.num_joints != 31, app.last_error
+    assert s.mapping.confidence is not None and len(s.mapping.pairs) >= 10
+    assert "suggested map" in app.messages[-1].text
+    corr = app.panels["correspondence"]
+    d.frames(1)
+    assert corr.pairs == list(s.mapping.pairs)
