@@ -101,14 +101,15 @@ class MatchResult:
         """Window cost of starting at these times (nearest analysis frames)."""
         i = int(round(a_time * self.rate))
         j = int(round(b_time * self.rate))
+        i = i % self.costs.shape[0] if self._loops[0] else i
+        j = j % self.costs.shape[1] if self._loops[1] else j
         if not (0 <= i < self.costs.shape[0]):
             return float("inf")
-        j = j % self.costs.shape[1] if self._loop_b else j
         if not (0 <= j < self.costs.shape[1]):
             return float("inf")
         return float(self.costs[i, j])
 
-    _loop_b: bool = False
+    _loops: tuple = (False, False)
 
 
 def feature_bones(meta: MetaSkeleton) -> np.ndarray:
@@ -243,7 +244,7 @@ def find_matches(meta: MetaSkeleton, motion_a: Motion, motion_b: Motion, length:
     D = distance_matrix(fa, fb)
     C = window_costs(D, K, n_a, n_b)
     radius = max(1, int(round(0.1 * rate)))
-    mode = ("nearest", "wrap" if lb else "nearest")
+    mode = ("wrap" if la else "nearest", "wrap" if lb else "nearest")
     filt = minimum_filter(C, size=2 * radius + 1, mode=mode)
     cand = np.argwhere(C <= filt)
     costs = C[cand[:, 0], cand[:, 1]]
@@ -258,7 +259,7 @@ def find_matches(meta: MetaSkeleton, motion_a: Motion, motion_b: Motion, length:
         if len(matches) >= top:
             break
     res = MatchResult(matches, float(C[0, 0]), rate, K, C, D)
-    res._loop_b = lb
+    res._loops = (la, lb)
     return res
 
 
