@@ -269,7 +269,7 @@ class App:
         framebuffer.use()
         self.ctx.viewport = (0, 0, int(pixels[0]), int(pixels[1]))
         self.ctx.scissor = None
-        self.ctx.clear(0.08, 0.085, 0.09, 1.0)
+        self.ctx.clear(*style.WINDOW_BG)      # the docked panels' background (see Panel.begin)
         self.gui.render(imgui.get_draw_data(), framebuffer)
         if self.want_window_screenshot is not None:
             self._window_screenshot(framebuffer, pixels)
@@ -294,7 +294,11 @@ class App:
             self._layout_built = True
         # Passthru: the host window draws no background (the docked panels and the
         # 3D view cover everything); a full-screen quad less costs ~5 ms on llvmpipe.
+        # The host and the dock nodes would fill the screen with the window
+        # background again: the frame's clear colour is that background already.
+        imgui.push_style_color(imgui.Col_.window_bg, imgui.ImVec4(0, 0, 0, 0))
         imgui.dock_space_over_viewport(DOCK_ID, vp, imgui.DockNodeFlags_.passthru_central_node)
+        imgui.pop_style_color()
 
     def _build_layout(self, vp) -> None:
         dk = imgui.internal

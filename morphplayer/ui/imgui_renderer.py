@@ -66,6 +66,7 @@ class ImguiRenderer:
         self._vao = self._make_vao()
         self._textures: dict[int, moderngl.Texture] = {}   # imgui-owned (font atlas)
         self._user: dict[int, moderngl.Texture] = {}       # registered by the app
+        self._opaque: set = set()                          # user textures drawn without blending
         io = imgui.get_io()
         io.backend_flags |= imgui.BackendFlags_.renderer_has_textures
         pio = imgui.get_platform_io()
@@ -73,20 +74,34 @@ class ImguiRenderer:
         pio.renderer_texture_max_width = size
         pio.renderer_texture_max_height = size
         self.draw_calls = 0  # of the last render(), for tests and benchmarks
+        self.nearest_font = True
+        # Thick lines from geometry, not from textures baked into the atlas, so the
+        # atlas can be sampled with nearest filtering (imgui documents this pair).
+        imgui.get_io().fonts.flags |= imgui.ImFontAtlasFlags_.no_baked_lines
 
     def _make_vao(self):
+        # 32-bit indices: all draw lists share one vertex buffer per frame, each
+        # list's indices offset by where its vertices start.
         return self.ctx.vertex_array(
             self.prog, [(self._vbo, "2f 2f 4f1", "in_pos", "in_uv", "in_col")],
-            index_buffer=self._ibo, index_element_size=imgui.INDEX_SIZE)
+            index_buffer=self._ibo, index_element_size=4)
 
     # ------------------------------------------------------------ textures
-    def register_texture(self, texture: moderngl.Texture) -> imgui.ImTextureRef:
-        """Make a moderngl texture drawable with ``imgui.image``; returns its ref."""
+    def register_texture(self, texture: moderngl.Texture, opaque: bool = False) -> imgui.ImTextureRef:
+        """Make a moderngl texture drawable with ``imgui.image``; returns its ref.
+
+        opaque: the image has no transparency (the 3D view): its draws skip
+        blending, which halves their cost on a software rasteriser."""
         self._user[texture.glo] = texture
+        if opaque:
+            self._opaque.add(texture.glo)
+        else:
+            self._opaque.discard(texture.glo)
         return imgui.ImTextureRef(texture.glo)
 
     def unregister_texture(self, texture: moderngl.Texture) -> None:
         self._user.pop(texture.glo, None)
+        self._opaque.discard(texture.glo)
 
     def _update_textures(self) -> None:
         for tex in imgui.get_platform_io().textures:
@@ -99,7 +114,10 @@ class ImguiRenderer:
             comps = 4 if tex.format == imgui.ImTextureFormat.rgba32 else 1
             pixels = np.asarray(tex.get_pixels_array())
             t = self.ctx.texture((tex.width, tex.height), comps, pixels.tobytes())
-            t.filter = (moderngl.LINEAR, moderngl.LINEAR)
+            # Nearest: glyphs land on whole pixels (imgui snaps them) and lines are
+            # anti-aliased by geometry (the atlas has no baked lines), so
+            # bilinear filtering would only cost (30% of the UI's fill on llvmpipe).
+            t.filter = (moderngl.NEAREST, moderngl.NEAREST) if self.nearest_font else (moderngl.LINEAR, moderngl.LINEAR)
             t.repeat_x = t.repeat_y = False
             if comps == 1:  # white with alpha, like the reference backends
                 t.swizzle = "111R"
@@ -149,14 +167,28 @@ class ImguiRenderer:
         ctx.blend_equation = moderngl.FUNC_ADD
         ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA,
                           moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA)
+        # One upload per frame for all draw lists: writing a buffer that queued
+        # draws still read makes a software rasteriser (llvmpipe) finish them
+        # first, so a write per list would flush the frame a dozen times.
         vsize, isize = imgui.VERTEX_SIZE, imgui.INDEX_SIZE
+        idx_dtype = np.uint16 if isize == 2 else np.uint32
+        lists = [dl for dl in draw_data.cmd_lists if dl.idx_buffer.size() > 0]
+        vparts, iparts, starts = [], [], []
+        nv_total = ni_total = 0
+        for dl in lists:
+            nv, ni = dl.vtx_buffer.size(), dl.idx_buffer.size()
+            vparts.append(ctypes.string_at(dl.vtx_buffer.data_address(), nv * vsize))
+            idx = np.frombuffer(ctypes.string_at(dl.idx_buffer.data_address(), ni * isize), idx_dtype)
+            iparts.append(idx.astype(np.uint32) + np.uint32(nv_total))
+            starts.append(ni_total)
+            nv_total += nv
+            ni_total += ni
+        blend_off = False
         try:
-            for dl in draw_data.cmd_lists:
-                nv, ni = dl.vtx_buffer.size(), dl.idx_buffer.size()
-                if ni == 0:
-                    continue
-                self._upload(self._vbo, dl.vtx_buffer.data_address(), nv * vsize)
-                self._upload(self._ibo, dl.idx_buffer.data_address(), ni * isize)
+            if lists:
+                self._upload(self._vbo, b"".join(vparts))
+                self._upload(self._ibo, np.concatenate(iparts).tobytes())
+            for dl, first in zip(lists, starts):
                 for cmd in dl.cmd_buffer:
                     if cmd.elem_count == 0:
                         continue
@@ -168,12 +200,17 @@ class ImguiRenderer:
                     cx1, cy1 = min(cx1, fb_w), min(cy1, fb_h)
                     if cx1 <= cx0 or cy1 <= cy0:
                         continue
-                    tex = self._lookup(cmd.tex_ref.get_tex_id())
+                    tid = cmd.tex_ref.get_tex_id()
+                    tex = self._lookup(tid)
                     if tex is None:
                         continue
                     tex.use(0)
+                    opaque = tid in self._opaque
+                    if opaque != blend_off:
+                        (ctx.disable if opaque else ctx.enable)(moderngl.BLEND)
+                        blend_off = opaque
                     ctx.scissor = (int(cx0), int(fb_h - cy1), int(cx1 - cx0), int(cy1 - cy0))
-                    self._vao.render(moderngl.TRIANGLES, vertices=cmd.elem_count, first=cmd.idx_offset)
+                    self._vao.render(moderngl.TRIANGLES, vertices=cmd.elem_count, first=first + cmd.idx_offset)
                     self.draw_calls += 1
         finally:
             ctx.scissor = None
@@ -182,10 +219,12 @@ class ImguiRenderer:
     def _lookup(self, tex_id: int):
         return self._textures.get(tex_id) or self._user.get(tex_id)
 
-    def _upload(self, buf: moderngl.Buffer, address: int, nbytes: int) -> None:
-        if buf.size < nbytes:
-            buf.orphan(max(nbytes, 2 * buf.size))  # same GL name: the VAO stays valid
-        buf.write(ctypes.string_at(address, nbytes))
+    @staticmethod
+    def _upload(buf: moderngl.Buffer, data: bytes) -> None:
+        # Orphan first: fresh storage, so the write never waits for last frame's draws.
+        # (Same GL name: the VAO stays valid.)
+        buf.orphan(max(len(data), buf.size if buf.size >= len(data) else 2 * len(data)))
+        buf.write(data)
 
     # ------------------------------------------------------------- cleanup
     def release(self) -> None:

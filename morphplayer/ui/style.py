@@ -17,6 +17,7 @@ MUTED = (0.62, 0.64, 0.68, 1.0)
 A_COLOR = (0.95, 0.62, 0.20, 1.0)     # character A (matches the renderer's skeleton colours)
 B_COLOR = (0.35, 0.62, 0.98, 1.0)     # character B
 WINDOW_COLOR = (0.95, 0.62, 0.20, 0.28)
+WINDOW_BG = (0.135, 0.14, 0.15, 1.0)
 
 
 def setup(scale: float = 1.0) -> None:
@@ -43,7 +44,7 @@ def setup(scale: float = 1.0) -> None:
         st.scale_all_sizes(scale)
         st.font_scale_dpi = scale
     C = imgui.Col_
-    for idx, col in ((C.window_bg, (0.135, 0.14, 0.15, 1.0)),
+    for idx, col in ((C.window_bg, WINDOW_BG),
                      (C.child_bg, (0.115, 0.12, 0.13, 1.0)),
                      (C.popup_bg, (0.12, 0.125, 0.135, 0.98)),
                      (C.frame_bg, (0.215, 0.225, 0.245, 1.0)),

@@ -72,3 +72,23 @@ def test_the_timeline_shows_the_window(make_ui):
     inside = row[int((w0 + 0.1 * (w1 - w0)) / s.duration * w)]
     outside = row[int(0.5 * w0 / s.duration * w)]
     assert inside[0] - inside[2] > 20 and abs(outside[0] - outside[2]) < 10   # the orange band, only there
+
+
+def test_the_heat_map_shows_the_matrix_the_right_way_up(make_ui):
+    """Both axes: where the session's distance is low the picture is dark (viridis)."""
+    ui, d = make_ui(SIZE)
+    s, panel = ui.app.session, ui.app.panels["transition"]
+    x0, y0, w, h = panel.plot_rect
+    D, _ = scene_io.distance_matrix(s)
+    na, nb = D.shape
+    img = ui.image().astype(float)
+    rng = np.random.default_rng(0)
+    vals, pix, pix_flipped = [], [], []
+    for u, v in rng.uniform(0.05, 0.95, (300, 2)):
+        ci, cj = int(u * na), int((1 - v) * nb)        # x: A's frames; y: B's, upwards
+        if np.isfinite(D[ci, cj]):
+            vals.append(D[ci, cj])
+            pix.append(img[int(y0 + v * h), int(x0 + u * w)].sum())
+            pix_flipped.append(img[int(y0 + (1 - v) * h), int(x0 + u * w)].sum())
+    assert np.corrcoef(vals, pix)[0, 1] > 0.9
+    assert np.corrcoef(vals, pix_flipped)[0, 1] < 0.5

@@ -23,7 +23,17 @@ class Panel:
         if self.title in self.app.bring_to_front:
             self.app.bring_to_front.discard(self.title)
             imgui.set_next_window_focus()
+        # A docked panel's background is the frame's clear colour (App.frame):
+        # imgui would fill each docked window's and dock node's area again,
+        # about four screens of blending per frame, the most expensive part of
+        # the UI on a software rasteriser.  A floating panel keeps its own.
+        docked = getattr(self, "_docked", False)
+        if docked:
+            imgui.push_style_color(imgui.Col_.window_bg, imgui.ImVec4(0, 0, 0, 0))
         opened, _ = imgui.begin(self.title, None, flags)
+        if docked:
+            imgui.pop_style_color()
+        self._docked = imgui.is_window_docked()
         return opened
 
     def remember(self, name: str) -> None:

@@ -19,6 +19,20 @@ from .. import scene_io, style
 from .base import Panel
 
 MAX_CELLS = 160    # heat map resolution per side (the matrix is pooled down for display)
+# viridis (as implot's), low distance dark blue to high yellow
+VIRIDIS = np.array([(68, 1, 84), (72, 35, 116), (64, 67, 135), (52, 94, 141), (41, 120, 142), (32, 144, 140),
+                    (34, 167, 132), (68, 190, 112), (121, 209, 81), (189, 222, 38), (253, 231, 37)], np.float64)
+
+
+def colormap(values: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """``(H, W)`` values -> ``(H, W, 4)`` uint8 viridis (inf: dark grey)."""
+    u = np.clip((np.asarray(values, np.float64) - lo) / max(hi - lo, 1e-12), 0.0, 1.0)
+    x = u * (len(VIRIDIS) - 1)
+    k = np.minimum(np.floor(x).astype(int), len(VIRIDIS) - 2)
+    f = (x - k)[..., None]
+    rgb = VIRIDIS[k] * (1 - f) + VIRIDIS[k + 1] * f
+    rgb = np.where(np.isfinite(values)[..., None], rgb, 40.0)
+    return np.concatenate([rgb, np.full(rgb.shape[:-1] + (1,), 255.0)], -1).astype(np.uint8)
 
 
 def pooled(D: np.ndarray, n: int = MAX_CELLS) -> np.ndarray:
@@ -44,6 +58,10 @@ class TransitionPanel(Panel):
         self._cache_key = None
         self._cache = None
         self.kind = scene_io.DISTANCE_KINDS[0]
+        self._tex = None
+        self._tex_ref = None
+        self._tex_for = None
+        self.value_range = (0.0, 1.0)
         self.cell = (1.0, 1.0)
 
     def draw(self) -> None:
@@ -117,22 +135,18 @@ class TransitionPanel(Panel):
         fa, fb = na * ka, nb * kb                # the plot's axes are frames of A and of B
         self.matrix_shape = (fa, fb)
         self.cell = (ka, kb)
-        P = pooled(D)
-        finite = P[np.isfinite(P)]
-        lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
-        # Rows of the heat map run top to bottom: put B's frame 0 at the bottom.
-        values = np.ascontiguousarray(np.where(np.isfinite(P), P, hi).T[::-1], np.float64)
+        ref = self._texture(D)
         avail = imgui.get_content_region_avail()
         side = max(min(avail.x, 0.42 * avail.y), 80.0)
-        implot.push_colormap(implot.Colormap_.viridis)
         flags = implot.Flags_.no_legend | implot.Flags_.no_menus | implot.Flags_.no_box_select \
             | implot.Flags_.crosshairs
         if implot.begin_plot("##distance", imgui.ImVec2(-1, side), flags):
             ax = implot.AxisFlags_.lock | implot.AxisFlags_.no_grid_lines
             implot.setup_axes("frame of A", "frame of B", ax, ax)
             implot.setup_axes_limits(0, fa, 0, fb, implot.Cond_.always)
-            implot.plot_heatmap("##D", values, lo, hi if hi > lo else lo + 1.0, "",
-                                implot.Point(0, 0), implot.Point(fa, fb))
+            # One textured quad (the matrix as an image, made when it changes): a
+            # heat map of rectangles would be thousands of triangles every frame.
+            implot.plot_image("##D", ref, implot.Point(0, 0), implot.Point(fa, fb))
             self._marks(s, tr)
             pos = implot.get_plot_pos()
             size = implot.get_plot_size()
@@ -151,7 +165,6 @@ class TransitionPanel(Panel):
                     else:
                         self.app.report(f"A frame {i}, B frame {j}: the window does not fit the clips there")
             implot.end_plot()
-        implot.pop_colormap()
 
     def _marks(self, s, tr) -> None:
         cands = scene_io.candidates(s)[:8]
@@ -173,6 +186,32 @@ class TransitionPanel(Panel):
         spec.line_weight = 2
         spec.line_color = imgui.ImVec4(*style.ERROR)
         implot.plot_scatter("chosen", np.array([i], np.float64), np.array([j], np.float64), spec)
+
+    def _texture(self, D):
+        """The matrix as a viridis texture, remade only when the matrix changes."""
+        if self._tex_for is not D:
+            P = pooled(D)
+            finite = P[np.isfinite(P)]
+            lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+            # Image rows run top to bottom: B's last frame first, so frame 0 is at the bottom.
+            img = np.ascontiguousarray(colormap(P.T[::-1], lo, hi))
+            self._release_texture()
+            import moderngl
+            self._tex = self.app.ctx.texture((img.shape[1], img.shape[0]), 4, img.tobytes())
+            self._tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            self._tex_ref = self.app.gui.register_texture(self._tex)
+            self._tex_for = D
+            self.value_range = (lo, hi)
+        return self._tex_ref
+
+    def _release_texture(self) -> None:
+        if self._tex is not None:
+            self.app.gui.unregister_texture(self._tex)
+            self._tex.release()
+            self._tex = None
+
+    def release(self) -> None:
+        self._release_texture()
 
     def pick(self, i: int, j: int) -> None:
         """Start the morph at frame ``i`` of A and ``j`` of B (manual)."""

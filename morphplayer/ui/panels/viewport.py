@@ -6,6 +6,7 @@ again only when that size changes.
 """
 from __future__ import annotations
 
+import moderngl
 import numpy as np
 from imgui_bundle import imgui
 
@@ -98,7 +99,9 @@ class ViewportPanel(Panel):
             self.app.gui.unregister_texture(self.target.texture)
             self.target.release()
         self.target = RenderTarget(self.app.ctx, px, samples=4, aa="auto")   # FXAA on llvmpipe, MSAA on a GPU
-        self._tex_ref = self.app.gui.register_texture(self.target.texture)
+        # Shown 1:1: nearest sampling gives the same pixels, cheaper; and it is opaque.
+        self.target.texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self._tex_ref = self.app.gui.register_texture(self.target.texture, opaque=True)
 
     def _mouse(self, h: float) -> None:
         io = imgui.get_io()
