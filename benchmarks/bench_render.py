@@ -21,6 +21,9 @@ Per scene and size:
 - ``e2e``: the real capture loop (asynchronous readback, PNG writing on the
   encoder thread) to a temporary folder, frames per second; ``e2e_noenc``:
   the same without encoding (render + readback only).
+
+Each configuration runs ``--repeat`` times and the best figure is kept, since
+other work on a shared machine only ever slows a run down.
 """
 from __future__ import annotations
 
@@ -151,6 +154,20 @@ def bench(ctx, kind: str, size, aa: str, frames: int, instances: int = 1) -> dic
     return res
 
 
+def best_of(runs: list) -> dict:
+    """Best figure of each kind over repeated runs: highest fps, lowest ms."""
+    r = dict(runs[0])
+    for k, v in r.items():
+        if k.endswith("_fps"):
+            r[k] = max(x[k] for x in runs)
+        elif k.endswith("_ms") and isinstance(v, dict):
+            r[k] = {s: min(x[k][s] for x in runs) for s in v}
+        elif k.endswith("_ms"):
+            r[k] = min(x[k] for x in runs)
+    r["runs"] = len(runs)
+    return r
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--frames", type=int, default=240)
@@ -158,6 +175,8 @@ def main(argv=None) -> int:
     ap.add_argument("--aa", default="auto,msaa", help="comma list of auto, msaa, fxaa, none")
     ap.add_argument("--instances", type=int, default=100)
     ap.add_argument("--scenes", default="morph,side,x100")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs per configuration; the best of each figure is kept (the machine is shared)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     ctx = create_headless_context()
@@ -167,7 +186,9 @@ def main(argv=None) -> int:
     for kind in args.scenes.split(","):
         for size in sizes if kind != "x100" else sizes[:1]:
             for aa in args.aa.split(","):
-                r = bench(ctx, kind, size, aa, args.frames, args.instances if kind == "x100" else 1)
+                runs = [bench(ctx, kind, size, aa, args.frames, args.instances if kind == "x100" else 1)
+                        for _ in range(max(1, args.repeat))]
+                r = best_of(runs)
                 rows.append(r)
                 s = r["split_ms"]
                 print(f"{kind:6s} {r['size']:>9s} {r['aa']:5s}  e2e {r['e2e_fps']:6.1f} fps (PNG)  "

@@ -30,9 +30,11 @@ def register(sub):
         description="Render SCENE (a .scene.json file, or a motion such as Fox.glb#Walk or walk.bvh) "
                     "without a display, through EGL, to a folder of PNG frames or an MP4 file, with a "
                     "contact sheet of evenly spaced frames.  With --golden DIR each frame is compared "
-                    "with DIR/frame_NNNNN.png: a frame fails when more than 0.1%% of its pixels differ by "
-                    "more than 12/255 or the mean difference exceeds 1e-3; a diff image is written "
-                    "for each failing frame and the exit status is 1.")
+                    "with DIR/frame_NNNNN.png (e.g. an earlier render with the same options): a frame "
+                    "fails when more than 0.1% of its pixels differ by more than 12/255, the mean "
+                    "difference exceeds 1e-3, or the mean colour of some 16x16 block is off by more "
+                    "than 3/255; a diff image (golden | frame | difference) is written for each "
+                    "failing frame and the exit status is 1.")
     p.add_argument("scene", metavar="SCENE", help="scene file (.scene.json) or motion (.bvh, .glb[#Anim])")
     p.add_argument("-o", "--output", required=True, metavar="DIR|OUT.mp4",
                    help="folder for frame_NNNNN.png files, or an .mp4 file")

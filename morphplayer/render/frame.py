@@ -10,6 +10,12 @@ The meta-mesh dissolve (DESIGN.md, pipeline step 8): mesh A is drawn with
 Both use the same ordered-dither threshold per pixel, A keeping the pixels
 below it and B (complemented) the others, so where they overlap each pixel
 shows exactly one of them: a cross-dissolve with no sorting and no blending.
+
+Handles: a frame source that knows no Renderer (a Session, ``frames_from_scene``)
+puts the character's key (``"a"``/``"b"``) in ``CharacterDraw.handle``; whoever
+owns the Renderer swaps keys for handles
+(:func:`morphplayer.render.scene.bind_handles`) before drawing.  Several
+draws of one handle in a frame are drawn as instances of one draw.
 """
 from __future__ import annotations
 
