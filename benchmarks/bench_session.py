@@ -18,7 +18,8 @@ frames, blends, runs FK and makes both characters' skinning matrices.
 three.js (same run, node): an AnimationMixer per skeleton with two actions
 crossfading (``crossFadeTo`` kept in progress, so both clips are sampled and
 blended every frame), ``mixer.update(dt)`` then ``updateMatrixWorld(true)``,
-on CMU 02_01 / 02_03 (walk / run, 31 joints, loaded by three's BVHLoader).
+on CMU 02_01 / 02_03 (walk / run, 31 joints -- plus the 7 End Site bones
+three's BVHLoader adds, which it animates too).
 It computes less than we do (one skeleton, no retargeting, no meta-skeleton,
 no skinning matrices), so the comparison is generous to it.
 

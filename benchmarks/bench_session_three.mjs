@@ -45,6 +45,6 @@ for (const n of job.counts) {
     if (f >= 10) times.push(dt);  // after JIT warm-up
   }
   const bones = figs[0].holder.children[0];
-  let joints = 0; bones.traverse(() => joints++);
+  let joints = 0; bones.traverse((o) => { if (o.isBone && o.name !== 'ENDSITE') joints++; });
   console.log(JSON.stringify({ n, joints, frames, median_ms: quantile(times, 0.5), p99_ms: quantile(times, 0.99) }));
 }
