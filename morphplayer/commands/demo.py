@@ -65,10 +65,12 @@ def capture_headless(scene: Path, out_dir: Path, size) -> int:
     from . import render
     out_dir.mkdir(parents=True, exist_ok=True)
     mp4 = out_dir / "demo.mp4"
-    args = argparse.Namespace(scene=str(scene), output=str(mp4), size=f"{size[0]}x{size[1]}", frames=None,
-                              fps=None, golden=None, samples=4, no_contact_sheet=False, quiet=False,
-                              stats=False)
-    rc = render.run(args)
+    # Parse through the render command's own parser, so its defaults (and any
+    # option it gains) apply exactly as on its command line.
+    parser = argparse.ArgumentParser(prog="morphplayer")
+    render.register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["render", str(scene), "-o", str(mp4), "--size", f"{size[0]}x{size[1]}"])
+    rc = args.func(args)
     if rc == 0:
         print(f"wrote {mp4} and {mp4.with_suffix('.contact.png')}")
     return rc

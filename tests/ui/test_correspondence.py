@@ -158,3 +158,29 @@ def test_dragging_a_link_in_the_graph_pairs_two_bones(make_ui):
     assert ("Tail1", "Hips") not in scene_io.mapping(s).pairs
     ui.app.undo()
     assert ("Tail1", "Hips") in scene_io.mapping(s).pairs
+
+
+def test_dragging_a_twist_slider_is_one_undo_step(make_ui):
+    ui, d = make_ui(SIZE)
+    s, panel = ui.app.session, ui.app.panels["alignment"]
+    ui.app.bring_to_front.add("Alignment")
+    d.frames(2)
+    x, y, w, h = panel.rects["twist:LeftUpLeg"]
+    t_mid = sum(s.window) / 2                                   # the twist shows while morphing
+    pose0 = s.evaluate(t_mid).world.copy()
+    d.drag(x + w / 2, y + h / 2, x + w * 0.8, y + h / 2, steps=5)
+    deg = scene_io.twists(s).get("LeftUpLeg", 0.0)
+    assert deg > 20, ui.app.last_error                        # right of centre: a positive twist
+    assert not np.allclose(s.evaluate(t_mid).world, pose0)     # the live pose follows
+    assert ui.app.history.undo_label.startswith("twist LeftUpLeg")
+    n = len(ui.app.history)
+    ui.app.undo()
+    assert scene_io.twists(s).get("LeftUpLeg", 0.0) == 0.0 and len(ui.app.history) == n - 1
+    assert np.allclose(s.evaluate(t_mid).world, pose0, atol=1e-9)
+
+
+def test_a_bad_twist_is_refused(make_ui):
+    ui, _ = make_ui()
+    s = ui.app.session
+    assert not ui.app.panels["alignment"].set_twist("NoSuchJoint", 10.0)
+    assert "NoSuchJoint" in ui.app.last_error and "NoSuchJoint" not in scene_io.twists(s)
