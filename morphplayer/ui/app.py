@@ -182,14 +182,18 @@ class App:
             self.report("nothing to save: no scene is open" if self.session is None else
                         "choose a file name to save the scene")
             return False
-        ok, _ = self.guarded(f"save {path.name}", scene_io.save_scene, self, path)
-        if ok:
-            if path != self.scene_path and self.autosave_every is not None:
-                from .autosave import Autosaver
-                self.autosaver = Autosaver(self, path, self.autosave_every)
-            self.scene_path = path
-            self.info(f"saved {path}")
-        return ok
+        # The scene is serialised now (a consistent snapshot) and written in the background.
+        ok, files = self.guarded(f"save {path.name}", scene_io.scene_files, self, path)
+        if not ok:
+            return False
+        if path != self.scene_path and self.autosave_every is not None:
+            from .autosave import Autosaver
+            self.autosaver = Autosaver(self, path, self.autosave_every)
+        self.scene_path = path
+        self.jobs.submit(f"save {path.name}", lambda job: scene_io.write_files(files),
+                         on_done=lambda _: self.info(f"saved {path}"),
+                         on_error=lambda e: self.report(e, f"save {path.name}"))
+        return True
 
     def mark_dirty(self) -> None:
         """Something the scene file holds changed: autosave it soon."""

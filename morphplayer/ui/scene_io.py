@@ -617,15 +617,10 @@ def scene_files(app, path) -> list:
         out[key] = c
     m = mapping(s)
     if m is not None:
-        from ..io.mapfile import format_mapfile, read_mapfile
+        from ..io.mapfile import format_mapfile
         src = map_file(s)
-        same = False
-        if src is not None and Path(src).exists():
-            try:
-                old = read_mapfile(src)
-                same = old.pairs == m.pairs and old.twist == m.twist
-            except Exception:  # noqa: BLE001 - an unreadable file is not the same map
-                same = False
+        old = _map_on_disk(src) if src is not None else None
+        same = old is not None and old.pairs == m.pairs and old.twist == m.twist
         if same:
             out["map"] = _rel(src, folder, "the map")
         else:
@@ -640,6 +635,27 @@ def scene_files(app, path) -> list:
                      "fov": round(cam["fov"], 3), "follow": cam["follow"]}
     files.append((path, json.dumps(out, indent=2) + "\n"))
     return files
+
+
+_MAP_CACHE: dict = {}
+
+
+def _map_on_disk(path):
+    """The map file at ``path`` as read (cached by size and mtime: autosave asks
+    every few seconds and must not reread it), or None if unreadable."""
+    from ..io.mapfile import read_mapfile
+    try:
+        st = Path(path).stat()
+    except OSError:
+        return None
+    key = (str(path), st.st_size, st.st_mtime_ns)
+    if key not in _MAP_CACHE:
+        try:
+            _MAP_CACHE.clear()
+            _MAP_CACHE[key] = read_mapfile(path)
+        except Exception:  # noqa: BLE001 - an unreadable file is not the same map
+            return None
+    return _MAP_CACHE[key]
 
 
 def write_files(files) -> list:

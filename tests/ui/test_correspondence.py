@@ -131,12 +131,14 @@ def test_loading_a_bad_map_shows_the_error_and_keeps_the_map(make_ui, tmp_path):
     before = scene_io.mapping(s)
     bad = tmp_path / "bad.map.json"
     bad.write_text('{"pairs": [["Hips", "Hips"], ')
-    assert not panel.load_map(bad)
+    panel.load_map(bad)                       # read in the background, like the Load button
+    ui.app.jobs.wait()
+    d.frames(1)
     assert scene_io.mapping(s) is before and panel.pairs == list(before.pairs)
     assert "bad.map.json" in ui.app.last_error
     other = tmp_path / "other.map.json"
     other.write_text('{"pairs": [["Foo", "Bar"], ["Baz", "Qux"]]}')
-    assert not panel.load_map(other)
+    assert not panel.load_map(other, background=False)
     assert "other skeletons" in ui.app.last_error
     assert scene_io.mapping(s) is before
     d.frames(2)                                   # and the UI still draws
@@ -184,3 +186,23 @@ def test_a_bad_twist_is_refused(make_ui):
     s = ui.app.session
     assert not ui.app.panels["alignment"].set_twist("NoSuchJoint", 10.0)
     assert "NoSuchJoint" in ui.app.last_error and "NoSuchJoint" not in scene_io.twists(s)
+
+
+def test_save_then_load_a_map_round_trips_pairs_and_twists(make_ui, tmp_path):
+    ui, d = make_ui()
+    s, panel = ui.app.session, ui.app.panels["correspondence"]
+    ui.app.panels["alignment"].set_twist("LeftHand", 25.0)
+    before = scene_io.mapping(s)
+    out = tmp_path / "mine.map.json"
+    assert panel.save_map(out)
+    ui.app.jobs.wait()
+    assert out.exists()
+    panel.edit_pairs("drop head", [p for p in panel.pairs if p[0] != "Head"])
+    ui.app.panels["alignment"].set_twist("LeftHand", 0.0)
+    panel.load_map(out)
+    ui.app.jobs.wait()
+    d.frames(1)
+    m = scene_io.mapping(s)
+    assert m.pairs == before.pairs and m.twist == {"LeftHand": 25.0}
+    ui.app.undo()                              # the load is one step
+    assert ("Head", "Head") not in scene_io.mapping(s).pairs

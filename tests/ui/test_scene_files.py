@@ -27,6 +27,7 @@ def test_saved_scene_reopens_with_the_edited_map_and_twist(make_ui, scene_copy, 
     assert align.set_twist("LeftHand", 35.0)
     out = tmp_path / "mine.scene.json"
     assert app.save_scene(out), app.last_error
+    app.jobs.wait()
     js = json.loads(out.read_text())
     assert js["a"]["motion"] == "dog.glb#Walk" and js["map"] == "mine.map.json"
     saved_map = json.loads((tmp_path / "mine.map.json").read_text())
@@ -40,6 +41,7 @@ def test_unchanged_map_is_referenced_not_copied(make_ui, scene_copy, tmp_path):
     ui, _ = make_ui((640, 360), scene=scene_copy)
     out = tmp_path / "same.scene.json"
     assert ui.app.save_scene(out)
+    ui.app.jobs.wait()
     assert json.loads(out.read_text())["map"] == "dog_to_human.map.json"
     assert not (tmp_path / "same.map.json").exists()
 

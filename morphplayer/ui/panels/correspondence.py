@@ -99,8 +99,9 @@ class CorrespondencePanel(Panel):
         if m is not None and m.path:
             self.map_file.path = display_path(m.path)
 
-    def set_pairs(self, pairs, confidence=None) -> None:
-        """Make ``pairs`` the draft; apply it to the session when valid.
+    def set_pairs(self, pairs, confidence=None, twist=None) -> None:
+        """Make ``pairs`` the draft; apply it to the session when valid (with
+        ``twist``, default: the current twists of joints still paired).
         This is what undo/redo replays."""
         s = self.session
         self.pairs = [tuple(p) for p in pairs]
@@ -114,8 +115,8 @@ class CorrespondencePanel(Panel):
             self._scroll_to = min(self.invalid)       # show the first refused pair
         if not self.invalid and self.general_error is None:
             old = scene_io.mapping(s)
-            twist = {k: v for k, v in (old.twist if old else {}).items()
-                     if k in {b for _, b in self.pairs}}
+            src_twist = (old.twist if old else {}) if twist is None else twist
+            twist = {k: v for k, v in src_twist.items() if k in {b for _, b in self.pairs}}
             conf = tuple(self.confidence.get(p, 1.0) for p in self.pairs) if self.confidence else None
             m = Mapping(tuple(self.pairs), twist, self.hints[0], self.hints[1], conf)
             try:
@@ -176,41 +177,47 @@ class CorrespondencePanel(Panel):
             return False
         return self.edit_pairs(f"suggest ({len(pairs)} pairs)", pairs, conf)
 
-    def load_map(self, path) -> bool:
+    def load_map(self, path, background: bool = True) -> bool:
+        """Read a map file (in the background: the frame loop never waits on
+        the disk) and make it the draft; see :meth:`apply_loaded_map`."""
         from ...io.mapfile import read_mapfile
-        ok, m = self.app.guarded(f"load map {Path(path).name}", read_mapfile, path)
-        if not ok:
-            return False
+        name = Path(path).name
+        if background:
+            self.app.jobs.submit(f"load {name}", lambda job: read_mapfile(path),
+                                 on_done=lambda m: self.apply_loaded_map(path, m),
+                                 on_error=lambda e: self.app.report(e, f"load map {name}"))
+            return True
+        ok, m = self.app.guarded(f"load map {name}", read_mapfile, path)
+        return ok and self.apply_loaded_map(path, m)
+
+    def apply_loaded_map(self, path, m) -> bool:
+        """A map read from ``path``: one undo step; pairs that do not fit are red
+        (the session keeps its map); a map for other skeletons is refused."""
         s = self.session
+        if s is None:
+            self.app.report(f"{path}: open a scene before loading a map")
+            return False
         bad, general = validate_pairs(list(m.pairs), lambda mm: scene_io.check_mapping(s, mm))
         if general is not None and not bad:
             self.app.report(MappingError(path, general), "load map")   # other skeletons: keep the current map
             return False
         self.hints = (m.source, m.target)
         conf = dict(zip(m.pairs, m.confidence)) if m.confidence else {}
-        old_twist = scene_io.twists(self.session)
-
-        def do():
-            self.set_pairs(list(m.pairs), conf)
-            if not self.invalid and self.general_error is None:
-                for name, deg in m.twist.items():
-                    scene_io.set_twist(self.session, name, deg)
-
-        def undo():
-            self.set_pairs(old_pairs, old_conf)
-            for name in m.twist:
-                scene_io.set_twist(self.session, name, old_twist.get(name, 0.0))
-
         old_pairs, old_conf = list(self.pairs), dict(self.confidence)
-        ok = self.app.edit(f"load map {Path(path).name}", do, undo)
+        old_twist = scene_io.twists(s)
+        ok = self.app.edit(f"load map {Path(path).name}",
+                           lambda: self.set_pairs(list(m.pairs), conf, twist=m.twist),
+                           lambda: self.set_pairs(old_pairs, old_conf, twist=old_twist))
         if ok:
             self.map_file.path = display_path(path)
             if self.invalid:
                 self.app.report(f"{path}: {next(iter(self.invalid.values()))} (shown in red; not applied)")
         return ok
 
-    def save_map(self, path) -> bool:
-        from ...io.mapfile import write_mapfile
+    def save_map(self, path, background: bool = True) -> bool:
+        """Write the session's map (pairs, twists, confidences) to ``path``."""
+        from ...io.mapfile import format_mapfile
+        from ..scene_io import write_files
         if self.invalid or self.general_error:
             self.app.report("save map: the map has invalid pairs (red); fix them first")
             return False
@@ -218,7 +225,16 @@ class CorrespondencePanel(Panel):
         if m is None:
             self.app.report("save map: no map to save")
             return False
-        ok, _ = self.app.guarded(f"save map {Path(path).name}", write_mapfile, path, m)
+        ok, text = self.app.guarded("save map", format_mapfile, m)
+        if not ok:
+            return False
+        files = [(Path(path), text)]
+        if background:
+            self.app.jobs.submit(f"save {Path(path).name}", lambda job: write_files(files),
+                                 on_done=lambda _: self.app.info(f"saved {path}"),
+                                 on_error=lambda e: self.app.report(e, "save map"))
+            return True
+        ok, _ = self.app.guarded(f"save map {Path(path).name}", write_files, files)
         if ok:
             self.app.info(f"saved {path}")
         return ok
