@@ -85,6 +85,7 @@ class App:
         self.show_timing = True                # off for golden images (the numbers vary)
         self._layout_built = False
         self.bring_to_front: set = {"Transition", "Correspondence"}   # tabs shown first
+        self.focus_taken = False
         self.quit_requested = False
         self.want_window_screenshot: Path | None = None
         self._closed = False
@@ -253,6 +254,7 @@ class App:
         if self.session is not None:
             self.guarded("play", self.session.advance, dt)
         imgui.new_frame()
+        self.focus_taken = False
         try:
             self._main_menu()
             self._dock_space()

@@ -20,8 +20,10 @@ class Panel:
     def begin(self, flags: int = 0) -> bool:
         """``imgui.begin`` of this panel's window (always pair with ``imgui.end``);
         brings the window's tab to the front when the app asked for it."""
-        if self.title in self.app.bring_to_front:
+        if self.title in self.app.bring_to_front and not self.app.focus_taken:
+            # One per frame: a second focus in the same frame would undo the first tab's selection.
             self.app.bring_to_front.discard(self.title)
+            self.app.focus_taken = True
             imgui.set_next_window_focus()
         # A docked panel's background is the frame's clear colour (App.frame):
         # imgui would fill each docked window's and dock node's area again,

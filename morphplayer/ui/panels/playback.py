@@ -62,8 +62,7 @@ class PlaybackPanel(Panel):
                                             imgui.SliderFlags_.logarithmic)
         if changed:
             app.guarded("speed", s.set_speed, speed)
-        if imgui.is_item_hovered() and imgui.is_mouse_double_clicked(imgui.MouseButton_.left):
-            app.guarded("speed", s.set_speed, 1.0)
+        _tip("Playback speed (double-click to type a value)")
         imgui.same_line()
         changed, loop = imgui.checkbox("loop", bool(s.loop))
         if changed:
