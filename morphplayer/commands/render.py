@@ -56,6 +56,18 @@ def register(sub):
     p.set_defaults(func=run)
 
 
+def morph_session(spec):
+    """A player Session when ``spec`` is a scene file with two characters and
+    a map (the morph), else None (characters play their own motions)."""
+    if not str(spec).endswith(".json"):
+        return None
+    from ..player.scene import load_session, read_scene
+    sc = read_scene(spec)
+    if "b" not in sc.characters or sc.map is None:
+        return None
+    return load_session(spec)
+
+
 def run(args) -> int:
     from ..render.capture import render_scene
     from ..render.scene import load_scene
@@ -66,10 +78,16 @@ def run(args) -> int:
     if args.samples < 0 or args.samples > 64:
         raise InputError("--samples", f"{args.samples} MSAA samples is outside 0 .. 64")
     scene = load_scene(args.scene)
+    frame_fn = duration = None
+    session = morph_session(args.scene)
+    if session is not None:
+        # Two characters and a map: render the morph the player shows.
+        from ..render.session_frames import session_frame_fn
+        frame_fn, duration = session_frame_fn(session), session.duration
     res = render_scene(scene, args.output, size=size, frames=args.frames, fps=args.fps,
                        golden=args.golden, samples=args.samples, progress=not args.quiet,
                        contact_sheet=not args.no_contact_sheet, aa=args.aa,
-                       skinning=args.skinning)
+                       skinning=args.skinning, frame_fn=frame_fn, duration=duration)
     if args.stats:
         print(res.stats.summary(), file=sys.stderr)
     if res.golden_failures:

@@ -146,7 +146,8 @@ class RenderResult:
 
 def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: float | None = None,
                  golden=None, samples: int = 4, progress: bool = True, contact_sheet: bool = True,
-                 ctx=None, frame_fn=None, aa: str = "auto", skinning: str = "linear") -> RenderResult:
+                 ctx=None, frame_fn=None, aa: str = "auto", skinning: str = "linear",
+                 duration: float | None = None) -> RenderResult:
     """Render ``scene`` (a :class:`morphplayer.render.scene.Scene`) to ``out``:
     a folder of PNGs, or a ``.mp4`` file; plus a contact sheet
     (``DIR/contact_sheet.png`` or ``OUT.contact.png``); ``golden``: a folder
@@ -160,14 +161,17 @@ def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: fl
     ``frame_fn(times) -> [Frame]`` defaults to
     :func:`~morphplayer.render.scene.frames_from_scene` on ``scene``, with
     ``CharacterDraw.handle`` the scene's character key; a Session plugs in
-    here.  Bad input raises InputError before any output exists."""
+    here (:func:`morphplayer.render.session_frames.session_frame_fn`), with
+    ``duration`` its timeline length.  Bad input raises InputError before any
+    output exists."""
     from .scene import bind_handles, frames_from_scene, scene_camera
     from .context import create_headless_context
     check_size(*size)
     fps = float(fps or scene.fps)
     if not (np.isfinite(fps) and 0 < fps <= 1000):
         raise InputError("--fps", f"frame rate {fps:g} is outside 0 .. 1000")
-    n = int(frames if frames is not None else max(1, int(round(scene.duration * fps)) + 1))
+    duration = scene.duration if duration is None else float(duration)
+    n = int(frames if frames is not None else max(1, int(round(duration * fps)) + 1))
     if not 1 <= n <= 1_000_000:
         raise InputError("--frames", f"frame count {n} is outside 1 .. 1000000")
     out = Path(out)
@@ -191,7 +195,8 @@ def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: fl
                    if c.mesh is not None}
         base_fn = frame_fn or (lambda t: frames_from_scene(scene, t))
         fn = lambda t: [bind_handles(f, handles) for f in base_fn(t)]
-        rig = scene_camera(scene, target.aspect)
+        rig = scene_camera(scene, target.aspect,
+                           None if frame_fn is None else base_fn(np.linspace(0.0, duration, 13)))
         camera_for = lambda f: rig.at(f.follow)
 
         if is_mp4:

@@ -174,19 +174,8 @@ def info(session) -> SessionInfo:
 
 def _measure(session, i: SessionInfo) -> None:
     """Ground height (lowest skinned vertex or joint over the clip) and size."""
-    from ..core.skinning import skin_vertices
-    times = np.linspace(0.0, session.duration, 9)
-    low, sizes = np.inf, []
-    for c in session.characters:
-        sizes.append(c.mesh.size() if c.mesh is not None else c.motion.skeleton.size())
-    for t in times:
-        f = session.evaluate(t)
-        low = min(low, float(f.world_pos[:, 1].min()))
-        for c, cf in zip(session.characters, f.characters):
-            if c.mesh is not None and cf.weight > 0:
-                low = min(low, float(skin_vertices(c.mesh, cf.skin)[:, 1].min()))
-    i.ground = float(low) if np.isfinite(low) else 0.0
-    i.scale = float(max(sizes))
+    from ..render.session_frames import measure_session
+    i.ground, i.scale = measure_session(session)
 
 
 def load_session(path):
@@ -228,24 +217,14 @@ def render_frame_at(session, handles: dict, t: float):
     already carry the session's shrink of one-side parts.  The meta-skeleton
     is added as a skeleton, coloured from A's colour to B's with ``w`` (shown
     when the view shows skeletons, or when a character has no mesh)."""
-    from ..render import CharacterDraw, Frame as RFrame, SkeletonDraw
     if isinstance(session, PreviewSession):
         f = session.evaluate(float(t))
         return replace(f, characters=[replace(c, handle=handles[c.handle]) for c in f.characters
                                       if c.handle in handles])
-    f = session.evaluate(float(t))
-    chars = []
-    for key, cf, complement in (("a", f.characters[0], False), ("b", f.characters[1], True)):
-        h = handles.get(key)
-        if h is not None and cf.weight > 0.0:
-            chars.append(CharacterDraw(h, cf.skin, visibility=float(cf.weight), complement=complement))
-    w = float(f.w)
-    from . import style
-    col = tuple((1 - w) * a + w * b for a, b in zip(style.A_COLOR, style.B_COLOR))
-    skel = SkeletonDraw(f.world_pos, session.meta.parents, color=col)
+    from ..render.session_frames import session_frame
     i = info(session)
-    return RFrame(chars, [skel], ground_height=i.ground, scale=i.scale,
-                  follow=f.world_pos[session.meta.top].copy(), time=float(t))
+    # Always hand the meta-skeleton over: the view decides whether to show it.
+    return session_frame(session, t, handles, i.ground, i.scale, skeleton=True)
 
 
 def bounds(session, times=None, samples: int = 9, relative: bool = False):

@@ -7,6 +7,8 @@ from pathlib import Path
 import imgui_bundle
 from imgui_bundle import imgui
 
+from ..render.session_frames import A_COLOR, B_COLOR  # noqa: F401 - one source for UI and captures
+
 FONT_SIZE = 15.0
 FONT_FILE = Path(imgui_bundle.__file__).parent / "assets" / "fonts" / "Roboto" / "Roboto-Regular.ttf"
 
@@ -14,8 +16,6 @@ ERROR = (0.95, 0.33, 0.30, 1.0)
 WARN = (0.95, 0.75, 0.30, 1.0)
 OK = (0.45, 0.85, 0.45, 1.0)
 MUTED = (0.62, 0.64, 0.68, 1.0)
-A_COLOR = (0.95, 0.62, 0.20, 1.0)     # character A (matches the renderer's skeleton colours)
-B_COLOR = (0.35, 0.62, 0.98, 1.0)     # character B
 WINDOW_COLOR = (0.95, 0.62, 0.20, 0.28)
 WINDOW_BG = (0.135, 0.14, 0.15, 1.0)
 
