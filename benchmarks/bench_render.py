@@ -24,6 +24,23 @@ Per scene and size:
 
 Each configuration runs ``--repeat`` times and the best figure is kept, since
 other work on a shared machine only ever slows a run down.
+
+Measured (2-core Xeon VM shared with other jobs, llvmpipe / Mesa 22.3.6,
+240 frames, best of 3; split in ms per frame; e2e in fps):
+
+    scene  size      aa    e2e PNG  no encode | evaluate upload draw  readback encode
+    morph  640x360   fxaa   58.9     85.2     |   1.12    0.12   7.83   3.82    4.75
+    morph  640x360   msaa   53.5     71.7     |   1.19    0.11  11.78   1.89    4.80
+    morph  1280x720  fxaa   20.9     30.1     |   1.35    0.14  19.10  14.84   13.12
+    morph  1280x720  msaa   19.0     27.6     |   1.31    0.13  28.28   6.89   13.11
+    side   640x360   fxaa   62.6     91.4     |   1.16    0.11   6.68   4.04    4.71
+    side   640x360   msaa   54.1     72.6     |   1.20    0.12  12.32   1.98    4.77
+    side   1280x720  fxaa   20.3     28.4     |   1.49    0.16  18.87  16.09   14.30
+    x100   640x360   fxaa    5.8      6.0     |   1.96    0.39 161.42   6.31   12.59
+    x100   640x360   msaa    3.6      4.0     |   1.98    0.43 242.23   3.43   11.35
+
+(x100 draws 1.3 M triangles a frame; llvmpipe transforms vertices on the
+calling thread.  Run-to-run spread on this shared machine is +-25 %.)
 """
 from __future__ import annotations
 
