@@ -5,13 +5,12 @@ pipeline, and where the time goes.
                                                 [--aa auto,msaa] [--instances 100] [--json OUT]
 
 Scenes (the built-in assets/demo.scene.json):
-- ``morph``: the dog and the human superimposed, both dissolving at w = 0.5
-  (both meshes drawn every frame with the dither shader: the cost of a frame
-  inside a transition).  Until the meta-skeleton Session exists each plays
-  its own walk (``frames_from_scene``); the work per frame is the same;
+- ``morph``: the player Session's dog -> human morph, timeline times folded
+  into the transition window, so every frame evaluates the meta-skeleton and
+  draws both meshes dithered (the most expensive part of the demo);
 - ``side``: the two walking side by side, solid (outside a transition);
-- ``x100``: the morph scene as 100 characters (100 instances of each mesh,
-  each with its own pose and place, one instanced draw per mesh).
+- ``x100``: the morph scene as 100 characters on a grid (100 instances of
+  each mesh, one instanced draw per mesh).
 
 Per scene and size:
 - ``split``: the stages one after another with ``ctx.finish()`` between
@@ -66,56 +65,63 @@ from morphplayer.render.png import encode_png  # noqa: E402
 from morphplayer.render.scene import bind_handles, frames_from_scene, load_scene, scene_camera  # noqa: E402
 
 
-def frame_source(scene, handles, kind: str, instances: int):
+def _instanced(frames, instances: int, spacing: float):
+    """Each frame's characters as ``instances`` copies on a square grid."""
+    n = int(round(np.sqrt(instances)))
+    grid = np.array([[(i % n - (n - 1) / 2) * spacing, 0.0, (i // n - (n - 1) / 2) * spacing]
+                     for i in range(instances)])
+    out = []
+    for f in frames:
+        chars = []
+        for c in f.characters:
+            skin = np.repeat(np.asarray(c.skin)[None], instances, 0).copy()
+            skin[:, :, :3, 3] += grid[:, None, :]
+            chars.append(replace(c, skin=skin, visibility=np.full(instances, float(c.visibility))))
+        out.append(replace(f, characters=chars))
+    return out
+
+
+def frame_source(kind: str, scene, session, handles, instances: int):
     """``times -> [Frame]`` for a bench scene (see the module docstring)."""
-    spacing = 1.6 * scene.scale
+    if kind == "side":
+        return lambda times: [bind_handles(f, handles) for f in frames_from_scene(scene, times)]
+    from morphplayer.render.session_frames import measure_session, session_frame
+    ground, scale = measure_session(session)
+    start, end = session.window
 
     def fn(times):
-        frames = [bind_handles(f, handles) for f in frames_from_scene(scene, times)]
-        if kind == "side":
-            return frames
-        out = []
-        for f in frames:
-            a, b = f.characters
-            if instances == 1:
-                chars = [replace(a, visibility=0.5), replace(b, visibility=0.5, complement=True)]
-            else:
-                n = int(round(np.sqrt(instances)))
-                grid = np.array([[(i % n - (n - 1) / 2) * spacing, 0.0, (i // n - (n - 1) / 2) * spacing]
-                                 for i in range(instances)])
-
-                def many(c):
-                    s = np.repeat(np.asarray(c.skin)[None], instances, 0).copy()
-                    s[:, :, :3, 3] += grid[:, None, :]
-                    return s
-                chars = [replace(a, skin=many(a), visibility=np.full(instances, 0.5)),
-                         replace(b, skin=many(b), visibility=np.full(instances, 0.5), complement=True)]
-            out.append(replace(f, characters=chars))
-        return out
+        # Times folded into the morph window: both meshes are drawn, dithered.
+        tt = start + 0.02 + np.mod(np.atleast_1d(times), end - start - 0.04)
+        frames = [bind_handles(session_frame(session, t, None, ground, scale), handles) for t in tt]
+        return frames if instances == 1 else _instanced(frames, instances, 1.6 * scale)
     return fn
 
 
-def superimpose(scene):
-    for c in scene.characters:
-        c.offset = np.zeros(3)
-
-
 def bench(ctx, kind: str, size, aa: str, frames: int, instances: int = 1) -> dict:
-    scene = load_scene(ROOT / "assets" / "demo.scene.json")
+    path = ROOT / "assets" / "demo.scene.json"
+    scene = load_scene(path)
+    session = None
     if kind != "side":
-        superimpose(scene)
+        from morphplayer.player.scene import load_session
+        session = load_session(path)
     renderer = Renderer(ctx)
     target = RenderTarget(ctx, size, 4, aa)
-    handles = {c.key: renderer.add_character(c.mesh) for c in scene.characters}
-    fn = frame_source(scene, handles, kind, instances)
-    rig = scene_camera(scene, target.aspect)
+    meshes = {c.key: c.mesh for c in scene.characters} if session is None else \
+        dict(zip("ab", (c.mesh for c in session.characters)))
+    handles = {k: renderer.add_character(m) for k, m in meshes.items()}
+    fn = frame_source(kind, scene, session, handles, instances)
+    if session is None:
+        rig = scene_camera(scene, target.aspect)
+    else:
+        from morphplayer.render.session_frames import session_frame
+        rig = scene_camera(scene, target.aspect,
+                           [session_frame(session, t) for t in np.linspace(0, session.duration, 13)])
     if instances > 1:
-        from morphplayer.render.camera import Camera
+        from morphplayer.render.camera import Camera, FollowCamera
         n = int(round(np.sqrt(instances)))
         half = 0.5 * n * 1.6 * scene.scale
         cam = Camera.framing(np.array([-half, 0, -half]), np.array([half, 1.8, half]), target.aspect,
                              pitch_deg=30.0)
-        from morphplayer.render.camera import FollowCamera
         rig = FollowCamera(cam, axes="")
     times = np.arange(frames) / 30.0
     res = {"scene": kind, "size": f"{size[0]}x{size[1]}", "aa": target.aa, "frames": frames,

@@ -57,19 +57,25 @@ def test_demo_scene_side_by_side(renderer, snapshot, golden):
 
 
 @pytest.mark.parametrize("w", [0.0, 0.5, 1.0])
-def test_dissolve_dog_to_human(renderer, snapshot, golden, w):
-    """The meta-mesh dissolve: the dog at visibility 1 - w and the human at w
-    (complementary dither), both at the same spot.  Until the meta-skeleton
-    Session drives the morph, each keeps its own walk pose."""
-    scene = load_scene(asset("demo.scene.json"))
-    for c in scene.characters:
-        c.offset = np.zeros(3)
-
-    def edit(frame):
-        a, b = frame.characters
-        return replace(frame, characters=[replace(a, visibility=1.0 - w),
-                                          replace(b, visibility=w, complement=True)])
-    golden.check(scene_image(renderer, snapshot, scene, 1.0, edit=edit), suffix=None)
+def test_morph_dog_to_human(renderer, snapshot, golden, w):
+    """The demo's morph through the player Session: the meta-mesh at w = 0
+    (the dog), 0.5 (both dithered, one-side parts shrunk halfway) and 1 (the
+    human), framed as ``morphplayer render`` frames it."""
+    from morphplayer.player.scene import load_session
+    from morphplayer.render.scene import bind_handles, scene_camera
+    from morphplayer.render.session_frames import measure_session, session_frame
+    path = asset("demo.scene.json")
+    s = load_session(path)
+    start, end = s.window
+    t = {0.0: 0.5 * start, 0.5: 0.5 * (start + end), 1.0: min(end + 0.5, s.duration)}[w]
+    assert s.weight_at(t) == pytest.approx(w, abs=1e-9)
+    ground, scale = measure_session(s)
+    handles = {k: renderer.add_character(c.mesh) for k, c in zip("ab", s.characters)}
+    cam_frames = [session_frame(s, u, None, ground, scale) for u in np.linspace(0.0, s.duration, 13)]
+    rig = scene_camera(load_scene(path), 16 / 9, cam_frames)
+    f = bind_handles(session_frame(s, t, None, ground, scale), handles)
+    assert len(f.characters) == (2 if 0 < w < 1 else 1)
+    golden.check(snapshot(renderer, f, rig.at(f.follow)))
 
 
 def test_cylinders_linear_and_dual_quaternion(renderer, snapshot, golden):
