@@ -118,6 +118,66 @@ def hip_height(motion: Motion) -> float:
     return float(np.median(wp[:, body_root(motion.skeleton), 1] - lowest_points(motion.skeleton, wr, wp)))
 
 
+# ------------------------------------------------------------------- statistics FK
+# Hamilton product as one matmul: (a outer b) flattened (..., 16) @ _QMUL16 (16, 4).
+_QMUL16 = np.zeros((16, 4))
+for (_i, _j, _k, _sgn) in [(0, 0, 0, 1), (1, 1, 0, -1), (2, 2, 0, -1), (3, 3, 0, -1),
+                           (0, 1, 1, 1), (1, 0, 1, 1), (2, 3, 1, 1), (3, 2, 1, -1),
+                           (0, 2, 2, 1), (1, 3, 2, -1), (2, 0, 2, 1), (3, 1, 2, 1),
+                           (0, 3, 3, 1), (1, 2, 3, 1), (2, 1, 3, -1), (3, 0, 3, 1)]:
+    _QMUL16[4 * _i + _j, _k] = _sgn
+_QMUL16T = np.ascontiguousarray(_QMUL16.T)  # (4, 16)
+
+
+def _stats_tables(skel: Skeleton):
+    """Per-skeleton constants of :func:`_heights`: levels, parents, the (J, J-1)
+    ancestor-or-self sum matrix, the body masks and end sites, the body root."""
+    J = skel.num_joints
+    A = ancestor_matrix(skel)[1:, :].astype(np.float64)  # A[i-1, j]: joint i is j's ancestor
+    A[np.arange(J - 1), np.arange(1, J)] = 1.0  # ... or j itself
+    jm, em = _body_mask(skel)
+    e = skel.end_parents[em]
+    levels = tuple((_runs(lvl), skel.parents[lvl], lvl.size) for lvl in skel.levels)
+    off = skel.offsets[1:].T[:, :, None]  # (3, J-1, 1)
+    eoff = skel.end_offsets[em].T[:, :, None]
+    return dict(levels=levels, AT=np.ascontiguousarray(A.T), jm=np.nonzero(jm)[0], e=e,
+                root=body_root(skel), off=off, eoff=eoff)
+
+
+def _rot_dy(R, p, off):
+    """Y of offsets ``off (3, k, N|1)`` rotated by the rotations ``R[:, p]``
+    ((4, J, N)), less nothing: ``v_y'`` of ``v' = v + 2w (u x v) + 2 u x (u x v)``."""
+    w, x, y, z = R[:, p]
+    vx, vy, vz = off
+    return vy + 2.0 * (vx * (w * z + x * y) + vz * (y * z - w * x) - vy * (x * x + z * z))
+
+
+def _heights(skel: Skeleton, tab, local_rot, root_y, local_pos=None):
+    """Heights of the poses ``(N, J, 4)`` (root heights ``root_y (N,)``):
+    ``(Y (J, N) of the joints, body root height above the body's lowest joint
+    or end site (N,), that lowest point (N,))``: the numbers :func:`.fk.fk`
+    and :func:`lowest_points` give, to round-off (same formulas, other order).
+    Only Y is formed, and each level's rotations are one outer product and
+    one matmul: full FK's component-wise passes dominate at a few hundred poses.
+    """
+    N, J = local_rot.shape[:2]
+    L = np.ascontiguousarray(local_rot.transpose(2, 1, 0))  # (4, J, N)
+    R = np.empty((4, J, N))
+    R[:, 0] = L[:, 0]
+    for sl, par, k in tab["levels"]:
+        o = R[:, None, par] * L[None, :, sl]  # (4, 4, k, N)
+        R[:, sl] = (_QMUL16T @ o.reshape(16, k * N)).reshape(4, k, N)
+    off = tab["off"] if local_pos is None else np.ascontiguousarray(local_pos[:, 1:].transpose(2, 1, 0))
+    Y = tab["AT"] @ _rot_dy(R, skel.parents[1:], off)  # (J, N)
+    Y += root_y
+    Yb = Y[tab["jm"]]
+    e = tab["e"]
+    if e.size:
+        Yb = np.concatenate([Yb, Y[e] + _rot_dy(R, e, tab["eoff"])])
+    low = Yb.min(axis=0)
+    return Y, Y[tab["root"]] - low, low
+
+
 # ------------------------------------------------------------- component-major helpers
 def _qmul_cm(a, b):
     """Hamilton product of component-major quaternions ``(4, ...)``, broadcasting."""
@@ -405,15 +465,15 @@ def _build(bound, motion, alignment, scale, stats_frames, direct, keep):
         np.unique(np.linspace(0, F - 1, stats_frames).round().astype(np.int64))
     Lt_all = r0.rotations(lr) if keep else None
     Lt = Lt_all[idx] if keep else r0.rotations(lr[idx])
-    # Statistics on the sampled frames: full FK of both sides.
-    wr, wp = fk(S, lr[idx], rp[idx], None if lp is None else lp[idx])
-    low_s = lowest_points(S, wr, wp)
-    hs_f = wp[:, r0.src_root, 1] - low_s
-    twr, twp = fk(T, Lt, np.zeros((len(idx), 3)))
-    ht_f = twp[:, r0.tgt_root, 1] - lowest_points(T, twr, twp)
+    # Statistics on the sampled frames: heights of both sides (Y only).
+    if "stats" not in plan:
+        plan["stats"] = (_stats_tables(S), _stats_tables(T))
+    tab_s, tab_t = plan["stats"]
+    ys, hs_f, low_s = _heights(S, tab_s, lr[idx], rp[idx, 1], None if lp is None else lp[idx])
+    yt, ht_f, _ = _heights(T, tab_t, Lt, np.zeros(len(idx)))
     h_s, h_t = float(np.median(hs_f)), float(np.median(ht_f))
     if scale is None:
-        if h_s > 1e-9 * np.ptp(wp[..., 1]) and h_t > 1e-9 * np.ptp(twp[..., 1]):
+        if h_s > 1e-9 * np.ptp(ys) and h_t > 1e-9 * np.ptp(yt):
             scale = h_t / h_s
         else:  # a body root at its lowest point (a lying figure): fall back on overall size
             scale = T.height() / S.height()
@@ -422,7 +482,7 @@ def _build(bound, motion, alignment, scale, stats_frames, direct, keep):
     else:
         anchor = _chain_world(S, lr[:1], rp[:1], None if lp is None else lp[:1], plan["src_chain"])[1][0]
         ground = float(np.median(low_s))
-        out_low = ground + scale * (wp[:, r0.src_root, 1] - ground) - ht_f  # before the lift
+        out_low = ground + scale * (ys[r0.src_root] - ground) - ht_f  # before the lift
         lift = float(ground - np.median(out_low))
     anchor.setflags(write=False)
     r = Retargeter(scale=float(scale), h_source=h_s, h_target=h_t, anchor=anchor, ground=ground,
