@@ -335,7 +335,11 @@ class Retargeter:
         N = Lt.shape[0]
         if self.tgt_root == 0:
             return d, None
-        Wp, Pp = _chain_world(Tk, Lt, Tk.offsets[0], None, pl["tgt_chain"][:-1])
+        chain = pl["tgt_chain"][:-1]
+        if pl["tgt_chain_fixed"]:  # joints above the body root in no pair: at rest in every frame
+            Wp, Pp = _chain_world(Tk, Lt[:1], Tk.offsets[0], None, chain)
+        else:
+            Wp, Pp = _chain_world(Tk, Lt, Tk.offsets[0], None, chain)
         local_pos = np.empty((N, Tk.num_joints, 3))
         local_pos[:] = Tk.offsets
         local_pos[:, self.tgt_root] = qrot(qconj(Wp), d - Pp)
@@ -380,6 +384,7 @@ def _plan(bound: BoundMapping, al: Alignment, direct: bool):
     Kq = qmul(qconj(al.src_rest_rot[bound.src_idx]), al.tgt_rest_rot[bound.tgt_idx])  # (P, 4)
     mapped = bound.tgt_count > 0
     plan = dict(src_chain=_chain(S, body_root(S)), tgt_chain=_chain(T, body_root(T)), K=Kq.T[:, :, None].copy())
+    plan["tgt_chain_fixed"] = not mapped[list(plan["tgt_chain"][:-1])].any()
     # general-path tables
     ul = [] if mapped[0] else [(0, None, None)]
     for lvl in T.levels:
