@@ -39,6 +39,7 @@ transfer (:mod:`.retarget`) uses.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,6 +123,19 @@ def _qmul1(a, b):
                      aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
 
 
+def _qmul_left(a, b):
+    """``a * b`` for one quaternion ``a (4,)`` and rows ``b (n, 4)`` (as
+    :func:`.transforms.qmul`, term for term, without its broadcasting set-up)."""
+    aw, ax, ay, az = (float(c) for c in a)
+    bw, bx, by, bz = b.T
+    out = np.empty(b.shape)
+    out[:, 0] = aw * bw - ax * bx - ay * by - az * bz
+    out[:, 1] = aw * bx + ax * bw + ay * bz - az * by
+    out[:, 2] = aw * by - ax * bz + ay * bw + az * bx
+    out[:, 3] = aw * bz + ax * by - ay * bx + az * bw
+    return out
+
+
 def _qnorm(q):
     return q / math.sqrt(float(q @ q))
 
@@ -161,7 +175,7 @@ def _twist_angle(axis: np.ndarray, sec: list) -> float:
         b = u2 - axis * (u2 @ axis)
         c = v2 - axis * (v2 @ axis)
         nb, nc = _norm(b), _norm(c)
-        w = np.clip((min(nb, nc) - _TWIST_NONE) / (_TWIST_FULL - _TWIST_NONE), 0.0, 1.0)
+        w = min(max(float((min(nb, nc) - _TWIST_NONE) / (_TWIST_FULL - _TWIST_NONE)), 0.0), 1.0)
         if w <= 0.0:
             continue
         b, c = b / nb, c / nc
@@ -187,6 +201,29 @@ def _tips_all(skel: Skeleton, wr: np.ndarray, wp: np.ndarray) -> np.ndarray:
     return np.where(cnt[:, None] > 0, acc / np.maximum(cnt, 1.0)[:, None], wp)
 
 
+_REST = weakref.WeakKeyDictionary()  # Skeleton -> its rest geometry (see _rest)
+
+
+def _rest(skel: Skeleton) -> dict:
+    """Rest geometry of one skeleton that :func:`_align` needs, computed once
+    per skeleton (skeletons are immutable; a changed rest pose is a new
+    Skeleton): world rotations and positions (read-only), the figure's
+    extent, each joint's tip (:func:`_tips_all`), the tip in the joint's frame,
+    and the subtree matrix (row ``j``: ``j`` and its descendants)."""
+    r = _REST.get(skel)
+    if r is None:
+        wr, wp = skel.rest_world()
+        tips = _tips_all(skel, wr, wp)
+        sub = ancestor_matrix(skel)
+        sub[np.arange(skel.num_joints), np.arange(skel.num_joints)] = True
+        r = dict(wr=wr, wp=wp, extent=_extent(skel, wr, wp), tips=tips,
+                 tip_local=qrot(qconj(wr), tips - wp), sub=sub)
+        for a in (wr, wp, tips, r["tip_local"], sub):
+            a.setflags(write=False)
+        _REST[skel] = r
+    return r
+
+
 def align(bound: BoundMapping) -> Alignment:
     """Align the target's rest pose to the source's (see module docstring).
 
@@ -202,10 +239,11 @@ def align(bound: BoundMapping) -> Alignment:
 
 def _align(bound: BoundMapping) -> Alignment:
     S, T = bound.source, bound.target
-    src_wr, src_wp = S.rest_world()
-    tgt_wr, tgt_wp = (np.array(a) for a in T.rest_world())
-    eps_s = _ZERO * _extent(S, src_wr, src_wp)
-    eps_t = _ZERO * _extent(T, tgt_wr, tgt_wp)
+    rs, rt = _rest(S), _rest(T)
+    src_wr, src_wp = rs["wr"], rs["wp"]
+    tgt_wr, tgt_wp = rt["wr"].copy(), rt["wp"].copy()
+    eps_s = _ZERO * rs["extent"]
+    eps_t = _ZERO * rt["extent"]
 
     # Source side of each mapped target joint: the mean over the joints driving it.
     Jt = T.num_joints
@@ -214,11 +252,11 @@ def _align(bound: BoundMapping) -> Alignment:
     np.add.at(ps, bound.tgt_idx, src_wp[bound.src_idx])
     ps /= cnt
     ps_tip = np.zeros((Jt, 3))
-    np.add.at(ps_tip, bound.tgt_idx, _tips_all(S, src_wr, src_wp)[bound.src_idx])
+    np.add.at(ps_tip, bound.tgt_idx, rs["tips"][bound.src_idx])
     ps_tip /= cnt
     # A target tip is rigid with its joint (only joints without mapped
     # descendants use one): keep it in the joint's frame.
-    t_tip_local = qrot(qconj(tgt_wr), _tips_all(T, tgt_wr, tgt_wp) - tgt_wp)
+    t_tip_local = rt["tip_local"]
 
     mapped = bound.tgt_count > 0
     mpar = np.full(Jt, -1, np.int64)  # nearest mapped strict ancestor
@@ -229,8 +267,7 @@ def _align(bound: BoundMapping) -> Alignment:
     for j in np.nonzero(mapped)[0]:
         if mpar[j] >= 0:
             mkids[mpar[j]].append(int(j))
-    sub = ancestor_matrix(T)
-    sub[np.arange(Jt), np.arange(Jt)] = True  # subtree of j: row j
+    sub = rt["sub"]  # subtree of j: row j
 
     # Which joints are the references of which: fixed by bone lengths, which the
     # rigid rotations below never change, so decided once on the rest geometry.
@@ -307,15 +344,19 @@ def _align(bound: BoundMapping) -> Alignment:
             axis_out[j] = axis
         if A[0] < 1.0 - 1e-15:  # rotate the subtree rigidly about joint j
             k = sub[j]
-            tgt_wr[k] = qmul(A, tgt_wr[k])
+            tgt_wr[k] = _qmul_left(A, tgt_wr[k])
             tgt_wp[k] = tgt_wp[j] + (tgt_wp[k] - tgt_wp[j]) @ quat_to_mat3(A).T
 
     residual = np.zeros(Jt)
-    for j, ds in ref_of.items():
-        if ds:
-            U, V = vectors(j, ds)
-            c = np.sum(U * V, axis=1) / (np.linalg.norm(U, axis=1) * np.linalg.norm(V, axis=1))
-            residual[j] = float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))).max())
+    js = [j for j, ds in ref_of.items() if ds]
+    if js:
+        jj = np.concatenate([[j] * len(ref_of[j]) for j in js])
+        dd = np.concatenate([ref_of[j] for j in js])
+        U, V = ps[dd] - ps[jj], tgt_wp[dd] - tgt_wp[jj]
+        c = np.sum(U * V, axis=1) / (np.linalg.norm(U, axis=1) * np.linalg.norm(V, axis=1))
+        deg = np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
+        starts = np.cumsum([0] + [len(ref_of[j]) for j in js[:-1]])
+        residual[js] = np.maximum.reduceat(deg, starts)
     local = tgt_wr.copy()
     local[1:] = qmul(qconj(tgt_wr[T.parents[1:]]), tgt_wr[1:])
     # Unmapped joints keep their rest local rotation exactly (not a round-off copy of it).

@@ -61,7 +61,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .alignment import Alignment, align
+from .alignment import Alignment, _qmul1, align
 from .correspondence import BoundMapping, ancestor_matrix
 from .fk import fk
 from .motion import Motion
@@ -396,24 +396,28 @@ def _plan(bound: BoundMapping, al: Alignment, direct: bool):
     # direct-path tables, where the mapping allows
     if direct and not bound.many_to_one:
         anc_s = ancestor_matrix(S)
+        # Single quaternions: the scalar product of alignment (the same terms as qmul).
         K = {int(t): Kq[i] for i, t in enumerate(bound.tgt_idx)}
+        tgt_src, tpar, mapped_l = bound.tgt_src.tolist(), T.parents.tolist(), mapped.tolist()
         mats, paths = [], []
         for t in bound.mapped_tgt.tolist():
-            s = int(bound.tgt_src[t])
+            s = tgt_src[t]
             C = qidentity()
-            a = int(T.parents[t])
-            while a >= 0 and not mapped[a]:  # unmapped target joints between: their rest rotations
-                C = qmul(T.rest_rot[a], C)
-                a = int(T.parents[a])
+            a = tpar[t]
+            while a >= 0 and not mapped_l[a]:  # unmapped target joints between: their rest rotations
+                C = _qmul1(T.rest_rot[a], C)
+                a = tpar[a]
+            cs = _chain(S, s)
             if a >= 0:
-                sa = int(bound.tgt_src[a])
+                sa = tgt_src[a]
                 if not anc_s[sa, s]:
                     break  # the parent's source joint is on another branch: general path
-                left = qconj(qmul(K[a], C))
-                path = list(_chain(S, s)[list(_chain(S, s)).index(sa) + 1:])
+                left = _qmul1(K[a], C)
+                left[1:] *= -1.0
+                path = list(cs[cs.index(sa) + 1:])
             else:
                 left = qconj(C)
-                path = list(_chain(S, s))
+                path = list(cs)
             mats.append(_left_mat(left) @ _right_mat(K[t]))
             paths.append(path)
         else:
