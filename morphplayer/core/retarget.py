@@ -57,6 +57,7 @@ transfer.
 """
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -129,9 +130,20 @@ for (_i, _j, _k, _sgn) in [(0, 0, 0, 1), (1, 1, 0, -1), (2, 2, 0, -1), (3, 3, 0,
 _QMUL16T = np.ascontiguousarray(_QMUL16.T)  # (4, 16)
 
 
+_STATS = weakref.WeakKeyDictionary()  # Skeleton -> _stats_tables (skeletons are immutable)
+
+
 def _stats_tables(skel: Skeleton):
     """Per-skeleton constants of :func:`_heights`: levels, parents, the (J, J-1)
-    ancestor-or-self sum matrix, the body masks and end sites, the body root."""
+    ancestor-or-self sum matrix, the body masks and end sites, the body root;
+    computed once per skeleton."""
+    tab = _STATS.get(skel)
+    if tab is None:
+        tab = _STATS[skel] = _stats_tables_new(skel)
+    return tab
+
+
+def _stats_tables_new(skel: Skeleton):
     J = skel.num_joints
     A = ancestor_matrix(skel)[1:, :].astype(np.float64)  # A[i-1, j]: joint i is j's ancestor
     A[np.arange(J - 1), np.arange(1, J)] = 1.0  # ... or j itself
@@ -462,7 +474,8 @@ def _build(bound, motion, alignment, scale, stats_frames, direct, keep):
     else:
         al = alignment
         plan, is_direct = _plan(bound, al, direct)
-    base = dict(bound=bound, alignment=al, target=T, src_root=body_root(S), tgt_root=body_root(T),
+    tab_s, tab_t = _stats_tables(S), _stats_tables(T)  # per skeleton, cached
+    base = dict(bound=bound, alignment=al, target=T, src_root=tab_s["root"], tgt_root=tab_t["root"],
                 direct=is_direct, motion=motion, _plan=plan)
     r0 = Retargeter(scale=1.0, h_source=1.0, h_target=1.0, anchor=np.zeros(3), ground=0.0, lift=0.0, **base)
     if motion is None:
@@ -475,9 +488,6 @@ def _build(bound, motion, alignment, scale, stats_frames, direct, keep):
     Lt_all = r0.rotations(lr) if keep else None
     Lt = Lt_all[idx] if keep else r0.rotations(lr[idx])
     # Statistics on the sampled frames: heights of both sides (Y only).
-    if "stats" not in plan:
-        plan["stats"] = (_stats_tables(S), _stats_tables(T))
-    tab_s, tab_t = plan["stats"]
     ys, hs_f, low_s = _heights(S, tab_s, lr[idx], rp[idx, 1], None if lp is None else lp[idx])
     yt, ht_f, _ = _heights(T, tab_t, Lt, np.zeros(len(idx)))
     h_s, h_t = float(np.median(hs_f)), float(np.median(ht_f))
