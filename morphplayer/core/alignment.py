@@ -209,7 +209,7 @@ def _rest(skel: Skeleton) -> dict:
     per skeleton (skeletons are immutable; a changed rest pose is a new
     Skeleton): world rotations and positions (read-only), the figure's
     extent, each joint's tip (:func:`_tips_all`), the tip in the joint's frame,
-    and the subtree matrix (row ``j``: ``j`` and its descendants)."""
+    and each joint's subtree (``sub[j]``: ``j`` and its descendants, ascending)."""
     r = _REST.get(skel)
     if r is None:
         wr, wp = skel.rest_world()
@@ -217,8 +217,8 @@ def _rest(skel: Skeleton) -> dict:
         sub = ancestor_matrix(skel)
         sub[np.arange(skel.num_joints), np.arange(skel.num_joints)] = True
         r = dict(wr=wr, wp=wp, extent=_extent(skel, wr, wp), tips=tips,
-                 tip_local=qrot(qconj(wr), tips - wp), sub=sub)
-        for a in (wr, wp, tips, r["tip_local"], sub):
+                 tip_local=qrot(qconj(wr), tips - wp), sub=tuple(np.nonzero(row)[0] for row in sub))
+        for a in (wr, wp, tips, r["tip_local"]) + r["sub"]:
             a.setflags(write=False)
         _REST[skel] = r
     return r
@@ -267,7 +267,7 @@ def _align(bound: BoundMapping) -> Alignment:
     for j in np.nonzero(mapped)[0]:
         if mpar[j] >= 0:
             mkids[mpar[j]].append(int(j))
-    sub = rt["sub"]  # subtree of j: row j
+    sub = rt["sub"]  # subtree of j: sub[j], j and its descendants
 
     # Which joints are the references of which: fixed by bone lengths, which the
     # rigid rotations below never change, so decided once on the rest geometry.

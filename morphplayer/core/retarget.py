@@ -152,8 +152,11 @@ def _stats_tables_new(skel: Skeleton):
     levels = tuple((_runs(lvl), skel.parents[lvl], lvl.size) for lvl in skel.levels)
     off = skel.offsets[1:].T[:, :, None]  # (3, J-1, 1)
     eoff = skel.end_offsets[em].T[:, :, None]
+    chains = []  # root-first path to each joint (as _chain)
+    for j, p in enumerate(skel.parents.tolist()):
+        chains.append((j,) if p < 0 else chains[p] + (j,))
     return dict(levels=levels, AT=np.ascontiguousarray(A.T), jm=np.nonzero(jm)[0], e=e,
-                root=body_root(skel), off=off, eoff=eoff)
+                root=body_root(skel), off=off, eoff=eoff, chains=tuple(chains))
 
 
 def _rot_dy(R, p, off):
@@ -411,6 +414,7 @@ def _plan(bound: BoundMapping, al: Alignment, direct: bool):
         # Single quaternions: the scalar product of alignment (the same terms as qmul).
         K = {int(t): Kq[i] for i, t in enumerate(bound.tgt_idx)}
         tgt_src, tpar, mapped_l = bound.tgt_src.tolist(), T.parents.tolist(), mapped.tolist()
+        chains = _stats_tables(S)["chains"]
         mats, paths = [], []
         for t in bound.mapped_tgt.tolist():
             s = tgt_src[t]
@@ -419,7 +423,7 @@ def _plan(bound: BoundMapping, al: Alignment, direct: bool):
             while a >= 0 and not mapped_l[a]:  # unmapped target joints between: their rest rotations
                 C = _qmul1(T.rest_rot[a], C)
                 a = tpar[a]
-            cs = _chain(S, s)
+            cs = chains[s]
             if a >= 0:
                 sa = tgt_src[a]
                 if not anc_s[sa, s]:
