@@ -43,8 +43,10 @@ pose (a quadruped modelled lying along +X) and any depth of the pelvis.
 The medians use every frame of clips up to ``stats_frames`` (256) frames and
 that many evenly spaced frames of longer ones: on the CMU clips here the hip
 height median moves by under 0.05% (0.2% with 64 frames), and it keeps the
-statistics, which need full FK of both figures, from costing more than the
-transfer itself.
+statistics, which need the heights of both figures, from costing more than
+the transfer itself.  Those heights come from a Y-only FK (:func:`_heights`:
+the same formulas as :func:`.fk.fk`, summed in another order, so equal to
+round-off): the root constants may differ from full FK's in the last bits.
 
 :meth:`Retargeter.pose` retargets poses of any leading shape, one pose
 included, with the constants measured on the build clip: a live player gets
@@ -53,7 +55,9 @@ exactly what :func:`retarget` writes.
 Build-time work that depends only on the bound mapping (the alignment, the
 per-joint 4x4 maps) is cached on the :class:`BoundMapping` (``bound.cache``), so a
 second clip through the same mapping pays only for its own statistics and
-transfer.
+transfer.  Constants that depend only on one skeleton (statistics tables,
+source chains; alignment's rest geometry) are cached per Skeleton object,
+which is immutable.
 """
 from __future__ import annotations
 
@@ -160,8 +164,8 @@ def _stats_tables_new(skel: Skeleton):
 
 
 def _rot_dy(R, p, off):
-    """Y of offsets ``off (3, k, N|1)`` rotated by the rotations ``R[:, p]``
-    ((4, J, N)), less nothing: ``v_y'`` of ``v' = v + 2w (u x v) + 2 u x (u x v)``."""
+    """Y of the offsets ``off (3, k, N|1)`` rotated by ``R[:, p]`` (``R (4, J, N)``):
+    ``v'_y`` of ``v' = v + 2w (u x v) + 2 u x (u x v)``, expanded."""
     w, x, y, z = R[:, p]
     vx, vy, vz = off
     return vy + 2.0 * (vx * (w * z + x * y) + vz * (y * z - w * x) - vy * (x * x + z * z))
