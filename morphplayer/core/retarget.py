@@ -68,7 +68,6 @@ import numpy as np
 
 from .alignment import Alignment, _qmul1, align
 from .correspondence import BoundMapping, ancestor_matrix
-from .fk import fk
 from .motion import Motion
 from .skeleton import Skeleton
 from .transforms import qconj, qidentity, qmul, qrot
