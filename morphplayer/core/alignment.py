@@ -160,7 +160,7 @@ def _kabsch(u: np.ndarray, v: np.ndarray):
     H = v.T @ u
     U, S, Vt = np.linalg.svd(H)
     d = np.sign(np.linalg.det(Vt.T @ U.T)) or 1.0
-    R = Vt.T @ np.diag([1.0, 1.0, d]) @ U.T
+    R = (Vt.T * np.array([1.0, 1.0, d])) @ U.T  # = Vt.T @ diag(1, 1, d) @ U.T, exactly
     return mat3_to_quat(R), (S[1] / S[0] if S[0] > 0 else 0.0)
 
 
@@ -249,11 +249,15 @@ def _align(bound: BoundMapping) -> Alignment:
     Jt = T.num_joints
     cnt = np.maximum(bound.tgt_count, 1)[:, None]
     ps = np.zeros((Jt, 3))
-    np.add.at(ps, bound.tgt_idx, src_wp[bound.src_idx])
-    ps /= cnt
     ps_tip = np.zeros((Jt, 3))
-    np.add.at(ps_tip, bound.tgt_idx, rs["tips"][bound.src_idx])
-    ps_tip /= cnt
+    if bound.many_to_one:
+        np.add.at(ps, bound.tgt_idx, src_wp[bound.src_idx])
+        np.add.at(ps_tip, bound.tgt_idx, rs["tips"][bound.src_idx])
+        ps /= cnt
+        ps_tip /= cnt
+    else:  # one source joint each: the same numbers without the unbuffered sums
+        ps[bound.tgt_idx] = src_wp[bound.src_idx]
+        ps_tip[bound.tgt_idx] = rs["tips"][bound.src_idx]
     # A target tip is rigid with its joint (only joints without mapped
     # descendants use one): keep it in the joint's frame.
     t_tip_local = rt["tip_local"]
