@@ -3,8 +3,10 @@
 The session aligns bone directions (and twist where a second reference
 exists) automatically; a twist left wrong (the paper's example: a man's
 hand with no finger mapped to the dog's paw) is fixed here, live, with a
-slider in degrees about the bone axis.  A slider drag is one undo step.
-Selecting a joint highlights it in the list; *reset* sets it back to 0.
+slider in degrees about the bone axis, or with the rotation handle the 3D
+view draws at the selected joint (:mod:`morphplayer.ui.gizmo`).  A slider
+or handle drag is one undo step.  Clicking a joint's name selects it (again:
+deselects); *0* sets its twist back to 0.
 """
 from __future__ import annotations
 
@@ -21,6 +23,7 @@ class AlignmentPanel(Panel):
         super().__init__(app)
         self.only_twisted = False
         self._drag_start: dict = {}      # joint -> degrees when its drag began
+        self.selected: str | None = None  # the joint the 3D view's twist handle turns
 
     def draw(self) -> None:
         if self.begin():
@@ -56,6 +59,11 @@ class AlignmentPanel(Panel):
         _, tgt = scene_io.skeletons(s)
         mapped = {b for _, b in m.pairs}
         order = [n for n in tgt.names if n in mapped]
+        if self.selected is not None and self.selected not in mapped:
+            self.selected = None
+        # One line either way, so the list does not move when a joint is picked.
+        imgui.text_disabled(f"{self.selected}: drag the ring in the 3D view to twist" if self.selected
+                            else "click a joint to twist it in the 3D view")
         sources = {}
         for a, b in m.pairs:
             sources.setdefault(b, []).append(a)
@@ -68,7 +76,13 @@ class AlignmentPanel(Panel):
             imgui.push_id(name)
             col = style.B_COLOR if deg == 0.0 else style.WARN
             imgui.align_text_to_frame_padding()
-            imgui.text_colored(imgui.ImVec4(*col), name)
+            imgui.push_style_color(imgui.Col_.text, imgui.ImVec4(*col))
+            clicked, _ = imgui.selectable(name, self.selected == name, 0,
+                                          imgui.ImVec2(w * 0.42 - imgui.get_style().item_spacing.x, 0))
+            imgui.pop_style_color()
+            self.remember(f"joint:{name}")
+            if clicked:
+                self.selected = None if self.selected == name else name
             if imgui.is_item_hovered():
                 imgui.set_tooltip("driven by " + ", ".join(sources[name]))
             imgui.same_line(w * 0.42)

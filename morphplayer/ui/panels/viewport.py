@@ -27,6 +27,7 @@ class ViewportPanel(Panel):
         self.rect = (0.0, 0.0, 1.0, 1.0)   # x, y, w, h of the image, display units
         self.last_frame = None
         self.show_overlay = True
+        self.twist_gizmo = None        # the Alignment panel's twist handle (made on first draw)
 
     # --------------------------------------------------------- characters
     def bind_characters(self) -> None:
@@ -83,12 +84,23 @@ class ViewportPanel(Panel):
         app.renderer.draw(frame, app.camera.camera, self.target)
         self.target.resolve()
         imgui.image(self._tex_ref, imgui.ImVec2(w, h), imgui.ImVec2(0, 1), imgui.ImVec2(1, 0))
-        # An invisible button over the image owns the mouse for camera drags.
+        # The twist handle of the joint selected in the Alignment panel; while the
+        # mouse is on it, the camera stays put.
+        if self.twist_gizmo is None:
+            from ..gizmo import TwistGizmo
+            self.twist_gizmo = TwistGizmo(app)
+        on_gizmo = self.twist_gizmo.draw(self.rect, px[0] / px[1])
+        # An invisible button over the image owns the mouse for camera drags --
+        # except on the handle: ImGuizmo starts a drag only when no item was
+        # hovered, so the button is left out while the mouse is on it.
         imgui.set_cursor_screen_pos(pos)
-        imgui.invisible_button("##view3d", imgui.ImVec2(w, h),
-                               imgui.ButtonFlags_.mouse_button_left | imgui.ButtonFlags_.mouse_button_right
-                               | imgui.ButtonFlags_.mouse_button_middle)
-        self._mouse(h)
+        if on_gizmo:
+            imgui.dummy(imgui.ImVec2(w, h))
+        else:
+            imgui.invisible_button("##view3d", imgui.ImVec2(w, h),
+                                   imgui.ButtonFlags_.mouse_button_left | imgui.ButtonFlags_.mouse_button_right
+                                   | imgui.ButtonFlags_.mouse_button_middle)
+            self._mouse(h)
         if self.show_overlay:
             self._overlay(pos, settings)
 
