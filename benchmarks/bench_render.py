@@ -28,18 +28,21 @@ Measured (2-core Xeon VM shared with other jobs, llvmpipe / Mesa 22.3.6,
 240 frames, best of 3; split in ms per frame; e2e in fps):
 
     scene  size      aa    e2e PNG  no encode | evaluate upload draw  readback encode
-    morph  640x360   fxaa   58.9     85.2     |   1.12    0.12   7.83   3.82    4.75
-    morph  640x360   msaa   53.5     71.7     |   1.19    0.11  11.78   1.89    4.80
-    morph  1280x720  fxaa   20.9     30.1     |   1.35    0.14  19.10  14.84   13.12
-    morph  1280x720  msaa   19.0     27.6     |   1.31    0.13  28.28   6.89   13.11
-    side   640x360   fxaa   62.6     91.4     |   1.16    0.11   6.68   4.04    4.71
-    side   640x360   msaa   54.1     72.6     |   1.20    0.12  12.32   1.98    4.77
-    side   1280x720  fxaa   20.3     28.4     |   1.49    0.16  18.87  16.09   14.30
+    morph  640x360   fxaa   62.2     88.0     |   0.30    0.12   7.11   3.85    4.12
+    morph  640x360   msaa   55.5     72.8     |   0.32    0.13  11.97   1.67    4.05
+    morph  1280x720  fxaa   20.5     28.8     |   0.47    0.20  18.71  14.48   12.46
+    morph  1280x720  msaa   18.0     22.7     |   0.46    0.19  28.00   7.83   12.33
+    side   640x360   fxaa   62.7     91.8     |   1.19    0.10   6.82   4.11    5.11
+    side   640x360   msaa   54.1     70.1     |   1.26    0.11  12.01   2.09    5.29
+    side   1280x720  fxaa   17.8     26.8     |   1.43    0.15  18.01  14.77   15.10
+    side   1280x720  msaa   16.0     25.6     |   1.59    0.15  32.17  10.38   14.86
     x100   640x360   fxaa    5.8      6.0     |   1.96    0.39 161.42   6.31   12.59
     x100   640x360   msaa    3.6      4.0     |   1.98    0.43 242.23   3.43   11.35
 
-(x100 draws 1.3 M triangles a frame; llvmpipe transforms vertices on the
-calling thread.  Run-to-run spread on this shared machine is +-25 %.)
+(x100 from a run with the stand-in morph, the same GPU work, at a quieter
+moment; it draws 1.3 M triangles a frame, and llvmpipe transforms vertices
+on the calling thread.  Run-to-run spread on this shared machine is about
++-25 %; under a load average of 4-5 x100 fell to 3.1 / 2.5 fps.)
 """
 from __future__ import annotations
 
