@@ -1,4 +1,4 @@
-"""Shared fixtures: real data location, built-in assets."""
+"""Shared fixtures: real data location, the headless GL context, golden updates."""
 import os
 from pathlib import Path
 
@@ -23,3 +23,21 @@ def data():
 
 BVH_FILES = ["01_01.bvh", "02_01.bvh", "02_03.bvh", "07_01.bvh", "09_01.bvh", "cmu_12_01_walk.bvh"]
 GLB_FILES = ["CesiumMan.glb", "Fox.glb", "RiggedFigure.glb", "RiggedSimple.glb"]
+
+
+def pytest_addoption(parser):
+    parser.addoption("--update-goldens", action="store_true", default=False,
+                     help="rewrite the golden images (tests/golden, tests/ui/golden) from the current rendering")
+
+
+@pytest.fixture(scope="session")
+def gl_ctx():
+    """One EGL (Mesa llvmpipe or GPU) context for the whole run; skips with
+    the reason (and the packages to install) where EGL is unavailable."""
+    from morphplayer.render.context import GLUnavailable, create_headless_context
+    try:
+        ctx = create_headless_context()
+    except GLUnavailable as e:
+        pytest.skip(str(e))
+    yield ctx
+    ctx.release()

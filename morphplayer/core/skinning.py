@@ -12,8 +12,8 @@ usually 4; J joints of ``skeleton``):
   the bind pose);
 - ``base_color (4,)`` RGBA factor in 0..1; ``texture`` optional ``(H, W, 4)``
   uint8 base-colour image, row 0 the image's top row; ``uvs`` follow glTF
-  (``(0, 0)`` is the image's top-left corner), so the renderer flips ``v``
-  (or uploads the rows bottom-up) for OpenGL.
+  (``(0, 0)`` is the image's top-left corner); uploading row 0 first makes
+  OpenGL's ``t = 0`` the top row, so the renderer uses glTF UVs unchanged.
 - loaders keep positions/normals/uvs/weights float32, triangles and joints
   int32, inverse_bind float64.
 

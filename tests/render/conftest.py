@@ -1,34 +1,12 @@
-"""Fixtures for render tests: one EGL context per session, renderers, goldens.
-
-``--update-goldens`` is declared here and, since pytest reads options only
-from conftest files at the root of a run, also in tests/conftest.py (when
-the lead adds it there); ``MORPHPLAYER_UPDATE_GOLDENS=1`` works either way.
-"""
+"""Fixtures for render tests: renderers and goldens on the run's one EGL
+context (``gl_ctx``, tests/conftest.py, which also declares
+``--update-goldens``; ``MORPHPLAYER_UPDATE_GOLDENS=1`` works too)."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from .golden import Golden, update_requested
-
-
-def pytest_addoption(parser):
-    try:
-        parser.addoption("--update-goldens", action="store_true", default=False,
-                         help="rewrite tests/golden/*.png from the current rendering")
-    except ValueError:
-        pass  # already declared by the root conftest
-
-
-@pytest.fixture(scope="session")
-def gl_ctx():
-    from morphplayer.render.context import GLUnavailable, create_headless_context
-    try:
-        ctx = create_headless_context()
-    except GLUnavailable as e:
-        pytest.skip(str(e))
-    yield ctx
-    ctx.release()
 
 
 @pytest.fixture

@@ -10,23 +10,10 @@ ROOT = Path(__file__).resolve().parents[2]
 DEMO = ROOT / "assets" / "demo.scene.json"
 
 
-def pytest_addoption(parser):
-    try:
-        parser.addoption("--update-goldens", action="store_true", default=False,
-                         help="rewrite golden images from the current rendering")
-    except ValueError:
-        pass  # declared by another conftest of this run
-
-
 @pytest.fixture(scope="session")
-def ui_ctx():
-    from morphplayer.render.context import GLUnavailable, create_headless_context
-    try:
-        ctx = create_headless_context()
-    except GLUnavailable as e:
-        pytest.skip(str(e))
-    yield ctx
-    ctx.release()
+def ui_ctx(gl_ctx):
+    """The run's one EGL context (tests/conftest.py)."""
+    return gl_ctx
 
 
 @pytest.fixture
