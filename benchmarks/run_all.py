@@ -18,6 +18,7 @@ SCRIPTS = [
     ["bench_suggest.py", "--markdown"],
     ["bench_session.py"],
     ["bench_render.py"],
+    ["bench_ui.py"],
 ]
 
 

@@ -1,6 +1,6 @@
 """Per-frame time of the player UI on the demo scene (not a test: run it).
 
-    .venv/bin/python tests/ui/bench_ui.py [--size 1280x720] [--frames 200]
+    .venv/bin/python benchmarks/bench_ui.py [--size 1280x720] [--frames 200]
 
 Draws the whole UI (panels, heat map, the 3D view) offscreen through EGL,
 playing the demo morph, and reports the frame time with the GL work
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
