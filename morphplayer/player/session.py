@@ -51,6 +51,7 @@ from ..core.motion import Motion
 from ..core.motion_match import estimate_period, find_matches
 from ..core.transforms import mat3_to_quat, qangle
 from ..errors import InputError
+from .clock import Clock
 
 __all__ = ["Character", "TransitionSettings", "Session", "Frame", "FrameBatch", "CharacterFrame",
            "looks_like_loop"]
@@ -228,7 +229,7 @@ class FrameBatch:
 
 
 # -------------------------------------------------------------------- session
-class Session:
+class Session(Clock):
     """The player state (see module docstring).
 
     a, b: :class:`Character` s; mapping: the joint map (A -> B or B -> A);
@@ -243,10 +244,7 @@ class Session:
         self.camera = dict(camera or {})
         self.settings = transition or TransitionSettings()
         # clock
-        self.time = 0.0
-        self.playing = False
-        self.speed = 1.0
-        self.loop = True
+        self._init_clock()
         self._matches = None
         self._match_key = None
         self._periods = None
@@ -301,43 +299,7 @@ class Session:
         u = np.linspace(0.0, 1.0, max(int(n), 2))
         return list(zip(u.tolist(), np.asarray(weight(u, self.settings.curve)).tolist()))
 
-    # ------------------------------------------------------------ intents: clock
-    def play(self):
-        if not self.loop and self.time >= self.duration:
-            self.time = 0.0
-        self.playing = True
-
-    def pause(self):
-        self.playing = False
-
-    def seek(self, t: float):
-        self.time = float(min(max(float(t), 0.0), self.duration))
-
-    def step(self, frames: int = 1):
-        self.playing = False
-        k = round(self.time * self.fps) + int(frames)
-        self.seek(k / self.fps)
-
-    def set_speed(self, speed: float):
-        if not (np.isfinite(speed) and speed > 0):
-            raise ValueError(f"speed must be a positive number, not {speed!r}")
-        self.speed = float(speed)
-
-    def set_loop(self, loop: bool):
-        self.loop = bool(loop)
-
-    def advance(self, dt: float):
-        """Move the clock by ``dt`` wall seconds (times speed) if playing."""
-        if not self.playing:
-            return
-        t = self.time + float(dt) * self.speed
-        d = self.duration
-        if t > d:
-            if self.loop and d > 0:
-                t = t % d
-            else:
-                t, self.playing = d, False
-        self.time = t
+    # Clock intents (play, pause, seek, step, set_speed, set_loop, advance): player.clock.Clock
 
     # ------------------------------------------------------------ intents: morph
     def set_transition(self, at=None, length=None, curve=None, time_warp=None):

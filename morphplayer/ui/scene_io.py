@@ -23,57 +23,20 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..player.clock import Clock
 
 
 # ------------------------------------------------------------------ clock
-class Clock:
-    """Playback state: time, playing, speed, loop over ``[0, duration]``."""
+class _PreviewClock(Clock):
+    """A clock over a fixed ``duration`` and ``fps`` (the preview's clip)."""
 
     def __init__(self, duration: float, fps: float):
         self.duration = max(float(duration), 0.0)
         self.fps = float(fps)
-        self.time = 0.0
-        self.playing = False
-        self.speed = 1.0
-        self.loop = True
-
-    def play(self):
-        if not self.loop and self.time >= self.duration:
-            self.time = 0.0
-        self.playing = True
-
-    def pause(self):
-        self.playing = False
-
-    def seek(self, t: float):
-        self.time = float(min(max(t, 0.0), self.duration))
-
-    def step(self, frames: int = 1):
-        self.playing = False
-        k = round(self.time * self.fps) + int(frames)
-        self.seek(k / self.fps)
-
-    def set_speed(self, speed: float):
-        if not (np.isfinite(speed) and speed > 0):
-            raise ValueError(f"speed must be a positive number, not {speed!r}")
-        self.speed = float(speed)
-
-    def set_loop(self, loop: bool):
-        self.loop = bool(loop)
-
-    def advance(self, dt: float):
-        if not self.playing:
-            return
-        t = self.time + dt * self.speed
-        if t > self.duration:
-            if self.loop and self.duration > 0:
-                t = t % self.duration
-            else:
-                t, self.playing = self.duration, False
-        self.time = t
+        self._init_clock()
 
 
-class PreviewSession(Clock):
+class PreviewSession(_PreviewClock):
     """Stand-in session over :mod:`morphplayer.render.scene` (see module doc)."""
 
     preview = True
