@@ -24,6 +24,7 @@ from pathlib import Path
 
 from ..core.correspondence import Mapping
 from ..errors import InputError, atomic_write
+from .textfile import read_small_text
 
 __all__ = ["read_mapfile", "parse_mapfile", "write_mapfile", "format_mapfile"]
 
@@ -72,18 +73,7 @@ def _object_key_lines(text: str, key: str) -> dict:
 def read_mapfile(path) -> Mapping:
     """Read a mapping file; :class:`InputError` (``FILE:LINE: what``) if malformed."""
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise InputError(path, "no such file") from None
-    except OSError as e:
-        raise InputError(path, f"cannot read: {e.strerror or e}") from None
-    if len(raw) > MAX_BYTES:
-        raise InputError(path, f"{len(raw)} bytes is too large for a mapping file")
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as e:
-        raise InputError(path, f"not UTF-8 text (byte {e.start})") from None
+    text = read_small_text(path, MAX_BYTES, "mapping file")
     return parse_mapfile(text, path)
 
 

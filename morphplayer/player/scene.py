@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..core.blend import CURVES
+from ..io.textfile import read_small_text
 from ..errors import InputError, safe_child_path
 
 __all__ = ["Key", "SCENE_KEYS", "add_keys", "SceneSpec", "CharacterSpec", "read_scene", "parse_scene",
@@ -140,20 +141,7 @@ class SceneSpec:
 def read_scene(path) -> SceneSpec:
     """Read and check a scene file (module docstring); InputError if bad."""
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise InputError(path, "no such file") from None
-    except IsADirectoryError:
-        raise InputError(path, "is a folder, not a scene file") from None
-    except OSError as e:
-        raise InputError(path, f"cannot read: {e.strerror or e}") from None
-    if len(raw) > MAX_BYTES:
-        raise InputError(path, f"{len(raw)} bytes is too large for a scene file")
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as e:
-        raise InputError(path, f"not UTF-8 text (byte {e.start})") from None
+    text = read_small_text(path, MAX_BYTES, "scene file")
     return parse_scene(text, path)
 
 

@@ -1,0 +1,27 @@
+"""Reading small UTF-8 text files (map files, scene files) with one-line errors."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import InputError
+
+
+def read_small_text(path, max_bytes: int, kind: str) -> str:
+    """The text of ``path`` (UTF-8, BOM allowed); InputError naming the file
+    when it is missing, a folder, unreadable, over ``max_bytes`` or not UTF-8.
+    ``kind`` names the file in messages ("mapping file", "scene file")."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise InputError(path, "no such file") from None
+    except IsADirectoryError:
+        raise InputError(path, f"is a folder, not a {kind}") from None
+    except OSError as e:
+        raise InputError(path, f"cannot read: {e.strerror or e}") from None
+    if len(raw) > max_bytes:
+        raise InputError(path, f"{len(raw)} bytes is too large for a {kind}")
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise InputError(path, f"not UTF-8 text (byte {e.start})") from None
