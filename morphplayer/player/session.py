@@ -51,6 +51,7 @@ from ..core.motion import Motion
 from ..core.motion_match import estimate_period, find_matches
 from ..core.transforms import mat3_to_quat, qangle
 from ..errors import InputError
+from ..io.scene import parse_at  # noqa: F401 - part of this module's API too
 from .clock import Clock
 
 __all__ = ["Character", "TransitionSettings", "Session", "Frame", "FrameBatch", "CharacterFrame",
@@ -134,23 +135,6 @@ class TransitionSettings:
         if self.curve not in CURVES:
             raise ValueError(f"unknown curve {self.curve!r} (one of {', '.join(CURVES)})")
         object.__setattr__(self, "time_warp", bool(self.time_warp))
-
-
-def parse_at(text: str):
-    """``"auto"`` or ``"FA:FB"`` (frame indices) -> ``"auto"`` or ``(FA, FB)`` floats."""
-    text = str(text).strip()
-    if text == "auto":
-        return "auto"
-    parts = text.split(":")
-    try:
-        if len(parts) != 2:
-            raise ValueError
-        fa, fb = float(parts[0]), float(parts[1])
-    except ValueError:
-        raise ValueError(f"--at must be 'auto' or FA:FB (two frame numbers), not {text!r}") from None
-    if not (math.isfinite(fa) and math.isfinite(fb)):
-        raise ValueError(f"--at frames must be finite, not {text!r}")
-    return fa, fb
 
 
 # --------------------------------------------------------------------- frames

@@ -35,9 +35,6 @@ from ..errors import InputError, safe_child_path
 from ..io.load import load_motion, split_spec
 from .frame import CharacterDraw, Frame, SkeletonDraw
 
-SCENE_KEYS = {"version", "a", "b", "map", "transition", "camera", "name", "description"}
-CHARACTER_KEYS = {"motion", "mesh"}
-CAMERA_KEYS = {"yaw", "pitch", "fov", "follow"}
 SKELETON_COLORS = {"a": (0.95, 0.62, 0.20, 1.0), "b": (0.25, 0.55, 0.95, 1.0)}
 
 
@@ -129,71 +126,12 @@ def load_scene(spec) -> Scene:
 
 
 def _load_scene_file(path: Path) -> Scene:
-    if not path.exists():
-        raise InputError(path, "no such file")
-    try:
-        js = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as e:
-        raise InputError(path, f"not valid JSON: {e.msg}", line=e.lineno) from None
-    except UnicodeDecodeError:
-        raise InputError(path, "not a UTF-8 text file") from None
-    if not isinstance(js, dict):
-        raise InputError(path, "a scene file holds a JSON object")
-    unknown = sorted(set(js) - SCENE_KEYS)
-    if unknown:
-        raise InputError(path, f"unknown key {unknown[0]!r} (known: {', '.join(sorted(SCENE_KEYS))})")
-    if js.get("version", 1) != 1:
-        raise InputError(path, f"scene version {js.get('version')!r} is not supported (only 1)")
-    if "a" not in js:
-        raise InputError(path, "a scene needs at least character 'a'")
-    base = path.parent
-    chars = []
-    for key in ("a", "b"):
-        if key not in js:
-            continue
-        c = js[key]
-        if not isinstance(c, dict):
-            raise InputError(path, f"{key!r} must be an object with 'motion' (and optionally 'mesh')")
-        bad = sorted(set(c) - CHARACTER_KEYS)
-        if bad:
-            raise InputError(path, f"{key}: unknown key {bad[0]!r} (known: motion, mesh)")
-        if not isinstance(c.get("motion"), str):
-            raise InputError(path, f"{key}: 'motion' must name a motion file")
-        mfile, anim = split_spec(c["motion"])
-        mpath = safe_child_path(base, str(mfile), path)
-        if not mpath.exists():
-            raise InputError(path, f"{key}: motion file {str(mfile)!r} not found (looked in {base})")
-        mesh = None
-        if c.get("mesh") is not None:
-            if not isinstance(c["mesh"], str):
-                raise InputError(path, f"{key}: 'mesh' must name a glTF file")
-            mesh = safe_child_path(base, c["mesh"], path)
-            if not mesh.exists():
-                raise InputError(path, f"{key}: mesh file {c['mesh']!r} not found (looked in {base})")
-        spec = f"{mpath}#{anim}" if anim is not None else str(mpath)
-        chars.append(_character(key, spec, mesh, path))
-    cam = js.get("camera", {}) or {}
-    if not isinstance(cam, dict):
-        raise InputError(path, "'camera' must be an object")
-    bad = sorted(set(cam) - CAMERA_KEYS)
-    if bad:
-        raise InputError(path, f"camera: unknown key {bad[0]!r} (known: {', '.join(sorted(CAMERA_KEYS))})")
-    for k in ("yaw", "pitch", "fov"):
-        if k in cam and not (isinstance(cam[k], (int, float)) and np.isfinite(cam[k])):
-            raise InputError(path, f"camera: {k!r} must be a number (degrees)")
-    if "fov" in cam and not 1 <= cam["fov"] <= 170:
-        raise InputError(path, "camera: 'fov' must be between 1 and 170 degrees")
-    mp = None
-    if js.get("map") is not None:
-        if not isinstance(js["map"], str):
-            raise InputError(path, "'map' must name a mapping file")
-        mp = safe_child_path(base, js["map"], path)
-        if not mp.exists():
-            raise InputError(path, f"map file {js['map']!r} not found (looked in {base})")
-    tr = js.get("transition")
-    if tr is not None and not isinstance(tr, dict):
-        raise InputError(path, "'transition' must be an object")
-    return Scene(path, chars, cam, tr, mp)
+    """Check the file with the one scene-format reader (:mod:`morphplayer.io.scene`:
+    keys, values, paths inside the scene's folder), then load its characters."""
+    from ..io.scene import read_scene
+    spec = read_scene(path)
+    chars = [_character(k, c.motion_spec, c.mesh, spec.path) for k, c in sorted(spec.characters.items())]
+    return Scene(spec.path, chars, dict(spec.camera or {}), spec.transition or None, spec.map)
 
 
 # --------------------------------------------------------------- evaluate

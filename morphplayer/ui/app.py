@@ -163,8 +163,14 @@ class App:
         # Meshes when there are meshes; the skeleton where a character has none.
         n_mesh = len(scene_io.meshes(session))
         n_chars = 2 if scene_io.is_morph(session) else len(session.scene.characters)
-        self.renderer.settings.show_meshes = True
-        self.renderer.settings.show_skeletons = n_mesh < n_chars
+        # (unless the scene file saved the user's choice, with playback options).
+        saved = scene_io.view_settings(session)
+        self.renderer.settings.show_meshes = bool(saved.get("meshes", True))
+        self.renderer.settings.show_skeletons = bool(saved.get("skeletons", n_mesh < n_chars))
+        if "speed" in saved:
+            session.set_speed(saved["speed"])
+        if "loop" in saved:
+            session.set_loop(saved["loop"])
         if not keep_camera:
             view.frame_all_next = True
             cam = scene_io.camera_settings(session)

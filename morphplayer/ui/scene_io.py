@@ -142,7 +142,24 @@ def _measure(session, i: SessionInfo) -> None:
 
 
 def load_session(path):
-    """A session for the scene file (or motion file) at ``path``; InputError on bad input."""
+    """A session for the scene file (or motion file) at ``path``; InputError on
+    bad input.  The scene's saved view options end up in ``session.view``."""
+    session = _load_session(path)
+    view = {}
+    if str(path).endswith(".json"):
+        from ..io.scene import read_scene
+        view = dict(read_scene(path).sections.get("view") or {})
+    session.view = view
+    return session
+
+
+def view_settings(session) -> dict:
+    """The view options the scene file holds (``meshes``, ``skeletons``,
+    ``speed``, ``loop``): what :func:`load_session` read, possibly empty."""
+    return dict(getattr(session, "view", None) or {})
+
+
+def _load_session(path):
     from ..io.load import split_spec
     p, _ = split_spec(str(path))
     if p.name.endswith(".json"):
@@ -575,6 +592,9 @@ def scene_files(app, path) -> list:
     cam = app.camera.to_dict()
     out["camera"] = {"yaw": round(cam["yaw"], 3), "pitch": round(cam["pitch"], 3),
                      "fov": round(cam["fov"], 3), "follow": cam["follow"]}
+    st = app.renderer.settings
+    out["view"] = {"meshes": bool(st.show_meshes), "skeletons": bool(st.show_skeletons),
+                   "speed": _num(s.speed), "loop": bool(s.loop)}
     files.append((path, json.dumps(out, indent=2) + "\n"))
     return files
 

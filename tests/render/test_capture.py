@@ -144,7 +144,7 @@ def _scene(tmp_path, js):
     ({"version": 1, "a": {"motion": "Fox.glb#Fly"}}, "no animation named 'Fly'"),
     ({"version": 1, "a": {"motion": "../Fox.glb"}}, "escapes"),
     ({"version": 2, "a": {"motion": "Fox.glb"}}, "version"),
-    ({"version": 1}, "character 'a'"),
+    ({"version": 1}, "missing 'a' (the character the morph starts from)"),
     ({"version": 1, "a": {"motion": "Fox.glb"}, "camera": {"zoom": 2}}, "unknown key 'zoom'"),
     ({"version": 1, "a": {"motion": "Fox.glb"}, "map": "none.map.json"}, "'none.map.json' not found"),
 ])

@@ -140,3 +140,33 @@ def test_a_character_the_map_does_not_fit_gets_a_suggested_map(make_ui, data):
     corr = app.panels["correspondence"]
     d.frames(1)
     assert corr.pairs == list(s.mapping.pairs)
+
+
+def test_view_options_and_playback_settings_round_trip(make_ui, scene_copy, tmp_path):
+    ui, _ = make_ui((640, 360), scene=scene_copy)
+    app = ui.app
+    st = app.renderer.settings
+    assert st.show_meshes and not st.show_skeletons          # the demo's defaults
+    st.show_meshes, st.show_skeletons = False, True
+    app.session.set_speed(0.5)
+    app.session.set_loop(False)
+    out = tmp_path / "view.scene.json"
+    assert app.save_scene(out), app.last_error
+    app.jobs.wait()
+    assert json.loads(out.read_text())["view"] == {"meshes": False, "skeletons": True, "speed": 0.5,
+                                                   "loop": False}
+    ui2, _ = make_ui((640, 360), scene=out)
+    st2 = ui2.app.renderer.settings
+    assert (st2.show_meshes, st2.show_skeletons) == (False, True)
+    assert ui2.app.session.speed == 0.5 and ui2.app.session.loop is False
+
+
+def test_bad_view_option_is_refused_with_the_key(make_ui, scene_copy, tmp_path):
+    js = json.loads(scene_copy.read_text())
+    js["view"] = {"meshes": "yes"}
+    bad = tmp_path / "bad.scene.json"
+    bad.write_text(json.dumps(js))
+    from morphplayer.errors import InputError
+    from morphplayer.io.scene import read_scene
+    with pytest.raises(InputError, match="view.meshes"):
+        read_scene(bad)

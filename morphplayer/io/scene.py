@@ -1,0 +1,298 @@
+"""Scene files: what a :class:`~morphplayer.player.session.Session` loads.
+
+A scene file (``*.scene.json``, UTF-8 JSON), version 1::
+
+    {"version": 1,
+     "name": "dog to man", "description": "...",          # optional labels
+     "a": {"motion": "dog.glb#Walk", "mesh": "dog.glb", "loop": true, "name": "dog"},
+     "b": {"motion": "human.glb#Walk", "mesh": "human.glb"},
+     "map": "dog_to_human.map.json",
+     "transition": {"at": "auto", "length": 1.5, "curve": "smoothstep", "time_warp": false},
+     "camera": {"follow": true, "yaw": 35, "pitch": 12, "fov": 35}}
+
+- ``a`` (required) and ``b``: the two characters, A the one the morph starts
+  from.  ``motion`` (required): a motion spec, a ``.bvh`` or a
+  ``.glb``/``.gltf`` with an optional ``#Animation``; ``mesh``: a glTF file
+  whose skinned mesh is drawn (default: the motion file's own mesh, if it is
+  a glTF); ``loop``: play the clip looping (default: decided from the clip,
+  :func:`~morphplayer.player.session.looks_like_loop`); ``name``: a label.
+- ``map``: the joint mapping file (either direction, A -> B or B -> A).
+- ``transition``: ``at`` -- ``"auto"``, ``"FA:FB"`` or ``[FA, FB]`` (frame
+  indices of A and B where the window opens); ``length`` seconds (> 0);
+  ``curve`` -- ``smoothstep``, ``cosine`` or ``linear``; ``time_warp``.
+  Missing keys take :class:`~morphplayer.player.session.TransitionSettings`' defaults.
+- ``camera``: ``follow`` (bool), ``yaw``/``pitch``/``fov`` degrees (read by
+  the viewer and the renderer, not the session).
+
+Every path is relative to the scene file's folder and may not leave it
+(:func:`morphplayer.errors.safe_child_path`).  Unknown keys, wrong types and
+missing files are :class:`~morphplayer.errors.InputError` s naming the scene
+file, the key (``a.motion``) and, where it can be found, the line.
+
+The keys are a table, :data:`SCENE_KEYS`: section -> key -> :class:`Key`.  A
+key of kind ``"object"`` opens the section named by its dotted path (``"a"``,
+``"transition"``); a section may hold the wildcard key ``"*"`` for free member
+names (e.g. per-joint values).  Other parts of the program add their keys by
+extending the table (:func:`add_keys`), so checking stays in one place.
+"""
+from __future__ import annotations
+
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..core.blend import CURVES
+from .textfile import read_small_text
+from ..errors import InputError, safe_child_path
+
+__all__ = ["Key", "SCENE_KEYS", "add_keys", "SceneSpec", "CharacterSpec", "read_scene", "parse_scene",
+           "SCENE_VERSION"]
+
+SCENE_VERSION = 1
+MAX_BYTES = 4 << 20
+
+
+def parse_at(text: str):
+    """``"auto"`` or ``"FA:FB"`` (frame indices) -> ``"auto"`` or ``(FA, FB)`` floats."""
+    text = str(text).strip()
+    if text == "auto":
+        return "auto"
+    parts = text.split(":")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        fa, fb = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise ValueError(f"--at must be 'auto' or FA:FB (two frame numbers), not {text!r}") from None
+    if not (math.isfinite(fa) and math.isfinite(fb)):
+        raise ValueError(f"--at frames must be finite, not {text!r}")
+    return fa, fb
+
+
+@dataclass(frozen=True)
+class Key:
+    """One scene key: ``kind`` is ``"int"``, ``"number"``, ``"bool"``, ``"str"``,
+    ``"path"`` (a file inside the scene's folder), ``"motion"`` (a motion spec
+    whose file is such a path), ``"at"``, ``"choice"`` (one of ``choices``) or
+    ``"object"`` (a section); ``low``/``high`` bound numbers (inclusive;
+    ``positive`` excludes 0)."""
+    kind: str
+    required: bool = False
+    choices: tuple = ()
+    low: float | None = None
+    high: float | None = None
+    positive: bool = False
+    doc: str = ""
+
+
+_CHARACTER = {
+    "motion": Key("motion", required=True, doc="motion spec: FILE.bvh or FILE.glb[#Animation]"),
+    "mesh": Key("path", doc="glTF file with the skinned mesh to draw"),
+    "loop": Key("bool", doc="play the clip looping"),
+    "name": Key("str", doc="label"),
+}
+
+SCENE_KEYS: dict = {
+    "": {
+        "version": Key("int", choices=(SCENE_VERSION,), doc="scene format version"),
+        "name": Key("str"), "description": Key("str"),
+        "a": Key("object", required=True, doc="the character the morph starts from"),
+        "b": Key("object", doc="the character it becomes"),
+        "map": Key("path", doc="joint mapping file"),
+        "transition": Key("object"),
+        "camera": Key("object"),
+        "view": Key("object", doc="view options the player saved"),
+    },
+    "a": dict(_CHARACTER),
+    "b": dict(_CHARACTER),
+    "transition": {
+        "at": Key("at", doc='"auto", "FA:FB" or [FA, FB]'),
+        "length": Key("number", positive=True, doc="window length, seconds"),
+        "curve": Key("choice", choices=CURVES),
+        "time_warp": Key("bool"),
+    },
+    "camera": {
+        "follow": Key("bool"), "yaw": Key("number"), "pitch": Key("number"),
+        "fov": Key("number", low=1.0, high=170.0),
+    },
+    "view": {
+        "meshes": Key("bool", doc="draw the skinned meshes"),
+        "skeletons": Key("bool", doc="draw the skeletons"),
+        "speed": Key("number", positive=True, high=100.0, doc="playback speed"),
+        "loop": Key("bool", doc="loop the timeline"),
+    },
+}
+
+
+def add_keys(section: str, keys: dict) -> None:
+    """Add (or replace) keys of a section; a new section also needs an
+    ``"object"`` key naming it in its parent section."""
+    SCENE_KEYS.setdefault(section, {}).update(keys)
+
+
+@dataclass
+class CharacterSpec:
+    """One character as the scene names it (paths resolved, files not read)."""
+    key: str
+    motion: Path
+    animation: str | None
+    mesh: Path | None = None
+    loop: bool | None = None
+    name: str = ""
+
+    @property
+    def motion_spec(self) -> str:
+        return f"{self.motion}#{self.animation}" if self.animation is not None else str(self.motion)
+
+
+@dataclass
+class SceneSpec:
+    """A checked scene file.  ``sections``: every section's checked values by
+    dotted name (``""`` the top level), including keys other parts added."""
+    path: Path
+    characters: dict
+    map: Path | None
+    transition: dict
+    camera: dict
+    name: str = ""
+    description: str = ""
+    sections: dict = field(default_factory=dict)
+
+
+# ------------------------------------------------------------------- reading
+def read_scene(path) -> SceneSpec:
+    """Read and check a scene file (module docstring); InputError if bad."""
+    path = Path(path)
+    text = read_small_text(path, MAX_BYTES, "scene file")
+    return parse_scene(text, path)
+
+
+def _line_of(text: str, key: str, after: int = 0):
+    m = re.compile(r'"' + re.escape(key) + r'"\s*:').search(text, after)
+    return (text.count("\n", 0, m.start()) + 1, m.end()) if m else (None, after)
+
+
+class _Checker:
+    def __init__(self, text: str, path: Path):
+        self.text, self.path, self.base = text, path, path.parent.resolve()
+        self.sections: dict = {}
+
+    def fail(self, where: str, msg: str, pos: int = 0, key: str | None = None):
+        line = None
+        if key is not None:
+            line, _ = _line_of(self.text, key, pos)
+        raise InputError(self.path, f"{where}: {msg}" if where else msg, line)
+
+    def section(self, name: str, value, pos: int = 0) -> dict:
+        spec = SCENE_KEYS.get(name)
+        label = name or "scene"
+        if not isinstance(value, dict):
+            what = "a JSON object" if name else 'a JSON object {"version": 1, "a": {...}, ...}'
+            self.fail("" if not name else name, f"must be {what}, found {type(value).__name__}", pos,
+                      name.rsplit(".", 1)[-1] if name else None)
+        out = {}
+        for k, v in value.items():
+            key = spec.get(k) or spec.get("*")
+            where = f"{name}.{k}" if name else k
+            line, kpos = _line_of(self.text, k, pos)
+            if key is None:
+                known = ", ".join(sorted(x for x in spec if x != "*"))
+                raise InputError(self.path, f"{label}: unknown key {k!r} (known: {known})", line)
+            out[k] = self.value(where, key, v, kpos, line)
+        for k, key in spec.items():
+            if key.required and k not in value:
+                where = name or "scene"
+                what = f" ({key.doc})" if key.doc else ""
+                raise InputError(self.path, f"{where}: missing {k!r}{what}", None)
+        self.sections[name] = out
+        return out
+
+    def value(self, where, key: Key, v, pos, line):
+        def bad(msg):
+            raise InputError(self.path, f"{where}: {msg}", line)
+        kind = key.kind
+        if kind == "object":
+            return self.section(where, v, pos)
+        if kind == "bool":
+            if not isinstance(v, bool):
+                bad(f"must be true or false, found {json.dumps(v)[:40]}")
+            return v
+        if kind in ("int", "number"):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                bad(f"must be a number, found {json.dumps(v)[:40]}")
+            if kind == "int" and (not isinstance(v, int) and not float(v).is_integer()):
+                bad(f"must be a whole number, found {v!r}")
+            if key.choices and v not in key.choices:
+                bad(f"{v!r} is not supported (only {', '.join(map(str, key.choices))})")
+            if key.positive and not v > 0:
+                bad(f"must be positive, found {v!r}")
+            if key.low is not None and v < key.low or key.high is not None and v > key.high:
+                bad(f"must be between {key.low:g} and {key.high:g}, found {v!r}")
+            return int(v) if kind == "int" else float(v)
+        if kind == "str":
+            if not isinstance(v, str):
+                bad(f"must be a string, found {json.dumps(v)[:40]}")
+            return v
+        if kind == "choice":
+            if v not in key.choices:
+                bad(f"{json.dumps(v)[:40]} is not one of {', '.join(map(str, key.choices))}")
+            return v
+        if kind == "at":
+            if isinstance(v, list) and len(v) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                           for x in v):
+                if not all(math.isfinite(x) and x >= 0 for x in v):
+                    bad(f"frames must be finite and not negative, found {v!r}")
+                return (float(v[0]), float(v[1]))
+            if isinstance(v, str):
+                try:
+                    return parse_at(v)
+                except ValueError:
+                    pass
+            bad(f'must be "auto", "FA:FB" or [FA, FB] (frame indices), found {json.dumps(v)[:40]}')
+        if kind in ("path", "motion"):
+            if not isinstance(v, str) or not v:
+                bad(f"must name a file, found {json.dumps(v)[:40]}")
+            anim = None
+            rel = v
+            if kind == "motion":
+                from ..io.load import split_spec
+                p, anim = split_spec(v)
+                rel = str(p) if anim is not None else v
+            try:
+                full = safe_child_path(self.base, rel, self.path)
+            except InputError as e:
+                bad(e.message)
+            if not full.exists():
+                bad(f"file {rel!r} not found (looked in {self.base})")
+            if full.is_dir():
+                bad(f"{rel!r} is a folder, not a file")
+            return (full, anim) if kind == "motion" else full
+        raise ValueError(f"scene key kind {kind!r} unknown")  # a table error, not bad input
+
+
+def parse_scene(text: str, path="<scene>") -> SceneSpec:
+    """Check scene-file text; ``path`` names it in messages and anchors its paths."""
+    path = Path(path)
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise InputError(path, f"not valid JSON: {e.msg}", e.lineno) from None
+    except RecursionError:
+        raise InputError(path, "not valid JSON: nested too deeply") from None
+    ck = _Checker(text, path)
+    top = ck.section("", doc)
+    if "version" not in top:
+        raise InputError(path, f'missing "version" (this reader knows version {SCENE_VERSION})', 1)
+    chars = {}
+    for k in ("a", "b"):
+        if k in top:
+            c = top[k]
+            motion, anim = c["motion"]
+            chars[k] = CharacterSpec(k, motion, anim, c.get("mesh"), c.get("loop"), c.get("name", ""))
+    return SceneSpec(path, chars, top.get("map"), dict(top.get("transition", {})), dict(top.get("camera", {})),
+                     top.get("name", ""), top.get("description", ""), ck.sections)
+
+
+# ------------------------------------------------------------------- loading
