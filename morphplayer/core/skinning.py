@@ -47,6 +47,7 @@ class SkinnedMesh:
     base_color: np.ndarray = None
     texture: np.ndarray | None = None
     name: str = ""
+    double_sided: bool = False   # draw back faces (glTF material doubleSided)
 
     def __post_init__(self):
         if self.base_color is None:

@@ -212,4 +212,17 @@ def build_skinned_mesh(doc, rig, skel, skin, skin_i, prims, mesh_node, nodes, F,
                        None if nrm is None else nrm.astype(np.float32),
                        None if merged["uvs"] is None else merged["uvs"].astype(np.float32),
                        np.asarray(merged["base_color"], np.float64), tex, str(name))
+    mesh.double_sided = _double_sided(doc, prims)
     return mesh, B
+
+
+def _double_sided(doc, prims) -> bool:
+    """True if any primitive's material is ``doubleSided`` (the renderer then
+    draws back faces instead of culling them)."""
+    mats = doc.js.get("materials") or []
+    for p in prims:
+        mi = p.get("material")
+        if isinstance(mi, int) and 0 <= mi < len(mats) and isinstance(mats[mi], dict):
+            if mats[mi].get("doubleSided") is True:
+                return True
+    return False
