@@ -3,10 +3,12 @@ rectangles of the widgets it drew last frame (so tests and scripts can
 click them: :mod:`morphplayer.ui.testing`)."""
 from __future__ import annotations
 
+import abc
+
 from imgui_bundle import imgui
 
 
-class Panel:
+class Panel(abc.ABC):
     title = "Panel"
 
     def __init__(self, app):
@@ -47,5 +49,6 @@ class Panel:
         else:
             self.rects.pop(name, None)
 
-    def draw(self) -> None:  # pragma: no cover - every panel overrides it
-        raise NotImplementedError
+    @abc.abstractmethod
+    def draw(self) -> None:
+        """Draw the panel's window for this frame (every panel defines it)."""
