@@ -191,9 +191,23 @@ def test_map_for_other_skeletons(tmp_path, capsys):
     line = refused(capsys, tmp_path, "retarget", data_file("bvh/02_01.bvh"), "--onto", data_file("bvh/07_01.bvh"),
                    "--map", MAPS / "map_fox_cmu.json", "-o", tmp_path / "out.bvh", what="for other skeletons")
     assert "gltf/Fox.glb" in line and "'b_Hip_01'" in line
-    pytest.importorskip("morphplayer.io.gltf")
-    refused(capsys, tmp_path, "retarget", data_file("bvh/02_01.bvh"), "--onto", data_file("gltf/Fox.glb"),
-            "--map", MAPS / "map_fox_cmu.json", "-o", tmp_path / "out.bvh", what="the map is reversed")
+
+
+def test_reversed_one_to_one_map_is_used_reversed(tmp_path, capsys):
+    """A map written [target, source] that is invalid as written but valid
+    reversed: retarget uses it reversed (with a note), and the result is the
+    one the explicitly reversed map gives.  (Maps invalid both ways, e.g.
+    crossed ancestry, stay refused: test_crossed_ancestry.)"""
+    from morphplayer.io.mapfile import read_mapfile, write_mapfile
+    src, fox = data_file("bvh/02_01.bvh"), data_file("gltf/Fox.glb")
+    a, b = tmp_path / "a.bvh", tmp_path / "b.bvh"
+    assert main(["retarget", str(src), "--onto", str(fox), "--map", str(MAPS / "map_fox_cmu.json"),
+                 "-o", str(a)]) == 0
+    assert "using it reversed" in capsys.readouterr().err
+    flipped = tmp_path / "flipped.json"
+    write_mapfile(flipped, read_mapfile(MAPS / "map_fox_cmu.json").reversed())
+    assert main(["retarget", str(src), "--onto", str(fox), "--map", str(flipped), "-o", str(b), "--quiet"]) == 0
+    assert a.read_text() == b.read_text()
 
 
 def test_nan_motion(tmp_path, capsys, identity_map):

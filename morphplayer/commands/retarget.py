@@ -43,7 +43,7 @@ def _progress(args, msg):
 def run(args) -> int:
     import numpy as np
 
-    from ..core.correspondence import bind_mapping
+    from ..core.correspondence import MappingError, bind_mapping
     from ..core.motion import Motion, MotionError
     from ..core.retarget import build_retargeter
     from ..core.skeleton import SkeletonError
@@ -85,7 +85,17 @@ def run(args) -> int:
     if not (np.all(np.isfinite(src.local_rot)) and np.all(np.isfinite(src.root_pos))):
         raise InputError(split_spec(args.motion)[0], "motion holds NaN or infinite values")
     mapping = read_mapfile(args.map)
-    bound = bind_mapping(mapping, src.skeleton, tgt_skel)
+    try:
+        bound = bind_mapping(mapping, src.skeleton, tgt_skel)
+    except MappingError as err:
+        # A map written the other way round ([target, source]) that binds
+        # once reversed says unambiguously which joints correspond: use it
+        # reversed, and say so.  A map bad both ways keeps its own error.
+        try:
+            bound = bind_mapping(mapping.reversed(), src.skeleton, tgt_skel)
+        except MappingError:
+            raise err from None
+        _progress(args, f"{args.map}: the map's columns are [target, source]; using it reversed")
 
     F = src.num_frames
     t0 = time.perf_counter()
