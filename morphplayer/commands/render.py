@@ -78,16 +78,20 @@ def run(args) -> int:
     if args.samples < 0 or args.samples > 64:
         raise InputError("--samples", f"{args.samples} MSAA samples is outside 0 .. 64")
     scene = load_scene(args.scene)
-    frame_fn = duration = None
+    frame_fn = duration = sheet = None
     session = morph_session(args.scene)
     if session is not None:
-        # Two characters and a map: render the morph the player shows.
-        from ..render.session_frames import session_frame_fn
+        # Two characters and a map: render the morph the player shows, and
+        # let the contact sheet tell its story: 2 frames before the window,
+        # 8 through it, 2 after.
+        from ..render.session_frames import session_frame_fn, sheet_times
         frame_fn, duration = session_frame_fn(session), session.duration
+        sheet = sheet_times(session)
     res = render_scene(scene, args.output, size=size, frames=args.frames, fps=args.fps,
                        golden=args.golden, samples=args.samples, progress=not args.quiet,
                        contact_sheet=not args.no_contact_sheet, aa=args.aa,
-                       skinning=args.skinning, frame_fn=frame_fn, duration=duration)
+                       skinning=args.skinning, frame_fn=frame_fn, duration=duration,
+                       sheet_times=sheet)
     if args.stats:
         print(res.stats.summary(), file=sys.stderr)
     if res.golden_failures:

@@ -147,7 +147,7 @@ class RenderResult:
 def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: float | None = None,
                  golden=None, samples: int = 4, progress: bool = True, contact_sheet: bool = True,
                  ctx=None, frame_fn=None, aa: str = "auto", skinning: str = "linear",
-                 duration: float | None = None) -> RenderResult:
+                 duration: float | None = None, sheet_times=None) -> RenderResult:
     """Render ``scene`` (a :class:`morphplayer.render.scene.Scene`) to ``out``:
     a folder of PNGs, or a ``.mp4`` file; plus a contact sheet
     (``DIR/contact_sheet.png`` or ``OUT.contact.png``); ``golden``: a folder
@@ -162,8 +162,9 @@ def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: fl
     :func:`~morphplayer.render.scene.frames_from_scene` on ``scene``, with
     ``CharacterDraw.handle`` the scene's character key; a Session plugs in
     here (:func:`morphplayer.render.session_frames.session_frame_fn`), with
-    ``duration`` its timeline length.  Bad input raises InputError before any
-    output exists."""
+    ``duration`` its timeline length; ``sheet_times``: the times (seconds) the
+    contact sheet shows (default: evenly spaced).  Bad input raises
+    InputError before any output exists."""
     from .scene import bind_handles, frames_from_scene, scene_camera
     from .context import create_headless_context
     check_size(*size)
@@ -209,7 +210,8 @@ def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: fl
         if checker is not None:
             sinks.append(checker)
         if contact_sheet:
-            sinks.append(ContactSheet(sheet_path, n))
+            picks = None if sheet_times is None else [round(t * fps) for t in sheet_times]
+            sinks.append(ContactSheet(sheet_path, n, indices=picks))
             outputs.append(sheet_path)
         encoder = EncoderThread(sinks, size)
         prog = Progress(n, enabled=progress)

@@ -96,12 +96,17 @@ class Mp4Writer:
 
 
 class ContactSheet:
-    """A grid of evenly spaced frames (``count`` of ``total``), labelled."""
+    """A grid of evenly spaced frames (``count`` of ``total``), labelled, or
+    of the frame ``indices`` given (e.g. spread over a morph's window)."""
 
-    def __init__(self, path, total: int, count: int = 12, columns: int = 4, thumb_width: int = 320):
+    def __init__(self, path, total: int, count: int = 12, columns: int = 4, thumb_width: int = 320,
+                 indices=None):
         self.path = Path(path)
         n = max(1, min(count, total))
-        self.indices = sorted(set(np.linspace(0, total - 1, n).round().astype(int).tolist()))
+        if indices is not None:
+            self.indices = sorted({int(i) for i in indices if 0 <= int(i) < total}) or [0]
+        else:
+            self.indices = sorted(set(np.linspace(0, total - 1, n).round().astype(int).tolist()))
         self.columns = min(columns, len(self.indices))
         self.thumb_width = thumb_width
         self.thumbs: dict[int, object] = {}

@@ -68,3 +68,13 @@ def session_frame_fn(session):
     """``times -> [Frame]`` for :func:`morphplayer.render.capture.render_scene`."""
     ground, scale = measure_session(session)
     return lambda times: [session_frame(session, t, None, ground, scale) for t in np.atleast_1d(times)]
+
+
+def sheet_times(session, before: int = 2, inside: int = 8, after: int = 2) -> list:
+    """Contact-sheet times that tell a morph's story: ``before`` frames ahead
+    of the window, ``inside`` spread through it, ``after`` past it."""
+    start, end = session.window
+    d = session.duration
+    return ([start * (k + 0.5) / before for k in range(before)]
+            + list(np.linspace(start, end, inside))
+            + [end + (d - end) * (k + 1) / after for k in range(after)])

@@ -40,3 +40,25 @@ def test_render_scene_shows_the_morph(tmp_path):
     t1 = 1.0 / fps
     assert t1 > end
     assert _cool_dark(f1) > 0.003 and _warm(f1) == 0.0
+
+
+def test_contact_sheet_picks_given_frames(tmp_path):
+    from morphplayer.render.encode import ContactSheet
+    cs = ContactSheet(tmp_path / "s.png", total=100, indices=[5, 50, 50, 99, 100, -1])
+    assert cs.indices == [5, 50, 99]          # sorted, unique, in range
+    assert ContactSheet(tmp_path / "t.png", total=100, count=5).indices == [0, 25, 50, 74, 99]
+
+
+def test_morph_contact_sheet_tells_the_story(tmp_path):
+    """A morph scene's sheet: 2 frames before the window, 8 through it, 2 after."""
+    from morphplayer.render.session_frames import sheet_times
+    s = load_session(SCENE)
+    start, end = s.window
+    t = sheet_times(s)
+    assert len(t) == 12 and t == sorted(t)
+    assert sum(start <= x <= end for x in t) == 8
+    assert all(x < start for x in t[:2]) and all(end < x <= s.duration for x in t[-2:])
+    out = tmp_path / "frames"
+    assert main(["render", str(SCENE), "-o", str(out), "--size", "160x90", "-q", "--fps", "10"]) == 0
+    # 4 x 3 thumbnails of 160x90 with 4-pixel gutters: all 12 picks made it.
+    assert Image.open(out / "contact_sheet.png").size == (4 * 164 + 4, 3 * 94 + 4)
