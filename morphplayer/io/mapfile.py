@@ -24,7 +24,7 @@ from pathlib import Path
 
 from ..core.correspondence import Mapping
 from ..errors import InputError, atomic_write
-from .textfile import read_small_text
+from .textfile import parse_json, read_small_text
 
 __all__ = ["read_mapfile", "parse_mapfile", "write_mapfile", "format_mapfile"]
 
@@ -79,12 +79,7 @@ def read_mapfile(path) -> Mapping:
 
 def parse_mapfile(text: str, path="<map>") -> Mapping:
     """Parse mapping-file text; ``path`` is used in messages and kept on the Mapping."""
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise InputError(path, f"not valid JSON: {e.msg}", e.lineno) from None
-    except RecursionError:
-        raise InputError(path, "not valid JSON: nested too deeply") from None
+    doc = parse_json(text, path)
     if not isinstance(doc, dict):
         raise InputError(path, f"expected a JSON object with \"pairs\", found {type(doc).__name__}", 1)
     if "pairs" not in doc:

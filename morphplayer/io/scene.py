@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..core.blend import CURVES
-from .textfile import read_small_text
+from .textfile import parse_json, read_small_text
 from ..errors import InputError, safe_child_path
 
 __all__ = ["Key", "SCENE_KEYS", "add_keys", "SceneSpec", "CharacterSpec", "read_scene", "parse_scene",
@@ -275,12 +275,7 @@ class _Checker:
 def parse_scene(text: str, path="<scene>") -> SceneSpec:
     """Check scene-file text; ``path`` names it in messages and anchors its paths."""
     path = Path(path)
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise InputError(path, f"not valid JSON: {e.msg}", e.lineno) from None
-    except RecursionError:
-        raise InputError(path, "not valid JSON: nested too deeply") from None
+    doc = parse_json(text, path)
     ck = _Checker(text, path)
     top = ck.section("", doc)
     if "version" not in top:

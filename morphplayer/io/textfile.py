@@ -1,6 +1,7 @@
-"""Reading small UTF-8 text files (map files, scene files) with one-line errors."""
+"""Reading small UTF-8 JSON/text files (map files, scene files) with one-line errors."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from ..errors import InputError
@@ -25,3 +26,13 @@ def read_small_text(path, max_bytes: int, kind: str) -> str:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as e:
         raise InputError(path, f"not UTF-8 text (byte {e.start})") from None
+
+
+def parse_json(text: str, path):
+    """``json.loads`` with InputError naming the file and the line."""
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as e:
+        raise InputError(path, f"not valid JSON: {e.msg}", e.lineno) from None
+    except RecursionError:
+        raise InputError(path, "not valid JSON: nested too deeply") from None
