@@ -78,7 +78,10 @@ def run(args) -> int:
             asset = read_gltf(tpath)
         except (MotionError, SkeletonError) as e:
             raise InputError(tpath, str(e)) from None
-        load(args.onto)  # checks a '#Animation' part names an animation
+        _, anim = split_spec(args.onto)
+        if anim is not None and anim not in asset.animations:  # same check as load_motion, no second read
+            names = ", ".join(repr(a) for a in asset.animations) or "none"
+            raise InputError(tpath, f"no animation named {anim!r} (animations: {names})")
         tgt_skel = asset.skeleton
     else:
         tgt_skel = load(args.onto).skeleton

@@ -76,7 +76,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .fk import fk
+from .fk import fk, world_matrices
 from .meta_skeleton import MetaSkeleton
 from .motion import Motion
 from .transforms import qconj, qidentity, qmul, qrot, qslerp, quat_to_mat3
@@ -404,7 +404,7 @@ class MorphRig:
             if sk is None:
                 joints = np.arange(skel.num_joints)
                 wr, wp = skel.rest_world()
-                ib = np.linalg.inv(_mat4(wr, wp))
+                ib = np.linalg.inv(world_matrices(wr, wp))
             else:
                 joints, ib = np.asarray(sk[0], np.int64), np.asarray(sk[1], np.float64)
                 if ib.shape != (joints.shape[0], 4, 4):
@@ -412,7 +412,7 @@ class MorphRig:
             self.skins.append((joints, ib))
             nodes = meta.node_of(s)[joints]
             qinv = qconj(meta.q[s, nodes])
-            C.append(np.einsum("kij,kjl->kil", _mat4(qinv, np.zeros((len(nodes), 3))), ib))
+            C.append(np.einsum("kij,kjl->kil", world_matrices(qinv, np.zeros((len(nodes), 3))), ib))
             sk_nodes.append(rank[nodes])
             rho.append(_stretch_ratio(meta, s)[joints])
         self._K = [len(n) for n in sk_nodes]
@@ -957,14 +957,6 @@ _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0], np.float32)[:, None]
 
 
 _PHASE = np.array([0.5 * np.pi, 0.0])
-
-
-def _mat4(q, p) -> np.ndarray:
-    m = np.zeros(q.shape[:-1] + (4, 4))
-    m[..., :3, :3] = quat_to_mat3(q)
-    m[..., :3, 3] = p
-    m[..., 3, 3] = 1.0
-    return m
 
 
 def _stretch_ratio(meta: MetaSkeleton, s: int) -> np.ndarray:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .skeleton import Skeleton
-from .transforms import qrot, quat_to_mat3
+from .transforms import compose_trs, qrot
 
 
 def fk(skel: Skeleton, local_rot: np.ndarray, root_pos: np.ndarray,
@@ -85,11 +85,7 @@ def end_site_positions(skel: Skeleton, world_rot: np.ndarray, world_pos: np.ndar
 
 def world_matrices(world_rot: np.ndarray, world_pos: np.ndarray) -> np.ndarray:
     """FK result to row-major ``(..., J, 4, 4)`` world matrices."""
-    m = np.zeros(world_rot.shape[:-1] + (4, 4))
-    m[..., :3, :3] = quat_to_mat3(world_rot)
-    m[..., :3, 3] = world_pos
-    m[..., 3, 3] = 1.0
-    return m
+    return compose_trs(world_pos, world_rot)
 
 
 def motion_fk(motion):

@@ -119,10 +119,11 @@ def feature_bones(meta: MetaSkeleton) -> np.ndarray:
     out = []
     kinds = meta.kind
     par = meta.parents
-    rest = []
+    rest, tol = [], []
     for s in range(2):
         skel = meta.side_skeleton(s)
         rest.append(skel.rest_world()[1])
+        tol.append(1e-3 * skel.size())   # once per side, not per bone
     for m in range(meta.num_joints):
         if kinds[m] != "pair" or m == meta.top:
             continue
@@ -133,9 +134,8 @@ def feature_bones(meta: MetaSkeleton) -> np.ndarray:
             continue
         ok = True
         for s in range(2):
-            skel = meta.side_skeleton(s)
             a, b = meta.joint[s, p], meta.joint[s, m]
-            if np.linalg.norm(rest[s][b] - rest[s][a]) < 1e-3 * skel.size():
+            if np.linalg.norm(rest[s][b] - rest[s][a]) < tol[s]:
                 ok = False
         if ok:
             out.append((p, m))

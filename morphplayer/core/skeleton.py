@@ -132,13 +132,14 @@ class Skeleton:
 
     def rest_end_positions(self) -> np.ndarray:
         """World positions ``(E,3)`` of the end sites in the rest pose."""
-        wr, wp = self.rest_world()
-        return wp[self.end_parents] + qrot(wr[self.end_parents], self.end_offsets)
+        from .fk import end_site_positions
+        return end_site_positions(self, *self.rest_world())
 
     def rest_extent(self) -> np.ndarray:
         """Bounding-box size ``(3,)`` of the rest pose, joints and end sites."""
-        _, wp = self.rest_world()
-        pts = np.concatenate([wp, self.rest_end_positions()])
+        from .fk import end_site_positions
+        wr, wp = self.rest_world()   # one FK for joints and end sites
+        pts = np.concatenate([wp, end_site_positions(self, wr, wp)])
         return pts.max(0) - pts.min(0)
 
     def height(self) -> float:

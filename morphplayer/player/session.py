@@ -426,7 +426,3 @@ class Session(Clock):
         from .scene import load_session
         return load_session(path)
 
-    def b_to_world(self, points: np.ndarray) -> np.ndarray:
-        """Apply B's re-alignment to points ``(..., 3)`` in B's own space."""
-        yaw, shift = self.realignment
-        return np.asarray(points) @ yaw_matrix(yaw).T + shift

@@ -23,7 +23,6 @@ own motion, side by side when there are two; the capture code only calls
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,7 +30,7 @@ import numpy as np
 
 from ..core.fk import end_site_positions, fk
 from ..core.skinning import skin_vertices, skinning_matrices
-from ..errors import InputError, safe_child_path
+from ..errors import InputError
 from ..io.load import load_motion, split_spec
 from .frame import CharacterDraw, Frame, SkeletonDraw
 
@@ -69,11 +68,6 @@ class Scene:
     @property
     def duration(self) -> float:
         return max(c.motion.duration for c in self.characters)
-
-    def default_frames(self) -> int:
-        """One pass of the longest clip."""
-        return max(1, int(round(self.duration * self.fps)) + 1)
-
 
 # ---------------------------------------------------------------- loading
 def _mesh_of(path: Path, fps: float):

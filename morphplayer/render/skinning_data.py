@@ -134,8 +134,3 @@ def skin_vertices_dq(positions: np.ndarray, joints: np.ndarray, weights: np.ndar
     return qrot(br, ps) + trans
 
 
-def skin_vertices_linear(positions, joints, weights, skin) -> np.ndarray:
-    """Numpy linear blend skinning ``(V, 3)`` (the same sum the shader does)."""
-    m = np.einsum("vk,vkij->vij", np.asarray(weights, np.float64), np.asarray(skin, np.float64)[joints])
-    p = np.asarray(positions, np.float64)
-    return np.einsum("vij,vj->vi", m[:, :3, :3], p) + m[:, :3, 3]

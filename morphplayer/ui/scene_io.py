@@ -630,11 +630,6 @@ def write_files(files) -> list:
     return [p for p, _ in files]
 
 
-def save_scene(app, path) -> list:
-    """Save the scene (and its edited map) to ``path`` now."""
-    return write_files(scene_files(app, path))
-
-
 def character_files(session, key):
     """``(motion spec, mesh path or None)`` of character ``key``, absolute."""
     if isinstance(session, PreviewSession):

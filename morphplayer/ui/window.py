@@ -49,15 +49,6 @@ def init_glfw() -> str | None:
     return _glfw_errors[-1] if _glfw_errors else "glfw could not be initialised"
 
 
-def display_available() -> bool:
-    """True when a window can be opened (glfw initialises); terminates glfw again."""
-    why = init_glfw()
-    if why is None:
-        glfw.terminate()
-        return True
-    return False
-
-
 def _open_window(size, title: str):
     glfw.window_hint(glfw.CONTEXT_VERSION_MAJOR, 3)
     glfw.window_hint(glfw.CONTEXT_VERSION_MINOR, 3)

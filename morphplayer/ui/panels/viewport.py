@@ -11,7 +11,7 @@ import numpy as np
 from imgui_bundle import imgui
 
 from ...render import RenderTarget
-from .. import scene_io, style
+from .. import scene_io
 from .base import Panel
 
 
