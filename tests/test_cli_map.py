@@ -43,6 +43,11 @@ def test_suggested_file_loads_as_a_valid_mapping(tmp_path, capsys):
     assert main(["map", "suggest", str(src), str(tgt), "-o", str(out)]) == 0
     m = mapfile.read_mapfile(out)
     corr.bind_mapping(m, load_motion(src).skeleton, load_motion(tgt).skeleton)  # raises if invalid
+    d = dict(m.pairs)
+    # A quadruped's front legs onto the man's arms, hind legs onto his legs; no tail.
+    assert d["b_LeftUpperArm_09"] == "LeftArm" and d["b_RightUpperArm_06"] == "RightArm"
+    assert d["b_LeftLeg01_015"] == "LeftUpLeg"
+    assert not any(a.startswith("b_Tail") for a in d)
 
 
 def test_suggest_bad_input(tmp_path, capsys):

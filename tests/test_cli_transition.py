@@ -92,6 +92,21 @@ def test_auto_is_never_worse_than_first_frames(capsys, identity_map):
     res = find_matches(build_meta_skeleton(align(bound), side), a, b, 1.5)
     assert res.best.cost <= res.first_frames_cost
     assert res.cost_at(0.0, 0.0) == pytest.approx(res.first_frames_cost)
+    # Better by a real margin on two walks (measured: 0.10 vs 1.15), not at (0, 0),
+    # and the command opens its window exactly there.
+    assert res.best.cost < 0.5 * res.first_frames_cost
+    assert (res.best.a_time, res.best.b_time) != (0.0, 0.0)
+    out = Path(str(identity_map)).parent / "auto.bvh"
+    rc, err = run(capsys, "transition", str(data_file("bvh/02_01.bvh")), str(data_file("bvh/07_01.bvh")),
+                  "--map", str(identity_map), "--length", "1.5", "-o", str(out))
+    assert rc == 0, err
+    rep = json.loads(out.with_name("auto.report.json").read_text())
+    k = rep["window"]["start"]
+    assert rep["a_time"][k] == pytest.approx(res.best.a_time, abs=1.5 / a.fps)
+    # B is not shown at w = 0 (null); its first sampled time, stepped back to
+    # the window start, is the matched frame.
+    j = next(i for i in range(k, len(rep["b_time"])) if rep["b_time"][i] is not None)
+    assert rep["b_time"][j] - (j - k) * rep["frame_time"] == pytest.approx(res.best.b_time, abs=1.5 / a.fps)
 
 
 @pytest.mark.parametrize("args, msg", [

@@ -305,7 +305,13 @@ def test_map_passes_the_project_validator(bvh):
     corr = pytest.importorskip("morphplayer.core.correspondence")
     m = mapfile.read_mapfile(A / "dog_to_human.map.json")
     bound = corr.bind_mapping(m, bvh["dog"].skeleton, bvh["human"].skeleton)
-    assert bound is not None
+    assert bound.num_pairs == len(m.pairs)
+    assert set(bound.named_pairs()) == set(m.pairs)
+    # ...and it builds the meta-skeleton the demo morphs through.
+    from morphplayer.core.alignment import align
+    from morphplayer.core.meta_skeleton import build_meta_skeleton
+    meta = build_meta_skeleton(align(bound))
+    assert meta.num_joints == 31 + 31 - len(m.pairs)
 
 
 def test_demo_scene_file():

@@ -16,11 +16,13 @@ from morphplayer.core.transforms import qnormalize
 from tests.conftest import data_file
 from tests.core.suggest_cases import CASES, build_case, edit_skeleton, evaluate, load_side, load_spec
 
-# Per case: the issue's targets; conventions never seen while writing the code
-# ("unseen", including cases written after it was frozen) >= 0.90 each and
-# >= 0.95 pooled (test_pooled_targets).
-TARGET = {"within": 0.95, "unseen": 0.90, "cross": 0.80}
-POOLED = {"within": 0.95, "unseen": 0.95, "cross": 0.80}
+# Per case, at what is measured (BENCHMARKS.md), so a regression of one pair
+# fails: within a species and human <-> quadruped every pair right (the
+# issue asks >= 0.95 / >= 0.80); conventions never seen while writing the
+# code ("unseen", including cases written after it was frozen) >= 0.90 each
+# and >= 0.99 pooled (measured 0.913 worst, 0.991 pooled).
+TARGET = {"within": 1.0, "unseen": 0.90, "cross": 1.0}
+POOLED = {"within": 1.0, "unseen": 0.99, "cross": 1.0}
 
 
 def assert_valid(pairs, src: Skeleton, tgt: Skeleton):
