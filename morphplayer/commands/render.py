@@ -70,17 +70,19 @@ def morph_session(spec):
 
 def run(args) -> int:
     from ..render.capture import render_scene
-    from ..render.scene import load_scene
+    from ..render.scene import load_scene, scene_from_session
 
     size = parse_size(args.size)
     if args.frames is not None and not 1 <= args.frames <= 1_000_000:
         raise InputError("--frames", f"frame count {args.frames} is outside 1 .. 1000000")
     if args.samples < 0 or args.samples > 64:
         raise InputError("--samples", f"{args.samples} MSAA samples is outside 0 .. 64")
-    scene = load_scene(args.scene)
     frame_fn = duration = sheet = None
     session = morph_session(args.scene)
-    if session is not None:
+    if session is None:
+        scene = load_scene(args.scene)
+    else:
+        scene = scene_from_session(session, args.scene)   # its assets are loaded already
         # Two characters and a map: render the morph the player shows, and
         # let the contact sheet tell its story: 2 frames before the window,
         # 8 through it, 2 after.

@@ -32,6 +32,8 @@ import math
 import sys
 from pathlib import Path
 
+from ..core.blend import CURVES
+
 
 def register(sub):
     p = sub.add_parser(
@@ -45,7 +47,7 @@ def register(sub):
     p.add_argument("--at", default="auto", metavar="auto|FA:FB",
                    help="where the window opens: 'auto' (best match, default) or frames FA:FB of A and B")
     p.add_argument("--length", type=float, default=1.5, metavar="SEC", help="window length in seconds (1.5)")
-    p.add_argument("--curve", default="smoothstep", choices=["smoothstep", "cosine", "linear"],
+    p.add_argument("--curve", default="smoothstep", choices=list(CURVES),
                    help="weight curve (smoothstep)")
     p.add_argument("--time-warp", action="store_true",
                    help="lock the two gait cycles through the window (rates eased from A's to B's cadence)")

@@ -128,6 +128,18 @@ def _load_scene_file(path: Path) -> Scene:
     return Scene(spec.path, chars, dict(spec.camera or {}), spec.transition or None, spec.map)
 
 
+def scene_from_session(session, path) -> Scene:
+    """The capture :class:`Scene` of a morph Session's two characters, reusing
+    its loaded motions and meshes (duck-typed: ``characters`` with ``motion``
+    and ``mesh``, ``camera``), so nothing is read from disk a second time."""
+    chars = [SceneCharacter(k, c.motion, c.mesh,
+                            _bind(k, c.motion, c.mesh, path) if c.mesh is not None else None)
+             for k, c in zip("ab", session.characters)]
+    scene = Scene(Path(path), chars, dict(session.camera or {}))
+    _place(scene)
+    return scene
+
+
 # --------------------------------------------------------------- evaluate
 def _poses(c: SceneCharacter, times: np.ndarray):
     """World rotations/positions ``(T, J, ...)`` of a character's own motion.

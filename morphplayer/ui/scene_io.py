@@ -77,14 +77,14 @@ class PreviewSession(_PreviewClock):
                 self.mapping = None
 
     def set_twist(self, joint: str, degrees: float):
-        from ..core.correspondence import Mapping
         m = self.mapping
         tw = dict(m.twist)
         if degrees == 0.0:
             tw.pop(joint, None)
         else:
             tw[joint] = float(degrees)
-        self.set_map(Mapping(m.pairs, tw, m.source, m.target, m.confidence))
+        # replace() keeps the map's file path and pair lines (messages, saving).
+        self.set_map(replace(m, twist=tw))
 
     def evaluate(self, t: float):
         from ..render.scene import frames_from_scene
