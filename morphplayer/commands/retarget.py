@@ -61,14 +61,7 @@ def run(args) -> int:
         raise InputError(tpath, "OUT.glb adds the clip to the target's glTF, but the target is not glTF "
                                 "(write OUT.bvh, or retarget --onto a .glb)")
 
-    def load(spec):
-        path, _ = split_spec(spec)
-        try:
-            return load_motion(spec)
-        except (MotionError, SkeletonError) as e:
-            raise InputError(path, str(e)) from None
-
-    src = load(args.motion)
+    src = load_motion(args.motion)  # InputError naming the file for any bad motion
     asset = None
     if target_is_gltf:
         from ..io.gltf import read_gltf
@@ -84,7 +77,7 @@ def run(args) -> int:
             raise InputError(tpath, f"no animation named {anim!r} (animations: {names})")
         tgt_skel = asset.skeleton
     else:
-        tgt_skel = load(args.onto).skeleton
+        tgt_skel = load_motion(args.onto).skeleton
     if not (np.all(np.isfinite(src.local_rot)) and np.all(np.isfinite(src.root_pos))):
         raise InputError(split_spec(args.motion)[0], "motion holds NaN or infinite values")
     mapping = read_mapfile(args.map)

@@ -66,9 +66,8 @@ def run(args) -> int:
     from ..core.alignment import align
     from ..core.blend import MorphRig, TransitionPlan
     from ..core.meta_skeleton import bind_for_morph, build_meta_skeleton
-    from ..core.motion import Motion, MotionError
+    from ..core.motion import Motion
     from ..core.motion_match import estimate_period, find_matches
-    from ..core.skeleton import SkeletonError
     from ..errors import InputError, atomic_write
     from ..io.bvh import format_bvh
     from ..io.load import load_motion, split_spec
@@ -86,14 +85,7 @@ def run(args) -> int:
     except ValueError as e:
         raise InputError("--at", str(e).replace("--at must", "must").replace("--at frames must", "frames must")) from None
 
-    def load(spec):
-        path, _ = split_spec(spec)
-        try:
-            return load_motion(spec)
-        except (MotionError, SkeletonError) as e:
-            raise InputError(path, str(e)) from None
-
-    ma, mb = load(args.a), load(args.b)
+    ma, mb = load_motion(args.a), load_motion(args.b)  # InputError naming the file
     pa, pb = split_spec(args.a)[0], split_spec(args.b)[0]
     mapping = read_mapfile(args.map)
     bound, a_side = bind_for_morph(mapping, ma.skeleton, mb.skeleton)

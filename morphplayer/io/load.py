@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..core.motion import Motion, rest_motion
+from ..core.motion import Motion, MotionError, rest_motion
+from ..core.skeleton import SkeletonError
 from ..errors import InputError
 
 MOTION_SUFFIXES = (".bvh", ".glb", ".gltf")
@@ -24,7 +25,19 @@ def split_spec(spec) -> tuple[Path, str | None]:
 
 
 def load_motion(spec, fps: float | None = None) -> Motion:
-    """Load the motion a spec names (see module docstring)."""
+    """Load the motion a spec names (see module docstring).
+
+    Every failure is an :class:`InputError` naming the file: data that parses
+    but is no valid skeleton or motion (NaN, a broken hierarchy) too, so
+    callers need no wrapper of their own."""
+    path, _ = split_spec(spec)
+    try:
+        return _load_motion(spec, fps)
+    except (MotionError, SkeletonError) as e:
+        raise InputError(path, str(e)) from None
+
+
+def _load_motion(spec, fps):
     path, anim = split_spec(spec)
     suffix = path.suffix.lower()
     if not path.exists():
