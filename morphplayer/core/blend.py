@@ -373,7 +373,7 @@ class MorphRig:
             ti = ti_all[s]
             tr = np.broadcast_to(m.skeleton.offsets, (m.num_frames,) + m.skeleton.offsets.shape)
             if m.local_pos is not None:
-                moving = np.any(np.abs(m.local_pos - m.skeleton.offsets) > 1e-9 * m.skeleton.size(), axis=(0, 2))
+                moving = m.translated_joints()
                 animated |= bool(np.any(moving[np.maximum(ti, 0)] & (ti >= 0)))
                 tr = m.local_pos
             o = np.where((ti >= 0)[None, :, None], qrot(self._tr_rot[s][None], tr[:, np.maximum(ti, 0)]), 0.0)

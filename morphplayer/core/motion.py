@@ -88,6 +88,17 @@ class Motion:
         t[:, 0] = self.root_pos
         return t
 
+    def translated_joints(self, rel_tol: float = 1e-9) -> np.ndarray:
+        """``(J,)`` bool: joints whose translation moves off its rest offset in
+        some frame, by more than ``rel_tol`` of the skeleton's size (relative,
+        so a rig in centimetres and one in metres are judged alike).  The root
+        counts through ``local_pos`` only; its path is ``root_pos``."""
+        J = self.skeleton.num_joints
+        if self.local_pos is None:
+            return np.zeros(J, bool)
+        tol = rel_tol * self.skeleton.size()
+        return np.any(np.abs(self.local_pos - self.skeleton.offsets) > tol, axis=(0, 2))
+
     # -------------------------------------------------------------- sampling
     def frame_coords(self, t, mode: str = "clamp"):
         """Times -> (i0, i1, alpha): the two frames around each time and the blend."""

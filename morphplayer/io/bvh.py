@@ -352,9 +352,7 @@ def default_channels(motion: Motion) -> tuple:
         return skel.channels
     rot = ("Zrotation", "Yrotation", "Xrotation")
     pos = ("Xposition", "Yposition", "Zposition")
-    moving = np.zeros(skel.num_joints, bool)
-    if motion.local_pos is not None:
-        moving = np.any(np.abs(motion.local_pos - skel.offsets) > 1e-9, axis=(0, 2))
+    moving = motion.translated_joints()
     return tuple(pos + rot if (j == 0 or moving[j]) else rot for j in range(skel.num_joints))
 
 
@@ -365,7 +363,7 @@ def _layout_covers(channels, motion: Motion) -> bool:
             np.abs(motion.root_pos - skel.offsets[0]) > 1e-9):
         return False
     if motion.local_pos is not None:
-        moving = np.any(np.abs(motion.local_pos - skel.offsets) > 1e-9, axis=(0, 2))
+        moving = motion.translated_joints()
         for j in np.nonzero(moving)[0][1:] if moving[0] else np.nonzero(moving)[0]:
             if j and len([c for c in channels[j] if c.endswith("position")]) != 3:
                 return False

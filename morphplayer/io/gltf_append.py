@@ -165,8 +165,7 @@ def append_animation(src_path, out_path, motion: Motion, joint_nodes, name: str 
     # Animated translations of other joints (the body root of a skeleton whose
     # joint 0 sits on the floor): node space is the parent's, without its scale.
     if motion.local_pos is not None:
-        size = max(skel.height(), 1e-9)
-        moving = np.any(np.abs(motion.local_pos - skel.offsets) > 1e-9 * size, axis=(0, 2))
+        moving = motion.translated_joints()
         for j in np.nonzero(moving)[0]:
             if j in tops or joint_nodes[j] < 0:
                 continue

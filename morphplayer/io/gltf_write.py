@@ -209,8 +209,7 @@ def glb_bytes(skeleton: Skeleton, motions=None, mesh=None, *, name: str = "") ->
         trans = m.translations()
         moving = np.zeros(J, bool)
         moving[0] = True
-        if m.local_pos is not None:
-            moving |= np.any(np.abs(m.local_pos - skeleton.offsets) > 1e-9, axis=(0, 2))
+        moving |= m.translated_joints()
         for j in range(J):
             if moving[j]:
                 add(j, "translation", trans[:, j], 3)

@@ -106,3 +106,18 @@ def test_rotated_rest_frames_keep_geometry():
     np.testing.assert_allclose(p2, p1, atol=1e-9)
     np.testing.assert_allclose(s2.rest_end_positions(), s.rest_end_positions(), atol=1e-9)
     assert np.all(qangle(s2.rest_rot[1:], s.rest_rot[1:]) > 1e-3)
+
+
+def test_translated_joints_is_relative_to_the_figure():
+    s = chain()
+    lr = np.tile([1.0, 0, 0, 0], (2, 4, 1))
+    lp = np.broadcast_to(s.offsets, (2, 4, 3)).copy()
+    lp[1, 2, 0] += 1e-3            # joint 2 moves by 1e-3 of a 4-unit figure
+    lp[1, 3, 0] += 1e-12           # joint 3: round-off, not a translation
+    m = Motion(s, 30, lr, np.zeros((2, 3)), lp)
+    np.testing.assert_array_equal(m.translated_joints(), [False, False, True, False])
+    # The same rig in units 1000x smaller: the same answer.
+    s2 = Skeleton(s.names, s.parents, s.offsets / 1000, end_parents=[3], end_offsets=[[0, 1e-3, 0]])
+    m2 = Motion(s2, 30, lr, np.zeros((2, 3)), lp / 1000)
+    np.testing.assert_array_equal(m2.translated_joints(), [False, False, True, False])
+    assert not Motion(s, 30, lr, np.zeros((2, 3))).translated_joints().any()
