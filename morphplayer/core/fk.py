@@ -68,10 +68,13 @@ def fk(skel: Skeleton, local_rot: np.ndarray, root_pos: np.ndarray,
         P[1, sl] = P[1, p] + vy + aw * ty + (az * tx - ax * tz)
         P[2, sl] = P[2, p] + vz + aw * tz + (ax * ty - ay * tx)
     if out is None:
-        world_rot = np.empty(lead + (J, 4))
-        world_pos = np.empty(lead + (J, 3))
-    else:
-        world_rot, world_pos = out
+        # Transposed views, not copies: the ``(..., J, 4)`` shape callers
+        # expect over the component-major buffers (a third of FK's time was
+        # these two copies).  numpy, the GPU uploads (``astype``/``tobytes``)
+        # and slicing all take any strides.
+        return (R.transpose(2, 1, 0).reshape(lead + (J, 4)),
+                P.transpose(2, 1, 0).reshape(lead + (J, 3)))
+    world_rot, world_pos = out
     world_rot.reshape(N, J, 4)[...] = R.transpose(2, 1, 0)
     world_pos.reshape(N, J, 3)[...] = P.transpose(2, 1, 0)
     return world_rot, world_pos

@@ -7,6 +7,17 @@ Shapes (F frames, J joints):
 - ``local_pos (F, J, 3)`` optional per-joint translations replacing the rest
   offsets (files that animate translations, meta-skeleton bone lengths).
 
+Rotations may be *deferred*: a loader can pass a :class:`DeferredRotations`
+(the shape plus a function that computes the array) and the quaternions are
+built on first access of ``local_rot``.  BVH loading does this, so reading a
+file costs what parsing its text costs (as in pybvh, which keeps Euler angles)
+and work that needs only the skeleton or the frame count (the ``map``
+commands, the ``--onto`` skeleton of ``retarget``) never pays the ~7 ms of
+float64 trigonometry and copies of a 2752-frame CMU clip.
+The first FK or sample pays it once; after that the array is an ordinary
+attribute.  The function must return finite rotations of the stated shape: the
+loader validates its inputs instead (a BVH's numbers are checked finite).
+
 Timing: frame ``i`` is at time ``i / fps``; the clip lasts
 ``(F - 1) / fps``.  ``sample(t)`` interpolates (slerp for rotations, lerp for
 translations) so players never snap to frames.  ``mode="loop"`` wraps time
@@ -27,7 +38,36 @@ class MotionError(ValueError):
     pass
 
 
-@dataclass(frozen=True, eq=False)
+class DeferredRotations:
+    """``local_rot`` still to be computed: its ``shape`` and a zero-argument
+    ``compute`` returning the ``(F, J, 4)`` float64 array (any strides)."""
+
+    __slots__ = ("shape", "compute")
+
+    def __init__(self, shape: tuple, compute):
+        self.shape = tuple(shape)
+        self.compute = compute
+
+
+class _LocalRotations:
+    """Data descriptor for ``Motion.local_rot``: resolves a
+    :class:`DeferredRotations` on first read and keeps the result.  Two threads
+    reading at once may both compute it; the results are equal."""
+
+    def __get__(self, obj, cls=None):
+        if obj is None:
+            return self
+        v = obj.__dict__["local_rot"]
+        if isinstance(v, DeferredRotations):
+            v = v.compute()
+            obj.__dict__["local_rot"] = v
+        return v
+
+    def __set__(self, obj, value):
+        obj.__dict__["local_rot"] = value
+
+
+@dataclass(frozen=True, eq=False, repr=False)
 class Motion:
     skeleton: Skeleton
     fps: float
@@ -38,9 +78,14 @@ class Motion:
 
     def __post_init__(self):
         J = self.skeleton.num_joints
-        lr = np.asarray(self.local_rot, dtype=np.float64)
+        deferred = self.__dict__["local_rot"]
+        if isinstance(deferred, DeferredRotations):
+            lr = deferred              # shape checked below, values trusted (see module doc)
+        else:
+            deferred = None
+            lr = np.asarray(self.local_rot, dtype=np.float64)
         rp = np.asarray(self.root_pos, dtype=np.float64)
-        if lr.ndim != 3 or lr.shape[1:] != (J, 4):
+        if len(lr.shape) != 3 or lr.shape[1:] != (J, 4):
             raise MotionError(f"local_rot has shape {lr.shape}, expected (F, {J}, 4)")
         F = lr.shape[0]
         if F < 1:
@@ -54,7 +99,7 @@ class Motion:
             lp = np.asarray(self.local_pos, dtype=np.float64)
             if lp.shape != (F, J, 3):
                 raise MotionError(f"local_pos has shape {lp.shape}, expected ({F}, {J}, 3)")
-        for what, arr in (("rotations", lr), ("root positions", rp), ("joint positions", lp)):
+        for what, arr in (("rotations", None if deferred else lr), ("root positions", rp), ("joint positions", lp)):
             if arr is not None and not np.all(np.isfinite(arr)):
                 f = int(np.argmax(~np.isfinite(arr.reshape(F, -1)).all(axis=1)))
                 label = f"motion {self.name!r}" if self.name else "motion"
@@ -64,10 +109,21 @@ class Motion:
         object.__setattr__(self, "local_pos", lp)
         object.__setattr__(self, "fps", float(self.fps))
 
+    def __repr__(self) -> str:
+        # Not the dataclass repr: that prints every array (and would compute
+        # deferred rotations just to show them).
+        return (f"Motion({self.name!r}, {self.num_frames} frames at {self.fps:g} fps, "
+                f"{self.skeleton.num_joints} joints)")
+
+    def __getstate__(self):
+        # pickle / copy: resolve deferred rotations (their function is a closure).
+        self.local_rot
+        return self.__dict__
+
     # ------------------------------------------------------------ properties
     @property
     def num_frames(self) -> int:
-        return self.local_rot.shape[0]
+        return self.root_pos.shape[0]  # not local_rot: that may still be deferred
 
     @property
     def frame_time(self) -> float:
@@ -148,6 +204,12 @@ class Motion:
         """Copy with re-normalised quaternions (after lossy edits)."""
         return Motion(self.skeleton, self.fps, qnormalize(self.local_rot), self.root_pos,
                       self.local_pos, self.name)
+
+
+# Installed after the dataclass is made: its generated __init__ then stores
+# ``local_rot`` through the descriptor (object.__setattr__ honours data
+# descriptors), and every read goes through it.
+Motion.local_rot = _LocalRotations()
 
 
 def rest_motion(skel: Skeleton, frames: int = 1, fps: float = 30.0) -> Motion:

@@ -202,35 +202,68 @@ def quat_from_euler(order: str, angles_deg: np.ndarray) -> np.ndarray:
     a = np.asarray(angles_deg, dtype=np.float64)
     if a.shape[-1] != len(order):
         raise ValueError(f"{len(order)} Euler axes but angles of shape {a.shape}")
-    return np.stack(euler_components(order, np.moveaxis(a, -1, 0)), axis=-1)
+    return np.ascontiguousarray(np.moveaxis(euler_components(order, np.moveaxis(a, -1, 0)), 0, -1))
 
 
-def euler_components(order: str, angles_deg_cm: np.ndarray) -> list:
+def euler_components(order: str, angles_deg_cm: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """Component-major core of :func:`quat_from_euler`.
 
-    ``angles_deg_cm (k, ...)`` holds one row per axis; returns ``[w, x, y, z]``
-    arrays of shape ``...``.  Loaders that already hold channel columns call
-    this directly and skip two transposes.
+    ``angles_deg_cm (k, ...)`` holds one row per axis; returns ``(4, ...)``
+    wxyz, written into ``out`` when given (e.g. rows of a loader's block).
+    Loaders that already hold channel columns call this directly and skip
+    two transposes.
+
+    The product of the first two elementary quaternions is written in closed
+    form (4 products instead of a full quaternion product with zeros), each
+    further axis is applied in place with two scratch rows, and ``sin``
+    overwrites the half angles.  Fewer fresh arrays matter as much as fewer
+    operations here: on this project's VM each first touch of new memory
+    costs a page fault, and the allocating version spent ~3 ms of its ~8 on
+    them for a CMU clip's 85k rotations.
     """
-    h = np.radians(angles_deg_cm) * 0.5
-    C, S = np.cos(h), np.sin(h)
-    q = None
-    for k, ax in enumerate(order.upper()):
-        c, s = C[k], S[k]
-        i = "XYZ".index(ax)
-        if q is None:
-            z = np.zeros_like(c)
-            q = [c, z, z, z]
-            q[1 + i] = s
-            continue
-        w, x, y, zz = q
-        # q * e where e = (c, s on axis i): expanded so only non-zero terms cost.
-        if i == 0:
-            q = [w * c - x * s, x * c + w * s, y * c + zz * s, zz * c - y * s]
-        elif i == 1:
-            q = [w * c - y * s, x * c - zz * s, y * c + w * s, zz * c + x * s]
-        else:
-            q = [w * c - zz * s, x * c + y * s, y * c - x * s, zz * c + w * s]
+    h = np.multiply(angles_deg_cm, np.pi / 360.0)  # half angles, radians
+    C = np.cos(h)
+    S = np.sin(h, out=h)
+    axes = ["XYZ".index(ax) for ax in order.upper()]
+    q = np.empty((4,) + C.shape[1:]) if out is None else out
+    i0 = axes[0]
+    if len(axes) >= 2 and axes[1] != i0:
+        i1 = axes[1]
+        i2 = 3 - i0 - i1
+        c0, s0, c1, s1 = C[0], S[0], C[1], S[1]
+        np.multiply(c0, c1, out=q[0])
+        np.multiply(s0, c1, out=q[1 + i0])
+        np.multiply(c0, s1, out=q[1 + i1])
+        np.multiply(s0, s1, out=q[1 + i2])
+        if (i1 - i0) % 3 != 1:  # e_i0 x e_i1 = +e_i2 for (X,Y), (Y,Z), (Z,X), else -e_i2
+            np.negative(q[1 + i2], out=q[1 + i2])
+        start = 2
+    else:
+        q[0] = C[0]
+        q[1:] = 0.0
+        q[1 + i0] = S[0]
+        start = 1
+    if start < len(axes):
+        ta, tb = np.empty_like(C[0]), np.empty_like(C[0])
+    for k in range(start, len(axes)):
+        # q <- q * e, e = (c, s on axis i); (i, j, l) cyclic:
+        #   w' = w c - v_i s    v_i' = v_i c + w s
+        #   v_j' = v_j c + v_l s    v_l' = v_l c - v_j s
+        c, s, i = C[k], S[k], axes[k]
+        j, l = (i + 1) % 3, (i + 2) % 3
+        w, vi, vj, vl = q[0], q[1 + i], q[1 + j], q[1 + l]
+        np.multiply(w, s, out=ta)
+        np.multiply(vi, s, out=tb)
+        w *= c
+        w -= tb
+        vi *= c
+        vi += ta
+        np.multiply(vj, s, out=ta)
+        np.multiply(vl, s, out=tb)
+        vj *= c
+        vj += tb
+        vl *= c
+        vl -= ta
     return q
 
 

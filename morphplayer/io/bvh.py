@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.skeleton import MAX_DEPTH, Skeleton, SkeletonError
-from ..core.motion import Motion
+from ..core.motion import DeferredRotations, Motion
 from ..core.transforms import euler_components, quat_to_euler
 from ..errors import InputError, atomic_write
 
@@ -299,11 +299,22 @@ def parse_bvh(raw: bytes, path="<bvh>", *, name: str | None = None) -> Motion:
 
 
 def _channels_to_motion(skel: Skeleton, values: np.ndarray, fps: float, name: str) -> Motion:
-    """Channel matrix ``(F, C)`` -> Motion; rotations grouped by axis order."""
+    """Channel matrix ``(F, C)`` -> Motion; rotations grouped by axis order.
+
+    Translations are taken now; the Euler -> quaternion conversion is
+    *deferred* to the first read of ``local_rot`` (see
+    :class:`~morphplayer.core.motion.DeferredRotations`): ``values`` is
+    already checked finite, so the conversion cannot fail later.
+
+    The Euler maths runs on contiguous channel rows and writes component-major
+    into one ``(4, J, F)`` block, then a single transpose makes the C-order
+    ``(F, J, 4)`` array (about a third faster than stacking per-group results
+    and scattering them).  Keeping the block itself as a transposed view would
+    save that copy and FK's own, but retargeting gathers along joints and ran
+    2.6x slower on it.
+    """
     F = values.shape[0]
     J = skel.num_joints
-    local_rot = np.empty((F, J, 4))
-    local_rot[:] = (1.0, 0.0, 0.0, 0.0)
     trans = None
     root_pos = np.broadcast_to(skel.offsets[0], (F, 3)).copy()
     groups: dict[str, tuple[list, list]] = {}
@@ -332,18 +343,28 @@ def _channels_to_motion(skel: Skeleton, values: np.ndarray, fps: float, name: st
                 if trans is None:
                     trans = np.broadcast_to(skel.offsets, (F, J, 3)).copy()
                 trans[:, j] = t
-    vt = np.ascontiguousarray(values.T)  # (C, F): channel-major for the Euler math
-    for axes, (joints, cols) in groups.items():
-        cols = np.asarray(cols)          # (n, k)
-        ang = vt[cols.T]                 # (k, n, F): one contiguous row per axis
-        q = np.stack(euler_components(axes, ang), axis=-1)  # (n, F, 4)
-        local_rot[:, joints] = q.transpose(1, 0, 2)
     if trans is not None:
         trans[:, 0] = root_pos
-    return Motion(skel, fps, local_rot, root_pos, trans, name)
+
+    def rotations() -> np.ndarray:
+        block = np.empty((4, J, F))
+        unrotated = np.ones(J, bool)
+        vt = np.ascontiguousarray(values.T)  # (C, F): one contiguous row per channel
+        for axes, (joints, cols) in groups.items():
+            ang = vt[np.asarray(cols).T]     # (k, n, F)
+            unrotated[joints] = False
+            if joints[-1] - joints[0] + 1 == len(joints):  # a run: write straight into the block
+                euler_components(axes, ang, out=block[:, joints[0]:joints[-1] + 1])
+            else:
+                block[:, joints] = euler_components(axes, ang)
+        block[:, unrotated] = np.array([1.0, 0.0, 0.0, 0.0])[:, None, None]  # identity
+        # Frame-major, C order: what retargeting and sampling gather from fastest
+        # (np.take along joints); a strided view here made retarget 2.6x slower.
+        return np.ascontiguousarray(block.transpose(2, 1, 0))
+
+    return Motion(skel, fps, DeferredRotations((F, J, 4), rotations), root_pos, trans, name)
 
 
-# --------------------------------------------------------------------- writing
 def default_channels(motion: Motion) -> tuple:
     """Channel layout to write: the file's own if known, else root 6 / others 3
     (6 where the motion animates that joint's translation)."""

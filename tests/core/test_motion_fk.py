@@ -97,6 +97,21 @@ def test_fk_local_pos_and_out_buffers():
     np.testing.assert_allclose(wp[1, :, 1], [0, 1, 4, 5])
 
 
+def test_fk_returns_views_over_its_buffers_that_numpy_treats_as_arrays():
+    """Without ``out`` FK hands back transposed views of its component-major
+    work buffers (no copy); they must behave as ordinary (..., J, 4) arrays."""
+    m = _cmu()
+    wr, wp = motion_fk(m)
+    assert wr.shape == (m.num_frames, m.skeleton.num_joints, 4) and wp.shape[-1] == 3
+    ref_r, ref_p = np.empty_like(wr), np.empty_like(wp)
+    fk(m.skeleton, m.local_rot, m.root_pos, out=(ref_r, ref_p))
+    np.testing.assert_array_equal(wr, ref_r)
+    np.testing.assert_array_equal(wp, ref_p)
+    assert wp[10].tobytes() == ref_p[10].tobytes()  # uploads read C order
+    lead = fk(m.skeleton, m.local_rot[:6].reshape(2, 3, -1, 4), m.root_pos[:6].reshape(2, 3, 3))
+    np.testing.assert_array_equal(lead[1].reshape(6, -1, 3), ref_p[:6])
+
+
 def test_rotated_rest_frames_keep_geometry():
     s = _cmu().skeleton
     q = from_scipy(Rotation.random(s.num_joints, random_state=1))

@@ -36,7 +36,10 @@ def test_matrix_round_trip():
     np.testing.assert_allclose(quat_to_mat3(q), to_scipy(q).as_matrix(), atol=1e-12)
 
 
-@pytest.mark.parametrize("order", ["ZYX", "XYZ", "YZX", "ZXY", "ZXZ", "XY", "Z"])
+ALL_ORDERS = ["ZYX", "XYZ", "YZX", "ZXY", "XZY", "YXZ", "ZXZ", "XYX", "XXY", "XY", "YX", "ZY", "XZ", "Z"]
+
+
+@pytest.mark.parametrize("order", [o for o in ALL_ORDERS if o != "XXY"])  # scipy refuses repeats in a row
 def test_euler_matches_scipy_intrinsic(order):
     ang = rng.uniform(-180, 180, size=(25, len(order)))
     ours = quat_from_euler(order, ang)
@@ -45,6 +48,21 @@ def test_euler_matches_scipy_intrinsic(order):
     if len(order) == 3:
         back = quat_to_euler(order, ours)
         assert same_rot(quat_from_euler(order, back), ours)
+
+
+@pytest.mark.parametrize("order", ALL_ORDERS)
+def test_euler_is_the_elementary_product_sign_and_all(order):
+    """The closed forms must equal the plain product e0 * e1 * e2 exactly,
+    sign included (BVH quaternions are compared to 1e-6 after a round trip)."""
+    ang = rng.uniform(-400, 400, size=(40, len(order)))
+    ref = None
+    for k, ax in enumerate(order):
+        h = np.radians(ang[:, k]) / 2
+        e = np.zeros((len(ang), 4))
+        e[:, 0] = np.cos(h)
+        e[:, 1 + "XYZ".index(ax)] = np.sin(h)
+        ref = e if ref is None else qmul(ref, e)
+    np.testing.assert_allclose(quat_from_euler(order, ang), ref, atol=1e-15, rtol=0)
 
 
 def test_slerp_endpoints_midpoint_and_short_way():

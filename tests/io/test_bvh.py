@@ -108,6 +108,64 @@ def test_any_rotation_order_and_subset():
     assert abs(abs(np.dot(m.local_rot[0, 1], exp)) - 1) < 1e-12
 
 
+def _interleaved_orders_bvh():
+    """Five joints whose rotation orders interleave (XYZ, ZXY, XYZ, none, Y):
+    the loader groups joints by order, so the XYZ group is not a contiguous
+    run of joints and one joint has no rotation at all."""
+    chans = ["CHANNELS 6 Xposition Yposition Zposition Xrotation Yrotation Zrotation",
+             "CHANNELS 3 Zrotation Xrotation Yrotation", "CHANNELS 3 Xrotation Yrotation Zrotation",
+             "CHANNELS 1 Yposition", "CHANNELS 1 Yrotation"]
+    lines = ["HIERARCHY"]
+    for j, c in enumerate(chans):
+        lines += [("ROOT" if j == 0 else "JOINT") + f" j{j}", "{", "OFFSET 0 1 0", c]
+    lines += ["End Site", "{", "OFFSET 0 1 0", "}"] + ["}"] * len(chans)
+    rng = np.random.default_rng(7)
+    rows = rng.uniform(-300, 300, size=(6, 14)).round(4)
+    lines += ["MOTION", "Frames: 6", "Frame Time: 0.01"] + [" ".join(map(str, r)) for r in rows]
+    return ("\n".join(lines) + "\n").encode(), rows
+
+
+def test_interleaved_rotation_orders_and_a_joint_without_rotation():
+    text, rows = _interleaved_orders_bvh()
+    m = parse_bvh(text)
+    cols = {0: (3, "XYZ"), 1: (6, "ZXY"), 2: (9, "XYZ"), 4: (13, "Y")}
+    for j, (c, order) in cols.items():
+        ref = Rotation.from_euler(order, rows[:, c:c + len(order)], degrees=True).as_quat()[:, [3, 0, 1, 2]]
+        assert np.all(1 - np.abs(np.sum(m.local_rot[:, j] * ref, axis=-1)) < 1e-12), (j, order)
+    np.testing.assert_array_equal(m.local_rot[:, 3], np.tile([1.0, 0, 0, 0], (6, 1)))
+    np.testing.assert_allclose(m.local_pos[:, 3], np.c_[np.zeros(6), rows[:, 12], np.zeros(6)])
+
+
+def test_rotations_are_deferred_until_first_read():
+    """Parsing stops at the numbers; quaternions are built once, on first use,
+    and are then the same array every time (no recomputation, no copy)."""
+    from morphplayer.core.motion import DeferredRotations
+    text, _ = _interleaved_orders_bvh()
+    m = parse_bvh(text)
+    assert isinstance(m.__dict__["local_rot"], DeferredRotations)
+    assert m.num_frames == 6 and m.duration == pytest.approx(0.05)  # neither computes rotations
+    assert isinstance(m.__dict__["local_rot"], DeferredRotations)
+    assert repr(m) == "Motion('<bvh>', 6 frames at 100 fps, 5 joints)"
+    first = m.local_rot
+    assert isinstance(m.__dict__["local_rot"], np.ndarray) and m.local_rot is first
+    assert first.shape == (6, 5, 4)
+    # A Motion made from the resolved array is the same clip.
+    from morphplayer.core import Motion
+    eager = Motion(m.skeleton, m.fps, first.copy(), m.root_pos, m.local_pos)
+    np.testing.assert_array_equal(motion_fk(eager)[1], motion_fk(m)[1])
+
+
+def test_deferred_motion_pickles_and_copies():
+    import copy
+    import pickle
+    text, _ = _interleaved_orders_bvh()
+    for clone in (lambda m: pickle.loads(pickle.dumps(m)), copy.deepcopy, copy.copy):
+        m = parse_bvh(text)
+        c = clone(m)
+        np.testing.assert_array_equal(c.local_rot, parse_bvh(text).local_rot)
+        assert c.num_frames == 6 and c.skeleton.names == m.skeleton.names
+
+
 def test_position_channels_replace_offset_on_non_root():
     m = parse_bvh(_bvh("CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation",
                        rows=("0 0 0 0.5 2 0 0 0 0",)))
