@@ -104,6 +104,8 @@ def test_bvh_onto_fox_glb_adds_animation_that_reloads(tmp_path, capsys):
     rc, _, err = cli(capsys, "retarget", src_p, "--onto", fox_p, "--map", MAPS / "map_cmu_fox.json",
                      "-o", out, "--name", "HumanWalk")
     assert rc == 0, err
+    # the new clip comes after the fox's own, so the message says how to play it
+    assert err.rstrip().endswith(f"; play it: morphplayer view {out}#HumanWalk"), err
     doc = validate_glb(out)
     before, _ = glb_json_and_bin(fox_p)
     # everything the fox had is still there, plus one animation

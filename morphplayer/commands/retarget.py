@@ -119,6 +119,8 @@ def run(args) -> int:
         from ..io.gltf_append import append_animation
         name = append_animation(tpath, out, motion, asset.joint_nodes, args.name or src.name or "retargeted")
         what = f"animation {name!r}, {F} frames"
+    # A glTF's own animations come first, so name the new one for viewing.
+    play = f"; play it: morphplayer view {out}" + (f"#{name}" if kind != ".bvh" else "")
     _progress(args, f"wrote {out}: {what} on {tgt_skel.num_joints} joints "
-                    f"(hip-height scale {r.scale:.4g}, retargeted in {dt * 1e3:.0f} ms)")
+                    f"(hip-height scale {r.scale:.4g}, retargeted in {dt * 1e3:.0f} ms){play}")
     return 0

@@ -30,11 +30,32 @@ def load_motion(spec, fps: float | None = None) -> Motion:
     Every failure is an :class:`InputError` naming the file: data that parses
     but is no valid skeleton or motion (NaN, a broken hierarchy) too, so
     callers need no wrapper of their own."""
+    return load_motion_and_asset(spec, fps)[0]
+
+
+def load_motion_and_asset(spec, fps: float | None = None):
+    """``(motion, asset)``: as :func:`load_motion`, plus the glTF asset it came
+    from (``None`` for BVH), so a caller that also wants the file's mesh or
+    its list of animations does not read the file twice."""
     path, _ = split_spec(spec)
     try:
         return _load_motion(spec, fps)
     except (MotionError, SkeletonError) as e:
         raise InputError(path, str(e)) from None
+
+
+def unnamed_choice_note(spec, asset) -> str | None:
+    """For a glTF spec without ``#Name`` whose file holds several animations:
+    a one-line note saying which one plays and how to pick another (a
+    retargeted clip is appended after the file's own, so it is never the one
+    played by default).  ``None`` when there is nothing to choose."""
+    path, anim = split_spec(spec)
+    if asset is None or anim is not None or len(asset.animations) < 2:
+        return None
+    names = list(asset.animations)
+    shown = ", ".join(names[:6]) + (", ..." if len(names) > 6 else "")
+    return (f"{path.name} has {len(names)} animations ({shown}); playing {names[0]!r}; "
+            f"pick another as {path.name}#NAME, e.g. {path.name}#{names[-1]}")
 
 
 def _load_motion(spec, fps):
@@ -47,16 +68,16 @@ def _load_motion(spec, fps):
             raise InputError(path, f"BVH files hold one motion; '#{anim}' does not apply")
         from .bvh import read_bvh
         m = read_bvh(path)
-        return m.resampled(fps) if fps else m
+        return (m.resampled(fps) if fps else m), None
     if suffix in (".glb", ".gltf"):
         from .gltf import read_gltf
         asset = read_gltf(path, fps=fps or 30.0)
         if anim is None:
             if asset.animations:
-                return next(iter(asset.animations.values()))
-            return rest_motion(asset.skeleton, 1, fps or 30.0)
+                return next(iter(asset.animations.values())), asset
+            return rest_motion(asset.skeleton, 1, fps or 30.0), asset
         if anim not in asset.animations:
             names = ", ".join(repr(a) for a in asset.animations) or "none"
             raise InputError(path, f"no animation named {anim!r} (animations: {names})")
-        return asset.animations[anim]
+        return asset.animations[anim], asset
     raise InputError(path, f"unknown file type {suffix or '(none)'}; expected .bvh, .glb or .gltf")

@@ -21,11 +21,11 @@ def load_character(spec, mesh=None, loop=None, key: str = "a", where=None):
     optional mesh file (default: the motion's own glTF mesh)."""
     from ..core.motion import MotionError
     from ..core.skeleton import SkeletonError
-    from ..io.load import load_motion, split_spec
+    from ..io.load import load_motion_and_asset, split_spec
     from .session import Character
     mpath, _ = split_spec(spec)
     try:
-        motion = load_motion(spec)
+        motion, asset = load_motion_and_asset(spec)  # one read of a glTF gives motion and mesh
         m = None
         if mesh is not None:
             mesh = Path(mesh)
@@ -35,9 +35,8 @@ def load_character(spec, mesh=None, loop=None, key: str = "a", where=None):
             m = read_gltf(mesh, fps=motion.fps).mesh
             if m is None:
                 raise InputError(mesh, "holds no skinned mesh")
-        elif mpath.suffix.lower() in (".glb", ".gltf"):
-            from ..io.gltf import read_gltf
-            m = read_gltf(mpath, fps=motion.fps).mesh
+        elif asset is not None:
+            m = asset.mesh
     except (MotionError, SkeletonError) as e:
         raise InputError(mpath, str(e)) from None
     return Character(motion, m, loop, key)

@@ -23,6 +23,7 @@ own motion, side by side when there are two; the capture code only calls
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,7 +32,7 @@ import numpy as np
 from ..core.fk import end_site_positions, fk
 from ..core.skinning import skin_vertices, skinning_matrices
 from ..errors import InputError
-from ..io.load import load_motion, split_spec
+from ..io.load import load_motion_and_asset, split_spec, unnamed_choice_note
 from .frame import CharacterDraw, Frame, SkeletonDraw
 
 SKELETON_COLORS = {"a": (0.95, 0.62, 0.20, 1.0), "b": (0.25, 0.55, 0.95, 1.0)}
@@ -92,13 +93,15 @@ def _bind(key, motion, mesh, where):
     return np.array([names[n] for n in mesh.skeleton.names], np.int64)
 
 
-def _character(key, motion_spec, mesh_path, where) -> SceneCharacter:
-    motion = load_motion(motion_spec)
+def _character(key, motion_spec, mesh_path, where, note_choice=False) -> SceneCharacter:
+    motion, asset = load_motion_and_asset(motion_spec)
+    if note_choice:
+        note = unnamed_choice_note(motion_spec, asset)
+        if note:
+            warnings.warn(note, stacklevel=2)
     mesh = None
-    path, _ = split_spec(motion_spec)
-    if mesh_path is None and path.suffix.lower() in (".glb", ".gltf"):
-        from ..io.gltf import read_gltf
-        mesh = read_gltf(path, fps=motion.fps).mesh   # the file's own mesh, if any
+    if mesh_path is None and asset is not None:
+        mesh = asset.mesh   # the file's own mesh, if any
     elif mesh_path is not None:
         mesh = _mesh_of(Path(mesh_path), motion.fps)
     jm = _bind(key, motion, mesh, where) if mesh is not None else None
@@ -114,7 +117,7 @@ def load_scene(spec) -> Scene:
     else:
         if not path.exists():
             raise InputError(path, "no such file")
-        scene = Scene(path, [_character("a", s, None, path)])
+        scene = Scene(path, [_character("a", s, None, path, note_choice=True)])
     _place(scene)
     return scene
 

@@ -170,13 +170,29 @@ def test_missing_scene_file(tmp_path, capsys):
 def test_unavailable_egl_is_one_line_with_the_fix(tmp_path):
     """A machine without EGL: simulated by pointing at a library that does not exist."""
     env = dict(os.environ, MORPHPLAYER_LIBEGL=str(tmp_path / "libEGL-missing.so"))
-    r = subprocess.run([sys.executable, "-m", "morphplayer", "render", str(data_file("gltf/Fox.glb")),
+    r = subprocess.run([sys.executable, "-m", "morphplayer", "render", _fox(),
                         "-o", str(tmp_path / "o")], capture_output=True, text=True, env=env, cwd=ROOT)
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("morphplayer: EGL: "), r.stderr
     assert "libegl1" in lines[0] and "libegl-mesa0" in lines[0]
     assert "Traceback" not in r.stderr and not (tmp_path / "o").exists()
+
+
+def test_unnamed_animation_of_a_many_animation_glb_is_named_in_a_note(gl_ctx, tmp_path, capsys):
+    """`render Fox.glb` plays the first of its three animations; a retargeted
+    clip is appended last, so the user is told which one plays and how to
+    pick another.  Naming one, or a file with one animation, says nothing."""
+    fox = str(data_file("gltf/Fox.glb"))
+    rc, err = _run(["render", fox, "-o", str(tmp_path / "a"), "--size", "32x24", "--frames", "1", "-q"], capsys)
+    assert rc == 0, err
+    assert err.splitlines() == [
+        "morphplayer: warning: Fox.glb has 3 animations (Survey, Walk, Run); playing 'Survey'; "
+        "pick another as Fox.glb#NAME, e.g. Fox.glb#Run"]
+    for spec in (fox + "#Walk", str(data_file("gltf/CesiumMan.glb"))):
+        rc, err = _run(["render", spec, "-o", str(tmp_path / "b"), "--size", "32x24", "--frames", "1", "-q"],
+                       capsys)
+        assert rc == 0 and err == "", err
 
 
 def test_png_encoder_roundtrip():
