@@ -30,6 +30,9 @@ def read_small_text(path, max_bytes: int, kind: str) -> str:
 
 def parse_json(text: str, path):
     """``json.loads`` with InputError naming the file and the line."""
+    if not text.strip():
+        # json says "Expecting value" here, which reads as a syntax slip.
+        raise InputError(path, "file is empty (expected a JSON object)", 1)
     try:
         return json.loads(text)
     except json.JSONDecodeError as e:

@@ -52,6 +52,8 @@ def test_bind_error_names_file_and_pair_line(tmp_path):
 
 @pytest.mark.parametrize("text, line, what", [
     ('{"pairs": [["Hips", "Hips"],\n ["Spine" "Spine"]]}', 2, "not valid JSON"),
+    ('', 1, "file is empty (expected a JSON object)"),
+    (' \n\t\n', 1, "file is empty"),
     ('[["Hips", "Hips"]]', 1, "expected a JSON object"),
     ('{"twist": {}}', 1, 'no "pairs"'),
     ('{\n"pairs": {"Hips": "Hips"}}', 2, "must be a list"),
