@@ -167,3 +167,18 @@ def test_time_warp_locks_the_gait_cycles(tmp_path, capsys, identity_map):
     assert ra[0] == pytest.approx(1.0, abs=0.02) and rb[-1] == pytest.approx(1.0, abs=0.02)
     assert rb[0] < 0.9 and ra[-1] > 1.1
     assert np.all(np.diff(np.array(rep["weights"])) >= 0)
+
+
+def test_time_warp_without_a_gait_cycle_is_a_warning_and_plain_blend(tmp_path, capsys):
+    """Fox's 0.7 s Walk holds no full cycle the estimator trusts: the CLI warns
+    once and writes the same file as without --time-warp."""
+    fox = f"{data_file('gltf/Fox.glb')}#Walk"
+    fox_cmu = str(ROOT / "tests" / "data" / "map_fox_cmu.json")
+    args = [fox, str(data_file("bvh/02_01.bvh")), "--map", fox_cmu, "--length", "0.5"]
+    rc, err = run(capsys, "transition", *args, "--time-warp", "-o", str(tmp_path / "w.bvh"))
+    assert rc == 0, err
+    assert err.splitlines()[0] == "morphplayer: warning: no gait cycle found in A; --time-warp ignored"
+    rc, err = run(capsys, "transition", *args, "-o", str(tmp_path / "p.bvh"))
+    assert rc == 0 and "warning" not in err, err
+    assert (tmp_path / "w.bvh").read_bytes() == (tmp_path / "p.bvh").read_bytes()
+    assert (tmp_path / "w.report.json").read_bytes() == (tmp_path / "p.report.json").read_bytes()

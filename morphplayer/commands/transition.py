@@ -63,16 +63,12 @@ def _r(x, nd=9):
 def run(args) -> int:
     import numpy as np
 
-    from ..core.alignment import align
-    from ..core.blend import MorphRig, TransitionPlan
-    from ..core.meta_skeleton import bind_for_morph, build_meta_skeleton
     from ..core.motion import Motion
-    from ..core.motion_match import estimate_period, find_matches
     from ..errors import InputError, atomic_write
     from ..io.bvh import format_bvh
     from ..io.load import load_motion, split_spec
     from ..io.mapfile import read_mapfile
-    from ..player.session import parse_at
+    from ..player.session import Character, Session, TransitionSettings, parse_at
 
     out = Path(args.output)
     if out.suffix.lower() != ".bvh":
@@ -88,38 +84,31 @@ def run(args) -> int:
     ma, mb = load_motion(args.a), load_motion(args.b)  # InputError naming the file
     pa, pb = split_spec(args.a)[0], split_spec(args.b)[0]
     mapping = read_mapfile(args.map)
-    bound, a_side = bind_for_morph(mapping, ma.skeleton, mb.skeleton)
-    meta = build_meta_skeleton(align(bound), a_side)
     L = float(args.length)
+    # Checked here, before the Session, so that each message names the file.
     for m, p, side in ((ma, pa, "A"), (mb, pb, "B")):
         if L > m.duration + 1e-9:
             raise InputError(p, f"the window ({L:g} s) is longer than {side} ({m.duration:g} s, "
                                 f"{m.num_frames} frames); use a shorter --length")
-    cost = None
-    if at == "auto":
-        res = find_matches(meta, ma, mb, L)
-        ta0, tb0, cost = res.best.a_time, res.best.b_time, res.best.cost
-    else:
-        fa, fb = at
-        for f, m, p, side in ((fa, ma, pa, "A"), (fb, mb, pb, "B")):
+    if at != "auto":
+        for f, m, p, side in ((at[0], ma, pa, "A"), (at[1], mb, pb, "B")):
             if not (0 <= f <= m.num_frames - 1) or f != int(f):
                 raise InputError(p, f"--at frame {f:g} is not a frame of {side} (0..{m.num_frames - 1})")
-        ta0, tb0 = fa / ma.fps, fb / mb.fps
-    periods = None
-    if args.time_warp:
-        periods = (estimate_period(meta, 0, ma), estimate_period(meta, 1, mb))
-        if None in periods:
-            import warnings
-            which = " and ".join(s for s, p in zip("AB", periods) if p is None)
-            warnings.warn(f"no gait cycle found in {which}; --time-warp ignored")
-            periods = None
-    plan = TransitionPlan(ta0, tb0, L, args.curve, periods)
+    # The player's own Session builds the morph (map binding, meta-skeleton,
+    # matching, plan, rig), so the file holds what `view` shows for the same
+    # settings with both clips clamped (an export has an end).
+    session = Session(Character(ma, None, False, "a"), Character(mb, None, False, "b"), mapping,
+                      TransitionSettings(at, L, args.curve, bool(args.time_warp)), path=args.map)
+    meta, plan, rig = session.meta, session.plan, session.rig
+    cost = session.matches.best.cost if at == "auto" else None
+    if args.time_warp and plan.periods is None:
+        import warnings
+        which = " and ".join(s for s, p in zip("AB", session.periods) if p is None)
+        warnings.warn(f"no gait cycle found in {which}; --time-warp ignored")
     for t0, t1, m, p, side in ((plan.a_start, plan.a_end, ma, pa, "A"), (plan.b_start, plan.b_end, mb, pb, "B")):
         if t1 > m.duration + 1e-6:
             raise InputError(p, f"the window from {side}'s frame {t0 * m.fps:g} ({t0:.3f} s) runs past its end "
                                 f"({m.duration:.3f} s); pick an earlier frame or a shorter --length")
-    rig = MorphRig(meta, (ma, mb))
-    rig.realign(plan)
 
     fps = ma.fps
     total = plan.end + max(0.0, mb.duration - plan.b_end)

@@ -264,6 +264,12 @@ class Session(Clock):
         return self.rig.yaw, self.rig.shift.copy()
 
     @property
+    def periods(self):
+        """``(PA, PB)``: the gait periods (s) found for time warping, either
+        ``None`` where a clip has no clear cycle; ``None`` until time warp is on."""
+        return self._periods
+
+    @property
     def matches(self):
         """The ranked frame matches (:class:`~morphplayer.core.motion_match.MatchResult`)
         for the current window length, computed on first use."""
