@@ -214,7 +214,7 @@ def _rest(skel: Skeleton) -> dict:
     if r is None:
         wr, wp = skel.rest_world()
         tips = _tips_all(skel, wr, wp)
-        sub = ancestor_matrix(skel)
+        sub = ancestor_matrix(skel).copy()  # the joint itself is added below
         sub[np.arange(skel.num_joints), np.arange(skel.num_joints)] = True
         r = dict(wr=wr, wp=wp, extent=_extent(skel, wr, wp), tips=tips,
                  tip_local=qrot(qconj(wr), tips - wp), sub=tuple(np.nonzero(row)[0] for row in sub))

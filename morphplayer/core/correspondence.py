@@ -95,19 +95,9 @@ def identity_mapping(source: Skeleton, target: Skeleton | None = None) -> Mappin
 
 
 def ancestor_matrix(skel: Skeleton) -> np.ndarray:
-    """``A (J, J)`` bool: ``A[a, b]`` is True when ``a`` is a strict ancestor of ``b``.
-
-    Built one depth level at a time: a joint's ancestors are its parent's
-    ancestors plus its parent.
-    """
-    J = skel.num_joints
-    anc = np.zeros((J, J), bool)  # anc[b, a]: a is an ancestor of b
-    par = skel.parents
-    for lvl in skel.levels:
-        p = par[lvl]
-        anc[lvl] = anc[p]
-        anc[lvl, p] = True
-    return anc.T
+    """``A (J, J)`` bool: ``A[a, b]`` is True when ``a`` is a strict ancestor
+    of ``b`` (:meth:`Skeleton.ancestors`, cached and read-only)."""
+    return skel.ancestors()
 
 
 @dataclass(frozen=True, eq=False)

@@ -125,6 +125,25 @@ class Skeleton:
             p = self.parents[p]
         return False
 
+    def ancestors(self) -> np.ndarray:
+        """``A (J, J)`` bool, read-only: ``A[a, b]`` is True when ``a`` is a
+        strict ancestor of ``b``.  Built once per skeleton (one depth level at
+        a time: a joint's ancestors are its parent's plus its parent) and
+        shared by correspondence checks, suggestion and retargeting."""
+        anc = self.__dict__.get("_ancestors")
+        if anc is None:
+            J = self.num_joints
+            rows = np.zeros((J, J), bool)  # rows[b, a]: a is an ancestor of b
+            par = self.parents
+            for lvl in self.levels:
+                p = par[lvl]
+                rows[lvl] = rows[p]
+                rows[lvl, p] = True
+            anc = np.ascontiguousarray(rows.T)
+            anc.setflags(write=False)
+            self.__dict__["_ancestors"] = anc  # frozen dataclass: a cache, not a field
+        return anc
+
     def rest_world(self) -> tuple[np.ndarray, np.ndarray]:
         """World rotations ``(J,4)`` and positions ``(J,3)`` of the rest pose."""
         from .fk import fk

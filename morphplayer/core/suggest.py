@@ -136,17 +136,6 @@ def _subtrees(children, J):
     return sub
 
 
-def ancestor_matrix(parents) -> np.ndarray:
-    """``anc[a, b]``: ``a`` is a strict ancestor of ``b``; ``(J, J)`` bool."""
-    J = len(parents)
-    anc = np.zeros((J, J), bool)
-    for j in range(1, J):
-        p = parents[j]
-        anc[:, j] = anc[:, p]
-        anc[p, j] = True
-    return anc
-
-
 def _mirror(P, n, d0):
     return P - 2.0 * ((P @ n) - d0)[:, None] * n
 
@@ -271,7 +260,7 @@ def analyze(skel: Skeleton) -> Anatomy:
     names = parse_names(skel.names)
     children = _children(par)
     sub = _subtrees(children, J)
-    anc = ancestor_matrix(par)
+    anc = skel.ancestors()
     notes = []
 
     edge = np.zeros(J)
@@ -857,7 +846,7 @@ def suggest_mapping(src: Skeleton, tgt: Skeleton, *, min_confidence: float = 0.3
     S, comp = _score_matrix(a, b)
     W = np.where(np.isfinite(S) & (S > min_score), S, 0.0)
     blocks = _blocks(a, b, S)
-    anc_s, anc_t = ancestor_matrix(src.parents), ancestor_matrix(tgt.parents)
+    anc_s, anc_t = src.ancestors(), tgt.ancestors()
     block_of = {}
     for bi, (_, r, c) in enumerate(blocks):
         for i in r:

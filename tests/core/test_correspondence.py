@@ -24,10 +24,13 @@ FISH = chain_skel(["Pelvis", "Tail1", "Tail2", "Back", "Head"], [-1, 0, 1, 0, 3]
 
 
 def test_ancestor_matrix_matches_is_ancestor():
-    A = ancestor_matrix(HUMAN)
-    for a in range(HUMAN.num_joints):
-        for b in range(HUMAN.num_joints):
-            assert A[a, b] == HUMAN.is_ancestor(a, b)
+    for skel in (HUMAN, FISH):
+        A = ancestor_matrix(skel)
+        for a in range(skel.num_joints):
+            for b in range(skel.num_joints):
+                assert A[a, b] == skel.is_ancestor(a, b)
+        # one cached, read-only matrix per skeleton, shared by every caller
+        assert skel.ancestors() is A and not A.flags.writeable
 
 
 def test_identity_bind_index_arrays():

@@ -11,7 +11,7 @@ import pytest
 
 from morphplayer.core.naming import name_similarity, parse_names, tokenize
 from morphplayer.core.skeleton import Skeleton, rotate_rest_frames
-from morphplayer.core.suggest import analyze, ancestor_matrix, suggest_mapping, suggestion_json
+from morphplayer.core.suggest import analyze, suggest_mapping, suggestion_json
 from morphplayer.core.transforms import qnormalize
 from tests.conftest import data_file
 from tests.core.suggest_cases import CASES, build_case, edit_skeleton, evaluate, load_side, load_spec
@@ -30,7 +30,7 @@ def assert_valid(pairs, src: Skeleton, tgt: Skeleton):
     ti = [tgt.index[p.target] for p in pairs]
     assert len(set(si)) == len(si), "a source joint is used twice"
     assert len(set(ti)) == len(ti), "a target joint is used twice (one-to-many)"
-    A, B = ancestor_matrix(src.parents), ancestor_matrix(tgt.parents)
+    A, B = src.ancestors(), tgt.ancestors()
     for x, (a, ma) in enumerate(zip(si, ti)):
         for b, mb in zip(si, ti):
             assert not (A[a, b] and B[mb, ma]), f"crossed ancestry: {src.names[a]} / {src.names[b]}"
