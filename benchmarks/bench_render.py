@@ -64,7 +64,6 @@ from morphplayer.render import RenderTarget, Renderer  # noqa: E402
 from morphplayer.render.capture import capture, chunked  # noqa: E402
 from morphplayer.render.context import create_headless_context, describe  # noqa: E402
 from morphplayer.render.encode import EncoderThread, PngSequence  # noqa: E402
-from morphplayer.render.png import encode_png  # noqa: E402
 from morphplayer.render.scene import bind_handles, frames_from_scene, load_scene, scene_camera  # noqa: E402
 
 
@@ -166,7 +165,7 @@ def bench(ctx, kind: str, size, aa: str, frames: int, instances: int = 1) -> dic
                         pass
                 encoder = EncoderThread([PngSequence(tmp)], size) if enc else Null()
                 t0 = time.perf_counter()
-                cs = capture(renderer, chunked(fn, times), rig.at and (lambda f: rig.at(f.follow)),
+                capture(renderer, chunked(fn, times), rig.at and (lambda f: rig.at(f.follow)),
                              target, encoder, frames)
                 if enc:
                     encoder.close()

@@ -32,7 +32,7 @@ import math
 import sys
 from pathlib import Path
 
-from ..core.blend import CURVES
+from ..core.transition_plan import CURVES
 
 
 def register(sub):

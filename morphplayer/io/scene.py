@@ -43,7 +43,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..core.blend import CURVES
+from ..core.transition_plan import CURVES
 from .textfile import parse_json, read_small_text
 from ..errors import InputError, safe_child_path
 

@@ -10,7 +10,7 @@ A :class:`Session` is what the viewer and the renderer talk to.  It holds
   the alignment, the meta-skeleton and the :class:`~morphplayer.core.blend.MorphRig`;
 - the transition settings (:class:`TransitionSettings`: where, how long,
   which weight curve, time warping) and from them the
-  :class:`~morphplayer.core.blend.TransitionPlan` and B's re-alignment;
+  :class:`~morphplayer.core.transition_plan.TransitionPlan` and B's re-alignment;
 - a clock (time, playing, speed, looping over the timeline).
 
 The UI changes things only through intent methods -- :meth:`set_transition`,
@@ -44,8 +44,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..core.alignment import align
-from ..core.blend import CURVES, MorphRig, TransitionPlan, yaw_matrix
-from ..core.correspondence import Mapping, MappingError
+from ..core.blend import MorphRig
+from ..core.transition_plan import CURVES, TransitionPlan
+from ..core.correspondence import Mapping
 from ..core.meta_skeleton import bind_for_morph, build_meta_skeleton
 from ..core.motion import Motion
 from ..core.motion_match import estimate_period, find_matches
@@ -285,7 +286,7 @@ class Session(Clock):
 
     def weight_curve(self, n: int = 64) -> list:
         """``[(u, w(u))]`` across the window, for drawing."""
-        from ..core.blend import weight
+        from ..core.transition_plan import weight
         u = np.linspace(0.0, 1.0, max(int(n), 2))
         return list(zip(u.tolist(), np.asarray(weight(u, self.settings.curve)).tolist()))
 

@@ -442,7 +442,7 @@ def has_transition(session) -> bool:
 
 
 def curve_names() -> list:
-    from ..core.blend import CURVES
+    from ..core.transition_plan import CURVES
     return list(CURVES)
 
 
@@ -501,7 +501,7 @@ def candidates(session) -> list:
 
 def weights(session, u):
     """``w(u)`` of the session's curve for ``u`` in 0..1."""
-    from ..core.blend import weight
+    from ..core.transition_plan import weight
     return np.asarray(weight(np.asarray(u, np.float64), session.settings.curve))
 
 

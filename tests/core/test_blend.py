@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from morphplayer.core.alignment import align
-from morphplayer.core.blend import (CURVES, EASING_CURVES, MorphRig, TransitionPlan, weight, weight_slope,
-                                    yaw_matrix)
+from morphplayer.core.blend import MorphRig, yaw_matrix
+from morphplayer.core.transition_plan import CURVES, EASING_CURVES, TransitionPlan, weight, weight_slope
 from morphplayer.core.correspondence import identity_mapping
 from morphplayer.core.fk import fk
 from morphplayer.core.meta_skeleton import bind_for_morph, build_meta_skeleton

@@ -82,7 +82,6 @@ def test_distance_is_the_documented_one(walk):
     """d(i, j) = w_dir / nb * sum |u_A - u_B|^2 + w_vel |v_A - v_B|^2 + w_turn (r_A - r_B)^2."""
     b = _bvh("07_01.bvh").slice(1)
     meta = _meta(walk, b)
-    ta, tb = np.array([0.3, 0.9]), np.array([0.5, 1.4])
     fa = pose_features(meta, 0, walk, np.arange(0, 2.0, 1 / 120))
     fb = pose_features(meta, 1, b, np.arange(0, 2.0, 1 / 120))
     D = distance_matrix(fa, fb)

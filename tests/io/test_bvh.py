@@ -1,6 +1,4 @@
 """BVH reading/writing on the six real CMU files and on generated edge cases."""
-import re
-import warnings
 
 import numpy as np
 import pytest

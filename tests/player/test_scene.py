@@ -7,7 +7,7 @@ import pytest
 
 from morphplayer.errors import InputError
 from morphplayer.player import scene as sc
-from morphplayer.player.scene import Key, add_keys, load_session, parse_scene, read_scene
+from morphplayer.player.scene import Key, add_keys, load_session, read_scene
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -3,10 +3,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from morphplayer.render.scene import bind_handles, frames_from_scene, load_scene, scene_camera
+from morphplayer.render.scene import bind_handles, frames_from_scene, scene_camera
 
 ASSETS = Path(__file__).resolve().parents[2] / "assets"
 SIZE = (320, 180)

@@ -86,7 +86,6 @@ def test_gltf_meshes_match_numpy(renderer, name):
     h = renderer.add_character(m)
     checked = 0
     for motion in asset.animations.values():
-        idx = m.skeleton.index
         jm = np.array([motion.skeleton.index[n] for n in m.skeleton.names])
         for f in np.linspace(0, motion.num_frames - 1, 4).round().astype(int):
             wr, wp = fk(motion.skeleton, motion.local_rot[f], motion.root_pos[f],

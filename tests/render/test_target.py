@@ -4,7 +4,6 @@ from __future__ import annotations
 import io
 
 import numpy as np
-import pytest
 
 from morphplayer.render import Camera, CharacterDraw, Frame, RenderTarget
 from morphplayer.render.capture import Progress

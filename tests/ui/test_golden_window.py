@@ -6,7 +6,6 @@ image, the golden and a diff go to ``tests/_failures/``; ``pytest
 """
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from tests.render.golden import Golden, update_requested

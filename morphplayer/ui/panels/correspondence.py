@@ -251,7 +251,6 @@ class CorrespondencePanel(Panel):
         imgui.end()
 
     def _draw(self, s) -> None:
-        app = self.app
         src, tgt = scene_io.skeletons(s)
         if imgui.button("Suggest"):
             self.suggest()
