@@ -9,9 +9,10 @@ was not written for (3ds Max Biped, Blender Rigify, names that say nothing).
 import numpy as np
 import pytest
 
+from morphplayer.core.anatomy import analyze
 from morphplayer.core.naming import name_similarity, parse_names, tokenize
 from morphplayer.core.skeleton import Skeleton, rotate_rest_frames
-from morphplayer.core.suggest import analyze, suggest_mapping, suggestion_json
+from morphplayer.core.suggest import suggest_mapping, suggestion_json
 from morphplayer.core.transforms import qnormalize
 from tests.conftest import data_file
 from tests.core.suggest_cases import CASES, build_case, edit_skeleton, evaluate, load_side, load_spec
