@@ -158,7 +158,8 @@ def test_fox_walk_onto_cmu_bvh(tmp_path, capsys):
                      data_file("bvh/cmu_12_01_walk.bvh"), "--map", MAPS / "map_fox_cmu.json", "-o", out, "--quiet")
     assert rc == 0 and err == ""
     m = read_bvh(out)
-    assert m.num_frames == 22 and m.fps == pytest.approx(30.0, rel=1e-6) and m.skeleton.num_joints == 31
+    # the source's rate: Fox's Walk read at about 30 fps, fitted to its 0.7083 s
+    assert m.num_frames == 22 and m.fps == pytest.approx(21 / 0.7083333, rel=1e-5) and m.skeleton.num_joints == 31
 
 
 # --------------------------------------------------------------------- refusals

@@ -189,11 +189,18 @@ class Motion:
         return lr, rp, lp
 
     def resampled(self, fps: float) -> "Motion":
-        """The same clip at another frame rate (duration kept, last frame kept)."""
+        """The same clip at (about) another frame rate: ``round(duration * fps)
+        + 1`` frames spread evenly from the first frame to the last, so the
+        duration and both end frames are kept exactly and a loop stays
+        seamless; the rate is adjusted to fit (within half a frame per clip).
+        Snapping to exactly ``fps`` instead would end the clip short of its
+        last frame, a pop at every loop."""
+        fps = float(fps)
         n = int(round(self.duration * fps)) + 1
-        t = np.minimum(np.arange(n) / fps, self.duration)
+        rate = fit_rate(self.duration, n, fps)
+        t = np.minimum(np.arange(n) / rate, self.duration)
         lr, rp, lp = self.sample(t)
-        return Motion(self.skeleton, fps, lr, rp, lp, self.name)
+        return Motion(self.skeleton, rate, lr, rp, lp, self.name)
 
     def slice(self, start: int, stop: int | None = None) -> "Motion":
         s = slice(start, stop)
@@ -204,6 +211,14 @@ class Motion:
         """Copy with re-normalised quaternions (after lossy edits)."""
         return Motion(self.skeleton, self.fps, qnormalize(self.local_rot), self.root_pos,
                       self.local_pos, self.name)
+
+
+def fit_rate(duration: float, frames: int, fps: float) -> float:
+    """The rate that puts ``frames`` evenly spaced frames exactly on
+    ``[0, duration]`` (``fps`` itself for a single frame or no duration)."""
+    if frames < 2 or not duration > 0:
+        return float(fps)
+    return (frames - 1) / float(duration)
 
 
 # Installed after the dataclass is made: its generated __init__ then stores

@@ -30,10 +30,13 @@ Skeleton
     they differ from the rest scale by more than 1%).
 
 Animations
-    Every glTF animation, resampled at ``fps``: frame ``i`` at ``i / fps``
-    (clamped to the last key time; ``round(t_last * fps) + 1`` frames, as
-    :meth:`Motion.resampled` does), times absolute (a clip whose first key is
-    at 0.04 s holds its first key before it).  LINEAR (slerp for rotations),
+    Every glTF animation, resampled at about ``fps``: ``round(t_last * fps)
+    + 1`` frames spread evenly over ``[0, t_last]`` (as
+    :meth:`Motion.resampled` does), so the last frame is the last key and a
+    looping clip stays seamless; the Motion's rate is that spacing (Fox's
+    0.7083 s Walk: 22 frames at 29.65 fps; at exactly 30 fps it ended 0.008 s
+    short of its last key and popped at every loop).  Times are absolute (a
+    clip whose first key is at 0.04 s holds its first key before it).  LINEAR (slerp for rotations),
     STEP and CUBICSPLINE (Hermite, tangents times the key interval, rotations
     normalised).  Channels on nodes outside the skeleton and its ancestors,
     and ``weights`` channels, are ignored.  Joints not animated keep their rest
@@ -88,7 +91,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.fk import fk, world_matrices
-from ..core.motion import Motion, MotionError
+from ..core.motion import Motion, MotionError, fit_rate
 from ..core.skeleton import Skeleton, SkeletonError
 from ..core.transforms import compose_trs, mat3_to_quat, qmul, qnormalize, qslerp
 from ..errors import InputError
@@ -513,7 +516,8 @@ def _read_animations(doc, nodes: _Nodes, rig: _Rig, skel: Skeleton, fps: float) 
         F = int(round(tmax * fps)) + 1
         if F > _MAX_FRAMES or F * rig.J > _MAX_FRAMES * 20:
             doc.fail(f"animation {names[ai]!r} lasts {tmax:g} s: {F} frames at {fps:g} fps is too many")
-        t = np.minimum(np.arange(F) / fps, tmax)
+        rate = fit_rate(tmax, F, fps)   # the last frame lands on the last key
+        t = np.minimum(np.arange(F) / rate, tmax)
         tr = np.broadcast_to(t_rest, (F, rig.J, 3)).copy()
         rr = np.broadcast_to(r_rest, (F, rig.J, 4)).copy()
         anc_t = {a: np.broadcast_to(nodes.t[a], (F, 3)).copy() for a in anc_nodes}
@@ -557,7 +561,7 @@ def _read_animations(doc, nodes: _Nodes, rig: _Rig, skel: Skeleton, fps: float) 
             if dev > 1e-5 * size:
                 local_pos = lt
         try:
-            out[names[ai]] = Motion(skel, fps, rot, lt[:, 0].copy(), local_pos, names[ai])
+            out[names[ai]] = Motion(skel, rate, rot, lt[:, 0].copy(), local_pos, names[ai])
         except MotionError as e:
             doc.fail(f"animation {names[ai]!r}: {e}")
     return out

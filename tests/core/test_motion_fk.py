@@ -136,3 +136,20 @@ def test_translated_joints_is_relative_to_the_figure():
     m2 = Motion(s2, 30, lr, np.zeros((2, 3)), lp / 1000)
     np.testing.assert_array_equal(m2.translated_joints(), [False, False, True, False])
     assert not Motion(s, 30, lr, np.zeros((2, 3))).translated_joints().any()
+
+
+def test_resampled_keeps_duration_and_both_end_frames():
+    """02_01 lasts 343/120 s = 85.75 frames at 30 fps: resampled to 'about 30'
+    it gets 87 frames spread over the same 2.858 s, ending on its last frame."""
+    m = _cmu()
+    r = m.resampled(30.0)
+    assert r.num_frames == int(round(m.duration * 30)) + 1 == 87
+    assert r.duration == pytest.approx(m.duration, rel=1e-12)
+    assert r.fps == pytest.approx(86 / m.duration, rel=1e-12) and abs(r.fps - 30) < 0.5
+    np.testing.assert_allclose(r.local_rot[[0, -1]], m.local_rot[[0, -1]], atol=1e-12)
+    np.testing.assert_allclose(r.root_pos[[0, -1]], m.root_pos[[0, -1]], atol=1e-12)
+    lr, rp, _ = m.sample(r.times)
+    np.testing.assert_allclose(r.local_rot, lr, atol=1e-12)
+    np.testing.assert_allclose(r.root_pos, rp, atol=1e-12)
+    one = m.slice(0, 1).resampled(30.0)   # a single frame has no duration to fit
+    assert one.num_frames == 1 and one.fps == 30.0

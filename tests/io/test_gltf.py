@@ -16,6 +16,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from morphplayer.core.fk import fk, world_matrices
 from morphplayer.core.skinning import skin_vertices, skinning_matrices
+from morphplayer.core.transforms import qangle
 from morphplayer.errors import InputError
 from morphplayer.io.gltf import GltfWarning, read_gltf
 from tests.conftest import GLB_FILES, data_file
@@ -122,7 +123,24 @@ def test_fox_names_animations_and_texture():
     assert a.mesh.uvs.shape == (a.mesh.num_vertices, 2)
     assert a.mesh.normals is None  # Fox has no NORMAL: flat shading is the renderer's job
     walk = a.animations["Walk"]
-    assert walk.fps == 30.0 and walk.num_frames == int(round(0.7083333 * 30)) + 1
+    # 22 frames over the clip's 0.7083 s, the last on its last key: about 30 fps
+    assert walk.num_frames == int(round(0.7083333 * 30)) + 1
+    assert walk.fps == pytest.approx(21 / 0.7083333, rel=1e-6) and walk.duration == pytest.approx(0.7083333, rel=1e-6)
+
+
+def test_fox_walk_loops_without_a_pop():
+    """Fox's Walk ends on the pose it starts with (its keys are 24 fps; read at
+    30 fps its last frame must still be its last key).  Played looping, the
+    fastest joint across the seam moves no faster than inside the clip."""
+    p, _, _ = load_real("Fox.glb")
+    walk = read_gltf(p, fps=30.0).animations["Walk"]
+    assert np.degrees(qangle(walk.local_rot[0], walk.local_rot[-1])).max() < 1e-3
+    dt = 1 / 240
+    t = np.arange(0.0, 2 * walk.duration, dt)
+    lr, _, _ = walk.sample(t, "loop")
+    speed = np.degrees(qangle(lr[1:], lr[:-1])).max(axis=1) / dt     # deg/s of the fastest joint
+    seam = np.abs(t[1:] - walk.duration) < 2 * dt
+    assert speed[seam].max() <= 1.05 * speed[~seam].max()
 
 
 def test_cesium_man_unnamed_joints_stable_names_and_texture():
@@ -662,7 +680,9 @@ def test_load_motion_contract(tmp_path):
     from morphplayer.io.load import load_motion
     p = data_file("gltf/Fox.glb")
     m = load_motion(f"{p}#Run", fps=24)
-    assert m.name == "Run" and m.fps == 24 and m.skeleton.num_joints == 24
+    # about 24 fps, fitted so the frames span the clip's 1.1583 s exactly
+    assert m.name == "Run" and m.fps == pytest.approx(24, rel=0.02) and m.skeleton.num_joints == 24
+    assert m.duration == pytest.approx(1.1583333, rel=1e-6)
     with pytest.raises(InputError, match="no animation named"):
         load_motion(f"{p}#Nope")
 
