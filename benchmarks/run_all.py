@@ -17,6 +17,7 @@ SCRIPTS = [
     ["bench_retarget.py"],
     ["bench_suggest.py", "--markdown"],
     ["bench_session.py"],
+    ["bench_match.py"],
     ["bench_render.py"],
     ["bench_ui.py"],
 ]

@@ -197,22 +197,26 @@ def distance_matrix(fa: np.ndarray, fb: np.ndarray) -> np.ndarray:
 
 
 def window_costs(D: np.ndarray, K: int, n_a: int, n_b: int) -> np.ndarray:
-    """``C (n_a, n_b)``: ``mean_k D[i + k, j + k]`` for ``k < K`` (cumulative sums
-    along diagonals); ``D`` must hold at least ``n_a + K - 1`` rows and
-    ``n_b + K - 1`` columns."""
+    """``C (n_a, n_b)``: ``mean_k D[i + k, j + k]`` for ``k < K``; ``D`` must hold
+    at least ``n_a + K - 1`` rows and ``n_b + K - 1`` columns.
+
+    Prefix sums along the diagonals, ``P[i, j] = D[i, j] + P[i - 1, j - 1]``,
+    built one row (or column) of the *shorter* side at a time, so a
+    2752-frame clip against a 344-frame one takes ~100 contiguous vector adds;
+    each window is then the difference of two prefix sums.  (The previous
+    skew-and-cumsum version gathered a ``(Fa, Fa + Fb - 1)`` array and took
+    ~100 ms there, dragged on every change of the window length.)"""
     Fa, Fb = D.shape
     if n_a + K - 1 > Fa or n_b + K - 1 > Fb or K < 1:
         raise ValueError("distance matrix too small for the window")
-    # skew: column c = j - i + (Fa - 1) is constant along a diagonal
-    i = np.arange(Fa)[:, None]
-    c = np.arange(Fa + Fb - 1)[None, :]
-    j = c - (Fa - 1) + i
-    valid = (j >= 0) & (j < Fb)
-    sk = np.where(valid, D[i, np.clip(j, 0, Fb - 1)], 0.0)
-    cs = np.concatenate([np.zeros((1, sk.shape[1])), np.cumsum(sk, axis=0)])  # cs[r] = sum of rows < r
-    ii = np.arange(n_a)[:, None]
-    cc = np.arange(n_b)[None, :] - ii + (Fa - 1)
-    return (cs[ii + K, cc] - cs[ii, cc]) / K
+    flip = Fb < Fa                   # walk the shorter side (diagonals are symmetric in i, j)
+    X = np.ascontiguousarray(D.T) if flip else np.asarray(D, np.float64)
+    P = np.zeros((X.shape[0] + 1, X.shape[1] + 1))  # P[r + 1, c + 1]: prefix sum ending at X[r, c]
+    for r in range(X.shape[0]):
+        np.add(X[r], P[r, :-1], out=P[r + 1, 1:])
+    if flip:
+        P = P.T
+    return (P[K:K + n_a, K:K + n_b] - P[:n_a, :n_b]) / K
 
 
 def find_matches(meta: MetaSkeleton, motion_a: Motion, motion_b: Motion, length: float,

@@ -115,16 +115,20 @@ def test_features_ignore_where_the_figure_walks(walk):
     assert np.allclose(pose_features(meta, 0, walk, t), pose_features(meta, 1, moved, t), atol=1e-9)
 
 
-def test_window_costs_equal_brute_force():
+@pytest.mark.parametrize("shape", [(40, 33), (33, 40), (25, 25), (9, 200)])
+def test_window_costs_equal_brute_force(shape):
+    """Every entry, both walking directions (taller and wider D), and a
+    window count smaller than the most that fits."""
     rng = np.random.default_rng(0)
-    D = rng.random((40, 33))
+    D = rng.random(shape)
     K = 7
-    C = window_costs(D, K, 40 - K + 1, 33 - K + 1)
-    for i in (0, 5, 33):
-        for j in (0, 12, 26):
-            assert C[i, j] == pytest.approx(np.mean([D[i + k, j + k] for k in range(K)]))
+    n_a, n_b = shape[0] - K + 1, shape[1] - K + 1
+    C = window_costs(D, K, n_a, n_b)
+    ref = np.mean([D[k:k + n_a, k:k + n_b] for k in range(K)], axis=0)
+    np.testing.assert_allclose(C, ref, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(window_costs(D, K, n_a - 2, n_b - 1), ref[:-2, :-1], rtol=1e-12, atol=1e-12)
     with pytest.raises(ValueError):
-        window_costs(D, K, 40, 33)
+        window_costs(D, K, shape[0], shape[1])
 
 
 def test_window_longer_than_a_clamped_clip_is_refused(walk):
