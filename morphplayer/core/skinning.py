@@ -14,6 +14,13 @@ usually 4; J joints of ``skeleton``):
   uint8 base-colour image, row 0 the image's top row; ``uvs`` follow glTF
   (``(0, 0)`` is the image's top-left corner); uploading row 0 first makes
   OpenGL's ``t = 0`` the top row, so the renderer uses glTF UVs unchanged.
+- ``parts``: where the mesh has several materials (glTF primitives or
+  meshes of one skin, a Mixamo body and its eyes), one :class:`MeshPart` per
+  run of triangles drawn with one material, in triangle order, covering all
+  triangles; empty for a single material, which ``base_color`` /
+  ``texture`` / ``double_sided`` then describe (and which edits of those
+  fields, e.g. a tint, change).  :meth:`SkinnedMesh.material_parts` gives the
+  runs either way.
 - loaders keep positions/normals/uvs/weights float32, triangles and joints
   int32, inverse_bind float64.
 
@@ -30,8 +37,20 @@ from .fk import fk
 from .skeleton import Skeleton
 from .transforms import quat_to_mat3
 
-__all__ = ["SkinnedMesh", "world_affine", "skinning_matrices", "skinning_matrices_from_world",
+__all__ = ["SkinnedMesh", "MeshPart", "world_affine", "skinning_matrices", "skinning_matrices_from_world",
            "blend_matrices", "skin_points", "skin_vertices", "pose_skinning_matrices"]
+
+
+@dataclass(frozen=True, eq=False)
+class MeshPart:
+    """Triangles ``first .. first + count - 1`` of a mesh, drawn with one
+    material: ``base_color (4,)`` linear RGBA factor, optional ``texture``
+    (as :attr:`SkinnedMesh.texture`), ``double_sided``."""
+    first: int
+    count: int
+    base_color: np.ndarray
+    texture: np.ndarray | None = None
+    double_sided: bool = False
 
 
 @dataclass(eq=False)
@@ -48,10 +67,19 @@ class SkinnedMesh:
     texture: np.ndarray | None = None
     name: str = ""
     double_sided: bool = False   # draw back faces (glTF material doubleSided)
+    parts: tuple = ()            # MeshPart runs where there are several materials
 
     def __post_init__(self):
         if self.base_color is None:
             self.base_color = np.array([0.8, 0.8, 0.8, 1.0])
+
+    def material_parts(self) -> tuple:
+        """The :class:`MeshPart` runs to draw: ``parts``, or one part of all
+        triangles with the mesh's own material."""
+        if self.parts:
+            return tuple(self.parts)
+        return (MeshPart(0, int(np.asarray(self.triangles).reshape(-1, 3).shape[0]),
+                         np.asarray(self.base_color, np.float64), self.texture, bool(self.double_sided)),)
 
     @property
     def num_vertices(self) -> int:

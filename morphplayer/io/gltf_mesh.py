@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.skinning import SkinnedMesh
+from ..core.skinning import MeshPart, SkinnedMesh
 from .gltf_file import num_list
 
 # ------------------------------------------------------------------ meshes
@@ -134,7 +134,16 @@ def merge_primitives(doc, prims, with_skin):
     else:
         nrm = None
     uvs = _concat(prims, "uvs", V_each, 2, 0.0) if any(p["uvs"] is not None for p in prims) else None
-    out = {"positions": pos, "triangles": tris, "normals": nrm, "uvs": uvs,
+    # Runs of triangles sharing a material, in order: (first, count, primitive of the run).
+    runs, first = [], 0
+    for p in prims:
+        n = p["triangles"].shape[0]
+        if runs and runs[-1][2]["material"] == p["material"]:
+            runs[-1][1] += n
+        else:
+            runs.append([first, n, p])
+        first += n
+    out = {"positions": pos, "triangles": tris, "normals": nrm, "uvs": uvs, "runs": runs,
            "base_color": prims[0]["base_color"], "texture_ref": prims[0]["texture_ref"]}
     if with_skin:
         K = max((p["joints"].shape[1] for p in prims if p["joints"] is not None), default=4)
@@ -203,9 +212,20 @@ def build_skinned_mesh(doc, rig, skel, skin, skin_i, prims, mesh_node, nodes, F,
         wt[zero, 0] = 1.0
         tot[zero] = 1.0
     wt = wt / tot[:, None]
-    tex = None
-    if merged["texture_ref"] is not None:
-        tex = _texture(doc, merged["texture_ref"], "material")
+    textures = {}   # texture index -> image, each read once
+
+    def texture_of(ref):
+        if ref is None:
+            return None
+        if ref not in textures:
+            textures[ref] = _texture(doc, ref, "material")
+        return textures[ref]
+    tex = texture_of(merged["texture_ref"])
+    parts = ()
+    if len(merged["runs"]) > 1:  # several materials (equal neighbours are one run already)
+        parts = tuple(MeshPart(int(f), int(n), np.asarray(p["base_color"], np.float64), texture_of(p["texture_ref"]),
+                               _double_sided(doc, [p]))
+                      for f, n, p in merged["runs"])
     name = doc.js["nodes"][mesh_node].get("name") or f"mesh{doc.js['nodes'][mesh_node]['mesh']}"
     mesh = SkinnedMesh(skel, pos.astype(np.float32), merged["triangles"].astype(np.int32),
                        jt.astype(np.int32), wt.astype(np.float32), inv_bind,
@@ -213,6 +233,7 @@ def build_skinned_mesh(doc, rig, skel, skin, skin_i, prims, mesh_node, nodes, F,
                        None if merged["uvs"] is None else merged["uvs"].astype(np.float32),
                        np.asarray(merged["base_color"], np.float64), tex, str(name))
     mesh.double_sided = _double_sided(doc, prims)
+    mesh.parts = parts
     return mesh, B
 
 

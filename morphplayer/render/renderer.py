@@ -231,10 +231,9 @@ class Renderer:
                 p = self._skin_progs[gpu.skinning, dissolve]
                 p["u_view_proj"].write(vp_bytes)
                 _set(p, common)
-                _set(p, {"u_base_color": tuple(float(x) for x in gpu.base_color),
-                         "u_complement": complement})
+                _set(p, {"u_complement": complement})
                 gpu.bind_textures(p)
-                gpu.draw(n, dissolve)
+                gpu.draw(n, dissolve, p)   # per material run: colour, texture, culling
         if st.show_skeletons and frame.skeletons:
             self.skeletons.draw(frame.skeletons, vp, eye, key_dir)
 

@@ -37,6 +37,28 @@ def _influences(joints: np.ndarray, weights: np.ndarray):
     return j.astype(np.int32), w.astype(np.float32)
 
 
+def _rgba(color) -> tuple:
+    """A base colour factor as 4 floats (alpha 1 where only RGB is given)."""
+    c = np.asarray(color, np.float64).reshape(-1)
+    return tuple(float(x) for x in (c[:4] if c.size >= 4 else np.r_[c[:3], 1.0]))
+
+
+def _gl_texture(ctx, image) -> moderngl.Texture:
+    """An sRGB base-colour image ``(H, W[, 3|4])`` uint8 as a mipmapped RGBA8 texture."""
+    img = np.ascontiguousarray(np.asarray(image, np.uint8))
+    if img.ndim == 2:
+        img = np.repeat(img[..., None], 3, axis=2)
+    if img.shape[2] == 3:
+        img = np.concatenate([img, np.full(img.shape[:2] + (1,), 255, np.uint8)], 2)
+    # Image row 0 is the top, and glTF's v=0 is the top too, so rows go up in
+    # order and no flip is needed.
+    tex = ctx.texture((img.shape[1], img.shape[0]), 4, img.tobytes())
+    tex.build_mipmaps()
+    tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+    tex.repeat_x = tex.repeat_y = True
+    return tex
+
+
 def _vertex_normals(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
     """Area-weighted vertex normals, for meshes that come without any."""
     n = np.zeros_like(p)
@@ -80,8 +102,7 @@ class SkinnedMeshGPU:
         uv = mesh.uvs if mesh.uvs is not None else np.zeros((len(p), 2))
         j4, w4 = _influences(mesh.joints, mesh.weights)
         self.joints4, self.weights4 = j4, w4
-        base = np.asarray(mesh.base_color, np.float64).reshape(-1)
-        self.base_color = tuple(base[:4]) if base.size >= 4 else tuple(base[:3]) + (1.0,)
+        self.base_color = _rgba(mesh.base_color)
 
         self._vbo_p = ctx.buffer(p.astype("f4").tobytes())
         self._vbo_n = ctx.buffer(np.asarray(nrm, "f4").tobytes())
@@ -95,23 +116,25 @@ class SkinnedMeshGPU:
         self.joint_tex = None
         self._last = None          # last uploaded texels, to skip unchanged uploads
         self._ensure_instances(1)
-        self.texture = None
-        if mesh.texture is not None:
-            img = np.ascontiguousarray(np.asarray(mesh.texture, np.uint8))
-            if img.ndim == 2:
-                img = np.repeat(img[..., None], 3, axis=2)
-            if img.shape[2] == 3:
-                img = np.concatenate([img, np.full(img.shape[:2] + (1,), 255, np.uint8)], 2)
-            # Image row 0 is the top, and glTF's v=0 is the top too, so rows
-            # go up in order and no flip is needed.
-            self.texture = ctx.texture((img.shape[1], img.shape[0]), 4, img.tobytes())
-            self.texture.build_mipmaps()
-            self.texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-            self.texture.repeat_x = self.texture.repeat_y = True
+        # One draw per material run (a single one for most characters), each
+        # with its colour, texture and culling; an image shared by several
+        # runs is uploaded once.
+        gl_textures = {}
+
+        def upload_texture(img):
+            if img is None:
+                return None
+            if id(img) not in gl_textures:
+                gl_textures[id(img)] = _gl_texture(ctx, img)
+            return gl_textures[id(img)]
+        self.parts = [(3 * part.first, 3 * part.count, _rgba(part.base_color), upload_texture(part.texture),
+                       bool(part.double_sided)) for part in mesh.material_parts()]
+        self._textures = list(gl_textures.values())
+        self.texture = self.parts[0][3]
         # glTF's default (doubleSided false) is back-face culling; it halves
         # the triangles llvmpipe rasterises, and a half-dissolved closed mesh
         # shows what is behind it rather than its own inside.
-        self.double_sided = bool(getattr(mesh, "double_sided", False))
+        self.double_sided = any(p[4] for p in self.parts)
         self._programs = programs
         self.vaos = {}
         self._build_vaos()
@@ -194,17 +217,23 @@ class SkinnedMeshGPU:
         prog["u_joints"].value = 0
         if "u_flat" in prog:
             prog["u_flat"].value = self.flat
-        if "u_has_texture" in prog:
-            prog["u_has_texture"].value = self.texture is not None
-        if self.texture is not None and "u_base_texture" in prog:
-            self.texture.use(1)
-            prog["u_base_texture"].value = 1
 
-    def draw(self, instances: int, dissolve: bool = False) -> None:
-        if not self.double_sided:
-            self.ctx.enable(moderngl.CULL_FACE)
-        self.vaos[dissolve].render(moderngl.TRIANGLES, vertices=self.num_indices, instances=instances)
-        self.ctx.disable(moderngl.CULL_FACE)
+    def draw(self, instances: int, dissolve: bool = False, prog=None) -> None:
+        """Draw every material run; ``prog`` (the bound skinned program) gets
+        each run's ``u_base_color`` / ``u_has_texture`` / ``u_base_texture``."""
+        for first, count, color, texture, double_sided in self.parts:
+            if prog is not None:
+                if "u_base_color" in prog:
+                    prog["u_base_color"].value = color
+                if "u_has_texture" in prog:
+                    prog["u_has_texture"].value = texture is not None
+                if texture is not None and "u_base_texture" in prog:
+                    texture.use(1)
+                    prog["u_base_texture"].value = 1
+            if not double_sided:
+                self.ctx.enable(moderngl.CULL_FACE)
+            self.vaos[dissolve].render(moderngl.TRIANGLES, vertices=count, first=first, instances=instances)
+            self.ctx.disable(moderngl.CULL_FACE)
 
     def transform_feedback(self, skin: np.ndarray, stretch: np.ndarray | None = None) -> np.ndarray:
         """Skinned positions ``(V, 3)`` as the vertex shader computes them
@@ -224,8 +253,8 @@ class SkinnedMeshGPU:
             out.release()
 
     def release(self) -> None:
-        for o in list(self.vaos.values()) + [self.feedback_vao, self._vbo_p, self._vbo_n, self._vbo_uv, self._vbo_j,
-                  self._vbo_w, self._ibo, self._vis, self.joint_tex, self.texture]:
+        for o in list(self.vaos.values()) + self._textures + [self.feedback_vao, self._vbo_p, self._vbo_n,
+                  self._vbo_uv, self._vbo_j, self._vbo_w, self._ibo, self._vis, self.joint_tex]:
             if o is not None:
                 o.release()
         self.vaos = {}
