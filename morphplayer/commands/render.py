@@ -42,7 +42,8 @@ def register(sub):
     p.add_argument("--frames", type=int, default=None, metavar="N",
                    help="number of frames (default: one pass of the longest clip)")
     p.add_argument("--fps", type=float, default=None, metavar="F",
-                   help="frames per second of the capture (default: the motion's)")
+                   help="frames per second of the capture (default: the motion's; a glTF clip's "
+                        "fitted rate is rounded, 29.65 -> 30)")
     p.add_argument("--golden", default=None, metavar="DIR", help="compare each frame with DIR/frame_NNNNN.png")
     p.add_argument("--aa", choices=("auto", "msaa", "fxaa", "none"), default="auto",
                    help="antialiasing: auto (default) is MSAA on a GPU and FXAA on a software "

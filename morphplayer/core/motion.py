@@ -26,6 +26,7 @@ seamlessly, as in three.js); ``"clamp"`` holds the end frames.
 """
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,16 +52,24 @@ class DeferredRotations:
 
 class _LocalRotations:
     """Data descriptor for ``Motion.local_rot``: resolves a
-    :class:`DeferredRotations` on first read and keeps the result.  Two threads
-    reading at once may both compute it; the results are equal."""
+    :class:`DeferredRotations` on first read, once (under a lock), and keeps
+    the result."""
+
+    _lock = threading.Lock()  # one for all motions: resolving is rare and short
 
     def __get__(self, obj, cls=None):
         if obj is None:
             return self
-        v = obj.__dict__["local_rot"]
+        try:
+            v = obj.__dict__["local_rot"]
+        except KeyError:
+            raise AttributeError("local_rot") from None
         if isinstance(v, DeferredRotations):
-            v = v.compute()
-            obj.__dict__["local_rot"] = v
+            with self._lock:  # a loader thread and the UI may read it first together
+                v = obj.__dict__["local_rot"]
+                if isinstance(v, DeferredRotations):
+                    v = v.compute()
+                    obj.__dict__["local_rot"] = v
         return v
 
     def __set__(self, obj, value):
@@ -196,7 +205,7 @@ class Motion:
         Snapping to exactly ``fps`` instead would end the clip short of its
         last frame, a pop at every loop."""
         fps = float(fps)
-        n = int(round(self.duration * fps)) + 1
+        n = resample_count(self.duration, fps)
         rate = fit_rate(self.duration, n, fps)
         t = np.minimum(np.arange(n) / rate, self.duration)
         lr, rp, lp = self.sample(t)
@@ -211,6 +220,14 @@ class Motion:
         """Copy with re-normalised quaternions (after lossy edits)."""
         return Motion(self.skeleton, self.fps, qnormalize(self.local_rot), self.root_pos,
                       self.local_pos, self.name)
+
+
+def resample_count(duration: float, fps: float) -> int:
+    """Frames for a clip of ``duration`` seconds at about ``fps``:
+    ``round(duration * fps) + 1``, and at least 2 when it lasts at all (so
+    a clip shorter than half a frame keeps both its ends)."""
+    n = int(round(duration * fps)) + 1
+    return max(n, 2) if duration > 0 else 1
 
 
 def fit_rate(duration: float, frames: int, fps: float) -> float:

@@ -221,11 +221,17 @@ def euler_components(order: str, angles_deg_cm: np.ndarray, out: np.ndarray | No
     costs a page fault, and the allocating version spent ~3 ms of its ~8 on
     them for a CMU clip's 85k rotations.
     """
-    h = np.multiply(angles_deg_cm, np.pi / 360.0)  # half angles, radians
+    a = np.asarray(angles_deg_cm, np.float64)
+    lead = a.shape[1:]
+    if out is None and a.ndim < 2:
+        # One rotation: the in-place steps below need rows that are views,
+        # not numpy scalars, so work on a (k, 1) column and unwrap.
+        return euler_components(order, a.reshape(-1, 1))[:, 0]
+    h = np.multiply(a, np.pi / 360.0)  # half angles, radians
     C = np.cos(h)
     S = np.sin(h, out=h)
     axes = ["XYZ".index(ax) for ax in order.upper()]
-    q = np.empty((4,) + C.shape[1:]) if out is None else out
+    q = np.empty((4,) + lead) if out is None else out
     i0 = axes[0]
     if len(axes) >= 2 and axes[1] != i0:
         i1 = axes[1]

@@ -91,7 +91,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.fk import fk, world_matrices
-from ..core.motion import Motion, MotionError, fit_rate
+from ..core.motion import Motion, MotionError, fit_rate, resample_count
 from ..core.skeleton import Skeleton, SkeletonError
 from ..core.transforms import compose_trs, mat3_to_quat, qmul, qnormalize, qslerp
 from ..errors import InputError
@@ -513,7 +513,7 @@ def _read_animations(doc, nodes: _Nodes, rig: _Rig, skel: Skeleton, fps: float) 
             times, vals, interp = _read_sampler(doc, ai, si, smps[si], path)
             tmax = max(tmax, float(times[-1]))
             used.append((node, path, times, vals, interp))
-        F = int(round(tmax * fps)) + 1
+        F = resample_count(tmax, fps)
         if F > _MAX_FRAMES or F * rig.J > _MAX_FRAMES * 20:
             doc.fail(f"animation {names[ai]!r} lasts {tmax:g} s: {F} frames at {fps:g} fps is too many")
         rate = fit_rate(tmax, F, fps)   # the last frame lands on the last key

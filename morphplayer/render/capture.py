@@ -144,6 +144,15 @@ class RenderResult:
     diff_dir: Path | None = None
 
 
+def default_capture_rate(rate: float) -> float:
+    """A clip's rate as a capture rate: a resampled glTF clip's fitted rate
+    (29.65 fps for Fox's Walk, see :meth:`Motion.resampled`) rounds to the
+    whole number it was read at when within 2% of it, so videos come out at
+    30 fps; other rates are kept."""
+    r = round(float(rate))
+    return float(r) if r >= 1 and abs(rate - r) <= 0.02 * r else float(rate)
+
+
 def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: float | None = None,
                  golden=None, samples: int = 4, progress: bool = True, contact_sheet: bool = True,
                  ctx=None, frame_fn=None, aa: str = "auto", skinning: str = "linear",
@@ -168,7 +177,7 @@ def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: fl
     from .scene import bind_handles, frames_from_scene, scene_camera
     from .context import create_headless_context
     check_size(*size)
-    fps = float(fps or scene.fps)
+    fps = float(fps or default_capture_rate(scene.fps))
     if not (np.isfinite(fps) and 0 < fps <= 1000):
         raise InputError("--fps", f"frame rate {fps:g} is outside 0 .. 1000")
     duration = scene.duration if duration is None else float(duration)

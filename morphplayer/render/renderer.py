@@ -233,7 +233,7 @@ class Renderer:
                 _set(p, common)
                 _set(p, {"u_complement": complement})
                 gpu.bind_textures(p)
-                gpu.draw(n, dissolve, p)   # per material run: colour, texture, culling
+                gpu.draw(p, n, dissolve)   # per material run: colour, texture, culling
         if st.show_skeletons and frame.skeletons:
             self.skeletons.draw(frame.skeletons, vp, eye, key_dir)
 

@@ -218,18 +218,17 @@ class SkinnedMeshGPU:
         if "u_flat" in prog:
             prog["u_flat"].value = self.flat
 
-    def draw(self, instances: int, dissolve: bool = False, prog=None) -> None:
+    def draw(self, prog, instances: int, dissolve: bool = False) -> None:
         """Draw every material run; ``prog`` (the bound skinned program) gets
         each run's ``u_base_color`` / ``u_has_texture`` / ``u_base_texture``."""
         for first, count, color, texture, double_sided in self.parts:
-            if prog is not None:
-                if "u_base_color" in prog:
-                    prog["u_base_color"].value = color
-                if "u_has_texture" in prog:
-                    prog["u_has_texture"].value = texture is not None
-                if texture is not None and "u_base_texture" in prog:
-                    texture.use(1)
-                    prog["u_base_texture"].value = 1
+            if "u_base_color" in prog:
+                prog["u_base_color"].value = color
+            if "u_has_texture" in prog:
+                prog["u_has_texture"].value = texture is not None
+            if texture is not None and "u_base_texture" in prog:
+                texture.use(1)
+                prog["u_base_texture"].value = 1
             if not double_sided:
                 self.ctx.enable(moderngl.CULL_FACE)
             self.vaos[dissolve].render(moderngl.TRIANGLES, vertices=count, first=first, instances=instances)

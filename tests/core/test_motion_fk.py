@@ -153,3 +153,38 @@ def test_resampled_keeps_duration_and_both_end_frames():
     np.testing.assert_allclose(r.root_pos, rp, atol=1e-12)
     one = m.slice(0, 1).resampled(30.0)   # a single frame has no duration to fit
     assert one.num_frames == 1 and one.fps == 30.0
+
+
+def test_resampling_a_clip_shorter_than_half_a_frame_keeps_both_ends():
+    s = chain()
+    lr = np.tile([1.0, 0, 0, 0], (2, 4, 1))
+    lr[1, 1] = [np.cos(0.3), np.sin(0.3), 0, 0]
+    m = Motion(s, 200.0, lr, np.zeros((2, 3)))       # 2 frames, 5 ms
+    r = m.resampled(30.0)
+    assert r.num_frames == 2 and r.duration == pytest.approx(m.duration)
+    np.testing.assert_allclose(r.local_rot, m.local_rot, atol=1e-12)
+
+
+def test_deferred_rotations_are_computed_once_under_concurrent_first_reads():
+    import threading
+    from morphplayer.core.motion import DeferredRotations
+    s = chain()
+    calls = []
+    barrier = threading.Barrier(8)
+
+    def compute():
+        calls.append(1)
+        return np.tile([1.0, 0, 0, 0], (3, 4, 1))
+    m = Motion(s, 30.0, DeferredRotations((3, 4, 4), compute), np.zeros((3, 3)))
+    got = []
+
+    def read():
+        barrier.wait()
+        got.append(m.local_rot)
+    threads = [threading.Thread(target=read) for _ in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(calls) == 1 and all(g is got[0] for g in got)
+    assert not hasattr(Motion.__new__(Motion), "local_rot")  # AttributeError, not KeyError

@@ -104,3 +104,15 @@ def test_axis_angle_shapes_and_values():
     q = qfrom_axis_angle(np.eye(3), 0.3)
     assert q.shape == (3, 4)
     assert same_rot(q, from_scipy(Rotation.from_rotvec(np.eye(3) * 0.3)))
+
+
+@pytest.mark.parametrize("order", ["XYZ", "ZYX", "XX", "XXY", "Y"])
+def test_euler_of_one_rotation_is_the_row_of_many(order):
+    """1-D angles (one rotation) give what the batched call gives for that
+    row; the in-place composition must not lose writes to numpy scalars."""
+    ang = rng.uniform(-180, 180, size=(3, len(order)))
+    batch = quat_from_euler(order, ang)
+    for k in range(3):
+        np.testing.assert_allclose(quat_from_euler(order, ang[k]), batch[k], atol=1e-15)
+    np.testing.assert_allclose(quat_from_euler("XX", [10.0, 20.0]),
+                               [np.cos(np.radians(15)), np.sin(np.radians(15)), 0, 0], atol=1e-15)

@@ -218,3 +218,11 @@ def test_dual_quaternion_option(gl_ctx, tmp_path, capsys):
     b = np.asarray(Image.open(dq / "frame_00000.png")).astype(int)
     # Same figure, slightly different deformation at the joints.
     assert 0 < np.mean(np.any(a != b, axis=2)) < 0.05
+
+
+def test_default_capture_rate_rounds_a_fitted_glTF_rate():
+    from morphplayer.render.capture import default_capture_rate
+    assert default_capture_rate(21 / 0.7083333) == 30.0     # Fox's Walk read at about 30 fps
+    assert default_capture_rate(120.0) == 120.0
+    assert default_capture_rate(24.17) == 24.0
+    assert default_capture_rate(12.5) == 12.5 and default_capture_rate(0.5) == 0.5
