@@ -7,7 +7,6 @@ import json
 import struct
 
 import numpy as np
-import pytest
 
 from morphplayer.io.gltf import read_gltf
 from tests.conftest import data_file
