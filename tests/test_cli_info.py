@@ -34,3 +34,15 @@ def test_info_bad_input(tmp_path, capsys):
     (tmp_path / "x.txt").write_text("hello")
     assert main(["info", str(tmp_path / "x.txt")]) == 2
     assert "unknown file type" in capsys.readouterr().err
+
+
+def test_info_text_of_a_gltf_names_the_clip_and_its_resampling(capsys):
+    """A glTF has key times, not frames: the text says which clip it shows
+    and 'about 30 fps', not the fitted 29.6471 (which --json keeps exactly)."""
+    fox = str(data_file("gltf/Fox.glb"))
+    assert main(["info", fox]) == 0
+    assert "  frames     104 over 3.417 s ('Survey', resampled at about 30 fps)\n" in capsys.readouterr().out
+    assert main(["info", fox + "#Walk"]) == 0
+    assert "  frames     22 over 0.708 s ('Walk', resampled at about 30 fps)\n" in capsys.readouterr().out
+    assert main(["info", fox + "#Walk", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["fps"] == pytest.approx(21 / 0.7083333, rel=1e-5)

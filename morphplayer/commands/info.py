@@ -19,6 +19,11 @@ def register(sub):
 
 def describe(spec) -> dict:
     """The facts ``info`` prints, as a dict (also the ``--json`` output)."""
+    return _describe(spec)[0]
+
+
+def _describe(spec):
+    """``(facts, skeleton)``: one read of the file for both."""
     from ..io.load import load_motion, split_spec
     from ..core.fk import motion_fk, end_site_positions
 
@@ -51,21 +56,28 @@ def describe(spec) -> dict:
     }
     if mesh:
         out["mesh"] = mesh
-    return out
+    return out, skel
 
 
 def run(args) -> int:
-    d = describe(args.file)
+    d, skel = _describe(args.file)
     if args.json:
         json.dump(d, sys.stdout, indent=1)
         sys.stdout.write("\n")
         return 0
-    from ..io.load import load_motion
-    skel = load_motion(args.file).skeleton
+    from ..core.motion import nominal_rate
+    from ..io.load import split_spec
     w = sys.stdout.write
     w(f"{d['file']}\n")
     w(f"  joints     {len(d['joints'])} (+{d['end_sites']} end sites)\n")
-    w(f"  frames     {d['frames']} at {d['fps']:g} fps = {d['duration']:.3f} s\n")
+    if d["animations"]:
+        # A glTF keeps key times, not frames: say which clip and that it was
+        # resampled, rather than print a fitted rate such as 29.6471 fps.
+        name = split_spec(args.file)[1] or d["animations"][0]
+        w(f"  frames     {d['frames']} over {d['duration']:.3f} s ({name!r}, resampled at about "
+          f"{nominal_rate(d['fps']):g} fps)\n")
+    else:
+        w(f"  frames     {d['frames']} at {d['fps']:g} fps = {d['duration']:.3f} s\n")
     w(f"  rest pose  height {d['height']:.4g} {d['unit']}\n")
     w(f"  motion     extent {' x '.join(f'{x:.4g}' for x in d['extent'])} (x y z, all frames)\n")
     if d["animations"]:

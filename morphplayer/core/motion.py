@@ -230,6 +230,13 @@ def resample_count(duration: float, fps: float) -> int:
     return max(n, 2) if duration > 0 else 1
 
 
+def nominal_rate(rate: float) -> float:
+    """The whole rate a fitted rate came from (29.65 -> 30, see
+    :meth:`Motion.resampled`) when within 2% of it; other rates as they are."""
+    r = round(float(rate))
+    return float(r) if r >= 1 and abs(rate - r) <= 0.02 * r else float(rate)
+
+
 def fit_rate(duration: float, frames: int, fps: float) -> float:
     """The rate that puts ``frames`` evenly spaced frames exactly on
     ``[0, duration]`` (``fps`` itself for a single frame or no duration)."""

@@ -146,11 +146,11 @@ class RenderResult:
 
 def default_capture_rate(rate: float) -> float:
     """A clip's rate as a capture rate: a resampled glTF clip's fitted rate
-    (29.65 fps for Fox's Walk, see :meth:`Motion.resampled`) rounds to the
-    whole number it was read at when within 2% of it, so videos come out at
+    (29.65 fps for Fox's Walk) rounds to the whole number it was read at
+    (:func:`~morphplayer.core.motion.nominal_rate`), so videos come out at
     30 fps; other rates are kept."""
-    r = round(float(rate))
-    return float(r) if r >= 1 and abs(rate - r) <= 0.02 * r else float(rate)
+    from ..core.motion import nominal_rate
+    return nominal_rate(rate)
 
 
 def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: float | None = None,
