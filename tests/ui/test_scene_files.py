@@ -170,3 +170,12 @@ def test_bad_view_option_is_refused_with_the_key(make_ui, scene_copy, tmp_path):
     from morphplayer.io.scene import read_scene
     with pytest.raises(InputError, match="view.meshes"):
         read_scene(bad)
+
+
+def test_character_rate_text_says_about_for_a_fitted_rate():
+    """The Characters panel shows a BVH's rate as it is and a resampled glTF
+    clip's fitted rate (Fox's Walk, 29.65) as what it was read at."""
+    from morphplayer.ui.panels.characters import rate_text
+    assert rate_text(120.0) == "120 fps"
+    assert rate_text(21 / 0.7083333) == "~30 fps"
+    assert rate_text(12.5) == "12.5 fps"

@@ -137,7 +137,7 @@ class CharactersPanel(Panel):
             self.char_files[key].draw(load=lambda p, k=key: self.load_character(k, p))
             if info is None:
                 continue
-            imgui.text_disabled(f"{info['joints']} joints, {info['frames']} frames at {info['fps']:g} fps "
+            imgui.text_disabled(f"{info['joints']} joints, {info['frames']} frames at {rate_text(info['fps'])} "
                                 f"= {info['duration']:.2f} s" + (", skinned mesh" if info["mesh"] else ""))
             if imgui.tree_node(f"skeleton##{key}"):
                 self._tree(info["skeleton"])
@@ -161,3 +161,10 @@ class CharactersPanel(Panel):
                 imgui.tree_pop()
         for r in [j for j, p in enumerate(skel.parents.tolist()) if p < 0]:
             node(r)
+
+
+def rate_text(fps: float) -> str:
+    """``"120 fps"``, or ``"~30 fps"`` for a glTF clip's fitted rate (29.65)."""
+    from ...core.motion import nominal_rate
+    n = nominal_rate(fps)
+    return f"{n:g} fps" if n == fps else f"~{n:g} fps"
