@@ -12,7 +12,7 @@ Rotations may be *deferred*: a loader can pass a :class:`DeferredRotations`
 built on first access of ``local_rot``.  BVH loading does this, so reading a
 file costs what parsing its text costs (as in pybvh, which keeps Euler angles)
 and work that needs only the skeleton or the frame count (the ``map``
-commands, the ``--onto`` skeleton of ``retarget``) never pays the ~7 ms of
+commands, the ``--onto`` skeleton of ``retarget``) never pays the ~6 ms of
 float64 trigonometry and copies of a 2752-frame CMU clip.
 The first FK or sample pays it once; after that the array is an ordinary
 attribute.  The function must return finite rotations of the stated shape: the

@@ -218,7 +218,7 @@ def euler_components(order: str, angles_deg_cm: np.ndarray, out: np.ndarray | No
     further axis is applied in place with two scratch rows, and ``sin``
     overwrites the half angles.  Fewer fresh arrays matter as much as fewer
     operations here: on this project's VM each first touch of new memory
-    costs a page fault, and the allocating version spent ~3 ms of its ~8 on
+    costs a page fault, and the allocating version spent ~3 ms of its ~9 on
     them for a CMU clip's 85k rotations.
     """
     a = np.asarray(angles_deg_cm, np.float64)

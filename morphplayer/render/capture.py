@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.motion import nominal_rate
 from ..errors import InputError
 from .encode import ContactSheet, EncoderThread, GoldenCheck, Mp4Writer, PngSequence
 from .readback import AsyncReadback
@@ -144,15 +145,6 @@ class RenderResult:
     diff_dir: Path | None = None
 
 
-def default_capture_rate(rate: float) -> float:
-    """A clip's rate as a capture rate: a resampled glTF clip's fitted rate
-    (29.65 fps for Fox's Walk) rounds to the whole number it was read at
-    (:func:`~morphplayer.core.motion.nominal_rate`), so videos come out at
-    30 fps; other rates are kept."""
-    from ..core.motion import nominal_rate
-    return nominal_rate(rate)
-
-
 def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: float | None = None,
                  golden=None, samples: int = 4, progress: bool = True, contact_sheet: bool = True,
                  ctx=None, frame_fn=None, aa: str = "auto", skinning: str = "linear",
@@ -177,7 +169,9 @@ def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: fl
     from .scene import bind_handles, frames_from_scene, scene_camera
     from .context import create_headless_context
     check_size(*size)
-    fps = float(fps or default_capture_rate(scene.fps))
+    # A glTF clip's fitted rate (29.65 for Fox's Walk) captures at the rate it
+    # was read at, so videos come out at 30 fps.
+    fps = float(fps or nominal_rate(scene.fps))
     if not (np.isfinite(fps) and 0 < fps <= 1000):
         raise InputError("--fps", f"frame rate {fps:g} is outside 0 .. 1000")
     duration = scene.duration if duration is None else float(duration)

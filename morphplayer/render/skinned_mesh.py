@@ -102,7 +102,6 @@ class SkinnedMeshGPU:
         uv = mesh.uvs if mesh.uvs is not None else np.zeros((len(p), 2))
         j4, w4 = _influences(mesh.joints, mesh.weights)
         self.joints4, self.weights4 = j4, w4
-        self.base_color = _rgba(mesh.base_color)
 
         self._vbo_p = ctx.buffer(p.astype("f4").tobytes())
         self._vbo_n = ctx.buffer(np.asarray(nrm, "f4").tobytes())
@@ -130,11 +129,6 @@ class SkinnedMeshGPU:
         self.parts = [(3 * part.first, 3 * part.count, _rgba(part.base_color), upload_texture(part.texture),
                        bool(part.double_sided)) for part in mesh.material_parts()]
         self._textures = list(gl_textures.values())
-        self.texture = self.parts[0][3]
-        # glTF's default (doubleSided false) is back-face culling; it halves
-        # the triangles llvmpipe rasterises, and a half-dissolved closed mesh
-        # shows what is behind it rather than its own inside.
-        self.double_sided = any(p[4] for p in self.parts)
         self._programs = programs
         self.vaos = {}
         self._build_vaos()
@@ -229,6 +223,9 @@ class SkinnedMeshGPU:
             if texture is not None and "u_base_texture" in prog:
                 texture.use(1)
                 prog["u_base_texture"].value = 1
+            # glTF's default (doubleSided false) is back-face culling; it halves
+            # the triangles llvmpipe rasterises, and a half-dissolved closed mesh
+            # shows what is behind it rather than its own inside.
             if not double_sided:
                 self.ctx.enable(moderngl.CULL_FACE)
             self.vaos[dissolve].render(moderngl.TRIANGLES, vertices=count, first=first, instances=instances)

@@ -221,8 +221,8 @@ def test_dual_quaternion_option(gl_ctx, tmp_path, capsys):
 
 
 def test_default_capture_rate_rounds_a_fitted_glTF_rate():
-    from morphplayer.render.capture import default_capture_rate
-    assert default_capture_rate(21 / 0.7083333) == 30.0     # Fox's Walk read at about 30 fps
-    assert default_capture_rate(120.0) == 120.0
-    assert default_capture_rate(24.17) == 24.0
-    assert default_capture_rate(12.5) == 12.5 and default_capture_rate(0.5) == 0.5
+    from morphplayer.core.motion import nominal_rate   # what render_scene uses by default
+    assert nominal_rate(21 / 0.7083333) == 30.0     # Fox's Walk read at about 30 fps
+    assert nominal_rate(120.0) == 120.0
+    assert nominal_rate(24.17) == 24.0
+    assert nominal_rate(12.5) == 12.5 and nominal_rate(0.5) == 0.5
