@@ -253,7 +253,7 @@ def _first_conflict(pairs, anc_s, anc_t, block_of, strict, br_s, br_t):
     return None
 
 
-def suggest_mapping(src: Skeleton, tgt: Skeleton, *, min_confidence: float = 0.3,
+def _old_suggest_mapping(src: Skeleton, tgt: Skeleton, *, min_confidence: float = 0.3,
                     min_score: float = 0.45, max_nodes: int = 400) -> list:
     """Suggested one-to-one correspondence from ``src`` joints to ``tgt`` joints.
 
@@ -313,6 +313,24 @@ def suggest_mapping(src: Skeleton, tgt: Skeleton, *, min_confidence: float = 0.3
             out.append(SuggestedPair(src.names[i], tgt.names[k], round(conf, 3),
                                      _reason(a, b, i, k, comp[(i, k)])))
     return out
+
+
+def suggest_mapping(src: Skeleton, tgt: Skeleton, *, min_confidence: float = 0.3,
+                    source_motion=None, target_motion=None) -> list:
+    """Suggested correspondence from ``src`` joints to ``tgt`` joints.
+
+    Both skeletons are labelled anatomically (:func:`.body_labels.label_body`:
+    symmetry, limbs, the floor, the facing, segments; their motions, when
+    given, vote for the facing) and joints whose labels agree are paired
+    (:func:`.label_match.match_labels`).  Returns :class:`SuggestedPair`
+    items in source joint order, a valid map (DESIGN.md); pairs under
+    ``min_confidence`` are left out.
+    """
+    from .body_labels import label_body
+    from .label_match import match_labels
+    sl, tl = label_body(src, source_motion), label_body(tgt, target_motion)
+    return [SuggestedPair(src.names[a], tgt.names[b], round(c, 3), why)
+            for a, b, c, why in match_labels(sl, tl) if c >= min_confidence]
 
 
 def suggestion_json(pairs, source: str = "", target: str = "") -> dict:

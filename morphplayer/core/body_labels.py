@@ -1,0 +1,283 @@
+"""Anatomical labels for every joint of a skeleton, from geometry, topology and motion.
+
+:func:`label_body` names the bone that *starts* at each joint with one word of
+a small anatomical vocabulary (the one of the labelled corpus,
+``shared/data/corpus/README.md``): ``pelvis``, ``spine``, ``neck``, ``head``,
+``clavicle``, ``upper_arm``, ``forearm``, ``hand``, ``finger``, ``thigh``,
+``shin``, ``foot``, ``toe``, ``tail``, ``twist`` and ``extra`` (helpers, IK
+targets and poles, control roots, face, props), with a side (+1 left, -1
+right, 0 midline).  Quadrupeds use the arm words for their front legs
+(scapula = clavicle, humerus = upper_arm, radius = forearm, paw = hand) and
+the leg words for their hind legs (metatarsus = foot); a fish's pectoral fins
+are arms.  Correspondence (:mod:`.suggest`) pairs joints whose labels agree,
+so two skeletons of different conventions and species meet in one
+vocabulary, and a user can read why a pair was made.
+
+How, in steps (:mod:`.body_structure` does 1-3; names are never needed):
+
+1. **Symmetry**: the mirror plane that maps most joints onto joints; joints
+   off it are left or right, a midline joint whose whole subtree lies on one
+   side is that limb's helper (CMU's ``LHipJoint`` at the pelvis).
+2. **Limbs**: one-sided subtrees that reach far enough to be limbs (IK
+   targets, poles and single control bones do not); *up* is opposite to
+   where the limbs hang (snapped to the file's axes); the pair whose ends
+   lie on the floor are the legs (hind legs: the pair farther from the head),
+   the other the arms (front legs, fins).
+3. **Facing**: a vote of cues (toes point forward, knee poles stand in front
+   of the knees, a horizontal body has its head in front, the motion travels
+   forward); ``left = up x forward``.  Side names only break a tie.
+4. **Segments** (here): a limb chain is extended by an *IK effector* lying
+   outside it (a game rig's foot under its own IK root) when the chain stops
+   short of the floor; arms are anchored on their two longest consecutive
+   bones (upper arm + forearm; the bone before is the clavicle, the one after
+   the hand, then fingers), legs from the girdle out past helpers (short
+   bones before the thigh): thigh, shin, foot, toe.
+5. **Midline**: the pelvis is where legs and spine part; the spine runs to
+   the joint the arms hang from; joints beyond the arm roots along the body's
+   cranial axis are the neck, the head the last of them with a bone; other
+   midline chains off the pelvis are tails.
+
+numpy only.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .body_structure import BodyStructure, find_structure
+from .skeleton import Skeleton
+
+__all__ = ["BodyLabels", "label_body", "SPINE_LABELS"]
+
+SPINE_LABELS = ("spine_lower", "spine", "chest")
+_ARM = ("clavicle", "upper_arm", "forearm", "hand")
+_LEG = ("thigh", "shin", "foot", "toe")
+_SIDED = {"clavicle", "upper_arm", "forearm", "hand", "finger", "thigh", "shin", "foot", "toe", "eye"}
+
+
+@dataclass
+class BodyLabels:
+    """Per-joint labels of one skeleton (arrays are ``(J,)``).
+
+    ``label``: vocabulary word per joint (module doc), without side;
+    ``side``: +1 left, -1 right, 0 midline (:meth:`full` gives ``L_thigh``);
+    ``order``: position along the joint's chain in ``[0, 1]`` (spine from
+    the pelvis up, neck from the chest, tail from the pelvis, a limb from
+    its girdle), used to pair chains of different lengths; ``limb``: limb
+    chain id (-1 elsewhere); ``structure``: the :class:`BodyStructure`
+    the labels were read from (body frame, limbs, floor).
+    """
+    skeleton: Skeleton
+    label: list
+    side: np.ndarray
+    order: np.ndarray
+    limb: np.ndarray
+    structure: BodyStructure
+    effectors: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+
+    def full(self, j: int) -> str:
+        lab, s = self.label[j], int(self.side[j])
+        return (("L_" if s > 0 else "R_") + lab) if s and lab in _SIDED else lab
+
+    def as_dict(self) -> dict:
+        """``{joint name: label with side}`` (the corpus label files' form)."""
+        return {n: self.full(j) for j, n in enumerate(self.skeleton.names)}
+
+
+def label_body(skel: Skeleton, motion=None) -> BodyLabels:
+    """Labels for every joint of ``skel`` (module doc).  ``motion``: optional
+    :class:`~.motion.Motion` of it (the facing vote uses its travel)."""
+    st = find_structure(skel, motion)
+    J = skel.num_joints
+    label = ["extra"] * J
+    side = st.side.copy()
+    order = np.zeros(J)
+    limb = np.full(J, -1)
+    effectors = []
+    for lid, lm in enumerate(st.limbs):
+        if lm.cls not in ("leg", "arm"):
+            continue
+        eff = _ik_effector(st, lm) if lm.grounded else []
+        effectors += eff
+        chain = lm.chain + eff
+        seq = _segments(st, chain, lm.cls, lm.helpers)
+        for k, (j, lab) in enumerate(zip(chain, seq)):
+            label[j], limb[j], side[j] = lab, lid, lm.side
+            order[j] = k / max(len(chain) - 1, 1)
+        _branches(st, lm, chain, seq, label, side, limb, order, lid)
+    _midline(st, label, order)
+    return BodyLabels(skel, label, side, order, limb, st, effectors, list(st.notes))
+
+
+# ---------------------------------------------------------------- limbs
+def _ik_effector(st: BodyStructure, lm) -> list:
+    """``[joint]`` to append to a grounded limb chain whose effector lies outside
+    it (a game rig's foot or hoof under its own IK root): the lowest joint of
+    a loose subtree at the floor, at the chain's end (or, when the chain
+    stops short of the floor, near where it would end); ``[]`` if none."""
+    P, up = st.P, st.up
+    chain = lm.chain
+    last = chain[-1]
+    end = st.bone_end(last, chain)
+    real_end = st.tip[last] if st.has_tip[last] else P[last]
+    reaches = min(float(P[last] @ up), float(real_end @ up)) - st.floor < 0.1 * st.height
+    best, bd = None, np.inf
+    for j in st.loose:
+        sub = st.subtree(j)
+        low = min(sub, key=lambda k: P[k] @ up)
+        if P[low] @ up - st.floor > 0.12 * st.height:
+            continue  # not at the floor: a pole or a hand control
+        if np.sign((P[low] - st.centre) @ st.left) != lm.side:
+            continue
+        d = float(np.linalg.norm(P[j] - end))
+        if d < bd:
+            best, bd = low, d
+    # A chain that reaches the floor itself takes only an effector sitting on its end.
+    if best is None or bd > (0.15 if reaches else 0.6) * lm.reach:
+        return []
+    return [best]
+
+
+def _segments(st: BodyStructure, chain, cls, helpers) -> list:
+    """Labels along a limb chain from the girdle out (module doc, step 4)."""
+    n = len(chain)
+    lens = np.array([st.bone_length(j, chain) for j in chain])
+    out = ["extra"] * n
+    k = helpers  # midline helpers pulled into the limb (CMU's LHipJoint)
+    while k < n - 1 and lens[k] < 0.02 * lens.sum():
+        k += 1  # zero-length joints sitting on their parent
+    if cls == "arm":
+        # Anchor: the longest two consecutive bones are the upper arm and forearm.
+        if n - k >= 2:
+            pair = max(range(k, n - 1), key=lambda i: lens[i] + lens[i + 1] - 1e-9 * i)
+        else:
+            pair = k
+        if pair >= 1:
+            out[pair - 1] = "clavicle"  # even a helper-placed one (CMU's LeftShoulder sits on the spine)
+        seq = ["upper_arm", "forearm", "hand"]
+        for i in range(pair, n):
+            out[i] = seq[i - pair] if i - pair < 3 else "finger"
+        return out
+    # Legs: helpers are short bones before the thigh (across the body or tiny).
+    while k + 1 < n - 1:
+        b = st.bone_vector(chain[k], chain)
+        lateral = b is not None and abs(float(b @ st.left)) > 0.6 * lens[k]
+        if lens[k] < 0.4 * lens[k + 1] or (lateral and lens[k] < 0.6 * lens[k + 1]):
+            k += 1
+        else:
+            break
+    for i in range(k, n):
+        out[i] = _LEG[i - k] if i - k < 4 else "toe"
+    return out
+
+
+def _branches(st, lm, chain, seq, label, side, limb, order, lid):
+    """Joints of the limb off its main chain: fingers/toes beyond the hand or
+    foot; at the wrist, bones next to the hand (parallel palm bones, a thumb
+    hanging from the forearm's end); twist bones along the arm or leg; other
+    helpers."""
+    term = "hand" if lm.cls == "arm" else "foot"
+    digit = "finger" if lm.cls == "arm" else "toe"
+    tpos = seq.index(term) if term in seq else len(seq)
+    on = set(chain)
+    P = st.P
+    tol = 1e-3 * st.size
+    for k, j in enumerate(chain):
+        for c in st.children[j]:
+            if c in on:
+                continue
+            sub = st.subtree(c)
+            if k >= tpos:
+                labs = {d: digit for d in sub}
+            elif k == tpos - 1 and np.linalg.norm(P[c] - P[chain[tpos]]) < np.linalg.norm(P[c] - P[j]):
+                # At the wrist: beside the hand.
+                same = np.linalg.norm(P[c] - P[chain[tpos]]) < tol
+                labs = {d: (term if (same and d == c) else digit) for d in sub}
+            elif seq[k] != "extra" and _collinear(P, j, c, chain, k):
+                labs = {d: ("twist" if d == c else "extra") for d in sub}
+            else:
+                labs = {d: "extra" for d in sub}
+            for d, lab in labs.items():
+                label[d], side[d], limb[d], order[d] = lab, lm.side, lid, 1.0
+
+
+def _collinear(P, j, d, chain, k):
+    """Does branch joint ``d`` lie along the chain's bone from ``chain[k]``?"""
+    b = P[chain[k + 1]] - P[j] if k + 1 < len(chain) else None
+    if b is None:
+        return False
+    v = P[d] - P[j]
+    nb = float(np.linalg.norm(b))
+    if nb < 1e-12:
+        return False
+    return float(np.linalg.norm(np.cross(b / nb, v))) < 0.1 * nb and float(v @ b) > 0
+
+
+# ---------------------------------------------------------------- midline
+def _midline(st: BodyStructure, label, order):
+    P = st.P
+    pelvis = st.pelvis
+    if pelvis is not None:
+        label[pelvis] = "pelvis"
+    spine, rest = st.spine_path, st.head_path
+    arms = [lm for lm in st.limbs if lm.cls == "arm"]
+    top = st.cranial
+    base = P[pelvis] if pelvis is not None else (P[spine[0]] if spine else P[0])
+    # Where the arms leave the body along the cranial axis (their first real joint).
+    arm_level = None
+    if arms:
+        arm_level = float(np.mean([(P[lm.chain[min(lm.helpers, len(lm.chain) - 1)]] - base) @ top
+                                   for lm in arms]))
+    margin = 0.02 * st.size
+    spine_j, neck_j = [], []
+    for j in spine + rest:
+        t = float((P[j] - base) @ top)
+        if j in spine:
+            # The joint the arms hang from is the neck only when it lies clearly beyond them.
+            beyond = arm_level is not None and j == spine[-1] and t > arm_level + margin
+        else:
+            # Beyond it: neck unless clearly behind the arm roots (a long ribcage).
+            beyond = arm_level is None or t > arm_level - margin
+        (neck_j if beyond else spine_j).append(j)
+    spine_j = _drop_detours(st, spine_j)
+    # The head: the last joint of the head path with a bone (a leaf without an
+    # end site is an end marker); fish and snakes: the far end of the body.
+    head = None
+    if neck_j:
+        head = neck_j[-1]
+        names = st.skeleton.names
+        if len(neck_j) > 1 and not st.children[head] and not st.has_tip[head] and _is_end_marker(names[head]):
+            head = neck_j[-2]  # HeadTop_End and its kind: a marker, not a bone
+    for k, j in enumerate(spine_j):
+        label[j] = "spine"
+        order[j] = (k + 1) / len(spine_j)
+    necks = [j for j in neck_j if j != head and (head is None or neck_j.index(j) < neck_j.index(head))]
+    for k, j in enumerate(necks):
+        label[j] = "neck"
+        order[j] = (k + 1) / len(necks)
+    if head is not None:
+        label[head] = "head"
+    for chain in st.tails:
+        for k, j in enumerate(chain):
+            label[j] = "tail"
+            order[j] = (k + 1) / len(chain)
+
+
+def _drop_detours(st, spine_j):
+    """Spine joints that step out and straight back (Second Life's mSpine1..4:
+    a joint, then a child back on the grandparent's place) carry no bone."""
+    P, par = st.P, st.parents
+    tol = 1e-4 * st.size
+    drop = set()
+    for j in spine_j:
+        g = par[par[j]] if par[j] >= 0 else -1
+        if g >= 0 and np.linalg.norm(P[j] - P[g]) < tol and np.linalg.norm(P[j] - P[par[j]]) > tol:
+            drop.update((j, int(par[j])))
+    return [j for j in spine_j if j not in drop]
+
+
+def _is_end_marker(name: str) -> bool:
+    from .naming import parse_names
+    return bool(parse_names([name])[0].end)

@@ -1,0 +1,451 @@
+"""The structure of a body, found from a skeleton's rest pose (and its motion).
+
+:func:`find_structure` returns a :class:`BodyStructure`: the mirror plane and
+each joint's side, the limbs (one-sided subtrees that reach far enough), which
+limbs are legs and which arms, the body frame (up, forward, left), the floor,
+the pelvis, the spine and head paths and the tails, and the *loose* joints
+(one-sided bits too small to be limbs: IK roots, poles, control bones).
+:mod:`.body_labels` reads anatomical labels off it.  Every step works from
+positions and the tree; no joint name is read.  See :mod:`.body_labels` for
+the steps and why.
+
+Conventions: positions are world rest positions ``(J, 3)`` in the file's own
+unit and axes; directions are unit vectors in the same space.  numpy only.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .skeleton import Skeleton
+
+__all__ = ["Limb", "BodyStructure", "find_structure"]
+
+
+@dataclass
+class Limb:
+    """One limb: ``chain`` from its root (helpers first) out along its main
+    path; ``helpers``: how many leading chain joints are midline helpers
+    pulled in (CMU's ``LHipJoint`` sits on the pelvis); ``side`` +1 left /
+    -1 right; ``cls``: ``"leg"``, ``"arm"`` or ``"minor"``; ``reach``: the
+    chain's length; ``partner``: index of the mirror limb or -1."""
+    root: int
+    chain: list
+    helpers: int
+    side: int
+    reach: float
+    cls: str = "minor"
+    partner: int = -1
+    grounded: bool = False
+
+
+@dataclass
+class BodyStructure:
+    """What :func:`find_structure` found (see module doc).  ``side (J,)``:
+    +1 left, -1 right, 0 midline; ``loose``: roots of one-sided subtrees that
+    are not limbs; ``spine_path``: joints from above the pelvis to the joint
+    the arms hang from; ``head_path``: the midline chain beyond it;
+    ``tails``: other midline chains off the pelvis; ``cranial``: unit
+    direction from the pelvis towards the head."""
+    skeleton: Skeleton
+    P: np.ndarray
+    tip: np.ndarray
+    has_tip: np.ndarray
+    parents: np.ndarray
+    children: list
+    size: float
+    side: np.ndarray
+    limbs: list
+    loose: list
+    up: np.ndarray
+    forward: np.ndarray
+    left: np.ndarray
+    floor: float
+    height: float
+    centre: np.ndarray
+    pelvis: int | None
+    spine_path: list
+    head_path: list
+    tails: list
+    cranial: np.ndarray
+    notes: list = field(default_factory=list)
+
+    def subtree(self, j: int) -> list:
+        out, stack = [], [j]
+        while stack:
+            k = stack.pop()
+            out.append(k)
+            stack.extend(self.children[k])
+        return out
+
+    def bone_vector(self, j: int, chain=None):
+        """The bone starting at ``j``: to the next joint of ``chain``, else to
+        its farthest child, else to its end site; None for a bare leaf."""
+        if chain is not None and j in chain:
+            k = chain.index(j)
+            if k + 1 < len(chain) and self.parents[chain[k + 1]] == j:
+                return self.P[chain[k + 1]] - self.P[j]
+        if self.children[j]:
+            c = max(self.children[j], key=lambda c: np.linalg.norm(self.P[c] - self.P[j]))
+            return self.P[c] - self.P[j]
+        if self.has_tip[j]:
+            return self.tip[j] - self.P[j]
+        return None
+
+    def bone_length(self, j: int, chain=None) -> float:
+        v = self.bone_vector(j, chain)
+        return float(np.linalg.norm(v)) if v is not None else 0.0
+
+    def bone_end(self, j: int, chain=None) -> np.ndarray:
+        """Where the bone from ``j`` ends; a bare leaf continues its parent's bone."""
+        v = self.bone_vector(j, chain)
+        if v is not None and np.linalg.norm(v) > 1e-9 * self.size:
+            return self.P[j] + v
+        p = self.parents[j]
+        return self.P[j] + (self.P[j] - self.P[p]) if p >= 0 else self.P[j]
+
+
+def _unit(v):
+    n = float(np.linalg.norm(v))
+    return v / n if n > 1e-12 else np.zeros_like(v)
+
+
+def _snap(v):
+    k = int(np.argmax(np.abs(v)))
+    out = np.zeros(3)
+    out[k] = 1.0 if v[k] >= 0 else -1.0
+    return out
+
+
+# ---------------------------------------------------------------- symmetry
+def _mirror_plane(P, par, children, tol):
+    """``(n, d0)``: the plane reflecting most joints onto joints.  Candidates:
+    the coordinate axes and the directions between sibling joints that stand
+    apart (a rotated rig's own lateral axis)."""
+    J = len(P)
+    cands = [np.eye(3)[k] for k in range(3)]
+    for ch in children:
+        for a in range(len(ch)):
+            for b in range(a + 1, len(ch)):
+                d = P[ch[a]] - P[ch[b]]
+                if np.linalg.norm(d) > 2 * tol:
+                    cands.append(_unit(d))
+        if len(cands) > 40:
+            break
+    best, best_score = (np.array([1.0, 0.0, 0.0]), float(np.median(P[:, 0]))), -1.0
+    for ci, n in enumerate(cands):
+        h = P @ n
+        for d0 in (float(np.median(h)), float(h[0]), float(0.5 * (h.min() + h.max()))):
+            R = P - 2.0 * (h - d0)[:, None] * n
+            dist = np.linalg.norm(R[:, None, :] - P[None, :, :], axis=-1) if J <= 600 else None
+            off = np.abs(h - d0) > tol
+            if dist is None:
+                from scipy.spatial import cKDTree
+                dd, _ = cKDTree(P).query(R)
+                hit = dd < tol
+            else:
+                hit = dist.min(1) < tol
+            score = float((hit & off).sum() + 0.25 * (~off).sum())
+            if ci >= 3:
+                score /= 1.2  # files are modelled on their axes: an oblique plane must do clearly better
+            if score > best_score + 1e-9:
+                best, best_score = (n, d0), score
+    return best
+
+
+# ---------------------------------------------------------------- main
+def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
+    """The body's structure (module doc).  ``motion``: optional Motion of
+    ``skel`` (its net travel votes for the facing)."""
+    J = skel.num_joints
+    par = np.asarray(skel.parents)
+    _, P = skel.rest_world()
+    P = np.asarray(P, float)
+    children = [[] for _ in range(J)]
+    for j in range(1, J):
+        if par[j] >= 0:
+            children[par[j]].append(j)
+    tip = np.full((J, 3), np.nan)
+    if len(skel.end_parents):
+        E = skel.rest_end_positions()
+        for e, p in enumerate(skel.end_parents):
+            if np.isnan(tip[p, 0]) or np.linalg.norm(E[e] - P[p]) > np.linalg.norm(tip[p] - P[p]):
+                tip[p] = E[e]
+    has_tip = ~np.isnan(tip[:, 0])
+    allp = np.concatenate([P, tip[has_tip]]) if has_tip.any() else P
+    size = float(max(np.ptp(allp, axis=0).max(), 1e-9))
+    bones = np.linalg.norm(P[1:] - P[par[1:]], axis=1) if J > 1 else np.ones(1)
+    bones = bones[bones > 1e-6 * size]
+    # Mirror tolerance: a fraction of the figure, but under half a typical bone
+    # (a long tail must not make the whole body "on the plane").
+    tol = min(0.04 * size, 0.5 * float(np.median(bones))) if len(bones) else 0.04 * size
+    notes = []
+
+    # ---- symmetry: sides relative to the plane normal (sign fixed later)
+    n, d0 = _mirror_plane(P, par, children, tol)
+    h = P @ n - d0
+    s0 = np.where(np.abs(h) > tol, np.sign(h), 0).astype(int)
+    # A subtree is one-sided when it reaches off the plane on one side and no
+    # joint of it strays past half the tolerance to the other (small rest-pose
+    # asymmetries, an ear posed a little wider, stay midline).
+    hi = h.copy()
+    lo = h.copy()
+    for j in range(J - 1, 0, -1):
+        p = par[j]
+        hi[p] = max(hi[p], hi[j])
+        lo[p] = min(lo[p], lo[j])
+    sub_side = np.full(J, 2, int)  # +-1 one-sided, 0 midline only, 2 both sides
+    sub_side[(hi <= tol) & (lo >= -tol)] = 0
+    sub_side[(hi > tol) & (lo > -0.5 * tol)] = 1
+    sub_side[(lo < -tol) & (hi < 0.5 * tol)] = -1
+
+    # Reach of each subtree from each joint down its farthest path.
+    ext = np.zeros(J)
+    nxt = np.full(J, -1)
+    for j in range(J - 1, -1, -1):
+        best = float(np.linalg.norm(tip[j] - P[j])) if has_tip[j] else 0.0
+        for c in children[j]:
+            v = float(np.linalg.norm(P[c] - P[j])) + ext[c]
+            if v > best + 1e-12:
+                best, nxt[j] = v, c
+        ext[j] = best
+
+    # ---- one-sided subtrees: limbs or loose bits
+    limbs, loose = [], []
+    side = np.zeros(J, int)
+    for j in range(J):
+        p = par[j]
+        if sub_side[j] in (1, -1) and (p < 0 or sub_side[p] == 2 or sub_side[p] == 0):
+            root = j
+            chain = [root]
+            k = root
+            while nxt[k] >= 0:
+                k = nxt[k]
+                chain.append(k)
+            # Leading joints on the midline are helpers (CMU's LHipJoint at the pelvis).
+            helpers = 0
+            while helpers < len(chain) - 1 and s0[chain[helpers]] == 0:
+                helpers += 1
+            reach = float(ext[root])
+            sgn = int(sub_side[j])
+            for k in _sub(children, root):
+                side[k] = sgn
+            if reach >= 0.12 * size and sum(np.linalg.norm(P[b] - P[a]) for a, b in zip(chain, chain[1:])) > 0:
+                limbs.append(Limb(root, chain, helpers, sgn, reach))
+            else:
+                loose.append(root)
+    # Midline leaves hanging straight off the root (targets, trackers) are loose too.
+    for j in range(1, J):
+        if s0[j] == 0 and sub_side[j] == 0 and not children[j] and par[j] == 0 and not has_tip[j]:
+            loose.append(j)
+
+    # ---- mirror partners
+    for a, la in enumerate(limbs):
+        if la.partner >= 0 or la.side <= 0:
+            continue
+        end_a = P[la.chain[-1]]
+        ref = end_a - 2.0 * (end_a @ n - d0) * n
+        best, bd = -1, np.inf
+        for b, lb in enumerate(limbs):
+            if lb.side >= 0 or lb.partner >= 0:
+                continue
+            d = float(np.linalg.norm(P[lb.chain[-1]] - ref)) + float(
+                np.linalg.norm(P[lb.root] - (P[la.root] - 2.0 * (P[la.root] @ n - d0) * n)))
+            if d < bd:
+                best, bd = b, d
+        if best >= 0 and bd < 0.5 * max(la.reach, limbs[best].reach) + 2 * tol:
+            la.partner, limbs[best].partner = best, a
+    pairs = [(a, la.partner) for a, la in enumerate(limbs) if la.side > 0 and la.partner >= 0]
+
+    # ---- up: opposite to where the limbs hang (lateral part removed)
+    down = np.zeros(3)
+    for a, b in pairs:
+        for lm in (limbs[a], limbs[b]):
+            v = P[lm.chain[-1]] - P[lm.chain[0]]
+            down += v - (v @ n) * n
+    up = np.array([0.0, 1.0, 0.0])
+    if len(pairs) >= 2 and np.linalg.norm(down) > 1e-9:
+        cand = _snap(-down)
+        if abs(float(_unit(-down) @ cand)) > 0.8 and abs(float(cand @ n)) < 0.5:
+            up = cand
+    if abs(float(up @ n)) > 0.9:
+        notes.append("the mirror plane is horizontal; up axis unclear")
+    hgt = allp @ up
+    floor = float(hgt.min())
+    height = max(float(hgt.max() - floor), 1e-9)
+
+    def end_low(lm):
+        last = lm.chain[-1]
+        if has_tip[last]:
+            e = tip[last]
+        elif len(lm.chain) > 1:  # a bare leaf: its bone continues the one before
+            e = P[last] + (P[last] - P[lm.chain[-2]])
+        else:
+            e = P[last]
+        return (min(float(e @ up), float(P[last] @ up)) - floor) / height
+
+    # ---- legs and arms
+    floor_pairs = [(a, b) for a, b in pairs if max(end_low(limbs[a]), end_low(limbs[b])) < 0.2]
+    for a, b in floor_pairs:
+        limbs[a].grounded = limbs[b].grounded = True
+    other_pairs = sorted([pr for pr in pairs if pr not in floor_pairs], key=lambda pr: -limbs[pr[0]].reach)
+    anc = skel.ancestors()
+    if len(floor_pairs) >= 3:
+        for a, b in floor_pairs:
+            limbs[a].cls = limbs[b].cls = "leg"
+    elif len(floor_pairs) == 2:
+        (a1, b1), (a2, b2) = floor_pairs
+        g1, g2 = par[limbs[a1].root], par[limbs[a2].root]
+        if g1 != g2 and (anc[g2, g1] if g1 >= 0 and g2 >= 0 else False):
+            (a1, b1), (a2, b2) = (a2, b2), (a1, b1)  # the ancestor girdle is the hind one
+        elif g1 == g2 or not anc[g1, g2]:
+            # One girdle for both pairs: geometry cannot tell front from back
+            # here, so the chains' names vote (front/fore/arm/hand vs back/hind/leg/foot).
+            if _fore_vote(skel.names, limbs[a1].chain) > _fore_vote(skel.names, limbs[a2].chain):
+                (a1, b1), (a2, b2) = (a2, b2), (a1, b1)
+        limbs[a1].cls = limbs[b1].cls = "leg"
+        limbs[a2].cls = limbs[b2].cls = "arm"
+    elif len(floor_pairs) == 1:
+        a, b = floor_pairs[0]
+        limbs[a].cls = limbs[b].cls = "leg"
+        if other_pairs:
+            a, b = other_pairs[0]
+            limbs[a].cls = limbs[b].cls = "arm"
+    elif other_pairs:
+        a, b = other_pairs[0]
+        limbs[a].cls = limbs[b].cls = "arm"
+    legs = [lm for lm in limbs if lm.cls == "leg"]
+    arms = [lm for lm in limbs if lm.cls == "arm"]
+
+    # ---- pelvis, spine path, head path, tails
+    pelvis = None
+    if legs:
+        roots = [lm.root for lm in legs] + [lm.root for lm in arms]
+        cands = [j for j in range(J) if all(anc[j, r] for r in roots)]
+        if not cands:
+            cands = [j for j in range(J) if all(anc[j, lm.root] for lm in legs)]
+        pelvis = max(cands, key=lambda j: skel.depth[j]) if cands else None
+    body_mid = [j for j in range(J) if sub_side[j] != 1 and sub_side[j] != -1]
+    mid_ext = np.zeros(J)
+    mid_nxt = np.full(J, -1)
+    mids = set(body_mid)
+    for j in range(J - 1, -1, -1):
+        if j not in mids:
+            continue
+        best = float(np.linalg.norm(tip[j] - P[j])) if has_tip[j] else 0.0
+        for c in children[j]:
+            if c in mids:
+                v = float(np.linalg.norm(P[c] - P[j])) + mid_ext[c]
+                if v > best + 1e-12:
+                    best, mid_nxt[j] = v, c
+        mid_ext[j] = best
+    girdle = par[arms[0].root] if arms else None
+    spine_path = []
+    if pelvis is not None and girdle is not None and girdle >= 0 and (girdle == pelvis or anc[pelvis, girdle]):
+        k = girdle
+        while k != pelvis:
+            spine_path.append(int(k))
+            k = par[k]
+        spine_path.reverse()
+    head_path = []
+    start = girdle if girdle is not None and girdle >= 0 else pelvis
+    if start is None:
+        start = 0
+    on_spine = set(spine_path) | ({pelvis} if pelvis is not None else set())
+    k = start
+    if girdle is None and pelvis is not None:
+        # No arms: the head path is the longest midline chain up from the pelvis.
+        cs = [c for c in children[pelvis] if c in mids]
+        k = pelvis
+        if cs:
+            c = max(cs, key=lambda c: mid_ext[c] + float(np.linalg.norm(P[c] - P[pelvis])) * 0
+                    + float((P[c] - P[pelvis]) @ up))
+            head_path.append(c)
+            k = c
+    while True:
+        cs = [c for c in children[k] if c not in on_spine and (k != start or c in mids)]
+        if not cs:
+            break
+        r = sorted(((float(np.linalg.norm(P[c] - P[k])) + ext[c], c) for c in cs), reverse=True)
+        if r[0][1] not in mids or (len(r) > 1 and r[0][0] < 1.5 * r[1][0] and k != start):
+            break  # several alike branches (eyes, ears, jaw) or a one-sided one: the chain ends here
+        k = r[0][1]
+        head_path.append(int(k))
+    tails = []
+    if pelvis is not None:
+        used = on_spine | set(head_path)
+        for c in children[pelvis]:
+            if c in mids and c not in used and mid_ext[c] + np.linalg.norm(P[c] - P[pelvis]) >= 0.15 * size:
+                chain = [c]
+                k = c
+                while mid_nxt[k] >= 0:
+                    k = mid_nxt[k]
+                    chain.append(int(k))
+                tails.append(chain)
+    base = P[pelvis] if pelvis is not None else P[start]
+    far = P[head_path[-1]] if head_path else (P[girdle] if girdle is not None else base + up)
+    cranial = _unit(far - base)
+    if not np.any(cranial):
+        cranial = up
+
+    # ---- facing: a vote of cues on forward = +-(n x up)
+    f0 = _unit(np.cross(n, up))
+    vote = 0.0
+    for lm in legs:
+        last = lm.chain[-1]
+        v = (tip[last] - P[last]) if has_tip[last] else (P[last] - P[lm.chain[-2]] if len(lm.chain) > 1 else 0 * up)
+        v = v - (v @ up) * up
+        vote += 2.0 * float(v @ f0) / size
+    for lm in legs:
+        if len(lm.chain) > lm.helpers + 1:
+            knee = P[lm.chain[lm.helpers + 1]]
+            for j in loose:
+                if not children[j] and abs(float((P[j] - knee) @ n)) < 0.1 * size \
+                        and abs(float((P[j] - knee) @ up)) < 0.25 * height:
+                    vote += float((P[j] - knee) @ f0) / size
+    if head_path and pelvis is not None:
+        vote += float((P[head_path[-1]] - P[pelvis]) @ f0) / size
+    if motion is not None and motion.num_frames > 1:
+        from .fk import fk
+        idx = [0, motion.num_frames - 1]
+        lp = motion.local_pos[idx] if motion.local_pos is not None else None
+        _, wp = fk(skel, motion.local_rot[idx], motion.root_pos[idx], lp)
+        body = pelvis if pelvis is not None else 0
+        travel = np.asarray(wp[1, body] - wp[0, body], float)
+        if np.linalg.norm(travel - (travel @ up) * up) > 0.2 * size:
+            vote += float(travel @ f0) / size
+    forward = f0 if vote >= 0 else -f0
+    if abs(vote) < 1e-3:
+        notes.append("facing: no geometric cue found; assumed +Z-like default")
+    left = np.cross(up, forward)
+    flip = 1 if float(n @ left) >= 0 else -1
+    side *= flip
+    for lm in limbs:
+        lm.side *= flip
+    centre = P[pelvis] if pelvis is not None else P[0]
+    return BodyStructure(skel, P, tip, has_tip, par, children, size, side, limbs, loose, up, forward, left,
+                         floor, height, centre, pelvis, spine_path, head_path, tails, cranial, notes)
+
+
+def _sub(children, j):
+    out, stack = [], [j]
+    while stack:
+        k = stack.pop()
+        out.append(k)
+        stack.extend(children[k])
+    return out
+
+
+_FORE = ("front", "fore", "arm", "hand", "shoulder", "wrist", "elbow", "clav", "fin", "flipper")
+_HIND = ("back", "hind", "rear", "leg", "foot", "hip", "knee", "ankle", "thigh")
+
+
+def _fore_vote(names, chain) -> int:
+    """Names along a chain saying front limb (> 0) or hind limb (< 0): the
+    last cue, used only where geometry and topology cannot tell."""
+    v = 0
+    for j in chain:
+        nm = names[j].lower()
+        v += sum(w in nm for w in _FORE) - sum(w in nm for w in _HIND)
+    return v

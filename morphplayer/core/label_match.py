@@ -1,0 +1,205 @@
+"""Pair the joints of two labelled skeletons (:mod:`.body_labels`) into a valid map.
+
+:func:`match_labels` pairs joints whose labels agree, side by side:
+
+- one joint a side (a pelvis, a left thigh): the pair;
+- chains (the spine, the neck, a tail, a finger, and any label several joints
+  share): an order-keeping match by position along the chain, so a spine of
+  three joints meets a spine of five at its ends and in proportion, and the
+  joint the arms hang from meets its like;
+- fingers: finger chains of one hand are matched in the order they sit
+  across the hand (thumb side to little-finger side), joints in a chain by
+  depth.
+
+The result is then made valid for the meta-skeleton: each pair must hang from
+the same pair on both sides (its nearest paired ancestor), and no two pairs
+may cross ancestry.  Violations are repaired greedily by dropping the pair
+whose loss leaves the fewest violations (lower-priority labels first: a
+neck joint before a clavicle), which is what a rigger does when one rig hangs
+its arms from the neck and the other from the chest.
+
+Each pair gets a confidence (labels read off the limbs' structure are surer
+than labels of a chain position; agreeing names raise it, disagreeing names
+lower it) and a reason in words.  numpy only.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .body_labels import BodyLabels
+from .naming import name_similarity, parse_names
+
+__all__ = ["match_labels"]
+
+# Labels that are paired, with a priority (higher: kept first in repairs) and a base confidence.
+_PAIRED = {
+    "pelvis": (10, 0.9), "thigh": (9, 0.9), "shin": (9, 0.9), "foot": (8, 0.85), "upper_arm": (9, 0.9),
+    "forearm": (9, 0.9), "hand": (8, 0.85), "head": (8, 0.85), "clavicle": (7, 0.8), "spine": (6, 0.75),
+    "neck": (5, 0.7), "toe": (4, 0.7), "tail": (3, 0.65), "finger": (2, 0.6),
+}
+
+
+def _groups(bl: BodyLabels):
+    """``{(label, side): [joints]}`` of the paired labels."""
+    out = {}
+    for j, lab in enumerate(bl.label):
+        if lab in _PAIRED:
+            out.setdefault((lab, int(bl.side[j])), []).append(j)
+    return out
+
+
+def _monotone(a_keys, b_keys):
+    """Order-keeping match of the shorter list into the longer one, minimising
+    the summed key distance; ``[(ia, ib)]``.  ``a_keys``/``b_keys`` sorted."""
+    m, n = len(a_keys), len(b_keys)
+    swap = m > n
+    if swap:
+        a_keys, b_keys, m, n = b_keys, a_keys, n, m
+    # D[i, j]: best cost matching a[:i] into b[:j]
+    D = np.full((m + 1, n + 1), np.inf)
+    D[0, :] = 0.0
+    for i in range(1, m + 1):
+        for j in range(i, n + 1):
+            D[i, j] = min(D[i, j - 1], D[i - 1, j - 1] + abs(a_keys[i - 1] - b_keys[j - 1]))
+    out, i, j = [], m, n
+    while i > 0:
+        if j > i and D[i, j] == D[i, j - 1]:
+            j -= 1
+        else:
+            out.append((i - 1, j - 1))
+            i, j = i - 1, j - 1
+    out.reverse()
+    return [(b, a) for a, b in out] if swap else out
+
+
+def _finger_chains(bl: BodyLabels, joints):
+    """Finger joints of one hand as chains (lists by depth), ordered across the hand."""
+    skel = bl.skeleton
+    jset = set(joints)
+    roots = [j for j in joints if skel.parents[j] not in jset]
+    st = bl.structure
+    chains = []
+    for r in roots:
+        ch = sorted((k for k in st.subtree(r) if k in jset), key=lambda k: skel.depth[k])
+        chains.append(ch)
+    # Across the hand: along the body's forward axis (a T-pose or an A-pose hand
+    # spreads its fingers front to back; the thumb is in front).
+    chains.sort(key=lambda ch: -float(st.P[ch[0]] @ st.forward))
+    return chains
+
+
+def _pairs_for_group(sl: BodyLabels, tl: BodyLabels, lab, S, T):
+    if len(S) == 1 and len(T) == 1:
+        return [(S[0], T[0])]
+    if lab == "finger":
+        cs, ct = _finger_chains(sl, S), _finger_chains(tl, T)
+        out = []
+        ks = np.linspace(0, 1, len(cs)) if len(cs) > 1 else np.zeros(1)
+        kt = np.linspace(0, 1, len(ct)) if len(ct) > 1 else np.zeros(1)
+        for a, b in _monotone(list(ks), list(kt)):
+            da = np.linspace(0, 1, len(cs[a])) if len(cs[a]) > 1 else np.zeros(1)
+            db = np.linspace(0, 1, len(ct[b])) if len(ct[b]) > 1 else np.zeros(1)
+            out += [(cs[a][x], ct[b][y]) for x, y in _monotone(list(da), list(db))]
+        return out
+    # A chain: order along it (then depth), matched in order by position.
+    S = sorted(S, key=lambda j: (sl.order[j], sl.skeleton.depth[j]))
+    T = sorted(T, key=lambda j: (tl.order[j], tl.skeleton.depth[j]))
+    ks = [float(sl.order[j]) for j in S]
+    kt = [float(tl.order[j]) for j in T]
+    if lab in ("hand", "foot", "head", "pelvis"):
+        # Several joints with one such label (parallel palm bones): the one
+        # with the most below it stands for the group.
+        S = [max(S, key=lambda j: len(sl.structure.subtree(j)))]
+        T = [max(T, key=lambda j: len(tl.structure.subtree(j)))]
+        return [(S[0], T[0])]
+    return [(S[a], T[b]) for a, b in _monotone(ks, kt)]
+
+
+def _nearest_paired(par, paired_mask):
+    """``(J,)`` nearest strict ancestor that is paired, or -1 (root to leaf)."""
+    J = len(par)
+    out = np.full(J, -1)
+    for j in range(1, J):
+        p = par[j]
+        out[j] = p if paired_mask[p] else out[p]
+    return out
+
+
+def _violations(pairs, ps, pt, anc_s, anc_t, loose=frozenset()):
+    """Indices of pairs whose nearest paired ancestors differ on the two sides,
+    or that cross ancestry with another pair.  Pairs with a joint in
+    ``loose`` (``(side, joint)``: IK effectors outside their limb's chain)
+    only have to keep clear of crossings."""
+    if not pairs:
+        return []
+    src = np.array([a for a, _ in pairs])
+    tgt = np.array([b for _, b in pairs])
+    ms = np.zeros(len(ps), bool)
+    mt = np.zeros(len(pt), bool)
+    ms[src] = True
+    mt[tgt] = True
+    ns, nt = _nearest_paired(ps, ms), _nearest_paired(pt, mt)
+    of_s = {a: i for i, a in enumerate(src.tolist())}
+    of_t = {b: i for i, b in enumerate(tgt.tolist())}
+    bad = []
+    for i, (a, b) in enumerate(pairs):
+        if ("s", a) in loose or ("t", b) in loose:
+            continue
+        qa = of_s.get(int(ns[a]), -1) if ns[a] >= 0 else -1
+        qb = of_t.get(int(nt[b]), -1) if nt[b] >= 0 else -1
+        if qa != qb:
+            bad.append((i, qa, qb))
+    crossed = anc_s[src[:, None], src[None, :]] & anc_t[tgt[:, None], tgt[None, :]].T
+    for p, q in np.argwhere(crossed):
+        bad.append((int(q), int(p), -1))
+    return bad
+
+
+def _repair(pairs, prio, ps, pt, anc_s, anc_t, loose=frozenset()):
+    pairs = list(pairs)
+    prio = list(prio)
+    for _ in range(len(pairs) + 1):
+        bad = _violations(pairs, ps, pt, anc_s, anc_t, loose)
+        if not bad:
+            break
+        i, qa, qb = bad[0]
+        cands = [c for c in {i, qa, qb} if c >= 0]
+        best, best_key = None, None
+        for c in cands:
+            trial = pairs[:c] + pairs[c + 1:]
+            key = (prio[c], len(_violations(trial, ps, pt, anc_s, anc_t, loose)))
+            if best_key is None or key < best_key:
+                best, best_key = c, key
+        del pairs[best]
+        del prio[best]
+    return pairs
+
+
+def match_labels(sl: BodyLabels, tl: BodyLabels):
+    """``[(source joint, target joint, confidence, reason)]`` sorted by source
+    joint: a valid one-to-one map between two labelled skeletons (module doc)."""
+    gs, gt = _groups(sl), _groups(tl)
+    pairs, prio, conf, why = [], [], [], []
+    ns, nt = parse_names(sl.skeleton.names), parse_names(tl.skeleton.names)
+    for key in sorted(set(gs) & set(gt), key=lambda k: -_PAIRED[k[0]][0]):
+        lab, side = key
+        for a, b in _pairs_for_group(sl, tl, lab, gs[key], gt[key]):
+            p, base = _PAIRED[lab]
+            sim = name_similarity(ns[a], nt[b])
+            c = base
+            if sim is not None:
+                c = base + (1 - base) * 0.8 * max(sim, 0.0) if sim > 0 else base * (1 + 0.3 * sim)
+            pairs.append((a, b))
+            prio.append(p)
+            conf.append(float(np.clip(c, 0.0, 1.0)))
+            sw = {1: "left ", -1: "right ", 0: ""}[side]
+            how = "structure" if lab in ("pelvis", "thigh", "shin", "foot", "upper_arm", "forearm", "hand",
+                                         "clavicle", "toe") else "position along the chain"
+            names_say = "" if sim is None else ("; names agree" if sim >= 0.5 else
+                                                ("; names differ" if sim < 0 else ""))
+            why.append(f"{sw}{lab.replace('_', ' ')} on both ({how}){names_say}")
+    ps, pt = np.asarray(sl.skeleton.parents), np.asarray(tl.skeleton.parents)
+    loose = frozenset([("s", j) for j in sl.effectors] + [("t", j) for j in tl.effectors])
+    kept = _repair(pairs, prio, ps, pt, sl.skeleton.ancestors(), tl.skeleton.ancestors(), loose)
+    info = {pq: (c, w) for pq, c, w in zip(pairs, conf, why)}
+    return sorted(((a, b, info[(a, b)][0], info[(a, b)][1]) for a, b in kept), key=lambda x: x[0])
