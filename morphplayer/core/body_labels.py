@@ -79,6 +79,8 @@ class BodyLabels:
 
     def full(self, j: int) -> str:
         lab, s = self.label[j], int(self.side[j])
+        if lab.startswith("extra"):
+            return "extra"  # "extra:hip" and the like: helpers, paired with their like only
         return (("L_" if s > 0 else "R_") + lab) if s and lab in _SIDED else lab
 
     def as_dict(self) -> dict:
@@ -108,6 +110,13 @@ def label_body(skel: Skeleton, motion=None) -> BodyLabels:
             order[j] = k / max(len(chain) - 1, 1)
         _branches(st, lm, chain, seq, label, side, limb, order, lid)
     _midline(st, label, order)
+    # A digit joint sitting on its parent (CMU's LeftFingerBase on the wrist) starts no bone of its own.
+    tol = 1e-4 * st.size
+    for j in range(1, J):
+        p = st.parents[j]
+        if label[j] in ("finger", "toe") and label[p] in ("hand", "foot") and st.children[j] \
+                and np.linalg.norm(st.P[j] - st.P[p]) < tol:
+            label[j] = "extra"
     return BodyLabels(skel, label, side, order, limb, st, effectors, list(st.notes))
 
 
@@ -141,7 +150,34 @@ def _ik_effector(st: BodyStructure, lm) -> list:
 
 
 def _segments(st: BodyStructure, chain, cls, helpers) -> list:
-    """Labels along a limb chain from the girdle out (module doc, step 4)."""
+    """Labels along a limb chain from the girdle out (module doc, step 4).
+
+    Twist bones that split one bone into two collinear parts (Daz's
+    ``lShldrTwist``) are no segment of their own: where the name says so and
+    the geometry agrees (straight on with its parent bone), the joint is a
+    ``twist`` and the sequence goes on past it."""
+    names = st.skeleton.names
+    from .naming import parse_names
+    parsed = parse_names([names[j] for j in chain])
+    twist = [False] * len(chain)
+    for i in range(1, len(chain)):
+        if parsed[i].helper and not parsed[i].end:
+            a, b = st.bone_vector(chain[i - 1], chain), st.bone_vector(chain[i], chain)
+            if a is not None and b is not None and np.linalg.norm(a) > 0 and np.linalg.norm(b) > 0:
+                if float(a @ b) / (np.linalg.norm(a) * np.linalg.norm(b)) > 0.95:
+                    twist[i] = True
+    keep = [j for j, t in zip(chain, twist) if not t]
+    labs = iter(_segments_plain(st, keep, cls, helpers))
+    out = ["twist" if t else next(labs) for t in twist]
+    # A bare leaf at the end of the digits (Mixamo's Toe_End): an end marker.
+    last = chain[-1]
+    if out[-1] in ("finger", "toe") and len(out) > 1 and out[-2] == out[-1] \
+            and not st.children[last] and not st.has_tip[last]:
+        out[-1] = "extra"
+    return out
+
+
+def _segments_plain(st: BodyStructure, chain, cls, helpers) -> list:
     n = len(chain)
     lens = np.array([st.bone_length(j, chain) for j in chain])
     out = ["extra"] * n
@@ -156,6 +192,8 @@ def _segments(st: BodyStructure, chain, cls, helpers) -> list:
             pair = k
         if pair >= 1:
             out[pair - 1] = "clavicle"  # even a helper-placed one (CMU's LeftShoulder sits on the spine)
+        for i in range(pair - 1):
+            out[i] = "extra:shoulder"
         seq = ["upper_arm", "forearm", "hand"]
         for i in range(pair, n):
             out[i] = seq[i - pair] if i - pair < 3 else "finger"
@@ -170,6 +208,8 @@ def _segments(st: BodyStructure, chain, cls, helpers) -> list:
             break
     for i in range(k, n):
         out[i] = _LEG[i - k] if i - k < 4 else "toe"
+    for i in range(k):
+        out[i] = "extra:hip"  # helpers between the pelvis and the thigh
     return out
 
 

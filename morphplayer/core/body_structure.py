@@ -134,6 +134,13 @@ def _mirror_plane(P, par, children, tol):
         if len(cands) > 40:
             break
     best, best_score = (np.array([1.0, 0.0, 0.0]), float(np.median(P[:, 0]))), -1.0
+    # Sibling subtrees alike in size (limb pairs hanging from one joint): a
+    # body's plane puts them on opposite sides however they are posed.
+    members = [[j] for j in range(J)]
+    for j in range(J - 1, 0, -1):
+        members[par[j]].extend(members[j])
+    sib = [(np.array(members[a]), np.array(members[b])) for ch in children for i, a in enumerate(ch)
+           for b in ch[i + 1:] if len(members[a]) == len(members[b]) and len(members[a]) >= 2]
     for ci, n in enumerate(cands):
         h = P @ n
         for d0 in (float(np.median(h)), float(h[0]), float(0.5 * (h.min() + h.max()))):
@@ -147,6 +154,10 @@ def _mirror_plane(P, par, children, tol):
             else:
                 hit = dist.min(1) < tol
             score = float((hit & off).sum() + 0.25 * (~off).sum())
+            for ma, mb in sib:
+                ha, hb = float((h[ma] - d0).mean()), float((h[mb] - d0).mean())
+                if ha * hb < 0 and min(abs(ha), abs(hb)) > tol:
+                    score += 0.5 * (len(ma) + len(mb))
             if ci >= 3:
                 score /= 1.2  # files are modelled on their axes: an oblique plane must do clearly better
             if score > best_score + 1e-9:
@@ -256,6 +267,15 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
                 best, bd = b, d
         if best >= 0 and bd < 0.5 * max(la.reach, limbs[best].reach) + 2 * tol:
             la.partner, limbs[best].partner = best, a
+            continue
+        # A limb posed unlike its mirror (one arm raised in the rest pose): its
+        # root still mirrors the other's, and the two subtrees have one shape.
+        ra = P[la.root] - 2.0 * (P[la.root] @ n - d0) * n
+        for b, lb in enumerate(limbs):
+            if lb.side < 0 and lb.partner < 0 and np.linalg.norm(P[lb.root] - ra) < 2 * tol \
+                    and len(_sub(children, lb.root)) == len(_sub(children, la.root)):
+                la.partner, lb.partner = b, a
+                break
     pairs = [(a, la.partner) for a, la in enumerate(limbs) if la.side > 0 and la.partner >= 0]
 
     # ---- up: opposite to where the limbs hang (lateral part removed)

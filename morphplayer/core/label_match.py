@@ -36,6 +36,7 @@ _PAIRED = {
     "pelvis": (10, 0.9), "thigh": (9, 0.9), "shin": (9, 0.9), "foot": (8, 0.85), "upper_arm": (9, 0.9),
     "forearm": (9, 0.9), "hand": (8, 0.85), "head": (8, 0.85), "clavicle": (7, 0.8), "spine": (6, 0.75),
     "neck": (5, 0.7), "toe": (4, 0.7), "tail": (3, 0.65), "finger": (2, 0.6),
+    "extra:hip": (1, 0.5), "extra:shoulder": (1, 0.5),
 }
 
 
@@ -48,19 +49,22 @@ def _groups(bl: BodyLabels):
     return out
 
 
-def _monotone(a_keys, b_keys):
+def _monotone(a_keys, b_keys, C=None):
     """Order-keeping match of the shorter list into the longer one, minimising
-    the summed key distance; ``[(ia, ib)]``.  ``a_keys``/``b_keys`` sorted."""
+    the summed cost (``C[ia, ib]``, default the key distance); ``[(ia, ib)]``.
+    ``a_keys``/``b_keys`` sorted."""
     m, n = len(a_keys), len(b_keys)
+    if C is None:
+        C = np.abs(np.subtract.outer(np.asarray(a_keys, float), np.asarray(b_keys, float)))
     swap = m > n
     if swap:
-        a_keys, b_keys, m, n = b_keys, a_keys, n, m
+        C, m, n = C.T, n, m
     # D[i, j]: best cost matching a[:i] into b[:j]
     D = np.full((m + 1, n + 1), np.inf)
     D[0, :] = 0.0
     for i in range(1, m + 1):
         for j in range(i, n + 1):
-            D[i, j] = min(D[i, j - 1], D[i - 1, j - 1] + abs(a_keys[i - 1] - b_keys[j - 1]))
+            D[i, j] = min(D[i, j - 1], D[i - 1, j - 1] + C[i - 1, j - 1])
     out, i, j = [], m, n
     while i > 0:
         if j > i and D[i, j] == D[i, j - 1]:
@@ -70,6 +74,22 @@ def _monotone(a_keys, b_keys):
             i, j = i - 1, j - 1
     out.reverse()
     return [(b, a) for a, b in out] if swap else out
+
+
+def _chain_cost(sl, tl, S, T, ks, kt):
+    """Cost of pairing chain joints: distance along the chain, less a bonus
+    where the names say the same (CMU's Spine1 meets Mixamo's Spine1)."""
+    ns = parse_names([sl.skeleton.names[j] for j in S])
+    nt = parse_names([tl.skeleton.names[j] for j in T])
+    C = np.abs(np.subtract.outer(np.asarray(ks, float), np.asarray(kt, float)))
+    for a in range(len(S)):
+        for b in range(len(T)):
+            sim = name_similarity(ns[a], nt[b])
+            if sim is not None and ns[a].raw.lower() == nt[b].raw.lower():
+                C[a, b] -= 0.5
+            elif sim is not None and sim >= 0.99 and ns[a].numbers == nt[b].numbers:
+                C[a, b] -= 0.3
+    return C
 
 
 def _finger_chains(bl: BodyLabels, joints):
@@ -88,18 +108,61 @@ def _finger_chains(bl: BodyLabels, joints):
     return chains
 
 
+def _finger_feature(bl: BodyLabels, ch):
+    """Where a finger chain points from the hand, in a frame turning with the
+    hand (its incoming bone; the body's forward; their cross, mirrored on the
+    right), so a T-pose hand and an A-pose hand compare alike."""
+    st = bl.structure
+    P = st.P
+    par = st.parents
+    hand = par[ch[0]]
+    while hand >= 0 and bl.label[hand] == "finger":
+        hand = par[hand]
+    if hand < 0 or par[hand] < 0:
+        return np.zeros(3)
+    e1 = P[hand] - P[par[hand]]
+    n1 = np.linalg.norm(e1)
+    if n1 < 1e-12:
+        return np.zeros(3)
+    e1 = e1 / n1
+    e2 = st.forward - (st.forward @ e1) * e1
+    e2 = e2 / max(np.linalg.norm(e2), 1e-12)
+    e3 = np.cross(e1, e2) * (bl.side[ch[0]] or 1)
+    v = P[ch[-1]] - P[hand]
+    if st.has_tip[ch[-1]]:
+        v = st.tip[ch[-1]] - P[hand]
+    v = np.array([v @ e1, v @ e2, v @ e3])
+    return v / max(np.linalg.norm(v), 1e-12)
+
+
+def _match_fingers(sl, tl, cs, ct):
+    """Finger chains of two hands paired by where they point (and, as a cue,
+    by their names: which finger a name says); ``[(ia, ib)]``."""
+    from scipy.optimize import linear_sum_assignment
+    fs = [_finger_feature(sl, c) for c in cs]
+    ft = [_finger_feature(tl, c) for c in ct]
+    ns = parse_names([sl.skeleton.names[c[0]] for c in cs])
+    nt = parse_names([tl.skeleton.names[c[0]] for c in ct])
+    C = np.zeros((len(cs), len(ct)))
+    for a in range(len(cs)):
+        for b in range(len(ct)):
+            sim = name_similarity(ns[a], nt[b])
+            C[a, b] = -float(fs[a] @ ft[b]) - 1.5 * (sim if sim is not None else 0.0)
+    r, c = linear_sum_assignment(C)
+    return sorted(zip(r.tolist(), c.tolist()))
+
+
 def _pairs_for_group(sl: BodyLabels, tl: BodyLabels, lab, S, T):
     if len(S) == 1 and len(T) == 1:
         return [(S[0], T[0])]
     if lab == "finger":
         cs, ct = _finger_chains(sl, S), _finger_chains(tl, T)
         out = []
-        ks = np.linspace(0, 1, len(cs)) if len(cs) > 1 else np.zeros(1)
-        kt = np.linspace(0, 1, len(ct)) if len(ct) > 1 else np.zeros(1)
-        for a, b in _monotone(list(ks), list(kt)):
+        for a, b in _match_fingers(sl, tl, cs, ct):
             da = np.linspace(0, 1, len(cs[a])) if len(cs[a]) > 1 else np.zeros(1)
             db = np.linspace(0, 1, len(ct[b])) if len(ct[b]) > 1 else np.zeros(1)
-            out += [(cs[a][x], ct[b][y]) for x, y in _monotone(list(da), list(db))]
+            C = _chain_cost(sl, tl, cs[a], ct[b], da, db)
+            out += [(cs[a][x], ct[b][y]) for x, y in _monotone(list(da), list(db), C)]
         return out
     # A chain: order along it (then depth), matched in order by position.
     S = sorted(S, key=lambda j: (sl.order[j], sl.skeleton.depth[j]))
@@ -112,7 +175,7 @@ def _pairs_for_group(sl: BodyLabels, tl: BodyLabels, lab, S, T):
         S = [max(S, key=lambda j: len(sl.structure.subtree(j)))]
         T = [max(T, key=lambda j: len(tl.structure.subtree(j)))]
         return [(S[0], T[0])]
-    return [(S[a], T[b]) for a, b in _monotone(ks, kt)]
+    return [(S[a], T[b]) for a, b in _monotone(ks, kt, _chain_cost(sl, tl, S, T, ks, kt))]
 
 
 def _nearest_paired(par, paired_mask):
@@ -202,4 +265,30 @@ def match_labels(sl: BodyLabels, tl: BodyLabels):
     loose = frozenset([("s", j) for j in sl.effectors] + [("t", j) for j in tl.effectors])
     kept = _repair(pairs, prio, ps, pt, sl.skeleton.ancestors(), tl.skeleton.ancestors(), loose)
     info = {pq: (c, w) for pq, c, w in zip(pairs, conf, why)}
+    kept += _extend_by_names(sl, tl, kept, ns, nt, info)
     return sorted(((a, b, info[(a, b)][0], info[(a, b)][1]) for a, b in kept), key=lambda x: x[0])
+
+
+def _extend_by_names(sl, tl, kept, ns, nt, info):
+    """Joints left unpaired whose parents are paired to each other and whose
+    names are the same (a helper both rigs share, like CMU's LeftFingerBase):
+    paired too, root to leaf.  Such a pair hangs from the same pair on both
+    sides, so the map stays valid."""
+    ps, pt = sl.skeleton.parents, tl.skeleton.parents
+    s2t = {a: b for a, b in kept}
+    used_t = {b for _, b in kept}
+    kids_t = {}
+    for k in range(1, len(pt)):
+        kids_t.setdefault(int(pt[k]), []).append(k)
+    out = []
+    for a in range(1, len(ps)):
+        if a in s2t or int(ps[a]) not in s2t:
+            continue
+        for b in kids_t.get(s2t[int(ps[a])], []):
+            if b not in used_t and ns[a].raw.lower() == nt[b].raw.lower():
+                s2t[a] = b
+                used_t.add(b)
+                out.append((a, b))
+                info[(a, b)] = (0.6, "same name, under paired parents")
+                break
+    return out
