@@ -257,6 +257,8 @@ def _collinear(P, j, d, chain, k):
 
 # ---------------------------------------------------------------- midline
 def _midline(st: BodyStructure, label, order):
+    if st.legless:
+        return _midline_legless(st, label, order)
     P = st.P
     pelvis = st.pelvis
     if pelvis is not None:
@@ -321,3 +323,25 @@ def _drop_detours(st, spine_j):
 def _is_end_marker(name: str) -> bool:
     from .naming import parse_names
     return bool(parse_names([name])[0].end)
+
+
+def _midline_legless(st: BodyStructure, label, order):
+    """A fish's or a snake's body, head first (:func:`.body_structure`): the
+    head, the trunk (spine) over the front 60% of its length, the tail behind;
+    the skeleton's root on the path is a control, not a bone."""
+    path = st.head_path
+    if not path:
+        return
+    P = st.P
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P[path], axis=0), axis=1))])
+    total = max(float(arc[-1]), 1e-12)
+    label[path[0]] = "head"
+    trunk = [j for j, a in zip(path[1:], arc[1:]) if a / total <= 0.7]
+    tail = [j for j, a in zip(path[1:], arc[1:]) if a / total > 0.7]
+    for k, j in enumerate(trunk):
+        label[j], order[j] = "spine", (k + 1) / len(trunk)
+    for k, j in enumerate(tail):
+        label[j], order[j] = "tail", (k + 1) / len(tail)
+    for j in path[1:]:
+        if st.parents[j] < 0:
+            label[j] = "extra"

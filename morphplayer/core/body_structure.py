@@ -38,6 +38,7 @@ class Limb:
     cls: str = "minor"
     partner: int = -1
     grounded: bool = False
+    small: bool = False
 
 
 @dataclass
@@ -69,6 +70,7 @@ class BodyStructure:
     head_path: list
     tails: list
     cranial: np.ndarray
+    legless: bool = False
     notes: list = field(default_factory=list)
 
     def subtree(self, j: int) -> list:
@@ -119,7 +121,7 @@ def _snap(v):
 
 
 # ---------------------------------------------------------------- symmetry
-def _mirror_plane(P, par, children, tol):
+def _mirror_plane(P, par, children, tol, ext):
     """``(n, d0)``: the plane reflecting most joints onto joints.  Candidates:
     the coordinate axes and the directions between sibling joints that stand
     apart (a rotated rig's own lateral axis)."""
@@ -140,7 +142,8 @@ def _mirror_plane(P, par, children, tol):
     for j in range(J - 1, 0, -1):
         members[par[j]].extend(members[j])
     sib = [(np.array(members[a]), np.array(members[b])) for ch in children for i, a in enumerate(ch)
-           for b in ch[i + 1:] if len(members[a]) == len(members[b]) and len(members[a]) >= 2]
+           for b in ch[i + 1:] if len(members[a]) == len(members[b]) and len(members[a]) >= 2
+           and abs(ext[a] - ext[b]) <= 0.1 * max(ext[a], ext[b])]  # mirror limbs reach alike
     for ci, n in enumerate(cands):
         h = P @ n
         for d0 in (float(np.median(h)), float(h[0]), float(0.5 * (h.min() + h.max()))):
@@ -158,8 +161,9 @@ def _mirror_plane(P, par, children, tol):
                 ha, hb = float((h[ma] - d0).mean()), float((h[mb] - d0).mean())
                 if ha * hb < 0 and min(abs(ha), abs(hb)) > tol:
                     score += 0.5 * (len(ma) + len(mb))
-            if ci >= 3:
-                score /= 1.2  # files are modelled on their axes: an oblique plane must do clearly better
+            # Files are modelled on their axes, and most with X across the body
+            # (glTF, Blender, Maya, Z-up BVH alike): another plane must do clearly better.
+            score /= (1.0 if ci == 0 else 1.15 if ci < 3 else 1.3)
             if score > best_score + 1e-9:
                 best, best_score = (n, d0), score
     return best
@@ -190,11 +194,22 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
     bones = bones[bones > 1e-6 * size]
     # Mirror tolerance: a fraction of the figure, but under half a typical bone
     # (a long tail must not make the whole body "on the plane").
-    tol = min(0.04 * size, 0.5 * float(np.median(bones))) if len(bones) else 0.04 * size
+    tol = min(0.04 * size, 0.25 * float(np.median(bones))) if len(bones) else 0.04 * size
     notes = []
 
+    # Reach of each subtree from each joint down its farthest path.
+    ext = np.zeros(J)
+    nxt = np.full(J, -1)
+    for j in range(J - 1, -1, -1):
+        best = float(np.linalg.norm(tip[j] - P[j])) if has_tip[j] else 0.0
+        for c in children[j]:
+            v = float(np.linalg.norm(P[c] - P[j])) + ext[c]
+            if v > best + 1e-12:
+                best, nxt[j] = v, c
+        ext[j] = best
+
     # ---- symmetry: sides relative to the plane normal (sign fixed later)
-    n, d0 = _mirror_plane(P, par, children, tol)
+    n, d0 = _mirror_plane(P, par, children, tol, ext)
     h = P @ n - d0
     s0 = np.where(np.abs(h) > tol, np.sign(h), 0).astype(int)
     # A subtree is one-sided when it reaches off the plane on one side and no
@@ -211,26 +226,13 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
     sub_side[(hi > tol) & (lo > -0.5 * tol)] = 1
     sub_side[(lo < -tol) & (hi < 0.5 * tol)] = -1
 
-    # Reach of each subtree from each joint down its farthest path.
-    ext = np.zeros(J)
-    nxt = np.full(J, -1)
-    for j in range(J - 1, -1, -1):
-        best = float(np.linalg.norm(tip[j] - P[j])) if has_tip[j] else 0.0
-        for c in children[j]:
-            v = float(np.linalg.norm(P[c] - P[j])) + ext[c]
-            if v > best + 1e-12:
-                best, nxt[j] = v, c
-        ext[j] = best
-
     # ---- one-sided subtrees: limbs or loose bits
-    limbs, loose = [], []
-    side = np.zeros(J, int)
+    cands = []  # (root, chain, helpers, side, reach)
     for j in range(J):
         p = par[j]
         if sub_side[j] in (1, -1) and (p < 0 or sub_side[p] == 2 or sub_side[p] == 0):
-            root = j
-            chain = [root]
-            k = root
+            chain = [j]
+            k = j
             while nxt[k] >= 0:
                 k = nxt[k]
                 chain.append(k)
@@ -238,44 +240,41 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
             helpers = 0
             while helpers < len(chain) - 1 and s0[chain[helpers]] == 0:
                 helpers += 1
-            reach = float(ext[root])
-            sgn = int(sub_side[j])
-            for k in _sub(children, root):
-                side[k] = sgn
-            if reach >= 0.12 * size and sum(np.linalg.norm(P[b] - P[a]) for a, b in zip(chain, chain[1:])) > 0:
-                limbs.append(Limb(root, chain, helpers, sgn, reach))
-            else:
-                loose.append(root)
+            cands.append((j, chain, helpers, int(sub_side[j]), float(ext[j])))
+
+    def has_bone(chain):
+        return len(chain) > 1 or bool(has_tip[chain[0]])
+
+    limbs = [Limb(r, c, hp, sg, rc) for r, c, hp, sg, rc in cands if rc >= 0.12 * size and has_bone(c)]
+    _partner(limbs, P, children, n, d0, tol)
+    if not any(lm.partner >= 0 for lm in limbs):
+        # No limb pair at the body's scale (a fish): small mirrored appendages
+        # (pectoral fins) are the limbs.
+        limbs += [Limb(r, c, hp, sg, rc, small=True) for r, c, hp, sg, rc in cands
+                  if 0.03 * size <= rc < 0.12 * size and has_bone(c)]
+        _partner(limbs, P, children, n, d0, tol)
+    # A long one-sided chain with no mirror (a tail or a neck bent aside in the
+    # rest pose) belongs to the midline; short unmatched bits are loose.
+    keep = [lm for lm in limbs if lm.partner >= 0]
+    for lm in limbs:
+        if lm.partner < 0 and lm.reach >= 0.12 * size:
+            for k in _sub(children, lm.root):
+                sub_side[k] = 0
+                s0[k] = 0
+    limbs = keep
+    _partner(limbs, P, children, n, d0, tol)
+    in_limb = {lm.root for lm in limbs}
+    loose = [r for r, c, hp, sg, rc in cands if r not in in_limb and sub_side[r] != 0]
+    side = np.zeros(J, int)
+    for lm in limbs:
+        side[_sub(children, lm.root)] = lm.side
+    for r in loose:
+        side[_sub(children, r)] = int(sub_side[r])
     # Midline leaves hanging straight off the root (targets, trackers) are loose too.
     for j in range(1, J):
         if s0[j] == 0 and sub_side[j] == 0 and not children[j] and par[j] == 0 and not has_tip[j]:
             loose.append(j)
 
-    # ---- mirror partners
-    for a, la in enumerate(limbs):
-        if la.partner >= 0 or la.side <= 0:
-            continue
-        end_a = P[la.chain[-1]]
-        ref = end_a - 2.0 * (end_a @ n - d0) * n
-        best, bd = -1, np.inf
-        for b, lb in enumerate(limbs):
-            if lb.side >= 0 or lb.partner >= 0:
-                continue
-            d = float(np.linalg.norm(P[lb.chain[-1]] - ref)) + float(
-                np.linalg.norm(P[lb.root] - (P[la.root] - 2.0 * (P[la.root] @ n - d0) * n)))
-            if d < bd:
-                best, bd = b, d
-        if best >= 0 and bd < 0.5 * max(la.reach, limbs[best].reach) + 2 * tol:
-            la.partner, limbs[best].partner = best, a
-            continue
-        # A limb posed unlike its mirror (one arm raised in the rest pose): its
-        # root still mirrors the other's, and the two subtrees have one shape.
-        ra = P[la.root] - 2.0 * (P[la.root] @ n - d0) * n
-        for b, lb in enumerate(limbs):
-            if lb.side < 0 and lb.partner < 0 and np.linalg.norm(P[lb.root] - ra) < 2 * tol \
-                    and len(_sub(children, lb.root)) == len(_sub(children, la.root)):
-                la.partner, lb.partner = b, a
-                break
     pairs = [(a, la.partner) for a, la in enumerate(limbs) if la.side > 0 and la.partner >= 0]
 
     # ---- up: opposite to where the limbs hang (lateral part removed)
@@ -306,7 +305,18 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
         return (min(float(e @ up), float(P[last] @ up)) - floor) / height
 
     # ---- legs and arms
-    floor_pairs = [(a, b) for a, b in pairs if max(end_low(limbs[a]), end_low(limbs[b])) < 0.2]
+    def hangs(lm):
+        # Legs carry the body: they drop from their girdle (a fish's fins and a
+        # ray's wings spread level with it).
+        if lm.small:
+            return False  # appendages small next to the body (fins) carry nothing
+        g = par[lm.root] if par[lm.root] >= 0 else lm.root
+        last = lm.chain[-1]
+        end = tip[last] if has_tip[last] else P[last]
+        return float((P[g] - end) @ up) >= 0.15 * lm.reach
+
+    floor_pairs = [(a, b) for a, b in pairs if max(end_low(limbs[a]), end_low(limbs[b])) < 0.2
+                   and hangs(limbs[a]) and hangs(limbs[b])]
     for a, b in floor_pairs:
         limbs[a].grounded = limbs[b].grounded = True
     other_pairs = sorted([pr for pr in pairs if pr not in floor_pairs], key=lambda pr: -limbs[pr[0]].reach)
@@ -383,6 +393,18 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
                     + float((P[c] - P[pelvis]) @ up))
             head_path.append(c)
             k = c
+    if arms and girdle == pelvis:
+        # Arms and legs hang from one joint (a dinosaur rig): the head chain is
+        # the midline chain that runs past the arm roots, not the longest (a tail).
+        cs = [c for c in children[k] if c in mids and c not in on_spine]
+        arm_at = np.mean([P[lm.root] for lm in arms], axis=0)
+        if cs:
+            def nearest(c):
+                sub = [q for q in _sub(children, c) if q in mids]
+                return float(np.min(np.linalg.norm(P[sub] - arm_at, axis=1)))
+            c = min(cs, key=nearest)
+            head_path.append(int(c))
+            k = c
     while True:
         cs = [c for c in children[k] if c not in on_spine and (k != start or c in mids)]
         if not cs:
@@ -396,15 +418,24 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
     if pelvis is not None:
         used = on_spine | set(head_path)
         for c in children[pelvis]:
-            if c in mids and c not in used and mid_ext[c] + np.linalg.norm(P[c] - P[pelvis]) >= 0.15 * size:
+            reach = mid_ext[c] + np.linalg.norm(P[c] - P[pelvis])
+            if c in mids and c not in used and (reach >= 0.15 * size or (reach >= 0.05 * size and mid_nxt[c] >= 0)):
                 chain = [c]
                 k = c
                 while mid_nxt[k] >= 0:
                     k = mid_nxt[k]
                     chain.append(int(k))
                 tails.append(chain)
-    base = P[pelvis] if pelvis is not None else P[start]
-    far = P[head_path[-1]] if head_path else (P[girdle] if girdle is not None else base + up)
+    # Tails: also shorter chains (a deer's) when they have joints of their own.
+    legless = pelvis is None
+    body_path = []
+    if legless:
+        body_path = _legless_body(P, par, children, mids - set(loose), [lm.root for lm in arms])
+        head_path = body_path
+        start = body_path[0] if body_path else 0
+    base = P[pelvis] if pelvis is not None else P[body_path[-1] if body_path else start]
+    far = P[head_path[-1]] if head_path and not legless else (
+        P[body_path[0]] if body_path else (P[girdle] if girdle is not None else base + up))
     cranial = _unit(far - base)
     if not np.any(cranial):
         cranial = up
@@ -413,8 +444,12 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
     f0 = _unit(np.cross(n, up))
     vote = 0.0
     for lm in legs:
+        # Toes point forward: only a real toe bone or end site says so (a bare
+        # leaf's extrapolated bone is the shin's slant, backward on a hock).
         last = lm.chain[-1]
-        v = (tip[last] - P[last]) if has_tip[last] else (P[last] - P[lm.chain[-2]] if len(lm.chain) > 1 else 0 * up)
+        if not has_tip[last]:
+            continue
+        v = tip[last] - P[last]
         v = v - (v @ up) * up
         vote += 2.0 * float(v @ f0) / size
     for lm in legs:
@@ -426,6 +461,8 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
                     vote += float((P[j] - knee) @ f0) / size
     if head_path and pelvis is not None:
         vote += float((P[head_path[-1]] - P[pelvis]) @ f0) / size
+    elif legless and len(body_path) > 1:
+        vote += float((P[body_path[0]] - P[body_path[-1]]) @ f0) / size
     if motion is not None and motion.num_frames > 1:
         from .fk import fk
         idx = [0, motion.num_frames - 1]
@@ -445,7 +482,87 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
         lm.side *= flip
     centre = P[pelvis] if pelvis is not None else P[0]
     return BodyStructure(skel, P, tip, has_tip, par, children, size, side, limbs, loose, up, forward, left,
-                         floor, height, centre, pelvis, spine_path, head_path, tails, cranial, notes)
+                         floor, height, centre, pelvis, spine_path, head_path, tails, cranial, legless, notes)
+
+
+def _partner(limbs, P, children, n, d0, tol):
+    """Pair each left limb with its mirror on the right (``Limb.partner``,
+    an index into ``limbs``): by where the reflected chain end and root land,
+    or, for a limb posed unlike its mirror (one arm raised), by its root and
+    the subtree's shape."""
+    for lm in limbs:
+        lm.partner = -1
+    for a, la in enumerate(limbs):
+        if la.partner >= 0 or la.side <= 0:
+            continue
+        end_a = P[la.chain[-1]]
+        ref = end_a - 2.0 * (end_a @ n - d0) * n
+        best, bd = -1, np.inf
+        for b, lb in enumerate(limbs):
+            if lb.side >= 0 or lb.partner >= 0:
+                continue
+            d = float(np.linalg.norm(P[lb.chain[-1]] - ref)) + float(
+                np.linalg.norm(P[lb.root] - (P[la.root] - 2.0 * (P[la.root] @ n - d0) * n)))
+            if d < bd:
+                best, bd = b, d
+        if best >= 0 and bd < 0.5 * max(la.reach, limbs[best].reach) + 2 * tol:
+            la.partner, limbs[best].partner = best, a
+            continue
+        # A limb posed unlike its mirror (one arm raised in the rest pose): its
+        # root still mirrors the other's, and the two subtrees have one shape.
+        ra = P[la.root] - 2.0 * (P[la.root] @ n - d0) * n
+        for b, lb in enumerate(limbs):
+            if lb.side < 0 and lb.partner < 0 and np.linalg.norm(P[lb.root] - ra) < 2 * tol \
+                    and len(_sub(children, lb.root)) == len(_sub(children, la.root)):
+                la.partner, lb.partner = b, a
+                break
+
+
+def _legless_body(P, par, children, mids, fin_roots):
+    """A legless body's midline (a fish, a snake) as one path, head first: the
+    longest midline path, whose head end is the one nearer the fins, or
+    without fins the one nearer the skeleton's root along the path (rigs grow
+    the head chain short and the tail long from the body's root)."""
+    mids = sorted(mids)
+    if not mids:
+        return []
+    adj = {j: [] for j in mids}
+    for j in mids:
+        p = par[j]
+        if p >= 0 and p in adj:
+            w = float(np.linalg.norm(P[j] - P[p]))
+            adj[j].append((p, w))
+            adj[p].append((j, w))
+
+    def far(a):
+        dist, prev, stack = {a: 0.0}, {a: -1}, [a]
+        while stack:
+            x = stack.pop()
+            for y, w in adj[x]:
+                if y not in dist:
+                    dist[y], prev[y] = dist[x] + w, x
+                    stack.append(y)
+        b = max(dist, key=dist.get)
+        return b, prev
+
+    a, _ = far(mids[0])
+    b, prev = far(a)
+    path = [b]
+    while prev[path[-1]] >= 0:
+        path.append(prev[path[-1]])
+    if fin_roots:
+        fin = np.mean([P[par[r]] if par[r] >= 0 else P[r] for r in fin_roots], axis=0)
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P[path], axis=0), axis=1))])
+        k = int(np.argmin(np.linalg.norm(P[path] - fin, axis=1)))
+        if arc[k] > arc[-1] - arc[k]:
+            path.reverse()
+    else:
+        root = min(path, key=lambda j: (par[j] >= 0, j))
+        k = path.index(root)
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P[path], axis=0), axis=1))])
+        if arc[k] > arc[-1] - arc[k]:
+            path.reverse()
+    return [int(j) for j in path]
 
 
 def _sub(children, j):
