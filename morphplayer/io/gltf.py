@@ -5,8 +5,9 @@ which the tests check:
 
 Skeleton
     The joints of one skin (the skin of the first skinned mesh node met in the
-    default scene, else ``skins[0]``; a file without skins uses every node of
-    the scene), plus the fewest ancestor nodes that join them into one tree
+    default scene, else ``skins[0]``; a file without skins uses the nodes of
+    its VRM ``humanBones`` map -- a ``.vrma`` VRM Animation -- or else every
+    node of the scene), plus the fewest ancestor nodes that join them into one tree
     (the nodes on the paths from each joint up to their lowest common
     ancestor; joints under different top-level nodes get a synthetic root
     ``"__root__"``).  Depth-first pre-order following the nodes' ``children``
@@ -96,7 +97,7 @@ from ..core.skeleton import Skeleton, SkeletonError
 from ..core.transforms import compose_trs, mat3_to_quat, qmul, qnormalize, qslerp
 from ..errors import InputError
 from ..core.skinning import SkinnedMesh
-from .gltf_file import GltfFile, num_list, open_gltf
+from .gltf_file import GltfFile, GltfWarning, num_list, open_gltf
 from .gltf_mesh import build_skinned_mesh, merge_primitives, read_primitive, transform_normals
 from .mesh import StaticMesh
 
@@ -104,10 +105,6 @@ _MAX_NODES = 1_000_000  # more is not a real asset; the per-node loop stays ~sec
 _MAX_FRAMES = 1_000_000  # 9 hours at 30 fps: a longer clip is a broken time accessor
 
 __all__ = ["read_gltf", "GltfAsset", "GltfWarning"]
-
-
-class GltfWarning(UserWarning):
-    """Something in a glTF file that we load approximately (named in the text)."""
 
 
 @dataclass(eq=False)
@@ -585,6 +582,34 @@ def _scene_nodes(doc, nodes: _Nodes) -> list:
     return out
 
 
+def _human_bone_nodes(doc, nodes: _Nodes) -> list | None:
+    """The humanoid bones' nodes of a VRM file, or None when it names none.
+
+    A VRM Animation (``.vrma``, ``VRMC_vrm_animation``) has no skin: its
+    ``humanoid.humanBones`` map (bone name -> ``{"node": i}``) says which nodes
+    are the skeleton; the file's other nodes (expressions, lookAt targets)
+    are not joints.  VRM 1.0 avatars (``VRMC_vrm``) carry the same map and VRM
+    0.x (``VRM``) a list of ``{"bone", "node"}``; they have skins, so this only
+    matters for one saved without.  Nodes in file order."""
+    ext = doc.js.get("extensions")
+    if not isinstance(ext, dict):
+        return None
+    found = []
+    for key in ("VRMC_vrm_animation", "VRMC_vrm", "VRM"):
+        hum = ext.get(key, {}).get("humanoid") if isinstance(ext.get(key), dict) else None
+        bones = hum.get("humanBones") if isinstance(hum, dict) else None
+        items = bones.values() if isinstance(bones, dict) else bones if isinstance(bones, list) else ()
+        for b in items:
+            n = b.get("node") if isinstance(b, dict) else None
+            if isinstance(n, int) and not isinstance(n, bool):
+                if not 0 <= n < nodes.N:
+                    doc.fail(f"extensions.{key}.humanoid.humanBones: node index {n} out of range")
+                found.append(n)
+        if found:
+            break
+    return sorted(set(found)) or None
+
+
 # ------------------------------------------------------------------ public
 def read_gltf(path, fps: float = 30.0) -> GltfAsset:
     """Load a ``.glb``/``.gltf`` file (see the module docstring).
@@ -630,7 +655,8 @@ def _read(doc: GltfFile, fps: float) -> GltfAsset:
         if len(set(joints)) != len(joints):
             doc.fail(f"skins[{skin_i}] lists a joint twice")
     else:
-        skin, joints = None, list(scene) or list(range(nodes.N))
+        skin = None
+        joints = _human_bone_nodes(doc, nodes) or list(scene) or list(range(nodes.N))
     rig = _Rig(doc, nodes, joints)
     skel = rig.skeleton()
     asset = GltfAsset(doc.path, skel, joint_nodes=rig.order.copy())

@@ -33,6 +33,10 @@ _SUPPORTED_REQUIRED = {"KHR_mesh_quantization", "KHR_materials_unlit",
                        "KHR_materials_specular"}
 
 
+class GltfWarning(UserWarning):
+    """Something in a glTF file that we load approximately or repair (named in the text)."""
+
+
 # ------------------------------------------------------------ file container
 class GltfFile:
     """The parsed JSON plus its binary buffers, with checked access."""
@@ -131,10 +135,13 @@ class GltfFile:
                          strides=(stride, dtype.itemsize))
         return arr.copy()
 
-    def accessor(self, i, where: str, types=None, integer: bool = False) -> np.ndarray:
+    def accessor(self, i, where: str, types=None, integer: bool = False,
+                 finite: bool = True) -> np.ndarray:
         """Accessor ``i`` as ``(count, ncomp)``: float64 (normalised ints scaled
-        to 0..1 / -1..1), or int64 when ``integer`` (indices, joints)."""
-        key = (i, integer)
+        to 0..1 / -1..1), or int64 when ``integer`` (indices, joints).
+        ``finite=False`` lets NaN/inf through (skin weights, which the mesh
+        reader repairs) instead of refusing the file."""
+        key = (i, integer, finite)
         if key in self._acc_cache:
             return self._acc_cache[key]
         a = self.item("accessors", i, where)
@@ -164,7 +171,7 @@ class GltfFile:
             out = raw.astype(np.int64)
         elif ctype == 5126:
             out = raw.astype(np.float64)
-            if not np.all(np.isfinite(out)):
+            if finite and not np.all(np.isfinite(out)):
                 bad = int(np.nonzero(~np.isfinite(out).all(axis=1))[0][0])
                 self.fail(f"{where}: element {bad} holds NaN or infinity")
         elif a.get("normalized"):

@@ -6,10 +6,12 @@ matrices).
 """
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from ..core.skinning import MeshPart, SkinnedMesh
-from .gltf_file import num_list
+from .gltf_file import GltfWarning, num_list
 
 # ------------------------------------------------------------------ meshes
 def _tri_indices(doc, prim, V, where):
@@ -54,10 +56,10 @@ def read_primitive(doc, mi, pi, prim, want_skin):
     if tris is None:
         return None
 
-    def attr(name, types, integer=False):
+    def attr(name, types, integer=False, finite=True):
         if name not in attrs:
             return None
-        a = doc.accessor(attrs[name], f"{where} {name}", types, integer)
+        a = doc.accessor(attrs[name], f"{where} {name}", types, integer, finite)
         if a.shape[0] != V:
             doc.fail(f"{where}: {name} has {a.shape[0]} elements for {V} vertices")
         return a
@@ -72,7 +74,7 @@ def read_primitive(doc, mi, pi, prim, want_skin):
         n = 0
         while f"JOINTS_{n}" in attrs or f"WEIGHTS_{n}" in attrs:
             j = attr(f"JOINTS_{n}", ("VEC4",), integer=True)
-            w = attr(f"WEIGHTS_{n}", ("VEC4",))
+            w = attr(f"WEIGHTS_{n}", ("VEC4",), finite=False)  # NaN/inf repaired later
             if j is None or w is None:
                 doc.fail(f"{where}: JOINTS_{n} and WEIGHTS_{n} must come together")
             js.append(j)
@@ -160,6 +162,60 @@ def merge_primitives(doc, prims, with_skin):
     return out
 
 
+def repair_weights(jt, wt, root_slot: int):
+    """Make skin weights usable the way Blender and three.js read them.
+
+    jt ``(V, K)`` skin-joint slots (valid wherever the weight is non-zero),
+    wt ``(V, K)`` raw weights that may hold NaN, +-inf, negatives, or rows
+    whose sum is far from 1.  Non-finite and negative weights become 0 and
+    each row is renormalised to sum 1.  A row with no finite positive weight
+    left is bound wholly (weight 1) to its strongest influence -- a ``+inf``
+    weight first (what its author meant), else the largest finite ``|w|`` --
+    or to ``root_slot`` when it has none (all zero or NaN).
+
+    Returns ``(jt, wt, repaired, bound)``: jt ``(V, K)`` with the slot of
+    every zero weight set to the row's first weighted slot (so no junk index
+    survives), wt ``(V, K)`` rows summing to 1, the number of rows that were
+    broken (a non-finite or negative weight, or no weight at all) and how
+    many of them were bound to one joint.  Rows that merely do not sum to 1
+    are renormalised without being counted: Khronos' own CesiumMan has sums
+    down to 0.18, and every viewer renormalises them.
+    """
+    wt = np.asarray(wt, np.float64)
+    jt = np.asarray(jt, np.int64).copy()
+    finite = np.isfinite(wt)
+    w = np.where(finite & (wt > 0), wt, 0.0)
+    tot = w.sum(axis=1)
+    none = ~(tot > 0)
+    repaired = ~finite.all(axis=1) | (wt < 0).any(axis=1) | none
+    if np.any(none):
+        rows = np.nonzero(none)[0]
+        sub = wt[rows]
+        score = np.where(np.isfinite(sub), np.abs(sub), -1.0)
+        score[sub == np.inf] = np.inf
+        score[sub == 0] = -1.0
+        k = np.argmax(score, axis=1)
+        has = score[np.arange(rows.size), k] > 0
+        w[rows] = 0.0
+        w[rows, k] = 1.0
+        jt[rows[~has], k[~has]] = root_slot
+        tot[rows] = 1.0
+    w /= tot[:, None]
+    first = np.argmax(w > 0, axis=1)
+    jt = np.where(w > 0, jt, jt[np.arange(jt.shape[0]), first][:, None])
+    return jt, w, int(repaired.sum()), int(none.sum())
+
+
+def _root_slot(skin, rig, kj) -> int:
+    """Skin slot of the skin's root joint: ``skin.skeleton`` where it is one of
+    the skin's joints, else the joint nearest the skeleton's root."""
+    sk = skin.get("skeleton")
+    joints = skin["joints"]
+    if isinstance(sk, int) and sk in joints:
+        return joints.index(sk)
+    return int(np.argmin(kj))
+
+
 def transform_normals(m, n):
     a = m[:3, :3]
     c = np.stack([np.cross(a[:, 1], a[:, 2]), np.cross(a[:, 2], a[:, 0]), np.cross(a[:, 0], a[:, 1])], axis=1)
@@ -198,20 +254,18 @@ def build_skinned_mesh(doc, rig, skel, skin, skin_i, prims, mesh_node, nodes, F,
     pos = merged["positions"] @ B[:3, :3].T + B[:3, 3]
     nrm = None if merged["normals"] is None else transform_normals(B, merged["normals"])
     jt, wt = merged["joints"], merged["weights"]
-    if np.any(wt < 0):
-        doc.fail("skinned mesh: negative vertex weight")
     # Exporters leave junk indices on zero-weight influences: only weighted
-    # ones must name a skin joint.
-    bad = (wt > 0) & ((jt < 0) | (jt >= nj))
+    # ones must name a skin joint (NaN/inf/negative weights are repaired below,
+    # so an influence counts as weighted when its weight is not exactly 0).
+    bad = (wt != 0) & ~np.isnan(wt) & ((jt < 0) | (jt >= nj))
     if np.any(bad):
         doc.fail(f"{where}: JOINTS_0 holds joint {int(jt[bad].max())} but the skin has {nj} joints")
-    jt = kj[np.where(wt > 0, jt, 0)]
-    tot = wt.sum(axis=1)
-    zero = tot <= 0
-    if np.any(zero):
-        wt[zero, 0] = 1.0
-        tot[zero] = 1.0
-    wt = wt / tot[:, None]
+    jt, wt, n_fixed, n_bound = repair_weights(jt, wt, _root_slot(skin, rig, kj))
+    if n_fixed:
+        warnings.warn(f"{doc.path}: skin weights of {n_fixed} vertices repaired (NaN, infinite or "
+                      f"negative weights zeroed, sums renormalised; {n_bound} with no weight left "
+                      "bound wholly to one joint)", GltfWarning, stacklevel=4)
+    jt = kj[jt]
     textures = {}   # texture index -> image, each read once
 
     def texture_of(ref):
