@@ -11,7 +11,7 @@ def register(sub):
     p = sub.add_parser("info", help="show joints, frames, fps, duration, size and animations of a file",
                        description="Show the skeleton (as a tree), frames, fps, duration, height and, for glTF, "
                                    "the animations and mesh of a BVH / glTF / GLB file.")
-    p.add_argument("file", help="a .bvh, .glb or .gltf file (FILE.glb#Anim picks an animation)")
+    p.add_argument("file", help="a .bvh, .glb, .gltf, .vrm or .vrma file (FILE.glb#Anim picks an animation)")
     p.add_argument("--json", action="store_true",
                    help='print {"joints", "parents", "frames", "fps", "animations", ...} for scripts')
     p.set_defaults(func=run)
@@ -24,18 +24,15 @@ def describe(spec) -> dict:
 
 def _describe(spec):
     """``(facts, skeleton)``: one read of the file for both."""
-    from ..io.load import load_motion, split_spec
+    from ..io.load import load_motion_and_asset
     from ..core.fk import motion_fk, end_site_positions
 
-    path, anim = split_spec(spec)
     animations, mesh = [], None
-    if path.suffix.lower() in (".glb", ".gltf"):
-        from ..io.gltf import read_gltf
-        asset = read_gltf(path)
+    m, asset = load_motion_and_asset(spec)   # one read: its warnings print once
+    if asset is not None:
         animations = list(asset.animations)
         if asset.mesh is not None:
             mesh = {"vertices": int(asset.mesh.num_vertices), "triangles": int(len(asset.mesh.triangles))}
-    m = load_motion(spec)
     skel = m.skeleton
     wr, wp = motion_fk(m)
     pts = np.concatenate([wp, end_site_positions(skel, wr, wp)], axis=1)

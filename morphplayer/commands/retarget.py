@@ -48,7 +48,7 @@ def run(args) -> int:
     from ..core.retarget import build_retargeter
     from ..core.skeleton import SkeletonError
     from ..errors import InputError
-    from ..io.load import load_motion, split_spec
+    from ..io.load import is_gltf, load_motion, split_spec
     from ..io.mapfile import read_mapfile
 
     out = Path(args.output)
@@ -56,7 +56,7 @@ def run(args) -> int:
     if kind not in (".bvh", ".glb"):
         raise InputError(out, f"output must be .bvh or .glb, not {kind or '(no suffix)'}")
     tpath, _ = split_spec(args.onto)
-    target_is_gltf = tpath.suffix.lower() in (".glb", ".gltf")
+    target_is_gltf = is_gltf(tpath)
     if kind == ".glb" and not target_is_gltf:
         raise InputError(tpath, "OUT.glb adds the clip to the target's glTF, but the target is not glTF "
                                 "(write OUT.bvh, or retarget --onto a .glb)")

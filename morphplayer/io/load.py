@@ -1,7 +1,8 @@
 """One entry point for "a motion argument" / "a skeleton argument" (DESIGN.md).
 
-A spec is a ``.bvh`` file, or a ``.glb``/``.gltf`` file with an optional
-``#AnimationName`` (``Fox.glb#Walk``).  Without a name a glTF gives its first
+A spec is a ``.bvh`` file, or a glTF file (``.glb``/``.gltf``, or the GLB
+flavours ``.vrm``, a VRM avatar, and ``.vrma``, a VRM Animation) with an
+optional ``#AnimationName`` (``Fox.glb#Walk``).  Without a name a glTF gives its first
 animation, or its bind pose as a one-frame clip when it has none.
 """
 from __future__ import annotations
@@ -12,13 +13,20 @@ from ..core.motion import Motion, MotionError, rest_motion
 from ..core.skeleton import SkeletonError
 from ..errors import InputError
 
-MOTION_SUFFIXES = (".bvh", ".glb", ".gltf")
+# Every suffix read as glTF: the one list the CLI, scenes and the UI check.
+GLTF_SUFFIXES = (".glb", ".gltf", ".vrm", ".vrma")
+MOTION_SUFFIXES = (".bvh",) + GLTF_SUFFIXES
+
+
+def is_gltf(path) -> bool:
+    """Whether ``path`` (a file, not a ``#Anim`` spec) is read as glTF."""
+    return Path(path).suffix.lower() in GLTF_SUFFIXES
 
 
 def split_spec(spec) -> tuple[Path, str | None]:
     """``"Fox.glb#Walk"`` -> ``(Path("Fox.glb"), "Walk")``."""
     s = str(spec)
-    if "#" in s and Path(s.split("#", 1)[0]).suffix.lower() in (".glb", ".gltf"):
+    if "#" in s and is_gltf(s.split("#", 1)[0]):
         p, a = s.split("#", 1)
         return Path(p), a
     return Path(s), None
@@ -69,7 +77,7 @@ def _load_motion(spec, fps):
         from .bvh import read_bvh
         m = read_bvh(path)
         return (m.resampled(fps) if fps else m), None
-    if suffix in (".glb", ".gltf"):
+    if suffix in GLTF_SUFFIXES:
         from .gltf import read_gltf
         asset = read_gltf(path, fps=fps or 30.0)
         if anim is None:
@@ -80,4 +88,4 @@ def _load_motion(spec, fps):
             names = ", ".join(repr(a) for a in asset.animations) or "none"
             raise InputError(path, f"no animation named {anim!r} (animations: {names})")
         return asset.animations[anim], asset
-    raise InputError(path, f"unknown file type {suffix or '(none)'}; expected .bvh, .glb or .gltf")
+    raise InputError(path, f"unknown file type {suffix or '(none)'}; expected {', '.join(MOTION_SUFFIXES)}")

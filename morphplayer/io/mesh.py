@@ -1,4 +1,4 @@
-"""Static (unskinned) meshes: OBJ, PLY, STL, OFF, GLB/glTF without skin, via trimesh.
+"""Static (unskinned) meshes: OBJ, PLY, STL, OFF, GLB/glTF/VRM without skin, via trimesh.
 
 ``read_static_mesh(path) -> StaticMesh``.  A file holding a scene of several
 meshes gives one mesh: trimesh concatenates them with their node transforms
@@ -21,7 +21,9 @@ from ..errors import InputError, safe_child_path
 
 __all__ = ["StaticMesh", "read_static_mesh", "STATIC_SUFFIXES"]
 
-STATIC_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+STATIC_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf", ".vrm")
+# trimesh's parser for each suffix that is not its own name (a VRM avatar is a GLB).
+_TRIMESH_TYPE = {".vrm": "glb"}
 
 
 @dataclass(eq=False)
@@ -141,7 +143,7 @@ def read_static_mesh(path) -> StaticMesh:
     import trimesh
     resolver, refused = _safe_resolver(path)
     try:
-        loaded = trimesh.load(io.BytesIO(data), file_type=suffix[1:], resolver=resolver,
+        loaded = trimesh.load(io.BytesIO(data), file_type=_TRIMESH_TYPE.get(suffix, suffix[1:]), resolver=resolver,
                               force="mesh", process=False)
     except InputError:
         raise

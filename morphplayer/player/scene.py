@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import InputError
+from ..io.load import GLTF_SUFFIXES, is_gltf
 from ..io.scene import (SCENE_KEYS, SCENE_VERSION, CharacterSpec, Key, SceneSpec, _line_of,  # noqa: F401
                         add_keys, parse_scene, read_scene)
 
@@ -29,8 +30,9 @@ def load_character(spec, mesh=None, loop=None, key: str = "a", where=None):
         m = None
         if mesh is not None:
             mesh = Path(mesh)
-            if mesh.suffix.lower() not in (".glb", ".gltf"):
-                raise InputError(mesh, "a mesh must be a .glb or .gltf file with a skinned mesh")
+            if not is_gltf(mesh):
+                raise InputError(mesh, f"a mesh must be a glTF file ({', '.join(GLTF_SUFFIXES)}) "
+                                       "with a skinned mesh")
             from ..io.gltf import read_gltf
             m = read_gltf(mesh, fps=motion.fps).mesh
             if m is None:

@@ -32,7 +32,7 @@ import numpy as np
 from ..core.fk import end_site_positions, fk
 from ..core.skinning import skin_vertices, skinning_matrices
 from ..errors import InputError
-from ..io.load import load_motion_and_asset, split_spec, unnamed_choice_note
+from ..io.load import GLTF_SUFFIXES, is_gltf, load_motion_and_asset, split_spec, unnamed_choice_note
 from .frame import CharacterDraw, Frame, SkeletonDraw
 
 SKELETON_COLORS = {"a": (0.95, 0.62, 0.20, 1.0), "b": (0.25, 0.55, 0.95, 1.0)}
@@ -72,8 +72,8 @@ class Scene:
 
 # ---------------------------------------------------------------- loading
 def _mesh_of(path: Path, fps: float):
-    if path.suffix.lower() not in (".glb", ".gltf"):
-        raise InputError(path, "a scene mesh must be a .glb or .gltf file with a skinned mesh")
+    if not is_gltf(path):
+        raise InputError(path, f"a scene mesh must be a glTF file ({', '.join(GLTF_SUFFIXES)}) with a skinned mesh")
     if not path.exists():
         raise InputError(path, "no such file")
     from ..io.gltf import read_gltf

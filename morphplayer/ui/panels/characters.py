@@ -16,11 +16,12 @@ from pathlib import Path
 
 from imgui_bundle import imgui
 
+from ...io.load import MOTION_SUFFIXES
 from .. import scene_io, style
 from .base import Panel
 from .files import FileField, display_path
 
-MOTION_TYPES = (".bvh", ".glb", ".gltf")
+MOTION_TYPES = MOTION_SUFFIXES
 
 
 class CharactersPanel(Panel):
@@ -29,8 +30,8 @@ class CharactersPanel(Panel):
     def __init__(self, app):
         super().__init__(app)
         self.scene_file = FileField(app, "scene", "Scenes (*.scene.json)", ["*.json"])
-        self.char_files = {k: FileField(app, f"{k} motion", "Motions (*.bvh *.glb *.gltf)",
-                                        ["*.bvh", "*.glb", "*.gltf"]) for k in ("a", "b")}
+        self.char_files = {k: FileField(app, f"{k} motion", "Motions (" + " ".join("*" + s for s in MOTION_SUFFIXES) + ")",
+                                        ["*" + s for s in MOTION_SUFFIXES]) for k in ("a", "b")}
         self._seen = None
 
     # ---------------------------------------------------------------- actions
