@@ -27,8 +27,10 @@ _COMP_DTYPE = {5120: np.dtype("i1"), 5121: np.dtype("u1"), 5122: np.dtype("<i2")
 _NORM_DIV = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0}
 _NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 # Required extensions we can honour: quantized attributes are read through the
-# generic accessor path; the material ones only change shading we do not do.
-_SUPPORTED_REQUIRED = {"KHR_mesh_quantization", "KHR_materials_unlit",
+# generic accessor path; Draco through :mod:`.gltf_draco` (which says what to
+# install when DracoPy is missing); the material ones only change shading we
+# do not do.
+_SUPPORTED_REQUIRED = {"KHR_mesh_quantization", "KHR_draco_mesh_compression", "KHR_materials_unlit",
                        "KHR_materials_emissive_strength", "KHR_materials_ior",
                        "KHR_materials_specular"}
 

@@ -11,11 +11,16 @@ import warnings
 import numpy as np
 
 from ..core.skinning import MeshPart, SkinnedMesh
+from .gltf_draco import draco_primitive
 from .gltf_file import GltfWarning, num_list
 
 # ------------------------------------------------------------------ meshes
-def _tri_indices(doc, prim, V, where):
+def _tri_indices(doc, prim, V, where, decoded=None):
     mode = prim.get("mode", 4)
+    if decoded is not None:
+        if mode not in (4, 5, 6):
+            doc.fail(f"{where}: a Draco-compressed primitive must be triangles (mode {mode!r})")
+        return decoded   # Draco gives triangles whatever the mode
     if "indices" in prim:
         idx = doc.accessor(prim["indices"], where + " indices", ("SCALAR",), integer=True)[:, 0]
         if idx.size and (idx.min() < 0 or idx.max() >= V):
@@ -50,16 +55,33 @@ def read_primitive(doc, mi, pi, prim, want_skin):
     attrs = prim.get("attributes")
     if not isinstance(attrs, dict) or "POSITION" not in attrs:
         doc.fail(f"{where} has no POSITION attribute")
-    pos = doc.accessor(attrs["POSITION"], where + " POSITION", ("VEC3",))
+    draco = draco_primitive(doc, prim, where)
+    dec = draco[0] if draco is not None else {}
+
+    def fetch(name, types, integer, finite):
+        if name not in dec:
+            return doc.accessor(attrs[name], f"{where} {name}", types, integer, finite)
+        a = dec[name]
+        if integer and a.dtype.kind == "f":
+            doc.fail(f"{where} {name}: integer data required, the Draco attribute holds floats")
+        if finite and not integer and not np.all(np.isfinite(a)):
+            doc.fail(f"{where} {name}: Draco data holds NaN or infinity")
+        if a.shape[1] != int(types[0][-1]):
+            doc.fail(f"{where} {name}: Draco attribute has {a.shape[1]} components where {types[0]} is required")
+        return a.astype(np.int64) if integer else a.astype(np.float64)
+
+    pos = fetch("POSITION", ("VEC3",), False, True)
+    if pos.shape[1] != 3:
+        doc.fail(f"{where}: POSITION has {pos.shape[1]} components, expected 3")
     V = pos.shape[0]
-    tris = _tri_indices(doc, prim, V, where)
+    tris = _tri_indices(doc, prim, V, where, None if draco is None else draco[1])
     if tris is None:
         return None
 
     def attr(name, types, integer=False, finite=True):
         if name not in attrs:
             return None
-        a = doc.accessor(attrs[name], f"{where} {name}", types, integer, finite)
+        a = fetch(name, types, integer, finite)
         if a.shape[0] != V:
             doc.fail(f"{where}: {name} has {a.shape[0]} elements for {V} vertices")
         return a
