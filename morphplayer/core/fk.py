@@ -10,11 +10,12 @@ from __future__ import annotations
 import numpy as np
 
 from .skeleton import Skeleton
-from .transforms import compose_trs, qrot
+from .transforms import compose_trs, qrot, quat_to_mat3
 
 
 def fk(skel: Skeleton, local_rot: np.ndarray, root_pos: np.ndarray,
-       local_pos: np.ndarray | None = None, out: tuple | None = None):
+       local_pos: np.ndarray | None = None, out: tuple | None = None,
+       local_scale: np.ndarray | None = None):
     """World rotations and positions of every joint.
 
     local_rot: ``(..., J, 4)`` wxyz local rotations (absolute, not relative to rest).
@@ -23,13 +24,27 @@ def fk(skel: Skeleton, local_rot: np.ndarray, root_pos: np.ndarray,
                rest offsets (animated translations, meta-skeleton bone lengths);
                its root entry is ignored in favour of ``root_pos``.
     out:       optional ``(world_rot (..., J, 4), world_pos (..., J, 3))`` buffers.
+    local_scale: optional ``(..., J, 3)`` animated scale of each joint's frame
+               (see :class:`~morphplayer.core.motion.Motion`); it moves the
+               children (exactly, non-uniform too).  None (the usual case)
+               takes the rigid path below unchanged.
 
-    Returns ``(world_rot (..., J, 4), world_pos (..., J, 3))``.
+    Returns ``(world_rot (..., J, 4), world_pos (..., J, 3))``.  With a
+    scale, ``world_rot`` stays the product of the local rotations (the
+    frames' orientation, exact for uniform scales); the full affine frames,
+    which skinning needs, come from :func:`fk_affine`.
 
     Internally the data is laid out component-major, ``(4, J, N)`` with the
     leading axes flattened to N: each level then works on contiguous rows,
     which is ~3x faster than gathering ``[..., lvl, :]`` from ``(N, J, 4)``.
     """
+    if local_scale is not None:
+        wr, wp, _ = fk_affine(skel, local_rot, root_pos, local_pos, local_scale)
+        if out is None:
+            return wr, wp
+        out[0][...] = wr
+        out[1][...] = wp
+        return out
     local_rot = np.asarray(local_rot, dtype=np.float64)
     lead = local_rot.shape[:-2]
     J = skel.num_joints
@@ -80,6 +95,49 @@ def fk(skel: Skeleton, local_rot: np.ndarray, root_pos: np.ndarray,
     return world_rot, world_pos
 
 
+def fk_affine(skel: Skeleton, local_rot: np.ndarray, root_pos: np.ndarray,
+              local_pos: np.ndarray | None = None, local_scale: np.ndarray | None = None):
+    """FK with each joint's frame scaled: ``(world_rot (..., J, 4),
+    world_pos (..., J, 3), world_lin (..., J, 3, 3))``.
+
+    A joint's local transform is glTF's ``T(t) R(q) S(s)``: its world linear
+    part is ``A_j = A_parent @ R_j @ diag(s_j)`` and a child sits at
+    ``p_c = p_j + A_j @ t_c``.  ``world_lin`` is ``A`` (rotation times scale,
+    sheared where a non-uniform scale meets a rotation below it), so
+    ``[A_j | p_j]`` is the joint's exact affine world matrix; ``world_rot`` is
+    the product of the rotations alone.  local_scale None means all ones.
+
+    Level by level over ``(..., level joints, 3, 3)`` blocks: one batched
+    matmul per level, no loop over frames (this path is only taken by clips that
+    animate scale).
+    """
+    local_rot = np.asarray(local_rot, dtype=np.float64)
+    lead = local_rot.shape[:-2]
+    J = skel.num_joints
+    if local_rot.shape[-2:] != (J, 4):
+        raise ValueError(f"local_rot has shape {local_rot.shape}, expected (..., {J}, 4)")
+    N = int(np.prod(lead)) if lead else 1
+    wr, _ = fk(skel, local_rot, root_pos, local_pos)   # rotations: the rigid path's, unchanged
+    q = local_rot.reshape(N, J, 4)
+    M = quat_to_mat3(q)                                   # (N, J, 3, 3) local rotations
+    if local_scale is not None:
+        s = np.broadcast_to(np.asarray(local_scale, np.float64), lead + (J, 3)).reshape(N, J, 3)
+        M = M * s[:, :, None, :]                          # R @ diag(s): scale the columns
+    T = (np.broadcast_to(skel.offsets, (N, J, 3)) if local_pos is None else
+         np.broadcast_to(np.asarray(local_pos, np.float64), lead + (J, 3)).reshape(N, J, 3))
+    A = np.empty((N, J, 3, 3))
+    P = np.empty((N, J, 3))
+    A[:, 0] = M[:, 0]
+    P[:, 0] = np.broadcast_to(np.asarray(root_pos, np.float64), lead + (3,)).reshape(N, 3)
+    par = skel.parents
+    for lvl in skel.levels:
+        p = par[lvl]
+        Ap = A[:, p]
+        P[:, lvl] = P[:, p] + np.matmul(Ap, T[:, lvl, :, None])[..., 0]
+        A[:, lvl] = np.matmul(Ap, M[:, lvl])
+    return wr, P.reshape(lead + (J, 3)), A.reshape(lead + (J, 3, 3))
+
+
 def end_site_positions(skel: Skeleton, world_rot: np.ndarray, world_pos: np.ndarray) -> np.ndarray:
     """World positions ``(..., E, 3)`` of the end sites, from an FK result."""
     e = skel.end_parents
@@ -92,5 +150,7 @@ def world_matrices(world_rot: np.ndarray, world_pos: np.ndarray) -> np.ndarray:
 
 
 def motion_fk(motion):
-    """FK of every frame of a :class:`Motion`: ``(F,J,4)``, ``(F,J,3)``."""
-    return fk(motion.skeleton, motion.local_rot, motion.root_pos, motion.local_pos)
+    """FK of every frame of a :class:`Motion`: ``(F,J,4)``, ``(F,J,3)`` (its
+    animated scale, where it has one, moves the joints)."""
+    return fk(motion.skeleton, motion.local_rot, motion.root_pos, motion.local_pos,
+              local_scale=motion.local_scale)

@@ -5,7 +5,15 @@ Shapes (F frames, J joints):
   rotation is *not* factored out);
 - ``root_pos (F, 3)`` root translation (replaces the root's rest offset);
 - ``local_pos (F, J, 3)`` optional per-joint translations replacing the rest
-  offsets (files that animate translations, meta-skeleton bone lengths).
+  offsets (files that animate translations, meta-skeleton bone lengths);
+- ``local_scale (F, J, 3)`` optional animated scale of each joint's frame,
+  relative to the rest pose (all ones = rest), along the joint's local axes
+  and applied after its rotation (glTF's ``T R S``): it scales the offsets
+  of the joint's children and, through the skinning matrices, the mesh it
+  carries.  None when nothing scales, so the rigid path pays nothing.
+  FK and skinning honour it (:func:`~morphplayer.core.fk.fk_affine`);
+  retargeting, the meta-skeleton and the morph read rotations and
+  translations only and ignore it.
 
 Rotations may be *deferred*: a loader can pass a :class:`DeferredRotations`
 (the shape plus a function that computes the array) and the quaternions are
@@ -84,6 +92,7 @@ class Motion:
     root_pos: np.ndarray
     local_pos: np.ndarray | None = None
     name: str = ""
+    local_scale: np.ndarray | None = None
 
     def __post_init__(self):
         J = self.skeleton.num_joints
@@ -108,7 +117,13 @@ class Motion:
             lp = np.asarray(self.local_pos, dtype=np.float64)
             if lp.shape != (F, J, 3):
                 raise MotionError(f"local_pos has shape {lp.shape}, expected ({F}, {J}, 3)")
-        for what, arr in (("rotations", None if deferred else lr), ("root positions", rp), ("joint positions", lp)):
+        ls = None
+        if self.local_scale is not None:
+            ls = np.asarray(self.local_scale, dtype=np.float64)
+            if ls.shape != (F, J, 3):
+                raise MotionError(f"local_scale has shape {ls.shape}, expected ({F}, {J}, 3)")
+        for what, arr in (("rotations", None if deferred else lr), ("root positions", rp), ("joint positions", lp),
+                          ("joint scales", ls)):
             if arr is not None and not np.all(np.isfinite(arr)):
                 f = int(np.argmax(~np.isfinite(arr.reshape(F, -1)).all(axis=1)))
                 label = f"motion {self.name!r}" if self.name else "motion"
@@ -116,6 +131,7 @@ class Motion:
         object.__setattr__(self, "local_rot", lr)
         object.__setattr__(self, "root_pos", rp)
         object.__setattr__(self, "local_pos", lp)
+        object.__setattr__(self, "local_scale", ls)
         object.__setattr__(self, "fps", float(self.fps))
 
     def __repr__(self) -> str:
@@ -197,6 +213,15 @@ class Motion:
             lp = self.local_pos[i0] * (1 - aa[..., None]) + self.local_pos[i1] * aa[..., None]
         return lr, rp, lp
 
+    def sample_scale(self, t, mode: str = "clamp"):
+        """Animated joint scales ``(..., J, 3)`` at time(s) ``t`` (lerp between
+        frames, as :meth:`sample`), or None when the clip scales nothing."""
+        if self.local_scale is None:
+            return None
+        i0, i1, a = self.frame_coords(t, mode)
+        aa = a[..., None, None]
+        return self.local_scale[i0] * (1 - aa) + self.local_scale[i1] * aa
+
     def resampled(self, fps: float) -> "Motion":
         """The same clip at (about) another frame rate: ``round(duration * fps)
         + 1`` frames spread evenly from the first frame to the last, so the
@@ -209,17 +234,18 @@ class Motion:
         rate = fit_rate(self.duration, n, fps)
         t = np.minimum(np.arange(n) / rate, self.duration)
         lr, rp, lp = self.sample(t)
-        return Motion(self.skeleton, rate, lr, rp, lp, self.name)
+        return Motion(self.skeleton, rate, lr, rp, lp, self.name, self.sample_scale(t))
 
     def slice(self, start: int, stop: int | None = None) -> "Motion":
         s = slice(start, stop)
         return Motion(self.skeleton, self.fps, self.local_rot[s], self.root_pos[s],
-                      None if self.local_pos is None else self.local_pos[s], self.name)
+                      None if self.local_pos is None else self.local_pos[s], self.name,
+                      None if self.local_scale is None else self.local_scale[s])
 
     def normalized(self) -> "Motion":
         """Copy with re-normalised quaternions (after lossy edits)."""
         return Motion(self.skeleton, self.fps, qnormalize(self.local_rot), self.root_pos,
-                      self.local_pos, self.name)
+                      self.local_pos, self.name, self.local_scale)
 
 
 def resample_count(duration: float, fps: float) -> int:

@@ -33,11 +33,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .fk import fk
+from .fk import fk, fk_affine
 from .skeleton import Skeleton
 from .transforms import quat_to_mat3
 
-__all__ = ["SkinnedMesh", "MeshPart", "world_affine", "skinning_matrices", "skinning_matrices_from_world",
+__all__ = ["SkinnedMesh", "MeshPart", "world_affine", "affine_from_linear", "skinning_matrices",
+           "skinning_matrices_from_world",
            "blend_matrices", "skin_points", "skin_vertices", "pose_skinning_matrices"]
 
 
@@ -110,6 +111,17 @@ def world_affine(world_rot: np.ndarray, world_pos: np.ndarray, out: np.ndarray |
     out[..., :3, :3] = quat_to_mat3(world_rot)
     out[..., :3, 3] = world_pos
     out[..., 3, :3] = 0.0
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def affine_from_linear(world_lin: np.ndarray, world_pos: np.ndarray) -> np.ndarray:
+    """``(..., J, 3, 3)`` linear parts + ``(..., J, 3)`` positions (from
+    :func:`~morphplayer.core.fk.fk_affine`) -> row-major ``(..., J, 4, 4)``."""
+    world_lin = np.asarray(world_lin, dtype=np.float64)
+    out = np.zeros(world_lin.shape[:-2] + (4, 4))
+    out[..., :3, :3] = world_lin
+    out[..., :3, 3] = world_pos
     out[..., 3, 3] = 1.0
     return out
 
@@ -223,7 +235,15 @@ def skin_vertices(mesh: SkinnedMesh, skin_mats: np.ndarray, with_normals: bool =
 
 
 def pose_skinning_matrices(mesh: SkinnedMesh, local_rot: np.ndarray, root_pos: np.ndarray,
-                           local_pos: np.ndarray | None = None, out: np.ndarray | None = None) -> np.ndarray:
-    """FK of a pose (or frames) of ``mesh.skeleton`` then :func:`skinning_matrices`."""
-    wr, wp = fk(mesh.skeleton, local_rot, root_pos, local_pos)
-    return skinning_matrices(wr, wp, mesh.inverse_bind, out=out)
+                           local_pos: np.ndarray | None = None, out: np.ndarray | None = None,
+                           local_scale: np.ndarray | None = None) -> np.ndarray:
+    """FK of a pose (or frames) of ``mesh.skeleton`` then :func:`skinning_matrices`.
+
+    local_scale ``(..., J, 3)`` (a Motion's animated scale) makes the world
+    matrices affine (:func:`~morphplayer.core.fk.fk_affine`): the mesh a
+    joint carries scales with it, as glTF skins it.  None: the rigid path."""
+    if local_scale is None:
+        wr, wp = fk(mesh.skeleton, local_rot, root_pos, local_pos)
+        return skinning_matrices(wr, wp, mesh.inverse_bind, out=out)
+    _, wp, lin = fk_affine(mesh.skeleton, local_rot, root_pos, local_pos, local_scale)
+    return skinning_matrices_from_world(affine_from_linear(lin, wp), mesh.inverse_bind, out=out)

@@ -27,8 +27,11 @@ Skeleton
     a non-uniform one is approximated by its geometric mean (with a
     :class:`GltfWarning`).  The inverse bind matrices are re-expressed so that
     skinning with our FK reproduces glTF's skinning exactly at the rest pose
-    whatever the scales.  Animated ``scale`` channels are ignored (warning when
-    they differ from the rest scale by more than 1%).
+    whatever the scales.  Animated ``scale`` channels of joints become the
+    motion's ``local_scale`` (relative to the rest scale; None when no joint
+    scales), which FK and skinning apply exactly, so skinning matches glTF's
+    at every frame when the rest scales are uniform; scale channels of
+    nodes above the skeleton are ignored (warning past 1%).
 
 Animations
     Every glTF animation, resampled at about ``fps``: ``round(t_last * fps)
@@ -521,13 +524,23 @@ def _read_animations(doc, nodes: _Nodes, rig: _Rig, skel: Skeleton, fps: float) 
         anc_r = {a: np.broadcast_to(nodes.r[a], (F, 4)).copy() for a in anc_nodes}
         anc_animated = False
         trans_animated = np.zeros(rig.J, bool)
+        scale = None
         for node, path, times, vals, interp in used:
             if path == "scale":
                 v = _sample(times, vals, interp, t, False)
+                if node in rig.jindex:
+                    # Relative to the uniform rest scale baked into the offsets
+                    # (see Motion.local_scale): exact glTF skinning when the
+                    # rest scale is uniform, as the module doc explains.
+                    k = rig.jindex[node]
+                    if scale is None:
+                        scale = np.ones((F, rig.J, 3))
+                    scale[:, k] = v / (rig.s_uni[k] if rig.s_uni[k] != 0 else 1.0)
+                    continue
                 dev = np.abs(v / np.where(nodes.s[node] == 0, 1.0, nodes.s[node]) - 1.0).max()
                 if dev > 0.01:
-                    warnings.warn(f"{doc.path}: animation {names[ai]!r} scales node {node} by up to "
-                                  f"{dev:.0%}; animated scale is ignored", GltfWarning, stacklevel=3)
+                    warnings.warn(f"{doc.path}: animation {names[ai]!r} scales node {node}, above the "
+                                  f"skeleton, by up to {dev:.0%}; that scale is ignored", GltfWarning, stacklevel=3)
                 continue
             v = _sample(times, vals, interp, t, path == "rotation")
             if node in rig.jindex:
@@ -557,8 +570,13 @@ def _read_animations(doc, nodes: _Nodes, rig: _Rig, skel: Skeleton, fps: float) 
             dev = np.abs(lt[:, nonroot] - skel.offsets[nonroot]).max()
             if dev > 1e-5 * size:
                 local_pos = lt
+        if scale is not None and np.abs(scale - 1.0).max() <= 1e-4:
+            # Channels that hold the rest scale (Blender and Godot bake one on
+            # every bone, off by float32 noise up to ~1e-5: 0.01 mm on a 1 m
+            # figure): keep the rigid path.
+            scale = None
         try:
-            out[names[ai]] = Motion(skel, rate, rot, lt[:, 0].copy(), local_pos, names[ai])
+            out[names[ai]] = Motion(skel, rate, rot, lt[:, 0].copy(), local_pos, names[ai], scale)
         except MotionError as e:
             doc.fail(f"animation {names[ai]!r}: {e}")
     return out

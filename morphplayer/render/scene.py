@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.fk import end_site_positions, fk
-from ..core.skinning import skin_vertices, skinning_matrices
+from ..core.fk import end_site_positions, fk, fk_affine
+from ..core.skinning import affine_from_linear, skin_vertices, skinning_matrices, skinning_matrices_from_world
 from ..errors import InputError
 from ..io.load import GLTF_SUFFIXES, is_gltf, load_motion_and_asset, split_spec, unnamed_choice_note
 from .frame import CharacterDraw, Frame, SkeletonDraw
@@ -145,7 +145,8 @@ def scene_from_session(session, path) -> Scene:
 
 # --------------------------------------------------------------- evaluate
 def _poses(c: SceneCharacter, times: np.ndarray):
-    """World rotations/positions ``(T, J, ...)`` of a character's own motion.
+    """``(world_rot, world_pos, world_lin | None)`` ``(T, J, ...)`` of a
+    character's own motion (``world_lin`` only where the clip animates scale).
 
     The clip loops; a clip that travels (a walk) keeps travelling: each loop
     adds the clip's horizontal root displacement, so the figure walks on
@@ -161,7 +162,19 @@ def _poses(c: SceneCharacter, times: np.ndarray):
     step = m.root_pos[-1] - m.root_pos[0]
     step[1] = 0.0
     rp = rp + n[:, None] * step + c.offset
-    return fk(m.skeleton, lr, rp, lp)
+    ls = m.sample_scale(local_t)
+    if ls is None:
+        return fk(m.skeleton, lr, rp, lp) + (None,)
+    return fk_affine(m.skeleton, lr, rp, lp, ls)
+
+
+def _skin(c: SceneCharacter, wr, wp, lin):
+    """Skinning matrices of ``c.mesh`` from a :func:`_poses` result (affine
+    where the clip animates scale, so the mesh scales as the file says)."""
+    j = c.joint_map
+    if lin is None:
+        return skinning_matrices(wr[:, j], wp[:, j], c.mesh.inverse_bind)
+    return skinning_matrices_from_world(affine_from_linear(lin[:, j], wp[:, j]), c.mesh.inverse_bind)
 
 
 def _place(scene: Scene) -> None:
@@ -169,10 +182,9 @@ def _place(scene: Scene) -> None:
     times = np.linspace(0.0, scene.duration, 9)
     sizes, lows, dirs = [], [], []
     for c in scene.characters:
-        wr, wp = _poses(c, times)
+        wr, wp, lin = _poses(c, times)
         if c.mesh is not None:
-            skin = skinning_matrices(wr[:, c.joint_map], wp[:, c.joint_map], c.mesh.inverse_bind)
-            pts = skin_vertices(c.mesh, skin)
+            pts = skin_vertices(c.mesh, _skin(c, wr, wp, lin))
             sizes.append(c.mesh.size())
         else:
             pts = np.concatenate([wp, end_site_positions(c.motion.skeleton, wr, wp)], 1)
@@ -204,10 +216,9 @@ def frames_from_scene(scene: Scene, times) -> list:
     times = np.atleast_1d(np.asarray(times, np.float64))
     per_char = []
     for c in scene.characters:
-        wr, wp = _poses(c, times)
+        wr, wp, lin = _poses(c, times)
         if c.mesh is not None:
-            skin = skinning_matrices(wr[:, c.joint_map], wp[:, c.joint_map], c.mesh.inverse_bind)
-            per_char.append((c, skin, None))
+            per_char.append((c, _skin(c, wr, wp, lin), None))
         else:
             per_char.append((c, None, wp))
     frames = []
