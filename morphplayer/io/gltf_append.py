@@ -125,7 +125,12 @@ def append_animation(src_path, out_path, motion: Motion, joint_nodes, name: str 
 
     src_path = Path(src_path)
     try:
-        gltf = pygltflib.GLTF2().load(str(src_path))
+        # By content, not suffix: pygltflib reads only ``.glb`` as binary,
+        # and a ``.vrm``/``.vrma`` is a GLB too.
+        with open(src_path, "rb") as fh:
+            is_glb = fh.read(4) == b"glTF"
+        g = pygltflib.GLTF2()
+        gltf = g.load_binary(str(src_path)) if is_glb else g.load_json(str(src_path))
     except Exception as e:  # pygltflib raises assorted errors on bad files
         raise InputError(src_path, f"cannot read as glTF: {e}") from None
     if gltf is None:

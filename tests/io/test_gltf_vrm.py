@@ -73,3 +73,8 @@ def test_cli_info_and_map_suggest_on_vrma(tmp_path, capsys):
     out_bvh = tmp_path / "onto_vrma.bvh"
     assert main(["retarget", str(cmu), "--onto", str(p), "--map", str(m), "-o", str(out_bvh)]) == 0
     assert out_bvh.exists()
+    # OUT.glb = the .vrma plus the retargeted clip (a GLB by content, whatever its suffix).
+    out_glb = tmp_path / "onto_vrma.glb"
+    assert main(["retarget", str(cmu), "--onto", str(p), "--map", str(m), "-o", str(out_glb)]) == 0
+    back = read_gltf(out_glb)
+    assert list(back.animations) == ["animation0", "01_01"] and back.skeleton.names == read_gltf(p).skeleton.names
