@@ -184,11 +184,11 @@ def merge_primitives(doc, prims, with_skin):
     return out
 
 
-def repair_weights(jt, wt, root_slot: int):
+def repair_weights(jt, wt, root_slot: int, nj: int | None = None):
     """Make skin weights usable the way Blender and three.js read them.
 
-    jt ``(V, K)`` skin-joint slots (valid wherever the weight is non-zero),
-    wt ``(V, K)`` raw weights that may hold NaN, +-inf, negatives, or rows
+    jt ``(V, K)`` skin-joint slots (valid wherever the weight is positive;
+    with ``nj``, slots outside ``0..nj-1`` are never chosen), wt ``(V, K)`` raw weights that may hold NaN, +-inf, negatives, or rows
     whose sum is far from 1.  Non-finite and negative weights become 0 and
     each row is renormalised to sum 1.  A row with no finite positive weight
     left is bound wholly (weight 1) to its strongest influence -- a ``+inf``
@@ -216,6 +216,9 @@ def repair_weights(jt, wt, root_slot: int):
         score = np.where(np.isfinite(sub), np.abs(sub), -1.0)
         score[sub == np.inf] = np.inf
         score[sub == 0] = -1.0
+        if nj is not None:
+            js = jt[rows]
+            score[(js < 0) | (js >= nj)] = -1.0
         k = np.argmax(score, axis=1)
         has = score[np.arange(rows.size), k] > 0
         w[rows] = 0.0
@@ -277,12 +280,12 @@ def build_skinned_mesh(doc, rig, skel, skin, skin_i, prims, mesh_node, nodes, F,
     nrm = None if merged["normals"] is None else transform_normals(B, merged["normals"])
     jt, wt = merged["joints"], merged["weights"]
     # Exporters leave junk indices on zero-weight influences: only weighted
-    # ones must name a skin joint (NaN/inf/negative weights are repaired below,
-    # so an influence counts as weighted when its weight is not exactly 0).
-    bad = (wt != 0) & ~np.isnan(wt) & ((jt < 0) | (jt >= nj))
+    # ones must name a skin joint (NaN and negative weights are zeroed below,
+    # so their indices do not matter either).
+    bad = (wt > 0) & ((jt < 0) | (jt >= nj))
     if np.any(bad):
         doc.fail(f"{where}: JOINTS_0 holds joint {int(jt[bad].max())} but the skin has {nj} joints")
-    jt, wt, n_fixed, n_bound = repair_weights(jt, wt, _root_slot(skin, rig, kj))
+    jt, wt, n_fixed, n_bound = repair_weights(jt, wt, _root_slot(skin, rig, kj), nj)
     if n_fixed:
         warnings.warn(f"{doc.path}: skin weights of {n_fixed} vertices repaired (NaN, infinite or "
                       f"negative weights zeroed, sums renormalised; {n_bound} with no weight left "

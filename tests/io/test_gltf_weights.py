@@ -100,6 +100,9 @@ def test_repair_weights_rule_and_junk_slots():
     # -inf is finite nowhere and negative: its |w| is not finite, so the row goes to the root.
     assert j[1, 0] == 4 and j[2, 0] == 4
     assert j[0, 0] == 5 and j[0, 1] == 1
+    # A negative weight on a junk slot is dropped, never chosen (nj = 6 joints).
+    j, w, fixed, bound = repair_weights(np.array([[9, 2, 0, 0]]), np.array([[-0.9, -0.1, 0, 0]]), 4, nj=6)
+    assert (fixed, bound) == (1, 1) and j[0, 1] == 2 and w[0, 1] == 1.0
 
 
 def test_clean_files_do_not_warn():
