@@ -5,7 +5,10 @@ which the tests check:
 
 Skeleton
     The joints of one skin (the skin of the first skinned mesh node met in the
-    default scene, else ``skins[0]``; a file without skins uses the nodes of
+    default scene, else ``skins[0]``) and of the scene's other skins that
+    share a joint with it (one character's body parts, as VRM avatars have
+    them; a skin sharing none is another character, left out); a file
+    without skins uses the nodes of
     its VRM ``humanBones`` map -- a ``.vrma`` VRM Animation -- or else every
     node of the scene), plus the fewest ancestor nodes that join them into one tree
     (the nodes on the paths from each joint up to their lowest common
@@ -50,16 +53,22 @@ Animations
     animations are ``"animation<i>"``; repeated names get ``"_<i>"``.
 
 Skinned mesh
-    All primitives of every mesh node using the chosen skin, concatenated
+    All primitives of every mesh node using those skins, concatenated
     (material: the first primitive's).  ``JOINTS_n``/``WEIGHTS_n`` sets are
     joined (K = 4 per set), joint indices mapped to skeleton joints, weights
-    normalised (a vertex with no weight is bound to its first listed joint).
+    repaired and normalised (:func:`.gltf_mesh.repair_weights`: NaN, inf and
+    negative weights are zeroed, one warning counts the vertices; a vertex
+    with no weight left is bound to its strongest influence or the skin's
+    root joint).  Draco-compressed primitives are decoded
+    (:mod:`.gltf_draco`).
     glTF ignores a skinned mesh node's own transform and skins mesh-space
     vertices with ``G_j @ IBM_j``.  We bake one matrix ``B`` into the
     vertices -- the common value of ``G_j @ IBM_j`` at rest when all joints
     agree (the usual case: rest pose = bind pose), else the mesh node's world
     matrix -- and store ``inverse_bind[j] = inv(F_j) @ G_j @ IBM_j @ inv(B)``
-    (``F_j`` our FK rest matrix).  Then skinning with our FK gives exactly
+    (``F_j`` our FK rest matrix); each skin bakes its own ``B``, and skins
+    sharing a joint must agree on its ``inverse_bind`` (else the later one's
+    meshes are left out, with a warning).  Then skinning with our FK gives exactly
     glTF's result at any pose we can represent, and ``F_j @ inverse_bind[j] =
     I`` at rest whenever the file's rest pose is its bind pose.  Missing
     normals stay None (glTF asks for flat shading, which the renderer does
@@ -662,16 +671,25 @@ def _read(doc: GltfFile, fps: float) -> GltfAsset:
             break
     if skin_i is None and skins:
         skin_i = 0
+    char_skins = {}   # skin index -> skin: the loaded one and those sharing its bones
     if skin_i is not None:
-        skin = doc.item("skins", skin_i, "skin")
-        joints = skin.get("joints")
-        if not isinstance(joints, list) or not joints:
-            doc.fail(f"skins[{skin_i}] has no joints")
-        for j in joints:
-            if not isinstance(j, int) or isinstance(j, bool) or not 0 <= j < nodes.N:
-                doc.fail(f"skins[{skin_i}].joints: node index {j!r} out of range")
-        if len(set(joints)) != len(joints):
-            doc.fail(f"skins[{skin_i}] lists a joint twice")
+        skin = _checked_skin(doc, nodes, skin_i)
+        char_skins[skin_i] = skin
+        joints = list(skin["joints"])
+        # Other skins of meshes in the scene that share a joint with these are
+        # the same character's (VRM avatars: one skin per body part).
+        grew = True
+        while grew:
+            grew = False
+            for n in mesh_nodes:
+                si = doc.js["nodes"][n].get("skin")
+                if si is None or si in char_skins:
+                    continue
+                other = _checked_skin(doc, nodes, si)
+                if set(other["joints"]) & set(joints):
+                    char_skins[si] = other
+                    joints += [j for j in other["joints"] if j not in set(joints)]
+                    grew = True
     else:
         skin = None
         joints = _human_bone_nodes(doc, nodes) or list(scene) or list(range(nodes.N))
@@ -687,7 +705,7 @@ def _read(doc: GltfFile, fps: float) -> GltfAsset:
     Finv = np.linalg.inv(F)
 
     static = []
-    skinned_prims, skinned_nodes = [], []
+    groups = {}   # skin index -> (skin_i, skin, primitives, first mesh node)
     for n in mesh_nodes:
         nd = doc.js["nodes"][n]
         mi = nd["mesh"]
@@ -695,7 +713,7 @@ def _read(doc: GltfFile, fps: float) -> GltfAsset:
         prs = m.get("primitives")
         if not isinstance(prs, list) or not prs:
             doc.fail(f"meshes[{mi}] has no primitives")
-        uses_skin = skin is not None and nd.get("skin") == skin_i
+        uses_skin = nd.get("skin") in char_skins
         prims = []
         for pi, pr in enumerate(prs):
             if not isinstance(pr, dict):
@@ -706,8 +724,8 @@ def _read(doc: GltfFile, fps: float) -> GltfAsset:
         if not prims:
             continue
         if uses_skin:
-            skinned_prims.extend(prims)
-            skinned_nodes.append(n)
+            g = groups.setdefault(nd["skin"], (nd["skin"], char_skins[nd["skin"]], [], n))
+            g[2].extend(prims)
         elif "skin" in nd:
             warnings.warn(f"{doc.path}: mesh node {n} uses skins[{nd['skin']}], not the loaded "
                           f"skins[{skin_i}]; it is left out", GltfWarning, stacklevel=3)
@@ -723,7 +741,21 @@ def _read(doc: GltfFile, fps: float) -> GltfAsset:
                                      name=str(m.get("name") or nd.get("name") or f"mesh{mi}")))
     asset.static_meshes = static
 
-    if skinned_prims:
-        asset.mesh, asset.bind_matrix = build_skinned_mesh(doc, rig, skel, skin, skin_i, skinned_prims,
-                                                           skinned_nodes[0], nodes, F, Finv, G)
+    if groups:
+        # The loaded skin first: its B is the asset's bind matrix.
+        order = sorted(groups.values(), key=lambda g: g[0] != skin_i)
+        asset.mesh, asset.bind_matrix = build_skinned_mesh(doc, rig, skel, order, nodes, F, Finv, G)
     return asset
+
+
+def _checked_skin(doc, nodes: _Nodes, si) -> dict:
+    skin = doc.item("skins", si, "skin")
+    joints = skin.get("joints")
+    if not isinstance(joints, list) or not joints:
+        doc.fail(f"skins[{si}] has no joints")
+    for j in joints:
+        if not isinstance(j, int) or isinstance(j, bool) or not 0 <= j < nodes.N:
+            doc.fail(f"skins[{si}].joints: node index {j!r} out of range")
+    if len(set(joints)) != len(joints):
+        doc.fail(f"skins[{si}] lists a joint twice")
+    return skin

@@ -249,7 +249,10 @@ def transform_normals(m, n):
     return out / np.where(ln > 0, ln, 1.0)
 
 
-def build_skinned_mesh(doc, rig, skel, skin, skin_i, prims, mesh_node, nodes, F, Finv, G):
+def _skin_bind(doc, rig, skin, skin_i, mesh_node, nodes, G):
+    """``(kj, GI, B)`` of one skin: its joints' skeleton indices, glTF's rest
+    skinning matrices ``G_j @ IBM_j`` and the bind matrix ``B`` baked into
+    its vertices (see the module doc of :mod:`.gltf`)."""
     where = f"skins[{skin_i}]"
     joints = skin["joints"]
     nj = len(joints)
@@ -264,33 +267,76 @@ def build_skinned_mesh(doc, rig, skel, skin, skin_i, prims, mesh_node, nodes, F,
     kj = np.array([rig.jindex[j] for j in joints], np.int64)
     GI = G[kj] @ ib  # glTF's rest skinning matrices
     ref = GI[0]
-    scale = max(np.abs(ref[:3, 3]).max(), np.abs(ref[:3, :3]).max(), 1e-12)
-    if np.abs(GI - ref).max() <= 1e-4 * scale:
+    if np.abs(GI - ref).max() <= 1e-4 * _mat_scale(ref):
         B = ref.copy()
     else:
         B = nodes.world(mesh_node)
     if abs(np.linalg.det(B[:3, :3])) < 1e-12:
         doc.fail(f"{where}: the bind transform is singular")
-    Binv = np.linalg.inv(B)
-    inv_bind = Finv.copy()  # non-skin joints: F @ inverse_bind = I at rest
-    inv_bind[kj] = Finv[kj] @ GI @ Binv
+    return kj, GI, B
 
-    merged = merge_primitives(doc, prims, True)
-    pos = merged["positions"] @ B[:3, :3].T + B[:3, 3]
-    nrm = None if merged["normals"] is None else transform_normals(B, merged["normals"])
-    jt, wt = merged["joints"], merged["weights"]
-    # Exporters leave junk indices on zero-weight influences: only weighted
-    # ones must name a skin joint (NaN and negative weights are zeroed below,
-    # so their indices do not matter either).
-    bad = (wt > 0) & ((jt < 0) | (jt >= nj))
-    if np.any(bad):
-        doc.fail(f"{where}: JOINTS_0 holds joint {int(jt[bad].max())} but the skin has {nj} joints")
-    jt, wt, n_fixed, n_bound = repair_weights(jt, wt, _root_slot(skin, rig, kj), nj)
+
+def _mat_scale(m) -> float:
+    return max(float(np.abs(m[..., :3, 3]).max()), float(np.abs(m[..., :3, :3]).max()), 1e-12)
+
+
+def build_skinned_mesh(doc, rig, skel, groups, nodes, F, Finv, G):
+    """One :class:`SkinnedMesh` of every group ``(skin_i, skin, prims,
+    mesh_node)``: the skins of one character (a VRM avatar has one per body
+    part, over shared bones).  Each skin's vertices are baked with its own
+    ``B``; the inverse bind of a joint must then agree between the skins that
+    share it (they were bound in one pose), else the later skin's meshes are
+    left out with a warning.  Returns ``(mesh, B of the first skin)``."""
+    inv_bind = Finv.copy()  # non-skin joints: F @ inverse_bind = I at rest
+    have = np.zeros(len(Finv), bool)
+    baked, used_prims, B_first, first_node = [], [], None, None
+    n_fixed = n_bound = 0
+    for skin_i, skin, prims, mesh_node in groups:
+        where = f"skins[{skin_i}]"
+        kj, GI, B = _skin_bind(doc, rig, skin, skin_i, mesh_node, nodes, G)
+        cand = Finv[kj] @ GI @ np.linalg.inv(B)
+        shared = have[kj]
+        if np.any(shared) and np.abs(cand[shared] - inv_bind[kj[shared]]).max() > 1e-4 * _mat_scale(cand):
+            warnings.warn(f"{doc.path}: mesh node {mesh_node} uses {where}, bound in another pose than "
+                          f"the skin loaded first; it is left out", GltfWarning, stacklevel=4)
+            continue
+        inv_bind[kj] = cand
+        have[kj] = True
+        if B_first is None:
+            B_first, first_node = B, mesh_node
+        nj = len(kj)
+        root = _root_slot(skin, rig, kj)
+        for p in prims:
+            if p["joints"] is None:   # a primitive of a skinned mesh without skin attributes
+                jt = np.full((p["positions"].shape[0], 1), root, np.int64)
+                wt = np.ones((p["positions"].shape[0], 1))
+            else:
+                jt, wt = p["joints"], p["weights"]
+                # Exporters leave junk indices on zero-weight influences: only
+                # weighted ones must name a skin joint (NaN and negative weights
+                # are zeroed below, so their indices do not matter either).
+                bad = (wt > 0) & ((jt < 0) | (jt >= nj))
+                if np.any(bad):
+                    doc.fail(f"{where}: JOINTS_0 holds joint {int(jt[bad].max())} but the skin has {nj} joints")
+                jt, wt, nf, nb = repair_weights(jt, wt, root, nj)
+                n_fixed, n_bound = n_fixed + nf, n_bound + nb
+            q = dict(p)
+            q["positions"] = p["positions"] @ B[:3, :3].T + B[:3, 3]
+            q["normals"] = None if p["normals"] is None else transform_normals(B, p["normals"])
+            q["joints"], q["weights"] = kj[jt], wt
+            baked.append(q)
+            used_prims.append(p)
+    if not baked:
+        return None, None
     if n_fixed:
         warnings.warn(f"{doc.path}: skin weights of {n_fixed} vertices repaired (NaN, infinite or "
                       f"negative weights zeroed, sums renormalised; {n_bound} with no weight left "
                       "bound wholly to one joint)", GltfWarning, stacklevel=4)
-    jt = kj[jt]
+    merged = merge_primitives(doc, baked, True)
+    pos, nrm = merged["positions"], merged["normals"]
+    # merge_primitives pads narrower influence sets with (joint 0, weight 0).
+    jt, wt = merged["joints"], merged["weights"]
+    B, mesh_node, prims = B_first, first_node, used_prims
     textures = {}   # texture index -> image, each read once
 
     def texture_of(ref):
