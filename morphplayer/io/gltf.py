@@ -33,8 +33,10 @@ Skeleton
     whatever the scales.  Animated ``scale`` channels of joints become the
     motion's ``local_scale`` (relative to the rest scale; None when no joint
     scales), which FK and skinning apply exactly, so skinning matches glTF's
-    at every frame when the rest scales are uniform; scale channels of
-    nodes above the skeleton are ignored (warning past 1%).
+    at every frame when the rest scales are uniform; an animated scale of
+    the nodes above the skeleton scales the folded joints' frames by its
+    ratio to the rest (uniform; a non-uniform one by its geometric mean,
+    with a warning).
 
 Animations
     Every glTF animation, resampled at about ``fps``: ``round(t_last * fps)
@@ -345,7 +347,9 @@ class _Rig:
             q, sc = _polar(g[..., :3, :3])
             rot[..., k, :] = qmul(q, rot[..., k, :])
             tr[..., k, :] = np.einsum("...ij,...j->...i", g[..., :3, :3], tr[..., k, :]) + g[..., :3, 3]
-            anc_scale[k] = float(np.mean(sc))  # animated ancestors: their mean scale
+            # The rest scale of the ancestors, also when they are animated: an
+            # animated scale is the motion's local_scale (see _read_animations).
+            anc_scale[k] = float(np.cbrt(abs(np.linalg.det(self.anc_world_rest(k)[:3, :3]))))
         if self.order[0] < 0:
             rot[..., 0, :] = (1.0, 0.0, 0.0, 0.0)
             tr[..., 0, :] = 0.0
@@ -531,6 +535,7 @@ def _read_animations(doc, nodes: _Nodes, rig: _Rig, skel: Skeleton, fps: float) 
         rr = np.broadcast_to(r_rest, (F, rig.J, 4)).copy()
         anc_t = {a: np.broadcast_to(nodes.t[a], (F, 3)).copy() for a in anc_nodes}
         anc_r = {a: np.broadcast_to(nodes.r[a], (F, 4)).copy() for a in anc_nodes}
+        anc_s = {}   # ancestors whose scale is animated
         anc_animated = False
         trans_animated = np.zeros(rig.J, bool)
         scale = None
@@ -546,10 +551,8 @@ def _read_animations(doc, nodes: _Nodes, rig: _Rig, skel: Skeleton, fps: float) 
                         scale = np.ones((F, rig.J, 3))
                     scale[:, k] = v / (rig.s_uni[k] if rig.s_uni[k] != 0 else 1.0)
                     continue
-                dev = np.abs(v / np.where(nodes.s[node] == 0, 1.0, nodes.s[node]) - 1.0).max()
-                if dev > 0.01:
-                    warnings.warn(f"{doc.path}: animation {names[ai]!r} scales node {node}, above the "
-                                  f"skeleton, by up to {dev:.0%}; that scale is ignored", GltfWarning, stacklevel=3)
+                anc_s[node] = v       # above the skeleton: folded into the root below
+                anc_animated = True
                 continue
             v = _sample(times, vals, interp, t, path == "rotation")
             if node in rig.jindex:
@@ -568,10 +571,25 @@ def _read_animations(doc, nodes: _Nodes, rig: _Rig, skel: Skeleton, fps: float) 
             for k in rig.folded:
                 m = np.broadcast_to(np.eye(4), (F, 4, 4)).copy()
                 for a in rig.fold_chain[k]:
-                    loc = compose_trs(anc_t[a], anc_r[a], nodes.s[a]) if a in anc_t else nodes.local(a)
+                    loc = compose_trs(anc_t[a], anc_r[a], anc_s.get(a, nodes.s[a])) if a in anc_t else nodes.local(a)
                     m = m @ loc
                 anc_world[k] = m
         rot, lt, _ = rig.pose(tr, rr, anc_world)
+        if anc_s:
+            # An animated scale above the skeleton scales each folded joint's
+            # frame by its ratio to the rest (uniform: its geometric mean).
+            for k in rig.folded:
+                sv = np.linalg.svd(anc_world[k][:, :3, :3], compute_uv=False)
+                rest = np.cbrt(abs(np.linalg.det(rig.anc_world_rest(k)[:3, :3])))
+                if np.abs(sv.max(1) - sv.min(1)).max() > 1e-4 * max(sv.max(), 1e-12):
+                    warnings.warn(f"{doc.path}: animation {names[ai]!r} scales the nodes above joint "
+                                  f"{rig.names[k]!r} non-uniformly; applied as a uniform scale",
+                                  GltfWarning, stacklevel=3)
+                ratio = np.cbrt(np.prod(sv, axis=1)) / (rest if rest > 0 else 1.0)
+                if np.abs(ratio - 1.0).max() > 0:
+                    if scale is None:
+                        scale = np.ones((F, rig.J, 3))
+                    scale[:, k] *= ratio[:, None]
         local_pos = None
         nonroot = trans_animated.copy()
         nonroot[0] = False

@@ -586,11 +586,10 @@ def test_channels_outside_skeleton_ignored_and_names(tmp_path):
     rig = Rig()
     rig.animate(3, "translation", [0.0, 1.0], [[0, 0, 0], [5, 5, 5]], name="Move")   # the mesh node
     rig.animate(2, "rotation", [0.0, 1.0], [[0, 0, 0, 1], [0, 0, 0, 1]], name="Move")
-    rig.animate(0, "scale", [0.0, 1.0], [[1, 1, 1], [3, 3, 3]])   # above the skeleton (joints' scale: test_gltf_scale)
-    with pytest.warns(GltfWarning, match="above the skeleton, by up to 200%; that scale is ignored"):
-        a = read_gltf(rig.save_glb(tmp_path / "o.glb"), fps=5)
+    rig.animate(2, "scale", [0.0, 1.0], [[1, 1, 1], [3, 3, 3]])   # applied (see test_gltf_scale)
+    a = read_gltf(rig.save_glb(tmp_path / "o.glb"), fps=5)
     assert list(a.animations) == ["Move", "Move_1", "animation2"]
-    assert all(m.local_scale is None for m in a.animations.values())
+    assert a.animations["Move"].local_scale is None and a.animations["animation2"].local_scale is not None
     mo = a.animations["Move"]
     np.testing.assert_allclose(mo.local_rot, np.broadcast_to(a.skeleton.rest_rot, mo.local_rot.shape))
     np.testing.assert_allclose(mo.root_pos, np.broadcast_to(a.skeleton.offsets[0], mo.root_pos.shape))

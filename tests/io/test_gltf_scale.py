@@ -56,6 +56,27 @@ def test_animated_non_uniform_scale_skins_like_gltf(tmp_path, rest):
     np.testing.assert_allclose(wp[1], W[2][:3, 3], atol=1e-5 * size)
 
 
+def test_animated_scale_above_the_skeleton_is_folded_into_the_root(tmp_path):
+    """The Armature node (not a joint) grows 1 -> 2.5 while the Hip turns."""
+    rig = Rig(anc={"s": [0.5, 0.5, 0.5]})
+    rots = Rotation.from_euler("x", [[0], [40]], degrees=True)
+    rig.animate(0, "scale", [0.0, 1.0], [[0.5] * 3, [1.25] * 3], name="Grow")
+    rig.animate(1, "rotation", [0.0, 1.0], rots.as_quat(), new=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", GltfWarning)
+        a = read_gltf(rig.save_glb(tmp_path / "anc.glb"), fps=4)
+    m = a.animations["Grow"]
+    np.testing.assert_allclose(m.local_scale[:, 0], np.linspace(1.0, 2.5, 5)[:, None].repeat(3, 1), atol=1e-6)
+    np.testing.assert_allclose(m.local_scale[:, 1], 1.0)
+    blob, size = bytes(rig.blob), a.mesh.size()
+    for f in range(5):
+        u = f / 4
+        r = Slerp([0, 1], rots)(u).as_quat().tolist()
+        want = gltf_skin(rig.g, blob, node_worlds(rig.g, {0: {"scale": [0.5 + 0.75 * u] * 3}, 1: {"rotation": r}}))
+        S = pose_skinning_matrices(a.mesh, m.local_rot[f], m.root_pos[f], local_scale=m.local_scale[f])
+        np.testing.assert_allclose(skin_vertices(a.mesh, S), want, atol=1e-5 * size * 2.5)
+
+
 def test_player_scene_skins_with_the_scale(tmp_path):
     rig = Rig()
     rig.animate(1, "scale", [0.0, 1.0], [[1, 1, 1], [0.5, 0.5, 0.5]], name="Shrink")
