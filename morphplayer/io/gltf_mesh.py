@@ -71,8 +71,6 @@ def read_primitive(doc, mi, pi, prim, want_skin):
         return a.astype(np.int64) if integer else a.astype(np.float64)
 
     pos = fetch("POSITION", ("VEC3",), False, True)
-    if pos.shape[1] != 3:
-        doc.fail(f"{where}: POSITION has {pos.shape[1]} components, expected 3")
     V = pos.shape[0]
     tris = _tri_indices(doc, prim, V, where, None if draco is None else draco[1])
     if tris is None:
@@ -188,8 +186,9 @@ def repair_weights(jt, wt, root_slot: int, nj: int | None = None):
     """Make skin weights usable the way Blender and three.js read them.
 
     jt ``(V, K)`` skin-joint slots (valid wherever the weight is positive;
-    with ``nj``, slots outside ``0..nj-1`` are never chosen), wt ``(V, K)`` raw weights that may hold NaN, +-inf, negatives, or rows
-    whose sum is far from 1.  Non-finite and negative weights become 0 and
+    with ``nj``, slots outside ``0..nj-1`` are never chosen); wt ``(V, K)``
+    raw weights that may hold NaN, +-inf, negatives, or rows whose sum is
+    far from 1.  Non-finite and negative weights become 0 and
     each row is renormalised to sum 1.  A row with no finite positive weight
     left is bound wholly (weight 1) to its strongest influence -- a ``+inf``
     weight first (what its author meant), else the largest finite ``|w|`` --
