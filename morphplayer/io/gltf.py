@@ -5,8 +5,12 @@ which the tests check:
 
 Skeleton
     The joints of one skin (the skin of the first skinned mesh node met in the
-    default scene, else ``skins[0]``; a file without skins uses every node of
-    the scene), plus the fewest ancestor nodes that join them into one tree
+    default scene, else ``skins[0]``) and of the scene's other skins that
+    share a joint with it (one character's body parts, as VRM avatars have
+    them; a skin sharing none is another character, left out); a file
+    without skins uses the nodes of
+    its VRM ``humanBones`` map -- a ``.vrma`` VRM Animation -- or else every
+    node of the scene), plus the fewest ancestor nodes that join them into one tree
     (the nodes on the paths from each joint up to their lowest common
     ancestor; joints under different top-level nodes get a synthetic root
     ``"__root__"``).  Depth-first pre-order following the nodes' ``children``
@@ -26,8 +30,13 @@ Skeleton
     a non-uniform one is approximated by its geometric mean (with a
     :class:`GltfWarning`).  The inverse bind matrices are re-expressed so that
     skinning with our FK reproduces glTF's skinning exactly at the rest pose
-    whatever the scales.  Animated ``scale`` channels are ignored (warning when
-    they differ from the rest scale by more than 1%).
+    whatever the scales.  Animated ``scale`` channels of joints become the
+    motion's ``local_scale`` (relative to the rest scale; None when no joint
+    scales), which FK and skinning apply exactly, so skinning matches glTF's
+    at every frame when the rest scales are uniform; an animated scale of
+    the nodes above the skeleton scales the folded joints' frames by its
+    ratio to the rest (uniform; a non-uniform one by its geometric mean,
+    with a warning).
 
 Animations
     Every glTF animation, resampled at about ``fps``: ``round(t_last * fps)
@@ -46,16 +55,22 @@ Animations
     animations are ``"animation<i>"``; repeated names get ``"_<i>"``.
 
 Skinned mesh
-    All primitives of every mesh node using the chosen skin, concatenated
+    All primitives of every mesh node using those skins, concatenated
     (material: the first primitive's).  ``JOINTS_n``/``WEIGHTS_n`` sets are
     joined (K = 4 per set), joint indices mapped to skeleton joints, weights
-    normalised (a vertex with no weight is bound to its first listed joint).
+    repaired and normalised (:func:`.gltf_mesh.repair_weights`: NaN, inf and
+    negative weights are zeroed, one warning counts the vertices; a vertex
+    with no weight left is bound to its strongest influence or the skin's
+    root joint).  Draco-compressed primitives are decoded
+    (:mod:`.gltf_draco`).
     glTF ignores a skinned mesh node's own transform and skins mesh-space
     vertices with ``G_j @ IBM_j``.  We bake one matrix ``B`` into the
     vertices -- the common value of ``G_j @ IBM_j`` at rest when all joints
     agree (the usual case: rest pose = bind pose), else the mesh node's world
     matrix -- and store ``inverse_bind[j] = inv(F_j) @ G_j @ IBM_j @ inv(B)``
-    (``F_j`` our FK rest matrix).  Then skinning with our FK gives exactly
+    (``F_j`` our FK rest matrix); each skin bakes its own ``B``, and skins
+    sharing a joint must agree on its ``inverse_bind`` (else the later one's
+    meshes are left out, with a warning).  Then skinning with our FK gives exactly
     glTF's result at any pose we can represent, and ``F_j @ inverse_bind[j] =
     I`` at rest whenever the file's rest pose is its bind pose.  Missing
     normals stay None (glTF asks for flat shading, which the renderer does
@@ -96,7 +111,7 @@ from ..core.skeleton import Skeleton, SkeletonError
 from ..core.transforms import compose_trs, mat3_to_quat, qmul, qnormalize, qslerp
 from ..errors import InputError
 from ..core.skinning import SkinnedMesh
-from .gltf_file import GltfFile, num_list, open_gltf
+from .gltf_file import GltfFile, GltfWarning, num_list, open_gltf
 from .gltf_mesh import build_skinned_mesh, merge_primitives, read_primitive, transform_normals
 from .mesh import StaticMesh
 
@@ -104,10 +119,6 @@ _MAX_NODES = 1_000_000  # more is not a real asset; the per-node loop stays ~sec
 _MAX_FRAMES = 1_000_000  # 9 hours at 30 fps: a longer clip is a broken time accessor
 
 __all__ = ["read_gltf", "GltfAsset", "GltfWarning"]
-
-
-class GltfWarning(UserWarning):
-    """Something in a glTF file that we load approximately (named in the text)."""
 
 
 @dataclass(eq=False)
@@ -336,7 +347,9 @@ class _Rig:
             q, sc = _polar(g[..., :3, :3])
             rot[..., k, :] = qmul(q, rot[..., k, :])
             tr[..., k, :] = np.einsum("...ij,...j->...i", g[..., :3, :3], tr[..., k, :]) + g[..., :3, 3]
-            anc_scale[k] = float(np.mean(sc))  # animated ancestors: their mean scale
+            # The rest scale of the ancestors, also when they are animated: an
+            # animated scale is the motion's local_scale (see _read_animations).
+            anc_scale[k] = float(np.cbrt(abs(np.linalg.det(self.anc_world_rest(k)[:3, :3]))))
         if self.order[0] < 0:
             rot[..., 0, :] = (1.0, 0.0, 0.0, 0.0)
             tr[..., 0, :] = 0.0
@@ -522,15 +535,24 @@ def _read_animations(doc, nodes: _Nodes, rig: _Rig, skel: Skeleton, fps: float) 
         rr = np.broadcast_to(r_rest, (F, rig.J, 4)).copy()
         anc_t = {a: np.broadcast_to(nodes.t[a], (F, 3)).copy() for a in anc_nodes}
         anc_r = {a: np.broadcast_to(nodes.r[a], (F, 4)).copy() for a in anc_nodes}
+        anc_s = {}   # ancestors whose scale is animated
         anc_animated = False
         trans_animated = np.zeros(rig.J, bool)
+        scale = None
         for node, path, times, vals, interp in used:
             if path == "scale":
                 v = _sample(times, vals, interp, t, False)
-                dev = np.abs(v / np.where(nodes.s[node] == 0, 1.0, nodes.s[node]) - 1.0).max()
-                if dev > 0.01:
-                    warnings.warn(f"{doc.path}: animation {names[ai]!r} scales node {node} by up to "
-                                  f"{dev:.0%}; animated scale is ignored", GltfWarning, stacklevel=3)
+                if node in rig.jindex:
+                    # Relative to the uniform rest scale baked into the offsets
+                    # (see Motion.local_scale): exact glTF skinning when the
+                    # rest scale is uniform, as the module doc explains.
+                    k = rig.jindex[node]
+                    if scale is None:
+                        scale = np.ones((F, rig.J, 3))
+                    scale[:, k] = v / (rig.s_uni[k] if rig.s_uni[k] != 0 else 1.0)
+                    continue
+                anc_s[node] = v       # above the skeleton: folded into the root below
+                anc_animated = True
                 continue
             v = _sample(times, vals, interp, t, path == "rotation")
             if node in rig.jindex:
@@ -549,10 +571,25 @@ def _read_animations(doc, nodes: _Nodes, rig: _Rig, skel: Skeleton, fps: float) 
             for k in rig.folded:
                 m = np.broadcast_to(np.eye(4), (F, 4, 4)).copy()
                 for a in rig.fold_chain[k]:
-                    loc = compose_trs(anc_t[a], anc_r[a], nodes.s[a]) if a in anc_t else nodes.local(a)
+                    loc = compose_trs(anc_t[a], anc_r[a], anc_s.get(a, nodes.s[a])) if a in anc_t else nodes.local(a)
                     m = m @ loc
                 anc_world[k] = m
         rot, lt, _ = rig.pose(tr, rr, anc_world)
+        if anc_s:
+            # An animated scale above the skeleton scales each folded joint's
+            # frame by its ratio to the rest (uniform: its geometric mean).
+            for k in rig.folded:
+                sv = np.linalg.svd(anc_world[k][:, :3, :3], compute_uv=False)
+                rest = np.cbrt(abs(np.linalg.det(rig.anc_world_rest(k)[:3, :3])))
+                if np.abs(sv.max(1) - sv.min(1)).max() > 1e-4 * max(sv.max(), 1e-12):
+                    warnings.warn(f"{doc.path}: animation {names[ai]!r} scales the nodes above joint "
+                                  f"{rig.names[k]!r} non-uniformly; applied as a uniform scale",
+                                  GltfWarning, stacklevel=3)
+                ratio = np.cbrt(np.prod(sv, axis=1)) / (rest if rest > 0 else 1.0)
+                if np.abs(ratio - 1.0).max() > 0:
+                    if scale is None:
+                        scale = np.ones((F, rig.J, 3))
+                    scale[:, k] *= ratio[:, None]
         local_pos = None
         nonroot = trans_animated.copy()
         nonroot[0] = False
@@ -560,8 +597,13 @@ def _read_animations(doc, nodes: _Nodes, rig: _Rig, skel: Skeleton, fps: float) 
             dev = np.abs(lt[:, nonroot] - skel.offsets[nonroot]).max()
             if dev > 1e-5 * size:
                 local_pos = lt
+        if scale is not None and np.abs(scale - 1.0).max() <= 1e-4:
+            # Channels that hold the rest scale (Blender and Godot bake one on
+            # every bone, off by float32 noise up to ~1e-5: 0.01 mm on a 1 m
+            # figure): keep the rigid path.
+            scale = None
         try:
-            out[names[ai]] = Motion(skel, rate, rot, lt[:, 0].copy(), local_pos, names[ai])
+            out[names[ai]] = Motion(skel, rate, rot, lt[:, 0].copy(), local_pos, names[ai], scale)
         except MotionError as e:
             doc.fail(f"animation {names[ai]!r}: {e}")
     return out
@@ -583,6 +625,34 @@ def _scene_nodes(doc, nodes: _Nodes) -> list:
         out.append(n)
         stack.extend(reversed(nodes.children[n]))
     return out
+
+
+def _human_bone_nodes(doc, nodes: _Nodes) -> list | None:
+    """The humanoid bones' nodes of a VRM file, or None when it names none.
+
+    A VRM Animation (``.vrma``, ``VRMC_vrm_animation``) has no skin: its
+    ``humanoid.humanBones`` map (bone name -> ``{"node": i}``) says which nodes
+    are the skeleton; the file's other nodes (expressions, lookAt targets)
+    are not joints.  VRM 1.0 avatars (``VRMC_vrm``) carry the same map and VRM
+    0.x (``VRM``) a list of ``{"bone", "node"}``; they have skins, so this only
+    matters for one saved without.  Nodes in file order."""
+    ext = doc.js.get("extensions")
+    if not isinstance(ext, dict):
+        return None
+    found = []
+    for key in ("VRMC_vrm_animation", "VRMC_vrm", "VRM"):
+        hum = ext.get(key, {}).get("humanoid") if isinstance(ext.get(key), dict) else None
+        bones = hum.get("humanBones") if isinstance(hum, dict) else None
+        items = bones.values() if isinstance(bones, dict) else bones if isinstance(bones, list) else ()
+        for b in items:
+            n = b.get("node") if isinstance(b, dict) else None
+            if isinstance(n, int) and not isinstance(n, bool):
+                if not 0 <= n < nodes.N:
+                    doc.fail(f"extensions.{key}.humanoid.humanBones: node index {n} out of range")
+                found.append(n)
+        if found:
+            break
+    return sorted(set(found)) or None
 
 
 # ------------------------------------------------------------------ public
@@ -619,18 +689,28 @@ def _read(doc: GltfFile, fps: float) -> GltfAsset:
             break
     if skin_i is None and skins:
         skin_i = 0
+    char_skins = {}   # skin index -> skin: the loaded one and those sharing its bones
     if skin_i is not None:
-        skin = doc.item("skins", skin_i, "skin")
-        joints = skin.get("joints")
-        if not isinstance(joints, list) or not joints:
-            doc.fail(f"skins[{skin_i}] has no joints")
-        for j in joints:
-            if not isinstance(j, int) or isinstance(j, bool) or not 0 <= j < nodes.N:
-                doc.fail(f"skins[{skin_i}].joints: node index {j!r} out of range")
-        if len(set(joints)) != len(joints):
-            doc.fail(f"skins[{skin_i}] lists a joint twice")
+        skin = _checked_skin(doc, nodes, skin_i)
+        char_skins[skin_i] = skin
+        joints = list(skin["joints"])
+        # Other skins of meshes in the scene that share a joint with these are
+        # the same character's (VRM avatars: one skin per body part).
+        grew = True
+        while grew:
+            grew = False
+            for n in mesh_nodes:
+                si = doc.js["nodes"][n].get("skin")
+                if si is None or si in char_skins:
+                    continue
+                other = _checked_skin(doc, nodes, si)
+                if set(other["joints"]) & set(joints):
+                    char_skins[si] = other
+                    joints += [j for j in other["joints"] if j not in set(joints)]
+                    grew = True
     else:
-        skin, joints = None, list(scene) or list(range(nodes.N))
+        skin = None
+        joints = _human_bone_nodes(doc, nodes) or list(scene) or list(range(nodes.N))
     rig = _Rig(doc, nodes, joints)
     skel = rig.skeleton()
     asset = GltfAsset(doc.path, skel, joint_nodes=rig.order.copy())
@@ -643,7 +723,7 @@ def _read(doc: GltfFile, fps: float) -> GltfAsset:
     Finv = np.linalg.inv(F)
 
     static = []
-    skinned_prims, skinned_nodes = [], []
+    groups = {}   # skin index -> (skin_i, skin, primitives, first mesh node)
     for n in mesh_nodes:
         nd = doc.js["nodes"][n]
         mi = nd["mesh"]
@@ -651,7 +731,7 @@ def _read(doc: GltfFile, fps: float) -> GltfAsset:
         prs = m.get("primitives")
         if not isinstance(prs, list) or not prs:
             doc.fail(f"meshes[{mi}] has no primitives")
-        uses_skin = skin is not None and nd.get("skin") == skin_i
+        uses_skin = nd.get("skin") in char_skins
         prims = []
         for pi, pr in enumerate(prs):
             if not isinstance(pr, dict):
@@ -662,8 +742,8 @@ def _read(doc: GltfFile, fps: float) -> GltfAsset:
         if not prims:
             continue
         if uses_skin:
-            skinned_prims.extend(prims)
-            skinned_nodes.append(n)
+            g = groups.setdefault(nd["skin"], (nd["skin"], char_skins[nd["skin"]], [], n))
+            g[2].extend(prims)
         elif "skin" in nd:
             warnings.warn(f"{doc.path}: mesh node {n} uses skins[{nd['skin']}], not the loaded "
                           f"skins[{skin_i}]; it is left out", GltfWarning, stacklevel=3)
@@ -679,7 +759,21 @@ def _read(doc: GltfFile, fps: float) -> GltfAsset:
                                      name=str(m.get("name") or nd.get("name") or f"mesh{mi}")))
     asset.static_meshes = static
 
-    if skinned_prims:
-        asset.mesh, asset.bind_matrix = build_skinned_mesh(doc, rig, skel, skin, skin_i, skinned_prims,
-                                                           skinned_nodes[0], nodes, F, Finv, G)
+    if groups:
+        # The loaded skin first: its B is the asset's bind matrix.
+        order = sorted(groups.values(), key=lambda g: g[0] != skin_i)
+        asset.mesh, asset.bind_matrix = build_skinned_mesh(doc, rig, skel, order, nodes, F, Finv, G)
     return asset
+
+
+def _checked_skin(doc, nodes: _Nodes, si) -> dict:
+    skin = doc.item("skins", si, "skin")
+    joints = skin.get("joints")
+    if not isinstance(joints, list) or not joints:
+        doc.fail(f"skins[{si}] has no joints")
+    for j in joints:
+        if not isinstance(j, int) or isinstance(j, bool) or not 0 <= j < nodes.N:
+            doc.fail(f"skins[{si}].joints: node index {j!r} out of range")
+    if len(set(joints)) != len(joints):
+        doc.fail(f"skins[{si}] lists a joint twice")
+    return skin

@@ -27,10 +27,16 @@ _COMP_DTYPE = {5120: np.dtype("i1"), 5121: np.dtype("u1"), 5122: np.dtype("<i2")
 _NORM_DIV = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0}
 _NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 # Required extensions we can honour: quantized attributes are read through the
-# generic accessor path; the material ones only change shading we do not do.
-_SUPPORTED_REQUIRED = {"KHR_mesh_quantization", "KHR_materials_unlit",
+# generic accessor path; Draco through :mod:`.gltf_draco` (which says what to
+# install when DracoPy is missing); the material ones only change shading we
+# do not do.
+_SUPPORTED_REQUIRED = {"KHR_mesh_quantization", "KHR_draco_mesh_compression", "KHR_materials_unlit",
                        "KHR_materials_emissive_strength", "KHR_materials_ior",
                        "KHR_materials_specular"}
+
+
+class GltfWarning(UserWarning):
+    """Something in a glTF file that we load approximately or repair (named in the text)."""
 
 
 # ------------------------------------------------------------ file container
@@ -131,10 +137,13 @@ class GltfFile:
                          strides=(stride, dtype.itemsize))
         return arr.copy()
 
-    def accessor(self, i, where: str, types=None, integer: bool = False) -> np.ndarray:
+    def accessor(self, i, where: str, types=None, integer: bool = False,
+                 finite: bool = True) -> np.ndarray:
         """Accessor ``i`` as ``(count, ncomp)``: float64 (normalised ints scaled
-        to 0..1 / -1..1), or int64 when ``integer`` (indices, joints)."""
-        key = (i, integer)
+        to 0..1 / -1..1), or int64 when ``integer`` (indices, joints).
+        ``finite=False`` lets NaN/inf through (skin weights, which the mesh
+        reader repairs) instead of refusing the file."""
+        key = (i, integer, finite)
         if key in self._acc_cache:
             return self._acc_cache[key]
         a = self.item("accessors", i, where)
@@ -164,7 +173,7 @@ class GltfFile:
             out = raw.astype(np.int64)
         elif ctype == 5126:
             out = raw.astype(np.float64)
-            if not np.all(np.isfinite(out)):
+            if finite and not np.all(np.isfinite(out)):
                 bad = int(np.nonzero(~np.isfinite(out).all(axis=1))[0][0])
                 self.fail(f"{where}: element {bad} holds NaN or infinity")
         elif a.get("normalized"):

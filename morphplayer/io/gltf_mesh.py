@@ -6,14 +6,21 @@ matrices).
 """
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from ..core.skinning import MeshPart, SkinnedMesh
-from .gltf_file import num_list
+from .gltf_draco import draco_primitive
+from .gltf_file import GltfWarning, num_list
 
 # ------------------------------------------------------------------ meshes
-def _tri_indices(doc, prim, V, where):
+def _tri_indices(doc, prim, V, where, decoded=None):
     mode = prim.get("mode", 4)
+    if decoded is not None:
+        if mode not in (4, 5, 6):
+            doc.fail(f"{where}: a Draco-compressed primitive must be triangles (mode {mode!r})")
+        return decoded   # Draco gives triangles whatever the mode
     if "indices" in prim:
         idx = doc.accessor(prim["indices"], where + " indices", ("SCALAR",), integer=True)[:, 0]
         if idx.size and (idx.min() < 0 or idx.max() >= V):
@@ -48,16 +55,31 @@ def read_primitive(doc, mi, pi, prim, want_skin):
     attrs = prim.get("attributes")
     if not isinstance(attrs, dict) or "POSITION" not in attrs:
         doc.fail(f"{where} has no POSITION attribute")
-    pos = doc.accessor(attrs["POSITION"], where + " POSITION", ("VEC3",))
+    draco = draco_primitive(doc, prim, where)
+    dec = draco[0] if draco is not None else {}
+
+    def fetch(name, types, integer, finite):
+        if name not in dec:
+            return doc.accessor(attrs[name], f"{where} {name}", types, integer, finite)
+        a = dec[name]
+        if integer and a.dtype.kind == "f":
+            doc.fail(f"{where} {name}: integer data required, the Draco attribute holds floats")
+        if finite and not integer and not np.all(np.isfinite(a)):
+            doc.fail(f"{where} {name}: Draco data holds NaN or infinity")
+        if a.shape[1] != int(types[0][-1]):
+            doc.fail(f"{where} {name}: Draco attribute has {a.shape[1]} components where {types[0]} is required")
+        return a.astype(np.int64) if integer else a.astype(np.float64)
+
+    pos = fetch("POSITION", ("VEC3",), False, True)
     V = pos.shape[0]
-    tris = _tri_indices(doc, prim, V, where)
+    tris = _tri_indices(doc, prim, V, where, None if draco is None else draco[1])
     if tris is None:
         return None
 
-    def attr(name, types, integer=False):
+    def attr(name, types, integer=False, finite=True):
         if name not in attrs:
             return None
-        a = doc.accessor(attrs[name], f"{where} {name}", types, integer)
+        a = fetch(name, types, integer, finite)
         if a.shape[0] != V:
             doc.fail(f"{where}: {name} has {a.shape[0]} elements for {V} vertices")
         return a
@@ -72,7 +94,7 @@ def read_primitive(doc, mi, pi, prim, want_skin):
         n = 0
         while f"JOINTS_{n}" in attrs or f"WEIGHTS_{n}" in attrs:
             j = attr(f"JOINTS_{n}", ("VEC4",), integer=True)
-            w = attr(f"WEIGHTS_{n}", ("VEC4",))
+            w = attr(f"WEIGHTS_{n}", ("VEC4",), finite=False)  # NaN/inf repaired later
             if j is None or w is None:
                 doc.fail(f"{where}: JOINTS_{n} and WEIGHTS_{n} must come together")
             js.append(j)
@@ -160,6 +182,64 @@ def merge_primitives(doc, prims, with_skin):
     return out
 
 
+def repair_weights(jt, wt, root_slot: int, nj: int | None = None):
+    """Make skin weights usable the way Blender and three.js read them.
+
+    jt ``(V, K)`` skin-joint slots (valid wherever the weight is positive;
+    with ``nj``, slots outside ``0..nj-1`` are never chosen); wt ``(V, K)``
+    raw weights that may hold NaN, +-inf, negatives, or rows whose sum is
+    far from 1.  Non-finite and negative weights become 0 and
+    each row is renormalised to sum 1.  A row with no finite positive weight
+    left is bound wholly (weight 1) to its strongest influence -- a ``+inf``
+    weight first (what its author meant), else the largest finite ``|w|`` --
+    or to ``root_slot`` when it has none (all zero or NaN).
+
+    Returns ``(jt, wt, repaired, bound)``: jt ``(V, K)`` with the slot of
+    every zero weight set to the row's first weighted slot (so no junk index
+    survives), wt ``(V, K)`` rows summing to 1, the number of rows that were
+    broken (a non-finite or negative weight, or no weight at all) and how
+    many of them were bound to one joint.  Rows that merely do not sum to 1
+    are renormalised without being counted: Khronos' own CesiumMan has sums
+    down to 0.18, and every viewer renormalises them.
+    """
+    wt = np.asarray(wt, np.float64)
+    jt = np.asarray(jt, np.int64).copy()
+    finite = np.isfinite(wt)
+    w = np.where(finite & (wt > 0), wt, 0.0)
+    tot = w.sum(axis=1)
+    none = ~(tot > 0)
+    repaired = ~finite.all(axis=1) | (wt < 0).any(axis=1) | none
+    if np.any(none):
+        rows = np.nonzero(none)[0]
+        sub = wt[rows]
+        score = np.where(np.isfinite(sub), np.abs(sub), -1.0)
+        score[sub == np.inf] = np.inf
+        score[sub == 0] = -1.0
+        if nj is not None:
+            js = jt[rows]
+            score[(js < 0) | (js >= nj)] = -1.0
+        k = np.argmax(score, axis=1)
+        has = score[np.arange(rows.size), k] > 0
+        w[rows] = 0.0
+        w[rows, k] = 1.0
+        jt[rows[~has], k[~has]] = root_slot
+        tot[rows] = 1.0
+    w /= tot[:, None]
+    first = np.argmax(w > 0, axis=1)
+    jt = np.where(w > 0, jt, jt[np.arange(jt.shape[0]), first][:, None])
+    return jt, w, int(repaired.sum()), int(none.sum())
+
+
+def _root_slot(skin, rig, kj) -> int:
+    """Skin slot of the skin's root joint: ``skin.skeleton`` where it is one of
+    the skin's joints, else the joint nearest the skeleton's root."""
+    sk = skin.get("skeleton")
+    joints = skin["joints"]
+    if isinstance(sk, int) and sk in joints:
+        return joints.index(sk)
+    return int(np.argmin(kj))
+
+
 def transform_normals(m, n):
     a = m[:3, :3]
     c = np.stack([np.cross(a[:, 1], a[:, 2]), np.cross(a[:, 2], a[:, 0]), np.cross(a[:, 0], a[:, 1])], axis=1)
@@ -168,7 +248,10 @@ def transform_normals(m, n):
     return out / np.where(ln > 0, ln, 1.0)
 
 
-def build_skinned_mesh(doc, rig, skel, skin, skin_i, prims, mesh_node, nodes, F, Finv, G):
+def _skin_bind(doc, rig, skin, skin_i, mesh_node, nodes, G):
+    """``(kj, GI, B)`` of one skin: its joints' skeleton indices, glTF's rest
+    skinning matrices ``G_j @ IBM_j`` and the bind matrix ``B`` baked into
+    its vertices (see the module doc of :mod:`.gltf`)."""
     where = f"skins[{skin_i}]"
     joints = skin["joints"]
     nj = len(joints)
@@ -183,35 +266,76 @@ def build_skinned_mesh(doc, rig, skel, skin, skin_i, prims, mesh_node, nodes, F,
     kj = np.array([rig.jindex[j] for j in joints], np.int64)
     GI = G[kj] @ ib  # glTF's rest skinning matrices
     ref = GI[0]
-    scale = max(np.abs(ref[:3, 3]).max(), np.abs(ref[:3, :3]).max(), 1e-12)
-    if np.abs(GI - ref).max() <= 1e-4 * scale:
+    if np.abs(GI - ref).max() <= 1e-4 * _mat_scale(ref):
         B = ref.copy()
     else:
         B = nodes.world(mesh_node)
     if abs(np.linalg.det(B[:3, :3])) < 1e-12:
         doc.fail(f"{where}: the bind transform is singular")
-    Binv = np.linalg.inv(B)
-    inv_bind = Finv.copy()  # non-skin joints: F @ inverse_bind = I at rest
-    inv_bind[kj] = Finv[kj] @ GI @ Binv
+    return kj, GI, B
 
-    merged = merge_primitives(doc, prims, True)
-    pos = merged["positions"] @ B[:3, :3].T + B[:3, 3]
-    nrm = None if merged["normals"] is None else transform_normals(B, merged["normals"])
+
+def _mat_scale(m) -> float:
+    return max(float(np.abs(m[..., :3, 3]).max()), float(np.abs(m[..., :3, :3]).max()), 1e-12)
+
+
+def build_skinned_mesh(doc, rig, skel, groups, nodes, F, Finv, G):
+    """One :class:`SkinnedMesh` of every group ``(skin_i, skin, prims,
+    mesh_node)``: the skins of one character (a VRM avatar has one per body
+    part, over shared bones).  Each skin's vertices are baked with its own
+    ``B``; the inverse bind of a joint must then agree between the skins that
+    share it (they were bound in one pose), else the later skin's meshes are
+    left out with a warning.  Returns ``(mesh, B of the first skin)``."""
+    inv_bind = Finv.copy()  # non-skin joints: F @ inverse_bind = I at rest
+    have = np.zeros(len(Finv), bool)
+    baked, used_prims, B_first, first_node = [], [], None, None
+    n_fixed = n_bound = 0
+    for skin_i, skin, prims, mesh_node in groups:
+        where = f"skins[{skin_i}]"
+        kj, GI, B = _skin_bind(doc, rig, skin, skin_i, mesh_node, nodes, G)
+        cand = Finv[kj] @ GI @ np.linalg.inv(B)
+        shared = have[kj]
+        if np.any(shared) and np.abs(cand[shared] - inv_bind[kj[shared]]).max() > 1e-4 * _mat_scale(cand):
+            warnings.warn(f"{doc.path}: mesh node {mesh_node} uses {where}, bound in another pose than "
+                          f"the skin loaded first; it is left out", GltfWarning, stacklevel=4)
+            continue
+        inv_bind[kj] = cand
+        have[kj] = True
+        if B_first is None:
+            B_first, first_node = B, mesh_node
+        nj = len(kj)
+        root = _root_slot(skin, rig, kj)
+        for p in prims:
+            if p["joints"] is None:   # a primitive of a skinned mesh without skin attributes
+                jt = np.full((p["positions"].shape[0], 1), root, np.int64)
+                wt = np.ones((p["positions"].shape[0], 1))
+            else:
+                jt, wt = p["joints"], p["weights"]
+                # Exporters leave junk indices on zero-weight influences: only
+                # weighted ones must name a skin joint (NaN and negative weights
+                # are zeroed below, so their indices do not matter either).
+                bad = (wt > 0) & ((jt < 0) | (jt >= nj))
+                if np.any(bad):
+                    doc.fail(f"{where}: JOINTS_0 holds joint {int(jt[bad].max())} but the skin has {nj} joints")
+                jt, wt, nf, nb = repair_weights(jt, wt, root, nj)
+                n_fixed, n_bound = n_fixed + nf, n_bound + nb
+            q = dict(p)
+            q["positions"] = p["positions"] @ B[:3, :3].T + B[:3, 3]
+            q["normals"] = None if p["normals"] is None else transform_normals(B, p["normals"])
+            q["joints"], q["weights"] = kj[jt], wt
+            baked.append(q)
+            used_prims.append(p)
+    if not baked:
+        return None, None
+    if n_fixed:
+        warnings.warn(f"{doc.path}: skin weights of {n_fixed} vertices repaired (NaN, infinite or "
+                      f"negative weights zeroed, sums renormalised; {n_bound} with no weight left "
+                      "bound wholly to one joint)", GltfWarning, stacklevel=4)
+    merged = merge_primitives(doc, baked, True)
+    pos, nrm = merged["positions"], merged["normals"]
+    # merge_primitives pads narrower influence sets with (joint 0, weight 0).
     jt, wt = merged["joints"], merged["weights"]
-    if np.any(wt < 0):
-        doc.fail("skinned mesh: negative vertex weight")
-    # Exporters leave junk indices on zero-weight influences: only weighted
-    # ones must name a skin joint.
-    bad = (wt > 0) & ((jt < 0) | (jt >= nj))
-    if np.any(bad):
-        doc.fail(f"{where}: JOINTS_0 holds joint {int(jt[bad].max())} but the skin has {nj} joints")
-    jt = kj[np.where(wt > 0, jt, 0)]
-    tot = wt.sum(axis=1)
-    zero = tot <= 0
-    if np.any(zero):
-        wt[zero, 0] = 1.0
-        tot[zero] = 1.0
-    wt = wt / tot[:, None]
+    B, mesh_node, prims = B_first, first_node, used_prims
     textures = {}   # texture index -> image, each read once
 
     def texture_of(ref):
