@@ -182,3 +182,35 @@ def test_time_warp_without_a_gait_cycle_is_a_warning_and_plain_blend(tmp_path, c
     assert rc == 0 and "warning" not in err, err
     assert (tmp_path / "w.bvh").read_bytes() == (tmp_path / "p.bvh").read_bytes()
     assert (tmp_path / "w.report.json").read_bytes() == (tmp_path / "p.report.json").read_bytes()
+
+
+@pytest.mark.parametrize("a, b, extra", [
+    ("02_01", "09_01", ["--length", "0.77"]),                  # B's window ended 3.3 ms past B's end
+    ("09_01", "cmu_12_01_walk", ["--length", "0.3"]),          # A's, by rounding the window to frames
+    ("09_01", "02_01", ["--length", "1.01", "--time-warp"]),   # the warp stretched a candidate's window
+])
+def test_auto_picks_a_window_that_fits(tmp_path, capsys, identity_map, a, b, extra):
+    """`--at auto` cases that used to be refused ("runs past its end") now write
+    the morph, and every clip time the report samples lies inside its clip."""
+    from morphplayer.io.bvh import read_bvh
+    pa, pb = data_file(f"bvh/{a}.bvh"), data_file(f"bvh/{b}.bvh")
+    out = tmp_path / "m.bvh"
+    rc, err = run(capsys, "transition", str(pa), str(pb), "--map", identity_map, *extra, "-o", str(out))
+    assert rc == 0, err
+    rep = json.loads(out.with_name("m.report.json").read_text())
+    for key, p in (("a_time", pa), ("b_time", pb)):
+        t = [x for x in rep[key] if x is not None]
+        assert 0.0 <= min(t) and max(t) <= read_bvh(p).duration + 1e-6
+
+
+def test_time_warp_stretching_the_window_past_a_clip_is_one_line(tmp_path, capsys, identity_map):
+    """The walk 02_01 cut to 1.65 s into the run 02_03 with a 1.4 s window:
+    warped, the window covers 1.68 s of the walk, so no start fits."""
+    from morphplayer.io.bvh import format_bvh, read_bvh
+    walk = tmp_path / "walk.bvh"
+    walk.write_text(format_bvh(read_bvh(data_file("bvh/02_01.bvh")).slice(1, 200)))
+    out = tmp_path / "m.bvh"
+    rc, err = run(capsys, "transition", str(walk), str(data_file("bvh/02_03.bvh")), "--map", identity_map,
+                  "--length", "1.4", "--time-warp", "-o", str(out))
+    assert rc == 2 and err.startswith(f"morphplayer: {walk}: the window (1.4 s, ") and "with time warp" in err
+    assert len(err.strip().splitlines()) == 1 and not out.exists()

@@ -17,8 +17,9 @@ are the clip times (seconds) sampled for OUT frame k, null where that clip
 is not shown (weight 1 / 0); ``weights[k]`` is the morph weight ``w``.
 
 ``--at auto`` (default) picks the best-matching frames
-(:mod:`morphplayer.core.motion_match`); ``FA:FB`` opens the window at A's
-frame FA and B's frame FB.  The map may run A -> B or B -> A.
+(:mod:`morphplayer.core.motion_match`) among the windows that fit both
+clips (with ``--time-warp``, the warped spans); ``FA:FB`` opens the window
+at A's frame FA and B's frame FB.  The map may run A -> B or B -> A.
 
 Bad input -- files, a map that does not fit or makes the meta-skeleton
 ambiguous, a window longer than either clip or running past one's end,
@@ -64,6 +65,7 @@ def run(args) -> int:
     import numpy as np
 
     from ..core.motion import Motion
+    from ..core.motion_match import WindowError
     from ..errors import InputError, atomic_write
     from ..io.bvh import format_bvh
     from ..io.load import load_motion, split_spec
@@ -97,8 +99,11 @@ def run(args) -> int:
     # The player's own Session builds the morph (map binding, meta-skeleton,
     # matching, plan, rig), so the file holds what `view` shows for the same
     # settings with both clips clamped (an export has an end).
-    session = Session(Character(ma, None, False, "a"), Character(mb, None, False, "b"), mapping,
-                      TransitionSettings(at, L, args.curve, bool(args.time_warp)), path=args.map)
+    try:
+        session = Session(Character(ma, None, False, "a"), Character(mb, None, False, "b"), mapping,
+                          TransitionSettings(at, L, args.curve, bool(args.time_warp)), path=args.map)
+    except WindowError as e:  # --at auto: no window fits (time warp can stretch it past a clip)
+        raise InputError((pa, pb)[e.side], f"{e}; use a shorter --length") from None
     meta, plan, rig = session.meta, session.plan, session.rig
     cost = session.matches.best.cost if at == "auto" else None
     if args.time_warp and plan.periods is None:

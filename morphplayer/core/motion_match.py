@@ -35,9 +35,17 @@ square roots of the weights so the whole matrix is one matmul,
 
 Window cost (:func:`window_costs`): the mean of ``d(i + k, j + k)`` over the
 ``K`` analysis frames of the window (``K = round(L * rate) + 1``), computed for
-all ``(i, j)`` at once from cumulative sums along the diagonals.  Start pairs
-whose window would run past the end of a clamped clip are not candidates; a
-looping clip wraps.  :func:`find_matches` returns the local minima of the
+all ``(i, j)`` at once from cumulative sums along the diagonals.
+
+Only windows that fit are candidates.  On a clamped clip a start ``t`` fits
+when ``t + e <= duration``, where ``e`` is the clip time the window covers
+there (``length``, or under time warping the plan's warped span,
+``TransitionPlan.b_end - b_start``): decided in seconds, not by rounding the
+window to analysis frames (which let the last candidate run up to half an
+analysis frame past the end).  On a looping clip every start of one cycle is
+a candidate and its window wraps.  The cost itself is summed along the
+unwarped diagonal (the warp only moves where a window ends).
+:func:`find_matches` returns the local minima of the
 window cost (``scipy.ndimage.minimum_filter`` over +-0.1 s), best first, with
 their costs, and the cost of the paper's default (both first frames);
 the best is never worse than that default, since it is a candidate too.
@@ -61,11 +69,20 @@ from .meta_skeleton import MetaSkeleton
 from .motion import Motion
 from .transforms import qconj, qmul, qrot
 
-__all__ = ["DEFAULT_WEIGHTS", "MAX_FRAMES", "Match", "MatchResult", "pose_features", "distance_matrix",
-           "window_costs", "find_matches", "estimate_period", "analysis_rate", "feature_bones"]
+__all__ = ["DEFAULT_WEIGHTS", "MAX_FRAMES", "FIT_TOL", "Match", "MatchResult", "WindowError", "pose_features",
+           "distance_matrix", "window_costs", "find_matches", "estimate_period", "analysis_rate", "feature_bones"]
 
 DEFAULT_WEIGHTS = {"direction": 1.0, "velocity": 0.1, "turn": 0.1}
 MAX_FRAMES = 1200
+FIT_TOL = 1e-9     # seconds: a window may end this far past a clamped clip's end (float round-off)
+
+
+class WindowError(ValueError):
+    """The window does not fit a clamped clip; ``side`` is 0 (A) or 1 (B)."""
+
+    def __init__(self, side: int, message: str):
+        super().__init__(message)
+        self.side = side
 
 
 @dataclass(frozen=True)
@@ -81,10 +98,12 @@ class MatchResult:
     """:func:`find_matches`' answer.
 
     matches: local minima, best first; first_frames_cost: the window cost of
-    starting both clips at their first frame (None if that window does not
-    fit); rate: the analysis rate (frames per second); window: ``K``;
-    costs: the window cost matrix ``(candidate starts of A, of B)``, ``inf``
-    where not a candidate; distances: the per-frame distance matrix.
+    starting both clips at their first frame; rate: the analysis rate (frames
+    per second); window: ``K``; costs: the window cost matrix ``(candidate
+    starts of A, of B)``, start ``i`` at time ``i / rate``; distances: the
+    per-frame distance matrix; durations, extents, loops: per clip its
+    duration (s), the clip time (s) the window covers, whether it loops --
+    what decides which starts fit (:meth:`fits`, :meth:`latest_start`).
     """
     matches: list
     first_frames_cost: float | None
@@ -92,24 +111,56 @@ class MatchResult:
     window: int
     costs: np.ndarray
     distances: np.ndarray
+    durations: tuple = (float("inf"), float("inf"))
+    extents: tuple = (0.0, 0.0)
+    loops: tuple = (False, False)
 
     @property
     def best(self) -> Match:
         return self.matches[0]
 
+    def latest_start(self, side: int) -> float:
+        """The latest start (s) on clip ``side`` whose window fits: ``duration -
+        extent`` on a clamped clip, ``inf`` on a looping one (it wraps)."""
+        if self.loops[side]:
+            return float("inf")
+        return float(self.durations[side] - self.extents[side])
+
+    def fits(self, a_time: float, b_time: float) -> bool:
+        """Whether a window opening at these clip times stays inside both clips."""
+        return all(0.0 <= t <= self.latest_start(s) + FIT_TOL or (self.loops[s] and t >= 0.0)
+                   for s, t in enumerate((a_time, b_time)))
+
+    def clamp(self, a_time: float, b_time: float) -> tuple:
+        """The nearest start times that fit (each clamped into ``[0, latest_start]``)."""
+        return tuple(float(min(max(t, 0.0), self.latest_start(s))) for s, t in enumerate((a_time, b_time)))
+
+    def clamp_frames(self, a_frame: float, b_frame: float, fps_a: float, fps_b: float) -> tuple:
+        """Start frames (frame ``f`` of a clip at ``fps`` opens at ``f / fps``) moved
+        to the nearest that fit: each into ``[0, last]``, ``last`` the latest whole
+        frame whose window ends inside a clamped clip (a looping clip's are kept)."""
+        out = []
+        for s, (f, fps) in enumerate(((a_frame, fps_a), (b_frame, fps_b))):
+            f = max(float(f), 0.0)
+            last = self.latest_start(s)
+            if np.isfinite(last):
+                k = float(np.floor(last * fps + 1e-6))
+                if k / fps > last + FIT_TOL:       # the 1e-6 frame of slack let one too many in
+                    k -= 1.0
+                f = min(f, max(k, 0.0))
+            out.append(f)
+        return tuple(out)
+
     def cost_at(self, a_time: float, b_time: float) -> float:
-        """Window cost of starting at these times (nearest analysis frames)."""
+        """Window cost of starting at these times (nearest analysis frames);
+        ``inf`` where the window does not fit."""
+        if not self.fits(a_time, b_time):
+            return float("inf")
         i = int(round(a_time * self.rate))
         j = int(round(b_time * self.rate))
-        i = i % self.costs.shape[0] if self._loops[0] else i
-        j = j % self.costs.shape[1] if self._loops[1] else j
-        if not (0 <= i < self.costs.shape[0]):
-            return float("inf")
-        if not (0 <= j < self.costs.shape[1]):
-            return float("inf")
+        i = i % self.costs.shape[0] if self.loops[0] else min(i, self.costs.shape[0] - 1)
+        j = j % self.costs.shape[1] if self.loops[1] else min(j, self.costs.shape[1] - 1)
         return float(self.costs[i, j])
-
-    _loops: tuple = (False, False)
 
 
 def feature_bones(meta: MetaSkeleton) -> np.ndarray:
@@ -220,26 +271,34 @@ def window_costs(D: np.ndarray, K: int, n_a: int, n_b: int) -> np.ndarray:
 
 
 def find_matches(meta: MetaSkeleton, motion_a: Motion, motion_b: Motion, length: float,
-                 loops=(False, False), weights: dict | None = None, top: int = 8) -> MatchResult:
+                 loops=(False, False), weights: dict | None = None, top: int = 8,
+                 extents=None) -> MatchResult:
     """Ranked transition candidates for a window of ``length`` seconds (module docstring).
 
-    Raises ValueError when the window does not fit a clamped clip."""
+    extents: ``(eA, eB)`` the clip time (s) the window covers in A and in B
+    (default ``(length, length)``; time warping changes them).  Every
+    candidate start fits: ``start + extent <= duration`` on a clamped clip.
+    Raises :class:`WindowError` (a ValueError) when no window fits a clamped clip."""
     la, lb = (bool(x) for x in loops)
-    dur = (motion_a.duration, motion_b.duration)
-    for s, (d, lp) in enumerate(zip(dur, (la, lb))):
-        if not lp and length > d + 1e-9:
-            raise ValueError(f"the window ({length:g} s) is longer than {'AB'[s]} ({d:g} s)")
-    spans = [d + (length if lp else 0.0) for d, lp in zip(dur, (la, lb))]
+    length = float(length)
+    ext = (length, length) if extents is None else tuple(float(e) for e in extents)
+    dur = (float(motion_a.duration), float(motion_b.duration))
+    for s, (d, e, lp) in enumerate(zip(dur, ext, (la, lb))):
+        if not lp and e > d + FIT_TOL:
+            warped = f", {e:.3f} s of {'AB'[s]} with time warp" if abs(e - length) > FIT_TOL else ""
+            raise WindowError(s, f"the window ({length:g} s{warped}) is longer than {'AB'[s]} ({d:g} s)")
+    # spans sampled: a clamped clip up to its last start plus the window, a looping one a cycle more
+    spans = [d + length if lp else max(d, d - e + length) for d, e, lp in zip(dur, ext, (la, lb))]
     rate = analysis_rate(motion_a, spans)
     K = int(round(length * rate)) + 1
-    # candidate starts: a clamped clip's whose window fits, a looping clip's over one cycle
+    # candidate starts i / rate: a clamped clip's whose window fits (in seconds), a looping clip's over one cycle
     n = []
-    for d, lp in zip(dur, (la, lb)):
-        frames = int(np.floor(d * rate + 1e-9)) + 1
-        n.append(max(frames - 1, 1) if lp else frames - K + 1)
+    for d, e, lp in zip(dur, ext, (la, lb)):
+        if lp:
+            n.append(max(int(np.floor(d * rate + 1e-9)), 1))
+        else:
+            n.append(int(np.floor((d - e + FIT_TOL) * rate)) + 1)
     n_a, n_b = n
-    if n_a < 1 or n_b < 1:
-        raise ValueError(f"the window ({length:g} s) does not fit the clips")
     ta = np.arange(n_a + K - 1) / rate
     tb = np.arange(n_b + K - 1) / rate
     from .retarget import hip_height
@@ -262,9 +321,7 @@ def find_matches(meta: MetaSkeleton, motion_a: Motion, motion_b: Motion, length:
         matches.append(Match(i / rate, j / rate, float(C[i, j])))
         if len(matches) >= top:
             break
-    res = MatchResult(matches, float(C[0, 0]), rate, K, C, D)
-    res._loops = (la, lb)
-    return res
+    return MatchResult(matches, float(C[0, 0]), rate, K, C, D, dur, ext, (la, lb))
 
 
 def estimate_period(meta: MetaSkeleton, side: int, motion: Motion, loop: bool = False,

@@ -274,12 +274,33 @@ class Session(Clock):
     def matches(self):
         """The ranked frame matches (:class:`~morphplayer.core.motion_match.MatchResult`)
         for the current window length, computed on first use."""
-        key = (self.settings.length, id(self.meta))
+        ext = self._window_extents()
+        key = (self.settings.length, ext, id(self.meta))
         if self._matches is None or self._match_key != key:
             self._matches = find_matches(self.meta, self.a.motion, self.b.motion, self.settings.length,
-                                         (self.a.loop, self.b.loop))
+                                         (self.a.loop, self.b.loop), extents=ext)
             self._match_key = key
         return self._matches
+
+    def _window_extents(self) -> tuple:
+        """``(eA, eB)``: the clip time (s) the window covers in A and in B -- the
+        length, or under time warping the warped spans -- so that automatic
+        matching ranks only windows that fit (:func:`find_matches`)."""
+        st = self.settings
+        periods = self._warp_periods()
+        if periods is None:
+            return (st.length, st.length)
+        p = TransitionPlan(0.0, 0.0, st.length, st.curve, periods)
+        return (p.a_end, p.b_end)
+
+    def _warp_periods(self):
+        """The gait periods the plan warps with, or None (time warp off, or no cycle found)."""
+        if not self.settings.time_warp:
+            return None
+        if self._periods is None:
+            self._periods = (estimate_period(self.meta, 0, self.a.motion, self.a.loop),
+                             estimate_period(self.meta, 1, self.b.motion, self.b.loop))
+        return None if None in self._periods else self._periods
 
     def weight_at(self, t) -> float:
         return float(self.plan.times(float(t))[2])
@@ -405,14 +426,7 @@ class Session(Clock):
                 if not (0 <= f <= m.num_frames - 1):
                     raise ValueError(f"frame {f:g} is out of range for {'AB'[s]} (0..{m.num_frames - 1})")
             ta0, tb0 = fa / ma.fps, fb / mb.fps
-        periods = None
-        if st.time_warp:
-            if self._periods is None:
-                self._periods = (estimate_period(self.meta, 0, ma, self.a.loop),
-                                 estimate_period(self.meta, 1, mb, self.b.loop))
-            if None not in self._periods:
-                periods = self._periods
-        self.plan = TransitionPlan(ta0, tb0, st.length, st.curve, periods)
+        self.plan = TransitionPlan(ta0, tb0, st.length, st.curve, self._warp_periods())
         self.rig.realign(self.plan)
 
     # ------------------------------------------------------------ loading

@@ -149,3 +149,65 @@ def test_gait_periods():
     rp = np.concatenate([cyc.root_pos[:120]] * 3)
     rep = Motion(walk.skeleton, walk.fps, lr, rp)
     assert estimate_period(_meta(rep, rep), 0, rep) == pytest.approx(1.0, abs=0.02)
+
+
+# ---------------------------------------------------------------- windows that fit
+def _assert_all_fit(res, ma, mb, extents):
+    """Every ranked candidate, and every finite cell of the cost matrix, opens a
+    window that ends inside both (clamped) clips."""
+    for m in res.matches:
+        assert m.a_time + extents[0] <= ma.duration + 1e-9, (m, ma.duration)
+        assert m.b_time + extents[1] <= mb.duration + 1e-9, (m, mb.duration)
+        assert res.fits(m.a_time, m.b_time)
+    na, nb = res.costs.shape
+    assert (na - 1) / res.rate + extents[0] <= ma.duration + 1e-9
+    assert (nb - 1) / res.rate + extents[1] <= mb.duration + 1e-9
+    # ... and the cells are all the starts that fit: one analysis frame later does not
+    assert na / res.rate + extents[0] > ma.duration and nb / res.rate + extents[1] > mb.duration
+
+
+@pytest.mark.parametrize("names, length", [
+    (("02_01.bvh", "09_01.bvh"), 0.77),   # used to rank B at 0.467 s: 3.3 ms past B's end (K rounded down)
+    (("09_01.bvh", "cmu_12_01_walk.bvh"), 0.3),
+    (("01_01.bvh", "02_01.bvh"), 1.01),   # a 23 s clip: the analysis rate is lowered (MAX_FRAMES)
+    (("02_03.bvh", "01_01.bvh"), 1.31),
+])
+def test_every_ranked_candidate_fits_both_clips(names, length):
+    ma, mb = (_bvh(n) for n in names)
+    res = find_matches(_meta(ma, mb), ma, mb, length)
+    _assert_all_fit(res, ma, mb, (length, length))
+    if "01_01.bvh" in names:
+        assert res.rate < ma.fps
+
+
+def test_extents_bound_the_candidates():
+    """Time warping stretches the window in one clip: given the warped spans,
+    only starts whose warped window fits are ranked."""
+    ma, mb = _bvh("02_01.bvh"), _bvh("09_01.bvh")
+    ext = (1.3, 0.8)                       # A's window covers 1.3 s of A, B's 0.8 s of B
+    res = find_matches(_meta(ma, mb), ma, mb, 1.0, extents=ext)
+    _assert_all_fit(res, ma, mb, ext)
+    assert res.latest_start(0) == pytest.approx(ma.duration - 1.3)
+    assert not res.fits(ma.duration - 1.2, 0.0) and res.cost_at(ma.duration - 1.2, 0.0) == np.inf
+    assert res.clamp(ma.duration, -1.0) == pytest.approx((ma.duration - 1.3, 0.0))
+    with pytest.raises(ValueError, match=r"longer than B") as e:
+        find_matches(_meta(ma, mb), ma, mb, 1.0, extents=(1.0, mb.duration + 0.01))
+    assert e.value.side == 1
+
+
+def test_a_looping_clip_wraps_the_window():
+    """Fox's Walk (0.71 s) loops: a 1.5 s window onto it is allowed and wraps;
+    every start of its cycle is a candidate.  Clamped, the same is refused."""
+    from morphplayer.io.gltf import read_gltf
+    from morphplayer.io.mapfile import read_mapfile
+    a = _bvh("02_01.bvh")
+    fox = read_gltf(data_file("gltf/Fox.glb")).animations["Walk"]
+    meta = _meta(a, fox, read_mapfile("tests/data/map_cmu_fox.json"))
+    res = find_matches(meta, a, fox, 1.5, (False, True))
+    assert res.costs.shape[1] == int(np.floor(fox.duration * res.rate + 1e-9))   # one cycle
+    assert np.all(np.isfinite(res.costs))
+    assert all(m.b_time + 1.5 > fox.duration for m in res.matches)              # each one wraps
+    assert all(m.a_time + 1.5 <= a.duration + 1e-9 for m in res.matches)        # A is clamped
+    assert res.fits(0.0, 5 * fox.duration) and res.latest_start(1) == np.inf
+    with pytest.raises(ValueError, match="longer than B"):
+        find_matches(meta, a, fox, 1.5, (False, False))

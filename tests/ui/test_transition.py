@@ -92,3 +92,42 @@ def test_the_heat_map_shows_the_matrix_the_right_way_up(make_ui):
             pix_flipped.append(img[int(y0 + (1 - v) * h), int(x0 + u * w)].sum())
     assert np.corrcoef(vals, pix)[0, 1] > 0.9
     assert np.corrcoef(vals, pix_flipped)[0, 1] < 0.5
+
+
+@pytest.fixture
+def clamped_scene(tmp_path):
+    """A walk (02_01, 2.9 s) into a run (09_01, 1.2 s), both clamped, 1 s window."""
+    import json
+    from morphplayer.core.correspondence import identity_mapping
+    from morphplayer.io.bvh import read_bvh
+    from morphplayer.io.mapfile import write_mapfile
+    from tests.conftest import data_file
+    for name in ("02_01", "09_01"):   # a scene names files inside its folder
+        (tmp_path / f"{name}.bvh").write_bytes(data_file(f"bvh/{name}.bvh").read_bytes())
+    write_mapfile(tmp_path / "id.map.json", identity_mapping(read_bvh(tmp_path / "02_01.bvh").skeleton))
+    scene = tmp_path / "clamped.scene.json"
+    scene.write_text(json.dumps({"version": 1, "a": {"motion": "02_01.bvh", "loop": False},
+                                 "b": {"motion": "09_01.bvh", "loop": False}, "map": "id.map.json",
+                                 "transition": {"at": "auto", "length": 1.0}}))
+    return scene
+
+
+def test_a_pick_past_a_clips_end_is_clamped_and_said(make_ui, clamped_scene):
+    """Frames whose window would run past B's end move to B's last start that
+    fits, and the panel says why; the session's window then ends inside B."""
+    ui, d = make_ui(SIZE, scene=clamped_scene)
+    s, panel = ui.app.session, ui.app.panels["transition"]
+    mb = s.b.motion
+    last = int(np.floor((mb.duration - 1.0) * mb.fps + 1e-6))       # B's latest start frame that fits
+    assert panel.pick(20, mb.num_frames - 5)                         # moved
+    assert s.settings.at == (20, last)
+    assert s.plan.b_end <= mb.duration + 1e-9 < (last + 1) / mb.fps + 1.0
+    err = ui.app.last_error
+    assert f"B frame {mb.num_frames - 5}" in err and "past B's end" in err and f"B frame {last} instead" in err
+    # a start that fits is taken as it is
+    assert not panel.pick(20, last) and s.settings.at == (20, last)
+    # every cell of the heat map, and every candidate row, opens a window that fits
+    for i, j, _ in scene_io.candidates(s):
+        assert not panel.pick(round(i), round(j)), (i, j)
+        assert s.plan.a_end <= s.a.motion.duration + 1e-9 and s.plan.b_end <= mb.duration + 1e-9
+    d.frames(2)

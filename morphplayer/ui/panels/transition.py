@@ -160,10 +160,7 @@ class TransitionPanel(Panel):
                 imgui.set_tooltip(f"A frame {i}, B frame {j}: " +
                                   (f"distance {d:.3g}" if np.isfinite(d) else "the window does not fit here"))
                 if imgui.is_mouse_clicked(imgui.MouseButton_.left):
-                    if np.isfinite(d):
-                        self.pick(i, j)
-                    else:
-                        self.app.report(f"A frame {i}, B frame {j}: the window does not fit the clips there")
+                    self.pick(i, j)    # clamped there to a start that fits, saying so
             implot.end_plot()
 
     def _marks(self, s, tr) -> None:
@@ -213,9 +210,28 @@ class TransitionPanel(Panel):
     def release(self) -> None:
         self._release_texture()
 
-    def pick(self, i: int, j: int) -> None:
-        """Start the morph at frame ``i`` of A and ``j`` of B (manual)."""
-        self.app.set_transition(at=(int(i), int(j)))
+    def pick(self, i: int, j: int) -> bool:
+        """Start the morph at frame ``i`` of A and ``j`` of B (manual).
+
+        A start whose window would run past the end of a clamped clip (a cell
+        rounded up to a clip frame, a stale candidate after the length changed)
+        is moved to the latest frame that fits, and the panel says why rather
+        than leaving an export to refuse it later.  Returns whether it was moved."""
+        s = self.session
+        ok, res = self.app.guarded("pose distance", lambda: s.matches)
+        ci, cj = int(i), int(j)
+        if ok:
+            fa, fb = s.a.motion.fps, s.b.motion.fps
+            ci, cj = (int(x) for x in res.clamp_frames(i, j, fa, fb))
+        if (ci, cj) != (int(i), int(j)):
+            moved = [(side, g, m) for side, f, g, m in (("A", int(i), ci, s.a.motion), ("B", int(j), cj, s.b.motion))
+                     if f != g]
+            past = " and ".join(f"{side}'s end ({m.duration:.2f} s)" for side, _, m in moved)
+            instead = ", ".join(f"{side} frame {g}" for side, g, _ in moved)
+            self.app.report(f"A frame {int(i)}, B frame {int(j)}: the {s.settings.length:g} s window would run "
+                            f"past {past}; starting at {instead} instead")
+        self.app.set_transition(at=(ci, cj))
+        return (ci, cj) != (int(i), int(j))
 
     def _candidates(self, s, tr) -> None:
         cands = scene_io.candidates(s)
