@@ -54,13 +54,18 @@ class SkeletonDraw:
     positions: ``(J, 3)`` or ``(N, J, 3)`` joint world positions;
     parents: ``(J,)`` parent indices (root -1);
     color: RGBA 0..1; radius: joint sphere radius (None: from bone lengths);
-    xray: draw on top of meshes (depth test off) - a debug overlay.
+    xray: draw on top of meshes (depth test off) - a debug overlay;
+    end_positions ``(E, 3)`` or ``(N, E, 3)``: End Site world positions, each
+    drawn as a bone from joint ``end_parents[e]`` (no sphere), so feet and
+    paws reach their tips (and the ground measured with them).
     """
     positions: np.ndarray
     parents: np.ndarray
     color: tuple = (0.95, 0.75, 0.25, 1.0)
     radius: float | None = None
     xray: bool = False
+    end_positions: np.ndarray | None = None
+    end_parents: np.ndarray | None = None
 
 
 @dataclass

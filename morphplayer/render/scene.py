@@ -34,6 +34,7 @@ from ..core.skinning import skin_vertices, skinning_matrices
 from ..errors import InputError
 from ..io.load import load_motion_and_asset, split_spec, unnamed_choice_note
 from .frame import CharacterDraw, Frame, SkeletonDraw
+from .skeleton_draw import lowest_point
 
 SKELETON_COLORS = {"a": (0.95, 0.62, 0.20, 1.0), "b": (0.25, 0.55, 0.95, 1.0)}
 
@@ -174,10 +175,13 @@ def _place(scene: Scene) -> None:
             skin = skinning_matrices(wr[:, c.joint_map], wp[:, c.joint_map], c.mesh.inverse_bind)
             pts = skin_vertices(c.mesh, skin)
             sizes.append(c.mesh.size())
+            low = float(pts[..., 1].min())
         else:
-            pts = np.concatenate([wp, end_site_positions(c.motion.skeleton, wr, wp)], 1)
+            # drawn as a skeleton: the ground under its lowest drawn vertex (End
+            # Site bones included), so its feet touch the ground
+            low = lowest_point([_skeleton_draw(c, wr[k], wp[k]) for k in range(len(times))])
             sizes.append(c.motion.skeleton.height())
-        lows.append(float(pts[..., 1].min()))
+        lows.append(low)
         d = c.motion.root_pos[-1] - c.motion.root_pos[0]
         d[1] = 0
         dirs.append(d)
@@ -209,20 +213,28 @@ def frames_from_scene(scene: Scene, times) -> list:
             skin = skinning_matrices(wr[:, c.joint_map], wp[:, c.joint_map], c.mesh.inverse_bind)
             per_char.append((c, skin, None))
         else:
-            per_char.append((c, None, wp))
+            per_char.append((c, None, (wr, wp)))
     frames = []
     for k, t in enumerate(times):
         chars, skels = [], []
-        for c, skin, wp in per_char:
+        for c, skin, pose in per_char:
             if skin is not None:
                 chars.append(CharacterDraw(c.key, skin[k]))
             else:
-                skels.append(SkeletonDraw(wp[k], c.motion.skeleton.parents,
-                                          color=SKELETON_COLORS.get(c.key, SKELETON_COLORS["a"])))
-        follow = np.mean([_root(c, skin, wp, k) for c, skin, wp in per_char], axis=0)
+                skels.append(_skeleton_draw(c, pose[0][k], pose[1][k]))
+        follow = np.mean([_root(c, skin, None if pose is None else pose[1], k) for c, skin, pose in per_char],
+                         axis=0)
         frames.append(Frame(chars, skels, ground_height=scene.ground_height, scale=scene.scale,
                             follow=follow, time=float(t)))
     return frames
+
+
+def _skeleton_draw(c: SceneCharacter, wr: np.ndarray, wp: np.ndarray) -> SkeletonDraw:
+    """Character ``c`` drawn as its skeleton at one pose ``(J, 4)``, ``(J, 3)``,
+    its End Sites included."""
+    skel = c.motion.skeleton
+    return SkeletonDraw(wp, skel.parents, color=SKELETON_COLORS.get(c.key, SKELETON_COLORS["a"]),
+                        end_positions=end_site_positions(skel, wr, wp), end_parents=skel.end_parents)
 
 
 def _root(c, skin, wp, k):
@@ -271,6 +283,7 @@ def _frame_points(scene: Scene, f: Frame) -> np.ndarray:
     """Points that bound a frame's figures: skinned vertices (subsampled) or joints."""
     by_key = {c.key: c for c in scene.characters}
     pts = [s.positions.reshape(-1, 3) for s in f.skeletons]
+    pts += [s.end_positions.reshape(-1, 3) for s in f.skeletons if s.end_positions is not None]
     for cd in f.characters:
         c = by_key[cd.handle] if isinstance(cd.handle, str) else None
         if c is None:

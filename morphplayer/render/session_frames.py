@@ -13,6 +13,8 @@ character has no mesh, or when the caller shows skeletons).
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from .frame import CharacterDraw, Frame, SkeletonDraw
@@ -23,17 +25,62 @@ B_COLOR = (0.35, 0.62, 0.98, 1.0)   # character B
 
 def measure_session(session, samples: int = 9) -> tuple[float, float]:
     """``(ground height, scale)`` over the clip: the lowest skinned vertex or
-    joint at ``samples`` times, and the largest figure size."""
+    joint at ``samples`` times -- or, where a character has no mesh (so the
+    meta-skeleton is the figure drawn), the lowest vertex of that drawing, End
+    Site bones included, so its feet touch the ground -- and the largest
+    figure size."""
     from ..core.skinning import skin_vertices
+    from .skeleton_draw import lowest_point
     low = np.inf
     sizes = [c.mesh.size() if c.mesh is not None else c.motion.skeleton.size() for c in session.characters]
+    drawn = any(c.mesh is None for c in session.characters)
     for t in np.linspace(0.0, session.duration, samples):
         f = session.evaluate(float(t))
         low = min(low, float(f.world_pos[:, 1].min()))
+        if drawn:
+            low = min(low, lowest_point([meta_skeleton_draw(session, f)]))
         for c, cf in zip(session.characters, f.characters):
             if c.mesh is not None and cf.weight > 0:
                 low = min(low, float(skin_vertices(c.mesh, cf.skin)[:, 1].min()))
     return (float(low) if np.isfinite(low) else 0.0), float(max(sizes))
+
+
+@lru_cache(maxsize=16)
+def _end_bones(meta) -> tuple:
+    """The meta-skeleton's End Site bones as ``(joint (K,), offset at w=0 (K, 3),
+    offset at w=1 (K, 3))`` in the meta joint's frame.  A meta joint with one
+    End Site on each side draws one tip morphing from A's to B's; any other End
+    Site grows from (or shrinks to) nothing on the side that lacks it, as
+    one-side bones do."""
+    sk = meta.skeleton
+    e = np.asarray(sk.end_parents, np.int64)
+    off = np.asarray(sk.end_offsets, np.float64).reshape(-1, 3)
+    side = (np.arange(len(e)) >= len(meta.a.end_parents)).astype(np.int64)
+    M = sk.num_joints
+    ca = np.bincount(e[side == 0], minlength=M)
+    cb = np.bincount(e[side == 1], minlength=M)
+    single = (ca == 1) & (cb == 1)
+    ia = np.nonzero((side == 0) & single[e])[0]          # A's tips that have one B partner
+    ib_of = np.full(M, -1, np.int64)
+    ib_of[e[(side == 1) & single[e]]] = np.nonzero((side == 1) & single[e])[0]
+    ib = ib_of[e[ia]]
+    rest = np.nonzero(~single[e])[0]
+    zero = np.zeros_like(off[rest])
+    joint = np.concatenate([e[ia], e[rest]])
+    o0 = np.concatenate([off[ia], np.where((side[rest] == 0)[:, None], off[rest], zero)])
+    o1 = np.concatenate([off[ib], np.where((side[rest] == 1)[:, None], off[rest], zero)])
+    return joint, o0, o1
+
+
+def meta_skeleton_draw(session, f, color=A_COLOR) -> SkeletonDraw:
+    """The meta-skeleton of Session frame ``f`` as drawn, End Site bones included
+    (their offsets lerped with ``w``, see :func:`_end_bones`)."""
+    joint, o0, o1 = _end_bones(session.meta)
+    w = float(f.w)
+    off = (1.0 - w) * o0 + w * o1
+    world = np.asarray(f.world)
+    ends = world[joint, :3, 3] + np.einsum("kij,kj->ki", world[joint, :3, :3], off)
+    return SkeletonDraw(f.world_pos, session.meta.parents, color=color, end_positions=ends, end_parents=joint)
 
 
 def session_frame(session, t: float, handles: dict | None = None, ground: float = 0.0,
@@ -59,7 +106,7 @@ def session_frame(session, t: float, handles: dict | None = None, ground: float 
     if skeleton or (skeleton is None and not has_mesh):
         w = float(f.w)
         col = tuple((1 - w) * a + w * b for a, b in zip(A_COLOR, B_COLOR))
-        skels.append(SkeletonDraw(f.world_pos, session.meta.parents, color=col))
+        skels.append(meta_skeleton_draw(session, f, col))
     return Frame(chars, skels, ground_height=ground, scale=scale,
                  follow=f.world_pos[session.meta.top].copy(), time=float(t))
 

@@ -1,8 +1,15 @@
 """Skeletons drawn as octahedral bones and joint spheres (instanced).
 
 Per frame the CPU computes one model matrix per bone (parent joint to child
-joint) and per joint (a sphere); the GPU draws all bones, then all joints,
-in two instanced calls whatever the number of skeletons.
+joint, and joint to each of its End Sites) and per joint (a sphere); the GPU
+draws all bones, then all joints, in two instanced calls whatever the number
+of skeletons.  End Sites get a bone but no sphere: they are the tips of the
+feet, paws and head, not joints.
+
+:func:`lowest_point` is the lowest vertex of that drawing (numpy, the same
+matrices and shapes): a figure drawn as a skeleton stands on the ground when
+the ground is put there (its End Sites reach the ground, its spheres do not
+sink into it).
 """
 from __future__ import annotations
 
@@ -59,16 +66,23 @@ def icosphere(subdiv: int = 1) -> tuple[np.ndarray, np.ndarray]:
     return pos, pos.copy()
 
 
-def bone_matrices(positions: np.ndarray, parents: np.ndarray, thickness: float | None = None):
+def bone_matrices(positions: np.ndarray, parents: np.ndarray, thickness: float | None = None,
+                  end_positions: np.ndarray | None = None, end_parents: np.ndarray | None = None):
     """Model matrices ``(B, 4, 4)`` mapping the unit bone onto each (parent, child)
-    pair of ``positions (N, J, 3)``; zero-length bones are skipped.
-    ``thickness``: bone width as a fraction of its length (default 1: the
-    shape's own proportions), capped so long bones stay slender."""
+    pair of ``positions (N, J, 3)``, then onto each (joint, End Site) pair of
+    ``end_positions (N, E, 3)`` / ``end_parents (E,)``; zero-length bones are
+    skipped.  ``thickness``: bone width as a fraction of its length (default 1:
+    the shape's own proportions), capped so long bones stay slender."""
     pos = np.asarray(positions, np.float64).reshape(-1, np.shape(positions)[-2], 3)
     par = np.asarray(parents)
     child = np.nonzero(par >= 0)[0]
-    a = pos[:, par[child]].reshape(-1, 3)
-    b = pos[:, child].reshape(-1, 3)
+    a = [pos[:, par[child]].reshape(-1, 3)]
+    b = [pos[:, child].reshape(-1, 3)]
+    if end_positions is not None and len(end_parents):
+        ends = np.asarray(end_positions, np.float64).reshape(pos.shape[0], -1, 3)
+        a.append(pos[:, np.asarray(end_parents, np.int64)].reshape(-1, 3))
+        b.append(ends.reshape(-1, 3))
+    a, b = np.concatenate(a), np.concatenate(b)
     d = b - a
     ln = np.linalg.norm(d, axis=1)
     keep = ln > 1e-9 * max(float(ln.max(initial=0.0)), 1e-30)
@@ -87,6 +101,49 @@ def bone_matrices(positions: np.ndarray, parents: np.ndarray, thickness: float |
     m[:, :3, 3] = a
     m[:, 3, 3] = 1.0
     return m
+
+
+def joint_matrices(positions: np.ndarray, radius: float) -> np.ndarray:
+    """Model matrices ``(N * J, 4, 4)``: the unit sphere scaled to ``radius`` at each joint."""
+    pos = np.asarray(positions, np.float64).reshape(-1, 3)
+    jm = np.zeros((len(pos), 4, 4))
+    jm[:, 0, 0] = jm[:, 1, 1] = jm[:, 2, 2] = radius
+    jm[:, :3, 3] = pos
+    jm[:, 3, 3] = 1.0
+    return jm
+
+
+def draw_matrices(s) -> tuple:
+    """``(bone models, joint models)`` of a :class:`~morphplayer.render.frame.SkeletonDraw`."""
+    pos = np.asarray(s.positions, np.float64)
+    pos = pos.reshape(-1, pos.shape[-2], 3)
+    r = s.radius if s.radius is not None else default_radius(pos, s.parents)
+    return bone_matrices(pos, s.parents, end_positions=s.end_positions, end_parents=s.end_parents), \
+        joint_matrices(pos, r)
+
+
+_SHAPE_Y = {}
+
+
+def _shape_y(name: str) -> np.ndarray:
+    """``(V, 4)`` homogeneous vertices of the bone or joint shape (as uploaded, float32)."""
+    if name not in _SHAPE_Y:
+        p = (octahedron() if name == "bone" else icosphere(1))[0]
+        _SHAPE_Y[name] = np.concatenate([p.astype(np.float64), np.ones((len(p), 1))], 1)
+    return _SHAPE_Y[name]
+
+
+def lowest_point(skeletons) -> float:
+    """Lowest Y of any vertex drawn for these :class:`SkeletonDraw` s (bones,
+    End Site bones, joint spheres), ``inf`` if none: where the ground goes so
+    the drawn figure stands on it."""
+    low = np.inf
+    for s in skeletons:
+        bones, joints = draw_matrices(s)
+        for name, m in (("bone", bones), ("joint", joints)):
+            if len(m):
+                low = min(low, float((m[:, 1, :] @ _shape_y(name).T).min()))
+    return low
 
 
 def default_radius(positions: np.ndarray, parents: np.ndarray) -> float:
@@ -138,16 +195,9 @@ class SkeletonDrawer:
                 continue
             bones, joints = [], []
             for s in group:
-                pos = np.asarray(s.positions, np.float64)
-                pos = pos.reshape(-1, pos.shape[-2], 3)
                 col = np.asarray(s.color, np.float64)
-                r = s.radius if s.radius is not None else default_radius(pos, s.parents)
-                m = bone_matrices(pos, s.parents)
+                m, jm = draw_matrices(s)
                 bones.append(self._pack(m, col))
-                jm = np.zeros((pos.shape[0] * pos.shape[1], 4, 4))
-                jm[:, 0, 0] = jm[:, 1, 1] = jm[:, 2, 2] = r
-                jm[:, :3, 3] = pos.reshape(-1, 3)
-                jm[:, 3, 3] = 1.0
                 jcol = np.concatenate([np.clip(col[:3] * 1.25 + 0.1, 0, 1), col[3:]])
                 joints.append(self._pack(jm, jcol))
             if xray:

@@ -1,0 +1,110 @@
+"""A figure drawn as its skeleton stands on the ground: End Sites are drawn as
+bones, and the ground sits at the lowest vertex the GPU draws.
+
+Before, the bones to End Sites were not drawn while the ground was measured
+with them, so a BVH figure floated above the ground by its toe (or paw)
+length.  The lowest vertex is computed as the skeleton's vertex shader does, in
+float32 from the instance rows the drawer uploads, so it is compared within
+float32."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from morphplayer.core.fk import end_site_positions, fk
+from tests.conftest import data_file
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _drawn_vertices(skeletons) -> np.ndarray:
+    """``(V, 3)`` world positions of every vertex drawn (bones, End Site bones,
+    joint spheres) of these SkeletonDraws, computed as ``solid_vert.glsl`` does
+    (``a_model * vec4(a_position, 1)``) in float32, from the float32 instance
+    rows the drawer uploads and the shapes' float32 vertex buffers."""
+    from morphplayer.render.skeleton_draw import SkeletonDrawer, draw_matrices, icosphere, octahedron
+    out = []
+    for s in skeletons:
+        bones, joints = draw_matrices(s)
+        for (pos, _), models in ((octahedron(), bones), (icosphere(1), joints)):
+            if not len(models):
+                continue
+            inst = SkeletonDrawer._pack(models, np.asarray(s.color, np.float64))   # exactly draw()'s rows
+            model = inst[:, :16].reshape(-1, 4, 4).transpose(0, 2, 1)              # column-major -> rows
+            v = np.concatenate([pos, np.ones((len(pos), 1), np.float32)], 1)
+            out.append(np.einsum("bij,vj->bvi", model, v, dtype=np.float32)[..., :3].reshape(-1, 3))
+    return np.concatenate(out).astype(np.float64)
+
+
+def _tol(extent):
+    """A few float32 ulps of the largest coordinate drawn: a float32 model
+    matrix times a float32 vertex (a handful of roundings each)."""
+    return float(8 * np.finfo(np.float32).eps * extent)
+
+
+@pytest.mark.parametrize("spec", ["dog", "bvh/02_01.bvh", "bvh/01_01.bvh"])
+def test_a_bvh_skeleton_stands_on_the_ground(spec):
+    from morphplayer.render.scene import _poses, frames_from_scene, load_scene
+    path = ROOT / "assets" / "dog.bvh" if spec == "dog" else data_file(spec)
+    if not path.exists():
+        pytest.skip(f"{path} not found")
+    scene = load_scene(str(path))
+    c = scene.characters[0]
+    skel = c.motion.skeleton
+    assert len(skel.end_parents) >= 4                     # feet, hands/paws, head
+    times = np.linspace(0.0, scene.duration, 9)           # where the scene measures its ground
+    frames = frames_from_scene(scene, times)
+    wr, wp = _poses(c, times)
+    ends = end_site_positions(skel, wr, wp)
+    size = float(np.ptp(wp.reshape(-1, 3), axis=0).max())
+    extent = float(np.abs(wp).max())
+    lows = []
+    for k, f in enumerate(frames):
+        assert f.ground_height == scene.ground_height
+        v = _drawn_vertices(f.skeletons)
+        lows.append(v[:, 1].min())
+        # every End Site is the tip of a drawn bone
+        d = np.linalg.norm(v[None, :, :] - ends[k][:, None, :], axis=-1).min(axis=1)
+        assert d.max() <= _tol(extent), d
+    # the figure touches the ground at its lowest frame, and never sinks below it
+    assert min(lows) == pytest.approx(scene.ground_height, abs=_tol(extent))
+    # the End Sites are what reaches down there: the feet's tips, not a sphere dipped below them
+    assert ends[..., 1].min() - scene.ground_height < 0.02 * size
+
+
+def test_the_morph_skeleton_draws_end_sites_and_stands_on_the_ground():
+    """The meta-skeleton (two BVHs, no meshes): before the window its End Site
+    bones end at A's End Sites, after it at B's; the ground measured for the
+    morph is the lowest vertex drawn."""
+    from morphplayer.io.mapfile import read_mapfile
+    from morphplayer.player.session import Character, Session
+    from morphplayer.render.session_frames import measure_session, meta_skeleton_draw
+    from morphplayer.io.bvh import read_bvh
+    a, b = read_bvh(ROOT / "assets" / "dog.bvh"), read_bvh(ROOT / "assets" / "human.bvh")
+    s = Session(Character(a), Character(b), read_mapfile(ROOT / "assets" / "dog_to_human.map.json"))
+    ground, _ = measure_session(s)
+    size = max(a.skeleton.height(), b.skeleton.height())
+    lows, extent = [], 0.0
+    for t in np.linspace(0.0, s.duration, 9):
+        f = s.evaluate(float(t))
+        v = _drawn_vertices([meta_skeleton_draw(s, f)])
+        lows.append(v[:, 1].min())
+        extent = max(extent, float(np.abs(v).max()))
+    assert min(lows) == pytest.approx(ground, abs=_tol(extent))
+    from morphplayer.core.blend import yaw_matrix
+    yaw, shift = s.realignment
+    for t, side, m in ((0.5 * s.plan.start, 0, a), (s.plan.end + 0.1, 1, b)):
+        f = s.evaluate(t)
+        # the side's own FK at the clip time shown, placed as the session places it (B re-aligned)
+        lr, rp, lp = m.sample(np.array([(f.a_time, f.b_time)[side]]))
+        wr, wp = fk(m.skeleton, lr, rp, lp)
+        ends = end_site_positions(m.skeleton, wr, wp)[0]
+        if side == 1:
+            wp, ends = wp @ yaw_matrix(yaw).T + shift, ends @ yaw_matrix(yaw).T + shift
+        node = (s.meta.node_a, s.meta.node_b)[side]
+        travel = f.world_pos[node[0]] - wp[0, 0]       # a looping clip's cycles walked on
+        wp, ends = wp + travel, ends + travel
+        assert np.abs(f.world_pos[node] - wp[0]).max() < 1e-9 * size
+        # each of the side's End Sites is the tip of a drawn bone
+        drawn = meta_skeleton_draw(s, f).end_positions
+        assert np.linalg.norm(drawn[:, None] - ends[None], axis=-1).min(axis=0).max() < 1e-9 * size
