@@ -7,7 +7,7 @@ from morphplayer.core.correspondence import Mapping, MappingError, bind_mapping,
 from morphplayer.core.fk import fk
 from morphplayer.core.meta_skeleton import MetaSkeletonError, bind_for_morph, build_meta_skeleton
 from morphplayer.core.skeleton import Skeleton
-from morphplayer.core.transforms import qangle, qmul
+from morphplayer.core.transforms import qmul
 from morphplayer.errors import InputError
 from tests.conftest import data_file
 
@@ -120,7 +120,13 @@ def test_rest_frames_agree_on_both_sides():
     al = meta.alignment
     for s, rest in ((0, al.src_rest_rot), (1, al.tgt_rest_rot)):
         G = qmul(rest[meta.src[s]], meta.q[s])
-        assert np.max(qangle(G, meta.rest_world_rot)) < 1e-6  # arccos resolution near 0
+        # The chordal distance |G -+ G_rest| (well conditioned at 0: 3e-16 here),
+        # not qangle: its arccos reads 5e-8 rad for quaternions equal to the last
+        # bit, a floor that moves with the CPU.  1e-12 is a few products of a
+        # handful of ulps each, times a margin of 100.
+        d = np.minimum(np.linalg.norm(G - meta.rest_world_rot, axis=-1),
+                       np.linalg.norm(G + meta.rest_world_rot, axis=-1))
+        assert d.max() < 1e-12
 
 
 def test_bind_for_morph_reads_a_map_either_way():

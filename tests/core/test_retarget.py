@@ -295,13 +295,44 @@ def bent_limb(twist_deg=0.0):
     return Skeleton(["Root", "A", "B", "C", "D"], [-1, 0, 1, 2, 3], off)
 
 
+def rest_direction_errors(b, al, joints):
+    """``(angles (K,) radians, floor)``: the angle between each aligned target bone
+    from a joint of ``joints`` to a mapped child and its source bone, measured
+    with atan2 (tests/angles.py: arccos cannot resolve 1e-6 degrees), and the
+    float64 round-off bound of those directions (16x its estimate), the
+    tolerance of an alignment that is exact."""
+    from tests.angles import angle_rad, direction_floor_rad
+    T = b.target
+    mapped = b.tgt_count > 0
+    ps = np.zeros((T.num_joints, 3))
+    ps[b.tgt_idx] = al.src_rest_pos[b.src_idx]
+    tp = al.tgt_rest_pos
+    mpar = np.full(T.num_joints, -1)
+    for j in range(1, T.num_joints):
+        p = T.parents[j]
+        mpar[j] = p if mapped[p] else mpar[p]
+    U, V = [], []
+    for j in joints:
+        for d in np.nonzero((mpar == j) & mapped)[0]:
+            u, v = ps[d] - ps[j], tp[d] - tp[j]
+            if min(np.linalg.norm(u), np.linalg.norm(v)) > 1e-6 * T.height():  # a bone, not a point
+                U.append(u)
+                V.append(v)
+    U, V = np.array(U), np.array(V)
+    extent = max(np.abs(ps).max(), np.abs(tp).max())
+    shortest = min(np.linalg.norm(U, axis=1).min(), np.linalg.norm(V, axis=1).min())
+    return angle_rad(U, V), 16.0 * direction_floor_rad(extent, shortest, int(T.depth.max()) + 1)
+
+
 def test_twist_solved_from_bend_plane_and_user_offset():
     S, T = bent_limb(0.0), bent_limb(50.0)
-    al = align(bind_mapping(identity_mapping(S), S, T))
+    b0 = bind_mapping(identity_mapping(S), S, T)
+    al = align(b0)
     assert al.method[1] == "direction+twist"  # A: bone along B, twist from B->C
     # aligned target geometry is the source's: the bend plane was turned back
     assert np.allclose(al.tgt_rest_pos, al.src_rest_pos, atol=1e-9)
-    assert np.allclose(np.abs(al.residual_deg), 0, atol=1e-6)
+    ang, floor = rest_direction_errors(b0, al, range(T.num_joints))
+    assert len(ang) == 4 and ang.max() <= floor, (ang, floor)
     # a user twist of 30 degrees on A turns A's frame about A->B; its mapped
     # descendants still point as the source's (the invariant), in the frames they had
     m = Mapping(identity_mapping(S).pairs, twist={"A": 30.0})
@@ -336,7 +367,13 @@ def test_alignment_matches_rest_bone_directions_fox():
     al = align(b)
     # every mapped joint with a single reference bone matches it exactly
     single = [j for j in b.mapped_tgt if al.method[j].startswith("direction")]
-    assert len(single) >= 10 and al.residual_deg[single].max() < 1e-6
+    assert len(single) >= 10
+    # Measured with atan2 against the float64 floor of a bone direction (about
+    # 2e-13 rad here; the angles are ~1e-16): al.residual_deg is an arccos,
+    # whose floor near 0 (1e-6 degrees) is CPU-dependent.
+    ang, floor = rest_direction_errors(b, al, single)
+    assert len(ang) >= 10 and ang.max() <= floor, (ang.max(), floor)
+    assert al.residual_deg[single].max() < 1e-4   # the diagnostic agrees, at arccos' resolution
     # the aligned skeleton keeps names, hierarchy and offsets
     assert al.target.names == fx.skeleton.names and np.array_equal(al.target.offsets, fx.skeleton.offsets)
 
