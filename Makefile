@@ -5,12 +5,14 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 
-.PHONY: demo test bench venv clean
+.PHONY: demo test bench venv constraints clean
 
-$(BIN)/morphplayer: pyproject.toml
+# The venv takes the versions CI was tested with (constraints.txt); a plain
+# `pip install .` elsewhere still resolves the latest that pyproject.toml allows.
+$(BIN)/morphplayer: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[test]'
+	$(BIN)/python -m pip install -q -c constraints.txt -e '.[test]'
 	touch $@
 
 venv: $(BIN)/morphplayer
@@ -24,6 +26,13 @@ test: venv
 bench: venv
 	$(BIN)/python -m pip install -q pybvh bvhio
 	$(BIN)/python benchmarks/run_all.py
+
+# Refresh constraints.txt: upgrade the venv to the latest pyproject.toml allows
+# and pin what it then holds; run `make test` and commit the file if it passes.
+constraints: venv
+	$(BIN)/python -m pip install -q --upgrade -e '.[test]'
+	{ sed -n '/^#/p' constraints.txt; $(BIN)/python -m pip freeze --exclude-editable; } > constraints.txt.new
+	mv constraints.txt.new constraints.txt
 
 clean:
 	rm -rf $(VENV) build *.egg-info
