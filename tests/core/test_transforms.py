@@ -114,5 +114,9 @@ def test_euler_of_one_rotation_is_the_row_of_many(order):
     batch = quat_from_euler(order, ang)
     for k in range(3):
         np.testing.assert_allclose(quat_from_euler(order, ang[k]), batch[k], atol=1e-15)
+    # Two rotations composed against one closed form: equal in exact arithmetic
+    # only (cos a cos b - sin a sin b vs cos(a + b), each libm call within an ulp
+    # that differs between CPUs); 1 ulp here, so 16 ulps of 1 (3.6e-15), not 1e-15.
     np.testing.assert_allclose(quat_from_euler("XX", [10.0, 20.0]),
-                               [np.cos(np.radians(15)), np.sin(np.radians(15)), 0, 0], atol=1e-15)
+                               [np.cos(np.radians(15)), np.sin(np.radians(15)), 0, 0],
+                               atol=16 * np.finfo(np.float64).eps)
