@@ -110,13 +110,7 @@ def label_body(skel: Skeleton, motion=None) -> BodyLabels:
             order[j] = k / max(len(chain) - 1, 1)
         _branches(st, lm, chain, seq, label, side, limb, order, lid)
     _midline(st, label, order)
-    # A digit joint sitting on its parent (CMU's LeftFingerBase on the wrist) starts no bone of its own.
-    tol = 1e-4 * st.size
-    for j in range(1, J):
-        p = st.parents[j]
-        if label[j] in ("finger", "toe") and label[p] in ("hand", "foot") and st.children[j] \
-                and np.linalg.norm(st.P[j] - st.P[p]) < tol:
-            label[j] = "extra"
+    _digit_order(st, label, order)
     return BodyLabels(skel, label, side, order, limb, st, effectors, list(st.notes))
 
 
@@ -172,8 +166,9 @@ def _segments(st: BodyStructure, chain, cls, helpers) -> list:
     # A bare leaf at the end of the digits (Mixamo's Toe_End): an end marker.
     last = chain[-1]
     if out[-1] in ("finger", "toe") and len(out) > 1 and out[-2] == out[-1] \
-            and not st.children[last] and not st.has_tip[last]:
-        out[-1] = "extra"
+            and not st.children[last] and not st.has_tip[last] \
+            and (st.has_tip.any() or parsed[-1].end):
+        out[-1] = "extra"  # (where leaves have end sites, a bare leaf is a marker)
     return out
 
 
@@ -292,31 +287,37 @@ def _midline(st: BodyStructure, label, order):
         names = st.skeleton.names
         if len(neck_j) > 1 and not st.children[head] and not st.has_tip[head] and _is_end_marker(names[head]):
             head = neck_j[-2]  # HeadTop_End and its kind: a marker, not a bone
-    for k, j in enumerate(spine_j):
+    for j, o in zip(spine_j, _arc_order(P, [pelvis if pelvis is not None else spine_j[0]] + spine_j)[1:]):
         label[j] = "spine"
-        order[j] = (k + 1) / len(spine_j)
+        order[j] = o
     necks = [j for j in neck_j if j != head and (head is None or neck_j.index(j) < neck_j.index(head))]
-    for k, j in enumerate(necks):
+    neck_base = spine_j[-1] if spine_j else (pelvis if pelvis is not None else (necks[0] if necks else None))
+    for j, o in zip(necks, _arc_order(P, [neck_base] + necks + ([head] if head is not None else []))[1:]):
         label[j] = "neck"
-        order[j] = (k + 1) / len(necks)
+        order[j] = o
     if head is not None:
         label[head] = "head"
     for chain in st.tails:
-        for k, j in enumerate(chain):
+        for j, o in zip(chain, _arc_order(P, [pelvis] + chain)[1:]):
             label[j] = "tail"
-            order[j] = (k + 1) / len(chain)
+            order[j] = o
 
 
 def _drop_detours(st, spine_j):
     """Spine joints that step out and straight back (Second Life's mSpine1..4:
-    a joint, then a child back on the grandparent's place) carry no bone."""
+    a joint, then a child back on the grandparent's place) carry no bone.
+    Taken bottom-up, one detour at a time (T -> T+c -> T -> T+c reads as one
+    detour and a real bone)."""
     P, par = st.P, st.parents
     tol = 1e-4 * st.size
     drop = set()
     for j in spine_j:
-        g = par[par[j]] if par[j] >= 0 else -1
-        if g >= 0 and np.linalg.norm(P[j] - P[g]) < tol and np.linalg.norm(P[j] - P[par[j]]) > tol:
-            drop.update((j, int(par[j])))
+        p = int(par[j])
+        g = int(par[p]) if p >= 0 else -1
+        if g < 0 or p in drop or j in drop:
+            continue
+        if np.linalg.norm(P[j] - P[g]) < tol and np.linalg.norm(P[j] - P[p]) > tol:
+            drop.update((j, p))
     return [j for j in spine_j if j not in drop]
 
 
@@ -338,10 +339,48 @@ def _midline_legless(st: BodyStructure, label, order):
     label[path[0]] = "head"
     trunk = [j for j, a in zip(path[1:], arc[1:]) if a / total <= 0.7]
     tail = [j for j, a in zip(path[1:], arc[1:]) if a / total > 0.7]
-    for k, j in enumerate(trunk):
-        label[j], order[j] = "spine", (k + 1) / len(trunk)
-    for k, j in enumerate(tail):
-        label[j], order[j] = "tail", (k + 1) / len(tail)
+    for j in trunk:
+        label[j], order[j] = "spine", float(arc[path.index(j)]) / total
+    for j in tail:
+        label[j], order[j] = "tail", float(arc[path.index(j)]) / total
     for j in path[1:]:
         if st.parents[j] < 0:
             label[j] = "extra"
+
+
+def _arc_order(P, path):
+    """Arc length along ``path`` (joint indices; the first is the chain's base,
+    None skipped), normalised to end at 1: where each joint sits along it, so
+    chains of different joint counts are compared by place, not by index."""
+    path = [j for j in path if j is not None]
+    if len(path) < 2:
+        return [1.0] * len(path)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P[path], axis=0), axis=1))])
+    total = float(arc[-1])
+    if total <= 1e-12:
+        return list(np.linspace(0.0, 1.0, len(path)))
+    return list(arc / total)
+
+
+def _digit_order(st: BodyStructure, label, order):
+    """Fingers and toes: distance from their hand or foot along the tree,
+    over the farthest digit's, so a finger base on the wrist sits at 0 and
+    a fingertip near 1 in any rig."""
+    P, par = st.P, st.parents
+    J = len(label)
+    base = {}
+    for j in range(J):
+        if label[j] in ("finger", "toe"):
+            k = j
+            while par[k] >= 0 and label[par[k]] in ("finger", "toe", "extra") and label[par[k]] != "extra":
+                k = par[k]
+            root = par[k] if par[k] >= 0 else k
+            d, q = 0.0, j
+            while q != root and q >= 0:
+                d += float(np.linalg.norm(P[q] - P[par[q]]))
+                q = par[q]
+            base.setdefault(root, []).append((j, d))
+    for root, items in base.items():
+        far = max(max(d for _, d in items), 1e-12)
+        for j, d in items:
+            order[j] = d / far

@@ -86,7 +86,7 @@ class BodyStructure:
         its farthest child, else to its end site; None for a bare leaf."""
         if chain is not None and j in chain:
             k = chain.index(j)
-            if k + 1 < len(chain) and self.parents[chain[k + 1]] == j:
+            if k + 1 < len(chain) and self._below(j, chain[k + 1]):
                 return self.P[chain[k + 1]] - self.P[j]
         if self.children[j]:
             c = max(self.children[j], key=lambda c: np.linalg.norm(self.P[c] - self.P[j]))
@@ -94,6 +94,14 @@ class BodyStructure:
         if self.has_tip[j]:
             return self.tip[j] - self.P[j]
         return None
+
+    def _below(self, a: int, b: int) -> bool:
+        """Is ``b`` a descendant of ``a`` (a chain may skip a twist joint)?"""
+        while b >= 0:
+            b = self.parents[b]
+            if b == a:
+                return True
+        return False
 
     def bone_length(self, j: int, chain=None) -> float:
         v = self.bone_vector(j, chain)
@@ -321,6 +329,14 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
         limbs[a].grounded = limbs[b].grounded = True
     other_pairs = sorted([pr for pr in pairs if pr not in floor_pairs], key=lambda pr: -limbs[pr[0]].reach)
     anc = skel.ancestors()
+    alike = _alike_pairs(limbs, pairs)
+    if len(alike) >= 3 and len(alike) > len(floor_pairs):
+        # Three or more limb pairs of one build (an insect, a spider): all legs,
+        # whether or not they stand on the floor in the rest pose.
+        floor_pairs = alike
+        for a, b in alike:
+            limbs[a].grounded = limbs[b].grounded = True
+        other_pairs = [pr for pr in other_pairs if pr not in alike]
     if len(floor_pairs) >= 3:
         for a, b in floor_pairs:
             limbs[a].cls = limbs[b].cls = "leg"
@@ -356,6 +372,14 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
         if not cands:
             cands = [j for j in range(J) if all(anc[j, lm.root] for lm in legs)]
         pelvis = max(cands, key=lambda j: skel.depth[j]) if cands else None
+        if pelvis is not None:
+            # 3ds Max's Biped hangs the thighs from its first spine joint, just
+            # above "Pelvis": a lone midline parent right at it is the pelvis.
+            leg_reach = float(np.mean([lm.reach for lm in legs]))
+            while par[pelvis] >= 0 and len(children[par[pelvis]]) == 1 and s0[par[pelvis]] == 0 \
+                    and np.linalg.norm(P[par[pelvis]] - P[pelvis]) < 0.15 * leg_reach \
+                    and np.linalg.norm(P[par[pelvis]] - P[pelvis]) > 1e-6 * size:
+                pelvis = int(par[pelvis])
     body_mid = [j for j in range(J) if sub_side[j] != 1 and sub_side[j] != -1]
     mid_ext = np.zeros(J)
     mid_nxt = np.full(J, -1)
@@ -447,9 +471,14 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
         # Toes point forward: only a real toe bone or end site says so (a bare
         # leaf's extrapolated bone is the shin's slant, backward on a hock).
         last = lm.chain[-1]
-        if not has_tip[last]:
+        if has_tip[last]:
+            v = tip[last] - P[last]
+        elif len(lm.chain) > 1:
+            v = P[last] - P[lm.chain[-2]]
+            if abs(float(v @ up)) > 0.5 * float(np.linalg.norm(v)):
+                continue  # a steep last bone is a shin or a cannon, not a toe
+        else:
             continue
-        v = tip[last] - P[last]
         v = v - (v @ up) * up
         vote += 2.0 * float(v @ f0) / size
     for lm in legs:
@@ -516,6 +545,17 @@ def _partner(limbs, P, children, n, d0, tol):
                     and len(_sub(children, lb.root)) == len(_sub(children, la.root)):
                 la.partner, lb.partner = b, a
                 break
+
+
+def _alike_pairs(limbs, pairs):
+    """The largest set of limb pairs with one chain length and reaches within 30%."""
+    best = []
+    for a, _ in pairs:
+        group = [(x, y) for x, y in pairs if len(limbs[x].chain) == len(limbs[a].chain)
+                 and abs(limbs[x].reach - limbs[a].reach) <= 0.3 * max(limbs[x].reach, limbs[a].reach)]
+        if len(group) > len(best):
+            best = group
+    return best
 
 
 def _legless_body(P, par, children, mids, fin_roots):

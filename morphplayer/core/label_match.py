@@ -49,31 +49,50 @@ def _groups(bl: BodyLabels):
     return out
 
 
-def _monotone(a_keys, b_keys, C=None):
-    """Order-keeping match of the shorter list into the longer one, minimising
-    the summed cost (``C[ia, ib]``, default the key distance); ``[(ia, ib)]``.
-    ``a_keys``/``b_keys`` sorted."""
+def _monotone(a_keys, b_keys, C=None, gap=None):
+    """Order-keeping match of two sorted lists minimising the summed cost
+    (``C[ia, ib]``, default the key distance); ``[(ia, ib)]``.  Without
+    ``gap`` every joint of the shorter list is matched; with it, a joint may
+    stay unmatched at that cost (a sequence alignment), so a finger base on
+    the wrist is not forced onto a knuckle."""
     m, n = len(a_keys), len(b_keys)
     if C is None:
         C = np.abs(np.subtract.outer(np.asarray(a_keys, float), np.asarray(b_keys, float)))
-    swap = m > n
-    if swap:
-        C, m, n = C.T, n, m
-    # D[i, j]: best cost matching a[:i] into b[:j]
-    D = np.full((m + 1, n + 1), np.inf)
-    D[0, :] = 0.0
+    if gap is None:
+        swap = m > n
+        if swap:
+            C, m, n = C.T, n, m
+        D = np.full((m + 1, n + 1), np.inf)
+        D[0, :] = 0.0
+        for i in range(1, m + 1):
+            for j in range(i, n + 1):
+                D[i, j] = min(D[i, j - 1], D[i - 1, j - 1] + C[i - 1, j - 1])
+        out, i, j = [], m, n
+        while i > 0:
+            if j > i and D[i, j] == D[i, j - 1]:
+                j -= 1
+            else:
+                out.append((i - 1, j - 1))
+                i, j = i - 1, j - 1
+        out.reverse()
+        return [(b, a) for a, b in out] if swap else out
+    D = np.zeros((m + 1, n + 1))
+    D[:, 0] = gap * np.arange(m + 1)
+    D[0, :] = gap * np.arange(n + 1)
     for i in range(1, m + 1):
-        for j in range(i, n + 1):
-            D[i, j] = min(D[i, j - 1], D[i - 1, j - 1] + C[i - 1, j - 1])
+        for j in range(1, n + 1):
+            D[i, j] = min(D[i - 1, j - 1] + C[i - 1, j - 1], D[i - 1, j] + gap, D[i, j - 1] + gap)
     out, i, j = [], m, n
-    while i > 0:
-        if j > i and D[i, j] == D[i, j - 1]:
-            j -= 1
-        else:
+    while i > 0 and j > 0:
+        if np.isclose(D[i, j], D[i - 1, j - 1] + C[i - 1, j - 1]):
             out.append((i - 1, j - 1))
             i, j = i - 1, j - 1
+        elif np.isclose(D[i, j], D[i - 1, j] + gap):
+            i -= 1
+        else:
+            j -= 1
     out.reverse()
-    return [(b, a) for a, b in out] if swap else out
+    return out
 
 
 def _chain_cost(sl, tl, S, T, ks, kt):
@@ -159,10 +178,10 @@ def _pairs_for_group(sl: BodyLabels, tl: BodyLabels, lab, S, T):
         cs, ct = _finger_chains(sl, S), _finger_chains(tl, T)
         out = []
         for a, b in _match_fingers(sl, tl, cs, ct):
-            da = np.linspace(0, 1, len(cs[a])) if len(cs[a]) > 1 else np.zeros(1)
-            db = np.linspace(0, 1, len(ct[b])) if len(ct[b]) > 1 else np.zeros(1)
+            da = [float(sl.order[j]) for j in cs[a]]
+            db = [float(tl.order[j]) for j in ct[b]]
             C = _chain_cost(sl, tl, cs[a], ct[b], da, db)
-            out += [(cs[a][x], ct[b][y]) for x, y in _monotone(list(da), list(db), C)]
+            out += [(cs[a][x], ct[b][y]) for x, y in _monotone(da, db, C, gap=0.2)]
         return out
     # A chain: order along it (then depth), matched in order by position.
     S = sorted(S, key=lambda j: (sl.order[j], sl.skeleton.depth[j]))
@@ -175,7 +194,7 @@ def _pairs_for_group(sl: BodyLabels, tl: BodyLabels, lab, S, T):
         S = [max(S, key=lambda j: len(sl.structure.subtree(j)))]
         T = [max(T, key=lambda j: len(tl.structure.subtree(j)))]
         return [(S[0], T[0])]
-    return [(S[a], T[b]) for a, b in _monotone(ks, kt, _chain_cost(sl, tl, S, T, ks, kt))]
+    return [(S[a], T[b]) for a, b in _monotone(ks, kt, _chain_cost(sl, tl, S, T, ks, kt), gap=0.2)]
 
 
 def _nearest_paired(par, paired_mask):

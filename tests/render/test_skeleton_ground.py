@@ -54,7 +54,7 @@ def test_a_bvh_skeleton_stands_on_the_ground(spec):
     assert len(skel.end_parents) >= 4                     # feet, hands/paws, head
     times = np.linspace(0.0, scene.duration, 9)           # where the scene measures its ground
     frames = frames_from_scene(scene, times)
-    wr, wp = _poses(c, times)
+    wr, wp, _ = _poses(c, times)
     ends = end_site_positions(skel, wr, wp)
     size = float(np.ptp(wp.reshape(-1, 3), axis=0).max())
     extent = float(np.abs(wp).max())
