@@ -71,7 +71,12 @@ class Alignment:
     - ``residual_deg (T,)``: the largest angle left between a reference bone
       of the joint and its source bone (0 where the bone was matched exactly);
     - ``bone_axis (T, 3)``: the aligned bone axis (world, unit; zero if none),
-      the axis user twist turns about.
+      the axis user twist turns about;
+    - ``refs (T,)``: each target joint's reference joints (a tuple of target
+      joint indices: its nearest mapped descendants, past zero-length bones;
+      empty for unmapped joints and chain ends): the *composite bones* the
+      alignment matched, which :mod:`.composite` keeps following the source
+      through the joints in no pair between.
     """
     bound: BoundMapping
     target: Skeleton
@@ -82,6 +87,7 @@ class Alignment:
     method: tuple
     residual_deg: np.ndarray
     bone_axis: np.ndarray
+    refs: tuple = ()
 
 
 def _axis_angle(axis, angle) -> np.ndarray:
@@ -368,4 +374,5 @@ def _align(bound: BoundMapping) -> Alignment:
     aligned = T.with_rest_rot(local)
     for a in (src_wr, src_wp, tgt_wr, tgt_wp, residual, axis_out):
         a.setflags(write=False)
-    return Alignment(bound, aligned, src_wr, src_wp, tgt_wr, tgt_wp, tuple(method), residual, axis_out)
+    refs = tuple(tuple(ref_of.get(j, ())) for j in range(Jt))
+    return Alignment(bound, aligned, src_wr, src_wp, tgt_wr, tgt_wp, tuple(method), residual, axis_out, refs)

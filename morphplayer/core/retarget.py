@@ -67,6 +67,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .alignment import Alignment, _qmul1, align
+from .composite import apply_composite, build_composite_plan
+from .ik_rig import find_ik_rig
 from .correspondence import BoundMapping, ancestor_matrix
 from .motion import Motion
 from .skeleton import Skeleton
@@ -78,27 +80,48 @@ STATS_FRAMES = 256
 
 
 # ------------------------------------------------------------------------- public helpers
+_BODY = weakref.WeakKeyDictionary()  # Skeleton -> (body root, IK rig), skeletons are immutable
+
+
+def _body(skel: Skeleton):
+    r = _BODY.get(skel)
+    if r is None:
+        rig = find_ik_rig(skel)
+        control = set(rig.effectors) | set(rig.poles)
+        j = 0
+        while True:
+            kids = [k for k in np.nonzero(skel.parents == j)[0].tolist() if k not in control]
+            if len(kids) != 1:
+                j = j if len(kids) >= 2 else 0
+                break
+            j = kids[0]
+        r = _BODY[skel] = (j, rig)
+    return r
+
+
 def body_root(skel: Skeleton) -> int:
-    """The pelvis: first joint from the root with two or more children (0 for a chain)."""
-    j = 0
-    while True:
-        kids = np.nonzero(skel.parents == j)[0]
-        if kids.size != 1:
-            return j if kids.size >= 2 else 0
-        j = int(kids[0])
+    """The pelvis: first joint from the root with two or more children (0 for a
+    chain), not counting IK effectors and poles (:mod:`.ik_rig`), which hang
+    from a rig's floor-level root but are no part of its body."""
+    return _body(skel)[0]
 
 
 def _body_mask(skel: Skeleton):
-    """Joints ``(J,)`` and end sites ``(E,)`` of the body: the body root and below.
+    """Joints ``(J,)`` and end sites ``(E,)`` of the body: the body root and below,
+    and the IK effectors (feet hanging from the root) with their subtrees.
 
     Joints above the pelvis (a glTF or Unreal root on the floor, which carries
     no geometry) are not part of the body and must not count as its lowest point.
     """
-    r = body_root(skel)
+    r, rig = _body(skel)
     if r == 0:
         return np.ones(skel.num_joints, bool), np.ones(skel.end_parents.shape[0], bool)
-    below = ancestor_matrix(skel)[r].copy()
+    anc = ancestor_matrix(skel)
+    below = anc[r].copy()
     below[r] = True
+    for e in rig.effectors:
+        below[e] = True
+        below |= anc[e]
     return below, below[skel.end_parents]
 
 
@@ -170,7 +193,7 @@ def _rot_dy(R, p, off):
     return vy + 2.0 * (vx * (w * z + x * y) + vz * (y * z - w * x) - vy * (x * x + z * z))
 
 
-def _heights(skel: Skeleton, tab, local_rot, root_y, local_pos=None):
+def _heights(skel: Skeleton, tab, local_rot, root_y, local_pos=None, ik=()):
     """Heights of the poses ``(N, J, 4)`` (root heights ``root_y (N,)``):
     ``(Y (J, N) of the joints, body root height above the body's lowest joint
     or end site (N,), that lowest point (N,))``: the numbers :func:`.fk.fk`
@@ -188,6 +211,8 @@ def _heights(skel: Skeleton, tab, local_rot, root_y, local_pos=None):
     off = tab["off"] if local_pos is None else np.ascontiguousarray(local_pos[:, 1:].transpose(2, 1, 0))
     Y = tab["AT"] @ _rot_dy(R, skel.parents[1:], off)  # (J, N)
     Y += root_y
+    for fx in ik:  # IK effectors sit at their leg's end (Retargeter._place), their subtrees with them
+        Y[fx.sub] += (Y[fx.c] + _rot_dy(R, fx.c, fx.off_ec)) - Y[fx.e]
     Yb = Y[tab["jm"]]
     e = tab["e"]
     if e.size:
@@ -239,6 +264,42 @@ def _chain_world(skel: Skeleton, local_rot, root_pos, local_pos, chain):
     return R, P
 
 
+def _chain_rot(local_rot, chain):
+    """World rotation ``(N, 4)`` of the last joint of ``chain`` (root-first)."""
+    R = local_rot[:, chain[0]]
+    for j in chain[1:]:
+        R = qmul(R, local_rot[:, j])
+    return R
+
+
+@dataclass(frozen=True)
+class _Effector:
+    """A target IK effector (:func:`.ik_rig.find_ik_rig`) as the transfer places it."""
+    e: int                 # the effector joint
+    c: int                 # the last joint of the leg it belongs at the end of
+    off_ec: np.ndarray     # (3,) the chain's end (c's end site) in c's frame: where e goes
+    rot_ec: np.ndarray     # (4,) e's rest rotation in c's frame (unpaired e stays rigid with c)
+    paired: bool           # a paired e keeps its transferred rotation
+    chain_c: tuple         # root-first paths to c and to e's parent
+    chain_p: tuple
+    sub: np.ndarray        # e and its descendants
+
+
+def _effectors(T: Skeleton, mapped) -> tuple:
+    rig = _body(T)[1]
+    if not rig:
+        return ()
+    wr, wp = T.rest_world()
+    anc = ancestor_matrix(T)
+    out = []
+    for e, c in rig.effectors.items():
+        sub = np.concatenate([[e], np.nonzero(anc[e])[0]]).astype(np.int64)
+        # at the chain's end site (the rig's rest gap, a rounding, is not kept)
+        out.append(_Effector(e, c, rig.end[e], qmul(qconj(wr[c]), wr[e]),
+                             bool(mapped[e]), _chain(T, c), _chain(T, int(T.parents[e])), sub))
+    return tuple(out)
+
+
 def _chain(skel: Skeleton, j: int) -> tuple:
     c = [j]
     while skel.parents[c[-1]] >= 0:
@@ -272,9 +333,23 @@ class Retargeter:
     _plan: dict = None
 
     # ------------------------------------------------------------ rotations
-    def rotations(self, local_rot) -> np.ndarray:
-        """Target local rotations ``(N, T, 4)`` of source local rotations ``(N, J, 4)``."""
-        return self._direct(local_rot) if self.direct else self._general(local_rot)
+    def rotations(self, local_rot, local_pos=None) -> np.ndarray:
+        """Target local rotations ``(N, T, 4)`` of source local rotations ``(N, J, 4)``
+        (and the source's ``local_pos (N, J, 3)`` where it has one): the transfer,
+        then the composite bones through joints in no pair (:mod:`.composite`)."""
+        Lt = self._direct(local_rot) if self.direct else self._general(local_rot)
+        cp = self._plan["composite"]
+        if cp is not None:
+            Lt = apply_composite(cp, self.bound.source, np.ascontiguousarray(Lt), local_rot, local_pos)
+        ik = self._plan["ik"]
+        if ik:
+            Lt = np.ascontiguousarray(Lt)
+            for fx in ik:
+                if not fx.paired:  # rigid with the leg's last joint, as at rest
+                    Wc = _chain_rot(Lt, fx.chain_c)
+                    Wp = _chain_rot(Lt, fx.chain_p)
+                    Lt[:, fx.e] = qmul(qmul(qconj(Wp), Wc), fx.rot_ec)
+        return Lt
 
     def _direct(self, L):
         pl = self._plan
@@ -345,8 +420,27 @@ class Retargeter:
         The path goes where the target's own clips put it: on joint 0 when it
         is the body root, else on the body root's translation (joints above it,
         a floor-level glTF/Unreal root, stay at rest), so a clip retargeted
-        onto its own skeleton comes back unchanged.
+        onto its own skeleton comes back unchanged.  IK effectors of the
+        target (:mod:`.ik_rig`: a foot hanging from the root, not from its
+        leg) are then put where their leg ends: their rest offset from the
+        leg's last joint, carried by that joint's world transform (the rig's
+        IK, solved exactly), through their ``local_pos``.
         """
+        root, local_pos = self._place_root(lr, rp, lp, Lt)
+        ik = self._plan["ik"]
+        if ik:
+            Tk = self.target
+            if local_pos is None:
+                local_pos = np.empty((Lt.shape[0], Tk.num_joints, 3))
+                local_pos[:] = Tk.offsets
+            for fx in ik:  # the effector where the leg's end is: its rest offset, carried by the leg
+                Wc, Pc = _chain_world(Tk, Lt, root, local_pos, fx.chain_c)
+                Wp, Pp = _chain_world(Tk, Lt, root, local_pos, fx.chain_p)
+                local_pos[:, fx.e] = qrot(qconj(Wp), Pc + qrot(Wc, fx.off_ec) - Pp)
+        return root, local_pos
+
+    def _place_root(self, lr, rp, lp, Lt):
+        """The body root's path (:meth:`_place` without the IK effectors)."""
         S, Tk, pl = self.bound.source, self.target, self._plan
         _, src_body = _chain_world(S, lr, rp, lp, pl["src_chain"])
         d = self._body_target(src_body)
@@ -377,7 +471,7 @@ class Retargeter:
         rp = np.broadcast_to(np.asarray(root_pos, np.float64), lead + (3,)).reshape(N, 3)
         lp = None if local_pos is None else \
             np.broadcast_to(np.asarray(local_pos, np.float64), lead + (S.num_joints, 3)).reshape(N, -1, 3)
-        Lt = self.rotations(lr)
+        Lt = self.rotations(lr, lp)
         root, tlp = self._place(lr, rp, lp, Lt)
         return (Lt.reshape(lead + (Tk.num_joints, 4)), root.reshape(lead + (3,)),
                 None if tlp is None else tlp.reshape(lead + (Tk.num_joints, 3)))
@@ -401,7 +495,8 @@ def _plan(bound: BoundMapping, al: Alignment, direct: bool):
     S, T = bound.source, bound.target
     Kq = qmul(qconj(al.src_rest_rot[bound.src_idx]), al.tgt_rest_rot[bound.tgt_idx])  # (P, 4)
     mapped = bound.tgt_count > 0
-    plan = dict(src_chain=_chain(S, body_root(S)), tgt_chain=_chain(T, body_root(T)), K=Kq.T[:, :, None].copy())
+    plan = dict(src_chain=_chain(S, body_root(S)), tgt_chain=_chain(T, body_root(T)), K=Kq.T[:, :, None].copy(),
+                composite=build_composite_plan(al), ik=_effectors(T, mapped))
     plan["tgt_chain_fixed"] = not mapped[list(plan["tgt_chain"][:-1])].any()
     # general-path tables
     ul = [] if mapped[0] else [(0, None, None)]
@@ -492,11 +587,11 @@ def _build(bound, motion, alignment, scale, stats_frames, direct, keep):
     F = lr.shape[0]
     idx = np.arange(F) if stats_frames is None or F <= stats_frames else \
         np.unique(np.linspace(0, F - 1, stats_frames).round().astype(np.int64))
-    Lt_all = r0.rotations(lr) if keep else None
-    Lt = Lt_all[idx] if keep else r0.rotations(lr[idx])
+    Lt_all = r0.rotations(lr, lp) if keep else None
+    Lt = Lt_all[idx] if keep else r0.rotations(lr[idx], None if lp is None else lp[idx])
     # Statistics on the sampled frames: heights of both sides (Y only).
     ys, hs_f, low_s = _heights(S, tab_s, lr[idx], rp[idx, 1], None if lp is None else lp[idx])
-    yt, ht_f, _ = _heights(T, tab_t, Lt, np.zeros(len(idx)))
+    yt, ht_f, _ = _heights(T, tab_t, Lt, np.zeros(len(idx)), ik=plan["ik"])
     h_s, h_t = float(np.median(hs_f)), float(np.median(ht_f))
     if scale is None:
         if h_s > 1e-9 * np.ptp(ys) and h_t > 1e-9 * np.ptp(yt):

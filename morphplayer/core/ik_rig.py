@@ -1,0 +1,146 @@
+"""IK-rooted effectors and poles in a rig, found from its rest geometry.
+
+Game rigs exported from Blender often keep a foot out of its leg's chain: the
+foot (or an IK control holding the hoof) hangs from the root or a control
+bone, and the rig's IK solver pulls the leg after it.  The exported clips bake
+that IK into the leg's rotations, but a clip *retargeted onto* such a rig has
+no solver: the foot stays where its own parent puts it, away from the leg.
+This module finds those joints so that retargeting can put them back at the
+leg's end (:mod:`.retarget`), and so that correspondence can leave the
+controls unpaired.
+
+An *effector* is a joint ``e`` whose rest position coincides, within
+``tol`` of the figure's size, with the end of a chain it is not part of:
+
+- the chain ends at a joint ``c`` with no child joints, and its end is one of
+  ``c``'s end sites (the tip the exporter wrote for the last bone);
+- ``e`` is neither an ancestor nor a descendant of ``c``;
+- ``e`` hangs from the root or a control bone: its parent is the body root
+  (the pelvis-level joint, :func:`.retarget.body_root`: the first joint from
+  the root with two or more children) or above it, and so above the chain;
+  a spine segment or a face joint that happens to start where another
+  chain's tip ends hangs from the body, not from the root;
+- ``e``'s subtree is a chain (a foot and its toes, an IK control and its
+  hoof), not a branching part of the body (a snake's mouth rig).
+
+Each chain end takes its nearest such joint, and a joint is the effector of
+one chain end at most (its nearest).  A *pole* is a joint with no child
+joints, in no effector's chain, hanging from the top of an effector's chain
+or above it (the top: the joint below where the effector's and the chain's
+paths to the root meet), that lies nearer that chain's knee (``c``'s
+position, where its bone starts) than both the chain's end and the hip
+(``c``'s parent): the knee/elbow targets Blender's IK constraints aim the
+bend plane at, which sit in front of the knee, away from the body.
+
+Chains whose last joint has no end site (no recorded end) are not matched:
+without it the end point is unknown (Quaternius' mech writes none).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .correspondence import ancestor_matrix
+from .skeleton import Skeleton
+from .transforms import qrot
+
+__all__ = ["IKRig", "find_ik_rig", "DEFAULT_TOL"]
+
+DEFAULT_TOL = 0.01  # coincidence, relative to the figure's size (Skeleton.size())
+
+
+@dataclass(frozen=True)
+class IKRig:
+    """Result of :func:`find_ik_rig`.
+
+    - ``effectors``: ``{effector joint: chain joint}``, the chain joint being
+      the last joint of the chain whose end the effector belongs at;
+    - ``poles``: pole joints, ascending;
+    - ``gap``: ``{effector joint: rest distance to its chain's end}``
+      (in the skeleton's units; 0 for an exact rig);
+    - ``end``: ``{effector joint: its chain's end, (3,) in the chain joint's
+      frame}`` (the end site it coincides with).
+    """
+    effectors: dict
+    poles: tuple
+    gap: dict
+    end: dict
+
+    def __bool__(self) -> bool:
+        return bool(self.effectors)
+
+
+def find_ik_rig(skel: Skeleton, tol: float = DEFAULT_TOL) -> IKRig:
+    """IK effectors and poles of ``skel`` (see module docstring)."""
+    J = skel.num_joints
+    par = skel.parents
+    if J < 3 or skel.end_parents.size == 0:
+        return IKRig({}, (), {}, {})
+    wr, wp = skel.rest_world()
+    anc = ancestor_matrix(skel)  # anc[a, b]: a is a strict ancestor of b
+    has_child = np.zeros(J, bool)
+    has_child[par[1:]] = True
+    ends = wp[skel.end_parents] + qrot(wr[skel.end_parents], skel.end_offsets)
+    lim = tol * skel.size()
+    n_kids = np.bincount(par[1:], minlength=J)
+    # a joint's subtree is a chain: it and every descendant have at most one child
+    chain_sub = n_kids <= 1
+    for j in range(J - 1, 0, -1):  # children come after parents: fold upwards
+        chain_sub[par[j]] &= chain_sub[j]
+    root = _body_root(par, n_kids)
+    above_root = anc[:, root].copy()
+    above_root[root] = True  # the body root itself, or one of its ancestors
+    # candidate (distance, chain end c, joint e) for each end site of a childless joint
+    cand = []
+    joints = np.arange(1, J)
+    for k, c in enumerate(skel.end_parents.tolist()):
+        if has_child[c]:
+            continue
+        d = np.linalg.norm(wp[joints] - ends[k], axis=1)
+        ok = ((d <= lim) & ~anc[joints, c] & ~anc[c, joints] & (joints != c)
+              & above_root[par[joints]] & chain_sub[joints])
+        for e in joints[ok].tolist():
+            cand.append((float(d[e - 1]), c, e, k))
+    cand.sort()
+    effectors, gap, end, used_c = {}, {}, {}, set()
+    for d, c, e, k in cand:  # nearest first: each end and each joint once
+        if c in used_c or e in effectors:
+            continue
+        effectors[e] = c
+        gap[e] = d
+        end[e] = skel.end_offsets[k].copy()
+        used_c.add(c)
+    if not effectors:
+        return IKRig({}, (), {}, {})
+    poles = []
+    eff = set(effectors)
+    in_chain = np.zeros(J, bool)
+    tops = {}
+    for e, c in effectors.items():
+        in_chain |= anc[:, c]
+        in_chain[c] = True
+        t = c  # the chain's top: below the meeting point of e's and c's paths
+        while not anc[par[t], e]:
+            t = int(par[t])
+        tops[e] = t
+    for p in range(1, J):
+        if has_child[p] or p in eff or in_chain[p]:
+            continue
+        for e, c in effectors.items():
+            if not (par[p] == tops[e] or anc[par[p], tops[e]]):
+                continue
+            dk = np.linalg.norm(wp[p] - wp[c])
+            if dk < np.linalg.norm(wp[p] - wp[e]) and dk < np.linalg.norm(wp[p] - wp[par[c]]):
+                poles.append(p)
+                break
+    return IKRig(dict(sorted(effectors.items())), tuple(poles), gap, end)
+
+
+def _body_root(par, n_kids) -> int:
+    """First joint from the root with two or more children (0 for a chain), as
+    :func:`.retarget.body_root` (not imported: retarget imports this module)."""
+    j = 0
+    while n_kids[j] == 1:
+        j = int(np.nonzero(par == j)[0][0])
+    return j if n_kids[j] >= 2 else 0
