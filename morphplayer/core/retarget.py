@@ -283,6 +283,7 @@ class _Effector:
     chain_c: tuple         # root-first paths to c and to e's parent
     chain_p: tuple
     sub: np.ndarray        # e and its descendants
+    carried: tuple         # ((paired joint j, C_j), ...) below e's rigid part, C_j: e's frame to j's parent's
 
 
 def _effectors(T: Skeleton, mapped) -> tuple:
@@ -295,8 +296,16 @@ def _effectors(T: Skeleton, mapped) -> tuple:
     for e, c in rig.effectors.items():
         sub = np.concatenate([[e], np.nonzero(anc[e])[0]]).astype(np.int64)
         # at the chain's end site (the rig's rest gap, a rounding, is not kept)
+        carried, region = [], {e: qidentity()}
+        for k in sub[1:].tolist():
+            p = int(T.parents[k])
+            if p in region:
+                if mapped[k]:
+                    carried.append((k, region[p]))
+                else:
+                    region[k] = _qmul1(region[p], T.rest_rot[k])
         out.append(_Effector(e, c, rig.end[e], qmul(qconj(wr[c]), wr[e]),
-                             bool(mapped[e]), _chain(T, c), _chain(T, int(T.parents[e])), sub))
+                             bool(mapped[e]), _chain(T, c), _chain(T, int(T.parents[e])), sub, tuple(carried)))
     return tuple(out)
 
 
@@ -348,7 +357,12 @@ class Retargeter:
                 if not fx.paired:  # rigid with the leg's last joint, as at rest
                     Wc = _chain_rot(Lt, fx.chain_c)
                     Wp = _chain_rot(Lt, fx.chain_p)
-                    Lt[:, fx.e] = qmul(qmul(qconj(Wp), Wc), fx.rot_ec)
+                    old = qmul(Wp, Lt[:, fx.e])
+                    new = qmul(Wc, fx.rot_ec)
+                    Lt[:, fx.e] = qmul(qconj(Wp), new)
+                    X = qmul(qconj(new), old)
+                    for j, C in fx.carried:  # paired joints below it keep their world rotation (a hoof)
+                        Lt[:, j] = qmul(qmul(qconj(C), qmul(X, C)), Lt[:, j])
         return Lt
 
     def _direct(self, L):

@@ -16,7 +16,7 @@ from morphplayer.core.fk import motion_fk
 from morphplayer.core.motion import Motion
 from morphplayer.core.retarget import body_root, build_retargeter, hip_height, lowest_points, retarget
 from morphplayer.core.skeleton import Skeleton, rotate_rest_frames
-from morphplayer.core.transforms import qangle, qconj, qmul, to_scipy
+from morphplayer.core.transforms import qangle, qconj, qmul, qrot, to_scipy
 from morphplayer.io.bvh import read_bvh
 from morphplayer.io.mapfile import read_mapfile
 from tests.conftest import data_file
@@ -358,3 +358,263 @@ def test_alignment_cached_per_binding():
     assert align(b2) is not align(b)
     j = tgt.joint("LeftArm")
     assert qdist(align(b2).tgt_rest_rot[j], align(b).tgt_rest_rot[j]) > 0.1
+
+
+# ------------------------------------------------- composite bones (issue 10, item 2)
+ASSETS = Path(__file__).resolve().parents[2] / "assets"
+
+
+def dirs_deg(a, b):
+    """Angle (degrees) between direction rows, precise near zero (atan2, not arccos)."""
+    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1)))
+
+
+def composite_deg(src: Motion, out: Motion, pairs, a: str, c: str):
+    """Per frame: the angle between source a->c and its partners' in the output."""
+    d = dict(pairs)
+    _, ps = motion_fk(src)
+    _, pt = motion_fk(out)
+    S, T = src.skeleton, out.skeleton
+    return dirs_deg(ps[:, S.joint(c)] - ps[:, S.joint(a)], pt[:, T.joint(d[c])] - pt[:, T.joint(d[a])])
+
+
+def bent(m: Motion, joint: str, amp_deg: float, axis=(1.0, 0.0, 0.0)) -> Motion:
+    """``m`` with ``joint`` bent about its local ``axis`` by 0..amp degrees (two cycles):
+    the real clip, with a middle joint that really moves."""
+    from morphplayer.core.transforms import qfrom_axis_angle
+    F = m.num_frames
+    ang = np.radians(amp_deg) * (0.5 + 0.5 * np.sin(np.linspace(0.0, 4.0 * np.pi, F)))
+    lr = m.local_rot.copy()
+    j = m.skeleton.joint(joint)
+    lr[:, j] = qmul(lr[:, j], qfrom_axis_angle(np.asarray(axis), ang))
+    return Motion(m.skeleton, m.fps, lr, m.root_pos, m.local_pos, m.name)
+
+
+def worst_single_child_deg(src: Motion, out: Motion, b) -> tuple:
+    """:func:`worst_invariant_deg` over the bones of joints with one reference (a
+    branching joint's bones are a least-squares fit, exact only where the two
+    skeletons' angles between them agree)."""
+    al = align(b)
+    _, ps = motion_fk(src)
+    _, pt = motion_fk(out)
+    bones = [x for x in invariant_bones(b) if al.method[x[2]].startswith("direction")]
+    worst = max(dirs_deg(ps[:, c] - ps[:, s], pt[:, tc] - pt[:, t]).max() for s, c, t, tc in bones)
+    return float(worst), len(bones)
+
+
+def plain_transfer(monkeypatch):
+    """Retarget without following composite bones (the behaviour before issue 10)."""
+    import morphplayer.core.retarget as rt
+    monkeypatch.setattr(rt, "build_composite_plan", lambda al: None)
+
+
+def dog_fox():
+    dog = read_bvh(ASSETS / "dog.bvh")
+    return dog, fox(), read_mapfile(MAPS / "map_dog_fox.json")
+
+
+@pytest.mark.parametrize("amp", [0.0, 60.0])
+def test_composite_bone_follows_source_through_unpaired_source_joint(amp, monkeypatch):
+    """Built-in dog onto Fox, the dog's middle spine joint (Spine1) and front wrists
+    in no pair: Fox's Spine01->Spine02 follows the dog's Spine->Chest, whatever
+    Spine1 does (the dog's own clip hardly bends it: 0.5 degrees; bent by up to 60)."""
+    dog, fx, m = dog_fox()
+    src = bent(dog, "Spine1", amp)
+    b = bind_mapping(m, src.skeleton, fx.skeleton)
+    out = retarget(src, fx.skeleton, b)
+    for a, c in [("Spine", "Chest"), ("FrontLeftLower", "FrontLeftPaw"), ("FrontRightLower", "FrontRightPaw")]:
+        assert composite_deg(src, out, m.pairs, a, c).max() < 1e-4, (a, c)
+    # the paper's invariant on single-child bones holds as before
+    worst, n = worst_single_child_deg(src, out, b)
+    assert n >= 8 and worst < 1.0, (worst, n)
+    if not amp:
+        # the issue's figures on the dog's own clip: hip->neck follows (measured 2.1
+        # degrees); hip->chest keeps the constant rest residual of the hip's
+        # least-squares fit (Fox's hip->Spine01 is steep, the dog's flat: 26.5),
+        # which no per-frame turn of a single-child bone can remove
+        hn = composite_deg(src, out, m.pairs, "Hips", "Neck")
+        hc = composite_deg(src, out, m.pairs, "Hips", "Chest")
+        assert np.median(hn) < 15.0 and np.ptp(hc) < 1.0, (np.median(hn), np.ptp(hc))
+    # before: the plain transfer leaves the bend out
+    plain_transfer(monkeypatch)
+    before = composite_deg(src, retarget(src, fx.skeleton, bind_mapping(m, src.skeleton, fx.skeleton)),
+                           m.pairs, "Spine", "Chest")
+    if amp:
+        assert np.median(before) > 10.0 and before.max() > 25.0  # measured 14.6 / 29.0
+    else:
+        assert before.max() > 0.2  # measured 0.48
+
+
+def cmu_daz_pairs(spine):
+    """CMU (Hips, LowerBack, Spine, Spine1, Neck, Neck1) against the Daz/Poser naming
+    of CMU (hip, abdomen, chest, neck): ``spine`` pairs, limbs by hand."""
+    pairs = [list(p) for p in spine]
+    for s, t in (("Left", "l"), ("Right", "r")):
+        pairs += [[f"{s}UpLeg", f"{t}Thigh"], [f"{s}Leg", f"{t}Shin"], [f"{s}Foot", f"{t}Foot"],
+                  [f"{s}Shoulder", f"{t}Collar"], [f"{s}Arm", f"{t}Shldr"], [f"{s}ForeArm", f"{t}ForeArm"],
+                  [f"{s}Hand", f"{t}Hand"]]
+    return pairs
+
+
+def test_composite_bones_real_pair_different_spine_counts(monkeypatch):
+    """CMU 02_01 onto the corpus's Daz-named CMU skeleton (3 spine joints against 4):
+    CMU's Spine and Neck in no pair.  LowerBack->Spine1 (through Spine) follows
+    exactly; the other way round, abdomen in no pair, hip->chest goes through two
+    unpaired target joints (LowerBack, Spine) from a branching hip: the aim keeps
+    the rest residual constant while the chest bends."""
+    src = bvh("02_01.bvh")
+    daz = read_bvh(data_file("corpus/files/cmu_dazfriendly_03_03.bvh"))
+    pairs = cmu_daz_pairs([("Hips", "hip"), ("LowerBack", "abdomen"), ("Spine1", "chest"), ("Neck1", "neck"),
+                           ("Head", "head")])
+    for amp in (0.0, 40.0):
+        s = bent(src, "Spine", amp)
+        b = bind_mapping(Mapping(pairs), s.skeleton, daz.skeleton)
+        out = retarget(s, daz.skeleton, b)
+        assert composite_deg(s, out, pairs, "LowerBack", "Spine1").max() < 1e-4
+        assert worst_single_child_deg(s, out, b)[0] < 1.0
+    # the other way: daz (hip, abdomen unpaired, chest) onto CMU 01_01's skeleton
+    rev = [[t, s] for s, t in cmu_daz_pairs([("Hips", "hip"), ("Spine1", "chest"), ("Neck1", "neck"),
+                                             ("Head", "head")])]
+    tgt = bvh("01_01.bvh").skeleton
+    s = bent(daz, "abdomen", 40.0)
+    out = retarget(s, tgt, bind_mapping(Mapping(rev), s.skeleton, tgt))
+    after = composite_deg(s, out, rev, "hip", "chest")
+    assert np.ptp(after) < 0.5 and np.median(after) < 5.0, (np.ptp(after), np.median(after))  # measured 0.0 / 1.6
+    plain_transfer(monkeypatch)
+    out0 = retarget(s, tgt, bind_mapping(Mapping(rev), s.skeleton, tgt))
+    before = composite_deg(s, out0, rev, "hip", "chest")
+    assert np.ptp(before) > 10.0  # the bend was lost
+
+
+def test_composite_paths_and_live_pose_agree():
+    """The composite step follows either transfer path, and pose() gives retarget()'s numbers."""
+    dog, fx, m = dog_fox()
+    src = bent(dog, "Spine1", 50.0)
+    b = bind_mapping(m, src.skeleton, fx.skeleton)
+    a = retarget(src, fx.skeleton, b)
+    g = retarget(src, fx.skeleton, b, direct=False)
+    assert np.abs(a.local_rot - g.local_rot).max() < 1e-12
+    r = build_retargeter(b, src)
+    lr, rp, lp = r.pose(src.local_rot[7], src.root_pos[7])
+    assert np.abs(lr - a.local_rot[7]).max() < 1e-12
+    # unpaired target joints keep their rest rotation; twist of the turned joint is kept
+    # (a shortest arc): its frame turns only as much as its bone does
+    assert np.allclose(np.linalg.norm(a.local_rot, axis=-1), 1.0)
+
+
+# ------------------------------------------------ IK-rooted rigs (issue 10, item 4)
+def glb(name, anim=None):
+    import warnings
+    from morphplayer.io.load import load_motion
+    key = (name, anim)
+    if key not in _cache:
+        spec = str(data_file(f"corpus/files/{name}.glb")) + (f"#{anim}" if anim else "")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            _cache[key] = load_motion(spec)
+    return _cache[key]
+
+
+def cmu_knight_pairs():
+    """CMU names -> Quaternius HumanArmature, written from the corpus labels
+    (Body = pelvis, the joint named Hips = spine_lower; .L at +X as CMU's Left)."""
+    pairs = [["Hips", "Body"], ["LowerBack", "Hips"], ["Spine", "Abdomen"], ["Spine1", "Torso"],
+             ["Neck1", "Neck"], ["Head", "Head"]]
+    for s, t in (("Left", "L"), ("Right", "R")):
+        pairs += [[f"{s}Shoulder", f"Shoulder.{t}"], [f"{s}Arm", f"UpperArm.{t}"], [f"{s}ForeArm", f"LowerArm.{t}"],
+                  [f"{s}Hand", f"Palm.{t}"], [f"{s}UpLeg", f"UpperLeg.{t}"], [f"{s}Leg", f"LowerLeg.{t}"],
+                  [f"{s}Foot", f"Foot.{t}"]]
+    return pairs
+
+
+def chain_end(T, wr, wp, c):
+    """World position (F, 3) of joint c's end site (its chain's end)."""
+    k = int(np.nonzero(T.end_parents == c)[0][0])
+    return wp[:, c] + qrot(wr[:, c], T.end_offsets[k])
+
+
+def test_ik_rooted_feet_of_a_target_end_at_their_legs():
+    """CMU 02_01 walk onto Quaternius' knight, whose feet are IK roots hanging from
+    the floor bone: each foot sits at its leg's end in every frame and moves with it."""
+    src = bvh("02_01.bvh")
+    T = glb("quaternius_knight").skeleton
+    pairs = cmu_knight_pairs()
+    b = bind_mapping(Mapping(pairs), src.skeleton, T)
+    out = retarget(src, T, b, stats_frames=None)
+    wr, wp = motion_fk(out)
+    ws, _ = motion_fk(src)
+    al = align(b)
+    assert T.names[body_root(T)] == "Body"  # the IK roots on the floor bone are no part of the body
+    for side, s_foot in (("L", "LeftFoot"), ("R", "RightFoot")):
+        e, c, thigh = T.joint(f"Foot.{side}"), T.joint(f"LowerLeg.{side}"), T.joint(f"UpperLeg.{side}")
+        assert T.parents[e] == 0 and not T.is_ancestor(c, e)
+        gap = np.linalg.norm(wp[:, e] - chain_end(T, wr, wp, c), axis=-1)
+        assert gap.max() < 1e-6 * T.size(), gap.max() / T.size()
+        # the feet move with the legs: relative to the pelvis they swing by most of a leg
+        leg = np.linalg.norm(wp[0, c] - wp[0, thigh]) * 2
+        rel = wp[:, e] - wp[:, T.joint("Body")]
+        assert np.ptp(rel[:, 2]) > 0.3 * leg and np.ptp(rel[:, 1]) > 0.05 * leg
+        # and turn as the source foot does (its world rotation change from the aligned rest)
+        j = src.skeleton.joint(s_foot)
+        got = qmul(wr[:, e], qconj(al.tgt_rest_rot[e]))
+        want = qmul(ws[:, j], qconj(al.src_rest_rot[j]))
+        assert qdist(got, want).max() < 1e-9
+    # the rest of the figure is the plain transfer: the invariant holds
+    assert worst_single_child_deg(src, out, b)[0] < 1.0
+    # feet on the ground as the source's (the effectors count in the lowest point)
+    ls, lt = lows(src), lows(out)
+    assert abs(np.median(lt) - np.median(ls)) < 1e-6 * hip_height(out)
+
+
+def test_ik_controls_of_a_quadruped_target_carry_their_hooves():
+    """The built-in dog onto Quaternius' horse: hooves (FF.L, FFB.L) hang from IK
+    controls on the root, the controls in no pair; each control sits at its leg's
+    end, and the paired hoof turns as the dog's paw."""
+    dog = read_bvh(ASSETS / "dog.bvh")
+    T = glb("quaternius_horse").skeleton
+    pairs = [["Hips", "Back"], ["Spine", "Torso"], ["Chest", "Torso2"], ["Neck", "Neck1"], ["Head", "Head"],
+             ["Tail1", "Tail1"], ["Tail5", "Tail7"]]
+    for s, t in (("Left", "L"), ("Right", "R")):
+        pairs += [[f"Front{s}Shoulder", f"FrontShoulder.{t}"], [f"Front{s}Upper", f"FrontUpperLeg.{t}"],
+                  [f"Front{s}Lower", f"FrontLowerLeg.{t}"], [f"Front{s}Paw", f"FF.{t}"],
+                  [f"Hind{s}Upper", f"BackLeg.{t}"], [f"Hind{s}Lower", f"BackUpperLeg.{t}"],
+                  [f"Hind{s}Ankle", f"BackLowerLeg.{t}"], [f"Hind{s}Paw", f"FFB.{t}"]]
+    b = bind_mapping(Mapping(pairs), dog.skeleton, T)
+    out = retarget(dog, T, b)
+    wr, wp = motion_fk(out)
+    ws, _ = motion_fk(dog)
+    al = align(b)
+    for ctl, c, hoof, paw in (("IKFrontLeg.L", "FrontLowerLeg.L", "FF.L", "FrontLeftPaw"),
+                              ("IKBackLeg.R", "BackLowerLeg.R", "FFB.R", "HindRightPaw")):
+        e, c, h = T.joint(ctl), T.joint(c), T.joint(hoof)
+        assert np.linalg.norm(wp[:, e] - chain_end(T, wr, wp, c), axis=-1).max() < 1e-6 * T.size()
+        # the control is rigid with the leg's last joint, as at rest
+        rel = qmul(qconj(wr[:, c]), wr[:, e])
+        rest = qmul(qconj(T.rest_world()[0][c]), T.rest_world()[0][e])
+        assert qdist(rel, rest).max() < 1e-9
+        # the hoof hangs from its control at its rest offset and turns as the paw
+        assert np.abs(wp[:, h] - (wp[:, e] + qrot(wr[:, e], T.offsets[h]))).max() < 1e-9 * T.size()
+        j = dog.skeleton.joint(paw)
+        got, want = qmul(wr[:, h], qconj(al.tgt_rest_rot[h])), qmul(ws[:, j], qconj(al.src_rest_rot[j]))
+        assert qdist(got, want).max() < 1e-9
+        assert np.ptp(wp[:, h, 1]) > 0.02 * T.size()  # lifted in the stride
+
+
+def test_ik_rooted_feet_of_a_source_drive_a_target_foot_in_its_chain():
+    """The knight's walk onto a CMU skeleton: the map pairs the knight's IK-rooted
+    Foot.L with CMU's LeftFoot (in the leg chain); the target foot turns as the
+    source foot, and the shin points from the source's knee to its foot."""
+    src = glb("quaternius_knight", "HumanArmature|Walking")
+    T = bvh("07_01.bvh").skeleton
+    pairs = [[t, s] for s, t in cmu_knight_pairs()]
+    b = bind_mapping(Mapping(pairs), src.skeleton, T)
+    out = retarget(src, T, b)
+    wr, wp = motion_fk(out)
+    ws, ps = motion_fk(src)
+    al = align(b)
+    for side, s in (("L", "Left"), ("R", "Right")):
+        e, knee = src.skeleton.joint(f"Foot.{side}"), src.skeleton.joint(f"LowerLeg.{side}")
+        f, k = T.joint(f"{s}Foot"), T.joint(f"{s}Leg")
+        got, want = qmul(wr[:, f], qconj(al.tgt_rest_rot[f])), qmul(ws[:, e], qconj(al.src_rest_rot[e]))
+        assert qdist(got, want).max() < 1e-9
+        assert dirs_deg(ps[:, e] - ps[:, knee], wp[:, f] - wp[:, k]).max() < 1e-4

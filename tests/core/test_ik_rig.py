@@ -1,0 +1,61 @@
+"""IK effectors and poles found from rest geometry (core/ik_rig.py), on the corpus's
+real rigs: Quaternius game rigs keep feet (or hoof controls) out of the leg chain."""
+import warnings
+
+import numpy as np
+import pytest
+
+from morphplayer.core.ik_rig import find_ik_rig
+from morphplayer.io.load import load_motion
+from tests.conftest import data_file
+
+
+def skel(rel):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # animated-scale notes of some files
+        return load_motion(data_file(rel)).skeleton
+
+
+def named(S, rig):
+    return {S.names[e]: S.names[c] for e, c in rig.effectors.items()}, {S.names[p] for p in rig.poles}
+
+
+@pytest.mark.parametrize("name, effectors, poles", [
+    ("quaternius_knight", {"Foot.L": "LowerLeg.L", "Foot.R": "LowerLeg.R"}, {"PoleTarget.L", "PoleTarget.R"}),
+    ("quaternius_horse", {"IKBackLeg.L": "BackLowerLeg.L", "IKBackLeg.R": "BackLowerLeg.R",
+                          "IKFrontLeg.L": "FrontLowerLeg.L", "IKFrontLeg.R": "FrontLowerLeg.R"},
+     {"PoleTarget.L", "PoleTarget.R", "PoleTargetBack.L", "PoleTargetBack.R"}),
+    ("quaternius_stag", {"IKBackLeg.L": "BackLowerLeg.L", "IKBackLeg.R": "BackLowerLeg.R",
+                         "IKFrontLeg.L": "FrontLowerLeg.L", "IKFrontLeg.R": "FrontLowerLeg.R"},
+     {"PoleTarget.L", "PoleTarget.R", "PoleTargetBack.L", "PoleTargetBack.R"}),
+    ("quaternius_apatosaurus", {"BackFoot.L": "BackLowLeg.L", "BackFoot.R": "BackLowLeg.R",
+                                "FrontFoot.L": "FrontLowLeg.L", "FrontFoot.R": "FrontLowLeg.R"}, set()),
+])
+def test_ik_effectors_and_poles_of_game_rigs(name, effectors, poles):
+    S = skel(f"corpus/files/{name}.glb")
+    rig = find_ik_rig(S)
+    got_e, got_p = named(S, rig)
+    assert got_e == effectors and got_p == poles
+    # the end each effector belongs at is its chain's end site, at rest within the tolerance
+    for e, c in rig.effectors.items():
+        assert rig.gap[e] <= 0.01 * S.size()
+        assert any(np.allclose(rig.end[e], o) for o in S.end_offsets[S.end_parents == c])
+
+
+def test_ik_effectors_of_an_eight_legged_rig():
+    S = skel("corpus/files/quaternius_spider.glb")
+    got_e, got_p = named(S, find_ik_rig(S))
+    assert len(got_e) == 8 and all(n.endswith(("Foot.L", "Foot.R", "Foot2.R")) for n in got_e)
+    assert all(c.endswith(("Leg3.L", "Leg3.R")) for c in got_e.values())
+    assert got_p == {"PoleTarget.L", "PoleTarget.R"}
+
+
+@pytest.mark.parametrize("rel", ["bvh/02_01.bvh", "gltf/Fox.glb", "gltf/CesiumMan.glb",
+                                 "corpus/files/cmu_dazfriendly_03_03.bvh", "corpus/files/secondlife_bento_tower.bvh",
+                                 "corpus/files/makehuman_default_tpose.bvh", "corpus/files/quaternius_snake.glb",
+                                 "corpus/files/kaykit_rig_medium.glb", "corpus/files/godot_platformer_robot.glb"])
+def test_no_effectors_where_every_foot_is_in_its_chain(rel):
+    """Mocap and rigs whose feet hang from their legs; face joints that touch a
+    tip (MakeHuman, Bento) and a snake's mouth rig on the root are not effectors."""
+    rig = find_ik_rig(skel(rel))
+    assert not rig and rig.poles == ()
