@@ -20,11 +20,21 @@ Measured (best of ``--repeats``):
 
 three.js is installed with npm into ``--three-dir`` (outside the repository)
 when missing; without node/npm the ratio is skipped.
+
+Two more targets exercise issue 10's steps (three.js has no counterpart):
+``daz`` (the corpus's Daz-named CMU skeleton, CMU's Spine and Neck in no pair:
+composite bones through unpaired joints, :mod:`morphplayer.core.composite`)
+and ``knight`` (Quaternius' knight, IK-rooted feet placed at the leg ends,
+:mod:`morphplayer.core.ik_rig`).  Every target is also timed as the plain
+transfer (composite bones and IK effectors off) in the same run: the
+``full/plain`` ratios are what those steps cost.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import warnings
 import os
 import shutil
 import subprocess
@@ -36,7 +46,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from morphplayer.core.correspondence import bind_mapping, identity_mapping  # noqa: E402
+import morphplayer.core.retarget as rt  # noqa: E402
+from morphplayer.core.correspondence import Mapping, bind_mapping, identity_mapping  # noqa: E402
 from morphplayer.core.retarget import build_retargeter, retarget  # noqa: E402
 from morphplayer.io.bvh import read_bvh  # noqa: E402
 from morphplayer.io.mapfile import read_mapfile  # noqa: E402
@@ -91,6 +102,44 @@ def three_js(job: dict, three_dir: Path) -> dict:
     return out
 
 
+@contextlib.contextmanager
+def plain():
+    """The transfer without composite bones and IK effectors (the code before issue 10)."""
+    saved = rt.build_composite_plan, rt._effectors
+    rt.build_composite_plan, rt._effectors = (lambda al: None), (lambda T, mapped: ())
+    try:
+        yield
+    finally:
+        rt.build_composite_plan, rt._effectors = saved
+
+
+def limb_pairs(fmt):
+    """CMU limb names against another naming: ``fmt(cmu side, other side, part)``."""
+    out = []
+    for s, t in (("Left", 0), ("Right", 1)):
+        out += [[f"{s}{p}", fmt(t, p)] for p in ("UpLeg", "Leg", "Foot", "Shoulder", "Arm", "ForeArm", "Hand")]
+    return out
+
+
+def daz_name(side, part):
+    return "lr"[side] + {"UpLeg": "Thigh", "Leg": "Shin", "Foot": "Foot", "Shoulder": "Collar", "Arm": "Shldr",
+                         "ForeArm": "ForeArm", "Hand": "Hand"}[part]
+
+
+def knight_name(side, part):
+    return {"UpLeg": "UpperLeg", "Leg": "LowerLeg", "Foot": "Foot", "Shoulder": "Shoulder", "Arm": "UpperArm",
+            "ForeArm": "LowerArm", "Hand": "Palm"}[part] + (".L", ".R")[side]
+
+
+def measure(src, tskel, mapping, repeats):
+    b = bind_mapping(mapping, src.skeleton, tskel)
+    t_call = best(lambda: retarget(src, tskel, b), repeats)
+    r = build_retargeter(b, src)
+    t_pose = best(lambda: r.pose(src.local_rot, src.root_pos, src.local_pos), repeats)
+    t_cold = best(lambda: retarget(src, tskel, bind_mapping(mapping, src.skeleton, tskel)), repeats)
+    return t_cold, t_call, t_pose, r
+
+
 def skel_json(skel, label, names_map, hip):
     return {"label": label, "names": list(skel.names), "parents": skel.parents.tolist(),
             "offsets": skel.offsets.tolist(), "rest_rot": skel.rest_rot.tolist(), "map": names_map, "hip": hip}
@@ -113,31 +162,53 @@ def main():
         from morphplayer.io.gltf import read_gltf
         fox = read_gltf(fox_path).skeleton
         cases.append(("Fox", fox, read_mapfile(ROOT / "tests" / "data" / "map_cmu_fox.json")))
+    corpus = DATA / "corpus" / "files"
+    if (corpus / "cmu_dazfriendly_03_03.bvh").exists():
+        daz = read_bvh(corpus / "cmu_dazfriendly_03_03.bvh").skeleton
+        spine = [["Hips", "hip"], ["LowerBack", "abdomen"], ["Spine1", "chest"], ["Neck1", "neck"], ["Head", "head"]]
+        cases.append(("daz", daz, Mapping(spine + limb_pairs(daz_name))))
+    if (corpus / "quaternius_knight.glb").exists():
+        from morphplayer.io.gltf import read_gltf
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            kn = read_gltf(corpus / "quaternius_knight.glb").skeleton
+        spine = [["Hips", "Body"], ["LowerBack", "Hips"], ["Spine", "Abdomen"], ["Spine1", "Torso"],
+                 ["Neck1", "Neck"], ["Head", "Head"]]
+        cases.append(("knight", kn, Mapping(spine + limb_pairs(knight_name))))
     F = src.num_frames
     print(f"source {src_path.name}: {F} frames, {src.skeleton.num_joints} joints; best of {args.repeats}")
 
     rows, job = [], {"source_bvh": str(src_path), "repeats": max(3, args.repeats // 4), "targets": []}
     for label, tskel, mapping in cases:
-        b = bind_mapping(mapping, src.skeleton, tskel)
-        t_call = best(lambda: retarget(src, tskel, b), args.repeats)
-        r = build_retargeter(b, src)
-        t_pose = best(lambda: r.pose(src.local_rot, src.root_pos, src.local_pos), args.repeats)
-        t_cold = best(lambda: retarget(src, tskel, bind_mapping(mapping, src.skeleton, tskel)), args.repeats)
-        rows.append((label, tskel.num_joints, F / t_cold, F / t_call, F / t_pose, r.direct))
-        tmap = {t: s for s, t in b.named_pairs()}
-        job["targets"].append(skel_json(tskel, label, tmap, "Hips"))
+        t_cold, t_call, t_pose, r = measure(src, tskel, mapping, args.repeats)
+        with plain():
+            p_cold, p_call, p_pose, _ = measure(src, tskel, mapping, args.repeats)
+        steps = []
+        if r._plan["composite"] is not None:
+            steps.append(f"{len(r._plan['composite'].bones)} composite")
+        if r._plan["ik"]:
+            steps.append(f"{len(r._plan['ik'])} IK")
+        rows.append((label, tskel.num_joints, F / t_cold, F / t_call, F / t_pose, r.direct,
+                     (t_cold / p_cold, t_call / p_call, t_pose / p_pose), ", ".join(steps) or "none"))
+        if label in ("12_01", "Fox"):
+            tmap = {t: s for s, t in bind_mapping(mapping, src.skeleton, tskel).named_pairs()}
+            job["targets"].append(skel_json(tskel, label, tmap, "Hips"))
 
     three = {} if args.no_three else three_js(job, args.three_dir)
     print()
     print(f"{'target':8} {'joints':>6} {'cold f/s':>11} {'retarget() f/s':>15} {'pose() f/s':>12} "
           f"{'three.js f/s':>13}  {'ratio cold / retarget() / pose()':>32}")
-    for label, J, fcold, fc, fp, direct in rows:
+    for label, J, fcold, fc, fp, direct, _, _ in rows:
         th = three.get(label)
         ratio = f"{fcold / th:9.1f}x {fc / th:9.1f}x {fp / th:9.1f}x" if th else " " * 32 + "-"
         ths = f"{th:13,.0f}" if th else "            -"
         print(f"{label:8} {J:6d} {fcold:11,.0f} {fc:15,.0f} {fp:12,.0f} {ths}  {ratio}"
               + ("" if direct else "  (general path)"))
     print("\nratio = our frames/s over three.js's, same clip, same run; target >= 25x")
+    print(f"\n{'target':8} {'issue-10 steps':>22} {'time full/plain: cold':>22} {'retarget()':>11} {'pose()':>8}")
+    for label, J, *_, (rc, rr, rpz), steps in rows:
+        print(f"{label:8} {steps:>22} {rc:22.2f} {rr:11.2f} {rpz:8.2f}")
+    print("full/plain = time with composite bones and IK effectors over the plain transfer, same run")
 
 
 if __name__ == "__main__":

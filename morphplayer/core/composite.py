@@ -75,9 +75,11 @@ class _Bone:
 @dataclass(frozen=True)
 class CompositePlan:
     """Composite bones to follow (:func:`build_composite_plan`); ``world``: some
-    bone needs source world positions (``sc`` not below ``sa``: an IK-rooted foot)."""
+    bone needs source world positions (``sc`` not below ``sa``: an IK-rooted foot);
+    ``consts``: the bones' constants stacked ``(n, 1, k)`` for one pass over all."""
     bones: tuple
     world: bool
+    consts: dict
 
 
 def _desc_path(S, s_from: int, s_to: int):
@@ -151,7 +153,9 @@ def build_composite_plan(al: Alignment) -> CompositePlan | None:
             bones.append(_Bone(a, c, z, at_a, e_t0, w, g0, e_s0, qconj(K), s0, path, sc[0], tuple(carried)))
     if not bones:
         return None
-    return CompositePlan(tuple(bones), world)
+    st = {k: np.array([getattr(bn, k) for bn in bones])[:, None, :] for k in ("e_t0", "w", "g0", "e_s0", "k_inv")}
+    st["ww_minus_ee"] = np.sum(st["w"] ** 2, axis=-1) - np.sum(st["e_t0"] ** 2, axis=-1)  # (n, 1)
+    return CompositePlan(tuple(bones), world, st)
 
 
 def _source_bones(plan: CompositePlan, S, local_rot, local_pos):
@@ -167,11 +171,47 @@ def _source_bones(plan: CompositePlan, S, local_rot, local_pos):
             v = S.offsets[bn.path[0]] if local_pos is None else local_pos[:, bn.path[0]]
             for j in bn.path[1:]:  # walk up: v is sc in j's frame, then in j's parent's
                 off = S.offsets[j] if local_pos is None else local_pos[:, j]
-                v = off + qrot(local_rot[:, j], v)
-            out[i] = v
+                out[i] = _rot(local_rot[:, j], v)
+                out[i] += off
+                v = out[i]
         else:
-            out[i] = qrot(qconj(W[:, bn.src_a]), P[:, bn.src_c] - P[:, bn.src_a])
+            out[i] = _rot(qconj(W[:, bn.src_a]), P[:, bn.src_c] - P[:, bn.src_a])
     return out
+
+
+# Small-vector kernels on (..., 3) / (..., 4) arrays, written out by component:
+# np.cross and the general helpers cost several times more on these shapes.
+def _cross(a, b):
+    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
+    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
+
+
+def _rot(q, v):
+    """Rotate ``v (..., 3)`` by unit quaternions ``q (..., 4)``, broadcasting."""
+    u = q[..., 1:]
+    t = 2.0 * _cross(u, v)
+    return v + q[..., :1] * t + _cross(u, t)
+
+
+def _dot(a, b):
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def _between(u, v):
+    """Shortest arc ``(..., 4)`` from ``u`` to ``v`` (any lengths, broadcasting);
+    identity for a zero vector, a half turn about a perpendicular for opposite ones."""
+    u, v = np.broadcast_arrays(u, v)
+    q = np.empty(u.shape[:-1] + (4,))
+    q[..., 0] = np.sqrt(_dot(u, u) * _dot(v, v)) + _dot(u, v)
+    q[..., 1:] = _cross(u, v)
+    n = np.sqrt(_dot(q, q) + q[..., 3] * q[..., 3])  # _dot covers w, x, y: add z
+    bad = n <= 1e-12 * q[..., 0].clip(min=0.0) + 1e-300
+    bad |= q[..., 0] <= 1e-9 * n  # (nearly) opposite: the general routine picks the axis
+    q /= np.where(bad, 1.0, n)[..., None]
+    if bad.any():
+        q[bad] = qbetween(u[bad], v[bad])
+    return q
 
 
 def apply_composite(plan: CompositePlan, S, Lt: np.ndarray, local_rot: np.ndarray,
@@ -179,25 +219,28 @@ def apply_composite(plan: CompositePlan, S, Lt: np.ndarray, local_rot: np.ndarra
     """Turn the target's composite bones by the source's bends (module docstring).
 
     ``Lt (N, T, 4)``: target local rotations from the transfer (changed in
-    place and returned); ``local_rot (N, J, 4)`` / ``local_pos (N, J, 3) | None``:
-    the source poses they came from.
+    place, any strides, and returned); ``local_rot (N, J, 4)`` / ``local_pos
+    (N, J, 3) | None``: the source poses they came from.  All bones at once:
+    a bone turning its own joint is the aim with ``w = 0``.
     """
-    es = _source_bones(plan, S, local_rot, local_pos)
+    c = plan.consts
+    es = _source_bones(plan, S, local_rot, local_pos)     # (n, N, 3)
+    D = _between(c["e_s0"], es)                            # the source's bends
+    d = _rot(c["k_inv"], _rot(D, c["g0"]))                 # wanted a -> c, a's frame
+    d /= np.maximum(np.sqrt(_dot(d, d)), 1e-300)[..., None]
+    # aim: Q = t d with |Q - w| = |e_t0| (the far root), the nearest point if unreachable
+    wd = _dot(d, c["w"])
+    t = wd + np.sqrt(np.maximum(wd * wd - c["ww_minus_ee"], 0.0))
+    B = _between(c["e_t0"], t[..., None] * d - c["w"])     # (n, N, 4)
     for i, bn in enumerate(plan.bones):
-        D = qbetween(bn.e_s0, es[i])                        # (N, 4) the source's bend
-        d = qrot(bn.k_inv, qrot(D, bn.g0))                  # wanted a -> c, a's frame
-        d /= np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-300)
         if bn.at_a:
-            B = qbetween(bn.e_t0, d)
-            Lt[:, bn.a] = qmul(Lt[:, bn.a], B)
+            Lt[:, bn.a] = qmul(Lt[:, bn.a], B[i])
         else:
-            # aim: Q = t d with |Q - w| = |e_t0| (the far root), nearest point if unreachable
-            wd = d @ bn.w
-            disc = wd * wd - bn.w @ bn.w + bn.e_t0 @ bn.e_t0
-            t = wd + np.sqrt(np.maximum(disc, 0.0))
-            B = qbetween(bn.e_t0, t[:, None] * d - bn.w)
-            Lt[:, bn.z] = qmul(B, Lt[:, bn.z])
-        Bc = qconj(B)
+            Lt[:, bn.z] = qmul(B[i], Lt[:, bn.z])
         for j, C in bn.carried:
-            Lt[:, j] = qmul(qmul(qconj(C), qmul(Bc, C)), Lt[:, j])
+            # inv(C) inv(B) C: B's inverse with its axis taken into j's parent's frame
+            X = np.empty_like(B[i])
+            X[:, 0] = B[i][:, 0]
+            X[:, 1:] = -B[i][:, 1:] if C[0] == 1.0 else -_rot(qconj(C), B[i][:, 1:])
+            Lt[:, j] = qmul(X, Lt[:, j])
     return Lt

@@ -13,6 +13,18 @@ same as averaging the changes, since it preserves dot products).  Target
 joints in no pair keep their rest local rotation.  World rotations go back to
 local ones (``L_t = inv(W_parent) * W_t``).
 
+After the transfer, two steps of issue 10 (both skipped where they have
+nothing to do, so one-to-one maps of ordinary rigs pay nothing):
+- *composite bones* (:mod:`.composite`): where joints in no pair lie between
+  a paired joint and its next paired descendant in the source, the target's
+  bone between the two partners is turned per frame to follow the source's;
+- *IK effectors* (:mod:`.ik_rig`): a target foot hanging from the rig's root
+  instead of its leg (Blender game rigs) is placed at the end of its
+  retargeted leg (:meth:`Retargeter._place`), and turns as its source
+  partner, or rigidly with the leg where it is in no pair.  A source foot of
+  that kind needs nothing: it drives its partner by its world rotation, and
+  the shin above by its position (a composite bone).
+
 Two evaluation paths give the same numbers (tests compare them):
 - *direct* (the common case: one-to-one pairs where the source joint of each
   target joint's nearest mapped ancestor is an ancestor of its own source
@@ -67,7 +79,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .alignment import Alignment, _qmul1, align
-from .composite import apply_composite, build_composite_plan
+from .composite import _rot, apply_composite, build_composite_plan
 from .ik_rig import find_ik_rig
 from .correspondence import BoundMapping, ancestor_matrix
 from .motion import Motion
@@ -264,6 +276,24 @@ def _chain_world(skel: Skeleton, local_rot, root_pos, local_pos, chain):
     return R, P
 
 
+def _chain_world_cached(skel: Skeleton, local_rot, root_pos, local_pos, chain, world: dict):
+    """As :func:`_chain_world` (``local_pos`` given), keeping every joint's result in
+    ``world`` so that chains sharing a stem walk it once."""
+    k = len(chain)
+    while k > 0 and chain[k - 1] not in world:
+        k -= 1
+    if k == 0:
+        j = chain[0]
+        world[j] = (local_rot[:, j], np.broadcast_to(np.asarray(root_pos, np.float64), (local_rot.shape[0], 3)))
+        k = 1
+    R, P = world[chain[k - 1]]
+    for j in chain[k:]:
+        P = P + _rot(R, local_pos[:, j])
+        R = qmul(R, local_rot[:, j])
+        world[j] = (R, P)
+    return R, P
+
+
 def _chain_rot(local_rot, chain):
     """World rotation ``(N, 4)`` of the last joint of ``chain`` (root-first)."""
     R = local_rot[:, chain[0]]
@@ -349,10 +379,9 @@ class Retargeter:
         Lt = self._direct(local_rot) if self.direct else self._general(local_rot)
         cp = self._plan["composite"]
         if cp is not None:
-            Lt = apply_composite(cp, self.bound.source, np.ascontiguousarray(Lt), local_rot, local_pos)
+            Lt = apply_composite(cp, self.bound.source, Lt, local_rot, local_pos)  # in place, a view is fine
         ik = self._plan["ik"]
         if ik:
-            Lt = np.ascontiguousarray(Lt)
             for fx in ik:
                 if not fx.paired:  # rigid with the leg's last joint, as at rest
                     Wc = _chain_rot(Lt, fx.chain_c)
@@ -447,10 +476,11 @@ class Retargeter:
             if local_pos is None:
                 local_pos = np.empty((Lt.shape[0], Tk.num_joints, 3))
                 local_pos[:] = Tk.offsets
-            for fx in ik:  # the effector where the leg's end is: its rest offset, carried by the leg
-                Wc, Pc = _chain_world(Tk, Lt, root, local_pos, fx.chain_c)
-                Wp, Pp = _chain_world(Tk, Lt, root, local_pos, fx.chain_p)
-                local_pos[:, fx.e] = qrot(qconj(Wp), Pc + qrot(Wc, fx.off_ec) - Pp)
+            world = {}  # joint -> (W, P), the chains' shared joints walked once
+            for fx in ik:  # the effector where the leg's end is: its chain's end, carried by the leg
+                Wc, Pc = _chain_world_cached(Tk, Lt, root, local_pos, fx.chain_c, world)
+                Wp, Pp = _chain_world_cached(Tk, Lt, root, local_pos, fx.chain_p, world)
+                local_pos[:, fx.e] = _rot(qconj(Wp), Pc + _rot(Wc, fx.off_ec) - Pp)
         return root, local_pos
 
     def _place_root(self, lr, rp, lp, Lt):
@@ -635,7 +665,8 @@ def retarget(motion: Motion, target_skeleton: Skeleton, bound_mapping: BoundMapp
     The result has the target skeleton exactly (names, hierarchy, offsets, rest
     rotations) and the source's frame count and fps.  Bone lengths are the
     target's: ``local_pos`` is None, except where the target's body root is
-    not joint 0, whose translation then carries the path (see
+    not joint 0, whose translation then carries the path, or where the target
+    has IK effectors, whose translations put them at their legs' ends (see
     :meth:`Retargeter._place`).  Options as :func:`build_retargeter`.
     """
     if target_skeleton is not bound_mapping.target:
