@@ -497,9 +497,18 @@ def test_composite_paths_and_live_pose_agree():
     r = build_retargeter(b, src)
     lr, rp, lp = r.pose(src.local_rot[7], src.root_pos[7])
     assert np.abs(lr - a.local_rot[7]).max() < 1e-12
-    # unpaired target joints keep their rest rotation; twist of the turned joint is kept
-    # (a shortest arc): its frame turns only as much as its bone does
-    assert np.allclose(np.linalg.norm(a.local_rot, axis=-1), 1.0)
+    # unpaired target joints keep their rest rotation exactly; paired ones keep the
+    # transfer's world rotation (only the joint carrying the bend turns)
+    un = np.nonzero(b.tgt_count == 0)[0]
+    assert np.array_equal(a.local_rot[:, un], np.broadcast_to(fx.skeleton.rest_rot[un], a.local_rot[:, un].shape))
+    al = align(b)
+    wa, _ = motion_fk(a)
+    ws, _ = motion_fk(src)
+    for s_name in ("Chest", "Neck", "FrontLeftPaw"):
+        t, s_ = fx.skeleton.joint(dict(m.pairs)[s_name]), src.skeleton.joint(s_name)
+        got = qmul(wa[:, t], qconj(al.tgt_rest_rot[t]))
+        want = qmul(ws[:, s_], qconj(al.src_rest_rot[s_]))
+        assert qdist(got, want).max() < 1e-9, s_name
 
 
 # ------------------------------------------------ IK-rooted rigs (issue 10, item 4)
