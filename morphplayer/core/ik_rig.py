@@ -27,10 +27,11 @@ Each chain end takes its nearest such joint, and a joint is the effector of
 one chain end at most (its nearest).  A *pole* is a joint with no child
 joints, in no effector's chain, hanging from the top of an effector's chain
 or above it (the top: the joint below where the effector's and the chain's
-paths to the root meet), that lies nearer that chain's knee (``c``'s
-position, where its bone starts) than both the chain's end and the hip
-(``c``'s parent): the knee/elbow targets Blender's IK constraints aim the
-bend plane at, which sit in front of the knee, away from the body.
+paths to the root meet), that lies outside the box of the other joints' rest
+positions: the knee/elbow targets Blender's IK constraints aim the bend
+plane at sit in front of the figure, away from the body, where no joint of
+the body is (a childless helper inside the body, as a frog's tail stub, is
+no pole).
 
 Chains whose last joint has no end site (no recorded end) are not matched:
 without it the end point is unknown (Quaternius' mech writes none).
@@ -124,16 +125,12 @@ def find_ik_rig(skel: Skeleton, tol: float = DEFAULT_TOL) -> IKRig:
         while not anc[par[t], e]:
             t = int(par[t])
         tops[e] = t
-    for p in range(1, J):
-        if has_child[p] or p in eff or in_chain[p]:
-            continue
-        for e, c in effectors.items():
-            if not (par[p] == tops[e] or anc[par[p], tops[e]]):
-                continue
-            dk = np.linalg.norm(wp[p] - wp[c])
-            if dk < np.linalg.norm(wp[p] - wp[e]) and dk < np.linalg.norm(wp[p] - wp[par[c]]):
-                poles.append(p)
-                break
+    cand = [p for p in range(1, J) if not (has_child[p] or p in eff or in_chain[p])
+            and any(par[p] == t or anc[par[p], t] for t in tops.values())]
+    rest = np.ones(J, bool)
+    rest[cand] = False
+    lo, hi = wp[rest].min(0) - lim, wp[rest].max(0) + lim
+    poles = [p for p in cand if np.any((wp[p] < lo) | (wp[p] > hi))]
     return IKRig(dict(sorted(effectors.items())), tuple(poles), gap, end)
 
 

@@ -30,6 +30,8 @@ def named(S, rig):
      {"PoleTarget.L", "PoleTarget.R", "PoleTargetBack.L", "PoleTargetBack.R"}),
     ("quaternius_apatosaurus", {"BackFoot.L": "BackLowLeg.L", "BackFoot.R": "BackLowLeg.R",
                                 "FrontFoot.L": "FrontLowLeg.L", "FrontFoot.R": "FrontLowLeg.R"}, set()),
+    ("quaternius_frog", {"BackFoot.L": "BackLowLeg.L", "BackFoot.R": "BackLowLeg.R",
+                         "FrontFoot.L": "FrontLowLeg.L", "FrontFoot.R": "FrontLowLeg.R"}, {"PoleTarget.L", "PoleTarget.R"}),
 ])
 def test_ik_effectors_and_poles_of_game_rigs(name, effectors, poles):
     S = skel(f"corpus/files/{name}.glb")
@@ -59,3 +61,30 @@ def test_no_effectors_where_every_foot_is_in_its_chain(rel):
     tip (MakeHuman, Bento) and a snake's mouth rig on the root are not effectors."""
     rig = find_ik_rig(skel(rel))
     assert not rig and rig.poles == ()
+
+
+def test_every_effector_and_pole_agrees_with_the_corpus_labels():
+    """Over every corpus file that loads: an effector is labelled as a foot, toe,
+    hand or control (extra), the joint it belongs at the end of as a lower limb,
+    a pole as extra; and the Quaternius legged rigs all have effectors."""
+    import json
+    from morphplayer.errors import InputError
+    labels_dir = data_file("corpus/labels")
+    found = set()
+    for lf in sorted(labels_dir.glob("*.json")):
+        meta = json.loads(lf.read_text())
+        try:
+            S = skel(f"corpus/{meta['file']}")
+        except InputError:
+            continue  # files the loader refuses (another item of issue 10)
+        lab = meta["labels"]
+        rig = find_ik_rig(S)
+        for e, c in rig.effectors.items():
+            assert lab[S.names[e]].split("_")[-1] in ("foot", "toe", "hand", "extra"), (lf.stem, S.names[e])
+            assert lab[S.names[c]].split("_")[-1] in ("shin", "forearm", "foot"), (lf.stem, S.names[c])
+        for p in rig.poles:
+            assert lab[S.names[p]] == "extra", (lf.stem, S.names[p])
+        if rig:
+            found.add(lf.stem)
+    assert found >= {"quaternius_knight", "quaternius_horse", "quaternius_stag", "quaternius_apatosaurus",
+                     "quaternius_frog", "quaternius_spider"}, found
