@@ -13,6 +13,18 @@ same as averaging the changes, since it preserves dot products).  Target
 joints in no pair keep their rest local rotation.  World rotations go back to
 local ones (``L_t = inv(W_parent) * W_t``).
 
+After the transfer, two steps of issue 10 (both skipped where they have
+nothing to do, so one-to-one maps of ordinary rigs pay nothing):
+- *composite bones* (:mod:`.composite`): where joints in no pair lie between
+  a paired joint and its next paired descendant in the source, the target's
+  bone between the two partners is turned per frame to follow the source's;
+- *IK effectors* (:mod:`.ik_rig`): a target foot hanging from the rig's root
+  instead of its leg (Blender game rigs) is placed at the end of its
+  retargeted leg (:meth:`Retargeter._place`), and turns as its source
+  partner, or rigidly with the leg where it is in no pair.  A source foot of
+  that kind needs nothing: it drives its partner by its world rotation, and
+  the shin above by its position (a composite bone).
+
 Two evaluation paths give the same numbers (tests compare them):
 - *direct* (the common case: one-to-one pairs where the source joint of each
   target joint's nearest mapped ancestor is an ancestor of its own source
@@ -67,6 +79,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .alignment import Alignment, _qmul1, align
+from .composite import _rot, apply_composite, build_composite_plan
+from .ik_rig import find_ik_rig
 from .correspondence import BoundMapping, ancestor_matrix
 from .motion import Motion
 from .skeleton import Skeleton
@@ -78,27 +92,48 @@ STATS_FRAMES = 256
 
 
 # ------------------------------------------------------------------------- public helpers
+_BODY = weakref.WeakKeyDictionary()  # Skeleton -> (body root, IK rig), skeletons are immutable
+
+
+def _body(skel: Skeleton):
+    r = _BODY.get(skel)
+    if r is None:
+        rig = find_ik_rig(skel)
+        control = set(rig.effectors) | set(rig.poles)
+        j = 0
+        while True:
+            kids = [k for k in np.nonzero(skel.parents == j)[0].tolist() if k not in control]
+            if len(kids) != 1:
+                j = j if len(kids) >= 2 else 0
+                break
+            j = kids[0]
+        r = _BODY[skel] = (j, rig)
+    return r
+
+
 def body_root(skel: Skeleton) -> int:
-    """The pelvis: first joint from the root with two or more children (0 for a chain)."""
-    j = 0
-    while True:
-        kids = np.nonzero(skel.parents == j)[0]
-        if kids.size != 1:
-            return j if kids.size >= 2 else 0
-        j = int(kids[0])
+    """The pelvis: first joint from the root with two or more children (0 for a
+    chain), not counting IK effectors and poles (:mod:`.ik_rig`), which hang
+    from a rig's floor-level root but are no part of its body."""
+    return _body(skel)[0]
 
 
 def _body_mask(skel: Skeleton):
-    """Joints ``(J,)`` and end sites ``(E,)`` of the body: the body root and below.
+    """Joints ``(J,)`` and end sites ``(E,)`` of the body: the body root and below,
+    and the IK effectors (feet hanging from the root) with their subtrees.
 
     Joints above the pelvis (a glTF or Unreal root on the floor, which carries
     no geometry) are not part of the body and must not count as its lowest point.
     """
-    r = body_root(skel)
+    r, rig = _body(skel)
     if r == 0:
         return np.ones(skel.num_joints, bool), np.ones(skel.end_parents.shape[0], bool)
-    below = ancestor_matrix(skel)[r].copy()
+    anc = ancestor_matrix(skel)
+    below = anc[r].copy()
     below[r] = True
+    for e in rig.effectors:
+        below[e] = True
+        below |= anc[e]
     return below, below[skel.end_parents]
 
 
@@ -170,7 +205,7 @@ def _rot_dy(R, p, off):
     return vy + 2.0 * (vx * (w * z + x * y) + vz * (y * z - w * x) - vy * (x * x + z * z))
 
 
-def _heights(skel: Skeleton, tab, local_rot, root_y, local_pos=None):
+def _heights(skel: Skeleton, tab, local_rot, root_y, local_pos=None, ik=()):
     """Heights of the poses ``(N, J, 4)`` (root heights ``root_y (N,)``):
     ``(Y (J, N) of the joints, body root height above the body's lowest joint
     or end site (N,), that lowest point (N,))``: the numbers :func:`.fk.fk`
@@ -188,6 +223,8 @@ def _heights(skel: Skeleton, tab, local_rot, root_y, local_pos=None):
     off = tab["off"] if local_pos is None else np.ascontiguousarray(local_pos[:, 1:].transpose(2, 1, 0))
     Y = tab["AT"] @ _rot_dy(R, skel.parents[1:], off)  # (J, N)
     Y += root_y
+    for fx in ik:  # IK effectors sit at their leg's end (Retargeter._place), their subtrees with them
+        Y[fx.sub] += (Y[fx.c] + _rot_dy(R, fx.c, fx.off_ec)) - Y[fx.e]
     Yb = Y[tab["jm"]]
     e = tab["e"]
     if e.size:
@@ -239,6 +276,69 @@ def _chain_world(skel: Skeleton, local_rot, root_pos, local_pos, chain):
     return R, P
 
 
+def _chain_world_cached(skel: Skeleton, local_rot, root_pos, local_pos, chain, world: dict):
+    """As :func:`_chain_world` (``local_pos`` given), keeping every joint's result in
+    ``world`` so that chains sharing a stem walk it once."""
+    k = len(chain)
+    while k > 0 and chain[k - 1] not in world:
+        k -= 1
+    if k == 0:
+        j = chain[0]
+        world[j] = (local_rot[:, j], np.broadcast_to(np.asarray(root_pos, np.float64), (local_rot.shape[0], 3)))
+        k = 1
+    R, P = world[chain[k - 1]]
+    for j in chain[k:]:
+        P = P + _rot(R, local_pos[:, j])
+        R = qmul(R, local_rot[:, j])
+        world[j] = (R, P)
+    return R, P
+
+
+def _chain_rot(local_rot, chain):
+    """World rotation ``(N, 4)`` of the last joint of ``chain`` (root-first)."""
+    R = local_rot[:, chain[0]]
+    for j in chain[1:]:
+        R = qmul(R, local_rot[:, j])
+    return R
+
+
+@dataclass(frozen=True)
+class _Effector:
+    """A target IK effector (:func:`.ik_rig.find_ik_rig`) as the transfer places it."""
+    e: int                 # the effector joint
+    c: int                 # the last joint of the leg it belongs at the end of
+    off_ec: np.ndarray     # (3,) the chain's end (c's end site) in c's frame: where e goes
+    rot_ec: np.ndarray     # (4,) e's rest rotation in c's frame (unpaired e stays rigid with c)
+    paired: bool           # a paired e keeps its transferred rotation
+    chain_c: tuple         # root-first paths to c and to e's parent
+    chain_p: tuple
+    sub: np.ndarray        # e and its descendants
+    carried: tuple         # ((paired joint j, C_j), ...) below e's rigid part, C_j: e's frame to j's parent's
+
+
+def _effectors(T: Skeleton, mapped) -> tuple:
+    rig = _body(T)[1]
+    if not rig:
+        return ()
+    wr, wp = T.rest_world()
+    anc = ancestor_matrix(T)
+    out = []
+    for e, c in rig.effectors.items():
+        sub = np.concatenate([[e], np.nonzero(anc[e])[0]]).astype(np.int64)
+        # at the chain's end site (the rig's rest gap, a rounding, is not kept)
+        carried, region = [], {e: qidentity()}
+        for k in sub[1:].tolist():
+            p = int(T.parents[k])
+            if p in region:
+                if mapped[k]:
+                    carried.append((k, region[p]))
+                else:
+                    region[k] = _qmul1(region[p], T.rest_rot[k])
+        out.append(_Effector(e, c, rig.end[e], qmul(qconj(wr[c]), wr[e]),
+                             bool(mapped[e]), _chain(T, c), _chain(T, int(T.parents[e])), sub, tuple(carried)))
+    return tuple(out)
+
+
 def _chain(skel: Skeleton, j: int) -> tuple:
     c = [j]
     while skel.parents[c[-1]] >= 0:
@@ -272,9 +372,27 @@ class Retargeter:
     _plan: dict = None
 
     # ------------------------------------------------------------ rotations
-    def rotations(self, local_rot) -> np.ndarray:
-        """Target local rotations ``(N, T, 4)`` of source local rotations ``(N, J, 4)``."""
-        return self._direct(local_rot) if self.direct else self._general(local_rot)
+    def rotations(self, local_rot, local_pos=None) -> np.ndarray:
+        """Target local rotations ``(N, T, 4)`` of source local rotations ``(N, J, 4)``
+        (and the source's ``local_pos (N, J, 3)`` where it has one): the transfer,
+        then the composite bones through joints in no pair (:mod:`.composite`)."""
+        Lt = self._direct(local_rot) if self.direct else self._general(local_rot)
+        cp = self._plan["composite"]
+        if cp is not None:
+            Lt = apply_composite(cp, self.bound.source, Lt, local_rot, local_pos)  # in place, a view is fine
+        ik = self._plan["ik"]
+        if ik:
+            for fx in ik:
+                if not fx.paired:  # rigid with the leg's last joint, as at rest
+                    Wc = _chain_rot(Lt, fx.chain_c)
+                    Wp = _chain_rot(Lt, fx.chain_p)
+                    old = qmul(Wp, Lt[:, fx.e])
+                    new = qmul(Wc, fx.rot_ec)
+                    Lt[:, fx.e] = qmul(qconj(Wp), new)
+                    X = qmul(qconj(new), old)
+                    for j, C in fx.carried:  # paired joints below it keep their world rotation (a hoof)
+                        Lt[:, j] = qmul(qmul(qconj(C), qmul(X, C)), Lt[:, j])
+        return Lt
 
     def _direct(self, L):
         pl = self._plan
@@ -345,8 +463,28 @@ class Retargeter:
         The path goes where the target's own clips put it: on joint 0 when it
         is the body root, else on the body root's translation (joints above it,
         a floor-level glTF/Unreal root, stay at rest), so a clip retargeted
-        onto its own skeleton comes back unchanged.
+        onto its own skeleton comes back unchanged.  IK effectors of the
+        target (:mod:`.ik_rig`: a foot hanging from the root, not from its
+        leg) are then put where their leg ends: their rest offset from the
+        leg's last joint, carried by that joint's world transform (the rig's
+        IK, solved exactly), through their ``local_pos``.
         """
+        root, local_pos = self._place_root(lr, rp, lp, Lt)
+        ik = self._plan["ik"]
+        if ik:
+            Tk = self.target
+            if local_pos is None:
+                local_pos = np.empty((Lt.shape[0], Tk.num_joints, 3))
+                local_pos[:] = Tk.offsets
+            world = {}  # joint -> (W, P), the chains' shared joints walked once
+            for fx in ik:  # the effector where the leg's end is: its chain's end, carried by the leg
+                Wc, Pc = _chain_world_cached(Tk, Lt, root, local_pos, fx.chain_c, world)
+                Wp, Pp = _chain_world_cached(Tk, Lt, root, local_pos, fx.chain_p, world)
+                local_pos[:, fx.e] = _rot(qconj(Wp), Pc + _rot(Wc, fx.off_ec) - Pp)
+        return root, local_pos
+
+    def _place_root(self, lr, rp, lp, Lt):
+        """The body root's path (:meth:`_place` without the IK effectors)."""
         S, Tk, pl = self.bound.source, self.target, self._plan
         _, src_body = _chain_world(S, lr, rp, lp, pl["src_chain"])
         d = self._body_target(src_body)
@@ -377,7 +515,7 @@ class Retargeter:
         rp = np.broadcast_to(np.asarray(root_pos, np.float64), lead + (3,)).reshape(N, 3)
         lp = None if local_pos is None else \
             np.broadcast_to(np.asarray(local_pos, np.float64), lead + (S.num_joints, 3)).reshape(N, -1, 3)
-        Lt = self.rotations(lr)
+        Lt = self.rotations(lr, lp)
         root, tlp = self._place(lr, rp, lp, Lt)
         return (Lt.reshape(lead + (Tk.num_joints, 4)), root.reshape(lead + (3,)),
                 None if tlp is None else tlp.reshape(lead + (Tk.num_joints, 3)))
@@ -401,7 +539,8 @@ def _plan(bound: BoundMapping, al: Alignment, direct: bool):
     S, T = bound.source, bound.target
     Kq = qmul(qconj(al.src_rest_rot[bound.src_idx]), al.tgt_rest_rot[bound.tgt_idx])  # (P, 4)
     mapped = bound.tgt_count > 0
-    plan = dict(src_chain=_chain(S, body_root(S)), tgt_chain=_chain(T, body_root(T)), K=Kq.T[:, :, None].copy())
+    plan = dict(src_chain=_chain(S, body_root(S)), tgt_chain=_chain(T, body_root(T)), K=Kq.T[:, :, None].copy(),
+                composite=build_composite_plan(al), ik=_effectors(T, mapped))
     plan["tgt_chain_fixed"] = not mapped[list(plan["tgt_chain"][:-1])].any()
     # general-path tables
     ul = [] if mapped[0] else [(0, None, None)]
@@ -492,11 +631,11 @@ def _build(bound, motion, alignment, scale, stats_frames, direct, keep):
     F = lr.shape[0]
     idx = np.arange(F) if stats_frames is None or F <= stats_frames else \
         np.unique(np.linspace(0, F - 1, stats_frames).round().astype(np.int64))
-    Lt_all = r0.rotations(lr) if keep else None
-    Lt = Lt_all[idx] if keep else r0.rotations(lr[idx])
+    Lt_all = r0.rotations(lr, lp) if keep else None
+    Lt = Lt_all[idx] if keep else r0.rotations(lr[idx], None if lp is None else lp[idx])
     # Statistics on the sampled frames: heights of both sides (Y only).
     ys, hs_f, low_s = _heights(S, tab_s, lr[idx], rp[idx, 1], None if lp is None else lp[idx])
-    yt, ht_f, _ = _heights(T, tab_t, Lt, np.zeros(len(idx)))
+    yt, ht_f, _ = _heights(T, tab_t, Lt, np.zeros(len(idx)), ik=plan["ik"])
     h_s, h_t = float(np.median(hs_f)), float(np.median(ht_f))
     if scale is None:
         if h_s > 1e-9 * np.ptp(ys) and h_t > 1e-9 * np.ptp(yt):
@@ -526,7 +665,8 @@ def retarget(motion: Motion, target_skeleton: Skeleton, bound_mapping: BoundMapp
     The result has the target skeleton exactly (names, hierarchy, offsets, rest
     rotations) and the source's frame count and fps.  Bone lengths are the
     target's: ``local_pos`` is None, except where the target's body root is
-    not joint 0, whose translation then carries the path (see
+    not joint 0, whose translation then carries the path, or where the target
+    has IK effectors, whose translations put them at their legs' ends (see
     :meth:`Retargeter._place`).  Options as :func:`build_retargeter`.
     """
     if target_skeleton is not bound_mapping.target:
