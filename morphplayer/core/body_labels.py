@@ -265,13 +265,20 @@ def _midline(st: BodyStructure, label, order):
     # Where the arms leave the body along the cranial axis (their first real joint).
     arm_level = None
     if arms:
-        arm_level = float(np.mean([(P[lm.chain[min(lm.helpers, len(lm.chain) - 1)]] - base) @ top
+        arm_level = float(np.mean([(P[lm.chain[0]] - base) @ top
                                    for lm in arms]))
     margin = 0.02 * st.size
     spine_j, neck_j = [], []
+    girdle = spine[-1] if spine else None
+    sits = 1e-4 * st.size
     for j in spine + rest:
         t = float((P[j] - base) @ top)
-        if j in spine:
+        p = st.parents[j]
+        if (j == girdle or p == girdle) and p >= 0 and rest and np.linalg.norm(P[j] - P[p]) < sits:
+            # A joint sitting on the top of the spine, leading on to the head,
+            # starts the neck (CMU's Neck on Spine1, 3ds Max's Neck on Spine2).
+            beyond = True
+        elif j in spine:
             # The joint the arms hang from is the neck only when it lies clearly beyond them.
             beyond = arm_level is not None and j == spine[-1] and t > arm_level + margin
         else:
@@ -363,24 +370,22 @@ def _arc_order(P, path):
 
 
 def _digit_order(st: BodyStructure, label, order):
-    """Fingers and toes: distance from their hand or foot along the tree,
-    over the farthest digit's, so a finger base on the wrist sits at 0 and
-    a fingertip near 1 in any rig."""
+    """Fingers and toes: distance from their hand or foot along the tree, in
+    lengths of the limb bone before it (forearm, shin), a measure every rig of
+    a hand shares, so a finger base on the wrist sits at 0 and knuckles of two
+    rigs line up whatever markers either puts at the tips."""
     P, par = st.P, st.parents
-    J = len(label)
-    base = {}
-    for j in range(J):
-        if label[j] in ("finger", "toe"):
-            k = j
-            while par[k] >= 0 and label[par[k]] in ("finger", "toe", "extra") and label[par[k]] != "extra":
-                k = par[k]
-            root = par[k] if par[k] >= 0 else k
-            d, q = 0.0, j
-            while q != root and q >= 0:
-                d += float(np.linalg.norm(P[q] - P[par[q]]))
-                q = par[q]
-            base.setdefault(root, []).append((j, d))
-    for root, items in base.items():
-        far = max(max(d for _, d in items), 1e-12)
-        for j, d in items:
-            order[j] = d / far
+    for j in range(len(label)):
+        if label[j] not in ("finger", "toe"):
+            continue
+        d, q = 0.0, j
+        while q >= 0 and label[q] in ("finger", "toe", "extra") and par[q] >= 0:
+            d += float(np.linalg.norm(P[q] - P[par[q]]))
+            q = par[q]
+            if label[q] in ("hand", "foot"):
+                break
+        if q < 0 or par[q] < 0:
+            order[j] = d
+            continue
+        unit = float(np.linalg.norm(P[q] - P[par[q]]))  # the forearm or shin ends at the hand or foot
+        order[j] = d / max(unit, 1e-9 * st.size)

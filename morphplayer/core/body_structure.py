@@ -376,10 +376,9 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
             # 3ds Max's Biped hangs the thighs from its first spine joint, just
             # above "Pelvis": a lone midline parent right at it is the pelvis.
             leg_reach = float(np.mean([lm.reach for lm in legs]))
-            while par[pelvis] >= 0 and len(children[par[pelvis]]) == 1 and s0[par[pelvis]] == 0 \
-                    and np.linalg.norm(P[par[pelvis]] - P[pelvis]) < 0.15 * leg_reach \
-                    and np.linalg.norm(P[par[pelvis]] - P[pelvis]) > 1e-6 * size:
-                pelvis = int(par[pelvis])
+            while par[pelvis] >= 0 and par[par[pelvis]] >= 0 and len(children[par[pelvis]]) == 1 \
+                    and s0[par[pelvis]] == 0 and np.linalg.norm(P[par[pelvis]] - P[pelvis]) < 0.15 * leg_reach:
+                pelvis = int(par[pelvis])  # (never the skeleton's root: that is the rig's control)
     body_mid = [j for j in range(J) if sub_side[j] != 1 and sub_side[j] != -1]
     mid_ext = np.zeros(J)
     mid_nxt = np.full(J, -1)

@@ -40,6 +40,17 @@ _PAIRED = {
 }
 
 
+def _confidence(structural: float, name_sim) -> float:
+    """Structure and names as independent evidence: agreeing names raise the
+    structural confidence (``1 - (1 - s)(1 - 0.9 sim)``), disagreeing names
+    lower it by up to 30%; names that say nothing leave it."""
+    if name_sim is None or name_sim == 0:
+        return structural
+    if name_sim > 0:
+        return 1.0 - (1.0 - structural) * (1.0 - 0.9 * name_sim)
+    return structural * (1.0 + 0.3 * name_sim)
+
+
 def _groups(bl: BodyLabels):
     """``{(label, side): [joints]}`` of the paired labels."""
     out = {}
@@ -181,7 +192,7 @@ def _pairs_for_group(sl: BodyLabels, tl: BodyLabels, lab, S, T):
             da = [float(sl.order[j]) for j in cs[a]]
             db = [float(tl.order[j]) for j in ct[b]]
             C = _chain_cost(sl, tl, cs[a], ct[b], da, db)
-            out += [(cs[a][x], ct[b][y]) for x, y in _monotone(da, db, C, gap=0.2)]
+            out += [(cs[a][x], ct[b][y]) for x, y in _monotone(da, db, C, gap=0.1)]
         return out
     # A chain: order along it (then depth), matched in order by position.
     S = sorted(S, key=lambda j: (sl.order[j], sl.skeleton.depth[j]))
@@ -268,9 +279,7 @@ def match_labels(sl: BodyLabels, tl: BodyLabels):
         for a, b in _pairs_for_group(sl, tl, lab, gs[key], gt[key]):
             p, base = _PAIRED[lab]
             sim = name_similarity(ns[a], nt[b])
-            c = base
-            if sim is not None:
-                c = base + (1 - base) * 0.8 * max(sim, 0.0) if sim > 0 else base * (1 + 0.3 * sim)
+            c = _confidence(base, sim)
             pairs.append((a, b))
             prio.append(p)
             conf.append(float(np.clip(c, 0.0, 1.0)))
@@ -308,6 +317,6 @@ def _extend_by_names(sl, tl, kept, ns, nt, info):
                 s2t[a] = b
                 used_t.add(b)
                 out.append((a, b))
-                info[(a, b)] = (0.6, "same name, under paired parents")
+                info[(a, b)] = (_confidence(0.5, 1.0), "same name, under paired parents")
                 break
     return out
