@@ -9,12 +9,20 @@ target has no mesh or nodes to add it to, so ``.glb`` output is refused for
 it (exit 2) before anything is computed.  Long clips are retargeted in
 chunks, with progress on stderr.  Bad input: one line on stderr, exit 2, no
 output file.
+
+``--units``/``--up`` (:mod:`.character_options`): both inputs are converted
+into Y up, metres (so the hip-height scale compares true sizes); the output
+is written back in TARGET's own units and axes, on its own skeleton (its
+offsets and rest pose exactly).  ``--align-pose``: the poses the two
+skeletons are aligned on (default: the map's, else the rest poses).
 """
 from __future__ import annotations
 
 import sys
 import time
 from pathlib import Path
+
+from .character_options import add_options, check_align, notes_clause, per_input, placement_note
 
 CHUNK = 100_000  # frames per progress step; chunks are exact (constants come from the whole clip)
 
@@ -32,6 +40,7 @@ def register(sub):
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.bvh or OUT.glb")
     p.add_argument("--name", help="name of the animation added to OUT.glb (default: the source clip's name)")
     p.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
+    add_options(p, "MOTION,TARGET")
     p.set_defaults(func=run)
 
 
@@ -44,11 +53,12 @@ def run(args) -> int:
     import numpy as np
 
     from ..core.correspondence import MappingError, bind_mapping
-    from ..core.motion import Motion, MotionError
+    from ..core.motion import Motion
+    from ..core.pose_choice import choose_align_pose
     from ..core.retarget import build_retargeter
-    from ..core.skeleton import SkeletonError
+    from ..core.units import from_canonical
     from ..errors import InputError
-    from ..io.load import load_motion, split_spec
+    from ..io.load import load_placed, split_spec
     from ..io.mapfile import read_mapfile
 
     out = Path(args.output)
@@ -61,37 +71,46 @@ def run(args) -> int:
         raise InputError(tpath, "OUT.glb adds the clip to the target's glTF, but the target is not glTF "
                                 "(write OUT.bvh, or retarget --onto a .glb)")
 
-    src = load_motion(args.motion)  # InputError naming the file for any bad motion
-    asset = None
-    if target_is_gltf:
-        from ..io.gltf import read_gltf
-        if not tpath.exists():
-            raise InputError(tpath, "no such file")
-        try:
-            asset = read_gltf(tpath)
-        except (MotionError, SkeletonError) as e:
-            raise InputError(tpath, str(e)) from None
-        _, anim = split_spec(args.onto)
-        if anim is not None and anim not in asset.animations:  # same check as load_motion, no second read
-            names = ", ".join(repr(a) for a in asset.animations) or "none"
-            raise InputError(tpath, f"no animation named {anim!r} (animations: {names})")
-        tgt_skel = asset.skeleton
-    else:
-        tgt_skel = load_motion(args.onto).skeleton
+    units = per_input(args.units, 2, "--units")
+    ups = per_input(args.up, 2, "--up")
+    aligns = check_align(per_input(args.align_pose, 2, "--align-pose"))
+    # InputError naming the file for any bad motion (and a bad #Animation)
+    src, _, src_place = load_placed(args.motion, units[0], ups[0])
+    tgt, asset, tgt_place = load_placed(args.onto, units[1], ups[1])
+    # Said once the output is written: bad input gets one line, nothing else.
+    notes = [n for n in (placement_note("MOTION", args.motion, src_place),
+                         placement_note("TARGET", args.onto, tgt_place)) if n]
     if not (np.all(np.isfinite(src.local_rot)) and np.all(np.isfinite(src.root_pos))):
         raise InputError(split_spec(args.motion)[0], "motion holds NaN or infinite values")
     mapping = read_mapfile(args.map)
     try:
-        bound = bind_mapping(mapping, src.skeleton, tgt_skel)
+        bound = bind_mapping(mapping, src.skeleton, tgt.skeleton)
     except MappingError as err:
         # A map written the other way round ([target, source]) that binds
         # once reversed says unambiguously which joints correspond: use it
         # reversed, and say so.  A map bad both ways keeps its own error.
         try:
-            bound = bind_mapping(mapping.reversed(), src.skeleton, tgt_skel)
+            bound = bind_mapping(mapping.reversed(), src.skeleton, tgt.skeleton)
         except MappingError:
             raise err from None
+        mapping = mapping.reversed()
         _progress(args, f"{args.map}: the map's columns are [target, source]; using it reversed")
+    # Alignment poses: the command line's, else the map's, else the rest poses.
+    from_map = dict(mapping.align_pose or {})
+    posed = []
+    for m, setting, role, spec in ((src, aligns[0], "source", args.motion), (tgt, aligns[1], "target", args.onto)):
+        setting = setting if setting is not None else from_map.get(role, "rest")
+        try:
+            m2, frame, note = choose_align_pose(m, setting)
+        except ValueError as e:
+            raise InputError(split_spec(spec)[0], f"--align-pose: {e}") from None
+        if frame is not None:
+            notes.append(f"{role} {split_spec(spec)[0].name} aligns on {note}")
+        posed.append(m2)
+    if posed[0] is not src or posed[1] is not tgt:
+        src, tgt = posed
+        bound = bind_mapping(mapping, src.skeleton, tgt.skeleton)  # same names: binds as before
+    tgt_skel = tgt.skeleton
 
     F = src.num_frames
     t0 = time.perf_counter()
@@ -107,7 +126,9 @@ def run(args) -> int:
         lp = None if parts[0][2] is None else np.concatenate([p[2] for p in parts])
     else:
         lr, rp, lp = r.pose(src.local_rot, src.root_pos, src.local_pos)
-    motion = Motion(tgt_skel, src.fps, lr, rp, lp, src.name)
+    # Back into TARGET's own frame and skeleton: its units, axes, offsets, rest pose.
+    motion = from_canonical(Motion(tgt_skel, src.fps, lr, rp, lp, src.name), tgt_place)
+    tgt_skel = motion.skeleton
     dt = time.perf_counter() - t0
     if F > CHUNK:
         _progress(args, f"writing {out}")
@@ -122,5 +143,5 @@ def run(args) -> int:
     # A glTF's own animations come first, so name the new one for viewing.
     play = f"; play it: morphplayer view {out}" + (f"#{name}" if kind != ".bvh" else "")
     _progress(args, f"wrote {out}: {what} on {tgt_skel.num_joints} joints "
-                    f"(hip-height scale {r.scale:.4g}, retargeted in {dt * 1e3:.0f} ms){play}")
+                    f"(hip-height scale {r.scale:.4g}, retargeted in {dt * 1e3:.0f} ms){notes_clause(notes)}{play}")
     return 0

@@ -53,6 +53,8 @@ class Mapping:
     path:   the map file it came from (for messages), or None.
     lines:  optional 1-based line of each pair in that file.
     twist_lines: optional ``{target name: line}`` of each twist entry.
+    align_pose: optional ``{"source"|"target": "rest" | "auto" | frame}``:
+            the pose each side aligns on (:mod:`.pose_choice`).
     """
     pairs: tuple
     twist: dict = field(default_factory=dict)
@@ -62,6 +64,7 @@ class Mapping:
     path: str | None = None
     lines: tuple | None = None
     twist_lines: dict | None = None
+    align_pose: dict | None = None
 
     def __post_init__(self):
         pairs = tuple((str(a), str(b)) for a, b in self.pairs)
@@ -84,8 +87,9 @@ class Mapping:
         Only a one-to-one mapping reverses to a valid map; twist offsets are
         about the *target* bone axis and do not carry over, so they are dropped.
         """
+        ap = {{"source": "target", "target": "source"}[k]: v for k, v in (self.align_pose or {}).items()}
         return Mapping(tuple((b, a) for a, b in self.pairs), {}, self.target, self.source,
-                       self.confidence)
+                       self.confidence, align_pose=ap or None)
 
 
 def identity_mapping(source: Skeleton, target: Skeleton | None = None) -> Mapping:

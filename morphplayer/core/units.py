@@ -36,7 +36,8 @@ from .skeleton import Skeleton
 from .transforms import qconj, qmul, qrot
 
 __all__ = ["UNITS", "UPS", "Placement", "parse_units", "parse_up", "detect_up", "detect_units",
-           "resolve", "to_canonical", "from_canonical", "canonical", "transform_mesh", "IDENTITY"]
+           "resolve", "to_canonical", "from_canonical", "into_file_frame", "canonical", "transform_mesh",
+           "IDENTITY"]
 
 # Candidate units, metres per file unit.  "cmu": the CMU mocap database's
 # ASF length unit (lengths * (1/0.45) inches), kept by its BVH conversions.
@@ -59,13 +60,16 @@ class Placement:
     name (``"cm"``, ``"x0.5"`` for a number); ``up``: ``"Y"``/``"Z"``;
     ``rot (4,)`` wxyz file -> canonical; ``note``: how they were chosen (for
     stderr and the Characters panel); ``kind``: the figure's kind where the
-    detection found one; ``file_skeleton``: the skeleton as the file has it."""
+    detection found one; ``file_skeleton``: the skeleton as the file has it;
+    ``declared``: ``(units, up)`` the file format declares (glTF: metres, Y)."""
     scale: float = 1.0
     unit: str = "m"
     up: str = "Y"
     note: str = ""
     kind: str = ""
     file_skeleton: Skeleton | None = field(default=None, repr=False)
+    declared: tuple = (None, None)
+    size_m: float = 0.0
 
     @property
     def rot(self) -> np.ndarray:
@@ -83,7 +87,16 @@ class Placement:
         return T
 
     def summary(self) -> str:
+        """``"cm, Y up (why...)"``: the full story (the Characters panel)."""
         return f"{self.unit}, {self.up} up" + (f" ({self.note})" if self.note else "")
+
+    def short(self) -> str:
+        """``"cm, Y up: a biped 1.85 m tall"``: one clause for a summary line."""
+        what = ""
+        if self.size_m:
+            k = self.kind if self.kind in ("biped", "quadruped") else "figure"
+            what = f": a {k} {self.size_m:.3g} m {'tall' if k == 'biped' else 'long'}"
+        return f"{self.unit}, {self.up} up{what}"
 
 
 IDENTITY = Placement(1.0, "m", "Y", "as the file is")
@@ -341,9 +354,12 @@ def resolve(motion, units="auto", up="auto", declared_units: str | None = None,
         size = figure_size(motion, upv, kind)
         name, scale, why = detect_units(size, kind, declared_units)
         notes.append(f"units {name}: {why}")
+        size_m = size * scale
     else:
         name, scale = u
-    return Placement(float(scale), name, upv, "; ".join(notes), kind, motion.skeleton)
+        size_m = 0.0
+    return Placement(float(scale), name, upv, "; ".join(notes), kind, motion.skeleton,
+                     (declared_units, declared_up), float(size_m))
 
 
 # ------------------------------------------------------------------ conversion
@@ -425,3 +441,16 @@ def transform_mesh(mesh, placement: Placement):
         elif f.name == "skeleton" and isinstance(v, Skeleton):
             changes[f.name] = _convert_skeleton(v, placement.scale, R, placement.unit)
     return dataclasses.replace(mesh, **changes)
+
+
+def into_file_frame(motion, placement: Placement):
+    """Any canonical-frame clip (the meta-skeleton's, say) in the
+    placement's file frame -- its units and up axis -- on a converted copy of
+    its skeleton.  Identity: ``motion`` itself."""
+    if placement.identity:
+        return motion
+    R = qconj(placement.rot)
+    s = 1.0 / placement.scale
+    fs = placement.file_skeleton
+    skel = _convert_skeleton(motion.skeleton, s, R, fs.unit if fs is not None else "")
+    return _convert_motion(motion, skel, s, R)

@@ -81,3 +81,37 @@ def _load_motion(spec, fps):
             raise InputError(path, f"no animation named {anim!r} (animations: {names})")
         return asset.animations[anim], asset
     raise InputError(path, f"unknown file type {suffix or '(none)'}; expected .bvh, .glb or .gltf")
+
+
+def declared_convention(spec) -> tuple:
+    """``(units, up)`` the file format declares: glTF says metres and Y up;
+    BVH says nothing (``(None, None)``)."""
+    path, _ = split_spec(spec)
+    return ("m", "Y") if path.suffix.lower() in (".glb", ".gltf", ".vrma") else (None, None)
+
+
+def load_placed(spec, units="auto", up="auto", fps: float | None = None):
+    """``(motion, asset, placement)``: the motion a spec names converted into
+    the canonical frame (Y up, metres; :mod:`morphplayer.core.units`), the
+    glTF asset it came from (its mesh still in the file's frame: convert it
+    with :func:`~morphplayer.core.units.transform_mesh`) and the
+    :class:`~morphplayer.core.units.Placement` recording the conversion.
+    ``units``/``up``: ``"auto"`` (detected), a unit name or number / ``"Y"``,
+    ``"Z"``; a bad value is an :class:`InputError` naming the option."""
+    from ..core.units import parse_units, parse_up, resolve, to_canonical
+    try:
+        parse_units(units)
+    except ValueError as e:
+        raise InputError("--units", str(e)) from None
+    try:
+        parse_up(up)
+    except ValueError as e:
+        raise InputError("--up", str(e)) from None
+    motion, asset = load_motion_and_asset(spec, fps)
+    du, dup = declared_convention(spec)
+    path, _ = split_spec(spec)
+    try:
+        placement = resolve(motion, units, up, du, dup)
+        return to_canonical(motion, placement), asset, placement
+    except (MotionError, SkeletonError) as e:
+        raise InputError(path, str(e)) from None

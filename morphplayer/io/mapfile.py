@@ -4,12 +4,16 @@ Format::
 
     {"source": "dog.bvh", "target": "man.bvh",
      "pairs": [["Hips", "Hips"], ["Spine", "LowerBack"]],
-     "twist": {"LeftHand": 90.0}}
+     "twist": {"LeftHand": 90.0},
+     "align_pose": {"source": "auto", "target": 12}}
 
 ``pairs`` are ``[source joint, target joint]``; ``twist`` (optional) is degrees
 about the target bone axis; ``source``/``target`` (optional) say what the map
 was made for.  A ``confidence`` list parallel to ``pairs`` (written by
-automatic suggestion) is kept when present.
+automatic suggestion) is kept when present.  ``align_pose`` (optional): the
+pose each side aligns on, ``"rest"``, ``"auto"`` or a frame index
+(:mod:`morphplayer.core.pose_choice`), per side (``"source"``/``"target"``)
+or one value for both.
 
 Errors name the file and the line: JSON syntax errors their own line, a
 malformed pair the line the pair starts on (found by re-scanning the text with
@@ -117,6 +121,7 @@ def parse_mapfile(text: str, path="<map>") -> Mapping:
             raise InputError(path, f'"{key}" must be a file name (string), found {type(v).__name__}',
                              _line(text, max(text.find(f'"{key}"'), 0)))
         hints[key] = v
+    align = _align_pose(doc, text, path)
     conf = doc.get("confidence")
     if conf is not None:
         if not (isinstance(conf, list) and len(conf) == len(out)
@@ -125,7 +130,29 @@ def parse_mapfile(text: str, path="<map>") -> Mapping:
                              _line(text, max(text.find('"confidence"'), 0)))
     return Mapping(tuple(out), dict(twist), hints["source"], hints["target"],
                    tuple(conf) if conf is not None else None, str(path), tuple(lines) if lines else None,
-                   twist_lines)
+                   twist_lines, align)
+
+
+def _align_pose(doc, text, path):
+    """The optional ``align_pose`` entry -> ``{"source"|"target": setting}`` or None."""
+    if "align_pose" not in doc:
+        return None
+    from ..core.pose_choice import parse_align_pose
+    v = doc["align_pose"]
+    line = _line(text, max(text.find('"align_pose"'), 0))
+    items = v.items() if isinstance(v, dict) else (("source", v), ("target", v))
+    out = {}
+    for side, val in items:
+        if side not in ("source", "target"):
+            raise InputError(path, f'"align_pose" keys are "source" and "target", not {side!r}', line)
+        if isinstance(val, bool) or not isinstance(val, (str, int)):
+            raise InputError(path, f'"align_pose" {side}: must be "rest", "auto" or a frame index, '
+                                   f'found {json.dumps(val)[:40]}', line)
+        try:
+            out[side] = parse_align_pose(val)
+        except ValueError as e:
+            raise InputError(path, f'"align_pose" {side}: {e}', line) from None
+    return out
 
 
 def format_mapfile(mapping: Mapping) -> str:
@@ -140,6 +167,9 @@ def format_mapfile(mapping: Mapping) -> str:
     if mapping.twist:
         parts[-1] += ","
         parts.append('  "twist": ' + json.dumps({k: float(v) for k, v in mapping.twist.items()}))
+    if mapping.align_pose:
+        parts[-1] += ","
+        parts.append('  "align_pose": ' + json.dumps(dict(mapping.align_pose)))
     if mapping.confidence is not None:
         parts[-1] += ","
         parts.append('  "confidence": [' + ", ".join(f"{c:.3f}" for c in mapping.confidence) + "]")

@@ -15,7 +15,14 @@ A scene file (``*.scene.json``, UTF-8 JSON), version 1::
   ``.glb``/``.gltf`` with an optional ``#Animation``; ``mesh``: a glTF file
   whose skinned mesh is drawn (default: the motion file's own mesh, if it is
   a glTF); ``loop``: play the clip looping (default: decided from the clip,
-  :func:`~morphplayer.player.session.looks_like_loop`); ``name``: a label.
+  :func:`~morphplayer.player.session.looks_like_loop`); ``name``: a label;
+  ``units`` (``"auto"`` default, ``"m"``, ``"dm"``, ``"cm"``, ``"mm"``,
+  ``"inch"``, ``"cmu"`` or a number, metres per file unit) and ``up``
+  (``"auto"`` default, ``"Y"``, ``"Z"``): the file's convention, converted
+  at load into Y up, metres (:mod:`morphplayer.core.units`);
+  ``align_pose`` (``"rest"``, ``"auto"`` or a frame index; default: the
+  map's, else ``"rest"``): the pose alignment uses
+  (:mod:`morphplayer.core.pose_choice`).
 - ``map``: the joint mapping file (either direction, A -> B or B -> A).
 - ``transition``: ``at`` -- ``"auto"``, ``"FA:FB"`` or ``[FA, FB]`` (frame
   indices of A and B where the window opens); ``length`` seconds (> 0);
@@ -75,7 +82,8 @@ def parse_at(text: str):
 class Key:
     """One scene key: ``kind`` is ``"int"``, ``"number"``, ``"bool"``, ``"str"``,
     ``"path"`` (a file inside the scene's folder), ``"motion"`` (a motion spec
-    whose file is such a path), ``"at"``, ``"choice"`` (one of ``choices``) or
+    whose file is such a path), ``"at"``, ``"units"`` (a unit name or a
+    positive number), ``"align_pose"`` (rest, auto or a frame), ``"choice"`` (one of ``choices``) or
     ``"object"`` (a section); ``low``/``high`` bound numbers (inclusive;
     ``positive`` excludes 0)."""
     kind: str
@@ -92,6 +100,9 @@ _CHARACTER = {
     "mesh": Key("path", doc="glTF file with the skinned mesh to draw"),
     "loop": Key("bool", doc="play the clip looping"),
     "name": Key("str", doc="label"),
+    "units": Key("units", doc='"auto", "m", "dm", "cm", "mm", "inch", "cmu" or metres per file unit'),
+    "up": Key("choice", choices=("auto", "Y", "Z"), doc="the file's up axis"),
+    "align_pose": Key("align_pose", doc='"rest", "auto" or a frame index: the pose alignment uses'),
 }
 
 SCENE_KEYS: dict = {
@@ -141,6 +152,9 @@ class CharacterSpec:
     mesh: Path | None = None
     loop: bool | None = None
     name: str = ""
+    units: object = "auto"
+    up: str = "auto"
+    align_pose: object = None
 
     @property
     def motion_spec(self) -> str:
@@ -239,6 +253,23 @@ class _Checker:
             if v not in key.choices:
                 bad(f"{json.dumps(v)[:40]} is not one of {', '.join(map(str, key.choices))}")
             return v
+        if kind == "units":
+            from ..core.units import parse_units
+            try:
+                u = parse_units(v) if not isinstance(v, bool) and isinstance(v, (str, int, float)) else None
+            except ValueError as e:
+                bad(str(e))
+            if u is None:
+                bad(f"must be a unit name or a number, found {json.dumps(v)[:40]}")
+            return "auto" if u == "auto" else (float(v) if isinstance(v, (int, float)) else v)
+        if kind == "align_pose":
+            from ..core.pose_choice import parse_align_pose
+            if isinstance(v, float) and not v.is_integer() or not isinstance(v, (str, int, float)) or isinstance(v, bool):
+                bad(f'must be "rest", "auto" or a frame index, found {json.dumps(v)[:40]}')
+            try:
+                return parse_align_pose(v)
+            except ValueError as e:
+                bad(str(e))
         if kind == "at":
             if isinstance(v, list) and len(v) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
                                                            for x in v):
@@ -285,7 +316,8 @@ def parse_scene(text: str, path="<scene>") -> SceneSpec:
         if k in top:
             c = top[k]
             motion, anim = c["motion"]
-            chars[k] = CharacterSpec(k, motion, anim, c.get("mesh"), c.get("loop"), c.get("name", ""))
+            chars[k] = CharacterSpec(k, motion, anim, c.get("mesh"), c.get("loop"), c.get("name", ""),
+                                     c.get("units", "auto"), c.get("up", "auto"), c.get("align_pose"))
     return SceneSpec(path, chars, top.get("map"), dict(top.get("transition", {})), dict(top.get("camera", {})),
                      top.get("name", ""), top.get("description", ""), ck.sections)
 

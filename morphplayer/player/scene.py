@@ -16,16 +16,22 @@ __all__ = ["Key", "SCENE_KEYS", "add_keys", "SceneSpec", "CharacterSpec", "read_
            "load_session", "load_character", "SCENE_VERSION"]
 
 
-def load_character(spec, mesh=None, loop=None, key: str = "a", where=None):
+def load_character(spec, mesh=None, loop=None, key: str = "a", where=None, *, units="auto", up="auto",
+                   align_pose=None, notes=None):
     """A :class:`~morphplayer.player.session.Character` from a motion spec and an
-    optional mesh file (default: the motion's own glTF mesh)."""
+    optional mesh file (default: the motion's own glTF mesh), converted into
+    the canonical frame (Y up, metres) by ``units``/``up`` (``"auto"``:
+    detected, :mod:`morphplayer.core.units`); ``align_pose``: ``"rest"``,
+    ``"auto"``, a frame, or None for the map's.  ``notes``: a list that gets
+    one line per conversion ``auto`` chose (for stderr)."""
     from ..core.motion import MotionError
     from ..core.skeleton import SkeletonError
-    from ..io.load import load_motion_and_asset, split_spec
+    from ..core.units import transform_mesh
+    from ..io.load import load_placed, split_spec
     from .session import Character
     mpath, _ = split_spec(spec)
     try:
-        motion, asset = load_motion_and_asset(spec)  # one read of a glTF gives motion and mesh
+        motion, asset, placement = load_placed(spec, units, up)  # one read of a glTF gives motion and mesh
         m = None
         if mesh is not None:
             mesh = Path(mesh)
@@ -37,9 +43,14 @@ def load_character(spec, mesh=None, loop=None, key: str = "a", where=None):
                 raise InputError(mesh, "holds no skinned mesh")
         elif asset is not None:
             m = asset.mesh
+        c = Character(motion, transform_mesh(m, placement), loop, key, placement, align_pose, m)
     except (MotionError, SkeletonError) as e:
         raise InputError(mpath, str(e)) from None
-    return Character(motion, m, loop, key)
+    except ValueError as e:  # an align pose frame outside the clip
+        raise InputError(where or mpath, f"{key}: {e}") from None
+    if notes is not None and placement.note and not placement.identity:
+        notes.append(f"{key} ({mpath.name}): {placement.summary()}")
+    return c
 
 
 def load_session(path):
@@ -57,7 +68,8 @@ def load_session(path):
     for k in ("a", "b"):
         c = spec.characters[k]
         try:
-            chars.append(load_character(c.motion_spec, c.mesh, c.loop, c.name or k, path))
+            chars.append(load_character(c.motion_spec, c.mesh, c.loop, c.name or k, path, units=c.units,
+                                        up=c.up, align_pose=c.align_pose))
         except InputError as e:
             raise InputError(path, f"{k}: {e}") from None
     mapping = read_mapfile(spec.map)

@@ -76,16 +76,44 @@ def looks_like_loop(motion: Motion) -> bool:
 
 @dataclass(eq=False)
 class Character:
-    """One side of the morph: its clip, optional skinned mesh, looping, a label."""
+    """One side of the morph: its clip, optional skinned mesh, looping, a label.
+
+    ``motion`` is in the canonical frame (Y up, metres); ``placement``
+    (:class:`~morphplayer.core.units.Placement`, None: the file was taken as
+    it is) records how the file's own frame was converted, and ``file_mesh``
+    the mesh as the file has it (for a later change of units or up axis).
+    ``align_pose``: the pose alignment uses -- ``"rest"``, ``"auto"``, a
+    frame index, or None for the map's setting (else the rest pose); see
+    :mod:`morphplayer.core.pose_choice`.  ``base_motion`` is the clip on its
+    own rest pose; ``motion`` the same clip on the skeleton re-posed at the
+    alignment frame (``align_frame``, None for the rest pose), ``align_note``
+    says which and why."""
     motion: Motion
     mesh: object = None
     loop: bool | None = None
     name: str = ""
+    placement: object = None
+    align_pose: object = None
+    file_mesh: object = None
 
     def __post_init__(self):
         if self.loop is None:
             self.loop = looks_like_loop(self.motion)
         self.loop = bool(self.loop)
+        if self.file_mesh is None:
+            self.file_mesh = self.mesh
+        self.base_motion = self.motion
+        self.align_setting, self.align_frame, self.align_note = "rest", None, "rest pose"
+        if self.align_pose is not None:
+            self.apply_align_pose(self.align_pose)
+
+    def apply_align_pose(self, setting) -> None:
+        """Use ``setting`` (``"rest"``, ``"auto"`` or a frame) as the alignment
+        pose; ValueError for a bad setting or a frame outside the clip."""
+        from ..core.pose_choice import choose_align_pose, parse_align_pose
+        setting = parse_align_pose(setting)
+        m, f, note = choose_align_pose(self.base_motion, setting)
+        self.motion, self.align_setting, self.align_frame, self.align_note = m, setting, f, note
 
     def skin_binding(self, where="<character>"):
         """``(joints (K,), inverse_bind (K, 4, 4))`` of the mesh in the motion's
@@ -379,6 +407,19 @@ class Session(Clock):
     def _set_map(self, mapping: Mapping):
         ma, mb = self.a.motion, self.b.motion
         bound, a_side = bind_for_morph(mapping, ma.skeleton, mb.skeleton)
+        # Alignment poses: each character's own setting, else the map's for
+        # its role (source / target), else the rest pose.
+        roles = ("source", "target") if a_side == "source" else ("target", "source")
+        from_map = dict(getattr(mapping, "align_pose", None) or {})
+        changed = False
+        for c, role in zip((self.a, self.b), roles):
+            want = c.align_pose if c.align_pose is not None else from_map.get(role, "rest")
+            if want != c.align_setting:
+                c.apply_align_pose(want)
+                changed = True
+        if changed:
+            ma, mb = self.a.motion, self.b.motion
+            bound, a_side = bind_for_morph(mapping, ma.skeleton, mb.skeleton)
         alignment = align(bound)
         meta = build_meta_skeleton(alignment, a_side)
         skins = (self.a.skin_binding(self.path), self.b.skin_binding(self.path))
@@ -386,6 +427,54 @@ class Session(Clock):
         self.mapping, self.bound, self.a_side, self.alignment, self.meta, self.rig = \
             mapping, bound, a_side, alignment, meta, rig
         self._periods = None
+
+    # ------------------------------------------------------------ intents: characters
+    def set_align_pose(self, key: str, setting):
+        """Character ``key``'s (``"a"``/``"b"``) alignment pose: ``"rest"``,
+        ``"auto"``, a frame index, or None (the map's).  Rebuilds alignment
+        onwards; a bad setting raises ValueError and changes nothing."""
+        c = self.a if key == "a" else self.b
+        from ..core.pose_choice import parse_align_pose
+        if setting is not None:
+            setting = parse_align_pose(setting)
+            if isinstance(setting, int) and not setting < c.base_motion.num_frames:
+                raise ValueError(f"frame {setting} is not a frame of {key.upper()} "
+                                 f"(0..{c.base_motion.num_frames - 1})")
+        old = (c.align_pose, c.align_setting, c.motion, c.align_frame, c.align_note)
+        c.align_pose = setting
+        try:
+            self.set_map(self.mapping, keep_frames=True)
+        except Exception:
+            c.align_pose, c.align_setting, c.motion, c.align_frame, c.align_note = old
+            self.set_map(self.mapping, keep_frames=True)
+            raise
+
+    def set_placement(self, key: str, units="auto", up="auto"):
+        """Character ``key``'s units and up axis (:mod:`morphplayer.core.units`:
+        ``"auto"``, a unit name or number; ``"auto"``, ``"Y"``, ``"Z"``): the
+        clip and mesh are converted again from the file's frame and everything
+        is rebuilt.  Bad values raise ValueError and change nothing."""
+        from ..core.units import from_canonical, resolve, to_canonical, transform_mesh
+        c = self.a if key == "a" else self.b
+        p = c.placement
+        file_motion = c.base_motion if p is None else from_canonical(c.base_motion, p)
+        newp = resolve(file_motion, units, up, *(p.declared if p is not None else (None, None)))
+        new = Character(to_canonical(file_motion, newp), transform_mesh(c.file_mesh, newp), c.loop, c.name,
+                        newp, c.align_pose, c.file_mesh)
+        old = self.a if key == "a" else self.b
+        if key == "a":
+            self.a = new
+        else:
+            self.b = new
+        try:
+            self.set_map(self.mapping)
+        except Exception:
+            if key == "a":
+                self.a = old
+            else:
+                self.b = old
+            self.set_map(self.mapping)
+            raise
 
     def _set_plan(self, fixed_times=None):
         st = self.settings
