@@ -11,6 +11,7 @@ from morphplayer.core.correspondence import bind_mapping, identity_mapping
 from morphplayer.core.fk import motion_fk
 from morphplayer.core.retarget import retarget
 from morphplayer.io.bvh import read_bvh
+from morphplayer.io.load import load_placed
 from morphplayer.io.mapfile import read_mapfile, write_mapfile
 from tests.conftest import data_file
 
@@ -112,7 +113,9 @@ def test_bvh_onto_fox_glb_adds_animation_that_reloads(tmp_path, capsys):
     assert [a["name"] for a in doc["animations"]] == ["Survey", "Walk", "Run", "HumanWalk"]
     for key in ("meshes", "skins", "nodes", "materials", "images"):
         assert len(doc[key]) == len(before[key])
-    src = read_bvh(src_p)
+    # The source is retargeted in metres (CMU units detected), the fox as its
+    # glTF declares (metres): compare with retarget() of the same inputs.
+    src = load_placed(src_p)[0]
     asset = gltf.read_gltf(out, fps=src.fps)
     got = asset.animations["HumanWalk"]
     assert got.num_frames == src.num_frames

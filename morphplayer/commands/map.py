@@ -5,12 +5,19 @@ symmetry, rest geometry: :mod:`morphplayer.core.suggest`) and writes it as the
 mapping file of DESIGN.md, atomically, with a ``confidence`` list parallel to
 ``pairs``.  Prints the pairs (``--json``: with confidences and reasons, for
 scripts).  Bad input: one line on stderr, exit 2, no output file.
+
+``--units``/``--up`` (:mod:`.character_options`): the skeletons are compared
+in Y up, metres.  ``--align-pose``: suggest from those poses (a degenerate
+rest pose misleads the geometry) and record them in the map's
+``align_pose``, so ``retarget`` and ``transition`` align on them too.
 """
 from __future__ import annotations
 
 import json
 import sys
 from pathlib import Path
+
+from .character_options import add_options, check_align, notes_clause, per_input, placement_note
 
 
 def register(sub):
@@ -31,29 +38,51 @@ def register(sub):
                         '"unmapped_source", "unmapped_target"} on stdout')
     s.add_argument("--min-confidence", type=float, default=0.3, metavar="C",
                    help="leave out pairs below this confidence (0..1, default 0.3)")
+    add_options(s, "SOURCE,TARGET")
     s.set_defaults(func=run_suggest)
 
 
 def run_suggest(args) -> int:
     from ..core.suggest import suggest_mapping, suggestion_json
     from ..errors import InputError, atomic_write
-    from ..io.load import load_motion
+    from ..core.pose_choice import choose_align_pose
+    from ..io.load import load_placed, split_spec
 
     out = Path(args.output)
     if out.suffix.lower() != ".json":
         raise InputError(out, f"the mapping file must be .json, not {out.suffix or '(no suffix)'}")
     if not 0.0 <= args.min_confidence <= 1.0:
         raise InputError("--min-confidence", f"{args.min_confidence:g} is outside 0..1")
-    src = load_motion(args.source).skeleton
-    tgt = load_motion(args.target).skeleton
+    units = per_input(args.units, 2, "--units")
+    ups = per_input(args.up, 2, "--up")
+    aligns = check_align(per_input(args.align_pose, 2, "--align-pose"))
+    skels, notes, align_doc = [], [], {}
+    for spec, u, up, ap, role in ((args.source, units[0], ups[0], aligns[0], "source"),
+                                  (args.target, units[1], ups[1], aligns[1], "target")):
+        m, _, place = load_placed(spec, u, up)
+        n = placement_note(role.upper(), spec, place)
+        notes += [n] if n else []
+        if ap is not None:
+            try:
+                m, frame, why = choose_align_pose(m, ap)
+            except ValueError as e:
+                raise InputError(split_spec(spec)[0], f"--align-pose: {e}") from None
+            align_doc[role] = ap
+            if frame is not None:
+                notes.append(f"{role} aligns on {why}")
+        skels.append(m.skeleton)
+    src, tgt = skels
     pairs = suggest_mapping(src, tgt, min_confidence=args.min_confidence)
     if not pairs:
         raise InputError(args.target, f"no joint of {args.source} found a partner here; nothing to write")
     doc = suggestion_json(pairs, args.source, args.target)
+    if align_doc:
+        doc["align_pose"] = align_doc
     # One pair a line: these files are read and corrected by hand.
     text = ("{\n" f' "source": {json.dumps(doc["source"])},\n "target": {json.dumps(doc["target"])},\n'
             ' "pairs": [\n' + ",\n".join(f"  {json.dumps(p)}" for p in doc["pairs"]) + "\n ],\n"
-            f' "confidence": {json.dumps(doc["confidence"])}\n' "}")
+            + (f' "align_pose": {json.dumps(align_doc)},\n' if align_doc else "")
+            + f' "confidence": {json.dumps(doc["confidence"])}\n' "}")
     assert json.loads(text) == doc
     try:
         with atomic_write(out, "w") as f:
@@ -78,5 +107,5 @@ def run_suggest(args) -> int:
     for p in pairs:
         w(f"{p.source:<{ws}}  ->  {p.target:<{wt}}  {p.confidence:.2f}  {p.reason}\n")
     w(f"{len(pairs)} pairs; unmapped: {src.num_joints - len(used_s)} of {src.num_joints} source joints, "
-      f"{tgt.num_joints - len(used_t)} of {tgt.num_joints} target joints; wrote {out}\n")
+      f"{tgt.num_joints - len(used_t)} of {tgt.num_joints} target joints; wrote {out}{notes_clause(notes)}\n")
     return 0

@@ -9,6 +9,7 @@ import re
 import sys
 
 from ..errors import InputError
+from .character_options import add_options
 
 MAX_SIDE = 16384
 
@@ -54,6 +55,7 @@ def register(sub):
     p.add_argument("--no-contact-sheet", action="store_true", help="skip the contact sheet")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.add_argument("--stats", action="store_true", help="print per-stage timings")
+    add_options(p, "a motion SCENE (a scene file sets them per character)", align=False)
     p.set_defaults(func=run)
 
 
@@ -81,7 +83,7 @@ def run(args) -> int:
     frame_fn = duration = sheet = None
     session = morph_session(args.scene)
     if session is None:
-        scene = load_scene(args.scene)
+        scene = load_scene(args.scene, args.units, args.up)
     else:
         scene = scene_from_session(session, args.scene)   # its assets are loaded already
         # Two characters and a map: render the morph the player shows, and

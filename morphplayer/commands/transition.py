@@ -20,6 +20,11 @@ is not shown (weight 1 / 0); ``weights[k]`` is the morph weight ``w``.
 (:mod:`morphplayer.core.motion_match`); ``FA:FB`` opens the window at A's
 frame FA and B's frame FB.  The map may run A -> B or B -> A.
 
+``--units``/``--up`` (:mod:`.character_options`): both clips are converted
+into Y up, metres, so the morph blends true sizes (a dog in centimetres
+next to a man in CMU units); OUT.bvh is written in A's units and up axis.
+``--align-pose``: the poses A and B align on (default: the map's, else rest).
+
 Bad input -- files, a map that does not fit or makes the meta-skeleton
 ambiguous, a window longer than either clip or running past one's end,
 frames out of range -- is one line on stderr and exit status 2, with no
@@ -33,6 +38,7 @@ import sys
 from pathlib import Path
 
 from ..core.transition_plan import CURVES
+from .character_options import add_options, check_align, notes_clause, per_input, placement_note
 
 
 def register(sub):
@@ -53,6 +59,7 @@ def register(sub):
                    help="lock the two gait cycles through the window (rates eased from A's to B's cadence)")
     p.add_argument("-o", "--output", required=True, metavar="OUT.bvh", help="output BVH file")
     p.add_argument("--quiet", action="store_true", help="no summary on stderr")
+    add_options(p, "A,B")
     p.set_defaults(func=run)
 
 
@@ -66,7 +73,8 @@ def run(args) -> int:
     from ..core.motion import Motion
     from ..errors import InputError, atomic_write
     from ..io.bvh import format_bvh
-    from ..io.load import load_motion, split_spec
+    from ..core.units import into_file_frame
+    from ..io.load import load_placed, split_spec
     from ..io.mapfile import read_mapfile
     from ..player.session import Character, Session, TransitionSettings, parse_at
 
@@ -81,7 +89,11 @@ def run(args) -> int:
     except ValueError as e:
         raise InputError("--at", str(e).replace("--at must", "must").replace("--at frames must", "frames must")) from None
 
-    ma, mb = load_motion(args.a), load_motion(args.b)  # InputError naming the file
+    units = per_input(args.units, 2, "--units")
+    ups = per_input(args.up, 2, "--up")
+    aligns = check_align(per_input(args.align_pose, 2, "--align-pose"))
+    (ma, _, place_a), (mb, _, place_b) = (load_placed(s, u, up) for s, u, up in
+                                          ((args.a, units[0], ups[0]), (args.b, units[1], ups[1])))
     pa, pb = split_spec(args.a)[0], split_spec(args.b)[0]
     mapping = read_mapfile(args.map)
     L = float(args.length)
@@ -97,7 +109,13 @@ def run(args) -> int:
     # The player's own Session builds the morph (map binding, meta-skeleton,
     # matching, plan, rig), so the file holds what `view` shows for the same
     # settings with both clips clamped (an export has an end).
-    session = Session(Character(ma, None, False, "a"), Character(mb, None, False, "b"), mapping,
+    chars = []
+    for m, place, align, p, side in ((ma, place_a, aligns[0], pa, "a"), (mb, place_b, aligns[1], pb, "b")):
+        try:
+            chars.append(Character(m, None, False, side, place, align))
+        except ValueError as e:
+            raise InputError(p, f"--align-pose: {e}") from None
+    session = Session(chars[0], chars[1], mapping,
                       TransitionSettings(at, L, args.curve, bool(args.time_warp)), path=args.map)
     meta, plan, rig = session.meta, session.plan, session.rig
     cost = session.matches.best.cost if at == "auto" else None
@@ -132,7 +150,7 @@ def run(args) -> int:
         "b_time": [_r(x) if wk > 0.0 else None for x, wk in zip(sb.tolist(), w.tolist())],
         "weights": [_r(x) for x in w.tolist()],
     }
-    text = format_bvh(motion)
+    text = format_bvh(into_file_frame(motion, place_a))  # A's units and up axis
     rep = json.dumps(report, indent=1) + "\n"
     wrote_report = False
     try:
@@ -146,8 +164,11 @@ def run(args) -> int:
             report_path.unlink(missing_ok=True)
         raise
     if not args.quiet:
+        notes = [n for n in (placement_note("A", args.a, place_a), placement_note("B", args.b, place_b)) if n]
+        notes += [f"{side} aligns on {c.align_note}" for side, c in zip("AB", session.characters)
+                  if c.align_frame is not None]
         how = f"auto, cost {cost:.4g}" if cost is not None else "manual"
         print(f"morphplayer: wrote {out} ({n} frames, {meta.num_joints} meta joints; window frames "
               f"{report['window']['start']}..{report['window']['end']}, A {plan.a_start:.3f} s -> "
-              f"B {plan.b_start:.3f} s ({how})) and {report_path.name}", file=sys.stderr)
+              f"B {plan.b_start:.3f} s ({how})) and {report_path.name}{notes_clause(notes)}", file=sys.stderr)
     return 0

@@ -32,7 +32,7 @@ import numpy as np
 from ..core.fk import end_site_positions, fk
 from ..core.skinning import skin_vertices, skinning_matrices
 from ..errors import InputError
-from ..io.load import load_motion_and_asset, split_spec, unnamed_choice_note
+from ..io.load import load_placed, split_spec, unnamed_choice_note
 from .frame import CharacterDraw, Frame, SkeletonDraw
 
 SKELETON_COLORS = {"a": (0.95, 0.62, 0.20, 1.0), "b": (0.25, 0.55, 0.95, 1.0)}
@@ -43,13 +43,16 @@ class SceneCharacter:
     """One figure: its motion, optional skinned mesh, and where it stands.
 
     joint_map ``(J_mesh,)``: motion joint index for each mesh joint (by name);
-    offset ``(3,)``: added to the root so two figures stand side by side.
+    offset ``(3,)``: added to the root so two figures stand side by side;
+    placement: how its file's units and axes became Y up, metres
+    (:class:`~morphplayer.core.units.Placement`), None if not recorded.
     """
     key: str
     motion: object
     mesh: object = None
     joint_map: np.ndarray | None = None
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    placement: object = None
 
 
 @dataclass(eq=False)
@@ -93,8 +96,9 @@ def _bind(key, motion, mesh, where):
     return np.array([names[n] for n in mesh.skeleton.names], np.int64)
 
 
-def _character(key, motion_spec, mesh_path, where, note_choice=False) -> SceneCharacter:
-    motion, asset = load_motion_and_asset(motion_spec)
+def _character(key, motion_spec, mesh_path, where, note_choice=False, units="auto", up="auto") -> SceneCharacter:
+    from ..core.units import transform_mesh
+    motion, asset, placement = load_placed(motion_spec, units, up)  # Y up, metres
     if note_choice:
         note = unnamed_choice_note(motion_spec, asset)
         if note:
@@ -104,12 +108,15 @@ def _character(key, motion_spec, mesh_path, where, note_choice=False) -> SceneCh
         mesh = asset.mesh   # the file's own mesh, if any
     elif mesh_path is not None:
         mesh = _mesh_of(Path(mesh_path), motion.fps)
+    mesh = transform_mesh(mesh, placement)
     jm = _bind(key, motion, mesh, where) if mesh is not None else None
-    return SceneCharacter(key, motion, mesh, jm)
+    return SceneCharacter(key, motion, mesh, jm, placement=placement)
 
 
-def load_scene(spec) -> Scene:
-    """A scene file or a motion spec -> :class:`Scene` (InputError on bad input)."""
+def load_scene(spec, units="auto", up="auto") -> Scene:
+    """A scene file or a motion spec -> :class:`Scene` (InputError on bad input).
+    ``units``/``up``: a motion spec's convention (a scene file says its own per
+    character), converted into Y up, metres (:mod:`morphplayer.core.units`)."""
     s = str(spec)
     path, _ = split_spec(s)
     if path.name.endswith(".json"):
@@ -117,7 +124,7 @@ def load_scene(spec) -> Scene:
     else:
         if not path.exists():
             raise InputError(path, "no such file")
-        scene = Scene(path, [_character("a", s, None, path, note_choice=True)])
+        scene = Scene(path, [_character("a", s, None, path, note_choice=True, units=units, up=up)])
     _place(scene)
     return scene
 
@@ -127,7 +134,8 @@ def _load_scene_file(path: Path) -> Scene:
     keys, values, paths inside the scene's folder), then load its characters."""
     from ..io.scene import read_scene
     spec = read_scene(path)
-    chars = [_character(k, c.motion_spec, c.mesh, spec.path) for k, c in sorted(spec.characters.items())]
+    chars = [_character(k, c.motion_spec, c.mesh, spec.path, units=c.units, up=c.up)
+             for k, c in sorted(spec.characters.items())]
     return Scene(spec.path, chars, dict(spec.camera or {}), spec.transition or None, spec.map)
 
 
