@@ -61,7 +61,9 @@ class Placement:
     ``rot (4,)`` wxyz file -> canonical; ``note``: how they were chosen (for
     stderr and the Characters panel); ``kind``: the figure's kind where the
     detection found one; ``file_skeleton``: the skeleton as the file has it;
-    ``declared``: ``(units, up)`` the file format declares (glTF: metres, Y)."""
+    ``declared``: ``(units, up)`` the file format declares (glTF: metres, Y);
+    ``size_m``: the figure's size in metres where ``auto`` measured it;
+    ``asked``: the ``(units, up)`` settings it was resolved from."""
     scale: float = 1.0
     unit: str = "m"
     up: str = "Y"
@@ -70,6 +72,7 @@ class Placement:
     file_skeleton: Skeleton | None = field(default=None, repr=False)
     declared: tuple = (None, None)
     size_m: float = 0.0
+    asked: tuple = ("auto", "auto")
 
     @property
     def rot(self) -> np.ndarray:
@@ -359,7 +362,8 @@ def resolve(motion, units="auto", up="auto", declared_units: str | None = None,
         name, scale = u
         size_m = 0.0
     return Placement(float(scale), name, upv, "; ".join(notes), kind, motion.skeleton,
-                     (declared_units, declared_up), float(size_m))
+                     (declared_units, declared_up), float(size_m),
+                     ("auto" if u == "auto" else (units if isinstance(units, str) else float(units)), parse_up(up)))
 
 
 # ------------------------------------------------------------------ conversion

@@ -350,6 +350,57 @@ def character_info(session, key: str) -> dict | None:
             "loop": bool(getattr(c, "loop", False)), "skeleton": m.skeleton}
 
 
+UNIT_CHOICES = ("auto", "m", "dm", "cm", "mm", "inch", "cmu")
+UP_CHOICES = ("auto", "Y", "Z")
+
+
+def placement_info(session, key: str) -> dict | None:
+    """Character ``key``'s units and up axis: ``{"units", "up"}`` the settings
+    (``"auto"`` or a value), ``"unit"``, ``"up_axis"``, ``"scale"`` what they
+    resolved to, ``"summary"`` how they were chosen; None when not recorded."""
+    c = _character(session, key)
+    p = getattr(c, "placement", None)
+    if p is None:
+        return None
+    return {"units": p.asked[0], "up": p.asked[1], "unit": p.unit, "up_axis": p.up, "scale": p.scale,
+            "summary": p.summary()}
+
+
+def set_placement(session, key: str, units="auto", up="auto") -> None:
+    """Convert character ``key`` again with other units / up axis (the morph is
+    rebuilt; a preview character is read again)."""
+    if isinstance(session, PreviewSession):
+        from ..render.scene import _character as scene_character
+        old = _character(session, key)
+        spec = session.specs.get(key) or str(session.path)
+        c = scene_character(key, spec, session.meshes_files.get(key), session.path, units=units, up=up)
+        c.spec = spec
+        mesh_file = session.meshes_files.get(key)
+        session.replace_character(key, c)
+        if mesh_file is not None:
+            session.meshes_files[key] = mesh_file
+        del old
+        return
+    session.set_placement(key, units, up)
+    _measure(session, info(session))
+
+
+def align_info(session, key: str) -> dict | None:
+    """Character ``key``'s alignment pose: ``{"setting"}`` (``"rest"``,
+    ``"auto"``, a frame, or None for the map's), ``"frame"`` (the frame used,
+    None for the rest pose), ``"note"``, ``"frames"``; None for a preview."""
+    if not is_morph(session):
+        return None
+    c = _character(session, key)
+    return {"setting": c.align_pose, "frame": c.align_frame, "note": c.align_note,
+            "frames": c.base_motion.num_frames}
+
+
+def set_align_pose(session, key: str, setting) -> None:
+    session.set_align_pose(key, setting)
+    _measure(session, info(session))
+
+
 @dataclass
 class LoadedCharacter:
     """A character read in the background, not yet part of any session."""
@@ -573,6 +624,14 @@ def scene_files(app, path) -> list:
             c["name"] = ch.name
         if mesh is not None:
             c["mesh"] = _rel(mesh, folder, f"{key}'s mesh")
+        pl = placement_info(s, key)
+        if pl is not None:
+            for k in ("units", "up"):
+                if pl[k] != "auto":
+                    c[k] = pl[k]
+        al = align_info(s, key)
+        if al is not None and al["setting"] is not None:
+            c["align_pose"] = al["setting"]
         out[key] = c
     m = mapping(s)
     if m is not None:

@@ -7,6 +7,12 @@ slider in degrees about the bone axis, or with the rotation handle the 3D
 view draws at the selected joint (:mod:`morphplayer.ui.gizmo`).  A slider
 or handle drag is one undo step.  Clicking a joint's name selects it (again:
 deselects); *0* sets its twist back to 0.
+
+Above the twists, each character's *alignment pose*: its rest pose, a frame
+of its clip, or ``auto`` (the rest pose unless it is degenerate -- every
+bone along one axis, chains collapsed, limbs folded -- and then a neutral,
+open frame of the clip); ``map`` uses the map file's setting.  What was
+chosen, and why, shows beside it.
 """
 from __future__ import annotations
 
@@ -50,7 +56,44 @@ class AlignmentPanel(Panel):
             self.app.mark_dirty()
         return ok
 
+    ALIGN_CHOICES = ("map", "rest", "auto", "frame")
+
+    def set_align_pose(self, key: str, setting) -> bool:
+        """Character ``key``'s alignment pose (None: the map's); errors are reported."""
+        ok, _ = self.app.guarded(f"align pose of {key.upper()}", scene_io.set_align_pose, self.session, key,
+                                 setting)
+        if ok:
+            self.app.mark_dirty()
+        return ok
+
+    def _align_poses(self, s) -> None:
+        for key in ("a", "b"):
+            a = scene_io.align_info(s, key)
+            if a is None:
+                return
+            st = a["setting"]
+            mode = 0 if st is None else (1 if st == "rest" else 2 if st == "auto" else 3)
+            imgui.align_text_to_frame_padding()
+            imgui.text(f"{key.upper()} aligns on")
+            imgui.same_line()
+            imgui.set_next_item_width(80 * self.app.scale)
+            changed, k = imgui.combo(f"##align{key}", mode, list(self.ALIGN_CHOICES))
+            self.remember(f"align:{key}")
+            if changed and k != mode:
+                self.set_align_pose(key, (None, "rest", "auto", a["frame"] or 0)[k])
+            if mode == 3:
+                imgui.same_line()
+                imgui.set_next_item_width(110 * self.app.scale)
+                ch, f = imgui.slider_int(f"##alignframe{key}", int(st), 0, max(a["frames"] - 1, 0))
+                self.remember(f"alignframe:{key}")
+                if imgui.is_item_deactivated_after_edit() or (ch and not imgui.is_item_active()):
+                    self.set_align_pose(key, int(f))
+            imgui.same_line()
+            imgui.text_disabled(a["note"])
+
     def _draw(self, s, m) -> None:
+        self._align_poses(s)
+        imgui.separator()
         tw = scene_io.twists(s)
         _, self.only_twisted = imgui.checkbox("only twisted joints", self.only_twisted)
         imgui.same_line()

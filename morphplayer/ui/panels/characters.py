@@ -8,6 +8,10 @@
   loading runs in the background and a file that fails to load leaves the
   character as it was;
 - skeleton trees and facts (joints, frames, fps, duration);
+- units and up axis per character (``auto``: detected from the figure's
+  size and the floor of its motion; the choice and why show beside it):
+  changing them converts the file again into Y up, metres and rebuilds the
+  morph, so the figures stand at their true relative size;
 - show meshes / skeletons / both.
 """
 from __future__ import annotations
@@ -139,9 +143,50 @@ class CharactersPanel(Panel):
                 continue
             imgui.text_disabled(f"{info['joints']} joints, {info['frames']} frames at {rate_text(info['fps'])} "
                                 f"= {info['duration']:.2f} s" + (", skinned mesh" if info["mesh"] else ""))
+            self._placement(key)
             if imgui.tree_node(f"skeleton##{key}"):
                 self._tree(info["skeleton"])
                 imgui.tree_pop()
+
+    def _placement(self, key: str) -> None:
+        """Units and up-axis combos of character ``key`` and what they resolved to."""
+        p = scene_io.placement_info(self.session, key)
+        if p is None:
+            return
+        units, up = p["units"], p["up"]
+        choices = list(scene_io.UNIT_CHOICES)
+        if units not in choices:              # a number from the scene file
+            choices.append(units)
+        w = 90 * self.app.scale
+        imgui.set_next_item_width(w)
+        changed_u, iu = imgui.combo(f"units##{key}", choices.index(units), [str(c) for c in choices])
+        self.remember(f"units:{key}")
+        imgui.same_line()
+        imgui.set_next_item_width(w)
+        ups = list(scene_io.UP_CHOICES)
+        changed_a, ia = imgui.combo(f"up##{key}", ups.index(up) if up in ups else 0, ups)
+        self.remember(f"up:{key}")
+        if changed_u or changed_a:
+            self.set_placement(key, choices[iu], ups[ia])
+        imgui.text_disabled(f"as {p['unit']}, {p['up_axis']} up (x{p['scale']:.4g} to metres)")
+        if imgui.is_item_hovered():
+            imgui.set_tooltip(p["summary"])
+
+    def set_placement(self, key: str, units, up) -> bool:
+        """Convert character ``key`` again with ``units`` / ``up`` (the morph is
+        rebuilt and the figures re-placed); an error leaves it as it was."""
+        app = self.app
+        ok, _ = app.guarded(f"units of {key.upper()}", scene_io.set_placement, self.session, key, units, up)
+        if ok:
+            view = app.panels["viewport"]
+            view.drop_characters()
+            view.bind_characters()
+            view.frame_all_next = True
+            app.panels["correspondence"]._session_seen = None
+            app.mark_dirty()
+            p = scene_io.placement_info(self.session, key)
+            app.info(f"{key.upper()}: {p['summary']}" if p else f"{key.upper()} converted")
+        return ok
 
     def _tree(self, skel) -> None:
         kids = [[] for _ in range(skel.num_joints)]
