@@ -210,3 +210,23 @@ def test_map_suggest_records_align_pose(tmp_path, capsys):
     assert rc == 0, err
     assert json.loads(out.read_text())["align_pose"] == {"source": "rest", "target": "auto"}
     assert "target aligns on frame" in so
+
+
+def test_retarget_with_an_align_pose_writes_the_real_rest(tmp_path, capsys):
+    """Onto a rig whose rest is degenerate (arms hanging, legs straight), aligned
+    on a frame of its clip: the file holds the rig's own skeleton, and its
+    bones follow the source's directions (the retarget invariant)."""
+    from morphplayer.core.correspondence import bind_mapping
+    from tests.core.test_retarget import worst_invariant_deg
+    src_p, tgt_p = data_file("bvh/02_01.bvh"), data_file("corpus/files/pybvh_xsens_style_test2.bvh")
+    mp = suggested_map(tmp_path, src_p, tgt_p)
+    out = tmp_path / "o.bvh"
+    rc, _, err = cli(capsys, "retarget", src_p, "--onto", tgt_p, "--map", mp, "-o", out, "--align-pose", "rest,auto")
+    assert rc == 0 and "target pybvh_xsens_style_test2.bvh aligns on frame" in err, err
+    got, tgt = read_bvh(out), read_bvh(tgt_p)
+    assert np.abs(got.skeleton.offsets[1:] - tgt.skeleton.offsets[1:]).max() <= 5.0001e-7
+    assert np.array_equal(got.skeleton.rest_rot, tgt.skeleton.rest_rot)
+    src = read_bvh(src_p)
+    b = bind_mapping(read_mapfile(mp), src.skeleton, got.skeleton)
+    worst, n = worst_invariant_deg(src, got, b)
+    assert n >= 10 and worst < 0.05, worst   # 6 written decimals of degrees

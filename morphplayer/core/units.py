@@ -328,7 +328,8 @@ def detect_units(size: float, kind: str = "other", declared: str | None = None) 
     if declared is not None:
         u = UNITS[declared]
         if DECLARED_BAND[0] <= size * u <= DECLARED_BAND[1]:
-            return declared, u, f"declared by the format; {size * u:.3g} m {_measure(kind)}"
+            k = kind if kind != "other" else "figure"
+            return declared, u, f"declared by the format; a {k} {size * u:.3g} m {_measure(kind)}"
     name = min(UNITS, key=lambda k: abs(math.log(size * UNITS[k] / typical)))
     m = size * UNITS[name]
     return name, UNITS[name], (f"a {kind if kind != 'other' else 'figure'} {m:.3g} m {_measure(kind)} "

@@ -1,0 +1,46 @@
+"""The Characters panel's units / up axis and the Alignment panel's
+alignment pose: they rebuild the morph, and the scene saves them."""
+import json
+import shutil
+
+import pytest
+
+from morphplayer.ui import scene_io
+
+pytestmark = pytest.mark.usefixtures("demo_scene")
+
+
+@pytest.fixture
+def scene_copy(tmp_path, demo_scene):
+    for p in demo_scene.parent.iterdir():
+        if p.is_file() and not p.name.startswith("."):
+            shutil.copy(p, tmp_path / p.name)
+    return tmp_path / demo_scene.name
+
+
+def test_units_and_align_pose_from_the_panels_are_saved(make_ui, scene_copy, tmp_path):
+    ui, _ = make_ui((960, 540), scene=scene_copy)
+    app = ui.app
+    s = app.session
+    info = scene_io.placement_info(s, "a")
+    assert info["units"] == "auto" and info["unit"] == "m" and "quadruped" in info["summary"]
+    h0 = s.meta.skeleton.size()
+    assert app.panels["characters"].set_placement("a", "dm", "auto"), app.last_error
+    s = app.session
+    assert scene_io.placement_info(s, "a")["unit"] == "dm" and s.a.placement.scale == 0.1
+    assert s.a.motion.skeleton.size() == pytest.approx(0.1 * s.a.placement.file_skeleton.size(), rel=1e-9)
+    assert s.a.mesh.size() == pytest.approx(0.1 * s.a.file_mesh.size(), rel=1e-6)
+    assert s.meta.skeleton.size() != h0
+    assert app.panels["alignment"].set_align_pose("b", "auto"), app.last_error
+    assert scene_io.align_info(app.session, "b")["setting"] == "auto"
+    assert not app.panels["alignment"].set_align_pose("b", 10 ** 6)   # reported, nothing changes
+    assert scene_io.align_info(app.session, "b")["setting"] == "auto"
+    ui.step(2)                                                        # the panels draw the new state
+    out = tmp_path / "u.scene.json"
+    assert app.save_scene(out), app.last_error
+    app.jobs.wait()
+    js = json.loads(out.read_text())
+    assert js["a"]["units"] == "dm" and "up" not in js["a"] and js["b"]["align_pose"] == "auto"
+    ui2, _ = make_ui((640, 360), scene=out)
+    s2 = ui2.app.session
+    assert s2.a.placement.unit == "dm" and s2.b.align_pose == "auto"
