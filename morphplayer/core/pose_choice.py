@@ -101,6 +101,7 @@ def _collapsed_joint(skel: Skeleton, wp: np.ndarray):
     25 degrees of each other at rest, or None."""
     J = skel.num_joints
     anc = skel.ancestors()
+    size = skel.size()
     for j in range(J):
         kids = skel.children(j)
         if len(kids) < 3:
@@ -111,7 +112,7 @@ def _collapsed_joint(skel: Skeleton, wp: np.ndarray):
             far = members[np.argmax(np.linalg.norm(wp[members] - wp[j], axis=1))]
             v = wp[far] - wp[j]
             n = np.linalg.norm(v)
-            if n > 0.15 * skel.size():  # limbs, not digits (five toes point one way)
+            if n > 0.15 * size:  # limbs, not digits (five toes point one way)
                 dirs.append(v / n)
         if len(dirs) >= 3:
             D = np.array(dirs)
