@@ -230,3 +230,10 @@ def test_retarget_with_an_align_pose_writes_the_real_rest(tmp_path, capsys):
     b = bind_mapping(read_mapfile(mp), src.skeleton, got.skeleton)
     worst, n = worst_invariant_deg(src, got, b)
     assert n >= 10 and worst < 0.05, worst   # 6 written decimals of degrees
+
+
+def test_info_says_what_auto_detects(capsys):
+    rc, out, _ = cli(capsys, "info", data_file("corpus/files/makehuman_mhx_walk1.bvh"), "--json")
+    det = json.loads(out)["detected"]
+    assert rc == 0 and (det["units"], det["up"], det["kind"]) == ("dm", "Z", "biped")
+    assert 1.5 < det["size_m"] < 1.8 and "floor" in det["why"]

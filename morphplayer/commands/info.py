@@ -54,6 +54,12 @@ def _describe(spec):
         "unit": skel.unit or "file units",
         "animations": animations,
     }
+    # What the other commands' ``--units auto --up auto`` make of the file.
+    from ..core.units import resolve
+    from ..io.load import declared_convention
+    pl = resolve(m, "auto", "auto", *declared_convention(spec))
+    out["detected"] = {"units": pl.unit, "scale_to_m": pl.scale, "up": pl.up, "kind": pl.kind or "other",
+                       "size_m": round(pl.size_m, 6), "why": pl.note}
     if mesh:
         out["mesh"] = mesh
     return out, skel
@@ -80,6 +86,9 @@ def run(args) -> int:
         w(f"  frames     {d['frames']} at {d['fps']:g} fps = {d['duration']:.3f} s\n")
     w(f"  rest pose  height {d['height']:.4g} {d['unit']}\n")
     w(f"  motion     extent {' x '.join(f'{x:.4g}' for x in d['extent'])} (x y z, all frames)\n")
+    det = d["detected"]
+    w(f"  detected   {det['units']}, {det['up']} up: a {det['kind']} {det['size_m']:.3g} m "
+      f"(--units/--up auto; {det['why']})\n")
     if d["animations"]:
         w(f"  animations {', '.join(d['animations'])}\n")
     if "mesh" in d:

@@ -107,13 +107,18 @@ class Character:
         if self.align_pose is not None:
             self.apply_align_pose(self.align_pose)
 
-    def apply_align_pose(self, setting) -> None:
-        """Use ``setting`` (``"rest"``, ``"auto"`` or a frame) as the alignment
-        pose; ValueError for a bad setting or a frame outside the clip."""
+    def posed(self, setting) -> tuple:
+        """``(motion, setting, frame, note)`` for alignment pose ``setting``
+        (``"rest"``, ``"auto"`` or a frame), nothing changed; ValueError for a
+        bad setting or a frame outside the clip."""
         from ..core.pose_choice import choose_align_pose, parse_align_pose
         setting = parse_align_pose(setting)
         m, f, note = choose_align_pose(self.base_motion, setting)
-        self.motion, self.align_setting, self.align_frame, self.align_note = m, setting, f, note
+        return m, setting, f, note
+
+    def apply_align_pose(self, setting) -> None:
+        """Use ``setting`` as the alignment pose (see :meth:`posed`)."""
+        self.motion, self.align_setting, self.align_frame, self.align_note = self.posed(setting)
 
     def skin_binding(self, where="<character>"):
         """``(joints (K,), inverse_bind (K, 4, 4))`` of the mesh in the motion's
@@ -411,19 +416,20 @@ class Session(Clock):
         # its role (source / target), else the rest pose.
         roles = ("source", "target") if a_side == "source" else ("target", "source")
         from_map = dict(getattr(mapping, "align_pose", None) or {})
-        changed = False
+        posed = {}  # applied once everything is built: a failure changes nothing
         for c, role in zip((self.a, self.b), roles):
             want = c.align_pose if c.align_pose is not None else from_map.get(role, "rest")
             if want != c.align_setting:
-                c.apply_align_pose(want)
-                changed = True
-        if changed:
-            ma, mb = self.a.motion, self.b.motion
+                posed[id(c)] = (c, c.posed(want))
+        if posed:
+            ma, mb = (posed[id(c)][1][0] if id(c) in posed else c.motion for c in (self.a, self.b))
             bound, a_side = bind_for_morph(mapping, ma.skeleton, mb.skeleton)
         alignment = align(bound)
         meta = build_meta_skeleton(alignment, a_side)
         skins = (self.a.skin_binding(self.path), self.b.skin_binding(self.path))
         rig = MorphRig(meta, (ma, mb), (self.a.loop, self.b.loop), skins)
+        for c, p in posed.values():
+            c.motion, c.align_setting, c.align_frame, c.align_note = p
         self.mapping, self.bound, self.a_side, self.alignment, self.meta, self.rig = \
             mapping, bound, a_side, alignment, meta, rig
         self._periods = None
