@@ -4,12 +4,17 @@
 1/60 s per frame, so the result is reproducible) and saves the window: for
 tests, docs and CI.  ``--headless`` draws the same UI into an offscreen EGL
 framebuffer instead of a window (no display needed).
+
+``--units``/``--up``/``--align-pose`` (:mod:`.character_options`) change the
+opened scene's characters as the Characters and Alignment panels would;
+unset, the scene file's own settings stand.
 """
 from __future__ import annotations
 
 import sys
 
 from ..errors import InputError
+from .character_options import add_options, check_align, per_input
 
 
 def register(sub):
@@ -30,6 +35,8 @@ def register(sub):
                    help="draw the UI offscreen through EGL instead of opening a window")
     p.add_argument("--no-autosave", action="store_true", help="do not autosave the scene beside it")
     p.add_argument("--timing", action="store_true", help="print the median and worst frame time at exit")
+    add_options(p, "the characters A,B (default: as the scene file says)")
+    p.set_defaults(units=None, up=None)  # unset: the scene's own settings stand
     p.set_defaults(func=run)
 
 
@@ -49,13 +56,43 @@ def run(args) -> int:
         raise InputError("--time", f"{args.time} is not a time in seconds (0 or more)")
     autosave = None if args.no_autosave or args.exit_after is not None else 5.0
     timing = _print_timing if args.timing else None
+    settings = character_settings(args)
     if args.headless:
         return run_headless(args.scene, size, args.exit_after or 1, args.screenshot, args.play, timing,
-                            args.time)
+                            args.time, settings)
     from ..ui.window import run_window
     run_window(args.scene, size=size, exit_after=args.exit_after, screenshot=args.screenshot,
-               autosave=autosave, play=args.play, report_timing=timing, start_time=args.time)
+               autosave=autosave, play=args.play, report_timing=timing, start_time=args.time,
+               on_open=settings)
     return 0
+
+
+def character_settings(args):
+    """A function applying ``--units``/``--up``/``--align-pose`` to the opened
+    scene's characters through the panels (as a user would), or None."""
+    units = per_input(args.units, 2, "--units")
+    ups = per_input(args.up, 2, "--up")
+    aligns = check_align(per_input(args.align_pose, 2, "--align-pose"))
+    if all(v is None for v in units + ups + aligns):
+        return None
+    from ..core.units import parse_units, parse_up
+    for v, parse, flag in [(u, parse_units, "--units") for u in units] + [(u, parse_up, "--up") for u in ups]:
+        try:
+            v is None or parse(v)
+        except ValueError as e:
+            raise InputError(flag, str(e)) from None
+
+    def apply(app):
+        from ..ui import scene_io
+        for k, u, up, al in zip("ab", units, ups, aligns):
+            p = scene_io.placement_info(app.session, k)
+            if p is not None and (u is not None or up is not None):
+                if not app.panels["characters"].set_placement(k, u or p["units"], up or p["up"]):
+                    raise InputError("--units" if u is not None else "--up", app.last_error or "cannot convert")
+            if al is not None and scene_io.align_info(app.session, k) is not None:
+                if not app.panels["alignment"].set_align_pose(k, al):
+                    raise InputError("--align-pose", app.last_error or "cannot use that pose")
+    return apply
 
 
 def check_scene_arg(scene) -> None:
@@ -66,12 +103,14 @@ def check_scene_arg(scene) -> None:
         raise InputError(path, "no such file")
 
 
-def run_headless(scene, size, frames, screenshot, play, timing, start_time=None) -> int:
+def run_headless(scene, size, frames, screenshot, play, timing, start_time=None, on_open=None) -> int:
     from ..ui.offscreen import OffscreenUI
     with OffscreenUI(size) as ui:
         if scene is not None:
             if not ui.app.open_scene(scene):   # the error is in the UI; on the command line, say it
                 _raise_open_error(ui.app, scene)
+            if on_open is not None:
+                on_open(ui.app)
             if start_time is not None:
                 ui.app.session.seek(start_time)
             if play:

@@ -79,12 +79,14 @@ def ui_scale(window) -> float:
 
 def run_window(scene=None, *, size=(1280, 720), exit_after: int | None = None,
                screenshot=None, autosave: float | None = 5.0, vsync: bool = True,
-               play: bool = False, report_timing=None, start_time: float | None = None) -> int:
+               play: bool = False, report_timing=None, start_time: float | None = None,
+               on_open=None) -> int:
     """Open the player window; returns the number of frames drawn.
 
     exit_after: close after this many frames (the clock then steps
     :data:`SCRIPTED_DT` per frame); screenshot: PNG written from the last
-    frame; report_timing: called with the per-frame milliseconds at exit.
+    frame; report_timing: called with the per-frame milliseconds at exit;
+    on_open: called with the App once the scene opened (command-line settings).
     """
     from ..render.context import wrap_current_context
     from .app import App
@@ -107,6 +109,8 @@ def run_window(scene=None, *, size=(1280, 720), exit_after: int | None = None,
                 # Scripted: a scene that fails to load is a failed run, said on one line.
                 e = app.last_exception
                 raise e if isinstance(e, InputError) else InputError(scene, app.last_error or "cannot open")
+            if app.session is not None and on_open is not None:
+                on_open(app)
             if app.session is not None and start_time is not None:
                 app.session.seek(start_time)
             if app.session is not None and play:

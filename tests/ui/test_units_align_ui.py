@@ -44,3 +44,31 @@ def test_units_and_align_pose_from_the_panels_are_saved(make_ui, scene_copy, tmp
     ui2, _ = make_ui((640, 360), scene=out)
     s2 = ui2.app.session
     assert s2.a.placement.unit == "dm" and s2.b.align_pose == "auto"
+
+
+def test_view_flags_change_the_characters(demo_scene, capsys, monkeypatch):
+    """``view --units dm,auto --align-pose rest,auto`` applies through the panels."""
+    from morphplayer.cli import main
+    from morphplayer.ui import offscreen
+    seen = {}
+    orig = offscreen.OffscreenUI.step
+
+    def step(self, n=1):
+        if self.app.session is not None and "a" not in seen:
+            s = self.app.session
+            seen.update(a=s.a.placement.unit, b=s.b.placement.unit, align=s.b.align_pose)
+        return orig(self, n)
+    monkeypatch.setattr(offscreen.OffscreenUI, "step", step)
+    rc = main(["view", str(demo_scene), "--headless", "--size", "320x180", "--exit-after", "1",
+               "--units", "dm,auto", "--align-pose", "rest,auto"])
+    assert rc == 0, capsys.readouterr().err
+    assert seen == {"a": "dm", "b": "m", "align": "auto"}
+
+
+@pytest.mark.parametrize("argv, what", [(["--units", "furlong"], "--units"), (["--up", "Q"], "--up"),
+                                        (["--align-pose", "a,b,c"], "--align-pose")])
+def test_view_bad_flags_are_one_line(demo_scene, capsys, argv, what):
+    from morphplayer.cli import main
+    rc = main(["view", str(demo_scene), "--headless", "--exit-after", "1", *argv])
+    err = capsys.readouterr().err
+    assert rc == 2 and what in err and err.count("\n") == 1, err
