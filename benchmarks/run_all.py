@@ -20,6 +20,7 @@ SCRIPTS = [
     ["bench_match.py"],
     ["bench_render.py"],
     ["bench_ui.py"],
+    ["bench_units.py"],
 ]
 
 
