@@ -47,9 +47,11 @@ UPS = ("Y", "Z")
 # degrees about X, so file +Z -> +Y and file -Y -> +Z (forward).
 _ROT = {"Y": np.array([1.0, 0.0, 0.0, 0.0]),
         "Z": np.array([math.sqrt(0.5), -math.sqrt(0.5), 0.0, 0.0])}
-# Plausible sizes per kind, metres: (typical, low, high).  Bipeds are measured
-# by their height, the others by their largest extent (a dog's length).
-KINDS = {"biped": (1.7, 1.0, 2.5), "quadruped": (1.0, 0.2, 4.0), "other": (1.0, 0.05, 20.0)}
+# Typical sizes per kind, metres: a biped's height (a human 1.5-1.9 m), the
+# others' largest extent (a dog's length).  The unit is the candidate whose
+# size lies nearest (in ratio): neighbouring candidates are 1.8-4x apart, so
+# the rule decides between them, not a narrow band.
+KINDS = {"biped": 1.7, "quadruped": 1.0, "other": 1.0}
 # A declared unit is kept while the figure stays within these sizes in it.
 DECLARED_BAND = (0.02, 200.0)
 
@@ -210,9 +212,8 @@ def _floor_evidence(pts, leaf, axis, size, skel):
     """Per frame along ``axis`` (floor at the lowest point): whether the body
     stands on that floor -- leaves within 4% of the size of it, their convex
     hull under the body's centroid (within a tenth of the size: a toe ahead of
-    a heel that is no joint), at most 35% of
-    the joints on it and their mean height 6% of the size -- and how many
-    separate limbs touch it (contacts closer along the tree than a third of
+    a heel that is no joint), at most 35% of the joints on it and their mean
+    height 6% of the size -- and how many separate limbs touch it (contacts closer along the tree than a third of
     the size are one limb: a heel and its toe)."""
     h = pts[..., axis] - pts[..., axis].min(axis=1, keepdims=True)   # (N, P)
     eps, tol = 0.04 * size, 0.1 * size
@@ -324,7 +325,7 @@ def figure_size(motion, up: str = "Y", kind: str = "other") -> float:
 
 def detect_units(size: float, kind: str = "other", declared: str | None = None) -> tuple:
     """``(unit name, scale, note)`` for a figure ``size`` file units big."""
-    typical, lo, hi = KINDS.get(kind, KINDS["other"])
+    typical = KINDS.get(kind, KINDS["other"])
     if declared is not None:
         u = UNITS[declared]
         if DECLARED_BAND[0] <= size * u <= DECLARED_BAND[1]:
