@@ -14,7 +14,8 @@ A :class:`Session` is what the viewer and the renderer talk to.  It holds
 - a clock (time, playing, speed, looping over the timeline).
 
 The UI changes things only through intent methods -- :meth:`set_transition`,
-:meth:`set_twist`, :meth:`set_map`, :meth:`play`, :meth:`pause`,
+:meth:`set_twist`, :meth:`set_map`, :meth:`set_align_pose`,
+:meth:`set_placement`, :meth:`play`, :meth:`pause`,
 :meth:`seek`, :meth:`step`, :meth:`set_speed`, :meth:`set_loop`,
 :meth:`advance` -- and draws what :meth:`evaluate` returns.  A change rebuilds
 only what depends on it (a map: everything; a twist: alignment onwards, the
