@@ -99,3 +99,30 @@ def test_parse_align_pose():
             parse_align_pose(bad)
     with pytest.raises(ValueError):
         with_align_pose(load("bvh/02_01.bvh"), 10 ** 6)
+
+
+def test_auto_pose_improves_unmapped_joints_on_a_degenerate_rest():
+    """The xsens-style clip (arms hanging, legs straight at rest) onto its own
+    skeleton through a map without wrists, ankles, toes and head (as from a
+    source that lacks them): unmapped joints keep their alignment pose's
+    local rotations, so aligning on auto's frame instead of the rest brings
+    them (and their end sites) nearer where the clip has them.  Measured:
+    mean error 0.68% -> 0.15% of the height, worst 10.5% -> 6.7%."""
+    from morphplayer.core.fk import end_site_positions, motion_fk
+    m = load("corpus/files/pybvh_xsens_style_test2.bvh")
+    S = m.skeleton
+    dropped = ("Wrist", "Ankle", "Toe", "Head")
+    mp = Mapping(tuple((n, n) for n in S.names if not any(k in n for k in dropped)))
+
+    def points(motion):
+        wr, wp = motion_fk(motion)
+        p = np.concatenate([wp, end_site_positions(S, wr, wp)], 1)
+        return p - p[:, :1]
+    truth = points(m)
+    err = {}
+    for setting in ("rest", "auto"):
+        mm, f, _ = choose_align_pose(m, setting)
+        b = bind_mapping(mp, mm.skeleton, mm.skeleton)
+        d = np.linalg.norm(points(retarget(mm, mm.skeleton, b)) - truth, axis=-1) / S.height()
+        err[setting] = (d.mean(), d.max())
+    assert err["auto"][0] < 0.5 * err["rest"][0] and err["auto"][1] < 0.8 * err["rest"][1], err
