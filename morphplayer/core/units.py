@@ -244,15 +244,15 @@ def _floor_evidence(pts, leaf, axis, size, skel):
         if len(idx) >= 2 and upright[f]:
             centroid = pts[f, :J][:, others].mean(axis=0)
             supported[f] = _hull_distance(centroid, pts[f, idx][:, others]) <= tol
-    return supported, limbs
+    return supported, limbs, float(np.median(hj.mean(axis=1))) / size
 
 
 def _axis_scores(motion, pts, leaf, root, size):
     travel = root[-1] - root[0]
     tl = float(np.linalg.norm(travel))
-    scores, kinds, nlimbs = {}, {}, {}
+    scores, kinds, nlimbs, lifts = {}, {}, {}, {}
     for up, axis in (("Y", 1), ("Z", 2)):
-        sup, limbs = _floor_evidence(pts, leaf, axis, size, motion.skeleton)
+        sup, limbs, lifts[up] = _floor_evidence(pts, leaf, axis, size, motion.skeleton)
         s = float(sup.mean())
         if tl > 0.25 * size:  # the root travels: along the floor, not up it
             s *= 1.0 - abs(travel[axis]) / tl
@@ -261,7 +261,7 @@ def _axis_scores(motion, pts, leaf, root, size):
         med = float(np.median(c)) if c.size else 0.0
         nlimbs[up] = med
         kinds[up] = "biped" if 0 < med <= 2.5 else ("quadruped" if 2.5 < med <= 4.5 else "other")
-    return scores, kinds, nlimbs
+    return scores, kinds, nlimbs, lifts
 
 
 def detect_up(motion, declared: str | None = None) -> tuple:
@@ -274,10 +274,13 @@ def detect_up(motion, declared: str | None = None) -> tuple:
     ext = pts.max(axis=1) - pts.min(axis=1)
     size = float(max(np.median(ext, axis=0).max(), motion.skeleton.size(), 1e-9))
     total = {"Y": 0.0, "Z": 0.0}
-    for what, m in (("the motion", motion), ("the rest pose", rest_motion(motion.skeleton))):
-        if m is not motion:
-            pts, leaf, root = _samples(m)
-        scores, kinds, nlimbs = _axis_scores(m, pts, leaf, root, size)
+    order = [("the motion", motion), ("the rest pose", rest_motion(motion.skeleton))]
+    if np.median(ext, axis=0).max() < 0.5 * motion.skeleton.size():
+        order.reverse()  # frames far smaller than the rest pose show no figure standing: rest first
+    motion_kinds = None
+    for what, m in order:
+        pts, leaf, root = _samples(m)
+        scores, kinds, nlimbs, lifts = _axis_scores(m, pts, leaf, root, size)
         for k in total:
             total[k] += scores[k]
         best = max(scores, key=scores.get)
@@ -290,12 +293,19 @@ def detect_up(motion, declared: str | None = None) -> tuple:
                 other = "Z" if best == "Y" else "Y"
                 return best, kinds[best], (f"the floor of {what}: {nlimbs[best]:g} limbs stand on it "
                                            f"({nlimbs[other]:g} for {other} up)")
+            if max(lifts.values()) >= 2.0 * min(lifts.values()):
+                # As many limbs on both (a T-pose's toes and nose on its front
+                # plane): the floor the body rises farther above.
+                best = max(lifts, key=lifts.get)
+                other = "Z" if best == "Y" else "Y"
+                return best, kinds[best], (f"the floor of {what}: the body rises {lifts[best]:.0%} of its size "
+                                           f"above it ({lifts[other]:.0%} for {other} up)")
         # Overruling what the format declares takes clear evidence.
         need = (0.3, 1.5) if declared in (None, best) else (0.6, 2.0)
         if scores[best] >= need[0] and scores[best] >= need[1] * scores[other]:
             return best, kinds[best], (f"the floor of {what} (stands on it in {scores[best]:.0%} of frames, "
                                        f"{scores[other]:.0%} for {other} up)")
-        if what == "the motion":
+        if what == "the motion" or motion_kinds is None:
             motion_kinds = kinds
     best = max(total, key=total.get)
     other = "Z" if best == "Y" else "Y"

@@ -20,6 +20,7 @@ ASSETS = ROOT / "assets"
 # --------------------------------------------------------------- real files
 @pytest.mark.parametrize("rel, unit, up", [
     ("corpus/files/makehuman_mhx_walk1.bvh", "dm", "Z"),      # MakeHuman: Z up, -Y forward, decimetres
+    ("corpus/files/makehuman_default_tpose.bvh", "dm", "Z"),  # its one frame is folded: the rest decides
     ("corpus/files/cmu_dazfriendly_03_03.bvh", "cm", "Y"),
     ("corpus/files/secondlife_bento_tower.bvh", "inch", "Y"),
     ("corpus/files/pybvh_xsens_style_test2.bvh", "cm", "Y"),
@@ -65,8 +66,7 @@ def test_corpus_labels_agree_where_they_name_a_unit():
         exp_unit = d["units_guess"] if d["units_guess"] in ("m", "cm", "inch") else None
         if p.up != d["up_axis"] or (exp_unit and p.unit != exp_unit):
             wrong.append((lab.stem, p.unit, p.up, d["units_guess"], d["up_axis"]))
-    # One known miss: MakeHuman's 173-joint T-pose alone (no motion) reads as Y up.
-    assert n >= 17 and len(wrong) <= 1, wrong
+    assert n >= 17 and not wrong, wrong
 
 
 def _turned_and_scaled(motion, scale, up):
