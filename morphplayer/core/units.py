@@ -54,6 +54,8 @@ _ROT = {"Y": np.array([1.0, 0.0, 0.0, 0.0]),
 KINDS = {"biped": 1.7, "quadruped": 1.0, "other": 1.0}
 # A declared unit is kept while the figure stays within these sizes in it.
 DECLARED_BAND = (0.02, 200.0)
+# Leaves this close to the lowest plane (of the size) touch it.
+FLOOR_EPS = 0.04
 
 
 @dataclass(frozen=True, eq=False)
@@ -216,7 +218,7 @@ def _floor_evidence(pts, leaf, axis, size, skel):
     height 6% of the size -- and how many separate limbs touch it (contacts closer along the tree than a third of
     the size are one limb: a heel and its toe)."""
     h = pts[..., axis] - pts[..., axis].min(axis=1, keepdims=True)   # (N, P)
-    eps, tol = 0.04 * size, 0.1 * size
+    eps, tol = FLOOR_EPS * size, 0.1 * size
     others = [a for a in range(3) if a != axis]
     dist, owner, droot = _leaf_paths(skel)
     J = skel.num_joints

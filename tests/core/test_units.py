@@ -160,3 +160,19 @@ def test_explicit_settings_win():
     m = load_motion(data_file("bvh/02_01.bvh"))
     p = resolve(m, units="inch", up="Y")
     assert (p.unit, p.scale, p.up, p.note) == ("inch", 0.0254, "Y", "")
+
+
+@pytest.mark.parametrize("rel", ["corpus/files/quaternius_horse.glb", "corpus/files/quaternius_frog.glb",
+                                 "corpus/files/quaternius_mech_stan.glb", "corpus/files/bvhtoolbox_walk01.bvh",
+                                 "corpus/files/cmu_dazfriendly_03_03.bvh"])
+def test_up_axis_of_real_clips_turned_z_up(rel):
+    """The same real clip held Z up (as a Blender export would), with no
+    declared convention: the floor of its motion still says which way is up.
+    (Not the Khronos Fox: its front-paw joints stand 11% of its height above
+    the floor its mesh touches, so its joints show no floor; as a glTF it is
+    Y up by declaration.)"""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m = load_motion(data_file(rel))
+    assert resolve(m, units=1.0).up == "Y"
+    assert resolve(into_file_frame(m, Placement(1.0, "x", "Z")), units=1.0).up == "Z"
