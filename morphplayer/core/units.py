@@ -385,12 +385,13 @@ def _conj(R, q):
     return qmul(qmul(R, q), qconj(R))
 
 
-def _convert_skeleton(skel: Skeleton, s: float, R: np.ndarray, unit: str) -> Skeleton:
+def _convert_skeleton(skel: Skeleton, s: float, R: np.ndarray, unit: str, scale_to_m) -> Skeleton:
+    """``skel`` conjugated by ``s R``, its numbers now in ``unit`` (metres per
+    unit ``scale_to_m``)."""
     off = s * qrot(R, skel.offsets)
     rr = _conj(R, skel.rest_rot)
     eo = s * qrot(R, skel.end_offsets) if len(skel.end_offsets) else skel.end_offsets
-    return Skeleton(skel.names, skel.parents, off, rr, skel.end_parents, eo, skel.channels, unit,
-                    (skel.scale_to_m or 1.0) * s if unit != skel.unit else skel.scale_to_m)
+    return Skeleton(skel.names, skel.parents, off, rr, skel.end_parents, eo, skel.channels, unit, scale_to_m)
 
 
 def _convert_motion(motion, skel: Skeleton, s: float, R: np.ndarray):
@@ -411,7 +412,7 @@ def to_canonical(motion, placement: Placement):
     if placement.identity:
         return motion
     R = placement.rot
-    skel = _convert_skeleton(motion.skeleton, placement.scale, R, placement.unit)
+    skel = _convert_skeleton(motion.skeleton, placement.scale, R, "m", 1.0)
     return _convert_motion(motion, skel, placement.scale, R)
 
 
@@ -457,7 +458,7 @@ def transform_mesh(mesh, placement: Placement):
         elif f.name == "inverse_bind":
             changes[f.name] = T @ np.asarray(v, np.float64) @ Ti
         elif f.name == "skeleton" and isinstance(v, Skeleton):
-            changes[f.name] = _convert_skeleton(v, placement.scale, R, placement.unit)
+            changes[f.name] = _convert_skeleton(v, placement.scale, R, "m", 1.0)
     return dataclasses.replace(mesh, **changes)
 
 
@@ -470,5 +471,5 @@ def into_file_frame(motion, placement: Placement):
     R = qconj(placement.rot)
     s = 1.0 / placement.scale
     fs = placement.file_skeleton
-    skel = _convert_skeleton(motion.skeleton, s, R, fs.unit if fs is not None else "")
+    skel = _convert_skeleton(motion.skeleton, s, R, placement.unit, placement.scale)
     return _convert_motion(motion, skel, s, R)

@@ -104,7 +104,10 @@ def test_conversion_is_a_similarity_of_every_world_pose():
     assert np.abs(wp1 - wp0 @ T[:3, :3].T).max() < 1e-12 * 20
     # BVH identity rest rotations stay identity (q' = R q R^-1)
     assert np.allclose(m.skeleton.rest_rot, [1, 0, 0, 0])
-    assert m.skeleton.unit == "dm" and m.skeleton.scale_to_m == pytest.approx(0.1)
+    # the converted numbers are metres; the file's own unit is the placement's
+    assert m.skeleton.unit == "m" and m.skeleton.scale_to_m == 1.0 and p.unit == "dm"
+    back = into_file_frame(m, p)
+    assert back.skeleton.unit == "dm" and back.skeleton.scale_to_m == pytest.approx(0.1)
 
 
 def test_round_trip_is_the_file_skeleton_exactly():
