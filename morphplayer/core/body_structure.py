@@ -121,10 +121,15 @@ def _unit(v):
     return v / n if n > 1e-12 else np.zeros_like(v)
 
 
-def _snap(v):
-    k = int(np.argmax(np.abs(v)))
+def _snap(v, exact=False):
+    """The signed coordinate axis nearest ``v`` (files are modelled on their
+    axes); with ``exact``, ``v`` itself (a rig turned in its file)."""
+    u = _unit(v)
+    if exact:
+        return u
+    k = int(np.argmax(np.abs(u)))
     out = np.zeros(3)
-    out[k] = 1.0 if v[k] >= 0 else -1.0
+    out[k] = 1.0 if u[k] >= 0 else -1.0
     return out
 
 
@@ -138,7 +143,15 @@ def _mirror_plane(P, par, children, tol, ext):
     for ch in children:
         for a in range(len(ch)):
             for b in range(a + 1, len(ch)):
-                d = P[ch[a]] - P[ch[b]]
+                # Siblings that start on one spot (CMU's hip joints) tell the
+                # plane further down, where their farthest-reaching chains part.
+                x, y = ch[a], ch[b]
+                for _ in range(8):
+                    if np.linalg.norm(P[x] - P[y]) > 2 * tol or not children[x] or not children[y]:
+                        break
+                    x = max(children[x], key=lambda c: ext[c])
+                    y = max(children[y], key=lambda c: ext[c])
+                d = P[x] - P[y]
                 if np.linalg.norm(d) > 2 * tol:
                     cands.append(_unit(d))
         if len(cands) > 40:
@@ -293,9 +306,12 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
             down += v - (v @ n) * n
     up = np.array([0.0, 1.0, 0.0])
     if len(pairs) >= 2 and np.linalg.norm(down) > 1e-9:
-        cand = _snap(-down)
-        if abs(float(_unit(-down) @ cand)) > 0.8 and abs(float(cand @ n)) < 0.5:
-            up = cand
+        # A mirror plane on the file's axes says the file is modelled on them:
+        # up is an axis too; an oblique plane says the rig is turned.
+        on_axes = float(np.max(np.abs(n))) > np.cos(np.radians(5.0))
+        cand = _snap(-down, exact=not on_axes)
+        if abs(float(cand @ n)) < 0.5:
+            up = _unit(cand - (cand @ n) * n)  # in the mirror plane
     if abs(float(up @ n)) > 0.9:
         notes.append("the mirror plane is horizontal; up axis unclear")
     hgt = allp @ up
