@@ -97,13 +97,12 @@ def label_body(skel: Skeleton, motion=None) -> BodyLabels:
     side = st.side.copy()
     order = np.zeros(J)
     limb = np.full(J, -1)
-    effectors = []
+    effector_of = _ik_effectors(st)
+    effectors = sorted(effector_of.values())
     for lid, lm in enumerate(st.limbs):
         if lm.cls not in ("leg", "arm"):
             continue
-        eff = _ik_effector(st, lm) if lm.grounded else []
-        effectors += eff
-        chain = lm.chain + eff
+        chain = lm.chain + ([effector_of[lid]] if lid in effector_of else [])
         seq = _segments(st, chain, lm.cls, lm.helpers)
         for k, (j, lab) in enumerate(zip(chain, seq)):
             label[j], limb[j], side[j] = lab, lid, lm.side
@@ -115,32 +114,46 @@ def label_body(skel: Skeleton, motion=None) -> BodyLabels:
 
 
 # ---------------------------------------------------------------- limbs
-def _ik_effector(st: BodyStructure, lm) -> list:
-    """``[joint]`` to append to a grounded limb chain whose effector lies outside
-    it (a game rig's foot or hoof under its own IK root): the lowest joint of
-    a loose subtree at the floor, at the chain's end (or, when the chain
-    stops short of the floor, near where it would end); ``[]`` if none."""
+def _ik_effectors(st: BodyStructure) -> dict:
+    """``{limb index: joint}``: effectors outside their limb's chain (a game
+    rig's foot or hoof under its own IK root), for grounded limbs: the lowest
+    joint of a loose subtree at the floor, on the limb's side, at the chain's
+    end (or, when the chain stops short of the floor, near where it would
+    end).  Assigned nearest first, one effector a limb and a limb an effector
+    (a long-armed figure's hands near the floor do not take its feet)."""
     P, up = st.P, st.up
-    chain = lm.chain
-    last = chain[-1]
-    end = st.bone_end(last, chain)
-    real_end = st.tip[last] if st.has_tip[last] else P[last]
-    reaches = min(float(P[last] @ up), float(real_end @ up)) - st.floor < 0.1 * st.height
-    best, bd = None, np.inf
-    for j in st.loose:
-        sub = st.subtree(j)
-        low = min(sub, key=lambda k: P[k] @ up)
-        if P[low] @ up - st.floor > 0.12 * st.height:
-            continue  # not at the floor: a pole or a hand control
-        if np.sign((P[low] - st.centre) @ st.left) != lm.side:
+    cands = []
+    for lid, lm in enumerate(st.limbs):
+        if lm.cls not in ("leg", "arm") or not lm.grounded:
             continue
-        d = float(np.linalg.norm(P[j] - end))
-        if d < bd:
-            best, bd = low, d
-    # A chain that reaches the floor itself takes only an effector sitting on its end.
-    if best is None or bd > (0.15 if reaches else 0.6) * lm.reach:
-        return []
-    return [best]
+        chain = lm.chain
+        last = chain[-1]
+        end = st.bone_end(last, chain)
+        real_end = st.tip[last] if st.has_tip[last] else P[last]
+        reaches = min(float(P[last] @ up), float(real_end @ up)) - st.floor < 0.1 * st.height
+        # A chain on the floor takes only an effector on its end; one that stops
+        # short, one within its reach (or a bone and a half of its last bone).
+        last_bone = float(np.linalg.norm(P[last] - P[chain[-2]])) if len(chain) > 1 else lm.reach
+        limit = 0.15 * lm.reach if reaches else max(0.6 * lm.reach, 1.5 * last_bone)
+        for j in st.loose:
+            sub = st.subtree(j)
+            low = min(sub, key=lambda k: P[k] @ up)
+            if P[low] @ up - st.floor > 0.12 * st.height:
+                continue  # not at the floor: a pole or a hand control
+            if np.sign((P[low] - st.centre) @ st.left) != lm.side:
+                continue
+            d = float(np.linalg.norm(P[j] - end))
+            if d <= limit:
+                cands.append((d, lid, int(low)))
+    # Each effector belongs to the nearest chain end; each chain takes its nearest effector.
+    nearest = {}
+    for d, lid, low in sorted(cands):
+        nearest.setdefault(low, lid)
+    out = {}
+    for d, lid, low in sorted(cands):
+        if nearest[low] == lid and lid not in out:
+            out[lid] = low
+    return out
 
 
 def _segments(st: BodyStructure, chain, cls, helpers) -> list:
@@ -166,9 +179,8 @@ def _segments(st: BodyStructure, chain, cls, helpers) -> list:
     # A bare leaf at the end of the digits (Mixamo's Toe_End): an end marker.
     last = chain[-1]
     if out[-1] in ("finger", "toe") and len(out) > 1 and out[-2] == out[-1] \
-            and not st.children[last] and not st.has_tip[last] \
-            and (st.has_tip.any() or parsed[-1].end):
-        out[-1] = "extra"  # (where leaves have end sites, a bare leaf is a marker)
+            and not st.children[last] and not st.has_tip[last] and parsed[-1].end:
+        out[-1] = "extra"  # a bare leaf named as an end (HandIndex_End, Toe0Nub)
     return out
 
 
@@ -226,12 +238,14 @@ def _branches(st, lm, chain, seq, label, side, limb, order, lid):
             sub = st.subtree(c)
             if k >= tpos:
                 labs = {d: digit for d in sub}
-            elif k == tpos - 1 and np.linalg.norm(P[c] - P[chain[tpos]]) < np.linalg.norm(P[c] - P[j]):
-                # At the wrist: beside the hand.
-                same = np.linalg.norm(P[c] - P[chain[tpos]]) < tol
-                labs = {d: (term if (same and d == c) else digit) for d in sub}
             elif seq[k] != "extra" and _collinear(P, j, c, chain, k):
                 labs = {d: ("twist" if d == c else "extra") for d in sub}
+            elif lm.cls == "arm" and k == tpos - 1 \
+                    and np.linalg.norm(P[c] - P[chain[tpos]]) < np.linalg.norm(P[c] - P[j]):
+                # At the wrist, off the forearm's line: beside the hand (a thumb
+                # hanging from the forearm, parallel palm bones).
+                same = np.linalg.norm(P[c] - P[chain[tpos]]) < tol
+                labs = {d: (term if (same and d == c) else digit) for d in sub}
             else:
                 labs = {d: "extra" for d in sub}
             for d, lab in labs.items():
@@ -247,7 +261,10 @@ def _collinear(P, j, d, chain, k):
     nb = float(np.linalg.norm(b))
     if nb < 1e-12:
         return False
-    return float(np.linalg.norm(np.cross(b / nb, v))) < 0.1 * nb and float(v @ b) > 0
+    # Inside the bone, short of its end: a joint at the end is the next
+    # segment's sibling (parallel palm bones), not a twist bone.
+    along = float(v @ b) / nb
+    return float(np.linalg.norm(np.cross(b / nb, v))) < 0.1 * nb and 0 < along < 0.95 * nb
 
 
 # ---------------------------------------------------------------- midline

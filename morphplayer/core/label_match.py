@@ -123,19 +123,44 @@ def _chain_cost(sl, tl, S, T, ks, kt):
 
 
 def _finger_chains(bl: BodyLabels, joints):
-    """Finger joints of one hand as chains (lists by depth), ordered across the hand."""
+    """Digit joints of one hand (or foot) as chains, ordered across it.
+
+    The digit forest is cut into root-to-tip chains: where a digit branches
+    (Kinect's thumb hangs from its hand joint), the branch reaching farthest
+    goes on and the others start chains of their own."""
     skel = bl.skeleton
-    jset = set(joints)
-    roots = [j for j in joints if skel.parents[j] not in jset]
     st = bl.structure
+    jset = set(joints)
+    reach = {}
+    for j in sorted(joints, key=lambda k: -skel.depth[k]):
+        reach[j] = max([float(np.linalg.norm(st.P[c] - st.P[j])) + reach[c]
+                        for c in st.children[j] if c in jset] + [0.0])
     chains = []
-    for r in roots:
-        ch = sorted((k for k in st.subtree(r) if k in jset), key=lambda k: skel.depth[k])
+    starts = [j for j in joints if skel.parents[j] not in jset]
+    while starts:
+        j = starts.pop(0)
+        ch = [j]
+        while True:
+            kids = sorted((c for c in st.children[ch[-1]] if c in jset),
+                          key=lambda c: -(float(np.linalg.norm(st.P[c] - st.P[ch[-1]])) + reach[c]))
+            if not kids:
+                break
+            ch.append(kids[0])
+            starts.extend(kids[1:])
         chains.append(ch)
     # Across the hand: along the body's forward axis (a T-pose or an A-pose hand
     # spreads its fingers front to back; the thumb is in front).
     chains.sort(key=lambda ch: -float(st.P[ch[0]] @ st.forward))
     return chains
+
+
+def _split_base(bl: BodyLabels, chain):
+    """``(base or None, rest)``: a chain's first joint when it sits on the hand."""
+    st = bl.structure
+    p = st.parents[chain[0]]
+    if p >= 0 and np.linalg.norm(st.P[chain[0]] - st.P[p]) < 1e-3 * st.size and bl.label[p] in ("hand", "foot"):
+        return chain[0], chain[1:]
+    return None, list(chain)
 
 
 def _finger_feature(bl: BodyLabels, ch):
@@ -189,10 +214,13 @@ def _pairs_for_group(sl: BodyLabels, tl: BodyLabels, lab, S, T):
         cs, ct = _finger_chains(sl, S), _finger_chains(tl, T)
         out = []
         for a, b in _match_fingers(sl, tl, cs, ct):
-            da = [float(sl.order[j]) for j in cs[a]]
-            db = [float(tl.order[j]) for j in ct[b]]
-            C = _chain_cost(sl, tl, cs[a], ct[b], da, db)
-            out += [(cs[a][x], ct[b][y]) for x, y in _monotone(da, db, C, gap=0.1)]
+            # A digit joint on the hand itself (CMU's LeftFingerBase at the
+            # wrist) meets only its like; the knuckles after it pair in order
+            # from the hand out (rigs differ in the markers they put at tips).
+            (ba, ra), (bb, rb) = _split_base(sl, cs[a]), _split_base(tl, ct[b])
+            if ba is not None and bb is not None:
+                out.append((ba, bb))
+            out += list(zip(ra, rb))
         return out
     # A chain: order along it (then depth), matched in order by position.
     S = sorted(S, key=lambda j: (sl.order[j], sl.skeleton.depth[j]))
