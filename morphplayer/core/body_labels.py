@@ -160,15 +160,21 @@ def _segments(st: BodyStructure, chain, cls, helpers) -> list:
     """Labels along a limb chain from the girdle out (module doc, step 4).
 
     Twist bones that split one bone into two collinear parts (Daz's
-    ``lShldrTwist``) are no segment of their own: where the name says so and
-    the geometry agrees (straight on with its parent bone), the joint is a
-    ``twist`` and the sequence goes on past it."""
+    ``lShldrTwist``, MakeHuman's ``upperarm02``) are no segment of their own:
+    where the name says so (a twist word, or the parent's name with another
+    number) and the geometry agrees (straight on with its parent bone), the
+    joint is a ``twist`` and the sequence goes on past it.  Geometry alone
+    cannot tell a split bone from a straight knee in one rest pose."""
     names = st.skeleton.names
     from .naming import parse_names
     parsed = parse_names([names[j] for j in chain])
     twist = [False] * len(chain)
     for i in range(1, len(chain)):
-        if parsed[i].helper and not parsed[i].end:
+        # A twist: named so (Daz's lShldrTwist), or a second joint of the same
+        # bone (MakeHuman's upperleg01 -> upperleg02), straight on from its parent.
+        split = (parsed[i].concept in ("thigh", "shin", "upperarm", "forearm") and parsed[i].concept == parsed[i - 1].concept
+                 and parsed[i].words == parsed[i - 1].words and parsed[i].numbers != parsed[i - 1].numbers)
+        if (parsed[i].helper or split) and not parsed[i].end:
             a, b = st.bone_vector(chain[i - 1], chain), st.bone_vector(chain[i], chain)
             if a is not None and b is not None and np.linalg.norm(a) > 0 and np.linalg.norm(b) > 0:
                 if float(a @ b) / (np.linalg.norm(a) * np.linalg.norm(b)) > 0.95:
