@@ -96,6 +96,19 @@ def score(sc, pairs, S, T):
     return len(good), len(pairs), len(need) - len(missed), len(need), wrong, missed
 
 
+def one_to_one_ceiling(sc, S, T) -> int:
+    """How many required targets any one-to-one map can reach: per label (the
+    spine class as one), no more targets than the source has joints of it (a
+    horse's three neck joints from a man's one need one-to-many pairs)."""
+    from collections import Counter
+    def key(lab):
+        return "spine" if lab in sc.SPINE else lab
+    have_s = Counter(key(v) for v in S["labels"].values())
+    have = set(S["labels"].values())
+    need = Counter(key(lab) for lab in T["labels"].values() if lab in sc.CORE and lab in have)
+    return sum(min(n, have_s[k]) for k, n in need.items())
+
+
 def run(loaded, suggest, verbose=False):
     sc = _scorer()
     rows = []
@@ -110,6 +123,7 @@ def run(loaded, suggest, verbose=False):
             rows.append({"source": sname, "target": tname, "kind": pool_key(S["kind"], T["kind"]),
                          "kinds": f"{S['kind']}->{T['kind']}", "right": right, "suggested": n,
                          "reached": reached, "required": need, "seconds": dt,
+                         "ceiling": one_to_one_ceiling(sc, S, T),
                          "joints": (sm.skeleton.num_joints, tm.skeleton.num_joints),
                          "wrong": wrong, "missed": missed})
             if verbose:
@@ -125,14 +139,16 @@ def run(loaded, suggest, verbose=False):
 def summarise(rows):
     pools = {}
     for r in rows:
-        p = pools.setdefault(r["kind"], [0, 0, 0, 0, 0])
+        p = pools.setdefault(r["kind"], [0, 0, 0, 0, 0, 0])
         p[0] += r["right"]
         p[1] += r["suggested"]
         p[2] += r["reached"]
         p[3] += r["required"]
         p[4] += 1
+        p[5] += r["ceiling"]
     return {k: {"precision": v[0] / max(v[1], 1), "recall": v[2] / max(v[3], 1), "pairs": v[4],
-                "right": v[0], "suggested": v[1], "reached": v[2], "required": v[3]}
+                "right": v[0], "suggested": v[1], "reached": v[2], "required": v[3],
+                "ceiling": v[5] / max(v[3], 1)}
             for k, v in sorted(pools.items())}
 
 
@@ -150,15 +166,30 @@ def main():
     args = ap.parse_args()
     only = set(args.only.split(",")) if args.only else None
     loaded, failed = load_all(only)
+    corpus_names = {lf.stem for lf in (DATA / "corpus" / "labels").glob("*.json")}
     rows = run(loaded, default_suggest, args.verbose)
     print(f"machine: {machine()}")
     print(f"{len(loaded)} skeletons loaded, {len(rows)} ordered pairs")
     for name, err in failed:
         print(f"  not loaded: {name}: {err}")
-    print(f"{'pool':<22}{'pairs':>6}{'precision':>11}{'recall':>8}")
+    print(f"{'pool':<22}{'pairs':>6}{'precision':>11}{'recall':>8}{'1:1 ceiling':>13}")
     for k, v in summarise(rows).items():
-        print(f"{k:<22}{v['pairs']:>6}{v['precision']:>11.3f}{v['recall']:>8.3f}"
+        print(f"{k:<22}{v['pairs']:>6}{v['precision']:>11.3f}{v['recall']:>8.3f}{v['ceiling']:>13.3f}"
               f"   ({v['right']}/{v['suggested']} right, {v['reached']}/{v['required']} reached)")
+    corpus_only = [r for r in rows if r["source"] in corpus_names and r["target"] in corpus_names]
+    if len(corpus_only) < len(rows):
+        print("the corpus alone (no own or shared-data files):")
+        for k, v in summarise(corpus_only).items():
+            print(f"{k:<22}{v['pairs']:>6}{v['precision']:>11.3f}{v['recall']:>8.3f}{v['ceiling']:>13.3f}")
+    kinds = {}
+    for r in rows:
+        if r["kind"] == "other":
+            kinds.setdefault(r["kinds"], []).append(r)
+    if kinds:
+        print("fish, snakes, insects and others, by kind of pair:")
+        for k, rs in sorted(kinds.items()):
+            v = summarise(rs)["other"]
+            print(f"  {k:<24}{v['pairs']:>4}  precision {v['precision']:.3f} recall {v['recall']:.3f}")
     per_file = {}
     for r in rows:
         for side in ("source", "target"):

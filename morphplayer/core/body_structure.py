@@ -368,12 +368,17 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
                 (a1, b1), (a2, b2) = (a2, b2), (a1, b1)
         limbs[a1].cls = limbs[b1].cls = "leg"
         limbs[a2].cls = limbs[b2].cls = "arm"
-    elif len(floor_pairs) == 1:
+    elif len(floor_pairs) == 1 and (other_pairs or _holds_body_up(limbs[floor_pairs[0][0]], P, par, up)):
         a, b = floor_pairs[0]
         limbs[a].cls = limbs[b].cls = "leg"
         if other_pairs:
             a, b = other_pairs[0]
             limbs[a].cls = limbs[b].cls = "arm"
+    elif len(floor_pairs) == 1:
+        # One pair, lying level with the body (a ray's wings): fins, not legs.
+        a, b = floor_pairs[0]
+        limbs[a].cls = limbs[b].cls = "arm"
+        limbs[a].grounded = limbs[b].grounded = False
     elif other_pairs:
         a, b = other_pairs[0]
         limbs[a].cls = limbs[b].cls = "arm"
@@ -560,6 +565,14 @@ def _partner(limbs, P, children, n, d0, tol):
                     and len(_sub(children, lb.root)) == len(_sub(children, la.root)):
                 la.partner, lb.partner = b, a
                 break
+
+
+def _holds_body_up(lm, P, par, up) -> bool:
+    """A lone limb pair is a pair of legs when its girdle stands above the
+    limb's end by half the limb's reach (a body on two legs), not level with
+    it (a ray's wings)."""
+    g = par[lm.root] if par[lm.root] >= 0 else lm.root
+    return float((P[g] - P[lm.chain[-1]]) @ up) >= 0.5 * lm.reach
 
 
 def _alike_pairs(limbs, pairs):
