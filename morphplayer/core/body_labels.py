@@ -219,8 +219,18 @@ def _segments_plain(st: BodyStructure, chain, cls, helpers) -> list:
             k += 1
         else:
             break
-    for i in range(k, n):
-        out[i] = _LEG[i - k] if i - k < 4 else "toe"
+    # Thigh, shin, then the foot: every joint up to the one standing on the
+    # floor (the ball of a foot, a paw), where the toes start.  Rigs that
+    # split the foot (Daz's lMetatarsals) keep both parts in the foot.
+    for i in range(k, min(k + 3, n)):
+        out[i] = _LEG[i - k]
+    if k + 2 < n:
+        ankle = float(st.P[chain[k + 2]] @ st.up) - st.floor
+        toes = False
+        for i in range(k + 3, n):
+            # Down at the floor next to the ankle's height: the ball of the foot.
+            toes = toes or float(st.P[chain[i]] @ st.up) - st.floor < 0.35 * ankle or i == n - 1
+            out[i] = "toe" if toes else "foot"
     for i in range(k):
         out[i] = "extra:hip"  # helpers between the pelvis and the thigh
     return out

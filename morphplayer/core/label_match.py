@@ -210,7 +210,7 @@ def _match_fingers(sl, tl, cs, ct):
 def _pairs_for_group(sl: BodyLabels, tl: BodyLabels, lab, S, T):
     if len(S) == 1 and len(T) == 1:
         return [(S[0], T[0])]
-    if lab == "finger":
+    if lab in ("finger", "toe"):  # digits: chains matched by where they point, knuckles in order
         cs, ct = _finger_chains(sl, S), _finger_chains(tl, T)
         out = []
         for a, b in _match_fingers(sl, tl, cs, ct):
