@@ -56,7 +56,7 @@ def run_suggest(args) -> int:
     units = per_input(args.units, 2, "--units")
     ups = per_input(args.up, 2, "--up")
     aligns = check_align(per_input(args.align_pose, 2, "--align-pose"))
-    skels, notes, align_doc = [], [], {}
+    motions, notes, align_doc = [], [], {}
     for spec, u, up, ap, role in ((args.source, units[0], ups[0], aligns[0], "source"),
                                   (args.target, units[1], ups[1], aligns[1], "target")):
         m, _, place = load_placed(spec, u, up)
@@ -70,9 +70,11 @@ def run_suggest(args) -> int:
             align_doc[role] = ap
             if frame is not None:
                 notes.append(f"{role} aligns on {why}")
-        skels.append(m.skeleton)
-    src, tgt = skels
-    pairs = suggest_mapping(src, tgt, min_confidence=args.min_confidence)
+        motions.append(m)
+    ms, mt = motions
+    src, tgt = ms.skeleton, mt.skeleton
+    # The motions vote for each figure's facing (the way it walks).
+    pairs = suggest_mapping(src, tgt, min_confidence=args.min_confidence, source_motion=ms, target_motion=mt)
     if not pairs:
         raise InputError(args.target, f"no joint of {args.source} found a partner here; nothing to write")
     doc = suggestion_json(pairs, args.source, args.target)

@@ -259,14 +259,20 @@ def _character(session, key):
     return session.a if key == "a" else session.b
 
 
-def skeletons(session):
-    """``(source skeleton, target skeleton or None)`` in the map's direction
+def motions(session):
+    """``(source motion, target motion or None)`` in the map's direction
     (the correspondence panel lists the map's source on the left)."""
     if isinstance(session, PreviewSession):
         cs = session.scene.characters
-        return cs[0].motion.skeleton, (cs[1].motion.skeleton if len(cs) > 1 else None)
+        return cs[0].motion, (cs[1].motion if len(cs) > 1 else None)
     src, tgt = map_sides(session)
-    return _character(session, src).motion.skeleton, _character(session, tgt).motion.skeleton
+    return _character(session, src).motion, _character(session, tgt).motion
+
+
+def skeletons(session):
+    """``(source skeleton, target skeleton or None)`` in the map's direction."""
+    ms, mt = motions(session)
+    return ms.skeleton, (mt.skeleton if mt is not None else None)
 
 
 def character_names(session) -> tuple:
@@ -442,7 +448,7 @@ def set_character(session, key: str, loaded: LoadedCharacter):
         new = Session(a, b, session.mapping, session.settings, path=session.path, camera=session.camera)
     except (MappingError, ValueError):
         from ..core.suggest import suggest_mapping
-        sug = suggest_mapping(a.motion.skeleton, b.motion.skeleton)
+        sug = suggest_mapping(a.motion.skeleton, b.motion.skeleton, source_motion=a.motion, target_motion=b.motion)
         if not sug:
             raise InputError(loaded.spec, "the map does not fit this character and no joint of A has a "
                                           "confident partner in B") from None

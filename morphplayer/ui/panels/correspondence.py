@@ -165,8 +165,9 @@ class CorrespondencePanel(Panel):
 
     def suggest(self) -> bool:
         from ...core.suggest import suggest_mapping
-        src, tgt = scene_io.skeletons(self.session)
-        ok, sug = self.app.guarded("suggest", suggest_mapping, src, tgt)
+        ms, mt = scene_io.motions(self.session)
+        ok, sug = self.app.guarded("suggest", suggest_mapping, ms.skeleton, mt.skeleton if mt is not None else None,
+                                   source_motion=ms, target_motion=mt)
         if not ok:
             return False
         pairs = [(p.source, p.target) for p in sug]
