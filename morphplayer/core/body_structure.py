@@ -5,7 +5,9 @@ each joint's side, the limbs (one-sided subtrees that reach far enough), which
 limbs are legs and which arms, the body frame (up, forward, left), the floor,
 the pelvis, the spine and head paths and the tails, and the *loose* joints
 (one-sided bits too small to be limbs: IK roots, poles, control bones).
-:mod:`.body_labels` reads anatomical labels off it.  Every step works from
+Symmetry and limbs come from :mod:`.body_symmetry`; the steps here are the
+body frame and floor, legs against arms, the midline paths and the facing.
+:mod:`.body_labels` reads anatomical labels off the result.  Every step works from
 positions and the tree; no joint name is read.  See :mod:`.body_labels` for
 the steps and why.
 
@@ -18,27 +20,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .body_symmetry import Geometry, Limb, find_limbs, geometry, mirror_plane, sides, subtree
 from .skeleton import Skeleton
 
 __all__ = ["Limb", "BodyStructure", "find_structure"]
-
-
-@dataclass
-class Limb:
-    """One limb: ``chain`` from its root (helpers first) out along its main
-    path; ``helpers``: how many leading chain joints are midline helpers
-    pulled in (CMU's ``LHipJoint`` sits on the pelvis); ``side`` +1 left /
-    -1 right; ``cls``: ``"leg"``, ``"arm"`` or ``"minor"``; ``reach``: the
-    chain's length; ``partner``: index of the mirror limb or -1."""
-    root: int
-    chain: list
-    helpers: int
-    side: int
-    reach: float
-    cls: str = "minor"
-    partner: int = -1
-    grounded: bool = False
-    small: bool = False
 
 
 @dataclass
@@ -74,12 +59,7 @@ class BodyStructure:
     notes: list = field(default_factory=list)
 
     def subtree(self, j: int) -> list:
-        out, stack = [], [j]
-        while stack:
-            k = stack.pop()
-            out.append(k)
-            stack.extend(self.children[k])
-        return out
+        return subtree(self.children, j)
 
     def bone_vector(self, j: int, chain=None):
         """The bone starting at ``j``: to the next joint of ``chain``, else to
@@ -133,172 +113,42 @@ def _snap(v, exact=False):
     return out
 
 
-# ---------------------------------------------------------------- symmetry
-def _mirror_plane(P, par, children, tol, ext):
-    """``(n, d0)``: the plane reflecting most joints onto joints.  Candidates:
-    the coordinate axes and the directions between sibling joints that stand
-    apart (a rotated rig's own lateral axis)."""
-    J = len(P)
-    cands = [np.eye(3)[k] for k in range(3)]
-    for ch in children:
-        for a in range(len(ch)):
-            for b in range(a + 1, len(ch)):
-                # Siblings that start on one spot (CMU's hip joints) tell the
-                # plane further down, where their farthest-reaching chains part.
-                x, y = ch[a], ch[b]
-                for _ in range(8):
-                    if np.linalg.norm(P[x] - P[y]) > 2 * tol or not children[x] or not children[y]:
-                        break
-                    x = max(children[x], key=lambda c: ext[c])
-                    y = max(children[y], key=lambda c: ext[c])
-                d = P[x] - P[y]
-                if np.linalg.norm(d) > 2 * tol:
-                    cands.append(_unit(d))
-        if len(cands) > 40:
-            break
-    best, best_score = (np.array([1.0, 0.0, 0.0]), float(np.median(P[:, 0]))), -1.0
-    # Sibling subtrees alike in size (limb pairs hanging from one joint): a
-    # body's plane puts them on opposite sides however they are posed.
-    members = [[j] for j in range(J)]
-    for j in range(J - 1, 0, -1):
-        members[par[j]].extend(members[j])
-    sib = [(np.array(members[a]), np.array(members[b])) for ch in children for i, a in enumerate(ch)
-           for b in ch[i + 1:] if len(members[a]) == len(members[b]) and len(members[a]) >= 2
-           and abs(ext[a] - ext[b]) <= 0.1 * max(ext[a], ext[b])]  # mirror limbs reach alike
-    for ci, n in enumerate(cands):
-        h = P @ n
-        for d0 in (float(np.median(h)), float(h[0]), float(0.5 * (h.min() + h.max()))):
-            R = P - 2.0 * (h - d0)[:, None] * n
-            dist = np.linalg.norm(R[:, None, :] - P[None, :, :], axis=-1) if J <= 600 else None
-            off = np.abs(h - d0) > tol
-            if dist is None:
-                from scipy.spatial import cKDTree
-                dd, _ = cKDTree(P).query(R)
-                hit = dd < tol
-            else:
-                hit = dist.min(1) < tol
-            score = float((hit & off).sum() + 0.25 * (~off).sum())
-            for ma, mb in sib:
-                ha, hb = float((h[ma] - d0).mean()), float((h[mb] - d0).mean())
-                if ha * hb < 0 and min(abs(ha), abs(hb)) > tol:
-                    score += 0.5 * (len(ma) + len(mb))
-            # Files are modelled on their axes, and most with X across the body
-            # (glTF, Blender, Maya, Z-up BVH alike): another plane must do clearly better.
-            score /= (1.0 if ci == 0 else 1.15 if ci < 3 else 1.3)
-            if score > best_score + 1e-9:
-                best, best_score = (n, d0), score
-    return best
-
-
 # ---------------------------------------------------------------- main
 def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
     """The body's structure (module doc).  ``motion``: optional Motion of
     ``skel`` (its net travel votes for the facing)."""
-    J = skel.num_joints
-    par = np.asarray(skel.parents)
-    _, P = skel.rest_world()
-    P = np.asarray(P, float)
-    children = [[] for _ in range(J)]
-    for j in range(1, J):
-        if par[j] >= 0:
-            children[par[j]].append(j)
-    tip = np.full((J, 3), np.nan)
-    if len(skel.end_parents):
-        E = skel.rest_end_positions()
-        for e, p in enumerate(skel.end_parents):
-            if np.isnan(tip[p, 0]) or np.linalg.norm(E[e] - P[p]) > np.linalg.norm(tip[p] - P[p]):
-                tip[p] = E[e]
-    has_tip = ~np.isnan(tip[:, 0])
-    allp = np.concatenate([P, tip[has_tip]]) if has_tip.any() else P
-    size = float(max(np.ptp(allp, axis=0).max(), 1e-9))
-    bones = np.linalg.norm(P[1:] - P[par[1:]], axis=1) if J > 1 else np.ones(1)
-    bones = bones[bones > 1e-6 * size]
-    # Mirror tolerance: a fraction of the figure, but under half a typical bone
-    # (a long tail must not make the whole body "on the plane").
-    tol = min(0.04 * size, 0.25 * float(np.median(bones))) if len(bones) else 0.04 * size
+    g = geometry(skel)
     notes = []
-
-    # Reach of each subtree from each joint down its farthest path.
-    ext = np.zeros(J)
-    nxt = np.full(J, -1)
-    for j in range(J - 1, -1, -1):
-        best = float(np.linalg.norm(tip[j] - P[j])) if has_tip[j] else 0.0
-        for c in children[j]:
-            v = float(np.linalg.norm(P[c] - P[j])) + ext[c]
-            if v > best + 1e-12:
-                best, nxt[j] = v, c
-        ext[j] = best
-
-    # ---- symmetry: sides relative to the plane normal (sign fixed later)
-    n, d0 = _mirror_plane(P, par, children, tol, ext)
-    h = P @ n - d0
-    s0 = np.where(np.abs(h) > tol, np.sign(h), 0).astype(int)
-    # A subtree is one-sided when it reaches off the plane on one side and no
-    # joint of it strays past half the tolerance to the other (small rest-pose
-    # asymmetries, an ear posed a little wider, stay midline).
-    hi = h.copy()
-    lo = h.copy()
-    for j in range(J - 1, 0, -1):
-        p = par[j]
-        hi[p] = max(hi[p], hi[j])
-        lo[p] = min(lo[p], lo[j])
-    sub_side = np.full(J, 2, int)  # +-1 one-sided, 0 midline only, 2 both sides
-    sub_side[(hi <= tol) & (lo >= -tol)] = 0
-    sub_side[(hi > tol) & (lo > -0.5 * tol)] = 1
-    sub_side[(lo < -tol) & (hi < 0.5 * tol)] = -1
-
-    # ---- one-sided subtrees: limbs or loose bits
-    cands = []  # (root, chain, helpers, side, reach)
-    for j in range(J):
-        p = par[j]
-        if sub_side[j] in (1, -1) and (p < 0 or sub_side[p] == 2 or sub_side[p] == 0):
-            chain = [j]
-            k = j
-            while nxt[k] >= 0:
-                k = nxt[k]
-                chain.append(k)
-            # Leading joints on the midline are helpers (CMU's LHipJoint at the pelvis).
-            helpers = 0
-            while helpers < len(chain) - 1 and s0[chain[helpers]] == 0:
-                helpers += 1
-            cands.append((j, chain, helpers, int(sub_side[j]), float(ext[j])))
-
-    def has_bone(chain):
-        return len(chain) > 1 or bool(has_tip[chain[0]])
-
-    limbs = [Limb(r, c, hp, sg, rc) for r, c, hp, sg, rc in cands if rc >= 0.12 * size and has_bone(c)]
-    _partner(limbs, P, children, n, d0, tol)
-    if not any(lm.partner >= 0 for lm in limbs):
-        # No limb pair at the body's scale (a fish): small mirrored appendages
-        # (pectoral fins) are the limbs.
-        limbs += [Limb(r, c, hp, sg, rc, small=True) for r, c, hp, sg, rc in cands
-                  if 0.03 * size <= rc < 0.12 * size and has_bone(c)]
-        _partner(limbs, P, children, n, d0, tol)
-    # A long one-sided chain with no mirror (a tail or a neck bent aside in the
-    # rest pose) belongs to the midline; short unmatched bits are loose.
-    keep = [lm for lm in limbs if lm.partner >= 0]
-    for lm in limbs:
-        if lm.partner < 0 and lm.reach >= 0.12 * size:
-            for k in _sub(children, lm.root):
-                sub_side[k] = 0
-                s0[k] = 0
-    limbs = keep
-    _partner(limbs, P, children, n, d0, tol)
-    in_limb = {lm.root for lm in limbs}
-    loose = [r for r, c, hp, sg, rc in cands if r not in in_limb and sub_side[r] != 0]
-    side = np.zeros(J, int)
-    for lm in limbs:
-        side[_sub(children, lm.root)] = lm.side
-    for r in loose:
-        side[_sub(children, r)] = int(sub_side[r])
-    # Midline leaves hanging straight off the root (targets, trackers) are loose too.
-    for j in range(1, J):
-        if s0[j] == 0 and sub_side[j] == 0 and not children[j] and par[j] == 0 and not has_tip[j]:
-            loose.append(j)
-
+    n, d0 = mirror_plane(g)
+    s0, sub_side = sides(g, n, d0)
+    limbs, loose, side = find_limbs(g, n, d0, s0, sub_side)
     pairs = [(a, la.partner) for a, la in enumerate(limbs) if la.side > 0 and la.partner >= 0]
+    up, floor, height = _up_and_floor(g, limbs, pairs, n, notes)
+    _legs_and_arms(g, skel, limbs, pairs, up, floor, height)
+    legs = [lm for lm in limbs if lm.cls == "leg"]
+    arms = [lm for lm in limbs if lm.cls == "arm"]
+    anc = skel.ancestors()
+    pelvis = _pelvis(g, skel, anc, legs, arms, s0)
+    mids = {j for j in range(skel.num_joints) if sub_side[j] not in (1, -1)}
+    paths = _midline_paths(g, anc, pelvis, arms, mids, loose, up)
+    spine_path, head_path, tails, cranial, legless = paths
+    forward = _facing(g, skel, motion, n, up, height, legs, loose, pelvis, head_path, legless, notes)
+    left = np.cross(up, forward)
+    flip = 1 if float(n @ left) >= 0 else -1
+    side *= flip
+    for lm in limbs:
+        lm.side *= flip
+    centre = g.P[pelvis] if pelvis is not None else g.P[0]
+    return BodyStructure(skel, g.P, g.tip, g.has_tip, g.parents, g.children, g.size, side, limbs, loose, up,
+                         forward, left, floor, height, centre, pelvis, spine_path, head_path, tails, cranial,
+                         legless, notes)
 
-    # ---- up: opposite to where the limbs hang (lateral part removed)
+
+def _up_and_floor(g: Geometry, limbs, pairs, n, notes):
+    """``(up, floor, height)``: up is opposite to where the limb pairs hang
+    (their lateral part removed), on the file's axes when the mirror plane is
+    (an oblique plane says the rig is turned); +Y without two limb pairs."""
+    P = g.P
     down = np.zeros(3)
     for a, b in pairs:
         for lm in (limbs[a], limbs[b]):
@@ -306,17 +156,24 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
             down += v - (v @ n) * n
     up = np.array([0.0, 1.0, 0.0])
     if len(pairs) >= 2 and np.linalg.norm(down) > 1e-9:
-        # A mirror plane on the file's axes says the file is modelled on them:
-        # up is an axis too; an oblique plane says the rig is turned.
         on_axes = float(np.max(np.abs(n))) > np.cos(np.radians(5.0))
         cand = _snap(-down, exact=not on_axes)
         if abs(float(cand @ n)) < 0.5:
             up = _unit(cand - (cand @ n) * n)  # in the mirror plane
     if abs(float(up @ n)) > 0.9:
         notes.append("the mirror plane is horizontal; up axis unclear")
-    hgt = allp @ up
+    hgt = g.all_points @ up
     floor = float(hgt.min())
-    height = max(float(hgt.max() - floor), 1e-9)
+    return up, floor, max(float(hgt.max() - floor), 1e-9)
+
+
+def _legs_and_arms(g: Geometry, skel, limbs, pairs, up, floor, height):
+    """Set ``cls`` and ``grounded`` of the limb pairs: legs reach the floor
+    and carry the body (three or more pairs of one build are all legs: an
+    insect); of two such pairs the one hanging from the ancestor girdle is
+    the hind pair (legs), the other the fore pair (arms); a lone pair is legs
+    only where it holds the body up (a ray's wings lie level with it)."""
+    P, par, tip, has_tip = g.P, g.parents, g.tip, g.has_tip
 
     def end_low(lm):
         last = lm.chain[-1]
@@ -328,82 +185,95 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
             e = P[last]
         return (min(float(e @ up), float(P[last] @ up)) - floor) / height
 
-    # ---- legs and arms
     def hangs(lm):
-        # Legs carry the body: they drop from their girdle (a fish's fins and a
-        # ray's wings spread level with it).
         if lm.small:
             return False  # appendages small next to the body (fins) carry nothing
-        g = par[lm.root] if par[lm.root] >= 0 else lm.root
+        gi = par[lm.root] if par[lm.root] >= 0 else lm.root
         last = lm.chain[-1]
         end = tip[last] if has_tip[last] else P[last]
-        return float((P[g] - end) @ up) >= 0.15 * lm.reach
+        return float((P[gi] - end) @ up) >= 0.15 * lm.reach
 
-    floor_pairs = [(a, b) for a, b in pairs if max(end_low(limbs[a]), end_low(limbs[b])) < 0.2
-                   and hangs(limbs[a]) and hangs(limbs[b])]
-    for a, b in floor_pairs:
-        limbs[a].grounded = limbs[b].grounded = True
-    other_pairs = sorted([pr for pr in pairs if pr not in floor_pairs], key=lambda pr: -limbs[pr[0]].reach)
-    anc = skel.ancestors()
+    def set_cls(pair, cls, grounded=None):
+        for i in pair:
+            limbs[i].cls = cls
+            if grounded is not None:
+                limbs[i].grounded = grounded
+
+    floor_pairs = [pr for pr in pairs if max(end_low(limbs[pr[0]]), end_low(limbs[pr[1]])) < 0.2
+                   and hangs(limbs[pr[0]]) and hangs(limbs[pr[1]])]
+    for pr in floor_pairs:
+        set_cls(pr, limbs[pr[0]].cls, True)
+    other = sorted([pr for pr in pairs if pr not in floor_pairs], key=lambda pr: -limbs[pr[0]].reach)
     alike = _alike_pairs(limbs, pairs)
     if len(alike) >= 3 and len(alike) > len(floor_pairs):
-        # Three or more limb pairs of one build (an insect, a spider): all legs,
-        # whether or not they stand on the floor in the rest pose.
-        floor_pairs = alike
-        for a, b in alike:
-            limbs[a].grounded = limbs[b].grounded = True
-        other_pairs = [pr for pr in other_pairs if pr not in alike]
+        floor_pairs = alike  # (whether or not they stand on the floor in the rest pose)
+        for pr in alike:
+            set_cls(pr, limbs[pr[0]].cls, True)
+        other = [pr for pr in other if pr not in alike]
+    anc = skel.ancestors()
     if len(floor_pairs) >= 3:
-        for a, b in floor_pairs:
-            limbs[a].cls = limbs[b].cls = "leg"
+        for pr in floor_pairs:
+            set_cls(pr, "leg")
     elif len(floor_pairs) == 2:
-        (a1, b1), (a2, b2) = floor_pairs
-        g1, g2 = par[limbs[a1].root], par[limbs[a2].root]
-        if g1 != g2 and (anc[g2, g1] if g1 >= 0 and g2 >= 0 else False):
-            (a1, b1), (a2, b2) = (a2, b2), (a1, b1)  # the ancestor girdle is the hind one
+        hind, fore = floor_pairs
+        g1, g2 = par[limbs[hind[0]].root], par[limbs[fore[0]].root]
+        if g1 != g2 and g1 >= 0 and g2 >= 0 and anc[g2, g1]:
+            hind, fore = fore, hind  # the ancestor girdle is the hind one
         elif g1 == g2 or not anc[g1, g2]:
             # One girdle for both pairs: geometry cannot tell front from back
             # here, so the chains' names vote (front/fore/arm/hand vs back/hind/leg/foot).
-            if _fore_vote(skel.names, limbs[a1].chain) > _fore_vote(skel.names, limbs[a2].chain):
-                (a1, b1), (a2, b2) = (a2, b2), (a1, b1)
-        limbs[a1].cls = limbs[b1].cls = "leg"
-        limbs[a2].cls = limbs[b2].cls = "arm"
-    elif len(floor_pairs) == 1 and (other_pairs or _holds_body_up(limbs[floor_pairs[0][0]], P, par, up)):
-        a, b = floor_pairs[0]
-        limbs[a].cls = limbs[b].cls = "leg"
-        if other_pairs:
-            a, b = other_pairs[0]
-            limbs[a].cls = limbs[b].cls = "arm"
+            if _fore_vote(skel.names, limbs[hind[0]].chain) > _fore_vote(skel.names, limbs[fore[0]].chain):
+                hind, fore = fore, hind
+        set_cls(hind, "leg")
+        set_cls(fore, "arm")
+    elif len(floor_pairs) == 1 and (other or _holds_body_up(limbs[floor_pairs[0][0]], P, par, up)):
+        set_cls(floor_pairs[0], "leg")
+        if other:
+            set_cls(other[0], "arm")
     elif len(floor_pairs) == 1:
-        # One pair, lying level with the body (a ray's wings): fins, not legs.
-        a, b = floor_pairs[0]
-        limbs[a].cls = limbs[b].cls = "arm"
-        limbs[a].grounded = limbs[b].grounded = False
-    elif other_pairs:
-        a, b = other_pairs[0]
-        limbs[a].cls = limbs[b].cls = "arm"
-    legs = [lm for lm in limbs if lm.cls == "leg"]
-    arms = [lm for lm in limbs if lm.cls == "arm"]
+        set_cls(floor_pairs[0], "arm", False)  # one pair level with the body: fins
+    elif other:
+        set_cls(other[0], "arm")
 
-    # ---- pelvis, spine path, head path, tails
-    pelvis = None
-    if legs:
-        roots = [lm.root for lm in legs] + [lm.root for lm in arms]
-        cands = [j for j in range(J) if all(anc[j, r] for r in roots)]
-        if not cands:
-            cands = [j for j in range(J) if all(anc[j, lm.root] for lm in legs)]
-        pelvis = max(cands, key=lambda j: skel.depth[j]) if cands else None
-        if pelvis is not None:
-            # 3ds Max's Biped hangs the thighs from its first spine joint, just
-            # above "Pelvis": a lone midline parent right at it is the pelvis.
-            leg_reach = float(np.mean([lm.reach for lm in legs]))
-            while par[pelvis] >= 0 and par[par[pelvis]] >= 0 and len(children[par[pelvis]]) == 1 \
-                    and s0[par[pelvis]] == 0 and np.linalg.norm(P[par[pelvis]] - P[pelvis]) < 0.15 * leg_reach:
-                pelvis = int(par[pelvis])  # (never the skeleton's root: that is the rig's control)
-    body_mid = [j for j in range(J) if sub_side[j] != 1 and sub_side[j] != -1]
+
+def _pelvis(g: Geometry, skel, anc, legs, arms, s0):
+    """Where the legs and the spine part: the deepest common ancestor of the
+    leg and arm roots (of the legs alone if need be); 3ds Max's Biped hangs
+    the thighs from its first spine joint just above "Pelvis", so a lone
+    midline parent right at it (never the skeleton's root, a rig control)
+    is the pelvis.  None without legs."""
+    if not legs:
+        return None
+    P, par, children = g.P, g.parents, g.children
+    J = skel.num_joints
+    roots = [lm.root for lm in legs] + [lm.root for lm in arms]
+    cands = [j for j in range(J) if all(anc[j, r] for r in roots)]
+    if not cands:
+        cands = [j for j in range(J) if all(anc[j, lm.root] for lm in legs)]
+    if not cands:
+        return None
+    pelvis = max(cands, key=lambda j: skel.depth[j])
+    leg_reach = float(np.mean([lm.reach for lm in legs]))
+    while par[pelvis] >= 0 and par[par[pelvis]] >= 0 and len(children[par[pelvis]]) == 1 \
+            and s0[par[pelvis]] == 0 and np.linalg.norm(P[par[pelvis]] - P[pelvis]) < 0.15 * leg_reach:
+        pelvis = int(par[pelvis])
+    return pelvis
+
+
+def _midline_paths(g: Geometry, anc, pelvis, arms, mids, loose, up):
+    """``(spine_path, head_path, tails, cranial, legless)``.
+
+    The spine runs from above the pelvis to the joint the arms hang from; the
+    head path goes on from there along the midline while one branch leads
+    (eyes, ears or a jaw side by side end it); other midline chains off the
+    pelvis are tails.  Where arms and legs hang from one joint (a dinosaur
+    rig) the head chain is the one running past the arm roots, not the
+    longest (a tail).  A legless body (a fish, a snake) is one path, head
+    first (:func:`_legless_body`)."""
+    P, par, children, tip, has_tip, ext, size = g.P, g.parents, g.children, g.tip, g.has_tip, g.ext, g.size
+    J = len(P)
     mid_ext = np.zeros(J)
     mid_nxt = np.full(J, -1)
-    mids = set(body_mid)
     for j in range(J - 1, -1, -1):
         if j not in mids:
             continue
@@ -429,22 +299,19 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
     on_spine = set(spine_path) | ({pelvis} if pelvis is not None else set())
     k = start
     if girdle is None and pelvis is not None:
-        # No arms: the head path is the longest midline chain up from the pelvis.
+        # No arms: the head path is the midline chain up from the pelvis.
         cs = [c for c in children[pelvis] if c in mids]
         k = pelvis
         if cs:
-            c = max(cs, key=lambda c: mid_ext[c] + float(np.linalg.norm(P[c] - P[pelvis])) * 0
-                    + float((P[c] - P[pelvis]) @ up))
+            c = max(cs, key=lambda c: mid_ext[c] + float((P[c] - P[pelvis]) @ up))
             head_path.append(c)
             k = c
     if arms and girdle == pelvis:
-        # Arms and legs hang from one joint (a dinosaur rig): the head chain is
-        # the midline chain that runs past the arm roots, not the longest (a tail).
         cs = [c for c in children[k] if c in mids and c not in on_spine]
         arm_at = np.mean([P[lm.root] for lm in arms], axis=0)
         if cs:
             def nearest(c):
-                sub = [q for q in _sub(children, c) if q in mids]
+                sub = [q for q in subtree(children, c) if q in mids]
                 return float(np.min(np.linalg.norm(P[sub] - arm_at, axis=1)))
             c = min(cs, key=nearest)
             head_path.append(int(c))
@@ -462,6 +329,7 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
     if pelvis is not None:
         used = on_spine | set(head_path)
         for c in children[pelvis]:
+            # Long chains, and shorter ones (a deer's) with joints of their own.
             reach = mid_ext[c] + np.linalg.norm(P[c] - P[pelvis])
             if c in mids and c not in used and (reach >= 0.15 * size or (reach >= 0.05 * size and mid_nxt[c] >= 0)):
                 chain = [c]
@@ -470,26 +338,30 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
                     k = mid_nxt[k]
                     chain.append(int(k))
                 tails.append(chain)
-    # Tails: also shorter chains (a deer's) when they have joints of their own.
     legless = pelvis is None
-    body_path = []
     if legless:
-        body_path = _legless_body(P, par, children, mids - set(loose), [lm.root for lm in arms])
-        head_path = body_path
-        start = body_path[0] if body_path else 0
-    base = P[pelvis] if pelvis is not None else P[body_path[-1] if body_path else start]
-    far = P[head_path[-1]] if head_path and not legless else (
-        P[body_path[0]] if body_path else (P[girdle] if girdle is not None else base + up))
+        head_path = _legless_body(P, par, children, mids - set(loose), [lm.root for lm in arms])
+        base = P[head_path[-1]] if head_path else P[start]
+        far = P[head_path[0]] if head_path else (P[girdle] if girdle is not None else base + up)
+    else:
+        base = P[pelvis]
+        far = P[head_path[-1]] if head_path else (P[girdle] if girdle is not None else base + up)
     cranial = _unit(far - base)
     if not np.any(cranial):
         cranial = up
+    return spine_path, head_path, tails, cranial, legless
 
-    # ---- facing: a vote of cues on forward = +-(n x up)
+
+def _facing(g: Geometry, skel, motion, n, up, height, legs, loose, pelvis, head_path, legless, notes):
+    """Forward: one of the two directions across the mirror plane and up,
+    chosen by a vote of cues: toes point forward (a real toe bone or end site;
+    a bare leaf's extrapolated bone is the shin's slant, backward on a hock),
+    knee poles stand in front of the knees, a horizontal body has its head
+    in front, the motion travels forward."""
+    P, children, tip, has_tip, size = g.P, g.children, g.tip, g.has_tip, g.size
     f0 = _unit(np.cross(n, up))
     vote = 0.0
     for lm in legs:
-        # Toes point forward: only a real toe bone or end site says so (a bare
-        # leaf's extrapolated bone is the shin's slant, backward on a hock).
         last = lm.chain[-1]
         if has_tip[last]:
             v = tip[last] - P[last]
@@ -510,8 +382,8 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
                     vote += float((P[j] - knee) @ f0) / size
     if head_path and pelvis is not None:
         vote += float((P[head_path[-1]] - P[pelvis]) @ f0) / size
-    elif legless and len(body_path) > 1:
-        vote += float((P[body_path[0]] - P[body_path[-1]]) @ f0) / size
+    elif legless and len(head_path) > 1:
+        vote += float((P[head_path[0]] - P[head_path[-1]]) @ f0) / size
     if motion is not None and motion.num_frames > 1:
         from .fk import fk
         idx = [0, motion.num_frames - 1]
@@ -521,50 +393,9 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
         travel = np.asarray(wp[1, body] - wp[0, body], float)
         if np.linalg.norm(travel - (travel @ up) * up) > 0.2 * size:
             vote += float(travel @ f0) / size
-    forward = f0 if vote >= 0 else -f0
     if abs(vote) < 1e-3:
         notes.append("facing: no geometric cue found; assumed +Z-like default")
-    left = np.cross(up, forward)
-    flip = 1 if float(n @ left) >= 0 else -1
-    side *= flip
-    for lm in limbs:
-        lm.side *= flip
-    centre = P[pelvis] if pelvis is not None else P[0]
-    return BodyStructure(skel, P, tip, has_tip, par, children, size, side, limbs, loose, up, forward, left,
-                         floor, height, centre, pelvis, spine_path, head_path, tails, cranial, legless, notes)
-
-
-def _partner(limbs, P, children, n, d0, tol):
-    """Pair each left limb with its mirror on the right (``Limb.partner``,
-    an index into ``limbs``): by where the reflected chain end and root land,
-    or, for a limb posed unlike its mirror (one arm raised), by its root and
-    the subtree's shape."""
-    for lm in limbs:
-        lm.partner = -1
-    for a, la in enumerate(limbs):
-        if la.partner >= 0 or la.side <= 0:
-            continue
-        end_a = P[la.chain[-1]]
-        ref = end_a - 2.0 * (end_a @ n - d0) * n
-        best, bd = -1, np.inf
-        for b, lb in enumerate(limbs):
-            if lb.side >= 0 or lb.partner >= 0:
-                continue
-            d = float(np.linalg.norm(P[lb.chain[-1]] - ref)) + float(
-                np.linalg.norm(P[lb.root] - (P[la.root] - 2.0 * (P[la.root] @ n - d0) * n)))
-            if d < bd:
-                best, bd = b, d
-        if best >= 0 and bd < 0.5 * max(la.reach, limbs[best].reach) + 2 * tol:
-            la.partner, limbs[best].partner = best, a
-            continue
-        # A limb posed unlike its mirror (one arm raised in the rest pose): its
-        # root still mirrors the other's, and the two subtrees have one shape.
-        ra = P[la.root] - 2.0 * (P[la.root] @ n - d0) * n
-        for b, lb in enumerate(limbs):
-            if lb.side < 0 and lb.partner < 0 and np.linalg.norm(P[lb.root] - ra) < 2 * tol \
-                    and len(_sub(children, lb.root)) == len(_sub(children, la.root)):
-                la.partner, lb.partner = b, a
-                break
+    return f0 if vote >= 0 else -f0
 
 
 def _holds_body_up(lm, P, par, up) -> bool:
@@ -631,15 +462,6 @@ def _legless_body(P, par, children, mids, fin_roots):
         if arc[k] > arc[-1] - arc[k]:
             path.reverse()
     return [int(j) for j in path]
-
-
-def _sub(children, j):
-    out, stack = [], [j]
-    while stack:
-        k = stack.pop()
-        out.append(k)
-        stack.extend(children[k])
-    return out
 
 
 _FORE = ("front", "fore", "arm", "hand", "shoulder", "wrist", "elbow", "clav", "fin", "flipper")

@@ -1,0 +1,274 @@
+"""Symmetry and limbs of a skeleton's rest pose: the first steps of :mod:`.body_structure`.
+
+:func:`geometry` gathers what every step reads (rest positions, end sites,
+the tree, each subtree's reach); :func:`mirror_plane` finds the plane that
+reflects most joints onto joints; :func:`sides` marks each joint and subtree
+left, right or midline of it; :func:`find_limbs` takes the one-sided subtrees
+that reach far enough as limbs, pairs each with its mirror and leaves the
+rest *loose* (IK roots, poles, control bones).  No joint name is read.
+
+Conventions: positions are world rest positions ``(J, 3)`` in the file's own
+unit and axes; the plane is ``{p : p . n = d0}`` with ``n`` a unit vector and
+sides relative to ``+n`` (the caller turns them into left and right once it
+knows the facing).  numpy/scipy only.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .skeleton import Skeleton
+
+__all__ = ["Geometry", "Limb", "geometry", "mirror_plane", "sides", "find_limbs", "subtree"]
+
+
+@dataclass
+class Geometry:
+    """A skeleton's rest geometry for the structure steps (arrays ``(J, ...)``):
+    ``P`` positions, ``tip`` the farthest end site of a leaf (NaN elsewhere),
+    ``children`` lists, ``size`` the largest extent (end sites included),
+    ``tol`` the mirror tolerance, ``ext[j]`` the reach of ``j``'s subtree down
+    its farthest path and ``nxt[j]`` the child on that path (-1 at its end)."""
+    P: np.ndarray
+    tip: np.ndarray
+    has_tip: np.ndarray
+    parents: np.ndarray
+    children: list
+    size: float
+    tol: float
+    ext: np.ndarray
+    nxt: np.ndarray
+    all_points: np.ndarray
+
+
+def geometry(skel: Skeleton) -> Geometry:
+    J = skel.num_joints
+    par = np.asarray(skel.parents)
+    _, P = skel.rest_world()
+    P = np.asarray(P, float)
+    children = [[] for _ in range(J)]
+    for j in range(1, J):
+        if par[j] >= 0:
+            children[par[j]].append(j)
+    tip = np.full((J, 3), np.nan)
+    if len(skel.end_parents):
+        E = skel.rest_end_positions()
+        for e, p in enumerate(skel.end_parents):
+            if np.isnan(tip[p, 0]) or np.linalg.norm(E[e] - P[p]) > np.linalg.norm(tip[p] - P[p]):
+                tip[p] = E[e]
+    has_tip = ~np.isnan(tip[:, 0])
+    allp = np.concatenate([P, tip[has_tip]]) if has_tip.any() else P
+    size = float(max(np.ptp(allp, axis=0).max(), 1e-9))
+    bones = np.linalg.norm(P[1:] - P[par[1:]], axis=1) if J > 1 else np.ones(1)
+    bones = bones[bones > 1e-6 * size]
+    # Mirror tolerance: a fraction of the figure, but under a quarter of a
+    # typical bone (a long tail must not put a narrow body "on the plane").
+    tol = min(0.04 * size, 0.25 * float(np.median(bones))) if len(bones) else 0.04 * size
+    ext = np.zeros(J)
+    nxt = np.full(J, -1)
+    for j in range(J - 1, -1, -1):
+        best = float(np.linalg.norm(tip[j] - P[j])) if has_tip[j] else 0.0
+        for c in children[j]:
+            v = float(np.linalg.norm(P[c] - P[j])) + ext[c]
+            if v > best + 1e-12:
+                best, nxt[j] = v, c
+        ext[j] = best
+    return Geometry(P, tip, has_tip, par, children, size, tol, ext, nxt, allp)
+
+
+def subtree(children, j) -> list:
+    out, stack = [], [j]
+    while stack:
+        k = stack.pop()
+        out.append(k)
+        stack.extend(children[k])
+    return out
+
+
+def _unit(v):
+    n = float(np.linalg.norm(v))
+    return v / n if n > 1e-12 else np.zeros_like(v)
+
+
+@dataclass
+class Limb:
+    """One limb: ``chain`` from its root (helpers first) out along its main
+    path; ``helpers``: how many leading chain joints are midline helpers
+    pulled in (CMU's ``LHipJoint`` sits on the pelvis); ``side`` +1 left /
+    -1 right; ``cls``: ``"leg"``, ``"arm"`` or ``"minor"``; ``reach``: the
+    chain's length; ``partner``: index of the mirror limb or -1."""
+    root: int
+    chain: list
+    helpers: int
+    side: int
+    reach: float
+    cls: str = "minor"
+    partner: int = -1
+    grounded: bool = False
+    small: bool = False
+
+
+def mirror_plane(g: Geometry):
+    """``(n, d0)``: the plane reflecting most joints onto joints.  Candidates:
+    the coordinate axes and the directions between sibling joints that stand
+    apart (a rotated rig's own lateral axis)."""
+    P, par, children, tol, ext = g.P, g.parents, g.children, g.tol, g.ext
+    J = len(P)
+    cands = [np.eye(3)[k] for k in range(3)]
+    for ch in children:
+        for a in range(len(ch)):
+            for b in range(a + 1, len(ch)):
+                # Siblings that start on one spot (CMU's hip joints) tell the
+                # plane further down, where their farthest-reaching chains part.
+                x, y = ch[a], ch[b]
+                for _ in range(8):
+                    if np.linalg.norm(P[x] - P[y]) > 2 * tol or not children[x] or not children[y]:
+                        break
+                    x = max(children[x], key=lambda c: ext[c])
+                    y = max(children[y], key=lambda c: ext[c])
+                d = P[x] - P[y]
+                if np.linalg.norm(d) > 2 * tol:
+                    cands.append(_unit(d))
+        if len(cands) > 40:
+            break
+    best, best_score = (np.array([1.0, 0.0, 0.0]), float(np.median(P[:, 0]))), -1.0
+    # Sibling subtrees alike in size (limb pairs hanging from one joint): a
+    # body's plane puts them on opposite sides however they are posed.
+    members = [[j] for j in range(J)]
+    for j in range(J - 1, 0, -1):
+        members[par[j]].extend(members[j])
+    sib = [(np.array(members[a]), np.array(members[b])) for ch in children for i, a in enumerate(ch)
+           for b in ch[i + 1:] if len(members[a]) == len(members[b]) and len(members[a]) >= 2
+           and abs(ext[a] - ext[b]) <= 0.1 * max(ext[a], ext[b])]  # mirror limbs reach alike
+    tree = cKDTree(P)
+    for ci, n in enumerate(cands):
+        h = P @ n
+        for d0 in (float(np.median(h)), float(h[0]), float(0.5 * (h.min() + h.max()))):
+            R = P - 2.0 * (h - d0)[:, None] * n
+            off = np.abs(h - d0) > tol
+            hit = tree.query(R)[0] < tol
+            score = float((hit & off).sum() + 0.25 * (~off).sum())
+            for ma, mb in sib:
+                ha, hb = float((h[ma] - d0).mean()), float((h[mb] - d0).mean())
+                if ha * hb < 0 and min(abs(ha), abs(hb)) > tol:
+                    score += 0.5 * (len(ma) + len(mb))
+            # Files are modelled on their axes, and most with X across the body
+            # (glTF, Blender, Maya, Z-up BVH alike): another plane must do clearly better.
+            score /= (1.0 if ci == 0 else 1.15 if ci < 3 else 1.3)
+            if score > best_score + 1e-9:
+                best, best_score = (n, d0), score
+    return best
+
+
+def sides(g: Geometry, n, d0):
+    """``(s0, sub_side)``: each joint's side of the plane (+1 along ``n``, -1,
+    0 on it within ``tol``) and each subtree's: +-1 when it reaches off the
+    plane on one side and no joint strays past half the tolerance to the other
+    (small rest-pose asymmetries, an ear posed a little wider, stay midline),
+    0 when all of it is on the plane, 2 when it spans both sides."""
+    P, par, tol = g.P, g.parents, g.tol
+    J = len(P)
+    h = P @ n - d0
+    s0 = np.where(np.abs(h) > tol, np.sign(h), 0).astype(int)
+    hi = h.copy()
+    lo = h.copy()
+    for j in range(J - 1, 0, -1):
+        p = par[j]
+        hi[p] = max(hi[p], hi[j])
+        lo[p] = min(lo[p], lo[j])
+    sub_side = np.full(J, 2, int)
+    sub_side[(hi <= tol) & (lo >= -tol)] = 0
+    sub_side[(hi > tol) & (lo > -0.5 * tol)] = 1
+    sub_side[(lo < -tol) & (hi < 0.5 * tol)] = -1
+    return s0, sub_side
+
+
+def find_limbs(g: Geometry, n, d0, s0, sub_side):
+    """``(limbs, loose, side)``: mirrored limbs, loose subtree roots, and each
+    joint's side (+-1 along ``n``; 0 midline).  ``s0``/``sub_side`` are
+    updated in place where a long unmatched chain goes back to the midline."""
+    P, par, children, size, has_tip = g.P, g.parents, g.children, g.size, g.has_tip
+    J = len(P)
+    cands = []  # (root, chain, helpers, side, reach)
+    for j in range(J):
+        p = par[j]
+        if sub_side[j] in (1, -1) and (p < 0 or sub_side[p] == 2 or sub_side[p] == 0):
+            chain = [j]
+            k = j
+            while g.nxt[k] >= 0:
+                k = g.nxt[k]
+                chain.append(k)
+            # Leading joints on the midline are helpers (CMU's LHipJoint at the pelvis).
+            helpers = 0
+            while helpers < len(chain) - 1 and s0[chain[helpers]] == 0:
+                helpers += 1
+            cands.append((j, chain, helpers, int(sub_side[j]), float(g.ext[j])))
+
+    def has_bone(chain):
+        return len(chain) > 1 or bool(has_tip[chain[0]])
+
+    limbs = [Limb(r, c, hp, sg, rc) for r, c, hp, sg, rc in cands if rc >= 0.12 * size and has_bone(c)]
+    _partner(limbs, P, children, n, d0, g.tol)
+    if not any(lm.partner >= 0 for lm in limbs):
+        # No limb pair at the body's scale (a fish): small mirrored appendages
+        # (pectoral fins) are the limbs.
+        limbs += [Limb(r, c, hp, sg, rc, small=True) for r, c, hp, sg, rc in cands
+                  if 0.03 * size <= rc < 0.12 * size and has_bone(c)]
+        _partner(limbs, P, children, n, d0, g.tol)
+    # A long one-sided chain with no mirror (a tail or a neck bent aside in the
+    # rest pose) belongs to the midline; short unmatched bits are loose.
+    keep = [lm for lm in limbs if lm.partner >= 0]
+    for lm in limbs:
+        if lm.partner < 0 and lm.reach >= 0.12 * size:
+            for k in subtree(children, lm.root):
+                sub_side[k] = 0
+                s0[k] = 0
+    limbs = keep
+    _partner(limbs, P, children, n, d0, g.tol)
+    in_limb = {lm.root for lm in limbs}
+    loose = [r for r, c, hp, sg, rc in cands if r not in in_limb and sub_side[r] != 0]
+    side = np.zeros(J, int)
+    for lm in limbs:
+        side[subtree(children, lm.root)] = lm.side
+    for r in loose:
+        side[subtree(children, r)] = int(sub_side[r])
+    # Midline leaves hanging straight off the root (targets, trackers) are loose too.
+    for j in range(1, J):
+        if s0[j] == 0 and sub_side[j] == 0 and not children[j] and par[j] == 0 and not has_tip[j]:
+            loose.append(j)
+    return limbs, loose, side
+
+
+def _partner(limbs, P, children, n, d0, tol):
+    """Pair each left limb with its mirror on the right (``Limb.partner``,
+    an index into ``limbs``): by where the reflected chain end and root land,
+    or, for a limb posed unlike its mirror (one arm raised), by its root and
+    the subtree's shape."""
+    for lm in limbs:
+        lm.partner = -1
+    for a, la in enumerate(limbs):
+        if la.partner >= 0 or la.side <= 0:
+            continue
+        end_a = P[la.chain[-1]]
+        ref = end_a - 2.0 * (end_a @ n - d0) * n
+        best, bd = -1, np.inf
+        for b, lb in enumerate(limbs):
+            if lb.side >= 0 or lb.partner >= 0:
+                continue
+            d = float(np.linalg.norm(P[lb.chain[-1]] - ref)) + float(
+                np.linalg.norm(P[lb.root] - (P[la.root] - 2.0 * (P[la.root] @ n - d0) * n)))
+            if d < bd:
+                best, bd = b, d
+        if best >= 0 and bd < 0.5 * max(la.reach, limbs[best].reach) + 2 * tol:
+            la.partner, limbs[best].partner = best, a
+            continue
+        # A limb posed unlike its mirror (one arm raised in the rest pose): its
+        # root still mirrors the other's, and the two subtrees have one shape.
+        ra = P[la.root] - 2.0 * (P[la.root] @ n - d0) * n
+        for b, lb in enumerate(limbs):
+            if lb.side < 0 and lb.partner < 0 and np.linalg.norm(P[lb.root] - ra) < 2 * tol \
+                    and len(subtree(children, lb.root)) == len(subtree(children, la.root)):
+                la.partner, lb.partner = b, a
+                break
