@@ -111,37 +111,64 @@ class Limb:
 
 
 def mirror_plane(g: Geometry):
-    """``(n, d0)``: the plane reflecting most joints onto joints.  Candidates:
-    the coordinate axes and the directions between sibling joints that stand
-    apart (a rotated rig's own lateral axis)."""
+    """``(n, d0)``: the plane reflecting most joints onto joints.
+
+    Candidates: the coordinate axes and the directions between sibling
+    subtrees alike in size and reach (a turned rig's own lateral axis), taken
+    where their farthest chains part (CMU's hip joints start on one spot).
+    A plane scores the off-plane joints it reflects onto joints, a quarter
+    for each joint on it, and half the joints of each pair of alike sibling
+    subtrees it puts on opposite sides (a body's plane does, however its limbs
+    are posed).  Files are modelled on their axes, most with X across the
+    body (glTF, Blender, Maya, Z-up BVH alike), so another plane must do
+    clearly better.  Cost: linear in joints and in sibling pairs (a joint
+    with hundreds of children costs no more than its pairs alike)."""
     P, par, children, tol, ext = g.P, g.parents, g.children, g.tol, g.ext
     J = len(P)
-    cands = [np.eye(3)[k] for k in range(3)]
+    size = np.zeros(J, int)
+    for j in range(J - 1, -1, -1):
+        size[j] = 1 + sum(size[c] for c in children[j])
+    # Sibling pairs alike in size and reach, most alike first.
+    alike = []
     for ch in children:
-        for a in range(len(ch)):
-            for b in range(a + 1, len(ch)):
-                # Siblings that start on one spot (CMU's hip joints) tell the
-                # plane further down, where their farthest-reaching chains part.
-                x, y = ch[a], ch[b]
-                for _ in range(8):
-                    if np.linalg.norm(P[x] - P[y]) > 2 * tol or not children[x] or not children[y]:
-                        break
-                    x = max(children[x], key=lambda c: ext[c])
-                    y = max(children[y], key=lambda c: ext[c])
-                d = P[x] - P[y]
-                if np.linalg.norm(d) > 2 * tol:
-                    cands.append(_unit(d))
-        if len(cands) > 40:
-            break
-    best, best_score = (np.array([1.0, 0.0, 0.0]), float(np.median(P[:, 0]))), -1.0
-    # Sibling subtrees alike in size (limb pairs hanging from one joint): a
-    # body's plane puts them on opposite sides however they are posed.
+        if len(ch) < 2:
+            continue
+        chs = sorted(ch, key=lambda c: (size[c], ext[c]))
+        for i, a in enumerate(chs):
+            for b in chs[i + 1:]:
+                if size[b] != size[a]:
+                    break  # sorted by size: no more alike partners for a
+                if abs(ext[a] - ext[b]) <= 0.1 * max(ext[a], ext[b], 1e-12):
+                    alike.append((abs(ext[a] - ext[b]) / max(ext[a], ext[b], 1e-12), -size[a], a, b))
+                if len(alike) > 4 * J:
+                    break
+    alike.sort()
+    cands = [np.eye(3)[k] for k in range(3)]
+    for _, _, a, b in alike[:60]:
+        x, y = a, b
+        for _ in range(8):
+            if np.linalg.norm(P[x] - P[y]) > 2 * tol or not children[x] or not children[y]:
+                break
+            x = max(children[x], key=lambda c: ext[c])
+            y = max(children[y], key=lambda c: ext[c])
+        d = P[x] - P[y]
+        if np.linalg.norm(d) > 2 * tol:
+            cands.append(_unit(d))
+    # Membership of each alike pair's subtrees (size >= 2), as mean operators.
+    from scipy.sparse import csr_matrix
     members = [[j] for j in range(J)]
     for j in range(J - 1, 0, -1):
         members[par[j]].extend(members[j])
-    sib = [(np.array(members[a]), np.array(members[b])) for ch in children for i, a in enumerate(ch)
-           for b in ch[i + 1:] if len(members[a]) == len(members[b]) and len(members[a]) >= 2
-           and abs(ext[a] - ext[b]) <= 0.1 * max(ext[a], ext[b])]  # mirror limbs reach alike
+    sib = [(a, b) for _, _, a, b in alike if size[a] >= 2]
+    if sib:
+        rows = np.concatenate([np.full(size[a], i) for i, (a, _) in enumerate(sib)])
+        cols_a = np.concatenate([members[a] for a, _ in sib])
+        cols_b = np.concatenate([members[b] for _, b in sib])
+        w = np.concatenate([np.full(size[a], 1.0 / size[a]) for a, _ in sib])
+        Ma = csr_matrix((w, (rows, cols_a)), shape=(len(sib), J))
+        Mb = csr_matrix((w, (rows, cols_b)), shape=(len(sib), J))
+        weight = np.array([size[a] for a, _ in sib], float)  # half of both subtrees' joints
+    best, best_score = (np.array([1.0, 0.0, 0.0]), float(np.median(P[:, 0]))), -1.0
     tree = cKDTree(P)
     for ci, n in enumerate(cands):
         h = P @ n
@@ -150,12 +177,10 @@ def mirror_plane(g: Geometry):
             off = np.abs(h - d0) > tol
             hit = tree.query(R)[0] < tol
             score = float((hit & off).sum() + 0.25 * (~off).sum())
-            for ma, mb in sib:
-                ha, hb = float((h[ma] - d0).mean()), float((h[mb] - d0).mean())
-                if ha * hb < 0 and min(abs(ha), abs(hb)) > tol:
-                    score += 0.5 * (len(ma) + len(mb))
-            # Files are modelled on their axes, and most with X across the body
-            # (glTF, Blender, Maya, Z-up BVH alike): another plane must do clearly better.
+            if sib:
+                ha, hb = Ma @ h - d0, Mb @ h - d0
+                split = (ha * hb < 0) & (np.minimum(np.abs(ha), np.abs(hb)) > tol)
+                score += float(weight[split].sum())
             score /= (1.0 if ci == 0 else 1.15 if ci < 3 else 1.3)
             if score > best_score + 1e-9:
                 best, best_score = (n, d0), score
