@@ -109,7 +109,7 @@ def one_to_one_ceiling(sc, S, T) -> int:
     return sum(min(n, have_s[k]) for k, n in need.items())
 
 
-def run(loaded, suggest, verbose=False):
+def run(loaded, suggest, verbose=False, **kw):
     sc = _scorer()
     rows = []
     for sname, S, sm, sa in loaded:
@@ -117,7 +117,7 @@ def run(loaded, suggest, verbose=False):
             if sname == tname:
                 continue
             t0 = time.perf_counter()
-            pairs = suggest(sm, tm, sa, ta)
+            pairs = suggest(sm, tm, sa, ta, **kw)
             dt = time.perf_counter() - t0
             right, n, reached, need, wrong, missed = score(sc, pairs, S, T)
             rows.append({"source": sname, "target": tname, "kind": pool_key(S["kind"], T["kind"]),
@@ -125,7 +125,7 @@ def run(loaded, suggest, verbose=False):
                          "reached": reached, "required": need, "seconds": dt,
                          "ceiling": one_to_one_ceiling(sc, S, T),
                          "joints": (sm.skeleton.num_joints, tm.skeleton.num_joints),
-                         "wrong": wrong, "missed": missed})
+                         "wrong": wrong, "missed": missed, "pairs": pairs})
             if verbose:
                 print(f"{sname} -> {tname}: {right}/{n} right, {reached}/{need} reached, {dt * 1e3:.0f} ms",
                       file=sys.stderr)
@@ -152,10 +152,22 @@ def summarise(rows):
             for k, v in sorted(pools.items())}
 
 
-def default_suggest(sm, tm, sa, ta):
+def default_suggest(sm, tm, sa, ta, for_morph=False):
     from morphplayer.core.suggest import suggest_mapping
     return [(p.source, p.target) for p in suggest_mapping(sm.skeleton, tm.skeleton, source_motion=sm,
-                                                           target_motion=tm)]
+                                                           target_motion=tm, for_morph=for_morph)]
+
+
+def morph_valid_share(loaded, rows) -> float:
+    """Share of the suggested maps that the morph's meta-skeleton accepts."""
+    from morphplayer.core.meta_skeleton import meta_conflict
+    skel = {name: m.skeleton for name, _, m, _ in loaded}
+    ok = 0
+    for r in rows:
+        S, T = skel[r["source"]], skel[r["target"]]
+        pairs = [(S.index[a], T.index[b]) for a, b in r["pairs"]]
+        ok += bool(pairs) and meta_conflict(S, T, pairs) is None
+    return ok / max(len(rows), 1)
 
 
 def main():
@@ -163,13 +175,16 @@ def main():
     ap.add_argument("--verbose", action="store_true", help="each pair's wrong pairs and misses on stderr")
     ap.add_argument("--json", metavar="OUT", help="write every pair's row to OUT")
     ap.add_argument("--only", help="comma-separated file names (label stems) to restrict to")
+    ap.add_argument("--for-morph", action="store_true", help="score the maps the morph accepts (map suggest --for-morph)")
     args = ap.parse_args()
     only = set(args.only.split(",")) if args.only else None
     loaded, failed = load_all(only)
     corpus_names = {lf.stem for lf in (DATA / "corpus" / "labels").glob("*.json")}
-    rows = run(loaded, default_suggest, args.verbose)
+    rows = run(loaded, default_suggest, args.verbose, for_morph=args.for_morph)
     print(f"machine: {machine()}")
-    print(f"{len(loaded)} skeletons loaded, {len(rows)} ordered pairs")
+    print(f"{len(loaded)} skeletons loaded, {len(rows)} ordered pairs"
+          f"{' (maps for the morph: --for-morph)' if args.for_morph else ''}; "
+          f"{morph_valid_share(loaded, rows):.1%} of the maps build the morph's meta-skeleton")
     for name, err in failed:
         print(f"  not loaded: {name}: {err}")
     print(f"{'pool':<22}{'pairs':>6}{'precision':>11}{'recall':>8}{'1:1 ceiling':>13}")

@@ -38,6 +38,9 @@ def register(sub):
                         '"unmapped_source", "unmapped_target"} on stdout')
     s.add_argument("--min-confidence", type=float, default=0.3, metavar="C",
                    help="leave out pairs below this confidence (0..1, default 0.3)")
+    s.add_argument("--for-morph", action="store_true",
+                   help="a map the morph (transition, view) accepts too: pairs nest the same way in both "
+                        "skeletons, so a game rig's IK feet stay unpaired (retargeting places them anyway)")
     add_options(s, "SOURCE,TARGET")
     s.set_defaults(func=run_suggest)
 
@@ -74,7 +77,8 @@ def run_suggest(args) -> int:
     ms, mt = motions
     src, tgt = ms.skeleton, mt.skeleton
     # The motions vote for each figure's facing (the way it walks).
-    pairs = suggest_mapping(src, tgt, min_confidence=args.min_confidence, source_motion=ms, target_motion=mt)
+    pairs = suggest_mapping(src, tgt, min_confidence=args.min_confidence, source_motion=ms, target_motion=mt,
+                            for_morph=args.for_morph)
     if not pairs:
         raise InputError(args.target, f"no joint of {args.source} found a partner here; nothing to write")
     doc = suggestion_json(pairs, args.source, args.target)

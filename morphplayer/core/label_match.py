@@ -277,6 +277,9 @@ def _violations(pairs, ps, pt, anc_s, anc_t, loose=frozenset()):
 
 
 def _repair(pairs, prio, ps, pt, anc_s, anc_t, loose=frozenset()):
+    """Drop pairs until none crosses ancestry and each hangs from the same
+    pair on both sides (IK effectors in ``loose`` excepted): of the pairs in
+    a violation, the one of lowest priority whose loss leaves the fewest."""
     pairs = list(pairs)
     prio = list(prio)
     for _ in range(len(pairs) + 1):
@@ -293,12 +296,34 @@ def _repair(pairs, prio, ps, pt, anc_s, anc_t, loose=frozenset()):
                 best, best_key = c, key
         del pairs[best]
         del prio[best]
+    return pairs, prio
+
+
+def _morph_valid(pairs, prio, A, B):
+    """Drop pairs until the meta-skeleton of the morph can be built
+    (:func:`.meta_skeleton.meta_conflict`: an IK foot outside its leg's chain,
+    a control root above pairs that the other rig nests differently): of the
+    pairs the conflict names, the one of lowest priority (then the deepest)."""
+    from .meta_skeleton import meta_conflict
+    pairs, prio = list(pairs), list(prio)
+    for _ in range(len(pairs)):
+        hit = meta_conflict(A, B, pairs)
+        if hit is None:
+            break
+        involved = [pairs.index(pq) for pq in hit[1] if pq in pairs] or list(range(len(pairs)))
+        k = min(involved, key=lambda i: (prio[i], -B.depth[pairs[i][1]]))
+        del pairs[k]
+        del prio[k]
     return pairs
 
 
-def match_labels(sl: BodyLabels, tl: BodyLabels):
+def match_labels(sl: BodyLabels, tl: BodyLabels, for_morph: bool = False):
     """``[(source joint, target joint, confidence, reason)]`` sorted by source
-    joint: a valid one-to-one map between two labelled skeletons (module doc)."""
+    joint: a valid one-to-one map between two labelled skeletons (module doc).
+
+    ``for_morph``: also a map the morph's meta-skeleton accepts (pairs nest
+    the same way in both rigs with no exception: a game rig's IK feet, which
+    retargeting places at its legs' ends, stay unpaired)."""
     gs, gt = _groups(sl), _groups(tl)
     pairs, prio, conf, why = [], [], [], []
     ns, nt = parse_names(sl.skeleton.names), parse_names(tl.skeleton.names)
@@ -319,9 +344,12 @@ def match_labels(sl: BodyLabels, tl: BodyLabels):
             why.append(f"{sw}{lab.replace('_', ' ')} on both ({how}){names_say}")
     ps, pt = np.asarray(sl.skeleton.parents), np.asarray(tl.skeleton.parents)
     loose = frozenset([("s", j) for j in sl.effectors] + [("t", j) for j in tl.effectors])
-    kept = _repair(pairs, prio, ps, pt, sl.skeleton.ancestors(), tl.skeleton.ancestors(), loose)
+    kept, kept_prio = _repair(pairs, prio, ps, pt, sl.skeleton.ancestors(), tl.skeleton.ancestors(), loose)
     info = {pq: (c, w) for pq, c, w in zip(pairs, conf, why)}
-    kept += _extend_by_names(sl, tl, kept, ns, nt, info)
+    extra = _extend_by_names(sl, tl, kept, ns, nt, info)
+    kept, kept_prio = kept + extra, kept_prio + [0] * len(extra)
+    if for_morph:
+        kept = _morph_valid(kept, kept_prio, sl.skeleton, tl.skeleton)
     return sorted(((a, b, info[(a, b)][0], info[(a, b)][1]) for a, b in kept), key=lambda x: x[0])
 
 

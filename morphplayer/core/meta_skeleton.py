@@ -71,7 +71,7 @@ from .correspondence import MappingError
 from .skeleton import Skeleton
 from .transforms import qconj, qidentity, qmul, qrot
 
-__all__ = ["MetaSkeleton", "MetaSkeletonError", "build_meta_skeleton", "bind_for_morph", "SIDES"]
+__all__ = ["MetaSkeleton", "MetaSkeletonError", "build_meta_skeleton", "bind_for_morph", "meta_conflict", "SIDES"]
 
 SIDES = ("a", "b")
 
@@ -204,6 +204,80 @@ def build_meta_skeleton(alignment: Alignment, a_side: str = "source") -> MetaSke
         sa, sb = (A.names[a], B.names[b]) if a_is_source else (B.names[b], A.names[a])
         return _file_pair_index(mapping, sa, sb)
 
+    try:
+        primary, demoted, joint, parents, node_a, node_b, M = _meta_tree(A, B, raw, pair_label, pair_file_index)
+    except _Ambiguous as e:
+        _fail(alignment, e.message + " (`morphplayer map suggest --for-morph` writes maps that nest alike)", e.k_file)
+    skels = (A, B)
+
+    # ---- constants
+    G_rest = np.where((joint[0] >= 0)[:, None], rest_w[0][np.maximum(joint[0], 0)],
+                      rest_w[1][np.maximum(joint[1], 0)])
+    src = np.zeros((2, M), np.int64)
+    for s in range(2):
+        for m in range(M):
+            if joint[s, m] >= 0:
+                src[s, m] = joint[s, m]
+            elif parents[m] >= 0:
+                src[s, m] = src[s, parents[m]]
+            else:
+                src[s, m] = 0  # above the side's root: follow that root
+    q = np.stack([qmul(qconj(rest_w[s][src[s]]), G_rest) for s in range(2)])
+    par_q = np.where((parents >= 0)[None, :, None], q[:, np.maximum(parents, 0)], qidentity((2, M)))
+    tr_rot = qconj(par_q)
+    rot_in = np.full((2, M), -1, np.int64)
+    trans_in = np.full((2, M), -1, np.int64)
+    for s in range(2):
+        has = joint[s] >= 1  # the side's root (0) is placed by the meta root's position
+        rot_in[s, has] = joint[s, has]
+        trans_in[s, has] = joint[s, has]
+        rot_in[s, 0] = 0  # the meta root takes the side root's rotation
+    offset = np.zeros((2, M, 3))
+    for s, skel in enumerate(skels):
+        has = trans_in[s] >= 0
+        offset[s, has] = qrot(tr_rot[s, has], skel.offsets[trans_in[s, has]])
+    length = np.linalg.norm(offset, axis=-1)
+
+    # ---- the meta Skeleton (side A's rest: w = 0)
+    kinds = tuple("pair" if a >= 0 and b >= 0 else ("a" if a >= 0 else "b") for a, b in zip(joint[0], joint[1]))
+    names = _names(joint, kinds, A, B)
+    rest_local = qmul(tr_rot[0], q[0])  # inv(G_rest[parent]) G_rest[m]
+    rest_local[0] = G_rest[0]
+    offs = offset[0].copy()
+    offs[0] = A.offsets[0]
+    e_par = np.concatenate([node_a[A.end_parents], node_b[B.end_parents]]).astype(np.int64)
+    e_off = np.concatenate([qrot(qconj(q[0, node_a[A.end_parents]]), A.end_offsets),
+                            qrot(qconj(q[1, node_b[B.end_parents]]), B.end_offsets)]) if e_par.size else np.zeros((0, 3))
+    meta = Skeleton(names, parents, offs, rest_local, e_par, e_off, None, A.unit, A.scale_to_m)
+    top = int(min((m for m in range(M) if kinds[m] == "pair"), key=lambda m: meta.depth[m]))
+    arrays = dict(joint=joint, node_a=node_a, node_b=node_b, src=src, q=q, tr_rot=tr_rot, rot_in=rot_in,
+                  trans_in=trans_in, offset=offset, length=length, rest_world_rot=G_rest)
+    for v in arrays.values():
+        v.setflags(write=False)
+    return MetaSkeleton(meta, A, B, alignment, a_is_source, kinds,
+                        pairs=tuple((int(joint[0, m]), int(joint[1, m])) for m in range(M) if kinds[m] == "pair"),
+                        demoted=tuple((int(a), int(b)) for a, b in sorted(demoted)), top=top, **arrays)
+
+
+class _Ambiguous(Exception):
+    """A map whose meta-skeleton would be ambiguous: ``message``, the file index
+    of the pair to name (or None) and the raw ``(a, b)`` pairs involved."""
+
+    def __init__(self, message, k_file=None, involved=()):
+        super().__init__(message)
+        self.message, self.k_file, self.involved = message, k_file, tuple(involved)
+
+
+def _ambiguous(message, k_file=None, involved=()):
+    raise _Ambiguous(message, k_file, involved)
+
+
+def _meta_tree(A: Skeleton, B: Skeleton, raw, pair_label, pair_file_index):
+    """The meta hierarchy of pairs ``raw`` (``[(a joint, b joint)]``): primary
+    and demoted pairs, nodes, each side's joints' nodes, the meta joints'
+    side joints and parents, depth-first (module doc: Hierarchy).  Raises
+    :class:`_Ambiguous` naming the pairs where no such tree exists."""
+    skels = (A, B)
     # ---- primary pairs: in each many-to-one group the shallowest "many" joint
     by_a: dict = {}
     by_b: dict = {}
@@ -269,19 +343,20 @@ def build_meta_skeleton(alignment: Alignment, a_side: str = "source") -> MetaSke
                 if anc is None:
                     return f"no mapped ancestor in {side}"
                 return f"{pair_label(*primary[anc])} is its nearest mapped ancestor in {side}"
-            _fail(alignment, f"the meta-skeleton would be ambiguous: {pair_label(a, b)}: "
-                             f"{desc(anc_a, 'A (' + A.names[a] + ')')} but {desc(anc_b, 'B (' + B.names[b] + ')')}; "
-                             f"pairs must nest the same way in both skeletons", pair_file_index(a, b))
+            _ambiguous(f"the meta-skeleton would be ambiguous: {pair_label(a, b)}: "
+                       f"{desc(anc_a, 'A (' + A.names[a] + ')')} but {desc(anc_b, 'B (' + B.names[b] + ')')}; "
+                       f"pairs must nest the same way in both skeletons", pair_file_index(a, b),
+                       [(a, b)] + [primary[x] for x in (anc_a, anc_b) if x is not None])
         m = k  # pair k is node k
         if chain_b:
             first = node_of[1][chain_b[0]]
             want = node_of[0][chain_a[-1]] if chain_a else tparent[first]
             if first in override and override[first][0] != want:
                 k2 = override[first][1]
-                _fail(alignment, f"the meta-skeleton would be ambiguous: B joint {B.names[chain_b[0]]!r} lies above "
-                                 f"both {pair_label(*primary[k2])} and {pair_label(a, b)}, which have different "
-                                 f"unmapped A joints above them; map those joints, or unmap one of the pairs",
-                      pair_file_index(a, b))
+                _ambiguous(f"the meta-skeleton would be ambiguous: B joint {B.names[chain_b[0]]!r} lies above "
+                           f"both {pair_label(*primary[k2])} and {pair_label(a, b)}, which have different "
+                           f"unmapped A joints above them; map those joints, or unmap one of the pairs",
+                           pair_file_index(a, b), [primary[k2], (a, b)])
             override[first] = (want, k)
             tparent[m] = node_of[1][chain_b[-1]]
         elif chain_a:
@@ -294,8 +369,8 @@ def build_meta_skeleton(alignment: Alignment, a_side: str = "source") -> MetaSke
     roots = np.nonzero(tparent == -1)[0]
     if roots.size != 1:
         names = [_node_label(nodes[r], A, B) for r in roots[:3]]
-        _fail(alignment, f"the meta-skeleton would have {roots.size} roots ({', '.join(names)}); "
-                         f"map the two skeletons' roots or a joint above all mapped joints")
+        _ambiguous(f"the meta-skeleton would have {roots.size} roots ({', '.join(names)}); "
+                   f"map the two skeletons' roots or a joint above all mapped joints")
 
     # ---- depth-first order (children: A joints first in A order, then B-only in B order)
     kids = [[] for _ in range(n_nodes)]
@@ -307,14 +382,14 @@ def build_meta_skeleton(alignment: Alignment, a_side: str = "source") -> MetaSke
     while stack:
         m = stack.pop()
         if seen[m]:
-            _fail(alignment, "the meta-skeleton would contain a cycle (the map nests joints inconsistently)")
+            _ambiguous("the meta-skeleton would contain a cycle (the map nests joints inconsistently)")
         seen[m] = True
         order.append(m)
         stack += sorted(kids[m], key=lambda c: key[c], reverse=True)
     if len(order) != n_nodes:
         lost = [_node_label(nodes[m], A, B) for m in np.nonzero(~seen)[0][:3]]
-        _fail(alignment, f"the meta-skeleton would be ambiguous: {', '.join(lost)} cannot be placed "
-                         f"(the map nests joints inconsistently)")
+        _ambiguous(f"the meta-skeleton would be ambiguous: {', '.join(lost)} cannot be placed "
+                   f"(the map nests joints inconsistently)")
     new = np.empty(n_nodes, np.int64)
     new[np.array(order)] = np.arange(n_nodes)
     M = n_nodes
@@ -339,56 +414,26 @@ def build_meta_skeleton(alignment: Alignment, a_side: str = "source") -> MetaSke
                 near = [pair_label(joint[0, x], joint[1, x]) for x in (p, want)
                         if x >= 0 and joint[0, x] >= 0 and joint[1, x] >= 0]
                 extra = f" (pairs involved: {', '.join(near)})" if near else ""
-                _fail(alignment, f"the meta-skeleton would be ambiguous: {side} joint {skel.names[j]!r} "
-                                 f"cannot keep its parent{extra}")
+                _ambiguous(f"the meta-skeleton would be ambiguous: {side} joint {skel.names[j]!r} "
+                     f"cannot keep its parent{extra}", None,
+                           [(int(joint[0, x]), int(joint[1, x])) for x in (p, want)
+                            if x >= 0 and joint[0, x] >= 0 and joint[1, x] >= 0])
 
-    # ---- constants
-    G_rest = np.where((joint[0] >= 0)[:, None], rest_w[0][np.maximum(joint[0], 0)],
-                      rest_w[1][np.maximum(joint[1], 0)])
-    src = np.zeros((2, M), np.int64)
-    for s in range(2):
-        for m in range(M):
-            if joint[s, m] >= 0:
-                src[s, m] = joint[s, m]
-            elif parents[m] >= 0:
-                src[s, m] = src[s, parents[m]]
-            else:
-                src[s, m] = 0  # above the side's root: follow that root
-    q = np.stack([qmul(qconj(rest_w[s][src[s]]), G_rest) for s in range(2)])
-    par_q = np.where((parents >= 0)[None, :, None], q[:, np.maximum(parents, 0)], qidentity((2, M)))
-    tr_rot = qconj(par_q)
-    rot_in = np.full((2, M), -1, np.int64)
-    trans_in = np.full((2, M), -1, np.int64)
-    for s in range(2):
-        has = joint[s] >= 1  # the side's root (0) is placed by the meta root's position
-        rot_in[s, has] = joint[s, has]
-        trans_in[s, has] = joint[s, has]
-        rot_in[s, 0] = 0  # the meta root takes the side root's rotation
-    offset = np.zeros((2, M, 3))
-    for s, skel in enumerate(skels):
-        has = trans_in[s] >= 0
-        offset[s, has] = qrot(tr_rot[s, has], skel.offsets[trans_in[s, has]])
-    length = np.linalg.norm(offset, axis=-1)
+    return primary, demoted, joint, parents, node_a, node_b, M
 
-    # ---- the meta Skeleton (side A's rest: w = 0)
-    kinds = tuple("pair" if a >= 0 and b >= 0 else ("a" if a >= 0 else "b") for a, b in zip(joint[0], joint[1]))
-    names = _names(joint, kinds, A, B)
-    rest_local = qmul(tr_rot[0], q[0])  # inv(G_rest[parent]) G_rest[m]
-    rest_local[0] = G_rest[0]
-    offs = offset[0].copy()
-    offs[0] = A.offsets[0]
-    e_par = np.concatenate([node_a[A.end_parents], node_b[B.end_parents]]).astype(np.int64)
-    e_off = np.concatenate([qrot(qconj(q[0, node_a[A.end_parents]]), A.end_offsets),
-                            qrot(qconj(q[1, node_b[B.end_parents]]), B.end_offsets)]) if e_par.size else np.zeros((0, 3))
-    meta = Skeleton(names, parents, offs, rest_local, e_par, e_off, None, A.unit, A.scale_to_m)
-    top = int(min((m for m in range(M) if kinds[m] == "pair"), key=lambda m: meta.depth[m]))
-    arrays = dict(joint=joint, node_a=node_a, node_b=node_b, src=src, q=q, tr_rot=tr_rot, rot_in=rot_in,
-                  trans_in=trans_in, offset=offset, length=length, rest_world_rot=G_rest)
-    for v in arrays.values():
-        v.setflags(write=False)
-    return MetaSkeleton(meta, A, B, alignment, a_is_source, kinds,
-                        pairs=tuple((int(joint[0, m]), int(joint[1, m])) for m in range(M) if kinds[m] == "pair"),
-                        demoted=tuple((int(a), int(b)) for a, b in sorted(demoted)), top=top, **arrays)
+
+def meta_conflict(A: Skeleton, B: Skeleton, pairs):
+    """``None`` when pairs ``[(a joint, b joint)]`` of A and B make an
+    unambiguous meta-skeleton, else ``(message, involved pairs)``: the check of
+    :func:`build_meta_skeleton` without an alignment, for code that repairs a
+    map (suggestion) before anything is built."""
+    def label(a, b):
+        return f"[{A.names[a]!r}, {B.names[b]!r}]"
+    try:
+        _meta_tree(A, B, list(pairs), label, lambda a, b: None)
+    except _Ambiguous as e:
+        return e.message, e.involved
+    return None
 
 
 def _node_label(node, A, B) -> str:

@@ -38,7 +38,7 @@ class SuggestedPair:
 
 
 def suggest_mapping(src: Skeleton, tgt: Skeleton, *, min_confidence: float = 0.3,
-                    source_motion=None, target_motion=None) -> list:
+                    source_motion=None, target_motion=None, for_morph: bool = False) -> list:
     """Suggested correspondence from ``src`` joints to ``tgt`` joints.
 
     Both skeletons are labelled anatomically (:func:`.body_labels.label_body`:
@@ -46,11 +46,13 @@ def suggest_mapping(src: Skeleton, tgt: Skeleton, *, min_confidence: float = 0.3
     given, vote for the facing) and joints whose labels agree are paired
     (:func:`.label_match.match_labels`).  Returns :class:`SuggestedPair`
     items in source joint order, a valid map (DESIGN.md); pairs under
-    ``min_confidence`` are left out.
+    ``min_confidence`` are left out.  ``for_morph``: a map the morph's
+    meta-skeleton accepts too (a game rig's IK feet stay unpaired: pairs must
+    nest the same way in both rigs), what the player asks for.
     """
     sl, tl = label_body(src, source_motion), label_body(tgt, target_motion)
     return [SuggestedPair(src.names[a], tgt.names[b], round(c, 3), why)
-            for a, b, c, why in match_labels(sl, tl) if c >= min_confidence]
+            for a, b, c, why in match_labels(sl, tl, for_morph) if c >= min_confidence]
 
 
 def suggestion_json(pairs, source: str = "", target: str = "") -> dict:

@@ -448,7 +448,8 @@ def set_character(session, key: str, loaded: LoadedCharacter):
         new = Session(a, b, session.mapping, session.settings, path=session.path, camera=session.camera)
     except (MappingError, ValueError):
         from ..core.suggest import suggest_mapping
-        sug = suggest_mapping(a.motion.skeleton, b.motion.skeleton, source_motion=a.motion, target_motion=b.motion)
+        sug = suggest_mapping(a.motion.skeleton, b.motion.skeleton, source_motion=a.motion, target_motion=b.motion,
+                              for_morph=True)
         if not sug:
             raise InputError(loaded.spec, "the map does not fit this character and no joint of A has a "
                                           "confident partner in B") from None

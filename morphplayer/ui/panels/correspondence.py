@@ -167,7 +167,7 @@ class CorrespondencePanel(Panel):
         from ...core.suggest import suggest_mapping
         ms, mt = scene_io.motions(self.session)
         ok, sug = self.app.guarded("suggest", suggest_mapping, ms.skeleton, mt.skeleton if mt is not None else None,
-                                   source_motion=ms, target_motion=mt)
+                                   source_motion=ms, target_motion=mt, for_morph=True)
         if not ok:
             return False
         pairs = [(p.source, p.target) for p in sug]
