@@ -35,12 +35,7 @@ class BodyStructure:
     ``tails``: other midline chains off the pelvis; ``cranial``: unit
     direction from the pelvis towards the head."""
     skeleton: Skeleton
-    P: np.ndarray
-    tip: np.ndarray
-    has_tip: np.ndarray
-    parents: np.ndarray
-    children: list
-    size: float
+    geometry: Geometry
     side: np.ndarray
     limbs: list
     loose: list
@@ -57,6 +52,14 @@ class BodyStructure:
     cranial: np.ndarray
     legless: bool = False
     notes: list = field(default_factory=list)
+
+    # The rest geometry's arrays (:class:`.body_symmetry.Geometry`), read by the labels.
+    P = property(lambda self: self.geometry.P)
+    tip = property(lambda self: self.geometry.tip)
+    has_tip = property(lambda self: self.geometry.has_tip)
+    parents = property(lambda self: self.geometry.parents)
+    children = property(lambda self: self.geometry.children)
+    size = property(lambda self: self.geometry.size)
 
     def subtree(self, j: int) -> list:
         return subtree(self.children, j)
@@ -139,9 +142,8 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
     for lm in limbs:
         lm.side *= flip
     centre = g.P[pelvis] if pelvis is not None else g.P[0]
-    return BodyStructure(skel, g.P, g.tip, g.has_tip, g.parents, g.children, g.size, side, limbs, loose, up,
-                         forward, left, floor, height, centre, pelvis, spine_path, head_path, tails, cranial,
-                         legless, notes)
+    return BodyStructure(skel, g, side, limbs, loose, up, forward, left, floor, height, centre, pelvis,
+                         spine_path, head_path, tails, cranial, legless, notes)
 
 
 def _up_and_floor(g: Geometry, limbs, pairs, n, notes):

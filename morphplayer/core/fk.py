@@ -13,6 +13,17 @@ from .skeleton import Skeleton
 from .transforms import compose_trs, qrot, quat_to_mat3
 
 
+def _batch(skel, local_rot):
+    """``(local_rot float64, lead shape, J, N)``: the rotations checked against
+    the skeleton, with the batch's leading shape and its size."""
+    local_rot = np.asarray(local_rot, dtype=np.float64)
+    lead = local_rot.shape[:-2]
+    J = skel.num_joints
+    if local_rot.shape[-2:] != (J, 4):
+        raise ValueError(f"local_rot has shape {local_rot.shape}, expected (..., {J}, 4)")
+    return local_rot, lead, J, (int(np.prod(lead)) if lead else 1)
+
+
 def fk(skel: Skeleton, local_rot: np.ndarray, root_pos: np.ndarray,
        local_pos: np.ndarray | None = None, out: tuple | None = None,
        local_scale: np.ndarray | None = None):
@@ -45,12 +56,7 @@ def fk(skel: Skeleton, local_rot: np.ndarray, root_pos: np.ndarray,
         out[0][...] = wr
         out[1][...] = wp
         return out
-    local_rot = np.asarray(local_rot, dtype=np.float64)
-    lead = local_rot.shape[:-2]
-    J = skel.num_joints
-    if local_rot.shape[-2:] != (J, 4):
-        raise ValueError(f"local_rot has shape {local_rot.shape}, expected (..., {J}, 4)")
-    N = int(np.prod(lead)) if lead else 1
+    local_rot, lead, J, N = _batch(skel, local_rot)
     L = np.ascontiguousarray(local_rot.reshape(N, J, 4).transpose(2, 1, 0))  # (4, J, N)
     if local_pos is None:
         T = np.broadcast_to(skel.offsets.T[:, :, None], (3, J, N))
@@ -111,12 +117,7 @@ def fk_affine(skel: Skeleton, local_rot: np.ndarray, root_pos: np.ndarray,
     matmul per level, no loop over frames (this path is only taken by clips that
     animate scale).
     """
-    local_rot = np.asarray(local_rot, dtype=np.float64)
-    lead = local_rot.shape[:-2]
-    J = skel.num_joints
-    if local_rot.shape[-2:] != (J, 4):
-        raise ValueError(f"local_rot has shape {local_rot.shape}, expected (..., {J}, 4)")
-    N = int(np.prod(lead)) if lead else 1
+    local_rot, lead, J, N = _batch(skel, local_rot)
     wr, _ = fk(skel, local_rot, root_pos, local_pos)   # rotations: the rigid path's, unchanged
     q = local_rot.reshape(N, J, 4)
     M = quat_to_mat3(q)                                   # (N, J, 3, 3) local rotations
