@@ -109,6 +109,7 @@ def label_body(skel: Skeleton, motion=None) -> BodyLabels:
             order[j] = k / max(len(chain) - 1, 1)
         _branches(st, lm, chain, seq, label, side, limb, order, lid)
     _midline(st, label, order)
+    _metacarpals(st, label)
     _digit_order(st, label, order)
     return BodyLabels(skel, label, side, order, limb, st, effectors, list(st.notes))
 
@@ -422,3 +423,33 @@ def _digit_order(st: BodyStructure, label, order):
             continue
         unit = float(np.linalg.norm(P[q] - P[par[q]]))  # the forearm or shin ends at the hand or foot
         order[j] = d / max(unit, 1e-9 * st.size)
+
+
+def _metacarpals(st: BodyStructure, label):
+    """Digits that start inside the palm or the sole.  A finger has three
+    phalanges, so a digit of four or more bones from the hand (MakeHuman's
+    metacarpal2 -> finger2-1..3) starts with a metacarpal, labelled hand; a
+    toe has two or three, so on a foot with three or more digits, a digit of
+    three or more bones starts with a metatarsal, labelled foot.  End markers
+    (bare leaves, Mixamo's HandIndex4) carry no bone and do not count."""
+    for h in range(len(label)):
+        if label[h] not in ("hand", "foot"):
+            continue
+        digit = "finger" if label[h] == "hand" else "toe"
+        chains = []
+        for c in st.children[h]:
+            if label[c] != digit:
+                continue
+            k, bones = c, 0
+            while True:
+                if st.children[k] or st.has_tip[k]:
+                    bones += 1
+                kids = [q for q in st.children[k] if label[q] == digit]
+                if not kids:
+                    break
+                k = max(kids, key=lambda q: len(st.subtree(q)))
+            chains.append((c, bones))
+        need = 4 if digit == "finger" else (3 if len(chains) >= 3 else 99)
+        for c, bones in chains:
+            if bones >= need:
+                label[c] = label[h]
