@@ -214,3 +214,25 @@ def test_time_warp_stretching_the_window_past_a_clip_is_one_line(tmp_path, capsy
                   "--length", "1.4", "--time-warp", "-o", str(out))
     assert rc == 2 and err.startswith(f"morphplayer: {walk}: the window (1.4 s, ") and "with time warp" in err
     assert len(err.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_default_window_fits_a_short_game_clip(tmp_path, capsys):
+    """A 1.25 s walk cycle is shorter than the 1.5 s default window: the
+    default shrinks to three quarters of the shorter clip (said on stderr),
+    while an explicit --length that does not fit is still refused."""
+    man = data_file("bvh/02_01.bvh")
+    knight = data_file("corpus/files/quaternius_knight.glb")
+    walk = f"{knight}#HumanArmature|Walking"
+    mp = tmp_path / "m.json"
+    assert main(["map", "suggest", str(man), walk, "-o", str(mp), "--for-morph"]) == 0
+    out = tmp_path / "k.bvh"
+    capsys.readouterr()
+    assert main(["transition", str(man), walk, "--map", str(mp), "-o", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "a window of 0.938 s" in err and out.exists()
+    rep = json.loads(out.with_name("k.report.json").read_text())
+    w = rep["window"]
+    assert (w["end"] - w["start"]) * rep["frame_time"] == pytest.approx(0.9375, abs=rep["frame_time"])
+    assert main(["transition", str(man), walk, "--map", str(mp), "-o", str(tmp_path / "x.bvh"),
+                 "--length", "1.5"]) == 2
+    assert "longer than B" in capsys.readouterr().err and not (tmp_path / "x.bvh").exists()

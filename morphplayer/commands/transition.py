@@ -42,6 +42,9 @@ from ..core.transition_plan import CURVES
 from .character_options import add_options, check_align, notes_clause, per_input, placement_note
 
 
+DEFAULT_LENGTH = 1.5  # seconds: the window a walk-to-walk morph reads well at
+
+
 def register(sub):
     p = sub.add_parser(
         "transition", help="morph motion A into motion B (different skeletons) and write the meta-skeleton BVH",
@@ -53,7 +56,9 @@ def register(sub):
     p.add_argument("--map", required=True, metavar="MAP.json", help="joint mapping file (A -> B or B -> A)")
     p.add_argument("--at", default="auto", metavar="auto|FA:FB",
                    help="where the window opens: 'auto' (best match, default) or frames FA:FB of A and B")
-    p.add_argument("--length", type=float, default=1.5, metavar="SEC", help="window length in seconds (1.5)")
+    p.add_argument("--length", type=float, default=None, metavar="SEC",
+                   help="window length in seconds (default 1.5, or three quarters of the shorter clip when "
+                        "that is shorter)")
     p.add_argument("--curve", default="smoothstep", choices=list(CURVES),
                    help="weight curve (smoothstep)")
     p.add_argument("--time-warp", action="store_true",
@@ -84,7 +89,7 @@ def run(args) -> int:
     if out.suffix.lower() != ".bvh":
         raise InputError(out, f"output must be a .bvh file, not {out.suffix or '(no suffix)'}")
     report_path = out.with_name(out.stem + ".report.json")
-    if not (math.isfinite(args.length) and args.length > 0):
+    if args.length is not None and not (math.isfinite(args.length) and args.length > 0):
         raise InputError("--length", f"must be a positive number of seconds, not {args.length:g}")
     try:
         at = parse_at(args.at)
@@ -98,7 +103,15 @@ def run(args) -> int:
                                           ((args.a, units[0], ups[0]), (args.b, units[1], ups[1])))
     pa, pb = split_spec(args.a)[0], split_spec(args.b)[0]
     mapping = read_mapfile(args.map)
-    L = float(args.length)
+    if args.length is None:
+        # A game clip is often shorter than the default window (a 1.25 s walk
+        # cycle): fit the window in both clips rather than refuse the defaults.
+        L = min(DEFAULT_LENGTH, 0.75 * min(ma.duration, mb.duration))
+        if L < DEFAULT_LENGTH:
+            print(f"morphplayer: a window of {L:.3g} s (three quarters of the shorter clip; "
+                  f"--length sets it)", file=sys.stderr)
+    else:
+        L = float(args.length)
     # Checked here, before the Session, so that each message names the file.
     for m, p, side in ((ma, pa, "A"), (mb, pb, "B")):
         if L > m.duration + 1e-9:

@@ -337,11 +337,15 @@ def match_labels(sl: BodyLabels, tl: BodyLabels, for_morph: bool = False):
             prio.append(p)
             conf.append(float(np.clip(c, 0.0, 1.0)))
             sw = {1: "left ", -1: "right ", 0: ""}[side]
-            how = "structure" if lab in ("pelvis", "thigh", "shin", "foot", "upper_arm", "forearm", "hand",
-                                         "clavicle", "toe") else "position along the chain"
+            how = ("structure" if lab in ("pelvis", "head", "thigh", "shin", "foot", "upper_arm", "forearm",
+                                          "hand", "clavicle")
+                   else "where the digit points, knuckles in order" if lab in ("finger", "toe")
+                   else "helper at the same place" if lab.startswith("extra:")
+                   else "position along the chain")
             names_say = "" if sim is None else ("; names agree" if sim >= 0.5 else
                                                 ("; names differ" if sim < 0 else ""))
-            why.append(f"{sw}{lab.replace('_', ' ')} on both ({how}){names_say}")
+            what = lab.split(":")[-1] + " helper" if lab.startswith("extra:") else lab.replace("_", " ")
+            why.append(f"{sw}{what} on both ({how}){names_say}")
     ps, pt = np.asarray(sl.skeleton.parents), np.asarray(tl.skeleton.parents)
     loose = frozenset([("s", j) for j in sl.effectors] + [("t", j) for j in tl.effectors])
     kept, kept_prio = _repair(pairs, prio, ps, pt, sl.skeleton.ancestors(), tl.skeleton.ancestors(), loose)
