@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .body_structure import BodyStructure, find_structure
+from .naming import parse_names
 from .skeleton import Skeleton
 
 __all__ = ["BodyLabels", "label_body", "SPINE_LABELS"]
@@ -76,6 +77,7 @@ class BodyLabels:
     structure: BodyStructure
     effectors: list = field(default_factory=list)
     notes: list = field(default_factory=list)
+    names: list = field(default_factory=list)  # parsed names (:func:`.naming.parse_names`), once per skeleton
 
     def full(self, j: int) -> str:
         lab, s = self.label[j], int(self.side[j])
@@ -92,6 +94,7 @@ def label_body(skel: Skeleton, motion=None) -> BodyLabels:
     """Labels for every joint of ``skel`` (module doc).  ``motion``: optional
     :class:`~.motion.Motion` of it (the facing vote uses its travel)."""
     st = find_structure(skel, motion)
+    parsed = parse_names(skel.names)  # once: decoration is stripped per skeleton
     J = skel.num_joints
     label = ["extra"] * J
     side = st.side.copy()
@@ -103,15 +106,15 @@ def label_body(skel: Skeleton, motion=None) -> BodyLabels:
         if lm.cls not in ("leg", "arm"):
             continue
         chain = lm.chain + ([effector_of[lid]] if lid in effector_of else [])
-        seq = _segments(st, chain, lm.cls, lm.helpers)
+        seq = _segments(st, chain, lm.cls, lm.helpers, parsed)
         for k, (j, lab) in enumerate(zip(chain, seq)):
             label[j], limb[j], side[j] = lab, lid, lm.side
             order[j] = k / max(len(chain) - 1, 1)
         _branches(st, lm, chain, seq, label, side, limb, order, lid)
-    _midline(st, label, order)
+    _midline(st, label, order, parsed)
     _metacarpals(st, label)
     _digit_order(st, label, order)
-    return BodyLabels(skel, label, side, order, limb, st, effectors, list(st.notes))
+    return BodyLabels(skel, label, side, order, limb, st, effectors, list(st.notes), parsed)
 
 
 # ---------------------------------------------------------------- limbs
@@ -157,7 +160,7 @@ def _ik_effectors(st: BodyStructure) -> dict:
     return out
 
 
-def _segments(st: BodyStructure, chain, cls, helpers) -> list:
+def _segments(st: BodyStructure, chain, cls, helpers, names) -> list:
     """Labels along a limb chain from the girdle out (module doc, step 4).
 
     Twist bones that split one bone into two collinear parts (Daz's
@@ -166,9 +169,7 @@ def _segments(st: BodyStructure, chain, cls, helpers) -> list:
     number) and the geometry agrees (straight on with its parent bone), the
     joint is a ``twist`` and the sequence goes on past it.  Geometry alone
     cannot tell a split bone from a straight knee in one rest pose."""
-    names = st.skeleton.names
-    from .naming import parse_names
-    parsed = parse_names([names[j] for j in chain])
+    parsed = [names[j] for j in chain]
     twist = [False] * len(chain)
     for i in range(1, len(chain)):
         # A twist: named so (Daz's lShldrTwist), or a second joint of the same
@@ -181,6 +182,7 @@ def _segments(st: BodyStructure, chain, cls, helpers) -> list:
                 if float(a @ b) / (np.linalg.norm(a) * np.linalg.norm(b)) > 0.95:
                     twist[i] = True
     keep = [j for j, t in zip(chain, twist) if not t]
+    helpers -= sum(twist[:helpers])  # (the helpers counted on the whole chain)
     labs = iter(_segments_plain(st, keep, cls, helpers))
     out = ["twist" if t else next(labs) for t in twist]
     # A bare leaf at the end of the digits (Mixamo's Toe_End): an end marker.
@@ -257,7 +259,7 @@ def _branches(st, lm, chain, seq, label, side, limb, order, lid):
                 labs = {d: digit for d in sub}
             elif seq[k] != "extra" and _collinear(P, j, c, chain, k):
                 labs = {d: ("twist" if d == c else "extra") for d in sub}
-            elif lm.cls == "arm" and k == tpos - 1 \
+            elif lm.cls == "arm" and tpos < len(chain) and k == tpos - 1 \
                     and np.linalg.norm(P[c] - P[chain[tpos]]) < np.linalg.norm(P[c] - P[j]):
                 # At the wrist, off the forearm's line: beside the hand (a thumb
                 # hanging from the forearm, parallel palm bones).
@@ -285,7 +287,7 @@ def _collinear(P, j, d, chain, k):
 
 
 # ---------------------------------------------------------------- midline
-def _midline(st: BodyStructure, label, order):
+def _midline(st: BodyStructure, label, order, parsed):
     if st.legless:
         return _midline_legless(st, label, order)
     P = st.P
@@ -325,8 +327,7 @@ def _midline(st: BodyStructure, label, order):
     head = None
     if neck_j:
         head = neck_j[-1]
-        names = st.skeleton.names
-        if len(neck_j) > 1 and not st.children[head] and not st.has_tip[head] and _is_end_marker(names[head]):
+        if len(neck_j) > 1 and not st.children[head] and not st.has_tip[head] and parsed[head].end:
             head = neck_j[-2]  # HeadTop_End and its kind: a marker, not a bone
     for j, o in zip(spine_j, _arc_order(P, [pelvis if pelvis is not None else spine_j[0]] + spine_j)[1:]):
         label[j] = "spine"
@@ -361,10 +362,6 @@ def _drop_detours(st, spine_j):
             drop.update((j, p))
     return [j for j in spine_j if j not in drop]
 
-
-def _is_end_marker(name: str) -> bool:
-    from .naming import parse_names
-    return bool(parse_names([name])[0].end)
 
 
 def _midline_legless(st: BodyStructure, label, order):

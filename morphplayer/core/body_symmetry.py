@@ -14,6 +14,7 @@ knows the facing).  numpy/scipy only.
 """
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,8 +60,12 @@ def geometry(skel: Skeleton) -> Geometry:
             if np.isnan(tip[p, 0]) or np.linalg.norm(E[e] - P[p]) > np.linalg.norm(tip[p] - P[p]):
                 tip[p] = E[e]
     has_tip = ~np.isnan(tip[:, 0])
-    allp = np.concatenate([P, tip[has_tip]]) if has_tip.any() else P
-    size = float(max(np.ptp(allp, axis=0).max(), 1e-9))
+    # The figure's size leaves out bare leaves hanging off the root (IK
+    # targets, trackers), which may stand anywhere in front of it.
+    body = np.ones(J, bool)
+    body[1:] = ~((par[1:] == 0) & ~has_tip[1:] & np.array([not children[j] for j in range(1, J)], bool))
+    body_pts = np.concatenate([P[body], tip[has_tip & body]]) if (has_tip & body).any() else P[body]
+    size = float(max(np.ptp(body_pts, axis=0).max(), 1e-300))
     bones = np.linalg.norm(P[1:] - P[par[1:]], axis=1) if J > 1 else np.ones(1)
     bones = bones[bones > 1e-6 * size]
     # Mirror tolerance: a fraction of the figure, but under a quarter of a
@@ -75,7 +80,7 @@ def geometry(skel: Skeleton) -> Geometry:
             if v > best + 1e-12:
                 best, nxt[j] = v, c
         ext[j] = best
-    return Geometry(P, tip, has_tip, par, children, size, tol, ext, nxt, allp)
+    return Geometry(P, tip, has_tip, par, children, size, tol, ext, nxt, body_pts)
 
 
 def subtree(children, j) -> list:
@@ -121,14 +126,16 @@ def mirror_plane(g: Geometry):
     subtrees it puts on opposite sides (a body's plane does, however its limbs
     are posed).  Files are modelled on their axes, most with X across the
     body (glTF, Blender, Maya, Z-up BVH alike), so another plane must do
-    clearly better.  Cost: linear in joints and in sibling pairs (a joint
-    with hundreds of children costs no more than its pairs alike)."""
+    clearly better.  Cost: joints times candidate planes (at most 63), plus
+    the alike sibling pairs (at most 4 J of them are kept)."""
     P, par, children, tol, ext = g.P, g.parents, g.children, g.tol, g.ext
     J = len(P)
     size = np.zeros(J, int)
     for j in range(J - 1, -1, -1):
         size[j] = 1 + sum(size[c] for c in children[j])
-    # Sibling pairs alike in size and reach, most alike first.
+    # Sibling pairs alike in size and reach (within 10%), most alike first.
+    # Sorted by (size, reach), a joint's partners follow it until the size
+    # changes or the reach grows past 1/0.9 of its own.
     alike = []
     for ch in children:
         if len(ch) < 2:
@@ -136,13 +143,10 @@ def mirror_plane(g: Geometry):
         chs = sorted(ch, key=lambda c: (size[c], ext[c]))
         for i, a in enumerate(chs):
             for b in chs[i + 1:]:
-                if size[b] != size[a]:
-                    break  # sorted by size: no more alike partners for a
-                if abs(ext[a] - ext[b]) <= 0.1 * max(ext[a], ext[b], 1e-12):
-                    alike.append((abs(ext[a] - ext[b]) / max(ext[a], ext[b], 1e-12), -size[a], a, b))
-                if len(alike) > 4 * J:
+                if size[b] != size[a] or ext[b] > ext[a] / 0.9 + 1e-300:
                     break
-    alike.sort()
+                alike.append((abs(ext[a] - ext[b]) / max(ext[a], ext[b], 1e-300), -size[a], a, b))
+    alike = heapq.nsmallest(4 * J, alike)  # (a joint with a thousand alike children: its best pairs)
     cands = [np.eye(3)[k] for k in range(3)]
     for _, _, a, b in alike[:60]:
         x, y = a, b
@@ -156,11 +160,11 @@ def mirror_plane(g: Geometry):
             cands.append(_unit(d))
     # Membership of each alike pair's subtrees (size >= 2), as mean operators.
     from scipy.sparse import csr_matrix
-    members = [[j] for j in range(J)]
-    for j in range(J - 1, 0, -1):
-        members[par[j]].extend(members[j])
     sib = [(a, b) for _, _, a, b in alike if size[a] >= 2]
     if sib:
+        members = [[j] for j in range(J)]
+        for j in range(J - 1, 0, -1):
+            members[par[j]].extend(members[j])
         rows = np.concatenate([np.full(size[a], i) for i, (a, _) in enumerate(sib)])
         cols_a = np.concatenate([members[a] for a, _ in sib])
         cols_b = np.concatenate([members[b] for _, b in sib])

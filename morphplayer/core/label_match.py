@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from .body_labels import BodyLabels
-from .naming import name_similarity, parse_names
+from .naming import name_similarity
 
 __all__ = ["match_labels"]
 
@@ -109,8 +109,8 @@ def _monotone(a_keys, b_keys, C=None, gap=None):
 def _chain_cost(sl, tl, S, T, ks, kt):
     """Cost of pairing chain joints: distance along the chain, less a bonus
     where the names say the same (CMU's Spine1 meets Mixamo's Spine1)."""
-    ns = parse_names([sl.skeleton.names[j] for j in S])
-    nt = parse_names([tl.skeleton.names[j] for j in T])
+    ns = [sl.names[j] for j in S]
+    nt = [tl.names[j] for j in T]
     C = np.abs(np.subtract.outer(np.asarray(ks, float), np.asarray(kt, float)))
     for a in range(len(S)):
         for b in range(len(T)):
@@ -196,8 +196,8 @@ def _match_fingers(sl, tl, cs, ct):
     from scipy.optimize import linear_sum_assignment
     fs = [_finger_feature(sl, c) for c in cs]
     ft = [_finger_feature(tl, c) for c in ct]
-    ns = parse_names([sl.skeleton.names[c[0]] for c in cs])
-    nt = parse_names([tl.skeleton.names[c[0]] for c in ct])
+    ns = [sl.names[c[0]] for c in cs]
+    nt = [tl.names[c[0]] for c in ct]
     C = np.zeros((len(cs), len(ct)))
     for a in range(len(cs)):
         for b in range(len(ct)):
@@ -246,11 +246,31 @@ def _nearest_paired(par, paired_mask):
     return out
 
 
-def _violations(pairs, ps, pt, anc_s, anc_t, loose=frozenset()):
-    """Indices of pairs whose nearest paired ancestors differ on the two sides,
-    or that cross ancestry with another pair.  Pairs with a joint in
-    ``loose`` (``(side, joint)``: IK effectors outside their limb's chain)
-    only have to keep clear of crossings."""
+def _uncross(pairs, prio, conf, anc_s, anc_t):
+    """The pairs kept when they are taken in order of priority (then
+    confidence) and each is kept only if it shares no joint with, and crosses
+    the ancestry of, none kept before; ``(pairs, prio)``.  O(P^2) in all."""
+    order = sorted(range(len(pairs)), key=lambda i: (-prio[i], -conf[i], i))
+    src, tgt, kept = [], [], []
+    for i in order:
+        a, b = pairs[i]
+        if src:
+            S, T = np.array(src), np.array(tgt)
+            clash = (S == a) | (T == b) | (anc_s[a, S] & anc_t[T, b]) | (anc_s[S, a] & anc_t[b, T])
+            if clash.any():
+                continue
+        src.append(a)
+        tgt.append(b)
+        kept.append(i)
+    kept.sort()
+    return [pairs[i] for i in kept], [prio[i] for i in kept]
+
+
+def _violations(pairs, ps, pt, loose=frozenset()):
+    """``[(i, qa, qb)]``: pairs ``i`` whose nearest paired ancestors differ on
+    the two sides (``qa``, ``qb``: those pairs' indices, -1 for none).  Pairs
+    with a joint in ``loose`` (``(side, joint)``: IK effectors outside their
+    limb's chain) are exempt.  O(P + J)."""
     if not pairs:
         return []
     src = np.array([a for a, _ in pairs])
@@ -270,28 +290,25 @@ def _violations(pairs, ps, pt, anc_s, anc_t, loose=frozenset()):
         qb = of_t.get(int(nt[b]), -1) if nt[b] >= 0 else -1
         if qa != qb:
             bad.append((i, qa, qb))
-    crossed = anc_s[src[:, None], src[None, :]] & anc_t[tgt[:, None], tgt[None, :]].T
-    for p, q in np.argwhere(crossed):
-        bad.append((int(q), int(p), -1))
     return bad
 
 
-def _repair(pairs, prio, ps, pt, anc_s, anc_t, loose=frozenset()):
-    """Drop pairs until none crosses ancestry and each hangs from the same
-    pair on both sides (IK effectors in ``loose`` excepted): of the pairs in
-    a violation, the one of lowest priority whose loss leaves the fewest."""
+def _repair(pairs, prio, ps, pt, loose=frozenset()):
+    """Drop pairs (crossing-free already) until each hangs from the same pair
+    on both sides (IK effectors in ``loose`` excepted): of the pairs in a
+    violation, the one of lowest priority whose loss leaves the fewest."""
     pairs = list(pairs)
     prio = list(prio)
     for _ in range(len(pairs) + 1):
-        bad = _violations(pairs, ps, pt, anc_s, anc_t, loose)
+        bad = _violations(pairs, ps, pt, loose)
         if not bad:
             break
         i, qa, qb = bad[0]
         cands = [c for c in {i, qa, qb} if c >= 0]
         best, best_key = None, None
-        for c in cands:
+        for c in sorted(cands):
             trial = pairs[:c] + pairs[c + 1:]
-            key = (prio[c], len(_violations(trial, ps, pt, anc_s, anc_t, loose)))
+            key = (prio[c], len(_violations(trial, ps, pt, loose)))
             if best_key is None or key < best_key:
                 best, best_key = c, key
         del pairs[best]
@@ -300,33 +317,43 @@ def _repair(pairs, prio, ps, pt, anc_s, anc_t, loose=frozenset()):
 
 
 def _morph_valid(pairs, prio, A, B):
-    """Drop pairs until the meta-skeleton of the morph can be built
-    (:func:`.meta_skeleton.meta_conflict`: an IK foot outside its leg's chain,
-    a control root above pairs that the other rig nests differently): of the
-    pairs the conflict names, the one of lowest priority (then the deepest)."""
+    """Drop pairs until the morph's meta-skeleton can be built both ways
+    (A into B and back: :func:`.meta_skeleton.meta_conflict`; an IK foot
+    outside its leg's chain, a control root above pairs that the other rig
+    nests differently): of the pairs a conflict names, the one of lowest
+    priority, then the deeper in both rigs (every other pair when it names
+    none)."""
     from .meta_skeleton import meta_conflict
     pairs, prio = list(pairs), list(prio)
-    for _ in range(len(pairs)):
-        hit = meta_conflict(A, B, pairs)
-        if hit is None:
+    for _ in range(len(pairs) + 1):
+        # Both ways each round, so the map and its reverse lose the same pairs.
+        if not pairs:
             break
-        involved = [pairs.index(pq) for pq in hit[1] if pq in pairs] or list(range(len(pairs)))
-        k = min(involved, key=lambda i: (prio[i], -B.depth[pairs[i][1]]))
+        there = meta_conflict(A, B, pairs)
+        back = meta_conflict(B, A, [(b, a) for a, b in pairs])
+        if there is None and back is None:
+            break
+        named = set((there or ("", ()))[1]) | {(a, b) for b, a in (back or ("", ()))[1]}
+        involved = [i for i, pq in enumerate(pairs) if pq in named] or list(range(len(pairs)))
+        k = min(involved, key=lambda i: (prio[i], -(A.depth[pairs[i][0]] + B.depth[pairs[i][1]]),
+                                         tuple(sorted((A.names[pairs[i][0]], B.names[pairs[i][1]])))))
         del pairs[k]
         del prio[k]
     return pairs
 
 
-def match_labels(sl: BodyLabels, tl: BodyLabels, for_morph: bool = False):
+def match_labels(sl: BodyLabels, tl: BodyLabels, for_morph: bool = False, min_confidence: float = 0.0):
     """``[(source joint, target joint, confidence, reason)]`` sorted by source
     joint: a valid one-to-one map between two labelled skeletons (module doc).
 
-    ``for_morph``: also a map the morph's meta-skeleton accepts (pairs nest
-    the same way in both rigs with no exception: a game rig's IK feet, which
-    retargeting places at its legs' ends, stay unpaired)."""
+    ``for_morph``: also a map the morph's meta-skeleton accepts, both ways
+    (pairs nest the same way in both rigs with no exception: a game rig's IK
+    feet, which retargeting places at its legs' ends, stay unpaired).
+    ``min_confidence``: pairs below it are left out before the repairs, so
+    the map is valid as returned."""
     gs, gt = _groups(sl), _groups(tl)
     pairs, prio, conf, why = [], [], [], []
-    ns, nt = parse_names(sl.skeleton.names), parse_names(tl.skeleton.names)
+    ns, nt = sl.names, tl.names
     for key in sorted(set(gs) & set(gt), key=lambda k: -_PAIRED[k[0]][0]):
         lab, side = key
         for a, b in _pairs_for_group(sl, tl, lab, gs[key], gt[key]):
@@ -346,12 +373,16 @@ def match_labels(sl: BodyLabels, tl: BodyLabels, for_morph: bool = False):
                                                 ("; names differ" if sim < 0 else ""))
             what = lab.split(":")[-1] + " helper" if lab.startswith("extra:") else lab.replace("_", " ")
             why.append(f"{sw}{what} on both ({how}){names_say}")
+    info = {pq: (c, w) for pq, c, w in zip(pairs, conf, why)}
+    keep = [i for i, c in enumerate(conf) if c >= min_confidence]
+    pairs, prio, conf = [pairs[i] for i in keep], [prio[i] for i in keep], [conf[i] for i in keep]
     ps, pt = np.asarray(sl.skeleton.parents), np.asarray(tl.skeleton.parents)
     loose = frozenset([("s", j) for j in sl.effectors] + [("t", j) for j in tl.effectors])
-    kept, kept_prio = _repair(pairs, prio, ps, pt, sl.skeleton.ancestors(), tl.skeleton.ancestors(), loose)
-    info = {pq: (c, w) for pq, c, w in zip(pairs, conf, why)}
-    extra = _extend_by_names(sl, tl, kept, ns, nt, info)
-    kept, kept_prio = kept + extra, kept_prio + [0] * len(extra)
+    kept, kept_prio = _uncross(pairs, prio, conf, sl.skeleton.ancestors(), tl.skeleton.ancestors())
+    kept, kept_prio = _repair(kept, kept_prio, ps, pt, loose)
+    extra = [pq for pq in _extend_by_names(sl, tl, kept, ns, nt, info) if info[pq][0] >= min_confidence]
+    if extra:  # (checked again: a helper both rigs name alike may nest differently below)
+        kept, kept_prio = _repair(kept + extra, kept_prio + [0] * len(extra), ps, pt, loose)
     if for_morph:
         kept = _morph_valid(kept, kept_prio, sl.skeleton, tl.skeleton)
     return sorted(((a, b, info[(a, b)][0], info[(a, b)][1]) for a, b in kept), key=lambda x: x[0])
@@ -361,7 +392,7 @@ def _extend_by_names(sl, tl, kept, ns, nt, info):
     """Joints left unpaired whose parents are paired to each other and whose
     names are the same (a helper both rigs share, like CMU's LeftFingerBase):
     paired too, root to leaf.  Such a pair hangs from the same pair on both
-    sides, so the map stays valid."""
+    sides; pairs below it may not, so the caller checks the map again."""
     ps, pt = sl.skeleton.parents, tl.skeleton.parents
     s2t = {a: b for a, b in kept}
     used_t = {b for _, b in kept}

@@ -52,7 +52,7 @@ def suggest_mapping(src: Skeleton, tgt: Skeleton, *, min_confidence: float = 0.3
     """
     sl, tl = label_body(src, source_motion), label_body(tgt, target_motion)
     return [SuggestedPair(src.names[a], tgt.names[b], round(c, 3), why)
-            for a, b, c, why in match_labels(sl, tl, for_morph) if c >= min_confidence]
+            for a, b, c, why in match_labels(sl, tl, for_morph, min_confidence)]
 
 
 def suggestion_json(pairs, source: str = "", target: str = "") -> dict:

@@ -183,3 +183,44 @@ def test_man_onto_knight_pairs_the_ik_feet_with_the_feet():
     assert pairs["LeftFoot"] == "Foot.L" and pairs["RightFoot"] == "Foot.R"
     assert pairs["LeftLeg"] == "LowerLeg.L" and pairs["RightUpLeg"] == "UpperLeg.R"
     assert "PoleTarget.L" not in pairs.values()
+
+
+def test_maps_are_symmetric_and_the_morph_builds_them_both_ways():
+    """Every ordered corpus pair: the map of B onto A is the inverse of A onto
+    B, and a --for-morph map builds the meta-skeleton both ways (the player
+    morphs A into B and back with one map), also when a confidence floor
+    leaves pairs out (the floor applies before the repairs)."""
+    from morphplayer.core.meta_skeleton import meta_conflict
+    corpus = _corpus()
+    for sname, _, sm, sl in corpus:
+        for tname, _, tm, tl in corpus:
+            if sname >= tname:
+                continue
+            S, T = sm.skeleton, tm.skeleton
+            for for_morph in (False, True):
+                there = {(a, b) for a, b, _, _ in match_labels(sl, tl, for_morph)}
+                back = {(b, a) for a, b, _, _ in match_labels(tl, sl, for_morph)}
+                assert there == back, (sname, tname, for_morph)
+            for floor in (0.0, 0.8):
+                pairs = [(a, b) for a, b, _, _ in match_labels(sl, tl, True, floor)]
+                if pairs:
+                    assert meta_conflict(S, T, pairs) is None, (sname, tname, floor)
+                    assert meta_conflict(T, S, [(b, a) for a, b in pairs]) is None, (sname, tname, floor)
+
+
+def test_a_two_bone_arm_with_a_helper_and_zero_length_bones():
+    """An arm of an upper arm and a forearm only, with a small helper at the
+    elbow and no hand (a review found it crashed): labels without a hand."""
+    names = ["hips", "lthigh", "lshin", "rthigh", "rshin", "chest", "luarm", "lfarm", "lhelp", "ruarm", "rfarm",
+             "rhelp", "head"]
+    par = [-1, 0, 1, 0, 3, 0, 5, 6, 7, 5, 9, 10, 5]
+    off = [[0, 10, 0], [1, 0, 0], [0, -5, 0], [-1, 0, 0], [0, -5, 0], [0, 3, 0], [1, 0, 0], [3, 0, 0],
+           [.2, .1, 0], [-1, 0, 0], [-3, 0, 0], [-.2, .1, 0], [0, 2, 0]]
+    s = Skeleton(names, par, off, None, [7, 10, 2, 4, 12], [[3, 0, 0], [-3, 0, 0], [0, -5, 0], [0, -5, 0], [0, 1, 0]])
+    lab = label_body(s).as_dict()
+    assert (lab["luarm"], lab["lfarm"], lab["lthigh"], lab["lshin"]) == ("L_upper_arm", "L_forearm", "L_thigh",
+                                                                        "L_shin")
+    assert (lab["ruarm"], lab["rfarm"]) == ("R_upper_arm", "R_forearm") and lab["hips"] == "pelvis"
+    pairs = suggest_mapping(s, s)
+    assert [(p.source, p.target) for p in pairs] == [(n, n) for n in names if n not in ("lhelp", "rhelp")] or \
+        all(p.source == p.target for p in pairs)

@@ -30,14 +30,30 @@ POOLED = {"within": 1.0, "unseen": 0.97, "cross": 1.0}
 
 
 def assert_valid(pairs, src: Skeleton, tgt: Skeleton):
+    """One-to-one, no crossed ancestry, and every pair hanging from the same
+    pair on both sides (its nearest paired ancestor), as the meta-skeleton
+    needs; written here independently of the code under test."""
     si = [src.index[p.source] for p in pairs]
     ti = [tgt.index[p.target] for p in pairs]
     assert len(set(si)) == len(si), "a source joint is used twice"
     assert len(set(ti)) == len(ti), "a target joint is used twice (one-to-many)"
     A, B = src.ancestors(), tgt.ancestors()
-    for x, (a, ma) in enumerate(zip(si, ti)):
+    for a, ma in zip(si, ti):
         for b, mb in zip(si, ti):
             assert not (A[a, b] and B[mb, ma]), f"crossed ancestry: {src.names[a]} / {src.names[b]}"
+    s2t = dict(zip(si, ti))
+
+    def anchor(skel, j, paired):
+        p = skel.parents[j]
+        while p >= 0 and p not in paired:
+            p = skel.parents[p]
+        return p
+
+    t2s = {t: s for s, t in s2t.items()}
+    for a, b in s2t.items():
+        pa, pb = anchor(src, a, s2t), anchor(tgt, b, t2s)
+        assert (pa < 0 and pb < 0) or (pa >= 0 and s2t[pa] == pb), \
+            f"{src.names[a]} -> {tgt.names[b]} hangs from different pairs"
     assert all(0.0 <= p.confidence <= 1.0 and p.reason for p in pairs)
 
 
