@@ -365,10 +365,57 @@ class MorphRig:
         """Meta pose(s), the readable way: ``(local_rot (N, M, 4), root_pos (N, 3),
         local_pos (N, M, 3))`` in meta joint order (``local_pos[:, 0]`` = root_pos),
         for clip times ``ta``, ``tb`` and weights ``w`` (each ``(N,)``)."""
-        meta = self.meta
         ta, tb, w = (np.atleast_1d(np.asarray(x, np.float64)) for x in (ta, tb, w))
         N = max(ta.shape[0], tb.shape[0], w.shape[0])
         ta, tb, w = (np.broadcast_to(x, (N,)) for x in (ta, tb, w))
+        Ls, roots, offs = self.side_poses(ta, tb)
+        lr = qslerp(Ls[0], Ls[1], w[:, None])
+        root = roots[0] + w[:, None] * (roots[1] - roots[0])
+        la, lb = (np.linalg.norm(o, axis=-1) for o in offs)
+        v = offs[0] + w[:, None, None] * (offs[1] - offs[0])
+        n = np.linalg.norm(v, axis=-1, keepdims=True)
+        ln = la + w[:, None] * (lb - la)
+        lp = v * (ln[..., None] / np.maximum(n, 1e-12))
+        lp[:, 0] = root
+        return lr, root, lp
+
+    def skin_pose(self, lr, lp, w, skin: bool = True) -> RigOutput:
+        """World matrices, bone lengths and skinning matrices of N given meta
+        poses -- ``lr (N, M, 4)``, ``lp (N, M, 3)`` (``lp[:, 0]`` the root) in
+        meta joint order, as :meth:`pose` returns them -- with the figures'
+        scales and dissolve at weights ``w (N,)``: another blend's poses
+        (:mod:`.inertialize`) drawn like this one's."""
+        lr = np.asarray(lr, np.float64)[:, self.order]
+        lp = np.asarray(lp, np.float64)[:, self.order]
+        N, M = lr.shape[0], self.M
+        w = np.broadcast_to(np.asarray(w, np.float64).reshape(-1), (N,))
+        lm = np.zeros((N, M, 4, 4))
+        lm[..., 3, 3] = 1.0
+        lm[..., :3, 3] = lp
+        lm[..., :3, :3] = (np.matmul((lr[..., :, None] * lr[..., None, :]).reshape(N, M, 16), _K_ROT)
+                           .reshape(N, M, 3, 3))
+        ln = np.linalg.norm(lp, axis=-1)
+        ln[:, 0] = 0.0
+        W = self._fk(lm, N)
+        out_sk = [None, None]
+        sig = [None, None]
+        if skin:
+            sg_ = self._sig0 + w[:, None] * self._sig1
+            G = W[:, self._sk_nodes]
+            G[..., :3, :3] *= sg_[..., None, None]
+            sk = np.matmul(G, self._C)
+            ka = self._K[0]
+            out_sk = [sk[:, :ka], sk[:, ka:]]
+            sig = [sg_[:, :ka], sg_[:, ka:]]
+        return RigOutput(W[:, self.rank], ln[:, self.rank], out_sk, sig)
+
+    def side_poses(self, ta, tb):
+        """Each side alone in meta frames at its clip times ``ta``, ``tb`` (each
+        ``(N,)``): ``(L, root, off)``, lists over the sides A, B of meta local
+        rotations ``(N, M, 4)``, root positions ``(N, 3)`` (B's re-aligned) and
+        bone offsets ``(N, M, 3)`` (zero where the side lacks the joint)."""
+        meta = self.meta
+        N = ta.shape[0]
         Ls, roots, offs = [], [], []
         for s, (m, t) in enumerate(zip(self.motions, (ta, tb))):
             mode = "loop" if self.loops[s] else "clamp"
@@ -386,15 +433,7 @@ class MorphRig:
             ti = meta.trans_in[s]
             o = np.where((ti >= 0)[None, :, None], qrot(meta.tr_rot[s][None], tr[:, np.maximum(ti, 0)]), 0.0)
             offs.append(o)
-        lr = qslerp(Ls[0], Ls[1], w[:, None])
-        root = roots[0] + w[:, None] * (roots[1] - roots[0])
-        la, lb = (np.linalg.norm(o, axis=-1) for o in offs)
-        v = offs[0] + w[:, None, None] * (offs[1] - offs[0])
-        n = np.linalg.norm(v, axis=-1, keepdims=True)
-        ln = la + w[:, None] * (lb - la)
-        lp = v * (ln[..., None] / np.maximum(n, 1e-12))
-        lp[:, 0] = root
-        return lr, root, lp
+        return Ls, roots, offs
 
     # ------------------------------------------------------------ fast path
     def _buffers(self, N: int) -> dict:
