@@ -1,5 +1,6 @@
 """``morphplayer transition A B --map MAP.json [--at auto|FA:FB] [--length SEC]
-[--curve NAME] [--time-warp] -o OUT.bvh``: the morph from A to B as a BVH.
+[--curve NAME] [--time-warp] [--blend crossfade|inertialize] -o OUT.bvh``: the
+morph from A to B as a BVH.
 
 OUT.bvh holds the meta-skeleton (:mod:`morphplayer.core.meta_skeleton`) at
 A's frame time: A's frames up to the window, the window (both clips blended,
@@ -9,12 +10,21 @@ channels (their translation), the others three; the root six.  Beside it
 ``OUT.report.json`` (DESIGN.md)::
 
     {"joints": [{"name", "a", "b"}], "window": {"start", "end"},
-     "frame_time": dt, "a_time": [...], "b_time": [...], "weights": [...]}
+     "frame_time": dt, "a_time": [...], "b_time": [...], "weights": [...],
+     "blend": "inertialize"}
 
 ``a``/``b`` name the joint in A / B (null where it has none); ``window`` holds
 the first and last OUT frame inside the window; ``a_time[k]``/``b_time[k]``
 are the clip times (seconds) sampled for OUT frame k, null where that clip
 is not shown (weight 1 / 0); ``weights[k]`` is the morph weight ``w``.
+
+``--blend`` (``crossfade``, the default, the paper's): both clips are sampled
+through the window and blended by ``w``.  ``inertialize``
+(:mod:`morphplayer.core.inertialize`): B from the window's first frame on,
+the offset from where A was decaying to zero by the window's end; A is not
+sampled after the switch (``a_time`` null), ``weights`` is the figure's
+shape weight and ``--curve`` is unused; the report then ends with
+``"blend": "inertialize"`` (a crossfade's report has no ``blend``).
 
 ``--at auto`` (default) picks the best-matching frames
 (:mod:`morphplayer.core.motion_match`) among the windows that fit both
@@ -58,6 +68,8 @@ def register(sub):
                    help="weight curve (smoothstep)")
     p.add_argument("--time-warp", action="store_true",
                    help="lock the two gait cycles through the window (rates eased from A's to B's cadence)")
+    p.add_argument("--blend", default="crossfade", metavar="crossfade|inertialize",
+                   help="crossfade both clips (default) or switch to B and decay the offset (inertialize)")
     p.add_argument("-o", "--output", required=True, metavar="OUT.bvh", help="output BVH file")
     p.add_argument("--quiet", action="store_true", help="no summary on stderr")
     add_options(p, "A,B")
@@ -78,6 +90,7 @@ def run(args) -> int:
     from ..core.units import into_file_frame
     from ..io.load import load_placed, split_spec
     from ..io.mapfile import read_mapfile
+    from ..core.inertialize import BLENDS
     from ..player.session import Character, Session, TransitionSettings, parse_at
 
     out = Path(args.output)
@@ -86,6 +99,8 @@ def run(args) -> int:
     report_path = out.with_name(out.stem + ".report.json")
     if not (math.isfinite(args.length) and args.length > 0):
         raise InputError("--length", f"must be a positive number of seconds, not {args.length:g}")
+    if args.blend not in BLENDS:
+        raise InputError("--blend", f"must be one of {', '.join(BLENDS)}, not {args.blend!r}")
     try:
         at = parse_at(args.at)
     except ValueError as e:
@@ -119,7 +134,8 @@ def run(args) -> int:
             raise InputError(p, f"--align-pose: {e}") from None
     try:
         session = Session(chars[0], chars[1], mapping,
-                          TransitionSettings(at, L, args.curve, bool(args.time_warp)), path=args.map)
+                          TransitionSettings(at, L, args.curve, bool(args.time_warp), args.blend),
+                          path=args.map)
     except WindowError as e:  # --at auto: no window fits (time warp can stretch it past a clip)
         raise InputError((pa, pb)[e.side], f"{e}; use a shorter --length") from None
     meta, plan, rig = session.meta, session.plan, session.rig
@@ -138,10 +154,18 @@ def run(args) -> int:
     n = int(math.floor(total * fps + 1e-6)) + 1
     t = np.arange(n) / fps
     ta, tb, w = plan.times(t)
+    inert = session.inertial
     lr, root, lp = [], [], []
     for s in range(0, n, 4096):  # bounded memory for long clips
-        r = rig.pose(ta[s:s + 4096], tb[s:s + 4096], w[s:s + 4096])
+        if inert is None:
+            r = rig.pose(ta[s:s + 4096], tb[s:s + 4096], w[s:s + 4096])
+        else:
+            r = inert.pose(t[s:s + 4096])
         lr.append(r[0]); root.append(r[1]); lp.append(r[2])
+    a_used = w < 1.0
+    if inert is not None:
+        w = inert.weight(t)
+        a_used = t <= plan.start + 1e-12
     motion = Motion(meta.skeleton, fps, np.concatenate(lr), np.concatenate(root), np.concatenate(lp),
                     f"{ma.name or pa.stem} -> {mb.name or pb.stem}")
     sa, sb = rig.sample_times(ta, tb)
@@ -151,10 +175,12 @@ def run(args) -> int:
         "joints": meta.joint_names(),
         "window": {"start": int(inside[0]) if inside.size else None, "end": int(inside[-1]) if inside.size else None},
         "frame_time": _r(1.0 / fps, 12),
-        "a_time": [_r(x) if wk < 1.0 else None for x, wk in zip(sa.tolist(), w.tolist())],
+        "a_time": [_r(x) if used else None for x, used in zip(sa.tolist(), a_used.tolist())],
         "b_time": [_r(x) if wk > 0.0 else None for x, wk in zip(sb.tolist(), w.tolist())],
         "weights": [_r(x) for x in w.tolist()],
     }
+    if args.blend != "crossfade":  # a crossfade's report stays as it was
+        report["blend"] = args.blend
     text = format_bvh(into_file_frame(motion, place_a))  # A's units and up axis
     rep = json.dumps(report, indent=1) + "\n"
     wrote_report = False
@@ -173,6 +199,8 @@ def run(args) -> int:
         notes += [f"{side} aligns on {c.align_note}" for side, c in zip("AB", session.characters)
                   if c.align_frame is not None]
         how = f"auto, cost {cost:.4g}" if cost is not None else "manual"
+        if args.blend != "crossfade":
+            how += f", {args.blend}"
         print(f"morphplayer: wrote {out} ({n} frames, {meta.num_joints} meta joints; window frames "
               f"{report['window']['start']}..{report['window']['end']}, A {plan.a_start:.3f} s -> "
               f"B {plan.b_start:.3f} s ({how})) and {report_path.name}{notes_clause(notes)}", file=sys.stderr)

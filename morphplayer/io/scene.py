@@ -26,7 +26,9 @@ A scene file (``*.scene.json``, UTF-8 JSON), version 1::
 - ``map``: the joint mapping file (either direction, A -> B or B -> A).
 - ``transition``: ``at`` -- ``"auto"``, ``"FA:FB"`` or ``[FA, FB]`` (frame
   indices of A and B where the window opens); ``length`` seconds (> 0);
-  ``curve`` -- ``smoothstep``, ``cosine`` or ``linear``; ``time_warp``.
+  ``curve`` -- ``smoothstep``, ``cosine`` or ``linear``; ``time_warp``;
+  ``blend`` -- ``crossfade`` (default) or ``inertialize``
+  (:mod:`morphplayer.core.inertialize`).
   Missing keys take :class:`~morphplayer.player.session.TransitionSettings`' defaults.
 - ``camera``: ``follow`` (bool), ``yaw``/``pitch``/``fov`` degrees (read by
   the viewer and the renderer, not the session).
@@ -50,6 +52,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..core.inertialize import BLENDS
 from ..core.transition_plan import CURVES
 from .textfile import parse_json, read_small_text
 from ..errors import InputError, safe_child_path
@@ -123,6 +126,7 @@ SCENE_KEYS: dict = {
         "length": Key("number", positive=True, doc="window length, seconds"),
         "curve": Key("choice", choices=CURVES),
         "time_warp": Key("bool"),
+        "blend": Key("choice", choices=BLENDS, doc="crossfade (default) or inertialize"),
     },
     "camera": {
         "follow": Key("bool"), "yaw": Key("number"), "pitch": Key("number"),

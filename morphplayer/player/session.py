@@ -9,8 +9,10 @@ A :class:`Session` is what the viewer and the renderer talk to.  It holds
   either direction: a map written B -> A serves too), from which it builds
   the alignment, the meta-skeleton and the :class:`~morphplayer.core.blend.MorphRig`;
 - the transition settings (:class:`TransitionSettings`: where, how long,
-  which weight curve, time warping) and from them the
-  :class:`~morphplayer.core.transition_plan.TransitionPlan` and B's re-alignment;
+  which weight curve, time warping, which blend) and from them the
+  :class:`~morphplayer.core.transition_plan.TransitionPlan`, B's re-alignment
+  and, for ``blend="inertialize"``, the
+  :class:`~morphplayer.core.inertialize.Inertialization`;
 - a clock (time, playing, speed, looping over the timeline).
 
 The UI changes things only through intent methods -- :meth:`set_transition`,
@@ -46,6 +48,7 @@ import numpy as np
 
 from ..core.alignment import align
 from ..core.blend import MorphRig
+from ..core.inertialize import BLENDS, Inertialization, shape_weight
 from ..core.transition_plan import CURVES, TransitionPlan
 from ..core.correspondence import Mapping
 from ..core.meta_skeleton import bind_for_morph, build_meta_skeleton
@@ -143,12 +146,16 @@ class TransitionSettings:
         ``(a_frame, b_frame)`` frame indices of the two clips (numbers; may be
         fractional) where the window opens;
     length: window length, seconds; curve: weight curve (:data:`CURVES`);
-    time_warp: lock the two gait cycles through the window (past the paper).
+    time_warp: lock the two gait cycles through the window (past the paper);
+    blend: ``"crossfade"`` (the paper's: both clips blended by ``w``) or
+    ``"inertialize"`` (switch to B as the window opens and decay the offset,
+    :mod:`morphplayer.core.inertialize`; ``curve`` is then unused).
     """
     at: object = "auto"
     length: float = 1.5
     curve: str = "smoothstep"
     time_warp: bool = False
+    blend: str = "crossfade"
 
     def __post_init__(self):
         at = self.at
@@ -170,6 +177,8 @@ class TransitionSettings:
         if self.curve not in CURVES:
             raise ValueError(f"unknown curve {self.curve!r} (one of {', '.join(CURVES)})")
         object.__setattr__(self, "time_warp", bool(self.time_warp))
+        if self.blend not in BLENDS:
+            raise ValueError(f"unknown blend {self.blend!r} (one of {', '.join(BLENDS)})")
 
 
 # --------------------------------------------------------------------- frames
@@ -337,22 +346,26 @@ class Session(Clock):
         return None if None in self._periods else self._periods
 
     def weight_at(self, t) -> float:
+        if self.inertial is not None:
+            return float(self.inertial.weight(float(t)))
         return float(self.plan.times(float(t))[2])
 
     def weight_curve(self, n: int = 64) -> list:
-        """``[(u, w(u))]`` across the window, for drawing."""
+        """``[(u, w(u))]`` across the window, for drawing (inertialization: the
+        figure's shape weight, :func:`~morphplayer.core.inertialize.shape_weight`)."""
         from ..core.transition_plan import weight
         u = np.linspace(0.0, 1.0, max(int(n), 2))
-        return list(zip(u.tolist(), np.asarray(weight(u, self.settings.curve)).tolist()))
+        w = shape_weight(u, 1.0) if self.settings.blend == "inertialize" else weight(u, self.settings.curve)
+        return list(zip(u.tolist(), np.asarray(w).tolist()))
 
     # Clock intents (play, pause, seek, step, set_speed, set_loop, advance): player.clock.Clock
 
     # ------------------------------------------------------------ intents: morph
-    def set_transition(self, at=None, length=None, curve=None, time_warp=None):
+    def set_transition(self, at=None, length=None, curve=None, time_warp=None, blend=None):
         """Change any of the transition settings (None: keep); see
         :class:`TransitionSettings`.  Bad values raise ValueError and change nothing."""
-        kw = {k: v for k, v in (("at", at), ("length", length), ("curve", curve), ("time_warp", time_warp))
-              if v is not None}
+        kw = {k: v for k, v in (("at", at), ("length", length), ("curve", curve), ("time_warp", time_warp),
+                                ("blend", blend)) if v is not None}
         new = replace(self.settings, **kw)
         old = self.settings
         self.settings = new
@@ -397,9 +410,19 @@ class Session(Clock):
         t = self.time if t is None else float(t)
         ta, tb, w = self.plan.times(t)
         rig = self.rig
-        out = rig.evaluate1(ta, tb, w)
+        inert = self.inertial
+        if inert is not None and self.plan.start < t:
+            # inertialization: B from the switch on, its offset from A decaying
+            w = float(inert.weight(t))
+            if w < 1.0:
+                lr, _, lp, _ = inert.pose(np.array([t]))
+                out = rig.skin_pose(lr, lp, [w])
+            else:
+                out = rig.evaluate1(ta, tb, 1.0)
+        else:
+            out = rig.evaluate1(ta, tb, w)
         a_t = b_t = None
-        if w < 1.0:
+        if w < 1.0 and not (inert is not None and t > self.plan.start):  # A is not sampled after the switch
             a_t = self._clip_time(0, ta)
         if w > 0.0:
             b_t = self._clip_time(1, tb)
@@ -416,9 +439,16 @@ class Session(Clock):
         uploads them every frame wants; the earlier batch then shows this frame."""
         times = np.asarray(times, np.float64).reshape(-1)
         ta, tb, w = self.plan.times(times)
-        out = self.rig.evaluate(ta, tb, w, out=None if out is None else out._out)
+        inert = self.inertial
+        if inert is not None:
+            lr, _, lp, w = inert.pose(times)
+            out = self.rig.skin_pose(lr, lp, w)
+            a_used = times <= self.plan.start
+        else:
+            out = self.rig.evaluate(ta, tb, w, out=None if out is None else out._out)
+            a_used = w < 1.0
         sa, sb = self.rig.sample_times(ta, tb)
-        a_t = np.where(w < 1.0, sa, np.nan)
+        a_t = np.where(a_used, sa, np.nan)
         b_t = np.where(w > 0.0, sb, np.nan)
         chars = (CharacterFrame(out.skin[0], out.sigma[0], 1.0 - w), CharacterFrame(out.skin[1], out.sigma[1], w))
         return FrameBatch(times, w, a_t, b_t, chars, out)
@@ -524,6 +554,7 @@ class Session(Clock):
             ta0, tb0 = fa / ma.fps, fb / mb.fps
         self.plan = TransitionPlan(ta0, tb0, st.length, st.curve, self._warp_periods())
         self.rig.realign(self.plan)
+        self.inertial = Inertialization(self.rig, self.plan) if st.blend == "inertialize" else None
 
     # ------------------------------------------------------------ loading
     @classmethod

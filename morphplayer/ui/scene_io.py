@@ -504,19 +504,24 @@ def curve_names() -> list:
     return list(CURVES)
 
 
+def blend_names() -> list:
+    from ..core.inertialize import BLENDS
+    return list(BLENDS)
+
+
 def transition_settings(session) -> dict:
     """``{"at": (a frame, b frame), "auto": bool, "length": s, "curve": name,
-    "time_warp": bool}``; ``at`` is where the window opens now (the best
+    "time_warp": bool, "blend": name}``; ``at`` is where the window opens now (the best
     match's frames when automatic)."""
     st, plan = session.settings, session.plan
     fa, fb = session.a.motion.fps, session.b.motion.fps
     at = (int(round(plan.a_start * fa)), int(round(plan.b_start * fb)))
     return {"at": at, "auto": st.at == "auto", "length": st.length, "curve": st.curve,
-            "time_warp": st.time_warp}
+            "time_warp": st.time_warp, "blend": st.blend}
 
 
 def set_transition(session, **changes) -> None:
-    """``at=(i, j) | "auto"``, ``length=``, ``curve=``, ``time_warp=``; bad
+    """``at=(i, j) | "auto"``, ``length=``, ``curve=``, ``time_warp=``, ``blend=``; bad
     values raise (ValueError) and change nothing."""
     at = changes.get("at")
     if at is not None and at != "auto":
@@ -558,8 +563,12 @@ def candidates(session) -> list:
 
 
 def weights(session, u):
-    """``w(u)`` of the session's curve for ``u`` in 0..1."""
+    """``w(u)`` of the session's curve for ``u`` in 0..1 (inertialization: the
+    figure's shape weight)."""
+    from ..core.inertialize import shape_weight
     from ..core.transition_plan import weight
+    if getattr(session.settings, "blend", "crossfade") == "inertialize":
+        return np.asarray(shape_weight(np.asarray(u, np.float64), 1.0))
     return np.asarray(weight(np.asarray(u, np.float64), session.settings.curve))
 
 
@@ -723,6 +732,8 @@ def transition_file_settings(session):
     out = {"at": at, "length": _num(st.length), "curve": st.curve}
     if st.time_warp:
         out["time_warp"] = True
+    if st.blend != "crossfade":
+        out["blend"] = st.blend
     return out
 
 

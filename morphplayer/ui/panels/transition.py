@@ -5,7 +5,7 @@
   clicking a cell picks ``(i, j)``; the ranked automatic candidates are
   marked and listed (a row click picks one); *auto* follows the best;
 - window length (seconds), curve (smoothstep / cosine / linear) with its
-  plot ``w(u)``, time warp on/off.
+  plot ``w(u)``, blend (crossfade / inertialize), time warp on/off.
 
 Nothing here computes a distance or a weight: the matrix, the candidates
 and ``w(u)`` come from the session (:mod:`morphplayer.ui.scene_io`).
@@ -106,6 +106,15 @@ class TransitionPanel(Panel):
         changed, cur = imgui.combo("curve", cur, curves)
         if changed:
             app.set_transition(curve=curves[cur])
+        blends = scene_io.blend_names()
+        cur = blends.index(tr.get("blend", blends[0])) if tr.get("blend") in blends else 0
+        imgui.set_next_item_width(-90 * app.scale)
+        changed, cur = imgui.combo("blend", cur, blends)
+        self.remember("blend")
+        if changed:
+            app.set_transition(blend=blends[cur])
+        _tip("crossfade: both clips blended through the window; inertialize: switch to B at once "
+             "and let the offset from A decay (Bollo's quintic)")
         changed, tw = imgui.checkbox("time warp", bool(tr.get("time_warp", False)))
         self.remember("time_warp")
         if changed:

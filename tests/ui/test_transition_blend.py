@@ -1,0 +1,28 @@
+"""The transition panel's blend choice (crossfade / inertialize)."""
+import numpy as np
+import pytest
+
+from morphplayer.core.inertialize import shape_weight
+from morphplayer.ui import scene_io
+
+pytestmark = pytest.mark.usefixtures("demo_scene")
+SIZE = (1280, 720)
+
+
+def test_blend_choice(make_ui):
+    ui, d = make_ui(SIZE)
+    s, panel = ui.app.session, ui.app.panels["transition"]
+    assert "blend" in panel.rects and scene_io.transition_settings(s)["blend"] == "crossfade"
+    assert ui.app.set_transition(blend="inertialize")
+    assert s.settings.blend == "inertialize" and s.inertial is not None
+    assert scene_io.transition_settings(s)["blend"] == "inertialize"
+    u = np.linspace(0, 1, 9)
+    assert np.allclose(scene_io.weights(s, u), shape_weight(u, 1.0))  # the plot shows the figure's weight
+    assert scene_io.transition_file_settings(s)["blend"] == "inertialize"
+    s.seek(0.5 * sum(s.window))
+    d.frames(2)
+    assert ui.app.last_error is None or "blend" not in str(ui.app.last_error)
+    # a bad value is refused and nothing changes
+    assert not ui.app.set_transition(blend="dead")
+    assert s.settings.blend == "inertialize"
+    assert ui.app.set_transition(blend="crossfade") and s.inertial is None
