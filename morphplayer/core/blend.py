@@ -409,15 +409,18 @@ class MorphRig:
             sig = [sg_[:, :ka], sg_[:, ka:]]
         return RigOutput(W[:, self.rank], ln[:, self.rank], out_sk, sig)
 
-    def side_poses(self, ta, tb):
+    def side_poses(self, ta, tb, sides=(0, 1)):
         """Each side alone in meta frames at its clip times ``ta``, ``tb`` (each
         ``(N,)``): ``(L, root, off)``, lists over the sides A, B of meta local
         rotations ``(N, M, 4)``, root positions ``(N, 3)`` (B's re-aligned) and
-        bone offsets ``(N, M, 3)`` (zero where the side lacks the joint)."""
+        bone offsets ``(N, M, 3)`` (zero where the side lacks the joint); a side
+        not in ``sides`` is not sampled (None)."""
         meta = self.meta
-        N = ta.shape[0]
-        Ls, roots, offs = [], [], []
+        Ls, roots, offs = [None, None], [None, None], [None, None]
         for s, (m, t) in enumerate(zip(self.motions, (ta, tb))):
+            if s not in sides:
+                continue
+            N = t.shape[0]
             mode = "loop" if self.loops[s] else "clamp"
             lr, rp, lp = m.sample(t, mode)
             if self.loops[s] and m.num_frames > 1:
@@ -426,13 +429,13 @@ class MorphRig:
             L = qmul(qmul(meta.tr_rot[s][None], x), meta.q[s][None])
             if s == 1:
                 L[:, 0] = qmul(self._yq, L[:, 0])
-            Ls.append(L)
-            roots.append(rp @ self._side_R[s].T + self._side_T[s])
+            Ls[s] = L
+            roots[s] = rp @ self._side_R[s].T + self._side_T[s]
             tr = m.skeleton.offsets if lp is None else lp
             tr = np.broadcast_to(tr, (N,) + m.skeleton.offsets.shape)
             ti = meta.trans_in[s]
             o = np.where((ti >= 0)[None, :, None], qrot(meta.tr_rot[s][None], tr[:, np.maximum(ti, 0)]), 0.0)
-            offs.append(o)
+            offs[s] = o
         return Ls, roots, offs
 
     # ------------------------------------------------------------ fast path

@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .transforms import qbetween, qconj, qfrom_axis_angle, qmul, qrot
+from .transforms import qbetween, qconj, qfrom_axis_angle, qmul
 
 __all__ = ["BLENDS", "quintic_params", "quintic", "shape_weight", "Inertialization"]
 
@@ -110,6 +110,16 @@ def _vector_offset(d_now, d_prev, h):
     return x0, n, np.where(some, (x0 - np.sum(d_prev * n, axis=-1)) / h, 0.0)
 
 
+def _rotate(axis, angle, v):
+    """``v (N, M, 3)`` rotated by ``angle (N, M)`` about unit ``axis (M, 3)`` (Rodrigues;
+    a zero axis leaves ``v`` as it is)."""
+    c, s = np.cos(angle)[..., None], np.sin(angle)[..., None]
+    a = np.broadcast_to(axis, v.shape)
+    cr = np.stack([a[..., 1] * v[..., 2] - a[..., 2] * v[..., 1], a[..., 2] * v[..., 0] - a[..., 0] * v[..., 2],
+                   a[..., 0] * v[..., 1] - a[..., 1] * v[..., 0]], -1)
+    return v * c + cr * s + a * (np.einsum("nmk,nmk->nm", a, v)[..., None] * (1.0 - c))
+
+
 class Inertialization:
     """Inertialization of ``rig``'s two clips over ``plan``'s window (module docstring).
 
@@ -170,23 +180,27 @@ class Inertialization:
         ta, tb, w = plan.times(t)
         u = t - plan.start
         inside = (u > 0.0) & (u < plan.length)
-        lr, root, lp = rig.pose(ta, tb, np.where(u <= 0.0, 0.0, 1.0))  # A before, B from the switch on
-        if not inside.any():
-            return lr, root, lp, self.weight(t)
+        N, M = t.shape[0], rig.M
+        lr, root, lp = np.empty((N, M, 4)), np.empty((N, 3)), np.empty((N, M, 3))
+        o = np.nonzero(~inside)[0]
+        if o.size:  # A before, B after: the crossfade's own evaluation at w = 0 / 1
+            lr[o], root[o], lp[o] = rig.pose(ta[o], tb[o], np.where(u[o] <= 0.0, 0.0, 1.0))
         i = np.nonzero(inside)[0]
-        ui = u[i]
-        Ls, roots, offs = rig.side_poses(ta[i], tb[i])
-        x = self.offsets(ui)
-        lr[i] = qmul(qfrom_axis_angle(self.rot_axis, x["rot"]), Ls[1])
+        if i.size:
+            lr[i], root[i], lp[i] = self._inside(u[i], tb[i])
+        return lr, root, lp, self.weight(t)
+
+    def _inside(self, u, tb):
+        """B at clip times ``tb`` with the offsets ``u`` seconds after the switch."""
+        Ls, roots, offs = self.rig.side_poses(tb, tb, sides=(1,))
+        x = self.offsets(u)
+        lr = qmul(qfrom_axis_angle(self.rot_axis, x["rot"]), Ls[1])
         ob = offs[1]
-        lb = np.linalg.norm(ob, axis=-1)
-        has_b = lb > self._eps
-        base = np.where(has_b[..., None], ob / np.maximum(lb, 1e-300)[..., None], self.dir_a)
-        d = qrot(qfrom_axis_angle(self.dir_axis, x["dir"]), base)
+        lb = np.sqrt(np.einsum("nmk,nmk->nm", ob, ob))
+        base = np.where((lb > self._eps)[..., None], ob / np.maximum(lb, 1e-300)[..., None], self.dir_a)
+        d = _rotate(self.dir_axis, x["dir"], base)
         ln = np.maximum(lb + x["len"], 0.0)
         r = roots[1] + x["root"][:, None] * self.root_dir
-        lpi = d * ln[..., None]
-        lpi[:, 0] = r
-        lp[i] = lpi
-        root[i] = r
-        return lr, root, lp, self.weight(t)
+        lp = d * ln[..., None]
+        lp[:, 0] = r
+        return lr, r, lp
