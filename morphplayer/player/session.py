@@ -441,8 +441,7 @@ class Session(Clock):
         ta, tb, w = self.plan.times(times)
         inert = self.inertial
         if inert is not None:
-            lr, _, lp, w = inert.pose(times)
-            out = self.rig.skin_pose(lr, lp, w)
+            out, w = self._inertial_batch(times, ta, tb, w)
             a_used = times <= self.plan.start
         else:
             out = self.rig.evaluate(ta, tb, w, out=None if out is None else out._out)
@@ -452,6 +451,37 @@ class Session(Clock):
         b_t = np.where(w > 0.0, sb, np.nan)
         chars = (CharacterFrame(out.skin[0], out.sigma[0], 1.0 - w), CharacterFrame(out.skin[1], out.sigma[1], w))
         return FrameBatch(times, w, a_t, b_t, chars, out)
+
+    def _inertial_batch(self, times, ta, tb, w):
+        """:meth:`evaluate_batch` under inertialization: the times inside the
+        window by :class:`Inertialization` and :meth:`MorphRig.skin_pose`, the
+        others by the crossfade's own evaluation at ``w`` = 0 / 1 (its crowd
+        path for many).  Returns ``(RigOutput, w)``."""
+        from ..core.blend import RigOutput
+        inert, rig = self.inertial, self.rig
+        u = times - self.plan.start
+        inside = (u > 0.0) & (u < self.plan.length)
+        w = inert.weight(times)
+        parts = []
+        i, o = np.nonzero(inside)[0], np.nonzero(~inside)[0]
+        if i.size:
+            lr, _, lp, _ = inert.pose(times[i])
+            parts.append((i, rig.skin_pose(lr, lp, w[i])))
+        if o.size:
+            parts.append((o, rig.evaluate(ta[o], tb[o], np.where(u[o] <= 0.0, 0.0, 1.0))))
+        if len(parts) == 1:
+            return parts[0][1], w
+        N = times.shape[0]
+
+        def merge(get):
+            first = np.asarray(get(parts[0][1]))
+            res = np.empty((N,) + first.shape[1:], np.float64)
+            for idx, r in parts:
+                res[idx] = get(r)
+            return res
+        return RigOutput(merge(lambda r: r.world), merge(lambda r: r.length),
+                         [merge(lambda r: r.skin[k]) for k in (0, 1)],
+                         [merge(lambda r: r.sigma[k]) for k in (0, 1)]), w
 
     def _clip_time(self, s: int, t: float) -> float:
         m = (self.a, self.b)[s].motion

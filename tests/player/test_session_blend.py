@@ -58,6 +58,13 @@ def test_batch_equals_single_and_skin_pose_equals_the_fast_path(pair):
         assert np.allclose(b.characters[0].skin[k], f.characters[0].skin, atol=1e-9)
         assert b.w[k] == pytest.approx(f.w)
         assert np.isnan(b.a_time[k]) == (f.a_time is None)
+    # a crowd: outside the window the crossfade's float32 path (2e-5 of the figure, DESIGN.md)
+    size = max(inert.meta.a.size(), inert.meta.b.size())
+    many = np.linspace(t0 - 1.0, t1 + 1.0, 40)
+    bm = inert.evaluate_batch(many)
+    for k in (0, 12, 20, 39):
+        f = inert.evaluate(many[k])
+        assert np.abs(bm.world[k] - f.world).max() < 2e-5 * size and bm.w[k] == pytest.approx(f.w)
     # MorphRig.skin_pose draws a given pose as the fast path does
     rig = cross.rig
     ta, tb, w = cross.plan.times(times)
