@@ -102,24 +102,31 @@ class TransitionPanel(Panel):
             app.set_transition(length=ln)
         curves = scene_io.curve_names()
         cur = curves.index(tr["curve"]) if tr["curve"] in curves else 0
+        unused = tr.get("blend") == "inertialize"  # the quintic sets its own decay
+        if unused:
+            imgui.begin_disabled()
         imgui.set_next_item_width(-90 * app.scale)
         changed, cur = imgui.combo("curve", cur, curves)
+        if unused:
+            imgui.end_disabled()
         if changed:
             app.set_transition(curve=curves[cur])
+        changed, tw = imgui.checkbox("time warp", bool(tr.get("time_warp", False)))
+        self.remember("time_warp")
+        if changed:
+            app.set_transition(time_warp=tw)
+        _tip("Warp B's time inside the window so the two gaits' cadences line up")
+        # the blend on the same row: the panel keeps its height (and its layout)
+        imgui.same_line()
         blends = scene_io.blend_names()
-        cur = blends.index(tr.get("blend", blends[0])) if tr.get("blend") in blends else 0
-        imgui.set_next_item_width(-90 * app.scale)
+        cur = blends.index(tr["blend"]) if tr.get("blend") in blends else 0
+        imgui.set_next_item_width(-50 * app.scale)
         changed, cur = imgui.combo("blend", cur, blends)
         self.remember("blend")
         if changed:
             app.set_transition(blend=blends[cur])
         _tip("crossfade: both clips blended through the window; inertialize: switch to B at once "
              "and let the offset from A decay (Bollo's quintic)")
-        changed, tw = imgui.checkbox("time warp", bool(tr.get("time_warp", False)))
-        self.remember("time_warp")
-        if changed:
-            app.set_transition(time_warp=tw)
-        _tip("Warp B's time inside the window so the two gaits' cadences line up")
         self._curve_plot(s, tr)
 
     def _matrix(self, s):
