@@ -4,9 +4,21 @@ import pytest
 
 from morphplayer.core.inertialize import shape_weight
 from morphplayer.ui import scene_io
+from morphplayer.ui.testing import center
 
 pytestmark = pytest.mark.usefixtures("demo_scene")
 SIZE = (1280, 720)
+
+
+def test_picking_inertialize_in_the_combo(make_ui):
+    ui, d = make_ui(SIZE)
+    s, panel = ui.app.session, ui.app.panels["transition"]
+    x, y, w, h = panel.rects["blend"]
+    d.click(*center(panel.rects["blend"]))             # opens the list under the combo
+    d.frames(2)
+    d.click(x + 0.3 * w, y + h + 1.5 * h)              # its second row (rows about one combo high): inertialize
+    d.frames(2)
+    assert s.settings.blend == "inertialize", ui.app.last_error
 
 
 def test_blend_choice(make_ui):
