@@ -5,7 +5,7 @@
   clicking a cell picks ``(i, j)``; the ranked automatic candidates are
   marked and listed (a row click picks one); *auto* follows the best;
 - window length (seconds), curve (smoothstep / cosine / linear) with its
-  plot ``w(u)``, time warp on/off.
+  plot ``w(u)``, blend (crossfade / inertialize), time warp on/off.
 
 Nothing here computes a distance or a weight: the matrix, the candidates
 and ``w(u)`` come from the session (:mod:`morphplayer.ui.scene_io`).
@@ -102,8 +102,13 @@ class TransitionPanel(Panel):
             app.set_transition(length=ln)
         curves = scene_io.curve_names()
         cur = curves.index(tr["curve"]) if tr["curve"] in curves else 0
+        unused = tr.get("blend") == "inertialize"  # the quintic sets its own decay
+        if unused:
+            imgui.begin_disabled()
         imgui.set_next_item_width(-90 * app.scale)
         changed, cur = imgui.combo("curve", cur, curves)
+        if unused:
+            imgui.end_disabled()
         if changed:
             app.set_transition(curve=curves[cur])
         changed, tw = imgui.checkbox("time warp", bool(tr.get("time_warp", False)))
@@ -111,6 +116,17 @@ class TransitionPanel(Panel):
         if changed:
             app.set_transition(time_warp=tw)
         _tip("Warp B's time inside the window so the two gaits' cadences line up")
+        # the blend on the same row: the panel keeps its height (and its layout)
+        imgui.same_line()
+        blends = scene_io.blend_names()
+        cur = blends.index(tr["blend"]) if tr.get("blend") in blends else 0
+        imgui.set_next_item_width(-50 * app.scale)
+        changed, cur = imgui.combo("blend", cur, blends)
+        self.remember("blend")
+        if changed:
+            app.set_transition(blend=blends[cur])
+        _tip("crossfade: both clips blended through the window; inertialize: switch to B at once "
+             "and let the offset from A decay (Bollo's quintic)")
         self._curve_plot(s, tr)
 
     def _matrix(self, s):
