@@ -470,6 +470,5 @@ def into_file_frame(motion, placement: Placement):
         return motion
     R = qconj(placement.rot)
     s = 1.0 / placement.scale
-    fs = placement.file_skeleton
     skel = _convert_skeleton(motion.skeleton, s, R, placement.unit, placement.scale)
     return _convert_motion(motion, skel, s, R)

@@ -377,7 +377,6 @@ def set_placement(session, key: str, units="auto", up="auto") -> None:
     rebuilt; a preview character is read again)."""
     if isinstance(session, PreviewSession):
         from ..render.scene import _character as scene_character
-        old = _character(session, key)
         spec = session.specs.get(key) or str(session.path)
         c = scene_character(key, spec, session.meshes_files.get(key), session.path, units=units, up=up)
         c.spec = spec
