@@ -67,10 +67,10 @@ def _corpus_pairs():
 
 
 # ------------------------------------------------------------ the measure
-# Measured (BENCHMARKS.md, this commit): biped-biped 0.968 / 0.871 (the
+# Measured (BENCHMARKS.md, this commit): biped-biped 0.967 / 0.863 (the
 # one-to-one ceiling is 0.887: a horse's three neck joints or four parallel
-# palm bones need one source joint each), biped-quadruped 0.978 / 0.880,
-# quadruped-quadruped 0.937 / 0.907.
+# palm bones need one source joint each), biped-quadruped 0.980 / 0.880,
+# quadruped-quadruped 0.943 / 0.907.
 POOLS = {"biped-biped": (0.95, 0.85), "biped-quadruped": (0.95, 0.85), "quadruped-quadruped": (0.90, 0.88)}
 
 
