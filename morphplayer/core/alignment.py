@@ -194,7 +194,12 @@ def _twist_angle(axis: np.ndarray, sec: list) -> float:
 
 
 def _tips_all(skel: Skeleton, wr: np.ndarray, wp: np.ndarray) -> np.ndarray:
-    """Centroid ``(J, 3)`` of each joint's children and end sites (its own position if none)."""
+    """Centroid ``(J, 3)`` of each joint's children and end sites (its own position if none).
+
+    A leg's last joint with neither, whose end an IK effector marks (a game
+    rig exported without end sites, :mod:`.ik_rig`), has that end as its tip:
+    the shin points at the foot the rig's IK holds there."""
+    from .ik_rig import find_ik_rig
     J = skel.num_joints
     acc = np.zeros((J, 3))
     cnt = np.zeros(J)
@@ -204,6 +209,11 @@ def _tips_all(skel: Skeleton, wr: np.ndarray, wp: np.ndarray) -> np.ndarray:
         ends = wp[skel.end_parents] + qrot(wr[skel.end_parents], skel.end_offsets)
         np.add.at(acc, skel.end_parents, ends)
         np.add.at(cnt, skel.end_parents, 1.0)
+    rig = find_ik_rig(skel)
+    for e, c in rig.effectors.items():
+        if cnt[c] == 0:
+            acc[c] = wp[c] + qrot(wr[c], rig.end[e])
+            cnt[c] = 1.0
     return np.where(cnt[:, None] > 0, acc / np.maximum(cnt, 1.0)[:, None], wp)
 
 

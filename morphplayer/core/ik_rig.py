@@ -33,8 +33,13 @@ plane at sit in front of the figure, away from the body, where no joint of
 the body is (a childless helper inside the body, as a frog's tail stub, is
 no pole).
 
-Chains whose last joint has no end site (no recorded end) are not matched:
-without it the end point is unknown (Quaternius' mech writes none).
+A chain whose last joint has no end site (Quaternius' astronaut and mech
+write none) has no recorded end; there ``e`` must lie on ``c``'s bone axis
+(within ``tol``), at most :data:`MAX_REACH` times ``c``'s parent bone from
+``c``, and that point is taken as the chain's end.  The bone axis is the one
+signed axis of a joint's frame along which this file's bones run
+(:func:`bone_axis`, read from its single-child joints: Blender's +Y); a
+file with no such axis gets no effectors on ends without end sites.
 """
 from __future__ import annotations
 
@@ -46,9 +51,13 @@ from .correspondence import ancestor_matrix
 from .skeleton import Skeleton
 from .transforms import qrot
 
-__all__ = ["IKRig", "find_ik_rig", "DEFAULT_TOL"]
+__all__ = ["IKRig", "find_ik_rig", "bone_axis", "DEFAULT_TOL"]
 
 DEFAULT_TOL = 0.01  # coincidence, relative to the figure's size (Skeleton.size())
+# A chain end with no end site reaches at most this many parent-bone lengths
+# along its axis (a shin is about as long as its thigh; a pole, in front of
+# the knee, is off every axis of the shin anyway).
+MAX_REACH = 2.5
 
 
 @dataclass(frozen=True)
@@ -76,7 +85,7 @@ def find_ik_rig(skel: Skeleton, tol: float = DEFAULT_TOL) -> IKRig:
     """IK effectors and poles of ``skel`` (see module docstring)."""
     J = skel.num_joints
     par = skel.parents
-    if J < 3 or skel.end_parents.size == 0:
+    if J < 3:
         return IKRig({}, (), {}, {})
     wr, wp = skel.rest_world()
     anc = ancestor_matrix(skel)  # anc[a, b]: a is a strict ancestor of b
@@ -103,14 +112,30 @@ def find_ik_rig(skel: Skeleton, tol: float = DEFAULT_TOL) -> IKRig:
               & above_root[par[joints]] & chain_sub[joints])
         for e in joints[ok].tolist():
             cand.append((float(d[e - 1]), c, e, k))
-    cand.sort()
+    # chain ends with no end site: the end lies on the file's bone axis of c
+    ax = bone_axis(skel, lim)
+    no_site = np.ones(J, bool)
+    no_site[skel.end_parents] = False
+    no_site[0] = False  # the root is no chain's end, nor a control hanging from it
+    no_site[above_root[par]] = False
+    for c in (np.nonzero(~has_child & no_site)[0].tolist() if ax is not None else []):
+        bone = float(np.linalg.norm(skel.offsets[c]))  # the parent bone's length
+        a = qrot(wr[c], ax)
+        v = wp[joints] - wp[c]                               # (J-1, 3)
+        t = v @ a
+        d = np.linalg.norm(v - t[:, None] * a, axis=1)       # off the axis
+        ok = ((d <= lim) & (t > lim) & (t <= MAX_REACH * bone) & ~anc[joints, c] & ~anc[c, joints]
+              & (joints != c) & above_root[par[joints]] & chain_sub[joints])
+        for i in np.nonzero(ok)[0].tolist():
+            cand.append((float(d[i]), c, int(joints[i]), ax * t[i]))
+    cand.sort(key=lambda x: (x[0], x[1], x[2]))
     effectors, gap, end, used_c = {}, {}, {}, set()
     for d, c, e, k in cand:  # nearest first: each end and each joint once
         if c in used_c or e in effectors:
             continue
         effectors[e] = c
         gap[e] = d
-        end[e] = skel.end_offsets[k].copy()
+        end[e] = skel.end_offsets[k].copy() if not isinstance(k, np.ndarray) else k
         used_c.add(c)
     if not effectors:
         return IKRig({}, (), {}, {})
@@ -132,6 +157,36 @@ def find_ik_rig(skel: Skeleton, tol: float = DEFAULT_TOL) -> IKRig:
     lo, hi = wp[rest].min(0) - lim, wp[rest].max(0) + lim
     poles = [p for p in cand if np.any((wp[p] < lo) | (wp[p] > hi))]
     return IKRig(dict(sorted(effectors.items())), tuple(poles), gap, end)
+
+
+def bone_axis(skel: Skeleton, tol: float) -> np.ndarray | None:
+    """``(3,)`` the signed unit axis of a joint's frame its bone runs along in
+    this file (Blender's exporter: +Y), or None when the file keeps none.
+
+    Read from the bones whose joint has exactly one child (the child's offset,
+    in the joint's frame, is the bone): one signed axis must hold for at least
+    90% of them (within ``tol`` of the figure's size, relative to each bone),
+    and for three bones at least."""
+    par = skel.parents
+    n_kids = np.bincount(par[1:], minlength=skel.num_joints)
+    kids = np.nonzero(n_kids[np.maximum(par, 0)] == 1)[0]
+    kids = kids[kids > 0]
+    off = skel.offsets[kids]
+    n = np.linalg.norm(off, axis=1)
+    off, n = off[n > tol], n[n > tol]
+    if n.size < 3:
+        return None
+    u = off / n[:, None]
+    k = np.argmax(np.abs(u), axis=1)
+    sign = np.sign(u[np.arange(u.shape[0]), k])
+    code = k + 3 * (sign < 0)
+    best = np.bincount(code, minlength=6).argmax()
+    on = (code == best) & (np.abs(u[np.arange(u.shape[0]), k]) >= 1.0 - 0.5 * (tol / n) ** 2)
+    if on.sum() < max(3, 0.9 * u.shape[0]):
+        return None
+    axis = np.zeros(3)
+    axis[best % 3] = -1.0 if best >= 3 else 1.0
+    return axis
 
 
 def _body_root(par, n_kids) -> int:
