@@ -88,3 +88,41 @@ def test_every_effector_and_pole_agrees_with_the_corpus_labels():
             found.add(lf.stem)
     assert found >= {"quaternius_knight", "quaternius_horse", "quaternius_stag", "quaternius_apatosaurus",
                      "quaternius_frog", "quaternius_spider"}, found
+
+
+@pytest.mark.parametrize("name", ["quaternius_astronaut", "quaternius_mech_stan"])
+def test_ik_effectors_of_rigs_without_end_sites(name):
+    """Quaternius' astronaut and mech write no end sites: a foot hanging from the
+    root is the effector of the shin whose bone axis (the file's +Y, read from
+    its single-child bones) runs through it; the end is that point, on the axis;
+    the knee poles are found as on the knight."""
+    from morphplayer.core.ik_rig import bone_axis
+    S = skel(f"corpus/files/{name}.glb")
+    assert S.end_parents.size == 0 or not np.isin(S.end_parents, [S.joint("LowerLeg.L")]).any()
+    assert np.array_equal(bone_axis(S, 0.01 * S.size()), [0.0, 1.0, 0.0])
+    rig = find_ik_rig(S)
+    got_e, got_p = named(S, rig)
+    assert got_e == {"Foot.L": "LowerLeg.L", "Foot.R": "LowerLeg.R"}
+    assert got_p == {"PoleTarget.L", "PoleTarget.R"}
+    from morphplayer.core.transforms import qrot
+    wr, wp = S.rest_world()
+    for e, c in rig.effectors.items():
+        assert rig.end[e][0] == 0.0 and rig.end[e][2] == 0.0 and rig.end[e][1] > 0.0
+        end = wp[c] + qrot(wr[c], rig.end[e])
+        assert np.linalg.norm(end - wp[e]) == pytest.approx(rig.gap[e], abs=1e-9 * S.size())
+        assert rig.gap[e] <= 0.01 * S.size()
+
+
+@pytest.mark.parametrize("rel", ["corpus/files/godot_platformer_robot.glb", "gltf/Fox.glb",
+                                 "corpus/files/threevrm_test_vrma.vrma", "bvh/02_01.bvh"])
+def test_bone_axis_only_where_the_file_keeps_one(rel):
+    """Mocap BVH (identity joint frames) and the robot (mixed frames) keep no bone
+    axis; the Fox and the VRM clip keep one, and find no effectors on it."""
+    from morphplayer.core.ik_rig import bone_axis
+    S = skel(rel)
+    ax = bone_axis(S, 0.01 * S.size())
+    if rel.endswith(("robot.glb", ".bvh")):
+        assert ax is None
+    else:
+        assert ax is not None and np.abs(ax).sum() == 1.0
+    assert not find_ik_rig(S)
