@@ -177,18 +177,26 @@ def representative_frame(motion) -> int:
     return int(idx[int(np.argmax(spread))])
 
 
-def reposed(skel: Skeleton, local_rot: np.ndarray) -> Skeleton:
-    """``skel`` with rest local rotations ``local_rot (J, 4)`` (offsets,
-    names, hierarchy, end sites, units kept)."""
-    return skel.with_rest_rot(np.asarray(local_rot, np.float64))
+def reposed(skel: Skeleton, local_rot: np.ndarray, local_pos: np.ndarray | None = None) -> Skeleton:
+    """``skel`` with rest local rotations ``local_rot (J, 4)`` and, given
+    ``local_pos (J, 3)``, the frame's joint translations as offsets (the
+    root's offset kept); names, hierarchy, end sites and units kept."""
+    offsets = None
+    if local_pos is not None:
+        offsets = np.array(local_pos, np.float64)
+        offsets[0] = skel.offsets[0]
+    return skel.with_rest_rot(np.asarray(local_rot, np.float64), offsets)
 
 
 def with_align_pose(motion, frame: int):
-    """``motion`` on a skeleton re-posed at ``frame`` (the same clip)."""
+    """``motion`` on a skeleton re-posed at ``frame`` (the same clip): the
+    frame's rotations and its animated translations, so a joint the clip moves
+    by translation (a game rig's IK-held foot) is where the frame has it."""
     from .motion import Motion
     if not 0 <= frame < motion.num_frames:
         raise ValueError(f"align pose frame {frame} is not a frame of the clip (0..{motion.num_frames - 1})")
-    skel = reposed(motion.skeleton, motion.local_rot[frame])
+    skel = reposed(motion.skeleton, motion.local_rot[frame],
+                   None if motion.local_pos is None else motion.local_pos[frame])
     return Motion(skel, motion.fps, motion.local_rot, motion.root_pos, motion.local_pos, motion.name)
 
 
