@@ -664,3 +664,54 @@ def test_ik_rooted_feet_of_a_source_drive_a_target_foot_in_its_chain():
         got, want = qmul(wr[:, f], qconj(al.tgt_rest_rot[f])), qmul(ws[:, e], qconj(al.src_rest_rot[e]))
         assert qdist(got, want).max() < 1e-9
         assert dirs_deg(ps[:, e] - ps[:, knee], wp[:, f] - wp[:, k]).max() < 1e-4
+
+
+def cmu_astronaut_pairs():
+    """CMU names -> Quaternius' astronaut (the knight's names, without palms)."""
+    return [p for p in cmu_knight_pairs() if not p[1].startswith("Palm")]
+
+
+def test_ik_rooted_feet_of_a_target_without_end_sites():
+    """CMU 02_01 walk onto Quaternius' astronaut: its feet hang from the root and
+    its shins have no end site (the file writes none), so the leg's end is where
+    the foot sits on the shin's axis (core/ik_rig.py).  Each foot ends at its
+    shin, the shin points from the knee to the foot as the source's does, and
+    the feet are on the source's ground."""
+    from morphplayer.core.ik_rig import find_ik_rig
+    src = bvh("02_01.bvh")
+    T = glb("quaternius_astronaut").skeleton
+    assert T.end_parents.size == 0
+    rig = find_ik_rig(T)
+    b = bind_mapping(Mapping(cmu_astronaut_pairs()), src.skeleton, T)
+    out = retarget(src, T, b, stats_frames=None)
+    wr, wp = motion_fk(out)
+    _, ps = motion_fk(src)
+    for side, s in (("L", "Left"), ("R", "Right")):
+        e, c = T.joint(f"Foot.{side}"), T.joint(f"LowerLeg.{side}")
+        assert rig.effectors.get(e) == c
+        end = wp[:, c] + qrot(wr[:, c], rig.end[e])
+        assert np.linalg.norm(wp[:, e] - end, axis=-1).max() < 1e-6 * T.size()
+        # the shin follows the source's knee -> ankle (it was left unaligned: no tip)
+        k, a = src.skeleton.joint(f"{s}Leg"), src.skeleton.joint(f"{s}Foot")
+        assert dirs_deg(ps[:, a] - ps[:, k], wp[:, e] - wp[:, c]).max() < 1e-4
+    ls, lt = lows(src), lows(out)
+    assert abs(np.median(lt) - np.median(ls)) < 1e-6 * hip_height(out)
+
+
+def test_ik_rooted_feet_stay_at_their_legs_with_a_target_aligned_on_a_frame():
+    """The knight aligned on a frame of its own walk (--align-pose rest,5): the
+    re-posed skeleton keeps the frame's animated foot translation, so the feet
+    are still found as effectors and end at their legs in the output."""
+    from morphplayer.core.ik_rig import find_ik_rig
+    from morphplayer.core.pose_choice import choose_align_pose
+    src = bvh("02_01.bvh")
+    tgt, frame, _ = choose_align_pose(glb("quaternius_knight", "HumanArmature|Walking"), 5)
+    assert frame == 5
+    T = tgt.skeleton
+    assert {T.names[e] for e in find_ik_rig(T).effectors} == {"Foot.L", "Foot.R"}
+    b = bind_mapping(Mapping(cmu_knight_pairs()), src.skeleton, T)
+    out = retarget(src, T, b)
+    wr, wp = motion_fk(out)
+    for side in "LR":
+        e, c = T.joint(f"Foot.{side}"), T.joint(f"LowerLeg.{side}")
+        assert np.linalg.norm(wp[:, e] - chain_end(T, wr, wp, c), axis=-1).max() < 1e-6 * T.size()
