@@ -214,3 +214,28 @@ def test_time_warp_stretching_the_window_past_a_clip_is_one_line(tmp_path, capsy
                   "--length", "1.4", "--time-warp", "-o", str(out))
     assert rc == 2 and err.startswith(f"morphplayer: {walk}: the window (1.4 s, ") and "with time warp" in err
     assert len(err.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_ik_rooted_feet_paired_with_feet_in_a_chain_morph_unpaired(tmp_path, capsys):
+    """A CMU walk into Quaternius' knight through a map that pairs CMU's feet (in
+    the leg chain) with the knight's IK-rooted feet (hanging from the floor bone):
+    retarget uses such pairs, the meta-skeleton cannot nest them, so the morph
+    leaves them unpaired with one warning and writes the BVH (it used to refuse
+    every suggested map onto a Quaternius rig)."""
+    import warnings
+    from tests.core.test_retarget import cmu_knight_pairs
+    mp = tmp_path / "cmu_knight.json"
+    mp.write_text(json.dumps({"pairs": cmu_knight_pairs()}))
+    out = tmp_path / "m.bvh"
+    knight = str(data_file("corpus/files/quaternius_knight.glb")) + "#HumanArmature|Walking"
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        rc, err = run(capsys, "transition", str(data_file("bvh/02_01.bvh")), knight, "--map", str(mp),
+                      "--length", "0.5", "-o", str(out))
+    assert rc == 0, err
+    warn = [ln for ln in err.splitlines() if "warning" in ln and "IK effector" in ln]
+    assert len(warn) == 1 and "2 pairs" in warn[0] and "LeftFoot -> Foot.L" in warn[0], err
+    joints = {j["name"]: j for j in json.loads((tmp_path / "m.report.json").read_text())["joints"]}
+    # each figure keeps its own foot: CMU's on A's side only, the knight's on B's
+    assert joints["LeftFoot"]["b"] is None and joints["Foot.L"]["a"] is None
+    assert any(j["a"] == "LeftLeg" and j["b"] == "LowerLeg.L" for j in joints.values())

@@ -47,8 +47,9 @@ import numpy as np
 from ..core.alignment import align
 from ..core.blend import MorphRig
 from ..core.transition_plan import CURVES, TransitionPlan
-from ..core.correspondence import Mapping
+from ..core.correspondence import Mapping, bind_mapping
 from ..core.meta_skeleton import bind_for_morph, build_meta_skeleton
+from ..core.morph_pairs import morph_mapping
 from ..core.motion import Motion
 from ..core.motion_match import estimate_period, find_matches
 from ..core.transforms import mat3_to_quat, qangle
@@ -446,6 +447,11 @@ class Session(Clock):
         if posed:
             ma, mb = (posed[id(c)][1][0] if id(c) in posed else c.motion for c in (self.a, self.b))
             bound, a_side = bind_for_morph(mapping, ma.skeleton, mb.skeleton)
+        # Pairs with an IK effector on one side only cannot nest in one tree
+        # (core/morph_pairs.py): the morph leaves them unpaired, and says so.
+        kept, dropped = morph_mapping(bound)
+        if dropped:
+            bound = bind_mapping(kept, bound.source, bound.target)
         alignment = align(bound)
         meta = build_meta_skeleton(alignment, a_side)
         skins = (self.a.skin_binding(self.path), self.b.skin_binding(self.path))
@@ -454,6 +460,14 @@ class Session(Clock):
             c.motion, c.align_setting, c.align_frame, c.align_note = p
         self.mapping, self.bound, self.a_side, self.alignment, self.meta, self.rig = \
             mapping, bound, a_side, alignment, meta, rig
+        if dropped and dropped != getattr(self, "morph_dropped", None):
+            import warnings
+            where = f"{mapping.path}: " if mapping.path else ""
+            shown = ", ".join(f"{a} -> {b}" for a, b in dropped[:4]) + (" ..." if len(dropped) > 4 else "")
+            warnings.warn(f"{where}{len(dropped)} pairs join an IK effector (a foot outside its leg's chain) "
+                          f"to a joint in a chain ({shown}); the morph leaves them unpaired, each figure keeps "
+                          f"its own (retarget pairs them)")
+        self.morph_dropped = dropped
         self._periods = None
 
     # ------------------------------------------------------------ intents: characters
