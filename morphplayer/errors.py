@@ -29,16 +29,37 @@ class InputError(Exception):
         return f"{where}: {self.message}"
 
 
+def output_folder(folder, owner=None) -> Path:
+    """Create the output folder ``folder`` (and its parents) if missing; an
+    :class:`InputError` naming ``owner`` (default: the folder) where it cannot
+    be (a file in the way, no permission)."""
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        anc = folder
+        while not anc.exists() and anc.parent != anc:
+            anc = anc.parent
+        why = (f"{anc} is a file, not a folder" if anc.exists() and not anc.is_dir() else
+               f"cannot make the folder {e.filename or folder}: {e.strerror or e}")
+        raise InputError(owner if owner is not None else folder, f"cannot write: {why}") from None
+    return folder
+
+
 @contextlib.contextmanager
 def atomic_write(path, mode: str = "wb"):
     """Write ``path`` through a temporary file in the same folder, then rename.
 
     A crash, an exception or Ctrl-C leaves either the old file or none, never a
-    partial output (DESIGN.md).  Yields an open file object.
+    partial output (DESIGN.md).  Yields an open file object.  A folder that
+    cannot be made or written to is an :class:`InputError` naming ``path``.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    output_folder(path.parent, path)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as e:
+        raise InputError(path, f"cannot write: {e.strerror or e}") from None
     # mkstemp makes 0600 files; give the result the permissions a plain open()
     # would (0666 less the umask), so outputs are readable like any other file.
     umask = os.umask(0)

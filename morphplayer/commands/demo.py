@@ -63,7 +63,8 @@ def run(args) -> int:
 def capture_headless(scene: Path, out_dir: Path, size) -> int:
     """What ``morphplayer render SCENE -o DIR/demo.mp4`` does, with its progress bar."""
     from . import render
-    out_dir.mkdir(parents=True, exist_ok=True)
+    from ..errors import output_folder
+    output_folder(out_dir)
     mp4 = out_dir / "demo.mp4"
     # Parse through the render command's own parser, so its defaults (and any
     # option it gains) apply exactly as on its command line.

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, atomic_write
+from ..errors import InputError, atomic_write, output_folder
 from . import golden as gold
 from .png import encode_png
 
@@ -30,7 +30,7 @@ class PngSequence:
 
     def __init__(self, folder, compress_level: int = PNG_COMPRESS_LEVEL):
         self.folder = Path(folder)
-        self.folder.mkdir(parents=True, exist_ok=True)
+        output_folder(self.folder)
         self.compress_level = compress_level
 
     def path(self, index: int) -> Path:
@@ -65,7 +65,7 @@ class Mp4Writer:
         self.check_available(path)
         import imageio_ffmpeg
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        output_folder(self.path.parent, self.path)
         self.tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
         # yuv420p (what players expect) needs even sizes: pad by one pixel if odd.
         self._gen = imageio_ffmpeg.write_frames(
