@@ -15,6 +15,10 @@ Features of a pose (:func:`pose_features`), per side, at the analysis rate:
   figure on either side carry no direction and are left out);
 - the hips' velocity, in hip heights per second (each figure its own,
   :func:`.retarget.hip_height`), so a dog's stride compares with a man's;
+  where the hip height is under 1e-3 of the figure's size (a body root at
+  its lowest point: a fish, a rig whose root on the floor holds the body and
+  its IK controls) the figure's rest height stands in (:func:`speed_unit`),
+  as retargeting falls back on heights there;
 - the hips' turning rate (radians per second).
 Directions and velocity are expressed relative to the figure's heading (the
 twist about +Y of the hips' rotation change from the common aligned rest), so
@@ -70,7 +74,7 @@ from .motion import Motion
 from .transforms import qconj, qmul, qrot
 
 __all__ = ["DEFAULT_WEIGHTS", "MAX_FRAMES", "FIT_TOL", "Match", "MatchResult", "WindowError", "pose_features",
-           "distance_matrix", "window_costs", "find_matches", "estimate_period", "analysis_rate", "feature_bones"]
+           "distance_matrix", "window_costs", "speed_unit", "find_matches", "estimate_period", "analysis_rate", "feature_bones"]
 
 DEFAULT_WEIGHTS = {"direction": 1.0, "velocity": 0.1, "turn": 0.1}
 MAX_FRAMES = 1200
@@ -202,11 +206,20 @@ def analysis_rate(motion_a: Motion, spans) -> float:
     return rate
 
 
+def speed_unit(motion: Motion) -> float:
+    """The length the hips' velocity is measured in: the hip height
+    (:func:`.retarget.hip_height`), or the rest height where that is under
+    1e-3 of the figure's size (module docstring)."""
+    from .retarget import hip_height
+    h = hip_height(motion)
+    size = motion.skeleton.size()
+    return h if h >= 1e-3 * size else max(motion.skeleton.height(), 1e-3 * size, 1e-12)
+
+
 def pose_features(meta: MetaSkeleton, side: int, motion: Motion, times: np.ndarray,
                   loop: bool = False, weights: dict | None = None, hip_h: float | None = None) -> np.ndarray:
     """Weighted features ``(len(times), 3 nb + 4)`` of ``motion`` (side ``side`` of
     ``meta``) sampled at ``times`` (see module docstring)."""
-    from .retarget import hip_height
     wts = dict(DEFAULT_WEIGHTS, **(weights or {}))
     times = np.asarray(times, np.float64)
     skel = motion.skeleton
@@ -229,7 +242,7 @@ def pose_features(meta: MetaSkeleton, side: int, motion: Motion, times: np.ndarr
     d = d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-12)
     d = qrot(unyaw[:, None], d)
     if hip_h is None:
-        hip_h = hip_height(motion)
+        hip_h = speed_unit(motion)
     dt = np.gradient(times) if times.shape[0] > 1 else np.ones(1)
     hips = wp[:, top]
     vel = (np.gradient(hips, axis=0) if times.shape[0] > 1 else np.zeros_like(hips)) / dt[:, None]
@@ -301,9 +314,8 @@ def find_matches(meta: MetaSkeleton, motion_a: Motion, motion_b: Motion, length:
     n_a, n_b = n
     ta = np.arange(n_a + K - 1) / rate
     tb = np.arange(n_b + K - 1) / rate
-    from .retarget import hip_height
-    fa = pose_features(meta, 0, motion_a, ta, la, weights, hip_height(motion_a))
-    fb = pose_features(meta, 1, motion_b, tb, lb, weights, hip_height(motion_b))
+    fa = pose_features(meta, 0, motion_a, ta, la, weights, speed_unit(motion_a))
+    fb = pose_features(meta, 1, motion_b, tb, lb, weights, speed_unit(motion_b))
     D = distance_matrix(fa, fb)
     C = window_costs(D, K, n_a, n_b)
     radius = max(1, int(round(0.1 * rate)))

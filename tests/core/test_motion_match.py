@@ -211,3 +211,30 @@ def test_a_looping_clip_wraps_the_window():
     assert res.fits(0.0, 5 * fox.duration) and res.latest_start(1) == np.inf
     with pytest.raises(ValueError, match="longer than B"):
         find_matches(meta, a, fox, 1.5, (False, False))
+
+
+def test_figure_whose_body_root_is_on_the_floor_gets_a_finite_speed_unit():
+    """Godot's platformer robot: its root (MASTER, on the floor) holds the body
+    and the IK controls, so the body root is at its lowest point and the hip
+    height is 0; the hips' speed is then measured in the rest height, and a
+    CMU walk into the robot's walk costs what walks cost (it was 5.9e15: the
+    velocity divided by 1e-9)."""
+    import warnings
+    from morphplayer.core.correspondence import Mapping
+    from morphplayer.core.motion_match import speed_unit
+    from morphplayer.core.retarget import hip_height
+    from morphplayer.io.load import load_motion
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        robot = load_motion(str(data_file("corpus/files/godot_platformer_robot.glb")) + "#walk")
+    cmu = _bvh("cmu_12_01_walk.bvh")
+    assert hip_height(robot) == 0.0
+    assert speed_unit(robot) == robot.skeleton.height()
+    assert speed_unit(cmu) == hip_height(cmu)
+    pairs = [("Hips", "hip"), ("Spine", "waist"), ("Spine1", "chest"), ("Neck", "neck"), ("Head", "vent")]
+    for s, t in (("Left", "r"), ("Right", "l")):
+        pairs += [(f"{s}UpLeg", f"{t}-thigh"), (f"{s}Leg", f"{t}-leg"), (f"{s}Foot", f"{t}-foot"),
+                  (f"{s}Arm", f"{t}-arm"), (f"{s}ForeArm", f"{t}-forearm")]
+    res = find_matches(_meta(cmu, robot, Mapping(tuple(pairs))), cmu, robot, 0.5)
+    # direction terms are at most 4; the hips' speeds, a few heights per second
+    assert np.isfinite(res.costs).all() and res.best.cost < 4.0 and res.costs.max() < 50.0
