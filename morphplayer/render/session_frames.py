@@ -8,8 +8,8 @@ the window shows.
 The meta-mesh dissolve (DESIGN.md step 8): A's mesh is drawn with visibility
 ``1 - w``, B's with ``w`` and the complementary dither; the skinning matrices
 already carry the Session's shrink of one-side parts.  The meta-skeleton is
-added as a skeleton coloured from A's colour to B's with ``w`` (drawn when a
-character has no mesh, or when the caller shows skeletons).
+added as a skeleton coloured from A's colour to B's with ``w`` (drawn while a
+character with no mesh is visible, or when the caller shows skeletons).
 """
 from __future__ import annotations
 
@@ -33,11 +33,10 @@ def measure_session(session, samples: int = 9) -> tuple[float, float]:
     from .skeleton_draw import lowest_point
     low = np.inf
     sizes = [c.mesh.size() if c.mesh is not None else c.motion.skeleton.size() for c in session.characters]
-    drawn = any(c.mesh is None for c in session.characters)
     for t in np.linspace(0.0, session.duration, samples):
         f = session.evaluate(float(t))
         low = min(low, float(f.world_pos[:, 1].min()))
-        if drawn:
+        if _skeleton_shown(session, f):
             low = min(low, lowest_point([meta_skeleton_draw(session, f)]))
         for c, cf in zip(session.characters, f.characters):
             if c.mesh is not None and cf.weight > 0:
@@ -83,27 +82,34 @@ def meta_skeleton_draw(session, f, color=A_COLOR) -> SkeletonDraw:
     return SkeletonDraw(f.world_pos, session.meta.parents, color=color, end_positions=ends, end_parents=joint)
 
 
+def _skeleton_shown(session, f) -> bool:
+    """Whether the meta-skeleton stands in for a character in frame ``f``: a
+    character without a mesh that is still (or already) visible.  Once the
+    morph has ended on a character with a mesh, its mesh alone is drawn (not
+    its bones: a game rig's IK controls and poles lie about its feet)."""
+    return any(c.mesh is None and cf.weight > 0.0 for c, cf in zip(session.characters, f.characters))
+
+
 def session_frame(session, t: float, handles: dict | None = None, ground: float = 0.0,
                   scale: float | None = None, skeleton: bool | None = None) -> Frame:
     """The :class:`Frame` of ``session`` at timeline time ``t``.
 
     handles: ``{"a": handle, "b": handle}`` from ``Renderer.add_character``;
     without it the character keys stand in (``bind_handles`` swaps them).
-    skeleton: draw the meta-skeleton (default: only when a side has no mesh).
+    skeleton: draw the meta-skeleton (default: while a side with no mesh is
+    visible, :func:`_skeleton_shown`).
     """
     f = session.evaluate(float(t))
     chars = []
-    has_mesh = True
     for key, cf, c, complement in (("a", f.characters[0], session.characters[0], False),
                                    ("b", f.characters[1], session.characters[1], True)):
         if c.mesh is None:
-            has_mesh = False
             continue
         h = key if handles is None else handles.get(key)
         if h is not None and cf.weight > 0.0:
             chars.append(CharacterDraw(h, cf.skin, visibility=float(cf.weight), complement=complement))
     skels = []
-    if skeleton or (skeleton is None and not has_mesh):
+    if skeleton or (skeleton is None and _skeleton_shown(session, f)):
         w = float(f.w)
         col = tuple((1 - w) * a + w * b for a, b in zip(A_COLOR, B_COLOR))
         skels.append(meta_skeleton_draw(session, f, col))

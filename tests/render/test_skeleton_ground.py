@@ -108,3 +108,26 @@ def test_the_morph_skeleton_draws_end_sites_and_stands_on_the_ground():
         # each of the side's End Sites is the tip of a drawn bone
         drawn = meta_skeleton_draw(s, f).end_positions
         assert np.linalg.norm(drawn[:, None] - ends[None], axis=-1).min(axis=0).max() < 1e-9 * size
+
+
+def test_the_morph_skeleton_is_drawn_only_while_the_side_without_a_mesh_shows():
+    """The dog as a BVH (no mesh) into the man with his mesh: the meta-skeleton
+    stands in for the dog until the morph ends, then the man's mesh is drawn
+    alone (a game rig's skeleton has IK controls and poles lying about its
+    feet: they were drawn over the mesh to the end of the clip)."""
+    from morphplayer.io.bvh import read_bvh
+    from morphplayer.io.mapfile import read_mapfile
+    from morphplayer.player.scene import load_character
+    from morphplayer.player.session import Character, Session
+    from morphplayer.render.session_frames import session_frame
+    a = Character(read_bvh(ROOT / "assets" / "dog.bvh"))
+    b = load_character(str(ROOT / "assets" / "human.glb") + "#Walk", key="b")
+    assert a.mesh is None and b.mesh is not None
+    s = Session(a, b, read_mapfile(ROOT / "assets" / "dog_to_human.map.json"))
+    before = session_frame(s, 0.5 * s.plan.start)
+    inside = session_frame(s, 0.5 * (s.plan.start + s.plan.end))
+    after = session_frame(s, s.plan.end + 0.5 * (s.duration - s.plan.end))
+    assert len(before.skeletons) == 1 and before.characters == []
+    assert len(inside.skeletons) == 1 and len(inside.characters) == 1
+    assert after.skeletons == [] and len(after.characters) == 1
+    assert len(session_frame(s, s.duration, skeleton=True).skeletons) == 1  # the caller can still ask
