@@ -81,10 +81,11 @@ def run(args) -> int:
           f"{nominal_rate(d['fps']):g} fps)\n")
     else:
         w(f"  frames     {d['frames']} at {d['fps']:g} fps = {d['duration']:.3f} s\n")
-    w(f"  rest pose  height {d['height']:.4g} {d['unit']}\n")
+    w(f"  rest pose  height {d['height']:.4g} {d['unit']} (along the file's Y)\n")
     w(f"  motion     extent {' x '.join(f'{x:.4g}' for x in d['extent'])} (x y z, all frames)\n")
     det = d["detected"]
-    w(f"  detected   {det['units']}, {det['up']} up: a {det['kind']} {det['size_m']:.3g} m "
+    kind = det["kind"] if det["kind"] in ("biped", "quadruped") else "figure"
+    w(f"  detected   {det['units']}, {det['up']} up: a {kind} {det['size_m']:.3g} m "
       f"(--units/--up auto; {det['why']})\n")
     if d["animations"]:
         w(f"  animations {', '.join(d['animations'])}\n")
