@@ -15,9 +15,13 @@ rotations ``L_A``, ``L_B`` are made from the two sampled clips (a constant
   grow from / shrink to nothing along their own direction);
 - root position: ``lerp(p_A, Y p_B + T, w)``, B's path re-aligned by one rigid
   transform about the vertical axis (:meth:`MorphRig.realign`: ``T`` puts B's
-  top pair -- the hips -- on A's horizontally at the window start, ``Y`` is
-  the mean relative heading of the two hips over the window), so the figure
-  neither jumps nor turns;
+  top pair -- the hips -- on A's horizontally at the window start, and B's
+  ground on A's vertically, a clip's ground being the median over its frames
+  of its lowest joint or end site (:func:`.retarget.lowest_points`): files
+  whose floors lie at different heights -- MakeHuman's root at the origin,
+  its feet 0.9 m below; CMU's feet at 0 -- end with B on A's floor, not
+  above or under it; ``Y`` is the mean relative heading of the two hips over
+  the window), so the figure neither jumps nor turns;
 - FK of the meta-skeleton; then per character (its mesh's joints, each a
   meta joint) a skinning matrix ``world(m) * inv(q) * scale(sigma) *
   inverse_bind``: the joint's meta world transform back in the character's
@@ -286,6 +290,7 @@ class MorphRig:
         self._side_T = np.zeros((2, 3))
         self._build_sandwich()
         self._cache = {}
+        self._ground = {}
 
     # ------------------------------------------------------------ build helpers
     def _build_sandwich(self):
@@ -326,9 +331,27 @@ class MorphRig:
         yaw = float(np.arctan2(np.sin(ang).mean(), np.cos(ang).mean()))
         pa, pb = wa[1][0, top], wb[1][0, top]
         shift = pa - yaw_matrix(yaw) @ pb
-        shift[1] = 0.0
+        shift[1] = self.ground(0) - self.ground(1)
         self.set_realign(yaw, shift)
         return self.yaw, self.shift.copy()
+
+    GROUND_FRAMES = 256  # frames a ground is measured on (evenly spaced over longer clips)
+
+    def ground(self, s: int) -> float:
+        """Side ``s``'s ground: the median over its clip's frames of its lowest
+        joint or end site (module docstring), cached (the clips are fixed)."""
+        g = self._ground.get(s)
+        if g is None:
+            from .retarget import lowest_points
+            m = self.motions[s]
+            F = m.num_frames
+            idx = np.unique(np.linspace(0, F - 1, min(F, self.GROUND_FRAMES)).round().astype(np.int64))
+            sc = getattr(m, "local_scale", None)
+            wr, wp = fk(m.skeleton, m.local_rot[idx], m.root_pos[idx],
+                        None if m.local_pos is None else m.local_pos[idx],
+                        local_scale=None if sc is None else sc[idx])
+            g = self._ground[s] = float(np.median(lowest_points(m.skeleton, wr, wp)))
+        return g
 
     def side_world(self, s: int, t):
         """Meta world rotations/positions ``((N, M, 4), (N, M, 3))`` of side ``s``

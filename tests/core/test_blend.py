@@ -162,7 +162,9 @@ def test_transition_invariants(case):
     PB = _side_fk(mb, tb, loops[1])[1] @ yaw_matrix(yaw).T + shift
     hb = mb.skeleton.height()
     assert np.abs(P[after][:, meta.node_b] - PB[after]).max() < 1e-4 * hb
-    assert shift[1] == 0.0
+    # vertically, B's ground (median lowest point of its clip) is put on A's
+    assert shift[1] == rig.ground(0) - rig.ground(1)
+    assert abs(shift[1]) < 0.02 * max(ha, hb)  # these clips' floors are all near y = 0
     # inside: no joint moves faster than twice the fastest joint of A or B
     def clip_speed(m, loop, k0):
         tt = (np.arange(k0, m.num_frames) / m.fps) if not loop else np.arange(int(m.duration * fps)) / fps

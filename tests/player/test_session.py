@@ -205,3 +205,41 @@ def test_looks_like_loop():
     rp = np.concatenate([cyc.root_pos, cyc.root_pos[:1]])
     from morphplayer.core.motion import Motion
     assert looks_like_loop(Motion(w.skeleton, w.fps, lr, rp))
+
+
+def _walk_pairs_mh_cmu():
+    """MakeHuman MHX names -> CMU (written from the corpus labels)."""
+    pairs = [("Root", "Hips"), ("Spine1", "LowerBack"), ("Spine2", "Spine"), ("Spine3", "Spine1"),
+             ("Neck", "Neck"), ("Head", "Head")]
+    for s, t in (("L", "Left"), ("R", "Right")):
+        pairs += [(f"Clavicle_{s}", f"{t}Shoulder"), (f"UpArm_{s}", f"{t}Arm"), (f"LoArm_{s}", f"{t}ForeArm"),
+                  (f"Hand_{s}", f"{t}Hand"), (f"UpLeg_{s}", f"{t}UpLeg"), (f"LoLeg_{s}", f"{t}Leg"),
+                  (f"Foot_{s}", f"{t}Foot"), (f"Toe_{s}", f"{t}ToeBase")]
+    return pairs
+
+
+def test_b_ends_on_a_floor_at_another_height():
+    """MakeHuman's BVH (Z up, decimetres) has its root at the origin and its feet
+    0.9 m below; CMU's feet are at 0.  Morphing one into the other, B's clip is
+    put on A's floor: after the window B's lowest point per frame has the median
+    A's has before it (B stood 0.96 m in the air, 59% of its height)."""
+    from morphplayer.core.correspondence import Mapping
+    from morphplayer.core.retarget import lowest_points
+    from morphplayer.player.scene import load_character
+    from morphplayer.player.session import Session, TransitionSettings
+    a = load_character(str(data_file("corpus/files/makehuman_mhx_walk1.bvh")), key="a")
+    b = load_character(str(data_file("bvh/cmu_12_01_walk.bvh")), key="b")
+    s = Session(a, b, Mapping(tuple(_walk_pairs_mh_cmu())), TransitionSettings("auto", 0.3))
+    t0, t1 = s.window
+
+    def lows(ts):
+        out = []
+        for t in ts:
+            f = s.evaluate(float(t))
+            out.append(lowest_points(s.meta.skeleton, f.world_rot[None], f.world_pos[None])[0])
+        return np.array(out)
+    before = lows(np.linspace(0.0, t0, 8))
+    after = lows(np.linspace(t1 + 0.01, s.duration, 40))
+    gap = abs(np.median(after) - np.median(before))
+    assert np.median(before) < -0.8                 # A's floor is where its file has it
+    assert gap < 0.05 * b.motion.skeleton.height(), gap
