@@ -28,19 +28,32 @@ def measure_session(session, samples: int = 9) -> tuple[float, float]:
     joint at ``samples`` times -- or, where a character has no mesh (so the
     meta-skeleton is the figure drawn), the lowest vertex of that drawing, End
     Site bones included, so its feet touch the ground -- and the largest
-    figure size."""
+    figure size.
+
+    The ground is measured where each figure is itself (``w`` 0 or 1: both
+    stand on one floor, :meth:`.core.blend.MorphRig.realign`), the window's
+    two ends among the samples; a morph between figures of very different
+    sizes can push a part below the floor for a moment (a 5 m knight's head
+    grown on a dog's neck), which must not lift the whole clip off its floor.
+    Only a timeline that is all window takes its morph frames."""
     from ..core.skinning import skin_vertices
     from .skeleton_draw import lowest_point
-    low = np.inf
+    lows = {True: np.inf, False: np.inf}  # own (w 0 or 1) / inside the window
     sizes = [c.mesh.size() if c.mesh is not None else c.motion.skeleton.size() for c in session.characters]
-    for t in np.linspace(0.0, session.duration, samples):
+    start, end = session.window
+    times = np.unique(np.concatenate([np.linspace(0.0, session.duration, samples),
+                                      np.clip([start, end], 0.0, session.duration)]))
+    for t in times:
         f = session.evaluate(float(t))
-        low = min(low, float(f.world_pos[:, 1].min()))
+        low = float(f.world_pos[:, 1].min())
         if _skeleton_shown(session, f):
             low = min(low, lowest_point([meta_skeleton_draw(session, f)]))
         for c, cf in zip(session.characters, f.characters):
             if c.mesh is not None and cf.weight > 0:
                 low = min(low, float(skin_vertices(c.mesh, cf.skin)[:, 1].min()))
+        own = f.w <= 0.0 or f.w >= 1.0
+        lows[own] = min(lows[own], low)
+    low = lows[True] if np.isfinite(lows[True]) else lows[False]
     return (float(low) if np.isfinite(low) else 0.0), float(max(sizes))
 
 

@@ -85,10 +85,12 @@ def test_the_morph_skeleton_draws_end_sites_and_stands_on_the_ground():
     ground, _ = measure_session(s)
     size = max(a.skeleton.height(), b.skeleton.height())
     lows, extent = [], 0.0
-    for t in np.linspace(0.0, s.duration, 9):
+    times = np.unique(np.concatenate([np.linspace(0.0, s.duration, 9), s.window]))
+    for t in times:
         f = s.evaluate(float(t))
         v = _drawn_vertices([meta_skeleton_draw(s, f)])
-        lows.append(v[:, 1].min())
+        if f.w in (0.0, 1.0):  # the ground is where each figure is itself
+            lows.append(v[:, 1].min())
         extent = max(extent, float(np.abs(v).max()))
     assert min(lows) == pytest.approx(ground, abs=_tol(extent))
     from morphplayer.core.blend import yaw_matrix
@@ -131,3 +133,39 @@ def test_the_morph_skeleton_is_drawn_only_while_the_side_without_a_mesh_shows():
     assert len(inside.skeletons) == 1 and len(inside.characters) == 1
     assert after.skeletons == [] and len(after.characters) == 1
     assert len(session_frame(s, s.duration, skeleton=True).skeletons) == 1  # the caller can still ask
+
+
+def test_the_ground_of_a_morph_is_where_each_figure_stands_on_its_own():
+    """The built-in dog (0.75 m) into Quaternius' knight (5.4 m): mid-morph the
+    knight's big head, grown on the dog's neck, dips 1.1 m below the floor; the
+    ground measured for the capture is still the figures' own floor (it was that
+    dip, so the dog and the knight floated 1.1 m above it for the whole clip)."""
+    import warnings
+    from morphplayer.core.correspondence import Mapping
+    from morphplayer.core.skinning import skin_vertices
+    from morphplayer.player.scene import load_character
+    from morphplayer.player.session import Session, TransitionSettings
+    from morphplayer.render.session_frames import measure_session
+    knight = data_file("corpus/files/quaternius_knight.glb")
+    pairs = [("Hips", "Body"), ("Spine", "Hips"), ("Spine1", "Abdomen"), ("Chest", "Torso"), ("Neck", "Neck"),
+             ("Head", "Head")]
+    for s, t in (("Left", "L"), ("Right", "R")):
+        pairs += [(f"Front{s}Shoulder", f"Shoulder.{t}"), (f"Front{s}Upper", f"UpperArm.{t}"),
+                  (f"Front{s}Lower", f"LowerArm.{t}"), (f"Front{s}Wrist", f"Palm.{t}"),
+                  (f"Hind{s}Upper", f"UpperLeg.{t}"), (f"Hind{s}Lower", f"LowerLeg.{t}")]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        a = load_character(str(ROOT / "assets" / "dog.glb") + "#Walk", key="a")
+        b = load_character(f"{knight}#HumanArmature|Walking", key="b")
+    s = Session(a, b, Mapping(tuple(pairs)), TransitionSettings((78, 13), 1.0))
+    ground, _ = measure_session(s)
+    own, inside = [], []
+    for t in np.linspace(0.0, s.duration, 41):
+        f = s.evaluate(float(t))
+        low = min(float(skin_vertices(c.mesh, cf.skin)[:, 1].min())
+                  for c, cf in zip(s.characters, f.characters) if cf.weight > 0)
+        (own if f.w in (0.0, 1.0) else inside).append(low)
+    size = b.motion.skeleton.size()
+    assert min(inside) < ground - 0.1 * size          # the dip this is about
+    assert abs(min(own) - ground) < 0.02 * size        # 41 samples find a little lower than the 9 (+2) measured
+    assert ground > -0.02 * size                       # both figures' floors are near y = 0
