@@ -187,7 +187,8 @@ def _skin(c: SceneCharacter, wr, wp, lin):
 
 
 def _place(scene: Scene) -> None:
-    """Ground height, scale, and side-by-side offsets (needs poses, so done once)."""
+    """Ground height, scale, and side-by-side offsets (needs poses, so done once):
+    the ground under the lowest figure, the others lowered onto it."""
     times = np.linspace(0.0, scene.duration, 9)
     sizes, lows, dirs = [], [], []
     for c in scene.characters:
@@ -216,6 +217,10 @@ def _place(scene: Scene) -> None:
         b.offset = +0.5 * gap * side
         # Start both from the same spot along the walk so they stay abreast.
         b.offset = b.offset + (a.motion.root_pos[0] - b.motion.root_pos[0]) * np.array([1.0, 0.0, 1.0])
+    # Each on the one floor: files keep theirs at different heights (MakeHuman's
+    # feet 0.9 m below its root at the origin, CMU's at 0).
+    for c, low in zip(scene.characters, lows):
+        c.offset = c.offset + np.array([0.0, scene.ground_height - low, 0.0])
 
 
 def frames_from_scene(scene: Scene, times) -> list:

@@ -169,3 +169,22 @@ def test_the_ground_of_a_morph_is_where_each_figure_stands_on_its_own():
     assert min(inside) < ground - 0.1 * size          # the dip this is about
     assert abs(min(own) - ground) < 0.02 * size        # 41 samples find a little lower than the 9 (+2) measured
     assert ground > -0.02 * size                       # both figures' floors are near y = 0
+
+
+def test_two_figures_side_by_side_stand_on_one_floor():
+    """A scene of MakeHuman's walk (Z up, dm: its feet 0.9 m below its root at
+    the origin) and a CMU walk (feet at 0) with no morph: side by side, each
+    figure's lowest drawn point over the clip is on the one ground (the CMU man
+    stood 0.9 m in the air)."""
+    from morphplayer.render.scene import Scene, _character, _place, _poses, _skeleton_draw
+    from morphplayer.render.skeleton_draw import lowest_point
+    mh, cmu = data_file("corpus/files/makehuman_mhx_walk1.bvh"), data_file("bvh/cmu_12_01_walk.bvh")
+    scene = Scene(mh.parent, [_character("a", str(mh), None, mh), _character("b", str(cmu), None, cmu)])
+    _place(scene)
+    times = np.linspace(0.0, scene.duration, 9)
+    for c in scene.characters:
+        wr, wp, _ = _poses(c, times)
+        low = lowest_point([_skeleton_draw(c, wr[k], wp[k]) for k in range(len(times))])
+        assert low == pytest.approx(scene.ground_height, abs=1e-9 * scene.scale), c.key
+    a, b = scene.characters
+    assert abs(a.offset[1] - b.offset[1]) > 0.8  # the two files' floors are 0.9 m apart
