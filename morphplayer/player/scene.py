@@ -49,7 +49,7 @@ def load_character(spec, mesh=None, loop=None, key: str = "a", where=None, *, un
     except (MotionError, SkeletonError) as e:
         raise InputError(mpath, str(e)) from None
     except ValueError as e:  # an align pose frame outside the clip
-        raise InputError(where or mpath, f"{key}: {e}") from None
+        raise InputError(where or mpath, f"{key}.align_pose: {e}") from None
     if notes is not None and placement.note and not placement.identity:
         notes.append(f"{key} ({mpath.name}): {placement.summary()}")
     return c
@@ -73,6 +73,10 @@ def load_session(path):
             chars.append(load_character(c.motion_spec, c.mesh, c.loop, c.name or k, path, units=c.units,
                                         up=c.up, align_pose=c.align_pose))
         except InputError as e:
+            if e.path == str(path):  # about the scene file itself (its align_pose): say where in it
+                text = path.read_text(encoding="utf-8-sig")
+                line, _ = _line_of(text, "align_pose", _line_of(text, k)[1])
+                raise InputError(path, e.message, line) from None
             raise InputError(path, f"{k}: {e}") from None
     mapping = read_mapfile(spec.map)
     tr = spec.transition

@@ -149,3 +149,16 @@ def test_load_session_and_its_errors(tmp_path):
     doc.pop("b")
     with pytest.raises(InputError, match="a morph needs 'b'"):
         load_session(write(f, doc))
+
+
+def test_an_align_pose_outside_the_clip_names_the_scene_key_and_line_once(tmp_path):
+    """A character's align_pose past its clip's end: one message naming the scene
+    file, the line of that key and the key (it read 'S: a: S: a: align pose ...')."""
+    f = _real_folder(tmp_path)
+    doc = {"version": 1, "a": {"motion": "dog.glb#Walk"},
+           "b": {"motion": "human.glb#Walk", "align_pose": 99999}, "map": "dog_to_human.map.json"}
+    p = write(f, doc)
+    with pytest.raises(InputError) as e:
+        load_session(p)
+    line = next(i for i, ln in enumerate(p.read_text().splitlines(), 1) if '"align_pose"' in ln)
+    assert str(e.value) == f"{p}:{line}: b.align_pose: align pose frame 99999 is not a frame of the clip (0..132)"
