@@ -239,3 +239,28 @@ def test_ik_rooted_feet_paired_with_feet_in_a_chain_morph_unpaired(tmp_path, cap
     # each figure keeps its own foot: CMU's on A's side only, the knight's on B's
     assert joints["LeftFoot"]["b"] is None and joints["Foot.L"]["a"] is None
     assert any(j["a"] == "LeftLeg" and j["b"] == "LowerLeg.L" for j in joints.values())
+
+
+def test_two_game_rigs_with_unpaired_roots_and_paired_hooves_morph(tmp_path, capsys):
+    """Quaternius' horse into its stag: both rigs hang the body and the IK
+    controls (holding the hooves) from an armature root on the floor, which the
+    map leaves unpaired while it pairs hoof with hoof.  The morph pairs the two
+    roots so both trees nest under one top, keeps the hoof pairs (effectors on
+    both sides), and writes the BVH (it was refused as ambiguous)."""
+    legs = ["FrontShoulder", "FrontUpperLeg", "FrontLowerLeg", "BackShoulder", "BackLeg", "BackUpperLeg",
+            "BackLowerLeg", "FFB", "FF"]
+    pairs = [[n, n] for n in ("Back", "Torso", "Torso2", "Torso3", "Neck1", "Neck2", "Neck3", "Head",
+                              "Tail1", "Tail2")]
+    pairs += [[f"{n}.{s}", f"{n}.{s}"] for s in "LR" for n in legs]
+    mp = tmp_path / "horse_stag.json"
+    mp.write_text(json.dumps({"pairs": pairs}))
+    out = tmp_path / "m.bvh"
+    horse = str(data_file("corpus/files/quaternius_horse.glb")) + "#AnimalArmature|Walk"
+    stag = str(data_file("corpus/files/quaternius_stag.glb")) + "#AnimalArmature|Walk"
+    rc, err = run(capsys, "transition", horse, stag, "--map", str(mp), "--length", "0.5", "-o", str(out))
+    assert rc == 0, err
+    assert "IK effector" not in err  # hoof with hoof: nothing left unpaired
+    joints = json.loads((tmp_path / "m.report.json").read_text())["joints"]
+    pair = {(j["a"], j["b"]) for j in joints}
+    assert ("AnimalArmature", "AnimalArmature") in pair and ("FFB.L", "FFB.L") in pair
+    assert joints[0]["a"] == joints[0]["b"] == "AnimalArmature"

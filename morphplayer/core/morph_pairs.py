@@ -11,6 +11,13 @@ its toes, its hoof) on exactly one side is left unpaired: each figure keeps
 its own foot (the rig's clip bakes the foot at the leg's end), the source's
 shrinks away and the rig's grows in.  A pair with effectors on both sides
 stays (both hang outside their legs the same way).
+
+Two rigs whose roots are both in no pair (a game rig's armature root on the
+floor, holding the body and the IK controls) get their roots paired for the
+morph: the one tree then has a top both sides share, so the body and the
+controls hanging from each root nest under it the same way (without it a
+horse into a stag was refused: each root lay above pairs with different
+unpaired joints above them).
 """
 from __future__ import annotations
 
@@ -39,18 +46,26 @@ def effector_mask(skel: Skeleton) -> np.ndarray:
 def morph_mapping(bound: BoundMapping) -> tuple:
     """``(mapping, dropped)``: ``bound.mapping`` without the pairs that have an
     IK effector (or its subtree) on one side only, and those pairs
-    (``[(source name, target name), ...]``, file order).  Returns the mapping
-    itself when nothing is dropped."""
+    (``[(source name, target name), ...]``, file order); with the two roots
+    paired where neither is in a pair (module docstring).  Returns the mapping
+    itself when nothing changes."""
     m = bound.mapping
-    ms, mt = effector_mask(bound.source), effector_mask(bound.target)
-    keep = [ms[bound.source.joint(a)] == mt[bound.target.joint(b)] for a, b in m.pairs]
-    if all(keep):
+    S, T = bound.source, bound.target
+    ms, mt = effector_mask(S), effector_mask(T)
+    keep = [ms[S.joint(a)] == mt[T.joint(b)] for a, b in m.pairs]
+    roots = (S.names[0], T.names[0])
+    add_roots = all(a != roots[0] for a, _ in m.pairs) and all(b != roots[1] for _, b in m.pairs)
+    if all(keep) and not add_roots:
         return m, []
     dropped = [p for p, k in zip(m.pairs, keep) if not k]
-    pick = (lambda xs: None if xs is None else tuple(x for x, k in zip(xs, keep) if k))
+
+    def pick(xs, extra):
+        if xs is None:
+            return None
+        return tuple(x for x, k in zip(xs, keep) if k) + ((extra,) if add_roots else ())
     names = {b for (_, b), k in zip(m.pairs, keep) if k}
     twist = {t: v for t, v in m.twist.items() if t in names}
     tl = None if m.twist_lines is None else {t: v for t, v in m.twist_lines.items() if t in names}
-    kept = replace(m, pairs=pick(m.pairs), confidence=pick(m.confidence), lines=pick(m.lines),
-                   twist=twist, twist_lines=tl)
+    kept = replace(m, pairs=pick(m.pairs, roots), confidence=pick(m.confidence, 1.0),
+                   lines=pick(m.lines, None), twist=twist, twist_lines=tl)
     return kept, dropped

@@ -450,7 +450,7 @@ class Session(Clock):
         # Pairs with an IK effector on one side only cannot nest in one tree
         # (core/morph_pairs.py): the morph leaves them unpaired, and says so.
         kept, dropped = morph_mapping(bound)
-        if dropped:
+        if kept is not bound.mapping:
             bound = bind_mapping(kept, bound.source, bound.target)
         alignment = align(bound)
         meta = build_meta_skeleton(alignment, a_side)
