@@ -394,8 +394,43 @@ def _layout_covers(channels, motion: Motion) -> bool:
     return True
 
 
+def identity_rest(motion: Motion) -> Motion:
+    """The same world motion on joint frames that are the world's at rest.
+
+    BVH has no rest rotations: its zero-channel pose is its OFFSETs with
+    identity rotations.  A glTF skeleton keeps rest rotations, so for each
+    joint ``j`` (rest world rotation ``R_j``, parent ``p``) the frame is turned
+    by ``inv(R_j)``: local rotations ``R_p l_j inv(R_j)``, offsets, animated
+    translations and end sites turned by ``R_p`` (``R_j`` for an end site of
+    ``j``).  World positions are unchanged (to rounding) and the rest pose
+    becomes the file's: the bind pose, so a reader (alignment, units and up
+    detection) sees the figure, not its joint frames' zero pose.  A motion
+    whose rest rotations are all identity is returned as it is."""
+    from ..core.fk import fk
+    from ..core.transforms import qconj, qmul, qrot
+    skel = motion.skeleton
+    rest = np.asarray(skel.rest_rot, np.float64)
+    if np.all(np.abs(rest[:, 1:]) == 0.0):
+        return motion
+    R = fk(skel, rest, skel.offsets[0])[0]                     # (J, 4) rest world rotations
+    par = skel.parents
+    Rp = np.concatenate([[[1.0, 0.0, 0.0, 0.0]], R[par[1:]]])  # the parent's (identity above the root)
+    offsets = qrot(Rp, skel.offsets)
+    offsets[0] = skel.offsets[0]
+    ends = qrot(R[skel.end_parents], skel.end_offsets) if skel.end_parents.size else skel.end_offsets
+    new_skel = Skeleton(skel.names, par, offsets, np.tile([1.0, 0.0, 0.0, 0.0], (skel.num_joints, 1)),
+                        skel.end_parents, ends, None, skel.unit, skel.scale_to_m)
+    local_rot = qmul(qmul(Rp[None], motion.local_rot), qconj(R)[None])
+    local_pos = None
+    if motion.local_pos is not None:
+        local_pos = qrot(Rp[None], motion.local_pos)
+        local_pos[:, 0] = motion.local_pos[:, 0]
+    return Motion(new_skel, motion.fps, local_rot, motion.root_pos, local_pos, motion.name)
+
+
 def format_bvh(motion: Motion, channels: tuple | None = None, precision: int = 6) -> str:
     """The BVH text of ``motion`` (see :func:`write_bvh`)."""
+    motion = identity_rest(motion)
     skel = motion.skeleton
     channels = default_channels(motion) if channels is None else tuple(channels)
     F, J = motion.num_frames, skel.num_joints
@@ -464,8 +499,9 @@ def write_bvh(path, motion: Motion, channels: tuple | None = None, precision: in
     """Write ``motion`` as BVH, atomically (temporary file, then rename).
 
     Rest rotations that are not identity (glTF skeletons) cannot be stored in
-    BVH's hierarchy; the written channels hold the full local rotations, so
-    the animation is exact and only the file's zero-channel pose differs.
+    BVH's hierarchy; they are baked into the OFFSETs and channels
+    (:func:`identity_rest`), so the animation is exact and the file's
+    zero-channel pose is the skeleton's rest (bind) pose.
     """
     text = format_bvh(motion, channels, precision)
     with atomic_write(path, "w") as f:

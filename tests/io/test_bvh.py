@@ -282,3 +282,32 @@ def test_write_is_atomic(tmp_path, monkeypatch):
     with pytest.raises(RuntimeError):
         write_bvh(out, m)
     assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("rel", ["gltf/Fox.glb#Walk", "corpus/files/quaternius_knight.glb#HumanArmature|Walking"])
+def test_a_gltf_skeleton_written_as_bvh_keeps_its_bind_pose_as_the_rest(tmp_path, rel):
+    """glTF joints have rest rotations, BVH has none: the writer bakes them into
+    the OFFSETs and channels, so the BVH's zero-channel pose is the bind pose
+    (it was the joint frames' zero pose: the knight read back as a 6.5-unit
+    tangle that units detection took for 0.65 m) and every frame is where it
+    was (6 decimals)."""
+    import warnings
+    from morphplayer.core.fk import fk
+    from morphplayer.io.load import load_motion
+    path, _, clip = rel.partition("#")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m = load_motion(f"{data_file(path)}#{clip}")
+    assert np.abs(m.skeleton.rest_rot[:, 1:]).max() > 0.1      # really has rest rotations
+    out = tmp_path / "x.bvh"
+    write_bvh(out, m)
+    back = read_bvh(out)
+    assert np.array_equal(back.skeleton.rest_rot[:, 0], np.ones(m.skeleton.num_joints))
+    size = m.skeleton.size()
+    assert np.abs(back.skeleton.rest_world()[1] - m.skeleton.rest_world()[1]).max() < 2e-6 * size
+    if m.skeleton.end_parents.size:  # the knight's; the Fox has none
+        assert np.abs(back.skeleton.rest_end_positions() - m.skeleton.rest_end_positions()).max() < 2e-6 * size
+    assert back.skeleton.height() == pytest.approx(m.skeleton.height(), rel=1e-5)
+    wa = fk(m.skeleton, m.local_rot, m.root_pos, m.local_pos)[1]
+    wb = fk(back.skeleton, back.local_rot, back.root_pos, back.local_pos)[1]
+    assert np.abs(wa - wb).max() < 2e-5 * size
