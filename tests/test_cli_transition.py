@@ -264,3 +264,42 @@ def test_two_game_rigs_with_unpaired_roots_and_paired_hooves_morph(tmp_path, cap
     pair = {(j["a"], j["b"]) for j in joints}
     assert ("AnimalArmature", "AnimalArmature") in pair and ("FFB.L", "FFB.L") in pair
     assert joints[0]["a"] == joints[0]["b"] == "AnimalArmature"
+
+
+def _cmu_mech_pairs():
+    """CMU -> Quaternius' mech, as `map suggest` pairs them; the mech's
+    shoulders hang from its Neck, CMU's from Spine1 (the neck's parent)."""
+    pairs = [["Hips", "Body"], ["Spine", "Torso"], ["Spine1", "Chest"], ["Neck", "Neck"], ["Head", "Head"]]
+    for s, t in (("Left", "L"), ("Right", "R")):
+        pairs += [[f"{s}UpLeg", f"UpperLeg.{t}"], [f"{s}Leg", f"LowerLeg.{t}"], [f"{s}Foot", f"Foot.{t}"],
+                  [f"{s}Shoulder", f"Shoulder.{t}"], [f"{s}Arm", f"UpperArm.{t}"], [f"{s}ForeArm", f"LowerArm.{t}"]]
+    return pairs
+
+
+@pytest.mark.parametrize("suggested", [True, False])
+def test_a_suggested_map_is_fitted_to_the_meta_skeleton_a_hand_written_one_refused(tmp_path, capsys, suggested):
+    """The mech's shoulders hang from its neck, CMU's beside it: no one tree
+    holds Neck -> Neck and the shoulder pairs.  A suggested map (it carries
+    confidences) is fitted: the deeper anchor pair (Neck), then the pair with
+    fewer pairs below it (Head), are left out with one warning, and the arms
+    stay paired.  The same pairs hand-written are refused as before."""
+    import warnings
+    pairs = _cmu_mech_pairs()
+    doc = {"pairs": pairs, **({"confidence": [0.9] * len(pairs)} if suggested else {})}
+    mp = tmp_path / "cmu_mech.json"
+    mp.write_text(json.dumps(doc))
+    out = tmp_path / "m.bvh"
+    mech = str(data_file("corpus/files/quaternius_mech_stan.glb")) + "#Walk"
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        rc, err = run(capsys, "transition", str(data_file("bvh/cmu_12_01_walk.bvh")), mech, "--map", str(mp),
+                      "--length", "0.5", "-o", str(out))
+    if not suggested:
+        assert rc == 2 and "ambiguous" in err and not out.exists()
+        return
+    assert rc == 0, err
+    warn = [ln for ln in err.splitlines() if "cannot nest" in ln]
+    assert len(warn) == 1 and "2 pairs" in warn[0] and "(Neck -> Neck, Head -> Head)" in warn[0], err
+    pair = {(j["a"], j["b"]) for j in json.loads((tmp_path / "m.report.json").read_text())["joints"]}
+    assert {("LeftShoulder", "Shoulder.L"), ("RightArm", "UpperArm.R"), ("Spine1", "Chest")} <= pair
+    assert ("Neck", "Neck") not in pair

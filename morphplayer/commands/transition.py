@@ -119,7 +119,8 @@ def run(args) -> int:
             raise InputError(p, f"--align-pose: {e}") from None
     try:
         session = Session(chars[0], chars[1], mapping,
-                          TransitionSettings(at, L, args.curve, bool(args.time_warp)), path=args.map)
+                          TransitionSettings(at, L, args.curve, bool(args.time_warp)), path=args.map,
+                          fit_map=True)
     except WindowError as e:  # --at auto: no window fits (time warp can stretch it past a clip)
         raise InputError((pa, pb)[e.side], f"{e}; use a shorter --length") from None
     meta, plan, rig = session.meta, session.plan, session.rig

@@ -77,7 +77,14 @@ SIDES = ("a", "b")
 
 
 class MetaSkeletonError(MappingError):
-    """A map whose meta-skeleton would be ambiguous (names the pairs)."""
+    """A map whose meta-skeleton would be ambiguous (names the pairs).
+
+    ``drop``: the map's pairs (``(source name, target name)``), best first,
+    whose removal resolves this conflict (the deeper of two anchors that
+    disagree, else the pair that met the conflict; of two pairs under one
+    unpaired joint, the one with fewer pairs below it); empty where no single
+    pair is to blame."""
+    drop: tuple = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -154,10 +161,12 @@ class MetaSkeleton:
 
 
 # ------------------------------------------------------------------ helpers
-def _fail(alignment: Alignment, msg: str, k_file: int | None = None):
+def _fail(alignment: Alignment, msg: str, k_file: int | None = None, drop: tuple = ()):
     mp = alignment.bound.mapping
     line = mp.line_of(k_file) if k_file is not None else None
-    raise MetaSkeletonError(mp.path or "<map>", msg, line)
+    err = MetaSkeletonError(mp.path or "<map>", msg, line)
+    err.drop = tuple(drop)
+    raise err
 
 
 def _clean(name: str) -> str:
@@ -203,6 +212,14 @@ def build_meta_skeleton(alignment: Alignment, a_side: str = "source") -> MetaSke
     def pair_file_index(a: int, b: int):
         sa, sb = (A.names[a], B.names[b]) if a_is_source else (B.names[b], A.names[a])
         return _file_pair_index(mapping, sa, sb)
+
+    def paired_below(a: int) -> int:
+        """How many pairs lie below A joint ``a`` (what leaving its pair out may cost)."""
+        return int(sum(A.is_ancestor(a, x) for x, _ in raw))
+
+    def map_pair(a: int, b: int) -> tuple:
+        """(source name, target name) of meta pair (A joint a, B joint b)."""
+        return (A.names[a], B.names[b]) if a_is_source else (B.names[b], A.names[a])
 
     # ---- primary pairs: in each many-to-one group the shallowest "many" joint
     by_a: dict = {}
@@ -269,9 +286,17 @@ def build_meta_skeleton(alignment: Alignment, a_side: str = "source") -> MetaSke
                 if anc is None:
                     return f"no mapped ancestor in {side}"
                 return f"{pair_label(*primary[anc])} is its nearest mapped ancestor in {side}"
+            drop = []
+            if anc_a is not None and anc_b is not None:  # the deeper anchor first: it cuts in on one side
+                (a1, _), (a2, _) = primary[anc_a], primary[anc_b]
+                if A.is_ancestor(a1, a2):
+                    drop.append(map_pair(*primary[anc_b]))
+                elif A.is_ancestor(a2, a1):
+                    drop.append(map_pair(*primary[anc_a]))
+            drop.append(map_pair(a, b))
             _fail(alignment, f"the meta-skeleton would be ambiguous: {pair_label(a, b)}: "
                              f"{desc(anc_a, 'A (' + A.names[a] + ')')} but {desc(anc_b, 'B (' + B.names[b] + ')')}; "
-                             f"pairs must nest the same way in both skeletons", pair_file_index(a, b))
+                             f"pairs must nest the same way in both skeletons", pair_file_index(a, b), drop)
         m = k  # pair k is node k
         if chain_b:
             first = node_of[1][chain_b[0]]
@@ -281,7 +306,8 @@ def build_meta_skeleton(alignment: Alignment, a_side: str = "source") -> MetaSke
                 _fail(alignment, f"the meta-skeleton would be ambiguous: B joint {B.names[chain_b[0]]!r} lies above "
                                  f"both {pair_label(*primary[k2])} and {pair_label(a, b)}, which have different "
                                  f"unmapped A joints above them; map those joints, or unmap one of the pairs",
-                      pair_file_index(a, b))
+                      pair_file_index(a, b), sorted((map_pair(a, b), map_pair(*primary[k2])),
+                                                    key=lambda p: paired_below(A.index[p[0] if a_is_source else p[1]])))
             override[first] = (want, k)
             tparent[m] = node_of[1][chain_b[-1]]
         elif chain_a:

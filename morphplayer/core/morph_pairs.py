@@ -29,7 +29,7 @@ from .correspondence import BoundMapping, Mapping
 from .ik_rig import find_ik_rig
 from .skeleton import Skeleton
 
-__all__ = ["effector_mask", "morph_mapping"]
+__all__ = ["effector_mask", "morph_mapping", "without_pairs"]
 
 
 def effector_mask(skel: Skeleton) -> np.ndarray:
@@ -58,14 +58,22 @@ def morph_mapping(bound: BoundMapping) -> tuple:
     if all(keep) and not add_roots:
         return m, []
     dropped = [p for p, k in zip(m.pairs, keep) if not k]
+    kept = without_pairs(m, dropped)
+    if add_roots:
+        kept = replace(kept, pairs=kept.pairs + (roots,),
+                       confidence=None if kept.confidence is None else kept.confidence + (1.0,),
+                       lines=None if kept.lines is None else kept.lines + (None,))
+    return kept, dropped
 
-    def pick(xs, extra):
-        if xs is None:
-            return None
-        return tuple(x for x, k in zip(xs, keep) if k) + ((extra,) if add_roots else ())
+
+def without_pairs(m: Mapping, drop) -> Mapping:
+    """``m`` without the pairs ``drop`` (``(source name, target name)``s), their
+    confidences, lines, and the twists of target joints left in no pair."""
+    drop = set(map(tuple, drop))
+    keep = [p not in drop for p in m.pairs]
+    pick = (lambda xs: None if xs is None else tuple(x for x, k in zip(xs, keep) if k))
     names = {b for (_, b), k in zip(m.pairs, keep) if k}
     twist = {t: v for t, v in m.twist.items() if t in names}
     tl = None if m.twist_lines is None else {t: v for t, v in m.twist_lines.items() if t in names}
-    kept = replace(m, pairs=pick(m.pairs, roots), confidence=pick(m.confidence, 1.0),
-                   lines=pick(m.lines, None), twist=twist, twist_lines=tl)
-    return kept, dropped
+    return replace(m, pairs=pick(m.pairs), confidence=pick(m.confidence), lines=pick(m.lines),
+                   twist=twist, twist_lines=tl)

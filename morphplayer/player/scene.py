@@ -82,7 +82,7 @@ def load_session(path):
     tr = spec.transition
     try:
         settings = TransitionSettings(**{k: v for k, v in tr.items()})
-        return Session(chars[0], chars[1], mapping, settings, path=path, camera=spec.camera)
+        return Session(chars[0], chars[1], mapping, settings, path=path, camera=spec.camera, fit_map=True)
     except MappingError:
         raise
     except ValueError as e:

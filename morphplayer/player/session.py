@@ -48,8 +48,8 @@ from ..core.alignment import align
 from ..core.blend import MorphRig
 from ..core.transition_plan import CURVES, TransitionPlan
 from ..core.correspondence import Mapping, bind_mapping
-from ..core.meta_skeleton import bind_for_morph, build_meta_skeleton
-from ..core.morph_pairs import morph_mapping
+from ..core.meta_skeleton import MetaSkeletonError, bind_for_morph, build_meta_skeleton
+from ..core.morph_pairs import morph_mapping, without_pairs
 from ..core.motion import Motion
 from ..core.motion_match import estimate_period, find_matches
 from ..core.transforms import mat3_to_quat, qangle
@@ -258,8 +258,15 @@ class Session(Clock):
     """
 
     def __init__(self, a: Character, b: Character, mapping: Mapping,
-                 transition: TransitionSettings | None = None, path=None, camera: dict | None = None):
+                 transition: TransitionSettings | None = None, path=None, camera: dict | None = None,
+                 fit_map: bool = False):
         self.a, self.b = a, b
+        # fit_map: pairs of a *suggested* map (it carries confidences) that
+        # the meta-skeleton cannot nest are left unpaired with a warning
+        # (files opened as they are: transition, a scene); a hand-written map
+        # is the user's word and is refused, and so is a map set later (an
+        # edit in the UI).
+        self.fit_map = bool(fit_map) and getattr(mapping, "confidence", None) is not None
         self.path = path
         self.camera = dict(camera or {})
         self.settings = transition or TransitionSettings()
@@ -268,7 +275,7 @@ class Session(Clock):
         self._matches = None
         self._match_key = None
         self._periods = None
-        self._set_map(mapping)
+        self._set_map(mapping, fit=self.fit_map)
         self._set_plan()
 
     # ------------------------------------------------------------ properties
@@ -382,7 +389,7 @@ class Session(Clock):
         old = (self.mapping, self.bound, self.a_side, self.alignment, self.meta, self.rig)
         at = self.plan.a_start, self.plan.b_start
         try:
-            self._set_map(mapping)
+            self._set_map(mapping, fit=self.fit_map and mapping is self.mapping)
             if keep_frames and self.settings.at == "auto":
                 self._set_plan(fixed_times=at)
             else:
@@ -432,7 +439,7 @@ class Session(Clock):
         return min(max(t, 0.0), d)
 
     # ------------------------------------------------------------ building
-    def _set_map(self, mapping: Mapping):
+    def _set_map(self, mapping: Mapping, fit: bool = False):
         ma, mb = self.a.motion, self.b.motion
         bound, a_side = bind_for_morph(mapping, ma.skeleton, mb.skeleton)
         # Alignment poses: each character's own setting, else the map's for
@@ -452,8 +459,21 @@ class Session(Clock):
         kept, dropped = morph_mapping(bound)
         if kept is not bound.mapping:
             bound = bind_mapping(kept, bound.source, bound.target)
-        alignment = align(bound)
-        meta = build_meta_skeleton(alignment, a_side)
+        unnested = []
+        while True:
+            alignment = align(bound)
+            try:
+                meta = build_meta_skeleton(alignment, a_side)
+                break
+            except MetaSkeletonError as e:
+                # fit: leave out the pair the error blames (the deeper of two
+                # anchors that disagree first) and try again; else refuse
+                pairs = bound.mapping.pairs
+                cut = next((p for p in e.drop if p in pairs), None) if fit else None
+                if cut is None or len(pairs) <= 1:
+                    raise
+                unnested.append(cut)
+                bound = bind_mapping(without_pairs(bound.mapping, [cut]), bound.source, bound.target)
         skins = (self.a.skin_binding(self.path), self.b.skin_binding(self.path))
         rig = MorphRig(meta, (ma, mb), (self.a.loop, self.b.loop), skins)
         for c, p in posed.values():
@@ -467,7 +487,14 @@ class Session(Clock):
             warnings.warn(f"{where}{len(dropped)} pairs join an IK effector (a foot outside its leg's chain) "
                           f"to a joint in a chain ({shown}); the morph leaves them unpaired, each figure keeps "
                           f"its own (retarget pairs them)")
+        if unnested and unnested != getattr(self, "morph_unnested", None):
+            import warnings
+            where = f"{mapping.path}: " if mapping.path else ""
+            shown = ", ".join(f"{a} -> {b}" for a, b in unnested[:4]) + (" ..." if len(unnested) > 4 else "")
+            warnings.warn(f"{where}the meta-skeleton cannot nest {len(unnested)} pairs of the map the same way "
+                          f"in both skeletons ({shown}); the morph leaves them unpaired")
         self.morph_dropped = dropped
+        self.morph_unnested = unnested
         self._periods = None
 
     # ------------------------------------------------------------ intents: characters
