@@ -236,3 +236,92 @@ def test_default_window_fits_a_short_game_clip(tmp_path, capsys):
     assert main(["transition", str(man), walk, "--map", str(mp), "-o", str(tmp_path / "x.bvh"),
                  "--length", "1.5"]) == 2
     assert "longer than B" in capsys.readouterr().err and not (tmp_path / "x.bvh").exists()
+
+
+def test_ik_rooted_feet_paired_with_feet_in_a_chain_morph_unpaired(tmp_path, capsys):
+    """A CMU walk into Quaternius' knight through a map that pairs CMU's feet (in
+    the leg chain) with the knight's IK-rooted feet (hanging from the floor bone):
+    retarget uses such pairs, the meta-skeleton cannot nest them, so the morph
+    leaves them unpaired with one warning and writes the BVH (it used to refuse
+    every suggested map onto a Quaternius rig)."""
+    import warnings
+    from tests.core.test_retarget import cmu_knight_pairs
+    mp = tmp_path / "cmu_knight.json"
+    mp.write_text(json.dumps({"pairs": cmu_knight_pairs()}))
+    out = tmp_path / "m.bvh"
+    knight = str(data_file("corpus/files/quaternius_knight.glb")) + "#HumanArmature|Walking"
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        rc, err = run(capsys, "transition", str(data_file("bvh/02_01.bvh")), knight, "--map", str(mp),
+                      "--length", "0.5", "-o", str(out))
+    assert rc == 0, err
+    warn = [ln for ln in err.splitlines() if "warning" in ln and "IK effector" in ln]
+    assert len(warn) == 1 and "2 pairs" in warn[0] and "LeftFoot -> Foot.L" in warn[0], err
+    joints = {j["name"]: j for j in json.loads((tmp_path / "m.report.json").read_text())["joints"]}
+    # each figure keeps its own foot: CMU's on A's side only, the knight's on B's
+    assert joints["LeftFoot"]["b"] is None and joints["Foot.L"]["a"] is None
+    assert any(j["a"] == "LeftLeg" and j["b"] == "LowerLeg.L" for j in joints.values())
+
+
+def test_two_game_rigs_with_unpaired_roots_and_paired_hooves_morph(tmp_path, capsys):
+    """Quaternius' horse into its stag: both rigs hang the body and the IK
+    controls (holding the hooves) from an armature root on the floor, which the
+    map leaves unpaired while it pairs hoof with hoof.  The morph pairs the two
+    roots so both trees nest under one top, keeps the hoof pairs (effectors on
+    both sides), and writes the BVH (it was refused as ambiguous)."""
+    legs = ["FrontShoulder", "FrontUpperLeg", "FrontLowerLeg", "BackShoulder", "BackLeg", "BackUpperLeg",
+            "BackLowerLeg", "FFB", "FF"]
+    pairs = [[n, n] for n in ("Back", "Torso", "Torso2", "Torso3", "Neck1", "Neck2", "Neck3", "Head",
+                              "Tail1", "Tail2")]
+    pairs += [[f"{n}.{s}", f"{n}.{s}"] for s in "LR" for n in legs]
+    mp = tmp_path / "horse_stag.json"
+    mp.write_text(json.dumps({"pairs": pairs}))
+    out = tmp_path / "m.bvh"
+    horse = str(data_file("corpus/files/quaternius_horse.glb")) + "#AnimalArmature|Walk"
+    stag = str(data_file("corpus/files/quaternius_stag.glb")) + "#AnimalArmature|Walk"
+    rc, err = run(capsys, "transition", horse, stag, "--map", str(mp), "--length", "0.5", "-o", str(out))
+    assert rc == 0, err
+    assert "IK effector" not in err  # hoof with hoof: nothing left unpaired
+    joints = json.loads((tmp_path / "m.report.json").read_text())["joints"]
+    pair = {(j["a"], j["b"]) for j in joints}
+    assert ("AnimalArmature", "AnimalArmature") in pair and ("FFB.L", "FFB.L") in pair
+    assert joints[0]["a"] == joints[0]["b"] == "AnimalArmature"
+
+
+def _cmu_mech_pairs():
+    """CMU -> Quaternius' mech, as `map suggest` pairs them; the mech's
+    shoulders hang from its Neck, CMU's from Spine1 (the neck's parent)."""
+    pairs = [["Hips", "Body"], ["Spine", "Torso"], ["Spine1", "Chest"], ["Neck", "Neck"], ["Head", "Head"]]
+    for s, t in (("Left", "L"), ("Right", "R")):
+        pairs += [[f"{s}UpLeg", f"UpperLeg.{t}"], [f"{s}Leg", f"LowerLeg.{t}"], [f"{s}Foot", f"Foot.{t}"],
+                  [f"{s}Shoulder", f"Shoulder.{t}"], [f"{s}Arm", f"UpperArm.{t}"], [f"{s}ForeArm", f"LowerArm.{t}"]]
+    return pairs
+
+
+@pytest.mark.parametrize("suggested", [True, False])
+def test_a_suggested_map_is_fitted_to_the_meta_skeleton_a_hand_written_one_refused(tmp_path, capsys, suggested):
+    """The mech's shoulders hang from its neck, CMU's beside it: no one tree
+    holds Neck -> Neck and the shoulder pairs.  A suggested map (it carries
+    confidences) is fitted: the deeper anchor pair (Neck), then the pair with
+    fewer pairs below it (Head), are left out with one warning, and the arms
+    stay paired.  The same pairs hand-written are refused as before."""
+    import warnings
+    pairs = _cmu_mech_pairs()
+    doc = {"pairs": pairs, **({"confidence": [0.9] * len(pairs)} if suggested else {})}
+    mp = tmp_path / "cmu_mech.json"
+    mp.write_text(json.dumps(doc))
+    out = tmp_path / "m.bvh"
+    mech = str(data_file("corpus/files/quaternius_mech_stan.glb")) + "#Walk"
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        rc, err = run(capsys, "transition", str(data_file("bvh/cmu_12_01_walk.bvh")), mech, "--map", str(mp),
+                      "--length", "0.5", "-o", str(out))
+    if not suggested:
+        assert rc == 2 and "ambiguous" in err and not out.exists()
+        return
+    assert rc == 0, err
+    warn = [ln for ln in err.splitlines() if "cannot nest" in ln]
+    assert len(warn) == 1 and "2 pairs" in warn[0] and "(Neck -> Neck, Head -> Head)" in warn[0], err
+    pair = {(j["a"], j["b"]) for j in json.loads((tmp_path / "m.report.json").read_text())["joints"]}
+    assert {("LeftShoulder", "Shoulder.L"), ("RightArm", "UpperArm.R"), ("Spine1", "Chest")} <= pair
+    assert ("Neck", "Neck") not in pair

@@ -148,7 +148,7 @@ def run(args) -> int:
     try:
         session = Session(chars[0], chars[1], mapping,
                           TransitionSettings(at, L, args.curve, bool(args.time_warp), args.blend),
-                          path=args.map)
+                          path=args.map, fit_map=True)
     except WindowError as e:  # --at auto: no window fits (time warp can stretch it past a clip)
         raise InputError((pa, pb)[e.side], f"{e}; use a shorter --length") from None
     meta, plan, rig = session.meta, session.plan, session.rig

@@ -77,7 +77,14 @@ SIDES = ("a", "b")
 
 
 class MetaSkeletonError(MappingError):
-    """A map whose meta-skeleton would be ambiguous (names the pairs)."""
+    """A map whose meta-skeleton would be ambiguous (names the pairs).
+
+    ``drop``: the map's pairs (``(source name, target name)``), best first,
+    whose removal resolves this conflict (the deeper of two anchors that
+    disagree, else the pair that met the conflict; of two pairs under one
+    unpaired joint, the one with fewer pairs below it); empty where no single
+    pair is to blame."""
+    drop: tuple = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -154,10 +161,12 @@ class MetaSkeleton:
 
 
 # ------------------------------------------------------------------ helpers
-def _fail(alignment: Alignment, msg: str, k_file: int | None = None):
+def _fail(alignment: Alignment, msg: str, k_file: int | None = None, drop: tuple = ()):
     mp = alignment.bound.mapping
     line = mp.line_of(k_file) if k_file is not None else None
-    raise MetaSkeletonError(mp.path or "<map>", msg, line)
+    err = MetaSkeletonError(mp.path or "<map>", msg, line)
+    err.drop = tuple(drop)
+    raise err
 
 
 def _clean(name: str) -> str:
@@ -207,7 +216,11 @@ def build_meta_skeleton(alignment: Alignment, a_side: str = "source") -> MetaSke
     try:
         primary, demoted, joint, parents, node_a, node_b, M = _meta_tree(A, B, raw, pair_label, pair_file_index)
     except _Ambiguous as e:
-        _fail(alignment, e.message + " (`morphplayer map suggest --for-morph` writes maps that nest alike)", e.k_file)
+        def map_pair(a: int, b: int) -> tuple:
+            """(source name, target name) of meta pair (A joint a, B joint b)."""
+            return (A.names[a], B.names[b]) if a_is_source else (B.names[b], A.names[a])
+        _fail(alignment, e.message + " (`morphplayer map suggest --for-morph` writes maps that nest alike)", e.k_file,
+              [map_pair(*p) for p in e.drop])
     skels = (A, B)
 
     # ---- constants
@@ -261,15 +274,18 @@ def build_meta_skeleton(alignment: Alignment, a_side: str = "source") -> MetaSke
 
 class _Ambiguous(Exception):
     """A map whose meta-skeleton would be ambiguous: ``message``, the file index
-    of the pair to name (or None) and the raw ``(a, b)`` pairs involved."""
+    of the pair to name (or None), the raw ``(a, b)`` pairs involved, and
+    ``drop``: those whose removal resolves it, best first (empty where no
+    single pair is to blame)."""
 
-    def __init__(self, message, k_file=None, involved=()):
+    def __init__(self, message, k_file=None, involved=(), drop=()):
         super().__init__(message)
-        self.message, self.k_file, self.involved = message, k_file, tuple(involved)
+        self.message, self.k_file = message, k_file
+        self.involved, self.drop = tuple(involved), tuple(drop)
 
 
-def _ambiguous(message, k_file=None, involved=()):
-    raise _Ambiguous(message, k_file, involved)
+def _ambiguous(message, k_file=None, involved=(), drop=()):
+    raise _Ambiguous(message, k_file, involved, drop)
 
 
 def _meta_tree(A: Skeleton, B: Skeleton, raw, pair_label, pair_file_index):
@@ -343,20 +359,30 @@ def _meta_tree(A: Skeleton, B: Skeleton, raw, pair_label, pair_file_index):
                 if anc is None:
                     return f"no mapped ancestor in {side}"
                 return f"{pair_label(*primary[anc])} is its nearest mapped ancestor in {side}"
+            drop = []
+            if anc_a is not None and anc_b is not None:  # the deeper anchor first: it cuts in on one side
+                (a1, _), (a2, _) = primary[anc_a], primary[anc_b]
+                if A.is_ancestor(a1, a2):
+                    drop.append(primary[anc_b])
+                elif A.is_ancestor(a2, a1):
+                    drop.append(primary[anc_a])
+            drop.append((a, b))
             _ambiguous(f"the meta-skeleton would be ambiguous: {pair_label(a, b)}: "
                        f"{desc(anc_a, 'A (' + A.names[a] + ')')} but {desc(anc_b, 'B (' + B.names[b] + ')')}; "
                        f"pairs must nest the same way in both skeletons", pair_file_index(a, b),
-                       [(a, b)] + [primary[x] for x in (anc_a, anc_b) if x is not None])
+                       [(a, b)] + [primary[x] for x in (anc_a, anc_b) if x is not None], drop)
         m = k  # pair k is node k
         if chain_b:
             first = node_of[1][chain_b[0]]
             want = node_of[0][chain_a[-1]] if chain_a else tparent[first]
             if first in override and override[first][0] != want:
                 k2 = override[first][1]
+                # Of the two, the one with fewer pairs below it is cheaper to leave out.
+                two = sorted(((a, b), primary[k2]), key=lambda p: sum(A.is_ancestor(p[0], x) for x, _ in raw))
                 _ambiguous(f"the meta-skeleton would be ambiguous: B joint {B.names[chain_b[0]]!r} lies above "
                            f"both {pair_label(*primary[k2])} and {pair_label(a, b)}, which have different "
                            f"unmapped A joints above them; map those joints, or unmap one of the pairs",
-                           pair_file_index(a, b), [primary[k2], (a, b)])
+                           pair_file_index(a, b), [primary[k2], (a, b)], two)
             override[first] = (want, k)
             tparent[m] = node_of[1][chain_b[-1]]
         elif chain_a:

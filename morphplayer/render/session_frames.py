@@ -8,8 +8,8 @@ the window shows.
 The meta-mesh dissolve (DESIGN.md step 8): A's mesh is drawn with visibility
 ``1 - w``, B's with ``w`` and the complementary dither; the skinning matrices
 already carry the Session's shrink of one-side parts.  The meta-skeleton is
-added as a skeleton coloured from A's colour to B's with ``w`` (drawn when a
-character has no mesh, or when the caller shows skeletons).
+added as a skeleton coloured from A's colour to B's with ``w`` (drawn while a
+character with no mesh is visible, or when the caller shows skeletons).
 """
 from __future__ import annotations
 
@@ -28,20 +28,32 @@ def measure_session(session, samples: int = 9) -> tuple[float, float]:
     joint at ``samples`` times -- or, where a character has no mesh (so the
     meta-skeleton is the figure drawn), the lowest vertex of that drawing, End
     Site bones included, so its feet touch the ground -- and the largest
-    figure size."""
+    figure size.
+
+    The ground is measured where each figure is itself (``w`` 0 or 1: both
+    stand on one floor, :meth:`.core.blend.MorphRig.realign`), the window's
+    two ends among the samples; a morph between figures of very different
+    sizes can push a part below the floor for a moment (a 5 m knight's head
+    grown on a dog's neck), which must not lift the whole clip off its floor.
+    Only a timeline that is all window takes its morph frames."""
     from ..core.skinning import skin_vertices
     from .skeleton_draw import lowest_point
-    low = np.inf
+    lows = {True: np.inf, False: np.inf}  # own (w 0 or 1) / inside the window
     sizes = [c.mesh.size() if c.mesh is not None else c.motion.skeleton.size() for c in session.characters]
-    drawn = any(c.mesh is None for c in session.characters)
-    for t in np.linspace(0.0, session.duration, samples):
+    start, end = session.window
+    times = np.unique(np.concatenate([np.linspace(0.0, session.duration, samples),
+                                      np.clip([start, end], 0.0, session.duration)]))
+    for t in times:
         f = session.evaluate(float(t))
-        low = min(low, float(f.world_pos[:, 1].min()))
-        if drawn:
+        low = float(f.world_pos[:, 1].min())
+        if _skeleton_shown(session, f):
             low = min(low, lowest_point([meta_skeleton_draw(session, f)]))
         for c, cf in zip(session.characters, f.characters):
             if c.mesh is not None and cf.weight > 0:
                 low = min(low, float(skin_vertices(c.mesh, cf.skin)[:, 1].min()))
+        own = f.w <= 0.0 or f.w >= 1.0
+        lows[own] = min(lows[own], low)
+    low = lows[True] if np.isfinite(lows[True]) else lows[False]
     return (float(low) if np.isfinite(low) else 0.0), float(max(sizes))
 
 
@@ -83,27 +95,34 @@ def meta_skeleton_draw(session, f, color=A_COLOR) -> SkeletonDraw:
     return SkeletonDraw(f.world_pos, session.meta.parents, color=color, end_positions=ends, end_parents=joint)
 
 
+def _skeleton_shown(session, f) -> bool:
+    """Whether the meta-skeleton stands in for a character in frame ``f``: a
+    character without a mesh that is still (or already) visible.  Once the
+    morph has ended on a character with a mesh, its mesh alone is drawn (not
+    its bones: a game rig's IK controls and poles lie about its feet)."""
+    return any(c.mesh is None and cf.weight > 0.0 for c, cf in zip(session.characters, f.characters))
+
+
 def session_frame(session, t: float, handles: dict | None = None, ground: float = 0.0,
                   scale: float | None = None, skeleton: bool | None = None) -> Frame:
     """The :class:`Frame` of ``session`` at timeline time ``t``.
 
     handles: ``{"a": handle, "b": handle}`` from ``Renderer.add_character``;
     without it the character keys stand in (``bind_handles`` swaps them).
-    skeleton: draw the meta-skeleton (default: only when a side has no mesh).
+    skeleton: draw the meta-skeleton (default: while a side with no mesh is
+    visible, :func:`_skeleton_shown`).
     """
     f = session.evaluate(float(t))
     chars = []
-    has_mesh = True
     for key, cf, c, complement in (("a", f.characters[0], session.characters[0], False),
                                    ("b", f.characters[1], session.characters[1], True)):
         if c.mesh is None:
-            has_mesh = False
             continue
         h = key if handles is None else handles.get(key)
         if h is not None and cf.weight > 0.0:
             chars.append(CharacterDraw(h, cf.skin, visibility=float(cf.weight), complement=complement))
     skels = []
-    if skeleton or (skeleton is None and not has_mesh):
+    if skeleton or (skeleton is None and _skeleton_shown(session, f)):
         w = float(f.w)
         col = tuple((1 - w) * a + w * b for a, b in zip(A_COLOR, B_COLOR))
         skels.append(meta_skeleton_draw(session, f, col))
