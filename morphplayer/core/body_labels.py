@@ -49,12 +49,11 @@ from .body_structure import BodyStructure, find_structure
 from .naming import parse_names
 from .skeleton import Skeleton
 
-__all__ = ["BodyLabels", "label_body", "SPINE_LABELS"]
+__all__ = ["BodyLabels", "label_body"]
 
-SPINE_LABELS = ("spine_lower", "spine", "chest")
 _ARM = ("clavicle", "upper_arm", "forearm", "hand")
 _LEG = ("thigh", "shin", "foot", "toe")
-_SIDED = {"clavicle", "upper_arm", "forearm", "hand", "finger", "thigh", "shin", "foot", "toe", "eye"}
+_SIDED = {"clavicle", "upper_arm", "forearm", "hand", "finger", "thigh", "shin", "foot", "toe"}
 
 
 @dataclass

@@ -12,7 +12,7 @@ positions and the tree; no joint name is read.  See :mod:`.body_labels` for
 the steps and why.
 
 Conventions: positions are world rest positions ``(J, 3)`` in the file's own
-unit and axes; directions are unit vectors in the same space.  numpy only.
+unit and axes; directions are unit vectors in the same space.  numpy/scipy only.
 """
 from __future__ import annotations
 
@@ -342,7 +342,7 @@ def _midline_paths(g: Geometry, anc, pelvis, arms, mids, loose, up):
                 tails.append(chain)
     legless = pelvis is None
     if legless:
-        head_path = _legless_body(P, par, children, mids - set(loose), [lm.root for lm in arms])
+        head_path = _legless_body(P, par, mids - set(loose), [lm.root for lm in arms])
         base = P[head_path[-1]] if head_path else P[start]
         far = P[head_path[0]] if head_path else (P[girdle] if girdle is not None else base + up)
     else:
@@ -419,7 +419,7 @@ def _alike_pairs(limbs, pairs):
     return best
 
 
-def _legless_body(P, par, children, mids, fin_roots):
+def _legless_body(P, par, mids, fin_roots):
     """A legless body's midline (a fish, a snake) as one path, head first: the
     longest midline path, whose head end is the one nearer the fins, or
     without fins the one nearer the skeleton's root along the path (rigs grow

@@ -3,24 +3,25 @@
 :func:`match_labels` pairs joints whose labels agree, side by side:
 
 - one joint a side (a pelvis, a left thigh): the pair;
-- chains (the spine, the neck, a tail, a finger, and any label several joints
-  share): an order-keeping match by position along the chain, so a spine of
-  three joints meets a spine of five at its ends and in proportion, and the
-  joint the arms hang from meets its like;
-- fingers: finger chains of one hand are matched in the order they sit
-  across the hand (thumb side to little-finger side), joints in a chain by
-  depth.
+- chains (the spine, the neck, a tail, and any other label several joints
+  share): an order-keeping alignment by place along the chain (arc length),
+  a joint one rig has and the other not left out, names breaking ties;
+- fingers and toes: the digit chains of one hand are matched by where each
+  points from the hand (a frame turning with the hand; names as a cue), the
+  knuckles of two matched digits in order from the hand (a digit base
+  sitting on the hand only with its like).
 
-The result is then made valid for the meta-skeleton: each pair must hang from
-the same pair on both sides (its nearest paired ancestor), and no two pairs
-may cross ancestry.  Violations are repaired greedily by dropping the pair
-whose loss leaves the fewest violations (lower-priority labels first: a
-neck joint before a clavicle), which is what a rigger does when one rig hangs
-its arms from the neck and the other from the chest.
+The result is then made valid: pairs are kept in order of priority while they
+cross no kept pair's ancestry, then each pair must hang from the same pair on
+both sides (its nearest paired ancestor; IK effectors excepted), repaired by
+dropping the pair whose loss leaves the fewest violations (lower-priority
+labels first: a neck joint before a clavicle), which is what a rigger does
+when one rig hangs its arms from the neck and the other from the chest.  For
+the morph (``for_morph``) the meta-skeleton's own check runs too, both ways.
 
 Each pair gets a confidence (labels read off the limbs' structure are surer
 than labels of a chain position; agreeing names raise it, disagreeing names
-lower it) and a reason in words.  numpy only.
+lower it) and a reason in words.  numpy (scipy for the digits' assignment).
 """
 from __future__ import annotations
 
@@ -60,33 +61,12 @@ def _groups(bl: BodyLabels):
     return out
 
 
-def _monotone(a_keys, b_keys, C=None, gap=None):
-    """Order-keeping match of two sorted lists minimising the summed cost
-    (``C[ia, ib]``, default the key distance); ``[(ia, ib)]``.  Without
-    ``gap`` every joint of the shorter list is matched; with it, a joint may
-    stay unmatched at that cost (a sequence alignment), so a finger base on
-    the wrist is not forced onto a knuckle."""
-    m, n = len(a_keys), len(b_keys)
-    if C is None:
-        C = np.abs(np.subtract.outer(np.asarray(a_keys, float), np.asarray(b_keys, float)))
-    if gap is None:
-        swap = m > n
-        if swap:
-            C, m, n = C.T, n, m
-        D = np.full((m + 1, n + 1), np.inf)
-        D[0, :] = 0.0
-        for i in range(1, m + 1):
-            for j in range(i, n + 1):
-                D[i, j] = min(D[i, j - 1], D[i - 1, j - 1] + C[i - 1, j - 1])
-        out, i, j = [], m, n
-        while i > 0:
-            if j > i and D[i, j] == D[i, j - 1]:
-                j -= 1
-            else:
-                out.append((i - 1, j - 1))
-                i, j = i - 1, j - 1
-        out.reverse()
-        return [(b, a) for a, b in out] if swap else out
+def _monotone(C, gap):
+    """Order-keeping match of two sorted lists (a sequence alignment): cost
+    ``C[ia, ib]`` for a pair, ``gap`` for a joint left unmatched, so a
+    lumbar joint one rig has and the other not stays out instead of pushing
+    its neighbours along; ``[(ia, ib)]`` minimising the total."""
+    m, n = C.shape
     D = np.zeros((m + 1, n + 1))
     D[:, 0] = gap * np.arange(m + 1)
     D[0, :] = gap * np.arange(n + 1)
@@ -233,7 +213,7 @@ def _pairs_for_group(sl: BodyLabels, tl: BodyLabels, lab, S, T):
         S = [max(S, key=lambda j: len(sl.structure.subtree(j)))]
         T = [max(T, key=lambda j: len(tl.structure.subtree(j)))]
         return [(S[0], T[0])]
-    return [(S[a], T[b]) for a, b in _monotone(ks, kt, _chain_cost(sl, tl, S, T, ks, kt), gap=0.2)]
+    return [(S[a], T[b]) for a, b in _monotone(_chain_cost(sl, tl, S, T, ks, kt), gap=0.2)]
 
 
 def _nearest_paired(par, paired_mask):
