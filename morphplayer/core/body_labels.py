@@ -173,7 +173,10 @@ def _segments(st: BodyStructure, chain, cls, helpers, names) -> list:
     for i in range(1, len(chain)):
         # A twist: named so (Daz's lShldrTwist), or a second joint of the same
         # bone (MakeHuman's upperleg01 -> upperleg02), straight on from its parent.
-        split = (parsed[i].concept in ("thigh", "shin", "upperarm", "forearm") and parsed[i].concept == parsed[i - 1].concept
+        # (Only in a chain longer than its segments: a spider's FrontLeg2 ->
+        # FrontLeg3 are two segments of a three-segment leg, not one split.)
+        split = (len(chain) - helpers > 4 and parsed[i].concept in ("thigh", "shin", "upperarm", "forearm")
+                 and parsed[i].concept == parsed[i - 1].concept
                  and parsed[i].words == parsed[i - 1].words and parsed[i].numbers != parsed[i - 1].numbers)
         if (parsed[i].helper or split) and not parsed[i].end:
             a, b = st.bone_vector(chain[i - 1], chain), st.bone_vector(chain[i], chain)

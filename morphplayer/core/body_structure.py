@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .body_symmetry import Geometry, Limb, find_limbs, geometry, mirror_plane, sides, subtree
+from .naming import parse_names
 from .skeleton import Skeleton
 
 __all__ = ["Limb", "BodyStructure", "find_structure"]
@@ -133,7 +134,7 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
     anc = skel.ancestors()
     pelvis = _pelvis(g, skel, anc, legs, arms, s0)
     mids = {j for j in range(skel.num_joints) if sub_side[j] not in (1, -1)}
-    paths = _midline_paths(g, anc, pelvis, arms, mids, loose, up)
+    paths = _midline_paths(g, anc, pelvis, arms, mids, loose, up, parse_names(skel.names))
     spine_path, head_path, tails, cranial, legless = paths
     forward = _facing(g, skel, motion, n, up, height, legs, loose, pelvis, head_path, legless, notes)
     left = np.cross(up, forward)
@@ -262,7 +263,7 @@ def _pelvis(g: Geometry, skel, anc, legs, arms, s0):
     return pelvis
 
 
-def _midline_paths(g: Geometry, anc, pelvis, arms, mids, loose, up):
+def _midline_paths(g: Geometry, anc, pelvis, arms, mids, loose, up, names):
     """``(spine_path, head_path, tails, cranial, legless)``.
 
     The spine runs from above the pelvis to the joint the arms hang from; the
@@ -301,11 +302,15 @@ def _midline_paths(g: Geometry, anc, pelvis, arms, mids, loose, up):
     on_spine = set(spine_path) | ({pelvis} if pelvis is not None else set())
     k = start
     if girdle is None and pelvis is not None:
-        # No arms: the head path is the midline chain up from the pelvis.
+        # No arms: the head path is the midline chain up from the pelvis.  Where
+        # names say which chain holds the head (an insect's head beside its
+        # longer abdomen), they decide; geometry cannot.
         cs = [c for c in children[pelvis] if c in mids]
         k = pelvis
         if cs:
-            c = max(cs, key=lambda c: mid_ext[c] + float((P[c] - P[pelvis]) @ up))
+            named = [c for c in cs if any(names[q].concept == "head" for q in subtree(children, c))]
+            pool = named if len(named) == 1 else cs
+            c = max(pool, key=lambda c: mid_ext[c] + float((P[c] - P[pelvis]) @ up))
             head_path.append(c)
             k = c
     if arms and girdle == pelvis:
@@ -363,8 +368,11 @@ def _facing(g: Geometry, skel, motion, n, up, height, legs, loose, pelvis, head_
     P, children, tip, has_tip, size = g.P, g.children, g.tip, g.has_tip, g.size
     f0 = _unit(np.cross(n, up))
     vote = 0.0
+    floor = float(g.all_points.dot(up).min())
     for lm in legs:
         last = lm.chain[-1]
+        if float(P[last] @ up) - floor > 0.15 * height:
+            continue  # a leg in the air (a flying wasp's) points anywhere
         if has_tip[last]:
             v = tip[last] - P[last]
         elif len(lm.chain) > 1:
