@@ -50,12 +50,16 @@ def test_info_text_of_a_gltf_names_the_clip_and_its_resampling(capsys):
 
 def test_info_text_says_which_axis_the_rest_height_is_along_and_a_figure_of_no_kind(capsys):
     """MakeHuman's BVH is Z up: the rest 'height' (the Y extent, 2.057 dm) is not
-    its height (16.4 dm, which 'detected' gives), so the line says its axis; a
-    figure of no kind (the Fox: no clear floor) reads 'a figure', not 'a other'."""
+    its height (16.4 dm, which 'detected' gives), so the line says its axis; the
+    Fox is a quadruped (its body structure: legs and arms on the floor), and a
+    figure of no kind (a shark) reads 'a figure', not 'a other'."""
     assert main(["info", str(data_file("corpus/files/makehuman_mhx_walk1.bvh"))]) == 0
     out = capsys.readouterr().out
     assert "  rest pose  height 2.057 file units (along the file's Y)\n" in out
     assert "  detected   dm, Z up: a biped 1.64 m " in out
     assert main(["info", str(data_file("gltf/Fox.glb"))]) == 0
     out = capsys.readouterr().out
-    assert "  detected   m, Y up: a figure 103 m " in out and "a other" not in out
+    assert "  detected   m, Y up: a quadruped 103 m " in out
+    assert main(["info", str(data_file("corpus/files/quaternius_shark.glb"))]) == 0
+    out = capsys.readouterr().out
+    assert "  detected   m, Y up: a figure " in out and "a other" not in out

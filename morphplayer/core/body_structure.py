@@ -65,6 +65,19 @@ class BodyStructure:
     def subtree(self, j: int) -> list:
         return subtree(self.children, j)
 
+    @property
+    def kind(self) -> str:
+        """``"biped"`` (one pair of legs), ``"quadruped"`` (legs and arms both on
+        the floor), ``"legless"`` (a fish, a snake) or ``"other"`` (an insect's
+        three or more pairs of legs, or no limbs to tell)."""
+        legs = [lm for lm in self.limbs if lm.cls == "leg"]
+        arms = [lm for lm in self.limbs if lm.cls == "arm"]
+        if self.legless:
+            return "legless"
+        if len(legs) == 2:
+            return "quadruped" if arms and all(lm.grounded for lm in arms) else "biped"
+        return "other"
+
     def bone_vector(self, j: int, chain=None):
         """The bone starting at ``j``: to the next joint of ``chain``, else to
         its farthest child, else to its end site; None for a bare leaf."""
