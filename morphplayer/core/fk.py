@@ -7,10 +7,30 @@ and there is no Python loop over frames x joints.
 """
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 
-from .skeleton import Skeleton
 from .transforms import compose_trs, qrot, quat_to_mat3
+
+
+class Hierarchy(Protocol):
+    """What FK reads of a skeleton (a :class:`~morphplayer.core.skeleton.Skeleton`
+    is one): FK sits below the skeleton type, which uses it for its rest pose.
+
+    ``parents (J,)`` with ``parents[0] == -1``; ``levels``: index arrays of the
+    joints at each depth below the root, in order; ``offsets (J,3)`` rest
+    offsets in the parent's frame; ``end_parents (E,)`` and ``end_offsets
+    (E,3)`` the end sites.
+    """
+    parents: np.ndarray
+    offsets: np.ndarray
+    end_parents: np.ndarray
+    end_offsets: np.ndarray
+    levels: tuple[np.ndarray, ...]
+
+    @property
+    def num_joints(self) -> int: ...
 
 
 def _batch(skel, local_rot):
@@ -24,7 +44,7 @@ def _batch(skel, local_rot):
     return local_rot, lead, J, (int(np.prod(lead)) if lead else 1)
 
 
-def fk(skel: Skeleton, local_rot: np.ndarray, root_pos: np.ndarray,
+def fk(skel: Hierarchy, local_rot: np.ndarray, root_pos: np.ndarray,
        local_pos: np.ndarray | None = None, out: tuple | None = None,
        local_scale: np.ndarray | None = None):
     """World rotations and positions of every joint.
@@ -101,7 +121,7 @@ def fk(skel: Skeleton, local_rot: np.ndarray, root_pos: np.ndarray,
     return world_rot, world_pos
 
 
-def fk_affine(skel: Skeleton, local_rot: np.ndarray, root_pos: np.ndarray,
+def fk_affine(skel: Hierarchy, local_rot: np.ndarray, root_pos: np.ndarray,
               local_pos: np.ndarray | None = None, local_scale: np.ndarray | None = None):
     """FK with each joint's frame scaled: ``(world_rot (..., J, 4),
     world_pos (..., J, 3), world_lin (..., J, 3, 3))``.
@@ -139,7 +159,7 @@ def fk_affine(skel: Skeleton, local_rot: np.ndarray, root_pos: np.ndarray,
     return wr, P.reshape(lead + (J, 3)), A.reshape(lead + (J, 3, 3))
 
 
-def end_site_positions(skel: Skeleton, world_rot: np.ndarray, world_pos: np.ndarray) -> np.ndarray:
+def end_site_positions(skel: Hierarchy, world_rot: np.ndarray, world_pos: np.ndarray) -> np.ndarray:
     """World positions ``(..., E, 3)`` of the end sites, from an FK result."""
     e = skel.end_parents
     return world_pos[..., e, :] + qrot(world_rot[..., e, :], skel.end_offsets)

@@ -27,7 +27,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .transforms import qidentity, qrot, qmul
+from .fk import end_site_positions, fk
+from .transforms import qconj, qidentity, qrot, qmul
 
 MAX_DEPTH = 256  # deeper than any real skeleton; loaders refuse deeper files
 
@@ -146,17 +147,14 @@ class Skeleton:
 
     def rest_world(self) -> tuple[np.ndarray, np.ndarray]:
         """World rotations ``(J,4)`` and positions ``(J,3)`` of the rest pose."""
-        from .fk import fk
         return fk(self, self.rest_rot, self.offsets[0])
 
     def rest_end_positions(self) -> np.ndarray:
         """World positions ``(E,3)`` of the end sites in the rest pose."""
-        from .fk import end_site_positions
         return end_site_positions(self, *self.rest_world())
 
     def rest_extent(self) -> np.ndarray:
         """Bounding-box size ``(3,)`` of the rest pose, joints and end sites."""
-        from .fk import end_site_positions
         wr, wp = self.rest_world()   # one FK for joints and end sites
         pts = np.concatenate([wp, end_site_positions(self, wr, wp)])
         return pts.max(0) - pts.min(0)
@@ -194,8 +192,6 @@ def rotate_rest_frames(skel: Skeleton, frame_rot: np.ndarray) -> Skeleton:
     offsets are re-expressed so every joint stays where it was.  Retargeting
     must give the same world motion for the result (DESIGN.md twist test).
     """
-    from .fk import fk
-    from .transforms import qconj
     wr, wp = fk(skel, skel.rest_rot, skel.offsets[0])
     new_wr = qmul(wr, frame_rot)
     par = skel.parents
