@@ -99,7 +99,7 @@ def measure(session, length):
 
 def cmu_session(tmp):
     from morphplayer.cli import main
-    from morphplayer.player import Session
+    from morphplayer.player import session_from_files
     from morphplayer.player.session import TransitionSettings
     a, b = DATA / "bvh" / "02_01.bvh", DATA / "bvh" / "07_01.bvh"
     mp = Path(tmp) / "02_to_07.json"
@@ -109,16 +109,16 @@ def cmu_session(tmp):
         rc = main(["map", "suggest", str(a), str(b), "--for-morph", "-o", str(mp)])
     if rc != 0:
         raise SystemExit(f"map suggest failed ({rc})")
-    return Session.from_files(str(a), str(b), str(mp), transition=TransitionSettings(length=1.0))
+    return session_from_files(str(a), str(b), str(mp), transition=TransitionSettings(length=1.0))
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", help="write the figures here too")
     args = ap.parse_args(argv)
-    from morphplayer.player import Session
+    from morphplayer.player import load_session
     rows = {}
-    demo = Session.load(ROOT / "assets" / "demo.scene.json")
+    demo = load_session(ROOT / "assets" / "demo.scene.json")
     rows["dog -> man (built-in)"] = [measure(demo, L) for L in (1.5, 0.5)]
     cost = {}
     t0, t1 = demo.window

@@ -55,8 +55,8 @@ def per_frame(fn, frames: int, warmup: int = 20) -> dict:
 
 
 def ours(frames: int) -> dict:
-    from morphplayer.player import Session
-    s = Session.load(ROOT / "assets" / "demo.scene.json")
+    from morphplayer.player import load_session
+    s = load_session(ROOT / "assets" / "demo.scene.json")
     out = {"meta_joints": s.meta.num_joints,
            "joints": [s.a.motion.skeleton.num_joints, s.b.motion.skeleton.num_joints]}
     dur, (w0, w1) = s.duration, s.window

@@ -187,7 +187,11 @@ def read_scene(path) -> SceneSpec:
     return parse_scene(text, path)
 
 
-def _line_of(text: str, key: str, after: int = 0):
+def line_of(text: str, key: str, after: int = 0) -> tuple[int | None, int]:
+    """Where ``"key":`` first occurs in a scene's JSON ``text`` at or after
+    offset ``after``: ``(1-based line, offset just past the colon)``, or
+    ``(None, after)`` where it does not (error messages point at the line).
+    """
     m = re.compile(r'"' + re.escape(key) + r'"\s*:').search(text, after)
     return (text.count("\n", 0, m.start()) + 1, m.end()) if m else (None, after)
 
@@ -200,7 +204,7 @@ class _Checker:
     def fail(self, where: str, msg: str, pos: int = 0, key: str | None = None):
         line = None
         if key is not None:
-            line, _ = _line_of(self.text, key, pos)
+            line, _ = line_of(self.text, key, pos)
         raise InputError(self.path, f"{where}: {msg}" if where else msg, line)
 
     def section(self, name: str, value, pos: int = 0) -> dict:
@@ -214,7 +218,7 @@ class _Checker:
         for k, v in value.items():
             key = spec.get(k) or spec.get("*")
             where = f"{name}.{k}" if name else k
-            line, kpos = _line_of(self.text, k, pos)
+            line, kpos = line_of(self.text, k, pos)
             if key is None:
                 known = ", ".join(sorted(x for x in spec if x != "*"))
                 raise InputError(self.path, f"{label}: unknown key {k!r} (known: {known})", line)

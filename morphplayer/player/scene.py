@@ -10,11 +10,12 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..io.load import GLTF_SUFFIXES, is_gltf
-from ..io.scene import (SCENE_KEYS, SCENE_VERSION, CharacterSpec, Key, SceneSpec, _line_of,  # noqa: F401
+from ..io.scene import (SCENE_KEYS, SCENE_VERSION, CharacterSpec, Key, SceneSpec, line_of,  # noqa: F401
                         add_keys, parse_scene, read_scene)
+from .session import Character, Session, TransitionSettings
 
 __all__ = ["Key", "SCENE_KEYS", "add_keys", "SceneSpec", "CharacterSpec", "read_scene", "parse_scene",
-           "load_session", "load_character", "SCENE_VERSION"]
+           "load_session", "load_character", "session_from_files", "SCENE_VERSION"]
 
 
 def load_character(spec, mesh=None, loop=None, key: str = "a", where=None, *, units="auto", up="auto",
@@ -29,7 +30,6 @@ def load_character(spec, mesh=None, loop=None, key: str = "a", where=None, *, un
     from ..core.skeleton import SkeletonError
     from ..core.units import transform_mesh
     from ..io.load import load_placed, split_spec
-    from .session import Character
     mpath, _ = split_spec(spec)
     try:
         motion, asset, placement = load_placed(spec, units, up)  # one read of a glTF gives motion and mesh
@@ -59,7 +59,6 @@ def load_session(path):
     """A :class:`~morphplayer.player.session.Session` for the scene file at ``path``."""
     from ..core.correspondence import MappingError
     from ..io.mapfile import read_mapfile
-    from .session import Session, TransitionSettings
     spec = read_scene(path)
     path = spec.path
     missing = [k for k in ("b", "map") if (k == "b" and "b" not in spec.characters) or (k == "map" and spec.map is None)]
@@ -75,7 +74,7 @@ def load_session(path):
         except InputError as e:
             if e.path == str(path):  # about the scene file itself (its align_pose): say where in it
                 text = path.read_text(encoding="utf-8-sig")
-                line, _ = _line_of(text, "align_pose", _line_of(text, k)[1])
+                line, _ = line_of(text, "align_pose", line_of(text, k)[1])
                 raise InputError(path, e.message, line) from None
             raise InputError(path, f"{k}: {e}") from None
     mapping = read_mapfile(spec.map)
@@ -86,5 +85,16 @@ def load_session(path):
     except MappingError:
         raise
     except ValueError as e:
-        line, _ = _line_of(spec.path.read_text(encoding="utf-8-sig"), "transition")
+        line, _ = line_of(spec.path.read_text(encoding="utf-8-sig"), "transition")
         raise InputError(path, f"transition: {e}", line) from None
+
+
+def session_from_files(a_spec, b_spec, map_path, *, a_mesh=None, b_mesh=None, transition=None,
+                       loops=(None, None)) -> Session:
+    """A :class:`~morphplayer.player.session.Session` from motion specs
+    (``walk.bvh``, ``dog.glb#Walk``) and a map file, without a scene file; a
+    glTF motion brings its own mesh unless one is given."""
+    from ..io.mapfile import read_mapfile
+    a = load_character(a_spec, a_mesh, loops[0], "a")
+    b = load_character(b_spec, b_mesh, loops[1], "b")
+    return Session(a, b, read_mapfile(map_path), transition, path=map_path)

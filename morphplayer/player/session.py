@@ -626,22 +626,3 @@ class Session(Clock):
         self.plan = TransitionPlan(ta0, tb0, st.length, st.curve, self._warp_periods())
         self.rig.realign(self.plan)
         self.inertial = Inertialization(self.rig, self.plan) if st.blend == "inertialize" else None
-
-    # ------------------------------------------------------------ loading
-    @classmethod
-    def from_files(cls, a_spec, b_spec, map_path, *, a_mesh=None, b_mesh=None, transition=None,
-                   loops=(None, None)):
-        """A session from motion specs (``walk.bvh``, ``dog.glb#Walk``) and a map file;
-        a glTF motion brings its own mesh unless one is given."""
-        from ..io.mapfile import read_mapfile
-        from .scene import load_character
-        a = load_character(a_spec, a_mesh, loops[0], "a")
-        b = load_character(b_spec, b_mesh, loops[1], "b")
-        return cls(a, b, read_mapfile(map_path), transition, path=map_path)
-
-    @classmethod
-    def load(cls, path) -> "Session":
-        """A session from a scene file (:mod:`morphplayer.player.scene`)."""
-        from .scene import load_session
-        return load_session(path)
-

@@ -9,7 +9,7 @@ from morphplayer.core.blend import yaw_matrix
 from morphplayer.core.fk import fk
 from morphplayer.core.skinning import skinning_matrices
 from morphplayer.core.transforms import qmul
-from morphplayer.player import Session
+from morphplayer.player import Session, load_session
 from morphplayer.player.session import Character, TransitionSettings, looks_like_loop
 from tests.conftest import data_file
 
@@ -25,7 +25,7 @@ def demo_path():
 
 @pytest.fixture(scope="module")
 def demo():
-    return Session.load(demo_path())
+    return load_session(demo_path())
 
 
 def _own_skin(c: Character, t: float, yaw=0.0, shift=(0, 0, 0)):
@@ -73,8 +73,21 @@ def test_demo_scene_frames(demo):
     assert np.allclose(f.world_rot.shape, (M, 4)) and np.allclose(f.world_pos, f.world[:, :3, 3])
 
 
+def test_session_from_files_loads_what_the_scene_names(demo):
+    from morphplayer.player import session_from_files
+    d = demo_path().parent
+    s = session_from_files(str(d / "dog.glb#Walk"), str(d / "human.glb#Walk"), d / "dog_to_human.map.json",
+                           transition=TransitionSettings(length=1.5))
+    for c, ref in ((s.a, demo.a), (s.b, demo.b)):
+        assert c.mesh is not None   # a glTF motion brings its own mesh
+        assert c.motion.skeleton.names == ref.motion.skeleton.names
+        assert np.array_equal(c.motion.local_rot, ref.motion.local_rot)
+    t0, t1 = s.window
+    assert t1 - t0 == pytest.approx(1.5)
+
+
 def test_settings_change_between_two_frames(demo):
-    s = Session.load(demo_path())
+    s = load_session(demo_path())
     t0, _ = s.window
     f1 = s.evaluate(t0 + 0.75)
     s.set_transition(length=0.5)
@@ -97,7 +110,7 @@ def test_settings_change_between_two_frames(demo):
 
 
 def test_twist_and_map_intents(demo):
-    s = Session.load(demo_path())
+    s = load_session(demo_path())
     at = (s.plan.a_start, s.plan.b_start)
     mid = 0.5 * sum(s.window)
     ref = s.evaluate(mid)

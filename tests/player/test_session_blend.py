@@ -7,7 +7,6 @@ import pytest
 
 from morphplayer.core.inertialize import shape_weight
 from morphplayer.errors import InputError
-from morphplayer.player import Session
 from morphplayer.player.scene import load_session, read_scene
 from morphplayer.player.session import TransitionSettings
 from tests.player.test_scene import DEMO, _real_folder, folder, write  # noqa: F401 - fixture
@@ -16,8 +15,8 @@ from tests.player.test_session import demo_path
 
 @pytest.fixture(scope="module")
 def pair():
-    cross = Session.load(demo_path())
-    inert = Session.load(demo_path())
+    cross = load_session(demo_path())
+    inert = load_session(demo_path())
     inert.set_transition(blend="inertialize")
     return cross, inert
 
@@ -83,7 +82,7 @@ def test_batch_equals_single_and_skin_pose_equals_the_fast_path(pair):
 
 
 def test_bad_blend_raises_and_changes_nothing():
-    s = Session.load(demo_path())
+    s = load_session(demo_path())
     before = (s.settings, s.plan)
     with pytest.raises(ValueError, match="unknown blend 'dead'"):
         s.set_transition(blend="dead")
