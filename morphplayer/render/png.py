@@ -11,8 +11,11 @@ from __future__ import annotations
 
 import struct
 import zlib
+from pathlib import Path
 
 import numpy as np
+
+from ..errors import atomic_write
 
 _SIG = b"\x89PNG\r\n\x1a\n"
 
@@ -34,3 +37,15 @@ def encode_png(image: np.ndarray, level: int = 1) -> bytes:
     np.subtract(rows[:, c:], rows[:, :-c], out=out[:, 1 + c:])   # wraps mod 256, as PNG wants
     ihdr = struct.pack(">IIBBBBB", w, h, 8, 2 if c == 3 else 6, 0, 0, 0)
     return _SIG + _chunk(b"IHDR", ihdr) + _chunk(b"IDAT", zlib.compress(out.tobytes(), level)) + _chunk(b"IEND", b"")
+
+
+def save_readback_png(path, data: bytes, size, level: int = 6) -> Path:
+    """Write GL readback bytes (``size = (w, h)``, RGB, bottom row first, rows
+    packed) as a PNG at ``path``, atomically; returns the path.  Level 6: a
+    screenshot is one file, so size matters more than the encoder's speed."""
+    w, h = int(size[0]), int(size[1])
+    img = np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1]
+    path = Path(path)
+    with atomic_write(path) as f:
+        f.write(encode_png(np.ascontiguousarray(img), level))
+    return path

@@ -30,6 +30,7 @@ from imgui_bundle import imgui, implot
 
 from ..errors import InputError
 from ..render import Renderer
+from ..render.png import save_readback_png
 from . import style
 from .camera_control import CameraControl
 from .history import History
@@ -291,11 +292,10 @@ class App:
         self.last_frame_ms = (time.perf_counter() - t0) * 1e3
 
     def _window_screenshot(self, framebuffer, pixels) -> None:
-        from .offscreen import save_png
         path, self.want_window_screenshot = self.want_window_screenshot, None
         data = framebuffer.read(viewport=(0, 0, int(pixels[0]), int(pixels[1])), components=3, alignment=1)
         cap = self.panels["capture"]
-        self.jobs.submit(f"save {path.name}", lambda job: save_png(path, data, pixels),
+        self.jobs.submit(f"save {path.name}", lambda job: save_readback_png(path, data, pixels),
                          on_done=cap._saved, on_error=lambda e: self.report(e, "screenshot"))
 
     # -------------------------------------------------------------- layout

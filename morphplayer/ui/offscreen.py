@@ -8,7 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import atomic_write
+from ..render.context import create_headless_context
+from ..render.png import save_readback_png
+from .app import App
 
 
 class OffscreenUI:
@@ -22,9 +24,6 @@ class OffscreenUI:
     """
 
     def __init__(self, size=(1280, 720), *, scale: float = 1.0, ctx=None, autosave: float | None = None):
-        from ..render.context import create_headless_context
-        from .app import App
-
         self.own_ctx = ctx is None
         self.ctx = ctx or create_headless_context()
         self.size = (int(size[0]), int(size[1]))
@@ -44,7 +43,7 @@ class OffscreenUI:
         return np.frombuffer(data, np.uint8).reshape(self.pixels[1], self.pixels[0], 3)[::-1].copy()
 
     def screenshot(self, path) -> Path:
-        return save_png(path, self.fbo.read(components=3, alignment=1), self.pixels)
+        return save_readback_png(path, self.fbo.read(components=3, alignment=1), self.pixels)
 
     def close(self) -> None:
         self.app.close()
@@ -59,13 +58,3 @@ class OffscreenUI:
     def __exit__(self, *exc):
         self.close()
 
-
-def save_png(path, data: bytes, size) -> Path:
-    """Write GL readback bytes (RGB, bottom row first) as a PNG, atomically."""
-    from PIL import Image
-    w, h = int(size[0]), int(size[1])
-    img = np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1]
-    path = Path(path)
-    with atomic_write(path) as f:
-        Image.fromarray(np.ascontiguousarray(img)).save(f, format="PNG")
-    return path

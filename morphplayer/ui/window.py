@@ -20,6 +20,7 @@ from imgui_bundle import imgui  # noqa: F401  (sets up the glfw library path bef
 import glfw
 
 from ..errors import InputError
+from ..render.png import save_readback_png
 
 SCRIPTED_DT = 1.0 / 60.0   # clock step of --exit-after runs, so they are reproducible
 
@@ -91,7 +92,6 @@ def run_window(scene=None, *, size=(1280, 720), exit_after: int | None = None,
     from ..render.context import wrap_current_context
     from .app import App
     from .input import GlfwInput
-    from .offscreen import save_png
 
     why = init_glfw()
     if why is not None:
@@ -145,7 +145,7 @@ def run_window(scene=None, *, size=(1280, 720), exit_after: int | None = None,
             if exit_after is not None and app.frame_count >= exit_after:
                 if screenshot is not None:
                     ctx.finish()
-                    save_png(screenshot, ctx.screen.read(viewport=(0, 0, fs[0], fs[1]), components=3,
+                    save_readback_png(screenshot, ctx.screen.read(viewport=(0, 0, fs[0], fs[1]), components=3,
                                                          alignment=1), fs)
                 break
             glfw.swap_buffers(win)

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from imgui_bundle import imgui
 
+from ...render.png import save_readback_png
 from .. import scene_io
 from .base import Panel
 from .files import FileField
@@ -159,7 +160,6 @@ class CapturePanel(Panel):
     # ---------------------------------------------------------------- actions
     def screenshot(self, path) -> bool:
         """Save the 3D view (or the whole window) as PNG; the file is written in the background."""
-        from ..offscreen import save_png
         path = Path(path)
         if path.suffix.lower() != ".png":
             self.app.report(f"{path}: a screenshot is a .png file")
@@ -173,7 +173,7 @@ class CapturePanel(Panel):
             return False
         fbo = view.target.resolve()
         data, size = fbo.read(components=3, alignment=1), view.target.size
-        self.app.jobs.submit(f"save {path.name}", lambda job: save_png(path, data, size),
+        self.app.jobs.submit(f"save {path.name}", lambda job: save_readback_png(path, data, size),
                              on_done=lambda p: self._saved(p), on_error=lambda e: self.app.report(e, "screenshot"))
         return True
 
