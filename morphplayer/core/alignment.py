@@ -46,7 +46,7 @@ import numpy as np
 
 from .correspondence import BoundMapping, MappingError, ancestor_matrix
 from .skeleton import Skeleton
-from .transforms import qbetween, qconj, qidentity, qmul, qrot, mat3_to_quat, quat_to_mat3
+from .transforms import qbetween, qconj, qidentity, qmul, qmul1, qrot, mat3_to_quat, quat_to_mat3
 
 __all__ = ["Alignment", "align"]
 
@@ -120,13 +120,6 @@ def _between(v, u) -> np.ndarray:
     if d < -1.0 + 1e-9:
         return qbetween(v, u)  # opposite: any perpendicular axis
     return _qnorm(np.concatenate([[1.0 + d], _cross(v, u)]))
-
-
-def _qmul1(a, b):
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
 
 
 def _qmul_left(a, b):
@@ -335,7 +328,7 @@ def _align(bound: BoundMapping) -> Alignment:
             else:  # nearly collinear references: their mean is the bone, grandchildren give twist
                 A = _between(vv.sum(0), uu.sum(0))
                 sec = [(u2, _rot(A, v2)) for d in ds for u2, v2 in second(d)]
-                A = _qmul1(_axis_angle(axis, _twist_angle(axis, sec)), A)
+                A = qmul1(_axis_angle(axis, _twist_angle(axis, sec)), A)
                 method[j] = "direction+twist" if sec else "direction"
         elif len(ds) == 1:
             U, V = vectors(j, ds)
@@ -345,7 +338,7 @@ def _align(bound: BoundMapping) -> Alignment:
             sec = [(u2, _rot(A, v2)) for u2, v2 in second(ds[0])]
             tw = _twist_angle(axis, sec)
             if tw != 0.0:
-                A = _qmul1(_axis_angle(axis, tw), A)
+                A = qmul1(_axis_angle(axis, tw), A)
             method[j] = "direction+twist" if tw != 0.0 else "direction"
         else:
             t = tip_ref(j)
@@ -359,7 +352,7 @@ def _align(bound: BoundMapping) -> Alignment:
                 raise MappingError(bound.mapping.path or "<map>",
                                    f"twist for {name!r}: it has no bone (no child or end site) to twist about",
                                    (bound.mapping.twist_lines or {}).get(name))
-            A = _qmul1(_axis_angle(axis, bound.twist[j]), A)
+            A = qmul1(_axis_angle(axis, bound.twist[j]), A)
         if axis is not None:
             axis_out[j] = axis
         if A[0] < 1.0 - 1e-15:  # rotate the subtree rigidly about joint j

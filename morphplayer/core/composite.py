@@ -49,8 +49,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .alignment import Alignment, _qmul1
-from .transforms import qbetween, qconj, qidentity, qmul, qrot
+from .alignment import Alignment
+from .transforms import cross3, qbetween, qconj, qidentity, qmul, qmul1, qrot, qrot3
 
 __all__ = ["CompositePlan", "build_composite_plan", "apply_composite"]
 
@@ -135,7 +135,7 @@ def build_composite_plan(al: Alignment) -> CompositePlan | None:
             e_t0 = qrot(ra_inv, Pt[c] - Pt[z])
             w = qrot(ra_inv, Pt[z] - Pt[a]) if not at_a else np.zeros(3)
             s0 = sa[0]
-            K = _qmul1(qconj(Rs[s0]), Rt[a])
+            K = qmul1(qconj(Rs[s0]), Rt[a])
             g0 = qrot(K, qrot(ra_inv, Pt[c] - Pt[a]))
             e_s0 = qrot(qconj(Rs[s0]), Ps[sc[0]] - Ps[s0])
             path = _desc_path(S, s0, sc[0])
@@ -149,7 +149,7 @@ def build_composite_plan(al: Alignment) -> CompositePlan | None:
                     if mapped[k]:
                         carried.append((k, region[p]))
                     else:
-                        region[k] = _qmul1(region[p], T.rest_rot[k])
+                        region[k] = qmul1(region[p], T.rest_rot[k])
             bones.append(_Bone(a, c, z, at_a, e_t0, w, g0, e_s0, qconj(K), s0, path, sc[0], tuple(carried)))
     if not bones:
         return None
@@ -171,29 +171,15 @@ def _source_bones(plan: CompositePlan, S, local_rot, local_pos):
             v = S.offsets[bn.path[0]] if local_pos is None else local_pos[:, bn.path[0]]
             for j in bn.path[1:]:  # walk up: v is sc in j's frame, then in j's parent's
                 off = S.offsets[j] if local_pos is None else local_pos[:, j]
-                out[i] = _rot(local_rot[:, j], v)
+                out[i] = qrot3(local_rot[:, j], v)
                 out[i] += off
                 v = out[i]
         else:
-            out[i] = _rot(qconj(W[:, bn.src_a]), P[:, bn.src_c] - P[:, bn.src_a])
+            out[i] = qrot3(qconj(W[:, bn.src_a]), P[:, bn.src_c] - P[:, bn.src_a])
     return out
 
 
-# Small-vector kernels on (..., 3) / (..., 4) arrays, written out by component:
-# np.cross and the general helpers cost several times more on these shapes.
-def _cross(a, b):
-    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
-    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
-
-
-def _rot(q, v):
-    """Rotate ``v (..., 3)`` by unit quaternions ``q (..., 4)``, broadcasting."""
-    u = q[..., 1:]
-    t = 2.0 * _cross(u, v)
-    return v + q[..., :1] * t + _cross(u, t)
-
-
+# Written out by component (as transforms.cross3): np.dot costs more on these shapes.
 def _dot(a, b):
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
@@ -204,7 +190,7 @@ def _between(u, v):
     u, v = np.broadcast_arrays(u, v)
     q = np.empty(u.shape[:-1] + (4,))
     q[..., 0] = np.sqrt(_dot(u, u) * _dot(v, v)) + _dot(u, v)
-    q[..., 1:] = _cross(u, v)
+    q[..., 1:] = cross3(u, v)
     n = np.sqrt(_dot(q, q) + q[..., 3] * q[..., 3])  # _dot covers w, x, y: add z
     bad = n <= 1e-12 * q[..., 0].clip(min=0.0) + 1e-300
     bad |= q[..., 0] <= 1e-9 * n  # (nearly) opposite: the general routine picks the axis
@@ -226,7 +212,7 @@ def apply_composite(plan: CompositePlan, S, Lt: np.ndarray, local_rot: np.ndarra
     c = plan.consts
     es = _source_bones(plan, S, local_rot, local_pos)     # (n, N, 3)
     D = _between(c["e_s0"], es)                            # the source's bends
-    d = _rot(c["k_inv"], _rot(D, c["g0"]))                 # wanted a -> c, a's frame
+    d = qrot3(c["k_inv"], qrot3(D, c["g0"]))                 # wanted a -> c, a's frame
     d /= np.maximum(np.sqrt(_dot(d, d)), 1e-300)[..., None]
     # aim: Q = t d with |Q - w| = |e_t0| (the far root), the nearest point if unreachable
     wd = _dot(d, c["w"])
@@ -241,6 +227,6 @@ def apply_composite(plan: CompositePlan, S, Lt: np.ndarray, local_rot: np.ndarra
             # inv(C) inv(B) C: B's inverse with its axis taken into j's parent's frame
             X = np.empty_like(B[i])
             X[:, 0] = B[i][:, 0]
-            X[:, 1:] = -B[i][:, 1:] if C[0] == 1.0 else -_rot(qconj(C), B[i][:, 1:])
+            X[:, 1:] = -B[i][:, 1:] if C[0] == 1.0 else -qrot3(qconj(C), B[i][:, 1:])
             Lt[:, j] = qmul(X, Lt[:, j])
     return Lt

@@ -78,13 +78,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .alignment import Alignment, _qmul1, align
-from .composite import _rot, apply_composite, build_composite_plan
+from .alignment import Alignment, align
+from .composite import apply_composite, build_composite_plan
 from .ik_rig import find_ik_rig
 from .correspondence import BoundMapping, ancestor_matrix
 from .motion import Motion
 from .skeleton import Skeleton
-from .transforms import qconj, qidentity, qmul, qrot
+from .transforms import qconj, qidentity, qmul, qmul1, qrot, qrot3
 
 __all__ = ["Retargeter", "build_retargeter", "retarget", "body_root", "hip_height", "lowest_points"]
 
@@ -288,7 +288,7 @@ def _chain_world_cached(skel: Skeleton, local_rot, root_pos, local_pos, chain, w
         k = 1
     R, P = world[chain[k - 1]]
     for j in chain[k:]:
-        P = P + _rot(R, local_pos[:, j])
+        P = P + qrot3(R, local_pos[:, j])
         R = qmul(R, local_rot[:, j])
         world[j] = (R, P)
     return R, P
@@ -333,7 +333,7 @@ def _effectors(T: Skeleton, mapped) -> tuple:
                 if mapped[k]:
                     carried.append((k, region[p]))
                 else:
-                    region[k] = _qmul1(region[p], T.rest_rot[k])
+                    region[k] = qmul1(region[p], T.rest_rot[k])
         out.append(_Effector(e, c, rig.end[e], qmul(qconj(wr[c]), wr[e]),
                              bool(mapped[e]), _chain(T, c), _chain(T, int(T.parents[e])), sub, tuple(carried)))
     return tuple(out)
@@ -480,7 +480,7 @@ class Retargeter:
             for fx in ik:  # the effector where the leg's end is: its chain's end, carried by the leg
                 Wc, Pc = _chain_world_cached(Tk, Lt, root, local_pos, fx.chain_c, world)
                 Wp, Pp = _chain_world_cached(Tk, Lt, root, local_pos, fx.chain_p, world)
-                local_pos[:, fx.e] = _rot(qconj(Wp), Pc + _rot(Wc, fx.off_ec) - Pp)
+                local_pos[:, fx.e] = qrot3(qconj(Wp), Pc + qrot3(Wc, fx.off_ec) - Pp)
         return root, local_pos
 
     def _place_root(self, lr, rp, lp, Lt):
@@ -563,14 +563,14 @@ def _plan(bound: BoundMapping, al: Alignment, direct: bool):
             C = qidentity()
             a = tpar[t]
             while a >= 0 and not mapped_l[a]:  # unmapped target joints between: their rest rotations
-                C = _qmul1(T.rest_rot[a], C)
+                C = qmul1(T.rest_rot[a], C)
                 a = tpar[a]
             cs = chains[s]
             if a >= 0:
                 sa = tgt_src[a]
                 if not anc_s[sa, s]:
                     break  # the parent's source joint is on another branch: general path
-                left = _qmul1(K[a], C)
+                left = qmul1(K[a], C)
                 left[1:] *= -1.0
                 path = list(cs[cs.index(sa) + 1:])
             else:

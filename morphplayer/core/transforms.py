@@ -19,9 +19,10 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 __all__ = [
-    "qidentity", "qmul", "qconj", "qnormalize", "qrot", "qslerp", "qcanon",
+    "qidentity", "qmul", "qmul1", "qconj", "qnormalize", "qrot", "qslerp", "qcanon",
     "qbetween", "qfrom_axis_angle", "qangle", "quat_to_mat3", "mat3_to_quat",
     "quat_from_euler", "quat_to_euler", "compose_trs", "to_scipy", "from_scipy",
+    "cross3", "qrot3",
 ]
 
 
@@ -49,6 +50,15 @@ def qmul(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndar
     out[..., 2] = y
     out[..., 3] = z
     return out
+
+
+def qmul1(a, b) -> np.ndarray:
+    """``a * b`` for two single quaternions ``(4,)``: :func:`qmul`'s terms
+    without its broadcasting set-up (build-time loops over joints call it)."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
 
 
 def qconj(q: np.ndarray) -> np.ndarray:
@@ -81,6 +91,23 @@ def qrot(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     u = q[..., 1:]
     t = 2.0 * np.cross(u, v)
     return v + w * t + np.cross(u, t)
+
+
+# Small-vector kernels on (..., 3) / (..., 4) arrays, written out by component:
+# np.cross and the general helpers cost several times more on these shapes.
+def cross3(a, b):
+    """Cross product of ``(..., 3)`` arrays (broadcasting), by component."""
+    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
+    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
+
+
+def qrot3(q, v):
+    """:func:`qrot` on :func:`cross3`: rotate ``v (..., 3)`` by unit quaternions
+    ``q (..., 4)``, broadcasting; faster on the small arrays of per-bone passes."""
+    u = q[..., 1:]
+    t = 2.0 * cross3(u, v)
+    return v + q[..., :1] * t + cross3(u, t)
 
 
 def qslerp(a: np.ndarray, b: np.ndarray, t) -> np.ndarray:

@@ -120,3 +120,16 @@ def test_euler_of_one_rotation_is_the_row_of_many(order):
     np.testing.assert_allclose(quat_from_euler("XX", [10.0, 20.0]),
                                [np.cos(np.radians(15)), np.sin(np.radians(15)), 0, 0],
                                atol=16 * np.finfo(np.float64).eps)
+
+
+def test_small_kernels_match_the_general_ones():
+    from morphplayer.core.transforms import cross3, qmul1, qrot3
+    a, b = rand_q(2)
+    assert np.array_equal(qmul1(a, b), qmul(a, b))   # the same terms, in the same order
+    q, v = rand_q(5)[:, None], rng.normal(size=(1, 3, 3))   # broadcasting (5, 1) x (1, 3)
+    u, w = rng.normal(size=(4, 3)), rng.normal(size=(4, 3))
+    assert np.allclose(cross3(u, w), np.cross(u, w), rtol=0, atol=1e-14)
+    assert np.allclose(qrot3(q, v), qrot(q, v), rtol=0, atol=1e-14)
+    assert qrot3(q, v).shape == (5, 3, 3)
+    r = to_scipy(q[:, 0])
+    assert np.allclose(qrot3(q, v)[:, 1], r.apply(v[0, 1]), rtol=0, atol=1e-14)
