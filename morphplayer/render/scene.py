@@ -97,7 +97,13 @@ def _bind(key, motion, mesh, where):
     return np.array([names[n] for n in mesh.skeleton.names], np.int64)
 
 
-def _character(key, motion_spec, mesh_path, where, note_choice=False, units="auto", up="auto") -> SceneCharacter:
+def load_scene_character(key, motion_spec, mesh_path, where, note_choice=False, units="auto",
+                         up="auto") -> SceneCharacter:
+    """One character of a scene: the motion of ``motion_spec`` (``walk.bvh``,
+    ``fox.glb#Walk``) converted to Y up, metres (``units``/``up``, "auto":
+    detected) and its mesh (``mesh_path``, else the glTF's own, else none),
+    bound to the motion's joints; ``key`` and ``where`` name it in errors.
+    ``note_choice``: warn when a file with several clips had none named."""
     from ..core.units import transform_mesh
     motion, asset, placement = load_placed(motion_spec, units, up)  # Y up, metres
     if note_choice:
@@ -125,8 +131,8 @@ def load_scene(spec, units="auto", up="auto") -> Scene:
     else:
         if not path.exists():
             raise InputError(path, "no such file")
-        scene = Scene(path, [_character("a", s, None, path, note_choice=True, units=units, up=up)])
-    _place(scene)
+        scene = Scene(path, [load_scene_character("a", s, None, path, note_choice=True, units=units, up=up)])
+    place_characters(scene)
     return scene
 
 
@@ -135,7 +141,7 @@ def _load_scene_file(path: Path) -> Scene:
     keys, values, paths inside the scene's folder), then load its characters."""
     from ..io.scene import read_scene
     spec = read_scene(path)
-    chars = [_character(k, c.motion_spec, c.mesh, spec.path, units=c.units, up=c.up)
+    chars = [load_scene_character(k, c.motion_spec, c.mesh, spec.path, units=c.units, up=c.up)
              for k, c in sorted(spec.characters.items())]
     return Scene(spec.path, chars, dict(spec.camera or {}), spec.transition or None, spec.map)
 
@@ -148,7 +154,7 @@ def scene_from_session(session, path) -> Scene:
                             _bind(k, c.motion, c.mesh, path) if c.mesh is not None else None)
              for k, c in zip("ab", session.characters)]
     scene = Scene(Path(path), chars, dict(session.camera or {}))
-    _place(scene)
+    place_characters(scene)
     return scene
 
 
@@ -186,7 +192,7 @@ def _skin(c: SceneCharacter, wr, wp, lin):
     return skinning_matrices_from_world(affine_from_linear(lin[:, j], wp[:, j]), c.mesh.inverse_bind)
 
 
-def _place(scene: Scene) -> None:
+def place_characters(scene: Scene) -> None:
     """Ground height, scale, and side-by-side offsets (needs poses, so done once):
     the ground under the lowest figure, the others lowered onto it."""
     times = np.linspace(0.0, scene.duration, 9)

@@ -58,13 +58,13 @@ class PreviewSession(_PreviewClock):
         self.mapping = mapping
 
     def replace_character(self, key, character):
-        from ..render.scene import _place
+        from ..render.scene import place_characters
         character.key = key
         chars = [c for c in self.scene.characters if c.key != key] + [character]
         self.scene.characters = sorted(chars, key=lambda c: c.key)
         for c in self.scene.characters:
             c.offset = np.zeros(3)
-        _place(self.scene)
+        place_characters(self.scene)
         self.specs[key] = character.spec
         self.meshes_files.pop(key, None)      # the glTF's own mesh, if any
         self.duration = self.scene.duration
@@ -376,7 +376,7 @@ def set_placement(session, key: str, units="auto", up="auto") -> None:
     """Convert character ``key`` again with other units / up axis (the morph is
     rebuilt; a preview character is read again)."""
     if isinstance(session, PreviewSession):
-        from ..render.scene import _character as scene_character
+        from ..render.scene import load_scene_character as scene_character
         spec = session.specs.get(key) or str(session.path)
         c = scene_character(key, spec, session.meshes_files.get(key), session.path, units=units, up=up)
         c.spec = spec
@@ -419,8 +419,8 @@ def load_character(spec: str, for_preview: bool = False) -> LoadedCharacter:
     spec = str(spec)
     name = Path(spec.split("#")[0]).stem
     if for_preview:
-        from ..render.scene import _character
-        return LoadedCharacter(spec, _character("?", spec, None, spec), name)
+        from ..render.scene import load_scene_character
+        return LoadedCharacter(spec, load_scene_character("?", spec, None, spec), name)
     from ..player.scene import load_character as load
     return LoadedCharacter(spec, load(spec, None, None, name), name)
 

@@ -176,11 +176,12 @@ def test_two_figures_side_by_side_stand_on_one_floor():
     the origin) and a CMU walk (feet at 0) with no morph: side by side, each
     figure's lowest drawn point over the clip is on the one ground (the CMU man
     stood 0.9 m in the air)."""
-    from morphplayer.render.scene import Scene, _character, _place, _poses, _skeleton_draw
+    from morphplayer.render.scene import Scene, _poses, _skeleton_draw, load_scene_character, place_characters
     from morphplayer.render.skeleton_draw import lowest_point
     mh, cmu = data_file("corpus/files/makehuman_mhx_walk1.bvh"), data_file("bvh/cmu_12_01_walk.bvh")
-    scene = Scene(mh.parent, [_character("a", str(mh), None, mh), _character("b", str(cmu), None, cmu)])
-    _place(scene)
+    scene = Scene(mh.parent, [load_scene_character("a", str(mh), None, mh),
+                              load_scene_character("b", str(cmu), None, cmu)])
+    place_characters(scene)
     times = np.linspace(0.0, scene.duration, 9)
     for c in scene.characters:
         wr, wp, _ = _poses(c, times)
