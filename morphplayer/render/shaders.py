@@ -1,4 +1,4 @@
-"""Shader sources: ``morphplayer/shaders/*.glsl``, shipped as package data.
+"""Shader sources: the top-level ``shaders/*.glsl`` (package data in a wheel).
 
 Files hold no ``#version`` line; :func:`source` prepends ``#version 330 core``
 and any ``#define`` lines, so one file serves several variants (linear blend
@@ -7,16 +7,18 @@ never cached at module level.
 """
 from __future__ import annotations
 
-from pathlib import Path
+from ..resources import shader_dir
 
-import morphplayer
 
-SHADER_DIR = Path(morphplayer.__file__).parent / "shaders"
+def load_shader(name: str) -> str:
+    """Text of ``shaders/<name>.glsl`` as written (no version line): the one
+    reader of shader files, for a checkout and an installed wheel alike."""
+    return (shader_dir() / f"{name}.glsl").read_text(encoding="utf-8")
 
 
 def source(name: str, defines: dict | None = None, version: str = "330 core") -> str:
     """Text of ``shaders/<name>.glsl`` with a version line and ``defines``."""
-    text = (SHADER_DIR / f"{name}.glsl").read_text(encoding="utf-8")
+    text = load_shader(name)
     head = [f"#version {version}"]
     for k, v in (defines or {}).items():
         head.append(f"#define {k} {v}")

@@ -54,7 +54,7 @@ class App:
     """
 
     def __init__(self, ctx: moderngl.Context, *, scale: float = 1.0, autosave: float | None = 5.0):
-        from .imgui_renderer import ImguiRenderer
+        from ..render.imgui_renderer import ImguiRenderer
         from .panels import build_panels
 
         self.ctx = ctx

@@ -5,14 +5,14 @@ from imgui_bundle import imgui
 
 
 @pytest.fixture
-def imgui_frame(ui_ctx):
+def imgui_frame(gl_ctx):
     """Run one imgui frame of ``build()`` into a 200x120 framebuffer; returns the image."""
-    from morphplayer.ui.imgui_renderer import ImguiRenderer
+    from morphplayer.render.imgui_renderer import ImguiRenderer
     ctx = imgui.create_context()
     imgui.get_io().set_ini_filename(None)
-    r = ImguiRenderer(ui_ctx)
-    tex = ui_ctx.texture((200, 120), 4)
-    fbo = ui_ctx.framebuffer([tex])
+    r = ImguiRenderer(gl_ctx)
+    tex = gl_ctx.texture((200, 120), 4)
+    fbo = gl_ctx.framebuffer([tex])
 
     def run(build, frames=2):
         io = imgui.get_io()
@@ -23,7 +23,7 @@ def imgui_frame(ui_ctx):
             build()
             imgui.render()
             fbo.use()
-            ui_ctx.clear(0.0, 0.0, 0.0, 1.0)
+            gl_ctx.clear(0.0, 0.0, 0.0, 1.0)
             r.render(imgui.get_draw_data(), fbo)
         data = fbo.read(components=3, alignment=1)
         return np.frombuffer(data, np.uint8).reshape(120, 200, 3)[::-1]
@@ -93,9 +93,9 @@ def test_clip_rect_scissors_child_content(imgui_frame):
     assert xs.max() - xs.min() + 1 <= 50 and ys.max() - ys.min() + 1 <= 40
 
 
-def test_user_texture_is_drawn_by_image(imgui_frame, ui_ctx):
+def test_user_texture_is_drawn_by_image(imgui_frame, gl_ctx):
     run, r = imgui_frame
-    t = ui_ctx.texture((2, 2), 4, bytes([0, 0, 255, 255] * 4))
+    t = gl_ctx.texture((2, 2), 4, bytes([0, 0, 255, 255] * 4))
     ref = r.register_texture(t)
     img = run(lambda: _window(lambda: imgui.image(ref, imgui.ImVec2(40, 30))))
     ys, xs = np.nonzero((img[..., 2] == 255) & (img[..., 0] == 0))

@@ -1,0 +1,41 @@
+"""Where the files that ship beside the code are: ``shaders/`` and ``assets/``.
+
+In a source checkout (and an editable install) they are the top-level folders
+of the repository, beside ``morphplayer/``.  A wheel carries them inside the
+package, as ``morphplayer/shaders/`` and ``morphplayer/assets/`` (the
+``package-dir`` mapping in pyproject.toml), so a non-editable install finds
+them without the checkout.  This module is the one place that knows both
+layouts; everything else asks it.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def data_dir(name: str) -> Path:
+    """The folder ``name`` ("shaders" or "assets"): inside the installed
+    package (a wheel) or at the top of the checkout (source / editable).
+    Where neither exists, the checkout's path, so an error names where the
+    folder was expected."""
+    installed = PACKAGE_DIR / name
+    checkout = PACKAGE_DIR.parent / name
+    # A wheel install wins: its parent is site-packages, whose ``assets/`` (if
+    # some other distribution made one) is not ours.
+    return installed if installed.is_dir() else checkout
+
+
+def shader_dir() -> Path:
+    """The folder of the ``.glsl`` sources."""
+    return data_dir("shaders")
+
+
+def assets_dir() -> Path:
+    """The folder of the built-in assets (demo scene, human/dog GLB and BVH)."""
+    return data_dir("assets")
+
+
+def asset_path(name: str) -> Path:
+    """Path of a built-in asset, e.g. ``asset_path("dog.glb")``."""
+    return assets_dir() / name
