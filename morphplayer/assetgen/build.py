@@ -1,4 +1,4 @@
-"""Regenerate the built-in assets: ``python -m morphplayer.assets.build [--out DIR]``.
+"""Regenerate the built-in assets: ``python -m morphplayer.assetgen.build [--out DIR]``.
 
 Writes (paths relative to the output folder, default the repository's
 ``assets/``): ``human.bvh``, ``human.glb`` (mesh + "Walk"), ``dog.bvh``,
@@ -19,7 +19,7 @@ from pathlib import Path
 from ..errors import atomic_write
 from ..io.bvh import write_bvh
 from ..io.gltf_write import write_glb
-from . import ASSETS_DIR
+from ..resources import assets_dir
 from .bodies import DOG_COLOR, HUMAN_COLOR, dog_body, human_body
 from .gait import dog_walk, human_walk
 from .meshgen import build_skinned_mesh
@@ -71,9 +71,10 @@ def map_json() -> str:
             f'  "pairs": [\n{pairs}\n  ]\n}}\n')
 
 
-def build_all(out_dir=ASSETS_DIR, verbose: bool = False) -> dict:
-    """Generate every asset into ``out_dir``; returns ``{file name: Path}``."""
-    out = Path(out_dir)
+def build_all(out_dir=None, verbose: bool = False) -> dict:
+    """Generate every asset into ``out_dir`` (default: the built-in assets
+    folder, see :func:`morphplayer.resources.assets_dir`); returns ``{file name: Path}``."""
+    out = Path(out_dir) if out_dir is not None else assets_dir()
     out.mkdir(parents=True, exist_ok=True)
     written = {}
     for make in (make_human, make_dog):
@@ -103,8 +104,8 @@ def build_all(out_dir=ASSETS_DIR, verbose: bool = False) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m morphplayer.assets.build", description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=str(ASSETS_DIR), help="output folder (default: the repository's assets/)")
+    ap = argparse.ArgumentParser(prog="python -m morphplayer.assetgen.build", description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(assets_dir()), help="output folder (default: the repository's assets/)")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     build_all(args.out, verbose=True)

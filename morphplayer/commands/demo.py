@@ -1,6 +1,7 @@
 """``morphplayer demo``: the built-in dog -> human morph.
 
-With a display, the player window opens on ``assets/demo.scene.json``.
+With a display, the player window opens on the built-in ``demo.scene.json``
+(:func:`morphplayer.resources.asset_path`).
 Without one (no ``DISPLAY``, a CI machine), it says so and captures the demo
 headless instead, exactly as ``morphplayer render`` would: an MP4 and a
 contact sheet in ``./morphplayer-demo/``.
@@ -12,19 +13,18 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
+from ..resources import asset_path
 
 OUT_DIR = Path("morphplayer-demo")
 
 
 def demo_scene() -> Path:
-    """The built-in scene: ``assets/`` of the repository (a source checkout or
-    an editable install), or the ``assets/`` shipped beside the package."""
-    pkg = Path(__file__).resolve().parents[1]           # .../morphplayer
-    for cand in (pkg.parent / "assets" / "demo.scene.json", pkg / "assets" / "demo.scene.json"):
-        if cand.is_file():
-            return cand
-    raise InputError(pkg.parent / "assets" / "demo.scene.json",
-                     "the built-in demo scene is missing from this installation")
+    """The built-in scene, ``demo.scene.json`` of the built-in assets (the
+    checkout's ``assets/``, or the copy a wheel ships inside the package)."""
+    scene = asset_path("demo.scene.json")
+    if not scene.is_file():
+        raise InputError(scene, "the built-in demo scene is missing from this installation")
+    return scene
 
 
 def register(sub):

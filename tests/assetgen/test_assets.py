@@ -12,14 +12,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from morphplayer.assets import ASSETS_DIR
-from morphplayer.assets.gait import DOG_DUTY, DOG_PERIOD, DOG_SPEED, HUMAN_PERIOD, HUMAN_SPEED
-from morphplayer.assets.skeletons import CMU_NAMES, DOG_LEGS, HUMAN_LEGS
+from morphplayer.assetgen.gait import DOG_DUTY, DOG_PERIOD, DOG_SPEED, HUMAN_PERIOD, HUMAN_SPEED
+from morphplayer.assetgen.skeletons import CMU_NAMES, DOG_LEGS, HUMAN_LEGS
 from morphplayer.core.fk import end_site_positions, fk, motion_fk, world_matrices
 from morphplayer.io.bvh import read_bvh
+from morphplayer.resources import assets_dir
 from tests.io.test_gltf_write import check_glb, qdiff
 
-A = ASSETS_DIR
+A = assets_dir()
 FILES = ["human.bvh", "human.glb", "dog.bvh", "dog.glb", "dog_to_human.map.json", "demo.scene.json"]
 LEGS = {"human": HUMAN_LEGS, "dog": DOG_LEGS}
 PERIOD = {"human": HUMAN_PERIOD, "dog": DOG_PERIOD}
@@ -333,7 +333,7 @@ def test_assets_total_under_5_mb():
 def test_rebuild_reproduces_identical_bytes(tmp_path):
     pytest.importorskip("skimage", reason="building the assets needs scikit-image")
     pytest.importorskip("fast_simplification", reason="building the assets needs fast-simplification")
-    from morphplayer.assets.build import build_all
+    from morphplayer.assetgen.build import build_all
     written = build_all(tmp_path)
     assert sorted(written) == sorted(FILES)
     for name, path in written.items():

@@ -2,7 +2,7 @@
 
 The file is read back twice: with pygltflib and a small accessor decoder
 here (independent of our reader), and with ``morphplayer.io.gltf.read_gltf``.
-``check_glb`` is also used by tests/core/test_assets.py on the built-in assets.
+``check_glb`` is also used by tests/assetgen/test_assets.py on the built-in assets.
 """
 from __future__ import annotations
 
