@@ -47,10 +47,11 @@ from pathlib import Path
 
 import numpy as np
 
-from common import DATA, ROOT, machine, timeit
+from common import DATA, machine, timeit
 
 from morphplayer.core.fk import fk
 from morphplayer.core.inertialize import BLENDS
+from morphplayer.resources import assets_dir
 
 
 def _positions(session, t):
@@ -118,7 +119,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     from morphplayer.player import Session
     rows = {}
-    demo = Session.load(ROOT / "assets" / "demo.scene.json")
+    demo = Session.load(assets_dir() / "demo.scene.json")
     rows["dog -> man (built-in)"] = [measure(demo, L) for L in (1.5, 0.5)]
     cost = {}
     t0, t1 = demo.window

@@ -65,6 +65,7 @@ from morphplayer.render.capture import capture, chunked  # noqa: E402
 from morphplayer.render.context import create_headless_context, describe  # noqa: E402
 from morphplayer.render.encode import EncoderThread, PngSequence  # noqa: E402
 from morphplayer.render.scene import bind_handles, frames_from_scene, load_scene, scene_camera  # noqa: E402
+from morphplayer.resources import assets_dir  # noqa: E402
 
 
 def _instanced(frames, instances: int, spacing: float):
@@ -100,7 +101,7 @@ def frame_source(kind: str, scene, session, handles, instances: int):
 
 
 def bench(ctx, kind: str, size, aa: str, frames: int, instances: int = 1) -> dict:
-    path = ROOT / "assets" / "demo.scene.json"
+    path = assets_dir() / "demo.scene.json"
     scene = load_scene(path)
     session = None
     if kind != "side":

@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from common import DATA, ROOT, machine
+from morphplayer.resources import assets_dir
 
 
 def per_frame(fn, frames: int, warmup: int = 20) -> dict:
@@ -56,7 +57,7 @@ def per_frame(fn, frames: int, warmup: int = 20) -> dict:
 
 def ours(frames: int) -> dict:
     from morphplayer.player import Session
-    s = Session.load(ROOT / "assets" / "demo.scene.json")
+    s = Session.load(assets_dir() / "demo.scene.json")
     out = {"meta_joints": s.meta.num_joints,
            "joints": [s.a.motion.skeleton.num_joints, s.b.motion.skeleton.num_joints]}
     dur, (w0, w1) = s.duration, s.window
@@ -122,8 +123,8 @@ def main():
     ap.add_argument("--no-three", action="store_true")
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
-    if not (ROOT / "assets" / "demo.scene.json").exists():
-        sys.exit("bench_session: assets/demo.scene.json not found (python -m morphplayer.assets.build)")
+    if not (assets_dir() / "demo.scene.json").exists():
+        sys.exit("bench_session: assets/demo.scene.json not found (python -m morphplayer.assetgen.build)")
     res = {"machine": machine(), "ours": ours(args.frames)}
     res["three"] = [] if args.no_three else three_js(args.three_dir, args.frames)
     o = res["ours"]

@@ -22,6 +22,7 @@ sys.path.insert(0, str(ROOT))
 
 def main(argv=None) -> int:
     from morphplayer.render.context import describe
+    from morphplayer.resources import assets_dir
     from morphplayer.ui.offscreen import OffscreenUI
     ap = argparse.ArgumentParser()
     ap.add_argument("--size", default="1280x720")
@@ -30,7 +31,7 @@ def main(argv=None) -> int:
     w, h = (int(x) for x in a.size.lower().split("x"))
     ui = OffscreenUI((w, h))
     app = ui.app
-    assert app.open_scene(ROOT / "assets" / "demo.scene.json"), app.last_error
+    assert app.open_scene(assets_dir() / "demo.scene.json"), app.last_error
     s = app.session
     s.play()
     ui.step(10)

@@ -22,8 +22,12 @@ def data_dir(name: str) -> Path:
     installed = PACKAGE_DIR / name
     checkout = PACKAGE_DIR.parent / name
     # A wheel install wins: its parent is site-packages, whose ``assets/`` (if
-    # some other distribution made one) is not ours.
-    return installed if installed.is_dir() else checkout
+    # some other distribution made one) is not ours.  It counts only when it
+    # holds files: a checkout from before the move may keep an untracked
+    # morphplayer/assets/__pycache__/ of the old generator package.
+    if installed.is_dir() and any(p.is_file() for p in installed.iterdir()):
+        return installed
+    return checkout
 
 
 def shader_dir() -> Path:

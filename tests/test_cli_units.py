@@ -15,10 +15,10 @@ from morphplayer.core.units import Placement, into_file_frame, resolve
 from morphplayer.io.bvh import read_bvh, write_bvh
 from morphplayer.io.load import load_motion, load_placed
 from morphplayer.io.mapfile import parse_mapfile, read_mapfile, write_mapfile
+from morphplayer.resources import assets_dir
 from tests.conftest import data_file
 
-ROOT = Path(__file__).resolve().parents[1]
-ASSETS = ROOT / "assets"
+ASSETS = assets_dir()
 
 
 def cli(capsys, *argv):

@@ -1,7 +1,6 @@
 """Alignment poses (core/pose_choice.py): auto on real rest poses, the
 retarget invariant with a chosen pose, outputs on the file's real rest."""
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,10 +11,9 @@ from morphplayer.core.pose_choice import (choose_align_pose, degenerate_rest, pa
 from morphplayer.core.retarget import retarget
 from morphplayer.core.suggest import suggest_mapping
 from morphplayer.io.load import load_motion
+from morphplayer.resources import assets_dir
 from tests.conftest import data_file
 from tests.core.test_retarget import worst_invariant_deg
-
-ROOT = Path(__file__).resolve().parents[2]
 
 
 def load(rel):
@@ -50,7 +48,7 @@ def test_collapsed_chains_are_found():
     """A rest pose with every chain from the hips pointing one way (the
     built-in dog re-posed so its legs, spine and tail all point forward)."""
     from morphplayer.core.skeleton import Skeleton
-    dog = load_motion(ROOT / "assets" / "dog.bvh")
+    dog = load_motion(assets_dir() / "dog.bvh")
     s = dog.skeleton
     off = s.offsets.copy()
     fwd = np.array([0.0, 0.0, 1.0])

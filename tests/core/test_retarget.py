@@ -19,6 +19,7 @@ from morphplayer.core.skeleton import Skeleton, rotate_rest_frames
 from morphplayer.core.transforms import qangle, qconj, qmul, qrot, to_scipy
 from morphplayer.io.bvh import read_bvh
 from morphplayer.io.mapfile import read_mapfile
+from morphplayer.resources import assets_dir
 from tests.conftest import data_file
 
 MAPS = Path(__file__).resolve().parents[1] / "data"
@@ -398,7 +399,7 @@ def test_alignment_cached_per_binding():
 
 
 # ------------------------------------------------- composite bones (issue 10, item 2)
-ASSETS = Path(__file__).resolve().parents[2] / "assets"
+ASSETS = assets_dir()
 
 
 def dirs_deg(a, b):

@@ -11,10 +11,10 @@ from morphplayer.core.fk import motion_fk
 from morphplayer.core.units import (Placement, from_canonical, into_file_frame, parse_units, parse_up,
                                     resolve, to_canonical, transform_mesh)
 from morphplayer.io.load import load_motion, load_placed
+from morphplayer.resources import assets_dir
 from tests.conftest import data_file
 
-ROOT = Path(__file__).resolve().parents[2]
-ASSETS = ROOT / "assets"
+ASSETS = assets_dir()
 
 
 # --------------------------------------------------------------- real files

@@ -4,6 +4,7 @@ import numpy as np
 from morphplayer.io.bvh import read_bvh
 from morphplayer.io.gltf import read_gltf
 from morphplayer.io.gltf_write import write_glb
+from morphplayer.resources import assets_dir
 from tests.conftest import data_file
 
 
@@ -20,8 +21,7 @@ def test_end_sites_round_trip(tmp_path):
 
 
 def test_builtin_glbs_have_their_end_sites():
-    from tests.conftest import ROOT
     for name in ("human", "dog"):
-        g = read_gltf(ROOT / "assets" / f"{name}.glb").skeleton
-        b = read_bvh(ROOT / "assets" / f"{name}.bvh").skeleton
+        g = read_gltf(assets_dir() / f"{name}.glb").skeleton
+        b = read_bvh(assets_dir() / f"{name}.bvh").skeleton
         np.testing.assert_allclose(g.rest_end_positions(), b.rest_end_positions(), atol=1e-6)

@@ -1,15 +1,13 @@
 """Scene files: the format, table-driven key checking, paths kept inside the folder."""
 import json
 import shutil
-from pathlib import Path
 
 import pytest
 
 from morphplayer.errors import InputError
 from morphplayer.player import scene as sc
 from morphplayer.player.scene import Key, add_keys, load_session, read_scene
-
-ROOT = Path(__file__).resolve().parents[2]
+from morphplayer.resources import assets_dir
 
 
 @pytest.fixture
@@ -123,7 +121,7 @@ def test_keys_are_a_table_others_extend(folder):
 
 
 def _real_folder(tmp_path):
-    assets = ROOT / "assets"
+    assets = assets_dir()
     if not (assets / "demo.scene.json").exists():
         pytest.skip("built-in assets not generated yet")
     for n in ("dog.glb", "human.glb", "dog_to_human.map.json"):

@@ -1,6 +1,5 @@
 """The live Session: loading, evaluate(t), intents between frames, batches."""
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,13 +10,12 @@ from morphplayer.core.skinning import skinning_matrices
 from morphplayer.core.transforms import qmul
 from morphplayer.player import Session
 from morphplayer.player.session import Character, TransitionSettings, looks_like_loop
+from morphplayer.resources import assets_dir
 from tests.conftest import data_file
-
-ROOT = Path(__file__).resolve().parents[2]
 
 
 def demo_path():
-    p = ROOT / "assets" / "demo.scene.json"
+    p = assets_dir() / "demo.scene.json"
     if not p.exists():
         pytest.skip("built-in assets not generated yet")
     return p

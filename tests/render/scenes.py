@@ -6,8 +6,9 @@ from pathlib import Path
 import pytest
 
 from morphplayer.render.scene import bind_handles, frames_from_scene, scene_camera
+from morphplayer.resources import assets_dir
 
-ASSETS = Path(__file__).resolve().parents[2] / "assets"
+ASSETS = assets_dir()
 SIZE = (320, 180)
 
 

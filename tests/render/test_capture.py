@@ -14,6 +14,7 @@ from PIL import Image
 
 from morphplayer.cli import main
 from morphplayer.render.png import encode_png
+from morphplayer.resources import assets_dir
 
 from tests.conftest import data_file
 
@@ -103,7 +104,7 @@ def test_bvh_scene_draws_skeleton(gl_ctx, tmp_path, capsys):
 
 def test_demo_scene_mp4_from_readme_command(gl_ctx, tmp_path, capsys):
     pytest.importorskip("imageio_ffmpeg")
-    scene = ROOT / "assets" / "demo.scene.json"
+    scene = assets_dir() / "demo.scene.json"
     if not scene.exists():
         pytest.skip("assets not generated yet")
     out = tmp_path / "demo.mp4"

@@ -8,6 +8,7 @@ import pytest
 from morphplayer.core.fk import fk
 from morphplayer.core.skinning import skin_vertices, skinning_matrices
 from morphplayer.render import skinning_data as sd
+from morphplayer.resources import assets_dir
 
 from tests.conftest import data_file
 from .meshes import bending_cylinder, cylinder_skin
@@ -100,8 +101,7 @@ def test_gltf_meshes_match_numpy(renderer, name):
 
 
 def test_builtin_characters_match_numpy(renderer):
-    from pathlib import Path
-    assets = Path(__file__).resolve().parents[2] / "assets"
+    assets = assets_dir()
     files = [p for p in (assets / "dog.glb", assets / "human.glb") if p.exists()]
     if not files:
         pytest.skip("built-in characters (assets/*.glb) not generated yet")

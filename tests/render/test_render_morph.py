@@ -5,9 +5,9 @@ from PIL import Image
 
 from morphplayer.cli import main
 from morphplayer.player.scene import load_session
-from tests.conftest import ROOT
+from morphplayer.resources import assets_dir
 
-SCENE = ROOT / "assets" / "demo.scene.json"
+SCENE = assets_dir() / "demo.scene.json"
 
 
 def _warm(img):

@@ -6,15 +6,13 @@ with them, so a BVH figure floated above the ground by its toe (or paw)
 length.  The lowest vertex is computed as the skeleton's vertex shader does, in
 float32 from the instance rows the drawer uploads, so it is compared within
 float32."""
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from morphplayer.core.fk import end_site_positions, fk
+from morphplayer.resources import assets_dir
 from tests.conftest import data_file
-
-ROOT = Path(__file__).resolve().parents[2]
 
 
 def _drawn_vertices(skeletons) -> np.ndarray:
@@ -45,7 +43,7 @@ def _tol(extent):
 @pytest.mark.parametrize("spec", ["dog", "bvh/02_01.bvh", "bvh/01_01.bvh"])
 def test_a_bvh_skeleton_stands_on_the_ground(spec):
     from morphplayer.render.scene import _poses, frames_from_scene, load_scene
-    path = ROOT / "assets" / "dog.bvh" if spec == "dog" else data_file(spec)
+    path = assets_dir() / "dog.bvh" if spec == "dog" else data_file(spec)
     if not path.exists():
         pytest.skip(f"{path} not found")
     scene = load_scene(str(path))
@@ -80,8 +78,8 @@ def test_the_morph_skeleton_draws_end_sites_and_stands_on_the_ground():
     from morphplayer.player.session import Character, Session
     from morphplayer.render.session_frames import measure_session, meta_skeleton_draw
     from morphplayer.io.bvh import read_bvh
-    a, b = read_bvh(ROOT / "assets" / "dog.bvh"), read_bvh(ROOT / "assets" / "human.bvh")
-    s = Session(Character(a), Character(b), read_mapfile(ROOT / "assets" / "dog_to_human.map.json"))
+    a, b = read_bvh(assets_dir() / "dog.bvh"), read_bvh(assets_dir() / "human.bvh")
+    s = Session(Character(a), Character(b), read_mapfile(assets_dir() / "dog_to_human.map.json"))
     ground, _ = measure_session(s)
     size = max(a.skeleton.height(), b.skeleton.height())
     lows, extent = [], 0.0
@@ -122,10 +120,10 @@ def test_the_morph_skeleton_is_drawn_only_while_the_side_without_a_mesh_shows():
     from morphplayer.player.scene import load_character
     from morphplayer.player.session import Character, Session
     from morphplayer.render.session_frames import session_frame
-    a = Character(read_bvh(ROOT / "assets" / "dog.bvh"))
-    b = load_character(str(ROOT / "assets" / "human.glb") + "#Walk", key="b")
+    a = Character(read_bvh(assets_dir() / "dog.bvh"))
+    b = load_character(str(assets_dir() / "human.glb") + "#Walk", key="b")
     assert a.mesh is None and b.mesh is not None
-    s = Session(a, b, read_mapfile(ROOT / "assets" / "dog_to_human.map.json"))
+    s = Session(a, b, read_mapfile(assets_dir() / "dog_to_human.map.json"))
     before = session_frame(s, 0.5 * s.plan.start)
     inside = session_frame(s, 0.5 * (s.plan.start + s.plan.end))
     after = session_frame(s, s.plan.end + 0.5 * (s.duration - s.plan.end))
@@ -155,7 +153,7 @@ def test_the_ground_of_a_morph_is_where_each_figure_stands_on_its_own():
                   (f"Hind{s}Upper", f"UpperLeg.{t}"), (f"Hind{s}Lower", f"LowerLeg.{t}")]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        a = load_character(str(ROOT / "assets" / "dog.glb") + "#Walk", key="a")
+        a = load_character(str(assets_dir() / "dog.glb") + "#Walk", key="a")
         b = load_character(f"{knight}#HumanArmature|Walking", key="b")
     s = Session(a, b, Mapping(tuple(pairs)), TransitionSettings((78, 13), 1.0))
     ground, _ = measure_session(s)

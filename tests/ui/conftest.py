@@ -2,12 +2,11 @@
 synthetic imgui input events, the same code path as the window."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-DEMO = ROOT / "assets" / "demo.scene.json"
+from morphplayer.resources import assets_dir
+
+DEMO = assets_dir() / "demo.scene.json"
 
 
 @pytest.fixture(scope="session")
