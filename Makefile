@@ -28,10 +28,11 @@ bench: venv
 	$(BIN)/python benchmarks/run_all.py
 
 # Refresh constraints.txt: upgrade the venv to the latest pyproject.toml allows
-# and pin what it then holds; run `make test` and commit the file if it passes.
+# and pin what it then holds (setuptools too: the wheel test builds with it);
+# run `make test` and commit the file if it passes.
 constraints: venv
 	$(BIN)/python -m pip install -q --upgrade -e '.[test]'
-	{ sed -n '/^#/p' constraints.txt; $(BIN)/python -m pip freeze --exclude-editable; } > constraints.txt.new
+	{ sed -n '/^#/p' constraints.txt; $(BIN)/python -m pip freeze --all --exclude pip --exclude-editable; } > constraints.txt.new
 	mv constraints.txt.new constraints.txt
 
 clean:
