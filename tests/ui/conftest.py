@@ -2,6 +2,8 @@
 synthetic imgui input events, the same code path as the window."""
 from __future__ import annotations
 
+import shutil
+
 import pytest
 
 from morphplayer.resources import assets_dir
@@ -39,3 +41,12 @@ def demo_scene():
     if not DEMO.exists():
         pytest.skip(f"built-in scene {DEMO} not found")
     return DEMO
+
+
+@pytest.fixture
+def scene_copy(tmp_path, demo_scene):
+    """The demo scene and its assets in a scratch folder (autosave writes beside it)."""
+    for p in demo_scene.parent.iterdir():
+        if p.is_file() and not p.name.startswith("."):
+            shutil.copy(p, tmp_path / p.name)
+    return tmp_path / demo_scene.name

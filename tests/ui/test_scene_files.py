@@ -1,6 +1,5 @@
 """Scene save / reopen, autosave (atomic, beside the scene), bad files in the UI."""
 import json
-import shutil
 
 import pytest
 
@@ -8,14 +7,6 @@ from morphplayer.ui import scene_io
 
 pytestmark = pytest.mark.usefixtures("demo_scene")
 
-
-@pytest.fixture
-def scene_copy(tmp_path, demo_scene):
-    """The demo scene and its assets in a scratch folder (autosave writes beside it)."""
-    for p in demo_scene.parent.iterdir():
-        if p.is_file() and not p.name.startswith("."):
-            shutil.copy(p, tmp_path / p.name)
-    return tmp_path / demo_scene.name
 
 
 def test_saved_scene_reopens_with_the_edited_map_and_twist(make_ui, scene_copy, tmp_path):

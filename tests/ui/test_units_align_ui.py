@@ -1,7 +1,6 @@
 """The Characters panel's units / up axis and the Alignment panel's
 alignment pose: they rebuild the morph, and the scene saves them."""
 import json
-import shutil
 
 import pytest
 
@@ -9,13 +8,6 @@ from morphplayer.ui import scene_io
 
 pytestmark = pytest.mark.usefixtures("demo_scene")
 
-
-@pytest.fixture
-def scene_copy(tmp_path, demo_scene):
-    for p in demo_scene.parent.iterdir():
-        if p.is_file() and not p.name.startswith("."):
-            shutil.copy(p, tmp_path / p.name)
-    return tmp_path / demo_scene.name
 
 
 def test_units_and_align_pose_from_the_panels_are_saved(make_ui, scene_copy, tmp_path):
