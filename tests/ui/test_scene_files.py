@@ -8,7 +8,6 @@ from morphplayer.ui import scene_io
 pytestmark = pytest.mark.usefixtures("demo_scene")
 
 
-
 def test_saved_scene_reopens_with_the_edited_map_and_twist(make_ui, scene_copy, tmp_path):
     ui, d = make_ui((960, 540), scene=scene_copy)
     app = ui.app

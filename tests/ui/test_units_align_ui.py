@@ -9,7 +9,6 @@ from morphplayer.ui import scene_io
 pytestmark = pytest.mark.usefixtures("demo_scene")
 
 
-
 def test_units_and_align_pose_from_the_panels_are_saved(make_ui, scene_copy, tmp_path):
     ui, _ = make_ui((960, 540), scene=scene_copy)
     app = ui.app
