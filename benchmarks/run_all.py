@@ -16,11 +16,16 @@ SCRIPTS = [
     ["bench_bvh_fk.py"],
     ["bench_retarget.py"],
     ["bench_suggest.py", "--markdown"],
+    ["bench_corpus.py"],
+    ["bench_corpus.py", "--for-morph"],
+    ["bench_suggest_growth.py"],
     ["bench_session.py"],
     ["bench_match.py"],
     ["bench_render.py"],
     ["bench_ui.py"],
     ["bench_units.py"],
+    ["bench_fk_scale.py"],
+    ["bench_blends.py"],
 ]
 
 
