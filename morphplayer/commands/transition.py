@@ -43,16 +43,12 @@ output file written.
 """
 from __future__ import annotations
 
-import json
 import math
 import sys
 from pathlib import Path
 
 from ..core.transition_plan import CURVES
 from .character_options import add_options, check_align, notes_clause, per_input, placement_note
-
-
-DEFAULT_LENGTH = 1.5  # seconds: the window a walk-to-walk morph reads well at
 
 
 def register(sub):
@@ -81,14 +77,7 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def _r(x, nd=9):
-    return None if x is None else round(float(x), nd)
-
-
 def run(args) -> int:
-    import numpy as np
-
-    from ..core.motion import Motion
     from ..core.motion_match import WindowError
     from ..errors import InputError, atomic_write
     from ..io.bvh import format_bvh
@@ -96,6 +85,7 @@ def run(args) -> int:
     from ..io.load import load_placed, split_spec
     from ..io.mapfile import read_mapfile
     from ..core.inertialize import BLENDS
+    from ..player.export import DEFAULT_LENGTH, bake, check_frames, check_length, format_report, window_length
     from ..player.session import Character, Session, TransitionSettings, parse_at
 
     out = Path(args.output)
@@ -116,31 +106,26 @@ def run(args) -> int:
     aligns = check_align(per_input(args.align_pose, 2, "--align-pose"))
     (ma, _, place_a), (mb, _, place_b) = (load_placed(s, u, up) for s, u, up in
                                           ((args.a, units[0], ups[0]), (args.b, units[1], ups[1])))
-    pa, pb = split_spec(args.a)[0], split_spec(args.b)[0]
+    paths = split_spec(args.a)[0], split_spec(args.b)[0]
     mapping = read_mapfile(args.map)
-    if args.length is None:
-        # A game clip is often shorter than the default window (a 1.25 s walk
-        # cycle): fit the window in both clips rather than refuse the defaults.
-        L = min(DEFAULT_LENGTH, 0.75 * min(ma.duration, mb.duration))
-        if L < DEFAULT_LENGTH:
-            print(f"morphplayer: a window of {L:.3g} s (three quarters of the shorter clip; "
-                  f"--length sets it)", file=sys.stderr)
-    else:
-        L = float(args.length)
-    # Checked here, before the Session, so that each message names the file.
-    for m, p, side in ((ma, pa, "A"), (mb, pb, "B")):
-        if L > m.duration + 1e-9:
-            raise InputError(p, f"the window ({L:g} s) is longer than {side} ({m.duration:g} s, "
-                                f"{m.num_frames} frames); use a shorter --length")
-    if at != "auto":
-        for f, m, p, side in ((at[0], ma, pa, "A"), (at[1], mb, pb, "B")):
-            if not (0 <= f <= m.num_frames - 1) or f != int(f):
-                raise InputError(p, f"--at frame {f:g} is not a frame of {side} (0..{m.num_frames - 1})")
+    L = window_length(ma, mb, args.length)
+    if args.length is None and L < DEFAULT_LENGTH:
+        print(f"morphplayer: a window of {L:.3g} s (three quarters of the shorter clip; "
+              f"--length sets it)", file=sys.stderr)
+    # Checked before the Session, so that each message names the file.
+    try:
+        check_length(ma, mb, L)
+    except WindowError as e:
+        raise InputError(paths[e.side], f"{e}; use a shorter --length") from None
+    try:
+        check_frames(ma, mb, at)
+    except WindowError as e:
+        raise InputError(paths[e.side], f"--at {e}") from None
     # The player's own Session builds the morph (map binding, meta-skeleton,
     # matching, plan, rig), so the file holds what `view` shows for the same
     # settings with both clips clamped (an export has an end).
     chars = []
-    for m, place, align, p, side in ((ma, place_a, aligns[0], pa, "a"), (mb, place_b, aligns[1], pb, "b")):
+    for m, place, align, p, side in zip((ma, mb), (place_a, place_b), aligns, paths, "ab"):
         try:
             chars.append(Character(m, None, False, side, place, align))
         except ValueError as e:
@@ -150,52 +135,19 @@ def run(args) -> int:
                           TransitionSettings(at, L, args.curve, bool(args.time_warp), args.blend),
                           path=args.map, fit_map=True)
     except WindowError as e:  # --at auto: no window fits (time warp can stretch it past a clip)
-        raise InputError((pa, pb)[e.side], f"{e}; use a shorter --length") from None
-    meta, plan, rig = session.meta, session.plan, session.rig
+        raise InputError(paths[e.side], f"{e}; use a shorter --length") from None
     cost = session.matches.best.cost if at == "auto" else None
-    if args.time_warp and plan.periods is None:
+    if args.time_warp and session.plan.periods is None:
         import warnings
         which = " and ".join(s for s, p in zip("AB", session.periods) if p is None)
         warnings.warn(f"no gait cycle found in {which}; --time-warp ignored")
-    for t0, t1, m, p, side in ((plan.a_start, plan.a_end, ma, pa, "A"), (plan.b_start, plan.b_end, mb, pb, "B")):
-        if t1 > m.duration + 1e-6:
-            raise InputError(p, f"the window from {side}'s frame {t0 * m.fps:g} ({t0:.3f} s) runs past its end "
-                                f"({m.duration:.3f} s); pick an earlier frame or a shorter --length")
-
-    fps = ma.fps
-    total = plan.end + max(0.0, mb.duration - plan.b_end)
-    n = int(math.floor(total * fps + 1e-6)) + 1
-    t = np.arange(n) / fps
-    ta, tb, w = plan.times(t)
-    inert = session.inertial
-    lr, root, lp = [], [], []
-    for s in range(0, n, 4096):  # bounded memory for long clips
-        if inert is None:
-            r = rig.pose(ta[s:s + 4096], tb[s:s + 4096], w[s:s + 4096])
-        else:
-            r = inert.pose(t[s:s + 4096])
-        lr.append(r[0]); root.append(r[1]); lp.append(r[2])
-    a_used = w < 1.0
-    if inert is not None:
-        w = inert.weight(t)
-        a_used = t <= plan.start + 1e-12
-    motion = Motion(meta.skeleton, fps, np.concatenate(lr), np.concatenate(root), np.concatenate(lp),
-                    f"{ma.name or pa.stem} -> {mb.name or pb.stem}")
-    sa, sb = rig.sample_times(ta, tb)
-    eps = 1e-9
-    inside = np.nonzero((t >= plan.start - eps) & (t <= plan.end + eps))[0]
-    report = {
-        "joints": meta.joint_names(),
-        "window": {"start": int(inside[0]) if inside.size else None, "end": int(inside[-1]) if inside.size else None},
-        "frame_time": _r(1.0 / fps, 12),
-        "a_time": [_r(x) if used else None for x, used in zip(sa.tolist(), a_used.tolist())],
-        "b_time": [_r(x) if wk > 0.0 else None for x, wk in zip(sb.tolist(), w.tolist())],
-        "weights": [_r(x) for x in w.tolist()],
-    }
-    if args.blend != "crossfade":  # a crossfade's report stays as it was
-        report["blend"] = args.blend
-    text = format_bvh(into_file_frame(motion, place_a))  # A's units and up axis
-    rep = json.dumps(report, indent=1) + "\n"
+    try:
+        baked = bake(session, f"{ma.name or paths[0].stem} -> {mb.name or paths[1].stem}")
+    except WindowError as e:
+        raise InputError(paths[e.side], f"{e}; pick an earlier frame or a shorter --length") from None
+    report = baked.report
+    text = format_bvh(into_file_frame(baked.motion, place_a))  # A's units and up axis
+    rep = format_report(report)
     wrote_report = False
     try:
         with atomic_write(out, "w") as f:
@@ -208,13 +160,14 @@ def run(args) -> int:
             report_path.unlink(missing_ok=True)
         raise
     if not args.quiet:
+        plan, meta = session.plan, session.meta
         notes = [n for n in (placement_note("A", args.a, place_a), placement_note("B", args.b, place_b)) if n]
         notes += [f"{side} aligns on {c.align_note}" for side, c in zip("AB", session.characters)
                   if c.align_frame is not None]
         how = f"auto, cost {cost:.4g}" if cost is not None else "manual"
         if args.blend != "crossfade":
             how += f", {args.blend}"
-        print(f"morphplayer: wrote {out} ({n} frames, {meta.num_joints} meta joints; window frames "
+        print(f"morphplayer: wrote {out} ({baked.num_frames} frames, {meta.num_joints} meta joints; window frames "
               f"{report['window']['start']}..{report['window']['end']}, A {plan.a_start:.3f} s -> "
               f"B {plan.b_start:.3f} s ({how})) and {report_path.name}{notes_clause(notes)}", file=sys.stderr)
     return 0
