@@ -52,7 +52,7 @@ def _progress(args, msg):
 def run(args) -> int:
     import numpy as np
 
-    from ..core.correspondence import MappingError, bind_mapping
+    from ..core.correspondence import bind_either_way, bind_mapping
     from ..core.motion import Motion
     from ..core.pose_choice import choose_align_pose
     from ..core.retarget import build_retargeter
@@ -83,17 +83,12 @@ def run(args) -> int:
     if not (np.all(np.isfinite(src.local_rot)) and np.all(np.isfinite(src.root_pos))):
         raise InputError(split_spec(args.motion)[0], "motion holds NaN or infinite values")
     mapping = read_mapfile(args.map)
-    try:
-        bound = bind_mapping(mapping, src.skeleton, tgt.skeleton)
-    except MappingError as err:
-        # A map written the other way round ([target, source]) that binds
-        # once reversed says unambiguously which joints correspond: use it
-        # reversed, and say so.  A map bad both ways keeps its own error.
-        try:
-            bound = bind_mapping(mapping.reversed(), src.skeleton, tgt.skeleton)
-        except MappingError:
-            raise err from None
-        mapping = mapping.reversed()
+    # A map written the other way round ([target, source]) that binds once
+    # reversed says unambiguously which joints correspond: use it reversed,
+    # and say so.  A map bad both ways keeps its own error.
+    bound, side = bind_either_way(mapping, src.skeleton, tgt.skeleton, flip="map")
+    if side == "target":
+        mapping = bound.mapping
         _progress(args, f"{args.map}: the map's columns are [target, source]; using it reversed")
     # Alignment poses: the command line's, else the map's, else the rest poses.
     from_map = dict(mapping.align_pose or {})

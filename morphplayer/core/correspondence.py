@@ -34,7 +34,7 @@ import numpy as np
 from ..errors import InputError
 from .skeleton import Skeleton
 
-__all__ = ["Mapping", "BoundMapping", "MappingError", "bind_mapping", "identity_mapping",
+__all__ = ["Mapping", "BoundMapping", "MappingError", "bind_mapping", "bind_either_way", "identity_mapping",
            "ancestor_matrix"]
 
 
@@ -264,3 +264,33 @@ def bind_mapping(mapping: Mapping, source: Skeleton, target: Skeleton) -> BoundM
     for a in arrays.values():
         a.setflags(write=False)
     return BoundMapping(mapping, source, target, **arrays)
+
+
+def bind_either_way(mapping: Mapping, skel_a: Skeleton, skel_b: Skeleton, flip: str = "skeletons"):
+    """Bind ``mapping`` between skeletons A and B whichever way it was written
+    (the one place a map is read the other way round).
+
+    Returns ``(bound, a_side)``: ``a_side`` is ``"source"`` when the map binds
+    as written (A is its source skeleton), ``"target"`` when only the other
+    reading binds.  That reading depends on ``flip``:
+
+    - ``"skeletons"`` (a morph, which has no direction): the map as written,
+      with B as its source -- ``bound`` runs B -> A and keeps its twists;
+    - ``"map"`` (retarget, which goes from A to B): ``mapping.reversed()``
+      from A to B -- ``bound.mapping`` is the reversed map (twists dropped,
+      :meth:`Mapping.reversed`).
+
+    A map that fits neither way raises the :class:`MappingError` of the reading
+    as written (its messages name the map's own lines).
+    """
+    if flip not in ("skeletons", "map"):
+        raise ValueError(f"flip must be 'skeletons' or 'map', not {flip!r}")
+    try:
+        return bind_mapping(mapping, skel_a, skel_b), "source"
+    except MappingError as first:
+        try:
+            if flip == "skeletons":
+                return bind_mapping(mapping, skel_b, skel_a), "target"
+            return bind_mapping(mapping.reversed(), skel_a, skel_b), "target"
+        except MappingError:
+            raise first from None

@@ -503,11 +503,5 @@ def bind_for_morph(mapping, skel_a: Skeleton, skel_b: Skeleton):
     serves a morph and its way back).  A map that fits neither way raises the
     :class:`~.correspondence.MappingError` of the A -> B reading.
     """
-    from .correspondence import bind_mapping
-    try:
-        return bind_mapping(mapping, skel_a, skel_b), "source"
-    except MappingError as first:
-        try:
-            return bind_mapping(mapping, skel_b, skel_a), "target"
-        except MappingError:
-            raise first from None
+    from .correspondence import bind_either_way
+    return bind_either_way(mapping, skel_a, skel_b, flip="skeletons")

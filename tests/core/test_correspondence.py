@@ -136,3 +136,35 @@ def test_cmu_identity_and_cross_subject():
     t = __import__("morphplayer.io.bvh", fromlist=["read_bvh"]).read_bvh(data_file("bvh/07_01.bvh")).skeleton
     b = bind_mapping(identity_mapping(s, t), s, t)
     assert b.num_pairs == 31 and np.array_equal(b.tgt_src, np.arange(31))
+
+
+def test_bind_either_way_reads_a_map_written_the_other_way():
+    from morphplayer.core.correspondence import bind_either_way
+    a = chain_skel(["Hips", "Spine", "Head"], [-1, 0, 1])
+    b = chain_skel(["Pelvis", "Back", "Skull"], [-1, 0, 1])
+    m = Mapping([["Pelvis", "Hips"], ["Back", "Spine"]], twist={"Spine": 10.0})  # written B -> A
+    fwd, side = bind_either_way(m.reversed(), a, b)
+    assert side == "source" and fwd.source is a and fwd.mapping.pairs == (("Hips", "Pelvis"), ("Spine", "Back"))
+    # a morph: the map as written, B its source, twists kept
+    bm, side = bind_either_way(m, a, b, flip="skeletons")
+    assert side == "target" and bm.source is b and bm.target is a and bm.mapping is m
+    assert bm.twist[a.joint("Spine")] == pytest.approx(np.radians(10.0))
+    # retarget: the reversed map from A to B, twists dropped
+    br, side = bind_either_way(m, a, b, flip="map")
+    assert side == "target" and br.source is a and br.target is b
+    assert br.mapping.pairs == (("Hips", "Pelvis"), ("Spine", "Back")) and br.mapping.twist == {}
+    # neither way: the error of the map as written
+    bad = Mapping([["Hips", "Nope"]])
+    with pytest.raises(MappingError) as e:
+        bind_either_way(bad, a, b, flip="map")
+    assert str(e.value) == _msg(bad, a, b)
+    with pytest.raises(ValueError):
+        bind_either_way(m, a, b, flip="sideways")
+
+
+def _msg(m, s, t):
+    try:
+        bind_mapping(m, s, t)
+    except MappingError as e:
+        return str(e)
+    raise AssertionError("binds")
