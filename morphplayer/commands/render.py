@@ -64,9 +64,9 @@ def morph_session(spec):
     a map (the morph), else None (characters play their own motions)."""
     if not str(spec).endswith(".json"):
         return None
-    from ..player.scene import load_session, read_scene
-    sc = read_scene(spec)
-    if "b" not in sc.characters or sc.map is None:
+    from ..io.scene import is_morph, read_scene
+    from ..player.scene import load_session
+    if not is_morph(read_scene(spec)):
         return None
     return load_session(spec)
 

@@ -38,6 +38,12 @@ Every path is relative to the scene file's folder and may not leave it
 missing files are :class:`~morphplayer.errors.InputError` s naming the scene
 file, the key (``a.motion``) and, where it can be found, the line.
 
+Both ways: :func:`parse_scene` / :func:`read_scene` read text into a
+:class:`SceneSpec`, :func:`format_scene` writes one back (paths made relative
+to the scene's folder); ``parse_scene(format_scene(spec), spec.path) == spec``.
+:func:`is_morph` says whether a spec is a morph (A, B and a map) or clips
+played side by side.
+
 The keys are a table, :data:`SCENE_KEYS`: section -> key -> :class:`Key`.  A
 key of kind ``"object"`` opens the section named by its dotted path (``"a"``,
 ``"transition"``); a section may hold the wildcard key ``"*"`` for free member
@@ -58,7 +64,7 @@ from .textfile import parse_json, read_small_text
 from ..errors import InputError, safe_child_path
 
 __all__ = ["Key", "SCENE_KEYS", "add_keys", "SceneSpec", "CharacterSpec", "read_scene", "parse_scene",
-           "SCENE_VERSION"]
+           "format_scene", "is_morph", "SCENE_VERSION"]
 
 SCENE_VERSION = 1
 MAX_BYTES = 4 << 20
@@ -177,6 +183,13 @@ class SceneSpec:
     name: str = ""
     description: str = ""
     sections: dict = field(default_factory=dict)
+
+
+def is_morph(spec: SceneSpec) -> bool:
+    """True when the scene is a morph -- characters ``a`` and ``b`` and a
+    ``map`` (what a :class:`~morphplayer.player.session.Session` needs) --,
+    False for clips that play their own motions."""
+    return "b" in spec.characters and spec.map is not None
 
 
 # ------------------------------------------------------------------- reading
@@ -331,3 +344,86 @@ def parse_scene(text: str, path="<scene>") -> SceneSpec:
 
 
 # ------------------------------------------------------------------- loading
+
+
+# ------------------------------------------------------------------- writing
+_OWN_SECTIONS = ("", "a", "b", "transition", "camera")  # written from SceneSpec's own fields
+
+
+def _rel(path, folder: Path, what: str, anim: str | None = None) -> str:
+    """``path`` (``#anim`` appended) relative to ``folder``, POSIX separators;
+    InputError outside it, since scene files may only name files inside their folder."""
+    import os
+    p = Path(path).resolve()
+    rel = os.path.relpath(p, folder.resolve())
+    if rel.startswith(".."):
+        raise InputError(folder, f"{what} {p} is outside {folder}; save the scene in a folder that holds "
+                                 f"its files (scene files may only name files inside their folder)")
+    rel = Path(rel).as_posix()
+    return f"{rel}#{anim}" if anim else rel
+
+
+def _json_value(where: str, key: Key | None, v, folder: Path):
+    """A checked value back into its JSON form (the inverse of ``_Checker.value``)."""
+    kind = key.kind if key is not None else None
+    if kind == "object":
+        return _json_section(where, v, folder)
+    if kind == "path":
+        return _rel(v, folder, where)
+    if kind == "motion":
+        p, anim = v
+        return _rel(p, folder, where, anim)
+    if kind == "at" and v != "auto":
+        return list(v)
+    return v
+
+
+def _json_section(name: str, values: dict, folder: Path) -> dict:
+    spec = SCENE_KEYS.get(name, {})
+    return {k: _json_value(f"{name}.{k}", spec.get(k) or spec.get("*"), v, folder) for k, v in values.items()}
+
+
+def _json_character(c: CharacterSpec, folder: Path) -> dict:
+    out = {"motion": _rel(c.motion, folder, f"{c.key}'s motion", c.animation)}
+    if c.name:
+        out["name"] = c.name
+    if c.mesh is not None:
+        out["mesh"] = _rel(c.mesh, folder, f"{c.key}'s mesh")
+    if c.loop is not None:
+        out["loop"] = bool(c.loop)
+    for k in ("units", "up"):
+        if getattr(c, k) != "auto":
+            out[k] = getattr(c, k)
+    if c.align_pose is not None:
+        out["align_pose"] = c.align_pose
+    return out
+
+
+def format_scene(spec: SceneSpec) -> str:
+    """The scene file's text for ``spec`` (the inverse of :func:`parse_scene`).
+
+    Paths are written relative to ``spec.path``'s folder (InputError for one
+    outside it); keys left at their defaults (``units``/``up`` ``"auto"``, no
+    ``name``, ``mesh``, ``loop`` or ``align_pose``) and empty sections are left
+    out; numbers are written as held (the caller rounds); sections other parts
+    added (:func:`add_keys`: ``view``, ...) follow ``camera`` in
+    ``spec.sections``' order.  JSON with a two-space indent and a final newline.
+    """
+    folder = Path(spec.path).parent
+    out = {"version": SCENE_VERSION}
+    if spec.name:
+        out["name"] = spec.name
+    if spec.description:
+        out["description"] = spec.description
+    for k in ("a", "b"):
+        if k in spec.characters:
+            out[k] = _json_character(spec.characters[k], folder)
+    if spec.map is not None:
+        out["map"] = _rel(spec.map, folder, "the map")
+    for k, v in (("transition", spec.transition), ("camera", spec.camera)):
+        if v:
+            out[k] = _json_section(k, v, folder)
+    for k, v in (spec.sections or {}).items():
+        if "." not in k and k not in _OWN_SECTIONS and v is not None:
+            out[k] = _json_section(k, v, folder)
+    return json.dumps(out, indent=2) + "\n"

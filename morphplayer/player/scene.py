@@ -11,7 +11,7 @@ from pathlib import Path
 from ..errors import InputError
 from ..io.load import GLTF_SUFFIXES, is_gltf
 from ..io.scene import (SCENE_KEYS, SCENE_VERSION, CharacterSpec, Key, SceneSpec, line_of,  # noqa: F401
-                        add_keys, parse_scene, read_scene)
+                        add_keys, is_morph, parse_scene, read_scene)
 from .session import Character, Session, TransitionSettings
 
 __all__ = ["Key", "SCENE_KEYS", "add_keys", "SceneSpec", "CharacterSpec", "read_scene", "parse_scene",
@@ -61,8 +61,8 @@ def load_session(path):
     from ..io.mapfile import read_mapfile
     spec = read_scene(path)
     path = spec.path
-    missing = [k for k in ("b", "map") if (k == "b" and "b" not in spec.characters) or (k == "map" and spec.map is None)]
-    if missing:
+    if not is_morph(spec):
+        missing = [k for k, absent in (("b", "b" not in spec.characters), ("map", spec.map is None)) if absent]
         raise InputError(path, f"a morph needs {' and '.join(repr(k) for k in missing)} "
                                f"(characters 'a' and 'b' and a 'map')")
     chars = []

@@ -92,19 +92,20 @@ class PreviewSession(_PreviewClock):
 
 
 def _scene_specs(path):
-    """``({"a": motion spec}, {"a": absolute mesh path})`` as a scene file names them."""
-    import json
+    """``({"a": motion spec}, {"a": mesh path})`` as a scene file names them
+    (absolute, read by :func:`morphplayer.io.scene.read_scene`); a motion file
+    is its own character ``a``."""
+    from ..errors import InputError
+    from ..io.scene import read_scene
     p = Path(path)
     if not p.name.endswith(".json"):
         return {"a": str(p)}, {}
     try:
-        js = json.loads(p.read_text(encoding="utf-8"))
-        specs = {k: js[k]["motion"] for k in ("a", "b") if isinstance(js.get(k), dict) and "motion" in js[k]}
-        meshes_ = {k: str(p.parent / js[k]["mesh"]) for k in ("a", "b")
-                   if isinstance(js.get(k), dict) and isinstance(js[k].get("mesh"), str)}
-        return specs, meshes_
-    except (OSError, ValueError, KeyError, TypeError):
+        spec = read_scene(p)
+    except InputError:
         return {}, {}
+    return ({k: c.motion_spec for k, c in spec.characters.items()},
+            {k: str(c.mesh) for k, c in spec.characters.items() if c.mesh is not None})
 
 
 # ------------------------------------------------------------------ sessions
@@ -163,9 +164,9 @@ def _load_session(path):
     from ..io.load import split_spec
     p, _ = split_spec(str(path))
     if p.name.endswith(".json"):
-        from ..player.scene import read_scene
+        from ..io.scene import is_morph as scene_is_morph, read_scene
         spec = read_scene(p)
-        if "b" in spec.characters and spec.map is not None:
+        if scene_is_morph(spec):
             from ..player.scene import load_session as load
             session = load(p)
             i = SessionInfo({k: c.motion_spec for k, c in spec.characters.items()},
@@ -601,53 +602,36 @@ def weight_curve(session, n: int):
 
 
 # ------------------------------------------------------------------ saving
-def _rel(asset, folder: Path, what: str) -> str:
-    """``asset`` (path, maybe with ``#Anim``) relative to ``folder``; refused
-    outside it, since scene files may only name files inside their folder."""
-    import os
-    from ..errors import InputError
-    file, _, anim = str(asset).partition("#")
-    p = Path(file).resolve()
-    rel = os.path.relpath(p, folder.resolve())
-    if rel.startswith(".."):
-        raise InputError(folder, f"{what} {p} is outside {folder}; save the scene in a folder that holds "
-                                 f"its files (scene files may only name files inside their folder)")
-    rel = Path(rel).as_posix()
-    return f"{rel}#{anim}" if anim else rel
-
-
 def scene_files(app, path) -> list:
-    """``[(path, text)]`` to write for the scene at ``path``: the scene file,
-    and the map beside it when the map was edited (UI thread; cheap)."""
-    import json
+    """``[(path, text)]`` to write for the scene at ``path``: the scene file
+    (:func:`morphplayer.io.scene.format_scene`), and the map beside it when the
+    map was edited (UI thread; cheap)."""
+    from ..io.scene import CharacterSpec, SceneSpec, format_scene
     s = app.session
     path = Path(path)
     folder = path.parent
     stem = path.name[:-len(".json")] if path.name.endswith(".json") else path.name
     if stem.endswith(".scene"):
         stem = stem[:-len(".scene")]
-    out = {"version": 1}
+    chars = {}
     files = []
     for key in ("a", "b"):
-        info = character_info(s, key)
-        if info is None:
+        if character_info(s, key) is None:
             continue
         spec, mesh = character_files(s, key)
-        c = {"motion": _rel(spec, folder, f"{key}'s motion")}
+        file, _, anim = str(spec).partition("#")
+        c = CharacterSpec(key, Path(file), anim or None, None if mesh is None else Path(mesh))
         ch = _character(s, key)
-        if is_morph(s) and ch.name and ch.name not in ("a", "b", Path(str(spec).split("#")[0]).stem):
-            c["name"] = ch.name
-        if mesh is not None:
-            c["mesh"] = _rel(mesh, folder, f"{key}'s mesh")
+        if is_morph(s) and ch.name and ch.name not in ("a", "b", Path(file).stem):
+            c.name = ch.name
         pl = placement_info(s, key)
         if pl is not None:
-            for k in ("units", "up"):
-                if pl[k] != "auto":
-                    c[k] = pl[k]
+            c.units, c.up = pl["units"], pl["up"]
         al = align_info(s, key)
-        if al is not None and al["setting"] is not None:
-            c["align_pose"] = al["setting"]
-        out[key] = c
+        if al is not None:
+            c.align_pose = al["setting"]
+        chars[key] = c
+    map_path = None
     m = mapping(s)
     if m is not None:
         from ..io.mapfile import format_mapfile
@@ -655,21 +639,19 @@ def scene_files(app, path) -> list:
         old = _map_on_disk(src) if src is not None else None
         same = old is not None and old.pairs == m.pairs and old.twist == m.twist
         if same:
-            out["map"] = _rel(src, folder, "the map")
+            map_path = Path(src)
         else:
-            mp = folder / f"{stem}.map.json"
-            files.append((mp, format_mapfile(m)))
-            out["map"] = mp.name
-    tr = transition_file_settings(s)
-    if tr is not None:
-        out["transition"] = tr
+            map_path = folder / f"{stem}.map.json"
+            files.append((map_path, format_mapfile(m)))
     cam = app.camera.to_dict()
-    out["camera"] = {"yaw": round(cam["yaw"], 3), "pitch": round(cam["pitch"], 3),
-                     "fov": round(cam["fov"], 3), "follow": cam["follow"]}
     st = app.renderer.settings
-    out["view"] = {"meshes": bool(st.show_meshes), "skeletons": bool(st.show_skeletons),
-                   "speed": _num(s.speed), "loop": bool(s.loop)}
-    files.append((path, json.dumps(out, indent=2) + "\n"))
+    view = {"meshes": bool(st.show_meshes), "skeletons": bool(st.show_skeletons),
+            "speed": _num(s.speed), "loop": bool(s.loop)}
+    scene = SceneSpec(path, chars, map_path, transition_file_settings(s) or {},
+                      {"yaw": round(cam["yaw"], 3), "pitch": round(cam["pitch"], 3),
+                       "fov": round(cam["fov"], 3), "follow": cam["follow"]},
+                      sections={"view": view})
+    files.append((path, format_scene(scene)))
     return files
 
 
