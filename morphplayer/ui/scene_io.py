@@ -385,7 +385,6 @@ def set_placement(session, key: str, units="auto", up="auto") -> None:
         session.replace_character(key, c)
         if mesh_file is not None:
             session.meshes_files[key] = mesh_file
-        del old
         return
     session.set_placement(key, units, up)
     _measure(session, info(session))

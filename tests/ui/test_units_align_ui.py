@@ -3,6 +3,8 @@ alignment pose: they rebuild the morph, and the scene saves them."""
 import json
 import shutil
 
+import numpy as np
+
 import pytest
 
 from morphplayer.ui import scene_io
@@ -72,3 +74,22 @@ def test_view_bad_flags_are_one_line(demo_scene, capsys, argv, what):
     rc = main(["view", str(demo_scene), "--headless", "--exit-after", "1", *argv])
     err = capsys.readouterr().err
     assert rc == 2 and what in err and err.count("\n") == 1, err
+
+
+def test_a_preview_character_is_read_again_from_its_scene_folder(tmp_path, monkeypatch):
+    """A single-clip scene's character is found in the scene's folder, not
+    the working directory, when its units change (and saves them)."""
+    from tests.conftest import data_file
+    shutil.copy(data_file("bvh/02_01.bvh"), tmp_path / "walk.bvh")
+    scene = tmp_path / "one.scene.json"
+    scene.write_text('{"version": 1, "a": {"motion": "walk.bvh"}}')
+    monkeypatch.chdir(tmp_path.parent)
+    s = scene_io.load_session(scene)
+    assert not scene_io.is_morph(s)
+    before = s.scene.characters[0].motion.root_pos.copy()
+    scene_io.set_placement(s, "a", units="m")
+    assert scene_io.placement_info(s, "a")["unit"] == "m"
+    from morphplayer.io.bvh import read_bvh
+    raw = read_bvh(tmp_path / "walk.bvh").root_pos   # Y up already: metres are the file's numbers
+    after = s.scene.characters[0].motion.root_pos
+    assert np.array_equal(after, raw) and not np.allclose(before, raw)
