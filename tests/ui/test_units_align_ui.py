@@ -1,6 +1,7 @@
 """The Characters panel's units / up axis and the Alignment panel's
 alignment pose: they rebuild the morph, and the scene saves them."""
 import json
+import shutil
 
 import numpy as np
 
