@@ -58,7 +58,7 @@ def test_walk_to_run_bvh_and_report(tmp_path, capsys, identity_map):
     # frames: A's up to the window, then B's to its end
     assert n == 181 + (mb.num_frames - 1 - 100)
     # before the window the file *is* A (same skeleton: same local rotations)
-    from morphplayer.core.transforms import qangle
+    from morphplayer.core.quat import qangle
     assert np.max(qangle(m.local_rot[10:110], ma.local_rot[10:110])) < 1e-4
     # walk and run of one subject share bone lengths: 3 channels except the root
     assert len(m.skeleton.channels[0]) == 6 and all(len(c) == 3 for c in m.skeleton.channels[1:])

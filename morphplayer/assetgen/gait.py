@@ -38,7 +38,7 @@ import numpy as np
 from ..core.fk import fk
 from ..core.motion import Motion
 from ..core.skeleton import Skeleton
-from ..core.transforms import qconj, qidentity, qmul, qrot
+from ..core.quat import qconj, qidentity, qmul, qrot
 from .ik import frame_rotation, two_bone_ik
 from .skeletons import DOG_LEGS, HUMAN_LEGS, Leg
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.transforms import mat3_to_quat
+from ..core.quat import mat3_to_quat
 
 __all__ = ["two_bone_ik", "frame_rotation"]
 

@@ -46,7 +46,8 @@ import numpy as np
 
 from .correspondence import BoundMapping, MappingError, ancestor_matrix
 from .skeleton import Skeleton
-from .transforms import qbetween, qconj, qidentity, qmul, qmul1, qrot, mat3_to_quat, quat_to_mat3
+from .quat import (cross1, mat3_to_quat, qbetween1, qconj, qfrom_axis_angle1, qidentity, qmul, qmul1,
+                   qmul1_rows, qrot, qrot1, quat_to_mat3)
 
 __all__ = ["Alignment", "align"]
 
@@ -90,11 +91,6 @@ class Alignment:
     refs: tuple = ()
 
 
-def _axis_angle(axis, angle) -> np.ndarray:
-    """One quaternion ``(4,)``: ``angle`` radians about unit ``axis (3,)``."""
-    return np.concatenate([[np.cos(0.5 * angle)], np.sin(0.5 * angle) * np.asarray(axis, float)])
-
-
 # Build-time code on single 3-vectors: plain float math, since numpy's per-call
 # overhead (norm, cross) on tiny arrays dominated alignment time.
 def _norm(v) -> float:
@@ -104,46 +100,6 @@ def _norm(v) -> float:
 def _unit(v):
     n = _norm(v)
     return v / n if n > 0 else v
-
-
-def _cross(a, b):
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
-def _between(v, u) -> np.ndarray:
-    """Shortest-arc quaternion turning direction ``v`` onto ``u`` (3-vectors)."""
-    nv, nu = _norm(v), _norm(u)
-    if nv == 0.0 or nu == 0.0:
-        return qidentity()
-    v, u = v / nv, u / nu
-    d = float(v @ u)
-    if d < -1.0 + 1e-9:
-        return qbetween(v, u)  # opposite: any perpendicular axis
-    return _qnorm(np.concatenate([[1.0 + d], _cross(v, u)]))
-
-
-def _qmul_left(a, b):
-    """``a * b`` for one quaternion ``a (4,)`` and rows ``b (n, 4)`` (as
-    :func:`.transforms.qmul`, term for term, without its broadcasting set-up)."""
-    aw, ax, ay, az = (float(c) for c in a)
-    bw, bx, by, bz = b.T
-    out = np.empty(b.shape)
-    out[:, 0] = aw * bw - ax * bx - ay * by - az * bz
-    out[:, 1] = aw * bx + ax * bw + ay * bz - az * by
-    out[:, 2] = aw * by - ax * bz + ay * bw + az * bx
-    out[:, 3] = aw * bz + ax * by - ay * bx + az * bw
-    return out
-
-
-def _qnorm(q):
-    return q / math.sqrt(float(q @ q))
-
-
-def _rot(q, v):
-    """Rotate one 3-vector by one quaternion."""
-    w, u = q[0], q[1:]
-    t = 2.0 * _cross(u, v)
-    return v + w * t + _cross(u, t)
 
 
 def _extent(skel: Skeleton, wr, wp) -> float:
@@ -178,7 +134,7 @@ def _twist_angle(axis: np.ndarray, sec: list) -> float:
         if w <= 0.0:
             continue
         b, c = b / nb, c / nc
-        s_sum += w * float(_cross(c, b) @ axis)
+        s_sum += w * float(cross1(c, b) @ axis)
         c_sum += w * (c @ b)
         wmax = max(wmax, w)
     if wmax == 0.0:
@@ -299,7 +255,7 @@ def _align(bound: BoundMapping) -> Alignment:
         return ps[ds] - ps[j], tgt_wp[ds] - tgt_wp[j]
 
     def tip_ref(j):
-        u, v = ps_tip[j] - ps[j], _rot(tgt_wr[j], t_tip_local[j])
+        u, v = ps_tip[j] - ps[j], qrot1(tgt_wr[j], t_tip_local[j])
         if _norm(u) > eps_s and _norm(v) > eps_t:
             return u, v
         return None
@@ -326,24 +282,24 @@ def _align(bound: BoundMapping) -> Alignment:
             if cond > 0.02:
                 A, method[j] = q, "kabsch"
             else:  # nearly collinear references: their mean is the bone, grandchildren give twist
-                A = _between(vv.sum(0), uu.sum(0))
-                sec = [(u2, _rot(A, v2)) for d in ds for u2, v2 in second(d)]
-                A = qmul1(_axis_angle(axis, _twist_angle(axis, sec)), A)
+                A = qbetween1(vv.sum(0), uu.sum(0))
+                sec = [(u2, qrot1(A, v2)) for d in ds for u2, v2 in second(d)]
+                A = qmul1(qfrom_axis_angle1(axis, _twist_angle(axis, sec)), A)
                 method[j] = "direction+twist" if sec else "direction"
         elif len(ds) == 1:
             U, V = vectors(j, ds)
             u, v = U[0], V[0]
-            A = _between(v, u)
+            A = qbetween1(v, u)
             axis = _unit(u)
-            sec = [(u2, _rot(A, v2)) for u2, v2 in second(ds[0])]
+            sec = [(u2, qrot1(A, v2)) for u2, v2 in second(ds[0])]
             tw = _twist_angle(axis, sec)
             if tw != 0.0:
-                A = qmul1(_axis_angle(axis, tw), A)
+                A = qmul1(qfrom_axis_angle1(axis, tw), A)
             method[j] = "direction+twist" if tw != 0.0 else "direction"
         else:
             t = tip_ref(j)
             if t is not None:
-                A, axis, method[j] = _between(t[1], t[0]), _unit(t[0]), "tip"
+                A, axis, method[j] = qbetween1(t[1], t[0]), _unit(t[0]), "tip"
             else:
                 method[j] = "none"
         if bound.twist[j] != 0.0:
@@ -352,12 +308,12 @@ def _align(bound: BoundMapping) -> Alignment:
                 raise MappingError(bound.mapping.path or "<map>",
                                    f"twist for {name!r}: it has no bone (no child or end site) to twist about",
                                    (bound.mapping.twist_lines or {}).get(name))
-            A = qmul1(_axis_angle(axis, bound.twist[j]), A)
+            A = qmul1(qfrom_axis_angle1(axis, bound.twist[j]), A)
         if axis is not None:
             axis_out[j] = axis
         if A[0] < 1.0 - 1e-15:  # rotate the subtree rigidly about joint j
             k = sub[j]
-            tgt_wr[k] = _qmul_left(A, tgt_wr[k])
+            tgt_wr[k] = qmul1_rows(A, tgt_wr[k])
             tgt_wp[k] = tgt_wp[j] + (tgt_wp[k] - tgt_wp[j]) @ quat_to_mat3(A).T
 
     residual = np.zeros(Jt)

@@ -69,10 +69,11 @@ import numpy as np
 
 from .fk import fk, world_matrices
 from .meta_skeleton import MetaSkeleton
-from .transforms import qconj, qidentity, qmul, qrot, qslerp
+from .quat import (QMUL_TABLE, QROT_TABLE, heading_angle, qconj, qidentity, qleft_mat, qmul, qright_mat,
+                   qrot, qslerp, qslerp_table)
 from .transition_plan import TransitionPlan
 
-__all__ = ["MorphRig", "RigOutput", "yaw_matrix", "heading_angle"]
+__all__ = ["MorphRig", "RigOutput", "yaw_matrix"]
 
 
 # ----------------------------------------------------------------- small helpers
@@ -80,60 +81,6 @@ def yaw_matrix(angle: float) -> np.ndarray:
     """``(3, 3)`` rotation by ``angle`` radians about +Y."""
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def heading_angle(q: np.ndarray) -> np.ndarray:
-    """Twist about +Y of rotations ``q (..., 4)`` (swing-twist), radians in ``(-pi, pi]``."""
-    return 2.0 * np.arctan2(q[..., 2], q[..., 0])
-
-
-def _left_mat(a):
-    w, x, y, z = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    return np.stack([np.stack([w, -x, -y, -z], -1), np.stack([x, w, -z, y], -1),
-                     np.stack([y, z, w, -x], -1), np.stack([z, -y, x, w], -1)], -2)
-
-
-def _right_mat(b):
-    w, x, y, z = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    return np.stack([np.stack([w, -x, -y, -z], -1), np.stack([x, w, z, -y], -1),
-                     np.stack([y, -z, w, x], -1), np.stack([z, y, -x, w], -1)], -2)
-
-
-def _quat_outer_to_mat():
-    """``K (16, 9)``: for a unit quaternion ``q``, ``outer(q, q).ravel() @ K`` is its
-    rotation matrix, row-major -- two numpy calls instead of a dozen."""
-    K = np.zeros((4, 4, 9))
-    w, x, y, z = range(4)
-
-    def put(r, c, *terms):
-        for coef, i, j in terms:
-            K[i, j, 3 * r + c] += coef
-    put(0, 0, (1, w, w), (1, x, x), (-1, y, y), (-1, z, z))
-    put(0, 1, (2, x, y), (-2, w, z))
-    put(0, 2, (2, x, z), (2, w, y))
-    put(1, 0, (2, x, y), (2, w, z))
-    put(1, 1, (1, w, w), (-1, x, x), (1, y, y), (-1, z, z))
-    put(1, 2, (2, y, z), (-2, w, x))
-    put(2, 0, (2, x, z), (-2, w, y))
-    put(2, 1, (2, y, z), (2, w, x))
-    put(2, 2, (1, w, w), (-1, x, x), (-1, y, y), (1, z, z))
-    return K.reshape(16, 9)
-
-
-_K_ROT = _quat_outer_to_mat()
-
-
-def _slerp_table(lr: np.ndarray):
-    """Per frame pair ``(F-1, J)``: ``q0``, unit ``v`` orthogonal to it, angle
-    ``theta``, so that ``slerp(q0, q1, a) = q0 cos(a theta) + v sin(a theta)``."""
-    q0, q1 = lr[:-1], lr[1:]
-    d = np.sum(q0 * q1, axis=-1, keepdims=True)
-    q1 = np.where(d < 0.0, -q1, q1)
-    d = np.abs(d)
-    orth = q1 - q0 * d
-    sn = np.linalg.norm(orth, axis=-1, keepdims=True)
-    v = np.where(sn > 1e-15, orth / np.maximum(sn, 1e-300), 0.0)
-    return q0, v, np.arctan2(sn[..., 0], d[..., 0])
 
 
 @dataclass
@@ -216,7 +163,7 @@ class MorphRig:
             lr, rp = m.local_rot, m.root_pos
             if m.num_frames == 1:
                 lr, rp = np.concatenate([lr, lr]), np.concatenate([rp, rp])
-            q0, v, th = _slerp_table(lr)
+            q0, v, th = qslerp_table(lr)
             F1, J = q0.shape[:2]
             q0 = np.concatenate([q0, np.broadcast_to(qidentity(), (F1, 1, 4))], axis=1)
             v = np.concatenate([v, np.zeros((F1, 1, 4))], axis=1)
@@ -294,9 +241,9 @@ class MorphRig:
 
     # ------------------------------------------------------------ build helpers
     def _build_sandwich(self):
-        S = _left_mat(self._tr_rot) @ _right_mat(self._q)  # (2, M, 4, 4)
+        S = qleft_mat(self._tr_rot) @ qright_mat(self._q)  # (2, M, 4, 4)
         yq = np.array([math.cos(self.yaw / 2), 0.0, math.sin(self.yaw / 2), 0.0])
-        S[1, 0] = _left_mat(yq) @ S[1, 0]  # B's root carries the re-alignment
+        S[1, 0] = qleft_mat(yq) @ S[1, 0]  # B's root carries the re-alignment
         self._S = S
         self._yq = yq
         self._large = None  # float32 tables of the crowd path, rebuilt on demand
@@ -415,7 +362,7 @@ class MorphRig:
         lm = np.zeros((N, M, 4, 4))
         lm[..., 3, 3] = 1.0
         lm[..., :3, 3] = lp
-        lm[..., :3, :3] = (np.matmul((lr[..., :, None] * lr[..., None, :]).reshape(N, M, 16), _K_ROT)
+        lm[..., :3, :3] = (np.matmul((lr[..., :, None] * lr[..., None, :]).reshape(N, M, 16), QROT_TABLE)
                            .reshape(N, M, 3, 3))
         ln = np.linalg.norm(lp, axis=-1)
         ln[:, 0] = 0.0
@@ -579,7 +526,7 @@ class MorphRig:
         lm[:, 0, :3, 3] = root
         ln[:, 0] = 0.0
         # --- local matrices, FK
-        lm[..., :3, :3] = (np.matmul((q[..., :, None] * q[..., None, :]).reshape(N, M, 16), _K_ROT)
+        lm[..., :3, :3] = (np.matmul((q[..., :, None] * q[..., None, :]).reshape(N, M, 16), QROT_TABLE)
                            .reshape(N, M, 3, 3))
         W = self._fk(lm, N)
         out_sk = [None, None]
@@ -620,7 +567,7 @@ class MorphRig:
                  "S": self._S.astype(f), "R9": self._R9.astype(f),
                  "col": self._col[:, :, None], "off0": self._off[0][:, :, None].astype(f),
                  "dO": self._dO[:, :, None].astype(f), "len0": self._len[0][:, None].astype(f),
-                 "dlen": self._dlen[:, None].astype(f), "E": _E_QMUL.astype(f), "KT": _K_ROT.T.astype(f),
+                 "dlen": self._dlen[:, None].astype(f), "E": QMUL_TABLE.astype(f), "KT": QROT_TABLE.T.astype(f),
                  "CT4": np.repeat(self._C.transpose(0, 2, 1), 4, axis=0).astype(f),
                  "sig0": self._sig0[:, None].astype(f), "sig1": self._sig1[:, None].astype(f)}
             if self._animated:
@@ -864,18 +811,6 @@ class _LazyOutput(RigOutput):
         pass
 
 
-def _qmul_matrix() -> np.ndarray:
-    """``E (4, 16)``: ``qmul(a, b) = E @ outer(a, b).ravel()``."""
-    E = np.zeros((4, 4, 4))
-    for i in range(4):
-        for j in range(4):
-            a = np.zeros(4); a[i] = 1.0
-            b = np.zeros(4); b[j] = 1.0
-            E[:, i, j] = qmul(a, b)
-    return E.reshape(4, 16)
-
-
-_E_QMUL = _qmul_matrix()
 _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0], np.float32)[:, None]
 
 

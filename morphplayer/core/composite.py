@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .alignment import Alignment
-from .transforms import cross3, qbetween, qconj, qidentity, qmul, qmul1, qrot, qrot3
+from .quat import dot3, qbetween3, qconj, qidentity, qmul, qmul1, qrot, qrot3
 
 __all__ = ["CompositePlan", "build_composite_plan", "apply_composite"]
 
@@ -179,27 +179,6 @@ def _source_bones(plan: CompositePlan, S, local_rot, local_pos):
     return out
 
 
-# Written out by component (as transforms.cross3): np.dot costs more on these shapes.
-def _dot(a, b):
-    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
-
-
-def _between(u, v):
-    """Shortest arc ``(..., 4)`` from ``u`` to ``v`` (any lengths, broadcasting);
-    identity for a zero vector, a half turn about a perpendicular for opposite ones."""
-    u, v = np.broadcast_arrays(u, v)
-    q = np.empty(u.shape[:-1] + (4,))
-    q[..., 0] = np.sqrt(_dot(u, u) * _dot(v, v)) + _dot(u, v)
-    q[..., 1:] = cross3(u, v)
-    n = np.sqrt(_dot(q, q) + q[..., 3] * q[..., 3])  # _dot covers w, x, y: add z
-    bad = n <= 1e-12 * q[..., 0].clip(min=0.0) + 1e-300
-    bad |= q[..., 0] <= 1e-9 * n  # (nearly) opposite: the general routine picks the axis
-    q /= np.where(bad, 1.0, n)[..., None]
-    if bad.any():
-        q[bad] = qbetween(u[bad], v[bad])
-    return q
-
-
 def apply_composite(plan: CompositePlan, S, Lt: np.ndarray, local_rot: np.ndarray,
                     local_pos: np.ndarray | None = None) -> np.ndarray:
     """Turn the target's composite bones by the source's bends (module docstring).
@@ -211,13 +190,13 @@ def apply_composite(plan: CompositePlan, S, Lt: np.ndarray, local_rot: np.ndarra
     """
     c = plan.consts
     es = _source_bones(plan, S, local_rot, local_pos)     # (n, N, 3)
-    D = _between(c["e_s0"], es)                            # the source's bends
+    D = qbetween3(c["e_s0"], es)                            # the source's bends
     d = qrot3(c["k_inv"], qrot3(D, c["g0"]))                 # wanted a -> c, a's frame
-    d /= np.maximum(np.sqrt(_dot(d, d)), 1e-300)[..., None]
+    d /= np.maximum(np.sqrt(dot3(d, d)), 1e-300)[..., None]
     # aim: Q = t d with |Q - w| = |e_t0| (the far root), the nearest point if unreachable
-    wd = _dot(d, c["w"])
+    wd = dot3(d, c["w"])
     t = wd + np.sqrt(np.maximum(wd * wd - c["ww_minus_ee"], 0.0))
-    B = _between(c["e_t0"], t[..., None] * d - c["w"])     # (n, N, 4)
+    B = qbetween3(c["e_t0"], t[..., None] * d - c["w"])     # (n, N, 4)
     for i, bn in enumerate(plan.bones):
         if bn.at_a:
             Lt[:, bn.a] = qmul(Lt[:, bn.a], B[i])

@@ -11,7 +11,8 @@ from typing import Protocol
 
 import numpy as np
 
-from .transforms import compose_trs, qrot, quat_to_mat3
+from .quat import qchain_step_cm, qrot, quat_to_mat3
+from .transforms import compose_trs
 
 
 class Hierarchy(Protocol):
@@ -94,20 +95,7 @@ def fk(skel: Hierarchy, local_rot: np.ndarray, root_pos: np.ndarray,
             sl = slice(int(lvl[0]), int(lvl[-1]) + 1)  # contiguous run: a view, no gather
         else:
             sl = lvl
-        aw, ax, ay, az = R[0, p], R[1, p], R[2, p], R[3, p]
-        bw, bx, by, bz = L[0, sl], L[1, sl], L[2, sl], L[3, sl]
-        R[0, sl] = aw * bw - ax * bx - ay * by - az * bz
-        R[1, sl] = aw * bx + ax * bw + ay * bz - az * by
-        R[2, sl] = aw * by - ax * bz + ay * bw + az * bx
-        R[3, sl] = aw * bz + ax * by - ay * bx + az * bw
-        # v' = v + 2w (u x v) + 2 u x (u x v), u = parent's vector part
-        vx, vy, vz = T[0, sl], T[1, sl], T[2, sl]
-        tx = 2.0 * (ay * vz - az * vy)
-        ty = 2.0 * (az * vx - ax * vz)
-        tz = 2.0 * (ax * vy - ay * vx)
-        P[0, sl] = P[0, p] + vx + aw * tx + (ay * tz - az * ty)
-        P[1, sl] = P[1, p] + vy + aw * ty + (az * tx - ax * tz)
-        P[2, sl] = P[2, p] + vz + aw * tz + (ax * ty - ay * tx)
+        qchain_step_cm(R, P, L, T, p, sl)
     if out is None:
         # Transposed views, not copies: the ``(..., J, 4)`` shape callers
         # expect over the component-major buffers (a third of FK's time was

@@ -49,7 +49,7 @@ import numpy as np
 
 from .correspondence import ancestor_matrix
 from .skeleton import Skeleton
-from .transforms import qrot
+from .quat import qrot
 
 __all__ = ["IKRig", "find_ik_rig", "bone_axis", "DEFAULT_TOL"]
 

@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .transforms import qbetween, qconj, qfrom_axis_angle, qmul
+from .quat import qbetween, qconj, qfrom_axis_angle, qmul, rotate_about_axis
 
 __all__ = ["BLENDS", "quintic_params", "quintic", "shape_weight", "Inertialization"]
 
@@ -108,16 +108,6 @@ def _vector_offset(d_now, d_prev, h):
     some = x0 > 0.0
     n = np.where(some[..., None], d_now / np.maximum(x0, 1e-300)[..., None], 0.0)
     return x0, n, np.where(some, (x0 - np.sum(d_prev * n, axis=-1)) / h, 0.0)
-
-
-def _rotate(axis, angle, v):
-    """``v (N, M, 3)`` rotated by ``angle (N, M)`` about unit ``axis (M, 3)`` (Rodrigues;
-    a zero axis leaves ``v`` as it is)."""
-    c, s = np.cos(angle)[..., None], np.sin(angle)[..., None]
-    a = np.broadcast_to(axis, v.shape)
-    cr = np.stack([a[..., 1] * v[..., 2] - a[..., 2] * v[..., 1], a[..., 2] * v[..., 0] - a[..., 0] * v[..., 2],
-                   a[..., 0] * v[..., 1] - a[..., 1] * v[..., 0]], -1)
-    return v * c + cr * s + a * (np.einsum("nmk,nmk->nm", a, v)[..., None] * (1.0 - c))
 
 
 class Inertialization:
@@ -198,7 +188,7 @@ class Inertialization:
         ob = offs[1]
         lb = np.sqrt(np.einsum("nmk,nmk->nm", ob, ob))
         base = np.where((lb > self._eps)[..., None], ob / np.maximum(lb, 1e-300)[..., None], self.dir_a)
-        d = _rotate(self.dir_axis, x["dir"], base)
+        d = rotate_about_axis(self.dir_axis, x["dir"], base)
         ln = np.maximum(lb + x["len"], 0.0)
         r = roots[1] + x["root"][:, None] * self.root_dir
         lp = d * ln[..., None]

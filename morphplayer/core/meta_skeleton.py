@@ -69,7 +69,7 @@ import numpy as np
 from .alignment import Alignment
 from .correspondence import MappingError
 from .skeleton import Skeleton
-from .transforms import qconj, qidentity, qmul, qrot
+from .quat import qconj, qidentity, qmul, qrot
 
 __all__ = ["MetaSkeleton", "MetaSkeletonError", "build_meta_skeleton", "bind_for_morph", "meta_conflict", "SIDES"]
 

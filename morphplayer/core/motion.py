@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .skeleton import Skeleton
-from .transforms import qslerp, qnormalize
+from .quat import qslerp, qnormalize
 
 
 class MotionError(ValueError):

@@ -71,7 +71,7 @@ from scipy.ndimage import minimum_filter
 from .fk import fk
 from .meta_skeleton import MetaSkeleton
 from .motion import Motion
-from .transforms import qconj, qmul, qrot
+from .quat import qconj, qmul, qrot
 
 __all__ = ["DEFAULT_WEIGHTS", "MAX_FRAMES", "FIT_TOL", "Match", "MatchResult", "WindowError", "pose_features",
            "distance_matrix", "window_costs", "speed_unit", "find_matches", "estimate_period", "analysis_rate", "feature_bones"]

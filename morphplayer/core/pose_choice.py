@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from .skeleton import Skeleton
-from .transforms import qconj, qrot
+from .quat import qconj, qrot
 
 __all__ = ["parse_align_pose", "degenerate_rest", "representative_frame", "reposed", "with_align_pose",
            "choose_align_pose"]

@@ -84,7 +84,7 @@ from .ik_rig import find_ik_rig
 from .correspondence import BoundMapping, ancestor_matrix
 from .motion import Motion
 from .skeleton import Skeleton
-from .transforms import qconj, qidentity, qmul, qmul1, qrot, qrot3
+from .quat import QMUL_TABLE, qconj, qidentity, qleft_mat, qmul, qmul1, qmul_cm, qright_mat, qrot, qrot3, qrot_y_cm
 
 __all__ = ["Retargeter", "build_retargeter", "retarget", "body_root", "hip_height", "lowest_points"]
 
@@ -158,14 +158,6 @@ def hip_height(motion: Motion) -> float:
 
 
 # ------------------------------------------------------------------- statistics FK
-# Hamilton product as one matmul: (a outer b) flattened (..., 16) @ _QMUL16 (16, 4).
-_QMUL16 = np.zeros((16, 4))
-for (_i, _j, _k, _sgn) in [(0, 0, 0, 1), (1, 1, 0, -1), (2, 2, 0, -1), (3, 3, 0, -1),
-                           (0, 1, 1, 1), (1, 0, 1, 1), (2, 3, 1, 1), (3, 2, 1, -1),
-                           (0, 2, 2, 1), (1, 3, 2, -1), (2, 0, 2, 1), (3, 1, 2, 1),
-                           (0, 3, 3, 1), (1, 2, 3, 1), (2, 1, 3, -1), (3, 0, 3, 1)]:
-    _QMUL16[4 * _i + _j, _k] = _sgn
-_QMUL16T = np.ascontiguousarray(_QMUL16.T)  # (4, 16)
 
 
 _STATS = weakref.WeakKeyDictionary()  # Skeleton -> _stats_tables (skeletons are immutable)
@@ -197,14 +189,6 @@ def _stats_tables_new(skel: Skeleton):
                 root=body_root(skel), off=off, eoff=eoff, chains=tuple(chains))
 
 
-def _rot_dy(R, p, off):
-    """Y of the offsets ``off (3, k, N|1)`` rotated by ``R[:, p]`` (``R (4, J, N)``):
-    ``v'_y`` of ``v' = v + 2w (u x v) + 2 u x (u x v)``, expanded."""
-    w, x, y, z = R[:, p]
-    vx, vy, vz = off
-    return vy + 2.0 * (vx * (w * z + x * y) + vz * (y * z - w * x) - vy * (x * x + z * z))
-
-
 def _heights(skel: Skeleton, tab, local_rot, root_y, local_pos=None, ik=()):
     """Heights of the poses ``(N, J, 4)`` (root heights ``root_y (N,)``):
     ``(Y (J, N) of the joints, body root height above the body's lowest joint
@@ -219,49 +203,27 @@ def _heights(skel: Skeleton, tab, local_rot, root_y, local_pos=None, ik=()):
     R[:, 0] = L[:, 0]
     for sl, par, k in tab["levels"]:
         o = R[:, None, par] * L[None, :, sl]  # (4, 4, k, N)
-        R[:, sl] = (_QMUL16T @ o.reshape(16, k * N)).reshape(4, k, N)
+        R[:, sl] = (QMUL_TABLE @ o.reshape(16, k * N)).reshape(4, k, N)
     off = tab["off"] if local_pos is None else np.ascontiguousarray(local_pos[:, 1:].transpose(2, 1, 0))
-    Y = tab["AT"] @ _rot_dy(R, skel.parents[1:], off)  # (J, N)
+    Y = tab["AT"] @ qrot_y_cm(R[:, skel.parents[1:]], off)  # (J, N)
     Y += root_y
     for fx in ik:  # IK effectors sit at their leg's end (Retargeter._place), their subtrees with them
-        Y[fx.sub] += (Y[fx.c] + _rot_dy(R, fx.c, fx.off_ec)) - Y[fx.e]
+        Y[fx.sub] += (Y[fx.c] + qrot_y_cm(R[:, fx.c], fx.off_ec)) - Y[fx.e]
     Yb = Y[tab["jm"]]
     e = tab["e"]
     if e.size:
-        Yb = np.concatenate([Yb, Y[e] + _rot_dy(R, e, tab["eoff"])])
+        Yb = np.concatenate([Yb, Y[e] + qrot_y_cm(R[:, e], tab["eoff"])])
     low = Yb.min(axis=0)
     return Y, Y[tab["root"]] - low, low
 
 
 # ------------------------------------------------------------- component-major helpers
-def _qmul_cm(a, b):
-    """Hamilton product of component-major quaternions ``(4, ...)``, broadcasting."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
-                     aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw])
-
-
 def _runs(idx):
     """A slice for an ascending contiguous index run (a view, no gather), else the array."""
     idx = np.asarray(idx)
     if idx.size and idx[-1] - idx[0] + 1 == idx.size:
         return slice(int(idx[0]), int(idx[-1]) + 1)
     return idx
-
-
-def _left_mat(a):
-    """4x4 matrix of ``q -> a * q`` (wxyz)."""
-    w, x, y, z = a
-    return np.array([[w, -x, -y, -z], [x, w, -z, y], [y, z, w, -x], [z, -y, x, w]])
-
-
-def _right_mat(b):
-    """4x4 matrix of ``q -> q * b`` (wxyz)."""
-    w, x, y, z = b
-    return np.array([[w, -x, -y, -z], [x, w, z, -y], [y, -z, w, x], [z, y, -x, w]])
 
 
 def _chain_world(skel: Skeleton, local_rot, root_pos, local_pos, chain):
@@ -424,8 +386,8 @@ class Retargeter:
         par = S.parents
         for lvl in S.levels:
             sl = _runs(lvl)
-            R[:, sl] = _qmul_cm(R[:, par[lvl]], L[:, sl])
-        cand = _qmul_cm(R[:, b.src_idx], pl["K"])  # (4, P, N) candidate target world rotations
+            R[:, sl] = qmul_cm(R[:, par[lvl]], L[:, sl])
+        cand = qmul_cm(R[:, b.src_idx], pl["K"])  # (4, P, N) candidate target world rotations
         if b.many_to_one:
             ref = cand[:, b.group_first]
             cand = np.where((np.sum(cand * ref, axis=0) < 0.0)[None], -cand, cand)
@@ -435,14 +397,14 @@ class Retargeter:
         W[:, b.mapped_tgt] = cand
         rest = Tk.rest_rot.T[:, :, None]
         for joints, parents, rq in pl["unmapped_levels"]:
-            W[:, joints] = rest[:, 0] if parents is None else _qmul_cm(W[:, parents], rq)
+            W[:, joints] = rest[:, 0] if parents is None else qmul_cm(W[:, parents], rq)
         Lt = np.empty_like(W)
         Lt[:] = rest
         mj, mp = pl["local_mapped"]
         if mj.size:
             conj = W[:, mp]
             conj[1:] *= -1.0
-            Lt[:, mj] = _qmul_cm(conj, W[:, mj])
+            Lt[:, mj] = qmul_cm(conj, W[:, mj])
         if b.tgt_count[0] > 0:
             Lt[:, 0] = W[:, 0]
         return Lt.transpose(2, 1, 0)
@@ -576,7 +538,7 @@ def _plan(bound: BoundMapping, al: Alignment, direct: bool):
             else:
                 left = qconj(C)
                 path = list(cs)
-            mats.append(_left_mat(left) @ _right_mat(K[t]))
+            mats.append(qleft_mat(left) @ qright_mat(K[t]))
             paths.append(path)
         else:
             M = np.array(mats)

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .fk import end_site_positions, fk
-from .transforms import qconj, qidentity, qrot, qmul
+from .quat import qconj, qidentity, qrot, qmul
 
 MAX_DEPTH = 256  # deeper than any real skeleton; loaders refuse deeper files
 

@@ -35,7 +35,7 @@ import numpy as np
 
 from .fk import fk, fk_affine
 from .skeleton import Skeleton
-from .transforms import quat_to_mat3
+from .quat import quat_to_mat3
 
 __all__ = ["SkinnedMesh", "MeshPart", "world_affine", "affine_from_linear", "skinning_matrices",
            "skinning_matrices_from_world",

@@ -1,216 +1,24 @@
-"""Batched rotation and transform helpers: the one convention used everywhere.
+"""Euler angles and TRS matrices: the rotation helpers that are not quaternion
+kernels (those are :mod:`.quat`'s, with the conventions).
 
-Conventions (DESIGN.md):
-- quaternions are ``(..., 4)`` float arrays, **w x y z**, unit length;
-- a quaternion ``q`` rotates a column vector ``v`` as ``q v q*``; composing
-  ``qmul(a, b)`` applies ``b`` first, then ``a`` (same as ``Ra @ Rb``);
-- matrices are row-major ``(..., 3, 3)`` / ``(..., 4, 4)`` numpy arrays acting
-  on column vectors (``p' = M @ p``); the renderer transposes once when it
-  uploads them to OpenGL's column-major buffers.
+- quaternions are ``(..., 4)`` **w x y z**; Euler angles are degrees in a
+  BVH channel order;
+- matrices are row-major ``(..., 4, 4)`` numpy arrays acting on column
+  vectors (``p' = M @ p``); the renderer transposes once when it uploads them
+  to OpenGL's column-major buffers.
 
-Everything here is vectorised over arbitrary leading dimensions: there are no
-Python loops over frames or joints.  Euler angles go through
-``scipy.spatial.transform.Rotation`` (which stores ``x y z w``); the two
-conversion functions below are the only place that reorders components.
+Vectorised over arbitrary leading dimensions: no Python loops over frames or
+joints.  Euler -> quaternion is computed here (a hot path of BVH loading);
+quaternion -> Euler goes through ``scipy.spatial.transform.Rotation`` by
+:func:`.quat.to_scipy`.
 """
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
-__all__ = [
-    "qidentity", "qmul", "qmul1", "qconj", "qnormalize", "qrot", "qslerp", "qcanon",
-    "qbetween", "qfrom_axis_angle", "qangle", "quat_to_mat3", "mat3_to_quat",
-    "quat_from_euler", "quat_to_euler", "compose_trs", "to_scipy", "from_scipy",
-    "cross3", "qrot3",
-]
+from .quat import quat_to_mat3, to_scipy
 
-
-def qidentity(shape=(), dtype=np.float64) -> np.ndarray:
-    """Identity quaternions of the given leading shape: ``shape + (4,)``."""
-    shape = (shape,) if isinstance(shape, (int, np.integer)) else tuple(shape)
-    q = np.zeros(shape + (4,), dtype=dtype)
-    q[..., 0] = 1.0
-    return q
-
-
-def qmul(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """Hamilton product ``a * b`` (apply ``b`` then ``a``), broadcasting."""
-    aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    if out is None:
-        shape = np.broadcast_shapes(a.shape, b.shape)
-        out = np.empty(shape, dtype=np.result_type(a, b))
-    w = aw * bw - ax * bx - ay * by - az * bz
-    x = aw * bx + ax * bw + ay * bz - az * by
-    y = aw * by - ax * bz + ay * bw + az * bx
-    z = aw * bz + ax * by - ay * bx + az * bw
-    out[..., 0] = w
-    out[..., 1] = x
-    out[..., 2] = y
-    out[..., 3] = z
-    return out
-
-
-def qmul1(a, b) -> np.ndarray:
-    """``a * b`` for two single quaternions ``(4,)``: :func:`qmul`'s terms
-    without its broadcasting set-up (build-time loops over joints call it)."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
-
-
-def qconj(q: np.ndarray) -> np.ndarray:
-    """Conjugate (the inverse of a unit quaternion)."""
-    out = q.copy()
-    out[..., 1:] *= -1.0
-    return out
-
-
-def qnormalize(q: np.ndarray, eps: float = 1e-12) -> np.ndarray:
-    """Unit-length copy; zero quaternions become identity rather than NaN."""
-    n = np.linalg.norm(q, axis=-1, keepdims=True)
-    out = np.where(n > eps, q / np.maximum(n, eps), 0.0)
-    out[..., 0] = np.where(n[..., 0] > eps, out[..., 0], 1.0)
-    return out
-
-
-def qcanon(q: np.ndarray) -> np.ndarray:
-    """Same rotation with ``w >= 0`` (quaternions double-cover rotations)."""
-    return np.where(q[..., :1] < 0.0, -q, q)
-
-
-def qrot(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate vectors ``v (..., 3)`` by unit quaternions ``q (..., 4)``.
-
-    Uses ``v' = v + 2w (u x v) + 2 u x (u x v)`` (u = vector part), which is
-    cheaper than building matrices and broadcasts over leading dimensions.
-    """
-    w = q[..., :1]
-    u = q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
-
-
-# Small-vector kernels on (..., 3) / (..., 4) arrays, written out by component:
-# np.cross and the general helpers cost several times more on these shapes.
-def cross3(a, b):
-    """Cross product of ``(..., 3)`` arrays (broadcasting), by component."""
-    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
-    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
-
-
-def qrot3(q, v):
-    """:func:`qrot` on :func:`cross3`: rotate ``v (..., 3)`` by unit quaternions
-    ``q (..., 4)``, broadcasting; faster on the small arrays of per-bone passes."""
-    u = q[..., 1:]
-    t = 2.0 * cross3(u, v)
-    return v + q[..., :1] * t + cross3(u, t)
-
-
-def qslerp(a: np.ndarray, b: np.ndarray, t) -> np.ndarray:
-    """Spherical linear interpolation from ``a`` (t=0) to ``b`` (t=1).
-
-    Takes the short way round (flips ``b`` when ``a.b < 0``) and falls back to
-    normalised lerp where the two are nearly equal, so it never divides by ~0.
-    ``t`` broadcasts against the leading dimensions of ``a``/``b``.
-    """
-    t = np.asarray(t, dtype=np.float64)[..., None]
-    d = np.sum(a * b, axis=-1, keepdims=True)
-    b = np.where(d < 0.0, -b, b)
-    d = np.abs(d)
-    close = d > 0.9995
-    theta = np.arccos(np.clip(d, -1.0, 1.0))
-    s = np.sin(theta)
-    s_safe = np.where(close, 1.0, s)
-    wa = np.where(close, 1.0 - t, np.sin((1.0 - t) * theta) / s_safe)
-    wb = np.where(close, t, np.sin(t * theta) / s_safe)
-    out = wa * a + wb * b
-    return out / np.linalg.norm(out, axis=-1, keepdims=True)
-
-
-def qfrom_axis_angle(axis: np.ndarray, angle) -> np.ndarray:
-    """Quaternion rotating by ``angle`` radians about unit ``axis (..., 3)``."""
-    half = 0.5 * np.asarray(angle, dtype=np.float64)[..., None]
-    axis = np.asarray(axis, dtype=np.float64)
-    v = np.sin(half) * axis                       # (..., 3), broadcast shape
-    w = np.broadcast_to(np.cos(half), v.shape[:-1] + (1,))
-    return np.concatenate([w, v], axis=-1)
-
-
-def qbetween(u: np.ndarray, v: np.ndarray, eps: float = 1e-9) -> np.ndarray:
-    """Shortest-arc unit quaternion rotating direction ``u`` onto ``v``.
-
-    Inputs need not be unit length.  Zero vectors give identity; opposite
-    vectors rotate by pi about an axis perpendicular to ``u``.
-    """
-    u = np.asarray(u, dtype=np.float64)
-    v = np.asarray(v, dtype=np.float64)
-    nu = np.linalg.norm(u, axis=-1, keepdims=True)
-    nv = np.linalg.norm(v, axis=-1, keepdims=True)
-    degenerate = (nu[..., 0] < eps) | (nv[..., 0] < eps)
-    u = u / np.maximum(nu, eps)
-    v = v / np.maximum(nv, eps)
-    d = np.sum(u * v, axis=-1, keepdims=True)
-    c = np.cross(u, v)
-    q = np.concatenate([1.0 + d, c], axis=-1)
-    # Opposite vectors: any axis perpendicular to u.
-    opposite = d[..., 0] < -1.0 + 1e-9
-    if np.any(opposite):
-        alt = np.cross(u, np.array([1.0, 0.0, 0.0]))
-        small = np.linalg.norm(alt, axis=-1) < 1e-6
-        alt = np.where(small[..., None], np.cross(u, np.array([0.0, 1.0, 0.0])), alt)
-        alt = alt / np.linalg.norm(alt, axis=-1, keepdims=True)
-        q = np.where(opposite[..., None], np.concatenate([np.zeros_like(d), alt], axis=-1), q)
-    q = qnormalize(q)
-    q[degenerate] = (1.0, 0.0, 0.0, 0.0)
-    return q
-
-
-def qangle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Rotation angle (radians) between unit quaternions ``a`` and ``b``."""
-    d = np.abs(np.sum(a * b, axis=-1))
-    return 2.0 * np.arccos(np.clip(d, 0.0, 1.0))
-
-
-def quat_to_mat3(q: np.ndarray) -> np.ndarray:
-    """Unit quaternions ``(..., 4)`` to rotation matrices ``(..., 3, 3)``."""
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    xx, yy, zz = x * x, y * y, z * z
-    xy, xz, yz = x * y, x * z, y * z
-    wx, wy, wz = w * x, w * y, w * z
-    m = np.empty(q.shape[:-1] + (3, 3), dtype=q.dtype)
-    m[..., 0, 0] = 1 - 2 * (yy + zz)
-    m[..., 0, 1] = 2 * (xy - wz)
-    m[..., 0, 2] = 2 * (xz + wy)
-    m[..., 1, 0] = 2 * (xy + wz)
-    m[..., 1, 1] = 1 - 2 * (xx + zz)
-    m[..., 1, 2] = 2 * (yz - wx)
-    m[..., 2, 0] = 2 * (xz - wy)
-    m[..., 2, 1] = 2 * (yz + wx)
-    m[..., 2, 2] = 1 - 2 * (xx + yy)
-    return m
-
-
-def to_scipy(q: np.ndarray) -> Rotation:
-    """wxyz array -> scipy ``Rotation`` (which is xyzw)."""
-    q = np.asarray(q, dtype=np.float64)
-    return Rotation.from_quat(q.reshape(-1, 4)[:, [1, 2, 3, 0]])
-
-
-def from_scipy(r: Rotation, shape=None) -> np.ndarray:
-    """scipy ``Rotation`` -> wxyz array, reshaped to ``shape + (4,)`` if given."""
-    q = np.atleast_2d(r.as_quat())[:, [3, 0, 1, 2]]
-    return q.reshape(tuple(shape) + (4,)) if shape is not None else q
-
-
-def mat3_to_quat(m: np.ndarray) -> np.ndarray:
-    """Rotation matrices ``(..., 3, 3)`` to unit quaternions ``(..., 4)``, w >= 0."""
-    m = np.asarray(m, dtype=np.float64)
-    q = from_scipy(Rotation.from_matrix(m.reshape(-1, 3, 3)), m.shape[:-2])
-    return qcanon(q)
+__all__ = ["quat_from_euler", "euler_components", "quat_to_euler", "compose_trs"]
 
 
 def quat_from_euler(order: str, angles_deg: np.ndarray) -> np.ndarray:

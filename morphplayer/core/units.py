@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .skeleton import Skeleton
-from .transforms import qconj, qmul, qrot
+from .quat import qconj, qmul, qrot
 
 __all__ = ["UNITS", "UPS", "Placement", "parse_units", "parse_up", "detect_up", "detect_units",
            "resolve", "to_canonical", "from_canonical", "into_file_frame", "canonical", "transform_mesh",
@@ -88,7 +88,7 @@ class Placement:
 
     def matrix(self) -> np.ndarray:
         """``(4, 4)`` similarity ``T`` (file -> canonical)."""
-        from .transforms import quat_to_mat3
+        from .quat import quat_to_mat3
         T = np.eye(4)
         T[:3, :3] = self.scale * quat_to_mat3(self.rot)
         return T

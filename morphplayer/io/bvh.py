@@ -407,7 +407,7 @@ def identity_rest(motion: Motion) -> Motion:
     detection) sees the figure, not its joint frames' zero pose.  A motion
     whose rest rotations are all identity is returned as it is."""
     from ..core.fk import fk
-    from ..core.transforms import qconj, qmul, qrot
+    from ..core.quat import qconj, qmul, qrot
     skel = motion.skeleton
     rest = np.asarray(skel.rest_rot, np.float64)
     if np.all(np.abs(rest[:, 1:]) == 0.0):

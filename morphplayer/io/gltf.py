@@ -108,7 +108,8 @@ import numpy as np
 from ..core.fk import fk, world_matrices
 from ..core.motion import Motion, MotionError, fit_rate, resample_count
 from ..core.skeleton import Skeleton, SkeletonError
-from ..core.transforms import compose_trs, mat3_to_quat, qmul, qnormalize, qslerp
+from ..core.quat import mat3_to_quat, qmul, qnormalize, qslerp
+from ..core.transforms import compose_trs
 from ..errors import InputError
 from ..core.skinning import SkinnedMesh
 from .gltf_file import GltfFile, GltfWarning, num_list, open_gltf

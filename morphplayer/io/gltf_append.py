@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.motion import Motion
-from ..core.transforms import qconj, qmul, qrot, mat3_to_quat, qcanon
+from ..core.quat import qconj, qmul, qrot, mat3_to_quat, qcanon
 from ..errors import InputError, atomic_write
 
 __all__ = ["append_animation", "unique_animation_name"]

@@ -55,7 +55,7 @@ from ..core.meta_skeleton import MetaSkeletonError, bind_for_morph, build_meta_s
 from ..core.morph_pairs import morph_mapping, without_pairs
 from ..core.motion import Motion
 from ..core.motion_match import estimate_period, find_matches
-from ..core.transforms import mat3_to_quat, qangle
+from ..core.quat import mat3_to_quat, qangle
 from ..errors import InputError
 from ..io.scene import parse_at  # noqa: F401 - part of this module's API too
 from .clock import Clock

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.transforms import mat3_to_quat, qmul, qrot
+from ..core.quat import mat3_to_quat, qmul, qrot
 
 LINEAR_TEXELS = 3
 DQ_TEXELS = 5

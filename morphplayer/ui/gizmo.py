@@ -73,7 +73,7 @@ def joint_frame(session, joint: str):
     axis = np.asarray(session.alignment.bone_axis[j], np.float64)
     if node < 0 or not np.any(axis):
         return None
-    from ..core.transforms import quat_to_mat3
+    from ..core.quat import quat_to_mat3
     f = session.evaluate(session.time)
     world = f.world[node]
     # The aligned rest axis carried to the current pose.

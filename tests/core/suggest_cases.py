@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from morphplayer.core.skeleton import Skeleton, rotate_rest_frames
-from morphplayer.core.transforms import qnormalize, qrot
+from morphplayer.core.quat import qnormalize, qrot
 
 SPECS = Path(__file__).resolve().parents[1] / "data" / "suggest"
 

@@ -10,7 +10,7 @@ from morphplayer.core.correspondence import identity_mapping
 from morphplayer.core.fk import fk
 from morphplayer.core.meta_skeleton import bind_for_morph, build_meta_skeleton
 from morphplayer.core.skinning import skinning_matrices
-from morphplayer.core.transforms import qmul
+from morphplayer.core.quat import qmul
 from tests.conftest import data_file
 
 
@@ -192,8 +192,8 @@ def test_realignment_puts_b_on_a_at_the_window_start():
     pb = _side_fk(mb, np.array([0.8]), False)[1][0, rig.meta.joint[1, top]] @ yaw_matrix(yaw).T + shift
     assert np.allclose(pa[[0, 2]], pb[[0, 2]], atol=1e-9)
     # heading kept: the hips' headings at the window agree on average
-    from morphplayer.core.blend import heading_angle
-    from morphplayer.core.transforms import qconj
+    from morphplayer.core.quat import heading_angle
+    from morphplayer.core.quat import qconj
     u = np.linspace(0, 0.6, 16)
     wa = rig.side_world(0, 1.0 + u)[0][:, top]
     wb = rig.side_world(1, 0.8 + u)[0][:, top]

@@ -12,7 +12,7 @@ from morphplayer.core import Motion, MotionError, Skeleton, fk, motion_fk
 from morphplayer.core.fk import fk_affine
 from morphplayer.core.skinning import (SkinnedMesh, affine_from_linear, pose_skinning_matrices, skin_vertices,
                                        skinning_matrices)
-from morphplayer.core.transforms import from_scipy
+from morphplayer.core.quat import from_scipy
 
 
 def _tree():

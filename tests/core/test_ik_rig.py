@@ -104,7 +104,7 @@ def test_ik_effectors_of_rigs_without_end_sites(name):
     got_e, got_p = named(S, rig)
     assert got_e == {"Foot.L": "LowerLeg.L", "Foot.R": "LowerLeg.R"}
     assert got_p == {"PoleTarget.L", "PoleTarget.R"}
-    from morphplayer.core.transforms import qrot
+    from morphplayer.core.quat import qrot
     wr, wp = S.rest_world()
     for e, c in rig.effectors.items():
         assert rig.end[e][0] == 0.0 and rig.end[e][2] == 0.0 and rig.end[e][1] > 0.0

@@ -9,7 +9,7 @@ from morphplayer.core.fk import fk
 from morphplayer.core.inertialize import Inertialization, quintic, quintic_params, shape_weight
 from morphplayer.core.motion import Motion
 from morphplayer.core.skeleton import Skeleton
-from morphplayer.core.transforms import qangle, qfrom_axis_angle
+from morphplayer.core.quat import qangle, qfrom_axis_angle
 from morphplayer.core.transition_plan import TransitionPlan
 from tests.core.test_blend import _clip, _map, _rig
 

@@ -7,7 +7,7 @@ from morphplayer.core.correspondence import Mapping, MappingError, bind_mapping,
 from morphplayer.core.fk import fk
 from morphplayer.core.meta_skeleton import MetaSkeletonError, bind_for_morph, build_meta_skeleton
 from morphplayer.core.skeleton import Skeleton
-from morphplayer.core.transforms import qmul
+from morphplayer.core.quat import qmul
 from morphplayer.errors import InputError
 from tests.conftest import data_file
 

@@ -4,7 +4,7 @@ import pytest
 
 from morphplayer.core import Motion, MotionError, Skeleton, SkeletonError, fk, motion_fk
 from morphplayer.core.skeleton import rotate_rest_frames
-from morphplayer.core.transforms import from_scipy, qangle, qslerp
+from morphplayer.core.quat import from_scipy, qangle, qslerp
 from morphplayer.io.bvh import read_bvh
 from scipy.spatial.transform import Rotation
 from tests.conftest import data_file

@@ -103,7 +103,7 @@ def test_distance_is_the_documented_one(walk):
 
 def test_features_ignore_where_the_figure_walks(walk):
     """Rotating and moving a clip about +Y leaves its features unchanged."""
-    from morphplayer.core.transforms import qmul
+    from morphplayer.core.quat import qmul
     ang = 1.1
     yq = np.array([np.cos(ang / 2), 0, np.sin(ang / 2), 0])
     R = np.array([[np.cos(ang), 0, np.sin(ang)], [0, 1, 0], [-np.sin(ang), 0, np.cos(ang)]])

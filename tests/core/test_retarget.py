@@ -16,7 +16,7 @@ from morphplayer.core.fk import motion_fk
 from morphplayer.core.motion import Motion
 from morphplayer.core.retarget import body_root, build_retargeter, hip_height, lowest_points, retarget
 from morphplayer.core.skeleton import Skeleton, rotate_rest_frames
-from morphplayer.core.transforms import qangle, qconj, qmul, qrot, to_scipy
+from morphplayer.core.quat import qangle, qconj, qmul, qrot, to_scipy
 from morphplayer.io.bvh import read_bvh
 from morphplayer.io.mapfile import read_mapfile
 from morphplayer.resources import assets_dir
@@ -419,7 +419,7 @@ def composite_deg(src: Motion, out: Motion, pairs, a: str, c: str):
 def bent(m: Motion, joint: str, amp_deg: float, axis=(1.0, 0.0, 0.0)) -> Motion:
     """``m`` with ``joint`` bent about its local ``axis`` by 0..amp degrees (two cycles):
     the real clip, with a middle joint that really moves."""
-    from morphplayer.core.transforms import qfrom_axis_angle
+    from morphplayer.core.quat import qfrom_axis_angle
     F = m.num_frames
     ang = np.radians(amp_deg) * (0.5 + 0.5 * np.sin(np.linspace(0.0, 4.0 * np.pi, F)))
     lr = m.local_rot.copy()

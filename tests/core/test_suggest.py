@@ -16,7 +16,7 @@ from morphplayer.core.body_labels import label_body
 from morphplayer.core.naming import name_similarity, parse_names, tokenize
 from morphplayer.core.skeleton import Skeleton, rotate_rest_frames
 from morphplayer.core.suggest import suggest_mapping, suggestion_json
-from morphplayer.core.transforms import qnormalize
+from morphplayer.core.quat import qnormalize
 from tests.conftest import data_file
 from tests.core.suggest_cases import CASES, build_case, edit_skeleton, evaluate, load_side, load_spec
 
@@ -147,7 +147,7 @@ def test_analysis_is_invariant_to_orientation_scale_and_local_frames():
     rng = np.random.default_rng(4)
     q = qnormalize(rng.normal(size=4))
     rest = skel.rest_rot.copy()
-    from morphplayer.core.transforms import qmul, quat_to_mat3
+    from morphplayer.core.quat import qmul, quat_to_mat3
     rest[0] = qmul(q, rest[0])
     off = skel.offsets * 37.0
     moved = Skeleton(skel.names, skel.parents, off, rest, skel.end_parents, skel.end_offsets * 37.0)

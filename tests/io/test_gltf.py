@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from morphplayer.core.fk import fk, world_matrices
 from morphplayer.core.skinning import skin_vertices, skinning_matrices
-from morphplayer.core.transforms import qangle
+from morphplayer.core.quat import qangle
 from morphplayer.errors import InputError
 from morphplayer.io.gltf import GltfWarning, read_gltf
 from tests.conftest import GLB_FILES, data_file

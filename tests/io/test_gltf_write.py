@@ -16,7 +16,7 @@ from morphplayer.core.fk import fk, world_matrices
 from morphplayer.core.motion import Motion
 from morphplayer.core.skeleton import Skeleton
 from morphplayer.core.skinning import SkinnedMesh
-from morphplayer.core.transforms import qmul, qnormalize
+from morphplayer.core.quat import qmul, qnormalize
 from morphplayer.io.gltf_write import glb_bytes, write_glb
 
 pygltflib = pytest.importorskip("pygltflib")

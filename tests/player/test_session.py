@@ -7,7 +7,7 @@ import pytest
 from morphplayer.core.blend import yaw_matrix
 from morphplayer.core.fk import fk
 from morphplayer.core.skinning import skinning_matrices
-from morphplayer.core.transforms import qmul
+from morphplayer.core.quat import qmul
 from morphplayer.player import Session, load_session
 from morphplayer.player.session import Character, TransitionSettings, looks_like_loop
 from morphplayer.resources import assets_dir

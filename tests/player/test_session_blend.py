@@ -70,7 +70,7 @@ def test_batch_equals_single_and_skin_pose_equals_the_fast_path(pair):
     lr, root, lp = rig.pose(ta, tb, w)
     got, want = rig.skin_pose(lr, lp, w), rig.evaluate(ta, tb, w)
     from morphplayer.core.fk import fk
-    from morphplayer.core.transforms import quat_to_mat3
+    from morphplayer.core.quat import quat_to_mat3
     wr, wp = fk(rig.meta.skeleton, lr, root, lp)
     assert np.abs(got.world[..., :3, 3] - wp).max() < 1e-10
     assert np.abs(got.world[..., :3, :3] - quat_to_mat3(wr)).max() < 1e-10

@@ -57,7 +57,7 @@ def axis_angle(axis, deg) -> np.ndarray:
 def cylinder_skin(mesh: SkinnedMesh, bend_deg: float, root=(0, 0, 0), twist_deg: float = 0.0) -> np.ndarray:
     """Skinning matrices ``(3, 4, 4)`` bending the middle joint about Z."""
     from morphplayer.core.fk import fk, world_matrices
-    from morphplayer.core.transforms import qmul
+    from morphplayer.core.quat import qmul
     skel = mesh.skeleton
     rot = np.tile([1.0, 0, 0, 0], (3, 1))
     rot[1] = qmul(axis_angle((0, 0, 1), bend_deg), axis_angle((0, 1, 0), twist_deg))

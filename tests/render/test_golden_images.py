@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from morphplayer.core.motion import Motion
-from morphplayer.core.transforms import qmul
+from morphplayer.core.quat import qmul
 from morphplayer.render import Camera, CharacterDraw, Frame, SkeletonDraw
 from morphplayer.render.golden import compare_images
 from morphplayer.render.scene import load_scene
