@@ -52,7 +52,7 @@ Z = np.array([0.0, 0.0, 1.0])
 def _axis_rot(axis: int, deg) -> np.ndarray:
     """Rotations ``(..., 4)`` wxyz by ``deg (...)`` degrees about a coordinate axis.
 
-    (Not ``transforms.qfrom_axis_angle``, which mis-broadcasts one axis
+    (Not ``quat.qfrom_axis_angle``, which mis-broadcasts one axis
     against a scalar or 1-D angle.)
     """
     half = 0.5 * np.radians(np.asarray(deg, dtype=np.float64))

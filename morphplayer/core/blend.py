@@ -43,7 +43,7 @@ T``); clips are sampled by slerp between frames (tabulated per frame pair:
 Three evaluation paths give the same numbers (tests compare them):
 
 - :meth:`MorphRig.pose`, the readable one (:meth:`Motion.sample`,
-  :func:`.transforms.qslerp`, then :func:`.fk.fk` on the meta local pose):
+  :func:`.quat.qslerp`, then :func:`.fk.fk` on the meta local pose):
   the BVH export and the reference;
 - :meth:`MorphRig.evaluate` for up to :attr:`MorphRig.SMALL` characters
   (float64), where per-call overhead dominates, so numpy calls are few: one

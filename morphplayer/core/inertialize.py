@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .quat import qbetween, qconj, qfrom_axis_angle, qmul, rotate_about_axis
+from .quat import qbetween, qconj, qfrom_axis_angle, qmul, qto_axis_angle, rotate_about_axis
 
 __all__ = ["BLENDS", "quintic_params", "quintic", "shape_weight", "Inertialization"]
 
@@ -94,10 +94,8 @@ def _rotation_offset(q_now, q_prev, h):
     angle where there is no offset)."""
     q_now = q_now * np.where(q_now[..., :1] < 0.0, -1.0, 1.0)
     q_prev = q_prev * np.where(np.sum(q_prev * q_now, axis=-1, keepdims=True) < 0.0, -1.0, 1.0)
-    s = np.linalg.norm(q_now[..., 1:], axis=-1)
-    some = s > 1e-15
-    axis = np.where(some[..., None], q_now[..., 1:] / np.maximum(s, 1e-300)[..., None], 0.0)
-    x0 = np.where(some, 2.0 * np.arctan2(s, q_now[..., 0]), 0.0)
+    axis, x0 = qto_axis_angle(q_now)
+    some = axis.any(axis=-1)  # a unit axis where there is an offset, 0 where not
     xm = 2.0 * np.arctan2(np.sum(q_prev[..., 1:] * axis, axis=-1), q_prev[..., 0])  # twist about the axis
     return x0, axis, np.where(some, (x0 - xm) / h, 0.0)
 

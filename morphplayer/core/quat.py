@@ -35,7 +35,7 @@ from scipy.spatial.transform import Rotation
 __all__ = [
     # batched (..., 4)
     "qidentity", "qmul", "qconj", "qnormalize", "qcanon", "qrot", "qslerp", "qslerp_table",
-    "qfrom_axis_angle", "qbetween", "qangle", "heading_angle", "quat_to_mat3", "mat3_to_quat",
+    "qfrom_axis_angle", "qto_axis_angle", "qbetween", "qangle", "heading_angle", "quat_to_mat3", "mat3_to_quat",
     "to_scipy", "from_scipy", "qleft_mat", "qright_mat", "rotate_about_axis",
     # by component, small arrays
     "cross3", "dot3", "qrot3", "qbetween3",
@@ -152,6 +152,16 @@ def qfrom_axis_angle(axis: np.ndarray, angle) -> np.ndarray:
     v = np.sin(half) * axis                       # (..., 3), broadcast shape
     w = np.broadcast_to(np.cos(half), v.shape[:-1] + (1,))
     return np.concatenate([w, v], axis=-1)
+
+
+def qto_axis_angle(q: np.ndarray):
+    """Inverse of :func:`qfrom_axis_angle`: unit axes ``(..., 3)`` and angles
+    ``(...)`` in ``[0, 2 pi]`` of unit quaternions ``q (..., 4)``; zero axis and
+    angle where ``q`` has no vector part (the identity)."""
+    s = np.linalg.norm(q[..., 1:], axis=-1)
+    some = s > 1e-15
+    axis = np.where(some[..., None], q[..., 1:] / np.maximum(s, 1e-300)[..., None], 0.0)
+    return axis, np.where(some, 2.0 * np.arctan2(s, q[..., 0]), 0.0)
 
 
 def qbetween(u: np.ndarray, v: np.ndarray, eps: float = 1e-9) -> np.ndarray:

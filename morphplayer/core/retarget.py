@@ -532,8 +532,7 @@ def _plan(bound: BoundMapping, al: Alignment, direct: bool):
                 sa = tgt_src[a]
                 if not anc_s[sa, s]:
                     break  # the parent's source joint is on another branch: general path
-                left = qmul1(K[a], C)
-                left[1:] *= -1.0
+                left = qconj(qmul1(K[a], C))
                 path = list(cs[cs.index(sa) + 1:])
             else:
                 left = qconj(C)

@@ -173,7 +173,7 @@ def edit_skeleton(skel: Skeleton, spec: dict) -> tuple[Skeleton, dict]:
     s = float(spec.get("scale", 1.0))
     if "rotate" in spec:
         ang, axis = spec["rotate"]
-        # (built here: core.transforms.qfrom_axis_angle returns 6 components at present)
+        # (built here: core.quat.qfrom_axis_angle returns 6 components at present)
         half = np.radians(ang) / 2
         q = np.concatenate([[np.cos(half)], np.sin(half) * np.asarray(axis, float) / np.linalg.norm(axis)])
     else:

@@ -150,3 +150,13 @@ def test_rotate_about_axis_is_the_axis_angle_quaternion():
     angle, v = rng.uniform(-3, 3, size=(4, 5)), rng.normal(size=(4, 5, 3))
     np.testing.assert_allclose(rotate_about_axis(axis, angle, v), qrot(qfrom_axis_angle(axis, angle), v),
                                rtol=0, atol=1e-13)
+
+
+def test_axis_angle_round_trip():
+    from morphplayer.core.quat import qfrom_axis_angle, qto_axis_angle
+    q = rand_q(20)
+    axis, angle = qto_axis_angle(q)
+    assert np.allclose(np.linalg.norm(axis, axis=-1), 1.0, rtol=0, atol=1e-15)
+    assert same_rot(qfrom_axis_angle(axis, angle), q)
+    axis, angle = qto_axis_angle(np.array([[1.0, 0, 0, 0], [-1.0, 0, 0, 0]]))
+    assert np.array_equal(axis, np.zeros((2, 3))) and np.array_equal(angle, [0.0, 0.0])
