@@ -19,9 +19,11 @@ Three layouts, one set of formulas:
   float math for build-time loops over joints, where numpy's per-call set-up
   dominated.
 
-Every product is written with the same terms in the same order, so the
-layouts agree bit for bit (tests/core/test_quat.py).  Euler angles, TRS
-composition and skinning matrices are :mod:`.transforms`' and
+Every Hamilton product written out (``qmul``, ``qmul_cm``, ``qchain_step_cm``,
+``qmul1``, ``qmul1_rows``) has the same terms in the same order, so the
+layouts agree bit for bit; the expanded variants, the tables' matmuls and
+the by-component ``qbetween3`` agree within rounding (tests/core/test_quat.py).
+Euler angles and TRS composition are :mod:`.transforms`', skinning matrices
 :mod:`.skinning`'s; ``scipy.spatial.transform.Rotation`` (which stores
 ``x y z w``) is reached only through :func:`to_scipy` / :func:`from_scipy`.
 """
