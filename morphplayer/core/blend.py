@@ -367,17 +367,7 @@ class MorphRig:
         ln = np.linalg.norm(lp, axis=-1)
         ln[:, 0] = 0.0
         W = self._fk(lm, N)
-        out_sk = [None, None]
-        sig = [None, None]
-        if skin:
-            sg_ = self._sig0 + w[:, None] * self._sig1
-            G = W[:, self._sk_nodes]
-            G[..., :3, :3] *= sg_[..., None, None]
-            sk = np.matmul(G, self._C)
-            ka = self._K[0]
-            out_sk = [sk[:, :ka], sk[:, ka:]]
-            sig = [sg_[:, :ka], sg_[:, ka:]]
-        return RigOutput(W[:, self.rank], ln[:, self.rank], out_sk, sig)
+        return self._output(W, ln, self._sig0 + w[:, None] * self._sig1 if skin else None)
 
     def side_poses(self, ta, tb, sides=(0, 1)):
         """Each side alone in meta frames at its clip times ``ta``, ``tb`` (each
@@ -529,12 +519,20 @@ class MorphRig:
         lm[..., :3, :3] = (np.matmul((q[..., :, None] * q[..., None, :]).reshape(N, M, 16), QROT_TABLE)
                            .reshape(N, M, 3, 3))
         W = self._fk(lm, N)
-        out_sk = [None, None]
-        sig = [None, None]
+        sg_ = None
         if skin:
             sg_ = self._sig0 + wc * self._sig1
             if N == 1:
                 sg_ = sg_[None]
+        return self._output(W, ln, sg_)
+
+    def _output(self, W, ln, sg_):
+        """The :class:`RigOutput` of world matrices ``W`` and bone lengths ``ln``
+        (breadth-first order); with the skinned joints' shrink ``sg_`` ``(N, K)``
+        also each mesh's skinning matrices (one-side parts scaled by it), else
+        ``None`` for both meshes."""
+        out_sk, sig = [None, None], [None, None]
+        if sg_ is not None:
             G = W[:, self._sk_nodes]
             G[..., :3, :3] *= sg_[..., None, None]
             sk = np.matmul(G, self._C)
