@@ -20,7 +20,7 @@ def test_info_text_tree(capsys):
     assert main(["info", str(data_file("bvh/07_01.bvh"))]) == 0
     out = capsys.readouterr().out
     assert "317 at 120 fps" in out
-    assert "\n        LeftUpLeg\n" in out  # indented under Hips > LHipJoint
+    assert "\n        LeftUpLeg  [L_thigh]\n" in out  # indented under Hips > LHipJoint, with its label
 
 
 def test_info_bad_input(tmp_path, capsys):
@@ -63,3 +63,17 @@ def test_info_text_says_which_axis_the_rest_height_is_along_and_a_figure_of_no_k
     assert main(["info", str(data_file("corpus/files/quaternius_shark.glb"))]) == 0
     out = capsys.readouterr().out
     assert "  detected   m, Y up: a figure " in out and "a other" not in out
+
+
+def test_info_shows_how_map_suggest_reads_the_body(capsys):
+    """The body line and the labels in the tree: the knight's feet hang from
+    the floor bone as IK effectors, yet are its feet; MakeHuman stands up +Z."""
+    assert main(["info", str(data_file("corpus/files/quaternius_knight.glb"))]) == 0
+    out = capsys.readouterr().out
+    assert "  body       a biped, up +Y, facing +Z: 2 legs, 2 arms; IK effectors Foot.L, Foot.R" in out
+    assert "      Foot.L  [L_foot]\n" in out and "      Body  [pelvis]\n" in out
+    assert "    Bone\n" in out  # a control root: no label shown
+    assert main(["info", "--json", str(data_file("corpus/files/makehuman_mhx_walk1.bvh"))]) == 0
+    b = json.loads(capsys.readouterr().out)["body"]
+    assert (b["kind"], b["up"], b["forward"], b["legs"], b["arms"]) == ("biped", "+Z", "-Y", 2, 2)
+    assert b["labels"]["UpLeg_L"] == "L_thigh" and b["labels"]["Root"] == "pelvis"

@@ -57,9 +57,24 @@ def _describe(spec):
     pl = resolve(m, "auto", "auto", *declared_convention(spec))
     out["detected"] = {"units": pl.unit, "scale_to_m": pl.scale, "up": pl.up, "kind": pl.kind or "other",
                        "size_m": round(pl.size_m, 6), "why": pl.note}
+    # How map suggest reads the body (core/body_labels.py): what pairs will follow.
+    from ..core.body_labels import label_body
+    bl = label_body(skel, m)
+    st = bl.structure
+    out["body"] = {"kind": st.kind, "up": _axis(st.up), "forward": _axis(st.forward),
+                   "legs": sum(lm.cls == "leg" for lm in st.limbs), "arms": sum(lm.cls == "arm" for lm in st.limbs),
+                   "ik_effectors": [skel.names[j] for j in bl.effectors], "labels": bl.as_dict()}
     if mesh:
         out["mesh"] = mesh
     return out, skel
+
+
+def _axis(v) -> str:
+    """``+Y``-style name of a unit vector on an axis, else its rounded components."""
+    k = int(np.argmax(np.abs(v)))
+    if abs(abs(float(v[k])) - 1.0) < 1e-6:
+        return ("+" if v[k] > 0 else "-") + "XYZ"[k]
+    return "(" + ", ".join(f"{float(x):.2f}" for x in v) + ")"
 
 
 def run(args) -> int:
@@ -87,11 +102,18 @@ def run(args) -> int:
     kind = det["kind"] if det["kind"] in ("biped", "quadruped") else "figure"
     w(f"  detected   {det['units']}, {det['up']} up: a {kind} {det['size_m']:.3g} m "
       f"(--units/--up auto; {det['why']})\n")
+    b = d["body"]
+    body = {"biped": "a biped", "quadruped": "a quadruped", "legless": "a legless body"}.get(b["kind"], "a figure")
+    ik = f"; IK effectors {', '.join(b['ik_effectors'])}" if b["ik_effectors"] else ""
+    w(f"  body       {body}, up {b['up']}, facing {b['forward']}: {b['legs']} legs, {b['arms']} arms{ik} "
+      f"(how map suggest reads it; labels in the tree)\n")
     if d["animations"]:
         w(f"  animations {', '.join(d['animations'])}\n")
     if "mesh" in d:
         w(f"  mesh       {d['mesh']['vertices']} vertices, {d['mesh']['triangles']} triangles\n")
     w("  skeleton\n")
+    labels = b["labels"]
     for line in skel.summary_tree().splitlines():
-        w(f"    {line}\n")
+        lab = labels.get(line.strip())
+        w(f"    {line}  [{lab}]\n" if lab and lab != "extra" else f"    {line}\n")
     return 0
