@@ -47,7 +47,7 @@ import math
 import sys
 from pathlib import Path
 
-from ..core.transition_plan import CURVES
+from ..core.morph.plan import CURVES
 from .character_options import add_options, check_align, notes_clause, per_input, placement_note
 
 

@@ -1,7 +1,7 @@
 """Inertialization: the second transition (Bollo 2016, "Inertialization:
 High-Performance Animation Transitions in Gears of War", GDC 2018).
 
-Where the crossfade (:mod:`.blend`) samples both clips through the window and
+Where the crossfade (:mod:`.morph`) samples both clips through the window and
 blends them, inertialization switches to B at once when the window opens and
 carries the *offset* between where A was and where B is, decaying it to zero
 over the window.  Per meta joint (:mod:`.meta_skeleton`), in meta frames:
@@ -111,8 +111,8 @@ def _vector_offset(d_now, d_prev, h):
 class Inertialization:
     """Inertialization of ``rig``'s two clips over ``plan``'s window (module docstring).
 
-    rig: a :class:`~.blend.MorphRig`, already re-aligned for ``plan``
-    (:meth:`MorphRig.realign`); plan: a :class:`~.transition_plan.TransitionPlan`
+    rig: a :class:`~.morph.MorphRig`, already re-aligned for ``plan``
+    (:meth:`MorphRig.realign`); plan: a :class:`~.morph.plan.TransitionPlan`
     (its curve is not used: the decay is the quintic's; with time warping B's
     clock is the plan's).  Built once per plan; :meth:`pose` per batch.
     """

@@ -3,7 +3,7 @@
 The morph from A to B animates one skeleton that holds the joints of both.
 :func:`build_meta_skeleton` makes it from an :class:`~.alignment.Alignment`
 (a validated correspondence plus the aligned rest poses), once; the blend
-(:mod:`.blend`) only reads the index arrays and constants it precomputes.
+(:mod:`.morph`) only reads the index arrays and constants it precomputes.
 
 Meta joints
     - one per *primary* pair ``(a, b)`` (kind ``"pair"``);

@@ -59,7 +59,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..core.inertialize import BLENDS
-from ..core.transition_plan import CURVES
+from ..core.morph.plan import CURVES
 from .textfile import parse_json, read_small_text
 from ..errors import InputError, safe_child_path
 

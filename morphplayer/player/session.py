@@ -7,10 +7,10 @@ A :class:`Session` is what the viewer and the renderer talk to.  It holds
   loops), A the one the morph starts from;
 - the correspondence (:class:`~morphplayer.core.correspondence.Mapping`, in
   either direction: a map written B -> A serves too), from which it builds
-  the alignment, the meta-skeleton and the :class:`~morphplayer.core.blend.MorphRig`;
+  the alignment, the meta-skeleton and the :class:`~morphplayer.core.morph.MorphRig`;
 - the transition settings (:class:`TransitionSettings`: where, how long,
   which weight curve, time warping, which blend) and from them the
-  :class:`~morphplayer.core.transition_plan.TransitionPlan`, B's re-alignment
+  :class:`~morphplayer.core.morph.plan.TransitionPlan`, B's re-alignment
   and, for ``blend="inertialize"``, the
   :class:`~morphplayer.core.inertialize.Inertialization`;
 - a clock (time, playing, speed, looping over the timeline).
@@ -47,9 +47,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..core.alignment import align
-from ..core.blend import MorphRig
+from ..core.morph import MorphRig
 from ..core.inertialize import BLENDS, Inertialization, shape_weight
-from ..core.transition_plan import CURVES, TransitionPlan
+from ..core.morph.plan import CURVES, TransitionPlan
 from ..core.correspondence import Mapping, bind_mapping
 from ..core.meta_skeleton import MetaSkeletonError, bind_for_morph, build_meta_skeleton
 from ..core.morph_pairs import morph_mapping, without_pairs
@@ -361,7 +361,7 @@ class Session(Clock):
     def weight_curve(self, n: int = 64) -> list:
         """``[(u, w(u))]`` across the window, for drawing (inertialization: the
         figure's shape weight, :func:`~morphplayer.core.inertialize.shape_weight`)."""
-        from ..core.transition_plan import weight
+        from ..core.morph.plan import weight
         u = np.linspace(0.0, 1.0, max(int(n), 2))
         w = shape_weight(u, 1.0) if self.settings.blend == "inertialize" else weight(u, self.settings.curve)
         return list(zip(u.tolist(), np.asarray(w).tolist()))
@@ -465,7 +465,7 @@ class Session(Clock):
         window by :class:`Inertialization` and :meth:`MorphRig.skin_pose`, the
         others by the crossfade's own evaluation at ``w`` = 0 / 1 (its crowd
         path for many).  Returns ``(RigOutput, w)``."""
-        from ..core.blend import RigOutput
+        from ..core.morph import RigOutput
         inert, rig = self.inertial, self.rig
         u = times - self.plan.start
         inside = (u > 0.0) & (u < self.plan.length)

@@ -31,7 +31,7 @@ def measure_session(session, samples: int = 9) -> tuple[float, float]:
     figure size.
 
     The ground is measured where each figure is itself (``w`` 0 or 1: both
-    stand on one floor, :meth:`.core.blend.MorphRig.realign`), the window's
+    stand on one floor, :meth:`.core.morph.MorphRig.realign`), the window's
     two ends among the samples; a morph between figures of very different
     sizes can push a part below the floor for a moment (a 5 m knight's head
     grown on a dog's neck), which must not lift the whole clip off its floor.

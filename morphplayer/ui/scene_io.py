@@ -499,7 +499,7 @@ def has_transition(session) -> bool:
 
 
 def curve_names() -> list:
-    from ..core.transition_plan import CURVES
+    from ..core.morph.plan import CURVES
     return list(CURVES)
 
 
@@ -565,7 +565,7 @@ def weights(session, u):
     """``w(u)`` of the session's curve for ``u`` in 0..1 (inertialization: the
     figure's shape weight)."""
     from ..core.inertialize import shape_weight
-    from ..core.transition_plan import weight
+    from ..core.morph.plan import weight
     if getattr(session.settings, "blend", "crossfade") == "inertialize":
         return np.asarray(shape_weight(np.asarray(u, np.float64), 1.0))
     return np.asarray(weight(np.asarray(u, np.float64), session.settings.curve))

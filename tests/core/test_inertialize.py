@@ -10,8 +10,8 @@ from morphplayer.core.inertialize import Inertialization, quintic, quintic_param
 from morphplayer.core.motion import Motion
 from morphplayer.core.skeleton import Skeleton
 from morphplayer.core.quat import qangle, qfrom_axis_angle
-from morphplayer.core.transition_plan import TransitionPlan
-from tests.core.test_blend import _clip, _map, _rig
+from morphplayer.core.morph.plan import TransitionPlan
+from tests.core.morph.test_rig import _clip, _map, _rig
 
 
 # ------------------------------------------------------------------ the quintic

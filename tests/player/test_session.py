@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from morphplayer.core.blend import yaw_matrix
+from morphplayer.core.morph import yaw_matrix
 from morphplayer.core.fk import fk
 from morphplayer.core.skinning import skinning_matrices
 from morphplayer.core.quat import qmul

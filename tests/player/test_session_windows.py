@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from morphplayer.core.correspondence import identity_mapping
-from morphplayer.core.transition_plan import TransitionPlan
+from morphplayer.core.morph.plan import TransitionPlan
 from morphplayer.player.session import Character, Session, TransitionSettings
 from tests.conftest import data_file
 

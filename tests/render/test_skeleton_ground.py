@@ -91,7 +91,7 @@ def test_the_morph_skeleton_draws_end_sites_and_stands_on_the_ground():
             lows.append(v[:, 1].min())
         extent = max(extent, float(np.abs(v).max()))
     assert min(lows) == pytest.approx(ground, abs=_tol(extent))
-    from morphplayer.core.blend import yaw_matrix
+    from morphplayer.core.morph import yaw_matrix
     yaw, shift = s.realignment
     for t, side, m in ((0.5 * s.plan.start, 0, a), (s.plan.end + 0.1, 1, b)):
         f = s.evaluate(t)

@@ -16,7 +16,7 @@ B at rate 1 when it closes, both advancing the same fraction of a cycle per
 second, so steps line up when the two cadences differ.  The integrals are
 tabulated once per plan (257 samples, trapezoid rule) and interpolated.
 
-The blend itself is :mod:`.blend`.
+The blend itself is :mod:`.rig` (the package overview: :mod:`morphplayer.core.morph`).
 """
 from __future__ import annotations
 
