@@ -367,13 +367,14 @@ def resolve(motion, units="auto", up="auto", declared_units: str | None = None,
         if upv == "auto":
             upv = det_up
             notes.append(f"up {upv}: {why}")
-        # The kind from the body's structure (legs against arms, which limbs
-        # carry it: :mod:`.body_structure`), the one the correspondence reads:
-        # counting limbs on the floor takes a game rig's IK feet for more legs.
+    if u == "auto":
+        # The kind (it sets the plausible size) from the body's structure, legs
+        # against arms (:mod:`.body_structure`, the one the correspondence
+        # reads): counting limbs on the floor takes a game rig's IK feet for
+        # more legs.  Only units need it, so fixed units pay nothing for it.
         from .body_structure import find_structure
         body = find_structure(motion.skeleton, motion).kind
         kind = body if body in ("biped", "quadruped") else ("other" if body else kind)
-    if u == "auto":
         size = figure_size(motion, upv, kind)
         name, scale, why = detect_units(size, kind, declared_units)
         notes.append(f"units {name}: {why}")

@@ -33,7 +33,9 @@ _DT = {5120: "i1", 5121: "u1", 5122: "<i2", 5123: "<u2", 5125: "<u4", 5126: "<f4
 _NC = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
 
 
-def raw_accessor(g, blob, i):
+def raw_accessor(g, blob, i, native=False):
+    """Accessor ``i`` read straight from the buffer, as float64 (or, with
+    ``native``, a copy in the file's own component type)."""
     a = g.accessors[i]
     bv = g.bufferViews[a.bufferView]
     dt = np.dtype(_DT[a.componentType])
@@ -41,7 +43,7 @@ def raw_accessor(g, blob, i):
     stride = bv.byteStride or n * dt.itemsize
     arr = np.ndarray((a.count, n), dt, buffer=blob, offset=(bv.byteOffset or 0) + (a.byteOffset or 0),
                      strides=(stride, dt.itemsize))
-    return arr.astype(np.float64)
+    return arr.copy() if native else arr.astype(np.float64)
 
 
 def local_matrix(node, trs=None):

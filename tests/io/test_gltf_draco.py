@@ -15,22 +15,15 @@ import pytest
 from morphplayer.errors import InputError
 from morphplayer.io.gltf import read_gltf
 from tests.conftest import data_file
+from tests.io.test_gltf import raw_accessor
 
 DracoPy = pytest.importorskip("DracoPy", reason="DracoPy (the 'draco' extra) is not installed")
 
 BITS = 14
-_DT = {5121: "u1", 5123: "<u2", 5125: "<u4", 5126: "<f4"}
-_NC = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}
 
 
 def _raw(g, blob, i):
-    a = g.accessors[i]
-    bv = g.bufferViews[a.bufferView]
-    dt = np.dtype(_DT[a.componentType])
-    n = _NC[a.type]
-    stride = bv.byteStride or n * dt.itemsize
-    return np.ndarray((a.count, n), dt, buffer=blob, offset=(bv.byteOffset or 0) + (a.byteOffset or 0),
-                      strides=(stride, dt.itemsize)).copy()
+    return raw_accessor(g, blob, i, native=True)
 
 
 def _draco_copy(src, out, required=True):
