@@ -14,10 +14,11 @@ import numpy as np
 from ..core.skeleton import Skeleton
 from .sdf import Prim
 
-__all__ = ["human_body", "dog_body", "HUMAN_COLOR", "DOG_COLOR"]
+__all__ = ["human_body", "dog_body", "shark_body", "HUMAN_COLOR", "DOG_COLOR", "SHARK_COLOR"]
 
 HUMAN_COLOR = (0.56, 0.62, 0.70, 1.0)   # neutral blue-grey
 DOG_COLOR = (0.66, 0.45, 0.26, 1.0)     # warm tan-brown
+SHARK_COLOR = (0.32, 0.40, 0.43, 1.0)   # dark slate, apart from the lighter man
 
 
 def _positions(skel: Skeleton):
@@ -143,4 +144,64 @@ def dog_body(skel: Skeleton) -> list:
     pts = [P[n] for n in chain] + [E["Tail5"]]
     for k, n in enumerate(chain):
         pr.append(cone(pts[k], pts[k + 1], radii[k], radii[k + 1], n, k=0.03 if k == 0 else 0.015))
+    return pr
+
+
+def _frame(along, normal):
+    """Rotation (3,3), columns local X, Y, Z in world: Y along ``along``, X as
+    close to ``normal`` as is perpendicular to it (a fin's thickness axis)."""
+    y = np.asarray(along, float) / np.linalg.norm(along)
+    x = np.asarray(normal, float) - y * (y @ np.asarray(normal, float))
+    x /= np.linalg.norm(x)
+    return np.stack([x, y, np.cross(x, y)], axis=1)
+
+
+def _fin(a, b, chord, thick, normal, owner, k=0.02, fwd=0.0):
+    """A flat leaf-shaped fin from ``a`` (root) to ``b`` (tip): an ellipsoid
+    of half-chord ``chord`` and half-thickness ``thick`` (across ``normal``)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    rot = _frame(b - a, normal)
+    c = 0.5 * (a + b) + fwd * rot[:, 2]
+    return ell(c, (thick, 0.5 * np.linalg.norm(b - a) + 0.02, chord), owner, k=k, rot=rot)
+
+
+def shark_body(skel: Skeleton) -> list:
+    """The shark: a fusiform body (deepest at the chest, laterally compressed
+    towards the tail), conical snout over a lower jaw, a swept dorsal fin,
+    pectoral fins angled down and back, a forked caudal fin (upper lobe longer)."""
+    P, E = _positions(skel)
+    X, Y = _v(1, 0, 0), _v(0, 1, 0)
+    mid = lambda a, b: 0.5 * (P[a] + P[b])
+    # The trunk: tapered capsules joint to joint along the midline, radii
+    # peaking at the chest, blended wide so the profile is smooth, plus a
+    # flattened head (a shark's head is wider than deep).
+    fork = 0.5 * (P["CaudalUpper"] + P["CaudalLower"])
+    pt = {"snout": (E["Nose"], 0.02), "Nose": (P["Nose"], 0.085), "Head": (P["Head"], 0.13),
+          "Spine1": (P["Spine1"], 0.17), "Spine": (P["Spine"], 0.182), "Hips": (P["Hips"], 0.175),
+          "Tail1": (P["Tail1"], 0.14), "Tail2": (P["Tail2"], 0.098), "Tail3": (P["Tail3"], 0.062),
+          "Tail4": (P["Tail4"], 0.038), "fork": (fork, 0.03)}
+    # (from, to, owner): each capsule belongs to the joint whose bone it is.
+    segs = [("Nose", "snout", "Nose"), ("Head", "Nose", "Head"), ("Spine1", "Head", "Spine1"),
+            ("Spine", "Spine1", "Spine"), ("Hips", "Spine", "Hips"), ("Hips", "Tail1", "Hips"),
+            ("Tail1", "Tail2", "Tail1"), ("Tail2", "Tail3", "Tail2"), ("Tail3", "Tail4", "Tail3"),
+            ("Tail4", "fork", "Tail4")]
+    # Capsules meet on a shared sphere, so a small blend radius: a large one
+    # would bulge every joint into a rib.
+    pr = [cone(pt[a][0], pt[b][0], pt[a][1], pt[b][1], owner, k=0.004) for a, b, owner in segs]
+    pr += [
+        ell(P["Head"] + _v(0, -0.02, 0.06), (0.13, 0.10, 0.2), "Head", k=0.06),
+        ell(mid("Spine", "Spine1") + _v(0, -0.03, 0), (0.16, 0.17, 0.3), "Spine", k=0.08),
+        cone(P["Jaw"] + _v(0, 0.0, -0.02), E["Jaw"] + _v(0, 0.0, -0.02), 0.07, 0.025, "Jaw", k=0.04),
+        _fin(P["Dorsal"] + _v(0, -0.06, 0.03), E["Dorsal"], 0.10, 0.018, X, "Dorsal", k=0.04, fwd=0.035),
+        _fin(P["CaudalUpper"] + _v(0, -0.02, 0.01), E["CaudalUpper"], 0.055, 0.014, X, "CaudalUpper",
+             k=0.03, fwd=0.02),
+        _fin(P["CaudalLower"] + _v(0, 0.02, 0.01), E["CaudalLower"], 0.05, 0.014, X, "CaudalLower",
+             k=0.03, fwd=0.015),
+    ]
+    for side in ("Left", "Right"):
+        p, t = f"{side}Pectoral", f"{side}PectoralTip"
+        pr += [
+            _fin(P[p] + _v(0, 0.02, 0.0), P[t], 0.12, 0.02, Y, p, k=0.04, fwd=0.03),
+            _fin(P[t], E[t], 0.075, 0.014, Y, t, k=0.03, fwd=0.02),
+        ]
     return pr

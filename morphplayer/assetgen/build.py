@@ -2,8 +2,10 @@
 
 Writes (paths relative to the output folder, default the repository's
 ``assets/``): ``human.bvh``, ``human.glb`` (mesh + "Walk"), ``dog.bvh``,
-``dog.glb`` (mesh + "Walk"), ``dog_to_human.map.json`` and
-``demo.scene.json``.  Deterministic: no randomness, no timestamps, rounded
+``dog.glb`` (mesh + "Walk"), ``shark.bvh``, ``shark.glb`` (mesh + "Swim"),
+the maps ``dog_to_human.map.json``, ``shark_to_human.map.json``,
+``human_to_shark.map.json``, ``demo.scene.json`` and the built-in scenes
+``scenes/*.scene.json`` (:mod:`.scenes`).  Deterministic: no randomness, no timestamps, rounded
 intermediate values, so rebuilding gives the same bytes and the committed
 files do not churn.
 """
@@ -20,16 +22,19 @@ from ..errors import atomic_write
 from ..io.bvh import write_bvh
 from ..io.gltf_write import write_glb
 from ..resources import assets_dir
-from .bodies import DOG_COLOR, HUMAN_COLOR, dog_body, human_body
+from .bodies import DOG_COLOR, HUMAN_COLOR, SHARK_COLOR, dog_body, human_body, shark_body
 from .gait import dog_walk, human_walk
 from .meshgen import build_skinned_mesh
+from .scenes import SCENES, scene_json
+from .shark import HUMAN_TO_SHARK_PAIRS, SHARK_TO_HUMAN_PAIRS, shark_skeleton, shark_swim
 from .skeletons import DOG_TO_HUMAN_PAIRS, dog_skeleton, human_skeleton
 
-__all__ = ["Character", "make_human", "make_dog", "build_all", "main", "SCENE"]
+__all__ = ["Character", "make_human", "make_dog", "make_shark", "build_all", "main", "SCENE", "MAPS"]
 
 # Grid spacing (m) and triangle budget per character.
 HUMAN_MESH = dict(spacing=0.006, target_faces=7000)
 DOG_MESH = dict(spacing=0.006, target_faces=6000)
+SHARK_MESH = dict(spacing=0.007, target_faces=6000)
 
 SCENE = {"version": 1,
          "a": {"motion": "dog.glb#Walk", "mesh": "dog.glb"},
@@ -43,8 +48,17 @@ SCENE = {"version": 1,
 class Character:
     name: str
     skeleton: object
-    walk: object      # gait.WalkPlan
+    walk: object      # gait.WalkPlan, or None for a clip made otherwise (the shark's swim)
     mesh: object      # core.skinning.SkinnedMesh
+    clip: object = None   # core.motion.Motion when ``walk`` is None
+
+    @property
+    def motion(self):
+        return self.walk.motion if self.walk is not None else self.clip
+
+    @property
+    def reached(self) -> bool:
+        return self.walk is None or self.walk.reached
 
 
 def make_human() -> Character:
@@ -59,16 +73,32 @@ def make_dog() -> Character:
                      build_skinned_mesh(sk, dog_body(sk), color=DOG_COLOR, name="Dog", **DOG_MESH))
 
 
+def make_shark() -> Character:
+    sk = shark_skeleton()
+    return Character("shark", sk, None,
+                     build_skinned_mesh(sk, shark_body(sk), color=SHARK_COLOR, name="Shark", floor=None,
+                                        **SHARK_MESH), shark_swim(sk))
+
+
 def _write_json(path: Path, text: str) -> None:
     with atomic_write(path, "w") as f:
         f.write(text)
 
 
-def map_json() -> str:
-    """The dog -> human mapping file (DESIGN.md format), one pair a line."""
-    pairs = ",\n".join(f"    {json.dumps(p)}" for p in DOG_TO_HUMAN_PAIRS)
-    return ('{\n  "source": "dog.bvh",\n  "target": "human.bvh",\n'
-            f'  "pairs": [\n{pairs}\n  ]\n}}\n')
+# Map file name -> (source, target, pairs).
+MAPS = {
+    "dog_to_human.map.json": ("dog.bvh", "human.bvh", DOG_TO_HUMAN_PAIRS),
+    "shark_to_human.map.json": ("shark.bvh", "human.bvh", SHARK_TO_HUMAN_PAIRS),
+    "human_to_shark.map.json": ("human.bvh", "shark.bvh", HUMAN_TO_SHARK_PAIRS),
+}
+
+
+def map_json(name: str = "dog_to_human.map.json") -> str:
+    """A built-in mapping file (DESIGN.md format, :data:`MAPS`), one pair a line."""
+    source, target, pairs = MAPS[name]
+    body = ",\n".join(f"    {json.dumps(p)}" for p in pairs)
+    return (f'{{\n  "source": {json.dumps(source)},\n  "target": {json.dumps(target)},\n'
+            f'  "pairs": [\n{body}\n  ]\n}}\n')
 
 
 def build_all(out_dir=None, verbose: bool = False) -> dict:
@@ -77,24 +107,30 @@ def build_all(out_dir=None, verbose: bool = False) -> dict:
     out = Path(out_dir) if out_dir is not None else assets_dir()
     out.mkdir(parents=True, exist_ok=True)
     written = {}
-    for make in (make_human, make_dog):
+    for make in (make_human, make_dog, make_shark):
         t0 = time.perf_counter()
         ch = make()
-        motion = ch.walk.motion
-        if not ch.walk.reached:
+        motion = ch.motion
+        if not ch.reached:
             raise RuntimeError(f"{ch.name}: walk has IK targets out of reach")
         write_bvh(out / f"{ch.name}.bvh", motion)
-        write_glb(out / f"{ch.name}.glb", ch.skeleton, {"Walk": motion}, ch.mesh, name=ch.mesh.name)
+        write_glb(out / f"{ch.name}.glb", ch.skeleton, {motion.name: motion}, ch.mesh, name=ch.mesh.name)
         written[f"{ch.name}.bvh"] = out / f"{ch.name}.bvh"
         written[f"{ch.name}.glb"] = out / f"{ch.name}.glb"
         if verbose:
             print(f"{ch.name}: {ch.skeleton.num_joints} joints, {motion.num_frames} frames, "
                   f"{ch.mesh.num_vertices} vertices, {len(ch.mesh.triangles)} triangles, "
                   f"{time.perf_counter() - t0:.1f} s")
-    _write_json(out / "dog_to_human.map.json", map_json())
+    for name in MAPS:
+        _write_json(out / name, map_json(name))
+        written[name] = out / name
     _write_json(out / "demo.scene.json", json.dumps(SCENE, indent=2) + "\n")
-    written["dog_to_human.map.json"] = out / "dog_to_human.map.json"
     written["demo.scene.json"] = out / "demo.scene.json"
+    (out / "scenes").mkdir(exist_ok=True)
+    for name in SCENES:
+        rel = f"scenes/{name}.scene.json"
+        _write_json(out / rel, scene_json(name))
+        written[rel] = out / rel
     if verbose:
         total = sum(p.stat().st_size for p in written.values())
         for n, p in written.items():

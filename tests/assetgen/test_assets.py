@@ -20,22 +20,27 @@ from morphplayer.resources import assets_dir
 from tests.io.test_gltf_write import check_glb, qdiff
 
 A = assets_dir()
-FILES = ["human.bvh", "human.glb", "dog.bvh", "dog.glb", "dog_to_human.map.json", "demo.scene.json"]
+FILES = ["human.bvh", "human.glb", "dog.bvh", "dog.glb", "shark.bvh", "shark.glb", "dog_to_human.map.json",
+         "shark_to_human.map.json", "human_to_shark.map.json", "demo.scene.json",
+         "scenes/dog-to-man.scene.json", "scenes/dog-on-man.scene.json", "scenes/shark-on-man.scene.json",
+         "scenes/man-on-shark.scene.json"]
 LEGS = {"human": HUMAN_LEGS, "dog": DOG_LEGS}
 PERIOD = {"human": HUMAN_PERIOD, "dog": DOG_PERIOD}
 SPEED = {"human": HUMAN_SPEED, "dog": DOG_SPEED}
-CHARS = ["human", "dog"]
+CHARS = ["human", "dog"]                 # the walkers
+ALL = ["human", "dog", "shark"]          # every built-in character (the shark's own tests: test_shark.py)
+CLIP = {"human": "Walk", "dog": "Walk", "shark": "Swim"}
 
 
 @pytest.fixture(scope="module")
 def bvh():
-    return {c: read_bvh(A / f"{c}.bvh") for c in CHARS}
+    return {c: read_bvh(A / f"{c}.bvh") for c in ALL}
 
 
 @pytest.fixture(scope="module")
 def glb():
     out = {}
-    for c in CHARS:
+    for c in ALL:
         g, acc = check_glb(A / f"{c}.glb")
         prim = g.meshes[0].primitives[0]
         at = prim.attributes
@@ -98,7 +103,7 @@ def test_sizes_and_facing(bvh, glb):
 
 
 def test_end_sites_at_leaves(bvh):
-    for c in CHARS:
+    for c in ALL:
         sk = bvh[c].skeleton
         leaves = [j for j in range(sk.num_joints) if not np.any(sk.parents == j)]
         assert sorted(sk.end_parents.tolist()) == leaves
@@ -190,11 +195,11 @@ def test_dog_walk_is_four_beat_lh_lf_rh_rf(bvh):
     assert 0.005 < np.ptp(head) < 0.1
 
 
-@pytest.mark.parametrize("c", CHARS)
+@pytest.mark.parametrize("c", ALL)
 def test_glb_walk_equals_bvh_walk(bvh, glb, c):
     g, acc = glb[c]["g"], glb[c]["acc"]
     m = bvh[c]
-    an = [a for a in g.animations if a.name == "Walk"]
+    an = [a for a in g.animations if a.name == CLIP[c]]
     assert len(an) == 1
     an = an[0]
     t = acc(an.samplers[0].input).ravel()
@@ -210,7 +215,7 @@ def test_glb_walk_equals_bvh_walk(bvh, glb, c):
 
 
 # ---------------------------------------------------------------- meshes
-@pytest.mark.parametrize("c", CHARS)
+@pytest.mark.parametrize("c", ALL)
 def test_mesh_is_closed_and_sized(glb, c):
     trimesh = pytest.importorskip("trimesh")
     tm = trimesh.Trimesh(glb[c]["pos"], glb[c]["tri"], process=False)
@@ -238,7 +243,7 @@ def _bone_distances(sk, pts):
     return D
 
 
-@pytest.mark.parametrize("c", CHARS)
+@pytest.mark.parametrize("c", ALL)
 def test_skin_weights(bvh, glb, c):
     sk = bvh[c].skeleton
     G = glb[c]
