@@ -36,10 +36,24 @@ def shader_dir() -> Path:
 
 
 def assets_dir() -> Path:
-    """The folder of the built-in assets (demo scene, human/dog GLB and BVH)."""
+    """The folder of the built-in assets (demo scene, human/dog/shark GLB and
+    BVH, maps; the built-in scenes in its ``scenes/``)."""
     return data_dir("assets")
 
 
 def asset_path(name: str) -> Path:
     """Path of a built-in asset, e.g. ``asset_path("dog.glb")``."""
     return assets_dir() / name
+
+
+SCENE_SUFFIX = ".scene.json"
+
+
+def builtin_scenes() -> dict:
+    """The built-in scenes, ``assets/scenes/NAME.scene.json``: ``{NAME: Path}``
+    sorted by name (empty where the folder is missing)."""
+    folder = assets_dir() / "scenes"
+    if not folder.is_dir():
+        return {}
+    found = (p for p in folder.iterdir() if p.is_file() and p.name.endswith(SCENE_SUFFIX))
+    return {p.name[:-len(SCENE_SUFFIX)]: p for p in sorted(found)}

@@ -32,9 +32,20 @@ A scene file (``*.scene.json``, UTF-8 JSON), version 1::
   Missing keys take :class:`~morphplayer.player.session.TransitionSettings`' defaults.
 - ``camera``: ``follow`` (bool), ``yaw``/``pitch``/``fov`` degrees (read by
   the viewer and the renderer, not the session).
+- ``a.retarget`` / ``b.retarget`` (a scene that is not a morph: no ``map``
+  at the top): ``{"from": "dog.glb#Walk", "map": "dog_to_human.map.json"}``
+  -- the character plays the ``from`` clip retargeted onto its own skeleton
+  (that of its ``motion``, whose clip is then not played) through ``map``
+  (either direction), as ``morphplayer retarget`` would
+  (:mod:`morphplayer.io.scene_retarget`).  Both keys are required.  The
+  paper's "dog on a man" is ``a`` the dog, ``b`` the man with a ``retarget``
+  from the dog's walk, played side by side.
 
 Every path is relative to the scene file's folder and may not leave it
-(:func:`morphplayer.errors.safe_child_path`).  Unknown keys, wrong types and
+(:func:`morphplayer.errors.safe_child_path`); a scene inside the built-in
+assets folder (:func:`morphplayer.resources.assets_dir`, e.g.
+``assets/scenes/``) may name any file in that folder (``../dog.glb``), never
+one outside it (:func:`scene_root`).  Unknown keys, wrong types and
 missing files are :class:`~morphplayer.errors.InputError` s naming the scene
 file, the key (``a.motion``) and, where it can be found, the line.
 
@@ -64,7 +75,7 @@ from .textfile import parse_json, read_small_text
 from ..errors import InputError, safe_child_path
 
 __all__ = ["Key", "SCENE_KEYS", "add_keys", "SceneSpec", "CharacterSpec", "read_scene", "parse_scene",
-           "format_scene", "is_morph", "SCENE_VERSION"]
+           "format_scene", "is_morph", "scene_root", "SCENE_VERSION"]
 
 SCENE_VERSION = 1
 MAX_BYTES = 4 << 20
@@ -112,6 +123,11 @@ _CHARACTER = {
     "units": Key("units", doc='"auto", "m", "dm", "cm", "mm", "inch", "cmu" or metres per file unit'),
     "up": Key("choice", choices=("auto", "Y", "Z"), doc="the file's up axis"),
     "align_pose": Key("align_pose", doc='"rest", "auto" or a frame index: the pose alignment uses'),
+    "retarget": Key("object", doc='{"from": MOTION, "map": MAP}: play MOTION retargeted onto this character'),
+}
+_RETARGET = {
+    "from": Key("motion", required=True, doc="the clip to retarget: FILE.bvh or FILE.glb[#Animation]"),
+    "map": Key("path", required=True, doc="joint mapping file between that clip's skeleton and this one"),
 }
 
 SCENE_KEYS: dict = {
@@ -127,6 +143,8 @@ SCENE_KEYS: dict = {
     },
     "a": dict(_CHARACTER),
     "b": dict(_CHARACTER),
+    "a.retarget": dict(_RETARGET),
+    "b.retarget": dict(_RETARGET),
     "transition": {
         "at": Key("at", doc='"auto", "FA:FB" or [FA, FB]'),
         "length": Key("number", positive=True, doc="window length, seconds"),
@@ -165,6 +183,7 @@ class CharacterSpec:
     units: object = "auto"
     up: str = "auto"
     align_pose: object = None
+    retarget: tuple | None = None   # (clip Path, animation or None, map Path): plays that clip retargeted
 
     @property
     def motion_spec(self) -> str:
@@ -192,6 +211,16 @@ def is_morph(spec: SceneSpec) -> bool:
     return "b" in spec.characters and spec.map is not None
 
 
+def scene_root(path) -> Path:
+    """The folder a scene file's paths must stay in: the built-in assets
+    folder for a scene inside it (``assets/scenes/x.scene.json`` may name
+    ``../dog.glb``), else the scene's own folder."""
+    from ..resources import assets_dir
+    folder = Path(path).resolve().parent
+    assets = assets_dir().resolve()
+    return assets if folder == assets or assets in folder.parents else folder
+
+
 # ------------------------------------------------------------------- reading
 def read_scene(path) -> SceneSpec:
     """Read and check a scene file (module docstring); InputError if bad."""
@@ -212,7 +241,16 @@ def line_of(text: str, key: str, after: int = 0) -> tuple[int | None, int]:
 class _Checker:
     def __init__(self, text: str, path: Path):
         self.text, self.path, self.base = text, path, path.parent.resolve()
+        self.root = scene_root(path)
         self.sections: dict = {}
+
+    def resolve(self, rel: str) -> Path:
+        """``rel`` (relative to the scene's folder) as a path inside :func:`scene_root`."""
+        import os
+        if self.root == self.base or os.path.isabs(rel) or rel.startswith(("/", "\\")) or rel[1:2] == ":":
+            return safe_child_path(self.base, rel, self.path)   # refuses absolute paths
+        inner = os.path.relpath((self.base / rel).resolve(), self.root)
+        return safe_child_path(self.root, Path(inner).as_posix(), self.path)
 
     def fail(self, where: str, msg: str, pos: int = 0, key: str | None = None):
         line = None
@@ -313,7 +351,7 @@ class _Checker:
                 p, anim = split_spec(v)
                 rel = str(p) if anim is not None else v
             try:
-                full = safe_child_path(self.base, rel, self.path)
+                full = self.resolve(rel)
             except InputError as e:
                 bad(e.message)
             if not full.exists():
@@ -337,8 +375,14 @@ def parse_scene(text: str, path="<scene>") -> SceneSpec:
         if k in top:
             c = top[k]
             motion, anim = c["motion"]
+            rt = c.get("retarget")
             chars[k] = CharacterSpec(k, motion, anim, c.get("mesh"), c.get("loop"), c.get("name", ""),
-                                     c.get("units", "auto"), c.get("up", "auto"), c.get("align_pose"))
+                                     c.get("units", "auto"), c.get("up", "auto"), c.get("align_pose"),
+                                     None if rt is None else rt["from"] + (rt["map"],))
+    if "map" in top and any(c.retarget is not None for c in chars.values()):
+        line, _ = line_of(text, "retarget")
+        raise InputError(path, "retarget: a character plays a retargeted clip only in a scene without a "
+                               "morph (leave out the top-level 'map')", line)
     return SceneSpec(path, chars, top.get("map"), dict(top.get("transition", {})), dict(top.get("camera", {})),
                      top.get("name", ""), top.get("description", ""), ck.sections)
 
@@ -352,11 +396,13 @@ _OWN_SECTIONS = ("", "a", "b", "transition", "camera")  # written from SceneSpec
 
 def _rel(path, folder: Path, what: str, anim: str | None = None) -> str:
     """``path`` (``#anim`` appended) relative to ``folder``, POSIX separators;
-    InputError outside it, since scene files may only name files inside their folder."""
+    InputError outside the folder's :func:`scene_root`, since scene files may
+    only name files inside it."""
     import os
     p = Path(path).resolve()
     rel = os.path.relpath(p, folder.resolve())
-    if rel.startswith(".."):
+    root = scene_root(Path(folder) / "x.scene.json")
+    if os.path.relpath(p, root).startswith(".."):
         raise InputError(folder, f"{what} {p} is outside {folder}; save the scene in a folder that holds "
                                  f"its files (scene files may only name files inside their folder)")
     rel = Path(rel).as_posix()
@@ -396,6 +442,10 @@ def _json_character(c: CharacterSpec, folder: Path) -> dict:
             out[k] = getattr(c, k)
     if c.align_pose is not None:
         out["align_pose"] = c.align_pose
+    if c.retarget is not None:
+        clip, anim, mp = c.retarget
+        out["retarget"] = {"from": _rel(clip, folder, f"{c.key}.retarget.from", anim),
+                           "map": _rel(mp, folder, f"{c.key}.retarget.map")}
     return out
 
 

@@ -143,6 +143,12 @@ def _load_scene_file(path: Path) -> Scene:
     spec = read_scene(path)
     chars = [load_scene_character(k, c.motion_spec, c.mesh, spec.path, units=c.units, up=c.up)
              for k, c in sorted(spec.characters.items())]
+    for ch, (k, c) in zip(chars, sorted(spec.characters.items())):
+        if c.retarget is not None:   # plays another clip retargeted onto its skeleton
+            from ..io.scene_retarget import retarget_onto
+            clip, anim, mp = c.retarget
+            ch.motion = retarget_onto(ch.motion, f"{clip}#{anim}" if anim else str(clip), mp, spec.path,
+                                      c.align_pose)
     return Scene(spec.path, chars, dict(spec.camera or {}), spec.transition or None, spec.map)
 
 
