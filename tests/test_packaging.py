@@ -121,7 +121,8 @@ def test_wheel_holds_every_module_shader_and_asset(wheel):
     want = {str(p.relative_to(ROOT)) for p in PKG.rglob("*.py") if "__pycache__" not in p.parts}
     for pkg, folder in DATA_PACKAGES.items():
         inside = pkg.replace(".", "/")
-        want |= {f"{inside}/{p.relative_to(ROOT / folder)}" for p in (ROOT / folder).iterdir() if p.is_file()}
+        want |= {f"{inside}/{p.relative_to(ROOT / folder).as_posix()}" for p in (ROOT / folder).rglob("*")
+                 if p.is_file() and "__pycache__" not in p.parts}   # assets/scenes/ too
     assert want - names == set()
 
 
@@ -157,3 +158,9 @@ def test_installed_wheel_runs_the_demo_outside_the_checkout(wheel, tmp_path, gl_
     for name in ("demo.mp4", "demo.contact.png"):
         out = run_dir / "capture" / name
         assert out.is_file() and out.stat().st_size > 1000, name
+    # The built-in scenes (assets/scenes/) came with it.
+    r = subprocess.run([str(venv / "bin" / "morphplayer"), "demo", "--list"],
+                       cwd=run_dir, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr
+    listed = [line.split()[0] for line in r.stdout.splitlines()]
+    assert {"dog-to-man", "dog-on-man", "shark-on-man"} <= set(listed)

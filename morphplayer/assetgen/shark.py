@@ -32,7 +32,7 @@ from ..core.motion import Motion
 from ..core.quat import qidentity, qmul
 from ..core.skeleton import Skeleton
 from .gait import rot_x, rot_y, rot_z
-from .skeletons import _flatten
+from .skeletons import flatten_spec
 
 __all__ = ["shark_skeleton", "shark_swim", "SHARK_PERIOD", "SHARK_SPEED", "SHARK_FPS", "SHARK_CYCLES",
            "SHARK_DEPTH", "MIDLINE", "SHARK_TO_HUMAN_PAIRS", "HUMAN_TO_SHARK_PAIRS"]
@@ -83,7 +83,7 @@ _SHARK = ("Hips", (0.0, SHARK_DEPTH, 0.0), [
 
 def shark_skeleton() -> Skeleton:
     """The built-in shark: 17 joints, metres, ~2.2 m long, facing +Z."""
-    return _flatten(_SHARK)
+    return flatten_spec(_SHARK)
 
 
 def _midline_rest(skel: Skeleton):

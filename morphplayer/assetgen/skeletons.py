@@ -21,7 +21,7 @@ import numpy as np
 
 from ..core.skeleton import Skeleton
 
-__all__ = ["human_skeleton", "dog_skeleton", "CMU_NAMES", "Leg", "HUMAN_LEGS", "DOG_LEGS",
+__all__ = ["human_skeleton", "dog_skeleton", "flatten_spec", "CMU_NAMES", "Leg", "HUMAN_LEGS", "DOG_LEGS",
            "DOG_TO_HUMAN_PAIRS"]
 
 # A joint: (name, offset, children, end_site_offset or None).
@@ -129,7 +129,7 @@ _DOG = ("Hips", (0.0, 0.54, -0.26), [
 ], None)
 
 
-def _flatten(spec, unit: str = "m") -> Skeleton:
+def flatten_spec(spec, unit: str = "m") -> Skeleton:
     """Nested spec -> Skeleton in depth-first pre-order (children in listed order),
     the order a BVH file of it lists joints, so a written file reads back the same."""
     names, parents, offsets, end_parents, end_offsets = [], [], [], [], []
@@ -151,12 +151,12 @@ def _flatten(spec, unit: str = "m") -> Skeleton:
 
 def human_skeleton() -> Skeleton:
     """The built-in human: CMU's 31 joints in CMU order, metres, T-pose, ~1.75 m."""
-    return _flatten(_HUMAN)
+    return flatten_spec(_HUMAN)
 
 
 def dog_skeleton() -> Skeleton:
     """The built-in dog: 30 joints, metres, ~0.6 m at the withers, facing +Z."""
-    return _flatten(_DOG)
+    return flatten_spec(_DOG)
 
 
 CMU_NAMES = (
