@@ -45,6 +45,8 @@ class SceneCharacter:
 
     joint_map ``(J_mesh,)``: motion joint index for each mesh joint (by name);
     offset ``(3,)``: added to the root so two figures stand side by side;
+    retarget: the scene's ``retarget`` (clip path, animation, map path) when
+    ``motion`` is that clip retargeted onto this figure (kept for saving);
     placement: how its file's units and axes became Y up, metres
     (:class:`~morphplayer.core.units.Placement`), None if not recorded.
     """
@@ -54,6 +56,7 @@ class SceneCharacter:
     joint_map: np.ndarray | None = None
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     placement: object = None
+    retarget: tuple | None = None   # the scene's (clip, animation, map) this figure plays retargeted
 
 
 @dataclass(eq=False)
@@ -149,6 +152,7 @@ def _load_scene_file(path: Path) -> Scene:
             clip, anim, mp = c.retarget
             ch.motion = retarget_onto(ch.motion, f"{clip}#{anim}" if anim else str(clip), mp, spec.path,
                                       c.align_pose)
+            ch.retarget = c.retarget
     return Scene(spec.path, chars, dict(spec.camera or {}), spec.transition or None, spec.map)
 
 

@@ -629,6 +629,7 @@ def scene_files(app, path) -> list:
         al = align_info(s, key)
         if al is not None:
             c.align_pose = al["setting"]
+        c.retarget = getattr(ch, "retarget", None)   # a preview figure playing a retargeted clip
         chars[key] = c
     map_path = None
     m = mapping(s)

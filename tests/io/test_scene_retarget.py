@@ -130,3 +130,4 @@ def test_built_in_scenes_name_assets_but_nothing_outside(tmp_path):
         parse_scene(text, bad)
     with pytest.raises(InputError, match="absolute"):
         parse_scene(json.dumps({"version": 1, "a": {"motion": str(A / "dog.bvh")}}), bad)
+
