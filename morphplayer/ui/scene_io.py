@@ -484,7 +484,10 @@ def overlay_lines(session) -> list:
         what = names[0] if f_w <= 0 else names[1] if f_w >= 1 else f"{names[0]} -> {names[1]}"
         lines.append(f"{what}   w = {f_w:.2f}")
     elif getattr(session, "preview", False):
-        lines.append("preview: each character plays its own motion")
+        moved = [f"{display_name(session, c.key)} plays {Path(c.retarget[0]).name}"
+                 f"{'#' + c.retarget[1] if c.retarget[1] else ''} retargeted"
+                 for c in session.scene.characters if getattr(c, "retarget", None) is not None]
+        lines.append(f"preview: {'; '.join(moved)}" if moved else "preview: each character plays its own motion")
     return lines
 
 

@@ -31,3 +31,10 @@ def test_player_plays_and_saves_a_retarget_scene(make_ui, tmp_path):
     js = json.loads(out.read_text())
     assert js["b"]["retarget"] == DOG_ON_MAN["b"]["retarget"] and "retarget" not in js["a"]
     assert "map" not in js
+
+
+def test_overlay_says_which_figure_plays_a_retargeted_clip(make_ui):
+    ui, _ = make_ui((640, 360), scene=A / "scenes" / "dog-on-man.scene.json")
+    assert "preview: human plays dog.glb#Walk retargeted" in scene_io.overlay_lines(ui.app.session)
+    ui2, _ = make_ui((640, 360), scene=A / "dog.bvh")
+    assert "preview: each character plays its own motion" in scene_io.overlay_lines(ui2.app.session)
