@@ -119,6 +119,8 @@ def build_composite_plan(al: Alignment) -> CompositePlan | None:
                 continue  # many-to-one: the joint follows an average rotation, no one source bone
             if S.parents[sc[0]] == sa[0]:
                 continue  # the source bone is rigid: the transfer already follows it
+            if sc[0] == sa[0]:
+                continue  # one-to-many, both ends on one source joint: no source bone, both follow it
             if len(refs) == 1:
                 z, at_a = a, True
             elif tpath:

@@ -5,7 +5,11 @@ A :class:`Mapping` is plain data, as the JSON mapping file holds it
 ``twist`` degrees per target joint (about the target bone axis, applied after
 the automatic alignment), optional file hints ``source``/``target``.  Several
 pairs may share a target joint (many-to-one: its world rotation change is the
-normalised average of theirs); a joint in no pair has no correspondence.
+normalised average of theirs), or a source joint (one-to-many: each of its
+target joints follows its world rotation change, each from its own aligned
+rest, the paper's shark whose tail drives both of a man's legs); a joint in
+no pair has no correspondence.  A map read the other way round
+(:meth:`Mapping.reversed`) turns one-to-many into many-to-one and back.
 
 :func:`bind_mapping` is the build step (ozz style): it validates a mapping
 against two skeletons once and precomputes the index arrays the vectorised
@@ -18,8 +22,10 @@ mapping was read from a file:
 - unknown joint names (with the closest names suggested);
 - a map for other skeletons (most names unknown on a side; a swapped map is
   recognised as such);
-- a pair listed twice, or one source joint mapped to several target joints
-  (one-to-many);
+- a pair listed twice;
+- many-to-many: a pair whose source joint drives several target joints while
+  its target joint is driven by several source joints (neither an average nor
+  a copy, and the meta-skeleton has no one primary pair for it);
 - crossed ancestry: ``a`` an ancestor of ``b`` in the source while ``map(b)``
   is an ancestor of ``map(a)`` in the target (the meta-skeleton would be
   ambiguous);
@@ -84,12 +90,13 @@ class Mapping:
     def reversed(self) -> "Mapping":
         """The same correspondence read the other way (target -> source).
 
-        Only a one-to-one mapping reverses to a valid map; twist offsets are
+        One-to-many pairs become many-to-one and back; twist offsets are
         about the *target* bone axis and do not carry over, so they are dropped.
+        File lines are kept (the pairs are the file's, read the other way).
         """
         ap = {{"source": "target", "target": "source"}[k]: v for k, v in (self.align_pose or {}).items()}
         return Mapping(tuple((b, a) for a, b in self.pairs), {}, self.target, self.source,
-                       self.confidence, align_pose=ap or None)
+                       self.confidence, self.path, self.lines, align_pose=ap or None)
 
 
 def identity_mapping(source: Skeleton, target: Skeleton | None = None) -> Mapping:
@@ -116,8 +123,10 @@ class BoundMapping:
       its run's first pair (the sign reference of the quaternion average);
     - ``mapped_tgt (M,)``: mapped target joints, ascending (parents first);
     - ``tgt_src (T,)``: the first source joint of each target joint, -1 if none;
-    - ``src_tgt (J,)``: the target joint of each source joint, -1 if none;
+    - ``src_tgt (J,)``: the first (lowest) target joint of each source joint,
+      -1 if none (a one-to-many source drives several: :meth:`targets_of`);
     - ``tgt_count (T,)``: how many source joints drive each target joint;
+    - ``src_count (J,)``: how many target joints each source joint drives;
     - ``twist (T,)``: user twist offsets, radians.
     """
     mapping: Mapping
@@ -131,6 +140,7 @@ class BoundMapping:
     tgt_src: np.ndarray
     src_tgt: np.ndarray
     tgt_count: np.ndarray
+    src_count: np.ndarray
     twist: np.ndarray
     # Build results that depend on this binding alone (the alignment, the
     # transfer's tables): computed on first use, living as long as the binding.
@@ -145,14 +155,28 @@ class BoundMapping:
         """True if some target joint is driven by several source joints."""
         return bool(np.any(self.tgt_count > 1))
 
+    @property
+    def one_to_many(self) -> bool:
+        """True if some source joint drives several target joints."""
+        return bool(np.any(self.src_count > 1))
+
     def sources_of(self, t: int) -> np.ndarray:
         """Source joints driving target joint ``t`` (empty if unmapped)."""
         return self.src_idx[self.tgt_idx == t]
 
+    def targets_of(self, s: int) -> np.ndarray:
+        """Target joints driven by source joint ``s``, ascending (empty if unmapped)."""
+        return self.tgt_idx[self.src_idx == s]
+
     def kind(self, t: int) -> str:
-        """``"one-to-one"``, ``"many-to-one"`` or ``"none"`` for target joint ``t``."""
+        """``"one-to-one"``, ``"many-to-one"``, ``"one-to-many"`` (its source
+        joint drives other target joints too) or ``"none"`` for target joint ``t``."""
         c = int(self.tgt_count[t])
-        return "none" if c == 0 else ("one-to-one" if c == 1 else "many-to-one")
+        if c == 0:
+            return "none"
+        if c > 1:
+            return "many-to-one"
+        return "one-to-many" if self.src_count[self.tgt_src[t]] > 1 else "one-to-one"
 
     def named_pairs(self) -> list:
         """``[(source name, target name), ...]`` in bound (target) order."""
@@ -206,19 +230,25 @@ def bind_mapping(mapping: Mapping, source: Skeleton, target: Skeleton) -> BoundM
                 _fail(mapping, f"{_pair_label(mapping, k)}: {e.args[0]} in the {side} skeleton", k)
     src = np.array([source.index[a] for a, _ in mapping.pairs], np.int64)
     tgt = np.array([target.index[b] for _, b in mapping.pairs], np.int64)
-    # --- duplicates and one-to-many (first offending pair wins, in file order)
-    first_of_src: dict = {}
+    # --- duplicates and many-to-many (first offending pair wins, in file order)
     seen_pair: dict = {}
     for k, (s, t) in enumerate(zip(src.tolist(), tgt.tolist())):
         if (s, t) in seen_pair:
             _fail(mapping, f"{_pair_label(mapping, k)} repeats {_pair_label(mapping, seen_pair[(s, t)])}", k)
         seen_pair[(s, t)] = k
-        if s in first_of_src and tgt[first_of_src[s]] != t:
-            j = first_of_src[s]
-            _fail(mapping, f"one-to-many: {_pair_label(mapping, j)} and {_pair_label(mapping, k)} map source joint "
-                           f"{mapping.pairs[k][0]!r} to two target joints (a source joint drives one target joint; "
-                           f"several source joints may share one target)", k)
-        first_of_src.setdefault(s, k)
+    n_src = np.bincount(src, minlength=source.num_joints)
+    n_tgt = np.bincount(tgt, minlength=target.num_joints)
+    both = np.nonzero((n_src[src] > 1) & (n_tgt[tgt] > 1))[0]
+    if both.size:
+        k = int(both[0])
+        s, t = int(src[k]), int(tgt[k])
+        other_t = next(j for j in range(P) if src[j] == s and j != k)
+        other_s = next(j for j in range(P) if tgt[j] == t and j != k)
+        _fail(mapping, f"many-to-many: {_pair_label(mapping, k)}: source joint {mapping.pairs[k][0]!r} also "
+                       f"drives {mapping.pairs[other_t][1]!r} ({_pair_label(mapping, other_t)}) and target joint "
+                       f"{mapping.pairs[k][1]!r} is also driven by {mapping.pairs[other_s][0]!r} "
+                       f"({_pair_label(mapping, other_s)}); a source joint may drive several target joints, or "
+                       f"several source joints one target joint, not both in one group", k)
     # --- crossed ancestry, all pairs at once
     As = ancestor_matrix(source)[src[:, None], src[None, :]]  # (P, P): src p is ancestor of src q
     At = ancestor_matrix(target)[tgt[:, None], tgt[None, :]]
@@ -256,11 +286,14 @@ def bind_mapping(mapping: Mapping, source: Skeleton, target: Skeleton) -> BoundM
     group_first = starts[run_id]
     tgt_src = np.full(target.num_joints, -1, np.int64)
     tgt_src[tgt_s[starts]] = src_s[starts]
-    src_tgt = np.full(source.num_joints, -1, np.int64)
-    src_tgt[src_s] = tgt_s
+    src_tgt = np.full(source.num_joints, target.num_joints, np.int64)
+    np.minimum.at(src_tgt, src_s, tgt_s)  # each source joint's lowest target joint
+    src_tgt[src_tgt == target.num_joints] = -1
     count = np.bincount(tgt_s, minlength=target.num_joints).astype(np.int64)
+    scount = np.bincount(src_s, minlength=source.num_joints).astype(np.int64)
     arrays = dict(src_idx=src_s, tgt_idx=tgt_s, group_start=starts, group_first=group_first,
-                  mapped_tgt=tgt_s[starts], tgt_src=tgt_src, src_tgt=src_tgt, tgt_count=count, twist=twist)
+                  mapped_tgt=tgt_s[starts], tgt_src=tgt_src, src_tgt=src_tgt, tgt_count=count,
+                  src_count=scount, twist=twist)
     for a in arrays.values():
         a.setflags(write=False)
     return BoundMapping(mapping, source, target, **arrays)

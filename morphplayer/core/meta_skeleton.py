@@ -11,7 +11,8 @@ Meta joints
       only and shrinks away during the morph), one per B joint in none (kind
       ``"b"``: it grows in).
     Many-to-one pairs (several joints of one side -> one joint of the other,
-    e.g. a human's two legs -> a fish's tail): the *shallowest* joint of the
+    e.g. a human's two legs -> a fish's tail, or the fish's tail -> both legs,
+    a one-to-many map; either side may be the many): the *shallowest* joint of the
     many (ties: the lowest index, i.e. first in depth-first order) is the
     primary and pairs with the one; the others become one-side joints of
     their side (they keep their own motion on their side, follow their

@@ -9,7 +9,12 @@ target's *aligned* rest world rotation, :mod:`.alignment`): the source's world
 rotation change from its rest pose, applied to the aligned target.  Several
 source joints driving one target joint: the normalised, sign-aligned average
 of their candidates (averaging after the right-multiplication by ``Rt`` is the
-same as averaging the changes, since it preserves dot products).  Target
+same as averaging the changes, since it preserves dot products).  One source
+joint driving several target joints (one-to-many: a shark's tail on both of a
+man's legs): each of them follows that joint's world rotation change from its
+own aligned rest, ``W_t inv(Rt_t) = W_s inv(Rs_s)`` for each, exactly the
+formula above per pair; a target joint whose mapped parent has the same source
+joint keeps its aligned rest local rotation (both turn together).  Target
 joints in no pair keep their rest local rotation.  World rotations go back to
 local ones (``L_t = inv(W_parent) * W_t``).
 

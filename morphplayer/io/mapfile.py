@@ -7,7 +7,9 @@ Format::
      "twist": {"LeftHand": 90.0},
      "align_pose": {"source": "auto", "target": 12}}
 
-``pairs`` are ``[source joint, target joint]``; ``twist`` (optional) is degrees
+``pairs`` are ``[source joint, target joint]`` (a joint may be in several:
+one-to-many or many-to-one, :mod:`morphplayer.core.correspondence`, which
+refuses what does not bind, naming the pair's line); ``twist`` (optional) is degrees
 about the target bone axis; ``source``/``target`` (optional) say what the map
 was made for.  A ``confidence`` list parallel to ``pairs`` (written by
 automatic suggestion) is kept when present.  ``align_pose`` (optional): the

@@ -97,9 +97,12 @@ def test_reversed_map_is_recognised():
     assert "reversed" in _err(m, FISH, HUMAN)
 
 
-def test_one_to_many_and_duplicates_refused():
-    msg = _err(Mapping([["Hips", "Hips"], ["Spine", "Spine"], ["Spine", "Chest"]]))
-    assert "one-to-many" in msg and "pair 2 ['Spine', 'Spine']" in msg and "pair 3 ['Spine', 'Chest']" in msg
+def test_many_to_many_and_duplicates_refused():
+    # one-to-many alone binds (tests/core/test_one_to_many.py); a source joint on
+    # two targets, one of which another source drives too, is neither
+    msg = _err(Mapping([["Hips", "Hips"], ["Spine", "Spine"], ["Spine", "Chest"], ["Chest", "Chest"]]))
+    assert "many-to-many" in msg and "pair 3 ['Spine', 'Chest']" in msg and "pair 2 ['Spine', 'Spine']" in msg \
+        and "pair 4 ['Chest', 'Chest']" in msg
     msg = _err(Mapping([["Hips", "Hips"], ["Spine", "Spine"], ["Spine", "Spine"]]))
     assert "repeats" in msg and "pair 3" in msg and "pair 2" in msg
 
