@@ -9,7 +9,9 @@ our own and the shared test data in ``tests/data/labels/``.  Every ordered pair
 ``shared/tools/score_labels.py`` (imported, so the two cannot disagree):
 
 - a pair is right when the two joints' labels agree (the same label; both
-  spine_lower/spine/chest; legs onto a fish's or snake's tail);
+  spine_lower/spine/chest; legs onto a fish's or snake's tail), as written or
+  read the other way round (a fish's tail onto legs: issue 11's one-to-many;
+  the "one-way" column is score_labels' rule as written, the figure before);
 - required targets are the target joints whose label is a core label
   (pelvis, neck, head, limbs) that the source also has.
 
@@ -84,10 +86,17 @@ def pool_key(ks: str, kt: str) -> str:
     return "other"
 
 
-def score(sc, pairs, S, T):
-    """``(right, suggested, reached, required, wrong, missed)`` by score_labels' rule."""
+def score(sc, pairs, S, T, both_ways=True):
+    """``(right, suggested, reached, required, wrong, missed)`` by score_labels' rule,
+    read both ways where ``both_ways``: a pair is right when it is right as
+    written or in the map read the other way round (score_labels counts a man's
+    legs onto a fish's tail right, so a fish's tail onto a man's legs, the same
+    correspondence, is right too); ``both_ways=False``: score_labels' one-way rule."""
     ls, lt = S["labels"], T["labels"]
-    good = [p for p in pairs if p[0] in ls and p[1] in lt and sc.same(ls[p[0]], lt[p[1]], T["kind"])]
+
+    def ok(a, b):
+        return sc.same(ls[a], lt[b], T["kind"]) or (both_ways and sc.same(lt[b], ls[a], S["kind"]))
+    good = [p for p in pairs if p[0] in ls and p[1] in lt and ok(*p)]
     wrong = [(p[0], ls.get(p[0]), p[1], lt.get(p[1])) for p in pairs if p not in good]
     have = set(ls.values())
     need = [t for t, lab in lt.items() if lab in sc.CORE and lab in have]
@@ -122,6 +131,7 @@ def run(loaded, suggest, verbose=False, **kw):
             right, n, reached, need, wrong, missed = score(sc, pairs, S, T)
             rows.append({"source": sname, "target": tname, "kind": pool_key(S["kind"], T["kind"]),
                          "kinds": f"{S['kind']}->{T['kind']}", "right": right, "suggested": n,
+                         "right_one_way": score(sc, pairs, S, T, both_ways=False)[0],
                          "reached": reached, "required": need, "seconds": dt,
                          "ceiling": one_to_one_ceiling(sc, S, T),
                          "joints": (sm.skeleton.num_joints, tm.skeleton.num_joints),
@@ -139,7 +149,8 @@ def run(loaded, suggest, verbose=False, **kw):
 def summarise(rows):
     pools = {}
     for r in rows:
-        p = pools.setdefault(r["kind"], [0, 0, 0, 0, 0, 0])
+        p = pools.setdefault(r["kind"], [0, 0, 0, 0, 0, 0, 0])
+        p[6] += r.get("right_one_way", r["right"])
         p[0] += r["right"]
         p[1] += r["suggested"]
         p[2] += r["reached"]
@@ -148,7 +159,7 @@ def summarise(rows):
         p[5] += r["ceiling"]
     return {k: {"precision": v[0] / max(v[1], 1), "recall": v[2] / max(v[3], 1), "pairs": v[4],
                 "right": v[0], "suggested": v[1], "reached": v[2], "required": v[3],
-                "ceiling": v[5] / max(v[3], 1)}
+                "ceiling": v[5] / max(v[3], 1), "precision_one_way": v[6] / max(v[1], 1)}
             for k, v in sorted(pools.items())}
 
 
@@ -187,9 +198,10 @@ def main():
           f"{morph_valid_share(loaded, rows):.1%} of the maps build the morph's meta-skeleton")
     for name, err in failed:
         print(f"  not loaded: {name}: {err}")
-    print(f"{'pool':<22}{'pairs':>6}{'precision':>11}{'recall':>8}{'1:1 ceiling':>13}")
+    print(f"{'pool':<22}{'pairs':>6}{'precision':>11}{'recall':>8}{'1:1 ceiling':>13}{'one-way':>9}")
     for k, v in summarise(rows).items():
         print(f"{k:<22}{v['pairs']:>6}{v['precision']:>11.3f}{v['recall']:>8.3f}{v['ceiling']:>13.3f}"
+              f"{v['precision_one_way']:>9.3f}"
               f"   ({v['right']}/{v['suggested']} right, {v['reached']}/{v['required']} reached)")
     corpus_only = [r for r in rows if r["source"] in corpus_names and r["target"] in corpus_names]
     if len(corpus_only) < len(rows):
@@ -204,7 +216,8 @@ def main():
         print("fish, snakes, insects and others, by kind of pair:")
         for k, rs in sorted(kinds.items()):
             v = summarise(rs)["other"]
-            print(f"  {k:<24}{v['pairs']:>4}  precision {v['precision']:.3f} recall {v['recall']:.3f}")
+            print(f"  {k:<24}{v['pairs']:>4}  precision {v['precision']:.3f} recall {v['recall']:.3f}"
+                  f" (one-way precision {v['precision_one_way']:.3f})")
     per_file = {}
     for r in rows:
         for side in ("source", "target"):

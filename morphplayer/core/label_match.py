@@ -19,6 +19,17 @@ labels first: a neck joint before a clavicle), which is what a rigger does
 when one rig hangs its arms from the neck and the other from the chest.  For
 the morph (``for_morph``) the meta-skeleton's own check runs too, both ways.
 
+Legs onto a tail (the paper's shark on a man): when one body is legless
+(:attr:`.body_structure.BodyStructure.legless`: a fish, a snake) and has a
+midline tail chain, and the other has one pair of legs and no tail, each leg
+chain (thigh, shin, foot) is paired with the tail past its root joint (the
+hinge where it leaves the trunk, :func:`_tail_chain`) by place along it (arc
+length), both legs with the same tail joints: one-to-many from the
+tail's side, many-to-one from the legs'.  The repairs run on the left leg's
+pairs; the right leg's twins join after them (they hang from the same pairs,
+the legs being mirror images), so the rest of the map (fins onto arms, never
+onto feet: fins are arm-labelled) is made as before.
+
 Each pair gets a confidence (labels read off the limbs' structure are surer
 than labels of a chain position; agreeing names raise it, disagreeing names
 lower it) and a reason in words.  numpy (scipy for the digits' assignment).
@@ -39,6 +50,16 @@ _PAIRED = {
     "neck": (5, 0.7), "toe": (4, 0.7), "tail": (3, 0.65), "finger": (2, 0.6),
     "extra:hip": (1, 0.5), "extra:shoulder": (1, 0.5),
 }
+
+
+# Legs onto a legless body's tail: priority and base confidence (a chain place).
+_LEGS_ON_TAIL = (3, 0.6)  # a tail pair: any labelled pair it conflicts with is kept first
+
+
+def _tail_reason(sl, tl, a, b) -> str:
+    leg_bl, j = (sl, a) if sl.label[a] != "tail" else (tl, b)
+    sw = {1: "left ", -1: "right ", 0: ""}[int(leg_bl.side[j])]
+    return f"{sw}{leg_bl.label[j]} onto the legless body's tail (both legs on one tail, position along the chain)"
 
 
 def _confidence(structural: float, name_sim) -> float:
@@ -296,35 +317,112 @@ def _repair(pairs, prio, ps, pt, loose=frozenset()):
     return pairs, prio
 
 
-def _morph_valid(pairs, prio, A, B):
+def _morph_valid(pairs, prio, A, B, twin_of=None, with_roots=False):
     """Drop pairs until the morph's meta-skeleton can be built both ways
     (A into B and back: :func:`.meta_skeleton.meta_conflict`; an IK foot
     outside its leg's chain, a control root above pairs that the other rig
     nests differently): of the pairs a conflict names, the one of lowest
     priority, then the deeper in both rigs (every other pair when it names
-    none)."""
+    none).  ``twin_of``: ``{pair: its twin}`` (legs onto a tail: a pair and
+    the other leg's), dropped together so one leg never follows the tail
+    alone.  ``with_roots``: checked with the two roots paired where neither
+    is (as :func:`.morph_pairs.morph_mapping` pairs them).  Returns
+    ``(pairs, builds)``."""
     from .meta_skeleton import meta_conflict
     pairs, prio = list(pairs), list(prio)
+    twin_of = twin_of or {}
     for _ in range(len(pairs) + 1):
         # Both ways each round, so the map and its reverse lose the same pairs.
         if not pairs:
             break
-        there = meta_conflict(A, B, pairs)
-        back = meta_conflict(B, A, [(b, a) for a, b in pairs])
+        roots = [(0, 0)] if with_roots and all(a != 0 and b != 0 for a, b in pairs) else []
+        there = meta_conflict(A, B, pairs + roots)
+        back = meta_conflict(B, A, [(b, a) for a, b in pairs + roots])
         if there is None and back is None:
-            break
+            return pairs + roots, True
         named = set((there or ("", ()))[1]) | {(a, b) for b, a in (back or ("", ()))[1]}
         involved = [i for i, pq in enumerate(pairs) if pq in named] or list(range(len(pairs)))
         k = min(involved, key=lambda i: (prio[i], -(A.depth[pairs[i][0]] + B.depth[pairs[i][1]]),
                                          tuple(sorted((A.names[pairs[i][0]], B.names[pairs[i][1]])))))
-        del pairs[k]
-        del prio[k]
-    return pairs
+        gone = {pairs[k], twin_of.get(pairs[k])}
+        keep = [i for i, pq in enumerate(pairs) if pq not in gone]
+        pairs, prio = [pairs[i] for i in keep], [prio[i] for i in keep]
+    return pairs, False
+
+
+def _chain_place(st, chain):
+    """Where each joint of ``chain`` (root-first) sits along it in ``[0, 1)``:
+    arc length from its first joint, over the chain's length to its last
+    joint's tip (its own bone counted, so a one-joint chain is ``[0]``)."""
+    P = st.P
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P[chain], axis=0), axis=1))])
+    last = chain[-1]
+    tail = float(np.linalg.norm(st.tip[last] - P[last])) if st.has_tip[last] else 0.0
+    total = float(arc[-1]) + tail
+    return arc / total if total > 1e-12 else np.zeros(len(chain))
+
+
+def _leg_chains(bl: BodyLabels):
+    """``{side: [thigh, shin, foot]}`` of a body with one pair of legs and no
+    tail (the joints it has of those, root-first), else None."""
+    if bl.structure.legless or "tail" in bl.label:
+        return None
+    out = {}
+    for side in (1, -1):
+        chain = []
+        for lab in ("thigh", "shin", "foot"):
+            js = [j for j, (lb, sd) in enumerate(zip(bl.label, bl.side)) if lb == lab and sd == side]
+            if lab == "thigh" and len(js) != 1:
+                return None  # no legs, or more than one pair (a spider): not a pair of legs
+            if js:
+                chain.append(max(js, key=lambda j: len(bl.structure.subtree(j))))
+        out[side] = chain
+    return out
+
+
+def _tail_chain(bl: BodyLabels):
+    """The part of a legless body's midline tail (a fish, a snake) that legs
+    follow, root-first, else None: the tail past its root joint.  The root
+    joint is the hinge where the tail leaves the trunk, turning the whole tail
+    as a pelvis turns both legs (and a pelvis is no leg); the joints after it
+    are the tail proper, the fin the paper's legs follow."""
+    if not bl.structure.legless:
+        return None
+    tail = [j for j, (lb, sd) in enumerate(zip(bl.label, bl.side)) if lb == "tail" and sd == 0]
+    if len(tail) < 2 or set(tail) & set(bl.effectors):
+        return None  # one joint (an IK pole beside a coiled snake) or IK targets: not a chain to bend
+    anc = bl.skeleton.ancestors()
+    tail.sort(key=lambda j: bl.skeleton.depth[j])
+    if any(not anc[a, b] for a, b in zip(tail, tail[1:])):
+        return None  # a branching tail: no one chain for the legs to follow
+    return tail[1:]
+
+
+def _legs_onto_tail(sl: BodyLabels, tl: BodyLabels):
+    """``(pairs, twins)``: the left leg's pairs with the tail (as ``(source,
+    target)``), and ``{pair: right leg's pair}`` (module doc), or empty."""
+    for legs_bl, tail_bl, legs_are_source in ((sl, tl, True), (tl, sl, False)):
+        legs, tail = _leg_chains(legs_bl), _tail_chain(tail_bl)
+        if legs is None or tail is None:
+            continue
+        kt = _chain_place(tail_bl.structure, tail)
+        per_side = {}
+        for side, chain in legs.items():
+            kl = _chain_place(legs_bl.structure, chain)
+            C = np.abs(np.subtract.outer(kl, kt))
+            per_side[side] = [(chain[i], tail[k]) for i, k in _monotone(C, gap=0.2)]
+        flip = (lambda p: p) if legs_are_source else (lambda p: (p[1], p[0]))
+        right = {k: j for j, k in per_side[-1]}  # tail joint -> right leg joint
+        left = [flip(p) for p in per_side[1]]
+        twins = {flip((j, k)): flip((right[k], k)) for j, k in per_side[1] if k in right}
+        return left, twins
+    return [], {}
 
 
 def match_labels(sl: BodyLabels, tl: BodyLabels, for_morph: bool = False, min_confidence: float = 0.0):
     """``[(source joint, target joint, confidence, reason)]`` sorted by source
-    joint: a valid one-to-one map between two labelled skeletons (module doc).
+    joint: a valid map between two labelled skeletons (module doc), one-to-one
+    but for a legless body's tail on both legs of the other.
 
     ``for_morph``: also a map the morph's meta-skeleton accepts, both ways
     (pairs nest the same way in both rigs with no exception: a game rig's IK
@@ -333,6 +431,7 @@ def match_labels(sl: BodyLabels, tl: BodyLabels, for_morph: bool = False, min_co
     the map is valid as returned."""
     gs, gt = _groups(sl), _groups(tl)
     pairs, prio, conf, why = [], [], [], []
+    twins_info = {}
     ns, nt = sl.names, tl.names
     for key in sorted(set(gs) & set(gt), key=lambda k: -_PAIRED[k[0]][0]):
         lab, side = key
@@ -353,7 +452,18 @@ def match_labels(sl: BodyLabels, tl: BodyLabels, for_morph: bool = False, min_co
                                                 ("; names differ" if sim < 0 else ""))
             what = lab.split(":")[-1] + " helper" if lab.startswith("extra:") else lab.replace("_", " ")
             why.append(f"{sw}{what} on both ({how}){names_say}")
+    tail_pairs, twins = _legs_onto_tail(sl, tl)
+    for a, b in tail_pairs:
+        c = _confidence(_LEGS_ON_TAIL[1], None)
+        pairs.append((a, b))
+        prio.append(_LEGS_ON_TAIL[0])
+        conf.append(c)
+        why.append(_tail_reason(sl, tl, a, b))
+    for (a, b) in twins.values():
+        pairs_twin_info = (_confidence(_LEGS_ON_TAIL[1], None), _tail_reason(sl, tl, a, b))
+        twins_info[(a, b)] = pairs_twin_info
     info = {pq: (c, w) for pq, c, w in zip(pairs, conf, why)}
+    info.update(twins_info)
     keep = [i for i, c in enumerate(conf) if c >= min_confidence]
     pairs, prio, conf = [pairs[i] for i in keep], [prio[i] for i in keep], [conf[i] for i in keep]
     ps, pt = np.asarray(sl.skeleton.parents), np.asarray(tl.skeleton.parents)
@@ -363,8 +473,23 @@ def match_labels(sl: BodyLabels, tl: BodyLabels, for_morph: bool = False, min_co
     extra = [pq for pq in _extend_by_names(sl, tl, kept, ns, nt, info) if info[pq][0] >= min_confidence]
     if extra:  # (checked again: a helper both rigs name alike may nest differently below)
         kept, kept_prio = _repair(kept + extra, kept_prio + [0] * len(extra), ps, pt, loose)
+    # The right leg's twins of the left leg's pairs that were kept (module doc).
+    got = [(twins[pq], p) for pq, p in zip(kept, kept_prio) if pq in twins and info[twins[pq]][0] >= min_confidence]
+    kept, kept_prio = kept + [t for t, _ in got], kept_prio + [p for _, p in got]
     if for_morph:
-        kept = _morph_valid(kept, kept_prio, sl.skeleton, tl.skeleton)
+        # In the morph the tail on both legs moves the largest parts of the two
+        # bodies (the paper's shark into a man): its pairs weigh as the legs'.
+        twin_of = {**{p: q for p, q in twins.items()}, **{q: p for p, q in twins.items()}}
+        mprio = [_PAIRED["thigh"][0] if pq in twin_of else p for pq, p in zip(kept, kept_prio)]
+        mv, builds = _morph_valid(kept, mprio, sl.skeleton, tl.skeleton, twin_of)
+        if not builds:
+            # No map builds with the roots apart (two bodies each hanging from
+            # its own unpaired root, a fish's): pair the roots, as the morph would.
+            mv2, builds = _morph_valid(kept, mprio, sl.skeleton, tl.skeleton, twin_of, with_roots=True)
+            if builds:
+                mv = mv2
+                info.setdefault((0, 0), (0.5, "the two roots, the morph's common top (neither is paired)"))
+        kept = mv
     return sorted(((a, b, info[(a, b)][0], info[(a, b)][1]) for a, b in kept), key=lambda x: x[0])
 
 

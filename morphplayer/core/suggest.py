@@ -13,8 +13,10 @@ first and names only as a cue, so that two skeletons of different
 conventions and species meet in one vocabulary; joints whose labels agree are
 then paired side by side, chains by their place along the chain
 (:mod:`.label_match`), and the map is repaired into one the meta-skeleton
-accepts.  The result is a valid mapping: one-to-one, no crossed ancestry,
-each pair hanging from the same pair on both sides (IK effectors excepted).
+accepts.  The result is a valid mapping: one-to-one (but for a legless
+body's tail on both legs of the other, :mod:`.label_match`), no crossed
+ancestry, each pair hanging from the same pair on both sides (IK effectors
+excepted).
 numpy/scipy only.
 """
 from __future__ import annotations
