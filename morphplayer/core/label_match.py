@@ -477,10 +477,8 @@ def match_labels(sl: BodyLabels, tl: BodyLabels, for_morph: bool = False, min_co
     got = [(twins[pq], p) for pq, p in zip(kept, kept_prio) if pq in twins and info[twins[pq]][0] >= min_confidence]
     kept, kept_prio = kept + [t for t, _ in got], kept_prio + [p for _, p in got]
     if for_morph:
-        # In the morph the tail on both legs moves the largest parts of the two
-        # bodies (the paper's shark into a man): its pairs weigh as the legs'.
         twin_of = {**{p: q for p, q in twins.items()}, **{q: p for p, q in twins.items()}}
-        mprio = [_PAIRED["thigh"][0] if pq in twin_of else p for pq, p in zip(kept, kept_prio)]
+        mprio = kept_prio
         mv, builds = _morph_valid(kept, mprio, sl.skeleton, tl.skeleton, twin_of)
         if not builds:
             # No map builds with the roots apart (two bodies each hanging from

@@ -185,23 +185,38 @@ def _suggest(a, b, for_morph=False):
         a.skeleton, b.skeleton, source_motion=a, target_motion=b, for_morph=for_morph)))
 
 
-@pytest.mark.parametrize("for_morph", [False, True])
-def test_suggest_pairs_the_shark_tail_with_both_legs(for_morph):
+def test_suggest_pairs_the_shark_tail_with_both_legs():
     sh, man = _shark(), _man()
     ls, lm = _labels("corpus/labels/quaternius_shark.json"), _labels("own:cmu_02_01.json")
-    m = _suggest(sh, man, for_morph)
+    m = _suggest(sh, man)
     thighs = [t for t, lab in lm.items() if lab.endswith("_thigh")]
     assert len(thighs) == 2
     drivers = {a for a, b in m.pairs if b in thighs}
     assert len(drivers) == 1 and sum(b in thighs for _, b in m.pairs) == 2  # one joint, both thighs
     (d,) = drivers
-    assert ls[d] in ("tail", "spine") and bind_mapping(m, sh.skeleton, man.skeleton).one_to_many
-    # fins (arm-labelled) never go to feet or toes
-    for a, b in m.pairs:
-        assert not (ls[a].endswith("upper_arm") and lm[b].split("_", 1)[-1] in ("foot", "toe")), (a, b)
+    assert ls[d] == "tail" and bind_mapping(m, sh.skeleton, man.skeleton).one_to_many
     # man onto shark: the same pairs read the other way (legs onto the tail)
-    r = _suggest(man, sh, for_morph)
+    r = _suggest(man, sh)
     assert sorted(r.pairs) == sorted((b, a) for a, b in m.pairs)
+    assert bind_mapping(r, man.skeleton, sh.skeleton).many_to_one
+
+
+@pytest.mark.parametrize("for_morph", [False, True])
+def test_suggest_never_pairs_fins_with_feet_and_keeps_legs_together(for_morph):
+    sh, man = _shark(), _man()
+    ls, lm = _labels("corpus/labels/quaternius_shark.json"), _labels("own:cmu_02_01.json")
+    for m, (S, T) in ((_suggest(sh, man, for_morph), (ls, lm)), (_suggest(man, sh, for_morph), (lm, ls))):
+        for a, b in m.pairs:
+            la, lb = S[a].split("_", 1)[-1], T[b].split("_", 1)[-1]
+            assert not ({la, lb} & {"upper_arm", "forearm", "hand"} and {la, lb} & {"foot", "toe"}), (a, b)
+        legs = [p for p in m.pairs if {S[p[0]], T[p[1]]} & {"L_thigh", "R_thigh"}]
+        assert len(legs) in (0, 2)  # both legs or neither (twins are kept and dropped together)
+    if for_morph:  # the map builds the morph both ways as it is
+        from morphplayer.core.meta_skeleton import meta_conflict
+        m = _suggest(sh, man, True)
+        S, T = sh.skeleton, man.skeleton
+        ix = [(S.index[a], T.index[b]) for a, b in m.pairs]
+        assert meta_conflict(S, T, ix) is None and meta_conflict(T, S, [(b, a) for a, b in ix]) is None
 
 
 def test_shark_on_man_and_man_on_shark_retarget():
@@ -220,16 +235,29 @@ def test_shark_on_man_and_man_on_shark_retarget():
     assert bound.one_to_many
 
 
+def _fit_meta(bound, side):
+    """The meta-skeleton as ``transition`` and the player fit a map: leave out
+    the pair each refusal blames until it builds (player/session.py)."""
+    from morphplayer.core.meta_skeleton import MetaSkeletonError
+    from morphplayer.core.morph_pairs import without_pairs
+    while True:
+        try:
+            return bound, build_meta_skeleton(align(bound), side)
+        except MetaSkeletonError as e:
+            cut = next(p for p in e.drop if p in bound.mapping.pairs)
+            bound = bind_mapping(without_pairs(bound.mapping, [cut]), bound.source, bound.target)
+
+
 @pytest.mark.parametrize("shark_first", [True, False])
 def test_shark_man_morph_builds_and_plays(shark_first):
     sh, man = _shark(), _man()
     ma, mb = (sh, man) if shark_first else (man, sh)
-    m = _suggest(sh, man, for_morph=True)  # one map, written shark -> man, serves both ways
+    m = _suggest(sh, man)  # one map, written shark -> man, serves both ways
     bound, side = bind_for_morph(m, ma.skeleton, mb.skeleton)
     assert side == ("source" if shark_first else "target")
     kept, _ = morph_mapping(bound)
-    bound = bind_mapping(kept, bound.source, bound.target)
-    meta = build_meta_skeleton(align(bound), side)
+    bound, meta = _fit_meta(bind_mapping(kept, bound.source, bound.target), side)
+    assert {b for a, b in bound.mapping.pairs if a == "Tail"} == {"LeftUpLeg", "RightUpLeg"}  # kept
     # the tail pairs with one thigh; the other thigh is the man's own (it grows in / shrinks away)
     assert len(meta.demoted) >= 1
     thighs = [man.skeleton.joint(n) for n in ("LeftUpLeg", "RightUpLeg")]
@@ -276,8 +304,26 @@ def test_end_to_end_commands_shark_and_man_both_ways(tmp_path, capsys):
         assert m.num_frames > 1 and np.isfinite(m.local_rot).all()
     mf = tmp_path / "morph.json"
     assert main(["map", "suggest", str(shark), str(man), "-o", str(mf), "--for-morph"]) == 0
-    for a, b, name in ((shark, man, "s2m.bvh"), (man, shark, "m2s.bvh")):
-        out = tmp_path / name
-        assert main(["transition", str(a), str(b), "--map", str(mf), "-o", str(out), "--length", "0.4"]) == 0, \
-            capsys.readouterr().err
-        assert np.isfinite(read_bvh(out).local_rot).all()
+    for a, b, name in ((shark, man, "s2m"), (man, shark, "m2s")):
+        for k, mapf in enumerate((mp, mf)):  # the default map (fitted) and the --for-morph one
+            out = tmp_path / f"{name}{k}.bvh"
+            assert main(["transition", str(a), str(b), "--map", str(mapf), "-o", str(out), "--length", "0.4"]) \
+                == 0, capsys.readouterr().err
+            assert np.isfinite(read_bvh(out).local_rot).all()
+
+
+def test_the_rule_reads_structure_not_names():
+    """Every joint of both figures renamed to a number: the same pairs, by place."""
+    sh, man = _shark(), _man()
+
+    def anonymous(mo, tag):
+        S = mo.skeleton
+        A = Skeleton(tuple(f"{tag}{j}" for j in range(S.num_joints)), S.parents, S.offsets, S.rest_rot,
+                     S.end_parents, S.end_offsets, None, S.unit, S.scale_to_m)
+        return Motion(A, mo.fps, mo.local_rot, mo.root_pos, mo.local_pos)
+    ash, aman = anonymous(sh, "j"), anonymous(man, "k")
+    want = {(sh.skeleton.index[a], man.skeleton.index[b]) for a, b in _suggest(sh, man).pairs
+            if a == "Tail"}
+    got = {(ash.skeleton.index[a], aman.skeleton.index[b]) for a, b in _suggest(ash, aman).pairs
+           if a == f"j{sh.skeleton.index['Tail']}"}
+    assert got == want and len(got) == 2
