@@ -135,8 +135,9 @@ def test_one_tail_joint_drives_both_hips_exactly():
     # each from its own aligned rest: the two legs stay apart
     wp = motion_fk(out)[1]
     assert np.linalg.norm(wp[:, lu] - wp[:, ru], axis=-1).min() > 0.15
-    assert not build_retargeter(b, src).direct or np.abs(retarget(src, MAN, b, direct=False).local_rot
-                                                          - out.local_rot).max() < 1e-12
+    # the direct path (source local rotations through fixed 4x4 maps) takes one-to-many maps
+    assert build_retargeter(b, src).direct
+    assert np.abs(retarget(src, MAN, b, direct=False).local_rot - out.local_rot).max() < 1e-12
 
 
 def test_parent_and_child_on_one_source_joint_turn_together():
