@@ -306,7 +306,7 @@ def mapping(session):
 
 def check_mapping(session, m) -> None:
     """Raise the core's MappingError if ``m`` cannot be the session's map:
-    binding (names, one-to-many, crossed ancestry) and, for a morph, the
+    binding (names, many-to-many, crossed ancestry) and, for a morph, the
     meta-skeleton (pairs that nest differently) -- what ``set_map`` checks,
     without building the rig."""
     src, tgt = skeletons(session)
