@@ -15,7 +15,7 @@ import warnings
 from .errors import InputError
 
 # Subcommand modules, in the order --help lists them.
-COMMANDS = ["info", "map", "retarget", "transition", "render", "view", "demo"]
+COMMANDS = ["info", "map", "retarget", "transition", "render", "batch", "view", "demo"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from .character_options import add_options, check_align, notes_clause, per_input, placement_note
@@ -49,7 +50,25 @@ def _progress(args, msg):
         print(f"morphplayer: {msg}", file=sys.stderr, flush=True)
 
 
-def run(args) -> int:
+@dataclass(frozen=True)
+class Retargeted:
+    """What :func:`retarget_loaded` returns: ``motion`` in TARGET's own frame
+    (units, axes, offsets: what OUT holds), ``canonical`` the same in Y up,
+    metres on the canonical target skeleton (for drawing), the retargeter
+    (``scale``), and notes on the alignment poses chosen."""
+    motion: object
+    canonical: object
+    retargeter: object
+    notes: list
+
+
+def retarget_loaded(src, tgt, tgt_place, mapping, aligns, specs, say=None, map_name=None) -> Retargeted:
+    """Retarget loaded motion ``src`` onto loaded ``tgt`` (both Y up, metres,
+    from :func:`~morphplayer.io.load.load_placed`; ``tgt_place`` its placement)
+    through ``mapping`` (a :class:`~morphplayer.core.correspondence.Mapping`,
+    either column order).  ``aligns``: the two ``--align-pose`` settings (None:
+    the map's, else rest); ``specs``: the two input specs, for messages;
+    ``say(msg)``: progress.  Bad input raises InputError naming the file."""
     import numpy as np
 
     from ..core.correspondence import bind_either_way, bind_mapping
@@ -57,6 +76,54 @@ def run(args) -> int:
     from ..core.pose_choice import choose_align_pose
     from ..core.retarget import build_retargeter
     from ..core.units import from_canonical
+    from ..errors import InputError
+    from ..io.load import split_spec
+
+    say = say or (lambda msg: None)
+    if not (np.all(np.isfinite(src.local_rot)) and np.all(np.isfinite(src.root_pos))):
+        raise InputError(split_spec(specs[0])[0], "motion holds NaN or infinite values")
+    notes = []
+    # A map written the other way round ([target, source]) that binds once
+    # reversed says unambiguously which joints correspond: use it reversed,
+    # and say so.  A map bad both ways keeps its own error.
+    bound, side = bind_either_way(mapping, src.skeleton, tgt.skeleton, flip="map")
+    if side == "target":
+        mapping = bound.mapping
+        say(f"{map_name or 'the map'}: the map's columns are [target, source]; using it reversed")
+    # Alignment poses: the command line's, else the map's, else the rest poses.
+    from_map = dict(mapping.align_pose or {})
+    posed = []
+    for m, setting, role, spec in ((src, aligns[0], "source", specs[0]), (tgt, aligns[1], "target", specs[1])):
+        setting = setting if setting is not None else from_map.get(role, "rest")
+        try:
+            m2, frame, note = choose_align_pose(m, setting)
+        except ValueError as e:
+            raise InputError(split_spec(spec)[0], f"--align-pose: {e}") from None
+        if frame is not None:
+            notes.append(f"{role} {split_spec(spec)[0].name} aligns on {note}")
+        posed.append(m2)
+    if posed[0] is not src or posed[1] is not tgt:
+        src, tgt = posed
+        bound = bind_mapping(mapping, src.skeleton, tgt.skeleton)  # same names: binds as before
+    F = src.num_frames
+    r = build_retargeter(bound, src)
+    if F > CHUNK:
+        parts = []
+        for a in range(0, F, CHUNK):
+            b = min(F, a + CHUNK)
+            parts.append(r.pose(src.local_rot[a:b], src.root_pos[a:b],
+                                None if src.local_pos is None else src.local_pos[a:b]))
+            say(f"retarget: {b}/{F} frames ({100 * b // F}%)")
+        lr, rp = (np.concatenate([p[k] for p in parts]) for k in (0, 1))
+        lp = None if parts[0][2] is None else np.concatenate([p[2] for p in parts])
+    else:
+        lr, rp, lp = r.pose(src.local_rot, src.root_pos, src.local_pos)
+    canonical = Motion(tgt.skeleton, src.fps, lr, rp, lp, src.name)
+    # Back into TARGET's own frame and skeleton: its units, axes, offsets, rest pose.
+    return Retargeted(from_canonical(canonical, tgt_place), canonical, r, notes)
+
+
+def run(args) -> int:
     from ..errors import InputError
     from ..io.load import is_gltf, load_placed, split_spec
     from ..io.mapfile import read_mapfile
@@ -80,49 +147,12 @@ def run(args) -> int:
     # Said once the output is written: bad input gets one line, nothing else.
     notes = [n for n in (placement_note("MOTION", args.motion, src_place),
                          placement_note("TARGET", args.onto, tgt_place)) if n]
-    if not (np.all(np.isfinite(src.local_rot)) and np.all(np.isfinite(src.root_pos))):
-        raise InputError(split_spec(args.motion)[0], "motion holds NaN or infinite values")
     mapping = read_mapfile(args.map)
-    # A map written the other way round ([target, source]) that binds once
-    # reversed says unambiguously which joints correspond: use it reversed,
-    # and say so.  A map bad both ways keeps its own error.
-    bound, side = bind_either_way(mapping, src.skeleton, tgt.skeleton, flip="map")
-    if side == "target":
-        mapping = bound.mapping
-        _progress(args, f"{args.map}: the map's columns are [target, source]; using it reversed")
-    # Alignment poses: the command line's, else the map's, else the rest poses.
-    from_map = dict(mapping.align_pose or {})
-    posed = []
-    for m, setting, role, spec in ((src, aligns[0], "source", args.motion), (tgt, aligns[1], "target", args.onto)):
-        setting = setting if setting is not None else from_map.get(role, "rest")
-        try:
-            m2, frame, note = choose_align_pose(m, setting)
-        except ValueError as e:
-            raise InputError(split_spec(spec)[0], f"--align-pose: {e}") from None
-        if frame is not None:
-            notes.append(f"{role} {split_spec(spec)[0].name} aligns on {note}")
-        posed.append(m2)
-    if posed[0] is not src or posed[1] is not tgt:
-        src, tgt = posed
-        bound = bind_mapping(mapping, src.skeleton, tgt.skeleton)  # same names: binds as before
-    tgt_skel = tgt.skeleton
-
-    F = src.num_frames
     t0 = time.perf_counter()
-    r = build_retargeter(bound, src)
-    if F > CHUNK:
-        parts = []
-        for a in range(0, F, CHUNK):
-            b = min(F, a + CHUNK)
-            parts.append(r.pose(src.local_rot[a:b], src.root_pos[a:b],
-                                None if src.local_pos is None else src.local_pos[a:b]))
-            _progress(args, f"retarget: {b}/{F} frames ({100 * b // F}%)")
-        lr, rp = (np.concatenate([p[k] for p in parts]) for k in (0, 1))
-        lp = None if parts[0][2] is None else np.concatenate([p[2] for p in parts])
-    else:
-        lr, rp, lp = r.pose(src.local_rot, src.root_pos, src.local_pos)
-    # Back into TARGET's own frame and skeleton: its units, axes, offsets, rest pose.
-    motion = from_canonical(Motion(tgt_skel, src.fps, lr, rp, lp, src.name), tgt_place)
+    done = retarget_loaded(src, tgt, tgt_place, mapping, aligns, (args.motion, args.onto),
+                           say=lambda msg: _progress(args, msg), map_name=args.map)
+    motion, r, F = done.motion, done.retargeter, src.num_frames
+    notes += done.notes
     tgt_skel = motion.skeleton
     dt = time.perf_counter() - t0
     if F > CHUNK:
