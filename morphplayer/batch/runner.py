@@ -45,7 +45,7 @@ def _lock(folder: Path):
     except ImportError:   # not POSIX: no lock
         yield
         return
-    f = open(folder / ".batch.lock", "w")
+    f = open(folder / ".batch.lock", "a")   # "a": the lock file itself stays as it was
     try:
         try:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -79,14 +79,15 @@ def _client(scheduler, workers: int, threads: bool):
         finally:
             client.close()
         return
-    dash = ":0" if importlib.util.find_spec("bokeh") else None
+    # A free port, not 8787: several batches (or a notebook) may run at once.
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=not threads,
-                      dashboard_address=dash) as cluster, Client(cluster) as client:
+                      dashboard_address=":0") as cluster, Client(cluster) as client:
         yield client
 
 
 def _dashboard(client) -> str | None:
-    if importlib.util.find_spec("bokeh") is None and client.scheduler_info().get("services", {}).get("dashboard") is None:
+    # Without bokeh the scheduler's HTTP port serves only /health, /metrics...
+    if importlib.util.find_spec("bokeh") is None:
         return None
     try:
         return client.dashboard_link
@@ -155,7 +156,8 @@ def _run_on(client, todo, tasks, skipped, records, manifest, meta, quiet, stream
     by_key = {f.key: t for f, t in zip(futures, todo)}
     from tqdm import tqdm
     with tqdm(total=len(tasks), initial=len(skipped), unit="task", file=stream, disable=quiet,
-              dynamic_ncols=True, smoothing=0.1) as bar:
+              dynamic_ncols=True, smoothing=0.1,
+              mininterval=0.1 if getattr(stream, "isatty", lambda: False)() else 10.0) as bar:
         for fut in as_completed(futures):
             t = by_key[fut.key]
             try:
