@@ -3,8 +3,10 @@
 A record is what :func:`~.worker.run_task` returned (``id``, ``key``,
 ``status``, ``outputs`` with their sizes and SHA-256, ``error``, ``golden``,
 ``seconds``, ``worker``).  Only the driver writes it, appending one line per
-task as it finishes (flushed and fsync'd), so a run killed at any moment
-loses at most the tasks in flight.  A line cut short by the kill is dropped
+task as it finishes, flushed to the OS at once (a killed driver loses
+nothing written) and fsync'd at most every :data:`SYNC_EVERY` seconds (an
+fsync per record would cap the driver at ~200 tasks/s; a machine crash
+loses at most that last second, whose tasks simply run again).  A line cut short by the kill is dropped
 when the next run opens the manifest, which first rewrites it atomically
 with the last record of each task (so appends never follow a torn line).
 
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 import json
 import os
+import time
 from pathlib import Path
 
 from ..errors import atomic_write
@@ -24,6 +27,7 @@ from ..errors import atomic_write
 __all__ = ["Manifest", "MANIFEST"]
 
 MANIFEST = "manifest.jsonl"
+SYNC_EVERY = 1.0   # seconds between fsyncs of the manifest
 
 
 class Manifest:
@@ -44,6 +48,7 @@ class Manifest:
                         self.dropped += 1
             self._rewrite()
         self._f = None
+        self._synced = 0.0
 
     def _rewrite(self) -> None:
         with atomic_write(self.path, "w") as f:
@@ -68,16 +73,21 @@ class Manifest:
         return rec
 
     def append(self, rec: dict) -> None:
-        """Record a finished task, durably, before the next one is counted."""
+        """Record a finished task (see the module docstring on durability)."""
         if self._f is None:
             self.folder.mkdir(parents=True, exist_ok=True)
             self._f = open(self.path, "a", encoding="utf-8")
         self._f.write(json.dumps(rec, sort_keys=True) + "\n")
         self._f.flush()
-        os.fsync(self._f.fileno())
+        now = time.monotonic()
+        if now - self._synced >= SYNC_EVERY:
+            os.fsync(self._f.fileno())
+            self._synced = now
         self.records[rec["id"]] = rec
 
     def close(self) -> None:
         if self._f is not None:
+            self._f.flush()
+            os.fsync(self._f.fileno())
             self._f.close()
             self._f = None

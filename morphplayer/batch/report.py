@@ -3,7 +3,8 @@
 summary.json::
 
     {"tasks": N, "ok": n, "failed": n, "golden_differs": n, "skipped": n,
-     "ran": n, "seconds": s, "tasks_per_second": r, "workers": w,
+     "ran": n, "seconds": s, "startup_seconds": s (cluster start),
+     "tasks_per_second": r (from submission to the last result), "workers": w,
      "scheduler": "tcp://...", "dashboard": URL | null,
      "failures": [{"id", "error"}], "golden_failures": [{"id", "message"}],
      "results": [{"id", "kind", "a", "b", "status", "error", "golden",

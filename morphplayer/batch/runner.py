@@ -22,7 +22,7 @@ from ..errors import InputError, output_folder
 from .manifest import Manifest
 from .report import summary_doc, write_index, write_summary
 from .tasks import FileHashes, expand
-from .worker import BatchPlugin, PLUGIN_NAME, one_line, run_task
+from .worker import BatchPlugin, PLUGIN_NAME, one_line, run_tasks
 
 __all__ = ["run_batch", "BatchResult"]
 
@@ -101,9 +101,15 @@ def _say(stream, quiet, msg):
 
 
 def run_batch(job, scheduler: str | None = None, workers: int = 2, threads: bool = False,
-              quiet: bool = False, retry_failed: bool = False, stream=None) -> BatchResult:
+              quiet: bool = False, retry_failed: bool = False, stream=None, group: int = 1) -> BatchResult:
     """Run every task of ``job`` not done already; write the manifest,
-    ``summary.json`` and ``index.html`` in ``job.out``; return the summary."""
+    ``summary.json`` and ``index.html`` in ``job.out``; return the summary.
+
+    ``group``: tasks per Dask task (1: one each).  On a large cluster the
+    scheduler's cost per task is the limit (BENCHMARKS.md); groups divide it,
+    at the price of coarser balancing and of a killed run redoing a group."""
+    if not 1 <= int(group) <= 10_000:
+        raise InputError("--group", f"{group} tasks per group is outside 1 .. 10000")
     stream = stream or sys.stderr
     t_start = time.perf_counter()
     out = output_folder(job.out)
@@ -123,14 +129,14 @@ def run_batch(job, scheduler: str | None = None, workers: int = 2, threads: bool
         if todo:
             try:
                 with _client(scheduler, workers, threads) as client:
-                    _run_on(client, todo, tasks, skipped, records, manifest, meta, quiet, stream)
+                    _run_on(client, todo, tasks, skipped, records, manifest, meta, quiet, stream, t_run, group)
             finally:
                 manifest.close()
         elif not quiet:
             _say(stream, quiet, f"all {len(tasks)} tasks are done already (manifest {manifest.path})")
-        run_s = time.perf_counter() - t_run
-        meta.update(seconds=round(time.perf_counter() - t_start, 3),
-                    tasks_per_second=round(len(todo) / run_s, 4) if todo and run_s > 0 else None)
+        meta.update(seconds=round(time.perf_counter() - t_start, 3))
+        meta.setdefault("startup_seconds", None)
+        meta.setdefault("tasks_per_second", None)
         doc = BatchResult(summary_doc(tasks, records, skipped, meta))
         write_summary(out, doc)
         index = write_index(out, doc)
@@ -144,7 +150,7 @@ def run_batch(job, scheduler: str | None = None, workers: int = 2, threads: bool
     return doc
 
 
-def _run_on(client, todo, tasks, skipped, records, manifest, meta, quiet, stream):
+def _run_on(client, todo, tasks, skipped, records, manifest, meta, quiet, stream, t_run, group):
     from distributed import as_completed
     client.register_plugin(BatchPlugin(), name=PLUGIN_NAME)
     info = client.scheduler_info()
@@ -152,22 +158,31 @@ def _run_on(client, todo, tasks, skipped, records, manifest, meta, quiet, stream
     _say(stream, quiet, f"{len(todo)} of {len(tasks)} tasks to run on {meta['workers']} workers "
                         f"({meta['scheduler']}); dashboard: "
                         + (meta["dashboard"] or "off (pip install bokeh to have one)"))
-    futures = client.map(run_task, todo, key=[f"morphplayer-{t.id}-{t.key[:12]}" for t in todo], pure=False)
-    by_key = {f.key: t for f, t in zip(futures, todo)}
+    t_submit = time.perf_counter()
+    meta["startup_seconds"] = round(t_submit - t_run, 3)   # cluster start, plugin setup
+    # Groups of `group` tasks in job order (a clip's targets together: the
+    # worker's cache loads the clip once); the scheduler sees one task a group.
+    groups = [todo[k:k + group] for k in range(0, len(todo), group)]
+    futures = client.map(run_tasks, groups, pure=False,
+                         key=[f"morphplayer-{g[0].id}-{g[0].key[:12]}-{len(g)}" for g in groups])
+    by_key = {f.key: g for f, g in zip(futures, groups)}
     from tqdm import tqdm
     with tqdm(total=len(tasks), initial=len(skipped), unit="task", file=stream, disable=quiet,
               dynamic_ncols=True, smoothing=0.1,
               mininterval=0.1 if getattr(stream, "isatty", lambda: False)() else 10.0) as bar:
         for fut in as_completed(futures):
-            t = by_key[fut.key]
+            g = by_key[fut.key]
             try:
-                rec = fut.result()
+                recs = fut.result()
             except Exception as e:  # noqa: BLE001 -- the worker died on it (KilledWorker) or could not run it
-                rec = {"id": t.id, "key": t.key, "kind": t.kind, "status": "failed", "outputs": [],
-                       "error": one_line(e), "golden": None, "seconds": None, "worker": None}
-            manifest.append(rec)
-            records[t.id] = rec
-            bar.update(1)
-            if rec["status"] != "ok":
-                bar.write(f"morphplayer: failed {t.id}: {rec['error']}", file=stream)
+                recs = [{"id": t.id, "key": t.key, "kind": t.kind, "status": "failed", "outputs": [],
+                         "error": one_line(e), "golden": None, "seconds": None, "worker": None} for t in g]
+            for t, rec in zip(g, recs):
+                manifest.append(rec)
+                records[t.id] = rec
+                if rec["status"] != "ok":
+                    bar.write(f"morphplayer: failed {t.id}: {rec['error']}", file=stream)
+            bar.update(len(g))
             fut.release()
+    # Throughput of the tasks themselves (from submission): what scales with workers.
+    meta["tasks_per_second"] = round(len(todo) / max(time.perf_counter() - t_submit, 1e-9), 4)

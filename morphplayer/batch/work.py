@@ -26,7 +26,7 @@ import numpy as np
 
 from ..errors import InputError, output_folder
 
-__all__ = ["run_retarget", "run_transition", "compare_golden", "BVH_TOL"]
+__all__ = ["run_retarget", "run_transition", "compare_golden", "suggested_map", "BVH_TOL"]
 
 BVH_TOL = 1e-4   # of the figure's size; 6-decimal BVH text rounds at ~1e-6 of it
 SHEET = "contact_sheet.png"
@@ -39,7 +39,8 @@ def _opts(task):
             check_align(per_input(o["align_pose"], 2, "align_pose")))
 
 
-def _suggested(src, tgt, a, b, for_morph: bool):
+def suggested_map(src, tgt, a, b, for_morph: bool):
+    """The suggested map of ``src`` onto ``tgt`` (what ``map suggest`` writes), as a Mapping."""
     from ..core.correspondence import Mapping
     from ..core.suggest import suggest_mapping
     pairs = suggest_mapping(src.skeleton, tgt.skeleton, source_motion=src, target_motion=tgt, for_morph=for_morph)
@@ -69,7 +70,7 @@ def run_retarget(state, task, written: list):
     tgt, asset, tgt_place, mesh = state.load(task.b, units[1], ups[1])
     folder = output_folder(task.folder)
     if task.map == "suggest":
-        mapping = _suggested(src, tgt, task.a, task.b, for_morph=False)
+        mapping = suggested_map(src, tgt, task.a, task.b, for_morph=False)
         _write_map(folder, mapping, written)
     else:
         mapping = read_mapfile(task.map)
@@ -115,7 +116,7 @@ def run_transition(state, task, written: list):
     if map_path == "suggest":
         ma = state.load(task.a, units[0], ups[0])[0]
         mb = state.load(task.b, units[1], ups[1])[0]
-        map_path = str(_write_map(folder, _suggested(ma, mb, task.a, task.b, for_morph=True), written))
+        map_path = str(_write_map(folder, suggested_map(ma, mb, task.a, task.b, for_morph=True), written))
     out = folder / "transition.bvh"
     o = task.options
     argv = ["transition", task.a, task.b, "--map", map_path, "-o", str(out), "--quiet",

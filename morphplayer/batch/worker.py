@@ -22,7 +22,7 @@ from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["WorkerState", "BatchPlugin", "run_task", "PLUGIN_NAME"]
+__all__ = ["WorkerState", "BatchPlugin", "run_task", "run_tasks", "PLUGIN_NAME"]
 
 PLUGIN_NAME = "morphplayer-batch"
 
@@ -95,6 +95,12 @@ class BatchPlugin(_Base):
 
     def setup(self, worker):
         self.state = WorkerState()
+        # Import the task's code now, while the cluster starts, rather than
+        # on each worker's first task (seconds on a cold disk).
+        from . import sheet, work  # noqa: F401
+        from ..commands import retarget, transition  # noqa: F401
+        from ..core import suggest  # noqa: F401
+        from ..io import bvh, gltf_append  # noqa: F401
 
     def teardown(self, worker):
         self.state.close()
@@ -146,3 +152,9 @@ def run_task(task, state: WorkerState | None = None) -> dict:
             Path(p).unlink(missing_ok=True)
     res["seconds"] = round(time.perf_counter() - t0, 4)
     return res
+
+
+def run_tasks(tasks, state: WorkerState | None = None) -> list:
+    """:func:`run_task` on each of ``tasks`` in turn (a group: one Dask task)."""
+    state = state or _state()
+    return [run_task(t, state) for t in tasks]

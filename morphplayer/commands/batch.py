@@ -32,6 +32,8 @@ def register(sub):
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="local workers (default: the CPU count, at most 8)")
     p.add_argument("--threads", action="store_true", help="local workers as threads of this process")
+    p.add_argument("--group", type=int, default=1, metavar="K",
+                   help="pairs per Dask task (default 1); on a large cluster K > 1 spares the scheduler")
     p.add_argument("--retry-failed", action="store_true", help="rerun tasks that failed before on the same input")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
     p.add_argument("--units", metavar="U[,U]", help="as for retarget (SOURCE,TARGET)")
@@ -79,5 +81,5 @@ def run(args) -> int:
     job = job_from_dict(doc, base, path, text)
     workers = args.workers or max(1, min(8, os.cpu_count() or 1))
     res = run_batch(job, scheduler=args.scheduler, workers=workers, threads=args.threads, quiet=args.quiet,
-                    retry_failed=args.retry_failed)
+                    retry_failed=args.retry_failed, group=args.group)
     return res.exit_code

@@ -168,7 +168,7 @@ def test_rerun_does_nothing(first_run):
     assert time.perf_counter() - t0 < 30
 
 
-def test_golden_comparison_on_thread_workers(first_run, tmp_path):
+def test_golden_comparison_on_grouped_thread_workers(first_run, tmp_path):
     d, doc, _, _ = first_run
     golden = tmp_path / "golden"
     shutil.copytree(d / "out", golden)
@@ -177,7 +177,8 @@ def test_golden_comparison_on_thread_workers(first_run, tmp_path):
                 golden / "02_03__makehuman_mhx_walk1" / "contact_sheet.png")
     doc2 = {**doc, "sources": doc["sources"][:2], "transitions": [], "out": str(tmp_path / "out"),
             "golden": str(golden)}
-    res = run_batch(job_from_dict(doc2, tmp_path), workers=2, threads=True, quiet=True)
+    # groups of 3 pairs a Dask task: the same files (the golden is the ungrouped run)
+    res = run_batch(job_from_dict(doc2, tmp_path), workers=2, threads=True, quiet=True, group=3)
     assert res["ok"] == 4 and res["failed"] == 0
     assert [g["id"] for g in res["golden_failures"]] == ["02_03__makehuman_mhx_walk1"]
     assert "contact_sheet.png" in res["golden_failures"][0]["message"] and res.exit_code == 1
@@ -212,9 +213,9 @@ def test_killed_run_resumes(tmp_path):
         proc.stderr.close()
     done = [json.loads(l)["id"] for l in manifest.read_text().splitlines() if l.endswith("}")]
     assert 1 <= len(done) < 8
-    r = subprocess.run([sys.executable, "-m", "morphplayer", "batch", str(tmp_path / "job.json"),
-                        "--workers", "2", "-q"], env=env, capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
+    # resumed here, on thread workers (quicker to start than a second subprocess)
+    res = run_batch(job_from_dict(job, tmp_path), workers=2, threads=True, quiet=True)
+    assert res.exit_code == 0, res["failures"]
     s = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert (s["ok"], s["skipped"], s["ran"]) == (8, len(done), 8 - len(done))
     assert {x["id"] for x in s["results"] if x["skipped"]} == set(done)
