@@ -61,7 +61,9 @@ def dask_overhead(n: int = 2000) -> dict:
     time, and the CPU time of this process, which holds the scheduler (and the
     client): what one scheduler core spends per task."""
     from distributed import Client, LocalCluster
-    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=":0") as c, Client(c) as client:
+    import logging
+    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=":0",
+                      silence_logs=logging.CRITICAL) as c, Client(c) as client:
         client.gather(client.map(_noop, range(50), pure=False))       # warm
         t0, c0 = time.perf_counter(), time.process_time()
         client.gather(client.map(_noop, range(n), pure=False))
@@ -120,7 +122,7 @@ def stages(tmp: Path, clips) -> dict:
         r = run_task(t, state)
         assert r["status"] == "ok", r["error"]
         total.append(r["seconds"])
-        read.append(sum(Path(s.split("#")[0]).stat().st_size for s in (t.a, t.b)))
+        read.append(Path(t.a.split("#")[0]).stat().st_size)   # the target: once per worker (cached)
         wrote.append(sum(o["bytes"] for o in r["outputs"]))
     # the stages of one representative pair, timed apart
     from morphplayer.batch.sheet import motion_scene, render_sheet
@@ -155,15 +157,15 @@ def project(tp: dict, over: dict, nodes: int = 100, cores: int = 32) -> list:
     task_s = over["stages"]["task_s_mean"]
     demand = workers / task_s                                    # tasks/s the workers could do
     sched = 1e3 / over["dask"]["scheduler_cpu_ms"]               # one scheduler core, busy only with us
-    driver = 1e3 / (over["driver"]["manifest_append_ms"] + over["driver"]["expand_and_hash_ms_per_task"])
+    driver = 1e3 / over["driver"]["manifest_append_ms"]          # hashing is done before the run
     io = over["stages"]["bytes_read"] + over["stages"]["bytes_written"]
     rows = [("workers' demand", demand, f"{workers} workers / {task_s:.3g} s per task"),
             ("Dask scheduler, 1 pair a task", sched,
              f"1 / {over['dask']['scheduler_cpu_ms']:.3g} ms scheduler+client CPU per task (measured)"),
             (f"Dask scheduler, --group {GROUP}", GROUP * sched, f"{GROUP} pairs per Dask task"),
-            ("driver (manifest fsync + hashing)", driver,
-             f"1 / ({over['driver']['manifest_append_ms']:.3g} + {over['driver']['expand_and_hash_ms_per_task']:.3g}) ms"),
-            ("shared file system at 1 GB/s", 1e9 / io, f"{io / 1e6:.2f} MB read + written per task"),
+            ("driver's manifest", driver, f"1 / {over['driver']['manifest_append_ms']:.3g} ms a record "
+             f"(hashing before the run: {over['driver']['expand_and_hash_ms_per_task'] * 100:.0f} s for 100k pairs)"),
+            ("shared file system at 1 GB/s", 1e9 / io, f"{io / 1e6:.2f} MB read (the clip) + written per task"),
             ("EGL contexts", float("inf"), "one per worker for its life: "
              f"{over['gl']['context_ms']:.0f} ms once, never per task")]
     return rows

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib.util
+import logging
 import sys
 import time
 from pathlib import Path
@@ -80,8 +81,11 @@ def _client(scheduler, workers: int, threads: bool):
             client.close()
         return
     # A free port, not 8787: several batches (or a notebook) may run at once.
+    # Workers' own logs stay quiet: a task's failure comes back as its record
+    # (a worker that dies on one as KilledWorker), and at shutdown a worker
+    # may log a heartbeat to the closed scheduler as an ERROR with traceback.
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=not threads,
-                      dashboard_address=":0") as cluster, Client(cluster) as client:
+                      dashboard_address=":0", silence_logs=logging.CRITICAL) as cluster, Client(cluster) as client:
         yield client
 
 

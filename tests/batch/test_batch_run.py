@@ -220,3 +220,17 @@ def test_killed_run_resumes(tmp_path):
     assert (s["ok"], s["skipped"], s["ran"]) == (8, len(done), 8 - len(done))
     assert {x["id"] for x in s["results"] if x["skipped"]} == set(done)
     assert not list((tmp_path / "out").rglob("*.tmp"))
+
+
+def test_flags_instead_of_a_job_file(first_run, tmp_path, monkeypatch):
+    """The command line alone makes the same job (paths relative to the current folder)."""
+    d, _, _, _ = first_run
+    monkeypatch.chdir(data_file("bvh/09_01.bvh").parent)
+    rc = main(["batch", "--sources", "09_*.bvh", "--targets", str(data_file("corpus/files/makehuman_mhx_walk1.bvh")),
+               "--outputs", "bvh", "-o", str(tmp_path / "out"), "--workers", "1", "--threads", "-q"])
+    assert rc == 0
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert [r["id"] for r in s["results"]] == ["09_01__makehuman_mhx_walk1"] and s["ok"] == 1
+    name = "09_01__makehuman_mhx_walk1/retarget.bvh"
+    assert (tmp_path / "out" / name).read_bytes() == (d / "out" / name).read_bytes()
+    assert main(["batch", "--sources", "*.nothing", "--targets", "09_01.bvh", "-o", str(tmp_path / "o2")]) == 2
