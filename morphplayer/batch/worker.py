@@ -16,6 +16,7 @@ clip fails its own tasks and the batch goes on.
 from __future__ import annotations
 
 import os
+import socket
 import time
 from collections import OrderedDict
 from pathlib import Path
@@ -139,7 +140,7 @@ def run_task(task, state: WorkerState | None = None) -> dict:
     t0 = time.perf_counter()
     folder = Path(task.folder)
     res = {"id": task.id, "key": task.key, "kind": task.kind, "status": "ok", "outputs": [], "error": None,
-           "golden": None, "notes": [], "worker": f"{os.uname().nodename}:{os.getpid()}"}
+           "golden": None, "notes": [], "worker": f"{socket.gethostname()}:{os.getpid()}"}
     written = []
     try:
         fn = run_retarget if task.kind == "retarget" else run_transition

@@ -234,3 +234,17 @@ def test_flags_instead_of_a_job_file(first_run, tmp_path, monkeypatch):
     name = "09_01__makehuman_mhx_walk1/retarget.bvh"
     assert (tmp_path / "out" / name).read_bytes() == (d / "out" / name).read_bytes()
     assert main(["batch", "--sources", "*.nothing", "--targets", "09_01.bvh", "-o", str(tmp_path / "o2")]) == 2
+
+
+def test_a_running_cluster_through_scheduler(first_run, tmp_path):
+    """--scheduler: the same job on a cluster started elsewhere (here, thread
+    workers of this process), with no code change."""
+    from distributed import LocalCluster
+    d, doc, _, _ = first_run
+    with LocalCluster(n_workers=1, processes=False, threads_per_worker=1, dashboard_address=":0") as cluster:
+        res = run_batch(job_from_dict({**doc, "sources": doc["sources"][:1], "targets": doc["targets"][1:],
+                                       "transitions": [], "outputs": ["bvh"], "out": str(tmp_path / "out")}, tmp_path),
+                        scheduler=cluster.scheduler_address, quiet=True)
+    assert res["scheduler"] == cluster.scheduler_address and res["workers"] == 1 and res["ok"] == 1
+    name = "09_01__makehuman_mhx_walk1/retarget.bvh"
+    assert (tmp_path / "out" / name).read_bytes() == (d / "out" / name).read_bytes()
