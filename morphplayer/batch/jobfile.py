@@ -38,6 +38,9 @@ __all__ = ["OUTPUT_KINDS", "Job", "read_job", "read_job_doc", "job_from_dict", "
 OUTPUT_KINDS = ("bvh", "glb", "sheet", "mp4")
 KEYS = {"out", "sources", "targets", "map", "outputs", "transitions", "golden", "size", "mp4_fps",
         "units", "up", "align_pose", "sheet_frames"}
+FLAGS = {"out": "-o", "sources": "--sources", "targets": "--targets", "map": "--map", "outputs": "--outputs",
+         "transitions": "--transition", "golden": "--golden", "size": "--size", "units": "--units", "up": "--up",
+         "align_pose": "--align-pose"}
 
 
 @dataclass
@@ -147,7 +150,8 @@ def job_from_dict(doc, base, path=None, text: str = "") -> Job:
     """A :class:`Job` from a parsed document; relative paths resolve against
     ``base``; ``path``/``text`` (the job file) name errors and their lines."""
     from ..commands.render import parse_size
-    where = path if path is not None else "job"
+    where = path if path is not None else "morphplayer batch"
+    at = lambda key: where if path is not None else FLAGS.get(key, where)   # no file: name the flag
     base = Path(base)
     if not isinstance(doc, dict):
         raise InputError(where, "a job is a mapping of keys (out, sources, targets, ...)")
@@ -165,8 +169,8 @@ def job_from_dict(doc, base, path=None, text: str = "") -> Job:
     if bad or not outputs:
         raise InputError(where, f"outputs must be some of {', '.join(OUTPUT_KINDS)}, not {bad or outputs}",
                          ln("outputs"))
-    sources = _spec_list(doc.get("sources", []), base, where, ln("sources")) if doc.get("sources") else []
-    targets = _spec_list(doc.get("targets", []), base, where, ln("targets")) if doc.get("targets") else []
+    sources = _spec_list(doc.get("sources", []), base, at("sources"), ln("sources")) if doc.get("sources") else []
+    targets = _spec_list(doc.get("targets", []), base, at("targets"), ln("targets")) if doc.get("targets") else []
     if bool(sources) != bool(targets):
         raise InputError(where, "give both sources and targets (or neither, with transitions only)",
                          ln("sources") or ln("targets"))
@@ -175,18 +179,18 @@ def job_from_dict(doc, base, path=None, text: str = "") -> Job:
         if not (isinstance(t, dict) and set(t) <= {"a", "b", "map"} and "a" in t and "b" in t):
             raise InputError(where, "each transition is {a: CLIP, b: CLIP[, map: MAP|suggest]}",
                              ln("transitions"))
-        a, = _spec_list(t["a"], base, where, ln("transitions"), expand=False)
-        b, = _spec_list(t["b"], base, where, ln("transitions"), expand=False)
-        trans.append((a, b, None if "map" not in t else _map_rule(t["map"], base, where, ln("transitions"))))
+        a, = _spec_list(t["a"], base, at("transitions"), ln("transitions"), expand=False)
+        b, = _spec_list(t["b"], base, at("transitions"), ln("transitions"), expand=False)
+        trans.append((a, b, None if "map" not in t else _map_rule(t["map"], base, at("transitions"), ln("transitions"))))
     if not sources and not trans:
         raise InputError(where, "nothing to do: no sources/targets and no transitions", None)
     try:
         size = parse_size(str(doc.get("size", "320x180")))
     except InputError as e:
-        raise InputError(where, f"size: {e.message}", ln("size")) from None
+        raise InputError(at("size"), e.message if path is None else f"size: {e.message}", ln("size")) from None
     fps = doc.get("mp4_fps")
     if fps is not None and not (isinstance(fps, (int, float)) and 0 < fps <= 1000):
-        raise InputError(where, f"mp4_fps must be a number in (0, 1000], not {fps!r}", ln("mp4_fps"))
+        raise InputError(at("mp4_fps"), f"mp4_fps must be a number in (0, 1000], not {fps!r}", ln("mp4_fps"))
     sf = doc.get("sheet_frames", 12)
     if not (isinstance(sf, int) and 1 <= sf <= 64):
         raise InputError(where, f"sheet_frames must be a whole number 1..64, not {sf!r}", ln("sheet_frames"))
@@ -194,15 +198,15 @@ def job_from_dict(doc, base, path=None, text: str = "") -> Job:
     if golden is not None:
         golden = (base / str(golden)).resolve()
         if not golden.is_dir():
-            raise InputError(where, f"golden folder {golden} not found", ln("golden"))
+            raise InputError(at("golden"), f"golden folder {golden} not found", ln("golden"))
     opts = {}
     for k in ("units", "up", "align_pose"):
         v = doc.get(k)
         if v is not None and not isinstance(v, (str, int)):
-            raise InputError(where, f"{k} must be a string such as 'auto' or 'cm,auto'", ln(k))
+            raise InputError(at(k), f"must be a string such as 'auto' or 'cm,auto', not {v!r}", ln(k))
         opts[k] = None if v is None else str(v)
     return Job(out=(base / str(doc["out"])).resolve(), sources=sources, targets=targets,
-               maps=_map_rule(doc.get("map"), base, where, ln("map")), outputs=tuple(dict.fromkeys(outputs)),
+               maps=_map_rule(doc.get("map"), base, at("map"), ln("map")), outputs=tuple(dict.fromkeys(outputs)),
                transitions=trans, golden=golden, size=size, mp4_fps=None if fps is None else float(fps),
                units=opts["units"] or "auto", up=opts["up"] or "auto", align_pose=opts["align_pose"],
                sheet_frames=sf, path=None if path is None else Path(path))

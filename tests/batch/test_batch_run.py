@@ -243,8 +243,13 @@ def test_a_running_cluster_through_scheduler(first_run, tmp_path):
     d, doc, _, _ = first_run
     with LocalCluster(n_workers=1, processes=False, threads_per_worker=1, dashboard_address=":0") as cluster:
         res = run_batch(job_from_dict({**doc, "sources": doc["sources"][:1], "targets": doc["targets"][1:],
-                                       "transitions": [], "outputs": ["bvh"], "out": str(tmp_path / "out")}, tmp_path),
+                                       "transitions": [], "outputs": ["bvh", "mp4"], "mp4_fps": 10,
+                                       "out": str(tmp_path / "out")}, tmp_path),
                         scheduler=cluster.scheduler_address, quiet=True)
     assert res["scheduler"] == cluster.scheduler_address and res["workers"] == 1 and res["ok"] == 1
     name = "09_01__makehuman_mhx_walk1/retarget.bvh"
     assert (tmp_path / "out" / name).read_bytes() == (d / "out" / name).read_bytes()
+    # the MP4: the whole clip (149 frames at 120 fps = 1.233 s) at 10 fps
+    import imageio_ffmpeg
+    frames, _ = imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "out" / "09_01__makehuman_mhx_walk1" / "clip.mp4"))
+    assert frames == 13
