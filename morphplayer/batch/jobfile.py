@@ -26,14 +26,13 @@ file that fails to load or retarget fails its own tasks only.
 from __future__ import annotations
 
 import glob
-import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["OUTPUT_KINDS", "Job", "read_job", "read_job_doc", "job_from_dict", "dump_job"]
+__all__ = ["OUTPUT_KINDS", "Job", "read_job", "read_job_doc", "job_from_dict"]
 
 OUTPUT_KINDS = ("bvh", "glb", "sheet", "mp4")
 KEYS = {"out", "sources", "targets", "map", "outputs", "transitions", "golden", "size", "mp4_fps",
@@ -211,12 +210,3 @@ def job_from_dict(doc, base, path=None, text: str = "") -> Job:
                units=opts["units"] or "auto", up=opts["up"] or "auto", align_pose=opts["align_pose"],
                sheet_frames=sf, path=None if path is None else Path(path))
 
-
-def dump_job(job: Job) -> str:
-    """The job as JSON text (what the summary records as having been run)."""
-    return json.dumps({"out": str(job.out), "sources": job.sources, "targets": job.targets,
-                       "map": job.maps, "outputs": list(job.outputs),
-                       "transitions": [{"a": a, "b": b, **({"map": m} if m else {})} for a, b, m in job.transitions],
-                       "golden": None if job.golden is None else str(job.golden),
-                       "size": f"{job.size[0]}x{job.size[1]}", "mp4_fps": job.mp4_fps, "units": job.units,
-                       "up": job.up, "align_pose": job.align_pose, "sheet_frames": job.sheet_frames}, indent=1)

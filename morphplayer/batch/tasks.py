@@ -104,8 +104,9 @@ def _options(job: Job, kind: str) -> dict:
 
 def expand(job: Job, hashes: FileHashes | None = None) -> list:
     """Every task of ``job``, in a stable order: sources x targets, then the
-    transitions.  ``glb`` is asked of glTF targets only.  Ids are ``<source>__<target>`` (file stems, ``-Anim`` for a
-    named glTF clip); a clash gets a numbered suffix."""
+    transitions.  ``glb`` is asked of glTF targets only.  Ids are
+    ``<source>__<target>`` (file stems, ``-Anim`` for a named glTF clip;
+    ``__morph`` after a transition's); a clash gets a numbered suffix."""
     hashes = hashes or FileHashes()
     pairs = [("retarget", s, t, job.map_for(s, t)) for s in job.sources for t in job.targets]
     pairs += [("transition", a, b, m if m is not None else job.map_for(a, b))
@@ -125,9 +126,12 @@ def expand(job: Job, hashes: FileHashes | None = None) -> list:
         else:
             outputs = ("bvh",) + (("sheet",) if "sheet" in job.outputs else ())
         options = _options(job, kind)
+        golden = None if job.golden is None else job.golden / tid
+        # The golden files count as inputs: a new golden reruns the comparison.
+        gold = None if golden is None else [[p.name, hashes(p)] for p in sorted(golden.glob("*")) if p.is_file()]
         doc = {"kind": kind, "inputs": _inputs_hash(hashes, a, b, m), "outputs": list(outputs),
-               "options": options, "golden": job.golden is not None}
+               "options": options, "golden": gold}
         key = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
-        golden = None if job.golden is None else str(job.golden / tid)
+        golden = None if golden is None else str(golden)
         tasks.append(Task(tid, kind, a, b, m, outputs, str(job.out / tid), options, key, golden))
     return tasks

@@ -81,6 +81,12 @@ def test_keys_follow_contents_and_options(lib):
     assert all(k2[i] != k1[i] for i in k1)                  # the sheet's size shapes the outputs
     k3 = keys({**doc, "units": "cm,auto"})
     assert all(k3[i] != k1[i] for i in k1)
+    (lib / "gold" / "09_01__mh").mkdir(parents=True)        # a golden's files are inputs too
+    (lib / "gold" / "09_01__mh" / "retarget.bvh").write_text("a")
+    g1 = keys({**doc, "golden": "gold"})
+    (lib / "gold" / "09_01__mh" / "retarget.bvh").write_text("b")
+    g2 = keys({**doc, "golden": "gold"})
+    assert g2["09_01__mh"] != g1["09_01__mh"] and g2["02_03__mh"] == g1["02_03__mh"] != k1["02_03__mh"]
 
 
 def test_manifest_drops_a_torn_line_and_checks_outputs(tmp_path):
