@@ -23,6 +23,12 @@ in vec3 v_world;
 in vec3 v_normal;
 in vec2 v_uv;
 flat in float v_visibility;
+#ifdef SURFACE
+// The surface meta-mesh (surface_vert.glsl): the other side's albedo at the
+// partner point, mixed in by v_other_mix (w for A's triangles, 1 - w for B's).
+in vec3 v_other_color;
+flat in float v_other_mix;
+#endif
 
 out vec4 f_color;
 
@@ -47,6 +53,9 @@ void main() {
 
     vec3 albedo = u_base_color.rgb;
     if (u_has_texture) albedo *= pow(texture(u_base_texture, v_uv).rgb, vec3(2.2));
+#ifdef SURFACE
+    albedo = mix(albedo, v_other_color, v_other_mix);
+#endif
     vec3 n;
     if (u_flat) {
         n = normalize(cross(dFdx(v_world), dFdy(v_world)));

@@ -39,12 +39,16 @@ class CharacterDraw:
              ``world(j) @ stretch(j) @ inverse_bind(j)``.  The meta-skeleton
              gives a scale along each bone by ``current / rest length``
              (:func:`morphplayer.render.skinning_data.bone_stretch` builds it).
+    morph: for a surface meta-mesh (:meth:`Renderer.add_meta_mesh`) the
+           morph weight ``w`` (a float or ``(N,)``); ``skin`` is then A's
+           skinning matrices followed by B's, ``(JA + JB, 4, 4)``.
     """
     handle: object
     skin: np.ndarray
     visibility: float | np.ndarray = 1.0
     complement: bool = False
     stretch: np.ndarray | None = None
+    morph: float | np.ndarray | None = None
 
 
 @dataclass

@@ -23,6 +23,7 @@ from .frame import Frame
 from .ground import Ground, blobs_for, nice_spacing
 from .skeleton_draw import SkeletonDrawer
 from .skinned_mesh import SkinnedMeshGPU
+from .surface_mesh import SurfaceMeshGPU
 from .target import RenderTarget
 
 
@@ -113,6 +114,11 @@ class Renderer:
             "dual_quaternion": shaders.program(ctx, "skinned_vert", defines={"SKIN_DQ": 1},
                                                varyings=("v_world",)),
         }
+        # The surface meta-mesh: dissolve -> program, and its feedback stage.
+        self._surface_progs = {d: shaders.program(ctx, "surface_vert", "skinned_frag",
+                                                  dict(SURFACE=1, **({"DISSOLVE": 1} if d else {})))
+                               for d in (False, True)}
+        self._surface_feedback = shaders.program(ctx, "surface_vert", varyings=("v_world",))
         self.ground = Ground(ctx)
         self.skeletons = SkeletonDrawer(ctx)
         self._chars: dict[int, SkinnedMeshGPU] = {}
@@ -132,22 +138,35 @@ class Renderer:
         self._next_id += 1
         return h
 
+    def add_meta_mesh(self, mesh) -> CharacterHandle:
+        """Upload a surface :class:`~morphplayer.core.meta_mesh.MetaMesh`; draw it
+        with ``CharacterDraw(handle, skin_a_then_b, morph=w)``."""
+        gpu = SurfaceMeshGPU(self.ctx, mesh, self._surface_progs, self._surface_feedback)
+        h = CharacterHandle(self._next_id, mesh.name)
+        self._chars[h.id] = gpu
+        self._next_id += 1
+        return h
+
     def remove_character(self, handle: CharacterHandle) -> None:
         self._chars.pop(handle.id).release()
 
     def character(self, handle: CharacterHandle) -> SkinnedMeshGPU:
         return self._chars[handle.id]
 
-    def skin_on_gpu(self, handle: CharacterHandle, skin: np.ndarray, stretch=None) -> np.ndarray:
+    def skin_on_gpu(self, handle: CharacterHandle, skin: np.ndarray, stretch=None, w: float = 0.0) -> np.ndarray:
         """Vertex positions ``(V, 3)`` skinned by the vertex shader (transform
-        feedback): what tests compare with the numpy reference."""
+        feedback): what tests compare with the numpy reference (``w``: the
+        morph weight of a meta-mesh)."""
         if self._feedback_fbo is None:
             # Draw calls, transform feedback included, need a complete draw
             # framebuffer, and a standalone EGL context has none by default.
             self._feedback_rb = self.ctx.renderbuffer((1, 1))
             self._feedback_fbo = self.ctx.framebuffer([self._feedback_rb])
         self._feedback_fbo.use()
-        return self._chars[handle.id].transform_feedback(skin, stretch)
+        gpu = self._chars[handle.id]
+        if isinstance(gpu, SurfaceMeshGPU):
+            return gpu.transform_feedback(skin, w)
+        return gpu.transform_feedback(skin, stretch)
 
     # ------------------------------------------------------------ frame data
     def upload(self, frame: Frame) -> list:
@@ -156,6 +175,10 @@ class Renderer:
         out = []
         for c in _merge_by_handle(frame.characters):
             gpu = self._chars[c.handle.id]
+            if isinstance(gpu, SurfaceMeshGPU):
+                n = gpu.upload(c.skin, 0.0 if c.morph is None else c.morph)
+                out.append((gpu, n, False, c, gpu.dissolving))
+                continue
             vis = np.asarray(c.visibility, np.float32)
             if np.all(vis <= 0.0):
                 continue           # fully dissolved: nothing to upload or draw
@@ -175,6 +198,9 @@ class Renderer:
     def _shadow_blobs(self, frame: Frame, drawn: list, scale: float) -> np.ndarray:
         blobs = []
         for gpu, n, _, c, _ in drawn:
+            if isinstance(gpu, SurfaceMeshGPU):
+                blobs.append(gpu.shadow_blobs(c.skin, frame.ground_height, scale))
+                continue
             pts = gpu.posed_joint_positions(np.asarray(c.skin))
             skel = gpu.mesh.skeleton
             parents = skel.parents if skel is not None and skel.num_joints == gpu.num_joints else None
@@ -228,6 +254,13 @@ class Renderer:
                       "u_key_color": st.key_color, "u_head_color": st.head_color,
                       "u_sky_color": st.sky_light, "u_ground_color": st.ground_light}
             for gpu, n, complement, _, dissolve in drawn:
+                if isinstance(gpu, SurfaceMeshGPU):
+                    def setup(p, comp):
+                        p["u_view_proj"].write(vp_bytes)
+                        _set(p, common)
+                        _set(p, {"u_complement": comp})
+                    gpu.draw(self._surface_progs, n, setup)
+                    continue
                 p = self._skin_progs[gpu.skinning, dissolve]
                 p["u_view_proj"].write(vp_bytes)
                 _set(p, common)
@@ -261,7 +294,8 @@ class Renderer:
         if self._feedback_fbo is not None:
             self._feedback_fbo.release()
             self._feedback_rb.release()
-        for p in list(self._skin_progs.values()) + list(self._feedback_progs.values()):
+        for p in (list(self._skin_progs.values()) + list(self._feedback_progs.values())
+                  + list(self._surface_progs.values()) + [self._surface_feedback]):
             p.release()
         self._released = True
 

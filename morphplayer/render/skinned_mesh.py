@@ -43,7 +43,7 @@ def _rgba(color) -> tuple:
     return tuple(float(x) for x in (c[:4] if c.size >= 4 else np.r_[c[:3], 1.0]))
 
 
-def _gl_texture(ctx, image) -> moderngl.Texture:
+def gl_texture(ctx, image) -> moderngl.Texture:
     """An sRGB base-colour image ``(H, W[, 3|4])`` uint8 as a mipmapped RGBA8 texture."""
     img = np.ascontiguousarray(np.asarray(image, np.uint8))
     if img.ndim == 2:
@@ -124,7 +124,7 @@ class SkinnedMeshGPU:
             if img is None:
                 return None
             if id(img) not in gl_textures:
-                gl_textures[id(img)] = _gl_texture(ctx, img)
+                gl_textures[id(img)] = gl_texture(ctx, img)
             return gl_textures[id(img)]
         self.parts = [(3 * part.first, 3 * part.count, _rgba(part.base_color), upload_texture(part.texture),
                        bool(part.double_sided)) for part in mesh.material_parts()]

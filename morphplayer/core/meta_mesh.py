@@ -1,0 +1,222 @@
+"""The surface meta-mesh: one mesh that morphs from A's shape into B's.
+
+Its vertices are the union of A's and B's (A's first).  Each carries two rest
+positions, two normals and two sets of 4 skin influences: side 0 on A's
+mesh joints (A's bind space), side 1 on B's.  A vertex of A has its own data
+on side 0 and its partner's on B (:mod:`.surface_map`: barycentric on a
+triangle of B) on side 1; a vertex of B the other way round.  Triangles are
+A's, then B's (indices shifted by ``VA``), each mesh's material runs kept.
+
+At morph weight ``w`` with A's skinning matrices ``SA`` and B's ``SB`` (both
+riding the one meta-skeleton pose, :class:`~.morph.MorphRig`):
+
+    p = (1 - w) * LBS(SA, p0, j0, w0) + w * LBS(SB, p1, j1, w1)
+    n = (1 - w) * unit(cof(SA-blend) n0) + w * unit(cof(SB-blend) n1)
+
+i.e. linear blend skinning with the union of both influence sets, A's
+weighted by ``1 - w`` and B's by ``w``, each applied to its own side's rest
+position.  At ``w = 0`` this is A's own skinning exactly, at ``w = 1`` B's.
+
+Appearance: A's triangles carry A's material, B's B's.  A's surface fades
+out (dither visibility ``1 - w``) while B's fades in (``w``, complementary
+dither), as the dissolve does, but now both surfaces lie on one morphing
+shape; and each surface's albedo slides towards the *other* side's albedo
+at its partner point (``other_color``, linear RGB sampled once from the
+partner's material and texture) by ``w`` for A's and ``1 - w`` for B's, so
+the two dithered surfaces show the same colour and the dither does not
+read as a pattern.  :func:`skin_meta_mesh` is the numpy twin of
+``shaders/surface_vert.glsl``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .surface_map import SurfaceMap
+
+__all__ = ["MetaMesh", "build_meta_mesh", "skin_meta_mesh", "triangle_health", "influences4"]
+
+
+@dataclass(eq=False)
+class MetaMesh:
+    """Arrays of the meta-mesh (module docstring); ``V = VA + VB``.
+
+    positions, normals ``(2, V, 3)``; joints ``(2, V, 4)`` int32 into side
+    ``s``'s mesh joints; weights ``(2, V, 4)`` float32 summing to 1;
+    uv ``(V, 2)`` own UVs; other_color ``(V, 3)`` linear albedo of the partner;
+    side ``(V,)`` 0 for A's vertices, 1 for B's; triangles ``(T, 3)``;
+    parts: ``(first_triangle, count, base_color (4,), texture, double_sided,
+    side, flat)`` runs; num_joints ``(JA, JB)``; size: the larger mesh size;
+    inverse_bind ``((JA, 4, 4), (JB, 4, 4))`` and skeletons (each mesh's
+    own, for drawing helpers such as shadows).
+    """
+    positions: np.ndarray
+    normals: np.ndarray
+    joints: np.ndarray
+    weights: np.ndarray
+    uv: np.ndarray
+    other_color: np.ndarray
+    side: np.ndarray
+    triangles: np.ndarray
+    parts: tuple
+    num_joints: tuple
+    size: float
+    inverse_bind: tuple = ()
+    skeletons: tuple = (None, None)
+    name: str = "meta-mesh"
+
+    @property
+    def num_vertices(self) -> int:
+        return int(self.side.shape[0])
+
+    @property
+    def num_a(self) -> int:
+        return int(np.count_nonzero(self.side == 0))
+
+
+def influences4(joints: np.ndarray, weights: np.ndarray, num_joints: int):
+    """``(V, K)`` influences (repeats allowed) -> the 4 strongest per vertex,
+    summed per joint and renormalised: ``(int32 (V, 4), float32 (V, 4))``."""
+    j = np.asarray(joints, np.int64)
+    w = np.asarray(weights, np.float64)
+    V = j.shape[0]
+    dense = np.zeros((V, max(num_joints, 1)))
+    np.add.at(dense, (np.repeat(np.arange(V), j.shape[1]), j.reshape(-1)), w.reshape(-1))
+    k = min(4, dense.shape[1])
+    order = np.argsort(-dense, axis=1, kind="stable")[:, :k]
+    top = np.take_along_axis(dense, order, 1)
+    if k < 4:
+        order = np.concatenate([order, np.zeros((V, 4 - k), np.int64)], 1)
+        top = np.concatenate([top, np.zeros((V, 4 - k))], 1)
+    s = top.sum(1, keepdims=True)
+    top = np.where(s > 0, top / np.where(s > 0, s, 1.0), 0.0)
+    order = np.where(top > 0, order, 0)
+    return order.astype(np.int32), top.astype(np.float32)
+
+
+def vertex_normals(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Area-weighted unit vertex normals ``(V, 3)`` (+Y where undefined)."""
+    n = np.zeros_like(np.asarray(p, np.float64))
+    fn = np.cross(p[tri[:, 1]] - p[tri[:, 0]], p[tri[:, 2]] - p[tri[:, 0]])
+    for k in range(3):
+        np.add.at(n, tri[:, k], fn)
+    ln = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.where(ln > 0, n / np.where(ln > 0, ln, 1), (0.0, 1.0, 0.0))
+
+
+def _unit(v):
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 0, n, 1.0)
+
+
+def _triangle_albedo(mesh, tri: np.ndarray, bary: np.ndarray) -> np.ndarray:
+    """Linear albedo ``(V, 3)`` of ``mesh`` at barycentric points on triangles
+    ``tri``: the triangle's material factor times its texture (nearest texel,
+    repeat, decoded from sRGB with the shader's 2.2 power)."""
+    parts = mesh.material_parts()
+    part_of = np.zeros(len(np.asarray(mesh.triangles).reshape(-1, 3)), np.int64)
+    for k, p in enumerate(parts):
+        part_of[p.first:p.first + p.count] = k
+    pk = part_of[tri]
+    out = np.stack([np.asarray(parts[k].base_color, np.float64)[:3] for k in range(len(parts))])[pk]
+    if mesh.uvs is None:
+        return out
+    t3 = np.asarray(mesh.triangles, np.int64).reshape(-1, 3)[tri]
+    uv = np.einsum("vk,vkc->vc", bary, np.asarray(mesh.uvs, np.float64)[t3])
+    for k, p in enumerate(parts):
+        if p.texture is None:
+            continue
+        sel = pk == k
+        img = np.asarray(p.texture)
+        img = img[..., None] if img.ndim == 2 else img
+        h, w = img.shape[:2]
+        x = np.floor(uv[sel, 0] * w).astype(np.int64) % w
+        y = np.floor(uv[sel, 1] * h).astype(np.int64) % h
+        texel = img[y, x, :3].astype(np.float64) / 255.0
+        texel = np.repeat(texel, 3, 1) if texel.shape[1] == 1 else texel
+        out[sel] *= texel ** 2.2
+    return out
+
+
+def _partner(mesh, tri, bary, j4, w4, nrm):
+    """Side data of partner points on ``mesh``: rest positions, unit normals,
+    4 influences (the corners' merged by barycentric weight)."""
+    t3 = np.asarray(mesh.triangles, np.int64).reshape(-1, 3)[tri]          # (V, 3)
+    pos = np.einsum("vk,vkc->vc", bary, np.asarray(mesh.positions, np.float64)[t3])
+    n = _unit(np.einsum("vk,vkc->vc", bary, nrm[t3]))
+    J = int(np.asarray(mesh.inverse_bind).shape[0])
+    jj = j4[t3].reshape(len(tri), 12)
+    ww = (w4[t3] * bary[:, :, None]).reshape(len(tri), 12)
+    pj, pw = influences4(jj, ww, J)
+    return pos, n, pj, pw
+
+
+def build_meta_mesh(mesh_a, mesh_b, smap: SurfaceMap) -> MetaMesh:
+    """The meta-mesh of two :class:`~.skinning.SkinnedMesh` es and their
+    correspondence (module docstring)."""
+    sides = []
+    for m in (mesh_a, mesh_b):
+        p = np.asarray(m.positions, np.float64)
+        tri = np.asarray(m.triangles, np.int64).reshape(-1, 3)
+        n = _unit(np.asarray(m.normals, np.float64)) if m.normals is not None else vertex_normals(p, tri)
+        J = int(np.asarray(m.inverse_bind).shape[0])
+        j4, w4 = influences4(m.joints, m.weights, J)
+        sides.append((p, tri, n, j4, w4))
+    (pa, ta, na, ja, wa), (pb, tb, nb, jb, wb) = sides
+    VA, VB = len(pa), len(pb)
+    # A's vertices: own on side 0, partner on B on side 1; B's the other way.
+    qb, mb, kb, vb = _partner(mesh_b, smap.tri_ab, smap.bary_ab, jb, wb, nb)
+    qa, ma, ka, va = _partner(mesh_a, smap.tri_ba, smap.bary_ba, ja, wa, na)
+    positions = np.stack([np.concatenate([pa, qa]), np.concatenate([qb, pb])])
+    normals = np.stack([np.concatenate([na, ma]), np.concatenate([mb, nb])])
+    joints = np.stack([np.concatenate([ja, ka]), np.concatenate([kb, jb])])
+    weights = np.stack([np.concatenate([wa, va]), np.concatenate([vb, wb])])
+    uv = np.concatenate([np.zeros((VA, 2)) if mesh_a.uvs is None else np.asarray(mesh_a.uvs, np.float64),
+                         np.zeros((VB, 2)) if mesh_b.uvs is None else np.asarray(mesh_b.uvs, np.float64)])
+    other = np.concatenate([_triangle_albedo(mesh_b, smap.tri_ab, smap.bary_ab),
+                            _triangle_albedo(mesh_a, smap.tri_ba, smap.bary_ba)])
+    side = np.concatenate([np.zeros(VA, np.uint8), np.ones(VB, np.uint8)])
+    parts = []
+    for s, (m, shift) in enumerate(((mesh_a, 0), (mesh_b, len(ta)))):
+        for p in m.material_parts():
+            parts.append((p.first + shift, p.count, np.asarray(p.base_color, np.float64), p.texture,
+                          bool(p.double_sided), s, m.normals is None))
+    return MetaMesh(positions, normals, joints, weights, uv, other, side,
+                    np.concatenate([ta, tb + VA]), tuple(parts),
+                    (int(np.asarray(mesh_a.inverse_bind).shape[0]), int(np.asarray(mesh_b.inverse_bind).shape[0])),
+                    float(max(mesh_a.size(), mesh_b.size())),
+                    tuple(np.asarray(m.inverse_bind, np.float64) for m in (mesh_a, mesh_b)),
+                    (mesh_a.skeleton, mesh_b.skeleton), f"{mesh_a.name} -> {mesh_b.name}")
+
+
+def skin_meta_mesh(mm: MetaMesh, skin_a: np.ndarray, skin_b: np.ndarray, w: float):
+    """Numpy twin of ``shaders/surface_vert.glsl``: ``(positions (V, 3),
+    normals (V, 3))`` at morph weight ``w`` with skinning matrices
+    ``skin_a (JA, 4, 4)``, ``skin_b (JB, 4, 4)`` (normals not unit: the
+    fragment stage normalises)."""
+    out_p, out_n = [], []
+    for s, skin in enumerate((skin_a, skin_b)):
+        m = np.einsum("vk,vkij->vij", mm.weights[s].astype(np.float64), np.asarray(skin, np.float64)[mm.joints[s]])
+        p = np.einsum("vij,vj->vi", m[:, :3, :3], mm.positions[s]) + m[:, :3, 3]
+        a = m[:, :3, :3]
+        # cofactor matrix (inverse transpose up to det): normals under stretch
+        cof = np.stack([np.cross(a[:, 1], a[:, 2]), np.cross(a[:, 2], a[:, 0]), np.cross(a[:, 0], a[:, 1])], 1)
+        n = _unit(np.einsum("vij,vj->vi", cof, mm.normals[s]))
+        out_p.append(p)
+        out_n.append(n)
+    w = float(w)
+    return (1.0 - w) * out_p[0] + w * out_p[1], (1.0 - w) * out_n[0] + w * out_n[1]
+
+
+def triangle_health(mm: MetaMesh, positions: np.ndarray, normals: np.ndarray, side: int):
+    """``(inverted fraction, min area / size**2)`` of side ``side``'s triangles
+    at a posed state: a triangle is inverted where its face normal points
+    against the mean of its (blended) vertex normals."""
+    tri = mm.triangles[mm.side[mm.triangles[:, 0]] == side]
+    p = positions[tri]
+    fn = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    area = 0.5 * np.linalg.norm(fn, axis=1)
+    vn = normals[tri].sum(1)
+    inverted = np.einsum("tk,tk->t", fn, vn) < 0
+    return float(inverted.mean()), float(area.min() / mm.size ** 2)

@@ -1,0 +1,102 @@
+"""The surface morph of a :class:`~.morph.MorphRig`: its meta-mesh, built once
+per character pair and map (:mod:`.surface_map` for the correspondence,
+:mod:`.meta_mesh` for the mesh, :mod:`.surface_cache` on disk).
+
+The common pose the two surfaces are compared in is the rig's blend of both
+clips' first frames at ``w = 0.5``: both meshes ride that one meta pose,
+their shared bones half-way between A's and B's lengths and one-side parts
+half shrunk, so neither figure's proportions dominate.  It depends on the
+map, the alignment and both clips only, not on the transition settings, so
+moving the window keeps the meta-mesh.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import surface_cache
+from .meta_mesh import MetaMesh, build_meta_mesh
+from .skinning import skin_vertices
+from .surface_map import SideInput, SurfaceMap, build_surface_map, joint_regions
+
+__all__ = ["SurfaceMorph", "surface_morph", "MORPH_KINDS", "COMMON_W"]
+
+#: the two ways the meshes morph (``--morph``, the scene's ``"morph"`` key)
+MORPH_KINDS = ("surface", "dissolve")
+COMMON_W = 0.5
+
+
+@dataclass(eq=False)
+class SurfaceMorph:
+    """The built meta-mesh, its correspondence, and how it was got
+    (``cached``: read from disk; ``seconds``: time to build or read)."""
+    mesh: MetaMesh
+    map: SurfaceMap
+    cached: bool
+    seconds: float
+
+
+def _inputs(rig, meshes, bindings):
+    """Both :class:`SideInput` s at the common pose and the meta joint positions."""
+    meta = rig.meta
+    zero = np.zeros(1)
+    lr, _, lp = rig.pose(zero, zero, np.full(1, COMMON_W))
+    out = rig.skin_pose(lr, lp, np.full(1, COMMON_W))
+    parents = np.asarray(meta.skeleton.parents, np.int64)
+    paired = np.asarray([k == "pair" for k in meta.kind])
+    if not paired.any():
+        paired[0] = True
+    sides, skins = [], []
+    for s, (mesh, (mjoints, _)) in enumerate(zip(meshes, bindings)):
+        node = meta.node_a if s == 0 else meta.node_b
+        skin = out.skin[s][0]
+        p, n = skin_vertices(mesh, skin, with_normals=True)
+        if n is None:
+            from .meta_mesh import vertex_normals
+            n = vertex_normals(p, np.asarray(mesh.triangles, np.int64).reshape(-1, 3))
+        lift = joint_regions(np.asarray(node)[np.asarray(mjoints)], parents, paired)
+        j = np.asarray(mesh.joints, np.int64)
+        region = lift[np.take_along_axis(j, np.argmax(np.asarray(mesh.weights), 1)[:, None], 1)[:, 0]]
+        sides.append(SideInput(p, n, np.asarray(mesh.triangles, np.int64).reshape(-1, 3), region))
+        skins.append(skin)
+    return sides, out.world[0, :, :3, 3], parents, paired, skins
+
+
+def surface_morph(rig, meshes, bindings, use_cache: bool = True) -> SurfaceMorph:
+    """The meta-mesh of ``meshes`` ``(mesh_a, mesh_b)`` on ``rig``.
+
+    bindings: per side ``(joints (K,), inverse_bind (K, 4, 4))``, the mesh
+    joints' indices in the side's motion skeleton (``Character.skin_binding``).
+    With ``use_cache`` the correspondence is read from / written to
+    :func:`.surface_cache.cache_dir`."""
+    t0 = time.perf_counter()
+    (a, b), joint_pos, parents, paired, skins = _inputs(rig, meshes, bindings)
+    key = None
+    smap, cached = None, False
+    if use_cache:
+        key = surface_cache.cache_key(*(x for m in meshes for x in (m.positions, m.triangles, m.joints, m.weights,
+                                                                     m.inverse_bind)),
+                                      skins[0], skins[1], a.region, b.region, joint_pos)
+        got = surface_cache.load(key)
+        if got is not None and _fits(got, len(a.posed), len(b.posed), len(a.triangles), len(b.triangles)):
+            smap, cached = SurfaceMap(**got), True
+    if smap is None:
+        smap = build_surface_map(a, b, joint_pos, parents, paired)
+        if key is not None:
+            surface_cache.store(key, smap.arrays())
+    mm = build_meta_mesh(meshes[0], meshes[1], smap)
+    return SurfaceMorph(mm, smap, cached, time.perf_counter() - t0)
+
+
+def _fits(got: dict, va: int, vb: int, ta: int, tb: int) -> bool:
+    """A cached map is used only if its shapes and indices fit the meshes."""
+    try:
+        return (got["tri_ab"].shape == (va,) and got["bary_ab"].shape == (va, 3)
+                and got["tri_ba"].shape == (vb,) and got["bary_ba"].shape == (vb, 3)
+                and got["hit_ab"].shape == (va,) and got["hit_ba"].shape == (vb,)
+                and 0 <= got["tri_ab"].min() and got["tri_ab"].max() < tb
+                and 0 <= got["tri_ba"].min() and got["tri_ba"].max() < ta)
+    except (KeyError, ValueError):
+        return False

@@ -1,0 +1,189 @@
+"""GPU side of the surface meta-mesh (:class:`morphplayer.core.meta_mesh.MetaMesh`):
+its vertex buffers, material runs and joint texture, drawn with
+``shaders/surface_vert.glsl`` and ``skinned_frag.glsl`` (``SURFACE``).
+
+The joint texture holds A's skinning matrices then B's (linear-blend layout,
+3 texels per joint, one row per instance); ``CharacterDraw.skin`` for a
+meta-mesh is that concatenation ``(JA + JB, 4, 4)`` and ``CharacterDraw.morph``
+the weight ``w``.  At ``w = 0`` only A's runs are drawn, solid (the picture
+is A's); at ``w = 1`` only B's; in between both, A's dithered out by
+``1 - w`` and B's in by ``w`` with the complementary pattern.
+"""
+from __future__ import annotations
+
+import numpy as np
+import moderngl
+
+from . import skinning_data as sd
+from .ground import blobs_for
+from .skinned_mesh import gl_texture
+
+__all__ = ["SurfaceMeshGPU", "split_skin"]
+
+
+def split_skin(mm, skin: np.ndarray):
+    """``(..., JA + JB, 4, 4)`` -> A's ``(..., JA, 4, 4)`` and B's ``(..., JB, 4, 4)``."""
+    ja = mm.num_joints[0]
+    return skin[..., :ja, :, :], skin[..., ja:, :, :]
+
+
+class SurfaceMeshGPU:
+    """One meta-mesh's GPU resources; owned and released by its Renderer.
+
+    programs: ``{dissolve (bool): program}``; feedback_program: the vertex
+    stage alone with ``v_world`` captured."""
+
+    skinning = "linear"
+
+    def __init__(self, ctx: moderngl.Context, mm, programs: dict, feedback_program):
+        self.ctx = ctx
+        self.mesh = mm
+        self.num_joints = int(sum(mm.num_joints))
+        self.texels = sd.LINEAR_TEXELS
+        self.size = float(mm.size)
+        # Bind-pose joint positions per side: a skinning matrix maps them to
+        # the posed joints, which place the blob shadows.
+        self.bind_joint_pos = tuple(sd.bind_matrices(ib)[:, :3, 3].copy() for ib in mm.inverse_bind)
+        pos = mm.positions
+        self.center = 0.5 * (pos[0].min(0) + pos[0].max(0))
+        jb = mm.joints[1].astype(np.int64) + mm.num_joints[0]
+        data = [("a_position", pos[0], "3f"), ("a_position_b", pos[1], "3f"),
+                ("a_normal", mm.normals[0], "3f"), ("a_normal_b", mm.normals[1], "3f"),
+                ("a_weights", mm.weights[0], "4f"), ("a_weights_b", mm.weights[1], "4f"),
+                ("a_uv", mm.uv, "2f"), ("a_other_color", mm.other_color, "3f"),
+                ("a_side", mm.side.astype(np.float32)[:, None], "1f")]
+        self._buffers = [(ctx.buffer(np.ascontiguousarray(a, "f4").tobytes()), fmt, name) for name, a, fmt in data]
+        self._buffers += [(ctx.buffer(np.ascontiguousarray(mm.joints[0], "i4").tobytes()), "4i", "a_joints"),
+                          (ctx.buffer(np.ascontiguousarray(jb, "i4").tobytes()), "4i", "a_joints_b")]
+        tri = np.asarray(mm.triangles, np.int64)
+        self._ibo = ctx.buffer(tri.astype("u4").tobytes())
+        self.instance_capacity = 0
+        self.joint_tex = self._w = None
+        self._last = None
+        self._programs = programs
+        self._feedback_program = feedback_program
+        self.vaos = {}
+        self.feedback_vao = None
+        textures = {}
+
+        def upload_texture(img):
+            if img is None:
+                return None
+            if id(img) not in textures:
+                # same upload as a character's own texture (mipmapped, sRGB data)
+                textures[id(img)] = gl_texture(ctx, img)
+            return textures[id(img)]
+        self.parts = [(3 * first, 3 * count, tuple(float(x) for x in np.r_[np.ravel(color)[:3], 1.0][:4]),
+                       upload_texture(tex), ds, side, flat)
+                      for first, count, color, tex, ds, side, flat in mm.parts]
+        self._textures = list(textures.values())
+        self._ensure_instances(1)
+        self.w = np.zeros(1, np.float32)
+
+    # --------------------------------------------------------------- setup
+    def _vertex_array(self, prog, ibo):
+        content = [(buf, fmt, name) for buf, fmt, name in self._buffers if name in prog]
+        if "a_w" in prog:
+            content.append((self._w, "1f/i", "a_w"))
+        return self.ctx.vertex_array(prog, content, index_buffer=ibo, index_element_size=4)
+
+    def _ensure_instances(self, n: int) -> None:
+        if n <= self.instance_capacity:
+            return
+        if self.joint_tex is not None:
+            self.joint_tex.release()
+            self._w.release()
+        self.joint_tex = self.ctx.texture((self.texels * self.num_joints, n), 4, dtype="f4")
+        self.joint_tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self._w = self.ctx.buffer(reserve=4 * n)
+        self.instance_capacity = n
+        self._last = None
+        for v in self.vaos.values():
+            v.release()
+        self.vaos = {d: self._vertex_array(self._programs[d], self._ibo) for d in (False, True)}
+        if self.feedback_vao is not None:
+            self.feedback_vao.release()
+            self.feedback_vao = None
+
+    # ---------------------------------------------------------------- pose
+    def upload(self, skin: np.ndarray, w) -> int:
+        """Write the pose ``(JA + JB, 4, 4)`` / ``(N, JA + JB, 4, 4)`` and the
+        morph weights (a float or ``(N,)``); returns the instance count."""
+        skin = np.asarray(skin, np.float64)
+        if skin.ndim == 3:
+            skin = skin[None]
+        if skin.shape[1:] != (self.num_joints, 4, 4):
+            raise ValueError(f"skin has shape {skin.shape}, expected (N, {self.num_joints}, 4, 4) for the meta-mesh")
+        n = skin.shape[0]
+        self._ensure_instances(n)
+        texels = sd.pack_linear(skin)
+        if self._last is None or self._last.shape != texels.shape or not np.array_equal(self._last, texels):
+            self.joint_tex.write(texels.tobytes(), viewport=(0, 0, texels.shape[1], n))
+            self._last = texels
+        self.w = np.clip(np.broadcast_to(np.asarray(w, np.float32), (n,)), 0.0, 1.0).astype(np.float32)
+        self._w.write(self.w.tobytes())
+        return n
+
+    @property
+    def dissolving(self) -> bool:
+        return bool(np.any((self.w > 0.0) & (self.w < 1.0)))
+
+    def shadow_blobs(self, skin: np.ndarray, ground: float, scale: float) -> np.ndarray:
+        """Blob shadows of both sides' posed joints, A's fading with ``1 - w``
+        and B's with ``w`` (as the dissolve's two characters)."""
+        skin = np.asarray(skin, np.float64).reshape((-1, self.num_joints, 4, 4))
+        out = []
+        for s, (part, bind) in enumerate(zip(split_skin(self.mesh, skin), self.bind_joint_pos)):
+            pts = np.einsum("njab,jb->nja", part[..., :3, :3], bind) + part[..., :3, 3]
+            sk = self.mesh.skeletons[s]
+            parents = sk.parents if sk is not None and sk.num_joints == bind.shape[0] else None
+            out.append(blobs_for(pts, parents, ground, scale, self.w if s else 1.0 - self.w))
+        return np.concatenate(out)
+
+    # ---------------------------------------------------------------- draw
+    def draw(self, progs: dict, instances: int, setup) -> None:
+        """Draw the visible material runs: ``setup(prog, complement)`` binds a
+        program's frame uniforms; runs of a side at visibility 0 are skipped."""
+        wmin, wmax = float(self.w.min()), float(self.w.max())
+        dissolve = self.dissolving
+        prog = progs[dissolve]
+        self.joint_tex.use(0)
+        for first, count, color, texture, double_sided, side, flat in self.parts:
+            if (side == 0 and wmin >= 1.0) or (side == 1 and wmax <= 0.0):
+                continue
+            setup(prog, side == 1)
+            prog["u_joints"].value = 0
+            for k, v in (("u_flat", flat), ("u_base_color", color), ("u_has_texture", texture is not None)):
+                if k in prog:
+                    prog[k].value = v
+            if texture is not None and "u_base_texture" in prog:
+                texture.use(1)
+                prog["u_base_texture"].value = 1
+            if not double_sided:
+                self.ctx.enable(moderngl.CULL_FACE)
+            self.vaos[dissolve].render(moderngl.TRIANGLES, vertices=count, first=first, instances=instances)
+            self.ctx.disable(moderngl.CULL_FACE)
+
+    def transform_feedback(self, skin: np.ndarray, w: float) -> np.ndarray:
+        """World positions ``(V, 3)`` as the vertex shader computes them."""
+        self.upload(skin, w)
+        prog = self._feedback_program
+        if self.feedback_vao is None:
+            self.feedback_vao = self._vertex_array(prog, None)
+        self.joint_tex.use(0)
+        prog["u_joints"].value = 0
+        V = self.mesh.num_vertices
+        out = self.ctx.buffer(reserve=V * 12)
+        try:
+            self.feedback_vao.transform(out, moderngl.POINTS, vertices=V)
+            return np.frombuffer(out.read(), np.float32).reshape(V, 3).astype(np.float64)
+        finally:
+            out.release()
+
+    def release(self) -> None:
+        for o in (list(self.vaos.values()) + self._textures + [b for b, _, _ in self._buffers]
+                  + [self.feedback_vao, self._ibo, self._w, self.joint_tex]):
+            if o is not None:
+                o.release()
+        self.vaos = {}
+        self.feedback_vao = None

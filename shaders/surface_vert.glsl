@@ -1,0 +1,74 @@
+// Surface meta-mesh vertex shader (the surface morph, morphplayer.core.meta_mesh).
+//
+// Each vertex has two rest positions, normals and 4-influence skins: side A
+// (a_position, a_normal, a_joints, a_weights) on A's mesh joints and side B
+// (a_position_b, ...) on B's.  u_joints is RGBA32F, one row per instance,
+// linear-blend layout (as skinned_vert.glsl): 3 texels per joint, A's joints
+// first, then B's (a_joints_b already carries B's offset).  With the morph
+// weight w (per instance):
+//   world  = mix(LBS_A(a_position), LBS_B(a_position_b), w)
+//   normal = mix(unit(cof_A a_normal), unit(cof_B a_normal_b), w)
+// so w = 0 is A's own skinning, w = 1 B's.  The numpy twin is
+// morphplayer.core.meta_mesh.skin_meta_mesh; a transform-feedback test
+// compares them.  A's triangles (a_side 0) fade out with visibility 1 - w and
+// take the partner colour by w; B's (a_side 1) fade in with w and take their
+// partner's colour by 1 - w (skinned_frag.glsl, SURFACE).
+uniform sampler2D u_joints;
+uniform mat4 u_view_proj;
+
+in vec3 a_position;
+in vec3 a_position_b;
+in vec3 a_normal;
+in vec3 a_normal_b;
+in ivec4 a_joints;
+in ivec4 a_joints_b;
+in vec4 a_weights;
+in vec4 a_weights_b;
+in vec2 a_uv;
+in vec3 a_other_color;
+in float a_side;
+in float a_w;            // per instance: morph weight 0..1
+
+out vec3 v_world;
+out vec3 v_normal;
+out vec2 v_uv;
+flat out float v_visibility;
+out vec3 v_other_color;
+flat out float v_other_mix;
+
+mat4 joint_matrix(int j) {
+    int x = 3 * j;
+    int y = gl_InstanceID;
+    return transpose(mat4(texelFetch(u_joints, ivec2(x, y), 0),
+                          texelFetch(u_joints, ivec2(x + 1, y), 0),
+                          texelFetch(u_joints, ivec2(x + 2, y), 0),
+                          vec4(0.0, 0.0, 0.0, 1.0)));
+}
+
+mat4 blend(ivec4 j, vec4 w) {
+    return w.x * joint_matrix(j.x) + w.y * joint_matrix(j.y)
+         + w.z * joint_matrix(j.z) + w.w * joint_matrix(j.w);
+}
+
+mat3 cofactor(mat3 m) {
+    return mat3(cross(m[1], m[2]), cross(m[2], m[0]), cross(m[0], m[1]));
+}
+
+void main() {
+    mat4 sa = blend(a_joints, a_weights);
+    mat4 sb = blend(a_joints_b, a_weights_b);
+    vec3 pa = (sa * vec4(a_position, 1.0)).xyz;
+    vec3 pb = (sb * vec4(a_position_b, 1.0)).xyz;
+    // (1 - w) * pa + w * pb: exactly pa at w = 0 and pb at w = 1.
+    vec3 world = (1.0 - a_w) * pa + a_w * pb;
+    vec3 na = normalize(cofactor(mat3(sa)) * a_normal);
+    vec3 nb = normalize(cofactor(mat3(sb)) * a_normal_b);
+    v_world = world;
+    v_normal = (1.0 - a_w) * na + a_w * nb;
+    v_uv = a_uv;
+    bool own_a = a_side < 0.5;
+    v_visibility = own_a ? 1.0 - a_w : a_w;
+    v_other_color = a_other_color;
+    v_other_mix = own_a ? a_w : 1.0 - a_w;
+    gl_Position = u_view_proj * vec4(world, 1.0);
+}

@@ -1,0 +1,51 @@
+"""The surface meta-mesh on the GPU: its vertex shader agrees with the numpy
+twin (transform feedback) to 1e-5 of the figure's size, at the ends and in
+between, on the built-in dog -> man pair."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from morphplayer.core.meta_mesh import skin_meta_mesh
+from morphplayer.core.surface_morph import surface_morph
+from morphplayer.player.scene import load_session
+from morphplayer.resources import assets_dir
+
+
+@pytest.fixture(scope="module")
+def demo():
+    s = load_session(assets_dir() / "demo.scene.json")
+    sm = surface_morph(s.rig, [c.mesh for c in s.characters], [c.skin_binding() for c in s.characters],
+                       use_cache=False)
+    return s, sm.mesh
+
+
+@pytest.mark.parametrize("u", [0.0, 0.3, 0.5, 0.8, 1.0])
+def test_shader_matches_numpy_twin(renderer, demo, u):
+    s, mm = demo
+    start, end = s.window
+    f = s.evaluate(start + u * (end - start))
+    sa, sb = f.characters[0].skin, f.characters[1].skin
+    h = renderer.add_meta_mesh(mm)
+    gpu = renderer.skin_on_gpu(h, np.concatenate([sa, sb]), w=f.w)
+    ref, _ = skin_meta_mesh(mm, sa, sb, f.w)
+    err = np.abs(gpu - ref).max()
+    assert err <= 1e-5 * mm.size, err
+    # and the twin is each side's own skinning at the ends
+    if f.w == 0.0:
+        from morphplayer.core.skinning import skin_vertices
+        own = skin_vertices(s.characters[0].mesh, sa)
+        # float32 weights (as the GPU gets them): float32 rounding, 1e-7 relative
+        assert np.abs(ref[:mm.num_a] - own).max() <= 1e-6 * mm.size
+
+
+def test_wrong_weight_is_caught(renderer, demo):
+    """The comparison sees a morph weight off by 0.01."""
+    s, mm = demo
+    start, end = s.window
+    f = s.evaluate(0.5 * (start + end))
+    sa, sb = f.characters[0].skin, f.characters[1].skin
+    h = renderer.add_meta_mesh(mm)
+    gpu = renderer.skin_on_gpu(h, np.concatenate([sa, sb]), w=f.w + 0.01)
+    ref, _ = skin_meta_mesh(mm, sa, sb, f.w)
+    assert np.abs(gpu - ref).max() > 1e-5 * mm.size
