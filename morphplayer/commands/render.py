@@ -52,6 +52,10 @@ def register(sub):
     p.add_argument("--samples", type=int, default=4, metavar="N", help="MSAA samples (default 4)")
     p.add_argument("--skinning", choices=("linear", "dual_quaternion"), default="linear",
                    help="vertex skinning: linear blend (default) or dual quaternion")
+    p.add_argument("--morph", choices=("surface", "dissolve"), default=None,
+                   help="how a morph scene's meshes morph: surface (one meta-mesh changing shape, the "
+                        "default where both characters have meshes; linear skinning) or dissolve (the two "
+                        "meshes dithered); default: the scene's \"morph\" key")
     p.add_argument("--no-contact-sheet", action="store_true", help="skip the contact sheet")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.add_argument("--stats", action="store_true", help="print per-stage timings")
@@ -71,6 +75,25 @@ def morph_session(spec):
     return load_session(spec)
 
 
+def morph_choice(args, session) -> str:
+    """``"surface"`` or ``"dissolve"`` for a morph Session: ``--morph``, else the
+    scene's ``"morph"`` key, else surface where both characters have meshes
+    (dissolve under dual-quaternion skinning, which the meta-mesh lacks)."""
+    from ..io.scene import read_scene
+    from ..render.session_frames import morph_kind
+    choice, where = args.morph, "--morph"
+    if choice is None:
+        choice, where = read_scene(args.scene).morph, args.scene
+    if choice == "surface" and args.skinning != "linear":
+        raise InputError(where, "the surface morph skins linearly; use --morph dissolve with "
+                                "--skinning dual_quaternion")
+    try:
+        kind = morph_kind(session, choice)
+    except ValueError as e:
+        raise InputError(where, str(e)) from None
+    return "dissolve" if choice is None and args.skinning != "linear" else kind
+
+
 def run(args) -> int:
     from ..render.capture import render_scene
     from ..render.scene import load_scene, scene_from_session
@@ -80,7 +103,7 @@ def run(args) -> int:
         raise InputError("--frames", f"frame count {args.frames} is outside 1 .. 1000000")
     if args.samples < 0 or args.samples > 64:
         raise InputError("--samples", f"{args.samples} MSAA samples is outside 0 .. 64")
-    frame_fn = duration = sheet = None
+    frame_fn = duration = sheet = meta = None
     session = morph_session(args.scene)
     if session is None:
         scene = load_scene(args.scene, args.units, args.up)
@@ -89,14 +112,17 @@ def run(args) -> int:
         # Two characters and a map: render the morph the player shows, and
         # let the contact sheet tell its story: 2 frames before the window,
         # 8 through it, 2 after.
-        from ..render.session_frames import session_frame_fn, sheet_times
-        frame_fn, duration = session_frame_fn(session), session.duration
+        from ..render.session_frames import session_frame_fn, session_meta_mesh, sheet_times
+        kind = morph_choice(args, session)
+        if kind == "surface":
+            meta = session_meta_mesh(session).mesh   # cached on disk per pair and map
+        frame_fn, duration = session_frame_fn(session, kind), session.duration
         sheet = sheet_times(session)
     res = render_scene(scene, args.output, size=size, frames=args.frames, fps=args.fps,
                        golden=args.golden, samples=args.samples, progress=not args.quiet,
                        contact_sheet=not args.no_contact_sheet, aa=args.aa,
                        skinning=args.skinning, frame_fn=frame_fn, duration=duration,
-                       sheet_times=sheet)
+                       sheet_times=sheet, meta_mesh=meta)
     if args.stats:
         print(res.stats.summary(), file=sys.stderr)
     if res.golden_failures:

@@ -211,12 +211,14 @@ def skin_meta_mesh(mm: MetaMesh, skin_a: np.ndarray, skin_b: np.ndarray, w: floa
 
 def triangle_health(mm: MetaMesh, positions: np.ndarray, normals: np.ndarray, side: int):
     """``(inverted fraction, min area / size**2)`` of side ``side``'s triangles
-    at a posed state: a triangle is inverted where its face normal points
-    against the mean of its (blended) vertex normals."""
+    at a posed state ``positions``/``normals (V, 3)`` (:func:`skin_meta_mesh`):
+    a triangle is inverted where its face normal points against the mean of
+    its (blended) vertex normals; size is the posed figure's largest extent."""
     tri = mm.triangles[mm.side[mm.triangles[:, 0]] == side]
     p = positions[tri]
     fn = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     area = 0.5 * np.linalg.norm(fn, axis=1)
     vn = normals[tri].sum(1)
     inverted = np.einsum("tk,tk->t", fn, vn) < 0
-    return float(inverted.mean()), float(area.min() / mm.size ** 2)
+    size = float((positions.max(0) - positions.min(0)).max())
+    return float(inverted.mean()), float(area.min() / size ** 2)

@@ -32,6 +32,9 @@ A scene file (``*.scene.json``, UTF-8 JSON), version 1::
   Missing keys take :class:`~morphplayer.player.session.TransitionSettings`' defaults.
 - ``camera``: ``follow`` (bool), ``yaw``/``pitch``/``fov`` degrees (read by
   the viewer and the renderer, not the session).
+- ``morph``: ``"surface"`` (the meta-mesh, :mod:`morphplayer.core.meta_mesh`)
+  or ``"dissolve"`` (both meshes dithered); default: surface where both
+  characters have meshes (read by the viewer and the renderer).
 
 Every path is relative to the scene file's folder and may not leave it
 (:func:`morphplayer.errors.safe_child_path`).  Unknown keys, wrong types and
@@ -124,6 +127,9 @@ SCENE_KEYS: dict = {
         "transition": Key("object"),
         "camera": Key("object"),
         "view": Key("object", doc="view options the player saved"),
+        "morph": Key("choice", choices=("surface", "dissolve"),
+                     doc="how the meshes morph: the surface meta-mesh or a dither dissolve "
+                         "(default: surface where both characters have meshes)"),
     },
     "a": dict(_CHARACTER),
     "b": dict(_CHARACTER),
@@ -183,6 +189,7 @@ class SceneSpec:
     name: str = ""
     description: str = ""
     sections: dict = field(default_factory=dict)
+    morph: str | None = None
 
 
 def is_morph(spec: SceneSpec) -> bool:
@@ -340,7 +347,7 @@ def parse_scene(text: str, path="<scene>") -> SceneSpec:
             chars[k] = CharacterSpec(k, motion, anim, c.get("mesh"), c.get("loop"), c.get("name", ""),
                                      c.get("units", "auto"), c.get("up", "auto"), c.get("align_pose"))
     return SceneSpec(path, chars, top.get("map"), dict(top.get("transition", {})), dict(top.get("camera", {})),
-                     top.get("name", ""), top.get("description", ""), ck.sections)
+                     top.get("name", ""), top.get("description", ""), ck.sections, top.get("morph"))
 
 
 # ------------------------------------------------------------------- loading
@@ -420,6 +427,8 @@ def format_scene(spec: SceneSpec) -> str:
             out[k] = _json_character(spec.characters[k], folder)
     if spec.map is not None:
         out["map"] = _rel(spec.map, folder, "the map")
+    if spec.morph is not None:
+        out["morph"] = spec.morph
     for k, v in (("transition", spec.transition), ("camera", spec.camera)):
         if v:
             out[k] = _json_section(k, v, folder)

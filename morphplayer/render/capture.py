@@ -148,7 +148,7 @@ class RenderResult:
 def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: float | None = None,
                  golden=None, samples: int = 4, progress: bool = True, contact_sheet: bool = True,
                  ctx=None, frame_fn=None, aa: str = "auto", skinning: str = "linear",
-                 duration: float | None = None, sheet_times=None) -> RenderResult:
+                 duration: float | None = None, sheet_times=None, meta_mesh=None) -> RenderResult:
     """Render ``scene`` (a :class:`morphplayer.render.scene.Scene`) to ``out``:
     a folder of PNGs, or a ``.mp4`` file; plus a contact sheet
     (``DIR/contact_sheet.png`` or ``OUT.contact.png``); ``golden``: a folder
@@ -164,7 +164,9 @@ def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: fl
     ``CharacterDraw.handle`` the scene's character key; a Session plugs in
     here (:func:`morphplayer.render.session_frames.session_frame_fn`), with
     ``duration`` its timeline length; ``sheet_times``: the times (seconds) the
-    contact sheet shows (default: evenly spaced).  Bad input raises
+    contact sheet shows (default: evenly spaced); ``meta_mesh``: a surface
+    :class:`~morphplayer.core.meta_mesh.MetaMesh` drawn under the key
+    ``"ab"`` (:data:`~morphplayer.render.session_frames.META_KEY`).  Bad input raises
     InputError before any output exists."""
     from .scene import bind_handles, frames_from_scene, scene_camera
     from .context import create_headless_context
@@ -197,6 +199,8 @@ def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: fl
         target = RenderTarget(ctx, size, samples, aa)
         handles = {c.key: renderer.add_character(c.mesh, skinning) for c in scene.characters
                    if c.mesh is not None}
+        if meta_mesh is not None:
+            handles["ab"] = renderer.add_meta_mesh(meta_mesh)
         base_fn = frame_fn or (lambda t: frames_from_scene(scene, t))
         fn = lambda t: [bind_handles(f, handles) for f in base_fn(t)]
         rig = scene_camera(scene, target.aspect,

@@ -314,12 +314,18 @@ def _frame_points(scene: Scene, f: Frame) -> np.ndarray:
     by_key = {c.key: c for c in scene.characters}
     pts = [s.positions.reshape(-1, 3) for s in f.skeletons]
     pts += [s.end_positions.reshape(-1, 3) for s in f.skeletons if s.end_positions is not None]
+    from ..core.skinning import skin_points
     for cd in f.characters:
-        c = by_key[cd.handle] if isinstance(cd.handle, str) else None
-        if c is None:
-            continue
-        m = c.mesh
-        step = max(1, m.num_vertices // 2000)
-        from ..core.skinning import skin_points
-        pts.append(skin_points(m.positions[::step], m.joints[::step], m.weights[::step], cd.skin))
+        if cd.handle == "ab" and len(scene.characters) == 2:
+            # the surface meta-mesh: A's skinning matrices then B's; framed by
+            # both meshes, as the dissolve's two characters are
+            ja = scene.characters[0].mesh.inverse_bind.shape[0]
+            draws = [(scene.characters[0], cd.skin[:ja]), (scene.characters[1], cd.skin[ja:])]
+        else:
+            c = by_key.get(cd.handle) if isinstance(cd.handle, str) else None
+            draws = [] if c is None else [(c, cd.skin)]
+        for c, skin in draws:
+            m = c.mesh
+            step = max(1, m.num_vertices // 2000)
+            pts.append(skin_points(m.positions[::step], m.joints[::step], m.weights[::step], skin))
     return np.concatenate(pts)

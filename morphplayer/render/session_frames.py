@@ -10,6 +10,11 @@ The meta-mesh dissolve (DESIGN.md step 8): A's mesh is drawn with visibility
 already carry the Session's shrink of one-side parts.  The meta-skeleton is
 added as a skeleton coloured from A's colour to B's with ``w`` (drawn while a
 character with no mesh is visible, or when the caller shows skeletons).
+
+The surface morph (``morph="surface"``, the default where both characters
+have meshes, :func:`morph_kind`): one meta-mesh
+(:mod:`morphplayer.core.meta_mesh`) under the key :data:`META_KEY`, drawn
+with A's skinning matrices then B's and the weight ``w``.
 """
 from __future__ import annotations
 
@@ -21,6 +26,28 @@ from .frame import CharacterDraw, Frame, SkeletonDraw
 
 A_COLOR = (0.95, 0.62, 0.20, 1.0)   # character A (the UI's style uses the same)
 B_COLOR = (0.35, 0.62, 0.98, 1.0)   # character B
+META_KEY = "ab"                      # the surface meta-mesh's key in a Frame's handles
+
+
+def morph_kind(session, choice: str | None = None) -> str:
+    """``"surface"`` or ``"dissolve"``: ``choice`` where given, else surface
+    when both characters have meshes.  ValueError for surface without two meshes."""
+    both = all(c.mesh is not None for c in session.characters)
+    if choice is None:
+        return "surface" if both else "dissolve"
+    if choice not in ("surface", "dissolve"):
+        raise ValueError(f"morph must be 'surface' or 'dissolve', not {choice!r}")
+    if choice == "surface" and not both:
+        raise ValueError("the surface morph needs a mesh on both characters")
+    return choice
+
+
+def session_meta_mesh(session, use_cache: bool = True):
+    """The :class:`~morphplayer.core.surface_morph.SurfaceMorph` of a Session's
+    two meshes on its rig (correspondence cached on disk)."""
+    from ..core.surface_morph import surface_morph
+    return surface_morph(session.rig, [c.mesh for c in session.characters],
+                         [c.skin_binding() for c in session.characters], use_cache=use_cache)
 
 
 def measure_session(session, samples: int = 9) -> tuple[float, float]:
@@ -104,19 +131,26 @@ def _skeleton_shown(session, f) -> bool:
 
 
 def session_frame(session, t: float, handles: dict | None = None, ground: float = 0.0,
-                  scale: float | None = None, skeleton: bool | None = None) -> Frame:
+                  scale: float | None = None, skeleton: bool | None = None, morph: str = "dissolve") -> Frame:
     """The :class:`Frame` of ``session`` at timeline time ``t``.
 
     handles: ``{"a": handle, "b": handle}`` from ``Renderer.add_character``;
     without it the character keys stand in (``bind_handles`` swaps them).
     skeleton: draw the meta-skeleton (default: while a side with no mesh is
     visible, :func:`_skeleton_shown`).
+    morph: ``"dissolve"`` (both meshes, dithered) or ``"surface"`` (the
+    meta-mesh, handle key :data:`META_KEY`; both characters need meshes).
     """
     f = session.evaluate(float(t))
     chars = []
+    if morph == "surface":
+        h = META_KEY if handles is None else handles.get(META_KEY)
+        if h is not None:
+            chars.append(CharacterDraw(h, np.concatenate([f.characters[0].skin, f.characters[1].skin]),
+                                       morph=float(f.w)))
     for key, cf, c, complement in (("a", f.characters[0], session.characters[0], False),
                                    ("b", f.characters[1], session.characters[1], True)):
-        if c.mesh is None:
+        if c.mesh is None or morph == "surface":
             continue
         h = key if handles is None else handles.get(key)
         if h is not None and cf.weight > 0.0:
@@ -130,10 +164,11 @@ def session_frame(session, t: float, handles: dict | None = None, ground: float 
                  follow=f.world_pos[session.meta.top].copy(), time=float(t))
 
 
-def session_frame_fn(session):
+def session_frame_fn(session, morph: str = "dissolve"):
     """``times -> [Frame]`` for :func:`morphplayer.render.capture.render_scene`."""
     ground, scale = measure_session(session)
-    return lambda times: [session_frame(session, t, None, ground, scale) for t in np.atleast_1d(times)]
+    return lambda times: [session_frame(session, t, None, ground, scale, morph=morph)
+                          for t in np.atleast_1d(times)]
 
 
 def sheet_times(session, before: int = 2, inside: int = 8, after: int = 2) -> list:

@@ -1,0 +1,105 @@
+"""The surface morph: correspondence build time, and its render cost against
+the dissolve in the same run.
+
+    .venv/bin/python benchmarks/bench_surface.py [--frames 120] [--repeat 3] [--json OUT]
+
+- ``build``: :func:`morphplayer.core.surface_morph.surface_morph` on the
+  built-in dog -> man pair without the disk cache (rays, meta-mesh), best of
+  ``--repeat``; ``cached``: the same read from the cache;
+- ``render``: ms per frame of draw + readback at 640x360 (llvmpipe, the
+  capture's antialiasing ``auto``), frames spread through the transition
+  window (so both surfaces are drawn dithered), for ``dissolve`` and
+  ``surface`` alternately in one process, best of ``--repeat`` each; the
+  ratio surface / dissolve is the figure (the machine is shared, so only
+  ratios from one run are compared).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+
+from benchmarks.common import machine  # noqa: E402
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=120)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args(argv)
+    os.environ["MORPHPLAYER_CACHE_DIR"] = tempfile.mkdtemp(prefix="bench_surface_")
+
+    from morphplayer.player.scene import load_session
+    from morphplayer.render import RenderTarget, Renderer
+    from morphplayer.render.context import create_headless_context
+    from morphplayer.render.scene import bind_handles, load_scene, scene_camera
+    from morphplayer.render.session_frames import META_KEY, measure_session, session_frame, session_meta_mesh
+    from morphplayer.resources import assets_dir
+
+    path = assets_dir() / "demo.scene.json"
+    s = load_session(path)
+    builds = []
+    for _ in range(args.repeat):
+        t = time.perf_counter()
+        sm = session_meta_mesh(s, use_cache=False)
+        builds.append(time.perf_counter() - t)
+    session_meta_mesh(s)                                     # writes the cache
+    t = time.perf_counter()
+    cached = session_meta_mesh(s)
+    t_cached = time.perf_counter() - t
+    assert cached.cached
+
+    ctx = create_headless_context()
+    r = Renderer(ctx)
+    target = RenderTarget(ctx, (640, 360), 4, "auto")
+    handles = {k: r.add_character(c.mesh) for k, c in zip("ab", s.characters)}
+    handles[META_KEY] = r.add_meta_mesh(sm.mesh)
+    ground, scale = measure_session(s)
+    start, end = s.window
+    times = np.linspace(start, end, args.frames + 2)[1:-1]
+    cam = scene_camera(load_scene(path), target.aspect,
+                       [session_frame(s, u, None, ground, scale) for u in np.linspace(0.0, s.duration, 13)])
+    frames = {m: [bind_handles(session_frame(s, t, None, ground, scale, morph=m), handles) for t in times]
+              for m in ("dissolve", "surface")}
+
+    def run(kind):
+        t0 = time.perf_counter()
+        for f in frames[kind]:
+            r.draw(f, cam.at(f.follow), target)
+            target.resolve().read(components=3, alignment=1)
+        ctx.finish()
+        return (time.perf_counter() - t0) * 1e3 / len(frames[kind])
+
+    run("dissolve"), run("surface")                         # warm up (shader compile, textures)
+    best = {"dissolve": np.inf, "surface": np.inf}
+    for _ in range(args.repeat):
+        for kind in ("dissolve", "surface"):
+            best[kind] = min(best[kind], run(kind))
+    res = {"machine": machine(), "build_s": min(builds), "cached_s": t_cached,
+           "vertices": int(sm.mesh.num_vertices), "triangles": int(len(sm.mesh.triangles)),
+           "dissolve_ms": best["dissolve"], "surface_ms": best["surface"],
+           "ratio": best["surface"] / best["dissolve"], "renderer": ctx.info.get("GL_RENDERER", "")}
+    print(f"correspondence build {res['build_s']:.3f} s (cached {res['cached_s']:.3f} s), "
+          f"{res['vertices']} vertices, {res['triangles']} triangles")
+    print(f"640x360 draw+readback: dissolve {res['dissolve_ms']:.2f} ms, surface {res['surface_ms']:.2f} ms, "
+          f"ratio {res['ratio']:.3f}  ({res['renderer']})")
+    if args.json:
+        Path(args.json).write_text(json.dumps(res, indent=2))
+    target.release()
+    r.release()
+    ctx.release()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
