@@ -59,12 +59,13 @@ void main() {
     mat4 sb = blend(a_joints_b, a_weights_b);
     vec3 pa = (sa * vec4(a_position, 1.0)).xyz;
     vec3 pb = (sb * vec4(a_position_b, 1.0)).xyz;
-    // (1 - w) * pa + w * pb: exactly pa at w = 0 and pb at w = 1.
-    vec3 world = (1.0 - a_w) * pa + a_w * pb;
     vec3 na = normalize(cofactor(mat3(sa)) * a_normal);
     vec3 nb = normalize(cofactor(mat3(sb)) * a_normal_b);
+    // (1 - w) * pa + w * pb; the ends take one side alone, so a degenerate
+    // partner (a zero normal, NaN once normalised) cannot reach them.
+    vec3 world = a_w <= 0.0 ? pa : (a_w >= 1.0 ? pb : (1.0 - a_w) * pa + a_w * pb);
     v_world = world;
-    v_normal = (1.0 - a_w) * na + a_w * nb;
+    v_normal = a_w <= 0.0 ? na : (a_w >= 1.0 ? nb : (1.0 - a_w) * na + a_w * nb);
     v_uv = a_uv;
     bool own_a = a_side < 0.5;
     v_visibility = own_a ? 1.0 - a_w : a_w;

@@ -26,16 +26,25 @@ partner's material and texture) by ``w`` for A's and ``1 - w`` for B's, so
 the two dithered surfaces show the same colour and the dither does not
 read as a pattern.  :func:`skin_meta_mesh` is the numpy twin of
 ``shaders/surface_vert.glsl``.
+
+Partner data (each vertex's other-side rest position, normal and weights)
+is smoothed over the vertex's own mesh by :data:`SMOOTHING` rounds of
+Taubin's lambda/mu smoothing (no shrinking): a radial projection folds where
+the other surface is concave (an armpit, a hip) and across region borders,
+and a fold is a triangle that flips on its way; the smoothing halves the
+flips along the built-in morph (benchmarks and tests measure them).  Own
+data is never touched, so the ends stay exact.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
 from .surface_map import SurfaceMap
 
-__all__ = ["MetaMesh", "build_meta_mesh", "skin_meta_mesh", "triangle_health", "influences4"]
+__all__ = ["MetaMesh", "build_meta_mesh", "skin_meta_mesh", "triangle_health", "influences4", "smooth_partners"]
 
 
 @dataclass(eq=False)
@@ -152,9 +161,50 @@ def _partner(mesh, tri, bary, j4, w4, nrm):
     return pos, n, pj, pw
 
 
-def build_meta_mesh(mesh_a, mesh_b, smap: SurfaceMap) -> MetaMesh:
+#: Taubin smoothing rounds of the partner data, and its two factors
+SMOOTHING = 10
+TAUBIN = (0.5, -0.53)
+
+
+def _neighbour_mean(tri: np.ndarray, n: int):
+    """The umbrella operator ``x -> mean of x over each vertex's neighbours``
+    of a triangle mesh, as a sparse ``(n, n)`` matrix (identity rows for
+    isolated vertices)."""
+    i = np.concatenate([tri[:, 0], tri[:, 1], tri[:, 2], tri[:, 1], tri[:, 2], tri[:, 0]])
+    j = np.concatenate([tri[:, 1], tri[:, 2], tri[:, 0], tri[:, 0], tri[:, 1], tri[:, 2]])
+    a = sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)).tocsr()
+    a.data[:] = 1.0                                 # an edge shared by two triangles counts once
+    deg = np.asarray(a.sum(1)).ravel()
+    lone = deg == 0
+    a = a + sp.diags(lone.astype(np.float64))
+    return sp.diags(1.0 / np.where(lone, 1.0, deg)) @ a
+
+
+def smooth_partners(tri, pos, nrm, joints, weights, num_joints, rounds: int = SMOOTHING):
+    """Taubin-smoothed partner data over one mesh's triangles ``tri``: rest
+    positions ``(V, 3)``, normals, and influences (as dense weights, then the 4
+    strongest again).  Returns ``(pos, unit normals, joints4, weights4)``."""
+    n = len(pos)
+    if rounds <= 0 or n == 0:
+        return pos, nrm, joints, weights
+    avg = _neighbour_mean(tri, n)
+    dense = np.zeros((n, max(num_joints, 1)))
+    np.add.at(dense, (np.repeat(np.arange(n), joints.shape[1]), joints.reshape(-1)),
+              weights.reshape(-1).astype(np.float64))
+    x = np.concatenate([pos, nrm, dense], 1)
+    for _ in range(rounds):
+        for f in TAUBIN:
+            x = x + f * (avg @ x - x)
+    dense = np.clip(x[:, 6:], 0.0, None)
+    cols = np.broadcast_to(np.arange(dense.shape[1]), dense.shape)
+    j4, w4 = influences4(cols, dense, num_joints)
+    return x[:, :3], _unit(x[:, 3:6]), j4, w4
+
+
+def build_meta_mesh(mesh_a, mesh_b, smap: SurfaceMap, smoothing: int = SMOOTHING) -> MetaMesh:
     """The meta-mesh of two :class:`~.skinning.SkinnedMesh` es and their
-    correspondence (module docstring)."""
+    correspondence (module docstring); ``smoothing``: Taubin rounds of the
+    partner data (0: the raw projections)."""
     sides = []
     for m in (mesh_a, mesh_b):
         p = np.asarray(m.positions, np.float64)
@@ -166,9 +216,14 @@ def build_meta_mesh(mesh_a, mesh_b, smap: SurfaceMap) -> MetaMesh:
     (pa, ta, na, ja, wa), (pb, tb, nb, jb, wb) = sides
     VA, VB = len(pa), len(pb)
     # A's vertices: own on side 0, partner on B on side 1; B's the other way.
-    qb, mb, kb, vb = _partner(mesh_b, smap.tri_ab, smap.bary_ab, jb, wb, nb)
-    qa, ma, ka, va = _partner(mesh_a, smap.tri_ba, smap.bary_ba, ja, wa, na)
+    qb, mb, kb, vb = smooth_partners(ta, *_partner(mesh_b, smap.tri_ab, smap.bary_ab, jb, wb, nb),
+                                     len(mesh_b.inverse_bind), smoothing)
+    qa, ma, ka, va = smooth_partners(tb, *_partner(mesh_a, smap.tri_ba, smap.bary_ba, ja, wa, na),
+                                     len(mesh_a.inverse_bind), smoothing)
     positions = np.stack([np.concatenate([pa, qa]), np.concatenate([qb, pb])])
+    # a partner normal that averaged out to nothing takes the vertex's own
+    mb = np.where(np.linalg.norm(mb, axis=1, keepdims=True) > 0.5, mb, na)
+    ma = np.where(np.linalg.norm(ma, axis=1, keepdims=True) > 0.5, ma, nb)
     normals = np.stack([np.concatenate([na, ma]), np.concatenate([mb, nb])])
     joints = np.stack([np.concatenate([ja, ka]), np.concatenate([kb, jb])])
     weights = np.stack([np.concatenate([wa, va]), np.concatenate([vb, wb])])
@@ -206,6 +261,9 @@ def skin_meta_mesh(mm: MetaMesh, skin_a: np.ndarray, skin_b: np.ndarray, w: floa
         out_p.append(p)
         out_n.append(n)
     w = float(w)
+    if w <= 0.0 or w >= 1.0:                 # one side alone, as the shader
+        s = int(w >= 1.0)
+        return out_p[s], out_n[s]
     return (1.0 - w) * out_p[0] + w * out_p[1], (1.0 - w) * out_n[0] + w * out_n[1]
 
 
