@@ -202,10 +202,12 @@ def render_frame_at(session, handles: dict, t: float):
         f = session.evaluate(float(t))
         return replace(f, characters=[replace(c, handle=handles[c.handle]) for c in f.characters
                                       if c.handle in handles])
-    from ..render.session_frames import session_frame
+    from ..render.session_frames import META_KEY, session_frame
     i = info(session)
     # Always hand the meta-skeleton over: the view decides whether to show it.
-    return session_frame(session, t, handles, i.ground, i.scale, skeleton=True)
+    # A meta-mesh among the handles means the surface morph (the viewport's choice).
+    return session_frame(session, t, handles, i.ground, i.scale, skeleton=True,
+                         morph="surface" if META_KEY in handles else "dissolve")
 
 
 def bounds(session, times=None, samples: int = 9, relative: bool = False):

@@ -136,3 +136,23 @@ def test_hidpi_framebuffer_has_twice_the_pixels(ui_ctx, demo_scene):
         from morphplayer.ui.testing import center
         Driver(ui).click(*center(ui.app.panels["playback"].play_button_rect))
         assert ui.app.session.playing
+
+
+def test_morph_choice_surface_or_dissolve(make_ui):
+    """The view draws the surface meta-mesh by default (both characters have
+    meshes) and the two dithered meshes when Dissolve is chosen; the picture
+    differs half-way through the window."""
+    from morphplayer.render.session_frames import META_KEY
+    ui, d = make_ui()
+    view = ui.app.panels["viewport"]
+    s = ui.app.session
+    s.seek(sum(s.window) / 2)
+    d.frames(2)
+    assert view.morph_kind() == "surface" and META_KEY in view.handles
+    f = view.last_frame
+    assert len(f.characters) == 1 and f.characters[0].morph == pytest.approx(s.weight_at(s.time))
+    surface = ui.image()
+    view.morph = "dissolve"
+    d.frames(2)
+    assert META_KEY not in view.handles and len(view.last_frame.characters) == 2
+    assert np.abs(ui.image().astype(int) - surface).mean() > 0.05

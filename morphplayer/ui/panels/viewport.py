@@ -28,6 +28,8 @@ class ViewportPanel(Panel):
         self.last_frame = None
         self.show_overlay = True
         self.twist_gizmo = None        # the Alignment panel's twist handle (made on first draw)
+        self.morph = None              # "surface" / "dissolve" / None: surface where both have meshes
+        self._meta_for = None          # (rig, kind) the meta-mesh handle was last settled for
 
     # --------------------------------------------------------- characters
     def bind_characters(self) -> None:
@@ -38,11 +40,43 @@ class ViewportPanel(Panel):
         for key, mesh in scene_io.meshes(s).items():
             if mesh is not None:
                 self.handles[key] = self.app.renderer.add_character(mesh)
+        self._bind_meta_mesh()
 
     def drop_characters(self) -> None:
         for h in self.handles.values():
             self.app.renderer.remove_character(h)
         self.handles.clear()
+        self._meta_for = None
+
+    def morph_kind(self) -> str:
+        """The morph the view draws: the choice, where the session allows it."""
+        from ...render.session_frames import morph_kind
+        s = self.app.session
+        if s is None or not hasattr(s, "rig"):
+            return "dissolve"
+        try:
+            return morph_kind(s, self.morph)
+        except ValueError:
+            return "dissolve"
+
+    def _bind_meta_mesh(self) -> None:
+        """(Re)build the surface meta-mesh when the surface morph is drawn and
+        the session's rig changed (a new map, twist or pose); the
+        correspondence is cached on disk, so a rig seen before is quick.  A
+        failed build is reported once per rig and the dissolve drawn."""
+        from ...render.session_frames import META_KEY, session_meta_mesh
+        s = self.app.session
+        kind = self.morph_kind()
+        key = (getattr(s, "rig", None), kind)
+        if self._meta_for is not None and self._meta_for[0] is key[0] and self._meta_for[1] == kind:
+            return
+        self._meta_for = key
+        if META_KEY in self.handles:
+            self.app.renderer.remove_character(self.handles.pop(META_KEY))
+        if kind == "surface":
+            ok, sm = self.app.guarded("surface morph", session_meta_mesh, s)
+            if ok:
+                self.handles[META_KEY] = self.app.renderer.add_meta_mesh(sm.mesh)
 
     # ---------------------------------------------------------------- draw
     def draw(self) -> None:
@@ -68,6 +102,7 @@ class ViewportPanel(Panel):
 
         frame = None
         if app.session is not None:
+            self._bind_meta_mesh()
             ok, frame = app.guarded("evaluate", scene_io.render_frame, app.session, self.handles)
             if not ok:
                 frame = None
@@ -174,6 +209,12 @@ class ViewportPanel(Panel):
         _, st.show_skeletons = imgui.menu_item("Skeletons", "", st.show_skeletons)
         _, st.show_ground = imgui.menu_item("Ground", "", st.show_ground)
         _, st.shadows = imgui.menu_item("Shadows", "", st.shadows)
+        if imgui.begin_menu("Morph"):
+            kind = self.morph_kind()
+            for k, label in (("surface", "Surface (one mesh changes shape)"), ("dissolve", "Dissolve (dithered)")):
+                if imgui.menu_item(label, "", kind == k)[0]:
+                    self.morph = k
+            imgui.end_menu()
         imgui.separator()
         changed, follow = imgui.menu_item("Follow root", "", self.app.camera.follow)
         if changed:
