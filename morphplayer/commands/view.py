@@ -35,6 +35,9 @@ def register(sub):
                    help="draw the UI offscreen through EGL instead of opening a window")
     p.add_argument("--no-autosave", action="store_true", help="do not autosave the scene beside it")
     p.add_argument("--timing", action="store_true", help="print the median and worst frame time at exit")
+    p.add_argument("--morph", choices=("surface", "dissolve"), default=None,
+                   help="how the meshes morph: surface (one meta-mesh, the default where both characters "
+                        "have meshes) or dissolve (the two meshes dithered); default: the scene's \"morph\" key")
     add_options(p, "the characters A,B (default: as the scene file says)")
     p.set_defaults(units=None, up=None)  # unset: the scene's own settings stand
     p.set_defaults(func=run)
@@ -57,6 +60,8 @@ def run(args) -> int:
     autosave = None if args.no_autosave or args.exit_after is not None else 5.0
     timing = _print_timing if args.timing else None
     settings = character_settings(args)
+    if args.morph is not None:
+        settings = _with_morph(settings, args.morph)
     if args.headless:
         return run_headless(args.scene, size, args.exit_after or 1, args.screenshot, args.play, timing,
                             args.time, settings)
@@ -92,6 +97,15 @@ def character_settings(args):
             if al is not None and scene_io.align_info(app.session, k) is not None:
                 if not app.panels["alignment"].set_align_pose(k, al):
                     raise InputError("--align-pose", app.last_error or "cannot use that pose")
+    return apply
+
+
+def _with_morph(settings, morph: str):
+    """``settings`` (an on-open function or None) then the View > Morph choice."""
+    def apply(app):
+        if settings is not None:
+            settings(app)
+        app.panels["viewport"].morph = morph
     return apply
 
 

@@ -318,9 +318,12 @@ def _frame_points(scene: Scene, f: Frame) -> np.ndarray:
     for cd in f.characters:
         if cd.handle == "ab" and len(scene.characters) == 2:
             # the surface meta-mesh: A's skinning matrices then B's; framed by
-            # both meshes, as the dissolve's two characters are
+            # the meshes of the sides still (or already) visible, as the
+            # dissolve's two characters are
             ja = scene.characters[0].mesh.inverse_bind.shape[0]
-            draws = [(scene.characters[0], cd.skin[:ja]), (scene.characters[1], cd.skin[ja:])]
+            w = 0.0 if cd.morph is None else float(np.max(cd.morph))
+            draws = [(c, sk) for c, sk, seen in ((scene.characters[0], cd.skin[:ja], w < 1.0),
+                                                 (scene.characters[1], cd.skin[ja:], w > 0.0)) if seen]
         else:
             c = by_key.get(cd.handle) if isinstance(cd.handle, str) else None
             draws = [] if c is None else [(c, cd.skin)]

@@ -118,6 +118,7 @@ class SessionInfo:
     meshes: dict = field(default_factory=dict)    # key -> mesh file or None (the motion's own glTF mesh)
     ground: float = 0.0
     scale: float = 1.0
+    morph: str | None = None                      # the scene file's "morph" key (None: not set)
 
 
 _INFO: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
@@ -170,7 +171,7 @@ def _load_session(path):
             from ..player.scene import load_session as load
             session = load(p)
             i = SessionInfo({k: c.motion_spec for k, c in spec.characters.items()},
-                            {k: c.mesh for k, c in spec.characters.items()})
+                            {k: c.mesh for k, c in spec.characters.items()}, morph=spec.morph)
             _measure(session, i)
             _INFO[session] = i
             return session

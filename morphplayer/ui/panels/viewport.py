@@ -30,6 +30,7 @@ class ViewportPanel(Panel):
         self.twist_gizmo = None        # the Alignment panel's twist handle (made on first draw)
         self.morph = None              # "surface" / "dissolve" / None: surface where both have meshes
         self._meta_for = None          # (rig, kind) the meta-mesh handle was last settled for
+        self._morph_of = None          # the session whose scene file set ``morph``
 
     # --------------------------------------------------------- characters
     def bind_characters(self) -> None:
@@ -37,6 +38,9 @@ class ViewportPanel(Panel):
         s = self.app.session
         if s is None:
             return
+        if s is not self._morph_of:    # a new scene: its file's choice, if it makes one
+            self._morph_of = s
+            self.morph = scene_io.info(s).morph if scene_io.is_morph(s) else None
         for key, mesh in scene_io.meshes(s).items():
             if mesh is not None:
                 self.handles[key] = self.app.renderer.add_character(mesh)
