@@ -8,10 +8,12 @@ the dissolve in the same run.
   ``--repeat``; ``cached``: the same read from the cache;
 - ``render``: ms per frame of draw + readback at 640x360 (llvmpipe, the
   capture's antialiasing ``auto``), frames spread through the transition
-  window (so both surfaces are drawn dithered), for ``dissolve`` and
-  ``surface`` alternately in one process, best of ``--repeat`` each; the
-  ratio surface / dissolve is the figure (the machine is shared, so only
-  ratios from one run are compared).
+  window (so both surfaces are drawn dithered), ``dissolve`` and ``surface``
+  interleaved frame by frame in one process; per frame the median of
+  ``--repeat`` runs, then the mean over frames; wall time and the process's
+  CPU time (all of llvmpipe's threads: the work done, less sensitive to
+  other jobs on a shared machine).  The ratio surface / dissolve is the
+  figure (only ratios from one run are compared).
 """
 from __future__ import annotations
 
@@ -72,27 +74,36 @@ def main(argv=None) -> int:
     frames = {m: [bind_handles(session_frame(s, t, None, ground, scale, morph=m), handles) for t in times]
               for m in ("dissolve", "surface")}
 
-    def run(kind):
-        t0 = time.perf_counter()
-        for f in frames[kind]:
-            r.draw(f, cam.at(f.follow), target)
-            target.resolve().read(components=3, alignment=1)
+    def one(kind, f):
+        w0, c0 = time.perf_counter(), time.process_time()
+        r.draw(f, cam.at(f.follow), target)
+        target.resolve().read(components=3, alignment=1)
         ctx.finish()
-        return (time.perf_counter() - t0) * 1e3 / len(frames[kind])
+        return time.perf_counter() - w0, time.process_time() - c0
 
-    run("dissolve"), run("surface")                         # warm up (shader compile, textures)
-    best = {"dissolve": np.inf, "surface": np.inf}
-    for _ in range(args.repeat):
-        for kind in ("dissolve", "surface"):
-            best[kind] = min(best[kind], run(kind))
+    for k in range(min(5, len(times))):                     # warm up (shader compile, textures)
+        one("dissolve", frames["dissolve"][k]), one("surface", frames["surface"][k])
+    # Interleaved frame by frame, so load from other jobs hits both alike;
+    # per kind the median over repeats of each frame, then the mean over frames.
+    wall = {k: np.empty((args.repeat, len(times))) for k in frames}
+    cpu = {k: np.empty((args.repeat, len(times))) for k in frames}
+    for rep in range(args.repeat):
+        for i in range(len(times)):
+            for kind in (("dissolve", "surface") if (rep + i) % 2 == 0 else ("surface", "dissolve")):
+                wall[kind][rep, i], cpu[kind][rep, i] = one(kind, frames[kind][i])
+    best = {k: float(np.median(wall[k], 0).mean() * 1e3) for k in frames}
+    cpu_ms = {k: float(np.median(cpu[k], 0).mean() * 1e3) for k in frames}
     res = {"machine": machine(), "build_s": min(builds), "cached_s": t_cached,
            "vertices": int(sm.mesh.num_vertices), "triangles": int(len(sm.mesh.triangles)),
            "dissolve_ms": best["dissolve"], "surface_ms": best["surface"],
-           "ratio": best["surface"] / best["dissolve"], "renderer": ctx.info.get("GL_RENDERER", "")}
+           "ratio": best["surface"] / best["dissolve"],
+           "dissolve_cpu_ms": cpu_ms["dissolve"], "surface_cpu_ms": cpu_ms["surface"],
+           "cpu_ratio": cpu_ms["surface"] / cpu_ms["dissolve"], "renderer": ctx.info.get("GL_RENDERER", "")}
     print(f"correspondence build {res['build_s']:.3f} s (cached {res['cached_s']:.3f} s), "
           f"{res['vertices']} vertices, {res['triangles']} triangles")
     print(f"640x360 draw+readback: dissolve {res['dissolve_ms']:.2f} ms, surface {res['surface_ms']:.2f} ms, "
-          f"ratio {res['ratio']:.3f}  ({res['renderer']})")
+          f"ratio {res['ratio']:.3f}; CPU time (all threads) {res['dissolve_cpu_ms']:.2f} / "
+          f"{res['surface_cpu_ms']:.2f} ms, ratio {res['cpu_ratio']:.3f}  ({res['renderer']})")
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2))
     target.release()

@@ -23,8 +23,8 @@ Conventions:
   other side are interpolated from its three corners).
 
 Rays are tested against the other mesh's triangles of the same region and
-its paired neighbours (parent, children) with a vectorised Moller-Trumbore
-test, the first crossing (smallest positive distance) winning.  trimesh's
+its paired neighbours (parent, children) with a vectorised ray-plane test
+written as matrix products (:func:`ray_triangles`), the first crossing (smallest positive distance) winning.  trimesh's
 ray queries need rtree or embree, neither of which this package depends on;
 restricted to a region the candidate sets are small and numpy is fast
 enough (benchmarks/bench_surface.py).  A ray that hits nothing (a part that
@@ -41,8 +41,10 @@ from scipy.spatial import cKDTree
 __all__ = ["SurfaceMap", "SideInput", "vertex_regions", "joint_regions", "region_segments", "project_onto",
            "build_surface_map", "ray_triangles"]
 
-#: rays x triangles tested at once (memory bound of one Moller-Trumbore block)
+#: rays x triangles tested at once (memory bound of one block)
 BLOCK = 1 << 20
+#: barycentric slack of a hit (relative: u, v are fractions of the edges)
+EDGE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -116,8 +118,14 @@ def region_segments(joint_pos: np.ndarray, meta_parents: np.ndarray, paired: np.
 def ray_triangles(orig: np.ndarray, dirs: np.ndarray, v0: np.ndarray, v1: np.ndarray, v2: np.ndarray):
     """First crossing of rays ``(R, 3)`` with triangles (corners ``(T, 3)``
     each): ``(tri (R,) index or -1, t (R,), u (R,), v (R,))`` with the hit at
-    ``orig + t dirs = (1-u-v) v0 + u v1 + v v2``.  Both faces count;
-    rays are tested in blocks of :data:`BLOCK` pairs."""
+    ``orig + t dirs = (1-u-v) v0 + u v1 + v v2``.  Both faces count.
+
+    Written as matrix products (BLAS) rather than Moller-Trumbore's per-pair
+    cross products: per triangle its normal ``n`` and the dual vectors
+    ``a1, a2`` of its edges (``(p - v0) . a1 = u`` in its plane), so
+    ``t = (v0 - o) . n / (d . n)`` and ``u = (o - v0) . a1 + t (d . a1)``.
+    Degenerate (zero-area) triangles never hit; rays are tested in blocks of
+    :data:`BLOCK` pairs."""
     R, T = len(orig), len(v0)
     best_t = np.full(R, np.inf)
     best = np.full(R, -1, np.int64)
@@ -126,30 +134,49 @@ def ray_triangles(orig: np.ndarray, dirs: np.ndarray, v0: np.ndarray, v1: np.nda
     if R == 0 or T == 0:
         return best, best_t, bu, bv
     e1, e2 = v1 - v0, v2 - v0
+    n = np.cross(e1, e2)
+    g11, g12, g22 = (np.einsum("tk,tk->t", x, y) for x, y in ((e1, e1), (e1, e2), (e2, e2)))
+    det = g11 * g22 - g12 * g12
+    ok = det > 1e-30 * np.maximum(g11 * g22, 1e-300)
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    a1 = (g22 * inv)[:, None] * e1 - (g12 * inv)[:, None] * e2
+    a2 = (g11 * inv)[:, None] * e2 - (g12 * inv)[:, None] * e1
+    basis = np.concatenate([n, a1, a2])                                    # (3T, 3)
+    base = np.concatenate([np.einsum("tk,tk->t", v0, x) for x in (n, a1, a2)])
     step = max(1, BLOCK // T)
     for a in range(0, R, step):
-        o, d = orig[a:a + step, None, :], dirs[a:a + step, None, :]
-        pv = np.cross(d, e2[None])
-        det = np.einsum("rtk,tk->rt", pv, e1)
-        ok = np.abs(det) > 1e-300
-        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-        tv = o - v0[None]
-        u = np.einsum("rtk,rtk->rt", tv, pv) * inv
-        qv = np.cross(tv, e1[None])
-        v = np.einsum("rtk,rtk->rt", d, qv) * inv
-        t = np.einsum("rtk,tk->rt", qv, e2) * inv
-        good = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
+        o, d = orig[a:a + step], dirs[a:a + step]
+        po = _dots(o, basis) - base                                        # (r, 3T): (o - v0) . x
+        pd = _dots(d, basis)
+        on, ou, ov = po[:, :T], po[:, T:2 * T], po[:, 2 * T:]
+        dn, du, dv = pd[:, :T], pd[:, T:2 * T], pd[:, 2 * T:]
+        par = np.abs(dn) > 1e-300
+        t = np.where(par, -on / np.where(par, dn, 1.0), -1.0)        # parallel: behind, no hit
+        u = ou + t * du
+        v = ov + t * dv
+        # a hair of slack: a ray through an edge or a corner must hit one of its triangles
+        good = par & ok[None] & (u >= -EDGE) & (v >= -EDGE) & (u + v <= 1 + EDGE) & (t > 0)
         t = np.where(good, t, np.inf)
         k = np.argmin(t, 1)
         rows = np.arange(len(k))
         tk = t[rows, k]
         sl = slice(a, a + len(k))
-        hit = np.isfinite(tk)
-        best[sl] = np.where(hit, k, -1)
+        best[sl] = np.where(np.isfinite(tk), k, -1)
         best_t[sl] = tk
-        bu[sl] = u[rows, k]
-        bv[sl] = v[rows, k]
+        uk, vk = np.clip(u[rows, k], 0.0, 1.0), np.clip(v[rows, k], 0.0, 1.0)
+        over = np.maximum(uk + vk, 1.0)
+        bu[sl] = uk / over
+        bv[sl] = vk / over
     return best, best_t, bu, bv
+
+
+def _dots(x, basis):
+    """``x @ basis.T`` for 3-vectors as three multiply-adds: a K = 3 product
+    gains nothing from BLAS, whose threads only fight other work for cores."""
+    out = x[:, 0, None] * basis[None, :, 0]
+    out += x[:, 1, None] * basis[None, :, 1]
+    out += x[:, 2, None] * basis[None, :, 2]
+    return out
 
 
 def _feet(x, s0, s1):
