@@ -50,11 +50,12 @@ def main(argv=None) -> int:
 
     path = assets_dir() / "demo.scene.json"
     s = load_session(path)
-    builds = []
+    builds, build_cpu = [], []
     for _ in range(args.repeat):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         sm = session_meta_mesh(s, use_cache=False)
         builds.append(time.perf_counter() - t)
+        build_cpu.append(time.process_time() - c)
     session_meta_mesh(s)                                     # writes the cache
     t = time.perf_counter()
     cached = session_meta_mesh(s)
@@ -93,13 +94,14 @@ def main(argv=None) -> int:
                 wall[kind][rep, i], cpu[kind][rep, i] = one(kind, frames[kind][i])
     best = {k: float(np.median(wall[k], 0).mean() * 1e3) for k in frames}
     cpu_ms = {k: float(np.median(cpu[k], 0).mean() * 1e3) for k in frames}
-    res = {"machine": machine(), "build_s": min(builds), "cached_s": t_cached,
+    res = {"machine": machine(), "build_s": min(builds), "build_cpu_s": min(build_cpu), "cached_s": t_cached,
            "vertices": int(sm.mesh.num_vertices), "triangles": int(len(sm.mesh.triangles)),
            "dissolve_ms": best["dissolve"], "surface_ms": best["surface"],
            "ratio": best["surface"] / best["dissolve"],
            "dissolve_cpu_ms": cpu_ms["dissolve"], "surface_cpu_ms": cpu_ms["surface"],
            "cpu_ratio": cpu_ms["surface"] / cpu_ms["dissolve"], "renderer": ctx.info.get("GL_RENDERER", "")}
-    print(f"correspondence build {res['build_s']:.3f} s (cached {res['cached_s']:.3f} s), "
+    print(f"correspondence build {res['build_s']:.3f} s wall, {res['build_cpu_s']:.3f} s CPU "
+          f"(cached {res['cached_s']:.3f} s), "
           f"{res['vertices']} vertices, {res['triangles']} triangles")
     print(f"640x360 draw+readback: dissolve {res['dissolve_ms']:.2f} ms, surface {res['surface_ms']:.2f} ms, "
           f"ratio {res['ratio']:.3f}; CPU time (all threads) {res['dissolve_cpu_ms']:.2f} / "

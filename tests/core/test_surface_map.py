@@ -171,13 +171,11 @@ def _plane_distance(q, pb, tri, smap):
     return np.abs(np.einsum("vc,vc->v", q - t[:, 0], n))
 
 
-def test_demo_no_collapse_and_few_flips_along_the_morph(demo):
-    """Along the window: the visible surfaces (A's weighted 1 - w, B's w) keep
-    their orientation -- inverted share against the blended vertex normals
-    no more than 2 points above the meshes' own share at their end -- and no
-    triangle collapses (min area above 0 while a side is visible)."""
-    s, _, sm = demo
-    mm = sm.mesh
+def _worst_flips(s, mm, samples=10):
+    """Largest share of visible triangles (A's weighted 1 - w, B's w) that are
+    inverted against their blended vertex normals beyond the mesh's own share
+    at its end of the window, over ``samples`` times inside it; asserts that
+    no visible triangle collapses (min area above 0)."""
     start, end = s.window
     own = {}
     for t, side in ((start, 0), (end, 1)):
@@ -185,11 +183,38 @@ def test_demo_no_collapse_and_few_flips_along_the_morph(demo):
         p, n = skin_meta_mesh(mm, f.characters[0].skin, f.characters[1].skin, f.w)
         own[side] = triangle_health(mm, p, n, side)[0]
     worst = 0.0
-    for u in np.linspace(0.05, 0.95, 10):
+    for u in np.linspace(0.05, 0.95, samples):
         f = s.evaluate(start + u * (end - start))
         p, n = skin_meta_mesh(mm, f.characters[0].skin, f.characters[1].skin, f.w)
         (ia, aa), (ib, ab) = triangle_health(mm, p, n, 0), triangle_health(mm, p, n, 1)
         visible = (1 - f.w) * max(ia - own[0], 0) + f.w * max(ib - own[1], 0)
         worst = max(worst, visible)
         assert aa > 0 and ab > 0
-    assert worst < 0.02, worst
+    return worst
+
+
+def test_demo_no_collapse_and_few_flips_along_the_morph(demo):
+    """Dog -> man: at most 1.5% of the visible triangles flip beyond the
+    meshes' own (measured 1.0%; 2.4% without the partner smoothing)."""
+    from morphplayer.core.meta_mesh import build_meta_mesh
+    s, _, sm = demo
+    assert _worst_flips(s, sm.mesh) < 0.015
+    raw = build_meta_mesh(*[c.mesh for c in s.characters], sm.map, smoothing=0)
+    assert _worst_flips(s, raw) > _worst_flips(s, sm.mesh)
+
+
+def test_fox_to_cesium_man_no_collapse_and_few_flips():
+    """A pair of different topology and texturing: 1.3% measured."""
+    from morphplayer.core.surface_morph import surface_morph
+    from morphplayer.io.mapfile import read_mapfile
+    from morphplayer.player.scene import load_character
+    from morphplayer.player.session import Session
+    from tests.conftest import data_file
+    from pathlib import Path
+    fox, man = data_file("gltf/Fox.glb"), data_file("gltf/CesiumMan.glb")
+    s = Session(load_character(f"{fox}#Walk", units="cm"), load_character(str(man), key="b"),
+                read_mapfile(Path(__file__).resolve().parents[1] / "data" / "map_fox_cesiumman.json"))
+    sm = surface_morph(s.rig, [c.mesh for c in s.characters], [c.skin_binding() for c in s.characters],
+                       use_cache=False)
+    assert sm.map.hit_ab.mean() > 0.9 and sm.map.hit_ba.mean() > 0.9
+    assert _worst_flips(s, sm.mesh) < 0.02
