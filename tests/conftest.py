@@ -30,6 +30,19 @@ def pytest_addoption(parser):
                      help="rewrite the golden images (tests/golden, tests/ui/golden) from the current rendering")
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _surface_cache(tmp_path_factory):
+    """The surface-morph correspondence cache in a temporary folder, so the
+    suite neither reads a user's cache nor leaves files in it."""
+    old = os.environ.get("MORPHPLAYER_CACHE_DIR")
+    os.environ["MORPHPLAYER_CACHE_DIR"] = str(tmp_path_factory.mktemp("cache"))
+    yield
+    if old is None:
+        os.environ.pop("MORPHPLAYER_CACHE_DIR", None)
+    else:
+        os.environ["MORPHPLAYER_CACHE_DIR"] = old
+
+
 @pytest.fixture(scope="session")
 def gl_ctx():
     """One EGL (Mesa llvmpipe or GPU) context for the whole run; skips with
