@@ -652,7 +652,8 @@ def scene_files(app, path) -> list:
     scene = SceneSpec(path, chars, map_path, transition_file_settings(s) or {},
                       {"yaw": round(cam["yaw"], 3), "pitch": round(cam["pitch"], 3),
                        "fov": round(cam["fov"], 3), "follow": cam["follow"]},
-                      sections={"view": view})
+                      sections={"view": view},
+                      morph=getattr(app.panels.get("viewport"), "morph", None))   # the View > Morph choice
     files.append((path, format_scene(scene)))
     return files
 

@@ -169,3 +169,20 @@ def test_character_rate_text_says_about_for_a_fitted_rate():
     assert rate_text(120.0) == "120 fps"
     assert rate_text(21 / 0.7083333) == "~30 fps"
     assert rate_text(12.5) == "12.5 fps"
+
+
+def test_morph_choice_saves_and_reopens(make_ui, scene_copy, tmp_path):
+    """View > Morph is written as the scene's "morph" key (left out while it
+    is the default) and a reopened scene draws what it says."""
+    ui, _ = make_ui((640, 360), scene=scene_copy)
+    out = tmp_path / "plain.scene.json"
+    assert ui.app.save_scene(out)
+    ui.app.jobs.wait()
+    assert "morph" not in json.loads(out.read_text())
+    ui.app.panels["viewport"].morph = "dissolve"
+    out = tmp_path / "d.scene.json"
+    assert ui.app.save_scene(out)
+    ui.app.jobs.wait()
+    assert json.loads(out.read_text())["morph"] == "dissolve"
+    ui2, _ = make_ui((640, 360), scene=out)
+    assert ui2.app.panels["viewport"].morph_kind() == "dissolve"
