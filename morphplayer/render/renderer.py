@@ -78,8 +78,12 @@ def _merge_by_handle(chars: list) -> list:
         if any(c.stretch is not None for c in group):
             stretch = np.concatenate([np.broadcast_to(np.eye(4), s.shape) if c.stretch is None else
                                       np.asarray(c.stretch).reshape(s.shape) for c, s in zip(group, skins)])
+        morph = None
+        if any(c.morph is not None for c in group):    # meta-mesh instances: one weight each
+            morph = np.concatenate([np.broadcast_to(np.asarray(0.0 if c.morph is None else c.morph, np.float32),
+                                                    (len(s),)) for c, s in zip(group, skins)])
         out.append(replace(group[0], skin=np.concatenate(skins), visibility=np.concatenate(vis),
-                           stretch=stretch))
+                           stretch=stretch, morph=morph))
     return out
 
 

@@ -45,7 +45,6 @@ class SurfaceMeshGPU:
         # the posed joints, which place the blob shadows.
         self.bind_joint_pos = tuple(sd.bind_matrices(ib)[:, :3, 3].copy() for ib in mm.inverse_bind)
         pos = mm.positions
-        self.center = 0.5 * (pos[0].min(0) + pos[0].max(0))
         jb = mm.joints[1].astype(np.int64) + mm.num_joints[0]
         data = [("a_position", pos[0], "3f"), ("a_position_b", pos[1], "3f"),
                 ("a_normal", mm.normals[0], "3f"), ("a_normal_b", mm.normals[1], "3f"),
@@ -126,7 +125,10 @@ class SurfaceMeshGPU:
 
     @property
     def dissolving(self) -> bool:
-        return bool(np.any((self.w > 0.0) & (self.w < 1.0)))
+        """Whether the dithered program is needed: some instance is inside the
+        morph, or instances sit at different ends (a side shown in one must
+        be discarded in the other)."""
+        return bool(np.any((self.w > 0.0) & (self.w < 1.0)) or self.w.min() != self.w.max())
 
     def shadow_blobs(self, skin: np.ndarray, ground: float, scale: float) -> np.ndarray:
         """Blob shadows of both sides' posed joints, A's fading with ``1 - w``

@@ -49,3 +49,32 @@ def test_wrong_weight_is_caught(renderer, demo):
     gpu = renderer.skin_on_gpu(h, np.concatenate([sa, sb]), w=f.w + 0.01)
     ref, _ = skin_meta_mesh(mm, sa, sb, f.w)
     assert np.abs(gpu - ref).max() > 1e-5 * mm.size
+
+
+def test_two_draws_of_the_meta_mesh_are_instances_with_their_own_weights(renderer, snapshot, demo):
+    """Two CharacterDraws of one meta-mesh in a frame become two instances,
+    each at its own w: the picture equals the two drawn in separate frames'
+    union (checked as: each alone differs from both together)."""
+    from morphplayer.render import Camera, CharacterDraw, Frame
+    s, mm = demo
+    start, end = s.window
+    f = s.evaluate(0.5 * (start + end))
+    skin = np.concatenate([f.characters[0].skin, f.characters[1].skin])
+    h = renderer.add_meta_mesh(mm)
+    far = skin.copy()
+    far[:, :3, 3] += np.array([1.5, 0.0, 0.0])
+    root = f.world_pos[s.meta.top]
+    cam = Camera.framing(root - np.array([1.2, 1.2, 1.2]), root + np.array([2.7, 1.2, 1.2]), 16 / 9)
+    both = snapshot(renderer, Frame([CharacterDraw(h, skin, morph=0.0), CharacterDraw(h, far, morph=1.0)]), cam)
+    gpu = renderer.character(h)
+    assert list(gpu.w) == [0.0, 1.0]
+    one = snapshot(renderer, Frame([CharacterDraw(h, skin, morph=0.0)]), cam)
+    two = snapshot(renderer, Frame([CharacterDraw(h, far, morph=1.0)]), cam)
+    assert not np.array_equal(both, one) and not np.array_equal(both, two)
+    # instances at different ends need the dithered program, which discards
+    # the side at visibility 0 (the solid one would draw B's side of the w = 0
+    # instance, squashed onto A's shape)
+    renderer.upload(Frame([CharacterDraw(h, skin, morph=0.0), CharacterDraw(h, far, morph=1.0)]))
+    assert gpu.dissolving
+    renderer.upload(Frame([CharacterDraw(h, skin, morph=1.0), CharacterDraw(h, far, morph=1.0)]))
+    assert not gpu.dissolving
