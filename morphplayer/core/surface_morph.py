@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import surface_cache
-from .meta_mesh import MetaMesh, build_meta_mesh
+from .meta_mesh import MetaMesh, build_meta_mesh, vertex_normals
 from .skinning import skin_vertices
-from .surface_map import SideInput, SurfaceMap, build_surface_map, joint_regions
+from .surface_map import SideInput, SurfaceMap, build_surface_map, vertex_regions
 
 __all__ = ["SurfaceMorph", "surface_morph", "MORPH_KINDS", "COMMON_W"]
 
@@ -54,11 +54,8 @@ def _inputs(rig, meshes, bindings):
         skin = out.skin[s][0]
         p, n = skin_vertices(mesh, skin, with_normals=True)
         if n is None:
-            from .meta_mesh import vertex_normals
             n = vertex_normals(p, np.asarray(mesh.triangles, np.int64).reshape(-1, 3))
-        lift = joint_regions(np.asarray(node)[np.asarray(mjoints)], parents, paired)
-        j = np.asarray(mesh.joints, np.int64)
-        region = lift[np.take_along_axis(j, np.argmax(np.asarray(mesh.weights), 1)[:, None], 1)[:, 0]]
+        region = vertex_regions(mesh.joints, mesh.weights, np.asarray(node)[np.asarray(mjoints)], parents, paired)
         sides.append(SideInput(p, n, np.asarray(mesh.triangles, np.int64).reshape(-1, 3), region))
         skins.append(skin)
     return sides, out.world[0, :, :3, 3], parents, paired, skins

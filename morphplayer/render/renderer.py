@@ -6,7 +6,8 @@
     renderer.release()
 
 It draws what a :class:`~morphplayer.render.frame.Frame` lists, in this order:
-blob shadows, sky + ground grid (one pass), skinned meshes (dither dissolve), skeletons.
+blob shadows, sky + ground grid (one pass), skinned meshes (dither dissolve) and
+surface meta-meshes (:meth:`Renderer.add_meta_mesh`), skeletons.
 It computes no animation; it places blob shadows from the posed joints it is
 given (``skin @ bind`` for meshes, the positions for skeletons).
 """
