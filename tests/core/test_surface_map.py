@@ -218,3 +218,20 @@ def test_fox_to_cesium_man_no_collapse_and_few_flips():
                        use_cache=False)
     assert sm.map.hit_ab.mean() > 0.9 and sm.map.hit_ba.mean() > 0.9
     assert _worst_flips(s, sm.mesh) < 0.02
+
+
+def test_cache_key_follows_the_map(tmp_path, monkeypatch):
+    """Another twist (so another alignment and common pose) is another key: the
+    correspondence is built again, not read stale."""
+    from morphplayer.core.surface_morph import surface_morph
+    from morphplayer.player.scene import load_session
+    from morphplayer.resources import assets_dir
+    monkeypatch.setenv("MORPHPLAYER_CACHE_DIR", str(tmp_path))
+    s = load_session(assets_dir() / "demo.scene.json")
+
+    def build():
+        return surface_morph(s.rig, [c.mesh for c in s.characters], [c.skin_binding() for c in s.characters])
+    assert not build().cached and build().cached
+    s.set_twist("Hips", 30.0)
+    assert not build().cached
+    assert len(list((tmp_path / "surface").glob("*.npz"))) == 2
