@@ -119,6 +119,10 @@ def _unit(v):
     return v / np.where(n > 0, n, 1.0)
 
 
+#: how far towards its triangle's centre a partner's colour is sampled
+UV_INSET = 0.25
+
+
 def _triangle_albedo(mesh, tri: np.ndarray, bary: np.ndarray) -> np.ndarray:
     """Linear albedo ``(V, 3)`` of ``mesh`` at barycentric points on triangles
     ``tri``: the triangle's material factor times its texture (nearest texel,
@@ -132,7 +136,10 @@ def _triangle_albedo(mesh, tri: np.ndarray, bary: np.ndarray) -> np.ndarray:
     if mesh.uvs is None:
         return out
     t3 = np.asarray(mesh.triangles, np.int64).reshape(-1, 3)[tri]
-    uv = np.einsum("vk,vkc->vc", bary, np.asarray(mesh.uvs, np.float64)[t3])
+    # Sampled a quarter of the way towards the triangle's centre: a point on
+    # an edge of a UV island would take a texel of the atlas's background.
+    inner = (1.0 - UV_INSET) * bary + UV_INSET / 3.0
+    uv = np.einsum("vk,vkc->vc", inner, np.asarray(mesh.uvs, np.float64)[t3])
     for k, p in enumerate(parts):
         if p.texture is None:
             continue
@@ -180,21 +187,31 @@ def _neighbour_mean(tri: np.ndarray, n: int):
     return sp.diags(1.0 / np.where(lone, 1.0, deg)) @ a
 
 
-def smooth_partners(tri, pos, nrm, joints, weights, num_joints, rounds: int = SMOOTHING):
+def smooth_partners(tri, own, pos, nrm, joints, weights, num_joints, rounds: int = SMOOTHING):
     """Taubin-smoothed partner data over one mesh's triangles ``tri``: rest
     positions ``(V, 3)``, normals, and influences (as dense weights, then the 4
-    strongest again).  Returns ``(pos, unit normals, joints4, weights4)``."""
+    strongest again).  Returns ``(pos, unit normals, joints4, weights4)``.
+
+    Vertices at one own rest position (``own (V, 3)``: the copies a flat-shaded
+    or UV-seamed mesh has per facet) are welded first and share their mean
+    data: smoothed apart, each facet would shrink on its own and open cracks."""
     n = len(pos)
     if rounds <= 0 or n == 0:
         return pos, nrm, joints, weights
-    avg = _neighbour_mean(tri, n)
+    _, weld = np.unique(np.asarray(own, np.float64), axis=0, return_inverse=True)
+    weld = weld.reshape(-1)
+    G = int(weld.max()) + 1
+    mean = sp.coo_matrix((np.ones(n), (weld, np.arange(n))), shape=(G, n)).tocsr()
+    mean = sp.diags(1.0 / np.asarray(mean.sum(1)).ravel()) @ mean
+    avg = _neighbour_mean(weld[np.asarray(tri, np.int64)], G)
     dense = np.zeros((n, max(num_joints, 1)))
     np.add.at(dense, (np.repeat(np.arange(n), joints.shape[1]), joints.reshape(-1)),
               weights.reshape(-1).astype(np.float64))
-    x = np.concatenate([pos, nrm, dense], 1)
+    x = mean @ np.concatenate([pos, nrm, dense], 1)
     for _ in range(rounds):
         for f in TAUBIN:
             x = x + f * (avg @ x - x)
+    x = x[weld]
     dense = np.clip(x[:, 6:], 0.0, None)
     cols = np.broadcast_to(np.arange(dense.shape[1]), dense.shape)
     j4, w4 = influences4(cols, dense, num_joints)
@@ -216,9 +233,9 @@ def build_meta_mesh(mesh_a, mesh_b, smap: SurfaceMap, smoothing: int = SMOOTHING
     (pa, ta, na, ja, wa), (pb, tb, nb, jb, wb) = sides
     VA, VB = len(pa), len(pb)
     # A's vertices: own on side 0, partner on B on side 1; B's the other way.
-    qb, mb, kb, vb = smooth_partners(ta, *_partner(mesh_b, smap.tri_ab, smap.bary_ab, jb, wb, nb),
+    qb, mb, kb, vb = smooth_partners(ta, pa, *_partner(mesh_b, smap.tri_ab, smap.bary_ab, jb, wb, nb),
                                      len(mesh_b.inverse_bind), smoothing)
-    qa, ma, ka, va = smooth_partners(tb, *_partner(mesh_a, smap.tri_ba, smap.bary_ba, ja, wa, na),
+    qa, ma, ka, va = smooth_partners(tb, pb, *_partner(mesh_a, smap.tri_ba, smap.bary_ba, ja, wa, na),
                                      len(mesh_a.inverse_bind), smoothing)
     positions = np.stack([np.concatenate([pa, qa]), np.concatenate([qb, pb])])
     # a partner normal that averaged out to nothing takes the vertex's own

@@ -218,6 +218,16 @@ def test_fox_to_cesium_man_no_collapse_and_few_flips():
                        use_cache=False)
     assert sm.map.hit_ab.mean() > 0.9 and sm.map.hit_ba.mean() > 0.9
     assert _worst_flips(s, sm.mesh) < 0.02
+    # Fox is flat-shaded: a vertex per facet corner.  Copies at one position
+    # share their partner (else the facets part on the way: cracks)
+    mm = sm.mesh
+    own = mm.positions[0][:mm.num_a]
+    _, weld, counts = np.unique(own, axis=0, return_inverse=True, return_counts=True)
+    assert counts.max() > 1
+    part = mm.positions[1][:mm.num_a]
+    for g in np.nonzero(counts > 1)[0][:200]:
+        copies = part[weld.reshape(-1) == g]
+        assert np.abs(copies - copies[0]).max() < 1e-12
 
 
 def test_cache_key_follows_the_map(tmp_path, monkeypatch):
