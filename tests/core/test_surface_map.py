@@ -204,7 +204,7 @@ def test_demo_no_collapse_and_few_flips_along_the_morph(demo):
 
 
 def test_fox_to_cesium_man_no_collapse_and_few_flips():
-    """A pair of different topology and texturing: 1.3% measured."""
+    """A pair of different topology and texturing: 1.2% measured."""
     from morphplayer.core.surface_morph import surface_morph
     from morphplayer.io.mapfile import read_mapfile
     from morphplayer.player.scene import load_character
