@@ -32,10 +32,11 @@ META_KEY = "ab"                      # the surface meta-mesh's key in a Frame's 
 def morph_kind(session, choice: str | None = None) -> str:
     """``"surface"`` or ``"dissolve"``: ``choice`` where given, else surface
     when both characters have meshes.  ValueError for surface without two meshes."""
+    from ..core.surface_morph import MORPH_KINDS
     both = all(c.mesh is not None for c in session.characters)
     if choice is None:
         return "surface" if both else "dissolve"
-    if choice not in ("surface", "dissolve"):
+    if choice not in MORPH_KINDS:
         raise ValueError(f"morph must be 'surface' or 'dissolve', not {choice!r}")
     if choice == "surface" and not both:
         raise ValueError("the surface morph needs a mesh on both characters")
