@@ -118,6 +118,7 @@ class SessionInfo:
     meshes: dict = field(default_factory=dict)    # key -> mesh file or None (the motion's own glTF mesh)
     ground: float = 0.0
     scale: float = 1.0
+    morph: str | None = None                      # the scene file's "morph" key (None: not set)
 
 
 _INFO: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
@@ -170,7 +171,7 @@ def _load_session(path):
             from ..player.scene import load_session as load
             session = load(p)
             i = SessionInfo({k: c.motion_spec for k, c in spec.characters.items()},
-                            {k: c.mesh for k, c in spec.characters.items()})
+                            {k: c.mesh for k, c in spec.characters.items()}, morph=spec.morph)
             _measure(session, i)
             _INFO[session] = i
             return session
@@ -202,10 +203,12 @@ def render_frame_at(session, handles: dict, t: float):
         f = session.evaluate(float(t))
         return replace(f, characters=[replace(c, handle=handles[c.handle]) for c in f.characters
                                       if c.handle in handles])
-    from ..render.session_frames import session_frame
+    from ..render.session_frames import META_KEY, session_frame
     i = info(session)
     # Always hand the meta-skeleton over: the view decides whether to show it.
-    return session_frame(session, t, handles, i.ground, i.scale, skeleton=True)
+    # A meta-mesh among the handles means the surface morph (the viewport's choice).
+    return session_frame(session, t, handles, i.ground, i.scale, skeleton=True,
+                         morph="surface" if META_KEY in handles else "dissolve")
 
 
 def bounds(session, times=None, samples: int = 9, relative: bool = False):
@@ -653,7 +656,8 @@ def scene_files(app, path) -> list:
     scene = SceneSpec(path, chars, map_path, transition_file_settings(s) or {},
                       {"yaw": round(cam["yaw"], 3), "pitch": round(cam["pitch"], 3),
                        "fov": round(cam["fov"], 3), "follow": cam["follow"]},
-                      sections={"view": view})
+                      sections={"view": view},
+                      morph=getattr(app.panels.get("viewport"), "morph", None))   # the View > Morph choice
     files.append((path, format_scene(scene)))
     return files
 
