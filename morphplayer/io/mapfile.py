@@ -13,7 +13,10 @@ was made for.  A ``confidence`` list parallel to ``pairs`` (written by
 automatic suggestion) is kept when present.  ``align_pose`` (optional): the
 pose each side aligns on, ``"rest"``, ``"auto"`` or a frame index
 (:mod:`morphplayer.core.pose_choice`), per side (``"source"``/``"target"``)
-or one value for both.
+or one value for both.  ``limits`` (optional): joint limits of target joints
+by hand, ``{"LeftLeg": {"swing": 75, "axis": [x, y, z], "twist": [lo, hi],
+"soft": 8}}`` in degrees (:mod:`.map_limits` reads and checks it; those
+joints' limits replace the ones derived from the target's own clips).
 
 Errors name the file and the line: JSON syntax errors their own line, a
 malformed pair the line the pair starts on (found by re-scanning the text with
@@ -28,6 +31,7 @@ from pathlib import Path
 
 from ..core.correspondence import Mapping
 from ..errors import InputError, atomic_write
+from .map_limits import check_limits_doc
 from .textfile import parse_json, read_small_text
 
 __all__ = ["read_mapfile", "parse_mapfile", "write_mapfile", "format_mapfile"]
@@ -122,6 +126,7 @@ def parse_mapfile(text: str, path="<map>") -> Mapping:
                              _line(text, max(text.find(f'"{key}"'), 0)))
         hints[key] = v
     align = _align_pose(doc, text, path)
+    check_limits_doc(doc, text, path)  # refused here, in every command; read by map_limits
     conf = doc.get("confidence")
     if conf is not None:
         if not (isinstance(conf, list) and len(conf) == len(out)
