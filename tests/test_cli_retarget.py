@@ -35,7 +35,8 @@ def cli(capsys, *argv):
 def test_bvh_to_bvh_reloads_with_target_skeleton_and_source_timing(tmp_path, capsys, identity_map):
     src_p, tgt_p = data_file("bvh/02_01.bvh"), data_file("bvh/07_01.bvh")
     out = tmp_path / "out.bvh"
-    rc, _, err = cli(capsys, "retarget", src_p, "--onto", tgt_p, "--map", identity_map, "-o", out)
+    # --no-limits: the pure transfer, which retarget() computes
+    rc, _, err = cli(capsys, "retarget", src_p, "--onto", tgt_p, "--map", identity_map, "-o", out, "--no-limits")
     assert rc == 0, err
     m = read_bvh(out)
     src, tgt = read_bvh(src_p), read_bvh(tgt_p).skeleton
@@ -103,7 +104,7 @@ def test_bvh_onto_fox_glb_adds_animation_that_reloads(tmp_path, capsys):
     src_p, fox_p = data_file("bvh/02_01.bvh"), data_file("gltf/Fox.glb")
     out = tmp_path / "fox_walks.glb"
     rc, _, err = cli(capsys, "retarget", src_p, "--onto", fox_p, "--map", MAPS / "map_cmu_fox.json",
-                     "-o", out, "--name", "HumanWalk")
+                     "-o", out, "--name", "HumanWalk", "--no-limits")
     assert rc == 0, err
     # the new clip comes after the fox's own, so the message says how to play it
     assert err.rstrip().endswith(f"; play it: morphplayer view {out}#HumanWalk"), err

@@ -15,6 +15,14 @@ into Y up, metres (so the hip-height scale compares true sizes); the output
 is written back in TARGET's own units and axes, on its own skeleton (its
 offsets and rest pose exactly).  ``--align-pose``: the poses the two
 skeletons are aligned on (default: the map's, else the rest poses).
+
+Joint limits (:mod:`morphplayer.core.joint_limits`), a step after the
+transfer: on by default where TARGET's limits are known -- derived from its
+own clips (a glTF's every animation, a BVH's clip; the range they use plus a
+soft margin) and the map's ``limits`` entry (:mod:`morphplayer.io.map_limits`).
+A rotation past its range approaches range + margin smoothly; the joints that
+went past are listed on stderr (name, frames, how far past).  ``--no-limits``
+gives the paper's pure transfer.
 """
 from __future__ import annotations
 
@@ -40,6 +48,9 @@ def register(sub):
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.bvh or OUT.glb")
     p.add_argument("--name", help="name of the animation added to OUT.glb (default: the source clip's name)")
     p.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
+    p.add_argument("--no-limits", action="store_true",
+                   help="no joint limits: the pure transfer (default: limits derived from TARGET's own clips "
+                        "and the map's \"limits\", applied softly)")
     add_options(p, "MOTION,TARGET")
     p.set_defaults(func=run)
 
@@ -83,6 +94,7 @@ def run(args) -> int:
     if not (np.all(np.isfinite(src.local_rot)) and np.all(np.isfinite(src.root_pos))):
         raise InputError(split_spec(args.motion)[0], "motion holds NaN or infinite values")
     mapping = read_mapfile(args.map)
+    limits = None if args.no_limits else _target_limits(args, tgt, asset, tgt_place)
     # A map written the other way round ([target, source]) that binds once
     # reversed says unambiguously which joints correspond: use it reversed,
     # and say so.  A map bad both ways keeps its own error.
@@ -121,6 +133,9 @@ def run(args) -> int:
         lp = None if parts[0][2] is None else np.concatenate([p[2] for p in parts])
     else:
         lr, rp, lp = r.pose(src.local_rot, src.root_pos, src.local_pos)
+    report = None
+    if limits is not None:  # transfer -> limits (-> contacts): steps on the output
+        lr, report = limits.apply(tgt_skel, lr)
     # Back into TARGET's own frame and skeleton: its units, axes, offsets, rest pose.
     motion = from_canonical(Motion(tgt_skel, src.fps, lr, rp, lp, src.name), tgt_place)
     tgt_skel = motion.skeleton
@@ -139,4 +154,27 @@ def run(args) -> int:
     play = f"; play it: morphplayer view {out}" + (f"#{name}" if kind != ".bvh" else "")
     _progress(args, f"wrote {out}: {what} on {tgt_skel.num_joints} joints "
                     f"(hip-height scale {r.scale:.4g}, retargeted in {dt * 1e3:.0f} ms){notes_clause(notes)}{play}")
+    if report is not None and report.hits:
+        _progress(args, f"limits: {len(report.hits)} joints went past their range (--no-limits: none applied)")
+        for line in report.lines():
+            _progress(args, f"  {line}")
     return 0
+
+
+def _target_limits(args, tgt, asset, place):
+    """TARGET's joint limits (canonical frame, on ``tgt``'s skeleton) or None:
+    derived from its own clips, the map's ``limits`` replacing theirs."""
+    from ..core.joint_limits import target_limits
+    from ..core.units import to_canonical
+    from ..errors import InputError
+    from ..io.map_limits import limit_lines, read_map_limits
+    spec = read_map_limits(args.map)
+    clips = [tgt.local_rot]
+    if asset is not None:  # a glTF: every animation it has (the chosen one is among them)
+        clips = [to_canonical(m, place).local_rot for m in asset.animations.values()] or clips
+    try:
+        return target_limits(tgt.skeleton, clips, spec)
+    except ValueError as e:
+        missing = next((n for n in spec if n not in tgt.skeleton.index), None)
+        line = limit_lines(args.map).get(missing) if missing else None
+        raise InputError(args.map, str(e), line) from None

@@ -157,8 +157,8 @@ class JointLimits:
 
     def excess(self, q):
         """``(F, K)`` how far (radians) rotations ``q (F, K, 4)`` lie past each
-        joint's range: the swing's angle past the ellipse along the ray from its
-        centre, or the twist's past its interval, whichever is more; 0 inside."""
+        joint's range: the swing's distance from the ellipse (in the tangent
+        plane), or the twist's past its interval, whichever is more; 0 inside."""
         _, _, tau, uv = self.measure(q)
         sw = np.where(self.swing[None], _swing_excess(uv, self.radii[None]), 0.0)
         lo, hi = self.twist_range[None, :, 0], self.twist_range[None, :, 1]
@@ -168,11 +168,14 @@ class JointLimits:
     def inside(self, q, outer: bool = True, tol: float = 0.0) -> np.ndarray:
         """``(F, K)`` True where rotations ``q (F, K, 4)`` lie inside each joint's
         range (``outer=False``) or its range plus margin (``outer=True``, where
-        :meth:`limit` keeps every rotation), ``tol`` radians of slack."""
+        :meth:`limit` keeps every rotation: the swing within ``margin`` of its
+        ellipse, the twist of its interval), ``tol`` radians of slack."""
         _, _, tau, uv = self.measure(q)
         m = self.margin[None] if outer else 0.0
-        rad = self.radii[None] + (m[..., None] if outer else 0.0) + tol
-        sw = ~self.swing[None] | (_ellipse_norm(uv, rad) <= 1.0)
+        if outer:
+            sw = ~self.swing[None] | (_swing_excess(uv, self.radii[None]) <= m + tol)
+        else:  # a negative tol asks for rotations inside by that much
+            sw = ~self.swing[None] | (_ellipse_norm(uv, np.maximum(self.radii[None] + tol, 1e-300)) <= 1.0)
         lo = self.twist_range[None, :, 0] - m - tol
         hi = self.twist_range[None, :, 1] + m + tol
         tw = ~self.twist[None] | ((tau >= lo) & (tau <= hi))
@@ -186,15 +189,16 @@ class JointLimits:
         q = np.asarray(q, np.float64)
         d, s, tau, uv = self.measure(q)
         m = self.margin[None]
-        # swing: compress the angle from the centre along its ray
-        r = _ellipse_norm(uv, self.radii[None])
-        ang = np.sqrt(dot2(uv))
-        rin = ang / np.maximum(r, 1e-300)                          # range edge along this ray
-        rad_out = self.radii[None] + m[..., None]
-        rout = ang / np.maximum(_ellipse_norm(uv, rad_out), 1e-300)  # range + margin along it
-        width = np.maximum(rout - rin, 1e-12)
-        sw_on = self.swing[None] & (r > 1.0)
-        ang2 = np.where(sw_on, rin + width * np.tanh((ang - rin) / width), ang)
+        # swing: past the ellipse, move toward its nearest point, the distance
+        # d mapped to margin * tanh(d / margin) (a convex range: C1 across its edge)
+        sw_on = self.swing[None] & (_ellipse_norm(uv, self.radii[None]) > 1.0)
+        uv2 = uv.copy()
+        if sw_on.any():
+            f, k = np.nonzero(sw_on)
+            p = uv[f, k]
+            pe, dist = _closest_on_ellipse(p, self.radii[k])
+            g = self.margin[k] * np.tanh(dist / self.margin[k]) / np.maximum(dist, 1e-300)
+            uv2[f, k] = pe + (p - pe) * g[:, None]
         # twist: on its own interval
         lo, hi = self.twist_range[None, :, 0], self.twist_range[None, :, 1]
         tw_on = self.twist[None] & ((tau > hi) | (tau < lo))
@@ -202,11 +206,10 @@ class JointLimits:
         changed = sw_on | tw_on
         if not changed.any():
             return q.copy()
-        # rebuild: s' on the great circle from the centre, swing' = arc b -> s'
+        # rebuild: s' by the exp map at the centre, swing' = arc b -> s'
         c = self.centre[None]
-        t = uv[..., :1] * self.e1[None] + uv[..., 1:] * self.e2[None]
-        tn = np.sqrt(dot3(t, t))
-        t = np.where((tn > 1e-15)[..., None], t / np.maximum(tn, 1e-300)[..., None], self.e1[None])
+        ang2 = np.sqrt(dot2(uv2))
+        t = (uv2[..., :1] * self.e1[None] + uv2[..., 1:] * self.e2[None]) / np.maximum(ang2, 1e-300)[..., None]
         s2 = np.where(sw_on[..., None], np.cos(ang2)[..., None] * c + np.sin(ang2)[..., None] * t, s)
         b = np.broadcast_to(self.axis[None], s.shape)
         swing = qbetween3(b, s2)
@@ -260,10 +263,36 @@ def _ellipse_norm(uv, radii):
 
 
 def _swing_excess(uv, radii):
-    """Angle (radians) of ``uv`` past the ellipse, along its ray from the centre."""
-    r = _ellipse_norm(uv, radii)
-    ang = np.sqrt(dot2(uv))
-    return np.where(r > 1.0, ang - ang / np.maximum(r, 1e-300), 0.0)
+    """Distance (radians, in the tangent plane) of ``uv (..., 2)`` from the
+    ellipse of semi-axes ``radii (..., 2)``; 0 inside."""
+    uv, radii = np.broadcast_arrays(uv, radii)
+    out = np.zeros(uv.shape[:-1])
+    past = _ellipse_norm(uv, radii) > 1.0
+    if past.any():
+        out[past] = _closest_on_ellipse(uv[past], radii[past])[1]
+    return out
+
+
+def _closest_on_ellipse(p, radii, iters: int = 40):
+    """Nearest points ``(M, 2)`` on the ellipses ``radii (M, 2)`` (semi-axes along
+    the coordinates) to points ``p (M, 2)`` outside them, and the distances ``(M,)``.
+
+    The nearest point is ``x_i = r_i^2 p_i / (t + r_i^2)`` where ``t > 0`` solves
+    ``F(t) = sum (r_i p_i / (t + r_i^2))^2 - 1 = 0``; ``F`` is convex and
+    decreasing, so Newton's method from below climbs to the root without
+    overshooting, however thin the ellipse (a hinge's range is); it starts at
+    ``max_i (r_i |p_i| - r_i^2)``, a lower bound (each term of ``F + 1`` is at
+    most 1 at the root)."""
+    r2 = radii * radii
+    rp2 = (radii * p) ** 2
+    t = np.maximum((np.abs(radii * p) - r2).max(axis=1), 0.0)
+    for _ in range(iters):
+        den = t[:, None] + r2
+        F = (rp2 / (den * den)).sum(axis=1) - 1.0
+        dF = -2.0 * (rp2 / (den * den * den)).sum(axis=1)
+        t = t - np.where(F > 0.0, F / dF, 0.0)
+    x = r2 * p / (t[:, None] + r2)
+    return x, np.sqrt(dot2(p - x))
 
 
 # ------------------------------------------------------------------ report
@@ -302,7 +331,7 @@ class LimitReport:
 
     def lines(self, most: int = 8) -> list:
         """Human-readable lines, one per joint (the ``most`` first, then a count)."""
-        out = [f"{h.name}: {h.frames} of {self.num_frames} frames ({h.first}..{h.last}), "
+        out = [f"{h.name}: {h.frames} of {self.num_frames} frames, {h.first}..{h.last}, "
                f"up to {h.degrees:.1f} deg past its range" for h in self.hits[:most]]
         if len(self.hits) > most:
             out.append(f"... and {len(self.hits) - most} more joints")
