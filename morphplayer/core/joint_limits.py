@@ -175,7 +175,7 @@ class JointLimits:
         if outer:
             sw = ~self.swing[None] | (_swing_excess(uv, self.radii[None]) <= m + tol)
         else:  # a negative tol asks for rotations inside by that much
-            sw = ~self.swing[None] | (_ellipse_norm(uv, np.maximum(self.radii[None] + tol, 1e-300)) <= 1.0)
+            sw = ~self.swing[None] | (_ellipse_norm(uv, np.maximum(self.radii[None] + tol, 1e-100)) <= 1.0)
         lo = self.twist_range[None, :, 0] - m - tol
         hi = self.twist_range[None, :, 1] + m + tol
         tw = ~self.twist[None] | ((tau >= lo) & (tau <= hi))
@@ -326,7 +326,7 @@ class LimitReport:
             fr = np.nonzero(past[:, k])[0]
             hits.append(LimitHit(names[idx[k]], int(fr.size), int(fr[0]), int(fr[-1]),
                                  float(np.degrees(excess[:, k].max()))))
-        hits.sort(key=lambda h: (-h.frames, -h.degrees, h.name))
+        hits.sort(key=lambda h: (-h.degrees, -h.frames, h.name))
         return cls(tuple(hits), F, mask)
 
     def lines(self, most: int = 8) -> list:
