@@ -182,21 +182,25 @@ class JointLimits:
         return sw & tw
 
     # ---------------------------------------------------------------- apply
-    def limit(self, q) -> np.ndarray:
+    def limit(self, q, excess: bool = False):
         """Rotations ``q (F, K, 4)`` of the limited joints with both limits
         applied softly (module docstring); rows inside both ranges are
-        returned unchanged, bit for bit."""
+        returned unchanged, bit for bit.  ``excess``: return ``(q', excess (F, K))``
+        (:meth:`excess` of ``q``, from the same measurements)."""
         q = np.asarray(q, np.float64)
         d, s, tau, uv = self.measure(q)
         m = self.margin[None]
+        ex = None
         # swing: past the ellipse, move toward its nearest point, the distance
         # d mapped to margin * tanh(d / margin) (a convex range: C1 across its edge)
         sw_on = self.swing[None] & (_ellipse_norm(uv, self.radii[None]) > 1.0)
         uv2 = uv.copy()
+        sw_ex = np.zeros(uv.shape[:-1])
         if sw_on.any():
             f, k = np.nonzero(sw_on)
             p = uv[f, k]
             pe, dist = _closest_on_ellipse(p, self.radii[k])
+            sw_ex[f, k] = dist
             g = self.margin[k] * np.tanh(dist / self.margin[k]) / np.maximum(dist, 1e-300)
             uv2[f, k] = pe + (p - pe) * g[:, None]
         # twist: on its own interval
@@ -204,8 +208,10 @@ class JointLimits:
         tw_on = self.twist[None] & ((tau > hi) | (tau < lo))
         tau2 = np.where(tw_on, soft(tau, lo, hi, m), tau)
         changed = sw_on | tw_on
+        if excess:
+            ex = np.maximum(sw_ex, np.where(tw_on, np.maximum(tau - hi, lo - tau), 0.0))
         if not changed.any():
-            return q.copy()
+            return (q.copy(), ex) if excess else q.copy()
         # rebuild: s' by the exp map at the centre, swing' = arc b -> s'
         c = self.centre[None]
         ang2 = np.sqrt(dot2(uv2))
@@ -218,7 +224,8 @@ class JointLimits:
         twist = np.concatenate([np.cos(half)[..., None], np.sin(half)[..., None] * b], axis=-1)
         q2 = qmul(self.ref[None], qmul(swing, twist))
         q2 = np.where((dot4(q2, q) < 0.0)[..., None], -q2, q2)  # keep the input's sign (slerp-friendly)
-        return np.where(changed[..., None], q2, q)
+        out = np.where(changed[..., None], q2, q)
+        return (out, ex) if excess else out
 
     def apply(self, skel, local_rot, names=None, chunk: int = 50_000):
         """``(limited (F, J, 4), report)`` for local rotations ``local_rot
@@ -236,9 +243,7 @@ class JointLimits:
             return out, LimitReport((), lr.shape[0])
         ex = np.empty((lr.shape[0], idx.size))
         for a in range(0, lr.shape[0], chunk):
-            q = lr[a:a + chunk, idx]
-            ex[a:a + chunk] = sub.excess(q)
-            out[a:a + chunk, idx] = sub.limit(q)
+            out[a:a + chunk, idx], ex[a:a + chunk] = sub.limit(lr[a:a + chunk, idx], excess=True)
         return out, LimitReport.from_excess(names or skel.names, idx, ex)
 
 

@@ -206,7 +206,8 @@ class Frame:
     (``w`` = 1 / 0); world: ``(M, 4, 4)`` meta-skeleton world matrices (meta
     joint order, :attr:`Session.meta`); bone_length ``(M,)``: each meta
     joint's bone (from its parent) now, ``lerp(len_A, len_B, w)``;
-    characters: ``(A, B)`` :class:`CharacterFrame` s.
+    characters: ``(A, B)`` :class:`CharacterFrame` s; limited: ``(M,)`` bool,
+    the meta joints held by a joint limit in this frame (None: none were).
     """
     time: float
     w: float
@@ -215,6 +216,7 @@ class Frame:
     world: np.ndarray
     bone_length: np.ndarray
     characters: tuple
+    limited: np.ndarray | None = None
 
     @property
     def world_pos(self) -> np.ndarray:
@@ -284,10 +286,27 @@ class Session(Clock):
         self._matches = None
         self._match_key = None
         self._periods = None
+        self.limits_on = True  # joint limits in the window (:mod:`morphplayer.core.morph_limits`)
+        self._limits_key, self._limits = None, None
         self._set_map(mapping, fit=self.fit_map)
         self._set_plan()
 
     # ------------------------------------------------------------ properties
+    @property
+    def joint_limits(self):
+        """The meta joints' limits (:func:`~morphplayer.core.morph_limits.meta_limits`,
+        derived from both clips on first use), or None: limits off or none known."""
+        if not self.limits_on:
+            return None
+        if self._limits_key is not self.rig:
+            from ..core.morph_limits import meta_limits
+            self._limits, self._limits_key = meta_limits(self.rig), self.rig
+        return self._limits
+
+    def set_limits(self, on: bool) -> None:
+        """Joint limits on or off (on by default where the clips give them)."""
+        self.limits_on = bool(on)
+
     @property
     def characters(self) -> tuple:
         return (self.a, self.b)
@@ -419,16 +438,25 @@ class Session(Clock):
         ta, tb, w = self.plan.times(t)
         rig = self.rig
         inert = self.inertial
+        limited = None
         if inert is not None and self.plan.start < t:
             # inertialization: B from the switch on, its offset from A decaying
             w = float(inert.weight(t))
             if w < 1.0:
                 lr, _, lp, _ = inert.pose(np.array([t]))
+                lr, limited = self._limit(lr)
                 out = rig.skin_pose(lr, lp, [w])
             else:
                 out = rig.evaluate1(ta, tb, 1.0)
         else:
-            out = rig.evaluate1(ta, tb, w)
+            out = None
+            if 0.0 < w < 1.0 and self.joint_limits is not None:
+                lr, _, lp = rig.pose(ta, tb, w)
+                lr, limited = self._limit(lr)
+                if limited is not None:  # else the fast path's own numbers
+                    out = rig.skin_pose(lr, lp, [w])
+            if out is None:
+                out = rig.evaluate1(ta, tb, w)
         a_t = b_t = None
         if w < 1.0 and not (inert is not None and t > self.plan.start):  # A is not sampled after the switch
             a_t = self._clip_time(0, ta)
@@ -437,7 +465,17 @@ class Session(Clock):
         sa, sb = out.skin
         ga, gb = out.sigma
         return Frame(t, w, a_t, b_t, out.world[0], out.length[0],
-                     (CharacterFrame(sa[0], ga[0], 1.0 - w), CharacterFrame(sb[0], gb[0], w)))
+                     (CharacterFrame(sa[0], ga[0], 1.0 - w), CharacterFrame(sb[0], gb[0], w)), limited)
+
+    def _limit(self, lr):
+        """``(lr', mask (M,) or None)``: one meta pose ``lr (1, M, 4)`` of the
+        window under the joint limits (as it is where none apply)."""
+        lim = self.joint_limits
+        if lim is None:
+            return lr, None
+        from ..core.morph_limits import limit_poses
+        out, rep = limit_poses(lim, self.meta.skeleton, lr)
+        return (out, rep.mask[0]) if rep.hits else (lr, None)
 
     def evaluate_batch(self, times, out: "FrameBatch | None" = None) -> FrameBatch:
         """N characters at timeline times ``times (N,)`` at once (a crowd).
@@ -454,6 +492,8 @@ class Session(Clock):
         else:
             out = self.rig.evaluate(ta, tb, w, out=None if out is None else out._out)
             a_used = w < 1.0
+            if times.shape[0] <= self.rig.SMALL and self.joint_limits is not None:
+                out = self._limit_batch(out, ta, tb, w)  # a crowd (float32 path) is drawn unlimited
         sa, sb = self.rig.sample_times(ta, tb)
         a_t = np.where(a_used, sa, np.nan)
         b_t = np.where(w > 0.0, sb, np.nan)
@@ -474,6 +514,9 @@ class Session(Clock):
         i, o = np.nonzero(inside)[0], np.nonzero(~inside)[0]
         if i.size:
             lr, _, lp, _ = inert.pose(times[i])
+            if self.joint_limits is not None:
+                from ..core.morph_limits import limit_poses
+                lr = limit_poses(self.joint_limits, self.meta.skeleton, lr)[0]
             parts.append((i, rig.skin_pose(lr, lp, w[i])))
         if o.size:
             parts.append((o, rig.evaluate(ta[o], tb[o], np.where(u[o] <= 0.0, 0.0, 1.0))))
@@ -490,6 +533,31 @@ class Session(Clock):
         return RigOutput(merge(lambda r: r.world), merge(lambda r: r.length),
                          [merge(lambda r: r.skin[k]) for k in (0, 1)],
                          [merge(lambda r: r.sigma[k]) for k in (0, 1)]), w
+
+    def _limit_batch(self, out, ta, tb, w):
+        """``out`` (a few characters' crossfade) with the rows where a joint limit
+        holds a meta joint redrawn from the limited pose, as :meth:`evaluate` does."""
+        from ..core.morph import RigOutput
+        from ..core.morph_limits import limit_poses
+        rows = np.nonzero((w > 0.0) & (w < 1.0))[0]
+        if rows.size == 0:
+            return out
+        rig = self.rig
+        lr, _, lp = rig.pose(ta[rows], tb[rows], w[rows])
+        lr, rep = limit_poses(self.joint_limits, self.meta.skeleton, lr)
+        hit = rep.mask.any(axis=1)
+        if not hit.any():
+            return out
+        sub = rig.skin_pose(lr[hit], lp[hit], w[rows][hit])
+        r = rows[hit]
+
+        def put(full, part):
+            full = np.array(full, copy=True)
+            full[r] = part
+            return full
+        return RigOutput(put(out.world, sub.world), put(out.length, sub.length),
+                         [put(a, b) for a, b in zip(out.skin, sub.skin)],
+                         [put(a, b) for a, b in zip(out.sigma, sub.sigma)])
 
     def _clip_time(self, s: int, t: float) -> float:
         m = (self.a, self.b)[s].motion

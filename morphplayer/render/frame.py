@@ -57,7 +57,9 @@ class SkeletonDraw:
     xray: draw on top of meshes (depth test off) - a debug overlay;
     end_positions ``(E, 3)`` or ``(N, E, 3)``: End Site world positions, each
     drawn as a bone from joint ``end_parents[e]`` (no sphere), so feet and
-    paws reach their tips (and the ground measured with them).
+    paws reach their tips (and the ground measured with them);
+    highlight ``(J,)`` bool: joints drawn in ``highlight_color`` (the joints a
+    joint limit holds this frame), None for none.
     """
     positions: np.ndarray
     parents: np.ndarray
@@ -66,6 +68,8 @@ class SkeletonDraw:
     xray: bool = False
     end_positions: np.ndarray | None = None
     end_parents: np.ndarray | None = None
+    highlight: np.ndarray | None = None
+    highlight_color: tuple = (0.95, 0.2, 0.15, 1.0)
 
 
 @dataclass

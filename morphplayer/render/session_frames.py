@@ -92,7 +92,8 @@ def meta_skeleton_draw(session, f, color=A_COLOR) -> SkeletonDraw:
     off = (1.0 - w) * o0 + w * o1
     world = np.asarray(f.world)
     ends = world[joint, :3, 3] + np.einsum("kij,kj->ki", world[joint, :3, :3], off)
-    return SkeletonDraw(f.world_pos, session.meta.parents, color=color, end_positions=ends, end_parents=joint)
+    return SkeletonDraw(f.world_pos, session.meta.parents, color=color, end_positions=ends, end_parents=joint,
+                        highlight=getattr(f, "limited", None))  # joints a limit holds
 
 
 def _skeleton_shown(session, f) -> bool:

@@ -199,6 +199,9 @@ class SkeletonDrawer:
                 m, jm = draw_matrices(s)
                 bones.append(self._pack(m, col))
                 jcol = np.concatenate([np.clip(col[:3] * 1.25 + 0.1, 0, 1), col[3:]])
+                if s.highlight is not None:  # per joint: those a limit holds in their own colour
+                    hl = np.resize(np.asarray(s.highlight, bool), len(jm))
+                    jcol = np.where(hl[:, None], np.asarray(s.highlight_color, np.float64)[:4], jcol)
                 joints.append(self._pack(jm, jcol))
             if xray:
                 self.ctx.disable(moderngl.DEPTH_TEST)
@@ -211,11 +214,15 @@ class SkeletonDrawer:
 
     @staticmethod
     def _pack(models: np.ndarray, color: np.ndarray) -> np.ndarray:
-        """(B,4,4) row-major models + RGBA -> (B, 20) float32 rows: the model
-        column-major (transposed once, here at the GPU boundary) then colour."""
+        """(B,4,4) row-major models + RGBA (one, or ``(B, 4)`` per instance) ->
+        (B, 20) float32 rows: the model column-major (transposed once, here at
+        the GPU boundary) then colour."""
         out = np.empty((len(models), 20), "f4")
         out[:, :16] = np.swapaxes(models, 1, 2).reshape(-1, 16)
-        out[:, 16:] = color[:4] if color.size >= 4 else np.append(color[:3], 1.0)
+        if color.ndim == 2:
+            out[:, 16:] = color
+        else:
+            out[:, 16:] = color[:4] if color.size >= 4 else np.append(color[:3], 1.0)
         return out
 
     def release(self) -> None:

@@ -199,3 +199,12 @@ def test_map_limits_replace_derived_ones_for_their_joints():
     k = both.names.index("LeftLeg")
     assert both.radii[k] == pytest.approx(np.radians([5.0, 5.0]))
     assert target_limits(m.skeleton, [m.local_rot[:1]]) is None   # a clip that does not move: none known
+
+
+def test_limit_reports_the_same_excess_it_measures():
+    m = bvh("02_01.bvh")
+    L = own_limits(bvh("07_01.bvh"))
+    q = m.local_rot[:, L.indices(m.skeleton)]
+    out, ex = L.limit(q, excess=True)
+    assert np.array_equal(out, L.limit(q)) and np.allclose(ex, L.excess(q), rtol=0, atol=1e-12)
+    assert (ex > 0).any() and np.array_equal(ex > 0, ~L.inside(q, outer=False))

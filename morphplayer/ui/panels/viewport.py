@@ -174,6 +174,12 @@ class ViewportPanel(Panel):
         _, st.show_skeletons = imgui.menu_item("Skeletons", "", st.show_skeletons)
         _, st.show_ground = imgui.menu_item("Ground", "", st.show_ground)
         _, st.shadows = imgui.menu_item("Shadows", "", st.shadows)
+        s = self.app.session
+        if s is not None and hasattr(s, "set_limits"):
+            # joint limits in the morph window; the joints they hold are drawn red on the skeleton
+            changed, on = imgui.menu_item("Joint limits", "", bool(s.limits_on))
+            if changed:
+                s.set_limits(on)
         imgui.separator()
         changed, follow = imgui.menu_item("Follow root", "", self.app.camera.follow)
         if changed:
