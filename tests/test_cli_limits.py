@@ -158,3 +158,72 @@ def test_limits_naming_a_joint_the_target_lacks(tmp_path, capsys):
     rc, _, err = cli(capsys, "retarget", src_p, "--onto", tgt_p, "--map", mp, "-o", out)
     assert rc == 2 and err.count("\n") == 1 and not out.exists()
     assert err.startswith(f"morphplayer: {mp}:4: ") and "'Tail'" in err, err
+
+
+# ------------------------------------------------------------------ transition
+def transition_flags():
+    import argparse
+
+    from morphplayer.cli import build_parser
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    opts = {o for a in sub.choices["transition"]._actions for o in a.option_strings}
+    return ["--no-limits"] + (["--no-contacts"] if "--no-contacts" in opts else [])
+
+
+def test_transition_limits_the_window_only_and_no_limits_is_the_pure_blend(tmp_path, capsys):
+    """CMU walk -> Fox walk, inertialized: the decaying offset takes meta
+    joints past both figures' ranges.  Limited, the window frames stay inside
+    the meta limits; frames outside it are the same bytes as the pure blend's;
+    ``--no-limits`` writes what the player's pure blend bakes."""
+    pytest.importorskip("morphplayer.io.gltf")
+    from morphplayer.core.morph_limits import meta_limits
+    from morphplayer.io.bvh import format_bvh
+    from morphplayer.core.units import into_file_frame
+    from morphplayer.player.export import bake
+    from morphplayer.player.scene import session_from_files
+    from morphplayer.player.session import TransitionSettings
+    a, b = data_file("bvh/02_01.bvh"), data_file("gltf/Fox.glb")
+    args = [a, f"{b}#Walk", "--map", MAPS / "map_cmu_fox.json", "--blend", "inertialize", "--at", "74:0",
+            "--length", "0.5"]
+    lim, free = tmp_path / "lim.bvh", tmp_path / "free.bvh"
+    rc, _, err = cli(capsys, "transition", *args, "-o", lim)
+    assert rc == 0, err
+    rc, _, err_free = cli(capsys, "transition", *args, "-o", free, *transition_flags())
+    assert rc == 0, err_free
+    assert "limits held" in err and "limits held" not in err_free
+    rep = json.loads((tmp_path / "lim.report.json").read_text())
+    assert rep == json.loads((tmp_path / "free.report.json").read_text())
+    s, e = rep["window"]["start"], rep["window"]["end"]
+    got, raw = read_bvh(lim), read_bvh(free)
+    assert np.array_equal(got.local_rot[:s], raw.local_rot[:s])
+    assert np.array_equal(got.local_rot[e + 1:], raw.local_rot[e + 1:])
+    assert not np.array_equal(got.local_rot[s:e + 1], raw.local_rot[s:e + 1])
+    # --no-limits: the player's own pure blend, baked
+    session = session_from_files(str(a), f"{b}#Walk", str(MAPS / "map_cmu_fox.json"),
+                                 transition=TransitionSettings((74, 0), 0.5, blend="inertialize"), loops=(False, False))
+    session.set_limits(False)
+    want = format_bvh(into_file_frame(bake(session).motion, session.a.placement))
+    assert free.read_text() == want
+    # limited: inside the meta limits (A is Y up: its file's rotations are the session's), 6 decimals
+    L = meta_limits(session.rig)
+    idx = L.indices(got.skeleton)
+    assert (idx >= 0).all()
+    assert L.inside(got.local_rot[s:e + 1][:, idx], outer=True, tol=1e-5).all()
+    assert not L.inside(raw.local_rot[s:e + 1][:, idx], outer=False, tol=-1e-5).all()  # past the range
+    # the pure blend before the window is A itself: every bone of A points where A's does
+    from morphplayer.core.fk import motion_fk
+    meta = session.meta
+    A = read_bvh(a)
+    _, pm = motion_fk(raw)
+    _, pa = motion_fk(A)
+    worst, n = 0.0, 0
+    for m_ in range(1, meta.skeleton.num_joints):
+        p_ = int(meta.skeleton.parents[m_])
+        ja, jp = int(meta.joint[0, m_]), int(meta.joint[0, p_])
+        if ja < 0 or jp < 0 or int(A.skeleton.parents[ja]) != jp or np.linalg.norm(A.skeleton.offsets[ja]) < 1e-9:
+            continue
+        dm, da = pm[:s, m_] - pm[:s, p_], pa[:s, ja] - pa[:s, jp]
+        cos = np.sum(dm * da, -1) / np.linalg.norm(dm, axis=-1) / np.linalg.norm(da, axis=-1)
+        worst = max(worst, float(np.degrees(np.arccos(np.clip(cos, -1, 1))).max()))
+        n += 1
+    assert n >= 15 and worst < 0.05, (n, worst)   # 6 written decimals

@@ -36,6 +36,11 @@ into Y up, metres, so the morph blends true sizes (a dog in centimetres
 next to a man in CMU units); OUT.bvh is written in A's units and up axis.
 ``--align-pose``: the poses A and B align on (default: the map's, else rest).
 
+Joint limits (:mod:`morphplayer.core.morph_limits`): inside the window each
+meta joint is held softly to what the two figures do in their own clips
+(plus a margin), as the player does; frames outside the window are the clips
+themselves.  ``--no-limits`` gives the paper's pure blend.
+
 Bad input -- files, a map that does not fit or makes the meta-skeleton
 ambiguous, a window longer than either clip or running past one's end,
 frames out of range -- is one line on stderr and exit status 2, with no
@@ -73,6 +78,9 @@ def register(sub):
                    help="crossfade both clips (default) or switch to B and decay the offset (inertialize)")
     p.add_argument("-o", "--output", required=True, metavar="OUT.bvh", help="output BVH file")
     p.add_argument("--quiet", action="store_true", help="no summary on stderr")
+    p.add_argument("--no-limits", action="store_true",
+                   help="no joint limits in the window: the paper's pure blend (default: limits derived from "
+                        "both clips, applied softly)")
     add_options(p, "A,B")
     p.set_defaults(func=run)
 
@@ -146,6 +154,11 @@ def run(args) -> int:
     except WindowError as e:
         raise InputError(paths[e.side], f"{e}; pick an earlier frame or a shorter --length") from None
     report = baked.report
+    held = []
+    if args.no_limits:
+        session.set_limits(False)
+    else:  # transfer -> limits (-> contacts): steps on the output motion
+        baked, held = _limit_window(session, baked)
     text = format_bvh(into_file_frame(baked.motion, place_a))  # A's units and up axis
     rep = format_report(report)
     wrote_report = False
@@ -170,4 +183,30 @@ def run(args) -> int:
         print(f"morphplayer: wrote {out} ({baked.num_frames} frames, {meta.num_joints} meta joints; window frames "
               f"{report['window']['start']}..{report['window']['end']}, A {plan.a_start:.3f} s -> "
               f"B {plan.b_start:.3f} s ({how})) and {report_path.name}{notes_clause(notes)}", file=sys.stderr)
+        if held:
+            print(f"morphplayer: limits held {len(held)} meta joints in the window ({', '.join(held[:6])}"
+                  f"{' ...' if len(held) > 6 else ''}; --no-limits: none)", file=sys.stderr)
     return 0
+
+
+def _limit_window(session, baked):
+    """``(baked, names)``: the baked morph with the joint limits applied to its
+    window frames, and the meta joints they held."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from ..core.morph_limits import limit_poses
+    from ..core.motion import Motion
+    lim = session.joint_limits
+    win = baked.report["window"]
+    if lim is None or win["start"] is None:
+        return baked, []
+    m = baked.motion
+    where = np.zeros(m.num_frames, bool)
+    where[win["start"]:win["end"] + 1] = True
+    lr, rep = limit_poses(lim, m.skeleton, m.local_rot, where)
+    if not rep.hits:
+        return baked, []
+    motion = Motion(m.skeleton, m.fps, lr, m.root_pos, m.local_pos, m.name)
+    return replace(baked, motion=motion), [h.name for h in rep.hits]
