@@ -28,6 +28,12 @@ and ``knight`` (Quaternius' knight, IK-rooted feet placed at the leg ends,
 :mod:`morphplayer.core.ik_rig`).  Every target is also timed as the plain
 transfer (composite bones and IK effectors off) in the same run: the
 ``full/plain`` ratios are what those steps cost.
+
+Joint limits (issue 11, :mod:`morphplayer.core.joint_limits`), onto the
+targets with clips of their own (12_01's clip, Fox's three animations):
+``derive`` builds the limits from those clips (once per target), ``apply``
+limits the whole retargeted clip (the step ``retarget`` runs after the
+transfer), timed against ``retarget()`` and ``pose()`` in the same run.
 """
 from __future__ import annotations
 
@@ -155,13 +161,17 @@ def main():
     src_path = DATA / "bvh" / "01_01.bvh"
     src = read_bvh(src_path)
     cases = []
-    tgt = read_bvh(DATA / "bvh" / "cmu_12_01_walk.bvh").skeleton
+    tgt_m = read_bvh(DATA / "bvh" / "cmu_12_01_walk.bvh")
+    tgt = tgt_m.skeleton
     cases.append(("12_01", tgt, identity_mapping(src.skeleton, tgt)))
+    clips = {"12_01": [tgt_m.local_rot]}  # the targets' own clips, for the joint limits
     fox_path = DATA / "gltf" / "Fox.glb"
     if fox_path.exists():
         from morphplayer.io.gltf import read_gltf
-        fox = read_gltf(fox_path).skeleton
+        fox_asset = read_gltf(fox_path)
+        fox = fox_asset.skeleton
         cases.append(("Fox", fox, read_mapfile(ROOT / "tests" / "data" / "map_cmu_fox.json")))
+        clips["Fox"] = [m.local_rot for m in fox_asset.animations.values()]
     corpus = DATA / "corpus" / "files"
     if (corpus / "cmu_dazfriendly_03_03.bvh").exists():
         daz = read_bvh(corpus / "cmu_dazfriendly_03_03.bvh").skeleton
@@ -209,6 +219,40 @@ def main():
     for label, J, *_, (rc, rr, rpz), steps in rows:
         print(f"{label:8} {steps:>22} {rc:22.2f} {rr:11.2f} {rpz:8.2f}")
     print("full/plain = time with composite bones and IK effectors over the plain transfer, same run")
+    limits_table(src, cases, clips, args.repeats)
+
+
+def limits_table(src, cases, clips, repeats):
+    """The joint limits' cost against the transfer, same run (module docstring)."""
+    import numpy as np
+
+    from morphplayer.core.joint_limits_derive import target_limits
+    F = src.num_frames
+    print(f"\n{'target':8} {'limited':>7} {'derive ms':>10} {'apply ms':>9} {'apply f/s':>12} "
+          f"{'past':>5} {'cells past':>10} {'apply/retarget()':>17} {'apply/pose()':>13} {'inside/retarget()':>18}")
+    for label, tskel, mapping in cases:
+        if label not in clips:
+            continue
+        b = bind_mapping(mapping, src.skeleton, tskel)
+        r = build_retargeter(b, src)
+        lr = r.pose(src.local_rot, src.root_pos, src.local_pos)[0]
+        t_derive = best(lambda: target_limits(tskel, clips[label]), repeats)
+        L = target_limits(tskel, clips[label])
+        t_apply = best(lambda: L.apply(tskel, lr), repeats)
+        t_call = best(lambda: retarget(src, tskel, b), repeats)
+        t_pose = best(lambda: r.pose(src.local_rot, src.root_pos, src.local_pos), repeats)
+        # a clip inside every range costs the measuring alone: the target's own first clip, tiled to F frames
+        own = clips[label][0]
+        own = np.concatenate([own] * (F // own.shape[0] + 1))[:F]
+        t_in = best(lambda: L.apply(tskel, own), repeats)
+        mask = L.apply(tskel, lr)[1].mask
+        past = int(mask.any(axis=0).sum())
+        frac = mask[:, L.indices(tskel)].mean()
+        print(f"{label:8} {L.num_joints:7d} {t_derive * 1e3:10.2f} {t_apply * 1e3:9.2f} {F / t_apply:12,.0f} "
+              f"{past:5d} {frac:10.0%} {t_apply / t_call:17.2f} {t_apply / t_pose:13.2f} {t_in / t_call:18.2f}")
+    print("limited = joints with limits; past = joints the clip takes past their range, cells past = "
+          "(frame, joint)\ncells past; apply/x = time of the limits step over x's, same run; inside = the "
+          "step on the target's own clip (nothing past)")
 
 
 if __name__ == "__main__":

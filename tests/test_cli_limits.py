@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from morphplayer.cli import main
-from morphplayer.core.joint_limits import target_limits
+from morphplayer.core.joint_limits_derive import target_limits
 from morphplayer.io.bvh import read_bvh
 from morphplayer.io.load import load_motion_and_asset, load_placed
 from tests.conftest import data_file
@@ -124,7 +124,7 @@ def test_map_limits_hold_a_joint_to_its_cone(tmp_path, capsys):
     out = tmp_path / "o.bvh"
     rc, _, err = cli(capsys, "retarget", src_p, "--onto", tgt_p, "--map", mp, "-o", out)
     assert rc == 0, err
-    from morphplayer.core.joint_limits import limits_from_spec
+    from morphplayer.core.joint_limits_derive import limits_from_spec
     m = read_bvh(out)
     L = limits_from_spec(m.skeleton, {"LeftUpLeg": {"swing": 5.0, "soft": 2.0}})
     assert L.inside(m.local_rot[:, L.indices(m.skeleton)], outer=True, tol=1e-5).all()

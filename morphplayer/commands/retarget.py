@@ -164,7 +164,7 @@ def run(args) -> int:
 def _target_limits(args, tgt, asset, place):
     """TARGET's joint limits (canonical frame, on ``tgt``'s skeleton) or None:
     derived from its own clips, the map's ``limits`` replacing theirs."""
-    from ..core.joint_limits import target_limits
+    from ..core.joint_limits_derive import target_limits
     from ..core.units import to_canonical
     from ..errors import InputError
     from ..io.map_limits import limit_lines, read_map_limits

@@ -1,4 +1,4 @@
-"""Joint limits: per-joint swing cones and twist ranges, derived, represented, applied.
+"""Joint limits: per-joint swing cones and twist ranges, represented and applied.
 
 A joint's local rotation ``q`` (absolute, wxyz) is read relative to a
 reference rotation ``ref`` of that joint, ``d = ref* q``, and split by
@@ -9,32 +9,28 @@ first), ``swing`` the shortest arc taking ``b`` to ``s = d b`` -- where the
 bone points.  The two limits:
 
 - **swing**: an elliptical cone of directions ``s`` about a centre ``c``:
-  ``s`` is mapped into the plane tangent at ``c`` by the log map (angle from
-  ``c`` along the great circle, ``p = angle * t``), ``p = (u, v)`` in the
-  ellipse's principal axes ``(e1, e2)``; inside the *range* while
-  ``(u/a)^2 + (v/b)^2 <= 1``.  A knee that bends in one plane gets a thin
-  ellipse: it may flex as far as its clips do, barely sideways, and not
-  backwards.
-- **twist**: ``tau - tau_c`` (wrapped) in ``[lo, hi]``.
+  ``s`` is projected stereographically from ``-c`` onto the plane at ``c``,
+  ``z = (s.e1, s.e2) / (1 + s.c)`` in the ellipse's principal axes
+  ``(e1, e2)`` (``|z| = tan(angle from c / 2)``: conformal, and no
+  trigonometry per frame); inside the *range* while ``(z1/a)^2 + (z2/b)^2 <=
+  1``.  A knee that bends in one plane gets a thin ellipse: it may flex as
+  far as its clips do, barely sideways, and not backwards.
+- **twist**: ``tau`` about the twist centre ``tau_c`` in ``[lo, hi]``.
 
 Each limit has a *range* (what the character's own clips use, or what a map
 file gives) and a soft *margin* past it.  :func:`soft` leaves a value inside
 the range exactly as it is and maps a value past it onto ``range + margin *
 tanh(excess / margin)``: value and slope continue at the range's edge (C1),
-and the result approaches ``range + margin`` asymptotically without reaching
-it -- no snapping, however far the input goes.  The swing is compressed
-along the ray from the centre (its direction kept), the twist on its own.
+and the result approaches ``range + margin`` asymptotically -- no snapping,
+however far the input goes.  A swing past its ellipse moves along the normal
+from the ellipse's nearest point (a convex range: C1 across its edge), its
+angle from that point's direction softened so; the twist on its own.
 Rotations inside both ranges come back bit for bit.
 
-:func:`derive_limits` reads the ranges from sample poses (the character's
-own animations and its rest pose): ``ref`` is their quaternion mean, ``c``
-the mean bone direction, the ellipse the principal axes of the samples'
-tangent coordinates scaled to hold all of them; a joint whose samples reach
-past what a cone can bound (``a + margin >= pi``) has no swing limit, one
-whose twist spans a full turn no twist limit.  :func:`parse_limit_spec` makes
-limits from a map file's ``limits`` entry (:mod:`morphplayer.io.mapfile`).
-:meth:`JointLimits.apply` limits ``(F, J, 4)`` local rotations, vectorised
-over frames and limited joints, and returns a :class:`LimitReport`.
+Ranges come from :mod:`.joint_limits_derive` (a character's own clips, or a
+map file's ``limits``).  :meth:`JointLimits.apply` limits ``(F, J, 4)`` local
+rotations, vectorised over frames and limited joints (only the cells past a
+range are rebuilt), and returns a :class:`LimitReport`.
 
 Angles are radians here; the map file and the reports speak degrees.
 """
@@ -45,14 +41,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .quat import cross3, dot3, qbetween3, qconj, qmul, qnormalize, qrot3
+from .quat import cross3, dot3, qbetween3, qconj, qleft_mat, qmul, qrot3, quat_to_mat3
 
-__all__ = ["DEFAULT_MARGIN", "JointLimits", "LimitHit", "LimitReport", "bone_axes", "derive_limits",
-           "soft", "limits_from_spec", "merge_limits", "moves", "target_limits", "limited_joints"]
+__all__ = ["DEFAULT_MARGIN", "JointLimits", "LimitHit", "LimitReport", "bone_axes", "soft", "measure_parts", "ellipse_norm",
+           "ARRAY_FIELDS"]
 
 #: Soft margin past a derived range, radians: about a knee's hyperextension.
 DEFAULT_MARGIN = math.radians(10.0)
-_TINY = 1e-9  # radians: the narrowest ellipse radius (a joint that never moves)
 
 
 def soft(x, lo, hi, margin):
@@ -103,9 +98,10 @@ class JointLimits:
     bone axes (joint frame); centre ``(K, 3)`` swing cone centres (unit, in the
     same frame as ``axis``), e1 / e2 ``(K, 3)`` the ellipse's principal
     directions (tangent at the centre), radii ``(K, 2)`` the swing range's
-    semi-axes (radians; ``swing`` False where the swing is free); twist_c
-    ``(K,)`` the twist centre, twist_range ``(K, 2)`` ``[lo, hi]`` about it
-    (``twist`` False where free); margin ``(K,)`` the soft margin (radians).
+    semi-axes in stereographic units (``tan(angle / 2)``; ``swing`` False
+    where the swing is free); twist_c ``(K,)`` the twist centre (radians),
+    twist_range ``(K, 2)`` ``[lo, hi]`` about it (``twist`` False where free);
+    margin ``(K,)`` the soft margin (radians).
     """
     names: tuple
     ref: np.ndarray
@@ -128,7 +124,7 @@ class JointLimits:
         """The limits of the joints where ``keep (K,)`` is True."""
         keep = np.asarray(keep, bool)
         return JointLimits(tuple(n for n, k in zip(self.names, keep) if k),
-                           *(np.asarray(getattr(self, f))[keep] for f in _ARRAYS))
+                           *(np.asarray(getattr(self, f))[keep] for f in ARRAY_FIELDS))
 
     def indices(self, skel) -> np.ndarray:
         """``(K,)`` index of each limited joint in ``skel`` (-1 where it has none)."""
@@ -137,102 +133,134 @@ class JointLimits:
     # ---------------------------------------------------------------- measure
     def measure(self, q):
         """Where rotations ``q (F, K, 4)`` of the limited joints lie:
-        ``(d, s, tau, uv)`` -- ``d (F, K, 4)`` relative to ``ref``, bone
-        directions ``s (F, K, 3)``, twist about the centre ``tau (F, K)``
-        (wrapped into ``(-pi, pi]``) and tangent coordinates ``uv (F, K, 2)``
-        of ``s`` at the swing centre (radians along the great circle)."""
-        d = qmul(qconj(self.ref)[None], q)
-        b = self.axis[None]
-        s = qrot3(d, b)
-        tau = 2.0 * np.arctan2(dot3(d[..., 1:], b), d[..., 0])
-        tau = _wrap(tau - self.twist_c[None])
-        c = self.centre[None]
-        cs = dot3(c, s)
-        t = s - cs[..., None] * c
-        tn = np.sqrt(dot3(t, t))
-        ang = np.arctan2(tn, cs)  # not arccos: exact near the centre
-        t = np.where((tn > 1e-15)[..., None], t / np.maximum(tn, 1e-300)[..., None], self.e1[None])
-        uv = np.stack([ang * dot3(t, self.e1[None]), ang * dot3(t, self.e2[None])], axis=-1)
-        return d, s, tau, uv
+        ``(s, tau, z)`` -- bone directions ``s (F, K, 3)``, the twist about the
+        twist centre ``tau (F, K)`` (radians in ``(-pi, pi]``) and the
+        stereographic coordinates ``z (F, K, 2)`` of ``s`` about the swing
+        centre, in the ellipse's axes (module docstring)."""
+        m = measure_parts(q, self.ref, self.axis, self.centre, self.e1, self.e2, self.twist_c, directions=True)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tau = 2.0 * np.arctan(m.tb / m.tw)
+        tau = np.where(np.isnan(tau), 0.0, tau)
+        return np.stack([m.sx, m.sy, m.sz], axis=-1), tau, np.stack([m.z1, m.z2], axis=-1)
+
+    def _past(self, m):
+        """``(swing past (F, K), twist past (F, K))`` from :func:`measure_parts`'s parts (no trigonometry)."""
+        sw = self.swing & ((m.z1 / self.radii[:, 0]) ** 2 + (m.z2 / self.radii[:, 1]) ** 2 > 1.0)
+        # tau > hi  <=>  tan(tau / 2) > tan(hi / 2), on the half-turns of the double cover
+        tlo, thi = np.tan(0.5 * self.twist_range[:, 0]), np.tan(0.5 * self.twist_range[:, 1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = m.tb / m.tw
+        tw = self.twist & ((t > thi) | (t < tlo))
+        return sw, tw
 
     def excess(self, q):
         """``(F, K)`` how far (radians) rotations ``q (F, K, 4)`` lie past each
-        joint's range: the swing's distance from the ellipse (in the tangent
-        plane), or the twist's past its interval, whichever is more; 0 inside."""
-        _, _, tau, uv = self.measure(q)
-        sw = np.where(self.swing[None], _swing_excess(uv, self.radii[None]), 0.0)
-        lo, hi = self.twist_range[None, :, 0], self.twist_range[None, :, 1]
-        tw = np.where(self.twist[None], np.maximum(np.maximum(tau - hi, lo - tau), 0.0), 0.0)
-        return np.maximum(sw, tw)
+        joint's range: the swing's angle from the direction of the ellipse's
+        nearest point (nearest in the projection), or the twist's past its
+        interval, whichever is more; 0 inside."""
+        return self.limit(q, excess=True)[1]
 
     def inside(self, q, outer: bool = True, tol: float = 0.0) -> np.ndarray:
         """``(F, K)`` True where rotations ``q (F, K, 4)`` lie inside each joint's
         range (``outer=False``) or its range plus margin (``outer=True``, where
         :meth:`limit` keeps every rotation: the swing within ``margin`` of its
-        ellipse, the twist of its interval), ``tol`` radians of slack."""
-        _, _, tau, uv = self.measure(q)
-        m = self.margin[None] if outer else 0.0
+        ellipse, the twist of its interval), ``tol`` radians of slack (a
+        negative one asks for rotations inside by that much)."""
         if outer:
-            sw = ~self.swing[None] | (_swing_excess(uv, self.radii[None]) <= m + tol)
-        else:  # a negative tol asks for rotations inside by that much
-            sw = ~self.swing[None] | (_ellipse_norm(uv, np.maximum(self.radii[None] + tol, 1e-100)) <= 1.0)
-        lo = self.twist_range[None, :, 0] - m - tol
-        hi = self.twist_range[None, :, 1] + m + tol
-        tw = ~self.twist[None] | ((tau >= lo) & (tau <= hi))
-        return sw & tw
+            return self.excess(q) <= self.margin[None] + tol
+        _, tau, z = self.measure(q)
+        r = np.maximum(self.radii[None] + 0.5 * tol, 1e-100)
+        sw = ~self.swing[None] | (ellipse_norm(z, r) <= 1.0)
+        lo = self.twist_range[None, :, 0] - tol
+        hi = self.twist_range[None, :, 1] + tol
+        return sw & (~self.twist[None] | ((tau >= lo) & (tau <= hi)))
 
     # ---------------------------------------------------------------- apply
     def limit(self, q, excess: bool = False):
         """Rotations ``q (F, K, 4)`` of the limited joints with both limits
-        applied softly (module docstring); rows inside both ranges are
+        applied softly (module docstring); cells inside both ranges are
         returned unchanged, bit for bit.  ``excess``: return ``(q', excess (F, K))``
         (:meth:`excess` of ``q``, from the same measurements)."""
         q = np.asarray(q, np.float64)
-        d, s, tau, uv = self.measure(q)
-        m = self.margin[None]
-        ex = None
-        # swing: past the ellipse, move toward its nearest point, the distance
-        # d mapped to margin * tanh(d / margin) (a convex range: C1 across its edge)
-        sw_on = self.swing[None] & (_ellipse_norm(uv, self.radii[None]) > 1.0)
-        uv2 = uv.copy()
-        sw_ex = np.zeros(uv.shape[:-1])
-        if sw_on.any():
-            f, k = np.nonzero(sw_on)
-            p = uv[f, k]
-            pe, dist = _closest_on_ellipse(p, self.radii[k])
-            sw_ex[f, k] = dist
-            g = self.margin[k] * np.tanh(dist / self.margin[k]) / np.maximum(dist, 1e-300)
-            uv2[f, k] = pe + (p - pe) * g[:, None]
-        # twist: on its own interval
-        lo, hi = self.twist_range[None, :, 0], self.twist_range[None, :, 1]
-        tw_on = self.twist[None] & ((tau > hi) | (tau < lo))
-        tau2 = np.where(tw_on, soft(tau, lo, hi, m), tau)
+        F, K = q.shape[:2]
+        m = measure_parts(q, self.ref, self.axis, self.centre, self.e1, self.e2, self.twist_c)
+        sw_on, tw_on = self._past(m)
         changed = sw_on | tw_on
-        if excess:
-            ex = np.maximum(sw_ex, np.where(tw_on, np.maximum(tau - hi, lo - tau), 0.0))
+        ex = np.zeros((F, K)) if excess else None
+        out = q.copy()
         if not changed.any():
-            return (q.copy(), ex) if excess else q.copy()
-        # rebuild: s' by the exp map at the centre, swing' = arc b -> s'
-        c = self.centre[None]
-        ang2 = np.sqrt(dot2(uv2))
-        t = (uv2[..., :1] * self.e1[None] + uv2[..., 1:] * self.e2[None]) / np.maximum(ang2, 1e-300)[..., None]
-        s2 = np.where(sw_on[..., None], np.cos(ang2)[..., None] * c + np.sin(ang2)[..., None] * t, s)
-        b = np.broadcast_to(self.axis[None], s.shape)
-        swing = qbetween3(b, s2)
-        tw_full = tau2 + self.twist_c[None]
-        half = 0.5 * tw_full
-        twist = np.concatenate([np.cos(half)[..., None], np.sin(half)[..., None] * b], axis=-1)
-        q2 = qmul(self.ref[None], qmul(swing, twist))
-        q2 = np.where((dot4(q2, q) < 0.0)[..., None], -q2, q2)  # keep the input's sign (slerp-friendly)
-        out = np.where(changed[..., None], q2, q)
+            return (out, ex) if excess else out
+        # Only the cells past a range are rebuilt, joint by joint in one flat
+        # run (joint-major: per-joint constants by np.repeat, not a gather).
+        ch = changed.T                                     # (K, F)
+        counts = ch.sum(axis=1)
+        cell = np.flatnonzero(ch)                          # k * F + f
+        f = cell % F
+        flat = f * K + cell // F                           # index into (F, K) arrays
+        rep = lambda a: np.repeat(a, counts, axis=0)      # noqa: E731 - per-joint constants, per cell
+        sw, tw = sw_on.ravel()[flat], tw_on.ravel()[flat]
+        mg = rep(self.margin)
+        z1, z2 = m.z1.ravel()[flat], m.z2.ravel()[flat]
+        exc = np.zeros(flat.size)
+        if sw.any():
+            # past its ellipse the swing moves along the normal from the nearest
+            # point pe; its angle d from pe's direction becomes
+            # margin * tanh(d / margin): C1 at the edge, never past the margin
+            i = np.flatnonzero(sw)
+            r = rep(self.radii)[i]
+            p = np.stack([z1[i], z2[i]], axis=-1)
+            pe, dist = _closest_on_ellipse(p, r)
+            P = dot2(pe)
+            d = _stereo_angle(dist, dot2(p), P)
+            mi = mg[i]
+            c2 = np.sin(0.5 * mi * np.tanh(d / mi))
+            n = (p - pe) / np.maximum(dist, 1e-300)[:, None]
+            t = _stereo_step(c2 * c2 * (1.0 + P), pe[:, 0] * n[:, 0] + pe[:, 1] * n[:, 1], P)
+            znew = pe + n * t[:, None]
+            z1[i], z2[i] = znew[:, 0], znew[:, 1]
+            exc[i] = d
+        # the twist's half-angle (cos, sin) about its centre: as it is, or softened
+        hw, hb = m.tw.ravel()[flat], m.tb.ravel()[flat]
+        sg = np.where(hw < 0.0, -1.0, 1.0)                 # tau in (-pi, pi]: the w >= 0 cover
+        hn = np.sqrt(hw * hw + hb * hb)
+        hc, hs = sg * hw / np.maximum(hn, 1e-300), sg * hb / np.maximum(hn, 1e-300)
+        hc = np.where(hn > 0.0, hc, 1.0)
+        if tw.any():
+            j = np.flatnonzero(tw)
+            lo, hi = rep(self.twist_range)[j, 0], rep(self.twist_range)[j, 1]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t0 = 2.0 * np.arctan(hb[j] / hw[j])          # as measure() has it
+            t0 = np.where(np.isnan(t0), 0.0, t0)
+            t2 = soft(t0, lo, hi, mg[j])
+            hc[j], hs[j] = np.cos(0.5 * t2), np.sin(0.5 * t2)
+            exc[j] = np.maximum(exc[j], np.maximum(t0 - hi, lo - t0))
+        # and the centre's half-angle added back (constants per joint)
+        cc, cs_ = rep(np.cos(0.5 * self.twist_c)), rep(np.sin(0.5 * self.twist_c))
+        hc, hs = hc * cc - hs * cs_, hs * cc + hc * cs_
+        # rebuild: s' from z' (inverse projection), swing' = arc b -> s', twist' about b
+        c, e1, e2, b = rep(self.centre), rep(self.e1), rep(self.e2), rep(self.axis)
+        zz = z1 * z1 + z2 * z2
+        inv = 1.0 / (1.0 + zz)
+        s2 = ((1.0 - zz) * inv)[:, None] * c + (2.0 * inv)[:, None] * (z1[:, None] * e1 + z2[:, None] * e2)
+        swing = _arc(b, s2)
+        twist = np.concatenate([hc[:, None], hs[:, None] * b], axis=-1)
+        q2 = qmul(rep(self.ref), qmul(swing, twist))
+        qf = q.reshape(-1, 4)
+        q0 = qf[flat]
+        outf = out.reshape(-1, 4)
+        outf[flat] = np.where((dot4(q2, q0) < 0.0)[:, None], -q2, q2)  # the input's sign (slerp-friendly)
+        if excess:
+            ex.reshape(-1)[flat] = exc
         return (out, ex) if excess else out
 
-    def apply(self, skel, local_rot, names=None, chunk: int = 50_000):
+    def apply(self, skel, local_rot, names=None, chunk: int | None = None):
         """``(limited (F, J, 4), report)`` for local rotations ``local_rot
         (F, J, 4)`` of skeleton ``skel``: each limited joint found in ``skel``
         (by name) limited, every other joint as it is.  ``names``: report the
         joints under these names (default ``skel.names``); ``chunk``: frames
-        per pass (bounds the temporaries of long clips; the result is the same)."""
+        per pass (default: about 8k (frame, joint) cells, so that the many
+        temporaries stay in cache -- twice as fast as one pass on a long clip;
+        the result is the same)."""
         lr = np.asarray(local_rot, np.float64)
         idx = self.indices(skel)
         have = idx >= 0
@@ -242,12 +270,91 @@ class JointLimits:
         if idx.size == 0:
             return out, LimitReport((), lr.shape[0])
         ex = np.empty((lr.shape[0], idx.size))
+        chunk = chunk or max(64, 8192 // idx.size)
         for a in range(0, lr.shape[0], chunk):
             out[a:a + chunk, idx], ex[a:a + chunk] = sub.limit(lr[a:a + chunk, idx], excess=True)
         return out, LimitReport.from_excess(names or skel.names, idx, ex)
 
 
-_ARRAYS = ("ref", "axis", "centre", "e1", "e2", "radii", "swing", "twist_c", "twist_range", "twist", "margin")
+ARRAY_FIELDS = ("ref", "axis", "centre", "e1", "e2", "radii", "swing", "twist_c", "twist_range", "twist", "margin")
+
+
+class _Parts:
+    """:func:`measure_parts`'s results, each ``(F, K)``."""
+    __slots__ = ("sx", "sy", "sz", "z1", "z2", "tw", "tb")
+
+
+def measure_parts(q, ref, axis, centre, e1, e2, twist_c, directions: bool = False) -> _Parts:
+    """Where ``q (F, K, 4)`` lies for per-joint parameters ``(K, ...)``, by
+    component on contiguous ``(F, K)`` rows and without trigonometry (what
+    keeps long clips cheap).  With ``d = ref* q``: the bone direction
+    ``s = d b = ref* (q b q*) ref``, whose stereographic coordinates about the
+    centre, ``z = (s.e1, s.e2) / (1 + s.c)`` (``|z| = tan(angle / 2)``), are
+    those of ``w = q b q*`` against the basis turned by ``ref``; and the twist
+    relative to ``twist_c`` as the half-angle pair ``(tw, tb)``, linear in
+    ``q``: ``tau = 2 atan(tb / tw)`` (either sign of ``q``, the same ``tau``).
+    ``directions``: fill ``sx, sy, sz`` too."""
+    qw, qx, qy, qz = np.ascontiguousarray(np.moveaxis(np.asarray(q, np.float64), -1, 0))
+    bx, by, bz = axis[:, 0], axis[:, 1], axis[:, 2]
+    # w = q b q*: b + 2 qw (u x b) + 2 u x (u x b)
+    tx = 2.0 * (qy * bz - qz * by)
+    ty = 2.0 * (qz * bx - qx * bz)
+    tz = 2.0 * (qx * by - qy * bx)
+    wx = bx + qw * tx + (qy * tz - qz * ty)
+    wy = by + qw * ty + (qz * tx - qx * tz)
+    wz = bz + qw * tz + (qx * ty - qy * tx)
+    rc, r1, r2 = (qrot3(ref, v) for v in (centre, e1, e2))  # the basis in the parent-side frame
+    p = _Parts()
+    den = 1.0 + wx * rc[:, 0] + wy * rc[:, 1] + wz * rc[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = 1.0 / den
+    p.z1 = (wx * r1[:, 0] + wy * r1[:, 1] + wz * r1[:, 2]) * k
+    p.z2 = (wx * r2[:, 0] + wy * r2[:, 1] + wz * r2[:, 2]) * k
+    # twist of d about b: (d_w, d_v . b), both linear in q, turned back by twist_c / 2
+    g = ref                                                     # d_w = ref . q
+    L = qleft_mat(qconj(ref))                                   # d = L q
+    h = np.einsum("kij,ki->kj", L[:, 1:], axis)                 # d_v . b = h . q
+    ch, sh = np.cos(0.5 * twist_c)[:, None], np.sin(0.5 * twist_c)[:, None]
+    u, v = ch * g + sh * h, ch * h - sh * g
+    p.tw = u[:, 0] * qw + u[:, 1] * qx + u[:, 2] * qy + u[:, 3] * qz
+    p.tb = v[:, 0] * qw + v[:, 1] * qx + v[:, 2] * qy + v[:, 3] * qz
+    if directions:
+        rt = qconj(ref)
+        m = quat_to_mat3(rt)                                    # s = R(ref*) w
+        p.sx = m[:, 0, 0] * wx + m[:, 0, 1] * wy + m[:, 0, 2] * wz
+        p.sy = m[:, 1, 0] * wx + m[:, 1, 1] * wy + m[:, 1, 2] * wz
+        p.sz = m[:, 2, 0] * wx + m[:, 2, 1] * wy + m[:, 2, 2] * wz
+    return p
+
+
+def _stereo_angle(dist, pp, qq):
+    """Angles (radians) between the directions of stereographic points ``p``
+    and ``q`` a distance ``dist`` apart (``pp = |p|^2``, ``qq = |q|^2``): the
+    chord between them is ``2 dist / sqrt((1 + pp) (1 + qq))``."""
+    half_chord = dist / np.sqrt((1.0 + pp) * (1.0 + qq))
+    return 2.0 * np.arcsin(np.minimum(half_chord, 1.0))
+
+
+def _stereo_step(k, h, P):
+    """The distance ``t >= 0`` along a unit direction ``n`` from a stereographic
+    point ``e`` (``P = |e|^2``, ``h = e.n``) at which the direction is an angle
+    ``a`` from ``e``'s, given ``k = sin(a/2)^2 (1 + P)`` (< 1): the positive
+    root of ``t^2 (1 - k) - 2 k h t - k (1 + P) = 0`` (:func:`_stereo_angle` inverted)."""
+    return (k * h + np.sqrt(k * k * h * h + (1.0 - k) * k * (1.0 + P))) / (1.0 - k)
+
+
+def _arc(b, s):
+    """Shortest arcs ``(n, 4)`` from unit ``b`` to unit ``s (n, 3)``:
+    ``(1 + b.s, b x s)`` normalised; a half turn about a perpendicular where
+    they are opposite (:func:`.quat.qbetween3` for those)."""
+    w = 1.0 + dot3(b, s)
+    v = cross3(b, s)
+    n = np.sqrt(w * w + dot3(v, v))
+    out = np.concatenate([w[:, None], v], axis=1) / np.maximum(n, 1e-300)[:, None]
+    bad = w < 1e-9
+    if bad.any():
+        out[bad] = qbetween3(b[bad], s[bad])
+    return out
 
 
 def dot2(uv):
@@ -262,20 +369,9 @@ def _wrap(x):
     return np.mod(x + np.pi, 2.0 * np.pi) - np.pi
 
 
-def _ellipse_norm(uv, radii):
-    """``sqrt((u/a)^2 + (v/b)^2)`` of tangent coordinates ``uv (..., 2)``."""
+def ellipse_norm(uv, radii):
+    """``sqrt((u/a)^2 + (v/b)^2)`` of coordinates ``uv (..., 2)``."""
     return np.sqrt((uv[..., 0] / radii[..., 0]) ** 2 + (uv[..., 1] / radii[..., 1]) ** 2)
-
-
-def _swing_excess(uv, radii):
-    """Distance (radians, in the tangent plane) of ``uv (..., 2)`` from the
-    ellipse of semi-axes ``radii (..., 2)``; 0 inside."""
-    uv, radii = np.broadcast_arrays(uv, radii)
-    out = np.zeros(uv.shape[:-1])
-    past = _ellipse_norm(uv, radii) > 1.0
-    if past.any():
-        out[past] = _closest_on_ellipse(uv[past], radii[past])[1]
-    return out
 
 
 def _closest_on_ellipse(p, radii, iters: int = 40):
@@ -287,16 +383,29 @@ def _closest_on_ellipse(p, radii, iters: int = 40):
     decreasing, so Newton's method from below climbs to the root without
     overshooting, however thin the ellipse (a hinge's range is); it starts at
     ``max_i (r_i |p_i| - r_i^2)``, a lower bound (each term of ``F + 1`` is at
-    most 1 at the root)."""
-    r2 = radii * radii
-    rp2 = (radii * p) ** 2
-    t = np.maximum((np.abs(radii * p) - r2).max(axis=1), 0.0)
-    for _ in range(iters):
-        den = t[:, None] + r2
-        F = (rp2 / (den * den)).sum(axis=1) - 1.0
-        dF = -2.0 * (rp2 / (den * den * den)).sum(axis=1)
-        t = t - np.where(F > 0.0, F / dF, 0.0)
-    x = r2 * p / (t[:, None] + r2)
+    most 1 at the root), and stops once no step moves ``t`` by more than
+    rounding."""
+    ra, rb = radii[:, 0], radii[:, 1]
+    pu, pv = p[:, 0], p[:, 1]
+    a2, b2 = ra * ra, rb * rb
+    A, B = (ra * pu) ** 2, (rb * pv) ** 2
+    t = np.maximum(np.maximum(np.abs(ra * pu) - a2, np.abs(rb * pv) - b2), 0.0)
+    act = np.arange(t.size)          # the points still moving (compacted every few steps)
+    ta, a2a, b2a, Aa, Ba = t, a2, b2, A, B
+    for it in range(iters):
+        da, db = ta + a2a, ta + b2a
+        ia, ib = Aa / (da * da), Ba / (db * db)
+        step = np.maximum(ia + ib - 1.0, 0.0) / (2.0 * (ia / da + ib / db))
+        ta = ta + step
+        if it % 4 == 3:
+            t[act] = ta
+            keep = step > 1e-15 * (ta + a2a + b2a)
+            if not keep.any():
+                break
+            act, ta, a2a, b2a, Aa, Ba = act[keep], ta[keep], a2a[keep], b2a[keep], Aa[keep], Ba[keep]
+    else:
+        t[act] = ta
+    x = np.stack([a2 * pu / (t + a2), b2 * pv / (t + b2)], axis=-1)
     return x, np.sqrt(dot2(p - x))
 
 
@@ -343,228 +452,3 @@ class LimitReport:
         return out
 
 
-# ------------------------------------------------------------------ derive
-def _perp(c):
-    """``(K, 3)`` unit vectors perpendicular to unit ``c (K, 3)``."""
-    pick = np.where((np.abs(c[:, 0]) < 0.9)[:, None], np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
-    e = cross3(c, pick)
-    return e / np.linalg.norm(e, axis=1, keepdims=True)
-
-
-def _quat_mean(q):
-    """``(K, 4)`` sign-aligned mean of samples ``q (N, K, 4)`` (aligned to the
-    first sample, then to the first mean), normalised."""
-    a = q[0]
-    for _ in range(2):
-        sgn = np.where(dot4(q, a[None]) < 0.0, -1.0, 1.0)
-        a = qnormalize((q * sgn[..., None]).sum(axis=0))
-    return a
-
-
-def limited_joints(skel) -> list:
-    """Joints a limit applies to: those with a bone axis, below the pelvis
-    (:func:`~.retarget.body_root`: it and the joints above it carry the
-    figure's heading, which no joint limit bounds), and not an IK effector or
-    pole (:mod:`.ik_rig`: their rotation is a goal in the world, not a joint's)."""
-    from .ik_rig import find_ik_rig
-    from .retarget import body_root
-    axes = bone_axes(skel)
-    r = body_root(skel)
-    rig = find_ik_rig(skel)
-    free = set(rig.effectors) | set(rig.poles)
-    above = {r}
-    j = r
-    while j > 0:
-        j = int(skel.parents[j])
-        above.add(j)
-    out = []
-    for j in range(skel.num_joints):
-        if j in above or j in free or not np.any(axes[j]):
-            continue
-        a = int(skel.parents[j])
-        while a >= 0 and a not in free:  # a subtree of an effector follows it
-            a = int(skel.parents[a])
-        if a < 0:
-            out.append(j)
-    return out
-
-
-def _tangent(centre, s, e1, e2):
-    """Tangent coordinates ``(N, K, 2)`` at ``centre (K, 3)`` (log map, basis ``e1, e2``) of ``s (N, K, 3)``."""
-    cs = dot3(centre[None], s)
-    t = s - cs[..., None] * centre[None]
-    tn = np.sqrt(dot3(t, t))
-    ang = np.arctan2(tn, cs)
-    t = t / np.maximum(tn, 1e-300)[..., None]
-    return np.stack([ang * dot3(t, e1[None]), ang * dot3(t, e2[None])], axis=-1)
-
-
-def _fit_ellipse(uv, iters: int = 60):
-    """``(K, 2)`` semi-axes ``(a, b)`` of the ellipse on the given axes with the
-    least ``a + b`` that holds every point ``uv (N, K, 2)`` (radians): with
-    ``A = 1/a^2``, ``B = 1/b^2`` the constraints ``u^2 A + v^2 B <= 1`` are
-    linear, ``B(A)`` (the largest the points allow) concave and ``a + b``
-    convex in ``A``, so a golden-section search finds it.  Least area would
-    not do: a knee's clips, flexion with a little sideways noise, fill a thin
-    box, whose least-area ellipse is ``sqrt 2`` longer than the box -- a
-    knee let bend that much further."""
-    u2, v2 = uv[..., 0] ** 2, np.maximum(uv[..., 1] ** 2, 1e-300)
-    umax2 = np.maximum(u2.max(axis=0), _TINY ** 2)   # (K,)
-
-    def area_log(x):  # x = log(1 - t), A = t / umax2
-        t = -np.expm1(x)
-        A = t / umax2
-        B = np.maximum((1.0 - u2 * A[None]) / v2, 0.0).min(axis=0)
-        return -(1.0 / np.sqrt(A) + 1.0 / np.sqrt(np.maximum(B, 1e-300))), A, B  # -(a + b)
-
-    lo = np.full(umax2.shape, -60.0)
-    hi = np.full(umax2.shape, -1e-12)
-    g = (math.sqrt(5.0) - 1.0) / 2.0
-    x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
-    f1, f2 = area_log(x1)[0], area_log(x2)[0]
-    for _ in range(iters):
-        right = f1 > f2              # unimodal: the maximum is left of x2
-        hi = np.where(right, x2, hi)
-        lo = np.where(right, lo, x1)
-        x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
-        f1, f2 = area_log(x1)[0], area_log(x2)[0]
-    _, A, B = area_log(0.5 * (lo + hi))
-    a = 1.0 / np.sqrt(A)
-    b = np.where(B > 0.0, 1.0 / np.sqrt(np.maximum(B, 1e-300)), math.pi)
-    r = np.stack([np.maximum(a, _TINY), np.clip(b, _TINY, math.pi)], axis=1)
-    # rounding: grow until every point is strictly inside
-    return r * np.maximum(_ellipse_norm(uv, r[None]).max(axis=0), 1.0)[:, None] * (1.0 + 1e-9)
-
-
-def _principal(centre, s):
-    """``(e1, e2, uv)``: the principal directions ``(K, 3)`` (major first) of
-    directions ``s (N, K, 3)`` in the plane tangent at ``centre``, and their coordinates."""
-    f1 = _perp(centre)
-    f2 = cross3(centre, f1)
-    P = _tangent(centre, s, f1, f2)
-    _, vec = np.linalg.eigh(np.einsum("nki,nkj->kij", P, P))  # ascending: the last column is the major axis
-    v1 = vec[:, :, 1]
-    e1 = v1[:, :1] * f1 + v1[:, 1:] * f2
-    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    e2 = cross3(centre, e1)
-    return e1, e2, _tangent(centre, s, e1, e2)
-
-
-def derive_limits(skel, samples, margin: float = DEFAULT_MARGIN, joints=None) -> JointLimits:
-    """Limits whose ranges hold every sample pose.
-
-    skel: the skeleton (its bone axes, :func:`bone_axes`); samples: a list of
-    ``(F_i, J, 4)`` local-rotation arrays of that skeleton (its clips; add its
-    rest pose, ``skel.rest_rot[None]``, so unanimated joints stay where they
-    are); margin: the soft margin past each range (radians); joints: indices
-    to limit (default every joint but the root that has a bone axis)."""
-    q = np.concatenate([np.asarray(s, np.float64).reshape(-1, skel.num_joints, 4) for s in samples])
-    axes = bone_axes(skel)
-    if joints is None:
-        joints = limited_joints(skel)
-    joints = np.asarray(joints, np.int64)
-    K = joints.size
-    q = q[:, joints]
-    axis = axes[joints]
-    ref = _quat_mean(q) if K else np.zeros((0, 4))
-    d = qmul(qconj(ref)[None], q)
-    s = qrot3(d, axis[None])
-    mean = s.sum(axis=0)
-    mn = np.linalg.norm(mean, axis=1)
-    centre = np.where((mn > 1e-9)[:, None], mean / np.maximum(mn, 1e-300)[:, None], axis)
-    # The ellipse: principal axes of the tangent coordinates, centred on the
-    # middle of their extent (not the mean: a knee's clips sit mostly near
-    # straight, and an ellipse about their mean would let it bend backwards).
-    for _ in range(3):
-        e1, e2, uv = _principal(centre, s)
-        mid = 0.5 * (uv.max(axis=0) + uv.min(axis=0))          # (K, 2)
-        dist = np.sqrt(dot2(mid))
-        toward = (mid[:, :1] * e1 + mid[:, 1:] * e2) / np.maximum(dist, 1e-300)[:, None]
-        centre = np.cos(dist)[:, None] * centre + np.sin(dist)[:, None] * toward
-        centre /= np.linalg.norm(centre, axis=1, keepdims=True)
-    e1, e2, uv = _principal(centre, s)
-    radii = _fit_ellipse(uv)
-    margins = np.full(K, float(margin))
-    swing = radii.max(axis=1) + margins < math.pi - 1e-6
-    # twist about the circular mean
-    tau = 2.0 * np.arctan2(dot3(d[..., 1:], axis[None]), d[..., 0])
-    tc = np.arctan2(np.sin(tau).sum(axis=0), np.cos(tau).sum(axis=0))
-    dt = _wrap(tau - tc[None])
-    tr = np.stack([dt.min(axis=0), dt.max(axis=0)], axis=1)
-    tr = tr + np.array([-1.0, 1.0]) * (1e-12 + 1e-12 * np.abs(tr))
-    twist = (tr[:, 1] - tr[:, 0]) + 2.0 * margins < 2.0 * math.pi - 1e-6
-    names = tuple(skel.names[j] for j in joints)
-    return JointLimits(names, ref, axis, centre, e1, e2, radii, swing, tc, tr, twist, margins)
-
-
-def limits_from_spec(skel, spec: dict) -> JointLimits:
-    """Limits given joint by joint (a map file's ``limits``, already checked by
-    :mod:`morphplayer.io.mapfile`): ``{joint: {"swing": DEG, "axis": [x, y, z],
-    "twist": [LO, HI], "soft": DEG}}`` -- the swing cone's half-angle about
-    ``axis`` (a direction in the joint's own frame, the one its child offsets
-    are in; default its rest bone direction), the twist range
-    about the bone relative to the rest pose, and the soft margin past both
-    (default :data:`DEFAULT_MARGIN`).  Measured from the joint's rest rotation.
-    Joints not in ``skel`` are a ValueError naming them."""
-    missing = [n for n in spec if n not in skel.index]
-    if missing:
-        raise ValueError(f"limits name joints the target lacks: {', '.join(repr(n) for n in missing[:4])}")
-    axes = bone_axes(skel)
-    rows = []
-    for name, e in spec.items():
-        j = skel.index[name]
-        b = axes[j]
-        if not np.any(b):
-            raise ValueError(f"limits: joint {name!r} has no bone (no child), so no swing or twist axis")
-        c = np.asarray(e.get("axis", b), np.float64)
-        c = c / np.linalg.norm(c)
-        sw = e.get("swing")
-        if sw is None:
-            rad, has_sw = (math.pi, math.pi), False
-        else:
-            rad, has_sw = (max(math.radians(sw), _TINY),) * 2, True
-        tw = e.get("twist")
-        lo, hi = (-math.pi, math.pi) if tw is None else (math.radians(tw[0]), math.radians(tw[1]))
-        m = math.radians(e.get("soft", math.degrees(DEFAULT_MARGIN)))
-        e1 = cross3(c, b)
-        if np.linalg.norm(e1) < 1e-9:
-            e1 = _perp(c[None])[0]
-        e1 = e1 / np.linalg.norm(e1)
-        rows.append((name, skel.rest_rot[j], b, c, e1, cross3(c, e1), rad, has_sw, 0.0, (lo, hi),
-                     tw is not None, max(m, 1e-6)))
-    cols = list(zip(*rows)) if rows else [()] * 12
-    shapes = (None, (-1, 4), (-1, 3), (-1, 3), (-1, 3), (-1, 3), (-1, 2), None, (-1,), (-1, 2), None, (-1,))
-    arr = [np.asarray(c, bool) if sh is None else np.asarray(c, np.float64).reshape(sh)
-           for c, sh in zip(cols, shapes)]
-    return JointLimits(tuple(cols[0]), *arr[1:])
-
-
-def moves(local_rot, tol: float = 1e-6) -> bool:
-    """True when a clip ``(F, J, 4)`` turns some joint by more than ``tol`` radians from its first frame."""
-    lr = np.asarray(local_rot)
-    if lr.shape[0] < 2:
-        return False
-    return bool((1.0 - np.abs(dot4(lr[1:], lr[:1]))).max() > 0.125 * tol * tol)  # 1 - cos(x/2) ~ x^2/8
-
-
-def target_limits(skel, clips, spec=None, margin: float = DEFAULT_MARGIN) -> JointLimits | None:
-    """The limits a target is known to have, or None: derived from its own
-    clips that move (``clips``: ``(F_i, J, 4)`` local rotations on ``skel``,
-    with its rest pose, so joints its clips leave alone stay put), each joint
-    a map file's ``spec`` gives (:func:`limits_from_spec`) replaced by that."""
-    moving = [np.asarray(c) for c in clips if moves(c)]
-    derived = derive_limits(skel, moving + [skel.rest_rot[None]], margin) if moving else None
-    given = limits_from_spec(skel, spec) if spec else None
-    return merge_limits(derived, given)
-
-
-def merge_limits(base: JointLimits | None, over: JointLimits | None) -> JointLimits | None:
-    """``base`` with every joint ``over`` names replaced by ``over``'s limits."""
-    if base is None or base.num_joints == 0:
-        return over
-    if over is None or over.num_joints == 0:
-        return base
-    keep = np.array([n not in set(over.names) for n in base.names], bool)
-    b = base.select(keep)
-    return JointLimits(b.names + over.names,
-                       *(np.concatenate([getattr(b, f), getattr(over, f)]) for f in _ARRAYS))

@@ -18,7 +18,8 @@ from __future__ import annotations
 import numpy as np
 
 from .quat import qidentity, qmul
-from .joint_limits import DEFAULT_MARGIN, JointLimits, LimitReport, derive_limits, limited_joints
+from .joint_limits import DEFAULT_MARGIN, JointLimits, LimitReport
+from .joint_limits_derive import derive_limits, limited_joints, moves
 
 __all__ = ["meta_limits", "limit_poses"]
 
@@ -30,7 +31,6 @@ def _frame_times(motion) -> np.ndarray:
 def meta_limits(rig, margin: float = DEFAULT_MARGIN) -> JointLimits | None:
     """Limits of the meta joints of ``rig`` (a :class:`~.morph.MorphRig`) from
     both clips' own frames, or None where neither clip moves."""
-    from .joint_limits import moves
     ma, mb = rig.motions
     if not (moves(ma.local_rot) or moves(mb.local_rot)):
         return None

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from morphplayer.core.correspondence import bind_mapping, identity_mapping
-from morphplayer.core.joint_limits import (DEFAULT_MARGIN, bone_axes, derive_limits, limited_joints,
-                                           limits_from_spec, merge_limits, soft, target_limits)
+from morphplayer.core.joint_limits import DEFAULT_MARGIN, bone_axes, soft
+from morphplayer.core.joint_limits_derive import (derive_limits, limited_joints, limits_from_spec, merge_limits,
+                                                  target_limits)
 from morphplayer.core.motion import Motion
 from morphplayer.core.quat import qconj, qfrom_axis_angle, qmul, qrot
 from morphplayer.core.retarget import body_root, retarget
@@ -141,8 +142,8 @@ def test_limit_is_continuous_along_a_sweep_past_the_range():
     lr = np.broadcast_to(m.local_rot[:1], (ang.size,) + m.local_rot.shape[1:]).copy()
     lr[:, j] = q
     out, _ = L.apply(m.skeleton, lr)
-    _, s_in, _, _ = L.measure(lr[:, L.indices(m.skeleton)])
-    _, s_out, _, uv = L.measure(out[:, L.indices(m.skeleton)])
+    s_in, _, _ = L.measure(lr[:, L.indices(m.skeleton)])
+    s_out, _, uv = L.measure(out[:, L.indices(m.skeleton)])
     step_in = np.linalg.norm(np.diff(s_in[:, k], axis=0), axis=-1)
     step_out = np.linalg.norm(np.diff(s_out[:, k], axis=0), axis=-1)
     assert np.all(step_out <= step_in * (1 + 1e-6) + 1e-12)
@@ -183,7 +184,7 @@ def test_limits_from_spec_cone_and_twist():
     assert got[3] == pytest.approx(30.0 + 5.0 * math.tanh(2.0 / 5.0), abs=1e-6)  # the soft curve itself
     tw = np.radians([0.0, 19.0, 40.0, -60.0])
     qt = qmul(sk.rest_rot[j][None], qfrom_axis_angle(np.broadcast_to(b, (4, 3)), tw))
-    _, _, tau, _ = L.measure(L.limit(qt[:, None]))
+    _, tau, _ = L.measure(L.limit(qt[:, None]))
     t = np.degrees(tau[:, 0])
     assert t[:2] == pytest.approx([0.0, 19.0], abs=1e-9) and 20.0 < t[2] < 25.0 and -15.0 < t[3] < -10.0
     with pytest.raises(ValueError, match="lacks"):
@@ -197,7 +198,7 @@ def test_map_limits_replace_derived_ones_for_their_joints():
     both = merge_limits(derived, given)
     assert both.num_joints == derived.num_joints and both.names.count("LeftLeg") == 1
     k = both.names.index("LeftLeg")
-    assert both.radii[k] == pytest.approx(np.radians([5.0, 5.0]))
+    assert both.radii[k] == pytest.approx(np.tan(np.radians([2.5, 2.5])))  # stereographic: tan(angle / 2)
     assert target_limits(m.skeleton, [m.local_rot[:1]]) is None   # a clip that does not move: none known
 
 
