@@ -197,9 +197,10 @@ class JointLimits:
         cell = np.flatnonzero(ch)                          # k * F + f
         f = cell % F
         flat = f * K + cell // F                           # index into (F, K) arrays
-        rep = lambda a: np.repeat(a, counts, axis=0)      # noqa: E731 - per-joint constants, per cell
+        # per-joint constants, one contiguous row per component and a column per cell
+        T = np.repeat(self._table().T, counts, axis=1)
         sw, tw = sw_on.ravel()[flat], tw_on.ravel()[flat]
-        mg = rep(self.margin)
+        mg = T[_C["margin"]]
         z1, z2 = m.z1.ravel()[flat], m.z2.ravel()[flat]
         exc = np.zeros(flat.size)
         if sw.any():
@@ -207,44 +208,63 @@ class JointLimits:
             # point pe; its angle d from pe's direction becomes
             # margin * tanh(d / margin): C1 at the edge, never past the margin
             i = np.flatnonzero(sw)
-            r = rep(self.radii)[i]
-            p = np.stack([z1[i], z2[i]], axis=-1)
-            pe, dist = _closest_on_ellipse(p, r)
-            P = dot2(pe)
-            d = _stereo_angle(dist, dot2(p), P)
+            pu, pv = z1[i], z2[i]
+            eu, ev, dist = _closest_on_ellipse(pu, pv, T[_C["ra"]][i], T[_C["rb_"]][i])
+            P = eu * eu + ev * ev
+            d = _stereo_angle(dist, pu * pu + pv * pv, P)
             mi = mg[i]
             c2 = np.sin(0.5 * mi * np.tanh(d / mi))
-            n = (p - pe) / np.maximum(dist, 1e-300)[:, None]
-            t = _stereo_step(c2 * c2 * (1.0 + P), pe[:, 0] * n[:, 0] + pe[:, 1] * n[:, 1], P)
-            znew = pe + n * t[:, None]
-            z1[i], z2[i] = znew[:, 0], znew[:, 1]
+            k = 1.0 / np.maximum(dist, 1e-300)
+            nu, nv = (pu - eu) * k, (pv - ev) * k
+            t = _stereo_step(c2 * c2 * (1.0 + P), eu * nu + ev * nv, P)
+            z1[i], z2[i] = eu + nu * t, ev + nv * t
             exc[i] = d
         # the twist's half-angle (cos, sin) about its centre: as it is, or softened
         hw, hb = m.tw.ravel()[flat], m.tb.ravel()[flat]
-        sg = np.where(hw < 0.0, -1.0, 1.0)                 # tau in (-pi, pi]: the w >= 0 cover
         hn = np.sqrt(hw * hw + hb * hb)
-        hc, hs = sg * hw / np.maximum(hn, 1e-300), sg * hb / np.maximum(hn, 1e-300)
-        hc = np.where(hn > 0.0, hc, 1.0)
+        k = np.where(hw < 0.0, -1.0, 1.0) / np.maximum(hn, 1e-300)  # tau in (-pi, pi]: the w >= 0 cover
+        hc, hs = np.where(hn > 0.0, hw * k, 1.0), hb * k
         if tw.any():
             j = np.flatnonzero(tw)
-            lo, hi = rep(self.twist_range)[j, 0], rep(self.twist_range)[j, 1]
+            lo, hi = T[_C["lo"]][j], T[_C["hi"]][j]
             with np.errstate(divide="ignore", invalid="ignore"):
                 t0 = 2.0 * np.arctan(hb[j] / hw[j])          # as measure() has it
             t0 = np.where(np.isnan(t0), 0.0, t0)
             t2 = soft(t0, lo, hi, mg[j])
             hc[j], hs[j] = np.cos(0.5 * t2), np.sin(0.5 * t2)
             exc[j] = np.maximum(exc[j], np.maximum(t0 - hi, lo - t0))
-        # and the centre's half-angle added back (constants per joint)
-        cc, cs_ = rep(np.cos(0.5 * self.twist_c)), rep(np.sin(0.5 * self.twist_c))
+        # and the centre's half-angle added back
+        cc, cs_ = T[_C["cc"]], T[_C["cs"]]
         hc, hs = hc * cc - hs * cs_, hs * cc + hc * cs_
-        # rebuild: s' from z' (inverse projection), swing' = arc b -> s', twist' about b
-        c, e1, e2, b = rep(self.centre), rep(self.e1), rep(self.e2), rep(self.axis)
+        # rebuild q' = ref * arc(b, s') * twist' as arc(R b, R s') * (ref * twist'),
+        # R = ref's rotation: the basis, the bone and ref * (0, b) are per-joint constants
         zz = z1 * z1 + z2 * z2
         inv = 1.0 / (1.0 + zz)
-        s2 = ((1.0 - zz) * inv)[:, None] * c + (2.0 * inv)[:, None] * (z1[:, None] * e1 + z2[:, None] * e2)
-        swing = _arc(b, s2)
-        twist = np.concatenate([hc[:, None], hs[:, None] * b], axis=-1)
-        q2 = qmul(rep(self.ref), qmul(swing, twist))
+        a0, a1, a2 = (1.0 - zz) * inv, 2.0 * inv * z1, 2.0 * inv * z2
+        rc, r1, r2, rb = T[_C["rc"]], T[_C["r1"]], T[_C["r2"]], T[_C["rb"]]
+        sx = a0 * rc[0] + a1 * r1[0] + a2 * r2[0]
+        sy = a0 * rc[1] + a1 * r1[1] + a2 * r2[1]
+        sz = a0 * rc[2] + a1 * r1[2] + a2 * r2[2]
+        # the arc R b -> s': (1 + b.s, b x s) normalised
+        aw = 1.0 + rb[0] * sx + rb[1] * sy + rb[2] * sz
+        ax = rb[1] * sz - rb[2] * sy
+        ay = rb[2] * sx - rb[0] * sz
+        az = rb[0] * sy - rb[1] * sx
+        an = np.sqrt(aw * aw + ax * ax + ay * ay + az * az)
+        opposite = aw < 1e-9
+        if opposite.any():  # a half turn: the general routine picks its axis
+            o = np.flatnonzero(opposite)
+            h = qbetween3(rb[:, o].T, np.stack([sx[o], sy[o], sz[o]], axis=-1))
+            aw[o], ax[o], ay[o], az[o] = h.T
+            an[o] = 1.0
+        ia = 1.0 / np.maximum(an, 1e-300)
+        aw, ax, ay, az = aw * ia, ax * ia, ay * ia, az * ia
+        ref, refb = T[_C["ref"]], T[_C["refb"]]
+        bw, bx, by, bz = (hc * ref[c] + hs * refb[c] for c in range(4))
+        q2 = np.stack([aw * bw - ax * bx - ay * by - az * bz,
+                       aw * bx + ax * bw + ay * bz - az * by,
+                       aw * by - ax * bz + ay * bw + az * bx,
+                       aw * bz + ax * by - ay * bx + az * bw], axis=-1)
         qf = q.reshape(-1, 4)
         q0 = qf[flat]
         outf = out.reshape(-1, 4)
@@ -252,6 +272,19 @@ class JointLimits:
         if excess:
             ex.reshape(-1)[flat] = exc
         return (out, ex) if excess else out
+
+    def _table(self) -> np.ndarray:
+        """``(K, 27)`` the per-joint constants :meth:`limit` repeats per cell (columns :data:`_C`)."""
+        t = self.__dict__.get("_tab")
+        if t is None:
+            ref = self.ref
+            b4 = np.concatenate([np.zeros((len(ref), 1)), self.axis], axis=1)
+            t = np.concatenate([ref, qmul(ref, b4), qrot3(ref, self.axis), qrot3(ref, self.centre),
+                                qrot3(ref, self.e1), qrot3(ref, self.e2), self.radii, self.twist_range,
+                                np.stack([np.cos(0.5 * self.twist_c), np.sin(0.5 * self.twist_c)], axis=1),
+                                self.margin[:, None]], axis=1)
+            object.__setattr__(self, "_tab", t)  # frozen dataclass: a cache, not state
+        return t
 
     def apply(self, skel, local_rot, names=None, chunk: int | None = None):
         """``(limited (F, J, 4), report)`` for local rotations ``local_rot
@@ -276,6 +309,10 @@ class JointLimits:
         return out, LimitReport.from_excess(names or skel.names, idx, ex)
 
 
+#: rows of ``JointLimits._table().T``: ref, ref * (0, b), and ref's rotation of
+#: the bone, centre, e1, e2 (each a slice), then single rows
+_C = {"ref": slice(0, 4), "refb": slice(4, 8), "rb": slice(8, 11), "rc": slice(11, 14), "r1": slice(14, 17),
+      "r2": slice(17, 20), "ra": 20, "rb_": 21, "lo": 22, "hi": 23, "cc": 24, "cs": 25, "margin": 26}
 ARRAY_FIELDS = ("ref", "axis", "centre", "e1", "e2", "radii", "swing", "twist_c", "twist_range", "twist", "margin")
 
 
@@ -343,20 +380,6 @@ def _stereo_step(k, h, P):
     return (k * h + np.sqrt(k * k * h * h + (1.0 - k) * k * (1.0 + P))) / (1.0 - k)
 
 
-def _arc(b, s):
-    """Shortest arcs ``(n, 4)`` from unit ``b`` to unit ``s (n, 3)``:
-    ``(1 + b.s, b x s)`` normalised; a half turn about a perpendicular where
-    they are opposite (:func:`.quat.qbetween3` for those)."""
-    w = 1.0 + dot3(b, s)
-    v = cross3(b, s)
-    n = np.sqrt(w * w + dot3(v, v))
-    out = np.concatenate([w[:, None], v], axis=1) / np.maximum(n, 1e-300)[:, None]
-    bad = w < 1e-9
-    if bad.any():
-        out[bad] = qbetween3(b[bad], s[bad])
-    return out
-
-
 def dot2(uv):
     return uv[..., 0] * uv[..., 0] + uv[..., 1] * uv[..., 1]
 
@@ -374,39 +397,47 @@ def ellipse_norm(uv, radii):
     return np.sqrt((uv[..., 0] / radii[..., 0]) ** 2 + (uv[..., 1] / radii[..., 1]) ** 2)
 
 
-def _closest_on_ellipse(p, radii, iters: int = 40):
-    """Nearest points ``(M, 2)`` on the ellipses ``radii (M, 2)`` (semi-axes along
-    the coordinates) to points ``p (M, 2)`` outside them, and the distances ``(M,)``.
+def _closest_on_ellipse(pu, pv, ra, rb, iters: int = 40):
+    """Nearest points ``(xu, xv)`` on the ellipses of semi-axes ``ra, rb`` (along
+    the coordinates) to points ``(pu, pv)`` outside them, and the distances;
+    all ``(M,)``.
 
     The nearest point is ``x_i = r_i^2 p_i / (t + r_i^2)`` where ``t > 0`` solves
-    ``F(t) = sum (r_i p_i / (t + r_i^2))^2 - 1 = 0``; ``F`` is convex and
-    decreasing, so Newton's method from below climbs to the root without
-    overshooting, however thin the ellipse (a hinge's range is); it starts at
-    ``max_i (r_i |p_i| - r_i^2)``, a lower bound (each term of ``F + 1`` is at
-    most 1 at the root), and stops once no step moves ``t`` by more than
-    rounding."""
-    ra, rb = radii[:, 0], radii[:, 1]
-    pu, pv = p[:, 0], p[:, 1]
+    ``S(t) = sum (r_i p_i / (t + r_i^2))^2 = 1``.  Newton's method runs on
+    ``phi = S^(-1/2) - 1``, which is linear in ``t`` for a circle and for a
+    hinge's thin ellipse (one term), so a step or two does; it starts at
+    ``max_i (r_i |p_i| - r_i^2)``, a lower bound (each term of ``S`` is at
+    most 1 at the root).  A step that would overshoot (``S < 1``) is replaced
+    by Newton's on ``S - 1``, convex and decreasing, which climbs to the root
+    from below without overshooting; points stop once a step moves ``t`` by
+    no more than rounding."""
     a2, b2 = ra * ra, rb * rb
     A, B = (ra * pu) ** 2, (rb * pv) ** 2
     t = np.maximum(np.maximum(np.abs(ra * pu) - a2, np.abs(rb * pv) - b2), 0.0)
-    act = np.arange(t.size)          # the points still moving (compacted every few steps)
+    act = np.arange(t.size)          # the points still moving (compacted every other step)
     ta, a2a, b2a, Aa, Ba = t, a2, b2, A, B
     for it in range(iters):
         da, db = ta + a2a, ta + b2a
         ia, ib = Aa / (da * da), Ba / (db * db)
-        step = np.maximum(ia + ib - 1.0, 0.0) / (2.0 * (ia / da + ib / db))
-        ta = ta + step
-        if it % 4 == 3:
+        S = ia + ib
+        dS = 2.0 * (ia / da + ib / db)                     # -S'
+        tn = ta + 2.0 * S * (np.sqrt(S) - 1.0) / dS          # t - phi / phi'
+        dan, dbn = tn + a2a, tn + b2a
+        over = Aa / (dan * dan) + Ba / (dbn * dbn) < 1.0
+        tn = np.where(over, ta + np.maximum(S - 1.0, 0.0) / dS, tn)
+        step = tn - ta
+        ta = tn
+        if it % 2 == 1:
             t[act] = ta
-            keep = step > 1e-15 * (ta + a2a + b2a)
+            keep = np.abs(step) > 1e-15 * (ta + a2a + b2a)
             if not keep.any():
                 break
             act, ta, a2a, b2a, Aa, Ba = act[keep], ta[keep], a2a[keep], b2a[keep], Aa[keep], Ba[keep]
     else:
         t[act] = ta
-    x = np.stack([a2 * pu / (t + a2), b2 * pv / (t + b2)], axis=-1)
-    return x, np.sqrt(dot2(p - x))
+    xu, xv = a2 * pu / (t + a2), b2 * pv / (t + b2)
+    du, dv = pu - xu, pv - xv
+    return xu, xv, np.sqrt(du * du + dv * dv)
 
 
 # ------------------------------------------------------------------ report

@@ -209,3 +209,19 @@ def test_limit_reports_the_same_excess_it_measures():
     out, ex = L.limit(q, excess=True)
     assert np.array_equal(out, L.limit(q)) and np.allclose(ex, L.excess(q), rtol=0, atol=1e-12)
     assert (ex > 0).any() and np.array_equal(ex > 0, ~L.inside(q, outer=False))
+
+
+def test_nearest_point_on_thin_and_round_ellipses_matches_a_dense_search():
+    from morphplayer.core import joint_limits as jl
+    rng = np.random.default_rng(0)
+    for minor in (1e-4, 1.0):   # a hinge's thin range, a round one
+        r = np.abs(rng.normal(size=(600, 2))) * np.array([1.0, minor]) + 1e-9
+        p = rng.normal(size=(600, 2)) * 2.0
+        out = (p[:, 0] / r[:, 0]) ** 2 + (p[:, 1] / r[:, 1]) ** 2 > 1.0
+        r, p = r[out], p[out]
+        xu, xv, d = getattr(jl, "_closest_on_ellipse")(p[:, 0], p[:, 1], r[:, 0], r[:, 1])
+        assert np.abs((xu / r[:, 0]) ** 2 + (xv / r[:, 1]) ** 2 - 1.0).max() < 1e-12
+        th = np.linspace(0.0, 2.0 * np.pi, 200001)
+        for i in range(0, len(p), 40):
+            e = np.stack([r[i, 0] * np.cos(th), r[i, 1] * np.sin(th)], axis=1)
+            assert d[i] <= np.sqrt(((e - p[i]) ** 2).sum(axis=1)).min() + 1e-12
