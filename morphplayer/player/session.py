@@ -444,13 +444,14 @@ class Session(Clock):
             w = float(inert.weight(t))
             if w < 1.0:
                 lr, _, lp, _ = inert.pose(np.array([t]))
-                lr, limited = self._limit(lr)
+                if self._window_needs_limits():
+                    lr, limited = self._limit(lr)
                 out = rig.skin_pose(lr, lp, [w])
             else:
                 out = rig.evaluate1(ta, tb, 1.0)
         else:
             out = None
-            if 0.0 < w < 1.0 and self.joint_limits is not None:
+            if 0.0 < w < 1.0 and self._window_needs_limits():
                 lr, _, lp = rig.pose(ta, tb, w)
                 lr, limited = self._limit(lr)
                 if limited is not None:  # else the fast path's own numbers
@@ -466,6 +467,34 @@ class Session(Clock):
         ga, gb = out.sigma
         return Frame(t, w, a_t, b_t, out.world[0], out.length[0],
                      (CharacterFrame(sa[0], ga[0], 1.0 - w), CharacterFrame(sb[0], gb[0], w)), limited)
+
+    #: below this (radians) past a range, the soft limit moves a rotation by
+    #: less than ``x^3 / (3 margin^2)`` ~ 1e-8: a window that never goes further
+    #: is drawn by the fast path
+    LIMIT_CHECK = 1e-3
+
+    def _window_needs_limits(self) -> bool:
+        """Whether the window goes past a joint limit anywhere, found once per
+        rig, plan and blend from the window sampled at 240 Hz (vectorised); a
+        window that does not is drawn by the fast path, bit for bit as without
+        limits."""
+        lim = self.joint_limits
+        if lim is None:
+            return False
+        key = (self.rig, self.plan, self.inertial)
+        if getattr(self, "_need_key", None) != key:
+            p = self.plan
+            ts = np.linspace(p.start, p.end, max(32, int(p.length * 240)))[1:-1]
+            if self.inertial is not None:
+                lr = self.inertial.pose(ts)[0]
+            else:
+                ta, tb, w = p.times(ts)
+                lr = self.rig.pose(ta, tb, w)[0]
+            idx = lim.indices(self.meta.skeleton)
+            ok = idx >= 0
+            ex = lim.select(ok).excess(lr[:, idx[ok]]) if ok.any() else np.zeros(1)
+            self._need, self._need_key = bool(ex.max(initial=0.0) > self.LIMIT_CHECK), key
+        return self._need
 
     def _limit(self, lr):
         """``(lr', mask (M,) or None)``: one meta pose ``lr (1, M, 4)`` of the
@@ -492,7 +521,7 @@ class Session(Clock):
         else:
             out = self.rig.evaluate(ta, tb, w, out=None if out is None else out._out)
             a_used = w < 1.0
-            if times.shape[0] <= self.rig.SMALL and self.joint_limits is not None:
+            if times.shape[0] <= self.rig.SMALL and self._window_needs_limits():
                 out = self._limit_batch(out, ta, tb, w)  # a crowd (float32 path) is drawn unlimited
         sa, sb = self.rig.sample_times(ta, tb)
         a_t = np.where(a_used, sa, np.nan)
@@ -514,7 +543,7 @@ class Session(Clock):
         i, o = np.nonzero(inside)[0], np.nonzero(~inside)[0]
         if i.size:
             lr, _, lp, _ = inert.pose(times[i])
-            if self.joint_limits is not None:
+            if self._window_needs_limits():
                 from ..core.morph_limits import limit_poses
                 lr = limit_poses(self.joint_limits, self.meta.skeleton, lr)[0]
             parts.append((i, rig.skin_pose(lr, lp, w[i])))

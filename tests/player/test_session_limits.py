@@ -98,3 +98,17 @@ def test_per_joint_colours_are_packed_for_the_gpu():
     assert rows.shape == (3, 20) and np.array_equal(rows[:, 16:], col.astype("f4"))
     assert np.array_equal(SkeletonDrawer._pack(m, np.array([0.1, 0.2, 0.3, 1.0]))[:, 16:],
                           np.tile(np.array([0.1, 0.2, 0.3, 1.0], "f4"), (3, 1)))
+
+
+def test_a_window_inside_every_range_is_drawn_bit_for_bit_as_without_limits():
+    """The built-in crossfade stays inside both figures' ranges: with limits
+    on the player draws it by its fast path, exactly as with them off."""
+    s = load_session(demo_path())
+    assert s.joint_limits is not None and not s._window_needs_limits()
+    for t in _times(s, 9):
+        f = s.evaluate(t)
+        s.set_limits(False)
+        g = s.evaluate(t)
+        s.set_limits(True)
+        assert f.limited is None and np.array_equal(f.world, g.world)
+        assert all(np.array_equal(a.skin, b.skin) for a, b in zip(f.characters, g.characters))
