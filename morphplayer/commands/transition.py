@@ -149,16 +149,14 @@ def run(args) -> int:
         import warnings
         which = " and ".join(s for s, p in zip("AB", session.periods) if p is None)
         warnings.warn(f"no gait cycle found in {which}; --time-warp ignored")
+    if args.no_limits:  # else the window is held to the joint limits (bake, as the player draws it)
+        session.set_limits(False)
     try:
         baked = bake(session, f"{ma.name or paths[0].stem} -> {mb.name or paths[1].stem}")
     except WindowError as e:
         raise InputError(paths[e.side], f"{e}; pick an earlier frame or a shorter --length") from None
     report = baked.report
-    held = []
-    if args.no_limits:
-        session.set_limits(False)
-    else:  # transfer -> limits (-> contacts): steps on the output motion
-        baked, held = _limit_window(session, baked)
+    held = list(baked.held)
     text = format_bvh(into_file_frame(baked.motion, place_a))  # A's units and up axis
     rep = format_report(report)
     wrote_report = False
@@ -187,26 +185,3 @@ def run(args) -> int:
             print(f"morphplayer: limits held {len(held)} meta joints in the window ({', '.join(held[:6])}"
                   f"{' ...' if len(held) > 6 else ''}; --no-limits: none)", file=sys.stderr)
     return 0
-
-
-def _limit_window(session, baked):
-    """``(baked, names)``: the baked morph with the joint limits applied to its
-    window frames, and the meta joints they held."""
-    from dataclasses import replace
-
-    import numpy as np
-
-    from ..core.morph_limits import limit_poses
-    from ..core.motion import Motion
-    lim = session.joint_limits
-    win = baked.report["window"]
-    if lim is None or win["start"] is None:
-        return baked, []
-    m = baked.motion
-    where = np.zeros(m.num_frames, bool)
-    where[win["start"]:win["end"] + 1] = True
-    lr, rep = limit_poses(lim, m.skeleton, m.local_rot, where)
-    if not rep.hits:
-        return baked, []
-    motion = Motion(m.skeleton, m.fps, lr, m.root_pos, m.local_pos, m.name)
-    return replace(baked, motion=motion), [h.name for h in rep.hits]

@@ -48,6 +48,7 @@ class Baked:
     into a file's), ``report`` the dict of the module docstring."""
     motion: Motion
     report: dict
+    held: tuple = ()  # meta joints the joint limits held in the window (names)
 
     @property
     def num_frames(self) -> int:
@@ -87,7 +88,9 @@ def _r(x, nd=9):
 
 
 def bake(session, name: str | None = None) -> Baked:
-    """Sample ``session`` (both clips clamped) over A's frame grid.
+    """Sample ``session`` (both clips clamped) over A's frame grid; the
+    window's frames held to the session's joint limits where it has them on
+    (``Baked.held`` names the meta joints held), as the player draws them.
 
     ``name``: the Motion's name.  Raises :class:`WindowError` when the
     window runs past the end of A or B."""
@@ -128,7 +131,26 @@ def bake(session, name: str | None = None) -> Baked:
     }
     if session.settings.blend != "crossfade":  # a crossfade's report stays as it was
         report["blend"] = session.settings.blend
-    return Baked(motion, report)
+    return _limit_window(session, Baked(motion, report))
+
+
+def _limit_window(session, baked: Baked) -> Baked:
+    """``baked`` with the session's joint limits (None: off or none known)
+    applied to its window frames, as the player draws them; the frames
+    outside the window are the clips' own and stay as they are."""
+    lim = getattr(session, "joint_limits", None)
+    win = baked.report["window"]
+    if lim is None or win["start"] is None:
+        return baked
+    from ..core.morph_limits import limit_poses
+    m = baked.motion
+    where = np.zeros(m.num_frames, bool)
+    where[win["start"]:win["end"] + 1] = True
+    lr, rep = limit_poses(lim, m.skeleton, m.local_rot, where)
+    if not rep.hits:
+        return baked
+    motion = Motion(m.skeleton, m.fps, lr, m.root_pos, m.local_pos, m.name)
+    return Baked(motion, baked.report, tuple(h.name for h in rep.hits))
 
 
 def format_report(report: dict) -> str:
