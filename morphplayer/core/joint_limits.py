@@ -147,7 +147,9 @@ class JointLimits:
         """``(swing past (F, K), twist past (F, K))`` from :func:`measure_parts`'s parts (no trigonometry)."""
         sw = self.swing & ((m.z1 / self.radii[:, 0]) ** 2 + (m.z2 / self.radii[:, 1]) ** 2 > 1.0)
         # tau > hi  <=>  tan(tau / 2) > tan(hi / 2), on the half-turns of the double cover
-        tlo, thi = np.tan(0.5 * self.twist_range[:, 0]), np.tan(0.5 * self.twist_range[:, 1])
+        lo, hi = self.twist_range[:, 0], self.twist_range[:, 1]
+        tlo = np.where(lo <= -np.pi, -np.inf, np.tan(0.5 * np.maximum(lo, -np.pi)))  # an edge at a half
+        thi = np.where(hi >= np.pi, np.inf, np.tan(0.5 * np.minimum(hi, np.pi)))    # turn bounds nothing
         with np.errstate(divide="ignore", invalid="ignore"):
             t = m.tb / m.tw
         tw = self.twist & ((t > thi) | (t < tlo))

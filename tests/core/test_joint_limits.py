@@ -225,3 +225,16 @@ def test_nearest_point_on_thin_and_round_ellipses_matches_a_dense_search():
         for i in range(0, len(p), 40):
             e = np.stack([r[i, 0] * np.cos(th), r[i, 1] * np.sin(th)], axis=1)
             assert d[i] <= np.sqrt(((e - p[i]) ** 2).sum(axis=1)).min() + 1e-12
+
+
+def test_a_twist_range_reaching_a_half_turn_bounds_nothing_there():
+    m = bvh("02_01.bvh")
+    sk = m.skeleton
+    L = limits_from_spec(sk, {"LeftArm": {"twist": [-30.0, 180.0]}})
+    j = sk.index["LeftArm"]
+    b = bone_axes(sk)[j]
+    tw = np.radians([-100.0, -20.0, 90.0, 179.0, 180.0])
+    q = qmul(sk.rest_rot[j][None], qfrom_axis_angle(np.broadcast_to(b, (5, 3)), tw))[:, None]
+    out, ex = L.limit(q, excess=True)
+    assert np.array_equal(out[1:], q[1:]) and not ex[1:].any()
+    assert ex[0, 0] == pytest.approx(np.radians(70.0)) and not np.array_equal(out[0], q[0])
