@@ -1,6 +1,6 @@
 """The work of one task, on the code paths the commands use.
 
-A retarget task runs :func:`~morphplayer.commands.retarget.retarget_loaded`
+A retarget task runs :func:`~morphplayer.io.retarget_run.retarget_loaded`
 (what ``morphplayer retarget`` runs) on characters from the worker's cache
 and writes, in its folder ``OUT/<id>/``: ``retarget.bvh`` (the target
 skeleton exactly, the clip's frames), ``retarget.glb`` (the target's glTF
@@ -61,7 +61,7 @@ def _write_map(folder: Path, mapping, written) -> Path:
 def run_retarget(state, task, written: list):
     """Retarget ``task.a`` onto ``task.b``; appends each file written to
     ``written``; returns ``(golden result or None, notes)``."""
-    from ..commands.retarget import retarget_loaded
+    from ..io.retarget_run import retarget_loaded, target_limits_for
     from ..io.bvh import write_bvh
     from ..io.load import split_spec
     from ..io.mapfile import read_mapfile
@@ -74,7 +74,10 @@ def run_retarget(state, task, written: list):
         _write_map(folder, mapping, written)
     else:
         mapping = read_mapfile(task.map)
-    done = retarget_loaded(src, tgt, tgt_place, mapping, aligns, (task.a, task.b), map_name=task.map)
+    # the command's defaults: joint limits on, from the target's own clips and the map
+    limits = target_limits_for(None if task.map == "suggest" else task.map, tgt, asset, tgt_place)
+    done = retarget_loaded(src, tgt, tgt_place, mapping, aligns, (task.a, task.b), map_name=task.map,
+                           limits=limits)
     if "bvh" in task.outputs:
         p = folder / "retarget.bvh"
         write_bvh(p, done.motion)

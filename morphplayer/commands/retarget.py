@@ -15,17 +15,24 @@ into Y up, metres (so the hip-height scale compares true sizes); the output
 is written back in TARGET's own units and axes, on its own skeleton (its
 offsets and rest pose exactly).  ``--align-pose``: the poses the two
 skeletons are aligned on (default: the map's, else the rest poses).
+
+Joint limits (:mod:`morphplayer.core.joint_limits`), a step after the
+transfer: on by default where TARGET's limits are known -- derived from its
+own clips (a glTF's every animation, a BVH's clip; the range they use plus a
+soft margin) and the map's ``limits`` entry (:mod:`morphplayer.io.map_limits`).
+A rotation past its range approaches range + margin smoothly; the joints that
+went past are listed on stderr (name, frames, how far past).  ``--no-limits``
+gives the paper's pure transfer.
 """
 from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 from .character_options import add_options, check_align, notes_clause, per_input, placement_note
 
-CHUNK = 100_000  # frames per progress step; chunks are exact (constants come from the whole clip)
+from ..io.retarget_run import CHUNK  # frames per progress step
 
 
 def register(sub):
@@ -41,6 +48,9 @@ def register(sub):
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.bvh or OUT.glb")
     p.add_argument("--name", help="name of the animation added to OUT.glb (default: the source clip's name)")
     p.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
+    p.add_argument("--no-limits", action="store_true",
+                   help="no joint limits: the pure transfer (default: limits derived from TARGET's own clips "
+                        "and the map's \"limits\", applied softly)")
     add_options(p, "MOTION,TARGET")
     p.set_defaults(func=run)
 
@@ -50,83 +60,11 @@ def _progress(args, msg):
         print(f"morphplayer: {msg}", file=sys.stderr, flush=True)
 
 
-@dataclass(frozen=True)
-class Retargeted:
-    """What :func:`retarget_loaded` returns: ``motion`` in TARGET's own frame
-    (units, axes, offsets: what OUT holds), ``canonical`` the same in Y up,
-    metres on the canonical target skeleton (for drawing), the retargeter
-    (``scale``), and notes on the alignment poses chosen."""
-    motion: object
-    canonical: object
-    retargeter: object
-    notes: list
-
-
-def retarget_loaded(src, tgt, tgt_place, mapping, aligns, specs, say=None, map_name=None) -> Retargeted:
-    """Retarget loaded motion ``src`` onto loaded ``tgt`` (both Y up, metres,
-    from :func:`~morphplayer.io.load.load_placed`; ``tgt_place`` its placement)
-    through ``mapping`` (a :class:`~morphplayer.core.correspondence.Mapping`,
-    either column order).  ``aligns``: the two ``--align-pose`` settings (None:
-    the map's, else rest); ``specs``: the two input specs, for messages;
-    ``say(msg)``: progress.  Bad input raises InputError naming the file."""
-    import numpy as np
-
-    from ..core.correspondence import bind_either_way, bind_mapping
-    from ..core.motion import Motion
-    from ..core.pose_choice import choose_align_pose
-    from ..core.retarget import build_retargeter
-    from ..core.units import from_canonical
-    from ..errors import InputError
-    from ..io.load import split_spec
-
-    say = say or (lambda msg: None)
-    if not (np.all(np.isfinite(src.local_rot)) and np.all(np.isfinite(src.root_pos))):
-        raise InputError(split_spec(specs[0])[0], "motion holds NaN or infinite values")
-    notes = []
-    # A map written the other way round ([target, source]) that binds once
-    # reversed says unambiguously which joints correspond: use it reversed,
-    # and say so.  A map bad both ways keeps its own error.
-    bound, side = bind_either_way(mapping, src.skeleton, tgt.skeleton, flip="map")
-    if side == "target":
-        mapping = bound.mapping
-        say(f"{map_name or 'the map'}: the map's columns are [target, source]; using it reversed")
-    # Alignment poses: the command line's, else the map's, else the rest poses.
-    from_map = dict(mapping.align_pose or {})
-    posed = []
-    for m, setting, role, spec in ((src, aligns[0], "source", specs[0]), (tgt, aligns[1], "target", specs[1])):
-        setting = setting if setting is not None else from_map.get(role, "rest")
-        try:
-            m2, frame, note = choose_align_pose(m, setting)
-        except ValueError as e:
-            raise InputError(split_spec(spec)[0], f"--align-pose: {e}") from None
-        if frame is not None:
-            notes.append(f"{role} {split_spec(spec)[0].name} aligns on {note}")
-        posed.append(m2)
-    if posed[0] is not src or posed[1] is not tgt:
-        src, tgt = posed
-        bound = bind_mapping(mapping, src.skeleton, tgt.skeleton)  # same names: binds as before
-    F = src.num_frames
-    r = build_retargeter(bound, src)
-    if F > CHUNK:
-        parts = []
-        for a in range(0, F, CHUNK):
-            b = min(F, a + CHUNK)
-            parts.append(r.pose(src.local_rot[a:b], src.root_pos[a:b],
-                                None if src.local_pos is None else src.local_pos[a:b]))
-            say(f"retarget: {b}/{F} frames ({100 * b // F}%)")
-        lr, rp = (np.concatenate([p[k] for p in parts]) for k in (0, 1))
-        lp = None if parts[0][2] is None else np.concatenate([p[2] for p in parts])
-    else:
-        lr, rp, lp = r.pose(src.local_rot, src.root_pos, src.local_pos)
-    canonical = Motion(tgt.skeleton, src.fps, lr, rp, lp, src.name)
-    # Back into TARGET's own frame and skeleton: its units, axes, offsets, rest pose.
-    return Retargeted(from_canonical(canonical, tgt_place), canonical, r, notes)
-
-
 def run(args) -> int:
     from ..errors import InputError
     from ..io.load import is_gltf, load_placed, split_spec
     from ..io.mapfile import read_mapfile
+    from ..io.retarget_run import retarget_loaded, target_limits_for
 
     out = Path(args.output)
     kind = out.suffix.lower()
@@ -148,10 +86,11 @@ def run(args) -> int:
     notes = [n for n in (placement_note("MOTION", args.motion, src_place),
                          placement_note("TARGET", args.onto, tgt_place)) if n]
     mapping = read_mapfile(args.map)
+    limits = None if args.no_limits else target_limits_for(args.map, tgt, asset, tgt_place)
     t0 = time.perf_counter()
     done = retarget_loaded(src, tgt, tgt_place, mapping, aligns, (args.motion, args.onto),
-                           say=lambda msg: _progress(args, msg), map_name=args.map)
-    motion, r, F = done.motion, done.retargeter, src.num_frames
+                           say=lambda msg: _progress(args, msg), map_name=args.map, limits=limits)
+    motion, r, F, report = done.motion, done.retargeter, src.num_frames, done.limits_report
     notes += done.notes
     tgt_skel = motion.skeleton
     dt = time.perf_counter() - t0
@@ -169,4 +108,8 @@ def run(args) -> int:
     play = f"; play it: morphplayer view {out}" + (f"#{name}" if kind != ".bvh" else "")
     _progress(args, f"wrote {out}: {what} on {tgt_skel.num_joints} joints "
                     f"(hip-height scale {r.scale:.4g}, retargeted in {dt * 1e3:.0f} ms){notes_clause(notes)}{play}")
+    if report is not None and report.hits:
+        _progress(args, f"limits: {len(report.hits)} joints went past their range (--no-limits: none applied)")
+        for line in report.lines():
+            _progress(args, f"  {line}")
     return 0

@@ -6,16 +6,14 @@ The scene key ``retarget`` (:mod:`morphplayer.io.scene`): ``{"from": CLIP,
 scene is drawn in: both sides converted, the map bound in whichever
 direction it was written (columns [source, target] or [target, source]),
 the map's alignment poses (else the target character's ``align_pose``,
-else the rest poses), and the whole clip through
-:func:`~morphplayer.core.retarget.build_retargeter` -- so a scene shows
-exactly what the command writes, before the command's return to the
-target's own units.
+else the rest poses), the transfer and the joint limits the command applies
+by default: it runs :func:`~morphplayer.io.retarget_run.retarget_loaded`,
+the command's own code, so a scene shows exactly what the command writes,
+before the command's return to the target's own units.
 """
 from __future__ import annotations
 
 from pathlib import Path
-
-import numpy as np
 
 from ..errors import InputError
 
@@ -28,33 +26,17 @@ def retarget_onto(target, clip_spec: str, map_path, where, align_pose=None):
     the map at ``map_path``: a Motion on ``target.skeleton`` with the clip's
     frames and fps.  ``where`` names the scene in errors; InputError (one
     line) for a clip or map that does not fit."""
-    from ..core.correspondence import MappingError, bind_either_way, bind_mapping
-    from ..core.motion import Motion
-    from ..core.pose_choice import choose_align_pose
-    from ..core.retarget import build_retargeter
-    from .load import load_placed, split_spec
+    from ..core.correspondence import MappingError
+    from .load import load_placed
     from .mapfile import read_mapfile
+    from .retarget_run import retarget_loaded, target_limits_for
 
     src, _, _ = load_placed(clip_spec)
-    if not (np.all(np.isfinite(src.local_rot)) and np.all(np.isfinite(src.root_pos))):
-        raise InputError(split_spec(clip_spec)[0], "motion holds NaN or infinite values")
     mapping = read_mapfile(map_path)
+    limits = target_limits_for(map_path, target, None, None)  # from the character's own clip
     try:
-        bound, side = bind_either_way(mapping, src.skeleton, target.skeleton, flip="map")
+        done = retarget_loaded(src, target, None, mapping, (None, align_pose), (clip_spec, where),
+                               map_name=str(map_path), limits=limits)
     except MappingError as e:
         raise InputError(e.path or map_path, f"{e.message} (retarget in {Path(where).name})", e.line) from None
-    mapping = bound.mapping
-    from_map = dict(mapping.align_pose or {})
-    posed = []
-    for m, setting in ((src, from_map.get("source", "rest")),
-                       (target, align_pose if align_pose is not None else from_map.get("target", "rest"))):
-        try:
-            posed.append(choose_align_pose(m, setting)[0])
-        except ValueError as e:
-            raise InputError(where, f"retarget: align pose: {e}") from None
-    if posed[0] is not src or posed[1] is not target:
-        bound = bind_mapping(mapping, posed[0].skeleton, posed[1].skeleton)
-    src = posed[0]
-    r = build_retargeter(bound, src)
-    lr, rp, lp = r.pose(src.local_rot, src.root_pos, src.local_pos)
-    return Motion(posed[1].skeleton, src.fps, lr, rp, lp, src.name)
+    return done.canonical

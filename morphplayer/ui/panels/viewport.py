@@ -219,6 +219,12 @@ class ViewportPanel(Panel):
                 if imgui.menu_item(label, "", kind == k)[0]:
                     self.morph = k
             imgui.end_menu()
+        s = self.app.session
+        if s is not None and hasattr(s, "set_limits"):
+            # joint limits in the morph window; the joints they hold are drawn red on the skeleton
+            changed, on = imgui.menu_item("Joint limits", "", bool(s.limits_on))
+            if changed:
+                s.set_limits(on)
         imgui.separator()
         changed, follow = imgui.menu_item("Follow root", "", self.app.camera.follow)
         if changed:

@@ -1,0 +1,123 @@
+"""Retarget a loaded clip onto a loaded character, as ``morphplayer retarget``
+does: the one implementation behind the command, ``morphplayer batch`` and a
+scene's ``retarget`` key (:mod:`.scene_retarget`), so all three give the
+same frames.
+
+Steps (inputs in the canonical frame, Y up, metres, from
+:func:`~morphplayer.io.load.load_placed`): the map bound in whichever column
+order binds (:func:`~morphplayer.core.correspondence.bind_either_way`), the
+alignment poses (the caller's, else the map's, else the rest poses), the
+transfer (:func:`~morphplayer.core.retarget.build_retargeter`, chunked with
+progress on long clips), then the post-transfer steps on the output: joint
+limits (:mod:`morphplayer.core.joint_limits`).  Bad input raises
+:class:`~morphplayer.errors.InputError` naming the file.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["CHUNK", "Retargeted", "retarget_loaded", "target_limits_for"]
+
+CHUNK = 100_000  # frames per progress step; chunks are exact (constants come from the whole clip)
+
+
+@dataclass(frozen=True)
+class Retargeted:
+    """What :func:`retarget_loaded` returns: ``motion`` in TARGET's own frame
+    (units, axes, offsets: what OUT holds), ``canonical`` the same in Y up,
+    metres on the canonical target skeleton (for drawing), the retargeter
+    (``scale``), and notes on the alignment poses chosen."""
+    motion: object
+    canonical: object
+    retargeter: object
+    notes: list
+    limits_report: object = None  # :class:`~morphplayer.core.joint_limits.LimitReport` or None
+
+
+def retarget_loaded(src, tgt, tgt_place, mapping, aligns, specs, say=None, map_name=None,
+                    limits=None) -> Retargeted:
+    """Retarget loaded motion ``src`` onto loaded ``tgt`` (both Y up, metres,
+    from :func:`~morphplayer.io.load.load_placed`; ``tgt_place`` its placement)
+    through ``mapping`` (a :class:`~morphplayer.core.correspondence.Mapping`,
+    either column order).  ``aligns``: the two ``--align-pose`` settings (None:
+    the map's, else rest); ``specs``: the two input specs, for messages;
+    ``say(msg)``: progress; ``limits``: the target's joint limits
+    (:func:`target_limits_for`) applied after the transfer, or None for the
+    pure transfer.  Bad input raises InputError naming the file."""
+    import numpy as np
+
+    from ..core.correspondence import bind_either_way, bind_mapping
+    from ..core.motion import Motion
+    from ..core.pose_choice import choose_align_pose
+    from ..core.retarget import build_retargeter
+    from ..core.units import from_canonical
+    from ..errors import InputError
+    from .load import split_spec
+
+    say = say or (lambda msg: None)
+    if not (np.all(np.isfinite(src.local_rot)) and np.all(np.isfinite(src.root_pos))):
+        raise InputError(split_spec(specs[0])[0], "motion holds NaN or infinite values")
+    notes = []
+    # A map written the other way round ([target, source]) that binds once
+    # reversed says unambiguously which joints correspond: use it reversed,
+    # and say so.  A map bad both ways keeps its own error.
+    bound, side = bind_either_way(mapping, src.skeleton, tgt.skeleton, flip="map")
+    if side == "target":
+        mapping = bound.mapping
+        say(f"{map_name or 'the map'}: the map's columns are [target, source]; using it reversed")
+    # Alignment poses: the command line's, else the map's, else the rest poses.
+    from_map = dict(mapping.align_pose or {})
+    posed = []
+    for m, setting, role, spec in ((src, aligns[0], "source", specs[0]), (tgt, aligns[1], "target", specs[1])):
+        setting = setting if setting is not None else from_map.get(role, "rest")
+        try:
+            m2, frame, note = choose_align_pose(m, setting)
+        except ValueError as e:
+            raise InputError(split_spec(spec)[0], f"--align-pose: {e}") from None
+        if frame is not None:
+            notes.append(f"{role} {split_spec(spec)[0].name} aligns on {note}")
+        posed.append(m2)
+    if posed[0] is not src or posed[1] is not tgt:
+        src, tgt = posed
+        bound = bind_mapping(mapping, src.skeleton, tgt.skeleton)  # same names: binds as before
+    F = src.num_frames
+    r = build_retargeter(bound, src)
+    if F > CHUNK:
+        parts = []
+        for a in range(0, F, CHUNK):
+            b = min(F, a + CHUNK)
+            parts.append(r.pose(src.local_rot[a:b], src.root_pos[a:b],
+                                None if src.local_pos is None else src.local_pos[a:b]))
+            say(f"retarget: {b}/{F} frames ({100 * b // F}%)")
+        lr, rp = (np.concatenate([p[k] for p in parts]) for k in (0, 1))
+        lp = None if parts[0][2] is None else np.concatenate([p[2] for p in parts])
+    else:
+        lr, rp, lp = r.pose(src.local_rot, src.root_pos, src.local_pos)
+    report = None
+    if limits is not None:  # transfer -> limits (-> contacts): steps on the output
+        lr, report = limits.apply(tgt.skeleton, lr)
+    canonical = Motion(tgt.skeleton, src.fps, lr, rp, lp, src.name)
+    # Back into TARGET's own frame and skeleton: its units, axes, offsets, rest
+    # pose (``tgt_place`` None: the caller draws the canonical motion).
+    out = canonical if tgt_place is None else from_canonical(canonical, tgt_place)
+    return Retargeted(out, canonical, r, notes, report)
+
+
+def target_limits_for(map_path, tgt, asset, place):
+    """TARGET's joint limits (canonical frame, on ``tgt``'s skeleton) or None:
+    derived from its own clips, the map's ``limits`` replacing theirs
+    (``map_path`` None: a suggested map, no ``limits`` entry)."""
+    from ..core.joint_limits_derive import target_limits
+    from ..core.units import to_canonical
+    from ..errors import InputError
+    from .map_limits import limit_lines, read_map_limits
+    spec = read_map_limits(map_path) if map_path is not None else {}
+    clips = [tgt.local_rot]
+    if asset is not None:  # a glTF: every animation it has (the chosen one is among them)
+        clips = [to_canonical(m, place).local_rot for m in asset.animations.values()] or clips
+    try:
+        return target_limits(tgt.skeleton, clips, spec)
+    except ValueError as e:
+        missing = next((n for n in spec if n not in tgt.skeleton.index), None)
+        line = limit_lines(map_path).get(missing) if missing and map_path is not None else None
+        raise InputError(map_path or "<map>", str(e), line) from None
