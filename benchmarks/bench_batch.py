@@ -127,7 +127,7 @@ def stages(tmp: Path, clips) -> dict:
     # the stages of one representative pair, timed apart
     from morphplayer.batch.sheet import motion_scene, render_sheet
     from morphplayer.batch.work import suggested_map
-    from morphplayer.commands.retarget import retarget_loaded
+    from morphplayer.io.retarget_run import retarget_loaded
     from morphplayer.io.bvh import format_bvh
     t = tasks[0]
     st = {}
