@@ -54,7 +54,8 @@ def test_limited_output_stays_inside_the_targets_own_limits(tmp_path, capsys, ta
     src_p, tgt_p = data_file("bvh/02_01.bvh"), data_file(target)
     mp = MAPS / "map_cmu_fox.json" if "Fox" in target else suggested(tmp_path, src_p, tgt_p)
     lim, free = tmp_path / "lim.glb", tmp_path / "free.glb"
-    rc, _, err = cli(capsys, "retarget", src_p, "--onto", tgt_p, "--map", mp, "-o", lim, "--name", "L")
+    rc, _, err = cli(capsys, "retarget", src_p, "--onto", tgt_p, "--map", mp, "-o", lim, "--name", "L",
+                     "--limits", "all")
     assert rc == 0, err
     rc, _, err_free = cli(capsys, "retarget", src_p, "--onto", tgt_p, "--map", mp, "-o", free, "--name", "L",
                           *pure_flags())
@@ -99,7 +100,7 @@ def test_bvh_target_limits_from_its_clip_and_pure_transfer_flags(tmp_path, capsy
     assert n >= 10 and worst < 0.05, worst      # 6 written decimals of degrees
     # limited: inside the target's own limits (canonical frames, as the command derives them)
     tgt = load_placed(tgt_p)[0]
-    L = target_limits(tgt.skeleton, [tgt.local_rot])
+    L = target_limits(tgt.skeleton, [tgt.local_rot], scope="hinges")   # the command's default
     got = load_placed(lim, "cm")[0]
     idx = L.indices(tgt.skeleton)
     assert L.inside(got.local_rot[:, idx], outer=True, tol=1e-5).all()

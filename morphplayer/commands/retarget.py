@@ -19,7 +19,9 @@ skeletons are aligned on (default: the map's, else the rest poses).
 Joint limits (:mod:`morphplayer.core.joint_limits`), a step after the
 transfer: on by default where TARGET's limits are known -- derived from its
 own clips (a glTF's every animation, a BVH's clip; the range they use plus a
-soft margin) and the map's ``limits`` entry (:mod:`morphplayer.io.map_limits`).
+soft margin) for its knees and elbows (``--limits all``: every joint; see
+:data:`~morphplayer.core.joint_limits_derive.SCOPES` for why not by default)
+and the map's ``limits`` entry (:mod:`morphplayer.io.map_limits`).
 A rotation past its range approaches range + margin smoothly; the joints that
 went past are listed on stderr (name, frames, how far past).  ``--no-limits``
 gives the paper's pure transfer.
@@ -48,6 +50,10 @@ def register(sub):
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.bvh or OUT.glb")
     p.add_argument("--name", help="name of the animation added to OUT.glb (default: the source clip's name)")
     p.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
+    p.add_argument("--limits", choices=("hinges", "all"), default="hinges",
+                   help="which joints TARGET's own clips limit: hinges (default: knees and elbows keep the "
+                        "straight end of their range and do not bend sideways) or all (every joint held to "
+                        "the range its clips use); the map's \"limits\" apply either way")
     p.add_argument("--no-limits", action="store_true",
                    help="no joint limits: the pure transfer (default: limits derived from TARGET's own clips "
                         "and the map's \"limits\", applied softly)")
@@ -86,7 +92,7 @@ def run(args) -> int:
     notes = [n for n in (placement_note("MOTION", args.motion, src_place),
                          placement_note("TARGET", args.onto, tgt_place)) if n]
     mapping = read_mapfile(args.map)
-    limits = None if args.no_limits else target_limits_for(args.map, tgt, asset, tgt_place)
+    limits = None if args.no_limits else target_limits_for(args.map, tgt, asset, tgt_place, args.limits)
     t0 = time.perf_counter()
     done = retarget_loaded(src, tgt, tgt_place, mapping, aligns, (args.motion, args.onto),
                            say=lambda msg: _progress(args, msg), map_name=args.map, limits=limits)

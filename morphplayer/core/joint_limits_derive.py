@@ -25,7 +25,18 @@ import numpy as np
 from .joint_limits import ARRAY_FIELDS, DEFAULT_MARGIN, JointLimits, ellipse_norm, measure_parts, bone_axes, dot2, dot4
 from .quat import cross3, dot3, qconj, qmul, qnormalize, qrot3
 
-__all__ = ["derive_limits", "limits_from_spec", "merge_limits", "moves", "target_limits", "limited_joints"]
+__all__ = ["derive_limits", "limits_from_spec", "merge_limits", "moves", "target_limits", "limited_joints",
+           "hinge_joints", "SCOPES", "HINGE_REACH"]
+
+# What the commands limit by default (``scope``): a character's clips show
+# which way its knees and elbows bend (the straight end of their range and
+# that they do not bend sideways) but not how far its hips, spine or
+# shoulders can go -- a man's walk bounds neither the crouch of a dog's walk
+# nor a swim.  So by default only the hinges are held, their flexed end
+# widened by HINGE_REACH; ``"all"`` holds every joint to its clips' range.
+SCOPES = ("hinges", "all")
+HINGE_REACH = math.radians(60.0)   # past the most flexed sample, along its own axis
+_HINGE_MAX = math.radians(160.0)   # the widened flexion never reaches a full fold
 
 _TINY = 1e-9  # the narrowest ellipse semi-axis (stereographic units ~ half-angles): a joint that never moves
 
@@ -73,6 +84,35 @@ def limited_joints(skel) -> list:
         if a < 0:
             out.append(j)
     return out
+
+
+def hinge_joints(skel) -> list:
+    """The middle joints of the two-bone limbs -- knees and elbows, a
+    quadruped's stifles and front elbows -- among :func:`limited_joints`:
+    those :func:`~.body_labels.label_body` reads as ``shin`` or ``forearm``
+    (from the body's structure, not names)."""
+    from .body_labels import label_body
+    labels = label_body(skel).label
+    return [j for j in limited_joints(skel) if labels[j] in ("shin", "forearm")]
+
+
+def _widened(skel, q, joints, reach: float):
+    """One more sample ``(1, K, 4)``: for each joint, its sample turned
+    furthest from the rest pose, turned ``reach`` radians further about the
+    same axis (capped at :data:`_HINGE_MAX`) -- the flexed end of a hinge's
+    range moves out, the straight end (at rest) stays."""
+    rest = skel.rest_rot[joints]
+    r = qmul(qconj(rest)[None], q)                       # (N, K, 4) relative to rest
+    w = np.clip(np.abs(r[..., 0]), 0.0, 1.0)
+    far = np.argmax(-w, axis=0)                          # least |w|: the largest angle
+    rk = r[far, np.arange(len(joints))] * np.sign(r[far, np.arange(len(joints)), 0:1] + 1e-300)
+    ang = 2.0 * np.arccos(np.clip(rk[:, 0], -1.0, 1.0))  # (K,)
+    new = np.minimum(ang + reach, np.maximum(ang, _HINGE_MAX))
+    sn = np.linalg.norm(rk[:, 1:], axis=1)
+    n = rk[:, 1:] / np.maximum(sn, 1e-300)[:, None]
+    ext = np.concatenate([np.cos(0.5 * new)[:, None], np.sin(0.5 * new)[:, None] * n], axis=1)
+    ext = np.where((sn > 1e-6)[:, None], ext, rk)        # a joint that never turns: nothing to widen
+    return qmul(rest, ext)[None]
 
 
 def _tau(m):
@@ -144,14 +184,15 @@ def _principal(centre, s):
     return e1, e2, _tangent(centre, s, e1, e2)
 
 
-def derive_limits(skel, samples, margin: float = DEFAULT_MARGIN, joints=None) -> JointLimits:
+def derive_limits(skel, samples, margin: float = DEFAULT_MARGIN, joints=None, reach: float = 0.0) -> JointLimits:
     """Limits whose ranges hold every sample pose.
 
     skel: the skeleton (its bone axes, :func:`bone_axes`); samples: a list of
     ``(F_i, J, 4)`` local-rotation arrays of that skeleton (its clips; add its
     rest pose, ``skel.rest_rot[None]``, so unanimated joints stay where they
     are); margin: the soft margin past each range (radians); joints: indices
-    to limit (default :func:`limited_joints`)."""
+    to limit (default :func:`limited_joints`); reach: radians the range is
+    widened past the sample furthest from rest (:func:`_widened`; 0: none)."""
     q = np.concatenate([np.asarray(s, np.float64).reshape(-1, skel.num_joints, 4) for s in samples])
     axes = bone_axes(skel)
     if joints is None:
@@ -159,6 +200,8 @@ def derive_limits(skel, samples, margin: float = DEFAULT_MARGIN, joints=None) ->
     joints = np.asarray(joints, np.int64)
     K = joints.size
     q = q[:, joints]
+    if reach > 0.0 and K:
+        q = np.concatenate([q, _widened(skel, q, joints, reach)])
     axis = axes[joints]
     ref = _quat_mean(q) if K else np.zeros((0, 4))
     d = qmul(qconj(ref)[None], q)
@@ -244,13 +287,22 @@ def moves(local_rot, tol: float = 1e-6) -> bool:
     return bool((1.0 - np.abs(dot4(lr[1:], lr[:1]))).max() > 0.125 * tol * tol)  # 1 - cos(x/2) ~ x^2/8
 
 
-def target_limits(skel, clips, spec=None, margin: float = DEFAULT_MARGIN) -> JointLimits | None:
+def target_limits(skel, clips, spec=None, margin: float = DEFAULT_MARGIN, scope: str = "all") -> JointLimits | None:
     """The limits a target is known to have, or None: derived from its own
     clips that move (``clips``: ``(F_i, J, 4)`` local rotations on ``skel``,
     with its rest pose, so joints its clips leave alone stay put), each joint
-    a map file's ``spec`` gives (:func:`limits_from_spec`) replaced by that."""
+    a map file's ``spec`` gives (:func:`limits_from_spec`) replaced by that.
+    ``scope`` (:data:`SCOPES`): ``"all"`` derives every :func:`limited_joints`
+    joint's range; ``"hinges"`` (the commands' default) only
+    :func:`hinge_joints`', widened by :data:`HINGE_REACH` at the flexed end."""
+    if scope not in SCOPES:
+        raise ValueError(f"limits scope must be one of {', '.join(SCOPES)}, not {scope!r}")
     moving = [np.asarray(c) for c in clips if moves(c)]
-    derived = derive_limits(skel, moving + [skel.rest_rot[None]], margin) if moving else None
+    hinges = scope == "hinges"
+    joints = hinge_joints(skel) if hinges else None
+    derived = (derive_limits(skel, moving + [skel.rest_rot[None]], margin, joints=joints,
+                             reach=HINGE_REACH if hinges else 0.0)
+               if moving and (joints is None or joints) else None)
     given = limits_from_spec(skel, spec) if spec else None
     return merge_limits(derived, given)
 

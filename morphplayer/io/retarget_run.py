@@ -103,10 +103,12 @@ def retarget_loaded(src, tgt, tgt_place, mapping, aligns, specs, say=None, map_n
     return Retargeted(out, canonical, r, notes, report)
 
 
-def target_limits_for(map_path, tgt, asset, place):
+def target_limits_for(map_path, tgt, asset, place, scope: str = "hinges"):
     """TARGET's joint limits (canonical frame, on ``tgt``'s skeleton) or None:
-    derived from its own clips, the map's ``limits`` replacing theirs
-    (``map_path`` None: a suggested map, no ``limits`` entry)."""
+    derived from its own clips (``scope``: which joints,
+    :data:`~morphplayer.core.joint_limits_derive.SCOPES`; by default the
+    knees and elbows), the map's ``limits`` replacing theirs (``map_path``
+    None: a suggested map, no ``limits`` entry)."""
     from ..core.joint_limits_derive import target_limits
     from ..core.units import to_canonical
     from ..errors import InputError
@@ -116,7 +118,7 @@ def target_limits_for(map_path, tgt, asset, place):
     if asset is not None:  # a glTF: every animation it has (the chosen one is among them)
         clips = [to_canonical(m, place).local_rot for m in asset.animations.values()] or clips
     try:
-        return target_limits(tgt.skeleton, clips, spec)
+        return target_limits(tgt.skeleton, clips, spec, scope=scope)
     except ValueError as e:
         missing = next((n for n in spec if n not in tgt.skeleton.index), None)
         line = limit_lines(map_path).get(missing) if missing and map_path is not None else None

@@ -91,7 +91,8 @@ def signed_flexion(m: Motion, knee: str, hinge_local):
     return np.degrees(np.arctan2(s, c))
 
 
-def test_a_knee_the_transfer_bends_backwards_is_held_within_its_range():
+@pytest.mark.parametrize("scope", ["all", "hinges"])
+def test_a_knee_the_transfer_bends_backwards_is_held_within_its_range(scope):
     """The source's knees bend the other way (each knee's rotation inverted,
     as a bird's leg seen by a human rig): the paper's transfer copies the
     bone directions, so the target's knees bend backwards by tens of degrees;
@@ -107,9 +108,11 @@ def test_a_knee_the_transfer_bends_backwards_is_held_within_its_range():
     src = Motion(src0.skeleton, src0.fps, lr, src0.root_pos)
     b = bind_mapping(identity_mapping(src.skeleton, tgt.skeleton), src.skeleton, tgt.skeleton)
     out = retarget(src, tgt.skeleton, b)
-    L = target_limits(tgt.skeleton, [tgt.local_rot])
+    L = target_limits(tgt.skeleton, [tgt.local_rot], scope=scope)
     lim_lr, rep = L.apply(tgt.skeleton, out.local_rot)
     limited = Motion(tgt.skeleton, out.fps, lim_lr, out.root_pos)
+    if scope == "hinges":   # the commands' default: knees and elbows only
+        assert set(L.names) == {"LeftLeg", "RightLeg", "LeftForeArm", "RightForeArm"}
     hit = {h.name: h for h in rep.hits}
     margin = math.degrees(DEFAULT_MARGIN)
     for k in knees:
@@ -238,3 +241,33 @@ def test_a_twist_range_reaching_a_half_turn_bounds_nothing_there():
     out, ex = L.limit(q, excess=True)
     assert np.array_equal(out[1:], q[1:]) and not ex[1:].any()
     assert ex[0, 0] == pytest.approx(np.radians(70.0)) and not np.array_equal(out[0], q[0])
+
+
+def test_hinge_scope_widens_the_flexed_end_only():
+    """The commands' default (``scope="hinges"``): a knee may flex
+    HINGE_REACH further than its clip does, unchanged, while bending it
+    backwards is still held; hips, spine and shoulders are left free."""
+    from morphplayer.core.joint_limits_derive import HINGE_REACH, hinge_joints
+    from morphplayer.core.quat import qfrom_axis_angle
+    tgt = bvh("07_01.bvh")
+    sk = tgt.skeleton
+    assert sorted(sk.names[j] for j in hinge_joints(sk)) == ["LeftForeArm", "LeftLeg", "RightForeArm", "RightLeg"]
+    L = target_limits(sk, [tgt.local_rot], scope="hinges")
+    k = sk.index["LeftLeg"]
+    _, _, axis_l, _ = knee_angle(tgt, "LeftLeg")
+    flexing = np.linalg.norm(axis_l, axis=-1) > 1e-3 * np.linalg.norm(axis_l, axis=-1).max()
+    hinge = axis_l[flexing].sum(axis=0)
+    hinge /= np.linalg.norm(hinge)
+    own = signed_flexion(tgt, "LeftLeg", hinge)
+    # the knee's local rotation at its deepest flexion, turned further about its own axis
+    f = int(np.argmax(own))
+    r = tgt.local_rot[f, k]
+    ang = 2.0 * np.arccos(min(abs(r[0]), 1.0))
+    ax = r[1:] / np.linalg.norm(r[1:]) * np.sign(r[0])
+    idx = L.indices(sk)
+    i = list(L.names).index("LeftLeg")
+    for extra, inside in ((0.5 * HINGE_REACH, True), (-(ang + np.radians(30.0)), False)):
+        q = tgt.local_rot[f].copy()
+        q[k] = qfrom_axis_angle(ax, np.asarray(ang + extra))
+        assert bool(L.inside(q[None, idx], outer=False, tol=0.0)[0, i]) is inside, extra
+    assert not ({"LeftUpLeg", "Spine", "LeftArm", "Hips"} & set(L.names))

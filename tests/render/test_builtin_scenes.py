@@ -92,7 +92,9 @@ def test_retargeted_joints_turn_as_their_partners(name):
     """The paper's transfer, exactly: a target joint driven by one source joint
     turns in the world, from frame 0, by what its partner turns (the shark's
     tail joints each drive two legs; the man's two legs share the shark's tail,
-    which gets their average, so those pairs are left out)."""
+    which gets their average, so those pairs are left out).  The scene
+    retargets as the command does, joint limits on: the knees and elbows it
+    may hold, and the joints below them, are left out too."""
     import json
     from morphplayer.core.fk import motion_fk
     from morphplayer.core.quat import qangle, qconj, qmul
@@ -101,11 +103,21 @@ def test_retargeted_joints_turn_as_their_partners(name):
     src, tgt = (c.motion for c in scene.characters)
     pairs = json.loads(read_scene(_scene(name)).characters["b"].retarget[2].read_text())["pairs"]
     shared = {b for _, b in pairs if sum(t == b for _, t in pairs) > 1}
+    from morphplayer.core.joint_limits_derive import hinge_joints
+    T = tgt.skeleton
+    held = set(hinge_joints(T))
+    below_held = set()   # held joints and their descendants
+    for j in range(T.num_joints):
+        a = j
+        while a >= 0 and a not in held:
+            a = int(T.parents[a])
+        if a >= 0:
+            below_held.add(j)
     wrs, _ = motion_fk(src)
     wrt, _ = motion_fk(tgt)
     checked = 0
     for a, b in pairs:
-        if b in shared:
+        if b in shared or T.joint(b) in below_held:
             continue
         i, j = src.skeleton.joint(a), tgt.skeleton.joint(b)
         turn_s = qmul(wrs[:, i], qconj(wrs[:1, i]))
