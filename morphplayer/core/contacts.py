@@ -1,0 +1,277 @@
+"""Foot contacts: which end effectors touch the floor, and when, in a motion.
+
+Effectors come from the body reading (:func:`.body_labels.label_body`), never
+from names: every leg and arm limb whose chain holds the three labelled
+segments of a two-bone limb (``thigh``/``shin``/``foot``, or
+``upper_arm``/``forearm``/``hand``) gives one :class:`LimbChain`: the IK
+chain ``(a, b, c)`` (hip, knee, ankle / shoulder, elbow, wrist) and, where
+the chain goes on past ``c``, its ``tip`` (the toe or the paw / finger).
+Feet, toes, a quadruped's front paws and a biped's hands are all effectors;
+the detection decides which of them ever touch the floor.
+
+Detection (:func:`detect_contacts`), per effector point (each limb's ``c``
+and ``tip``), vectorised over frames and effectors:
+
+- *height*: above the floor (:func:`floor_height`: the median over frames of
+  the body's lowest point, the ground the retarget puts both figures on),
+  relative to the effector's own *clearance* (its 2nd percentile height: an
+  ankle in contact stands its ankle height above the floor, a toe less).  An
+  effector whose clearance is above ``reach`` hip heights never touches
+  (a standing man's hands);
+- *speed*: horizontal speed in hip heights per second (central differences);
+- *hysteresis*: a contact starts where both are under the ``enter`` bounds and
+  lasts while both stay under the ``leave`` bounds (wider), so noise about a
+  bound does not flicker; then gaps shorter than ``min_gap`` seconds are
+  filled and contacts shorter than ``min_contact`` seconds dropped.
+
+All bounds are in hip heights (and seconds), so a dog in centimetres and a
+man in metres are judged alike.  numpy only.
+"""
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+
+from .fk import motion_fk
+from .motion import Motion
+from .skeleton import Skeleton
+
+__all__ = ["LimbChain", "ContactSettings", "limb_chains", "effector_points", "floor_height",
+           "detect_contacts", "horizontal_speed", "runs", "foot_skate", "chain_world"]
+
+_CHAIN_LABELS = {"leg": ("thigh", "shin", "foot"), "arm": ("upper_arm", "forearm", "hand")}
+_TIP_LABELS = {"leg": ("toe",), "arm": ("finger",)}
+
+
+@dataclass(frozen=True)
+class LimbChain:
+    """One effector limb: ``cls`` ``"leg"``/``"arm"``, ``side`` +1 left / -1
+    right, ``a, b, c`` the two-bone IK chain (joint indices), ``tip`` the
+    joint past ``c`` on the limb's main path (-1 if none), ``limb`` the
+    body-structure limb id (:attr:`.body_labels.BodyLabels.limb`)."""
+    cls: str
+    side: int
+    a: int
+    b: int
+    c: int
+    tip: int
+    limb: int
+
+    @property
+    def points(self) -> tuple:
+        """The effector joints: ``(c,)`` or ``(c, tip)``."""
+        return (self.c,) if self.tip < 0 else (self.c, self.tip)
+
+
+@dataclass(frozen=True)
+class ContactSettings:
+    """Detection bounds (module doc); heights and speeds in hip heights
+    (per second), durations in seconds."""
+    enter_height: float = 0.05
+    leave_height: float = 0.08
+    enter_speed: float = 0.5
+    leave_speed: float = 0.8
+    reach: float = 0.25
+    min_contact: float = 0.06
+    min_gap: float = 0.06
+
+
+_CHAINS = weakref.WeakKeyDictionary()  # Skeleton -> (chains, limb of each joint); skeletons are immutable
+
+
+def limb_chains(skel: Skeleton, motion: Motion | None = None) -> tuple:
+    """``(chains, limb_of)``: the skeleton's :class:`LimbChain` s (module doc)
+    and ``limb_of (J,)`` the limb id of each joint (-1 off the limbs).
+    Cached per skeleton (the first motion given reads the facing)."""
+    hit = _CHAINS.get(skel)
+    if hit is not None:
+        return hit
+    from .body_labels import label_body
+    lab = label_body(skel, motion)
+    st = lab.structure
+    chains = []
+    for lid, lm in enumerate(st.limbs):
+        if lm.cls not in _CHAIN_LABELS:
+            continue
+        members = [j for j in range(skel.num_joints) if lab.limb[j] == lid]
+        want = _CHAIN_LABELS[lm.cls]
+        found = [next((j for j in members if lab.label[j] == w), -1) for w in want]
+        if min(found) < 0:
+            continue
+        a, b, c = found
+        anc = skel.ancestors()
+        if not (anc[a, b] and anc[b, c]):
+            continue  # not one chain (an IK-rooted foot outside its leg): no two-bone solve
+        # The tip: the first joint after c on the limb's main path, labelled toe / finger.
+        path = list(lm.chain)
+        tip = -1
+        if c in path:
+            tip = next((j for j in path[path.index(c) + 1:]
+                        if lab.label[j] in _TIP_LABELS[lm.cls] and anc[c, j]), -1)
+        chains.append(LimbChain(lm.cls, int(lm.side), a, b, c, tip, lid))
+    hit = (tuple(chains), np.asarray(lab.limb, np.int64))
+    _CHAINS[skel] = hit
+    return hit
+
+
+def effector_points(chains) -> np.ndarray:
+    """``(E,)`` the effector joints of ``chains``, limb by limb (``c`` then ``tip``)."""
+    return np.array([j for ch in chains for j in ch.points], np.int64)
+
+
+def chain_world(skel: Skeleton, local_rot, root_pos, local_pos, joints):
+    """World rotations ``(n, 4, F)`` and positions ``(n, 3, F)`` (component
+    major) of ``joints`` and their ancestors, the ``n`` joints listed in the
+    returned ``order (n,)`` (ascending: parents first); ``slot (J,)`` maps a
+    joint to its row (-1 if not computed).
+
+    FK of the few joints contacts need (a limb's chain and the spine above
+    it), one joint at a time over all frames at once: the same formulas as
+    :func:`.fk.fk`, so equal to it up to rounding.  Animated scale is not
+    read (the retarget's output has none)."""
+    par = skel.parents
+    need = np.zeros(skel.num_joints, bool)
+    need[np.asarray(joints, np.int64)] = True
+    need |= skel.ancestors()[:, need].any(axis=1)
+    order = np.nonzero(need)[0]
+    slot = np.full(skel.num_joints, -1, np.int64)
+    slot[order] = np.arange(len(order))
+    F = root_pos.shape[0]
+    L = np.ascontiguousarray(local_rot[:, order].transpose(1, 2, 0))   # (n, 4, F)
+    T = None if local_pos is None else np.ascontiguousarray(local_pos[:, order].transpose(1, 2, 0))
+    W = np.empty((len(order), 4, F))
+    P = np.empty((len(order), 3, F))
+    for k, j in enumerate(order.tolist()):
+        if j == 0:
+            W[k] = L[k]
+            P[k] = root_pos.T
+            continue
+        pk = slot[par[j]]
+        aw, ax, ay, az = W[pk]
+        bw, bx, by, bz = L[k]
+        Wk = W[k]
+        Wk[0] = aw * bw - ax * bx - ay * by - az * bz
+        Wk[1] = aw * bx + ax * bw + ay * bz - az * by
+        Wk[2] = aw * by - ax * bz + ay * bw + az * bx
+        Wk[3] = aw * bz + ax * by - ay * bx + az * bw
+        if T is None:
+            vx, vy, vz = (float(c) for c in skel.offsets[j])
+        else:
+            vx, vy, vz = T[k]
+        # v + 2w (u x v) + 2 u x (u x v), u = (ax, ay, az): qrot's formula
+        tx = 2.0 * (ay * vz - az * vy)
+        ty = 2.0 * (az * vx - ax * vz)
+        tz = 2.0 * (ax * vy - ay * vx)
+        Pk = P[k]
+        Pp = P[pk]
+        Pk[0] = Pp[0] + vx + aw * tx + (ay * tz - az * ty)
+        Pk[1] = Pp[1] + vy + aw * ty + (az * tx - ax * tz)
+        Pk[2] = Pp[2] + vz + aw * tz + (ax * ty - ay * tx)
+    return W, P, order, slot
+
+
+def floor_height(motion: Motion, world=None) -> float:
+    """The floor (Y, canonical frame): median over frames of the body's lowest
+    joint or end site (:func:`.retarget.lowest_points`), the ground
+    :mod:`.retarget` puts source and target on."""
+    from .retarget import lowest_points
+    wr, wp = motion_fk(motion) if world is None else world
+    return float(np.median(lowest_points(motion.skeleton, wr, wp)))
+
+
+def horizontal_speed(pos: np.ndarray, fps: float) -> np.ndarray:
+    """``(F, E)`` horizontal (XZ) speed of ``pos (F, E, 3)``, central differences
+    (one-sided at the ends; zero for one frame)."""
+    F = pos.shape[0]
+    if F < 2:
+        return np.zeros(pos.shape[:2])
+    xz = pos[..., [0, 2]]
+    g = np.gradient(xz, axis=0) * fps
+    return np.sqrt((g * g).sum(-1))
+
+
+def runs(mask: np.ndarray):
+    """Runs of True along axis 0 of ``mask (F, E)``: ``(start, stop, col)``
+    arrays (stop exclusive), ordered by column then start."""
+    m = np.asarray(mask, bool)
+    F, E = m.shape
+    pad = np.zeros((F + 2, E), np.int8)
+    pad[1:-1] = m
+    d = np.diff(pad, axis=0)  # (F + 1, E): +1 where a run starts, -1 after it ends
+    sc, sf = np.nonzero(d.T == 1)
+    ec, ef = np.nonzero(d.T == -1)
+    return sf, ef, sc
+
+
+def _hysteresis(enter: np.ndarray, stay: np.ndarray) -> np.ndarray:
+    """``(F, E)`` state: on where ``enter``; stays on while ``stay``; off
+    elsewhere.  Vectorised: each frame takes the state of the last frame
+    that decided it (an ``enter`` frame: on; a frame outside ``stay``: off)."""
+    F, E = enter.shape
+    on = enter & stay
+    off = ~stay
+    decided = on | off
+    idx = np.where(decided, np.arange(F)[:, None], -1)
+    last = np.maximum.accumulate(idx, axis=0)
+    cols = np.broadcast_to(np.arange(E), (F, E))
+    state = np.where(last >= 0, on[np.maximum(last, 0), cols], False)
+    return state
+
+
+def _fill_and_drop(state: np.ndarray, min_gap: int, min_len: int) -> np.ndarray:
+    """Fill gaps shorter than ``min_gap`` frames between contacts, then drop
+    contacts shorter than ``min_len`` frames."""
+    s = state.copy()
+    F = s.shape[0]
+    if min_gap > 1:
+        a, b, col = runs(~s)
+        inner = (a > 0) & (b < F) & (b - a < min_gap)
+        _paint(s, a[inner], b[inner], col[inner], True)
+    if min_len > 1:
+        a, b, col = runs(s)
+        short = b - a < min_len
+        _paint(s, a[short], b[short], col[short], False)
+    return s
+
+
+def _paint(s, a, b, col, value):
+    """Set ``s[a_k:b_k, col_k] = value`` for every run k (no loop over frames)."""
+    if a.size == 0:
+        return
+    F, E = s.shape
+    delta = np.zeros((F + 1, E), np.int64)
+    np.add.at(delta, (a, col), 1)
+    np.add.at(delta, (b, col), -1)
+    cover = np.cumsum(delta, axis=0)[:F] > 0
+    s[cover] = value
+
+
+def detect_contacts(pos: np.ndarray, fps: float, floor: float, hip: float,
+                    settings: ContactSettings | None = None) -> np.ndarray:
+    """``(F, E)`` bool contacts of effector positions ``pos (F, E, 3)``
+    (canonical frame, Y up) over a floor at height ``floor``, for a body of
+    hip height ``hip`` (module doc)."""
+    st = settings or ContactSettings()
+    F, E = pos.shape[:2]
+    hip = max(float(hip), 1e-12)
+    height = (pos[..., 1] - floor) / hip                 # (F, E), hip heights
+    clearance = np.maximum(np.percentile(height, 2.0, axis=0), 0.0) if F else np.zeros(E)
+    touches = clearance <= st.reach
+    speed = horizontal_speed(pos, fps) / hip               # hip heights / s
+    rel = height - clearance
+    enter = (rel < st.enter_height) & (speed < st.enter_speed)
+    stay = (rel < st.leave_height) & (speed < st.leave_speed)
+    state = _hysteresis(enter, stay) & touches
+    frames = lambda sec: int(np.ceil(sec * fps - 1e-9))  # noqa: E731
+    return _fill_and_drop(state, frames(st.min_gap), frames(st.min_contact))
+
+
+def foot_skate(pos: np.ndarray, contacts: np.ndarray, fps: float, hip: float) -> float:
+    """Median horizontal speed of ``pos (F, E, 3)`` over the frames where
+    ``contacts (F, E)`` holds, in hip heights per second (NaN without any)."""
+    c = np.asarray(contacts, bool)
+    if not c.any():
+        return float("nan")
+    return float(np.median(horizontal_speed(pos, fps)[c]) / max(float(hip), 1e-12))

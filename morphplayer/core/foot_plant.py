@@ -1,0 +1,367 @@
+"""Keep a retargeted figure's effectors planted where its source's are (a post-transfer step).
+
+:func:`plant_contacts` takes the retarget's output (a :class:`Motion` on the
+target skeleton, canonical frame: Y up), the source clip it came from and the
+bound mapping between them, and returns the output with its feet (toes, paws,
+hands on the floor) held still over the frames its source's are:
+
+1. **Contacts on the source** (:func:`.contacts.detect_contacts`): per
+   effector point of each source limb (:func:`.contacts.limb_chains`).
+2. **Which target limb**: a target limb takes the contacts of the source limb
+   that drives its deepest mapped joint (tip, ankle, knee, hip: through the
+   map's pairs, so a map that crosses limbs is followed); ankle from ankle,
+   tip from tip (a target without a tip takes the source's ankle and tip
+   contacts on its ankle).  A target effector that never comes near its own
+   floor in the retargeted clip (clearance above ``reach`` hip heights, as in
+   the detection) is not planted: a man's hands driven by a dog's paws swing
+   in the air, they are not pinned there.
+3. **Where**: each contact run gets one anchor, the mean of the target
+   effector's retargeted positions over the run (the source's plant carried
+   over by the retarget's scaled transfer, its drift averaged out).  The
+   desired position blends from the retargeted one to the anchor with weights
+   that are 1 over the run and ease (smoothstep) to 0 over ``blend`` seconds
+   either side (never past the neighbouring run: then the two anchors share
+   the frames between, normalised, so the foot travels from one plant to the
+   next without a pop).  A limb with a tip holds its ankle by the ankle's
+   contact first, and by its tip's where only the tip is down (heel off: the
+   ankle goes where the planted tip puts it, the foot keeping its
+   orientation).  No effector goes below the floor: the ankle's desired height
+   is at least the floor plus its height above its tip.
+4. **Pelvis**: where a planted limb cannot reach its anchor, the body root is
+   lowered just enough (per frame, then a running maximum and a moving
+   average over the blend window, which keeps it at least the need, smooth).
+5. **IK** (:mod:`.two_bone_ik`): hip and knee turn to put the ankle on its
+   desired position, the knee in its own plane, the ankle keeping its world
+   rotation; bone lengths are untouched.  Frames and limbs that need nothing
+   keep their rotations bit for bit.
+
+Floors: the source's is :func:`.contacts.floor_height` of the source, the
+target's the same measure on the retargeted clip (the retarget puts its median
+lowest point on the source's ground).  Everything is vectorised over frames;
+the loops are over limbs (a handful).  numpy/scipy only.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import maximum_filter1d, uniform_filter1d
+
+from .contacts import (ContactSettings, chain_world, detect_contacts, effector_points, floor_height, limb_chains,
+                       runs)
+from .correspondence import BoundMapping
+from .motion import Motion
+from .quat import cross3, dot3, qbetween3, qconj, qrot3
+from .two_bone_ik import apply_chain, solve_two_bone
+
+__all__ = ["PlantResult", "plant_contacts", "plant_weights", "BLEND_SECONDS"]
+
+BLEND_SECONDS = 0.2  # ease in / out of a plant: long enough not to pop, short next to a step
+
+
+@dataclass
+class PlantResult:
+    """What :func:`plant_contacts` did.  ``motion``: the planted clip;
+    ``source_points (E,)``, ``source_contacts (F, E)``: the source's effector
+    joints and their contacts; ``target_points (Et,)``,
+    ``target_contacts (F, Et)``, ``weights (F, Et)``: the target's effector
+    joints, the frames each is planted and how much; ``drop (F,)``: how far the
+    body root was lowered; ``source_hip``/``target_hip``: hip heights (the
+    target's before planting) and ``source_floor``/``target_floor``."""
+    motion: Motion
+    source_points: np.ndarray
+    source_contacts: np.ndarray
+    target_points: np.ndarray
+    target_contacts: np.ndarray
+    weights: np.ndarray
+    drop: np.ndarray
+    source_hip: float
+    target_hip: float
+    source_floor: float
+    target_floor: float
+
+
+def _smoothstep(x):
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def plant_weights(contacts: np.ndarray, ramp: int):
+    """Blend weights of contact runs (module doc, step 3).
+
+    contacts: ``(F, E)`` bool; ramp: ease length in frames (>= 1).  Returns
+    ``(w_prev, w_next, prev, next)``: ``(F, E)`` weights of the run at or
+    before each frame and of the run after it (normalised where both are
+    non-zero, summing to at most 1; the run's own weight is 1 inside it), and
+    the indices ``(F, E)`` of those runs into :func:`.contacts.runs`' arrays
+    (-1 where none)."""
+    c = np.asarray(contacts, bool)
+    F, E = c.shape
+    start, stop, col = runs(c)
+    R = len(start)
+    ids = np.arange(R)
+    mark = np.full((F, E), -1, np.int64)
+    mark[start, col] = ids
+    prev = np.maximum.accumulate(mark, axis=0)          # last run started at or before f
+    nmark = np.where(mark >= 0, mark, R)
+    nxt = np.minimum.accumulate(nmark[::-1], axis=0)[::-1]  # first run starting at or after f
+    f = np.arange(F)[:, None]
+    has_p, has_n = prev >= 0, nxt < R
+    pi, ni = np.where(has_p, prev, 0), np.where(has_n, nxt, 0)
+    last_p = stop[pi] - 1 if R else np.zeros((F, E), np.int64)
+    first_n = start[ni] if R else np.zeros((F, E), np.int64)
+    inside = has_p & (f <= last_p)
+    d_p = np.where(inside, 0, f - last_p)
+    d_n = first_n - f
+    nxt = np.where(inside, -1, np.where(has_n, nxt, -1))
+    # The gap between the two runs bounds both ramps: a run's weight is 0 on its neighbour.
+    gap = np.where(has_p & has_n & ~inside, first_n - last_p, ramp)
+    r = np.minimum(ramp, gap).astype(np.float64)
+    w_p = np.where(has_p, _smoothstep(1.0 - d_p / r), 0.0)
+    w_n = np.where(nxt >= 0, _smoothstep(1.0 - d_n / r), 0.0)
+    s = w_p + w_n
+    over = s > 1.0
+    w_p = np.where(over, w_p / np.where(over, s, 1.0), w_p)
+    w_n = np.where(over, w_n / np.where(over, s, 1.0), w_n)
+    return w_p, w_n, np.where(has_p, prev, -1), nxt
+
+
+def _anchored(pos, contacts, ramp):
+    """``(correction (F, E, 3), weight (F, E))``: the blend towards each run's
+    anchor (the mean position over the run) of ``pos (F, E, 3)``."""
+    F, E = contacts.shape
+    start, stop, col = runs(contacts)
+    cs = np.concatenate([np.zeros((1, E, 3)), np.cumsum(pos, axis=0)])
+    anchors = (cs[stop, col] - cs[start, col]) / (stop - start)[:, None] if len(start) else np.zeros((1, 3))
+    w_p, w_n, pi, ni = plant_weights(contacts, ramp)
+    A_p = anchors[np.maximum(pi, 0)]
+    A_n = anchors[np.maximum(ni, 0)]
+    corr = w_p[..., None] * (A_p - pos) + w_n[..., None] * (A_n - pos)
+    corr[..., 1] = 0.0  # horizontal: the retarget's heights are the figure's own (a heel rising)
+    return corr, w_p + w_n
+
+
+def _pair_chains(bound: BoundMapping, src_chains, src_limb_of, tgt_chains):
+    """For each target chain: the source chain driving it, or None (module doc, step 2)."""
+    by_limb = {ch.limb: ch for ch in src_chains}
+    out = []
+    for tc in tgt_chains:
+        hit = None
+        for j in (tc.tip, tc.c, tc.b, tc.a):
+            if j >= 0 and bound.tgt_src[j] >= 0:
+                hit = by_limb.get(int(src_limb_of[bound.tgt_src[j]]))
+                break
+        out.append(hit)
+    return out
+
+
+def plant_contacts(out: Motion, source: Motion, bound: BoundMapping, *,
+                   settings: ContactSettings | None = None, blend: float = BLEND_SECONDS,
+                   hips: tuple | None = None, floor: float | None = None,
+                   only=None) -> PlantResult:
+    """``out`` (the retarget of ``source`` through ``bound``, same frames) with
+    its effectors planted over the source's contact frames (module doc).
+
+    hips: ``(source hip height, target hip height)`` and floor: the ground
+    both stand on, where the caller has them (a :class:`.retarget.Retargeter`'s
+    ``h_source``, ``h_target`` and ``ground``); else measured here (three more
+    FK passes).  only: source joint indices; contacts are detected on those
+    effector points alone (all of them when None)."""
+    st = settings or ContactSettings()
+    S, T = source.skeleton, out.skeleton
+    F = out.num_frames
+    if source.num_frames != F:
+        raise ValueError(f"the output has {F} frames, the source {source.num_frames}")
+    src_chains, src_limb_of = limb_chains(S, source)
+    tgt_chains, _ = limb_chains(T)
+    s_pts = effector_points(src_chains)
+    t_pts = effector_points(tgt_chains)
+    if hips is None or floor is None:
+        from .retarget import hip_height
+        s_hip, t_hip = hip_height(source), hip_height(out)
+        s_floor, t_floor = floor_height(source), floor_height(out)
+    else:
+        (s_hip, t_hip), s_floor = (float(h) for h in hips), float(floor)
+        t_floor = s_floor  # the retarget puts the output's median lowest point on the source's ground
+    t_con = np.zeros((F, len(t_pts)), bool)
+    result = PlantResult(out, s_pts, np.zeros((F, len(s_pts)), bool), t_pts, t_con, np.zeros((F, len(t_pts))),
+                         np.zeros(F), s_hip, t_hip, s_floor, t_floor)
+    if not len(s_pts) or not len(t_pts):
+        return result
+    # 1. contacts on the source
+    _, Ps, _, slot_s = chain_world(S, source.local_rot, source.root_pos, source.local_pos, s_pts)
+    s_con = detect_contacts(Ps[slot_s[s_pts]].transpose(2, 0, 1), source.fps, s_floor, s_hip, st)
+    if only is not None:
+        s_con[:, ~np.isin(s_pts, np.asarray(list(only), np.int64))] = False
+    result.source_contacts = s_con
+    # 2. which target effector takes which source contacts
+    col_s = {int(j): k for k, j in enumerate(s_pts)}
+    chain_cols, k = [], 0
+    for tc, sc in zip(tgt_chains, _pair_chains(bound, src_chains, src_limb_of, tgt_chains)):
+        kc, kt = k, (k + 1 if tc.tip >= 0 else -1)
+        k += len(tc.points)
+        if sc is None:
+            continue
+        t_con[:, kc] = s_con[:, col_s[sc.c]]
+        if sc.tip >= 0:
+            if kt >= 0:
+                t_con[:, kt] = s_con[:, col_s[sc.tip]]
+            else:
+                t_con[:, kc] |= s_con[:, col_s[sc.tip]]
+        if t_con[:, kc].any() or (kt >= 0 and t_con[:, kt].any()):
+            chain_cols.append((tc, kc, kt))
+    if not chain_cols:
+        return result
+    # FK of the planted limbs only (and the floor check on every limb that gets contacts).
+    joints = [j for tc, _, _ in chain_cols for j in (tc.a, tc.b, tc.c, tc.tip) if j >= 0]
+    Wt, Pt, _, slot = chain_world(T, out.local_rot, out.root_pos, out.local_pos, joints)
+    _wr, _wp = {}, {}
+
+    def WR(j):  # (F, 4) world rotation of joint j, contiguous, made once
+        if j not in _wr:
+            _wr[j] = np.ascontiguousarray(Wt[slot[j]].T)
+        return _wr[j]
+
+    def WP(j):  # (F, 3) world position
+        if j not in _wp:
+            _wp[j] = np.ascontiguousarray(Pt[slot[j]].T)
+        return _wp[j]
+    cols = np.array([kk for _, kc, kt in chain_cols for kk in ((kc,) if kt < 0 else (kc, kt))])
+    P = np.zeros((F, len(t_pts), 3))
+    P[:, cols] = Pt[slot[t_pts[cols]]].transpose(2, 0, 1)       # retargeted effector positions
+    height = (P[:, cols, 1] - t_floor) / max(t_hip, 1e-12)
+    keep = np.zeros(len(t_pts), bool)
+    keep[cols] = np.maximum(np.percentile(height, 2.0, axis=0), 0.0) <= st.reach
+    t_con &= keep
+    chain_cols = [(tc, kc, kt) for tc, kc, kt in chain_cols if t_con[:, kc].any() or (kt >= 0 and t_con[:, kt].any())]
+    if not chain_cols:
+        return result
+    # 3. desired ankle positions: by the ankle's plant, else by the tip's
+    ramp = max(1, int(np.ceil(blend * out.fps - 1e-9)))
+    corr, wsum = _anchored(P, t_con, ramp)
+    nC = len(chain_cols)
+    D = np.empty((F, nC, 3))
+    W = np.zeros((F, nC))
+    for i, (tc, kc, kt) in enumerate(chain_cols):
+        D[:, i] = P[:, kc] + corr[:, kc]
+        W[:, i] = wsum[:, kc]
+        lift = 0.0
+        if kt >= 0:
+            D[:, i] += (1.0 - wsum[:, kc])[:, None] * corr[:, kt]
+            W[:, i] = np.maximum(W[:, i], wsum[:, kt])
+            lift = np.maximum(P[:, kc, 1] - P[:, kt, 1], 0.0)  # the tip stays above the floor too
+        D[:, i, 1] = np.maximum(D[:, i, 1], t_floor + lift)
+    # 4. pelvis: lowered where a planted limb cannot reach
+    need = np.zeros(F)
+    for i, (tc, kc, kt) in enumerate(chain_cols):
+        a, b, c = WP(tc.a), WP(tc.b), WP(tc.c)
+        Lmax = (np.sqrt(dot3(b - a, b - a)) + np.sqrt(dot3(c - b, c - b))) * (1.0 - 1e-9)
+        d = D[:, i] - a
+        hd2 = d[:, 0] ** 2 + d[:, 2] ** 2
+        lack = -d[:, 1] - np.sqrt(np.maximum(Lmax * Lmax - hd2, 0.0))
+        need = np.maximum(need, np.where(W[:, i] > 0.0, lack, 0.0))
+    drop = np.zeros(F)
+    if need.max() > 0.0:
+        drop = maximum_filter1d(need, size=2 * ramp + 1, mode="nearest")
+        drop = uniform_filter1d(drop, size=2 * (ramp // 2) + 1, mode="nearest")
+        drop = np.maximum(drop, need)  # an average of running maxima is >= need already; rounding aside
+    lr = out.local_rot.copy()
+    rp, lp = out.root_pos, out.local_pos
+    moved = drop > 0.0
+    if moved.any():
+        from .retarget import body_root
+        r = body_root(T)
+        if r == 0:
+            rp = rp.copy()
+            rp[:, 1] -= drop
+        else:  # the body root's translation, in its parent's frame
+            from .fk import fk
+            lp = np.broadcast_to(T.offsets, (F, T.num_joints, 3)).copy() if lp is None else lp.copy()
+            Wpar = fk(T, out.local_rot, out.root_pos, out.local_pos)[0][:, T.parents[r]]
+            down = np.zeros((F, 3))
+            down[:, 1] = -drop
+            lp[:, r] += qrot3(qconj(Wpar), down)
+        below = T.ancestors()[r]
+    # 5. IK, limb by limb, on the frames that need it
+    for i, (tc, kc, kt) in enumerate(chain_cols):
+        shift = lambda j: (WP(j) - (drop[:, None] * _UP if moved.any() and below[j] else 0.0))  # noqa: E731
+        a, b, c = shift(tc.a), shift(tc.b), shift(tc.c)
+        tip_w = wsum[:, kt] if kt >= 0 else np.zeros(F)
+        todo = moved | (np.abs(D[:, i] - c).max(axis=-1) > 0.0) | (tip_w > 0.0)
+        if not todo.any():
+            continue
+        ix = np.nonzero(todo)[0]
+        wa = WR(tc.a)
+        qa, qb = solve_two_bone(a[ix], b[ix], c[ix], D[ix, i], _bend_hint(wa[ix], a, b, c, wa))
+        qc = None
+        if kt >= 0:
+            tip = shift(tc.tip)[ix]
+            qc = _toe_turn(D[ix, i], tip + (D[ix, i] - c[ix]), WP(tc.tip)[ix] + corr[ix, kt], tip_w[ix],
+                           None, t_floor)
+        wsel = np.stack([WR(tc.a)[ix], WR(tc.b)[ix], WR(tc.c)[ix]], axis=1)
+        lsel = lr[ix[:, None], [tc.a, tc.b, tc.c]]
+        la, lb, lc = apply_chain(lsel, wsel, (0, 1, 2), qa, qb, qc)
+        lr[ix, tc.a], lr[ix, tc.b], lr[ix, tc.c] = la, lb, lc
+    result.motion = Motion(T, out.fps, lr, rp, lp, out.name, out.local_scale)
+    weights = np.zeros((F, len(t_pts)))
+    for i, (tc, kc, kt) in enumerate(chain_cols):
+        weights[:, kc] = W[:, i]
+        if kt >= 0:
+            weights[:, kt] = wsum[:, kt]
+    result.weights = np.clip(weights, 0.0, 1.0)
+    result.drop = drop
+    return result
+
+
+_UP = np.array([0.0, 1.0, 0.0])
+
+
+def _toe_turn(ankle, tip, want, w, length, floor):
+    """World turns ``(n, 4)`` of a foot about its ankle ``(n, 3)`` (already on
+    its desired position) that take its tip ``(n, 3)`` (where the unturned foot
+    carries it) horizontally onto ``want (n, 3)`` (the tip's own blended plant,
+    step 3, weight ``w (n,)``), on the sphere of the foot's length about the
+    ankle, on the side the tip is now, never below the floor.  Where ``w`` is
+    0 the turn is the identity."""
+    v = tip - ankle
+    L = np.sqrt(dot3(v, v)) if length is None else np.full(len(v), length)
+    h = want - ankle
+    h[:, 1] = 0.0
+    hd = np.sqrt(dot3(h, h))
+    # Beyond the foot's length the tip points at the plant horizontally.
+    scale = np.where(hd > L, L / np.maximum(hd, 1e-300), 1.0)
+    h *= scale[:, None]
+    dy = np.sqrt(np.maximum(L * L - dot3(h, h), 0.0))
+    h[:, 1] = np.where(v[:, 1] < 0.0, -dy, dy)
+    # Below the floor: the tip on the floor instead, as far out as the foot reaches.
+    low = ankle[:, 1] + h[:, 1] < floor
+    if low.any():
+        fy = floor - ankle[low, 1]
+        hh = h[low].copy()
+        hh[:, 1] = 0.0
+        n = np.sqrt(dot3(hh, hh))
+        flat = n <= 1e-12 * L[low]
+        vh = v[low].copy()
+        vh[:, 1] = 0.0
+        hh = np.where(flat[:, None], vh, hh)
+        n = np.where(flat, np.sqrt(dot3(vh, vh)), n)
+        hh *= (np.sqrt(np.maximum(L[low] ** 2 - fy * fy, 0.0)) / np.maximum(n, 1e-300))[:, None]
+        hh[:, 1] = fy
+        h[low] = hh
+    q = qbetween3(v, h)
+    # Weight 0: no turn (the ramps blend the correction itself; this keeps exact identity there).
+    q[w <= 0.0] = (1.0, 0.0, 0.0, 0.0)
+    return q
+
+
+def _bend_hint(wa_sel, a, b, c, wa_all):
+    """Bend-plane normals ``(n, 3)`` for straight frames: the limb's mean
+    normal in its hip joint's frame (over the frames it is bent), carried by
+    the hip's world rotation of each selected frame."""
+    n = cross3(c - a, b - a)
+    nn = np.sqrt(dot3(n, n))
+    ok = nn > 1e-6 * max(float(nn.max()), 1e-300)
+    if not ok.any():
+        return None
+    local = qrot3(qconj(wa_all[ok]), n[ok] / nn[ok, None]).mean(axis=0)
+    return qrot3(wa_sel, np.broadcast_to(local, wa_sel.shape[:-1] + (3,)))
