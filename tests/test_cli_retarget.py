@@ -27,6 +27,9 @@ def identity_map(tmp_path):
 
 
 def cli(capsys, *argv):
+    # These tests check the pure transfer (retarget() itself); contacts have tests/test_cli_contacts.py.
+    if argv and argv[0] == "retarget":
+        argv = argv + ("--no-contacts",)
     rc = main([str(a) for a in argv])
     out = capsys.readouterr()
     return rc, out.out, out.err

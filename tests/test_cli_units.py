@@ -221,7 +221,8 @@ def test_retarget_with_an_align_pose_writes_the_real_rest(tmp_path, capsys):
     src_p, tgt_p = data_file("bvh/02_01.bvh"), data_file("corpus/files/pybvh_xsens_style_test2.bvh")
     mp = suggested_map(tmp_path, src_p, tgt_p)
     out = tmp_path / "o.bvh"
-    rc, _, err = cli(capsys, "retarget", src_p, "--onto", tgt_p, "--map", mp, "-o", out, "--align-pose", "rest,auto")
+    rc, _, err = cli(capsys, "retarget", src_p, "--onto", tgt_p, "--map", mp, "-o", out, "--align-pose", "rest,auto",
+                     "--no-contacts")  # the invariant is the pure transfer's
     assert rc == 0 and "target pybvh_xsens_style_test2.bvh aligns on frame" in err, err
     got, tgt = read_bvh(out), read_bvh(tgt_p)
     assert np.abs(got.skeleton.offsets[1:] - tgt.skeleton.offsets[1:]).max() <= 5.0001e-7

@@ -15,6 +15,15 @@ into Y up, metres (so the hip-height scale compares true sizes); the output
 is written back in TARGET's own units and axes, on its own skeleton (its
 offsets and rest pose exactly).  ``--align-pose``: the poses the two
 skeletons are aligned on (default: the map's, else the rest poses).
+
+Foot contacts (:mod:`morphplayer.core.foot_plant`), on by default: after the
+transfer (and after joint limits, where those apply), the target's feet, toes,
+paws and floor-touching hands are planted over the frames its source's are,
+in the canonical frame, before the output goes back to TARGET's units.
+``--no-contacts`` turns it off (the pure transfer, as before contacts
+existed); ``--contact-joints A,B``: only those source joints are contacts
+(each must be a joint of MOTION's skeleton and one of its effectors; else
+one line, exit 2).
 """
 from __future__ import annotations
 
@@ -40,6 +49,11 @@ def register(sub):
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.bvh or OUT.glb")
     p.add_argument("--name", help="name of the animation added to OUT.glb (default: the source clip's name)")
     p.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
+    p.add_argument("--no-contacts", action="store_true",
+                   help="do not plant the target's feet over the source's foot contacts (default: planted)")
+    p.add_argument("--contact-joints", metavar="J[,J]",
+                   help="source joints used as contacts (default: every foot, toe, paw and hand the body "
+                        "reading finds)")
     add_options(p, "MOTION,TARGET")
     p.set_defaults(func=run)
 
@@ -47,6 +61,52 @@ def register(sub):
 def _progress(args, msg):
     if not args.quiet:
         print(f"morphplayer: {msg}", file=sys.stderr, flush=True)
+
+
+def contact_joints(spec, skel, where):
+    """``--contact-joints A,B`` -> source joint indices; a name not in ``skel``
+    is an InputError naming ``where`` (the motion file)."""
+    from ..errors import InputError
+    names = [n.strip() for n in str(spec).split(",") if n.strip()]
+    if not names:
+        raise InputError(where, "--contact-joints: no joint named")
+    out = []
+    for n in names:
+        if n not in skel.index:
+            try:
+                skel.joint(n)
+            except KeyError as e:
+                raise InputError(where, f"--contact-joints: {e.args[0]} in the skeleton") from None
+        out.append(skel.index[n])
+    return out
+
+
+def _plant(args, motion, src, bound, r):
+    """The contacts step (module doc): ``(motion, note or None)``."""
+    import numpy as np
+
+    from ..core.foot_plant import plant_contacts
+    from ..errors import InputError
+    from ..io.load import split_spec
+    only = None
+    if args.contact_joints is not None:
+        where = split_spec(args.motion)[0]
+        only = contact_joints(args.contact_joints, src.skeleton, where)
+        from ..core.contacts import effector_points, limb_chains
+        pts = set(effector_points(limb_chains(src.skeleton, src)[0]).tolist())
+        bad = [src.skeleton.names[j] for j in only if j not in pts]
+        if bad:
+            raise InputError(where, f"--contact-joints: {bad[0]!r} is not a foot, toe, paw or hand of the "
+                                    f"skeleton (its effectors: "
+                                    f"{', '.join(src.skeleton.names[j] for j in sorted(pts)) or 'none'})")
+    res = plant_contacts(motion, src, bound, hips=(r.h_source, r.h_target), floor=r.ground, only=only)
+    planted = res.target_contacts.any(axis=0)
+    if not planted.any():
+        return res.motion, None
+    frames = float(res.target_contacts.any(axis=1).mean())
+    return res.motion, (f"{int(planted.sum())} effectors planted over {100 * frames:.0f}% of frames"
+                        + (f", pelvis lowered up to {np.max(res.drop) / max(res.target_hip, 1e-12):.1%} "
+                           f"of its height" if res.drop.any() else ""))
 
 
 def run(args) -> int:
@@ -121,8 +181,14 @@ def run(args) -> int:
         lp = None if parts[0][2] is None else np.concatenate([p[2] for p in parts])
     else:
         lr, rp, lp = r.pose(src.local_rot, src.root_pos, src.local_pos)
+    motion = Motion(tgt_skel, src.fps, lr, rp, lp, src.name)
+    # Post-transfer steps, in order: (joint limits), contacts.
+    if not args.no_contacts:
+        motion, note = _plant(args, motion, src, bound, r)
+        if note:
+            notes.append(note)
     # Back into TARGET's own frame and skeleton: its units, axes, offsets, rest pose.
-    motion = from_canonical(Motion(tgt_skel, src.fps, lr, rp, lp, src.name), tgt_place)
+    motion = from_canonical(motion, tgt_place)
     tgt_skel = motion.skeleton
     dt = time.perf_counter() - t0
     if F > CHUNK:
