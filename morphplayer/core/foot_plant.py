@@ -296,8 +296,7 @@ def plant_contacts(out: Motion, source: Motion, bound: BoundMapping, *,
         qc = None
         if kt >= 0:
             tip = shift(tc.tip)[ix]
-            qc = _toe_turn(D[ix, i], tip + (D[ix, i] - c[ix]), WP(tc.tip)[ix] + corr[ix, kt], tip_w[ix],
-                           None, t_floor)
+            qc = _toe_turn(D[ix, i], tip + (D[ix, i] - c[ix]), WP(tc.tip)[ix] + corr[ix, kt], tip_w[ix])
         wsel = np.stack([WR(tc.a)[ix], WR(tc.b)[ix], WR(tc.c)[ix]], axis=1)
         lsel = lr[ix[:, None], [tc.a, tc.b, tc.c]]
         la, lb, lc = apply_chain(lsel, wsel, (0, 1, 2), qa, qb, qc)
@@ -316,40 +315,21 @@ def plant_contacts(out: Motion, source: Motion, bound: BoundMapping, *,
 _UP = np.array([0.0, 1.0, 0.0])
 
 
-def _toe_turn(ankle, tip, want, w, length, floor):
-    """World turns ``(n, 4)`` of a foot about its ankle ``(n, 3)`` (already on
-    its desired position) that take its tip ``(n, 3)`` (where the unturned foot
-    carries it) horizontally onto ``want (n, 3)`` (the tip's own blended plant,
-    step 3, weight ``w (n,)``), on the sphere of the foot's length about the
-    ankle, on the side the tip is now, never below the floor.  Where ``w`` is
-    0 the turn is the identity."""
+def _toe_turn(ankle, tip, want, w):
+    """World turns ``(n, 4)`` of a foot about the vertical through its ankle
+    ``(n, 3)`` (already on its desired position) that take the heading of its
+    tip ``(n, 3)`` (where the unturned foot carries it) onto ``want (n, 3)``
+    (the tip's own blended plant, step 3, weight ``w (n,)``).  A turn about the
+    vertical keeps the tip's height (so the floor holds) and the foot's pitch
+    (the retarget's, continuous: a turn that also pitched the foot to reach the
+    plant's distance would flip where the foot is level).  Where ``w`` is 0, or
+    the ankle is not planted (then the ankle already carries the tip onto its
+    plant), the turn is the identity or within rounding of it."""
     v = tip - ankle
-    L = np.sqrt(dot3(v, v)) if length is None else np.full(len(v), length)
     h = want - ankle
+    v[:, 1] = 0.0
     h[:, 1] = 0.0
-    hd = np.sqrt(dot3(h, h))
-    # Beyond the foot's length the tip points at the plant horizontally.
-    scale = np.where(hd > L, L / np.maximum(hd, 1e-300), 1.0)
-    h *= scale[:, None]
-    dy = np.sqrt(np.maximum(L * L - dot3(h, h), 0.0))
-    h[:, 1] = np.where(v[:, 1] < 0.0, -dy, dy)
-    # Below the floor: the tip on the floor instead, as far out as the foot reaches.
-    low = ankle[:, 1] + h[:, 1] < floor
-    if low.any():
-        fy = floor - ankle[low, 1]
-        hh = h[low].copy()
-        hh[:, 1] = 0.0
-        n = np.sqrt(dot3(hh, hh))
-        flat = n <= 1e-12 * L[low]
-        vh = v[low].copy()
-        vh[:, 1] = 0.0
-        hh = np.where(flat[:, None], vh, hh)
-        n = np.where(flat, np.sqrt(dot3(vh, vh)), n)
-        hh *= (np.sqrt(np.maximum(L[low] ** 2 - fy * fy, 0.0)) / np.maximum(n, 1e-300))[:, None]
-        hh[:, 1] = fy
-        h[low] = hh
     q = qbetween3(v, h)
-    # Weight 0: no turn (the ramps blend the correction itself; this keeps exact identity there).
     q[w <= 0.0] = (1.0, 0.0, 0.0, 0.0)
     return q
 
