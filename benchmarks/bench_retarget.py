@@ -21,6 +21,13 @@ Measured (best of ``--repeats``):
 three.js is installed with npm into ``--three-dir`` (outside the repository)
 when missing; without node/npm the ratio is skipped.
 
+Foot contacts (issue 11, :mod:`morphplayer.core.foot_plant`, on by default in
+``morphplayer retarget``) are timed as a third table: the retarget followed by
+the contacts step (detection on the source, planting with two-bone IK and the
+pelvis drop) on 12_01 and Fox, cold (the body reading of both skeletons
+included: its per-skeleton cache is cleared) and on a bound mapping, against
+the same three.js rate (three.js has no contacts).
+
 Two more targets exercise issue 10's steps (three.js has no counterpart):
 ``daz`` (the corpus's Daz-named CMU skeleton, CMU's Spine and Neck in no pair:
 composite bones through unpaired joints, :mod:`morphplayer.core.composite`)
@@ -140,6 +147,23 @@ def measure(src, tskel, mapping, repeats):
     return t_cold, t_call, t_pose, r
 
 
+def measure_contacts(src, tskel, mapping, repeats):
+    """Seconds for retarget + contacts: ``(cold, cached)`` (see module doc)."""
+    import morphplayer.core.contacts as ct
+    from morphplayer.core.foot_plant import plant_contacts
+    b = bind_mapping(mapping, src.skeleton, tskel)
+
+    def run(bound):
+        r = build_retargeter(bound, src)
+        return plant_contacts(r.retarget(), src, bound, hips=(r.h_source, r.h_target), floor=r.ground)
+
+    def cold():
+        ct._CHAINS.clear()
+        return run(bind_mapping(mapping, src.skeleton, tskel))
+    res = run(b)
+    return best(cold, max(3, repeats // 4)), best(lambda: run(b), repeats), res
+
+
 def skel_json(skel, label, names_map, hip):
     return {"label": label, "names": list(skel.names), "parents": skel.parents.tolist(),
             "offsets": skel.offsets.tolist(), "rest_rot": skel.rest_rot.tolist(), "map": names_map, "hip": hip}
@@ -178,7 +202,7 @@ def main():
     F = src.num_frames
     print(f"source {src_path.name}: {F} frames, {src.skeleton.num_joints} joints; best of {args.repeats}")
 
-    rows, job = [], {"source_bvh": str(src_path), "repeats": max(3, args.repeats // 4), "targets": []}
+    rows, contacts, job = [], [], {"source_bvh": str(src_path), "repeats": max(3, args.repeats // 4), "targets": []}
     for label, tskel, mapping in cases:
         t_cold, t_call, t_pose, r = measure(src, tskel, mapping, args.repeats)
         with plain():
@@ -191,6 +215,7 @@ def main():
         rows.append((label, tskel.num_joints, F / t_cold, F / t_call, F / t_pose, r.direct,
                      (t_cold / p_cold, t_call / p_call, t_pose / p_pose), ", ".join(steps) or "none"))
         if label in ("12_01", "Fox"):
+            contacts.append((label, *measure_contacts(src, tskel, mapping, args.repeats)))
             tmap = {t: s for s, t in bind_mapping(mapping, src.skeleton, tskel).named_pairs()}
             job["targets"].append(skel_json(tskel, label, tmap, "Hips"))
 
@@ -209,6 +234,15 @@ def main():
     for label, J, *_, (rc, rr, rpz), steps in rows:
         print(f"{label:8} {steps:>22} {rc:22.2f} {rr:11.2f} {rpz:8.2f}")
     print("full/plain = time with composite bones and IK effectors over the plain transfer, same run")
+    print(f"\n{'target':8} {'contacts: cold f/s':>19} {'retarget()+contacts f/s':>24} {'ratio cold / cached':>20}"
+          f"  planted")
+    for label, t_cold, t_call, res in contacts:
+        th = three.get(label)
+        ratio = f"{F / t_cold / th:9.1f}x {F / t_call / th:9.1f}x" if th else " " * 19 + "-"
+        print(f"{label:8} {F / t_cold:19,.0f} {F / t_call:24,.0f} {ratio:>20}  "
+              f"{int(res.target_contacts.any(axis=0).sum())} effectors")
+    print("with contacts: the retarget then the contacts step; ratio over three.js's retargetClip (no contacts); "
+          "target >= 10x")
 
 
 if __name__ == "__main__":

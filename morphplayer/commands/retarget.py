@@ -104,7 +104,8 @@ def _plant(args, motion, src, bound, r):
     if not planted.any():
         return res.motion, None
     frames = float(res.target_contacts.any(axis=1).mean())
-    return res.motion, (f"{int(planted.sum())} effectors planted over {100 * frames:.0f}% of frames"
+    n = int(planted.sum())
+    return res.motion, (f"{n} effector{'s' if n != 1 else ''} planted over {100 * frames:.0f}% of frames"
                         + (f", pelvis lowered up to {np.max(res.drop) / max(res.target_hip, 1e-12):.1%} "
                            f"of its height" if res.drop.any() else ""))
 
