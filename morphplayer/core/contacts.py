@@ -50,7 +50,10 @@ class LimbChain:
     """One effector limb: ``cls`` ``"leg"``/``"arm"``, ``side`` +1 left / -1
     right, ``a, b, c`` the two-bone IK chain (joint indices), ``tip`` the
     joint past ``c`` on the limb's main path (-1 if none), ``limb`` the
-    body-structure limb id (:attr:`.body_labels.BodyLabels.limb`)."""
+    body-structure limb id (:attr:`.body_labels.BodyLabels.limb`);
+    ``attach`` the joint the limb hangs from (its root's parent) and
+    ``reach (len(points),)`` the rest path length from ``attach`` to each
+    effector point (what bounds how low the point can get below it)."""
     cls: str
     side: int
     a: int
@@ -58,6 +61,8 @@ class LimbChain:
     c: int
     tip: int
     limb: int
+    attach: int = 0
+    reach: tuple = ()
 
     @property
     def points(self) -> tuple:
@@ -110,10 +115,21 @@ def limb_chains(skel: Skeleton, motion: Motion | None = None) -> tuple:
         if c in path:
             tip = next((j for j in path[path.index(c) + 1:]
                         if lab.label[j] in _TIP_LABELS[lm.cls] and anc[c, j]), -1)
-        chains.append(LimbChain(lm.cls, int(lm.side), a, b, c, tip, lid))
+        attach = max(int(skel.parents[lm.root]), 0)
+        reach = tuple(_path_length(skel, attach, j) for j in ((c,) if tip < 0 else (c, tip)))
+        chains.append(LimbChain(lm.cls, int(lm.side), a, b, c, tip, lid, attach, reach))
     hit = (tuple(chains), np.asarray(lab.limb, np.int64))
     _CHAINS[skel] = hit
     return hit
+
+
+def _path_length(skel: Skeleton, top: int, j: int) -> float:
+    """Sum of the rest bone lengths from ``top`` down to its descendant ``j``."""
+    total = 0.0
+    while j != top and j > 0:
+        total += float(np.linalg.norm(skel.offsets[j]))
+        j = int(skel.parents[j])
+    return total
 
 
 def effector_points(chains) -> np.ndarray:
@@ -128,8 +144,8 @@ def chain_world(skel: Skeleton, local_rot, root_pos, local_pos, joints):
     joint to its row (-1 if not computed).
 
     FK of the few joints contacts need (a limb's chain and the spine above
-    it), one joint at a time over all frames at once: the same formulas as
-    :func:`.fk.fk`, so equal to it up to rounding.  Animated scale is not
+    it), one depth level at a time over all frames at once: the same formulas
+    as :func:`.fk.fk`, so equal to it up to rounding.  Animated scale is not
     read (the retarget's output has none)."""
     par = skel.parents
     need = np.zeros(skel.num_joints, bool)
@@ -140,35 +156,32 @@ def chain_world(skel: Skeleton, local_rot, root_pos, local_pos, joints):
     slot[order] = np.arange(len(order))
     F = root_pos.shape[0]
     L = np.ascontiguousarray(local_rot[:, order].transpose(1, 2, 0))   # (n, 4, F)
-    T = None if local_pos is None else np.ascontiguousarray(local_pos[:, order].transpose(1, 2, 0))
+    if local_pos is None:
+        T = np.broadcast_to(skel.offsets[order][:, :, None], (len(order), 3, F))
+    else:
+        T = np.ascontiguousarray(local_pos[:, order].transpose(1, 2, 0))
     W = np.empty((len(order), 4, F))
     P = np.empty((len(order), 3, F))
-    for k, j in enumerate(order.tolist()):
-        if j == 0:
-            W[k] = L[k]
-            P[k] = root_pos.T
-            continue
-        pk = slot[par[j]]
-        aw, ax, ay, az = W[pk]
-        bw, bx, by, bz = L[k]
-        Wk = W[k]
-        Wk[0] = aw * bw - ax * bx - ay * by - az * bz
-        Wk[1] = aw * bx + ax * bw + ay * bz - az * by
-        Wk[2] = aw * by - ax * bz + ay * bw + az * bx
-        Wk[3] = aw * bz + ax * by - ay * bx + az * bw
-        if T is None:
-            vx, vy, vz = (float(c) for c in skel.offsets[j])
-        else:
-            vx, vy, vz = T[k]
+    W[0], P[0] = L[0], root_pos.T          # order[0] is the root: every joint's ancestor
+    depth = skel.depth[order]
+    for d in range(1, int(depth.max()) + 1 if len(order) > 1 else 1):
+        k = np.nonzero(depth == d)[0]       # rows of this depth: one pass for all of them
+        pk = slot[par[order[k]]]
+        aw, ax, ay, az = W[pk].transpose(1, 0, 2)
+        bw, bx, by, bz = L[k].transpose(1, 0, 2)
+        W[k, 0] = aw * bw - ax * bx - ay * by - az * bz
+        W[k, 1] = aw * bx + ax * bw + ay * bz - az * by
+        W[k, 2] = aw * by - ax * bz + ay * bw + az * bx
+        W[k, 3] = aw * bz + ax * by - ay * bx + az * bw
+        vx, vy, vz = T[k].transpose(1, 0, 2)
         # v + 2w (u x v) + 2 u x (u x v), u = (ax, ay, az): qrot's formula
         tx = 2.0 * (ay * vz - az * vy)
         ty = 2.0 * (az * vx - ax * vz)
         tz = 2.0 * (ax * vy - ay * vx)
-        Pk = P[k]
         Pp = P[pk]
-        Pk[0] = Pp[0] + vx + aw * tx + (ay * tz - az * ty)
-        Pk[1] = Pp[1] + vy + aw * ty + (az * tx - ax * tz)
-        Pk[2] = Pp[2] + vz + aw * tz + (ax * ty - ay * tx)
+        P[k, 0] = Pp[:, 0] + vx + aw * tx + (ay * tz - az * ty)
+        P[k, 1] = Pp[:, 1] + vy + aw * ty + (az * tx - ax * tz)
+        P[k, 2] = Pp[:, 2] + vz + aw * tz + (ax * ty - ay * tx)
     return W, P, order, slot
 
 

@@ -51,8 +51,8 @@ from .contacts import (ContactSettings, chain_world, detect_contacts, effector_p
                        runs)
 from .correspondence import BoundMapping
 from .motion import Motion
-from .quat import cross3, dot3, qbetween3, qconj, qrot3
-from .two_bone_ik import apply_chain, solve_two_bone
+from .quat import qconj, qrot3
+from .two_bone_ik import apply_chain_cm, solve_two_bone_cm
 
 __all__ = ["PlantResult", "plant_contacts", "plant_weights", "BLEND_SECONDS"]
 
@@ -188,9 +188,15 @@ def plant_contacts(out: Motion, source: Motion, bound: BoundMapping, *,
                          np.zeros(F), s_hip, t_hip, s_floor, t_floor)
     if not len(s_pts) or not len(t_pts):
         return result
-    # 1. contacts on the source
-    _, Ps, _, slot_s = chain_world(S, source.local_rot, source.root_pos, source.local_pos, s_pts)
-    s_con = detect_contacts(Ps[slot_s[s_pts]].transpose(2, 0, 1), source.fps, s_floor, s_hip, st)
+    # 1. contacts on the source, on the limbs that can reach the floor at all:
+    # a point never comes lower than where its limb hangs from, less its path
+    # (the rest bone lengths; a clip that animates them is not pruned).
+    lo = _prunable(S, source, src_chains, s_floor + st.reach * s_hip)
+    live = np.array([not lo[i] for i, ch in enumerate(src_chains) for _ in ch.points], bool)
+    s_con = np.zeros((F, len(s_pts)), bool)
+    if live.any():
+        _, Ps, _, slot_s = chain_world(S, source.local_rot, source.root_pos, source.local_pos, s_pts[live])
+        s_con[:, live] = detect_contacts(Ps[slot_s[s_pts[live]]].transpose(2, 0, 1), source.fps, s_floor, s_hip, st)
     if only is not None:
         s_con[:, ~np.isin(s_pts, np.asarray(list(only), np.int64))] = False
     result.source_contacts = s_con
@@ -215,17 +221,6 @@ def plant_contacts(out: Motion, source: Motion, bound: BoundMapping, *,
     # FK of the planted limbs only (and the floor check on every limb that gets contacts).
     joints = [j for tc, _, _ in chain_cols for j in (tc.a, tc.b, tc.c, tc.tip) if j >= 0]
     Wt, Pt, _, slot = chain_world(T, out.local_rot, out.root_pos, out.local_pos, joints)
-    _wr, _wp = {}, {}
-
-    def WR(j):  # (F, 4) world rotation of joint j, contiguous, made once
-        if j not in _wr:
-            _wr[j] = np.ascontiguousarray(Wt[slot[j]].T)
-        return _wr[j]
-
-    def WP(j):  # (F, 3) world position
-        if j not in _wp:
-            _wp[j] = np.ascontiguousarray(Pt[slot[j]].T)
-        return _wp[j]
     cols = np.array([kk for _, kc, kt in chain_cols for kk in ((kc,) if kt < 0 else (kc, kt))])
     P = np.zeros((F, len(t_pts), 3))
     P[:, cols] = Pt[slot[t_pts[cols]]].transpose(2, 0, 1)       # retargeted effector positions
@@ -238,7 +233,10 @@ def plant_contacts(out: Motion, source: Motion, bound: BoundMapping, *,
         return result
     # 3. desired ankle positions: by the ankle's plant, else by the tip's
     ramp = max(1, int(np.ceil(blend * out.fps - 1e-9)))
-    corr, wsum = _anchored(P, t_con, ramp)
+    corr = np.zeros((F, len(t_pts), 3))
+    wsum = np.zeros((F, len(t_pts)))
+    cols = np.array([kk for _, kc, kt in chain_cols for kk in ((kc,) if kt < 0 else (kc, kt))])
+    corr[:, cols], wsum[:, cols] = _anchored(P[:, cols], t_con[:, cols], ramp)
     nC = len(chain_cols)
     D = np.empty((F, nC, 3))
     W = np.zeros((F, nC))
@@ -254,11 +252,11 @@ def plant_contacts(out: Motion, source: Motion, bound: BoundMapping, *,
     # 4. pelvis: lowered where a planted limb cannot reach
     need = np.zeros(F)
     for i, (tc, kc, kt) in enumerate(chain_cols):
-        a, b, c = WP(tc.a), WP(tc.b), WP(tc.c)
-        Lmax = (np.sqrt(dot3(b - a, b - a)) + np.sqrt(dot3(c - b, c - b))) * (1.0 - 1e-9)
-        d = D[:, i] - a
-        hd2 = d[:, 0] ** 2 + d[:, 2] ** 2
-        lack = -d[:, 1] - np.sqrt(np.maximum(Lmax * Lmax - hd2, 0.0))
+        a, b, c = Pt[slot[tc.a]], Pt[slot[tc.b]], Pt[slot[tc.c]]
+        Lmax = (np.sqrt(((b - a) ** 2).sum(0)) + np.sqrt(((c - b) ** 2).sum(0))) * (1.0 - 1e-9)
+        d = D[:, i].T - a
+        hd2 = d[0] ** 2 + d[2] ** 2
+        lack = -d[1] - np.sqrt(np.maximum(Lmax * Lmax - hd2, 0.0))
         need = np.maximum(need, np.where(W[:, i] > 0.0, lack, 0.0))
     drop = np.zeros(F)
     if need.max() > 0.0:
@@ -282,25 +280,32 @@ def plant_contacts(out: Motion, source: Motion, bound: BoundMapping, *,
             down[:, 1] = -drop
             lp[:, r] += qrot3(qconj(Wpar), down)
         below = T.ancestors()[r]
-    # 5. IK, limb by limb, on the frames that need it
+    # 5. IK, limb by limb, on the frames that need it (component major: rows stream)
     for i, (tc, kc, kt) in enumerate(chain_cols):
-        shift = lambda j: (WP(j) - (drop[:, None] * _UP if moved.any() and below[j] else 0.0))  # noqa: E731
-        a, b, c = shift(tc.a), shift(tc.b), shift(tc.c)
+        def at(j):  # (3, F) position after the drop
+            p = Pt[slot[j]]
+            if moved.any() and below[j]:
+                p = p.copy()
+                p[1] -= drop
+            return p
+        a, b, c = at(tc.a), at(tc.b), at(tc.c)
+        Dc = np.ascontiguousarray(D[:, i].T)
         tip_w = wsum[:, kt] if kt >= 0 else np.zeros(F)
-        todo = moved | (np.abs(D[:, i] - c).max(axis=-1) > 0.0) | (tip_w > 0.0)
+        todo = moved | (np.abs(Dc - c).max(axis=0) > 0.0) | (tip_w > 0.0)
         if not todo.any():
             continue
         ix = np.nonzero(todo)[0]
-        wa = WR(tc.a)
-        qa, qb = solve_two_bone(a[ix], b[ix], c[ix], D[ix, i], _bend_hint(wa[ix], a, b, c, wa))
+        wa, wb, wc = (Wt[slot[j]][:, ix] for j in (tc.a, tc.b, tc.c))
+        a_, b_, c_, D_ = a[:, ix], b[:, ix], c[:, ix], Dc[:, ix]
+        qa, qb = solve_two_bone_cm(a_, b_, c_, D_, _bend_hint(Wt[slot[tc.a]], a, b, c, wa))
         qc = None
         if kt >= 0:
-            tip = shift(tc.tip)[ix]
-            qc = _toe_turn(D[ix, i], tip + (D[ix, i] - c[ix]), WP(tc.tip)[ix] + corr[ix, kt], tip_w[ix])
-        wsel = np.stack([WR(tc.a)[ix], WR(tc.b)[ix], WR(tc.c)[ix]], axis=1)
-        lsel = lr[ix[:, None], [tc.a, tc.b, tc.c]]
-        la, lb, lc = apply_chain(lsel, wsel, (0, 1, 2), qa, qb, qc)
-        lr[ix, tc.a], lr[ix, tc.b], lr[ix, tc.c] = la, lb, lc
+            tip = at(tc.tip)[:, ix] + (D_ - c_)
+            want = Pt[slot[tc.tip]][:, ix] + corr[ix, kt].T
+            qc = _toe_turn(D_, tip, want, tip_w[ix])
+        ls = [np.ascontiguousarray(lr[ix, j].T) for j in (tc.a, tc.b, tc.c)]
+        la, lb, lc = apply_chain_cm(*ls, wa, wb, wc, qa, qb, qc)
+        lr[ix, tc.a], lr[ix, tc.b], lr[ix, tc.c] = la.T, lb.T, lc.T
     result.motion = Motion(T, out.fps, lr, rp, lp, out.name, out.local_scale)
     weights = np.zeros((F, len(t_pts)))
     for i, (tc, kc, kt) in enumerate(chain_cols):
@@ -312,36 +317,67 @@ def plant_contacts(out: Motion, source: Motion, bound: BoundMapping, *,
     return result
 
 
-_UP = np.array([0.0, 1.0, 0.0])
+def _prunable(S, source, chains, height):
+    """``(len(chains),)`` bool: chains none of whose points can come below
+    ``height`` in any frame of ``source`` (module doc of step 1); computed on
+    the joints the limbs hang from alone."""
+    out = np.zeros(len(chains), bool)
+    if not chains or (source.local_pos is not None and source.translated_joints().any()):
+        return out
+    att = np.array(sorted({ch.attach for ch in chains}), np.int64)
+    _, P, _, slot = chain_world(S, source.local_rot, source.root_pos, None, att)
+    low = P[slot[att], 1].min(axis=1)
+    lowest = dict(zip(att.tolist(), low.tolist()))
+    for i, ch in enumerate(chains):
+        out[i] = lowest[ch.attach] - max(ch.reach) > height
+    return out
 
 
 def _toe_turn(ankle, tip, want, w):
-    """World turns ``(n, 4)`` of a foot about the vertical through its ankle
-    ``(n, 3)`` (already on its desired position) that take the heading of its
-    tip ``(n, 3)`` (where the unturned foot carries it) onto ``want (n, 3)``
+    """World turns ``(4, n)`` of a foot about the vertical through its ankle
+    ``(3, n)`` (already on its desired position) that take the heading of its
+    tip ``(3, n)`` (where the unturned foot carries it) onto ``want (3, n)``
     (the tip's own blended plant, step 3, weight ``w (n,)``).  A turn about the
     vertical keeps the tip's height (so the floor holds) and the foot's pitch
     (the retarget's, continuous: a turn that also pitched the foot to reach the
     plant's distance would flip where the foot is level).  Where ``w`` is 0, or
     the ankle is not planted (then the ankle already carries the tip onto its
     plant), the turn is the identity or within rounding of it."""
-    v = tip - ankle
-    h = want - ankle
-    v[:, 1] = 0.0
-    h[:, 1] = 0.0
-    q = qbetween3(v, h)
-    q[w <= 0.0] = (1.0, 0.0, 0.0, 0.0)
-    return q
+    vx, vz = tip[0] - ankle[0], tip[2] - ankle[2]
+    hx, hz = want[0] - ankle[0], want[2] - ankle[2]
+    # yaw from v to h about +Y: sin ~ (v x h).y = vz hx - vx hz
+    half = 0.5 * np.arctan2(vz * hx - vx * hz, vx * hx + vz * hz)
+    half = np.where(w > 0.0, half, 0.0)
+    z = np.zeros_like(half)
+    return np.array([np.cos(half), z, np.sin(half), z])
 
 
-def _bend_hint(wa_sel, a, b, c, wa_all):
-    """Bend-plane normals ``(n, 3)`` for straight frames: the limb's mean
+def _bend_hint(wa_all, a, b, c, wa_sel):
+    """Bend-plane normals ``(3, n)`` for straight frames: the limb's mean
     normal in its hip joint's frame (over the frames it is bent), carried by
-    the hip's world rotation of each selected frame."""
-    n = cross3(c - a, b - a)
-    nn = np.sqrt(dot3(n, n))
+    the hip's world rotation of each selected frame ``wa_sel (4, n)``.
+    ``wa_all (4, F)``, ``a, b, c (3, F)``: every frame's."""
+    step = max(1, a.shape[1] // 256)  # a hint: a few hundred frames tell the limb's bend as well as all
+    a, b, c, wa_all = a[:, ::step], b[:, ::step], c[:, ::step], wa_all[:, ::step]
+    n = _cross(c - a, b - a)
+    nn = np.sqrt((n * n).sum(0))
     ok = nn > 1e-6 * max(float(nn.max()), 1e-300)
     if not ok.any():
         return None
-    local = qrot3(qconj(wa_all[ok]), n[ok] / nn[ok, None]).mean(axis=0)
-    return qrot3(wa_sel, np.broadcast_to(local, wa_sel.shape[:-1] + (3,)))
+    local = _rot(_conj(wa_all[:, ok]), n[:, ok] / nn[ok]).mean(axis=1)
+    return _rot(wa_sel, np.broadcast_to(local[:, None], (3, wa_sel.shape[1])))
+
+
+def _cross(u, v):
+    return np.array([u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]])
+
+
+def _conj(q):
+    return np.array([q[0], -q[1], -q[2], -q[3]])
+
+
+def _rot(q, v):
+    """Rotate ``v (3, n)`` by ``q (4, n)`` (component major, qrot's formula)."""
+    u = q[1:]
+    t = 2.0 * _cross(u, v)
+    return v + q[0] * t + _cross(u, t)
