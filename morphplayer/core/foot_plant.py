@@ -273,9 +273,10 @@ def plant_contacts(out: Motion, source: Motion, bound: BoundMapping, *,
             rp = rp.copy()
             rp[:, 1] -= drop
         else:  # the body root's translation, in its parent's frame
-            from .fk import fk
             lp = np.broadcast_to(T.offsets, (F, T.num_joints, 3)).copy() if lp is None else lp.copy()
-            Wpar = fk(T, out.local_rot, out.root_pos, out.local_pos)[0][:, T.parents[r]]
+            pr = int(T.parents[r])
+            Wq, _, _, sl = chain_world(T, out.local_rot, out.root_pos, out.local_pos, [pr])
+            Wpar = Wq[sl[pr]].T
             down = np.zeros((F, 3))
             down[:, 1] = -drop
             lp[:, r] += qrot3(qconj(Wpar), down)
