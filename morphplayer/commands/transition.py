@@ -36,6 +36,13 @@ into Y up, metres, so the morph blends true sizes (a dog in centimetres
 next to a man in CMU units); OUT.bvh is written in A's units and up axis.
 ``--align-pose``: the poses A and B align on (default: the map's, else rest).
 
+Foot contacts (:mod:`morphplayer.core.morph_contacts`), on by default: the
+morph's meta-skeleton clip has its feet planted over the frames A's feet are
+down (while the morph weight is under 1/2) and B's (from there on), so the
+blend through the window does not make them slide; ``--no-contacts`` writes
+the morph as blended (the player, which evaluates the morph live frame by
+frame, shows that).  The report is the same either way.
+
 Bad input -- files, a map that does not fit or makes the meta-skeleton
 ambiguous, a window longer than either clip or running past one's end,
 frames out of range -- is one line on stderr and exit status 2, with no
@@ -73,8 +80,20 @@ def register(sub):
                    help="crossfade both clips (default) or switch to B and decay the offset (inertialize)")
     p.add_argument("-o", "--output", required=True, metavar="OUT.bvh", help="output BVH file")
     p.add_argument("--quiet", action="store_true", help="no summary on stderr")
+    p.add_argument("--no-contacts", action="store_true",
+                   help="do not plant the morph's feet over A's and B's foot contacts (default: planted)")
     add_options(p, "A,B")
     p.set_defaults(func=run)
+
+
+def _plant(session, motion, report):
+    """The morph planted over A's and B's contacts (module doc)."""
+    import numpy as np
+
+    from ..core.morph_contacts import plant_morph
+    nan = lambda xs: np.array([np.nan if x is None else x for x in xs], np.float64)  # noqa: E731
+    return plant_morph(motion, session.meta, session.a.motion, session.b.motion, nan(report["a_time"]),
+                       nan(report["b_time"]), np.array(report["weights"], np.float64)).motion
 
 
 def run(args) -> int:
@@ -146,7 +165,10 @@ def run(args) -> int:
     except WindowError as e:
         raise InputError(paths[e.side], f"{e}; pick an earlier frame or a shorter --length") from None
     report = baked.report
-    text = format_bvh(into_file_frame(baked.motion, place_a))  # A's units and up axis
+    motion = baked.motion
+    if not args.no_contacts:
+        motion = _plant(session, motion, report)
+    text = format_bvh(into_file_frame(motion, place_a))  # A's units and up axis
     rep = format_report(report)
     wrote_report = False
     try:

@@ -54,7 +54,7 @@ from .motion import Motion
 from .quat import qconj, qrot3
 from .two_bone_ik import apply_chain_cm, solve_two_bone_cm
 
-__all__ = ["PlantResult", "plant_contacts", "plant_weights", "BLEND_SECONDS"]
+__all__ = ["PlantResult", "plant_contacts", "plant_chains", "plant_weights", "BLEND_SECONDS"]
 
 BLEND_SECONDS = 0.2  # ease in / out of a plant: long enough not to pop, short next to a step
 
@@ -218,6 +218,35 @@ def plant_contacts(out: Motion, source: Motion, bound: BoundMapping, *,
             chain_cols.append((tc, kc, kt))
     if not chain_cols:
         return result
+    return _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result)
+
+
+def plant_chains(out: Motion, chains, contacts, hip: float, floor: float, *,
+                 settings: ContactSettings | None = None, blend: float = BLEND_SECONDS) -> PlantResult:
+    """Plant ``out``'s limbs ``chains`` (:class:`.contacts.LimbChain` s of its
+    skeleton) over given ``contacts (F, E)`` of their effector points
+    (:func:`.contacts.effector_points` order): steps 3-5 of the module doc,
+    for a figure of hip height ``hip`` on a floor at ``floor``.  The result's
+    source fields are empty."""
+    F = out.num_frames
+    t_pts = effector_points(chains)
+    t_con = np.array(contacts, bool).reshape(F, len(t_pts))
+    cols, k = [], 0
+    for ch in chains:
+        cols.append((ch, k, k + 1 if ch.tip >= 0 else -1))
+        k += len(ch.points)
+    result = PlantResult(out, np.zeros(0, np.int64), np.zeros((F, 0), bool), t_pts, t_con,
+                         np.zeros((F, len(t_pts))), np.zeros(F), float("nan"), float(hip), float("nan"), float(floor))
+    cols = [c for c in cols if t_con[:, c[1]].any() or (c[2] >= 0 and t_con[:, c[2]].any())]
+    if not cols:
+        return result
+    return _plant(out, cols, t_pts, t_con, float(hip), float(floor), settings or ContactSettings(), blend, result)
+
+
+def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result):
+    """Steps 3-5 (module doc) for ``chain_cols``: ``(chain, column of c,
+    column of tip or -1)``; fills and returns ``result``."""
+    T, F = out.skeleton, out.num_frames
     # FK of the planted limbs only (and the floor check on every limb that gets contacts).
     joints = [j for tc, _, _ in chain_cols for j in (tc.a, tc.b, tc.c, tc.tip) if j >= 0]
     Wt, Pt, _, slot = chain_world(T, out.local_rot, out.root_pos, out.local_pos, joints)
