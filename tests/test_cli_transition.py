@@ -14,6 +14,9 @@ CMU_FOX = str(ROOT / "tests" / "data" / "map_cmu_fox.json")
 
 
 def run(capsys, *argv):
+    # These tests check the morph as blended (what the player shows); contacts: tests/core/test_morph_contacts.py.
+    if argv and argv[0] == "transition":
+        argv = argv + ("--no-contacts",)
     rc = main(list(argv))
     out, err = capsys.readouterr()
     return rc, err
