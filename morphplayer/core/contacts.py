@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .fk import motion_fk
+from .quat import qchain_step_cm
 from .motion import Motion
 from .skeleton import Skeleton
 
@@ -138,50 +139,40 @@ def effector_points(chains) -> np.ndarray:
 
 
 def chain_world(skel: Skeleton, local_rot, root_pos, local_pos, joints):
-    """World rotations ``(n, 4, F)`` and positions ``(n, 3, F)`` (component
-    major) of ``joints`` and their ancestors, the ``n`` joints listed in the
-    returned ``order (n,)`` (ascending: parents first); ``slot (J,)`` maps a
-    joint to its row (-1 if not computed).
+    """World rotations ``(4, n, F)`` and positions ``(3, n, F)`` (component
+    major, as :func:`.fk.fk` lays them out) of ``joints`` and their ancestors:
+    ``(W, P, order, slot)``, ``order (n,)`` the joints of the rows, ``slot
+    (J,)`` each joint's row (-1 if not computed).
 
     FK of the few joints contacts need (a limb's chain and the spine above
-    it), one depth level at a time over all frames at once: the same formulas
-    as :func:`.fk.fk`, so equal to it up to rounding.  Animated scale is not
-    read (the retarget's output has none)."""
+    it): the rows are sorted by depth, so each level is one contiguous run
+    and one :func:`.quat.qchain_step_cm` call, FK's own step, so the result
+    equals :func:`.fk.fk` to rounding.  Animated scale is not read (the
+    retarget's output has none)."""
     par = skel.parents
     need = np.zeros(skel.num_joints, bool)
     need[np.asarray(joints, np.int64)] = True
     need |= skel.ancestors()[:, need].any(axis=1)
-    order = np.nonzero(need)[0]
+    idx = np.nonzero(need)[0]
+    order = idx[np.lexsort((idx, skel.depth[idx]))]    # by depth, then index: the root first
     slot = np.full(skel.num_joints, -1, np.int64)
     slot[order] = np.arange(len(order))
     F = root_pos.shape[0]
-    L = np.ascontiguousarray(local_rot[:, order].transpose(1, 2, 0))   # (n, 4, F)
+    n = len(order)
+    L = np.asarray(local_rot).transpose(2, 1, 0)[:, order]   # (4, n, F): one gather
     if local_pos is None:
-        T = np.broadcast_to(skel.offsets[order][:, :, None], (len(order), 3, F))
+        T = np.broadcast_to(skel.offsets[order].T[:, :, None], (3, n, F))
     else:
-        T = np.ascontiguousarray(local_pos[:, order].transpose(1, 2, 0))
-    W = np.empty((len(order), 4, F))
-    P = np.empty((len(order), 3, F))
-    W[0], P[0] = L[0], root_pos.T          # order[0] is the root: every joint's ancestor
+        T = np.asarray(local_pos).transpose(2, 1, 0)[:, order]
+    W = np.empty((4, n, F))
+    P = np.empty((3, n, F))
+    W[:, 0], P[:, 0] = L[:, 0], np.asarray(root_pos).T
     depth = skel.depth[order]
-    for d in range(1, int(depth.max()) + 1 if len(order) > 1 else 1):
-        k = np.nonzero(depth == d)[0]       # rows of this depth: one pass for all of them
-        pk = slot[par[order[k]]]
-        aw, ax, ay, az = W[pk].transpose(1, 0, 2)
-        bw, bx, by, bz = L[k].transpose(1, 0, 2)
-        W[k, 0] = aw * bw - ax * bx - ay * by - az * bz
-        W[k, 1] = aw * bx + ax * bw + ay * bz - az * by
-        W[k, 2] = aw * by - ax * bz + ay * bw + az * bx
-        W[k, 3] = aw * bz + ax * by - ay * bx + az * bw
-        vx, vy, vz = T[k].transpose(1, 0, 2)
-        # v + 2w (u x v) + 2 u x (u x v), u = (ax, ay, az): qrot's formula
-        tx = 2.0 * (ay * vz - az * vy)
-        ty = 2.0 * (az * vx - ax * vz)
-        tz = 2.0 * (ax * vy - ay * vx)
-        Pp = P[pk]
-        P[k, 0] = Pp[:, 0] + vx + aw * tx + (ay * tz - az * ty)
-        P[k, 1] = Pp[:, 1] + vy + aw * ty + (az * tx - ax * tz)
-        P[k, 2] = Pp[:, 2] + vz + aw * tz + (ax * ty - ay * tx)
+    starts = np.searchsorted(depth, np.arange(1, int(depth[-1]) + 2))
+    for d in range(len(starts) - 1):
+        lo, hi = int(starts[d]), int(starts[d + 1])
+        if hi > lo:
+            qchain_step_cm(W, P, L, T, slot[par[order[lo:hi]]], slice(lo, hi))
     return W, P, order, slot
 
 

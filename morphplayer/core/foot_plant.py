@@ -196,7 +196,7 @@ def plant_contacts(out: Motion, source: Motion, bound: BoundMapping, *,
     s_con = np.zeros((F, len(s_pts)), bool)
     if live.any():
         _, Ps, _, slot_s = chain_world(S, source.local_rot, source.root_pos, source.local_pos, s_pts[live])
-        s_con[:, live] = detect_contacts(Ps[slot_s[s_pts[live]]].transpose(2, 0, 1), source.fps, s_floor, s_hip, st)
+        s_con[:, live] = detect_contacts(Ps[:, slot_s[s_pts[live]]].transpose(2, 1, 0), source.fps, s_floor, s_hip, st)
     if only is not None:
         s_con[:, ~np.isin(s_pts, np.asarray(list(only), np.int64))] = False
     result.source_contacts = s_con
@@ -252,7 +252,7 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result):
     Wt, Pt, _, slot = chain_world(T, out.local_rot, out.root_pos, out.local_pos, joints)
     cols = np.array([kk for _, kc, kt in chain_cols for kk in ((kc,) if kt < 0 else (kc, kt))])
     P = np.zeros((F, len(t_pts), 3))
-    P[:, cols] = Pt[slot[t_pts[cols]]].transpose(2, 0, 1)       # retargeted effector positions
+    P[:, cols] = Pt[:, slot[t_pts[cols]]].transpose(2, 1, 0)       # retargeted effector positions
     height = (P[:, cols, 1] - t_floor) / max(t_hip, 1e-12)
     keep = np.zeros(len(t_pts), bool)
     keep[cols] = np.maximum(np.percentile(height, 2.0, axis=0), 0.0) <= st.reach
@@ -281,7 +281,7 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result):
     # 4. pelvis: lowered where a planted limb cannot reach
     need = np.zeros(F)
     for i, (tc, kc, kt) in enumerate(chain_cols):
-        a, b, c = Pt[slot[tc.a]], Pt[slot[tc.b]], Pt[slot[tc.c]]
+        a, b, c = Pt[:, slot[tc.a]], Pt[:, slot[tc.b]], Pt[:, slot[tc.c]]
         Lmax = (np.sqrt(((b - a) ** 2).sum(0)) + np.sqrt(((c - b) ** 2).sum(0))) * (1.0 - 1e-9)
         d = D[:, i].T - a
         hd2 = d[0] ** 2 + d[2] ** 2
@@ -305,7 +305,7 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result):
             lp = np.broadcast_to(T.offsets, (F, T.num_joints, 3)).copy() if lp is None else lp.copy()
             pr = int(T.parents[r])
             Wq, _, _, sl = chain_world(T, out.local_rot, out.root_pos, out.local_pos, [pr])
-            Wpar = Wq[sl[pr]].T
+            Wpar = Wq[:, sl[pr]].T
             down = np.zeros((F, 3))
             down[:, 1] = -drop
             lp[:, r] += qrot3(qconj(Wpar), down)
@@ -313,7 +313,7 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result):
     # 5. IK, limb by limb, on the frames that need it (component major: rows stream)
     for i, (tc, kc, kt) in enumerate(chain_cols):
         def at(j):  # (3, F) position after the drop
-            p = Pt[slot[j]]
+            p = Pt[:, slot[j]]
             if moved.any() and below[j]:
                 p = p.copy()
                 p[1] -= drop
@@ -324,14 +324,14 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result):
         todo = moved | (np.abs(Dc - c).max(axis=0) > 0.0) | (tip_w > 0.0)
         if not todo.any():
             continue
-        ix = np.nonzero(todo)[0]
-        wa, wb, wc = (Wt[slot[j]][:, ix] for j in (tc.a, tc.b, tc.c))
+        ix = slice(None) if todo.all() else np.nonzero(todo)[0]  # a walk: every frame, no gathers
+        wa, wb, wc = (Wt[:, slot[j]][:, ix] for j in (tc.a, tc.b, tc.c))
         a_, b_, c_, D_ = a[:, ix], b[:, ix], c[:, ix], Dc[:, ix]
-        qa, qb = solve_two_bone_cm(a_, b_, c_, D_, _bend_hint(Wt[slot[tc.a]], a, b, c, wa))
+        qa, qb = solve_two_bone_cm(a_, b_, c_, D_, _bend_hint(Wt[:, slot[tc.a]], a, b, c, wa))
         qc = None
         if kt >= 0:
             tip = at(tc.tip)[:, ix] + (D_ - c_)
-            want = Pt[slot[tc.tip]][:, ix] + corr[ix, kt].T
+            want = Pt[:, slot[tc.tip]][:, ix] + corr[ix, kt].T
             qc = _toe_turn(D_, tip, want, tip_w[ix])
         ls = [np.ascontiguousarray(lr[ix, j].T) for j in (tc.a, tc.b, tc.c)]
         la, lb, lc = apply_chain_cm(*ls, wa, wb, wc, qa, qb, qc)
@@ -356,7 +356,7 @@ def _prunable(S, source, chains, height):
         return out
     att = np.array(sorted({ch.attach for ch in chains}), np.int64)
     _, P, _, slot = chain_world(S, source.local_rot, source.root_pos, None, att)
-    low = P[slot[att], 1].min(axis=1)
+    low = P[1, slot[att]].min(axis=1)
     lowest = dict(zip(att.tolist(), low.tolist()))
     for i, ch in enumerate(chains):
         out[i] = lowest[ch.attach] - max(ch.reach) > height

@@ -160,8 +160,9 @@ def test_chain_world_is_fk():
     pts = effector_points(chains)
     W, P, order, slot = chain_world(m.skeleton, m.local_rot, m.root_pos, m.local_pos, pts)
     wr, wp = motion_fk(m)
-    assert np.max(np.abs(P[slot[pts]].transpose(2, 0, 1) - wp[:, pts])) < 1e-12 * m.skeleton.size()
-    assert np.max(1.0 - np.abs(np.sum(W[slot[pts]].transpose(2, 0, 1) * wr[:, pts], axis=-1))) < 1e-12
+    assert np.max(np.abs(P[:, slot[pts]].transpose(2, 1, 0) - wp[:, pts])) < 1e-12 * m.skeleton.size()
+    assert np.max(1.0 - np.abs(np.sum(W[:, slot[pts]].transpose(2, 1, 0) * wr[:, pts], axis=-1))) < 1e-12
+    assert list(order[slot[pts]]) == list(pts)
 
 
 def test_plant_weights_are_one_on_contacts_and_ease_between():
