@@ -37,11 +37,14 @@ next to a man in CMU units); OUT.bvh is written in A's units and up axis.
 ``--align-pose``: the poses A and B align on (default: the map's, else rest).
 
 Foot contacts (:mod:`morphplayer.core.morph_contacts`), on by default: the
-morph's meta-skeleton clip has its feet planted over the frames A's feet are
-down (while the morph weight is under 1/2) and B's (from there on), so the
-blend through the window does not make them slide; ``--no-contacts`` writes
-the morph as blended (the player, which evaluates the morph live frame by
-frame, shows that).  The report is the same either way.
+morph's meta-skeleton clip has its feet planted, inside the window, over the
+frames A's feet are down (while the morph weight is under 1/2) and B's (from
+there on), so the blend does not make them slide; the plants fade in and out
+with the window (at its ends the blend is A or B itself), so frames outside it
+are A's and B's as they are; the player does the same (its *contacts*
+checkbox).
+``--no-contacts`` writes the morph as blended.  The report is the same
+either way.
 
 Bad input -- files, a map that does not fit or makes the meta-skeleton
 ambiguous, a window longer than either clip or running past one's end,
@@ -92,8 +95,12 @@ def _plant(session, motion, report):
 
     from ..core.morph_contacts import plant_morph
     nan = lambda xs: np.array([np.nan if x is None else x for x in xs], np.float64)  # noqa: E731
+    win = report["window"]
+    if win["start"] is None:
+        return motion
     return plant_morph(motion, session.meta, session.a.motion, session.b.motion, nan(report["a_time"]),
-                       nan(report["b_time"]), np.array(report["weights"], np.float64)).motion
+                       nan(report["b_time"]), np.array(report["weights"], np.float64),
+                       window=(win["start"], win["end"])).motion
 
 
 def run(args) -> int:

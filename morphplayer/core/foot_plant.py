@@ -222,12 +222,16 @@ def plant_contacts(out: Motion, source: Motion, bound: BoundMapping, *,
 
 
 def plant_chains(out: Motion, chains, contacts, hip: float, floor: float, *,
-                 settings: ContactSettings | None = None, blend: float = BLEND_SECONDS) -> PlantResult:
+                 settings: ContactSettings | None = None, blend: float = BLEND_SECONDS,
+                 strength=None) -> PlantResult:
     """Plant ``out``'s limbs ``chains`` (:class:`.contacts.LimbChain` s of its
     skeleton) over given ``contacts (F, E)`` of their effector points
     (:func:`.contacts.effector_points` order): steps 3-5 of the module doc,
     for a figure of hip height ``hip`` on a floor at ``floor``.  The result's
-    source fields are empty."""
+    source fields are empty.  ``strength (F,)`` in [0, 1], optional: scales
+    the plants' weights and the pelvis drop frame by frame (a morph fades its
+    plants in and out with its window); frames where it is 0 are left
+    exactly as they are."""
     F = out.num_frames
     t_pts = effector_points(chains)
     t_con = np.array(contacts, bool).reshape(F, len(t_pts))
@@ -240,10 +244,11 @@ def plant_chains(out: Motion, chains, contacts, hip: float, floor: float, *,
     cols = [c for c in cols if t_con[:, c[1]].any() or (c[2] >= 0 and t_con[:, c[2]].any())]
     if not cols:
         return result
-    return _plant(out, cols, t_pts, t_con, float(hip), float(floor), settings or ContactSettings(), blend, result)
+    return _plant(out, cols, t_pts, t_con, float(hip), float(floor), settings or ContactSettings(), blend, result,
+                  strength)
 
 
-def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result):
+def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, strength=None):
     """Steps 3-5 (module doc) for ``chain_cols``: ``(chain, column of c,
     column of tip or -1)``; fills and returns ``result``."""
     T, F = out.skeleton, out.num_frames
@@ -266,6 +271,10 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result):
     wsum = np.zeros((F, len(t_pts)))
     cols = np.array([kk for _, kc, kt in chain_cols for kk in ((kc,) if kt < 0 else (kc, kt))])
     corr[:, cols], wsum[:, cols] = _anchored(P[:, cols], t_con[:, cols], ramp)
+    if strength is not None:
+        k = np.clip(np.asarray(strength, np.float64).reshape(F), 0.0, 1.0)
+        corr *= k[:, None, None]
+        wsum *= k[:, None]
     nC = len(chain_cols)
     D = np.empty((F, nC, 3))
     W = np.zeros((F, nC))
@@ -277,7 +286,8 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result):
             D[:, i] += (1.0 - wsum[:, kc])[:, None] * corr[:, kt]
             W[:, i] = np.maximum(W[:, i], wsum[:, kt])
             lift = np.maximum(P[:, kc, 1] - P[:, kt, 1], 0.0)  # the tip stays above the floor too
-        D[:, i, 1] = np.maximum(D[:, i, 1], t_floor + lift)
+        floor_y = np.maximum(D[:, i, 1], t_floor + lift)
+        D[:, i, 1] = floor_y if strength is None else np.where(k > 0.0, floor_y, D[:, i, 1])
     # 4. pelvis: lowered where a planted limb cannot reach
     need = np.zeros(F)
     for i, (tc, kc, kt) in enumerate(chain_cols):
@@ -292,6 +302,8 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result):
         drop = maximum_filter1d(need, size=2 * ramp + 1, mode="nearest")
         drop = uniform_filter1d(drop, size=2 * (ramp // 2) + 1, mode="nearest")
         drop = np.maximum(drop, need)  # an average of running maxima is >= need already; rounding aside
+        if strength is not None:
+            drop *= k
     lr = out.local_rot.copy()
     rp, lp = out.root_pos, out.local_pos
     moved = drop > 0.0

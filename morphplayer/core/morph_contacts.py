@@ -8,7 +8,12 @@ of B (:func:`.contacts.limb_chains`) whose hip, knee and ankle all have a
 meta joint is a meta limb (a leg paired in the map is one meta limb fed by
 both); an output frame takes A's contacts (at the A time it shows) while the
 morph weight is under 1/2 and B's from there on, so a plant that spans the
-switch stays one plant.  The planting itself is :func:`.foot_plant.plant_chains`
+switch stays one plant.  Contacts are taken inside the morph window only
+(``window``): before it the clip is A's and after it B's, whose feet are
+their own.  There the blend is A itself at the window's start and B at its
+end, so the plants fade in over the window's first quarter and out over its
+last (a weight on the plants and the pelvis drop): no frame outside the
+window changes.  The planting itself is :func:`.foot_plant.plant_chains`
 (anchors, blend weights, pelvis drop, two-bone IK) on the meta clip, whose
 bone lengths change from frame to frame (the IK reads them per frame).
 
@@ -38,13 +43,15 @@ def _side_contacts(m: Motion, st: ContactSettings):
 
 
 def plant_morph(motion: Motion, meta, ma: Motion, mb: Motion, a_time, b_time, weights, *,
-                settings: ContactSettings | None = None) -> PlantResult:
+                window: tuple | None = None, settings: ContactSettings | None = None) -> PlantResult:
     """``motion`` (the morph on ``meta``'s skeleton, F frames) planted (module doc).
 
     meta: the :class:`~.meta_skeleton.MetaSkeleton` (``node_of(s)``: the meta
     joint of each joint of side ``s``); ma, mb: A's and B's clips as the morph
     plays them; a_time, b_time: ``(F,)`` the clip times shown at each frame
-    (NaN where a clip is not shown); weights: ``(F,)`` the morph weight."""
+    (NaN where a clip is not shown); weights: ``(F,)`` the morph weight;
+    window: ``(first, last)`` frames of the morph window: contacts only there,
+    faded in and out with it (module doc); None: every frame."""
     st = settings or ContactSettings()
     M = motion.skeleton
     F = motion.num_frames
@@ -72,7 +79,21 @@ def plant_morph(motion: Motion, meta, ma: Motion, mb: Motion, a_time, b_time, we
     if not chains:
         return plant_chains(motion, [], np.zeros((F, 0), bool), 1.0, 0.0, settings=st)
     use_a = (w < 0.5) & np.isfinite(a_time)
-    use = (use_a, ~use_a & np.isfinite(b_time))
+    use_b = ~use_a & np.isfinite(b_time)
+    strength = None
+    if window is not None:
+        f0, f1 = max(int(window[0]), 0), int(window[1])
+        inside = np.zeros(F, bool)
+        inside[f0:f1 + 1] = True
+        use_a &= inside
+        use_b &= inside
+        # The blend is A itself at the window's start and B at its end: no slide
+        # to undo there.  The plants fade in over the window's first quarter and
+        # out over its last, so no frame outside it changes.
+        u = (np.arange(F) - f0) / max(f1 - f0, 1)
+        x = np.clip(np.minimum(u, 1.0 - u) / 0.25, 0.0, 1.0)
+        strength = np.where(inside, x * x * (3.0 - 2.0 * x), 0.0)
+    use = (use_a, use_b)
     contacts = np.zeros((F, len(effector_points(chains))), bool)
     k = 0
     for ch, feed in zip(chains, cols):
@@ -88,4 +109,5 @@ def plant_morph(motion: Motion, meta, ma: Motion, mb: Motion, a_time, b_time, we
                     contacts[rows, k] |= ct[frame]
         k += len(ch.points)
     from .retarget import hip_height
-    return plant_chains(motion, chains, contacts, hip_height(motion), floor_height(motion), settings=st)
+    return plant_chains(motion, chains, contacts, hip_height(motion), floor_height(motion), settings=st,
+                        strength=strength)

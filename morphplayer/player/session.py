@@ -284,6 +284,8 @@ class Session(Clock):
         self._matches = None
         self._match_key = None
         self._periods = None
+        self.contacts = True         # plant the morph's feet through the window (:mod:`.contacts_track`)
+        self._contact_track = None
         self._set_map(mapping, fit=self.fit_map)
         self._set_plan()
 
@@ -428,7 +430,13 @@ class Session(Clock):
             else:
                 out = rig.evaluate1(ta, tb, 1.0)
         else:
-            out = rig.evaluate1(ta, tb, w)
+            track = self.contact_track() if self.contacts else None
+            if track is not None and track.applies(t):  # the planted morph: the readable path, corrected
+                lr, _, lp = rig.pose(np.array([ta]), np.array([tb]), np.array([w]))
+                track.apply(t, lr[0], lp[0])
+                out = rig.skin_pose(lr, lp, [w])
+            else:
+                out = rig.evaluate1(ta, tb, w)
         a_t = b_t = None
         if w < 1.0 and not (inert is not None and t > self.plan.start):  # A is not sampled after the switch
             a_t = self._clip_time(0, ta)
@@ -626,3 +634,26 @@ class Session(Clock):
         self.plan = TransitionPlan(ta0, tb0, st.length, st.curve, self._warp_periods())
         self.rig.realign(self.plan)
         self.inertial = Inertialization(self.rig, self.plan) if st.blend == "inertialize" else None
+        self._contact_track = None
+
+    # ------------------------------------------------------------ foot contacts
+    def set_contacts(self, on: bool) -> None:
+        """Plant the morph's feet through the window (on by default; as
+        ``transition`` writes it) or show the blend as it is."""
+        self.contacts = bool(on)
+
+    def contact_track(self):
+        """The :class:`~.contacts_track.ContactTrack` of the current settings
+        (built on first use after a change), or None where the crossfade has
+        nothing to plant or cannot be baked (inertialization draws its own
+        path, unplanted; a window past a clamped clip's end)."""
+        if self.inertial is not None:
+            return None
+        if self._contact_track is None:
+            from ..core.motion_match import WindowError
+            from .contacts_track import ContactTrack
+            try:
+                self._contact_track = ContactTrack(self)
+            except WindowError:
+                self._contact_track = False
+        return self._contact_track or None

@@ -17,6 +17,7 @@ WARN = (0.95, 0.75, 0.30, 1.0)
 OK = (0.45, 0.85, 0.45, 1.0)
 MUTED = (0.62, 0.64, 0.68, 1.0)
 WINDOW_COLOR = (0.95, 0.62, 0.20, 0.28)
+CONTACT_COLOR = (0.45, 0.85, 0.55, 0.85)  # planted foot contacts on the timeline
 WINDOW_BG = (0.135, 0.14, 0.15, 1.0)
 
 

@@ -1,7 +1,8 @@
 """Playback: play/pause, step, speed, loop, and the timeline.
 
 The timeline spans the session's duration; the transition window is drawn
-on it (a band, with the weight curve inside), and clicking or dragging on it
+on it (a band, with the weight curve inside; the foot contacts the morph
+plants as thin bars, one row per foot), and clicking or dragging on it
 seeks.  Keys: space play/pause, left/right step one frame, Home rewind.
 """
 from __future__ import annotations
@@ -108,6 +109,16 @@ class PlaybackPanel(Panel):
                 for q0, q1 in zip(pts[:-1], pts[1:]):
                     dl.add_line(q0, q1, col(style.A_COLOR), 1.5)
             dl.add_text(imgui.ImVec2(wx0 + 3, y0 + 2), col((1, 1, 1, 0.75)), "morph")
+        # Foot contacts the morph plants (a thin bar per planted foot and run).
+        track = s.contact_track() if getattr(s, "contacts", False) else None
+        if track is not None:
+            rows = max((r for *_, r in track.spans), default=0) + 1
+            bh = max(2.0, min(3.0 * app.scale, (h - 8) / max(rows, 1)))
+            for t0, t1, r in track.spans:
+                cx0, cx1 = x0 + min(max(t0 / d, 0.0), 1.0) * w, x0 + min(max(t1 / d, 0.0), 1.0) * w
+                cy = y0 + 2 + r * bh
+                dl.add_rect_filled(imgui.ImVec2(cx0, cy), imgui.ImVec2(max(cx1, cx0 + 1), cy + bh - 1),
+                                   col(style.CONTACT_COLOR))
         # Ticks every second (or coarser on long clips).
         step = 1.0 if d <= 20 else 5.0 if d <= 100 else 30.0
         k = 0

@@ -116,7 +116,14 @@ class TransitionPanel(Panel):
         if changed:
             app.set_transition(time_warp=tw)
         _tip("Warp B's time inside the window so the two gaits' cadences line up")
-        # the blend on the same row: the panel keeps its height (and its layout)
+        # foot contacts and the blend on the same row: the panel keeps its height
+        imgui.same_line()
+        changed, fc = imgui.checkbox("contacts", bool(getattr(s, "contacts", False)))
+        self.remember("contacts")
+        if changed:
+            app.guarded("contacts", s.set_contacts, fc)
+        _tip("Plant the feet through the window where A's (then B's) feet are down, so the morph does not "
+             "make them slide (as `transition` writes it); the timeline marks the contacts")
         imgui.same_line()
         blends = scene_io.blend_names()
         cur = blends.index(tr["blend"]) if tr.get("blend") in blends else 0
