@@ -109,5 +109,8 @@ def plant_morph(motion: Motion, meta, ma: Motion, mb: Motion, a_time, b_time, we
                     contacts[rows, k] |= ct[frame]
         k += len(ch.points)
     from .retarget import hip_height
-    return plant_chains(motion, chains, contacts, hip_height(motion), floor_height(motion), settings=st,
+    # Hip height and floor of the frames planted (the window's): a player that
+    # bakes the window alone plants it as the whole clip's export does.
+    part = motion if window is None else motion.slice(f0, f1 + 1)
+    return plant_chains(motion, chains, contacts, hip_height(part), floor_height(part), settings=st,
                         strength=strength)

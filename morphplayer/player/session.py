@@ -460,13 +460,51 @@ class Session(Clock):
             out, w = self._inertial_batch(times, ta, tb, w)
             a_used = times <= self.plan.start
         else:
-            out = self.rig.evaluate(ta, tb, w, out=None if out is None else out._out)
+            track = self.contact_track() if self.contacts else None
+            inside = np.zeros(times.shape, bool) if track is None else (times > track.t0) & (times < track.t1)
+            if inside.any():
+                res = self._planted_batch(times, ta, tb, w, track, inside)
+                if out is not None:  # an earlier batch's arrays: overwritten, as the crowd path does
+                    o = out._out
+                    for dst, src in ((o.world, res.world), (o.length, res.length), *zip(o.skin, res.skin),
+                                     *zip(o.sigma, res.sigma)):
+                        dst[...] = src
+                    res = o
+                out = res
+            else:
+                out = self.rig.evaluate(ta, tb, w, out=None if out is None else out._out)
             a_used = w < 1.0
         sa, sb = self.rig.sample_times(ta, tb)
         a_t = np.where(a_used, sa, np.nan)
         b_t = np.where(w > 0.0, sb, np.nan)
         chars = (CharacterFrame(out.skin[0], out.sigma[0], 1.0 - w), CharacterFrame(out.skin[1], out.sigma[1], w))
         return FrameBatch(times, w, a_t, b_t, chars, out)
+
+    def _planted_batch(self, times, ta, tb, w, track, inside):
+        """:meth:`evaluate_batch` with foot contacts: the times inside the
+        planted window by the readable path with the track's corrections
+        (as :meth:`evaluate`), the others by the crossfade's own evaluation."""
+        from ..core.morph import RigOutput
+        rig = self.rig
+        i, o = np.nonzero(inside)[0], np.nonzero(~inside)[0]
+        lr, _, lp = rig.pose(ta[i], tb[i], w[i])
+        track.apply(times[i], lr, lp)
+        parts = [(i, rig.skin_pose(lr, lp, w[i]))]
+        if o.size:
+            parts.append((o, rig.evaluate(ta[o], tb[o], w[o])))
+        if len(parts) == 1:
+            return parts[0][1]
+        N = times.shape[0]
+
+        def merge(get):
+            first = np.asarray(get(parts[0][1]))
+            res = np.empty((N,) + first.shape[1:], np.float64)
+            for idx, r in parts:
+                res[idx] = get(r)
+            return res
+        return RigOutput(merge(lambda r: r.world), merge(lambda r: r.length),
+                         [merge(lambda r: r.skin[k]) for k in (0, 1)],
+                         [merge(lambda r: r.sigma[k]) for k in (0, 1)])
 
     def _inertial_batch(self, times, ta, tb, w):
         """:meth:`evaluate_batch` under inertialization: the times inside the
@@ -644,16 +682,11 @@ class Session(Clock):
 
     def contact_track(self):
         """The :class:`~.contacts_track.ContactTrack` of the current settings
-        (built on first use after a change), or None where the crossfade has
-        nothing to plant or cannot be baked (inertialization draws its own
-        path, unplanted; a window past a clamped clip's end)."""
+        (built on first use after a change), or None where there is nothing
+        to plant (inertialization draws its own path, unplanted)."""
         if self.inertial is not None:
             return None
         if self._contact_track is None:
-            from ..core.motion_match import WindowError
             from .contacts_track import ContactTrack
-            try:
-                self._contact_track = ContactTrack(self)
-            except WindowError:
-                self._contact_track = False
-        return self._contact_track or None
+            self._contact_track = ContactTrack(self)
+        return self._contact_track if self._contact_track.t0 is not None else None
