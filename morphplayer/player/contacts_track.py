@@ -91,3 +91,35 @@ class ContactTrack:
         if len(self.tjoints):
             uu = np.asarray(u)[..., None, None]
             lp[..., self.tjoints, :] += (1.0 - uu) * self.shift[i0] + uu * self.shift[i1]
+
+    def batch(self, rig, times, ta, tb, w, inside, out=None):
+        """:meth:`Session.evaluate_batch` with contacts: the times ``inside``
+        the planted span by the readable path with the corrections (as
+        :meth:`Session.evaluate` draws one), the others by the crossfade's own
+        evaluation; a :class:`~morphplayer.core.morph.RigOutput`, written into
+        ``out`` (an earlier batch's) where given, as the crowd path does."""
+        from ..core.morph import RigOutput
+        i, o = np.nonzero(inside)[0], np.nonzero(~inside)[0]
+        lr, _, lp = rig.pose(ta[i], tb[i], w[i])
+        self.apply(times[i], lr, lp)
+        parts = [(i, rig.skin_pose(lr, lp, w[i]))]
+        if o.size:
+            parts.append((o, rig.evaluate(ta[o], tb[o], w[o])))
+        N = times.shape[0]
+
+        def merge(get, dst=None):
+            first = np.asarray(get(parts[0][1]))
+            res = np.empty((N,) + first.shape[1:], np.float64) if dst is None else dst
+            for idx, r in parts:
+                res[idx] = get(r)
+            return res
+        if out is None:
+            return RigOutput(merge(lambda r: r.world), merge(lambda r: r.length),
+                             [merge(lambda r, k=k: r.skin[k]) for k in (0, 1)],
+                             [merge(lambda r, k=k: r.sigma[k]) for k in (0, 1)])
+        merge(lambda r: r.world, out.world)
+        merge(lambda r: r.length, out.length)
+        for k in (0, 1):
+            merge(lambda r, k=k: r.skin[k], out.skin[k])
+            merge(lambda r, k=k: r.sigma[k], out.sigma[k])
+        return out

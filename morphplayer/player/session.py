@@ -17,7 +17,7 @@ A :class:`Session` is what the viewer and the renderer talk to.  It holds
 
 The UI changes things only through intent methods -- :meth:`set_transition`,
 :meth:`set_twist`, :meth:`set_map`, :meth:`set_align_pose`,
-:meth:`set_placement`, :meth:`play`, :meth:`pause`,
+:meth:`set_placement`, :meth:`set_contacts`, :meth:`play`, :meth:`pause`,
 :meth:`seek`, :meth:`step`, :meth:`set_speed`, :meth:`set_loop`,
 :meth:`advance` -- and draws what :meth:`evaluate` returns.  A change rebuilds
 only what depends on it (a map: everything; a twist: alignment onwards, the
@@ -26,6 +26,11 @@ frame matching only when ``at`` is ``"auto"`` and the length changed), so any
 setting may change between two frames.  Nothing is baked: every
 :meth:`evaluate` samples both clips, retargets, blends, runs FK and makes
 the skinning matrices.
+
+Foot contacts (on by default, :meth:`set_contacts`): inside the window the
+morph's feet are planted as ``transition`` writes them, by corrections a
+:class:`~.contacts_track.ContactTrack` bakes once per setting and lays over
+the live pose; outside it the evaluation is untouched.
 
 Timeline (seconds): A plays from its time 0; the window opens at A's time
 ``a_start`` (B at ``b_start``) and lasts ``length``; B plays on after it --
@@ -462,15 +467,8 @@ class Session(Clock):
         else:
             track = self.contact_track() if self.contacts else None
             inside = np.zeros(times.shape, bool) if track is None else (times > track.t0) & (times < track.t1)
-            if inside.any():
-                res = self._planted_batch(times, ta, tb, w, track, inside)
-                if out is not None:  # an earlier batch's arrays: overwritten, as the crowd path does
-                    o = out._out
-                    for dst, src in ((o.world, res.world), (o.length, res.length), *zip(o.skin, res.skin),
-                                     *zip(o.sigma, res.sigma)):
-                        dst[...] = src
-                    res = o
-                out = res
+            if inside.any():  # foot contacts: those times by the planted path (.contacts_track)
+                out = track.batch(self.rig, times, ta, tb, w, inside, None if out is None else out._out)
             else:
                 out = self.rig.evaluate(ta, tb, w, out=None if out is None else out._out)
             a_used = w < 1.0
@@ -479,32 +477,6 @@ class Session(Clock):
         b_t = np.where(w > 0.0, sb, np.nan)
         chars = (CharacterFrame(out.skin[0], out.sigma[0], 1.0 - w), CharacterFrame(out.skin[1], out.sigma[1], w))
         return FrameBatch(times, w, a_t, b_t, chars, out)
-
-    def _planted_batch(self, times, ta, tb, w, track, inside):
-        """:meth:`evaluate_batch` with foot contacts: the times inside the
-        planted window by the readable path with the track's corrections
-        (as :meth:`evaluate`), the others by the crossfade's own evaluation."""
-        from ..core.morph import RigOutput
-        rig = self.rig
-        i, o = np.nonzero(inside)[0], np.nonzero(~inside)[0]
-        lr, _, lp = rig.pose(ta[i], tb[i], w[i])
-        track.apply(times[i], lr, lp)
-        parts = [(i, rig.skin_pose(lr, lp, w[i]))]
-        if o.size:
-            parts.append((o, rig.evaluate(ta[o], tb[o], w[o])))
-        if len(parts) == 1:
-            return parts[0][1]
-        N = times.shape[0]
-
-        def merge(get):
-            first = np.asarray(get(parts[0][1]))
-            res = np.empty((N,) + first.shape[1:], np.float64)
-            for idx, r in parts:
-                res[idx] = get(r)
-            return res
-        return RigOutput(merge(lambda r: r.world), merge(lambda r: r.length),
-                         [merge(lambda r: r.skin[k]) for k in (0, 1)],
-                         [merge(lambda r: r.sigma[k]) for k in (0, 1)])
 
     def _inertial_batch(self, times, ta, tb, w):
         """:meth:`evaluate_batch` under inertialization: the times inside the
