@@ -26,6 +26,7 @@ SCRIPTS = [
     ["bench_units.py"],
     ["bench_fk_scale.py"],
     ["bench_blends.py"],
+    ["bench_contacts.py"],
 ]
 
 
