@@ -15,9 +15,10 @@ hands on the floor) held still over the frames its source's are:
    floor in the retargeted clip (clearance above ``reach`` hip heights, as in
    the detection) is not planted: a man's hands driven by a dog's paws swing
    in the air, they are not pinned there.
-3. **Where**: each contact run gets one anchor, the mean of the target
-   effector's retargeted positions over the run (the source's plant carried
-   over by the retarget's scaled transfer, its drift averaged out).  The
+3. **Where**: each contact run gets one horizontal anchor, the mean of the
+   target effector's retargeted positions over the run (the source's plant
+   carried over by the retarget's scaled transfer, its drift averaged out);
+   heights stay the retarget's (a heel rising keeps rising).  The
    desired position blends from the retargeted one to the anchor with weights
    that are 1 over the run and ease (smoothstep) to 0 over ``blend`` seconds
    either side (never past the neighbouring run: then the two anchors share
@@ -25,14 +26,16 @@ hands on the floor) held still over the frames its source's are:
    next without a pop).  A limb with a tip holds its ankle by the ankle's
    contact first, and by its tip's where only the tip is down (heel off: the
    ankle goes where the planted tip puts it, the foot keeping its
-   orientation).  No effector goes below the floor: the ankle's desired height
-   is at least the floor plus its height above its tip.
+   orientation); where both are down the foot also turns about the vertical
+   through the ankle to point its tip at the tip's anchor (a yaw only: the
+   foot's pitch stays the retarget's).  No effector goes below the floor: the
+   ankle's desired height is at least the floor plus its height above its tip.
 4. **Pelvis**: where a planted limb cannot reach its anchor, the body root is
    lowered just enough (per frame, then a running maximum and a moving
    average over the blend window, which keeps it at least the need, smooth).
 5. **IK** (:mod:`.two_bone_ik`): hip and knee turn to put the ankle on its
    desired position, the knee in its own plane, the ankle keeping its world
-   rotation; bone lengths are untouched.  Frames and limbs that need nothing
+   rotation (but for the yaw of step 3); bone lengths are untouched.  Frames and limbs that need nothing
    keep their rotations bit for bit.
 
 Floors: the source's is :func:`.contacts.floor_height` of the source, the
