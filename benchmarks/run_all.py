@@ -27,6 +27,7 @@ SCRIPTS = [
     ["bench_fk_scale.py"],
     ["bench_blends.py"],
     ["bench_batch.py"],
+    ["bench_contacts.py"],
 ]
 
 

@@ -55,7 +55,7 @@ def test_limited_output_stays_inside_the_targets_own_limits(tmp_path, capsys, ta
     mp = MAPS / "map_cmu_fox.json" if "Fox" in target else suggested(tmp_path, src_p, tgt_p)
     lim, free = tmp_path / "lim.glb", tmp_path / "free.glb"
     rc, _, err = cli(capsys, "retarget", src_p, "--onto", tgt_p, "--map", mp, "-o", lim, "--name", "L",
-                     "--limits", "all")
+                     "--limits", "all", "--no-contacts")  # the limits step alone
     assert rc == 0, err
     rc, _, err_free = cli(capsys, "retarget", src_p, "--onto", tgt_p, "--map", mp, "-o", free, "--name", "L",
                           *pure_flags())
@@ -91,7 +91,7 @@ def test_bvh_target_limits_from_its_clip_and_pure_transfer_flags(tmp_path, capsy
     src_p, tgt_p = data_file("bvh/02_01.bvh"), data_file("corpus/files/cmu_dazfriendly_03_03.bvh")
     mp = suggested(tmp_path, src_p, tgt_p)
     lim, free = tmp_path / "lim.bvh", tmp_path / "free.bvh"
-    assert cli(capsys, "retarget", src_p, "--onto", tgt_p, "--map", mp, "-o", lim)[0] == 0
+    assert cli(capsys, "retarget", src_p, "--onto", tgt_p, "--map", mp, "-o", lim, "--no-contacts")[0] == 0
     assert cli(capsys, "retarget", src_p, "--onto", tgt_p, "--map", mp, "-o", free, *pure_flags())[0] == 0
     src = read_bvh(src_p)
     pure = read_bvh(free)
@@ -123,7 +123,7 @@ def test_map_limits_hold_a_joint_to_its_cone(tmp_path, capsys):
     mp = tmp_path / "m.json"
     mp.write_text(text)
     out = tmp_path / "o.bvh"
-    rc, _, err = cli(capsys, "retarget", src_p, "--onto", tgt_p, "--map", mp, "-o", out)
+    rc, _, err = cli(capsys, "retarget", src_p, "--onto", tgt_p, "--map", mp, "-o", out, "--no-contacts")
     assert rc == 0, err
     from morphplayer.core.joint_limits_derive import limits_from_spec
     m = read_bvh(out)

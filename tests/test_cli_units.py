@@ -222,7 +222,7 @@ def test_retarget_with_an_align_pose_writes_the_real_rest(tmp_path, capsys):
     mp = suggested_map(tmp_path, src_p, tgt_p)
     out = tmp_path / "o.bvh"
     rc, _, err = cli(capsys, "retarget", src_p, "--onto", tgt_p, "--map", mp, "-o", out, "--align-pose", "rest,auto",
-                     "--no-limits")  # the pure transfer: the invariant holds
+                     "--no-limits", "--no-contacts")  # the pure transfer: the invariant holds
     assert rc == 0 and "target pybvh_xsens_style_test2.bvh aligns on frame" in err, err
     got, tgt = read_bvh(out), read_bvh(tgt_p)
     assert np.abs(got.skeleton.offsets[1:] - tgt.skeleton.offsets[1:]).max() <= 5.0001e-7

@@ -25,6 +25,14 @@ and the map's ``limits`` entry (:mod:`morphplayer.io.map_limits`).
 A rotation past its range approaches range + margin smoothly; the joints that
 went past are listed on stderr (name, frames, how far past).  ``--no-limits``
 gives the paper's pure transfer.
+Foot contacts (:mod:`morphplayer.core.foot_plant`), on by default: after the
+transfer (and after joint limits, where those apply), the target's feet, toes,
+paws and floor-touching hands are planted over the frames its source's are,
+in the canonical frame, before the output goes back to TARGET's units.
+``--no-contacts`` turns it off (the pure transfer, as before contacts
+existed); ``--contact-joints A,B``: only those source joints are contacts
+(each must be a joint of MOTION's skeleton and one of its effectors; else
+one line, exit 2).
 """
 from __future__ import annotations
 
@@ -57,6 +65,11 @@ def register(sub):
     p.add_argument("--no-limits", action="store_true",
                    help="no joint limits: the pure transfer (default: limits derived from TARGET's own clips "
                         "and the map's \"limits\", applied softly)")
+    p.add_argument("--no-contacts", action="store_true",
+                   help="do not plant the target's feet over the source's foot contacts (default: planted)")
+    p.add_argument("--contact-joints", metavar="J[,J]",
+                   help="source joints used as contacts (default: every foot, toe, paw and hand the body "
+                        "reading finds)")
     add_options(p, "MOTION,TARGET")
     p.set_defaults(func=run)
 
@@ -64,6 +77,43 @@ def register(sub):
 def _progress(args, msg):
     if not args.quiet:
         print(f"morphplayer: {msg}", file=sys.stderr, flush=True)
+
+
+def contact_joints(spec, skel, where):
+    """``--contact-joints A,B`` -> source joint indices; a name not in ``skel``
+    is an InputError naming ``where`` (the motion file)."""
+    from ..errors import InputError
+    names = [n.strip() for n in str(spec).split(",") if n.strip()]
+    if not names:
+        raise InputError(where, "--contact-joints: no joint named")
+    out = []
+    for n in names:
+        if n not in skel.index:
+            try:
+                skel.joint(n)
+            except KeyError as e:
+                raise InputError(where, f"--contact-joints: {e.args[0]} in the skeleton") from None
+        out.append(skel.index[n])
+    return out
+
+
+def _contact_only(args, src):
+    """``--contact-joints`` as source joint indices (None: every effector);
+    each must be a joint of MOTION and one of its effectors, else one line."""
+    from ..core.contacts import effector_points, limb_chains
+    from ..errors import InputError
+    from ..io.load import split_spec
+    if args.contact_joints is None:
+        return None
+    where = split_spec(args.motion)[0]
+    only = contact_joints(args.contact_joints, src.skeleton, where)
+    pts = set(effector_points(limb_chains(src.skeleton, src)[0]).tolist())
+    bad = [src.skeleton.names[j] for j in only if j not in pts]
+    if bad:
+        raise InputError(where, f"--contact-joints: {bad[0]!r} is not a foot, toe, paw or hand of the "
+                                f"skeleton (its effectors: "
+                                f"{', '.join(src.skeleton.names[j] for j in sorted(pts)) or 'none'})")
+    return only
 
 
 def run(args) -> int:
@@ -94,8 +144,10 @@ def run(args) -> int:
     mapping = read_mapfile(args.map)
     limits = None if args.no_limits else target_limits_for(args.map, tgt, asset, tgt_place, args.limits)
     t0 = time.perf_counter()
+    only = None if args.no_contacts else _contact_only(args, src)
     done = retarget_loaded(src, tgt, tgt_place, mapping, aligns, (args.motion, args.onto),
-                           say=lambda msg: _progress(args, msg), map_name=args.map, limits=limits)
+                           say=lambda msg: _progress(args, msg), map_name=args.map, limits=limits,
+                           contacts=not args.no_contacts, contact_only=only)
     motion, r, F, report = done.motion, done.retargeter, src.num_frames, done.limits_report
     notes += done.notes
     tgt_skel = motion.skeleton

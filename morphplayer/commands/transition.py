@@ -40,6 +40,15 @@ Joint limits (:mod:`morphplayer.core.morph_limits`): inside the window each
 meta joint is held softly to what the two figures do in their own clips
 (plus a margin), as the player does; frames outside the window are the clips
 themselves.  ``--no-limits`` gives the paper's pure blend.
+Foot contacts (:mod:`morphplayer.core.morph_contacts`), on by default: the
+morph's meta-skeleton clip has its feet planted, inside the window, over the
+frames A's feet are down (while the morph weight is under 1/2) and B's (from
+there on), so the blend does not make them slide; the plants fade in and out
+with the window (at its ends the blend is A or B itself), so frames outside it
+are A's and B's as they are; the player does the same (its *contacts*
+checkbox).
+``--no-contacts`` writes the morph as blended.  The report is the same
+either way.
 
 Bad input -- files, a map that does not fit or makes the meta-skeleton
 ambiguous, a window longer than either clip or running past one's end,
@@ -81,8 +90,24 @@ def register(sub):
     p.add_argument("--no-limits", action="store_true",
                    help="no joint limits in the window: the paper's pure blend (default: limits derived from "
                         "both clips, applied softly)")
+    p.add_argument("--no-contacts", action="store_true",
+                   help="do not plant the morph's feet over A's and B's foot contacts (default: planted)")
     add_options(p, "A,B")
     p.set_defaults(func=run)
+
+
+def _plant(session, motion, report):
+    """The morph planted over A's and B's contacts (module doc)."""
+    import numpy as np
+
+    from ..core.morph_contacts import plant_morph
+    nan = lambda xs: np.array([np.nan if x is None else x for x in xs], np.float64)  # noqa: E731
+    win = report["window"]
+    if win["start"] is None:
+        return motion
+    return plant_morph(motion, session.meta, session.a.motion, session.b.motion, nan(report["a_time"]),
+                       nan(report["b_time"]), np.array(report["weights"], np.float64),
+                       window=(win["start"], win["end"])).motion
 
 
 def run(args) -> int:
@@ -157,7 +182,10 @@ def run(args) -> int:
         raise InputError(paths[e.side], f"{e}; pick an earlier frame or a shorter --length") from None
     report = baked.report
     held = list(baked.held)
-    text = format_bvh(into_file_frame(baked.motion, place_a))  # A's units and up axis
+    motion = baked.motion
+    if not args.no_contacts:
+        motion = _plant(session, motion, report)
+    text = format_bvh(into_file_frame(motion, place_a))  # A's units and up axis
     rep = format_report(report)
     wrote_report = False
     try:

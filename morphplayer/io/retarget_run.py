@@ -8,8 +8,9 @@ Steps (inputs in the canonical frame, Y up, metres, from
 order binds (:func:`~morphplayer.core.correspondence.bind_either_way`), the
 alignment poses (the caller's, else the map's, else the rest poses), the
 transfer (:func:`~morphplayer.core.retarget.build_retargeter`, chunked with
-progress on long clips), then the post-transfer steps on the output: joint
-limits (:mod:`morphplayer.core.joint_limits`).  Bad input raises
+progress on long clips), then the post-transfer steps on the output, in
+order: joint limits (:mod:`morphplayer.core.joint_limits`), foot contacts
+(:mod:`morphplayer.core.foot_plant`).  Bad input raises
 :class:`~morphplayer.errors.InputError` naming the file.
 """
 from __future__ import annotations
@@ -35,7 +36,7 @@ class Retargeted:
 
 
 def retarget_loaded(src, tgt, tgt_place, mapping, aligns, specs, say=None, map_name=None,
-                    limits=None) -> Retargeted:
+                    limits=None, contacts: bool = True, contact_only=None) -> Retargeted:
     """Retarget loaded motion ``src`` onto loaded ``tgt`` (both Y up, metres,
     from :func:`~morphplayer.io.load.load_placed`; ``tgt_place`` its placement)
     through ``mapping`` (a :class:`~morphplayer.core.correspondence.Mapping`,
@@ -43,7 +44,10 @@ def retarget_loaded(src, tgt, tgt_place, mapping, aligns, specs, say=None, map_n
     the map's, else rest); ``specs``: the two input specs, for messages;
     ``say(msg)``: progress; ``limits``: the target's joint limits
     (:func:`target_limits_for`) applied after the transfer, or None for the
-    pure transfer.  Bad input raises InputError naming the file."""
+    pure transfer; ``contacts``: plant the target's effectors over the
+    source's foot contacts (:func:`~morphplayer.core.foot_plant.plant_contacts`;
+    ``contact_only``: the source joints to use, default every effector).
+    Bad input raises InputError naming the file."""
     import numpy as np
 
     from ..core.correspondence import bind_either_way, bind_mapping
@@ -97,10 +101,30 @@ def retarget_loaded(src, tgt, tgt_place, mapping, aligns, specs, say=None, map_n
     if limits is not None:  # transfer -> limits (-> contacts): steps on the output
         lr, report = limits.apply(tgt.skeleton, lr)
     canonical = Motion(tgt.skeleton, src.fps, lr, rp, lp, src.name)
+    if contacts:
+        canonical, note = _plant(canonical, src, bound, r, contact_only)
+        if note:
+            notes.append(note)
     # Back into TARGET's own frame and skeleton: its units, axes, offsets, rest
     # pose (``tgt_place`` None: the caller draws the canonical motion).
     out = canonical if tgt_place is None else from_canonical(canonical, tgt_place)
     return Retargeted(out, canonical, r, notes, report)
+
+
+def _plant(motion, src, bound, r, only):
+    """The contacts step (module doc): ``(motion, note or None)``."""
+    import numpy as np
+
+    from ..core.foot_plant import plant_contacts
+    res = plant_contacts(motion, src, bound, hips=(r.h_source, r.h_target), floor=r.ground, only=only)
+    planted = res.target_contacts.any(axis=0)
+    if not planted.any():
+        return res.motion, None
+    frames = float(res.target_contacts.any(axis=1).mean())
+    n = int(planted.sum())
+    return res.motion, (f"{n} effector{'s' if n != 1 else ''} planted over {100 * frames:.0f}% of frames"
+                        + (f", pelvis lowered up to {np.max(res.drop) / max(res.target_hip, 1e-12):.1%} "
+                           f"of its height" if res.drop.any() else ""))
 
 
 def target_limits_for(map_path, tgt, asset, place, scope: str = "hinges"):

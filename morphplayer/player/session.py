@@ -17,7 +17,7 @@ A :class:`Session` is what the viewer and the renderer talk to.  It holds
 
 The UI changes things only through intent methods -- :meth:`set_transition`,
 :meth:`set_twist`, :meth:`set_map`, :meth:`set_align_pose`,
-:meth:`set_placement`, :meth:`play`, :meth:`pause`,
+:meth:`set_placement`, :meth:`set_contacts`, :meth:`play`, :meth:`pause`,
 :meth:`seek`, :meth:`step`, :meth:`set_speed`, :meth:`set_loop`,
 :meth:`advance` -- and draws what :meth:`evaluate` returns.  A change rebuilds
 only what depends on it (a map: everything; a twist: alignment onwards, the
@@ -26,6 +26,11 @@ frame matching only when ``at`` is ``"auto"`` and the length changed), so any
 setting may change between two frames.  Nothing is baked: every
 :meth:`evaluate` samples both clips, retargets, blends, runs FK and makes
 the skinning matrices.
+
+Foot contacts (on by default, :meth:`set_contacts`): inside the window the
+morph's feet are planted as ``transition`` writes them, by corrections a
+:class:`~.contacts_track.ContactTrack` bakes once per setting and lays over
+the live pose; outside it the evaluation is untouched.
 
 Timeline (seconds): A plays from its time 0; the window opens at A's time
 ``a_start`` (B at ``b_start``) and lasts ``length``; B plays on after it --
@@ -288,6 +293,8 @@ class Session(Clock):
         self._periods = None
         self.limits_on = True  # joint limits in the window (:mod:`morphplayer.core.morph_limits`)
         self._limits_key, self._limits = None, None
+        self.contacts = True         # plant the morph's feet through the window (:mod:`.contacts_track`)
+        self._contact_track = None
         self._set_map(mapping, fit=self.fit_map)
         self._set_plan()
 
@@ -306,6 +313,7 @@ class Session(Clock):
     def set_limits(self, on: bool) -> None:
         """Joint limits on or off (on by default where the clips give them)."""
         self.limits_on = bool(on)
+        self._contact_track = None   # its plants were baked over the limited (or pure) window
 
     @property
     def characters(self) -> tuple:
@@ -451,10 +459,16 @@ class Session(Clock):
                 out = rig.evaluate1(ta, tb, 1.0)
         else:
             out = None
-            if 0.0 < w < 1.0 and self._window_needs_limits():
-                lr, _, lp = rig.pose(ta, tb, w)
-                lr, limited = self._limit(lr)
-                if limited is not None:  # else the fast path's own numbers
+            track = self.contact_track() if self.contacts else None
+            planted = track is not None and track.applies(t)
+            if planted or (0.0 < w < 1.0 and self._window_needs_limits()):
+                # the readable path: transfer -> limits -> contacts (.contacts_track)
+                lr, _, lp = rig.pose(np.array([ta]), np.array([tb]), np.array([w]))
+                if 0.0 < w < 1.0 and self._window_needs_limits():
+                    lr, limited = self._limit(lr)
+                if planted:
+                    track.apply(t, lr[0], lp[0])
+                if limited is not None or planted:  # else the fast path's own numbers
                     out = rig.skin_pose(lr, lp, [w])
             if out is None:
                 out = rig.evaluate1(ta, tb, w)
@@ -519,10 +533,20 @@ class Session(Clock):
             out, w = self._inertial_batch(times, ta, tb, w)
             a_used = times <= self.plan.start
         else:
-            out = self.rig.evaluate(ta, tb, w, out=None if out is None else out._out)
+            track = self.contact_track() if self.contacts else None
+            inside = np.zeros(times.shape, bool) if track is None else (times > track.t0) & (times < track.t1)
+            limits = times.shape[0] <= self.rig.SMALL and self._window_needs_limits()  # a crowd: unlimited
+            if inside.any():  # foot contacts: those times by the planted path (.contacts_track)
+                limit = None
+                if limits:
+                    from ..core.morph_limits import limit_poses
+                    limit = lambda lr: limit_poses(self.joint_limits, self.meta.skeleton, lr)[0]  # noqa: E731
+                out = track.batch(self.rig, times, ta, tb, w, inside, None if out is None else out._out, limit)
+            else:
+                out = self.rig.evaluate(ta, tb, w, out=None if out is None else out._out)
             a_used = w < 1.0
-            if times.shape[0] <= self.rig.SMALL and self._window_needs_limits():
-                out = self._limit_batch(out, ta, tb, w)  # a crowd (float32 path) is drawn unlimited
+            if limits:  # the rows the planted path did not draw
+                out = self._limit_batch(out, ta, tb, w, skip=inside)
         sa, sb = self.rig.sample_times(ta, tb)
         a_t = np.where(a_used, sa, np.nan)
         b_t = np.where(w > 0.0, sb, np.nan)
@@ -563,12 +587,16 @@ class Session(Clock):
                          [merge(lambda r: r.skin[k]) for k in (0, 1)],
                          [merge(lambda r: r.sigma[k]) for k in (0, 1)]), w
 
-    def _limit_batch(self, out, ta, tb, w):
+    def _limit_batch(self, out, ta, tb, w, skip=None):
         """``out`` (a few characters' crossfade) with the rows where a joint limit
-        holds a meta joint redrawn from the limited pose, as :meth:`evaluate` does."""
+        holds a meta joint redrawn from the limited pose, as :meth:`evaluate` does
+        (``skip (N,)``: rows already drawn limited, by the contacts' path)."""
         from ..core.morph import RigOutput
         from ..core.morph_limits import limit_poses
-        rows = np.nonzero((w > 0.0) & (w < 1.0))[0]
+        keep = (w > 0.0) & (w < 1.0)
+        if skip is not None:
+            keep &= ~skip
+        rows = np.nonzero(keep)[0]
         if rows.size == 0:
             return out
         rig = self.rig
@@ -723,3 +751,21 @@ class Session(Clock):
         self.plan = TransitionPlan(ta0, tb0, st.length, st.curve, self._warp_periods())
         self.rig.realign(self.plan)
         self.inertial = Inertialization(self.rig, self.plan) if st.blend == "inertialize" else None
+        self._contact_track = None
+
+    # ------------------------------------------------------------ foot contacts
+    def set_contacts(self, on: bool) -> None:
+        """Plant the morph's feet through the window (on by default; as
+        ``transition`` writes it) or show the blend as it is."""
+        self.contacts = bool(on)
+
+    def contact_track(self):
+        """The :class:`~.contacts_track.ContactTrack` of the current settings
+        (built on first use after a change), or None where there is nothing
+        to plant (inertialization draws its own path, unplanted)."""
+        if self.inertial is not None:
+            return None
+        if self._contact_track is None:
+            from .contacts_track import ContactTrack
+            self._contact_track = ContactTrack(self)
+        return self._contact_track if self._contact_track.t0 is not None else None

@@ -93,8 +93,9 @@ def test_retargeted_joints_turn_as_their_partners(name):
     turns in the world, from frame 0, by what its partner turns (the shark's
     tail joints each drive two legs; the man's two legs share the shark's tail,
     which gets their average, so those pairs are left out).  The scene
-    retargets as the command does, joint limits on: the knees and elbows it
-    may hold, and the joints below them, are left out too."""
+    retargets as the command does, joint limits and foot contacts on: the
+    limbs they may hold or plant (knees and elbows; legs and arms, the body
+    reading's limbs), and the joints below them, are left out too."""
     import json
     from morphplayer.core.fk import motion_fk
     from morphplayer.core.quat import qangle, qconj, qmul
@@ -103,9 +104,10 @@ def test_retargeted_joints_turn_as_their_partners(name):
     src, tgt = (c.motion for c in scene.characters)
     pairs = json.loads(read_scene(_scene(name)).characters["b"].retarget[2].read_text())["pairs"]
     shared = {b for _, b in pairs if sum(t == b for _, t in pairs) > 1}
+    from morphplayer.core.body_labels import label_body
     from morphplayer.core.joint_limits_derive import hinge_joints
     T = tgt.skeleton
-    held = set(hinge_joints(T))
+    held = set(hinge_joints(T)) | {j for j, lm in enumerate(label_body(T).limb) if lm >= 0}
     below_held = set()   # held joints and their descendants
     for j in range(T.num_joints):
         a = j
@@ -124,4 +126,4 @@ def test_retargeted_joints_turn_as_their_partners(name):
         turn_t = qmul(wrt[:, j], qconj(wrt[:1, j]))
         assert qangle(turn_s, turn_t).max() < 1e-5, f"{a} -> {b}"
         checked += 1
-    assert checked >= 6
+    assert checked >= 3
