@@ -1,7 +1,12 @@
 """Per-frame cost of the live morph, beside three.js's AnimationMixer crossfade.
 
     .venv/bin/python benchmarks/bench_session.py [--frames 600] [--three-dir /tmp/threebench]
-                                                 [--no-three] [--json OUT.json]
+                                                 [--no-three] [--json [OUT.json]]
+
+``--json``: the last line printed is one JSON object of per-character
+medians in microseconds, ``{"ours": {"1": us, "100": us, "1000": us},
+"three": {...}, "ours_numpy": {...}}`` (with a path, the full results are
+written there too).
 
 Ours: the built-in dog -> human scene (``assets/demo.scene.json``; meshes
 3002 / 3502 vertices, 31 + 31 joints, 38 meta joints).  Per frame
@@ -22,6 +27,11 @@ on CMU 02_01 / 02_03 (walk / run, 31 joints -- plus the 7 End Site bones
 three's BVHLoader adds, which it animates too).
 It computes less than we do (one skeleton, no retargeting, no meta-skeleton,
 no skinning matrices), so the comparison is generous to it.
+
+Ours is timed twice in the same run: the compiled kernel
+(:mod:`morphplayer.core.kernels`, waited for before timing; its load time
+and the first frame before it is ready are reported) and the numpy paths
+(``kernels.numpy_only()``), the kernel's fallback and reference.
 
 Figures are medians and 99th percentiles over the frames; on a shared machine
 they are noisy (other processes steal cores): rerun and compare medians.
@@ -56,10 +66,26 @@ def per_frame(fn, frames: int, warmup: int = 20) -> dict:
 
 
 def ours(frames: int) -> dict:
+    from morphplayer.core import kernels
     from morphplayer.player import load_session
-    s = load_session(assets_dir() / "demo.scene.json")
+    t0 = time.perf_counter()
+    s = load_session(assets_dir() / "demo.scene.json")  # starts the kernel's load in the background
+    t1 = time.perf_counter()
+    s.evaluate(0.0)
+    t2 = time.perf_counter()
+    kernels.wait()
     out = {"meta_joints": s.meta.num_joints,
-           "joints": [s.a.motion.skeleton.num_joints, s.b.motion.skeleton.num_joints]}
+           "joints": [s.a.motion.skeleton.num_joints, s.b.motion.skeleton.num_joints],
+           "load_ms": 1e3 * (t1 - t0), "first_frame_ms": 1e3 * (t2 - t1),
+           "kernel_ready_ms": 1e3 * (time.perf_counter() - t0), "kernel": kernels.status()}
+    out.update(timed(s, frames))
+    with kernels.numpy_only():
+        out["numpy"] = timed(s, frames)
+    return out
+
+
+def timed(s, frames: int) -> dict:
+    out = {}
     dur, (w0, w1) = s.duration, s.window
     out["evaluate"] = per_frame(lambda k: s.evaluate((k / 60.0) % dur), frames)
     out["evaluate_window"] = per_frame(lambda k: s.evaluate(w0 + (k / 60.0) % (w1 - w0)), frames)
@@ -71,7 +97,7 @@ def ours(frames: int) -> dict:
 
         def frame(k, base=base, box=box):  # a renderer reuses last frame's arrays (out=)
             box[0] = s.evaluate_batch((base + k / 60.0) % dur, out=box[0])
-        out["batch"][n] = per_frame(frame, f, warmup=5)
+        out["batch"][str(n)] = per_frame(frame, f, warmup=5)
     return out
 
 
@@ -121,7 +147,8 @@ def main():
     ap.add_argument("--frames", type=int, default=600)
     ap.add_argument("--three-dir", type=Path, default=Path(tempfile.gettempdir()) / "threebench")
     ap.add_argument("--no-three", action="store_true")
-    ap.add_argument("--json", type=Path)
+    ap.add_argument("--json", nargs="?", const="", default=None, metavar="OUT.json",
+                    help="print per-character medians (us) as JSON on the last line; a path: full results too")
     args = ap.parse_args()
     if not (assets_dir() / "demo.scene.json").exists():
         sys.exit("bench_session: assets/demo.scene.json not found (python -m morphplayer.assetgen.build)")
@@ -135,15 +162,27 @@ def main():
     def row(what, n, r):
         print(f"{what:<44}{n:>6}{r['median_ms'] * 1e3:>9.1f}us{r['p99_ms'] * 1e3:>9.1f}us"
               f"{r['median_ms'] * 1e3 / n:>9.2f}us")
-    row("Session.evaluate(t), timeline", 1, o["evaluate"])
-    row("Session.evaluate(t), inside the window", 1, o["evaluate_window"])
-    for n, r in o["batch"].items():
-        row("Session.evaluate_batch(times)", n, r)
+    k = o["kernel"]
+    print(f"kernel: {k['status']} (on-disk cache: {k['cached']}), ready {o['kernel_ready_ms']:.0f} ms after "
+          f"the load began (load {o['load_ms']:.0f} ms); first frame {o['first_frame_ms']:.2f} ms")
+    for tag, oo in (("", o), (" [numpy]", o["numpy"])):
+        row("Session.evaluate(t), timeline" + tag, 1, oo["evaluate"])
+        row("Session.evaluate(t), inside the window" + tag, 1, oo["evaluate_window"])
+        for n, r in oo["batch"].items():
+            row("Session.evaluate_batch(times)" + tag, int(n), r)
     for t in res["three"]:
         row(f"three.js {t['three']} mixer crossfade ({t['joints']} joints)", t["n"], t)
-    if args.json:
-        args.json.write_text(json.dumps(res, indent=1))
-    print("targets: evaluate <= 150 us; 1000 characters <= 10 ms per frame")
+    print("targets: evaluate no slower than three.js's; the crowd ahead of it")
+    if args.json is not None:
+        if args.json:
+            Path(args.json).write_text(json.dumps(res, indent=1))
+
+        def per_char(oo):
+            d = {"1": oo["evaluate"]["median_ms"] * 1e3}
+            d.update({n: r["median_ms"] * 1e3 / int(n) for n, r in oo["batch"].items() if n != "1"})
+            return d
+        three = {str(t["n"]): t["median_ms"] * 1e3 / t["n"] for t in res["three"]}
+        print(json.dumps({"ours": per_char(o), "three": three, "ours_numpy": per_char(o["numpy"])}))
 
 
 if __name__ == "__main__":

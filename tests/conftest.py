@@ -41,3 +41,13 @@ def gl_ctx():
         pytest.skip(str(e))
     yield ctx
     ctx.release()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _compiled_kernels():
+    """The compiled per-frame kernel (core/kernels.py) loaded before any test,
+    so each test takes one path, not whichever a background compile had reached
+    (the numpy paths are tested against it in tests/core/morph/test_kernels.py)."""
+    from morphplayer.core import kernels
+    kernels.warm_up(block=True)
+    yield

@@ -46,6 +46,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..core import kernels
 from ..core.alignment import align
 from ..core.morph import MorphRig
 from ..core.inertialize import BLENDS, Inertialization, shape_weight
@@ -237,8 +238,9 @@ class FrameBatch:
     """:meth:`Session.evaluate_batch`: N characters, each at its own time.
 
     Arrays carry a leading ``N``; a_time / b_time are NaN where unused; world
-    and bone_length are float32 from the crowd path (N > 8) and are
-    assembled when first read; characters hold ``skin (N, J, 4, 4)``,
+    and bone_length are float64 from the compiled kernel, float32 from the
+    numpy crowd path (N > 8, before the kernel is ready or without numba),
+    assembled there when first read; characters hold ``skin (N, J, 4, 4)``,
     ``sigma (N, J)`` and ``weight (N,)``.
     """
     time: np.ndarray
@@ -286,6 +288,9 @@ class Session(Clock):
         self._periods = None
         self._set_map(mapping, fit=self.fit_map)
         self._set_plan()
+        # the compiled per-frame kernel loads (or compiles) in the background;
+        # frames use the numpy path until it is ready (core/kernels.py)
+        kernels.warm_up()
 
     # ------------------------------------------------------------ properties
     @property

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import kernels
 from ..fk import fk
 from ..quat import heading_angle, qconj, qmul
 from .crowd import CrowdPath
@@ -72,10 +73,12 @@ class MorphRig(ReferencePath, SmallPath, CrowdPath):
         """World matrices, bone lengths and skinning matrices of N characters at
         clip times ``ta``, ``tb`` and weights ``w`` (each ``(N,)`` or scalars).
 
-        More than :attr:`SMALL` characters take the float32 crowd path; there
+        The compiled kernel (:mod:`..kernels`, float64) evaluates any N once it
+        is ready; before that (or without numba) more than :attr:`SMALL`
+        characters take the float32 crowd path, fewer the float64 small one.
         ``out`` (an earlier result for the same N) has its arrays overwritten
         instead of new ones allocated, as a renderer that uploads them each
-        frame would do."""
+        frame would do (the kernel's and the crowd path's results)."""
         ta = np.asarray(ta, np.float64).reshape(-1)
         tb = np.asarray(tb, np.float64).reshape(-1)
         w = np.asarray(w, np.float64).reshape(-1)
@@ -83,6 +86,9 @@ class MorphRig(ReferencePath, SmallPath, CrowdPath):
         if N == 1:
             return self.evaluate1(float(ta[0]), float(tb[0]), float(w[0]), skin)
         ta, tb, w = (np.broadcast_to(x, (N,)) for x in (ta, tb, w))
+        k = kernels.kernel()
+        if k is not None:
+            return self._run_kernel(k, np.stack([ta, tb, w], axis=1), skin, out)
         if N > self.SMALL:
             return self._run_large(ta, tb, w, skin, out)
         return self._run_small(ta, tb, w, skin)

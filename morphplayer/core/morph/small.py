@@ -13,13 +13,24 @@ import math
 
 import numpy as np
 
+from .. import kernels
 from ..quat import QROT_TABLE
 from .output import RigOutput
 from .tables import RigTables
 
-__all__ = ["SmallPath"]
+__all__ = ["SmallPath", "KernelOutput"]
 
 _PHASE = np.array([0.5 * np.pi, 0.0])
+_NO_SKIN = np.zeros((1, 1, 4, 4))
+_NO_SIG = np.zeros((1, 1))
+
+
+class KernelOutput(RigOutput):
+    """A :class:`RigOutput` of the compiled kernel, keeping its whole skinning
+    and scale arrays (``_sk (N, K, 4, 4)``, ``_sig (N, K)``; None without
+    skinning) so a later frame can overwrite them (``out=``)."""
+    _sk = None
+    _sig = None
 
 
 class SmallPath(RigTables):
@@ -43,7 +54,15 @@ class SmallPath(RigTables):
 
     def _run_small(self, ta, tb, w, skin) -> RigOutput:
         """The :class:`RigOutput` of ``N <= SMALL`` characters at clip times
-        ``ta``, ``tb`` and weights ``w`` (each ``(N,)``)."""
+        ``ta``, ``tb`` and weights ``w`` (each ``(N,)``): the compiled kernel
+        when it is ready (:mod:`..kernels`), else numpy."""
+        k = kernels.kernel()
+        if k is not None:
+            return self._run_kernel(k, np.stack([ta, tb, w], axis=1), skin)
+        return self._run_small_numpy(ta, tb, w, skin)
+
+    def _run_small_numpy(self, ta, tb, w, skin) -> RigOutput:
+        """:meth:`_run_small` in numpy (the reference of the kernel)."""
         N = ta.shape[0]
         b = self._buffers(N)
         alpha, rowoff, prow, coef = b["alpha"], b["rowoff"], b["prow"], b["coef"]
@@ -58,8 +77,18 @@ class SmallPath(RigTables):
         return self._run(b, N, w[:, None], skin)
 
     def evaluate1(self, ta: float, tb: float, w: float, skin: bool = True) -> RigOutput:
-        """:meth:`evaluate` for one character, clip times and weight as floats
-        (frame coordinates in plain Python: fewer numpy calls)."""
+        """:meth:`evaluate` for one character, clip times and weight as floats:
+        the compiled kernel when it is ready (:mod:`..kernels`), else numpy."""
+        k = kernels.kernel()
+        if k is not None:
+            tw = self._kernel_tables()[5]  # reused: the kernel reads it only during the call
+            tw[0, 0], tw[0, 1], tw[0, 2] = ta, tb, w
+            return self._run_kernel(k, tw, skin)
+        return self.evaluate1_numpy(ta, tb, w, skin)
+
+    def evaluate1_numpy(self, ta: float, tb: float, w: float, skin: bool = True) -> RigOutput:
+        """:meth:`evaluate1` in numpy (frame coordinates in plain Python: fewer
+        numpy calls); the reference of the kernel."""
         b = self._buffers(1)
         alpha, rowoff, prow, coef = b["alpha"], b["rowoff"], b["prow"], b["coef"]
         for s, t in ((0, ta), (1, tb)):
@@ -84,6 +113,50 @@ class SmallPath(RigTables):
         b["wv"][0, 0, 0] = 1.0 - w
         b["wv"][0, 0, 1] = w
         return self._run(b, 1, w, skin)
+
+    def _kernel_tables(self) -> tuple:
+        """The rig's tables packed as :func:`..kernels.morph_frames` takes them
+        (rebuilt when re-alignment replaces the sandwich and root rows)."""
+        kt = getattr(self, "_ktab", None)
+        if kt is None or kt[0] is not self._S or kt[1] is not self._R9:
+            c = np.ascontiguousarray
+            f8, i8 = np.float64, np.int64
+            ii = np.concatenate([self._nfr, np.array(self.loops, i8), self._rbase, self._pbase, self._obase,
+                                 self._J1, [int(self._animated), 1]]).astype(i8)
+            jt = c(np.concatenate([self._col, self.ipar[None], self.order[None]]), i8)
+            jf = c(np.concatenate([self._off[0], self._off[1], self._dO, self._len[0][:, None],
+                                   self._dlen[:, None]], axis=1), f8)
+            ks = c(np.concatenate([self._C.reshape(-1, 16), self._sig0[:, None], self._sig1[:, None]], axis=1), f8)
+            OT = self._OT if self._animated else np.zeros((1, 6))
+            tabs = (c(self._fps, f8), ii, jt, jf, c(self._QV, f8), c(self._TH, f8), c(self._S, f8),
+                    c(self._R9, f8), c(OT, f8), ks, c(self._sk_nodes, i8))
+            kt = self._ktab = (self._S, self._R9, tabs, ii.copy(), np.empty((self.M, 4, 4)), np.empty((1, 3)))
+            kt[3][13] = 0  # the same tables, skinning off
+        return kt
+
+    def _run_kernel(self, k, tw, skin, out=None) -> RigOutput:
+        """The morph by the compiled kernel ``k`` for ``tw (N, 3)`` (``ta``,
+        ``tb``, ``w`` per character), float64.  Fresh output arrays (a frame
+        keeps its own) unless ``out`` is an earlier :class:`KernelOutput` of
+        the same size, whose arrays are overwritten."""
+        _, _, tabs, ii_noskin, W, _ = self._kernel_tables()
+        N, M, K = tw.shape[0], self.M, self._sk_nodes.shape[0]
+        reuse = isinstance(out, KernelOutput) and out.world.shape == (N, M, 4, 4) and (out._sk is not None) == skin
+        world = out.world if reuse else np.empty((N, M, 4, 4))
+        length = out.length if reuse else np.empty((N, M))
+        if not skin:
+            fi, ii, *rest = tabs
+            k(tw, fi, ii_noskin, *rest, world, length, _NO_SKIN, _NO_SIG, W)
+            return out if reuse else KernelOutput(world, length, [None, None], [None, None])
+        sk = out._sk if reuse else np.empty((N, K, 4, 4))
+        sig = out._sig if reuse else np.empty((N, K))
+        k(tw, *tabs, world, length, sk, sig, W)
+        if reuse:
+            return out
+        ka = self._K[0]
+        res = KernelOutput(world, length, [sk[:, :ka], sk[:, ka:]], [sig[:, :ka], sig[:, ka:]])
+        res._sk, res._sig = sk, sig
+        return res
 
     def _run(self, b, N, wc, skin):
         """The shared per-frame body; ``wc`` is ``w`` as a float or ``(N, 1)``."""

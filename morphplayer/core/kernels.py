@@ -1,0 +1,287 @@
+"""The morph's per-frame evaluation as one compiled kernel (numba), with the
+numpy paths as fallback and reference.
+
+:func:`morph_frames` is the whole of :meth:`MorphRig.evaluate`'s small path
+(:mod:`.morph.small`) for N characters in one call: sample both clips from
+their slerp tables, take them into the meta frames, slerp / lerp, bones, FK,
+skinning matrices.  Written as plain Python loops over joints so numba can
+compile it; one numpy frame costs ~100 calls (~250 us at one character), the
+compiled one a few microseconds.
+
+Compilation is never paid by a frame:
+
+- :func:`warm_up` compiles (or loads from numba's on-disk cache, ``cache=True``)
+  in a background thread; until it is done :func:`kernel` returns None and
+  the callers use their numpy path;
+- the cache lives next to this file (``__pycache__``) or, for a read-only
+  install, in numba's user-wide cache (``NUMBA_CACHE_DIR`` when set, else
+  the user's cache folder); when no folder is writable it compiles without
+  a cache (each start, still in the background);
+- ``MORPHPLAYER_KERNELS=0`` (or numba missing) keeps the numpy paths.
+
+Shapes and conventions are those of :mod:`.morph.tables` (breadth-first
+joint order inside, meta order out).  Quaternions are wxyz.
+"""
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import threading
+
+import numpy as np
+
+__all__ = ["morph_frames", "kernel", "warm_up", "wait", "status", "enabled", "numpy_only"]
+
+
+def morph_frames(tw, fi, ii, jt, jf, QV, TH, S, R9, OT, ks, ki, world, length, sk, sigma, W):
+    """N characters' morph into the given output arrays (nothing returned).
+
+    The tables of :class:`~.morph.tables.RigTables`, packed so that a call
+    unboxes few arguments (``M`` meta joints, breadth-first inside; ``K``
+    skinned joints):
+
+    - tw ``(N, 3)``: per character A's clip time, B's, the weight ``w``;
+    - fi ``(2,)``: each clip's fps; ii ``(14,)`` int: frames (>= 2) of A and
+      B, their loop flags, then ``rbase``, ``pbase``, ``obase``, ``J1`` (two
+      each), animated (0/1), skin (0/1);
+    - jt ``(4, M)`` int: ``col`` (2 rows), ``ipar``, ``order`` (internal ->
+      meta joint); jf ``(M, 11)``: ``off`` of A, of B, ``dO``, A's rest
+      length, ``dlen``;
+    - QV ``(rows, 8)``, TH ``(rows,)``, S ``(2, M, 4, 4)``, R9 ``(pairs, 9)``,
+      OT ``(pairs * M, 6)`` (read when animated);
+    - ks ``(K, 18)``: ``C`` row-major, ``sig0``, ``sig1``; ki ``(K,)`` the
+      skinned joints' breadth-first nodes.
+
+    Out: world ``(N, M, 4, 4)`` and length ``(N, M)`` in meta order; sk
+    ``(N, K, 4, 4)`` and sigma ``(N, K)`` when skin; W ``(M, 4, 4)``
+    scratch (one character's breadth-first world matrices).
+    """
+    N = tw.shape[0]
+    M = jt.shape[1]
+    K = ki.shape[0]
+    animated = ii[12] != 0
+    skin = ii[13] != 0
+    L = np.empty((2, M, 4))
+    o = np.empty((2, M, 3))
+    lab = np.empty((2, M))
+    coef = np.empty((2, 3))
+    prow = np.empty(2, np.int64)
+    lm = np.empty((4, 4))
+    for n in range(N):
+        wn = tw[n, 2]
+        # --- frame coordinates of both clips (as RigTables._coords)
+        for s in range(2):
+            F1 = ii[s] - 1
+            f = tw[n, s] * fi[s]
+            if ii[2 + s] != 0:
+                c = math.floor(f / F1) * 1.0
+                f = f - c * F1
+            else:
+                c = 0.0
+                f = min(max(f, 0.0), F1 * 1.0)
+            i0 = min(int(f), F1 - 1)
+            a = f - i0
+            rowoff = ii[4 + s] + i0 * ii[10 + s]
+            prow[s] = ii[6 + s] + i0
+            cw = (1.0 - wn) if s == 0 else wn
+            coef[s, 0] = cw
+            coef[s, 1] = cw * a
+            coef[s, 2] = cw * c
+            # sample (slerp tables) and sandwich into the meta frames; a side
+            # whose weight is exactly 0 is not read (the slerp below returns
+            # the other side's rotation as is), an identity column needs no trig
+            if cw != 0.0:
+                for m in range(M):
+                    r = rowoff + jt[s, m]
+                    ang = TH[r] * a
+                    if ang == 0.0:
+                        ca, sa = 1.0, 0.0
+                    else:
+                        ca, sa = math.cos(ang), math.sin(ang)
+                    x0 = QV[r, 0] * ca + QV[r, 4] * sa
+                    x1 = QV[r, 1] * ca + QV[r, 5] * sa
+                    x2 = QV[r, 2] * ca + QV[r, 6] * sa
+                    x3 = QV[r, 3] * ca + QV[r, 7] * sa
+                    for i in range(4):
+                        L[s, m, i] = S[s, m, i, 0] * x0 + S[s, m, i, 1] * x1 + S[s, m, i, 2] * x2 + S[s, m, i, 3] * x3
+            if animated:
+                g0 = ii[8 + s] + i0 * M
+                for m in range(M):
+                    g = g0 + m
+                    q = 0.0
+                    for i in range(3):
+                        v = OT[g, i] + a * OT[g, 3 + i]
+                        o[s, m, i] = v
+                        q += v * v
+                    lab[s, m] = math.sqrt(q)
+        # --- root: lerp of A's and re-aligned B's sampled positions
+        for i in range(3):
+            acc = 0.0
+            for s in range(2):
+                pr = prow[s]
+                acc += coef[s, 0] * R9[pr, i] + coef[s, 1] * R9[pr, 3 + i] + coef[s, 2] * R9[pr, 6 + i]
+            lm[i, 3] = acc
+        w1 = 1.0 - wn
+        for j in range(M):
+            # --- slerp A -> B (at w = 0 / 1 exactly one side, as the slerp gives
+            # it: sin(th) / sin(th) = 1, sin(0) = 0; B's sign flip leaves its
+            # rotation matrix unchanged)
+            if wn == 0.0 or wn == 1.0:
+                s1 = 0 if wn == 0.0 else 1
+                qw, qx, qy, qz = L[s1, j, 0], L[s1, j, 1], L[s1, j, 2], L[s1, j, 3]
+            else:
+                d = (L[0, j, 0] * L[1, j, 0] + L[0, j, 1] * L[1, j, 1] + L[0, j, 2] * L[1, j, 2]
+                     + L[0, j, 3] * L[1, j, 3])
+                sg = 1.0 if d >= 0.0 else -1.0
+                th = max(math.acos(min(abs(d), 1.0)), 1e-7)
+                st = math.sin(th)
+                c0 = math.sin(th * w1) / st
+                c1 = math.sin(th * wn) / st * sg
+                qw = c0 * L[0, j, 0] + c1 * L[1, j, 0]
+                qx = c0 * L[0, j, 1] + c1 * L[1, j, 1]
+                qy = c0 * L[0, j, 2] + c1 * L[1, j, 2]
+                qz = c0 * L[0, j, 3] + c1 * L[1, j, 3]
+            # --- bone: direction of lerp(off_A, off_B), length lerp(len_A, len_B)
+            if animated:
+                v0 = o[0, j, 0] + wn * (o[1, j, 0] - o[0, j, 0])
+                v1 = o[0, j, 1] + wn * (o[1, j, 1] - o[0, j, 1])
+                v2 = o[0, j, 2] + wn * (o[1, j, 2] - o[0, j, 2])
+                ln = lab[0, j] + wn * (lab[1, j] - lab[0, j])
+            else:
+                v0 = jf[j, 0] + wn * jf[j, 6]
+                v1 = jf[j, 1] + wn * jf[j, 7]
+                v2 = jf[j, 2] + wn * jf[j, 8]
+                ln = jf[j, 9] + wn * jf[j, 10]
+            if j == 0:
+                ln = 0.0  # the root's position is the lerp above
+            else:
+                k = ln / max(math.sqrt(v0 * v0 + v1 * v1 + v2 * v2), 1e-12)
+                lm[0, 3] = v0 * k
+                lm[1, 3] = v1 * k
+                lm[2, 3] = v2 * k
+            mj = jt[3, j]
+            length[n, mj] = ln
+            # --- local rotation matrix (QROT_TABLE's homogeneous form)
+            ww, xx, yy, zz = qw * qw, qx * qx, qy * qy, qz * qz
+            lm[0, 0] = ww + xx - yy - zz
+            lm[0, 1] = 2.0 * (qx * qy - qw * qz)
+            lm[0, 2] = 2.0 * (qx * qz + qw * qy)
+            lm[1, 0] = 2.0 * (qx * qy + qw * qz)
+            lm[1, 1] = ww - xx + yy - zz
+            lm[1, 2] = 2.0 * (qy * qz - qw * qx)
+            lm[2, 0] = 2.0 * (qx * qz - qw * qy)
+            lm[2, 1] = 2.0 * (qy * qz + qw * qx)
+            lm[2, 2] = ww - xx - yy + zz
+            # --- FK (parents come first in the breadth-first order)
+            p = jt[2, j]
+            if p < 0:
+                for r in range(3):
+                    for c in range(4):
+                        W[j, r, c] = lm[r, c]
+            else:
+                for r in range(3):
+                    a0, a1, a2, a3 = W[p, r, 0], W[p, r, 1], W[p, r, 2], W[p, r, 3]
+                    for c in range(3):
+                        W[j, r, c] = a0 * lm[0, c] + a1 * lm[1, c] + a2 * lm[2, c]
+                    W[j, r, 3] = a0 * lm[0, 3] + a1 * lm[1, 3] + a2 * lm[2, 3] + a3
+            W[j, 3, 0] = 0.0
+            W[j, 3, 1] = 0.0
+            W[j, 3, 2] = 0.0
+            W[j, 3, 3] = 1.0
+            for r in range(4):
+                for c in range(4):
+                    world[n, mj, r, c] = W[j, r, c]
+        # --- skinning: (world with its rotation scaled by sigma) @ C
+        if skin:
+            for k in range(K):
+                sgk = ks[k, 16] + wn * ks[k, 17]
+                sigma[n, k] = sgk
+                g = ki[k]
+                for r in range(3):
+                    a0, a1, a2, a3 = W[g, r, 0] * sgk, W[g, r, 1] * sgk, W[g, r, 2] * sgk, W[g, r, 3]
+                    for c in range(4):
+                        sk[n, k, r, c] = a0 * ks[k, c] + a1 * ks[k, 4 + c] + a2 * ks[k, 8 + c] + a3 * ks[k, 12 + c]
+                for c in range(4):
+                    sk[n, k, 3, c] = ks[k, 12 + c]
+
+
+# ------------------------------------------------------------------ compiling
+# Explicit types: the kernel is compiled once, for exactly these, and a call
+# with anything else is a TypeError rather than a compile inside a frame.
+_SIG = ("void(f8[:, ::1], f8[::1], i8[::1], i8[:, ::1], f8[:, ::1], f8[:, ::1], f8[::1], f8[:, :, :, ::1], "
+        "f8[:, ::1], f8[:, ::1], f8[:, ::1], i8[::1], "
+        "f8[:, :, :, ::1], f8[:, ::1], f8[:, :, :, ::1], f8[:, ::1], f8[:, :, ::1])")
+
+_lock = threading.Lock()
+_state = {"status": "idle", "fn": None, "thread": None, "cached": None, "error": None, "off": 0}
+
+
+def enabled() -> bool:
+    """False when ``MORPHPLAYER_KERNELS=0`` (the numpy paths only)."""
+    return os.environ.get("MORPHPLAYER_KERNELS", "1").strip().lower() not in ("0", "no", "off", "false")
+
+
+def _compile():
+    try:
+        import numba
+    except ImportError as e:  # an install without numba: the numpy paths
+        _state.update(status="unavailable", error=str(e))
+        return
+    try:
+        try:
+            fn = numba.njit(_SIG, cache=True, nogil=True, error_model="numpy")(morph_frames)
+            cached = True
+        except RuntimeError:  # no writable cache folder ("no locator available")
+            fn = numba.njit(_SIG, cache=False, nogil=True, error_model="numpy")(morph_frames)
+            cached = False
+    except Exception as e:  # noqa: BLE001 - any compiler failure leaves the numpy path
+        _state.update(status="failed", error=f"{type(e).__name__}: {e}")
+        return
+    _state.update(fn=fn, cached=cached, status="ready")
+
+
+def warm_up(block: bool = False) -> None:
+    """Compile (or load) the kernel in a background thread, once; ``block``:
+    wait for it.  Does nothing when kernels are off (:func:`enabled`)."""
+    if not enabled():
+        return
+    with _lock:
+        if _state["status"] == "idle":
+            _state["status"] = "compiling"
+            th = threading.Thread(target=_compile, name="morphplayer-kernels", daemon=True)
+            _state["thread"] = th
+            th.start()
+    if block:
+        wait()
+
+
+def wait(timeout: float | None = None) -> bool:
+    """Wait for a compile started by :func:`warm_up`; True when the kernel is ready."""
+    th = _state["thread"]
+    if th is not None:
+        th.join(timeout)
+    return _state["status"] == "ready"
+
+
+def kernel():
+    """The compiled :func:`morph_frames`, or None (not compiled yet, off or
+    unavailable: use the numpy path)."""
+    return None if _state["off"] else _state["fn"]
+
+
+@contextlib.contextmanager
+def numpy_only():
+    """``with numpy_only():`` -- :func:`kernel` returns None inside (tests run
+    the numpy paths with it; nests)."""
+    _state["off"] += 1
+    try:
+        yield
+    finally:
+        _state["off"] -= 1
+
+
+def status() -> dict:
+    """``{"status": idle|compiling|ready|unavailable|failed, "cached": bool|None,
+    "error": str|None}``."""
+    return {k: _state[k] for k in ("status", "cached", "error")}
