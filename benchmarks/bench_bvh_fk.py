@@ -24,7 +24,8 @@ pybvh's are timed round-robin (one call of each in turn) so that drift on a
 shared machine hits both alike.
 
 ``--floor`` also times the text -> float step alone (the frame block, ~264k
-numbers) with ``numpy.loadtxt`` and, where installed, ``pyarrow.csv`` and
+numbers) with ``numpy.loadtxt``, ``numpy.fromstring``, ``bytes.split`` + ``numpy.array``
+and, where installed, ``pyarrow.csv`` and
 ``pandas.read_csv``: the floor any parse of this file stands on.
 """
 from __future__ import annotations
@@ -59,7 +60,11 @@ def floor(path) -> list:
     i = raw.find(b"Frame Time")
     body = raw[raw.find(b"\n", i) + 1:]
     ref = np.loadtxt(io.BytesIO(body), comments=None)
-    fns = {"numpy.loadtxt": lambda: np.loadtxt(io.BytesIO(body), comments=None)}
+    fns = {"numpy.loadtxt": lambda: np.loadtxt(io.BytesIO(body), comments=None),
+           # numpy's other C readers: whitespace-separated text to a flat array, and
+           # Python's split with numpy's str -> float (what a token-wise parser pays)
+           "numpy.fromstring(sep=' ')": lambda: np.fromstring(body, sep=" ").reshape(ref.shape),
+           "numpy.array(bytes.split())": lambda: np.array(body.split(), np.float64).reshape(ref.shape)}
     try:
         import pyarrow.csv as pc
         trimmed = body.replace(b" \n", b"\n")  # CMU rows end in a space; arrow wants one delimiter

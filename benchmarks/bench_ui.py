@@ -1,11 +1,18 @@
 """Per-frame time of the player UI on the demo scene (not a test: run it).
 
-    .venv/bin/python benchmarks/bench_ui.py [--size 1280x720] [--frames 200]
+    .venv/bin/python benchmarks/bench_ui.py [--size 1280x720] [--frames 200] [--startup [ROUNDS]]
 
 Draws the whole UI (panels, heat map, the 3D view) offscreen through EGL,
 playing the demo morph, and reports the frame time with the GL work
 finished each frame (``ctx.finish()``), split into the session's evaluate,
 the 3D view (renderer draw + FXAA), building the UI and drawing it.
+
+``--startup``: start-up of ``morphplayer view`` on the demo scene, headless
+(the offscreen UI path of ``view --headless``), in fresh processes, with the
+compiled kernel (``core/kernels.py``, loading in the background) and without
+it (``MORPHPLAYER_KERNELS=0``), alternated: time to import, to open the
+scene, the first frame, the worst of the next 119 frames (playing) and when
+the kernel was ready.
 """
 from __future__ import annotations
 
@@ -20,6 +27,65 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
+_STARTUP = r"""
+import json, sys, time
+t0 = time.perf_counter()
+sys.path.insert(0, sys.argv[1])
+from morphplayer.ui.offscreen import OffscreenUI
+from morphplayer.resources import assets_dir
+try:
+    from morphplayer.core import kernels
+except ImportError:  # a checkout from before the kernel
+    kernels = None
+t1 = time.perf_counter()
+ui = OffscreenUI((1280, 720))
+ok = ui.app.open_scene(assets_dir() / "demo.scene.json")
+ui.app.session.play()
+t2 = time.perf_counter()
+ms, ready = [], None
+for k in range(120):
+    a = time.perf_counter()
+    ui.step(1)
+    ui.ctx.finish()
+    ms.append(1e3 * (time.perf_counter() - a))
+    if kernels and ready is None and kernels.kernel() is not None:
+        ready = 1e3 * (time.perf_counter() - t0)
+if kernels and ready is None and kernels.wait():
+    ready = 1e3 * (time.perf_counter() - t0)
+ui.close()
+print(json.dumps({"import_ms": 1e3 * (t1 - t0), "open_ms": 1e3 * (t2 - t1), "first_ms": ms[0],
+                  "to_first_frame_ms": 1e3 * (t2 - t0) + ms[0], "worst_next_ms": max(ms[1:]),
+                  "median_next_ms": sorted(ms[1:])[59], "kernel_ready_ms": ready}))
+"""
+
+
+def startup(rounds: int, before=None) -> int:
+    """``before``: another checkout (the code before a change) timed alongside."""
+    import json
+    import os
+    import subprocess
+    rows = {"kernel": [], "numpy": []}
+    if before is not None:
+        rows["before"] = []
+    for _ in range(rounds):
+        for mode in rows:
+            env = dict(os.environ, MORPHPLAYER_KERNELS="1" if mode == "kernel" else "0")
+            root = before if mode == "before" else ROOT
+            r = subprocess.run([sys.executable, "-c", _STARTUP, str(root)], capture_output=True, text=True, env=env)
+            if r.returncode != 0:
+                print(r.stderr[-1500:])
+                return 1
+            rows[mode].append(json.loads(r.stdout.strip().splitlines()[-1]))
+    keys = ["import_ms", "open_ms", "first_ms", "to_first_frame_ms", "median_next_ms", "worst_next_ms",
+            "kernel_ready_ms"]
+    print(f"morphplayer view (headless, demo scene, 1280x720) start-up, median of {rounds} fresh processes:")
+    print(f"{'':<10}" + "".join(f"{k[:-3]:>18}" for k in keys))
+    for mode, rs in rows.items():
+        vals = [np.median([r[k] if r[k] is not None else np.nan for r in rs]) for k in keys]
+        print(f"{mode:<10}" + "".join(f"{v:>16.1f}ms" for v in vals))
+    return 0
+
+
 def main(argv=None) -> int:
     from morphplayer.render.context import describe
     from morphplayer.resources import assets_dir
@@ -27,7 +93,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--size", default="1280x720")
     ap.add_argument("--frames", type=int, default=200)
+    ap.add_argument("--startup", type=int, nargs="?", const=5, default=None, metavar="ROUNDS")
+    ap.add_argument("--before", type=Path, default=None, metavar="CHECKOUT",
+                    help="with --startup: also time this checkout (e.g. the code before a change)")
     a = ap.parse_args(argv)
+    if a.startup:
+        return startup(a.startup, a.before)
     w, h = (int(x) for x in a.size.lower().split("x"))
     ui = OffscreenUI((w, h))
     app = ui.app

@@ -212,6 +212,8 @@ class Renderer:
                 if st.shadows else np.zeros((0, 4), "f4")
             self.ground.render_shadows(blobs, rect)
 
+        if isinstance(target, RenderTarget):
+            target.aa_region = self._figure_region(frame, drawn, vp, w, h)
         fbo.use()
         ctx.viewport = (0, 0, w, h)
         fbo.clear(*st.horizon, 1.0, depth=1.0)
@@ -236,6 +238,42 @@ class Renderer:
                 gpu.draw(p, n, dissolve)   # per material run: colour, texture, culling
         if st.show_skeletons and frame.skeletons:
             self.skeletons.draw(frame.skeletons, vp, eye, key_dir)
+
+    def _figure_region(self, frame: Frame, drawn: list, vp: np.ndarray, w: int, h: int):
+        """``(x, y, w, h)`` pixels (bottom left origin) holding every drawn
+        figure's vertices (skinned on the CPU as the shader does) and a
+        3-pixel rim (what FXAA may change), ``(0, 0, 0, 0)`` for none; None
+        (the whole image) where no bound is known: skeletons drawn, a figure
+        without a vertex bound, a vertex behind the camera."""
+        st = self.settings
+        if st.show_skeletons and frame.skeletons:
+            return None
+        if not st.show_meshes or not drawn:
+            return (0, 0, 0, 0)
+        pts = []
+        for gpu, _, _, c, _ in drawn:
+            b = gpu.bounds(c.skin, c.stretch)
+            if b is None:
+                return None
+            pts.append(b)
+        corners = np.concatenate(pts)
+        if corners.size == 0:
+            return (0, 0, 0, 0)
+        vp = np.asarray(vp, np.float64)
+        clip = corners @ vp[:, :3].T + vp[:, 3]
+        if not np.all(np.isfinite(clip)) or np.any(clip[:, 3] <= 1e-9):
+            return None
+        ndc = clip[:, :2] / clip[:, 3:]
+        px = (ndc * 0.5 + 0.5) * (w, h)
+        x0, y0 = np.floor(px.min(axis=0)) - 3
+        x1, y1 = np.ceil(px.max(axis=0)) + 3
+        x0, y0 = int(max(x0, 0)), int(max(y0, 0))
+        x1, y1 = int(min(x1, w)), int(min(y1, h))
+        if x1 <= x0 or y1 <= y0:
+            return (0, 0, 0, 0)
+        if (x1 - x0) * (y1 - y0) > 0.8 * w * h:
+            return None
+        return (x0, y0, x1 - x0, y1 - y0)
 
     @staticmethod
     def _key_direction(camera: Camera) -> np.ndarray:

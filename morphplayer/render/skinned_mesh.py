@@ -102,6 +102,9 @@ class SkinnedMeshGPU:
         uv = mesh.uvs if mesh.uvs is not None else np.zeros((len(p), 2))
         j4, w4 = _influences(mesh.joints, mesh.weights)
         self.joints4, self.weights4 = j4, w4
+        self._p64, self._w4 = p, w4.astype(np.float64)
+        self._j4 = np.clip(j4, 0, self.num_joints - 1)
+        self._wsparse = None
 
         self._vbo_p = ctx.buffer(p.astype("f4").tobytes())
         self._vbo_n = ctx.buffer(np.asarray(nrm, "f4").tobytes())
@@ -204,6 +207,34 @@ class SkinnedMeshGPU:
         if skin.ndim == 3:
             skin = skin[None]
         return np.einsum("njab,jb->nja", skin[..., :3, :3], self.bind_joint_pos) + skin[..., :3, 3]
+
+    MAX_BOUND_INSTANCES = 4  # more: no vertex bound (its cost grows with them)
+
+    def bounds(self, skin: np.ndarray, stretch: np.ndarray | None = None):
+        """``(V', 3)`` world positions of every vertex under the poses ``skin``
+        ``(J,4,4)``/``(N,J,4,4)`` (and ``stretch``) as the linear-blend shader
+        places them (float64 here, float32 there: a caller adds a margin), or
+        None: dual-quaternion skinning, or more than
+        :attr:`MAX_BOUND_INSTANCES` instances."""
+        if self.skinning != "linear":
+            return None
+        skin = np.asarray(skin, np.float64)
+        if skin.ndim == 3:
+            skin = skin[None]
+        if skin.shape[0] > self.MAX_BOUND_INSTANCES:
+            return None
+        if self._wsparse is None:  # (V, J) weights: each vertex's blended matrix is one sparse product
+            from scipy.sparse import csr_matrix
+            V, K = self.joints4.shape
+            self._wsparse = csr_matrix((self._w4.ravel(), (np.repeat(np.arange(V), K), self._j4.ravel())),
+                                       shape=(V, self.num_joints))
+        E = sd.apply_stretch(skin, self.bind, stretch)[..., :3, :].reshape(skin.shape[0], self.num_joints, 12)
+        out = []
+        for M in E:
+            S = (self._wsparse @ M).reshape(-1, 3, 4)  # sum_k w_k M_k per vertex
+            p = self._p64
+            out.append(S[..., 0] * p[:, 0:1] + S[..., 1] * p[:, 1:2] + S[..., 2] * p[:, 2:3] + S[..., 3])
+        return np.concatenate(out)
 
     # ---------------------------------------------------------------- draw
     def bind_textures(self, prog) -> None:

@@ -55,6 +55,7 @@ class RenderTarget:
             aa = "none"
         self.ctx = ctx
         self.aa = aa
+        self.aa_region = None  # FXAA only inside (x, y, w, h); None: everywhere (see resolve)
         self.size = (int(size[0]), int(size[1]))
         self.samples = samples if aa == "msaa" else 0
         self.texture = ctx.texture(self.size, 4)
@@ -86,14 +87,32 @@ class RenderTarget:
         return self.size[0] / self.size[1]
 
     def resolve(self) -> moderngl.Framebuffer:
-        """Resolve the drawn image (MSAA mean or FXAA); returns the framebuffer to read."""
+        """Resolve the drawn image (MSAA mean or FXAA); returns the framebuffer to read.
+
+        FXAA with :attr:`aa_region` set (by the renderer: the pixels the figures
+        may cover, ``(x, y, w, h)`` from the bottom left) copies the image and
+        runs the pass only there: FXAA changes no pixel away from a figure
+        (the sky and ground are left alone), and on llvmpipe the pass costs the
+        same for every pixel it covers (its early exit is masked, not skipped),
+        ~20 ms of CPU for a 640x560 view against ~0.1 ms for the copy.  The
+        alpha outside the region is then the drawn one (0 on sky and ground),
+        which nothing reads (the view is drawn opaque, captures drop alpha)."""
         if self._prog is not None:
             ctx = self.ctx
+            region = self.aa_region if self.aa == "fxaa" else None
+            if region is not None:
+                ctx.copy_framebuffer(self.resolved, self.fbo)
+                if region[2] <= 0 or region[3] <= 0:
+                    return self.resolved
             self.resolved.use()
             ctx.viewport = (0, 0) + self.size
             ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND)
             self._color.use(0)
-            self._vao.render(moderngl.TRIANGLES, vertices=3)
+            ctx.scissor = region
+            try:
+                self._vao.render(moderngl.TRIANGLES, vertices=3)
+            finally:
+                ctx.scissor = None
         return self.resolved
 
     def release(self) -> None:
