@@ -50,7 +50,9 @@ from pathlib import Path
 import numpy as np
 
 from common import DATA, ROOT, machine
-from morphplayer.resources import assets_dir
+
+sys.path.insert(0, str(ROOT))  # this checkout's package, not another install's
+from morphplayer.resources import assets_dir  # noqa: E402
 
 
 def per_frame(fn, frames: int, warmup: int = 20) -> dict:

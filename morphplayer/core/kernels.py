@@ -31,35 +31,41 @@ import threading
 
 import numpy as np
 
-__all__ = ["morph_frames", "kernel", "warm_up", "wait", "status", "enabled", "numpy_only"]
+__all__ = ["morph_frames", "pack_tables", "kernel", "warm_up", "wait", "status", "enabled", "numpy_only"]
 
 
-def morph_frames(tw, fi, ii, jt, jf, QV, TH, S, R9, OT, ks, ki, world, length, sk, sigma, W):
+def morph_frames(tw, F, I, world, length, sk, sigma):
     """N characters' morph into the given output arrays (nothing returned).
 
-    The tables of :class:`~.morph.tables.RigTables`, packed so that a call
-    unboxes few arguments (``M`` meta joints, breadth-first inside; ``K``
-    skinned joints):
-
-    - tw ``(N, 3)``: per character A's clip time, B's, the weight ``w``;
-    - fi ``(2,)``: each clip's fps; ii ``(14,)`` int: frames (>= 2) of A and
-      B, their loop flags, then ``rbase``, ``pbase``, ``obase``, ``J1`` (two
-      each), animated (0/1), skin (0/1);
-    - jt ``(4, M)`` int: ``col`` (2 rows), ``ipar``, ``order`` (internal ->
-      meta joint); jf ``(M, 11)``: ``off`` of A, of B, ``dO``, A's rest
-      length, ``dlen``;
-    - QV ``(rows, 8)``, TH ``(rows,)``, S ``(2, M, 4, 4)``, R9 ``(pairs, 9)``,
-      OT ``(pairs * M, 6)`` (read when animated);
-    - ks ``(K, 18)``: ``C`` row-major, ``sig0``, ``sig1``; ki ``(K,)`` the
-      skinned joints' breadth-first nodes.
-
-    Out: world ``(N, M, 4, 4)`` and length ``(N, M)`` in meta order; sk
-    ``(N, K, 4, 4)`` and sigma ``(N, K)`` when skin; W ``(M, 4, 4)``
-    scratch (one character's breadth-first world matrices).
+    The tables of :class:`~.morph.tables.RigTables` come packed in one float
+    and one int array (:func:`pack_tables`), so that a call unboxes few
+    arguments (each costs ~0.2 us; ``M`` meta joints, breadth-first inside;
+    ``K`` skinned joints).  tw ``(N, 3)``: per character A's clip time, B's,
+    the weight ``w``.  Out: world ``(N, M, 4, 4)`` and length ``(N, M)`` in
+    meta order; sk ``(N, K, 4, 4)`` and sigma ``(N, K)`` when skinning is on
+    (else they are not touched).
     """
+    M, K, nq, nr, no = I[0], I[1], I[2], I[3], I[4]
+    ii = I[5:19]
+    jt = I[19:19 + 4 * M].reshape(4, M)
+    ki = I[19 + 4 * M:19 + 4 * M + K]
+    o0 = 2
+    fi = F[0:2]
+    jf = F[o0:o0 + 11 * M].reshape(M, 11)
+    o0 += 11 * M
+    QV = F[o0:o0 + 8 * nq].reshape(nq, 8)
+    o0 += 8 * nq
+    TH = F[o0:o0 + nq]
+    o0 += nq
+    S = F[o0:o0 + 32 * M].reshape(2, M, 4, 4)
+    o0 += 32 * M
+    R9 = F[o0:o0 + 9 * nr].reshape(nr, 9)
+    o0 += 9 * nr
+    OT = F[o0:o0 + 6 * no].reshape(no, 6)
+    o0 += 6 * no
+    ks = F[o0:o0 + 18 * K].reshape(K, 18)
+    W = np.empty((M, 4, 4))
     N = tw.shape[0]
-    M = jt.shape[1]
-    K = ki.shape[0]
     animated = ii[12] != 0
     skin = ii[13] != 0
     L = np.empty((2, M, 4))
@@ -97,6 +103,15 @@ def morph_frames(tw, fi, ii, jt, jf, QV, TH, S, R9, OT, ks, ki, world, length, s
                     ang = TH[r] * a
                     if ang == 0.0:
                         ca, sa = 1.0, 0.0
+                    elif abs(ang) <= 0.25:
+                        # a frame pair's (half) angle is small: Taylor series to
+                        # below an ulp (next terms x^13/13!, x^14/14! < 3e-18),
+                        # a few multiplies instead of two libm calls
+                        x2 = ang * ang
+                        sa = ang * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (
+                            1.0 - x2 / 72.0 * (1.0 - x2 / 110.0)))))
+                        ca = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (
+                            1.0 - x2 / 90.0 * (1.0 - x2 / 132.0)))))
                     else:
                         ca, sa = math.cos(ang), math.sin(ang)
                     x0 = QV[r, 0] * ca + QV[r, 4] * sa
@@ -134,8 +149,13 @@ def morph_frames(tw, fi, ii, jt, jf, QV, TH, S, R9, OT, ks, ki, world, length, s
                 d = (L[0, j, 0] * L[1, j, 0] + L[0, j, 1] * L[1, j, 1] + L[0, j, 2] * L[1, j, 2]
                      + L[0, j, 3] * L[1, j, 3])
                 sg = 1.0 if d >= 0.0 else -1.0
-                th = max(math.acos(min(abs(d), 1.0)), 1e-7)
-                st = math.sin(th)
+                ad = min(abs(d), 1.0)
+                th = math.acos(ad)
+                if th > 1e-7:
+                    st = math.sqrt((1.0 - ad) * (1.0 + ad))  # sin(acos(ad)); 1 - ad is exact
+                else:
+                    th = 1e-7
+                    st = math.sin(th)
                 c0 = math.sin(th * w1) / st
                 c1 = math.sin(th * wn) / st * sg
                 qw = c0 * L[0, j, 0] + c1 * L[1, j, 0]
@@ -206,12 +226,29 @@ def morph_frames(tw, fi, ii, jt, jf, QV, TH, S, R9, OT, ks, ki, world, length, s
                     sk[n, k, 3, c] = ks[k, 12 + c]
 
 
+def pack_tables(fi, ii, jt, jf, QV, TH, S, R9, OT, ks, ki):
+    """``(F, I)``: the float and int arrays :func:`morph_frames` reads.
+
+    fi ``(2,)``: each clip's fps; ii ``(14,)`` int: frames (>= 2) of A and B,
+    their loop flags, then ``rbase``, ``pbase``, ``obase``, ``J1`` (two each),
+    animated (0/1), skin (0/1); jt ``(4, M)`` int: ``col`` (2 rows),
+    ``ipar``, ``order`` (internal -> meta joint); jf ``(M, 11)``: ``off`` of
+    A, of B, ``dO``, A's rest length, ``dlen``; QV ``(rows, 8)``, TH
+    ``(rows,)``, S ``(2, M, 4, 4)``, R9 ``(pairs, 9)``, OT ``(pairs * M, 6)``
+    (read when animated); ks ``(K, 18)``: ``C`` row-major, ``sig0``,
+    ``sig1``; ki ``(K,)`` the skinned joints' breadth-first nodes."""
+    M, K = jt.shape[1], ki.shape[0]
+    head = np.array([M, K, QV.shape[0], R9.shape[0], OT.shape[0]], np.int64)
+    Iarr = np.concatenate([head, np.asarray(ii, np.int64), np.asarray(jt, np.int64).ravel(),
+                           np.asarray(ki, np.int64)])
+    Farr = np.concatenate([np.asarray(x, np.float64).ravel() for x in (fi, jf, QV, TH, S, R9, OT, ks)])
+    return Farr, Iarr
+
+
 # ------------------------------------------------------------------ compiling
 # Explicit types: the kernel is compiled once, for exactly these, and a call
 # with anything else is a TypeError rather than a compile inside a frame.
-_SIG = ("void(f8[:, ::1], f8[::1], i8[::1], i8[:, ::1], f8[:, ::1], f8[:, ::1], f8[::1], f8[:, :, :, ::1], "
-        "f8[:, ::1], f8[:, ::1], f8[:, ::1], i8[::1], "
-        "f8[:, :, :, ::1], f8[:, ::1], f8[:, :, :, ::1], f8[:, ::1], f8[:, :, ::1])")
+_SIG = "void(f8[:, ::1], f8[::1], i8[::1], f8[:, :, :, ::1], f8[:, ::1], f8[:, :, :, ::1], f8[:, ::1])"
 
 _lock = threading.Lock()
 _state = {"status": "idle", "fn": None, "thread": None, "cached": None, "error": None, "off": 0}

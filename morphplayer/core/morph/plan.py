@@ -40,7 +40,7 @@ def _check_curve(curve: str):
 def weight(u, curve: str = "smoothstep"):
     """``w(u)`` for ``u`` (scalar or array), clamped to ``[0, 1]`` outside the window."""
     _check_curve(curve)
-    if np.ndim(u) == 0:
+    if isinstance(u, float) or np.ndim(u) == 0:  # the float test first: a frame's scalar path
         u = min(max(float(u), 0.0), 1.0)
         if curve == "smoothstep":
             return u * u * (3.0 - 2.0 * u)
@@ -127,7 +127,7 @@ class TransitionPlan:
         run on at rate 1), so a batch can be evaluated uniformly; callers report
         it as unused (``w`` tells which side is shown)."""
         a0, b0, L = self.a_start, self.b_start, self.length
-        if np.ndim(t) == 0:
+        if isinstance(t, float) or np.ndim(t) == 0:  # the float test first: a frame's scalar path
             t = float(t)
             u = t - a0
             if u <= 0.0:

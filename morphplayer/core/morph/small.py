@@ -128,10 +128,11 @@ class SmallPath(RigTables):
                                    self._dlen[:, None]], axis=1), f8)
             ks = c(np.concatenate([self._C.reshape(-1, 16), self._sig0[:, None], self._sig1[:, None]], axis=1), f8)
             OT = self._OT if self._animated else np.zeros((1, 6))
-            tabs = (c(self._fps, f8), ii, jt, jf, c(self._QV, f8), c(self._TH, f8), c(self._S, f8),
-                    c(self._R9, f8), c(OT, f8), ks, c(self._sk_nodes, i8))
-            kt = self._ktab = (self._S, self._R9, tabs, ii.copy(), np.empty((self.M, 4, 4)), np.empty((1, 3)))
-            kt[3][13] = 0  # the same tables, skinning off
+            F, I = kernels.pack_tables(self._fps, ii, jt, jf, self._QV, self._TH, self._S, self._R9, OT, ks,
+                                       self._sk_nodes)
+            I0 = I.copy()
+            I0[5 + 13] = 0  # the same tables, skinning off
+            kt = self._ktab = (self._S, self._R9, F, I, I0, np.empty((1, 3)))
         return kt
 
     def _run_kernel(self, k, tw, skin, out=None) -> RigOutput:
@@ -139,18 +140,17 @@ class SmallPath(RigTables):
         ``tb``, ``w`` per character), float64.  Fresh output arrays (a frame
         keeps its own) unless ``out`` is an earlier :class:`KernelOutput` of
         the same size, whose arrays are overwritten."""
-        _, _, tabs, ii_noskin, W, _ = self._kernel_tables()
+        _, _, F, I, I0, _ = self._kernel_tables()
         N, M, K = tw.shape[0], self.M, self._sk_nodes.shape[0]
         reuse = isinstance(out, KernelOutput) and out.world.shape == (N, M, 4, 4) and (out._sk is not None) == skin
         world = out.world if reuse else np.empty((N, M, 4, 4))
         length = out.length if reuse else np.empty((N, M))
         if not skin:
-            fi, ii, *rest = tabs
-            k(tw, fi, ii_noskin, *rest, world, length, _NO_SKIN, _NO_SIG, W)
+            k(tw, F, I0, world, length, _NO_SKIN, _NO_SIG)
             return out if reuse else KernelOutput(world, length, [None, None], [None, None])
         sk = out._sk if reuse else np.empty((N, K, 4, 4))
         sig = out._sig if reuse else np.empty((N, K))
-        k(tw, *tabs, world, length, sk, sig, W)
+        k(tw, F, I, world, length, sk, sig)
         if reuse:
             return out
         ka = self._K[0]
