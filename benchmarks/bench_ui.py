@@ -1,11 +1,16 @@
 """Per-frame time of the player UI on the demo scene (not a test: run it).
 
-    .venv/bin/python benchmarks/bench_ui.py [--size 1280x720] [--frames 200] [--startup [ROUNDS]]
+    .venv/bin/python benchmarks/bench_ui.py [--size 1280x720] [--frames 200] [--root CHECKOUT]
+                                            [--startup [ROUNDS] [--before CHECKOUT]]
 
 Draws the whole UI (panels, heat map, the 3D view) offscreen through EGL,
 playing the demo morph, and reports the frame time with the GL work
-finished each frame (``ctx.finish()``), split into the session's evaluate,
-the 3D view (renderer draw + FXAA), building the UI and drawing it.
+finished each frame (``ctx.finish()``), split into the 3D view (renderer
+draw), its FXAA pass, drawing the UI (imgui), the rest (building the UI,
+Python) and the session's evaluate (part of the rest; summed per frame), as
+wall time and as the CPU time of all the process's threads (llvmpipe's
+included: on a shared machine the steadier figure).  ``--root``: time
+another checkout's package (e.g. the code before a change) with this script.
 
 ``--startup``: start-up of ``morphplayer view`` on the demo scene, headless
 (the offscreen UI path of ``view --headless``), in fresh processes, with the
@@ -87,61 +92,81 @@ def startup(rounds: int, before=None) -> int:
 
 
 def main(argv=None) -> int:
-    from morphplayer.render.context import describe
-    from morphplayer.resources import assets_dir
-    from morphplayer.ui.offscreen import OffscreenUI
     ap = argparse.ArgumentParser()
     ap.add_argument("--size", default="1280x720")
     ap.add_argument("--frames", type=int, default=200)
     ap.add_argument("--startup", type=int, nargs="?", const=5, default=None, metavar="ROUNDS")
+    ap.add_argument("--root", type=Path, default=None, metavar="CHECKOUT",
+                    help="time the package of another checkout (e.g. the code before a change)")
     ap.add_argument("--before", type=Path, default=None, metavar="CHECKOUT",
                     help="with --startup: also time this checkout (e.g. the code before a change)")
     a = ap.parse_args(argv)
     if a.startup:
         return startup(a.startup, a.before)
+    if a.root is not None:  # time another checkout's code with this script
+        sys.path.insert(0, str(a.root.resolve()))
+        for k in [k for k in sys.modules if k == "morphplayer" or k.startswith("morphplayer.")]:
+            del sys.modules[k]
+    from morphplayer.render.context import describe
+    from morphplayer.render.target import RenderTarget
+    from morphplayer.resources import assets_dir
+    from morphplayer.ui.offscreen import OffscreenUI
     w, h = (int(x) for x in a.size.lower().split("x"))
     ui = OffscreenUI((w, h))
     app = ui.app
     assert app.open_scene(assets_dir() / "demo.scene.json"), app.last_error
     s = app.session
+    try:  # the compiled per-frame kernel, once loaded (the first frames use numpy)
+        from morphplayer.core import kernels
+        kernels.wait()
+    except ImportError:
+        pass
     s.play()
     ui.step(10)
     ctx = ui.ctx
-    t_eval, t_3d, t_gui = [], [], []
-    ev, draw, gui = s.evaluate, app.renderer.draw, app.gui.render
+    acc = {k: ([], []) for k in ("evaluate", "3D view", "FXAA", "imgui draw")}
 
-    def timed(fn, acc, finish=False):
+    def timed(fn, key, finish=False):
+        wall, cpu = acc[key]
+
         def f(*args, **kw):
             if finish:
                 ctx.finish()
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             r = fn(*args, **kw)
             if finish:
                 ctx.finish()
-            acc.append(time.perf_counter() - t0)
+            wall.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
             return r
         return f
-    s.evaluate = timed(ev, t_eval)
-    app.renderer.draw = timed(draw, t_3d, True)
-    app.gui.render = timed(gui, t_gui, True)
-    total = []
+    s.evaluate = timed(s.evaluate, "evaluate")
+    app.renderer.draw = timed(app.renderer.draw, "3D view", True)
+    resolve = RenderTarget.resolve
+    fx = timed(lambda t: resolve(t), "FXAA", True)
+    RenderTarget.resolve = lambda self: fx(self)
+    app.gui.render = timed(app.gui.render, "imgui draw", True)
+    total, total_cpu = [], []
     for _ in range(a.frames):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         ui.step(1)
         ctx.finish()
         total.append(time.perf_counter() - t0)
-    ms = lambda x: 1e3 * np.asarray(x)  # noqa: E731
-    tot = ms(total)
-    ev_per_frame = ms(t_eval).sum() / a.frames
-    d3 = ms(t_3d)
-    g = ms(t_gui)
-    build = tot - d3[-a.frames:] - g[-a.frames:]
-    print(f"{describe(ctx)}; {w}x{h}, {a.frames} frames, demo morph playing, UI on")
-    print(f"frame  median {np.median(tot):.1f} ms, p95 {np.percentile(tot, 95):.1f} ms "
-          f"({1000 / np.median(tot):.0f} fps)")
-    print(f"  3D view (renderer + FXAA) median {np.median(d3):.1f} ms; session.evaluate "
-          f"{ev_per_frame:.2f} ms/frame; imgui draw {np.median(g):.1f} ms; "
-          f"UI build + rest {np.median(build):.1f} ms")
+        total_cpu.append(time.process_time() - c0)
+    RenderTarget.resolve = resolve
+    med = lambda x: 1e3 * float(np.median(x[-a.frames:]))  # noqa: E731
+    print(f"{describe(ctx)}; {w}x{h}, {a.frames} frames, demo morph playing, UI on"
+          + (f"; code of {a.root}" if a.root else ""))
+    print(f"frame  median {med(total):.1f} ms, p95 {1e3 * np.percentile(total, 95):.1f} ms "
+          f"({1000 / med(total):.0f} fps); CPU of all threads {med(total_cpu):.1f} ms a frame")
+    parts = ("3D view", "FXAA", "imgui draw")
+    rest = med(total) - sum(med(acc[k][0]) for k in parts)
+    rest_cpu = med(total_cpu) - sum(med(acc[k][1]) for k in parts)
+    print(f"  {'median ms':<10}" + "".join(f"{k:>14}" for k in parts + ("UI build+rest", "evaluate")))
+    for i, what in ((0, "wall"), (1, "CPU")):
+        ev = 1e3 * np.sum(acc["evaluate"][i]) / a.frames
+        print(f"  {what:<10}" + "".join(f"{med(acc[k][i]):>14.2f}" for k in parts)
+              + f"{(rest, rest_cpu)[i]:>14.2f}{ev:>14.3f}")
     ui.close()
     return 0
 
