@@ -71,7 +71,8 @@ def ours(frames: int) -> dict:
     from morphplayer.core import kernels
     from morphplayer.player import load_session
     t0 = time.perf_counter()
-    s = load_session(assets_dir() / "demo.scene.json")  # starts the kernel's load in the background
+    s = load_session(assets_dir() / "demo.scene.json")
+    kernels.warm_up()  # the kernel loads in the background, as the player starts it
     t1 = time.perf_counter()
     s.evaluate(0.0)
     t2 = time.perf_counter()

@@ -17,7 +17,9 @@ Compilation is never paid by a frame:
   install, in numba's user-wide cache (``NUMBA_CACHE_DIR`` when set, else
   the user's cache folder); when no folder is writable it compiles without
   a cache (each start, still in the background);
-- ``MORPHPLAYER_KERNELS=0`` (or numba missing) keeps the numpy paths.
+- ``MORPHPLAYER_KERNELS=0`` (or numba missing) keeps the numpy paths;
+- a process that exits while the kernel loads waits for the load to end
+  (cached: well under a second; a first compile: a few seconds).
 
 Shapes and conventions are those of :mod:`.morph.tables` (breadth-first
 joint order inside, meta order out).  Quaternions are wxyz.
@@ -286,7 +288,9 @@ def warm_up(block: bool = False) -> None:
     with _lock:
         if _state["status"] == "idle":
             _state["status"] = "compiling"
-            th = threading.Thread(target=_compile, name="morphplayer-kernels", daemon=True)
+            # not a daemon: a process that ends while LLVM is still at work waits
+            # for it (a daemon thread inside LLVM at interpreter exit can crash it)
+            th = threading.Thread(target=_compile, name="morphplayer-kernels", daemon=False)
             _state["thread"] = th
             th.start()
     if block:

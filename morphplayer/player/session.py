@@ -46,7 +46,6 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..core import kernels
 from ..core.alignment import align
 from ..core.morph import MorphRig
 from ..core.inertialize import BLENDS, Inertialization, shape_weight
@@ -288,9 +287,6 @@ class Session(Clock):
         self._periods = None
         self._set_map(mapping, fit=self.fit_map)
         self._set_plan()
-        # the compiled per-frame kernel loads (or compiles) in the background;
-        # frames use the numpy path until it is ready (core/kernels.py)
-        kernels.warm_up()
 
     # ------------------------------------------------------------ properties
     @property

@@ -155,6 +155,8 @@ class App:
 
     def set_session(self, session, path: Path | None = None, keep_camera: bool = False) -> None:
         from . import scene_io
+        from ..core import kernels
+        kernels.warm_up()  # the compiled per-frame kernel loads in the background; numpy draws until then
         view = self.panels["viewport"]
         view.drop_characters()
         self.session = session
