@@ -283,6 +283,10 @@ def _compile():
 def warm_up(block: bool = False) -> None:
     """Compile (or load) the kernel in a background thread, once; ``block``:
     wait for it.  Does nothing when kernels are off (:func:`enabled`)."""
+    if _state["status"] != "idle":  # started (or settled) already: the per-frame call is this test
+        if block:
+            wait()
+        return
     if not enabled():
         return
     with _lock:

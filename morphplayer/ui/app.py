@@ -28,6 +28,7 @@ from pathlib import Path
 import moderngl
 from imgui_bundle import imgui, implot
 
+from ..core import kernels
 from ..errors import InputError
 from ..render import Renderer
 from ..render.png import save_readback_png
@@ -155,8 +156,6 @@ class App:
 
     def set_session(self, session, path: Path | None = None, keep_camera: bool = False) -> None:
         from . import scene_io
-        from ..core import kernels
-        kernels.warm_up()  # the compiled per-frame kernel loads in the background; numpy draws until then
         view = self.panels["viewport"]
         view.drop_characters()
         self.session = session
@@ -291,6 +290,10 @@ class App:
         if self.autosaver is not None:
             self.autosaver.tick()
         self.frame_count += 1
+        if self.session is not None:
+            # after the scene's first frame is drawn, the compiled per-frame kernel
+            # loads in the background (numpy draws until then); idempotent, cheap
+            kernels.warm_up()
         self.last_frame_ms = (time.perf_counter() - t0) * 1e3
 
     def _window_screenshot(self, framebuffer, pixels) -> None:
