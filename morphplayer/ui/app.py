@@ -59,6 +59,11 @@ class App:
         from ..render.imgui_renderer import ImguiRenderer
         from .panels import build_panels
 
+        # The compiled per-frame kernel loads in the background from the start,
+        # overlapping the UI's set-up and the scene's load (numba's import holds
+        # the GIL in stretches: begun later it stalls a playing frame by ~60 ms);
+        # frames use the numpy path until it is ready.
+        kernels.warm_up()
         self.ctx = ctx
         self.scale = float(scale)
         self._imgui = imgui.create_context()
@@ -290,10 +295,6 @@ class App:
         if self.autosaver is not None:
             self.autosaver.tick()
         self.frame_count += 1
-        if self.session is not None:
-            # after the scene's first frame is drawn, the compiled per-frame kernel
-            # loads in the background (numpy draws until then); idempotent, cheap
-            kernels.warm_up()
         self.last_frame_ms = (time.perf_counter() - t0) * 1e3
 
     def _window_screenshot(self, framebuffer, pixels) -> None:
