@@ -88,7 +88,9 @@ def morph_frames(tw, F, I, world, length, sk, sigma):
             else:
                 c = 0.0
                 f = min(max(f, 0.0), F1 * 1.0)
-            i0 = min(int(f), F1 - 1)
+            # clamped even where f is: int() of a NaN or an overflow is undefined,
+            # and numba does not check bounds (the numpy paths raise there instead)
+            i0 = min(max(int(f), 0), F1 - 1)
             a = f - i0
             rowoff = ii[4 + s] + i0 * ii[10 + s]
             prow[s] = ii[6 + s] + i0

@@ -164,3 +164,14 @@ def test_kernels_off_by_environment():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                        cwd=Path(__file__).resolve().parents[3])
     assert r.returncode == 0, r.stderr[-2000:]
+
+
+def test_bad_times_do_not_read_outside_the_tables():
+    """A NaN or huge clip time gives non-finite or clamped numbers, never a read
+    outside the tables (numba does not check bounds)."""
+    rig, size, durs = _pair("cmu walk -> fox walk")
+    for t in (np.nan, np.inf, -np.inf, 1e300, -1e300):
+        out = rig.evaluate1(t, 0.5, 0.5)
+        assert out.world.shape == (1, rig.M, 4, 4)
+        out = rig.evaluate(np.array([t, 0.3]), np.array([0.2, t]), np.array([0.5, 1.0]))
+        assert np.isfinite(out.world[:, :, 3, 3]).all()
