@@ -244,8 +244,9 @@ class FrameBatch:
     """:meth:`Session.evaluate_batch`: N characters, each at its own time.
 
     Arrays carry a leading ``N``; a_time / b_time are NaN where unused; world
-    and bone_length are float32 from the crowd path (N > 8) and are
-    assembled when first read; characters hold ``skin (N, J, 4, 4)``,
+    and bone_length are float64 from the compiled kernel, float32 from the
+    numpy crowd path (N > 8, before the kernel is ready or without numba),
+    assembled there when first read; characters hold ``skin (N, J, 4, 4)``,
     ``sigma (N, J)`` and ``weight (N,)``.
     """
     time: np.ndarray

@@ -28,6 +28,7 @@ from pathlib import Path
 import moderngl
 from imgui_bundle import imgui, implot
 
+from ..core import kernels
 from ..errors import InputError
 from ..render import Renderer
 from ..render.png import save_readback_png
@@ -58,6 +59,11 @@ class App:
         from ..render.imgui_renderer import ImguiRenderer
         from .panels import build_panels
 
+        # The compiled per-frame kernel loads in the background from the start,
+        # overlapping the UI's set-up and the scene's load (numba's import holds
+        # the GIL in stretches: begun later it stalls a playing frame by ~60 ms);
+        # frames use the numpy path until it is ready.
+        kernels.warm_up()
         self.ctx = ctx
         self.scale = float(scale)
         self._imgui = imgui.create_context()
