@@ -47,13 +47,15 @@ def register(sub):
 
 def run_suggest(args) -> int:
     from ..core.suggest import suggest_mapping, suggestion_json
-    from ..errors import InputError, atomic_write
+    from ..errors import InputError, atomic_write, check_output_path, refuse_overwriting
     from ..core.pose_choice import choose_align_pose
     from ..io.load import load_placed, split_spec
 
     out = Path(args.output)
     if out.suffix.lower() != ".json":
         raise InputError(out, f"the mapping file must be .json, not {out.suffix or '(no suffix)'}")
+    check_output_path(out)
+    refuse_overwriting(out, [split_spec(args.source)[0], split_spec(args.target)[0]], "input")
     if not 0.0 <= args.min_confidence <= 1.0:
         raise InputError("--min-confidence", f"{args.min_confidence:g} is outside 0..1")
     units = per_input(args.units, 2, "--units")

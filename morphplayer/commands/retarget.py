@@ -57,7 +57,7 @@ def run(args) -> int:
     from ..core.pose_choice import choose_align_pose
     from ..core.retarget import build_retargeter
     from ..core.units import from_canonical
-    from ..errors import InputError
+    from ..errors import InputError, check_output_path, refuse_overwriting
     from ..io.load import is_gltf, load_placed, split_spec
     from ..io.mapfile import read_mapfile
 
@@ -66,6 +66,12 @@ def run(args) -> int:
     if kind not in (".bvh", ".glb"):
         raise InputError(out, f"output must be .bvh or .glb, not {kind or '(no suffix)'}")
     tpath, _ = split_spec(args.onto)
+    check_output_path(out)
+    # Never overwrite what is being read: the source motion, the map, or a BVH
+    # target (a .glb target may be extended in place: its clips are kept).
+    refuse_overwriting(out, [split_spec(args.motion)[0], args.map], "input")
+    if kind == ".bvh":
+        refuse_overwriting(out, [tpath], "target")
     target_is_gltf = is_gltf(tpath)
     if kind == ".glb" and not target_is_gltf:
         raise InputError(tpath, "OUT.glb adds the clip to the target's glTF, but the target is not glTF "

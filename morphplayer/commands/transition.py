@@ -79,7 +79,7 @@ def register(sub):
 
 def run(args) -> int:
     from ..core.motion_match import WindowError
-    from ..errors import InputError, atomic_write
+    from ..errors import InputError, atomic_write, check_output_path, refuse_overwriting
     from ..io.bvh import format_bvh
     from ..core.units import into_file_frame
     from ..io.load import load_placed, split_spec
@@ -92,6 +92,9 @@ def run(args) -> int:
     if out.suffix.lower() != ".bvh":
         raise InputError(out, f"output must be a .bvh file, not {out.suffix or '(no suffix)'}")
     report_path = out.with_name(out.stem + ".report.json")
+    check_output_path(out)
+    refuse_overwriting(out, [split_spec(args.a)[0], split_spec(args.b)[0], args.map], "input")
+    refuse_overwriting(report_path, [split_spec(args.a)[0], split_spec(args.b)[0], args.map], "input")
     if args.length is not None and not (math.isfinite(args.length) and args.length > 0):
         raise InputError("--length", f"must be a positive number of seconds, not {args.length:g}")
     if args.blend not in BLENDS:

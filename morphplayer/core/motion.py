@@ -39,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .skeleton import Skeleton
+from .skeleton import MAX_COORD, Skeleton
 from .quat import qslerp, qnormalize
 
 
@@ -128,6 +128,11 @@ class Motion:
                 f = int(np.argmax(~np.isfinite(arr.reshape(F, -1)).all(axis=1)))
                 label = f"motion {self.name!r}" if self.name else "motion"
                 raise MotionError(f"{label} has NaN/inf {what} at frame {f}")
+            if arr is not None and arr is not lr and arr.size and np.abs(arr).max() > MAX_COORD:
+                f = int(np.argmax(np.abs(arr.reshape(F, -1)).max(axis=1)))
+                label = f"motion {self.name!r}" if self.name else "motion"
+                raise MotionError(f"{label} has {what} of {np.abs(arr[f]).max():.3g} at frame {f}, "
+                                  f"beyond the {MAX_COORD:.0e} any motion can have")
         object.__setattr__(self, "local_rot", lr)
         object.__setattr__(self, "root_pos", rp)
         object.__setattr__(self, "local_pos", lp)

@@ -30,6 +30,11 @@ import numpy as np
 from .fk import end_site_positions, fk
 from .quat import qconj, qidentity, qrot, qmul
 
+# Largest coordinate (in the file's units) a skeleton or motion may hold: a
+# finite 1e308 overflows to inf in the first sum of squares, so bound values
+# where every later product (lengths squared, covariances, 1e4 joints summed)
+# stays finite; 1e12 m is beyond the solar system.
+MAX_COORD = 1e12
 MAX_DEPTH = 256  # deeper than any real skeleton; loaders refuse deeper files
 
 
@@ -78,6 +83,10 @@ class Skeleton:
         rest_rot = qidentity(J) if self.rest_rot is None else np.asarray(self.rest_rot, np.float64).reshape(J, 4)
         if not (np.all(np.isfinite(offsets)) and np.all(np.isfinite(rest_rot))):
             raise SkeletonError("skeleton rest pose holds NaN or infinity")
+        if offsets.size and np.abs(offsets).max() > MAX_COORD:
+            j = int(np.argmax(np.abs(offsets).max(axis=1)))
+            raise SkeletonError(f"offset of joint {names[j]!r} is {np.abs(offsets[j]).max():.3g}, beyond the "
+                                f"{MAX_COORD:.0e} any skeleton can have (sums and squares would overflow)")
         end_parents = np.zeros(0, np.int64) if self.end_parents is None else np.asarray(self.end_parents, np.int64).reshape(-1)
         end_offsets = np.zeros((0, 3)) if self.end_offsets is None else np.asarray(self.end_offsets, np.float64).reshape(-1, 3)
         if end_parents.shape[0] != end_offsets.shape[0]:

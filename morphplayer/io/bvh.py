@@ -202,11 +202,17 @@ def _diagnose_rows(path, text_lines, first_line, ncols):
 
 def read_bvh(path, *, name: str | None = None) -> Motion:
     """Load a BVH file as a :class:`Motion` (its ``.skeleton`` is the skeleton)."""
+    from .readfile import MAX_MOTION_BYTES, MAX_SAMPLES, SAMPLE_BYTES, read_input
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as e:
-        raise InputError(path, f"cannot read: {e.strerror or e}") from None
+    raw = read_input(path, MAX_MOTION_BYTES, "BVH file")
+    if raw.startswith(b"\xef\xbb\xbf"):
+        raw = raw[3:]  # a UTF-8 byte order mark (Windows editors write one): not content
+    # Before parsing allocates: lines bound the frames, JOINT/ROOT words bound the joints.
+    rows, joints = raw.count(b"\n") + 1, raw.count(b"JOINT") + raw.count(b"ROOT")
+    if rows * joints > MAX_SAMPLES:
+        raise InputError(path, f"up to {rows} frames x {joints} joints = {rows * joints} samples, more than the "
+                               f"{MAX_SAMPLES} (frames x joints) this tool holds "
+                               f"(about {rows * joints * SAMPLE_BYTES / 1e9:.1f} GB)")
     return parse_bvh(raw, path, name=name)
 
 

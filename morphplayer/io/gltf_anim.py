@@ -26,6 +26,7 @@ from ..core.transforms import compose_trs
 from .gltf_file import GltfWarning
 from .gltf_nodes import Nodes
 from .gltf_rig import Rig
+from .readfile import MAX_SAMPLES, SAMPLE_BYTES
 
 _MAX_FRAMES = 1_000_000  # 9 hours at 30 fps: a longer clip is a broken time accessor
 
@@ -143,8 +144,15 @@ def read_animations(doc, nodes: Nodes, rig: Rig, skel: Skeleton, fps: float) -> 
             tmax = max(tmax, float(times[-1]))
             used.append((node, path, times, vals, interp))
         F = resample_count(tmax, fps)
-        if F > _MAX_FRAMES or F * rig.J > _MAX_FRAMES * 20:
-            doc.fail(f"animation {names[ai]!r} lasts {tmax:g} s: {F} frames at {fps:g} fps is too many")
+        # Checked before anything of size F is allocated: a 165 KB file with a
+        # key at 1e4 s must not ask for gigabytes.
+        if F > _MAX_FRAMES:
+            doc.fail(f"animation {names[ai]!r} lasts {tmax:g} s: {F} frames at {fps:g} fps is more than "
+                     f"the {_MAX_FRAMES} frames this tool accepts")
+        if F * rig.J > MAX_SAMPLES:
+            doc.fail(f"animation {names[ai]!r} lasts {tmax:g} s: {F} frames x {rig.J} joints = {F * rig.J} "
+                     f"samples at {fps:g} fps, more than the {MAX_SAMPLES} (frames x joints) this tool holds "
+                     f"(about {F * rig.J * SAMPLE_BYTES / 1e9:.1f} GB)")
         rate = fit_rate(tmax, F, fps)   # the last frame lands on the last key
         t = np.minimum(np.arange(F) / rate, tmax)
         tr = np.broadcast_to(t_rest, (F, rig.J, 3)).copy()

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, safe_child_path
+from .readfile import MAX_ASSET_BYTES, read_input
 
 # ----------------------------------------------------------------- constants
 _GLB_MAGIC = b"glTF"
@@ -82,10 +83,7 @@ class GltfFile:
                 self.fail(f"{where}: data: URI is not valid base64")
         from urllib.parse import unquote
         p = safe_child_path(self.folder, unquote(uri), self.path)
-        try:
-            return p.read_bytes()
-        except OSError as e:
-            self.fail(f"{where}: cannot read {uri!r}: {e.strerror or e}")
+        return read_input(p, MAX_ASSET_BYTES, "glTF buffer or image", owner=self.path, label=f"{where}: ")
 
     def buffer(self, i: int, where: str) -> bytes:
         if i in self._buffers:
@@ -124,6 +122,9 @@ class GltfFile:
     def _strided(self, vi, byte_offset, count, ncomp, dtype, where):
         view, stride = self.view_bytes(vi, where)
         esize = ncomp * dtype.itemsize
+        if stride is not None and stride < esize:
+            # Elements would overlap: the spec requires byteStride >= the element size.
+            self.fail(f"{where}: bufferViews[{vi}].byteStride {stride} is smaller than its {esize}-byte element")
         stride = stride or esize
         if not isinstance(byte_offset, int) or byte_offset < 0:
             self.fail(f"{where}: byteOffset {byte_offset!r} invalid")
@@ -222,10 +223,7 @@ class GltfFile:
 
 
 def open_gltf(path: Path) -> GltfFile:
-    try:
-        data = path.read_bytes()
-    except OSError as e:
-        raise InputError(path, f"cannot read: {e.strerror or e}") from None
+    data = read_input(path, MAX_ASSET_BYTES, "glTF file")
     bin_chunk = None
     if data[:4] == _GLB_MAGIC:
         if len(data) < 20:
@@ -256,6 +254,8 @@ def open_gltf(path: Path) -> GltfFile:
         js = json.loads(text.decode("utf-8").rstrip("\x00 "))
     except UnicodeDecodeError:
         raise InputError(path, "not glTF: neither a GLB nor UTF-8 JSON") from None
+    except RecursionError:
+        raise InputError(path, "invalid JSON: nested too deeply") from None
     except json.JSONDecodeError as e:
         raise InputError(path, f"invalid JSON: {e.msg} (column {e.colno})",
                          None if bin_chunk is not None or data[:4] == _GLB_MAGIC else e.lineno) from None
@@ -265,10 +265,12 @@ def open_gltf(path: Path) -> GltfFile:
     if not ver.startswith("2"):
         raise InputError(path, f"glTF version {ver or '(none)'}; only 2.x is supported")
     req = js.get("extensionsRequired", [])
-    if isinstance(req, list):
-        missing = [e for e in req if e not in _SUPPORTED_REQUIRED]
-        if missing:
-            raise InputError(path, f"requires unsupported extension(s) {', '.join(map(str, missing))}")
+    if not isinstance(req, list) or not all(isinstance(e, str) for e in req):
+        # A bare string would otherwise be skipped, and a required extension ignored.
+        raise InputError(path, f"'extensionsRequired' must be an array of names, found {json.dumps(req)[:60]}")
+    missing = [e for e in req if e not in _SUPPORTED_REQUIRED]
+    if missing:
+        raise InputError(path, f"requires unsupported extension(s) {', '.join(map(str, missing))}")
     return GltfFile(path, js, bin_chunk)
 
 

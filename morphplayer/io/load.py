@@ -69,7 +69,9 @@ def unnamed_choice_note(spec, asset) -> str | None:
 def _load_motion(spec, fps):
     path, anim = split_spec(spec)
     suffix = path.suffix.lower()
-    if not path.exists():
+    from .readfile import check_path_text
+    check_path_text(path)
+    if not path.exists() and not path.is_symlink():  # a link loop: the reader says so
         raise InputError(path, "no such file")
     if suffix == ".bvh":
         if anim is not None:

@@ -47,12 +47,17 @@ def _array_item_lines(text: str, key: str) -> list | None:
     dec = json.JSONDecoder()
     pos, out = m.end(), []
     ws = re.compile(r"[\s,]*")
+    # Lines counted from the previous element, not from the file's start:
+    # linear in the file (30k pairs took 15 s counted from the start each time).
+    line, counted = _line(text, pos), pos
     try:
         while True:
             pos = ws.match(text, pos).end()
             if pos >= len(text) or text[pos] == "]":
                 return out
-            out.append(_line(text, pos))
+            line += text.count("\n", counted, pos)
+            counted = pos
+            out.append(line)
             _, pos = dec.raw_decode(text, pos)
     except ValueError:
         return None

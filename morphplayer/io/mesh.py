@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, safe_child_path
+from .readfile import MAX_ASSET_BYTES, read_input
 
 __all__ = ["StaticMesh", "read_static_mesh", "STATIC_SUFFIXES"]
 
@@ -75,10 +76,8 @@ def _safe_resolver(path: Path):
                 # the material); remember the refusal and raise it afterwards.
                 refused.append(e)
                 raise
-            try:
-                return p.read_bytes()
-            except OSError as e:
-                raise InputError(path, f"cannot read referenced file {name!r}: {e.strerror or e}") from None
+            return read_input(p, MAX_ASSET_BYTES, "referenced file", owner=path,
+                              label=f"referenced file {str(name)!r}: ")
 
         def keys(self):
             return iter(())
@@ -131,12 +130,7 @@ def read_static_mesh(path) -> StaticMesh:
     if suffix not in STATIC_SUFFIXES:
         raise InputError(path, f"unknown mesh type {suffix or '(none)'}; expected "
                                + ", ".join(STATIC_SUFFIXES))
-    if not path.is_file():
-        raise InputError(path, "no such file")
-    try:
-        data = path.read_bytes()
-    except OSError as e:
-        raise InputError(path, f"cannot read: {e.strerror or e}") from None
+    data = read_input(path, MAX_ASSET_BYTES, "mesh file")
     if not data:
         raise InputError(path, "file is empty")
     import io

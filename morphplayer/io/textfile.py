@@ -11,17 +11,9 @@ def read_small_text(path, max_bytes: int, kind: str) -> str:
     """The text of ``path`` (UTF-8, BOM allowed); InputError naming the file
     when it is missing, a folder, unreadable, over ``max_bytes`` or not UTF-8.
     ``kind`` names the file in messages ("mapping file", "scene file")."""
+    from .readfile import read_input
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise InputError(path, "no such file") from None
-    except IsADirectoryError:
-        raise InputError(path, f"is a folder, not a {kind}") from None
-    except OSError as e:
-        raise InputError(path, f"cannot read: {e.strerror or e}") from None
-    if len(raw) > max_bytes:
-        raise InputError(path, f"{len(raw)} bytes is too large for a {kind}")
+    raw = read_input(path, max_bytes, kind)
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as e:

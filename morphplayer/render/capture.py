@@ -209,6 +209,9 @@ def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: fl
             sheet_path, diff_dir = out / "contact_sheet.png", out / "diff"
         checker = GoldenCheck(golden, diff_dir) if golden is not None else None
         sinks.append(Mp4Writer(out, size, fps) if is_mp4 else PngSequence(out))
+        if getattr(sinks[-1], "note", None):
+            import warnings
+            warnings.warn(sinks[-1].note, stacklevel=2)
         outputs = [out]
         if checker is not None:
             sinks.append(checker)

@@ -9,15 +9,18 @@ rendering of the next frames (zlib and pipe writes release the GIL).
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import queue
+import re
 import threading
 import time
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, atomic_write, output_folder
+from ..errors import (InputError, atomic_write, check_output_path, clean_orphans, output_error, output_folder,
+                      temp_name)
 from . import golden as gold
 from .png import encode_png
 
@@ -26,31 +29,53 @@ PNG_COMPRESS_LEVEL = 1   # zlib level: 640x360 frames in ~3.5 ms (render/png.py)
 
 
 class PngSequence:
-    """``DIR/frame_00000.png`` ...; each file written atomically."""
+    """``DIR/frame_00000.png`` ...; each file written atomically.  A failed
+    run (full disk, an error, Ctrl-C) removes the frames it wrote, and the
+    folder when it made it, so nothing of a failed run is left behind."""
 
     def __init__(self, folder, compress_level: int = PNG_COMPRESS_LEVEL):
         self.folder = Path(folder)
+        self._made = not self.folder.exists()
         output_folder(self.folder)
         self.compress_level = compress_level
+        self._written: list[Path] = []
 
     def path(self, index: int) -> Path:
         return self.folder / PNG_PATTERN.format(index)
 
     def write(self, index: int, image: np.ndarray) -> None:
         data = encode_png(image, self.compress_level)
-        with atomic_write(self.path(index)) as f:
+        p = self.path(index)
+        with atomic_write(p) as f:
             f.write(data)
+        self._written.append(p)
 
     def close(self) -> None:
         pass
 
     def abort(self) -> None:
-        pass  # finished frames stay: each is complete, and a re-run overwrites them
+        for p in self._written:
+            with contextlib.suppress(OSError):
+                p.unlink()
+        self._written.clear()
+        if self._made:
+            with contextlib.suppress(OSError):
+                self.folder.rmdir()   # only when empty: other files there stay
 
 
 class Mp4Writer:
     """H.264 MP4 through imageio-ffmpeg's bundled ffmpeg, written to a
-    temporary file in the same folder and renamed when complete."""
+    temporary file in the same folder and renamed when complete.
+
+    ffmpeg runs as our own child so its exit status is checked: a write error
+    (full disk: the closing ``moov`` index is never written), a failed exit or
+    a file without its index fails the run with one line naming the output and
+    leaves nothing under the final name.  The index goes first
+    (``+faststart``: playable while it downloads); colours are converted with
+    and tagged as BT.709, limited range (what players assume for HD video), so
+    a player shows the rendered RGB.  ``note``: a line to show when the size
+    was odd and padded by a pixel (4:2:0 needs even sizes), else None.
+    """
 
     @staticmethod
     def check_available(path) -> None:
@@ -63,36 +88,119 @@ class Mp4Writer:
 
     def __init__(self, path, size: tuple[int, int], fps: float, quality: int = 8):
         self.check_available(path)
+        import subprocess
+        import tempfile
+        from fractions import Fraction
         import imageio_ffmpeg
-        self.path = Path(path)
+        self.path = check_output_path(path)
         output_folder(self.path.parent, self.path)
-        self.tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
-        # yuv420p (what players expect) needs even sizes: pad by one pixel if odd.
-        self._gen = imageio_ffmpeg.write_frames(
-            str(self.tmp), size, fps=fps, codec="libx264", pix_fmt_in="rgb24", pix_fmt_out="yuv420p",
-            quality=quality, macro_block_size=1, ffmpeg_log_level="error",
-            output_params=["-f", "mp4", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2"])
-        self._gen.send(None)
+        clean_orphans(self.path.parent)
+        self.tmp = self.path.with_name(f"{temp_name(self.path)}ffmpeg.tmp")
+        w, h = size
+        even = (w + w % 2, h + h % 2)
+        self.note = (f"{w}x{h} has an odd side; the MP4 is padded to {even[0]}x{even[1]} "
+                     f"(H.264 4:2:0 needs even sizes)") if even != (w, h) else None
+        crf = int((1 - quality / 10.0) * 51)   # imageio's mapping of quality 0..10
+        cmd = [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-nostdin", "-hide_banner", "-loglevel", "error",
+               "-f", "rawvideo", "-vcodec", "rawvideo", "-s", f"{w}x{h}", "-pix_fmt", "rgb24",
+               "-r", str(Fraction(fps).limit_denominator()), "-i", "-", "-an",
+               "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2,scale=out_color_matrix=bt709:out_range=tv,format=yuv420p,"
+               "setparams=colorspace=bt709:color_primaries=bt709:color_trc=bt709:range=tv",
+               "-vcodec", "libx264", "-pix_fmt", "yuv420p", "-crf", str(crf),
+               "-colorspace", "bt709", "-color_primaries", "bt709", "-color_trc", "bt709", "-color_range", "tv",
+               "-movflags", "+faststart", "-f", "mp4", str(self.tmp)]
+        self._log = tempfile.TemporaryFile()   # ffmpeg's stderr: a file never fills like a pipe
+        try:
+            self._proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                          stderr=self._log)
+        except OSError as e:
+            self._log.close()
+            raise InputError(self.path, f"cannot start ffmpeg: {e.strerror or e}") from None
         self._open = True
 
+    def _why(self) -> str:
+        self._log.seek(0)
+        lines = [ln.strip() for ln in self._log.read().decode("utf-8", "replace").splitlines() if ln.strip()]
+        if not lines:
+            return f"ffmpeg exited with status {self._proc.returncode}"
+        return re.sub(r"^(\[[^\]]*\]\s*)+", "", lines[-1])  # drop "[out#0/mp4 @ 0x...]"
+
+    def _fail(self, why: str):
+        self.abort()
+        raise InputError(self.path, f"cannot write the MP4: {why}")
+
     def write(self, index: int, image: np.ndarray) -> None:
-        self._gen.send(np.ascontiguousarray(image))
+        try:
+            self._proc.stdin.write(np.ascontiguousarray(image).data)
+        except OSError:   # BrokenPipe: ffmpeg died (full disk, bad size); say why
+            self._proc.wait()
+            self._fail(self._why())
 
     def close(self) -> None:
+        """Finish the file under its temporary name and check it (see :meth:`commit`)."""
+        if not self._open:
+            return
+        try:
+            self._proc.stdin.close()
+        except OSError:
+            pass
+        rc = self._proc.wait()
+        if rc != 0:
+            self._fail(self._why())
+        why = mp4_problem(self.tmp)
+        if why:
+            self._fail(why)
+
+    def commit(self) -> None:
+        """Rename the checked file onto its final name."""
         if self._open:
             self._open = False
-            self._gen.close()
-            os.replace(self.tmp, self.path)
+            self._log.close()
+            try:
+                os.replace(self.tmp, self.path)
+            except OSError as e:
+                self.abort()
+                raise output_error(self.path, e) from None
 
     def abort(self) -> None:
         if self._open:
             self._open = False
-            try:
-                self._gen.close()
-            except Exception:
-                pass
-        if self.tmp.exists():
+            if self._proc.poll() is None:
+                self._proc.kill()
+            self._proc.wait()
+            with contextlib.suppress(OSError):
+                self._proc.stdin.close()
+            self._log.close()
+        with contextlib.suppress(OSError):
             self.tmp.unlink()
+
+
+def mp4_problem(path) -> str | None:
+    """Why the MP4 file at ``path`` is not complete (no ``moov`` index, a box
+    running past the end), or None when its top-level boxes are whole."""
+    try:
+        size = os.path.getsize(path)
+        with open(path, "rb") as f:
+            pos, kinds = 0, []
+            while pos < size:
+                head = f.read(8)
+                if len(head) < 8:
+                    return f"truncated at byte {pos}"
+                n, kind = int.from_bytes(head[:4], "big"), head[4:]
+                if n == 1:
+                    n = int.from_bytes(f.read(8), "big")
+                elif n == 0:
+                    n = size - pos
+                if n < 8 or pos + n > size:
+                    return f"box {kind!r} at byte {pos} runs past the end ({size} bytes)"
+                kinds.append(kind)
+                pos += n
+                f.seek(pos)
+    except OSError as e:
+        return f"cannot read it back: {e.strerror or e}"
+    if b"moov" not in kinds:
+        return "the file has no moov index (not finished)"
+    return None
 
 
 class ContactSheet:
@@ -135,11 +243,25 @@ class ContactSheet:
             sheet.paste(im, (x, y))
             draw.rectangle([x + 2, y + 2, x + 58, y + 15], fill=(0, 0, 0))
             draw.text((x + 5, y + 3), f"#{i}", fill=(255, 255, 255))
-        with atomic_write(self.path) as f:
-            sheet.save(f, "PNG", compress_level=6)
+        import io
+        buf = io.BytesIO()
+        sheet.save(buf, "PNG", compress_level=6)
+        self._data = buf.getvalue()
+
+    def commit(self) -> None:
+        data, self._data = getattr(self, "_data", None), None
+        if data is not None:
+            with atomic_write(self.path) as f:
+                f.write(data)
+            self._committed = True
 
     def abort(self) -> None:
         self.thumbs.clear()
+        self._data = None
+        if getattr(self, "_committed", False):   # a later sink failed: take the sheet back
+            self._committed = False
+            with contextlib.suppress(OSError):
+                self.path.unlink()
 
 
 class GoldenCheck:
@@ -225,8 +347,19 @@ class EncoderThread:
         if self._error is not None:
             self.abort()
             raise self._error
-        for s in self.sinks:
-            s.close()
+        # Two phases, so one failing sink leaves no other's output: finish
+        # everything under temporary names, then rename (commit).  The
+        # contact sheet is written in its commit, before the video's rename.
+        try:
+            for s in self.sinks:
+                s.close()
+            for s in sorted(self.sinks, key=lambda s: isinstance(s, Mp4Writer)):
+                if hasattr(s, "commit"):
+                    s.commit()
+        except BaseException:
+            for s in self.sinks:
+                s.abort()
+            raise
 
     def abort(self) -> None:
         if self._thread.is_alive():
