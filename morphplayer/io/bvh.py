@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.skeleton import MAX_DEPTH, Skeleton, SkeletonError
-from ..core.motion import DeferredRotations, Motion
+from ..core.motion import DeferredRotations, Motion, MotionError
 from ..core.transforms import euler_components, quat_to_euler
 from ..errors import InputError, atomic_write
 
@@ -213,7 +213,10 @@ def read_bvh(path, *, name: str | None = None) -> Motion:
         raise InputError(path, f"up to {rows} frames x {joints} joints = {rows * joints} samples, more than the "
                                f"{MAX_SAMPLES} (frames x joints) this tool holds "
                                f"(about {rows * joints * SAMPLE_BYTES / 1e9:.1f} GB)")
-    return parse_bvh(raw, path, name=name)
+    try:
+        return parse_bvh(raw, path, name=name)
+    except MotionError as e:   # values that parse but are no motion (beyond MAX_COORD)
+        raise InputError(path, str(e)) from None
 
 
 def parse_bvh(raw: bytes, path="<bvh>", *, name: str | None = None) -> Motion:
