@@ -1,11 +1,13 @@
-"""``morphplayer retarget MOTION --onto TARGET --map MAP.json -o OUT.bvh|OUT.glb``.
+"""``morphplayer retarget MOTION --onto TARGET --map MAP.json -o OUT.bvh|OUT.glb|OUT.gltf``.
 
 MOTION and TARGET are motion/skeleton arguments (``.bvh``, or ``.glb``/``.gltf``
 with an optional ``#Animation``); TARGET's skeleton is its motion's.  OUT.bvh
 holds the target skeleton exactly (names, hierarchy, offsets, its channel
 layout where it has one) with MOTION's frame count and frame time.  OUT.glb is
-TARGET (a glTF) with the retargeted clip added as a new animation; a BVH
-target has no mesh or nodes to add it to, so ``.glb`` output is refused for
+TARGET (a glTF) with the retargeted clip added as a new animation, every
+buffer and image embedded (it opens wherever it is copied); OUT.gltf is the
+same as one JSON file (its buffer a data: URI).  A BVH target has no mesh or
+nodes to add it to, so glTF output is refused for
 it (exit 2) before anything is computed.  Long clips are retargeted in
 chunks, with progress on stderr.  Bad input: one line on stderr, exit 2, no
 output file.
@@ -31,14 +33,14 @@ def register(sub):
     p = sub.add_parser(
         "retarget", help="transfer a motion onto another skeleton through a joint map",
         description="Retarget MOTION onto TARGET's skeleton through MAP.json (pairs of [source joint, "
-                    "target joint]; see DESIGN.md) and write OUT.bvh, or OUT.glb = TARGET's glTF with "
-                    "the clip added as an animation.")
+                    "target joint]; see DESIGN.md) and write OUT.bvh, or OUT.glb / OUT.gltf = TARGET's glTF "
+                    "with the clip added as an animation (self-contained: buffers and images embedded).")
     p.add_argument("motion", metavar="MOTION", help="source motion: FILE.bvh or FILE.glb[#Animation]")
     p.add_argument("--onto", required=True, metavar="TARGET",
                    help="target skeleton: FILE.bvh or FILE.glb[#Animation]")
     p.add_argument("--map", required=True, metavar="MAP.json", help="joint mapping file")
-    p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.bvh or OUT.glb")
-    p.add_argument("--name", help="name of the animation added to OUT.glb (default: the source clip's name)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.bvh, OUT.glb or OUT.gltf")
+    p.add_argument("--name", help="name of the animation added to OUT.glb/.gltf (default: the source clip's name)")
     p.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
     add_options(p, "MOTION,TARGET")
     p.set_defaults(func=run)
@@ -63,8 +65,8 @@ def run(args) -> int:
 
     out = Path(args.output)
     kind = out.suffix.lower()
-    if kind not in (".bvh", ".glb"):
-        raise InputError(out, f"output must be .bvh or .glb, not {kind or '(no suffix)'}")
+    if kind not in (".bvh", ".glb", ".gltf"):
+        raise InputError(out, f"output must be .bvh, .glb or .gltf, not {kind or '(no suffix)'}")
     tpath, _ = split_spec(args.onto)
     check_output_path(out)
     # Never overwrite what is being read: the source motion, the map, or a BVH
@@ -73,7 +75,7 @@ def run(args) -> int:
     if kind == ".bvh":
         refuse_overwriting(out, [tpath], "target")
     target_is_gltf = is_gltf(tpath)
-    if kind == ".glb" and not target_is_gltf:
+    if kind in (".glb", ".gltf") and not target_is_gltf:
         raise InputError(tpath, "OUT.glb adds the clip to the target's glTF, but the target is not glTF "
                                 "(write OUT.bvh, or retarget --onto a .glb)")
 

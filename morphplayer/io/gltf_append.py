@@ -1,7 +1,9 @@
 """Add a retargeted animation to an existing glTF / GLB (``retarget -o OUT.glb``).
 
 ``append_animation(src_path, out_path, motion, joint_nodes, name=None)``
-writes ``out_path`` (always GLB): the source file with every buffer, mesh,
+writes ``out_path`` (GLB, or a ``.gltf`` holding its one buffer as a data:
+URI; either is self-contained: external buffers and images are embedded):
+the source file with every buffer, mesh,
 skin, material and animation kept, plus one new animation that plays
 ``motion`` on the file's skeleton, so an engine or Blender plays it.
 
@@ -29,6 +31,7 @@ to carry an animation: the command refuses ``.glb`` output for it).
 """
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -197,11 +200,19 @@ def append_animation(src_path, out_path, motion: Motion, joint_nodes, name: str 
     # --- binary data and accessors
     if len(gltf.buffers) > 1 or any(b.uri is not None for b in gltf.buffers):
         # A .gltf with external or data-URI buffers: flatten them into one GLB buffer first.
-        gltf.convert_buffers(pygltflib.BufferFormat.BINARYBLOB)
+        with warnings.catch_warnings():   # "will leave rig.bin orphaned": the source is only read
+            warnings.simplefilter("ignore")
+            gltf.convert_buffers(pygltflib.BufferFormat.BINARYBLOB)
     if not gltf.buffers:
         gltf.buffers = [pygltflib.Buffer(byteLength=0)]
     blob = bytearray(gltf.binary_blob() or b"")
     bufs = gltf.buffers[0]
+    _embed_images(gltf, blob, src_path)
+    for acc in gltf.accessors or []:
+        # pygltflib defaults byteOffset to 0; without a bufferView (a sparse
+        # accessor over zeros) the spec forbids it (UNSATISFIED_DEPENDENCY).
+        if acc.bufferView is None and not acc.byteOffset:
+            acc.byteOffset = None
 
     def add_accessor(arr: np.ndarray, kind: str) -> int:
         data = np.ascontiguousarray(arr, dtype=np.float32)
@@ -237,9 +248,52 @@ def append_animation(src_path, out_path, motion: Motion, joint_nodes, name: str 
     while len(blob) % 4:
         blob.append(0)
     bufs.byteLength = len(blob)
-    bufs.uri = None
-    gltf.set_binary_blob(bytes(blob))
-    data = b"".join(gltf.save_to_bytes())
+    if Path(out_path).suffix.lower() == ".gltf":
+        # One self-contained JSON file: the buffer as a data: URI (images are
+        # in it already), so the output opens wherever it is copied.
+        import base64
+        bufs.uri = "data:application/octet-stream;base64," + base64.b64encode(bytes(blob)).decode("ascii")
+        data = gltf.to_json().encode("utf-8")
+    else:
+        bufs.uri = None
+        gltf.set_binary_blob(bytes(blob))
+        data = b"".join(gltf.save_to_bytes())
     with atomic_write(out_path, "wb") as f:
         f.write(data)
     return anim_name
+
+
+_MAGIC_MIME = ((b"\x89PNG", "image/png"), (b"\xff\xd8", "image/jpeg"), (b"\xabKTX 20", "image/ktx2"))
+
+
+def _image_mime(data: bytes, uri: str) -> str:
+    for magic, mime in _MAGIC_MIME:
+        if data.startswith(magic):
+            return mime
+    if data[:4] == b"RIFF" and data[8:12] == b"WEBP":
+        return "image/webp"
+    if uri.startswith("data:"):
+        return uri[5:].split(";", 1)[0].split(",", 1)[0] or "application/octet-stream"
+    return "image/png" if uri.lower().endswith(".png") else "image/jpeg"
+
+
+def _embed_images(gltf, blob: bytearray, src_path: Path) -> None:
+    """Move every image given by ``uri`` (a file beside the source, or a
+    data: URI) into ``blob`` as a bufferView of buffer 0: a GLB must carry
+    its images, or it opens nowhere but beside the source.  Files are read
+    with the reader's checks (inside the source's folder, regular files)."""
+    import pygltflib
+
+    from .gltf_file import GltfFile
+    reader = GltfFile(src_path, {}, None)
+    for i, im in enumerate(gltf.images or []):
+        if im.uri is None:
+            continue
+        data = reader.uri_bytes(im.uri, f"images[{i}]")
+        while len(blob) % 4:
+            blob.append(0)
+        gltf.bufferViews.append(pygltflib.BufferView(buffer=0, byteOffset=len(blob), byteLength=len(data)))
+        blob.extend(data)
+        im.mimeType = im.mimeType or _image_mime(data, im.uri)
+        im.bufferView = len(gltf.bufferViews) - 1
+        im.uri = None
