@@ -12,6 +12,7 @@ import importlib
 import sys
 import warnings
 
+from . import __version__
 from .errors import InputError
 
 # Subcommand modules, in the order --help lists them.
@@ -22,6 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="morphplayer",
         description="Retarget motion between different skeletons and morph one character into another.")
+    p.add_argument("--version", action="version", version=f"morphplayer {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name in COMMANDS:

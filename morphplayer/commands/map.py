@@ -22,7 +22,8 @@ from .character_options import add_options, check_align, notes_clause, per_input
 
 def register(sub):
     p = sub.add_parser("map", help="make joint mapping files (map suggest)",
-                       description="Tools for joint mapping files (DESIGN.md).")
+                       description="Tools for joint mapping files: JSON objects {\"pairs\": [[source joint, target joint], "
+                                   "...]} that retarget, transition and scenes read.")
     msub = p.add_subparsers(dest="map_command", metavar="ACTION")
     msub.required = True
     s = msub.add_parser(

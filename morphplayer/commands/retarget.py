@@ -33,7 +33,7 @@ def register(sub):
     p = sub.add_parser(
         "retarget", help="transfer a motion onto another skeleton through a joint map",
         description="Retarget MOTION onto TARGET's skeleton through MAP.json (pairs of [source joint, "
-                    "target joint]; see DESIGN.md) and write OUT.bvh, or OUT.glb / OUT.gltf = TARGET's glTF "
+                    "target joint], as `morphplayer map suggest` writes) and write OUT.bvh, or OUT.glb / OUT.gltf = TARGET's glTF "
                     "with the clip added as an animation (self-contained: buffers and images embedded).")
     p.add_argument("motion", metavar="MOTION", help="source motion: FILE.bvh or FILE.glb[#Animation]")
     p.add_argument("--onto", required=True, metavar="TARGET",

@@ -56,7 +56,7 @@ def register(sub):
         "transition", help="morph motion A into motion B (different skeletons) and write the meta-skeleton BVH",
         description="Blend clip A into clip B through MAP.json over a window of --length seconds: the "
                     "meta-skeleton (union of both skeletons) morphs from A's figure to B's while it moves. "
-                    "Writes OUT.bvh and OUT.report.json (DESIGN.md).")
+                    "Writes OUT.bvh and OUT.report.json (the window, the frames and the blend used).")
     p.add_argument("a", metavar="A", help="motion to start from: FILE.bvh or FILE.glb[#Animation]")
     p.add_argument("b", metavar="B", help="motion to end with: FILE.bvh or FILE.glb[#Animation]")
     p.add_argument("--map", required=True, metavar="MAP.json", help="joint mapping file (A -> B or B -> A)")

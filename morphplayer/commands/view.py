@@ -18,11 +18,12 @@ from .character_options import add_options, check_align, per_input
 
 
 def register(sub):
-    p = sub.add_parser("view", help="open the player window (optionally on a scene)",
+    p = sub.add_parser("view", help="open the player window (on a scene; without one, on the built-in scene)",
                        description="Open the interactive player: load two characters, pair their bones, "
                                    "pick the transition, play and scrub the morph, capture what you see.")
     p.add_argument("scene", nargs="?", metavar="SCENE",
-                   help="scene file (.scene.json) or a motion (.bvh, .glb[#Anim]) to open")
+                   help="scene file (.scene.json) or a motion (.bvh, .glb[#Anim]) to open "
+                        "(default: the built-in demo scene)")
     p.add_argument("--size", default="1280x720", metavar="WxH", help="window size (default 1280x720)")
     p.add_argument("--exit-after", type=int, default=None, metavar="N",
                    help="close after N frames (scripted use; the clock steps 1/60 s per frame)")
@@ -52,6 +53,14 @@ def run(args) -> int:
             raise InputError("--screenshot", "needs --exit-after N (the frame to save)")
     if args.scene is not None:
         check_scene_arg(args.scene)
+    else:
+        # An empty window shows nothing to a new user: open the built-in scene,
+        # say so and how to open one's own (never autosaved into the install).
+        from .demo import demo_scene
+        args.scene = str(demo_scene())
+        args.no_autosave = True
+        print("morphplayer: no SCENE given: opening the built-in demo scene; open your own with "
+              "morphplayer view FILE.scene.json (or a motion: FILE.bvh, FILE.glb#Animation)", file=sys.stderr)
     if args.time is not None and not (args.time >= 0 and args.time < 1e9):
         raise InputError("--time", f"{args.time} is not a time in seconds (0 or more)")
     autosave = None if args.no_autosave or args.exit_after is not None else 5.0
