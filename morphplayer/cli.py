@@ -54,6 +54,14 @@ def main(argv=None) -> int:
         # `morphplayer info x.bvh | head`: the reader left; not an error.
         sys.stderr.close()
         return 0
+    except OSError as e:
+        if not e.filename:
+            raise
+        # A file the system refuses (a name too long, a vanished folder):
+        # about the input or output named, so one line like any bad input.
+        from .io.readfile import printable_path
+        print(f"morphplayer: {printable_path(e.filename)}: {e.strerror or e}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("morphplayer: interrupted", file=sys.stderr)
         return 130

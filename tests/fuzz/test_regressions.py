@@ -322,3 +322,13 @@ def test_900000_empty_nodes_load_in_linear_time(tmp_path, rig):
     t = time.perf_counter()
     rc, lines = check_promise(["info", p], seconds=120)
     assert rc == 0 and time.perf_counter() - t < 60
+
+
+def test_a_name_too_long_for_the_file_system_is_one_line(tmp_path):
+    """Found by benchmarks/reliability.py: a scene naming a 1000-character file
+    (ENAMETOOLONG from the system, not a missing file)."""
+    (tmp_path / "ok.bvh").write_text(bvh_text())
+    scene = tmp_path / "s.scene.json"
+    scene.write_text(json.dumps({"version": 1, "a": {"motion": "x" * 1000 + ".bvh"}}))
+    rc, lines = check_promise(["render", scene, "--frames", "1", "--size", "32x18", "-q", "-o", tmp_path / "o.mp4"])
+    assert rc == 2 and "xxxx" in lines[0] and len(lines) == 1
