@@ -1,6 +1,6 @@
 """The robustness corpus of issue 15, regenerated and run: RELIABILITY.md's figures.
 
-    python benchmarks/reliability.py [--cases N] [--seed S] [--soak N] [--json OUT.json]
+    python benchmarks/reliability.py [--cases N] [--seed S] [--soak N] [--json OUT.json] [--against CHECKOUT]
 
 Builds a corpus of malformed and unusual inputs in a scratch folder: the
 classes of issue 15 (tests/fuzz/test_regressions.py builds the same) plus N
@@ -28,10 +28,15 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-
 import numpy as np  # noqa: E402
 
+import tests.io  # noqa: E402,F401  (this checkout's tests package, before a baseline's path)
 from tests.fuzz.cases import Hang, bvh_text, identity_map, run_cli  # noqa: E402
+
+# --against CHECKOUT: run the same corpus on another checkout's package (a
+# baseline); its morphplayer must come first, before anything imports one.
+if "--against" in sys.argv:
+    sys.path.insert(0, str(Path(sys.argv[sys.argv.index("--against") + 1]).resolve()))
 
 
 def rss_mb() -> float:
@@ -89,7 +94,7 @@ def mutate_json(doc, rng: random.Random):
     return doc
 
 
-def build_corpus(folder: Path, n: int, seed: int) -> list:
+def build_corpus(folder: Path, n: int, seed: int, devices: bool = True) -> list:
     """``[(label, path, kind)]``, kind in bvh/gltf/map/scene."""
     rng = random.Random(seed)
     ok_bvh = folder / "ok.bvh"
@@ -141,8 +146,9 @@ def build_corpus(folder: Path, n: int, seed: int) -> list:
     (folder / "c_loop.bvh").symlink_to("c_loop2.bvh")
     (folder / "c_loop2.bvh").symlink_to("c_loop.bvh")
     out.append(("symlink loop", folder / "c_loop.bvh", "bvh"))
-    (folder / "c_zero.bvh").symlink_to("/dev/zero")
-    out.append(("link to /dev/zero", folder / "c_zero.bvh", "bvh"))
+    if devices:   # an old reader reads /dev/zero until memory runs out: not for baselines
+        (folder / "c_zero.bvh").symlink_to("/dev/zero")
+        out.append(("link to /dev/zero", folder / "c_zero.bvh", "bvh"))
     for name, kind in (("c_fifo.bvh", "bvh"), ("c_fifo.json", "map"), ("c_fifo.glb", "gltf"),
                        ("c_fifo.scene.json", "scene")):
         os.mkfifo(folder / name)
@@ -223,11 +229,15 @@ def soak(folder: Path, rounds: int) -> dict:
     mp = folder / "fox.json"
     if fox.exists():
         mp.write_text(identity_map(read_gltf(fox).skeleton.names))
+    argvs = [["info", folder / "ok.glb"], ["info", folder / "c_off.bvh"]]
+    if fox.exists():
+        argvs.insert(0, ["retarget", fox, "--onto", fox, "--map", mp, "-o", folder / "soak.glb", "--quiet"])
     for i in range(rounds):
-        if fox.exists():
-            run_cli(["retarget", fox, "--onto", fox, "--map", mp, "-o", folder / "soak.glb", "--quiet"])
-        run_cli(["info", folder / "ok.glb"])
-        run_cli(["info", folder / "c_off.bvh"])
+        for argv in argvs:
+            try:
+                run_cli(argv)
+            except Exception:   # a baseline's traceback: counted above, not the soak's concern
+                pass
         if i % max(1, rounds // 10) == 0 or i == rounds - 1:
             samples.append(round(rss_mb(), 1))
     return {"rounds": rounds, "rss_mb": samples}
@@ -240,6 +250,8 @@ def main(argv=None) -> int:
     ap.add_argument("--soak", type=int, default=200, help="soak rounds (default 200)")
     ap.add_argument("--timeout", type=float, default=30.0, help="seconds before a run counts as a hang")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--against", default=None, metavar="CHECKOUT",
+                    help="run on another checkout's morphplayer (a baseline; the /dev/zero case is left out)")
     a = ap.parse_args(argv)
     import warnings
     warnings.simplefilter("ignore")
@@ -247,7 +259,7 @@ def main(argv=None) -> int:
         folder = Path(d)
         (folder / "out").mkdir()
         t = time.perf_counter()
-        corpus = build_corpus(folder, a.cases, a.seed)
+        corpus = build_corpus(folder, a.cases, a.seed, devices=a.against is None)
         res = run_corpus(corpus, folder, a.timeout)
         res["corpus_seconds"] = round(time.perf_counter() - t, 1)
         res["soak"] = soak(folder, a.soak)
@@ -255,6 +267,8 @@ def main(argv=None) -> int:
     print(f"{t['cases']} cases, {t['runs']} runs: {t.get('ok', 0)} exit 0, {t.get('one-line', 0)} one-line errors, "
           f"{t.get('broken', 0)} broken promises, {t.get('hangs', 0)} hangs, {t.get('tracebacks', 0)} tracebacks "
           f"({res['corpus_seconds']} s)")
+    import morphplayer
+    print(f"package: {Path(morphplayer.__file__).parent}")
     for b in res["broken"][:20]:
         print("  ", b)
     print(f"soak: {res['soak']['rounds']} rounds, resident MB {res['soak']['rss_mb']}")

@@ -154,3 +154,12 @@ def test_outputs_add_no_validator_issue(tmp_path, validate, case):
     after = validate(_retarget(src, src, out, tmp_path))
     assert after <= before, f"new validator issues: {sorted(after - before)}"
     assert not after & {"IO_ERROR", "UNSATISFIED_DEPENDENCY"}
+
+
+@pytest.mark.parametrize("name", ["dog.glb", "human.glb"])
+def test_built_in_assets_written_by_write_glb_are_clean(validate, name):
+    from morphplayer.resources import asset_path
+    p = asset_path(name)
+    if not p.is_file():
+        pytest.skip(f"built-in asset {p} not found")
+    assert validate(p) == set()
