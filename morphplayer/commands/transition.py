@@ -1,6 +1,7 @@
 """``morphplayer transition A B --map MAP.json [--at auto|FA:FB] [--length SEC]
-[--curve NAME] [--time-warp] [--blend crossfade|inertialize] -o OUT.bvh``: the
-morph from A to B as a BVH.
+[--curve NAME] [--time-warp] [--blend crossfade|inertialize] -o OUT.bvh|OUT.glb``:
+the morph from A to B as a BVH, or as a GLB (the same meta-skeleton and
+animation in metres, Y up, as glTF declares; the meta-mesh is not written).
 
 OUT.bvh holds the meta-skeleton (:mod:`morphplayer.core.meta_skeleton`) at
 A's frame time: A's frames up to the window, the window (both clips blended,
@@ -33,7 +34,8 @@ at A's frame FA and B's frame FB.  The map may run A -> B or B -> A.
 
 ``--units``/``--up`` (:mod:`.character_options`): both clips are converted
 into Y up, metres, so the morph blends true sizes (a dog in centimetres
-next to a man in CMU units); OUT.bvh is written in A's units and up axis.
+next to a man in CMU units); OUT.bvh is written in A's units and up axis,
+OUT.glb in metres, Y up.
 ``--align-pose``: the poses A and B align on (default: the map's, else rest).
 
 Bad input -- files, a map that does not fit or makes the meta-skeleton
@@ -56,7 +58,7 @@ def register(sub):
         "transition", help="morph motion A into motion B (different skeletons) and write the meta-skeleton BVH",
         description="Blend clip A into clip B through MAP.json over a window of --length seconds: the "
                     "meta-skeleton (union of both skeletons) morphs from A's figure to B's while it moves. "
-                    "Writes OUT.bvh and OUT.report.json (the window, the frames and the blend used).")
+                    "Writes OUT.bvh (or OUT.glb) and OUT.report.json (the window, the frames and the blend used).")
     p.add_argument("a", metavar="A", help="motion to start from: FILE.bvh or FILE.glb[#Animation]")
     p.add_argument("b", metavar="B", help="motion to end with: FILE.bvh or FILE.glb[#Animation]")
     p.add_argument("--map", required=True, metavar="MAP.json", help="joint mapping file (A -> B or B -> A)")
@@ -71,7 +73,8 @@ def register(sub):
                    help="lock the two gait cycles through the window (rates eased from A's to B's cadence)")
     p.add_argument("--blend", default="crossfade", metavar="crossfade|inertialize",
                    help="crossfade both clips (default) or switch to B and decay the offset (inertialize)")
-    p.add_argument("-o", "--output", required=True, metavar="OUT.bvh", help="output BVH file")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.bvh|OUT.glb",
+                   help="output: BVH in A's units and axes, or GLB (metres, Y up: the meta-skeleton and its animation)")
     p.add_argument("--quiet", action="store_true", help="no summary on stderr")
     add_options(p, "A,B")
     p.set_defaults(func=run)
@@ -89,8 +92,8 @@ def run(args) -> int:
     from ..player.session import Character, Session, TransitionSettings, parse_at
 
     out = Path(args.output)
-    if out.suffix.lower() != ".bvh":
-        raise InputError(out, f"output must be a .bvh file, not {out.suffix or '(no suffix)'}")
+    if out.suffix.lower() not in (".bvh", ".glb"):
+        raise InputError(out, f"output must be a .bvh or .glb file, not {out.suffix or '(no suffix)'}")
     report_path = out.with_name(out.stem + ".report.json")
     check_output_path(out)
     refuse_overwriting(out, [split_spec(args.a)[0], split_spec(args.b)[0], args.map], "input")
@@ -149,12 +152,19 @@ def run(args) -> int:
     except WindowError as e:
         raise InputError(paths[e.side], f"{e}; pick an earlier frame or a shorter --length") from None
     report = baked.report
-    text = format_bvh(into_file_frame(baked.motion, place_a))  # A's units and up axis
+    if out.suffix.lower() == ".glb":
+        # glTF says metres and Y up: the session's own frame, written as it is
+        # (the meta-skeleton and its animation; the meta-mesh is not written yet).
+        from ..io.gltf_write import glb_bytes
+        data, mode = glb_bytes(baked.motion.skeleton, {baked.motion.name or "transition": baked.motion},
+                               name=out.stem), "wb"
+    else:
+        data, mode = format_bvh(into_file_frame(baked.motion, place_a)), "w"  # A's units and up axis
     rep = format_report(report)
     wrote_report = False
     try:
-        with atomic_write(out, "w") as f:
-            f.write(text)
+        with atomic_write(out, mode) as f:
+            f.write(data)
             with atomic_write(report_path, "w") as g:
                 g.write(rep)
             wrote_report = True

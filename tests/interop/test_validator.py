@@ -163,3 +163,17 @@ def test_built_in_assets_written_by_write_glb_are_clean(validate, name):
     if not p.is_file():
         pytest.skip(f"built-in asset {p} not found")
     assert validate(p) == set()
+
+
+def test_transition_glb_validates_clean(tmp_path, validate):
+    from morphplayer.core.correspondence import identity_mapping
+    from morphplayer.io.bvh import read_bvh
+    from morphplayer.io.mapfile import write_mapfile
+    walk, run_ = data_file("bvh/02_01.bvh"), data_file("bvh/02_03.bvh")
+    mp = tmp_path / "id.json"
+    write_mapfile(mp, identity_mapping(read_bvh(walk).skeleton))
+    out = tmp_path / "m.glb"
+    rc, lines = check_promise(["transition", walk, run_, "--map", mp, "--at", "120:40", "--length", "0.5",
+                               "--quiet", "-o", out])
+    assert rc == 0, lines
+    assert validate(out) == set()
