@@ -21,6 +21,7 @@ rows is only a warning (:class:`BVHWarning`), since the data is unambiguous.
 from __future__ import annotations
 
 import io
+import re
 import warnings
 from pathlib import Path
 
@@ -207,8 +208,12 @@ def read_bvh(path, *, name: str | None = None) -> Motion:
     raw = read_input(path, MAX_MOTION_BYTES, "BVH file")
     if raw.startswith(b"\xef\xbb\xbf"):
         raw = raw[3:]  # a UTF-8 byte order mark (Windows editors write one): not content
-    # Before parsing allocates: lines bound the frames, JOINT/ROOT words bound the joints.
-    rows, joints = raw.count(b"\n") + 1, raw.count(b"JOINT") + raw.count(b"ROOT")
+    # Before parsing allocates: lines after MOTION bound the frames, lines
+    # opening with JOINT/ROOT before it bound the joints (one C-speed pass each).
+    m = re.search(rb"(?mi)^[ \t]*MOTION[ \t]*\r?$", raw)
+    head_end = m.start() if m else len(raw)
+    rows = raw.count(b"\n", head_end) + 1
+    joints = len(re.findall(rb"(?mi)^[ \t]*(?:JOINT|ROOT)\b", raw[:head_end]))
     if rows * joints > MAX_SAMPLES:
         raise InputError(path, f"up to {rows} frames x {joints} joints = {rows * joints} samples, more than the "
                                f"{MAX_SAMPLES} (frames x joints) this tool holds "
