@@ -12,6 +12,7 @@ import importlib
 import sys
 import warnings
 
+from . import __version__
 from .errors import InputError
 
 # Subcommand modules, in the order --help lists them.
@@ -22,6 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="morphplayer",
         description="Retarget motion between different skeletons and morph one character into another.")
+    p.add_argument("--version", action="version", version=f"morphplayer {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name in COMMANDS:
@@ -52,6 +54,14 @@ def main(argv=None) -> int:
         # `morphplayer info x.bvh | head`: the reader left; not an error.
         sys.stderr.close()
         return 0
+    except OSError as e:
+        if not e.filename:
+            raise
+        # A file the system refuses (a name too long, a vanished folder):
+        # about the input or output named, so one line like any bad input.
+        from .io.readfile import printable_path
+        print(f"morphplayer: {printable_path(e.filename)}: {e.strerror or e}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("morphplayer: interrupted", file=sys.stderr)
         return 130

@@ -1,11 +1,13 @@
-"""``morphplayer retarget MOTION --onto TARGET --map MAP.json -o OUT.bvh|OUT.glb``.
+"""``morphplayer retarget MOTION --onto TARGET --map MAP.json -o OUT.bvh|OUT.glb|OUT.gltf``.
 
 MOTION and TARGET are motion/skeleton arguments (``.bvh``, or ``.glb``/``.gltf``
 with an optional ``#Animation``); TARGET's skeleton is its motion's.  OUT.bvh
 holds the target skeleton exactly (names, hierarchy, offsets, its channel
 layout where it has one) with MOTION's frame count and frame time.  OUT.glb is
-TARGET (a glTF) with the retargeted clip added as a new animation; a BVH
-target has no mesh or nodes to add it to, so ``.glb`` output is refused for
+TARGET (a glTF) with the retargeted clip added as a new animation, every
+buffer and image embedded (it opens wherever it is copied); OUT.gltf is the
+same as one JSON file (its buffer a data: URI).  A BVH target has no mesh or
+nodes to add it to, so glTF output is refused for
 it (exit 2) before anything is computed.  Long clips are retargeted in
 chunks, with progress on stderr.  Bad input: one line on stderr, exit 2, no
 output file.
@@ -49,14 +51,14 @@ def register(sub):
     p = sub.add_parser(
         "retarget", help="transfer a motion onto another skeleton through a joint map",
         description="Retarget MOTION onto TARGET's skeleton through MAP.json (pairs of [source joint, "
-                    "target joint]; see DESIGN.md) and write OUT.bvh, or OUT.glb = TARGET's glTF with "
-                    "the clip added as an animation.")
+                    "target joint], as `morphplayer map suggest` writes) and write OUT.bvh, or OUT.glb / OUT.gltf = TARGET's glTF "
+                    "with the clip added as an animation (self-contained: buffers and images embedded).")
     p.add_argument("motion", metavar="MOTION", help="source motion: FILE.bvh or FILE.glb[#Animation]")
     p.add_argument("--onto", required=True, metavar="TARGET",
                    help="target skeleton: FILE.bvh or FILE.glb[#Animation]")
     p.add_argument("--map", required=True, metavar="MAP.json", help="joint mapping file")
-    p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.bvh or OUT.glb")
-    p.add_argument("--name", help="name of the animation added to OUT.glb (default: the source clip's name)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.bvh, OUT.glb or OUT.gltf")
+    p.add_argument("--name", help="name of the animation added to OUT.glb/.gltf (default: the source clip's name)")
     p.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
     p.add_argument("--limits", choices=("hinges", "all"), default="hinges",
                    help="which joints TARGET's own clips limit: hinges (default: knees and elbows keep the "
@@ -101,7 +103,7 @@ def _contact_only(args, src):
     """``--contact-joints`` as source joint indices (None: every effector);
     each must be a joint of MOTION and one of its effectors, else one line."""
     from ..core.contacts import effector_points, limb_chains
-    from ..errors import InputError
+    from ..errors import InputError, check_output_path, refuse_overwriting
     from ..io.load import split_spec
     if args.contact_joints is None:
         return None
@@ -117,18 +119,24 @@ def _contact_only(args, src):
 
 
 def run(args) -> int:
-    from ..errors import InputError
+    from ..errors import InputError, check_output_path, refuse_overwriting
     from ..io.load import is_gltf, load_placed, split_spec
     from ..io.mapfile import read_mapfile
     from ..io.retarget_run import retarget_loaded, target_limits_for
 
     out = Path(args.output)
     kind = out.suffix.lower()
-    if kind not in (".bvh", ".glb"):
-        raise InputError(out, f"output must be .bvh or .glb, not {kind or '(no suffix)'}")
+    if kind not in (".bvh", ".glb", ".gltf"):
+        raise InputError(out, f"output must be .bvh, .glb or .gltf, not {kind or '(no suffix)'}")
     tpath, _ = split_spec(args.onto)
+    check_output_path(out)
+    # Never overwrite what is being read: the source motion, the map, or a BVH
+    # target (a .glb target may be extended in place: its clips are kept).
+    refuse_overwriting(out, [split_spec(args.motion)[0], args.map], "input")
+    if kind == ".bvh":
+        refuse_overwriting(out, [tpath], "target")
     target_is_gltf = is_gltf(tpath)
-    if kind == ".glb" and not target_is_gltf:
+    if kind in (".glb", ".gltf") and not target_is_gltf:
         raise InputError(tpath, "OUT.glb adds the clip to the target's glTF, but the target is not glTF "
                                 "(write OUT.bvh, or retarget --onto a .glb)")
 

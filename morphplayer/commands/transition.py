@@ -1,6 +1,7 @@
 """``morphplayer transition A B --map MAP.json [--at auto|FA:FB] [--length SEC]
-[--curve NAME] [--time-warp] [--blend crossfade|inertialize] -o OUT.bvh``: the
-morph from A to B as a BVH.
+[--curve NAME] [--time-warp] [--blend crossfade|inertialize] -o OUT.bvh|OUT.glb``:
+the morph from A to B as a BVH, or as a GLB (the same meta-skeleton and
+animation in metres, Y up, as glTF declares; the meta-mesh is not written).
 
 OUT.bvh holds the meta-skeleton (:mod:`morphplayer.core.meta_skeleton`) at
 A's frame time: A's frames up to the window, the window (both clips blended,
@@ -33,7 +34,8 @@ at A's frame FA and B's frame FB.  The map may run A -> B or B -> A.
 
 ``--units``/``--up`` (:mod:`.character_options`): both clips are converted
 into Y up, metres, so the morph blends true sizes (a dog in centimetres
-next to a man in CMU units); OUT.bvh is written in A's units and up axis.
+next to a man in CMU units); OUT.bvh is written in A's units and up axis,
+OUT.glb in metres, Y up.
 ``--align-pose``: the poses A and B align on (default: the map's, else rest).
 
 Joint limits (:mod:`morphplayer.core.morph_limits`): inside the window each
@@ -70,7 +72,7 @@ def register(sub):
         "transition", help="morph motion A into motion B (different skeletons) and write the meta-skeleton BVH",
         description="Blend clip A into clip B through MAP.json over a window of --length seconds: the "
                     "meta-skeleton (union of both skeletons) morphs from A's figure to B's while it moves. "
-                    "Writes OUT.bvh and OUT.report.json (DESIGN.md).")
+                    "Writes OUT.bvh (or OUT.glb) and OUT.report.json (the window, the frames and the blend used).")
     p.add_argument("a", metavar="A", help="motion to start from: FILE.bvh or FILE.glb[#Animation]")
     p.add_argument("b", metavar="B", help="motion to end with: FILE.bvh or FILE.glb[#Animation]")
     p.add_argument("--map", required=True, metavar="MAP.json", help="joint mapping file (A -> B or B -> A)")
@@ -85,7 +87,8 @@ def register(sub):
                    help="lock the two gait cycles through the window (rates eased from A's to B's cadence)")
     p.add_argument("--blend", default="crossfade", metavar="crossfade|inertialize",
                    help="crossfade both clips (default) or switch to B and decay the offset (inertialize)")
-    p.add_argument("-o", "--output", required=True, metavar="OUT.bvh", help="output BVH file")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.bvh|OUT.glb",
+                   help="output: BVH in A's units and axes, or GLB (metres, Y up: the meta-skeleton and its animation)")
     p.add_argument("--quiet", action="store_true", help="no summary on stderr")
     p.add_argument("--no-limits", action="store_true",
                    help="no joint limits in the window: the paper's pure blend (default: limits derived from "
@@ -112,7 +115,7 @@ def _plant(session, motion, report):
 
 def run(args) -> int:
     from ..core.motion_match import WindowError
-    from ..errors import InputError, atomic_write
+    from ..errors import InputError, atomic_write, check_output_path, refuse_overwriting
     from ..io.bvh import format_bvh
     from ..core.units import into_file_frame
     from ..io.load import load_placed, split_spec
@@ -122,9 +125,12 @@ def run(args) -> int:
     from ..player.session import Character, Session, TransitionSettings, parse_at
 
     out = Path(args.output)
-    if out.suffix.lower() != ".bvh":
-        raise InputError(out, f"output must be a .bvh file, not {out.suffix or '(no suffix)'}")
+    if out.suffix.lower() not in (".bvh", ".glb"):
+        raise InputError(out, f"output must be a .bvh or .glb file, not {out.suffix or '(no suffix)'}")
     report_path = out.with_name(out.stem + ".report.json")
+    check_output_path(out)
+    refuse_overwriting(out, [split_spec(args.a)[0], split_spec(args.b)[0], args.map], "input")
+    refuse_overwriting(report_path, [split_spec(args.a)[0], split_spec(args.b)[0], args.map], "input")
     if args.length is not None and not (math.isfinite(args.length) and args.length > 0):
         raise InputError("--length", f"must be a positive number of seconds, not {args.length:g}")
     if args.blend not in BLENDS:
@@ -185,12 +191,18 @@ def run(args) -> int:
     motion = baked.motion
     if not args.no_contacts:
         motion = _plant(session, motion, report)
-    text = format_bvh(into_file_frame(motion, place_a))  # A's units and up axis
+    if out.suffix.lower() == ".glb":
+        # glTF says metres and Y up: the session's own frame, written as it is
+        # (the meta-skeleton and its animation; the meta-mesh is not written yet).
+        from ..io.gltf_write import glb_bytes
+        data, mode = glb_bytes(motion.skeleton, {motion.name or "transition": motion}, name=out.stem), "wb"
+    else:
+        data, mode = format_bvh(into_file_frame(motion, place_a)), "w"  # A's units and up axis
     rep = format_report(report)
     wrote_report = False
     try:
-        with atomic_write(out, "w") as f:
-            f.write(text)
+        with atomic_write(out, mode) as f:
+            f.write(data)
             with atomic_write(report_path, "w") as g:
                 g.write(rep)
             wrote_report = True

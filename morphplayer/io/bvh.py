@@ -21,13 +21,14 @@ rows is only a warning (:class:`BVHWarning`), since the data is unambiguous.
 from __future__ import annotations
 
 import io
+import re
 import warnings
 from pathlib import Path
 
 import numpy as np
 
 from ..core.skeleton import MAX_DEPTH, Skeleton, SkeletonError
-from ..core.motion import DeferredRotations, Motion
+from ..core.motion import DeferredRotations, Motion, MotionError
 from ..core.transforms import euler_components, quat_to_euler
 from ..errors import InputError, atomic_write
 
@@ -202,12 +203,25 @@ def _diagnose_rows(path, text_lines, first_line, ncols):
 
 def read_bvh(path, *, name: str | None = None) -> Motion:
     """Load a BVH file as a :class:`Motion` (its ``.skeleton`` is the skeleton)."""
+    from .readfile import MAX_MOTION_BYTES, MAX_SAMPLES, SAMPLE_BYTES, read_input
     path = Path(path)
+    raw = read_input(path, MAX_MOTION_BYTES, "BVH file")
+    if raw.startswith(b"\xef\xbb\xbf"):
+        raw = raw[3:]  # a UTF-8 byte order mark (Windows editors write one): not content
+    # Before parsing allocates: lines after MOTION bound the frames, lines
+    # opening with JOINT/ROOT before it bound the joints (one C-speed pass each).
+    m = re.search(rb"(?mi)^[ \t]*MOTION[ \t]*\r?$", raw)
+    head_end = m.start() if m else len(raw)
+    rows = raw.count(b"\n", head_end) + 1
+    joints = len(re.findall(rb"(?mi)^[ \t]*(?:JOINT|ROOT)\b", raw[:head_end]))
+    if rows * joints > MAX_SAMPLES:
+        raise InputError(path, f"up to {rows} frames x {joints} joints = {rows * joints} samples, more than the "
+                               f"{MAX_SAMPLES} (frames x joints) this tool holds "
+                               f"(about {rows * joints * SAMPLE_BYTES / 1e9:.1f} GB)")
     try:
-        raw = path.read_bytes()
-    except OSError as e:
-        raise InputError(path, f"cannot read: {e.strerror or e}") from None
-    return parse_bvh(raw, path, name=name)
+        return parse_bvh(raw, path, name=name)
+    except MotionError as e:   # values that parse but are no motion (beyond MAX_COORD)
+        raise InputError(path, str(e)) from None
 
 
 def parse_bvh(raw: bytes, path="<bvh>", *, name: str | None = None) -> Motion:
