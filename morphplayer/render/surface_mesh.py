@@ -166,6 +166,28 @@ class SurfaceMeshGPU:
             self.vaos[dissolve].render(moderngl.TRIANGLES, vertices=count, first=first, instances=instances)
             self.ctx.disable(moderngl.CULL_FACE)
 
+    MAX_BOUND_INSTANCES = 4  # as SkinnedMeshGPU: more, no vertex bound
+
+    def bounds(self, skin: np.ndarray, stretch: np.ndarray | None = None):
+        """``(2V, 3)`` world positions holding every vertex under the poses
+        ``skin`` ``(JA + JB, 4, 4)``/``(N, ...)`` whatever the morph weight: each
+        vertex's two sides skinned on their own (the shader blends the two
+        linearly, so the blend lies between them); for the renderer's FXAA
+        region (:meth:`SkinnedMeshGPU.bounds`).  None past
+        :attr:`MAX_BOUND_INSTANCES` instances."""
+        from ..core.meta_mesh import skin_meta_mesh
+        skin = np.asarray(skin, np.float64)
+        if skin.ndim == 3:
+            skin = skin[None]
+        if skin.shape[0] > self.MAX_BOUND_INSTANCES:
+            return None
+        ja = int(self.mesh.num_joints[0])
+        out = []
+        for M in skin:
+            for w in (0.0, 1.0):   # each side alone
+                out.append(skin_meta_mesh(self.mesh, M[:ja], M[ja:], w)[0])
+        return np.concatenate(out)
+
     def transform_feedback(self, skin: np.ndarray, w: float) -> np.ndarray:
         """World positions ``(V, 3)`` as the vertex shader computes them."""
         self.upload(skin, w)

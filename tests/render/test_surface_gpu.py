@@ -78,3 +78,21 @@ def test_two_draws_of_the_meta_mesh_are_instances_with_their_own_weights(rendere
     assert gpu.dissolving
     renderer.upload(Frame([CharacterDraw(h, skin, morph=1.0), CharacterDraw(h, far, morph=1.0)]))
     assert not gpu.dissolving
+
+
+@pytest.mark.parametrize("u", [0.0, 0.4, 1.0])
+def test_vertex_bound_holds_every_shaded_vertex(renderer, demo, u):
+    """The bound the renderer limits FXAA to (``SurfaceMeshGPU.bounds``) holds
+    every vertex the shader places, at any morph weight: its box contains the
+    transform-feedback positions."""
+    s, mm = demo
+    start, end = s.window
+    f = s.evaluate(start + u * (end - start))
+    skin = np.concatenate([f.characters[0].skin, f.characters[1].skin])
+    h = renderer.add_meta_mesh(mm)
+    gpu = renderer.skin_on_gpu(h, skin, w=f.w)
+    b = renderer.character(h).bounds(skin)
+    lo, hi = b.min(axis=0), b.max(axis=0)
+    tol = 1e-5 * mm.size   # float32 on the GPU
+    assert np.all(gpu >= lo - tol) and np.all(gpu <= hi + tol)
+    assert renderer.character(h).bounds(np.repeat(skin[None], 5, axis=0)) is None   # too many instances
