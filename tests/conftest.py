@@ -27,7 +27,7 @@ GLB_FILES = ["CesiumMan.glb", "Fox.glb", "RiggedFigure.glb", "RiggedSimple.glb"]
 
 def pytest_addoption(parser):
     parser.addoption("--update-goldens", action="store_true", default=False,
-                     help="rewrite the golden images (tests/golden, tests/ui/golden) from the current rendering")
+                     help="rewrite the golden images (tests/golden/, the window's under tests/golden/ui/) from the current rendering")
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -1,6 +1,6 @@
 """A golden image of the whole player window (UI + 3D view), drawn offscreen.
 
-The golden is ``tests/ui/golden/<test name>.png``; on a mismatch the wrong
+The golden is ``tests/golden/ui/<test name>.png``; on a mismatch the wrong
 image, the golden and a diff go to ``tests/_failures/``; ``pytest
 --update-goldens`` (or MORPHPLAYER_UPDATE_GOLDENS=1) rewrites it.
 """
@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from tests.render.golden import Golden, update_requested
+from tests.render.golden import GOLDEN_DIR as GOLDEN_ROOT, Golden, update_requested
 
-GOLDEN_DIR = Path(__file__).resolve().parent / "golden"
+GOLDEN_DIR = GOLDEN_ROOT / "ui"   # the one golden tree: tests/golden/, the window under ui/
 pytestmark = pytest.mark.usefixtures("demo_scene")
 
 

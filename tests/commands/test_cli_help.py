@@ -8,7 +8,7 @@ import pytest
 
 from morphplayer.cli import build_parser, main
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _parsers(p, prefix="morphplayer"):

@@ -9,7 +9,7 @@ from morphplayer.cli import main
 from morphplayer.io.mapfile import write_mapfile
 from tests.conftest import data_file
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CMU_FOX = str(ROOT / "tests" / "data" / "map_cmu_fox.json")
 
 

@@ -15,7 +15,7 @@ from morphplayer.io.load import load_placed
 from morphplayer.io.mapfile import read_mapfile, write_mapfile
 from tests.conftest import data_file
 
-MAPS = Path(__file__).resolve().parent / "data"
+MAPS = Path(__file__).resolve().parents[1] / "data"
 
 
 @pytest.fixture
@@ -27,7 +27,7 @@ def identity_map(tmp_path):
 
 
 def cli(capsys, *argv):
-    # These tests check the pure transfer (retarget() itself); contacts have tests/test_cli_contacts.py.
+    # These tests check the pure transfer (retarget() itself); contacts have tests/commands/test_cli_contacts.py.
     if argv and argv[0] == "retarget":
         argv = argv + ("--no-contacts",)
     rc = main([str(a) for a in argv])

@@ -6,7 +6,7 @@ import pytest
 
 from morphplayer.cli import main
 from tests.conftest import data_file
-from tests.test_cli_transition import identity_map, run  # noqa: F401 - fixture
+from tests.commands.test_cli_transition import identity_map, run  # noqa: F401 - fixture
 
 
 def test_inertialize_writes_bvh_and_report(tmp_path, capsys, identity_map):

@@ -12,7 +12,7 @@ from morphplayer.core.joint_limits_derive import target_limits
 from morphplayer.io.bvh import read_bvh
 from morphplayer.io.load import load_motion_and_asset, load_placed
 from tests.conftest import data_file
-from tests.test_cli_retarget import MAPS
+from tests.commands.test_cli_retarget import MAPS
 
 
 def cli(capsys, *argv):
