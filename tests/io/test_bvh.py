@@ -274,7 +274,7 @@ def test_duplicate_joint_names():
 def test_write_is_atomic(tmp_path, monkeypatch):
     m = read_bvh(data_file("bvh/02_03.bvh"))
     out = tmp_path / "x.bvh"
-    import morphplayer.io.bvh as bvh_mod
+    import morphplayer.io.bvh_write as bvh_mod   # the writer's module
 
     def boom(*a, **k):
         raise RuntimeError("disk full")
