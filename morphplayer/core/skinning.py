@@ -247,3 +247,19 @@ def pose_skinning_matrices(mesh: SkinnedMesh, local_rot: np.ndarray, root_pos: n
         return skinning_matrices(wr, wp, mesh.inverse_bind, out=out)
     _, wp, lin = fk_affine(mesh.skeleton, local_rot, root_pos, local_pos, local_scale)
     return skinning_matrices_from_world(affine_from_linear(lin, wp), mesh.inverse_bind, out=out)
+
+
+def mesh_joint_map(mesh: SkinnedMesh, skeleton: Skeleton, who: str, where="<character>") -> np.ndarray:
+    """``(J_mesh,)`` int64: the index in ``skeleton`` of each joint of
+    ``mesh.skeleton``, matched by name -- how a mesh is bound to a motion (the
+    player's characters and the single-clip scenes alike).
+
+    InputError at ``where`` naming ``who`` (and the first missing joints)
+    when the mesh has a joint the skeleton lacks."""
+    from ..errors import InputError
+    names = skeleton.index
+    missing = [n for n in mesh.skeleton.names if n not in names]
+    if missing:
+        shown = ", ".join(repr(n) for n in missing[:4]) + (" ..." if len(missing) > 4 else "")
+        raise InputError(where, f"{who}: the mesh has joints the motion lacks: {shown}")
+    return np.array([names[n] for n in mesh.skeleton.names], np.int64)

@@ -61,7 +61,6 @@ from ..core.morph_pairs import morph_mapping, without_pairs
 from ..core.motion import Motion
 from ..core.motion_match import estimate_period, find_matches
 from ..core.quat import mat3_to_quat, qangle
-from ..errors import InputError
 from ..io.scene import parse_at  # noqa: F401 - part of this module's API too
 from .clock import Clock
 
@@ -135,12 +134,8 @@ class Character:
         skeleton (by joint name), or None without a mesh."""
         if self.mesh is None:
             return None
-        names = self.motion.skeleton.index
-        missing = [n for n in self.mesh.skeleton.names if n not in names]
-        if missing:
-            shown = ", ".join(repr(n) for n in missing[:4]) + (" ..." if len(missing) > 4 else "")
-            raise InputError(where, f"{self.name or 'character'}: the mesh has joints the motion lacks: {shown}")
-        return (np.array([names[n] for n in self.mesh.skeleton.names], np.int64),
+        from ..core.skinning import mesh_joint_map
+        return (mesh_joint_map(self.mesh, self.motion.skeleton, self.name or "character", where),
                 np.asarray(self.mesh.inverse_bind, np.float64))
 
 

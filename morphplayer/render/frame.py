@@ -24,6 +24,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
+# The characters' colours, one table for every frame source (the morph's
+# skeletons, a single clip's, the UI's labels): A orange, B blue.
+A_COLOR = (0.95, 0.62, 0.20, 1.0)
+B_COLOR = (0.35, 0.62, 0.98, 1.0)
+CHARACTER_COLORS = {"a": A_COLOR, "b": B_COLOR}
+
+
 @dataclass
 class CharacterDraw:
     """One skinned character (or ``N`` instances of it) in a frame.

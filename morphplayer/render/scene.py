@@ -30,13 +30,12 @@ from pathlib import Path
 import numpy as np
 
 from ..core.fk import end_site_positions, fk, fk_affine
-from ..core.skinning import affine_from_linear, skin_vertices, skinning_matrices, skinning_matrices_from_world
+from ..core.skinning import affine_from_linear, mesh_joint_map, skin_vertices, skinning_matrices, skinning_matrices_from_world
 from ..errors import InputError
 from ..io.load import GLTF_SUFFIXES, is_gltf, load_placed, split_spec, unnamed_choice_note
-from .frame import CharacterDraw, Frame, SkeletonDraw
+from .frame import CHARACTER_COLORS, CharacterDraw, Frame, SkeletonDraw
 from .skeleton_draw import lowest_point
 
-SKELETON_COLORS = {"a": (0.95, 0.62, 0.20, 1.0), "b": (0.25, 0.55, 0.95, 1.0)}
 
 
 @dataclass(eq=False)
@@ -91,13 +90,8 @@ def _mesh_of(path: Path, fps: float):
 
 
 def _bind(key, motion, mesh, where):
-    """Mesh joint -> motion joint, by name."""
-    names = motion.skeleton.index
-    missing = [n for n in mesh.skeleton.names if n not in names]
-    if missing:
-        shown = ", ".join(repr(n) for n in missing[:4]) + (" ..." if len(missing) > 4 else "")
-        raise InputError(where, f"{key}: the mesh has joints the motion lacks: {shown}")
-    return np.array([names[n] for n in mesh.skeleton.names], np.int64)
+    """Mesh joint -> motion joint, by name (the one binding, :func:`~morphplayer.core.skinning.mesh_joint_map`)."""
+    return mesh_joint_map(mesh, motion.skeleton, key, where)
 
 
 def load_scene_character(key, motion_spec, mesh_path, where, note_choice=False, units="auto",
@@ -273,7 +267,7 @@ def _skeleton_draw(c: SceneCharacter, wr: np.ndarray, wp: np.ndarray) -> Skeleto
     """Character ``c`` drawn as its skeleton at one pose ``(J, 4)``, ``(J, 3)``,
     its End Sites included."""
     skel = c.motion.skeleton
-    return SkeletonDraw(wp, skel.parents, color=SKELETON_COLORS.get(c.key, SKELETON_COLORS["a"]),
+    return SkeletonDraw(wp, skel.parents, color=CHARACTER_COLORS.get(c.key, CHARACTER_COLORS["a"]),
                         end_positions=end_site_positions(skel, wr, wp), end_parents=skel.end_parents)
 
 

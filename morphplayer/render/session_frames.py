@@ -22,10 +22,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .frame import CharacterDraw, Frame, SkeletonDraw
-
-A_COLOR = (0.95, 0.62, 0.20, 1.0)   # character A (the UI's style uses the same)
-B_COLOR = (0.35, 0.62, 0.98, 1.0)   # character B
+from .frame import A_COLOR, B_COLOR, CharacterDraw, Frame, SkeletonDraw
 META_KEY = "ab"                      # the surface meta-mesh's key in a Frame's handles
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import imgui_bundle
 from imgui_bundle import imgui
 
-from ..render.session_frames import A_COLOR, B_COLOR  # noqa: F401 - one source for UI and captures
+from ..render.frame import A_COLOR, B_COLOR  # noqa: F401 - one source for UI and captures
 
 FONT_SIZE = 15.0
 FONT_FILE = Path(imgui_bundle.__file__).parent / "assets" / "fonts" / "Roboto" / "Roboto-Regular.ttf"
