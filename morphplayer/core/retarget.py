@@ -61,7 +61,7 @@ The medians use every frame of clips up to ``stats_frames`` (256) frames and
 that many evenly spaced frames of longer ones: on the CMU clips here the hip
 height median moves by under 0.05% (0.2% with 64 frames), and it keeps the
 statistics, which need the heights of both figures, from costing more than
-the transfer itself.  Those heights come from a Y-only FK (:func:`_heights`:
+the transfer itself.  Those heights come from a Y-only FK (:func:`.body_height.pose_heights`:
 the same formulas as :func:`.fk.fk`, summed in another order, so equal to
 round-off): the root constants may differ from full FK's in the last bits.
 
@@ -78,239 +78,22 @@ which is immutable.
 """
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
 from .alignment import Alignment, align
 from .composite import apply_composite, build_composite_plan
-from .ik_rig import find_ik_rig
+from .body_height import body_root, height_tables, hip_height, index_run, lowest_points, pose_heights  # noqa: F401 - body_root, hip_height, lowest_points re-exported
 from .correspondence import BoundMapping, ancestor_matrix
 from .motion import Motion
+from .retarget_chains import chain_rot, chain_world, chain_world_cached, ik_effectors, root_chain
 from .skeleton import Skeleton
-from .quat import QMUL_TABLE, qconj, qidentity, qleft_mat, qmul, qmul1, qmul_cm, qright_mat, qrot, qrot3, qrot_y_cm
+from .quat import qconj, qidentity, qleft_mat, qmul, qmul1, qmul_cm, qright_mat, qrot, qrot3
 
 __all__ = ["Retargeter", "build_retargeter", "retarget", "body_root", "hip_height", "lowest_points"]
 
 STATS_FRAMES = 256
-
-
-# ------------------------------------------------------------------------- public helpers
-_BODY = weakref.WeakKeyDictionary()  # Skeleton -> (body root, IK rig), skeletons are immutable
-
-
-def _body(skel: Skeleton):
-    r = _BODY.get(skel)
-    if r is None:
-        rig = find_ik_rig(skel)
-        control = set(rig.effectors) | set(rig.poles)
-        j = 0
-        while True:
-            kids = [k for k in np.nonzero(skel.parents == j)[0].tolist() if k not in control]
-            if len(kids) != 1:
-                j = j if len(kids) >= 2 else 0
-                break
-            j = kids[0]
-        r = _BODY[skel] = (j, rig)
-    return r
-
-
-def body_root(skel: Skeleton) -> int:
-    """The pelvis: first joint from the root with two or more children (0 for a
-    chain), not counting IK effectors and poles (:mod:`.ik_rig`), which hang
-    from a rig's floor-level root but are no part of its body."""
-    return _body(skel)[0]
-
-
-def _body_mask(skel: Skeleton):
-    """Joints ``(J,)`` and end sites ``(E,)`` of the body: the body root and below,
-    and the IK effectors (feet hanging from the root) with their subtrees.
-
-    Joints above the pelvis (a glTF or Unreal root on the floor, which carries
-    no geometry) are not part of the body and must not count as its lowest point.
-    """
-    r, rig = _body(skel)
-    if r == 0:
-        return np.ones(skel.num_joints, bool), np.ones(skel.end_parents.shape[0], bool)
-    anc = ancestor_matrix(skel)
-    below = anc[r].copy()
-    below[r] = True
-    for e in rig.effectors:
-        below[e] = True
-        below |= anc[e]
-    return below, below[skel.end_parents]
-
-
-def lowest_points(skel: Skeleton, world_rot: np.ndarray, world_pos: np.ndarray) -> np.ndarray:
-    """Lowest Y ``(...,)`` of each pose's body joints and end sites, from an FK
-    result (the body: the body root and its descendants, see :func:`body_root`)."""
-    from .fk import end_site_positions
-    jm, em = _body_mask(skel)
-    y = world_pos[..., jm, 1]
-    if em.any():
-        ends = end_site_positions(skel, world_rot, world_pos)[..., em, 1]
-        y = np.concatenate([y, ends], axis=-1)
-    return y.min(axis=-1)
-
-
-def hip_height(motion: Motion) -> float:
-    """DESIGN.md's hip height over every frame: median of the body root's height
-    above the body's lowest joint or end site (:func:`lowest_points`)."""
-    from .fk import motion_fk
-    wr, wp = motion_fk(motion)
-    return float(np.median(wp[:, body_root(motion.skeleton), 1] - lowest_points(motion.skeleton, wr, wp)))
-
-
-# ------------------------------------------------------------------- statistics FK
-
-
-_STATS = weakref.WeakKeyDictionary()  # Skeleton -> _stats_tables (skeletons are immutable)
-
-
-def _stats_tables(skel: Skeleton):
-    """Per-skeleton constants of :func:`_heights`: levels, parents, the (J, J-1)
-    ancestor-or-self sum matrix, the body masks and end sites, the body root;
-    computed once per skeleton."""
-    tab = _STATS.get(skel)
-    if tab is None:
-        tab = _STATS[skel] = _stats_tables_new(skel)
-    return tab
-
-
-def _stats_tables_new(skel: Skeleton):
-    J = skel.num_joints
-    A = ancestor_matrix(skel)[1:, :].astype(np.float64)  # A[i-1, j]: joint i is j's ancestor
-    A[np.arange(J - 1), np.arange(1, J)] = 1.0  # ... or j itself
-    jm, em = _body_mask(skel)
-    e = skel.end_parents[em]
-    levels = tuple((_runs(lvl), skel.parents[lvl], lvl.size) for lvl in skel.levels)
-    off = skel.offsets[1:].T[:, :, None]  # (3, J-1, 1)
-    eoff = skel.end_offsets[em].T[:, :, None]
-    chains = []  # root-first path to each joint (as _chain)
-    for j, p in enumerate(skel.parents.tolist()):
-        chains.append((j,) if p < 0 else chains[p] + (j,))
-    return dict(levels=levels, AT=np.ascontiguousarray(A.T), jm=np.nonzero(jm)[0], e=e,
-                root=body_root(skel), off=off, eoff=eoff, chains=tuple(chains))
-
-
-def _heights(skel: Skeleton, tab, local_rot, root_y, local_pos=None, ik=()):
-    """Heights of the poses ``(N, J, 4)`` (root heights ``root_y (N,)``):
-    ``(Y (J, N) of the joints, body root height above the body's lowest joint
-    or end site (N,), that lowest point (N,))``: the numbers :func:`.fk.fk`
-    and :func:`lowest_points` give, to round-off (same formulas, other order).
-    Only Y is formed, and each level's rotations are one outer product and
-    one matmul: full FK's component-wise passes dominate at a few hundred poses.
-    """
-    N, J = local_rot.shape[:2]
-    L = np.ascontiguousarray(local_rot.transpose(2, 1, 0))  # (4, J, N)
-    R = np.empty((4, J, N))
-    R[:, 0] = L[:, 0]
-    for sl, par, k in tab["levels"]:
-        o = R[:, None, par] * L[None, :, sl]  # (4, 4, k, N)
-        R[:, sl] = (QMUL_TABLE @ o.reshape(16, k * N)).reshape(4, k, N)
-    off = tab["off"] if local_pos is None else np.ascontiguousarray(local_pos[:, 1:].transpose(2, 1, 0))
-    Y = tab["AT"] @ qrot_y_cm(R[:, skel.parents[1:]], off)  # (J, N)
-    Y += root_y
-    for fx in ik:  # IK effectors sit at their leg's end (Retargeter._place), their subtrees with them
-        Y[fx.sub] += (Y[fx.c] + qrot_y_cm(R[:, fx.c], fx.off_ec)) - Y[fx.e]
-    Yb = Y[tab["jm"]]
-    e = tab["e"]
-    if e.size:
-        Yb = np.concatenate([Yb, Y[e] + qrot_y_cm(R[:, e], tab["eoff"])])
-    low = Yb.min(axis=0)
-    return Y, Y[tab["root"]] - low, low
-
-
-# ------------------------------------------------------------- component-major helpers
-def _runs(idx):
-    """A slice for an ascending contiguous index run (a view, no gather), else the array."""
-    idx = np.asarray(idx)
-    if idx.size and idx[-1] - idx[0] + 1 == idx.size:
-        return slice(int(idx[0]), int(idx[-1]) + 1)
-    return idx
-
-
-def _chain_world(skel: Skeleton, local_rot, root_pos, local_pos, chain):
-    """World rotation ``(N, 4)`` and position ``(N, 3)`` of the last joint of
-    ``chain`` (a root-first path), walking only that path."""
-    R = local_rot[:, chain[0]]
-    P = np.array(np.broadcast_to(root_pos, (local_rot.shape[0], 3)), dtype=np.float64)
-    for j in chain[1:]:
-        off = skel.offsets[j] if local_pos is None else local_pos[:, j]
-        P = P + qrot(R, off)
-        R = qmul(R, local_rot[:, j])
-    return R, P
-
-
-def _chain_world_cached(skel: Skeleton, local_rot, root_pos, local_pos, chain, world: dict):
-    """As :func:`_chain_world` (``local_pos`` given), keeping every joint's result in
-    ``world`` so that chains sharing a stem walk it once."""
-    k = len(chain)
-    while k > 0 and chain[k - 1] not in world:
-        k -= 1
-    if k == 0:
-        j = chain[0]
-        world[j] = (local_rot[:, j], np.broadcast_to(np.asarray(root_pos, np.float64), (local_rot.shape[0], 3)))
-        k = 1
-    R, P = world[chain[k - 1]]
-    for j in chain[k:]:
-        P = P + qrot3(R, local_pos[:, j])
-        R = qmul(R, local_rot[:, j])
-        world[j] = (R, P)
-    return R, P
-
-
-def _chain_rot(local_rot, chain):
-    """World rotation ``(N, 4)`` of the last joint of ``chain`` (root-first)."""
-    R = local_rot[:, chain[0]]
-    for j in chain[1:]:
-        R = qmul(R, local_rot[:, j])
-    return R
-
-
-@dataclass(frozen=True)
-class _Effector:
-    """A target IK effector (:func:`.ik_rig.find_ik_rig`) as the transfer places it."""
-    e: int                 # the effector joint
-    c: int                 # the last joint of the leg it belongs at the end of
-    off_ec: np.ndarray     # (3,) the chain's end (c's end site) in c's frame: where e goes
-    rot_ec: np.ndarray     # (4,) e's rest rotation in c's frame (unpaired e stays rigid with c)
-    paired: bool           # a paired e keeps its transferred rotation
-    chain_c: tuple         # root-first paths to c and to e's parent
-    chain_p: tuple
-    sub: np.ndarray        # e and its descendants
-    carried: tuple         # ((paired joint j, C_j), ...) below e's rigid part, C_j: e's frame to j's parent's
-
-
-def _effectors(T: Skeleton, mapped) -> tuple:
-    rig = _body(T)[1]
-    if not rig:
-        return ()
-    wr, wp = T.rest_world()
-    anc = ancestor_matrix(T)
-    out = []
-    for e, c in rig.effectors.items():
-        sub = np.concatenate([[e], np.nonzero(anc[e])[0]]).astype(np.int64)
-        # at the chain's end site (the rig's rest gap, a rounding, is not kept)
-        carried, region = [], {e: qidentity()}
-        for k in sub[1:].tolist():
-            p = int(T.parents[k])
-            if p in region:
-                if mapped[k]:
-                    carried.append((k, region[p]))
-                else:
-                    region[k] = qmul1(region[p], T.rest_rot[k])
-        out.append(_Effector(e, c, rig.end[e], qmul(qconj(wr[c]), wr[e]),
-                             bool(mapped[e]), _chain(T, c), _chain(T, int(T.parents[e])), sub, tuple(carried)))
-    return tuple(out)
-
-
-def _chain(skel: Skeleton, j: int) -> tuple:
-    c = [j]
-    while skel.parents[c[-1]] >= 0:
-        c.append(int(skel.parents[c[-1]]))
-    return tuple(reversed(c))
 
 
 # ------------------------------------------------------------------------------ retargeter
@@ -351,8 +134,8 @@ class Retargeter:
         if ik:
             for fx in ik:
                 if not fx.paired:  # rigid with the leg's last joint, as at rest
-                    Wc = _chain_rot(Lt, fx.chain_c)
-                    Wp = _chain_rot(Lt, fx.chain_p)
+                    Wc = chain_rot(Lt, fx.chain_c)
+                    Wp = chain_rot(Lt, fx.chain_p)
                     old = qmul(Wp, Lt[:, fx.e])
                     new = qmul(Wc, fx.rot_ec)
                     Lt[:, fx.e] = qmul(qconj(Wp), new)
@@ -390,7 +173,7 @@ class Retargeter:
         R[:, 0] = L[:, 0]
         par = S.parents
         for lvl in S.levels:
-            sl = _runs(lvl)
+            sl = index_run(lvl)
             R[:, sl] = qmul_cm(R[:, par[lvl]], L[:, sl])
         cand = qmul_cm(R[:, b.src_idx], pl["K"])  # (4, P, N) candidate target world rotations
         if b.many_to_one:
@@ -445,24 +228,24 @@ class Retargeter:
                 local_pos[:] = Tk.offsets
             world = {}  # joint -> (W, P), the chains' shared joints walked once
             for fx in ik:  # the effector where the leg's end is: its chain's end, carried by the leg
-                Wc, Pc = _chain_world_cached(Tk, Lt, root, local_pos, fx.chain_c, world)
-                Wp, Pp = _chain_world_cached(Tk, Lt, root, local_pos, fx.chain_p, world)
+                Wc, Pc = chain_world_cached(Tk, Lt, root, local_pos, fx.chain_c, world)
+                Wp, Pp = chain_world_cached(Tk, Lt, root, local_pos, fx.chain_p, world)
                 local_pos[:, fx.e] = qrot3(qconj(Wp), Pc + qrot3(Wc, fx.off_ec) - Pp)
         return root, local_pos
 
     def _place_root(self, lr, rp, lp, Lt):
         """The body root's path (:meth:`_place` without the IK effectors)."""
         S, Tk, pl = self.bound.source, self.target, self._plan
-        _, src_body = _chain_world(S, lr, rp, lp, pl["src_chain"])
+        _, src_body = chain_world(S, lr, rp, lp, pl["src_chain"])
         d = self._body_target(src_body)
         N = Lt.shape[0]
         if self.tgt_root == 0:
             return d, None
         chain = pl["tgt_chain"][:-1]
         if pl["tgt_chain_fixed"]:  # joints above the body root in no pair: at rest in every frame
-            Wp, Pp = _chain_world(Tk, Lt[:1], Tk.offsets[0], None, chain)
+            Wp, Pp = chain_world(Tk, Lt[:1], Tk.offsets[0], None, chain)
         else:
-            Wp, Pp = _chain_world(Tk, Lt, Tk.offsets[0], None, chain)
+            Wp, Pp = chain_world(Tk, Lt, Tk.offsets[0], None, chain)
         local_pos = np.empty((N, Tk.num_joints, 3))
         local_pos[:] = Tk.offsets
         local_pos[:, self.tgt_root] = qrot(qconj(Wp), d - Pp)
@@ -506,15 +289,15 @@ def _plan(bound: BoundMapping, al: Alignment, direct: bool):
     S, T = bound.source, bound.target
     Kq = qmul(qconj(al.src_rest_rot[bound.src_idx]), al.tgt_rest_rot[bound.tgt_idx])  # (P, 4)
     mapped = bound.tgt_count > 0
-    plan = dict(src_chain=_chain(S, body_root(S)), tgt_chain=_chain(T, body_root(T)), K=Kq.T[:, :, None].copy(),
-                composite=build_composite_plan(al), ik=_effectors(T, mapped))
+    plan = dict(src_chain=root_chain(S, body_root(S)), tgt_chain=root_chain(T, body_root(T)), K=Kq.T[:, :, None].copy(),
+                composite=build_composite_plan(al), ik=ik_effectors(T, mapped))
     plan["tgt_chain_fixed"] = not mapped[list(plan["tgt_chain"][:-1])].any()
     # general-path tables
     ul = [] if mapped[0] else [(0, None, None)]
     for lvl in T.levels:
         u = lvl[~mapped[lvl]]
         if u.size:
-            ul.append((_runs(u), T.parents[u], T.rest_rot[u].T[:, :, None]))
+            ul.append((index_run(u), T.parents[u], T.rest_rot[u].T[:, :, None]))
     mj = bound.mapped_tgt[bound.mapped_tgt > 0]
     plan.update(unmapped_levels=tuple(ul), local_mapped=(mj, T.parents[mj]))
     # direct-path tables, where the mapping allows
@@ -523,7 +306,7 @@ def _plan(bound: BoundMapping, al: Alignment, direct: bool):
         # Single quaternions: the scalar product of alignment (the same terms as qmul).
         K = {int(t): Kq[i] for i, t in enumerate(bound.tgt_idx)}
         tgt_src, tpar, mapped_l = bound.tgt_src.tolist(), T.parents.tolist(), mapped.tolist()
-        chains = _stats_tables(S)["chains"]
+        chains = height_tables(S)["chains"]
         mats, paths = [], []
         for t in bound.mapped_tgt.tolist():
             s = tgt_src[t]
@@ -586,7 +369,7 @@ def _build(bound, motion, alignment, scale, stats_frames, direct, keep):
     else:
         al = alignment
         plan, is_direct = _plan(bound, al, direct)
-    tab_s, tab_t = _stats_tables(S), _stats_tables(T)  # per skeleton, cached
+    tab_s, tab_t = height_tables(S), height_tables(T)  # per skeleton, cached
     base = dict(bound=bound, alignment=al, target=T, src_root=tab_s["root"], tgt_root=tab_t["root"],
                 direct=is_direct, motion=motion, _plan=plan)
     r0 = Retargeter(scale=1.0, h_source=1.0, h_target=1.0, anchor=np.zeros(3), ground=0.0, lift=0.0, **base)
@@ -600,8 +383,8 @@ def _build(bound, motion, alignment, scale, stats_frames, direct, keep):
     Lt_all = r0.rotations(lr, lp) if keep else None
     Lt = Lt_all[idx] if keep else r0.rotations(lr[idx], None if lp is None else lp[idx])
     # Statistics on the sampled frames: heights of both sides (Y only).
-    ys, hs_f, low_s = _heights(S, tab_s, lr[idx], rp[idx, 1], None if lp is None else lp[idx])
-    yt, ht_f, _ = _heights(T, tab_t, Lt, np.zeros(len(idx)), ik=plan["ik"])
+    ys, hs_f, low_s = pose_heights(S, tab_s, lr[idx], rp[idx, 1], None if lp is None else lp[idx])
+    yt, ht_f, _ = pose_heights(T, tab_t, Lt, np.zeros(len(idx)), ik=plan["ik"])
     h_s, h_t = float(np.median(hs_f)), float(np.median(ht_f))
     if scale is None:
         if h_s > 1e-9 * np.ptp(ys) and h_t > 1e-9 * np.ptp(yt):
@@ -611,7 +394,7 @@ def _build(bound, motion, alignment, scale, stats_frames, direct, keep):
     if motion is None:
         anchor, ground, lift = np.zeros(3), 0.0, 0.0
     else:
-        anchor = _chain_world(S, lr[:1], rp[:1], None if lp is None else lp[:1], plan["src_chain"])[1][0]
+        anchor = chain_world(S, lr[:1], rp[:1], None if lp is None else lp[:1], plan["src_chain"])[1][0]
         ground = float(np.median(low_s))
         out_low = ground + scale * (ys[r0.src_root] - ground) - ht_f  # before the lift
         lift = float(ground - np.median(out_low))
