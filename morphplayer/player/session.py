@@ -53,133 +53,20 @@ import numpy as np
 
 from ..core.alignment import align
 from ..core.morph import MorphRig
-from ..core.inertialize import BLENDS, Inertialization, shape_weight
-from ..core.morph.plan import CURVES, TransitionPlan
+from ..core.inertialize import Inertialization, shape_weight
+from ..core.morph.plan import TransitionPlan
 from ..core.correspondence import Mapping, bind_mapping
 from ..core.meta_skeleton import MetaSkeletonError, bind_for_morph, build_meta_skeleton
 from ..core.morph_pairs import morph_mapping, without_pairs
-from ..core.motion import Motion
 from ..core.motion_match import estimate_period, find_matches
-from ..core.quat import mat3_to_quat, qangle
+from ..core.quat import mat3_to_quat
 from ..io.scene import parse_at  # noqa: F401 - part of this module's API too
+from .character import Character, looks_like_loop  # noqa: F401 - part of this module's API
 from .clock import Clock
+from .settings import TransitionSettings
 
 __all__ = ["Character", "TransitionSettings", "Session", "Frame", "FrameBatch", "CharacterFrame",
            "looks_like_loop"]
-
-
-def looks_like_loop(motion: Motion) -> bool:
-    """True when the clip's last pose is within 2.5 frame steps of its first
-    (rotation angle of the worst joint; root height too)."""
-    F = motion.num_frames
-    if F < 3:
-        return False
-    lr = motion.local_rot
-    step = np.median(qangle(lr[1:], lr[:-1]).max(axis=1))
-    gap = qangle(lr[-1], lr[0]).max()
-    dy = abs(motion.root_pos[-1, 1] - motion.root_pos[0, 1])
-    dy_step = np.median(np.abs(np.diff(motion.root_pos[:, 1])))
-    size = motion.skeleton.size()
-    return bool(gap <= 2.5 * step + 1e-3 and dy <= 2.5 * dy_step + 1e-3 * size)
-
-
-@dataclass(eq=False)
-class Character:
-    """One side of the morph: its clip, optional skinned mesh, looping, a label.
-
-    ``motion`` is in the canonical frame (Y up, metres); ``placement``
-    (:class:`~morphplayer.core.units.Placement`, None: the file was taken as
-    it is) records how the file's own frame was converted, and ``file_mesh``
-    the mesh as the file has it (for a later change of units or up axis).
-    ``align_pose``: the pose alignment uses -- ``"rest"``, ``"auto"``, a
-    frame index, or None for the map's setting (else the rest pose); see
-    :mod:`morphplayer.core.pose_choice`.  ``base_motion`` is the clip on its
-    own rest pose; ``motion`` the same clip on the skeleton re-posed at the
-    alignment frame (``align_frame``, None for the rest pose), ``align_note``
-    says which and why."""
-    motion: Motion
-    mesh: object = None
-    loop: bool | None = None
-    name: str = ""
-    placement: object = None
-    align_pose: object = None
-    file_mesh: object = None
-
-    def __post_init__(self):
-        if self.loop is None:
-            self.loop = looks_like_loop(self.motion)
-        self.loop = bool(self.loop)
-        if self.file_mesh is None:
-            self.file_mesh = self.mesh
-        self.base_motion = self.motion
-        self.align_setting, self.align_frame, self.align_note = "rest", None, "rest pose"
-        if self.align_pose is not None:
-            self.apply_align_pose(self.align_pose)
-
-    def posed(self, setting) -> tuple:
-        """``(motion, setting, frame, note)`` for alignment pose ``setting``
-        (``"rest"``, ``"auto"`` or a frame), nothing changed; ValueError for a
-        bad setting or a frame outside the clip."""
-        from ..core.pose_choice import choose_align_pose, parse_align_pose
-        setting = parse_align_pose(setting)
-        m, f, note = choose_align_pose(self.base_motion, setting)
-        return m, setting, f, note
-
-    def apply_align_pose(self, setting) -> None:
-        """Use ``setting`` as the alignment pose (see :meth:`posed`)."""
-        self.motion, self.align_setting, self.align_frame, self.align_note = self.posed(setting)
-
-    def skin_binding(self, where="<character>"):
-        """``(joints (K,), inverse_bind (K, 4, 4))`` of the mesh in the motion's
-        skeleton (by joint name), or None without a mesh."""
-        if self.mesh is None:
-            return None
-        from ..core.skinning import mesh_joint_map
-        return (mesh_joint_map(self.mesh, self.motion.skeleton, self.name or "character", where),
-                np.asarray(self.mesh.inverse_bind, np.float64))
-
-
-@dataclass(frozen=True)
-class TransitionSettings:
-    """Where and how the morph happens.
-
-    at: ``"auto"`` (best match, :mod:`morphplayer.core.motion_match`) or
-        ``(a_frame, b_frame)`` frame indices of the two clips (numbers; may be
-        fractional) where the window opens;
-    length: window length, seconds; curve: weight curve (:data:`CURVES`);
-    time_warp: lock the two gait cycles through the window (past the paper);
-    blend: ``"crossfade"`` (the paper's: both clips blended by ``w``) or
-    ``"inertialize"`` (switch to B as the window opens and decay the offset,
-    :mod:`morphplayer.core.inertialize`; ``curve`` is then unused).
-    """
-    at: object = "auto"
-    length: float = 1.5
-    curve: str = "smoothstep"
-    time_warp: bool = False
-    blend: str = "crossfade"
-
-    def __post_init__(self):
-        at = self.at
-        if isinstance(at, str):
-            if at != "auto":
-                at = parse_at(at)
-        else:
-            try:
-                fa, fb = at
-                at = (float(fa), float(fb))
-            except (TypeError, ValueError):
-                raise ValueError(f"at must be 'auto' or (a_frame, b_frame), not {self.at!r}") from None
-            if not all(math.isfinite(x) for x in at):
-                raise ValueError(f"at frames must be finite, not {self.at!r}")
-        object.__setattr__(self, "at", at)
-        if not (isinstance(self.length, (int, float)) and math.isfinite(self.length) and self.length > 0):
-            raise ValueError(f"length must be a positive number of seconds, not {self.length!r}")
-        object.__setattr__(self, "length", float(self.length))
-        if self.curve not in CURVES:
-            raise ValueError(f"unknown curve {self.curve!r} (one of {', '.join(CURVES)})")
-        object.__setattr__(self, "time_warp", bool(self.time_warp))
-        if self.blend not in BLENDS:
-            raise ValueError(f"unknown blend {self.blend!r} (one of {', '.join(BLENDS)})")
 
 
 # --------------------------------------------------------------------- frames
