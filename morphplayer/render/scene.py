@@ -1,153 +1,37 @@
 """Scenes for headless capture: what ``morphplayer render SCENE`` draws.
 
-A SCENE argument is a scene file (``*.scene.json``) or a plain motion spec
-(``Fox.glb#Walk``, ``walk.bvh``).  Scene file, version 1 (asset paths are
-relative to the scene file and must stay inside its folder)::
-
-    {"version": 1,
-     "a": {"motion": "dog.glb#Walk", "mesh": "dog.glb"},
-     "b": {"motion": "human.glb#Walk", "mesh": "human.glb"},
-     "map": "dog_to_human.map.json",
-     "transition": {...},                  # read by the player's Session
-     "camera": {"yaw": 35, "pitch": 12, "fov": 35, "follow": true}}
-
-``a`` is required, ``b``, ``map``, ``transition`` and ``camera`` are optional;
-per character ``motion`` is required and ``mesh`` (a glTF file with a skinned
-mesh) optional: without one the skeleton is drawn.  Unknown keys are errors
-(a typo must not be ignored silently).
-
-:func:`frames_from_scene` turns a scene and times into :class:`Frame` s.
-Until the player's ``Session.evaluate(t)`` exists it plays each character's
-own motion, side by side when there are two; the capture code only calls
-``frames_from_scene``, so a Session-backed replacement plugs in there.
+A SCENE (a scene file or a plain motion spec) is read by
+:mod:`morphplayer.io.clip_scene` (:class:`Scene`, :class:`SceneCharacter`
+and :func:`load_scene_character` are re-exported here); this module stands
+its figures on one floor, side by side (:func:`place_characters`: the ground
+under the lowest *drawn* point, which needs the drawn shapes), and turns a
+scene and times into :class:`Frame` s (:func:`frames_from_scene`: each
+character playing its own clip, :mod:`morphplayer.core.clip_play`).  A morph
+Session's frames come from :mod:`.session_frames` instead.
 """
 from __future__ import annotations
 
-import warnings
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..core.fk import end_site_positions, fk, fk_affine
-from ..core.skinning import affine_from_linear, mesh_joint_map, skin_vertices, skinning_matrices, skinning_matrices_from_world
-from ..errors import InputError
-from ..io.load import GLTF_SUFFIXES, is_gltf, load_placed, split_spec, unnamed_choice_note
+from ..core.clip_play import clip_poses, clip_skin
+from ..core.fk import end_site_positions
+from ..core.skinning import mesh_joint_map, skin_vertices
+from ..io.clip_scene import Scene, SceneCharacter, load_scene_character, read_clip_scene  # noqa: F401 - re-exported
 from .frame import CHARACTER_COLORS, CharacterDraw, Frame, SkeletonDraw
 from .skeleton_draw import lowest_point
 
 
 
-@dataclass(eq=False)
-class SceneCharacter:
-    """One figure: its motion, optional skinned mesh, and where it stands.
-
-    joint_map ``(J_mesh,)``: motion joint index for each mesh joint (by name);
-    offset ``(3,)``: added to the root so two figures stand side by side;
-    retarget: the scene's ``retarget`` (clip path, animation, map path) when
-    ``motion`` is that clip retargeted onto this figure (kept for saving);
-    placement: how its file's units and axes became Y up, metres
-    (:class:`~morphplayer.core.units.Placement`), None if not recorded.
-    """
-    key: str
-    motion: object
-    mesh: object = None
-    joint_map: np.ndarray | None = None
-    offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    placement: object = None
-    retarget: tuple | None = None   # the scene's (clip, animation, map) this figure plays retargeted
-
-
-@dataclass(eq=False)
-class Scene:
-    path: Path
-    characters: list
-    camera: dict = field(default_factory=dict)
-    transition: dict | None = None
-    map: Path | None = None
-    ground_height: float = 0.0
-    scale: float = 1.0
-
-    @property
-    def fps(self) -> float:
-        return max(c.motion.fps for c in self.characters)
-
-    @property
-    def duration(self) -> float:
-        return max(c.motion.duration for c in self.characters)
-
-# ---------------------------------------------------------------- loading
-def _mesh_of(path: Path, fps: float):
-    if not is_gltf(path):
-        raise InputError(path, f"a scene mesh must be a glTF file ({', '.join(GLTF_SUFFIXES)}) with a skinned mesh")
-    if not path.exists():
-        raise InputError(path, "no such file")
-    from ..io.gltf import read_gltf
-    asset = read_gltf(path, fps=fps)
-    if asset.mesh is None:
-        raise InputError(path, "holds no skinned mesh")
-    return asset.mesh
-
-
-def _bind(key, motion, mesh, where):
-    """Mesh joint -> motion joint, by name (the one binding, :func:`~morphplayer.core.skinning.mesh_joint_map`)."""
-    return mesh_joint_map(mesh, motion.skeleton, key, where)
-
-
-def load_scene_character(key, motion_spec, mesh_path, where, note_choice=False, units="auto",
-                         up="auto") -> SceneCharacter:
-    """One character of a scene: the motion of ``motion_spec`` (``walk.bvh``,
-    ``fox.glb#Walk``) converted to Y up, metres (``units``/``up``, "auto":
-    detected) and its mesh (``mesh_path``, else the glTF's own, else none),
-    bound to the motion's joints; ``key`` and ``where`` name it in errors.
-    ``note_choice``: warn when a file with several clips had none named."""
-    from ..core.units import transform_mesh
-    motion, asset, placement = load_placed(motion_spec, units, up)  # Y up, metres
-    if note_choice:
-        note = unnamed_choice_note(motion_spec, asset)
-        if note:
-            warnings.warn(note, stacklevel=2)
-    mesh = None
-    if mesh_path is None and asset is not None:
-        mesh = asset.mesh   # the file's own mesh, if any
-    elif mesh_path is not None:
-        mesh = _mesh_of(Path(mesh_path), motion.fps)
-    mesh = transform_mesh(mesh, placement)
-    jm = _bind(key, motion, mesh, where) if mesh is not None else None
-    return SceneCharacter(key, motion, mesh, jm, placement=placement)
-
-
 def load_scene(spec, units="auto", up="auto") -> Scene:
-    """A scene file or a motion spec -> :class:`Scene` (InputError on bad input).
-    ``units``/``up``: a motion spec's convention (a scene file says its own per
-    character), converted into Y up, metres (:mod:`morphplayer.core.units`)."""
-    s = str(spec)
-    path, _ = split_spec(s)
-    if path.name.endswith(".json"):
-        scene = _load_scene_file(path)
-    else:
-        if not path.exists():
-            raise InputError(path, "no such file")
-        scene = Scene(path, [load_scene_character("a", s, None, path, note_choice=True, units=units, up=up)])
+    """A scene file or a motion spec -> :class:`Scene`, its figures placed
+    (:func:`read_clip_scene` then :func:`place_characters`; InputError on bad
+    input).  ``units``/``up``: a motion spec's convention (a scene file says its
+    own per character), converted into Y up, metres (:mod:`morphplayer.core.units`)."""
+    scene = read_clip_scene(spec, units, up)
     place_characters(scene)
     return scene
-
-
-def _load_scene_file(path: Path) -> Scene:
-    """Check the file with the one scene-format reader (:mod:`morphplayer.io.scene`:
-    keys, values, paths inside the scene's folder), then load its characters."""
-    from ..io.scene import read_scene
-    spec = read_scene(path)
-    chars = [load_scene_character(k, c.motion_spec, c.mesh, spec.path, units=c.units, up=c.up)
-             for k, c in sorted(spec.characters.items())]
-    for ch, (k, c) in zip(chars, sorted(spec.characters.items())):
-        if c.retarget is not None:   # plays another clip retargeted onto its skeleton
-            from ..io.scene_retarget import retarget_onto
-            clip, anim, mp = c.retarget
-            ch.motion = retarget_onto(ch.motion, f"{clip}#{anim}" if anim else str(clip), mp, spec.path,
-                                      c.align_pose)
-            ch.retarget = c.retarget
-    return Scene(spec.path, chars, dict(spec.camera or {}), spec.transition or None, spec.map)
 
 
 def scene_from_session(session, path) -> Scene:
@@ -155,7 +39,7 @@ def scene_from_session(session, path) -> Scene:
     its loaded motions and meshes (duck-typed: ``characters`` with ``motion``
     and ``mesh``, ``camera``), so nothing is read from disk a second time."""
     chars = [SceneCharacter(k, c.motion, c.mesh,
-                            _bind(k, c.motion, c.mesh, path) if c.mesh is not None else None)
+                            mesh_joint_map(c.mesh, c.motion.skeleton, k, path) if c.mesh is not None else None)
              for k, c in zip("ab", session.characters)]
     scene = Scene(Path(path), chars, dict(session.camera or {}))
     place_characters(scene)
@@ -164,36 +48,13 @@ def scene_from_session(session, path) -> Scene:
 
 # --------------------------------------------------------------- evaluate
 def _poses(c: SceneCharacter, times: np.ndarray):
-    """``(world_rot, world_pos, world_lin | None)`` ``(T, J, ...)`` of a
-    character's own motion (``world_lin`` only where the clip animates scale).
-
-    The clip loops; a clip that travels (a walk) keeps travelling: each loop
-    adds the clip's horizontal root displacement, so the figure walks on
-    instead of jumping back."""
-    m = c.motion
-    D = m.duration
-    if D > 0:
-        n = np.floor(times / D)
-        local_t = times - n * D
-    else:
-        n, local_t = np.zeros_like(times), np.zeros_like(times)
-    lr, rp, lp = m.sample(local_t)
-    step = m.root_pos[-1] - m.root_pos[0]
-    step[1] = 0.0
-    rp = rp + n[:, None] * step + c.offset
-    ls = m.sample_scale(local_t)
-    if ls is None:
-        return fk(m.skeleton, lr, rp, lp) + (None,)
-    return fk_affine(m.skeleton, lr, rp, lp, ls)
+    """:func:`~morphplayer.core.clip_play.clip_poses` of a character (its offset on the root)."""
+    return clip_poses(c.motion, times, c.offset)
 
 
 def _skin(c: SceneCharacter, wr, wp, lin):
-    """Skinning matrices of ``c.mesh`` from a :func:`_poses` result (affine
-    where the clip animates scale, so the mesh scales as the file says)."""
-    j = c.joint_map
-    if lin is None:
-        return skinning_matrices(wr[:, j], wp[:, j], c.mesh.inverse_bind)
-    return skinning_matrices_from_world(affine_from_linear(lin[:, j], wp[:, j]), c.mesh.inverse_bind)
+    """:func:`~morphplayer.core.clip_play.clip_skin` of a character's mesh."""
+    return clip_skin(c.mesh, c.joint_map, wr, wp, lin)
 
 
 def place_characters(scene: Scene) -> None:
