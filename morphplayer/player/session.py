@@ -156,6 +156,8 @@ class Session(Clock):
     path: where it came from (messages).
     """
 
+    is_morph = True   # the player protocol's flag (a ClipSession plays single clips)
+
     def __init__(self, a: Character, b: Character, mapping: Mapping,
                  transition: TransitionSettings | None = None, path=None, camera: dict | None = None,
                  fit_map: bool = False):
@@ -201,6 +203,11 @@ class Session(Clock):
     @property
     def characters(self) -> tuple:
         return (self.a, self.b)
+
+    @property
+    def meshes(self) -> dict:
+        """``{character key: SkinnedMesh}`` the renderer must upload (the protocol's)."""
+        return {k: c.mesh for k, c in zip("ab", self.characters) if c.mesh is not None}
 
     @property
     def fps(self) -> float:

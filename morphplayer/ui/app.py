@@ -169,7 +169,7 @@ class App:
         view.bind_characters()
         # Meshes when there are meshes; the skeleton where a character has none.
         n_mesh = len(scene_io.meshes(session))
-        n_chars = 2 if scene_io.is_morph(session) else len(session.scene.characters)
+        n_chars = len(session.characters)
         # (unless the scene file saved the user's choice, with playback options).
         saved = scene_io.view_settings(session)
         self.renderer.settings.show_meshes = bool(saved.get("meshes", True))

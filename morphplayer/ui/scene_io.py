@@ -10,9 +10,10 @@ side is one edit here.
 
 A scene with two characters and a map opens as a Session (the morph).  A
 scene with one character, or a plain motion file (``walk.bvh``,
-``Fox.glb#Walk``), opens as a :class:`PreviewSession`: the character plays
-its own motion through :func:`morphplayer.render.scene.frames_from_scene`,
-with the same clock intents (there is nothing to morph).
+``Fox.glb#Walk``), opens as a
+:class:`~morphplayer.player.clip_session.ClipSession`: each character plays
+its own motion (drawn through :func:`morphplayer.render.scene.frames_from_scene`),
+with the same clock intents and the same protocol (there is nothing to morph).
 """
 from __future__ import annotations
 
@@ -23,72 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..player.clock import Clock
-
-
-# ------------------------------------------------------------------ clock
-class _PreviewClock(Clock):
-    """A clock over a fixed ``duration`` and ``fps`` (the preview's clip)."""
-
-    def __init__(self, duration: float, fps: float):
-        self.duration = max(float(duration), 0.0)
-        self.fps = float(fps)
-        self._init_clock()
-
-
-class PreviewSession(_PreviewClock):
-    """Stand-in session over :mod:`morphplayer.render.scene` (see module doc)."""
-
-    preview = True
-
-    def __init__(self, scene):
-        super().__init__(scene.duration, scene.fps)
-        self.scene = scene
-        self.path = scene.path
-        self.mapping = None
-        self.specs, self.meshes_files = _scene_specs(scene.path)
-        if scene.map is not None and len(scene.characters) == 2:
-            from ..io.mapfile import read_mapfile
-            self.set_map(read_mapfile(scene.map))
-
-    def set_map(self, mapping):
-        from ..core.correspondence import bind_mapping
-        a, b = (c.motion.skeleton for c in self.scene.characters)
-        bind_mapping(mapping, a, b)          # refuses a bad map before anything changes
-        self.mapping = mapping
-
-    def replace_character(self, key, character):
-        from ..render.scene import place_characters
-        character.key = key
-        chars = [c for c in self.scene.characters if c.key != key] + [character]
-        self.scene.characters = sorted(chars, key=lambda c: c.key)
-        for c in self.scene.characters:
-            c.offset = np.zeros(3)
-        place_characters(self.scene)
-        self.specs[key] = character.spec
-        self.meshes_files.pop(key, None)      # the glTF's own mesh, if any
-        self.duration = self.scene.duration
-        self.fps = self.scene.fps
-        self.seek(self.time)
-        if self.mapping is not None:
-            try:
-                self.set_map(self.mapping)
-            except Exception:  # noqa: BLE001 - the old map does not fit the new skeleton
-                self.mapping = None
-
-    def set_twist(self, joint: str, degrees: float):
-        m = self.mapping
-        tw = dict(m.twist)
-        if degrees == 0.0:
-            tw.pop(joint, None)
-        else:
-            tw[joint] = float(degrees)
-        # replace() keeps the map's file path and pair lines (messages, saving).
-        self.set_map(replace(m, twist=tw))
-
-    def evaluate(self, t: float):
-        from ..render.scene import frames_from_scene
-        return frames_from_scene(self.scene, [t])[0]
+from ..player.clip_session import ClipSession
 
 
 def _scene_specs(path):
@@ -125,8 +61,9 @@ _INFO: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
 def is_morph(session) -> bool:
-    from ..player.session import Session
-    return isinstance(session, Session)
+    """Whether ``session`` morphs (a :class:`~morphplayer.player.session.Session`)
+    rather than plays single clips (:class:`ClipSession`): the protocol's flag."""
+    return bool(getattr(session, "is_morph", False))
 
 
 def info(session) -> SessionInfo:
@@ -175,15 +112,15 @@ def _load_session(path):
             _measure(session, i)
             _INFO[session] = i
             return session
-    from ..render.scene import load_scene
-    return PreviewSession(load_scene(path))
+    from ..render.scene import load_scene, place_characters
+    scene = load_scene(path)
+    specs, mesh_files = _scene_specs(scene.path)
+    return ClipSession(scene, place_characters, specs, mesh_files)
 
 
 def meshes(session) -> dict:
     """``{character key: SkinnedMesh}`` the renderer must upload."""
-    if isinstance(session, PreviewSession):
-        return {c.key: c.mesh for c in session.scene.characters if c.mesh is not None}
-    return {k: c.mesh for k, c in zip("ab", session.characters) if c.mesh is not None}
+    return session.meshes
 
 
 def render_frame(session, handles: dict):
@@ -199,8 +136,9 @@ def render_frame_at(session, handles: dict, t: float):
     already carry the session's shrink of one-side parts.  The meta-skeleton
     is added as a skeleton, coloured from A's colour to B's with ``w`` (shown
     when the view shows skeletons, or when a character has no mesh)."""
-    if isinstance(session, PreviewSession):
-        f = session.evaluate(float(t))
+    if not is_morph(session):
+        from ..render.scene import frames_from_scene
+        f = frames_from_scene(session.scene, [float(t)])[0]
         return replace(f, characters=[replace(c, handle=handles[c.handle]) for c in f.characters
                                       if c.handle in handles])
     from ..render.session_frames import META_KEY, session_frame
@@ -232,8 +170,9 @@ def bounds(session, times=None, samples: int = 9, relative: bool = False):
                     v = skin_vertices(c.mesh, cf.skin) - o
                     lo, hi = np.minimum(lo, v.min(0)), np.maximum(hi, v.max(0))
         return (lo, hi) if np.all(np.isfinite(lo)) else None
+    from ..render.scene import frames_from_scene
     for t in times:
-        f = session.evaluate(t)
+        f = frames_from_scene(session.scene, [t])[0]
         o = np.asarray(f.follow) * np.array([1.0, 0.0, 1.0]) if relative and f.follow is not None else 0.0
         for c in f.characters:
             m = meshes_.get(c.handle)
@@ -258,16 +197,16 @@ def map_sides(session) -> tuple:
 
 
 def _character(session, key):
-    if isinstance(session, PreviewSession):
-        return {c.key: c for c in session.scene.characters}.get(key)
+    if not is_morph(session):
+        return session.character(key)
     return session.a if key == "a" else session.b
 
 
 def motions(session):
     """``(source motion, target motion or None)`` in the map's direction
     (the correspondence panel lists the map's source on the left)."""
-    if isinstance(session, PreviewSession):
-        cs = session.scene.characters
+    if not is_morph(session):
+        cs = session.characters
         return cs[0].motion, (cs[1].motion if len(cs) > 1 else None)
     src, tgt = map_sides(session)
     return _character(session, src).motion, _character(session, tgt).motion
@@ -281,8 +220,8 @@ def skeletons(session):
 
 def character_names(session) -> tuple:
     """Display names of the map's source and target characters."""
-    if isinstance(session, PreviewSession):
-        cs = session.scene.characters
+    if not is_morph(session):
+        cs = session.characters
         return tuple(Path(session.specs.get(c.key, c.key).split("#")[0]).stem for c in cs) + ("",) * (2 - len(cs))
     return tuple(display_name(session, k) for k in map_sides(session))
 
@@ -341,7 +280,7 @@ def character_spec(session, key: str) -> str | None:
     """The motion file (``file.glb#Anim``) character ``key`` came from, shown
     relative to the working folder."""
     from .panels.files import display_path
-    spec = session.specs.get(key) if isinstance(session, PreviewSession) else info(session).specs.get(key)
+    spec = session.specs.get(key) if not is_morph(session) else info(session).specs.get(key)
     if spec is None:
         return None
     file, _, anim = str(spec).partition("#")
@@ -379,15 +318,14 @@ def placement_info(session, key: str) -> dict | None:
 def set_placement(session, key: str, units="auto", up="auto") -> None:
     """Convert character ``key`` again with other units / up axis (the morph is
     rebuilt; a preview character is read again)."""
-    if isinstance(session, PreviewSession):
-        from ..render.scene import load_scene_character as scene_character
+    if not is_morph(session):
+        from ..io.clip_scene import load_scene_character
         spec = session.specs.get(key) or str(session.path)
-        c = scene_character(key, spec, session.meshes_files.get(key), session.path, units=units, up=up)
-        c.spec = spec
-        mesh_file = session.meshes_files.get(key)
-        session.replace_character(key, c)
+        mesh_file = session.mesh_files.get(key)
+        c = load_scene_character(key, spec, mesh_file, session.path, units=units, up=up)
+        session.replace_character(key, c, spec)
         if mesh_file is not None:
-            session.meshes_files[key] = mesh_file
+            session.mesh_files[key] = mesh_file
         return
     session.set_placement(key, units, up)
     _measure(session, info(session))
@@ -413,7 +351,7 @@ def set_align_pose(session, key: str, setting) -> None:
 class LoadedCharacter:
     """A character read in the background, not yet part of any session."""
     spec: str
-    character: object      # player Character (morph) or render SceneCharacter (preview)
+    character: object      # player Character (morph) or io SceneCharacter (single clips)
     name: str
 
 
@@ -422,7 +360,7 @@ def load_character(spec: str, for_preview: bool = False) -> LoadedCharacter:
     spec = str(spec)
     name = Path(spec.split("#")[0]).stem
     if for_preview:
-        from ..render.scene import load_scene_character
+        from ..io.clip_scene import load_scene_character
         return LoadedCharacter(spec, load_scene_character("?", spec, None, spec), name)
     from ..player.scene import load_character as load
     return LoadedCharacter(spec, load(spec, None, None, name), name)
@@ -433,10 +371,8 @@ def set_character(session, key: str, loaded: LoadedCharacter):
     (a new one for a morph: the map, alignment and meta-skeleton are rebuilt).
     If the map does not fit the new skeleton, a suggested map replaces it
     (reported by the caller from the returned flag).  Returns ``(session, suggested)``."""
-    if isinstance(session, PreviewSession):
-        c = loaded.character
-        c.spec = loaded.spec
-        session.replace_character(key, c)
+    if not is_morph(session):
+        session.replace_character(key, loaded.character, loaded.spec)
         return session, False
     from ..core.correspondence import Mapping, MappingError
     from ..player.session import Session
@@ -474,8 +410,6 @@ def set_character(session, key: str, loaded: LoadedCharacter):
 
 
 def camera_settings(session) -> dict | None:
-    if isinstance(session, PreviewSession):
-        return dict(session.scene.camera or {})
     return dict(session.camera or {})
 
 
@@ -486,10 +420,10 @@ def overlay_lines(session) -> list:
         names = [display_name(session, "a"), display_name(session, "b")]
         what = names[0] if f_w <= 0 else names[1] if f_w >= 1 else f"{names[0]} -> {names[1]}"
         lines.append(f"{what}   w = {f_w:.2f}")
-    elif getattr(session, "preview", False):
+    else:
         moved = [f"{display_name(session, c.key)} plays {Path(c.retarget[0]).name}"
                  f"{'#' + c.retarget[1] if c.retarget[1] else ''} retargeted"
-                 for c in session.scene.characters if getattr(c, "retarget", None) is not None]
+                 for c in session.characters if getattr(c, "retarget", None) is not None]
         lines.append(f"preview: {'; '.join(moved)}" if moved else "preview: each character plays its own motion")
     return lines
 
@@ -695,12 +629,12 @@ def write_files(files) -> list:
 
 def character_files(session, key):
     """``(motion spec, mesh path or None)`` of character ``key``, absolute."""
-    if isinstance(session, PreviewSession):
+    if not is_morph(session):
         spec = session.specs[key]
-        base = Path(session.scene.path).parent
+        base = Path(session.path).parent
         file, _, anim = spec.partition("#")
         p = Path(file) if Path(file).is_absolute() else base / file
-        mesh = session.meshes_files.get(key)
+        mesh = session.mesh_files.get(key)
         return (f"{p}#{anim}" if anim else str(p)), mesh
     i = info(session)
     return str(i.specs[key]), i.meshes.get(key)
@@ -713,7 +647,7 @@ def map_file(session):
 
 def transition_file_settings(session):
     """The scene file's ``transition`` object for the session's settings."""
-    if isinstance(session, PreviewSession):
+    if not is_morph(session):
         return session.scene.transition
     st = session.settings
     at = "auto" if st.at == "auto" else [_num(st.at[0]), _num(st.at[1])]

@@ -62,7 +62,7 @@ class CharactersPanel(Panel):
             return
         app = self.app
 
-        preview = isinstance(s, scene_io.PreviewSession)
+        preview = not scene_io.is_morph(s)
 
         def work(job):
             return scene_io.load_character(spec, for_preview=preview)

@@ -1,0 +1,140 @@
+"""The single-clip session: figures that each play their own clip, no morph.
+
+A scene with one character, or two without a morph, or a plain motion file
+(``walk.bvh``, ``Fox.glb#Walk``), plays as a :class:`ClipSession`; a scene
+with two characters and a morph plays as a :class:`~.session.Session`.  Both
+speak the one player protocol the UI and the renderer use:
+
+- ``duration``, ``fps`` (seconds, frames per second of the timeline) and the
+  clock intents (:class:`~.clock.Clock`: play, pause, seek, step, speed, loop);
+- ``evaluate(t)``: the poses at time ``t`` (here a :class:`ClipFrame`);
+- ``characters`` (each with ``key``/``motion``/``mesh``) and ``meshes``
+  (``{key: SkinnedMesh}`` the renderer uploads);
+- ``is_morph`` (False here), ``mapping``, ``set_map``, ``set_twist``, ``camera``.
+
+The scene (:class:`morphplayer.io.clip_scene.Scene`) is read by ``io`` and
+its figures stood on one floor by the renderer, which knows the drawn shapes;
+the renderer's ``place`` is handed in (the player imports nothing from
+``render``) and runs again when a character is replaced.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..core.clip_play import clip_poses, clip_skin
+from .clock import Clock
+
+
+@dataclass
+class ClipCharacterFrame:
+    """One figure at one time: ``world_rot (J, 4)``, ``world_pos (J, 3)`` of its
+    motion's skeleton (offset included), ``skin (J_mesh, 4, 4)`` or None
+    without a mesh."""
+    key: str
+    world_rot: np.ndarray
+    world_pos: np.ndarray
+    skin: np.ndarray | None
+
+
+@dataclass
+class ClipFrame:
+    """What :meth:`ClipSession.evaluate` returns: ``time`` and one
+    :class:`ClipCharacterFrame` per character, in key order."""
+    time: float
+    characters: tuple
+
+
+class ClipSession(Clock):
+    """Session over a single-clip scene (module doc).
+
+    scene: the loaded, placed :class:`~morphplayer.io.clip_scene.Scene`;
+    place: the renderer's ``place_characters(scene)``; specs ``{key: motion
+    spec}`` and mesh_files ``{key: mesh path}``: the files the characters came
+    from (display and saving)."""
+
+    is_morph = False
+
+    def __init__(self, scene, place, specs=None, mesh_files=None):
+        self.scene = scene
+        self.place = place
+        self.duration = max(float(scene.duration), 0.0)
+        self.fps = float(scene.fps)
+        self._init_clock()
+        self.path = scene.path
+        self.mapping = None
+        self.specs = dict(specs or {})
+        self.mesh_files = dict(mesh_files or {})
+        if scene.map is not None and len(scene.characters) == 2:
+            from ..io.mapfile import read_mapfile
+            self.set_map(read_mapfile(scene.map))
+
+    @property
+    def characters(self) -> list:
+        return self.scene.characters
+
+    @property
+    def meshes(self) -> dict:
+        """``{character key: SkinnedMesh}`` the renderer must upload."""
+        return {c.key: c.mesh for c in self.scene.characters if c.mesh is not None}
+
+    @property
+    def camera(self) -> dict:
+        return dict(self.scene.camera or {})
+
+    def character(self, key):
+        """Character ``key`` (``"a"``/``"b"``), or None."""
+        return {c.key: c for c in self.scene.characters}.get(key)
+
+    def set_map(self, mapping):
+        """Keep ``mapping`` (shown and saved; nothing morphs): MappingError if it
+        does not bind A to B, and then nothing changes."""
+        from ..core.correspondence import bind_mapping
+        a, b = (c.motion.skeleton for c in self.scene.characters)
+        bind_mapping(mapping, a, b)          # refuses a bad map before anything changes
+        self.mapping = mapping
+
+    def set_twist(self, joint: str, degrees: float):
+        m = self.mapping
+        tw = dict(m.twist)
+        if degrees == 0.0:
+            tw.pop(joint, None)
+        else:
+            tw[joint] = float(degrees)
+        # replace() keeps the map's file path and pair lines (messages, saving).
+        self.set_map(replace(m, twist=tw))
+
+    def replace_character(self, key, character, spec=None):
+        """Character ``key`` becomes ``character`` (a SceneCharacter; ``spec``:
+        the motion file it came from); the figures are placed again, the clock
+        keeps its time, a map that no longer fits is dropped."""
+        character.key = key
+        chars = [c for c in self.scene.characters if c.key != key] + [character]
+        self.scene.characters = sorted(chars, key=lambda c: c.key)
+        for c in self.scene.characters:
+            c.offset = np.zeros(3)
+        self.place(self.scene)
+        if spec is not None:
+            self.specs[key] = spec
+        self.mesh_files.pop(key, None)      # the glTF's own mesh, if any
+        self.duration = self.scene.duration
+        self.fps = self.scene.fps
+        self.seek(self.time)
+        if self.mapping is not None:
+            try:
+                self.set_map(self.mapping)
+            except Exception:  # noqa: BLE001 - the old map does not fit the new skeleton
+                self.mapping = None
+
+    def evaluate(self, t: float | None = None) -> ClipFrame:
+        """The figures at time ``t`` (default: the clock's), each playing its own
+        clip (:func:`~morphplayer.core.clip_play.clip_poses`: looping, travelling on)."""
+        t = self.time if t is None else float(t)
+        times = np.array([t])
+        out = []
+        for c in self.scene.characters:
+            wr, wp, lin = clip_poses(c.motion, times, c.offset)
+            skin = clip_skin(c.mesh, c.joint_map, wr, wp, lin)[0] if c.mesh is not None else None
+            out.append(ClipCharacterFrame(c.key, wr[0], wp[0], skin))
+        return ClipFrame(t, tuple(out))
