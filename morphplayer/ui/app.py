@@ -190,21 +190,21 @@ class App:
             self.autosaver = Autosaver(self, self.scene_path, self.autosave_every)
 
     def save_scene(self, path=None) -> bool:
-        from . import scene_io
+        from . import scene_save
         path = Path(path) if path is not None else self.scene_path
         if self.session is None or path is None:
             self.report("nothing to save: no scene is open" if self.session is None else
                         "choose a file name to save the scene")
             return False
         # The scene is serialised now (a consistent snapshot) and written in the background.
-        ok, files = self.guarded(f"save {path.name}", scene_io.scene_files, self, path)
+        ok, files = self.guarded(f"save {path.name}", scene_save.scene_files, self, path)
         if not ok:
             return False
         if path != self.scene_path and self.autosave_every is not None:
             from .autosave import Autosaver
             self.autosaver = Autosaver(self, path, self.autosave_every)
         self.scene_path = path
-        self.jobs.submit(f"save {path.name}", lambda job: scene_io.write_files(files),
+        self.jobs.submit(f"save {path.name}", lambda job: scene_save.write_files(files),
                          on_done=lambda _: self.info(f"saved {path}"),
                          on_error=lambda e: self.report(e, f"save {path.name}"))
         return True

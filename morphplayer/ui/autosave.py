@@ -59,16 +59,16 @@ class Autosaver:
         self._start()
 
     def _start(self) -> None:
-        from . import scene_io
+        from . import scene_save
         if self.path is None:
             return
-        ok, files = self.app.guarded("autosave", scene_io.scene_files, self.app, self.path)
+        ok, files = self.app.guarded("autosave", scene_save.scene_files, self.app, self.path)
         self._last = time.monotonic()
         self.dirty = False              # on failure: reported once; the next edit tries again
         if not ok:
             return
         self._pending = self.app.jobs.submit(
-            "autosave", lambda job: scene_io.write_files(files),
+            "autosave", lambda job: scene_save.write_files(files),
             on_done=self._done, on_error=lambda e: self._failed(e))
 
     def _done(self, _):

@@ -25,6 +25,11 @@ import numpy as np
 
 from ..errors import InputError
 from ..player.clip_session import ClipSession
+# The transition panel's queries (transition_query.py), re-exported: the panels reach them here.
+from .transition_query import (  # noqa: F401 - re-exported
+    DISTANCE_KINDS, blend_names, candidates, curve_names, distance_key, distance_matrix, has_transition,
+    max_transition_length, set_transition, transition_file_settings, transition_settings, transition_window,
+    weight_at, weight_curve, weights, window_position)
 
 
 def _scene_specs(path):
@@ -196,7 +201,8 @@ def map_sides(session) -> tuple:
     return ("a", "b")
 
 
-def _character(session, key):
+def character(session, key):
+    """Character ``key`` of either session kind (a player Character or a scene's), or None."""
     if not is_morph(session):
         return session.character(key)
     return session.a if key == "a" else session.b
@@ -209,7 +215,7 @@ def motions(session):
         cs = session.characters
         return cs[0].motion, (cs[1].motion if len(cs) > 1 else None)
     src, tgt = map_sides(session)
-    return _character(session, src).motion, _character(session, tgt).motion
+    return character(session, src).motion, character(session, tgt).motion
 
 
 def skeletons(session):
@@ -228,7 +234,7 @@ def character_names(session) -> tuple:
 
 def display_name(session, key: str) -> str:
     """A character's label: its scene name, else its motion file's stem."""
-    c = _character(session, key)
+    c = character(session, key)
     if c is None:
         return ""
     if is_morph(session):
@@ -290,7 +296,7 @@ def character_spec(session, key: str) -> str | None:
 
 def character_info(session, key: str) -> dict | None:
     """``{"name", "joints", "frames", "fps", "duration", "mesh", "loop", "skeleton"}`` or None."""
-    c = _character(session, key)
+    c = character(session, key)
     if c is None:
         return None
     m = c.motion
@@ -307,7 +313,7 @@ def placement_info(session, key: str) -> dict | None:
     """Character ``key``'s units and up axis: ``{"units", "up"}`` the settings
     (``"auto"`` or a value), ``"unit"``, ``"up_axis"``, ``"scale"`` what they
     resolved to, ``"summary"`` how they were chosen; None when not recorded."""
-    c = _character(session, key)
+    c = character(session, key)
     p = getattr(c, "placement", None)
     if p is None:
         return None
@@ -337,7 +343,7 @@ def align_info(session, key: str) -> dict | None:
     None for the rest pose), ``"note"``, ``"frames"``; None for a preview."""
     if not is_morph(session):
         return None
-    c = _character(session, key)
+    c = character(session, key)
     return {"setting": c.align_pose, "frame": c.align_frame, "note": c.align_note,
             "frames": c.base_motion.num_frames}
 
@@ -431,234 +437,3 @@ def overlay_lines(session) -> list:
 def frame_rate(session) -> float:
     return float(getattr(session, "fps", 30.0))
 
-
-# -------------------------------------------------------------- transition
-def has_transition(session) -> bool:
-    """Whether the session morphs (two characters and a valid map)."""
-    return is_morph(session)
-
-
-def curve_names() -> list:
-    from ..core.morph.plan import CURVES
-    return list(CURVES)
-
-
-def blend_names() -> list:
-    from ..core.inertialize import BLENDS
-    return list(BLENDS)
-
-
-def transition_settings(session) -> dict:
-    """``{"at": (a frame, b frame), "auto": bool, "length": s, "curve": name,
-    "time_warp": bool, "blend": name}``; ``at`` is where the window opens now (the best
-    match's frames when automatic)."""
-    st, plan = session.settings, session.plan
-    fa, fb = session.a.motion.fps, session.b.motion.fps
-    at = (int(round(plan.a_start * fa)), int(round(plan.b_start * fb)))
-    return {"at": at, "auto": st.at == "auto", "length": st.length, "curve": st.curve,
-            "time_warp": st.time_warp, "blend": st.blend}
-
-
-def set_transition(session, **changes) -> None:
-    """``at=(i, j) | "auto"``, ``length=``, ``curve=``, ``time_warp=``, ``blend=``; bad
-    values raise (ValueError) and change nothing."""
-    at = changes.get("at")
-    if at is not None and at != "auto":
-        changes["at"] = (float(at[0]), float(at[1]))
-    session.set_transition(**changes)
-
-
-def max_transition_length(session) -> float:
-    """The longest window the clips allow (a clamped clip bounds it)."""
-    lims = [c.motion.duration for c in session.characters if not c.loop]
-    if lims:
-        return float(min(lims))
-    return float(max(c.motion.duration for c in session.characters))
-
-
-DISTANCE_KINDS = ("over the window", "per frame")
-
-
-def distance_key(session, kind: str = DISTANCE_KINDS[0]):
-    """Changes whenever the matrix would: the meta-skeleton (map, twists) and the window length."""
-    return (id(session.meta), session.settings.length, kind)
-
-
-def distance_matrix(session, kind: str = DISTANCE_KINDS[0]):
-    """``(D, (a frames per cell, b frames per cell))``: the pose distance of the
-    session's frame matching (:mod:`morphplayer.core.motion_match`), summed
-    over the window from each pair of start frames ("over the window", what
-    the candidates minimise; ``inf`` where a window does not fit) or between
-    single frames ("per frame"), at its analysis rate."""
-    m = session.matches
-    D = m.costs if kind == DISTANCE_KINDS[0] else m.distances
-    return np.asarray(D), (session.a.motion.fps / m.rate, session.b.motion.fps / m.rate)
-
-
-def candidates(session) -> list:
-    """Ranked ``[(a frame, b frame, cost)]``, best first."""
-    fa, fb = session.a.motion.fps, session.b.motion.fps
-    return [(m.a_time * fa, m.b_time * fb, m.cost) for m in session.matches.matches]
-
-
-def weights(session, u):
-    """``w(u)`` of the session's curve for ``u`` in 0..1 (inertialization: the
-    figure's shape weight)."""
-    from ..core.inertialize import shape_weight
-    from ..core.morph.plan import weight
-    if getattr(session.settings, "blend", "crossfade") == "inertialize":
-        return np.asarray(shape_weight(np.asarray(u, np.float64), 1.0))
-    return np.asarray(weight(np.asarray(u, np.float64), session.settings.curve))
-
-
-def window_position(session, t):
-    """``u`` in 0..1 of time ``t`` inside the window, or None outside it."""
-    win = transition_window(session)
-    if win is None or not win[0] <= t <= win[1] or win[1] <= win[0]:
-        return None
-    return (t - win[0]) / (win[1] - win[0])
-
-
-def weight_at(session, t):
-    """The morph weight at time ``t``, or None without a transition."""
-    if not has_transition(session):
-        return None
-    return float(session.weight_at(t))
-
-
-def transition_window(session):
-    """``(start, end)`` seconds of the morph window on the timeline, or None."""
-    if not has_transition(session):
-        return None
-    return tuple(float(x) for x in session.window)
-
-
-def weight_curve(session, n: int):
-    """``[(u, w(u))]`` over the window, for drawing, or None."""
-    if not has_transition(session):
-        return None
-    return session.weight_curve(n)
-
-
-# ------------------------------------------------------------------ saving
-def scene_files(app, path) -> list:
-    """``[(path, text)]`` to write for the scene at ``path``: the scene file
-    (:func:`morphplayer.io.scene.format_scene`), and the map beside it when the
-    map was edited (UI thread; cheap)."""
-    from ..io.scene import CharacterSpec, SceneSpec, format_scene
-    s = app.session
-    path = Path(path)
-    folder = path.parent
-    stem = path.name[:-len(".json")] if path.name.endswith(".json") else path.name
-    if stem.endswith(".scene"):
-        stem = stem[:-len(".scene")]
-    chars = {}
-    files = []
-    for key in ("a", "b"):
-        if character_info(s, key) is None:
-            continue
-        spec, mesh = character_files(s, key)
-        file, _, anim = str(spec).partition("#")
-        c = CharacterSpec(key, Path(file), anim or None, None if mesh is None else Path(mesh))
-        ch = _character(s, key)
-        if is_morph(s) and ch.name and ch.name not in ("a", "b", Path(file).stem):
-            c.name = ch.name
-        pl = placement_info(s, key)
-        if pl is not None:
-            c.units, c.up = pl["units"], pl["up"]
-        al = align_info(s, key)
-        if al is not None:
-            c.align_pose = al["setting"]
-        c.retarget = getattr(ch, "retarget", None)   # a preview figure playing a retargeted clip
-        chars[key] = c
-    map_path = None
-    m = mapping(s)
-    if m is not None:
-        from ..io.mapfile import format_mapfile
-        src = map_file(s)
-        old = _map_on_disk(src) if src is not None else None
-        same = old is not None and old.pairs == m.pairs and old.twist == m.twist
-        if same:
-            map_path = Path(src)
-        else:
-            map_path = folder / f"{stem}.map.json"
-            files.append((map_path, format_mapfile(m)))
-    cam = app.camera.to_dict()
-    st = app.renderer.settings
-    view = {"meshes": bool(st.show_meshes), "skeletons": bool(st.show_skeletons),
-            "speed": _num(s.speed), "loop": bool(s.loop)}
-    scene = SceneSpec(path, chars, map_path, transition_file_settings(s) or {},
-                      {"yaw": round(cam["yaw"], 3), "pitch": round(cam["pitch"], 3),
-                       "fov": round(cam["fov"], 3), "follow": cam["follow"]},
-                      sections={"view": view},
-                      morph=getattr(app.panels.get("viewport"), "morph", None))   # the View > Morph choice
-    files.append((path, format_scene(scene)))
-    return files
-
-
-_MAP_CACHE: dict = {}
-
-
-def _map_on_disk(path):
-    """The map file at ``path`` as read (cached by size and mtime: autosave asks
-    every few seconds and must not reread it), or None if unreadable."""
-    from ..io.mapfile import read_mapfile
-    try:
-        st = Path(path).stat()
-    except OSError:
-        return None
-    key = (str(path), st.st_size, st.st_mtime_ns)
-    if key not in _MAP_CACHE:
-        try:
-            _MAP_CACHE.clear()
-            _MAP_CACHE[key] = read_mapfile(path)
-        except Exception:  # noqa: BLE001 - an unreadable file is not the same map
-            return None
-    return _MAP_CACHE[key]
-
-
-def write_files(files) -> list:
-    """Write each ``(path, text)`` atomically, in order (the map before the
-    scene that names it); worker thread."""
-    from ..errors import atomic_write
-    for p, text in files:
-        with atomic_write(p, "w") as f:
-            f.write(text)
-    return [p for p, _ in files]
-
-
-def character_files(session, key):
-    """``(motion spec, mesh path or None)`` of character ``key``, absolute."""
-    if not is_morph(session):
-        spec = session.specs[key]
-        base = Path(session.path).parent
-        file, _, anim = spec.partition("#")
-        p = Path(file) if Path(file).is_absolute() else base / file
-        mesh = session.mesh_files.get(key)
-        return (f"{p}#{anim}" if anim else str(p)), mesh
-    i = info(session)
-    return str(i.specs[key]), i.meshes.get(key)
-
-
-def map_file(session):
-    m = mapping(session)
-    return getattr(m, "path", None) if m is not None else None
-
-
-def transition_file_settings(session):
-    """The scene file's ``transition`` object for the session's settings."""
-    if not is_morph(session):
-        return session.scene.transition
-    st = session.settings
-    at = "auto" if st.at == "auto" else [_num(st.at[0]), _num(st.at[1])]
-    out = {"at": at, "length": _num(st.length), "curve": st.curve}
-    if st.time_warp:
-        out["time_warp"] = True
-    if st.blend != "crossfade":
-        out["blend"] = st.blend
-    return out
-
-
-def _num(x):
-    x = float(x)
-    return int(x) if x.is_integer() else round(x, 6)

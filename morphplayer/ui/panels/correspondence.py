@@ -218,7 +218,7 @@ class CorrespondencePanel(Panel):
     def save_map(self, path, background: bool = True) -> bool:
         """Write the session's map (pairs, twists, confidences) to ``path``."""
         from ...io.mapfile import format_mapfile
-        from ..scene_io import write_files
+        from ..scene_save import write_files
         if self.invalid or self.general_error:
             self.app.report("save map: the map has invalid pairs (red); fix them first")
             return False
