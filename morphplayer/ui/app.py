@@ -36,6 +36,7 @@ from . import style
 from .camera_control import CameraControl
 from .history import History
 from .jobs import Jobs
+from .state import UIState
 
 DOCK_ID = 0x6D6F7270   # any fixed id: the layout is rebuilt from it on start
 WINDOWS = ("Viewport", "Characters", "Correspondence", "Alignment", "Transition", "Playback", "Capture")
@@ -79,8 +80,7 @@ class App:
         self.camera = CameraControl()
         self.history = History()
         self.jobs = Jobs(report=self.report)
-        self.session = None
-        self.scene_path: Path | None = None
+        self.state = UIState()               # the session shown and its session-changed event
         self.messages: list[Message] = []
         self.last_exception: Exception | None = None
         self.autosave_every = autosave
@@ -159,14 +159,24 @@ class App:
             done(session)
         return ok
 
+    @property
+    def session(self):
+        """The session shown (:attr:`state`'s)."""
+        return self.state.session
+
+    @property
+    def scene_path(self) -> Path | None:
+        return self.state.scene_path
+
+    @scene_path.setter
+    def scene_path(self, path) -> None:
+        self.state.scene_path = Path(path) if path is not None else None
+
     def set_session(self, session, path: Path | None = None, keep_camera: bool = False) -> None:
         from . import scene_io
         view = self.panels["viewport"]
-        view.drop_characters()
-        self.session = session
-        self.scene_path = Path(path) if path is not None else None
+        self.state.set_session(session, path)   # the panels follow (viewport: meshes; correspondence: map)
         self.history.clear()
-        view.bind_characters()
         # Meshes when there are meshes; the skeleton where a character has none.
         n_mesh = len(scene_io.meshes(session))
         n_chars = len(session.characters)

@@ -76,12 +76,8 @@ class CharactersPanel(Panel):
     def _replace(self, key, loaded) -> None:
         app = self.app
         new, suggested = scene_io.set_character(self.session, key, loaded)
-        if new is self.session:                  # replaced in place (preview)
-            view = app.panels["viewport"]
-            view.drop_characters()
-            view.bind_characters()
-            view.frame_all_next = True
-            app.panels["correspondence"]._session_seen = None
+        if new is self.session:                  # replaced in place (single clips)
+            app.state.characters_changed()
         else:
             app.set_session(new, app.scene_path, keep_camera=True)
         app.mark_dirty()
@@ -179,11 +175,7 @@ class CharactersPanel(Panel):
         app = self.app
         ok, _ = app.guarded(f"units of {key.upper()}", scene_io.set_placement, self.session, key, units, up)
         if ok:
-            view = app.panels["viewport"]
-            view.drop_characters()
-            view.bind_characters()
-            view.frame_all_next = True
-            app.panels["correspondence"]._session_seen = None
+            app.state.characters_changed()       # the panels follow (meshes, framing, the map's draft)
             app.mark_dirty()
             p = scene_io.placement_info(self.session, key)
             app.info(f"{key.upper()}: {p['summary']}" if p else f"{key.upper()} converted")

@@ -78,6 +78,8 @@ class CorrespondencePanel(Panel):
         self.filter = ""
         self.map_file = FileField(app, "map", "Mapping files (*.json)", ["*.json"])
         self._session_seen = None
+        # Any change of the session (or of its characters, in place) starts the draft from its map again.
+        app.state.on_session_changed(lambda change: setattr(self, "_session_seen", None))
         self.hints = (None, None)
         self._scroll_to = None
         self.view = "table"

@@ -31,8 +31,17 @@ class ViewportPanel(Panel):
         self.morph = None              # "surface" / "dissolve" / None: surface where both have meshes
         self._meta_for = None          # (rig, kind) the meta-mesh handle was last settled for
         self._morph_of = None          # the session whose scene file set ``morph``
+        app.state.on_session_changed(self.session_changed)
 
     # --------------------------------------------------------- characters
+    def session_changed(self, change) -> None:
+        """The state's event: the old meshes go, the session's are uploaded; a
+        session changed in place (a figure replaced) is framed again."""
+        self.drop_characters()
+        self.bind_characters()
+        if not change.new:
+            self.frame_all_next = True
+
     def bind_characters(self) -> None:
         """Upload the session's meshes (once per scene)."""
         s = self.app.session
