@@ -37,6 +37,7 @@ import numpy as np
 from .fk import motion_fk
 from .quat import qchain_step_cm
 from .motion import Motion
+from .plant_kernels import kernel
 from .skeleton import Skeleton
 
 __all__ = ["LimbChain", "ContactSettings", "limb_chains", "effector_points", "floor_height",
@@ -147,8 +148,10 @@ def chain_world(skel: Skeleton, local_rot, root_pos, local_pos, joints):
     FK of the few joints contacts need (a limb's chain and the spine above
     it): the rows are sorted by depth, so each level is one contiguous run
     and one :func:`.quat.qchain_step_cm` call, FK's own step, so the result
-    equals :func:`.fk.fk` to rounding.  Animated scale is not read (the
-    retarget's output has none)."""
+    equals :func:`.fk.fk` to rounding.  Once :func:`.plant_kernels.warm_up`
+    has compiled it, the same loop runs compiled in one call (equal to the
+    numpy path to rounding).  Animated scale is not read (the retarget's
+    output has none)."""
     par = skel.parents
     need = np.zeros(skel.num_joints, bool)
     need[np.asarray(joints, np.int64)] = True
@@ -159,6 +162,16 @@ def chain_world(skel: Skeleton, local_rot, root_pos, local_pos, joints):
     slot[order] = np.arange(len(order))
     F = root_pos.shape[0]
     n = len(order)
+    fn = kernel()
+    if fn is not None and F:  # compiled: the same products, one pass (.plant_kernels)
+        W = np.empty((4, n, F))
+        P = np.empty((3, n, F))
+        T = skel.offsets[None] if local_pos is None else local_pos
+        ps = slot[par[order]]
+        ps[0] = 0
+        c = _writable_c
+        fn(c(local_rot), c(root_pos), c(T), local_pos is not None, order.astype(np.int64), ps, W, P)
+        return W, P, order, slot
     L = np.asarray(local_rot).transpose(2, 1, 0)[:, order]   # (4, n, F): one gather
     if local_pos is None:
         T = np.broadcast_to(skel.offsets[order].T[:, :, None], (3, n, F))
@@ -174,6 +187,13 @@ def chain_world(skel: Skeleton, local_rot, root_pos, local_pos, joints):
         if hi > lo:
             qchain_step_cm(W, P, L, T, slot[par[order[lo:hi]]], slice(lo, hi))
     return W, P, order, slot
+
+
+def _writable_c(x):
+    """``x`` as a C-contiguous float64 array the kernel's signature takes (a
+    read-only array, e.g. a skeleton's offsets, is copied)."""
+    x = np.ascontiguousarray(x, np.float64)
+    return x if x.flags.writeable else x.copy()
 
 
 def floor_height(motion: Motion, world=None) -> float:
