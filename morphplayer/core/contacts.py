@@ -169,7 +169,7 @@ def chain_world(skel: Skeleton, local_rot, root_pos, local_pos, joints):
         T = skel.offsets[None] if local_pos is None else local_pos
         ps = slot[par[order]]
         ps[0] = 0
-        c = _writable_c
+        c = lambda x: np.asarray(x, np.float64)  # noqa: E731 - any strides, read-only taken as is
         fn(c(local_rot), c(root_pos), c(T), local_pos is not None, order.astype(np.int64), ps, W, P)
         return W, P, order, slot
     L = np.asarray(local_rot).transpose(2, 1, 0)[:, order]   # (4, n, F): one gather
@@ -187,13 +187,6 @@ def chain_world(skel: Skeleton, local_rot, root_pos, local_pos, joints):
         if hi > lo:
             qchain_step_cm(W, P, L, T, slot[par[order[lo:hi]]], slice(lo, hi))
     return W, P, order, slot
-
-
-def _writable_c(x):
-    """``x`` as a C-contiguous float64 array the kernel's signature takes (a
-    read-only array, e.g. a skeleton's offsets, is copied)."""
-    x = np.ascontiguousarray(x, np.float64)
-    return x if x.flags.writeable else x.copy()
 
 
 def floor_height(motion: Motion, world=None) -> float:

@@ -54,6 +54,7 @@ from .contacts import (ContactSettings, chain_world, detect_contacts, effector_p
                        runs)
 from .correspondence import BoundMapping
 from .motion import Motion
+from .plant_kernels import ik_kernel
 from .quat import qconj, qrot3
 from .two_bone_ik import apply_chain_cm, solve_two_bone_cm
 
@@ -340,14 +341,30 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
         if not todo.any():
             continue
         ix = slice(None) if todo.all() else np.nonzero(todo)[0]  # a walk: every frame, no gathers
-        wa, wb, wc = (Wt[:, slot[j]][:, ix] for j in (tc.a, tc.b, tc.c))
-        a_, b_, c_, D_ = a[:, ix], b[:, ix], c[:, ix], Dc[:, ix]
-        qa, qb = solve_two_bone_cm(a_, b_, c_, D_, _bend_hint(Wt[:, slot[tc.a]], a, b, c, wa))
+        wa = Wt[:, slot[tc.a]][:, ix]
+        a_, c_, D_ = a[:, ix], c[:, ix], Dc[:, ix]
+        hint = _bend_hint(Wt[:, slot[tc.a]], a, b, c, wa)
         qc = None
         if kt >= 0:
             tip = at(tc.tip)[:, ix] + (D_ - c_)
             want = Pt[:, slot[tc.tip]][:, ix] + corr[ix, kt].T
             qc = _toe_turn(D_, tip, want, tip_w[ix])
+        ik = ik_kernel()
+        if ik is not None:  # compiled (.plant_kernels): the same solve and apply, in place
+            fr = np.arange(F) if isinstance(ix, slice) else ix
+            bad = np.zeros(len(fr), bool)
+            e2 = np.zeros((3, 0))
+            ik(a, b, c, Dc, e2 if hint is None else hint, hint is not None, np.zeros((4, 0)) if qc is None else qc,
+               qc is not None, Wt, slot[tc.a], slot[tc.b], slot[tc.c], fr, lr, tc.a, tc.b, tc.c, bad)
+            if not bad.any():
+                continue
+            # degenerate swings: numpy's fallback on those frames alone
+            ix, sel = fr[bad], np.nonzero(bad)[0]
+            a_, D_ = a[:, ix], Dc[:, ix]
+            hint = None if hint is None else hint[:, sel]
+            qc = None if qc is None else qc[:, sel]
+        wa, wb, wc = (Wt[:, slot[j]][:, ix] for j in (tc.a, tc.b, tc.c))
+        qa, qb = solve_two_bone_cm(a_, b[:, ix], c[:, ix], D_, hint)
         ls = [np.ascontiguousarray(lr[ix, j].T) for j in (tc.a, tc.b, tc.c)]
         la, lb, lc = apply_chain_cm(*ls, wa, wb, wc, qa, qb, qc)
         lr[ix, tc.a], lr[ix, tc.b], lr[ix, tc.c] = la.T, lb.T, lc.T

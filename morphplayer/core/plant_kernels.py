@@ -1,12 +1,15 @@
-"""The contacts step's FK of a few joint rows as a compiled kernel (numba),
-with :func:`.contacts.chain_world`'s numpy path as fallback and reference.
+"""The contacts step's FK of a few joint rows and its two-bone IK as compiled
+kernels (numba), with the numpy paths (:func:`.contacts.chain_world`,
+:mod:`.two_bone_ik`) as fallback and reference.
 
 :func:`chain_fk` is the loop :func:`.contacts.chain_world` runs level by
 level in numpy (one :func:`.quat.qchain_step_cm` call per depth level, ~40
 numpy calls each on ``(k, F)`` rows: the calls' overhead, not the
-arithmetic, was most of the contacts step), written as plain loops over
-rows and frames: the same products in the same order, so it equals the
-numpy path to rounding (no fast-math: no reassociation, no FMA contraction).
+arithmetic, was most of the contacts step), and :func:`chain_ik` the solve
+and apply of :mod:`.two_bone_ik` (~90 numpy calls a limb), written as plain
+loops over rows and frames: the same products in the same order, so they
+equal the numpy paths to rounding (no fast-math: no reassociation, no FMA
+contraction; ``acos``/``atan2`` are libm's, within an ulp of numpy's).
 
 Compilation is never paid by a caller that did not ask for it, as in
 :mod:`.kernels`: :func:`warm_up` compiles (or loads from numba's on-disk
@@ -16,9 +19,10 @@ runs numpy.  ``MORPHPLAYER_KERNELS=0`` (or numba missing) keeps numpy.
 """
 from __future__ import annotations
 
+import math
 import threading
 
-__all__ = ["chain_fk", "warm_up", "wait", "kernel", "status"]
+__all__ = ["chain_fk", "chain_ik", "warm_up", "wait", "kernel", "ik_kernel", "status"]
 
 
 def chain_fk(L, root_pos, T, T_per_frame, order, pslot, W, P):
@@ -69,9 +73,143 @@ def chain_fk(L, root_pos, T, T_per_frame, order, pslot, W, P):
             P[2, i, f] = P[2, p, f] + vz + aw * tz + (ax * ty - ay * tx)
 
 
-_SIG = "void(f8[:, :, ::1], f8[:, ::1], f8[:, :, ::1], b1, i8[::1], i8[::1], f8[:, :, ::1], f8[:, :, ::1])"
+def chain_ik(a, b, c, t, hint, has_hint, qt, has_qt, W, sa, sb, sc, ix, lr, ja, jb, jc, bad):
+    """Two-bone IK of one limb, solved and applied in place, frame by frame:
+    :func:`.two_bone_ik.solve_two_bone_cm` then :func:`.two_bone_ik.apply_chain_cm`,
+    term for term.
+
+    a, b, c, t ``(3, F)``: hip, knee, ankle and the ankle's target; hint
+    ``(3, m)`` the bend normals of straight frames (``has_hint``), qt ``(4,
+    m)`` the foot's world turn (``has_qt``, else none); W ``(4, n, F)`` world
+    rotations (:func:`.contacts.chain_world` rows), ``sa, sb, sc`` the rows of
+    the chain's joints ``ja, jb, jc``; ix ``(m,)`` the frames to solve; lr
+    ``(F, J, 4)`` local rotations, written at ``lr[ix[k], ja/jb/jc]``.
+    ``bad (m,)`` is set where the swing is degenerate (the ankle's line
+    (nearly) opposite its target's, or zero): those frames are left for the
+    numpy path (:func:`.quat.qbetween3`'s fallback)."""
+    for k in range(ix.shape[0]):
+        f = ix[k]
+        ax_, ay_, az_ = a[0, f], a[1, f], a[2, f]
+        abx, aby, abz = b[0, f] - ax_, b[1, f] - ay_, b[2, f] - az_
+        bcx, bcy, bcz = c[0, f] - b[0, f], c[1, f] - b[1, f], c[2, f] - b[2, f]
+        acx, acy, acz = c[0, f] - ax_, c[1, f] - ay_, c[2, f] - az_
+        atx, aty, atz = t[0, f] - ax_, t[1, f] - ay_, t[2, f] - az_
+        l1 = math.sqrt(abx * abx + aby * aby + abz * abz)
+        l2 = math.sqrt(bcx * bcx + bcy * bcy + bcz * bcz)
+        lac = math.sqrt(acx * acx + acy * acy + acz * acz)
+        lat = math.sqrt(atx * atx + aty * aty + atz * atz)
+        # n = ac x ab
+        nx = acy * abz - acz * aby
+        ny = acz * abx - acx * abz
+        nz = acx * aby - acy * abx
+        nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+        cn = nn  # |ac x ab|, for the hip's angle
+        if nn <= 1e-9 * max(l1 * l2, 1e-300):   # straight: the hint's component across the limb
+            dl = max(lac, 1e-300)
+            ux, uy, uz = acx / dl, acy / dl, acz / dl
+            if has_hint:
+                hx, hy, hz = hint[0, k], hint[1, k], hint[2, k]
+            else:
+                hx, hy, hz = 0.0, 0.0, 1.0
+            dh = hx * ux + hy * uy + hz * uz
+            hx, hy, hz = hx - dh * ux, hy - dh * uy, hz - dh * uz
+            if hx * hx + hy * hy + hz * hz < 1e-12:
+                if abs(ux) < 0.9:       # u x (1, 0, 0)
+                    hx, hy, hz = 0.0, uz, -uy
+                else:                   # u x (0, 1, 0)
+                    hx, hy, hz = -uz, 0.0, ux
+            nx, ny, nz = hx, hy, hz
+            nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+        dn = max(nn, 1e-300)
+        nx, ny, nz = nx / dn, ny / dn, nz / dn
+        d = min(max(lat, abs(l1 - l2)), l1 + l2)
+        hip1 = math.acos(min(max((l1 * l1 + d * d - l2 * l2) / max(2.0 * l1 * d, 1e-300), -1.0), 1.0))
+        knee1 = math.acos(min(max((l1 * l1 + l2 * l2 - d * d) / max(2.0 * l1 * l2, 1e-300), -1.0), 1.0))
+        hip0 = math.atan2(cn, acx * abx + acy * aby + acz * abz)
+        # (-ab) x bc
+        kx = -aby * bcz + abz * bcy
+        ky = -abz * bcx + abx * bcz
+        kz = -abx * bcy + aby * bcx
+        knee0 = math.atan2(math.sqrt(kx * kx + ky * ky + kz * kz), -abx * bcx - aby * bcy - abz * bcz)
+        h = 0.5 * (hip1 - hip0)
+        s = math.sin(h)
+        hw, hx, hy, hz = math.cos(h), nx * s, ny * s, nz * s            # q_hip
+        h = 0.5 * (knee1 - knee0)
+        s = math.sin(h)
+        kw, kx, ky, kz = math.cos(h), nx * s, ny * s, nz * s            # q_knee
+        mw, mx, my, mz = _qm(kw, kx, ky, kz, hw, hx, hy, hz)            # q_kh
+        px, py, pz = _qr(hw, hx, hy, hz, abx, aby, abz)
+        qx, qy, qz = _qr(mw, mx, my, mz, bcx, bcy, bcz)
+        c1x, c1y, c1z = px + qx, py + qy, pz + qz
+        # swing: shortest arc from c1 to at
+        sw = math.sqrt((c1x * c1x + c1y * c1y + c1z * c1z) * (atx * atx + aty * aty + atz * atz)) \
+            + (c1x * atx + c1y * aty + c1z * atz)
+        sx = c1y * atz - c1z * aty
+        sy = c1z * atx - c1x * atz
+        sz = c1x * aty - c1y * atx
+        sn = math.sqrt(((sw * sw + sx * sx) + sy * sy) + sz * sz)
+        if (sn <= 1e-12 * max(sw, 0.0) + 1e-300) or (sw <= 1e-9 * sn):
+            bad[k] = True
+            continue
+        sw, sx, sy, sz = sw / sn, sx / sn, sy / sn, sz / sn
+        aw, ax, ay, az = _qm(sw, sx, sy, sz, hw, hx, hy, hz)           # qa
+        bw, bx, by, bz = _qm(sw, sx, sy, sz, mw, mx, my, mz)           # qb
+        # apply: L_A' = L_A inv(W_A) qa W_A, L_B' = L_B inv(W_B) inv(qa) qb W_B,
+        # L_C' = L_C inv(W_C) inv(qb) [qt] W_C
+        _apply(lr, f, ja, W, sa, (aw, ax, ay, az))
+        tw, tx, ty, tz = _qm(bw, bx, by, bz, W[0, sb, f], W[1, sb, f], W[2, sb, f], W[3, sb, f])
+        uw, ux, uy, uz = _qm(aw, -ax, -ay, -az, tw, tx, ty, tz)
+        _left(lr, f, jb, W, sb, uw, ux, uy, uz)
+        if has_qt:
+            tw, tx, ty, tz = _qm(bw, -bx, -by, -bz, qt[0, k], qt[1, k], qt[2, k], qt[3, k])
+        else:
+            tw, tx, ty, tz = bw, -bx, -by, -bz
+        uw, ux, uy, uz = _qm(tw, tx, ty, tz, W[0, sc, f], W[1, sc, f], W[2, sc, f], W[3, sc, f])
+        _left(lr, f, jc, W, sc, uw, ux, uy, uz)
+
+
+def _qm(aw, ax, ay, az, bw, bx, by, bz):
+    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
+
+
+def _qr(qw, qx, qy, qz, vx, vy, vz):
+    tx = 2.0 * (qy * vz - qz * vy)
+    ty = 2.0 * (qz * vx - qx * vz)
+    tz = 2.0 * (qx * vy - qy * vx)
+    return (vx + qw * tx + (qy * tz - qz * ty), vy + qw * ty + (qz * tx - qx * tz),
+            vz + qw * tz + (qx * ty - qy * tx))
+
+
+def _apply(lr, f, j, W, s, q):
+    """``lr[f, j] = lr[f, j] inv(W) (q W)``, W the joint's world rotation."""
+    uw, ux, uy, uz = _qm(q[0], q[1], q[2], q[3], W[0, s, f], W[1, s, f], W[2, s, f], W[3, s, f])
+    _left(lr, f, j, W, s, uw, ux, uy, uz)
+
+
+def _left(lr, f, j, W, s, uw, ux, uy, uz):
+    """``lr[f, j] = lr[f, j] (inv(W) u)``."""
+    vw, vx, vy, vz = _qm(W[0, s, f], -W[1, s, f], -W[2, s, f], -W[3, s, f], uw, ux, uy, uz)
+    rw, rx, ry, rz = _qm(lr[f, j, 0], lr[f, j, 1], lr[f, j, 2], lr[f, j, 3], vw, vx, vy, vz)
+    lr[f, j, 0], lr[f, j, 1], lr[f, j, 2], lr[f, j, 3] = rw, rx, ry, rz
+
+
+def _signatures(numba):
+    """Inputs typed read-only and any strides (a writable array converts; a
+    read-only one, or the retarget's joint-major rotations seen as
+    ``(F, J, 4)``, is taken without a copy), outputs writable."""
+    t = numba.types
+    ro = lambda nd, dt=t.float64: t.Array(dt, nd, "A", readonly=True)  # noqa: E731
+    out = t.Array(t.float64, 3, "C")
+    fk = t.void(ro(3), ro(2), ro(3), t.boolean, ro(1, t.int64), ro(1, t.int64), out, out)
+    i8, b1 = t.int64, t.boolean
+    ik = t.void(ro(2), ro(2), ro(2), ro(2), ro(2), b1, ro(2), b1, ro(3), i8, i8, i8, ro(1, i8),
+                t.Array(t.float64, 3, "A"), i8, i8, i8, t.Array(t.boolean, 1, "C"))
+    return fk, ik
+
+
 _lock = threading.Lock()
-_state = {"status": "idle", "fn": None, "thread": None, "error": None}
+_state = {"status": "idle", "fn": None, "ik": None, "thread": None, "error": None}
 
 
 def _compile():
@@ -81,14 +219,24 @@ def _compile():
         _state.update(status="unavailable", error=str(e))
         return
     try:
+        fk_sig, ik_sig = _signatures(numba)
+        g = globals()
         try:
-            fn = numba.njit(_SIG, cache=True, nogil=True, error_model="numpy", boundscheck=False)(chain_fk)
+            # The scalar helpers become compiled functions that chain_ik calls
+            # (only the compiled chain_ik uses them).
+            for name in ("_qm", "_qr", "_apply", "_left"):
+                g[name] = numba.njit(cache=True, nogil=True, error_model="numpy")(g[name])
+            opts = dict(cache=True, nogil=True, error_model="numpy", boundscheck=False)
+            fn, ik = numba.njit(fk_sig, **opts)(chain_fk), numba.njit(ik_sig, **opts)(chain_ik)
         except RuntimeError:  # no writable cache folder ("no locator available")
-            fn = numba.njit(_SIG, cache=False, nogil=True, error_model="numpy", boundscheck=False)(chain_fk)
+            for name in ("_qm", "_qr", "_apply", "_left"):
+                g[name] = numba.njit(cache=False, nogil=True, error_model="numpy")(getattr(g[name], "py_func", g[name]))
+            opts = dict(cache=False, nogil=True, error_model="numpy", boundscheck=False)
+            fn, ik = numba.njit(fk_sig, **opts)(chain_fk), numba.njit(ik_sig, **opts)(chain_ik)
     except Exception as e:  # noqa: BLE001 - any compiler failure leaves the numpy path
         _state.update(status="failed", error=f"{type(e).__name__}: {e}")
         return
-    _state.update(fn=fn, status="ready")
+    _state.update(fn=fn, ik=ik, status="ready")
 
 
 def warm_up(block: bool = False) -> None:
@@ -121,6 +269,12 @@ def kernel():
     or numba unavailable: the numpy path)."""
     from .kernels import enabled
     return _state["fn"] if enabled() else None
+
+
+def ik_kernel():
+    """The compiled :func:`chain_ik`, or None (as :func:`kernel`)."""
+    from .kernels import enabled
+    return _state["ik"] if enabled() else None
 
 
 def status() -> dict:

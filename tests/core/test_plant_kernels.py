@@ -11,14 +11,15 @@ from morphplayer.core.contacts import chain_world, effector_points, limb_chains
 from morphplayer.core.foot_plant import plant_contacts
 from morphplayer.io.load import load_placed
 from tests.conftest import ROOT, data_file
-from tests.core.test_foot_plant import pair
+from morphplayer.core.two_bone_ik import apply_chain_cm, solve_two_bone_cm
+from tests.core.test_foot_plant import cases, pair
 
 
 @pytest.fixture(scope="module")
 def compiled():
     pk.warm_up(block=True)
-    if pk.kernel() is None:
-        pytest.skip(f"plant kernel not available: {pk.status()}")
+    if pk.kernel() is None or pk.ik_kernel() is None:
+        pytest.skip(f"plant kernels not available: {pk.status()}")
     return pk.kernel()
 
 
@@ -46,12 +47,18 @@ def test_chain_world_compiled_equals_numpy(compiled, monkeypatch, translated):
     assert np.max(np.abs(W - W0)) < 1e-9
 
 
-@pytest.mark.parametrize("src,tgt,mapping", [
-    ("bvh/01_01.bvh", "bvh/cmu_12_01_walk.bvh", "identity"),
-    ("bvh/01_01.bvh", "gltf/Fox.glb", str(ROOT / "tests" / "data" / "map_cmu_fox.json")),
-])
-def test_planting_compiled_equals_numpy(compiled, monkeypatch, src, tgt, mapping):
-    s, out, b, r = pair(data_file(src), data_file(tgt), mapping)
+def real_pairs():
+    both = {"01_01 onto 12_01": lambda: pair(data_file("bvh/01_01.bvh"), data_file("bvh/cmu_12_01_walk.bvh"),
+                                             "identity"),
+            "01_01 onto Fox": lambda: pair(data_file("bvh/01_01.bvh"), data_file("gltf/Fox.glb"),
+                                           ROOT / "tests" / "data" / "map_cmu_fox.json")}
+    both.update(cases())
+    return both
+
+
+@pytest.mark.parametrize("name", list(real_pairs()))
+def test_planting_compiled_equals_numpy(compiled, monkeypatch, name):
+    s, out, b, r = real_pairs()[name]()
     run = lambda: plant_contacts(out, s, b, hips=(r.h_source, r.h_target), floor=r.ground)  # noqa: E731
     a = run()
     ref = numpy_path(monkeypatch, run)
@@ -63,3 +70,39 @@ def test_planting_compiled_equals_numpy(compiled, monkeypatch, src, tgt, mapping
     assert np.max(np.abs(a.drop - ref.drop)) < 1e-9 * size
     assert np.max(np.abs(a.motion.local_rot - ref.motion.local_rot)) < 1e-9
     assert np.max(np.abs(a.motion.root_pos - ref.motion.root_pos)) < 1e-9 * size
+
+
+def test_ik_kernel_equals_numpy_straight_limbs_and_degenerate_swings(compiled):
+    """Random chains, a third of them straight (with and without a hint), and
+    targets on the hip (a degenerate swing: flagged, left untouched for
+    numpy's fallback); every other frame equals
+    solve_two_bone_cm + apply_chain_cm to 1e-9."""
+    rng = np.random.default_rng(7)
+    F, n = 600, 3
+    a = rng.standard_normal((3, F))
+    b = a + rng.standard_normal((3, F))
+    c = b + rng.standard_normal((3, F))
+    straight = np.arange(F) % 3 == 0
+    c[:, straight] = b[:, straight] + 0.7 * (b - a)[:, straight]
+    t = a + rng.standard_normal((3, F)) * 1.5
+    back = np.arange(F) % 7 == 0
+    t[:, back] = a[:, back]                                 # a target on the hip: no swing direction
+    unit = lambda q: q / np.sqrt((q * q).sum(0))  # noqa: E731
+    W = unit(rng.standard_normal((4, n, F)))
+    lr0 = unit(rng.standard_normal((4, F, 5))).transpose(1, 2, 0).copy()   # (F, J, 4)
+    qt = unit(rng.standard_normal((4, F)))
+    for hint, turn in ((None, None), (unit(rng.standard_normal((3, F))), qt)):
+        lr = lr0.copy()
+        bad = np.zeros(F, bool)
+        pk.ik_kernel()(a, b, c, t, np.zeros((3, 0)) if hint is None else hint, hint is not None,
+                       np.zeros((4, 0)) if turn is None else turn, turn is not None, W, 0, 1, 2,
+                       np.arange(F), lr, 1, 2, 4, bad)
+        qa, qb = solve_two_bone_cm(a, b, c, t, hint)
+        ref = apply_chain_cm(*(np.ascontiguousarray(lr0[:, j].T) for j in (1, 2, 4)), W[:, 0], W[:, 1], W[:, 2],
+                             qa, qb, turn)
+        assert bad[back].all() and bad.sum() == back.sum()
+        ok = ~bad
+        for j, r in zip((1, 2, 4), ref):
+            assert np.max(np.abs(lr[ok, j] - r.T[ok])) < 1e-9
+            assert np.array_equal(lr[bad, j], lr0[bad, j])
+        assert np.array_equal(lr[:, [0, 3]], lr0[:, [0, 3]])
