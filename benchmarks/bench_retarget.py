@@ -25,8 +25,10 @@ Foot contacts (issue 11, :mod:`morphplayer.core.foot_plant`, on by default in
 ``morphplayer retarget``) are timed as a third table: the retarget followed by
 the contacts step (detection on the source, planting with two-bone IK and the
 pelvis drop) on 12_01 and Fox, cold (the body reading of both skeletons
-included: its per-skeleton cache is cleared) and on a bound mapping, against
-the same three.js rate (three.js has no contacts).
+included: its per-skeleton cache is cleared), through a new mapping between
+skeletons already read, and on a bound mapping, against the same three.js
+rate (three.js has no contacts).  The contacts step's compiled FK
+(:mod:`morphplayer.core.plant_kernels`) is warmed up first.
 
 Two more targets exercise issue 10's steps (three.js has no counterpart):
 ``daz`` (the corpus's Daz-named CMU skeleton, CMU's Spine and Neck in no pair:
@@ -59,6 +61,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+import morphplayer.core.plant_kernels as pk  # noqa: E402
 import morphplayer.core.retarget as rt  # noqa: E402
 from morphplayer.core.correspondence import Mapping, bind_mapping, identity_mapping  # noqa: E402
 from morphplayer.core.retarget import build_retargeter, retarget  # noqa: E402
@@ -166,8 +169,12 @@ def measure_contacts(src, tskel, mapping, repeats):
     def cold():
         ct._CHAINS.clear()
         return run(bind_mapping(mapping, src.skeleton, tskel))
+
+    def new_map():
+        return run(bind_mapping(mapping, src.skeleton, tskel))
     res = run(b)
-    return best(cold, max(3, repeats // 4)), best(lambda: run(b), repeats), res
+    n = max(3, repeats // 4)
+    return best(cold, n), best(new_map, n), best(lambda: run(b), repeats), res
 
 
 def skel_json(skel, label, names_map, hip):
@@ -210,6 +217,7 @@ def main():
                  ["Neck1", "Neck"], ["Head", "Head"]]
         cases.append(("knight", kn, Mapping(spine + limb_pairs(knight_name))))
     F = src.num_frames
+    pk.warm_up(block=True)  # the contacts step's compiled FK (numpy when numba is missing or kernels are off)
     print(f"source {src_path.name}: {F} frames, {src.skeleton.num_joints} joints; best of {args.repeats}")
 
     rows, contacts, job = [], [], {"source_bvh": str(src_path), "repeats": max(3, args.repeats // 4), "targets": []}
@@ -244,15 +252,16 @@ def main():
     for label, J, *_, (rc, rr, rpz), steps in rows:
         print(f"{label:8} {steps:>22} {rc:22.2f} {rr:11.2f} {rpz:8.2f}")
     print("full/plain = time with composite bones and IK effectors over the plain transfer, same run")
-    print(f"\n{'target':8} {'contacts: cold f/s':>19} {'retarget()+contacts f/s':>24} {'ratio cold / cached':>20}"
-          f"  planted")
-    for label, t_cold, t_call, res in contacts:
+    print(f"\n{'target':8} {'contacts: cold f/s':>19} {'new map f/s':>12} {'retarget()+contacts f/s':>24} "
+          f"{'ratio cold / new map / cached':>30}  planted")
+    for label, t_cold, t_map, t_call, res in contacts:
         th = three.get(label)
-        ratio = f"{F / t_cold / th:9.1f}x {F / t_call / th:9.1f}x" if th else " " * 19 + "-"
-        print(f"{label:8} {F / t_cold:19,.0f} {F / t_call:24,.0f} {ratio:>20}  "
+        ratio = f"{F / t_cold / th:9.1f}x {F / t_map / th:9.1f}x {F / t_call / th:9.1f}x" if th else " " * 29 + "-"
+        print(f"{label:8} {F / t_cold:19,.0f} {F / t_map:12,.0f} {F / t_call:24,.0f} {ratio:>30}  "
               f"{int(res.target_contacts.any(axis=0).sum())} effectors")
-    print("with contacts: the retarget then the contacts step; ratio over three.js's retargetClip (no contacts); "
-          "target >= 10x")
+    print("with contacts: the retarget then the contacts step; cold: both skeletons' body reading included "
+          "(first sight), new map: a new mapping between skeletons already read; ratio over three.js's "
+          f"retargetClip (no contacts); target >= 10x; FK kernel: {pk.status()['status']}")
     limits_table(src, cases, clips, args.repeats)
 
 

@@ -320,8 +320,11 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
         else:  # the body root's translation, in its parent's frame
             lp = np.broadcast_to(T.offsets, (F, T.num_joints, 3)).copy() if lp is None else lp.copy()
             pr = int(T.parents[r])
-            Wq, _, _, sl = chain_world(T, out.local_rot, out.root_pos, out.local_pos, [pr])
-            Wpar = Wq[:, sl[pr]].T
+            if slot[pr] >= 0:  # an ancestor of the planted limbs: already computed
+                Wpar = Wt[:, slot[pr]].T
+            else:
+                Wq, _, _, sl = chain_world(T, out.local_rot, out.root_pos, out.local_pos, [pr])
+                Wpar = Wq[:, sl[pr]].T
             down = np.zeros((F, 3))
             down[:, 1] = -drop
             lp[:, r] += qrot3(qconj(Wpar), down)

@@ -267,14 +267,19 @@ def wait(timeout: float | None = None) -> bool:
 def kernel():
     """The compiled :func:`chain_fk`, or None (not compiled yet, kernels off,
     or numba unavailable: the numpy path)."""
+    fn = _state["fn"]
+    return fn if fn is not None and _enabled() else None
+
+
+def _enabled():
     from .kernels import enabled
-    return _state["fn"] if enabled() else None
+    return enabled()
 
 
 def ik_kernel():
     """The compiled :func:`chain_ik`, or None (as :func:`kernel`)."""
-    from .kernels import enabled
-    return _state["ik"] if enabled() else None
+    fn = _state["ik"]
+    return fn if fn is not None and _enabled() else None
 
 
 def status() -> dict:
