@@ -3,7 +3,8 @@
 The player evaluates the morph live, frame by frame; planting needs the whole
 window at once (anchors are means over contact runs).  A :class:`ContactTrack`
 bakes the session's window on A's frame grid (the frames :func:`.export.bake`
-and ``transition`` write there; looping clips wrap in the rig), plants it
+and ``transition`` write there, crossfaded or inertialized as the session's
+blend is; looping clips wrap in the rig), plants it
 (:func:`morphplayer.core.morph_contacts.plant_morph`, as ``transition`` does:
 nothing outside the window changes) and keeps only what planting changed, per
 baked frame:
@@ -12,7 +13,11 @@ change of each translation (the pelvis drop).  :meth:`apply` lays the
 deltas, interpolated between baked frames, over any pose the rig evaluates
 at time ``t``; outside ``(t0, t1)`` (bounded by frames the planting left
 exactly as they were) there is nothing to apply, so the live evaluation is
-untouched there.
+untouched there.  Under inertialization the window is baked by
+:class:`~morphplayer.core.inertialize.Inertialization` and held to the
+session's joint limits first, as ``transition --blend inertialize`` writes it
+(bake, limits, then planting), so the corrections lay over the limited pose
+the player draws.
 """
 from __future__ import annotations
 
@@ -47,10 +52,21 @@ class ContactTrack:
             return
         t = np.arange(k0, k1 + 1) / fps
         ta, tb, w = plan.times(t)
-        lr, root, lp = rig.pose(ta, tb, w)
-        m = Motion(session.meta.skeleton, fps, lr, root, lp)
+        inert = session.inertial
         sa, sb = rig.sample_times(ta, tb)
-        sa = np.where(w < 1.0, sa, np.nan)
+        if inert is None:
+            lr, root, lp = rig.pose(ta, tb, w)
+            sa = np.where(w < 1.0, sa, np.nan)
+        else:  # B from the switch on, A's offset decaying; w is the shape weight (as export.bake)
+            lr, root, lp = inert.pose(t)[:3]
+            w = inert.weight(t)
+            lim = session.joint_limits
+            if lim is not None:  # planted over the limited window, as export.bake then transition
+                from ..core.morph_limits import limit_poses
+                held, rep = limit_poses(lim, session.meta.skeleton, lr)
+                lr = held if rep.hits else lr
+            sa = np.where(t <= plan.start + 1e-12, sa, np.nan)   # A is not sampled after the switch
+        m = Motion(session.meta.skeleton, fps, lr, root, lp)
         sb = np.where(w > 0.0, sb, np.nan)
         res = plant_morph(m, session.meta, session.a.motion, session.b.motion, sa, sb, w,
                           window=(0, len(t) - 1))
@@ -76,6 +92,17 @@ class ContactTrack:
 
     def applies(self, t: float) -> bool:
         return self.t0 is not None and self.t0 < t < self.t1  # at t0, t1 the corrections are 0
+
+    def apply_rows(self, times, lr: np.ndarray, lp: np.ndarray) -> None:
+        """:meth:`apply` on the rows of ``lr (N, M, 4)``, ``lp (N, M, 3)``
+        whose times ``times (N,)`` it :meth:`applies` to; the others are left
+        exactly as they are."""
+        times = np.asarray(times, np.float64)
+        rows = np.nonzero((times > self.t0) & (times < self.t1))[0] if self.t0 is not None else []
+        if len(rows):
+            r, p = lr[rows], lp[rows]
+            self.apply(times[rows], r, p)
+            lr[rows], lp[rows] = r, p
 
     def apply(self, t, lr: np.ndarray, lp: np.ndarray) -> None:
         """Lay the corrections at time(s) ``t`` (scalar or ``(N,)``) over meta

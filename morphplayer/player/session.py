@@ -451,10 +451,14 @@ class Session(Clock):
         if inert is not None and self.plan.start < t:
             # inertialization: B from the switch on, its offset from A decaying
             w = float(inert.weight(t))
-            if w < 1.0:
+            track = self.contact_track() if self.contacts else None
+            planted = track is not None and track.applies(t)
+            if w < 1.0 or planted:
                 lr, _, lp, _ = inert.pose(np.array([t]))
                 if self._window_needs_limits():
                     lr, limited = self._limit(lr)
+                if planted:  # transfer -> limits -> contacts (.contacts_track)
+                    track.apply(t, lr[0], lp[0])
                 out = rig.skin_pose(lr, lp, [w])
             else:
                 out = rig.evaluate1(ta, tb, 1.0)
@@ -571,6 +575,9 @@ class Session(Clock):
             if self._window_needs_limits():
                 from ..core.morph_limits import limit_poses
                 lr = limit_poses(self.joint_limits, self.meta.skeleton, lr)[0]
+            track = self.contact_track() if self.contacts else None
+            if track is not None:  # foot contacts, as evaluate (.contacts_track)
+                track.apply_rows(times[i], lr, lp)
             parts.append((i, rig.skin_pose(lr, lp, w[i])))
         if o.size:
             parts.append((o, rig.evaluate(ta[o], tb[o], np.where(u[o] <= 0.0, 0.0, 1.0))))
@@ -763,9 +770,7 @@ class Session(Clock):
     def contact_track(self):
         """The :class:`~.contacts_track.ContactTrack` of the current settings
         (built on first use after a change), or None where there is nothing
-        to plant (inertialization draws its own path, unplanted)."""
-        if self.inertial is not None:
-            return None
+        to plant (crossfade or inertialization, as ``transition`` plants them)."""
         if self._contact_track is None:
             from .contacts_track import ContactTrack
             self._contact_track = ContactTrack(self)

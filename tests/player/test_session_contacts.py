@@ -63,3 +63,50 @@ def test_a_new_setting_rebuilds_the_track(session):
         assert s.contact_track() is not first
     finally:
         s.set_transition(length=1.5)
+
+
+@pytest.fixture(scope="module")
+def inertial():
+    ma, _, pa = load_placed(asset_path("dog.bvh"))
+    mb, _, pb = load_placed(asset_path("human.bvh"))
+    return Session(Character(ma, None, None, "a", pa), Character(mb, None, None, "b", pb),
+                   read_mapfile(asset_path("dog_to_human.map.json")), TransitionSettings(blend="inertialize"))
+
+
+def test_the_player_plants_the_inertialization_as_transition_writes_it(inertial):
+    """``transition --blend inertialize`` plants its window (commands/transition._plant
+    on export.bake's frames and report); the player draws the same, frame by frame
+    and in a batch, and the unplanted blend outside the planted span."""
+    s = inertial
+    assert s.inertial is not None
+    track = s.contact_track()
+    assert track is not None and track.spans
+    bk = bake(s)
+    rep = bk.report
+    assert rep["blend"] == "inertialize"
+    nan = lambda xs: np.array([np.nan if x is None else x for x in xs])  # noqa: E731
+    planted = plant_morph(bk.motion, s.meta, s.a.motion, s.b.motion, nan(rep["a_time"]), nan(rep["b_time"]),
+                          np.array(rep["weights"]), window=(rep["window"]["start"], rep["window"]["end"])).motion
+    assert not np.array_equal(planted.local_rot, bk.motion.local_rot)   # planting changed the window
+    _, wp = fk(planted.skeleton, planted.local_rot, planted.root_pos, planted.local_pos)
+    size = planted.skeleton.size()
+    ks = list(range(rep["window"]["start"], rep["window"]["end"] + 1, 3))
+    for k in ks:
+        f = s.evaluate(k / bk.motion.fps)
+        assert np.abs(f.world[:, :3, 3] - wp[k]).max() < 1e-9 * size, k
+    batch = s.evaluate_batch(np.array(ks) / bk.motion.fps)
+    assert np.abs(batch._out.world[:, :, :3, 3] - wp[ks]).max() < 1e-9 * size
+    t = 0.5 * (s.plan.start + s.plan.end)
+    on = s.evaluate(t)
+    s.set_contacts(False)
+    try:
+        off = s.evaluate(t)
+        assert s.contact_track() is not None      # kept, just not drawn
+    finally:
+        s.set_contacts(True)
+    assert not np.allclose(on.world, off.world)
+    for t in (0.2, s.plan.start - 0.05, s.plan.end + 0.2):   # outside the window: the blend itself
+        s.set_contacts(False)
+        off = s.evaluate(t)
+        s.set_contacts(True)
+        assert np.array_equal(s.evaluate(t).world, off.world), t
