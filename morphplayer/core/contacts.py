@@ -41,7 +41,7 @@ from .plant_kernels import kernel
 from .skeleton import Skeleton
 
 __all__ = ["LimbChain", "ContactSettings", "limb_chains", "effector_points", "floor_height",
-           "detect_contacts", "horizontal_speed", "runs", "foot_skate", "chain_world"]
+           "detect_contacts", "horizontal_speed", "runs", "foot_skate", "chain_world", "ik_effectors"]
 
 _CHAIN_LABELS = {"leg": ("thigh", "shin", "foot"), "arm": ("upper_arm", "forearm", "hand")}
 _TIP_LABELS = {"leg": ("toe",), "arm": ("finger",)}
@@ -55,7 +55,11 @@ class LimbChain:
     body-structure limb id (:attr:`.body_labels.BodyLabels.limb`);
     ``attach`` the joint the limb hangs from (its root's parent) and
     ``reach (len(points),)`` the rest path length from ``attach`` to each
-    effector point (what bounds how low the point can get below it)."""
+    effector point (what bounds how low the point can get below it).
+    ``free``: ``c`` is an IK effector outside the leg's chain (a hoof hanging
+    from the root, :func:`.ik_rig.find_ik_rig`) that sits at the end of
+    ``b``'s bone; ``carried``: the IK effectors riding on the chain, each
+    kept where it is relative to ``c`` (``b`` when ``free``) by planting."""
     cls: str
     side: int
     a: int
@@ -65,6 +69,8 @@ class LimbChain:
     limb: int
     attach: int = 0
     reach: tuple = ()
+    free: bool = False
+    carried: tuple = ()
 
     @property
     def points(self) -> tuple:
@@ -96,8 +102,14 @@ def limb_chains(skel: Skeleton, motion: Motion | None = None) -> tuple:
     if hit is not None:
         return hit
     from .body_labels import label_body
+    from .ik_rig import find_ik_rig
     lab = label_body(skel, motion)
     st = lab.structure
+    rig = find_ik_rig(skel)
+    on = {}  # chain joint -> the IK effectors at its end
+    for e, k in ik_effectors(skel).items():
+        on.setdefault(int(k), []).append(int(e))
+    anc = skel.ancestors()
     chains = []
     for lid, lm in enumerate(st.limbs):
         if lm.cls not in _CHAIN_LABELS:
@@ -105,23 +117,48 @@ def limb_chains(skel: Skeleton, motion: Motion | None = None) -> tuple:
         members = [j for j in range(skel.num_joints) if lab.limb[j] == lid]
         want = _CHAIN_LABELS[lm.cls]
         found = [next((j for j in members if lab.label[j] == w), -1) for w in want]
-        if min(found) < 0:
-            continue
         a, b, c = found
-        anc = skel.ancestors()
-        if not (anc[a, b] and anc[b, c]):
-            continue  # not one chain (an IK-rooted foot outside its leg): no two-bone solve
+        free = False
+        if min(found) < 0 or not (anc[a, b] and anc[b, c]):
+            # Not one chain (an IK-rooted foot outside its leg): the leg's own
+            # last two bones and the effector at their end, where the rig has one.
+            end = [k for k in lm.chain if int(k) in on and len(on[int(k)]) == 1 and skel.parents[k] >= 0
+                   and lab.limb[skel.parents[k]] == lid]
+            if not end:
+                continue
+            b = int(end[-1])
+            a, c, free = int(skel.parents[b]), on[b][0], True
         # The tip: the first joint after c on the limb's main path, labelled toe / finger.
         path = list(lm.chain)
         tip = -1
-        if c in path:
+        if c in path and not free:
             tip = next((j for j in path[path.index(c) + 1:]
                         if lab.label[j] in _TIP_LABELS[lm.cls] and anc[c, j]), -1)
+        carrier = b if free else c
+        carried = tuple(e for e in on.get(carrier, ()) if e != c)
+        if tip < 0 and not free:  # a toe (a hoof) below an IK effector riding on c
+            tip = next((j for e in carried for j in range(skel.num_joints)
+                        if anc[e, j] and lab.limb[j] == lid and lab.label[j] in _TIP_LABELS[lm.cls]), -1)
         attach = max(int(skel.parents[lm.root]), 0)
-        reach = tuple(_path_length(skel, attach, j) for j in ((c,) if tip < 0 else (c, tip)))
-        chains.append(LimbChain(lm.cls, int(lm.side), a, b, c, tip, lid, attach, reach))
+        reach = tuple((_path_length(skel, attach, b) + float(np.linalg.norm(rig.end[c])) if free and j == c
+                       else _path_length(skel, attach, j)) for j in ((c,) if tip < 0 else (c, tip)))
+        chains.append(LimbChain(lm.cls, int(lm.side), int(a), int(b), int(c), int(tip), lid, attach, reach,
+                                free, carried))
     hit = (tuple(chains), np.asarray(lab.limb, np.int64))
     _CHAINS[skel] = hit
+    return hit
+
+
+_EFFECTORS = weakref.WeakKeyDictionary()  # Skeleton -> {effector: leg joint}
+
+
+def ik_effectors(skel: Skeleton) -> dict:
+    """``{effector joint: the leg joint at whose end it sits}``: the rig's IK
+    effectors (:func:`.ik_rig.find_ik_rig`), cached per skeleton."""
+    hit = _EFFECTORS.get(skel)
+    if hit is None:
+        from .ik_rig import find_ik_rig
+        hit = _EFFECTORS[skel] = {int(e): int(k) for e, k in find_ik_rig(skel).effectors.items()}
     return hit
 
 

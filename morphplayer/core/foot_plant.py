@@ -50,12 +50,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import maximum_filter1d, uniform_filter1d
 
-from .contacts import (ContactSettings, chain_world, detect_contacts, effector_points, floor_height, limb_chains,
-                       runs)
+from .contacts import (ContactSettings, chain_world, detect_contacts, effector_points, floor_height, ik_effectors,
+                       limb_chains, runs)
 from .correspondence import BoundMapping
 from .motion import Motion
 from .plant_kernels import ik_kernel
-from .quat import qconj, qrot3
+from .quat import qconj, qmul, qrot3
 from .two_bone_ik import apply_chain_cm, solve_two_bone_cm
 
 __all__ = ["PlantResult", "plant_contacts", "plant_chains", "plant_weights", "BLEND_SECONDS"]
@@ -257,7 +257,7 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
     column of tip or -1)``; fills and returns ``result``."""
     T, F = out.skeleton, out.num_frames
     # FK of the planted limbs only (and the floor check on every limb that gets contacts).
-    joints = [j for tc, _, _ in chain_cols for j in (tc.a, tc.b, tc.c, tc.tip) if j >= 0]
+    joints = [j for tc, _, _ in chain_cols for j in (tc.a, tc.b, tc.c, tc.tip) + tc.carried if j >= 0]
     Wt, Pt, _, slot = chain_world(T, out.local_rot, out.root_pos, out.local_pos, joints)
     cols = np.array([kk for _, kc, kt in chain_cols for kk in ((kc,) if kt < 0 else (kc, kt))])
     P = np.zeros((F, len(t_pts), 3))
@@ -330,6 +330,7 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
             lp[:, r] += qrot3(qconj(Wpar), down)
         below = T.ancestors()[r]
     # 5. IK, limb by limb, on the frames that need it (component major: rows stream)
+    placed = []  # (chain, frames) whose IK effectors are placed after the solves
     for i, (tc, kc, kt) in enumerate(chain_cols):
         def at(j):  # (3, F) position after the drop
             p = Pt[:, slot[j]]
@@ -338,18 +339,23 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
                 p[1] -= drop
             return p
         a, b, c = at(tc.a), at(tc.b), at(tc.c)
+        if tc.free:  # an effector at b's end, hanging from above the body: it goes down with b
+            c = b + (Pt[:, slot[tc.c]] - Pt[:, slot[tc.b]])
         Dc = np.ascontiguousarray(D[:, i].T)
         tip_w = wsum[:, kt] if kt >= 0 else np.zeros(F)
         todo = moved | (np.abs(Dc - c).max(axis=0) > 0.0) | (tip_w > 0.0)
         if not todo.any():
             continue
+        if tc.free or tc.carried:
+            placed.append((tc, todo))
         ix = slice(None) if todo.all() else np.nonzero(todo)[0]  # a walk: every frame, no gathers
         wa = Wt[:, slot[tc.a]][:, ix]
         a_, c_, D_ = a[:, ix], c[:, ix], Dc[:, ix]
         hint = _bend_hint(Wt[:, slot[tc.a]], a, b, c, wa)
         qc = None
         if kt >= 0:
-            tip = at(tc.tip)[:, ix] + (D_ - c_)
+            # the tip rides on c (a toe below it, or below an IK effector on it): c's path, dropped
+            tip = c_ + (Pt[:, slot[tc.tip]] - Pt[:, slot[tc.c]])[:, ix] + (D_ - c_)
             want = Pt[:, slot[tc.tip]][:, ix] + corr[ix, kt].T
             qc = _toe_turn(D_, tip, want, tip_w[ix])
         ik = ik_kernel()
@@ -358,7 +364,8 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
             bad = np.zeros(len(fr), bool)
             e2 = np.zeros((3, 0))
             ik(a, b, c, Dc, e2 if hint is None else hint, hint is not None, np.zeros((4, 0)) if qc is None else qc,
-               qc is not None, Wt, slot[tc.a], slot[tc.b], slot[tc.c], fr, lr, tc.a, tc.b, tc.c, bad)
+               qc is not None, Wt, slot[tc.a], slot[tc.b], slot[tc.c], fr, lr, tc.a, tc.b, -1 if tc.free else tc.c,
+               bad)
             if not bad.any():
                 continue
             # degenerate swings: numpy's fallback on those frames alone
@@ -370,7 +377,12 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
         qa, qb = solve_two_bone_cm(a_, b[:, ix], c[:, ix], D_, hint)
         ls = [np.ascontiguousarray(lr[ix, j].T) for j in (tc.a, tc.b, tc.c)]
         la, lb, lc = apply_chain_cm(*ls, wa, wb, wc, qa, qb, qc)
-        lr[ix, tc.a], lr[ix, tc.b], lr[ix, tc.c] = la.T, lb.T, lc.T
+        lr[ix, tc.a], lr[ix, tc.b] = la.T, lb.T
+        if not tc.free:  # a free effector is not below b: it is placed below
+            lr[ix, tc.c] = lc.T
+    jobs = _effector_jobs(T, placed, moved)
+    if jobs:
+        lp = _place_effectors(T, jobs, lr, rp, lp, out)
     result.motion = Motion(T, out.fps, lr, rp, lp, out.name, out.local_scale)
     weights = np.zeros((F, len(t_pts)))
     for i, (tc, kc, kt) in enumerate(chain_cols):
@@ -380,6 +392,52 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
     result.weights = np.clip(weights, 0.0, 1.0)
     result.drop = drop
     return result
+
+
+def _effector_jobs(T, placed, moved):
+    """``[(e, k, keep, frames (F,) bool)]``: every IK effector ``e`` of ``T``
+    (:func:`.contacts.ik_effectors`) to put back on its leg joint ``k``: on the
+    frames its chain was planted (``placed``: ``(chain, frames)``) and those
+    the pelvis went down (``moved``: the leg goes down, an effector hanging
+    from the root would not); ``keep``: it keeps its world rotation (a free
+    ``c``, the planted foot)."""
+    jobs = {}
+    for e, k in ik_effectors(T).items():
+        if moved.any():
+            jobs[e] = [e, k, False, moved]
+    for tc, todo in placed:
+        for e in ((tc.c,) if tc.free else ()) + tc.carried:
+            job = jobs.setdefault(e, [e, tc.b if (tc.free and e == tc.c) else tc.c, False, np.zeros_like(todo)])
+            job[2] = job[2] or (tc.free and e == tc.c)
+            job[3] = job[3] | todo
+    return [tuple(j) for j in jobs.values() if j[3].any()]
+
+
+def _place_effectors(T, jobs, lr, rp, lp, out):
+    """Put IK effectors (``jobs``, :func:`_effector_jobs`) back where they
+    sat relative to their leg joint ``k`` in ``out`` (the clip before
+    planting), on their frames: ``P_e' = P_k' + W_k' W_k^-1 (P_e - P_k)``; a
+    ``keep`` effector keeps its world rotation, the others turn with ``k``.
+    ``lr (F, J, 4)`` (planted) is written in place; returns the new local
+    translations ``(F, J, 3)``."""
+    F = lr.shape[0]
+    lp = np.broadcast_to(T.offsets, (F, T.num_joints, 3)).copy() if lp is None else lp.copy()
+    par = T.parents
+    need = sorted({j for e, k, _, _ in jobs for j in (e, k, int(par[e]))})
+    Wt, Pt, _, slot = chain_world(T, out.local_rot, out.root_pos, out.local_pos, need)
+    W2, P2, _, s2 = chain_world(T, lr, rp, lp, need)
+    for e, k, keep, todo in jobs:
+        f = np.nonzero(todo)[0]
+        q = lambda W, sl, j: W[:, sl[j]][:, f].T  # noqa: E731 - (n, 4) / (n, 3) rows of the frames
+        Wk, Pk, We, Pe = q(Wt, slot, k), q(Pt, slot, k), q(Wt, slot, e), q(Pt, slot, e)
+        Wk2, Pk2 = q(W2, s2, k), q(P2, s2, k)
+        Wp2, Pp2 = q(W2, s2, int(par[e])), q(P2, s2, int(par[e]))
+        turn = qmul(Wk2, qconj(Wk))
+        pos = Pk2 + qrot3(turn, Pe - Pk)
+        rot = We if keep else qmul(turn, We)
+        lp[f, e] = qrot3(qconj(Wp2), pos - Pp2)
+        lr[f, e] = qmul(qconj(Wp2), rot)
+    return lp
 
 
 def _prunable(S, source, chains, height):

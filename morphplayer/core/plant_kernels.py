@@ -83,7 +83,8 @@ def chain_ik(a, b, c, t, hint, has_hint, qt, has_qt, W, sa, sb, sc, ix, lr, ja, 
     m)`` the foot's world turn (``has_qt``, else none); W ``(4, n, F)`` world
     rotations (:func:`.contacts.chain_world` rows), ``sa, sb, sc`` the rows of
     the chain's joints ``ja, jb, jc``; ix ``(m,)`` the frames to solve; lr
-    ``(F, J, 4)`` local rotations, written at ``lr[ix[k], ja/jb/jc]``.
+    ``(F, J, 4)`` local rotations, written at ``lr[ix[k], ja/jb/jc]`` (``jc``
+    -1: c is not below b and is not written).
     ``bad (m,)`` is set where the swing is degenerate (the ankle's line
     (nearly) opposite its target's, or zero): those frames are left for the
     numpy path (:func:`.quat.qbetween3`'s fallback)."""
@@ -160,6 +161,8 @@ def chain_ik(a, b, c, t, hint, has_hint, qt, has_qt, W, sa, sb, sc, ix, lr, ja, 
         tw, tx, ty, tz = _qm(bw, bx, by, bz, W[0, sb, f], W[1, sb, f], W[2, sb, f], W[3, sb, f])
         uw, ux, uy, uz = _qm(aw, -ax, -ay, -az, tw, tx, ty, tz)
         _left(lr, f, jb, W, sb, uw, ux, uy, uz)
+        if jc < 0:  # c is not below b (an IK effector at its end): placed by the caller
+            continue
         if has_qt:
             tw, tx, ty, tz = _qm(bw, -bx, -by, -bz, qt[0, k], qt[1, k], qt[2, k], qt[3, k])
         else:

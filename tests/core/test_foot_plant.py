@@ -46,6 +46,8 @@ def cases():
                                          ROOT / "tests" / "data" / "map_cmu_fox.json"),
         "cmu man onto corpus horse": lambda: pair(data_file("bvh/cmu_12_01_walk.bvh"),
                                                   data_file("corpus/files/quaternius_horse.glb")),
+        # the horse's hooves hang from the root (IK effectors): its legs are not one chain
+        "dog onto corpus horse": lambda: pair(asset_path("dog.bvh"), data_file("corpus/files/quaternius_horse.glb")),
     }
 
 
@@ -83,13 +85,20 @@ def test_bones_keep_their_lengths_and_unplanted_joints_their_rotations(planted):
     T = out.skeleton
     wp0, wp1 = motion_fk(out)[1], motion_fk(res.motion)[1]
     from morphplayer.core.retarget import body_root
-    bones = np.array([j for j in range(1, T.num_joints) if j != body_root(T)])  # the body root's is the path
+    chains, _ = limb_chains(T)
+    # IK effectors hanging from the root (a horse's hooves) follow their leg: their
+    # offset from their parent changes, their distance to the leg's joint does not.
+    rides = {e: (ch.b if ch.free and e == ch.c else ch.c) for ch in chains
+             for e in ((ch.c,) if ch.free else ()) + ch.carried}
+    bones = np.array([j for j in range(1, T.num_joints) if j != body_root(T) and j not in rides])
     par = T.parents[bones]
     L0 = np.linalg.norm(wp0[:, bones] - wp0[:, par], axis=-1)
     L1 = np.linalg.norm(wp1[:, bones] - wp1[:, par], axis=-1)
     assert np.max(np.abs(L1 - L0)) <= 1e-9 * T.size()
-    chains, _ = limb_chains(T)
-    touched = {j for ch in chains for j in (ch.a, ch.b, ch.c)}
+    for e, k in rides.items():
+        d0, d1 = (np.linalg.norm(w[:, e] - w[:, k], axis=-1) for w in (wp0, wp1))
+        assert np.max(np.abs(d1 - d0)) <= 1e-9 * T.size(), (name, T.names[e])
+    touched = {j for ch in chains for j in (ch.a, ch.b, ch.c) + ch.carried}
     others = [j for j in range(T.num_joints) if j not in touched]
     assert np.array_equal(res.motion.local_rot[:, others], out.local_rot[:, others])
 
@@ -197,3 +206,28 @@ def test_a_mapping_without_limbs_changes_nothing():
     out = Motion(tgt.skeleton, src.fps, *r.pose(src.local_rot, src.root_pos, src.local_pos))
     res = plant_contacts(out, src, b)
     assert res.motion is out and not res.target_contacts.any()
+
+
+def test_hooves_hanging_from_the_root_are_planted_on_all_four_legs():
+    """The corpus horse's hooves are IK effectors hanging from the root (its
+    front legs end at them, outside the leg's chain; its hind hooves ride on
+    the cannon bones): the front legs are solved on their last two bones with
+    the hoof at their end, the hind ones through the hoof as their tip; every
+    planted hoof skates no more than the dog's paws and stays at its leg's end."""
+    src, out, b, r = pair(asset_path("dog.bvh"), data_file("corpus/files/quaternius_horse.glb"))
+    T = out.skeleton
+    chains, _ = limb_chains(T)
+    assert sum(ch.free for ch in chains) == 2 and sum(bool(ch.carried) for ch in chains) == 2
+    res = plant_contacts(out, src, b, hips=(r.h_source, r.h_target), floor=r.ground)
+    hooves = [ch.c if ch.free else ch.tip for ch in chains]
+    cols = [list(res.target_points).index(j) for j in hooves]
+    assert res.target_contacts[:, cols].any(axis=0).all()          # all four legs planted
+    ps = motion_fk(src)[1][:, res.source_points]
+    src_skate = foot_skate(ps, res.source_contacts, src.fps, res.source_hip)
+    wp0, wp1 = motion_fk(out)[1], motion_fk(res.motion)[1]
+    for j, k in zip(hooves, cols):
+        c = res.target_contacts[:, [k]]
+        before = foot_skate(wp0[:, [j]], c, out.fps, res.target_hip)
+        after = foot_skate(wp1[:, [j]], c, out.fps, res.target_hip)
+        assert after <= src_skate + 1e-9 and after < before, (T.names[j], src_skate, before, after)
+    assert wp1[:, hooves, 1].min() >= res.target_floor - 1e-9 * res.target_hip
