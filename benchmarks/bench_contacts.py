@@ -7,7 +7,9 @@ canonical frame, as ``morphplayer retarget`` does): the source's own foot
 skate, the target's without contacts (the pure transfer) and with them
 (:func:`morphplayer.core.foot_plant.plant_contacts`), the lowest effector
 height above the floor without and with, the largest pelvis drop, and the
-time of the contacts step next to the retarget's (best of ``--repeats``).
+time of the contacts step next to the retarget's (best of ``--repeats``;
+``--numpy``: with the compiled kernels of :mod:`morphplayer.core.plant_kernels`
+off, the numpy paths they replace).
 
 Foot skate: the median horizontal speed of a planted effector over the
 source's contact frames (the target's effectors over the frames they take
@@ -101,7 +103,13 @@ def measure(src_p, tgt_p, how, repeats):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--numpy", action="store_true", help="time the numpy paths (the compiled kernels off)")
     args = ap.parse_args()
+    if args.numpy:
+        os.environ["MORPHPLAYER_KERNELS"] = "0"
+    from morphplayer.core import plant_kernels
+    plant_kernels.warm_up(block=True)  # the contacts step's compiled FK and IK (numpy without numba)
+    print(f"contacts kernels: {'off (numpy)' if plant_kernels.kernel() is None else 'compiled'}")
     print(f"{'pair':36} {'frames':>6} {'skate: source':>13} {'target before':>13} {'after':>9} "
           f"{'lowest effector before':>22} {'after':>8} {'pelvis drop':>11} {'planted':>7} "
           f"{'transfer ms':>11} {'contacts ms':>11}")
