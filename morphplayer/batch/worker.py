@@ -102,6 +102,10 @@ class BatchPlugin(_Base):
         from ..commands import retarget, transition  # noqa: F401
         from ..core import suggest  # noqa: F401
         from ..io import bvh, gltf_append  # noqa: F401
+        # the contacts' compiled chain kernels: loaded (or compiled) once per
+        # worker, in the background; tasks take the numpy path until ready
+        from ..core import plant_kernels
+        plant_kernels.warm_up()
 
     def teardown(self, worker):
         self.state.close()

@@ -28,7 +28,7 @@ from pathlib import Path
 import moderngl
 from imgui_bundle import imgui, implot
 
-from ..core import kernels
+from ..core import kernels, plant_kernels
 from ..errors import InputError
 from ..render import Renderer
 from ..render.png import save_readback_png
@@ -63,8 +63,10 @@ class App:
         # The compiled per-frame kernel loads in the background from the start,
         # overlapping the UI's set-up and the scene's load (numba's import holds
         # the GIL in stretches: begun later it stalls a playing frame by ~60 ms);
-        # frames use the numpy path until it is ready.
+        # frames use the numpy path until it is ready.  The contacts' chain
+        # kernels (re-planting after a setting change) follow the same way.
         kernels.warm_up()
+        plant_kernels.warm_up()
         self.ctx = ctx
         self.scale = float(scale)
         self._imgui = imgui.create_context()
