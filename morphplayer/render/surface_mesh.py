@@ -175,17 +175,30 @@ class SurfaceMeshGPU:
         linearly, so the blend lies between them); for the renderer's FXAA
         region (:meth:`SkinnedMeshGPU.bounds`).  None past
         :attr:`MAX_BOUND_INSTANCES` instances."""
-        from ..core.meta_mesh import skin_meta_mesh
         skin = np.asarray(skin, np.float64)
         if skin.ndim == 3:
             skin = skin[None]
         if skin.shape[0] > self.MAX_BOUND_INSTANCES:
             return None
+        if getattr(self, "_wsparse", None) is None:
+            # per side, (V, J_side) weights: each vertex's blended matrix is one
+            # sparse product (as SkinnedMeshGPU.bounds), not a gather of 4 matrices
+            from scipy.sparse import csr_matrix
+            mm = self.mesh
+            self._wsparse = []
+            for side in (0, 1):
+                w = np.asarray(mm.weights[side], np.float64)
+                j = np.asarray(mm.joints[side], np.int64)
+                V, K = w.shape
+                W = csr_matrix((w.ravel(), (np.repeat(np.arange(V), K), j.ravel())),
+                               shape=(V, int(mm.num_joints[side])))
+                self._wsparse.append((W, np.asarray(mm.positions[side], np.float64)))
         ja = int(self.mesh.num_joints[0])
         out = []
         for M in skin:
-            for w in (0.0, 1.0):   # each side alone
-                out.append(skin_meta_mesh(self.mesh, M[:ja], M[ja:], w)[0])
+            for (W, pos), part in zip(self._wsparse, (M[:ja], M[ja:])):   # each side alone
+                S = (W @ part[:, :3, :].reshape(part.shape[0], 12)).reshape(-1, 3, 4)
+                out.append(np.einsum("vij,vj->vi", S[:, :, :3], pos) + S[:, :, 3])
         return np.concatenate(out)
 
     def transform_feedback(self, skin: np.ndarray, w: float) -> np.ndarray:
