@@ -32,8 +32,14 @@ is smoothed over the vertex's own mesh by :data:`SMOOTHING` rounds of
 Taubin's lambda/mu smoothing (no shrinking): a radial projection folds where
 the other surface is concave (an armpit, a hip) and across region borders,
 and a fold is a triangle that flips on its way; the smoothing halves the
-flips along the built-in morph (benchmarks and tests measure them).  Own
-data is never touched, so the ends stay exact.
+flips along the built-in morph (benchmarks and tests measure them).  Given
+meta poses (``build_meta_mesh(..., pose=...)``, as :mod:`.surface_morph`
+does), the folds left are then untangled locally (:mod:`.surface_untangle`)
+and the partner normals are those of the partner surface itself (the own
+mesh's triangles on the partner positions): the other mesh's normals at the
+partner points disagree with that surface wherever the field folds or
+shears, and a blended normal against its own face reads (and shades) as a
+flip.  Own data is never touched, so the ends stay exact.
 """
 from __future__ import annotations
 
@@ -43,6 +49,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .surface_map import SurfaceMap
+from .surface_untangle import blend_matrices, geometric_normals, normal_operator, untangle_partners
 
 __all__ = ["MetaMesh", "build_meta_mesh", "skin_meta_mesh", "triangle_health", "influences4", "smooth_partners"]
 
@@ -218,10 +225,12 @@ def smooth_partners(tri, own, pos, nrm, joints, weights, num_joints, rounds: int
     return x[:, :3], _unit(x[:, 3:6]), j4, w4
 
 
-def build_meta_mesh(mesh_a, mesh_b, smap: SurfaceMap, smoothing: int = SMOOTHING) -> MetaMesh:
+def build_meta_mesh(mesh_a, mesh_b, smap: SurfaceMap, smoothing: int = SMOOTHING, pose=None) -> MetaMesh:
     """The meta-mesh of two :class:`~.skinning.SkinnedMesh` es and their
     correspondence (module docstring); ``smoothing``: Taubin rounds of the
-    partner data (0: the raw projections)."""
+    partner data (0: the raw projections); ``pose``: meta poses at which the
+    partner field is untangled (:mod:`.surface_untangle`), each ``(skin_a
+    (JA, 4, 4), skin_b (JB, 4, 4))`` skinning matrices; None: not."""
     sides = []
     for m in (mesh_a, mesh_b):
         p = np.asarray(m.positions, np.float64)
@@ -237,10 +246,13 @@ def build_meta_mesh(mesh_a, mesh_b, smap: SurfaceMap, smoothing: int = SMOOTHING
                                      len(mesh_b.inverse_bind), smoothing)
     qa, ma, ka, va = smooth_partners(tb, pb, *_partner(mesh_a, smap.tri_ba, smap.bary_ba, ja, wa, na),
                                      len(mesh_a.inverse_bind), smoothing)
-    positions = np.stack([np.concatenate([pa, qa]), np.concatenate([qb, pb])])
     # a partner normal that averaged out to nothing takes the vertex's own
     mb = np.where(np.linalg.norm(mb, axis=1, keepdims=True) > 0.5, mb, na)
     ma = np.where(np.linalg.norm(ma, axis=1, keepdims=True) > 0.5, ma, nb)
+    if pose is not None:
+        qb, mb = _untangle(ta, pa, na, ja, wa, qb, kb, vb, [(sa, sb) for sa, sb in pose], mesh_a.normals is None)
+        qa, ma = _untangle(tb, pb, nb, jb, wb, qa, ka, va, [(sb, sa) for sa, sb in pose], mesh_b.normals is None)
+    positions = np.stack([np.concatenate([pa, qa]), np.concatenate([qb, pb])])
     normals = np.stack([np.concatenate([na, ma]), np.concatenate([mb, nb])])
     joints = np.stack([np.concatenate([ja, ka]), np.concatenate([kb, jb])])
     weights = np.stack([np.concatenate([wa, va]), np.concatenate([vb, wb])])
@@ -260,6 +272,22 @@ def build_meta_mesh(mesh_a, mesh_b, smap: SurfaceMap, smoothing: int = SMOOTHING
                     float(max(mesh_a.size(), mesh_b.size())),
                     tuple(np.asarray(m.inverse_bind, np.float64) for m in (mesh_a, mesh_b)),
                     (mesh_a.skeleton, mesh_b.skeleton), f"{mesh_a.name} -> {mesh_b.name}")
+
+
+def _untangle(tri, own, own_n, own_j, own_w, q, qj, qw, skins, flat):
+    """One side's partner positions untangled at the poses ``skins``
+    (``(own side's, other side's)`` skinning matrices each), and their
+    normals: those of the partner surface itself (own topology)."""
+    states = []
+    for own_skin, other_skin in skins:
+        m_own = blend_matrices(own_skin, own_j, own_w)
+        posed = np.einsum("vij,vj->vi", m_own[:, :, :3], own) + m_own[:, :, 3]
+        a = m_own[:, :, :3]
+        cof = np.stack([np.cross(a[:, 1], a[:, 2]), np.cross(a[:, 2], a[:, 0]), np.cross(a[:, 0], a[:, 1])], 1)
+        states.append((posed, _unit(np.einsum("vij,vj->vi", cof, own_n)), blend_matrices(other_skin, qj, qw)))
+    out, _, _ = untangle_partners(tri, own, states, q, flat)
+    _, weld = np.unique(own, axis=0, return_inverse=True)
+    return out, geometric_normals(out, tri, normal_operator(tri, weld.reshape(-1), flat))
 
 
 def skin_meta_mesh(mm: MetaMesh, skin_a: np.ndarray, skin_b: np.ndarray, w: float):

@@ -26,6 +26,11 @@ __all__ = ["SurfaceMorph", "surface_morph", "MORPH_KINDS", "COMMON_W"]
 #: the two ways the meshes morph (``--morph``, the scene's ``"morph"`` key)
 MORPH_KINDS = ("surface", "dissolve")
 COMMON_W = 0.5
+#: meta poses the partner field is untangled at (:mod:`.surface_untangle`):
+#: ``(w, phase)``, phase a fraction of each clip's duration -- the common
+#: pose and two more on the way, so a fold that opens only as the limbs move
+#: or the bones change length is seen too
+UNTANGLE_POSES = ((COMMON_W, 0.0), (0.25, 1.0 / 3.0), (0.75, 2.0 / 3.0))
 
 
 @dataclass(eq=False)
@@ -83,8 +88,17 @@ def surface_morph(rig, meshes, bindings, use_cache: bool = True) -> SurfaceMorph
         smap = build_surface_map(a, b, joint_pos, parents, paired)
         if key is not None:
             surface_cache.store(key, smap.arrays())
-    mm = build_meta_mesh(meshes[0], meshes[1], smap)
+    mm = build_meta_mesh(meshes[0], meshes[1], smap, pose=_untangle_poses(rig))
     return SurfaceMorph(mm, smap, cached, time.perf_counter() - t0)
+
+
+def _untangle_poses(rig):
+    """Skinning matrix pairs ``[(skin_a, skin_b)]`` at :data:`UNTANGLE_POSES`."""
+    w = np.array([p[0] for p in UNTANGLE_POSES])
+    phase = np.array([p[1] for p in UNTANGLE_POSES])
+    ta, tb = (phase * float(getattr(m, "duration", 0.0) or 0.0) for m in rig.motions)
+    out = rig.evaluate(ta, tb, w)
+    return [(out.skin[0][k], out.skin[1][k]) for k in range(len(w))]
 
 
 def _fits(got: dict, va: int, vb: int, ta: int, tb: int) -> bool:

@@ -171,11 +171,13 @@ def _plane_distance(q, pb, tri, smap):
     return np.abs(np.einsum("vc,vc->v", q - t[:, 0], n))
 
 
-def _worst_flips(s, mm, samples=10):
+def _worst_flips(s, mm, samples=10, per_pose=False):
     """Largest share of visible triangles (A's weighted 1 - w, B's w) that are
     inverted against their blended vertex normals beyond the mesh's own share
-    at its end of the window, over ``samples`` times inside it; asserts that
-    no visible triangle collapses (min area above 0)."""
+    at its end of the window (``per_pose``: beyond its own share skinned
+    alone at the same pose, which takes the mesh's own skinning out), over
+    ``samples`` times inside it; asserts that no visible triangle collapses
+    (min area above 0)."""
     start, end = s.window
     own = {}
     for t, side in ((start, 0), (end, 1)):
@@ -185,8 +187,11 @@ def _worst_flips(s, mm, samples=10):
     worst = 0.0
     for u in np.linspace(0.05, 0.95, samples):
         f = s.evaluate(start + u * (end - start))
-        p, n = skin_meta_mesh(mm, f.characters[0].skin, f.characters[1].skin, f.w)
+        sa, sb = f.characters[0].skin, f.characters[1].skin
+        p, n = skin_meta_mesh(mm, sa, sb, f.w)
         (ia, aa), (ib, ab) = triangle_health(mm, p, n, 0), triangle_health(mm, p, n, 1)
+        if per_pose:
+            own = {side: triangle_health(mm, *skin_meta_mesh(mm, sa, sb, float(side)), side)[0] for side in (0, 1)}
         visible = (1 - f.w) * max(ia - own[0], 0) + f.w * max(ib - own[1], 0)
         worst = max(worst, visible)
         assert aa > 0 and ab > 0
@@ -194,17 +199,26 @@ def _worst_flips(s, mm, samples=10):
 
 
 def test_demo_no_collapse_and_few_flips_along_the_morph(demo):
-    """Dog -> man: at most 1.5% of the visible triangles flip beyond the
-    meshes' own (measured 1.0%; 2.4% without the partner smoothing)."""
+    """Dog -> man: at most 0.6% of the visible triangles flip beyond the
+    meshes' own (measured 0.23%; 1.25% with the partner smoothing alone,
+    2.8% with the raw projections)."""
     from morphplayer.core.meta_mesh import build_meta_mesh
     s, _, sm = demo
-    assert _worst_flips(s, sm.mesh) < 0.015
-    raw = build_meta_mesh(*[c.mesh for c in s.characters], sm.map, smoothing=0)
-    assert _worst_flips(s, raw) > _worst_flips(s, sm.mesh)
+    worst = _worst_flips(s, sm.mesh)
+    assert worst < 0.006
+    meshes = [c.mesh for c in s.characters]
+    smoothed = _worst_flips(s, build_meta_mesh(*meshes, sm.map))
+    assert smoothed > 2 * worst
+    assert _worst_flips(s, build_meta_mesh(*meshes, sm.map, smoothing=0)) > smoothed
+    # against each mesh skinned alone at the same pose: none left
+    assert _worst_flips(s, sm.mesh, per_pose=True) < 0.002
 
 
 def test_fox_to_cesium_man_no_collapse_and_few_flips():
-    """A pair of different topology and texturing: 1.2% measured."""
+    """A pair of different topology and texturing: 1.2% measured (1.6%
+    with the partner smoothing alone), nearly all of it at the start of the
+    window where the picture is the Fox's own skinning (0.3% beyond the
+    meshes skinned alone at the same poses)."""
     from morphplayer.core.surface_morph import surface_morph
     from morphplayer.io.mapfile import read_mapfile
     from morphplayer.player.scene import load_character
@@ -217,7 +231,8 @@ def test_fox_to_cesium_man_no_collapse_and_few_flips():
     sm = surface_morph(s.rig, [c.mesh for c in s.characters], [c.skin_binding() for c in s.characters],
                        use_cache=False)
     assert sm.map.hit_ab.mean() > 0.9 and sm.map.hit_ba.mean() > 0.9
-    assert _worst_flips(s, sm.mesh) < 0.02
+    assert _worst_flips(s, sm.mesh) < 0.016
+    assert _worst_flips(s, sm.mesh, per_pose=True) < 0.008
     # Fox is flat-shaded: a vertex per facet corner.  Copies at one position
     # share their partner (else the facets part on the way: cracks)
     mm = sm.mesh

@@ -1,0 +1,240 @@
+"""Local untangling of a meta-mesh side's partner field.
+
+A vertex of one mesh moves, along the morph, from its own surface to its
+partner point on the other (:mod:`.meta_mesh`): at morph parameter ``t``
+(``w`` for A's vertices, ``1 - w`` for B's) it sits at
+``(1 - t) own + t partner``, both skinned.  Where the partner field folds
+(the radial projection of a concave part, an armpit, a hip, or a jump
+across a region border) a triangle of the own mesh turns over on its way
+although it is sound at its own end.
+
+This module finds those triangles at a few meta poses (states) and morph
+parameters (:data:`SAMPLES`), and moves the partner rest positions of their
+corners, and of the corners' one-ring, towards the mean of their
+neighbours' partners (a Laplacian step on the own mesh's graph, taken on the
+partners posed at the first state, so a fold the skinning makes is seen),
+round after round, until no tested triangle turns over that was sound at the own end.
+Moves stay within :data:`ZONE` rings of the folds found first; a round can
+also open folds (a coarse part's partners shrink together), so the best
+round is kept, and the search stops after :data:`PATIENCE` rounds without a
+better one.  Own data is never touched, so ``t = 0`` stays exact.
+
+The test is the one of :func:`.meta_mesh.triangle_health`: a triangle is
+inverted where its face normal points against the sum of its blended vertex
+normals, the partners' normals being those of the partner surface itself
+(:func:`geometric_normals`, as the meta-mesh stores them, so a sound
+partner triangle never reads as inverted).  Blended edges are linear in
+``t``, so each triangle's test is a cubic in ``t`` (six dot products, then
+any number of samples).  Skinning is linear (LBS): a partner's posed
+position is an affine map of its rest position, fixed per vertex and pose,
+so a round costs a few small products, not a re-skinning.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+__all__ = ["untangle_partners", "turned_over", "geometric_normals", "normal_operator", "blend_matrices",
+           "SAMPLES", "ROUNDS", "STEP", "ZONE", "PATIENCE"]
+
+#: morph parameters ``t`` (distance from the own end) checked
+SAMPLES = tuple(np.round(np.linspace(0.1, 0.9, 9), 3))
+#: most smoothing rounds, and the Laplacian step of one
+ROUNDS = 60
+STEP = 0.5
+#: rounds without a better state before giving up
+PATIENCE = 8
+#: rings around the folds found first within which partners may move
+ZONE = 4
+
+
+def blend_matrices(skin: np.ndarray, joints: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Per-vertex blended skinning matrices ``(V, 3, 4)`` (LBS) from
+    ``skin (J, 4, 4)`` and 4 influences ``joints``/``weights (V, 4)``."""
+    m = np.einsum("vk,vkij->vij", np.asarray(weights, np.float64),
+                  np.asarray(skin, np.float64)[np.asarray(joints, np.int64)])
+    return m[:, :3, :]
+
+
+def _apply(m, x):
+    return np.einsum("vij,vj->vi", m[:, :, :3], x) + m[:, :, 3]
+
+
+def normal_operator(tri: np.ndarray, weld: np.ndarray, flat: bool):
+    """Sparse ``(V, T)`` sum of face normals onto vertices: onto each corner
+    of a flat mesh (its copies carry their facet's normal), onto each welded
+    group of ``weld (V,)`` otherwise (every copy the group's sum)."""
+    tri = np.asarray(tri, np.int64)
+    V, T = len(weld), len(tri)
+    cols = np.repeat(np.arange(T), 3)
+    inc = sp.coo_matrix((np.ones(3 * T), (tri.reshape(-1), cols)), shape=(V, T)).tocsr()
+    if flat:
+        return inc
+    G = int(weld.max()) + 1
+    group = sp.coo_matrix((np.ones(V), (weld, np.arange(V))), shape=(G, V)).tocsr()
+    return (group.T @ (group @ inc)).tocsr()
+
+
+def geometric_normals(p: np.ndarray, tri: np.ndarray, op) -> np.ndarray:
+    """Unit area-weighted normals of ``p`` over ``tri``, summed by ``op``
+    (:func:`normal_operator`, or rows and columns of one): ``(rows, 3)``."""
+    n = op @ _cross(*_edges(p, tri))
+    ln = np.linalg.norm(n, axis=1, keepdims=True)
+    return n / np.where(ln > 0, ln, 1.0)
+
+
+def turned_over(tri: np.ndarray, p: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """``(T,)`` bool: face normal of ``p[tri]`` against the sum of ``n[tri]``."""
+    q = p[tri]
+    fn = np.cross(q[:, 1] - q[:, 0], q[:, 2] - q[:, 0])
+    return np.einsum("tk,tk->t", fn, n[tri].sum(1)) < 0
+
+
+def _cross(a, b):
+    """Row-wise cross product of ``(N, 3)`` arrays (np.cross's axis
+    handling costs more than the arithmetic at these sizes)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
+def _corner_sum(n, tri):
+    return n[tri[:, 0]] + n[tri[:, 1]] + n[tri[:, 2]]
+
+
+def _edges(p, tri):
+    return p[tri[:, 1]] - p[tri[:, 0]], p[tri[:, 2]] - p[tri[:, 0]]
+
+
+def _blend_test(a, b, on_sum, pn_sum, samples):
+    """``(T,)`` bool: the blend ``(1 - t) own + t partner`` of each triangle
+    turns over at some ``t`` of ``samples``.  Edges are linear in ``t``, so
+    the face normal is quadratic and its dot with the blended normal sum a
+    cubic: six dot products per triangle, then each ``t`` is a weighted sum."""
+    (a1, a2), (b1, b2) = a, b
+    c = (_cross(a1, a2), _cross(a1, b2) + _cross(b1, a2), _cross(b1, b2))
+    d = np.stack([np.einsum("tk,tk->t", ci, n) for ci in c for n in (on_sum, pn_sum)], 1)      # (T, 6)
+    t = np.asarray(samples, np.float64)
+    ct = np.stack([(1 - t) ** 2, t * (1 - t), t ** 2])                 # (3, S)
+    dt = np.stack([1 - t, t])                                          # (2, S)
+    return ((d @ (ct[:, None] * dt[None]).reshape(6, -1)) < 0).any(1)
+
+
+def untangle_partners(tri, own_rest, states, partner, flat: bool = False,
+                      samples=SAMPLES, rounds: int = ROUNDS, step: float = STEP):
+    """Partner rest positions ``(V, 3)`` untangled (module docstring).
+
+    tri ``(T, 3)`` the own mesh's triangles; own_rest ``(V, 3)`` own rest
+    positions (vertices at one rest position are welded: they keep one
+    partner); states: poses to test, each ``(own_posed (V, 3), own_normals
+    (V, 3) unit, partner_m (V, 3, 4))``: the own side skinned at that meta
+    pose and the partners' blended skinning matrices there
+    (:func:`blend_matrices`); partner ``(V, 3)`` partner rest positions (the
+    other mesh's bind space); flat: the own mesh is flat-shaded.  The
+    partners' normals in the test are those of the partner surface itself
+    (:func:`geometric_normals`, as :mod:`.meta_mesh` stores them).  Returns
+    ``(partner (V, 3), rounds, triangles still turning over)`` of the best
+    round (fewest turning over; round 0 is the input); partners outside the
+    folds' neighbourhood (:data:`ZONE` rings) are returned as given."""
+    tri = np.asarray(tri, np.int64)
+    V = len(partner)
+    if V == 0 or len(tri) == 0 or rounds <= 0 or not states:
+        return partner, 0, 0
+    _, weld = np.unique(np.asarray(own_rest, np.float64), axis=0, return_inverse=True)
+    weld = weld.reshape(-1)
+    G = int(weld.max()) + 1
+    rep = np.zeros(G, np.int64)
+    rep[weld] = np.arange(V)                          # one vertex stands for its group
+    gtri = weld[tri]
+    i = np.concatenate([gtri[:, 0], gtri[:, 1], gtri[:, 2], gtri[:, 1], gtri[:, 2], gtri[:, 0]])
+    j = np.concatenate([gtri[:, 1], gtri[:, 2], gtri[:, 0], gtri[:, 0], gtri[:, 1], gtri[:, 2]])
+    keep = i != j
+    adj = sp.coo_matrix((np.ones(int(keep.sum())), (i[keep], j[keep])), shape=(G, G)).tocsr()
+    adj.data[:] = 1.0
+    deg = np.asarray(adj.sum(1)).ravel()
+    avg = sp.diags(1.0 / np.maximum(deg, 1.0)) @ adj
+    lone = deg == 0
+    nop = normal_operator(tri, weld, flat)
+    # Tested per vertex (a flat-shaded mesh's copies carry their facet's
+    # normal), moved per group.  Triangles already inverted at the own end
+    # are the mesh's own (counted there); only those that turn over on the
+    # way are folds of the field.
+    q = np.asarray(partner, np.float64)[rep].copy()
+    bad0 = np.zeros(len(tri), bool)
+    for op, on, m in states:
+        x = _apply(np.asarray(m, np.float64), q[weld])
+        bad0 |= _turning(tri, np.asarray(op, np.float64), np.asarray(on, np.float64), x,
+                         geometric_normals(x, tri, nop), samples)
+    if not bad0.any():
+        return partner, 0, 0
+    # Work on the fold's neighbourhood only: groups within ZONE rings of the
+    # folds move; the triangles touching them are tested, with the normals
+    # of their corners from every triangle around those.
+    zone = np.zeros(G, bool)
+    zone[gtri[bad0].ravel()] = True
+    for _ in range(ZONE):
+        zone |= (adj @ zone.astype(np.float64)) > 0
+    # Moves are made posed, at the first state (the common pose): a fold
+    # the skinning makes is undone there, which the rest positions' own
+    # Laplacian cannot see; each partner's LBS map carries them back (a
+    # partner whose map is singular stays).
+    m0 = np.asarray(states[0][2], np.float64)[rep]
+    det = np.linalg.det(m0[:, :, :3])
+    invertible = np.abs(det) > 1e-12 * max(float(np.abs(det).max()), 1e-300)
+    inv0 = np.linalg.inv(np.where(invertible[:, None, None], m0[:, :, :3], np.eye(3)))
+    zone &= ~lone & invertible
+    t1 = np.nonzero(zone[gtri].any(1))[0]
+    corner = np.zeros(G, bool)
+    corner[gtri[t1].ravel()] = True
+    t2 = np.nonzero(corner[gtri].any(1))[0]
+    verts = np.unique(tri[t2].ravel())                  # local vertices (every corner of t2)
+    local = np.full(V, -1, np.int64)
+    local[verts] = np.arange(len(verts))
+    ltri2 = local[tri[t2]]
+    ltri1 = local[tri[t1]]
+    lnop = nop[verts][:, t2]
+    lweld = weld[verts]
+    fixed = []
+    for op, on, m in states:
+        on_sum = _corner_sum(np.asarray(on, np.float64)[verts], ltri1)
+        a = _edges(np.asarray(op, np.float64)[verts], ltri1)
+        sound = np.einsum("tk,tk->t", _cross(*a), on_sum) >= 0
+        fixed.append((a, on_sum, sound, np.asarray(m, np.float64)[verts]))
+    outside = int(np.delete(bad0, t1).sum())            # folds no move can reach
+    x0 = _apply(m0, q)
+    best = (len(tri) + 1, 0, q)
+    for used in range(rounds + 1):
+        bad = np.zeros(len(t1), bool)
+        for a, on_sum, sound, m in fixed:
+            x = _apply(m, q[lweld])
+            pn_sum = _corner_sum(geometric_normals(x, ltri2, lnop), ltri1)
+            bad |= sound & _blend_test(a, _edges(x, ltri1), on_sum, pn_sum, samples)
+        left = int(bad.sum()) + outside
+        if left < best[0]:
+            # a round can open folds of its own (a coarse part's partners
+            # shrink together): the best state seen is kept
+            best = (left, used, q.copy())
+        if left == outside or used == rounds or used - best[1] >= PATIENCE:
+            break
+        mark = np.zeros(G, bool)
+        mark[gtri[t1[bad]].ravel()] = True
+        mark |= (adj @ mark.astype(np.float64)) > 0       # and their one-ring
+        mark &= zone
+        x0[mark] += step * (avg @ x0 - x0)[mark]
+        q[mark] = np.einsum("gij,gj->gi", inv0[mark], x0[mark] - m0[mark, :, 3])
+    left, used, q = best
+    out = np.array(partner, np.float64)
+    moved = zone[weld]                                  # groups never moved keep their input exactly
+    out[moved] = q[weld[moved]]
+    return out, used, left
+
+
+def _turning(tri, op, on, x, pn, samples):
+    """``(T,)`` triangles sound at the own end (``op``, ``on``) whose blend
+    with the partners (``x``, ``pn``) turns over at some sample."""
+    on_sum, pn_sum = _corner_sum(on, tri), _corner_sum(pn, tri)
+    a = _edges(op, tri)
+    sound = np.einsum("tk,tk->t", _cross(*a), on_sum) >= 0
+    return sound & _blend_test(a, _edges(x, tri), on_sum, pn_sum, samples)

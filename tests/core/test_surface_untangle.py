@@ -1,0 +1,102 @@
+"""Local untangling of a partner field (core/surface_untangle.py): exact
+invariants on made-up grids."""
+from __future__ import annotations
+
+import numpy as np
+
+from morphplayer.core.surface_untangle import (SAMPLES, _blend_test, _edges, geometric_normals, normal_operator,
+                                               turned_over, untangle_partners)
+
+
+def _grid(n=8):
+    """A flat n x n grid of unit squares in the xy plane, normals +z."""
+    x, y = np.meshgrid(np.arange(n + 1.0), np.arange(n + 1.0), indexing="ij")
+    p = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], 1)
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    tri = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    return p, tri, np.tile([0.0, 0.0, 1.0], (len(p), 1))
+
+
+def _identity(V):
+    return np.tile(np.eye(4)[:3], (V, 1, 1))
+
+
+def _turning_count(tri, own, own_n, partner, samples=SAMPLES):
+    nop = normal_operator(tri, np.arange(len(own)), True)
+    pn = geometric_normals(partner, tri, nop)
+    bad = np.zeros(len(tri), bool)
+    for t in samples:
+        bad |= turned_over(tri, (1 - t) * own + t * partner, (1 - t) * own_n + t * pn)
+    return int(bad.sum())
+
+
+def test_blend_test_is_the_turned_over_test_at_each_sample():
+    """The cubic in t gives the same answer as blending and testing."""
+    rng = np.random.default_rng(3)
+    p, tri, n = _grid(6)
+    own = p + rng.normal(0, 0.2, p.shape)
+    part = 2.0 * p[:, [1, 0, 2]] + rng.normal(0, 0.6, p.shape)          # mirrored, noisy: many turn
+    pn = rng.normal(0, 1, p.shape)
+    for t in (0.1, 0.3, 0.5, 0.8):
+        direct = turned_over(tri, (1 - t) * own + t * part, (1 - t) * n + t * pn)
+        on_sum, pn_sum = n[tri].sum(1), pn[tri].sum(1)
+        assert np.array_equal(_blend_test(_edges(own, tri), _edges(part, tri), on_sum, pn_sum, [t]), direct)
+    assert 0 < turned_over(tri, 0.5 * own + 0.5 * part, 0.5 * n + 0.5 * pn).sum() < len(tri)
+
+
+def test_a_folded_partner_is_untangled_and_the_rest_kept():
+    """Grid onto a copy of itself shifted up, with one interior partner pushed
+    across two of its neighbours (a fold): its triangles turn over on the
+    way; untangled, none does, and partners far from the fold are exactly
+    as given."""
+    p, tri, n = _grid(16)
+    partner = p + (0.0, 0.0, 1.0)
+    k = 8 * 17 + 8                                           # the centre vertex
+    partner[k, :2] += (2.2, 1.7)
+    assert _turning_count(tri, p, n, partner) > 0
+    out, rounds, left = untangle_partners(tri, p, [(p, n, _identity(len(p)))], partner)
+    assert left == 0 and rounds > 0
+    assert _turning_count(tri, p, n, out) == 0
+    far = np.abs(p[:, :2] - p[k, :2]).max(1) > 7.5           # beyond the moving zone (ZONE rings)
+    assert far.any() and np.array_equal(out[far], partner[far])
+    # nothing to do: the input comes back as it is
+    same, rounds, left = untangle_partners(tri, p, [(p, n, _identity(len(p)))], p + (0.0, 0.0, 1.0))
+    assert rounds == 0 and left == 0 and np.array_equal(same, p + (0.0, 0.0, 1.0))
+
+
+def test_untangling_sees_the_pose_through_the_skinning_matrices():
+    """The partner field is sound in rest space but a pose (its matrices)
+    folds it: the test runs on posed partners, and untangles them there."""
+    p, tri, n = _grid(8)
+    partner = p.copy()
+    m = _identity(len(p))
+    k = 4 * 9 + 4
+    m[k, :2, 3] = (2.2, 1.7)                                 # this partner's matrix shifts it
+    out, _, left = untangle_partners(tri, p, [(p, n, _identity(len(p)))], partner)
+    assert np.array_equal(out, partner)                      # at rest nothing folds
+    out, _, left = untangle_partners(tri, p, [(p, n, m)], partner)
+    assert left == 0
+    posed = np.einsum("vij,vj->vi", m[:, :, :3], out) + m[:, :, 3]
+    assert _turning_count(tri, p, n, posed) == 0
+
+
+def test_welded_copies_keep_one_partner():
+    """A UV seam: the grid's middle column duplicated (same rest positions,
+    separate vertices); the copies' partners move together."""
+    p, tri, n = _grid(8)
+    col = np.nonzero(p[:, 0] == 4.0)[0]
+    copies = np.arange(len(p), len(p) + len(col))
+    p2 = np.concatenate([p, p[col]])
+    n2 = np.concatenate([n, n[col]])
+    tri2 = tri.copy()
+    right = (p[tri][:, :, 0].mean(1) > 4.0)                  # triangles right of the seam use the copies
+    remap = np.arange(len(p))
+    remap[col] = copies
+    tri2[right] = remap[tri[right]]
+    partner = p2 + (0.0, 0.0, 1.0)
+    k = np.nonzero((p2[:, 0] == 4.0) & (p2[:, 1] == 4.0))[0]
+    partner[k, :2] += (2.2, 1.7)                             # both copies folded alike
+    out, _, left = untangle_partners(tri2, p2, [(p2, n2, _identity(len(p2)))], partner)
+    assert left == 0
+    assert np.array_equal(out[col], out[copies])
