@@ -35,11 +35,11 @@ and a fold is a triangle that flips on its way; the smoothing halves the
 flips along the built-in morph (benchmarks and tests measure them).  Given
 meta poses (``build_meta_mesh(..., pose=...)``, as :mod:`.surface_morph`
 does), the folds left are then untangled locally (:mod:`.surface_untangle`)
-and the partner normals are those of the partner surface itself (the own
-mesh's triangles on the partner positions): the other mesh's normals at the
-partner points disagree with that surface wherever the field folds or
-shears, and a blended normal against its own face reads (and shades) as a
-flip.  Own data is never touched, so the ends stay exact.
+and a partner normal that strays more than 45 degrees from the partner
+surface itself (the own mesh's triangles on the partner positions) is
+replaced by that surface's: the other mesh's normals at the partner points
+disagree with it wherever the field folds or shears, and a blended normal
+against its own face reads (and shades) as a flip.  Own data is never touched, so the ends stay exact.
 """
 from __future__ import annotations
 
@@ -250,8 +250,8 @@ def build_meta_mesh(mesh_a, mesh_b, smap: SurfaceMap, smoothing: int = SMOOTHING
     mb = np.where(np.linalg.norm(mb, axis=1, keepdims=True) > 0.5, mb, na)
     ma = np.where(np.linalg.norm(ma, axis=1, keepdims=True) > 0.5, ma, nb)
     if pose is not None:
-        qb, mb = _untangle(ta, pa, na, ja, wa, qb, kb, vb, [(sa, sb) for sa, sb in pose], mesh_a.normals is None)
-        qa, ma = _untangle(tb, pb, nb, jb, wb, qa, ka, va, [(sb, sa) for sa, sb in pose], mesh_b.normals is None)
+        qb, mb = _untangle(ta, pa, na, ja, wa, qb, mb, kb, vb, [(sa, sb) for sa, sb in pose], mesh_a.normals is None)
+        qa, ma = _untangle(tb, pb, nb, jb, wb, qa, ma, ka, va, [(sb, sa) for sa, sb in pose], mesh_b.normals is None)
     positions = np.stack([np.concatenate([pa, qa]), np.concatenate([qb, pb])])
     normals = np.stack([np.concatenate([na, ma]), np.concatenate([mb, nb])])
     joints = np.stack([np.concatenate([ja, ka]), np.concatenate([kb, jb])])
@@ -274,10 +274,15 @@ def build_meta_mesh(mesh_a, mesh_b, smap: SurfaceMap, smoothing: int = SMOOTHING
                     (mesh_a.skeleton, mesh_b.skeleton), f"{mesh_a.name} -> {mesh_b.name}")
 
 
-def _untangle(tri, own, own_n, own_j, own_w, q, qj, qw, skins, flat):
+#: cosine above which a partner keeps the other mesh's normal (module docstring)
+NORMAL_AGREE = 0.7
+
+
+def _untangle(tri, own, own_n, own_j, own_w, q, qn, qj, qw, skins, flat):
     """One side's partner positions untangled at the poses ``skins``
     (``(own side's, other side's)`` skinning matrices each), and their
-    normals: those of the partner surface itself (own topology)."""
+    normals ``qn`` replaced by those of the partner surface itself (own
+    topology) where they differ by more than ``acos(NORMAL_AGREE)``."""
     states = []
     for own_skin, other_skin in skins:
         m_own = blend_matrices(own_skin, own_j, own_w)
@@ -287,7 +292,11 @@ def _untangle(tri, own, own_n, own_j, own_w, q, qj, qw, skins, flat):
         states.append((posed, _unit(np.einsum("vij,vj->vi", cof, own_n)), blend_matrices(other_skin, qj, qw)))
     out, _, _ = untangle_partners(tri, own, states, q, flat)
     _, weld = np.unique(own, axis=0, return_inverse=True)
-    return out, geometric_normals(out, tri, normal_operator(tri, weld.reshape(-1), flat))
+    geo = geometric_normals(out, tri, normal_operator(tri, weld.reshape(-1), flat))
+    # The other mesh's normal where it agrees with the partner surface (the
+    # two dithered surfaces then shade alike), the surface's own elsewhere
+    keep = np.einsum("vk,vk->v", geo, qn) > NORMAL_AGREE
+    return out, np.where(keep[:, None], qn, geo)
 
 
 def skin_meta_mesh(mm: MetaMesh, skin_a: np.ndarray, skin_b: np.ndarray, w: float):
