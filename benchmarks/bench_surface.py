@@ -4,8 +4,10 @@ the dissolve in the same run.
     .venv/bin/python benchmarks/bench_surface.py [--frames 120] [--repeat 3] [--json OUT]
 
 - ``build``: :func:`morphplayer.core.surface_morph.surface_morph` on the
-  built-in dog -> man pair without the disk cache (rays, meta-mesh), best of
-  ``--repeat``; ``cached``: the same read from the cache;
+  built-in dog -> man pair without the disk cache (rays, meta-mesh, the
+  partner field's untangling), best of ``--repeat``; ``plain``: the same
+  without the untangling (interleaved with it, so the ratio is fair);
+  ``cached``: the same read from the cache;
 - ``render``: ms per frame of draw + readback at 640x360 (llvmpipe, the
   capture's antialiasing ``auto``), frames spread through the transition
   window (so both surfaces are drawn dithered), ``dissolve`` and ``surface``
@@ -50,12 +52,19 @@ def main(argv=None) -> int:
 
     path = assets_dir() / "demo.scene.json"
     s = load_session(path)
-    builds, build_cpu = [], []
+    from morphplayer.core import surface_morph as surface_module
+    untangle_poses = surface_module._untangle_poses
+    builds, build_cpu, plain = [], [], []
     for _ in range(args.repeat):
         t, c = time.perf_counter(), time.process_time()
         sm = session_meta_mesh(s, use_cache=False)
         builds.append(time.perf_counter() - t)
         build_cpu.append(time.process_time() - c)
+        surface_module._untangle_poses = lambda rig: None
+        t = time.perf_counter()
+        session_meta_mesh(s, use_cache=False)
+        plain.append(time.perf_counter() - t)
+        surface_module._untangle_poses = untangle_poses
     session_meta_mesh(s)                                     # writes the cache
     t = time.perf_counter()
     cached = session_meta_mesh(s)
@@ -94,14 +103,15 @@ def main(argv=None) -> int:
                 wall[kind][rep, i], cpu[kind][rep, i] = one(kind, frames[kind][i])
     best = {k: float(np.median(wall[k], 0).mean() * 1e3) for k in frames}
     cpu_ms = {k: float(np.median(cpu[k], 0).mean() * 1e3) for k in frames}
-    res = {"machine": machine(), "build_s": min(builds), "build_cpu_s": min(build_cpu), "cached_s": t_cached,
+    res = {"machine": machine(), "build_s": min(builds), "build_cpu_s": min(build_cpu), "plain_s": min(plain),
+           "cached_s": t_cached,
            "vertices": int(sm.mesh.num_vertices), "triangles": int(len(sm.mesh.triangles)),
            "dissolve_ms": best["dissolve"], "surface_ms": best["surface"],
            "ratio": best["surface"] / best["dissolve"],
            "dissolve_cpu_ms": cpu_ms["dissolve"], "surface_cpu_ms": cpu_ms["surface"],
            "cpu_ratio": cpu_ms["surface"] / cpu_ms["dissolve"], "renderer": ctx.info.get("GL_RENDERER", "")}
     print(f"correspondence build {res['build_s']:.3f} s wall, {res['build_cpu_s']:.3f} s CPU "
-          f"(cached {res['cached_s']:.3f} s), "
+          f"(without untangling {res['plain_s']:.3f} s; cached {res['cached_s']:.3f} s), "
           f"{res['vertices']} vertices, {res['triangles']} triangles")
     print(f"640x360 draw+readback: dissolve {res['dissolve_ms']:.2f} ms, surface {res['surface_ms']:.2f} ms, "
           f"ratio {res['ratio']:.3f}; CPU time (all threads) {res['dissolve_cpu_ms']:.2f} / "

@@ -5,7 +5,8 @@ Where: ``$MORPHPLAYER_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/morphplayer``,
 else ``~/.cache/morphplayer``; files ``surface/<sha256>.npz``.  The key hashes
 everything the correspondence is computed from -- both meshes' geometry and
 skin, the common pose's skinning matrices and the vertex regions (which carry
-the map, the alignment and the meta-skeleton) -- and :data:`VERSION`, so a
+the map, the alignment and the meta-skeleton), the poses the partner field
+is untangled at, and :data:`VERSION`, so a
 changed input or method never reads a stale file.  Writes are atomic (a
 crash leaves no partial file); a cache that cannot be written or read is
 skipped silently: the map is then computed each time.
@@ -22,7 +23,7 @@ from ..errors import InputError, atomic_write
 
 __all__ = ["cache_dir", "cache_key", "load", "store", "VERSION"]
 
-VERSION = 1
+VERSION = 2  # 2: the untangled meta-mesh positions and normals cached with the map
 
 
 def cache_dir() -> Path:

@@ -71,40 +71,56 @@ def surface_morph(rig, meshes, bindings, use_cache: bool = True) -> SurfaceMorph
 
     bindings: per side ``(joints (K,), inverse_bind (K, 4, 4))``, the mesh
     joints' indices in the side's motion skeleton (``Character.skin_binding``).
-    With ``use_cache`` the correspondence is read from / written to
+    With ``use_cache`` the correspondence and the untangled partner data
+    (positions and normals of the meta-mesh) are read from / written to
     :func:`.surface_cache.cache_dir`."""
     t0 = time.perf_counter()
     (a, b), joint_pos, parents, paired, skins = _inputs(rig, meshes, bindings)
+    poses = _untangle_poses(rig)
     key = None
-    smap, cached = None, False
+    smap, cached, got = None, False, None
     if use_cache:
         key = surface_cache.cache_key(*(x for m in meshes for x in (m.positions, m.triangles, m.joints, m.weights,
                                                                      m.inverse_bind)),
-                                      skins[0], skins[1], a.region, b.region, joint_pos)
+                                      skins[0], skins[1], a.region, b.region, joint_pos,
+                                      *(x for pair in poses for x in pair))
         got = surface_cache.load(key)
         if got is not None and _fits(got, len(a.posed), len(b.posed), len(a.triangles), len(b.triangles)):
-            smap, cached = SurfaceMap(**got), True
-    if smap is None:
+            smap, cached = SurfaceMap(**{k: got[k] for k in SurfaceMap.__dataclass_fields__}), True
+    if cached:
+        # the untangled partner data was cached with the map: the meta-mesh
+        # is rebuilt without the search and takes it
+        mm = build_meta_mesh(meshes[0], meshes[1], smap)
+        mm.positions, mm.normals = got["positions"], got["normals"]
+    else:
         smap = build_surface_map(a, b, joint_pos, parents, paired)
+        mm = build_meta_mesh(meshes[0], meshes[1], smap, pose=poses)
         if key is not None:
-            surface_cache.store(key, smap.arrays())
-    mm = build_meta_mesh(meshes[0], meshes[1], smap, pose=_untangle_poses(rig))
+            surface_cache.store(key, {**smap.arrays(), "positions": mm.positions, "normals": mm.normals})
     return SurfaceMorph(mm, smap, cached, time.perf_counter() - t0)
 
 
 def _untangle_poses(rig):
-    """Skinning matrix pairs ``[(skin_a, skin_b)]`` at :data:`UNTANGLE_POSES`."""
+    """Skinning matrix pairs ``[(skin_a, skin_b)]`` at :data:`UNTANGLE_POSES`,
+    with the root at the origin, unrotated: a rigid motion of the whole
+    figure changes no triangle's turn, and so the re-alignment the
+    transition settings pick does not reach the cache key."""
     w = np.array([p[0] for p in UNTANGLE_POSES])
     phase = np.array([p[1] for p in UNTANGLE_POSES])
     ta, tb = (phase * float(getattr(m, "duration", 0.0) or 0.0) for m in rig.motions)
-    out = rig.evaluate(ta, tb, w)
+    lr, _, lp = rig.pose(ta, tb, w)
+    lr, lp = lr.copy(), lp.copy()
+    lr[:, 0] = (1.0, 0.0, 0.0, 0.0)
+    lp[:, 0] = 0.0
+    out = rig.skin_pose(lr, lp, w)
     return [(out.skin[0][k], out.skin[1][k]) for k in range(len(w))]
 
 
 def _fits(got: dict, va: int, vb: int, ta: int, tb: int) -> bool:
     """A cached map is used only if its shapes and indices fit the meshes."""
     try:
-        return (got["tri_ab"].shape == (va,) and got["bary_ab"].shape == (va, 3)
+        return (got["positions"].shape == (2, va + vb, 3) and got["normals"].shape == (2, va + vb, 3)
+                and got["tri_ab"].shape == (va,) and got["bary_ab"].shape == (va, 3)
                 and got["tri_ba"].shape == (vb,) and got["bary_ba"].shape == (vb, 3)
                 and got["hit_ab"].shape == (va,) and got["hit_ba"].shape == (vb,)
                 and 0 <= got["tri_ab"].min() and got["tri_ab"].max() < tb

@@ -124,6 +124,8 @@ def test_demo_pair_cached_build_is_the_same(demo, tmp_path, monkeypatch):
     assert not first.cached and again.cached
     for k, v in built.map.arrays().items():
         assert np.array_equal(v, again.map.arrays()[k])
+    for k in ("positions", "normals", "joints", "weights", "triangles", "other_color"):
+        assert np.array_equal(getattr(built.mesh, k), getattr(again.mesh, k)), k     # untangled data too
     assert len(list((tmp_path / "surface").glob("*.npz"))) == 1
 
 
