@@ -54,16 +54,17 @@ def main(argv=None) -> int:
     s = load_session(path)
     from morphplayer.core import surface_morph as surface_module
     untangle_poses = surface_module._untangle_poses
-    builds, build_cpu, plain = [], [], []
+    builds, build_cpu, plain, plain_cpu = [], [], [], []
     for _ in range(args.repeat):
         t, c = time.perf_counter(), time.process_time()
         sm = session_meta_mesh(s, use_cache=False)
         builds.append(time.perf_counter() - t)
         build_cpu.append(time.process_time() - c)
         surface_module._untangle_poses = lambda rig: None
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         session_meta_mesh(s, use_cache=False)
         plain.append(time.perf_counter() - t)
+        plain_cpu.append(time.process_time() - c)
         surface_module._untangle_poses = untangle_poses
     session_meta_mesh(s)                                     # writes the cache
     t = time.perf_counter()
@@ -103,7 +104,7 @@ def main(argv=None) -> int:
                 wall[kind][rep, i], cpu[kind][rep, i] = one(kind, frames[kind][i])
     best = {k: float(np.median(wall[k], 0).mean() * 1e3) for k in frames}
     cpu_ms = {k: float(np.median(cpu[k], 0).mean() * 1e3) for k in frames}
-    res = {"machine": machine(), "build_s": min(builds), "build_cpu_s": min(build_cpu), "plain_s": min(plain),
+    res = {"machine": machine(), "build_s": min(builds), "build_cpu_s": min(build_cpu), "plain_s": min(plain), "plain_cpu_s": min(plain_cpu),
            "cached_s": t_cached,
            "vertices": int(sm.mesh.num_vertices), "triangles": int(len(sm.mesh.triangles)),
            "dissolve_ms": best["dissolve"], "surface_ms": best["surface"],
@@ -111,7 +112,8 @@ def main(argv=None) -> int:
            "dissolve_cpu_ms": cpu_ms["dissolve"], "surface_cpu_ms": cpu_ms["surface"],
            "cpu_ratio": cpu_ms["surface"] / cpu_ms["dissolve"], "renderer": ctx.info.get("GL_RENDERER", "")}
     print(f"correspondence build {res['build_s']:.3f} s wall, {res['build_cpu_s']:.3f} s CPU "
-          f"(without untangling {res['plain_s']:.3f} s; cached {res['cached_s']:.3f} s), "
+          f"(without untangling {res['plain_s']:.3f} s wall, {res['plain_cpu_s']:.3f} s CPU; "
+          f"cached {res['cached_s']:.3f} s), "
           f"{res['vertices']} vertices, {res['triangles']} triangles")
     print(f"640x360 draw+readback: dissolve {res['dissolve_ms']:.2f} ms, surface {res['surface_ms']:.2f} ms, "
           f"ratio {res['ratio']:.3f}; CPU time (all threads) {res['dissolve_cpu_ms']:.2f} / "
