@@ -39,6 +39,8 @@ from __future__ import annotations
 import numpy as np
 
 from .body_labels import BodyLabels
+from .label_groups import GROUP_CONFIDENCE as _CONF_GROUP
+from .label_groups import group_pairs
 from .naming import name_similarity
 
 __all__ = ["match_labels"]
@@ -419,7 +421,8 @@ def _legs_onto_tail(sl: BodyLabels, tl: BodyLabels):
     return [], {}
 
 
-def match_labels(sl: BodyLabels, tl: BodyLabels, for_morph: bool = False, min_confidence: float = 0.0):
+def match_labels(sl: BodyLabels, tl: BodyLabels, for_morph: bool = False, min_confidence: float = 0.0,
+                 one_to_many: bool = True):
     """``[(source joint, target joint, confidence, reason)]`` sorted by source
     joint: a valid map between two labelled skeletons (module doc), one-to-one
     but for a legless body's tail on both legs of the other.
@@ -428,7 +431,9 @@ def match_labels(sl: BodyLabels, tl: BodyLabels, for_morph: bool = False, min_co
     (pairs nest the same way in both rigs with no exception: a game rig's IK
     feet, which retargeting places at its legs' ends, stay unpaired).
     ``min_confidence``: pairs below it are left out before the repairs, so
-    the map is valid as returned."""
+    the map is valid as returned.  ``one_to_many``: then a source joint also
+    takes the target's other joints of its segment (a second neck joint,
+    metatarsals: :func:`.label_groups.group_pairs`)."""
     gs, gt = _groups(sl), _groups(tl)
     pairs, prio, conf, why = [], [], [], []
     twins_info = {}
@@ -488,6 +493,10 @@ def match_labels(sl: BodyLabels, tl: BodyLabels, for_morph: bool = False, min_co
                 mv = mv2
                 info.setdefault((0, 0), (0.5, "the two roots, the morph's common top (neither is paired)"))
         kept = mv
+    if one_to_many and _CONF_GROUP >= min_confidence:
+        for a, b, c, w in group_pairs(sl, tl, kept, for_morph):
+            info[(a, b)] = (c, w)
+            kept = kept + [(a, b)]
     return sorted(((a, b, info[(a, b)][0], info[(a, b)][1]) for a, b in kept), key=lambda x: x[0])
 
 

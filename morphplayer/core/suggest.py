@@ -13,8 +13,10 @@ first and names only as a cue, so that two skeletons of different
 conventions and species meet in one vocabulary; joints whose labels agree are
 then paired side by side, chains by their place along the chain
 (:mod:`.label_match`), and the map is repaired into one the meta-skeleton
-accepts.  The result is a valid mapping: one-to-one (but for a legless
-body's tail on both legs of the other, :mod:`.label_match`), no crossed
+accepts.  The result is a valid mapping: one-to-one but for a legless
+body's tail on both legs of the other (:mod:`.label_match`) and a source
+joint on the target's several joints of one segment (its three neck
+joints: :mod:`.label_groups`, one-to-many), no crossed
 ancestry, each pair hanging from the same pair on both sides (IK effectors
 excepted).
 numpy/scipy only.
@@ -40,7 +42,8 @@ class SuggestedPair:
 
 
 def suggest_mapping(src: Skeleton, tgt: Skeleton, *, min_confidence: float = 0.3,
-                    source_motion=None, target_motion=None, for_morph: bool = False) -> list:
+                    source_motion=None, target_motion=None, for_morph: bool = False,
+                    one_to_many: bool = True) -> list:
     """Suggested correspondence from ``src`` joints to ``tgt`` joints.
 
     Both skeletons are labelled anatomically (:func:`.body_labels.label_body`:
@@ -51,10 +54,14 @@ def suggest_mapping(src: Skeleton, tgt: Skeleton, *, min_confidence: float = 0.3
     ``min_confidence`` are left out.  ``for_morph``: a map the morph's
     meta-skeleton accepts too (a game rig's IK feet stay unpaired: pairs must
     nest the same way in both rigs), what the player asks for.
+    ``one_to_many``: a source joint also drives the target's other joints of
+    its segment (a second and third neck joint, metatarsals under the foot,
+    a fan of palm bones: :mod:`.label_groups`); off, the map is one-to-one
+    (but for legs onto a tail) and the map of B onto A is its inverse.
     """
     sl, tl = label_body(src, source_motion), label_body(tgt, target_motion)
     return [SuggestedPair(src.names[a], tgt.names[b], round(c, 3), why)
-            for a, b, c, why in match_labels(sl, tl, for_morph, min_confidence)]
+            for a, b, c, why in match_labels(sl, tl, for_morph, min_confidence, one_to_many)]
 
 
 def suggestion_json(pairs, source: str = "", target: str = "") -> dict:

@@ -189,7 +189,8 @@ def test_maps_are_symmetric_and_the_morph_builds_them_both_ways():
     """Every ordered corpus pair: the map of B onto A is the inverse of A onto
     B, and a --for-morph map builds the meta-skeleton both ways (the player
     morphs A into B and back with one map), also when a confidence floor
-    leaves pairs out (the floor applies before the repairs)."""
+    leaves pairs out (the floor applies before the repairs); the one-to-one
+    core is symmetric, the one-to-many groups are added to it each way."""
     from morphplayer.core.meta_skeleton import meta_conflict
     corpus = _corpus()
     for sname, _, sm, sl in corpus:
@@ -198,9 +199,12 @@ def test_maps_are_symmetric_and_the_morph_builds_them_both_ways():
                 continue
             S, T = sm.skeleton, tm.skeleton
             for for_morph in (False, True):
-                there = {(a, b) for a, b, _, _ in match_labels(sl, tl, for_morph)}
-                back = {(b, a) for a, b, _, _ in match_labels(tl, sl, for_morph)}
+                there = {(a, b) for a, b, _, _ in match_labels(sl, tl, for_morph, one_to_many=False)}
+                back = {(b, a) for a, b, _, _ in match_labels(tl, sl, for_morph, one_to_many=False)}
                 assert there == back, (sname, tname, for_morph)
+                # The one-to-many groups only add pairs onto joints the map leaves out.
+                groups = {(a, b) for a, b, _, _ in match_labels(sl, tl, for_morph)}
+                assert there <= groups and not {b for _, b in groups - there} & {b for _, b in there}
             for floor in (0.0, 0.8):
                 pairs = [(a, b) for a, b, _, _ in match_labels(sl, tl, True, floor)]
                 if pairs:

@@ -30,18 +30,24 @@ POOLED = {"within": 1.0, "unseen": 0.97, "cross": 1.0}
 
 
 def assert_valid(pairs, src: Skeleton, tgt: Skeleton):
-    """One-to-one, no crossed ancestry, and every pair hanging from the same
-    pair on both sides (its nearest paired ancestor), as the meta-skeleton
-    needs; written here independently of the code under test."""
+    """No joint pair twice, no many-to-many, no crossed ancestry, and every
+    pair hanging from the same pair on both sides (its nearest paired
+    ancestor), as the meta-skeleton needs; written here independently of the
+    code under test.  One-to-many groups (a source joint on the target's
+    several neck joints, :mod:`.label_groups`) are allowed: a target joint
+    then hangs from a joint its own source drives, or from the pair its
+    source hangs from.  Suggestion makes no many-to-one pairs here but legs
+    onto a tail (issue 11), which these skeletons do not have."""
     si = [src.index[p.source] for p in pairs]
     ti = [tgt.index[p.target] for p in pairs]
-    assert len(set(si)) == len(si), "a source joint is used twice"
-    assert len(set(ti)) == len(ti), "a target joint is used twice (one-to-many)"
+    assert len(set(ti)) == len(ti), "a target joint is driven twice (many-to-one)"
+    assert len(set(zip(si, ti))) == len(si), "a pair twice"
     A, B = src.ancestors(), tgt.ancestors()
     for a, ma in zip(si, ti):
         for b, mb in zip(si, ti):
             assert not (A[a, b] and B[mb, ma]), f"crossed ancestry: {src.names[a]} / {src.names[b]}"
-    s2t = dict(zip(si, ti))
+    t2s = dict(zip(ti, si))
+    src_paired = set(si)
 
     def anchor(skel, j, paired):
         p = skel.parents[j]
@@ -49,10 +55,9 @@ def assert_valid(pairs, src: Skeleton, tgt: Skeleton):
             p = skel.parents[p]
         return p
 
-    t2s = {t: s for s, t in s2t.items()}
-    for a, b in s2t.items():
-        pa, pb = anchor(src, a, s2t), anchor(tgt, b, t2s)
-        assert (pa < 0 and pb < 0) or (pa >= 0 and s2t[pa] == pb), \
+    for a, b in zip(si, ti):
+        pa, pb = anchor(src, a, src_paired), anchor(tgt, b, t2s)
+        assert (pa < 0 and pb < 0) or (pb >= 0 and t2s[pb] in (pa, a)), \
             f"{src.names[a]} -> {tgt.names[b]} hangs from different pairs"
     assert all(0.0 <= p.confidence <= 1.0 and p.reason for p in pairs)
 
@@ -61,11 +66,13 @@ _RUNS = {}
 
 
 def _run(case):
-    """Skeletons, reference and suggestion of a case, computed once per session."""
+    """Skeletons, reference and suggestion of a case, computed once per session:
+    the one-to-one map (the references are one-to-one) and the default map,
+    which adds one-to-many groups (:mod:`.label_groups`)."""
     if case not in _RUNS:
         src, tgt, ref, acc = build_case(case, data_file)
-        _RUNS[case] = (src, tgt, ref, acc, suggest_mapping(src, tgt))
-    return _RUNS[case]
+        _RUNS[case] = (src, tgt, ref, acc, suggest_mapping(src, tgt, one_to_many=False), suggest_mapping(src, tgt))
+    return _RUNS[case][:5]
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
@@ -77,9 +84,19 @@ def test_against_reference(case):
     assert ev["precision"] >= need, (ev["wrong"], ev["missing"])
     assert ev["recall"] >= need, (ev["wrong"], ev["missing"])
     assert ev["high_wrong"] == [], ev["high_wrong"]
-    # Swapping source and target gives the inverse map (the method is symmetric).
-    back = {(p.target, p.source) for p in suggest_mapping(tgt, src)}
-    assert back == {(p.source, p.target) for p in pairs}
+    # Swapping source and target gives the inverse map (the method is
+    # symmetric) where it is one-to-one; the one-to-many groups go from the
+    # side with one joint in the segment to the side with several, so each
+    # way adds its own, onto target joints the one-to-one map leaves out.
+    one = {(p.source, p.target) for p in pairs}
+    back = {(p.target, p.source) for p in suggest_mapping(tgt, src, one_to_many=False)}
+    assert back == one
+    groups = _RUNS[case][5]
+    assert_valid(groups, src, tgt)
+    assert one <= {(p.source, p.target) for p in groups}
+    extra = {(p.source, p.target) for p in groups} - one
+    assert not {b for _, b in extra} & {b for _, b in one}
+    assert {a for a, _ in extra} <= {a for a, _ in one}
 
 
 def test_pooled_targets():
