@@ -30,6 +30,10 @@ pairs; the right leg's twins join after them (they hang from the same pairs,
 the legs being mirror images), so the rest of the map (fins onto arms, never
 onto feet: fins are arm-labelled) is made as before.
 
+Last (``one_to_many``), a source joint also takes the target's other joints
+of its segment below the paired one (a second neck joint, metatarsals:
+:mod:`.label_groups`).
+
 Each pair gets a confidence (labels read off the limbs' structure are surer
 than labels of a chain position; agreeing names raise it, disagreeing names
 lower it) and a reason in words.  numpy (scipy for the digits' assignment).
