@@ -1,6 +1,7 @@
 """``map suggest`` over every ordered pair of the labelled corpus, pooled by kind of pair.
 
     .venv/bin/python benchmarks/bench_corpus.py [--verbose] [--json OUT.json] [--only NAME,...]
+                                                [--for-morph] [--one-to-one]
 
 The corpus is ``$MORPHPLAYER_TEST_DATA/corpus`` (22 real skeletons with motion,
 each with per-joint anatomical labels, see its README) plus the label files of
@@ -18,7 +19,10 @@ our own and the shared test data in ``tests/data/labels/``.  Every ordered pair
 Pairs are pooled by kind (biped-biped, biped-quadruped both ways,
 quadruped-quadruped, and the rest: fish, snakes, insects) into precision
 (right / suggested) and recall (required targets reached / required), and
-time per pair is reported with its growth in joints.  Files that do not load
+time per pair is reported with its growth in joints.  "1:1 ceiling" is the
+recall a one-to-one map could reach; the default maps pass it with
+one-to-many segment groups (a man's neck on a horse's three neck joints:
+core/label_groups.py), which ``--one-to-one`` leaves out.  Files that do not load
 are listed with their one-line error.
 """
 from __future__ import annotations
@@ -163,10 +167,11 @@ def summarise(rows):
             for k, v in sorted(pools.items())}
 
 
-def default_suggest(sm, tm, sa, ta, for_morph=False):
+def default_suggest(sm, tm, sa, ta, for_morph=False, one_to_many=True):
     from morphplayer.core.suggest import suggest_mapping
     return [(p.source, p.target) for p in suggest_mapping(sm.skeleton, tm.skeleton, source_motion=sm,
-                                                           target_motion=tm, for_morph=for_morph)]
+                                                           target_motion=tm, for_morph=for_morph,
+                                                           one_to_many=one_to_many)]
 
 
 def morph_valid_share(loaded, rows) -> float:
@@ -187,11 +192,12 @@ def main():
     ap.add_argument("--json", metavar="OUT", help="write every pair's row to OUT")
     ap.add_argument("--only", help="comma-separated file names (label stems) to restrict to")
     ap.add_argument("--for-morph", action="store_true", help="score the maps the morph accepts (map suggest --for-morph)")
+    ap.add_argument("--one-to-one", action="store_true", help="maps without the one-to-many segment groups")
     args = ap.parse_args()
     only = set(args.only.split(",")) if args.only else None
     loaded, failed = load_all(only)
     corpus_names = {lf.stem for lf in (DATA / "corpus" / "labels").glob("*.json")}
-    rows = run(loaded, default_suggest, args.verbose, for_morph=args.for_morph)
+    rows = run(loaded, default_suggest, args.verbose, for_morph=args.for_morph, one_to_many=not args.one_to_one)
     print(f"machine: {machine()}")
     print(f"{len(loaded)} skeletons loaded, {len(rows)} ordered pairs"
           f"{' (maps for the morph: --for-morph)' if args.for_morph else ''}; "
