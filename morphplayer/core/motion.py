@@ -93,6 +93,9 @@ class Motion:
     local_pos: np.ndarray | None = None
     name: str = ""
     local_scale: np.ndarray | None = None
+    # (F, T) morph-target weights of the character's mesh (glTF "weights"
+    # channels, see core.morph_targets), or None: no morph animation.
+    morph_weights: np.ndarray | None = None
 
     def __post_init__(self):
         J = self.skeleton.num_joints
@@ -137,6 +140,11 @@ class Motion:
         object.__setattr__(self, "root_pos", rp)
         object.__setattr__(self, "local_pos", lp)
         object.__setattr__(self, "local_scale", ls)
+        if self.morph_weights is not None:
+            mw = np.asarray(self.morph_weights, dtype=np.float64)
+            if mw.ndim != 2 or mw.shape[0] != F or not np.all(np.isfinite(mw)):
+                raise MotionError(f"morph_weights has shape {mw.shape} (or NaN/inf), expected finite ({F}, T)")
+            object.__setattr__(self, "morph_weights", mw)
         object.__setattr__(self, "fps", float(self.fps))
 
     def __repr__(self) -> str:
@@ -227,6 +235,15 @@ class Motion:
         aa = a[..., None, None]
         return self.local_scale[i0] * (1 - aa) + self.local_scale[i1] * aa
 
+    def sample_morph(self, t, mode: str = "clamp"):
+        """Morph weights ``(..., T)`` at time(s) ``t`` (lerp between frames,
+        as glTF's LINEAR weights), or None when the clip has none."""
+        if self.morph_weights is None:
+            return None
+        i0, i1, a = self.frame_coords(t, mode)
+        aa = a[..., None]
+        return self.morph_weights[i0] * (1 - aa) + self.morph_weights[i1] * aa
+
     def resampled(self, fps: float) -> "Motion":
         """The same clip at (about) another frame rate: ``round(duration * fps)
         + 1`` frames spread evenly from the first frame to the last, so the
@@ -239,18 +256,19 @@ class Motion:
         rate = fit_rate(self.duration, n, fps)
         t = np.minimum(np.arange(n) / rate, self.duration)
         lr, rp, lp = self.sample(t)
-        return Motion(self.skeleton, rate, lr, rp, lp, self.name, self.sample_scale(t))
+        return Motion(self.skeleton, rate, lr, rp, lp, self.name, self.sample_scale(t), self.sample_morph(t))
 
     def slice(self, start: int, stop: int | None = None) -> "Motion":
         s = slice(start, stop)
         return Motion(self.skeleton, self.fps, self.local_rot[s], self.root_pos[s],
                       None if self.local_pos is None else self.local_pos[s], self.name,
-                      None if self.local_scale is None else self.local_scale[s])
+                      None if self.local_scale is None else self.local_scale[s],
+                      None if self.morph_weights is None else self.morph_weights[s])
 
     def normalized(self) -> "Motion":
         """Copy with re-normalised quaternions (after lossy edits)."""
         return Motion(self.skeleton, self.fps, qnormalize(self.local_rot), self.root_pos,
-                      self.local_pos, self.name, self.local_scale)
+                      self.local_pos, self.name, self.local_scale, self.morph_weights)
 
 
 def resample_count(duration: float, fps: float) -> int:

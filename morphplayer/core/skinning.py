@@ -69,6 +69,7 @@ class SkinnedMesh:
     name: str = ""
     double_sided: bool = False   # draw back faces (glTF material doubleSided)
     parts: tuple = ()            # MeshPart runs where there are several materials
+    morph: object = None         # core.morph_targets.MorphTargets, or None
 
     def __post_init__(self):
         if self.base_color is None:

@@ -103,7 +103,7 @@ still what the tests use to *write* small glTF files).
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -215,7 +215,8 @@ def _read(doc: GltfFile, fps: float) -> GltfAsset:
     rig = Rig(doc, nodes, joints)
     skel = rig.skeleton()
     asset = GltfAsset(doc.path, skel, joint_nodes=rig.order.copy())
-    asset.animations = read_animations(doc, nodes, rig, skel, fps)
+    morph_channels = {}   # animation name -> {node: (F, T_node) weights}
+    asset.animations = read_animations(doc, nodes, rig, skel, fps, morph_channels)
 
     # Our FK rest matrices F_j and glTF's G_j (with the scale we fold out).
     wr, wp = fk(skel, skel.rest_rot, skel.offsets[0])
@@ -239,6 +240,7 @@ def _read(doc: GltfFile, fps: float) -> GltfAsset:
                 doc.fail(f"meshes[{mi}].primitives[{pi}] is not an object")
             p = read_primitive(doc, mi, pi, pr, uses_skin)
             if p is not None:
+                p["morph_node"] = n
                 prims.append(p)
         if not prims:
             continue
@@ -264,4 +266,10 @@ def _read(doc: GltfFile, fps: float) -> GltfAsset:
         # The loaded skin first: its B is the asset's bind matrix.
         order = sorted(groups.values(), key=lambda g: g[0] != skin_i)
         asset.mesh, asset.bind_matrix = build_skinned_mesh(doc, rig, skel, order, nodes, F, Finv, G)
+    morph = None if asset.mesh is None else asset.mesh.morph
+    if morph is not None:
+        for name, by_node in morph_channels.items():
+            m = asset.animations[name]
+            if any(n in morph.slots for n in by_node):
+                asset.animations[name] = replace(m, morph_weights=morph.weights_of(by_node, m.num_frames))
     return asset

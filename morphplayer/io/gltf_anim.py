@@ -24,6 +24,7 @@ from ..core.quat import qnormalize, qslerp
 from ..core.skeleton import Skeleton
 from ..core.transforms import compose_trs
 from .gltf_file import GltfWarning
+from .gltf_morph import target_count, weight_sampler
 from .gltf_nodes import Nodes
 from .gltf_rig import Rig
 from .readfile import MAX_SAMPLES, SAMPLE_BYTES
@@ -107,7 +108,11 @@ def _unique_anim_names(anims):
     return out
 
 
-def read_animations(doc, nodes: Nodes, rig: Rig, skel: Skeleton, fps: float) -> dict:
+def read_animations(doc, nodes: Nodes, rig: Rig, skel: Skeleton, fps: float,
+                    morph_out: dict | None = None) -> dict:
+    """``{name: Motion}``; with ``morph_out``, the ``weights`` channels of
+    nodes with morph targets go there as ``{name: {node: (F, T_node)}}``
+    sampled on the Motion's frames (the mesh reader maps nodes to slots)."""
     anims = doc.array("animations")
     names = _unique_anim_names(anims)
     # Nodes whose channels matter: skeleton joints and the folded ancestors.
@@ -122,7 +127,7 @@ def read_animations(doc, nodes: Nodes, rig: Rig, skel: Skeleton, fps: float) -> 
         chans = an.get("channels", [])
         if not isinstance(smps, list) or not isinstance(chans, list):
             doc.fail(f"animations[{ai}]: samplers/channels are not arrays")
-        used = []
+        used, wused = [], []
         tmax = 0.0
         for ci, ch in enumerate(chans):
             if not isinstance(ch, dict) or not isinstance(ch.get("target"), dict):
@@ -131,10 +136,21 @@ def read_animations(doc, nodes: Nodes, rig: Rig, skel: Skeleton, fps: float) -> 
             node, path = tgt.get("node"), tgt.get("path")
             if path not in ("translation", "rotation", "scale", "weights"):
                 doc.fail(f"animations[{ai}].channels[{ci}]: target path {path!r} unknown")
-            if node is None or path == "weights":
+            if node is None:
                 continue
             if not isinstance(node, int) or isinstance(node, bool) or not 0 <= node < nodes.N:
                 doc.fail(f"animations[{ai}].channels[{ci}]: node {node!r} out of range")
+            if path == "weights":
+                T = target_count(doc, node) if morph_out is not None else 0
+                si = ch.get("sampler")
+                if T and isinstance(si, int) and not isinstance(si, bool) and 0 <= si < len(smps) \
+                        and isinstance(smps[si], dict):
+                    times, vals, interp = weight_sampler(doc, f"animations[{ai}].samplers[{si}]", smps[si], T)
+                    tmax = max(tmax, float(times[-1]))
+                    wused.append((node, times, vals, interp))
+                elif T:
+                    doc.fail(f"animations[{ai}].channels[{ci}]: sampler {si!r} out of range")
+                continue
             if node not in rig.jindex and node not in anc_nodes:
                 continue  # outside the skeleton
             si = ch.get("sampler")
@@ -155,6 +171,9 @@ def read_animations(doc, nodes: Nodes, rig: Rig, skel: Skeleton, fps: float) -> 
                      f"(about {F * rig.J * SAMPLE_BYTES / 1e9:.1f} GB)")
         rate = fit_rate(tmax, F, fps)   # the last frame lands on the last key
         t = np.minimum(np.arange(F) / rate, tmax)
+        if wused:
+            morph_out[names[ai]] = {node: _sample(times, vals, interp, t, False)
+                                    for node, times, vals, interp in wused}
         tr = np.broadcast_to(t_rest, (F, rig.J, 3)).copy()
         rr = np.broadcast_to(r_rest, (F, rig.J, 4)).copy()
         anc_t = {a: np.broadcast_to(nodes.t[a], (F, 3)).copy() for a in anc_nodes}

@@ -13,6 +13,7 @@ import numpy as np
 from ..core.skinning import MeshPart, SkinnedMesh
 from .gltf_draco import draco_primitive
 from .gltf_file import GltfWarning, num_list
+from .gltf_morph import build_morph, read_targets
 
 # ------------------------------------------------------------------ meshes
 def _tri_indices(doc, prim, V, where, decoded=None):
@@ -85,7 +86,7 @@ def read_primitive(doc, mi, pi, prim, want_skin):
         return a
 
     out = {"positions": pos, "triangles": tris, "normals": attr("NORMAL", ("VEC3",)),
-           "material": prim.get("material")}
+           "material": prim.get("material"), "targets": read_targets(doc, prim, where, V)}
     mat = _material(doc, prim.get("material"), where)
     out["base_color"], out["texture_ref"], out["texcoord"] = mat
     out["uvs"] = attr(f"TEXCOORD_{out['texcoord']}", ("VEC2",))
@@ -288,7 +289,7 @@ def build_skinned_mesh(doc, rig, skel, groups, nodes, F, Finv, G):
     left out with a warning.  Returns ``(mesh, B of the first skin)``."""
     inv_bind = Finv.copy()  # non-skin joints: F @ inverse_bind = I at rest
     have = np.zeros(len(Finv), bool)
-    baked, used_prims, B_first, first_node = [], [], None, None
+    baked, used_prims, B_first, first_node, B_of = [], [], None, None, []
     n_fixed = n_bound = 0
     for skin_i, skin, prims, mesh_node in groups:
         where = f"skins[{skin_i}]"
@@ -325,6 +326,7 @@ def build_skinned_mesh(doc, rig, skel, groups, nodes, F, Finv, G):
             q["joints"], q["weights"] = kj[jt], wt
             baked.append(q)
             used_prims.append(p)
+            B_of.append(B)
     if not baked:
         return None, None
     if n_fixed:
@@ -358,6 +360,7 @@ def build_skinned_mesh(doc, rig, skel, groups, nodes, F, Finv, G):
                        np.asarray(merged["base_color"], np.float64), tex, str(name))
     mesh.double_sided = _double_sided(doc, prims)
     mesh.parts = parts
+    mesh.morph = build_morph(doc, baked, B_of)   # deltas in the baked (B) space, as the vertices
     return mesh, B
 
 
