@@ -7,6 +7,12 @@
 //        0 0 0 1), so p' = (dot(r0, p), dot(r1, p), dot(r2, p));
 //   DQ:  texels 5j..5j+4 = rigid part as a unit dual quaternion (real wxyz,
 //        dual wxyz) and a 3x3 scale/stretch part P (rows, xyz): M = [R|t] P.
+// Morph targets come first (glTF: morph, then skin): u_morph_deltas holds,
+// for target t and vertex v, texel i = 2 (t V + v) (position delta) and i + 1
+// (normal delta) at (i % MORPH_ROW, i / MORPH_ROW); u_morph_weights holds
+// weight t in component t % 4 of texel t / 4 of row gl_InstanceID.  A mesh
+// without targets has u_morph_count 0 and reads neither.  Reference:
+// morphplayer.core.morph_targets.blend_positions.
 // The numpy reference is morphplayer.core.skinning (LBS) and
 // morphplayer.render.skinning_data.skin_vertices_dq (DQ); tests compare them
 // with what this shader writes through transform feedback (v_world).
@@ -24,6 +30,28 @@ out vec3 v_world;
 out vec3 v_normal;
 out vec2 v_uv;
 flat out float v_visibility;
+
+uniform int u_morph_count;
+uniform int u_morph_vertices;
+uniform sampler2D u_morph_deltas;
+uniform sampler2D u_morph_weights;
+const int MORPH_ROW = 4096;   // = render.skinned_morph.MORPH_ROW
+
+vec4 morph_texel(int i) { return texelFetch(u_morph_deltas, ivec2(i % MORPH_ROW, i / MORPH_ROW), 0); }
+
+// a_position / a_normal with the instance's morph weights applied.
+void morphed(out vec3 p, out vec3 n) {
+    p = a_position;
+    n = a_normal;
+    for (int t = 0; t < u_morph_count; ++t) {
+        float w = texelFetch(u_morph_weights, ivec2(t / 4, gl_InstanceID), 0)[t % 4];
+        if (w != 0.0) {   // most targets rest at 0: skip their fetches
+            int i = 2 * (t * u_morph_vertices + gl_VertexID);
+            p += w * morph_texel(i).xyz;
+            n += w * morph_texel(i + 1).xyz;
+        }
+    }
+}
 
 #ifndef SKIN_DQ
 mat4 joint_matrix(int j) {
@@ -49,9 +77,11 @@ void main() {
               + a_weights.y * joint_matrix(a_joints.y)
               + a_weights.z * joint_matrix(a_joints.z)
               + a_weights.w * joint_matrix(a_joints.w);
-    vec4 world = skin * vec4(a_position, 1.0);
+    vec3 pos, nrm;
+    morphed(pos, nrm);
+    vec4 world = skin * vec4(pos, 1.0);
     v_world = world.xyz;
-    v_normal = cofactor(mat3(skin)) * a_normal;
+    v_normal = cofactor(mat3(skin)) * nrm;
     v_uv = a_uv;
     v_visibility = a_visibility;
     gl_Position = u_view_proj * world;
@@ -93,11 +123,13 @@ void main() {
     dual /= n;
     // Translation of a unit dual quaternion: 2 * dual * conj(real).
     vec3 t = 2.0 * qmul(dual, vec4(real.x, -real.yzw)).yzw;
-    vec3 p = qrot(real, scale * a_position) + t;
+    vec3 pos, nrm;
+    morphed(pos, nrm);
+    vec3 p = qrot(real, scale * pos) + t;
     v_world = p;
     mat3 s = scale;
     mat3 cof = mat3(cross(s[1], s[2]), cross(s[2], s[0]), cross(s[0], s[1]));
-    v_normal = qrot(real, cof * a_normal);
+    v_normal = qrot(real, cof * nrm);
     v_uv = a_uv;
     v_visibility = a_visibility;
     gl_Position = u_view_proj * vec4(p, 1.0);

@@ -42,6 +42,9 @@ class CharacterDraw:
     morph: for a surface meta-mesh (:meth:`Renderer.add_meta_mesh`) the
            morph weight ``w`` (a float or ``(N,)``); ``skin`` is then A's
            skinning matrices followed by B's, ``(JA + JB, 4, 4)``.
+    morph_weights: ``(T,)`` or ``(N, T)`` weights of the mesh's morph targets
+           (:class:`morphplayer.core.morph_targets.MorphTargets`), None for
+           the mesh's default weights.
     """
     handle: object
     skin: np.ndarray
@@ -49,6 +52,7 @@ class CharacterDraw:
     complement: bool = False
     stretch: np.ndarray | None = None
     morph: float | np.ndarray | None = None
+    morph_weights: np.ndarray | None = None
 
 
 @dataclass

@@ -83,8 +83,14 @@ def _merge_by_handle(chars: list) -> list:
         if any(c.morph is not None for c in group):    # meta-mesh instances: one weight each
             morph = np.concatenate([np.broadcast_to(np.asarray(0.0 if c.morph is None else c.morph, np.float32),
                                                     (len(s),)) for c, s in zip(group, skins)])
+        mw = None
+        if any(c.morph_weights is not None for c in group):   # None: that instance's defaults
+            mw = [None if c.morph_weights is None else np.asarray(c.morph_weights, np.float64) for c in group]
+            T = next(w for w in mw if w is not None).shape[-1]
+            mw = np.concatenate([np.broadcast_to(np.nan if w is None else w, (len(s), T))
+                                 for w, s in zip(mw, skins)])
         out.append(replace(group[0], skin=np.concatenate(skins), visibility=np.concatenate(vis),
-                           stretch=stretch, morph=morph))
+                           stretch=stretch, morph=morph, morph_weights=mw))
     return out
 
 
@@ -158,10 +164,12 @@ class Renderer:
     def character(self, handle: CharacterHandle) -> SkinnedMeshGPU:
         return self._chars[handle.id]
 
-    def skin_on_gpu(self, handle: CharacterHandle, skin: np.ndarray, stretch=None, w: float = 0.0) -> np.ndarray:
+    def skin_on_gpu(self, handle: CharacterHandle, skin: np.ndarray, stretch=None, w: float = 0.0,
+                    morph_weights=None) -> np.ndarray:
         """Vertex positions ``(V, 3)`` skinned by the vertex shader (transform
         feedback): what tests compare with the numpy reference (``w``: the
-        morph weight of a meta-mesh)."""
+        morph weight of a meta-mesh; ``morph_weights (T,)``: a mesh's morph
+        target weights)."""
         if self._feedback_fbo is None:
             # Draw calls, transform feedback included, need a complete draw
             # framebuffer, and a standalone EGL context has none by default.
@@ -171,7 +179,7 @@ class Renderer:
         gpu = self._chars[handle.id]
         if isinstance(gpu, SurfaceMeshGPU):
             return gpu.transform_feedback(skin, w)
-        return gpu.transform_feedback(skin, stretch)
+        return gpu.transform_feedback(skin, stretch, morph_weights)
 
     # ------------------------------------------------------------ frame data
     def upload(self, frame: Frame) -> list:
@@ -187,7 +195,7 @@ class Renderer:
             vis = np.asarray(c.visibility, np.float32)
             if np.all(vis <= 0.0):
                 continue           # fully dissolved: nothing to upload or draw
-            n = gpu.upload(c.skin, vis, c.stretch)
+            n = gpu.upload(c.skin, vis, c.stretch, c.morph_weights)
             out.append((gpu, n, bool(c.complement), c, bool(np.any(vis < 1.0))))
         return out
 

@@ -193,6 +193,17 @@ def _poses(c: SceneCharacter, times: np.ndarray):
     return fk_affine(m.skeleton, lr, rp, lp, ls)
 
 
+def _morph_weights(c: SceneCharacter, times: np.ndarray):
+    """``(T, targets)`` morph weights of ``c``'s clip at ``times`` (looped as
+    :func:`_poses`), or None: the clip animates none (the mesh's defaults
+    show), or its weights are not for this mesh's targets."""
+    m, morph = c.motion, getattr(c.mesh, "morph", None)
+    if m.morph_weights is None or morph is None or m.morph_weights.shape[1] != morph.count:
+        return None
+    D = m.duration
+    return m.sample_morph(times - np.floor(times / D) * D if D > 0 else np.zeros_like(times))
+
+
 def _skin(c: SceneCharacter, wr, wp, lin):
     """Skinning matrices of ``c.mesh`` from a :func:`_poses` result (affine
     where the clip animates scale, so the mesh scales as the file says)."""
@@ -251,18 +262,18 @@ def frames_from_scene(scene: Scene, times) -> list:
     for c in scene.characters:
         wr, wp, lin = _poses(c, times)
         if c.mesh is not None:
-            per_char.append((c, _skin(c, wr, wp, lin), None))
+            per_char.append((c, _skin(c, wr, wp, lin), None, _morph_weights(c, times)))
         else:
-            per_char.append((c, None, (wr, wp)))
+            per_char.append((c, None, (wr, wp), None))
     frames = []
     for k, t in enumerate(times):
         chars, skels = [], []
-        for c, skin, pose in per_char:
+        for c, skin, pose, mw in per_char:
             if skin is not None:
-                chars.append(CharacterDraw(c.key, skin[k]))
+                chars.append(CharacterDraw(c.key, skin[k], morph_weights=None if mw is None else mw[k]))
             else:
                 skels.append(_skeleton_draw(c, pose[0][k], pose[1][k]))
-        follow = np.mean([_root(c, skin, None if pose is None else pose[1], k) for c, skin, pose in per_char],
+        follow = np.mean([_root(c, skin, None if pose is None else pose[1], k) for c, skin, pose, _ in per_char],
                          axis=0)
         frames.append(Frame(chars, skels, ground_height=scene.ground_height, scale=scene.scale,
                             follow=follow, time=float(t)))

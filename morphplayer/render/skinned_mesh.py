@@ -11,7 +11,10 @@ from __future__ import annotations
 import numpy as np
 import moderngl
 
+from ..core.morph_targets import blend_positions
+
 from . import skinning_data as sd
+from .skinned_morph import MorphGPU, bind_none
 
 MAX_INFLUENCES = 4
 
@@ -105,6 +108,8 @@ class SkinnedMeshGPU:
         self._p64, self._w4 = p, w4.astype(np.float64)
         self._j4 = np.clip(j4, 0, self.num_joints - 1)
         self._wsparse = None
+        # Morph targets (None without): deltas blended in the vertex shader.
+        self.morph = None if getattr(mesh, "morph", None) is None else MorphGPU(ctx, mesh.morph)
 
         self._vbo_p = ctx.buffer(p.astype("f4").tobytes())
         self._vbo_n = ctx.buffer(np.asarray(nrm, "f4").tobytes())
@@ -187,11 +192,15 @@ class SkinnedMeshGPU:
         skin = sd.apply_stretch(skin, self.bind, stretch)
         return sd.pack_linear(skin) if self.skinning == "linear" else sd.pack_dual_quat(skin)
 
-    def upload(self, skin: np.ndarray, visibility=1.0, stretch: np.ndarray | None = None) -> int:
-        """Write the pose (and per-instance visibility); returns the instance count."""
+    def upload(self, skin: np.ndarray, visibility=1.0, stretch: np.ndarray | None = None,
+               morph_weights: np.ndarray | None = None) -> int:
+        """Write the pose (and per-instance visibility and morph weights
+        ``(T,)``/``(N, T)``, None: the mesh's defaults); returns the instance count."""
         texels = self.pack(skin, stretch)
         n = texels.shape[0]
         self._ensure_instances(n)
+        if self.morph is not None:
+            self.morph.upload(morph_weights, n)
         if self._last is None or self._last.shape != texels.shape or not np.array_equal(self._last, texels):
             self.joint_tex.write(texels.tobytes(), viewport=(0, 0, texels.shape[1], n))
             self._last = texels
@@ -230,9 +239,12 @@ class SkinnedMeshGPU:
                                        shape=(V, self.num_joints))
         E = sd.apply_stretch(skin, self.bind, stretch)[..., :3, :].reshape(skin.shape[0], self.num_joints, 12)
         out = []
-        for M in E:
+        for i, M in enumerate(E):
             S = (self._wsparse @ M).reshape(-1, 3, 4)  # sum_k w_k M_k per vertex
             p = self._p64
+            if self.morph is not None:   # the weights upload() wrote for this instance
+                mw = self.morph.weights[min(i, self.morph.weights.shape[0] - 1)]
+                p = blend_positions(p, self.mesh.morph.positions, mw)
             out.append(S[..., 0] * p[:, 0:1] + S[..., 1] * p[:, 1:2] + S[..., 2] * p[:, 2:3] + S[..., 3])
         return np.concatenate(out)
 
@@ -242,6 +254,10 @@ class SkinnedMeshGPU:
         prog["u_joints"].value = 0
         if "u_flat" in prog:
             prog["u_flat"].value = self.flat
+        if self.morph is not None:
+            self.morph.bind(prog)
+        else:
+            bind_none(prog)
 
     def draw(self, prog, instances: int, dissolve: bool = False) -> None:
         """Draw every material run; ``prog`` (the bound skinned program) gets
@@ -262,15 +278,16 @@ class SkinnedMeshGPU:
             self.vaos[dissolve].render(moderngl.TRIANGLES, vertices=count, first=first, instances=instances)
             self.ctx.disable(moderngl.CULL_FACE)
 
-    def transform_feedback(self, skin: np.ndarray, stretch: np.ndarray | None = None) -> np.ndarray:
+    def transform_feedback(self, skin: np.ndarray, stretch: np.ndarray | None = None,
+                           morph_weights: np.ndarray | None = None) -> np.ndarray:
         """Skinned positions ``(V, 3)`` as the vertex shader computes them
-        (transform feedback of ``v_world``), for one pose ``(J, 4, 4)``."""
-        self.upload(skin, 1.0, stretch)
+        (transform feedback of ``v_world``), for one pose ``(J, 4, 4)`` (and
+        morph weights ``(T,)``, None: the defaults)."""
+        self.upload(skin, 1.0, stretch, morph_weights)
         prog = self._feedback_program
         if self.feedback_vao is None:
             self.feedback_vao = self._vertex_array(prog, None)
-        self.joint_tex.use(0)
-        prog["u_joints"].value = 0
+        self.bind_textures(prog)
         V = self.mesh.num_vertices
         out = self.ctx.buffer(reserve=V * 12)
         try:
@@ -286,3 +303,5 @@ class SkinnedMeshGPU:
                 o.release()
         self.vaos = {}
         self.feedback_vao = None
+        if self.morph is not None:
+            self.morph.release()
