@@ -132,6 +132,20 @@ def _skeleton_shown(session, f) -> bool:
     return any(c.mesh is None and cf.weight > 0.0 for c, cf in zip(session.characters, f.characters))
 
 
+def character_morph_weights(c, clip_time):
+    """``(T,)`` morph-target weights of session character ``c``'s mesh at
+    ``clip_time`` seconds of its clip (:attr:`Frame.a_time` / ``b_time``), or
+    None (the mesh's defaults): no targets, no weights animation, or no time."""
+    morph = getattr(c.mesh, "morph", None)
+    if morph is None or clip_time is None:
+        return None
+    for m in (c.motion, getattr(c, "base_motion", None)):
+        mw = None if m is None else m.morph_weights
+        if mw is not None and mw.shape[1] == morph.count:
+            return m.sample_morph(float(clip_time))
+    return None
+
+
 def session_frame(session, t: float, handles: dict | None = None, ground: float = 0.0,
                   scale: float | None = None, skeleton: bool | None = None, morph: str = "dissolve") -> Frame:
     """The :class:`Frame` of ``session`` at timeline time ``t``.
@@ -156,7 +170,8 @@ def session_frame(session, t: float, handles: dict | None = None, ground: float 
             continue
         h = key if handles is None else handles.get(key)
         if h is not None and cf.weight > 0.0:
-            chars.append(CharacterDraw(h, cf.skin, visibility=float(cf.weight), complement=complement))
+            chars.append(CharacterDraw(h, cf.skin, visibility=float(cf.weight), complement=complement,
+                                       morph_weights=character_morph_weights(c, f.a_time if key == "a" else f.b_time)))
     skels = []
     if skeleton or (skeleton is None and _skeleton_shown(session, f)):
         w = float(f.w)
