@@ -33,6 +33,12 @@ def _describe(spec):
         animations = list(asset.animations)
         if asset.mesh is not None:
             mesh = {"vertices": int(asset.mesh.num_vertices), "triangles": int(len(asset.mesh.triangles))}
+            mt = asset.mesh.morph
+            if mt is not None:   # morph targets: names, default weights, the clip's weight range
+                mesh["morph_targets"] = [{"name": n, "default": round(float(d), 6)} for n, d in zip(mt.names, mt.default)]
+                if m.morph_weights is not None and m.morph_weights.shape[1] == mt.count:
+                    for e, lo, hi in zip(mesh["morph_targets"], m.morph_weights.min(0), m.morph_weights.max(0)):
+                        e["animated"] = [round(float(lo), 6), round(float(hi), 6)]
     skel = m.skeleton
     wr, wp = motion_fk(m)
     pts = np.concatenate([wp, end_site_positions(skel, wr, wp)], axis=1)
@@ -111,6 +117,12 @@ def run(args) -> int:
         w(f"  animations {', '.join(d['animations'])}\n")
     if "mesh" in d:
         w(f"  mesh       {d['mesh']['vertices']} vertices, {d['mesh']['triangles']} triangles\n")
+        targets = d["mesh"].get("morph_targets", [])
+        for e in targets[:8]:   # a face rig has dozens: the first ones, then the count
+            anim = f", animated {e['animated'][0]:.3g}..{e['animated'][1]:.3g}" if "animated" in e else ""
+            w(f"  morph      {e['name']}: weight {e['default']:.3g}{anim}\n")
+        if len(targets) > 8:
+            w(f"  morph      ... {len(targets) - 8} more targets (--json lists all)\n")
     w("  skeleton\n")
     labels = b["labels"]
     for line in skel.summary_tree().splitlines():
