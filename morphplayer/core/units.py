@@ -466,6 +466,10 @@ def transform_mesh(mesh, placement: Placement):
             changes[f.name] = T @ np.asarray(v, np.float64) @ Ti
         elif f.name == "skeleton" and isinstance(v, Skeleton):
             changes[f.name] = _convert_skeleton(v, placement.scale, R, "m", 1.0)
+        elif f.name == "morph" and v is not None:   # deltas are vectors: the linear part only
+            changes[f.name] = dataclasses.replace(
+                v, positions=(np.asarray(v.positions) @ T[:3, :3].T).astype(np.float32),
+                normals=None if v.normals is None else qrot(R, np.asarray(v.normals, np.float64)).astype(np.float32))
     return dataclasses.replace(mesh, **changes)
 
 

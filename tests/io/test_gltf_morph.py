@@ -103,3 +103,20 @@ def test_broken_morph_data_is_refused_in_one_line(tmp_path, edit, msg):
     with pytest.raises(InputError) as e:
         read_gltf(p)
     assert msg in str(e.value) and "\n" not in str(e.value)
+
+
+def test_unit_and_up_conversion_moves_the_deltas_with_the_vertices(tmp_path):
+    """``transform_mesh`` (``--units``/``--up``): a morphed vertex converted =
+    the converted vertex morphed."""
+    from morphplayer.core.units import Placement, transform_mesh
+    p = tmp_path / "m.glb"
+    morph_copy(data_file("gltf/RiggedSimple.glb"), p, T=2)
+    m = read_gltf(p).mesh
+    pl = Placement(scale=0.01, unit="cm", up="Z")
+    c = transform_mesh(m, pl)
+    T = pl.matrix()
+    w = np.array([0.7, -0.4])
+    want = blend_positions(m.positions, m.morph.positions, w) @ T[:3, :3].T
+    got = blend_positions(c.positions, c.morph.positions, w)
+    np.testing.assert_allclose(got, want, atol=1e-6 * float(np.abs(want).max()))
+    assert c.morph.normals is not None and c.morph.names == m.morph.names
