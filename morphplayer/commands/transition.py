@@ -35,7 +35,9 @@ at A's frame FA and B's frame FB.  The map may run A -> B or B -> A.
 ``--units``/``--up`` (:mod:`.character_options`): both clips are converted
 into Y up, metres, so the morph blends true sizes (a dog in centimetres
 next to a man in CMU units); OUT.bvh is written in A's units and up axis,
-OUT.glb in metres, Y up.
+OUT.glb in metres, Y up, with each glTF input's mesh skinned as the player
+skins it (:mod:`morphplayer.io.gltf_transition`: one skinned mesh a side,
+shown while its side dominates, ``w < 1/2`` for A).
 ``--align-pose``: the poses A and B align on (default: the map's, else rest).
 
 Joint limits (:mod:`morphplayer.core.morph_limits`): inside the window each
@@ -143,8 +145,8 @@ def run(args) -> int:
     units = per_input(args.units, 2, "--units")
     ups = per_input(args.up, 2, "--up")
     aligns = check_align(per_input(args.align_pose, 2, "--align-pose"))
-    (ma, _, place_a), (mb, _, place_b) = (load_placed(s, u, up) for s, u, up in
-                                          ((args.a, units[0], ups[0]), (args.b, units[1], ups[1])))
+    (ma, asset_a, place_a), (mb, asset_b, place_b) = (load_placed(s, u, up) for s, u, up in
+                                                      ((args.a, units[0], ups[0]), (args.b, units[1], ups[1])))
     paths = split_spec(args.a)[0], split_spec(args.b)[0]
     mapping = read_mapfile(args.map)
     L = window_length(ma, mb, args.length)
@@ -164,9 +166,14 @@ def run(args) -> int:
     # matching, plan, rig), so the file holds what `view` shows for the same
     # settings with both clips clamped (an export has an end).
     chars = []
-    for m, place, align, p, side in zip((ma, mb), (place_a, place_b), aligns, paths, "ab"):
+    glb = out.suffix.lower() == ".glb"
+    for m, place, align, p, side, asset in zip((ma, mb), (place_a, place_b), aligns, paths, "ab",
+                                                (asset_a, asset_b)):
+        # A GLB carries the meshes too (io/gltf_transition.py): the session skins them.
+        mesh = asset.mesh if glb and asset is not None else None
         try:
-            chars.append(Character(m, None, False, side, place, align))
+            from ..core.units import transform_mesh
+            chars.append(Character(m, transform_mesh(mesh, place), False, side, place, align, mesh))
         except ValueError as e:
             raise InputError(p, f"--align-pose: {e}") from None
     try:
@@ -192,10 +199,18 @@ def run(args) -> int:
     if not args.no_contacts:
         motion = _plant(session, motion, report)
     if out.suffix.lower() == ".glb":
-        # glTF says metres and Y up: the session's own frame, written as it is
-        # (the meta-skeleton and its animation; the meta-mesh is not written yet).
+        # glTF says metres and Y up: the session's own frame, written as it is:
+        # the meta-skeleton, its animation and both meshes, skinned as the player does.
+        import numpy as np
+
+        from ..io.gltf_transition import mesh_extra
         from ..io.gltf_write import glb_bytes
-        data, mode = glb_bytes(motion.skeleton, {motion.name or "transition": motion}, name=out.stem), "wb"
+        frames = [session.evaluate(t) for t in np.arange(motion.num_frames) / motion.fps]
+        w = np.array([f.w for f in frames])
+        sides = [(c.mesh, np.stack([f.characters[s].skin for f in frames]) if c.mesh is not None else None,
+                  w < 0.5 if s == 0 else w >= 0.5) for s, c in enumerate(session.characters)]
+        data, mode = glb_bytes(motion.skeleton, {motion.name or "transition": motion}, name=out.stem,
+                               extra=mesh_extra(sides)), "wb"
     else:
         data, mode = format_bvh(into_file_frame(motion, place_a)), "w"  # A's units and up axis
     rep = format_report(report)

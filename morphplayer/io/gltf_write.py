@@ -108,8 +108,57 @@ def _motions(motions) -> list:
     return out
 
 
-def glb_bytes(skeleton: Skeleton, motions=None, mesh=None, *, name: str = "") -> bytes:
-    """The GLB file contents (see :func:`write_glb`)."""
+def add_skinned_mesh(g, blob, mesh, skin: int, J: int) -> int:
+    """Add ``mesh`` (a :class:`~morphplayer.core.skinning.SkinnedMesh`, its
+    ``joints`` indexing skin ``skin``'s ``J`` joints) with its material (and
+    texture) to ``g``; returns its new node (a scene root to the caller)."""
+    import pygltflib as gl
+    pos = np.asarray(mesh.positions, np.float32)
+    V = pos.shape[0]
+    attrs = gl.Attributes(POSITION=blob.accessor(pos, FLOAT, 3, target=ARRAY_BUFFER, minmax=True))
+    if mesh.normals is not None:
+        n = np.asarray(mesh.normals, np.float64)
+        n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+        attrs.NORMAL = blob.accessor(n, FLOAT, 3, target=ARRAY_BUFFER)
+    if mesh.uvs is not None:
+        attrs.TEXCOORD_0 = blob.accessor(mesh.uvs, FLOAT, 2, target=ARRAY_BUFFER)
+    jt = np.asarray(mesh.joints, np.int64).reshape(V, -1)
+    wt = np.asarray(mesh.weights, np.float32).reshape(V, -1)
+    sets = -(-jt.shape[1] // 4)
+    pad = sets * 4 - jt.shape[1]
+    jt = np.pad(jt, ((0, 0), (0, pad)))
+    wt = np.pad(wt, ((0, 0), (0, pad)))
+    jt = np.where(wt > 0.0, jt, 0)           # unused slots: joint 0, weight 0
+    jtype = UBYTE if J <= 256 else USHORT
+    for s in range(sets):
+        setattr(attrs, f"JOINTS_{s}", blob.accessor(jt[:, 4 * s:4 * s + 4], jtype, 4, target=ARRAY_BUFFER))
+        setattr(attrs, f"WEIGHTS_{s}", blob.accessor(wt[:, 4 * s:4 * s + 4], FLOAT, 4, target=ARRAY_BUFFER))
+    tri = np.asarray(mesh.triangles, np.int64).reshape(-1)
+    itype = USHORT if V < 65535 else UINT
+    indices = blob.accessor(tri, itype, 1, target=ELEMENT_ARRAY_BUFFER)
+    color = [float(x) for x in np.asarray(mesh.base_color, np.float64).reshape(-1)[:4]]
+    color += [1.0] * (4 - len(color))
+    pbr = gl.PbrMetallicRoughness(baseColorFactor=color, metallicFactor=0.0, roughnessFactor=0.8)
+    if mesh.texture is not None and mesh.uvs is not None:
+        from PIL import Image
+        buf = io.BytesIO()
+        Image.fromarray(np.asarray(mesh.texture, np.uint8)).save(buf, format="PNG", optimize=False)
+        g.images = (g.images or []) + [gl.Image(bufferView=blob.view(buf.getvalue()), mimeType="image/png")]
+        g.samplers = (g.samplers or []) + [gl.Sampler(magFilter=9729, minFilter=9987, wrapS=10497, wrapT=10497)]
+        g.textures = (g.textures or []) + [gl.Texture(source=len(g.images) - 1, sampler=len(g.samplers) - 1)]
+        pbr.baseColorTexture = gl.TextureInfo(index=len(g.textures) - 1)
+    g.materials = (g.materials or []) + [gl.Material(name=(mesh.name or "material"), pbrMetallicRoughness=pbr,
+                                                     alphaMode="BLEND" if color[3] < 1.0 else None)]
+    g.meshes = (g.meshes or []) + [gl.Mesh(name=mesh.name or "mesh", primitives=[
+        gl.Primitive(attributes=attrs, indices=indices, material=len(g.materials) - 1, mode=4)])]
+    g.nodes.append(gl.Node(name=mesh.name or "mesh", mesh=len(g.meshes) - 1, skin=skin))
+    return len(g.nodes) - 1
+
+
+def glb_bytes(skeleton: Skeleton, motions=None, mesh=None, *, name: str = "", extra=None) -> bytes:
+    """The GLB file contents (see :func:`write_glb`); ``extra(g, blob,
+    scene_nodes)``, if given, adds more (nodes, meshes, animations) before
+    the buffer is closed (:mod:`.gltf_transition`)."""
     import pygltflib as gl
 
     J = skeleton.num_joints
@@ -147,46 +196,7 @@ def glb_bytes(skeleton: Skeleton, motions=None, mesh=None, *, name: str = "") ->
     scene_nodes = [0]
 
     if mesh is not None:
-        pos = np.asarray(mesh.positions, np.float32)
-        V = pos.shape[0]
-        attrs = gl.Attributes(POSITION=blob.accessor(pos, FLOAT, 3, target=ARRAY_BUFFER, minmax=True))
-        if mesh.normals is not None:
-            n = np.asarray(mesh.normals, np.float64)
-            n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
-            attrs.NORMAL = blob.accessor(n, FLOAT, 3, target=ARRAY_BUFFER)
-        if mesh.uvs is not None:
-            attrs.TEXCOORD_0 = blob.accessor(mesh.uvs, FLOAT, 2, target=ARRAY_BUFFER)
-        jt = np.asarray(mesh.joints, np.int64).reshape(V, -1)
-        wt = np.asarray(mesh.weights, np.float32).reshape(V, -1)
-        sets = -(-jt.shape[1] // 4)
-        pad = sets * 4 - jt.shape[1]
-        jt = np.pad(jt, ((0, 0), (0, pad)))
-        wt = np.pad(wt, ((0, 0), (0, pad)))
-        jt = np.where(wt > 0.0, jt, 0)           # unused slots: joint 0, weight 0
-        jtype = UBYTE if J <= 256 else USHORT
-        for s in range(sets):
-            setattr(attrs, f"JOINTS_{s}", blob.accessor(jt[:, 4 * s:4 * s + 4], jtype, 4, target=ARRAY_BUFFER))
-            setattr(attrs, f"WEIGHTS_{s}", blob.accessor(wt[:, 4 * s:4 * s + 4], FLOAT, 4, target=ARRAY_BUFFER))
-        tri = np.asarray(mesh.triangles, np.int64).reshape(-1)
-        itype = USHORT if V < 65535 else UINT
-        indices = blob.accessor(tri, itype, 1, target=ELEMENT_ARRAY_BUFFER)
-        color = [float(x) for x in np.asarray(mesh.base_color, np.float64).reshape(-1)[:4]]
-        color += [1.0] * (4 - len(color))
-        pbr = gl.PbrMetallicRoughness(baseColorFactor=color, metallicFactor=0.0, roughnessFactor=0.8)
-        if mesh.texture is not None and mesh.uvs is not None:
-            from PIL import Image
-            buf = io.BytesIO()
-            Image.fromarray(np.asarray(mesh.texture, np.uint8)).save(buf, format="PNG", optimize=False)
-            g.images = [gl.Image(bufferView=blob.view(buf.getvalue()), mimeType="image/png")]
-            g.samplers = [gl.Sampler(magFilter=9729, minFilter=9987, wrapS=10497, wrapT=10497)]
-            g.textures = [gl.Texture(source=0, sampler=0)]
-            pbr.baseColorTexture = gl.TextureInfo(index=0)
-        g.materials = [gl.Material(name=(mesh.name or "material"), pbrMetallicRoughness=pbr,
-                                   alphaMode="BLEND" if color[3] < 1.0 else None)]
-        g.meshes = [gl.Mesh(name=mesh.name or "mesh", primitives=[
-            gl.Primitive(attributes=attrs, indices=indices, material=0, mode=4)])]
-        g.nodes.append(gl.Node(name=mesh.name or "mesh", mesh=0, skin=0))
-        scene_nodes.append(len(g.nodes) - 1)
+        scene_nodes.append(add_skinned_mesh(g, blob, mesh, 0, J))
 
     anims = []
     for aname, m in _motions(motions):
@@ -216,6 +226,8 @@ def glb_bytes(skeleton: Skeleton, motions=None, mesh=None, *, name: str = "") ->
             add(j, "rotation", _unit32(_continuous(_xyzw(m.local_rot[:, j]))), 4)
         anims.append(gl.Animation(name=aname, samplers=samplers, channels=channels))
     g.animations = anims
+    if extra is not None:
+        extra(g, blob, scene_nodes)
 
     g.scenes = [gl.Scene(name=name or "scene", nodes=scene_nodes)]
     g.scene = 0
