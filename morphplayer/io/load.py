@@ -15,7 +15,8 @@ from ..errors import InputError
 
 # Every suffix read as glTF: the one list the CLI, scenes and the UI check.
 GLTF_SUFFIXES = (".glb", ".gltf", ".vrm", ".vrma")
-MOTION_SUFFIXES = (".bvh",) + GLTF_SUFFIXES
+FBX_SUFFIXES = (".fbx",)     # read through Blender into a cached GLB (io/fbx.py)
+MOTION_SUFFIXES = (".bvh",) + GLTF_SUFFIXES + FBX_SUFFIXES
 
 
 def is_gltf(path) -> bool:
@@ -26,7 +27,7 @@ def is_gltf(path) -> bool:
 def split_spec(spec) -> tuple[Path, str | None]:
     """``"Fox.glb#Walk"`` -> ``(Path("Fox.glb"), "Walk")``."""
     s = str(spec)
-    if "#" in s and is_gltf(s.split("#", 1)[0]):
+    if "#" in s and (is_gltf(s.split("#", 1)[0]) or Path(s.split("#", 1)[0]).suffix.lower() in FBX_SUFFIXES):
         p, a = s.split("#", 1)
         return Path(p), a
     return Path(s), None
@@ -79,9 +80,14 @@ def _load_motion(spec, fps):
         from .bvh import read_bvh
         m = read_bvh(path)
         return (m.resampled(fps) if fps else m), None
-    if suffix in GLTF_SUFFIXES:
+    if suffix in GLTF_SUFFIXES + FBX_SUFFIXES:
         from .gltf import read_gltf
-        asset = read_gltf(path, fps=fps or 30.0)
+        if suffix in FBX_SUFFIXES:
+            from .fbx import fbx_to_glb
+            asset = read_gltf(fbx_to_glb(path), fps=fps or 30.0)
+            asset.path = path
+        else:
+            asset = read_gltf(path, fps=fps or 30.0)
         if anim is None:
             if asset.animations:
                 return next(iter(asset.animations.values())), asset
@@ -97,7 +103,7 @@ def declared_convention(spec) -> tuple:
     """``(units, up)`` the file format declares: glTF says metres and Y up;
     BVH says nothing (``(None, None)``)."""
     path, _ = split_spec(spec)
-    return ("m", "Y") if is_gltf(path) else (None, None)
+    return ("m", "Y") if is_gltf(path) or path.suffix.lower() in FBX_SUFFIXES else (None, None)
 
 
 def load_placed(spec, units="auto", up="auto", fps: float | None = None):
