@@ -172,6 +172,10 @@ def read_animations(doc, nodes: Nodes, rig: Rig, skel: Skeleton, fps: float,
         rate = fit_rate(tmax, F, fps)   # the last frame lands on the last key
         t = np.minimum(np.arange(F) / rate, tmax)
         if wused:
+            nw = F * sum(v.shape[-1] for _, _, v, _ in wused)
+            if nw > MAX_SAMPLES:   # checked before the weights are sampled
+                doc.fail(f"animation {names[ai]!r}: {F} frames x {nw // F} morph weights = {nw} samples, "
+                         f"more than the {MAX_SAMPLES} this tool holds")
             morph_out[names[ai]] = {node: _sample(times, vals, interp, t, False)
                                     for node, times, vals, interp in wused}
         tr = np.broadcast_to(t_rest, (F, rig.J, 3)).copy()

@@ -120,3 +120,14 @@ def test_unit_and_up_conversion_moves_the_deltas_with_the_vertices(tmp_path):
     got = blend_positions(c.positions, c.morph.positions, w)
     np.testing.assert_allclose(got, want, atol=1e-6 * float(np.abs(want).max()))
     assert c.morph.normals is not None and c.morph.names == m.morph.names
+
+
+def test_weights_past_the_sample_cap_are_refused_before_sampling(tmp_path, monkeypatch):
+    from morphplayer.io import gltf_anim
+    p = tmp_path / "m.glb"
+    J = read_gltf(data_file("gltf/RiggedSimple.glb")).skeleton.num_joints
+    morph_copy(data_file("gltf/RiggedSimple.glb"), p, T=J + 3)
+    F = next(iter(read_gltf(p).animations.values())).num_frames
+    monkeypatch.setattr(gltf_anim, "MAX_SAMPLES", F * J)   # the joints fit, the weights do not
+    with pytest.raises(InputError, match="morph weights"):
+        read_gltf(p)
