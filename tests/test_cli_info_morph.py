@@ -2,8 +2,6 @@
 and the range the clip animates them over."""
 import json
 
-import pytest
-
 from morphplayer.cli import main
 from tests.conftest import data_file
 from tests.io.morph_files import morph_copy
