@@ -59,6 +59,7 @@ class SurfaceMeshGPU:
         self.instance_capacity = 0
         self.joint_tex = self._w = None
         self._last = None
+        self._bound_data = None   # bounds(): per side (sparse weights, positions)
         self._programs = programs
         self._feedback_program = feedback_program
         self.vaos = {}
@@ -175,17 +176,31 @@ class SurfaceMeshGPU:
         linearly, so the blend lies between them); for the renderer's FXAA
         region (:meth:`SkinnedMeshGPU.bounds`).  None past
         :attr:`MAX_BOUND_INSTANCES` instances."""
-        from ..core.meta_mesh import skin_meta_mesh
         skin = np.asarray(skin, np.float64)
         if skin.ndim == 3:
             skin = skin[None]
         if skin.shape[0] > self.MAX_BOUND_INSTANCES:
             return None
+        if self._bound_data is None:
+            # Per side: (V, J) weights as a sparse matrix, so each vertex's
+            # blended matrix sum_k w_k M_k is one sparse product (positions only:
+            # skin_meta_mesh's normals cost 20x more and are not needed here).
+            from scipy.sparse import csr_matrix
+            mm, self._bound_data = self.mesh, []
+            for s in (0, 1):
+                w = np.asarray(mm.weights[s], np.float64)
+                j = np.asarray(mm.joints[s], np.int64)
+                V, K = w.shape
+                nj = int(mm.num_joints[s])
+                W = csr_matrix((w.ravel(), (np.repeat(np.arange(V), K), np.clip(j, 0, nj - 1).ravel())),
+                               shape=(V, nj))
+                self._bound_data.append((W, np.asarray(mm.positions[s], np.float64)))
         ja = int(self.mesh.num_joints[0])
         out = []
         for M in skin:
-            for w in (0.0, 1.0):   # each side alone
-                out.append(skin_meta_mesh(self.mesh, M[:ja], M[ja:], w)[0])
+            for (W, p), part in zip(self._bound_data, (M[:ja], M[ja:])):   # each side alone
+                S = (W @ part[:, :3, :].reshape(len(part), 12)).reshape(-1, 3, 4)
+                out.append(S[..., 0] * p[:, 0:1] + S[..., 1] * p[:, 1:2] + S[..., 2] * p[:, 2:3] + S[..., 3])
         return np.concatenate(out)
 
     def transform_feedback(self, skin: np.ndarray, w: float) -> np.ndarray:

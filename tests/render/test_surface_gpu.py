@@ -96,3 +96,18 @@ def test_vertex_bound_holds_every_shaded_vertex(renderer, demo, u):
     tol = 1e-5 * mm.size   # float32 on the GPU
     assert np.all(gpu >= lo - tol) and np.all(gpu <= hi + tol)
     assert renderer.character(h).bounds(np.repeat(skin[None], 5, axis=0)) is None   # too many instances
+
+
+def test_vertex_bound_is_each_side_skinned_alone(renderer, demo):
+    """``bounds`` (sparse products, positions only) is the numpy reference
+    ``skin_meta_mesh`` at w = 0 and w = 1, to rounding."""
+    from morphplayer.core.meta_mesh import skin_meta_mesh
+    s, mm = demo
+    start, end = s.window
+    f = s.evaluate(0.5 * (start + end))
+    a, b = f.characters[0].skin, f.characters[1].skin
+    h = renderer.add_meta_mesh(mm)
+    got = renderer.character(h).bounds(np.concatenate([a, b]))
+    ref = np.concatenate([skin_meta_mesh(mm, a, b, 0.0)[0], skin_meta_mesh(mm, a, b, 1.0)[0]])
+    assert got.shape == ref.shape
+    assert np.abs(got - ref).max() < 1e-12 * mm.size
