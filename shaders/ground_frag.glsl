@@ -1,6 +1,7 @@
 // Sky gradient above the horizon; below it the ground plane y = u_center.y:
-// an anti-aliased grid (minor and major lines), blob shadows from the shadow
-// texture, fading into the horizon colour with distance.  Ground pixels
+// an anti-aliased grid (minor and major lines) fading into the horizon
+// colour with distance.  The blob shadows are a second, small pass over
+// this one (ground_shadow_*.glsl).  Ground pixels
 // write their true depth, so figures are hidden where they dip below it.
 // Alpha 0 marks sky and ground (already antialiased: the grid through
 // fwidth) so FXAA skips them; figures write alpha 1.
@@ -8,8 +9,6 @@ uniform vec2 u_depth;             // -A and B / far of the projection (see below
 uniform vec3 u_eye;
 uniform vec3 u_center;            // ground point under the camera target
 uniform float u_spacing;          // minor grid spacing, world units
-uniform sampler2D u_shadow;       // R8: shadow amount 0..1, top-down
-uniform vec4 u_shadow_rect;       // x0, z0, 1/width, 1/depth of the shadow texture
 uniform vec3 u_color;             // sRGB
 uniform vec3 u_line_color;
 uniform vec3 u_horizon;
@@ -19,9 +18,11 @@ uniform bool u_show_ground;
 noperspective in vec4 v_far;
 out vec4 f_color;
 
-float grid(vec2 p) {
-    vec2 w = fwidth(p);
-    vec2 g = abs(fract(p - 0.5) - 0.5) / max(w, 1e-6);
+// w: fwidth(p), taken once for both grids (derivatives are not shared by
+// the compiler, and llvmpipe pays for each).
+// inv_w: 1 / max(w, 1e-6) (a product per pixel instead of a division).
+float grid(vec2 p, vec2 w, vec2 inv_w) {
+    vec2 g = abs(fract(p - 0.5) - 0.5) * inv_w;
     // Lines thinner than a pixel fade out instead of shimmering.
     return (1.0 - min(min(g.x, g.y), 1.0)) * clamp(1.5 - 1.5 * max(w.x, w.y), 0.0, 1.0);
 }
@@ -38,10 +39,10 @@ void main() {
     }
     vec3 hit = u_eye + t * ray;
     vec2 p = hit.xz / u_spacing;
-    float line = max(0.45 * grid(p), 0.9 * grid(p / 5.0));
+    vec2 w = fwidth(p);
+    vec2 inv_w = 1.0 / max(w, 1e-6);
+    float line = max(0.45 * grid(p, w, inv_w), 0.9 * grid(0.2 * p, 0.2 * w, 5.0 * inv_w));
     vec3 c = mix(u_color, u_line_color, line);
-    vec2 st = (hit.xz - u_shadow_rect.xy) * u_shadow_rect.zw;
-    c *= 1.0 - 0.6 * texture(u_shadow, st).r;
     float d = length(hit.xz - u_center.xz);
     c = mix(c, u_horizon, smoothstep(u_fog.x, u_fog.y, d));
     f_color = vec4(c, 0.0);

@@ -6,7 +6,9 @@ full-screen pass per frame (about 1 ms at 640x360 with 4x MSAA).
 
 Shadows are blobs rather than a shadow map: one soft disc per joint and per
 bone midpoint, splatted top-down with MAX blending into a small R8 texture
-around the figures, which the ground shader samples.  It is cheap (a few
+around the figures, which a second pass lays over the drawn ground: a quad
+on the ground plane covering only the blobs' footprint (sampling it in the
+full-screen pass cost every pixel of the view the lookup).  It is cheap (a few
 hundred quads into 256x256 even for 100 characters), needs no second pass of
 the skinned meshes, and puts contact shadows exactly under the feet, which
 is what shows that a foot is planted.
@@ -57,6 +59,24 @@ def blobs_for(points: np.ndarray, parents: np.ndarray | None, ground: float, sca
     return b[strength > 1e-3].astype("f4")
 
 
+def shadow_footprint(blobs: np.ndarray, rect: tuple):
+    """World ``(x0, z0, x1, z1)`` holding every blob ``(B, 4)`` disc (x, z,
+    radius, strength) that the shadow texture over ``rect`` (x0, z0,
+    1/width, 1/depth) keeps, one texel wider on each side (bilinear
+    lookups reach half a texel out); None where nothing is left."""
+    b = np.asarray(blobs, np.float64).reshape(-1, 4)
+    if len(b) == 0:
+        return None
+    tw, td = 1.0 / rect[2] / SHADOW_RES, 1.0 / rect[3] / SHADOW_RES
+    x0 = max(float((b[:, 0] - b[:, 2]).min()) - tw, rect[0])
+    z0 = max(float((b[:, 1] - b[:, 2]).min()) - td, rect[1])
+    x1 = min(float((b[:, 0] + b[:, 2]).max()) + tw, rect[0] + 1.0 / rect[2])
+    z1 = min(float((b[:, 1] + b[:, 2]).max()) + td, rect[1] + 1.0 / rect[3])
+    if x1 <= x0 or z1 <= z0:
+        return None
+    return (x0, z0, x1, z1)
+
+
 class Ground:
     """The grid, its shadow texture and the programs for both."""
 
@@ -71,6 +91,9 @@ class Ground:
         self.shadow_tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
         self.shadow_tex.repeat_x = self.shadow_tex.repeat_y = False
         self.shadow_fbo = ctx.framebuffer([self.shadow_tex])
+        self.overlay_prog = shaders.program(ctx, "ground_shadow_vert", "ground_shadow_frag")
+        self._overlay_vao = ctx.vertex_array(self.overlay_prog, [])
+        self.footprint = None   # (x0, z0, x1, z1) of the last blobs, None: no shadow to lay
         self._blob_cap = 0
         self._blobs = None
         self._shadow_vao = None
@@ -93,7 +116,8 @@ class Ground:
         ctx = self.ctx
         self.shadow_fbo.use()
         self.shadow_fbo.clear(0.0, 0.0, 0.0, 0.0)
-        if len(blobs):
+        self.footprint = shadow_footprint(blobs, rect)
+        if self.footprint is not None:
             self._ensure_blobs(len(blobs))
             self._blobs.write(np.ascontiguousarray(blobs, "f4").tobytes())
             self.shadow_prog["u_rect"].value = rect
@@ -122,12 +146,34 @@ class Ground:
             if k in p:
                 p[k].value = v
         self.shadow_tex.use(0)
-        self.ctx.depth_func = "1"          # always: this pass lays down the depth
+        ctx = self.ctx
+        ctx.depth_func = "1"          # always: this pass lays down the depth
         self.vao.render(moderngl.TRIANGLES, vertices=3)
-        self.ctx.depth_func = "<"
+        ctx.depth_func = "<"
+        if show_ground and self.footprint is not None:
+            self._draw_shadow(view_proj, center, rect, colors["horizon"], vals["u_fog"])
+
+    def _draw_shadow(self, view_proj, center, rect, horizon, fog) -> None:
+        """The shadow over the footprint's quad, blended into the ground
+        (see shaders/ground_shadow_frag.glsl); depth and alpha untouched."""
+        ctx, p = self.ctx, self.overlay_prog
+        p["u_view_proj"].write(np.ascontiguousarray(np.asarray(view_proj).T, "f4").tobytes())
+        vals = {"u_quad": self.footprint, "u_height": float(center[1]), "u_shadow_rect": rect,
+                "u_center": tuple(float(c) for c in center), "u_horizon": horizon, "u_fog": fog, "u_shadow": 0}
+        for k, v in vals.items():
+            if k in p:
+                p[k].value = v
+        ctx.disable(moderngl.DEPTH_TEST)
+        ctx.enable(moderngl.BLEND)
+        ctx.blend_equation = moderngl.FUNC_ADD
+        ctx.blend_func = moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ZERO, moderngl.ONE
+        self._overlay_vao.render(moderngl.TRIANGLE_STRIP, vertices=4)
+        ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+        ctx.disable(moderngl.BLEND)
+        ctx.enable(moderngl.DEPTH_TEST)
 
     def release(self) -> None:
-        for o in (self.vao, self._shadow_vao, self._blobs, self._quad, self.shadow_fbo,
+        for o in (self.vao, self._overlay_vao, self.overlay_prog, self._shadow_vao, self._blobs, self._quad, self.shadow_fbo,
                   self.shadow_tex, self.prog, self.shadow_prog):
             if o is not None:
                 o.release()
