@@ -102,3 +102,46 @@ def test_user_texture_is_drawn_by_image(imgui_frame, gl_ctx):
     assert 35 <= xs.max() - xs.min() + 1 <= 41 and 25 <= ys.max() - ys.min() + 1 <= 31
     r.unregister_texture(t)
     t.release()
+
+
+@pytest.mark.parametrize("uv", [((0, 1), (1, 0)), ((0, 0), (1, 1)), ((1, 0), (0, 1))])
+def test_opaque_image_copy_equals_the_general_shader(imgui_frame, gl_ctx, uv):
+    """An opaque image drawn 1:1 on whole pixels takes the texel-copy shader
+    and gives exactly the general shader's pixels (flipped axes included);
+    a tinted or scaled one takes the general shader."""
+    run, r = imgui_frame
+    rng = np.random.default_rng(3)
+    img = rng.integers(0, 256, (50, 70, 4), dtype=np.uint8)
+    tex = gl_ctx.texture((70, 50), 4, img.tobytes())
+    ref = r.register_texture(tex, opaque=True)
+    size, tint = [imgui.ImVec2(70, 50)], [imgui.ImVec4(1, 1, 1, 1)]
+
+    def build():
+        imgui.set_next_window_pos(imgui.ImVec2(0, 0))
+        imgui.set_next_window_size(imgui.ImVec2(200, 120))
+        imgui.begin("w", None, imgui.WindowFlags_.no_decoration)
+        imgui.set_cursor_pos(imgui.ImVec2(13, 21))
+        imgui.image_with_bg(ref, size[0], imgui.ImVec2(*uv[0]), imgui.ImVec2(*uv[1]), imgui.ImVec4(0, 0, 0, 0), tint[0])
+        imgui.end()
+    try:
+        fast = run(build).copy()
+        assert r.copies == 1
+        r.fast_copy = False
+        slow = run(build).copy()
+        assert r.copies == 0
+        assert np.array_equal(fast, slow)
+        # the texture itself, where it belongs (first row of the image = top of the quad)
+        top = uv[0][1]
+        want = img[:, :, :3][::-1] if top == 1 else img[:, :, :3]
+        want = want[:, ::-1] if uv[0][0] == 1 else want
+        assert np.array_equal(fast[21:71, 13:83], want)
+        r.fast_copy = True
+        tint[0] = imgui.ImVec4(1, 0.5, 1, 1)
+        run(build)
+        assert r.copies == 0
+        tint[0], size[0] = imgui.ImVec4(1, 1, 1, 1), imgui.ImVec2(71.5, 50)
+        run(build)
+        assert r.copies == 0
+    finally:
+        r.unregister_texture(tex)
+        tex.release()
