@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_ui.py [--size 1280x720] [--frames 200] [--root CHECKOUT]
                                             [--startup [ROUNDS] [--before CHECKOUT]]
+                                            [--compare CHECKOUT [--rounds N]] [--json]
 
 Draws the whole UI (panels, heat map, the 3D view) offscreen through EGL,
 playing the demo morph, and reports the frame time with the GL work
@@ -11,6 +12,13 @@ Python) and the session's evaluate (part of the rest; summed per frame), as
 wall time and as the CPU time of all the process's threads (llvmpipe's
 included: on a shared machine the steadier figure).  ``--root``: time
 another checkout's package (e.g. the code before a change) with this script.
+
+``--compare CHECKOUT``: this checkout and another (e.g. ``git archive`` of
+the code before a change) alternated in fresh processes, ``--rounds`` times
+each (ABAB..., so both see the same load), with the load average at each
+run: per-round medians of wall and CPU time, by stage, and their medians.
+``--json``: a last line ``{"frame_ms", "frame_cpu_ms", "wall": {stage: ms},
+"cpu": {stage: ms}}``.
 
 ``--startup``: start-up of ``morphplayer view`` on the demo scene, headless
 (the offscreen UI path of ``view --headless``), in fresh processes, with the
@@ -91,6 +99,45 @@ def startup(rounds: int, before=None) -> int:
     return 0
 
 
+def compare(other: Path, rounds: int, frames: int, size: str) -> int:
+    """This checkout against ``other``, alternated (see the module docstring)."""
+    import json
+    import os
+    import subprocess
+    rows = {"before": [], "after": []}
+    for _ in range(rounds):
+        for mode in rows:
+            cmd = [sys.executable, __file__, "--json", "--frames", str(frames), "--size", size]
+            if mode == "before":
+                cmd += ["--root", str(other)]
+            load = os.getloadavg()[0]
+            r = subprocess.run(cmd, capture_output=True, text=True)
+            if r.returncode != 0:
+                print(r.stderr[-1500:])
+                return 1
+            row = json.loads(r.stdout.strip().splitlines()[-1])
+            row["load"] = load
+            rows[mode].append(row)
+    stages = ("3D view", "FXAA", "imgui draw", "UI build+rest")
+    print(f"{size}, {frames} frames a run, {rounds} runs each alternated; before = {other}")
+    print(f"{'':<8}{'load':>6}{'frame wall':>12}{'frame CPU':>11}" + "".join(f"{k:>15}" for k in stages)
+          + "   (stages: wall / CPU ms)")
+    for mode, rs in rows.items():
+        for r in rs + [None]:
+            if r is None:   # the medians over the runs
+                r = {"load": np.median([x["load"] for x in rs]),
+                     "frame_ms": np.median([x["frame_ms"] for x in rs]),
+                     "frame_cpu_ms": np.median([x["frame_cpu_ms"] for x in rs]),
+                     "wall": {k: np.median([x["wall"][k] for x in rs]) for k in stages},
+                     "cpu": {k: np.median([x["cpu"][k] for x in rs]) for k in stages}}
+                label = f"{mode} med"
+            else:
+                label = mode
+            print(f"{label:<8}{r['load']:>6.2f}{r['frame_ms']:>10.1f}ms{r['frame_cpu_ms']:>9.1f}ms"
+                  + "".join(f"{r['wall'][k]:>8.1f}/{r['cpu'][k]:<6.1f}" for k in stages))
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--size", default="1280x720")
@@ -98,11 +145,16 @@ def main(argv=None) -> int:
     ap.add_argument("--startup", type=int, nargs="?", const=5, default=None, metavar="ROUNDS")
     ap.add_argument("--root", type=Path, default=None, metavar="CHECKOUT",
                     help="time the package of another checkout (e.g. the code before a change)")
+    ap.add_argument("--compare", type=Path, default=None, metavar="CHECKOUT")
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--json", action="store_true")
     ap.add_argument("--before", type=Path, default=None, metavar="CHECKOUT",
                     help="with --startup: also time this checkout (e.g. the code before a change)")
     a = ap.parse_args(argv)
     if a.startup:
         return startup(a.startup, a.before)
+    if a.compare is not None:
+        return compare(a.compare.resolve(), a.rounds, a.frames, a.size)
     if a.root is not None:  # time another checkout's code with this script
         sys.path.insert(0, str(a.root.resolve()))
         for k in [k for k in sys.modules if k == "morphplayer" or k.startswith("morphplayer.")]:
@@ -167,6 +219,11 @@ def main(argv=None) -> int:
         ev = 1e3 * np.sum(acc["evaluate"][i]) / a.frames
         print(f"  {what:<10}" + "".join(f"{med(acc[k][i]):>14.2f}" for k in parts)
               + f"{(rest, rest_cpu)[i]:>14.2f}{ev:>14.3f}")
+    if a.json:
+        import json
+        print(json.dumps({"frame_ms": med(total), "frame_cpu_ms": med(total_cpu),
+                          "wall": dict({k: med(acc[k][0]) for k in parts}, **{"UI build+rest": rest}),
+                          "cpu": dict({k: med(acc[k][1]) for k in parts}, **{"UI build+rest": rest_cpu})}))
     ui.close()
     return 0
 
