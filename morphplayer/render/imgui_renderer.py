@@ -38,12 +38,6 @@ class ImguiRenderer:
         self.ctx = ctx
         self.prog = shaders.program(ctx, "imgui_vert", "imgui_frag")
         self.prog["u_tex"].value = 0
-        # Opaque user images drawn 1:1 on whole pixels, untinted: a texel copy
-        # (see _copy_mapping).
-        self.copy_prog = shaders.program(ctx, "imgui_vert", "imgui_copy_frag")
-        self.copy_prog["u_tex"].value = 0
-        self.fast_copy = True
-        self.copies = 0     # of the last render(): image draws that took the copy path
         self._vbo = ctx.buffer(reserve=1 << 16, dynamic=True)
         self._ibo = ctx.buffer(reserve=1 << 16, dynamic=True)
         self._vao = self._make_vao()
@@ -65,8 +59,6 @@ class ImguiRenderer:
     def _make_vao(self):
         # 32-bit indices: all draw lists share one vertex buffer per frame, each
         # list's indices offset by where its vertices start.
-        self._copy_vao = self.ctx.vertex_array(
-            self.copy_prog, [(self._vbo, "2f 8x 4x", "in_pos")], index_buffer=self._ibo, index_element_size=4)
         return self.ctx.vertex_array(
             self.prog, [(self._vbo, "2f 2f 4f1", "in_pos", "in_uv", "in_col")],
             index_buffer=self._ibo, index_element_size=4)
@@ -145,8 +137,6 @@ class ImguiRenderer:
             [0.0, 0.0, -1.0, 0.0],
             [(r + l) / (l - r), (t + b) / (b - t), 0.0, 1.0]], "f4")
         self.prog["u_proj"].write(proj.tobytes())
-        self.copy_prog["u_proj"].write(proj.tobytes())
-        self.copies = 0
 
         framebuffer.use()
         ctx.viewport = (0, 0, fb_w, fb_h)
@@ -171,13 +161,10 @@ class ImguiRenderer:
             nv_total += nv
             ni_total += ni
         blend_off = False
-        vbytes = b"".join(vparts)
-        idx_all = np.concatenate(iparts) if lists else None
-        verts = _LazyVertices(vbytes)
         try:
             if lists:
-                self._upload(self._vbo, vbytes)
-                self._upload(self._ibo, idx_all.tobytes())
+                self._upload(self._vbo, b"".join(vparts))
+                self._upload(self._ibo, np.concatenate(iparts).tobytes())
             for dl, first in zip(lists, starts):
                 for cmd in dl.cmd_buffer:
                     if cmd.elem_count == 0:
@@ -200,57 +187,11 @@ class ImguiRenderer:
                         (ctx.disable if opaque else ctx.enable)(moderngl.BLEND)
                         blend_off = opaque
                     ctx.scissor = (int(cx0), int(fb_h - cy1), int(cx1 - cx0), int(cy1 - cy0))
-                    vao = self._vao
-                    if opaque and self.fast_copy:
-                        m = self._copy_mapping(verts, idx_all, first + cmd.idx_offset, cmd.elem_count,
-                                               tex.size, (ox, oy, sx, sy, fb_h))
-                        if m is not None:
-                            self.copy_prog["u_origin"].value, self.copy_prog["u_dir"].value = m
-                            vao = self._copy_vao
-                            self.copies += 1
-                    vao.render(moderngl.TRIANGLES, vertices=cmd.elem_count, first=first + cmd.idx_offset)
+                    self._vao.render(moderngl.TRIANGLES, vertices=cmd.elem_count, first=first + cmd.idx_offset)
                     self.draw_calls += 1
         finally:
             ctx.scissor = None
             ctx.disable(moderngl.BLEND)
-
-    @staticmethod
-    def _copy_mapping(verts, idx, first: int, count: int, tex_size, view):
-        """``(u_origin, u_dir)`` of imgui_copy_frag.glsl where the ``count``
-        indices from ``first`` draw the whole texture (``tex_size``) 1:1 on
-        whole pixels, untinted, as one axis-aligned quad (``imgui.image``);
-        None otherwise (the general shader draws it).  ``view``: (display x, y,
-        framebuffer scale x, y, framebuffer height)."""
-        if count != 6:
-            return None
-        v = verts.get(idx[first:first + count])
-        if v is None or np.any(v["col"] != 0xFFFFFFFF):
-            return None
-        ox, oy, sx, sy, fb_h = view
-        px = (v["pos"][:, 0] - ox) * sx
-        py = (v["pos"][:, 1] - oy) * sy
-        x0, x1, y0, y1 = px.min(), px.max(), py.min(), py.max()
-        W, H = tex_size
-        if (abs(x1 - x0 - W) > 1e-3 or abs(y1 - y0 - H) > 1e-3 or abs(x0 - round(x0)) > 1e-3
-                or abs(y0 - round(y0)) > 1e-3):
-            return None
-        # every vertex on a corner of the rectangle, with that corner's UV
-        at_x0, at_y0 = np.abs(px - x0) < 1e-3, np.abs(py - y0) < 1e-3
-        if not np.all(at_x0 | (np.abs(px - x1) < 1e-3)) or not np.all(at_y0 | (np.abs(py - y1) < 1e-3)):
-            return None
-        u, t = v["uv"][:, 0], v["uv"][:, 1]
-        u_left, u_right = np.unique(u[at_x0]), np.unique(u[~at_x0])
-        v_top, v_bottom = np.unique(t[at_y0]), np.unique(t[~at_y0])
-        if not all(len(a) == 1 for a in (u_left, u_right, v_top, v_bottom)):
-            return None
-        gx0, gy0 = int(round(x0)), int(round(fb_h - y1))     # GL pixel of the bottom-left corner
-        ends = {(0.0, 1.0): 1, (1.0, 0.0): -1}
-        dx = ends.get((float(u_left[0]), float(u_right[0])))
-        dy = ends.get((float(v_bottom[0]), float(v_top[0])))
-        if dx is None or dy is None:
-            return None
-        origin = (gx0 if dx > 0 else gx0 + W - 1, gy0 if dy > 0 else gy0 + H - 1)
-        return origin, (dx, dy)
 
     def _lookup(self, tex_id: int):
         return self._textures.get(tex_id) or self._user.get(tex_id)
@@ -274,23 +215,5 @@ class ImguiRenderer:
             t.release()
         self._textures.clear()
         self._user.clear()
-        for o in (self._vao, self._copy_vao, self._vbo, self._ibo, self.prog, self.copy_prog):
+        for o in (self._vao, self._vbo, self._ibo, self.prog):
             o.release()
-
-
-_VERTEX = np.dtype([("pos", "<f4", 2), ("uv", "<f4", 2), ("col", "<u4")])   # ImDrawVert
-
-
-class _LazyVertices:
-    """The frame's vertices as ``_VERTEX`` records, decoded only if asked."""
-
-    def __init__(self, data: bytes):
-        self.data, self._all = data, None
-
-    def get(self, indices: np.ndarray):
-        """Records of the frame-wide ``indices``; None if imgui's vertex layout is not ImDrawVert's."""
-        if imgui.VERTEX_SIZE != _VERTEX.itemsize:
-            return None
-        if self._all is None:
-            self._all = np.frombuffer(self.data, _VERTEX)
-        return self._all[indices]
