@@ -60,12 +60,12 @@ class ContactTrack:
         else:  # B from the switch on, A's offset decaying; w is the shape weight (as export.bake)
             lr, root, lp = inert.pose(t)[:3]
             w = inert.weight(t)
-            lim = session.joint_limits
-            if lim is not None:  # planted over the limited window, as export.bake then transition
-                from ..core.morph_limits import limit_poses
-                held, rep = limit_poses(lim, session.meta.skeleton, lr)
-                lr = held if rep.hits else lr
             sa = np.where(t <= plan.start + 1e-12, sa, np.nan)   # A is not sampled after the switch
+        lim = session.joint_limits
+        if lim is not None:  # planted over the limited window, as export.bake then transition
+            from ..core.morph_limits import limit_poses
+            held, rep = limit_poses(lim, session.meta.skeleton, lr)
+            lr = held if rep.hits else lr
         m = Motion(session.meta.skeleton, fps, lr, root, lp)
         sb = np.where(w > 0.0, sb, np.nan)
         res = plant_morph(m, session.meta, session.a.motion, session.b.motion, sa, sb, w,

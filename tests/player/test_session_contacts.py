@@ -110,3 +110,38 @@ def test_the_player_plants_the_inertialization_as_transition_writes_it(inertial)
         off = s.evaluate(t)
         s.set_contacts(True)
         assert np.array_equal(s.evaluate(t).world, off.world), t
+
+
+def test_the_player_plants_the_limited_crossfade_as_transition_writes_it():
+    """With joint limits that hold the crossfade's window (tight limits set by
+    hand on a few meta joints), ``transition`` plants the limited bake; the
+    player's contact track is baked over the same limited window, so it draws
+    the same frames (before, its track planted the unlimited window)."""
+    from morphplayer.core.joint_limits_derive import limited_joints, limits_from_spec
+    ma, _, pa = load_placed(asset_path("dog.bvh"))
+    mb, _, pb = load_placed(asset_path("human.bvh"))
+    s = Session(Character(ma, None, None, "a", pa), Character(mb, None, None, "b", pb),
+                read_mapfile(asset_path("dog_to_human.map.json")), TransitionSettings())
+    sk = s.meta.skeleton
+    names = [sk.names[j] for j in limited_joints(sk)[:6]]
+    s._limits, s._limits_key = limits_from_spec(sk, {n: {"swing": 3.0, "soft": 1.0} for n in names}), s.rig
+    assert s._window_needs_limits()
+    bk = bake(s)
+    assert bk.held   # the limits held the window
+    rep = bk.report
+    nan = lambda xs: np.array([np.nan if x is None else x for x in xs])  # noqa: E731
+    planted = plant_morph(bk.motion, s.meta, s.a.motion, s.b.motion, nan(rep["a_time"]), nan(rep["b_time"]),
+                          np.array(rep["weights"]), window=(rep["window"]["start"], rep["window"]["end"])).motion
+    _, wp = fk(planted.skeleton, planted.local_rot, planted.root_pos, planted.local_pos)
+    size = planted.skeleton.size()
+    ks = list(range(rep["window"]["start"] + 1, rep["window"]["end"], 3))
+    # the soft limit's nearest-point solve is iterative: its round-off (~1e-9 of
+    # the size, measured 1.5e-9) sits above the plain blend's; planting the
+    # unlimited window instead is off by a visible amount
+    tol = 1e-7 * size
+    for k in ks:
+        f = s.evaluate(k / bk.motion.fps)
+        assert np.abs(f.world[:, :3, 3] - wp[k]).max() < tol, k
+    few = ks[:4]   # a crowd (more than MorphRig.SMALL) is drawn unlimited, by design
+    batch = s.evaluate_batch(np.array(few) / bk.motion.fps)
+    assert np.abs(batch._out.world[:, :, :3, 3] - wp[few]).max() < tol
