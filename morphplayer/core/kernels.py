@@ -33,7 +33,7 @@ import threading
 
 import numpy as np
 
-__all__ = ["morph_frames", "pack_tables", "kernel", "warm_up", "wait", "status", "enabled", "numpy_only"]
+__all__ = ["morph_frames", "pack_tables", "kernel", "warm_up", "wait", "status", "enabled", "numpy_only", "start_compile", "wait_for"]
 
 
 def morph_frames(tw, F, I, world, length, sk, sigma):
@@ -282,33 +282,41 @@ def _compile():
     _state.update(fn=fn, cached=cached, status="ready")
 
 
+def start_compile(state: dict, lock, target, name: str, block: bool = False) -> None:
+    """Run ``target`` (a compile that settles ``state["status"]``) once, in a
+    background thread, when ``state`` is idle and kernels are on (``block``:
+    wait for it) -- the one loader of :func:`warm_up` and
+    :func:`.plant_kernels.warm_up`.  ``state``: ``{"status", "thread", ...}``."""
+    if state["status"] == "idle" and enabled():
+        with lock:
+            if state["status"] == "idle":
+                state["status"] = "compiling"
+                # not a daemon: a process that ends while LLVM is still at work waits
+                # for it (a daemon thread inside LLVM at interpreter exit can crash it)
+                th = threading.Thread(target=target, name=name, daemon=False)
+                state["thread"] = th
+                th.start()
+    if block:
+        wait_for(state)
+
+
+def wait_for(state: dict, timeout: float | None = None) -> bool:
+    """Wait for the compile :func:`start_compile` began; True when it is ready."""
+    th = state["thread"]
+    if th is not None:
+        th.join(timeout)
+    return state["status"] == "ready"
+
+
 def warm_up(block: bool = False) -> None:
     """Compile (or load) the kernel in a background thread, once; ``block``:
     wait for it.  Does nothing when kernels are off (:func:`enabled`)."""
-    if _state["status"] != "idle":  # started (or settled) already: the per-frame call is this test
-        if block:
-            wait()
-        return
-    if not enabled():
-        return
-    with _lock:
-        if _state["status"] == "idle":
-            _state["status"] = "compiling"
-            # not a daemon: a process that ends while LLVM is still at work waits
-            # for it (a daemon thread inside LLVM at interpreter exit can crash it)
-            th = threading.Thread(target=_compile, name="morphplayer-kernels", daemon=False)
-            _state["thread"] = th
-            th.start()
-    if block:
-        wait()
+    start_compile(_state, _lock, _compile, "morphplayer-kernels", block)
 
 
 def wait(timeout: float | None = None) -> bool:
     """Wait for a compile started by :func:`warm_up`; True when the kernel is ready."""
-    th = _state["thread"]
-    if th is not None:
-        th.join(timeout)
-    return _state["status"] == "ready"
+    return wait_for(_state, timeout)
 
 
 def kernel():

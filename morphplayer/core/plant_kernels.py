@@ -246,25 +246,14 @@ def warm_up(block: bool = False) -> None:
     """Compile (or load) :func:`chain_fk` once, in a background thread
     (``block``: wait for it).  Nothing when kernels are off
     (:func:`.kernels.enabled`)."""
-    from .kernels import enabled
-    if _state["status"] == "idle" and enabled():
-        with _lock:
-            if _state["status"] == "idle":
-                _state["status"] = "compiling"
-                # not a daemon: interpreter exit inside LLVM can crash (as in .kernels)
-                th = threading.Thread(target=_compile, name="morphplayer-plant-kernel", daemon=False)
-                _state["thread"] = th
-                th.start()
-    if block:
-        wait()
+    from .kernels import start_compile
+    start_compile(_state, _lock, _compile, "morphplayer-plant-kernel", block)
 
 
 def wait(timeout: float | None = None) -> bool:
     """Wait for a compile started by :func:`warm_up`; True when ready."""
-    th = _state["thread"]
-    if th is not None:
-        th.join(timeout)
-    return _state["status"] == "ready"
+    from .kernels import wait_for
+    return wait_for(_state, timeout)
 
 
 def kernel():
