@@ -46,6 +46,19 @@ def _rgba(color) -> tuple:
     return tuple(float(x) for x in (c[:4] if c.size >= 4 else np.r_[c[:3], 1.0]))
 
 
+def texture_uploader(ctx, store: dict):
+    """``upload(img) -> texture or None``: :func:`gl_texture` once per image
+    (an image shared by several material runs is uploaded once), kept in
+    ``store`` (``{id(img): texture}``, for releasing)."""
+    def upload(img):
+        if img is None:
+            return None
+        if id(img) not in store:
+            store[id(img)] = gl_texture(ctx, img)
+        return store[id(img)]
+    return upload
+
+
 def gl_texture(ctx, image) -> moderngl.Texture:
     """An sRGB base-colour image ``(H, W[, 3|4])`` uint8 as a mipmapped RGBA8 texture."""
     img = np.ascontiguousarray(np.asarray(image, np.uint8))
@@ -127,13 +140,7 @@ class SkinnedMeshGPU:
         # with its colour, texture and culling; an image shared by several
         # runs is uploaded once.
         gl_textures = {}
-
-        def upload_texture(img):
-            if img is None:
-                return None
-            if id(img) not in gl_textures:
-                gl_textures[id(img)] = gl_texture(ctx, img)
-            return gl_textures[id(img)]
+        upload_texture = texture_uploader(ctx, gl_textures)
         self.parts = [(3 * part.first, 3 * part.count, _rgba(part.base_color), upload_texture(part.texture),
                        bool(part.double_sided)) for part in mesh.material_parts()]
         self._textures = list(gl_textures.values())

@@ -16,7 +16,7 @@ import moderngl
 
 from . import skinning_data as sd
 from .ground import blobs_for
-from .skinned_mesh import gl_texture
+from .skinned_mesh import texture_uploader
 
 __all__ = ["SurfaceMeshGPU", "split_skin"]
 
@@ -65,14 +65,8 @@ class SurfaceMeshGPU:
         self.vaos = {}
         self.feedback_vao = None
         textures = {}
-
-        def upload_texture(img):
-            if img is None:
-                return None
-            if id(img) not in textures:
-                # same upload as a character's own texture (mipmapped, sRGB data)
-                textures[id(img)] = gl_texture(ctx, img)
-            return textures[id(img)]
+        # same upload as a character's own texture (mipmapped, sRGB data)
+        upload_texture = texture_uploader(ctx, textures)
         self.parts = [(3 * first, 3 * count, tuple(float(x) for x in np.r_[np.ravel(color)[:3], 1.0][:4]),
                        upload_texture(tex), ds, side, flat)
                       for first, count, color, tex, ds, side, flat in mm.parts]
