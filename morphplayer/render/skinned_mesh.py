@@ -46,6 +46,18 @@ def _rgba(color) -> tuple:
     return tuple(float(x) for x in (c[:4] if c.size >= 4 else np.r_[c[:3], 1.0]))
 
 
+def feedback_positions(ctx, vao, V: int) -> np.ndarray:
+    """``(V, 3)`` float64: one transform-feedback pass of ``vao`` over ``V``
+    points, reading the vertex stage's ``vec3`` output (the tests' view of
+    what the shader computes)."""
+    out = ctx.buffer(reserve=V * 12)
+    try:
+        vao.transform(out, moderngl.POINTS, vertices=V)
+        return np.frombuffer(out.read(), np.float32).reshape(V, 3).astype(np.float64)
+    finally:
+        out.release()
+
+
 def texture_uploader(ctx, store: dict):
     """``upload(img) -> texture or None``: :func:`gl_texture` once per image
     (an image shared by several material runs is uploaded once), kept in
@@ -295,13 +307,7 @@ class SkinnedMeshGPU:
         if self.feedback_vao is None:
             self.feedback_vao = self._vertex_array(prog, None)
         self.bind_textures(prog)
-        V = self.mesh.num_vertices
-        out = self.ctx.buffer(reserve=V * 12)
-        try:
-            self.feedback_vao.transform(out, moderngl.POINTS, vertices=V)
-            return np.frombuffer(out.read(), np.float32).reshape(V, 3).astype(np.float64)
-        finally:
-            out.release()
+        return feedback_positions(self.ctx, self.feedback_vao, self.mesh.num_vertices)
 
     def release(self) -> None:
         for o in list(self.vaos.values()) + self._textures + [self.feedback_vao, self._vbo_p, self._vbo_n,

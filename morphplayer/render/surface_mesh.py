@@ -16,7 +16,7 @@ import moderngl
 
 from . import skinning_data as sd
 from .ground import blobs_for
-from .skinned_mesh import texture_uploader
+from .skinned_mesh import feedback_positions, texture_uploader
 
 __all__ = ["SurfaceMeshGPU", "split_skin"]
 
@@ -205,13 +205,7 @@ class SurfaceMeshGPU:
             self.feedback_vao = self._vertex_array(prog, None)
         self.joint_tex.use(0)
         prog["u_joints"].value = 0
-        V = self.mesh.num_vertices
-        out = self.ctx.buffer(reserve=V * 12)
-        try:
-            self.feedback_vao.transform(out, moderngl.POINTS, vertices=V)
-            return np.frombuffer(out.read(), np.float32).reshape(V, 3).astype(np.float64)
-        finally:
-            out.release()
+        return feedback_positions(self.ctx, self.feedback_vao, self.mesh.num_vertices)
 
     def release(self) -> None:
         for o in (list(self.vaos.values()) + self._textures + [b for b, _, _ in self._buffers]
