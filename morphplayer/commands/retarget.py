@@ -103,7 +103,7 @@ def _contact_only(args, src):
     """``--contact-joints`` as source joint indices (None: every effector);
     each must be a joint of MOTION and one of its effectors, else one line."""
     from ..core.contacts import effector_points, limb_chains
-    from ..errors import InputError, check_output_path, refuse_overwriting
+    from ..errors import InputError
     from ..io.load import split_spec
     if args.contact_joints is None:
         return None

@@ -41,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .quat import cross3, dot3, qbetween3, qconj, qleft_mat, qmul, qrot3, quat_to_mat3
+from .quat import qbetween3, qconj, qleft_mat, qmul, qrot3, quat_to_mat3
 
 __all__ = ["DEFAULT_MARGIN", "JointLimits", "LimitHit", "LimitReport", "bone_axes", "soft", "measure_parts", "ellipse_norm",
            "ARRAY_FIELDS"]
