@@ -21,14 +21,14 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 import warnings
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import numpy as np  # noqa: E402
+from common import best  # noqa: E402  (benchmarks/ is the script's own folder)
+
 
 from morphplayer.core.contacts import effector_points, foot_skate, limb_chains  # noqa: E402
 from morphplayer.core.correspondence import Mapping, bind_either_way, identity_mapping  # noqa: E402
@@ -57,15 +57,6 @@ def pairs():
         ("built-in dog -> corpus horse", asset_path("dog.bvh"), corpus / "quaternius_horse.glb", "suggest"),
     ]
 
-
-def best(fn, repeats):
-    fn()
-    ts = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t)
-    return min(ts)
 
 
 def measure(src_p, tgt_p, how, repeats):

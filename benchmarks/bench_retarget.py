@@ -55,11 +55,12 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+from common import best  # noqa: E402  (benchmarks/ is the script's own folder)
 
 import morphplayer.core.plant_kernels as pk  # noqa: E402
 import morphplayer.core.retarget as rt  # noqa: E402
@@ -70,15 +71,6 @@ from morphplayer.io.mapfile import read_mapfile  # noqa: E402
 
 DATA = Path(os.environ.get("MORPHPLAYER_TEST_DATA", ROOT.parent / "shared" / "data"))
 
-
-def best(fn, repeats):
-    fn()  # warm-up
-    ts = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t)
-    return min(ts)
 
 
 def three_js(job: dict, three_dir: Path) -> dict:

@@ -25,6 +25,17 @@ def timeit(fn, repeat: int = 15, warmup: int = 2) -> dict:
     return {"median_ms": float(np.median(ts)), "min_ms": float(ts.min()), "p90_ms": float(np.percentile(ts, 90))}
 
 
+def best(fn, repeats: int) -> float:
+    """The fastest of ``repeats`` wall times of ``fn()`` (seconds), after one warm-up call."""
+    fn()
+    ts = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return min(ts)
+
+
 def machine() -> str:
     cpu = platform.processor() or platform.machine()
     try:

@@ -9,6 +9,7 @@ layouts; everything else asks it.
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -57,3 +58,14 @@ def builtin_scenes() -> dict:
         return {}
     found = (p for p in folder.iterdir() if p.is_file() and p.name.endswith(SCENE_SUFFIX))
     return {p.name[:-len(SCENE_SUFFIX)]: p for p in sorted(found)}
+
+
+def user_cache_dir(kind: str) -> Path:
+    """The folder for cached ``kind`` files (``"surface"`` correspondences,
+    ``"fbx"`` conversions): ``$MORPHPLAYER_CACHE_DIR/KIND``, else
+    ``$XDG_CACHE_HOME/morphplayer/KIND``, else ``~/.cache/morphplayer/KIND``."""
+    env = os.environ.get("MORPHPLAYER_CACHE_DIR")
+    if env:
+        return Path(env) / kind
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "morphplayer" / kind

@@ -22,6 +22,16 @@ __all__ = ["SCENES", "scene_json", "DEFAULT_SCENE"]
 
 DEFAULT_SCENE = "dog-to-man"
 
+
+def _side_by_side(name: str, description: str, source, target, map_path: str) -> dict:
+    """A retarget scene: ``source`` ``(name, clip)`` plays its own clip, and
+    ``target`` ``(name, clip)`` beside it plays the source's clip through
+    ``map_path`` (the target's own clip gives its skeleton)."""
+    return {"version": 1, "name": name, "description": description,
+            "a": {"motion": source[1], "name": source[0]},
+            "b": {"motion": target[1], "name": target[0], "retarget": {"from": source[1], "map": map_path}},
+            "camera": {"follow": True}}
+
 SCENES = {
     "dog-to-man": {
         "version": 1, "name": "dog-to-man",
@@ -31,28 +41,16 @@ SCENES = {
         "map": "../dog_to_human.map.json",
         "transition": {"at": "auto", "length": 1.5, "curve": "smoothstep"},
         "camera": {"follow": True}},
-    "dog-on-man": {
-        "version": 1, "name": "dog-on-man",
-        "description": "the dog's walk retargeted onto the man, beside the dog (the paper's first result)",
-        "a": {"motion": "../dog.glb#Walk", "name": "dog"},
-        "b": {"motion": "../human.glb#Walk", "name": "man",
-              "retarget": {"from": "../dog.glb#Walk", "map": "../dog_to_human.map.json"}},
-        "camera": {"follow": True}},
-    "shark-on-man": {
-        "version": 1, "name": "shark-on-man",
-        "description": "the shark's swim on the man, beside the shark: his two legs follow its tail "
-                       "(the paper's second result)",
-        "a": {"motion": "../shark.glb#Swim", "name": "shark"},
-        "b": {"motion": "../human.glb#Walk", "name": "man",
-              "retarget": {"from": "../shark.glb#Swim", "map": "../shark_to_human.map.json"}},
-        "camera": {"follow": True}},
-    "man-on-shark": {
-        "version": 1, "name": "man-on-shark",
-        "description": "the man's walk on the shark, beside the man: its tail follows both his legs",
-        "a": {"motion": "../human.glb#Walk", "name": "man"},
-        "b": {"motion": "../shark.glb#Swim", "name": "shark",
-              "retarget": {"from": "../human.glb#Walk", "map": "../human_to_shark.map.json"}},
-        "camera": {"follow": True}},
+    "dog-on-man": _side_by_side(
+        "dog-on-man", "the dog's walk retargeted onto the man, beside the dog (the paper's first result)",
+        ("dog", "../dog.glb#Walk"), ("man", "../human.glb#Walk"), "../dog_to_human.map.json"),
+    "shark-on-man": _side_by_side(
+        "shark-on-man", "the shark's swim on the man, beside the shark: his two legs follow its tail "
+                        "(the paper's second result)",
+        ("shark", "../shark.glb#Swim"), ("man", "../human.glb#Walk"), "../shark_to_human.map.json"),
+    "man-on-shark": _side_by_side(
+        "man-on-shark", "the man's walk on the shark, beside the man: its tail follows both his legs",
+        ("man", "../human.glb#Walk"), ("shark", "../shark.glb#Swim"), "../human_to_shark.map.json"),
 }
 
 

@@ -92,8 +92,8 @@ class BodyLabels:
 def label_body(skel: Skeleton, motion=None) -> BodyLabels:
     """Labels for every joint of ``skel`` (module doc).  ``motion``: optional
     :class:`~.motion.Motion` of it (the facing vote uses its travel)."""
-    st = find_structure(skel, motion)
     parsed = parse_names(skel.names)  # once: decoration is stripped per skeleton
+    st = find_structure(skel, motion, parsed)
     J = skel.num_joints
     label = ["extra"] * J
     side = st.side.copy()

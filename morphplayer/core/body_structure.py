@@ -131,9 +131,10 @@ def _snap(v, exact=False):
 
 
 # ---------------------------------------------------------------- main
-def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
+def find_structure(skel: Skeleton, motion=None, parsed=None) -> BodyStructure:
     """The body's structure (module doc).  ``motion``: optional Motion of
-    ``skel`` (its net travel votes for the facing)."""
+    ``skel`` (its net travel votes for the facing); ``parsed``: its
+    :func:`~.naming.parse_names` when the caller has them already."""
     g = geometry(skel)
     notes = []
     n, d0 = mirror_plane(g)
@@ -147,7 +148,8 @@ def find_structure(skel: Skeleton, motion=None) -> BodyStructure:
     anc = skel.ancestors()
     pelvis = _pelvis(g, skel, anc, legs, arms, s0)
     mids = {j for j in range(skel.num_joints) if sub_side[j] not in (1, -1)}
-    paths = _midline_paths(g, anc, pelvis, arms, mids, loose, up, parse_names(skel.names))
+    paths = _midline_paths(g, anc, pelvis, arms, mids, loose, up,
+                          parse_names(skel.names) if parsed is None else parsed)
     spine_path, head_path, tails, cranial, legless = paths
     forward = _facing(g, skel, motion, n, up, height, legs, loose, pelvis, head_path, legless, notes)
     left = np.cross(up, forward)

@@ -14,7 +14,6 @@ skipped silently: the map is then computed each time.
 from __future__ import annotations
 
 import hashlib
-import os
 from pathlib import Path
 
 import numpy as np
@@ -28,11 +27,8 @@ VERSION = 2  # 2: the untangled meta-mesh positions and normals cached with the 
 
 def cache_dir() -> Path:
     """The folder holding cached correspondences (see module docstring)."""
-    env = os.environ.get("MORPHPLAYER_CACHE_DIR")
-    if env:
-        return Path(env) / "surface"
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "morphplayer" / "surface"
+    from ..resources import user_cache_dir
+    return user_cache_dir("surface")
 
 
 def cache_key(*arrays) -> str:

@@ -65,11 +65,9 @@ else:
 
 
 def cache_dir() -> Path:
-    env = os.environ.get("MORPHPLAYER_CACHE_DIR")
-    if env:
-        return Path(env) / "fbx"
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "morphplayer" / "fbx"
+    """The folder holding converted FBX files (:func:`~morphplayer.resources.user_cache_dir`)."""
+    from ..resources import user_cache_dir
+    return user_cache_dir("fbx")
 
 
 def blender():

@@ -46,6 +46,19 @@ def _rgba(color) -> tuple:
     return tuple(float(x) for x in (c[:4] if c.size >= 4 else np.r_[c[:3], 1.0]))
 
 
+def set_material(prog, color, texture) -> None:
+    """One material run's uniforms on ``prog``: ``u_base_color`` (RGBA),
+    ``u_has_texture`` and ``u_base_texture`` (texture unit 1), each where the
+    program has it."""
+    if "u_base_color" in prog:
+        prog["u_base_color"].value = color
+    if "u_has_texture" in prog:
+        prog["u_has_texture"].value = texture is not None
+    if texture is not None and "u_base_texture" in prog:
+        texture.use(1)
+        prog["u_base_texture"].value = 1
+
+
 def feedback_positions(ctx, vao, V: int) -> np.ndarray:
     """``(V, 3)`` float64: one transform-feedback pass of ``vao`` over ``V``
     points, reading the vertex stage's ``vec3`` output (the tests' view of
@@ -282,13 +295,7 @@ class SkinnedMeshGPU:
         """Draw every material run; ``prog`` (the bound skinned program) gets
         each run's ``u_base_color`` / ``u_has_texture`` / ``u_base_texture``."""
         for first, count, color, texture, double_sided in self.parts:
-            if "u_base_color" in prog:
-                prog["u_base_color"].value = color
-            if "u_has_texture" in prog:
-                prog["u_has_texture"].value = texture is not None
-            if texture is not None and "u_base_texture" in prog:
-                texture.use(1)
-                prog["u_base_texture"].value = 1
+            set_material(prog, color, texture)
             # glTF's default (doubleSided false) is back-face culling; it halves
             # the triangles llvmpipe rasterises, and a half-dissolved closed mesh
             # shows what is behind it rather than its own inside.

@@ -16,7 +16,7 @@ import moderngl
 
 from . import skinning_data as sd
 from .ground import blobs_for
-from .skinned_mesh import feedback_positions, texture_uploader
+from .skinned_mesh import feedback_positions, set_material, texture_uploader
 
 __all__ = ["SurfaceMeshGPU", "split_skin"]
 
@@ -150,12 +150,9 @@ class SurfaceMeshGPU:
                 continue
             setup(prog, side == 1)
             prog["u_joints"].value = 0
-            for k, v in (("u_flat", flat), ("u_base_color", color), ("u_has_texture", texture is not None)):
-                if k in prog:
-                    prog[k].value = v
-            if texture is not None and "u_base_texture" in prog:
-                texture.use(1)
-                prog["u_base_texture"].value = 1
+            if "u_flat" in prog:
+                prog["u_flat"].value = flat
+            set_material(prog, color, texture)
             if not double_sided:
                 self.ctx.enable(moderngl.CULL_FACE)
             self.vaos[dissolve].render(moderngl.TRIANGLES, vertices=count, first=first, instances=instances)
