@@ -55,6 +55,11 @@ __all__ = ["Alignment", "align"]
 # bone axis to define a plane: full weight at 30 degrees, none below 15.
 _TWIST_FULL = np.sin(np.radians(30.0))
 _TWIST_NONE = np.sin(np.radians(15.0))
+# Refits of a branching joint's chain-aware fit (the chain ends' distances
+# depend on the rotation); 3 settle it to well under 0.01 degree on real rigs.
+_CHAIN_ITERS = 3
+_LM_ITERS = 30  # Levenberg-Marquardt steps of that fit (3 unknowns; it settles in ~5-10)
+_GN_POLISH = 3  # then Gauss-Newton steps to round-off (see _chain_rotation)
 _ZERO = 1e-5  # bone length, relative to the figure's size, below which a bone has no direction
 
 
@@ -117,6 +122,89 @@ def _kabsch(u: np.ndarray, v: np.ndarray):
     d = np.sign(np.linalg.det(Vt.T @ U.T)) or 1.0
     R = (Vt.T * np.array([1.0, 1.0, d])) @ U.T  # = Vt.T @ diag(1, 1, d) @ U.T, exactly
     return mat3_to_quat(R), (S[1] / S[0] if S[0] > 0 else 0.0)
+
+
+def _chord_cost(R, V, C, U, wt):
+    """Sum over rows of ``|unit(R v + c) - u|^2`` (the chord of each composite
+    direction's angle), and the unit directions ``unit(R v + c)``."""
+    a = V @ R.T + C
+    n = a / np.maximum(np.linalg.norm(a, axis=1, keepdims=True), 1e-300)
+    return float(np.sum(wt[:, None] * (n - U) ** 2)), a, n
+
+
+def _rodrigues(w):
+    """Rotation matrix of rotation vector ``w (3,)``."""
+    t = _norm(w)
+    if t < 1e-15:
+        return np.eye(3)
+    k = w / t
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(t) * K + (1.0 - math.cos(t)) * (K @ K)
+
+
+def _lm_step(a, n, C, U, wt, lam):
+    """Levenberg-Marquardt step ``w`` (rotation vector, ``R <- exp(w) R``) for
+    :func:`_chain_rotation`'s cost at composite vectors ``a = R v + c`` (unit ``n``)."""
+    rv = a - C
+    # d unit(a) / d w = -(I - n n^T) / |a| [R v]_x
+    P = (np.eye(3)[None] - n[:, :, None] * n[:, None, :]) / np.linalg.norm(a, axis=1)[:, None, None]
+    X = np.zeros((len(a), 3, 3))
+    X[:, 0, 1], X[:, 0, 2], X[:, 1, 2] = -rv[:, 2], rv[:, 1], -rv[:, 0]
+    X[:, 1, 0], X[:, 2, 0], X[:, 2, 1] = rv[:, 2], -rv[:, 1], rv[:, 0]
+    sw = np.sqrt(wt)[:, None, None]
+    Jm = -(sw * (P @ X)).reshape(-1, 3)
+    r = (sw[:, :, 0] * (n - U)).reshape(-1)
+    H, g = Jm.T @ Jm, Jm.T @ r
+    return np.linalg.solve(H + lam * (np.trace(H) / 3.0 + 1e-300) * np.eye(3), -g)
+
+
+def _chain_rotation(V, C, U, wt, R0, eps):
+    """Rotation (quaternion) ``R`` minimising ``sum_k |unit(R v_k + c_k) - u_k|^2``
+    (rows of ``V``, ``C``, unit ``U``): the composite directions ``R v_k + c_k``
+    onto ``u_k``.  Two starts, each refined by Levenberg-Marquardt: ``R0`` (the
+    Kabsch fit of the unit reference bones) and the Kabsch fit of ``v_k`` onto
+    ``L_k u_k - c_k`` with the chain-end distances ``L_k`` refitted twice; the
+    lower cost wins, so the result is no worse than ``R0`` on this measure.
+    None where some ``R v_k + c_k`` vanishes (no direction)."""
+    L = np.linalg.norm(V, axis=1) + np.linalg.norm(C, axis=1)
+    R1 = R0
+    for _ in range(_CHAIN_ITERS):
+        sw = np.sqrt(wt)[:, None] / L[:, None]
+        q1, cond = _kabsch((L[:, None] * U - C) * sw, V * sw)
+        if cond <= 0.02:
+            break
+        R1 = quat_to_mat3(q1)
+        L = np.maximum(np.linalg.norm(V @ R1.T + C, axis=1), eps)
+    best = None
+    for R in (R0, R1):
+        f, a, n = _chord_cost(R, V, C, U, wt)
+        lam = 1e-3
+        for _ in range(_LM_ITERS):
+            w = _lm_step(a, n, C, U, wt, lam)
+            fn, an, nn = _chord_cost(_rodrigues(w) @ R, V, C, U, wt)
+            if fn < f:
+                R, f, a, n, lam = _rodrigues(w) @ R, fn, an, nn, lam * 0.3
+                if _norm(w) < 1e-9:
+                    break
+            elif lam > 1e6:
+                break
+            else:
+                lam *= 10.0
+        # Polish: plain Gauss-Newton steps, taken while tiny.  Comparing costs
+        # resolves the rotation only to ~sqrt(float eps) near the minimum; the
+        # step (from the gradient) goes to round-off, so the fit does not depend
+        # on how the input was rounded (rotated local frames give the same pose).
+        for _ in range(_GN_POLISH):
+            w = _lm_step(a, n, C, U, wt, 0.0)
+            if _norm(w) > 1e-6:
+                break
+            R = _rodrigues(w) @ R
+            f, a, n = _chord_cost(R, V, C, U, wt)
+        if np.linalg.norm(a, axis=1).min() <= eps:
+            continue
+        if best is None or f < best[0]:
+            best = (f, R)
+    return None if best is None else mat3_to_quat(best[1])
 
 
 def _twist_angle(axis: np.ndarray, sec: list) -> float:
@@ -267,6 +355,35 @@ def _align(bound: BoundMapping) -> Alignment:
         t = tip_ref(d)
         return [t] if t is not None else []
 
+    def chain_end(d):
+        """``(c, e)`` of reference ``d``'s single-reference chain: follow ``ref_of``
+        while a joint has exactly one reference; ``e`` is where it stops (no
+        reference, or two or more).  Each bone on the way is aligned exactly to
+        its source bone later, so the chain adds ``c`` (target bone lengths times
+        unit source directions, whatever the rotation at the joint above) to
+        ``d``'s position: the aligned ``e`` lies at ``p_j + R v + c``."""
+        c, e = np.zeros(3), d
+        while len(ref_of[e]) == 1:
+            n = ref_of[e][0]
+            c = c + _norm(tgt_wp[n] - tgt_wp[e]) * _unit(ps[n] - ps[e])
+            e = n
+        return c, e
+
+    def chain_fit(j, ds, V, q0):
+        """Rotation at branching joint ``j`` that best turns the composite
+        directions ``j -> chain end`` of its references ``ds`` (``V``: target
+        rest vectors to them) onto the source's, each weighted by the paired
+        joints it places (``d``'s paired subtree), or None where a source chain
+        end sits on ``j`` (see module docstring)."""
+        ce = [chain_end(d) for d in ds]
+        C = np.array([c for c, _ in ce])
+        W = ps[[e for _, e in ce]] - ps[j]
+        nw = np.linalg.norm(W, axis=1)
+        if (nw <= eps_s).any():
+            return None
+        wt = np.array([float(mapped[sub[d]].sum()) for d in ds])
+        return _chain_rotation(V, C, W / nw[:, None], wt, quat_to_mat3(q0), eps_t)
+
     method = ["unmapped"] * Jt
     axis_out = np.zeros((Jt, 3))
     for j in bound.mapped_tgt.tolist():
@@ -280,7 +397,8 @@ def _align(bound: BoundMapping) -> Alignment:
             q, cond = _kabsch(uu, vv)
             axis = _unit(uu.sum(0)) if _norm(uu.sum(0)) > 1e-6 else uu[0]
             if cond > 0.02:
-                A, method[j] = q, "kabsch"
+                qc = chain_fit(j, ds, V, q)
+                A, method[j] = (q if qc is None else qc), "kabsch"
             else:  # nearly collinear references: their mean is the bone, grandchildren give twist
                 A = qbetween1(vv.sum(0), uu.sum(0))
                 sec = [(u2, qrot1(A, v2)) for d in ds for u2, v2 in second(d)]

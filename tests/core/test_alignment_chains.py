@@ -1,0 +1,80 @@
+"""Chain-aware alignment of branching joints (issue 10, item 2; core/alignment.py).
+
+A branching joint is rotated so the composite directions to the ends of its
+references' single-reference chains follow the source, not the (often short,
+odd) reference bones themselves."""
+from __future__ import annotations
+
+import numpy as np
+
+from morphplayer.core.alignment import align
+from morphplayer.core.correspondence import bind_mapping, identity_mapping
+from morphplayer.core.quat import qfrom_axis_angle1, qmul1
+from morphplayer.io.bvh import read_bvh
+from morphplayer.resources import assets_dir
+
+
+def dirs_deg(a, b):
+    """Angle (degrees) between direction rows, precise near zero (atan2, not arccos)."""
+    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1)))
+
+
+def chain_end(al, d):
+    while len(al.refs[d]) == 1:
+        d = al.refs[d][0]
+    return d
+
+
+def dog_with_moved_branches(scales):
+    """The built-in dog, and a copy whose hip's reference bones (Spine, both hind
+    legs, Tail1) are re-pointed so that, with each chain below kept as it is,
+    the hip -> chain end directions stay the dog's exactly while the hip's
+    reference bones themselves point elsewhere: bone ``k`` becomes
+    ``s_k |hip->end_k| u_k - (end_k - d_k)`` (``u_k``: unit hip->end_k).  The
+    copy's root is then turned by 70 degrees, so the alignment has work to do."""
+    dog = read_bvh(assets_dir() / "dog.bvh").skeleton
+    al = align(bind_mapping(identity_mapping(dog), dog, dog))
+    wp = al.src_rest_pos
+    hip = dog.joint("Hips")
+    off = dog.offsets.copy()
+    ends = {}
+    for d, s in zip(al.refs[hip], scales):
+        e = chain_end(al, d)
+        to_end = wp[e] - wp[hip]
+        off[d] = s * to_end - (wp[e] - wp[d])  # BVH: identity rest rotations, offsets are world
+        ends[d] = e
+    rest = dog.rest_rot.copy()
+    rest[0] = qmul1(qfrom_axis_angle1(np.array([0.6, 0.0, 0.8]), np.radians(70.0)), rest[0])
+    return dog, dog.with_rest_rot(rest, off), ends
+
+
+def test_branching_joint_matches_chain_end_directions_exactly():
+    """Where a rotation exists that makes every hip -> chain end direction the
+    source's, the fit finds it (1e-6 degrees) though the hip's own reference
+    bones then differ by tens of degrees, and the single-reference bones below
+    match exactly as before."""
+    dog, moved, ends = dog_with_moved_branches([1.35, 0.8, 0.8, 1.25])
+    b = bind_mapping(identity_mapping(dog, moved), dog, moved)
+    al = align(b)
+    hip = moved.joint("Hips")
+    assert al.method[hip] == "kabsch"
+    ps, pt = al.src_rest_pos, al.tgt_rest_pos
+    comp = [float(dirs_deg(ps[e] - ps[hip], pt[e] - pt[hip])) for e in ends.values()]
+    bones = [float(dirs_deg(ps[d] - ps[hip], pt[d] - pt[hip])) for d in ends]
+    assert max(comp) < 1e-6, comp
+    assert al.residual_deg[hip] > 10.0 and max(bones) > 10.0, bones  # the bones themselves do not match
+    single = [j for j in range(moved.num_joints) if len(al.refs[j]) == 1]
+    worst = max(float(dirs_deg(ps[al.refs[j][0]] - ps[j], pt[al.refs[j][0]] - pt[j])) for j in single)
+    assert len(single) >= 10 and worst < 1e-6, worst
+
+
+def test_identical_skeletons_still_align_exactly():
+    """The same skeleton on both sides (root turned): every bone and every
+    composite direction matches to round-off, as with the plain Kabsch fit."""
+    dog, moved, ends = dog_with_moved_branches([1.0, 1.0, 1.0, 1.0])
+    assert np.allclose(moved.offsets, dog.offsets, atol=1e-12)
+    al = align(bind_mapping(identity_mapping(dog, moved), dog, moved))
+    ps, pt = al.src_rest_pos, al.tgt_rest_pos
+    rows = [(j, d) for j in range(dog.num_joints) for d in al.refs[j]]
+    worst = max(float(dirs_deg(ps[d] - ps[j], pt[d] - pt[j])) for j, d in rows)
+    assert worst < 1e-6, worst
