@@ -466,13 +466,16 @@ def test_composite_bone_follows_source_through_unpaired_source_joint(amp, monkey
     worst, n = worst_single_child_deg(src, out, b)
     assert n >= 8 and worst < 1.0, (worst, n)
     if not amp:
-        # the issue's figures on the dog's own clip: hip->neck follows (measured 2.1
-        # degrees); hip->chest keeps the constant rest residual of the hip's
-        # least-squares fit (Fox's hip->Spine01 is steep, the dog's flat: 26.5),
-        # which no per-frame turn of a single-child bone can remove
+        # the issue's figures on the dog's own clip (goal: median < 15 degrees):
+        # the hip's fit turns its composite directions to its chains' ends onto
+        # the dog's (core/alignment.py), not its short, steep reference bones
+        # (Fox's hip->Spine01 is steep, the dog's flat): hip->chest measured 4.5
+        # (26.5 with the fit of the unit reference bones), hip->neck 11.1 (2.1),
+        # and the rest residual stays constant over the clip
         hn = composite_deg(src, out, m.pairs, "Hips", "Neck")
         hc = composite_deg(src, out, m.pairs, "Hips", "Chest")
-        assert np.median(hn) < 15.0 and np.ptp(hc) < 1.0, (np.median(hn), np.ptp(hc))
+        assert np.median(hc) < 15.0 and np.median(hn) < 15.0, (np.median(hc), np.median(hn))
+        assert np.ptp(hc) < 1.0, np.ptp(hc)
     # before: the plain transfer leaves the bend out
     plain_transfer(monkeypatch)
     before = composite_deg(src, retarget(src, fx.skeleton, bind_mapping(m, src.skeleton, fx.skeleton)),
