@@ -58,8 +58,7 @@ _TWIST_NONE = np.sin(np.radians(15.0))
 # Refits of a branching joint's chain-aware fit (the chain ends' distances
 # depend on the rotation); 3 settle it to well under 0.01 degree on real rigs.
 _CHAIN_ITERS = 3
-_LM_ITERS = 30  # Levenberg-Marquardt steps of that fit (3 unknowns; it settles in ~5-10)
-_GN_POLISH = 3  # then Gauss-Newton steps to round-off (see _chain_rotation)
+_NEWTON_ITERS = 20  # Newton steps of that fit (3 unknowns; quadratic: 4-8 reach round-off)
 _ZERO = 1e-5  # bone length, relative to the figure's size, below which a bone has no direction
 
 
@@ -114,96 +113,101 @@ def _extent(skel: Skeleton, wr, wp) -> float:
     return float(max(ext.max(), 1e-9))
 
 
-def _kabsch(u: np.ndarray, v: np.ndarray):
-    """Rotation (quaternion) best taking unit rows ``v (n,3)`` onto ``u (n,3)``, and
-    the conditioning ``sigma2/sigma1`` (near 0: directions nearly collinear)."""
+def _kabsch_mat(u: np.ndarray, v: np.ndarray):
+    """Rotation matrix best taking rows ``v (n,3)`` onto rows ``u (n,3)``, and the
+    conditioning ``sigma2/sigma1`` (near 0: directions nearly collinear)."""
     H = v.T @ u
     U, S, Vt = np.linalg.svd(H)
     d = np.sign(np.linalg.det(Vt.T @ U.T)) or 1.0
     R = (Vt.T * np.array([1.0, 1.0, d])) @ U.T  # = Vt.T @ diag(1, 1, d) @ U.T, exactly
-    return mat3_to_quat(R), (S[1] / S[0] if S[0] > 0 else 0.0)
+    return R, (S[1] / S[0] if S[0] > 0 else 0.0)
 
 
-def _chord_cost(R, V, C, U, wt):
-    """Sum over rows of ``|unit(R v + c) - u|^2`` (the chord of each composite
-    direction's angle), and the unit directions ``unit(R v + c)``."""
-    a = V @ R.T + C
-    n = a / np.maximum(np.linalg.norm(a, axis=1, keepdims=True), 1e-300)
-    return float(np.sum(wt[:, None] * (n - U) ** 2)), a, n
+def _kabsch(u: np.ndarray, v: np.ndarray):
+    """:func:`_kabsch_mat` as a quaternion (for unit rows: the unit-direction fit)."""
+    R, cond = _kabsch_mat(u, v)
+    return mat3_to_quat(R), cond
+
+
+def _chord_cost_grad(Rs, V, C, U, wt):
+    """Cost ``f = sum_k wt_k |unit(R v_k + c_k) - u_k|^2`` (the chord of each
+    composite direction's angle) and its gradient ``(3,)`` in the rotation
+    vector ``w`` of ``R <- exp(w) R``, for a stack of rotations ``Rs (m, 3, 3)``:
+    ``(f (m,), g (m, 3), |a| min (m,))``."""
+    rv = np.einsum("kj,mij->mki", V, Rs)
+    a = rv + C
+    na = np.linalg.norm(a, axis=2, keepdims=True)
+    n = a / np.maximum(na, 1e-300)
+    r = n - U
+    f = np.einsum("k,mk->m", wt, np.sum(r * r, axis=2))
+    # d unit(a) / dw = -(I - n n^T) [R v]_x / |a|, so df/dw = 2 sum wt (R v) x (P r) / |a|
+    pr = r - n * np.sum(n * r, axis=2, keepdims=True)
+    x = np.stack([rv[..., 1] * pr[..., 2] - rv[..., 2] * pr[..., 1], rv[..., 2] * pr[..., 0] - rv[..., 0] * pr[..., 2],
+                  rv[..., 0] * pr[..., 1] - rv[..., 1] * pr[..., 0]], axis=-1)  # (R v) x (P r)
+    g = 2.0 * np.einsum("k,mki->mi", wt, x / np.maximum(na, 1e-300))
+    return f, g, na[..., 0].min(axis=1)
 
 
 def _rodrigues(w):
-    """Rotation matrix of rotation vector ``w (3,)``."""
-    t = _norm(w)
-    if t < 1e-15:
-        return np.eye(3)
-    k = w / t
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + math.sin(t) * K + (1.0 - math.cos(t)) * (K @ K)
+    """Rotation matrices ``(..., 3, 3)`` of rotation vectors ``w (..., 3)``."""
+    w = np.asarray(w, float)
+    t = np.linalg.norm(w, axis=-1)[..., None, None]
+    k = w / np.maximum(t[..., 0], 1e-300)
+    K = np.zeros(w.shape[:-1] + (3, 3))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -k[..., 2], k[..., 1], -k[..., 0]
+    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = k[..., 2], -k[..., 1], k[..., 0]
+    return np.eye(3) + np.sin(t) * K + (1.0 - np.cos(t)) * (K @ K)
 
 
-def _lm_step(a, n, C, U, wt, lam):
-    """Levenberg-Marquardt step ``w`` (rotation vector, ``R <- exp(w) R``) for
-    :func:`_chain_rotation`'s cost at composite vectors ``a = R v + c`` (unit ``n``)."""
-    rv = a - C
-    # d unit(a) / d w = -(I - n n^T) / |a| [R v]_x
-    P = (np.eye(3)[None] - n[:, :, None] * n[:, None, :]) / np.linalg.norm(a, axis=1)[:, None, None]
-    X = np.zeros((len(a), 3, 3))
-    X[:, 0, 1], X[:, 0, 2], X[:, 1, 2] = -rv[:, 2], rv[:, 1], -rv[:, 0]
-    X[:, 1, 0], X[:, 2, 0], X[:, 2, 1] = rv[:, 2], -rv[:, 1], rv[:, 0]
-    sw = np.sqrt(wt)[:, None, None]
-    Jm = -(sw * (P @ X)).reshape(-1, 3)
-    r = (sw[:, :, 0] * (n - U)).reshape(-1)
-    H, g = Jm.T @ Jm, Jm.T @ r
-    return np.linalg.solve(H + lam * (np.trace(H) / 3.0 + 1e-300) * np.eye(3), -g)
+_H = 1e-5  # rotation-vector step (radians) of the Hessian's central differences
+_PROBES = np.concatenate([np.eye(3), -np.eye(3)]) * _H
 
 
 def _chain_rotation(V, C, U, wt, R0, eps):
-    """Rotation (quaternion) ``R`` minimising ``sum_k |unit(R v_k + c_k) - u_k|^2``
+    """Rotation (quaternion) ``R`` minimising ``sum_k wt_k |unit(R v_k + c_k) - u_k|^2``
     (rows of ``V``, ``C``, unit ``U``): the composite directions ``R v_k + c_k``
-    onto ``u_k``.  Two starts, each refined by Levenberg-Marquardt: ``R0`` (the
-    Kabsch fit of the unit reference bones) and the Kabsch fit of ``v_k`` onto
-    ``L_k u_k - c_k`` with the chain-end distances ``L_k`` refitted twice; the
-    lower cost wins, so the result is no worse than ``R0`` on this measure.
-    None where some ``R v_k + c_k`` vanishes (no direction)."""
+    onto ``u_k``.  Two starts: ``R0`` (the Kabsch fit of the unit reference
+    bones) and the Kabsch fit of ``v_k`` onto ``L_k u_k - c_k`` with the
+    chain-end distances ``L_k`` refitted; each is refined by damped Newton steps
+    (analytic gradient, Hessian from its central differences) until the step is
+    at round-off, so the fit does not depend on how the input was rounded
+    (rotated local frames give the same pose).  The lower cost wins, so the
+    result is no worse than ``R0`` on this measure.  None where some
+    ``R v_k + c_k`` vanishes (no direction)."""
     L = np.linalg.norm(V, axis=1) + np.linalg.norm(C, axis=1)
     R1 = R0
     for _ in range(_CHAIN_ITERS):
         sw = np.sqrt(wt)[:, None] / L[:, None]
-        q1, cond = _kabsch((L[:, None] * U - C) * sw, V * sw)
+        R1n, cond = _kabsch_mat((L[:, None] * U - C) * sw, V * sw)
         if cond <= 0.02:
             break
-        R1 = quat_to_mat3(q1)
+        R1 = R1n
         L = np.maximum(np.linalg.norm(V @ R1.T + C, axis=1), eps)
     best = None
+    probes = _rodrigues(_PROBES)
     for R in (R0, R1):
-        f, a, n = _chord_cost(R, V, C, U, wt)
-        lam = 1e-3
-        for _ in range(_LM_ITERS):
-            w = _lm_step(a, n, C, U, wt, lam)
-            fn, an, nn = _chord_cost(_rodrigues(w) @ R, V, C, U, wt)
-            if fn < f:
-                R, f, a, n, lam = _rodrigues(w) @ R, fn, an, nn, lam * 0.3
-                if _norm(w) < 1e-9:
+        for _ in range(_NEWTON_ITERS):
+            f, g, amin = _chord_cost_grad(np.concatenate([R[None], probes @ R]), V, C, U, wt)
+            H = (g[1:4] - g[4:7]).T / (2.0 * _H)
+            H = 0.5 * (H + H.T)
+            lo = np.linalg.eigvalsh(H)[0]
+            scale = max(float(np.trace(H)) / 3.0, 1e-12)
+            if lo < 1e-6 * scale:  # not convex here: damp towards gradient descent
+                H = H + (1e-6 * scale - lo) * np.eye(3)
+            w = -np.linalg.solve(H, g[0])
+            for _ in range(30):  # backtrack while the cost rises (far from the minimum)
+                Rn = _rodrigues(w) @ R
+                if _norm(w) < 1e-7 or _chord_cost_grad(Rn[None], V, C, U, wt)[0][0] <= f[0]:
                     break
-            elif lam > 1e6:
+                w = 0.5 * w
+            R = Rn
+            if _norm(w) < 1e-14:
                 break
-            else:
-                lam *= 10.0
-        # Polish: plain Gauss-Newton steps, taken while tiny.  Comparing costs
-        # resolves the rotation only to ~sqrt(float eps) near the minimum; the
-        # step (from the gradient) goes to round-off, so the fit does not depend
-        # on how the input was rounded (rotated local frames give the same pose).
-        for _ in range(_GN_POLISH):
-            w = _lm_step(a, n, C, U, wt, 0.0)
-            if _norm(w) > 1e-6:
-                break
-            R = _rodrigues(w) @ R
-            f, a, n = _chord_cost(R, V, C, U, wt)
-        if np.linalg.norm(a, axis=1).min() <= eps:
+        f, _, amin = _chord_cost_grad(R[None], V, C, U, wt)
+        if amin[0] <= eps:
             continue
-        if best is None or f < best[0]:
-            best = (f, R)
+        if best is None or f[0] < best[0]:
+            best = (float(f[0]), R)
     return None if best is None else mat3_to_quat(best[1])
 
 
@@ -356,33 +360,39 @@ def _align(bound: BoundMapping) -> Alignment:
         return [t] if t is not None else []
 
     def chain_end(d):
-        """``(c, e)`` of reference ``d``'s single-reference chain: follow ``ref_of``
-        while a joint has exactly one reference; ``e`` is where it stops (no
-        reference, or two or more).  Each bone on the way is aligned exactly to
-        its source bone later, so the chain adds ``c`` (target bone lengths times
-        unit source directions, whatever the rotation at the joint above) to
-        ``d``'s position: the aligned ``e`` lies at ``p_j + R v + c``."""
-        c, e = np.zeros(3), d
+        """``(c, length, e)`` of reference ``d``'s single-reference chain: follow
+        ``ref_of`` while a joint has exactly one reference; ``e`` is where it
+        stops (no reference, or two or more).  Each bone on the way is aligned
+        exactly to its source bone later, so the chain adds ``c`` (target bone
+        lengths times unit source directions, whatever the rotation at the joint
+        above) to ``d``'s position: the aligned ``e`` lies at ``p_j + R v + c``;
+        ``length`` is the sum of those bone lengths."""
+        c, length, e = np.zeros(3), 0.0, d
         while len(ref_of[e]) == 1:
             n = ref_of[e][0]
-            c = c + _norm(tgt_wp[n] - tgt_wp[e]) * _unit(ps[n] - ps[e])
-            e = n
-        return c, e
+            bl = _norm(tgt_wp[n] - tgt_wp[e])
+            c, length, e = c + bl * _unit(ps[n] - ps[e]), length + bl, n
+        return c, length, e
 
     def chain_fit(j, ds, V, q0):
-        """Rotation at branching joint ``j`` that best turns the composite
-        directions ``j -> chain end`` of its references ``ds`` (``V``: target
-        rest vectors to them) onto the source's, each weighted by the paired
-        joints it places (``d``'s paired subtree), or None where a source chain
-        end sits on ``j`` (see module docstring)."""
-        ce = [chain_end(d) for d in ds]
-        C = np.array([c for c, _ in ce])
-        W = ps[[e for _, e in ce]] - ps[j]
+        """Rotation at branching joint ``j`` for its references ``ds`` (``V``:
+        target rest vectors to them): the composite directions ``j -> chain
+        end`` and, less, the reference bones follow the source (see module
+        docstring); None where a source chain end sits on ``j``."""
+        rows = []  # (reference k, c, source point, weight)
+        for k, d in enumerate(ds):
+            c, length, e = chain_end(d)
+            m = float(mapped[sub[d]].sum())  # paired joints this chain places
+            rows.append((k, c, ps[e], m))
+            if length > 0.0:  # the bone to d itself, by its share of the chain's reach
+                lv = _norm(V[k])
+                rows.append((k, np.zeros(3), ps[d], m * (lv / (lv + length)) ** 2))
+        W = np.array([r[2] for r in rows]) - ps[j]
         nw = np.linalg.norm(W, axis=1)
         if (nw <= eps_s).any():
             return None
-        wt = np.array([float(mapped[sub[d]].sum()) for d in ds])
-        return _chain_rotation(V, C, W / nw[:, None], wt, quat_to_mat3(q0), eps_t)
+        return _chain_rotation(V[[r[0] for r in rows]], np.array([r[1] for r in rows]), W / nw[:, None],
+                               np.array([r[3] for r in rows]), quat_to_mat3(q0), eps_t)
 
     method = ["unmapped"] * Jt
     axis_out = np.zeros((Jt, 3))

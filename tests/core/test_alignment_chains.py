@@ -9,7 +9,7 @@ import numpy as np
 
 from morphplayer.core.alignment import align
 from morphplayer.core.correspondence import bind_mapping, identity_mapping
-from morphplayer.core.quat import qfrom_axis_angle1, qmul1
+from morphplayer.core.quat import qfrom_axis_angle1, qmul1, qrot1
 from morphplayer.io.bvh import read_bvh
 from morphplayer.resources import assets_dir
 
@@ -28,7 +28,7 @@ def chain_end(al, d):
 def dog_with_moved_branches(scales):
     """The built-in dog, and a copy whose hip's reference bones (Spine, both hind
     legs, Tail1) are re-pointed so that, with each chain below kept as it is,
-    the hip -> chain end directions stay the dog's exactly while the hip's
+    the hip -> chain end directions can stay the dog's exactly while the hip's
     reference bones themselves point elsewhere: bone ``k`` becomes
     ``s_k |hip->end_k| u_k - (end_k - d_k)`` (``u_k``: unit hip->end_k).  The
     copy's root is then turned by 70 degrees, so the alignment has work to do."""
@@ -48,21 +48,37 @@ def dog_with_moved_branches(scales):
     return dog, dog.with_rest_rot(rest, off), ends
 
 
-def test_branching_joint_matches_chain_end_directions_exactly():
+def unit_bone_fit_composite_deg(al, moved, hip, ends):
+    """The hip -> chain end angles the plain fit (Kabsch on the unit reference
+    bones, the alignment before issue 10) leaves: each chain below keeps its
+    source bone directions, so chain end k lands at ``p_hip + R v_k + (end_k - d_k)``."""
+    ps = al.src_rest_pos
+    U = np.array([ps[d] - ps[hip] for d in ends])
+    V = np.array([qrot1(moved.rest_rot[hip], moved.offsets[d]) for d in ends])  # hip is the root
+    u, v = U / np.linalg.norm(U, axis=1, keepdims=True), V / np.linalg.norm(V, axis=1, keepdims=True)
+    A, _, Bt = np.linalg.svd(v.T @ u)
+    R = (Bt.T * np.array([1.0, 1.0, np.sign(np.linalg.det(Bt.T @ A.T))])) @ A.T
+    return [float(dirs_deg(ps[e] - ps[hip], R @ V[i] + ps[e] - ps[d])) for i, (d, e) in enumerate(ends.items())]
+
+
+def test_branching_joint_follows_chain_end_directions():
     """Where a rotation exists that makes every hip -> chain end direction the
-    source's, the fit finds it (1e-6 degrees) though the hip's own reference
-    bones then differ by tens of degrees, and the single-reference bones below
-    match exactly as before."""
+    source's though the hip's own reference bones point elsewhere (a hind leg's
+    by 70 degrees), the fit takes the chain ends (largest miss measured 0.10
+    degree: the reference bones keep a small weight, their share of the chain's
+    reach), where the plain fit of the unit bones misses by 10; the
+    single-reference bones below still match exactly."""
     dog, moved, ends = dog_with_moved_branches([1.35, 0.8, 0.8, 1.25])
     b = bind_mapping(identity_mapping(dog, moved), dog, moved)
     al = align(b)
     hip = moved.joint("Hips")
-    assert al.method[hip] == "kabsch"
+    assert hip == 0 and al.method[hip] == "kabsch"
     ps, pt = al.src_rest_pos, al.tgt_rest_pos
     comp = [float(dirs_deg(ps[e] - ps[hip], pt[e] - pt[hip])) for e in ends.values()]
     bones = [float(dirs_deg(ps[d] - ps[hip], pt[d] - pt[hip])) for d in ends]
-    assert max(comp) < 1e-6, comp
-    assert al.residual_deg[hip] > 10.0 and max(bones) > 10.0, bones  # the bones themselves do not match
+    plain = unit_bone_fit_composite_deg(al, moved, hip, ends)
+    assert max(comp) < 0.5 and max(plain) > 5.0, (comp, plain)
+    assert max(bones) > 30.0, bones  # the reference bones themselves do not match
     single = [j for j in range(moved.num_joints) if len(al.refs[j]) == 1]
     worst = max(float(dirs_deg(ps[al.refs[j][0]] - ps[j], pt[al.refs[j][0]] - pt[j])) for j in single)
     assert len(single) >= 10 and worst < 1e-6, worst
