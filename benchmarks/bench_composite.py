@@ -1,6 +1,6 @@
 """Composite directions at branching joints, over real pairs with suggested maps (issue 10, item 2).
 
-    .venv/bin/python benchmarks/bench_composite.py [--tree DIR] [--frames N] [--verbose]
+    .venv/bin/python benchmarks/bench_composite.py [--tree DIR] [--frames N] [--verbose] [--chain-fit on|off]
 
 For each pair (source clip -> target skeleton) the map is ``map suggest``'s
 (:func:`morphplayer.core.suggest.suggest_mapping`, with both motions), the
@@ -18,7 +18,9 @@ size (how much of the body the chain places).
 Pairs: CMU 02_01 onto every corpus biped and each corpus biped onto CMU
 01_01's skeleton; the built-in dog onto Fox and every corpus quadruped, and
 each of them onto the dog.  ``--tree DIR``: measure the morphplayer package of
-another checkout (``/work/main`` for the figures before a change).
+another checkout (``/work/main`` for the figures before a change);
+``--chain-fit on|off``: :data:`morphplayer.core.alignment.CHAIN_FIT` (the
+chain-aware fit of branching joints, off by default), where the tree has it.
 """
 from __future__ import annotations
 
@@ -104,15 +106,20 @@ def main() -> int:
     ap.add_argument("--frames", type=int, default=120, help="frames measured per clip (evenly spaced)")
     ap.add_argument("--verbose", action="store_true", help="every chain's figure on stderr")
     ap.add_argument("--json", metavar="OUT", help="write every pair's chains to OUT")
+    ap.add_argument("--chain-fit", choices=("on", "off"), help="set alignment.CHAIN_FIT (default: the tree's)")
     args = ap.parse_args()
     sys.path.insert(0, str(Path(args.tree).resolve()))
     warnings.simplefilter("ignore")
     import morphplayer
+    import morphplayer.core.alignment as alignment
+    if args.chain_fit:
+        alignment.CHAIN_FIT = args.chain_fit == "on"
     from morphplayer.errors import InputError
     from morphplayer.io.bvh import read_bvh
     from morphplayer.io.load import load_motion
     from morphplayer.resources import assets_dir
-    print(f"machine: {machine()}; package: {Path(morphplayer.__file__).parent}")
+    print(f"machine: {machine()}; package: {Path(morphplayer.__file__).parent}; "
+          f"chain fit: {getattr(alignment, 'CHAIN_FIT', 'absent')}")
 
     def load(p):
         try:

@@ -49,7 +49,15 @@ from .skeleton import Skeleton
 from .quat import (cross1, mat3_to_quat, qbetween1, qconj, qfrom_axis_angle1, qidentity, qmul, qmul1,
                    qmul1_rows, qrot, qrot1, quat_to_mat3)
 
-__all__ = ["Alignment", "align"]
+__all__ = ["Alignment", "align", "CHAIN_FIT"]
+
+# Branching joints fit their chains' ends (module docstring), not the unit
+# reference bones.  Off by default for now: on, the built-in dog->human morph
+# picks another automatic window (0.2 s instead of 1.0 s) and three contact
+# tests written around the old poses fail (tests/player/test_session_contacts.py,
+# tests/core/test_morph_contacts.py), and the knight's mid-morph head dip that
+# tests/render/test_skeleton_ground.py needs is gone; see BENCHMARKS.md, issue 10.
+CHAIN_FIT = False
 
 # Twist is taken from a second direction only where it is far enough from the
 # bone axis to define a plane: full weight at 30 degrees, none below 15.
@@ -288,9 +296,10 @@ def align(bound: BoundMapping) -> Alignment:
     computed once per bound mapping and cached (a changed twist or pair is a new
     mapping, hence a new bound mapping).
     """
-    al = bound.cache.get("alignment")
+    key = ("alignment", CHAIN_FIT)
+    al = bound.cache.get(key)
     if al is None:
-        al = bound.cache["alignment"] = _align(bound)
+        al = bound.cache[key] = _align(bound)
     return al
 
 
@@ -407,7 +416,7 @@ def _align(bound: BoundMapping) -> Alignment:
             q, cond = _kabsch(uu, vv)
             axis = _unit(uu.sum(0)) if _norm(uu.sum(0)) > 1e-6 else uu[0]
             if cond > 0.02:
-                qc = chain_fit(j, ds, V, q)
+                qc = chain_fit(j, ds, V, q) if CHAIN_FIT else None
                 A, method[j] = (q if qc is None else qc), "kabsch"
             else:  # nearly collinear references: their mean is the bone, grandchildren give twist
                 A = qbetween1(vv.sum(0), uu.sum(0))

@@ -6,12 +6,20 @@ odd) reference bones themselves."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
+import morphplayer.core.alignment as alignment
 from morphplayer.core.alignment import align
 from morphplayer.core.correspondence import bind_mapping, identity_mapping
 from morphplayer.core.quat import qfrom_axis_angle1, qmul1, qrot1
 from morphplayer.io.bvh import read_bvh
 from morphplayer.resources import assets_dir
+
+
+@pytest.fixture(autouse=True)
+def chain_fit(monkeypatch):
+    """The chain-aware fit is behind a switch until the contact tests are mended."""
+    monkeypatch.setattr(alignment, "CHAIN_FIT", True)
 
 
 def dirs_deg(a, b):

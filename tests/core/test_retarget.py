@@ -466,12 +466,20 @@ def test_composite_bone_follows_source_through_unpaired_source_joint(amp, monkey
     worst, n = worst_single_child_deg(src, out, b)
     assert n >= 8 and worst < 1.0, (worst, n)
     if not amp:
-        # the issue's figures on the dog's own clip (goal: median < 15 degrees):
+        # the issue's figures on the dog's own clip (goal: median < 15 degrees),
+        # with the chain-aware fit (core/alignment.py CHAIN_FIT, off by default):
         # the hip's fit turns its composite directions to its chains' ends onto
         # the dog's (core/alignment.py), not its short, steep reference bones
-        # (Fox's hip->Spine01 is steep, the dog's flat): hip->chest measured 4.5
-        # (26.5 with the fit of the unit reference bones), hip->neck 11.1 (2.1),
+        # (Fox's hip->Spine01 is steep, the dog's flat): hip->chest measured 4.7
+        # (26.5 with the fit of the unit reference bones), hip->neck 1.1 (2.1),
         # and the rest residual stays constant over the clip
+        import morphplayer.core.alignment as alignment
+        with monkeypatch.context() as mp:
+            mp.setattr(alignment, "CHAIN_FIT", True)
+            b = bind_mapping(m, src.skeleton, fx.skeleton)
+            out = retarget(src, fx.skeleton, b)
+            assert composite_deg(src, out, m.pairs, "Spine", "Chest").max() < 1e-4
+            assert worst_single_child_deg(src, out, b)[0] < 1.0
         hn = composite_deg(src, out, m.pairs, "Hips", "Neck")
         hc = composite_deg(src, out, m.pairs, "Hips", "Chest")
         assert np.median(hc) < 15.0 and np.median(hn) < 15.0, (np.median(hc), np.median(hn))
