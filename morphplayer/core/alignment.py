@@ -22,6 +22,25 @@ position of the joints that drive it):
 - with two or more references the rotation is their least-squares (Kabsch)
   fit, which fixes twist too; bone directions then match exactly only where
   the two skeletons' angles between those bones agree;
+- *chain-aware* (:data:`CHAIN_FIT`, off by default, issue 10): a branching
+  joint ``j`` is fitted to where its chains end up instead.  Every joint with
+  one reference below it is aligned exactly (its bone to the source's), so
+  the end ``e_k`` of reference ``d_k``'s single-reference chain (follow the
+  references while a joint has exactly one) lands at ``p_j + R v_k + c_k``
+  (``v_k``: target rest vector ``j -> d_k``; ``c_k``: the chain's target bone
+  lengths times its unit source directions, independent of ``R``).  ``R``
+  minimises ``sum_k m_k (|n_k - u_k|^2 + s_k^2 |b_k - w_k|^2)``, the squared
+  chords of the angles between ``n_k = unit(R v_k + c_k)`` and the source's
+  ``u_k = unit(j -> e_k)``, plus the reference bone ``b_k = unit(R v_k)``
+  against its source ``w_k``, weighted by its share of the chain's reach
+  ``s_k = |v_k| / (|v_k| + chain length)`` (a short leg root next to the
+  hip says little; a long neck bone does).  ``m_k``: the paired joints in
+  ``d_k``'s subtree (what that chain places).  Solved by damped Newton steps
+  (analytic gradient, Hessian by central differences) from two starts, the
+  plain Kabsch fit and a Kabsch fit of ``v_k`` onto ``L_k u_k - c_k``, to
+  round-off (so rotated local frames still give the same pose); the lower
+  cost wins.  Single-reference joints are untouched (the paper's invariant
+  stays exact).  Measured in BENCHMARKS.md (issue 10, composite directions);
 - a mapped joint without mapped descendants aligns its *tip* (the centroid of
   its children and end sites) to its partner's, without twist;
 - joints in no pair keep their rest local rotation.
