@@ -72,7 +72,7 @@ __all__ = ["Alignment", "align", "CHAIN_FIT"]
 
 # Branching joints fit their chains' ends (module docstring), not the unit
 # reference bones.  Off by default for now: on, the built-in dog->human morph
-# picks another automatic window (0.2 s instead of 1.0 s) and three contact
+# picks another automatic window (0.2 s instead of 1.0 s) and four contact
 # tests written around the old poses fail (tests/player/test_session_contacts.py,
 # tests/core/test_morph_contacts.py), and the knight's mid-morph head dip that
 # tests/render/test_skeleton_ground.py needs is gone; see BENCHMARKS.md, issue 10.
@@ -82,8 +82,8 @@ CHAIN_FIT = False
 # bone axis to define a plane: full weight at 30 degrees, none below 15.
 _TWIST_FULL = np.sin(np.radians(30.0))
 _TWIST_NONE = np.sin(np.radians(15.0))
-# Refits of a branching joint's chain-aware fit (the chain ends' distances
-# depend on the rotation); 3 settle it to well under 0.01 degree on real rigs.
+# Refits of the chain-end distances in the chain-aware fit's second start (a
+# Kabsch fit; the distances depend on the rotation): a start only, Newton refines.
 _CHAIN_ITERS = 3
 _NEWTON_ITERS = 20  # Newton steps of that fit (3 unknowns; quadratic: 4-8 reach round-off)
 _ZERO = 1e-5  # bone length, relative to the figure's size, below which a bone has no direction
