@@ -410,7 +410,8 @@ def _convert_motion(motion, skel: Skeleton, s: float, R: np.ndarray):
         lr = _conj(R, motion.local_rot)
     rp = s * qrot(R, motion.root_pos)
     lp = None if motion.local_pos is None else s * qrot(R, motion.local_pos)
-    return Motion(skel, motion.fps, lr, rp, lp, motion.name)
+    # morph weights have no unit and no axis: carried as they are
+    return Motion(skel, motion.fps, lr, rp, lp, motion.name, morph_weights=motion.morph_weights)
 
 
 def to_canonical(motion, placement: Placement):
@@ -435,7 +436,8 @@ def from_canonical(motion, placement: Placement):
         if motion.skeleton is skel:
             return motion
         from .motion import Motion
-        return Motion(skel, motion.fps, motion.local_rot, motion.root_pos, motion.local_pos, motion.name)
+        return Motion(skel, motion.fps, motion.local_rot, motion.root_pos, motion.local_pos, motion.name,
+                      morph_weights=motion.morph_weights)
     return _convert_motion(motion, skel, 1.0 / placement.scale, qconj(placement.rot))
 
 
