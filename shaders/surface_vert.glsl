@@ -13,6 +13,10 @@
 // compares them.  A's triangles (a_side 0) fade out with visibility 1 - w and
 // take the partner colour by w; B's (a_side 1) fade in with w and take their
 // partner's colour by 1 - w (skinned_frag.glsl, SURFACE).
+// Morph targets (morphplayer.core.meta_morph) come before skinning, as in
+// skinned_vert.glsl and with its texture layout: targets t < u_morph_split
+// (A's) move side A (a_position, a_normal), the others (B's) side B, each
+// by its weight in row gl_InstanceID of u_morph_weights.
 uniform sampler2D u_joints;
 uniform mat4 u_view_proj;
 
@@ -36,6 +40,28 @@ flat out float v_visibility;
 out vec3 v_other_color;
 flat out float v_other_mix;
 
+uniform int u_morph_count;
+uniform int u_morph_split;
+uniform int u_morph_vertices;
+uniform sampler2D u_morph_deltas;
+uniform sampler2D u_morph_weights;
+const int MORPH_ROW = 4096;   // = render.skinned_morph.MORPH_ROW
+
+vec4 morph_texel(int i) { return texelFetch(u_morph_deltas, ivec2(i % MORPH_ROW, i / MORPH_ROW), 0); }
+
+// Both sides' rest positions and normals with the instance's morph weights.
+void morphed(out vec3 pa, out vec3 na, out vec3 pb, out vec3 nb) {
+    pa = a_position; na = a_normal; pb = a_position_b; nb = a_normal_b;
+    for (int t = 0; t < u_morph_count; ++t) {
+        float w = texelFetch(u_morph_weights, ivec2(t / 4, gl_InstanceID), 0)[t % 4];
+        if (w != 0.0) {   // most targets rest at 0: skip their fetches
+            int i = 2 * (t * u_morph_vertices + gl_VertexID);
+            vec3 dp = w * morph_texel(i).xyz, dn = w * morph_texel(i + 1).xyz;
+            if (t < u_morph_split) { pa += dp; na += dn; } else { pb += dp; nb += dn; }
+        }
+    }
+}
+
 mat4 joint_matrix(int j) {
     int x = 3 * j;
     int y = gl_InstanceID;
@@ -57,10 +83,12 @@ mat3 cofactor(mat3 m) {
 void main() {
     mat4 sa = blend(a_joints, a_weights);
     mat4 sb = blend(a_joints_b, a_weights_b);
-    vec3 pa = (sa * vec4(a_position, 1.0)).xyz;
-    vec3 pb = (sb * vec4(a_position_b, 1.0)).xyz;
-    vec3 na = normalize(cofactor(mat3(sa)) * a_normal);
-    vec3 nb = normalize(cofactor(mat3(sb)) * a_normal_b);
+    vec3 ra, rna, rb, rnb;
+    morphed(ra, rna, rb, rnb);
+    vec3 pa = (sa * vec4(ra, 1.0)).xyz;
+    vec3 pb = (sb * vec4(rb, 1.0)).xyz;
+    vec3 na = normalize(cofactor(mat3(sa)) * rna);
+    vec3 nb = normalize(cofactor(mat3(sb)) * rnb);
     // (1 - w) * pa + w * pb; the ends take one side alone, so a degenerate
     // partner (a zero normal, NaN once normalised) cannot reach them.
     vec3 world = a_w <= 0.0 ? pa : (a_w >= 1.0 ? pb : (1.0 - a_w) * pa + a_w * pb);

@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from .meta_morph import build_meta_morph, meta_morphed_rest
 from .surface_map import SurfaceMap
 from .surface_untangle import blend_matrices, geometric_normals, normal_operator, untangle_partners
 
@@ -65,7 +66,9 @@ class MetaMesh:
     parts: ``(first_triangle, count, base_color (4,), texture, double_sided,
     side, flat)`` runs; num_joints ``(JA, JB)``; size: the larger mesh size;
     inverse_bind ``((JA, 4, 4), (JB, 4, 4))`` and skeletons (each mesh's
-    own, for drawing helpers such as shadows).
+    own, for drawing helpers such as shadows); morph: both meshes' morph
+    targets over the meta-mesh's vertices (A's ``morph_split`` first, moving
+    side A; then B's, moving side B; :mod:`.meta_morph`), None without.
     """
     positions: np.ndarray
     normals: np.ndarray
@@ -81,6 +84,8 @@ class MetaMesh:
     inverse_bind: tuple = ()
     skeletons: tuple = (None, None)
     name: str = "meta-mesh"
+    morph: object = None
+    morph_split: int = 0
 
     @property
     def num_vertices(self) -> int:
@@ -266,12 +271,13 @@ def build_meta_mesh(mesh_a, mesh_b, smap: SurfaceMap, smoothing: int = SMOOTHING
         for p in m.material_parts():
             parts.append((p.first + shift, p.count, np.asarray(p.base_color, np.float64), p.texture,
                           bool(p.double_sided), s, m.normals is None))
+    morph, split = build_meta_morph(mesh_a, mesh_b, smap)   # each side's blend shapes
     return MetaMesh(positions, normals, joints, weights, uv, other, side,
                     np.concatenate([ta, tb + VA]), tuple(parts),
                     (int(np.asarray(mesh_a.inverse_bind).shape[0]), int(np.asarray(mesh_b.inverse_bind).shape[0])),
                     float(max(mesh_a.size(), mesh_b.size())),
                     tuple(np.asarray(m.inverse_bind, np.float64) for m in (mesh_a, mesh_b)),
-                    (mesh_a.skeleton, mesh_b.skeleton), f"{mesh_a.name} -> {mesh_b.name}")
+                    (mesh_a.skeleton, mesh_b.skeleton), f"{mesh_a.name} -> {mesh_b.name}", morph, split)
 
 
 #: cosine above which a partner keeps the other mesh's normal (module docstring)
@@ -299,19 +305,21 @@ def _untangle(tri, own, own_n, own_j, own_w, q, qn, qj, qw, skins, flat):
     return out, np.where(keep[:, None], qn, geo)
 
 
-def skin_meta_mesh(mm: MetaMesh, skin_a: np.ndarray, skin_b: np.ndarray, w: float):
+def skin_meta_mesh(mm: MetaMesh, skin_a: np.ndarray, skin_b: np.ndarray, w: float, morph_weights=None):
     """Numpy twin of ``shaders/surface_vert.glsl``: ``(positions (V, 3),
     normals (V, 3))`` at morph weight ``w`` with skinning matrices
     ``skin_a (JA, 4, 4)``, ``skin_b (JB, 4, 4)`` (normals not unit: the
-    fragment stage normalises)."""
+    fragment stage normalises); ``morph_weights (TA + TB,)``: the meshes'
+    morph-target weights (None: their defaults; :mod:`.meta_morph`)."""
+    rest_p, rest_n = meta_morphed_rest(mm, morph_weights)
     out_p, out_n = [], []
     for s, skin in enumerate((skin_a, skin_b)):
         m = np.einsum("vk,vkij->vij", mm.weights[s].astype(np.float64), np.asarray(skin, np.float64)[mm.joints[s]])
-        p = np.einsum("vij,vj->vi", m[:, :3, :3], mm.positions[s]) + m[:, :3, 3]
+        p = np.einsum("vij,vj->vi", m[:, :3, :3], rest_p[s]) + m[:, :3, 3]
         a = m[:, :3, :3]
         # cofactor matrix (inverse transpose up to det): normals under stretch
         cof = np.stack([np.cross(a[:, 1], a[:, 2]), np.cross(a[:, 2], a[:, 0]), np.cross(a[:, 0], a[:, 1])], 1)
-        n = _unit(np.einsum("vij,vj->vi", cof, mm.normals[s]))
+        n = _unit(np.einsum("vij,vj->vi", cof, rest_n[s]))
         out_p.append(p)
         out_n.append(n)
     w = float(w)

@@ -169,7 +169,8 @@ class Renderer:
         """Vertex positions ``(V, 3)`` skinned by the vertex shader (transform
         feedback): what tests compare with the numpy reference (``w``: the
         morph weight of a meta-mesh; ``morph_weights (T,)``: a mesh's morph
-        target weights)."""
+        target weights, a meta-mesh's ``(TA + TB,)``; ``(N, V, 3)`` for ``N``
+        instances: ``skin (N, J, 4, 4)``, ``w (N,)``, ``morph_weights (N, T)``)."""
         if self._feedback_fbo is None:
             # Draw calls, transform feedback included, need a complete draw
             # framebuffer, and a standalone EGL context has none by default.
@@ -178,7 +179,7 @@ class Renderer:
         self._feedback_fbo.use()
         gpu = self._chars[handle.id]
         if isinstance(gpu, SurfaceMeshGPU):
-            return gpu.transform_feedback(skin, w)
+            return gpu.transform_feedback(skin, w, morph_weights)
         return gpu.transform_feedback(skin, stretch, morph_weights)
 
     # ------------------------------------------------------------ frame data
@@ -189,7 +190,7 @@ class Renderer:
         for c in _merge_by_handle(frame.characters):
             gpu = self._chars[c.handle.id]
             if isinstance(gpu, SurfaceMeshGPU):
-                n = gpu.upload(c.skin, 0.0 if c.morph is None else c.morph)
+                n = gpu.upload(c.skin, 0.0 if c.morph is None else c.morph, c.morph_weights)
                 out.append((gpu, n, False, c, gpu.dissolving))
                 continue
             vis = np.asarray(c.visibility, np.float32)

@@ -143,6 +143,16 @@ def character_morph_weights(c, clip_time):
     return None
 
 
+def surface_morph_weights(session, a_time, b_time):
+    """``(TA + TB,)`` morph-target weights of a session's surface meta-mesh
+    (:func:`morphplayer.core.meta_morph.meta_weights`: A's clip weights at
+    ``a_time``, then B's at ``b_time``; a side not sampled keeps its mesh's
+    defaults), or None where neither mesh has targets."""
+    from ..core.meta_morph import meta_weights
+    ca, cb = session.characters
+    return meta_weights(ca.mesh, cb.mesh, character_morph_weights(ca, a_time), character_morph_weights(cb, b_time))
+
+
 def session_frame(session, t: float, handles: dict | None = None, ground: float = 0.0,
                   scale: float | None = None, skeleton: bool | None = None, morph: str = "dissolve") -> Frame:
     """The :class:`Frame` of ``session`` at timeline time ``t``.
@@ -160,7 +170,8 @@ def session_frame(session, t: float, handles: dict | None = None, ground: float 
         h = META_KEY if handles is None else handles.get(META_KEY)
         if h is not None:
             chars.append(CharacterDraw(h, np.concatenate([f.characters[0].skin, f.characters[1].skin]),
-                                       morph=float(f.w)))
+                                       morph=float(f.w),
+                                       morph_weights=surface_morph_weights(session, f.a_time, f.b_time)))
     for key, cf, c, complement in (("a", f.characters[0], session.characters[0], False),
                                    ("b", f.characters[1], session.characters[1], True)):
         if c.mesh is None or morph == "surface":

@@ -59,14 +59,20 @@ def set_material(prog, color, texture) -> None:
         prog["u_base_texture"].value = 1
 
 
-def feedback_positions(ctx, vao, V: int) -> np.ndarray:
+def feedback_positions(ctx, vao, V: int, instances: int | None = None) -> np.ndarray:
     """``(V, 3)`` float64: one transform-feedback pass of ``vao`` over ``V``
     points, reading the vertex stage's ``vec3`` output (the tests' view of
-    what the shader computes)."""
-    out = ctx.buffer(reserve=V * 12)
+    what the shader computes); ``(instances, V, 3)`` for an instanced pass
+    (instance by instance, as GL emits them)."""
+    n = 1 if instances is None else int(instances)
+    out = ctx.buffer(reserve=n * V * 12)
     try:
-        vao.transform(out, moderngl.POINTS, vertices=V)
-        return np.frombuffer(out.read(), np.float32).reshape(V, 3).astype(np.float64)
+        if instances is None:
+            vao.transform(out, moderngl.POINTS, vertices=V)
+        else:
+            vao.transform(out, moderngl.POINTS, vertices=V, instances=n)
+        got = np.frombuffer(out.read(), np.float32).astype(np.float64)
+        return got.reshape(V, 3) if instances is None else got.reshape(n, V, 3)
     finally:
         out.release()
 
@@ -308,13 +314,16 @@ class SkinnedMeshGPU:
                            morph_weights: np.ndarray | None = None) -> np.ndarray:
         """Skinned positions ``(V, 3)`` as the vertex shader computes them
         (transform feedback of ``v_world``), for one pose ``(J, 4, 4)`` (and
-        morph weights ``(T,)``, None: the defaults)."""
-        self.upload(skin, 1.0, stretch, morph_weights)
+        morph weights ``(T,)``, None: the defaults); ``(N, V, 3)`` for ``N``
+        instances (``skin (N, J, 4, 4)``, ``morph_weights (N, T)``)."""
+        n = self.upload(skin, 1.0, stretch, morph_weights)
         prog = self._feedback_program
         if self.feedback_vao is None:
             self.feedback_vao = self._vertex_array(prog, None)
         self.bind_textures(prog)
-        return feedback_positions(self.ctx, self.feedback_vao, self.mesh.num_vertices)
+        if np.ndim(skin) == 3:
+            return feedback_positions(self.ctx, self.feedback_vao, self.mesh.num_vertices)
+        return feedback_positions(self.ctx, self.feedback_vao, self.mesh.num_vertices, n)
 
     def release(self) -> None:
         for o in list(self.vaos.values()) + self._textures + [self.feedback_vao, self._vbo_p, self._vbo_n,

@@ -8,6 +8,9 @@ meta-mesh is that concatenation ``(JA + JB, 4, 4)`` and ``CharacterDraw.morph``
 the weight ``w``.  At ``w = 0`` only A's runs are drawn, solid (the picture
 is A's); at ``w = 1`` only B's; in between both, A's dithered out by
 ``1 - w`` and B's in by ``w`` with the complementary pattern.
+``CharacterDraw.morph_weights`` ``(TA + TB,)`` (or ``(N, ...)``), A's then
+B's, are the meshes' morph-target weights (:mod:`morphplayer.core.meta_morph`;
+deltas and weights in :class:`~.skinned_morph.MorphGPU`'s textures).
 """
 from __future__ import annotations
 
@@ -16,7 +19,9 @@ import moderngl
 
 from . import skinning_data as sd
 from .ground import blobs_for
+from ..core.meta_morph import meta_morphed_rest
 from .skinned_mesh import feedback_positions, set_material, texture_uploader
+from .skinned_morph import MorphGPU, bind_none
 
 __all__ = ["SurfaceMeshGPU", "split_skin"]
 
@@ -59,7 +64,7 @@ class SurfaceMeshGPU:
         self.instance_capacity = 0
         self.joint_tex = self._w = None
         self._last = None
-        self._bound_data = None   # bounds(): per side (sparse weights, positions)
+        self._bound_data = None   # bounds(): per side sparse weights
         self._programs = programs
         self._feedback_program = feedback_program
         self.vaos = {}
@@ -71,6 +76,8 @@ class SurfaceMeshGPU:
                        upload_texture(tex), ds, side, flat)
                       for first, count, color, tex, ds, side, flat in mm.parts]
         self._textures = list(textures.values())
+        # Both meshes' morph targets (None without): blended in the vertex shader.
+        self.morph = None if getattr(mm, "morph", None) is None else MorphGPU(ctx, mm.morph)
         self._ensure_instances(1)
         self.w = np.zeros(1, np.float32)
 
@@ -100,9 +107,11 @@ class SurfaceMeshGPU:
             self.feedback_vao = None
 
     # ---------------------------------------------------------------- pose
-    def upload(self, skin: np.ndarray, w) -> int:
-        """Write the pose ``(JA + JB, 4, 4)`` / ``(N, JA + JB, 4, 4)`` and the
-        morph weights (a float or ``(N,)``); returns the instance count."""
+    def upload(self, skin: np.ndarray, w, morph_weights=None) -> int:
+        """Write the pose ``(JA + JB, 4, 4)`` / ``(N, JA + JB, 4, 4)``, the
+        morph weight ``w`` (a float or ``(N,)``) and the morph-target weights
+        ``(TA + TB,)``/``(N, TA + TB)`` (None: the meshes' defaults); returns
+        the instance count."""
         skin = np.asarray(skin, np.float64)
         if skin.ndim == 3:
             skin = skin[None]
@@ -116,7 +125,17 @@ class SurfaceMeshGPU:
             self._last = texels
         self.w = np.clip(np.broadcast_to(np.asarray(w, np.float32), (n,)), 0.0, 1.0).astype(np.float32)
         self._w.write(self.w.tobytes())
+        if self.morph is not None:
+            self.morph.upload(morph_weights, n)
         return n
+
+    def _bind_morph(self, prog) -> None:
+        if self.morph is None:
+            bind_none(prog)
+            return
+        self.morph.bind(prog)
+        if "u_morph_split" in prog:
+            prog["u_morph_split"].value = int(self.mesh.morph_split)
 
     @property
     def dissolving(self) -> bool:
@@ -150,6 +169,7 @@ class SurfaceMeshGPU:
                 continue
             setup(prog, side == 1)
             prog["u_joints"].value = 0
+            self._bind_morph(prog)
             if "u_flat" in prog:
                 prog["u_flat"].value = flat
             set_material(prog, color, texture)
@@ -185,24 +205,31 @@ class SurfaceMeshGPU:
                 nj = int(mm.num_joints[s])
                 W = csr_matrix((w.ravel(), (np.repeat(np.arange(V), K), np.clip(j, 0, nj - 1).ravel())),
                                shape=(V, nj))
-                self._bound_data.append((W, np.asarray(mm.positions[s], np.float64)))
+                self._bound_data.append(W)
         ja = int(self.mesh.num_joints[0])
         out = []
-        for M in skin:
-            for (W, p), part in zip(self._bound_data, (M[:ja], M[ja:])):   # each side alone
+        for i, M in enumerate(skin):
+            # the rest positions the shader morphs with this instance's weights
+            mw = None if self.morph is None else self.morph.weights[min(i, self.morph.weights.shape[0] - 1)]
+            rest = meta_morphed_rest(self.mesh, mw)[0]
+            for W, p, part in zip(self._bound_data, rest, (M[:ja], M[ja:])):   # each side alone
                 S = (W @ part[:, :3, :].reshape(len(part), 12)).reshape(-1, 3, 4)
                 out.append(S[..., 0] * p[:, 0:1] + S[..., 1] * p[:, 1:2] + S[..., 2] * p[:, 2:3] + S[..., 3])
         return np.concatenate(out)
 
-    def transform_feedback(self, skin: np.ndarray, w: float) -> np.ndarray:
-        """World positions ``(V, 3)`` as the vertex shader computes them."""
-        self.upload(skin, w)
+    def transform_feedback(self, skin: np.ndarray, w, morph_weights=None) -> np.ndarray:
+        """World positions ``(V, 3)`` (``(N, V, 3)`` for ``N`` instances: skin
+        ``(N, ...)``, ``w (N,)``, ``morph_weights (N, TA + TB)``) as the vertex
+        shader computes them."""
+        n = self.upload(skin, w, morph_weights)
         prog = self._feedback_program
         if self.feedback_vao is None:
             self.feedback_vao = self._vertex_array(prog, None)
         self.joint_tex.use(0)
         prog["u_joints"].value = 0
-        return feedback_positions(self.ctx, self.feedback_vao, self.mesh.num_vertices)
+        self._bind_morph(prog)
+        out = feedback_positions(self.ctx, self.feedback_vao, self.mesh.num_vertices, n)
+        return out if np.ndim(skin) == 4 else out.reshape(-1, 3)
 
     def release(self) -> None:
         for o in (list(self.vaos.values()) + self._textures + [b for b, _, _ in self._buffers]
@@ -211,3 +238,5 @@ class SurfaceMeshGPU:
                 o.release()
         self.vaos = {}
         self.feedback_vao = None
+        if self.morph is not None:
+            self.morph.release()

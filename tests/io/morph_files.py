@@ -2,7 +2,8 @@
 the shared data has any): the first mesh's primitives get ``T`` targets and
 the first animation a ``weights`` channel on the mesh node.
 
-Target ``k`` moves each vertex along its normal by ``amp * size *
+Target ``k`` moves each vertex along its normal (a mesh without normals:
+its direction from the mesh's centroid, and no NORMAL deltas) by ``amp * size *
 sin(k + 3 * height)`` (dense, with NORMAL deltas) or, for every odd ``k``
 with ``sparse=True``, only the vertices above the middle of the mesh, stored
 as a sparse accessor with no bufferView (all-zero base).  The weights rise
@@ -56,8 +57,10 @@ def deltas(pos: np.ndarray, nrm: np.ndarray, T: int, amp: float = 0.08, sparse: 
     return out
 
 
-def morph_copy(src, out, T: int = 2, sparse: bool = True, animate: bool = True, names: bool = True):
-    """Write ``out`` (.glb): ``src`` with ``T`` morph targets on mesh 0.
+def morph_copy(src, out, T: int = 2, sparse: bool = True, animate: bool = True, names: bool = True,
+               anim: int = 0, prefix: str = "shape"):
+    """Write ``out`` (.glb): ``src`` with ``T`` morph targets on mesh 0
+    (named ``<prefix><k>``), animation ``anim`` animating their weights.
     Returns the per-target ``deltas`` (raw mesh space) of primitive 0."""
     g = gl.GLTF2.load(str(src))
     blob = bytearray(g.binary_blob())
@@ -65,8 +68,14 @@ def morph_copy(src, out, T: int = 2, sparse: bool = True, animate: bool = True, 
     for prim in g.meshes[0].primitives:
         pa = g.accessors[prim.attributes.POSITION]
         pos = _read(g, blob, prim.attributes.POSITION, 3)
-        nrm = _read(g, blob, prim.attributes.NORMAL, 3)
+        if prim.attributes.NORMAL is not None:
+            nrm = _read(g, blob, prim.attributes.NORMAL, 3)
+        else:   # a flat-shaded mesh (Fox): deltas along the radial direction, no NORMAL deltas
+            r = pos - pos.mean(0)
+            nrm = r / np.maximum(np.linalg.norm(r, axis=1, keepdims=True), 1e-12)
         ds = deltas(pos, nrm, T, sparse=sparse)
+        if prim.attributes.NORMAL is None:
+            ds = [(d, None, rows) for d, _, rows in ds]
         first = first or ds
         targets = []
         for d, dn, rows in ds:
@@ -89,9 +98,9 @@ def morph_copy(src, out, T: int = 2, sparse: bool = True, animate: bool = True, 
         prim.targets = targets
     g.meshes[0].weights = [0.25] + [0.0] * (T - 1)
     if names:
-        g.meshes[0].extras = {"targetNames": [f"shape{k}" for k in range(T)]}
+        g.meshes[0].extras = {"targetNames": [f"{prefix}{k}" for k in range(T)]}
     if animate and g.animations:
-        an = g.animations[0]
+        an = g.animations[anim]
         tin = an.samplers[an.channels[0].sampler].input
         times = _read(g, blob, tin, 1)[:, 0]
         K = times.size
