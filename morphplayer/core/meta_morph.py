@@ -76,14 +76,17 @@ def build_meta_morph(mesh_a, mesh_b, smap):
 
 def meta_weights(mesh_a, mesh_b, wa=None, wb=None):
     """``(TA + TB,)`` meta-mesh weights from each side's ``(TA,)``/``(TB,)``
-    (None: that mesh's defaults), or None where neither mesh has targets."""
+    (None: that mesh's defaults), or None where neither mesh has targets;
+    ``(N, TA + TB)`` where a side gives ``(N, T)`` rows (a crowd)."""
+    rows = next((np.shape(w)[:-1] for w in (wa, wb) if w is not None and np.ndim(w) == 2), ())
     parts = []
     for mesh, w in ((mesh_a, wa), (mesh_b, wb)):
         m = getattr(mesh, "morph", None)
         if m is None or m.count == 0:
             continue
-        parts.append(np.asarray(m.default if w is None else w, np.float64).reshape(m.count))
-    return np.concatenate(parts) if parts else None
+        w = np.asarray(m.default if w is None else w, np.float64)
+        parts.append(np.broadcast_to(w, rows + (m.count,)))
+    return np.concatenate(parts, axis=-1) if parts else None
 
 
 def meta_morphed_rest(mm, weights):

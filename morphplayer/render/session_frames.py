@@ -132,14 +132,21 @@ def _skeleton_shown(session, f) -> bool:
 def character_morph_weights(c, clip_time):
     """``(T,)`` morph-target weights of session character ``c``'s mesh at
     ``clip_time`` seconds of its clip (:attr:`Frame.a_time` / ``b_time``), or
-    None (the mesh's defaults): no targets, no weights animation, or no time."""
+    None (the mesh's defaults): no targets, no weights animation, or no time.
+    ``clip_time (N,)`` (a crowd, :attr:`FrameBatch.a_time`): ``(N, T)``, the
+    defaults in the rows whose time is NaN (that side unused there)."""
     morph = getattr(c.mesh, "morph", None)
     if morph is None or clip_time is None:
         return None
     for m in (c.motion, getattr(c, "base_motion", None)):
         mw = None if m is None else m.morph_weights
         if mw is not None and mw.shape[1] == morph.count:
-            return m.sample_morph(float(clip_time))
+            if np.ndim(clip_time) == 0:
+                return m.sample_morph(float(clip_time))
+            t = np.asarray(clip_time, np.float64)
+            unused = np.isnan(t)
+            w = m.sample_morph(np.where(unused, 0.0, t))
+            return np.where(unused[:, None], np.asarray(morph.default, np.float64), w)
     return None
 
 
@@ -187,6 +194,33 @@ def session_frame(session, t: float, handles: dict | None = None, ground: float 
         skels.append(meta_skeleton_draw(session, f, col))
     return Frame(chars, skels, ground_height=ground, scale=scale,
                  follow=f.world_pos[session.meta.top].copy(), time=float(t))
+
+
+def batch_frame(session, batch, handles: dict | None = None, ground: float = 0.0,
+                scale: float | None = None, morph: str = "dissolve") -> Frame:
+    """A crowd: the :class:`Frame` of a ``Session.evaluate_batch`` result
+    ``batch`` (N characters, each at its own time) drawn as instances, one
+    draw per mesh, each instance with its own pose, visibility, morph weight
+    and morph-target weights (its clip's at its own clip time).  ``handles``
+    and ``morph`` as :func:`session_frame`; no skeletons, no follow point."""
+    chars = []
+    w = np.asarray(batch.w, np.float64)
+    if morph == "surface":
+        h = META_KEY if handles is None else handles.get(META_KEY)
+        if h is not None:
+            chars.append(CharacterDraw(h, np.concatenate([batch.characters[0].skin, batch.characters[1].skin], 1),
+                                       morph=w.astype(np.float32),
+                                       morph_weights=surface_morph_weights(session, batch.a_time, batch.b_time)))
+    for key, cf, c, t in (("a", batch.characters[0], session.characters[0], batch.a_time),
+                          ("b", batch.characters[1], session.characters[1], batch.b_time)):
+        if c.mesh is None or morph == "surface":
+            continue
+        h = key if handles is None else handles.get(key)
+        vis = np.asarray(cf.weight, np.float32)
+        if h is not None and np.any(vis > 0.0):
+            chars.append(CharacterDraw(h, cf.skin, visibility=vis, complement=key == "b",
+                                       morph_weights=character_morph_weights(c, t)))
+    return Frame(chars, [], ground_height=ground, scale=scale, time=float(np.max(batch.time, initial=0.0)))
 
 
 def session_frame_fn(session, morph: str = "dissolve"):

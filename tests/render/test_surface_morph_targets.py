@@ -8,7 +8,10 @@ vertex shader (transform feedback) equals the numpy twin
 ``w = 0`` / ``1`` the twin is each character's own morphed skinning
 (``morphed_points`` then linear blend skinning, the single-mesh path's
 reference) to float32 rounding; a session's surface draw carries A's clip
-weights then B's; instances keep their own weights."""
+weights then B's; instances keep their own weights.  And a crowd
+(``Session.evaluate_batch`` of 12, the float32 path, drawn as instances by
+``batch_frame``): each member its own clip's weights at its own clip time,
+each instance's feedback that member's morphed skinning."""
 from __future__ import annotations
 
 import numpy as np
@@ -172,3 +175,74 @@ def test_unit_conversion_keeps_clip_weights(tmp_path):
         assert not place.identity
         np.testing.assert_array_equal(m.morph_weights, raw.morph_weights)
         np.testing.assert_array_equal(from_canonical(m, place).morph_weights, raw.morph_weights)
+
+
+# ------------------------------------------------------------------ crowds
+CROWD = 12     # more than MorphRig.SMALL: the float32 crowd path
+
+
+def _crowd(s):
+    times = np.linspace(0.0, s.duration, CROWD)
+    b = s.evaluate_batch(times)
+    assert CROWD > s.rig.SMALL
+    return times, b
+
+
+def _row_weights(c, t):
+    """One crowd member's clip weights at clip time ``t`` (NaN: unused, the defaults)."""
+    return np.asarray(c.mesh.morph.default) if np.isnan(t) else _clip(c).sample_morph(float(t))
+
+
+@pytest.mark.parametrize("morph", ["dissolve", "surface"])
+def test_crowd_instances_carry_their_own_clip_weights(pair, morph):
+    from morphplayer.render.session_frames import batch_frame
+    s, _ = pair
+    times, b = _crowd(s)
+    fr = batch_frame(s, b, morph=morph)
+    draws = {d.handle: d for d in fr.characters}
+    wa = np.stack([_row_weights(s.a, t) for t in b.a_time])
+    wb = np.stack([_row_weights(s.b, t) for t in b.b_time])
+    if morph == "surface":
+        d = draws[META_KEY]
+        assert d.skin.shape[0] == CROWD and np.shape(d.morph) == (CROWD,)
+        np.testing.assert_allclose(d.morph_weights, np.concatenate([wa, wb], 1), atol=1e-12)
+    else:
+        np.testing.assert_allclose(draws["a"].morph_weights, wa, atol=1e-12)
+        np.testing.assert_allclose(draws["b"].morph_weights, wb, atol=1e-12)
+    # the crowd spans the clip: its members' weights differ
+    assert np.abs(wb - wb[:1]).max() > 0.05 and np.abs(wa[:4] - wa[:1]).max() > 0.05
+
+
+def test_crowd_on_gpu_matches_each_members_morph(renderer, pair):
+    """The crowd's skinned meshes drawn as instances: each instance's
+    transform feedback is that member's morphed skinning (its own weights,
+    its own pose) to 1e-5 of the size; likewise the meta-mesh's instances."""
+    from morphplayer.render.session_frames import batch_frame
+    s, mm = pair
+    times, b = _crowd(s)
+    fr = batch_frame(s, b, morph="dissolve")
+    for d in fr.characters:
+        c = s.a if d.handle == "a" else s.b
+        h = renderer.add_character(c.mesh)
+        gpu = renderer.skin_on_gpu(h, d.skin, morph_weights=d.morph_weights)
+        assert gpu.shape == (CROWD, c.mesh.num_vertices, 3)
+        size = c.mesh.size()
+        for k in range(CROWD):
+            p, _ = morphed_points(c.mesh, d.morph_weights[k])
+            ref = skin_points(p, c.mesh.joints, c.mesh.weights, np.asarray(d.skin[k], np.float64))
+            assert np.abs(gpu[k] - ref).max() <= TOL * size, (d.handle, k)
+    # drawn through the renderer: one draw per mesh, the weight rows uploaded
+    from morphplayer.render.scene import bind_handles
+    handles = {k: renderer.add_character(c.mesh) for k, c in zip("ab", s.characters)}
+    drawn = renderer.upload(bind_handles(fr, handles))
+    for gpu, n, _, d, _ in drawn:
+        assert n == CROWD
+        np.testing.assert_allclose(gpu.morph.weights, d.morph_weights)
+    d, = batch_frame(s, b, morph="surface").characters
+    h = renderer.add_meta_mesh(mm)
+    gpu = renderer.skin_on_gpu(h, d.skin, w=d.morph, morph_weights=d.morph_weights)
+    ja = mm.num_joints[0]
+    for k in range(CROWD):
+        sk = np.asarray(d.skin[k], np.float64)
+        ref, _ = skin_meta_mesh(mm, sk[:ja], sk[ja:], float(d.morph[k]), d.morph_weights[k])
+        assert np.abs(gpu[k] - ref).max() <= TOL * mm.size, k
