@@ -61,12 +61,12 @@ def _write_map(folder: Path, mapping, written) -> Path:
 def run_retarget(state, task, written: list):
     """Retarget ``task.a`` onto ``task.b``; appends each file written to
     ``written``; returns ``(golden result or None, notes)``."""
-    from ..io.retarget_run import retarget_loaded, target_limits_for
+    from ..io.retarget_run import morph_pair, retarget_loaded, target_limits_for, target_slots
     from ..io.bvh import write_bvh
     from ..io.load import split_spec
     from ..io.mapfile import read_mapfile
     units, ups, aligns = _opts(task)
-    src, _, _, _ = state.load(task.a, units[0], ups[0])
+    src, src_asset, _, _ = state.load(task.a, units[0], ups[0])
     tgt, asset, tgt_place, mesh = state.load(task.b, units[1], ups[1])
     folder = output_folder(task.folder)
     if task.map == "suggest":
@@ -77,7 +77,7 @@ def run_retarget(state, task, written: list):
     # the command's defaults: joint limits on, from the target's own clips and the map
     limits = target_limits_for(None if task.map == "suggest" else task.map, tgt, asset, tgt_place)
     done = retarget_loaded(src, tgt, tgt_place, mapping, aligns, (task.a, task.b), map_name=task.map,
-                           limits=limits)
+                           limits=limits, morph=morph_pair(src_asset, asset))
     if "bvh" in task.outputs:
         p = folder / "retarget.bvh"
         write_bvh(p, done.motion)
@@ -85,7 +85,8 @@ def run_retarget(state, task, written: list):
     if "glb" in task.outputs:
         from ..io.gltf_append import append_animation
         p = folder / "retarget.glb"
-        append_animation(split_spec(task.b)[0], p, done.motion, asset.joint_nodes, src.name or "retargeted")
+        append_animation(split_spec(task.b)[0], p, done.motion, asset.joint_nodes, src.name or "retargeted",
+                         morph_slots=target_slots(asset))
         written.append(p)
     if "sheet" in task.outputs or "mp4" in task.outputs:
         from .sheet import motion_scene

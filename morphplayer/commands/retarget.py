@@ -122,7 +122,7 @@ def run(args) -> int:
     from ..errors import InputError, check_output_path, refuse_overwriting
     from ..io.load import is_gltf, load_placed, split_spec
     from ..io.mapfile import read_mapfile
-    from ..io.retarget_run import retarget_loaded, target_limits_for
+    from ..io.retarget_run import morph_pair, retarget_loaded, target_limits_for, target_slots
 
     out = Path(args.output)
     kind = out.suffix.lower()
@@ -144,7 +144,7 @@ def run(args) -> int:
     ups = per_input(args.up, 2, "--up")
     aligns = check_align(per_input(args.align_pose, 2, "--align-pose"))
     # InputError naming the file for any bad motion (and a bad #Animation)
-    src, _, src_place = load_placed(args.motion, units[0], ups[0])
+    src, src_asset, src_place = load_placed(args.motion, units[0], ups[0])
     tgt, asset, tgt_place = load_placed(args.onto, units[1], ups[1])
     # Said once the output is written: bad input gets one line, nothing else.
     notes = [n for n in (placement_note("MOTION", args.motion, src_place),
@@ -155,7 +155,8 @@ def run(args) -> int:
     only = None if args.no_contacts else _contact_only(args, src)
     done = retarget_loaded(src, tgt, tgt_place, mapping, aligns, (args.motion, args.onto),
                            say=lambda msg: _progress(args, msg), map_name=args.map, limits=limits,
-                           contacts=not args.no_contacts, contact_only=only)
+                           contacts=not args.no_contacts, contact_only=only,
+                           morph=morph_pair(src_asset, asset))
     motion, r, F, report = done.motion, done.retargeter, src.num_frames, done.limits_report
     notes += done.notes
     tgt_skel = motion.skeleton
@@ -168,7 +169,8 @@ def run(args) -> int:
         what = f"{F} frames"
     else:
         from ..io.gltf_append import append_animation
-        name = append_animation(tpath, out, motion, asset.joint_nodes, args.name or src.name or "retargeted")
+        name = append_animation(tpath, out, motion, asset.joint_nodes, args.name or src.name or "retargeted",
+                                morph_slots=target_slots(asset))
         what = f"animation {name!r}, {F} frames"
     # A glTF's own animations come first, so name the new one for viewing.
     play = f"; play it: morphplayer view {out}" + (f"#{name}" if kind != ".bvh" else "")

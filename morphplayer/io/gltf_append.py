@@ -19,6 +19,8 @@ How the motion maps onto nodes (the inverse of :mod:`.gltf`'s reading):
   of a skeleton whose joint 0 sits on the floor, as Fox's hip) get a
   ``translation`` channel, divided by the uniform scale of the parent's world
   transform (the reader bakes that scale into offsets);
+- morph-target weights (``motion.morph_weights``, given the mesh's slots)
+  get a ``weights`` channel on each mesh node with targets;
 - joints whose translation or scale another animation of the file animates get
   constant channels holding their rest value, so playing this clip after that
   one does not keep a stale pose in engines that leave untargeted properties
@@ -118,11 +120,15 @@ def _continuous(q: np.ndarray) -> np.ndarray:
     return q * sign[:, None]
 
 
-def append_animation(src_path, out_path, motion: Motion, joint_nodes, name: str | None = None) -> str:
+def append_animation(src_path, out_path, motion: Motion, joint_nodes, name: str | None = None,
+                     morph_slots=None) -> str:
     """Write ``out_path`` = ``src_path`` plus ``motion`` as a new animation; returns its name.
 
     ``joint_nodes (J,)``: the glTF node of each joint of ``motion.skeleton``
-    (``GltfAsset.joint_nodes``; -1 for a synthetic root).
+    (``GltfAsset.joint_nodes``; -1 for a synthetic root).  ``morph_slots``:
+    the target mesh's ``MorphTargets.slots`` (``{mesh node: (first,
+    count)}``); with it, ``motion.morph_weights (F, T)`` become one LINEAR
+    ``weights`` channel per mesh node (its ``count`` weights a key).
     """
     import pygltflib
 
@@ -244,6 +250,16 @@ def append_animation(src_path, out_path, motion: Motion, joint_nodes, name: str 
             samplers.append(pygltflib.AnimationSampler(input=t_acc, output=acc, interpolation="LINEAR"))
             channels.append(pygltflib.AnimationChannel(
                 sampler=len(samplers) - 1, target=pygltflib.AnimationChannelTarget(node=node, path=path)))
+    if morph_slots and motion.morph_weights is not None:
+        mw = np.asarray(motion.morph_weights, np.float64)
+        for node in sorted(morph_slots):
+            first, n = morph_slots[node]
+            if not (0 <= int(node) < len(gltf.nodes)) or first + n > mw.shape[1]:
+                raise ValueError(f"morph slots {node}: {(first, n)} do not fit this file and clip")
+            acc = add_accessor(mw[:, first:first + n].reshape(-1, 1), "SCALAR")   # F keys x n weights
+            samplers.append(pygltflib.AnimationSampler(input=t_acc, output=acc, interpolation="LINEAR"))
+            channels.append(pygltflib.AnimationChannel(
+                sampler=len(samplers) - 1, target=pygltflib.AnimationChannelTarget(node=int(node), path="weights")))
     gltf.animations.append(pygltflib.Animation(name=anim_name, samplers=samplers, channels=channels))
     while len(blob) % 4:
         blob.append(0)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["CHUNK", "Retargeted", "retarget_loaded", "target_limits_for"]
+__all__ = ["CHUNK", "Retargeted", "retarget_loaded", "target_limits_for", "morph_pair", "target_slots"]
 
 CHUNK = 100_000  # frames per progress step; chunks are exact (constants come from the whole clip)
 
@@ -36,7 +36,7 @@ class Retargeted:
 
 
 def retarget_loaded(src, tgt, tgt_place, mapping, aligns, specs, say=None, map_name=None,
-                    limits=None, contacts: bool = True, contact_only=None) -> Retargeted:
+                    limits=None, contacts: bool = True, contact_only=None, morph=None) -> Retargeted:
     """Retarget loaded motion ``src`` onto loaded ``tgt`` (both Y up, metres,
     from :func:`~morphplayer.io.load.load_placed`; ``tgt_place`` its placement)
     through ``mapping`` (a :class:`~morphplayer.core.correspondence.Mapping`,
@@ -46,7 +46,11 @@ def retarget_loaded(src, tgt, tgt_place, mapping, aligns, specs, say=None, map_n
     (:func:`target_limits_for`) applied after the transfer, or None for the
     pure transfer; ``contacts``: plant the target's effectors over the
     source's foot contacts (:func:`~morphplayer.core.foot_plant.plant_contacts`;
-    ``contact_only``: the source joints to use, default every effector).
+    ``contact_only``: the source joints to use, default every effector);
+    ``morph``: ``(source mesh's target names, target mesh's MorphTargets or
+    None)`` to carry the source clip's morph weights onto the target's
+    targets (:func:`~morphplayer.core.morph_transfer.carry_weights`; a
+    mismatch is a warning, never an error), None: not carried.
     Bad input raises InputError naming the file."""
     import numpy as np
 
@@ -105,10 +109,43 @@ def retarget_loaded(src, tgt, tgt_place, mapping, aligns, specs, say=None, map_n
         canonical, note = _plant(canonical, src, bound, r, contact_only)
         if note:
             notes.append(note)
+    if morph is not None:
+        canonical = _carry_morph(canonical, src, morph, notes)
     # Back into TARGET's own frame and skeleton: its units, axes, offsets, rest
     # pose (``tgt_place`` None: the caller draws the canonical motion).
     out = canonical if tgt_place is None else from_canonical(canonical, tgt_place)
     return Retargeted(out, canonical, r, notes, report)
+
+
+def morph_pair(src_asset, tgt_asset):
+    """``(source mesh's target names, target mesh's MorphTargets or None)``
+    for :func:`~morphplayer.io.retarget_run.retarget_loaded`'s ``morph``
+    (the source clip's weights are carried onto the target's targets)."""
+    sm = getattr(getattr(src_asset, "mesh", None), "morph", None)
+    return (() if sm is None else sm.names), getattr(getattr(tgt_asset, "mesh", None), "morph", None)
+
+
+def target_slots(asset):
+    """The target mesh's morph slots (``{node: (first, count)}``) or None."""
+    m = getattr(getattr(asset, "mesh", None), "morph", None)
+    return None if m is None else m.slots
+
+
+def _carry_morph(motion, src, morph, notes):
+    """``motion`` with the source clip's morph weights on the target's
+    targets (frame for frame: the transfer keeps the source's frames)."""
+    import warnings
+    from dataclasses import replace
+
+    from ..core.morph_transfer import carry_weights
+    got = carry_weights(morph[0], src.morph_weights, morph[1])
+    if got.warning:
+        warnings.warn(got.warning, stacklevel=3)
+    if got.note:
+        notes.append(got.note)
+    if got.weights is None or got.weights.shape[0] != motion.num_frames:
+        return motion
+    return replace(motion, morph_weights=got.weights)
 
 
 def _plant(motion, src, bound, r, only):
