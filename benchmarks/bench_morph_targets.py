@@ -2,12 +2,19 @@
 without targets, in one run.
 
     .venv/bin/python benchmarks/bench_morph_targets.py [--frames 40] [--repeat 5] [--targets 9,48]
+                                                       [--surface-targets 9]
 
 CesiumMan (3273 vertices) as shipped and copies with ``T`` targets
 (``tests/io/morph_files.py``), every weight non-zero (the shader skips zero
 weights, so this is the worst case); 640x360 draw + readback on llvmpipe,
 the kinds interleaved frame by frame, per frame the median of ``--repeat``;
 wall and process CPU time.  The ratio to the plain mesh is the figure.
+
+The surface morph (issue 15): Fox -> CesiumMan (copies with
+``--surface-targets`` targets each, Fox's Walk and CesiumMan's clip
+animating them) as one meta-mesh inside the window, against the same
+meta-mesh without its targets (same geometry, same frames, interleaved):
+each vertex carries both sides' deltas, so ``TA + TB`` targets are blended.
 """
 from __future__ import annotations
 
@@ -30,6 +37,7 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=40)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--targets", default="9,48")
+    ap.add_argument("--surface-targets", type=int, default=9, help="targets on each side of the surface morph (0: skip)")
     args = ap.parse_args(argv)
     from morphplayer.render import Camera, CharacterDraw, Frame, RenderTarget, Renderer
     from morphplayer.render.context import create_headless_context
@@ -73,9 +81,63 @@ def main(argv=None) -> int:
     for k in kinds:
         w, c = np.mean(wall[k]), np.mean(cpu[k])
         print(f"{k:8s} wall {w:6.1f} ms ({w / base_w:.2f}x)  cpu {c:6.1f} ms ({c / base_c:.2f}x)")
+    if args.surface_targets > 0:
+        surface(r, target, tmp, args)
     target.release()
     r.release()
     return 0
+
+
+def surface(r, target, tmp, args) -> None:
+    """The surface meta-mesh with and without its targets (module docstring)."""
+    from dataclasses import replace
+
+    from morphplayer.io.mapfile import read_mapfile
+    from morphplayer.player.scene import load_character
+    from morphplayer.player.session import Session
+    from morphplayer.render import Camera
+    from morphplayer.render.scene import bind_handles
+    from morphplayer.render.session_frames import META_KEY, session_frame, session_meta_mesh
+    from tests.io.morph_files import morph_copy
+
+    T = args.surface_targets
+    fox, man = tmp / "fox.glb", tmp / "man.glb"
+    morph_copy(DATA / "gltf" / "Fox.glb", fox, T=T, anim=1, prefix="fox")
+    morph_copy(DATA / "gltf" / "CesiumMan.glb", man, T=T)
+    s = Session(load_character(f"{fox}#Walk", units="cm"), load_character(str(man), key="b"),
+                read_mapfile(ROOT / "tests" / "data" / "map_fox_cesiumman.json"))
+    t0 = time.perf_counter()
+    mm = session_meta_mesh(s, use_cache=False).mesh
+    build = time.perf_counter() - t0
+    kinds = {"surface": r.add_meta_mesh(replace(mm, morph=None, morph_split=0)),
+             f"surface T={T}+{T}": r.add_meta_mesh(mm)}
+    start, end = s.window
+    times = np.linspace(start, end, args.frames + 2)[1:-1]
+    wall = {k: [] for k in kinds}
+    cpu = {k: [] for k in kinds}
+    for t in times:
+        f = session_frame(s, float(t), morph="surface")
+        cam = Camera(target=tuple(float(x) for x in f.follow), distance=3.0)
+        for k, h in kinds.items():
+            fr = bind_handles(f, {META_KEY: h})
+            if k == "surface":
+                fr.characters[0].morph_weights = None
+            else:   # every weight non-zero: the worst case, as above
+                fr.characters[0].morph_weights = np.full(2 * T, 0.5)
+            ws, cs = [], []
+            for _ in range(args.repeat):
+                t1, c1 = time.perf_counter(), time.process_time()
+                r.draw(fr, cam, target)
+                target.resolve().read(components=3, alignment=1)
+                ws.append(time.perf_counter() - t1)
+                cs.append(time.process_time() - c1)
+            wall[k].append(np.median(ws) * 1e3)
+            cpu[k].append(np.median(cs) * 1e3)
+    print(f"surface morph Fox -> CesiumMan, {mm.num_vertices} meta vertices (meta-mesh built in {build:.1f} s)")
+    base_w, base_c = np.mean(wall["surface"]), np.mean(cpu["surface"])
+    for k in kinds:
+        w, c = np.mean(wall[k]), np.mean(cpu[k])
+        print(f"{k:18s} wall {w:6.1f} ms ({w / base_w:.2f}x)  cpu {c:6.1f} ms ({c / base_c:.2f}x)")
 
 
 if __name__ == "__main__":

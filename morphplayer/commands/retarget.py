@@ -8,7 +8,11 @@ TARGET (a glTF) with the retargeted clip added as a new animation, every
 buffer and image embedded (it opens wherever it is copied); OUT.gltf is the
 same as one JSON file (its buffer a data: URI).  A BVH target has no mesh or
 nodes to add it to, so glTF output is refused for
-it (exit 2) before anything is computed.  Long clips are retargeted in
+it (exit 2) before anything is computed.  Morph targets: where MOTION's clip
+animates its mesh's targets, the new clip carries their weights onto
+TARGET's targets of the same names, else by index when the counts agree
+(:mod:`morphplayer.core.morph_transfer`); a mismatch is one warning line,
+and the clip is written without weights.  Long clips are retargeted in
 chunks, with progress on stderr.  Bad input: one line on stderr, exit 2, no
 output file.
 
