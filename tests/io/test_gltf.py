@@ -286,16 +286,20 @@ def test_fox_hip_translation_goes_to_local_pos():
 
 
 def test_fox_load_time():
+    """A guard against an order-of-magnitude regression (the figure itself is
+    benchmarked): CPU time of this process, not wall time, so other work on a
+    shared machine does not fail it (wall time reached 182 ms at load 8 for a
+    read that takes ~20 ms of CPU)."""
     p = data_file("gltf/Fox.glb")
     read_gltf(p)
-    best = min(_timed(lambda: read_gltf(p)) for _ in range(3))
-    assert best < 0.1, f"Fox.glb took {best * 1000:.1f} ms"
+    best = min(_timed(lambda: read_gltf(p)) for _ in range(5))
+    assert best < 0.25, f"Fox.glb took {best * 1000:.1f} ms of CPU"
 
 
 def _timed(fn):
-    t = time.perf_counter()
+    t = time.process_time()
     fn()
-    return time.perf_counter() - t
+    return time.process_time() - t
 
 
 def test_truncated_glb_is_refused(tmp_path):
