@@ -47,7 +47,7 @@ their skeleton's rest pose as the bind pose.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -59,96 +59,20 @@ from ..core.correspondence import Mapping, bind_mapping
 from ..core.meta_skeleton import MetaSkeletonError, bind_for_morph, build_meta_skeleton
 from ..core.morph_pairs import morph_mapping, without_pairs
 from ..core.motion_match import estimate_period, find_matches
-from ..core.quat import mat3_to_quat
 from ..io.scene import parse_at  # noqa: F401 - part of this module's API too
 from .character import Character, looks_like_loop  # noqa: F401 - part of this module's API
 from .clock import Clock
+from .frames import CharacterFrame, Frame, FrameBatch  # noqa: F401 - part of this module's API
+from .session_batch import SessionBatch
+from .session_limits import SessionLimits
 from .settings import TransitionSettings
 
 __all__ = ["Character", "TransitionSettings", "Session", "Frame", "FrameBatch", "CharacterFrame",
            "looks_like_loop"]
 
 
-# --------------------------------------------------------------------- frames
-@dataclass
-class CharacterFrame:
-    """One character in a frame.
-
-    skin: ``(J, 4, 4)`` skinning matrices in its mesh's joint order (its
-    skeleton's without a mesh); sigma ``(J,)``: the uniform scale of each
-    joint (1 on its own side, shrinking parts -> 0); weight: its dissolve
-    weight (A: ``1 - w``, B: ``w``).
-    """
-    skin: np.ndarray
-    sigma: np.ndarray
-    weight: float
-
-
-@dataclass
-class Frame:
-    """What :meth:`Session.evaluate` returns for one time.
-
-    time: timeline seconds; w: morph weight; a_time / b_time: the clip times
-    sampled (seconds, after looping or clamping), None for a clip not shown
-    (``w`` = 1 / 0); world: ``(M, 4, 4)`` meta-skeleton world matrices (meta
-    joint order, :attr:`Session.meta`); bone_length ``(M,)``: each meta
-    joint's bone (from its parent) now, ``lerp(len_A, len_B, w)``;
-    characters: ``(A, B)`` :class:`CharacterFrame` s; limited: ``(M,)`` bool,
-    the meta joints held by a joint limit in this frame (None: none were).
-    """
-    time: float
-    w: float
-    a_time: float | None
-    b_time: float | None
-    world: np.ndarray
-    bone_length: np.ndarray
-    characters: tuple
-    limited: np.ndarray | None = None
-
-    @property
-    def world_pos(self) -> np.ndarray:
-        """``(M, 3)`` meta joint positions."""
-        return self.world[..., :3, 3]
-
-    @property
-    def world_rot(self) -> np.ndarray:
-        """``(M, 4)`` meta joint world rotations, wxyz (computed on access)."""
-        return mat3_to_quat(self.world[..., :3, :3])
-
-    @property
-    def phase(self) -> str:
-        """``"a"`` before the window, ``"b"`` after it, else ``"morph"``."""
-        return "a" if self.w <= 0.0 else ("b" if self.w >= 1.0 else "morph")
-
-
-@dataclass
-class FrameBatch:
-    """:meth:`Session.evaluate_batch`: N characters, each at its own time.
-
-    Arrays carry a leading ``N``; a_time / b_time are NaN where unused; world
-    and bone_length are float64 from the compiled kernel, float32 from the
-    numpy crowd path (N > 8, before the kernel is ready or without numba),
-    assembled there when first read; characters hold ``skin (N, J, 4, 4)``,
-    ``sigma (N, J)`` and ``weight (N,)``.
-    """
-    time: np.ndarray
-    w: np.ndarray
-    a_time: np.ndarray
-    b_time: np.ndarray
-    characters: tuple
-    _out: object = field(repr=False, default=None)
-
-    @property
-    def world(self) -> np.ndarray:
-        return self._out.world
-
-    @property
-    def bone_length(self) -> np.ndarray:
-        return self._out.length
-
-
 # -------------------------------------------------------------------- session
-class Session(Clock):
+class Session(SessionLimits, SessionBatch, Clock):
     """The player state (see module docstring).
 
     a, b: :class:`Character` s; mapping: the joint map (A -> B or B -> A);
@@ -184,22 +108,7 @@ class Session(Clock):
         self._set_plan()
 
     # ------------------------------------------------------------ properties
-    @property
-    def joint_limits(self):
-        """The meta joints' limits (:func:`~morphplayer.core.morph_limits.meta_limits`,
-        derived from both clips on first use), or None: limits off or none known."""
-        if not self.limits_on:
-            return None
-        if self._limits_key is not self.rig:
-            from ..core.morph_limits import meta_limits
-            self._limits, self._limits_key = meta_limits(self.rig), self.rig
-        return self._limits
-
-    def set_limits(self, on: bool) -> None:
-        """Joint limits on or off (on by default where the clips give them)."""
-        self.limits_on = bool(on)
-        self._contact_track = None   # its plants were baked over the limited (or pure) window
-
+    # Joint limits (joint_limits, set_limits, the window's check): .session_limits.SessionLimits
     @property
     def characters(self) -> tuple:
         return (self.a, self.b)
@@ -376,142 +285,7 @@ class Session(Clock):
         return Frame(t, w, a_t, b_t, out.world[0], out.length[0],
                      (CharacterFrame(sa[0], ga[0], 1.0 - w), CharacterFrame(sb[0], gb[0], w)), limited)
 
-    #: below this (radians) past a range, the soft limit moves a rotation by
-    #: less than ``x^3 / (3 margin^2)`` ~ 1e-8: a window that never goes further
-    #: is drawn by the fast path
-    LIMIT_CHECK = 1e-3
-
-    def _window_needs_limits(self) -> bool:
-        """Whether the window goes past a joint limit anywhere, found once per
-        rig, plan and blend from the window sampled at 240 Hz (vectorised); a
-        window that does not is drawn by the fast path, bit for bit as without
-        limits."""
-        lim = self.joint_limits
-        if lim is None:
-            return False
-        key = (self.rig, self.plan, self.inertial)
-        if getattr(self, "_need_key", None) != key:
-            p = self.plan
-            ts = np.linspace(p.start, p.end, max(32, int(p.length * 240)))[1:-1]
-            if self.inertial is not None:
-                lr = self.inertial.pose(ts)[0]
-            else:
-                ta, tb, w = p.times(ts)
-                lr = self.rig.pose(ta, tb, w)[0]
-            idx = lim.indices(self.meta.skeleton)
-            ok = idx >= 0
-            ex = lim.select(ok).excess(lr[:, idx[ok]]) if ok.any() else np.zeros(1)
-            self._need, self._need_key = bool(ex.max(initial=0.0) > self.LIMIT_CHECK), key
-        return self._need
-
-    def _limit(self, lr):
-        """``(lr', mask (M,) or None)``: one meta pose ``lr (1, M, 4)`` of the
-        window under the joint limits (as it is where none apply)."""
-        lim = self.joint_limits
-        if lim is None:
-            return lr, None
-        from ..core.morph_limits import limit_poses
-        out, rep = limit_poses(lim, self.meta.skeleton, lr)
-        return (out, rep.mask[0]) if rep.hits else (lr, None)
-
-    def evaluate_batch(self, times, out: "FrameBatch | None" = None) -> FrameBatch:
-        """N characters at timeline times ``times (N,)`` at once (a crowd).
-
-        ``out``: an earlier batch of the same size whose (crowd-path) arrays are
-        overwritten rather than new ones allocated -- what a renderer that
-        uploads them every frame wants; the earlier batch then shows this frame."""
-        times = np.asarray(times, np.float64).reshape(-1)
-        ta, tb, w = self.plan.times(times)
-        inert = self.inertial
-        if inert is not None:
-            out, w = self._inertial_batch(times, ta, tb, w)
-            a_used = times <= self.plan.start
-        else:
-            track = self.contact_track() if self.contacts else None
-            inside = np.zeros(times.shape, bool) if track is None else (times > track.t0) & (times < track.t1)
-            limits = times.shape[0] <= self.rig.SMALL and self._window_needs_limits()  # a crowd: unlimited
-            if inside.any():  # foot contacts: those times by the planted path (.contacts_track)
-                limit = None
-                if limits:
-                    from ..core.morph_limits import limit_poses
-                    limit = lambda lr: limit_poses(self.joint_limits, self.meta.skeleton, lr)[0]  # noqa: E731
-                out = track.batch(self.rig, times, ta, tb, w, inside, None if out is None else out._out, limit)
-            else:
-                out = self.rig.evaluate(ta, tb, w, out=None if out is None else out._out)
-            a_used = w < 1.0
-            if limits:  # the rows the planted path did not draw
-                out = self._limit_batch(out, ta, tb, w, skip=inside)
-        sa, sb = self.rig.sample_times(ta, tb)
-        a_t = np.where(a_used, sa, np.nan)
-        b_t = np.where(w > 0.0, sb, np.nan)
-        chars = (CharacterFrame(out.skin[0], out.sigma[0], 1.0 - w), CharacterFrame(out.skin[1], out.sigma[1], w))
-        return FrameBatch(times, w, a_t, b_t, chars, out)
-
-    def _inertial_batch(self, times, ta, tb, w):
-        """:meth:`evaluate_batch` under inertialization: the times inside the
-        window by :class:`Inertialization` and :meth:`MorphRig.skin_pose`, the
-        others by the crossfade's own evaluation at ``w`` = 0 / 1 (its crowd
-        path for many).  Returns ``(RigOutput, w)``."""
-        from ..core.morph import RigOutput
-        inert, rig = self.inertial, self.rig
-        u = times - self.plan.start
-        inside = (u > 0.0) & (u < self.plan.length)
-        w = inert.weight(times)
-        parts = []
-        i, o = np.nonzero(inside)[0], np.nonzero(~inside)[0]
-        if i.size:
-            lr, _, lp, _ = inert.pose(times[i])
-            if self._window_needs_limits():
-                from ..core.morph_limits import limit_poses
-                lr = limit_poses(self.joint_limits, self.meta.skeleton, lr)[0]
-            track = self.contact_track() if self.contacts else None
-            if track is not None:  # foot contacts, as evaluate (.contacts_track)
-                track.apply_rows(times[i], lr, lp)
-            parts.append((i, rig.skin_pose(lr, lp, w[i])))
-        if o.size:
-            parts.append((o, rig.evaluate(ta[o], tb[o], np.where(u[o] <= 0.0, 0.0, 1.0))))
-        if len(parts) == 1:
-            return parts[0][1], w
-        N = times.shape[0]
-
-        def merge(get):
-            first = np.asarray(get(parts[0][1]))
-            res = np.empty((N,) + first.shape[1:], np.float64)
-            for idx, r in parts:
-                res[idx] = get(r)
-            return res
-        return RigOutput(merge(lambda r: r.world), merge(lambda r: r.length),
-                         [merge(lambda r: r.skin[k]) for k in (0, 1)],
-                         [merge(lambda r: r.sigma[k]) for k in (0, 1)]), w
-
-    def _limit_batch(self, out, ta, tb, w, skip=None):
-        """``out`` (a few characters' crossfade) with the rows where a joint limit
-        holds a meta joint redrawn from the limited pose, as :meth:`evaluate` does
-        (``skip (N,)``: rows already drawn limited, by the contacts' path)."""
-        from ..core.morph import RigOutput
-        from ..core.morph_limits import limit_poses
-        keep = (w > 0.0) & (w < 1.0)
-        if skip is not None:
-            keep &= ~skip
-        rows = np.nonzero(keep)[0]
-        if rows.size == 0:
-            return out
-        rig = self.rig
-        lr, _, lp = rig.pose(ta[rows], tb[rows], w[rows])
-        lr, rep = limit_poses(self.joint_limits, self.meta.skeleton, lr)
-        hit = rep.mask.any(axis=1)
-        if not hit.any():
-            return out
-        sub = rig.skin_pose(lr[hit], lp[hit], w[rows][hit])
-        r = rows[hit]
-
-        def put(full, part):
-            full = np.array(full, copy=True)
-            full[r] = part
-            return full
-        return RigOutput(put(out.world, sub.world), put(out.length, sub.length),
-                         [put(a, b) for a, b in zip(out.skin, sub.skin)],
-                         [put(a, b) for a, b in zip(out.sigma, sub.sigma)])
+    # Many characters at once (evaluate_batch): .session_batch.SessionBatch
 
     def _clip_time(self, s: int, t: float) -> float:
         m = (self.a, self.b)[s].motion
