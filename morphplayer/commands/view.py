@@ -97,13 +97,13 @@ def character_settings(args):
             raise InputError(flag, str(e)) from None
 
     def apply(app):
-        from ..ui import scene_io
+        from ..player import protocol
         for k, u, up, al in zip("ab", units, ups, aligns):
-            p = scene_io.placement_info(app.session, k)
+            p = protocol.placement_info(app.session, k)
             if p is not None and (u is not None or up is not None):
                 if not app.panels["characters"].set_placement(k, u or p["units"], up or p["up"]):
                     raise InputError("--units" if u is not None else "--up", app.last_error or "cannot convert")
-            if al is not None and scene_io.align_info(app.session, k) is not None:
+            if al is not None and protocol.align_info(app.session, k) is not None:
                 if not app.panels["alignment"].set_align_pose(k, al):
                     raise InputError("--align-pose", app.last_error or "cannot use that pose")
     return apply

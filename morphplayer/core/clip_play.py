@@ -47,3 +47,11 @@ def clip_skin(mesh, joint_map: np.ndarray, wr, wp, lin):
     if lin is None:
         return skinning_matrices(wr[:, j], wp[:, j], mesh.inverse_bind)
     return skinning_matrices_from_world(affine_from_linear(lin[:, j], wp[:, j]), mesh.inverse_bind)
+
+
+def mesh_root(mesh, skin: np.ndarray) -> np.ndarray:
+    """``(T, 3)``: where the root joint of ``mesh`` (joint 0 of its skeleton) is
+    posed by skinning matrices ``skin (T, J_mesh, 4, 4)``: the matrix applied
+    to its bind position (the point a following camera tracks)."""
+    bind0 = np.linalg.inv(mesh.inverse_bind[0])[:3, 3]
+    return skin[:, 0, :3, :3] @ bind0 + skin[:, 0, :3, 3]

@@ -8,9 +8,15 @@ speak the one player protocol the UI and the renderer use:
 - ``duration``, ``fps`` (seconds, frames per second of the timeline) and the
   clock intents (:class:`~.clock.Clock`: play, pause, seek, step, speed, loop);
 - ``evaluate(t)``: the poses at time ``t`` (here a :class:`ClipFrame`);
-- ``characters`` (each with ``key``/``motion``/``mesh``) and ``meshes``
-  (``{key: SkinnedMesh}`` the renderer uploads);
-- ``is_morph`` (False here), ``mapping``, ``set_map``, ``set_twist``, ``camera``.
+- ``characters`` (each with ``key``/``motion``/``mesh``), ``character(key)``
+  and ``meshes`` (``{key: SkinnedMesh}`` the renderer uploads);
+- ``bounds(times, samples, relative)``: the world box of what is drawn;
+- ``is_morph`` (False here), ``mapping``, ``map_sides``, ``set_map``,
+  ``set_twist``, ``camera``, ``view`` (the scene file's saved view options),
+  ``specs``/``mesh_files``/``morph`` (the files it came from).
+
+:mod:`.protocol` states the protocol as a :class:`typing.Protocol` and holds
+the queries that read either session the same way.
 
 The scene (:class:`morphplayer.io.clip_scene.Scene`) is read by ``io`` and
 its figures stood on one floor by the renderer, which knows the drawn shapes;
@@ -23,7 +29,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..core.clip_play import clip_poses, clip_skin
+from ..core.clip_play import clip_poses, clip_skin, mesh_root
 from .clock import Clock
 
 
@@ -52,11 +58,13 @@ class ClipSession(Clock):
     scene: the loaded, placed :class:`~morphplayer.io.clip_scene.Scene`;
     place: the renderer's ``place_characters(scene)``; specs ``{key: motion
     spec}`` and mesh_files ``{key: mesh path}``: the files the characters came
-    from (display and saving)."""
+    from (display and saving); view: the scene file's saved view options."""
 
     is_morph = False
+    morph = None          # the scene's "morph" key: nothing morphs here
+    map_sides = ("a", "b")
 
-    def __init__(self, scene, place, specs=None, mesh_files=None):
+    def __init__(self, scene, place, specs=None, mesh_files=None, view=None):
         self.scene = scene
         self.place = place
         self.duration = max(float(scene.duration), 0.0)
@@ -66,6 +74,7 @@ class ClipSession(Clock):
         self.mapping = None
         self.specs = dict(specs or {})
         self.mesh_files = dict(mesh_files or {})
+        self.view = dict(view or {})
         if scene.map is not None and len(scene.characters) == 2:
             from ..io.mapfile import read_mapfile
             self.set_map(read_mapfile(scene.map))
@@ -138,3 +147,29 @@ class ClipSession(Clock):
             skin = clip_skin(c.mesh, c.joint_map, wr, wp, lin)[0] if c.mesh is not None else None
             out.append(ClipCharacterFrame(c.key, wr[0], wp[0], skin))
         return ClipFrame(t, tuple(out))
+
+    def bounds(self, times=None, samples: int = 9, relative: bool = False):
+        """``(lo (3,), hi (3,))`` world box of what is drawn at ``times`` (default:
+        ``samples`` times over the clip): skinned vertices of the figures with a
+        mesh, joints of those without; None if nothing is drawn.  ``relative``:
+        each time's points taken relative to the followed point (the figures'
+        mean root) on the ground plane."""
+        from ..core.skinning import skin_vertices
+        times = np.linspace(0.0, self.duration, samples) if times is None else \
+            np.asarray(times, np.float64).reshape(-1)
+        if times.size == 0 or not self.scene.characters:
+            return None
+        pts, roots = [], []
+        for c in self.scene.characters:          # a figure or two, all times at once
+            wr, wp, lin = clip_poses(c.motion, times, c.offset)
+            if c.mesh is not None:
+                skin = clip_skin(c.mesh, c.joint_map, wr, wp, lin)
+                pts.append(skin_vertices(c.mesh, skin))
+                roots.append(mesh_root(c.mesh, skin))
+            else:
+                pts.append(wp)
+                roots.append(wp[:, 0])
+        o = np.mean(roots, axis=0) * np.array([1.0, 0.0, 1.0]) if relative else np.zeros((times.size, 3))
+        p = np.concatenate([q - o[:, None] for q in pts], axis=1)
+        lo, hi = p.min(axis=(0, 1)), p.max(axis=(0, 1))
+        return (lo, hi) if np.all(np.isfinite(lo)) else None

@@ -2,7 +2,8 @@
 
 The format itself (keys, checking, paths confined to the scene's folder) is
 :mod:`morphplayer.io.scene`, shared with the renderer's capture; this module
-loads the characters and builds the :class:`~morphplayer.player.session.Session`.
+loads the characters and builds the :class:`~morphplayer.player.session.Session`
+(and a new one when a character is replaced: :func:`with_character`).
 """
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from ..io.scene import (SCENE_KEYS, SCENE_VERSION, CharacterSpec, Key, SceneSpec
 from .session import Character, Session, TransitionSettings
 
 __all__ = ["Key", "SCENE_KEYS", "add_keys", "SceneSpec", "CharacterSpec", "read_scene", "parse_scene",
-           "load_session", "load_character", "session_from_files", "SCENE_VERSION"]
+           "load_session", "load_character", "session_from_files", "with_character", "SCENE_VERSION"]
 
 
 def load_character(spec, mesh=None, loop=None, key: str = "a", where=None, *, units="auto", up="auto",
@@ -81,7 +82,10 @@ def load_session(path):
     tr = spec.transition
     try:
         settings = TransitionSettings(**{k: v for k, v in tr.items()})
-        return Session(chars[0], chars[1], mapping, settings, path=path, camera=spec.camera, fit_map=True)
+        return Session(chars[0], chars[1], mapping, settings, path=path, camera=spec.camera, fit_map=True,
+                       view=spec.sections.get("view"), morph=spec.morph,
+                       specs={k: c.motion_spec for k, c in spec.characters.items()},
+                       mesh_files={k: c.mesh for k, c in spec.characters.items()})
     except MappingError:
         raise
     except ValueError as e:
@@ -98,3 +102,41 @@ def session_from_files(a_spec, b_spec, map_path, *, a_mesh=None, b_mesh=None, tr
     a = load_character(a_spec, a_mesh, loops[0], "a")
     b = load_character(b_spec, b_mesh, loops[1], "b")
     return Session(a, b, read_mapfile(map_path), transition, path=map_path)
+
+
+def with_character(session: Session, key: str, character: Character, spec: str):
+    """``(new Session, suggested)``: ``session`` with character ``key`` replaced
+    by ``character`` (read from the motion ``spec``), its settings, clock and
+    the other character kept.  If the map does not fit the new skeleton, a
+    suggested map replaces it (``suggested`` True; the default transition
+    where the old window no longer fits); InputError naming ``spec`` when no
+    joint of A has a confident partner in B."""
+    from ..core.correspondence import Mapping, MappingError
+    a, b = session.a, session.b
+    if key == "a":
+        a = character
+    else:
+        b = character
+    specs = dict(session.specs)
+    specs[key] = spec
+    mesh_files = {k: v for k, v in session.mesh_files.items() if k != key}   # the glTF's own mesh, if any
+    kw = dict(path=session.path, camera=session.camera, specs=specs, mesh_files=mesh_files)
+    suggested = False
+    try:
+        new = Session(a, b, session.mapping, session.settings, **kw)
+    except (MappingError, ValueError):
+        from ..core.suggest import suggest_mapping
+        sug = suggest_mapping(a.motion.skeleton, b.motion.skeleton, source_motion=a.motion, target_motion=b.motion,
+                              for_morph=True)
+        if not sug:
+            raise InputError(spec, "the map does not fit this character and no joint of A has a "
+                                   "confident partner in B") from None
+        m = Mapping(tuple((p.source, p.target) for p in sug), {}, confidence=tuple(p.confidence for p in sug))
+        try:
+            new = Session(a, b, m, session.settings, **kw)
+        except ValueError:          # e.g. the window no longer fits: start from the defaults
+            new = Session(a, b, m, TransitionSettings(), **kw)
+        suggested = True
+    new.speed, new.loop = session.speed, session.loop
+    new.seek(session.time)
+    return new, suggested

@@ -77,14 +77,19 @@ class Session(SessionLimits, SessionBatch, Clock):
 
     a, b: :class:`Character` s; mapping: the joint map (A -> B or B -> A);
     transition: :class:`TransitionSettings` (default: auto, 1.5 s, smoothstep);
-    path: where it came from (messages).
+    path: where it came from (messages); camera, view: the scene file's
+    saved camera and view options (``meshes``, ``skeletons``, ``speed``,
+    ``loop``); specs ``{key: motion spec}``, mesh_files ``{key: mesh path}``:
+    the files the characters came from (display and saving); morph: the scene
+    file's ``"morph"`` key (None: not set).
     """
 
     is_morph = True   # the player protocol's flag (a ClipSession plays single clips)
 
     def __init__(self, a: Character, b: Character, mapping: Mapping,
                  transition: TransitionSettings | None = None, path=None, camera: dict | None = None,
-                 fit_map: bool = False):
+                 fit_map: bool = False, *, view: dict | None = None, specs: dict | None = None,
+                 mesh_files: dict | None = None, morph: str | None = None):
         self.a, self.b = a, b
         # fit_map: pairs of a *suggested* map (it carries confidences) that
         # the meta-skeleton cannot nest are left unpaired with a warning
@@ -94,6 +99,10 @@ class Session(SessionLimits, SessionBatch, Clock):
         self.fit_map = bool(fit_map) and getattr(mapping, "confidence", None) is not None
         self.path = path
         self.camera = dict(camera or {})
+        self.view = dict(view or {})
+        self.specs = dict(specs or {})
+        self.mesh_files = {k: v for k, v in (mesh_files or {}).items() if v is not None}
+        self.morph = morph
         self.settings = transition or TransitionSettings()
         # clock
         self._init_clock()
@@ -112,6 +121,16 @@ class Session(SessionLimits, SessionBatch, Clock):
     @property
     def characters(self) -> tuple:
         return (self.a, self.b)
+
+    def character(self, key):
+        """Character ``key`` (``"a"``/``"b"``), or None."""
+        return {"a": self.a, "b": self.b}.get(key)
+
+    @property
+    def map_sides(self) -> tuple:
+        """Which characters are the map's source and target: ``("a", "b")``, or
+        ``("b", "a")`` for a map written B -> A (the session takes either)."""
+        return ("b", "a") if self.a_side == "target" else ("a", "b")
 
     @property
     def meshes(self) -> dict:
@@ -286,6 +305,27 @@ class Session(SessionLimits, SessionBatch, Clock):
                      (CharacterFrame(sa[0], ga[0], 1.0 - w), CharacterFrame(sb[0], gb[0], w)), limited)
 
     # Many characters at once (evaluate_batch): .session_batch.SessionBatch
+
+    def bounds(self, times=None, samples: int = 9, relative: bool = False):
+        """``(lo (3,), hi (3,))`` world box of what is drawn at ``times`` (default:
+        ``samples`` times over the timeline): the meta-skeleton's joints and each
+        visible character's skinned vertices; None if nothing is drawn.
+        ``relative``: each time's points taken relative to the meta root on the
+        ground plane (the box a camera that follows the root must fit)."""
+        from ..core.skinning import skin_vertices
+        lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+        if times is None:
+            times = np.linspace(0.0, self.duration, samples)
+        for t in times:   # a handful of samples, each frame vectorised
+            f = self.evaluate(float(t))
+            o = f.world_pos[self.meta.top] * np.array([1.0, 0.0, 1.0]) if relative else 0.0
+            p = f.world_pos - o
+            lo, hi = np.minimum(lo, p.min(0)), np.maximum(hi, p.max(0))
+            for c, cf in zip(self.characters, f.characters):
+                if c.mesh is not None and cf.weight > 0.0:
+                    v = skin_vertices(c.mesh, cf.skin) - o
+                    lo, hi = np.minimum(lo, v.min(0)), np.maximum(hi, v.max(0))
+        return (lo, hi) if np.all(np.isfinite(lo)) else None
 
     def _clip_time(self, s: int, t: float) -> float:
         m = (self.a, self.b)[s].motion

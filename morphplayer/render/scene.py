@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.clip_play import clip_poses, clip_skin
+from ..core.clip_play import clip_poses, clip_skin, mesh_root
 from ..core.fk import end_site_positions
 from ..core.skinning import mesh_joint_map, skin_vertices
 from ..io.clip_scene import Scene, SceneCharacter, load_scene_character, read_clip_scene  # noqa: F401 - re-exported
@@ -146,10 +146,7 @@ def _skeleton_draw(c: SceneCharacter, wr: np.ndarray, wp: np.ndarray) -> Skeleto
 def _root(c, skin, wp, k):
     if wp is not None:
         return wp[k, 0]
-    # Root joint of the mesh = joint 0 of its skeleton; its posed position is
-    # the skinning matrix applied to its bind position.
-    bind0 = np.linalg.inv(c.mesh.inverse_bind[0])[:3, 3]
-    return skin[k, 0, :3, :3] @ bind0 + skin[k, 0, :3, 3]
+    return mesh_root(c.mesh, skin[k:k + 1])[0]
 
 
 def bind_handles(frame: Frame, handles: dict) -> Frame:

@@ -175,15 +175,15 @@ class App:
         self.state.scene_path = Path(path) if path is not None else None
 
     def set_session(self, session, path: Path | None = None, keep_camera: bool = False) -> None:
-        from . import scene_io
+        from ..player import protocol
         view = self.panels["viewport"]
         self.state.set_session(session, path)   # the panels follow (viewport: meshes; correspondence: map)
         self.history.clear()
         # Meshes when there are meshes; the skeleton where a character has none.
-        n_mesh = len(scene_io.meshes(session))
+        n_mesh = len(session.meshes)
         n_chars = len(session.characters)
         # (unless the scene file saved the user's choice, with playback options).
-        saved = scene_io.view_settings(session)
+        saved = session.view
         self.renderer.settings.show_meshes = bool(saved.get("meshes", True))
         self.renderer.settings.show_skeletons = bool(saved.get("skeletons", n_mesh < n_chars))
         if "speed" in saved:
@@ -192,7 +192,7 @@ class App:
             session.set_loop(saved["loop"])
         if not keep_camera:
             view.frame_all_next = True
-            cam = scene_io.camera_settings(session)
+            cam = protocol.camera_settings(session)
             if cam:
                 self.camera.from_dict(cam)
         if self.autosave_every is not None and self.scene_path is not None:
@@ -243,8 +243,8 @@ class App:
 
     def set_transition(self, **changes) -> bool:
         """Change the transition settings (not an undo step)."""
-        from . import scene_io
-        ok, _ = self.guarded("transition", scene_io.set_transition, self.session, **changes)
+        from . import transition_query
+        ok, _ = self.guarded("transition", transition_query.set_transition, self.session, **changes)
         if ok:
             self.mark_dirty()
         return ok

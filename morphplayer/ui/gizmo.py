@@ -17,7 +17,7 @@ import math
 import numpy as np
 from imgui_bundle import imgui, imguizmo
 
-from . import scene_io
+from ..player import protocol
 
 gizmo = imguizmo.im_guizmo
 
@@ -62,14 +62,14 @@ def wrap(deg: float) -> float:
 def joint_frame(session, joint: str):
     """``(position (3,), bone axis (3,))`` of the map's target joint ``joint``
     in the world, now; None where there is none (a preview, no bone)."""
-    if session is None or not scene_io.is_morph(session):
+    if session is None or not protocol.is_morph(session):
         return None
-    _, tgt = scene_io.skeletons(session)
+    _, tgt = protocol.skeletons(session)
     if tgt is None or joint not in tgt.names:
         return None
     j = tgt.names.index(joint)
     meta = session.meta
-    node = (meta.node_b if scene_io.map_sides(session)[1] == "b" else meta.node_a)[j]
+    node = (meta.node_b if session.map_sides[1] == "b" else meta.node_a)[j]
     axis = np.asarray(session.alignment.bone_axis[j], np.float64)
     if node < 0 or not np.any(axis):
         return None
@@ -143,7 +143,7 @@ class TwistGizmo:
             if self.drag_joint != joint:
                 self._end()
                 self.drag_joint = joint
-                self.drag_start = float(scene_io.twists(s).get(joint, 0.0))
+                self.drag_start = float(protocol.twists(s).get(joint, 0.0))
                 self.drag_total = 0.0
                 panel._drag_start[joint] = self.drag_start
             if changed:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .scene_io import align_info, character, character_info, info, is_morph, mapping, placement_info
+from ..player.protocol import align_info, character_info, is_morph, mapping, placement_info
 from .transition_query import file_number, transition_file_settings
 
 
@@ -29,7 +29,7 @@ def scene_files(app, path) -> list:
         spec, mesh = character_files(s, key)
         file, _, anim = str(spec).partition("#")
         c = CharacterSpec(key, Path(file), anim or None, None if mesh is None else Path(mesh))
-        ch = character(s, key)
+        ch = s.character(key)
         if is_morph(s) and ch.name and ch.name not in ("a", "b", Path(file).stem):
             c.name = ch.name
         pl = placement_info(s, key)
@@ -105,8 +105,7 @@ def character_files(session, key):
         p = Path(file) if Path(file).is_absolute() else base / file
         mesh = session.mesh_files.get(key)
         return (f"{p}#{anim}" if anim else str(p)), mesh
-    i = info(session)
-    return str(i.specs[key]), i.meshes.get(key)
+    return str(session.specs[key]), session.mesh_files.get(key)
 
 
 def map_file(session):

@@ -104,7 +104,7 @@ def test_scene_files_store_the_blend(folder, tmp_path):
            "map": "dog_to_human.map.json", "transition": {"at": [5, 10], "length": 0.5, "blend": "inertialize"}}
     s = load_session(write(real, doc))
     assert s.settings.blend == "inertialize" and s.inertial is not None
-    from morphplayer.ui.scene_io import transition_file_settings
+    from morphplayer.ui.transition_query import transition_file_settings
     assert transition_file_settings(s)["blend"] == "inertialize"
     s.set_transition(blend="crossfade")
     assert "blend" not in transition_file_settings(s)  # the default is not written: old scenes unchanged

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from imgui_bundle import imgui
 
-from morphplayer.ui import scene_io
+from morphplayer.player import protocol
 from morphplayer.ui.testing import center
 
 pytestmark = pytest.mark.usefixtures("demo_scene")
@@ -31,7 +31,7 @@ def _find(d, panel, text):
 def test_pairing_two_bones_changes_the_map(make_ui):
     ui, d = make_ui(SIZE)
     s, panel = ui.app.session, ui.app.panels["correspondence"]
-    before = scene_io.mapping(s)
+    before = protocol.mapping(s)
     meta_before = s.meta
     t_mid = sum(s.window) / 2
     pose_before = s.evaluate(t_mid).world.copy()
@@ -44,7 +44,7 @@ def test_pairing_two_bones_changes_the_map(make_ui):
     d.click(*center(panel.rects["tgt:Hips"]))
     assert panel.sel_b == "Hips"
     d.click(*center(panel.rects["pair"]))
-    after = scene_io.mapping(s)
+    after = protocol.mapping(s)
     assert ("Tail1", "Hips") in after.pairs, ui.app.last_error
     assert len(after.pairs) == len(before.pairs) + 1
     assert not panel.invalid
@@ -55,19 +55,19 @@ def test_pairing_two_bones_changes_the_map(make_ui):
     assert np.abs(pose_after[0, :3, :3] - pose_before[0, :3, :3]).max() > 1e-3
     # Undo puts the old map back (and the old pose), redo the new one.
     d.key(imgui.Key.z, ctrl=True)
-    assert scene_io.mapping(s).pairs == before.pairs
+    assert protocol.mapping(s).pairs == before.pairs
     assert np.allclose(s.evaluate(t_mid).world, pose_before, atol=1e-9)
     d.key(imgui.Key.y, ctrl=True)
-    assert ("Tail1", "Hips") in scene_io.mapping(s).pairs
+    assert ("Tail1", "Hips") in protocol.mapping(s).pairs
 
 
 def test_a_pair_that_makes_the_meta_skeleton_ambiguous_is_red(make_ui):
     ui, d = make_ui(SIZE)
     s, panel = ui.app.session, ui.app.panels["correspondence"]
-    before = scene_io.mapping(s)
+    before = protocol.mapping(s)
     panel.sel_a, panel.sel_b = {"Tail1"}, "LHipJoint"     # above the human's left leg, not the dog's
     assert panel.pair_selected()
-    assert scene_io.mapping(s) is before
+    assert protocol.mapping(s) is before
     k = panel.pairs.index(("Tail1", "LHipJoint"))
     assert list(panel.invalid) == [k], "the new pair is the one marked, not the leg it clashes with"
     assert "ambiguous" in panel.invalid[k]
@@ -76,18 +76,18 @@ def test_a_pair_that_makes_the_meta_skeleton_ambiguous_is_red(make_ui):
 def test_removing_a_pair_with_its_button(make_ui):
     ui, d = make_ui(SIZE)
     s, panel = ui.app.session, ui.app.panels["correspondence"]
-    first = scene_io.mapping(s).pairs[0]
-    k = len(scene_io.mapping(s).pairs)
-    last = scene_io.mapping(s).pairs[1]
+    first = protocol.mapping(s).pairs[0]
+    k = len(protocol.mapping(s).pairs)
+    last = protocol.mapping(s).pairs[1]
     d.click(*center(panel.rects["remove:1"]))
-    pairs = scene_io.mapping(s).pairs
+    pairs = protocol.mapping(s).pairs
     assert len(pairs) == k - 1 and last not in pairs and pairs[0] == first
 
 
 def test_an_invalid_pair_is_red_with_the_reason_and_the_map_stays(make_ui):
     ui, d = make_ui(SIZE)
     s, panel = ui.app.session, ui.app.panels["correspondence"]
-    before = scene_io.mapping(s)
+    before = protocol.mapping(s)
     # Crossed ancestry: re-pair the dog's Head (below its Neck, which drives the human's Neck)
     # onto the human's LowerBack, which is above the human's Neck.
     _find(d, panel, "Head")
@@ -96,7 +96,7 @@ def test_an_invalid_pair_is_red_with_the_reason_and_the_map_stays(make_ui):
     d.click(*center(panel.rects["tgt:LowerBack"]))
     d.click(*center(panel.rects["pair"]))
     d.frames()
-    assert scene_io.mapping(s) is before, "the session keeps the last valid map"
+    assert protocol.mapping(s) is before, "the session keeps the last valid map"
     bad = [panel.pairs[k] for k in panel.invalid]
     assert ("Head", "LowerBack") in bad
     reason = panel.invalid[panel.pairs.index(("Head", "LowerBack"))]
@@ -106,11 +106,11 @@ def test_an_invalid_pair_is_red_with_the_reason_and_the_map_stays(make_ui):
     # Unpairing the offending pair makes the draft valid again, and it is applied.
     d.click(*center(panel.rects[f"remove:{panel.pairs.index(('Head', 'LowerBack'))}"]))
     assert not panel.invalid
-    assert set(scene_io.mapping(s).pairs) == set(before.pairs) - {("Head", "Head")}
+    assert set(protocol.mapping(s).pairs) == set(before.pairs) - {("Head", "Head")}
     # Undo twice: back to the original map (the removal, then the refused pair).
     d.key(imgui.Key.z, ctrl=True)
     d.key(imgui.Key.z, ctrl=True)
-    assert scene_io.mapping(s).pairs == before.pairs and not panel.invalid
+    assert protocol.mapping(s).pairs == before.pairs and not panel.invalid
 
 
 def test_suggest_fills_the_table_with_confidences(make_ui):
@@ -119,7 +119,7 @@ def test_suggest_fills_the_table_with_confidences(make_ui):
     panel.edit_pairs("clear", [])
     assert panel.general_error is not None      # an empty map is refused, the old one stays
     d.click(*center(panel.rects["suggest"]))
-    m = scene_io.mapping(s)
+    m = protocol.mapping(s)
     assert len(m.pairs) >= 15 and ("Hips", "Hips") in m.pairs
     assert all(0.0 < panel.confidence[p] <= 1.0 for p in m.pairs)
     assert m.confidence is not None and len(m.confidence) == len(m.pairs)
@@ -128,19 +128,19 @@ def test_suggest_fills_the_table_with_confidences(make_ui):
 def test_loading_a_bad_map_shows_the_error_and_keeps_the_map(make_ui, tmp_path):
     ui, d = make_ui(SIZE)
     s, panel = ui.app.session, ui.app.panels["correspondence"]
-    before = scene_io.mapping(s)
+    before = protocol.mapping(s)
     bad = tmp_path / "bad.map.json"
     bad.write_text('{"pairs": [["Hips", "Hips"], ')
     panel.load_map(bad)                       # read in the background, like the Load button
     ui.app.jobs.wait()
     d.frames(1)
-    assert scene_io.mapping(s) is before and panel.pairs == list(before.pairs)
+    assert protocol.mapping(s) is before and panel.pairs == list(before.pairs)
     assert "bad.map.json" in ui.app.last_error
     other = tmp_path / "other.map.json"
     other.write_text('{"pairs": [["Foo", "Bar"], ["Baz", "Qux"]]}')
     assert not panel.load_map(other, background=False)
     assert "other skeletons" in ui.app.last_error
-    assert scene_io.mapping(s) is before
+    assert protocol.mapping(s) is before
     d.frames(2)                                   # and the UI still draws
 
 
@@ -153,13 +153,13 @@ def test_dragging_a_link_in_the_graph_pairs_two_bones(make_ui):
     a, b = g.pin_rects[("a", "Tail1")], g.pin_rects[("b", "Hips")]
     d.drag(*center(a), *center(b), steps=10)
     d.frames(2)                                  # the editor accepts the link the frame after the release
-    assert ("Tail1", "Hips") in scene_io.mapping(s).pairs
+    assert ("Tail1", "Hips") in protocol.mapping(s).pairs
     # Deleting the link (what Delete on a selected link does) unpairs it, in one undo step.
     k = panel.pairs.index(("Tail1", "Hips"))
     assert g.unlink([k])
-    assert ("Tail1", "Hips") not in scene_io.mapping(s).pairs
+    assert ("Tail1", "Hips") not in protocol.mapping(s).pairs
     ui.app.undo()
-    assert ("Tail1", "Hips") in scene_io.mapping(s).pairs
+    assert ("Tail1", "Hips") in protocol.mapping(s).pairs
 
 
 def test_dragging_a_twist_slider_is_one_undo_step(make_ui):
@@ -171,13 +171,13 @@ def test_dragging_a_twist_slider_is_one_undo_step(make_ui):
     t_mid = sum(s.window) / 2                                   # the twist shows while morphing
     pose0 = s.evaluate(t_mid).world.copy()
     d.drag(x + w / 2, y + h / 2, x + w * 0.8, y + h / 2, steps=5)
-    deg = scene_io.twists(s).get("LeftUpLeg", 0.0)
+    deg = protocol.twists(s).get("LeftUpLeg", 0.0)
     assert deg > 20, ui.app.last_error                        # right of centre: a positive twist
     assert not np.allclose(s.evaluate(t_mid).world, pose0)     # the live pose follows
     assert ui.app.history.undo_label.startswith("twist LeftUpLeg")
     n = len(ui.app.history)
     ui.app.undo()
-    assert scene_io.twists(s).get("LeftUpLeg", 0.0) == 0.0 and len(ui.app.history) == n - 1
+    assert protocol.twists(s).get("LeftUpLeg", 0.0) == 0.0 and len(ui.app.history) == n - 1
     assert np.allclose(s.evaluate(t_mid).world, pose0, atol=1e-9)
 
 
@@ -185,14 +185,14 @@ def test_a_bad_twist_is_refused(make_ui):
     ui, _ = make_ui()
     s = ui.app.session
     assert not ui.app.panels["alignment"].set_twist("NoSuchJoint", 10.0)
-    assert "NoSuchJoint" in ui.app.last_error and "NoSuchJoint" not in scene_io.twists(s)
+    assert "NoSuchJoint" in ui.app.last_error and "NoSuchJoint" not in protocol.twists(s)
 
 
 def test_save_then_load_a_map_round_trips_pairs_and_twists(make_ui, tmp_path):
     ui, d = make_ui()
     s, panel = ui.app.session, ui.app.panels["correspondence"]
     ui.app.panels["alignment"].set_twist("LeftHand", 25.0)
-    before = scene_io.mapping(s)
+    before = protocol.mapping(s)
     out = tmp_path / "mine.map.json"
     assert panel.save_map(out)
     ui.app.jobs.wait()
@@ -202,7 +202,7 @@ def test_save_then_load_a_map_round_trips_pairs_and_twists(make_ui, tmp_path):
     panel.load_map(out)
     ui.app.jobs.wait()
     d.frames(1)
-    m = scene_io.mapping(s)
+    m = protocol.mapping(s)
     assert m.pairs == before.pairs and m.twist == {"LeftHand": 25.0}
     ui.app.undo()                              # the load is one step
-    assert ("Head", "Head") not in scene_io.mapping(s).pairs
+    assert ("Head", "Head") not in protocol.mapping(s).pairs

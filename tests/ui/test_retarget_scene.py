@@ -6,6 +6,7 @@ import shutil
 import numpy as np
 
 from morphplayer.resources import assets_dir
+from morphplayer.player import protocol
 from morphplayer.ui import scene_io
 
 A = assets_dir()
@@ -35,6 +36,6 @@ def test_player_plays_and_saves_a_retarget_scene(make_ui, tmp_path):
 
 def test_overlay_says_which_figure_plays_a_retargeted_clip(make_ui):
     ui, _ = make_ui((640, 360), scene=A / "scenes" / "dog-on-man.scene.json")
-    assert "preview: human plays dog.glb#Walk retargeted" in scene_io.overlay_lines(ui.app.session)
+    assert "preview: human plays dog.glb#Walk retargeted" in protocol.overlay_lines(ui.app.session)
     ui2, _ = make_ui((640, 360), scene=A / "dog.bvh")
-    assert "preview: each character plays its own motion" in scene_io.overlay_lines(ui2.app.session)
+    assert "preview: each character plays its own motion" in protocol.overlay_lines(ui2.app.session)

@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from morphplayer.ui import scene_io
+from morphplayer.player import protocol
 
 pytestmark = pytest.mark.usefixtures("demo_scene")
 
@@ -23,7 +23,7 @@ def test_saved_scene_reopens_with_the_edited_map_and_twist(make_ui, scene_copy, 
     saved_map = json.loads((tmp_path / "mine.map.json").read_text())
     assert ["Head", "Head"] not in saved_map["pairs"] and saved_map["twist"] == {"LeftHand": 35.0}
     ui2, _ = make_ui((640, 360), scene=out)
-    m = scene_io.mapping(ui2.app.session)
+    m = protocol.mapping(ui2.app.session)
     assert ("Head", "Head") not in m.pairs and m.twist == {"LeftHand": 35.0}
 
 
@@ -67,7 +67,7 @@ def test_autosave_writes_beside_the_scene_after_an_edit(ui_ctx, scene_copy):
     # and the autosave opens like any scene
     with OffscreenUI((320, 180), ctx=ui_ctx, autosave=None) as ui:
         assert ui.app.open_scene(auto), ui.app.last_error
-        assert scene_io.twists(ui.app.session) == {"RightHand": 10.0}
+        assert protocol.twists(ui.app.session) == {"RightHand": 10.0}
 
 
 def test_a_scene_that_fails_to_load_keeps_the_current_one(make_ui, tmp_path):
@@ -91,13 +91,13 @@ def test_a_scene_that_fails_to_load_keeps_the_current_one(make_ui, tmp_path):
 def test_a_motion_that_fails_to_load_keeps_the_character(make_ui, tmp_path):
     ui, d = make_ui()
     s = ui.app.session
-    before = scene_io.character_info(s, "b")["name"]
+    before = protocol.character_info(s, "b")["name"]
     bad = tmp_path / "bad.bvh"
     bad.write_text("HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n")
     ui.app.panels["characters"].load_character("b", str(bad))
     ui.app.jobs.wait()
     d.frames(2)
-    assert ui.app.session is s and scene_io.character_info(s, "b")["name"] == before
+    assert ui.app.session is s and protocol.character_info(s, "b")["name"] == before
     assert "bad.bvh" in ui.app.last_error
 
 
@@ -111,7 +111,7 @@ def test_replacing_a_character_keeps_the_map_when_it_fits(make_ui, demo_scene):
     s = app.session
     assert s is not old and s.b.mesh is None, app.last_error
     assert s.mapping.pairs == old.mapping.pairs
-    assert scene_io.character_info(s, "b")["name"] == "human"
+    assert protocol.character_info(s, "b")["name"] == "human"
     assert app.renderer.settings.show_skeletons, "B has no mesh: its skeleton is drawn"
     assert "human" in app.messages[-1].text
 

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from morphplayer.ui import scene_io
+from morphplayer.ui import transition_query
 from morphplayer.ui.testing import center
 
 pytestmark = pytest.mark.usefixtures("demo_scene")
@@ -28,9 +28,9 @@ def test_clicking_a_heat_map_cell_picks_the_frames(make_ui):
     ai, bj = s.settings.at
     assert abs(ai - i) <= ka and abs(bj - j) <= kb
     assert s.plan.a_start == pytest.approx(ai / s.a.motion.fps)
-    assert scene_io.transition_settings(s)["auto"] is False
+    assert transition_query.transition_settings(s)["auto"] is False
     # The timeline's window moved there too.
-    assert scene_io.transition_window(s)[0] == pytest.approx(s.plan.start)
+    assert transition_query.transition_window(s)[0] == pytest.approx(s.plan.start)
     # "auto" goes back to the best candidate.
     d.click(*center(panel.rects["auto"]))
     assert s.settings.at == "auto"
@@ -41,7 +41,7 @@ def test_clicking_a_heat_map_cell_picks_the_frames(make_ui):
 def test_a_candidate_row_picks_it(make_ui):
     ui, d = make_ui(SIZE)
     s, panel = ui.app.session, ui.app.panels["transition"]
-    cands = scene_io.candidates(s)
+    cands = transition_query.candidates(s)
     assert len(cands) >= 2
     d.click(*center(panel.rects["candidate:1"]))
     i, j, _ = cands[1]
@@ -79,7 +79,7 @@ def test_the_heat_map_shows_the_matrix_the_right_way_up(make_ui):
     ui, d = make_ui(SIZE)
     s, panel = ui.app.session, ui.app.panels["transition"]
     x0, y0, w, h = panel.plot_rect
-    D, _ = scene_io.distance_matrix(s)
+    D, _ = transition_query.distance_matrix(s)
     na, nb = D.shape
     img = ui.image().astype(float)
     rng = np.random.default_rng(0)
@@ -127,7 +127,7 @@ def test_a_pick_past_a_clips_end_is_clamped_and_said(make_ui, clamped_scene):
     # a start that fits is taken as it is
     assert not panel.pick(20, last) and s.settings.at == (20, last)
     # every cell of the heat map, and every candidate row, opens a window that fits
-    for i, j, _ in scene_io.candidates(s):
+    for i, j, _ in transition_query.candidates(s):
         assert not panel.pick(round(i), round(j)), (i, j)
         assert s.plan.a_end <= s.a.motion.duration + 1e-9 and s.plan.b_end <= mb.duration + 1e-9
     d.frames(2)

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from morphplayer.core.inertialize import shape_weight
-from morphplayer.ui import scene_io
+from morphplayer.ui import transition_query
 from morphplayer.ui.testing import center
 
 pytestmark = pytest.mark.usefixtures("demo_scene")
@@ -24,13 +24,13 @@ def test_picking_inertialize_in_the_combo(make_ui):
 def test_blend_choice(make_ui):
     ui, d = make_ui(SIZE)
     s, panel = ui.app.session, ui.app.panels["transition"]
-    assert "blend" in panel.rects and scene_io.transition_settings(s)["blend"] == "crossfade"
+    assert "blend" in panel.rects and transition_query.transition_settings(s)["blend"] == "crossfade"
     assert ui.app.set_transition(blend="inertialize")
     assert s.settings.blend == "inertialize" and s.inertial is not None
-    assert scene_io.transition_settings(s)["blend"] == "inertialize"
+    assert transition_query.transition_settings(s)["blend"] == "inertialize"
     u = np.linspace(0, 1, 9)
-    assert np.allclose(scene_io.weights(s, u), shape_weight(u, 1.0))  # the plot shows the figure's weight
-    assert scene_io.transition_file_settings(s)["blend"] == "inertialize"
+    assert np.allclose(transition_query.weights(s, u), shape_weight(u, 1.0))  # the plot shows the figure's weight
+    assert transition_query.transition_file_settings(s)["blend"] == "inertialize"
     s.seek(0.5 * sum(s.window))
     d.frames(2)
     assert ui.app.last_error is None or "blend" not in str(ui.app.last_error)

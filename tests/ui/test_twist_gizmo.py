@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from morphplayer.ui import scene_io
+from morphplayer.player import protocol
 from morphplayer.ui.gizmo import from_gizmo, handle_matrix, to_gizmo, twist_degrees, wrap
 from morphplayer.ui.testing import center
 
@@ -101,12 +101,12 @@ def test_dragging_the_ring_twists_the_joint_live_and_one_undo_restores_it(make_u
     ui, d = make_ui((960, 540))
     app = ui.app
     s = app.session
-    assert scene_io.twists(s).get(JOINT, 0.0) == 0.0
+    assert protocol.twists(s).get(JOINT, 0.0) == 0.0
     skin0 = np.array(s.evaluate(s.time).characters[1].skin)
     yaw0 = app.camera.camera.yaw_deg
     n0 = len(app.history)
     _ring_drag(ui, d, degrees=40.0)
-    tw = scene_io.twists(s).get(JOINT, 0.0)
+    tw = protocol.twists(s).get(JOINT, 0.0)
     assert 25.0 < tw < 55.0, tw             # the drag's way round the bone, about as far
     assert app.last_error is None
     assert app.camera.camera.yaw_deg == yaw0, "the camera stays put while the handle is dragged"
@@ -114,12 +114,12 @@ def test_dragging_the_ring_twists_the_joint_live_and_one_undo_restores_it(make_u
     assert np.abs(skin1 - skin0).max() > 1e-4, "B's retargeted pose follows the twist"
     assert len(app.history) == n0 + 1, "one drag, one undo step"
     app.undo()
-    assert scene_io.twists(s).get(JOINT, 0.0) == 0.0
+    assert protocol.twists(s).get(JOINT, 0.0) == 0.0
     assert np.array(s.evaluate(s.time).characters[1].skin) == pytest.approx(skin0, abs=1e-9)
 
     # The other way round: a negative twist.
     _ring_drag(ui, d, degrees=-30.0)
-    assert -45.0 < scene_io.twists(s).get(JOINT, 0.0) < -15.0
+    assert -45.0 < protocol.twists(s).get(JOINT, 0.0) < -15.0
 
 
 def test_clicking_the_selected_joint_again_hides_the_handle(make_ui, demo_scene):

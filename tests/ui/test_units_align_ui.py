@@ -7,6 +7,7 @@ import numpy as np
 
 import pytest
 
+from morphplayer.player import protocol
 from morphplayer.ui import scene_io
 
 pytestmark = pytest.mark.usefixtures("demo_scene")
@@ -16,19 +17,19 @@ def test_units_and_align_pose_from_the_panels_are_saved(make_ui, scene_copy, tmp
     ui, _ = make_ui((960, 540), scene=scene_copy)
     app = ui.app
     s = app.session
-    info = scene_io.placement_info(s, "a")
+    info = protocol.placement_info(s, "a")
     assert info["units"] == "auto" and info["unit"] == "m" and "quadruped" in info["summary"]
     h0 = s.meta.skeleton.size()
     assert app.panels["characters"].set_placement("a", "dm", "auto"), app.last_error
     s = app.session
-    assert scene_io.placement_info(s, "a")["unit"] == "dm" and s.a.placement.scale == 0.1
+    assert protocol.placement_info(s, "a")["unit"] == "dm" and s.a.placement.scale == 0.1
     assert s.a.motion.skeleton.size() == pytest.approx(0.1 * s.a.placement.file_skeleton.size(), rel=1e-9)
     assert s.a.mesh.size() == pytest.approx(0.1 * s.a.file_mesh.size(), rel=1e-6)
     assert s.meta.skeleton.size() != h0
     assert app.panels["alignment"].set_align_pose("b", "auto"), app.last_error
-    assert scene_io.align_info(app.session, "b")["setting"] == "auto"
+    assert protocol.align_info(app.session, "b")["setting"] == "auto"
     assert not app.panels["alignment"].set_align_pose("b", 10 ** 6)   # reported, nothing changes
-    assert scene_io.align_info(app.session, "b")["setting"] == "auto"
+    assert protocol.align_info(app.session, "b")["setting"] == "auto"
     ui.step(2)                                                        # the panels draw the new state
     out = tmp_path / "u.scene.json"
     assert app.save_scene(out), app.last_error
@@ -77,10 +78,10 @@ def test_a_preview_character_is_read_again_from_its_scene_folder(tmp_path, monke
     scene.write_text('{"version": 1, "a": {"motion": "walk.bvh"}}')
     monkeypatch.chdir(tmp_path.parent)
     s = scene_io.load_session(scene)
-    assert not scene_io.is_morph(s)
+    assert not protocol.is_morph(s)
     before = s.scene.characters[0].motion.root_pos.copy()
     scene_io.set_placement(s, "a", units="m")
-    assert scene_io.placement_info(s, "a")["unit"] == "m"
+    assert protocol.placement_info(s, "a")["unit"] == "m"
     from morphplayer.io.bvh import read_bvh
     raw = read_bvh(tmp_path / "walk.bvh").root_pos   # Y up already: metres are the file's numbers
     after = s.scene.characters[0].motion.root_pos

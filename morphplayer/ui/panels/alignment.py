@@ -18,7 +18,8 @@ from __future__ import annotations
 
 from imgui_bundle import imgui
 
-from .. import scene_io, style
+from .. import state as ui_state, style
+from ...player import protocol
 from .base import Panel
 
 
@@ -34,7 +35,7 @@ class AlignmentPanel(Panel):
     def draw(self) -> None:
         if self.begin():
             s = self.session
-            m = scene_io.mapping(s) if s is not None else None
+            m = protocol.mapping(s) if s is not None else None
             if m is None:
                 imgui.text_disabled("Pair joints first: twists apply to B's mapped joints.")
             else:
@@ -44,14 +45,14 @@ class AlignmentPanel(Panel):
     def set_twist(self, joint: str, degrees: float, *, merge: bool = False) -> bool:
         """An undoable twist change (``merge``: part of one slider drag)."""
         s = self.session
-        old = self._drag_start.get(joint, scene_io.twists(s).get(joint, 0.0)) if merge else \
-            scene_io.twists(s).get(joint, 0.0)
+        old = self._drag_start.get(joint, protocol.twists(s).get(joint, 0.0)) if merge else \
+            protocol.twists(s).get(joint, 0.0)
         new = float(degrees)
-        ok, _ = self.app.guarded(f"twist {joint}", scene_io.set_twist, s, joint, new)
+        ok, _ = self.app.guarded(f"twist {joint}", protocol.set_twist, s, joint, new)
         if ok:
             self.app.history.push(f"twist {joint} {new:+.0f} deg",
-                                  lambda: scene_io.set_twist(s, joint, new),
-                                  lambda: scene_io.set_twist(s, joint, old),
+                                  lambda: protocol.set_twist(s, joint, new),
+                                  lambda: protocol.set_twist(s, joint, old),
                                   merge_key=("twist", joint) if merge else None)
             self.app.mark_dirty()
         return ok
@@ -60,7 +61,7 @@ class AlignmentPanel(Panel):
 
     def set_align_pose(self, key: str, setting) -> bool:
         """Character ``key``'s alignment pose (None: the map's); errors are reported."""
-        ok, _ = self.app.guarded(f"align pose of {key.upper()}", scene_io.set_align_pose, self.session, key,
+        ok, _ = self.app.guarded(f"align pose of {key.upper()}", ui_state.set_align_pose, self.session, key,
                                  setting)
         if ok:
             self.app.mark_dirty()
@@ -68,7 +69,7 @@ class AlignmentPanel(Panel):
 
     def _align_poses(self, s) -> None:
         for key in ("a", "b"):
-            a = scene_io.align_info(s, key)
+            a = protocol.align_info(s, key)
             if a is None:
                 return
             st = a["setting"]
@@ -94,12 +95,12 @@ class AlignmentPanel(Panel):
     def _draw(self, s, m) -> None:
         self._align_poses(s)
         imgui.separator()
-        tw = scene_io.twists(s)
+        tw = protocol.twists(s)
         _, self.only_twisted = imgui.checkbox("only twisted joints", self.only_twisted)
         imgui.same_line()
         imgui.text_disabled(f"{len(tw)} twisted")
         imgui.text_disabled("degrees about each B bone's axis, after automatic alignment")
-        _, tgt = scene_io.skeletons(s)
+        _, tgt = protocol.skeletons(s)
         mapped = {b for _, b in m.pairs}
         order = [n for n in tgt.names if n in mapped]
         if self.selected is not None and self.selected not in mapped:

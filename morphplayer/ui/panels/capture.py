@@ -17,7 +17,7 @@ import numpy as np
 from imgui_bundle import imgui
 
 from ...render.png import save_readback_png
-from .. import scene_io
+from .. import state as ui_state
 from .base import Panel
 from .files import FileField
 
@@ -58,7 +58,7 @@ class Recording:
         t_end = time.perf_counter() + FRAME_BUDGET_S
         try:
             while self.index < self.total and time.perf_counter() < t_end:
-                f = scene_io.render_frame_at(s, handles, self.index / self.fps)
+                f = ui_state.render_frame_at(s, handles, self.index / self.fps)
                 cam = self.camera
                 if self.follow and f.follow is not None:
                     if self._offset is None:

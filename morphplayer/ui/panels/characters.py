@@ -22,11 +22,23 @@ from imgui_bundle import imgui
 
 from ...io.load import MOTION_SUFFIXES
 from .. import scene_io, style
+from ...player import protocol
 from .base import Panel
 from .files import FileField, display_path
 
 MOTION_TYPES = MOTION_SUFFIXES
 
+
+
+def character_spec(session, key: str) -> str | None:
+    """The motion file (``file.glb#Anim``) character ``key`` came from, shown
+    relative to the working folder; None where it is not known."""
+    spec = session.specs.get(key)
+    if spec is None:
+        return None
+    file, _, anim = str(spec).partition("#")
+    shown = display_path(file) if Path(file).is_absolute() else file
+    return f"{shown}#{anim}" if anim else shown
 
 class CharactersPanel(Panel):
     title = "Characters"
@@ -62,7 +74,7 @@ class CharactersPanel(Panel):
             return
         app = self.app
 
-        preview = not scene_io.is_morph(s)
+        preview = not protocol.is_morph(s)
 
         def work(job):
             return scene_io.load_character(spec, for_preview=preview)
@@ -114,7 +126,7 @@ class CharactersPanel(Panel):
             if app.scene_path is not None:
                 self.scene_file.path = display_path(app.scene_path)
             for k, f in self.char_files.items():
-                f.path = scene_io.character_spec(s, k) or "" if s is not None else ""
+                f.path = character_spec(s, k) or "" if s is not None else ""
         imgui.text_disabled("Scene")
         self.scene_file.draw(load=self.open_scene, save=self.save_scene)
         if s is None:
@@ -131,7 +143,7 @@ class CharactersPanel(Panel):
             imgui.same_line()
         imgui.new_line()
         for key, color in (("a", style.A_COLOR), ("b", style.B_COLOR)):
-            info = scene_io.character_info(s, key)
+            info = protocol.character_info(s, key)
             imgui.separator()
             title = f"{key.upper()}: {info['name']}" if info else f"{key.upper()}: (none)"
             imgui.text_colored(imgui.ImVec4(*color), title)
@@ -147,11 +159,11 @@ class CharactersPanel(Panel):
 
     def _placement(self, key: str) -> None:
         """Units and up-axis combos of character ``key`` and what they resolved to."""
-        p = scene_io.placement_info(self.session, key)
+        p = protocol.placement_info(self.session, key)
         if p is None:
             return
         units, up = p["units"], p["up"]
-        choices = list(scene_io.UNIT_CHOICES)
+        choices = list(protocol.UNIT_CHOICES)
         if units not in choices:              # a number from the scene file
             choices.append(units)
         w = 90 * self.app.scale
@@ -160,7 +172,7 @@ class CharactersPanel(Panel):
         self.remember(f"units:{key}")
         imgui.same_line()
         imgui.set_next_item_width(w)
-        ups = list(scene_io.UP_CHOICES)
+        ups = list(protocol.UP_CHOICES)
         changed_a, ia = imgui.combo(f"up##{key}", ups.index(up) if up in ups else 0, ups)
         self.remember(f"up:{key}")
         if changed_u or changed_a:
@@ -177,7 +189,7 @@ class CharactersPanel(Panel):
         if ok:
             app.state.characters_changed()       # the panels follow (meshes, framing, the map's draft)
             app.mark_dirty()
-            p = scene_io.placement_info(self.session, key)
+            p = protocol.placement_info(self.session, key)
             app.info(f"{key.upper()}: {p['summary']}" if p else f"{key.upper()} converted")
         return ok
 

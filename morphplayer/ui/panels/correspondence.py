@@ -20,7 +20,8 @@ from pathlib import Path
 from imgui_bundle import imgui
 
 from ...core.correspondence import Mapping, MappingError
-from .. import scene_io, style
+from .. import style
+from ...player import protocol
 from .base import Panel
 from .files import FileField, display_path
 
@@ -29,7 +30,7 @@ def validate_pairs(pairs, check, suspects=()) -> tuple[dict, str | None]:
     """Which pairs are refused, and why: ``({pair index: reason}, general)``.
 
     ``check(mapping)`` raises the core's :class:`MappingError` for a map that
-    does not fit (:func:`morphplayer.ui.scene_io.check_mapping`: binding,
+    does not fit (:func:`morphplayer.player.protocol.check_mapping`: binding,
     then the meta-skeleton).  The core stops at the first offending pair (it
     reports the pair's line, here its 1-based index), so that pair is set
     aside and the rest checked again until the remainder fits.  Where the
@@ -93,7 +94,7 @@ class CorrespondencePanel(Panel):
             return
         self._session_seen = s
         self.sel_a, self.sel_b = set(), None
-        m = scene_io.mapping(s) if s is not None else None
+        m = protocol.mapping(s) if s is not None else None
         self.pairs = list(m.pairs) if m is not None else []
         self.confidence = dict(zip(m.pairs, m.confidence)) if m is not None and m.confidence else {}
         self.hints = (m.source, m.target) if m is not None else (None, None)
@@ -109,20 +110,20 @@ class CorrespondencePanel(Panel):
         self.pairs = [tuple(p) for p in pairs]
         if confidence is not None:
             self.confidence = dict(confidence)
-        current = set(scene_io.mapping(s).pairs) if scene_io.mapping(s) is not None else set()
+        current = set(protocol.mapping(s).pairs) if protocol.mapping(s) is not None else set()
         suspects = [k for k, p in enumerate(self.pairs) if p not in current]
         self.invalid, self.general_error = validate_pairs(
-            self.pairs, lambda m: scene_io.check_mapping(s, m), suspects)
+            self.pairs, lambda m: protocol.check_mapping(s, m), suspects)
         if self.invalid:
             self._scroll_to = min(self.invalid)       # show the first refused pair
         if not self.invalid and self.general_error is None:
-            old = scene_io.mapping(s)
+            old = protocol.mapping(s)
             src_twist = (old.twist if old else {}) if twist is None else twist
             twist = {k: v for k, v in src_twist.items() if k in {b for _, b in self.pairs}}
             conf = tuple(self.confidence.get(p, 1.0) for p in self.pairs) if self.confidence else None
             m = Mapping(tuple(self.pairs), twist, self.hints[0], self.hints[1], conf)
             try:
-                scene_io.apply_mapping(s, m)
+                protocol.apply_mapping(s, m)
             except (MappingError, ValueError) as e:     # refused by the session: it keeps its map
                 self.general_error = e.message if isinstance(e, MappingError) else str(e)
 
@@ -143,7 +144,7 @@ class CorrespondencePanel(Panel):
         if not self.sel_a or self.sel_b is None:
             self.app.report("select one or more joints of A and one joint of B, then Pair")
             return False
-        src, _ = scene_io.skeletons(self.session)
+        src, _ = protocol.skeletons(self.session)
         order = {n: k for k, n in enumerate(src.names)}
         new = [p for p in self.pairs if p[0] not in self.sel_a]       # a source drives one target
         new += [(a, self.sel_b) for a in sorted(self.sel_a, key=lambda n: order.get(n, 0))]
@@ -167,7 +168,7 @@ class CorrespondencePanel(Panel):
 
     def suggest(self) -> bool:
         from ...core.suggest import suggest_mapping
-        ms, mt = scene_io.motions(self.session)
+        ms, mt = protocol.motions(self.session)
         ok, sug = self.app.guarded("suggest", suggest_mapping, ms.skeleton, mt.skeleton if mt is not None else None,
                                    source_motion=ms, target_motion=mt, for_morph=True)
         if not ok:
@@ -200,14 +201,14 @@ class CorrespondencePanel(Panel):
         if s is None:
             self.app.report(f"{path}: open a scene before loading a map")
             return False
-        bad, general = validate_pairs(list(m.pairs), lambda mm: scene_io.check_mapping(s, mm))
+        bad, general = validate_pairs(list(m.pairs), lambda mm: protocol.check_mapping(s, mm))
         if general is not None and not bad:
             self.app.report(MappingError(path, general), "load map")   # other skeletons: keep the current map
             return False
         self.hints = (m.source, m.target)
         conf = dict(zip(m.pairs, m.confidence)) if m.confidence else {}
         old_pairs, old_conf = list(self.pairs), dict(self.confidence)
-        old_twist = scene_io.twists(s)
+        old_twist = protocol.twists(s)
         ok = self.app.edit(f"load map {Path(path).name}",
                            lambda: self.set_pairs(list(m.pairs), conf, twist=m.twist),
                            lambda: self.set_pairs(old_pairs, old_conf, twist=old_twist))
@@ -224,7 +225,7 @@ class CorrespondencePanel(Panel):
         if self.invalid or self.general_error:
             self.app.report("save map: the map has invalid pairs (red); fix them first")
             return False
-        m = scene_io.mapping(self.session)
+        m = protocol.mapping(self.session)
         if m is None:
             self.app.report("save map: no map to save")
             return False
@@ -246,7 +247,7 @@ class CorrespondencePanel(Panel):
     def draw(self) -> None:
         if self.begin():
             s = self.session
-            if s is None or scene_io.skeletons(s)[1] is None:
+            if s is None or protocol.skeletons(s)[1] is None:
                 imgui.text_disabled("Open a scene with two characters to pair their joints.")
             else:
                 self._sync()
@@ -254,7 +255,7 @@ class CorrespondencePanel(Panel):
         imgui.end()
 
     def _draw(self, s) -> None:
-        src, tgt = scene_io.skeletons(s)
+        src, tgt = protocol.skeletons(s)
         if imgui.button("Suggest"):
             self.suggest()
         self.remember("suggest")
@@ -306,8 +307,8 @@ class CorrespondencePanel(Panel):
         avail = imgui.get_content_region_avail()
         list_h = max(avail.y * 0.48, 80.0)
         colw = (avail.x - imgui.get_style().item_spacing.x) / 2
-        names = scene_io.character_names(s)
-        sides = scene_io.map_sides(s)          # the map's source is listed first
+        names = protocol.character_names(s)
+        sides = s.map_sides          # the map's source is listed first
         mapped_a = {}
         mapped_b = {}
         for k, (a, b) in enumerate(self.pairs):

@@ -13,7 +13,8 @@ from __future__ import annotations
 from imgui_bundle import imgui
 from imgui_bundle import imgui_node_editor as ed
 
-from .. import scene_io, style
+from .. import style
+from ...player import protocol
 
 NODE_A, NODE_B = 1, 2
 PIN_A, PIN_B = 1_000, 100_000      # pin id = base + joint index
@@ -43,7 +44,7 @@ class CorrespondenceGraph:
             self.editor = None
 
     def draw(self, session) -> None:
-        src, tgt = scene_io.skeletons(session)
+        src, tgt = protocol.skeletons(session)
         panel = self.panel
         ed.set_current_editor(self.editor)
         ed.begin("##correspondence", imgui.ImVec2(0, 0))
@@ -79,7 +80,7 @@ class CorrespondenceGraph:
     def _node(self, node_id, pin_base, skel, side, color, kind) -> None:
         ed.begin_node(ed.NodeId(node_id))
         imgui.push_id(side)
-        names = scene_io.character_names(self.panel.session)
+        names = protocol.character_names(self.panel.session)
         imgui.text_colored(imgui.ImVec4(*color), f"{side}: {names[0 if side == 'A' else 1]}")
         depth = _depths(skel)
         em = imgui.get_font_size()

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from imgui_bundle import imgui
 
-from .. import scene_io, style
+from .. import style, transition_query
+from ...player import protocol
 from .base import Panel
 
 SPEEDS = [0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 4.0]
@@ -70,9 +71,9 @@ class PlaybackPanel(Panel):
             app.guarded("loop", s.set_loop, loop)
         imgui.same_line()
         t, d = float(s.time), float(s.duration)
-        fps = scene_io.frame_rate(s)
+        fps = protocol.frame_rate(s)
         imgui.text(f"  {t:6.2f} / {d:.2f} s   frame {int(round(t * fps))}")
-        w = scene_io.weight_at(s, t)
+        w = transition_query.weight_at(s, t)
         if w is not None:
             imgui.same_line()
             imgui.text_colored(imgui.ImVec4(*style.WARN), f"  w = {w:.2f}")
@@ -98,12 +99,12 @@ class PlaybackPanel(Panel):
         x0, y0, x1, y1 = p.x, p.y, p.x + w, p.y + h
         dl.add_rect_filled(imgui.ImVec2(x0, y0), imgui.ImVec2(x1, y1), col((0.16, 0.17, 0.19, 1)), 3.0)
         # The transition window and its weight curve.
-        win = scene_io.transition_window(s)
+        win = transition_query.transition_window(s)
         if win is not None:
             a, b = (min(max(v / d, 0.0), 1.0) for v in win)
             wx0, wx1 = x0 + a * w, x0 + b * w
             dl.add_rect_filled(imgui.ImVec2(wx0, y0), imgui.ImVec2(wx1, y1), col(style.WINDOW_COLOR))
-            curve = scene_io.weight_curve(s, 48)
+            curve = transition_query.weight_curve(s, 48)
             if curve is not None:
                 pts = [imgui.ImVec2(wx0 + u * (wx1 - wx0), y1 - 3 - v * (h - 6)) for u, v in curve]
                 for q0, q1 in zip(pts[:-1], pts[1:]):

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from imgui_bundle import imgui, implot
 
-from .. import scene_io, style
+from .. import style, transition_query
 from .base import Panel
 
 MAX_CELLS = 160    # heat map resolution per side (the matrix is pooled down for display)
@@ -57,7 +57,7 @@ class TransitionPanel(Panel):
         self.matrix_shape = None                  # (frames of A, frames of B) shown
         self._cache_key = None
         self._cache = None
-        self.kind = scene_io.DISTANCE_KINDS[0]
+        self.kind = transition_query.DISTANCE_KINDS[0]
         self._tex = None
         self._tex_ref = None
         self._tex_for = None
@@ -69,7 +69,7 @@ class TransitionPanel(Panel):
             s = self.session
             if s is None:
                 imgui.text_disabled("Open a scene with two characters.")
-            elif not scene_io.has_transition(s):
+            elif not transition_query.has_transition(s):
                 imgui.text_disabled("The transition needs two characters and a valid map.")
             else:
                 self._draw(s)
@@ -78,7 +78,7 @@ class TransitionPanel(Panel):
     # ---------------------------------------------------------------- parts
     def _draw(self, s) -> None:
         app = self.app
-        tr = scene_io.transition_settings(s)
+        tr = transition_query.transition_settings(s)
         # --- where
         auto = bool(tr.get("auto", True))
         changed, auto = imgui.checkbox("auto", auto)
@@ -94,13 +94,13 @@ class TransitionPanel(Panel):
         imgui.separator()
         # --- how long, which curve
         ln = float(tr["length"])
-        hi = float(scene_io.max_transition_length(s))
+        hi = float(transition_query.max_transition_length(s))
         imgui.set_next_item_width(-90 * app.scale)
         changed, ln = imgui.slider_float("length (s)", ln, 0.05, max(hi, 0.1), "%.2f s")
         self.remember("length")
         if changed:
             app.set_transition(length=ln)
-        curves = scene_io.curve_names()
+        curves = transition_query.curve_names()
         cur = curves.index(tr["curve"]) if tr["curve"] in curves else 0
         unused = tr.get("blend") == "inertialize"  # the quintic sets its own decay
         if unused:
@@ -125,7 +125,7 @@ class TransitionPanel(Panel):
         _tip("Plant the feet through the window where A's (then B's) feet are down, so the morph does not "
              "make them slide (as `transition` writes it); the timeline marks the contacts")
         imgui.same_line()
-        blends = scene_io.blend_names()
+        blends = transition_query.blend_names()
         cur = blends.index(tr["blend"]) if tr.get("blend") in blends else 0
         imgui.set_next_item_width(-50 * app.scale)
         changed, cur = imgui.combo("blend", cur, blends)
@@ -137,14 +137,14 @@ class TransitionPanel(Panel):
         self._curve_plot(s, tr)
 
     def _matrix(self, s):
-        key = scene_io.distance_key(s, self.kind)
+        key = transition_query.distance_key(s, self.kind)
         if key != self._cache_key:
-            ok, res = self.app.guarded("pose distance", scene_io.distance_matrix, s, self.kind)
+            ok, res = self.app.guarded("pose distance", transition_query.distance_matrix, s, self.kind)
             self._cache_key, self._cache = key, (res if ok else None)
         return self._cache
 
     def _heatmap(self, s, tr) -> None:
-        kinds = list(scene_io.DISTANCE_KINDS)
+        kinds = list(transition_query.DISTANCE_KINDS)
         imgui.set_next_item_width(150 * self.app.scale)
         changed, k = imgui.combo("pose distance", kinds.index(self.kind), kinds)
         if changed:
@@ -187,7 +187,7 @@ class TransitionPanel(Panel):
             implot.end_plot()
 
     def _marks(self, s, tr) -> None:
-        cands = scene_io.candidates(s)[:8]
+        cands = transition_query.candidates(s)[:8]
         if cands:
             ka, kb = self.cell
             xs = np.array([c[0] + 0.5 * ka for c in cands], np.float64)
@@ -257,7 +257,7 @@ class TransitionPanel(Panel):
         return (ci, cj) != (int(i), int(j))
 
     def _candidates(self, s, tr) -> None:
-        cands = scene_io.candidates(s)
+        cands = transition_query.candidates(s)
         if not cands:
             return
         flags = imgui.TableFlags_.row_bg | imgui.TableFlags_.scroll_y | imgui.TableFlags_.borders_inner_v
@@ -289,7 +289,7 @@ class TransitionPanel(Panel):
 
     def _curve_plot(self, s, tr) -> None:
         u = np.linspace(0.0, 1.0, 65)
-        ok, w = self.app.guarded("weight curve", scene_io.weights, s, u)
+        ok, w = self.app.guarded("weight curve", transition_query.weights, s, u)
         if not ok or w is None:
             return
         avail = imgui.get_content_region_avail()
@@ -299,7 +299,7 @@ class TransitionPanel(Panel):
             implot.setup_axes("u (through the window)", "w", ax, ax)
             implot.setup_axes_limits(0, 1, -0.05, 1.05, implot.Cond_.always)
             implot.plot_line(tr["curve"], u.astype(np.float64), np.asarray(w, np.float64))
-            now = scene_io.window_position(s, s.time)   # where the playhead is in the window
+            now = transition_query.window_position(s, s.time)   # where the playhead is in the window
             if now is not None:
                 implot.plot_inf_lines("now", np.array([now], np.float64))
             implot.end_plot()

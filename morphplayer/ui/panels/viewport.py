@@ -11,7 +11,8 @@ import numpy as np
 from imgui_bundle import imgui
 
 from ...render import RenderTarget
-from .. import scene_io
+from .. import state as ui_state
+from ...player import protocol
 from .base import Panel
 
 
@@ -49,8 +50,8 @@ class ViewportPanel(Panel):
             return
         if s is not self._morph_of:    # a new scene: its file's choice, if it makes one
             self._morph_of = s
-            self.morph = scene_io.info(s).morph if scene_io.is_morph(s) else None
-        for key, mesh in scene_io.meshes(s).items():
+            self.morph = s.morph if protocol.is_morph(s) else None
+        for key, mesh in s.meshes.items():
             if mesh is not None:
                 self.handles[key] = self.app.renderer.add_character(mesh)
         self._bind_meta_mesh()
@@ -116,7 +117,7 @@ class ViewportPanel(Panel):
         frame = None
         if app.session is not None:
             self._bind_meta_mesh()
-            ok, frame = app.guarded("evaluate", scene_io.render_frame, app.session, self.handles)
+            ok, frame = app.guarded("evaluate", ui_state.render_frame, app.session, self.handles)
             if not ok:
                 frame = None
         self.last_frame = frame
@@ -184,7 +185,7 @@ class ViewportPanel(Panel):
         if s is None:
             lines.append("No scene open")
         else:
-            lines.extend(scene_io.overlay_lines(s))
+            lines.extend(protocol.overlay_lines(s))
         if self.app.show_timing:
             lines.append(f"{self.app.last_frame_ms:.1f} ms/frame")
         for k, line in enumerate(lines):
@@ -201,7 +202,7 @@ class ViewportPanel(Panel):
         if s is None:
             return
         follow = self.app.camera.follow
-        ok, box = self.app.guarded("frame all", scene_io.bounds, s, None, 9, follow)
+        ok, box = self.app.guarded("frame all", s.bounds, None, 9, follow)
         if ok and box is not None:
             lo, hi = box
             if follow:      # the largest pose over the clip, around where the root is now
