@@ -36,22 +36,11 @@ flat out float v_visibility;
 out vec3 v_other_color;
 flat out float v_other_mix;
 
-mat4 joint_matrix(int j) {
-    int x = 3 * j;
-    int y = gl_InstanceID;
-    return transpose(mat4(texelFetch(u_joints, ivec2(x, y), 0),
-                          texelFetch(u_joints, ivec2(x + 1, y), 0),
-                          texelFetch(u_joints, ivec2(x + 2, y), 0),
-                          vec4(0.0, 0.0, 0.0, 1.0)));
-}
+#include "skin_lbs.glsl"   // joint_matrix(j), cofactor(m)
 
 mat4 blend(ivec4 j, vec4 w) {
     return w.x * joint_matrix(j.x) + w.y * joint_matrix(j.y)
          + w.z * joint_matrix(j.z) + w.w * joint_matrix(j.w);
-}
-
-mat3 cofactor(mat3 m) {
-    return mat3(cross(m[1], m[2]), cross(m[2], m[0]), cross(m[0], m[1]));
 }
 
 void main() {
