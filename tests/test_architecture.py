@@ -9,7 +9,11 @@ importing module.
   ui/player/commands/cli; `io/` nothing from player and up, `player/` nothing
   from render and up, neither a GL library;
 - no private name (one leading underscore) of one module used by another
-  module: neither `from X import _name` nor `X._name`.
+  module: neither `from X import _name` nor `X._name`;
+- no source file (a module, a shader) over ~500 lines: one job per file;
+- the UI sets no attribute on a session from outside (it calls the
+  session's intents; what it keeps per session is `ui/state.py`'s), and
+  `ui/scene_io.py` only opens (no query of the protocol, no drawing).
 
 Python runs a package's `__init__` before any module in it: that implicit
 edge is not counted (else every package that re-exports its modules would be
@@ -246,3 +250,82 @@ def test_no_private_name_imported_across_modules():
     bad = [f"{u.src}:{u.line} uses {u.target}.{u.name}" for us in USES.values() for u in us
            if u.target and u.target != u.src and u.name and _private(u.name)]
     assert not bad, "private names used across modules:\n" + "\n".join(bad)
+
+
+# --------------------------------------------------------------- file sizes
+MAX_LINES = 500
+ROOT = PKG.parent
+# Being split by another change (issue 10's labelling work); remove at merge.
+# Listed by name so the test fails once they are short enough, and the
+# exception has to go.
+TOO_LONG_FOR_NOW = {"morphplayer/core/label_match.py", "morphplayer/core/body_structure.py"}
+
+
+def _source_files() -> list[Path]:
+    return sorted(list(PKG.rglob("*.py")) + list((ROOT / "shaders").glob("*.glsl")))
+
+
+def _lines(p: Path) -> int:
+    return len(p.read_text(encoding="utf-8").splitlines())
+
+
+def test_no_source_file_over_the_line_limit():
+    long = {str(p.relative_to(ROOT)): n for p in _source_files() if (n := _lines(p)) > MAX_LINES}
+    bad = {k: n for k, n in long.items() if k not in TOO_LONG_FOR_NOW}
+    assert not bad, f"files over {MAX_LINES} lines (split them, one job each): {bad}"
+    stale = sorted(TOO_LONG_FOR_NOW - set(long))
+    assert not stale, f"no longer over {MAX_LINES} lines, drop them from TOO_LONG_FOR_NOW: {stale}"
+
+
+def test_line_limit_sees_modules_and_shaders():
+    files = {str(p.relative_to(ROOT)) for p in _source_files()}
+    assert {"morphplayer/player/session.py", "shaders/skinned_vert.glsl", "shaders/skin_lbs.glsl"} <= files
+
+
+# -------------------------------------------------- the UI and the session
+SESSION_NAMES = {"session", "s", "new", "old"}
+
+
+def _session_writes(source: str, name: str = "<src>") -> list[int]:
+    """Lines where ``source`` assigns to an attribute (or an item of one) of
+    a session: ``session.x = ...``, ``s.x[k] = ...``, ``self.app.session.x += ...``."""
+    def is_session(node) -> bool:
+        return (isinstance(node, ast.Name) and node.id in SESSION_NAMES) or \
+            (isinstance(node, ast.Attribute) and node.attr == "session")
+
+    def hit(t) -> bool:
+        if isinstance(t, (ast.Tuple, ast.List)):
+            return any(hit(e) for e in t.elts)
+        while isinstance(t, ast.Subscript):
+            t = t.value
+        return isinstance(t, ast.Attribute) and is_session(t.value)
+
+    out = []
+    for node in ast.walk(ast.parse(source, name)):
+        targets = node.targets if isinstance(node, ast.Assign) else \
+            [node.target] if isinstance(node, (ast.AugAssign, ast.AnnAssign)) else []
+        if any(hit(t) for t in targets):
+            out.append(node.lineno)
+    return out
+
+
+def test_write_finder_sees_session_attribute_writes():
+    src = "session.view = {}\ns.mesh_files['a'] = 1\nnew.speed, new.loop = 1, 2\n" \
+          "self.app.session.x += 1\nself.session = s\nsession.seek(1)\nx.view = 1\n"
+    assert _session_writes(src) == [1, 2, 3, 4]
+
+
+def test_ui_sets_no_attribute_on_a_session():
+    bad = [f"{p.relative_to(ROOT)}:{n}" for p in sorted((PKG / "ui").rglob("*.py"))
+           for n in _session_writes(p.read_text(encoding="utf-8"), str(p))]
+    assert not bad, "the UI writes session attributes (use an intent, or ui/state.py):\n" + "\n".join(bad)
+
+
+def test_scene_io_only_opens():
+    """ui/scene_io.py opens scenes and characters; the protocol's queries are
+    player/protocol.py's, the frame to draw and the measures ui/state.py's."""
+    tree = ast.parse((PKG / "ui" / "scene_io.py").read_text(encoding="utf-8"))
+    defined = {n.name for n in tree.body if isinstance(n, (ast.FunctionDef, ast.ClassDef)) and not _private(n.name)}
+    assert defined == {"load_session", "set_placement", "LoadedCharacter", "load_character", "set_character"}
+    used_elsewhere = {u.name for us in USES.values() for u in us if u.target == "morphplayer.ui.scene_io" and u.name}
+    assert used_elsewhere <= defined

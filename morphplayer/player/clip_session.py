@@ -114,10 +114,11 @@ class ClipSession(Clock):
         # replace() keeps the map's file path and pair lines (messages, saving).
         self.set_map(replace(m, twist=tw))
 
-    def replace_character(self, key, character, spec=None):
+    def replace_character(self, key, character, spec=None, mesh_file=None):
         """Character ``key`` becomes ``character`` (a SceneCharacter; ``spec``:
-        the motion file it came from); the figures are placed again, the clock
-        keeps its time, a map that no longer fits is dropped."""
+        the motion file it came from, ``mesh_file`` the mesh file it was given,
+        None: the motion's own glTF mesh, if any); the figures are placed
+        again, the clock keeps its time, a map that no longer fits is dropped."""
         character.key = key
         chars = [c for c in self.scene.characters if c.key != key] + [character]
         self.scene.characters = sorted(chars, key=lambda c: c.key)
@@ -127,6 +128,8 @@ class ClipSession(Clock):
         if spec is not None:
             self.specs[key] = spec
         self.mesh_files.pop(key, None)      # the glTF's own mesh, if any
+        if mesh_file is not None:
+            self.mesh_files[key] = mesh_file
         self.duration = self.scene.duration
         self.fps = self.scene.fps
         self.seek(self.time)

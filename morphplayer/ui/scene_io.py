@@ -57,9 +57,7 @@ def set_placement(session, key: str, units="auto", up="auto") -> None:
         spec = session.specs.get(key) or str(session.path)
         mesh_file = session.mesh_files.get(key)
         c = load_scene_character(key, spec, mesh_file, session.path, units=units, up=up)
-        session.replace_character(key, c, spec)
-        if mesh_file is not None:
-            session.mesh_files[key] = mesh_file
+        session.replace_character(key, c, spec, mesh_file)
         return
     session.set_placement(key, units, up)
     remeasure(session)
