@@ -3,8 +3,8 @@ window's settings and their choices, the frame matching's distances and
 candidates, the weight curve, and the settings as the scene file writes them.
 
 Each takes the session (the player protocol); without a morph
-(``is_morph`` False) the window queries answer None.  Re-exported by
-:mod:`.scene_io`, where the panels find them.
+(``is_morph`` False) the window queries answer None.  The panels import
+this module themselves.
 """
 from __future__ import annotations
 

@@ -8,7 +8,7 @@
   plot ``w(u)``, blend (crossfade / inertialize), time warp on/off.
 
 Nothing here computes a distance or a weight: the matrix, the candidates
-and ``w(u)`` come from the session (:mod:`morphplayer.ui.scene_io`).
+and ``w(u)`` come from the session (:mod:`morphplayer.ui.transition_query`).
 """
 from __future__ import annotations
 
