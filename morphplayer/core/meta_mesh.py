@@ -49,7 +49,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from .surface_map import SurfaceMap
-from .surface_untangle import blend_matrices, geometric_normals, normal_operator, untangle_partners
+from .surface_untangle import (blend_matrices, cofactor_apply, geometric_normals, normal_operator, partner_normals,
+                               untangle_partners)
 
 __all__ = ["MetaMesh", "build_meta_mesh", "skin_meta_mesh", "triangle_health", "influences4", "smooth_partners"]
 
@@ -250,8 +251,10 @@ def build_meta_mesh(mesh_a, mesh_b, smap: SurfaceMap, smoothing: int = SMOOTHING
     mb = np.where(np.linalg.norm(mb, axis=1, keepdims=True) > 0.5, mb, na)
     ma = np.where(np.linalg.norm(ma, axis=1, keepdims=True) > 0.5, ma, nb)
     if pose is not None:
-        qb, mb = _untangle(ta, pa, na, ja, wa, qb, mb, kb, vb, [(sa, sb) for sa, sb in pose], mesh_a.normals is None)
-        qa, ma = _untangle(tb, pb, nb, jb, wb, qa, ma, ka, va, [(sb, sa) for sa, sb in pose], mesh_b.normals is None)
+        qb, mb, kb, vb = _untangle(ta, pa, na, ja, wa, qb, mb, kb, vb, [(sa, sb) for sa, sb in pose],
+                                   mesh_a.normals is None)
+        qa, ma, ka, va = _untangle(tb, pb, nb, jb, wb, qa, ma, ka, va, [(sb, sa) for sa, sb in pose],
+                                   mesh_b.normals is None)
     positions = np.stack([np.concatenate([pa, qa]), np.concatenate([qb, pb])])
     normals = np.stack([np.concatenate([na, ma]), np.concatenate([mb, nb])])
     joints = np.stack([np.concatenate([ja, ka]), np.concatenate([kb, jb])])
@@ -274,29 +277,28 @@ def build_meta_mesh(mesh_a, mesh_b, smap: SurfaceMap, smoothing: int = SMOOTHING
                     (mesh_a.skeleton, mesh_b.skeleton), f"{mesh_a.name} -> {mesh_b.name}")
 
 
-#: cosine above which a partner keeps the other mesh's normal (module docstring)
-NORMAL_AGREE = 0.7
-
-
 def _untangle(tri, own, own_n, own_j, own_w, q, qn, qj, qw, skins, flat):
-    """One side's partner positions untangled at the poses ``skins``
-    (``(own side's, other side's)`` skinning matrices each), and their
-    normals ``qn`` replaced by those of the partner surface itself (own
-    topology) where they differ by more than ``acos(NORMAL_AGREE)``."""
+    """One side's partner positions and weights untangled at the poses
+    ``skins`` (``(own side's, other side's)`` skinning matrices each), and
+    their normals ``qn`` replaced by those of the partner surface itself
+    (own topology) where they differ by more than ``acos(NORMAL_AGREE)``
+    (:func:`.surface_untangle.partner_normals`, the rule the untangling
+    tests with).  Returns ``(positions, normals, joints4, weights4)``."""
     states = []
     for own_skin, other_skin in skins:
         m_own = blend_matrices(own_skin, own_j, own_w)
         posed = np.einsum("vij,vj->vi", m_own[:, :, :3], own) + m_own[:, :, 3]
-        a = m_own[:, :, :3]
-        cof = np.stack([np.cross(a[:, 1], a[:, 2]), np.cross(a[:, 2], a[:, 0]), np.cross(a[:, 0], a[:, 1])], 1)
-        states.append((posed, _unit(np.einsum("vij,vj->vi", cof, own_n)), blend_matrices(other_skin, qj, qw)))
-    out, _, _ = untangle_partners(tri, own, states, q, flat)
-    _, weld = np.unique(own, axis=0, return_inverse=True)
-    geo = geometric_normals(out, tri, normal_operator(tri, weld.reshape(-1), flat))
-    # The other mesh's normal where it agrees with the partner surface (the
-    # two dithered surfaces then shade alike), the surface's own elsewhere
-    keep = np.einsum("vk,vk->v", geo, qn) > NORMAL_AGREE
-    return out, np.where(keep[:, None], qn, geo)
+        states.append((posed, cofactor_apply(m_own, own_n), np.asarray(other_skin, np.float64)))
+    J = len(skins[0][1])
+    dense = np.zeros((len(q), J))
+    np.add.at(dense, (np.repeat(np.arange(len(q)), qj.shape[1]), qj.reshape(-1)), qw.reshape(-1).astype(np.float64))
+    res = untangle_partners(tri, own, states, q, flat, weights=dense, other_normals=qn)
+    moved = np.nonzero(np.any(res.weights != dense, 1))[0]
+    qj, qw = qj.copy(), qw.copy()
+    if len(moved):
+        cols = np.broadcast_to(np.arange(J), (len(moved), J))
+        qj[moved], qw[moved] = influences4(cols, res.weights[moved], J)
+    return res.partner, res.normals, qj, qw
 
 
 def skin_meta_mesh(mm: MetaMesh, skin_a: np.ndarray, skin_b: np.ndarray, w: float):

@@ -22,7 +22,7 @@ from ..errors import InputError, atomic_write
 
 __all__ = ["cache_dir", "cache_key", "load", "store", "VERSION"]
 
-VERSION = 2  # 2: the untangled meta-mesh positions and normals cached with the map
+VERSION = 3  # 2: the untangled meta-mesh positions and normals cached with the map; 3: and its weights
 
 
 def cache_dir() -> Path:

@@ -72,7 +72,7 @@ def surface_morph(rig, meshes, bindings, use_cache: bool = True) -> SurfaceMorph
     bindings: per side ``(joints (K,), inverse_bind (K, 4, 4))``, the mesh
     joints' indices in the side's motion skeleton (``Character.skin_binding``).
     With ``use_cache`` the correspondence and the untangled partner data
-    (positions and normals of the meta-mesh) are read from / written to
+    (positions, normals and skin weights of the meta-mesh) are read from / written to
     :func:`.surface_cache.cache_dir`."""
     t0 = time.perf_counter()
     (a, b), joint_pos, parents, paired, skins = _inputs(rig, meshes, bindings)
@@ -85,18 +85,21 @@ def surface_morph(rig, meshes, bindings, use_cache: bool = True) -> SurfaceMorph
                                       skins[0], skins[1], a.region, b.region, joint_pos,
                                       *(x for pair in poses for x in pair))
         got = surface_cache.load(key)
-        if got is not None and _fits(got, len(a.posed), len(b.posed), len(a.triangles), len(b.triangles)):
+        if got is not None and _fits(got, len(a.posed), len(b.posed), len(a.triangles), len(b.triangles),
+                                     *(len(m.inverse_bind) for m in meshes)):
             smap, cached = SurfaceMap(**{k: got[k] for k in SurfaceMap.__dataclass_fields__}), True
     if cached:
         # the untangled partner data was cached with the map: the meta-mesh
         # is rebuilt without the search and takes it
         mm = build_meta_mesh(meshes[0], meshes[1], smap)
         mm.positions, mm.normals = got["positions"], got["normals"]
+        mm.joints, mm.weights = got["joints"], got["weights"]
     else:
         smap = build_surface_map(a, b, joint_pos, parents, paired)
         mm = build_meta_mesh(meshes[0], meshes[1], smap, pose=poses)
         if key is not None:
-            surface_cache.store(key, {**smap.arrays(), "positions": mm.positions, "normals": mm.normals})
+            surface_cache.store(key, {**smap.arrays(), "positions": mm.positions, "normals": mm.normals,
+                                      "joints": mm.joints, "weights": mm.weights})
     return SurfaceMorph(mm, smap, cached, time.perf_counter() - t0)
 
 
@@ -116,10 +119,13 @@ def _untangle_poses(rig):
     return [(out.skin[0][k], out.skin[1][k]) for k in range(len(w))]
 
 
-def _fits(got: dict, va: int, vb: int, ta: int, tb: int) -> bool:
+def _fits(got: dict, va: int, vb: int, ta: int, tb: int, ja: int, jb: int) -> bool:
     """A cached map is used only if its shapes and indices fit the meshes."""
     try:
         return (got["positions"].shape == (2, va + vb, 3) and got["normals"].shape == (2, va + vb, 3)
+                and got["joints"].shape == (2, va + vb, 4) and got["weights"].shape == (2, va + vb, 4)
+                and got["joints"].dtype == np.int32 and got["weights"].dtype == np.float32
+                and got["joints"].min() >= 0 and got["joints"][0].max() < ja and got["joints"][1].max() < jb
                 and got["tri_ab"].shape == (va,) and got["bary_ab"].shape == (va, 3)
                 and got["tri_ba"].shape == (vb,) and got["bary_ba"].shape == (vb, 3)
                 and got["hit_ab"].shape == (va,) and got["hit_ba"].shape == (vb,)

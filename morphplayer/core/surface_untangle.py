@@ -31,11 +31,13 @@ so a round costs a few small products, not a re-skinning.
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["untangle_partners", "turned_over", "geometric_normals", "normal_operator", "blend_matrices",
-           "SAMPLES", "ROUNDS", "STEP", "ZONE", "PATIENCE"]
+__all__ = ["untangle_partners", "Untangled", "turned_over", "geometric_normals", "normal_operator", "blend_matrices",
+           "cofactor_apply", "partner_normals", "NORMAL_AGREE", "SAMPLES", "ROUNDS", "STEP", "ZONE", "PATIENCE"]
 
 #: morph parameters ``t`` (distance from the own end) checked
 SAMPLES = tuple(np.round(np.linspace(0.1, 0.9, 9), 3))
@@ -122,26 +124,72 @@ def _blend_test(a, b, on_sum, pn_sum, samples):
     return ((d @ (ct[:, None] * dt[None]).reshape(6, -1)) < 0).any(1)
 
 
-def untangle_partners(tri, own_rest, states, partner, flat: bool = False,
-                      samples=SAMPLES, rounds: int = ROUNDS, step: float = STEP):
-    """Partner rest positions ``(V, 3)`` untangled (module docstring).
+def cofactor_apply(m: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Unit ``cof(A) n`` per row, ``A = m[:, :, :3]`` (``(V, 3, 4)`` or
+    ``(V, 3, 3)``): a normal under the blended matrix, as the shader skins it
+    (the inverse transpose up to a positive factor, so stretch is right)."""
+    a = m[:, :, :3]
+    r0, r1, r2 = a[:, 0], a[:, 1], a[:, 2]
+    out = np.stack([np.einsum("vk,vk->v", _cross(r1, r2), n), np.einsum("vk,vk->v", _cross(r2, r0), n),
+                    np.einsum("vk,vk->v", _cross(r0, r1), n)], 1)
+    ln = np.linalg.norm(out, axis=1, keepdims=True)
+    return out / np.where(ln > 0, ln, 1.0)
+
+
+#: cosine above which a partner keeps the other mesh's normal (:func:`partner_normals`)
+NORMAL_AGREE = 0.7
+
+
+def partner_normals(geo: np.ndarray, other: np.ndarray | None) -> np.ndarray:
+    """Rest normals of partner points: the other mesh's normal there
+    (``other (V, 3)``, unit) where it is within ``acos(NORMAL_AGREE)`` of
+    the partner surface's own normal ``geo`` (the two dithered surfaces then
+    shade alike), ``geo`` elsewhere (a blended normal against its own face
+    reads, and shades, as a flip)."""
+    if other is None:
+        return geo
+    keep = np.einsum("vk,vk->v", geo, other) > NORMAL_AGREE
+    return np.where(keep[:, None], other, geo)
+
+
+class Untangled(NamedTuple):
+    """:func:`untangle_partners`'s result: partner rest positions ``(V, 3)``,
+    their rest normals ``(V, 3)`` (the ones tested, :func:`untangle_partners`),
+    dense partner weights ``(V, J)`` (None when none were given), rounds
+    used and triangles still turning over."""
+    partner: np.ndarray
+    normals: np.ndarray
+    weights: np.ndarray | None
+    rounds: int
+    left: int
+
+
+def untangle_partners(tri, own_rest, states, partner, flat: bool = False, samples=SAMPLES,
+                      rounds: int = ROUNDS, step: float = STEP, weights=None, other_normals=None) -> Untangled:
+    """Partner rest positions (and weights) untangled (module docstring).
 
     tri ``(T, 3)`` the own mesh's triangles; own_rest ``(V, 3)`` own rest
     positions (vertices at one rest position are welded: they keep one
     partner); states: poses to test, each ``(own_posed (V, 3), own_normals
-    (V, 3) unit, partner_m (V, 3, 4))``: the own side skinned at that meta
-    pose and the partners' blended skinning matrices there
-    (:func:`blend_matrices`); partner ``(V, 3)`` partner rest positions (the
-    other mesh's bind space); flat: the own mesh is flat-shaded.  The
-    partners' normals in the test are those of the partner surface itself
-    (:func:`geometric_normals`, as :mod:`.meta_mesh` stores them).  Returns
-    ``(partner (V, 3), rounds, triangles still turning over)`` of the best
-    round (fewest turning over; round 0 is the input); partners outside the
-    folds' neighbourhood (:data:`ZONE` rings) are returned as given."""
+    (V, 3) unit, skin)``: the own side skinned at that meta pose, and the
+    partners' skinning there -- with ``weights`` (dense ``(V, J)`` partner
+    weights, rows summing to 1) the partner mesh's skinning matrices ``(J, 4,
+    4)``, and then the weights are moved too; without, the partners' blended
+    matrices ``(V, 3, 4)`` (:func:`blend_matrices`), fixed.  partner ``(V,
+    3)`` partner rest positions (the other mesh's bind space); flat: the own
+    mesh is flat-shaded; other_normals ``(V, 3)``: the other mesh's normals
+    at the partner points (:func:`partner_normals`; None: the partner
+    surface's own).  The partner normals in the test are the shader's: those
+    rest normals under each partner's blended matrix (:func:`cofactor_apply`),
+    so a partner triangle that the skinning turns against its normals is
+    seen.  Partners outside the folds' neighbourhood (:data:`ZONE` rings)
+    are returned as given; the best round (fewest turning over; round 0 is
+    the input) is kept."""
     tri = np.asarray(tri, np.int64)
     V = len(partner)
-    if V == 0 or len(tri) == 0 or rounds <= 0 or not states:
-        return partner, 0, 0
+    dense = weights is not None
+    if V == 0 or len(tri) == 0 or not states:
+        return Untangled(partner, np.zeros((V, 3)), weights, 0, 0)
     _, weld = np.unique(np.asarray(own_rest, np.float64), axis=0, return_inverse=True)
     weld = weld.reshape(-1)
     G = int(weld.max()) + 1
@@ -157,18 +205,34 @@ def untangle_partners(tri, own_rest, states, partner, flat: bool = False,
     avg = sp.diags(1.0 / np.maximum(deg, 1.0)) @ adj
     lone = deg == 0
     nop = normal_operator(tri, weld, flat)
+    other = None if other_normals is None else np.asarray(other_normals, np.float64)
+    skins = [np.asarray(s[2], np.float64) for s in states]
+    W = np.asarray(weights, np.float64)[rep].copy() if dense else None
+
+    def mats(k, groups, wg):
+        """Partner blended matrices ``(n, 3, 4)`` of ``groups`` at state k
+        (dense weights ``wg`` of those groups)."""
+        if dense:
+            return np.einsum("gj,jab->gab", wg, skins[k][:, :3, :])
+        return skins[k][rep[groups]]
+
     # Tested per vertex (a flat-shaded mesh's copies carry their facet's
     # normal), moved per group.  Triangles already inverted at the own end
     # are the mesh's own (counted there); only those that turn over on the
     # way are folds of the field.
     q = np.asarray(partner, np.float64)[rep].copy()
+    allg = np.arange(G)
+    rest_n = partner_normals(geometric_normals(q[weld], tri, nop), other)
+    if rounds <= 0:
+        return Untangled(partner, rest_n, weights, 0, 0)
     bad0 = np.zeros(len(tri), bool)
-    for op, on, m in states:
-        x = _apply(np.asarray(m, np.float64), q[weld])
+    for k, (op, on, _) in enumerate(states):
+        m = mats(k, allg, W)[weld]
+        x = _apply(m, q[weld])
         bad0 |= _turning(tri, np.asarray(op, np.float64), np.asarray(on, np.float64), x,
-                         geometric_normals(x, tri, nop), samples)
+                         cofactor_apply(m, rest_n), samples)
     if not bad0.any():
-        return partner, 0, 0
+        return Untangled(partner, rest_n, weights, 0, 0)
     # Work on the fold's neighbourhood only: groups within ZONE rings of the
     # folds move; the triangles touching them are tested, with the normals
     # of their corners from every triangle around those.
@@ -179,11 +243,12 @@ def untangle_partners(tri, own_rest, states, partner, flat: bool = False,
     # Moves are made posed, at the first state (the common pose): a fold
     # the skinning makes is undone there, which the rest positions' own
     # Laplacian cannot see; each partner's LBS map carries them back (a
-    # partner whose map is singular stays).
-    m0 = np.asarray(states[0][2], np.float64)[rep]
+    # partner whose map is singular stays).  Where weights are given they
+    # are smoothed alike: corners of one triangle skinned by unlike
+    # matrices turn it against its normals, which no position move undoes.
+    m0 = mats(0, allg, W)
     det = np.linalg.det(m0[:, :, :3])
     invertible = np.abs(det) > 1e-12 * max(float(np.abs(det).max()), 1e-300)
-    inv0 = np.linalg.inv(np.where(invertible[:, None, None], m0[:, :, :3], np.eye(3)))
     zone &= ~lone & invertible
     t1 = np.nonzero(zone[gtri].any(1))[0]
     corner = np.zeros(G, bool)
@@ -196,39 +261,56 @@ def untangle_partners(tri, own_rest, states, partner, flat: bool = False,
     ltri1 = local[tri[t1]]
     lnop = nop[verts][:, t2]
     lweld = weld[verts]
+    lother = None if other is None else other[verts]
     fixed = []
-    for op, on, m in states:
+    for op, on, _ in states:
         on_sum = _corner_sum(np.asarray(on, np.float64)[verts], ltri1)
         a = _edges(np.asarray(op, np.float64)[verts], ltri1)
         sound = np.einsum("tk,tk->t", _cross(*a), on_sum) >= 0
-        fixed.append((a, on_sum, sound, np.asarray(m, np.float64)[verts]))
+        fixed.append((a, on_sum, sound))
     outside = int(np.delete(bad0, t1).sum())            # folds no move can reach
     x0 = _apply(m0, q)
-    best = (len(tri) + 1, 0, q)
+    best = (len(tri) + 1, 0, q, W)
     for used in range(rounds + 1):
         bad = np.zeros(len(t1), bool)
-        for a, on_sum, sound, m in fixed:
-            x = _apply(m, q[lweld])
-            pn_sum = _corner_sum(geometric_normals(x, ltri2, lnop), ltri1)
+        lq = q[lweld]
+        ln = partner_normals(geometric_normals(lq, ltri2, lnop), lother)
+        for k, (a, on_sum, sound) in enumerate(fixed):
+            m = mats(k, lweld, None if W is None else W[lweld])
+            x = _apply(m, lq)
+            pn_sum = _corner_sum(cofactor_apply(m, ln), ltri1)
             bad |= sound & _blend_test(a, _edges(x, ltri1), on_sum, pn_sum, samples)
         left = int(bad.sum()) + outside
         if left < best[0]:
             # a round can open folds of its own (a coarse part's partners
             # shrink together): the best state seen is kept
-            best = (left, used, q.copy())
+            best = (left, used, q.copy(), None if W is None else W.copy())
         if left == outside or used == rounds or used - best[1] >= PATIENCE:
             break
         mark = np.zeros(G, bool)
         mark[gtri[t1[bad]].ravel()] = True
         mark |= (adj @ mark.astype(np.float64)) > 0       # and their one-ring
         mark &= zone
-        x0[mark] += step * (avg @ x0 - x0)[mark]
-        q[mark] = np.einsum("gij,gj->gi", inv0[mark], x0[mark] - m0[mark, :, 3])
-    left, used, q = best
+        g = np.nonzero(mark)[0]
+        x0[g] += step * (avg @ x0 - x0)[g]
+        if dense:
+            # rows stay convex (the umbrella operator's rows sum to 1); a
+            # group whose new matrix would be singular keeps its weights
+            wg = W[g] + step * (avg @ W - W)[g]
+            mg = mats(0, g, wg)
+            ok = np.abs(np.linalg.det(mg[:, :, :3])) > 1e-12 * max(float(np.abs(det).max()), 1e-300)
+            W[g[ok]] = wg[ok]
+            m0[g[ok]] = mg[ok]
+        q[g] = np.linalg.solve(m0[g, :, :3], (x0[g] - m0[g, :, 3])[..., None])[..., 0]
+    left, used, q, W = best
     out = np.array(partner, np.float64)
     moved = zone[weld]                                  # groups never moved keep their input exactly
     out[moved] = q[weld[moved]]
-    return out, used, left
+    wout = None
+    if dense:
+        wout = np.array(weights, np.float64)
+        wout[moved] = W[weld[moved]]
+    return Untangled(out, partner_normals(geometric_normals(out, tri, nop), other), wout, used, left)
 
 
 def _turning(tri, op, on, x, pn, samples):

@@ -55,13 +55,13 @@ def test_a_folded_partner_is_untangled_and_the_rest_kept():
     k = 8 * 17 + 8                                           # the centre vertex
     partner[k, :2] += (2.2, 1.7)
     assert _turning_count(tri, p, n, partner) > 0
-    out, rounds, left = untangle_partners(tri, p, [(p, n, _identity(len(p)))], partner)
+    out, _, _, rounds, left = untangle_partners(tri, p, [(p, n, _identity(len(p)))], partner)
     assert left == 0 and rounds > 0
     assert _turning_count(tri, p, n, out) == 0
     far = np.abs(p[:, :2] - p[k, :2]).max(1) > 7.5           # beyond the moving zone (ZONE rings)
     assert far.any() and np.array_equal(out[far], partner[far])
     # nothing to do: the input comes back as it is
-    same, rounds, left = untangle_partners(tri, p, [(p, n, _identity(len(p)))], p + (0.0, 0.0, 1.0))
+    same, _, _, rounds, left = untangle_partners(tri, p, [(p, n, _identity(len(p)))], p + (0.0, 0.0, 1.0))
     assert rounds == 0 and left == 0 and np.array_equal(same, p + (0.0, 0.0, 1.0))
 
 
@@ -73,9 +73,9 @@ def test_untangling_sees_the_pose_through_the_skinning_matrices():
     m = _identity(len(p))
     k = 4 * 9 + 4
     m[k, :2, 3] = (2.2, 1.7)                                 # this partner's matrix shifts it
-    out, _, left = untangle_partners(tri, p, [(p, n, _identity(len(p)))], partner)
+    out, _, _, _, left = untangle_partners(tri, p, [(p, n, _identity(len(p)))], partner)
     assert np.array_equal(out, partner)                      # at rest nothing folds
-    out, _, left = untangle_partners(tri, p, [(p, n, m)], partner)
+    out, _, _, _, left = untangle_partners(tri, p, [(p, n, m)], partner)
     assert left == 0
     posed = np.einsum("vij,vj->vi", m[:, :, :3], out) + m[:, :, 3]
     assert _turning_count(tri, p, n, posed) == 0
@@ -97,6 +97,6 @@ def test_welded_copies_keep_one_partner():
     partner = p2 + (0.0, 0.0, 1.0)
     k = np.nonzero((p2[:, 0] == 4.0) & (p2[:, 1] == 4.0))[0]
     partner[k, :2] += (2.2, 1.7)                             # both copies folded alike
-    out, _, left = untangle_partners(tri2, p2, [(p2, n2, _identity(len(p2)))], partner)
+    out, _, _, _, left = untangle_partners(tri2, p2, [(p2, n2, _identity(len(p2)))], partner)
     assert left == 0
     assert np.array_equal(out[col], out[copies])
