@@ -34,8 +34,8 @@ the other surface is concave (an armpit, a hip) and across region borders,
 and a fold is a triangle that flips on its way; the smoothing halves the
 flips along the built-in morph (benchmarks and tests measure them).  Given
 meta poses (``build_meta_mesh(..., pose=...)``, as :mod:`.surface_morph`
-does), the folds left are then untangled locally (:mod:`.surface_untangle`)
-and a partner normal that strays more than 45 degrees from the partner
+does), the folds left are then untangled locally (:mod:`.surface_untangle`:
+partner positions and skin weights) and a partner normal that strays more than 45 degrees from the partner
 surface itself (the own mesh's triangles on the partner positions) is
 replaced by that surface's: the other mesh's normals at the partner points
 disagree with it wherever the field folds or shears, and a blended normal
@@ -49,8 +49,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .surface_map import SurfaceMap
-from .surface_untangle import (blend_matrices, cofactor_apply, geometric_normals, normal_operator, partner_normals,
-                               untangle_partners)
+from .surface_untangle import blend_matrices, cofactor_apply, untangle_partners
 
 __all__ = ["MetaMesh", "build_meta_mesh", "skin_meta_mesh", "triangle_health", "influences4", "smooth_partners"]
 

@@ -13,7 +13,10 @@ parameters (:data:`SAMPLES`), and moves the partner rest positions of their
 corners, and of the corners' one-ring, towards the mean of their
 neighbours' partners (a Laplacian step on the own mesh's graph, taken on the
 partners posed at the first state, so a fold the skinning makes is seen),
-round after round, until no tested triangle turns over that was sound at the own end.
+and, given the partners' skin weights, those too (the same step on the
+dense weights: a triangle whose corners are skinned by unlike matrices
+turns against its normals, which no position move undoes), round after
+round, until no tested triangle turns over that was sound at the own end.
 Moves stay within :data:`ZONE` rings of the folds found first; a round can
 also open folds (a coarse part's partners shrink together), so the best
 round is kept, and the search stops after :data:`PATIENCE` rounds without a
@@ -21,13 +24,14 @@ better one.  Own data is never touched, so ``t = 0`` stays exact.
 
 The test is the one of :func:`.meta_mesh.triangle_health`: a triangle is
 inverted where its face normal points against the sum of its blended vertex
-normals, the partners' normals being those of the partner surface itself
-(:func:`geometric_normals`, as the meta-mesh stores them, so a sound
-partner triangle never reads as inverted).  Blended edges are linear in
+normals, the partners' normals being the shader's: the rest normals the
+meta-mesh stores (:func:`partner_normals`: the partner surface's own, or
+the other mesh's where the two agree) under the cofactor of each partner's
+own blended matrix (:func:`cofactor_apply`).  Blended edges are linear in
 ``t``, so each triangle's test is a cubic in ``t`` (six dot products, then
 any number of samples).  Skinning is linear (LBS): a partner's posed
-position is an affine map of its rest position, fixed per vertex and pose,
-so a round costs a few small products, not a re-skinning.
+position is an affine map of its rest position, linear in its weights, so
+a round costs a few small products, not a re-skinning.
 """
 from __future__ import annotations
 
