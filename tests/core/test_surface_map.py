@@ -202,8 +202,9 @@ def _worst_flips(s, mm, samples=10, per_pose=False):
 
 def test_demo_no_collapse_and_few_flips_along_the_morph(demo):
     """Dog -> man: at most 0.6% of the visible triangles flip beyond the
-    meshes' own (measured 0.23%; 1.25% with the partner smoothing alone,
-    2.8% with the raw projections)."""
+    meshes' own (shares against each end of the window: measured 0.28%;
+    1.25% with the partner smoothing alone, 2.8% with the raw projections;
+    triangle by triangle at the same pose: tests/core/test_surface_flips.py)."""
     from morphplayer.core.meta_mesh import build_meta_mesh
     s, _, sm = demo
     worst = _worst_flips(s, sm.mesh)
@@ -219,7 +220,7 @@ def test_demo_no_collapse_and_few_flips_along_the_morph(demo):
 def test_fox_to_cesium_man_no_collapse_and_few_flips():
     """A pair of different topology and texturing: 1.2% measured (1.6%
     with the partner smoothing alone), nearly all of it at the start of the
-    window where the picture is the Fox's own skinning (0.3% beyond the
+    window where the picture is the Fox's own skinning (0.25% beyond the
     meshes skinned alone at the same poses)."""
     from morphplayer.core.surface_morph import surface_morph
     from morphplayer.io.mapfile import read_mapfile
