@@ -300,8 +300,9 @@ class App:
         framebuffer.use()
         self.ctx.viewport = (0, 0, int(pixels[0]), int(pixels[1]))
         self.ctx.scissor = None
-        self.ctx.clear(*style.WINDOW_BG)      # the docked panels' background (see Panel.begin)
-        self.gui.render(imgui.get_draw_data(), framebuffer)
+        # The docked panels' background (see Panel.begin) is the clear colour; the
+        # renderer redraws only what changed since the last frame (imgui_damage).
+        self.gui.render(imgui.get_draw_data(), framebuffer, background=style.WINDOW_BG)
         if self.want_window_screenshot is not None:
             self._window_screenshot(framebuffer, pixels)
         if self.autosaver is not None:

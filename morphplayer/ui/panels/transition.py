@@ -219,7 +219,7 @@ class TransitionPanel(Panel):
             import moderngl
             self._tex = self.app.ctx.texture((img.shape[1], img.shape[0]), 4, img.tobytes())
             self._tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
-            self._tex_ref = self.app.gui.register_texture(self._tex)
+            self._tex_ref = self.app.gui.register_texture(self._tex, static=True)   # never written again
             self._tex_for = D
             self.value_range = (lo, hi)
         return self._tex_ref
