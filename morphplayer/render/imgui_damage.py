@@ -110,6 +110,12 @@ class DrawList:
             return None
         return (int(x0), int(y0), int(x1), int(y1)), (u0, v0, u1, v1)
 
+    def take_rect(self, other: "DrawList") -> None:
+        """Reuse the rectangle ``other`` (the same list, last frame, same
+        view) computed: the renderer asks every list for it each frame."""
+        if self._rect is False:
+            self._rect = other._rect
+
     def user_rects(self, view, idx_dtype) -> list:
         """Rectangles of the commands that draw a (changing) user texture:
         the bounding box of the vertices they index, within their clip
@@ -227,6 +233,7 @@ class Damage:
             a = old[i] if i < len(old) else None
             b = lists[i] if i < len(lists) else None
             if a is not None and b is not None and a.same(b):
+                b.take_rect(a)
                 rects.extend(b.user_rects(view, idx_dtype))   # same draws, maybe a new image
                 continue
             if a is not None:
