@@ -11,6 +11,11 @@ font atlas grows as new glyph sizes are used), and we keep one moderngl
 texture per record.  User textures (the 3D view) are registered with
 :meth:`ImguiRenderer.register_texture` and shown with ``imgui.image``.
 
+With a background colour (:meth:`ImguiRenderer.render`, as the App draws)
+the UI is kept in a layer between frames and only the rectangles whose
+draw lists changed are redrawn (:mod:`.imgui_damage`); the layer is then
+copied into the framebuffer.
+
 Texture ids given to imgui are the GL names (``texture.glo``), unique per
 context.  Its GLSL is ``shaders/imgui_vert.glsl`` and ``imgui_frag.glsl``.
 Nothing here is cached at module level.
@@ -148,7 +153,7 @@ class ImguiRenderer:
         with :attr:`cache` on (the default) it is kept in a layer of the
         renderer's own, only the rectangles whose draws changed since the
         last frame are redrawn there (:mod:`.imgui_damage`: the same pixels,
-        ~1/3 of the cost while a clip plays) and the layer is copied into
+        about a quarter of the CPU while a clip plays) and the layer is copied into
         ``framebuffer`` (a window's back buffer holds nothing after a swap)."""
         fonts_changed = self._update_textures()
         dw, dh = draw_data.display_size.x, draw_data.display_size.y
