@@ -305,14 +305,23 @@ class Renderer:
         corners = np.concatenate(pts)
         if corners.size == 0:
             return (0, 0, 0, 0)
-        vp = np.asarray(vp, np.float64)
+        # Clip x, y and w only, and the extremes taken in NDC: the map to
+        # pixels is increasing, so it is applied to 4 numbers, not to every
+        # point (a frame's bound is ~13,000 points for the demo's meta-mesh;
+        # each full-size temporary costs).  A NaN or inf anywhere reaches
+        # the extremes, so checking them checks every point.
+        vp = np.asarray(vp, np.float64)[[0, 1, 3]]
         clip = corners @ vp[:, :3].T + vp[:, 3]
-        if not np.all(np.isfinite(clip)) or np.any(clip[:, 3] <= 1e-9):
+        cw = clip[:, 2]
+        wmin, wmax = cw.min(), cw.max()
+        if not (np.isfinite(wmin) and np.isfinite(wmax)) or wmin <= 1e-9:
             return None
-        ndc = clip[:, :2] / clip[:, 3:]
-        px = (ndc * 0.5 + 0.5) * (w, h)
-        x0, y0 = np.floor(px.min(axis=0)) - 3
-        x1, y1 = np.ceil(px.max(axis=0)) + 3
+        ndc = clip[:, :2] / clip[:, 2:]
+        lo, hi = ndc.min(axis=0), ndc.max(axis=0)
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            return None
+        x0, y0 = np.floor((lo * 0.5 + 0.5) * (w, h)) - 3
+        x1, y1 = np.ceil((hi * 0.5 + 0.5) * (w, h)) + 3
         x0, y0 = int(max(x0, 0)), int(max(y0, 0))
         x1, y1 = int(min(x1, w)), int(min(y1, h))
         if x1 <= x0 or y1 <= y0:
