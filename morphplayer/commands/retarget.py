@@ -1,13 +1,17 @@
-"""``morphplayer retarget MOTION --onto TARGET --map MAP.json -o OUT.bvh|OUT.glb|OUT.gltf``.
+"""``morphplayer retarget MOTION --onto TARGET --map MAP.json -o OUT.bvh|OUT.glb|OUT.gltf|OUT.fbx``.
 
-MOTION and TARGET are motion/skeleton arguments (``.bvh``, or ``.glb``/``.gltf``
-with an optional ``#Animation``); TARGET's skeleton is its motion's.  OUT.bvh
+MOTION and TARGET are motion/skeleton arguments (``.bvh``, or ``.glb``/``.gltf``/
+``.fbx`` with an optional ``#Animation``); TARGET's skeleton is its motion's.  OUT.bvh
 holds the target skeleton exactly (names, hierarchy, offsets, its channel
 layout where it has one) with MOTION's frame count and frame time.  OUT.glb is
 TARGET (a glTF) with the retargeted clip added as a new animation, every
 buffer and image embedded (it opens wherever it is copied); OUT.gltf is the
-same as one JSON file (its buffer a data: URI).  A BVH target has no mesh or
-nodes to add it to, so glTF output is refused for
+same as one JSON file (its buffer a data: URI).  OUT.fbx is that GLB
+written as FBX by Blender (:func:`morphplayer.io.fbx.write_fbx`: every clip
+a take, baked at MOTION's frame rate; without Blender the run stops before
+computing, one line, exit 2).  An FBX TARGET is its cached GLB conversion
+(:mod:`morphplayer.io.fbx`) for all three.  A BVH target has no mesh or
+nodes to add it to, so glTF and FBX output are refused for
 it (exit 2) before anything is computed.  Long clips are retargeted in
 chunks, with progress on stderr.  Bad input: one line on stderr, exit 2, no
 output file.
@@ -52,13 +56,14 @@ def register(sub):
         "retarget", help="transfer a motion onto another skeleton through a joint map",
         description="Retarget MOTION onto TARGET's skeleton through MAP.json (pairs of [source joint, "
                     "target joint], as `morphplayer map suggest` writes) and write OUT.bvh, or OUT.glb / OUT.gltf = TARGET's glTF "
-                    "with the clip added as an animation (self-contained: buffers and images embedded).")
-    p.add_argument("motion", metavar="MOTION", help="source motion: FILE.bvh or FILE.glb[#Animation]")
+                    "with the clip added as an animation (self-contained: buffers and images embedded), or "
+                    "OUT.fbx = the same through Blender (bpy).")
+    p.add_argument("motion", metavar="MOTION", help="source motion: FILE.bvh, FILE.glb[#Animation] or FILE.fbx[#Take]")
     p.add_argument("--onto", required=True, metavar="TARGET",
-                   help="target skeleton: FILE.bvh or FILE.glb[#Animation]")
+                   help="target skeleton: FILE.bvh, FILE.glb[#Animation] or FILE.fbx[#Take]")
     p.add_argument("--map", required=True, metavar="MAP.json", help="joint mapping file")
-    p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.bvh, OUT.glb or OUT.gltf")
-    p.add_argument("--name", help="name of the animation added to OUT.glb/.gltf (default: the source clip's name)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.bvh, OUT.glb, OUT.gltf or OUT.fbx")
+    p.add_argument("--name", help="name of the animation added to OUT.glb/.gltf/.fbx (default: the source clip's name)")
     p.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
     p.add_argument("--limits", choices=("hinges", "all"), default="hinges",
                    help="which joints TARGET's own clips limit: hinges (default: knees and elbows keep the "
@@ -118,27 +123,50 @@ def _contact_only(args, src):
     return only
 
 
+def _write_gltf_or_fbx(out, tpath, target_is_fbx, motion, joint_nodes, name) -> str:
+    """Write OUT.glb/.gltf/.fbx = the target plus the clip; returns the clip's name.
+    An FBX target is extended through its cached GLB (whose nodes the asset's
+    ``joint_nodes`` index); an FBX output is that GLB written by Blender."""
+    from ..io.gltf_append import append_animation
+    if target_is_fbx:
+        from ..io.fbx import fbx_to_glb
+        tpath = fbx_to_glb(tpath)
+    if out.suffix.lower() != ".fbx":
+        return append_animation(tpath, out, motion, joint_nodes, name)
+    import tempfile
+
+    from ..io.fbx import write_fbx
+    with tempfile.TemporaryDirectory(prefix="morphplayer-retarget-") as d:
+        glb = Path(d) / "out.glb"
+        name = append_animation(tpath, glb, motion, joint_nodes, name)
+        write_fbx(out, glb, motion.fps)
+    return name
+
+
 def run(args) -> int:
     from ..errors import InputError, check_output_path, refuse_overwriting
-    from ..io.load import is_gltf, load_placed, split_spec
+    from ..io.load import FBX_SUFFIXES, is_gltf, load_placed, split_spec
     from ..io.mapfile import read_mapfile
     from ..io.retarget_run import retarget_loaded, target_limits_for
 
     out = Path(args.output)
     kind = out.suffix.lower()
-    if kind not in (".bvh", ".glb", ".gltf"):
-        raise InputError(out, f"output must be .bvh, .glb or .gltf, not {kind or '(no suffix)'}")
+    if kind not in (".bvh", ".glb", ".gltf", ".fbx"):
+        raise InputError(out, f"output must be .bvh, .glb, .gltf or .fbx, not {kind or '(no suffix)'}")
     tpath, _ = split_spec(args.onto)
     check_output_path(out)
     # Never overwrite what is being read: the source motion, the map, or a BVH
     # target (a .glb target may be extended in place: its clips are kept).
     refuse_overwriting(out, [split_spec(args.motion)[0], args.map], "input")
-    if kind == ".bvh":
+    target_is_fbx = tpath.suffix.lower() in FBX_SUFFIXES
+    if kind == ".bvh" or target_is_fbx:  # an FBX is rewritten by Blender, not extended in place
         refuse_overwriting(out, [tpath], "target")
-    target_is_gltf = is_gltf(tpath)
-    if kind in (".glb", ".gltf") and not target_is_gltf:
-        raise InputError(tpath, "OUT.glb adds the clip to the target's glTF, but the target is not glTF "
+    if kind != ".bvh" and not (is_gltf(tpath) or target_is_fbx):
+        raise InputError(tpath, f"OUT{kind} adds the clip to the target's glTF, but the target is not glTF "
                                 "(write OUT.bvh, or retarget --onto a .glb)")
+    if kind == ".fbx":
+        from ..io.fbx import check_blender
+        check_blender(out)  # before the work: without Blender nothing could be written
 
     units = per_input(args.units, 2, "--units")
     ups = per_input(args.up, 2, "--up")
@@ -167,8 +195,8 @@ def run(args) -> int:
         write_bvh(out, motion)
         what = f"{F} frames"
     else:
-        from ..io.gltf_append import append_animation
-        name = append_animation(tpath, out, motion, asset.joint_nodes, args.name or src.name or "retargeted")
+        name = _write_gltf_or_fbx(out, tpath, target_is_fbx, motion, asset.joint_nodes,
+                                  args.name or src.name or "retargeted")
         what = f"animation {name!r}, {F} frames"
     # A glTF's own animations come first, so name the new one for viewing.
     play = f"; play it: morphplayer view {out}" + (f"#{name}" if kind != ".bvh" else "")

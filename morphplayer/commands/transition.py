@@ -1,7 +1,10 @@
 """``morphplayer transition A B --map MAP.json [--at auto|FA:FB] [--length SEC]
-[--curve NAME] [--time-warp] [--blend crossfade|inertialize] -o OUT.bvh|OUT.glb``:
+[--curve NAME] [--time-warp] [--blend crossfade|inertialize] -o OUT.bvh|OUT.glb|OUT.fbx``:
 the morph from A to B as a BVH, or as a GLB (the same meta-skeleton and
-animation in metres, Y up, as glTF declares; the meta-mesh is not written).
+animation in metres, Y up, as glTF declares; the meta-mesh is not written),
+or as an FBX: that GLB written by Blender (:func:`morphplayer.io.fbx.write_fbx`)
+as one take in which the meta-skeleton and both meshes' skins play together
+(without Blender the run stops before computing, one line, exit 2).
 
 OUT.bvh holds the meta-skeleton (:mod:`morphplayer.core.meta_skeleton`) at
 A's frame time: A's frames up to the window, the window (both clips blended,
@@ -74,7 +77,8 @@ def register(sub):
         "transition", help="morph motion A into motion B (different skeletons) and write the meta-skeleton BVH",
         description="Blend clip A into clip B through MAP.json over a window of --length seconds: the "
                     "meta-skeleton (union of both skeletons) morphs from A's figure to B's while it moves. "
-                    "Writes OUT.bvh (or OUT.glb) and OUT.report.json (the window, the frames and the blend used).")
+                    "Writes OUT.bvh (or OUT.glb, or OUT.fbx through Blender) and OUT.report.json (the window, the "
+                    "frames and the blend used).")
     p.add_argument("a", metavar="A", help="motion to start from: FILE.bvh or FILE.glb[#Animation]")
     p.add_argument("b", metavar="B", help="motion to end with: FILE.bvh or FILE.glb[#Animation]")
     p.add_argument("--map", required=True, metavar="MAP.json", help="joint mapping file (A -> B or B -> A)")
@@ -89,8 +93,9 @@ def register(sub):
                    help="lock the two gait cycles through the window (rates eased from A's to B's cadence)")
     p.add_argument("--blend", default="crossfade", metavar="crossfade|inertialize",
                    help="crossfade both clips (default) or switch to B and decay the offset (inertialize)")
-    p.add_argument("-o", "--output", required=True, metavar="OUT.bvh|OUT.glb",
-                   help="output: BVH in A's units and axes, or GLB (metres, Y up: the meta-skeleton and its animation)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.bvh|OUT.glb|OUT.fbx",
+                   help="output: BVH in A's units and axes, or GLB (metres, Y up: the meta-skeleton, its "
+                        "animation and both glTF inputs' meshes), or FBX (the same GLB through Blender)")
     p.add_argument("--quiet", action="store_true", help="no summary on stderr")
     p.add_argument("--no-limits", action="store_true",
                    help="no joint limits in the window: the paper's pure blend (default: limits derived from "
@@ -127,12 +132,15 @@ def run(args) -> int:
     from ..player.session import Character, Session, TransitionSettings, parse_at
 
     out = Path(args.output)
-    if out.suffix.lower() not in (".bvh", ".glb"):
-        raise InputError(out, f"output must be a .bvh or .glb file, not {out.suffix or '(no suffix)'}")
+    if out.suffix.lower() not in (".bvh", ".glb", ".fbx"):
+        raise InputError(out, f"output must be a .bvh, .glb or .fbx file, not {out.suffix or '(no suffix)'}")
     report_path = out.with_name(out.stem + ".report.json")
     check_output_path(out)
     refuse_overwriting(out, [split_spec(args.a)[0], split_spec(args.b)[0], args.map], "input")
     refuse_overwriting(report_path, [split_spec(args.a)[0], split_spec(args.b)[0], args.map], "input")
+    if out.suffix.lower() == ".fbx":
+        from ..io.fbx import check_blender
+        check_blender(out)  # before the work: without Blender nothing could be written
     if args.length is not None and not (math.isfinite(args.length) and args.length > 0):
         raise InputError("--length", f"must be a positive number of seconds, not {args.length:g}")
     if args.blend not in BLENDS:
@@ -166,7 +174,7 @@ def run(args) -> int:
     # matching, plan, rig), so the file holds what `view` shows for the same
     # settings with both clips clamped (an export has an end).
     chars = []
-    glb = out.suffix.lower() == ".glb"
+    glb = out.suffix.lower() in (".glb", ".fbx")
     for m, place, align, p, side, asset in zip((ma, mb), (place_a, place_b), aligns, paths, "ab",
                                                 (asset_a, asset_b)):
         # A GLB carries the meshes too (io/gltf_transition.py): the session skins them.
@@ -198,7 +206,7 @@ def run(args) -> int:
     motion = baked.motion
     if not args.no_contacts:
         motion = _plant(session, motion, report)
-    if out.suffix.lower() == ".glb":
+    if glb:
         # glTF says metres and Y up: the session's own frame, written as it is:
         # the meta-skeleton, its animation and both meshes, skinned as the player does.
         import numpy as np
@@ -211,6 +219,9 @@ def run(args) -> int:
                   w < 0.5 if s == 0 else w >= 0.5) for s, c in enumerate(session.characters)]
         data, mode = glb_bytes(motion.skeleton, {motion.name or "transition": motion}, name=out.stem,
                                extra=mesh_extra(sides)), "wb"
+        if out.suffix.lower() == ".fbx":  # Blender writes it from that GLB: one take, every rig in it
+            from ..io.fbx import fbx_bytes
+            data = fbx_bytes(data, out, motion.fps, motion.name or "transition")
     else:
         data, mode = format_bvh(into_file_frame(motion, place_a)), "w"  # A's units and up axis
     rep = format_report(report)

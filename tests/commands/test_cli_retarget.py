@@ -241,7 +241,7 @@ def test_glb_output_needs_gltf_target(tmp_path, capsys, identity_map):
 
 def test_bad_output_suffix_and_missing_files(tmp_path, capsys, identity_map):
     refused(capsys, tmp_path, "retarget", data_file("bvh/02_01.bvh"), "--onto", data_file("bvh/07_01.bvh"),
-            "--map", identity_map, "-o", tmp_path / "out.fbx", what="must be .bvh, .glb or .gltf")
+            "--map", identity_map, "-o", tmp_path / "out.obj", what="must be .bvh, .glb, .gltf or .fbx")
     refused(capsys, tmp_path, "retarget", tmp_path / "missing.bvh", "--onto", data_file("bvh/07_01.bvh"),
             "--map", identity_map, "-o", tmp_path / "out.bvh", what="no such file")
     refused(capsys, tmp_path, "retarget", data_file("bvh/02_01.bvh"), "--onto", data_file("bvh/07_01.bvh"),

@@ -151,7 +151,7 @@ def test_ambiguous_map_is_one_line_and_writes_nothing(tmp_path, capsys):
 
 def test_output_must_be_bvh(tmp_path, capsys, identity_map):
     rc, err = run(capsys, "transition", str(data_file("bvh/02_01.bvh")), str(data_file("bvh/02_03.bvh")),
-                  "--map", identity_map, "-o", str(tmp_path / "x.fbx"))
+                  "--map", identity_map, "-o", str(tmp_path / "x.obj"))
     assert rc == 2 and "must be a .bvh" in err and list(tmp_path.iterdir()) == []
 
 

@@ -38,6 +38,6 @@ def test_glb_holds_the_bvh_morph_in_metres(tmp_path, capsys):
 
 def test_other_suffixes_are_refused(tmp_path, capsys):
     walk = data_file("bvh/02_01.bvh")
-    rc = main(["transition", str(walk), str(walk), "--map", str(walk), "-o", str(tmp_path / "m.fbx")])
+    rc = main(["transition", str(walk), str(walk), "--map", str(walk), "-o", str(tmp_path / "m.obj")])
     err = capsys.readouterr().err
-    assert rc == 2 and "must be a .bvh or .glb file, not .fbx" in err
+    assert rc == 2 and "must be a .bvh, .glb or .fbx file, not .obj" in err
