@@ -1,4 +1,5 @@
-"""FBX input through Blender (``bpy``): converted once to GLB, cached on disk.
+"""FBX through Blender (``bpy``): read by converting once to GLB, cached on
+disk; written from our GLB (:func:`write_fbx`, :func:`fbx_bytes`).
 
 FBX has no open specification; Blender's importer is the most faithful free
 reader of skins and animations (Mixamo, Unity and Unreal exports), and its
@@ -17,8 +18,16 @@ so it usually lives outside the project's environment and runs in a child
 process: ``$MORPHPLAYER_BPY_PYTHON`` (an interpreter that imports ``bpy``),
 else ``$MORPHPLAYER_BPY_PATH`` (a folder from ``pip install --target DIR
 bpy``, put first on the child's path), else this interpreter when it
-imports ``bpy`` itself.  Without any, reading an FBX is one line saying how
-to get it.
+imports ``bpy`` itself.  Without any, reading or writing an FBX is one line
+saying how to get it (:func:`check_blender`, which commands call before
+computing anything).
+
+Writing: ``retarget``/``transition -o OUT.fbx`` build the GLB they would
+write and Blender's glTF importer and FBX exporter turn it into FBX, every
+clip a take (``Object|Clip``: reading strips the object names Blender's
+importer and exporter put before a take's name, so it reads back as
+``Clip``), every frame keyed.  Blender 5.0's FBX importer fails on files
+holding a light (a removed Cycles property): the script below works around it.
 """
 from __future__ import annotations
 
@@ -51,14 +60,18 @@ bpy.ops.wm.read_factory_settings(use_empty=True)
 # exists (lamp.cycles.cast_shadow) and fails on any FBX holding a light (most
 # DCC exports, assimp's test models): lights are not read here, so a plain
 # point light stands in for one that fails.
-import io_scene_fbx.import_fbx as imp
-_light = imp.blen_read_light
-def _read_light(tmpl, obj, settings):
-    try:
-        return _light(tmpl, obj, settings)
-    except AttributeError:
-        return bpy.data.lights.new(name=imp.elem_name_ensure_class(obj, b"NodeAttribute"), type="POINT")
-imp.blen_read_light = _read_light
+try:
+    import io_scene_fbx.import_fbx as imp
+    _light = imp.blen_read_light
+except (ImportError, AttributeError):   # another Blender: its importer as it is
+    imp = None
+if imp is not None:
+    def _read_light(tmpl, obj, settings):
+        try:
+            return _light(tmpl, obj, settings)
+        except AttributeError:
+            return bpy.data.lights.new(name=imp.elem_name_ensure_class(obj, b"NodeAttribute"), type="POINT")
+    imp.blen_read_light = _read_light
 if mode == "fbx2glb":
     bpy.ops.import_scene.fbx(filepath=src)
     # The importer names a take's action "Object|Take" (and Blender's own FBX
@@ -229,8 +242,8 @@ def fbx_bytes(glb, where, fps: float = 0.0, take: str = "") -> bytes:
     is one take of that name, every rig playing its first clip (the
     transition's meta-skeleton and both meshes' skins, which play together).
     Blender's FBX is in its own convention: Y up (``axis_up='Y'``, forward
-    ``-Z``), lengths in metres with the file's ``UnitScaleFactor`` 100 (FBX
-    counts in cm), which FBX readers (Blender, Unity, Unreal, assimp) apply.
+    ``-Z``), lengths in centimetres (100 x our metres, ``UnitScaleFactor``
+    1), which FBX readers (Blender, Unity, Unreal, assimp) take as such.
     No Blender, or a conversion that fails: :class:`InputError` naming
     ``where``.
     """
