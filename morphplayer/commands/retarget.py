@@ -8,7 +8,7 @@ TARGET (a glTF) with the retargeted clip added as a new animation, every
 buffer and image embedded (it opens wherever it is copied); OUT.gltf is the
 same as one JSON file (its buffer a data: URI).  OUT.fbx is that GLB
 written as FBX by Blender (:func:`morphplayer.io.fbx.write_fbx`: every clip
-a take, baked at MOTION's frame rate; without Blender the run stops before
+a take, baked at MOTION's frame rate rounded to a whole one; without Blender the run stops before
 computing, one line, exit 2).  An FBX TARGET is its cached GLB conversion
 (:mod:`morphplayer.io.fbx`) for all three.  A BVH target has no mesh or
 nodes to add it to, so glTF and FBX output are refused for

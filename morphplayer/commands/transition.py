@@ -79,8 +79,8 @@ def register(sub):
                     "meta-skeleton (union of both skeletons) morphs from A's figure to B's while it moves. "
                     "Writes OUT.bvh (or OUT.glb, or OUT.fbx through Blender) and OUT.report.json (the window, the "
                     "frames and the blend used).")
-    p.add_argument("a", metavar="A", help="motion to start from: FILE.bvh or FILE.glb[#Animation]")
-    p.add_argument("b", metavar="B", help="motion to end with: FILE.bvh or FILE.glb[#Animation]")
+    p.add_argument("a", metavar="A", help="motion to start from: FILE.bvh, FILE.glb[#Animation] or FILE.fbx[#Take]")
+    p.add_argument("b", metavar="B", help="motion to end with: FILE.bvh, FILE.glb[#Animation] or FILE.fbx[#Take]")
     p.add_argument("--map", required=True, metavar="MAP.json", help="joint mapping file (A -> B or B -> A)")
     p.add_argument("--at", default="auto", metavar="auto|FA:FB",
                    help="where the window opens: 'auto' (best match, default) or frames FA:FB of A and B")
