@@ -8,11 +8,15 @@ TARGET (a glTF) with the retargeted clip added as a new animation, every
 buffer and image embedded (it opens wherever it is copied); OUT.gltf is the
 same as one JSON file (its buffer a data: URI).  OUT.fbx is that GLB
 written as FBX by Blender (:func:`morphplayer.io.fbx.write_fbx`: every clip
-a take, baked at MOTION's frame rate rounded to a whole one; without Blender the run stops before
-computing, one line, exit 2).  An FBX TARGET is its cached GLB conversion
-(:mod:`morphplayer.io.fbx`) for all three.  A BVH target has no mesh or
-nodes to add it to, so glTF and FBX output are refused for
-it (exit 2) before anything is computed.  Long clips are retargeted in
+a take, baked at MOTION's frame rate rounded to a whole one; without Blender
+the run stops before computing, one line, exit 2).  An FBX TARGET is its
+cached GLB conversion (:mod:`morphplayer.io.fbx`) for all three.  A BVH
+target has no mesh or nodes to add it to, so glTF and FBX output are refused
+for it (exit 2) before anything is computed.  Morph targets: where MOTION's clip
+animates its mesh's targets, the new clip carries their weights onto
+TARGET's targets of the same names, else by index when the counts agree
+(:mod:`morphplayer.core.morph_transfer`); a mismatch is one warning line,
+and the clip is written without weights.  Long clips are retargeted in
 chunks, with progress on stderr.  Bad input: one line on stderr, exit 2, no
 output file.
 
@@ -123,7 +127,7 @@ def _contact_only(args, src):
     return only
 
 
-def _write_gltf_or_fbx(out, tpath, target_is_fbx, motion, joint_nodes, name) -> str:
+def _write_gltf_or_fbx(out, tpath, target_is_fbx, motion, joint_nodes, name, morph_slots=None) -> str:
     """Write OUT.glb/.gltf/.fbx = the target plus the clip; returns the clip's name.
     An FBX target is extended through its cached GLB (whose nodes the asset's
     ``joint_nodes`` index); an FBX output is that GLB written by Blender."""
@@ -132,13 +136,13 @@ def _write_gltf_or_fbx(out, tpath, target_is_fbx, motion, joint_nodes, name) -> 
         from ..io.fbx import fbx_to_glb
         tpath = fbx_to_glb(tpath)
     if out.suffix.lower() != ".fbx":
-        return append_animation(tpath, out, motion, joint_nodes, name)
+        return append_animation(tpath, out, motion, joint_nodes, name, morph_slots=morph_slots)
     import tempfile
 
     from ..io.fbx import write_fbx
     with tempfile.TemporaryDirectory(prefix="morphplayer-retarget-") as d:
         glb = Path(d) / "out.glb"
-        name = append_animation(tpath, glb, motion, joint_nodes, name)
+        name = append_animation(tpath, glb, motion, joint_nodes, name, morph_slots=morph_slots)
         write_fbx(out, glb, motion.fps)
     return name
 
@@ -147,7 +151,7 @@ def run(args) -> int:
     from ..errors import InputError, check_output_path, refuse_overwriting
     from ..io.load import FBX_SUFFIXES, is_gltf, load_placed, split_spec
     from ..io.mapfile import read_mapfile
-    from ..io.retarget_run import retarget_loaded, target_limits_for
+    from ..io.retarget_run import morph_pair, retarget_loaded, target_limits_for, target_slots
 
     out = Path(args.output)
     kind = out.suffix.lower()
@@ -172,7 +176,7 @@ def run(args) -> int:
     ups = per_input(args.up, 2, "--up")
     aligns = check_align(per_input(args.align_pose, 2, "--align-pose"))
     # InputError naming the file for any bad motion (and a bad #Animation)
-    src, _, src_place = load_placed(args.motion, units[0], ups[0])
+    src, src_asset, src_place = load_placed(args.motion, units[0], ups[0])
     tgt, asset, tgt_place = load_placed(args.onto, units[1], ups[1])
     # Said once the output is written: bad input gets one line, nothing else.
     notes = [n for n in (placement_note("MOTION", args.motion, src_place),
@@ -183,7 +187,8 @@ def run(args) -> int:
     only = None if args.no_contacts else _contact_only(args, src)
     done = retarget_loaded(src, tgt, tgt_place, mapping, aligns, (args.motion, args.onto),
                            say=lambda msg: _progress(args, msg), map_name=args.map, limits=limits,
-                           contacts=not args.no_contacts, contact_only=only)
+                           contacts=not args.no_contacts, contact_only=only,
+                           morph=morph_pair(src_asset, asset))
     motion, r, F, report = done.motion, done.retargeter, src.num_frames, done.limits_report
     notes += done.notes
     tgt_skel = motion.skeleton
@@ -196,7 +201,7 @@ def run(args) -> int:
         what = f"{F} frames"
     else:
         name = _write_gltf_or_fbx(out, tpath, target_is_fbx, motion, asset.joint_nodes,
-                                  args.name or src.name or "retargeted")
+                                  args.name or src.name or "retargeted", target_slots(asset))
         what = f"animation {name!r}, {F} frames"
     # A glTF's own animations come first, so name the new one for viewing.
     play = f"; play it: morphplayer view {out}" + (f"#{name}" if kind != ".bvh" else "")

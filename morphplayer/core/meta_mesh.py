@@ -34,8 +34,8 @@ the other surface is concave (an armpit, a hip) and across region borders,
 and a fold is a triangle that flips on its way; the smoothing halves the
 flips along the built-in morph (benchmarks and tests measure them).  Given
 meta poses (``build_meta_mesh(..., pose=...)``, as :mod:`.surface_morph`
-does), the folds left are then untangled locally (:mod:`.surface_untangle`)
-and a partner normal that strays more than 45 degrees from the partner
+does), the folds left are then untangled locally (:mod:`.surface_untangle`:
+partner positions and skin weights) and a partner normal that strays more than 45 degrees from the partner
 surface itself (the own mesh's triangles on the partner positions) is
 replaced by that surface's: the other mesh's normals at the partner points
 disagree with it wherever the field folds or shears, and a blended normal
@@ -48,8 +48,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from .meta_morph import build_meta_morph, meta_morphed_rest
 from .surface_map import SurfaceMap
-from .surface_untangle import blend_matrices, geometric_normals, normal_operator, untangle_partners
+from .surface_untangle import blend_matrices, cofactor_apply, untangle_partners
 
 __all__ = ["MetaMesh", "build_meta_mesh", "skin_meta_mesh", "triangle_health", "influences4", "smooth_partners"]
 
@@ -65,7 +66,9 @@ class MetaMesh:
     parts: ``(first_triangle, count, base_color (4,), texture, double_sided,
     side, flat)`` runs; num_joints ``(JA, JB)``; size: the larger mesh size;
     inverse_bind ``((JA, 4, 4), (JB, 4, 4))`` and skeletons (each mesh's
-    own, for drawing helpers such as shadows).
+    own, for drawing helpers such as shadows); morph: both meshes' morph
+    targets over the meta-mesh's vertices (A's ``morph_split`` first, moving
+    side A; then B's, moving side B; :mod:`.meta_morph`), None without.
     """
     positions: np.ndarray
     normals: np.ndarray
@@ -81,6 +84,8 @@ class MetaMesh:
     inverse_bind: tuple = ()
     skeletons: tuple = (None, None)
     name: str = "meta-mesh"
+    morph: object = None
+    morph_split: int = 0
 
     @property
     def num_vertices(self) -> int:
@@ -250,8 +255,10 @@ def build_meta_mesh(mesh_a, mesh_b, smap: SurfaceMap, smoothing: int = SMOOTHING
     mb = np.where(np.linalg.norm(mb, axis=1, keepdims=True) > 0.5, mb, na)
     ma = np.where(np.linalg.norm(ma, axis=1, keepdims=True) > 0.5, ma, nb)
     if pose is not None:
-        qb, mb = _untangle(ta, pa, na, ja, wa, qb, mb, kb, vb, [(sa, sb) for sa, sb in pose], mesh_a.normals is None)
-        qa, ma = _untangle(tb, pb, nb, jb, wb, qa, ma, ka, va, [(sb, sa) for sa, sb in pose], mesh_b.normals is None)
+        qb, mb, kb, vb = _untangle(ta, pa, na, ja, wa, qb, mb, kb, vb, [(sa, sb) for sa, sb in pose],
+                                   mesh_a.normals is None)
+        qa, ma, ka, va = _untangle(tb, pb, nb, jb, wb, qa, ma, ka, va, [(sb, sa) for sa, sb in pose],
+                                   mesh_b.normals is None)
     positions = np.stack([np.concatenate([pa, qa]), np.concatenate([qb, pb])])
     normals = np.stack([np.concatenate([na, ma]), np.concatenate([mb, nb])])
     joints = np.stack([np.concatenate([ja, ka]), np.concatenate([kb, jb])])
@@ -266,52 +273,54 @@ def build_meta_mesh(mesh_a, mesh_b, smap: SurfaceMap, smoothing: int = SMOOTHING
         for p in m.material_parts():
             parts.append((p.first + shift, p.count, np.asarray(p.base_color, np.float64), p.texture,
                           bool(p.double_sided), s, m.normals is None))
+    morph, split = build_meta_morph(mesh_a, mesh_b, smap)   # each side's blend shapes
     return MetaMesh(positions, normals, joints, weights, uv, other, side,
                     np.concatenate([ta, tb + VA]), tuple(parts),
                     (int(np.asarray(mesh_a.inverse_bind).shape[0]), int(np.asarray(mesh_b.inverse_bind).shape[0])),
                     float(max(mesh_a.size(), mesh_b.size())),
                     tuple(np.asarray(m.inverse_bind, np.float64) for m in (mesh_a, mesh_b)),
-                    (mesh_a.skeleton, mesh_b.skeleton), f"{mesh_a.name} -> {mesh_b.name}")
-
-
-#: cosine above which a partner keeps the other mesh's normal (module docstring)
-NORMAL_AGREE = 0.7
+                    (mesh_a.skeleton, mesh_b.skeleton), f"{mesh_a.name} -> {mesh_b.name}", morph, split)
 
 
 def _untangle(tri, own, own_n, own_j, own_w, q, qn, qj, qw, skins, flat):
-    """One side's partner positions untangled at the poses ``skins``
-    (``(own side's, other side's)`` skinning matrices each), and their
-    normals ``qn`` replaced by those of the partner surface itself (own
-    topology) where they differ by more than ``acos(NORMAL_AGREE)``."""
+    """One side's partner positions and weights untangled at the poses
+    ``skins`` (``(own side's, other side's)`` skinning matrices each), and
+    their normals ``qn`` replaced by those of the partner surface itself
+    (own topology) where they differ by more than ``acos(NORMAL_AGREE)``
+    (:func:`.surface_untangle.partner_normals`, the rule the untangling
+    tests with).  Returns ``(positions, normals, joints4, weights4)``."""
     states = []
     for own_skin, other_skin in skins:
         m_own = blend_matrices(own_skin, own_j, own_w)
         posed = np.einsum("vij,vj->vi", m_own[:, :, :3], own) + m_own[:, :, 3]
-        a = m_own[:, :, :3]
-        cof = np.stack([np.cross(a[:, 1], a[:, 2]), np.cross(a[:, 2], a[:, 0]), np.cross(a[:, 0], a[:, 1])], 1)
-        states.append((posed, _unit(np.einsum("vij,vj->vi", cof, own_n)), blend_matrices(other_skin, qj, qw)))
-    out, _, _ = untangle_partners(tri, own, states, q, flat)
-    _, weld = np.unique(own, axis=0, return_inverse=True)
-    geo = geometric_normals(out, tri, normal_operator(tri, weld.reshape(-1), flat))
-    # The other mesh's normal where it agrees with the partner surface (the
-    # two dithered surfaces then shade alike), the surface's own elsewhere
-    keep = np.einsum("vk,vk->v", geo, qn) > NORMAL_AGREE
-    return out, np.where(keep[:, None], qn, geo)
+        states.append((posed, cofactor_apply(m_own, own_n), np.asarray(other_skin, np.float64)))
+    J = len(skins[0][1])
+    dense = np.zeros((len(q), J))
+    np.add.at(dense, (np.repeat(np.arange(len(q)), qj.shape[1]), qj.reshape(-1)), qw.reshape(-1).astype(np.float64))
+    res = untangle_partners(tri, own, states, q, flat, weights=dense, other_normals=qn)
+    moved = np.nonzero(np.any(res.weights != dense, 1))[0]
+    qj, qw = qj.copy(), qw.copy()
+    if len(moved):
+        cols = np.broadcast_to(np.arange(J), (len(moved), J))
+        qj[moved], qw[moved] = influences4(cols, res.weights[moved], J)
+    return res.partner, res.normals, qj, qw
 
 
-def skin_meta_mesh(mm: MetaMesh, skin_a: np.ndarray, skin_b: np.ndarray, w: float):
+def skin_meta_mesh(mm: MetaMesh, skin_a: np.ndarray, skin_b: np.ndarray, w: float, morph_weights=None):
     """Numpy twin of ``shaders/surface_vert.glsl``: ``(positions (V, 3),
     normals (V, 3))`` at morph weight ``w`` with skinning matrices
     ``skin_a (JA, 4, 4)``, ``skin_b (JB, 4, 4)`` (normals not unit: the
-    fragment stage normalises)."""
+    fragment stage normalises); ``morph_weights (TA + TB,)``: the meshes'
+    morph-target weights (None: their defaults; :mod:`.meta_morph`)."""
+    rest_p, rest_n = meta_morphed_rest(mm, morph_weights)
     out_p, out_n = [], []
     for s, skin in enumerate((skin_a, skin_b)):
         m = np.einsum("vk,vkij->vij", mm.weights[s].astype(np.float64), np.asarray(skin, np.float64)[mm.joints[s]])
-        p = np.einsum("vij,vj->vi", m[:, :3, :3], mm.positions[s]) + m[:, :3, 3]
+        p = np.einsum("vij,vj->vi", m[:, :3, :3], rest_p[s]) + m[:, :3, 3]
         a = m[:, :3, :3]
         # cofactor matrix (inverse transpose up to det): normals under stretch
         cof = np.stack([np.cross(a[:, 1], a[:, 2]), np.cross(a[:, 2], a[:, 0]), np.cross(a[:, 0], a[:, 1])], 1)
-        n = _unit(np.einsum("vij,vj->vi", cof, mm.normals[s]))
+        n = _unit(np.einsum("vij,vj->vi", cof, rest_n[s]))
         out_p.append(p)
         out_n.append(n)
     w = float(w)
