@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .body_structure import BodyStructure, find_structure
+from .hand_fans import finger_fans
 from .naming import parse_names
 from .skeleton import Skeleton
 
@@ -112,6 +113,7 @@ def label_body(skel: Skeleton, motion=None) -> BodyLabels:
         _branches(st, lm, chain, seq, label, side, limb, order, lid)
     _midline(st, label, order, parsed)
     _metacarpals(st, label)
+    finger_fans(st, label, parsed)  # fan bones past the palm, or named fingers
     _digit_order(st, label, order)
     return BodyLabels(skel, label, side, order, limb, st, effectors, list(st.notes), parsed)
 

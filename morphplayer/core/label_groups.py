@@ -7,7 +7,9 @@ joints, the source's one.  :func:`group_pairs` adds, for an unpaired target
 joint ``t`` whose label (with side) is a segment label, the pair ``(a, t)``
 when ``t``'s nearest paired ancestor ``b`` has ``t``'s label, and so has
 every joint between (``neck01 -> neck02 -> neck03``, a foot -> its
-metatarsals), ``a`` being ``b``'s one source joint, of that label too.
+metatarsals), ``a`` being ``b``'s one source joint, of that label too; or, for a fan
+(palm bones out of one forearm end), when a sibling starting at ``t``'s
+place has ``t``'s label and is paired so.
 Found by structure only (the chain, and the labels :mod:`.body_labels` reads
 from geometry and topology); ``t`` lies on the bone that ``a`` drives.
 
@@ -16,7 +18,7 @@ paired ``Neck1``) is left unpaired: it lies on the source's bone before, and
 joining the joint after would turn the bone above it with the wrong source
 (the head moved by 8% of the figure's size on a measured pair); the
 composite bone (:mod:`.composite`) keeps it.  Twist joints (a split bone:
-``twist``), helpers, digits, tails and hands are left alone (SEGMENT_LABELS),
+``twist``), helpers, digits and tails are left alone (SEGMENT_LABELS),
 and so are legless bodies (a snake's trunk has no arm roots to split its
 spine from its neck: its labels there are a guess).
 
@@ -43,14 +45,13 @@ __all__ = ["group_pairs", "group_violations", "SEGMENT_LABELS", "GROUP_CONFIDENC
 
 # Labels whose extra joints join a group: the core body segments (not
 # twists, helpers, digits or tails: a twist is labelled apart, digits and
-# tails are chains matched joint by joint already).  Not the hand: whether the bones a wrist fans into (or, with no wrist
-# joint, the fan itself) are hand or finger is a convention rigs disagree on
-# (MakeHuman's metacarpals are hand, MHX's ``__Index1`` finger; a mech's
-# palm bones hand, an astronaut's first knuckles at the wrist finger) with
-# the same structure; measured, grouping them cost more precision than it
-# gave recall (BENCHMARKS.md).  A foot's metatarsals are foot in every one.
+# tails are chains matched joint by joint already).  The hand too: the
+# metacarpals under a wrist (MakeHuman's), or the palm bones a forearm with
+# no wrist joint fans into (a mech's: :func:`_fan_sibling`); fan bones that
+# are fingers (MHX's ``__Index1`` past a palm-long wrist bone, an
+# astronaut's knuckles at the wrist) are labelled finger by :mod:`.hand_fans`.
 SEGMENT_LABELS = frozenset({"pelvis", "spine", "neck", "head", "clavicle", "upper_arm", "forearm",
-                            "thigh", "shin", "foot"})
+                            "hand", "thigh", "shin", "foot"})
 GROUP_CONFIDENCE = 0.6  # a chain place in a segment, below the segment's own pair
 
 
@@ -133,12 +134,29 @@ def _candidates(sl: BodyLabels, tl: BodyLabels, kept):
         p = int(pt[t])
         while p >= 0 and p not in src_of and _full(tl, p) == lab:
             p = int(pt[p])
-        if p >= 0 and p in src_of and _full(tl, p) == lab:
+        if not (p >= 0 and p in src_of and _full(tl, p) == lab):
+            p = _fan_sibling(tl, t, lab, src_of)
+        if p >= 0:
             a = source_for(p, lab)
             if a is not None:
                 out.append((a, t))
                 src_of[t] = [a]
     return out
+
+
+def _fan_sibling(tl: BodyLabels, t, lab, src_of) -> int:
+    """A paired sibling of ``t`` of its label starting where ``t`` starts (a
+    fan of palm bones out of a forearm with no wrist joint: the other bones
+    of the paired one's segment), or -1."""
+    p = int(tl.skeleton.parents[t])
+    if p < 0:
+        return -1
+    P = tl.structure.P
+    tol = 1e-3 * tl.structure.size
+    for s in tl.structure.children[p]:
+        if s != t and s in src_of and _full(tl, s) == lab and np.linalg.norm(P[s] - P[t]) < tol:
+            return s
+    return -1
 
 
 def group_pairs(sl: BodyLabels, tl: BodyLabels, kept, for_morph: bool = False):

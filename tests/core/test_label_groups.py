@@ -77,6 +77,30 @@ def test_a_three_joint_neck_and_metatarsals_from_one_joint_each():
     assert_valid([SuggestedPair(S.names[a], T.names[b], 0.6, "x") for a, b in many], S, T)
 
 
+def test_a_hand_drives_the_palm_bones_of_a_fan():
+    """CMU's one hand joint a side onto a mech whose forearm fans into four
+    palm bones (no wrist joint) and onto MakeHuman's four metacarpals under
+    its wrist: every palm bone is paired, with that side's hand; in the
+    retargeted mech the palm bones the groups added turn as one piece (the
+    same world rotation change in every frame; the one-to-one palm bone
+    aims at its paired finger, the composite bone's rule)."""
+    from morphplayer.core.quat import qconj, qmul
+    for tgt, palms in (("quaternius_mech_stan.glb", ["PalmP", "PalmR", "PalmI", "PalmT"]),
+                       ("makehuman_default_tpose.bvh", [f"metacarpal{k}" for k in range(1, 5)])):
+        sm, tm, sl, tl, one, many = _maps("bvh/02_01.bvh", "corpus/files/" + tgt)
+        S, T = sm.skeleton, tm.skeleton
+        got = {T.names[b]: S.names[a] for a, b in many}
+        for side, hand in (("L", "LeftHand"), ("R", "RightHand")):
+            assert [got.get(f"{p}.{side}") for p in palms] == [hand] * 4, (tgt, side)
+    T, one, many, motions, ((_, _), (w, _)) = _retarget_both("bvh/02_01.bvh", "corpus/files/quaternius_mech_stan.glb")
+    one_t = {b for _, b in one}
+    fan = [T.index[f"{p}.L"] for p in ("PalmP", "PalmR", "PalmI", "PalmT") if T.index[f"{p}.L"] not in one_t]
+    assert len(fan) == 3
+    change = qmul(w[:, fan], qconj(w[:1, fan]))  # world rotation since frame 0, (F, 3, 4)
+    assert _qangle(change[:, 0], change[:, 1]).max() < 1e-6 and _qangle(change[:, 0], change[:, 2]).max() < 1e-6
+    assert _qangle(change[:, 0], change[:1, 0]).max() > 5.0  # the hand does move
+
+
 def test_the_morph_still_builds_and_the_groups_stay_in_for_morph():
     from morphplayer.core.meta_skeleton import meta_conflict
     sm, tm, sl, tl, one, many = _maps("bvh/02_01.bvh", "corpus/files/quaternius_horse.glb", for_morph=True)
