@@ -214,6 +214,16 @@ def _segments_plain(st: BodyStructure, chain, cls, helpers) -> list:
             out[pair - 1] = "clavicle"  # even a helper-placed one (CMU's LeftShoulder sits on the spine)
         for i in range(pair - 1):
             out[i] = "extra:shoulder"
+        # A clavicle split in two (MakeHuman's clavicle -> shoulder01): the
+        # bones just before it that run across the body, as a clavicle does,
+        # are clavicle too; a helper pointing elsewhere (MHX's __Clavicle) is not.
+        i = pair - 2
+        while i >= k and lens[i] >= 0.02 * lens.sum():
+            b = st.bone_vector(chain[i], chain)
+            if b is None or abs(float(b @ st.left)) < 0.8 * lens[i]:
+                break
+            out[i] = "clavicle"
+            i -= 1
         seq = ["upper_arm", "forearm", "hand"]
         for i in range(pair, n):
             out[i] = seq[i - pair] if i - pair < 3 else "finger"
@@ -322,8 +332,12 @@ def _midline(st: BodyStructure, label, order, parsed):
             # The joint the arms hang from is the neck only when it lies clearly beyond them.
             beyond = arm_level is not None and j == spine[-1] and t > arm_level + margin
         else:
-            # Beyond it: neck unless clearly behind the arm roots (a long ribcage).
-            beyond = arm_level is None or t > arm_level - margin
+            # Beyond it: neck unless clearly behind the arm roots (a long ribcage):
+            # by the margin, or by a quarter of its own bone (a frog's Shoulders,
+            # whose bone carries the arm roots, in a figure that pole targets
+            # make large).
+            b = st.bone_length(j)
+            beyond = arm_level is None or t > arm_level - (min(margin, 0.25 * b) if b > 0 else margin)
         (neck_j if beyond else spine_j).append(j)
     spine_j = _drop_detours(st, spine_j)
     # The head: the last joint of the head path with a bone (a leaf without an
@@ -333,6 +347,15 @@ def _midline(st: BodyStructure, label, order, parsed):
         head = neck_j[-1]
         if len(neck_j) > 1 and not st.children[head] and not st.has_tip[head] and parsed[head].end:
             head = neck_j[-2]  # HeadTop_End and its kind: a marker, not a bone
+        # Two joints on one place past the neck's first bone (a head pivot under
+        # a helper: Godot's headtracker -> head): the head starts there; the
+        # joint with no bone of its own and those beyond the head are extras.
+        for i in range(1, len(neck_j) - 1):
+            k, nxt = neck_j[i], neck_j[i + 1]
+            if st.parents[nxt] == k and (st.children[nxt] or st.has_tip[nxt]) \
+                    and np.linalg.norm(P[nxt] - P[k]) < 0.01 * st.size:
+                head, neck_j = nxt, neck_j[:i] + neck_j[i + 1:]
+                break
     for j, o in zip(spine_j, _arc_order(P, [pelvis if pelvis is not None else spine_j[0]] + spine_j)[1:]):
         label[j] = "spine"
         order[j] = o
@@ -344,8 +367,13 @@ def _midline(st: BodyStructure, label, order, parsed):
     if head is not None:
         label[head] = "head"
     for chain in st.tails:
+        # A tail runs away from the head: a midline chain of joints off the
+        # pelvis that runs towards it is a spine of its own (a frog's Hips ->
+        # Torso beside its Shoulders).  (One joint alone says too little: a
+        # leaf's bone in a Blender export may point either way.)
+        lab = "spine" if len(chain) > 1 and float((P[chain[-1]] - P[chain[0]]) @ top) > 0 else "tail"
         for j, o in zip(chain, _arc_order(P, [pelvis] + chain)[1:]):
-            label[j] = "tail"
+            label[j] = lab
             order[j] = o
 
 

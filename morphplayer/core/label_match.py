@@ -240,6 +240,13 @@ def _pairs_for_group(sl: BodyLabels, tl: BodyLabels, lab, S, T):
         S = [max(S, key=lambda j: len(sl.structure.subtree(j)))]
         T = [max(T, key=lambda j: len(tl.structure.subtree(j)))]
         return [(S[0], T[0])]
+    if lab == "neck":
+        # Both first neck joints start the neck where it leaves the chest,
+        # wherever the rigs put their chest joint (CMU's Neck sits on Spine1,
+        # at place 0; a Mixamo Neck halfway up): paired, so that the target's
+        # further neck joints lie below a paired one (label_groups); the rest by place.
+        rest = _monotone(_chain_cost(sl, tl, S[1:], T[1:], ks[1:], kt[1:]), gap=0.2) if len(S) > 1 < len(T) else []
+        return [(S[0], T[0])] + [(S[1 + a], T[1 + b]) for a, b in rest]
     return [(S[a], T[b]) for a, b in _monotone(_chain_cost(sl, tl, S, T, ks, kt), gap=0.2)]
 
 

@@ -52,7 +52,7 @@ def test_group_violations_allow_a_group_and_catch_a_bad_hang():
 
 # ------------------------------------------------------------------ real pairs
 def test_a_three_joint_neck_and_metatarsals_from_one_joint_each():
-    """CMU (one neck pair, a foot) onto MakeHuman (neck01..03, five
+    """CMU (two neck joints, a foot) onto MakeHuman (neck01..03, five
     metatarsals a foot): every added pair's two joints share a label, by our
     labels and by the corpus' own, and its target was unpaired."""
     import json
@@ -62,7 +62,10 @@ def test_a_three_joint_neck_and_metatarsals_from_one_joint_each():
     assert set(one) <= set(many)
     got = {T.names[b]: S.names[a] for a, b in extra}
     truth = json.loads(data_file("corpus/labels/makehuman_default_tpose.json").read_text())["labels"]
-    assert {"neck02", "neck03"} <= set(got)
+    # The first neck joints pair (both start the neck), the second ones by place, and neck03 joins Neck1.
+    assert [(S.names[a], T.names[b]) for a, b in one if T.names[b].startswith("neck")] == \
+        [("Neck", "neck01"), ("Neck1", "neck02")]
+    assert got["neck03"] == "Neck1"
     assert {f"metatarsal{k}.{s}" for k in range(1, 6) for s in "LR"} <= set(got)
     assert got["metatarsal3.L"] == "LeftFoot" and got["metatarsal3.R"] == "RightFoot"
     one_t = {b for _, b in one}
