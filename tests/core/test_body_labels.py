@@ -69,10 +69,11 @@ def _corpus_pairs():
 # ------------------------------------------------------------ the measure
 # Measured (BENCHMARKS.md, issue 10): biped-biped 0.967 / 0.863 one-to-one
 # (its ceiling is 0.887: a horse's three neck joints need one source joint
-# each), 0.964 / 0.916 with the one-to-many groups (core/label_groups.py);
-# biped-quadruped 0.980 / 0.880, now 0.980 / 0.907; quadruped-quadruped
-# 0.943 / 0.907 (unchanged).
-POOLS = {"biped-biped": (0.95, 0.90), "biped-quadruped": (0.95, 0.89), "quadruped-quadruped": (0.90, 0.88)}
+# each), 0.964 / 0.916 with the one-to-many groups (core/label_groups.py),
+# 0.992 / 0.990 with hands, necks, heads and clavicles read from geometry;
+# biped-quadruped 0.980 / 0.880, 0.980 / 0.907, now 1.000 / 0.962;
+# quadruped-quadruped 0.943 / 0.907, now 0.978 / 0.907.
+POOLS = {"biped-biped": (0.98, 0.98), "biped-quadruped": (0.98, 0.95), "quadruped-quadruped": (0.95, 0.89)}
 
 
 def test_corpus_pools_by_kind():
