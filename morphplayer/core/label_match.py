@@ -9,9 +9,10 @@
 - fingers and toes: the digit chains of one hand are matched by where each
   points from the hand (a frame turning with the hand; names as a cue), the
   knuckles of two matched digits in order from the hand (a digit base
-  sitting on the hand only with its like).
+  sitting on the hand only with its like)
+(:func:`.label_chains.pairs_for_group`).
 
-The result is then made valid: pairs are kept in order of priority while they
+The result is then made valid (:mod:`.label_validity`): pairs are kept in order of priority while they
 cross no kept pair's ancestry, then each pair must hang from the same pair on
 both sides (its nearest paired ancestor; IK effectors excepted), repaired by
 dropping the pair whose loss leaves the fewest violations (lower-priority
@@ -36,7 +37,7 @@ of its segment below the paired one (a second neck joint, metatarsals:
 
 Each pair gets a confidence (labels read off the limbs' structure are surer
 than labels of a chain position; agreeing names raise it, disagreeing names
-lower it) and a reason in words.  numpy (scipy for the digits' assignment).
+lower it) and a reason in words.  numpy.
 """
 from __future__ import annotations
 
@@ -44,7 +45,9 @@ import numpy as np
 
 from .body_labels import BodyLabels
 from .label_groups import GROUP_CONFIDENCE as _CONF_GROUP
+from .label_chains import monotone, pairs_for_group
 from .label_groups import group_pairs
+from .label_validity import morph_valid, repair, uncross
 from .naming import name_similarity
 
 __all__ = ["match_labels"]
@@ -86,281 +89,6 @@ def _groups(bl: BodyLabels):
         if lab in _PAIRED:
             out.setdefault((lab, int(bl.side[j])), []).append(j)
     return out
-
-
-def _monotone(C, gap):
-    """Order-keeping match of two sorted lists (a sequence alignment): cost
-    ``C[ia, ib]`` for a pair, ``gap`` for a joint left unmatched, so a
-    lumbar joint one rig has and the other not stays out instead of pushing
-    its neighbours along; ``[(ia, ib)]`` minimising the total."""
-    m, n = C.shape
-    D = np.zeros((m + 1, n + 1))
-    D[:, 0] = gap * np.arange(m + 1)
-    D[0, :] = gap * np.arange(n + 1)
-    for i in range(1, m + 1):
-        for j in range(1, n + 1):
-            D[i, j] = min(D[i - 1, j - 1] + C[i - 1, j - 1], D[i - 1, j] + gap, D[i, j - 1] + gap)
-    out, i, j = [], m, n
-    while i > 0 and j > 0:
-        if np.isclose(D[i, j], D[i - 1, j - 1] + C[i - 1, j - 1]):
-            out.append((i - 1, j - 1))
-            i, j = i - 1, j - 1
-        elif np.isclose(D[i, j], D[i - 1, j] + gap):
-            i -= 1
-        else:
-            j -= 1
-    out.reverse()
-    return out
-
-
-def _chain_cost(sl, tl, S, T, ks, kt):
-    """Cost of pairing chain joints: distance along the chain, less a bonus
-    where the names say the same (CMU's Spine1 meets Mixamo's Spine1)."""
-    ns = [sl.names[j] for j in S]
-    nt = [tl.names[j] for j in T]
-    C = np.abs(np.subtract.outer(np.asarray(ks, float), np.asarray(kt, float)))
-    for a in range(len(S)):
-        for b in range(len(T)):
-            sim = name_similarity(ns[a], nt[b])
-            if sim is not None and ns[a].raw.lower() == nt[b].raw.lower():
-                C[a, b] -= 0.5
-            elif sim is not None and sim >= 0.99 and ns[a].numbers == nt[b].numbers:
-                C[a, b] -= 0.3
-    return C
-
-
-def _finger_chains(bl: BodyLabels, joints):
-    """Digit joints of one hand (or foot) as chains, ordered across it.
-
-    The digit forest is cut into root-to-tip chains: where a digit branches
-    (Kinect's thumb hangs from its hand joint), the branch reaching farthest
-    goes on and the others start chains of their own."""
-    skel = bl.skeleton
-    st = bl.structure
-    jset = set(joints)
-    reach = {}
-    for j in sorted(joints, key=lambda k: -skel.depth[k]):
-        reach[j] = max([float(np.linalg.norm(st.P[c] - st.P[j])) + reach[c]
-                        for c in st.children[j] if c in jset] + [0.0])
-    chains = []
-    starts = [j for j in joints if skel.parents[j] not in jset]
-    while starts:
-        j = starts.pop(0)
-        ch = [j]
-        while True:
-            kids = sorted((c for c in st.children[ch[-1]] if c in jset),
-                          key=lambda c: -(float(np.linalg.norm(st.P[c] - st.P[ch[-1]])) + reach[c]))
-            if not kids:
-                break
-            ch.append(kids[0])
-            starts.extend(kids[1:])
-        chains.append(ch)
-    # Across the hand: along the body's forward axis (a T-pose or an A-pose hand
-    # spreads its fingers front to back; the thumb is in front).
-    chains.sort(key=lambda ch: -float(st.P[ch[0]] @ st.forward))
-    return chains
-
-
-def _split_base(bl: BodyLabels, chain):
-    """``(base or None, rest)``: a chain's first joint when it sits on the hand."""
-    st = bl.structure
-    p = st.parents[chain[0]]
-    if p >= 0 and np.linalg.norm(st.P[chain[0]] - st.P[p]) < 1e-3 * st.size and bl.label[p] in ("hand", "foot"):
-        return chain[0], chain[1:]
-    return None, list(chain)
-
-
-def _finger_feature(bl: BodyLabels, ch):
-    """Where a finger chain points from the hand, in a frame turning with the
-    hand (its incoming bone; the body's forward; their cross, mirrored on the
-    right), so a T-pose hand and an A-pose hand compare alike."""
-    st = bl.structure
-    P = st.P
-    par = st.parents
-    hand = par[ch[0]]
-    while hand >= 0 and bl.label[hand] == "finger":
-        hand = par[hand]
-    if hand < 0 or par[hand] < 0:
-        return np.zeros(3)
-    e1 = P[hand] - P[par[hand]]
-    n1 = np.linalg.norm(e1)
-    if n1 < 1e-12:
-        return np.zeros(3)
-    e1 = e1 / n1
-    e2 = st.forward - (st.forward @ e1) * e1
-    e2 = e2 / max(np.linalg.norm(e2), 1e-12)
-    e3 = np.cross(e1, e2) * (bl.side[ch[0]] or 1)
-    v = P[ch[-1]] - P[hand]
-    if st.has_tip[ch[-1]]:
-        v = st.tip[ch[-1]] - P[hand]
-    v = np.array([v @ e1, v @ e2, v @ e3])
-    return v / max(np.linalg.norm(v), 1e-12)
-
-
-def _match_fingers(sl, tl, cs, ct):
-    """Finger chains of two hands paired by where they point (and, as a cue,
-    by their names: which finger a name says); ``[(ia, ib)]``."""
-    from scipy.optimize import linear_sum_assignment
-    fs = [_finger_feature(sl, c) for c in cs]
-    ft = [_finger_feature(tl, c) for c in ct]
-    ns = [sl.names[c[0]] for c in cs]
-    nt = [tl.names[c[0]] for c in ct]
-    C = np.zeros((len(cs), len(ct)))
-    for a in range(len(cs)):
-        for b in range(len(ct)):
-            sim = name_similarity(ns[a], nt[b])
-            C[a, b] = -float(fs[a] @ ft[b]) - 1.5 * (sim if sim is not None else 0.0)
-    r, c = linear_sum_assignment(C)
-    return sorted(zip(r.tolist(), c.tolist()))
-
-
-def _pairs_for_group(sl: BodyLabels, tl: BodyLabels, lab, S, T):
-    if len(S) == 1 and len(T) == 1:
-        return [(S[0], T[0])]
-    if lab in ("finger", "toe"):  # digits: chains matched by where they point, knuckles in order
-        cs, ct = _finger_chains(sl, S), _finger_chains(tl, T)
-        out = []
-        for a, b in _match_fingers(sl, tl, cs, ct):
-            # A digit joint on the hand itself (CMU's LeftFingerBase at the
-            # wrist) meets only its like; the knuckles after it pair in order
-            # from the hand out (rigs differ in the markers they put at tips).
-            (ba, ra), (bb, rb) = _split_base(sl, cs[a]), _split_base(tl, ct[b])
-            if ba is not None and bb is not None:
-                out.append((ba, bb))
-            out += list(zip(ra, rb))
-        return out
-    # A chain: order along it (then depth), matched in order by position.
-    S = sorted(S, key=lambda j: (sl.order[j], sl.skeleton.depth[j]))
-    T = sorted(T, key=lambda j: (tl.order[j], tl.skeleton.depth[j]))
-    ks = [float(sl.order[j]) for j in S]
-    kt = [float(tl.order[j]) for j in T]
-    if lab in ("hand", "foot", "head", "pelvis"):
-        # Several joints with one such label (parallel palm bones): the one
-        # with the most below it stands for the group.
-        S = [max(S, key=lambda j: len(sl.structure.subtree(j)))]
-        T = [max(T, key=lambda j: len(tl.structure.subtree(j)))]
-        return [(S[0], T[0])]
-    if lab == "neck":
-        # Both first neck joints start the neck where it leaves the chest,
-        # wherever the rigs put their chest joint (CMU's Neck sits on Spine1,
-        # at place 0; a Mixamo Neck halfway up): paired, so that the target's
-        # further neck joints lie below a paired one (label_groups); the rest by place.
-        rest = _monotone(_chain_cost(sl, tl, S[1:], T[1:], ks[1:], kt[1:]), gap=0.2) if len(S) > 1 < len(T) else []
-        return [(S[0], T[0])] + [(S[1 + a], T[1 + b]) for a, b in rest]
-    return [(S[a], T[b]) for a, b in _monotone(_chain_cost(sl, tl, S, T, ks, kt), gap=0.2)]
-
-
-def _nearest_paired(par, paired_mask):
-    """``(J,)`` nearest strict ancestor that is paired, or -1 (root to leaf)."""
-    J = len(par)
-    out = np.full(J, -1)
-    for j in range(1, J):
-        p = par[j]
-        out[j] = p if paired_mask[p] else out[p]
-    return out
-
-
-def _uncross(pairs, prio, conf, anc_s, anc_t):
-    """The pairs kept when they are taken in order of priority (then
-    confidence) and each is kept only if it shares no joint with, and crosses
-    the ancestry of, none kept before; ``(pairs, prio)``.  O(P^2) in all."""
-    order = sorted(range(len(pairs)), key=lambda i: (-prio[i], -conf[i], i))
-    src, tgt, kept = [], [], []
-    for i in order:
-        a, b = pairs[i]
-        if src:
-            S, T = np.array(src), np.array(tgt)
-            clash = (S == a) | (T == b) | (anc_s[a, S] & anc_t[T, b]) | (anc_s[S, a] & anc_t[b, T])
-            if clash.any():
-                continue
-        src.append(a)
-        tgt.append(b)
-        kept.append(i)
-    kept.sort()
-    return [pairs[i] for i in kept], [prio[i] for i in kept]
-
-
-def _violations(pairs, ps, pt, loose=frozenset()):
-    """``[(i, qa, qb)]``: pairs ``i`` whose nearest paired ancestors differ on
-    the two sides (``qa``, ``qb``: those pairs' indices, -1 for none).  Pairs
-    with a joint in ``loose`` (``(side, joint)``: IK effectors outside their
-    limb's chain) are exempt.  O(P + J)."""
-    if not pairs:
-        return []
-    src = np.array([a for a, _ in pairs])
-    tgt = np.array([b for _, b in pairs])
-    ms = np.zeros(len(ps), bool)
-    mt = np.zeros(len(pt), bool)
-    ms[src] = True
-    mt[tgt] = True
-    ns, nt = _nearest_paired(ps, ms), _nearest_paired(pt, mt)
-    of_s = {a: i for i, a in enumerate(src.tolist())}
-    of_t = {b: i for i, b in enumerate(tgt.tolist())}
-    bad = []
-    for i, (a, b) in enumerate(pairs):
-        if ("s", a) in loose or ("t", b) in loose:
-            continue
-        qa = of_s.get(int(ns[a]), -1) if ns[a] >= 0 else -1
-        qb = of_t.get(int(nt[b]), -1) if nt[b] >= 0 else -1
-        if qa != qb:
-            bad.append((i, qa, qb))
-    return bad
-
-
-def _repair(pairs, prio, ps, pt, loose=frozenset()):
-    """Drop pairs (crossing-free already) until each hangs from the same pair
-    on both sides (IK effectors in ``loose`` excepted): of the pairs in a
-    violation, the one of lowest priority whose loss leaves the fewest."""
-    pairs = list(pairs)
-    prio = list(prio)
-    for _ in range(len(pairs) + 1):
-        bad = _violations(pairs, ps, pt, loose)
-        if not bad:
-            break
-        i, qa, qb = bad[0]
-        cands = [c for c in {i, qa, qb} if c >= 0]
-        best, best_key = None, None
-        for c in sorted(cands):
-            trial = pairs[:c] + pairs[c + 1:]
-            key = (prio[c], len(_violations(trial, ps, pt, loose)))
-            if best_key is None or key < best_key:
-                best, best_key = c, key
-        del pairs[best]
-        del prio[best]
-    return pairs, prio
-
-
-def _morph_valid(pairs, prio, A, B, twin_of=None, with_roots=False):
-    """Drop pairs until the morph's meta-skeleton can be built both ways
-    (A into B and back: :func:`.meta_skeleton.meta_conflict`; an IK foot
-    outside its leg's chain, a control root above pairs that the other rig
-    nests differently): of the pairs a conflict names, the one of lowest
-    priority, then the deeper in both rigs (every other pair when it names
-    none).  ``twin_of``: ``{pair: its twin}`` (legs onto a tail: a pair and
-    the other leg's), dropped together so one leg never follows the tail
-    alone.  ``with_roots``: checked with the two roots paired where neither
-    is (as :func:`.morph_pairs.morph_mapping` pairs them).  Returns
-    ``(pairs, builds)``."""
-    from .meta_skeleton import meta_conflict
-    pairs, prio = list(pairs), list(prio)
-    twin_of = twin_of or {}
-    for _ in range(len(pairs) + 1):
-        # Both ways each round, so the map and its reverse lose the same pairs.
-        if not pairs:
-            break
-        roots = [(0, 0)] if with_roots and all(a != 0 and b != 0 for a, b in pairs) else []
-        there = meta_conflict(A, B, pairs + roots)
-        back = meta_conflict(B, A, [(b, a) for a, b in pairs + roots])
-        if there is None and back is None:
-            return pairs + roots, True
-        named = set((there or ("", ()))[1]) | {(a, b) for b, a in (back or ("", ()))[1]}
-        involved = [i for i, pq in enumerate(pairs) if pq in named] or list(range(len(pairs)))
-        k = min(involved, key=lambda i: (prio[i], -(A.depth[pairs[i][0]] + B.depth[pairs[i][1]]),
-                                         tuple(sorted((A.names[pairs[i][0]], B.names[pairs[i][1]])))))
-        gone = {pairs[k], twin_of.get(pairs[k])}
-        keep = [i for i, pq in enumerate(pairs) if pq not in gone]
-        pairs, prio = [pairs[i] for i in keep], [prio[i] for i in keep]
-    return pairs, False
 
 
 def _chain_place(st, chain):
@@ -423,7 +151,7 @@ def _legs_onto_tail(sl: BodyLabels, tl: BodyLabels):
         for side, chain in legs.items():
             kl = _chain_place(legs_bl.structure, chain)
             C = np.abs(np.subtract.outer(kl, kt))
-            per_side[side] = [(chain[i], tail[k]) for i, k in _monotone(C, gap=0.2)]
+            per_side[side] = [(chain[i], tail[k]) for i, k in monotone(C, gap=0.2)]
         flip = (lambda p: p) if legs_are_source else (lambda p: (p[1], p[0]))
         right = {k: j for j, k in per_side[-1]}  # tail joint -> right leg joint
         left = [flip(p) for p in per_side[1]]
@@ -451,7 +179,7 @@ def match_labels(sl: BodyLabels, tl: BodyLabels, for_morph: bool = False, min_co
     ns, nt = sl.names, tl.names
     for key in sorted(set(gs) & set(gt), key=lambda k: -_PAIRED[k[0]][0]):
         lab, side = key
-        for a, b in _pairs_for_group(sl, tl, lab, gs[key], gt[key]):
+        for a, b in pairs_for_group(sl, tl, lab, gs[key], gt[key]):
             p, base = _PAIRED[lab]
             sim = name_similarity(ns[a], nt[b])
             c = _confidence(base, sim)
@@ -484,22 +212,22 @@ def match_labels(sl: BodyLabels, tl: BodyLabels, for_morph: bool = False, min_co
     pairs, prio, conf = [pairs[i] for i in keep], [prio[i] for i in keep], [conf[i] for i in keep]
     ps, pt = np.asarray(sl.skeleton.parents), np.asarray(tl.skeleton.parents)
     loose = frozenset([("s", j) for j in sl.effectors] + [("t", j) for j in tl.effectors])
-    kept, kept_prio = _uncross(pairs, prio, conf, sl.skeleton.ancestors(), tl.skeleton.ancestors())
-    kept, kept_prio = _repair(kept, kept_prio, ps, pt, loose)
+    kept, kept_prio = uncross(pairs, prio, conf, sl.skeleton.ancestors(), tl.skeleton.ancestors())
+    kept, kept_prio = repair(kept, kept_prio, ps, pt, loose)
     extra = [pq for pq in _extend_by_names(sl, tl, kept, ns, nt, info) if info[pq][0] >= min_confidence]
     if extra:  # (checked again: a helper both rigs name alike may nest differently below)
-        kept, kept_prio = _repair(kept + extra, kept_prio + [0] * len(extra), ps, pt, loose)
+        kept, kept_prio = repair(kept + extra, kept_prio + [0] * len(extra), ps, pt, loose)
     # The right leg's twins of the left leg's pairs that were kept (module doc).
     got = [(twins[pq], p) for pq, p in zip(kept, kept_prio) if pq in twins and info[twins[pq]][0] >= min_confidence]
     kept, kept_prio = kept + [t for t, _ in got], kept_prio + [p for _, p in got]
     if for_morph:
         twin_of = {**{p: q for p, q in twins.items()}, **{q: p for p, q in twins.items()}}
         mprio = kept_prio
-        mv, builds = _morph_valid(kept, mprio, sl.skeleton, tl.skeleton, twin_of)
+        mv, builds = morph_valid(kept, mprio, sl.skeleton, tl.skeleton, twin_of)
         if not builds:
             # No map builds with the roots apart (two bodies each hanging from
             # its own unpaired root, a fish's): pair the roots, as the morph would.
-            mv2, builds = _morph_valid(kept, mprio, sl.skeleton, tl.skeleton, twin_of, with_roots=True)
+            mv2, builds = morph_valid(kept, mprio, sl.skeleton, tl.skeleton, twin_of, with_roots=True)
             if builds:
                 mv = mv2
                 info.setdefault((0, 0), (0.5, "the two roots, the morph's common top (neither is paired)"))

@@ -41,7 +41,7 @@ def _figure(shoulder_helper=None, head_pivot=False):
     if head_pivot:
         q = add(neck, [0, 0.5, 0], "pivot")
     head = add(q, [0, 0.5 if not head_pivot else 0.0, 0], "head")
-    top = add(head, [0, 1.2, 0.1], "top")  # a bare leaf: the head's end
+    add(head, [0, 1.2, 0.1], "top")  # a bare leaf: the head's end
     for s, side in ((1, "L"), (-1, "R")):
         q = chest
         if shoulder_helper is not None:
