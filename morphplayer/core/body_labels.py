@@ -367,13 +367,8 @@ def _midline(st: BodyStructure, label, order, parsed):
     if head is not None:
         label[head] = "head"
     for chain in st.tails:
-        # A tail runs away from the head: a midline chain of joints off the
-        # pelvis that runs towards it is a spine of its own (a frog's Hips ->
-        # Torso beside its Shoulders).  (One joint alone says too little: a
-        # leaf's bone in a Blender export may point either way.)
-        lab = "spine" if len(chain) > 1 and float((P[chain[-1]] - P[chain[0]]) @ top) > 0 else "tail"
         for j, o in zip(chain, _arc_order(P, [pelvis] + chain)[1:]):
-            label[j] = lab
+            label[j] = "tail"
             order[j] = o
 
 

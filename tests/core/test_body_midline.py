@@ -1,7 +1,6 @@
 """Necks, heads, clavicles and spines read from geometry (core/body_labels.py,
 issue 10): a clavicle in two bones, a head pivot on two joints at one place,
-a ribcage joint behind the arm roots, a chain running towards the head off
-the pelvis; on built figures (geometry alone) and on the corpus files that
+a ribcage joint behind the arm roots; on built figures (geometry alone) and on the corpus files that
 showed each."""
 import json
 import warnings
@@ -96,10 +95,9 @@ _SPINE = {"spine_lower": "spine", "chest": "spine"}  # one class, as score_label
 def test_corpus_files_as_labelled():
     """The joints that showed each rule, as the corpus labels them: Godot's
     robot (neck, headtracker, head, vent), MakeHuman's clavicle and
-    shoulder01, a frog whose ribcage joint sits behind its arm roots and
-    whose Hips -> Torso run forward beside it."""
+    shoulder01, a frog whose ribcage joint sits behind its arm roots."""
     for name, joints in (("godot_platformer_robot", ["neck", "headtracker", "head", "vent", "chest"]),
                          ("makehuman_default_tpose", ["clavicle.L", "shoulder01.L", "clavicle.R", "shoulder01.R"]),
-                         ("quaternius_frog", ["Body", "Shoulders", "Neck", "Head", "Hips", "Torso"])):
+                         ("quaternius_frog", ["Body", "Shoulders", "Neck", "Head"])):
         truth, got = _labels(name)
         assert {j: got[j] for j in joints} == {j: _SPINE.get(truth[j], truth[j]) for j in joints}, name
