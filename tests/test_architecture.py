@@ -255,10 +255,9 @@ def test_no_private_name_imported_across_modules():
 # --------------------------------------------------------------- file sizes
 MAX_LINES = 500
 ROOT = PKG.parent
-# Being split by another change (issue 10's labelling work); remove at merge.
-# Listed by name so the test fails once they are short enough, and the
-# exception has to go.
-TOO_LONG_FOR_NOW = {"morphplayer/core/label_match.py", "morphplayer/core/body_structure.py"}
+# Files allowed over the limit while a split is under way (none now). Listed
+# by name so the test fails once they are short enough and the exception has to go.
+TOO_LONG_FOR_NOW: set = set()
 
 
 def _source_files() -> list[Path]:
