@@ -177,7 +177,9 @@ def match_labels(sl: BodyLabels, tl: BodyLabels, for_morph: bool = False, min_co
     pairs, prio, conf, why = [], [], [], []
     twins_info = {}
     ns, nt = sl.names, tl.names
-    for key in sorted(set(gs) & set(gt), key=lambda k: -_PAIRED[k[0]][0]):
+    # ties in priority go in key order, not set order: the map must not depend
+    # on the hash seed (equal-priority groups once came out in set order)
+    for key in sorted(set(gs) & set(gt), key=lambda k: (-_PAIRED[k[0]][0], k)):
         lab, side = key
         for a, b in pairs_for_group(sl, tl, lab, gs[key], gt[key]):
             p, base = _PAIRED[lab]
