@@ -113,12 +113,12 @@ def three_js(job: dict, three_dir: Path) -> dict:
 @contextlib.contextmanager
 def plain():
     """The transfer without composite bones and IK effectors (the code before issue 10)."""
-    saved = rt.build_composite_plan, rt._effectors
-    rt.build_composite_plan, rt._effectors = (lambda al: None), (lambda T, mapped: ())
+    saved = rt.build_composite_plan, rt.ik_effectors
+    rt.build_composite_plan, rt.ik_effectors = (lambda al: None), (lambda T, mapped: ())
     try:
         yield
     finally:
-        rt.build_composite_plan, rt._effectors = saved
+        rt.build_composite_plan, rt.ik_effectors = saved
 
 
 def limb_pairs(fmt):

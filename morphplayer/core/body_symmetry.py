@@ -173,21 +173,30 @@ def mirror_plane(g: Geometry):
         Mb = csr_matrix((w, (rows, cols_b)), shape=(len(sib), J))
         weight = np.array([size[a] for a, _ in sib], float)  # half of both subtrees' joints
     best, best_score = (np.array([1.0, 0.0, 0.0]), float(np.median(P[:, 0]))), -1.0
+    # Every candidate plane (a direction, three offsets) scored at once: one
+    # KD query for all reflections, the sparse means on all heights together
+    # (each column's arithmetic is the single plane's; the loop over ~60
+    # planes' numpy calls was most of the body reading's cost).  Then the
+    # planes are compared in the order the loop took them.
     tree = cKDTree(P)
-    for ci, n in enumerate(cands):
-        h = P @ n
-        for d0 in (float(np.median(h)), float(h[0]), float(0.5 * (h.min() + h.max()))):
-            R = P - 2.0 * (h - d0)[:, None] * n
-            off = np.abs(h - d0) > tol
-            hit = tree.query(R)[0] < tol
-            score = float((hit & off).sum() + 0.25 * (~off).sum())
-            if sib:
-                ha, hb = Ma @ h - d0, Mb @ h - d0
-                split = (ha * hb < 0) & (np.minimum(np.abs(ha), np.abs(hb)) > tol)
-                score += float(weight[split].sum())
-            score /= (1.0 if ci == 0 else 1.15 if ci < 3 else 1.3)
-            if score > best_score + 1e-9:
-                best, best_score = (n, d0), score
+    N = np.array(cands)                                     # (C, 3)
+    H = np.stack([P @ n for n in cands], axis=1)            # (J, C): each plane's own product
+    D0 = np.stack([np.median(H, axis=0), H[0], 0.5 * (H.min(axis=0) + H.max(axis=0))], axis=1)  # (C, 3)
+    dev = H.T[:, None, :] - D0[:, :, None]                  # (C, 3, J): h - d0
+    R = P - 2.0 * dev[..., None] * N[:, None, None, :]      # (C, 3, J, 3) reflections
+    off = np.abs(dev) > tol
+    hit = tree.query(R.reshape(-1, 3))[0].reshape(off.shape) < tol
+    score = ((hit & off).sum(axis=2) + 0.25 * (~off).sum(axis=2)).astype(float)  # (C, 3)
+    if sib:
+        ha = (Ma @ H).T[:, None, :] - D0[:, :, None]        # (C, 3, pairs)
+        hb = (Mb @ H).T[:, None, :] - D0[:, :, None]
+        split = (ha * hb < 0) & (np.minimum(np.abs(ha), np.abs(hb)) > tol)
+        score += (split * weight).sum(axis=2)               # whole subtree sizes: exact in any order
+    score /= np.array([1.0 if ci == 0 else 1.15 if ci < 3 else 1.3 for ci in range(len(cands))])[:, None]
+    for ci in range(len(cands)):
+        for k in range(3):
+            if score[ci, k] > best_score + 1e-9:
+                best, best_score = (cands[ci], float(D0[ci, k])), float(score[ci, k])
     return best
 
 

@@ -308,7 +308,7 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
         drop = np.maximum(drop, need)  # an average of running maxima is >= need already; rounding aside
         if strength is not None:
             drop *= k
-    lr = out.local_rot.copy()
+    lr = out.local_rot.copy(order="K")  # the retarget's joint-major layout: a memcpy, not a transpose
     rp, lp = out.root_pos, out.local_pos
     moved = drop > 0.0
     if moved.any():

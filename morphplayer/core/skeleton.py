@@ -155,18 +155,38 @@ class Skeleton:
         return anc
 
     def rest_world(self) -> tuple[np.ndarray, np.ndarray]:
-        """World rotations ``(J,4)`` and positions ``(J,3)`` of the rest pose."""
-        return fk(self, self.rest_rot, self.offsets[0])
+        """World rotations ``(J,4)`` and positions ``(J,3)`` of the rest pose
+        (fresh copies: the caller may write them)."""
+        wr, wp, _ = self._rest()
+        return wr.copy(), wp.copy()
 
     def rest_end_positions(self) -> np.ndarray:
         """World positions ``(E,3)`` of the end sites in the rest pose."""
-        return end_site_positions(self, *self.rest_world())
+        return self._rest()[2].copy()
 
     def rest_extent(self) -> np.ndarray:
         """Bounding-box size ``(3,)`` of the rest pose, joints and end sites."""
-        wr, wp = self.rest_world()   # one FK for joints and end sites
-        pts = np.concatenate([wp, end_site_positions(self, wr, wp)])
-        return pts.max(0) - pts.min(0)
+        hit = self.__dict__.get("_rest_extent")
+        if hit is None:
+            _, wp, ends = self._rest()   # one FK for joints and end sites
+            pts = np.concatenate([wp, ends])
+            hit = self.__dict__["_rest_extent"] = pts.max(0) - pts.min(0)
+            hit.setflags(write=False)
+        return hit.copy()
+
+    def _rest(self):
+        """``(world_rot, world_pos, end positions)`` of the rest pose, read-only,
+        computed once: the body reading, the alignment, the IK rig and the
+        size/height queries each asked for the same FK (~1 ms a call on a
+        31-joint skeleton, numpy's per-level overhead) several times over."""
+        hit = self.__dict__.get("_rest_cache")
+        if hit is None:
+            wr, wp = fk(self, self.rest_rot, self.offsets[0])
+            hit = (wr, wp, end_site_positions(self, wr, wp))
+            for a in hit:
+                a.setflags(write=False)
+            self.__dict__["_rest_cache"] = hit  # frozen: a cache, not a field (as _ancestors)
+        return hit
 
     def height(self) -> float:
         """Vertical (Y) extent of the rest pose."""
