@@ -54,7 +54,7 @@ from .contacts import (ContactSettings, chain_world, detect_contacts, effector_p
                        limb_chains, runs)
 from .correspondence import BoundMapping
 from .motion import Motion
-from .plant_kernels import ik_kernel
+from .plant_kernels import anchor_kernel, ik_kernel
 from .quat import qconj, qmul, qrot3
 from .two_bone_ik import apply_chain_cm, solve_two_bone_cm
 
@@ -135,6 +135,12 @@ def _anchored(pos, contacts, ramp):
     anchor (the mean position over the run) of ``pos (F, E, 3)``."""
     F, E = contacts.shape
     start, stop, col = runs(contacts)
+    fn = anchor_kernel()
+    if fn is not None:  # compiled (.plant_kernels): the same weights and anchors, one pass a column
+        corr, wsum = np.empty((F, E, 3)), np.empty((F, E))
+        fn(np.asarray(pos, np.float64), start.astype(np.int64), stop.astype(np.int64), col.astype(np.int64),
+           int(ramp), corr, wsum)
+        return corr, wsum
     cs = np.concatenate([np.zeros((1, E, 3)), np.cumsum(pos, axis=0)])
     anchors = (cs[stop, col] - cs[start, col]) / (stop - start)[:, None] if len(start) else np.zeros((1, 3))
     w_p, w_n, pi, ni = plant_weights(contacts, ramp)

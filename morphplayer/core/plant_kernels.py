@@ -6,7 +6,10 @@ kernels (numba), with the numpy paths (:func:`.contacts.chain_world`,
 level in numpy (one :func:`.quat.qchain_step_cm` call per depth level, ~40
 numpy calls each on ``(k, F)`` rows: the calls' overhead, not the
 arithmetic, was most of the contacts step), and :func:`chain_ik` the solve
-and apply of :mod:`.two_bone_ik` (~90 numpy calls a limb), written as plain
+and apply of :mod:`.two_bone_ik` (~90 numpy calls a limb), and
+:func:`anchor_blend` the plants' anchors and blend weights
+(:func:`.foot_plant.plant_weights` and the anchoring after it, ~40 numpy
+calls on ``(F, E)`` rows), written as plain
 loops over rows and frames: the same products in the same order, so they
 equal the numpy paths to rounding (no fast-math: no reassociation, no FMA
 contraction; ``acos``/``atan2`` are libm's, within an ulp of numpy's).
@@ -22,7 +25,10 @@ from __future__ import annotations
 import math
 import threading
 
-__all__ = ["chain_fk", "chain_ik", "warm_up", "wait", "kernel", "ik_kernel", "status"]
+import numpy as np
+
+__all__ = ["chain_fk", "chain_ik", "anchor_blend", "warm_up", "wait", "kernel", "ik_kernel", "anchor_kernel",
+           "status"]
 
 
 def chain_fk(L, root_pos, T, T_per_frame, order, pslot, W, P):
@@ -171,6 +177,79 @@ def chain_ik(a, b, c, t, hint, has_hint, qt, has_qt, W, sa, sb, sc, ix, lr, ja, 
         _left(lr, f, jc, W, sc, uw, ux, uy, uz)
 
 
+def anchor_blend(pos, start, stop, col, ramp, corr, wsum):
+    """The blend of ``pos (F, E, 3)`` towards its contact runs' anchors, into
+    ``corr (F, E, 3)`` and ``wsum (F, E)``: :func:`.foot_plant.plant_weights`
+    and the anchoring of ``foot_plant._anchored``, term for term.
+
+    ``start, stop, col (R,)``: the runs (:func:`.contacts.runs`: ordered by
+    column, then start; stop exclusive); ``ramp``: the ease in frames.  Per
+    column, one pass over the frames with the run at or before each frame and
+    the one after it; each weight and correction is the numpy path's
+    expression on the same operands (the anchor a run's mean through the
+    same running sum, ``(cs[stop] - cs[start]) / n``)."""
+    F = pos.shape[0]
+    E = pos.shape[1]
+    R = start.shape[0]
+    anchors = np.zeros((max(R, 1), 3))
+    lo = np.zeros(max(R, 1))  # the running sum at each run's start (one component at a time)
+    r1 = 0
+    for e in range(E):
+        r0 = r1  # this column's runs: the next contiguous block of the arrays
+        while r0 < R and col[r0] < e:
+            r0 += 1
+        r1 = r0
+        while r1 < R and col[r1] == e:
+            r1 += 1
+        if r0 < r1:
+            for c in range(3):  # anchors: cs[k] the sum of pos[:k] (np.cumsum's order), cs[0] = 0
+                k = r0
+                if start[k] == 0:
+                    lo[k] = 0.0
+                    k += 1
+                kk = r0
+                acc = 0.0
+                for f in range(F):
+                    acc = pos[0, e, c] if f == 0 else acc + pos[f, e, c]   # cs[f + 1]
+                    if k < r1 and start[k] == f + 1:
+                        lo[k] = acc
+                        k += 1
+                    if kk < r1 and stop[kk] == f + 1:
+                        anchors[kk, c] = (acc - lo[kk]) / (stop[kk] - start[kk])
+                        kk += 1
+        p = -1      # the last run started at or before f
+        q = r0      # the first run starting after f
+        for f in range(F):
+            while q < r1 and start[q] <= f:
+                p = q
+                q += 1
+            has_p = p >= 0
+            n = p if (has_p and start[p] == f) else q   # the first run starting at or after f
+            has_n = n < r1
+            inside = has_p and f <= stop[p] - 1
+            gap = start[n] - (stop[p] - 1) if (has_p and has_n and not inside) else ramp
+            rr = float(min(ramp, gap))
+            wp = 0.0
+            wn = 0.0
+            if has_p:
+                x = min(max(1.0 - (0 if inside else f - (stop[p] - 1)) / rr, 0.0), 1.0)
+                wp = x * x * (3.0 - 2.0 * x)
+            nn = n if (has_n and not inside) else -1
+            if nn >= 0:
+                x = min(max(1.0 - (start[nn] - f) / rr, 0.0), 1.0)
+                wn = x * x * (3.0 - 2.0 * x)
+            s = wp + wn
+            if s > 1.0:
+                wp = wp / s
+                wn = wn / s
+            pa = p if has_p else 0   # (numpy's anchors[max(index, 0)]: weight 0 there)
+            na = nn if nn >= 0 else 0
+            for c in range(3):
+                v = pos[f, e, c]
+                corr[f, e, c] = wp * (anchors[pa, c] - v) + wn * (anchors[na, c] - v)
+            corr[f, e, 1] = 0.0
+            wsum[f, e] = wp + wn
+
 def _qm(aw, ax, ay, az, bw, bx, by, bz):
     return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
             aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
@@ -208,11 +287,13 @@ def _signatures(numba):
     i8, b1 = t.int64, t.boolean
     ik = t.void(ro(2), ro(2), ro(2), ro(2), ro(2), b1, ro(2), b1, ro(3), i8, i8, i8, ro(1, i8),
                 t.Array(t.float64, 3, "A"), i8, i8, i8, t.Array(t.boolean, 1, "C"))
-    return fk, ik
+    i1 = ro(1, i8)
+    anchor = t.void(ro(3), i1, i1, i1, i8, out, t.Array(t.float64, 2, "C"))
+    return fk, ik, anchor
 
 
 _lock = threading.Lock()
-_state = {"status": "idle", "fn": None, "ik": None, "thread": None, "error": None}
+_state = {"status": "idle", "fn": None, "ik": None, "anchor": None, "thread": None, "error": None}
 
 
 def _compile():
@@ -222,7 +303,7 @@ def _compile():
         _state.update(status="unavailable", error=str(e))
         return
     try:
-        fk_sig, ik_sig = _signatures(numba)
+        fk_sig, ik_sig, anchor_sig = _signatures(numba)
         g = globals()
         try:
             # The scalar helpers become compiled functions that chain_ik calls
@@ -231,15 +312,17 @@ def _compile():
                 g[name] = numba.njit(cache=True, nogil=True, error_model="numpy")(g[name])
             opts = dict(cache=True, nogil=True, error_model="numpy", boundscheck=False)
             fn, ik = numba.njit(fk_sig, **opts)(chain_fk), numba.njit(ik_sig, **opts)(chain_ik)
+            anchor = numba.njit(anchor_sig, **opts)(anchor_blend)
         except RuntimeError:  # no writable cache folder ("no locator available")
             for name in ("_qm", "_qr", "_apply", "_left"):
                 g[name] = numba.njit(cache=False, nogil=True, error_model="numpy")(getattr(g[name], "py_func", g[name]))
             opts = dict(cache=False, nogil=True, error_model="numpy", boundscheck=False)
             fn, ik = numba.njit(fk_sig, **opts)(chain_fk), numba.njit(ik_sig, **opts)(chain_ik)
+            anchor = numba.njit(anchor_sig, **opts)(anchor_blend)
     except Exception as e:  # noqa: BLE001 - any compiler failure leaves the numpy path
         _state.update(status="failed", error=f"{type(e).__name__}: {e}")
         return
-    _state.update(fn=fn, ik=ik, status="ready")
+    _state.update(fn=fn, ik=ik, anchor=anchor, status="ready")
 
 
 def warm_up(block: bool = False) -> None:
@@ -271,6 +354,12 @@ def _enabled():
 def ik_kernel():
     """The compiled :func:`chain_ik`, or None (as :func:`kernel`)."""
     fn = _state["ik"]
+    return fn if fn is not None and _enabled() else None
+
+
+def anchor_kernel():
+    """The compiled :func:`anchor_blend`, or None (as :func:`kernel`)."""
+    fn = _state["anchor"]
     return fn if fn is not None and _enabled() else None
 
 
