@@ -106,8 +106,9 @@ def qrot(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """
     w = q[..., :1]
     u = q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    v = np.asarray(v)
+    t = 2.0 * cross3(u, v)  # np.cross's products without its set-up (~10 us a call: build-time loops)
+    return v + w * t + cross3(u, t)
 
 
 def qslerp(a: np.ndarray, b: np.ndarray, t) -> np.ndarray:
