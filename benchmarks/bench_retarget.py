@@ -24,11 +24,16 @@ when missing; without node/npm the ratio is skipped.
 Foot contacts (issue 11, :mod:`morphplayer.core.foot_plant`, on by default in
 ``morphplayer retarget``) are timed as a third table: the retarget followed by
 the contacts step (detection on the source, planting with two-bone IK and the
-pelvis drop) on 12_01 and Fox, cold (the body reading of both skeletons
-included: its per-skeleton cache is cleared), through a new mapping between
-skeletons already read, and on a bound mapping, against the same three.js
-rate (three.js has no contacts).  The contacts step's compiled FK
-(:mod:`morphplayer.core.plant_kernels`) is warmed up first.
+pelvis drop) on 12_01 and Fox: on first sight of both skeletons (new
+Skeleton objects with the same data: every per-skeleton cache misses, the
+body reading, IK rig, rest geometry and height tables included), cold (the
+body reading's cache alone cleared, as before), through a new mapping
+between skeletons already read, and on a bound mapping, against the same
+three.js rate (three.js has no contacts).  The contacts step's compiled
+kernels (:mod:`morphplayer.core.plant_kernels`: FK, IK, the plants' anchors)
+are warmed up first, as the player and ``batch`` do (the one-shot
+``morphplayer retarget`` runs their numpy paths, equal to them).  three.js
+runs before and after our timings; the ratios take its faster run.
 
 Two more targets exercise issue 10's steps (three.js has no counterpart):
 ``daz`` (the corpus's Daz-named CMU skeleton, CMU's Spine and Neck in no pair:
@@ -149,14 +154,15 @@ def measure(src, tskel, mapping, repeats):
 
 
 def measure_contacts(src, tskel, mapping, repeats):
-    """Seconds for retarget + contacts: ``(cold, cached)`` (see module doc)."""
+    """Seconds for retarget + contacts: ``(first sight, cold, new map, cached, result)`` (module doc)."""
     import morphplayer.core.contacts as ct
     from morphplayer.core.foot_plant import plant_contacts
+    from morphplayer.core.motion import Motion
     b = bind_mapping(mapping, src.skeleton, tskel)
 
-    def run(bound):
-        r = build_retargeter(bound, src)
-        return plant_contacts(r.retarget(), src, bound, hips=(r.h_source, r.h_target), floor=r.ground)
+    def run(bound, s=src):
+        r = build_retargeter(bound, s)
+        return plant_contacts(r.retarget(), s, bound, hips=(r.h_source, r.h_target), floor=r.ground)
 
     def cold():
         ct._CHAINS.clear()
@@ -164,9 +170,19 @@ def measure_contacts(src, tskel, mapping, repeats):
 
     def new_map():
         return run(bind_mapping(mapping, src.skeleton, tskel))
-    res = run(b)
     n = max(3, repeats // 4)
-    return best(cold, n), best(new_map, n), best(lambda: run(b), repeats), res
+    # First sight: new Skeleton objects (same data) for both sides, so that
+    # every per-skeleton cache misses (body reading, IK rig, rest geometry,
+    # height tables); made before the clock starts, as a loader would.
+    fresh = lambda sk: sk.with_rest_rot(sk.rest_rot)  # noqa: E731
+    pairs = iter([(Motion(fresh(src.skeleton), src.fps, src.local_rot, src.root_pos, src.local_pos, src.name),
+                   fresh(tskel)) for _ in range(n + 1)])
+
+    def first_sight():
+        s, t = next(pairs)
+        return run(bind_mapping(mapping, s.skeleton, t), s)
+    res = run(b)
+    return best(first_sight, n), best(cold, n), best(new_map, n), best(lambda: run(b), repeats), res
 
 
 def skel_json(skel, label, names_map, hip):
@@ -214,6 +230,13 @@ def main():
 
     rows, contacts, job = [], [], {"source_bvh": str(src_path), "repeats": max(3, args.repeats // 4), "targets": []}
     for label, tskel, mapping in cases:
+        if label in ("12_01", "Fox"):
+            tmap = {t: s for s, t in bind_mapping(mapping, src.skeleton, tskel).named_pairs()}
+            job["targets"].append(skel_json(tskel, label, tmap, "Hips"))
+    # three.js before and after our timings: the machine's load moves both, so
+    # the ratios take three.js's faster run (the smaller ratio).
+    three_runs = [{} if args.no_three else three_js(job, args.three_dir)]
+    for label, tskel, mapping in cases:
         t_cold, t_call, t_pose, r = measure(src, tskel, mapping, args.repeats)
         with plain():
             p_cold, p_call, p_pose, _ = measure(src, tskel, mapping, args.repeats)
@@ -226,10 +249,12 @@ def main():
                      (t_cold / p_cold, t_call / p_call, t_pose / p_pose), ", ".join(steps) or "none"))
         if label in ("12_01", "Fox"):
             contacts.append((label, *measure_contacts(src, tskel, mapping, args.repeats)))
-            tmap = {t: s for s, t in bind_mapping(mapping, src.skeleton, tskel).named_pairs()}
-            job["targets"].append(skel_json(tskel, label, tmap, "Hips"))
 
-    three = {} if args.no_three else three_js(job, args.three_dir)
+    three_runs.append({} if args.no_three else three_js(job, args.three_dir))
+    three = {k: max(r.get(k, 0.0) for r in three_runs) for k in three_runs[0] if all(k in r for r in three_runs)}
+    if three:
+        print("three.js f/s before / after our timings: " + ", ".join(
+            f"{k} {three_runs[0][k]:,.0f} / {three_runs[1][k]:,.0f}" for k in three))
     print()
     print(f"{'target':8} {'joints':>6} {'cold f/s':>11} {'retarget() f/s':>15} {'pose() f/s':>12} "
           f"{'three.js f/s':>13}  {'ratio cold / retarget() / pose()':>32}")
@@ -244,16 +269,18 @@ def main():
     for label, J, *_, (rc, rr, rpz), steps in rows:
         print(f"{label:8} {steps:>22} {rc:22.2f} {rr:11.2f} {rpz:8.2f}")
     print("full/plain = time with composite bones and IK effectors over the plain transfer, same run")
-    print(f"\n{'target':8} {'contacts: cold f/s':>19} {'new map f/s':>12} {'retarget()+contacts f/s':>24} "
-          f"{'ratio cold / new map / cached':>30}  planted")
-    for label, t_cold, t_map, t_call, res in contacts:
+    print(f"\n{'target':8} {'contacts: first sight f/s':>26} {'cold f/s':>9} {'new map f/s':>12} "
+          f"{'retarget()+contacts f/s':>24} {'ratio first sight / cold / new map / cached':>44}  planted")
+    for label, t_first, t_cold, t_map, t_call, res in contacts:
         th = three.get(label)
-        ratio = f"{F / t_cold / th:9.1f}x {F / t_map / th:9.1f}x {F / t_call / th:9.1f}x" if th else " " * 29 + "-"
-        print(f"{label:8} {F / t_cold:19,.0f} {F / t_map:12,.0f} {F / t_call:24,.0f} {ratio:>30}  "
-              f"{int(res.target_contacts.any(axis=0).sum())} effectors")
-    print("with contacts: the retarget then the contacts step; cold: both skeletons' body reading included "
-          "(first sight), new map: a new mapping between skeletons already read; ratio over three.js's "
-          f"retargetClip (no contacts); target >= 10x; FK kernel: {pk.status()['status']}")
+        ratio = (f"{F / t_first / th:9.1f}x {F / t_cold / th:9.1f}x {F / t_map / th:9.1f}x {F / t_call / th:9.1f}x"
+                 if th else " " * 43 + "-")
+        print(f"{label:8} {F / t_first:26,.0f} {F / t_cold:9,.0f} {F / t_map:12,.0f} {F / t_call:24,.0f} "
+              f"{ratio:>44}  {int(res.target_contacts.any(axis=0).sum())} effectors")
+    print("with contacts: the retarget then the contacts step; first sight: new Skeleton objects for both sides "
+          "(every per-skeleton cache misses); cold: the body reading (limb chains) of both skeletons cleared; "
+          "new map: a new mapping between skeletons already read; ratio over three.js's retargetClip (no "
+          f"contacts; its faster run of two); target >= 10x; compiled kernels: {pk.status()['status']}")
     limits_table(src, cases, clips, args.repeats)
 
 

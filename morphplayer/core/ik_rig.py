@@ -43,6 +43,7 @@ file with no such axis gets no effectors on ends without end sites.
 """
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -81,8 +82,23 @@ class IKRig:
         return bool(self.effectors)
 
 
+_RIGS = weakref.WeakKeyDictionary()  # Skeleton -> {tol: IKRig}; skeletons are immutable
+
+
 def find_ik_rig(skel: Skeleton, tol: float = DEFAULT_TOL) -> IKRig:
-    """IK effectors and poles of ``skel`` (see module docstring)."""
+    """IK effectors and poles of ``skel`` (see module docstring).  Computed
+    once per skeleton and tolerance (the body reading, the alignment, the
+    body root and the contacts each ask; treat the result as read-only)."""
+    hit = _RIGS.setdefault(skel, {})
+    rig = hit.get(float(tol))
+    if rig is None:
+        rig = hit[float(tol)] = _find_ik_rig(skel, tol)
+        for v in rig.end.values():
+            v.setflags(write=False)
+    return rig
+
+
+def _find_ik_rig(skel: Skeleton, tol: float) -> IKRig:
     J = skel.num_joints
     par = skel.parents
     if J < 3:
