@@ -9,7 +9,9 @@ arithmetic, was most of the contacts step), and :func:`chain_ik` the solve
 and apply of :mod:`.two_bone_ik` (~90 numpy calls a limb), and
 :func:`anchor_blend` the plants' anchors and blend weights
 (:func:`.foot_plant.plant_weights` and the anchoring after it, ~40 numpy
-calls on ``(F, E)`` rows), written as plain
+calls on ``(F, E)`` rows) and :func:`contact_states` the detection's
+hysteresis, gap filling and dropping (:func:`.contacts.detect_contacts`),
+written as plain
 loops over rows and frames: the same products in the same order, so they
 equal the numpy paths to rounding (no fast-math: no reassociation, no FMA
 contraction; ``acos``/``atan2`` are libm's, within an ulp of numpy's).
@@ -27,8 +29,8 @@ import threading
 
 import numpy as np
 
-__all__ = ["chain_fk", "chain_ik", "anchor_blend", "warm_up", "wait", "kernel", "ik_kernel", "anchor_kernel",
-           "status"]
+__all__ = ["chain_fk", "chain_ik", "anchor_blend", "contact_states", "warm_up", "wait", "kernel", "ik_kernel",
+           "anchor_kernel", "states_kernel", "status"]
 
 
 def chain_fk(L, root_pos, T, T_per_frame, order, pslot, W, P):
@@ -250,6 +252,54 @@ def anchor_blend(pos, start, stop, col, ramp, corr, wsum):
             corr[f, e, 1] = 0.0
             wsum[f, e] = wp + wn
 
+def contact_states(enter, stay, touches, min_gap, min_len, out):
+    """Contacts ``out (F, E)`` from the detection's bounds (``enter``, ``stay``
+    ``(F, E)``, ``touches (E,)``): :func:`.contacts.detect_contacts`' hysteresis,
+    then its gap filling and short-contact dropping, one pass a column each.
+
+    Hysteresis: on at a frame inside both ``enter`` and ``stay``, off at one
+    outside ``stay``, else as the frame before (off before any); then gaps
+    (runs of off with contact on both sides) shorter than ``min_gap`` frames
+    are filled, then contacts shorter than ``min_len`` dropped (each step
+    only when its bound exceeds 1, as the numpy path)."""
+    F = enter.shape[0]
+    E = enter.shape[1]
+    for e in range(E):
+        st = False
+        for f in range(F):
+            if enter[f, e] and stay[f, e]:
+                st = True
+            elif not stay[f, e]:
+                st = False
+            out[f, e] = st and touches[e]
+        if min_gap > 1:
+            f = 0
+            while f < F:
+                if out[f, e]:
+                    f += 1
+                    continue
+                g = f
+                while g < F and not out[g, e]:
+                    g += 1
+                if f > 0 and g < F and g - f < min_gap:
+                    for k in range(f, g):
+                        out[k, e] = True
+                f = g
+        if min_len > 1:
+            f = 0
+            while f < F:
+                if not out[f, e]:
+                    f += 1
+                    continue
+                g = f
+                while g < F and out[g, e]:
+                    g += 1
+                if g - f < min_len:
+                    for k in range(f, g):
+                        out[k, e] = False
+                f = g
+
+
 def _qm(aw, ax, ay, az, bw, bx, by, bz):
     return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
             aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
@@ -289,11 +339,12 @@ def _signatures(numba):
                 t.Array(t.float64, 3, "A"), i8, i8, i8, t.Array(t.boolean, 1, "C"))
     i1 = ro(1, i8)
     anchor = t.void(ro(3), i1, i1, i1, i8, out, t.Array(t.float64, 2, "C"))
-    return fk, ik, anchor
+    states = t.void(ro(2, t.boolean), ro(2, t.boolean), ro(1, t.boolean), i8, i8, t.Array(t.boolean, 2, "C"))
+    return fk, ik, anchor, states
 
 
 _lock = threading.Lock()
-_state = {"status": "idle", "fn": None, "ik": None, "anchor": None, "thread": None, "error": None}
+_state = {"status": "idle", "fn": None, "ik": None, "anchor": None, "states": None, "thread": None, "error": None}
 
 
 def _compile():
@@ -303,7 +354,7 @@ def _compile():
         _state.update(status="unavailable", error=str(e))
         return
     try:
-        fk_sig, ik_sig, anchor_sig = _signatures(numba)
+        fk_sig, ik_sig, anchor_sig, states_sig = _signatures(numba)
         g = globals()
         try:
             # The scalar helpers become compiled functions that chain_ik calls
@@ -313,16 +364,18 @@ def _compile():
             opts = dict(cache=True, nogil=True, error_model="numpy", boundscheck=False)
             fn, ik = numba.njit(fk_sig, **opts)(chain_fk), numba.njit(ik_sig, **opts)(chain_ik)
             anchor = numba.njit(anchor_sig, **opts)(anchor_blend)
+            states = numba.njit(states_sig, **opts)(contact_states)
         except RuntimeError:  # no writable cache folder ("no locator available")
             for name in ("_qm", "_qr", "_apply", "_left"):
                 g[name] = numba.njit(cache=False, nogil=True, error_model="numpy")(getattr(g[name], "py_func", g[name]))
             opts = dict(cache=False, nogil=True, error_model="numpy", boundscheck=False)
             fn, ik = numba.njit(fk_sig, **opts)(chain_fk), numba.njit(ik_sig, **opts)(chain_ik)
             anchor = numba.njit(anchor_sig, **opts)(anchor_blend)
+            states = numba.njit(states_sig, **opts)(contact_states)
     except Exception as e:  # noqa: BLE001 - any compiler failure leaves the numpy path
         _state.update(status="failed", error=f"{type(e).__name__}: {e}")
         return
-    _state.update(fn=fn, ik=ik, anchor=anchor, status="ready")
+    _state.update(fn=fn, ik=ik, anchor=anchor, states=states, status="ready")
 
 
 def warm_up(block: bool = False) -> None:
@@ -360,6 +413,12 @@ def ik_kernel():
 def anchor_kernel():
     """The compiled :func:`anchor_blend`, or None (as :func:`kernel`)."""
     fn = _state["anchor"]
+    return fn if fn is not None and _enabled() else None
+
+
+def states_kernel():
+    """The compiled :func:`contact_states`, or None (as :func:`kernel`)."""
+    fn = _state["states"]
     return fn if fn is not None and _enabled() else None
 
 
