@@ -106,3 +106,57 @@ def test_ik_kernel_equals_numpy_straight_limbs_and_degenerate_swings(compiled):
             assert np.max(np.abs(lr[ok, j] - r.T[ok])) < 1e-9
             assert np.array_equal(lr[bad, j], lr0[bad, j])
         assert np.array_equal(lr[:, [0, 3]], lr0[:, [0, 3]])
+
+
+def _kernel_off(monkeypatch, name, fn):
+    """``fn()`` with the compiled kernel ``name`` of plant_kernels' state removed (its numpy path)."""
+    with monkeypatch.context() as m:
+        m.setitem(pk._state, name, None)
+        return fn()
+
+
+def _runs_of(rng, F, E, p_toggle):
+    """``(F, E)`` bool with runs of every length (toggled at random frames)."""
+    return (np.cumsum(rng.random((F, E)) < p_toggle, axis=0) % 2).astype(bool)
+
+
+def test_anchor_kernel_equals_numpy_exactly(compiled, monkeypatch):
+    """The plants' anchors and blend weights, compiled, equal foot_plant's numpy
+    path bit for bit: runs touching either end of the clip, runs closer than
+    the ramp, a column without runs, one frame."""
+    from morphplayer.core import foot_plant
+    rng = np.random.default_rng(11)
+    cases = [(1, 1, 0.5, 3), (2752, 4, 0.03, 24), (50, 3, 0.3, 10), (40, 2, 0.0, 5)]
+    cases += [(int(rng.integers(1, 300)), int(rng.integers(1, 6)), float(rng.uniform(0.01, 0.4)),
+               int(rng.integers(1, 30))) for _ in range(60)]
+    planted = 0
+    for F, E, p, ramp in cases:
+        con = _runs_of(rng, F, E, p)
+        con[:, -1] &= E == 1  # one column never planted (where E > 1)
+        pos = rng.normal(size=(F, E, 3))
+        c0, w0 = _kernel_off(monkeypatch, "anchor", lambda: foot_plant._anchored(pos, con, ramp))
+        c1, w1 = foot_plant._anchored(pos, con, ramp)
+        assert np.array_equal(c0, c1) and np.array_equal(w0, w1), (F, E, p, ramp)
+        planted += int(con.any())
+    assert planted > 40  # the cases do plant
+
+
+def test_states_kernel_equals_numpy_exactly(compiled, monkeypatch):
+    """The detection's hysteresis, gap filling and dropping, compiled, equal
+    contacts' numpy path exactly, over noisy tracks and every bound setting
+    (fill and drop off, short, long)."""
+    from morphplayer.core.contacts import ContactSettings, detect_contacts
+    rng = np.random.default_rng(12)
+    on = 0
+    for trial in range(200):
+        F, E = int(rng.integers(1, 400)), int(rng.integers(1, 7))
+        pos = np.cumsum(rng.normal(size=(F, E, 3)) * rng.uniform(0.001, 0.05), axis=0)
+        pos[..., 1] = np.abs(pos[..., 1]) * rng.uniform(0.1, 3.0)
+        fps, hip = float(rng.choice([24, 30, 60, 120])), float(rng.uniform(0.5, 1.2))
+        st = ContactSettings(min_gap=float(rng.choice([0.0, 0.01, 0.06, 0.3])),
+                             min_contact=float(rng.choice([0.0, 0.02, 0.06, 0.4])))
+        a = _kernel_off(monkeypatch, "states", lambda: detect_contacts(pos, fps, 0.0, hip, st))
+        b = detect_contacts(pos, fps, 0.0, hip, st)
+        assert np.array_equal(a, b), trial
+        on += int(b.any())
+    assert on > 50  # the tracks do touch the floor
