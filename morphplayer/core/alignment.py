@@ -47,7 +47,7 @@ import numpy as np
 from .correspondence import BoundMapping, MappingError, ancestor_matrix
 from .skeleton import Skeleton
 from .quat import (cross1, mat3_to_quat, qbetween1, qconj, qfrom_axis_angle1, qidentity, qmul, qmul1,
-                   qmul1_rows, qrot, qrot1, quat_to_mat3)
+                   qmul1_rows, qrot, qrot1)
 
 __all__ = ["Alignment", "align"]
 
@@ -100,6 +100,19 @@ def _norm(v) -> float:
 def _unit(v):
     n = _norm(v)
     return v / n if n > 0 else v
+
+
+def _mat3_1(q) -> np.ndarray:
+    """``quat.quat_to_mat3`` of one quaternion ``(4,)``, its terms on
+    Python floats (the same double arithmetic without numpy's per-element
+    set-up: the alignment asks once per mapped joint)."""
+    w, x, y, z = (float(c) for c in q)
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz = x * y, x * z, y * z
+    wx, wy, wz = w * x, w * y, w * z
+    return np.array([[1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy)],
+                     [2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx)],
+                     [2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)]])
 
 
 def _extent(skel: Skeleton, wr, wp) -> float:
@@ -314,7 +327,7 @@ def _align(bound: BoundMapping) -> Alignment:
         if A[0] < 1.0 - 1e-15:  # rotate the subtree rigidly about joint j
             k = sub[j]
             tgt_wr[k] = qmul1_rows(A, tgt_wr[k])
-            tgt_wp[k] = tgt_wp[j] + (tgt_wp[k] - tgt_wp[j]) @ quat_to_mat3(A).T
+            tgt_wp[k] = tgt_wp[j] + (tgt_wp[k] - tgt_wp[j]) @ _mat3_1(A).T
 
     residual = np.zeros(Jt)
     js = [j for j, ds in ref_of.items() if ds]
