@@ -34,6 +34,9 @@ kernels (:mod:`morphplayer.core.plant_kernels`: FK, IK, the plants' anchors)
 are warmed up first, as the player and ``batch`` do (the one-shot
 ``morphplayer retarget`` runs their numpy paths, equal to them).  three.js
 runs before and after our timings; the ratios take its faster run.
+``--cpu`` times that table in CPU time on both sides (our thread's, node's
+process's), which a machine shared with other work disturbs far less than
+wall time.
 
 Two more targets exercise issue 10's steps (three.js has no counterpart):
 ``daz`` (the corpus's Daz-named CMU skeleton, CMU's Spine and Neck in no pair:
@@ -60,6 +63,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -111,6 +115,8 @@ def three_js(job: dict, three_dir: Path) -> dict:
     for line in r.stdout.splitlines():
         d = json.loads(line)
         out[d["label"]] = d["frames"] / d["seconds"]
+        if "cpu_seconds" in d:
+            out[d["label"] + ":cpu"] = d["frames"] / d["cpu_seconds"]
     print(f"three.js r{ver.split('.')[1] if '.' in ver else ver} ({ver}), node {subprocess.run(['node', '--version'], capture_output=True, text=True).stdout.strip()}")
     return out
 
@@ -153,7 +159,7 @@ def measure(src, tskel, mapping, repeats):
     return t_cold, t_call, t_pose, r
 
 
-def measure_contacts(src, tskel, mapping, repeats):
+def measure_contacts(src, tskel, mapping, repeats, clock=time.perf_counter):
     """Seconds for retarget + contacts: ``(first sight, cold, new map, cached, result)`` (module doc)."""
     import morphplayer.core.contacts as ct
     from morphplayer.core.foot_plant import plant_contacts
@@ -182,7 +188,8 @@ def measure_contacts(src, tskel, mapping, repeats):
         s, t = next(pairs)
         return run(bind_mapping(mapping, s.skeleton, t), s)
     res = run(b)
-    return best(first_sight, n), best(cold, n), best(new_map, n), best(lambda: run(b), repeats), res
+    return (best(first_sight, n, clock), best(cold, n, clock), best(new_map, n, clock),
+            best(lambda: run(b), repeats, clock), res)
 
 
 def skel_json(skel, label, names_map, hip):
@@ -195,6 +202,9 @@ def main():
     ap.add_argument("--repeats", type=int, default=20)
     ap.add_argument("--three-dir", type=Path, default=Path(tempfile.gettempdir()) / "threebench")
     ap.add_argument("--no-three", action="store_true")
+    ap.add_argument("--cpu", action="store_true",
+                    help="time the contacts table in CPU time (ours: the thread's; three.js: the process's), "
+                         "steadier than wall time on a loaded machine")
     args = ap.parse_args()
 
     src_path = DATA / "bvh" / "01_01.bvh"
@@ -228,7 +238,8 @@ def main():
     pk.warm_up(block=True)  # the contacts step's compiled FK (numpy when numba is missing or kernels are off)
     print(f"source {src_path.name}: {F} frames, {src.skeleton.num_joints} joints; best of {args.repeats}")
 
-    rows, contacts, job = [], [], {"source_bvh": str(src_path), "repeats": max(3, args.repeats // 4), "targets": []}
+    rows, contacts, job = [], [], {"source_bvh": str(src_path), "repeats": max(3, args.repeats // 4), "targets": [],
+                                   "cpu": bool(args.cpu)}
     for label, tskel, mapping in cases:
         if label in ("12_01", "Fox"):
             tmap = {t: s for s, t in bind_mapping(mapping, src.skeleton, tskel).named_pairs()}
@@ -248,13 +259,14 @@ def main():
         rows.append((label, tskel.num_joints, F / t_cold, F / t_call, F / t_pose, r.direct,
                      (t_cold / p_cold, t_call / p_call, t_pose / p_pose), ", ".join(steps) or "none"))
         if label in ("12_01", "Fox"):
-            contacts.append((label, *measure_contacts(src, tskel, mapping, args.repeats)))
+            contacts.append((label, *measure_contacts(src, tskel, mapping, args.repeats,
+                                                      time.thread_time if args.cpu else time.perf_counter)))
 
     three_runs.append({} if args.no_three else three_js(job, args.three_dir))
     three = {k: max(r.get(k, 0.0) for r in three_runs) for k in three_runs[0] if all(k in r for r in three_runs)}
     if three:
         print("three.js f/s before / after our timings: " + ", ".join(
-            f"{k} {three_runs[0][k]:,.0f} / {three_runs[1][k]:,.0f}" for k in three))
+            f"{k} {three_runs[0][k]:,.0f} / {three_runs[1][k]:,.0f}" for k in three if ":" not in k))
     print()
     print(f"{'target':8} {'joints':>6} {'cold f/s':>11} {'retarget() f/s':>15} {'pose() f/s':>12} "
           f"{'three.js f/s':>13}  {'ratio cold / retarget() / pose()':>32}")
@@ -272,7 +284,7 @@ def main():
     print(f"\n{'target':8} {'contacts: first sight f/s':>26} {'cold f/s':>9} {'new map f/s':>12} "
           f"{'retarget()+contacts f/s':>24} {'ratio first sight / cold / new map / cached':>44}  planted")
     for label, t_first, t_cold, t_map, t_call, res in contacts:
-        th = three.get(label)
+        th = three.get(label + ":cpu" if args.cpu else label)
         ratio = (f"{F / t_first / th:9.1f}x {F / t_cold / th:9.1f}x {F / t_map / th:9.1f}x {F / t_call / th:9.1f}x"
                  if th else " " * 43 + "-")
         print(f"{label:8} {F / t_first:26,.0f} {F / t_cold:9,.0f} {F / t_map:12,.0f} {F / t_call:24,.0f} "
@@ -280,7 +292,11 @@ def main():
     print("with contacts: the retarget then the contacts step; first sight: new Skeleton objects for both sides "
           "(every per-skeleton cache misses); cold: the body reading (limb chains) of both skeletons cleared; "
           "new map: a new mapping between skeletons already read; ratio over three.js's retargetClip (no "
-          f"contacts; its faster run of two); target >= 10x; compiled kernels: {pk.status()['status']}")
+          f"contacts; its faster run of two); target >= 10x; compiled kernels: {pk.status()['status']}"
+          + ("; CPU time on both sides (--cpu)" if args.cpu else ""))
+    if args.cpu and three:
+        print("three.js f/s in CPU time: " + ", ".join(f"{k} {three[k + ':cpu']:,.0f}" for k in ("12_01", "Fox")
+                                                      if k + ":cpu" in three))
     limits_table(src, cases, clips, args.repeats)
 
 

@@ -4,7 +4,8 @@
 // from a folder where `three` is installed (never inside the repository).
 // JOB.json: {"source_bvh": path, "targets": [{"label", "names", "parents",
 // "offsets", "rest_rot" (wxyz), "map": {targetName: sourceName}, "hip"}],
-// "repeats": n}.  Prints one JSON line per target: {"label", "frames", "seconds"}.
+// "repeats": n, "cpu": bool}.  Prints one JSON line per target: {"label", "frames",
+// "seconds"} (best wall time), with "cpu_seconds" (best process CPU time) when "cpu".
 import fs from 'node:fs';
 import * as THREE from 'three';
 import { BVHLoader } from 'three/examples/jsm/loaders/BVHLoader.js';
@@ -37,13 +38,18 @@ for (const t of job.targets) {
   const target = buildTarget(t);
   const opts = () => ({ names: t.map, hip: t.hip, fps: 1 / src.clip.tracks[0].times[1] });
   SkeletonUtils.retargetClip(target, srcHelper, src.clip, opts());  // warm-up (JIT)
-  let best = Infinity, frames = 0;
+  let best = Infinity, bestCpu = Infinity, frames = 0;
   for (let r = 0; r < job.repeats; r++) {
+    const c0 = process.cpuUsage();
     const t0 = process.hrtime.bigint();
     const clip = SkeletonUtils.retargetClip(target, srcHelper, src.clip, opts());
     const dt = Number(process.hrtime.bigint() - t0) * 1e-9;
+    const c = process.cpuUsage(c0);  // the process's user + system CPU time (us) of the call
     frames = clip.tracks[0].times.length;
     best = Math.min(best, dt);
+    bestCpu = Math.min(bestCpu, (c.user + c.system) * 1e-6);
   }
-  console.log(JSON.stringify({ label: t.label, frames, seconds: best }));
+  const out = { label: t.label, frames, seconds: best };
+  if (job.cpu) out.cpu_seconds = bestCpu;
+  console.log(JSON.stringify(out));
 }

@@ -25,14 +25,16 @@ def timeit(fn, repeat: int = 15, warmup: int = 2) -> dict:
     return {"median_ms": float(np.median(ts)), "min_ms": float(ts.min()), "p90_ms": float(np.percentile(ts, 90))}
 
 
-def best(fn, repeats: int) -> float:
-    """The fastest of ``repeats`` wall times of ``fn()`` (seconds), after one warm-up call."""
+def best(fn, repeats: int, clock=time.perf_counter) -> float:
+    """The fastest of ``repeats`` wall times of ``fn()`` (seconds), after one
+    warm-up call; ``clock=time.thread_time``: the calling thread's CPU time
+    instead (steadier than wall time on a machine shared with other work)."""
     fn()
     ts = []
     for _ in range(repeats):
-        t = time.perf_counter()
+        t = clock()
         fn()
-        ts.append(time.perf_counter() - t)
+        ts.append(clock() - t)
     return min(ts)
 
 
