@@ -1,6 +1,7 @@
-"""The compiled FK of the contacts step (core/plant_kernels.py) equals the
-numpy path it replaces: chain_world, and the whole planting of real pairs,
-to 1e-9 of the skeleton's size (rotations to 1e-9)."""
+"""The compiled kernels of the contacts step (core/plant_kernels.py) equal the
+numpy paths they replace: chain_world, and the whole planting of real pairs,
+to 1e-9 of the skeleton's size (rotations to 1e-9); the anchors/weights and
+the contact states exactly."""
 import warnings
 
 import numpy as np
@@ -108,13 +109,6 @@ def test_ik_kernel_equals_numpy_straight_limbs_and_degenerate_swings(compiled):
         assert np.array_equal(lr[:, [0, 3]], lr0[:, [0, 3]])
 
 
-def _kernel_off(monkeypatch, name, fn):
-    """``fn()`` with the compiled kernel ``name`` of plant_kernels' state removed (its numpy path)."""
-    with monkeypatch.context() as m:
-        m.setitem(pk._state, name, None)
-        return fn()
-
-
 def _runs_of(rng, F, E, p_toggle):
     """``(F, E)`` bool with runs of every length (toggled at random frames)."""
     return (np.cumsum(rng.random((F, E)) < p_toggle, axis=0) % 2).astype(bool)
@@ -124,6 +118,7 @@ def test_anchor_kernel_equals_numpy_exactly(compiled, monkeypatch):
     """The plants' anchors and blend weights, compiled, equal foot_plant's numpy
     path bit for bit: runs touching either end of the clip, runs closer than
     the ramp, a column without runs, one frame."""
+    assert pk.anchor_kernel() is not None
     from morphplayer.core import foot_plant
     rng = np.random.default_rng(11)
     cases = [(1, 1, 0.5, 3), (2752, 4, 0.03, 24), (50, 3, 0.3, 10), (40, 2, 0.0, 5)]
@@ -134,7 +129,7 @@ def test_anchor_kernel_equals_numpy_exactly(compiled, monkeypatch):
         con = _runs_of(rng, F, E, p)
         con[:, -1] &= E == 1  # one column never planted (where E > 1)
         pos = rng.normal(size=(F, E, 3))
-        c0, w0 = _kernel_off(monkeypatch, "anchor", lambda: foot_plant._anchored(pos, con, ramp))
+        c0, w0 = numpy_path(monkeypatch, lambda: foot_plant._anchored(pos, con, ramp))
         c1, w1 = foot_plant._anchored(pos, con, ramp)
         assert np.array_equal(c0, c1) and np.array_equal(w0, w1), (F, E, p, ramp)
         planted += int(con.any())
@@ -145,6 +140,7 @@ def test_states_kernel_equals_numpy_exactly(compiled, monkeypatch):
     """The detection's hysteresis, gap filling and dropping, compiled, equal
     contacts' numpy path exactly, over noisy tracks and every bound setting
     (fill and drop off, short, long)."""
+    assert pk.states_kernel() is not None
     from morphplayer.core.contacts import ContactSettings, detect_contacts
     rng = np.random.default_rng(12)
     on = 0
@@ -155,7 +151,7 @@ def test_states_kernel_equals_numpy_exactly(compiled, monkeypatch):
         fps, hip = float(rng.choice([24, 30, 60, 120])), float(rng.uniform(0.5, 1.2))
         st = ContactSettings(min_gap=float(rng.choice([0.0, 0.01, 0.06, 0.3])),
                              min_contact=float(rng.choice([0.0, 0.02, 0.06, 0.4])))
-        a = _kernel_off(monkeypatch, "states", lambda: detect_contacts(pos, fps, 0.0, hip, st))
+        a = numpy_path(monkeypatch, lambda: detect_contacts(pos, fps, 0.0, hip, st))
         b = detect_contacts(pos, fps, 0.0, hip, st)
         assert np.array_equal(a, b), trial
         on += int(b.any())
