@@ -24,11 +24,19 @@ when missing; without node/npm the ratio is skipped.
 Foot contacts (issue 11, :mod:`morphplayer.core.foot_plant`, on by default in
 ``morphplayer retarget``) are timed as a third table: the retarget followed by
 the contacts step (detection on the source, planting with two-bone IK and the
-pelvis drop) on 12_01 and Fox, cold (the body reading of both skeletons
-included: its per-skeleton cache is cleared), through a new mapping between
-skeletons already read, and on a bound mapping, against the same three.js
-rate (three.js has no contacts).  The contacts step's compiled FK
-(:mod:`morphplayer.core.plant_kernels`) is warmed up first.
+pelvis drop) on 12_01 and Fox: on first sight of both skeletons (new
+Skeleton objects with the same data: every per-skeleton cache misses, the
+body reading, IK rig, rest geometry and height tables included), cold (the
+body reading's cache alone cleared, as before), through a new mapping
+between skeletons already read, and on a bound mapping, against the same
+three.js rate (three.js has no contacts).  The contacts step's compiled
+kernels (:mod:`morphplayer.core.plant_kernels`: FK, IK, the plants' anchors)
+are warmed up first, as the player and ``batch`` do (the one-shot
+``morphplayer retarget`` runs their numpy paths, equal to them).  three.js
+runs before and after our timings; the ratios take its faster run.
+``--cpu`` times that table in CPU time on both sides (our thread's, node's
+process's), which a machine shared with other work disturbs far less than
+wall time.
 
 Two more targets exercise issue 10's steps (three.js has no counterpart):
 ``daz`` (the corpus's Daz-named CMU skeleton, CMU's Spine and Neck in no pair:
@@ -55,6 +63,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -106,6 +115,8 @@ def three_js(job: dict, three_dir: Path) -> dict:
     for line in r.stdout.splitlines():
         d = json.loads(line)
         out[d["label"]] = d["frames"] / d["seconds"]
+        if "cpu_seconds" in d:
+            out[d["label"] + ":cpu"] = d["frames"] / d["cpu_seconds"]
     print(f"three.js r{ver.split('.')[1] if '.' in ver else ver} ({ver}), node {subprocess.run(['node', '--version'], capture_output=True, text=True).stdout.strip()}")
     return out
 
@@ -113,12 +124,12 @@ def three_js(job: dict, three_dir: Path) -> dict:
 @contextlib.contextmanager
 def plain():
     """The transfer without composite bones and IK effectors (the code before issue 10)."""
-    saved = rt.build_composite_plan, rt._effectors
-    rt.build_composite_plan, rt._effectors = (lambda al: None), (lambda T, mapped: ())
+    saved = rt.build_composite_plan, rt.ik_effectors
+    rt.build_composite_plan, rt.ik_effectors = (lambda al: None), (lambda T, mapped: ())
     try:
         yield
     finally:
-        rt.build_composite_plan, rt._effectors = saved
+        rt.build_composite_plan, rt.ik_effectors = saved
 
 
 def limb_pairs(fmt):
@@ -148,15 +159,16 @@ def measure(src, tskel, mapping, repeats):
     return t_cold, t_call, t_pose, r
 
 
-def measure_contacts(src, tskel, mapping, repeats):
-    """Seconds for retarget + contacts: ``(cold, cached)`` (see module doc)."""
+def measure_contacts(src, tskel, mapping, repeats, clock=time.perf_counter):
+    """Seconds for retarget + contacts: ``(first sight, cold, new map, cached, result)`` (module doc)."""
     import morphplayer.core.contacts as ct
     from morphplayer.core.foot_plant import plant_contacts
+    from morphplayer.core.motion import Motion
     b = bind_mapping(mapping, src.skeleton, tskel)
 
-    def run(bound):
-        r = build_retargeter(bound, src)
-        return plant_contacts(r.retarget(), src, bound, hips=(r.h_source, r.h_target), floor=r.ground)
+    def run(bound, s=src):
+        r = build_retargeter(bound, s)
+        return plant_contacts(r.retarget(), s, bound, hips=(r.h_source, r.h_target), floor=r.ground)
 
     def cold():
         ct._CHAINS.clear()
@@ -164,9 +176,20 @@ def measure_contacts(src, tskel, mapping, repeats):
 
     def new_map():
         return run(bind_mapping(mapping, src.skeleton, tskel))
-    res = run(b)
     n = max(3, repeats // 4)
-    return best(cold, n), best(new_map, n), best(lambda: run(b), repeats), res
+    # First sight: new Skeleton objects (same data) for both sides, so that
+    # every per-skeleton cache misses (body reading, IK rig, rest geometry,
+    # height tables); made before the clock starts, as a loader would.
+    fresh = lambda sk: sk.with_rest_rot(sk.rest_rot)  # noqa: E731
+    pairs = iter([(Motion(fresh(src.skeleton), src.fps, src.local_rot, src.root_pos, src.local_pos, src.name),
+                   fresh(tskel)) for _ in range(n + 1)])
+
+    def first_sight():
+        s, t = next(pairs)
+        return run(bind_mapping(mapping, s.skeleton, t), s)
+    res = run(b)
+    return (best(first_sight, n, clock), best(cold, n, clock), best(new_map, n, clock),
+            best(lambda: run(b), repeats, clock), res)
 
 
 def skel_json(skel, label, names_map, hip):
@@ -179,6 +202,9 @@ def main():
     ap.add_argument("--repeats", type=int, default=20)
     ap.add_argument("--three-dir", type=Path, default=Path(tempfile.gettempdir()) / "threebench")
     ap.add_argument("--no-three", action="store_true")
+    ap.add_argument("--cpu", action="store_true",
+                    help="time the contacts table in CPU time (ours: the thread's; three.js: the process's), "
+                         "steadier than wall time on a loaded machine")
     args = ap.parse_args()
 
     src_path = DATA / "bvh" / "01_01.bvh"
@@ -212,7 +238,15 @@ def main():
     pk.warm_up(block=True)  # the contacts step's compiled FK (numpy when numba is missing or kernels are off)
     print(f"source {src_path.name}: {F} frames, {src.skeleton.num_joints} joints; best of {args.repeats}")
 
-    rows, contacts, job = [], [], {"source_bvh": str(src_path), "repeats": max(3, args.repeats // 4), "targets": []}
+    rows, contacts, job = [], [], {"source_bvh": str(src_path), "repeats": max(3, args.repeats // 4), "targets": [],
+                                   "cpu": bool(args.cpu)}
+    for label, tskel, mapping in cases:
+        if label in ("12_01", "Fox"):
+            tmap = {t: s for s, t in bind_mapping(mapping, src.skeleton, tskel).named_pairs()}
+            job["targets"].append(skel_json(tskel, label, tmap, "Hips"))
+    # three.js before and after our timings: the machine's load moves both, so
+    # the ratios take three.js's faster run (the smaller ratio).
+    three_runs = [{} if args.no_three else three_js(job, args.three_dir)]
     for label, tskel, mapping in cases:
         t_cold, t_call, t_pose, r = measure(src, tskel, mapping, args.repeats)
         with plain():
@@ -225,11 +259,14 @@ def main():
         rows.append((label, tskel.num_joints, F / t_cold, F / t_call, F / t_pose, r.direct,
                      (t_cold / p_cold, t_call / p_call, t_pose / p_pose), ", ".join(steps) or "none"))
         if label in ("12_01", "Fox"):
-            contacts.append((label, *measure_contacts(src, tskel, mapping, args.repeats)))
-            tmap = {t: s for s, t in bind_mapping(mapping, src.skeleton, tskel).named_pairs()}
-            job["targets"].append(skel_json(tskel, label, tmap, "Hips"))
+            contacts.append((label, *measure_contacts(src, tskel, mapping, args.repeats,
+                                                      time.thread_time if args.cpu else time.perf_counter)))
 
-    three = {} if args.no_three else three_js(job, args.three_dir)
+    three_runs.append({} if args.no_three else three_js(job, args.three_dir))
+    three = {k: max(r.get(k, 0.0) for r in three_runs) for k in three_runs[0] if all(k in r for r in three_runs)}
+    if three:
+        print("three.js f/s before / after our timings: " + ", ".join(
+            f"{k} {three_runs[0][k]:,.0f} / {three_runs[1][k]:,.0f}" for k in three if ":" not in k))
     print()
     print(f"{'target':8} {'joints':>6} {'cold f/s':>11} {'retarget() f/s':>15} {'pose() f/s':>12} "
           f"{'three.js f/s':>13}  {'ratio cold / retarget() / pose()':>32}")
@@ -244,16 +281,22 @@ def main():
     for label, J, *_, (rc, rr, rpz), steps in rows:
         print(f"{label:8} {steps:>22} {rc:22.2f} {rr:11.2f} {rpz:8.2f}")
     print("full/plain = time with composite bones and IK effectors over the plain transfer, same run")
-    print(f"\n{'target':8} {'contacts: cold f/s':>19} {'new map f/s':>12} {'retarget()+contacts f/s':>24} "
-          f"{'ratio cold / new map / cached':>30}  planted")
-    for label, t_cold, t_map, t_call, res in contacts:
-        th = three.get(label)
-        ratio = f"{F / t_cold / th:9.1f}x {F / t_map / th:9.1f}x {F / t_call / th:9.1f}x" if th else " " * 29 + "-"
-        print(f"{label:8} {F / t_cold:19,.0f} {F / t_map:12,.0f} {F / t_call:24,.0f} {ratio:>30}  "
-              f"{int(res.target_contacts.any(axis=0).sum())} effectors")
-    print("with contacts: the retarget then the contacts step; cold: both skeletons' body reading included "
-          "(first sight), new map: a new mapping between skeletons already read; ratio over three.js's "
-          f"retargetClip (no contacts); target >= 10x; FK kernel: {pk.status()['status']}")
+    print(f"\n{'target':8} {'contacts: first sight f/s':>26} {'cold f/s':>9} {'new map f/s':>12} "
+          f"{'retarget()+contacts f/s':>24} {'ratio first sight / cold / new map / cached':>44}  planted")
+    for label, t_first, t_cold, t_map, t_call, res in contacts:
+        th = three.get(label + ":cpu" if args.cpu else label)
+        ratio = (f"{F / t_first / th:9.1f}x {F / t_cold / th:9.1f}x {F / t_map / th:9.1f}x {F / t_call / th:9.1f}x"
+                 if th else " " * 43 + "-")
+        print(f"{label:8} {F / t_first:26,.0f} {F / t_cold:9,.0f} {F / t_map:12,.0f} {F / t_call:24,.0f} "
+              f"{ratio:>44}  {int(res.target_contacts.any(axis=0).sum())} effectors")
+    print("with contacts: the retarget then the contacts step; first sight: new Skeleton objects for both sides "
+          "(every per-skeleton cache misses); cold: the body reading (limb chains) of both skeletons cleared; "
+          "new map: a new mapping between skeletons already read; ratio over three.js's retargetClip (no "
+          f"contacts; its faster run of two); target >= 10x; compiled kernels: {pk.status()['status']}"
+          + ("; CPU time on both sides (--cpu)" if args.cpu else ""))
+    if args.cpu and three:
+        print("three.js f/s in CPU time: " + ", ".join(f"{k} {three[k + ':cpu']:,.0f}" for k in ("12_01", "Fox")
+                                                      if k + ":cpu" in three))
     limits_table(src, cases, clips, args.repeats)
 
 
