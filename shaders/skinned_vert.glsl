@@ -31,20 +31,14 @@ out vec3 v_normal;
 out vec2 v_uv;
 flat out float v_visibility;
 
-uniform int u_morph_count;
-uniform int u_morph_vertices;
-uniform sampler2D u_morph_deltas;
-uniform sampler2D u_morph_weights;
-const int MORPH_ROW = 4096;   // = render.skinned_morph.MORPH_ROW
-
-vec4 morph_texel(int i) { return texelFetch(u_morph_deltas, ivec2(i % MORPH_ROW, i / MORPH_ROW), 0); }
+#include "morph_fetch.glsl"   // morph_texel(i), morph_weight(t)
 
 // a_position / a_normal with the instance's morph weights applied.
 void morphed(out vec3 p, out vec3 n) {
     p = a_position;
     n = a_normal;
     for (int t = 0; t < u_morph_count; ++t) {
-        float w = texelFetch(u_morph_weights, ivec2(t / 4, gl_InstanceID), 0)[t % 4];
+        float w = morph_weight(t);
         if (w != 0.0) {   // most targets rest at 0: skip their fetches
             int i = 2 * (t * u_morph_vertices + gl_VertexID);
             p += w * morph_texel(i).xyz;

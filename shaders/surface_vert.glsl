@@ -40,20 +40,14 @@ flat out float v_visibility;
 out vec3 v_other_color;
 flat out float v_other_mix;
 
-uniform int u_morph_count;
+#include "morph_fetch.glsl"   // morph_texel(i), morph_weight(t)
 uniform int u_morph_split;
-uniform int u_morph_vertices;
-uniform sampler2D u_morph_deltas;
-uniform sampler2D u_morph_weights;
-const int MORPH_ROW = 4096;   // = render.skinned_morph.MORPH_ROW
-
-vec4 morph_texel(int i) { return texelFetch(u_morph_deltas, ivec2(i % MORPH_ROW, i / MORPH_ROW), 0); }
 
 // Both sides' rest positions and normals with the instance's morph weights.
 void morphed(out vec3 pa, out vec3 na, out vec3 pb, out vec3 nb) {
     pa = a_position; na = a_normal; pb = a_position_b; nb = a_normal_b;
     for (int t = 0; t < u_morph_count; ++t) {
-        float w = texelFetch(u_morph_weights, ivec2(t / 4, gl_InstanceID), 0)[t % 4];
+        float w = morph_weight(t);
         if (w != 0.0) {   // most targets rest at 0: skip their fetches
             int i = 2 * (t * u_morph_vertices + gl_VertexID);
             vec3 dp = w * morph_texel(i).xyz, dn = w * morph_texel(i + 1).xyz;
