@@ -32,6 +32,18 @@ import numpy as np  # noqa: E402
 from benchmarks.common import DATA, machine  # noqa: E402
 
 
+def time_draw(r, fr, cam, target, repeat):
+    """Median wall and CPU milliseconds of drawing ``fr`` and reading it back."""
+    ws, cs = [], []
+    for _ in range(repeat):
+        t0, c0 = time.perf_counter(), time.process_time()
+        r.draw(fr, cam, target)
+        target.resolve().read(components=3, alignment=1)
+        ws.append(time.perf_counter() - t0)
+        cs.append(time.process_time() - c0)
+    return np.median(ws) * 1e3, np.median(cs) * 1e3
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=40)
@@ -67,15 +79,9 @@ def main(argv=None) -> int:
         for k, a in kinds.items():
             mw = None if a.mesh.morph is None else np.full(a.mesh.morph.count, 0.5)
             fr = Frame([CharacterDraw(handles[k], skins[i], morph_weights=mw)], [], scale=1.2)
-            ws, cs = [], []
-            for _ in range(args.repeat):
-                t0, c0 = time.perf_counter(), time.process_time()
-                r.draw(fr, cam, target)
-                target.resolve().read(components=3, alignment=1)
-                ws.append(time.perf_counter() - t0)
-                cs.append(time.process_time() - c0)
-            wall[k].append(np.median(ws) * 1e3)
-            cpu[k].append(np.median(cs) * 1e3)
+            w_ms, c_ms = time_draw(r, fr, cam, target, args.repeat)
+            wall[k].append(w_ms)
+            cpu[k].append(c_ms)
     print(machine())
     base_w, base_c = np.mean(wall["plain"]), np.mean(cpu["plain"])
     for k in kinds:
@@ -124,15 +130,9 @@ def surface(r, target, tmp, args) -> None:
                 fr.characters[0].morph_weights = None
             else:   # every weight non-zero: the worst case, as above
                 fr.characters[0].morph_weights = np.full(2 * T, 0.5)
-            ws, cs = [], []
-            for _ in range(args.repeat):
-                t1, c1 = time.perf_counter(), time.process_time()
-                r.draw(fr, cam, target)
-                target.resolve().read(components=3, alignment=1)
-                ws.append(time.perf_counter() - t1)
-                cs.append(time.process_time() - c1)
-            wall[k].append(np.median(ws) * 1e3)
-            cpu[k].append(np.median(cs) * 1e3)
+            w_ms, c_ms = time_draw(r, fr, cam, target, args.repeat)
+            wall[k].append(w_ms)
+            cpu[k].append(c_ms)
     print(f"surface morph Fox -> CesiumMan, {mm.num_vertices} meta vertices (meta-mesh built in {build:.1f} s)")
     base_w, base_c = np.mean(wall["surface"]), np.mean(cpu["surface"])
     for k in kinds:
