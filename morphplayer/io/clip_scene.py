@@ -113,7 +113,7 @@ def _load_scene_file(path: Path) -> Scene:
             from .scene_retarget import retarget_onto
             clip, anim, mp = c.retarget
             ch.motion = retarget_onto(ch.motion, f"{clip}#{anim}" if anim else str(clip), mp, spec.path,
-                                      c.align_pose)
+                                      c.align_pose, target_mesh=ch.mesh)
             ch.retarget = c.retarget
     return Scene(spec.path, chars, dict(spec.camera or {}), spec.transition or None, spec.map)
 

@@ -17,7 +17,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["CHUNK", "Retargeted", "retarget_loaded", "target_limits_for", "morph_pair", "target_slots"]
+__all__ = ["CHUNK", "Retargeted", "retarget_loaded", "target_limits_for", "morph_pair", "mesh_morph_pair",
+           "target_slots"]
 
 CHUNK = 100_000  # frames per progress step; chunks are exact (constants come from the whole clip)
 
@@ -121,8 +122,14 @@ def morph_pair(src_asset, tgt_asset):
     """``(source mesh's target names, target mesh's MorphTargets or None)``
     for :func:`~morphplayer.io.retarget_run.retarget_loaded`'s ``morph``
     (the source clip's weights are carried onto the target's targets)."""
-    sm = getattr(getattr(src_asset, "mesh", None), "morph", None)
-    return (() if sm is None else sm.names), getattr(getattr(tgt_asset, "mesh", None), "morph", None)
+    return mesh_morph_pair(getattr(src_asset, "mesh", None), getattr(tgt_asset, "mesh", None))
+
+
+def mesh_morph_pair(src_mesh, tgt_mesh):
+    """:func:`morph_pair` from the two meshes themselves (either None): a
+    scene's target mesh may come from another file than its motion."""
+    sm = getattr(src_mesh, "morph", None)
+    return (() if sm is None else sm.names), getattr(tgt_mesh, "morph", None)
 
 
 def target_slots(asset):
