@@ -114,7 +114,7 @@ from ..errors import InputError
 from ..core.skinning import SkinnedMesh
 from .gltf_anim import read_animations
 from .gltf_file import GltfFile, GltfWarning, open_gltf
-from .gltf_mesh import build_skinned_mesh, merge_primitives, read_primitive, transform_normals
+from .gltf_mesh import build_skinned_mesh, merge_primitives, read_primitive, rigid_groups, transform_normals
 from .gltf_nodes import Nodes, checked_skin, human_bone_nodes, scene_nodes
 from .gltf_rig import Rig
 from .mesh import StaticMesh
@@ -224,7 +224,7 @@ def _read(doc: GltfFile, fps: float) -> GltfAsset:
     G = rig.gltf_world_rest()
     Finv = np.linalg.inv(F)
 
-    static = []
+    static, rigid = [], []   # rigid: (node, primitives) of the unskinned mesh nodes
     groups = {}   # skin index -> (skin_i, skin, primitives, first mesh node)
     for n in mesh_nodes:
         nd = doc.js["nodes"][n]
@@ -251,6 +251,7 @@ def _read(doc: GltfFile, fps: float) -> GltfAsset:
             warnings.warn(f"{doc.path}: mesh node {n} uses skins[{nd['skin']}], not the loaded "
                           f"skins[{skin_i}]; it is left out", GltfWarning, stacklevel=3)
         else:
+            rigid.append((n, prims))
             merged = merge_primitives(doc, prims, False)
             w = nodes.world(n)
             p = merged["positions"] @ w[:3, :3].T + w[:3, 3]
@@ -262,6 +263,8 @@ def _read(doc: GltfFile, fps: float) -> GltfAsset:
                                      name=str(m.get("name") or nd.get("name") or f"mesh{mi}")))
     asset.static_meshes = static
 
+    if not groups:
+        groups = rigid_groups(rig, rigid)
     if groups:
         # The loaded skin first: its B is the asset's bind matrix.
         order = sorted(groups.values(), key=lambda g: g[0] != skin_i)

@@ -280,6 +280,23 @@ def _mat_scale(m) -> float:
     return max(float(np.abs(m[..., :3, 3]).max()), float(np.abs(m[..., :3, :3]).max()), 1e-12)
 
 
+def rigid_groups(rig, rigid) -> dict:
+    """:func:`build_skinned_mesh` groups that play unskinned meshes with
+    morph targets (issue 15): for a file with no skinned mesh, each mesh
+    node ``(node, primitives)`` in ``rigid`` that is a joint of the rig
+    becomes a one-joint skin of itself without inverse bind matrices -- by
+    glTF's skinning formula exactly the node's own world transform, the rule
+    for an unskinned mesh -- so its targets blend in the vertex shader like a
+    skinned mesh's and the node's animation moves it.  Only where some
+    primitive has targets: files of plain props keep drawing as before (their
+    skeleton).  ``{}`` when there is nothing to play."""
+    if not any(p["targets"] is not None for _, prims in rigid for p in prims):
+        return {}
+    return {f"(mesh node {n})": (f"(mesh node {n})", {"joints": [n]},
+                                 [dict(p, joints=None, weights=None) for p in prims], n)
+            for n, prims in rigid if n in rig.jindex}
+
+
 def build_skinned_mesh(doc, rig, skel, groups, nodes, F, Finv, G):
     """One :class:`SkinnedMesh` of every group ``(skin_i, skin, prims,
     mesh_node)``: the skins of one character (a VRM avatar has one per body

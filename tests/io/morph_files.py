@@ -127,3 +127,18 @@ def _read(g, blob, ai, n) -> np.ndarray:
     buf = np.frombuffer(bytes(blob), np.uint8)[off:]
     rows = np.lib.stride_tricks.as_strided(buf, (a.count, 4 * n), (stride, 1))
     return rows.copy().view(np.float32).astype(np.float64)
+
+
+def unskinned_copy(src, out):
+    """Write ``out`` (.glb): ``src`` with its skins taken away (no ``skin`` on
+    any node, no JOINTS/WEIGHTS attributes): its meshes become static meshes
+    of their nodes, its animations stay node animations."""
+    g = gl.GLTF2.load(str(src))
+    for nd in g.nodes:
+        nd.skin = None
+    g.skins = []
+    for m in g.meshes:
+        for prim in m.primitives:
+            prim.attributes.JOINTS_0 = None
+            prim.attributes.WEIGHTS_0 = None
+    g.save_binary(str(out))
