@@ -49,6 +49,7 @@ from .body_structure import BodyStructure, find_structure
 from .hand_fans import finger_fans
 from .naming import parse_names
 from .skeleton import Skeleton
+from .quat import norm1
 
 __all__ = ["BodyLabels", "label_body"]
 
@@ -138,7 +139,7 @@ def _ik_effectors(st: BodyStructure) -> dict:
         reaches = min(float(P[last] @ up), float(real_end @ up)) - st.floor < 0.1 * st.height
         # A chain on the floor takes only an effector on its end; one that stops
         # short, one within its reach (or a bone and a half of its last bone).
-        last_bone = float(np.linalg.norm(P[last] - P[chain[-2]])) if len(chain) > 1 else lm.reach
+        last_bone = float(norm1(P[last] - P[chain[-2]])) if len(chain) > 1 else lm.reach
         limit = 0.15 * lm.reach if reaches else max(0.6 * lm.reach, 1.5 * last_bone)
         for j in st.loose:
             sub = st.subtree(j)
@@ -147,7 +148,7 @@ def _ik_effectors(st: BodyStructure) -> dict:
                 continue  # not at the floor: a pole or a hand control
             if np.sign((P[low] - st.centre) @ st.left) != lm.side:
                 continue
-            d = float(np.linalg.norm(P[j] - end))
+            d = float(norm1(P[j] - end))
             if d <= limit:
                 cands.append((d, lid, int(low)))
     # Each effector belongs to the nearest chain end; each chain takes its nearest effector.
@@ -182,8 +183,8 @@ def _segments(st: BodyStructure, chain, cls, helpers, names) -> list:
                  and parsed[i].words == parsed[i - 1].words and parsed[i].numbers != parsed[i - 1].numbers)
         if (parsed[i].helper or split) and not parsed[i].end:
             a, b = st.bone_vector(chain[i - 1], chain), st.bone_vector(chain[i], chain)
-            if a is not None and b is not None and np.linalg.norm(a) > 0 and np.linalg.norm(b) > 0:
-                if float(a @ b) / (np.linalg.norm(a) * np.linalg.norm(b)) > 0.95:
+            if a is not None and b is not None and norm1(a) > 0 and norm1(b) > 0:
+                if float(a @ b) / (norm1(a) * norm1(b)) > 0.95:
                     twist[i] = True
     keep = [j for j, t in zip(chain, twist) if not t]
     helpers -= sum(twist[:helpers])  # (the helpers counted on the whole chain)
@@ -274,10 +275,10 @@ def _branches(st, lm, chain, seq, label, side, limb, order, lid):
             elif seq[k] != "extra" and _collinear(P, j, c, chain, k):
                 labs = {d: ("twist" if d == c else "extra") for d in sub}
             elif lm.cls == "arm" and tpos < len(chain) and k == tpos - 1 \
-                    and np.linalg.norm(P[c] - P[chain[tpos]]) < np.linalg.norm(P[c] - P[j]):
+                    and norm1(P[c] - P[chain[tpos]]) < norm1(P[c] - P[j]):
                 # At the wrist, off the forearm's line: beside the hand (a thumb
                 # hanging from the forearm, parallel palm bones).
-                same = np.linalg.norm(P[c] - P[chain[tpos]]) < tol
+                same = norm1(P[c] - P[chain[tpos]]) < tol
                 labs = {d: (term if (same and d == c) else digit) for d in sub}
             else:
                 labs = {d: "extra" for d in sub}
@@ -291,13 +292,13 @@ def _collinear(P, j, d, chain, k):
     if b is None:
         return False
     v = P[d] - P[j]
-    nb = float(np.linalg.norm(b))
+    nb = float(norm1(b))
     if nb < 1e-12:
         return False
     # Inside the bone, short of its end: a joint at the end is the next
     # segment's sibling (parallel palm bones), not a twist bone.
     along = float(v @ b) / nb
-    return float(np.linalg.norm(np.cross(b / nb, v))) < 0.1 * nb and 0 < along < 0.95 * nb
+    return float(norm1(np.cross(b / nb, v))) < 0.1 * nb and 0 < along < 0.95 * nb
 
 
 # ---------------------------------------------------------------- midline
@@ -324,7 +325,7 @@ def _midline(st: BodyStructure, label, order, parsed):
     for j in spine + rest:
         t = float((P[j] - base) @ top)
         p = st.parents[j]
-        if (j == girdle or p == girdle) and p >= 0 and rest and np.linalg.norm(P[j] - P[p]) < sits:
+        if (j == girdle or p == girdle) and p >= 0 and rest and norm1(P[j] - P[p]) < sits:
             # A joint sitting on the top of the spine, leading on to the head,
             # starts the neck (CMU's Neck on Spine1, 3ds Max's Neck on Spine2).
             beyond = True
@@ -353,7 +354,7 @@ def _midline(st: BodyStructure, label, order, parsed):
         for i in range(1, len(neck_j) - 1):
             k, nxt = neck_j[i], neck_j[i + 1]
             if st.parents[nxt] == k and (st.children[nxt] or st.has_tip[nxt]) \
-                    and np.linalg.norm(P[nxt] - P[k]) < 0.01 * st.size:
+                    and norm1(P[nxt] - P[k]) < 0.01 * st.size:
                 head, neck_j = nxt, neck_j[:i] + neck_j[i + 1:]
                 break
     for j, o in zip(spine_j, _arc_order(P, [pelvis if pelvis is not None else spine_j[0]] + spine_j)[1:]):
@@ -385,7 +386,7 @@ def _drop_detours(st, spine_j):
         g = int(par[p]) if p >= 0 else -1
         if g < 0 or p in drop or j in drop:
             continue
-        if np.linalg.norm(P[j] - P[g]) < tol and np.linalg.norm(P[j] - P[p]) > tol:
+        if norm1(P[j] - P[g]) < tol and norm1(P[j] - P[p]) > tol:
             drop.update((j, p))
     return [j for j in spine_j if j not in drop]
 
@@ -438,14 +439,14 @@ def _digit_order(st: BodyStructure, label, order):
             continue
         d, q = 0.0, j
         while q >= 0 and label[q] in ("finger", "toe", "extra") and par[q] >= 0:
-            d += float(np.linalg.norm(P[q] - P[par[q]]))
+            d += float(norm1(P[q] - P[par[q]]))
             q = par[q]
             if label[q] in ("hand", "foot"):
                 break
         if q < 0 or par[q] < 0:
             order[j] = d
             continue
-        unit = float(np.linalg.norm(P[q] - P[par[q]]))  # the forearm or shin ends at the hand or foot
+        unit = float(norm1(P[q] - P[par[q]]))  # the forearm or shin ends at the hand or foot
         order[j] = d / max(unit, 1e-9 * st.size)
 
 

@@ -24,6 +24,7 @@ import numpy as np
 from .body_limbs import legs_and_arms, up_and_floor
 from .body_symmetry import Geometry, Limb, find_limbs, geometry, mirror_plane, sides, subtree
 from .naming import parse_names
+from .quat import qchain_step_cm, norm1
 from .skeleton import Skeleton
 
 __all__ = ["Limb", "BodyStructure", "find_structure"]
@@ -88,7 +89,7 @@ class BodyStructure:
             if k + 1 < len(chain) and self._below(j, chain[k + 1]):
                 return self.P[chain[k + 1]] - self.P[j]
         if self.children[j]:
-            c = max(self.children[j], key=lambda c: np.linalg.norm(self.P[c] - self.P[j]))
+            c = max(self.children[j], key=lambda c: norm1(self.P[c] - self.P[j]))
             return self.P[c] - self.P[j]
         if self.has_tip[j]:
             return self.tip[j] - self.P[j]
@@ -104,19 +105,19 @@ class BodyStructure:
 
     def bone_length(self, j: int, chain=None) -> float:
         v = self.bone_vector(j, chain)
-        return float(np.linalg.norm(v)) if v is not None else 0.0
+        return float(norm1(v)) if v is not None else 0.0
 
     def bone_end(self, j: int, chain=None) -> np.ndarray:
         """Where the bone from ``j`` ends; a bare leaf continues its parent's bone."""
         v = self.bone_vector(j, chain)
-        if v is not None and np.linalg.norm(v) > 1e-9 * self.size:
+        if v is not None and norm1(v) > 1e-9 * self.size:
             return self.P[j] + v
         p = self.parents[j]
         return self.P[j] + (self.P[j] - self.P[p]) if p >= 0 else self.P[j]
 
 
 def _unit(v):
-    n = float(np.linalg.norm(v))
+    n = float(norm1(v))
     return v / n if n > 1e-12 else np.zeros_like(v)
 
 
@@ -171,7 +172,7 @@ def _pelvis(g: Geometry, skel, anc, legs, arms, s0):
     pelvis = max(cands, key=lambda j: skel.depth[j])
     leg_reach = float(np.mean([lm.reach for lm in legs]))
     while par[pelvis] >= 0 and par[par[pelvis]] >= 0 and len(children[par[pelvis]]) == 1 \
-            and s0[par[pelvis]] == 0 and np.linalg.norm(P[par[pelvis]] - P[pelvis]) < 0.15 * leg_reach:
+            and s0[par[pelvis]] == 0 and norm1(P[par[pelvis]] - P[pelvis]) < 0.15 * leg_reach:
         pelvis = int(par[pelvis])
     return pelvis
 
@@ -193,10 +194,10 @@ def _midline_paths(g: Geometry, anc, pelvis, arms, mids, loose, up, names):
     for j in range(J - 1, -1, -1):
         if j not in mids:
             continue
-        best = float(np.linalg.norm(tip[j] - P[j])) if has_tip[j] else 0.0
+        best = float(norm1(tip[j] - P[j])) if has_tip[j] else 0.0
         for c in children[j]:
             if c in mids:
-                v = float(np.linalg.norm(P[c] - P[j])) + mid_ext[c]
+                v = float(norm1(P[c] - P[j])) + mid_ext[c]
                 if v > best + 1e-12:
                     best, mid_nxt[j] = v, c
         mid_ext[j] = best
@@ -240,7 +241,7 @@ def _midline_paths(g: Geometry, anc, pelvis, arms, mids, loose, up, names):
         cs = [c for c in children[k] if c not in on_spine and (k != start or c in mids)]
         if not cs:
             break
-        r = sorted(((float(np.linalg.norm(P[c] - P[k])) + ext[c], c) for c in cs), reverse=True)
+        r = sorted(((float(norm1(P[c] - P[k])) + ext[c], c) for c in cs), reverse=True)
         if r[0][1] not in mids or (len(r) > 1 and r[0][0] < 1.5 * r[1][0] and k != start):
             break  # several alike branches (eyes, ears, jaw) or a one-sided one: the chain ends here
         k = r[0][1]
@@ -250,7 +251,7 @@ def _midline_paths(g: Geometry, anc, pelvis, arms, mids, loose, up, names):
         used = on_spine | set(head_path)
         for c in children[pelvis]:
             # Long chains, and shorter ones (a deer's) with joints of their own.
-            reach = mid_ext[c] + np.linalg.norm(P[c] - P[pelvis])
+            reach = mid_ext[c] + norm1(P[c] - P[pelvis])
             if c in mids and c not in used and (reach >= 0.15 * size or (reach >= 0.05 * size and mid_nxt[c] >= 0)):
                 chain = [c]
                 k = c
@@ -290,7 +291,7 @@ def _facing(g: Geometry, skel, motion, n, up, height, legs, loose, pelvis, head_
             v = tip[last] - P[last]
         elif len(lm.chain) > 1:
             v = P[last] - P[lm.chain[-2]]
-            if abs(float(v @ up)) > 0.5 * float(np.linalg.norm(v)):
+            if abs(float(v @ up)) > 0.5 * float(norm1(v)):
                 continue  # a steep last bone is a shin or a cannon, not a toe
         else:
             continue
@@ -308,17 +309,38 @@ def _facing(g: Geometry, skel, motion, n, up, height, legs, loose, pelvis, head_
     elif legless and len(head_path) > 1:
         vote += float((P[head_path[0]] - P[head_path[-1]]) @ f0) / size
     if motion is not None and motion.num_frames > 1:
-        from .fk import fk
         idx = [0, motion.num_frames - 1]
         lp = motion.local_pos[idx] if motion.local_pos is not None else None
-        _, wp = fk(skel, motion.local_rot[idx], motion.root_pos[idx], lp)
         body = pelvis if pelvis is not None else 0
-        travel = np.asarray(wp[1, body] - wp[0, body], float)
-        if np.linalg.norm(travel - (travel @ up) * up) > 0.2 * size:
+        wp = _path_positions(skel, motion.local_rot[idx], motion.root_pos[idx], lp, body)
+        travel = np.asarray(wp[:, 1] - wp[:, 0], float)
+        if norm1(travel - (travel @ up) * up) > 0.2 * size:
             vote += float(travel @ f0) / size
     if abs(vote) < 1e-3:
         notes.append("facing: no geometric cue found; assumed +Z-like default")
     return f0 if vote >= 0 else -f0
+
+
+def _path_positions(skel, local_rot, root_pos, local_pos, j):
+    """World position ``(3, N)`` of joint ``j`` over ``N`` poses (``local_rot (N, J,
+    4)``, ``root_pos (N, 3)``, ``local_pos (N, J, 3)`` or None): FK down the
+    path from the root to ``j`` alone, with :func:`.fk.fk`'s own step
+    (:func:`.quat.qchain_step_cm`, elementwise), so the numbers are fk's bit
+    for bit; the whole skeleton's FK was ~1 ms of a first sight for two frames."""
+    path = [int(j)]
+    while path[-1] > 0:
+        path.append(int(skel.parents[path[-1]]))
+    path = path[::-1]  # root first
+    n, N = len(path), root_pos.shape[0]
+    L = np.ascontiguousarray(np.asarray(local_rot, np.float64)[:, path].transpose(2, 1, 0))  # (4, n, N)
+    src = skel.offsets[path][None] if local_pos is None else np.asarray(local_pos, np.float64)[:, path]
+    T = np.ascontiguousarray(np.broadcast_to(src, (N, n, 3)).transpose(2, 1, 0))
+    R, P = np.empty((4, n, N)), np.empty((3, n, N))
+    R[:, 0] = L[:, 0]
+    P[:, 0] = np.asarray(root_pos, np.float64).T
+    for i in range(1, n):
+        qchain_step_cm(R, P, L, T, i - 1, slice(i, i + 1))
+    return P[:, -1]
 
 
 def _legless_body(P, par, mids, fin_roots):
@@ -333,7 +355,7 @@ def _legless_body(P, par, mids, fin_roots):
     for j in mids:
         p = par[j]
         if p >= 0 and p in adj:
-            w = float(np.linalg.norm(P[j] - P[p]))
+            w = float(norm1(P[j] - P[p]))
             adj[j].append((p, w))
             adj[p].append((j, w))
 

@@ -21,6 +21,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .skeleton import Skeleton
+from .quat import norm1
 
 __all__ = ["Geometry", "Limb", "geometry", "mirror_plane", "sides", "find_limbs", "subtree"]
 
@@ -57,7 +58,7 @@ def geometry(skel: Skeleton) -> Geometry:
     if len(skel.end_parents):
         E = skel.rest_end_positions()
         for e, p in enumerate(skel.end_parents):
-            if np.isnan(tip[p, 0]) or np.linalg.norm(E[e] - P[p]) > np.linalg.norm(tip[p] - P[p]):
+            if np.isnan(tip[p, 0]) or norm1(E[e] - P[p]) > norm1(tip[p] - P[p]):
                 tip[p] = E[e]
     has_tip = ~np.isnan(tip[:, 0])
     # The figure's size leaves out bare leaves hanging off the root (IK
@@ -74,9 +75,9 @@ def geometry(skel: Skeleton) -> Geometry:
     ext = np.zeros(J)
     nxt = np.full(J, -1)
     for j in range(J - 1, -1, -1):
-        best = float(np.linalg.norm(tip[j] - P[j])) if has_tip[j] else 0.0
+        best = float(norm1(tip[j] - P[j])) if has_tip[j] else 0.0
         for c in children[j]:
-            v = float(np.linalg.norm(P[c] - P[j])) + ext[c]
+            v = float(norm1(P[c] - P[j])) + ext[c]
             if v > best + 1e-12:
                 best, nxt[j] = v, c
         ext[j] = best
@@ -93,7 +94,7 @@ def subtree(children, j) -> list:
 
 
 def _unit(v):
-    n = float(np.linalg.norm(v))
+    n = float(norm1(v))
     return v / n if n > 1e-12 else np.zeros_like(v)
 
 
@@ -151,12 +152,12 @@ def mirror_plane(g: Geometry):
     for _, _, a, b in alike[:60]:
         x, y = a, b
         for _ in range(8):
-            if np.linalg.norm(P[x] - P[y]) > 2 * tol or not children[x] or not children[y]:
+            if norm1(P[x] - P[y]) > 2 * tol or not children[x] or not children[y]:
                 break
             x = max(children[x], key=lambda c: ext[c])
             y = max(children[y], key=lambda c: ext[c])
         d = P[x] - P[y]
-        if np.linalg.norm(d) > 2 * tol:
+        if norm1(d) > 2 * tol:
             cands.append(_unit(d))
     # Membership of each alike pair's subtrees (size >= 2), as mean operators.
     from scipy.sparse import csr_matrix
@@ -295,8 +296,8 @@ def _partner(limbs, P, children, n, d0, tol):
         for b, lb in enumerate(limbs):
             if lb.side >= 0 or lb.partner >= 0:
                 continue
-            d = float(np.linalg.norm(P[lb.chain[-1]] - ref)) + float(
-                np.linalg.norm(P[lb.root] - (P[la.root] - 2.0 * (P[la.root] @ n - d0) * n)))
+            d = float(norm1(P[lb.chain[-1]] - ref)) + float(
+                norm1(P[lb.root] - (P[la.root] - 2.0 * (P[la.root] @ n - d0) * n)))
             if d < bd:
                 best, bd = b, d
         if best >= 0 and bd < 0.5 * max(la.reach, limbs[best].reach) + 2 * tol:
@@ -306,7 +307,7 @@ def _partner(limbs, P, children, n, d0, tol):
         # root still mirrors the other's, and the two subtrees have one shape.
         ra = P[la.root] - 2.0 * (P[la.root] @ n - d0) * n
         for b, lb in enumerate(limbs):
-            if lb.side < 0 and lb.partner < 0 and np.linalg.norm(P[lb.root] - ra) < 2 * tol \
+            if lb.side < 0 and lb.partner < 0 and norm1(P[lb.root] - ra) < 2 * tol \
                     and len(subtree(children, lb.root)) == len(subtree(children, la.root)):
                 la.partner, lb.partner = b, a
                 break

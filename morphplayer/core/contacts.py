@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .fk import motion_fk
-from .quat import qchain_step_cm
+from .quat import qchain_step_cm, norm1
 from .motion import Motion
 from .plant_kernels import kernel, states_kernel
 from .skeleton import Skeleton
@@ -140,7 +140,7 @@ def limb_chains(skel: Skeleton, motion: Motion | None = None) -> tuple:
             tip = next((j for e in carried for j in range(skel.num_joints)
                         if anc[e, j] and lab.limb[j] == lid and lab.label[j] in _TIP_LABELS[lm.cls]), -1)
         attach = max(int(skel.parents[lm.root]), 0)
-        reach = tuple((_path_length(skel, attach, b) + float(np.linalg.norm(rig.end[c])) if free and j == c
+        reach = tuple((_path_length(skel, attach, b) + float(norm1(rig.end[c])) if free and j == c
                        else _path_length(skel, attach, j)) for j in ((c,) if tip < 0 else (c, tip)))
         chains.append(LimbChain(lm.cls, int(lm.side), int(a), int(b), int(c), int(tip), lid, attach, reach,
                                 free, carried))
@@ -166,7 +166,7 @@ def _path_length(skel: Skeleton, top: int, j: int) -> float:
     """Sum of the rest bone lengths from ``top`` down to its descendant ``j``."""
     total = 0.0
     while j != top and j > 0:
-        total += float(np.linalg.norm(skel.offsets[j]))
+        total += float(norm1(skel.offsets[j]))
         j = int(skel.parents[j])
     return total
 

@@ -46,7 +46,7 @@ __all__ = [
     # component-major (4, ...)
     "qmul_cm", "qrot_y_cm", "qchain_step_cm",
     # single quaternions / 3-vectors
-    "qmul1", "qmul1_rows", "qnormalize1", "qrot1", "cross1", "qbetween1", "qfrom_axis_angle1",
+    "qmul1", "qmul1_rows", "qnormalize1", "qrot1", "cross1", "norm1", "qbetween1", "qfrom_axis_angle1",
 ]
 
 
@@ -435,6 +435,18 @@ def qmul1_rows(a, b):
 def qnormalize1(q):
     """Unit-length copy of one non-zero quaternion ``(4,)``."""
     return q / math.sqrt(float(q @ q))
+
+
+def norm1(v) -> float:
+    """``np.linalg.norm(v)`` (no axis, no ord) bit for bit, as a float:
+    numpy's own formula, ``sqrt(x.dot(x))`` of the raveled float64 array,
+    without its ~3 us of dispatch (build-time loops over joints call it
+    hundreds of times on a first sight).  Other dtypes go to numpy."""
+    x = np.asarray(v)
+    if x.dtype != np.float64:
+        return float(np.linalg.norm(x))
+    x = x.ravel(order="K")
+    return math.sqrt(x.dot(x))
 
 
 def cross1(a, b):

@@ -9,7 +9,10 @@ with contacts) compute what the code before them computed, exactly:
   writing the arrays it got changes nothing for the next one;
 - ``find_ik_rig`` is computed once per skeleton and tolerance: the same rig
   as on a fresh copy of the skeleton, read-only end offsets;
-- ``quat.qrot`` by component equals the ``np.cross`` formula bit for bit.
+- ``quat.qrot`` by component equals the ``np.cross`` formula bit for bit;
+- (second round) ``quat.norm1``, which the body reading's per-joint loops
+  call instead of ``np.linalg.norm``, equals it bit for bit; the facing
+  cue's FK of one joint's path equals :func:`.fk.fk` bit for bit.
 """
 import warnings
 
@@ -20,7 +23,8 @@ from scipy.spatial import cKDTree
 from morphplayer.core.body_symmetry import geometry, mirror_plane
 from morphplayer.core.fk import end_site_positions, fk
 from morphplayer.core.ik_rig import find_ik_rig
-from morphplayer.core.quat import qrot
+import morphplayer.core.body_structure as bs
+from morphplayer.core.quat import norm1, qrot
 from morphplayer.io.load import load_motion
 from morphplayer.resources import asset_path
 from tests.conftest import DATA, data_file
@@ -160,3 +164,54 @@ def test_qrot_by_component_equals_np_cross_bit_for_bit():
         t = 2.0 * np.cross(q[..., 1:], v)
         ref = v + q[..., :1] * t + np.cross(q[..., 1:], t)
         assert np.array_equal(qrot(q, v), ref)
+
+
+# Second round (speed11b): the body reading's per-joint norms and the facing's FK.
+
+def test_norm1_equals_np_linalg_norm_bit_for_bit():
+    """``quat.norm1`` (the body reading's loops call it on single vectors) is
+    numpy's own formula: equal bit for bit on every shape, scale and layout
+    it meets, and numpy itself for other dtypes."""
+    rng = np.random.default_rng(11)
+    cases = [rng.normal(size=3) * s for s in (1e-300, 1e-160, 1e-8, 1.0, 1e3, 1e150, 1e300) for _ in range(200)]
+    cases += [rng.normal(size=(40, 3))[::3, 1], rng.normal(size=(4, 3)), rng.normal(size=(3, 4)).T,
+              np.zeros(3), np.array([np.inf, 1.0, 0.0]), np.array([np.nan, 0.0, 0.0]), rng.normal(size=17)]
+    for v in cases:
+        with np.errstate(over="ignore"):  # 1e300 squared: inf on both sides
+            a, b = norm1(v), np.linalg.norm(v)
+        assert (a == b) or (np.isnan(a) and np.isnan(b)), v
+    assert norm1(np.array([3, 4])) == 5.0                                # ints: numpy's conversion
+    f32 = rng.normal(size=3).astype(np.float32)
+    assert norm1(f32) == float(np.linalg.norm(f32))                      # float32: numpy's own sum
+
+
+def _motions():
+    files = sorted((DATA / "corpus" / "files").glob("*")) + [
+        DATA / "bvh" / "01_01.bvh", DATA / "bvh" / "cmu_12_01_walk.bvh", DATA / "gltf" / "Fox.glb"]
+    out = []
+    for f in [f for f in files if f.exists()] + [asset_path("dog.bvh"), asset_path("human.bvh")]:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                out.append((f.name, load_motion(f)))
+            except Exception:  # noqa: BLE001 - a file this build cannot read is not this test's subject
+                continue
+    return out
+
+
+def test_facing_path_fk_equals_fk_on_every_real_motion():
+    """The facing cue's travel reads one joint's world position at the clip's
+    first and last frames by FK down that joint's path alone: fk's numbers,
+    bit for bit, for every joint of every real motion (translated joints
+    included), on those two frames and on a run of frames."""
+    data_file("corpus/files")
+    motions = _motions()
+    assert len(motions) >= 20
+    for name, m in motions:
+        sk, F = m.skeleton, m.num_frames
+        for idx in ([0, F - 1], list(range(0, F, max(1, F // 7)))):
+            lp = None if m.local_pos is None else m.local_pos[idx]
+            _, wp = fk(sk, m.local_rot[idx], m.root_pos[idx], lp)
+            for j in range(sk.num_joints):
+                got = bs._path_positions(sk, m.local_rot[idx], m.root_pos[idx], lp, j)
+                assert np.array_equal(got, wp[:, j].T), (name, j)
