@@ -90,10 +90,14 @@ class JointName:
     numbers: tuple = ()
 
 
-_CAMEL = [(re.compile(r"([a-z])([A-Z])"), r"\1 \2"),
-          (re.compile(r"([A-Z]+)([A-Z][a-z])"), r"\1 \2"),
-          (re.compile(r"([A-Za-z])([0-9])"), r"\1 \2"),
-          (re.compile(r"([0-9])([A-Za-z])"), r"\1 \2")]
+# Word boundaries inside a name: camelCase, an acronym before a word
+# ("IKTarget"), letters to digits and back.  One pass of zero-width matches
+# replaced by a plain space: the same string the four substitutions
+# ``([a-z])([A-Z])``, ``([A-Z]+)([A-Z][a-z])``, ``([A-Za-z])([0-9])``,
+# ``([0-9])([A-Za-z])`` -> ``\1 \2`` gave one after another (tested on
+# random names), ~4x faster (their group templates were most of a first
+# sight's name parsing).
+_CAMEL = re.compile(r"(?<=[a-z])(?=[A-Z])|(?<=[A-Z])(?=[A-Z][a-z])|(?<=[A-Za-z])(?=[0-9])|(?<=[0-9])(?=[A-Za-z])")
 _SPLIT = re.compile(r"[^A-Za-z0-9]+")
 
 
@@ -105,8 +109,7 @@ def tokenize(name: str) -> list:
     ``["b", "spine", "01", "02"]``; ``"thigh.L"`` -> ``["thigh", "l"]``.
     """
     s = re.split(r"[:|]", name)[-1] or name  # Maya/FBX namespaces and DAG paths
-    for rx, rep in _CAMEL:
-        s = rx.sub(rep, s)
+    s = _CAMEL.sub(" ", s)
     toks = [t.lower() for t in _SPLIT.split(s) if t]
     out = []
     for t in toks:  # "leftarm" written without camel case

@@ -215,3 +215,34 @@ def test_facing_path_fk_equals_fk_on_every_real_motion():
             for j in range(sk.num_joints):
                 got = bs._path_positions(sk, m.local_rot[idx], m.root_pos[idx], lp, j)
                 assert np.array_equal(got, wp[:, j].T), (name, j)
+
+
+def _tokenize_before(name):
+    """``naming.tokenize`` as it was before the second round: four group substitutions in turn."""
+    import re
+    s = re.split(r"[:|]", name)[-1] or name
+    for rx in (r"([a-z])([A-Z])", r"([A-Z]+)([A-Z][a-z])", r"([A-Za-z])([0-9])", r"([0-9])([A-Za-z])"):
+        s = re.sub(rx, r"\1 \2", s)
+    return s
+
+
+def test_tokenize_one_pass_equals_the_four_substitutions():
+    """The one-pass word split gives the string the four substitutions gave,
+    on every joint name of every real skeleton and on random names over
+    every character class the patterns tell apart."""
+    import random
+    import re
+
+    from morphplayer.core.naming import _CAMEL, tokenize  # noqa: PLC2701 - the module's own pattern, tested
+    data_file("corpus/files")
+    names = [n for _, sk in _skeletons() for n in sk.names]
+    assert len(names) > 500
+    rng = random.Random(11)
+    names += ["".join(rng.choice("aAbBzZ09_.:| ") for _ in range(rng.randint(0, 14))) for _ in range(50000)]
+    for n in names:
+        s = re.split(r"[:|]", n)[-1] or n
+        assert _CAMEL.sub(" ", s) == _tokenize_before(n), n
+    assert tokenize("mixamorig:LeftUpLeg") == ["left", "up", "leg"]
+    assert tokenize("LHipJoint") == ["l", "hip", "joint"]
+    assert tokenize("b_Spine01_02") == ["b", "spine", "01", "02"]
+    assert tokenize("IKTargetL2") == ["ik", "target", "l", "2"]
