@@ -166,12 +166,15 @@ def mirror_plane(g: Geometry):
         members = [[j] for j in range(J)]
         for j in range(J - 1, 0, -1):
             members[par[j]].extend(members[j])
-        rows = np.concatenate([np.full(size[a], i) for i, (a, _) in enumerate(sib)])
-        cols_a = np.concatenate([members[a] for a, _ in sib])
-        cols_b = np.concatenate([members[b] for _, b in sib])
+        # Built as CSR directly (columns sorted in each row, as the COO
+        # conversion leaves them, so the products sum in the same order): the
+        # conversion's checks were ~0.3 ms a matrix.
+        ptr = np.concatenate([[0], np.cumsum([size[a] for a, _ in sib])])
+        cols_a = np.concatenate([np.sort(members[a]) for a, _ in sib])
+        cols_b = np.concatenate([np.sort(members[b]) for _, b in sib])
         w = np.concatenate([np.full(size[a], 1.0 / size[a]) for a, _ in sib])
-        Ma = csr_matrix((w, (rows, cols_a)), shape=(len(sib), J))
-        Mb = csr_matrix((w, (rows, cols_b)), shape=(len(sib), J))
+        Ma = csr_matrix((w, cols_a, ptr), shape=(len(sib), J))
+        Mb = csr_matrix((w, cols_b, ptr), shape=(len(sib), J))
         weight = np.array([size[a] for a, _ in sib], float)  # half of both subtrees' joints
     best, best_score = (np.array([1.0, 0.0, 0.0]), float(np.median(P[:, 0]))), -1.0
     # Every candidate plane (a direction, three offsets) scored at once: one
