@@ -5,6 +5,12 @@
 // write their true depth, so figures are hidden where they dip below it.
 // Alpha 0 marks sky and ground (already antialiased: the grid through
 // fwidth) so FXAA skips them; figures write alpha 1.
+//
+// Variants (morphplayer/render/ground.py): none, the one pass above;
+// GROUND_ONLY, the ground over the plane triangle (PLANE in ground_vert.glsl)
+// whose rasterised depth is the plane's, so no gl_FragDepth; SKY_ONLY, the
+// sky where the ground left the cleared depth (llvmpipe runs both sides of
+// a branch for a whole block, so one pass made sky pixels pay the ground).
 uniform vec2 u_depth;             // -A and B / far of the projection (see below)
 uniform vec3 u_eye;
 uniform vec3 u_center;            // ground point under the camera target
@@ -31,12 +37,17 @@ void main() {
     vec3 ray = v_far.xyz / v_far.w - u_eye;
     vec3 dir = normalize(ray);
     float t = (u_center.y - u_eye.y) / ray.y;
+#ifdef SKY_ONLY
+    f_color = vec4(mix(u_horizon, u_zenith, sqrt(max(dir.y, 0.0))), 0.0);
+#else
+#ifndef GROUND_ONLY
     vec3 sky = mix(u_horizon, u_zenith, sqrt(max(dir.y, 0.0)));
     if (!u_show_ground || ray.y >= 0.0 || t > 1.0) {
         f_color = vec4(sky, 0.0);
         gl_FragDepth = 1.0;
         return;
     }
+#endif
     vec3 hit = u_eye + t * ray;
     vec2 p = hit.xz / u_spacing;
     vec2 w = fwidth(p);
@@ -46,8 +57,11 @@ void main() {
     float d = length(hit.xz - u_center.xz);
     c = mix(c, u_horizon, smoothstep(u_fog.x, u_fog.y, d));
     f_color = vec4(c, 0.0);
+#ifndef GROUND_ONLY
     // hit lies at view depth t * far (ray ends on the far plane), so its NDC
     // depth is -A + B / (t far) for a projection row (A, B): one division
     // instead of a matrix product per pixel.
     gl_FragDepth = clamp(0.5 * (u_depth.x + u_depth.y / t) + 0.5, 0.0, 1.0);
+#endif
+#endif
 }

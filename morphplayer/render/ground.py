@@ -1,8 +1,16 @@
 """Sky and ground: one full-screen pass drawing the sky gradient and the
 ground plane (a grid with soft blob shadows under the figures).
 
-One pass instead of a sky pass plus a ground quad saves llvmpipe a
-full-screen pass per frame (about 1 ms at 640x360 with 4x MSAA).
+The sky and ground are two passes over one full-screen triangle each
+(:func:`plane_depth`): the ground's triangle lies on the ground plane, so the
+clipper keeps only ground pixels and the rasteriser gives them the plane's
+depth (no ``gl_FragDepth``, which on llvmpipe costs the early depth test);
+the sky then fills what the ground left, rejected by the depth test before
+its shader elsewhere.  On llvmpipe one pass with a branch costs every pixel
+both sides (blocks run masked, not skipped): the split halved the pass at
+1280x720 (BENCHMARKS.md, issue 16).  Where the split cannot give the same
+pixels (eye at or below the ground, ground nearer than the near plane) the
+single pass of before is drawn.
 
 Shadows are blobs rather than a shadow map: one soft disc per joint and per
 bone midpoint, splatted top-down with MAX blending into a small R8 texture
@@ -77,12 +85,38 @@ def shadow_footprint(blobs: np.ndarray, rect: tuple):
     return (x0, z0, x1, z1)
 
 
+def plane_depth(view_proj: np.ndarray, height: float, eye: np.ndarray) -> tuple | None:
+    """``(a, b, c)`` with NDC depth ``z = a x + b y + c`` at NDC ``(x, y)`` on
+    the plane ``Y = height`` seen through ``view_proj`` (4x4, column vectors),
+    or None where the split passes would differ from the single pass: the
+    eye at or below the plane (the single pass shows sky there), the plane
+    edge-on, or the plane nearer than the near plane somewhere on screen
+    (the clipper would cut it; the single pass clamps its depth to 0).
+
+    The plane ``(0, 1, 0, -height) . X = 0`` in clip space is that row times
+    ``inv(view_proj)``; dividing by ``w`` makes it affine in NDC."""
+    if float(eye[1]) <= height:
+        return None
+    pi = np.array([0.0, 1.0, 0.0, -float(height)]) @ np.linalg.inv(np.asarray(view_proj, np.float64))
+    if not np.all(np.isfinite(pi)) or abs(pi[2]) < 1e-12 * np.abs(pi).max():
+        return None
+    a, b, c = -pi[0] / pi[2], -pi[1] / pi[2], -pi[3] / pi[2]
+    # Affine: its least value on the screen is at a corner.
+    if c - abs(a) - abs(b) < -1.0:
+        return None
+    return (float(a), float(b), float(c))
+
+
 class Ground:
     """The grid, its shadow texture and the programs for both."""
 
     def __init__(self, ctx: moderngl.Context):
         self.ctx = ctx
         self.prog = shaders.program(ctx, "ground_vert", "ground_frag")
+        self.ground_prog = shaders.program(ctx, "ground_vert", "ground_frag", {"PLANE": 1, "GROUND_ONLY": 1})
+        self.sky_prog = shaders.program(ctx, "ground_vert", "ground_frag", {"SKY_ONLY": 1})
+        self._ground_vao = ctx.vertex_array(self.ground_prog, [])
+        self._sky_vao = ctx.vertex_array(self.sky_prog, [])
         self.shadow_prog = shaders.program(ctx, "shadow_vert", "shadow_frag")
         quad = np.array([[-1, -1], [1, -1], [-1, 1], [1, 1]], "f4")
         self._quad = ctx.buffer(quad.tobytes())   # shadow splat corners
@@ -134,21 +168,29 @@ class Ground:
              near: float = 0.1, far: float = 100.0) -> None:
         """Sky and (if ``show_ground``) the ground at ``center``'s height;
         ``near``/``far``: the projection's clip planes (for the ground's depth)."""
-        p = self.prog
         a, b = (far + near) / (near - far), 2 * far * near / (near - far)
-        p["u_inv_view_proj"].write(np.ascontiguousarray(np.linalg.inv(view_proj).T, "f4").tobytes())
+        inv = np.ascontiguousarray(np.linalg.inv(view_proj).T, "f4").tobytes()
         vals = {"u_eye": tuple(float(c) for c in eye), "u_center": tuple(float(c) for c in center),
                 "u_spacing": float(spacing), "u_shadow_rect": rect, "u_color": colors["ground"],
                 "u_line_color": colors["grid"], "u_horizon": colors["horizon"],
                 "u_zenith": colors["zenith"], "u_fog": (0.45 * extent, 0.95 * extent),
                 "u_show_ground": bool(show_ground), "u_shadow": 0, "u_depth": (-a, b / far)}
-        for k, v in vals.items():
-            if k in p:
-                p[k].value = v
-        self.shadow_tex.use(0)
         ctx = self.ctx
-        ctx.depth_func = "1"          # always: this pass lays down the depth
-        self.vao.render(moderngl.TRIANGLES, vertices=3)
+        plane = plane_depth(view_proj, float(center[1]), eye) if show_ground else None
+        if plane is None and show_ground:     # the single pass: sky and ground, depth per pixel
+            passes = [(self.prog, self.vao, "1")]
+        else:                                 # ground (if shown), then sky where it left depth 1
+            passes = ([(self.ground_prog, self._ground_vao, "<=")] if show_ground else []) \
+                + [(self.sky_prog, self._sky_vao, "<=")]
+            vals["u_plane"] = plane
+        self.shadow_tex.use(0)
+        for p, vao, func in passes:
+            p["u_inv_view_proj"].write(inv)
+            for k, v in vals.items():
+                if k in p and v is not None:
+                    p[k].value = v
+            ctx.depth_func = func     # "1" (always): the single pass lays down the depth itself
+            vao.render(moderngl.TRIANGLES, vertices=3)
         ctx.depth_func = "<"
         if show_ground and self.footprint is not None:
             self._draw_shadow(view_proj, center, rect, colors["horizon"], vals["u_fog"])
@@ -173,7 +215,7 @@ class Ground:
         ctx.enable(moderngl.DEPTH_TEST)
 
     def release(self) -> None:
-        for o in (self.vao, self._overlay_vao, self.overlay_prog, self._shadow_vao, self._blobs, self._quad, self.shadow_fbo,
+        for o in (self.vao, self._ground_vao, self._sky_vao, self.ground_prog, self.sky_prog, self._overlay_vao, self.overlay_prog, self._shadow_vao, self._blobs, self._quad, self.shadow_fbo,
                   self.shadow_tex, self.prog, self.shadow_prog):
             if o is not None:
                 o.release()
