@@ -180,7 +180,7 @@ class Ground:
         if plane is None and show_ground:     # the single pass: sky and ground, depth per pixel
             passes = [(self.prog, self.vao, "1")]
         else:                                 # ground (if shown), then sky where it left depth 1
-            passes = ([(self.ground_prog, self._ground_vao, "<=")] if show_ground else []) \
+            passes = ([(self.ground_prog, self._ground_vao, "1")] if show_ground else []) \
                 + [(self.sky_prog, self._sky_vao, "<=")]
             vals["u_plane"] = plane
         self.shadow_tex.use(0)
