@@ -9,8 +9,8 @@
 // Variants (morphplayer/render/ground.py): none, the one pass above;
 // GROUND_ONLY, the ground over the plane triangle (PLANE in ground_vert.glsl)
 // whose rasterised depth is the plane's, so no gl_FragDepth; SKY_ONLY, the
-// sky where the ground left the cleared depth (llvmpipe runs both sides of
-// a branch for a whole block, so one pass made sky pixels pay the ground).
+// sky where the ground left the cleared depth.  Each pixel then runs one
+// side of the branch and none writes gl_FragDepth (cheaper on llvmpipe).
 uniform vec2 u_depth;             // -A and B / far of the projection (see below)
 uniform vec3 u_eye;
 uniform vec3 u_center;            // ground point under the camera target

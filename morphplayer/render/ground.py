@@ -6,11 +6,11 @@ The sky and ground are two passes over one full-screen triangle each
 clipper keeps only ground pixels and the rasteriser gives them the plane's
 depth (no ``gl_FragDepth``, which on llvmpipe costs the early depth test);
 the sky then fills what the ground left, rejected by the depth test before
-its shader elsewhere.  On llvmpipe one pass with a branch costs every pixel
-both sides (blocks run masked, not skipped): the split halved the pass at
-1280x720 (BENCHMARKS.md, issue 16).  Where the split cannot give the same
-pixels (eye at or below the ground, ground nearer than the near plane) the
-single pass of before is drawn.
+its shader elsewhere.  Each pixel runs one side of what was a branch, and
+no pixel writes ``gl_FragDepth``: 14-15% less CPU for the pass in the
+1280x720 player on llvmpipe (BENCHMARKS.md, issue 16).  Where the split
+cannot give the same pixels (eye at or below the ground, ground nearer than
+the near plane) the single pass of before is drawn.
 
 Shadows are blobs rather than a shadow map: one soft disc per joint and per
 bone midpoint, splatted top-down with MAX blending into a small R8 texture

@@ -6,7 +6,7 @@
     renderer.release()
 
 It draws what a :class:`~morphplayer.render.frame.Frame` lists, in this order:
-blob shadows, sky + ground grid (one pass), skinned meshes (dither dissolve) and
+blob shadows, ground grid and sky (two passes, render/ground.py), skinned meshes (dither dissolve) and
 surface meta-meshes (:meth:`Renderer.add_meta_mesh`), skeletons.
 It computes no animation; it places blob shadows from the posed joints it is
 given (``skin @ bind`` for meshes, the positions for skeletons).
@@ -311,14 +311,17 @@ class Renderer:
         # point (a frame's bound is ~13,000 points for the demo's meta-mesh;
         # each full-size temporary costs).  A NaN or inf anywhere reaches
         # the extremes, so checking them checks every point.
+        # Clip coordinates as rows (3, N), not columns: each reduction then
+        # runs over contiguous memory, 6x faster than over a strided column
+        # (1.6 -> 0.28 ms for the demo's 13,008 points, issue 16).
         vp = np.asarray(vp, np.float64)[[0, 1, 3]]
-        clip = corners @ vp[:, :3].T + vp[:, 3]
-        cw = clip[:, 2]
+        clip = vp[:, :3] @ corners.T + vp[:, 3:]
+        cw = clip[2]
         wmin, wmax = cw.min(), cw.max()
         if not (np.isfinite(wmin) and np.isfinite(wmax)) or wmin <= 1e-9:
             return None
-        ndc = clip[:, :2] / clip[:, 2:]
-        lo, hi = ndc.min(axis=0), ndc.max(axis=0)
+        ndc = clip[:2] / cw
+        lo, hi = ndc.min(axis=1), ndc.max(axis=1)
         if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
             return None
         x0, y0 = np.floor((lo * 0.5 + 0.5) * (w, h)) - 3
