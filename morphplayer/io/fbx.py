@@ -17,8 +17,9 @@ Which Blender: ``bpy`` pins its own numpy (1.26 for bpy 5.0 on Python 3.11),
 so it usually lives outside the project's environment and runs in a child
 process: ``$MORPHPLAYER_BPY_PYTHON`` (an interpreter that imports ``bpy``),
 else ``$MORPHPLAYER_BPY_PATH`` (a folder from ``pip install --target DIR
-bpy``, put first on the child's path), else this interpreter when it
-imports ``bpy`` itself.  Without any, reading or writing an FBX is one line
+bpy``, put first on the child's path), else the README's folder for it,
+:func:`default_bpy_dir` (``~/.cache/morphplayer/bpy``), when it holds
+``bpy``, else this interpreter when it imports ``bpy`` itself.  Without any, reading or writing an FBX is one line
 saying how to get it (:func:`check_blender`, which commands call before
 computing anything).
 
@@ -40,15 +41,15 @@ from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["FBX_SUFFIXES", "blender", "check_blender", "fbx_to_glb", "gltf_to_fbx", "fbx_bytes", "write_fbx",
+__all__ = ["FBX_SUFFIXES", "blender", "check_blender", "default_bpy_dir", "fbx_to_glb", "gltf_to_fbx", "fbx_bytes", "write_fbx",
            "cache_dir"]
 
 FBX_SUFFIXES = (".fbx",)
 CONVERTER = "fbx->glb v3"          # part of the cache key: change it to redo conversions
 TIMEOUT_S = 600
-_HOW = ("{what} FBX needs Blender as a Python module: pip install bpy (Python 3.11) into an "
-        "environment of its own and set MORPHPLAYER_BPY_PYTHON to its python, or "
-        "pip install --target DIR bpy and set MORPHPLAYER_BPY_PATH=DIR")
+_HOW = ("{what} FBX needs Blender as a Python module (Python 3.11): pip install --target "
+        "~/.cache/morphplayer/bpy bpy (found there by itself), or another folder with "
+        "MORPHPLAYER_BPY_PATH=DIR, or a python that imports bpy as MORPHPLAYER_BPY_PYTHON")
 
 # Run inside Blender: argv[-5:] = mode, source, destination, fps (0: keep),
 # take ("": every clip a take of its own, else the scene as one take so named).
@@ -156,12 +157,21 @@ def cache_dir() -> Path:
     return user_cache_dir("fbx")
 
 
+def default_bpy_dir() -> Path:
+    """Where the README installs ``bpy`` (``pip install --target`` this folder):
+    found without any variable set."""
+    from ..resources import user_cache_dir
+    return user_cache_dir("bpy")
+
+
 def blender():
     """``(python executable, environment)`` that runs ``bpy``, or None."""
     exe = os.environ.get("MORPHPLAYER_BPY_PYTHON")
     if exe:
         return exe, dict(os.environ)
     extra = os.environ.get("MORPHPLAYER_BPY_PATH")
+    if not extra and (default_bpy_dir() / "bpy").is_dir():
+        extra = str(default_bpy_dir())
     if extra:
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join([extra] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))

@@ -80,3 +80,21 @@ def test_a_broken_fbx_is_one_line_and_leaves_no_cache_file(tmp_path, monkeypatch
         load_motion_and_asset(f)
     assert "Blender could not convert" in str(e.value) and "\n" not in str(e.value)
     assert list((tmp_path / "cache" / "fbx").iterdir()) == []
+
+
+def test_bpy_in_the_readme_folder_is_found_without_a_variable(tmp_path, monkeypatch):
+    """`pip install --target ~/.cache/morphplayer/bpy bpy` (the README) needs no
+    variable: that folder goes first on the child's path when it holds bpy."""
+    import sys
+    from morphplayer.io import fbx
+    for v in ("MORPHPLAYER_BPY_PYTHON", "MORPHPLAYER_BPY_PATH", "PYTHONPATH"):
+        monkeypatch.delenv(v, raising=False)
+    monkeypatch.setenv("MORPHPLAYER_CACHE_DIR", str(tmp_path))
+    assert fbx.default_bpy_dir() == tmp_path / "bpy"
+    (tmp_path / "bpy" / "bpy").mkdir(parents=True)
+    exe, env = fbx.blender()
+    assert exe == sys.executable and env["PYTHONPATH"] == str(tmp_path / "bpy")
+    # an empty folder is not a Blender
+    (tmp_path / "bpy" / "bpy").rmdir()
+    got = fbx.blender()
+    assert got is None or got[1].get("PYTHONPATH") != str(tmp_path / "bpy")
