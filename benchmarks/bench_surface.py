@@ -46,7 +46,8 @@ def main(argv=None) -> int:
     from morphplayer.player.scene import load_session
     from morphplayer.render import RenderTarget, Renderer
     from morphplayer.render.context import create_headless_context
-    from morphplayer.render.scene import bind_handles, load_scene, scene_camera
+    from morphplayer.player.clip_session import load_clip_scene
+    from morphplayer.render.scene import bind_handles, place_characters, scene_camera
     from morphplayer.render.session_frames import META_KEY, measure_session, session_frame, session_meta_mesh
     from morphplayer.resources import assets_dir
 
@@ -80,7 +81,7 @@ def main(argv=None) -> int:
     ground, scale = measure_session(s)
     start, end = s.window
     times = np.linspace(start, end, args.frames + 2)[1:-1]
-    cam = scene_camera(load_scene(path), target.aspect,
+    cam = scene_camera(load_clip_scene(path, place_characters), target.aspect,
                        [session_frame(s, u, None, ground, scale) for u in np.linspace(0.0, s.duration, 13)])
     frames = {m: [bind_handles(session_frame(s, t, None, ground, scale, morph=m), handles) for t in times]
               for m in ("dissolve", "surface")}

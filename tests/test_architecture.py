@@ -238,6 +238,13 @@ def test_render_imports_no_ui_player_or_commands():
     assert not bad, "\n".join(bad)
 
 
+def test_render_reads_no_file():
+    # render/ draws; reading scenes and clips is io's, loading them the
+    # player's (player.clip_session.load_clip_scene), so render/ imports no io
+    bad = _layer_breaks("morphplayer.render", ("morphplayer.io",), set())
+    assert not bad, "\n".join(bad)
+
+
 def test_io_and_player_import_no_upper_layer_and_no_gl():
     # io reads and writes files for core; player is core + io (player/__init__)
     upper = ("render", "ui", "commands", "cli")

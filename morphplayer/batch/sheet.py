@@ -12,7 +12,8 @@ import numpy as np
 from ..render.capture import capture, chunked
 from ..render.encode import ContactSheet, EncoderThread
 from ..render.renderer import Renderer
-from ..render.scene import Scene, SceneCharacter, bind_handles, frames_from_scene, place_characters, scene_camera
+from ..io.clip_scene import Scene, SceneCharacter
+from ..render.scene import bind_handles, frames_from_scene, place_characters, scene_camera
 from ..render.target import RenderTarget
 
 __all__ = ["render_sheet", "motion_scene"]

@@ -113,7 +113,8 @@ def _draw(state, task, scene, folder: Path, written: list) -> None:
 def run_transition(state, task, written: list):
     """Morph ``task.a`` into ``task.b`` through ``morphplayer transition``."""
     from ..commands import transition
-    from ..render.scene import load_scene
+    from ..player.clip_session import load_clip_scene
+    from ..render.scene import place_characters
     units, ups, _ = _opts(task)
     folder = output_folder(task.folder)
     map_path = task.map
@@ -131,7 +132,7 @@ def run_transition(state, task, written: list):
     args.func(args)
     written += [out, out.with_name("transition.report.json")]
     if "sheet" in task.outputs:
-        _draw(state, task, load_scene(str(out)), folder, written)
+        _draw(state, task, load_clip_scene(str(out), place_characters), folder, written)
     return compare_golden(task, folder, written), []
 
 

@@ -96,7 +96,8 @@ def morph_choice(args, session) -> str:
 
 def run(args) -> int:
     from ..render.capture import render_scene
-    from ..render.scene import load_scene, scene_from_session
+    from ..player.clip_session import load_clip_scene, scene_from_session
+    from ..render.scene import place_characters
 
     size = parse_size(args.size)
     if args.frames is not None and not 1 <= args.frames <= 1_000_000:
@@ -106,9 +107,9 @@ def run(args) -> int:
     frame_fn = duration = sheet = meta = None
     session = morph_session(args.scene)
     if session is None:
-        scene = load_scene(args.scene, args.units, args.up)
+        scene = load_clip_scene(args.scene, place_characters, args.units, args.up)
     else:
-        scene = scene_from_session(session, args.scene)   # its assets are loaded already
+        scene = scene_from_session(session, args.scene, place_characters)   # its assets are loaded already
         # Two characters and a map: render the morph the player shows, and
         # let the contact sheet tell its story: 2 frames before the window,
         # 8 through it, 2 after.

@@ -13,7 +13,7 @@ drawn) bound to the motion's joints by name
 :func:`read_clip_scene` leaves the figures where their files put them;
 standing them on one floor, side by side, needs the drawn shapes and is the
 renderer's (:func:`morphplayer.render.scene.place_characters`;
-:func:`morphplayer.render.scene.load_scene` does both).
+:func:`morphplayer.player.clip_session.load_clip_scene` does both).
 """
 from __future__ import annotations
 

@@ -176,3 +176,33 @@ class ClipSession(Clock):
         p = np.concatenate([q - o[:, None] for q in pts], axis=1)
         lo, hi = p.min(axis=(0, 1)), p.max(axis=(0, 1))
         return (lo, hi) if np.all(np.isfinite(lo)) else None
+
+
+# --------------------------------------------------------------- loading
+def load_clip_scene(spec, place, units="auto", up="auto"):
+    """A scene file or a motion spec -> a :class:`~morphplayer.io.clip_scene.Scene`,
+    its figures placed: :func:`~morphplayer.io.clip_scene.read_clip_scene`, then
+    ``place(scene)`` (the renderer's ``place_characters``, handed in: standing
+    figures on the floor needs the drawn shapes, and the player imports nothing
+    from ``render``).  InputError on bad input.  ``units``/``up``: a motion
+    spec's convention (a scene file says its own per character)."""
+    from ..io.clip_scene import read_clip_scene
+    scene = read_clip_scene(spec, units, up)
+    place(scene)
+    return scene
+
+
+def scene_from_session(session, path, place):
+    """The capture :class:`~morphplayer.io.clip_scene.Scene` of a morph
+    Session's two characters, reusing its loaded motions and meshes (duck-typed:
+    ``characters`` with ``motion`` and ``mesh``, ``camera``), so nothing is read
+    from disk a second time; placed by ``place`` (as :func:`load_clip_scene`)."""
+    from pathlib import Path
+    from ..core.skinning import mesh_joint_map
+    from ..io.clip_scene import Scene, SceneCharacter
+    chars = [SceneCharacter(k, c.motion, c.mesh,
+                            mesh_joint_map(c.mesh, c.motion.skeleton, k, path) if c.mesh is not None else None)
+             for k, c in zip("ab", session.characters)]
+    scene = Scene(Path(path), chars, dict(session.camera or {}))
+    place(scene)
+    return scene

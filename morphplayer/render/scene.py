@@ -1,8 +1,11 @@
 """Scenes for headless capture: what ``morphplayer render SCENE`` draws.
 
 A SCENE (a scene file or a plain motion spec) is read by
-:mod:`morphplayer.io.clip_scene` (:class:`Scene`, :class:`SceneCharacter`
-and :func:`load_scene_character` are re-exported here); this module stands
+:mod:`morphplayer.io.clip_scene` into a :class:`~morphplayer.io.clip_scene.Scene`
+and loaded by the player (:func:`morphplayer.player.clip_session.load_clip_scene`,
+which hands in :func:`place_characters`); render/ reads no file and takes the
+scene by duck typing (``characters`` with ``key``/``motion``/``mesh``/
+``joint_map``/``offset``, ``duration``, ``camera``).  This module stands
 its figures on one floor, side by side (:func:`place_characters`: the ground
 under the lowest *drawn* point, which needs the drawn shapes), and turns a
 scene and times into :class:`Frame` s (:func:`frames_from_scene`: each
@@ -11,48 +14,22 @@ Session's frames come from :mod:`.session_frames` instead.
 """
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
 from ..core.clip_play import clip_poses, clip_skin, mesh_root
 from ..core.fk import end_site_positions
-from ..core.skinning import mesh_joint_map, skin_vertices
-from ..io.clip_scene import Scene, SceneCharacter, load_scene_character, read_clip_scene  # noqa: F401 - re-exported
+from ..core.skinning import skin_vertices
 from .frame import CHARACTER_COLORS, CharacterDraw, Frame, SkeletonDraw
 from .skeleton_draw import lowest_point
 
 
-
-def load_scene(spec, units="auto", up="auto") -> Scene:
-    """A scene file or a motion spec -> :class:`Scene`, its figures placed
-    (:func:`read_clip_scene` then :func:`place_characters`; InputError on bad
-    input).  ``units``/``up``: a motion spec's convention (a scene file says its
-    own per character), converted into Y up, metres (:mod:`morphplayer.core.units`)."""
-    scene = read_clip_scene(spec, units, up)
-    place_characters(scene)
-    return scene
-
-
-def scene_from_session(session, path) -> Scene:
-    """The capture :class:`Scene` of a morph Session's two characters, reusing
-    its loaded motions and meshes (duck-typed: ``characters`` with ``motion``
-    and ``mesh``, ``camera``), so nothing is read from disk a second time."""
-    chars = [SceneCharacter(k, c.motion, c.mesh,
-                            mesh_joint_map(c.mesh, c.motion.skeleton, k, path) if c.mesh is not None else None)
-             for k, c in zip("ab", session.characters)]
-    scene = Scene(Path(path), chars, dict(session.camera or {}))
-    place_characters(scene)
-    return scene
-
-
 # --------------------------------------------------------------- evaluate
-def _poses(c: SceneCharacter, times: np.ndarray):
+def _poses(c, times: np.ndarray):
     """:func:`~morphplayer.core.clip_play.clip_poses` of a character (its offset on the root)."""
     return clip_poses(c.motion, times, c.offset)
 
 
-def _morph_weights(c: SceneCharacter, times: np.ndarray):
+def _morph_weights(c, times: np.ndarray):
     """``(T, targets)`` morph weights of ``c``'s clip at ``times`` (looped as
     :func:`_poses`), or None: the clip animates none (the mesh's defaults
     show), or its weights are not for this mesh's targets."""
@@ -63,12 +40,12 @@ def _morph_weights(c: SceneCharacter, times: np.ndarray):
     return m.sample_morph(times - np.floor(times / D) * D if D > 0 else np.zeros_like(times))
 
 
-def _skin(c: SceneCharacter, wr, wp, lin):
+def _skin(c, wr, wp, lin):
     """:func:`~morphplayer.core.clip_play.clip_skin` of a character's mesh."""
     return clip_skin(c.mesh, c.joint_map, wr, wp, lin)
 
 
-def place_characters(scene: Scene) -> None:
+def place_characters(scene) -> None:
     """Ground height, scale, and side-by-side offsets (needs poses, so done once):
     the ground under the lowest figure, the others lowered onto it."""
     times = np.linspace(0.0, scene.duration, 9)
@@ -105,7 +82,7 @@ def place_characters(scene: Scene) -> None:
         c.offset = c.offset + np.array([0.0, scene.ground_height - low, 0.0])
 
 
-def frames_from_scene(scene: Scene, times) -> list:
+def frames_from_scene(scene, times) -> list:
     """Frames at ``times (T,)`` seconds: each character playing its own motion.
 
     ``CharacterDraw.handle`` holds the character's key (``"a"``/``"b"``);
@@ -135,7 +112,7 @@ def frames_from_scene(scene: Scene, times) -> list:
     return frames
 
 
-def _skeleton_draw(c: SceneCharacter, wr: np.ndarray, wp: np.ndarray) -> SkeletonDraw:
+def _skeleton_draw(c, wr: np.ndarray, wp: np.ndarray) -> SkeletonDraw:
     """Character ``c`` drawn as its skeleton at one pose ``(J, 4)``, ``(J, 3)``,
     its End Sites included."""
     skel = c.motion.skeleton
@@ -155,7 +132,7 @@ def bind_handles(frame: Frame, handles: dict) -> Frame:
     return replace(frame, characters=[replace(c, handle=handles[c.handle]) for c in frame.characters])
 
 
-def scene_camera(scene: Scene, aspect: float, frames: list | None = None):
+def scene_camera(scene, aspect: float, frames: list | None = None):
     """A camera framing the scene's figures as seen from ``scene.camera``'s
     direction (default: a three-quarter view from slightly above).
 
@@ -182,7 +159,7 @@ def scene_camera(scene: Scene, aspect: float, frames: list | None = None):
     return FollowCamera(c, "xz" if follow else "")
 
 
-def _frame_points(scene: Scene, f: Frame) -> np.ndarray:
+def _frame_points(scene, f: Frame) -> np.ndarray:
     """Points that bound a frame's figures: skinned vertices (subsampled) or joints."""
     by_key = {c.key: c for c in scene.characters}
     pts = [s.positions.reshape(-1, 3) for s in f.skeletons]

@@ -7,7 +7,7 @@ A scene with one character, or a plain motion file (``walk.bvh``,
 ``Fox.glb#Walk``), opens as a
 :class:`~morphplayer.player.clip_session.ClipSession`: each character plays
 its own motion, its figures stood on one floor by the renderer
-(:func:`morphplayer.render.scene.load_scene`), with the same clock intents
+(:func:`morphplayer.player.clip_session.load_clip_scene`), with the same clock intents
 and the same protocol (:mod:`morphplayer.player.protocol`).  What the panels
 ask of a session is the protocol's; what the UI keeps beside it for drawing
 is :mod:`.state`'s.
@@ -37,8 +37,9 @@ def load_session(path):
             session = load(p)
             remeasure(session)        # here (a worker thread), not on the first frame
             return session
-    from ..render.scene import load_scene, place_characters
-    scene = load_scene(path)
+    from ..player.clip_session import load_clip_scene
+    from ..render.scene import place_characters
+    scene = load_clip_scene(path, place_characters)
     if spec is None:        # a motion file: its own character "a"
         specs, mesh_files, view = {"a": str(p)}, {}, {}
     else:

@@ -10,7 +10,7 @@ from morphplayer.cli import main
 from morphplayer.errors import InputError
 from morphplayer.io.bvh import read_bvh
 from morphplayer.io.scene import format_scene, is_morph, read_scene, scene_root
-from morphplayer.render.scene import load_scene
+from tests.render.scenes import load_scene
 from morphplayer.resources import assets_dir, builtin_scenes
 
 A = assets_dir()

@@ -8,7 +8,8 @@ import pytest
 from morphplayer.errors import InputError
 from morphplayer.io.clip_scene import SceneCharacter, read_clip_scene
 from morphplayer.player.clip_session import ClipFrame, ClipSession
-from morphplayer.render.scene import frames_from_scene, load_scene, place_characters
+from morphplayer.render.scene import frames_from_scene, place_characters
+from tests.render.scenes import load_scene
 from morphplayer.resources import assets_dir
 from tests.conftest import data_file
 
@@ -116,6 +117,8 @@ def test_mesh_binding_is_one_function():
 
 
 def test_scene_character_is_the_io_class():
-    """render.scene re-exports the io loader's classes (one definition)."""
+    """One definition of the scene classes: io's; render/ reads no file and
+    neither defines nor re-exports them."""
     import morphplayer.render.scene as rs
-    assert rs.SceneCharacter is SceneCharacter and rs.load_scene_character.__module__ == "morphplayer.io.clip_scene"
+    assert SceneCharacter.__module__ == "morphplayer.io.clip_scene"
+    assert not any(hasattr(rs, n) for n in ("Scene", "SceneCharacter", "load_scene_character", "load_scene"))

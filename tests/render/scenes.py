@@ -5,7 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from morphplayer.render.scene import bind_handles, frames_from_scene, scene_camera
+from morphplayer.player.clip_session import load_clip_scene
+from morphplayer.render.scene import bind_handles, frames_from_scene, place_characters, scene_camera
 from morphplayer.resources import assets_dir
 
 ASSETS = assets_dir()
@@ -17,6 +18,11 @@ def asset(name: str) -> Path:
     if not p.exists():
         pytest.skip(f"built-in asset {p} not generated yet")
     return p
+
+
+def load_scene(spec, units="auto", up="auto"):
+    """A scene file or motion spec, read and placed as ``morphplayer render`` does."""
+    return load_clip_scene(spec, place_characters, units, up)
 
 
 def scene_image(renderer, snapshot, scene, t: float, size=SIZE, camera=None, edit=None):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from morphplayer.errors import InputError
-from morphplayer.render.scene import load_scene
+from tests.render.scenes import load_scene
 from morphplayer.resources import builtin_scenes
 
 from .scenes import asset, scene_image

@@ -8,7 +8,8 @@ import numpy as np
 from dataclasses import replace
 
 from morphplayer.render import Camera, CharacterDraw, Frame, RenderTarget
-from morphplayer.render.scene import bind_handles, frames_from_scene, load_scene, scene_camera
+from morphplayer.render.scene import bind_handles, frames_from_scene, scene_camera
+from tests.render.scenes import load_scene
 
 from .meshes import bending_cylinder, cylinder_skin
 from .scenes import asset

@@ -11,7 +11,7 @@ from morphplayer.core.motion import Motion
 from morphplayer.core.quat import qmul
 from morphplayer.render import Camera, CharacterDraw, Frame, SkeletonDraw
 from morphplayer.render.golden import compare_images
-from morphplayer.render.scene import load_scene
+from tests.render.scenes import load_scene
 
 from tests.conftest import data_file
 from .meshes import axis_angle, bending_cylinder, cylinder_skin

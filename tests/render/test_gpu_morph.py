@@ -99,7 +99,7 @@ def test_instances_keep_their_own_weights(renderer, tmp_path):
 
 
 def test_morphed_character_golden(renderer, snapshot, golden, tmp_path):
-    from morphplayer.render.scene import load_scene
+    from tests.render.scenes import load_scene
     _, path = _asset(tmp_path, "CesiumMan.glb", 2)
     img = scene_image(renderer, snapshot, load_scene(str(path)), 0.5)
     golden.check(img)

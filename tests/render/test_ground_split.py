@@ -13,7 +13,7 @@ import pytest
 from morphplayer.render import Camera
 from morphplayer.render import ground as ground_mod
 from morphplayer.render.ground import plane_depth
-from morphplayer.render.scene import load_scene
+from tests.render.scenes import load_scene
 
 from .scenes import asset, scene_image
 

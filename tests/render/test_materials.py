@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from morphplayer.render.scene import load_scene
+from tests.render.scenes import load_scene
 from tests.conftest import data_file
 from tests.io.test_gltf_materials import split_cesium_man
 from tests.render.scenes import scene_image

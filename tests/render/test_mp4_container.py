@@ -25,7 +25,7 @@ def test_mp4_index_first_bt709_and_odd_size_note(gl_ctx, tmp_path, size):
     from morphplayer.commands.render import parse_size
     from morphplayer.io.bvh import parse_bvh
     from morphplayer.render.capture import render_scene
-    from morphplayer.render.scene import Scene, load_scene_character
+    from morphplayer.io.clip_scene import Scene, load_scene_character
     src = tmp_path / "w.bvh"
     src.write_text(bvh_text(frames=np.random.default_rng(0).uniform(-20, 20, (8, 9))))
     scene = Scene(src, [load_scene_character("a", str(src), None, src)])

@@ -42,7 +42,8 @@ def _tol(extent):
 
 @pytest.mark.parametrize("spec", ["dog", "bvh/02_01.bvh", "bvh/01_01.bvh"])
 def test_a_bvh_skeleton_stands_on_the_ground(spec):
-    from morphplayer.render.scene import _poses, frames_from_scene, load_scene
+    from morphplayer.render.scene import _poses, frames_from_scene
+    from tests.render.scenes import load_scene
     path = assets_dir() / "dog.bvh" if spec == "dog" else data_file(spec)
     if not path.exists():
         pytest.skip(f"{path} not found")
@@ -174,7 +175,8 @@ def test_two_figures_side_by_side_stand_on_one_floor():
     the origin) and a CMU walk (feet at 0) with no morph: side by side, each
     figure's lowest drawn point over the clip is on the one ground (the CMU man
     stood 0.9 m in the air)."""
-    from morphplayer.render.scene import Scene, _poses, _skeleton_draw, load_scene_character, place_characters
+    from morphplayer.render.scene import _poses, _skeleton_draw, place_characters
+    from morphplayer.io.clip_scene import Scene, load_scene_character
     from morphplayer.render.skeleton_draw import lowest_point
     mh, cmu = data_file("corpus/files/makehuman_mhx_walk1.bvh"), data_file("bvh/cmu_12_01_walk.bvh")
     scene = Scene(mh.parent, [load_scene_character("a", str(mh), None, mh),

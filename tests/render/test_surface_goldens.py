@@ -11,7 +11,9 @@ import pytest
 
 from morphplayer.player.scene import load_session
 from morphplayer.render.golden import compare_images, load_png
-from morphplayer.render.scene import bind_handles, load_scene, scene_camera, scene_from_session
+from morphplayer.player.clip_session import scene_from_session
+from morphplayer.render.scene import bind_handles, place_characters, scene_camera
+from tests.render.scenes import load_scene
 from morphplayer.render.session_frames import META_KEY, measure_session, session_frame, session_meta_mesh
 
 from tests.conftest import data_file
@@ -47,7 +49,7 @@ def _shoot(renderer, snapshot, s, mm, t, morph, path=None):
     handles = {k: renderer.add_character(c.mesh) for k, c in zip("ab", s.characters)}
     handles[META_KEY] = renderer.add_meta_mesh(mm)
     cam_frames = [session_frame(s, u, None, ground, scale) for u in np.linspace(0.0, s.duration, 13)]
-    scene = load_scene(path) if path is not None else scene_from_session(s, "<session>")
+    scene = load_scene(path) if path is not None else scene_from_session(s, "<session>", place_characters)
     rig = scene_camera(scene, 16 / 9, cam_frames)
     f = bind_handles(session_frame(s, t, None, ground, scale, morph=morph), handles)
     return snapshot(renderer, f, rig.at(f.follow))
