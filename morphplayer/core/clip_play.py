@@ -8,6 +8,8 @@ joint order; quaternions ``w, x, y, z``.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .fk import fk, fk_affine
@@ -55,3 +57,38 @@ def mesh_root(mesh, skin: np.ndarray) -> np.ndarray:
     to its bind position (the point a following camera tracks)."""
     bind0 = np.linalg.inv(mesh.inverse_bind[0])[:3, 3]
     return skin[:, 0, :3, :3] @ bind0 + skin[:, 0, :3, 3]
+
+
+def clip_morph_weights(motion, mesh, times: np.ndarray):
+    """``(T, targets)`` morph weights of ``motion`` at ``times`` (looped as
+    :func:`clip_poses`), or None: the clip animates none (the mesh's defaults
+    show), or its weights are not for ``mesh``'s targets."""
+    morph = getattr(mesh, "morph", None)
+    if motion.morph_weights is None or morph is None or motion.morph_weights.shape[1] != morph.count:
+        return None
+    D = motion.duration
+    return motion.sample_morph(times - np.floor(times / D) * D if D > 0 else np.zeros_like(times))
+
+
+@dataclass
+class ClipPlay:
+    """A figure playing its clip at ``times (T,)``: ``world_rot (T, J, 4)``,
+    ``world_pos (T, J, 3)``, ``world_lin (T, J, 3, 3) | None`` (:func:`clip_poses`),
+    ``skin (T, J_mesh, 4, 4) | None`` without a mesh, ``morph_weights
+    (T, targets) | None`` (:func:`clip_morph_weights`)."""
+    world_rot: np.ndarray
+    world_pos: np.ndarray
+    world_lin: np.ndarray | None
+    skin: np.ndarray | None
+    morph_weights: np.ndarray | None
+
+
+def play_character(c, times: np.ndarray, morph: bool = True) -> ClipPlay:
+    """The one evaluation of a single-clip figure (duck-typed: ``motion``,
+    ``mesh``, ``joint_map``, ``offset``, as :class:`morphplayer.io.clip_scene.SceneCharacter`)
+    at ``times (T,)``, all times at once: what the player's ``ClipSession`` and
+    the renderer's frames both read.  ``morph``: also sample the morph weights."""
+    wr, wp, lin = clip_poses(c.motion, times, c.offset)
+    skin = clip_skin(c.mesh, c.joint_map, wr, wp, lin) if c.mesh is not None else None
+    mw = clip_morph_weights(c.motion, c.mesh, times) if morph and c.mesh is not None else None
+    return ClipPlay(wr, wp, lin, skin, mw)

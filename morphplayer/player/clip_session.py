@@ -29,7 +29,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..core.clip_play import clip_poses, clip_skin, mesh_root
+from ..core.clip_play import mesh_root, play_character
 from .clock import Clock
 
 
@@ -37,11 +37,13 @@ from .clock import Clock
 class ClipCharacterFrame:
     """One figure at one time: ``world_rot (J, 4)``, ``world_pos (J, 3)`` of its
     motion's skeleton (offset included), ``skin (J_mesh, 4, 4)`` or None
-    without a mesh."""
+    without a mesh, ``morph_weights (targets,)`` or None (the clip animates
+    none for this mesh: its defaults show)."""
     key: str
     world_rot: np.ndarray
     world_pos: np.ndarray
     skin: np.ndarray | None
+    morph_weights: np.ndarray | None = None
 
 
 @dataclass
@@ -141,14 +143,15 @@ class ClipSession(Clock):
 
     def evaluate(self, t: float | None = None) -> ClipFrame:
         """The figures at time ``t`` (default: the clock's), each playing its own
-        clip (:func:`~morphplayer.core.clip_play.clip_poses`: looping, travelling on)."""
+        clip (:func:`~morphplayer.core.clip_play.play_character`: looping, travelling on)."""
         t = self.time if t is None else float(t)
         times = np.array([t])
         out = []
-        for c in self.scene.characters:
-            wr, wp, lin = clip_poses(c.motion, times, c.offset)
-            skin = clip_skin(c.mesh, c.joint_map, wr, wp, lin)[0] if c.mesh is not None else None
-            out.append(ClipCharacterFrame(c.key, wr[0], wp[0], skin))
+        for c in self.scene.characters:   # the renderer's frames read the same play_character
+            p = play_character(c, times)
+            out.append(ClipCharacterFrame(c.key, p.world_rot[0], p.world_pos[0],
+                                          None if p.skin is None else p.skin[0],
+                                          None if p.morph_weights is None else p.morph_weights[0]))
         return ClipFrame(t, tuple(out))
 
     def bounds(self, times=None, samples: int = 9, relative: bool = False):
@@ -164,14 +167,13 @@ class ClipSession(Clock):
             return None
         pts, roots = [], []
         for c in self.scene.characters:          # a figure or two, all times at once
-            wr, wp, lin = clip_poses(c.motion, times, c.offset)
+            p = play_character(c, times, morph=False)
             if c.mesh is not None:
-                skin = clip_skin(c.mesh, c.joint_map, wr, wp, lin)
-                pts.append(skin_vertices(c.mesh, skin))
-                roots.append(mesh_root(c.mesh, skin))
+                pts.append(skin_vertices(c.mesh, p.skin))
+                roots.append(mesh_root(c.mesh, p.skin))
             else:
-                pts.append(wp)
-                roots.append(wp[:, 0])
+                pts.append(p.world_pos)
+                roots.append(p.world_pos[:, 0])
         o = np.mean(roots, axis=0) * np.array([1.0, 0.0, 1.0]) if relative else np.zeros((times.size, 3))
         p = np.concatenate([q - o[:, None] for q in pts], axis=1)
         lo, hi = p.min(axis=(0, 1)), p.max(axis=(0, 1))

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.clip_play import clip_poses, clip_skin, mesh_root
+from ..core.clip_play import clip_poses, mesh_root, play_character
 from ..core.fk import end_site_positions
 from ..core.skinning import skin_vertices
 from .frame import CHARACTER_COLORS, CharacterDraw, Frame, SkeletonDraw
@@ -29,31 +29,16 @@ def _poses(c, times: np.ndarray):
     return clip_poses(c.motion, times, c.offset)
 
 
-def _morph_weights(c, times: np.ndarray):
-    """``(T, targets)`` morph weights of ``c``'s clip at ``times`` (looped as
-    :func:`_poses`), or None: the clip animates none (the mesh's defaults
-    show), or its weights are not for this mesh's targets."""
-    m, morph = c.motion, getattr(c.mesh, "morph", None)
-    if m.morph_weights is None or morph is None or m.morph_weights.shape[1] != morph.count:
-        return None
-    D = m.duration
-    return m.sample_morph(times - np.floor(times / D) * D if D > 0 else np.zeros_like(times))
-
-
-def _skin(c, wr, wp, lin):
-    """:func:`~morphplayer.core.clip_play.clip_skin` of a character's mesh."""
-    return clip_skin(c.mesh, c.joint_map, wr, wp, lin)
-
-
 def place_characters(scene) -> None:
     """Ground height, scale, and side-by-side offsets (needs poses, so done once):
     the ground under the lowest figure, the others lowered onto it."""
     times = np.linspace(0.0, scene.duration, 9)
     sizes, lows, dirs = [], [], []
     for c in scene.characters:
-        wr, wp, lin = _poses(c, times)
+        p = play_character(c, times, morph=False)
+        wr, wp = p.world_rot, p.world_pos
         if c.mesh is not None:
-            pts = skin_vertices(c.mesh, _skin(c, wr, wp, lin))
+            pts = skin_vertices(c.mesh, p.skin)
             sizes.append(c.mesh.size())
             low = float(pts[..., 1].min())
         else:
@@ -92,11 +77,9 @@ def frames_from_scene(scene, times) -> list:
     times = np.atleast_1d(np.asarray(times, np.float64))
     per_char = []
     for c in scene.characters:
-        wr, wp, lin = _poses(c, times)
-        if c.mesh is not None:
-            per_char.append((c, _skin(c, wr, wp, lin), None, _morph_weights(c, times)))
-        else:
-            per_char.append((c, None, (wr, wp), None))
+        p = play_character(c, times)
+        per_char.append((c, p.skin, None, p.morph_weights) if c.mesh is not None
+                        else (c, None, (p.world_rot, p.world_pos), None))
     frames = []
     for k, t in enumerate(times):
         chars, skels = [], []

@@ -76,3 +76,9 @@ def test_player_frames_carry_the_static_clip_weights(files):
     got = np.array([f.characters[0].morph_weights for f in frames_from_scene(scene, times)])
     np.testing.assert_allclose(got, c.motion.sample_morph(times), atol=1e-12)
     assert np.abs(got - got[:1]).max() > 0.1
+    # the player's single-clip session reports the very weights drawn (one
+    # evaluation: core.clip_play.play_character)
+    from morphplayer.player.clip_session import ClipSession
+    from morphplayer.render.scene import place_characters
+    s = ClipSession(scene, place_characters)
+    np.testing.assert_array_equal([s.evaluate(t).characters[0].morph_weights for t in times], got)
