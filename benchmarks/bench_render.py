@@ -64,8 +64,8 @@ from morphplayer.render import RenderTarget, Renderer  # noqa: E402
 from morphplayer.render.capture import capture, chunked  # noqa: E402
 from morphplayer.render.context import create_headless_context, describe  # noqa: E402
 from morphplayer.render.encode import EncoderThread, PngSequence  # noqa: E402
-from morphplayer.player.clip_session import load_clip_scene  # noqa: E402
-from morphplayer.render.scene import bind_handles, frames_from_scene, place_characters, scene_camera  # noqa: E402
+from morphplayer.player.clip_session import ClipSession, load_clip_scene  # noqa: E402
+from morphplayer.render.scene import bind_handles, clip_frames, place_characters, scene_camera  # noqa: E402
 from morphplayer.resources import assets_dir  # noqa: E402
 
 
@@ -88,7 +88,7 @@ def _instanced(frames, instances: int, spacing: float):
 def frame_source(kind: str, scene, session, handles, instances: int):
     """``times -> [Frame]`` for a bench scene (see the module docstring)."""
     if kind == "side":
-        return lambda times: [bind_handles(f, handles) for f in frames_from_scene(scene, times)]
+        return lambda times: [bind_handles(f, handles) for f in clip_frames(scene, times)]
     from morphplayer.render.session_frames import measure_session, session_frame
     ground, scale = measure_session(session)
     start, end = session.window
@@ -103,7 +103,7 @@ def frame_source(kind: str, scene, session, handles, instances: int):
 
 def bench(ctx, kind: str, size, aa: str, frames: int, instances: int = 1) -> dict:
     path = assets_dir() / "demo.scene.json"
-    scene = load_clip_scene(path, place_characters)
+    scene = ClipSession(load_clip_scene(path, place_characters), place_characters)
     session = None
     if kind != "side":
         from morphplayer.player.scene import load_session

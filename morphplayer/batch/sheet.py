@@ -13,7 +13,8 @@ from ..render.capture import capture, chunked
 from ..render.encode import ContactSheet, EncoderThread
 from ..render.renderer import Renderer
 from ..io.clip_scene import Scene, SceneCharacter
-from ..render.scene import bind_handles, frames_from_scene, place_characters, scene_camera
+from ..player.clip_session import ClipSession
+from ..render.scene import bind_handles, clip_frames, place_characters, scene_camera
 from ..render.target import RenderTarget
 
 __all__ = ["render_sheet", "motion_scene"]
@@ -45,8 +46,9 @@ def render_sheet(ctx, scene: Scene, path, size=(320, 180), count: int = 12, aa: 
     encoder = None
     try:
         handles = {c.key: renderer.add_character(c.mesh) for c in scene.characters if c.mesh is not None}
-        fn = lambda t: [bind_handles(f, handles) for f in frames_from_scene(scene, t)]
-        rig = scene_camera(scene, target.aspect)
+        session = ClipSession(scene, place_characters)
+        fn = lambda t: [bind_handles(f, handles) for f in clip_frames(session, t)]
+        rig = scene_camera(session, target.aspect)
         n = len(times)
         sheet = ContactSheet(path, n, count=n, indices=range(n))
         encoder = EncoderThread([sheet], size)

@@ -104,9 +104,11 @@ def _draw(state, task, scene, folder: Path, written: list) -> None:
             render_sheet(ctx, scene, folder / SHEET, size, o["sheet_frames"])
             written.append(folder / SHEET)
         if "mp4" in task.outputs:
+            from ..player.clip_session import ClipSession
             from ..render.capture import render_scene
+            from ..render.scene import place_characters
             p = folder / "clip.mp4"
-            render_scene(scene, p, size=size, fps=o["mp4_fps"], progress=False, contact_sheet=False, ctx=ctx)
+            render_scene(ClipSession(scene, place_characters), p, size=size, fps=o["mp4_fps"], progress=False, contact_sheet=False, ctx=ctx)
             written.append(p)
 
 

@@ -96,7 +96,7 @@ def morph_choice(args, session) -> str:
 
 def run(args) -> int:
     from ..render.capture import render_scene
-    from ..player.clip_session import load_clip_scene, scene_from_session
+    from ..player.clip_session import ClipSession, load_clip_scene, scene_from_session
     from ..render.scene import place_characters
 
     size = parse_size(args.size)
@@ -107,7 +107,7 @@ def run(args) -> int:
     frame_fn = duration = sheet = meta = None
     session = morph_session(args.scene)
     if session is None:
-        scene = load_clip_scene(args.scene, place_characters, args.units, args.up)
+        scene = ClipSession(load_clip_scene(args.scene, place_characters, args.units, args.up), place_characters)
     else:
         scene = scene_from_session(session, args.scene, place_characters)   # its assets are loaded already
         # Two characters and a map: render the morph the player shows, and

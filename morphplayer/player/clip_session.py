@@ -141,18 +141,33 @@ class ClipSession(Clock):
             except Exception:  # noqa: BLE001 - the old map does not fit the new skeleton
                 self.mapping = None
 
+    @property
+    def ground_height(self) -> float:
+        """The floor the figures stand on (the placement's, metres)."""
+        return self.scene.ground_height
+
+    @property
+    def scale(self) -> float:
+        """The largest figure's size (the placement's, metres)."""
+        return self.scene.scale
+
     def evaluate(self, t: float | None = None) -> ClipFrame:
         """The figures at time ``t`` (default: the clock's), each playing its own
         clip (:func:`~morphplayer.core.clip_play.play_character`: looping, travelling on)."""
-        t = self.time if t is None else float(t)
-        times = np.array([t])
-        out = []
-        for c in self.scene.characters:   # the renderer's frames read the same play_character
-            p = play_character(c, times)
-            out.append(ClipCharacterFrame(c.key, p.world_rot[0], p.world_pos[0],
-                                          None if p.skin is None else p.skin[0],
-                                          None if p.morph_weights is None else p.morph_weights[0]))
-        return ClipFrame(t, tuple(out))
+        return self.evaluate_times([self.time if t is None else float(t)])[0]
+
+    def evaluate_times(self, times) -> list:
+        """:meth:`evaluate` at each of ``times (T,)`` seconds, all at once (the
+        capture's chunks: one :func:`~morphplayer.core.clip_play.play_character`
+        per figure, not one per frame); the clock is not moved."""
+        times = np.atleast_1d(np.asarray(times, np.float64))
+        plays = [(c.key, play_character(c, times)) for c in self.scene.characters]
+        return [ClipFrame(float(t), tuple(
+                    ClipCharacterFrame(key, p.world_rot[k], p.world_pos[k],
+                                       None if p.skin is None else p.skin[k],
+                                       None if p.morph_weights is None else p.morph_weights[k])
+                    for key, p in plays))
+                for k, t in enumerate(times)]
 
     def bounds(self, times=None, samples: int = 9, relative: bool = False):
         """``(lo (3,), hi (3,))`` world box of what is drawn at ``times`` (default:

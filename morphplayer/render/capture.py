@@ -1,6 +1,6 @@
 """Headless capture: frames -> render -> asynchronous readback -> encoders.
 
-The loop, per frame: evaluate (the frame source: ``frames_from_scene`` or a
+The loop, per frame: evaluate (the frame source: ``clip_frames`` or a
 Session), upload the poses, draw, resolve MSAA, start an asynchronous
 readback; bytes of an earlier frame that are ready go to the encoder thread.
 Nothing in the loop waits for the frame it just drew.
@@ -149,7 +149,9 @@ def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: fl
                  golden=None, samples: int = 4, progress: bool = True, contact_sheet: bool = True,
                  ctx=None, frame_fn=None, aa: str = "auto", skinning: str = "linear",
                  duration: float | None = None, sheet_times=None, meta_mesh=None) -> RenderResult:
-    """Render ``scene`` (a :class:`morphplayer.render.scene.Scene`) to ``out``:
+    """Render ``scene`` to ``out``: a single-clip session (the player's
+    ``ClipSession``, its frames from :func:`~morphplayer.render.scene.clip_frames`),
+    or a placed scene with the ``frame_fn`` of the session it shows;
     a folder of PNGs, or a ``.mp4`` file; plus a contact sheet
     (``DIR/contact_sheet.png`` or ``OUT.contact.png``); ``golden``: a folder
     of ``frame_NNNNN.png`` to compare with (diffs go to ``DIR/diff/`` or
@@ -160,7 +162,7 @@ def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: fl
     ``skinning``: ``"linear"`` or ``"dual_quaternion"``.
 
     ``frame_fn(times) -> [Frame]`` defaults to
-    :func:`~morphplayer.render.scene.frames_from_scene` on ``scene``, with
+    :func:`~morphplayer.render.scene.clip_frames` of ``scene``, with
     ``CharacterDraw.handle`` the scene's character key; a Session plugs in
     here (:func:`morphplayer.render.session_frames.session_frame_fn`), with
     ``duration`` its timeline length; ``sheet_times``: the times (seconds) the
@@ -168,7 +170,7 @@ def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: fl
     :class:`~morphplayer.core.meta_mesh.MetaMesh` drawn under the key
     ``"ab"`` (:data:`~morphplayer.render.session_frames.META_KEY`).  Bad input raises
     InputError before any output exists."""
-    from .scene import bind_handles, frames_from_scene, scene_camera
+    from .scene import bind_handles, clip_frames, scene_camera
     from .context import create_headless_context
     check_size(*size)
     # A glTF clip's fitted rate (29.65 for Fox's Walk) captures at the rate it
@@ -201,7 +203,7 @@ def render_scene(scene, out, size=(640, 360), frames: int | None = None, fps: fl
                    if c.mesh is not None}
         if meta_mesh is not None:
             handles["ab"] = renderer.add_meta_mesh(meta_mesh)
-        base_fn = frame_fn or (lambda t: frames_from_scene(scene, t))
+        base_fn = frame_fn or (lambda t: clip_frames(scene, t))
         fn = lambda t: [bind_handles(f, handles) for f in base_fn(t)]
         rig = scene_camera(scene, target.aspect,
                            None if frame_fn is None else base_fn(np.linspace(0.0, duration, 13)))

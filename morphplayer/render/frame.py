@@ -1,7 +1,7 @@
 """What the renderer is asked to draw in one frame: plain data, no GL.
 
 The renderer computes no animation.  Whoever evaluates the scene (the
-player's ``Session.evaluate(t)``, or :func:`morphplayer.render.scene.frames_from_scene`
+player's ``Session.evaluate(t)``, or :func:`morphplayer.render.scene.clip_frames`
 until the Session exists) fills a :class:`Frame` with posed skinning matrices,
 dissolve weights and skeleton poses; :meth:`Renderer.draw` only draws it.
 
@@ -11,7 +11,7 @@ Both use the same ordered-dither threshold per pixel, A keeping the pixels
 below it and B (complemented) the others, so where they overlap each pixel
 shows exactly one of them: a cross-dissolve with no sorting and no blending.
 
-Handles: a frame source that knows no Renderer (a Session, ``frames_from_scene``)
+Handles: a frame source that knows no Renderer (a Session, ``clip_frames``)
 puts the character's key (``"a"``/``"b"``) in ``CharacterDraw.handle``; whoever
 owns the Renderer swaps keys for handles
 (:func:`morphplayer.render.scene.bind_handles`) before drawing.  Several

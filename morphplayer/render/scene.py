@@ -8,8 +8,8 @@ scene by duck typing (``characters`` with ``key``/``motion``/``mesh``/
 ``joint_map``/``offset``, ``duration``, ``camera``).  This module stands
 its figures on one floor, side by side (:func:`place_characters`: the ground
 under the lowest *drawn* point, which needs the drawn shapes), and turns a
-scene and times into :class:`Frame` s (:func:`frames_from_scene`: each
-character playing its own clip, :mod:`morphplayer.core.clip_play`).  A morph
+single-clip session's evaluation into :class:`Frame` s (:func:`clip_frames`:
+each character playing its own clip, as ``ClipSession.evaluate_times`` says).  A morph
 Session's frames come from :mod:`.session_frames` instead.
 """
 from __future__ import annotations
@@ -67,31 +67,29 @@ def place_characters(scene) -> None:
         c.offset = c.offset + np.array([0.0, scene.ground_height - low, 0.0])
 
 
-def frames_from_scene(scene, times) -> list:
-    """Frames at ``times (T,)`` seconds: each character playing its own motion.
+def clip_frames(session, times) -> list:
+    """Frames at ``times (T,)`` seconds of a single-clip session (duck-typed on
+    the player's ``ClipSession``: ``evaluate_times``, ``character(key)``,
+    ``ground_height``, ``scale``): each character playing its own motion, as
+    the session evaluates it (one evaluation path for the window and capture).
 
     ``CharacterDraw.handle`` holds the character's key (``"a"``/``"b"``);
     the caller maps keys to its Renderer's handles (:func:`bind_handles`).
-    Replaced by the player's ``Session.evaluate`` for the morph.
+    A morph Session's frames come from :mod:`.session_frames`.
     """
-    times = np.atleast_1d(np.asarray(times, np.float64))
-    per_char = []
-    for c in scene.characters:
-        p = play_character(c, times)
-        per_char.append((c, p.skin, None, p.morph_weights) if c.mesh is not None
-                        else (c, None, (p.world_rot, p.world_pos), None))
     frames = []
-    for k, t in enumerate(times):
-        chars, skels = [], []
-        for c, skin, pose, mw in per_char:
-            if skin is not None:
-                chars.append(CharacterDraw(c.key, skin[k], morph_weights=None if mw is None else mw[k]))
+    for cf in session.evaluate_times(times):
+        chars, skels, roots = [], [], []
+        for f in cf.characters:
+            c = session.character(f.key)
+            if f.skin is not None:
+                chars.append(CharacterDraw(f.key, f.skin, morph_weights=f.morph_weights))
+                roots.append(mesh_root(c.mesh, f.skin[None])[0])
             else:
-                skels.append(_skeleton_draw(c, pose[0][k], pose[1][k]))
-        follow = np.mean([_root(c, skin, None if pose is None else pose[1], k) for c, skin, pose, _ in per_char],
-                         axis=0)
-        frames.append(Frame(chars, skels, ground_height=scene.ground_height, scale=scene.scale,
-                            follow=follow, time=float(t)))
+                skels.append(_skeleton_draw(c, f.world_rot, f.world_pos))
+                roots.append(f.world_pos[0])
+        frames.append(Frame(chars, skels, ground_height=session.ground_height, scale=session.scale,
+                            follow=np.mean(roots, axis=0), time=cf.time))
     return frames
 
 
@@ -103,12 +101,6 @@ def _skeleton_draw(c, wr: np.ndarray, wp: np.ndarray) -> SkeletonDraw:
                         end_positions=end_site_positions(skel, wr, wp), end_parents=skel.end_parents)
 
 
-def _root(c, skin, wp, k):
-    if wp is not None:
-        return wp[k, 0]
-    return mesh_root(c.mesh, skin[k:k + 1])[0]
-
-
 def bind_handles(frame: Frame, handles: dict) -> Frame:
     """Replace scene keys in ``frame.characters`` by renderer handles."""
     from dataclasses import replace
@@ -118,6 +110,9 @@ def bind_handles(frame: Frame, handles: dict) -> Frame:
 def scene_camera(scene, aspect: float, frames: list | None = None):
     """A camera framing the scene's figures as seen from ``scene.camera``'s
     direction (default: a three-quarter view from slightly above).
+    ``scene``: a single-clip session (its :func:`clip_frames` framed where
+    ``frames`` is None) or a placed scene with the ``frames`` to frame
+    (duck-typed: ``camera``, ``characters``, ``ground_height``, ``duration``).
 
     The box framed is the figures' extent *relative to the followed point*
     over the clip, so a following camera keeps them in view all along; a
@@ -128,7 +123,7 @@ def scene_camera(scene, aspect: float, frames: list | None = None):
     cam = scene.camera or {}
     follow = bool(cam.get("follow", True))
     if frames is None:
-        frames = frames_from_scene(scene, np.linspace(0.0, scene.duration, 13))
+        frames = clip_frames(scene, np.linspace(0.0, scene.duration, 13))
     pts = []
     for f in frames:
         p = [_frame_points(scene, f)]

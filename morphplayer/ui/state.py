@@ -100,8 +100,8 @@ def render_frame_at(session, handles: dict, t: float):
     is added as a skeleton, coloured from A's colour to B's with ``w`` (shown
     when the view shows skeletons, or when a character has no mesh)."""
     if not getattr(session, "is_morph", False):
-        from ..render.scene import frames_from_scene
-        f = frames_from_scene(session.scene, [float(t)])[0]
+        from ..render.scene import clip_frames
+        f = clip_frames(session, [float(t)])[0]
         return replace(f, characters=[replace(c, handle=handles[c.handle]) for c in f.characters
                                       if c.handle in handles])
     from ..render.session_frames import META_KEY, session_frame

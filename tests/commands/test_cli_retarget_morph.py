@@ -116,7 +116,7 @@ def test_partial_names_keep_the_targets_defaults(tmp_path, capsys, files):
 
 
 def test_player_plays_the_carried_weights(tmp_path, capsys, files):
-    from morphplayer.render.scene import frames_from_scene
+    from tests.render.scenes import frames_from_scene
     from tests.render.scenes import load_scene
     out = tmp_path / "out.glb"
     assert _run(capsys, files, "src3", "tgt3", out)[0] == 0

@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation, Slerp
 from morphplayer.core.fk import fk
 from morphplayer.core.skinning import pose_skinning_matrices, skin_vertices
 from morphplayer.io.gltf import GltfWarning, read_gltf
-from morphplayer.render.scene import frames_from_scene
+from tests.render.scenes import frames_from_scene
 from morphplayer.io.clip_scene import Scene, SceneCharacter
 from tests.conftest import data_file
 from tests.io.test_gltf import Rig, gltf_skin, node_worlds

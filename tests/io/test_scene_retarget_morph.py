@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from morphplayer.io.gltf import read_gltf
-from morphplayer.render.scene import frames_from_scene
+from tests.render.scenes import frames_from_scene
 from tests.render.scenes import load_scene
 
 from tests.conftest import data_file

@@ -8,7 +8,8 @@ import pytest
 from morphplayer.errors import InputError
 from morphplayer.io.clip_scene import SceneCharacter, read_clip_scene
 from morphplayer.player.clip_session import ClipFrame, ClipSession
-from morphplayer.render.scene import frames_from_scene, place_characters
+from morphplayer.render.scene import place_characters
+from tests.render.scenes import frames_from_scene
 from tests.render.scenes import load_scene
 from morphplayer.resources import assets_dir
 from tests.conftest import data_file
@@ -36,8 +37,9 @@ def _two_bvh_scene():
 
 @pytest.mark.parametrize("t", [0.0, 0.37, 5.3])
 def test_evaluate_is_what_the_renderer_draws(t):
-    """ClipSession.evaluate(t) gives the skinning matrices and joints that
-    frames_from_scene draws, bit for bit (one implementation: core.clip_play)."""
+    """ClipSession.evaluate(t) gives the skinning matrices that capture draws
+    (render.scene.clip_frames over the session), bit for bit: one evaluation
+    path (core.clip_play.play_character), kept through the Frame conversion."""
     scene = load_scene(str(_asset("demo.scene.json")))
     s = ClipSession(scene, place_characters)
     f = s.evaluate(t)

@@ -10,7 +10,8 @@ from morphplayer.core.skinning import skin_vertices
 from morphplayer.player import protocol
 from morphplayer.player.clip_session import ClipSession
 from morphplayer.player.protocol import PlayerSession
-from morphplayer.render.scene import frames_from_scene, place_characters
+from morphplayer.render.scene import place_characters
+from tests.render.scenes import frames_from_scene
 from tests.render.scenes import load_scene
 from tests.player.test_clip_session import _asset, _two_bvh_scene
 

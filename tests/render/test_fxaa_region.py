@@ -8,8 +8,8 @@ import numpy as np
 from dataclasses import replace
 
 from morphplayer.render import Camera, CharacterDraw, Frame, RenderTarget
-from morphplayer.render.scene import bind_handles, frames_from_scene, scene_camera
-from tests.render.scenes import load_scene
+from morphplayer.render.scene import bind_handles
+from tests.render.scenes import clip_camera, frames_from_scene, load_scene
 
 from .meshes import bending_cylinder, cylinder_skin
 from .scenes import asset
@@ -39,7 +39,7 @@ def test_region_fxaa_equals_whole_view_fxaa(renderer, gl_ctx):
     the view while the figures are."""
     scene = load_scene(asset("demo.scene.json"))
     handles = {c.key: renderer.add_character(c.mesh) for c in scene.characters if c.mesh is not None}
-    rig = scene_camera(scene, SIZE[0] / SIZE[1])
+    rig = clip_camera(scene, SIZE[0] / SIZE[1])
     renderer.settings.show_skeletons = False
     t = RenderTarget(gl_ctx, SIZE, 4, "fxaa")
     try:

@@ -93,8 +93,8 @@ def test_cylinders_linear_and_dual_quaternion(renderer, snapshot, golden):
 # ---------------------------------------------- the tolerance catches errors
 def _baseline(renderer, snapshot, t=0.3):
     scene = load_scene(f"{data_file('gltf/Fox.glb')}#Walk")
-    from morphplayer.render.scene import scene_camera
-    return scene, scene_camera(scene, 16 / 9), scene_image(renderer, snapshot, scene, t)
+    from tests.render.scenes import clip_camera
+    return scene, clip_camera(scene, 16 / 9), scene_image(renderer, snapshot, scene, t)
 
 
 def test_same_render_is_identical(renderer, snapshot):

@@ -67,7 +67,7 @@ def test_static_morph_on_gpu_matches_numpy_and_the_static_mesh(renderer, files):
 
 
 def test_player_frames_carry_the_static_clip_weights(files):
-    from morphplayer.render.scene import frames_from_scene
+    from tests.render.scenes import frames_from_scene
     from tests.render.scenes import load_scene
     scene = load_scene(str(files[1]))
     c, = scene.characters

@@ -24,7 +24,9 @@ def test_mp4_index_first_bt709_and_odd_size_note(gl_ctx, tmp_path, size):
     imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
     from morphplayer.commands.render import parse_size
     from morphplayer.io.bvh import parse_bvh
+    from morphplayer.player.clip_session import ClipSession
     from morphplayer.render.capture import render_scene
+    from morphplayer.render.scene import place_characters
     from morphplayer.io.clip_scene import Scene, load_scene_character
     src = tmp_path / "w.bvh"
     src.write_text(bvh_text(frames=np.random.default_rng(0).uniform(-20, 20, (8, 9))))
@@ -32,7 +34,7 @@ def test_mp4_index_first_bt709_and_odd_size_note(gl_ctx, tmp_path, size):
     out = tmp_path / "v.mp4"
     with warnings.catch_warnings(record=True) as got:
         warnings.simplefilter("always")
-        render_scene(scene, out, size=parse_size(size), frames=5, ctx=gl_ctx, progress=False, contact_sheet=False)
+        render_scene(ClipSession(scene, place_characters), out, size=parse_size(size), frames=5, ctx=gl_ctx, progress=False, contact_sheet=False)
     notes = [str(w.message) for w in got if "odd side" in str(w.message)]
     w, h = parse_size(size)
     if w % 2:

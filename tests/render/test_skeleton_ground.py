@@ -42,7 +42,8 @@ def _tol(extent):
 
 @pytest.mark.parametrize("spec", ["dog", "bvh/02_01.bvh", "bvh/01_01.bvh"])
 def test_a_bvh_skeleton_stands_on_the_ground(spec):
-    from morphplayer.render.scene import _poses, frames_from_scene
+    from morphplayer.render.scene import _poses
+    from tests.render.scenes import frames_from_scene
     from tests.render.scenes import load_scene
     path = assets_dir() / "dog.bvh" if spec == "dog" else data_file(spec)
     if not path.exists():
