@@ -104,16 +104,19 @@ def _draw(state, task, scene, folder: Path, written: list) -> None:
             render_sheet(ctx, scene, folder / SHEET, size, o["sheet_frames"])
             written.append(folder / SHEET)
         if "mp4" in task.outputs:
+            from ..player.clip_session import ClipSession
             from ..render.capture import render_scene
+            from ..render.scene import place_characters
             p = folder / "clip.mp4"
-            render_scene(scene, p, size=size, fps=o["mp4_fps"], progress=False, contact_sheet=False, ctx=ctx)
+            render_scene(ClipSession(scene, place_characters), p, size=size, fps=o["mp4_fps"], progress=False, contact_sheet=False, ctx=ctx)
             written.append(p)
 
 
 def run_transition(state, task, written: list):
     """Morph ``task.a`` into ``task.b`` through ``morphplayer transition``."""
     from ..commands import transition
-    from ..render.scene import load_scene
+    from ..player.clip_session import load_clip_scene
+    from ..render.scene import place_characters
     units, ups, _ = _opts(task)
     folder = output_folder(task.folder)
     map_path = task.map
@@ -131,7 +134,7 @@ def run_transition(state, task, written: list):
     args.func(args)
     written += [out, out.with_name("transition.report.json")]
     if "sheet" in task.outputs:
-        _draw(state, task, load_scene(str(out)), folder, written)
+        _draw(state, task, load_clip_scene(str(out), place_characters), folder, written)
     return compare_golden(task, folder, written), []
 
 

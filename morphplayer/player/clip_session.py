@@ -29,7 +29,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..core.clip_play import clip_poses, clip_skin, mesh_root
+from ..core.clip_play import mesh_root, play_character
 from .clock import Clock
 
 
@@ -37,11 +37,13 @@ from .clock import Clock
 class ClipCharacterFrame:
     """One figure at one time: ``world_rot (J, 4)``, ``world_pos (J, 3)`` of its
     motion's skeleton (offset included), ``skin (J_mesh, 4, 4)`` or None
-    without a mesh."""
+    without a mesh, ``morph_weights (targets,)`` or None (the clip animates
+    none for this mesh: its defaults show)."""
     key: str
     world_rot: np.ndarray
     world_pos: np.ndarray
     skin: np.ndarray | None
+    morph_weights: np.ndarray | None = None
 
 
 @dataclass
@@ -139,17 +141,33 @@ class ClipSession(Clock):
             except Exception:  # noqa: BLE001 - the old map does not fit the new skeleton
                 self.mapping = None
 
+    @property
+    def ground_height(self) -> float:
+        """The floor the figures stand on (the placement's, metres)."""
+        return self.scene.ground_height
+
+    @property
+    def scale(self) -> float:
+        """The largest figure's size (the placement's, metres)."""
+        return self.scene.scale
+
     def evaluate(self, t: float | None = None) -> ClipFrame:
         """The figures at time ``t`` (default: the clock's), each playing its own
-        clip (:func:`~morphplayer.core.clip_play.clip_poses`: looping, travelling on)."""
-        t = self.time if t is None else float(t)
-        times = np.array([t])
-        out = []
-        for c in self.scene.characters:
-            wr, wp, lin = clip_poses(c.motion, times, c.offset)
-            skin = clip_skin(c.mesh, c.joint_map, wr, wp, lin)[0] if c.mesh is not None else None
-            out.append(ClipCharacterFrame(c.key, wr[0], wp[0], skin))
-        return ClipFrame(t, tuple(out))
+        clip (:func:`~morphplayer.core.clip_play.play_character`: looping, travelling on)."""
+        return self.evaluate_times([self.time if t is None else float(t)])[0]
+
+    def evaluate_times(self, times) -> list:
+        """:meth:`evaluate` at each of ``times (T,)`` seconds, all at once (the
+        capture's chunks: one :func:`~morphplayer.core.clip_play.play_character`
+        per figure, not one per frame); the clock is not moved."""
+        times = np.atleast_1d(np.asarray(times, np.float64))
+        plays = [(c.key, play_character(c, times)) for c in self.scene.characters]
+        return [ClipFrame(float(t), tuple(
+                    ClipCharacterFrame(key, p.world_rot[k], p.world_pos[k],
+                                       None if p.skin is None else p.skin[k],
+                                       None if p.morph_weights is None else p.morph_weights[k])
+                    for key, p in plays))
+                for k, t in enumerate(times)]
 
     def bounds(self, times=None, samples: int = 9, relative: bool = False):
         """``(lo (3,), hi (3,))`` world box of what is drawn at ``times`` (default:
@@ -164,15 +182,44 @@ class ClipSession(Clock):
             return None
         pts, roots = [], []
         for c in self.scene.characters:          # a figure or two, all times at once
-            wr, wp, lin = clip_poses(c.motion, times, c.offset)
+            p = play_character(c, times, morph=False)
             if c.mesh is not None:
-                skin = clip_skin(c.mesh, c.joint_map, wr, wp, lin)
-                pts.append(skin_vertices(c.mesh, skin))
-                roots.append(mesh_root(c.mesh, skin))
+                pts.append(skin_vertices(c.mesh, p.skin))
+                roots.append(mesh_root(c.mesh, p.skin))
             else:
-                pts.append(wp)
-                roots.append(wp[:, 0])
+                pts.append(p.world_pos)
+                roots.append(p.world_pos[:, 0])
         o = np.mean(roots, axis=0) * np.array([1.0, 0.0, 1.0]) if relative else np.zeros((times.size, 3))
         p = np.concatenate([q - o[:, None] for q in pts], axis=1)
         lo, hi = p.min(axis=(0, 1)), p.max(axis=(0, 1))
         return (lo, hi) if np.all(np.isfinite(lo)) else None
+
+
+# --------------------------------------------------------------- loading
+def load_clip_scene(spec, place, units="auto", up="auto"):
+    """A scene file or a motion spec -> a :class:`~morphplayer.io.clip_scene.Scene`,
+    its figures placed: :func:`~morphplayer.io.clip_scene.read_clip_scene`, then
+    ``place(scene)`` (the renderer's ``place_characters``, handed in: standing
+    figures on the floor needs the drawn shapes, and the player imports nothing
+    from ``render``).  InputError on bad input.  ``units``/``up``: a motion
+    spec's convention (a scene file says its own per character)."""
+    from ..io.clip_scene import read_clip_scene
+    scene = read_clip_scene(spec, units, up)
+    place(scene)
+    return scene
+
+
+def scene_from_session(session, path, place):
+    """The capture :class:`~morphplayer.io.clip_scene.Scene` of a morph
+    Session's two characters, reusing its loaded motions and meshes (duck-typed:
+    ``characters`` with ``motion`` and ``mesh``, ``camera``), so nothing is read
+    from disk a second time; placed by ``place`` (as :func:`load_clip_scene`)."""
+    from pathlib import Path
+    from ..core.skinning import mesh_joint_map
+    from ..io.clip_scene import Scene, SceneCharacter
+    chars = [SceneCharacter(k, c.motion, c.mesh,
+                            mesh_joint_map(c.mesh, c.motion.skeleton, k, path) if c.mesh is not None else None)
+             for k, c in zip("ab", session.characters)]
+    scene = Scene(Path(path), chars, dict(session.camera or {}))
+    place(scene)
+    return scene
