@@ -5,22 +5,17 @@ import numpy as np
 import pytest
 
 from morphplayer.cli import main
-from morphplayer.io.mapfile import write_mapfile
+from tests.commands.transition_case import walk_run_args
 from tests.conftest import data_file
 
 pytestmark = pytest.mark.filterwarnings("ignore")
 
 
 def test_glb_holds_the_bvh_morph_in_metres(tmp_path, capsys):
-    from morphplayer.core.correspondence import identity_mapping
     from morphplayer.core.fk import fk
     from morphplayer.io.bvh import read_bvh
     from morphplayer.io.gltf import read_gltf
-    walk, run_ = data_file("bvh/02_01.bvh"), data_file("bvh/02_03.bvh")
-    mp = tmp_path / "id.json"
-    write_mapfile(mp, identity_mapping(read_bvh(walk).skeleton))
-    args = ["transition", str(walk), str(run_), "--map", str(mp), "--at", "120:40", "--length", "0.5",
-            "--units", "m", "--up", "Y", "--quiet"]
+    args = walk_run_args(tmp_path)
     assert main(args + ["-o", str(tmp_path / "m.bvh")]) == 0
     assert main(args + ["-o", str(tmp_path / "m.glb")]) == 0, capsys.readouterr().err
     rep_bvh = (tmp_path / "m.report.json").read_text()

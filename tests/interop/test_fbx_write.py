@@ -26,6 +26,7 @@ from morphplayer.io.bvh import read_bvh
 from morphplayer.io.gltf import read_gltf
 from morphplayer.io.load import load_motion_and_asset, load_placed
 from morphplayer.io.mapfile import read_mapfile, write_mapfile
+from tests.commands.transition_case import walk_run_args
 from tests.conftest import data_file
 from tests.interop.fbx_tools import assimp_glb, fbx_double, needs_blender
 
@@ -101,11 +102,7 @@ def test_fbx_target_gives_the_same_clip(fox_fbx, tmp_path, monkeypatch):
 @needs_blender
 def test_transition_fbx_holds_the_bvh_morph(tmp_path, monkeypatch):
     monkeypatch.setenv("MORPHPLAYER_CACHE_DIR", str(tmp_path / "cache"))
-    walk, run_ = data_file("bvh/02_01.bvh"), data_file("bvh/02_03.bvh")
-    mp = tmp_path / "id.json"
-    write_mapfile(mp, identity_mapping(read_bvh(walk).skeleton))
-    args = ["transition", str(walk), str(run_), "--map", str(mp), "--at", "120:40", "--length", "0.5",
-            "--units", "m", "--up", "Y", "--quiet"]
+    args = walk_run_args(tmp_path)
     assert main(args + ["-o", str(tmp_path / "m.bvh")]) == 0
     assert main(args + ["-o", str(tmp_path / "m.fbx")]) == 0
     assert (tmp_path / "m.report.json").is_file()
