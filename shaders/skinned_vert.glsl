@@ -31,20 +31,14 @@ out vec3 v_normal;
 out vec2 v_uv;
 flat out float v_visibility;
 
-uniform int u_morph_count;
-uniform int u_morph_vertices;
-uniform sampler2D u_morph_deltas;
-uniform sampler2D u_morph_weights;
-const int MORPH_ROW = 4096;   // = render.skinned_morph.MORPH_ROW
-
-vec4 morph_texel(int i) { return texelFetch(u_morph_deltas, ivec2(i % MORPH_ROW, i / MORPH_ROW), 0); }
+#include "morph_fetch.glsl"   // morph_texel(i), morph_weight(t)
 
 // a_position / a_normal with the instance's morph weights applied.
 void morphed(out vec3 p, out vec3 n) {
     p = a_position;
     n = a_normal;
     for (int t = 0; t < u_morph_count; ++t) {
-        float w = texelFetch(u_morph_weights, ivec2(t / 4, gl_InstanceID), 0)[t % 4];
+        float w = morph_weight(t);
         if (w != 0.0) {   // most targets rest at 0: skip their fetches
             int i = 2 * (t * u_morph_vertices + gl_VertexID);
             p += w * morph_texel(i).xyz;
@@ -54,23 +48,7 @@ void morphed(out vec3 p, out vec3 n) {
 }
 
 #ifndef SKIN_DQ
-mat4 joint_matrix(int j) {
-    int x = 3 * j;
-    int y = gl_InstanceID;
-    // Rows of the row-major matrix; GLSL's mat4() takes columns, so the rows
-    // become columns here and the transpose gives back the matrix.
-    return transpose(mat4(texelFetch(u_joints, ivec2(x, y), 0),
-                          texelFetch(u_joints, ivec2(x + 1, y), 0),
-                          texelFetch(u_joints, ivec2(x + 2, y), 0),
-                          vec4(0.0, 0.0, 0.0, 1.0)));
-}
-
-// Cofactor of the upper 3x3: transforms normals correctly under the
-// non-uniform scale a bone stretch introduces (same as the inverse
-// transpose up to a positive factor, without a division).
-mat3 cofactor(mat3 m) {
-    return mat3(cross(m[1], m[2]), cross(m[2], m[0]), cross(m[0], m[1]));
-}
+#include "skin_lbs.glsl"
 
 void main() {
     mat4 skin = a_weights.x * joint_matrix(a_joints.x)

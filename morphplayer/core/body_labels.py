@@ -46,8 +46,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .body_structure import BodyStructure, find_structure
+from .hand_fans import finger_fans
 from .naming import parse_names
 from .skeleton import Skeleton
+from .quat import norm1
 
 __all__ = ["BodyLabels", "label_body"]
 
@@ -112,6 +114,7 @@ def label_body(skel: Skeleton, motion=None) -> BodyLabels:
         _branches(st, lm, chain, seq, label, side, limb, order, lid)
     _midline(st, label, order, parsed)
     _metacarpals(st, label)
+    finger_fans(st, label, parsed)  # fan bones past the palm, or named fingers
     _digit_order(st, label, order)
     return BodyLabels(skel, label, side, order, limb, st, effectors, list(st.notes), parsed)
 
@@ -136,7 +139,7 @@ def _ik_effectors(st: BodyStructure) -> dict:
         reaches = min(float(P[last] @ up), float(real_end @ up)) - st.floor < 0.1 * st.height
         # A chain on the floor takes only an effector on its end; one that stops
         # short, one within its reach (or a bone and a half of its last bone).
-        last_bone = float(np.linalg.norm(P[last] - P[chain[-2]])) if len(chain) > 1 else lm.reach
+        last_bone = float(norm1(P[last] - P[chain[-2]])) if len(chain) > 1 else lm.reach
         limit = 0.15 * lm.reach if reaches else max(0.6 * lm.reach, 1.5 * last_bone)
         for j in st.loose:
             sub = st.subtree(j)
@@ -145,7 +148,7 @@ def _ik_effectors(st: BodyStructure) -> dict:
                 continue  # not at the floor: a pole or a hand control
             if np.sign((P[low] - st.centre) @ st.left) != lm.side:
                 continue
-            d = float(np.linalg.norm(P[j] - end))
+            d = float(norm1(P[j] - end))
             if d <= limit:
                 cands.append((d, lid, int(low)))
     # Each effector belongs to the nearest chain end; each chain takes its nearest effector.
@@ -180,8 +183,8 @@ def _segments(st: BodyStructure, chain, cls, helpers, names) -> list:
                  and parsed[i].words == parsed[i - 1].words and parsed[i].numbers != parsed[i - 1].numbers)
         if (parsed[i].helper or split) and not parsed[i].end:
             a, b = st.bone_vector(chain[i - 1], chain), st.bone_vector(chain[i], chain)
-            if a is not None and b is not None and np.linalg.norm(a) > 0 and np.linalg.norm(b) > 0:
-                if float(a @ b) / (np.linalg.norm(a) * np.linalg.norm(b)) > 0.95:
+            if a is not None and b is not None and norm1(a) > 0 and norm1(b) > 0:
+                if float(a @ b) / (norm1(a) * norm1(b)) > 0.95:
                     twist[i] = True
     keep = [j for j, t in zip(chain, twist) if not t]
     helpers -= sum(twist[:helpers])  # (the helpers counted on the whole chain)
@@ -212,6 +215,16 @@ def _segments_plain(st: BodyStructure, chain, cls, helpers) -> list:
             out[pair - 1] = "clavicle"  # even a helper-placed one (CMU's LeftShoulder sits on the spine)
         for i in range(pair - 1):
             out[i] = "extra:shoulder"
+        # A clavicle split in two (MakeHuman's clavicle -> shoulder01): the
+        # bones just before it that run across the body, as a clavicle does,
+        # are clavicle too; a helper pointing elsewhere (MHX's __Clavicle) is not.
+        i = pair - 2
+        while i >= k and lens[i] >= 0.02 * lens.sum():
+            b = st.bone_vector(chain[i], chain)
+            if b is None or abs(float(b @ st.left)) < 0.8 * lens[i]:
+                break
+            out[i] = "clavicle"
+            i -= 1
         seq = ["upper_arm", "forearm", "hand"]
         for i in range(pair, n):
             out[i] = seq[i - pair] if i - pair < 3 else "finger"
@@ -262,10 +275,10 @@ def _branches(st, lm, chain, seq, label, side, limb, order, lid):
             elif seq[k] != "extra" and _collinear(P, j, c, chain, k):
                 labs = {d: ("twist" if d == c else "extra") for d in sub}
             elif lm.cls == "arm" and tpos < len(chain) and k == tpos - 1 \
-                    and np.linalg.norm(P[c] - P[chain[tpos]]) < np.linalg.norm(P[c] - P[j]):
+                    and norm1(P[c] - P[chain[tpos]]) < norm1(P[c] - P[j]):
                 # At the wrist, off the forearm's line: beside the hand (a thumb
                 # hanging from the forearm, parallel palm bones).
-                same = np.linalg.norm(P[c] - P[chain[tpos]]) < tol
+                same = norm1(P[c] - P[chain[tpos]]) < tol
                 labs = {d: (term if (same and d == c) else digit) for d in sub}
             else:
                 labs = {d: "extra" for d in sub}
@@ -279,13 +292,13 @@ def _collinear(P, j, d, chain, k):
     if b is None:
         return False
     v = P[d] - P[j]
-    nb = float(np.linalg.norm(b))
+    nb = float(norm1(b))
     if nb < 1e-12:
         return False
     # Inside the bone, short of its end: a joint at the end is the next
     # segment's sibling (parallel palm bones), not a twist bone.
     along = float(v @ b) / nb
-    return float(np.linalg.norm(np.cross(b / nb, v))) < 0.1 * nb and 0 < along < 0.95 * nb
+    return float(norm1(np.cross(b / nb, v))) < 0.1 * nb and 0 < along < 0.95 * nb
 
 
 # ---------------------------------------------------------------- midline
@@ -312,7 +325,7 @@ def _midline(st: BodyStructure, label, order, parsed):
     for j in spine + rest:
         t = float((P[j] - base) @ top)
         p = st.parents[j]
-        if (j == girdle or p == girdle) and p >= 0 and rest and np.linalg.norm(P[j] - P[p]) < sits:
+        if (j == girdle or p == girdle) and p >= 0 and rest and norm1(P[j] - P[p]) < sits:
             # A joint sitting on the top of the spine, leading on to the head,
             # starts the neck (CMU's Neck on Spine1, 3ds Max's Neck on Spine2).
             beyond = True
@@ -320,8 +333,12 @@ def _midline(st: BodyStructure, label, order, parsed):
             # The joint the arms hang from is the neck only when it lies clearly beyond them.
             beyond = arm_level is not None and j == spine[-1] and t > arm_level + margin
         else:
-            # Beyond it: neck unless clearly behind the arm roots (a long ribcage).
-            beyond = arm_level is None or t > arm_level - margin
+            # Beyond it: neck unless clearly behind the arm roots (a long ribcage):
+            # by the margin, or by a quarter of its own bone (a frog's Shoulders,
+            # whose bone carries the arm roots, in a figure that pole targets
+            # make large).
+            b = st.bone_length(j)
+            beyond = arm_level is None or t > arm_level - (min(margin, 0.25 * b) if b > 0 else margin)
         (neck_j if beyond else spine_j).append(j)
     spine_j = _drop_detours(st, spine_j)
     # The head: the last joint of the head path with a bone (a leaf without an
@@ -331,6 +348,15 @@ def _midline(st: BodyStructure, label, order, parsed):
         head = neck_j[-1]
         if len(neck_j) > 1 and not st.children[head] and not st.has_tip[head] and parsed[head].end:
             head = neck_j[-2]  # HeadTop_End and its kind: a marker, not a bone
+        # Two joints on one place past the neck's first bone (a head pivot under
+        # a helper: Godot's headtracker -> head): the head starts there; the
+        # joint with no bone of its own and those beyond the head are extras.
+        for i in range(1, len(neck_j) - 1):
+            k, nxt = neck_j[i], neck_j[i + 1]
+            if st.parents[nxt] == k and (st.children[nxt] or st.has_tip[nxt]) \
+                    and norm1(P[nxt] - P[k]) < 0.01 * st.size:
+                head, neck_j = nxt, neck_j[:i] + neck_j[i + 1:]
+                break
     for j, o in zip(spine_j, _arc_order(P, [pelvis if pelvis is not None else spine_j[0]] + spine_j)[1:]):
         label[j] = "spine"
         order[j] = o
@@ -360,7 +386,7 @@ def _drop_detours(st, spine_j):
         g = int(par[p]) if p >= 0 else -1
         if g < 0 or p in drop or j in drop:
             continue
-        if np.linalg.norm(P[j] - P[g]) < tol and np.linalg.norm(P[j] - P[p]) > tol:
+        if norm1(P[j] - P[g]) < tol and norm1(P[j] - P[p]) > tol:
             drop.update((j, p))
     return [j for j in spine_j if j not in drop]
 
@@ -413,14 +439,14 @@ def _digit_order(st: BodyStructure, label, order):
             continue
         d, q = 0.0, j
         while q >= 0 and label[q] in ("finger", "toe", "extra") and par[q] >= 0:
-            d += float(np.linalg.norm(P[q] - P[par[q]]))
+            d += float(norm1(P[q] - P[par[q]]))
             q = par[q]
             if label[q] in ("hand", "foot"):
                 break
         if q < 0 or par[q] < 0:
             order[j] = d
             continue
-        unit = float(np.linalg.norm(P[q] - P[par[q]]))  # the forearm or shin ends at the hand or foot
+        unit = float(norm1(P[q] - P[par[q]]))  # the forearm or shin ends at the hand or foot
         order[j] = d / max(unit, 1e-9 * st.size)
 
 

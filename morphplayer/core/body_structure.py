@@ -5,8 +5,9 @@ each joint's side, the limbs (one-sided subtrees that reach far enough), which
 limbs are legs and which arms, the body frame (up, forward, left), the floor,
 the pelvis, the spine and head paths and the tails, and the *loose* joints
 (one-sided bits too small to be limbs: IK roots, poles, control bones).
-Symmetry and limbs come from :mod:`.body_symmetry`; the steps here are the
-body frame and floor, legs against arms, the midline paths and the facing.
+Symmetry and limbs come from :mod:`.body_symmetry`, the body's up and floor
+and legs against arms from :mod:`.body_limbs`; the steps here are the
+pelvis, the midline paths and the facing.
 :mod:`.body_labels` reads anatomical labels off the result.  Every step works from
 positions and the tree; no joint name is read.  See :mod:`.body_labels` for
 the steps and why.
@@ -20,8 +21,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .body_limbs import legs_and_arms, up_and_floor
 from .body_symmetry import Geometry, Limb, find_limbs, geometry, mirror_plane, sides, subtree
 from .naming import parse_names
+from .quat import qchain_step_cm, norm1
 from .skeleton import Skeleton
 
 __all__ = ["Limb", "BodyStructure", "find_structure"]
@@ -86,7 +89,7 @@ class BodyStructure:
             if k + 1 < len(chain) and self._below(j, chain[k + 1]):
                 return self.P[chain[k + 1]] - self.P[j]
         if self.children[j]:
-            c = max(self.children[j], key=lambda c: np.linalg.norm(self.P[c] - self.P[j]))
+            c = max(self.children[j], key=lambda c: norm1(self.P[c] - self.P[j]))
             return self.P[c] - self.P[j]
         if self.has_tip[j]:
             return self.tip[j] - self.P[j]
@@ -102,32 +105,20 @@ class BodyStructure:
 
     def bone_length(self, j: int, chain=None) -> float:
         v = self.bone_vector(j, chain)
-        return float(np.linalg.norm(v)) if v is not None else 0.0
+        return float(norm1(v)) if v is not None else 0.0
 
     def bone_end(self, j: int, chain=None) -> np.ndarray:
         """Where the bone from ``j`` ends; a bare leaf continues its parent's bone."""
         v = self.bone_vector(j, chain)
-        if v is not None and np.linalg.norm(v) > 1e-9 * self.size:
+        if v is not None and norm1(v) > 1e-9 * self.size:
             return self.P[j] + v
         p = self.parents[j]
         return self.P[j] + (self.P[j] - self.P[p]) if p >= 0 else self.P[j]
 
 
 def _unit(v):
-    n = float(np.linalg.norm(v))
+    n = float(norm1(v))
     return v / n if n > 1e-12 else np.zeros_like(v)
-
-
-def _snap(v, exact=False):
-    """The signed coordinate axis nearest ``v`` (files are modelled on their
-    axes); with ``exact``, ``v`` itself (a rig turned in its file)."""
-    u = _unit(v)
-    if exact:
-        return u
-    k = int(np.argmax(np.abs(u)))
-    out = np.zeros(3)
-    out[k] = 1.0 if u[k] >= 0 else -1.0
-    return out
 
 
 # ---------------------------------------------------------------- main
@@ -141,8 +132,8 @@ def find_structure(skel: Skeleton, motion=None, parsed=None) -> BodyStructure:
     s0, sub_side = sides(g, n, d0)
     limbs, loose, side = find_limbs(g, n, d0, s0, sub_side)
     pairs = [(a, la.partner) for a, la in enumerate(limbs) if la.side > 0 and la.partner >= 0]
-    up, floor, height = _up_and_floor(g, limbs, pairs, n, notes)
-    _legs_and_arms(g, skel, limbs, pairs, up, floor, height)
+    up, floor, height = up_and_floor(g, limbs, pairs, n, notes)
+    legs_and_arms(g, skel, limbs, pairs, up, floor, height)
     legs = [lm for lm in limbs if lm.cls == "leg"]
     arms = [lm for lm in limbs if lm.cls == "arm"]
     anc = skel.ancestors()
@@ -160,98 +151,6 @@ def find_structure(skel: Skeleton, motion=None, parsed=None) -> BodyStructure:
     centre = g.P[pelvis] if pelvis is not None else g.P[0]
     return BodyStructure(skel, g, side, limbs, loose, up, forward, left, floor, height, centre, pelvis,
                          spine_path, head_path, tails, cranial, legless, notes)
-
-
-def _up_and_floor(g: Geometry, limbs, pairs, n, notes):
-    """``(up, floor, height)``: up is opposite to where the limb pairs hang
-    (their lateral part removed), on the file's axes when the mirror plane is
-    (an oblique plane says the rig is turned); +Y without two limb pairs."""
-    P = g.P
-    down = np.zeros(3)
-    for a, b in pairs:
-        for lm in (limbs[a], limbs[b]):
-            v = P[lm.chain[-1]] - P[lm.chain[0]]
-            down += v - (v @ n) * n
-    up = np.array([0.0, 1.0, 0.0])
-    if len(pairs) >= 2 and np.linalg.norm(down) > 1e-9:
-        on_axes = float(np.max(np.abs(n))) > np.cos(np.radians(5.0))
-        cand = _snap(-down, exact=not on_axes)
-        if abs(float(cand @ n)) < 0.5:
-            up = _unit(cand - (cand @ n) * n)  # in the mirror plane
-    if abs(float(up @ n)) > 0.9:
-        notes.append("the mirror plane is horizontal; up axis unclear")
-    hgt = g.all_points @ up
-    floor = float(hgt.min())
-    return up, floor, max(float(hgt.max() - floor), 1e-9)
-
-
-def _legs_and_arms(g: Geometry, skel, limbs, pairs, up, floor, height):
-    """Set ``cls`` and ``grounded`` of the limb pairs: legs reach the floor
-    and carry the body (three or more pairs of one build are all legs: an
-    insect); of two such pairs the one hanging from the ancestor girdle is
-    the hind pair (legs), the other the fore pair (arms); a lone pair is legs
-    only where it holds the body up (a ray's wings lie level with it)."""
-    P, par, tip, has_tip = g.P, g.parents, g.tip, g.has_tip
-
-    def end_low(lm):
-        last = lm.chain[-1]
-        if has_tip[last]:
-            e = tip[last]
-        elif len(lm.chain) > 1:  # a bare leaf: its bone continues the one before
-            e = P[last] + (P[last] - P[lm.chain[-2]])
-        else:
-            e = P[last]
-        return (min(float(e @ up), float(P[last] @ up)) - floor) / height
-
-    def hangs(lm):
-        if lm.small:
-            return False  # appendages small next to the body (fins) carry nothing
-        gi = par[lm.root] if par[lm.root] >= 0 else lm.root
-        last = lm.chain[-1]
-        end = tip[last] if has_tip[last] else P[last]
-        return float((P[gi] - end) @ up) >= 0.15 * lm.reach
-
-    def set_cls(pair, cls, grounded=None):
-        for i in pair:
-            limbs[i].cls = cls
-            if grounded is not None:
-                limbs[i].grounded = grounded
-
-    floor_pairs = [pr for pr in pairs if max(end_low(limbs[pr[0]]), end_low(limbs[pr[1]])) < 0.2
-                   and hangs(limbs[pr[0]]) and hangs(limbs[pr[1]])]
-    for pr in floor_pairs:
-        set_cls(pr, limbs[pr[0]].cls, True)
-    other = sorted([pr for pr in pairs if pr not in floor_pairs], key=lambda pr: -limbs[pr[0]].reach)
-    alike = _alike_pairs(limbs, pairs)
-    if len(alike) >= 3 and len(alike) > len(floor_pairs):
-        floor_pairs = alike  # (whether or not they stand on the floor in the rest pose)
-        for pr in alike:
-            set_cls(pr, limbs[pr[0]].cls, True)
-        other = [pr for pr in other if pr not in alike]
-    anc = skel.ancestors()
-    if len(floor_pairs) >= 3:
-        for pr in floor_pairs:
-            set_cls(pr, "leg")
-    elif len(floor_pairs) == 2:
-        hind, fore = floor_pairs
-        g1, g2 = par[limbs[hind[0]].root], par[limbs[fore[0]].root]
-        if g1 != g2 and g1 >= 0 and g2 >= 0 and anc[g2, g1]:
-            hind, fore = fore, hind  # the ancestor girdle is the hind one
-        elif g1 == g2 or not anc[g1, g2]:
-            # One girdle for both pairs: geometry cannot tell front from back
-            # here, so the chains' names vote (front/fore/arm/hand vs back/hind/leg/foot).
-            if _fore_vote(skel.names, limbs[hind[0]].chain) > _fore_vote(skel.names, limbs[fore[0]].chain):
-                hind, fore = fore, hind
-        set_cls(hind, "leg")
-        set_cls(fore, "arm")
-    elif len(floor_pairs) == 1 and (other or _holds_body_up(limbs[floor_pairs[0][0]], P, par, up)):
-        set_cls(floor_pairs[0], "leg")
-        if other:
-            set_cls(other[0], "arm")
-    elif len(floor_pairs) == 1:
-        set_cls(floor_pairs[0], "arm", False)  # one pair level with the body: fins
-    elif other:
-        set_cls(other[0], "arm")
 
 
 def _pelvis(g: Geometry, skel, anc, legs, arms, s0):
@@ -273,7 +172,7 @@ def _pelvis(g: Geometry, skel, anc, legs, arms, s0):
     pelvis = max(cands, key=lambda j: skel.depth[j])
     leg_reach = float(np.mean([lm.reach for lm in legs]))
     while par[pelvis] >= 0 and par[par[pelvis]] >= 0 and len(children[par[pelvis]]) == 1 \
-            and s0[par[pelvis]] == 0 and np.linalg.norm(P[par[pelvis]] - P[pelvis]) < 0.15 * leg_reach:
+            and s0[par[pelvis]] == 0 and norm1(P[par[pelvis]] - P[pelvis]) < 0.15 * leg_reach:
         pelvis = int(par[pelvis])
     return pelvis
 
@@ -295,10 +194,10 @@ def _midline_paths(g: Geometry, anc, pelvis, arms, mids, loose, up, names):
     for j in range(J - 1, -1, -1):
         if j not in mids:
             continue
-        best = float(np.linalg.norm(tip[j] - P[j])) if has_tip[j] else 0.0
+        best = float(norm1(tip[j] - P[j])) if has_tip[j] else 0.0
         for c in children[j]:
             if c in mids:
-                v = float(np.linalg.norm(P[c] - P[j])) + mid_ext[c]
+                v = float(norm1(P[c] - P[j])) + mid_ext[c]
                 if v > best + 1e-12:
                     best, mid_nxt[j] = v, c
         mid_ext[j] = best
@@ -342,7 +241,7 @@ def _midline_paths(g: Geometry, anc, pelvis, arms, mids, loose, up, names):
         cs = [c for c in children[k] if c not in on_spine and (k != start or c in mids)]
         if not cs:
             break
-        r = sorted(((float(np.linalg.norm(P[c] - P[k])) + ext[c], c) for c in cs), reverse=True)
+        r = sorted(((float(norm1(P[c] - P[k])) + ext[c], c) for c in cs), reverse=True)
         if r[0][1] not in mids or (len(r) > 1 and r[0][0] < 1.5 * r[1][0] and k != start):
             break  # several alike branches (eyes, ears, jaw) or a one-sided one: the chain ends here
         k = r[0][1]
@@ -352,7 +251,7 @@ def _midline_paths(g: Geometry, anc, pelvis, arms, mids, loose, up, names):
         used = on_spine | set(head_path)
         for c in children[pelvis]:
             # Long chains, and shorter ones (a deer's) with joints of their own.
-            reach = mid_ext[c] + np.linalg.norm(P[c] - P[pelvis])
+            reach = mid_ext[c] + norm1(P[c] - P[pelvis])
             if c in mids and c not in used and (reach >= 0.15 * size or (reach >= 0.05 * size and mid_nxt[c] >= 0)):
                 chain = [c]
                 k = c
@@ -392,7 +291,7 @@ def _facing(g: Geometry, skel, motion, n, up, height, legs, loose, pelvis, head_
             v = tip[last] - P[last]
         elif len(lm.chain) > 1:
             v = P[last] - P[lm.chain[-2]]
-            if abs(float(v @ up)) > 0.5 * float(np.linalg.norm(v)):
+            if abs(float(v @ up)) > 0.5 * float(norm1(v)):
                 continue  # a steep last bone is a shin or a cannon, not a toe
         else:
             continue
@@ -410,36 +309,38 @@ def _facing(g: Geometry, skel, motion, n, up, height, legs, loose, pelvis, head_
     elif legless and len(head_path) > 1:
         vote += float((P[head_path[0]] - P[head_path[-1]]) @ f0) / size
     if motion is not None and motion.num_frames > 1:
-        from .fk import fk
         idx = [0, motion.num_frames - 1]
         lp = motion.local_pos[idx] if motion.local_pos is not None else None
-        _, wp = fk(skel, motion.local_rot[idx], motion.root_pos[idx], lp)
         body = pelvis if pelvis is not None else 0
-        travel = np.asarray(wp[1, body] - wp[0, body], float)
-        if np.linalg.norm(travel - (travel @ up) * up) > 0.2 * size:
+        wp = _path_positions(skel, motion.local_rot[idx], motion.root_pos[idx], lp, body)
+        travel = np.asarray(wp[:, 1] - wp[:, 0], float)
+        if norm1(travel - (travel @ up) * up) > 0.2 * size:
             vote += float(travel @ f0) / size
     if abs(vote) < 1e-3:
         notes.append("facing: no geometric cue found; assumed +Z-like default")
     return f0 if vote >= 0 else -f0
 
 
-def _holds_body_up(lm, P, par, up) -> bool:
-    """A lone limb pair is a pair of legs when its girdle stands above the
-    limb's end by half the limb's reach (a body on two legs), not level with
-    it (a ray's wings)."""
-    g = par[lm.root] if par[lm.root] >= 0 else lm.root
-    return float((P[g] - P[lm.chain[-1]]) @ up) >= 0.5 * lm.reach
-
-
-def _alike_pairs(limbs, pairs):
-    """The largest set of limb pairs with one chain length and reaches within 30%."""
-    best = []
-    for a, _ in pairs:
-        group = [(x, y) for x, y in pairs if len(limbs[x].chain) == len(limbs[a].chain)
-                 and abs(limbs[x].reach - limbs[a].reach) <= 0.3 * max(limbs[x].reach, limbs[a].reach)]
-        if len(group) > len(best):
-            best = group
-    return best
+def _path_positions(skel, local_rot, root_pos, local_pos, j):
+    """World position ``(3, N)`` of joint ``j`` over ``N`` poses (``local_rot (N, J,
+    4)``, ``root_pos (N, 3)``, ``local_pos (N, J, 3)`` or None): FK down the
+    path from the root to ``j`` alone, with :func:`.fk.fk`'s own step
+    (:func:`.quat.qchain_step_cm`, elementwise), so the numbers are fk's bit
+    for bit; the whole skeleton's FK was ~1 ms of a first sight for two frames."""
+    path = [int(j)]
+    while path[-1] > 0:
+        path.append(int(skel.parents[path[-1]]))
+    path = path[::-1]  # root first
+    n, N = len(path), root_pos.shape[0]
+    L = np.ascontiguousarray(np.asarray(local_rot, np.float64)[:, path].transpose(2, 1, 0))  # (4, n, N)
+    src = skel.offsets[path][None] if local_pos is None else np.asarray(local_pos, np.float64)[:, path]
+    T = np.ascontiguousarray(np.broadcast_to(src, (N, n, 3)).transpose(2, 1, 0))
+    R, P = np.empty((4, n, N)), np.empty((3, n, N))
+    R[:, 0] = L[:, 0]
+    P[:, 0] = np.asarray(root_pos, np.float64).T
+    for i in range(1, n):
+        qchain_step_cm(R, P, L, T, i - 1, slice(i, i + 1))
+    return P[:, -1]
 
 
 def _legless_body(P, par, mids, fin_roots):
@@ -454,7 +355,7 @@ def _legless_body(P, par, mids, fin_roots):
     for j in mids:
         p = par[j]
         if p >= 0 and p in adj:
-            w = float(np.linalg.norm(P[j] - P[p]))
+            w = float(norm1(P[j] - P[p]))
             adj[j].append((p, w))
             adj[p].append((j, w))
 
@@ -488,16 +389,3 @@ def _legless_body(P, par, mids, fin_roots):
             path.reverse()
     return [int(j) for j in path]
 
-
-_FORE = ("front", "fore", "arm", "hand", "shoulder", "wrist", "elbow", "clav", "fin", "flipper")
-_HIND = ("back", "hind", "rear", "leg", "foot", "hip", "knee", "ankle", "thigh")
-
-
-def _fore_vote(names, chain) -> int:
-    """Names along a chain saying front limb (> 0) or hind limb (< 0): the
-    last cue, used only where geometry and topology cannot tell."""
-    v = 0
-    for j in chain:
-        nm = names[j].lower()
-        v += sum(w in nm for w in _FORE) - sum(w in nm for w in _HIND)
-    return v

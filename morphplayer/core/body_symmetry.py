@@ -21,6 +21,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .skeleton import Skeleton
+from .quat import norm1
 
 __all__ = ["Geometry", "Limb", "geometry", "mirror_plane", "sides", "find_limbs", "subtree"]
 
@@ -57,7 +58,7 @@ def geometry(skel: Skeleton) -> Geometry:
     if len(skel.end_parents):
         E = skel.rest_end_positions()
         for e, p in enumerate(skel.end_parents):
-            if np.isnan(tip[p, 0]) or np.linalg.norm(E[e] - P[p]) > np.linalg.norm(tip[p] - P[p]):
+            if np.isnan(tip[p, 0]) or norm1(E[e] - P[p]) > norm1(tip[p] - P[p]):
                 tip[p] = E[e]
     has_tip = ~np.isnan(tip[:, 0])
     # The figure's size leaves out bare leaves hanging off the root (IK
@@ -74,9 +75,9 @@ def geometry(skel: Skeleton) -> Geometry:
     ext = np.zeros(J)
     nxt = np.full(J, -1)
     for j in range(J - 1, -1, -1):
-        best = float(np.linalg.norm(tip[j] - P[j])) if has_tip[j] else 0.0
+        best = float(norm1(tip[j] - P[j])) if has_tip[j] else 0.0
         for c in children[j]:
-            v = float(np.linalg.norm(P[c] - P[j])) + ext[c]
+            v = float(norm1(P[c] - P[j])) + ext[c]
             if v > best + 1e-12:
                 best, nxt[j] = v, c
         ext[j] = best
@@ -93,7 +94,7 @@ def subtree(children, j) -> list:
 
 
 def _unit(v):
-    n = float(np.linalg.norm(v))
+    n = float(norm1(v))
     return v / n if n > 1e-12 else np.zeros_like(v)
 
 
@@ -151,12 +152,12 @@ def mirror_plane(g: Geometry):
     for _, _, a, b in alike[:60]:
         x, y = a, b
         for _ in range(8):
-            if np.linalg.norm(P[x] - P[y]) > 2 * tol or not children[x] or not children[y]:
+            if norm1(P[x] - P[y]) > 2 * tol or not children[x] or not children[y]:
                 break
             x = max(children[x], key=lambda c: ext[c])
             y = max(children[y], key=lambda c: ext[c])
         d = P[x] - P[y]
-        if np.linalg.norm(d) > 2 * tol:
+        if norm1(d) > 2 * tol:
             cands.append(_unit(d))
     # Membership of each alike pair's subtrees (size >= 2), as mean operators.
     from scipy.sparse import csr_matrix
@@ -165,29 +166,41 @@ def mirror_plane(g: Geometry):
         members = [[j] for j in range(J)]
         for j in range(J - 1, 0, -1):
             members[par[j]].extend(members[j])
-        rows = np.concatenate([np.full(size[a], i) for i, (a, _) in enumerate(sib)])
-        cols_a = np.concatenate([members[a] for a, _ in sib])
-        cols_b = np.concatenate([members[b] for _, b in sib])
+        # Built as CSR directly (columns sorted in each row, as the COO
+        # conversion leaves them, so the products sum in the same order): the
+        # conversion's checks were ~0.3 ms a matrix.
+        ptr = np.concatenate([[0], np.cumsum([size[a] for a, _ in sib])])
+        cols_a = np.concatenate([np.sort(members[a]) for a, _ in sib])
+        cols_b = np.concatenate([np.sort(members[b]) for _, b in sib])
         w = np.concatenate([np.full(size[a], 1.0 / size[a]) for a, _ in sib])
-        Ma = csr_matrix((w, (rows, cols_a)), shape=(len(sib), J))
-        Mb = csr_matrix((w, (rows, cols_b)), shape=(len(sib), J))
+        Ma = csr_matrix((w, cols_a, ptr), shape=(len(sib), J))
+        Mb = csr_matrix((w, cols_b, ptr), shape=(len(sib), J))
         weight = np.array([size[a] for a, _ in sib], float)  # half of both subtrees' joints
     best, best_score = (np.array([1.0, 0.0, 0.0]), float(np.median(P[:, 0]))), -1.0
+    # Every candidate plane (a direction, three offsets) scored at once: one
+    # KD query for all reflections, the sparse means on all heights together
+    # (each column's arithmetic is the single plane's; the loop over ~60
+    # planes' numpy calls was most of the body reading's cost).  Then the
+    # planes are compared in the order the loop took them.
     tree = cKDTree(P)
-    for ci, n in enumerate(cands):
-        h = P @ n
-        for d0 in (float(np.median(h)), float(h[0]), float(0.5 * (h.min() + h.max()))):
-            R = P - 2.0 * (h - d0)[:, None] * n
-            off = np.abs(h - d0) > tol
-            hit = tree.query(R)[0] < tol
-            score = float((hit & off).sum() + 0.25 * (~off).sum())
-            if sib:
-                ha, hb = Ma @ h - d0, Mb @ h - d0
-                split = (ha * hb < 0) & (np.minimum(np.abs(ha), np.abs(hb)) > tol)
-                score += float(weight[split].sum())
-            score /= (1.0 if ci == 0 else 1.15 if ci < 3 else 1.3)
-            if score > best_score + 1e-9:
-                best, best_score = (n, d0), score
+    N = np.array(cands)                                     # (C, 3)
+    H = np.stack([P @ n for n in cands], axis=1)            # (J, C): each plane's own product
+    D0 = np.stack([np.median(H, axis=0), H[0], 0.5 * (H.min(axis=0) + H.max(axis=0))], axis=1)  # (C, 3)
+    dev = H.T[:, None, :] - D0[:, :, None]                  # (C, 3, J): h - d0
+    R = P - 2.0 * dev[..., None] * N[:, None, None, :]      # (C, 3, J, 3) reflections
+    off = np.abs(dev) > tol
+    hit = tree.query(R.reshape(-1, 3))[0].reshape(off.shape) < tol
+    score = ((hit & off).sum(axis=2) + 0.25 * (~off).sum(axis=2)).astype(float)  # (C, 3)
+    if sib:
+        ha = (Ma @ H).T[:, None, :] - D0[:, :, None]        # (C, 3, pairs)
+        hb = (Mb @ H).T[:, None, :] - D0[:, :, None]
+        split = (ha * hb < 0) & (np.minimum(np.abs(ha), np.abs(hb)) > tol)
+        score += (split * weight).sum(axis=2)               # whole subtree sizes: exact in any order
+    score /= np.array([1.0 if ci == 0 else 1.15 if ci < 3 else 1.3 for ci in range(len(cands))])[:, None]
+    for ci in range(len(cands)):
+        for k in range(3):
+            if score[ci, k] > best_score + 1e-9:
+                best, best_score = (cands[ci], float(D0[ci, k])), float(score[ci, k])
     return best
 
 
@@ -286,8 +299,8 @@ def _partner(limbs, P, children, n, d0, tol):
         for b, lb in enumerate(limbs):
             if lb.side >= 0 or lb.partner >= 0:
                 continue
-            d = float(np.linalg.norm(P[lb.chain[-1]] - ref)) + float(
-                np.linalg.norm(P[lb.root] - (P[la.root] - 2.0 * (P[la.root] @ n - d0) * n)))
+            d = float(norm1(P[lb.chain[-1]] - ref)) + float(
+                norm1(P[lb.root] - (P[la.root] - 2.0 * (P[la.root] @ n - d0) * n)))
             if d < bd:
                 best, bd = b, d
         if best >= 0 and bd < 0.5 * max(la.reach, limbs[best].reach) + 2 * tol:
@@ -297,7 +310,7 @@ def _partner(limbs, P, children, n, d0, tol):
         # root still mirrors the other's, and the two subtrees have one shape.
         ra = P[la.root] - 2.0 * (P[la.root] @ n - d0) * n
         for b, lb in enumerate(limbs):
-            if lb.side < 0 and lb.partner < 0 and np.linalg.norm(P[lb.root] - ra) < 2 * tol \
+            if lb.side < 0 and lb.partner < 0 and norm1(P[lb.root] - ra) < 2 * tol \
                     and len(subtree(children, lb.root)) == len(subtree(children, la.root)):
                 la.partner, lb.partner = b, a
                 break

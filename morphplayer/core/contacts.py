@@ -35,9 +35,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .fk import motion_fk
-from .quat import qchain_step_cm
+from .quat import qchain_step_cm, norm1
 from .motion import Motion
-from .plant_kernels import kernel
+from .plant_kernels import kernel, states_kernel
 from .skeleton import Skeleton
 
 __all__ = ["LimbChain", "ContactSettings", "limb_chains", "effector_points", "floor_height",
@@ -140,7 +140,7 @@ def limb_chains(skel: Skeleton, motion: Motion | None = None) -> tuple:
             tip = next((j for e in carried for j in range(skel.num_joints)
                         if anc[e, j] and lab.limb[j] == lid and lab.label[j] in _TIP_LABELS[lm.cls]), -1)
         attach = max(int(skel.parents[lm.root]), 0)
-        reach = tuple((_path_length(skel, attach, b) + float(np.linalg.norm(rig.end[c])) if free and j == c
+        reach = tuple((_path_length(skel, attach, b) + float(norm1(rig.end[c])) if free and j == c
                        else _path_length(skel, attach, j)) for j in ((c,) if tip < 0 else (c, tip)))
         chains.append(LimbChain(lm.cls, int(lm.side), int(a), int(b), int(c), int(tip), lid, attach, reach,
                                 free, carried))
@@ -166,7 +166,7 @@ def _path_length(skel: Skeleton, top: int, j: int) -> float:
     """Sum of the rest bone lengths from ``top`` down to its descendant ``j``."""
     total = 0.0
     while j != top and j > 0:
-        total += float(np.linalg.norm(skel.offsets[j]))
+        total += float(norm1(skel.offsets[j]))
         j = int(skel.parents[j])
     return total
 
@@ -317,8 +317,13 @@ def detect_contacts(pos: np.ndarray, fps: float, floor: float, hip: float,
     rel = height - clearance
     enter = (rel < st.enter_height) & (speed < st.enter_speed)
     stay = (rel < st.leave_height) & (speed < st.leave_speed)
-    state = _hysteresis(enter, stay) & touches
     frames = lambda sec: int(np.ceil(sec * fps - 1e-9))  # noqa: E731
+    fn = states_kernel()
+    if fn is not None:  # compiled (.plant_kernels): the same states, one pass a column
+        out = np.empty((F, E), bool)
+        fn(enter, stay, np.asarray(touches, bool), frames(st.min_gap), frames(st.min_contact), out)
+        return out
+    state = _hysteresis(enter, stay) & touches
     return _fill_and_drop(state, frames(st.min_gap), frames(st.min_contact))
 
 

@@ -13,7 +13,7 @@ drawn) bound to the motion's joints by name
 :func:`read_clip_scene` leaves the figures where their files put them;
 standing them on one floor, side by side, needs the drawn shapes and is the
 renderer's (:func:`morphplayer.render.scene.place_characters`;
-:func:`morphplayer.render.scene.load_scene` does both).
+:func:`morphplayer.player.clip_session.load_clip_scene` does both).
 """
 from __future__ import annotations
 
@@ -113,7 +113,7 @@ def _load_scene_file(path: Path) -> Scene:
             from .scene_retarget import retarget_onto
             clip, anim, mp = c.retarget
             ch.motion = retarget_onto(ch.motion, f"{clip}#{anim}" if anim else str(clip), mp, spec.path,
-                                      c.align_pose)
+                                      c.align_pose, target_mesh=ch.mesh)
             ch.retarget = c.retarget
     return Scene(spec.path, chars, dict(spec.camera or {}), spec.transition or None, spec.map)
 

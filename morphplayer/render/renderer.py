@@ -6,7 +6,7 @@
     renderer.release()
 
 It draws what a :class:`~morphplayer.render.frame.Frame` lists, in this order:
-blob shadows, sky + ground grid (one pass), skinned meshes (dither dissolve) and
+blob shadows, ground grid and sky (two passes, render/ground.py), skinned meshes (dither dissolve) and
 surface meta-meshes (:meth:`Renderer.add_meta_mesh`), skeletons.
 It computes no animation; it places blob shadows from the posed joints it is
 given (``skin @ bind`` for meshes, the positions for skeletons).
@@ -169,7 +169,8 @@ class Renderer:
         """Vertex positions ``(V, 3)`` skinned by the vertex shader (transform
         feedback): what tests compare with the numpy reference (``w``: the
         morph weight of a meta-mesh; ``morph_weights (T,)``: a mesh's morph
-        target weights)."""
+        target weights, a meta-mesh's ``(TA + TB,)``; ``(N, V, 3)`` for ``N``
+        instances: ``skin (N, J, 4, 4)``, ``w (N,)``, ``morph_weights (N, T)``)."""
         if self._feedback_fbo is None:
             # Draw calls, transform feedback included, need a complete draw
             # framebuffer, and a standalone EGL context has none by default.
@@ -178,7 +179,7 @@ class Renderer:
         self._feedback_fbo.use()
         gpu = self._chars[handle.id]
         if isinstance(gpu, SurfaceMeshGPU):
-            return gpu.transform_feedback(skin, w)
+            return gpu.transform_feedback(skin, w, morph_weights)
         return gpu.transform_feedback(skin, stretch, morph_weights)
 
     # ------------------------------------------------------------ frame data
@@ -189,7 +190,7 @@ class Renderer:
         for c in _merge_by_handle(frame.characters):
             gpu = self._chars[c.handle.id]
             if isinstance(gpu, SurfaceMeshGPU):
-                n = gpu.upload(c.skin, 0.0 if c.morph is None else c.morph)
+                n = gpu.upload(c.skin, 0.0 if c.morph is None else c.morph, c.morph_weights)
                 out.append((gpu, n, False, c, gpu.dissolving))
                 continue
             vis = np.asarray(c.visibility, np.float32)
@@ -305,14 +306,26 @@ class Renderer:
         corners = np.concatenate(pts)
         if corners.size == 0:
             return (0, 0, 0, 0)
-        vp = np.asarray(vp, np.float64)
-        clip = corners @ vp[:, :3].T + vp[:, 3]
-        if not np.all(np.isfinite(clip)) or np.any(clip[:, 3] <= 1e-9):
+        # Clip x, y and w only, and the extremes taken in NDC: the map to
+        # pixels is increasing, so it is applied to 4 numbers, not to every
+        # point (a frame's bound is ~13,000 points for the demo's meta-mesh;
+        # each full-size temporary costs).  A NaN or inf anywhere reaches
+        # the extremes, so checking them checks every point.
+        # Clip coordinates as rows (3, N), not columns: each reduction then
+        # runs over contiguous memory, 6x faster than over a strided column
+        # (1.6 -> 0.28 ms for the demo's 13,008 points, issue 16).
+        vp = np.asarray(vp, np.float64)[[0, 1, 3]]
+        clip = vp[:, :3] @ corners.T + vp[:, 3:]
+        cw = clip[2]
+        wmin, wmax = cw.min(), cw.max()
+        if not (np.isfinite(wmin) and np.isfinite(wmax)) or wmin <= 1e-9:
             return None
-        ndc = clip[:, :2] / clip[:, 3:]
-        px = (ndc * 0.5 + 0.5) * (w, h)
-        x0, y0 = np.floor(px.min(axis=0)) - 3
-        x1, y1 = np.ceil(px.max(axis=0)) + 3
+        ndc = clip[:2] / cw
+        lo, hi = ndc.min(axis=1), ndc.max(axis=1)
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            return None
+        x0, y0 = np.floor((lo * 0.5 + 0.5) * (w, h)) - 3
+        x1, y1 = np.ceil((hi * 0.5 + 0.5) * (w, h)) + 3
         x0, y0 = int(max(x0, 0)), int(max(y0, 0))
         x1, y1 = int(min(x1, w)), int(min(y1, h))
         if x1 <= x0 or y1 <= y0:

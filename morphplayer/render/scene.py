@@ -1,82 +1,44 @@
 """Scenes for headless capture: what ``morphplayer render SCENE`` draws.
 
 A SCENE (a scene file or a plain motion spec) is read by
-:mod:`morphplayer.io.clip_scene` (:class:`Scene`, :class:`SceneCharacter`
-and :func:`load_scene_character` are re-exported here); this module stands
+:mod:`morphplayer.io.clip_scene` into a :class:`~morphplayer.io.clip_scene.Scene`
+and loaded by the player (:func:`morphplayer.player.clip_session.load_clip_scene`,
+which hands in :func:`place_characters`); render/ reads no file and takes the
+scene by duck typing (``characters`` with ``key``/``motion``/``mesh``/
+``joint_map``/``offset``, ``duration``, ``camera``).  This module stands
 its figures on one floor, side by side (:func:`place_characters`: the ground
 under the lowest *drawn* point, which needs the drawn shapes), and turns a
-scene and times into :class:`Frame` s (:func:`frames_from_scene`: each
-character playing its own clip, :mod:`morphplayer.core.clip_play`).  A morph
+single-clip session's evaluation into :class:`Frame` s (:func:`clip_frames`:
+each character playing its own clip, as ``ClipSession.evaluate_times`` says).  A morph
 Session's frames come from :mod:`.session_frames` instead.
 """
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-from ..core.clip_play import clip_poses, clip_skin
+from ..core.clip_play import clip_poses, mesh_root, play_character
 from ..core.fk import end_site_positions
-from ..core.skinning import mesh_joint_map, skin_vertices
-from ..io.clip_scene import Scene, SceneCharacter, load_scene_character, read_clip_scene  # noqa: F401 - re-exported
+from ..core.skinning import skin_vertices
 from .frame import CHARACTER_COLORS, CharacterDraw, Frame, SkeletonDraw
 from .skeleton_draw import lowest_point
 
 
-
-def load_scene(spec, units="auto", up="auto") -> Scene:
-    """A scene file or a motion spec -> :class:`Scene`, its figures placed
-    (:func:`read_clip_scene` then :func:`place_characters`; InputError on bad
-    input).  ``units``/``up``: a motion spec's convention (a scene file says its
-    own per character), converted into Y up, metres (:mod:`morphplayer.core.units`)."""
-    scene = read_clip_scene(spec, units, up)
-    place_characters(scene)
-    return scene
-
-
-def scene_from_session(session, path) -> Scene:
-    """The capture :class:`Scene` of a morph Session's two characters, reusing
-    its loaded motions and meshes (duck-typed: ``characters`` with ``motion``
-    and ``mesh``, ``camera``), so nothing is read from disk a second time."""
-    chars = [SceneCharacter(k, c.motion, c.mesh,
-                            mesh_joint_map(c.mesh, c.motion.skeleton, k, path) if c.mesh is not None else None)
-             for k, c in zip("ab", session.characters)]
-    scene = Scene(Path(path), chars, dict(session.camera or {}))
-    place_characters(scene)
-    return scene
-
-
 # --------------------------------------------------------------- evaluate
-def _poses(c: SceneCharacter, times: np.ndarray):
+def _poses(c, times: np.ndarray):
     """:func:`~morphplayer.core.clip_play.clip_poses` of a character (its offset on the root)."""
     return clip_poses(c.motion, times, c.offset)
 
 
-def _morph_weights(c: SceneCharacter, times: np.ndarray):
-    """``(T, targets)`` morph weights of ``c``'s clip at ``times`` (looped as
-    :func:`_poses`), or None: the clip animates none (the mesh's defaults
-    show), or its weights are not for this mesh's targets."""
-    m, morph = c.motion, getattr(c.mesh, "morph", None)
-    if m.morph_weights is None or morph is None or m.morph_weights.shape[1] != morph.count:
-        return None
-    D = m.duration
-    return m.sample_morph(times - np.floor(times / D) * D if D > 0 else np.zeros_like(times))
-
-
-def _skin(c: SceneCharacter, wr, wp, lin):
-    """:func:`~morphplayer.core.clip_play.clip_skin` of a character's mesh."""
-    return clip_skin(c.mesh, c.joint_map, wr, wp, lin)
-
-
-def place_characters(scene: Scene) -> None:
+def place_characters(scene) -> None:
     """Ground height, scale, and side-by-side offsets (needs poses, so done once):
     the ground under the lowest figure, the others lowered onto it."""
     times = np.linspace(0.0, scene.duration, 9)
     sizes, lows, dirs = [], [], []
     for c in scene.characters:
-        wr, wp, lin = _poses(c, times)
+        p = play_character(c, times, morph=False)
+        wr, wp = p.world_rot, p.world_pos
         if c.mesh is not None:
-            pts = skin_vertices(c.mesh, _skin(c, wr, wp, lin))
+            pts = skin_vertices(c.mesh, p.skin)
             sizes.append(c.mesh.size())
             low = float(pts[..., 1].min())
         else:
@@ -105,51 +67,38 @@ def place_characters(scene: Scene) -> None:
         c.offset = c.offset + np.array([0.0, scene.ground_height - low, 0.0])
 
 
-def frames_from_scene(scene: Scene, times) -> list:
-    """Frames at ``times (T,)`` seconds: each character playing its own motion.
+def clip_frames(session, times) -> list:
+    """Frames at ``times (T,)`` seconds of a single-clip session (duck-typed on
+    the player's ``ClipSession``: ``evaluate_times``, ``character(key)``,
+    ``ground_height``, ``scale``): each character playing its own motion, as
+    the session evaluates it (one evaluation path for the window and capture).
 
     ``CharacterDraw.handle`` holds the character's key (``"a"``/``"b"``);
     the caller maps keys to its Renderer's handles (:func:`bind_handles`).
-    Replaced by the player's ``Session.evaluate`` for the morph.
+    A morph Session's frames come from :mod:`.session_frames`.
     """
-    times = np.atleast_1d(np.asarray(times, np.float64))
-    per_char = []
-    for c in scene.characters:
-        wr, wp, lin = _poses(c, times)
-        if c.mesh is not None:
-            per_char.append((c, _skin(c, wr, wp, lin), None, _morph_weights(c, times)))
-        else:
-            per_char.append((c, None, (wr, wp), None))
     frames = []
-    for k, t in enumerate(times):
-        chars, skels = [], []
-        for c, skin, pose, mw in per_char:
-            if skin is not None:
-                chars.append(CharacterDraw(c.key, skin[k], morph_weights=None if mw is None else mw[k]))
+    for cf in session.evaluate_times(times):
+        chars, skels, roots = [], [], []
+        for f in cf.characters:
+            c = session.character(f.key)
+            if f.skin is not None:
+                chars.append(CharacterDraw(f.key, f.skin, morph_weights=f.morph_weights))
+                roots.append(mesh_root(c.mesh, f.skin[None])[0])
             else:
-                skels.append(_skeleton_draw(c, pose[0][k], pose[1][k]))
-        follow = np.mean([_root(c, skin, None if pose is None else pose[1], k) for c, skin, pose, _ in per_char],
-                         axis=0)
-        frames.append(Frame(chars, skels, ground_height=scene.ground_height, scale=scene.scale,
-                            follow=follow, time=float(t)))
+                skels.append(_skeleton_draw(c, f.world_rot, f.world_pos))
+                roots.append(f.world_pos[0])
+        frames.append(Frame(chars, skels, ground_height=session.ground_height, scale=session.scale,
+                            follow=np.mean(roots, axis=0), time=cf.time))
     return frames
 
 
-def _skeleton_draw(c: SceneCharacter, wr: np.ndarray, wp: np.ndarray) -> SkeletonDraw:
+def _skeleton_draw(c, wr: np.ndarray, wp: np.ndarray) -> SkeletonDraw:
     """Character ``c`` drawn as its skeleton at one pose ``(J, 4)``, ``(J, 3)``,
     its End Sites included."""
     skel = c.motion.skeleton
     return SkeletonDraw(wp, skel.parents, color=CHARACTER_COLORS.get(c.key, CHARACTER_COLORS["a"]),
                         end_positions=end_site_positions(skel, wr, wp), end_parents=skel.end_parents)
-
-
-def _root(c, skin, wp, k):
-    if wp is not None:
-        return wp[k, 0]
-    # Root joint of the mesh = joint 0 of its skeleton; its posed position is
-    # the skinning matrix applied to its bind position.
-    bind0 = np.linalg.inv(c.mesh.inverse_bind[0])[:3, 3]
-    return skin[k, 0, :3, :3] @ bind0 + skin[k, 0, :3, 3]
 
 
 def bind_handles(frame: Frame, handles: dict) -> Frame:
@@ -158,9 +107,12 @@ def bind_handles(frame: Frame, handles: dict) -> Frame:
     return replace(frame, characters=[replace(c, handle=handles[c.handle]) for c in frame.characters])
 
 
-def scene_camera(scene: Scene, aspect: float, frames: list | None = None):
+def scene_camera(scene, aspect: float, frames: list | None = None):
     """A camera framing the scene's figures as seen from ``scene.camera``'s
     direction (default: a three-quarter view from slightly above).
+    ``scene``: a single-clip session (its :func:`clip_frames` framed where
+    ``frames`` is None) or a placed scene with the ``frames`` to frame
+    (duck-typed: ``camera``, ``characters``, ``ground_height``, ``duration``).
 
     The box framed is the figures' extent *relative to the followed point*
     over the clip, so a following camera keeps them in view all along; a
@@ -171,7 +123,7 @@ def scene_camera(scene: Scene, aspect: float, frames: list | None = None):
     cam = scene.camera or {}
     follow = bool(cam.get("follow", True))
     if frames is None:
-        frames = frames_from_scene(scene, np.linspace(0.0, scene.duration, 13))
+        frames = clip_frames(scene, np.linspace(0.0, scene.duration, 13))
     pts = []
     for f in frames:
         p = [_frame_points(scene, f)]
@@ -185,7 +137,7 @@ def scene_camera(scene: Scene, aspect: float, frames: list | None = None):
     return FollowCamera(c, "xz" if follow else "")
 
 
-def _frame_points(scene: Scene, f: Frame) -> np.ndarray:
+def _frame_points(scene, f: Frame) -> np.ndarray:
     """Points that bound a frame's figures: skinned vertices (subsampled) or joints."""
     by_key = {c.key: c for c in scene.characters}
     pts = [s.positions.reshape(-1, 3) for s in f.skeletons]

@@ -52,7 +52,7 @@ def test_group_violations_allow_a_group_and_catch_a_bad_hang():
 
 # ------------------------------------------------------------------ real pairs
 def test_a_three_joint_neck_and_metatarsals_from_one_joint_each():
-    """CMU (one neck pair, a foot) onto MakeHuman (neck01..03, five
+    """CMU (two neck joints, a foot) onto MakeHuman (neck01..03, five
     metatarsals a foot): every added pair's two joints share a label, by our
     labels and by the corpus' own, and its target was unpaired."""
     import json
@@ -62,7 +62,10 @@ def test_a_three_joint_neck_and_metatarsals_from_one_joint_each():
     assert set(one) <= set(many)
     got = {T.names[b]: S.names[a] for a, b in extra}
     truth = json.loads(data_file("corpus/labels/makehuman_default_tpose.json").read_text())["labels"]
-    assert {"neck02", "neck03"} <= set(got)
+    # The first neck joints pair (both start the neck), the second ones by place, and neck03 joins Neck1.
+    assert [(S.names[a], T.names[b]) for a, b in one if T.names[b].startswith("neck")] == \
+        [("Neck", "neck01"), ("Neck1", "neck02")]
+    assert got["neck03"] == "Neck1"
     assert {f"metatarsal{k}.{s}" for k in range(1, 6) for s in "LR"} <= set(got)
     assert got["metatarsal3.L"] == "LeftFoot" and got["metatarsal3.R"] == "RightFoot"
     one_t = {b for _, b in one}
@@ -75,6 +78,30 @@ def test_a_three_joint_neck_and_metatarsals_from_one_joint_each():
     bound = bind_mapping(Mapping([(S.names[a], T.names[b]) for a, b in many]), S, T)
     assert bound.one_to_many and bound.kind(T.index["neck02"]) == "one-to-many"
     assert_valid([SuggestedPair(S.names[a], T.names[b], 0.6, "x") for a, b in many], S, T)
+
+
+def test_a_hand_drives_the_palm_bones_of_a_fan():
+    """CMU's one hand joint a side onto a mech whose forearm fans into four
+    palm bones (no wrist joint) and onto MakeHuman's four metacarpals under
+    its wrist: every palm bone is paired, with that side's hand; in the
+    retargeted mech the palm bones the groups added turn as one piece (the
+    same world rotation change in every frame; the one-to-one palm bone
+    aims at its paired finger, the composite bone's rule)."""
+    from morphplayer.core.quat import qconj, qmul
+    for tgt, palms in (("quaternius_mech_stan.glb", ["PalmP", "PalmR", "PalmI", "PalmT"]),
+                       ("makehuman_default_tpose.bvh", [f"metacarpal{k}" for k in range(1, 5)])):
+        sm, tm, sl, tl, one, many = _maps("bvh/02_01.bvh", "corpus/files/" + tgt)
+        S, T = sm.skeleton, tm.skeleton
+        got = {T.names[b]: S.names[a] for a, b in many}
+        for side, hand in (("L", "LeftHand"), ("R", "RightHand")):
+            assert [got.get(f"{p}.{side}") for p in palms] == [hand] * 4, (tgt, side)
+    T, one, many, motions, ((_, _), (w, _)) = _retarget_both("bvh/02_01.bvh", "corpus/files/quaternius_mech_stan.glb")
+    one_t = {b for _, b in one}
+    fan = [T.index[f"{p}.L"] for p in ("PalmP", "PalmR", "PalmI", "PalmT") if T.index[f"{p}.L"] not in one_t]
+    assert len(fan) == 3
+    change = qmul(w[:, fan], qconj(w[:1, fan]))  # world rotation since frame 0, (F, 3, 4)
+    assert _qangle(change[:, 0], change[:, 1]).max() < 1e-6 and _qangle(change[:, 0], change[:, 2]).max() < 1e-6
+    assert _qangle(change[:, 0], change[:1, 0]).max() > 5.0  # the hand does move
 
 
 def test_the_morph_still_builds_and_the_groups_stay_in_for_morph():

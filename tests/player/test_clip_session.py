@@ -8,7 +8,9 @@ import pytest
 from morphplayer.errors import InputError
 from morphplayer.io.clip_scene import SceneCharacter, read_clip_scene
 from morphplayer.player.clip_session import ClipFrame, ClipSession
-from morphplayer.render.scene import frames_from_scene, load_scene, place_characters
+from morphplayer.render.scene import place_characters
+from tests.render.scenes import frames_from_scene
+from tests.render.scenes import load_scene
 from morphplayer.resources import assets_dir
 from tests.conftest import data_file
 
@@ -35,8 +37,9 @@ def _two_bvh_scene():
 
 @pytest.mark.parametrize("t", [0.0, 0.37, 5.3])
 def test_evaluate_is_what_the_renderer_draws(t):
-    """ClipSession.evaluate(t) gives the skinning matrices and joints that
-    frames_from_scene draws, bit for bit (one implementation: core.clip_play)."""
+    """ClipSession.evaluate(t) gives the skinning matrices that capture draws
+    (render.scene.clip_frames over the session), bit for bit: one evaluation
+    path (core.clip_play.play_character), kept through the Frame conversion."""
     scene = load_scene(str(_asset("demo.scene.json")))
     s = ClipSession(scene, place_characters)
     f = s.evaluate(t)
@@ -116,6 +119,8 @@ def test_mesh_binding_is_one_function():
 
 
 def test_scene_character_is_the_io_class():
-    """render.scene re-exports the io loader's classes (one definition)."""
+    """One definition of the scene classes: io's; render/ reads no file and
+    neither defines nor re-exports them."""
     import morphplayer.render.scene as rs
-    assert rs.SceneCharacter is SceneCharacter and rs.load_scene_character.__module__ == "morphplayer.io.clip_scene"
+    assert SceneCharacter.__module__ == "morphplayer.io.clip_scene"
+    assert not any(hasattr(rs, n) for n in ("Scene", "SceneCharacter", "load_scene_character", "load_scene"))
