@@ -433,7 +433,7 @@ def _align(bound: BoundMapping) -> Alignment:
         if (nw <= eps_s).any():
             return None
         return _chain_rotation(V[[r[0] for r in rows]], np.array([r[1] for r in rows]), W / nw[:, None],
-                               np.array([r[3] for r in rows]), quat_to_mat3(q0), eps_t)
+                               np.array([r[3] for r in rows]), _mat3_1(q0), eps_t)
 
     method = ["unmapped"] * Jt
     axis_out = np.zeros((Jt, 3))
