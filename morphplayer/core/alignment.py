@@ -22,25 +22,29 @@ position of the joints that drive it):
 - with two or more references the rotation is their least-squares (Kabsch)
   fit, which fixes twist too; bone directions then match exactly only where
   the two skeletons' angles between those bones agree;
-- *chain-aware* (:data:`CHAIN_FIT`, off by default, issue 10): a branching
-  joint ``j`` is fitted to where its chains end up instead.  Every joint with
-  one reference below it is aligned exactly (its bone to the source's), so
-  the end ``e_k`` of reference ``d_k``'s single-reference chain (follow the
-  references while a joint has exactly one) lands at ``p_j + R v_k + c_k``
-  (``v_k``: target rest vector ``j -> d_k``; ``c_k``: the chain's target bone
-  lengths times its unit source directions, independent of ``R``).  ``R``
-  minimises ``sum_k m_k (|n_k - u_k|^2 + s_k^2 |b_k - w_k|^2)``, the squared
-  chords of the angles between ``n_k = unit(R v_k + c_k)`` and the source's
-  ``u_k = unit(j -> e_k)``, plus the reference bone ``b_k = unit(R v_k)``
-  against its source ``w_k``, weighted by its share of the chain's reach
-  ``s_k = |v_k| / (|v_k| + chain length)`` (a short leg root next to the
-  hip says little; a long neck bone does).  ``m_k``: the paired joints in
-  ``d_k``'s subtree (what that chain places).  Solved by damped Newton steps
-  (analytic gradient, Hessian by central differences) from two starts, the
-  plain Kabsch fit and a Kabsch fit of ``v_k`` onto ``L_k u_k - c_k``, to
-  round-off (so rotated local frames still give the same pose); the lower
-  cost wins.  Single-reference joints are untouched (the paper's invariant
-  stays exact).  Measured in BENCHMARKS.md (issue 10, composite directions);
+- *chain-aware* (:data:`CHAIN_FIT`, on by default, issue 10): a branching
+  joint ``j`` whose references have chains below them is fitted to where its
+  chains end up too.  Every joint with one reference below it is aligned
+  exactly (its bone to the source's), so the end ``e_k`` of reference
+  ``d_k``'s single-reference chain (follow the references while a joint has
+  exactly one) lands at ``p_j + R v_k + c_k`` (``v_k``: target rest vector
+  ``j -> d_k``; ``c_k``: the chain's target bone lengths times its unit source
+  directions, independent of ``R``).  ``R`` minimises
+  ``sum_k m_k (s_k^2 |b_k - w_k|^2 + (1 - s_k^2) |n_k - u_k|^2)``: the
+  reference bone ``b_k = unit(R v_k)`` against its source ``w_k`` and the
+  composite direction ``n_k = unit(R v_k + c_k)`` against the source's
+  ``u_k = unit(j -> e_k)``, shared by the bone's part of the chain's reach
+  ``s_k = |v_k| / (|v_k| + chain length)`` (a short leg root or a steep
+  first spine bone says little about where its chain goes; a reference with
+  no chain below it, ``s_k = 1``, is a bone term alone), each reference
+  weighted by ``m_k``, the square root of the paired joints in ``d_k``'s
+  subtree (what that chain places; the square root so that a spine carrying
+  the upper body does not silence the legs).  A joint none of whose
+  references has a chain keeps the plain fit.  Solved in closed form by
+  weighted Kabsch rounds (:mod:`.chain_fit`), never worse on that cost than
+  the plain fit.  Single-reference joints are untouched (the paper's
+  invariant stays exact).  Measured in BENCHMARKS.md (issue 10, composite
+  directions);
 - a mapped joint without mapped descendants aligns its *tip* (the centroid of
   its children and end sites) to its partner's, without twist;
 - joints in no pair keep their rest local rotation.
@@ -63,6 +67,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .chain_fit import chain_rotation, kabsch_mat
 from .correspondence import BoundMapping, MappingError, ancestor_matrix
 from .skeleton import Skeleton
 from .quat import (cross1, mat3_to_quat, qbetween1, qconj, qfrom_axis_angle1, qidentity, qmul, qmul1,
@@ -70,22 +75,15 @@ from .quat import (cross1, mat3_to_quat, qbetween1, qconj, qfrom_axis_angle1, qi
 
 __all__ = ["Alignment", "align", "CHAIN_FIT"]
 
-# Branching joints fit their chains' ends (module docstring), not the unit
-# reference bones.  Off by default for now: on, the built-in dog->human morph
-# picks another automatic window (0.2 s instead of 1.0 s) and four contact
-# tests written around the old poses fail (tests/player/test_session_contacts.py,
-# tests/core/test_morph_contacts.py), and the knight's mid-morph head dip that
-# tests/render/test_skeleton_ground.py needs is gone; see BENCHMARKS.md, issue 10.
-CHAIN_FIT = False
+# Branching joints fit their chains' ends (module docstring), not only the unit
+# reference bones.  A switch so that benchmarks/bench_composite.py can compare
+# both in one tree (--chain-fit off: the fit before issue 10).
+CHAIN_FIT = True
 
 # Twist is taken from a second direction only where it is far enough from the
 # bone axis to define a plane: full weight at 30 degrees, none below 15.
 _TWIST_FULL = np.sin(np.radians(30.0))
 _TWIST_NONE = np.sin(np.radians(15.0))
-# Refits of the chain-end distances in the chain-aware fit's second start (a
-# Kabsch fit; the distances depend on the rotation): a start only, Newton refines.
-_CHAIN_ITERS = 3
-_NEWTON_ITERS = 20  # Newton steps of that fit (3 unknowns; quadratic: 4-8 reach round-off)
 _ZERO = 1e-5  # bone length, relative to the figure's size, below which a bone has no direction
 
 
@@ -153,102 +151,10 @@ def _extent(skel: Skeleton, wr, wp) -> float:
     return float(max(ext.max(), 1e-9))
 
 
-def _kabsch_mat(u: np.ndarray, v: np.ndarray):
-    """Rotation matrix best taking rows ``v (n,3)`` onto rows ``u (n,3)``, and the
-    conditioning ``sigma2/sigma1`` (near 0: directions nearly collinear)."""
-    H = v.T @ u
-    U, S, Vt = np.linalg.svd(H)
-    d = np.sign(np.linalg.det(Vt.T @ U.T)) or 1.0
-    R = (Vt.T * np.array([1.0, 1.0, d])) @ U.T  # = Vt.T @ diag(1, 1, d) @ U.T, exactly
-    return R, (S[1] / S[0] if S[0] > 0 else 0.0)
-
-
 def _kabsch(u: np.ndarray, v: np.ndarray):
-    """:func:`_kabsch_mat` as a quaternion (for unit rows: the unit-direction fit)."""
-    R, cond = _kabsch_mat(u, v)
+    """:func:`.chain_fit.kabsch_mat` as a quaternion (for unit rows: the unit-direction fit)."""
+    R, cond = kabsch_mat(u, v)
     return mat3_to_quat(R), cond
-
-
-def _chord_cost_grad(Rs, V, C, U, wt):
-    """Cost ``f = sum_k wt_k |unit(R v_k + c_k) - u_k|^2`` (the chord of each
-    composite direction's angle) and its gradient ``(3,)`` in the rotation
-    vector ``w`` of ``R <- exp(w) R``, for a stack of rotations ``Rs (m, 3, 3)``:
-    ``(f (m,), g (m, 3), |a| min (m,))``."""
-    rv = np.einsum("kj,mij->mki", V, Rs)
-    a = rv + C
-    na = np.linalg.norm(a, axis=2, keepdims=True)
-    n = a / np.maximum(na, 1e-300)
-    r = n - U
-    f = np.einsum("k,mk->m", wt, np.sum(r * r, axis=2))
-    # d unit(a) / dw = -(I - n n^T) [R v]_x / |a|, so df/dw = 2 sum wt (R v) x (P r) / |a|
-    pr = r - n * np.sum(n * r, axis=2, keepdims=True)
-    x = np.stack([rv[..., 1] * pr[..., 2] - rv[..., 2] * pr[..., 1], rv[..., 2] * pr[..., 0] - rv[..., 0] * pr[..., 2],
-                  rv[..., 0] * pr[..., 1] - rv[..., 1] * pr[..., 0]], axis=-1)  # (R v) x (P r)
-    g = 2.0 * np.einsum("k,mki->mi", wt, x / np.maximum(na, 1e-300))
-    return f, g, na[..., 0].min(axis=1)
-
-
-def _rodrigues(w):
-    """Rotation matrices ``(..., 3, 3)`` of rotation vectors ``w (..., 3)``."""
-    w = np.asarray(w, float)
-    t = np.linalg.norm(w, axis=-1)[..., None, None]
-    k = w / np.maximum(t[..., 0], 1e-300)
-    K = np.zeros(w.shape[:-1] + (3, 3))
-    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -k[..., 2], k[..., 1], -k[..., 0]
-    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = k[..., 2], -k[..., 1], k[..., 0]
-    return np.eye(3) + np.sin(t) * K + (1.0 - np.cos(t)) * (K @ K)
-
-
-_H = 1e-5  # rotation-vector step (radians) of the Hessian's central differences
-_PROBES = np.concatenate([np.eye(3), -np.eye(3)]) * _H
-
-
-def _chain_rotation(V, C, U, wt, R0, eps):
-    """Rotation (quaternion) ``R`` minimising ``sum_k wt_k |unit(R v_k + c_k) - u_k|^2``
-    (rows of ``V``, ``C``, unit ``U``): the composite directions ``R v_k + c_k``
-    onto ``u_k``.  Two starts: ``R0`` (the Kabsch fit of the unit reference
-    bones) and the Kabsch fit of ``v_k`` onto ``L_k u_k - c_k`` with the
-    chain-end distances ``L_k`` refitted; each is refined by damped Newton steps
-    (analytic gradient, Hessian from its central differences) until the step is
-    at round-off, so the fit does not depend on how the input was rounded
-    (rotated local frames give the same pose).  The lower cost wins, so the
-    result is no worse than ``R0`` on this measure.  None where some
-    ``R v_k + c_k`` vanishes (no direction)."""
-    L = np.linalg.norm(V, axis=1) + np.linalg.norm(C, axis=1)
-    R1 = R0
-    for _ in range(_CHAIN_ITERS):
-        sw = np.sqrt(wt)[:, None] / L[:, None]
-        R1n, cond = _kabsch_mat((L[:, None] * U - C) * sw, V * sw)
-        if cond <= 0.02:
-            break
-        R1 = R1n
-        L = np.maximum(np.linalg.norm(V @ R1.T + C, axis=1), eps)
-    best = None
-    probes = _rodrigues(_PROBES)
-    for R in (R0, R1):
-        for _ in range(_NEWTON_ITERS):
-            f, g, amin = _chord_cost_grad(np.concatenate([R[None], probes @ R]), V, C, U, wt)
-            H = (g[1:4] - g[4:7]).T / (2.0 * _H)
-            H = 0.5 * (H + H.T)
-            lo = np.linalg.eigvalsh(H)[0]
-            scale = max(float(np.trace(H)) / 3.0, 1e-12)
-            if lo < 1e-6 * scale:  # not convex here: damp towards gradient descent
-                H = H + (1e-6 * scale - lo) * np.eye(3)
-            w = -np.linalg.solve(H, g[0])
-            for _ in range(30):  # backtrack while the cost rises (far from the minimum)
-                Rn = _rodrigues(w) @ R
-                if _norm(w) < 1e-7 or _chord_cost_grad(Rn[None], V, C, U, wt)[0][0] <= f[0]:
-                    break
-                w = 0.5 * w
-            R = Rn
-            if _norm(w) < 1e-14:
-                break
-        f, _, amin = _chord_cost_grad(R[None], V, C, U, wt)
-        if amin[0] <= eps:
-            continue
-        if best is None or f[0] < best[0]:
-            best = (float(f[0]), R)
-    return None if best is None else mat3_to_quat(best[1])
 
 
 def _twist_angle(axis: np.ndarray, sec: list) -> float:
@@ -418,22 +324,29 @@ def _align(bound: BoundMapping) -> Alignment:
     def chain_fit(j, ds, V, q0):
         """Rotation at branching joint ``j`` for its references ``ds`` (``V``:
         target rest vectors to them): the composite directions ``j -> chain
-        end`` and, less, the reference bones follow the source (see module
-        docstring); None where a source chain end sits on ``j``."""
-        rows = []  # (reference k, c, source point, weight)
+        end`` and, by their share of the chain's reach, the reference bones
+        follow the source (module docstring, :mod:`.chain_fit`); None where no
+        reference has a chain below it (the plain fit is the answer) or a
+        source chain end sits on ``j``."""
+        bx, by, bw, cv, cc, cu, cw, l1 = [], [], [], [], [], [], [], []
         for k, d in enumerate(ds):
             c, length, e = chain_end(d)
-            m = float(mapped[sub[d]].sum())  # paired joints this chain places
-            rows.append((k, c, ps[e], m))
-            if length > 0.0:  # the bone to d itself, by its share of the chain's reach
-                lv = _norm(V[k])
-                rows.append((k, np.zeros(3), ps[d], m * (lv / (lv + length)) ** 2))
-        W = np.array([r[2] for r in rows]) - ps[j]
-        nw = np.linalg.norm(W, axis=1)
-        if (nw <= eps_s).any():
+            u, w = ps[e] - ps[j], ps[d] - ps[j]
+            nu, lv = _norm(u), _norm(V[k])
+            if nu <= eps_s:
+                return None
+            m = math.sqrt(float(mapped[sub[d]].sum()))  # what the chain places (its paired joints)
+            s2 = (lv / (lv + length)) ** 2  # the bone's share of the chain's reach, squared
+            w = w / _norm(w)
+            bx.append(V[k] / lv), by.append(w), bw.append(m * s2)
+            if length > 0.0:
+                cv.append(V[k]), cc.append(c), cu.append(u / nu), cw.append(m * (1.0 - s2))
+                l1.append(_norm(lv * w + c))  # the chain end's distance were the bone the source's
+        if not cv:
             return None
-        return _chain_rotation(V[[r[0] for r in rows]], np.array([r[1] for r in rows]), W / nw[:, None],
-                               np.array([r[3] for r in rows]), _mat3_1(q0), eps_t)
+        R = chain_rotation(np.array(bx), np.array(by), np.array(bw), np.array(cv), np.array(cc), np.array(cu),
+                           np.array(cw), np.array(l1), _mat3_1(q0), eps_t)
+        return mat3_to_quat(R)
 
     method = ["unmapped"] * Jt
     axis_out = np.zeros((Jt, 3))
