@@ -9,7 +9,7 @@ from morphplayer.core.fk import fk
 from morphplayer.core.inertialize import Inertialization, quintic, quintic_params, shape_weight
 from morphplayer.core.motion import Motion
 from morphplayer.core.skeleton import Skeleton
-from morphplayer.core.quat import qangle, qfrom_axis_angle
+from morphplayer.core.quat import qconj, qfrom_axis_angle, qmul
 from morphplayer.core.morph.plan import TransitionPlan
 from tests.core.morph.test_rig import _clip, _map, _rig
 
@@ -111,6 +111,13 @@ def test_synthetic_switch_keeps_position_and_velocity():
     assert w[0] == 0.0 and w[-1] == 1.0
 
 
+def angle_precise(a, b):
+    """Rotation angle (radians) between unit quaternions ``a`` and ``b (..., 4)``,
+    as ``qangle`` but precise near zero: ``2 atan2(|vec(a* b)|, |w(a* b)|)``."""
+    d = qmul(qconj(a), b)
+    return 2.0 * np.arctan2(np.linalg.norm(d[..., 1:], axis=-1), np.abs(d[..., 0]))
+
+
 # ------------------------------------------------------------------ real pairs
 REAL = {
     # name: (A, B, map, loops, (a_start, b_start), length)
@@ -145,8 +152,10 @@ def test_real_pairs_continuity_end_offsets_and_lengths(case):
     # in between: no joint's rotation offset from B beyond its value at the switch
     Ls, _, offs = rig.side_poses(ta, tb)
     La0, _, _ = rig.side_poses(np.array([plan.a_start]), np.array([plan.b_start]))
-    x0 = qangle(La0[0][0], La0[1][0])
-    off = qangle(lr, Ls[1])
+    # atan2, not qangle's arccos: near zero arccos is quantised at ~3e-8 rad,
+    # above this bound's 1e-9 (a joint whose offset is ~0 at the switch)
+    x0 = angle_precise(La0[0][0], La0[1][0])
+    off = angle_precise(lr, Ls[1])
     assert np.all(off <= x0[None] + 1e-9)
     assert off[:-10].max() > 0.05  # there is an offset to decay
     # bone lengths: A's at the switch, B's at the end; between them for bones that do not move
