@@ -12,11 +12,17 @@ from morphplayer.player.session import Character, Session, TransitionSettings
 from morphplayer.resources import asset_path
 
 
+# Both clips clamped, as ``transition`` plays them (commands/transition.py):
+# the tests compare the player with what transition writes for the same
+# settings.  With each clip's own loop (loop None) the automatic window may
+# wrap on the looping dog, which the player draws and an export refuses (with
+# issue 10's chain-aware alignment the best match is A's frame 102 of 120 looping,
+# frame 6 clamped; the same phase of the dog's cycle).
 @pytest.fixture(scope="module")
 def session():
     ma, _, pa = load_placed(asset_path("dog.bvh"))
     mb, _, pb = load_placed(asset_path("human.bvh"))
-    return Session(Character(ma, None, None, "a", pa), Character(mb, None, None, "b", pb),
+    return Session(Character(ma, None, False, "a", pa), Character(mb, None, False, "b", pb),
                    read_mapfile(asset_path("dog_to_human.map.json")), TransitionSettings())
 
 
@@ -26,7 +32,9 @@ def test_on_by_default_and_the_blend_itself_outside_the_window(session):
     track = s.contact_track()
     assert track is not None and track.spans
     assert s.plan.start - 1e-6 <= track.t0 and track.t1 <= s.plan.end + 1.0 / track.fps + 1e-6
-    for t in (0.2, s.plan.start - 0.05, s.plan.end + 0.2):
+    # before the window (it opens at 0.2 s since issue 10's alignment, 1.0 s before: 0.2 is no longer before it)
+    assert s.plan.start > 0.1
+    for t in (0.5 * s.plan.start, s.plan.start - 0.05, s.plan.end + 0.2):
         s.set_contacts(True)
         on = s.evaluate(t)
         s.set_contacts(False)
@@ -69,7 +77,7 @@ def test_a_new_setting_rebuilds_the_track(session):
 def inertial():
     ma, _, pa = load_placed(asset_path("dog.bvh"))
     mb, _, pb = load_placed(asset_path("human.bvh"))
-    return Session(Character(ma, None, None, "a", pa), Character(mb, None, None, "b", pb),
+    return Session(Character(ma, None, False, "a", pa), Character(mb, None, False, "b", pb),
                    read_mapfile(asset_path("dog_to_human.map.json")), TransitionSettings(blend="inertialize"))
 
 
@@ -105,7 +113,7 @@ def test_the_player_plants_the_inertialization_as_transition_writes_it(inertial)
     finally:
         s.set_contacts(True)
     assert not np.allclose(on.world, off.world)
-    for t in (0.2, s.plan.start - 0.05, s.plan.end + 0.2):   # outside the window: the blend itself
+    for t in (0.5 * s.plan.start, s.plan.start - 0.05, s.plan.end + 0.2):   # outside the window: the blend itself
         s.set_contacts(False)
         off = s.evaluate(t)
         s.set_contacts(True)
@@ -120,7 +128,7 @@ def test_the_player_plants_the_limited_crossfade_as_transition_writes_it():
     from morphplayer.core.joint_limits_derive import limited_joints, limits_from_spec
     ma, _, pa = load_placed(asset_path("dog.bvh"))
     mb, _, pb = load_placed(asset_path("human.bvh"))
-    s = Session(Character(ma, None, None, "a", pa), Character(mb, None, None, "b", pb),
+    s = Session(Character(ma, None, False, "a", pa), Character(mb, None, False, "b", pb),
                 read_mapfile(asset_path("dog_to_human.map.json")), TransitionSettings())
     sk = s.meta.skeleton
     names = [sk.names[j] for j in limited_joints(sk)[:6]]
