@@ -135,12 +135,19 @@ def test_the_morph_skeleton_is_drawn_only_while_the_side_without_a_mesh_shows():
     assert len(session_frame(s, s.duration, skeleton=True).skeletons) == 1  # the caller can still ask
 
 
-def test_the_ground_of_a_morph_is_where_each_figure_stands_on_its_own():
+def test_the_ground_of_a_morph_is_where_each_figure_stands_on_its_own(monkeypatch):
     """The built-in dog (0.75 m) into Quaternius' knight (5.4 m): mid-morph the
     knight's big head, grown on the dog's neck, dips 1.1 m below the floor; the
     ground measured for the capture is still the figures' own floor (it was that
-    dip, so the dog and the knight floated 1.1 m above it for the whole clip)."""
+    dip, so the dog and the knight floated 1.1 m above it for the whole clip).
+
+    The dip comes from the plain fit of the branching joints (core/alignment.py,
+    CHAIN_FIT off); the default chain-aware fit turns the knight's torso so its
+    head no longer dips (its lowest point stays above the floor: by 0.6% of
+    its size at this window, 0.2-2% at 18 others), so the case is built on the plain fit."""
     import warnings
+    import morphplayer.core.alignment as alignment
+    monkeypatch.setattr(alignment, "CHAIN_FIT", False)
     from morphplayer.core.correspondence import Mapping
     from morphplayer.core.skinning import skin_vertices
     from morphplayer.player.scene import load_character
