@@ -70,7 +70,7 @@ import numpy as np
 from .chain_fit import chain_rotation, kabsch_mat
 from .correspondence import BoundMapping, MappingError, ancestor_matrix
 from .skeleton import Skeleton
-from .quat import (cross1, mat3_to_quat, qbetween1, qconj, qfrom_axis_angle1, qidentity, qmul, qmul1,
+from .quat import (cross1, mat3_to_quat, mat3_to_quat1, qbetween1, qconj, qfrom_axis_angle1, qidentity, qmul, qmul1,
                    qmul1_rows, qrot, qrot1)
 
 __all__ = ["Alignment", "align", "CHAIN_FIT"]
@@ -346,7 +346,7 @@ def _align(bound: BoundMapping) -> Alignment:
             return None
         R = chain_rotation(np.array(bx), np.array(by), np.array(bw), np.array(cv), np.array(cc), np.array(cu),
                            np.array(cw), np.array(l1), _mat3_1(q0), eps_t)
-        return mat3_to_quat(R)
+        return mat3_to_quat1(R)
 
     method = ["unmapped"] * Jt
     axis_out = np.zeros((Jt, 3))

@@ -28,7 +28,7 @@ import numpy as np
 
 __all__ = ["kabsch_mat", "chain_cost", "chain_rotation"]
 
-ITERS = 5  # fixed-point rounds per start (the cost stops falling after 2-4 on the corpus)
+ITERS = 3  # fixed-point rounds (34 real pairs: a third of the joints converge in 2, the pooled figures move < 0.2 degree past 3)
 
 
 def kabsch_mat(u: np.ndarray, v: np.ndarray):
@@ -42,11 +42,13 @@ def kabsch_mat(u: np.ndarray, v: np.ndarray):
     return R, (S[1] / S[0] if S[0] > 0 else 0.0)
 
 
-def chain_cost(R, X, Y, wb, V, C, U, wc) -> float:
-    """The cost of the module docstring for one rotation matrix ``R (3, 3)``."""
-    a = V @ R.T + C
-    n = a / np.maximum(np.linalg.norm(a, axis=1, keepdims=True), 1e-300)
-    return float(wb @ np.sum((X @ R.T - Y) ** 2, axis=1) + wc @ np.sum((n - U) ** 2, axis=1))
+def chain_cost(R, X, Y, wb, V, C, U, wc):
+    """The cost of the module docstring for rotation matrices ``R (..., 3, 3)``: ``(...)``."""
+    Rt = np.swapaxes(R, -1, -2)
+    a = V @ Rt + C
+    n = a / np.maximum(np.sqrt(np.sum(a * a, axis=-1, keepdims=True)), 1e-300)
+    b = X @ Rt - Y
+    return np.sum(b * b, axis=-1) @ wb + np.sum((n - U) ** 2, axis=-1) @ wc
 
 
 def chain_rotation(X, Y, wb, V, C, U, wc, L1, R0, eps):
@@ -56,17 +58,31 @@ def chain_rotation(X, Y, wb, V, C, U, wc, L1, R0, eps):
     unit ``U (nc, 3)`` and weights ``wc (nc,)`` the chain rows; ``L1 (nc,)``
     the second start's chain-end distances; ``R0 (3, 3)`` the plain fit (a
     candidate and the first start); ``eps`` the length below which a
-    chain-end distance has no direction."""
-    best_f, best = chain_cost(R0, X, Y, wb, V, C, U, wc), R0
-    sw = np.sqrt(np.concatenate([wb, wc]))[:, None]
-    for L in (np.linalg.norm(V @ R0.T + C, axis=1), L1):
-        for _ in range(ITERS):
-            L = np.maximum(L, eps)[:, None]
-            R, cond = kabsch_mat(np.concatenate([Y, U - C / L]) * sw, np.concatenate([X, V / L]) * sw)
-            if cond <= 0.02:  # the rows define no rotation (nearly collinear)
-                break
-            f = chain_cost(R, X, Y, wb, V, C, U, wc)
-            if f < best_f:
-                best_f, best = f, R
-            L = np.linalg.norm(V @ R.T + C, axis=1)
-    return best
+    chain-end distance has no direction.  Both starts run side by side (one
+    stacked SVD a round); the lowest cost among ``R0`` and each start's last
+    round wins."""
+    sb, sc = np.sqrt(wb)[:, None], np.sqrt(wc)[:, None]
+    Hb = (X * sb).T @ (Y * sb)  # the bone rows' share of H = sum w x y^T: the same every round
+    Vw, Cw, Uw = V * sc, C * sc, U * sc
+    L = np.stack([np.linalg.norm(V @ R0.T + C, axis=1), L1])  # (2, nc)
+    R = np.stack([R0, R0])
+    for _ in range(ITERS):
+        iL = 1.0 / np.maximum(L, eps)[..., None]
+        H = Hb + np.swapaxes(Vw * iL, 1, 2) @ (Uw - Cw * iL)  # (2, 3, 3): rows V / L onto U - C / L
+        Us, S, Vt = np.linalg.svd(H)
+        Rn = np.swapaxes(Vt, 1, 2) @ np.swapaxes(Us, 1, 2)
+        flip = np.linalg.det(Rn) < 0.0  # a reflection: the nearest rotation flips the weakest axis
+        if flip.any():
+            M = np.swapaxes(Vt, 1, 2).copy()
+            M[flip, :, 2] *= -1.0
+            Rn = M @ np.swapaxes(Us, 1, 2)
+        ok = S[:, 1] > 1e-9 * S[:, 0]  # else the rows define no rotation (collinear): keep the last
+        R = np.where(ok[:, None, None], Rn, R)
+        a = V @ np.swapaxes(R, 1, 2) + C
+        Ln = np.sqrt(np.sum(a * a, axis=-1))
+        done = np.abs(Ln - L).max() <= 1e-9 * L.max()  # the fixed point: another round gives the same R
+        L = Ln
+        if done or not ok.any():
+            break
+    cand = np.concatenate([R0[None], R])
+    return cand[int(np.argmin(chain_cost(cand, X, Y, wb, V, C, U, wc)))]
