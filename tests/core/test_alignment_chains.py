@@ -16,12 +16,6 @@ from morphplayer.io.bvh import read_bvh
 from morphplayer.resources import assets_dir
 
 
-@pytest.fixture(autouse=True)
-def chain_fit(monkeypatch):
-    """The chain-aware fit is behind a switch until the contact tests are mended."""
-    monkeypatch.setattr(alignment, "CHAIN_FIT", True)
-
-
 def dirs_deg(a, b):
     """Angle (degrees) between direction rows, precise near zero (atan2, not arccos)."""
     return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1)))
@@ -102,3 +96,48 @@ def test_identical_skeletons_still_align_exactly():
     rows = [(j, d) for j in range(dog.num_joints) for d in al.refs[j]]
     worst = max(float(dirs_deg(ps[d] - ps[j], pt[d] - pt[j])) for j, d in rows)
     assert worst < 1e-6, worst
+
+
+def test_joints_without_chains_keep_the_plain_fit(monkeypatch):
+    """Where no reference of a branching joint has a chain below it (only the
+    hip and its references paired), the chain-aware fit changes nothing: the
+    aligned rest pose is the plain fit's bit for bit."""
+    dog, moved, ends = dog_with_moved_branches([1.35, 0.8, 0.8, 1.25])
+    names = ["Hips"] + [moved.names[d] for d in ends]
+    from morphplayer.core.correspondence import Mapping
+    m = Mapping(tuple((n, n) for n in names))
+    on = align(bind_mapping(m, dog, moved))
+    monkeypatch.setattr(alignment, "CHAIN_FIT", False)
+    off = align(bind_mapping(m, dog, moved))
+    assert on.method[0] == off.method[0] == "kabsch"
+    assert np.array_equal(on.tgt_rest_rot, off.tgt_rest_rot)
+
+
+def test_closed_form_reaches_the_optimum(monkeypatch):
+    """chain_fit.chain_rotation (weighted Kabsch rounds) on the moved dog's hip
+    against a general minimiser of the same cost from many starts: the same
+    cost within 1e-6 of the plain fit's, and never above the plain fit's."""
+    from scipy.optimize import minimize
+    from scipy.spatial.transform import Rotation
+    import morphplayer.core.chain_fit as cf
+    grabbed = []
+    real = cf.chain_rotation
+
+    def grab(*a):
+        grabbed.append(a)
+        return real(*a)
+    dog, moved, ends = dog_with_moved_branches([1.35, 0.8, 0.8, 1.25])
+    with monkeypatch.context() as mp:
+        mp.setattr(alignment, "chain_rotation", grab)
+        align(bind_mapping(identity_mapping(dog, moved), dog, moved))
+    assert grabbed
+    for a in grabbed:
+        X, Y, wb, V, C, U, wc, L1, R0, eps = a
+        f = float(cf.chain_cost(real(*a), X, Y, wb, V, C, U, wc))
+        f0 = float(cf.chain_cost(R0, X, Y, wb, V, C, U, wc))
+
+        def cost(w):
+            return float(cf.chain_cost(Rotation.from_rotvec(w).as_matrix() @ R0, X, Y, wb, V, C, U, wc))
+        starts = [np.zeros(3)] + list(Rotation.random(8, random_state=2).as_rotvec())
+        best = min(minimize(cost, w, method="BFGS", options={"gtol": 1e-12}).fun for w in starts)
+        assert f <= f0 and f - best <= 1e-6 * f0, (f, best, f0)

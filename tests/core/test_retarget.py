@@ -466,24 +466,21 @@ def test_composite_bone_follows_source_through_unpaired_source_joint(amp, monkey
     worst, n = worst_single_child_deg(src, out, b)
     assert n >= 8 and worst < 1.0, (worst, n)
     if not amp:
-        # the issue's figures on the dog's own clip (goal: median < 15 degrees),
-        # with the chain-aware fit (core/alignment.py CHAIN_FIT, off by default):
-        # the hip's fit turns its composite directions to its chains' ends onto
-        # the dog's (core/alignment.py), not its short, steep reference bones
-        # (Fox's hip->Spine01 is steep, the dog's flat): hip->chest measured 4.7
-        # (26.5 with the fit of the unit reference bones), hip->neck 1.1 (2.1),
-        # and the rest residual stays constant over the clip
-        import morphplayer.core.alignment as alignment
-        with monkeypatch.context() as mp:
-            mp.setattr(alignment, "CHAIN_FIT", True)
-            b = bind_mapping(m, src.skeleton, fx.skeleton)
-            out = retarget(src, fx.skeleton, b)
-            assert composite_deg(src, out, m.pairs, "Spine", "Chest").max() < 1e-4
-            assert worst_single_child_deg(src, out, b)[0] < 1.0
+        # the issue's figures on the dog's own clip (goal: median < 15 degrees): the
+        # hip's chain-aware fit (core/alignment.py, on by default) turns its composite
+        # directions to its chains' ends onto the dog's, not its short, steep reference
+        # bones (Fox's hip->Spine01 is steep, the dog's flat): hip->chest measured 8.5
+        # (26.5 with the plain fit of the unit reference bones, CHAIN_FIT off), hip->neck
+        # 2.3 (2.1); the rest residual stays constant over the clip
         hn = composite_deg(src, out, m.pairs, "Hips", "Neck")
         hc = composite_deg(src, out, m.pairs, "Hips", "Chest")
         assert np.median(hc) < 15.0 and np.median(hn) < 15.0, (np.median(hc), np.median(hn))
         assert np.ptp(hc) < 1.0, np.ptp(hc)
+        import morphplayer.core.alignment as alignment
+        with monkeypatch.context() as mp:
+            mp.setattr(alignment, "CHAIN_FIT", False)
+            plain = retarget(src, fx.skeleton, bind_mapping(m, src.skeleton, fx.skeleton))
+            assert np.median(composite_deg(src, plain, m.pairs, "Hips", "Chest")) > 20.0  # the case (26.5)
     # before: the plain transfer leaves the bend out
     plain_transfer(monkeypatch)
     before = composite_deg(src, retarget(src, fx.skeleton, bind_mapping(m, src.skeleton, fx.skeleton)),
