@@ -34,8 +34,11 @@ def _maps(src_rel, tgt_rel, for_morph=False):
 
 
 def _qangle(q1, q2):
-    d = np.clip(np.abs(np.sum(q1 * q2, axis=-1)), 0.0, 1.0)
-    return np.degrees(2.0 * np.arccos(d))
+    """Angle (degrees) between unit quaternions, by atan2: arccos near 1 is
+    quantised at ~1.7e-6 degrees, above the 1e-6 bounds below."""
+    from morphplayer.core.quat import qconj, qmul
+    d = qmul(qconj(q1), q2)
+    return np.degrees(2.0 * np.arctan2(np.linalg.norm(d[..., 1:], axis=-1), np.abs(d[..., 0])))
 
 
 # ------------------------------------------------------------------ the rule, by hand
