@@ -55,7 +55,7 @@ from .contacts import (ContactSettings, chain_world, detect_contacts, effector_p
 from .correspondence import BoundMapping
 from .motion import Motion
 from .plant_effectors import effector_jobs, place_effectors
-from .plant_kernels import anchor_kernel, ik_kernel
+from .plant_kernels import anchor_kernel, limb_kernel
 from .quat import qconj, qrot3
 from .two_bone_ik import apply_chain_cm, solve_two_bone_cm
 
@@ -356,6 +356,18 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
         if tc.free or tc.carried:
             placed.append((tc, todo))
         ix = slice(None) if todo.all() else np.nonzero(todo)[0]  # a walk: every frame, no gathers
+        lk = limb_kernel()
+        if lk is not None:  # compiled (.plant_kernels): hint, toe turn, solve and apply per frame, in place
+            fr = np.arange(F) if isinstance(ix, slice) else ix
+            local = _bend_local(Wt[:, slot[tc.a]], a, b, c)
+            bad = np.zeros(len(fr), bool)
+            e3 = np.zeros((3, 0))
+            lk(a, b, c, Dc, np.zeros(3) if local is None else local, local is not None, kt >= 0,
+               Pt[:, slot[tc.tip]] if kt >= 0 else e3, Pt[:, slot[tc.c]], corr[:, kt] if kt >= 0 else e3.T,
+               tip_w, Wt, slot[tc.a], slot[tc.b], slot[tc.c], fr, lr, tc.a, tc.b, -1 if tc.free else tc.c, bad)
+            if not bad.any():
+                continue
+            ix = fr[bad]  # degenerate swings: the numpy path below on those frames alone
         wa = Wt[:, slot[tc.a]][:, ix]
         a_, c_, D_ = a[:, ix], c[:, ix], Dc[:, ix]
         hint = _bend_hint(Wt[:, slot[tc.a]], a, b, c, wa)
@@ -365,21 +377,6 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
             tip = c_ + (Pt[:, slot[tc.tip]] - Pt[:, slot[tc.c]])[:, ix] + (D_ - c_)
             want = Pt[:, slot[tc.tip]][:, ix] + corr[ix, kt].T
             qc = _toe_turn(D_, tip, want, tip_w[ix])
-        ik = ik_kernel()
-        if ik is not None:  # compiled (.plant_kernels): the same solve and apply, in place
-            fr = np.arange(F) if isinstance(ix, slice) else ix
-            bad = np.zeros(len(fr), bool)
-            e2 = np.zeros((3, 0))
-            ik(a, b, c, Dc, e2 if hint is None else hint, hint is not None, np.zeros((4, 0)) if qc is None else qc,
-               qc is not None, Wt, slot[tc.a], slot[tc.b], slot[tc.c], fr, lr, tc.a, tc.b, -1 if tc.free else tc.c,
-               bad)
-            if not bad.any():
-                continue
-            # degenerate swings: numpy's fallback on those frames alone
-            ix, sel = fr[bad], np.nonzero(bad)[0]
-            a_, D_ = a[:, ix], Dc[:, ix]
-            hint = None if hint is None else hint[:, sel]
-            qc = None if qc is None else qc[:, sel]
         wa, wb, wc = (Wt[:, slot[j]][:, ix] for j in (tc.a, tc.b, tc.c))
         qa, qb = solve_two_bone_cm(a_, b[:, ix], c[:, ix], D_, hint)
         ls = [np.ascontiguousarray(lr[ix, j].T) for j in (tc.a, tc.b, tc.c)]
@@ -436,11 +433,11 @@ def _toe_turn(ankle, tip, want, w):
     return np.array([np.cos(half), z, np.sin(half), z])
 
 
-def _bend_hint(wa_all, a, b, c, wa_sel):
-    """Bend-plane normals ``(3, n)`` for straight frames: the limb's mean
-    normal in its hip joint's frame (over the frames it is bent), carried by
-    the hip's world rotation of each selected frame ``wa_sel (4, n)``.
-    ``wa_all (4, F)``, ``a, b, c (3, F)``: every frame's."""
+def _bend_local(wa_all, a, b, c):
+    """The limb's mean bend-plane normal ``(3,)`` in its hip joint's frame,
+    over the frames it is bent (None where it is never bent): the hint
+    :func:`_bend_hint` carries to each frame.  ``wa_all (4, F)``, ``a, b, c
+    (3, F)``: every frame's hip rotation and positions."""
     step = max(1, a.shape[1] // 256)  # a hint: a few hundred frames tell the limb's bend as well as all
     a, b, c, wa_all = a[:, ::step], b[:, ::step], c[:, ::step], wa_all[:, ::step]
     n = _cross(c - a, b - a)
@@ -448,7 +445,16 @@ def _bend_hint(wa_all, a, b, c, wa_sel):
     ok = nn > 1e-6 * max(float(nn.max()), 1e-300)
     if not ok.any():
         return None
-    local = _rot(_conj(wa_all[:, ok]), n[:, ok] / nn[ok]).mean(axis=1)
+    return _rot(_conj(wa_all[:, ok]), n[:, ok] / nn[ok]).mean(axis=1)
+
+
+def _bend_hint(wa_all, a, b, c, wa_sel):
+    """Bend-plane normals ``(3, n)`` for straight frames: the limb's mean
+    normal in its hip joint's frame (:func:`_bend_local`), carried by the
+    hip's world rotation of each selected frame ``wa_sel (4, n)``."""
+    local = _bend_local(wa_all, a, b, c)
+    if local is None:
+        return None
     return _rot(wa_sel, np.broadcast_to(local[:, None], (3, wa_sel.shape[1])))
 
 

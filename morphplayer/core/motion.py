@@ -127,11 +127,16 @@ class Motion:
                 raise MotionError(f"local_scale has shape {ls.shape}, expected ({F}, {J}, 3)")
         for what, arr in (("rotations", None if deferred else lr), ("root positions", rp), ("joint positions", lp),
                           ("joint scales", ls)):
-            if arr is not None and not np.all(np.isfinite(arr)):
+            if arr is None or not arr.size:
+                continue
+            # min and max carry any NaN (and show any inf): two passes without
+            # the temporaries of isfinite / abs (a clip's arrays are MBs)
+            lo, hi = float(arr.min()), float(arr.max())
+            if not (np.isfinite(lo) and np.isfinite(hi)):
                 f = int(np.argmax(~np.isfinite(arr.reshape(F, -1)).all(axis=1)))
                 label = f"motion {self.name!r}" if self.name else "motion"
                 raise MotionError(f"{label} has NaN/inf {what} at frame {f}")
-            if arr is not None and arr is not lr and arr.size and np.abs(arr).max() > MAX_COORD:
+            if arr is not lr and max(-lo, hi) > MAX_COORD:
                 f = int(np.argmax(np.abs(arr.reshape(F, -1)).max(axis=1)))
                 label = f"motion {self.name!r}" if self.name else "motion"
                 raise MotionError(f"{label} has {what} of {np.abs(arr[f]).max():.3g} at frame {f}, "

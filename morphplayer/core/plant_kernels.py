@@ -29,8 +29,8 @@ import threading
 
 import numpy as np
 
-__all__ = ["chain_fk", "chain_ik", "anchor_blend", "contact_states", "warm_up", "wait", "kernel", "ik_kernel",
-           "anchor_kernel", "states_kernel", "status"]
+__all__ = ["chain_fk", "chain_ik", "limb_ik", "anchor_blend", "contact_states", "warm_up", "wait", "kernel",
+           "ik_kernel", "limb_kernel", "anchor_kernel", "states_kernel", "status"]
 
 
 def chain_fk(L, root_pos, T, T_per_frame, order, pslot, W, P):
@@ -97,86 +97,129 @@ def chain_ik(a, b, c, t, hint, has_hint, qt, has_qt, W, sa, sb, sc, ix, lr, ja, 
     (nearly) opposite its target's, or zero): those frames are left for the
     numpy path (:func:`.quat.qbetween3`'s fallback)."""
     for k in range(ix.shape[0]):
-        f = ix[k]
-        ax_, ay_, az_ = a[0, f], a[1, f], a[2, f]
-        abx, aby, abz = b[0, f] - ax_, b[1, f] - ay_, b[2, f] - az_
-        bcx, bcy, bcz = c[0, f] - b[0, f], c[1, f] - b[1, f], c[2, f] - b[2, f]
-        acx, acy, acz = c[0, f] - ax_, c[1, f] - ay_, c[2, f] - az_
-        atx, aty, atz = t[0, f] - ax_, t[1, f] - ay_, t[2, f] - az_
-        l1 = math.sqrt(abx * abx + aby * aby + abz * abz)
-        l2 = math.sqrt(bcx * bcx + bcy * bcy + bcz * bcz)
-        lac = math.sqrt(acx * acx + acy * acy + acz * acz)
-        lat = math.sqrt(atx * atx + aty * aty + atz * atz)
-        # n = ac x ab
-        nx = acy * abz - acz * aby
-        ny = acz * abx - acx * abz
-        nz = acx * aby - acy * abx
-        nn = math.sqrt(nx * nx + ny * ny + nz * nz)
-        cn = nn  # |ac x ab|, for the hip's angle
-        if nn <= 1e-9 * max(l1 * l2, 1e-300):   # straight: the hint's component across the limb
-            dl = max(lac, 1e-300)
-            ux, uy, uz = acx / dl, acy / dl, acz / dl
-            if has_hint:
-                hx, hy, hz = hint[0, k], hint[1, k], hint[2, k]
-            else:
-                hx, hy, hz = 0.0, 0.0, 1.0
-            dh = hx * ux + hy * uy + hz * uz
-            hx, hy, hz = hx - dh * ux, hy - dh * uy, hz - dh * uz
-            if hx * hx + hy * hy + hz * hz < 1e-12:
-                if abs(ux) < 0.9:       # u x (1, 0, 0)
-                    hx, hy, hz = 0.0, uz, -uy
-                else:                   # u x (0, 1, 0)
-                    hx, hy, hz = -uz, 0.0, ux
-            nx, ny, nz = hx, hy, hz
-            nn = math.sqrt(nx * nx + ny * ny + nz * nz)
-        dn = max(nn, 1e-300)
-        nx, ny, nz = nx / dn, ny / dn, nz / dn
-        d = min(max(lat, abs(l1 - l2)), l1 + l2)
-        hip1 = math.acos(min(max((l1 * l1 + d * d - l2 * l2) / max(2.0 * l1 * d, 1e-300), -1.0), 1.0))
-        knee1 = math.acos(min(max((l1 * l1 + l2 * l2 - d * d) / max(2.0 * l1 * l2, 1e-300), -1.0), 1.0))
-        hip0 = math.atan2(cn, acx * abx + acy * aby + acz * abz)
-        # (-ab) x bc
-        kx = -aby * bcz + abz * bcy
-        ky = -abz * bcx + abx * bcz
-        kz = -abx * bcy + aby * bcx
-        knee0 = math.atan2(math.sqrt(kx * kx + ky * ky + kz * kz), -abx * bcx - aby * bcy - abz * bcz)
-        h = 0.5 * (hip1 - hip0)
-        s = math.sin(h)
-        hw, hx, hy, hz = math.cos(h), nx * s, ny * s, nz * s            # q_hip
-        h = 0.5 * (knee1 - knee0)
-        s = math.sin(h)
-        kw, kx, ky, kz = math.cos(h), nx * s, ny * s, nz * s            # q_knee
-        mw, mx, my, mz = _qm(kw, kx, ky, kz, hw, hx, hy, hz)            # q_kh
-        px, py, pz = _qr(hw, hx, hy, hz, abx, aby, abz)
-        qx, qy, qz = _qr(mw, mx, my, mz, bcx, bcy, bcz)
-        c1x, c1y, c1z = px + qx, py + qy, pz + qz
-        # swing: shortest arc from c1 to at
-        sw = math.sqrt((c1x * c1x + c1y * c1y + c1z * c1z) * (atx * atx + aty * aty + atz * atz)) \
-            + (c1x * atx + c1y * aty + c1z * atz)
-        sx = c1y * atz - c1z * aty
-        sy = c1z * atx - c1x * atz
-        sz = c1x * aty - c1y * atx
-        sn = math.sqrt(((sw * sw + sx * sx) + sy * sy) + sz * sz)
-        if (sn <= 1e-12 * max(sw, 0.0) + 1e-300) or (sw <= 1e-9 * sn):
-            bad[k] = True
-            continue
-        sw, sx, sy, sz = sw / sn, sx / sn, sy / sn, sz / sn
-        aw, ax, ay, az = _qm(sw, sx, sy, sz, hw, hx, hy, hz)           # qa
-        bw, bx, by, bz = _qm(sw, sx, sy, sz, mw, mx, my, mz)           # qb
-        # apply: L_A' = L_A inv(W_A) qa W_A, L_B' = L_B inv(W_B) inv(qa) qb W_B,
-        # L_C' = L_C inv(W_C) inv(qb) [qt] W_C
-        _apply(lr, f, ja, W, sa, (aw, ax, ay, az))
-        tw, tx, ty, tz = _qm(bw, bx, by, bz, W[0, sb, f], W[1, sb, f], W[2, sb, f], W[3, sb, f])
-        uw, ux, uy, uz = _qm(aw, -ax, -ay, -az, tw, tx, ty, tz)
-        _left(lr, f, jb, W, sb, uw, ux, uy, uz)
-        if jc < 0:  # c is not below b (an IK effector at its end): placed by the caller
-            continue
-        if has_qt:
-            tw, tx, ty, tz = _qm(bw, -bx, -by, -bz, qt[0, k], qt[1, k], qt[2, k], qt[3, k])
+        if has_hint:
+            hx, hy, hz = hint[0, k], hint[1, k], hint[2, k]
         else:
-            tw, tx, ty, tz = bw, -bx, -by, -bz
-        uw, ux, uy, uz = _qm(tw, tx, ty, tz, W[0, sc, f], W[1, sc, f], W[2, sc, f], W[3, sc, f])
-        _left(lr, f, jc, W, sc, uw, ux, uy, uz)
+            hx, hy, hz = 0.0, 0.0, 1.0
+        if has_qt:
+            qw, qx, qy, qz = qt[0, k], qt[1, k], qt[2, k], qt[3, k]
+        else:
+            qw, qx, qy, qz = 1.0, 0.0, 0.0, 0.0
+        bad[k] = _ik_frame(ix[k], a, b, c, t, hx, hy, hz, has_qt, qw, qx, qy, qz, W, sa, sb, sc, lr, ja, jb, jc)
+
+
+def _ik_frame(f, a, b, c, t, h0x, h0y, h0z, has_qt, q0w, q0x, q0y, q0z, W, sa, sb, sc, lr, ja, jb, jc):
+    """One frame of :func:`chain_ik` (its loop body): the straight limb's hint
+    ``h0`` (``(0, 0, 1)`` when none), the foot's turn ``q0`` (read when
+    ``has_qt``); True where the swing is degenerate (nothing written)."""
+    ax_, ay_, az_ = a[0, f], a[1, f], a[2, f]
+    abx, aby, abz = b[0, f] - ax_, b[1, f] - ay_, b[2, f] - az_
+    bcx, bcy, bcz = c[0, f] - b[0, f], c[1, f] - b[1, f], c[2, f] - b[2, f]
+    acx, acy, acz = c[0, f] - ax_, c[1, f] - ay_, c[2, f] - az_
+    atx, aty, atz = t[0, f] - ax_, t[1, f] - ay_, t[2, f] - az_
+    l1 = math.sqrt(abx * abx + aby * aby + abz * abz)
+    l2 = math.sqrt(bcx * bcx + bcy * bcy + bcz * bcz)
+    lac = math.sqrt(acx * acx + acy * acy + acz * acz)
+    lat = math.sqrt(atx * atx + aty * aty + atz * atz)
+    # n = ac x ab
+    nx = acy * abz - acz * aby
+    ny = acz * abx - acx * abz
+    nz = acx * aby - acy * abx
+    nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+    cn = nn  # |ac x ab|, for the hip's angle
+    if nn <= 1e-9 * max(l1 * l2, 1e-300):   # straight: the hint's component across the limb
+        dl = max(lac, 1e-300)
+        ux, uy, uz = acx / dl, acy / dl, acz / dl
+        hx, hy, hz = h0x, h0y, h0z
+        dh = hx * ux + hy * uy + hz * uz
+        hx, hy, hz = hx - dh * ux, hy - dh * uy, hz - dh * uz
+        if hx * hx + hy * hy + hz * hz < 1e-12:
+            if abs(ux) < 0.9:       # u x (1, 0, 0)
+                hx, hy, hz = 0.0, uz, -uy
+            else:                   # u x (0, 1, 0)
+                hx, hy, hz = -uz, 0.0, ux
+        nx, ny, nz = hx, hy, hz
+        nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+    dn = max(nn, 1e-300)
+    nx, ny, nz = nx / dn, ny / dn, nz / dn
+    d = min(max(lat, abs(l1 - l2)), l1 + l2)
+    hip1 = math.acos(min(max((l1 * l1 + d * d - l2 * l2) / max(2.0 * l1 * d, 1e-300), -1.0), 1.0))
+    knee1 = math.acos(min(max((l1 * l1 + l2 * l2 - d * d) / max(2.0 * l1 * l2, 1e-300), -1.0), 1.0))
+    hip0 = math.atan2(cn, acx * abx + acy * aby + acz * abz)
+    # (-ab) x bc
+    kx = -aby * bcz + abz * bcy
+    ky = -abz * bcx + abx * bcz
+    kz = -abx * bcy + aby * bcx
+    knee0 = math.atan2(math.sqrt(kx * kx + ky * ky + kz * kz), -abx * bcx - aby * bcy - abz * bcz)
+    h = 0.5 * (hip1 - hip0)
+    s = math.sin(h)
+    hw, hx, hy, hz = math.cos(h), nx * s, ny * s, nz * s            # q_hip
+    h = 0.5 * (knee1 - knee0)
+    s = math.sin(h)
+    kw, kx, ky, kz = math.cos(h), nx * s, ny * s, nz * s            # q_knee
+    mw, mx, my, mz = _qm(kw, kx, ky, kz, hw, hx, hy, hz)            # q_kh
+    px, py, pz = _qr(hw, hx, hy, hz, abx, aby, abz)
+    qx, qy, qz = _qr(mw, mx, my, mz, bcx, bcy, bcz)
+    c1x, c1y, c1z = px + qx, py + qy, pz + qz
+    # swing: shortest arc from c1 to at
+    sw = math.sqrt((c1x * c1x + c1y * c1y + c1z * c1z) * (atx * atx + aty * aty + atz * atz)) \
+        + (c1x * atx + c1y * aty + c1z * atz)
+    sx = c1y * atz - c1z * aty
+    sy = c1z * atx - c1x * atz
+    sz = c1x * aty - c1y * atx
+    sn = math.sqrt(((sw * sw + sx * sx) + sy * sy) + sz * sz)
+    if (sn <= 1e-12 * max(sw, 0.0) + 1e-300) or (sw <= 1e-9 * sn):
+        return True
+    sw, sx, sy, sz = sw / sn, sx / sn, sy / sn, sz / sn
+    aw, ax, ay, az = _qm(sw, sx, sy, sz, hw, hx, hy, hz)           # qa
+    bw, bx, by, bz = _qm(sw, sx, sy, sz, mw, mx, my, mz)           # qb
+    # apply: L_A' = L_A inv(W_A) qa W_A, L_B' = L_B inv(W_B) inv(qa) qb W_B,
+    # L_C' = L_C inv(W_C) inv(qb) [qt] W_C
+    _apply(lr, f, ja, W, sa, (aw, ax, ay, az))
+    tw, tx, ty, tz = _qm(bw, bx, by, bz, W[0, sb, f], W[1, sb, f], W[2, sb, f], W[3, sb, f])
+    uw, ux, uy, uz = _qm(aw, -ax, -ay, -az, tw, tx, ty, tz)
+    _left(lr, f, jb, W, sb, uw, ux, uy, uz)
+    if jc < 0:  # c is not below b (an IK effector at its end): placed by the caller
+        return False
+    if has_qt:
+        tw, tx, ty, tz = _qm(bw, -bx, -by, -bz, q0w, q0x, q0y, q0z)
+    else:
+        tw, tx, ty, tz = bw, -bx, -by, -bz
+    uw, ux, uy, uz = _qm(tw, tx, ty, tz, W[0, sc, f], W[1, sc, f], W[2, sc, f], W[3, sc, f])
+    _left(lr, f, jc, W, sc, uw, ux, uy, uz)
+    return False
+
+
+def limb_ik(a, b, c, t, local, has_local, has_tip, ptip, pc, corr_tip, tip_w, W, sa, sb, sc, ix, lr, ja, jb,
+            jc, bad):
+    """:func:`chain_ik` with the straight limb's hint and the foot's turn made
+    per frame inside the loop (what ``foot_plant._plant`` computed in numpy
+    before the solve, ~30 calls on ``(3, F)`` rows a limb), term for term.
+
+    local ``(3,)``: the limb's mean bend normal in its hip's frame
+    (``has_local``; ``foot_plant._bend_local``), carried by the hip's world
+    rotation ``W[:, sa, f]`` (``foot_plant._bend_hint``'s ``_rot``); where
+    ``has_tip``: ptip, pc ``(3, F)`` the tip's and c's retargeted positions,
+    corr_tip ``(F, 3)`` the tip's plant correction, tip_w ``(F,)`` its weight,
+    giving ``foot_plant._toe_turn``'s yaw of the tip's heading.  Other
+    arguments as :func:`chain_ik`."""
+    for k in range(ix.shape[0]):
+        f = ix[k]
+        hx, hy, hz = 0.0, 0.0, 1.0
+        if has_local:
+            hx, hy, hz = _qr(W[0, sa, f], W[1, sa, f], W[2, sa, f], W[3, sa, f], local[0], local[1], local[2])
+        qw, qx, qy, qz = 1.0, 0.0, 0.0, 0.0
+        if has_tip:
+            # the tip rides on c, which goes to t: (c + (tip - c_rest)) + (t - c), as foot_plant writes it
+            tx = (c[0, f] + (ptip[0, f] - pc[0, f])) + (t[0, f] - c[0, f])
+            tz = (c[2, f] + (ptip[2, f] - pc[2, f])) + (t[2, f] - c[2, f])
+            wx = ptip[0, f] + corr_tip[f, 0]
+            wz = ptip[2, f] + corr_tip[f, 2]
+            vx, vz = tx - t[0, f], tz - t[2, f]
+            gx, gz = wx - t[0, f], wz - t[2, f]
+            half = 0.5 * math.atan2(vz * gx - vx * gz, vx * gx + vz * gz) if tip_w[f] > 0.0 else 0.0
+            qw, qx, qy, qz = math.cos(half), 0.0, math.sin(half), 0.0
+        bad[k] = _ik_frame(f, a, b, c, t, hx, hy, hz, has_tip, qw, qx, qy, qz, W, sa, sb, sc, lr, ja, jb, jc)
 
 
 def anchor_blend(pos, start, stop, col, ramp, corr, wsum):
@@ -337,14 +380,17 @@ def _signatures(numba):
     i8, b1 = t.int64, t.boolean
     ik = t.void(ro(2), ro(2), ro(2), ro(2), ro(2), b1, ro(2), b1, ro(3), i8, i8, i8, ro(1, i8),
                 t.Array(t.float64, 3, "A"), i8, i8, i8, t.Array(t.boolean, 1, "C"))
+    limb = t.void(ro(2), ro(2), ro(2), ro(2), ro(1), b1, b1, ro(2), ro(2), ro(2), ro(1), ro(3), i8, i8, i8,
+                  ro(1, i8), t.Array(t.float64, 3, "A"), i8, i8, i8, t.Array(t.boolean, 1, "C"))
     i1 = ro(1, i8)
     anchor = t.void(ro(3), i1, i1, i1, i8, out, t.Array(t.float64, 2, "C"))
     states = t.void(ro(2, t.boolean), ro(2, t.boolean), ro(1, t.boolean), i8, i8, t.Array(t.boolean, 2, "C"))
-    return fk, ik, anchor, states
+    return fk, ik, anchor, states, limb
 
 
 _lock = threading.Lock()
-_state = {"status": "idle", "fn": None, "ik": None, "anchor": None, "states": None, "thread": None, "error": None}
+_state = {"status": "idle", "fn": None, "ik": None, "anchor": None, "states": None, "limb": None, "thread": None,
+          "error": None}
 
 
 def _compile():
@@ -354,28 +400,30 @@ def _compile():
         _state.update(status="unavailable", error=str(e))
         return
     try:
-        fk_sig, ik_sig, anchor_sig, states_sig = _signatures(numba)
+        fk_sig, ik_sig, anchor_sig, states_sig, limb_sig = _signatures(numba)
         g = globals()
+        helpers = ("_qm", "_qr", "_apply", "_left", "_ik_frame")
         try:
-            # The scalar helpers become compiled functions that chain_ik calls
-            # (only the compiled chain_ik uses them).
-            for name in ("_qm", "_qr", "_apply", "_left"):
-                g[name] = numba.njit(cache=True, nogil=True, error_model="numpy")(g[name])
-            opts = dict(cache=True, nogil=True, error_model="numpy", boundscheck=False)
-            fn, ik = numba.njit(fk_sig, **opts)(chain_fk), numba.njit(ik_sig, **opts)(chain_ik)
-            anchor = numba.njit(anchor_sig, **opts)(anchor_blend)
-            states = numba.njit(states_sig, **opts)(contact_states)
+            # The scalar helpers become compiled functions that the kernels
+            # call (only the compiled kernels use them).
+            fns = _jit(numba, g, helpers, True, fk_sig, ik_sig, anchor_sig, states_sig, limb_sig)
         except RuntimeError:  # no writable cache folder ("no locator available")
-            for name in ("_qm", "_qr", "_apply", "_left"):
-                g[name] = numba.njit(cache=False, nogil=True, error_model="numpy")(getattr(g[name], "py_func", g[name]))
-            opts = dict(cache=False, nogil=True, error_model="numpy", boundscheck=False)
-            fn, ik = numba.njit(fk_sig, **opts)(chain_fk), numba.njit(ik_sig, **opts)(chain_ik)
-            anchor = numba.njit(anchor_sig, **opts)(anchor_blend)
-            states = numba.njit(states_sig, **opts)(contact_states)
+            fns = _jit(numba, g, helpers, False, fk_sig, ik_sig, anchor_sig, states_sig, limb_sig)
     except Exception as e:  # noqa: BLE001 - any compiler failure leaves the numpy path
         _state.update(status="failed", error=f"{type(e).__name__}: {e}")
         return
-    _state.update(fn=fn, ik=ik, anchor=anchor, states=states, status="ready")
+    fn, ik, anchor, states, limb = fns
+    _state.update(fn=fn, ik=ik, anchor=anchor, states=states, limb=limb, status="ready")
+
+
+def _jit(numba, g, helpers, cache, fk_sig, ik_sig, anchor_sig, states_sig, limb_sig):
+    """The compiled kernels ``(chain_fk, chain_ik, anchor_blend, contact_states, limb_ik)``."""
+    for name in helpers:
+        g[name] = numba.njit(cache=cache, nogil=True, error_model="numpy")(getattr(g[name], "py_func", g[name]))
+    opts = dict(cache=cache, nogil=True, error_model="numpy", boundscheck=False)
+    return (numba.njit(fk_sig, **opts)(chain_fk), numba.njit(ik_sig, **opts)(chain_ik),
+            numba.njit(anchor_sig, **opts)(anchor_blend), numba.njit(states_sig, **opts)(contact_states),
+            numba.njit(limb_sig, **opts)(limb_ik))
 
 
 def warm_up(block: bool = False) -> None:
@@ -407,6 +455,12 @@ def _enabled():
 def ik_kernel():
     """The compiled :func:`chain_ik`, or None (as :func:`kernel`)."""
     fn = _state["ik"]
+    return fn if fn is not None and _enabled() else None
+
+
+def limb_kernel():
+    """The compiled :func:`limb_ik`, or None (as :func:`kernel`)."""
+    fn = _state["limb"]
     return fn if fn is not None and _enabled() else None
 
 

@@ -156,3 +156,46 @@ def test_states_kernel_equals_numpy_exactly(compiled, monkeypatch):
         assert np.array_equal(a, b), trial
         on += int(b.any())
     assert on > 50  # the tracks do touch the floor
+
+
+def test_limb_kernel_equals_the_numpy_hint_and_toe_turn_then_chain_ik_bit_for_bit(compiled):
+    """limb_ik makes the straight limb's hint (foot_plant._bend_local carried
+    by the hip's rotation) and the toe's yaw (foot_plant._toe_turn) frame by
+    frame inside the solve: the same local rotations, bit for bit, as those
+    computed in numpy and given to chain_ik; on a subset of frames, straight
+    limbs, degenerate swings, tip weights of 0, without a tip and without a
+    bend (no hint)."""
+    from morphplayer.core import foot_plant as fpl
+    assert pk.limb_kernel() is not None
+    rng = np.random.default_rng(8)
+    F, n = 700, 3
+    a = rng.standard_normal((3, F))
+    b = a + rng.standard_normal((3, F))
+    c = b + rng.standard_normal((3, F))
+    straight = np.arange(F) % 3 == 0
+    c[:, straight] = b[:, straight] + 0.7 * (b - a)[:, straight]
+    t = a + rng.standard_normal((3, F)) * 1.5
+    t[:, np.arange(F) % 7 == 0] = a[:, np.arange(F) % 7 == 0]      # degenerate swings
+    unit = lambda q: q / np.sqrt((q * q).sum(0))  # noqa: E731
+    W = unit(rng.standard_normal((4, n, F)))
+    lr0 = unit(rng.standard_normal((4, F, 5))).transpose(1, 2, 0).copy()   # (F, J, 4)
+    ptip, pc = rng.standard_normal((3, F)), rng.standard_normal((3, F))
+    corr = rng.standard_normal((F, 2, 3))                  # the tip's column is 1 (a strided view, as _plant's)
+    w = np.where(rng.random(F) < 0.3, 0.0, rng.random(F))
+    ix = np.sort(rng.choice(F, 500, replace=False))
+    for local, tip, bent in ((unit(rng.standard_normal(3)), True, True), (None, False, True),
+                             (unit(rng.standard_normal(3)), False, False)):
+        cc = c if bent else b + 0.5 * (b - a)               # never bent: no hint at all
+        loc = fpl._bend_local(W[:, 0], a, b, cc) if not bent else local
+        qt = fpl._toe_turn(t[:, ix], (cc[:, ix] + (ptip - pc)[:, ix]) + (t - cc)[:, ix], ptip[:, ix] + corr[ix, 1].T,
+                           w[ix]) if tip else None
+        hint = None if loc is None else fpl._rot(W[:, 0][:, ix], np.broadcast_to(loc[:, None], (3, len(ix))))
+        lr1, lr2 = lr0.copy(), lr0.copy()
+        bad1, bad2 = np.zeros(len(ix), bool), np.zeros(len(ix), bool)
+        pk.ik_kernel()(a, b, cc, t, np.zeros((3, 0)) if hint is None else hint, hint is not None,
+                       np.zeros((4, 0)) if qt is None else qt, qt is not None, W, 0, 1, 2, ix, lr1, 1, 2, 4, bad1)
+        pk.limb_kernel()(a, b, cc, t, np.zeros(3) if loc is None else loc, loc is not None, tip, ptip, pc,
+                         corr[:, 1], w, W, 0, 1, 2, ix, lr2, 1, 2, 4, bad2)
+        assert bad1.any() and np.array_equal(bad1, bad2)
+        assert np.array_equal(lr1, lr2)
+        assert not np.array_equal(lr1, lr0)
