@@ -44,6 +44,35 @@ def test_motion_validation():
         Motion(s, 0, lr, np.zeros((3, 3)))
 
 
+def test_motion_validation_finds_nan_inf_and_huge_values_in_every_array():
+    """The checks read each array's min and max (no temporaries): a NaN, +inf
+    or -inf anywhere, in any layout (the retarget's joint-major rotations
+    included), and a coordinate beyond MAX_COORD of either sign, are found and
+    named with their frame; a clip at the bound itself passes."""
+    from morphplayer.core.motion import MAX_COORD
+    s = chain()
+    F = 5
+    lr = np.tile([1.0, 0, 0, 0], (F, 4, 1))
+    rp, lp = np.zeros((F, 3)), np.broadcast_to(s.offsets, (F, 4, 3)).copy()
+    joint_major = np.ascontiguousarray(lr.transpose(1, 0, 2)).transpose(1, 0, 2)
+    for bad_value in (np.nan, np.inf, -np.inf):
+        for what, arrs in (("rotations", 0), ("root positions", 1), ("joint positions", 2), ("rotations", 3)):
+            a = [lr.copy(), rp.copy(), lp.copy(), joint_major.copy(order="K")]
+            a[arrs][(3, 2) if arrs == 1 else (3, 1, 0)] = bad_value
+            args = (a[3] if arrs == 3 else a[0], a[1], a[2])
+            with pytest.raises(MotionError, match=f"NaN/inf {what} at frame 3"):
+                Motion(s, 30, *args)
+    for sign in (1.0, -1.0):
+        for what, k in (("root positions", 1), ("joint positions", 2)):
+            a = [lr.copy(), rp.copy(), lp.copy()]
+            at = (2, 1) if k == 1 else (2, 0, 1)
+            a[k][at] = sign * 2 * MAX_COORD
+            with pytest.raises(MotionError, match=f"{what} of 2e\\+12 at frame 2"):
+                Motion(s, 30, *a)
+            a[k][at] = sign * MAX_COORD  # at the bound: fine
+            Motion(s, 30, *a)
+
+
 def _cmu():
     return read_bvh(data_file("bvh/02_01.bvh"))
 
