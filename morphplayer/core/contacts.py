@@ -29,6 +29,7 @@ man in metres are judged alike.  numpy only.
 """
 from __future__ import annotations
 
+import math
 import weakref
 from dataclasses import dataclass
 
@@ -41,7 +42,8 @@ from .plant_kernels import kernel, states_kernel
 from .skeleton import Skeleton
 
 __all__ = ["LimbChain", "ContactSettings", "limb_chains", "effector_points", "floor_height",
-           "detect_contacts", "horizontal_speed", "runs", "foot_skate", "chain_world", "ik_effectors"]
+           "detect_contacts", "horizontal_speed", "runs", "foot_skate", "chain_world", "ik_effectors",
+           "percentile_rows"]
 
 _CHAIN_LABELS = {"leg": ("thigh", "shin", "foot"), "arm": ("upper_arm", "forearm", "hand")}
 _TIP_LABELS = {"leg": ("toe",), "arm": ("finger",)}
@@ -235,6 +237,33 @@ def floor_height(motion: Motion, world=None) -> float:
     return float(np.median(lowest_points(motion.skeleton, wr, wp)))
 
 
+def percentile_rows(x: np.ndarray, q: float) -> np.ndarray:
+    """``np.percentile(x, q, axis=0)`` (its default ``linear`` method) of
+    ``x (F, E)``, bit for bit, without its set-up (~0.15 ms a call, as much as
+    the selection itself at a clip's length): the same order statistics
+    (one partition) and the same interpolation, ``(F - 1) q / 100`` between
+    them, as numpy writes it.  A column holding a NaN gives NaN, as numpy's;
+    a tie of -0.0 with 0.0 may come out with the other sign (the partitions
+    differ), which no comparison sees."""
+    x = np.asarray(x, np.float64)
+    n = x.shape[0]
+    v = (n - 1) * (float(q) / 100.0)
+    p = math.floor(v)
+    last = n - 1
+    if v >= last:  # numpy's index above the bounds: the largest value, interpolated with itself
+        p = last
+    nx = min(p + 1, last)
+    part = np.partition(x, sorted({p, nx, last}), axis=0)
+    a, b = part[p], part[nx]
+    g = v - p if v < last else v + 1.0  # numpy's gamma (the index's offset from its lower one)
+    d = b - a
+    out = b - d * (1.0 - g) if g >= 0.5 else a + d * g
+    nan = np.isnan(part[last])
+    if nan.any():
+        out = np.where(nan, np.nan, out)
+    return out
+
+
 def horizontal_speed(pos: np.ndarray, fps: float) -> np.ndarray:
     """``(F, E)`` horizontal (XZ) speed of ``pos (F, E, 3)``, central differences
     (one-sided at the ends; zero for one frame)."""
@@ -311,7 +340,7 @@ def detect_contacts(pos: np.ndarray, fps: float, floor: float, hip: float,
     F, E = pos.shape[:2]
     hip = max(float(hip), 1e-12)
     height = (pos[..., 1] - floor) / hip                 # (F, E), hip heights
-    clearance = np.maximum(np.percentile(height, 2.0, axis=0), 0.0) if F else np.zeros(E)
+    clearance = np.maximum(percentile_rows(height, 2.0), 0.0) if F else np.zeros(E)
     touches = clearance <= st.reach
     speed = horizontal_speed(pos, fps) / hip               # hip heights / s
     rel = height - clearance

@@ -51,7 +51,7 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d, uniform_filter1d
 
 from .contacts import (ContactSettings, chain_world, detect_contacts, effector_points, floor_height, limb_chains,
-                       runs)
+                       percentile_rows, runs)
 from .correspondence import BoundMapping
 from .motion import Motion
 from .plant_effectors import effector_jobs, place_effectors
@@ -271,7 +271,7 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
     P[:, cols] = Pt[:, slot[t_pts[cols]]].transpose(2, 1, 0)       # retargeted effector positions
     height = (P[:, cols, 1] - t_floor) / max(t_hip, 1e-12)
     keep = np.zeros(len(t_pts), bool)
-    keep[cols] = np.maximum(np.percentile(height, 2.0, axis=0), 0.0) <= st.reach
+    keep[cols] = np.maximum(percentile_rows(height, 2.0), 0.0) <= st.reach
     t_con &= keep
     chain_cols = [(tc, kc, kt) for tc, kc, kt in chain_cols if t_con[:, kc].any() or (kt >= 0 and t_con[:, kt].any())]
     if not chain_cols:

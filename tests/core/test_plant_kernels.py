@@ -199,3 +199,29 @@ def test_limb_kernel_equals_the_numpy_hint_and_toe_turn_then_chain_ik_bit_for_bi
         assert bad1.any() and np.array_equal(bad1, bad2)
         assert np.array_equal(lr1, lr2)
         assert not np.array_equal(lr1, lr0)
+
+
+def test_percentile_rows_equals_np_percentile_bit_for_bit():
+    """contacts.percentile_rows (the detection's clearance, the plants' floor
+    check) is np.percentile(x, q, axis=0) without its set-up: equal bit for
+    bit on every length from 1 frame, ties, negative values, q at 0, 2
+    (the one used), 50 and 100, and a column with a NaN.  (A tie of -0.0
+    with 0.0 may come out with either sign, as partitions order them
+    freely; heights above a floor are never -0.0.)"""
+    from morphplayer.core.contacts import percentile_rows
+    rng = np.random.default_rng(5)
+    n = 0
+    for F in list(range(1, 40)) + [255, 256, 524, 2751, 2752, 3001]:
+        for q in (0.0, 2.0, 37.5, 50.0, 100.0):
+            x = rng.normal(size=(F, int(rng.integers(1, 6)))) * 10.0 ** rng.integers(-3, 3)
+            if F % 3 == 0:
+                x = np.round(x, 1) + 0.0  # ties (no -0.0: partition ties it with 0.0, bits aside)
+            ref, got = np.percentile(x, q, axis=0), percentile_rows(x, q)
+            assert ref.dtype == got.dtype and ref.shape == got.shape
+            assert ref.tobytes() == got.tobytes(), (F, q)
+            n += 1
+    x = rng.normal(size=(50, 3))
+    x[7, 1] = np.nan
+    ref, got = np.percentile(x, 2.0, axis=0), percentile_rows(x, 2.0)
+    assert np.isnan(got[1]) and ref[[0, 2]].tobytes() == got[[0, 2]].tobytes()
+    assert n > 200
