@@ -6,8 +6,10 @@ kernels (numba), with the numpy paths (:func:`.contacts.chain_world`,
 level in numpy (one :func:`.quat.qchain_step_cm` call per depth level, ~40
 numpy calls each on ``(k, F)`` rows: the calls' overhead, not the
 arithmetic, was most of the contacts step), and :func:`chain_ik` the solve
-and apply of :mod:`.two_bone_ik` (~90 numpy calls a limb), and
-:func:`anchor_blend` the plants' anchors and blend weights
+and apply of :mod:`.two_bone_ik` (~90 numpy calls a limb), :func:`limb_ik`
+the same with the limb's bend hint and the foot's toe turn made per frame
+inside the loop (what ``foot_plant._plant`` runs; ~30 more numpy calls a
+limb before), and :func:`anchor_blend` the plants' anchors and blend weights
 (:func:`.foot_plant.plant_weights` and the anchoring after it, ~40 numpy
 calls on ``(F, E)`` rows) and :func:`contact_states` the detection's
 hysteresis, gap filling and dropping (:func:`.contacts.detect_contacts`),
