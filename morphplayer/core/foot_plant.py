@@ -55,11 +55,11 @@ from .contacts import (ContactSettings, chain_world, detect_contacts, effector_p
 from .correspondence import BoundMapping
 from .motion import Motion
 from .plant_effectors import effector_jobs, place_effectors
-from .plant_kernels import anchor_kernel, limb_kernel
+from .plant_kernels import anchor_kernel, desired_kernel, limb_kernel
 from .quat import qconj, qrot3
 from .two_bone_ik import apply_chain_cm, solve_two_bone_cm
 
-__all__ = ["PlantResult", "plant_contacts", "plant_chains", "plant_weights", "BLEND_SECONDS"]
+__all__ = ["PlantResult", "plant_contacts", "plant_chains", "plant_weights", "desired_targets", "BLEND_SECONDS"]
 
 BLEND_SECONDS = 0.2  # ease in / out of a plant: long enough not to pop, short next to a step
 
@@ -150,6 +150,51 @@ def _anchored(pos, contacts, ramp):
     corr = w_p[..., None] * (A_p - pos) + w_n[..., None] * (A_n - pos)
     corr[..., 1] = 0.0  # horizontal: the retarget's heights are the figure's own (a heel rising)
     return corr, w_p + w_n
+
+
+def desired_targets(P, corr, wsum, chain_cols, Pt, slot, t_floor, k=None):
+    """Steps 3-4 (module doc) for the limbs ``chain_cols`` (``(chain, column
+    of c, column of tip or -1)``): ``D (F, n, 3)`` the ankles' desired
+    positions (the ankle's plant, else the tip's; never below the floor plus
+    the ankle's height above its tip), ``W (F, n)`` their weights, ``need
+    (F,)`` the body root's drop the weighted limbs need to reach them.
+    ``P (F, E, 3)`` the effectors' retargeted positions, ``corr``/``wsum``
+    their plants (:func:`_anchored`), ``Pt``/``slot`` the limbs' FK rows
+    (:func:`.contacts.chain_world`), ``k (F,)`` a strength (plants faded in
+    and out) or None.  Compiled in one pass where the kernels are
+    (:func:`.plant_desired.targets_pass`, the same values bit for bit)."""
+    F, nC = P.shape[0], len(chain_cols)
+    D = np.empty((F, nC, 3))
+    W = np.zeros((F, nC))
+    need = np.zeros(F)
+    dk = desired_kernel()
+    if dk is not None:
+        rows = lambda js: np.array([slot[j] for j in js], np.int64)  # noqa: E731
+        dk(P, corr, wsum, np.array([kc for _, kc, _ in chain_cols], np.int64),
+           np.array([kt for _, _, kt in chain_cols], np.int64), float(t_floor),
+           np.zeros(0) if k is None else np.asarray(k, np.float64), k is not None, Pt,
+           rows(tc.a for tc, _, _ in chain_cols), rows(tc.b for tc, _, _ in chain_cols),
+           rows(tc.c for tc, _, _ in chain_cols), D, W, need)
+        return D, W, need
+    for i, (tc, kc, kt) in enumerate(chain_cols):
+        D[:, i] = P[:, kc] + corr[:, kc]
+        W[:, i] = wsum[:, kc]
+        lift = 0.0
+        if kt >= 0:
+            D[:, i] += (1.0 - wsum[:, kc])[:, None] * corr[:, kt]
+            W[:, i] = np.maximum(W[:, i], wsum[:, kt])
+            lift = np.maximum(P[:, kc, 1] - P[:, kt, 1], 0.0)  # the tip stays above the floor too
+        floor_y = np.maximum(D[:, i, 1], t_floor + lift)
+        D[:, i, 1] = floor_y if k is None else np.where(k > 0.0, floor_y, D[:, i, 1])
+    # 4. pelvis: lowered where a planted limb cannot reach
+    for i, (tc, kc, kt) in enumerate(chain_cols):
+        a, b, c = Pt[:, slot[tc.a]], Pt[:, slot[tc.b]], Pt[:, slot[tc.c]]
+        Lmax = (np.sqrt(((b - a) ** 2).sum(0)) + np.sqrt(((c - b) ** 2).sum(0))) * (1.0 - 1e-9)
+        d = D[:, i].T - a
+        hd2 = d[0] ** 2 + d[2] ** 2
+        lack = -d[1] - np.sqrt(np.maximum(Lmax * Lmax - hd2, 0.0))
+        need = np.maximum(need, np.where(W[:, i] > 0.0, lack, 0.0))
+    return D, W, need
 
 
 def _pair_chains(bound: BoundMapping, src_chains, src_limb_of, tgt_chains):
@@ -286,28 +331,8 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
         k = np.clip(np.asarray(strength, np.float64).reshape(F), 0.0, 1.0)
         corr *= k[:, None, None]
         wsum *= k[:, None]
-    nC = len(chain_cols)
-    D = np.empty((F, nC, 3))
-    W = np.zeros((F, nC))
-    for i, (tc, kc, kt) in enumerate(chain_cols):
-        D[:, i] = P[:, kc] + corr[:, kc]
-        W[:, i] = wsum[:, kc]
-        lift = 0.0
-        if kt >= 0:
-            D[:, i] += (1.0 - wsum[:, kc])[:, None] * corr[:, kt]
-            W[:, i] = np.maximum(W[:, i], wsum[:, kt])
-            lift = np.maximum(P[:, kc, 1] - P[:, kt, 1], 0.0)  # the tip stays above the floor too
-        floor_y = np.maximum(D[:, i, 1], t_floor + lift)
-        D[:, i, 1] = floor_y if strength is None else np.where(k > 0.0, floor_y, D[:, i, 1])
-    # 4. pelvis: lowered where a planted limb cannot reach
-    need = np.zeros(F)
-    for i, (tc, kc, kt) in enumerate(chain_cols):
-        a, b, c = Pt[:, slot[tc.a]], Pt[:, slot[tc.b]], Pt[:, slot[tc.c]]
-        Lmax = (np.sqrt(((b - a) ** 2).sum(0)) + np.sqrt(((c - b) ** 2).sum(0))) * (1.0 - 1e-9)
-        d = D[:, i].T - a
-        hd2 = d[0] ** 2 + d[2] ** 2
-        lack = -d[1] - np.sqrt(np.maximum(Lmax * Lmax - hd2, 0.0))
-        need = np.maximum(need, np.where(W[:, i] > 0.0, lack, 0.0))
+    # 3-4: the ankles' desired positions and weights, the pelvis drop each limb needs
+    D, W, need = desired_targets(P, corr, wsum, chain_cols, Pt, slot, t_floor, None if strength is None else k)
     drop = np.zeros(F)
     if need.max() > 0.0:
         drop = maximum_filter1d(need, size=2 * ramp + 1, mode="nearest")

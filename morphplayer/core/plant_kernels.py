@@ -32,7 +32,7 @@ import threading
 import numpy as np
 
 __all__ = ["chain_fk", "chain_ik", "limb_ik", "anchor_blend", "contact_states", "warm_up", "wait", "kernel",
-           "ik_kernel", "limb_kernel", "anchor_kernel", "states_kernel", "status"]
+           "ik_kernel", "limb_kernel", "desired_kernel", "anchor_kernel", "states_kernel", "status"]
 
 
 def chain_fk(L, root_pos, T, T_per_frame, order, pslot, W, P):
@@ -385,14 +385,16 @@ def _signatures(numba):
     limb = t.void(ro(2), ro(2), ro(2), ro(2), ro(1), b1, b1, ro(2), ro(2), ro(2), ro(1), ro(3), i8, i8, i8,
                   ro(1, i8), t.Array(t.float64, 3, "A"), i8, i8, i8, t.Array(t.boolean, 1, "C"))
     i1 = ro(1, i8)
+    desired = t.void(ro(3), ro(3), ro(2), i1, i1, t.float64, ro(1), b1, ro(3), i1, i1, i1, out,
+                     t.Array(t.float64, 2, "C"), t.Array(t.float64, 1, "C"))
     anchor = t.void(ro(3), i1, i1, i1, i8, out, t.Array(t.float64, 2, "C"))
     states = t.void(ro(2, t.boolean), ro(2, t.boolean), ro(1, t.boolean), i8, i8, t.Array(t.boolean, 2, "C"))
-    return fk, ik, anchor, states, limb
+    return fk, ik, anchor, states, limb, desired
 
 
 _lock = threading.Lock()
-_state = {"status": "idle", "fn": None, "ik": None, "anchor": None, "states": None, "limb": None, "thread": None,
-          "error": None}
+_state = {"status": "idle", "fn": None, "ik": None, "anchor": None, "states": None, "limb": None, "desired": None,
+          "thread": None, "error": None}
 
 
 def _compile():
@@ -402,30 +404,35 @@ def _compile():
         _state.update(status="unavailable", error=str(e))
         return
     try:
-        fk_sig, ik_sig, anchor_sig, states_sig, limb_sig = _signatures(numba)
+        sigs = _signatures(numba)
         g = globals()
         helpers = ("_qm", "_qr", "_apply", "_left", "_ik_frame")
         try:
             # The scalar helpers become compiled functions that the kernels
             # call (only the compiled kernels use them).
-            fns = _jit(numba, g, helpers, True, fk_sig, ik_sig, anchor_sig, states_sig, limb_sig)
+            fns = _jit(numba, g, helpers, True, sigs)
         except RuntimeError:  # no writable cache folder ("no locator available")
-            fns = _jit(numba, g, helpers, False, fk_sig, ik_sig, anchor_sig, states_sig, limb_sig)
+            fns = _jit(numba, g, helpers, False, sigs)
     except Exception as e:  # noqa: BLE001 - any compiler failure leaves the numpy path
         _state.update(status="failed", error=f"{type(e).__name__}: {e}")
         return
-    fn, ik, anchor, states, limb = fns
-    _state.update(fn=fn, ik=ik, anchor=anchor, states=states, limb=limb, status="ready")
+    fn, ik, anchor, states, limb, desired = fns
+    _state.update(fn=fn, ik=ik, anchor=anchor, states=states, limb=limb, desired=desired, status="ready")
 
 
-def _jit(numba, g, helpers, cache, fk_sig, ik_sig, anchor_sig, states_sig, limb_sig):
-    """The compiled kernels ``(chain_fk, chain_ik, anchor_blend, contact_states, limb_ik)``."""
+def _jit(numba, g, helpers, cache, sigs):
+    """The compiled kernels ``(chain_fk, chain_ik, anchor_blend, contact_states,
+    limb_ik, plant_desired.targets_pass)``, for the signatures ``sigs``."""
+    from . import plant_desired
     for name in helpers:
         g[name] = numba.njit(cache=cache, nogil=True, error_model="numpy")(getattr(g[name], "py_func", g[name]))
+    m = plant_desired.__dict__
+    m["_mx"] = numba.njit(cache=cache, nogil=True, error_model="numpy")(getattr(m["_mx"], "py_func", m["_mx"]))
+    fk_sig, ik_sig, anchor_sig, states_sig, limb_sig, desired_sig = sigs
     opts = dict(cache=cache, nogil=True, error_model="numpy", boundscheck=False)
     return (numba.njit(fk_sig, **opts)(chain_fk), numba.njit(ik_sig, **opts)(chain_ik),
             numba.njit(anchor_sig, **opts)(anchor_blend), numba.njit(states_sig, **opts)(contact_states),
-            numba.njit(limb_sig, **opts)(limb_ik))
+            numba.njit(limb_sig, **opts)(limb_ik), numba.njit(desired_sig, **opts)(plant_desired.targets_pass))
 
 
 def warm_up(block: bool = False) -> None:
@@ -463,6 +470,12 @@ def ik_kernel():
 def limb_kernel():
     """The compiled :func:`limb_ik`, or None (as :func:`kernel`)."""
     fn = _state["limb"]
+    return fn if fn is not None and _enabled() else None
+
+
+def desired_kernel():
+    """The compiled :func:`.plant_desired.targets_pass`, or None (as :func:`kernel`)."""
+    fn = _state["desired"]
     return fn if fn is not None and _enabled() else None
 
 

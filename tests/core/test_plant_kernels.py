@@ -225,3 +225,34 @@ def test_percentile_rows_equals_np_percentile_bit_for_bit():
     ref, got = np.percentile(x, 2.0, axis=0), percentile_rows(x, 2.0)
     assert np.isnan(got[1]) and ref[[0, 2]].tobytes() == got[[0, 2]].tobytes()
     assert n > 200
+
+
+def test_desired_targets_compiled_equals_numpy_bit_for_bit(compiled, monkeypatch):
+    """foot_plant.desired_targets (steps 3-4: the ankles' desired positions,
+    weights and the pelvis drop they need), compiled in one pass
+    (plant_desired), equals its numpy lines bit for bit: limbs with and
+    without a tip, weights 0 to 1, targets out of reach and within it, the
+    floor binding or not, with and without a strength (the morph's fade)."""
+    from morphplayer.core import foot_plant as fpl
+    from morphplayer.core.contacts import LimbChain
+    assert pk.desired_kernel() is not None
+    rng = np.random.default_rng(9)
+    seen = np.zeros(2, int)
+    for trial in range(40):
+        F, E = int(rng.integers(1, 400)), 5
+        P = rng.normal(size=(F, E, 3))
+        corr = rng.normal(size=(F, E, 3)) * 0.2
+        corr[..., 1] = 0.0
+        wsum = np.clip(rng.normal(0.5, 0.6, size=(F, E)), 0.0, 1.0)
+        rows = 7
+        Pt = rng.normal(size=(3, rows, F))
+        slot = np.arange(rows)
+        chains = [(LimbChain("leg", 1, 0, 1, 2, 3, 0), 0, 1), (LimbChain("leg", -1, 4, 5, 6, -1, 1), 2, -1)]
+        k = None if trial % 2 else np.clip(rng.normal(0.5, 0.5, F), 0.0, 1.0)
+        floor = float(rng.normal()) * 0.5
+        got = fpl.desired_targets(P, corr, wsum, chains, Pt, slot, floor, k)
+        ref = numpy_path(monkeypatch, lambda: fpl.desired_targets(P, corr, wsum, chains, Pt, slot, floor, k))
+        for g, r in zip(got, ref):
+            assert g.tobytes() == r.tobytes(), trial
+        seen += [(ref[2] > 0).any(), (ref[2] == 0).any()]
+    assert (seen > 10).all()   # frames that need a drop, and frames that do not
