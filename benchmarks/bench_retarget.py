@@ -36,7 +36,9 @@ are warmed up first, as the player and ``batch`` do (the one-shot
 runs before and after our timings; the ratios take its faster run.
 ``--cpu`` times that table in CPU time on both sides (our thread's, node's
 process's), which a machine shared with other work disturbs far less than
-wall time.
+wall time.  To compare two versions of the code on those rows,
+``bench_retarget_ab.py --base DIR`` loads both in one process and
+alternates their calls (steadier still: both see the same load).
 
 Two more targets exercise issue 10's steps (three.js has no counterpart):
 ``daz`` (the corpus's Daz-named CMU skeleton, CMU's Spine and Neck in no pair:
