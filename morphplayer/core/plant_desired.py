@@ -1,7 +1,7 @@
 """Steps 3-4 of the planting (:mod:`.foot_plant`) for every planted limb in
 one pass over the frames: the desired ankle positions and weights, then the
 pelvis drop each limb needs.  Plain loops, compiled by
-:mod:`.plant_kernels` (the numpy lines in ``foot_plant._plant`` are the
+:mod:`.plant_kernels` (the numpy lines of ``foot_plant.desired_targets`` are the
 fallback and the reference): each value is the numpy path's expression on
 the same operands, in the same order, so the two agree bit for bit.
 
@@ -13,10 +13,11 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["targets_pass"]
+__all__ = ["targets_pass", "nan_max"]
 
 
-def _mx(a, b):
+def nan_max(a, b):
+    """``np.maximum`` of two floats (module doc)."""
     return a if (a >= b or a != a) else b
 
 
@@ -52,9 +53,9 @@ def targets_pass(P, corr, wsum, kcs, kts, t_floor, k, has_k, Pt, sa, sb, sc, D, 
                 dx = dx + om * corr[f, kt, 0]
                 dy = dy + om * corr[f, kt, 1]
                 dz = dz + om * corr[f, kt, 2]
-                ww = _mx(ww, wsum[f, kt])
-                lift = _mx(P[f, kc, 1] - P[f, kt, 1], 0.0)  # the tip stays above the floor too
-            fy = _mx(dy, t_floor + lift)
+                ww = nan_max(ww, wsum[f, kt])
+                lift = nan_max(P[f, kc, 1] - P[f, kt, 1], 0.0)  # the tip stays above the floor too
+            fy = nan_max(dy, t_floor + lift)
             if not has_k or k[f] > 0.0:
                 dy = fy
             D[f, i, 0] = dx
@@ -71,5 +72,5 @@ def targets_pass(P, corr, wsum, kcs, kts, t_floor, k, has_k, Pt, sa, sb, sc, D, 
                 * (1.0 - 1e-9)
             qx, qy, qz = dx - ax, dy - ay, dz - az
             hd2 = qx * qx + qz * qz
-            lack = -qy - math.sqrt(_mx(lmax * lmax - hd2, 0.0))
-            need[f] = _mx(need[f], lack if ww > 0.0 else 0.0)
+            lack = -qy - math.sqrt(nan_max(lmax * lmax - hd2, 0.0))
+            need[f] = nan_max(need[f], lack if ww > 0.0 else 0.0)

@@ -426,8 +426,8 @@ def _jit(numba, g, helpers, cache, sigs):
     from . import plant_desired
     for name in helpers:
         g[name] = numba.njit(cache=cache, nogil=True, error_model="numpy")(getattr(g[name], "py_func", g[name]))
-    m = plant_desired.__dict__
-    m["_mx"] = numba.njit(cache=cache, nogil=True, error_model="numpy")(getattr(m["_mx"], "py_func", m["_mx"]))
+    mx = plant_desired.nan_max  # its loop's helper, compiled in its module (as the helpers above in this one)
+    plant_desired.nan_max = numba.njit(cache=cache, nogil=True, error_model="numpy")(getattr(mx, "py_func", mx))
     fk_sig, ik_sig, anchor_sig, states_sig, limb_sig, desired_sig = sigs
     opts = dict(cache=cache, nogil=True, error_model="numpy", boundscheck=False)
     return (numba.njit(fk_sig, **opts)(chain_fk), numba.njit(ik_sig, **opts)(chain_ik),
