@@ -22,7 +22,8 @@ from ..errors import InputError, atomic_write
 
 __all__ = ["cache_dir", "cache_key", "load", "store", "VERSION"]
 
-VERSION = 3  # 2: the untangled meta-mesh positions and normals cached with the map; 3: and its weights
+VERSION = 4  # 2: the untangled meta-mesh positions and normals cached with the map; 3: and its weights;
+#             4: the untangling's gradient descent (other partner positions)
 
 
 def cache_dir() -> Path:

@@ -20,7 +20,12 @@ round, until no tested triangle turns over that was sound at the own end.
 Moves stay within :data:`ZONE` rings of the folds found first; a round can
 also open folds (a coarse part's partners shrink together), so the best
 round is kept, and the search stops after :data:`PATIENCE` rounds without a
-better one.  Own data is never touched, so ``t = 0`` stays exact.
+better one.  Smoothing evens a fold out but cannot move a sliver's corners
+across each other (the creases of an ankle, an armpit, an inner thigh), so
+then :data:`DESCENT` rounds of gradient steps on the test itself push each
+triangle that turns, or nearly turns (:data:`MARGIN`), back over, at more
+morph parameters nearer the ends (:func:`_descend`; the weights cut to the
+4 the meta-mesh keeps).  Own data is never touched, so ``t = 0`` stays exact.
 
 The test is the one of :func:`.meta_mesh.triangle_health`: a triangle is
 inverted where its face normal points against the sum of its blended vertex
@@ -41,7 +46,8 @@ import numpy as np
 import scipy.sparse as sp
 
 __all__ = ["untangle_partners", "Untangled", "turned_over", "geometric_normals", "normal_operator", "blend_matrices",
-           "cofactor_apply", "partner_normals", "NORMAL_AGREE", "SAMPLES", "ROUNDS", "STEP", "ZONE", "PATIENCE"]
+           "cofactor_apply", "partner_normals", "NORMAL_AGREE", "SAMPLES", "ROUNDS", "STEP", "ZONE", "PATIENCE",
+           "DESCENT", "MARGIN"]
 
 #: morph parameters ``t`` (distance from the own end) checked
 SAMPLES = tuple(np.round(np.linspace(0.1, 0.9, 9), 3))
@@ -52,6 +58,15 @@ STEP = 0.5
 PATIENCE = 8
 #: rings around the folds found first within which partners may move
 ZONE = 4
+#: gradient rounds after the smoothing (:func:`_descend`), the margin they
+#: push each tested triangle's normalised turn above, the step (a multiple
+#: of the mean gradient) and its bound (a share of the group's longest
+#: partner edge); the descent tests more parameters, nearer the ends
+DESCENT = 60
+MARGIN = 0.05
+DESCENT_STEP = 3.0
+DESCENT_BOUND = 0.2
+DESCENT_SAMPLES = (0.05, 0.15, 0.25, 0.35, 0.45, 0.55, 0.65, 0.75, 0.85, 0.95, 0.99)
 
 
 def blend_matrices(skin: np.ndarray, joints: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -169,7 +184,8 @@ class Untangled(NamedTuple):
 
 
 def untangle_partners(tri, own_rest, states, partner, flat: bool = False, samples=SAMPLES,
-                      rounds: int = ROUNDS, step: float = STEP, weights=None, other_normals=None) -> Untangled:
+                      rounds: int = ROUNDS, step: float = STEP, weights=None, other_normals=None,
+                      descent: int | None = None) -> Untangled:
     """Partner rest positions (and weights) untangled (module docstring).
 
     tri ``(T, 3)`` the own mesh's triangles; own_rest ``(V, 3)`` own rest
@@ -186,12 +202,15 @@ def untangle_partners(tri, own_rest, states, partner, flat: bool = False, sample
     surface's own).  The partner normals in the test are the shader's: those
     rest normals under each partner's blended matrix (:func:`cofactor_apply`),
     so a partner triangle that the skinning turns against its normals is
-    seen.  Partners outside the folds' neighbourhood (:data:`ZONE` rings)
+    seen.  After the smoothing, up to ``descent`` (None: :data:`DESCENT`)
+    rounds of gradient steps on the test itself (:func:`_descend`, positions
+    only).  Partners outside the folds' neighbourhood (:data:`ZONE` rings)
     are returned as given; the best round (fewest turning over; round 0 is
     the input) is kept."""
     tri = np.asarray(tri, np.int64)
     V = len(partner)
     dense = weights is not None
+    descent = DESCENT if descent is None else descent
     if V == 0 or len(tri) == 0 or not states:
         return Untangled(partner, np.zeros((V, 3)), weights, 0, 0)
     _, weld = np.unique(np.asarray(own_rest, np.float64), axis=0, return_inverse=True)
@@ -229,12 +248,15 @@ def untangle_partners(tri, own_rest, states, partner, flat: bool = False, sample
     rest_n = partner_normals(geometric_normals(q[weld], tri, nop), other)
     if rounds <= 0:
         return Untangled(partner, rest_n, weights, 0, 0)
-    bad0 = np.zeros(len(tri), bool)
+    # the folds are found at the descent's parameters too (nearer the ends)
+    found = tuple(sorted(set(samples) | (set(DESCENT_SAMPLES) if descent > 0 else set())))
+    turning = []
     for k, (op, on, _) in enumerate(states):
         m = mats(k, allg, W)[weld]
         x = _apply(m, q[weld])
-        bad0 |= _turning(tri, np.asarray(op, np.float64), np.asarray(on, np.float64), x,
-                         cofactor_apply(m, rest_n), samples)
+        turning.append(_turning(tri, np.asarray(op, np.float64), np.asarray(on, np.float64), x,
+                                cofactor_apply(m, rest_n), found))
+    bad0 = np.logical_or.reduce(turning)
     if not bad0.any():
         return Untangled(partner, rest_n, weights, 0, 0)
     # Work on the fold's neighbourhood only: groups within ZONE rings of the
@@ -307,6 +329,18 @@ def untangle_partners(tri, own_rest, states, partner, flat: bool = False, sample
             m0[g[ok]] = mg[ok]
         q[g] = np.linalg.solve(m0[g, :, :3], (x0[g] - m0[g, :, 3])[..., None])[..., 0]
     left, used, q, W = best
+    if descent > 0 and left > outside:
+        # The smoothing's best state is where a fold's corners are as even as
+        # the umbrella step makes them; slivers in a crease (an ankle, an
+        # armpit) need their corners moved *across* each other, which the
+        # gradient of the test itself does (:func:`_descend`).
+        if W is not None:
+            # the meta-mesh keeps each vertex's 4 strongest influences: the
+            # descent works on the matrices the shader will blend
+            W = _strongest(W, 4)
+        dl, q = _descend(q, [mats(k, lweld, None if W is None else W[lweld]) for k in range(len(states))],
+                         fixed, lweld, ltri1, ltri2, lnop, lother, zone, G, descent, outside)
+        left = min(left, dl)
     out = np.array(partner, np.float64)
     moved = zone[weld]                                  # groups never moved keep their input exactly
     out[moved] = q[weld[moved]]
@@ -324,3 +358,107 @@ def _turning(tri, op, on, x, pn, samples):
     a = _edges(op, tri)
     sound = np.einsum("tk,tk->t", _cross(*a), on_sum) >= 0
     return sound & _blend_test(a, _edges(x, tri), on_sum, pn_sum, samples)
+
+
+def _descend(q, mats, fixed, lweld, ltri1, ltri2, lnop, lother, zone, G, rounds, outside):
+    """Gradient rounds on the partner rest positions ``q (G, 3)`` (per group)
+    of the zone: each tested triangle, state and parameter ``t`` of
+    :data:`DESCENT_SAMPLES` whose turn ``g = F(t) . N(t) / (|e1| |e2| |N|)``
+    (face normal of the blended edges ``e1, e2`` against the blended corner
+    normal sum) is below :data:`MARGIN` pushes its three partner corners
+    along the gradient of ``g``, carried to rest space by each partner's
+    blended matrix (``mats``: per state ``(local, 3, 4)``, fixed: the
+    weights do not move here) and weighted by ``(MARGIN - g)`` and the
+    triangle's size; a group moves by the mean of its pushes, at most
+    :data:`DESCENT_BOUND` of its longest partner edge.  The partner normals
+    are recomputed from the moved positions each round (as the meta-mesh
+    stores them).  Returns ``(triangles left turning over + outside, q)``
+    of the best round (round 0: the input)."""
+    t = np.asarray(DESCENT_SAMPLES, np.float64)[:, None]                   # (S, 1)
+    cub = ((1 - t) ** 2, t * (1 - t), t ** 2)
+    lin = (1 - t, t)
+    quad = ((1 - t) ** 2, 2 * t * (1 - t), t ** 2)
+    own = []
+    for (a1, a2), on_sum, _ in fixed:
+        c0 = _cross(a1, a2)
+        own.append((c0, np.einsum("tk,tk->t", c0, on_sum), np.einsum("tk,tk->t", a1, a1),
+                    np.einsum("tk,tk->t", a2, a2), np.einsum("tk,tk->t", on_sum, on_sum)))
+    q = q.copy()
+    nl = len(lweld)
+    lz = zone[lweld]
+    best = (None, q.copy())
+    for used in range(rounds + 1):
+        lq = q[lweld]
+        ln = partner_normals(geometric_normals(lq, ltri2, lnop), lother)
+        D = np.zeros((nl, 3))
+        C = np.zeros(nl)
+        bad = np.zeros(len(ltri1), bool)
+        for m, ((a1, a2), on_sum, sound), (c0, c0on, a11, a22, onon) in zip(mats, fixed, own):
+            x = _apply(m, lq)
+            b1, b2 = _edges(x, ltri1)
+            pn_sum = _corner_sum(cofactor_apply(m, ln), ltri1)
+            # f, |e1|, |e2|, |N| at every t from per-triangle dot products:
+            # blended edges and normals are linear in t (the cubic of
+            # _blend_test, and three quadratics); the own end's are fixed
+            c1, c2 = _cross(a1, b2) + _cross(b1, a2), _cross(b1, b2)
+            d = np.einsum("ptk,ptk->pt", np.stack([c0, c1, c1, c2, c2, a1, b1, a2, b2, on_sum, pn_sum]),
+                          np.stack([pn_sum, on_sum, pn_sum, on_sum, pn_sum, b1, b1, b2, b2, pn_sum, pn_sum]))
+            f = (cub[0] * (lin[0] * c0on + lin[1] * d[0]) + cub[1] * (lin[0] * d[1] + lin[1] * d[2])
+                 + cub[2] * (lin[0] * d[3] + lin[1] * d[4]))
+            sc = np.sqrt(np.maximum((quad[0] * a11 + quad[1] * d[5] + quad[2] * d[6])
+                                    * (quad[0] * a22 + quad[1] * d[7] + quad[2] * d[8])
+                                    * (quad[0] * onon + quad[1] * d[9] + quad[2] * d[10]), 0.0))
+            g = f / np.where(sc > 0, sc, 1.0)                                  # (S, T)
+            bad |= sound & (g < 0).any(0)
+            si, ti = np.nonzero(sound[None] & (g < MARGIN) & (sc > 0))
+            if not len(ti):
+                continue
+            tt = t[si]
+            e1 = (1 - tt) * a1[ti] + tt * b1[ti]
+            e2 = (1 - tt) * a2[ti] + tt * b2[ti]
+            nn = (1 - tt) * on_sum[ti] + tt * pn_sum[ti]
+            size = 0.5 * (np.linalg.norm(b1[ti], axis=1) * np.linalg.norm(b2[ti], axis=1)
+                          + np.linalg.norm(a1[ti], axis=1) * np.linalg.norm(a2[ti], axis=1))
+            k = (MARGIN - g[si, ti]) * t[si, 0] * size / sc[si, ti]
+            g1 = k[:, None] * _cross(e2, nn)                                   # d g / d b1
+            g2 = k[:, None] * _cross(nn, e1)                                   # d g / d b2
+            for c, gc in ((1, g1), (2, g2), (0, -(g1 + g2))):
+                v = ltri1[ti, c]
+                np.add.at(D, v, np.einsum("vji,vj->vi", m[v, :, :3], gc))
+                np.add.at(C, v, 1.0)
+        left = int(bad.sum()) + outside
+        if best[0] is None or left < best[0]:
+            best = (left, q.copy())
+        if left == outside or used == rounds:
+            break
+        D[~lz] = 0.0
+        C[~lz] = 0.0
+        Dg = np.zeros((G, 3))
+        Cg = np.zeros(G)
+        np.add.at(Dg, lweld, D)
+        np.add.at(Cg, lweld, C)
+        mv = np.nonzero(Cg > 0)[0]
+        if not len(mv):
+            break
+        edge = np.zeros(G)
+        le = np.linalg.norm(lq[ltri2[:, 1]] - lq[ltri2[:, 0]], axis=1)
+        for c in range(3):
+            np.maximum.at(edge, lweld[ltri2[:, c]], le)
+        d = DESCENT_STEP * Dg[mv] / Cg[mv, None]
+        ln_ = np.linalg.norm(d, axis=1)
+        d *= np.minimum(1.0, DESCENT_BOUND * edge[mv] / np.where(ln_ > 0, ln_, 1.0))[:, None]
+        q[mv] += d
+    return best
+
+
+def _strongest(w: np.ndarray, k: int) -> np.ndarray:
+    """Dense weights ``(n, J)`` cut to each row's ``k`` largest, rows
+    renormalised (as :func:`.meta_mesh.influences4` keeps them)."""
+    if w.shape[1] <= k:
+        return w
+    idx = np.argsort(-w, axis=1, kind="stable")[:, :k]
+    out = np.zeros_like(w)
+    rows = np.arange(len(w))[:, None]
+    out[rows, idx] = w[rows, idx]
+    tot = out.sum(1, keepdims=True)
+    return np.where(tot > 0, out / np.where(tot > 0, tot, 1.0), w)

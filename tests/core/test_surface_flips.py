@@ -58,15 +58,16 @@ def _build(s):
 
 
 def test_demo_flips_beyond_own_skinning_along_the_morph():
-    """dog -> man: measured 0.12% of the visible triangles at worst, 0.038% on
-    average (0.21% / 0.073% before the partner weights were untangled with
-    the positions and tested with the shader's normals); no collapse."""
+    """dog -> man: measured 0.126% of the visible triangles at worst, 0.026% on
+    average (0.12% / 0.038% before the untangling's gradient descent, 0.21%
+    / 0.073% before the partner weights were untangled with the positions
+    and tested with the shader's normals); no collapse."""
     from morphplayer.player.scene import load_session
     from morphplayer.resources import assets_dir
     s = load_session(assets_dir() / "demo.scene.json")
     sm = _build(s)
     worst, mean, smallest = morph_flips(s, sm.mesh)
-    assert worst < 0.0016 and mean < 0.0005, (worst, mean)
+    assert worst < 0.0014 and mean < 0.0003, (worst, mean)
     assert smallest > 1e-10
     # the untangling is what holds it: the smoothed field alone flips more
     alone = morph_flips(s, build_meta_mesh(*[c.mesh for c in s.characters], sm.map))
@@ -74,9 +75,10 @@ def test_demo_flips_beyond_own_skinning_along_the_morph():
 
 
 def test_fox_to_cesium_man_flips_beyond_own_skinning_along_the_morph():
-    """Fox -> CesiumMan: measured 0.65% at worst (a few of the Fox's 576
-    coarse triangles at one pose), 0.14% on average (0.87% / 0.18% before);
-    no collapse."""
+    """Fox -> CesiumMan: measured 0.42% at worst (a few of the Fox's 576
+    coarse triangles at one pose), 0.063% on average (0.65% / 0.14% before
+    the untangling's gradient descent, 0.87% / 0.18% before that); no
+    collapse."""
     from morphplayer.io.mapfile import read_mapfile
     from morphplayer.player.scene import load_character
     from morphplayer.player.session import Session
@@ -86,7 +88,7 @@ def test_fox_to_cesium_man_flips_beyond_own_skinning_along_the_morph():
                 read_mapfile(Path(__file__).resolve().parents[1] / "data" / "map_fox_cesiumman.json"))
     sm = _build(s)
     worst, mean, smallest = morph_flips(s, sm.mesh)
-    assert worst < 0.0075 and mean < 0.0016, (worst, mean)
+    assert worst < 0.0050 and mean < 0.0008, (worst, mean)
     assert smallest > 1e-10
     alone = morph_flips(s, build_meta_mesh(*[c.mesh for c in s.characters], sm.map))
     assert alone[1] > mean, (alone, mean)

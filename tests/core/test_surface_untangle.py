@@ -100,3 +100,24 @@ def test_welded_copies_keep_one_partner():
     out, _, _, _, left = untangle_partners(tri2, p2, [(p2, n2, _identity(len(p2)))], partner)
     assert left == 0
     assert np.array_equal(out[col], out[copies])
+
+
+def test_the_gradient_descent_alone_untangles_a_fold():
+    """With the smoothing's step at 0 (it moves nothing), the gradient steps
+    on the test itself undo the fold of the centre partner, at the
+    descent's own parameters (nearer the ends) too; without them it stays.
+    Far partners are kept exactly."""
+    from morphplayer.core.surface_untangle import DESCENT_SAMPLES
+    p, tri, n = _grid(16)
+    partner = p + (0.0, 0.0, 1.0)
+    k = 8 * 17 + 8
+    partner[k, :2] += (1.3, 0.9)
+    states = [(p, n, _identity(len(p)))]
+    assert _turning_count(tri, p, n, partner) > 0
+    kept, _, _, _, left = untangle_partners(tri, p, states, partner, step=0.0, descent=0)
+    assert left > 0 and np.array_equal(kept, partner)
+    out, _, _, _, left = untangle_partners(tri, p, states, partner, step=0.0)
+    assert left == 0
+    assert _turning_count(tri, p, n, out, samples=DESCENT_SAMPLES) == 0
+    far = np.abs(p[:, :2] - p[k, :2]).max(1) > 7.5
+    assert np.array_equal(out[far], partner[far])
