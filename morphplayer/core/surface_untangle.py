@@ -62,11 +62,11 @@ ZONE = 4
 #: push each tested triangle's normalised turn above, the step (a multiple
 #: of the mean gradient) and its bound (a share of the group's longest
 #: partner edge); the descent tests more parameters, nearer the ends
-DESCENT = 60
+DESCENT = 30
 MARGIN = 0.05
 DESCENT_STEP = 3.0
 DESCENT_BOUND = 0.2
-DESCENT_SAMPLES = (0.05, 0.15, 0.25, 0.35, 0.45, 0.55, 0.65, 0.75, 0.85, 0.95, 0.99)
+DESCENT_SAMPLES = (0.05, 0.2, 0.35, 0.5, 0.65, 0.8, 0.95)
 
 
 def blend_matrices(skin: np.ndarray, joints: np.ndarray, weights: np.ndarray) -> np.ndarray:

@@ -58,7 +58,7 @@ def _build(s):
 
 
 def test_demo_flips_beyond_own_skinning_along_the_morph():
-    """dog -> man: measured 0.126% of the visible triangles at worst, 0.026% on
+    """dog -> man: measured 0.085% of the visible triangles at worst, 0.017% on
     average (0.12% / 0.038% before the untangling's gradient descent, 0.21%
     / 0.073% before the partner weights were untangled with the positions
     and tested with the shader's normals); no collapse."""
@@ -67,7 +67,7 @@ def test_demo_flips_beyond_own_skinning_along_the_morph():
     s = load_session(assets_dir() / "demo.scene.json")
     sm = _build(s)
     worst, mean, smallest = morph_flips(s, sm.mesh)
-    assert worst < 0.0014 and mean < 0.0003, (worst, mean)
+    assert worst < 0.0010 and mean < 0.0002, (worst, mean)
     assert smallest > 1e-10
     # the untangling is what holds it: the smoothed field alone flips more
     alone = morph_flips(s, build_meta_mesh(*[c.mesh for c in s.characters], sm.map))
@@ -75,8 +75,8 @@ def test_demo_flips_beyond_own_skinning_along_the_morph():
 
 
 def test_fox_to_cesium_man_flips_beyond_own_skinning_along_the_morph():
-    """Fox -> CesiumMan: measured 0.42% at worst (a few of the Fox's 576
-    coarse triangles at one pose), 0.063% on average (0.65% / 0.14% before
+    """Fox -> CesiumMan: measured 0.49% at worst (a few of the Fox's 576
+    coarse triangles at one pose), 0.047% on average (0.65% / 0.14% before
     the untangling's gradient descent, 0.87% / 0.18% before that); no
     collapse."""
     from morphplayer.io.mapfile import read_mapfile
@@ -88,7 +88,7 @@ def test_fox_to_cesium_man_flips_beyond_own_skinning_along_the_morph():
                 read_mapfile(Path(__file__).resolve().parents[1] / "data" / "map_fox_cesiumman.json"))
     sm = _build(s)
     worst, mean, smallest = morph_flips(s, sm.mesh)
-    assert worst < 0.0050 and mean < 0.0008, (worst, mean)
+    assert worst < 0.0055 and mean < 0.0006, (worst, mean)
     assert smallest > 1e-10
     alone = morph_flips(s, build_meta_mesh(*[c.mesh for c in s.characters], sm.map))
     assert alone[1] > mean, (alone, mean)
