@@ -21,7 +21,12 @@ uniform vec3 u_horizon;
 uniform vec3 u_zenith;
 uniform vec2 u_fog;               // fog start, end (distance from u_center)
 uniform bool u_show_ground;
+#ifdef MESH
+in vec2 v_p;                      // world xz / u_spacing (ground_mesh_vert.glsl)
+in float v_fog;
+#else
 noperspective in vec4 v_far;
+#endif
 out vec4 f_color;
 
 // w: fwidth(p), taken once for both grids (derivatives are not shared by
@@ -33,6 +38,22 @@ float grid(vec2 p, vec2 w, vec2 inv_w) {
     return (1.0 - min(min(g.x, g.y), 1.0)) * clamp(1.5 - 1.5 * max(w.x, w.y), 0.0, 1.0);
 }
 
+#ifdef MESH
+// The ground mesh: the grid as below, the fog from the vertices.
+void main() {
+    vec2 p = v_p;
+    vec2 w = fwidth(p);
+    vec2 inv_w = 1.0 / max(w, 1e-6);
+    float line = max(0.45 * grid(p, w, inv_w), 0.9 * grid(0.2 * p, 0.2 * w, 5.0 * inv_w));
+    f_color = vec4(mix(mix(u_color, u_line_color, line), u_horizon, v_fog), 0.0);
+}
+#elif defined(FAR_BAND)
+// The ground beyond the fog's end: the horizon colour (what the grid's
+// colour mixed with it at fog 1 is).
+void main() {
+    f_color = vec4(u_horizon, 0.0);
+}
+#else
 void main() {
     vec3 ray = v_far.xyz / v_far.w - u_eye;
     vec3 dir = normalize(ray);
@@ -65,3 +86,4 @@ void main() {
 #endif
 #endif
 }
+#endif

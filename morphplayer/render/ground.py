@@ -1,5 +1,5 @@
-"""Sky and ground: one full-screen pass drawing the sky gradient and the
-ground plane (a grid with soft blob shadows under the figures).
+"""Sky and ground: the sky gradient and the ground plane (a grid with soft
+blob shadows under the figures).
 
 The sky and ground are two passes over one full-screen triangle each
 (:func:`plane_depth`): the ground's triangle lies on the ground plane, so the
@@ -11,6 +11,20 @@ no pixel writes ``gl_FragDepth``: 14-15% less CPU for the pass in the
 1280x720 player on llvmpipe (BENCHMARKS.md, issue 16).  Where the split
 cannot give the same pixels (eye at or below the ground, ground nearer than
 the near plane) the single pass of before is drawn.
+
+The ground of the split is drawn as a mesh on the plane (:func:`ground_mesh`,
+shaders/ground_mesh_vert.glsl): rings around the camera target's ground
+point carry the fog per vertex (it depends on the distance from that point
+alone), so the fragment shader computes only the grid, and past the fog's
+end (the horizon colour) a second program writes one colour.  The fog's
+error, piecewise linear between rings, is under 1/255 of the colour
+(tests/render/test_ground_split.py); the 3D view's ground pass costs ~20%
+less CPU on llvmpipe (BENCHMARKS.md, issue 16).  The sky then runs over its
+own pixels only (SKY_CLIP in shaders/ground_vert.glsl: the same affine
+plane depth tells them apart) instead of over every pixel with the depth
+test rejecting the ground's.  ``use_mesh`` / ``clip_sky`` False give the
+plane triangle and the full-screen sky, the exact references the tests
+compare with.
 
 Shadows are blobs rather than a shadow map: one soft disc per joint and per
 bone midpoint, splatted top-down with MAX blending into a small R8 texture
@@ -31,6 +45,31 @@ import moderngl
 from . import shaders
 
 SHADOW_RES = 256
+FOG_STEPS = 8        # rings across the fog band (ground_mesh_vert.glsl: the fog's error)
+MESH_SEGMENTS = 32   # around each ring
+
+
+def ground_mesh(steps: int = FOG_STEPS, segments: int = MESH_SEGMENTS):
+    """The ground mesh's vertices ``(V, 3)`` f4 (ring index k, cos, sin of
+    the angle; see shaders/ground_mesh_vert.glsl) and triangle indices
+    ``(T, 3)`` i4: a fan on the disc inside the fog (k 0 to 1), ``2 *
+    segments`` triangles per step of the fog band (k 1 to K + 1), then the
+    outer band (k K + 1 to K + 2) as the last ``2 * segments`` rows, which
+    are drawn with their own program (the fog is 1 there: one colour).
+    Rings share vertices, so the mesh has no T-junction (no cracks)."""
+    a = 2 * np.pi * np.arange(segments) / segments
+    rings = np.arange(1, steps + 3)
+    vert = np.concatenate([[[0.0, 1.0, 0.0]],
+                           np.c_[np.repeat(rings, segments), np.tile(np.cos(a), len(rings)),
+                                 np.tile(np.sin(a), len(rings))]]).astype("f4")
+    j = np.arange(segments)
+    jn = (j + 1) % segments
+    tris = [np.c_[np.zeros(segments, int), 1 + j, 1 + jn]]
+    for r in range(len(rings) - 1):
+        i0, i1 = 1 + r * segments, 1 + (r + 1) * segments
+        tris.append(np.c_[i0 + j, i1 + j, i1 + jn])
+        tris.append(np.c_[i0 + j, i1 + jn, i0 + jn])
+    return vert, np.concatenate(tris).astype("i4")
 
 
 def nice_spacing(scale: float) -> float:
@@ -116,7 +155,21 @@ class Ground:
         self.ground_prog = shaders.program(ctx, "ground_vert", "ground_frag", {"PLANE": 1, "GROUND_ONLY": 1})
         self.sky_prog = shaders.program(ctx, "ground_vert", "ground_frag", {"SKY_ONLY": 1})
         self._ground_vao = ctx.vertex_array(self.ground_prog, [])
+        self.mesh_prog = shaders.program(ctx, "ground_mesh_vert", "ground_frag", {"MESH": 1})
+        self.band_prog = shaders.program(ctx, "ground_mesh_vert", "ground_frag", {"FAR_BAND": 1})
+        self._steps, self._segments = FOG_STEPS, MESH_SEGMENTS
+        vert, tris = ground_mesh(self._steps, self._segments)
+        self._mesh_vbo = ctx.buffer(vert.tobytes())
+        # Two index buffers (inside the fog's end, the outer band), one per program.
+        split = len(tris) - 2 * self._segments
+        self._mesh_ibos = [ctx.buffer(tris[:split].tobytes()), ctx.buffer(tris[split:].tobytes())]
+        self._mesh_vaos = [ctx.vertex_array(p, [(self._mesh_vbo, "3f", "a_ring")], ibo, index_element_size=4)
+                           for p, ibo in zip((self.mesh_prog, self.band_prog), self._mesh_ibos)]
+        self.use_mesh = True      # False: the plane triangle (GROUND_ONLY), the exact reference
         self._sky_vao = ctx.vertex_array(self.sky_prog, [])
+        self.sky_clip_prog = shaders.program(ctx, "ground_vert", "ground_frag", {"SKY_ONLY": 1, "SKY_CLIP": 1})
+        self._sky_clip_vao = ctx.vertex_array(self.sky_clip_prog, [])
+        self.clip_sky = True      # False: the sky over every pixel, the depth test leaving the ground
         self.shadow_prog = shaders.program(ctx, "shadow_vert", "shadow_frag")
         quad = np.array([[-1, -1], [1, -1], [-1, 1], [1, 1]], "f4")
         self._quad = ctx.buffer(quad.tobytes())   # shadow splat corners
@@ -169,7 +222,8 @@ class Ground:
         """Sky and (if ``show_ground``) the ground at ``center``'s height;
         ``near``/``far``: the projection's clip planes (for the ground's depth)."""
         a, b = (far + near) / (near - far), 2 * far * near / (near - far)
-        inv = np.ascontiguousarray(np.linalg.inv(view_proj).T, "f4").tobytes()
+        inv_vp = np.linalg.inv(view_proj)
+        inv = np.ascontiguousarray(inv_vp.T, "f4").tobytes()
         vals = {"u_eye": tuple(float(c) for c in eye), "u_center": tuple(float(c) for c in center),
                 "u_spacing": float(spacing), "u_shadow_rect": rect, "u_color": colors["ground"],
                 "u_line_color": colors["grid"], "u_horizon": colors["horizon"],
@@ -177,23 +231,60 @@ class Ground:
                 "u_show_ground": bool(show_ground), "u_shadow": 0, "u_depth": (-a, b / far)}
         ctx = self.ctx
         plane = plane_depth(view_proj, float(center[1]), eye) if show_ground else None
+        self.shadow_tex.use(0)
         if plane is None and show_ground:     # the single pass: sky and ground, depth per pixel
             passes = [(self.prog, self.vao, "1")]
-        else:                                 # ground (if shown), then sky where it left depth 1
-            passes = ([(self.ground_prog, self._ground_vao, "1")] if show_ground else []) \
-                + [(self.sky_prog, self._sky_vao, "<=")]
+        elif plane is None:                   # no ground: the sky everywhere
+            passes = [(self.sky_prog, self._sky_vao, "<=")]
+        else:                                 # the ground, then the sky where it left depth 1
             vals["u_plane"] = plane
-        self.shadow_tex.use(0)
+            if self.use_mesh:
+                self._draw_mesh(view_proj, inv_vp, center, vals)
+                passes = []
+            else:
+                passes = [(self.ground_prog, self._ground_vao, "1")]
+            if self.clip_sky:
+                # 1 - k (z - 1) >= 0 at the screen's corners, where z is largest.
+                zmax = plane[2] + abs(plane[0]) + abs(plane[1])
+                vals["u_sky_clip"] = 1.0 / max(zmax - 1.0, 1.0)
+                passes.append((self.sky_clip_prog, self._sky_clip_vao, "<="))
+            else:
+                passes.append((self.sky_prog, self._sky_vao, "<="))
         for p, vao, func in passes:
             p["u_inv_view_proj"].write(inv)
             for k, v in vals.items():
                 if k in p and v is not None:
                     p[k].value = v
             ctx.depth_func = func     # "1" (always): the single pass lays down the depth itself
+            # The clipped sky leaves the cleared depth (1) as the full-screen sky did.
+            ctx.fbo.depth_mask = p is not self.sky_clip_prog
             vao.render(moderngl.TRIANGLES, vertices=3)
+        ctx.fbo.depth_mask = True
         ctx.depth_func = "<"
         if show_ground and self.footprint is not None:
             self._draw_shadow(view_proj, center, rect, colors["horizon"], vals["u_fog"])
+
+    def _draw_mesh(self, view_proj, inv_vp, center, vals) -> None:
+        """The ground mesh (:func:`ground_mesh`): the grid with the fog per
+        vertex inside the fog's end, one colour beyond; its outer ring holds
+        every point of the view frustum (its 8 corners, the polygon's inner
+        radius), so the clipper, not the mesh, bounds the ground as before."""
+        ctx = self.ctx
+        corners = np.array([[x, y, z, 1.0] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) @ inv_vp.T
+        corners = corners[:, :3] / corners[:, 3:]
+        reach = float(np.hypot(corners[:, 0] - center[0], corners[:, 2] - center[2]).max())
+        f0, f1 = vals["u_fog"]
+        outer = max(reach, f1) * 1.01 / np.cos(np.pi / self._segments)
+        vp = np.ascontiguousarray(np.asarray(view_proj).T, "f4").tobytes()
+        uni = dict(vals, u_rings=(float(f0), float(f1), float(outer), float(self._steps)))
+        ctx.depth_func = "1"      # nothing is drawn before the ground
+        for vao in self._mesh_vaos:
+            p = vao.program
+            p["u_view_proj"].write(vp)
+            for k, v in uni.items():
+                if k in p and v is not None:
+                    p[k].value = v
+            vao.render(moderngl.TRIANGLES)
 
     def _draw_shadow(self, view_proj, center, rect, horizon, fog) -> None:
         """The shadow over the footprint's quad, blended into the ground
@@ -215,7 +306,7 @@ class Ground:
         ctx.enable(moderngl.DEPTH_TEST)
 
     def release(self) -> None:
-        for o in (self.vao, self._ground_vao, self._sky_vao, self.ground_prog, self.sky_prog, self._overlay_vao, self.overlay_prog, self._shadow_vao, self._blobs, self._quad, self.shadow_fbo,
+        for o in (self._sky_clip_vao, self.sky_clip_prog, *self._mesh_vaos, self._mesh_vbo, *self._mesh_ibos, self.mesh_prog, self.band_prog, self.vao, self._ground_vao, self._sky_vao, self.ground_prog, self.sky_prog, self._overlay_vao, self.overlay_prog, self._shadow_vao, self._blobs, self._quad, self.shadow_fbo,
                   self.shadow_tex, self.prog, self.shadow_prog):
             if o is not None:
                 o.release()
