@@ -299,7 +299,8 @@ class Renderer:
             return (0, 0, 0, 0)
         pts = []
         for gpu, _, _, c, _ in drawn:
-            b = gpu.bounds(c.skin, c.stretch)
+            # A meta-mesh at w 0 or 1 (as uploaded this frame) shows one side: its bound alone.
+            b = gpu.bounds(c.skin, w=gpu.w) if isinstance(gpu, SurfaceMeshGPU) else gpu.bounds(c.skin, c.stretch)
             if b is None:
                 return None
             pts.append(b)

@@ -180,13 +180,15 @@ class SurfaceMeshGPU:
 
     MAX_BOUND_INSTANCES = 4  # as SkinnedMeshGPU: more, no vertex bound
 
-    def bounds(self, skin: np.ndarray, stretch: np.ndarray | None = None):
+    def bounds(self, skin: np.ndarray, stretch: np.ndarray | None = None, w=None):
         """``(2V, 3)`` world positions holding every vertex under the poses
         ``skin`` ``(JA + JB, 4, 4)``/``(N, ...)`` whatever the morph weight: each
         vertex's two sides skinned on their own (the shader blends the two
         linearly, so the blend lies between them); for the renderer's FXAA
         region (:meth:`SkinnedMeshGPU.bounds`).  None past
-        :attr:`MAX_BOUND_INSTANCES` instances."""
+        :attr:`MAX_BOUND_INSTANCES` instances.  ``w`` ``(N,)``: the instances'
+        morph weights; a side the shader does not read (B at w <= 0, A at
+        w >= 1: surface_vert.glsl takes the other alone) is then left out."""
         skin = np.asarray(skin, np.float64)
         if skin.ndim == 3:
             skin = skin[None]
@@ -212,7 +214,10 @@ class SurfaceMeshGPU:
             # the rest positions the shader morphs with this instance's weights
             mw = None if self.morph is None else self.morph.weights[min(i, self.morph.weights.shape[0] - 1)]
             rest = meta_morphed_rest(self.mesh, mw)[0]
-            for W, p, part in zip(self._bound_data, rest, (M[:ja], M[ja:])):   # each side alone
+            wi = None if w is None else float(np.ravel(w)[min(i, np.size(w) - 1)])
+            for side, (W, p, part) in enumerate(zip(self._bound_data, rest, (M[:ja], M[ja:]))):   # each side alone
+                if wi is not None and (wi <= 0.0 if side else wi >= 1.0):
+                    continue
                 S = (W @ part[:, :3, :].reshape(len(part), 12)).reshape(-1, 3, 4)
                 out.append(S[..., 0] * p[:, 0:1] + S[..., 1] * p[:, 1:2] + S[..., 2] * p[:, 2:3] + S[..., 3])
         return np.concatenate(out)
