@@ -139,3 +139,34 @@ def test_clipped_sky_draws_the_full_screen_sky_pixels(renderer, snapshot, pitch)
     renderer.ground.clip_sky = False
     full = scene_image(renderer, snapshot, scene, 1.0, camera=cam)
     assert np.array_equal(clipped, full)
+
+
+def _depth(renderer, cam, size=(320, 180)):
+    from morphplayer.render import Frame
+    ctx = renderer.ctx
+    tex, dt = ctx.texture(size, 4), ctx.depth_texture(size)
+    fbo = ctx.framebuffer([tex], dt)
+    try:
+        renderer.draw(Frame([]), cam, fbo)
+        return np.frombuffer(dt.read(), "f4").reshape(size[1], size[0]).copy()
+    finally:
+        fbo.release(), dt.release(), tex.release()
+
+
+@pytest.mark.parametrize("pitch", [3.0, 8.0, 14.0])
+def test_mesh_and_clipped_sky_leave_the_reference_depth(renderer, pitch):
+    """The depth the figures are tested against: the clipped sky writes none
+    (the cleared 1 stays, as under the full-screen sky: bit-equal), and the
+    ground mesh covers exactly the plane triangle's pixels with its depth
+    (to float rounding: the same plane rasterised from other vertices)."""
+    cam = _camera(pitch=pitch, yaw=35.0, distance=6.0)
+    assert plane_depth(cam.view_projection(16 / 9), 0.0, cam.eye) is not None
+    new = _depth(renderer, cam)
+    renderer.ground.clip_sky = False
+    full_sky = _depth(renderer, cam)
+    renderer.ground.use_mesh = False
+    plane = _depth(renderer, cam)
+    assert (new == 1.0).mean() > 0.05 and (new < 1.0).mean() > 0.3   # both sky and ground on screen
+    assert np.array_equal(new, full_sky)
+    assert np.array_equal(full_sky == 1.0, plane == 1.0)               # no crack, no ground past the far line
+    assert np.abs(full_sky - plane).max() <= 1e-6                     # measured 1.8e-7
