@@ -15,12 +15,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
+import weakref
+
 import numpy as np
 import moderngl
 
 from . import shaders
 from .camera import Camera
 from .frame import Frame
+from .frame_key import frame_key
 from .ground import Ground, blobs_for, nice_spacing
 from .skeleton_draw import SkeletonDrawer
 from .skinned_mesh import SkinnedMeshGPU
@@ -136,6 +139,16 @@ class Renderer:
         self._next_id = 0
         self._feedback_fbo = self._feedback_rb = None
         self._released = False
+        # reuse: skip drawing into a RenderTarget whose last draw by this
+        # renderer had the same inputs (frame, camera, settings, size; see
+        # render/frame_key.py), e.g. the player paused.  Off by default: the
+        # target must be drawn into by this renderer alone, and GPU data
+        # changed behind its back (a character's buffers edited in place)
+        # is not in the key.  The player turns it on (ui/app.py).
+        self.reuse = False
+        self.reused = False       # whether the last draw reused the image
+        self._generation = 0      # characters added or removed
+        self._drawn = weakref.WeakKeyDictionary()   # RenderTarget -> key of its last draw
 
     # ------------------------------------------------------------ characters
     def add_character(self, mesh, skinning: str = "linear") -> CharacterHandle:
@@ -147,6 +160,7 @@ class Renderer:
         h = CharacterHandle(self._next_id, mesh.name)
         self._chars[h.id] = gpu
         self._next_id += 1
+        self._generation += 1
         return h
 
     def add_meta_mesh(self, mesh) -> CharacterHandle:
@@ -156,10 +170,12 @@ class Renderer:
         h = CharacterHandle(self._next_id, mesh.name)
         self._chars[h.id] = gpu
         self._next_id += 1
+        self._generation += 1
         return h
 
     def remove_character(self, handle: CharacterHandle) -> None:
         self._chars.pop(handle.id).release()
+        self._generation += 1
 
     def character(self, handle: CharacterHandle) -> SkinnedMeshGPU:
         return self._chars[handle.id]
@@ -235,10 +251,21 @@ class Renderer:
         ctx, st = self.ctx, self.settings
         fbo = target.fbo if isinstance(target, RenderTarget) else target
         w, h = fbo.size
-        drawn = self.upload(frame) if uploaded is None else uploaded
         aspect = w / h
         vp = camera.view_projection(aspect)
         eye = camera.eye
+        key = None
+        if self.reuse and uploaded is None and isinstance(target, RenderTarget):
+            g = self.ground
+            key = frame_key(self._generation, (w, h), vp, eye, camera.near, camera.far, st,
+                            (g.use_mesh, g.clip_sky), frame, handle_type=CharacterHandle)
+            if key is not None and self._drawn.get(target) == key:
+                self.reused = True
+                return
+        self.reused = False
+        if isinstance(target, RenderTarget):
+            self._drawn.pop(target, None)     # until this draw is done
+        drawn = self.upload(frame) if uploaded is None else uploaded
         key_dir = self._key_direction(camera)
         scale = self.frame_scale(frame)
 
@@ -285,6 +312,8 @@ class Renderer:
                 gpu.draw(p, n, dissolve)   # per material run: colour, texture, culling
         if st.show_skeletons and frame.skeletons:
             self.skeletons.draw(frame.skeletons, vp, eye, key_dir)
+        if key is not None:
+            self._drawn[target] = key
 
     def _figure_region(self, frame: Frame, drawn: list, vp: np.ndarray, w: int, h: int):
         """``(x, y, w, h)`` pixels (bottom left origin) holding every drawn

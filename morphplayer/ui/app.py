@@ -79,6 +79,7 @@ class App:
         style.setup(self.scale)
         self.gui = ImguiRenderer(ctx)
         self.renderer = Renderer(ctx)
+        self.renderer.reuse = True    # paused, nothing changed: the last 3D image (issue 16)
         self.camera = CameraControl()
         self.history = History()
         self.jobs = Jobs(report=self.report)
