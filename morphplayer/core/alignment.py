@@ -227,21 +227,28 @@ def _rest(skel: Skeleton) -> dict:
     return r
 
 
-def align(bound: BoundMapping) -> Alignment:
+def align(bound: BoundMapping, *, chain_fit: bool | None = None) -> Alignment:
     """Align the target's rest pose to the source's (see module docstring).
 
-    The result depends on the bound mapping alone, which is immutable, so it is
-    computed once per bound mapping and cached (a changed twist or pair is a new
-    mapping, hence a new bound mapping).
+    ``chain_fit``: fit branching joints to their chains' ends (the default,
+    :data:`CHAIN_FIT`, for retargeting) or to the unit reference bones alone
+    (``False``: the morph's meta-skeleton, whose unpaired joints are meta-joints
+    of their own, blended bone by bone, so that per-bone agreement is what its
+    blend needs; DESIGN.md item 3).
+
+    The result depends on the bound mapping and the fit alone; the mapping is
+    immutable, so it is computed once per bound mapping and fit and cached (a
+    changed twist or pair is a new mapping, hence a new bound mapping).
     """
-    key = ("alignment", CHAIN_FIT)
+    chain = CHAIN_FIT if chain_fit is None else bool(chain_fit)
+    key = ("alignment", chain)
     al = bound.cache.get(key)
     if al is None:
-        al = bound.cache[key] = _align(bound)
+        al = bound.cache[key] = _align(bound, chain)
     return al
 
 
-def _align(bound: BoundMapping) -> Alignment:
+def _align(bound: BoundMapping, chain: bool) -> Alignment:
     S, T = bound.source, bound.target
     rs, rt = _rest(S), _rest(T)
     src_wr, src_wp = rs["wr"], rs["wp"]
@@ -361,7 +368,7 @@ def _align(bound: BoundMapping) -> Alignment:
             q, cond = _kabsch(uu, vv)
             axis = _unit(uu.sum(0)) if _norm(uu.sum(0)) > 1e-6 else uu[0]
             if cond > 0.02:
-                qc = chain_fit(j, ds, V, q) if CHAIN_FIT else None
+                qc = chain_fit(j, ds, V, q) if chain else None
                 A, method[j] = (q if qc is None else qc), "kabsch"
             else:  # nearly collinear references: their mean is the bone, grandchildren give twist
                 A = qbetween1(vv.sum(0), uu.sum(0))

@@ -51,15 +51,15 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d, uniform_filter1d
 
 from .contacts import (ContactSettings, chain_world, detect_contacts, effector_points, floor_height, limb_chains,
-                       runs)
+                       percentile_rows, runs)
 from .correspondence import BoundMapping
 from .motion import Motion
 from .plant_effectors import effector_jobs, place_effectors
-from .plant_kernels import anchor_kernel, ik_kernel
+from .plant_kernels import anchor_kernel, desired_kernel, limb_kernel
 from .quat import qconj, qrot3
 from .two_bone_ik import apply_chain_cm, solve_two_bone_cm
 
-__all__ = ["PlantResult", "plant_contacts", "plant_chains", "plant_weights", "BLEND_SECONDS"]
+__all__ = ["PlantResult", "plant_contacts", "plant_chains", "plant_weights", "desired_targets", "BLEND_SECONDS"]
 
 BLEND_SECONDS = 0.2  # ease in / out of a plant: long enough not to pop, short next to a step
 
@@ -150,6 +150,51 @@ def _anchored(pos, contacts, ramp):
     corr = w_p[..., None] * (A_p - pos) + w_n[..., None] * (A_n - pos)
     corr[..., 1] = 0.0  # horizontal: the retarget's heights are the figure's own (a heel rising)
     return corr, w_p + w_n
+
+
+def desired_targets(P, corr, wsum, chain_cols, Pt, slot, t_floor, k=None):
+    """Steps 3-4 (module doc) for the limbs ``chain_cols`` (``(chain, column
+    of c, column of tip or -1)``): ``D (F, n, 3)`` the ankles' desired
+    positions (the ankle's plant, else the tip's; never below the floor plus
+    the ankle's height above its tip), ``W (F, n)`` their weights, ``need
+    (F,)`` the body root's drop the weighted limbs need to reach them.
+    ``P (F, E, 3)`` the effectors' retargeted positions, ``corr``/``wsum``
+    their plants (:func:`_anchored`), ``Pt``/``slot`` the limbs' FK rows
+    (:func:`.contacts.chain_world`), ``k (F,)`` a strength (plants faded in
+    and out) or None.  Compiled in one pass where the kernels are
+    (:func:`.plant_desired.targets_pass`, the same values bit for bit)."""
+    F, nC = P.shape[0], len(chain_cols)
+    D = np.empty((F, nC, 3))
+    W = np.zeros((F, nC))
+    need = np.zeros(F)
+    dk = desired_kernel()
+    if dk is not None:
+        rows = lambda js: np.array([slot[j] for j in js], np.int64)  # noqa: E731
+        dk(P, corr, wsum, np.array([kc for _, kc, _ in chain_cols], np.int64),
+           np.array([kt for _, _, kt in chain_cols], np.int64), float(t_floor),
+           np.zeros(0) if k is None else np.asarray(k, np.float64), k is not None, Pt,
+           rows(tc.a for tc, _, _ in chain_cols), rows(tc.b for tc, _, _ in chain_cols),
+           rows(tc.c for tc, _, _ in chain_cols), D, W, need)
+        return D, W, need
+    for i, (tc, kc, kt) in enumerate(chain_cols):
+        D[:, i] = P[:, kc] + corr[:, kc]
+        W[:, i] = wsum[:, kc]
+        lift = 0.0
+        if kt >= 0:
+            D[:, i] += (1.0 - wsum[:, kc])[:, None] * corr[:, kt]
+            W[:, i] = np.maximum(W[:, i], wsum[:, kt])
+            lift = np.maximum(P[:, kc, 1] - P[:, kt, 1], 0.0)  # the tip stays above the floor too
+        floor_y = np.maximum(D[:, i, 1], t_floor + lift)
+        D[:, i, 1] = floor_y if k is None else np.where(k > 0.0, floor_y, D[:, i, 1])
+    # 4. pelvis: lowered where a planted limb cannot reach
+    for i, (tc, kc, kt) in enumerate(chain_cols):
+        a, b, c = Pt[:, slot[tc.a]], Pt[:, slot[tc.b]], Pt[:, slot[tc.c]]
+        Lmax = (np.sqrt(((b - a) ** 2).sum(0)) + np.sqrt(((c - b) ** 2).sum(0))) * (1.0 - 1e-9)
+        d = D[:, i].T - a
+        hd2 = d[0] ** 2 + d[2] ** 2
+        lack = -d[1] - np.sqrt(np.maximum(Lmax * Lmax - hd2, 0.0))
+        need = np.maximum(need, np.where(W[:, i] > 0.0, lack, 0.0))
+    return D, W, need
 
 
 def _pair_chains(bound: BoundMapping, src_chains, src_limb_of, tgt_chains):
@@ -271,7 +316,7 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
     P[:, cols] = Pt[:, slot[t_pts[cols]]].transpose(2, 1, 0)       # retargeted effector positions
     height = (P[:, cols, 1] - t_floor) / max(t_hip, 1e-12)
     keep = np.zeros(len(t_pts), bool)
-    keep[cols] = np.maximum(np.percentile(height, 2.0, axis=0), 0.0) <= st.reach
+    keep[cols] = np.maximum(percentile_rows(height, 2.0), 0.0) <= st.reach
     t_con &= keep
     chain_cols = [(tc, kc, kt) for tc, kc, kt in chain_cols if t_con[:, kc].any() or (kt >= 0 and t_con[:, kt].any())]
     if not chain_cols:
@@ -286,28 +331,8 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
         k = np.clip(np.asarray(strength, np.float64).reshape(F), 0.0, 1.0)
         corr *= k[:, None, None]
         wsum *= k[:, None]
-    nC = len(chain_cols)
-    D = np.empty((F, nC, 3))
-    W = np.zeros((F, nC))
-    for i, (tc, kc, kt) in enumerate(chain_cols):
-        D[:, i] = P[:, kc] + corr[:, kc]
-        W[:, i] = wsum[:, kc]
-        lift = 0.0
-        if kt >= 0:
-            D[:, i] += (1.0 - wsum[:, kc])[:, None] * corr[:, kt]
-            W[:, i] = np.maximum(W[:, i], wsum[:, kt])
-            lift = np.maximum(P[:, kc, 1] - P[:, kt, 1], 0.0)  # the tip stays above the floor too
-        floor_y = np.maximum(D[:, i, 1], t_floor + lift)
-        D[:, i, 1] = floor_y if strength is None else np.where(k > 0.0, floor_y, D[:, i, 1])
-    # 4. pelvis: lowered where a planted limb cannot reach
-    need = np.zeros(F)
-    for i, (tc, kc, kt) in enumerate(chain_cols):
-        a, b, c = Pt[:, slot[tc.a]], Pt[:, slot[tc.b]], Pt[:, slot[tc.c]]
-        Lmax = (np.sqrt(((b - a) ** 2).sum(0)) + np.sqrt(((c - b) ** 2).sum(0))) * (1.0 - 1e-9)
-        d = D[:, i].T - a
-        hd2 = d[0] ** 2 + d[2] ** 2
-        lack = -d[1] - np.sqrt(np.maximum(Lmax * Lmax - hd2, 0.0))
-        need = np.maximum(need, np.where(W[:, i] > 0.0, lack, 0.0))
+    # 3-4: the ankles' desired positions and weights, the pelvis drop each limb needs
+    D, W, need = desired_targets(P, corr, wsum, chain_cols, Pt, slot, t_floor, None if strength is None else k)
     drop = np.zeros(F)
     if need.max() > 0.0:
         drop = maximum_filter1d(need, size=2 * ramp + 1, mode="nearest")
@@ -356,6 +381,18 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
         if tc.free or tc.carried:
             placed.append((tc, todo))
         ix = slice(None) if todo.all() else np.nonzero(todo)[0]  # a walk: every frame, no gathers
+        lk = limb_kernel()
+        if lk is not None:  # compiled (.plant_kernels): hint, toe turn, solve and apply per frame, in place
+            fr = np.arange(F) if isinstance(ix, slice) else ix
+            local = _bend_local(Wt[:, slot[tc.a]], a, b, c)
+            bad = np.zeros(len(fr), bool)
+            e3 = np.zeros((3, 0))
+            lk(a, b, c, Dc, np.zeros(3) if local is None else local, local is not None, kt >= 0,
+               Pt[:, slot[tc.tip]] if kt >= 0 else e3, Pt[:, slot[tc.c]], corr[:, kt] if kt >= 0 else e3.T,
+               tip_w, Wt, slot[tc.a], slot[tc.b], slot[tc.c], fr, lr, tc.a, tc.b, -1 if tc.free else tc.c, bad)
+            if not bad.any():
+                continue
+            ix = fr[bad]  # degenerate swings: the numpy path below on those frames alone
         wa = Wt[:, slot[tc.a]][:, ix]
         a_, c_, D_ = a[:, ix], c[:, ix], Dc[:, ix]
         hint = _bend_hint(Wt[:, slot[tc.a]], a, b, c, wa)
@@ -365,21 +402,6 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
             tip = c_ + (Pt[:, slot[tc.tip]] - Pt[:, slot[tc.c]])[:, ix] + (D_ - c_)
             want = Pt[:, slot[tc.tip]][:, ix] + corr[ix, kt].T
             qc = _toe_turn(D_, tip, want, tip_w[ix])
-        ik = ik_kernel()
-        if ik is not None:  # compiled (.plant_kernels): the same solve and apply, in place
-            fr = np.arange(F) if isinstance(ix, slice) else ix
-            bad = np.zeros(len(fr), bool)
-            e2 = np.zeros((3, 0))
-            ik(a, b, c, Dc, e2 if hint is None else hint, hint is not None, np.zeros((4, 0)) if qc is None else qc,
-               qc is not None, Wt, slot[tc.a], slot[tc.b], slot[tc.c], fr, lr, tc.a, tc.b, -1 if tc.free else tc.c,
-               bad)
-            if not bad.any():
-                continue
-            # degenerate swings: numpy's fallback on those frames alone
-            ix, sel = fr[bad], np.nonzero(bad)[0]
-            a_, D_ = a[:, ix], Dc[:, ix]
-            hint = None if hint is None else hint[:, sel]
-            qc = None if qc is None else qc[:, sel]
         wa, wb, wc = (Wt[:, slot[j]][:, ix] for j in (tc.a, tc.b, tc.c))
         qa, qb = solve_two_bone_cm(a_, b[:, ix], c[:, ix], D_, hint)
         ls = [np.ascontiguousarray(lr[ix, j].T) for j in (tc.a, tc.b, tc.c)]
@@ -436,11 +458,11 @@ def _toe_turn(ankle, tip, want, w):
     return np.array([np.cos(half), z, np.sin(half), z])
 
 
-def _bend_hint(wa_all, a, b, c, wa_sel):
-    """Bend-plane normals ``(3, n)`` for straight frames: the limb's mean
-    normal in its hip joint's frame (over the frames it is bent), carried by
-    the hip's world rotation of each selected frame ``wa_sel (4, n)``.
-    ``wa_all (4, F)``, ``a, b, c (3, F)``: every frame's."""
+def _bend_local(wa_all, a, b, c):
+    """The limb's mean bend-plane normal ``(3,)`` in its hip joint's frame,
+    over the frames it is bent (None where it is never bent): the hint
+    :func:`_bend_hint` carries to each frame.  ``wa_all (4, F)``, ``a, b, c
+    (3, F)``: every frame's hip rotation and positions."""
     step = max(1, a.shape[1] // 256)  # a hint: a few hundred frames tell the limb's bend as well as all
     a, b, c, wa_all = a[:, ::step], b[:, ::step], c[:, ::step], wa_all[:, ::step]
     n = _cross(c - a, b - a)
@@ -448,7 +470,16 @@ def _bend_hint(wa_all, a, b, c, wa_sel):
     ok = nn > 1e-6 * max(float(nn.max()), 1e-300)
     if not ok.any():
         return None
-    local = _rot(_conj(wa_all[:, ok]), n[:, ok] / nn[ok]).mean(axis=1)
+    return _rot(_conj(wa_all[:, ok]), n[:, ok] / nn[ok]).mean(axis=1)
+
+
+def _bend_hint(wa_all, a, b, c, wa_sel):
+    """Bend-plane normals ``(3, n)`` for straight frames: the limb's mean
+    normal in its hip joint's frame (:func:`_bend_local`), carried by the
+    hip's world rotation of each selected frame ``wa_sel (4, n)``."""
+    local = _bend_local(wa_all, a, b, c)
+    if local is None:
+        return None
     return _rot(wa_sel, np.broadcast_to(local[:, None], (3, wa_sel.shape[1])))
 
 

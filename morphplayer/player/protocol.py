@@ -122,7 +122,7 @@ def check_mapping(session, m) -> None:
         from ..core.alignment import align
         from ..core.meta_skeleton import bind_for_morph, build_meta_skeleton
         bound, side = bind_for_morph(m, session.a.motion.skeleton, session.b.motion.skeleton)
-        build_meta_skeleton(align(bound), side)
+        build_meta_skeleton(align(bound, chain_fit=False), side)
     else:
         from ..core.correspondence import bind_mapping
         src, tgt = skeletons(session)

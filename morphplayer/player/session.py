@@ -357,7 +357,7 @@ class Session(SessionLimits, SessionBatch, Clock):
             bound = bind_mapping(kept, bound.source, bound.target)
         unnested = []
         while True:
-            alignment = align(bound)
+            alignment = align(bound, chain_fit=False)   # the meta-skeleton blends bone by bone (alignment.align)
             try:
                 meta = build_meta_skeleton(alignment, a_side)
                 break

@@ -156,3 +156,103 @@ def test_states_kernel_equals_numpy_exactly(compiled, monkeypatch):
         assert np.array_equal(a, b), trial
         on += int(b.any())
     assert on > 50  # the tracks do touch the floor
+
+
+def test_limb_kernel_equals_the_numpy_hint_and_toe_turn_then_chain_ik_bit_for_bit(compiled):
+    """limb_ik makes the straight limb's hint (foot_plant._bend_local carried
+    by the hip's rotation) and the toe's yaw (foot_plant._toe_turn) frame by
+    frame inside the solve: the same local rotations, bit for bit, as those
+    computed in numpy and given to chain_ik; on a subset of frames, straight
+    limbs, degenerate swings, tip weights of 0, without a tip and without a
+    bend (no hint)."""
+    from morphplayer.core import foot_plant as fpl
+    assert pk.limb_kernel() is not None
+    rng = np.random.default_rng(8)
+    F, n = 700, 3
+    a = rng.standard_normal((3, F))
+    b = a + rng.standard_normal((3, F))
+    c = b + rng.standard_normal((3, F))
+    straight = np.arange(F) % 3 == 0
+    c[:, straight] = b[:, straight] + 0.7 * (b - a)[:, straight]
+    t = a + rng.standard_normal((3, F)) * 1.5
+    t[:, np.arange(F) % 7 == 0] = a[:, np.arange(F) % 7 == 0]      # degenerate swings
+    unit = lambda q: q / np.sqrt((q * q).sum(0))  # noqa: E731
+    W = unit(rng.standard_normal((4, n, F)))
+    lr0 = unit(rng.standard_normal((4, F, 5))).transpose(1, 2, 0).copy()   # (F, J, 4)
+    ptip, pc = rng.standard_normal((3, F)), rng.standard_normal((3, F))
+    corr = rng.standard_normal((F, 2, 3))                  # the tip's column is 1 (a strided view, as _plant's)
+    w = np.where(rng.random(F) < 0.3, 0.0, rng.random(F))
+    ix = np.sort(rng.choice(F, 500, replace=False))
+    for local, tip, bent in ((unit(rng.standard_normal(3)), True, True), (None, False, True),
+                             (unit(rng.standard_normal(3)), False, False)):
+        cc = c if bent else b + 0.5 * (b - a)               # never bent: no hint at all
+        loc = fpl._bend_local(W[:, 0], a, b, cc) if not bent else local
+        qt = fpl._toe_turn(t[:, ix], (cc[:, ix] + (ptip - pc)[:, ix]) + (t - cc)[:, ix], ptip[:, ix] + corr[ix, 1].T,
+                           w[ix]) if tip else None
+        hint = None if loc is None else fpl._rot(W[:, 0][:, ix], np.broadcast_to(loc[:, None], (3, len(ix))))
+        lr1, lr2 = lr0.copy(), lr0.copy()
+        bad1, bad2 = np.zeros(len(ix), bool), np.zeros(len(ix), bool)
+        pk.ik_kernel()(a, b, cc, t, np.zeros((3, 0)) if hint is None else hint, hint is not None,
+                       np.zeros((4, 0)) if qt is None else qt, qt is not None, W, 0, 1, 2, ix, lr1, 1, 2, 4, bad1)
+        pk.limb_kernel()(a, b, cc, t, np.zeros(3) if loc is None else loc, loc is not None, tip, ptip, pc,
+                         corr[:, 1], w, W, 0, 1, 2, ix, lr2, 1, 2, 4, bad2)
+        assert bad1.any() and np.array_equal(bad1, bad2)
+        assert np.array_equal(lr1, lr2)
+        assert not np.array_equal(lr1, lr0)
+
+
+def test_percentile_rows_equals_np_percentile_bit_for_bit():
+    """contacts.percentile_rows (the detection's clearance, the plants' floor
+    check) is np.percentile(x, q, axis=0) without its set-up: equal bit for
+    bit on every length from 1 frame, ties, negative values, q at 0, 2
+    (the one used), 50 and 100, and a column with a NaN.  (A tie of -0.0
+    with 0.0 may come out with either sign, as partitions order them
+    freely; heights above a floor are never -0.0.)"""
+    from morphplayer.core.contacts import percentile_rows
+    rng = np.random.default_rng(5)
+    n = 0
+    for F in list(range(1, 40)) + [255, 256, 524, 2751, 2752, 3001]:
+        for q in (0.0, 2.0, 37.5, 50.0, 100.0):
+            x = rng.normal(size=(F, int(rng.integers(1, 6)))) * 10.0 ** rng.integers(-3, 3)
+            if F % 3 == 0:
+                x = np.round(x, 1) + 0.0  # ties (no -0.0: partition ties it with 0.0, bits aside)
+            ref, got = np.percentile(x, q, axis=0), percentile_rows(x, q)
+            assert ref.dtype == got.dtype and ref.shape == got.shape
+            assert ref.tobytes() == got.tobytes(), (F, q)
+            n += 1
+    x = rng.normal(size=(50, 3))
+    x[7, 1] = np.nan
+    ref, got = np.percentile(x, 2.0, axis=0), percentile_rows(x, 2.0)
+    assert np.isnan(got[1]) and ref[[0, 2]].tobytes() == got[[0, 2]].tobytes()
+    assert n > 200
+
+
+def test_desired_targets_compiled_equals_numpy_bit_for_bit(compiled, monkeypatch):
+    """foot_plant.desired_targets (steps 3-4: the ankles' desired positions,
+    weights and the pelvis drop they need), compiled in one pass
+    (plant_desired), equals its numpy lines bit for bit: limbs with and
+    without a tip, weights 0 to 1, targets out of reach and within it, the
+    floor binding or not, with and without a strength (the morph's fade)."""
+    from morphplayer.core import foot_plant as fpl
+    from morphplayer.core.contacts import LimbChain
+    assert pk.desired_kernel() is not None
+    rng = np.random.default_rng(9)
+    seen = np.zeros(2, int)
+    for trial in range(40):
+        F, E = int(rng.integers(1, 400)), 5
+        P = rng.normal(size=(F, E, 3))
+        corr = rng.normal(size=(F, E, 3)) * 0.2
+        corr[..., 1] = 0.0
+        wsum = np.clip(rng.normal(0.5, 0.6, size=(F, E)), 0.0, 1.0)
+        rows = 7
+        Pt = rng.normal(size=(3, rows, F))
+        slot = np.arange(rows)
+        chains = [(LimbChain("leg", 1, 0, 1, 2, 3, 0), 0, 1), (LimbChain("leg", -1, 4, 5, 6, -1, 1), 2, -1)]
+        k = None if trial % 2 else np.clip(rng.normal(0.5, 0.5, F), 0.0, 1.0)
+        floor = float(rng.normal()) * 0.5
+        got = fpl.desired_targets(P, corr, wsum, chains, Pt, slot, floor, k)
+        ref = numpy_path(monkeypatch, lambda: fpl.desired_targets(P, corr, wsum, chains, Pt, slot, floor, k))
+        for g, r in zip(got, ref):
+            assert g.tobytes() == r.tobytes(), trial
+        seen += [(ref[2] > 0).any(), (ref[2] == 0).any()]
+    assert (seen > 10).all()   # frames that need a drop, and frames that do not
