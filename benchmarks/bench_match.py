@@ -17,9 +17,8 @@ import numpy as np
 
 from common import DATA, machine, timeit
 
-from morphplayer.core.alignment import align
 from morphplayer.core.correspondence import identity_mapping
-from morphplayer.core.meta_skeleton import bind_for_morph, build_meta_skeleton
+from morphplayer.core.meta_skeleton import bind_for_morph, build_meta_skeleton, morph_alignment
 from morphplayer.core.motion_match import analysis_rate, distance_matrix, find_matches, pose_features, window_costs
 from morphplayer.core.retarget import hip_height
 from morphplayer.io.bvh import read_bvh
@@ -45,7 +44,7 @@ def main():
         sys.exit(f"bench_match: {pa} not found (set MORPHPLAYER_TEST_DATA)")
     a, b = read_bvh(pa), read_bvh(pb)
     bound, side = bind_for_morph(identity_mapping(a.skeleton), a.skeleton, b.skeleton)
-    meta = build_meta_skeleton(align(bound), side)
+    meta = build_meta_skeleton(morph_alignment(bound), side)
     print(f"machine: {machine()}")
     print(f"A: 01_01.bvh ({a.num_frames} frames), B: 02_01.bvh ({b.num_frames} frames)")
     print(f"{'window s':>9}{'find_matches ms':>17}{'costs ms':>10}{'previous ms':>13}{'x':>7}  D shape")

@@ -67,13 +67,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .alignment import Alignment
+from .alignment import Alignment, align
 from .correspondence import MappingError
 from .skeleton import Skeleton
 from .meta_tree import AmbiguousTree, meta_conflict, meta_tree  # noqa: F401 - meta_conflict re-exported
 from .quat import qconj, qidentity, qmul, qrot
 
-__all__ = ["MetaSkeleton", "MetaSkeletonError", "build_meta_skeleton", "bind_for_morph", "meta_conflict", "SIDES"]
+__all__ = ["MetaSkeleton", "MetaSkeletonError", "build_meta_skeleton", "morph_alignment", "bind_for_morph", "meta_conflict", "SIDES"]
 
 SIDES = ("a", "b")
 
@@ -180,6 +180,16 @@ def _file_pair_index(mapping, src_name: str, tgt_name: str):
         if p == (src_name, tgt_name):
             return k
     return None
+
+
+def morph_alignment(bound) -> Alignment:
+    """The alignment a morph's meta-skeleton is built on: the plain fit of
+    branching joints (``align(bound, chain_fit=False)``).  Every unpaired joint
+    is a meta-joint of its own, blended bone by bone, so per-bone agreement is
+    what the blend needs; the chain-aware fit is for retargeting, where joints
+    in no pair follow composite directions (DESIGN.md item 3).  One function so
+    that the player, ``transition`` and the tests build the same rig."""
+    return align(bound, chain_fit=False)
 
 
 def build_meta_skeleton(alignment: Alignment, a_side: str = "source") -> MetaSkeleton:

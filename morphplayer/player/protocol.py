@@ -119,10 +119,9 @@ def check_mapping(session, m) -> None:
     meta-skeleton (pairs that nest differently) -- what ``set_map`` checks,
     without building the rig."""
     if is_morph(session):
-        from ..core.alignment import align
-        from ..core.meta_skeleton import bind_for_morph, build_meta_skeleton
+        from ..core.meta_skeleton import bind_for_morph, build_meta_skeleton, morph_alignment
         bound, side = bind_for_morph(m, session.a.motion.skeleton, session.b.motion.skeleton)
-        build_meta_skeleton(align(bound, chain_fit=False), side)
+        build_meta_skeleton(morph_alignment(bound), side)
     else:
         from ..core.correspondence import bind_mapping
         src, tgt = skeletons(session)

@@ -51,12 +51,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..core.alignment import align
 from ..core.morph import MorphRig
 from ..core.inertialize import Inertialization, shape_weight
 from ..core.morph.plan import TransitionPlan
 from ..core.correspondence import Mapping, bind_mapping
-from ..core.meta_skeleton import MetaSkeletonError, bind_for_morph, build_meta_skeleton
+from ..core.meta_skeleton import MetaSkeletonError, bind_for_morph, build_meta_skeleton, morph_alignment
 from ..core.morph_pairs import morph_mapping, without_pairs
 from ..core.motion_match import estimate_period, find_matches
 from ..io.scene import parse_at  # noqa: F401 - part of this module's API too
@@ -357,7 +356,7 @@ class Session(SessionLimits, SessionBatch, Clock):
             bound = bind_mapping(kept, bound.source, bound.target)
         unnested = []
         while True:
-            alignment = align(bound, chain_fit=False)   # the meta-skeleton blends bone by bone (alignment.align)
+            alignment = morph_alignment(bound)   # the plain fit: the meta-skeleton blends bone by bone
             try:
                 meta = build_meta_skeleton(alignment, a_side)
                 break

@@ -313,9 +313,8 @@ def test_map_passes_the_project_validator(bvh):
     assert bound.num_pairs == len(m.pairs)
     assert set(bound.named_pairs()) == set(m.pairs)
     # ...and it builds the meta-skeleton the demo morphs through.
-    from morphplayer.core.alignment import align
-    from morphplayer.core.meta_skeleton import build_meta_skeleton
-    meta = build_meta_skeleton(align(bound))
+    from morphplayer.core.meta_skeleton import build_meta_skeleton, morph_alignment
+    meta = build_meta_skeleton(morph_alignment(bound))
     assert meta.num_joints == 31 + 31 - len(m.pairs)
 
 

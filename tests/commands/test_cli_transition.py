@@ -85,14 +85,13 @@ def test_different_skeletons_get_six_channels_where_bones_change(tmp_path, capsy
 
 
 def test_auto_is_never_worse_than_first_frames(capsys, identity_map):
-    from morphplayer.core.alignment import align
-    from morphplayer.core.meta_skeleton import bind_for_morph, build_meta_skeleton
+    from morphplayer.core.meta_skeleton import bind_for_morph, build_meta_skeleton, morph_alignment
     from morphplayer.core.motion_match import find_matches
     from morphplayer.io.bvh import read_bvh
     from morphplayer.io.mapfile import read_mapfile
     a, b = read_bvh(data_file("bvh/02_01.bvh")), read_bvh(data_file("bvh/07_01.bvh"))
     bound, side = bind_for_morph(read_mapfile(identity_map), a.skeleton, b.skeleton)
-    res = find_matches(build_meta_skeleton(align(bound), side), a, b, 1.5)
+    res = find_matches(build_meta_skeleton(morph_alignment(bound), side), a, b, 1.5)
     assert res.best.cost <= res.first_frames_cost
     assert res.cost_at(0.0, 0.0) == pytest.approx(res.first_frames_cost)
     # Better by a real margin on two walks (measured: 0.10 vs 1.15), not at (0, 0),

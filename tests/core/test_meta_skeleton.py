@@ -2,10 +2,9 @@
 import numpy as np
 import pytest
 
-from morphplayer.core.alignment import align
 from morphplayer.core.correspondence import Mapping, MappingError, bind_mapping, identity_mapping
 from morphplayer.core.fk import fk
-from morphplayer.core.meta_skeleton import MetaSkeletonError, bind_for_morph, build_meta_skeleton
+from morphplayer.core.meta_skeleton import MetaSkeletonError, bind_for_morph, build_meta_skeleton, morph_alignment
 from morphplayer.core.skeleton import Skeleton
 from morphplayer.core.quat import qmul
 from morphplayer.errors import InputError
@@ -21,7 +20,7 @@ def skel(spec):
 
 def meta_of(A, B, pairs, a_side="source", twist=None):
     bound = bind_mapping(Mapping(tuple(pairs), twist or {}), A, B)
-    return build_meta_skeleton(align(bound), a_side)
+    return build_meta_skeleton(morph_alignment(bound), a_side)
 
 
 def check_embedding(meta):
@@ -134,7 +133,7 @@ def test_bind_for_morph_reads_a_map_either_way():
     b1, side1 = bind_for_morph(m, HUMAN, FISH)
     b2, side2 = bind_for_morph(m, FISH, HUMAN)
     assert (side1, side2) == ("source", "target")
-    meta = build_meta_skeleton(align(b2), side2)
+    meta = build_meta_skeleton(morph_alignment(b2), side2)
     assert meta.a is FISH and meta.b is HUMAN
     check_embedding(meta)
 
@@ -153,7 +152,7 @@ def test_cmu_and_fox_union_both_ways():
     cmu, fox, mp = load_cmu_fox()
     for A, B in ((cmu.skeleton, fox.skeleton), (fox.skeleton, cmu.skeleton)):
         bound, side = bind_for_morph(mp, A, B)
-        meta = build_meta_skeleton(align(bound), side)
+        meta = build_meta_skeleton(morph_alignment(bound), side)
         check_embedding(meta)
         assert meta.num_joints == A.num_joints + B.num_joints - len(mp.pairs)
         kinds = dict(zip(meta.names, meta.kind))
@@ -171,7 +170,7 @@ def test_meta_rest_pose_at_w0_is_a_rest_pose():
     """The meta Skeleton's own rest (side A's) puts A's joints where A's rest does."""
     cmu, fox, mp = load_cmu_fox()
     bound, side = bind_for_morph(mp, cmu.skeleton, fox.skeleton)
-    meta = build_meta_skeleton(align(bound), side)
+    meta = build_meta_skeleton(morph_alignment(bound), side)
     wr, wp = fk(meta.skeleton, meta.skeleton.rest_rot, meta.skeleton.offsets[0])
     _, pa = cmu.skeleton.rest_world()
     assert np.abs(wp[meta.node_a] - pa).max() < 1e-9 * cmu.skeleton.height()

@@ -3,10 +3,9 @@ window sums, gait periods."""
 import numpy as np
 import pytest
 
-from morphplayer.core.alignment import align
 from morphplayer.core.correspondence import identity_mapping
 from morphplayer.core.fk import fk
-from morphplayer.core.meta_skeleton import bind_for_morph, build_meta_skeleton
+from morphplayer.core.meta_skeleton import bind_for_morph, build_meta_skeleton, morph_alignment
 from morphplayer.core.motion import Motion
 from morphplayer.core.motion_match import (DEFAULT_WEIGHTS, distance_matrix, estimate_period, feature_bones,
                                            find_matches, pose_features, window_costs)
@@ -21,7 +20,7 @@ def _bvh(name):
 def _meta(ma, mb, mapping=None):
     mapping = identity_mapping(ma.skeleton, mb.skeleton) if mapping is None else mapping
     bound, side = bind_for_morph(mapping, ma.skeleton, mb.skeleton)
-    return build_meta_skeleton(align(bound), side)
+    return build_meta_skeleton(morph_alignment(bound), side)
 
 
 @pytest.fixture(scope="module")

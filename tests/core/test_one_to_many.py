@@ -9,7 +9,7 @@ import pytest
 from morphplayer.core.alignment import align
 from morphplayer.core.correspondence import Mapping, MappingError, bind_either_way, bind_mapping
 from morphplayer.core.fk import fk, motion_fk
-from morphplayer.core.meta_skeleton import bind_for_morph, build_meta_skeleton
+from morphplayer.core.meta_skeleton import bind_for_morph, build_meta_skeleton, morph_alignment
 from morphplayer.core.morph import MorphRig, TransitionPlan, yaw_matrix
 from morphplayer.core.morph_pairs import morph_mapping
 from morphplayer.core.motion import Motion
@@ -243,7 +243,7 @@ def _fit_meta(bound, side):
     from morphplayer.core.morph_pairs import without_pairs
     while True:
         try:
-            return bound, build_meta_skeleton(align(bound), side)
+            return bound, build_meta_skeleton(morph_alignment(bound), side)
         except MetaSkeletonError as e:
             cut = next(p for p in e.drop if p in bound.mapping.pairs)
             bound = bind_mapping(without_pairs(bound.mapping, [cut]), bound.source, bound.target)

@@ -3,10 +3,9 @@ transition invariants on real pairs (DESIGN.md pipeline step 7)."""
 import numpy as np
 import pytest
 
-from morphplayer.core.alignment import align
 from morphplayer.core.correspondence import identity_mapping
 from morphplayer.core.fk import fk
-from morphplayer.core.meta_skeleton import bind_for_morph, build_meta_skeleton
+from morphplayer.core.meta_skeleton import bind_for_morph, build_meta_skeleton, morph_alignment
 from morphplayer.core.morph import MorphRig, TransitionPlan, yaw_matrix
 from morphplayer.core.skinning import skinning_matrices
 from morphplayer.core.quat import qmul
@@ -41,7 +40,7 @@ def _map(name):
 
 def _rig(ma, mb, mapping, loops=(False, False)):
     bound, side = bind_for_morph(mapping, ma.skeleton, mb.skeleton)
-    meta = build_meta_skeleton(align(bound), side)
+    meta = build_meta_skeleton(morph_alignment(bound), side)
     return MorphRig(meta, (ma, mb), loops)
 
 
@@ -159,7 +158,7 @@ def test_crowd_path_matches_single_path_and_skins():
     fox = read_gltf(data_file("gltf/Fox.glb"))
     ma, mb = _clip("02_01.bvh"), fox.animations["Walk"]
     bound, side = bind_for_morph(_map("tests/data/map_cmu_fox.json"), ma.skeleton, mb.skeleton)
-    meta = build_meta_skeleton(align(bound), side)
+    meta = build_meta_skeleton(morph_alignment(bound), side)
     mesh = fox.mesh
     jm = np.array([mb.skeleton.index[n] for n in mesh.skeleton.names])
     rig = MorphRig(meta, (ma, mb), (False, True), (None, (jm, mesh.inverse_bind)))
