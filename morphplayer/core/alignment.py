@@ -70,8 +70,7 @@ import numpy as np
 from .chain_fit import chain_rotation, kabsch_mat
 from .correspondence import BoundMapping, MappingError, ancestor_matrix
 from .skeleton import Skeleton
-from .quat import (cross1, mat3_to_quat, mat3_to_quat1, qbetween1, qconj, qfrom_axis_angle1, qidentity, qmul, qmul1,
-                   qmul1_rows, qrot, qrot1)
+from .quat import mat3_to_quat, mat3_to_quat1, qbetween, qconj, qmul, qmul1_rows, qrot
 
 __all__ = ["Alignment", "align", "CHAIN_FIT"]
 
@@ -82,8 +81,8 @@ CHAIN_FIT = True
 
 # Twist is taken from a second direction only where it is far enough from the
 # bone axis to define a plane: full weight at 30 degrees, none below 15.
-_TWIST_FULL = np.sin(np.radians(30.0))
-_TWIST_NONE = np.sin(np.radians(15.0))
+_TWIST_FULL = float(np.sin(np.radians(30.0)))
+_TWIST_NONE = float(np.sin(np.radians(15.0)))
 _ZERO = 1e-5  # bone length, relative to the figure's size, below which a bone has no direction
 
 
@@ -122,13 +121,65 @@ class Alignment:
 
 # Build-time code on single 3-vectors: plain float math, since numpy's per-call
 # overhead (norm, cross) on tiny arrays dominated alignment time.
-def _norm(v) -> float:
-    return math.sqrt(float(v @ v))
+# 3-tuples and 4-tuples of Python floats: each helper does numpy's operations
+# on ``(3,)`` / ``(4,)`` float64 arrays in numpy's order (its dot, sum and
+# norm of 3 or 4 terms add left to right), so the results are the same bits.
+_QID = (1.0, 0.0, 0.0, 0.0)
 
 
-def _unit(v):
-    n = _norm(v)
-    return v / n if n > 0 else v
+def _sub3(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _norm3(a) -> float:
+    return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+def _dist(a, b) -> float:
+    x, y, z = a[0] - b[0], a[1] - b[1], a[2] - b[2]
+    return math.sqrt(x * x + y * y + z * z)
+
+
+def _unit3(a):
+    n = _norm3(a)
+    return (a[0] / n, a[1] / n, a[2] / n) if n > 0 else tuple(a)
+
+
+def _qrot3(q, v):
+    """:func:`.quat.qrot1` on floats: ``v + w t + u x t``, ``t = 2 u x v``."""
+    w, x, y, z = q
+    v0, v1, v2 = v
+    t0, t1, t2 = 2.0 * (y * v2 - z * v1), 2.0 * (z * v0 - x * v2), 2.0 * (x * v1 - y * v0)
+    return (v0 + w * t0 + (y * t2 - z * t1), v1 + w * t1 + (z * t0 - x * t2), v2 + w * t2 + (x * t1 - y * t0))
+
+
+def _qmul4(a, b):
+    """:func:`.quat.qmul1` on floats."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
+
+
+def _qaxis_angle(axis, angle):
+    """:func:`.quat.qfrom_axis_angle1` on floats."""
+    s = math.sin(0.5 * angle)
+    return (math.cos(0.5 * angle), s * axis[0], s * axis[1], s * axis[2])
+
+
+def _qbetween3(v, u):
+    """:func:`.quat.qbetween1` on floats (its numpy fallback for opposite directions)."""
+    nv, nu = _norm3(v), _norm3(u)
+    if nv == 0.0 or nu == 0.0:
+        return _QID
+    v0, v1, v2 = v[0] / nv, v[1] / nv, v[2] / nv
+    u0, u1, u2 = u[0] / nu, u[1] / nu, u[2] / nu
+    d = v0 * u0 + v1 * u1 + v2 * u2
+    if d < -1.0 + 1e-9:
+        return tuple(qbetween(np.array([v0, v1, v2]), np.array([u0, u1, u2])).tolist())  # any perpendicular axis
+    q = (1.0 + d, v1 * u2 - v2 * u1, v2 * u0 - v0 * u2, v0 * u1 - v1 * u0)
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
 
 
 def _mat3_1(q) -> np.ndarray:
@@ -157,27 +208,32 @@ def _kabsch(u: np.ndarray, v: np.ndarray):
     return mat3_to_quat(R), cond
 
 
-def _twist_angle(axis: np.ndarray, sec: list) -> float:
+def _twist_angle(axis, sec: list) -> float:
     """Angle about unit ``axis`` that best turns the target second directions
-    onto the source ones (``sec``: ``[(u_src, v_tgt)]``), faded by how well
-    they define a plane (see module docstring)."""
+    onto the source ones (``sec``: ``[(u_src, v_tgt)]``, 3-tuples), faded by
+    how well they define a plane (see module docstring)."""
+    a0, a1, a2 = axis
     s_sum = c_sum = 0.0
     wmax = 0.0
     for u2, v2 in sec:
-        u2, v2 = _unit(u2), _unit(v2)
-        b = u2 - axis * (u2 @ axis)
-        c = v2 - axis * (v2 @ axis)
-        nb, nc = _norm(b), _norm(c)
-        w = min(max(float((min(nb, nc) - _TWIST_NONE) / (_TWIST_FULL - _TWIST_NONE)), 0.0), 1.0)
+        u0, u1, u2_ = _unit3(u2)
+        v0, v1, v2_ = _unit3(v2)
+        du = u0 * a0 + u1 * a1 + u2_ * a2
+        dv = v0 * a0 + v1 * a1 + v2_ * a2
+        b = (u0 - a0 * du, u1 - a1 * du, u2_ - a2 * du)
+        c = (v0 - a0 * dv, v1 - a1 * dv, v2_ - a2 * dv)
+        nb, nc = _norm3(b), _norm3(c)
+        w = min(max((min(nb, nc) - _TWIST_NONE) / (_TWIST_FULL - _TWIST_NONE), 0.0), 1.0)
         if w <= 0.0:
             continue
-        b, c = b / nb, c / nc
-        s_sum += w * float(cross1(c, b) @ axis)
-        c_sum += w * (c @ b)
+        b0, b1, b2 = b[0] / nb, b[1] / nb, b[2] / nb
+        c0, c1, c2 = c[0] / nc, c[1] / nc, c[2] / nc
+        s_sum += w * ((c1 * b2 - c2 * b1) * a0 + (c2 * b0 - c0 * b2) * a1 + (c0 * b1 - c1 * b0) * a2)
+        c_sum += w * (c0 * b0 + c1 * b1 + c2 * b2)
         wmax = max(wmax, w)
     if wmax == 0.0:
         return 0.0
-    return float(wmax * np.arctan2(s_sum, c_sum))
+    return wmax * math.atan2(s_sum, c_sum)
 
 
 def _tips_all(skel: Skeleton, wr: np.ndarray, wp: np.ndarray) -> np.ndarray:
@@ -223,6 +279,9 @@ def _rest(skel: Skeleton) -> dict:
                  tip_local=qrot(qconj(wr), tips - wp), sub=tuple(np.nonzero(row)[0] for row in sub))
         for a in (wr, wp, tips, r["tip_local"]) + r["sub"]:
             a.setflags(write=False)
+        # Python-float copies for the per-joint loop (tuples: read-only too).
+        r.update(parents=tuple(skel.parents.tolist()), wp_l=tuple(map(tuple, wp.tolist())),
+                 tip_local_l=tuple(map(tuple, r["tip_local"].tolist())))
         _REST[skel] = r
     return r
 
@@ -269,63 +328,75 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
     else:  # one source joint each: the same numbers without the unbuffered sums
         ps[bound.tgt_idx] = src_wp[bound.src_idx]
         ps_tip[bound.tgt_idx] = rs["tips"][bound.src_idx]
+    # The per-joint work below is on Python floats (3-tuples), the same
+    # operations in the same order as numpy's on 3-vectors (so the same
+    # bits), without numpy's per-call set-up; the subtree updates stay numpy.
+    P = ps.tolist()
+    P_tip = ps_tip.tolist()
     # A target tip is rigid with its joint (only joints without mapped
     # descendants use one): keep it in the joint's frame.
-    t_tip_local = rt["tip_local"]
+    t_tip_local = rt["tip_local_l"]
 
     mapped = bound.tgt_count > 0
-    mpar = np.full(Jt, -1, np.int64)  # nearest mapped strict ancestor
+    mapped_l = mapped.tolist()
+    mapped_tgt = bound.mapped_tgt.tolist()
+    par = rt["parents"]
+    mpar = [-1] * Jt  # nearest mapped strict ancestor
     for j in range(1, Jt):
-        p = T.parents[j]
-        mpar[j] = p if mapped[p] else mpar[p]
+        p = par[j]
+        mpar[j] = p if mapped_l[p] else mpar[p]
     mkids = [[] for _ in range(Jt)]
-    for j in np.nonzero(mapped)[0]:
+    for j in mapped_tgt:
         if mpar[j] >= 0:
-            mkids[mpar[j]].append(int(j))
+            mkids[mpar[j]].append(j)
     sub = rt["sub"]  # subtree of j: sub[j], j and its descendants
+    W0 = rt["wp_l"]  # target rest positions: bone lengths, which the rigid rotations keep
 
     # Which joints are the references of which: fixed by bone lengths, which the
     # rigid rotations below never change, so decided once on the rest geometry.
     def collect(j0, j):
         out = []
+        a, b = P[j0], W0[j0]
         for d in mkids[j]:
-            if _norm(ps[d] - ps[j0]) <= eps_s or _norm(tgt_wp[d] - tgt_wp[j0]) <= eps_t:
+            if _dist(P[d], a) <= eps_s or _dist(W0[d], b) <= eps_t:
                 out += collect(j0, d)
             else:
                 out.append(d)
         return out
 
-    ref_of = {j: collect(j, j) for j in bound.mapped_tgt.tolist()}
-
-    def vectors(j, ds):
-        return ps[ds] - ps[j], tgt_wp[ds] - tgt_wp[j]
+    ref_of = {j: collect(j, j) for j in mapped_tgt}
 
     def tip_ref(j):
-        u, v = ps_tip[j] - ps[j], qrot1(tgt_wr[j], t_tip_local[j])
-        if _norm(u) > eps_s and _norm(v) > eps_t:
+        u, v = _sub3(P_tip[j], P[j]), _qrot3(tgt_wr[j].tolist(), t_tip_local[j])
+        if _norm3(u) > eps_s and _norm3(v) > eps_t:
             return u, v
         return None
 
-    def second(d):
-        """Second directions from a reference joint ``d``: its references, else its tip."""
-        if ref_of[d]:
-            return list(zip(*vectors(d, ref_of[d])))
+    def second(d, wd):
+        """Second directions from a reference joint ``d`` (``wd``: its current
+        position): its references, else its tip."""
+        ds = ref_of[d]
+        if ds:
+            pd = P[d]
+            return [(_sub3(P[e], pd), _sub3(we, wd)) for e, we in zip(ds, tgt_wp[ds].tolist())]
         t = tip_ref(d)
         return [t] if t is not None else []
 
-    def chain_end(d):
+    def chain_end(d, Wl):
         """``(c, length, e)`` of reference ``d``'s single-reference chain: follow
         ``ref_of`` while a joint has exactly one reference; ``e`` is where it
         stops (no reference, or two or more).  Each bone on the way is aligned
         exactly to its source bone later, so the chain adds ``c`` (target bone
         lengths times unit source directions, whatever the rotation at the joint
         above) to ``d``'s position: the aligned ``e`` lies at ``p_j + R v + c``;
-        ``length`` is the sum of those bone lengths."""
-        c, length, e = np.zeros(3), 0.0, d
+        ``length`` is the sum of those bone lengths (``Wl``: the target's
+        current positions, as lists)."""
+        c, length, e = (0.0, 0.0, 0.0), 0.0, d
         while len(ref_of[e]) == 1:
             n = ref_of[e][0]
-            bl = _norm(tgt_wp[n] - tgt_wp[e])
-            c, length, e = c + bl * _unit(ps[n] - ps[e]), length + bl, n
+            bl = _dist(Wl[n], Wl[e])
+            s = _unit3(_sub3(P[n], P[e]))
+            c, length, e = (c[0] + bl * s[0], c[1] + bl * s[1], c[2] + bl * s[2]), length + bl, n
         return c, length, e
 
     def chain_fit(j, ds, V, q0):
@@ -336,19 +407,23 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
         reference has a chain below it (the plain fit is the answer) or a
         source chain end sits on ``j``."""
         bx, by, bw, cv, cc, cu, cw, l1 = [], [], [], [], [], [], [], []
+        pj = P[j]
+        Wl = tgt_wp.tolist()
         for k, d in enumerate(ds):
-            c, length, e = chain_end(d)
-            u, w = ps[e] - ps[j], ps[d] - ps[j]
-            nu, lv = _norm(u), _norm(V[k])
+            c, length, e = chain_end(d, Wl)
+            u, w = _sub3(P[e], pj), _sub3(P[d], pj)
+            vk = V[k]
+            nu, lv = _norm3(u), _norm3(vk)
             if nu <= eps_s:
                 return None
             m = math.sqrt(float(mapped[sub[d]].sum()))  # what the chain places (its paired joints)
             s2 = (lv / (lv + length)) ** 2  # the bone's share of the chain's reach, squared
-            w = w / _norm(w)
-            bx.append(V[k] / lv), by.append(w), bw.append(m * s2)
+            nw = _norm3(w)
+            w = (w[0] / nw, w[1] / nw, w[2] / nw)
+            bx.append((vk[0] / lv, vk[1] / lv, vk[2] / lv)), by.append(w), bw.append(m * s2)
             if length > 0.0:
-                cv.append(V[k]), cc.append(c), cu.append(u / nu), cw.append(m * (1.0 - s2))
-                l1.append(_norm(lv * w + c))  # the chain end's distance were the bone the source's
+                cv.append(vk), cc.append(c), cu.append((u[0] / nu, u[1] / nu, u[2] / nu)), cw.append(m * (1.0 - s2))
+                l1.append(_norm3((lv * w[0] + c[0], lv * w[1] + c[1], lv * w[2] + c[2])))  # the chain end's distance were the bone the source's
         if not cv:
             return None
         R = chain_rotation(np.array(bx), np.array(by), np.array(bw), np.array(cv), np.array(cc), np.array(cu),
@@ -357,47 +432,52 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
 
     method = ["unmapped"] * Jt
     axis_out = np.zeros((Jt, 3))
-    for j in bound.mapped_tgt.tolist():
+    twist = bound.twist.tolist()
+    for j in mapped_tgt:
         ds = ref_of[j]
-        A = qidentity()
+        A = _QID
         axis = None
         if len(ds) >= 2:
-            U, V = vectors(j, ds)
+            U = ps[ds] - ps[j]
+            Vn = tgt_wp[ds] - tgt_wp[j]
             uu = U / np.linalg.norm(U, axis=1, keepdims=True)
-            vv = V / np.linalg.norm(V, axis=1, keepdims=True)
+            vv = Vn / np.linalg.norm(Vn, axis=1, keepdims=True)
             q, cond = _kabsch(uu, vv)
-            axis = _unit(uu.sum(0)) if _norm(uu.sum(0)) > 1e-6 else uu[0]
+            su = uu.sum(0).tolist()
+            axis = _unit3(su) if _norm3(su) > 1e-6 else tuple(uu[0].tolist())
             if cond > 0.02:
-                qc = chain_fit(j, ds, V, q) if chain else None
+                qc = chain_fit(j, ds, Vn.tolist(), q) if chain else None
                 A, method[j] = (q if qc is None else qc), "kabsch"
             else:  # nearly collinear references: their mean is the bone, grandchildren give twist
-                A = qbetween1(vv.sum(0), uu.sum(0))
-                sec = [(u2, qrot1(A, v2)) for d in ds for u2, v2 in second(d)]
-                A = qmul1(qfrom_axis_angle1(axis, _twist_angle(axis, sec)), A)
+                A = _qbetween3(vv.sum(0).tolist(), su)
+                W = tgt_wp[ds].tolist()
+                sec = [(u2, _qrot3(A, v2)) for d, wd in zip(ds, W) for u2, v2 in second(d, wd)]
+                A = _qmul4(_qaxis_angle(axis, _twist_angle(axis, sec)), A)
                 method[j] = "direction+twist" if sec else "direction"
         elif len(ds) == 1:
-            U, V = vectors(j, ds)
-            u, v = U[0], V[0]
-            A = qbetween1(v, u)
-            axis = _unit(u)
-            sec = [(u2, qrot1(A, v2)) for u2, v2 in second(ds[0])]
+            d = ds[0]
+            wj, wd = tgt_wp[[j, d]].tolist()
+            u, v = _sub3(P[d], P[j]), _sub3(wd, wj)
+            A = _qbetween3(v, u)
+            axis = _unit3(u)
+            sec = [(u2, _qrot3(A, v2)) for u2, v2 in second(d, wd)]
             tw = _twist_angle(axis, sec)
             if tw != 0.0:
-                A = qmul1(qfrom_axis_angle1(axis, tw), A)
+                A = _qmul4(_qaxis_angle(axis, tw), A)
             method[j] = "direction+twist" if tw != 0.0 else "direction"
         else:
             t = tip_ref(j)
             if t is not None:
-                A, axis, method[j] = qbetween1(t[1], t[0]), _unit(t[0]), "tip"
+                A, axis, method[j] = _qbetween3(t[1], t[0]), _unit3(t[0]), "tip"
             else:
                 method[j] = "none"
-        if bound.twist[j] != 0.0:
+        if twist[j] != 0.0:
             if axis is None:
                 name = T.names[j]
                 raise MappingError(bound.mapping.path or "<map>",
                                    f"twist for {name!r}: it has no bone (no child or end site) to twist about",
                                    (bound.mapping.twist_lines or {}).get(name))
-            A = qmul1(qfrom_axis_angle1(axis, bound.twist[j]), A)
+            A = _qmul4(_qaxis_angle(axis, twist[j]), A)
         if axis is not None:
             axis_out[j] = axis
         if A[0] < 1.0 - 1e-15:  # rotate the subtree rigidly about joint j
