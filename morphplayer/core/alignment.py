@@ -70,7 +70,7 @@ import numpy as np
 from .chain_fit import chain_rotation, kabsch_mat
 from .correspondence import BoundMapping, MappingError, ancestor_matrix
 from .skeleton import Skeleton
-from .quat import mat3_to_quat, mat3_to_quat1, qbetween, qconj, qmul, qmul1_rows, qrot
+from .quat import mat3_to_quat1, mat3_to_quat_exact1, qbetween, qconj, qmul, qmul1_rows, qrot
 
 __all__ = ["Alignment", "align", "CHAIN_FIT"]
 
@@ -125,6 +125,10 @@ class Alignment:
 # on ``(3,)`` / ``(4,)`` float64 arrays in numpy's order (its dot, sum and
 # norm of 3 or 4 terms add left to right), so the results are the same bits.
 _QID = (1.0, 0.0, 0.0, 0.0)
+# Up to this many rows a subtree's rotations are turned on floats, past it by
+# numpy's column products (the same terms either way; numpy's per-call set-up
+# costs as much as ~60 rows on floats).
+_ROWS_PY = 64
 
 
 def _sub3(a, b):
@@ -195,17 +199,11 @@ def _mat3_1(q) -> np.ndarray:
                      [2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)]])
 
 
-def _extent(skel: Skeleton, wr, wp) -> float:
-    """Largest extent of the rest pose (joints and end sites), as Skeleton.height()."""
-    pts = np.concatenate([wp, wp[skel.end_parents] + qrot(wr[skel.end_parents], skel.end_offsets)])
-    ext = pts.max(0) - pts.min(0)
-    return float(max(ext.max(), 1e-9))
-
-
 def _kabsch(u: np.ndarray, v: np.ndarray):
-    """:func:`.chain_fit.kabsch_mat` as a quaternion (for unit rows: the unit-direction fit)."""
+    """:func:`.chain_fit.kabsch_mat` as a quaternion (for unit rows: the unit-direction fit;
+    :func:`.quat.mat3_to_quat_exact1`: scipy's numbers without its set-up, a fifth of the loop)."""
     R, cond = kabsch_mat(u, v)
-    return mat3_to_quat(R), cond
+    return mat3_to_quat_exact1(R), cond
 
 
 def _twist_angle(axis, sec: list) -> float:
@@ -236,12 +234,13 @@ def _twist_angle(axis, sec: list) -> float:
     return wmax * math.atan2(s_sum, c_sum)
 
 
-def _tips_all(skel: Skeleton, wr: np.ndarray, wp: np.ndarray) -> np.ndarray:
+def _tips_all(skel: Skeleton, wr: np.ndarray, wp: np.ndarray, ends: np.ndarray) -> np.ndarray:
     """Centroid ``(J, 3)`` of each joint's children and end sites (its own position if none).
 
     A leg's last joint with neither, whose end an IK effector marks (a game
     rig exported without end sites, :mod:`.ik_rig`), has that end as its tip:
-    the shin points at the foot the rig's IK holds there."""
+    the shin points at the foot the rig's IK holds there.  ``ends (E, 3)``:
+    the end sites' rest positions."""
     from .ik_rig import find_ik_rig
     J = skel.num_joints
     acc = np.zeros((J, 3))
@@ -249,7 +248,6 @@ def _tips_all(skel: Skeleton, wr: np.ndarray, wp: np.ndarray) -> np.ndarray:
     np.add.at(acc, skel.parents[1:], wp[1:])
     np.add.at(cnt, skel.parents[1:], 1.0)
     if skel.end_parents.size:
-        ends = wp[skel.end_parents] + qrot(wr[skel.end_parents], skel.end_offsets)
         np.add.at(acc, skel.end_parents, ends)
         np.add.at(cnt, skel.end_parents, 1.0)
     rig = find_ik_rig(skel)
@@ -272,10 +270,12 @@ def _rest(skel: Skeleton) -> dict:
     r = _REST.get(skel)
     if r is None:
         wr, wp = skel.rest_world()
-        tips = _tips_all(skel, wr, wp)
+        ends = skel.rest_end_positions()  # cached on the skeleton, as its rest FK and extent
+        tips = _tips_all(skel, wr, wp, ends)
         sub = ancestor_matrix(skel).copy()  # the joint itself is added below
         sub[np.arange(skel.num_joints), np.arange(skel.num_joints)] = True
-        r = dict(wr=wr, wp=wp, extent=_extent(skel, wr, wp), tips=tips,
+        # the figure's largest extent (Skeleton.size's), joints and end sites
+        r = dict(wr=wr, wp=wp, extent=float(max(skel.rest_extent().max(), 1e-9)), tips=tips,
                  tip_local=qrot(qconj(wr), tips - wp), sub=tuple(np.nonzero(row)[0] for row in sub))
         for a in (wr, wp, tips, r["tip_local"]) + r["sub"]:
             a.setflags(write=False)
@@ -482,7 +482,10 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
             axis_out[j] = axis
         if A[0] < 1.0 - 1e-15:  # rotate the subtree rigidly about joint j
             k = sub[j]
-            tgt_wr[k] = qmul1_rows(A, tgt_wr[k])
+            if len(k) <= _ROWS_PY:  # a small subtree: one read and one write instead of qmul1_rows' ~30 calls
+                tgt_wr[k] = [_qmul4(A, b) for b in tgt_wr[k].tolist()]
+            else:
+                tgt_wr[k] = qmul1_rows(A, tgt_wr[k])
             tgt_wp[k] = tgt_wp[j] + (tgt_wp[k] - tgt_wp[j]) @ _mat3_1(A).T
 
     residual = np.zeros(Jt)
