@@ -44,7 +44,7 @@ def kabsch_mat(u: np.ndarray, v: np.ndarray):
 
 def chain_cost(R, X, Y, wb, V, C, U, wc):
     """The cost of the module docstring for rotation matrices ``R (..., 3, 3)``: ``(...)``."""
-    Rt = np.swapaxes(R, -1, -2)
+    Rt = R.mT
     a = V @ Rt + C
     n = a / np.maximum(np.sqrt(np.sum(a * a, axis=-1, keepdims=True)), 1e-300)
     b = X @ Rt - Y
@@ -66,23 +66,38 @@ def chain_rotation(X, Y, wb, V, C, U, wc, L1, R0, eps):
     Vw, Cw, Uw = V * sc, C * sc, U * sc
     L = np.stack([np.linalg.norm(V @ R0.T + C, axis=1), L1])  # (2, nc)
     R = np.stack([R0, R0])
+    # ``.mT`` (a view) rather than ``np.swapaxes``, and the reflection test on
+    # floats: the same products, without ~10 wrapper calls a round (this ran
+    # ~0.8 ms a joint, most of it numpy's per-call set-up on 3 x 3 matrices).
     for _ in range(ITERS):
         iL = 1.0 / np.maximum(L, eps)[..., None]
-        H = Hb + np.swapaxes(Vw * iL, 1, 2) @ (Uw - Cw * iL)  # (2, 3, 3): rows V / L onto U - C / L
+        H = Hb + (Vw * iL).mT @ (Uw - Cw * iL)  # (2, 3, 3): rows V / L onto U - C / L
         Us, S, Vt = np.linalg.svd(H)
-        Rn = np.swapaxes(Vt, 1, 2) @ np.swapaxes(Us, 1, 2)
-        flip = np.linalg.det(Rn) < 0.0  # a reflection: the nearest rotation flips the weakest axis
-        if flip.any():
-            M = np.swapaxes(Vt, 1, 2).copy()
-            M[flip, :, 2] *= -1.0
-            Rn = M @ np.swapaxes(Us, 1, 2)
-        ok = S[:, 1] > 1e-9 * S[:, 0]  # else the rows define no rotation (collinear): keep the last
-        R = np.where(ok[:, None, None], Rn, R)
-        a = V @ np.swapaxes(R, 1, 2) + C
+        Rn = Vt.mT @ Us.mT
+        flip = [_det3(r) < 0.0 for r in Rn.tolist()]  # a reflection: the nearest rotation flips the weakest axis
+        if flip[0] or flip[1]:
+            M = Vt.mT.copy()
+            M[np.array(flip), :, 2] *= -1.0
+            Rn = M @ Us.mT
+        s = S.tolist()
+        ok = [s[0][1] > 1e-9 * s[0][0], s[1][1] > 1e-9 * s[1][0]]  # else the rows define no rotation (collinear): keep the last
+        if ok[0] and ok[1]:
+            R = Rn
+        elif ok[0] or ok[1]:
+            R = np.where(np.array(ok)[:, None, None], Rn, R)
+        a = V @ R.mT + C
         Ln = np.sqrt(np.sum(a * a, axis=-1))
         done = np.abs(Ln - L).max() <= 1e-9 * L.max()  # the fixed point: another round gives the same R
         L = Ln
-        if done or not ok.any():
+        if done or not (ok[0] or ok[1]):
             break
     cand = np.concatenate([R0[None], R])
     return cand[int(np.argmin(chain_cost(cand, X, Y, wb, V, C, U, wc)))]
+
+
+def _det3(m) -> float:
+    """Determinant of one 3 x 3 matrix (nested lists), by cofactors: only its
+    sign is read, which for the orthogonal matrices here (det +-1) no
+    rounding can change."""
+    (a, b, c), (d, e, f), (g, h, i) = m
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
