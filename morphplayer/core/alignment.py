@@ -486,13 +486,14 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
                 tgt_wr[k] = [_qmul4(A, b) for b in tgt_wr[k].tolist()]
             else:
                 tgt_wr[k] = qmul1_rows(A, tgt_wr[k])
-            tgt_wp[k] = tgt_wp[j] + (tgt_wp[k] - tgt_wp[j]) @ _mat3_1(A).T
+            if len(k) > 1:  # (j alone: a rotation about itself leaves its position as it is)
+                tgt_wp[k] = tgt_wp[j] + (tgt_wp[k] - tgt_wp[j]) @ _mat3_1(A).T
 
     residual = np.zeros(Jt)
     js = [j for j, ds in ref_of.items() if ds]
     if js:
-        jj = np.concatenate([[j] * len(ref_of[j]) for j in js])
-        dd = np.concatenate([ref_of[j] for j in js])
+        jj = [j for j in js for _ in ref_of[j]]  # one array from flat lists, not a concatenate of small ones
+        dd = [d for j in js for d in ref_of[j]]
         U, V = ps[dd] - ps[jj], tgt_wp[dd] - tgt_wp[jj]
         c = np.sum(U * V, axis=1) / (np.linalg.norm(U, axis=1) * np.linalg.norm(V, axis=1))
         deg = np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
