@@ -274,9 +274,11 @@ def _rest(skel: Skeleton) -> dict:
         tips = _tips_all(skel, wr, wp, ends)
         sub = ancestor_matrix(skel).copy()  # the joint itself is added below
         sub[np.arange(skel.num_joints), np.arange(skel.num_joints)] = True
+        rows, cols = np.nonzero(sub)  # one call, cut into rows (ascending within each)
+        sub = np.split(cols, np.cumsum(np.bincount(rows, minlength=skel.num_joints))[:-1])
         # the figure's largest extent (Skeleton.size's), joints and end sites
         r = dict(wr=wr, wp=wp, extent=float(max(skel.rest_extent().max(), 1e-9)), tips=tips,
-                 tip_local=qrot(qconj(wr), tips - wp), sub=tuple(np.nonzero(row)[0] for row in sub))
+                 tip_local=qrot(qconj(wr), tips - wp), sub=tuple(sub))
         for a in (wr, wp, tips, r["tip_local"]) + r["sub"]:
             a.setflags(write=False)
         # Python-float copies for the per-joint loop (tuples: read-only too).
