@@ -70,7 +70,9 @@ import numpy as np
 from .chain_fit import chain_rotation, kabsch_mat
 from .correspondence import BoundMapping, MappingError, ancestor_matrix
 from .skeleton import Skeleton
-from .quat import mat3_to_quat1, mat3_to_quat_exact1, qbetween, qconj, qmul, qmul1_rows, qrot
+from .quat import mat3_to_quat1, qconj, qmul, qmul1_rows, qrot
+from .quat_tuple import (QID, dist3, mat3_to_quat_exact1, norm3, qaxis_angle_t, qbetween3t, qmul4t, qrot3t, sub3,
+                         unit3)
 
 __all__ = ["Alignment", "align", "CHAIN_FIT"]
 
@@ -84,6 +86,10 @@ CHAIN_FIT = True
 _TWIST_FULL = float(np.sin(np.radians(30.0)))
 _TWIST_NONE = float(np.sin(np.radians(15.0)))
 _ZERO = 1e-5  # bone length, relative to the figure's size, below which a bone has no direction
+# Up to this many rows a subtree's rotations are turned on floats, past it by
+# numpy's column products (the same terms either way; numpy's per-call set-up
+# costs as much as ~60 rows on floats).
+_ROWS_PY = 64
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,71 +127,6 @@ class Alignment:
 
 # Build-time code on single 3-vectors: plain float math, since numpy's per-call
 # overhead (norm, cross) on tiny arrays dominated alignment time.
-# 3-tuples and 4-tuples of Python floats: each helper does numpy's operations
-# on ``(3,)`` / ``(4,)`` float64 arrays in numpy's order (its dot, sum and
-# norm of 3 or 4 terms add left to right), so the results are the same bits.
-_QID = (1.0, 0.0, 0.0, 0.0)
-# Up to this many rows a subtree's rotations are turned on floats, past it by
-# numpy's column products (the same terms either way; numpy's per-call set-up
-# costs as much as ~60 rows on floats).
-_ROWS_PY = 64
-
-
-def _sub3(a, b):
-    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
-
-
-def _norm3(a) -> float:
-    return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
-
-
-def _dist(a, b) -> float:
-    x, y, z = a[0] - b[0], a[1] - b[1], a[2] - b[2]
-    return math.sqrt(x * x + y * y + z * z)
-
-
-def _unit3(a):
-    n = _norm3(a)
-    return (a[0] / n, a[1] / n, a[2] / n) if n > 0 else tuple(a)
-
-
-def _qrot3(q, v):
-    """:func:`.quat.qrot1` on floats: ``v + w t + u x t``, ``t = 2 u x v``."""
-    w, x, y, z = q
-    v0, v1, v2 = v
-    t0, t1, t2 = 2.0 * (y * v2 - z * v1), 2.0 * (z * v0 - x * v2), 2.0 * (x * v1 - y * v0)
-    return (v0 + w * t0 + (y * t2 - z * t1), v1 + w * t1 + (z * t0 - x * t2), v2 + w * t2 + (x * t1 - y * t0))
-
-
-def _qmul4(a, b):
-    """:func:`.quat.qmul1` on floats."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
-
-
-def _qaxis_angle(axis, angle):
-    """:func:`.quat.qfrom_axis_angle1` on floats."""
-    s = math.sin(0.5 * angle)
-    return (math.cos(0.5 * angle), s * axis[0], s * axis[1], s * axis[2])
-
-
-def _qbetween3(v, u):
-    """:func:`.quat.qbetween1` on floats (its numpy fallback for opposite directions)."""
-    nv, nu = _norm3(v), _norm3(u)
-    if nv == 0.0 or nu == 0.0:
-        return _QID
-    v0, v1, v2 = v[0] / nv, v[1] / nv, v[2] / nv
-    u0, u1, u2 = u[0] / nu, u[1] / nu, u[2] / nu
-    d = v0 * u0 + v1 * u1 + v2 * u2
-    if d < -1.0 + 1e-9:
-        return tuple(qbetween(np.array([v0, v1, v2]), np.array([u0, u1, u2])).tolist())  # any perpendicular axis
-    q = (1.0 + d, v1 * u2 - v2 * u1, v2 * u0 - v0 * u2, v0 * u1 - v1 * u0)
-    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
-
-
 def _mat3_1(q) -> np.ndarray:
     """``quat.quat_to_mat3`` of one quaternion ``(4,)``, its terms on
     Python floats (the same double arithmetic without numpy's per-element
@@ -214,13 +155,13 @@ def _twist_angle(axis, sec: list) -> float:
     s_sum = c_sum = 0.0
     wmax = 0.0
     for u2, v2 in sec:
-        u0, u1, u2_ = _unit3(u2)
-        v0, v1, v2_ = _unit3(v2)
+        u0, u1, u2_ = unit3(u2)
+        v0, v1, v2_ = unit3(v2)
         du = u0 * a0 + u1 * a1 + u2_ * a2
         dv = v0 * a0 + v1 * a1 + v2_ * a2
         b = (u0 - a0 * du, u1 - a1 * du, u2_ - a2 * du)
         c = (v0 - a0 * dv, v1 - a1 * dv, v2_ - a2 * dv)
-        nb, nc = _norm3(b), _norm3(c)
+        nb, nc = norm3(b), norm3(c)
         w = min(max((min(nb, nc) - _TWIST_NONE) / (_TWIST_FULL - _TWIST_NONE), 0.0), 1.0)
         if w <= 0.0:
             continue
@@ -360,7 +301,7 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
         out = []
         a, b = P[j0], W0[j0]
         for d in mkids[j]:
-            if _dist(P[d], a) <= eps_s or _dist(W0[d], b) <= eps_t:
+            if dist3(P[d], a) <= eps_s or dist3(W0[d], b) <= eps_t:
                 out += collect(j0, d)
             else:
                 out.append(d)
@@ -369,8 +310,8 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
     ref_of = {j: collect(j, j) for j in mapped_tgt}
 
     def tip_ref(j):
-        u, v = _sub3(P_tip[j], P[j]), _qrot3(tgt_wr[j].tolist(), t_tip_local[j])
-        if _norm3(u) > eps_s and _norm3(v) > eps_t:
+        u, v = sub3(P_tip[j], P[j]), qrot3t(tgt_wr[j].tolist(), t_tip_local[j])
+        if norm3(u) > eps_s and norm3(v) > eps_t:
             return u, v
         return None
 
@@ -380,7 +321,7 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
         ds = ref_of[d]
         if ds:
             pd = P[d]
-            return [(_sub3(P[e], pd), _sub3(we, wd)) for e, we in zip(ds, tgt_wp[ds].tolist())]
+            return [(sub3(P[e], pd), sub3(we, wd)) for e, we in zip(ds, tgt_wp[ds].tolist())]
         t = tip_ref(d)
         return [t] if t is not None else []
 
@@ -396,8 +337,8 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
         c, length, e = (0.0, 0.0, 0.0), 0.0, d
         while len(ref_of[e]) == 1:
             n = ref_of[e][0]
-            bl = _dist(Wl[n], Wl[e])
-            s = _unit3(_sub3(P[n], P[e]))
+            bl = dist3(Wl[n], Wl[e])
+            s = unit3(sub3(P[n], P[e]))
             c, length, e = (c[0] + bl * s[0], c[1] + bl * s[1], c[2] + bl * s[2]), length + bl, n
         return c, length, e
 
@@ -413,19 +354,19 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
         Wl = tgt_wp.tolist()
         for k, d in enumerate(ds):
             c, length, e = chain_end(d, Wl)
-            u, w = _sub3(P[e], pj), _sub3(P[d], pj)
+            u, w = sub3(P[e], pj), sub3(P[d], pj)
             vk = V[k]
-            nu, lv = _norm3(u), _norm3(vk)
+            nu, lv = norm3(u), norm3(vk)
             if nu <= eps_s:
                 return None
             m = math.sqrt(float(mapped[sub[d]].sum()))  # what the chain places (its paired joints)
             s2 = (lv / (lv + length)) ** 2  # the bone's share of the chain's reach, squared
-            nw = _norm3(w)
+            nw = norm3(w)
             w = (w[0] / nw, w[1] / nw, w[2] / nw)
             bx.append((vk[0] / lv, vk[1] / lv, vk[2] / lv)), by.append(w), bw.append(m * s2)
             if length > 0.0:
                 cv.append(vk), cc.append(c), cu.append((u[0] / nu, u[1] / nu, u[2] / nu)), cw.append(m * (1.0 - s2))
-                l1.append(_norm3((lv * w[0] + c[0], lv * w[1] + c[1], lv * w[2] + c[2])))  # the chain end's distance were the bone the source's
+                l1.append(norm3((lv * w[0] + c[0], lv * w[1] + c[1], lv * w[2] + c[2])))  # the chain end's distance were the bone the source's
         if not cv:
             return None
         R = chain_rotation(np.array(bx), np.array(by), np.array(bw), np.array(cv), np.array(cc), np.array(cu),
@@ -437,7 +378,7 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
     twist = bound.twist.tolist()
     for j in mapped_tgt:
         ds = ref_of[j]
-        A = _QID
+        A = QID
         axis = None
         if len(ds) >= 2:
             U = ps[ds] - ps[j]
@@ -446,31 +387,31 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
             vv = Vn / np.linalg.norm(Vn, axis=1, keepdims=True)
             q, cond = _kabsch(uu, vv)
             su = uu.sum(0).tolist()
-            axis = _unit3(su) if _norm3(su) > 1e-6 else tuple(uu[0].tolist())
+            axis = unit3(su) if norm3(su) > 1e-6 else tuple(uu[0].tolist())
             if cond > 0.02:
                 qc = chain_fit(j, ds, Vn.tolist(), q) if chain else None
                 A, method[j] = (q if qc is None else qc), "kabsch"
             else:  # nearly collinear references: their mean is the bone, grandchildren give twist
-                A = _qbetween3(vv.sum(0).tolist(), su)
+                A = qbetween3t(vv.sum(0).tolist(), su)
                 W = tgt_wp[ds].tolist()
-                sec = [(u2, _qrot3(A, v2)) for d, wd in zip(ds, W) for u2, v2 in second(d, wd)]
-                A = _qmul4(_qaxis_angle(axis, _twist_angle(axis, sec)), A)
+                sec = [(u2, qrot3t(A, v2)) for d, wd in zip(ds, W) for u2, v2 in second(d, wd)]
+                A = qmul4t(qaxis_angle_t(axis, _twist_angle(axis, sec)), A)
                 method[j] = "direction+twist" if sec else "direction"
         elif len(ds) == 1:
             d = ds[0]
             wj, wd = tgt_wp[[j, d]].tolist()
-            u, v = _sub3(P[d], P[j]), _sub3(wd, wj)
-            A = _qbetween3(v, u)
-            axis = _unit3(u)
-            sec = [(u2, _qrot3(A, v2)) for u2, v2 in second(d, wd)]
+            u, v = sub3(P[d], P[j]), sub3(wd, wj)
+            A = qbetween3t(v, u)
+            axis = unit3(u)
+            sec = [(u2, qrot3t(A, v2)) for u2, v2 in second(d, wd)]
             tw = _twist_angle(axis, sec)
             if tw != 0.0:
-                A = _qmul4(_qaxis_angle(axis, tw), A)
+                A = qmul4t(qaxis_angle_t(axis, tw), A)
             method[j] = "direction+twist" if tw != 0.0 else "direction"
         else:
             t = tip_ref(j)
             if t is not None:
-                A, axis, method[j] = _qbetween3(t[1], t[0]), _unit3(t[0]), "tip"
+                A, axis, method[j] = qbetween3t(t[1], t[0]), unit3(t[0]), "tip"
             else:
                 method[j] = "none"
         if twist[j] != 0.0:
@@ -479,13 +420,13 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
                 raise MappingError(bound.mapping.path or "<map>",
                                    f"twist for {name!r}: it has no bone (no child or end site) to twist about",
                                    (bound.mapping.twist_lines or {}).get(name))
-            A = _qmul4(_qaxis_angle(axis, twist[j]), A)
+            A = qmul4t(qaxis_angle_t(axis, twist[j]), A)
         if axis is not None:
             axis_out[j] = axis
         if A[0] < 1.0 - 1e-15:  # rotate the subtree rigidly about joint j
             k = sub[j]
             if len(k) <= _ROWS_PY:  # a small subtree: one read and one write instead of qmul1_rows' ~30 calls
-                tgt_wr[k] = [_qmul4(A, b) for b in tgt_wr[k].tolist()]
+                tgt_wr[k] = [qmul4t(A, b) for b in tgt_wr[k].tolist()]
             else:
                 tgt_wr[k] = qmul1_rows(A, tgt_wr[k])
             if len(k) > 1:  # (j alone: a rotation about itself leaves its position as it is)

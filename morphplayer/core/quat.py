@@ -492,29 +492,3 @@ def mat3_to_quat1(m) -> np.ndarray:
     s = math.copysign(1.0, q[0]) / math.sqrt(sum(x * x for x in q))
     return np.array([x * s for x in q])
 
-
-def mat3_to_quat_exact1(m) -> np.ndarray:
-    """:func:`mat3_to_quat` of one rotation matrix ``(3, 3)``, bit for bit, on
-    Python floats: scipy's ``from_matrix`` (the largest of the diagonal and
-    the trace picks the formula, first on ties; normalised; then ``w >= 0``)
-    without its ~50 us of set-up (the alignment's Kabsch fits call it once per
-    branching joint).  A matrix that scipy would orthogonalise first (its
-    Gram matrix off the identity by more than ~1e-12) goes to scipy itself."""
-    (a, b, c), (d, e, f), (g, h, i) = (tuple(float(x) for x in r) for r in m)
-    # Gram matrix against the identity, inside scipy's isclose(atol=1e-12) with room.
-    if max(abs(a * a + b * b + c * c - 1.0), abs(d * d + e * e + f * f - 1.0), abs(g * g + h * h + i * i - 1.0),
-           abs(a * d + b * e + c * f), abs(a * g + b * h + c * i), abs(d * g + e * h + f * i)) > 5e-13:
-        return mat3_to_quat(np.asarray(m, dtype=np.float64))
-    tr = a + e + i
-    k = max(range(4), key=(a, e, i, tr).__getitem__)
-    if k == 0:
-        x, y, z, w = 1 - tr + 2 * a, d + b, g + c, h - f
-    elif k == 1:
-        x, y, z, w = b + d, 1 - tr + 2 * e, h + f, c - g
-    elif k == 2:
-        x, y, z, w = c + g, f + h, 1 - tr + 2 * i, d - b
-    else:
-        x, y, z, w = h - f, c - g, d - b, 1 + tr
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    s = 1.0 if w / n >= 0.0 else -1.0  # qcanon: w >= 0 (keeps -0.0 as scipy's path does)
-    return np.array([s * (w / n), s * (x / n), s * (y / n), s * (z / n)])

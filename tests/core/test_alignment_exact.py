@@ -12,7 +12,7 @@ order on Python floats, and nothing is allowed to round differently.  The
 full check over bench_composite.py's 34 pairs: ``benchmarks/bench_align_ab.py``.
 
 An intended change of the alignment rewrites the file:
-``PYTHONPATH=. .venv/bin/python tests/test_alignment_exact.py`` (say so).
+``PYTHONPATH=. .venv/bin/python tests/core/test_alignment_exact.py`` (say so).
 """
 from __future__ import annotations
 
@@ -24,9 +24,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]  # tests/
 REF = HERE / "data" / "alignment_ref.npz"
-DATA = Path(os.environ.get("MORPHPLAYER_TEST_DATA", HERE.parents[0].parent / "shared" / "data"))
+DATA = Path(os.environ.get("MORPHPLAYER_TEST_DATA", HERE.parent.parent / "shared" / "data"))
 
 # (label, source file, target file, map: "identity", a map file under tests/data, or suggested pairs)
 CASES = [
@@ -114,7 +114,8 @@ def test_mat3_to_quat_exact1_is_scipys_bit_for_bit():
     """The Kabsch fits' quaternion without scipy: equal to quat.mat3_to_quat on
     random rotations, near-identity ones, half turns (each branch of the
     formula) and, through its fallback, a matrix scipy orthogonalises."""
-    from morphplayer.core.quat import mat3_to_quat, mat3_to_quat_exact1
+    from morphplayer.core.quat import mat3_to_quat
+    from morphplayer.core.quat_tuple import mat3_to_quat_exact1
     rng = np.random.default_rng(11)
     mats = []
     for k in range(3000):
