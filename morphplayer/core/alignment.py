@@ -71,8 +71,8 @@ from .chain_fit import chain_rotation, kabsch_mat
 from .correspondence import BoundMapping, MappingError, ancestor_matrix
 from .skeleton import Skeleton
 from .quat import mat3_to_quat1, qconj, qmul, qmul1_rows, qrot
-from .quat_tuple import (QID, dist3, mat3_to_quat_exact1, norm3, qaxis_angle_t, qbetween3t, qmul4t, qrot3t, sub3,
-                         unit3)
+from .quat_tuple import (QID, dist3t, mat3_to_quat_exact1, norm3t, qaxis_angle_t, qbetween3t, qmul4t, qrot3t, sub3t,
+                         unit3t)
 
 __all__ = ["Alignment", "align", "CHAIN_FIT"]
 
@@ -155,13 +155,13 @@ def _twist_angle(axis, sec: list) -> float:
     s_sum = c_sum = 0.0
     wmax = 0.0
     for u2, v2 in sec:
-        u0, u1, u2_ = unit3(u2)
-        v0, v1, v2_ = unit3(v2)
+        u0, u1, u2_ = unit3t(u2)
+        v0, v1, v2_ = unit3t(v2)
         du = u0 * a0 + u1 * a1 + u2_ * a2
         dv = v0 * a0 + v1 * a1 + v2_ * a2
         b = (u0 - a0 * du, u1 - a1 * du, u2_ - a2 * du)
         c = (v0 - a0 * dv, v1 - a1 * dv, v2_ - a2 * dv)
-        nb, nc = norm3(b), norm3(c)
+        nb, nc = norm3t(b), norm3t(c)
         w = min(max((min(nb, nc) - _TWIST_NONE) / (_TWIST_FULL - _TWIST_NONE), 0.0), 1.0)
         if w <= 0.0:
             continue
@@ -301,7 +301,7 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
         out = []
         a, b = P[j0], W0[j0]
         for d in mkids[j]:
-            if dist3(P[d], a) <= eps_s or dist3(W0[d], b) <= eps_t:
+            if dist3t(P[d], a) <= eps_s or dist3t(W0[d], b) <= eps_t:
                 out += collect(j0, d)
             else:
                 out.append(d)
@@ -310,8 +310,8 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
     ref_of = {j: collect(j, j) for j in mapped_tgt}
 
     def tip_ref(j):
-        u, v = sub3(P_tip[j], P[j]), qrot3t(tgt_wr[j].tolist(), t_tip_local[j])
-        if norm3(u) > eps_s and norm3(v) > eps_t:
+        u, v = sub3t(P_tip[j], P[j]), qrot3t(tgt_wr[j].tolist(), t_tip_local[j])
+        if norm3t(u) > eps_s and norm3t(v) > eps_t:
             return u, v
         return None
 
@@ -321,7 +321,7 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
         ds = ref_of[d]
         if ds:
             pd = P[d]
-            return [(sub3(P[e], pd), sub3(we, wd)) for e, we in zip(ds, tgt_wp[ds].tolist())]
+            return [(sub3t(P[e], pd), sub3t(we, wd)) for e, we in zip(ds, tgt_wp[ds].tolist())]
         t = tip_ref(d)
         return [t] if t is not None else []
 
@@ -337,8 +337,8 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
         c, length, e = (0.0, 0.0, 0.0), 0.0, d
         while len(ref_of[e]) == 1:
             n = ref_of[e][0]
-            bl = dist3(Wl[n], Wl[e])
-            s = unit3(sub3(P[n], P[e]))
+            bl = dist3t(Wl[n], Wl[e])
+            s = unit3t(sub3t(P[n], P[e]))
             c, length, e = (c[0] + bl * s[0], c[1] + bl * s[1], c[2] + bl * s[2]), length + bl, n
         return c, length, e
 
@@ -354,19 +354,19 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
         Wl = tgt_wp.tolist()
         for k, d in enumerate(ds):
             c, length, e = chain_end(d, Wl)
-            u, w = sub3(P[e], pj), sub3(P[d], pj)
+            u, w = sub3t(P[e], pj), sub3t(P[d], pj)
             vk = V[k]
-            nu, lv = norm3(u), norm3(vk)
+            nu, lv = norm3t(u), norm3t(vk)
             if nu <= eps_s:
                 return None
             m = math.sqrt(float(mapped[sub[d]].sum()))  # what the chain places (its paired joints)
             s2 = (lv / (lv + length)) ** 2  # the bone's share of the chain's reach, squared
-            nw = norm3(w)
+            nw = norm3t(w)
             w = (w[0] / nw, w[1] / nw, w[2] / nw)
             bx.append((vk[0] / lv, vk[1] / lv, vk[2] / lv)), by.append(w), bw.append(m * s2)
             if length > 0.0:
                 cv.append(vk), cc.append(c), cu.append((u[0] / nu, u[1] / nu, u[2] / nu)), cw.append(m * (1.0 - s2))
-                l1.append(norm3((lv * w[0] + c[0], lv * w[1] + c[1], lv * w[2] + c[2])))  # the chain end's distance were the bone the source's
+                l1.append(norm3t((lv * w[0] + c[0], lv * w[1] + c[1], lv * w[2] + c[2])))  # the chain end's distance were the bone the source's
         if not cv:
             return None
         R = chain_rotation(np.array(bx), np.array(by), np.array(bw), np.array(cv), np.array(cc), np.array(cu),
@@ -387,7 +387,7 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
             vv = Vn / np.linalg.norm(Vn, axis=1, keepdims=True)
             q, cond = _kabsch(uu, vv)
             su = uu.sum(0).tolist()
-            axis = unit3(su) if norm3(su) > 1e-6 else tuple(uu[0].tolist())
+            axis = unit3t(su) if norm3t(su) > 1e-6 else tuple(uu[0].tolist())
             if cond > 0.02:
                 qc = chain_fit(j, ds, Vn.tolist(), q) if chain else None
                 A, method[j] = (q if qc is None else qc), "kabsch"
@@ -400,9 +400,9 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
         elif len(ds) == 1:
             d = ds[0]
             wj, wd = tgt_wp[[j, d]].tolist()
-            u, v = sub3(P[d], P[j]), sub3(wd, wj)
+            u, v = sub3t(P[d], P[j]), sub3t(wd, wj)
             A = qbetween3t(v, u)
-            axis = unit3(u)
+            axis = unit3t(u)
             sec = [(u2, qrot3t(A, v2)) for u2, v2 in second(d, wd)]
             tw = _twist_angle(axis, sec)
             if tw != 0.0:
@@ -411,7 +411,7 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
         else:
             t = tip_ref(j)
             if t is not None:
-                A, axis, method[j] = qbetween3t(t[1], t[0]), unit3(t[0]), "tip"
+                A, axis, method[j] = qbetween3t(t[1], t[0]), unit3t(t[0]), "tip"
             else:
                 method[j] = "none"
         if twist[j] != 0.0:

@@ -16,27 +16,27 @@ import numpy as np
 
 from .quat import mat3_to_quat, qbetween
 
-__all__ = ["QID", "sub3", "norm3", "dist3", "unit3", "qrot3t", "qmul4t", "qaxis_angle_t", "qbetween3t",
+__all__ = ["QID", "sub3t", "norm3t", "dist3t", "unit3t", "qrot3t", "qmul4t", "qaxis_angle_t", "qbetween3t",
            "mat3_to_quat_exact1"]
 
 QID = (1.0, 0.0, 0.0, 0.0)
 
 
-def sub3(a, b):
+def sub3t(a, b):
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
-def norm3(a) -> float:
+def norm3t(a) -> float:
     return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
 
 
-def dist3(a, b) -> float:
+def dist3t(a, b) -> float:
     x, y, z = a[0] - b[0], a[1] - b[1], a[2] - b[2]
     return math.sqrt(x * x + y * y + z * z)
 
 
-def unit3(a):
-    n = norm3(a)
+def unit3t(a):
+    n = norm3t(a)
     return (a[0] / n, a[1] / n, a[2] / n) if n > 0 else tuple(a)
 
 
@@ -64,7 +64,7 @@ def qaxis_angle_t(axis, angle):
 
 def qbetween3t(v, u):
     """:func:`.quat.qbetween1` on floats (its numpy fallback for opposite directions)."""
-    nv, nu = norm3(v), norm3(u)
+    nv, nu = norm3t(v), norm3t(u)
     if nv == 0.0 or nu == 0.0:
         return QID
     v0, v1, v2 = v[0] / nv, v[1] / nv, v[2] / nv
