@@ -142,7 +142,7 @@ def _mat3_1(q) -> np.ndarray:
 
 def _kabsch(u: np.ndarray, v: np.ndarray):
     """:func:`.chain_fit.kabsch_mat` as a quaternion (for unit rows: the unit-direction fit;
-    :func:`.quat.mat3_to_quat_exact1`: scipy's numbers without its set-up, a fifth of the loop)."""
+    :func:`.quat_tuple.mat3_to_quat_exact1`: scipy's numbers without its set-up, a fifth of the loop)."""
     R, cond = kabsch_mat(u, v)
     return mat3_to_quat_exact1(R), cond
 
