@@ -365,8 +365,10 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
             w = (w[0] / nw, w[1] / nw, w[2] / nw)
             bx.append((vk[0] / lv, vk[1] / lv, vk[2] / lv)), by.append(w), bw.append(m * s2)
             if length > 0.0:
-                cv.append(vk), cc.append(c), cu.append((u[0] / nu, u[1] / nu, u[2] / nu)), cw.append(m * (1.0 - s2))
-                l1.append(norm3t((lv * w[0] + c[0], lv * w[1] + c[1], lv * w[2] + c[2])))  # the chain end's distance were the bone the source's
+                cv.append(vk), cc.append(c), cu.append((u[0] / nu, u[1] / nu, u[2] / nu))
+                cw.append(m * (1.0 - s2))
+                # the chain end's distance were the bone the source's
+                l1.append(norm3t((lv * w[0] + c[0], lv * w[1] + c[1], lv * w[2] + c[2])))
         if not cv:
             return None
         R = chain_rotation(np.array(bx), np.array(by), np.array(bw), np.array(cv), np.array(cc), np.array(cu),

@@ -80,7 +80,8 @@ def chain_rotation(X, Y, wb, V, C, U, wc, L1, R0, eps):
             M[np.array(flip), :, 2] *= -1.0
             Rn = M @ Us.mT
         s = S.tolist()
-        ok = [s[0][1] > 1e-9 * s[0][0], s[1][1] > 1e-9 * s[1][0]]  # else the rows define no rotation (collinear): keep the last
+        # else the rows define no rotation (collinear): keep the last
+        ok = [s[0][1] > 1e-9 * s[0][0], s[1][1] > 1e-9 * s[1][0]]
         if ok[0] and ok[1]:
             R = Rn
         elif ok[0] or ok[1]:
