@@ -491,3 +491,4 @@ def mat3_to_quat1(m) -> np.ndarray:
          (c - g, b + d, 1.0 + 2.0 * e - tr, f + h), (d - b, c + g, f + h, 1.0 + 2.0 * i - tr))[k]
     s = math.copysign(1.0, q[0]) / math.sqrt(sum(x * x for x in q))
     return np.array([x * s for x in q])
+
