@@ -297,15 +297,16 @@ def untangle_partners(tri, own_rest, states, partner, flat: bool = False, sample
     outside = int(np.delete(bad0, t1).sum())            # folds no move can reach
     x0 = _apply(m0, q)
     best = (len(tri) + 1, 0, q, W)
+    # The partner side of the test is kept per local vertex and updated only
+    # where groups moved (the active set, :class:`_Partners`); each state's
+    # verdict per triangle is kept and re-tested only where a corner's
+    # partner position, matrix or normal changed.
+    field = _Partners(q, [mats(k, lweld, None if W is None else W[lweld]) for k in range(len(states))],
+                      lweld, ltri2, lnop, lother)
+    verdict = [sound & _blend_test(a, _edges(x, ltri1), on_sum, _corner_sum(pn, ltri1), samples)
+               for (a, on_sum, sound), x, pn in zip(fixed, field.x, field.pn)]
     for used in range(rounds + 1):
-        bad = np.zeros(len(t1), bool)
-        lq = q[lweld]
-        ln = partner_normals(geometric_normals(lq, ltri2, lnop), lother)
-        for k, (a, on_sum, sound) in enumerate(fixed):
-            m = mats(k, lweld, None if W is None else W[lweld])
-            x = _apply(m, lq)
-            pn_sum = _corner_sum(cofactor_apply(m, ln), ltri1)
-            bad |= sound & _blend_test(a, _edges(x, ltri1), on_sum, pn_sum, samples)
+        bad = np.logical_or.reduce(verdict)
         left = int(bad.sum()) + outside
         if left < best[0]:
             # a round can open folds of its own (a coarse part's partners
@@ -318,16 +319,27 @@ def untangle_partners(tri, own_rest, states, partner, flat: bool = False, sample
         mark |= (adj @ mark.astype(np.float64)) > 0       # and their one-ring
         mark &= zone
         g = np.nonzero(mark)[0]
-        x0[g] += step * (avg @ x0 - x0)[g]
+        x0[g] += step * (avg[g] @ x0 - x0[g])
+        reweighted = None
         if dense:
             # rows stay convex (the umbrella operator's rows sum to 1); a
             # group whose new matrix would be singular keeps its weights
-            wg = W[g] + step * (avg @ W - W)[g]
+            wg = W[g] + step * (avg[g] @ W - W[g])
             mg = mats(0, g, wg)
             ok = np.abs(np.linalg.det(mg[:, :, :3])) > 1e-12 * max(float(np.abs(det).max()), 1e-300)
             W[g[ok]] = wg[ok]
             m0[g[ok]] = mg[ok]
+            reweighted = np.zeros(G, bool)
+            reweighted[g[ok]] = True
         q[g] = np.linalg.solve(m0[g, :, :3], (x0[g] - m0[g, :, 3])[..., None])[..., 0]
+        changed = field.move(q, mark, reweighted, lambda k, rows: mats(k, None, W[lweld[rows]]))
+        rt = np.nonzero(changed[ltri1].any(1))[0]
+        if not len(rt):
+            continue
+        for (a, on_sum, sound), x, pn, v in zip(fixed, field.x, field.pn, verdict):
+            lt = ltri1[rt]
+            v[rt] = sound[rt] & _blend_test((a[0][rt], a[1][rt]), _edges(x, lt), on_sum[rt], _corner_sum(pn, lt),
+                                            samples)
     left, used, q, W = best
     if descent > 0 and left > outside:
         # The smoothing's best state is where a fold's corners are as even as
@@ -360,6 +372,59 @@ def _turning(tri, op, on, x, pn, samples):
     return sound & _blend_test(a, _edges(x, tri), on_sum, pn_sum, samples)
 
 
+class _Partners:
+    """The partner side of the tested triangles per local vertex, kept across
+    rounds and recomputed only where groups moved (the active set): rest
+    positions ``lq (n, 3)``, the partner surface's face normals (over
+    ``ltri2``) and vertex rest normals ``ln`` (:func:`partner_normals`),
+    and per state the blended matrices ``m (n, 3, 4)``, posed positions
+    ``x`` and shader normals ``pn`` (:func:`cofactor_apply`).  A move
+    touches the moved vertices, the faces around them and the normals of
+    those faces' corners: a few hundred of the thousands a full pass costs."""
+
+    def __init__(self, q, mats, lweld, ltri2, lnop, lother):
+        self.lweld, self.ltri2, self.lother = lweld, ltri2, lother
+        self.lnop = sp.csr_matrix(lnop)
+        self.lq = q[lweld]
+        self.m = [np.array(m, np.float64) for m in mats]
+        self.fc = _cross(*_edges(self.lq, ltri2))
+        self.ln = self._normals(slice(None))
+        self.x = [_apply(m, self.lq) for m in self.m]
+        self.pn = [cofactor_apply(m, self.ln) for m in self.m]
+
+    def _normals(self, rows):
+        n = self.lnop[rows] @ self.fc
+        ln = np.linalg.norm(n, axis=1, keepdims=True)
+        return partner_normals(n / np.where(ln > 0, ln, 1.0), None if self.lother is None else self.lother[rows])
+
+    def move(self, q, moved, reweighted=None, mats=None):
+        """Take the groups ``moved (G,)`` bool from ``q (G, 3)``; those of
+        ``reweighted`` also get new matrices ``mats(state, rows)`` (local
+        vertex rows).  Returns ``(n,)`` bool: local vertices whose posed
+        partner or shader normal changed at some state."""
+        vc = moved[self.lweld]
+        vi = np.nonzero(vc)[0]
+        if not len(vi):
+            return vc
+        self.lq[vi] = q[self.lweld[vi]]
+        if reweighted is not None:
+            wi = np.nonzero(reweighted[self.lweld])[0]
+            if len(wi):
+                for k, m in enumerate(self.m):
+                    m[wi] = mats(k, wi)
+        fi = np.nonzero(vc[self.ltri2].any(1))[0]
+        self.fc[fi] = _cross(*_edges(self.lq, self.ltri2[fi]))
+        face = np.zeros(len(self.fc))
+        face[fi] = 1.0
+        changed = vc | ((self.lnop @ face) > 0)
+        ni = np.nonzero(changed)[0]
+        self.ln[ni] = self._normals(ni)
+        for m, x, pn in zip(self.m, self.x, self.pn):
+            x[vi] = _apply(m[vi], self.lq[vi])
+            pn[ni] = cofactor_apply(m[ni], self.ln[ni])
+        return changed
+
+
 def _descend(q, mats, fixed, lweld, ltri1, ltri2, lnop, lother, zone, G, rounds, outside):
     """Gradient rounds on the partner rest positions ``q (G, 3)`` (per group)
     of the zone: each tested triangle, state and parameter ``t`` of
@@ -372,74 +437,39 @@ def _descend(q, mats, fixed, lweld, ltri1, ltri2, lnop, lother, zone, G, rounds,
     triangle's size; a group moves by the mean of its pushes, at most
     :data:`DESCENT_BOUND` of its longest partner edge.  The partner normals
     are recomputed from the moved positions each round (as the meta-mesh
-    stores them).  Returns ``(triangles left turning over + outside, q)``
-    of the best round (round 0: the input)."""
-    t = np.asarray(DESCENT_SAMPLES, np.float64)[:, None]                   # (S, 1)
-    cub = ((1 - t) ** 2, t * (1 - t), t ** 2)
-    lin = (1 - t, t)
-    quad = ((1 - t) ** 2, 2 * t * (1 - t), t ** 2)
+    stores them).  Each triangle's verdict and pushes are kept per state and
+    recomputed only where a corner's partner data changed (:class:`_Partners`).
+    Returns ``(triangles left turning over + outside, q)`` of the best round
+    (round 0: the input)."""
     own = []
-    for (a1, a2), on_sum, _ in fixed:
+    for (a1, a2), on_sum, sound in fixed:
         c0 = _cross(a1, a2)
-        own.append((c0, np.einsum("tk,tk->t", c0, on_sum), np.einsum("tk,tk->t", a1, a1),
+        own.append((a1, a2, on_sum, sound, c0, np.einsum("tk,tk->t", c0, on_sum), np.einsum("tk,tk->t", a1, a1),
                     np.einsum("tk,tk->t", a2, a2), np.einsum("tk,tk->t", on_sum, on_sum)))
     q = q.copy()
-    nl = len(lweld)
-    lz = zone[lweld]
+    field = _Partners(q, mats, lweld, ltri2, lnop, lother)
+    T = len(ltri1)
+    every = np.arange(T)
+    # per state: verdict (T,), rest-space pushes onto the corners (T, 3, 3), pushes per corner (T,)
+    terms = [_descent_terms(o, m, x, pn, ltri1, every) for o, m, x, pn in zip(own, field.m, field.x, field.pn)]
     best = (None, q.copy())
     for used in range(rounds + 1):
-        lq = q[lweld]
-        ln = partner_normals(geometric_normals(lq, ltri2, lnop), lother)
-        D = np.zeros((nl, 3))
-        C = np.zeros(nl)
-        bad = np.zeros(len(ltri1), bool)
-        for m, ((a1, a2), on_sum, sound), (c0, c0on, a11, a22, onon) in zip(mats, fixed, own):
-            x = _apply(m, lq)
-            b1, b2 = _edges(x, ltri1)
-            pn_sum = _corner_sum(cofactor_apply(m, ln), ltri1)
-            # f, |e1|, |e2|, |N| at every t from per-triangle dot products:
-            # blended edges and normals are linear in t (the cubic of
-            # _blend_test, and three quadratics); the own end's are fixed
-            c1, c2 = _cross(a1, b2) + _cross(b1, a2), _cross(b1, b2)
-            d = np.einsum("ptk,ptk->pt", np.stack([c0, c1, c1, c2, c2, a1, b1, a2, b2, on_sum, pn_sum]),
-                          np.stack([pn_sum, on_sum, pn_sum, on_sum, pn_sum, b1, b1, b2, b2, pn_sum, pn_sum]))
-            f = (cub[0] * (lin[0] * c0on + lin[1] * d[0]) + cub[1] * (lin[0] * d[1] + lin[1] * d[2])
-                 + cub[2] * (lin[0] * d[3] + lin[1] * d[4]))
-            sc = np.sqrt(np.maximum((quad[0] * a11 + quad[1] * d[5] + quad[2] * d[6])
-                                    * (quad[0] * a22 + quad[1] * d[7] + quad[2] * d[8])
-                                    * (quad[0] * onon + quad[1] * d[9] + quad[2] * d[10]), 0.0))
-            g = f / np.where(sc > 0, sc, 1.0)                                  # (S, T)
-            bad |= sound & (g < 0).any(0)
-            si, ti = np.nonzero(sound[None] & (g < MARGIN) & (sc > 0))
-            if not len(ti):
-                continue
-            tt = t[si]
-            e1 = (1 - tt) * a1[ti] + tt * b1[ti]
-            e2 = (1 - tt) * a2[ti] + tt * b2[ti]
-            nn = (1 - tt) * on_sum[ti] + tt * pn_sum[ti]
-            size = 0.5 * (np.linalg.norm(b1[ti], axis=1) * np.linalg.norm(b2[ti], axis=1)
-                          + np.linalg.norm(a1[ti], axis=1) * np.linalg.norm(a2[ti], axis=1))
-            k = (MARGIN - g[si, ti]) * t[si, 0] * size / sc[si, ti]
-            g1 = k[:, None] * _cross(e2, nn)                                   # d g / d b1
-            g2 = k[:, None] * _cross(nn, e1)                                   # d g / d b2
-            for c, gc in ((1, g1), (2, g2), (0, -(g1 + g2))):
-                v = ltri1[ti, c]
-                np.add.at(D, v, np.einsum("vji,vj->vi", m[v, :, :3], gc))
-                np.add.at(C, v, 1.0)
+        bad = np.logical_or.reduce([b for b, _, _ in terms])
         left = int(bad.sum()) + outside
         if best[0] is None or left < best[0]:
             best = (left, q.copy())
         if left == outside or used == rounds:
             break
-        D[~lz] = 0.0
-        C[~lz] = 0.0
-        Dg = np.zeros((G, 3))
-        Cg = np.zeros(G)
-        np.add.at(Dg, lweld, D)
-        np.add.at(Cg, lweld, C)
+        push = sum(p for _, p, _ in terms)
+        count = sum(c for _, _, c in terms)
+        Dg = np.stack([sum(np.bincount(lweld[ltri1[:, c]], push[:, c, i], G) for c in range(3)) for i in range(3)], 1)
+        Cg = sum(np.bincount(lweld[ltri1[:, c]], count, G) for c in range(3))
+        Dg[~zone] = 0.0
+        Cg[~zone] = 0.0
         mv = np.nonzero(Cg > 0)[0]
         if not len(mv):
             break
+        lq = field.lq
         edge = np.zeros(G)
         le = np.linalg.norm(lq[ltri2[:, 1]] - lq[ltri2[:, 0]], axis=1)
         for c in range(3):
@@ -448,9 +478,55 @@ def _descend(q, mats, fixed, lweld, ltri1, ltri2, lnop, lother, zone, G, rounds,
         ln_ = np.linalg.norm(d, axis=1)
         d *= np.minimum(1.0, DESCENT_BOUND * edge[mv] / np.where(ln_ > 0, ln_, 1.0))[:, None]
         q[mv] += d
+        moved = np.zeros(G, bool)
+        moved[mv] = True
+        changed = field.move(q, moved)
+        rt = np.nonzero(changed[ltri1].any(1))[0]
+        for o, m, x, pn, (b, p, c) in zip(own, field.m, field.x, field.pn, terms):
+            b[rt], p[rt], c[rt] = _descent_terms(o, m, x, pn, ltri1, rt)
     return best
 
 
+def _descent_terms(own, m, x, pn, ltri1, rows):
+    """One state's part of a descent round for the triangles ``rows``:
+    ``(turns over (R,), rest-space pushes onto the corners (R, 3, 3), flagged
+    samples (R,))`` (:func:`_descend`).  ``own``: the own end's edges, normal
+    sum, verdict and their dot products; ``m``, ``x``, ``pn``: the partners'
+    matrices, posed positions and shader normals per local vertex."""
+    t = np.asarray(DESCENT_SAMPLES, np.float64)[:, None, None]             # (S, 1, 1)
+    a1, a2, on_sum, sound, c0, c0on, a11, a22, onon = (v[rows] for v in own)
+    lt = ltri1[rows]
+    b1, b2 = _edges(x, lt)
+    pn_sum = _corner_sum(pn, lt)
+    # f, |e1|, |e2|, |N| at every t from per-triangle dot products: blended
+    # edges and normals are linear in t (the cubic of _blend_test, and three
+    # quadratics); the own end's are fixed
+    c1, c2 = _cross(a1, b2) + _cross(b1, a2), _cross(b1, b2)
+    d = np.einsum("ptk,ptk->pt", np.stack([c0, c1, c1, c2, c2, a1, b1, a2, b2, on_sum, pn_sum]),
+                  np.stack([pn_sum, on_sum, pn_sum, on_sum, pn_sum, b1, b1, b2, b2, pn_sum, pn_sum]))
+    t2 = t[:, :, 0]
+    cub, lin, quad = ((1 - t2) ** 2, t2 * (1 - t2), t2 ** 2), (1 - t2, t2), ((1 - t2) ** 2, 2 * t2 * (1 - t2), t2 ** 2)
+    f = (cub[0] * (lin[0] * c0on + lin[1] * d[0]) + cub[1] * (lin[0] * d[1] + lin[1] * d[2])
+         + cub[2] * (lin[0] * d[3] + lin[1] * d[4]))
+    sc = np.sqrt(np.maximum((quad[0] * a11 + quad[1] * d[5] + quad[2] * d[6])
+                            * (quad[0] * a22 + quad[1] * d[7] + quad[2] * d[8])
+                            * (quad[0] * onon + quad[1] * d[9] + quad[2] * d[10]), 0.0))
+    g = f / np.where(sc > 0, sc, 1.0)                                      # (S, R)
+    bad = sound & (g < 0).any(0)
+    flag = sound[None] & (g < MARGIN) & (sc > 0)                           # (S, R)
+    e1 = (1 - t) * a1 + t * b1                                             # (S, R, 3)
+    e2 = (1 - t) * a2 + t * b2
+    nn = (1 - t) * on_sum + t * pn_sum
+    size = 0.5 * (np.linalg.norm(b1, axis=1) * np.linalg.norm(b2, axis=1)
+                  + np.linalg.norm(a1, axis=1) * np.linalg.norm(a2, axis=1))
+    k = np.where(flag, (MARGIN - g) * t2 * size / np.where(sc > 0, sc, 1.0), 0.0)[..., None]
+    S, R = g.shape
+    g1 = (k * _cross(e2.reshape(-1, 3), nn.reshape(-1, 3)).reshape(S, R, 3)).sum(0)   # d g / d b1, summed over t
+    g2 = (k * _cross(nn.reshape(-1, 3), e1.reshape(-1, 3)).reshape(S, R, 3)).sum(0)   # d g / d b2
+    push = np.empty((len(rows), 3, 3))
+    for c, gc in ((1, g1), (2, g2), (0, -(g1 + g2))):
+        push[:, c] = np.einsum("vji,vj->vi", m[lt[:, c], :, :3], gc)
+    return bad, push, flag.sum(0).astype(np.float64)
 def _strongest(w: np.ndarray, k: int) -> np.ndarray:
     """Dense weights ``(n, J)`` cut to each row's ``k`` largest, rows
     renormalised (as :func:`.meta_mesh.influences4` keeps them)."""
