@@ -114,19 +114,22 @@ def turned_over(tri: np.ndarray, p: np.ndarray, n: np.ndarray) -> np.ndarray:
 def _cross(a, b):
     """Row-wise cross product of ``(N, 3)`` arrays (np.cross's axis
     handling costs more than the arithmetic at these sizes)."""
-    out = np.empty_like(a)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
     return out
 
 
 def _corner_sum(n, tri):
-    return n[tri[:, 0]] + n[tri[:, 1]] + n[tri[:, 2]]
+    """Sum of ``n (..., V, 3)`` over each triangle's corners: ``(..., T, 3)``."""
+    return n[..., tri[:, 0], :] + n[..., tri[:, 1], :] + n[..., tri[:, 2], :]
 
 
 def _edges(p, tri):
-    return p[tri[:, 1]] - p[tri[:, 0]], p[tri[:, 2]] - p[tri[:, 0]]
+    """Both edges from the first corner of ``p (..., V, 3)``: ``(..., T, 3)`` each."""
+    o = p[..., tri[:, 0], :]
+    return p[..., tri[:, 1], :] - o, p[..., tri[:, 2], :] - o
 
 
 def _blend_test(a, b, on_sum, pn_sum, samples):
@@ -303,10 +306,22 @@ def untangle_partners(tri, own_rest, states, partner, flat: bool = False, sample
     # partner position, matrix or normal changed.
     field = _Partners(q, [mats(k, lweld, None if W is None else W[lweld]) for k in range(len(states))],
                       lweld, ltri2, lnop, lother)
-    verdict = [sound & _blend_test(a, _edges(x, ltri1), on_sum, _corner_sum(pn, ltri1), samples)
-               for (a, on_sum, sound), x, pn in zip(fixed, field.x, field.pn)]
+    # the states stacked: (K, T, 3) own edges and normal sums, (K, T) own verdicts
+    own1, own2, own_n, own_ok = (np.stack([f[0][0] for f in fixed]), np.stack([f[0][1] for f in fixed]),
+                                 np.stack([f[1] for f in fixed]), np.stack([f[2] for f in fixed]))
+
+    def verdicts(rows):
+        """``(K, R)`` bool: the triangles ``rows`` turn over at some state's sample."""
+        lt = ltri1[rows]
+        b1, b2 = _edges(field.x, lt)
+        flat3 = lambda v: v.reshape(-1, 3)
+        turn = _blend_test((flat3(own1[:, rows]), flat3(own2[:, rows])), (flat3(b1), flat3(b2)),
+                           flat3(own_n[:, rows]), flat3(_corner_sum(field.pn, lt)), samples)
+        return own_ok[:, rows] & turn.reshape(len(fixed), -1)
+
+    verdict = verdicts(np.arange(len(t1)))
     for used in range(rounds + 1):
-        bad = np.logical_or.reduce(verdict)
+        bad = verdict.any(0)
         left = int(bad.sum()) + outside
         if left < best[0]:
             # a round can open folds of its own (a coarse part's partners
@@ -334,12 +349,8 @@ def untangle_partners(tri, own_rest, states, partner, flat: bool = False, sample
         q[g] = np.linalg.solve(m0[g, :, :3], (x0[g] - m0[g, :, 3])[..., None])[..., 0]
         changed = field.move(q, mark, reweighted, lambda k, rows: mats(k, None, W[lweld[rows]]))
         rt = np.nonzero(changed[ltri1].any(1))[0]
-        if not len(rt):
-            continue
-        for (a, on_sum, sound), x, pn, v in zip(fixed, field.x, field.pn, verdict):
-            lt = ltri1[rt]
-            v[rt] = sound[rt] & _blend_test((a[0][rt], a[1][rt]), _edges(x, lt), on_sum[rt], _corner_sum(pn, lt),
-                                            samples)
+        if len(rt):
+            verdict[:, rt] = verdicts(rt)
     left, used, q, W = best
     if descent > 0 and left > outside:
         # The smoothing's best state is where a fold's corners are as even as
@@ -377,20 +388,21 @@ class _Partners:
     rounds and recomputed only where groups moved (the active set): rest
     positions ``lq (n, 3)``, the partner surface's face normals (over
     ``ltri2``) and vertex rest normals ``ln`` (:func:`partner_normals`),
-    and per state the blended matrices ``m (n, 3, 4)``, posed positions
-    ``x`` and shader normals ``pn`` (:func:`cofactor_apply`).  A move
-    touches the moved vertices, the faces around them and the normals of
-    those faces' corners: a few hundred of the thousands a full pass costs."""
+    and for the K states stacked the blended matrices ``m (K, n, 3, 4)``,
+    posed positions ``x (K, n, 3)`` and shader normals ``pn (K, n, 3)``
+    (:func:`cofactor_apply`).  A move touches the moved vertices, the faces
+    around them and the normals of those faces' corners: a few hundred of
+    the thousands a full pass costs."""
 
     def __init__(self, q, mats, lweld, ltri2, lnop, lother):
         self.lweld, self.ltri2, self.lother = lweld, ltri2, lother
         self.lnop = sp.csr_matrix(lnop)
         self.lq = q[lweld]
-        self.m = [np.array(m, np.float64) for m in mats]
+        self.m = np.stack([np.asarray(m, np.float64) for m in mats])
         self.fc = _cross(*_edges(self.lq, ltri2))
         self.ln = self._normals(slice(None))
-        self.x = [_apply(m, self.lq) for m in self.m]
-        self.pn = [cofactor_apply(m, self.ln) for m in self.m]
+        self.x = _apply_k(self.m, self.lq)
+        self.pn = _cofactor_k(self.m, self.ln)
 
     def _normals(self, rows):
         n = self.lnop[rows] @ self.fc
@@ -410,8 +422,8 @@ class _Partners:
         if reweighted is not None:
             wi = np.nonzero(reweighted[self.lweld])[0]
             if len(wi):
-                for k, m in enumerate(self.m):
-                    m[wi] = mats(k, wi)
+                for k in range(len(self.m)):
+                    self.m[k, wi] = mats(k, wi)
         fi = np.nonzero(vc[self.ltri2].any(1))[0]
         self.fc[fi] = _cross(*_edges(self.lq, self.ltri2[fi]))
         face = np.zeros(len(self.fc))
@@ -419,10 +431,20 @@ class _Partners:
         changed = vc | ((self.lnop @ face) > 0)
         ni = np.nonzero(changed)[0]
         self.ln[ni] = self._normals(ni)
-        for m, x, pn in zip(self.m, self.x, self.pn):
-            x[vi] = _apply(m[vi], self.lq[vi])
-            pn[ni] = cofactor_apply(m[ni], self.ln[ni])
+        self.x[:, vi] = _apply_k(self.m[:, vi], self.lq[vi])
+        self.pn[:, ni] = _cofactor_k(self.m[:, ni], self.ln[ni])
         return changed
+
+
+def _apply_k(m, x):
+    """``m (K, n, 3, 4)`` applied to ``x (n, 3)``: ``(K, n, 3)``."""
+    return np.einsum("kvij,vj->kvi", m[..., :3], x) + m[..., 3]
+
+
+def _cofactor_k(m, n):
+    """:func:`cofactor_apply` of ``m (K, v, 3, 4)`` to ``n (v, 3)``: ``(K, v, 3)``."""
+    K, v = m.shape[:2]
+    return cofactor_apply(m.reshape(K * v, 3, 4), np.broadcast_to(n, (K, v, 3)).reshape(-1, 3)).reshape(K, v, 3)
 
 
 def _descend(q, mats, fixed, lweld, ltri1, ltri2, lnop, lother, zone, G, rounds, outside):
@@ -441,27 +463,25 @@ def _descend(q, mats, fixed, lweld, ltri1, ltri2, lnop, lother, zone, G, rounds,
     recomputed only where a corner's partner data changed (:class:`_Partners`).
     Returns ``(triangles left turning over + outside, q)`` of the best round
     (round 0: the input)."""
-    own = []
-    for (a1, a2), on_sum, sound in fixed:
-        c0 = _cross(a1, a2)
-        own.append((a1, a2, on_sum, sound, c0, np.einsum("tk,tk->t", c0, on_sum), np.einsum("tk,tk->t", a1, a1),
-                    np.einsum("tk,tk->t", a2, a2), np.einsum("tk,tk->t", on_sum, on_sum)))
+    a1, a2 = np.stack([f[0][0] for f in fixed]), np.stack([f[0][1] for f in fixed])       # (K, T, 3)
+    on_sum, sound = np.stack([f[1] for f in fixed]), np.stack([f[2] for f in fixed])
+    c0 = _cross(a1, a2)
+    dot = lambda u, v: np.einsum("...k,...k->...", u, v)
+    own = (a1, a2, on_sum, sound, c0, dot(c0, on_sum), dot(a1, a1), dot(a2, a2), dot(on_sum, on_sum),
+           _cross(a2, on_sum), _cross(on_sum, a1))                                     # the states stacked
     q = q.copy()
     field = _Partners(q, mats, lweld, ltri2, lnop, lother)
-    T = len(ltri1)
-    every = np.arange(T)
-    # per state: verdict (T,), rest-space pushes onto the corners (T, 3, 3), pushes per corner (T,)
-    terms = [_descent_terms(o, m, x, pn, ltri1, every) for o, m, x, pn in zip(own, field.m, field.x, field.pn)]
+    # verdict (K, T), rest-space pushes onto the corners (K, T, 3, 3), pushes per corner (K, T)
+    bad_k, push_k, count_k = _descent_terms(own, field, ltri1, np.arange(len(ltri1)))
     best = (None, q.copy())
     for used in range(rounds + 1):
-        bad = np.logical_or.reduce([b for b, _, _ in terms])
+        bad = bad_k.any(0)
         left = int(bad.sum()) + outside
         if best[0] is None or left < best[0]:
             best = (left, q.copy())
         if left == outside or used == rounds:
             break
-        push = sum(p for _, p, _ in terms)
-        count = sum(c for _, _, c in terms)
+        push, count = push_k.sum(0), count_k.sum(0)
         Dg = np.stack([sum(np.bincount(lweld[ltri1[:, c]], push[:, c, i], G) for c in range(3)) for i in range(3)], 1)
         Cg = sum(np.bincount(lweld[ltri1[:, c]], count, G) for c in range(3))
         Dg[~zone] = 0.0
@@ -482,51 +502,56 @@ def _descend(q, mats, fixed, lweld, ltri1, ltri2, lnop, lother, zone, G, rounds,
         moved[mv] = True
         changed = field.move(q, moved)
         rt = np.nonzero(changed[ltri1].any(1))[0]
-        for o, m, x, pn, (b, p, c) in zip(own, field.m, field.x, field.pn, terms):
-            b[rt], p[rt], c[rt] = _descent_terms(o, m, x, pn, ltri1, rt)
+        if len(rt):
+            bad_k[:, rt], push_k[:, rt], count_k[:, rt] = _descent_terms(own, field, ltri1, rt)
     return best
 
 
-def _descent_terms(own, m, x, pn, ltri1, rows):
-    """One state's part of a descent round for the triangles ``rows``:
-    ``(turns over (R,), rest-space pushes onto the corners (R, 3, 3), flagged
-    samples (R,))`` (:func:`_descend`).  ``own``: the own end's edges, normal
-    sum, verdict and their dot products; ``m``, ``x``, ``pn``: the partners'
-    matrices, posed positions and shader normals per local vertex."""
-    t = np.asarray(DESCENT_SAMPLES, np.float64)[:, None, None]             # (S, 1, 1)
-    a1, a2, on_sum, sound, c0, c0on, a11, a22, onon = (v[rows] for v in own)
+def _descent_terms(own, field, ltri1, rows):
+    """The K states' part of a descent round for the triangles ``rows``:
+    ``(turns over (K, R), rest-space pushes onto the corners (K, R, 3, 3),
+    flagged samples (K, R))`` (:func:`_descend`).  ``own``: the own end's
+    edges, normal sums, verdicts and their dot products and crosses, each
+    ``(K, T, ...)``; ``field``: the partners (:class:`_Partners`)."""
+    K, R = len(field.m), len(rows)
+    a1, a2, on_sum, sound, c0, c0on, a11, a22, onon, x20, x01 = (v[:, rows].reshape(K * R, *v.shape[2:])
+                                                                  for v in own)
     lt = ltri1[rows]
-    b1, b2 = _edges(x, lt)
-    pn_sum = _corner_sum(pn, lt)
+    b1, b2 = (e.reshape(-1, 3) for e in _edges(field.x, lt))
+    pn_sum = _corner_sum(field.pn, lt).reshape(-1, 3)
     # f, |e1|, |e2|, |N| at every t from per-triangle dot products: blended
     # edges and normals are linear in t (the cubic of _blend_test, and three
     # quadratics); the own end's are fixed
     c1, c2 = _cross(a1, b2) + _cross(b1, a2), _cross(b1, b2)
     d = np.einsum("ptk,ptk->pt", np.stack([c0, c1, c1, c2, c2, a1, b1, a2, b2, on_sum, pn_sum]),
                   np.stack([pn_sum, on_sum, pn_sum, on_sum, pn_sum, b1, b1, b2, b2, pn_sum, pn_sum]))
-    t2 = t[:, :, 0]
-    cub, lin, quad = ((1 - t2) ** 2, t2 * (1 - t2), t2 ** 2), (1 - t2, t2), ((1 - t2) ** 2, 2 * t2 * (1 - t2), t2 ** 2)
+    t = np.asarray(DESCENT_SAMPLES, np.float64)[:, None]                   # (S, 1)
+    cub, lin, quad = ((1 - t) ** 2, t * (1 - t), t ** 2), (1 - t, t), ((1 - t) ** 2, 2 * t * (1 - t), t ** 2)
     f = (cub[0] * (lin[0] * c0on + lin[1] * d[0]) + cub[1] * (lin[0] * d[1] + lin[1] * d[2])
          + cub[2] * (lin[0] * d[3] + lin[1] * d[4]))
     sc = np.sqrt(np.maximum((quad[0] * a11 + quad[1] * d[5] + quad[2] * d[6])
                             * (quad[0] * a22 + quad[1] * d[7] + quad[2] * d[8])
                             * (quad[0] * onon + quad[1] * d[9] + quad[2] * d[10]), 0.0))
-    g = f / np.where(sc > 0, sc, 1.0)                                      # (S, R)
+    g = f / np.where(sc > 0, sc, 1.0)                                      # (S, K R)
     bad = sound & (g < 0).any(0)
-    flag = sound[None] & (g < MARGIN) & (sc > 0)                           # (S, R)
-    e1 = (1 - t) * a1 + t * b1                                             # (S, R, 3)
-    e2 = (1 - t) * a2 + t * b2
-    nn = (1 - t) * on_sum + t * pn_sum
+    flag = sound[None] & (g < MARGIN) & (sc > 0)
     size = 0.5 * (np.linalg.norm(b1, axis=1) * np.linalg.norm(b2, axis=1)
                   + np.linalg.norm(a1, axis=1) * np.linalg.norm(a2, axis=1))
-    k = np.where(flag, (MARGIN - g) * t2 * size / np.where(sc > 0, sc, 1.0), 0.0)[..., None]
-    S, R = g.shape
-    g1 = (k * _cross(e2.reshape(-1, 3), nn.reshape(-1, 3)).reshape(S, R, 3)).sum(0)   # d g / d b1, summed over t
-    g2 = (k * _cross(nn.reshape(-1, 3), e1.reshape(-1, 3)).reshape(S, R, 3)).sum(0)   # d g / d b2
-    push = np.empty((len(rows), 3, 3))
+    k = np.where(flag, (MARGIN - g) * t * size / np.where(sc > 0, sc, 1.0), 0.0)
+    # the gradients k e2 x N and k N x e1 summed over t: e_i, N are linear
+    # in t, so each cross is a quadratic in t and the sum three weighted
+    # crosses (weights the moments of k), not one per sample
+    k0, k1, k2 = k.sum(0)[:, None], (k * t).sum(0)[:, None], (k * t * t).sum(0)[:, None]
+    db1, db2, dn = b1 - a1, b2 - a2, pn_sum - on_sum
+    g1 = k0 * x20 + k1 * (_cross(a2, dn) + _cross(db2, on_sum)) + k2 * _cross(db2, dn)   # d g / d b1
+    g2 = k0 * x01 + k1 * (_cross(on_sum, db1) + _cross(dn, a1)) + k2 * _cross(dn, db1)   # d g / d b2
+    push = np.empty((K, R, 3, 3))
     for c, gc in ((1, g1), (2, g2), (0, -(g1 + g2))):
-        push[:, c] = np.einsum("vji,vj->vi", m[lt[:, c], :, :3], gc)
-    return bad, push, flag.sum(0).astype(np.float64)
+        # carried to rest space by each corner's blended matrix (transposed)
+        push[:, :, c] = np.einsum("kvji,kvj->kvi", field.m[:, lt[:, c], :, :3], gc.reshape(K, R, 3))
+    return bad.reshape(K, R), push, flag.sum(0).reshape(K, R).astype(np.float64)
+
+
 def _strongest(w: np.ndarray, k: int) -> np.ndarray:
     """Dense weights ``(n, J)`` cut to each row's ``k`` largest, rows
     renormalised (as :func:`.meta_mesh.influences4` keeps them)."""
