@@ -24,7 +24,7 @@ better one.  Smoothing evens a fold out but cannot move a sliver's corners
 across each other (the creases of an ankle, an armpit, an inner thigh), so
 then :data:`DESCENT` rounds of gradient steps on the test itself push each
 triangle that turns, or nearly turns (:data:`MARGIN`), back over, at more
-morph parameters nearer the ends (:func:`_descend`; the weights cut to the
+morph parameters nearer the ends (:func:`.surface_descent.descend`; the weights cut to the
 4 the meta-mesh keeps).  Own data is never touched, so ``t = 0`` stays exact.
 
 The test is the one of :func:`.meta_mesh.triangle_health`: a triangle is
@@ -45,6 +45,12 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
+from .partner_field import NORMAL_AGREE, PartnerField, cofactor_apply, corner_sum, cross_rows, partner_normals, tri_edges
+from .surface_descent import DESCENT, DESCENT_SAMPLES, MARGIN, descend
+
+# the row-wise helpers under their short names (the tests use them too)
+_cross, _edges, _corner_sum = cross_rows, tri_edges, corner_sum
+
 __all__ = ["untangle_partners", "Untangled", "turned_over", "geometric_normals", "normal_operator", "blend_matrices",
            "cofactor_apply", "partner_normals", "NORMAL_AGREE", "SAMPLES", "ROUNDS", "STEP", "ZONE", "PATIENCE",
            "DESCENT", "MARGIN"]
@@ -58,15 +64,6 @@ STEP = 0.5
 PATIENCE = 8
 #: rings around the folds found first within which partners may move
 ZONE = 4
-#: gradient rounds after the smoothing (:func:`_descend`), the margin they
-#: push each tested triangle's normalised turn above, the step (a multiple
-#: of the mean gradient) and its bound (a share of the group's longest
-#: partner edge); the descent tests more parameters, nearer the ends
-DESCENT = 30
-MARGIN = 0.05
-DESCENT_STEP = 3.0
-DESCENT_BOUND = 0.2
-DESCENT_SAMPLES = (0.05, 0.2, 0.35, 0.5, 0.65, 0.8, 0.95)
 
 
 def blend_matrices(skin: np.ndarray, joints: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -111,27 +108,6 @@ def turned_over(tri: np.ndarray, p: np.ndarray, n: np.ndarray) -> np.ndarray:
     return np.einsum("tk,tk->t", fn, n[tri].sum(1)) < 0
 
 
-def _cross(a, b):
-    """Row-wise cross product of ``(N, 3)`` arrays (np.cross's axis
-    handling costs more than the arithmetic at these sizes)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
-
-
-def _corner_sum(n, tri):
-    """Sum of ``n (..., V, 3)`` over each triangle's corners: ``(..., T, 3)``."""
-    return n[..., tri[:, 0], :] + n[..., tri[:, 1], :] + n[..., tri[:, 2], :]
-
-
-def _edges(p, tri):
-    """Both edges from the first corner of ``p (..., V, 3)``: ``(..., T, 3)`` each."""
-    o = p[..., tri[:, 0], :]
-    return p[..., tri[:, 1], :] - o, p[..., tri[:, 2], :] - o
-
-
 def _blend_test(a, b, on_sum, pn_sum, samples):
     """``(T,)`` bool: the blend ``(1 - t) own + t partner`` of each triangle
     turns over at some ``t`` of ``samples``.  Edges are linear in ``t``, so
@@ -144,34 +120,6 @@ def _blend_test(a, b, on_sum, pn_sum, samples):
     ct = np.stack([(1 - t) ** 2, t * (1 - t), t ** 2])                 # (3, S)
     dt = np.stack([1 - t, t])                                          # (2, S)
     return ((d @ (ct[:, None] * dt[None]).reshape(6, -1)) < 0).any(1)
-
-
-def cofactor_apply(m: np.ndarray, n: np.ndarray) -> np.ndarray:
-    """Unit ``cof(A) n`` per row, ``A = m[:, :, :3]`` (``(V, 3, 4)`` or
-    ``(V, 3, 3)``): a normal under the blended matrix, as the shader skins it
-    (the inverse transpose up to a positive factor, so stretch is right)."""
-    a = m[:, :, :3]
-    r0, r1, r2 = a[:, 0], a[:, 1], a[:, 2]
-    out = np.stack([np.einsum("vk,vk->v", _cross(r1, r2), n), np.einsum("vk,vk->v", _cross(r2, r0), n),
-                    np.einsum("vk,vk->v", _cross(r0, r1), n)], 1)
-    ln = np.linalg.norm(out, axis=1, keepdims=True)
-    return out / np.where(ln > 0, ln, 1.0)
-
-
-#: cosine above which a partner keeps the other mesh's normal (:func:`partner_normals`)
-NORMAL_AGREE = 0.7
-
-
-def partner_normals(geo: np.ndarray, other: np.ndarray | None) -> np.ndarray:
-    """Rest normals of partner points: the other mesh's normal there
-    (``other (V, 3)``, unit) where it is within ``acos(NORMAL_AGREE)`` of
-    the partner surface's own normal ``geo`` (the two dithered surfaces then
-    shade alike), ``geo`` elsewhere (a blended normal against its own face
-    reads, and shades, as a flip)."""
-    if other is None:
-        return geo
-    keep = np.einsum("vk,vk->v", geo, other) > NORMAL_AGREE
-    return np.where(keep[:, None], other, geo)
 
 
 class Untangled(NamedTuple):
@@ -206,7 +154,7 @@ def untangle_partners(tri, own_rest, states, partner, flat: bool = False, sample
     rest normals under each partner's blended matrix (:func:`cofactor_apply`),
     so a partner triangle that the skinning turns against its normals is
     seen.  After the smoothing, up to ``descent`` (None: :data:`DESCENT`)
-    rounds of gradient steps on the test itself (:func:`_descend`, positions
+    rounds of gradient steps on the test itself (:func:`.surface_descent.descend`, positions
     only).  Partners outside the folds' neighbourhood (:data:`ZONE` rings)
     are returned as given; the best round (fewest turning over; round 0 is
     the input) is kept."""
@@ -301,10 +249,10 @@ def untangle_partners(tri, own_rest, states, partner, flat: bool = False, sample
     x0 = _apply(m0, q)
     best = (len(tri) + 1, 0, q, W)
     # The partner side of the test is kept per local vertex and updated only
-    # where groups moved (the active set, :class:`_Partners`); each state's
+    # where groups moved (the active set, :class:`.partner_field.PartnerField`); each state's
     # verdict per triangle is kept and re-tested only where a corner's
     # partner position, matrix or normal changed.
-    field = _Partners(q, [mats(k, lweld, None if W is None else W[lweld]) for k in range(len(states))],
+    field = PartnerField(q, [mats(k, lweld, None if W is None else W[lweld]) for k in range(len(states))],
                       lweld, ltri2, lnop, lother)
     # the states stacked: (K, T, 3) own edges and normal sums, (K, T) own verdicts
     own1, own2, own_n, own_ok = (np.stack([f[0][0] for f in fixed]), np.stack([f[0][1] for f in fixed]),
@@ -356,12 +304,12 @@ def untangle_partners(tri, own_rest, states, partner, flat: bool = False, sample
         # The smoothing's best state is where a fold's corners are as even as
         # the umbrella step makes them; slivers in a crease (an ankle, an
         # armpit) need their corners moved *across* each other, which the
-        # gradient of the test itself does (:func:`_descend`).
+        # gradient of the test itself does (:func:`.surface_descent.descend`).
         if W is not None:
             # the meta-mesh keeps each vertex's 4 strongest influences: the
             # descent works on the matrices the shader will blend
             W = _strongest(W, 4)
-        dl, q = _descend(q, [mats(k, lweld, None if W is None else W[lweld]) for k in range(len(states))],
+        dl, q = descend(q, [mats(k, lweld, None if W is None else W[lweld]) for k in range(len(states))],
                          fixed, lweld, ltri1, ltri2, lnop, lother, zone, G, descent, outside)
         left = min(left, dl)
     out = np.array(partner, np.float64)
@@ -381,175 +329,6 @@ def _turning(tri, op, on, x, pn, samples):
     a = _edges(op, tri)
     sound = np.einsum("tk,tk->t", _cross(*a), on_sum) >= 0
     return sound & _blend_test(a, _edges(x, tri), on_sum, pn_sum, samples)
-
-
-class _Partners:
-    """The partner side of the tested triangles per local vertex, kept across
-    rounds and recomputed only where groups moved (the active set): rest
-    positions ``lq (n, 3)``, the partner surface's face normals (over
-    ``ltri2``) and vertex rest normals ``ln`` (:func:`partner_normals`),
-    and for the K states stacked the blended matrices ``m (K, n, 3, 4)``,
-    posed positions ``x (K, n, 3)`` and shader normals ``pn (K, n, 3)``
-    (:func:`cofactor_apply`).  A move touches the moved vertices, the faces
-    around them and the normals of those faces' corners: a few hundred of
-    the thousands a full pass costs."""
-
-    def __init__(self, q, mats, lweld, ltri2, lnop, lother):
-        self.lweld, self.ltri2, self.lother = lweld, ltri2, lother
-        self.lnop = sp.csr_matrix(lnop)
-        self.lq = q[lweld]
-        self.m = np.stack([np.asarray(m, np.float64) for m in mats])
-        self.fc = _cross(*_edges(self.lq, ltri2))
-        self.ln = self._normals(slice(None))
-        self.x = _apply_k(self.m, self.lq)
-        self.pn = _cofactor_k(self.m, self.ln)
-
-    def _normals(self, rows):
-        n = self.lnop[rows] @ self.fc
-        ln = np.linalg.norm(n, axis=1, keepdims=True)
-        return partner_normals(n / np.where(ln > 0, ln, 1.0), None if self.lother is None else self.lother[rows])
-
-    def move(self, q, moved, reweighted=None, mats=None):
-        """Take the groups ``moved (G,)`` bool from ``q (G, 3)``; those of
-        ``reweighted`` also get new matrices ``mats(state, rows)`` (local
-        vertex rows).  Returns ``(n,)`` bool: local vertices whose posed
-        partner or shader normal changed at some state."""
-        vc = moved[self.lweld]
-        vi = np.nonzero(vc)[0]
-        if not len(vi):
-            return vc
-        self.lq[vi] = q[self.lweld[vi]]
-        if reweighted is not None:
-            wi = np.nonzero(reweighted[self.lweld])[0]
-            if len(wi):
-                for k in range(len(self.m)):
-                    self.m[k, wi] = mats(k, wi)
-        fi = np.nonzero(vc[self.ltri2].any(1))[0]
-        self.fc[fi] = _cross(*_edges(self.lq, self.ltri2[fi]))
-        face = np.zeros(len(self.fc))
-        face[fi] = 1.0
-        changed = vc | ((self.lnop @ face) > 0)
-        ni = np.nonzero(changed)[0]
-        self.ln[ni] = self._normals(ni)
-        self.x[:, vi] = _apply_k(self.m[:, vi], self.lq[vi])
-        self.pn[:, ni] = _cofactor_k(self.m[:, ni], self.ln[ni])
-        return changed
-
-
-def _apply_k(m, x):
-    """``m (K, n, 3, 4)`` applied to ``x (n, 3)``: ``(K, n, 3)``."""
-    return np.einsum("kvij,vj->kvi", m[..., :3], x) + m[..., 3]
-
-
-def _cofactor_k(m, n):
-    """:func:`cofactor_apply` of ``m (K, v, 3, 4)`` to ``n (v, 3)``: ``(K, v, 3)``."""
-    K, v = m.shape[:2]
-    return cofactor_apply(m.reshape(K * v, 3, 4), np.broadcast_to(n, (K, v, 3)).reshape(-1, 3)).reshape(K, v, 3)
-
-
-def _descend(q, mats, fixed, lweld, ltri1, ltri2, lnop, lother, zone, G, rounds, outside):
-    """Gradient rounds on the partner rest positions ``q (G, 3)`` (per group)
-    of the zone: each tested triangle, state and parameter ``t`` of
-    :data:`DESCENT_SAMPLES` whose turn ``g = F(t) . N(t) / (|e1| |e2| |N|)``
-    (face normal of the blended edges ``e1, e2`` against the blended corner
-    normal sum) is below :data:`MARGIN` pushes its three partner corners
-    along the gradient of ``g``, carried to rest space by each partner's
-    blended matrix (``mats``: per state ``(local, 3, 4)``, fixed: the
-    weights do not move here) and weighted by ``(MARGIN - g)`` and the
-    triangle's size; a group moves by the mean of its pushes, at most
-    :data:`DESCENT_BOUND` of its longest partner edge.  The partner normals
-    are recomputed from the moved positions each round (as the meta-mesh
-    stores them).  Each triangle's verdict and pushes are kept per state and
-    recomputed only where a corner's partner data changed (:class:`_Partners`).
-    Returns ``(triangles left turning over + outside, q)`` of the best round
-    (round 0: the input)."""
-    a1, a2 = np.stack([f[0][0] for f in fixed]), np.stack([f[0][1] for f in fixed])       # (K, T, 3)
-    on_sum, sound = np.stack([f[1] for f in fixed]), np.stack([f[2] for f in fixed])
-    c0 = _cross(a1, a2)
-    dot = lambda u, v: np.einsum("...k,...k->...", u, v)
-    own = (a1, a2, on_sum, sound, c0, dot(c0, on_sum), dot(a1, a1), dot(a2, a2), dot(on_sum, on_sum),
-           _cross(a2, on_sum), _cross(on_sum, a1))                                     # the states stacked
-    q = q.copy()
-    field = _Partners(q, mats, lweld, ltri2, lnop, lother)
-    # verdict (K, T), rest-space pushes onto the corners (K, T, 3, 3), pushes per corner (K, T)
-    bad_k, push_k, count_k = _descent_terms(own, field, ltri1, np.arange(len(ltri1)))
-    best = (None, q.copy())
-    for used in range(rounds + 1):
-        bad = bad_k.any(0)
-        left = int(bad.sum()) + outside
-        if best[0] is None or left < best[0]:
-            best = (left, q.copy())
-        if left == outside or used == rounds:
-            break
-        push, count = push_k.sum(0), count_k.sum(0)
-        Dg = np.stack([sum(np.bincount(lweld[ltri1[:, c]], push[:, c, i], G) for c in range(3)) for i in range(3)], 1)
-        Cg = sum(np.bincount(lweld[ltri1[:, c]], count, G) for c in range(3))
-        Dg[~zone] = 0.0
-        Cg[~zone] = 0.0
-        mv = np.nonzero(Cg > 0)[0]
-        if not len(mv):
-            break
-        lq = field.lq
-        edge = np.zeros(G)
-        le = np.linalg.norm(lq[ltri2[:, 1]] - lq[ltri2[:, 0]], axis=1)
-        for c in range(3):
-            np.maximum.at(edge, lweld[ltri2[:, c]], le)
-        d = DESCENT_STEP * Dg[mv] / Cg[mv, None]
-        ln_ = np.linalg.norm(d, axis=1)
-        d *= np.minimum(1.0, DESCENT_BOUND * edge[mv] / np.where(ln_ > 0, ln_, 1.0))[:, None]
-        q[mv] += d
-        moved = np.zeros(G, bool)
-        moved[mv] = True
-        changed = field.move(q, moved)
-        rt = np.nonzero(changed[ltri1].any(1))[0]
-        if len(rt):
-            bad_k[:, rt], push_k[:, rt], count_k[:, rt] = _descent_terms(own, field, ltri1, rt)
-    return best
-
-
-def _descent_terms(own, field, ltri1, rows):
-    """The K states' part of a descent round for the triangles ``rows``:
-    ``(turns over (K, R), rest-space pushes onto the corners (K, R, 3, 3),
-    flagged samples (K, R))`` (:func:`_descend`).  ``own``: the own end's
-    edges, normal sums, verdicts and their dot products and crosses, each
-    ``(K, T, ...)``; ``field``: the partners (:class:`_Partners`)."""
-    K, R = len(field.m), len(rows)
-    a1, a2, on_sum, sound, c0, c0on, a11, a22, onon, x20, x01 = (v[:, rows].reshape(K * R, *v.shape[2:])
-                                                                  for v in own)
-    lt = ltri1[rows]
-    b1, b2 = (e.reshape(-1, 3) for e in _edges(field.x, lt))
-    pn_sum = _corner_sum(field.pn, lt).reshape(-1, 3)
-    # f, |e1|, |e2|, |N| at every t from per-triangle dot products: blended
-    # edges and normals are linear in t (the cubic of _blend_test, and three
-    # quadratics); the own end's are fixed
-    c1, c2 = _cross(a1, b2) + _cross(b1, a2), _cross(b1, b2)
-    d = np.einsum("ptk,ptk->pt", np.stack([c0, c1, c1, c2, c2, a1, b1, a2, b2, on_sum, pn_sum]),
-                  np.stack([pn_sum, on_sum, pn_sum, on_sum, pn_sum, b1, b1, b2, b2, pn_sum, pn_sum]))
-    t = np.asarray(DESCENT_SAMPLES, np.float64)[:, None]                   # (S, 1)
-    cub, lin, quad = ((1 - t) ** 2, t * (1 - t), t ** 2), (1 - t, t), ((1 - t) ** 2, 2 * t * (1 - t), t ** 2)
-    f = (cub[0] * (lin[0] * c0on + lin[1] * d[0]) + cub[1] * (lin[0] * d[1] + lin[1] * d[2])
-         + cub[2] * (lin[0] * d[3] + lin[1] * d[4]))
-    sc = np.sqrt(np.maximum((quad[0] * a11 + quad[1] * d[5] + quad[2] * d[6])
-                            * (quad[0] * a22 + quad[1] * d[7] + quad[2] * d[8])
-                            * (quad[0] * onon + quad[1] * d[9] + quad[2] * d[10]), 0.0))
-    g = f / np.where(sc > 0, sc, 1.0)                                      # (S, K R)
-    bad = sound & (g < 0).any(0)
-    flag = sound[None] & (g < MARGIN) & (sc > 0)
-    size = 0.5 * (np.linalg.norm(b1, axis=1) * np.linalg.norm(b2, axis=1)
-                  + np.linalg.norm(a1, axis=1) * np.linalg.norm(a2, axis=1))
-    k = np.where(flag, (MARGIN - g) * t * size / np.where(sc > 0, sc, 1.0), 0.0)
-    # the gradients k e2 x N and k N x e1 summed over t: e_i, N are linear
-    # in t, so each cross is a quadratic in t and the sum three weighted
-    # crosses (weights the moments of k), not one per sample
-    k0, k1, k2 = k.sum(0)[:, None], (k * t).sum(0)[:, None], (k * t * t).sum(0)[:, None]
-    db1, db2, dn = b1 - a1, b2 - a2, pn_sum - on_sum
-    g1 = k0 * x20 + k1 * (_cross(a2, dn) + _cross(db2, on_sum)) + k2 * _cross(db2, dn)   # d g / d b1
-    g2 = k0 * x01 + k1 * (_cross(on_sum, db1) + _cross(dn, a1)) + k2 * _cross(dn, db1)   # d g / d b2
-    push = np.empty((K, R, 3, 3))
-    for c, gc in ((1, g1), (2, g2), (0, -(g1 + g2))):
-        # carried to rest space by each corner's blended matrix (transposed)
-        push[:, :, c] = np.einsum("kvji,kvj->kvi", field.m[:, lt[:, c], :, :3], gc.reshape(K, R, 3))
-    return bad.reshape(K, R), push, flag.sum(0).reshape(K, R).astype(np.float64)
 
 
 def _strongest(w: np.ndarray, k: int) -> np.ndarray:
