@@ -22,8 +22,9 @@ from ..errors import InputError, atomic_write
 
 __all__ = ["cache_dir", "cache_key", "load", "store", "VERSION"]
 
-VERSION = 4  # 2: the untangled meta-mesh positions and normals cached with the map; 3: and its weights;
-#             4: the untangling's gradient descent (other partner positions)
+VERSION = 5  # 2: the untangled meta-mesh positions and normals cached with the map; 3: and its weights;
+#             4: the untangling's gradient descent (other partner positions);
+#             5: the untangling on the active set (same rounds, partners within 1e-9 of v4's)
 
 
 def cache_dir() -> Path:
