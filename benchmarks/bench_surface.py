@@ -7,6 +7,7 @@ the dissolve in the same run.
   built-in dog -> man pair without the disk cache (rays, meta-mesh, the
   partner field's untangling), best of ``--repeat``; ``plain``: the same
   without the untangling (interleaved with it, so the ratio is fair);
+  ``untangle``: the difference, the untangling's share (best of each);
   ``cached``: the same read from the cache;
 - ``render``: ms per frame of draw + readback at 640x360 (llvmpipe, the
   capture's antialiasing ``auto``), frames spread through the transition
@@ -106,6 +107,7 @@ def main(argv=None) -> int:
     best = {k: float(np.median(wall[k], 0).mean() * 1e3) for k in frames}
     cpu_ms = {k: float(np.median(cpu[k], 0).mean() * 1e3) for k in frames}
     res = {"machine": machine(), "build_s": min(builds), "build_cpu_s": min(build_cpu), "plain_s": min(plain), "plain_cpu_s": min(plain_cpu),
+           "untangle_s": min(builds) - min(plain), "untangle_cpu_s": min(build_cpu) - min(plain_cpu),
            "cached_s": t_cached,
            "vertices": int(sm.mesh.num_vertices), "triangles": int(len(sm.mesh.triangles)),
            "dissolve_ms": best["dissolve"], "surface_ms": best["surface"],
@@ -114,6 +116,7 @@ def main(argv=None) -> int:
            "cpu_ratio": cpu_ms["surface"] / cpu_ms["dissolve"], "renderer": ctx.info.get("GL_RENDERER", "")}
     print(f"correspondence build {res['build_s']:.3f} s wall, {res['build_cpu_s']:.3f} s CPU "
           f"(without untangling {res['plain_s']:.3f} s wall, {res['plain_cpu_s']:.3f} s CPU; "
+          f"untangling {res['untangle_s']:.3f} s wall, {res['untangle_cpu_s']:.3f} s CPU; "
           f"cached {res['cached_s']:.3f} s), "
           f"{res['vertices']} vertices, {res['triangles']} triangles")
     print(f"640x360 draw+readback: dissolve {res['dissolve_ms']:.2f} ms, surface {res['surface_ms']:.2f} ms, "
