@@ -82,6 +82,23 @@ def descend(q, mats, fixed, lweld, ltri1, ltri2, lnop, lother, zone, G, rounds, 
     return best
 
 
+# the sample parameters, and the bases the per-triangle dot products are
+# weighted by at each: the cubic turn (:func:`_terms`: own end's c0 . on,
+# then c0 . pn, c1 . on, c1 . pn, c2 . on, c2 . pn), the quadratic squared
+# lengths (u0 . u0, u0 . u1, u1 . u1 of a blend (1 - t) u0 + t u1), and the
+# moments 1, t, t**2 of the gradient weights
+_T = np.asarray(DESCENT_SAMPLES, np.float64)
+_CUBIC = np.stack([(1 - _T) ** 3, (1 - _T) ** 2 * _T, _T * (1 - _T) ** 2, _T ** 2 * (1 - _T),
+                   _T ** 2 * (1 - _T), _T ** 3])
+_QUADRATIC = np.stack([(1 - _T) ** 2, 2 * _T * (1 - _T), _T ** 2])
+_MOMENTS = np.stack([np.ones_like(_T), _T, _T ** 2], 1)
+
+
+def _dot(u, v):
+    """Row-wise dot product of ``(N, 3)`` arrays."""
+    return u[:, 0] * v[:, 0] + u[:, 1] * v[:, 1] + u[:, 2] * v[:, 2]
+
+
 def _terms(own, field, ltri1, rows):
     """The K states' part of a descent round for the triangles ``rows``:
     ``(turns over (K, R), rest-space pushes onto the corners (K, R, 3, 3),
@@ -98,25 +115,23 @@ def _terms(own, field, ltri1, rows):
     # edges and normals are linear in t (the cubic of _blend_test, and three
     # quadratics); the own end's are fixed
     c1, c2 = cross_rows(a1, b2) + cross_rows(b1, a2), cross_rows(b1, b2)
-    d = np.einsum("ptk,ptk->pt", np.stack([c0, c1, c1, c2, c2, a1, b1, a2, b2, on_sum, pn_sum]),
-                  np.stack([pn_sum, on_sum, pn_sum, on_sum, pn_sum, b1, b1, b2, b2, pn_sum, pn_sum]))
-    t = np.asarray(DESCENT_SAMPLES, np.float64)[:, None]                   # (S, 1)
-    cub, lin, quad = ((1 - t) ** 2, t * (1 - t), t ** 2), (1 - t, t), ((1 - t) ** 2, 2 * t * (1 - t), t ** 2)
-    f = (cub[0] * (lin[0] * c0on + lin[1] * d[0]) + cub[1] * (lin[0] * d[1] + lin[1] * d[2])
-         + cub[2] * (lin[0] * d[3] + lin[1] * d[4]))
-    sc = np.sqrt(np.maximum((quad[0] * a11 + quad[1] * d[5] + quad[2] * d[6])
-                            * (quad[0] * a22 + quad[1] * d[7] + quad[2] * d[8])
-                            * (quad[0] * onon + quad[1] * d[9] + quad[2] * d[10]), 0.0))
-    g = f / np.where(sc > 0, sc, 1.0)                                      # (S, K R)
-    bad = sound & (g < 0).any(0)
-    flag = sound[None] & (g < MARGIN) & (sc > 0)
+    f = np.stack([c0on, _dot(c0, pn_sum), _dot(c1, on_sum), _dot(c1, pn_sum), _dot(c2, on_sum),
+                  _dot(c2, pn_sum)], 1) @ _CUBIC                             # (K R, S)
+    sq = (np.stack([a11, _dot(a1, b1), _dot(b1, b1)], 1) @ _QUADRATIC) \
+        * (np.stack([a22, _dot(a2, b2), _dot(b2, b2)], 1) @ _QUADRATIC) \
+        * (np.stack([onon, _dot(on_sum, pn_sum), _dot(pn_sum, pn_sum)], 1) @ _QUADRATIC)
+    sc = np.sqrt(np.maximum(sq, 0.0))
+    sc1 = np.where(sc > 0, sc, 1.0)
+    g = f / sc1                                                            # (K R, S)
+    bad = sound & (g < 0).any(1)
+    flag = sound[:, None] & (g < MARGIN) & (sc > 0)
     size = 0.5 * (np.linalg.norm(b1, axis=1) * np.linalg.norm(b2, axis=1)
                   + np.linalg.norm(a1, axis=1) * np.linalg.norm(a2, axis=1))
-    k = np.where(flag, (MARGIN - g) * t * size / np.where(sc > 0, sc, 1.0), 0.0)
+    k = np.where(flag, (MARGIN - g) * _T * (size[:, None] / sc1), 0.0)
     # the gradients k e2 x N and k N x e1 summed over t: e_i, N are linear
     # in t, so each cross is a quadratic in t and the sum three weighted
     # crosses (weights the moments of k), not one per sample
-    k0, k1, k2 = k.sum(0)[:, None], (k * t).sum(0)[:, None], (k * t * t).sum(0)[:, None]
+    k0, k1, k2 = (k @ _MOMENTS).T[..., None]
     db1, db2, dn = b1 - a1, b2 - a2, pn_sum - on_sum
     g1 = k0 * x20 + k1 * (cross_rows(a2, dn) + cross_rows(db2, on_sum)) + k2 * cross_rows(db2, dn)   # d g / d b1
     g2 = k0 * x01 + k1 * (cross_rows(on_sum, db1) + cross_rows(dn, a1)) + k2 * cross_rows(dn, db1)   # d g / d b2
@@ -124,4 +139,4 @@ def _terms(own, field, ltri1, rows):
     for c, gc in ((1, g1), (2, g2), (0, -(g1 + g2))):
         # carried to rest space by each corner's blended matrix (transposed)
         push[:, :, c] = np.einsum("kvji,kvj->kvi", field.m[:, lt[:, c], :, :3], gc.reshape(K, R, 3))
-    return bad.reshape(K, R), push, flag.sum(0).reshape(K, R).astype(np.float64)
+    return bad.reshape(K, R), push, flag.sum(1).reshape(K, R).astype(np.float64)
