@@ -10,7 +10,17 @@ import numpy as np
 import scipy.sparse as sp
 
 __all__ = ["cross_rows", "corner_sum", "tri_edges", "cofactor_apply", "partner_normals", "NORMAL_AGREE",
-           "PartnerField", "apply_stacked", "cofactor_stacked"]
+           "PartnerField", "apply_stacked", "cofactor_stacked", "few_products"]
+
+
+def few_products(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a (N, k) @ b (k, S)`` for a handful ``k`` as k broadcast
+    multiply-adds: BLAS would start its threads for a large N, and they
+    then spin on a shared machine (CPU time that no one gets back)."""
+    out = a[:, :1] * b[0]
+    for i in range(1, a.shape[1]):
+        out += a[:, i:i + 1] * b[i]
+    return out
 
 
 def cross_rows(a, b):

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .partner_field import PartnerField, corner_sum, cross_rows, tri_edges
+from .partner_field import PartnerField, corner_sum, cross_rows, few_products, tri_edges
 
 __all__ = ["descend", "DESCENT", "MARGIN", "DESCENT_STEP", "DESCENT_BOUND", "DESCENT_SAMPLES"]
 
@@ -115,11 +115,11 @@ def _terms(own, field, ltri1, rows):
     # edges and normals are linear in t (the cubic of _blend_test, and three
     # quadratics); the own end's are fixed
     c1, c2 = cross_rows(a1, b2) + cross_rows(b1, a2), cross_rows(b1, b2)
-    f = np.stack([c0on, _dot(c0, pn_sum), _dot(c1, on_sum), _dot(c1, pn_sum), _dot(c2, on_sum),
-                  _dot(c2, pn_sum)], 1) @ _CUBIC                             # (K R, S)
-    sq = (np.stack([a11, _dot(a1, b1), _dot(b1, b1)], 1) @ _QUADRATIC) \
-        * (np.stack([a22, _dot(a2, b2), _dot(b2, b2)], 1) @ _QUADRATIC) \
-        * (np.stack([onon, _dot(on_sum, pn_sum), _dot(pn_sum, pn_sum)], 1) @ _QUADRATIC)
+    f = few_products(np.stack([c0on, _dot(c0, pn_sum), _dot(c1, on_sum), _dot(c1, pn_sum), _dot(c2, on_sum),
+                               _dot(c2, pn_sum)], 1), _CUBIC)                # (K R, S)
+    sq = (few_products(np.stack([a11, _dot(a1, b1), _dot(b1, b1)], 1), _QUADRATIC)
+          * few_products(np.stack([a22, _dot(a2, b2), _dot(b2, b2)], 1), _QUADRATIC)
+          * few_products(np.stack([onon, _dot(on_sum, pn_sum), _dot(pn_sum, pn_sum)], 1), _QUADRATIC))
     sc = np.sqrt(np.maximum(sq, 0.0))
     sc1 = np.where(sc > 0, sc, 1.0)
     g = f / sc1                                                            # (K R, S)
@@ -131,7 +131,7 @@ def _terms(own, field, ltri1, rows):
     # the gradients k e2 x N and k N x e1 summed over t: e_i, N are linear
     # in t, so each cross is a quadratic in t and the sum three weighted
     # crosses (weights the moments of k), not one per sample
-    k0, k1, k2 = (k @ _MOMENTS).T[..., None]
+    k0, k1, k2 = few_products(k, _MOMENTS).T[..., None]
     db1, db2, dn = b1 - a1, b2 - a2, pn_sum - on_sum
     g1 = k0 * x20 + k1 * (cross_rows(a2, dn) + cross_rows(db2, on_sum)) + k2 * cross_rows(db2, dn)   # d g / d b1
     g2 = k0 * x01 + k1 * (cross_rows(on_sum, db1) + cross_rows(dn, a1)) + k2 * cross_rows(dn, db1)   # d g / d b2

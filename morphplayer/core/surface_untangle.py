@@ -45,7 +45,8 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
-from .partner_field import NORMAL_AGREE, PartnerField, cofactor_apply, corner_sum, cross_rows, partner_normals, tri_edges
+from .partner_field import (NORMAL_AGREE, PartnerField, cofactor_apply, corner_sum, cross_rows, few_products,
+                            partner_normals, tri_edges)
 from .surface_descent import DESCENT, DESCENT_SAMPLES, MARGIN, descend
 
 # the row-wise helpers under their short names (the tests use them too)
@@ -119,7 +120,7 @@ def _blend_test(a, b, on_sum, pn_sum, samples):
     t = np.asarray(samples, np.float64)
     ct = np.stack([(1 - t) ** 2, t * (1 - t), t ** 2])                 # (3, S)
     dt = np.stack([1 - t, t])                                          # (2, S)
-    return ((d @ (ct[:, None] * dt[None]).reshape(6, -1)) < 0).any(1)
+    return (few_products(d, (ct[:, None] * dt[None]).reshape(6, -1)) < 0).any(1)
 
 
 class Untangled(NamedTuple):
