@@ -121,3 +121,38 @@ def test_the_gradient_descent_alone_untangles_a_fold():
     assert _turning_count(tri, p, n, out, samples=DESCENT_SAMPLES) == 0
     far = np.abs(p[:, :2] - p[k, :2]).max(1) > 7.5
     assert np.array_equal(out[far], partner[far])
+
+
+def test_the_active_set_field_equals_a_full_recompute_after_moves():
+    """PartnerField.move recomputes only the moved partners, their faces and
+    those faces' corners' normals (and matrices where weights changed): after
+    a few moves of scattered groups, on a bumpy welded grid with unlike
+    per-vertex matrices at 2 states, every kept array equals a field built
+    from scratch on the final state, to the rounding floor, and the changed
+    mask covers every vertex whose posed partner or shader normal moved."""
+    from morphplayer.core.partner_field import PartnerField
+    rng = np.random.default_rng(3)
+    p, tri, _ = _grid(6)
+    p[:, 2] = 0.3 * np.sin(p[:, 0]) * np.cos(p[:, 1])
+    # duplicate the vertices of some triangles (welded copies share a group)
+    lweld = np.concatenate([np.arange(len(p)), np.arange(10)])
+    tri = tri.copy()
+    half = tri[: len(tri) // 2]
+    half[half < 10] += len(p)
+    nop = normal_operator(tri, lweld, False)
+    G = len(p)
+    mats = [np.concatenate([np.eye(3) + 0.1 * rng.standard_normal((len(lweld), 3, 3)),
+                            rng.standard_normal((len(lweld), 3, 1))], 2) for _ in range(2)]
+    q = p + 0.05 * rng.standard_normal(p.shape)
+    field = PartnerField(q, mats, lweld, tri, nop, None)
+    for _ in range(4):
+        moved = rng.random(G) < 0.1
+        before_x, before_pn = field.x.copy(), field.pn.copy()
+        q = q.copy()
+        q[moved] += 0.1 * rng.standard_normal((int(moved.sum()), 3))
+        changed = field.move(q, moved)
+        touched = (np.abs(field.x - before_x).max((0, 2)) > 0) | (np.abs(field.pn - before_pn).max((0, 2)) > 0)
+        assert not (touched & ~changed).any()
+    fresh = PartnerField(q, mats, lweld, tri, nop, None)
+    for name in ("lq", "fc", "ln", "x", "pn"):
+        assert np.allclose(getattr(field, name), getattr(fresh, name), rtol=0, atol=1e-12), name
