@@ -24,7 +24,7 @@ better one.  Smoothing evens a fold out but cannot move a sliver's corners
 across each other (the creases of an ankle, an armpit, an inner thigh), so
 then :data:`DESCENT` rounds of gradient steps on the test itself push each
 triangle that turns, or nearly turns (:data:`MARGIN`), back over, at more
-morph parameters nearer the ends (:func:`_descend`; the weights cut to the
+morph parameters nearer the ends (:func:`.surface_descent.descend`; the weights cut to the
 4 the meta-mesh keeps).  Own data is never touched, so ``t = 0`` stays exact.
 
 The test is the one of :func:`.meta_mesh.triangle_health`: a triangle is
@@ -45,6 +45,13 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
+from .partner_field import (NORMAL_AGREE, PartnerField, cofactor_apply, corner_sum, cross_rows, few_products,
+                            partner_normals, tri_edges)
+from .surface_descent import DESCENT, DESCENT_SAMPLES, MARGIN, descend
+
+# the row-wise helpers under their short names (the tests use them too)
+_cross, _edges, _corner_sum = cross_rows, tri_edges, corner_sum
+
 __all__ = ["untangle_partners", "Untangled", "turned_over", "geometric_normals", "normal_operator", "blend_matrices",
            "cofactor_apply", "partner_normals", "NORMAL_AGREE", "SAMPLES", "ROUNDS", "STEP", "ZONE", "PATIENCE",
            "DESCENT", "MARGIN"]
@@ -58,15 +65,6 @@ STEP = 0.5
 PATIENCE = 8
 #: rings around the folds found first within which partners may move
 ZONE = 4
-#: gradient rounds after the smoothing (:func:`_descend`), the margin they
-#: push each tested triangle's normalised turn above, the step (a multiple
-#: of the mean gradient) and its bound (a share of the group's longest
-#: partner edge); the descent tests more parameters, nearer the ends
-DESCENT = 30
-MARGIN = 0.05
-DESCENT_STEP = 3.0
-DESCENT_BOUND = 0.2
-DESCENT_SAMPLES = (0.05, 0.2, 0.35, 0.5, 0.65, 0.8, 0.95)
 
 
 def blend_matrices(skin: np.ndarray, joints: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -111,24 +109,6 @@ def turned_over(tri: np.ndarray, p: np.ndarray, n: np.ndarray) -> np.ndarray:
     return np.einsum("tk,tk->t", fn, n[tri].sum(1)) < 0
 
 
-def _cross(a, b):
-    """Row-wise cross product of ``(N, 3)`` arrays (np.cross's axis
-    handling costs more than the arithmetic at these sizes)."""
-    out = np.empty_like(a)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return out
-
-
-def _corner_sum(n, tri):
-    return n[tri[:, 0]] + n[tri[:, 1]] + n[tri[:, 2]]
-
-
-def _edges(p, tri):
-    return p[tri[:, 1]] - p[tri[:, 0]], p[tri[:, 2]] - p[tri[:, 0]]
-
-
 def _blend_test(a, b, on_sum, pn_sum, samples):
     """``(T,)`` bool: the blend ``(1 - t) own + t partner`` of each triangle
     turns over at some ``t`` of ``samples``.  Edges are linear in ``t``, so
@@ -140,35 +120,7 @@ def _blend_test(a, b, on_sum, pn_sum, samples):
     t = np.asarray(samples, np.float64)
     ct = np.stack([(1 - t) ** 2, t * (1 - t), t ** 2])                 # (3, S)
     dt = np.stack([1 - t, t])                                          # (2, S)
-    return ((d @ (ct[:, None] * dt[None]).reshape(6, -1)) < 0).any(1)
-
-
-def cofactor_apply(m: np.ndarray, n: np.ndarray) -> np.ndarray:
-    """Unit ``cof(A) n`` per row, ``A = m[:, :, :3]`` (``(V, 3, 4)`` or
-    ``(V, 3, 3)``): a normal under the blended matrix, as the shader skins it
-    (the inverse transpose up to a positive factor, so stretch is right)."""
-    a = m[:, :, :3]
-    r0, r1, r2 = a[:, 0], a[:, 1], a[:, 2]
-    out = np.stack([np.einsum("vk,vk->v", _cross(r1, r2), n), np.einsum("vk,vk->v", _cross(r2, r0), n),
-                    np.einsum("vk,vk->v", _cross(r0, r1), n)], 1)
-    ln = np.linalg.norm(out, axis=1, keepdims=True)
-    return out / np.where(ln > 0, ln, 1.0)
-
-
-#: cosine above which a partner keeps the other mesh's normal (:func:`partner_normals`)
-NORMAL_AGREE = 0.7
-
-
-def partner_normals(geo: np.ndarray, other: np.ndarray | None) -> np.ndarray:
-    """Rest normals of partner points: the other mesh's normal there
-    (``other (V, 3)``, unit) where it is within ``acos(NORMAL_AGREE)`` of
-    the partner surface's own normal ``geo`` (the two dithered surfaces then
-    shade alike), ``geo`` elsewhere (a blended normal against its own face
-    reads, and shades, as a flip)."""
-    if other is None:
-        return geo
-    keep = np.einsum("vk,vk->v", geo, other) > NORMAL_AGREE
-    return np.where(keep[:, None], other, geo)
+    return (few_products(d, (ct[:, None] * dt[None]).reshape(6, -1)) < 0).any(1)
 
 
 class Untangled(NamedTuple):
@@ -203,7 +155,7 @@ def untangle_partners(tri, own_rest, states, partner, flat: bool = False, sample
     rest normals under each partner's blended matrix (:func:`cofactor_apply`),
     so a partner triangle that the skinning turns against its normals is
     seen.  After the smoothing, up to ``descent`` (None: :data:`DESCENT`)
-    rounds of gradient steps on the test itself (:func:`_descend`, positions
+    rounds of gradient steps on the test itself (:func:`.surface_descent.descend`, positions
     only).  Partners outside the folds' neighbourhood (:data:`ZONE` rings)
     are returned as given; the best round (fewest turning over; round 0 is
     the input) is kept."""
@@ -297,15 +249,28 @@ def untangle_partners(tri, own_rest, states, partner, flat: bool = False, sample
     outside = int(np.delete(bad0, t1).sum())            # folds no move can reach
     x0 = _apply(m0, q)
     best = (len(tri) + 1, 0, q, W)
+    # The partner side of the test is kept per local vertex and updated only
+    # where groups moved (the active set, :class:`.partner_field.PartnerField`); each state's
+    # verdict per triangle is kept and re-tested only where a corner's
+    # partner position, matrix or normal changed.
+    field = PartnerField(q, [mats(k, lweld, None if W is None else W[lweld]) for k in range(len(states))],
+                      lweld, ltri2, lnop, lother)
+    # the states stacked: (K, T, 3) own edges and normal sums, (K, T) own verdicts
+    own1, own2, own_n, own_ok = (np.stack([f[0][0] for f in fixed]), np.stack([f[0][1] for f in fixed]),
+                                 np.stack([f[1] for f in fixed]), np.stack([f[2] for f in fixed]))
+
+    def verdicts(rows):
+        """``(K, R)`` bool: the triangles ``rows`` turn over at some state's sample."""
+        lt = ltri1[rows]
+        b1, b2 = _edges(field.x, lt)
+        flat3 = lambda v: v.reshape(-1, 3)
+        turn = _blend_test((flat3(own1[:, rows]), flat3(own2[:, rows])), (flat3(b1), flat3(b2)),
+                           flat3(own_n[:, rows]), flat3(_corner_sum(field.pn, lt)), samples)
+        return own_ok[:, rows] & turn.reshape(len(fixed), -1)
+
+    verdict = verdicts(np.arange(len(t1)))
     for used in range(rounds + 1):
-        bad = np.zeros(len(t1), bool)
-        lq = q[lweld]
-        ln = partner_normals(geometric_normals(lq, ltri2, lnop), lother)
-        for k, (a, on_sum, sound) in enumerate(fixed):
-            m = mats(k, lweld, None if W is None else W[lweld])
-            x = _apply(m, lq)
-            pn_sum = _corner_sum(cofactor_apply(m, ln), ltri1)
-            bad |= sound & _blend_test(a, _edges(x, ltri1), on_sum, pn_sum, samples)
+        bad = verdict.any(0)
         left = int(bad.sum()) + outside
         if left < best[0]:
             # a round can open folds of its own (a coarse part's partners
@@ -318,27 +283,34 @@ def untangle_partners(tri, own_rest, states, partner, flat: bool = False, sample
         mark |= (adj @ mark.astype(np.float64)) > 0       # and their one-ring
         mark &= zone
         g = np.nonzero(mark)[0]
-        x0[g] += step * (avg @ x0 - x0)[g]
+        x0[g] += step * (avg[g] @ x0 - x0[g])
+        reweighted = None
         if dense:
             # rows stay convex (the umbrella operator's rows sum to 1); a
             # group whose new matrix would be singular keeps its weights
-            wg = W[g] + step * (avg @ W - W)[g]
+            wg = W[g] + step * (avg[g] @ W - W[g])
             mg = mats(0, g, wg)
             ok = np.abs(np.linalg.det(mg[:, :, :3])) > 1e-12 * max(float(np.abs(det).max()), 1e-300)
             W[g[ok]] = wg[ok]
             m0[g[ok]] = mg[ok]
+            reweighted = np.zeros(G, bool)
+            reweighted[g[ok]] = True
         q[g] = np.linalg.solve(m0[g, :, :3], (x0[g] - m0[g, :, 3])[..., None])[..., 0]
+        changed = field.move(q, mark, reweighted, lambda k, rows: mats(k, None, W[lweld[rows]]))
+        rt = np.nonzero(changed[ltri1].any(1))[0]
+        if len(rt):
+            verdict[:, rt] = verdicts(rt)
     left, used, q, W = best
     if descent > 0 and left > outside:
         # The smoothing's best state is where a fold's corners are as even as
         # the umbrella step makes them; slivers in a crease (an ankle, an
         # armpit) need their corners moved *across* each other, which the
-        # gradient of the test itself does (:func:`_descend`).
+        # gradient of the test itself does (:func:`.surface_descent.descend`).
         if W is not None:
             # the meta-mesh keeps each vertex's 4 strongest influences: the
             # descent works on the matrices the shader will blend
             W = _strongest(W, 4)
-        dl, q = _descend(q, [mats(k, lweld, None if W is None else W[lweld]) for k in range(len(states))],
+        dl, q = descend(q, [mats(k, lweld, None if W is None else W[lweld]) for k in range(len(states))],
                          fixed, lweld, ltri1, ltri2, lnop, lother, zone, G, descent, outside)
         left = min(left, dl)
     out = np.array(partner, np.float64)
@@ -358,97 +330,6 @@ def _turning(tri, op, on, x, pn, samples):
     a = _edges(op, tri)
     sound = np.einsum("tk,tk->t", _cross(*a), on_sum) >= 0
     return sound & _blend_test(a, _edges(x, tri), on_sum, pn_sum, samples)
-
-
-def _descend(q, mats, fixed, lweld, ltri1, ltri2, lnop, lother, zone, G, rounds, outside):
-    """Gradient rounds on the partner rest positions ``q (G, 3)`` (per group)
-    of the zone: each tested triangle, state and parameter ``t`` of
-    :data:`DESCENT_SAMPLES` whose turn ``g = F(t) . N(t) / (|e1| |e2| |N|)``
-    (face normal of the blended edges ``e1, e2`` against the blended corner
-    normal sum) is below :data:`MARGIN` pushes its three partner corners
-    along the gradient of ``g``, carried to rest space by each partner's
-    blended matrix (``mats``: per state ``(local, 3, 4)``, fixed: the
-    weights do not move here) and weighted by ``(MARGIN - g)`` and the
-    triangle's size; a group moves by the mean of its pushes, at most
-    :data:`DESCENT_BOUND` of its longest partner edge.  The partner normals
-    are recomputed from the moved positions each round (as the meta-mesh
-    stores them).  Returns ``(triangles left turning over + outside, q)``
-    of the best round (round 0: the input)."""
-    t = np.asarray(DESCENT_SAMPLES, np.float64)[:, None]                   # (S, 1)
-    cub = ((1 - t) ** 2, t * (1 - t), t ** 2)
-    lin = (1 - t, t)
-    quad = ((1 - t) ** 2, 2 * t * (1 - t), t ** 2)
-    own = []
-    for (a1, a2), on_sum, _ in fixed:
-        c0 = _cross(a1, a2)
-        own.append((c0, np.einsum("tk,tk->t", c0, on_sum), np.einsum("tk,tk->t", a1, a1),
-                    np.einsum("tk,tk->t", a2, a2), np.einsum("tk,tk->t", on_sum, on_sum)))
-    q = q.copy()
-    nl = len(lweld)
-    lz = zone[lweld]
-    best = (None, q.copy())
-    for used in range(rounds + 1):
-        lq = q[lweld]
-        ln = partner_normals(geometric_normals(lq, ltri2, lnop), lother)
-        D = np.zeros((nl, 3))
-        C = np.zeros(nl)
-        bad = np.zeros(len(ltri1), bool)
-        for m, ((a1, a2), on_sum, sound), (c0, c0on, a11, a22, onon) in zip(mats, fixed, own):
-            x = _apply(m, lq)
-            b1, b2 = _edges(x, ltri1)
-            pn_sum = _corner_sum(cofactor_apply(m, ln), ltri1)
-            # f, |e1|, |e2|, |N| at every t from per-triangle dot products:
-            # blended edges and normals are linear in t (the cubic of
-            # _blend_test, and three quadratics); the own end's are fixed
-            c1, c2 = _cross(a1, b2) + _cross(b1, a2), _cross(b1, b2)
-            d = np.einsum("ptk,ptk->pt", np.stack([c0, c1, c1, c2, c2, a1, b1, a2, b2, on_sum, pn_sum]),
-                          np.stack([pn_sum, on_sum, pn_sum, on_sum, pn_sum, b1, b1, b2, b2, pn_sum, pn_sum]))
-            f = (cub[0] * (lin[0] * c0on + lin[1] * d[0]) + cub[1] * (lin[0] * d[1] + lin[1] * d[2])
-                 + cub[2] * (lin[0] * d[3] + lin[1] * d[4]))
-            sc = np.sqrt(np.maximum((quad[0] * a11 + quad[1] * d[5] + quad[2] * d[6])
-                                    * (quad[0] * a22 + quad[1] * d[7] + quad[2] * d[8])
-                                    * (quad[0] * onon + quad[1] * d[9] + quad[2] * d[10]), 0.0))
-            g = f / np.where(sc > 0, sc, 1.0)                                  # (S, T)
-            bad |= sound & (g < 0).any(0)
-            si, ti = np.nonzero(sound[None] & (g < MARGIN) & (sc > 0))
-            if not len(ti):
-                continue
-            tt = t[si]
-            e1 = (1 - tt) * a1[ti] + tt * b1[ti]
-            e2 = (1 - tt) * a2[ti] + tt * b2[ti]
-            nn = (1 - tt) * on_sum[ti] + tt * pn_sum[ti]
-            size = 0.5 * (np.linalg.norm(b1[ti], axis=1) * np.linalg.norm(b2[ti], axis=1)
-                          + np.linalg.norm(a1[ti], axis=1) * np.linalg.norm(a2[ti], axis=1))
-            k = (MARGIN - g[si, ti]) * t[si, 0] * size / sc[si, ti]
-            g1 = k[:, None] * _cross(e2, nn)                                   # d g / d b1
-            g2 = k[:, None] * _cross(nn, e1)                                   # d g / d b2
-            for c, gc in ((1, g1), (2, g2), (0, -(g1 + g2))):
-                v = ltri1[ti, c]
-                np.add.at(D, v, np.einsum("vji,vj->vi", m[v, :, :3], gc))
-                np.add.at(C, v, 1.0)
-        left = int(bad.sum()) + outside
-        if best[0] is None or left < best[0]:
-            best = (left, q.copy())
-        if left == outside or used == rounds:
-            break
-        D[~lz] = 0.0
-        C[~lz] = 0.0
-        Dg = np.zeros((G, 3))
-        Cg = np.zeros(G)
-        np.add.at(Dg, lweld, D)
-        np.add.at(Cg, lweld, C)
-        mv = np.nonzero(Cg > 0)[0]
-        if not len(mv):
-            break
-        edge = np.zeros(G)
-        le = np.linalg.norm(lq[ltri2[:, 1]] - lq[ltri2[:, 0]], axis=1)
-        for c in range(3):
-            np.maximum.at(edge, lweld[ltri2[:, c]], le)
-        d = DESCENT_STEP * Dg[mv] / Cg[mv, None]
-        ln_ = np.linalg.norm(d, axis=1)
-        d *= np.minimum(1.0, DESCENT_BOUND * edge[mv] / np.where(ln_ > 0, ln_, 1.0))[:, None]
-        q[mv] += d
-    return best
 
 
 def _strongest(w: np.ndarray, k: int) -> np.ndarray:
