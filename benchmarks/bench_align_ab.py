@@ -37,27 +37,15 @@ FIELDS = ("src_rest_rot", "src_rest_pos", "tgt_rest_rot", "tgt_rest_pos", "resid
 
 
 def equality(pkgs) -> str:
-    from bench_composite import corpus, suggested
-    from morphplayer.io.bvh import read_bvh
+    from bench_composite import real_pairs, suggested
     from morphplayer.io.load import load_motion
-    from morphplayer.resources import assets_dir
 
     def load(p):
         try:
             return load_motion(p)
         except Exception:  # a file this tree cannot read is left out, as bench_composite does
             return None
-    cmu_src, cmu_tgt = load(DATA / "bvh" / "02_01.bvh"), load(DATA / "bvh" / "01_01.bvh")
-    dog = read_bvh(assets_dir() / "dog.bvh")
-    jobs = []
-    for name, p in corpus("biped"):
-        m = load(p)
-        if m is not None:
-            jobs += [(f"cmu 02_01 -> {name}", cmu_src, m), (f"{name} -> cmu 01_01", m, cmu_tgt)]
-    for name, p in [("Fox", DATA / "gltf" / "Fox.glb")] + corpus("quadruped"):
-        m = load(p)
-        if m is not None:
-            jobs += [(f"dog -> {name}", dog, m), (f"{name} -> dog", m, dog)]
+    jobs = real_pairs(load)
     n = same = 0
     worst = (0.0, None)
     for label, s, t in jobs:

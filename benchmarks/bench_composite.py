@@ -136,6 +136,26 @@ def pooled(every) -> str:
             f"p90 {np.percentile(a, 90):.2f} deg")
 
 
+def real_pairs(load) -> list:
+    """``(label, source, target)`` motions: CMU 02_01 onto every corpus biped
+    and each biped onto CMU 01_01, the built-in dog onto Fox and every corpus
+    quadruped and back; ``load(path)`` gives a Motion or None (left out)."""
+    from morphplayer.io.bvh import read_bvh
+    from morphplayer.resources import assets_dir
+    cmu_src, cmu_tgt = load(DATA / "bvh" / "02_01.bvh"), load(DATA / "bvh" / "01_01.bvh")
+    dog = read_bvh(assets_dir() / "dog.bvh")
+    jobs = []
+    for name, p in corpus("biped"):
+        m = load(p)
+        if m is not None:
+            jobs += [(f"cmu 02_01 -> {name}", cmu_src, m), (f"{name} -> cmu 01_01", m, cmu_tgt)]
+    for name, p in [("Fox", DATA / "gltf" / "Fox.glb")] + corpus("quadruped"):
+        m = load(p)
+        if m is not None:
+            jobs += [(f"dog -> {name}", dog, m), (f"{name} -> dog", m, dog)]
+    return jobs
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--tree", default=str(ROOT), help="checkout whose morphplayer package is measured")
@@ -152,9 +172,7 @@ def main() -> int:
     has = hasattr(alignment, "CHAIN_FIT")
     settings = [None] if not has else [False, True] if args.chain_fit == "both" else [args.chain_fit == "on"]
     from morphplayer.errors import InputError
-    from morphplayer.io.bvh import read_bvh
     from morphplayer.io.load import load_motion
-    from morphplayer.resources import assets_dir
     print(f"machine: {machine()}; package: {Path(morphplayer.__file__).parent}; "
           f"chain fit: {'absent' if not has else ' / '.join('on' if x else 'off' for x in settings)}")
 
@@ -164,18 +182,7 @@ def main() -> int:
         except InputError as e:
             print(f"  skipped: {e}")
             return None
-    cmu_src, cmu_tgt = load(DATA / "bvh" / "02_01.bvh"), load(DATA / "bvh" / "01_01.bvh")
-    dog = read_bvh(assets_dir() / "dog.bvh")
-    jobs = []
-    for name, p in corpus("biped"):
-        m = load(p)
-        if m is not None:
-            jobs += [(f"cmu 02_01 -> {name}", cmu_src, m), (f"{name} -> cmu 01_01", m, cmu_tgt)]
-    quads = [("Fox", DATA / "gltf" / "Fox.glb")] + corpus("quadruped")
-    for name, p in quads:
-        m = load(p)
-        if m is not None:
-            jobs += [(f"dog -> {name}", dog, m), (f"{name} -> dog", m, dog)]
+    jobs = real_pairs(load)
     rows, every = [], {x: [] for x in settings}
     secs = {x: 0.0 for x in settings}
     tag = " / ".join("on" if x else "off" for x in settings) if has else ""
