@@ -8,17 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from morphplayer.core.surface_morph import surface_morph
-from morphplayer.player.scene import load_session
-from morphplayer.resources import assets_dir
-
-
-@pytest.fixture(scope="module")
-def demo():
-    s = load_session(assets_dir() / "demo.scene.json")
-    sm = surface_morph(s.rig, [c.mesh for c in s.characters], [c.skin_binding() for c in s.characters],
-                       use_cache=False)
-    return s, sm.mesh
+from tests.render.test_surface_gpu import demo  # noqa: F401 - the built-in pair's meta-mesh, a fixture
 
 
 @pytest.mark.parametrize("w", [0.0, 1.0, 0.4])
