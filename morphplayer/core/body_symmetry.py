@@ -23,7 +23,7 @@ from scipy.spatial import cKDTree
 from .skeleton import Skeleton
 from .quat import norm1
 
-__all__ = ["Geometry", "Limb", "geometry", "mirror_plane", "sides", "find_limbs", "subtree"]
+__all__ = ["Geometry", "Limb", "geometry", "mirror_plane", "plane_candidates", "sides", "find_limbs", "subtree"]
 
 
 @dataclass
@@ -116,20 +116,13 @@ class Limb:
     small: bool = False
 
 
-def mirror_plane(g: Geometry):
-    """``(n, d0)``: the plane reflecting most joints onto joints.
-
-    Candidates: the coordinate axes and the directions between sibling
-    subtrees alike in size and reach (a turned rig's own lateral axis), taken
-    where their farthest chains part (CMU's hip joints start on one spot).
-    A plane scores the off-plane joints it reflects onto joints, a quarter
-    for each joint on it, and half the joints of each pair of alike sibling
-    subtrees it puts on opposite sides (a body's plane does, however its limbs
-    are posed).  Files are modelled on their axes, most with X across the
-    body (glTF, Blender, Maya, Z-up BVH alike), so another plane must do
-    clearly better.  Cost: joints times candidate planes (at most 63), plus
-    the alike sibling pairs (at most 4 J of them are kept)."""
-    P, par, children, tol, ext = g.P, g.parents, g.children, g.tol, g.ext
+def plane_candidates(g: Geometry):
+    """``(size, alike, cands)`` for :func:`mirror_plane`: every joint's
+    subtree size ``(J,)``; the sibling pairs alike in size and reach, most
+    alike first, as ``(mismatch, -size, a, b)`` (at most ``4 J``); the
+    candidate plane normals (the three axes, then the directions between the
+    60 most alike pairs where their farthest chains part)."""
+    P, children, tol, ext = g.P, g.children, g.tol, g.ext
     J = len(P)
     size = np.zeros(J, int)
     for j in range(J - 1, -1, -1):
@@ -159,6 +152,25 @@ def mirror_plane(g: Geometry):
         d = P[x] - P[y]
         if norm1(d) > 2 * tol:
             cands.append(_unit(d))
+    return size, alike, cands
+
+
+def mirror_plane(g: Geometry):
+    """``(n, d0)``: the plane reflecting most joints onto joints.
+
+    Candidates: the coordinate axes and the directions between sibling
+    subtrees alike in size and reach (a turned rig's own lateral axis), taken
+    where their farthest chains part (CMU's hip joints start on one spot).
+    A plane scores the off-plane joints it reflects onto joints, a quarter
+    for each joint on it, and half the joints of each pair of alike sibling
+    subtrees it puts on opposite sides (a body's plane does, however its limbs
+    are posed).  Files are modelled on their axes, most with X across the
+    body (glTF, Blender, Maya, Z-up BVH alike), so another plane must do
+    clearly better.  Cost: joints times candidate planes (at most 63), plus
+    the alike sibling pairs (at most 4 J of them are kept)."""
+    P, par, tol = g.P, g.parents, g.tol
+    J = len(P)
+    size, alike, cands = plane_candidates(g)
     # Membership of each alike pair's subtrees (size >= 2), as mean operators.
     from scipy.sparse import csr_matrix
     sib = [(a, b) for _, _, a, b in alike if size[a] >= 2]

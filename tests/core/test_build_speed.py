@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from morphplayer.core.body_symmetry import geometry, mirror_plane
+from morphplayer.core.body_symmetry import geometry, mirror_plane, plane_candidates
 from morphplayer.core.fk import end_site_positions, fk
 from morphplayer.core.ik_rig import find_ik_rig
 import morphplayer.core.body_structure as bs
@@ -46,38 +46,13 @@ def _skeletons():
 
 
 def _mirror_plane_loop(g):
-    """mirror_plane as it was before issue 11's speed work: one candidate at a time."""
-    import heapq
-
+    """mirror_plane's scoring as it was before issue 11's speed work: one
+    candidate plane at a time, the subtree means through COO matrices (the
+    candidates themselves are plane_candidates', shared)."""
     from scipy.sparse import csr_matrix
-    P, par, children, tol, ext = g.P, g.parents, g.children, g.tol, g.ext
+    P, par, tol = g.P, g.parents, g.tol
     J = len(P)
-    size = np.zeros(J, int)
-    for j in range(J - 1, -1, -1):
-        size[j] = 1 + sum(size[c] for c in children[j])
-    alike = []
-    for ch in children:
-        if len(ch) < 2:
-            continue
-        chs = sorted(ch, key=lambda c: (size[c], ext[c]))
-        for i, a in enumerate(chs):
-            for b in chs[i + 1:]:
-                if size[b] != size[a] or ext[b] > ext[a] / 0.9 + 1e-300:
-                    break
-                alike.append((abs(ext[a] - ext[b]) / max(ext[a], ext[b], 1e-300), -size[a], a, b))
-    alike = heapq.nsmallest(4 * J, alike)
-    cands = [np.eye(3)[k] for k in range(3)]
-    for _, _, a, b in alike[:60]:
-        x, y = a, b
-        for _ in range(8):
-            if np.linalg.norm(P[x] - P[y]) > 2 * tol or not children[x] or not children[y]:
-                break
-            x = max(children[x], key=lambda c: ext[c])
-            y = max(children[y], key=lambda c: ext[c])
-        d = P[x] - P[y]
-        if np.linalg.norm(d) > 2 * tol:
-            n = float(np.linalg.norm(d))
-            cands.append(d / n if n > 1e-12 else np.zeros_like(d))
+    size, alike, cands = plane_candidates(g)
     sib = [(a, b) for _, _, a, b in alike if size[a] >= 2]
     if sib:
         members = [[j] for j in range(J)]
