@@ -70,7 +70,7 @@ import numpy as np
 from .chain_fit import chain_rotation, kabsch_mat
 from .correspondence import BoundMapping, MappingError, ancestor_matrix
 from .skeleton import Skeleton
-from .quat import mat3_to_quat1, qconj, qmul, qmul1_rows, qrot
+from .quat import qconj, qmul, qmul1_rows, qrot
 from .quat_tuple import (QID, dist3t, mat3_to_quat_exact1, norm3t, qaxis_angle_t, qbetween3t, qmul4t, qrot3t, sub3t,
                          unit3t)
 
@@ -373,7 +373,7 @@ def _align(bound: BoundMapping, chain: bool) -> Alignment:
             return None
         R = chain_rotation(np.array(bx), np.array(by), np.array(bw), np.array(cv), np.array(cc), np.array(cu),
                            np.array(cw), np.array(l1), _mat3_1(q0), eps_t)
-        return mat3_to_quat1(R)
+        return mat3_to_quat_exact1(R)
 
     method = ["unmapped"] * Jt
     axis_out = np.zeros((Jt, 3))

@@ -47,7 +47,6 @@ __all__ = [
     "qmul_cm", "qrot_y_cm", "qchain_step_cm",
     # single quaternions / 3-vectors
     "qmul1", "qmul1_rows", "qnormalize1", "qrot1", "cross1", "norm1", "qbetween1", "qfrom_axis_angle1",
-    "mat3_to_quat1",
 ]
 
 
@@ -479,16 +478,4 @@ def qbetween1(v, u) -> np.ndarray:
 def qfrom_axis_angle1(axis, angle) -> np.ndarray:
     """One quaternion ``(4,)``: ``angle`` radians about unit ``axis (3,)``."""
     return np.concatenate([[np.cos(0.5 * angle)], np.sin(0.5 * angle) * np.asarray(axis, float)])
-
-
-def mat3_to_quat1(m) -> np.ndarray:
-    """One rotation matrix ``(3, 3)`` to a unit quaternion ``(4,)``, w >= 0: :func:`mat3_to_quat`
-    without scipy's per-call set-up (Shepperd: from the largest squared component, normalised)."""
-    (a, b, c), (d, e, f), (g, h, i) = (tuple(float(x) for x in r) for r in m)
-    tr = a + e + i
-    k = max(range(4), key=(tr, a, e, i).__getitem__)
-    q = ((1.0 + tr, h - f, c - g, d - b), (h - f, 1.0 + 2.0 * a - tr, b + d, c + g),
-         (c - g, b + d, 1.0 + 2.0 * e - tr, f + h), (d - b, c + g, f + h, 1.0 + 2.0 * i - tr))[k]
-    s = math.copysign(1.0, q[0]) / math.sqrt(sum(x * x for x in q))
-    return np.array([x * s for x in q])
 

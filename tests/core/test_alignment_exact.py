@@ -3,7 +3,10 @@
 ``tests/data/alignment_ref.npz`` holds every array field of :class:`Alignment`
 (aligned rest local rotations, world rest rotations and positions of both
 sides, residuals, bone axes), the methods and the references, made by the
-numpy implementation before the rewrite (main 6ae1505) for real pairs that go
+numpy implementation before the rewrite (main 6ae1505; rewritten once since,
+when the chain fit's result took the exact single-matrix conversion: its
+rotations moved by round-off, at most 4e-15, the plain fit's not at all) for
+real pairs that go
 through every branch: identity map, map files, many-to-one, and corpus pairs
 with ``map suggest``'s maps (stored here, so the suggestion's own changes do
 not move the test), each with the chain-aware fit on and off.  Equal means

@@ -4,7 +4,7 @@ each other bit for bit."""
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from morphplayer.core.quat import (from_scipy, mat3_to_quat, mat3_to_quat1, qangle, qbetween, qconj, qmul, qnormalize, qrot,
+from morphplayer.core.quat import (from_scipy, mat3_to_quat, qangle, qbetween, qconj, qmul, qnormalize, qrot,
                                    qslerp, quat_to_mat3, to_scipy)
 
 rng = np.random.default_rng(7)
@@ -34,20 +34,6 @@ def test_matrix_round_trip():
     q = rand_q(30)
     assert same_rot(mat3_to_quat(quat_to_mat3(q)), q)
     np.testing.assert_allclose(quat_to_mat3(q), to_scipy(q).as_matrix(), atol=1e-12)
-
-
-def test_single_matrix_to_quaternion_matches_scipy():
-    """mat3_to_quat1 (Shepperd on floats) against the batched, scipy-based
-    mat3_to_quat: every branch (the trace and each diagonal term largest, the
-    half turns about each axis included), w >= 0, to round-off."""
-    q = np.concatenate([rand_q(400), np.eye(4), qnormalize(np.array([[0.0, 1.0, 1.0, 0.0], [0.1, 0.0, 1.0, 1.0]]))])
-    m = quat_to_mat3(q)
-    got = np.array([mat3_to_quat1(x) for x in m])
-    want = mat3_to_quat(m)
-    assert np.all(got[:, 0] >= 0.0)
-    assert np.abs(got - want).max() < 1e-15, np.abs(got - want).max()
-    diag = np.argmax(np.stack([np.trace(m, axis1=1, axis2=2), m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]]), axis=0)
-    assert set(diag.tolist()) == {0, 1, 2, 3}
 
 
 def test_slerp_endpoints_midpoint_and_short_way():
