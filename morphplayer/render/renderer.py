@@ -28,7 +28,8 @@ from .ground import Ground, blobs_for, nice_spacing
 from .skeleton_draw import SkeletonDrawer
 from .skinned_mesh import SkinnedMeshGPU
 from .surface_mesh import SurfaceMeshGPU
-from .target import RenderTarget
+from .gl_flush import flush
+from .target import RenderTarget, is_software
 
 
 def _set(prog, values: dict) -> None:
@@ -147,6 +148,11 @@ class Renderer:
         # is not in the key.  The player turns it on (ui/app.py).
         self.reuse = False
         self.reused = False       # whether the last draw reused the image
+        # flush_early: glFlush once the sky and ground are issued, so that a
+        # software rasteriser's threads draw them (its largest pass) while
+        # this thread bins the figures and computes the FXAA region (issue 16,
+        # render/gl_flush.py).  On a GPU a mid-frame flush buys nothing.
+        self.flush_early = is_software(ctx)
         self._generation = 0      # characters added or removed
         self._drawn = weakref.WeakKeyDictionary()   # RenderTarget -> key of its last draw
 
@@ -279,8 +285,6 @@ class Renderer:
                 if st.shadows else np.zeros((0, 4), "f4")
             self.ground.render_shadows(blobs, rect)
 
-        if isinstance(target, RenderTarget):
-            target.aa_region = self._figure_region(frame, drawn, vp, w, h)
         fbo.use()
         ctx.viewport = (0, 0, w, h)
         fbo.clear(*st.horizon, 1.0, depth=1.0)
@@ -290,6 +294,10 @@ class Renderer:
         self.ground.draw(vp, eye, center, extent, nice_spacing(scale), rect,
                          {"ground": _srgb(st.ground), "grid": _srgb(st.grid), "horizon": _srgb(st.horizon),
                           "zenith": _srgb(st.zenith)}, st.show_ground, camera.near, camera.far)
+        if self.flush_early:
+            flush()
+        if isinstance(target, RenderTarget):   # (numpy: while the ground is rasterised)
+            target.aa_region = self._figure_region(frame, drawn, vp, w, h)
         if st.show_meshes:
             vp_bytes = np.ascontiguousarray(vp.T, "f4").tobytes()
             common = {"u_eye": tuple(float(x) for x in eye),

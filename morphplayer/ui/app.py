@@ -93,6 +93,10 @@ class App:
         self.time = 0.0                        # wall-clock seconds of UI time
         self.last_frame_ms = 0.0
         self.show_timing = True                # off for golden images (the numbers vary)
+        # The 3D view drawn before the UI is built, so that a software
+        # rasteriser's threads draw it while Python builds the panels (issue 16;
+        # ViewportPanel.kick).  Off: drawn where the panel is built (the same pixels).
+        self.kick_early = True
         self._layout_built = False
         self.bring_to_front: set = {"Transition", "Correspondence"}   # tabs shown first
         self.focus_taken = False
@@ -279,6 +283,9 @@ class App:
         self.jobs.poll()
         if self.session is not None:
             self.guarded("play", self.session.advance, dt)
+        view = self.panels["viewport"]
+        if self.kick_early:
+            self.guarded("3D view", view.kick)
         imgui.new_frame()
         self.focus_taken = False
         try:
@@ -296,6 +303,7 @@ class App:
             self._shortcuts()
         finally:
             imgui.render()
+        view.finish_view()
         if pixels is None:
             pixels = (int(round(size[0] * fb_scale[0])), int(round(size[1] * fb_scale[1])))
         framebuffer.use()

@@ -67,6 +67,7 @@ def _depths(skel) -> list:
 
 class CorrespondencePanel(Panel):
     title = "Correspondence"
+    clip_lists = True    # build only the rows in view (off: every row; the tests compare the two)
 
     def __init__(self, app):
         super().__init__(app)
@@ -343,9 +344,16 @@ class CorrespondencePanel(Panel):
         depth = _depths(skel)
         flt = self.filter.strip().lower()
         invalid_names = {self.pairs[k][0 if side == "A" else 1] for k in self.invalid}
-        for j, name in enumerate(skel.names):
-            if flt and flt not in name.lower():
-                continue
+        rows = [j for j, name in enumerate(skel.names) if not flt or flt in name.lower()]
+        prefix = "src:" if side == "A" else "tgt:"
+        shown = set()
+        # Only the rows in view are built (issue 16: a list of every joint
+        # cost ~0.5 ms of Python a frame each); the clipper keeps the list's
+        # height, scrolling and pixels as they were.
+        for r in _rows_in_view(len(rows), self.clip_lists):
+            j = rows[r]
+            name = skel.names[j]
+            shown.add(name)
             sel = (name in self.sel_a) if side == "A" else (name == self.sel_b)
             partner = mapped.get(name)
             label = ("  " * depth[j] if not flt else "") + name
@@ -368,6 +376,9 @@ class CorrespondencePanel(Panel):
                         self.sel_a = set() if sel and len(self.sel_a) == 1 else {name}
                 else:
                     self.sel_b = None if sel else name
+        for name in skel.names:      # rows not built this frame: no stale rectangle to click
+            if name not in shown:
+                self.rects.pop(prefix + name, None)
         imgui.end_child()
 
     def _pairs_table(self) -> None:
@@ -387,7 +398,10 @@ class CorrespondencePanel(Panel):
             count_b[b] = count_b.get(b, 0) + 1
         remove = None
         reasons = getattr(self, "reasons", {})
-        for k, (a, b) in enumerate(self.pairs):
+        shown = set()
+        for k in _rows_in_view(len(self.pairs), self.clip_lists, self._scroll_to):
+            a, b = self.pairs[k]
+            shown.add(k)
             imgui.table_next_row()
             bad = self.invalid.get(k)
             imgui.table_next_column()
@@ -419,6 +433,10 @@ class CorrespondencePanel(Panel):
                 remove = k
             self.remember(f"remove:{k}")
         imgui.end_table()
+        for k in range(len(self.pairs)):   # rows not built this frame: no stale rectangle to click
+            if k not in shown:
+                self.rects.pop(f"pair_row:{k}", None)
+                self.rects.pop(f"remove:{k}", None)
         if remove is not None:
             self.remove_pair(remove)
         if self.invalid:
@@ -431,6 +449,24 @@ class CorrespondencePanel(Panel):
         if self.graph is not None:
             self.graph.release()
             self.graph = None
+
+
+def _rows_in_view(n: int, clip: bool = True, include: int | None = None):
+    """Indices of the ``n`` rows of the current list to build this frame:
+    with ``clip`` those in view (imgui's list clipper; the list keeps its
+    height and scrolling, and rows out of view draw nothing either way),
+    plus ``include`` (a row about to be scrolled to); else all of them.
+    Consume it whole: the clipper ends with the loop."""
+    if not clip:
+        yield from range(n)
+        return
+    clipper = imgui.ListClipper()
+    clipper.begin(n)
+    if include is not None and 0 <= include < n:
+        clipper.include_item_by_index(include)
+    while clipper.step():
+        yield from range(clipper.display_start, clipper.display_end)
+    clipper.end()
 
 
 def _tip(text: str) -> None:

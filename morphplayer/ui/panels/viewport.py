@@ -32,6 +32,9 @@ class ViewportPanel(Panel):
         self.morph = None              # "surface" / "dissolve" / None: surface where both have meshes
         self._meta_for = None          # (rig, kind) the meta-mesh handle was last settled for
         self._morph_of = None          # the session whose scene file set ``morph``
+        self._px = None                # the image's size in pixels at the last layout
+        self._kicked = None            # the size the view was drawn at this frame by kick()
+        self._resolve_pending = False
         app.state.on_session_changed(self.session_changed)
 
     # --------------------------------------------------------- characters
@@ -103,17 +106,32 @@ class ViewportPanel(Panel):
             self._draw_view()
         imgui.end()
 
-    def _draw_view(self) -> None:
-        app = self.app
-        io = imgui.get_io()
-        avail = imgui.get_content_region_avail()
-        w, h = max(int(avail.x), 1), max(int(avail.y), 1)
-        sx, sy = io.display_framebuffer_scale.x, io.display_framebuffer_scale.y
-        px = (max(int(w * sx), 1), max(int(h * sy), 1))
-        self._ensure_target(px)
-        pos = imgui.get_cursor_screen_pos()
-        self.rect = (pos.x, pos.y, float(w), float(h))
+    def kick(self) -> bool:
+        """Draw the 3D view now, before the UI is built, at the size the
+        panel had last frame, and flush it to the rasteriser (issue 16): on
+        llvmpipe its worker threads then rasterise the view while Python
+        builds the panels.  The FXAA resolve waits until :meth:`finish_view`
+        (it copies the image: a blit makes llvmpipe wait for every pixel).
+        Whether it drew; :meth:`draw` draws again if the size changed."""
+        self._kicked = None
+        if self.target is None or self._px is None:
+            return False
+        self._render(self._px)
+        from ...render.gl_flush import flush
+        flush()
+        self._kicked = self._px
+        return True
 
+    def finish_view(self) -> None:
+        """The kicked view's resolve (FXAA), once the UI is built."""
+        if self._resolve_pending:
+            self._resolve_pending = False
+            self.target.resolve()
+
+    def _render(self, px) -> None:
+        """Evaluate the session and draw it into the target (``px`` pixels)."""
+        app = self.app
+        self._ensure_target(px)
         frame = None
         if app.session is not None:
             self._bind_meta_mesh()
@@ -126,12 +144,28 @@ class ViewportPanel(Panel):
                 self.frame_all()
                 self.frame_all_next = False
             app.camera.update_follow(frame.follow)
-        settings = app.renderer.settings
         if frame is None:
             from ...render import Frame
             frame = Frame()
         app.renderer.draw(frame, app.camera.camera, self.target)
-        self.target.resolve()
+
+    def _draw_view(self) -> None:
+        app = self.app
+        io = imgui.get_io()
+        avail = imgui.get_content_region_avail()
+        w, h = max(int(avail.x), 1), max(int(avail.y), 1)
+        sx, sy = io.display_framebuffer_scale.x, io.display_framebuffer_scale.y
+        px = (max(int(w * sx), 1), max(int(h * sy), 1))
+        pos = imgui.get_cursor_screen_pos()
+        self.rect = (pos.x, pos.y, float(w), float(h))
+        self._px = px
+        settings = app.renderer.settings
+        if self._kicked == px:        # drawn at the frame's start (App.frame): resolved after the UI
+            self._resolve_pending = True
+        else:                         # not kicked, or the panel's size changed: draw now
+            self._render(px)
+            self.target.resolve()
+        self._kicked = None
         imgui.image(self._tex_ref, imgui.ImVec2(w, h), imgui.ImVec2(0, 1), imgui.ImVec2(1, 0))
         # The twist handle of the joint selected in the Alignment panel; while the
         # mouse is on it, the camera stays put.
