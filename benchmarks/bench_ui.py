@@ -17,7 +17,10 @@ another checkout's package (e.g. the code before a change) with this script.
 the code before a change) alternated in fresh processes, ``--rounds`` times
 each (ABAB..., so both see the same load), with the load average at each
 run: per-round medians of wall and CPU time, by stage, and their medians.
-``--json``: a last line ``{"frame_ms", "frame_cpu_ms", "wall": {stage: ms},
+Then the same number of frames again with one finish at each frame's end
+only ("plain": the stages free to overlap, as in the player, whose 3D view
+llvmpipe rasterises while Python builds the UI; issue 16).
+``--json``: a last line ``{"frame_ms", "frame_cpu_ms", "plain_ms", "plain_cpu_ms", "wall": {stage: ms},
 "cpu": {stage: ms}}``.
 
 ``--startup``: start-up of ``morphplayer view`` on the demo scene, headless
@@ -120,20 +123,24 @@ def compare(other: Path, rounds: int, frames: int, size: str) -> int:
             rows[mode].append(row)
     stages = ("3D view", "FXAA", "imgui draw", "UI build+rest")
     print(f"{size}, {frames} frames a run, {rounds} runs each alternated; before = {other}")
-    print(f"{'':<8}{'load':>6}{'frame wall':>12}{'frame CPU':>11}" + "".join(f"{k:>15}" for k in stages)
-          + "   (stages: wall / CPU ms)")
+    print(f"{'':<8}{'load':>6}{'frame wall':>12}{'frame CPU':>11}{'plain wall':>12}{'plain CPU':>11}"
+          + "".join(f"{k:>15}" for k in stages)
+          + "   (stages: wall / CPU ms; plain: the frame without a finish after each stage)")
     for mode, rs in rows.items():
         for r in rs + [None]:
             if r is None:   # the medians over the runs
                 r = {"load": np.median([x["load"] for x in rs]),
                      "frame_ms": np.median([x["frame_ms"] for x in rs]),
                      "frame_cpu_ms": np.median([x["frame_cpu_ms"] for x in rs]),
+                     "plain_ms": np.median([x.get("plain_ms", np.nan) for x in rs]),
+                     "plain_cpu_ms": np.median([x.get("plain_cpu_ms", np.nan) for x in rs]),
                      "wall": {k: np.median([x["wall"][k] for x in rs]) for k in stages},
                      "cpu": {k: np.median([x["cpu"][k] for x in rs]) for k in stages}}
                 label = f"{mode} med"
             else:
                 label = mode
             print(f"{label:<8}{r['load']:>6.2f}{r['frame_ms']:>10.1f}ms{r['frame_cpu_ms']:>9.1f}ms"
+                  f"{r.get('plain_ms', np.nan):>10.1f}ms{r.get('plain_cpu_ms', np.nan):>9.1f}ms"
                   + "".join(f"{r['wall'][k]:>8.1f}/{r['cpu'][k]:<6.1f}" for k in stages))
     return 0
 
@@ -206,11 +213,25 @@ def main(argv=None) -> int:
         total.append(time.perf_counter() - t0)
         total_cpu.append(time.process_time() - c0)
     RenderTarget.resolve = resolve
+    # The same frames without a finish after each stage (only at the frame's
+    # end, where a window's swap waits): what the player sees, with llvmpipe's
+    # threads free to rasterise while Python runs (the stages above cannot
+    # overlap: each is finished before the next starts).
+    del s.evaluate, app.renderer.draw, app.gui.render     # the timers above were instance attributes
+    plain, plain_cpu = [], []
+    for _ in range(a.frames):
+        t0, c0 = time.perf_counter(), time.process_time()
+        ui.step(1)
+        ctx.finish()
+        plain.append(time.perf_counter() - t0)
+        plain_cpu.append(time.process_time() - c0)
     med = lambda x: 1e3 * float(np.median(x[-a.frames:]))  # noqa: E731
     print(f"{describe(ctx)}; {w}x{h}, {a.frames} frames, demo morph playing, UI on"
           + (f"; code of {a.root}" if a.root else ""))
     print(f"frame  median {med(total):.1f} ms, p95 {1e3 * np.percentile(total, 95):.1f} ms "
           f"({1000 / med(total):.0f} fps); CPU of all threads {med(total_cpu):.1f} ms a frame")
+    print(f"frame, stages not finished apart: median {med(plain):.1f} ms, p95 "
+          f"{1e3 * np.percentile(plain, 95):.1f} ms; CPU {med(plain_cpu):.1f} ms a frame")
     parts = ("3D view", "FXAA", "imgui draw")
     rest = med(total) - sum(med(acc[k][0]) for k in parts)
     rest_cpu = med(total_cpu) - sum(med(acc[k][1]) for k in parts)
@@ -222,6 +243,7 @@ def main(argv=None) -> int:
     if a.json:
         import json
         print(json.dumps({"frame_ms": med(total), "frame_cpu_ms": med(total_cpu),
+                          "plain_ms": med(plain), "plain_cpu_ms": med(plain_cpu),
                           "wall": dict({k: med(acc[k][0]) for k in parts}, **{"UI build+rest": rest}),
                           "cpu": dict({k: med(acc[k][1]) for k in parts}, **{"UI build+rest": rest_cpu})}))
     ui.close()

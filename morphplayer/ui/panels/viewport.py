@@ -123,10 +123,13 @@ class ViewportPanel(Panel):
         return True
 
     def finish_view(self) -> None:
-        """The kicked view's resolve (FXAA), once the UI is built."""
+        """The kicked view's resolve (FXAA), once the UI is built; flushed, so
+        that it is rasterised while the UI's draw lists are compared and uploaded."""
         if self._resolve_pending:
             self._resolve_pending = False
             self.target.resolve()
+            from ...render.gl_flush import flush
+            flush()
 
     def _render(self, px) -> None:
         """Evaluate the session and draw it into the target (``px`` pixels)."""
