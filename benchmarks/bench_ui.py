@@ -205,6 +205,7 @@ def main(argv=None) -> int:
     fx = timed(lambda t: resolve(t), "FXAA", True)
     RenderTarget.resolve = lambda self: fx(self)
     app.gui.render = timed(app.gui.render, "imgui draw", True)
+    start = s.time      # the plain frames below replay the same clip times
     total, total_cpu = [], []
     for _ in range(a.frames):
         t0, c0 = time.perf_counter(), time.process_time()
@@ -218,6 +219,8 @@ def main(argv=None) -> int:
     # threads free to rasterise while Python runs (the stages above cannot
     # overlap: each is finished before the next starts).
     del s.evaluate, app.renderer.draw, app.gui.render     # the timers above were instance attributes
+    s.seek(max(start - 2.0 / 60.0, 0.0))   # two frames to settle, then the same times
+    ui.step(2)
     plain, plain_cpu = [], []
     for _ in range(a.frames):
         t0, c0 = time.perf_counter(), time.process_time()
