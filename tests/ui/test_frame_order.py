@@ -37,7 +37,7 @@ def _same_frames(a, b, n, step=None):
     return bad
 
 
-def test_flush_finds_gl():
+def test_flush_finds_gl(ui_ctx):
     assert flush() is True   # EGL through glvnd (or libGL): glFlush found and called
 
 
