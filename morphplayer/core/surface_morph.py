@@ -21,13 +21,15 @@ from .meta_mesh import MetaMesh, build_meta_mesh, vertex_normals
 from .skinning import skin_vertices
 from .surface_map import SideInput, SurfaceMap, build_surface_map, vertex_regions
 
-__all__ = ["SurfaceMorph", "surface_morph", "MORPH_KINDS", "COMMON_W"]
+__all__ = ["SurfaceMorph", "surface_morph", "MORPH_KINDS", "COMMON_W", "UNTANGLE_POSES", "untangle_skins",
+           "mesh_meta_joints"]
 
 #: the two ways the meshes morph (``--morph``, the scene's ``"morph"`` key)
 MORPH_KINDS = ("surface", "dissolve")
 COMMON_W = 0.5
 #: meta poses the partner field is untangled at (:mod:`.surface_untangle`):
-#: ``(w, phase)``, phase a fraction of each clip's duration -- the common
+#: ``(w, phase)``, phase a fraction of each clip's duration (or ``(w,
+#: phase_a, phase_b)``, :func:`untangle_skins`) -- the common
 #: pose and two more on the way, so a fold that opens only as the limbs move
 #: or the bones change length is seen too
 UNTANGLE_POSES = ((COMMON_W, 0.0), (0.25, 1.0 / 3.0), (0.75, 2.0 / 3.0))
@@ -104,13 +106,26 @@ def surface_morph(rig, meshes, bindings, use_cache: bool = True) -> SurfaceMorph
 
 
 def _untangle_poses(rig):
-    """Skinning matrix pairs ``[(skin_a, skin_b)]`` at :data:`UNTANGLE_POSES`,
-    with the root at the origin, unrotated: a rigid motion of the whole
-    figure changes no triangle's turn, and so the re-alignment the
+    """The untangling's poses: :func:`untangle_skins` at :data:`UNTANGLE_POSES`."""
+    return untangle_skins(rig, UNTANGLE_POSES)
+
+
+def mesh_meta_joints(meta, bindings) -> tuple:
+    """Per side ``(J_s,)``: the meta joint of each mesh joint (``bindings``
+    as :func:`surface_morph` takes them)."""
+    return tuple(np.asarray(meta.node_a if s == 0 else meta.node_b)[np.asarray(b[0])]
+                 for s, b in enumerate(bindings))
+
+
+def untangle_skins(rig, poses) -> list:
+    """Skinning matrix pairs ``[(skin_a, skin_b)]`` at ``poses``, each
+    ``(w, phase)`` or ``(w, phase_a, phase_b)`` (a fraction of each clip's
+    duration), with the root at the origin, unrotated: a rigid motion of the
+    whole figure changes no triangle's turn, and so the re-alignment the
     transition settings pick does not reach the cache key."""
-    w = np.array([p[0] for p in UNTANGLE_POSES])
-    phase = np.array([p[1] for p in UNTANGLE_POSES])
-    ta, tb = (phase * float(getattr(m, "duration", 0.0) or 0.0) for m in rig.motions)
+    w = np.array([p[0] for p in poses], np.float64)
+    phases = [np.array([p[1 + s] if len(p) > 2 else p[1] for p in poses], np.float64) for s in (0, 1)]
+    ta, tb = (ph * float(getattr(m, "duration", 0.0) or 0.0) for ph, m in zip(phases, rig.motions))
     lr, _, lp = rig.pose(ta, tb, w)
     lr, lp = lr.copy(), lp.copy()
     lr[:, 0] = (1.0, 0.0, 0.0, 0.0)
