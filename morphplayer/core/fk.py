@@ -147,6 +147,54 @@ def fk_affine(skel: Hierarchy, local_rot: np.ndarray, root_pos: np.ndarray,
     return wr, P.reshape(lead + (J, 3)), A.reshape(lead + (J, 3, 3))
 
 
+def fk_single(skel: Hierarchy, local_rot: np.ndarray, root_pos: np.ndarray):
+    """:func:`fk` of one pose, ``local_rot (J, 4)``, ``root_pos (3,)``, on
+    Python floats, joint by joint in parent order: ``(world_rot (J, 4),
+    world_pos (J, 3), end sites (E, 3))``, the same bits as :func:`fk` then
+    :func:`end_site_positions` (each product and sum is
+    :func:`~.quat.qchain_step_cm`'s / :func:`~.quat.qrot`'s, in their order;
+    IEEE rounds a float op as numpy's elementwise loops do).
+
+    Why: a skeleton's rest pose is one frame, where :func:`fk`'s ~40 numpy
+    calls a depth level (~1 ms a 31-joint skeleton) cost ten times the
+    arithmetic; every first sight of a skeleton pays it.  The two joint
+    arrays come back as :func:`fk`'s do, transposed views of component-major
+    ``(4, J)`` / ``(3, J)`` buffers (the same strides, so any BLAS product
+    of them takes the same path)."""
+    J = skel.num_joints
+    L = np.asarray(local_rot, np.float64).reshape(J, 4).tolist()
+    T = np.asarray(skel.offsets, np.float64).tolist()
+    par = skel.parents.tolist()
+    R = [None] * J
+    P = [None] * J
+    R[0] = tuple(L[0])
+    P[0] = tuple(np.asarray(root_pos, np.float64).reshape(3).tolist())
+    for lvl in skel.levels:
+        for j in lvl.tolist():
+            p = par[j]
+            aw, ax, ay, az = R[p]
+            bw, bx, by, bz = L[j]
+            R[j] = (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                    aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
+            vx, vy, vz = T[j]
+            tx = 2.0 * (ay * vz - az * vy)
+            ty = 2.0 * (az * vx - ax * vz)
+            tz = 2.0 * (ax * vy - ay * vx)
+            px, py, pz = P[p]
+            P[j] = (px + vx + aw * tx + (ay * tz - az * ty), py + vy + aw * ty + (az * tx - ax * tz),
+                    pz + vz + aw * tz + (ax * ty - ay * tx))
+    ends = []
+    for e, (v0, v1, v2) in zip(skel.end_parents.tolist(), np.asarray(skel.end_offsets, np.float64).tolist()):
+        w, x, y, z = R[e]
+        t0, t1, t2 = 2.0 * (y * v2 - z * v1), 2.0 * (z * v0 - x * v2), 2.0 * (x * v1 - y * v0)
+        p0, p1, p2 = P[e]
+        ends.append((p0 + (v0 + w * t0 + (y * t2 - z * t1)), p1 + (v1 + w * t1 + (z * t0 - x * t2)),
+                     p2 + (v2 + w * t2 + (x * t1 - y * t0))))
+    wr = np.array(list(zip(*R)), np.float64).reshape(4, J).T
+    wp = np.array(list(zip(*P)), np.float64).reshape(3, J).T
+    return wr, wp, np.array(ends, np.float64).reshape(len(ends), 3)
+
+
 def end_site_positions(skel: Hierarchy, world_rot: np.ndarray, world_pos: np.ndarray) -> np.ndarray:
     """World positions ``(..., E, 3)`` of the end sites, from an FK result."""
     e = skel.end_parents

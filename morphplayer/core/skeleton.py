@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .fk import end_site_positions, fk
+from .fk import fk, fk_single
 from .quat import qconj, qidentity, qrot, qmul
 
 # Largest coordinate (in the file's units) a skeleton or motion may hold: a
@@ -181,8 +181,7 @@ class Skeleton:
         31-joint skeleton, numpy's per-level overhead) several times over."""
         hit = self.__dict__.get("_rest_cache")
         if hit is None:
-            wr, wp = fk(self, self.rest_rot, self.offsets[0])
-            hit = (wr, wp, end_site_positions(self, wr, wp))
+            hit = fk_single(self, self.rest_rot, self.offsets[0])  # fk + end sites, on floats
             for a in hit:
                 a.setflags(write=False)
             self.__dict__["_rest_cache"] = hit  # frozen: a cache, not a field (as _ancestors)
