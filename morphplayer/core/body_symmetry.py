@@ -22,6 +22,7 @@ from scipy.spatial import cKDTree
 
 from .skeleton import Skeleton
 from .quat import norm1
+from .quat_tuple import dist3t
 
 __all__ = ["Geometry", "Limb", "geometry", "mirror_plane", "plane_candidates", "sides", "find_limbs", "subtree"]
 
@@ -50,10 +51,11 @@ def geometry(skel: Skeleton) -> Geometry:
     par = np.asarray(skel.parents)
     _, P = skel.rest_world()
     P = np.asarray(P, float)
+    par_l = par.tolist()
     children = [[] for _ in range(J)]
     for j in range(1, J):
-        if par[j] >= 0:
-            children[par[j]].append(j)
+        if par_l[j] >= 0:
+            children[par_l[j]].append(j)
     tip = np.full((J, 3), np.nan)
     if len(skel.end_parents):
         E = skel.rest_end_positions()
@@ -72,15 +74,19 @@ def geometry(skel: Skeleton) -> Geometry:
     # Mirror tolerance: a fraction of the figure, but under a quarter of a
     # typical bone (a long tail must not put a narrow body "on the plane").
     tol = min(0.04 * size, 0.25 * float(np.median(bones))) if len(bones) else 0.04 * size
-    ext = np.zeros(J)
-    nxt = np.full(J, -1)
+    # On Python floats (norm1's sum of squares, left to right: the same bits);
+    # numpy's per-call set-up on rows was this step's cost.
+    ext_l, nxt_l, P_l, tip_on = [0.0] * J, [-1] * J, P.tolist(), has_tip.tolist()
     for j in range(J - 1, -1, -1):
-        best = float(norm1(tip[j] - P[j])) if has_tip[j] else 0.0
+        best = float(norm1(tip[j] - P[j])) if tip_on[j] else 0.0
+        pj = P_l[j]
         for c in children[j]:
-            v = float(norm1(P[c] - P[j])) + ext[c]
+            v = dist3t(P_l[c], pj) + ext_l[c]
             if v > best + 1e-12:
-                best, nxt[j] = v, c
-        ext[j] = best
+                best, nxt_l[j] = v, c
+        ext_l[j] = best
+    ext = np.array(ext_l, float)
+    nxt = np.array(nxt_l, np.full(1, -1).dtype)
     return Geometry(P, tip, has_tip, par, children, size, tol, ext, nxt, body_pts)
 
 

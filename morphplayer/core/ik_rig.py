@@ -50,7 +50,8 @@ import numpy as np
 
 from .correspondence import ancestor_matrix
 from .skeleton import Skeleton
-from .quat import qrot
+from .quat import norm1
+from .quat_tuple import qrot3t
 
 __all__ = ["IKRig", "find_ik_rig", "bone_axis", "DEFAULT_TOL"]
 
@@ -107,7 +108,7 @@ def _find_ik_rig(skel: Skeleton, tol: float) -> IKRig:
     anc = ancestor_matrix(skel)  # anc[a, b]: a is a strict ancestor of b
     has_child = np.zeros(J, bool)
     has_child[par[1:]] = True
-    ends = wp[skel.end_parents] + qrot(wr[skel.end_parents], skel.end_offsets)
+    ends = skel.rest_end_positions()  # the rest FK's end sites (the same formula, cached)
     lim = tol * skel.size()
     n_kids = np.bincount(par[1:], minlength=J)
     # a joint's subtree is a chain: it and every descendant have at most one child
@@ -120,12 +121,13 @@ def _find_ik_rig(skel: Skeleton, tol: float) -> IKRig:
     # candidate (distance, chain end c, joint e) for each end site of a childless joint
     cand = []
     joints = np.arange(1, J)
+    wp_j = wp[1:]
+    free = above_root[par[1:]] & chain_sub[1:]  # what every candidate below asks of the joint
     for k, c in enumerate(skel.end_parents.tolist()):
         if has_child[c]:
             continue
-        d = np.linalg.norm(wp[joints] - ends[k], axis=1)
-        ok = ((d <= lim) & ~anc[joints, c] & ~anc[c, joints] & (joints != c)
-              & above_root[par[joints]] & chain_sub[joints])
+        d = np.linalg.norm(wp_j - ends[k], axis=1)
+        ok = (d <= lim) & ~anc[1:, c] & ~anc[c, 1:] & (joints != c) & free
         for e in joints[ok].tolist():
             cand.append((float(d[e - 1]), c, e, k))
     # chain ends with no end site: the end lies on the file's bone axis of c
@@ -134,14 +136,16 @@ def _find_ik_rig(skel: Skeleton, tol: float) -> IKRig:
     no_site[skel.end_parents] = False
     no_site[0] = False  # the root is no chain's end, nor a control hanging from it
     no_site[above_root[par]] = False
+    wr_l, ax_l = (wr.tolist(), ax.tolist()) if ax is not None else (None, None)
     for c in (np.nonzero(~has_child & no_site)[0].tolist() if ax is not None else []):
-        bone = float(np.linalg.norm(skel.offsets[c]))  # the parent bone's length
-        a = qrot(wr[c], ax)
-        v = wp[joints] - wp[c]                               # (J-1, 3)
+        bone = norm1(skel.offsets[c])  # the parent bone's length
+        # qrot's terms on floats (quat_tuple): numpy's set-up on one (4,) and
+        # one (3,) was most of a first sight's IK rig (one call a chain end).
+        a = np.array(qrot3t(wr_l[c], ax_l))
+        v = wp_j - wp[c]                                     # (J-1, 3)
         t = v @ a
         d = np.linalg.norm(v - t[:, None] * a, axis=1)       # off the axis
-        ok = ((d <= lim) & (t > lim) & (t <= MAX_REACH * bone) & ~anc[joints, c] & ~anc[c, joints]
-              & (joints != c) & above_root[par[joints]] & chain_sub[joints])
+        ok = (d <= lim) & (t > lim) & (t <= MAX_REACH * bone) & ~anc[1:, c] & ~anc[c, 1:] & (joints != c) & free
         for i in np.nonzero(ok)[0].tolist():
             cand.append((float(d[i]), c, int(joints[i]), ax * t[i]))
     cand.sort(key=lambda x: (x[0], x[1], x[2]))
