@@ -178,40 +178,32 @@ def mirror_plane(g: Geometry):
     J = len(P)
     size, alike, cands = plane_candidates(g)
     # Membership of each alike pair's subtrees (size >= 2), as mean operators.
-    from scipy.sparse import csr_matrix
     sib = [(a, b) for _, _, a, b in alike if size[a] >= 2]
     if sib:
         members = [[j] for j in range(J)]
         for j in range(J - 1, 0, -1):
             members[par[j]].extend(members[j])
-        # Built as CSR directly (columns sorted in each row, as the COO
-        # conversion leaves them, so the products sum in the same order): the
-        # conversion's checks were ~0.3 ms a matrix.
-        ptr = np.concatenate([[0], np.cumsum([size[a] for a, _ in sib])])
-        cols_a = np.concatenate([np.sort(members[a]) for a, _ in sib])
-        cols_b = np.concatenate([np.sort(members[b]) for _, b in sib])
-        w = np.concatenate([np.full(size[a], 1.0 / size[a]) for a, _ in sib])
-        Ma = csr_matrix((w, cols_a, ptr), shape=(len(sib), J))
-        Mb = csr_matrix((w, cols_b, ptr), shape=(len(sib), J))
+        rows = [sorted(members[a]) for a, _ in sib] + [sorted(members[b]) for _, b in sib]
+        means = _subtree_means(rows, [1.0 / size[a] for a, _ in sib] * 2, J)
         weight = np.array([size[a] for a, _ in sib], float)  # half of both subtrees' joints
     best, best_score = (np.array([1.0, 0.0, 0.0]), float(np.median(P[:, 0]))), -1.0
     # Every candidate plane (a direction, three offsets) scored at once: one
-    # KD query for all reflections, the sparse means on all heights together
+    # nearest-joint pass for all reflections, the subtree means on all heights together
     # (each column's arithmetic is the single plane's; the loop over ~60
     # planes' numpy calls was most of the body reading's cost).  Then the
     # planes are compared in the order the loop took them.
-    tree = cKDTree(P)
     N = np.array(cands)                                     # (C, 3)
     H = np.stack([P @ n for n in cands], axis=1)            # (J, C): each plane's own product
     D0 = np.stack([np.median(H, axis=0), H[0], 0.5 * (H.min(axis=0) + H.max(axis=0))], axis=1)  # (C, 3)
     dev = H.T[:, None, :] - D0[:, :, None]                  # (C, 3, J): h - d0
     R = P - 2.0 * dev[..., None] * N[:, None, None, :]      # (C, 3, J, 3) reflections
     off = np.abs(dev) > tol
-    hit = tree.query(R.reshape(-1, 3))[0].reshape(off.shape) < tol
+    hit = _nearest(P, R.reshape(-1, 3)).reshape(off.shape) < tol
     score = ((hit & off).sum(axis=2) + 0.25 * (~off).sum(axis=2)).astype(float)  # (C, 3)
     if sib:
-        ha = (Ma @ H).T[:, None, :] - D0[:, :, None]        # (C, 3, pairs)
-        hb = (Mb @ H).T[:, None, :] - D0[:, :, None]
+        MH = means(H)                                       # (2 pairs, C): the a rows, then the b rows
+        ha = MH[:len(sib)].T[:, None, :] - D0[:, :, None]   # (C, 3, pairs)
+        hb = MH[len(sib):].T[:, None, :] - D0[:, :, None]
         split = (ha * hb < 0) & (np.minimum(np.abs(ha), np.abs(hb)) > tol)
         score += (split * weight).sum(axis=2)               # whole subtree sizes: exact in any order
     score /= np.array([1.0 if ci == 0 else 1.15 if ci < 3 else 1.3 for ci in range(len(cands))])[:, None]
@@ -220,6 +212,48 @@ def mirror_plane(g: Geometry):
             if score[ci, k] > best_score + 1e-9:
                 best, best_score = (cands[ci], float(D0[ci, k])), float(score[ci, k])
     return best
+
+
+def _nearest(P, Q) -> np.ndarray:
+    """``(M,)`` distance from each point of ``Q (M, 3)`` to its nearest in
+    ``P (J, 3)``: cKDTree's ``query`` bit for bit (its squared distance adds
+    the three squares left to right, then one square root; the root of the
+    least equals the least root).  Brute force where ``M x J`` is small
+    (a first sight's skeletons: the tree's set-up and query cost ~5x more),
+    the tree otherwise."""
+    if Q.shape[0] * P.shape[0] > 200_000:
+        return cKDTree(P).query(Q)[0]
+    dx = Q[:, None, 0] - P[None, :, 0]
+    dy = Q[:, None, 1] - P[None, :, 1]
+    dz = Q[:, None, 2] - P[None, :, 2]
+    return np.sqrt((dx * dx + dy * dy + dz * dz).min(axis=1))
+
+
+def _subtree_means(rows, w, J):
+    """A function ``H (J, C) -> (len(rows), C)``: each row the mean ``w[i] *
+    sum H[rows[i]]``, summed as scipy's CSR product sums (``y += w h`` over
+    the row's sorted columns, from zero), so the same bits as the sparse
+    mean operators this replaced.  Up to 32 columns a row it runs column
+    position by position on numpy (a padded slot adds +0.0, which leaves
+    any sum unchanged: a sum from +0.0 is never -0.0); longer rows go to
+    scipy, whose ~0.3 ms set-up a matrix is then small beside the work."""
+    longest = max(len(r) for r in rows)
+    wv = np.array(w, float)
+    if longest > 32:
+        from scipy.sparse import csr_matrix
+        ptr = np.concatenate([[0], np.cumsum([len(r) for r in rows])])
+        data = np.concatenate([np.full(len(r), x) for r, x in zip(rows, w)])
+        M = csr_matrix((data, np.concatenate(rows), ptr), shape=(len(rows), J))
+        return lambda H: np.asarray(M @ H)
+    idx = np.array([r + [0] * (longest - len(r)) for r in rows], np.intp)     # (R, longest)
+    on = np.array([[True] * len(r) + [False] * (longest - len(r)) for r in rows])
+
+    def means(H):
+        y = np.zeros((len(rows), H.shape[1]))
+        for k in range(longest):
+            y += np.where(on[:, k, None], wv[:, None] * H[idx[:, k]], 0.0)
+        return y
+    return means
 
 
 def sides(g: Geometry, n, d0):
