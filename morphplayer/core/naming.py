@@ -99,6 +99,8 @@ class JointName:
 # sight's name parsing).
 _CAMEL = re.compile(r"(?<=[a-z])(?=[A-Z])|(?<=[A-Z])(?=[A-Z][a-z])|(?<=[A-Za-z])(?=[0-9])|(?<=[0-9])(?=[A-Za-z])")
 _SPLIT = re.compile(r"[^A-Za-z0-9]+")
+_NAMESPACE = re.compile(r"[:|]")
+_FILLER = frozenset(("joint", "jnt", "bone", "bn", "def", "org", "drv"))
 
 
 def tokenize(name: str) -> list:
@@ -108,11 +110,14 @@ def tokenize(name: str) -> list:
     ``"LHipJoint"`` -> ``["l", "hip", "joint"]``; ``"b_Spine01_02"`` ->
     ``["b", "spine", "01", "02"]``; ``"thigh.L"`` -> ``["thigh", "l"]``.
     """
-    s = re.split(r"[:|]", name)[-1] or name  # Maya/FBX namespaces and DAG paths
+    s = (_NAMESPACE.split(name)[-1] or name) if ":" in name or "|" in name else name  # Maya/FBX namespaces, DAG paths
     s = _CAMEL.sub(" ", s)
     toks = [t.lower() for t in _SPLIT.split(s) if t]
     out = []
     for t in toks:  # "leftarm" written without camel case
+        if not (t.startswith("left") or t.startswith("right")):
+            out.append(t)  # (the common case, without the loop below)
+            continue
         for sw in ("left", "right"):
             if t.startswith(sw) and len(t) > len(sw) + 2 and t[len(sw):].isalpha():
                 out.extend([sw, t[len(sw):]])
@@ -183,11 +188,14 @@ def parse_names(names) -> list:
                 if t in ("left", "right"):
                     side = _SIDE[toks.pop(i)]
                     break
-        words = tuple(t for t in toks if not t.isdigit() and t not in ("joint", "jnt", "bone", "bn", "def", "org", "drv"))
-        helper = any(w in _HELPER for w in words)
-        end = any(w in _END for w in words)
-        core = tuple(w for w in words if w not in _HELPER) or words
-        numbers = tuple(int(t) for t in toks if t.isdigit())
+        # (List comprehensions and set tests: the generators' set-up was most
+        # of a first sight's name parsing; the same tuples and flags.)
+        words = tuple([t for t in toks if not t.isdigit() and t not in _FILLER])
+        helper = not _HELPER.isdisjoint(words)
+        end = not _END.isdisjoint(words)
+        core = tuple([w for w in words if w not in _HELPER]) if helper else words
+        core = core or words
+        numbers = tuple([int(t) for t in toks if t.isdigit()])
         concept = _concept(core)
         if concept == "pelvis" and side and core == ("hip",):
             concept = "thigh"  # "HipLeft", "L_Hip": the hip *joint*, where the thigh starts
