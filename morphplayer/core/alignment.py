@@ -216,7 +216,8 @@ def _rest(skel: Skeleton) -> dict:
         sub = ancestor_matrix(skel).copy()  # the joint itself is added below
         sub[np.arange(skel.num_joints), np.arange(skel.num_joints)] = True
         rows, cols = np.nonzero(sub)  # one call, cut into rows (ascending within each)
-        sub = np.split(cols, np.cumsum(np.bincount(rows, minlength=skel.num_joints))[:-1])
+        ends_at = np.cumsum(np.bincount(rows, minlength=skel.num_joints)).tolist()
+        sub = [cols[a:b] for a, b in zip([0] + ends_at[:-1], ends_at)]  # np.split's views, without its set-up
         # the figure's largest extent (Skeleton.size's), joints and end sites
         r = dict(wr=wr, wp=wp, extent=float(max(skel.rest_extent().max(), 1e-9)), tips=tips,
                  tip_local=qrot(qconj(wr), tips - wp), sub=tuple(sub))

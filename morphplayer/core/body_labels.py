@@ -49,7 +49,7 @@ from .body_structure import BodyStructure, find_structure
 from .hand_fans import finger_fans
 from .naming import parse_names
 from .skeleton import Skeleton
-from .quat import norm1
+from .quat import cross1, norm1
 
 __all__ = ["BodyLabels", "label_body"]
 
@@ -298,7 +298,7 @@ def _collinear(P, j, d, chain, k):
     # Inside the bone, short of its end: a joint at the end is the next
     # segment's sibling (parallel palm bones), not a twist bone.
     along = float(v @ b) / nb
-    return float(norm1(np.cross(b / nb, v))) < 0.1 * nb and 0 < along < 0.95 * nb
+    return float(norm1(cross1(b / nb, v))) < 0.1 * nb and 0 < along < 0.95 * nb
 
 
 # ---------------------------------------------------------------- midline

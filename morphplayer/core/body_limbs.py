@@ -15,6 +15,8 @@ import numpy as np
 
 from .body_symmetry import Geometry
 
+_COS_5 = np.cos(np.radians(5.0))  # (numpy's own, once)
+
 __all__ = ["up_and_floor", "legs_and_arms"]
 
 
@@ -47,7 +49,7 @@ def up_and_floor(g: Geometry, limbs, pairs, n, notes):
             down += v - (v @ n) * n
     up = np.array([0.0, 1.0, 0.0])
     if len(pairs) >= 2 and np.linalg.norm(down) > 1e-9:
-        on_axes = float(np.max(np.abs(n))) > np.cos(np.radians(5.0))
+        on_axes = float(np.max(np.abs(n))) > _COS_5
         cand = _snap(-down, exact=not on_axes)
         if abs(float(cand @ n)) < 0.5:
             up = _unit(cand - (cand @ n) * n)  # in the mirror plane

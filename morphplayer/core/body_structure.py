@@ -24,7 +24,7 @@ import numpy as np
 from .body_limbs import legs_and_arms, up_and_floor
 from .body_symmetry import Geometry, Limb, find_limbs, geometry, mirror_plane, sides, subtree
 from .naming import parse_names
-from .quat import qchain_step_cm, norm1
+from .quat import cross1, qchain_step_cm, norm1
 from .skeleton import Skeleton
 
 __all__ = ["Limb", "BodyStructure", "find_structure"]
@@ -143,7 +143,7 @@ def find_structure(skel: Skeleton, motion=None, parsed=None) -> BodyStructure:
                           parse_names(skel.names) if parsed is None else parsed)
     spine_path, head_path, tails, cranial, legless = paths
     forward = _facing(g, skel, motion, n, up, height, legs, loose, pelvis, head_path, legless, notes)
-    left = np.cross(up, forward)
+    left = cross1(up, forward)  # np.cross's terms, without its set-up
     flip = 1 if float(n @ left) >= 0 else -1
     side *= flip
     for lm in limbs:
@@ -280,7 +280,7 @@ def _facing(g: Geometry, skel, motion, n, up, height, legs, loose, pelvis, head_
     knee poles stand in front of the knees, a horizontal body has its head
     in front, the motion travels forward."""
     P, children, tip, has_tip, size = g.P, g.children, g.tip, g.has_tip, g.size
-    f0 = _unit(np.cross(n, up))
+    f0 = _unit(cross1(n, up))
     vote = 0.0
     floor = float(g.all_points.dot(up).min())
     for lm in legs:

@@ -21,7 +21,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .skeleton import Skeleton
-from .quat import norm1
+from .quat import median_exact, norm1
 from .quat_tuple import dist3t
 
 __all__ = ["Geometry", "Limb", "geometry", "mirror_plane", "plane_candidates", "sides", "find_limbs", "subtree"]
@@ -73,7 +73,7 @@ def geometry(skel: Skeleton) -> Geometry:
     bones = bones[bones > 1e-6 * size]
     # Mirror tolerance: a fraction of the figure, but under a quarter of a
     # typical bone (a long tail must not put a narrow body "on the plane").
-    tol = min(0.04 * size, 0.25 * float(np.median(bones))) if len(bones) else 0.04 * size
+    tol = min(0.04 * size, 0.25 * float(median_exact(bones))) if len(bones) else 0.04 * size
     # On Python floats (norm1's sum of squares, left to right: the same bits);
     # numpy's per-call set-up on rows was this step's cost.
     ext_l, nxt_l, P_l, tip_on = [0.0] * J, [-1] * J, P.tolist(), has_tip.tolist()
@@ -186,7 +186,7 @@ def mirror_plane(g: Geometry):
         rows = [sorted(members[a]) for a, _ in sib] + [sorted(members[b]) for _, b in sib]
         means = _subtree_means(rows, [1.0 / size[a] for a, _ in sib] * 2, J)
         weight = np.array([size[a] for a, _ in sib], float)  # half of both subtrees' joints
-    best, best_score = (np.array([1.0, 0.0, 0.0]), float(np.median(P[:, 0]))), -1.0
+    best, best_score = (np.array([1.0, 0.0, 0.0]), float(median_exact(P[:, 0]))), -1.0
     # Every candidate plane (a direction, three offsets) scored at once: one
     # nearest-joint pass for all reflections, the subtree means on all heights together
     # (each column's arithmetic is the single plane's; the loop over ~60
@@ -194,7 +194,7 @@ def mirror_plane(g: Geometry):
     # planes are compared in the order the loop took them.
     N = np.array(cands)                                     # (C, 3)
     H = np.stack([P @ n for n in cands], axis=1)            # (J, C): each plane's own product
-    D0 = np.stack([np.median(H, axis=0), H[0], 0.5 * (H.min(axis=0) + H.max(axis=0))], axis=1)  # (C, 3)
+    D0 = np.stack([median_exact(H, axis=0), H[0], 0.5 * (H.min(axis=0) + H.max(axis=0))], axis=1)  # (C, 3)
     dev = H.T[:, None, :] - D0[:, :, None]                  # (C, 3, J): h - d0
     R = P - 2.0 * dev[..., None] * N[:, None, None, :]      # (C, 3, J, 3) reflections
     off = np.abs(dev) > tol
@@ -347,12 +347,12 @@ def _partner(limbs, P, children, n, d0, tol):
             continue
         end_a = P[la.chain[-1]]
         ref = end_a - 2.0 * (end_a @ n - d0) * n
+        ref_root = P[la.root] - 2.0 * (P[la.root] @ n - d0) * n  # (once a limb, not once a pair)
         best, bd = -1, np.inf
         for b, lb in enumerate(limbs):
             if lb.side >= 0 or lb.partner >= 0:
                 continue
-            d = float(norm1(P[lb.chain[-1]] - ref)) + float(
-                norm1(P[lb.root] - (P[la.root] - 2.0 * (P[la.root] @ n - d0) * n)))
+            d = float(norm1(P[lb.chain[-1]] - ref)) + float(norm1(P[lb.root] - ref_root))
             if d < bd:
                 best, bd = b, d
         if best >= 0 and bd < 0.5 * max(la.reach, limbs[best].reach) + 2 * tol:
