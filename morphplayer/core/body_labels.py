@@ -41,6 +41,7 @@ numpy only.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -421,11 +422,18 @@ def _arc_order(P, path):
     path = [j for j in path if j is not None]
     if len(path) < 2:
         return [1.0] * len(path)
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P[path], axis=0), axis=1))])
-    total = float(arc[-1])
+    # On floats: np.linalg.norm's row sums of squares and np.cumsum both add
+    # left to right, so these are its bits, without ~5 numpy calls a chain.
+    pts = P[path].tolist()
+    arc, s = [0.0], 0.0
+    for (a0, a1, a2), (b0, b1, b2) in zip(pts, pts[1:]):
+        d0, d1, d2 = b0 - a0, b1 - a1, b2 - a2
+        s = s + math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        arc.append(s)
+    total = arc[-1]
     if total <= 1e-12:
         return list(np.linspace(0.0, 1.0, len(path)))
-    return list(arc / total)
+    return [a / total for a in arc]
 
 
 def _digit_order(st: BodyStructure, label, order):

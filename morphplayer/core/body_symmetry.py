@@ -130,9 +130,10 @@ def plane_candidates(g: Geometry):
     60 most alike pairs where their farthest chains part)."""
     P, children, tol, ext = g.P, g.children, g.tol, g.ext
     J = len(P)
-    size = np.zeros(J, int)
+    size_l = [0] * J  # (on a list: numpy's scalar reads and writes were most of this loop)
     for j in range(J - 1, -1, -1):
-        size[j] = 1 + sum(size[c] for c in children[j])
+        size_l[j] = 1 + sum([size_l[c] for c in children[j]])
+    size = np.array(size_l, int)
     # Sibling pairs alike in size and reach (within 10%), most alike first.
     # Sorted by (size, reach), a joint's partners follow it until the size
     # changes or the reach grows past 1/0.9 of its own.
@@ -266,12 +267,12 @@ def sides(g: Geometry, n, d0):
     J = len(P)
     h = P @ n - d0
     s0 = np.where(np.abs(h) > tol, np.sign(h), 0).astype(int)
-    hi = h.copy()
-    lo = h.copy()
+    hi_l, lo_l, par_l = h.tolist(), h.tolist(), par.tolist()  # (lists: max/min pick a value, exactly)
     for j in range(J - 1, 0, -1):
-        p = par[j]
-        hi[p] = max(hi[p], hi[j])
-        lo[p] = min(lo[p], lo[j])
+        p = par_l[j]
+        hi_l[p] = max(hi_l[p], hi_l[j])
+        lo_l[p] = min(lo_l[p], lo_l[j])
+    hi, lo = np.array(hi_l), np.array(lo_l)
     sub_side = np.full(J, 2, int)
     sub_side[(hi <= tol) & (lo >= -tol)] = 0
     sub_side[(hi > tol) & (lo > -0.5 * tol)] = 1
