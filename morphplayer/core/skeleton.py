@@ -91,9 +91,10 @@ class Skeleton:
         end_offsets = np.zeros((0, 3)) if self.end_offsets is None else np.asarray(self.end_offsets, np.float64).reshape(-1, 3)
         if end_parents.shape[0] != end_offsets.shape[0]:
             raise SkeletonError("end_parents and end_offsets differ in length")
-        depth = np.zeros(J, np.int64)
-        for j in range(1, J):  # build-time only, O(J)
-            depth[j] = depth[parents[j]] + 1
+        depth_l, par_l = [0] * J, parents.tolist()
+        for j in range(1, J):  # build-time only, O(J), on a list (numpy's scalar reads cost ~10x)
+            depth_l[j] = depth_l[par_l[j]] + 1
+        depth = np.array(depth_l, np.int64)
         if depth.max() > MAX_DEPTH:
             raise SkeletonError(f"hierarchy is {depth.max()} joints deep (limit {MAX_DEPTH})")
         levels = tuple(np.nonzero(depth == d)[0] for d in range(1, int(depth.max()) + 1))
