@@ -185,7 +185,7 @@ def mirror_plane(g: Geometry):
         for j in range(J - 1, 0, -1):
             members[par[j]].extend(members[j])
         rows = [sorted(members[a]) for a, _ in sib] + [sorted(members[b]) for _, b in sib]
-        means = _subtree_means(rows, [1.0 / size[a] for a, _ in sib] * 2, J)
+        means = subtree_means(rows, [1.0 / size[a] for a, _ in sib] * 2, J)
         weight = np.array([size[a] for a, _ in sib], float)  # half of both subtrees' joints
     best, best_score = (np.array([1.0, 0.0, 0.0]), float(median_exact(P[:, 0]))), -1.0
     # Every candidate plane (a direction, three offsets) scored at once: one
@@ -199,7 +199,7 @@ def mirror_plane(g: Geometry):
     dev = H.T[:, None, :] - D0[:, :, None]                  # (C, 3, J): h - d0
     R = P - 2.0 * dev[..., None] * N[:, None, None, :]      # (C, 3, J, 3) reflections
     off = np.abs(dev) > tol
-    hit = _nearest(P, R.reshape(-1, 3)).reshape(off.shape) < tol
+    hit = nearest_distances(P, R.reshape(-1, 3)).reshape(off.shape) < tol
     score = ((hit & off).sum(axis=2) + 0.25 * (~off).sum(axis=2)).astype(float)  # (C, 3)
     if sib:
         MH = means(H)                                       # (2 pairs, C): the a rows, then the b rows
@@ -215,7 +215,7 @@ def mirror_plane(g: Geometry):
     return best
 
 
-def _nearest(P, Q) -> np.ndarray:
+def nearest_distances(P, Q) -> np.ndarray:
     """``(M,)`` distance from each point of ``Q (M, 3)`` to its nearest in
     ``P (J, 3)``: cKDTree's ``query`` bit for bit (its squared distance adds
     the three squares left to right, then one square root; the root of the
@@ -230,7 +230,7 @@ def _nearest(P, Q) -> np.ndarray:
     return np.sqrt((dx * dx + dy * dy + dz * dz).min(axis=1))
 
 
-def _subtree_means(rows, w, J):
+def subtree_means(rows, w, J):
     """A function ``H (J, C) -> (len(rows), C)``: each row the mean ``w[i] *
     sum H[rows[i]]``, summed as scipy's CSR product sums (``y += w h`` over
     the row's sorted columns, from zero), so the same bits as the sparse
