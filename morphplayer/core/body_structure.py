@@ -25,6 +25,7 @@ from .body_limbs import legs_and_arms, up_and_floor
 from .body_symmetry import Geometry, Limb, find_limbs, geometry, mirror_plane, sides, subtree
 from .naming import parse_names
 from .quat import cross1, qchain_step_cm, norm1
+from .quat_tuple import dist3t
 from .skeleton import Skeleton
 
 __all__ = ["Limb", "BodyStructure", "find_structure"]
@@ -189,18 +190,22 @@ def _midline_paths(g: Geometry, anc, pelvis, arms, mids, loose, up, names):
     first (:func:`_legless_body`)."""
     P, par, children, tip, has_tip, ext, size = g.P, g.parents, g.children, g.tip, g.has_tip, g.ext, g.size
     J = len(P)
-    mid_ext = np.zeros(J)
-    mid_nxt = np.full(J, -1)
+    # On lists and floats (dist3t: norm1's left-to-right sum of squares), as
+    # geometry's reach: the same numbers without numpy's set-up per joint.
+    ext_l, nxt_l, P_l, tip_on = [0.0] * J, [-1] * J, P.tolist(), has_tip.tolist()
     for j in range(J - 1, -1, -1):
         if j not in mids:
             continue
-        best = float(norm1(tip[j] - P[j])) if has_tip[j] else 0.0
+        best = float(norm1(tip[j] - P[j])) if tip_on[j] else 0.0
+        pj = P_l[j]
         for c in children[j]:
             if c in mids:
-                v = float(norm1(P[c] - P[j])) + mid_ext[c]
+                v = dist3t(P_l[c], pj) + ext_l[c]
                 if v > best + 1e-12:
-                    best, mid_nxt[j] = v, c
-        mid_ext[j] = best
+                    best, nxt_l[j] = v, c
+        ext_l[j] = best
+    mid_ext = np.array(ext_l, float)
+    mid_nxt = np.array(nxt_l, np.full(1, -1).dtype)
     girdle = par[arms[0].root] if arms else None
     spine_path = []
     if pelvis is not None and girdle is not None and girdle >= 0 and (girdle == pelvis or anc[pelvis, girdle]):

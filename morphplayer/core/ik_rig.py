@@ -136,18 +136,23 @@ def _find_ik_rig(skel: Skeleton, tol: float) -> IKRig:
     no_site[skel.end_parents] = False
     no_site[0] = False  # the root is no chain's end, nor a control hanging from it
     no_site[above_root[par]] = False
-    wr_l, ax_l = (wr.tolist(), ax.tolist()) if ax is not None else (None, None)
-    for c in (np.nonzero(~has_child & no_site)[0].tolist() if ax is not None else []):
-        bone = norm1(skel.offsets[c])  # the parent bone's length
-        # qrot's terms on floats (quat_tuple): numpy's set-up on one (4,) and
-        # one (3,) was most of a first sight's IK rig (one call a chain end).
-        a = np.array(qrot3t(wr_l[c], ax_l))
-        v = wp_j - wp[c]                                     # (J-1, 3)
-        t = v @ a
-        d = np.linalg.norm(v - t[:, None] * a, axis=1)       # off the axis
-        ok = (d <= lim) & (t > lim) & (t <= MAX_REACH * bone) & ~anc[1:, c] & ~anc[c, 1:] & (joints != c) & free
-        for i in np.nonzero(ok)[0].tolist():
-            cand.append((float(d[i]), c, int(joints[i]), ax * t[i]))
+    ends_c = np.nonzero(~has_child & no_site)[0].tolist() if ax is not None else []
+    if ends_c:
+        # Every chain end at once (one gemv each: the products BLAS rounded
+        # before), the rest elementwise over (chain ends, joints): the same
+        # numbers as one end at a time, without ~12 numpy calls an end.  The
+        # axis in each end's frame by qrot's terms on floats (quat_tuple).
+        wr_l, ax_l = wr.tolist(), ax.tolist()
+        A = np.array([qrot3t(wr_l[c], ax_l) for c in ends_c])          # (C, 3)
+        V = wp_j[None] - wp[ends_c][:, None]                              # (C, J-1, 3)
+        T = np.array([V[i] @ A[i] for i in range(len(ends_c))])           # (C, J-1) along the axis
+        D = np.linalg.norm(V - T[:, :, None] * A[:, None, :], axis=2)    # off the axis
+        bone = np.array([norm1(skel.offsets[c]) for c in ends_c])[:, None]  # the parent bones' lengths
+        OK = ((D <= lim) & (T > lim) & (T <= MAX_REACH * bone) & ~anc[1:, ends_c].T & ~anc[ends_c, 1:]
+              & (joints[None] != np.array(ends_c)[:, None]) & free)
+        for i, c in enumerate(ends_c):
+            for k in np.nonzero(OK[i])[0].tolist():
+                cand.append((float(D[i, k]), c, int(joints[k]), ax * T[i, k]))
     cand.sort(key=lambda x: (x[0], x[1], x[2]))
     effectors, gap, end, used_c = {}, {}, {}, set()
     for d, c, e, k in cand:  # nearest first: each end and each joint once
