@@ -199,8 +199,19 @@ def parse_names(names) -> list:
         concept = _concept(core)
         if concept == "pelvis" and side and core == ("hip",):
             concept = "thigh"  # "HipLeft", "L_Hip": the hip *joint*, where the thigh starts
-        out.append(JointName(str(raw), side, words, "".join(words), concept, helper, end, numbers))
+        out.append(_joint_name(str(raw), side, words, "".join(words), concept, helper, end, numbers))
     return out
+
+
+def _joint_name(raw, side, words, compact, concept, helper, end, numbers) -> JointName:
+    """``JointName(...)``, the same object, without the frozen dataclass's
+    eight ``object.__setattr__`` calls (~4 us a name: a third of a first
+    sight's name parsing).  tests/core/test_first_sight_exact.py checks that
+    it equals the constructor's, field for field."""
+    jn = object.__new__(JointName)
+    jn.__dict__.update(raw=raw, side=side, words=words, compact=compact, concept=concept, helper=helper,
+                       end=end, numbers=numbers)
+    return jn
 
 
 def name_similarity(a: JointName, b: JointName) -> float | None:

@@ -3,7 +3,8 @@ what main computed before them, bit for bit.
 
 - :func:`.fk.fk_single` (a skeleton's rest FK on Python floats) equals
   :func:`.fk.fk` then :func:`.fk.end_site_positions`: values and strides;
-- :func:`.quat.median_exact` equals ``np.median``;
+- :func:`.quat.median_exact` equals ``np.median``; parsed names are the
+  :class:`.naming.JointName` constructor's objects;
 - :func:`.body_symmetry.nearest_distances` equals cKDTree's ``query``, and
   :func:`.body_symmetry.subtree_means` the CSR mean operators it replaced;
 - the body reading (:func:`.body_labels.label_body`, every field of its
@@ -168,6 +169,19 @@ def test_subtree_means_equal_the_csr_operators(longest):
         M = csr_matrix((np.concatenate([np.full(len(r), x) for r, x in zip(rows, w)]),
                         np.concatenate(rows), ptr), shape=(len(rows), J))
         assert subtree_means(rows, w, J)(H).tobytes() == np.asarray(M @ H).tobytes()
+
+
+def test_parsed_names_are_the_constructors_objects():
+    """parse_names builds its JointName objects without the frozen dataclass's
+    __init__: each must be the constructor's object, field for field (a field
+    added to JointName and not set there fails here)."""
+    from morphplayer.core.naming import JointName, parse_names
+    names = ["mixamorig:LeftUpLeg", "Hips", "b_Spine01_02", "thigh.L", "HeadTop_End", "RightHandIndex4", "j_015"]
+    for jn in parse_names(names):
+        ref = JointName(**dataclasses.asdict(jn))
+        assert jn == ref and vars(jn) == vars(ref) and hash(jn) == hash(ref) and repr(jn) == repr(ref)
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            jn.side = 2
 
 
 if __name__ == "__main__":
