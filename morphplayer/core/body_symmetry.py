@@ -21,10 +21,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .skeleton import Skeleton
-from .quat import median_exact, norm1
+from .quat import norm1
 from .quat_tuple import dist3t
 
-__all__ = ["Geometry", "Limb", "geometry", "mirror_plane", "plane_candidates", "sides", "find_limbs", "subtree"]
+__all__ = ["Geometry", "Limb", "geometry", "mirror_plane", "plane_candidates", "sides", "find_limbs", "subtree",
+           "median_exact", "nearest_distances", "subtree_means"]
 
 
 @dataclass
@@ -213,6 +214,23 @@ def mirror_plane(g: Geometry):
             if score[ci, k] > best_score + 1e-9:
                 best, best_score = (cands[ci], float(D0[ci, k])), float(score[ci, k])
     return best
+
+
+def median_exact(x, axis=None):
+    """``np.median(x)`` (1-D) or ``np.median(x, axis=0)`` bit for bit, without
+    its ~30 us of set-up (a first sight's body reading takes three medians of
+    a few dozen values): the sorted middle element, or the two middle ones'
+    sum halved, as numpy's mean of them is.  Empty or NaN-holding input goes
+    to numpy (its NaN and warning)."""
+    x = np.asarray(x)
+    if x.dtype != np.float64 or x.shape[0] == 0 or axis not in (None, 0) or (axis is None and x.ndim != 1):
+        return np.median(x, axis=axis)
+    s = np.sort(x, axis=0)
+    if np.isnan(s[-1]).any():
+        return np.median(x, axis=axis)
+    n = s.shape[0]
+    m = n // 2
+    return s[m] if n % 2 else (s[m - 1] + s[m]) / 2.0
 
 
 def nearest_distances(P, Q) -> np.ndarray:

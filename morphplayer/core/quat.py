@@ -47,8 +47,6 @@ __all__ = [
     "qmul_cm", "qrot_y_cm", "qchain_step_cm",
     # single quaternions / 3-vectors
     "qmul1", "qmul1_rows", "qnormalize1", "qrot1", "cross1", "norm1", "qbetween1", "qfrom_axis_angle1",
-    # statistics
-    "median_exact",
 ]
 
 
@@ -480,20 +478,3 @@ def qbetween1(v, u) -> np.ndarray:
 def qfrom_axis_angle1(axis, angle) -> np.ndarray:
     """One quaternion ``(4,)``: ``angle`` radians about unit ``axis (3,)``."""
     return np.concatenate([[np.cos(0.5 * angle)], np.sin(0.5 * angle) * np.asarray(axis, float)])
-
-
-def median_exact(x, axis=None):
-    """``np.median(x)`` (1-D) or ``np.median(x, axis=0)`` bit for bit, without
-    its ~30 us of set-up (a first sight's body reading takes three medians of
-    a few dozen values): the sorted middle element, or the two middle ones'
-    sum halved, as numpy's mean of them is.  Empty or NaN-holding input goes
-    to numpy (its NaN and warning)."""
-    x = np.asarray(x)
-    if x.dtype != np.float64 or x.shape[0] == 0 or axis not in (None, 0) or (axis is None and x.ndim != 1):
-        return np.median(x, axis=axis)
-    s = np.sort(x, axis=0)
-    if np.isnan(s[-1]).any():
-        return np.median(x, axis=axis)
-    n = s.shape[0]
-    m = n // 2
-    return s[m] if n % 2 else (s[m - 1] + s[m]) / 2.0

@@ -3,7 +3,7 @@ what main computed before them, bit for bit.
 
 - :func:`.fk.fk_single` (a skeleton's rest FK on Python floats) equals
   :func:`.fk.fk` then :func:`.fk.end_site_positions`: values and strides;
-- :func:`.quat.median_exact` equals ``np.median``; parsed names are the
+- :func:`.body_symmetry.median_exact` equals ``np.median``; parsed names are the
   :class:`.naming.JointName` constructor's objects;
 - :func:`.body_symmetry.nearest_distances` equals cKDTree's ``query``, and
   :func:`.body_symmetry.subtree_means` the CSR mean operators it replaced;
@@ -127,7 +127,7 @@ def test_fk_single_equals_fk_and_end_sites_on_every_real_skeleton():
 
 
 def test_median_exact_equals_np_median():
-    from morphplayer.core.quat import median_exact
+    from morphplayer.core.body_symmetry import median_exact
     rng = np.random.default_rng(7)
     for n in list(range(1, 40)) + [101, 256]:
         for _ in range(20):
