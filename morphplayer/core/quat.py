@@ -478,3 +478,4 @@ def qbetween1(v, u) -> np.ndarray:
 def qfrom_axis_angle1(axis, angle) -> np.ndarray:
     """One quaternion ``(4,)``: ``angle`` radians about unit ``axis (3,)``."""
     return np.concatenate([[np.cos(0.5 * angle)], np.sin(0.5 * angle) * np.asarray(axis, float)])
+
