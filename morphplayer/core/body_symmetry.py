@@ -22,8 +22,10 @@ from scipy.spatial import cKDTree
 
 from .skeleton import Skeleton
 from .quat import norm1
+from .quat_tuple import dist3t
 
-__all__ = ["Geometry", "Limb", "geometry", "mirror_plane", "plane_candidates", "sides", "find_limbs", "subtree"]
+__all__ = ["Geometry", "Limb", "geometry", "mirror_plane", "plane_candidates", "sides", "find_limbs", "subtree",
+           "median_exact", "nearest_distances", "subtree_means"]
 
 
 @dataclass
@@ -50,10 +52,11 @@ def geometry(skel: Skeleton) -> Geometry:
     par = np.asarray(skel.parents)
     _, P = skel.rest_world()
     P = np.asarray(P, float)
+    par_l = par.tolist()
     children = [[] for _ in range(J)]
     for j in range(1, J):
-        if par[j] >= 0:
-            children[par[j]].append(j)
+        if par_l[j] >= 0:
+            children[par_l[j]].append(j)
     tip = np.full((J, 3), np.nan)
     if len(skel.end_parents):
         E = skel.rest_end_positions()
@@ -71,16 +74,20 @@ def geometry(skel: Skeleton) -> Geometry:
     bones = bones[bones > 1e-6 * size]
     # Mirror tolerance: a fraction of the figure, but under a quarter of a
     # typical bone (a long tail must not put a narrow body "on the plane").
-    tol = min(0.04 * size, 0.25 * float(np.median(bones))) if len(bones) else 0.04 * size
-    ext = np.zeros(J)
-    nxt = np.full(J, -1)
+    tol = min(0.04 * size, 0.25 * float(median_exact(bones))) if len(bones) else 0.04 * size
+    # On Python floats (norm1's sum of squares, left to right: the same bits);
+    # numpy's per-call set-up on rows was this step's cost.
+    ext_l, nxt_l, P_l, tip_on = [0.0] * J, [-1] * J, P.tolist(), has_tip.tolist()
     for j in range(J - 1, -1, -1):
-        best = float(norm1(tip[j] - P[j])) if has_tip[j] else 0.0
+        best = float(norm1(tip[j] - P[j])) if tip_on[j] else 0.0
+        pj = P_l[j]
         for c in children[j]:
-            v = float(norm1(P[c] - P[j])) + ext[c]
+            v = dist3t(P_l[c], pj) + ext_l[c]
             if v > best + 1e-12:
-                best, nxt[j] = v, c
-        ext[j] = best
+                best, nxt_l[j] = v, c
+        ext_l[j] = best
+    ext = np.array(ext_l, float)
+    nxt = np.array(nxt_l, np.full(1, -1).dtype)
     return Geometry(P, tip, has_tip, par, children, size, tol, ext, nxt, body_pts)
 
 
@@ -124,9 +131,10 @@ def plane_candidates(g: Geometry):
     60 most alike pairs where their farthest chains part)."""
     P, children, tol, ext = g.P, g.children, g.tol, g.ext
     J = len(P)
-    size = np.zeros(J, int)
+    size_l = [0] * J  # (on a list: numpy's scalar reads and writes were most of this loop)
     for j in range(J - 1, -1, -1):
-        size[j] = 1 + sum(size[c] for c in children[j])
+        size_l[j] = 1 + sum([size_l[c] for c in children[j]])
+    size = np.array(size_l, int)
     # Sibling pairs alike in size and reach (within 10%), most alike first.
     # Sorted by (size, reach), a joint's partners follow it until the size
     # changes or the reach grows past 1/0.9 of its own.
@@ -172,40 +180,32 @@ def mirror_plane(g: Geometry):
     J = len(P)
     size, alike, cands = plane_candidates(g)
     # Membership of each alike pair's subtrees (size >= 2), as mean operators.
-    from scipy.sparse import csr_matrix
     sib = [(a, b) for _, _, a, b in alike if size[a] >= 2]
     if sib:
         members = [[j] for j in range(J)]
         for j in range(J - 1, 0, -1):
             members[par[j]].extend(members[j])
-        # Built as CSR directly (columns sorted in each row, as the COO
-        # conversion leaves them, so the products sum in the same order): the
-        # conversion's checks were ~0.3 ms a matrix.
-        ptr = np.concatenate([[0], np.cumsum([size[a] for a, _ in sib])])
-        cols_a = np.concatenate([np.sort(members[a]) for a, _ in sib])
-        cols_b = np.concatenate([np.sort(members[b]) for _, b in sib])
-        w = np.concatenate([np.full(size[a], 1.0 / size[a]) for a, _ in sib])
-        Ma = csr_matrix((w, cols_a, ptr), shape=(len(sib), J))
-        Mb = csr_matrix((w, cols_b, ptr), shape=(len(sib), J))
+        rows = [sorted(members[a]) for a, _ in sib] + [sorted(members[b]) for _, b in sib]
+        means = subtree_means(rows, [1.0 / size[a] for a, _ in sib] * 2, J)
         weight = np.array([size[a] for a, _ in sib], float)  # half of both subtrees' joints
-    best, best_score = (np.array([1.0, 0.0, 0.0]), float(np.median(P[:, 0]))), -1.0
+    best, best_score = (np.array([1.0, 0.0, 0.0]), float(median_exact(P[:, 0]))), -1.0
     # Every candidate plane (a direction, three offsets) scored at once: one
-    # KD query for all reflections, the sparse means on all heights together
+    # nearest-joint pass for all reflections, the subtree means on all heights together
     # (each column's arithmetic is the single plane's; the loop over ~60
     # planes' numpy calls was most of the body reading's cost).  Then the
     # planes are compared in the order the loop took them.
-    tree = cKDTree(P)
     N = np.array(cands)                                     # (C, 3)
     H = np.stack([P @ n for n in cands], axis=1)            # (J, C): each plane's own product
-    D0 = np.stack([np.median(H, axis=0), H[0], 0.5 * (H.min(axis=0) + H.max(axis=0))], axis=1)  # (C, 3)
+    D0 = np.stack([median_exact(H, axis=0), H[0], 0.5 * (H.min(axis=0) + H.max(axis=0))], axis=1)  # (C, 3)
     dev = H.T[:, None, :] - D0[:, :, None]                  # (C, 3, J): h - d0
     R = P - 2.0 * dev[..., None] * N[:, None, None, :]      # (C, 3, J, 3) reflections
     off = np.abs(dev) > tol
-    hit = tree.query(R.reshape(-1, 3))[0].reshape(off.shape) < tol
+    hit = nearest_distances(P, R.reshape(-1, 3)).reshape(off.shape) < tol
     score = ((hit & off).sum(axis=2) + 0.25 * (~off).sum(axis=2)).astype(float)  # (C, 3)
     if sib:
-        ha = (Ma @ H).T[:, None, :] - D0[:, :, None]        # (C, 3, pairs)
-        hb = (Mb @ H).T[:, None, :] - D0[:, :, None]
+        MH = means(H)                                       # (2 pairs, C): the a rows, then the b rows
+        ha = MH[:len(sib)].T[:, None, :] - D0[:, :, None]   # (C, 3, pairs)
+        hb = MH[len(sib):].T[:, None, :] - D0[:, :, None]
         split = (ha * hb < 0) & (np.minimum(np.abs(ha), np.abs(hb)) > tol)
         score += (split * weight).sum(axis=2)               # whole subtree sizes: exact in any order
     score /= np.array([1.0 if ci == 0 else 1.15 if ci < 3 else 1.3 for ci in range(len(cands))])[:, None]
@@ -214,6 +214,65 @@ def mirror_plane(g: Geometry):
             if score[ci, k] > best_score + 1e-9:
                 best, best_score = (cands[ci], float(D0[ci, k])), float(score[ci, k])
     return best
+
+
+def median_exact(x, axis=None):
+    """``np.median(x)`` (1-D) or ``np.median(x, axis=0)`` bit for bit, without
+    its ~30 us of set-up (a first sight's body reading takes three medians of
+    a few dozen values): the sorted middle element, or the two middle ones'
+    sum halved, as numpy's mean of them is.  Empty or NaN-holding input goes
+    to numpy (its NaN and warning)."""
+    x = np.asarray(x)
+    if x.dtype != np.float64 or x.shape[0] == 0 or axis not in (None, 0) or (axis is None and x.ndim != 1):
+        return np.median(x, axis=axis)
+    s = np.sort(x, axis=0)
+    if np.isnan(s[-1]).any():
+        return np.median(x, axis=axis)
+    n = s.shape[0]
+    m = n // 2
+    return s[m] if n % 2 else (s[m - 1] + s[m]) / 2.0
+
+
+def nearest_distances(P, Q) -> np.ndarray:
+    """``(M,)`` distance from each point of ``Q (M, 3)`` to its nearest in
+    ``P (J, 3)``: cKDTree's ``query`` bit for bit (its squared distance adds
+    the three squares left to right, then one square root; the root of the
+    least equals the least root).  Brute force where ``M x J`` is small
+    (a first sight's skeletons: the tree's set-up and query cost ~5x more),
+    the tree otherwise."""
+    if Q.shape[0] * P.shape[0] > 200_000:
+        return cKDTree(P).query(Q)[0]
+    dx = Q[:, None, 0] - P[None, :, 0]
+    dy = Q[:, None, 1] - P[None, :, 1]
+    dz = Q[:, None, 2] - P[None, :, 2]
+    return np.sqrt((dx * dx + dy * dy + dz * dz).min(axis=1))
+
+
+def subtree_means(rows, w, J):
+    """A function ``H (J, C) -> (len(rows), C)``: each row the mean ``w[i] *
+    sum H[rows[i]]``, summed as scipy's CSR product sums (``y += w h`` over
+    the row's sorted columns, from zero), so the same bits as the sparse
+    mean operators this replaced.  Up to 32 columns a row it runs column
+    position by position on numpy (a padded slot adds +0.0, which leaves
+    any sum unchanged: a sum from +0.0 is never -0.0); longer rows go to
+    scipy, whose ~0.3 ms set-up a matrix is then small beside the work."""
+    longest = max(len(r) for r in rows)
+    wv = np.array(w, float)
+    if longest > 32:
+        from scipy.sparse import csr_matrix
+        ptr = np.concatenate([[0], np.cumsum([len(r) for r in rows])])
+        data = np.concatenate([np.full(len(r), x) for r, x in zip(rows, w)])
+        M = csr_matrix((data, np.concatenate(rows), ptr), shape=(len(rows), J))
+        return lambda H: np.asarray(M @ H)
+    idx = np.array([r + [0] * (longest - len(r)) for r in rows], np.intp)     # (R, longest)
+    on = np.array([[True] * len(r) + [False] * (longest - len(r)) for r in rows])
+
+    def means(H):
+        y = np.zeros((len(rows), H.shape[1]))
+        for k in range(longest):
+            y += np.where(on[:, k, None], wv[:, None] * H[idx[:, k]], 0.0)
+        return y
+    return means
 
 
 def sides(g: Geometry, n, d0):
@@ -226,12 +285,12 @@ def sides(g: Geometry, n, d0):
     J = len(P)
     h = P @ n - d0
     s0 = np.where(np.abs(h) > tol, np.sign(h), 0).astype(int)
-    hi = h.copy()
-    lo = h.copy()
+    hi_l, lo_l, par_l = h.tolist(), h.tolist(), par.tolist()  # (lists: max/min pick a value, exactly)
     for j in range(J - 1, 0, -1):
-        p = par[j]
-        hi[p] = max(hi[p], hi[j])
-        lo[p] = min(lo[p], lo[j])
+        p = par_l[j]
+        hi_l[p] = max(hi_l[p], hi_l[j])
+        lo_l[p] = min(lo_l[p], lo_l[j])
+    hi, lo = np.array(hi_l), np.array(lo_l)
     sub_side = np.full(J, 2, int)
     sub_side[(hi <= tol) & (lo >= -tol)] = 0
     sub_side[(hi > tol) & (lo > -0.5 * tol)] = 1
@@ -307,12 +366,12 @@ def _partner(limbs, P, children, n, d0, tol):
             continue
         end_a = P[la.chain[-1]]
         ref = end_a - 2.0 * (end_a @ n - d0) * n
+        ref_root = P[la.root] - 2.0 * (P[la.root] @ n - d0) * n  # (once a limb, not once a pair)
         best, bd = -1, np.inf
         for b, lb in enumerate(limbs):
             if lb.side >= 0 or lb.partner >= 0:
                 continue
-            d = float(norm1(P[lb.chain[-1]] - ref)) + float(
-                norm1(P[lb.root] - (P[la.root] - 2.0 * (P[la.root] @ n - d0) * n)))
+            d = float(norm1(P[lb.chain[-1]] - ref)) + float(norm1(P[lb.root] - ref_root))
             if d < bd:
                 best, bd = b, d
         if best >= 0 and bd < 0.5 * max(la.reach, limbs[best].reach) + 2 * tol:

@@ -50,7 +50,8 @@ import numpy as np
 
 from .correspondence import ancestor_matrix
 from .skeleton import Skeleton
-from .quat import qrot
+from .quat import norm1
+from .quat_tuple import qrot3t
 
 __all__ = ["IKRig", "find_ik_rig", "bone_axis", "DEFAULT_TOL"]
 
@@ -107,7 +108,7 @@ def _find_ik_rig(skel: Skeleton, tol: float) -> IKRig:
     anc = ancestor_matrix(skel)  # anc[a, b]: a is a strict ancestor of b
     has_child = np.zeros(J, bool)
     has_child[par[1:]] = True
-    ends = wp[skel.end_parents] + qrot(wr[skel.end_parents], skel.end_offsets)
+    ends = skel.rest_end_positions()  # the rest FK's end sites (the same formula, cached)
     lim = tol * skel.size()
     n_kids = np.bincount(par[1:], minlength=J)
     # a joint's subtree is a chain: it and every descendant have at most one child
@@ -120,12 +121,13 @@ def _find_ik_rig(skel: Skeleton, tol: float) -> IKRig:
     # candidate (distance, chain end c, joint e) for each end site of a childless joint
     cand = []
     joints = np.arange(1, J)
+    wp_j = wp[1:]
+    free = above_root[par[1:]] & chain_sub[1:]  # what every candidate below asks of the joint
     for k, c in enumerate(skel.end_parents.tolist()):
         if has_child[c]:
             continue
-        d = np.linalg.norm(wp[joints] - ends[k], axis=1)
-        ok = ((d <= lim) & ~anc[joints, c] & ~anc[c, joints] & (joints != c)
-              & above_root[par[joints]] & chain_sub[joints])
+        d = np.linalg.norm(wp_j - ends[k], axis=1)
+        ok = (d <= lim) & ~anc[1:, c] & ~anc[c, 1:] & (joints != c) & free
         for e in joints[ok].tolist():
             cand.append((float(d[e - 1]), c, e, k))
     # chain ends with no end site: the end lies on the file's bone axis of c
@@ -134,16 +136,23 @@ def _find_ik_rig(skel: Skeleton, tol: float) -> IKRig:
     no_site[skel.end_parents] = False
     no_site[0] = False  # the root is no chain's end, nor a control hanging from it
     no_site[above_root[par]] = False
-    for c in (np.nonzero(~has_child & no_site)[0].tolist() if ax is not None else []):
-        bone = float(np.linalg.norm(skel.offsets[c]))  # the parent bone's length
-        a = qrot(wr[c], ax)
-        v = wp[joints] - wp[c]                               # (J-1, 3)
-        t = v @ a
-        d = np.linalg.norm(v - t[:, None] * a, axis=1)       # off the axis
-        ok = ((d <= lim) & (t > lim) & (t <= MAX_REACH * bone) & ~anc[joints, c] & ~anc[c, joints]
-              & (joints != c) & above_root[par[joints]] & chain_sub[joints])
-        for i in np.nonzero(ok)[0].tolist():
-            cand.append((float(d[i]), c, int(joints[i]), ax * t[i]))
+    ends_c = np.nonzero(~has_child & no_site)[0].tolist() if ax is not None else []
+    if ends_c:
+        # Every chain end at once (one gemv each: the products BLAS rounded
+        # before), the rest elementwise over (chain ends, joints): the same
+        # numbers as one end at a time, without ~12 numpy calls an end.  The
+        # axis in each end's frame by qrot's terms on floats (quat_tuple).
+        wr_l, ax_l = wr.tolist(), ax.tolist()
+        A = np.array([qrot3t(wr_l[c], ax_l) for c in ends_c])          # (C, 3)
+        V = wp_j[None] - wp[ends_c][:, None]                              # (C, J-1, 3)
+        T = np.array([V[i] @ A[i] for i in range(len(ends_c))])           # (C, J-1) along the axis
+        D = np.linalg.norm(V - T[:, :, None] * A[:, None, :], axis=2)    # off the axis
+        bone = np.array([norm1(skel.offsets[c]) for c in ends_c])[:, None]  # the parent bones' lengths
+        OK = ((D <= lim) & (T > lim) & (T <= MAX_REACH * bone) & ~anc[1:, ends_c].T & ~anc[ends_c, 1:]
+              & (joints[None] != np.array(ends_c)[:, None]) & free)
+        for i, c in enumerate(ends_c):
+            for k in np.nonzero(OK[i])[0].tolist():
+                cand.append((float(D[i, k]), c, int(joints[k]), ax * T[i, k]))
     cand.sort(key=lambda x: (x[0], x[1], x[2]))
     effectors, gap, end, used_c = {}, {}, {}, set()
     for d, c, e, k in cand:  # nearest first: each end and each joint once

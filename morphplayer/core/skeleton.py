@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .fk import end_site_positions, fk
+from .fk import fk, fk_single
 from .quat import qconj, qidentity, qrot, qmul
 
 # Largest coordinate (in the file's units) a skeleton or motion may hold: a
@@ -91,9 +91,10 @@ class Skeleton:
         end_offsets = np.zeros((0, 3)) if self.end_offsets is None else np.asarray(self.end_offsets, np.float64).reshape(-1, 3)
         if end_parents.shape[0] != end_offsets.shape[0]:
             raise SkeletonError("end_parents and end_offsets differ in length")
-        depth = np.zeros(J, np.int64)
-        for j in range(1, J):  # build-time only, O(J)
-            depth[j] = depth[parents[j]] + 1
+        depth_l, par_l = [0] * J, parents.tolist()
+        for j in range(1, J):  # build-time only, O(J), on a list (numpy's scalar reads cost ~10x)
+            depth_l[j] = depth_l[par_l[j]] + 1
+        depth = np.array(depth_l, np.int64)
         if depth.max() > MAX_DEPTH:
             raise SkeletonError(f"hierarchy is {depth.max()} joints deep (limit {MAX_DEPTH})")
         levels = tuple(np.nonzero(depth == d)[0] for d in range(1, int(depth.max()) + 1))
@@ -181,8 +182,7 @@ class Skeleton:
         31-joint skeleton, numpy's per-level overhead) several times over."""
         hit = self.__dict__.get("_rest_cache")
         if hit is None:
-            wr, wp = fk(self, self.rest_rot, self.offsets[0])
-            hit = (wr, wp, end_site_positions(self, wr, wp))
+            hit = fk_single(self, self.rest_rot, self.offsets[0])  # fk + end sites, on floats
             for a in hit:
                 a.setflags(write=False)
             self.__dict__["_rest_cache"] = hit  # frozen: a cache, not a field (as _ancestors)
