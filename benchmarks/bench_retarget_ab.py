@@ -3,14 +3,15 @@ one process: two checkouts' ``morphplayer`` side by side, their calls
 alternated (the order flipped every round), so both see the same load.
 
     .venv/bin/python benchmarks/bench_retarget_ab.py --base DIR [--rows first,cold,newmap,cached,plant]
-        [--targets 12_01,Fox] [--n 40]
+        [--targets 12_01,Fox] [--n 40] [--wall]
 
 ``DIR``: a checkout of the code before (``git archive REV | tar -x -C DIR``);
 its ``morphplayer`` package is copied under another name into a temporary
 folder (the package imports itself relatively, so both load at once).  Rows
 as in ``bench_retarget.py`` (first sight, cold, new map, cached: retarget +
 contacts on 01_01's 2752 frames) plus ``plant`` (the contacts step alone on a
-retargeted clip).  CPU time of the thread, compiled kernels warm; printed:
+retargeted clip).  CPU time of the thread (``--wall``: wall-clock time, the
+one to read where a kernel runs on several cores), compiled kernels warm; printed:
 best and median of each side and the after/before ratios (of the bests, of
 the medians, and the median of the round-by-round ratios).  On a machine
 shared with other work, wall and CPU times of one version move by 2x between
@@ -77,6 +78,7 @@ def main():
     ap.add_argument("--rows", default="first,cold,newmap,cached")
     ap.add_argument("--targets", default="12_01,Fox")
     ap.add_argument("--n", type=int, default=40)
+    ap.add_argument("--wall", action="store_true", help="wall-clock time (parallel kernels), not the thread's CPU")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="morph_ab_"))
     try:
@@ -85,7 +87,9 @@ def main():
         sys.path.insert(0, str(tmp))
         sys.path.insert(0, str(ROOT))
         load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
-        print(f"after = {ROOT}, before = {args.base}; best of {args.n} alternated; load {load[0]:.1f}")
+        clock = time.perf_counter if args.wall else time.thread_time
+        print(f"after = {ROOT}, before = {args.base}; best of {args.n} alternated; "
+              f"{'wall' if args.wall else 'thread CPU'} time; load {load[0]:.1f}")
         for row in args.rows.split(","):
             for tgt in args.targets.split(","):
                 fa, fb = setup("morphbase", row, tgt, args.n), setup("morphplayer", row, tgt, args.n)
@@ -93,9 +97,9 @@ def main():
                 ta, tb = [], []
                 for it in range(args.n):
                     for f, ts in (((fa, ta), (fb, tb)) if it % 2 else ((fb, tb), (fa, ta))):
-                        t0 = time.thread_time()
+                        t0 = clock()
                         f()
-                        ts.append(time.thread_time() - t0)
+                        ts.append(clock() - t0)
                 ta, tb = np.array(ta) * 1e3, np.array(tb) * 1e3
                 print(f"{row:7s} {tgt:5s} before best {ta.min():7.2f} ms med {np.median(ta):7.2f} | "
                       f"after best {tb.min():7.2f} med {np.median(tb):7.2f} | after/before: best "

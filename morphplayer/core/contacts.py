@@ -38,7 +38,7 @@ import numpy as np
 from .fk import motion_fk
 from .quat import qchain_step_cm, norm1
 from .motion import Motion
-from .plant_kernels import kernel, states_kernel
+from .plant_kernels import kernel
 from .skeleton import Skeleton
 
 __all__ = ["LimbChain", "ContactSettings", "limb_chains", "effector_points", "floor_height",
@@ -347,7 +347,7 @@ def detect_contacts(pos: np.ndarray, fps: float, floor: float, hip: float,
     enter = (rel < st.enter_height) & (speed < st.enter_speed)
     stay = (rel < st.leave_height) & (speed < st.leave_speed)
     frames = lambda sec: int(np.ceil(sec * fps - 1e-9))  # noqa: E731
-    fn = states_kernel()
+    fn = kernel("states")
     if fn is not None:  # compiled (.plant_kernels): the same states, one pass a column
         out = np.empty((F, E), bool)
         fn(enter, stay, np.asarray(touches, bool), frames(st.min_gap), frames(st.min_contact), out)

@@ -55,7 +55,7 @@ from .contacts import (ContactSettings, chain_world, detect_contacts, effector_p
 from .correspondence import BoundMapping
 from .motion import Motion
 from .plant_effectors import effector_jobs, place_effectors
-from .plant_kernels import anchor_kernel, desired_kernel, limb_kernel
+from .plant_kernels import kernel
 from .quat import qconj, qrot3
 from .two_bone_ik import apply_chain_cm, solve_two_bone_cm
 
@@ -136,7 +136,7 @@ def _anchored(pos, contacts, ramp):
     anchor (the mean position over the run) of ``pos (F, E, 3)``."""
     F, E = contacts.shape
     start, stop, col = runs(contacts)
-    fn = anchor_kernel()
+    fn = kernel("anchor")
     if fn is not None:  # compiled (.plant_kernels): the same weights and anchors, one pass a column
         corr, wsum = np.empty((F, E, 3)), np.empty((F, E))
         fn(np.asarray(pos, np.float64), start.astype(np.int64), stop.astype(np.int64), col.astype(np.int64),
@@ -167,7 +167,7 @@ def desired_targets(P, corr, wsum, chain_cols, Pt, slot, t_floor, k=None):
     D = np.empty((F, nC, 3))
     W = np.zeros((F, nC))
     need = np.zeros(F)
-    dk = desired_kernel()
+    dk = kernel("desired")
     if dk is not None:
         rows = lambda js: np.array([slot[j] for j in js], np.int64)  # noqa: E731
         dk(P, corr, wsum, np.array([kc for _, kc, _ in chain_cols], np.int64),
@@ -381,7 +381,7 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
         if tc.free or tc.carried:
             placed.append((tc, todo))
         ix = slice(None) if todo.all() else np.nonzero(todo)[0]  # a walk: every frame, no gathers
-        lk = limb_kernel()
+        lk = kernel("limb")
         if lk is not None:  # compiled (.plant_kernels): hint, toe turn, solve and apply per frame, in place
             fr = np.arange(F) if isinstance(ix, slice) else ix
             local = _bend_local(Wt[:, slot[tc.a]], a, b, c)

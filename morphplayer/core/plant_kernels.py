@@ -32,7 +32,7 @@ import threading
 import numpy as np
 
 __all__ = ["chain_fk", "chain_ik", "limb_ik", "anchor_blend", "contact_states", "warm_up", "wait", "kernel",
-           "ik_kernel", "limb_kernel", "desired_kernel", "anchor_kernel", "states_kernel", "status"]
+           "status"]
 
 
 def chain_fk(L, root_pos, T, T_per_frame, order, pslot, W, P):
@@ -374,27 +374,40 @@ def _left(lr, f, j, W, s, uw, ux, uy, uz):
 def _signatures(numba):
     """Inputs typed read-only and any strides (a writable array converts; a
     read-only one, or the retarget's joint-major rotations seen as
-    ``(F, J, 4)``, is taken without a copy), outputs writable."""
+    ``(F, J, 4)``, is taken without a copy), outputs writable; by kernel name."""
     t = numba.types
     ro = lambda nd, dt=t.float64: t.Array(dt, nd, "A", readonly=True)  # noqa: E731
     out = t.Array(t.float64, 3, "C")
-    fk = t.void(ro(3), ro(2), ro(3), t.boolean, ro(1, t.int64), ro(1, t.int64), out, out)
     i8, b1 = t.int64, t.boolean
-    ik = t.void(ro(2), ro(2), ro(2), ro(2), ro(2), b1, ro(2), b1, ro(3), i8, i8, i8, ro(1, i8),
-                t.Array(t.float64, 3, "A"), i8, i8, i8, t.Array(t.boolean, 1, "C"))
-    limb = t.void(ro(2), ro(2), ro(2), ro(2), ro(1), b1, b1, ro(2), ro(2), ro(2), ro(1), ro(3), i8, i8, i8,
-                  ro(1, i8), t.Array(t.float64, 3, "A"), i8, i8, i8, t.Array(t.boolean, 1, "C"))
     i1 = ro(1, i8)
-    desired = t.void(ro(3), ro(3), ro(2), i1, i1, t.float64, ro(1), b1, ro(3), i1, i1, i1, out,
-                     t.Array(t.float64, 2, "C"), t.Array(t.float64, 1, "C"))
-    anchor = t.void(ro(3), i1, i1, i1, i8, out, t.Array(t.float64, 2, "C"))
-    states = t.void(ro(2, t.boolean), ro(2, t.boolean), ro(1, t.boolean), i8, i8, t.Array(t.boolean, 2, "C"))
-    return fk, ik, anchor, states, limb, desired
+    return {
+        "fk": t.void(ro(3), ro(2), ro(3), b1, i1, i1, out, out),
+        "ik": t.void(ro(2), ro(2), ro(2), ro(2), ro(2), b1, ro(2), b1, ro(3), i8, i8, i8, i1,
+                     t.Array(t.float64, 3, "A"), i8, i8, i8, t.Array(t.boolean, 1, "C")),
+        "limb": t.void(ro(2), ro(2), ro(2), ro(2), ro(1), b1, b1, ro(2), ro(2), ro(2), ro(1), ro(3), i8, i8, i8,
+                       i1, t.Array(t.float64, 3, "A"), i8, i8, i8, t.Array(t.boolean, 1, "C")),
+        "desired": t.void(ro(3), ro(3), ro(2), i1, i1, t.float64, ro(1), b1, ro(3), i1, i1, i1, out,
+                          t.Array(t.float64, 2, "C"), t.Array(t.float64, 1, "C")),
+        "anchor": t.void(ro(3), i1, i1, i1, i8, out, t.Array(t.float64, 2, "C")),
+        "states": t.void(ro(2, t.boolean), ro(2, t.boolean), ro(1, t.boolean), i8, i8, t.Array(t.boolean, 2, "C")),
+    }
 
+
+# The kernels :func:`warm_up` compiles, by name.  ``ik`` (:func:`chain_ik`)
+# is compiled on first ask instead: the tests' reference for :func:`limb_ik`;
+# nothing in the package calls it, so no warm-up pays for it.
+_PYTHON = {"fk": chain_fk, "ik": chain_ik, "limb": limb_ik, "anchor": anchor_blend, "states": contact_states}
+_WARM = ("fk", "limb", "desired", "anchor", "states")
 
 _lock = threading.Lock()
-_state = {"status": "idle", "fn": None, "ik": None, "anchor": None, "states": None, "limb": None, "desired": None,
-          "thread": None, "error": None}
+_state = {"status": "idle", "fns": {}, "cache": True, "thread": None, "error": None}
+
+
+def _python(name):
+    if name == "desired":
+        from . import plant_desired
+        return plant_desired.targets_pass
+    return _PYTHON[name]
 
 
 def _compile():
@@ -404,41 +417,38 @@ def _compile():
         _state.update(status="unavailable", error=str(e))
         return
     try:
-        sigs = _signatures(numba)
-        g = globals()
-        helpers = ("_qm", "_qr", "_apply", "_left", "_ik_frame")
         try:
-            # The scalar helpers become compiled functions that the kernels
-            # call (only the compiled kernels use them).
-            fns = _jit(numba, g, helpers, True, sigs)
+            fns = _jit(numba, _WARM, True)
         except RuntimeError:  # no writable cache folder ("no locator available")
-            fns = _jit(numba, g, helpers, False, sigs)
+            fns = _jit(numba, _WARM, False)
+            _state["cache"] = False
     except Exception as e:  # noqa: BLE001 - any compiler failure leaves the numpy path
         _state.update(status="failed", error=f"{type(e).__name__}: {e}")
         return
-    fn, ik, anchor, states, limb, desired = fns
-    _state.update(fn=fn, ik=ik, anchor=anchor, states=states, limb=limb, desired=desired, status="ready")
+    _state["fns"].update(fns)
+    _state["status"] = "ready"
 
 
-def _jit(numba, g, helpers, cache, sigs):
-    """The compiled kernels ``(chain_fk, chain_ik, anchor_blend, contact_states,
-    limb_ik, plant_desired.targets_pass)``, for the signatures ``sigs``."""
+def _jit(numba, names, cache):
+    """The compiled kernels ``names`` (a dict by name).  The scalar helpers
+    they call are compiled first, once, in their modules (only the compiled
+    kernels use them)."""
     from . import plant_desired
-    for name in helpers:
-        g[name] = numba.njit(cache=cache, nogil=True, error_model="numpy")(getattr(g[name], "py_func", g[name]))
-    mx = plant_desired.nan_max  # its loop's helper, compiled in its module (as the helpers above in this one)
-    plant_desired.nan_max = numba.njit(cache=cache, nogil=True, error_model="numpy")(getattr(mx, "py_func", mx))
-    fk_sig, ik_sig, anchor_sig, states_sig, limb_sig, desired_sig = sigs
-    opts = dict(cache=cache, nogil=True, error_model="numpy", boundscheck=False)
-    return (numba.njit(fk_sig, **opts)(chain_fk), numba.njit(ik_sig, **opts)(chain_ik),
-            numba.njit(anchor_sig, **opts)(anchor_blend), numba.njit(states_sig, **opts)(contact_states),
-            numba.njit(limb_sig, **opts)(limb_ik), numba.njit(desired_sig, **opts)(plant_desired.targets_pass))
+    g = globals()
+    opts = dict(cache=cache, nogil=True, error_model="numpy")
+    for name in ("_qm", "_qr", "_apply", "_left", "_ik_frame"):
+        if not hasattr(g[name], "py_func"):
+            g[name] = numba.njit(**opts)(g[name])
+    if not hasattr(plant_desired.nan_max, "py_func"):
+        plant_desired.nan_max = numba.njit(**opts)(plant_desired.nan_max)
+    sigs = _signatures(numba)
+    return {name: numba.njit(sigs[name], boundscheck=False, **opts)(_python(name)) for name in names}
 
 
 def warm_up(block: bool = False) -> None:
-    """Compile (or load) :func:`chain_fk` once, in a background thread
-    (``block``: wait for it).  Nothing when kernels are off
-    (:func:`.kernels.enabled`)."""
+    """Compile (or load from numba's on-disk cache) the contacts kernels
+    once, in a background thread (``block``: wait for it).  Nothing when
+    kernels are off (:func:`.kernels.enabled`)."""
     from .kernels import start_compile
     start_compile(_state, _lock, _compile, "morphplayer-plant-kernel", block)
 
@@ -449,46 +459,22 @@ def wait(timeout: float | None = None) -> bool:
     return wait_for(_state, timeout)
 
 
-def kernel():
-    """The compiled :func:`chain_fk`, or None (not compiled yet, kernels off,
-    or numba unavailable: the numpy path)."""
-    fn = _state["fn"]
-    return fn if fn is not None and _enabled() else None
-
-
-def _enabled():
+def kernel(name: str = "fk"):
+    """The compiled kernel ``name``, or None (not compiled yet, kernels off,
+    or numba unavailable: the numpy path).  Names: ``fk`` :func:`chain_fk`,
+    ``limb`` :func:`limb_ik`, ``desired`` :func:`.plant_desired.targets_pass`,
+    ``anchor`` :func:`anchor_blend`, ``states`` :func:`contact_states`, and
+    ``ik`` :func:`chain_ik` (compiled on its first ask, once the others are)."""
     from .kernels import enabled
-    return enabled()
-
-
-def ik_kernel():
-    """The compiled :func:`chain_ik`, or None (as :func:`kernel`)."""
-    fn = _state["ik"]
-    return fn if fn is not None and _enabled() else None
-
-
-def limb_kernel():
-    """The compiled :func:`limb_ik`, or None (as :func:`kernel`)."""
-    fn = _state["limb"]
-    return fn if fn is not None and _enabled() else None
-
-
-def desired_kernel():
-    """The compiled :func:`.plant_desired.targets_pass`, or None (as :func:`kernel`)."""
-    fn = _state["desired"]
-    return fn if fn is not None and _enabled() else None
-
-
-def anchor_kernel():
-    """The compiled :func:`anchor_blend`, or None (as :func:`kernel`)."""
-    fn = _state["anchor"]
-    return fn if fn is not None and _enabled() else None
-
-
-def states_kernel():
-    """The compiled :func:`contact_states`, or None (as :func:`kernel`)."""
-    fn = _state["states"]
-    return fn if fn is not None and _enabled() else None
+    if not enabled():
+        return None
+    fns = _state["fns"]
+    if name == "ik" and name not in fns and _state["status"] == "ready":
+        import numba
+        with _lock:
+            if name not in fns:
+                fns.update(_jit(numba, (name,), _state["cache"]))
+    return fns.get(name)
 
 
 def status() -> dict:

@@ -19,7 +19,7 @@ from tests.core.test_foot_plant import cases, pair
 @pytest.fixture(scope="module")
 def compiled():
     pk.warm_up(block=True)
-    if pk.kernel() is None or pk.ik_kernel() is None:
+    if pk.kernel() is None or pk.kernel("ik") is None:
         pytest.skip(f"plant kernels not available: {pk.status()}")
     return pk.kernel()
 
@@ -95,7 +95,7 @@ def test_ik_kernel_equals_numpy_straight_limbs_and_degenerate_swings(compiled):
     for hint, turn in ((None, None), (unit(rng.standard_normal((3, F))), qt)):
         lr = lr0.copy()
         bad = np.zeros(F, bool)
-        pk.ik_kernel()(a, b, c, t, np.zeros((3, 0)) if hint is None else hint, hint is not None,
+        pk.kernel("ik")(a, b, c, t, np.zeros((3, 0)) if hint is None else hint, hint is not None,
                        np.zeros((4, 0)) if turn is None else turn, turn is not None, W, 0, 1, 2,
                        np.arange(F), lr, 1, 2, 4, bad)
         qa, qb = solve_two_bone_cm(a, b, c, t, hint)
@@ -118,7 +118,7 @@ def test_anchor_kernel_equals_numpy_exactly(compiled, monkeypatch):
     """The plants' anchors and blend weights, compiled, equal foot_plant's numpy
     path bit for bit: runs touching either end of the clip, runs closer than
     the ramp, a column without runs, one frame."""
-    assert pk.anchor_kernel() is not None
+    assert pk.kernel("anchor") is not None
     from morphplayer.core import foot_plant
     rng = np.random.default_rng(11)
     cases = [(1, 1, 0.5, 3), (2752, 4, 0.03, 24), (50, 3, 0.3, 10), (40, 2, 0.0, 5)]
@@ -140,7 +140,7 @@ def test_states_kernel_equals_numpy_exactly(compiled, monkeypatch):
     """The detection's hysteresis, gap filling and dropping, compiled, equal
     contacts' numpy path exactly, over noisy tracks and every bound setting
     (fill and drop off, short, long)."""
-    assert pk.states_kernel() is not None
+    assert pk.kernel("states") is not None
     from morphplayer.core.contacts import ContactSettings, detect_contacts
     rng = np.random.default_rng(12)
     on = 0
@@ -166,7 +166,7 @@ def test_limb_kernel_equals_the_numpy_hint_and_toe_turn_then_chain_ik_bit_for_bi
     limbs, degenerate swings, tip weights of 0, without a tip and without a
     bend (no hint)."""
     from morphplayer.core import foot_plant as fpl
-    assert pk.limb_kernel() is not None
+    assert pk.kernel("limb") is not None
     rng = np.random.default_rng(8)
     F, n = 700, 3
     a = rng.standard_normal((3, F))
@@ -192,9 +192,9 @@ def test_limb_kernel_equals_the_numpy_hint_and_toe_turn_then_chain_ik_bit_for_bi
         hint = None if loc is None else fpl._rot(W[:, 0][:, ix], np.broadcast_to(loc[:, None], (3, len(ix))))
         lr1, lr2 = lr0.copy(), lr0.copy()
         bad1, bad2 = np.zeros(len(ix), bool), np.zeros(len(ix), bool)
-        pk.ik_kernel()(a, b, cc, t, np.zeros((3, 0)) if hint is None else hint, hint is not None,
+        pk.kernel("ik")(a, b, cc, t, np.zeros((3, 0)) if hint is None else hint, hint is not None,
                        np.zeros((4, 0)) if qt is None else qt, qt is not None, W, 0, 1, 2, ix, lr1, 1, 2, 4, bad1)
-        pk.limb_kernel()(a, b, cc, t, np.zeros(3) if loc is None else loc, loc is not None, tip, ptip, pc,
+        pk.kernel("limb")(a, b, cc, t, np.zeros(3) if loc is None else loc, loc is not None, tip, ptip, pc,
                          corr[:, 1], w, W, 0, 1, 2, ix, lr2, 1, 2, 4, bad2)
         assert bad1.any() and np.array_equal(bad1, bad2)
         assert np.array_equal(lr1, lr2)
@@ -235,7 +235,7 @@ def test_desired_targets_compiled_equals_numpy_bit_for_bit(compiled, monkeypatch
     floor binding or not, with and without a strength (the morph's fade)."""
     from morphplayer.core import foot_plant as fpl
     from morphplayer.core.contacts import LimbChain
-    assert pk.desired_kernel() is not None
+    assert pk.kernel("desired") is not None
     rng = np.random.default_rng(9)
     seen = np.zeros(2, int)
     for trial in range(40):
