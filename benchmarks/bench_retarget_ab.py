@@ -3,7 +3,7 @@ one process: two checkouts' ``morphplayer`` side by side, their calls
 alternated (the order flipped every round), so both see the same load.
 
     .venv/bin/python benchmarks/bench_retarget_ab.py --base DIR [--rows first,cold,newmap,cached,plant]
-        [--targets 12_01,Fox] [--n 40] [--wall]
+        [--targets 12_01,Fox] [--n 40] [--wall] [--equality]
 
 ``DIR``: a checkout of the code before (``git archive REV | tar -x -C DIR``);
 its ``morphplayer`` package is copied under another name into a temporary
@@ -16,10 +16,19 @@ best and median of each side and the after/before ratios (of the bests, of
 the medians, and the median of the round-by-round ratios).  On a machine
 shared with other work, wall and CPU times of one version move by 2x between
 runs; ratios taken within one run like this move by a few percent.
+
+``--equality`` first compares the two checkouts' outputs bit for bit: the
+retarget (all frames) and the contacts step (planted clip, weights, drop,
+contacts) of 01_01 onto 12_01 and Fox, 12_01 onto 01_01 and Fox, and
+``bench_composite.py``'s real pairs (CMU 02_01 onto every corpus biped and
+back onto 01_01, the built-in dog onto Fox and every corpus quadruped and
+back; ``map suggest``'s maps, suggested once by this tree), compiled kernels
+warm, then again with them off (``MORPHPLAYER_KERNELS=0``).
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib
 import os
 import shutil
@@ -72,6 +81,75 @@ def setup(pkg: str, row: str, tgt: str, n: int):
     return rows[row]
 
 
+def outputs(pkg: str, src, tgt_motion, pairs):
+    """Every array of package ``pkg``'s retarget + contacts of ``src`` onto
+    ``tgt_motion``'s skeleton through ``pairs`` (or the identity map)."""
+    m = lambda name: importlib.import_module(f"{pkg}.{name}")  # noqa: E731
+    co, rt, fp = m("core.correspondence"), m("core.retarget"), m("core.foot_plant")
+    Motion = m("core.motion").Motion
+    Skeleton = m("core.skeleton").Skeleton
+    same = lambda cls, x: cls(**{f.name: getattr(x, f.name) for f in dataclasses.fields(cls) if f.init})  # noqa: E731
+    s = same(Motion, src)  # the package's own Motion and Skeleton types, the same data
+    object.__setattr__(s, "skeleton", same(Skeleton, src.skeleton))
+    s = same(Motion, s)
+    t = same(Skeleton, tgt_motion.skeleton)
+    if pairs is None:
+        mp = co.identity_mapping(s.skeleton, t)
+    elif isinstance(pairs, Path):
+        mp = m("io.mapfile").read_mapfile(pairs)
+    else:
+        mp = co.Mapping(pairs)
+    b = co.bind_mapping(mp, s.skeleton, t)
+    r = rt.build_retargeter(b, s)
+    out = r.retarget()
+    p = fp.plant_contacts(out, s, b, hips=(r.h_source, r.h_target), floor=r.ground)
+    return [out.local_rot, out.root_pos, out.local_pos, p.motion.local_rot, p.motion.root_pos, p.motion.local_pos,
+            p.weights, p.drop, p.source_contacts, p.target_contacts]
+
+
+def equality() -> str:
+    """``--equality`` (module doc): one line of counts."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from bench_composite import real_pairs, suggested
+    from morphplayer.io.load import load_motion
+
+    def load(p):
+        try:
+            return load_motion(p)
+        except Exception:  # noqa: BLE001 - a file this tree cannot read is left out, as bench_composite does
+            return None
+    bvh = lambda n: load(DATA / "bvh" / n)  # noqa: E731
+    c01, c12, fox = bvh("01_01.bvh"), bvh("cmu_12_01_walk.bvh"), load(DATA / "gltf" / "Fox.glb")
+    fox_map = ROOT / "tests" / "data" / "map_cmu_fox.json"
+    jobs = [("01_01 -> 12_01", c01, c12, None), ("01_01 -> Fox", c01, fox, fox_map),
+            ("12_01 -> 01_01", c12, c01, None), ("12_01 -> Fox", c12, fox, fox_map)]
+    for label, s, t in real_pairs(load):
+        pairs = suggested(s, t.skeleton, t)
+        if pairs:
+            jobs.append((label, s, t, pairs))
+    lines = []
+    for mode in ("warm", "off"):
+        if mode == "off":
+            os.environ["MORPHPLAYER_KERNELS"] = "0"
+        n = same = 0
+        bad = []
+        for label, s, t, pairs in jobs:
+            try:
+                a, b = outputs("morphbase", s, t, pairs), outputs("morphplayer", s, t, pairs)
+            except Exception as e:  # noqa: BLE001 - both must fail alike
+                bad.append(f"{label}: {type(e).__name__}")
+                continue
+            n += 1
+            if all((x is None and y is None) or (x is not None and y is not None and x.shape == y.shape
+                                                 and np.array_equal(x, y)) for x, y in zip(a, b)):
+                same += 1
+            else:
+                bad.append(label)
+        lines.append(f"kernels {mode}: {same} of {n} pairs bit-identical" + (f" (not: {', '.join(bad)})" if bad else ""))
+    os.environ.pop("MORPHPLAYER_KERNELS", None)
+    return "; ".join(lines)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--base", type=Path, required=True, help="a checkout of the code before")
@@ -79,6 +157,7 @@ def main():
     ap.add_argument("--targets", default="12_01,Fox")
     ap.add_argument("--n", type=int, default=40)
     ap.add_argument("--wall", action="store_true", help="wall-clock time (parallel kernels), not the thread's CPU")
+    ap.add_argument("--equality", action="store_true", help="compare both checkouts' outputs first (module doc)")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="morph_ab_"))
     try:
@@ -88,6 +167,10 @@ def main():
         sys.path.insert(0, str(ROOT))
         load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
         clock = time.perf_counter if args.wall else time.thread_time
+        if args.equality:
+            for pkg in ("morphbase", "morphplayer"):
+                importlib.import_module(f"{pkg}.core.plant_kernels").warm_up(block=True)
+            print("equality:", equality(), flush=True)
         print(f"after = {ROOT}, before = {args.base}; best of {args.n} alternated; "
               f"{'wall' if args.wall else 'thread CPU'} time; load {load[0]:.1f}")
         for row in args.rows.split(","):

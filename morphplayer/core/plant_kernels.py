@@ -390,6 +390,7 @@ def _signatures(numba):
                           t.Array(t.float64, 2, "C"), t.Array(t.float64, 1, "C")),
         "anchor": t.void(ro(3), i1, i1, i1, i8, out, t.Array(t.float64, 2, "C")),
         "states": t.void(ro(2, t.boolean), ro(2, t.boolean), ro(1, t.boolean), i8, i8, t.Array(t.boolean, 2, "C")),
+        "paths": t.void(ro(3), t.Array(i8, 2, "A", readonly=True), out),
     }
 
 
@@ -397,7 +398,7 @@ def _signatures(numba):
 # is compiled on first ask instead: the tests' reference for :func:`limb_ik`;
 # nothing in the package calls it, so no warm-up pays for it.
 _PYTHON = {"fk": chain_fk, "ik": chain_ik, "limb": limb_ik, "anchor": anchor_blend, "states": contact_states}
-_WARM = ("fk", "limb", "desired", "anchor", "states")
+_WARM = ("fk", "limb", "desired", "anchor", "states", "paths")
 
 _lock = threading.Lock()
 _state = {"status": "idle", "fns": {}, "cache": True, "thread": None, "error": None}
@@ -407,6 +408,9 @@ def _python(name):
     if name == "desired":
         from . import plant_desired
         return plant_desired.targets_pass
+    if name == "paths":
+        from . import transfer_paths
+        return transfer_paths.path_products
     return _PYTHON[name]
 
 
@@ -437,8 +441,8 @@ def _jit(numba, names, cache):
     g = globals()
     opts = dict(cache=cache, nogil=True, error_model="numpy")
     for name in ("_qm", "_qr", "_apply", "_left", "_ik_frame"):
-        if not hasattr(g[name], "py_func"):
-            g[name] = numba.njit(**opts)(g[name])
+        if not hasattr(g[name], "py_func"):  # inlined in numba's IR: ~12% off the IK (no call set-up a frame)
+            g[name] = numba.njit(inline="always", **opts)(g[name])
     if not hasattr(plant_desired.nan_max, "py_func"):
         plant_desired.nan_max = numba.njit(**opts)(plant_desired.nan_max)
     sigs = _signatures(numba)
@@ -463,8 +467,10 @@ def kernel(name: str = "fk"):
     """The compiled kernel ``name``, or None (not compiled yet, kernels off,
     or numba unavailable: the numpy path).  Names: ``fk`` :func:`chain_fk`,
     ``limb`` :func:`limb_ik`, ``desired`` :func:`.plant_desired.targets_pass`,
-    ``anchor`` :func:`anchor_blend`, ``states`` :func:`contact_states`, and
-    ``ik`` :func:`chain_ik` (compiled on its first ask, once the others are)."""
+    ``anchor`` :func:`anchor_blend`, ``states`` :func:`contact_states`,
+    ``paths`` :func:`.transfer_paths.path_products` (the retarget's direct
+    path, compiled here with the rest: every retarget with contacts runs it),
+    and ``ik`` :func:`chain_ik` (compiled on its first ask, once the others are)."""
     from .kernels import enabled
     if not enabled():
         return None

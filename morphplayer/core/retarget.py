@@ -87,6 +87,7 @@ from .composite import apply_composite, build_composite_plan
 from .body_height import body_root, height_tables, hip_height, index_run, lowest_points, pose_heights  # noqa: F401 - body_root, hip_height, lowest_points re-exported
 from .correspondence import BoundMapping, ancestor_matrix
 from .motion import Motion
+from .plant_kernels import kernel
 from .retarget_chains import chain_rot, chain_world, chain_world_cached, ik_effectors, root_chain
 from .skeleton import Skeleton
 from .quat import qconj, qidentity, qleft_mat, qmul, qmul1, qmul_cm, qright_mat, qrot, qrot3
@@ -158,10 +159,15 @@ class Retargeter:
         un = pl["unmapped"]
         if un.size:
             Lt[un] = self.target.rest_rot[un][:, None]
+        fn = kernel("paths")
         for rows, mt, paths in pl["groups"]:  # one group per source path length (depth, at most)
-            q = np.take(L, paths[:, 0], axis=1)
-            for k in range(1, paths.shape[1]):
-                q = qmul(q, np.take(L, paths[:, k], axis=1))
+            if fn is not None and paths.shape[1] > 1:  # compiled: qmul's terms, one read a rotation
+                q = np.empty((N, len(paths), 4))
+                fn(L, paths, q)
+            else:
+                q = np.take(L, paths[:, 0], axis=1)
+                for k in range(1, paths.shape[1]):
+                    q = qmul(q, np.take(L, paths[:, k], axis=1))
             Lt[rows] = np.matmul(q.transpose(1, 0, 2), mt)
         return Lt.transpose(1, 0, 2)
 
