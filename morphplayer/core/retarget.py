@@ -313,7 +313,7 @@ def _plan(bound: BoundMapping, al: Alignment, direct: bool):
         K = {int(t): Kq[i] for i, t in enumerate(bound.tgt_idx)}
         tgt_src, tpar, mapped_l = bound.tgt_src.tolist(), T.parents.tolist(), mapped.tolist()
         chains = height_tables(S)["chains"]
-        mats, paths = [], []
+        lefts, rights, paths = [], [], []
         for t in bound.mapped_tgt.tolist():
             s = tgt_src[t]
             C = qidentity()
@@ -331,10 +331,12 @@ def _plan(bound: BoundMapping, al: Alignment, direct: bool):
             else:
                 left = qconj(C)
                 path = list(cs)
-            mats.append(qleft_mat(left) @ qright_mat(K[t]))
+            lefts.append(left)
+            rights.append(K[t])
             paths.append(path)
         else:
-            M = np.array(mats)
+            # every joint's 4x4 map in one stacked matmul (each item the 2-D product's own BLAS call)
+            M = np.matmul(qleft_mat(np.array(lefts)), qright_mat(np.array(rights)))
             MT = np.ascontiguousarray(M.transpose(0, 2, 1))
             by_len = {}
             for i, p in enumerate(paths):
