@@ -107,6 +107,13 @@ def outputs(pkg: str, src, tgt_motion, pairs):
             p.weights, p.drop, p.source_contacts, p.target_contacts]
 
 
+def _same(x, y) -> bool:
+    """Bit for bit: equal values and the same signs of zeros (both None is the same)."""
+    if x is None or y is None:
+        return x is None and y is None
+    return x.shape == y.shape and np.array_equal(x, y) and np.array_equal(np.signbit(x), np.signbit(y))
+
+
 def equality() -> str:
     """``--equality`` (module doc): one line of counts."""
     sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -140,8 +147,7 @@ def equality() -> str:
                 bad.append(f"{label}: {type(e).__name__}")
                 continue
             n += 1
-            if all((x is None and y is None) or (x is not None and y is not None and x.shape == y.shape
-                                                 and np.array_equal(x, y)) for x, y in zip(a, b)):
+            if all(_same(x, y) for x, y in zip(a, b)):
                 same += 1
             else:
                 bad.append(label)

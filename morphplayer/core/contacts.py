@@ -270,6 +270,11 @@ def horizontal_speed(pos: np.ndarray, fps: float) -> np.ndarray:
     F = pos.shape[0]
     if F < 2:
         return np.zeros(pos.shape[:2])
+    fn = kernel("speed")
+    if fn is not None:  # compiled (.plant_loops): the same differences and sums, one pass
+        out = np.empty(pos.shape[:2])
+        fn(np.asarray(pos, np.float64), float(fps), out)
+        return out
     xz = pos[..., [0, 2]]
     g = np.gradient(xz, axis=0) * fps
     return np.sqrt((g * g).sum(-1))

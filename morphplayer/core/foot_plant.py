@@ -53,8 +53,9 @@ from scipy.ndimage import maximum_filter1d, uniform_filter1d
 from .contacts import (ContactSettings, chain_world, detect_contacts, effector_points, floor_height, limb_chains,
                        percentile_rows, runs)
 from .correspondence import BoundMapping
-from .motion import Motion
+from .motion import DeferredRotations, Motion
 from .plant_effectors import effector_jobs, place_effectors
+from .plant_hints import bend_hint, bend_local, toe_turn
 from .plant_kernels import kernel
 from .quat import qconj, qrot3
 from .two_bone_ik import apply_chain_cm, solve_two_bone_cm
@@ -357,12 +358,17 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
             else:
                 Wq, _, _, sl = chain_world(T, out.local_rot, out.root_pos, out.local_pos, [pr])
                 Wpar = Wq[:, sl[pr]].T
-            down = np.zeros((F, 3))
-            down[:, 1] = -drop
-            lp[:, r] += qrot3(qconj(Wpar), down)
+            dk = kernel("drop")
+            if dk is not None:  # compiled (.plant_loops): qrot3's terms, in place
+                dk(Wpar.T, drop, lp[:, r])
+            else:
+                down = np.zeros((F, 3))
+                down[:, 1] = -drop
+                lp[:, r] += qrot3(qconj(Wpar), down)
         below = T.ancestors()[r]
     # 5. IK, limb by limb, on the frames that need it (component major: rows stream)
     placed = []  # (chain, frames) whose IK effectors are placed after the solves
+    solved = []  # (chain, frames) solved: their joints' rotations are written
     for i, (tc, kc, kt) in enumerate(chain_cols):
         def at(j):  # (3, F) position after the drop
             p = Pt[:, slot[j]]
@@ -378,13 +384,14 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
         todo = moved | (np.abs(Dc - c).max(axis=0) > 0.0) | (tip_w > 0.0)
         if not todo.any():
             continue
+        solved.append((tc, todo))
         if tc.free or tc.carried:
             placed.append((tc, todo))
         ix = slice(None) if todo.all() else np.nonzero(todo)[0]  # a walk: every frame, no gathers
         lk = kernel("limb")
         if lk is not None:  # compiled (.plant_kernels): hint, toe turn, solve and apply per frame, in place
             fr = np.arange(F) if isinstance(ix, slice) else ix
-            local = _bend_local(Wt[:, slot[tc.a]], a, b, c)
+            local = bend_local(Wt[:, slot[tc.a]], a, b, c)
             bad = np.zeros(len(fr), bool)
             e3 = np.zeros((3, 0))
             lk(a, b, c, Dc, np.zeros(3) if local is None else local, local is not None, kt >= 0,
@@ -395,13 +402,13 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
             ix = fr[bad]  # degenerate swings: the numpy path below on those frames alone
         wa = Wt[:, slot[tc.a]][:, ix]
         a_, c_, D_ = a[:, ix], c[:, ix], Dc[:, ix]
-        hint = _bend_hint(Wt[:, slot[tc.a]], a, b, c, wa)
+        hint = bend_hint(Wt[:, slot[tc.a]], a, b, c, wa)
         qc = None
         if kt >= 0:
             # the tip rides on c (a toe below it, or below an IK effector on it): c's path, dropped
             tip = c_ + (Pt[:, slot[tc.tip]] - Pt[:, slot[tc.c]])[:, ix] + (D_ - c_)
             want = Pt[:, slot[tc.tip]][:, ix] + corr[ix, kt].T
-            qc = _toe_turn(D_, tip, want, tip_w[ix])
+            qc = toe_turn(D_, tip, want, tip_w[ix])
         wa, wb, wc = (Wt[:, slot[j]][:, ix] for j in (tc.a, tc.b, tc.c))
         qa, qb = solve_two_bone_cm(a_, b[:, ix], c[:, ix], D_, hint)
         ls = [np.ascontiguousarray(lr[ix, j].T) for j in (tc.a, tc.b, tc.c)]
@@ -412,7 +419,8 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
     jobs = effector_jobs(T, placed, moved)
     if jobs:
         lp = place_effectors(T, jobs, lr, rp, lp, out)
-    result.motion = Motion(T, out.fps, lr, rp, lp, out.name, out.local_scale)
+    written = {j for tc, _ in solved for j in (tc.a, tc.b) + (() if tc.free else (tc.c,))} | {e for e, *_ in jobs}
+    result.motion = _planted_motion(out, lr, rp, lp, sorted(written))
     weights = np.zeros((F, len(t_pts)))
     for i, (tc, kc, kt) in enumerate(chain_cols):
         weights[:, kc] = W[:, i]
@@ -421,6 +429,21 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
     result.weights = np.clip(weights, 0.0, 1.0)
     result.drop = drop
     return result
+
+
+def _planted_motion(out, lr, rp, lp, written):
+    """The planted clip: rotations ``lr`` (``out``'s, but for the joints
+    ``written``), translations ``rp``, ``lp``.  ``out``'s rotations were
+    checked when it was made, so only the written joints' are checked here
+    (finite: the :class:`Motion` then trusts the rest, as it does a loader's
+    :class:`.motion.DeferredRotations`; not finite: the full check, and its
+    error).  Root and joint translations are checked as always."""
+    trusted = True
+    if written:
+        rows = lr[:, written]
+        trusted = bool(np.isfinite(rows.min()) and np.isfinite(rows.max()))
+    rot = DeferredRotations(lr.shape, lambda: lr) if trusted else lr
+    return Motion(out.skeleton, out.fps, rot, rp, lp, out.name, out.local_scale)
 
 
 def _prunable(S, source, chains, height):
@@ -437,62 +460,3 @@ def _prunable(S, source, chains, height):
     for i, ch in enumerate(chains):
         out[i] = lowest[ch.attach] - max(ch.reach) > height
     return out
-
-
-def _toe_turn(ankle, tip, want, w):
-    """World turns ``(4, n)`` of a foot about the vertical through its ankle
-    ``(3, n)`` (already on its desired position) that take the heading of its
-    tip ``(3, n)`` (where the unturned foot carries it) onto ``want (3, n)``
-    (the tip's own blended plant, step 3, weight ``w (n,)``).  A turn about the
-    vertical keeps the tip's height (so the floor holds) and the foot's pitch
-    (the retarget's, continuous: a turn that also pitched the foot to reach the
-    plant's distance would flip where the foot is level).  Where ``w`` is 0, or
-    the ankle is not planted (then the ankle already carries the tip onto its
-    plant), the turn is the identity or within rounding of it."""
-    vx, vz = tip[0] - ankle[0], tip[2] - ankle[2]
-    hx, hz = want[0] - ankle[0], want[2] - ankle[2]
-    # yaw from v to h about +Y: sin ~ (v x h).y = vz hx - vx hz
-    half = 0.5 * np.arctan2(vz * hx - vx * hz, vx * hx + vz * hz)
-    half = np.where(w > 0.0, half, 0.0)
-    z = np.zeros_like(half)
-    return np.array([np.cos(half), z, np.sin(half), z])
-
-
-def _bend_local(wa_all, a, b, c):
-    """The limb's mean bend-plane normal ``(3,)`` in its hip joint's frame,
-    over the frames it is bent (None where it is never bent): the hint
-    :func:`_bend_hint` carries to each frame.  ``wa_all (4, F)``, ``a, b, c
-    (3, F)``: every frame's hip rotation and positions."""
-    step = max(1, a.shape[1] // 256)  # a hint: a few hundred frames tell the limb's bend as well as all
-    a, b, c, wa_all = a[:, ::step], b[:, ::step], c[:, ::step], wa_all[:, ::step]
-    n = _cross(c - a, b - a)
-    nn = np.sqrt((n * n).sum(0))
-    ok = nn > 1e-6 * max(float(nn.max()), 1e-300)
-    if not ok.any():
-        return None
-    return _rot(_conj(wa_all[:, ok]), n[:, ok] / nn[ok]).mean(axis=1)
-
-
-def _bend_hint(wa_all, a, b, c, wa_sel):
-    """Bend-plane normals ``(3, n)`` for straight frames: the limb's mean
-    normal in its hip joint's frame (:func:`_bend_local`), carried by the
-    hip's world rotation of each selected frame ``wa_sel (4, n)``."""
-    local = _bend_local(wa_all, a, b, c)
-    if local is None:
-        return None
-    return _rot(wa_sel, np.broadcast_to(local[:, None], (3, wa_sel.shape[1])))
-
-
-def _cross(u, v):
-    return np.array([u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]])
-
-
-def _conj(q):
-    return np.array([q[0], -q[1], -q[2], -q[3]])
-
-
-def _rot(q, v):
-    """Rotate ``v (3, n)`` by ``q (4, n)`` (component major, qrot's formula)."""
-    u = q[1:]
-    t = 2.0 * _cross(u, v)
-    return v + q[0] * t + _cross(u, t)

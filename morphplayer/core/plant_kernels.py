@@ -199,11 +199,11 @@ def limb_ik(a, b, c, t, local, has_local, has_tip, ptip, pc, corr_tip, tip_w, W,
     before the solve, ~30 calls on ``(3, F)`` rows a limb), term for term.
 
     local ``(3,)``: the limb's mean bend normal in its hip's frame
-    (``has_local``; ``foot_plant._bend_local``), carried by the hip's world
-    rotation ``W[:, sa, f]`` (``foot_plant._bend_hint``'s ``_rot``); where
+    (``has_local``; :func:`.plant_hints.bend_local`), carried by the hip's world
+    rotation ``W[:, sa, f]`` (:func:`.plant_hints.bend_hint`'s ``_rot``); where
     ``has_tip``: ptip, pc ``(3, F)`` the tip's and c's retargeted positions,
     corr_tip ``(F, 3)`` the tip's plant correction, tip_w ``(F,)`` its weight,
-    giving ``foot_plant._toe_turn``'s yaw of the tip's heading.  Other
+    giving :func:`.plant_hints.toe_turn`'s yaw of the tip's heading.  Other
     arguments as :func:`chain_ik`."""
     for k in range(ix.shape[0]):
         f = ix[k]
@@ -391,6 +391,8 @@ def _signatures(numba):
         "anchor": t.void(ro(3), i1, i1, i1, i8, out, t.Array(t.float64, 2, "C")),
         "states": t.void(ro(2, t.boolean), ro(2, t.boolean), ro(1, t.boolean), i8, i8, t.Array(t.boolean, 2, "C")),
         "paths": t.void(ro(3), t.Array(i8, 2, "A", readonly=True), out),
+        "speed": t.void(ro(3), t.float64, t.Array(t.float64, 2, "C")),
+        "drop": t.void(ro(2), ro(1), t.Array(t.float64, 2, "A")),
     }
 
 
@@ -398,7 +400,7 @@ def _signatures(numba):
 # is compiled on first ask instead: the tests' reference for :func:`limb_ik`;
 # nothing in the package calls it, so no warm-up pays for it.
 _PYTHON = {"fk": chain_fk, "ik": chain_ik, "limb": limb_ik, "anchor": anchor_blend, "states": contact_states}
-_WARM = ("fk", "limb", "desired", "anchor", "states", "paths")
+_WARM = ("fk", "limb", "desired", "anchor", "states", "paths", "speed", "drop")
 
 _lock = threading.Lock()
 _state = {"status": "idle", "fns": {}, "cache": True, "thread": None, "error": None}
@@ -411,6 +413,9 @@ def _python(name):
     if name == "paths":
         from . import transfer_paths
         return transfer_paths.path_products
+    if name in ("speed", "drop"):
+        from . import plant_loops
+        return plant_loops.speed_rows if name == "speed" else plant_loops.drop_rows
     return _PYTHON[name]
 
 
@@ -470,6 +475,7 @@ def kernel(name: str = "fk"):
     ``anchor`` :func:`anchor_blend`, ``states`` :func:`contact_states`,
     ``paths`` :func:`.transfer_paths.path_products` (the retarget's direct
     path, compiled here with the rest: every retarget with contacts runs it),
+    ``speed`` :func:`.plant_loops.speed_rows`, ``drop`` :func:`.plant_loops.drop_rows`,
     and ``ik`` :func:`chain_ik` (compiled on its first ask, once the others are)."""
     from .kernels import enabled
     if not enabled():

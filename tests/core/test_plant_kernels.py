@@ -10,6 +10,7 @@ import pytest
 import morphplayer.core.plant_kernels as pk
 from morphplayer.core.contacts import chain_world, effector_points, limb_chains
 from morphplayer.core.foot_plant import plant_contacts
+from morphplayer.core.plant_hints import bend_local, toe_turn
 from morphplayer.io.load import load_placed
 from tests.conftest import ROOT, data_file
 from morphplayer.core.two_bone_ik import apply_chain_cm, solve_two_bone_cm
@@ -159,13 +160,13 @@ def test_states_kernel_equals_numpy_exactly(compiled, monkeypatch):
 
 
 def test_limb_kernel_equals_the_numpy_hint_and_toe_turn_then_chain_ik_bit_for_bit(compiled):
-    """limb_ik makes the straight limb's hint (foot_plant._bend_local carried
-    by the hip's rotation) and the toe's yaw (foot_plant._toe_turn) frame by
+    """limb_ik makes the straight limb's hint (plant_hints.bend_local carried
+    by the hip's rotation) and the toe's yaw (plant_hints.toe_turn) frame by
     frame inside the solve: the same local rotations, bit for bit, as those
     computed in numpy and given to chain_ik; on a subset of frames, straight
     limbs, degenerate swings, tip weights of 0, without a tip and without a
     bend (no hint)."""
-    from morphplayer.core import foot_plant as fpl
+    from morphplayer.core import plant_hints
     assert pk.kernel("limb") is not None
     rng = np.random.default_rng(8)
     F, n = 700, 3
@@ -186,10 +187,10 @@ def test_limb_kernel_equals_the_numpy_hint_and_toe_turn_then_chain_ik_bit_for_bi
     for local, tip, bent in ((unit(rng.standard_normal(3)), True, True), (None, False, True),
                              (unit(rng.standard_normal(3)), False, False)):
         cc = c if bent else b + 0.5 * (b - a)               # never bent: no hint at all
-        loc = fpl._bend_local(W[:, 0], a, b, cc) if not bent else local
-        qt = fpl._toe_turn(t[:, ix], (cc[:, ix] + (ptip - pc)[:, ix]) + (t - cc)[:, ix], ptip[:, ix] + corr[ix, 1].T,
-                           w[ix]) if tip else None
-        hint = None if loc is None else fpl._rot(W[:, 0][:, ix], np.broadcast_to(loc[:, None], (3, len(ix))))
+        loc = bend_local(W[:, 0], a, b, cc) if not bent else local
+        qt = toe_turn(t[:, ix], (cc[:, ix] + (ptip - pc)[:, ix]) + (t - cc)[:, ix], ptip[:, ix] + corr[ix, 1].T,
+                      w[ix]) if tip else None
+        hint = None if loc is None else plant_hints._rot(W[:, 0][:, ix], np.broadcast_to(loc[:, None], (3, len(ix))))
         lr1, lr2 = lr0.copy(), lr0.copy()
         bad1, bad2 = np.zeros(len(ix), bool), np.zeros(len(ix), bool)
         pk.kernel("ik")(a, b, cc, t, np.zeros((3, 0)) if hint is None else hint, hint is not None,
@@ -256,3 +257,75 @@ def test_desired_targets_compiled_equals_numpy_bit_for_bit(compiled, monkeypatch
             assert g.tobytes() == r.tobytes(), trial
         seen += [(ref[2] > 0).any(), (ref[2] == 0).any()]
     assert (seen > 10).all()   # frames that need a drop, and frames that do not
+
+
+def _signed_zeros(rng, shape):
+    """Random values with exact zeros of both signs among them (their signs must carry through)."""
+    x = rng.normal(size=shape)
+    x[rng.random(shape) < 0.1] = 0.0
+    x[rng.random(shape) < 0.1] = -0.0
+    return x
+
+
+def test_path_products_equal_the_numpy_folds_bit_for_bit(compiled):
+    """The retarget's direct path (transfer_paths, compiled) folds each source
+    path's rotations with quat.qmul's terms: bit for bit the np.take/qmul fold
+    it replaces, paths of 1-4 joints, zeros of either sign included."""
+    from morphplayer.core.quat import qmul
+    fn = pk.kernel("paths")
+    assert fn is not None
+    rng = np.random.default_rng(11)
+    for trial in range(30):
+        N, J, k = int(rng.integers(1, 300)), 9, int(rng.integers(1, 5))
+        L = _signed_zeros(rng, (N, J, 4))
+        L = L if trial % 2 else np.ascontiguousarray(L.transpose(1, 0, 2)).transpose(1, 0, 2)  # joint-major too
+        paths = rng.integers(0, J, size=(int(rng.integers(1, 6)), k))
+        ref = np.take(L, paths[:, 0], axis=1)
+        for s in range(1, k):
+            ref = qmul(ref, np.take(L, paths[:, s], axis=1))
+        got = np.empty(ref.shape)
+        fn(L, paths, got)
+        assert got.tobytes() == ref.tobytes(), trial
+
+
+def test_speed_and_drop_kernels_equal_numpy_bit_for_bit(compiled, monkeypatch):
+    """plant_loops: the detection's horizontal speeds (np.gradient's
+    differences, one-sided at the ends, from 2 frames up) and the pelvis
+    drop carried into the body root's translation (qrot3 of the parent's
+    conjugate, drops of 0 included) equal the numpy lines bit for bit."""
+    from morphplayer.core.contacts import horizontal_speed
+    from morphplayer.core.quat import qconj, qnormalize, qrot3
+    rng = np.random.default_rng(12)
+    drop_k = pk.kernel("drop")
+    assert pk.kernel("speed") is not None and drop_k is not None
+    for F in (2, 3, 4, 57, 400):
+        pos = _signed_zeros(rng, (F, 4, 3))
+        view = np.ascontiguousarray(pos.transpose(2, 1, 0)).transpose(2, 1, 0)  # as chain_world's rows give it
+        ref = numpy_path(monkeypatch, lambda: horizontal_speed(view, 120.0))
+        assert horizontal_speed(view, 120.0).tobytes() == ref.tobytes(), F
+        W = qnormalize(rng.normal(size=(F, 4))).T.copy()
+        drop = np.where(rng.random(F) < 0.3, 0.0, np.abs(rng.normal(size=F)))
+        lp = _signed_zeros(rng, (F, 5, 3))
+        down = np.zeros((F, 3))
+        down[:, 1] = -drop
+        want = lp.copy()
+        want[:, 2] += qrot3(qconj(W.T), down)
+        drop_k(W, drop, lp[:, 2])
+        assert lp.tobytes() == want.tobytes(), F
+
+
+def test_planted_motion_checks_the_joints_it_wrote():
+    """The planted clip trusts the rotations it copied from the checked
+    retarget output and checks the joints the planting wrote: a NaN there
+    is the Motion's own error, naming the frame; finite, the rotations are
+    the array given."""
+    from morphplayer.core import foot_plant as fpl
+    from morphplayer.core.motion import Motion, MotionError
+    m = load_placed(data_file("bvh/cmu_12_01_walk.bvh"))[0]
+    out = Motion(m.skeleton, m.fps, m.local_rot.copy(), m.root_pos, None, "walk")
+    lr = out.local_rot.copy()
+    ok = fpl._planted_motion(out, lr, out.root_pos, None, [3, 4])
+    assert ok.local_rot is lr and ok.skeleton is out.skeleton and ok.name == "walk"
+    lr[5, 4, 2] = np.nan
+    with pytest.raises(MotionError, match="NaN/inf rotations at frame 5"):
+        fpl._planted_motion(out, lr, out.root_pos, None, [3, 4])
