@@ -96,8 +96,8 @@ def build_composite_plan(al: Alignment) -> CompositePlan | None:
     """The composite bones of an alignment that need following (None: none do)."""
     b = al.bound
     S, T = b.source, b.target
-    mapped = b.tgt_count > 0
-    tpar = T.parents
+    mapped = (b.tgt_count > 0).tolist()  # Python bools and ints: the loops below index them per joint
+    tpar = T.parents.tolist()
     srcs = {}
     for s, t in zip(b.src_idx.tolist(), b.tgt_idx.tolist()):
         srcs.setdefault(t, []).append(s)
@@ -106,7 +106,7 @@ def build_composite_plan(al: Alignment) -> CompositePlan | None:
     bones, world = [], False
     for a in b.mapped_tgt.tolist():
         refs = al.refs[a] if al.refs else ()
-        for c in refs:
+        for c in map(int, refs):
             tpath = []  # target joints strictly between a and c, c-side first
             j = int(tpar[c])
             while j != a:

@@ -90,7 +90,8 @@ from .motion import Motion
 from .plant_kernels import kernel
 from .retarget_chains import chain_rot, chain_world, chain_world_cached, ik_effectors, root_chain
 from .skeleton import Skeleton
-from .quat import qconj, qidentity, qleft_mat, qmul, qmul1, qmul_cm, qright_mat, qrot, qrot3
+from .quat import qconj, qleft_mat, qmul, qmul_cm, qright_mat, qrot, qrot3
+from .quat_tuple import QID, qmul4t
 
 __all__ = ["Retargeter", "build_retargeter", "retarget", "body_root", "hip_height", "lowest_points"]
 
@@ -310,27 +311,28 @@ def _plan(bound: BoundMapping, al: Alignment, direct: bool):
     if direct and not bound.many_to_one:
         anc_s = ancestor_matrix(S)
         # Single quaternions: the scalar product of alignment (the same terms as qmul).
-        K = {int(t): Kq[i] for i, t in enumerate(bound.tgt_idx)}
+        # On Python floats (quat_tuple: qmul1's terms, conjugates by negation: the same bits).
+        K = dict(zip(bound.tgt_idx.tolist(), map(tuple, Kq.tolist())))
         tgt_src, tpar, mapped_l = bound.tgt_src.tolist(), T.parents.tolist(), mapped.tolist()
         chains = height_tables(S)["chains"]
         lefts, rights, paths = [], [], []
         for t in bound.mapped_tgt.tolist():
             s = tgt_src[t]
-            C = qidentity()
+            C = QID
             a = tpar[t]
             while a >= 0 and not mapped_l[a]:  # unmapped target joints between: their rest rotations
-                C = qmul1(T.rest_rot[a], C)
+                C = qmul4t(tuple(T.rest_rot[a].tolist()), C)
                 a = tpar[a]
             cs = chains[s]
             if a >= 0:
                 sa = tgt_src[a]
                 if not anc_s[sa, s]:
                     break  # the parent's source joint is on another branch: general path
-                left = qconj(qmul1(K[a], C))
+                C = qmul4t(K[a], C)
                 path = list(cs[cs.index(sa) + 1:])
             else:
-                left = qconj(C)
                 path = list(cs)
+            left = (C[0], -C[1], -C[2], -C[3])
             lefts.append(left)
             rights.append(K[t])
             paths.append(path)
