@@ -132,14 +132,15 @@ def plant_weights(contacts: np.ndarray, ramp: int):
     return w_p, w_n, np.where(has_p, prev, -1), nxt
 
 
-def _anchored(pos, contacts, ramp):
+def _anchored(pos, contacts, ramp, out=None):
     """``(correction (F, E, 3), weight (F, E))``: the blend towards each run's
-    anchor (the mean position over the run) of ``pos (F, E, 3)``."""
+    anchor (the mean position over the run) of ``pos (F, E, 3)``; written
+    into ``out`` (those two arrays, any strides) where compiled."""
     F, E = contacts.shape
     start, stop, col = runs(contacts)
     fn = kernel("anchor")
     if fn is not None:  # compiled (.plant_kernels): the same weights and anchors, one pass a column
-        corr, wsum = np.empty((F, E, 3)), np.empty((F, E))
+        corr, wsum = (np.empty((F, E, 3)), np.empty((F, E))) if out is None else out
         fn(np.asarray(pos, np.float64), start.astype(np.int64), stop.astype(np.int64), col.astype(np.int64),
            int(ramp), corr, wsum)
         return corr, wsum
@@ -327,7 +328,14 @@ def _plant(out, chain_cols, t_pts, t_con, t_hip, t_floor, st, blend, result, str
     corr = np.zeros((F, len(t_pts), 3))
     wsum = np.zeros((F, len(t_pts)))
     cols = np.array([kk for _, kc, kt in chain_cols for kk in ((kc,) if kt < 0 else (kc, kt))])
-    corr[:, cols], wsum[:, cols] = _anchored(P[:, cols], t_con[:, cols], ramp)
+    if cols[-1] - cols[0] + 1 == len(cols) and (np.diff(cols) > 0).all():  # a run of columns: views, no gathers
+        sl = slice(int(cols[0]), int(cols[-1]) + 1)
+        views = corr[:, sl], wsum[:, sl]
+        got = _anchored(P[:, sl], t_con[:, sl], ramp, out=views)
+        if got[0] is not views[0]:  # the numpy path: new arrays
+            corr[:, sl], wsum[:, sl] = got
+    else:
+        corr[:, cols], wsum[:, cols] = _anchored(P[:, cols], t_con[:, cols], ramp)
     if strength is not None:
         k = np.clip(np.asarray(strength, np.float64).reshape(F), 0.0, 1.0)
         corr *= k[:, None, None]

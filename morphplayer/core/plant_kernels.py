@@ -388,7 +388,7 @@ def _signatures(numba):
                        i1, t.Array(t.float64, 3, "A"), i8, i8, i8, t.Array(t.boolean, 1, "C")),
         "desired": t.void(ro(3), ro(3), ro(2), i1, i1, t.float64, ro(1), b1, ro(3), i1, i1, i1, out,
                           t.Array(t.float64, 2, "C"), t.Array(t.float64, 1, "C")),
-        "anchor": t.void(ro(3), i1, i1, i1, i8, out, t.Array(t.float64, 2, "C")),
+        "anchor": t.void(ro(3), i1, i1, i1, i8, t.Array(t.float64, 3, "A"), t.Array(t.float64, 2, "A")),
         "states": t.void(ro(2, t.boolean), ro(2, t.boolean), ro(1, t.boolean), i8, i8, t.Array(t.boolean, 2, "C")),
         "paths": t.void(ro(3), t.Array(i8, 2, "A", readonly=True), out),
         "speed": t.void(ro(3), t.float64, t.Array(t.float64, 2, "C")),
