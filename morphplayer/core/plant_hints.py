@@ -2,12 +2,15 @@
 straight limb's bend-plane normal and a planted foot's turn about the
 vertical.  :func:`.plant_kernels.limb_ik` makes the same terms frame by frame
 inside its compiled solve; these are its fallback and its reference (and
-what the degenerate frames it leaves run).  Component major: quaternions
+what the degenerate frames it leaves run).  The bend normal's per-frame
+terms run compiled where the kernels are (:mod:`.plant_loops`, the same bits).  Component major: quaternions
 ``(4, n)``, vectors ``(3, n)``.
 """
 from __future__ import annotations
 
 import numpy as np
+
+from .plant_kernels import kernel
 
 __all__ = ["toe_turn", "bend_local", "bend_hint"]
 
@@ -38,11 +41,21 @@ def bend_local(wa_all, a, b, c):
     (3, F)``: every frame's hip rotation and positions."""
     step = max(1, a.shape[1] // 256)  # a hint: a few hundred frames tell the limb's bend as well as all
     a, b, c, wa_all = a[:, ::step], b[:, ::step], c[:, ::step], wa_all[:, ::step]
-    n = _cross(c - a, b - a)
-    nn = np.sqrt((n * n).sum(0))
+    bend, turn = kernel("bend"), kernel("turn")
+    if bend is not None and turn is not None:  # compiled (.plant_loops): the same terms; numpy's own mean
+        n, nn = np.empty(a.shape), np.empty(a.shape[1])
+        bend(a, b, c, n, nn)
+    else:
+        n = _cross(c - a, b - a)
+        nn = np.sqrt((n * n).sum(0))
     ok = nn > 1e-6 * max(float(nn.max()), 1e-300)
     if not ok.any():
         return None
+    if bend is not None and turn is not None:
+        idx = np.nonzero(ok)[0]
+        out = np.empty((3, len(idx)))
+        turn(wa_all, n, nn, idx, out)
+        return out.mean(axis=1)
     return _rot(_conj(wa_all[:, ok]), n[:, ok] / nn[ok]).mean(axis=1)
 
 

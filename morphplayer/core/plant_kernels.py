@@ -393,6 +393,8 @@ def _signatures(numba):
         "paths": t.void(ro(3), t.Array(i8, 2, "A", readonly=True), out),
         "speed": t.void(ro(3), t.float64, t.Array(t.float64, 2, "C")),
         "drop": t.void(ro(2), ro(1), t.Array(t.float64, 2, "A")),
+        "bend": t.void(ro(2), ro(2), ro(2), t.Array(t.float64, 2, "C"), t.Array(t.float64, 1, "C")),
+        "turn": t.void(ro(2), ro(2), ro(1), i1, t.Array(t.float64, 2, "C")),
     }
 
 
@@ -400,7 +402,7 @@ def _signatures(numba):
 # is compiled on first ask instead: the tests' reference for :func:`limb_ik`;
 # nothing in the package calls it, so no warm-up pays for it.
 _PYTHON = {"fk": chain_fk, "ik": chain_ik, "limb": limb_ik, "anchor": anchor_blend, "states": contact_states}
-_WARM = ("fk", "limb", "desired", "anchor", "states", "paths", "speed", "drop")
+_WARM = ("fk", "limb", "desired", "anchor", "states", "paths", "speed", "drop", "bend", "turn")
 
 _lock = threading.Lock()
 _state = {"status": "idle", "fns": {}, "cache": True, "thread": None, "error": None}
@@ -413,9 +415,10 @@ def _python(name):
     if name == "paths":
         from . import transfer_paths
         return transfer_paths.path_products
-    if name in ("speed", "drop"):
+    if name in ("speed", "drop", "bend", "turn"):
         from . import plant_loops
-        return plant_loops.speed_rows if name == "speed" else plant_loops.drop_rows
+        return {"speed": plant_loops.speed_rows, "drop": plant_loops.drop_rows, "bend": plant_loops.bend_normals,
+                "turn": plant_loops.turned_normals}[name]
     return _PYTHON[name]
 
 
@@ -476,6 +479,7 @@ def kernel(name: str = "fk"):
     ``paths`` :func:`.transfer_paths.path_products` (the retarget's direct
     path, compiled here with the rest: every retarget with contacts runs it),
     ``speed`` :func:`.plant_loops.speed_rows`, ``drop`` :func:`.plant_loops.drop_rows`,
+    ``bend`` :func:`.plant_loops.bend_normals`, ``turn`` :func:`.plant_loops.turned_normals`,
     and ``ik`` :func:`chain_ik` (compiled on its first ask, once the others are)."""
     from .kernels import enabled
     if not enabled():

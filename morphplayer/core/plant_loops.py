@@ -1,8 +1,9 @@
-"""Two of the contacts step's array passes as plain loops, compiled by
+"""Some of the contacts step's array passes as plain loops, compiled by
 :mod:`.plant_kernels` (the numpy lines they replace stay the fallback and
 the reference): the detection's horizontal speeds
-(:func:`.contacts.horizontal_speed`) and the pelvis drop carried into the
-body root's translation (``foot_plant._plant``).  Each value is the numpy
+(:func:`.contacts.horizontal_speed`), the pelvis drop carried into the
+body root's translation (``foot_plant._plant``) and a limb's bend normals
+(:func:`.plant_hints.bend_local`, whose mean stays numpy's own).  Each value is the numpy
 path's expression on the same operands in the same order (``np.gradient``'s
 differences, :func:`.quat.qrot3`'s terms), so the two agree bit for bit;
 numpy spent ~0.4-0.5 ms on each in fancy-indexed copies and strided
@@ -12,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["speed_rows", "drop_rows"]
+__all__ = ["speed_rows", "drop_rows", "bend_normals", "turned_normals"]
 
 
 def speed_rows(pos, fps, out):
@@ -57,3 +58,36 @@ def drop_rows(W, drop, lp):
         lp[f, 0] = lp[f, 0] + ((vx + w * tx) + (uy * tz - uz * ty))
         lp[f, 1] = lp[f, 1] + ((vy + w * ty) + (uz * tx - ux * tz))
         lp[f, 2] = lp[f, 2] + ((vz + w * tz) + (ux * ty - uy * tx))
+
+
+def bend_normals(a, b, c, n, nn):
+    """``n (3, m)``: ``(c - a) x (b - a)`` of the limb's joints ``a, b, c (3,
+    m)``, and ``nn (m,)`` its length (``sqrt((x x + y y) + z z)``, numpy's
+    sum over the first axis): :func:`.plant_hints.bend_local`'s first lines."""
+    for f in range(a.shape[1]):
+        ux, uy, uz = c[0, f] - a[0, f], c[1, f] - a[1, f], c[2, f] - a[2, f]
+        vx, vy, vz = b[0, f] - a[0, f], b[1, f] - a[1, f], b[2, f] - a[2, f]
+        x = uy * vz - uz * vy
+        y = uz * vx - ux * vz
+        z = ux * vy - uy * vx
+        n[0, f] = x
+        n[1, f] = y
+        n[2, f] = z
+        nn[f] = math.sqrt((x * x + y * y) + z * z)
+
+
+def turned_normals(wa, n, nn, idx, out):
+    """``out (3, k)``: the unit normals ``n[:, idx] / nn[idx]`` turned by the
+    conjugates of the hip's rotations ``wa[:, idx] (4, .)``
+    (:func:`.plant_hints.bend_local`'s ``_rot(_conj(..))``, term for term)."""
+    for k in range(idx.shape[0]):
+        f = idx[k]
+        w = wa[0, f]
+        ux, uy, uz = -wa[1, f], -wa[2, f], -wa[3, f]
+        vx, vy, vz = n[0, f] / nn[f], n[1, f] / nn[f], n[2, f] / nn[f]
+        tx = 2.0 * (uy * vz - uz * vy)
+        ty = 2.0 * (uz * vx - ux * vz)
+        tz = 2.0 * (ux * vy - uy * vx)
+        out[0, k] = (vx + w * tx) + (uy * tz - uz * ty)
+        out[1, k] = (vy + w * ty) + (uz * tx - ux * tz)
+        out[2, k] = (vz + w * tz) + (ux * ty - uy * tx)

@@ -329,3 +329,25 @@ def test_planted_motion_checks_the_joints_it_wrote():
     lr[5, 4, 2] = np.nan
     with pytest.raises(MotionError, match="NaN/inf rotations at frame 5"):
         fpl._planted_motion(out, lr, out.root_pos, None, [3, 4])
+
+
+def test_bend_local_compiled_equals_numpy_bit_for_bit(compiled, monkeypatch):
+    """plant_hints.bend_local's per-frame terms compiled (plant_loops: the
+    bend normals, their lengths, the turn into the hip's frame) give the
+    numpy lines' mean bit for bit: every frame or a subsample (F > 256),
+    some straight frames (left out), all straight (None)."""
+    from morphplayer.core.plant_hints import bend_local
+    assert pk.kernel("bend") is not None and pk.kernel("turn") is not None
+    rng = np.random.default_rng(13)
+    unit = lambda q: q / np.sqrt((q * q).sum(0))  # noqa: E731
+    for F in (1, 5, 256, 700, 2752):
+        a = rng.standard_normal((3, F))
+        b = a + rng.standard_normal((3, F))
+        c = b + rng.standard_normal((3, F))
+        straight = rng.random(F) < 0.2
+        c[:, straight] = b[:, straight] + 0.5 * (b - a)[:, straight]
+        wa = unit(rng.standard_normal((4, F)))
+        for cc in (c, b + 0.5 * (b - a)):
+            ref = numpy_path(monkeypatch, lambda: bend_local(wa, a, b, cc))
+            got = bend_local(wa, a, b, cc)
+            assert (got is None) == (ref is None) and (ref is None or got.tobytes() == ref.tobytes()), F
