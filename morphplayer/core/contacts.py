@@ -38,7 +38,7 @@ import numpy as np
 from .fk import motion_fk
 from .quat import qchain_step_cm, norm1
 from .motion import Motion
-from .plant_kernels import kernel, states_kernel
+from .plant_kernels import kernel
 from .skeleton import Skeleton
 
 __all__ = ["LimbChain", "ContactSettings", "limb_chains", "effector_points", "floor_height",
@@ -270,6 +270,11 @@ def horizontal_speed(pos: np.ndarray, fps: float) -> np.ndarray:
     F = pos.shape[0]
     if F < 2:
         return np.zeros(pos.shape[:2])
+    fn = kernel("speed")
+    if fn is not None:  # compiled (.plant_loops): the same differences and sums, one pass
+        out = np.empty(pos.shape[:2])
+        fn(np.asarray(pos, np.float64), float(fps), out)
+        return out
     xz = pos[..., [0, 2]]
     g = np.gradient(xz, axis=0) * fps
     return np.sqrt((g * g).sum(-1))
@@ -347,7 +352,7 @@ def detect_contacts(pos: np.ndarray, fps: float, floor: float, hip: float,
     enter = (rel < st.enter_height) & (speed < st.enter_speed)
     stay = (rel < st.leave_height) & (speed < st.leave_speed)
     frames = lambda sec: int(np.ceil(sec * fps - 1e-9))  # noqa: E731
-    fn = states_kernel()
+    fn = kernel("states")
     if fn is not None:  # compiled (.plant_kernels): the same states, one pass a column
         out = np.empty((F, E), bool)
         fn(enter, stay, np.asarray(touches, bool), frames(st.min_gap), frames(st.min_contact), out)

@@ -87,9 +87,11 @@ from .composite import apply_composite, build_composite_plan
 from .body_height import body_root, height_tables, hip_height, index_run, lowest_points, pose_heights  # noqa: F401 - body_root, hip_height, lowest_points re-exported
 from .correspondence import BoundMapping, ancestor_matrix
 from .motion import Motion
+from .plant_kernels import kernel
 from .retarget_chains import chain_rot, chain_world, chain_world_cached, ik_effectors, root_chain
 from .skeleton import Skeleton
-from .quat import qconj, qidentity, qleft_mat, qmul, qmul1, qmul_cm, qright_mat, qrot, qrot3
+from .quat import qconj, qleft_mat, qmul, qmul_cm, qright_mat, qrot, qrot3
+from .quat_tuple import QID, qmul4t
 
 __all__ = ["Retargeter", "build_retargeter", "retarget", "body_root", "hip_height", "lowest_points"]
 
@@ -158,10 +160,15 @@ class Retargeter:
         un = pl["unmapped"]
         if un.size:
             Lt[un] = self.target.rest_rot[un][:, None]
+        fn = kernel("paths")
         for rows, mt, paths in pl["groups"]:  # one group per source path length (depth, at most)
-            q = np.take(L, paths[:, 0], axis=1)
-            for k in range(1, paths.shape[1]):
-                q = qmul(q, np.take(L, paths[:, k], axis=1))
+            if fn is not None and paths.shape[1] > 1:  # compiled: qmul's terms, one read a rotation
+                q = np.empty((N, len(paths), 4))
+                fn(L, paths, q)
+            else:
+                q = np.take(L, paths[:, 0], axis=1)
+                for k in range(1, paths.shape[1]):
+                    q = qmul(q, np.take(L, paths[:, k], axis=1))
             Lt[rows] = np.matmul(q.transpose(1, 0, 2), mt)
         return Lt.transpose(1, 0, 2)
 
@@ -304,31 +311,34 @@ def _plan(bound: BoundMapping, al: Alignment, direct: bool):
     if direct and not bound.many_to_one:
         anc_s = ancestor_matrix(S)
         # Single quaternions: the scalar product of alignment (the same terms as qmul).
-        K = {int(t): Kq[i] for i, t in enumerate(bound.tgt_idx)}
+        # On Python floats (quat_tuple: qmul1's terms, conjugates by negation: the same bits).
+        K = dict(zip(bound.tgt_idx.tolist(), map(tuple, Kq.tolist())))
         tgt_src, tpar, mapped_l = bound.tgt_src.tolist(), T.parents.tolist(), mapped.tolist()
         chains = height_tables(S)["chains"]
-        mats, paths = [], []
+        lefts, rights, paths = [], [], []
         for t in bound.mapped_tgt.tolist():
             s = tgt_src[t]
-            C = qidentity()
+            C = QID
             a = tpar[t]
             while a >= 0 and not mapped_l[a]:  # unmapped target joints between: their rest rotations
-                C = qmul1(T.rest_rot[a], C)
+                C = qmul4t(tuple(T.rest_rot[a].tolist()), C)
                 a = tpar[a]
             cs = chains[s]
             if a >= 0:
                 sa = tgt_src[a]
                 if not anc_s[sa, s]:
                     break  # the parent's source joint is on another branch: general path
-                left = qconj(qmul1(K[a], C))
+                C = qmul4t(K[a], C)
                 path = list(cs[cs.index(sa) + 1:])
             else:
-                left = qconj(C)
                 path = list(cs)
-            mats.append(qleft_mat(left) @ qright_mat(K[t]))
+            left = (C[0], -C[1], -C[2], -C[3])
+            lefts.append(left)
+            rights.append(K[t])
             paths.append(path)
         else:
-            M = np.array(mats)
+            # every joint's 4x4 map in one stacked matmul (each item the 2-D product's own BLAS call)
+            M = np.matmul(qleft_mat(np.array(lefts)), qright_mat(np.array(rights)))
             MT = np.ascontiguousarray(M.transpose(0, 2, 1))
             by_len = {}
             for i, p in enumerate(paths):
