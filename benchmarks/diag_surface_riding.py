@@ -190,6 +190,23 @@ class Corrected:
         return P, N
 
 
+def bilinear_gap(mm, frames, riding):
+    """How far, posed, today's partner lies from the other mesh's skinned
+    surface beyond its rest offset: ``|sum b_k LBS(v_k, w_k) - LBS(r,
+    w_partner)|`` over ``frames`` and all partners, as :func:`_dist` of the
+    size.  ``w_partner`` is today's partner weights (smoothed and untangled,
+    not ``sum b_k w_k``), so the gap holds LBS's bilinear term and the
+    weights' own moves together."""
+    VA = mm.num_a
+    r = riding.rest(mm)
+    gaps = []
+    for _, sa, sb in frames:
+        P, _ = sides_at(mm, sa, sb, riding)
+        gaps.append(np.linalg.norm(P[1, :VA] - lbs(mm, sb, 1, r)[:VA], axis=1))
+        gaps.append(np.linalg.norm(P[0, VA:] - lbs(mm, sa, 0, r)[VA:], axis=1))
+    return _dist(np.concatenate(gaps), mm.size)
+
+
 def ride_closest(mm, partner_rest):
     """A :class:`Riding` from the closest points on the other mesh's rest
     surface to ``partner_rest (2, V, 3)`` (the meta-mesh's side-data layout),
@@ -314,6 +331,10 @@ def run(name, s, samples, check=False):
     variants["today + bilinear term (untangled)"] = (Corrected(variants["riding, untangled partner"][0]), None)
     print(f"{name}: VA {VA}, VB {mm.num_vertices - VA}, triangles {len(mm.triangles)}, {len(frames)} times")
     out = {"pair": name, "variants": {}}
+    gap = bilinear_gap(mm, frames, variants["riding, untangled partner"][0])
+    out["bilinear_gap"] = gap
+    print(f"  gap |sum b LBS(v, w) - LBS(sum b v, today's partner weights)|: mean {gap['mean']:.2e} p95 "
+          f"{gap['p95']:.2e} max {gap['max']:.2e} of the size")
     if check:
         out["closest_vs_brute_force"] = check_closest(mm)
         print(f"  closest points vs brute force: largest distance difference {out['closest_vs_brute_force']:.3g}")
