@@ -11,6 +11,7 @@ import numpy as np
 from imgui_bundle import imgui
 
 from ...render import RenderTarget
+from ...render.gl_flush import flush
 from .. import state as ui_state
 from ...player import protocol
 from .base import Panel
@@ -117,7 +118,6 @@ class ViewportPanel(Panel):
         if self.target is None or self._px is None:
             return False
         self._render(self._px)
-        from ...render.gl_flush import flush
         flush()
         self._kicked = self._px
         return True
@@ -128,7 +128,6 @@ class ViewportPanel(Panel):
         if self._resolve_pending:
             self._resolve_pending = False
             self.target.resolve()
-            from ...render.gl_flush import flush
             flush()
 
     def _render(self, px) -> None:
