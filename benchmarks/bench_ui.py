@@ -145,6 +145,19 @@ def compare(other: Path, rounds: int, frames: int, size: str) -> int:
     return 0
 
 
+def _frames(ui, ctx, n: int):
+    """Wall and CPU seconds (all threads) of ``n`` player frames, each
+    finished (as a window's swap waits): ``([wall], [cpu])``."""
+    wall, cpu = [], []
+    for _ in range(n):
+        t0, c0 = time.perf_counter(), time.process_time()
+        ui.step(1)
+        ctx.finish()
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return wall, cpu
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--size", default="1280x720")
@@ -206,13 +219,7 @@ def main(argv=None) -> int:
     RenderTarget.resolve = lambda self: fx(self)
     app.gui.render = timed(app.gui.render, "imgui draw", True)
     start = s.time      # the plain frames below replay the same clip times
-    total, total_cpu = [], []
-    for _ in range(a.frames):
-        t0, c0 = time.perf_counter(), time.process_time()
-        ui.step(1)
-        ctx.finish()
-        total.append(time.perf_counter() - t0)
-        total_cpu.append(time.process_time() - c0)
+    total, total_cpu = _frames(ui, ctx, a.frames)
     RenderTarget.resolve = resolve
     # The same frames without a finish after each stage (only at the frame's
     # end, where a window's swap waits): what the player sees, with llvmpipe's
@@ -221,13 +228,7 @@ def main(argv=None) -> int:
     del s.evaluate, app.renderer.draw, app.gui.render     # the timers above were instance attributes
     s.seek(max(start - 2.0 / 60.0, 0.0))   # two frames to settle, then the same times
     ui.step(2)
-    plain, plain_cpu = [], []
-    for _ in range(a.frames):
-        t0, c0 = time.perf_counter(), time.process_time()
-        ui.step(1)
-        ctx.finish()
-        plain.append(time.perf_counter() - t0)
-        plain_cpu.append(time.process_time() - c0)
+    plain, plain_cpu = _frames(ui, ctx, a.frames)
     med = lambda x: 1e3 * float(np.median(x[-a.frames:]))  # noqa: E731
     print(f"{describe(ctx)}; {w}x{h}, {a.frames} frames, demo morph playing, UI on"
           + (f"; code of {a.root}" if a.root else ""))

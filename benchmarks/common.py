@@ -48,3 +48,13 @@ def machine() -> str:
     except OSError:
         pass
     return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
+
+
+def write_json(path, data) -> None:
+    """``data`` as indented JSON at ``path``, through a temporary file and a
+    rename (no partial file if the run is cut short)."""
+    import json
+    from pathlib import Path
+    tmp = Path(path).with_suffix(".tmp")
+    tmp.write_text(json.dumps(data, indent=1))
+    tmp.replace(path)

@@ -22,7 +22,6 @@ time's flips are left says whether testing more poses can undo them.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import tempfile
@@ -34,10 +33,11 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
-from benchmarks.common import DATA, machine  # noqa: E402
+from benchmarks.common import DATA, machine, write_json  # noqa: E402
 
 
-def _sessions():
+def sessions():
+    """``(name, Session)``: dog -> man and, with the test data, Fox -> CesiumMan."""
     from morphplayer.player.scene import load_session
     from morphplayer.resources import assets_dir
     yield "dog -> man", load_session(assets_dir() / "demo.scene.json")
@@ -139,11 +139,9 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     os.environ.setdefault("MORPHPLAYER_CACHE_DIR", tempfile.mkdtemp(prefix="diag_flips_"))
     print(machine())
-    res = [diagnose(name, s, args.samples, args.add_worst_pose, args.list) for name, s in _sessions()]
+    res = [diagnose(name, s, args.samples, args.add_worst_pose, args.list) for name, s in sessions()]
     if args.json:
-        tmp = Path(args.json).with_suffix(".tmp")
-        tmp.write_text(json.dumps(res, indent=1))
-        tmp.replace(args.json)
+        write_json(args.json, res)
     return 0
 
 

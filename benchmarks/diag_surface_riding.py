@@ -36,7 +36,6 @@ while their own skinning has them sound, over the same frames, and
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import tempfile
@@ -48,25 +47,11 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 from scipy.spatial import cKDTree  # noqa: E402
 
-from benchmarks.common import DATA, machine  # noqa: E402
+from benchmarks.common import machine, write_json  # noqa: E402
+from benchmarks.diag_surface_flips import sessions  # noqa: E402
 
 #: candidate triangles per query (nearest centroids) for the closest point
 CANDIDATES = 256
-
-
-def sessions():
-    """``(name, Session)`` for dog -> man and, with the test data, Fox -> CesiumMan."""
-    from morphplayer.player.scene import load_session
-    from morphplayer.resources import assets_dir
-    yield "dog -> man", load_session(assets_dir() / "demo.scene.json")
-    fox, man = DATA / "gltf" / "Fox.glb", DATA / "gltf" / "CesiumMan.glb"
-    if fox.exists() and man.exists():
-        from morphplayer.io.mapfile import read_mapfile
-        from morphplayer.player.scene import load_character
-        from morphplayer.player.session import Session
-        yield "Fox -> CesiumMan", Session(load_character(f"{fox}#Walk", units="cm"),
-                                          load_character(str(man), key="b"),
-                                          read_mapfile(ROOT / "tests" / "data" / "map_fox_cesiumman.json"))
 
 
 def closest_on_mesh(x: np.ndarray, p: np.ndarray, tri: np.ndarray, k: int = CANDIDATES):
@@ -364,9 +349,7 @@ def main(argv=None) -> int:
     print(machine())
     res = [run(name, s, args.samples, args.check_closest) for name, s in sessions()]
     if args.json:
-        tmp = Path(args.json).with_suffix(".tmp")
-        tmp.write_text(json.dumps(res, indent=1))
-        tmp.replace(args.json)
+        write_json(args.json, res)
     return 0
 
 
