@@ -23,7 +23,14 @@ contacts) of 01_01 onto 12_01 and Fox, 12_01 onto 01_01 and Fox, and
 ``bench_composite.py``'s real pairs (CMU 02_01 onto every corpus biped and
 back onto 01_01, the built-in dog onto Fox and every corpus quadruped and
 back; ``map suggest``'s maps, suggested once by this tree), compiled kernels
-warm, then again with them off (``MORPHPLAYER_KERNELS=0``).
+warm, then again with them off (``MORPHPLAYER_KERNELS=0``).  With
+``--tolerance TOL`` they count as the same when every discrete output
+(contacts) is equal and every float one within ``TOL`` (lengths: root and
+local positions, planted ones, the drop, and every joint's world position of
+the retarget and of the planted clip, relative to the target figure's
+height; weights as they are; the rotations are judged by those positions,
+their largest difference printed beside), and the worst difference is
+printed.
 """
 from __future__ import annotations
 
@@ -103,8 +110,33 @@ def outputs(pkg: str, src, tgt_motion, pairs):
     r = rt.build_retargeter(b, s)
     out = r.retarget()
     p = fp.plant_contacts(out, s, b, hips=(r.h_source, r.h_target), floor=r.ground)
+    motion_fk = m("core.fk").motion_fk
     return [out.local_rot, out.root_pos, out.local_pos, p.motion.local_rot, p.motion.root_pos, p.motion.local_pos,
-            p.weights, p.drop, p.source_contacts, p.target_contacts]
+            p.weights, p.drop, p.source_contacts, p.target_contacts,
+            motion_fk(out)[1], motion_fk(p.motion)[1]], float(t.height())
+
+
+# which of ``outputs``' arrays are lengths (compared relative to the figure's height with ``--tolerance``):
+# positions, the drop, and the joints' world positions (FK) of the retarget and of the planted clip; the
+# rotations (0, 3) are judged by those positions (a near-straight two-bone IK turns a 1e-16 change of its
+# target into ~1e-9 of knee angle, acos's conditioning near a straight leg: the knee moves with it, the foot not)
+_LENGTHS = (1, 2, 4, 5, 7, 10, 11)
+_ROTATIONS = (0, 3)
+_GROUPS = {"retarget positions / height": (1, 2, 10), "planted positions / height": (4, 5, 7, 11),
+           "weights": (6,), "retarget rotations": (0,), "planted rotations": (3,)}
+
+
+def _close(x, y, i, height):
+    """``--tolerance``: (same shape and kind, and equal where discrete; the
+    max abs difference, relative to ``height`` for lengths, else as is)."""
+    if x is None or y is None:
+        return x is None and y is None, 0.0
+    if x.shape != y.shape or x.dtype != y.dtype:
+        return False, float("inf")
+    if x.dtype.kind in "biu":
+        return bool(np.array_equal(x, y)), 0.0
+    d = float(np.max(np.abs(x - y))) if x.size else 0.0
+    return bool(np.isfinite(d)), d / height if i in _LENGTHS else d
 
 
 def _same(x, y) -> bool:
@@ -114,8 +146,11 @@ def _same(x, y) -> bool:
     return x.shape == y.shape and np.array_equal(x, y) and np.array_equal(np.signbit(x), np.signbit(y))
 
 
-def equality() -> str:
-    """``--equality`` (module doc): one line of counts."""
+def equality(tol: float | None = None) -> str:
+    """``--equality`` (module doc): one line of counts.  ``tol``: outputs
+    within it (lengths relative to the target's height, rotations and
+    weights as they are; discrete ones exactly) count as the same, and the
+    largest difference is reported."""
     sys.path.insert(0, str(ROOT / "benchmarks"))
     from bench_composite import real_pairs, suggested
     from morphplayer.io.load import load_motion
@@ -139,19 +174,31 @@ def equality() -> str:
         if mode == "off":
             os.environ["MORPHPLAYER_KERNELS"] = "0"
         n = same = 0
+        worst = {g: (0.0, "-") for g in _GROUPS}
         bad = []
         for label, s, t, pairs in jobs:
             try:
-                a, b = outputs("morphbase", s, t, pairs), outputs("morphplayer", s, t, pairs)
+                (a, h), (b, _) = outputs("morphbase", s, t, pairs), outputs("morphplayer", s, t, pairs)
             except Exception as e:  # noqa: BLE001 - both must fail alike
                 bad.append(f"{label}: {type(e).__name__}")
                 continue
             n += 1
-            if all(_same(x, y) for x, y in zip(a, b)):
+            if tol is None:
+                ok = all(_same(x, y) for x, y in zip(a, b))
+            else:
+                res = [_close(x, y, i, h) for i, (x, y) in enumerate(zip(a, b))]
+                for g, idx in _GROUPS.items():
+                    d = max(res[i][1] for i in idx)
+                    if d > worst[g][0]:
+                        worst[g] = (d, label)
+                ok = all(r[0] for r in res) and max(r[1] for i, r in enumerate(res) if i not in _ROTATIONS) <= tol
+            if ok:
                 same += 1
             else:
                 bad.append(label)
-        lines.append(f"kernels {mode}: {same} of {n} pairs bit-identical" + (f" (not: {', '.join(bad)})" if bad else ""))
+        kind = "bit-identical" if tol is None else (f"within {tol:g} (worst: " + ", ".join(f"{g} {d:.1e} ({at})" for g, (d, at) in worst.items())
+                                                   + ")")
+        lines.append(f"kernels {mode}: {same} of {n} pairs {kind}" + (f" (not: {', '.join(bad)})" if bad else ""))
     os.environ.pop("MORPHPLAYER_KERNELS", None)
     return "; ".join(lines)
 
@@ -164,6 +211,9 @@ def main():
     ap.add_argument("--n", type=int, default=40)
     ap.add_argument("--wall", action="store_true", help="wall-clock time (parallel kernels), not the thread's CPU")
     ap.add_argument("--equality", action="store_true", help="compare both checkouts' outputs first (module doc)")
+    ap.add_argument("--tolerance", type=float, default=None,
+                    help="with --equality: outputs within this of the figure's height (lengths; rotations and "
+                         "weights absolute; discrete outputs exactly) count as the same")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="morph_ab_"))
     try:
@@ -176,7 +226,7 @@ def main():
         if args.equality:
             for pkg in ("morphbase", "morphplayer"):
                 importlib.import_module(f"{pkg}.core.plant_kernels").warm_up(block=True)
-            print("equality:", equality(), flush=True)
+            print("equality:", equality(args.tolerance), flush=True)
         print(f"after = {ROOT}, before = {args.base}; best of {args.n} alternated; "
               f"{'wall' if args.wall else 'thread CPU'} time; load {load[0]:.1f}")
         for row in args.rows.split(","):

@@ -19,6 +19,7 @@ import numpy as np
 from .correspondence import ancestor_matrix
 from .ik_rig import find_ik_rig
 from .motion import Motion
+from .plant_kernels import kernel
 from .quat import QMUL_TABLE, qrot_y_cm
 from .skeleton import Skeleton
 
@@ -116,8 +117,11 @@ def _height_tables_new(skel: Skeleton):
     chains = []  # root-first path to each joint (as root_chain)
     for j, p in enumerate(skel.parents.tolist()):
         chains.append((j,) if p < 0 else chains[p] + (j,))
+    pslot = skel.parents.astype(np.int64)
+    pslot[0] = 0  # the kernel ignores row 0's parent
     return dict(levels=levels, AT=np.ascontiguousarray(A.T), jm=np.nonzero(jm)[0], e=e,
-                root=body_root(skel), off=off, eoff=eoff, chains=tuple(chains))
+                root=body_root(skel), off=off, eoff=eoff, chains=tuple(chains),
+                order=np.arange(J, dtype=np.int64), pslot=pslot, offsets=np.ascontiguousarray(skel.offsets[None]))
 
 
 def pose_heights(skel: Skeleton, tab, local_rot, root_y, local_pos=None, ik=()):
@@ -127,17 +131,31 @@ def pose_heights(skel: Skeleton, tab, local_rot, root_y, local_pos=None, ik=()):
     and :func:`lowest_points` give, to round-off (same formulas, other order).
     Only Y is formed, and each level's rotations are one outer product and
     one matmul: full FK's component-wise passes dominate at a few hundred poses.
+    With the compiled kernels warm, the whole FK of the poses is
+    :func:`.plant_kernels.chain_fk` instead (every joint a row; ~5x faster
+    here): the same formulas, each joint's Y its parent's plus its own term
+    rather than one sum over its ancestors, so the two differ by round-off
+    (~1e-16 of the figure's size), not bit for bit.
     """
     N, J = local_rot.shape[:2]
-    L = np.ascontiguousarray(local_rot.transpose(2, 1, 0))  # (4, J, N)
-    R = np.empty((4, J, N))
-    R[:, 0] = L[:, 0]
-    for sl, par, k in tab["levels"]:
-        o = R[:, None, par] * L[None, :, sl]  # (4, 4, k, N)
-        R[:, sl] = (QMUL_TABLE @ o.reshape(16, k * N)).reshape(4, k, N)
-    off = tab["off"] if local_pos is None else np.ascontiguousarray(local_pos[:, 1:].transpose(2, 1, 0))
-    Y = tab["AT"] @ qrot_y_cm(R[:, skel.parents[1:]], off)  # (J, N)
-    Y += root_y
+    fk = kernel("fk")
+    if fk is not None:
+        R, P = np.empty((4, J, N)), np.empty((3, J, N))
+        rp = np.zeros((N, 3))
+        rp[:, 1] = root_y
+        T = tab["offsets"] if local_pos is None else local_pos
+        fk(local_rot, rp, T, local_pos is not None, tab["order"], tab["pslot"], R, P)
+        Y = P[1]
+    else:
+        L = np.ascontiguousarray(local_rot.transpose(2, 1, 0))  # (4, J, N)
+        R = np.empty((4, J, N))
+        R[:, 0] = L[:, 0]
+        for sl, par, k in tab["levels"]:
+            o = R[:, None, par] * L[None, :, sl]  # (4, 4, k, N)
+            R[:, sl] = (QMUL_TABLE @ o.reshape(16, k * N)).reshape(4, k, N)
+        off = tab["off"] if local_pos is None else np.ascontiguousarray(local_pos[:, 1:].transpose(2, 1, 0))
+        Y = tab["AT"] @ qrot_y_cm(R[:, skel.parents[1:]], off)  # (J, N)
+        Y += root_y
     for fx in ik:  # IK effectors sit at their leg's end (:meth:`.retarget.Retargeter._place`), their subtrees with them
         Y[fx.sub] += (Y[fx.c] + qrot_y_cm(R[:, fx.c], fx.off_ec)) - Y[fx.e]
     Yb = Y[tab["jm"]]

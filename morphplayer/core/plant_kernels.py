@@ -26,6 +26,7 @@ runs numpy.  ``MORPHPLAYER_KERNELS=0`` (or numba missing) keeps numpy.
 """
 from __future__ import annotations
 
+import importlib
 import math
 import threading
 
@@ -395,6 +396,8 @@ def _signatures(numba):
         "drop": t.void(ro(2), ro(1), t.Array(t.float64, 2, "A")),
         "bend": t.void(ro(2), ro(2), ro(2), t.Array(t.float64, 2, "C"), t.Array(t.float64, 1, "C")),
         "turn": t.void(ro(2), ro(2), ro(1), i1, t.Array(t.float64, 2, "C")),
+        "chain": t.void(ro(2), ro(2), ro(1), ro(2), ro(2), ro(2), ro(1), ro(1), ro(2), t.float64, i8,
+                        t.Array(t.float64, 2, "C")),
     }
 
 
@@ -402,23 +405,23 @@ def _signatures(numba):
 # is compiled on first ask instead: the tests' reference for :func:`limb_ik`;
 # nothing in the package calls it, so no warm-up pays for it.
 _PYTHON = {"fk": chain_fk, "ik": chain_ik, "limb": limb_ik, "anchor": anchor_blend, "states": contact_states}
-_WARM = ("fk", "limb", "desired", "anchor", "states", "paths", "speed", "drop", "bend", "turn")
+_WARM = ("fk", "limb", "desired", "anchor", "states", "paths", "speed", "drop", "bend", "turn", "chain")
 
 _lock = threading.Lock()
 _state = {"status": "idle", "fns": {}, "cache": True, "thread": None, "error": None}
 
 
+# kernels written in other modules: name -> (module, function)
+_ELSEWHERE = {"desired": ("plant_desired", "targets_pass"), "paths": ("transfer_paths", "path_products"),
+              "chain": ("chain_loops", "chain_rotation_loop"), "speed": ("plant_loops", "speed_rows"),
+              "drop": ("plant_loops", "drop_rows"), "bend": ("plant_loops", "bend_normals"),
+              "turn": ("plant_loops", "turned_normals")}
+
+
 def _python(name):
-    if name == "desired":
-        from . import plant_desired
-        return plant_desired.targets_pass
-    if name == "paths":
-        from . import transfer_paths
-        return transfer_paths.path_products
-    if name in ("speed", "drop", "bend", "turn"):
-        from . import plant_loops
-        return {"speed": plant_loops.speed_rows, "drop": plant_loops.drop_rows, "bend": plant_loops.bend_normals,
-                "turn": plant_loops.turned_normals}[name]
+    if name in _ELSEWHERE:
+        mod, fn = _ELSEWHERE[name]
+        return getattr(importlib.import_module(f".{mod}", __package__), fn)
     return _PYTHON[name]
 
 
@@ -445,14 +448,15 @@ def _jit(numba, names, cache):
     """The compiled kernels ``names`` (a dict by name).  The scalar helpers
     they call are compiled first, once, in their modules (only the compiled
     kernels use them)."""
-    from . import plant_desired
+    from . import chain_loops, plant_desired
     g = globals()
     opts = dict(cache=cache, nogil=True, error_model="numpy")
     for name in ("_qm", "_qr", "_apply", "_left", "_ik_frame"):
         if not hasattr(g[name], "py_func"):  # inlined in numba's IR: ~12% off the IK (no call set-up a frame)
             g[name] = numba.njit(inline="always", **opts)(g[name])
-    if not hasattr(plant_desired.nan_max, "py_func"):
-        plant_desired.nan_max = numba.njit(**opts)(plant_desired.nan_max)
+    for mod, name in ((plant_desired, "nan_max"), (chain_loops, "_cost"), (chain_loops, "_lengths")):
+        if not hasattr(getattr(mod, name), "py_func"):
+            setattr(mod, name, numba.njit(**opts)(getattr(mod, name)))
     sigs = _signatures(numba)
     return {name: numba.njit(sigs[name], boundscheck=False, **opts)(_python(name)) for name in names}
 
@@ -473,14 +477,12 @@ def wait(timeout: float | None = None) -> bool:
 
 def kernel(name: str = "fk"):
     """The compiled kernel ``name``, or None (not compiled yet, kernels off,
-    or numba unavailable: the numpy path).  Names: ``fk`` :func:`chain_fk`,
-    ``limb`` :func:`limb_ik`, ``desired`` :func:`.plant_desired.targets_pass`,
-    ``anchor`` :func:`anchor_blend`, ``states`` :func:`contact_states`,
-    ``paths`` :func:`.transfer_paths.path_products` (the retarget's direct
-    path, compiled here with the rest: every retarget with contacts runs it),
-    ``speed`` :func:`.plant_loops.speed_rows`, ``drop`` :func:`.plant_loops.drop_rows`,
-    ``bend`` :func:`.plant_loops.bend_normals`, ``turn`` :func:`.plant_loops.turned_normals`,
-    and ``ik`` :func:`chain_ik` (compiled on its first ask, once the others are)."""
+    or numba unavailable: the numpy path).  Names: ``fk`` :func:`chain_fk`
+    (also :func:`.body_height.pose_heights`' FK), ``limb`` :func:`limb_ik`,
+    ``anchor`` :func:`anchor_blend`, ``states`` :func:`contact_states`, those of
+    ``_ELSEWHERE`` (``paths``: the retarget's direct path, ``chain``: the alignment's
+    branching joints: every retarget with contacts runs them), and ``ik``
+    :func:`chain_ik` (compiled on its first ask, once the others are)."""
     from .kernels import enabled
     if not enabled():
         return None
