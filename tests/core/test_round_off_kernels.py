@@ -94,3 +94,24 @@ def test_chain_loop_within_round_off_of_chain_rotation(compiled, monkeypatch):
         flips += np.linalg.det(Hb + (p[3] * (p[6] / p[7])[:, None]).T @ (p[5] - p[4] / p[7][:, None])) < 0
     assert np.array_equal(out, probs[-1][-1])  # the collinear case keeps R0
     assert flips > 30  # the reflection branch ran
+
+
+def test_half_angle_equals_the_trigonometric_turn():
+    """The IK's half-angle turn (plant_loops.half_angle) against
+    ``h = (acos(c1) - atan2(y0, x0)) / 2``: random angles, straight and folded
+    limbs (c1 = +-1), a zero vector (atan2(0, 0) = 0), and differences near a
+    half turn (its trigonometric fallback)."""
+    import math
+    from morphplayer.core.plant_loops import half_angle
+    rng = np.random.default_rng(3)
+    cases = [(float(c), float(y), float(x)) for c, y, x in zip(rng.uniform(-1, 1, 3000), rng.uniform(0, 2, 3000),
+                                                                rng.normal(size=3000))]
+    cases += [(1.0, 0.3, 0.4), (-1.0, 0.3, 0.4), (0.2, 0.0, 0.0), (1.0 - 1e-15, 1e-9, 1.0), (-1.0, 0.0, 1.0),
+              (-1.0, 1e-5, 1.0), (math.cos(3.1), 0.0, -1.0)]
+    fallback = 0
+    for c1, y0, x0 in cases:
+        h = 0.5 * (math.acos(c1) - math.atan2(y0, x0))
+        s, c = half_angle(c1, y0, x0)
+        assert abs(s - math.sin(h)) <= 1e-12 and abs(c - math.cos(h)) <= 1e-12, (c1, y0, x0)
+        fallback += abs(h) > 0.5 * math.pi - 1e-3
+    assert fallback >= 2
