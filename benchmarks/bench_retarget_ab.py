@@ -175,6 +175,7 @@ def equality(tol: float | None = None) -> str:
             os.environ["MORPHPLAYER_KERNELS"] = "0"
         n = same = 0
         worst = {g: (0.0, "-") for g in _GROUPS}
+        discrete_bad = 0
         bad = []
         for label, s, t, pairs in jobs:
             try:
@@ -191,13 +192,14 @@ def equality(tol: float | None = None) -> str:
                     d = max(res[i][1] for i in idx)
                     if d > worst[g][0]:
                         worst[g] = (d, label)
+                discrete_bad += not all(r[0] for r in res)
                 ok = all(r[0] for r in res) and max(r[1] for i, r in enumerate(res) if i not in _ROTATIONS) <= tol
             if ok:
                 same += 1
             else:
                 bad.append(label)
         kind = "bit-identical" if tol is None else (f"within {tol:g} (worst: " + ", ".join(f"{g} {d:.1e} ({at})" for g, (d, at) in worst.items())
-                                                   + ")")
+                                                   + f"; shapes or discrete outputs differ on {discrete_bad} pairs)")
         lines.append(f"kernels {mode}: {same} of {n} pairs {kind}" + (f" (not: {', '.join(bad)})" if bad else ""))
     os.environ.pop("MORPHPLAYER_KERNELS", None)
     return "; ".join(lines)
