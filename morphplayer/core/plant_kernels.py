@@ -16,8 +16,7 @@ hysteresis, gap filling and dropping (:func:`.contacts.detect_contacts`),
 written as plain
 loops over rows and frames: the same products in the same order, so they
 equal the numpy paths to rounding (no fast-math: no reassociation, no FMA
-contraction); the IK's half-angle turns by sums and square roots
-(:func:`.plant_loops.half_angle`) where numpy takes acos / atan2 / sin / cos.
+contraction; ``acos``/``atan2`` are libm's, within an ulp of numpy's).
 
 Compilation is never paid by a caller that did not ask for it, as in
 :mod:`.kernels`: :func:`warm_up` compiles (or loads from numba's on-disk
@@ -32,8 +31,6 @@ import math
 import threading
 
 import numpy as np
-
-from .plant_loops import half_angle
 
 __all__ = ["chain_fk", "chain_ik", "limb_ik", "anchor_blend", "contact_states", "warm_up", "wait", "kernel",
            "status"]
@@ -149,16 +146,20 @@ def _ik_frame(f, a, b, c, t, h0x, h0y, h0z, has_qt, q0w, q0x, q0y, q0z, W, sa, s
     dn = max(nn, 1e-300)
     nx, ny, nz = nx / dn, ny / dn, nz / dn
     d = min(max(lat, abs(l1 - l2)), l1 + l2)
-    ch = min(max((l1 * l1 + d * d - l2 * l2) / max(2.0 * l1 * d, 1e-300), -1.0), 1.0)
-    ck = min(max((l1 * l1 + l2 * l2 - d * d) / max(2.0 * l1 * l2, 1e-300), -1.0), 1.0)
+    hip1 = math.acos(min(max((l1 * l1 + d * d - l2 * l2) / max(2.0 * l1 * d, 1e-300), -1.0), 1.0))
+    knee1 = math.acos(min(max((l1 * l1 + l2 * l2 - d * d) / max(2.0 * l1 * l2, 1e-300), -1.0), 1.0))
+    hip0 = math.atan2(cn, acx * abx + acy * aby + acz * abz)
     # (-ab) x bc
     kx = -aby * bcz + abz * bcy
     ky = -abz * bcx + abx * bcz
     kz = -abx * bcy + aby * bcx
-    s, c = half_angle(ch, cn, acx * abx + acy * aby + acz * abz)
-    hw, hx, hy, hz = c, nx * s, ny * s, nz * s                      # q_hip
-    s, c = half_angle(ck, math.sqrt(kx * kx + ky * ky + kz * kz), -abx * bcx - aby * bcy - abz * bcz)
-    kw, kx, ky, kz = c, nx * s, ny * s, nz * s                      # q_knee
+    knee0 = math.atan2(math.sqrt(kx * kx + ky * ky + kz * kz), -abx * bcx - aby * bcy - abz * bcz)
+    h = 0.5 * (hip1 - hip0)
+    s = math.sin(h)
+    hw, hx, hy, hz = math.cos(h), nx * s, ny * s, nz * s            # q_hip
+    h = 0.5 * (knee1 - knee0)
+    s = math.sin(h)
+    kw, kx, ky, kz = math.cos(h), nx * s, ny * s, nz * s            # q_knee
     mw, mx, my, mz = _qm(kw, kx, ky, kz, hw, hx, hy, hz)            # q_kh
     px, py, pz = _qr(hw, hx, hy, hz, abx, aby, abz)
     qx, qy, qz = _qr(mw, mx, my, mz, bcx, bcy, bcz)
@@ -450,7 +451,7 @@ def _jit(numba, names, cache):
     from . import chain_loops, plant_desired
     g = globals()
     opts = dict(cache=cache, nogil=True, error_model="numpy")
-    for name in ("_qm", "_qr", "half_angle", "_apply", "_left", "_ik_frame"):
+    for name in ("_qm", "_qr", "_apply", "_left", "_ik_frame"):
         if not hasattr(g[name], "py_func"):  # inlined in numba's IR: ~12% off the IK (no call set-up a frame)
             g[name] = numba.njit(inline="always", **opts)(g[name])
     for mod, name in ((plant_desired, "nan_max"), (chain_loops, "_cost"), (chain_loops, "_lengths")):

@@ -7,15 +7,13 @@ body root's translation (``foot_plant._plant``) and a limb's bend normals
 path's expression on the same operands in the same order (``np.gradient``'s
 differences, :func:`.quat.qrot3`'s terms), so the two agree bit for bit;
 numpy spent ~0.4-0.5 ms on each in fancy-indexed copies and strided
-component products of ``(F, ., 3)`` arrays at 2752 frames.  And
-:func:`half_angle`, the two-bone IK's joint turns without libm's
-trigonometry (round-off apart from :mod:`.two_bone_ik`'s, not bit for bit).
+component products of ``(F, ., 3)`` arrays at 2752 frames.
 """
 from __future__ import annotations
 
 import math
 
-__all__ = ["speed_rows", "drop_rows", "bend_normals", "turned_normals", "half_angle"]
+__all__ = ["speed_rows", "drop_rows", "bend_normals", "turned_normals"]
 
 
 def speed_rows(pos, fps, out):
@@ -93,22 +91,3 @@ def turned_normals(wa, n, nn, idx, out):
         out[0, k] = (vx + w * tx) + (uy * tz - uz * ty)
         out[1, k] = (vy + w * ty) + (uz * tx - ux * tz)
         out[2, k] = (vz + w * tz) + (ux * ty - uy * tx)
-
-
-def half_angle(c1, y0, x0):
-    """``(sin h, cos h)`` of ``h = (acos(c1) - atan2(y0, x0)) / 2`` (``y0 >= 0``) by
-    sums and square roots: the difference's cosine and sine, then the
-    half angle as the unit vector along ``(1 + cos, sin)``.  Where the
-    difference is near a half turn (that vector vanishes) the trigonometric
-    form; they agree to round-off elsewhere (libm's acos / atan2 / sin / cos
-    were ~40% of the two-bone IK)."""
-    s1 = math.sqrt((1.0 - c1) * (1.0 + c1))
-    r0 = math.sqrt(x0 * x0 + y0 * y0)
-    c0, s0 = (x0 / r0, y0 / r0) if r0 > 0.0 else (1.0, 0.0)
-    cx = 1.0 + (c1 * c0 + s1 * s0)  # 1 + cos(2h)
-    sx = s1 * c0 - c1 * s0          # sin(2h)
-    if cx < 1e-6:
-        h = 0.5 * (math.acos(c1) - math.atan2(y0, x0))
-        return math.sin(h), math.cos(h)
-    n = math.sqrt(cx * cx + sx * sx)
-    return sx / n, cx / n
