@@ -19,8 +19,8 @@ import numpy as np
 from .correspondence import ancestor_matrix
 from .ik_rig import find_ik_rig
 from .motion import Motion
-from .plant_kernels import kernel
-from .quat import QMUL_TABLE, qrot_y_cm
+from .world_rows import chain_world
+from .quat import qrot_y_cm
 from .skeleton import Skeleton
 
 
@@ -96,9 +96,9 @@ _STATS = weakref.WeakKeyDictionary()  # Skeleton -> height_tables (skeletons are
 
 
 def height_tables(skel: Skeleton):
-    """Per-skeleton constants of :func:`pose_heights`: levels, parents, the (J, J-1)
-    ancestor-or-self sum matrix, the body masks and end sites, the body root;
-    computed once per skeleton."""
+    """Per-skeleton constants of :func:`pose_heights`: the body's joints and
+    end sites, the body root, each joint's root-first chain, the joints in
+    order; computed once per skeleton."""
     tab = _STATS.get(skel)
     if tab is None:
         tab = _STATS[skel] = _height_tables_new(skel)
@@ -107,21 +107,14 @@ def height_tables(skel: Skeleton):
 
 def _height_tables_new(skel: Skeleton):
     J = skel.num_joints
-    A = ancestor_matrix(skel)[1:, :].astype(np.float64)  # A[i-1, j]: joint i is j's ancestor
-    A[np.arange(J - 1), np.arange(1, J)] = 1.0  # ... or j itself
     jm, em = body_mask(skel)
     e = skel.end_parents[em]
-    levels = tuple((index_run(lvl), skel.parents[lvl], lvl.size) for lvl in skel.levels)
-    off = skel.offsets[1:].T[:, :, None]  # (3, J-1, 1)
     eoff = skel.end_offsets[em].T[:, :, None]
     chains = []  # root-first path to each joint (as root_chain)
     for j, p in enumerate(skel.parents.tolist()):
         chains.append((j,) if p < 0 else chains[p] + (j,))
-    pslot = skel.parents.astype(np.int64)
-    pslot[0] = 0  # the kernel ignores row 0's parent
-    return dict(levels=levels, AT=np.ascontiguousarray(A.T), jm=np.nonzero(jm)[0], e=e,
-                root=body_root(skel), off=off, eoff=eoff, chains=tuple(chains),
-                order=np.arange(J, dtype=np.int64), pslot=pslot, offsets=np.ascontiguousarray(skel.offsets[None]))
+    return dict(jm=np.nonzero(jm)[0], e=e, root=body_root(skel), eoff=eoff, chains=tuple(chains),
+                order=np.arange(J, dtype=np.int64))
 
 
 def pose_heights(skel: Skeleton, tab, local_rot, root_y, local_pos=None, ik=()):
@@ -129,33 +122,21 @@ def pose_heights(skel: Skeleton, tab, local_rot, root_y, local_pos=None, ik=()):
     ``(Y (J, N) of the joints, body root height above the body's lowest joint
     or end site (N,), that lowest point (N,))``: the numbers :func:`.fk.fk`
     and :func:`lowest_points` give, to round-off (same formulas, other order).
-    Only Y is formed, and each level's rotations are one outer product and
-    one matmul: full FK's component-wise passes dominate at a few hundred poses.
-    With the compiled kernels warm, the whole FK of the poses is
-    :func:`.plant_kernels.chain_fk` instead (every joint a row; ~5x faster
-    here): the same formulas, each joint's Y its parent's plus its own term
-    rather than one sum over its ancestors, so the two differ by round-off
-    (~1e-16 of the figure's size), not bit for bit.
+    The rotations and heights are :func:`.world_rows.chain_world`'s FK of
+    every joint (its compiled pass once :func:`.plant_kernels.warm_up` is
+    done, else its numpy levels: the same bits either way): each joint's Y
+    its parent's plus its own term, where this function once summed its
+    ancestors' terms by one matmul (BLAS's order), so heights differ from
+    that by round-off (~1e-16 of the figure's size).
     """
     N, J = local_rot.shape[:2]
-    fk = kernel("fk")
-    if fk is not None:
-        R, P = np.empty((4, J, N)), np.empty((3, J, N))
-        rp = np.zeros((N, 3))
-        rp[:, 1] = root_y
-        T = tab["offsets"] if local_pos is None else local_pos
-        fk(local_rot, rp, T, local_pos is not None, tab["order"], tab["pslot"], R, P)
-        Y = P[1]
+    rp = np.zeros((N, 3))
+    rp[:, 1] = root_y
+    W, P, order, slot = chain_world(skel, local_rot, rp, local_pos, tab["order"])
+    if np.array_equal(order, tab["order"]):  # already in joint order (no gather)
+        R, Y = W, P[1]
     else:
-        L = np.ascontiguousarray(local_rot.transpose(2, 1, 0))  # (4, J, N)
-        R = np.empty((4, J, N))
-        R[:, 0] = L[:, 0]
-        for sl, par, k in tab["levels"]:
-            o = R[:, None, par] * L[None, :, sl]  # (4, 4, k, N)
-            R[:, sl] = (QMUL_TABLE @ o.reshape(16, k * N)).reshape(4, k, N)
-        off = tab["off"] if local_pos is None else np.ascontiguousarray(local_pos[:, 1:].transpose(2, 1, 0))
-        Y = tab["AT"] @ qrot_y_cm(R[:, skel.parents[1:]], off)  # (J, N)
-        Y += root_y
+        R, Y = W[:, slot], P[1][slot]
     for fx in ik:  # IK effectors sit at their leg's end (:meth:`.retarget.Retargeter._place`), their subtrees with them
         Y[fx.sub] += (Y[fx.c] + qrot_y_cm(R[:, fx.c], fx.off_ec)) - Y[fx.e]
     Yb = Y[tab["jm"]]

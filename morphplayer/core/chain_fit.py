@@ -26,8 +26,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .plant_kernels import kernel
-
 __all__ = ["kabsch_mat", "chain_cost", "chain_rotation"]
 
 ITERS = 3  # fixed-point rounds (34 real pairs: a third of the joints converge in 2, the pooled figures move < 0.2 degree past 3)
@@ -62,13 +60,7 @@ def chain_rotation(X, Y, wb, V, C, U, wc, L1, R0, eps):
     candidate and the first start); ``eps`` the length below which a
     chain-end distance has no direction.  Both starts run side by side (one
     stacked SVD a round); the lowest cost among ``R0`` and each start's last
-    round wins.  With the compiled kernels warm, :mod:`.chain_loops` runs
-    the same steps (equal to round-off, not bit for bit)."""
-    fn = kernel("chain")
-    if fn is not None:
-        out = np.empty((3, 3))
-        fn(X, Y, wb, V, C, U, wc, L1, R0, float(eps), ITERS, out)
-        return out
+    round wins."""
     sb, sc = np.sqrt(wb)[:, None], np.sqrt(wc)[:, None]
     Hb = (X * sb).T @ (Y * sb)  # the bone rows' share of H = sum w x y^T: the same every round
     Vw, Cw, Uw = V * sc, C * sc, U * sc

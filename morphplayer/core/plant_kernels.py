@@ -396,8 +396,6 @@ def _signatures(numba):
         "drop": t.void(ro(2), ro(1), t.Array(t.float64, 2, "A")),
         "bend": t.void(ro(2), ro(2), ro(2), t.Array(t.float64, 2, "C"), t.Array(t.float64, 1, "C")),
         "turn": t.void(ro(2), ro(2), ro(1), i1, t.Array(t.float64, 2, "C")),
-        "chain": t.void(ro(2), ro(2), ro(1), ro(2), ro(2), ro(2), ro(1), ro(1), ro(2), t.float64, i8,
-                        t.Array(t.float64, 2, "C")),
     }
 
 
@@ -405,7 +403,7 @@ def _signatures(numba):
 # is compiled on first ask instead: the tests' reference for :func:`limb_ik`;
 # nothing in the package calls it, so no warm-up pays for it.
 _PYTHON = {"fk": chain_fk, "ik": chain_ik, "limb": limb_ik, "anchor": anchor_blend, "states": contact_states}
-_WARM = ("fk", "limb", "desired", "anchor", "states", "paths", "speed", "drop", "bend", "turn", "chain")
+_WARM = ("fk", "limb", "desired", "anchor", "states", "paths", "speed", "drop", "bend", "turn")
 
 _lock = threading.Lock()
 _state = {"status": "idle", "fns": {}, "cache": True, "thread": None, "error": None}
@@ -413,7 +411,7 @@ _state = {"status": "idle", "fns": {}, "cache": True, "thread": None, "error": N
 
 # kernels written in other modules: name -> (module, function)
 _ELSEWHERE = {"desired": ("plant_desired", "targets_pass"), "paths": ("transfer_paths", "path_products"),
-              "chain": ("chain_loops", "chain_rotation_loop"), "speed": ("plant_loops", "speed_rows"),
+              "speed": ("plant_loops", "speed_rows"),
               "drop": ("plant_loops", "drop_rows"), "bend": ("plant_loops", "bend_normals"),
               "turn": ("plant_loops", "turned_normals")}
 
@@ -448,15 +446,14 @@ def _jit(numba, names, cache):
     """The compiled kernels ``names`` (a dict by name).  The scalar helpers
     they call are compiled first, once, in their modules (only the compiled
     kernels use them)."""
-    from . import chain_loops, plant_desired
+    from . import plant_desired
     g = globals()
     opts = dict(cache=cache, nogil=True, error_model="numpy")
     for name in ("_qm", "_qr", "_apply", "_left", "_ik_frame"):
         if not hasattr(g[name], "py_func"):  # inlined in numba's IR: ~12% off the IK (no call set-up a frame)
             g[name] = numba.njit(inline="always", **opts)(g[name])
-    for mod, name in ((plant_desired, "nan_max"), (chain_loops, "_cost"), (chain_loops, "_lengths")):
-        if not hasattr(getattr(mod, name), "py_func"):
-            setattr(mod, name, numba.njit(**opts)(getattr(mod, name)))
+    if not hasattr(plant_desired.nan_max, "py_func"):
+        plant_desired.nan_max = numba.njit(**opts)(plant_desired.nan_max)
     sigs = _signatures(numba)
     return {name: numba.njit(sigs[name], boundscheck=False, **opts)(_python(name)) for name in names}
 
@@ -480,8 +477,8 @@ def kernel(name: str = "fk"):
     or numba unavailable: the numpy path).  Names: ``fk`` :func:`chain_fk`
     (also :func:`.body_height.pose_heights`' FK), ``limb`` :func:`limb_ik`,
     ``anchor`` :func:`anchor_blend`, ``states`` :func:`contact_states`, those of
-    ``_ELSEWHERE`` (``paths``: the retarget's direct path, ``chain``: the alignment's
-    branching joints: every retarget with contacts runs them), and ``ik``
+    ``_ELSEWHERE`` (``paths``: the retarget's direct path, compiled here with
+    the rest: every retarget with contacts runs it), and ``ik``
     :func:`chain_ik` (compiled on its first ask, once the others are)."""
     from .kernels import enabled
     if not enabled():

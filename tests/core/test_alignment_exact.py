@@ -88,9 +88,8 @@ def ref():
 
 @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
 @pytest.mark.parametrize("chain", [True, False], ids=["chain-fit", "plain-fit"])
-def test_alignment_bit_identical_to_reference(ref, case, chain, monkeypatch):
+def test_alignment_bit_identical_to_reference(ref, case, chain):
     from morphplayer.core.alignment import align
-    monkeypatch.setenv("MORPHPLAYER_KERNELS", "0")  # the numpy path (chain_fit's compiled loop: the test below)
     label, s, t, how = case
     key = f"{label}|{'on' if chain else 'off'}"
     pairs = json.loads(str(ref[f"{label}|pairs"])) if how == "suggest" else None
@@ -101,35 +100,6 @@ def test_alignment_bit_identical_to_reference(ref, case, chain, monkeypatch):
         want = ref[f"{key}|{f}"]
         assert got[f].shape == want.shape, f
         assert np.array_equal(got[f], want), (f, float(np.abs(got[f] - want).max()))
-    assert list(al.method) == json.loads(str(ref[f"{key}|method"]))
-    assert [list(r) for r in al.refs] == json.loads(str(ref[f"{key}|refs"]))
-
-
-@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
-def test_alignment_with_compiled_chain_fit_within_round_off(ref, case):
-    """With the compiled kernels warm, the branching joints' fit is
-    :mod:`morphplayer.core.chain_loops` (round-off apart from numpy's
-    products, not bit for bit): the same methods and references, every
-    rotation within 1e-12, every position within 1e-12 of the figure's size."""
-    from morphplayer.core import plant_kernels
-    from morphplayer.core.alignment import align
-    plant_kernels.warm_up(block=True)
-    if plant_kernels.kernel("chain") is None:
-        pytest.skip("compiled kernels unavailable")
-    label, s, t, how = case
-    key = f"{label}|on"
-    pairs = json.loads(str(ref[f"{label}|pairs"])) if how == "suggest" else None
-    b, _ = _bound(s, t, how, pairs)
-    al = align(b, chain_fit=True)
-    got = _fields(al)
-    size = max(b.source.height(), b.target.height())
-    for f in FIELDS:
-        want = ref[f"{key}|{f}"]
-        assert got[f].shape == want.shape, f
-        g, w = (np.cos(np.radians(got[f])), np.cos(np.radians(want))) if f == "res" else (got[f], want)
-        # the residual angles by their cosines: acos near 0 turns 1e-16 into ~1e-6 degree
-        d = float(np.abs(g - w).max()) if want.size else 0.0
-        assert d <= (1e-12 * size if f in ("src_wp", "wp") else 1e-12), (f, d)
     assert list(al.method) == json.loads(str(ref[f"{key}|method"]))
     assert [list(r) for r in al.refs] == json.loads(str(ref[f"{key}|refs"]))
 
