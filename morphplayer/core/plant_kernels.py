@@ -26,7 +26,6 @@ runs numpy.  ``MORPHPLAYER_KERNELS=0`` (or numba missing) keeps numpy.
 """
 from __future__ import annotations
 
-import importlib
 import math
 import threading
 
@@ -409,17 +408,17 @@ _lock = threading.Lock()
 _state = {"status": "idle", "fns": {}, "cache": True, "thread": None, "error": None}
 
 
-# kernels written in other modules: name -> (module, function)
-_ELSEWHERE = {"desired": ("plant_desired", "targets_pass"), "paths": ("transfer_paths", "path_products"),
-              "speed": ("plant_loops", "speed_rows"),
-              "drop": ("plant_loops", "drop_rows"), "bend": ("plant_loops", "bend_normals"),
-              "turn": ("plant_loops", "turned_normals")}
-
-
 def _python(name):
-    if name in _ELSEWHERE:
-        mod, fn = _ELSEWHERE[name]
-        return getattr(importlib.import_module(f".{mod}", __package__), fn)
+    if name == "desired":
+        from . import plant_desired
+        return plant_desired.targets_pass
+    if name == "paths":
+        from . import transfer_paths
+        return transfer_paths.path_products
+    if name in ("speed", "drop", "bend", "turn"):
+        from . import plant_loops
+        return {"speed": plant_loops.speed_rows, "drop": plant_loops.drop_rows, "bend": plant_loops.bend_normals,
+                "turn": plant_loops.turned_normals}[name]
     return _PYTHON[name]
 
 
@@ -474,12 +473,14 @@ def wait(timeout: float | None = None) -> bool:
 
 def kernel(name: str = "fk"):
     """The compiled kernel ``name``, or None (not compiled yet, kernels off,
-    or numba unavailable: the numpy path).  Names: ``fk`` :func:`chain_fk`
-    (also :func:`.body_height.pose_heights`' FK), ``limb`` :func:`limb_ik`,
-    ``anchor`` :func:`anchor_blend`, ``states`` :func:`contact_states`, those of
-    ``_ELSEWHERE`` (``paths``: the retarget's direct path, compiled here with
-    the rest: every retarget with contacts runs it), and ``ik``
-    :func:`chain_ik` (compiled on its first ask, once the others are)."""
+    or numba unavailable: the numpy path).  Names: ``fk`` :func:`chain_fk`,
+    ``limb`` :func:`limb_ik`, ``desired`` :func:`.plant_desired.targets_pass`,
+    ``anchor`` :func:`anchor_blend`, ``states`` :func:`contact_states`,
+    ``paths`` :func:`.transfer_paths.path_products` (the retarget's direct
+    path, compiled here with the rest: every retarget with contacts runs it),
+    ``speed`` :func:`.plant_loops.speed_rows`, ``drop`` :func:`.plant_loops.drop_rows`,
+    ``bend`` :func:`.plant_loops.bend_normals`, ``turn`` :func:`.plant_loops.turned_normals`,
+    and ``ik`` :func:`chain_ik` (compiled on its first ask, once the others are)."""
     from .kernels import enabled
     if not enabled():
         return None
