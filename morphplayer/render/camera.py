@@ -86,6 +86,16 @@ class Camera:
     def view_projection(self, aspect: float) -> np.ndarray:
         return self.projection(aspect) @ self.view()
 
+    def sky_view_projection(self, aspect: float) -> np.ndarray:
+        """:meth:`view_projection` seen from the origin (the view's rotation
+        and the projection, no translation), computed from yaw, pitch and
+        distance alone, so that it is the same array, bit for bit, wherever
+        the target is (the sky drawn with it is kept between frames while
+        the camera follows a figure, render/ground.py)."""
+        m = look_at(self.distance * self.direction(), np.zeros(3))
+        m[:3, 3] = 0.0
+        return self.projection(aspect) @ m
+
     # ----------------------------------------------------------- framing
     @classmethod
     def framing(cls, lo, hi, aspect: float, yaw_deg: float = 35.0, pitch_deg: float = 15.0,

@@ -124,6 +124,17 @@ def shadow_footprint(blobs: np.ndarray, rect: tuple):
     return (x0, z0, x1, z1)
 
 
+def untranslated(view_proj: np.ndarray, eye: np.ndarray) -> np.ndarray:
+    """``view_proj @ T(eye)`` (4x4): the same rotation and projection seen
+    from the origin (the view is ``R T(-eye)``).  Its translation column is
+    zero only to rounding, which differs with ``eye``: a caller that knows
+    the rotation (the renderer: ``Camera.sky_view_projection``) passes it
+    exactly, so that the cached sky's key stays the same as the eye moves."""
+    t = np.eye(4)
+    t[:3, 3] = np.asarray(eye, np.float64)
+    return np.asarray(view_proj, np.float64) @ t
+
+
 def plane_depth(view_proj: np.ndarray, height: float, eye: np.ndarray) -> tuple | None:
     """``(a, b, c)`` with NDC depth ``z = a x + b y + c`` at NDC ``(x, y)`` on
     the plane ``Y = height`` seen through ``view_proj`` (4x4, column vectors),
@@ -170,6 +181,12 @@ class Ground:
         self.sky_clip_prog = shaders.program(ctx, "ground_vert", "ground_frag", {"SKY_ONLY": 1, "SKY_CLIP": 1})
         self._sky_clip_vao = ctx.vertex_array(self.sky_clip_prog, [])
         self.clip_sky = True      # False: the sky over every pixel, the depth test leaving the ground
+        # sky_cache: the sky as an image kept between frames (see _sky_image),
+        # copied into the view instead of the colour clear and the sky pass.
+        self.sky_cache = True
+        self._sky_tex = self._sky_fbo = None
+        self._sky_key = None
+        self.sky_redraws = 0      # times the cached sky was drawn (tests count them)
         self.shadow_prog = shaders.program(ctx, "shadow_vert", "shadow_frag")
         quad = np.array([[-1, -1], [1, -1], [-1, 1], [1, 1]], "f4")
         self._quad = ctx.buffer(quad.tobytes())   # shadow splat corners
@@ -218,12 +235,27 @@ class Ground:
 
     def draw(self, view_proj: np.ndarray, eye: np.ndarray, center: np.ndarray, extent: float,
              spacing: float, rect: tuple, colors: dict, show_ground: bool = True,
-             near: float = 0.1, far: float = 100.0) -> None:
+             near: float = 0.1, far: float = 100.0, fbo: moderngl.Framebuffer | None = None,
+             sky_view_proj: np.ndarray | None = None) -> None:
         """Sky and (if ``show_ground``) the ground at ``center``'s height;
-        ``near``/``far``: the projection's clip planes (for the ground's depth)."""
+        ``near``/``far``: the projection's clip planes (for the ground's depth).
+
+        ``fbo``: the bound framebuffer, which this then clears itself (colour
+        and depth), or, where the cached sky applies (:attr:`sky_cache`),
+        fills with the sky image and clears the depth only; None: the caller
+        cleared it.  ``sky_view_proj``: ``view_proj`` seen from the origin
+        (rotation and projection only; see :func:`untranslated`), None:
+        computed from ``view_proj`` and ``eye``."""
         a, b = (far + near) / (near - far), 2 * far * near / (near - far)
         inv_vp = np.linalg.inv(view_proj)
         inv = np.ascontiguousarray(inv_vp.T, "f4").tobytes()
+        # The sky's rays from the eye: view_proj with the eye's translation
+        # undone (P R T(-eye) T(eye) = P R), so the sky does not depend on
+        # where the eye is, only on the rotation, projection and size: what
+        # lets a camera that follows a walking figure reuse it.
+        if sky_view_proj is None:
+            sky_view_proj = untranslated(view_proj, eye)
+        sky_inv = np.ascontiguousarray(np.linalg.inv(sky_view_proj).T, "f4").tobytes()
         vals = {"u_eye": tuple(float(c) for c in eye), "u_center": tuple(float(c) for c in center),
                 "u_spacing": float(spacing), "u_shadow_rect": rect, "u_color": colors["ground"],
                 "u_line_color": colors["grid"], "u_horizon": colors["horizon"],
@@ -231,11 +263,20 @@ class Ground:
                 "u_show_ground": bool(show_ground), "u_shadow": 0, "u_depth": (-a, b / far)}
         ctx = self.ctx
         plane = plane_depth(view_proj, float(center[1]), eye) if show_ground else None
+        sky_done = False
+        if fbo is not None:
+            # Single-sample targets only: into a multisample one the copy
+            # is a resolve-like blit, and a GPU gains nothing from this.
+            if self.sky_cache and fbo.samples == 0 and (plane is not None or not show_ground):
+                self._sky_image(fbo, sky_inv, vals)
+                sky_done = True
+            else:
+                fbo.clear(*colors["horizon"], 1.0, depth=1.0)
         self.shadow_tex.use(0)
         if plane is None and show_ground:     # the single pass: sky and ground, depth per pixel
             passes = [(self.prog, self.vao, "1")]
         elif plane is None:                   # no ground: the sky everywhere
-            passes = [(self.sky_prog, self._sky_vao, "<=")]
+            passes = [] if sky_done else [(self.sky_prog, self._sky_vao, "<=")]
         else:                                 # the ground, then the sky where it left depth 1
             vals["u_plane"] = plane
             if self.use_mesh:
@@ -243,7 +284,9 @@ class Ground:
                 passes = []
             else:
                 passes = [(self.ground_prog, self._ground_vao, "1")]
-            if self.clip_sky:
+            if sky_done:
+                pass                          # the cached sky is already under the ground
+            elif self.clip_sky:
                 # 1 - k (z - 1) >= 0 at the screen's corners, where z is largest.
                 zmax = plane[2] + abs(plane[0]) + abs(plane[1])
                 vals["u_sky_clip"] = 1.0 / max(zmax - 1.0, 1.0)
@@ -251,10 +294,13 @@ class Ground:
             else:
                 passes.append((self.sky_prog, self._sky_vao, "<="))
         for p, vao, func in passes:
-            p["u_inv_view_proj"].write(inv)
+            sky = p is self.sky_prog or p is self.sky_clip_prog
+            p["u_inv_view_proj"].write(sky_inv if sky else inv)
             for k, v in vals.items():
                 if k in p and v is not None:
                     p[k].value = v
+            if sky:
+                p["u_eye"].value = (0.0, 0.0, 0.0)   # the rays of sky_inv start at the origin
             ctx.depth_func = func     # "1" (always): the single pass lays down the depth itself
             # The clipped sky leaves the cleared depth (1) as the full-screen sky did.
             ctx.fbo.depth_mask = p is not self.sky_clip_prog
@@ -263,6 +309,51 @@ class Ground:
         ctx.depth_func = "<"
         if show_ground and self.footprint is not None:
             self._draw_shadow(view_proj, center, rect, colors["horizon"], vals["u_fog"])
+
+    def _sky_image(self, fbo, sky_inv: bytes, vals: dict) -> None:
+        """Fill ``fbo`` with the sky and clear its depth to 1: the sky pass
+        (over every pixel) into a texture of ``fbo``'s size, redrawn only
+        when what it depends on changes (the sky's matrix, the colours, the
+        size), then copied each frame.  The ground draws over it; the pixels
+        the ground leaves are those the clipped sky pass would have drawn,
+        with the same shader and uniforms, so the image is the same byte for
+        byte (tests/render/test_sky_cache.py).  On llvmpipe the copy is a
+        memcpy (~0.1 ms) against the colour clear and the sky pass (~2 ms of
+        CPU at 643x560, BENCHMARKS.md issue 16)."""
+        ctx = self.ctx
+        size = tuple(fbo.size)
+        key = (size, sky_inv, vals["u_horizon"], vals["u_zenith"])
+        if self._sky_key != key:
+            if self._sky_tex is None or self._sky_tex.size != size:
+                if self._sky_tex is not None:
+                    self._sky_fbo.release()
+                    self._sky_tex.release()
+                self._sky_tex = ctx.texture(size, 4)
+                self._sky_fbo = ctx.framebuffer([self._sky_tex])
+            self._sky_fbo.use()
+            ctx.viewport = (0, 0) + size
+            p = self.sky_prog
+            p["u_inv_view_proj"].write(sky_inv)
+            for k in ("u_horizon", "u_zenith"):
+                if k in p:
+                    p[k].value = vals[k]
+            if "u_eye" in p:
+                p["u_eye"].value = (0.0, 0.0, 0.0)
+            ctx.disable(moderngl.DEPTH_TEST)
+            self._sky_vao.render(moderngl.TRIANGLES, vertices=3)
+            ctx.enable(moderngl.DEPTH_TEST)
+            self._sky_key = key
+            self.sky_redraws += 1
+        ctx.copy_framebuffer(fbo, self._sky_fbo)
+        fbo.use()
+        ctx.viewport = (0, 0) + size
+        mask = fbo.color_mask
+        fbo.color_mask = (False, False, False, False)    # depth only: the sky stays
+        try:
+            fbo.clear(depth=1.0)
+        finally:
+            fbo.color_mask = mask
+            fbo.use()       # (moderngl applies a framebuffer's colour mask when it is bound)
 
     def _draw_mesh(self, view_proj, inv_vp, center, vals) -> None:
         """The ground mesh (:func:`ground_mesh`): the grid with the fog per
@@ -306,7 +397,7 @@ class Ground:
         ctx.enable(moderngl.DEPTH_TEST)
 
     def release(self) -> None:
-        for o in (self._sky_clip_vao, self.sky_clip_prog, *self._mesh_vaos, self._mesh_vbo, *self._mesh_ibos, self.mesh_prog, self.band_prog, self.vao, self._ground_vao, self._sky_vao, self.ground_prog, self.sky_prog, self._overlay_vao, self.overlay_prog, self._shadow_vao, self._blobs, self._quad, self.shadow_fbo,
+        for o in (self._sky_fbo, self._sky_tex, self._sky_clip_vao, self.sky_clip_prog, *self._mesh_vaos, self._mesh_vbo, *self._mesh_ibos, self.mesh_prog, self.band_prog, self.vao, self._ground_vao, self._sky_vao, self.ground_prog, self.sky_prog, self._overlay_vao, self.overlay_prog, self._shadow_vao, self._blobs, self._quad, self.shadow_fbo,
                   self.shadow_tex, self.prog, self.shadow_prog):
             if o is not None:
                 o.release()

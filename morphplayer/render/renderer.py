@@ -264,7 +264,7 @@ class Renderer:
         if self.reuse and uploaded is None and isinstance(target, RenderTarget):
             g = self.ground
             key = frame_key(self._generation, (w, h), vp, eye, camera.near, camera.far, st,
-                            (g.use_mesh, g.clip_sky), frame, handle_type=CharacterHandle)
+                            (g.use_mesh, g.clip_sky, g.sky_cache), frame, handle_type=CharacterHandle)
             if key is not None and self._drawn.get(target) == key:
                 self.reused = True
                 return
@@ -287,13 +287,14 @@ class Renderer:
 
         fbo.use()
         ctx.viewport = (0, 0, w, h)
-        fbo.clear(*st.horizon, 1.0, depth=1.0)
         ctx.disable(moderngl.BLEND)
         ctx.disable(moderngl.CULL_FACE)
         ctx.enable(moderngl.DEPTH_TEST)
         self.ground.draw(vp, eye, center, extent, nice_spacing(scale), rect,
                          {"ground": _srgb(st.ground), "grid": _srgb(st.grid), "horizon": _srgb(st.horizon),
-                          "zenith": _srgb(st.zenith)}, st.show_ground, camera.near, camera.far)
+                          "zenith": _srgb(st.zenith)}, st.show_ground, camera.near, camera.far,
+                         fbo=fbo,     # clears it, or copies the cached sky into it
+                         sky_view_proj=camera.sky_view_projection(aspect))
         if self.flush_early:
             flush()
         if isinstance(target, RenderTarget):   # (numpy: while the ground is rasterised)
