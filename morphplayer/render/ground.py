@@ -184,7 +184,8 @@ class Ground:
         # sky_cache: the sky as an image kept between frames (see _sky_image),
         # copied into the view instead of the colour clear and the sky pass.
         self.sky_cache = True
-        self._sky_tex = self._sky_fbo = None
+        self._sky_tex = self._sky_fbo = self._sky_depth = None
+        self._band_all_vao = self._band_all_ibo = None   # the band's program over the whole mesh
         self._sky_key = None
         self.sky_redraws = 0      # times the cached sky was drawn (tests count them)
         self.shadow_prog = shaders.program(ctx, "shadow_vert", "shadow_frag")
@@ -236,7 +237,7 @@ class Ground:
     def draw(self, view_proj: np.ndarray, eye: np.ndarray, center: np.ndarray, extent: float,
              spacing: float, rect: tuple, colors: dict, show_ground: bool = True,
              near: float = 0.1, far: float = 100.0, fbo: moderngl.Framebuffer | None = None,
-             sky_view_proj: np.ndarray | None = None) -> None:
+             sky_view_proj: np.ndarray | None = None, sky_center: np.ndarray | None = None) -> None:
         """Sky and (if ``show_ground``) the ground at ``center``'s height;
         ``near``/``far``: the projection's clip planes (for the ground's depth).
 
@@ -245,7 +246,8 @@ class Ground:
         fills with the sky image and clears the depth only; None: the caller
         cleared it.  ``sky_view_proj``: ``view_proj`` seen from the origin
         (rotation and projection only; see :func:`untranslated`), None:
-        computed from ``view_proj`` and ``eye``."""
+        computed from ``view_proj`` and ``eye``; ``sky_center``: ``center -
+        eye`` likewise (the ground mesh's centre seen from the origin)."""
         a, b = (far + near) / (near - far), 2 * far * near / (near - far)
         inv_vp = np.linalg.inv(view_proj)
         inv = np.ascontiguousarray(inv_vp.T, "f4").tobytes()
@@ -268,7 +270,10 @@ class Ground:
             # Single-sample targets only: into a multisample one the copy
             # is a resolve-like blit, and a GPU gains nothing from this.
             if self.sky_cache and fbo.samples == 0 and (plane is not None or not show_ground):
-                self._sky_image(fbo, sky_inv, vals)
+                band = plane is not None and self.use_mesh
+                self._sky_image(fbo, sky_inv, vals, sky_view_proj if band else None,
+                                np.asarray(center, np.float64) - np.asarray(eye, np.float64)
+                                if sky_center is None else sky_center)
                 sky_done = True
             else:
                 fbo.clear(*colors["horizon"], 1.0, depth=1.0)
@@ -280,7 +285,9 @@ class Ground:
         else:                                 # the ground, then the sky where it left depth 1
             vals["u_plane"] = plane
             if self.use_mesh:
-                self._draw_mesh(view_proj, inv_vp, center, vals)
+                # With the cached background the band past the fog's end is in it.
+                self._draw_mesh(view_proj, inv_vp, center, vals,
+                                self._mesh_vaos[:1] if sky_done else self._mesh_vaos)
                 passes = []
             else:
                 passes = [(self.ground_prog, self._ground_vao, "1")]
@@ -310,28 +317,46 @@ class Ground:
         if show_ground and self.footprint is not None:
             self._draw_shadow(view_proj, center, rect, colors["horizon"], vals["u_fog"])
 
-    def _sky_image(self, fbo, sky_inv: bytes, vals: dict) -> None:
-        """Fill ``fbo`` with the sky and clear its depth to 1: the sky pass
-        (over every pixel) into a texture of ``fbo``'s size, redrawn only
-        when what it depends on changes (the sky's matrix, the colours, the
-        size), then copied each frame.  The ground draws over it; the pixels
-        the ground leaves are those the clipped sky pass would have drawn,
-        with the same shader and uniforms, so the image is the same byte for
-        byte (tests/render/test_sky_cache.py).  On llvmpipe the copy is a
-        memcpy (~0.1 ms) against the colour clear and the sky pass (~2 ms of
+    def _sky_image(self, fbo, sky_inv: bytes, vals: dict, sky_view_proj=None, sky_center=None) -> None:
+        """Fill ``fbo`` with the background, colour and depth: the sky, and
+        (``sky_view_proj`` given) the ground past the fog's end, one colour,
+        with its depth.  Both are drawn into an image of ``fbo``'s size,
+        redrawn only when what they depend on changes, then copied each
+        frame (one blit, colour and depth).
+
+        Neither depends on where the eye is, only on the rotation, the
+        projection, the size, the colours and (the band) the fog's radii and
+        the eye's offset from the ground point under the camera target
+        (``sky_center = center - eye``): a camera that follows a walking
+        figure keeps them.  They are drawn as seen from the origin
+        (``sky_view_proj``, ``sky_center``); the sky's pixels are then those
+        of the full-screen sky pass byte for byte (the same program and
+        uniforms), the band's colour is the band pass's (``u_horizon``) and
+        its depth the plane's to rounding.  The band is drawn over the whole
+        ground (every triangle of the mesh): the inner mesh, drawn each
+        frame, covers what is inside the fog's end, and at fog 1 its colour
+        is the band's, so a pixel its edge leaves shows the right colour
+        (tests/render/test_sky_cache.py).  On llvmpipe the blit is a memcpy
+        (~0.1 ms) against the clear, the sky pass and the band (~1-2 ms of
         CPU at 643x560, BENCHMARKS.md issue 16)."""
         ctx = self.ctx
         size = tuple(fbo.size)
-        key = (size, sky_inv, vals["u_horizon"], vals["u_zenith"])
+        band = None
+        if sky_view_proj is not None:
+            band = (np.asarray(sky_center, np.float64).astype("f4").tobytes(), vals["u_fog"])
+        key = (size, sky_inv, vals["u_horizon"], vals["u_zenith"], band)
         if self._sky_key != key:
             if self._sky_tex is None or self._sky_tex.size != size:
                 if self._sky_tex is not None:
                     self._sky_fbo.release()
                     self._sky_tex.release()
+                    self._sky_depth.release()
                 self._sky_tex = ctx.texture(size, 4)
-                self._sky_fbo = ctx.framebuffer([self._sky_tex])
+                self._sky_depth = ctx.depth_renderbuffer(size)   # the view's depth format: a memcpy
+                self._sky_fbo = ctx.framebuffer([self._sky_tex], self._sky_depth)
             self._sky_fbo.use()
             ctx.viewport = (0, 0) + size
+            self._sky_fbo.clear(depth=1.0)
             p = self.sky_prog
             p["u_inv_view_proj"].write(sky_inv)
             for k in ("u_horizon", "u_zenith"):
@@ -342,20 +367,22 @@ class Ground:
             ctx.disable(moderngl.DEPTH_TEST)
             self._sky_vao.render(moderngl.TRIANGLES, vertices=3)
             ctx.enable(moderngl.DEPTH_TEST)
+            if band is not None:
+                if self._band_all_vao is None:
+                    vert, tris = ground_mesh(self._steps, self._segments)
+                    self._band_all_ibo = ctx.buffer(tris.tobytes())
+                    self._band_all_vao = ctx.vertex_array(self.band_prog, [(self._mesh_vbo, "3f", "a_ring")],
+                                                          self._band_all_ibo, index_element_size=4)
+                svp = np.asarray(sky_view_proj, np.float64)
+                self._draw_mesh(svp, np.linalg.inv(svp), np.asarray(sky_center, np.float64), vals,
+                                [self._band_all_vao])
             self._sky_key = key
             self.sky_redraws += 1
-        ctx.copy_framebuffer(fbo, self._sky_fbo)
+        ctx.copy_framebuffer(fbo, self._sky_fbo)     # colour and depth
         fbo.use()
         ctx.viewport = (0, 0) + size
-        mask = fbo.color_mask
-        fbo.color_mask = (False, False, False, False)    # depth only: the sky stays
-        try:
-            fbo.clear(depth=1.0)
-        finally:
-            fbo.color_mask = mask
-            fbo.use()       # (moderngl applies a framebuffer's colour mask when it is bound)
 
-    def _draw_mesh(self, view_proj, inv_vp, center, vals) -> None:
+    def _draw_mesh(self, view_proj, inv_vp, center, vals, vaos) -> None:
         """The ground mesh (:func:`ground_mesh`): the grid with the fog per
         vertex inside the fog's end, one colour beyond; its outer ring holds
         every point of the view frustum (its 8 corners, the polygon's inner
@@ -367,9 +394,9 @@ class Ground:
         f0, f1 = vals["u_fog"]
         outer = max(reach, f1) * 1.01 / np.cos(np.pi / self._segments)
         vp = np.ascontiguousarray(np.asarray(view_proj).T, "f4").tobytes()
-        uni = dict(vals, u_rings=(float(f0), float(f1), float(outer), float(self._steps)))
+        uni = dict(vals, u_center=tuple(float(c) for c in center), u_rings=(float(f0), float(f1), float(outer), float(self._steps)))
         ctx.depth_func = "1"      # nothing is drawn before the ground
-        for vao in self._mesh_vaos:
+        for vao in vaos:
             p = vao.program
             p["u_view_proj"].write(vp)
             for k, v in uni.items():
@@ -397,7 +424,8 @@ class Ground:
         ctx.enable(moderngl.DEPTH_TEST)
 
     def release(self) -> None:
-        for o in (self._sky_fbo, self._sky_tex, self._sky_clip_vao, self.sky_clip_prog, *self._mesh_vaos, self._mesh_vbo, *self._mesh_ibos, self.mesh_prog, self.band_prog, self.vao, self._ground_vao, self._sky_vao, self.ground_prog, self.sky_prog, self._overlay_vao, self.overlay_prog, self._shadow_vao, self._blobs, self._quad, self.shadow_fbo,
+        for o in (self._sky_fbo, self._sky_tex, self._sky_depth, self._band_all_vao, self._band_all_ibo,
+                  self._sky_clip_vao, self.sky_clip_prog, *self._mesh_vaos, self._mesh_vbo, *self._mesh_ibos, self.mesh_prog, self.band_prog, self.vao, self._ground_vao, self._sky_vao, self.ground_prog, self.sky_prog, self._overlay_vao, self.overlay_prog, self._shadow_vao, self._blobs, self._quad, self.shadow_fbo,
                   self.shadow_tex, self.prog, self.shadow_prog):
             if o is not None:
                 o.release()

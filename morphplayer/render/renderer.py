@@ -294,7 +294,8 @@ class Renderer:
                          {"ground": _srgb(st.ground), "grid": _srgb(st.grid), "horizon": _srgb(st.horizon),
                           "zenith": _srgb(st.zenith)}, st.show_ground, camera.near, camera.far,
                          fbo=fbo,     # clears it, or copies the cached sky into it
-                         sky_view_proj=camera.sky_view_projection(aspect))
+                         sky_view_proj=camera.sky_view_projection(aspect),
+                         sky_center=self._sky_center(camera, frame.ground_height))
         if self.flush_early:
             flush()
         if isinstance(target, RenderTarget):   # (numpy: while the ground is rasterised)
@@ -372,6 +373,15 @@ class Renderer:
         if (x1 - x0) * (y1 - y0) > 0.8 * w * h:
             return None
         return (x0, y0, x1 - x0, y1 - y0)
+
+    @staticmethod
+    def _sky_center(camera: Camera, ground: float) -> np.ndarray:
+        """``center - eye`` (the ground point under the target, from the eye)
+        from the camera's angles, distance and target height alone: the same
+        bits wherever a following camera has moved (the cached background's
+        key, render/ground.py)."""
+        d = camera.distance * camera.direction()
+        return np.array([-d[0], ground - float(camera.target[1]) - d[1], -d[2]])
 
     @staticmethod
     def _key_direction(camera: Camera) -> np.ndarray:

@@ -1,8 +1,9 @@
-"""The cached sky (render/ground.py ``Ground.sky_cache``, issue 16): the view
-filled from a sky image kept between frames gives the bytes of the sky pass
-it replaces, and the image is redrawn exactly when the sky changes (the
-camera's rotation, field of view, the target's size), not when the camera
-only moves (a camera following a walking figure)."""
+"""The cached background (render/ground.py ``Ground.sky_cache``, issue 16):
+the view filled from a sky (and far ground band) image kept between frames
+gives the bytes of the passes it replaces, and the image is redrawn exactly
+when it changes (the camera's rotation, field of view, height, the target's
+size, the colours), not when the camera only moves along the ground (a
+camera following a walking figure)."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -81,8 +82,8 @@ def test_sky_redrawn_on_rotation_fov_size_not_on_translation(renderer, gl_ctx, w
         seen.append(g.sky_redraws)
 
     check(_cam())
-    for x in (0.37, 1.9, -4.25, 13.0):       # a camera following a walk: moved, not turned
-        check(_cam(target=(x, 0.9 + 0.01 * x, 0.3 * x)))
+    for x in (0.37, 1.9, -4.25, 13.0):       # a camera following a walk (in x, z): moved, not turned
+        check(_cam(target=(x, 0.9, 0.3 * x)))
     assert seen == [seen[0]] * 5, seen
     check(_cam(yaw=36.0))                    # turned
     check(_cam(pitch=21.0, yaw=36.0))
@@ -94,3 +95,5 @@ def test_sky_redrawn_on_rotation_fov_size_not_on_translation(renderer, gl_ctx, w
     renderer.settings = s2
     check(_cam(pitch=21.0, yaw=36.0, fov=50.0), size=(200, 150))   # another sky colour
     assert seen[-1] == seen[-2] + 1
+    check(_cam(pitch=21.0, yaw=36.0, fov=50.0, target=(13.0, 1.2, 3.9)), size=(200, 150))
+    assert seen[-1] == seen[-2] + 1, seen     # raised: the band past the fog's end moves on screen
