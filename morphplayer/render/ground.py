@@ -185,8 +185,9 @@ class Ground:
         # copied into the view instead of the colour clear and the sky pass.
         self.sky_cache = True
         self._sky_tex = self._sky_fbo = self._sky_depth = None
-        self._band_all_vao = self._band_all_ibo = None   # the band's program over the whole mesh
+        self._band_all_vao = self._band_all_ibo = None   # the band's program from one ring inside
         self._sky_key = None
+        self._sky_pending = None  # a key seen once: drawn if the next frame has it too
         self.sky_redraws = 0      # times the cached sky was drawn (tests count them)
         self.shadow_prog = shaders.program(ctx, "shadow_vert", "shadow_frag")
         quad = np.array([[-1, -1], [1, -1], [-1, 1], [1, 1]], "f4")
@@ -271,11 +272,10 @@ class Ground:
             # is a resolve-like blit, and a GPU gains nothing from this.
             if self.sky_cache and fbo.samples == 0 and (plane is not None or not show_ground):
                 band = plane is not None and self.use_mesh
-                self._sky_image(fbo, sky_inv, vals, sky_view_proj if band else None,
-                                np.asarray(center, np.float64) - np.asarray(eye, np.float64)
-                                if sky_center is None else sky_center)
-                sky_done = True
-            else:
+                sky_done = self._sky_image(fbo, sky_inv, vals, sky_view_proj if band else None,
+                                           np.asarray(center, np.float64) - np.asarray(eye, np.float64)
+                                           if sky_center is None else sky_center)
+            if not sky_done:
                 fbo.clear(*colors["horizon"], 1.0, depth=1.0)
         self.shadow_tex.use(0)
         if plane is None and show_ground:     # the single pass: sky and ground, depth per pixel
@@ -317,7 +317,7 @@ class Ground:
         if show_ground and self.footprint is not None:
             self._draw_shadow(view_proj, center, rect, colors["horizon"], vals["u_fog"])
 
-    def _sky_image(self, fbo, sky_inv: bytes, vals: dict, sky_view_proj=None, sky_center=None) -> None:
+    def _sky_image(self, fbo, sky_inv: bytes, vals: dict, sky_view_proj=None, sky_center=None) -> bool:
         """Fill ``fbo`` with the background, colour and depth: the sky, and
         (``sky_view_proj`` given) the ground past the fog's end, one colour,
         with its depth.  Both are drawn into an image of ``fbo``'s size,
@@ -332,11 +332,16 @@ class Ground:
         (``sky_view_proj``, ``sky_center``); the sky's pixels are then those
         of the full-screen sky pass byte for byte (the same program and
         uniforms), the band's colour is the band pass's (``u_horizon``) and
-        its depth the plane's to rounding.  The band is drawn over the whole
-        ground (every triangle of the mesh): the inner mesh, drawn each
-        frame, covers what is inside the fog's end, and at fog 1 its colour
-        is the band's, so a pixel its edge leaves shows the right colour
-        (tests/render/test_sky_cache.py).  On llvmpipe the blit is a memcpy
+        its depth the plane's to rounding.  The band is drawn from one ring
+        inside the fog's end: the inner mesh, drawn each frame, covers that
+        ring again, and near fog 1 its colour is the band's, so a pixel its
+        edge leaves (rounding apart from the cached band's) shows the right
+        colour (tests/render/test_sky_cache.py).
+
+        Returns False (``fbo`` untouched: the caller draws the passes) for
+        a key seen for the first time: the image is drawn on the second
+        frame in a row with that key, so an orbiting camera, whose key
+        changes every frame, pays nothing for it.  On llvmpipe the blit is a memcpy
         (~0.1 ms) against the clear, the sky pass and the band (~1-2 ms of
         CPU at 643x560, BENCHMARKS.md issue 16)."""
         ctx = self.ctx
@@ -346,6 +351,9 @@ class Ground:
             band = (np.asarray(sky_center, np.float64).astype("f4").tobytes(), vals["u_fog"])
         key = (size, sky_inv, vals["u_horizon"], vals["u_zenith"], band)
         if self._sky_key != key:
+            if self._sky_pending != key:
+                self._sky_pending = key
+                return False
             if self._sky_tex is None or self._sky_tex.size != size:
                 if self._sky_tex is not None:
                     self._sky_fbo.release()
@@ -370,7 +378,8 @@ class Ground:
             if band is not None:
                 if self._band_all_vao is None:
                     vert, tris = ground_mesh(self._steps, self._segments)
-                    self._band_all_ibo = ctx.buffer(tris.tobytes())
+                    # The last step of the fog band and the outer band.
+                    self._band_all_ibo = ctx.buffer(tris[-4 * self._segments:].tobytes())
                     self._band_all_vao = ctx.vertex_array(self.band_prog, [(self._mesh_vbo, "3f", "a_ring")],
                                                           self._band_all_ibo, index_element_size=4)
                 svp = np.asarray(sky_view_proj, np.float64)
@@ -381,6 +390,7 @@ class Ground:
         ctx.copy_framebuffer(fbo, self._sky_fbo)     # colour and depth
         fbo.use()
         ctx.viewport = (0, 0) + size
+        return True
 
     def _draw_mesh(self, view_proj, inv_vp, center, vals, vaos) -> None:
         """The ground mesh (:func:`ground_mesh`): the grid with the fog per

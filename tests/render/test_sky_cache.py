@@ -47,8 +47,11 @@ def _cam(pitch=20.0, yaw=35.0, target=(0.0, 0.9, 0.0), fov=35.0):
 def test_cached_sky_is_the_sky_pass_byte_for_byte(renderer, gl_ctx, walk, pitch):
     cam = _cam(pitch)
     want = _draw(renderer, gl_ctx, walk, cam, cached=False)
-    got = _draw(renderer, gl_ctx, walk, cam, cached=True)
-    assert renderer.ground.sky_redraws >= 1
+    n = renderer.ground.sky_redraws
+    assert np.array_equal(_draw(renderer, gl_ctx, walk, cam, cached=True), want)   # a new key: the passes
+    assert renderer.ground.sky_redraws == n
+    got = _draw(renderer, gl_ctx, walk, cam, cached=True)                          # the same again: cached
+    assert renderer.ground.sky_redraws == n + 1
     sky = want[..., 3] == 0
     assert 0.05 < sky.mean() < 1.0          # sky and ground both in view (alpha 0), and a figure
     assert np.array_equal(got, want), (got != want).any(axis=2).sum()
@@ -65,7 +68,10 @@ def test_cached_sky_without_ground(renderer, gl_ctx, walk):
     try:
         cam = _cam(-30.0)                   # looking up: sky only
         want = _draw(renderer, gl_ctx, walk, cam, cached=False)
+        n = renderer.ground.sky_redraws
+        _draw(renderer, gl_ctx, walk, cam, cached=True)
         got = _draw(renderer, gl_ctx, walk, cam, cached=True)
+        assert renderer.ground.sky_redraws == n + 1
     finally:
         renderer.settings.show_ground = True
     assert np.array_equal(got, want)
@@ -76,6 +82,7 @@ def test_sky_redrawn_on_rotation_fov_size_not_on_translation(renderer, gl_ctx, w
     seen = []
 
     def check(cam, size=(320, 180)):
+        _draw(renderer, gl_ctx, walk, cam, size, cached=True)    # a new key is drawn from the second frame
         got = _draw(renderer, gl_ctx, walk, cam, size, cached=True)
         want = _draw(renderer, gl_ctx, walk, cam, size, cached=False)
         assert np.array_equal(got, want), (got != want).any(axis=2).sum()
@@ -97,3 +104,14 @@ def test_sky_redrawn_on_rotation_fov_size_not_on_translation(renderer, gl_ctx, w
     assert seen[-1] == seen[-2] + 1
     check(_cam(pitch=21.0, yaw=36.0, fov=50.0, target=(13.0, 1.2, 3.9)), size=(200, 150))
     assert seen[-1] == seen[-2] + 1, seen     # raised: the band past the fog's end moves on screen
+
+
+def test_an_orbiting_camera_draws_no_sky_image(renderer, gl_ctx, walk):
+    """A key that changes every frame (the camera turning) never pays for
+    the image: each frame draws the passes, the same bytes."""
+    g = renderer.ground
+    n = g.sky_redraws
+    for yaw in (10.0, 11.0, 12.0, 13.0):
+        got = _draw(renderer, gl_ctx, walk, _cam(yaw=yaw), cached=True)
+        assert np.array_equal(got, _draw(renderer, gl_ctx, walk, _cam(yaw=yaw), cached=False, clip_sky=True))
+    assert g.sky_redraws == n
