@@ -161,6 +161,7 @@ def test_mesh_and_clipped_sky_leave_the_reference_depth(renderer, pitch):
     (to float rounding: the same plane rasterised from other vertices)."""
     cam = _camera(pitch=pitch, yaw=35.0, distance=6.0)
     assert plane_depth(cam.view_projection(16 / 9), 0.0, cam.eye) is not None
+    renderer.ground.sky_cache = False     # the passes themselves (the cache: test_sky_cache.py)
     new = _depth(renderer, cam)
     renderer.ground.clip_sky = False
     full_sky = _depth(renderer, cam)

@@ -115,3 +115,29 @@ def test_an_orbiting_camera_draws_no_sky_image(renderer, gl_ctx, walk):
         got = _draw(renderer, gl_ctx, walk, _cam(yaw=yaw), cached=True)
         assert np.array_equal(got, _draw(renderer, gl_ctx, walk, _cam(yaw=yaw), cached=False, clip_sky=True))
     assert g.sky_redraws == n
+
+
+@pytest.mark.parametrize("pitch", [3.0, 14.0])
+def test_cached_depth_is_the_passes_depth(renderer, gl_ctx, pitch):
+    """The depth the figures are tested against, from the image: 1 on the
+    sky's pixels exactly where the passes leave 1, the band's the plane's
+    to float rounding (the same plane rasterised from the origin)."""
+    from morphplayer.render import Frame
+    size = (320, 180)
+    t = RenderTarget(gl_ctx, size, aa="fxaa")
+    dt = gl_ctx.depth_texture(size)
+    fbo = gl_ctx.framebuffer([t.texture], dt)
+    cam = _cam(pitch, target=(2.5, 0.9, -1.0))
+    try:
+        depth = []
+        for cached in (False, True, True):
+            renderer.ground.sky_cache = cached
+            renderer.draw(Frame([]), cam, fbo)
+            depth.append(np.frombuffer(dt.read(), "f4").reshape(size[::-1]).copy())
+    finally:
+        fbo.release(), dt.release(), t.release()
+    want, first, got = depth
+    assert np.array_equal(first, want)                    # a new key: the passes
+    assert (want == 1.0).mean() > 0.05 and (want < 1.0).mean() > 0.3
+    assert np.array_equal(got == 1.0, want == 1.0)
+    assert np.abs(got - want).max() <= 1e-6
