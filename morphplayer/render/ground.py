@@ -181,8 +181,9 @@ class Ground:
         self.sky_clip_prog = shaders.program(ctx, "ground_vert", "ground_frag", {"SKY_ONLY": 1, "SKY_CLIP": 1})
         self._sky_clip_vao = ctx.vertex_array(self.sky_clip_prog, [])
         self.clip_sky = True      # False: the sky over every pixel, the depth test leaving the ground
-        # sky_cache: the sky as an image kept between frames (see _sky_image),
-        # copied into the view instead of the colour clear and the sky pass.
+        # sky_cache: the sky and the ground past the fog's end as an image
+        # kept between frames (see _sky_image), copied into the view instead
+        # of the clear, the sky pass and the band pass.
         self.sky_cache = True
         self._sky_tex = self._sky_fbo = self._sky_depth = None
         self._band_all_vao = self._band_all_ibo = None   # the band's program from one ring inside
@@ -243,8 +244,9 @@ class Ground:
         ``near``/``far``: the projection's clip planes (for the ground's depth).
 
         ``fbo``: the bound framebuffer, which this then clears itself (colour
-        and depth), or, where the cached sky applies (:attr:`sky_cache`),
-        fills with the sky image and clears the depth only; None: the caller
+        and depth), or, where the cached background applies
+        (:attr:`sky_cache`), fills from it (colour and depth: the sky and the
+        ground past the fog's end, see :meth:`_sky_image`); None: the caller
         cleared it.  ``sky_view_proj``: ``view_proj`` seen from the origin
         (rotation and projection only; see :func:`untranslated`), None:
         computed from ``view_proj`` and ``eye``; ``sky_center``: ``center -
@@ -341,8 +343,8 @@ class Ground:
         Returns False (``fbo`` untouched: the caller draws the passes) for
         a key seen for the first time: the image is drawn on the second
         frame in a row with that key, so an orbiting camera, whose key
-        changes every frame, pays nothing for it.  On llvmpipe the blit is a memcpy
-        (~0.1 ms) against the clear, the sky pass and the band (~1-2 ms of
+        changes every frame, pays nothing for it.  On llvmpipe the blit is
+        a memcpy (~0.1 ms) against the clear, the sky pass and the band (~1-2 ms of
         CPU at 643x560, BENCHMARKS.md issue 16)."""
         ctx = self.ctx
         size = tuple(fbo.size)
@@ -404,7 +406,8 @@ class Ground:
         f0, f1 = vals["u_fog"]
         outer = max(reach, f1) * 1.01 / np.cos(np.pi / self._segments)
         vp = np.ascontiguousarray(np.asarray(view_proj).T, "f4").tobytes()
-        uni = dict(vals, u_center=tuple(float(c) for c in center), u_rings=(float(f0), float(f1), float(outer), float(self._steps)))
+        uni = dict(vals, u_center=tuple(float(c) for c in center),
+                   u_rings=(float(f0), float(f1), float(outer), float(self._steps)))
         ctx.depth_func = "1"      # nothing is drawn before the ground
         for vao in vaos:
             p = vao.program
