@@ -124,6 +124,17 @@ def shadow_footprint(blobs: np.ndarray, rect: tuple):
     return (x0, z0, x1, z1)
 
 
+def untranslated(view_proj: np.ndarray, eye: np.ndarray) -> np.ndarray:
+    """``view_proj @ T(eye)`` (4x4): the same rotation and projection seen
+    from the origin (the view is ``R T(-eye)``).  Its translation column is
+    zero only to rounding, which differs with ``eye``: a caller that knows
+    the rotation (the renderer: ``Camera.sky_view_projection``) passes it
+    exactly, so that the cached sky's key stays the same as the eye moves."""
+    t = np.eye(4)
+    t[:3, 3] = np.asarray(eye, np.float64)
+    return np.asarray(view_proj, np.float64) @ t
+
+
 def plane_depth(view_proj: np.ndarray, height: float, eye: np.ndarray) -> tuple | None:
     """``(a, b, c)`` with NDC depth ``z = a x + b y + c`` at NDC ``(x, y)`` on
     the plane ``Y = height`` seen through ``view_proj`` (4x4, column vectors),
@@ -170,6 +181,15 @@ class Ground:
         self.sky_clip_prog = shaders.program(ctx, "ground_vert", "ground_frag", {"SKY_ONLY": 1, "SKY_CLIP": 1})
         self._sky_clip_vao = ctx.vertex_array(self.sky_clip_prog, [])
         self.clip_sky = True      # False: the sky over every pixel, the depth test leaving the ground
+        # sky_cache: the sky and the ground past the fog's end as an image
+        # kept between frames (see _sky_image), copied into the view instead
+        # of the clear, the sky pass and the band pass.
+        self.sky_cache = True
+        self._sky_tex = self._sky_fbo = self._sky_depth = None
+        self._band_all_vao = self._band_all_ibo = None   # the band's program from one ring inside
+        self._sky_key = None
+        self._sky_pending = None  # a key seen once: drawn if the next frame has it too
+        self.sky_redraws = 0      # times the cached sky was drawn (tests count them)
         self.shadow_prog = shaders.program(ctx, "shadow_vert", "shadow_frag")
         quad = np.array([[-1, -1], [1, -1], [-1, 1], [1, 1]], "f4")
         self._quad = ctx.buffer(quad.tobytes())   # shadow splat corners
@@ -218,12 +238,29 @@ class Ground:
 
     def draw(self, view_proj: np.ndarray, eye: np.ndarray, center: np.ndarray, extent: float,
              spacing: float, rect: tuple, colors: dict, show_ground: bool = True,
-             near: float = 0.1, far: float = 100.0) -> None:
+             near: float = 0.1, far: float = 100.0, fbo: moderngl.Framebuffer | None = None,
+             sky_view_proj: np.ndarray | None = None, sky_center: np.ndarray | None = None) -> None:
         """Sky and (if ``show_ground``) the ground at ``center``'s height;
-        ``near``/``far``: the projection's clip planes (for the ground's depth)."""
+        ``near``/``far``: the projection's clip planes (for the ground's depth).
+
+        ``fbo``: the bound framebuffer, which this then clears itself (colour
+        and depth), or, where the cached background applies
+        (:attr:`sky_cache`), fills from it (colour and depth: the sky and the
+        ground past the fog's end, see :meth:`_sky_image`); None: the caller
+        cleared it.  ``sky_view_proj``: ``view_proj`` seen from the origin
+        (rotation and projection only; see :func:`untranslated`), None:
+        computed from ``view_proj`` and ``eye``; ``sky_center``: ``center -
+        eye`` likewise (the ground mesh's centre seen from the origin)."""
         a, b = (far + near) / (near - far), 2 * far * near / (near - far)
         inv_vp = np.linalg.inv(view_proj)
         inv = np.ascontiguousarray(inv_vp.T, "f4").tobytes()
+        # The sky's rays from the eye: view_proj with the eye's translation
+        # undone (P R T(-eye) T(eye) = P R), so the sky does not depend on
+        # where the eye is, only on the rotation, projection and size: what
+        # lets a camera that follows a walking figure reuse it.
+        if sky_view_proj is None:
+            sky_view_proj = untranslated(view_proj, eye)
+        sky_inv = np.ascontiguousarray(np.linalg.inv(sky_view_proj).T, "f4").tobytes()
         vals = {"u_eye": tuple(float(c) for c in eye), "u_center": tuple(float(c) for c in center),
                 "u_spacing": float(spacing), "u_shadow_rect": rect, "u_color": colors["ground"],
                 "u_line_color": colors["grid"], "u_horizon": colors["horizon"],
@@ -231,19 +268,34 @@ class Ground:
                 "u_show_ground": bool(show_ground), "u_shadow": 0, "u_depth": (-a, b / far)}
         ctx = self.ctx
         plane = plane_depth(view_proj, float(center[1]), eye) if show_ground else None
+        sky_done = False
+        if fbo is not None:
+            # Single-sample targets only: into a multisample one the copy
+            # is a resolve-like blit, and a GPU gains nothing from this.
+            if self.sky_cache and fbo.samples == 0 and (plane is not None or not show_ground):
+                band = plane is not None and self.use_mesh
+                sky_done = self._sky_image(fbo, sky_inv, vals, sky_view_proj if band else None,
+                                           np.asarray(center, np.float64) - np.asarray(eye, np.float64)
+                                           if sky_center is None else sky_center)
+            if not sky_done:
+                fbo.clear(*colors["horizon"], 1.0, depth=1.0)
         self.shadow_tex.use(0)
         if plane is None and show_ground:     # the single pass: sky and ground, depth per pixel
             passes = [(self.prog, self.vao, "1")]
         elif plane is None:                   # no ground: the sky everywhere
-            passes = [(self.sky_prog, self._sky_vao, "<=")]
+            passes = [] if sky_done else [(self.sky_prog, self._sky_vao, "<=")]
         else:                                 # the ground, then the sky where it left depth 1
             vals["u_plane"] = plane
             if self.use_mesh:
-                self._draw_mesh(view_proj, inv_vp, center, vals)
+                # With the cached background the band past the fog's end is in it.
+                self._draw_mesh(view_proj, inv_vp, center, vals,
+                                self._mesh_vaos[:1] if sky_done else self._mesh_vaos)
                 passes = []
             else:
                 passes = [(self.ground_prog, self._ground_vao, "1")]
-            if self.clip_sky:
+            if sky_done:
+                pass                          # the cached sky is already under the ground
+            elif self.clip_sky:
                 # 1 - k (z - 1) >= 0 at the screen's corners, where z is largest.
                 zmax = plane[2] + abs(plane[0]) + abs(plane[1])
                 vals["u_sky_clip"] = 1.0 / max(zmax - 1.0, 1.0)
@@ -251,10 +303,13 @@ class Ground:
             else:
                 passes.append((self.sky_prog, self._sky_vao, "<="))
         for p, vao, func in passes:
-            p["u_inv_view_proj"].write(inv)
+            sky = p is self.sky_prog or p is self.sky_clip_prog
+            p["u_inv_view_proj"].write(sky_inv if sky else inv)
             for k, v in vals.items():
                 if k in p and v is not None:
                     p[k].value = v
+            if sky:
+                p["u_eye"].value = (0.0, 0.0, 0.0)   # the rays of sky_inv start at the origin
             ctx.depth_func = func     # "1" (always): the single pass lays down the depth itself
             # The clipped sky leaves the cleared depth (1) as the full-screen sky did.
             ctx.fbo.depth_mask = p is not self.sky_clip_prog
@@ -264,7 +319,82 @@ class Ground:
         if show_ground and self.footprint is not None:
             self._draw_shadow(view_proj, center, rect, colors["horizon"], vals["u_fog"])
 
-    def _draw_mesh(self, view_proj, inv_vp, center, vals) -> None:
+    def _sky_image(self, fbo, sky_inv: bytes, vals: dict, sky_view_proj=None, sky_center=None) -> bool:
+        """Fill ``fbo`` with the background, colour and depth: the sky, and
+        (``sky_view_proj`` given) the ground past the fog's end, one colour,
+        with its depth.  Both are drawn into an image of ``fbo``'s size,
+        redrawn only when what they depend on changes, then copied each
+        frame (one blit, colour and depth).
+
+        Neither depends on where the eye is, only on the rotation, the
+        projection, the size, the colours and (the band) the fog's radii and
+        the eye's offset from the ground point under the camera target
+        (``sky_center = center - eye``): a camera that follows a walking
+        figure keeps them.  They are drawn as seen from the origin
+        (``sky_view_proj``, ``sky_center``); the sky's pixels are then those
+        of the full-screen sky pass byte for byte (the same program and
+        uniforms), the band's colour is the band pass's (``u_horizon``) and
+        its depth the plane's to rounding.  The band is drawn from one ring
+        inside the fog's end: the inner mesh, drawn each frame, covers that
+        ring again, and near fog 1 its colour is the band's, so a pixel its
+        edge leaves (rounding apart from the cached band's) shows the right
+        colour (tests/render/test_sky_cache.py).
+
+        Returns False (``fbo`` untouched: the caller draws the passes) for
+        a key seen for the first time: the image is drawn on the second
+        frame in a row with that key, so an orbiting camera, whose key
+        changes every frame, pays nothing for it.  On llvmpipe the blit is
+        a memcpy (~0.1 ms) against the clear, the sky pass and the band (~1-2 ms of
+        CPU at 643x560, BENCHMARKS.md issue 16)."""
+        ctx = self.ctx
+        size = tuple(fbo.size)
+        band = None
+        if sky_view_proj is not None:
+            band = (np.asarray(sky_center, np.float64).astype("f4").tobytes(), vals["u_fog"])
+        key = (size, sky_inv, vals["u_horizon"], vals["u_zenith"], band)
+        if self._sky_key != key:
+            if self._sky_pending != key:
+                self._sky_pending = key
+                return False
+            if self._sky_tex is None or self._sky_tex.size != size:
+                if self._sky_tex is not None:
+                    self._sky_fbo.release()
+                    self._sky_tex.release()
+                    self._sky_depth.release()
+                self._sky_tex = ctx.texture(size, 4)
+                self._sky_depth = ctx.depth_renderbuffer(size)   # the view's depth format: a memcpy
+                self._sky_fbo = ctx.framebuffer([self._sky_tex], self._sky_depth)
+            self._sky_fbo.use()
+            ctx.viewport = (0, 0) + size
+            self._sky_fbo.clear(depth=1.0)
+            p = self.sky_prog
+            p["u_inv_view_proj"].write(sky_inv)
+            for k in ("u_horizon", "u_zenith"):
+                if k in p:
+                    p[k].value = vals[k]
+            if "u_eye" in p:
+                p["u_eye"].value = (0.0, 0.0, 0.0)
+            ctx.disable(moderngl.DEPTH_TEST)
+            self._sky_vao.render(moderngl.TRIANGLES, vertices=3)
+            ctx.enable(moderngl.DEPTH_TEST)
+            if band is not None:
+                if self._band_all_vao is None:
+                    vert, tris = ground_mesh(self._steps, self._segments)
+                    # The last step of the fog band and the outer band.
+                    self._band_all_ibo = ctx.buffer(tris[-4 * self._segments:].tobytes())
+                    self._band_all_vao = ctx.vertex_array(self.band_prog, [(self._mesh_vbo, "3f", "a_ring")],
+                                                          self._band_all_ibo, index_element_size=4)
+                svp = np.asarray(sky_view_proj, np.float64)
+                self._draw_mesh(svp, np.linalg.inv(svp), np.asarray(sky_center, np.float64), vals,
+                                [self._band_all_vao])
+            self._sky_key = key
+            self.sky_redraws += 1
+        ctx.copy_framebuffer(fbo, self._sky_fbo)     # colour and depth
+        fbo.use()
+        ctx.viewport = (0, 0) + size
+        return True
+
+    def _draw_mesh(self, view_proj, inv_vp, center, vals, vaos) -> None:
         """The ground mesh (:func:`ground_mesh`): the grid with the fog per
         vertex inside the fog's end, one colour beyond; its outer ring holds
         every point of the view frustum (its 8 corners, the polygon's inner
@@ -276,9 +406,10 @@ class Ground:
         f0, f1 = vals["u_fog"]
         outer = max(reach, f1) * 1.01 / np.cos(np.pi / self._segments)
         vp = np.ascontiguousarray(np.asarray(view_proj).T, "f4").tobytes()
-        uni = dict(vals, u_rings=(float(f0), float(f1), float(outer), float(self._steps)))
+        uni = dict(vals, u_center=tuple(float(c) for c in center),
+                   u_rings=(float(f0), float(f1), float(outer), float(self._steps)))
         ctx.depth_func = "1"      # nothing is drawn before the ground
-        for vao in self._mesh_vaos:
+        for vao in vaos:
             p = vao.program
             p["u_view_proj"].write(vp)
             for k, v in uni.items():
@@ -306,7 +437,8 @@ class Ground:
         ctx.enable(moderngl.DEPTH_TEST)
 
     def release(self) -> None:
-        for o in (self._sky_clip_vao, self.sky_clip_prog, *self._mesh_vaos, self._mesh_vbo, *self._mesh_ibos, self.mesh_prog, self.band_prog, self.vao, self._ground_vao, self._sky_vao, self.ground_prog, self.sky_prog, self._overlay_vao, self.overlay_prog, self._shadow_vao, self._blobs, self._quad, self.shadow_fbo,
+        for o in (self._sky_fbo, self._sky_tex, self._sky_depth, self._band_all_vao, self._band_all_ibo,
+                  self._sky_clip_vao, self.sky_clip_prog, *self._mesh_vaos, self._mesh_vbo, *self._mesh_ibos, self.mesh_prog, self.band_prog, self.vao, self._ground_vao, self._sky_vao, self.ground_prog, self.sky_prog, self._overlay_vao, self.overlay_prog, self._shadow_vao, self._blobs, self._quad, self.shadow_fbo,
                   self.shadow_tex, self.prog, self.shadow_prog):
             if o is not None:
                 o.release()
