@@ -2,8 +2,6 @@
 numpy paths they replace: chain_world, and the whole planting of real pairs,
 to 1e-9 of the skeleton's size (rotations to 1e-9); the anchors/weights and
 the contact states exactly."""
-import warnings
-
 import numpy as np
 import pytest
 
@@ -74,13 +72,10 @@ def test_planting_compiled_equals_numpy(compiled, monkeypatch, name):
     assert np.max(np.abs(a.motion.root_pos - ref.motion.root_pos)) < 1e-9 * size
 
 
-def test_ik_kernel_equals_numpy_straight_limbs_and_degenerate_swings(compiled):
-    """Random chains, a third of them straight (with and without a hint), and
-    targets on the hip (a degenerate swing: flagged, left untouched for
-    numpy's fallback); every other frame equals
-    solve_two_bone_cm + apply_chain_cm to 1e-9."""
-    rng = np.random.default_rng(7)
-    F, n = 600, 3
+def _random_limbs(rng, F):
+    """Random two-bone limbs ``a, b, c (3, F)`` and targets ``t``: every third
+    limb straight, every seventh target on the hip (a degenerate swing: no
+    swing direction), ``back (F,)`` marking those."""
     a = rng.standard_normal((3, F))
     b = a + rng.standard_normal((3, F))
     c = b + rng.standard_normal((3, F))
@@ -88,7 +83,18 @@ def test_ik_kernel_equals_numpy_straight_limbs_and_degenerate_swings(compiled):
     c[:, straight] = b[:, straight] + 0.7 * (b - a)[:, straight]
     t = a + rng.standard_normal((3, F)) * 1.5
     back = np.arange(F) % 7 == 0
-    t[:, back] = a[:, back]                                 # a target on the hip: no swing direction
+    t[:, back] = a[:, back]
+    return a, b, c, t, back
+
+
+def test_ik_kernel_equals_numpy_straight_limbs_and_degenerate_swings(compiled):
+    """Random chains, a third of them straight (with and without a hint), and
+    targets on the hip (a degenerate swing: flagged, left untouched for
+    numpy's fallback); every other frame equals
+    solve_two_bone_cm + apply_chain_cm to 1e-9."""
+    rng = np.random.default_rng(7)
+    F, n = 600, 3
+    a, b, c, t, back = _random_limbs(rng, F)
     unit = lambda q: q / np.sqrt((q * q).sum(0))  # noqa: E731
     W = unit(rng.standard_normal((4, n, F)))
     lr0 = unit(rng.standard_normal((4, F, 5))).transpose(1, 2, 0).copy()   # (F, J, 4)
@@ -170,13 +176,7 @@ def test_limb_kernel_equals_the_numpy_hint_and_toe_turn_then_chain_ik_bit_for_bi
     assert pk.kernel("limb") is not None
     rng = np.random.default_rng(8)
     F, n = 700, 3
-    a = rng.standard_normal((3, F))
-    b = a + rng.standard_normal((3, F))
-    c = b + rng.standard_normal((3, F))
-    straight = np.arange(F) % 3 == 0
-    c[:, straight] = b[:, straight] + 0.7 * (b - a)[:, straight]
-    t = a + rng.standard_normal((3, F)) * 1.5
-    t[:, np.arange(F) % 7 == 0] = a[:, np.arange(F) % 7 == 0]      # degenerate swings
+    a, b, c, t, _ = _random_limbs(rng, F)
     unit = lambda q: q / np.sqrt((q * q).sum(0))  # noqa: E731
     W = unit(rng.standard_normal((4, n, F)))
     lr0 = unit(rng.standard_normal((4, F, 5))).transpose(1, 2, 0).copy()   # (F, J, 4)
