@@ -94,9 +94,10 @@ def test_a_changed_view_size_redraws_in_the_same_frame(make_ui):
     assert _same_frames(new, old, 3) == []
     view = new.app.panels["viewport"]
     size = view.target.size
-    # As if last frame's layout had the view smaller: the kick draws at that
+    # As if the last two layouts had the view smaller: the kick draws at that
     # size, the panel finds another and draws again, at the layout's size.
-    view._px = (size[0] - 40, size[1] - 20)
+    small = (size[0] - 40, size[1] - 20)
+    view._px_before = view._px = small
     calls = []
     draw = Renderer.draw
 
@@ -106,12 +107,25 @@ def test_a_changed_view_size_redraws_in_the_same_frame(make_ui):
     Renderer.draw = counted
     try:
         new.step(1)
+        assert calls == [small, size]
+        assert view.target.size == size and view._px == size
+        old.step(1)
+        assert np.array_equal(new.image(), old.image())
+        # The next frame's size has held for one layout only (as while the
+        # layout settles or the window is resized): no kick, one draw, in
+        # place; the frame after it is kicked again.
+        kicks = []
+        kick = view.kick
+        view.kick = lambda: kicks.append(kick()) or kicks[-1]
+        for kicked in (False, True):
+            calls.clear()
+            new.step(1)
+            assert calls == [size] and kicks[-1] is kicked
+            old.step(1)
+            assert np.array_equal(new.image(), old.image())
+        assert view._px_before == view._px == size
     finally:
         Renderer.draw = draw
-    assert calls == [(size[0] - 40, size[1] - 20), size]
-    assert view.target.size == size and view._px == size
-    old.step(1)
-    assert np.array_equal(new.image(), old.image())
 
 
 def test_clipped_lists_equal_full_lists(make_ui):

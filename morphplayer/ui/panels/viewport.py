@@ -34,6 +34,7 @@ class ViewportPanel(Panel):
         self._meta_for = None          # (rig, kind) the meta-mesh handle was last settled for
         self._morph_of = None          # the session whose scene file set ``morph``
         self._px = None                # the image's size in pixels at the last layout
+        self._px_before = None         # ... and at the layout before it
         self._kicked = None            # the size the view was drawn at this frame by kick()
         self._resolve_pending = False
         app.state.on_session_changed(self.session_changed)
@@ -115,7 +116,10 @@ class ViewportPanel(Panel):
         (it copies the image: a blit makes llvmpipe wait for every pixel).
         Whether it drew; :meth:`draw` draws again if the size changed."""
         self._kicked = None
-        if self.target is None or self._px is None:
+        # Only once the size has held for two layouts: while the layout
+        # settles (the first frames) or the window is being resized, a kicked
+        # view would be drawn again at the new size in the same frame.
+        if self.target is None or self._px is None or self._px != self._px_before:
             return False
         self._render(self._px)
         flush()
@@ -160,7 +164,7 @@ class ViewportPanel(Panel):
         px = (max(int(w * sx), 1), max(int(h * sy), 1))
         pos = imgui.get_cursor_screen_pos()
         self.rect = (pos.x, pos.y, float(w), float(h))
-        self._px = px
+        self._px_before, self._px = self._px, px
         settings = app.renderer.settings
         if self._kicked == px:        # drawn at the frame's start (App.frame): resolved after the UI
             self._resolve_pending = True
