@@ -25,13 +25,12 @@ import os
 import shutil
 import sys
 import tempfile
-import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 
-from common import DATA, ROOT
+from common import DATA, ROOT, alternated
 
 FIELDS = ("src_rest_rot", "src_rest_pos", "tgt_rest_rot", "tgt_rest_pos", "residual_deg", "bone_axis")
 
@@ -107,14 +106,7 @@ def main():
         for warm in (True, False):
             for tgt in ("12_01", "Fox"):
                 (pa, fa), (pb, fb) = setup("morphbase", tgt, warm), setup("morphplayer", tgt, warm)
-                ta, tb = [], []
-                for it in range(args.n + 2):
-                    for p, f, ts in (((pa, fa, ta), (pb, fb, tb)) if it % 2 else ((pb, fb, tb), (pa, fa, ta))):
-                        b = p()
-                        t0 = time.thread_time()
-                        f(b)
-                        ts.append(time.thread_time() - t0)
-                ta, tb = np.array(ta[2:]) * 1e3, np.array(tb[2:]) * 1e3
+                ta, tb = alternated((pa, fa), (pb, fb), args.n)
                 print(f"{'rest FK + IK rig warm' if warm else 'fresh skeletons      '} {tgt:5s} before best "
                       f"{ta.min():6.2f} med {np.median(ta):6.2f} ms | after best {tb.min():6.2f} med "
                       f"{np.median(tb):6.2f} | before/after: best {ta.min() / tb.min():.2f}x, median "

@@ -46,8 +46,12 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-DATA = Path(os.environ.get("MORPHPLAYER_TEST_DATA", ROOT.parent / "shared" / "data"))
+from common import DATA, ROOT, alternated  # noqa: E402  (this script's folder is on sys.path)
+
+
+def _timed(f):
+    """``f()`` as :func:`common.alternated`'s ``(prepare, run)``: nothing to prepare."""
+    return (lambda: None), (lambda _: f())
 
 
 def setup(pkg: str, row: str, tgt: str, n: int):
@@ -234,14 +238,7 @@ def main():
         for row in args.rows.split(","):
             for tgt in args.targets.split(","):
                 fa, fb = setup("morphbase", row, tgt, args.n), setup("morphplayer", row, tgt, args.n)
-                fa(), fb(), fa(), fb()
-                ta, tb = [], []
-                for it in range(args.n):
-                    for f, ts in (((fa, ta), (fb, tb)) if it % 2 else ((fb, tb), (fa, ta))):
-                        t0 = clock()
-                        f()
-                        ts.append(clock() - t0)
-                ta, tb = np.array(ta) * 1e3, np.array(tb) * 1e3
+                ta, tb = alternated(_timed(fa), _timed(fb), args.n, clock)
                 print(f"{row:7s} {tgt:5s} before best {ta.min():7.2f} ms med {np.median(ta):7.2f} | "
                       f"after best {tb.min():7.2f} med {np.median(tb):7.2f} | after/before: best "
                       f"{tb.min() / ta.min():.3f}, median {np.median(tb) / np.median(ta):.3f}, "

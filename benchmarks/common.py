@@ -38,6 +38,22 @@ def best(fn, repeats: int, clock=time.perf_counter) -> float:
     return min(ts)
 
 
+def alternated(a, b, rounds: int, clock=time.thread_time, warm: int = 2):
+    """Milliseconds of ``a`` and ``b`` timed ``rounds`` times each,
+    alternated, the order flipped every round (so both see the same load):
+    ``(ms_a (rounds,), ms_b (rounds,))``, after ``warm`` untimed rounds
+    alike.  Each side is ``(prepare, run)``: ``prepare()`` is not timed and
+    its result is ``run``'s argument (fresh inputs a call consumes)."""
+    ta, tb = [], []
+    for it in range(warm + rounds):
+        for (prep, run), ts in (((a, ta), (b, tb)) if it % 2 else ((b, tb), (a, ta))):
+            arg = prep()
+            t0 = clock()
+            run(arg)
+            ts.append(clock() - t0)
+    return np.array(ta[warm:]) * 1e3, np.array(tb[warm:]) * 1e3
+
+
 def machine() -> str:
     cpu = platform.processor() or platform.machine()
     try:
